@@ -1,0 +1,8 @@
+//! episcale: rebuilds the figures of "Density-velocity relation is scale-dependent in
+//! epithelial monolayers" (Lu, Ma, Doostmohammadi) from first principles.
+//!
+//! Dependencies point one way: `figures -> analysis -> model`; `pipeline` knows stages only
+//! through its trait; `stages` adapts the physics to the pipeline; `plan` turns paper.toml
+//! into a stage graph.
+
+pub mod pipeline;

@@ -1,0 +1,483 @@
+//! Building: freshness of every node, `explain` reasons, the local parallel executor, and
+//! `exec-stage` (one stage from its key alone, so another executor can run it elsewhere).
+
+use super::graph::{Graph, NodeIx};
+use super::hash::flatten;
+use super::stage::{Progress, Registry, RunCtx};
+use super::store::{key_of, CacheKey, Manifest, NodeRecord, Spec, Store};
+use anyhow::{anyhow, bail, Context, Result};
+use serde_json::{json, Value};
+use std::collections::BTreeMap;
+use std::sync::{Condvar, Mutex};
+use std::time::Instant;
+
+/// Salt of the key preimage: bump when the key or entry format changes.
+pub const FORMAT_SALT: &str = "episcale-cache-1";
+
+/// Why a node would run.
+#[derive(Debug, Clone, PartialEq)]
+pub enum DirtyReason {
+    NeverBuilt,
+    /// Built once with exactly this key, but the entry is gone, incomplete or corrupt.
+    EntryMissing,
+    VersionChanged { old: Value, new: Value },
+    FormatChanged,
+    ParamChanged { path: String, old: Value, new: Value },
+    ParamAdded { path: String, new: Value },
+    ParamRemoved { path: String, old: Value },
+    InputChanged { role: String, node: String },
+    InputStale { role: String, node: String },
+    Forced,
+}
+
+impl std::fmt::Display for DirtyReason {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        use DirtyReason::*;
+        match self {
+            NeverBuilt => write!(f, "never built"),
+            EntryMissing => write!(f, "its cache entry is missing or corrupt"),
+            VersionChanged { old, new } => write!(f, "stage version changed {old} -> {new}"),
+            FormatChanged => write!(f, "cache format changed"),
+            ParamChanged { path, old, new } => write!(f, "param `{path}` changed {old} -> {new}"),
+            ParamAdded { path, new } => write!(f, "param `{path}` added ({new})"),
+            ParamRemoved { path, old } => write!(f, "param `{path}` removed (was {old})"),
+            InputChanged { role, node } => {
+                if role == node {
+                    write!(f, "input `{role}` changed")
+                } else {
+                    write!(f, "input `{role}` ({node}) changed")
+                }
+            }
+            InputStale { role, node } => {
+                if role == node {
+                    write!(f, "input `{role}` is stale")
+                } else {
+                    write!(f, "input `{role}` ({node}) is stale")
+                }
+            }
+            Forced => write!(f, "--force"),
+        }
+    }
+}
+
+#[derive(Debug, Clone, PartialEq)]
+pub enum Freshness {
+    Fresh(CacheKey),
+    Dirty(Vec<DirtyReason>),
+}
+
+/// State of one node during planning.
+#[derive(Debug, Clone, Default)]
+struct NodeState {
+    key: Option<CacheKey>,
+    preimage: Option<Value>,
+    manifest: Option<Manifest>,
+}
+
+/// Build options.
+#[derive(Debug, Clone)]
+pub struct BuildOptions {
+    pub jobs: usize,
+    pub force: bool,
+}
+
+impl Default for BuildOptions {
+    fn default() -> Self {
+        BuildOptions { jobs: 1, force: false }
+    }
+}
+
+/// What a build did.
+#[derive(Debug, Clone, Default)]
+pub struct BuildReport {
+    /// Nodes whose stage actually ran, in completion order.
+    pub ran: Vec<String>,
+    /// Nodes found complete in the cache (before or after waiting on a lock).
+    pub reused: Vec<String>,
+    /// Entries found corrupt and removed.
+    pub corrupt: Vec<String>,
+    /// The manifest of each requested root, in order.
+    pub roots: Vec<Manifest>,
+}
+
+/// Output lines and progress bars; hidden when stderr is not a terminal.
+pub struct Ui {
+    mp: indicatif::MultiProgress,
+    pub quiet: bool,
+}
+
+impl Ui {
+    pub fn new(quiet: bool) -> Self {
+        let mp = indicatif::MultiProgress::new();
+        if quiet {
+            mp.set_draw_target(indicatif::ProgressDrawTarget::hidden());
+        }
+        Ui { mp, quiet }
+    }
+    pub fn line(&self, s: &str) {
+        if self.quiet {
+            return;
+        }
+        if self.mp.is_hidden() {
+            eprintln!("{s}");
+        } else {
+            self.mp.println(s).ok();
+        }
+    }
+    fn bar(&self, name: &str) -> Progress {
+        if self.quiet || self.mp.is_hidden() {
+            return Progress::hidden();
+        }
+        let pb = self.mp.add(indicatif::ProgressBar::new(0));
+        pb.set_style(
+            indicatif::ProgressStyle::with_template("{spinner} {prefix:40} [{bar:30}] {pos}/{len} {msg} ({eta})")
+                .unwrap()
+                .progress_chars("=> "),
+        );
+        pb.set_prefix(name.to_string());
+        Progress::new(pb)
+    }
+}
+
+/// The engine: a graph, the stage registry and the store.
+pub struct Engine<'a> {
+    pub graph: &'a Graph,
+    pub registry: &'a Registry,
+    pub store: &'a Store,
+}
+
+impl<'a> Engine<'a> {
+    fn preimage_of(&self, ix: NodeIx, states: &[NodeState]) -> Result<Option<Value>> {
+        let node = &self.graph.nodes[ix];
+        let stage = self.registry.get(node.stage)?;
+        let mut inputs = serde_json::Map::new();
+        for (role, j) in &node.inputs {
+            match &states[*j].manifest {
+                Some(m) => {
+                    inputs.insert(role.clone(), Value::String(m.output_hash.clone()));
+                }
+                None => return Ok(None),
+            }
+        }
+        Ok(Some(json!({
+            "format": FORMAT_SALT,
+            "stage": stage.id(),
+            "version": stage.version(),
+            "params": node.params,
+            "inputs": inputs,
+        })))
+    }
+
+    /// Cheap states of the given nodes (topological order): key where inputs are known,
+    /// manifest where the entry is complete.
+    fn states(&self, order: &[NodeIx]) -> Result<Vec<NodeState>> {
+        let mut st = vec![NodeState::default(); self.graph.nodes.len()];
+        for &i in order {
+            if let Some(p) = self.preimage_of(i, &st)? {
+                let k = key_of(&p);
+                st[i].manifest = self.store.manifest(&k);
+                st[i].key = Some(k);
+                st[i].preimage = Some(p);
+            }
+        }
+        Ok(st)
+    }
+
+    /// Freshness of every node the roots need, in topological order, with reasons.
+    pub fn explain(&self, roots: &[NodeIx]) -> Result<Vec<(NodeIx, Freshness)>> {
+        let order = self.graph.closure(roots);
+        let st = self.states(&order)?;
+        let mut out = Vec::new();
+        for &i in &order {
+            let f = match (&st[i].key, &st[i].manifest) {
+                (Some(k), Some(_)) => Freshness::Fresh(k.clone()),
+                _ => Freshness::Dirty(self.reasons(i, &st)?),
+            };
+            out.push((i, f));
+        }
+        Ok(out)
+    }
+
+    fn reasons(&self, i: NodeIx, st: &[NodeState]) -> Result<Vec<DirtyReason>> {
+        let node = &self.graph.nodes[i];
+        let stage = self.registry.get(node.stage)?;
+        let mut r = Vec::new();
+        let rec = self.store.node_record(&node.name);
+        let Some(rec) = rec else {
+            r.push(DirtyReason::NeverBuilt);
+            return Ok(r);
+        };
+        if st[i].key.as_ref() == Some(&rec.key) {
+            r.push(DirtyReason::EntryMissing);
+            return Ok(r);
+        }
+        let old = &rec.preimage;
+        if old.get("format").and_then(|v| v.as_str()) != Some(FORMAT_SALT) {
+            r.push(DirtyReason::FormatChanged);
+        }
+        let new_version = json!(stage.version());
+        if old.get("version") != Some(&new_version) {
+            r.push(DirtyReason::VersionChanged { old: old.get("version").cloned().unwrap_or(Value::Null), new: new_version });
+        }
+        r.extend(param_diff(old.get("params").unwrap_or(&Value::Null), &node.params));
+        for (role, j) in &node.inputs {
+            let up = &self.graph.nodes[*j].name;
+            match &st[*j].manifest {
+                None => r.push(DirtyReason::InputStale { role: role.clone(), node: up.clone() }),
+                Some(m) => {
+                    let old_h = old.get("inputs").and_then(|x| x.get(role)).and_then(|x| x.as_str());
+                    if old_h != Some(m.output_hash.as_str()) {
+                        r.push(DirtyReason::InputChanged { role: role.clone(), node: up.clone() });
+                    }
+                }
+            }
+        }
+        if r.is_empty() {
+            r.push(DirtyReason::EntryMissing);
+        }
+        Ok(r)
+    }
+
+    /// Build the roots: verify what is consumed, run what is missing (in parallel up to
+    /// `jobs`), and return what happened.
+    pub fn build(&self, roots: &[NodeIx], opts: &BuildOptions, ui: &Ui) -> Result<BuildReport> {
+        let order = self.graph.closure(roots);
+        let mut report = BuildReport::default();
+        // Planning: find complete entries; verify in full every entry that will be consumed
+        // (an input of a stage that runs, or a root); a corrupt one is removed and rebuilt.
+        let mut verified = vec![false; self.graph.nodes.len()];
+        let mut st;
+        loop {
+            st = self.states(&order)?;
+            if opts.force {
+                for &i in &order {
+                    st[i].manifest = None;
+                }
+            }
+            let mut consumed: Vec<NodeIx> = Vec::new();
+            for &i in &order {
+                if st[i].manifest.is_none() {
+                    consumed.extend(self.graph.nodes[i].inputs.iter().map(|x| x.1));
+                }
+            }
+            consumed.extend_from_slice(roots);
+            consumed.sort();
+            consumed.dedup();
+            let mut bad = false;
+            for j in consumed {
+                if verified[j] {
+                    continue;
+                }
+                if let (Some(k), Some(_)) = (&st[j].key, &st[j].manifest) {
+                    match self.store.verify(k) {
+                        Ok(_) => verified[j] = true,
+                        Err(e) => {
+                            ui.line(&format!("warning: {e:#}; removing it and rebuilding"));
+                            self.store.remove(k)?;
+                            report.corrupt.push(self.graph.nodes[j].name.clone());
+                            bad = true;
+                        }
+                    }
+                }
+            }
+            if !bad {
+                break;
+            }
+        }
+        let todo: Vec<NodeIx> = order.iter().copied().filter(|&i| st[i].manifest.is_none()).collect();
+        for &i in &order {
+            if st[i].manifest.is_some() {
+                report.reused.push(self.graph.nodes[i].name.clone());
+            }
+        }
+
+        // Scheduling: workers take any node whose inputs are all complete.
+        struct Sched {
+            st: Vec<NodeState>,
+            waiting: Vec<NodeIx>,
+            running: usize,
+            error: Option<anyhow::Error>,
+            ran: Vec<String>,
+            reused: Vec<String>,
+        }
+        let sched = Mutex::new(Sched { st, waiting: todo, running: 0, error: None, ran: vec![], reused: vec![] });
+        let cv = Condvar::new();
+        let jobs = opts.jobs.max(1);
+        std::thread::scope(|s| {
+            for _ in 0..jobs {
+                s.spawn(|| loop {
+                    let (ix, inputs) = {
+                        let mut g = sched.lock().unwrap();
+                        loop {
+                            if g.error.is_some() || (g.waiting.is_empty()) {
+                                cv.notify_all();
+                                return;
+                            }
+                            let ready = g.waiting.iter().position(|&i| {
+                                self.graph.nodes[i].inputs.iter().all(|(_, j)| g.st[*j].manifest.is_some())
+                            });
+                            if let Some(p) = ready {
+                                let ix = g.waiting.remove(p);
+                                g.running += 1;
+                                let inputs: Vec<(String, Manifest)> = self.graph.nodes[ix]
+                                    .inputs
+                                    .iter()
+                                    .map(|(r, j)| (r.clone(), g.st[*j].manifest.clone().unwrap()))
+                                    .collect();
+                                break (ix, inputs);
+                            }
+                            if g.running == 0 {
+                                g.error = Some(anyhow!("internal: no runnable stage but work remains"));
+                                continue;
+                            }
+                            g = cv.wait(g).unwrap();
+                        }
+                    };
+                    let res = self.run_node(ix, &inputs, opts.force, ui);
+                    let mut g = sched.lock().unwrap();
+                    g.running -= 1;
+                    match res {
+                        Ok((m, ran)) => {
+                            let name = self.graph.nodes[ix].name.clone();
+                            if ran {
+                                g.ran.push(name);
+                            } else {
+                                g.reused.push(name);
+                            }
+                            g.st[ix].key = Some(m.key.clone());
+                            g.st[ix].manifest = Some(m);
+                        }
+                        Err(e) => {
+                            if g.error.is_none() {
+                                g.error = Some(e);
+                            }
+                        }
+                    }
+                    cv.notify_all();
+                });
+            }
+        });
+        let g = sched.into_inner().unwrap();
+        if let Some(e) = g.error {
+            return Err(e);
+        }
+        report.ran = g.ran;
+        report.reused.extend(g.reused);
+        for &r in roots {
+            report.roots.push(g.st[r].manifest.clone().ok_or_else(|| anyhow!("root not built"))?);
+        }
+        Ok(report)
+    }
+
+    /// Run one node whose inputs are complete: save its spec, then run it as `exec-stage` would.
+    fn run_node(&self, ix: NodeIx, inputs: &[(String, Manifest)], force: bool, ui: &Ui) -> Result<(Manifest, bool)> {
+        let node = &self.graph.nodes[ix];
+        let stage = self.registry.get(node.stage)?;
+        let spec = Spec {
+            node: node.name.clone(),
+            stage: node.stage.to_string(),
+            version: stage.version(),
+            params: node.params.clone(),
+            inputs: inputs.iter().map(|(r, m)| (r.clone(), m.key.clone())).collect(),
+        };
+        let key = key_of(&spec_preimage(&spec, inputs));
+        self.store.save_spec(&key, &spec)?;
+        exec_spec(self.store, self.registry, &key, &spec, inputs, force, ui)
+    }
+}
+
+fn spec_preimage(spec: &Spec, inputs: &[(String, Manifest)]) -> Value {
+    let mut m = serde_json::Map::new();
+    for (r, man) in inputs {
+        m.insert(r.clone(), Value::String(man.output_hash.clone()));
+    }
+    json!({
+        "format": FORMAT_SALT,
+        "stage": spec.stage,
+        "version": spec.version,
+        "params": spec.params,
+        "inputs": m,
+    })
+}
+
+/// Field-by-field differences between two params values.
+pub fn param_diff(old: &Value, new: &Value) -> Vec<DirtyReason> {
+    let (mut a, mut b) = (Vec::new(), Vec::new());
+    flatten("", old, &mut a);
+    flatten("", new, &mut b);
+    let a: BTreeMap<_, _> = a.into_iter().collect();
+    let b: BTreeMap<_, _> = b.into_iter().collect();
+    let mut r = Vec::new();
+    for (k, v) in &b {
+        match a.get(k) {
+            None => r.push(DirtyReason::ParamAdded { path: k.clone(), new: v.clone() }),
+            Some(o) if o != v => r.push(DirtyReason::ParamChanged { path: k.clone(), old: o.clone(), new: v.clone() }),
+            _ => {}
+        }
+    }
+    for (k, v) in &a {
+        if !b.contains_key(k) {
+            r.push(DirtyReason::ParamRemoved { path: k.clone(), old: v.clone() });
+        }
+    }
+    r
+}
+
+/// Run one stage from its key: the entry point of `episcale exec-stage <key>`.
+pub fn exec_stage(store: &Store, registry: &Registry, key: &str, ui: &Ui) -> Result<(Manifest, bool)> {
+    let spec = store.load_spec(key)?;
+    let mut inputs = Vec::new();
+    for (role, k) in &spec.inputs {
+        let m = store
+            .verify(k)
+            .with_context(|| format!("input `{role}` of `{}` is not available", spec.node))?;
+        inputs.push((role.clone(), m));
+    }
+    let key = key_of(&spec_preimage(&spec, &inputs));
+    let stage = registry.get(&spec.stage)?;
+    if stage.version() != spec.version {
+        bail!("stage `{}` is at version {} but the spec says {}", spec.stage, stage.version(), spec.version);
+    }
+    exec_spec(store, registry, &key, &spec, &inputs, false, ui)
+}
+
+fn exec_spec(
+    store: &Store,
+    registry: &Registry,
+    key: &CacheKey,
+    spec: &Spec,
+    inputs: &[(String, Manifest)],
+    force: bool,
+    ui: &Ui,
+) -> Result<(Manifest, bool)> {
+    let stage = registry.get(&spec.stage)?;
+    let _lock = store.lock(key, || {
+        ui.line(&format!("waiting: {} ({}) is being built by another process", spec.node, key.short()))
+    })?;
+    if let Some(m) = store.manifest(key) {
+        if !force {
+            return Ok((m, false));
+        }
+        store.remove(key)?;
+    }
+    let work = store.work_dir(key)?;
+    let input_dirs: BTreeMap<String, std::path::PathBuf> =
+        inputs.iter().map(|(r, m)| (r.clone(), store.out_dir(&m.key))).collect();
+    let progress = ui.bar(&spec.node);
+    let t0 = Instant::now();
+    let out = work.join("out");
+    let ctx = RunCtx { node: &spec.node, params: &spec.params, inputs: &input_dirs, out: &out, progress: &progress };
+    let res = stage.run(&ctx);
+    progress.finish();
+    if let Err(e) = res {
+        std::fs::remove_dir_all(&work).ok();
+        return Err(e.context(format!("stage `{}` ({}) failed", spec.node, key.short())));
+    }
+    let secs = t0.elapsed().as_secs_f64();
+    let preimage = spec_preimage(spec, inputs);
+    let m = store.commit(&work, key, &spec.node, &spec.stage, &preimage, spec, secs)?;
+    store.record_node(&NodeRecord { node: spec.node.clone(), key: key.clone(), preimage })?;
+    std::fs::remove_file(store.root.join("specs").join(format!("{}.json", key.0))).ok();
+    ui.line(&format!("built {} ({}) in {:.2} s", spec.node, key.short(), secs));
+    Ok((m, true))
+}

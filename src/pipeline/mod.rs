@@ -1,0 +1,14 @@
+//! The pipeline engine: stages, their DAG, the content-addressed store, and the executor.
+//!
+//! Knows stages only through the [`Stage`] trait; nothing here knows about physics.
+
+pub mod exec;
+pub mod graph;
+pub mod hash;
+pub mod stage;
+pub mod store;
+
+pub use exec::{exec_stage, BuildOptions, BuildReport, DirtyReason, Engine, Freshness, Ui};
+pub use graph::{Graph, Node, NodeIx};
+pub use stage::{Progress, Registry, RunCtx, Stage};
+pub use store::{CacheKey, Manifest, Store};
