@@ -5,4 +5,5 @@
 //! through its trait; `stages` adapts the physics to the pipeline; `plan` turns paper.toml
 //! into a stage graph.
 
+pub mod config;
 pub mod pipeline;

@@ -7,6 +7,7 @@ pub mod graph;
 pub mod hash;
 pub mod stage;
 pub mod store;
+pub mod synthetic;
 
 pub use exec::{exec_stage, BuildOptions, BuildReport, DirtyReason, Engine, Freshness, Ui};
 pub use graph::{Graph, Node, NodeIx};

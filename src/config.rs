@@ -1,0 +1,505 @@
+//! paper.toml -> raw (serde, deny_unknown_fields) -> validated [`Config`].
+//!
+//! A preset is a table of overrides deep-merged onto the base file (`[presets.quick.numerics]
+//! box = 256`); `--set key=value` overrides one dotted key after the preset. Every error names
+//! the file (or the `--set`), the key, what was expected and what was found.
+
+use anyhow::{anyhow, bail, Result};
+use serde::{Deserialize, Serialize};
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+
+/// Model parameters (paper Table 1), lattice units.
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct Model {
+    /// Target cell radius R; a0 = pi R^2.
+    pub radius: f64,
+    /// Interface width lambda.
+    pub lambda: f64,
+    /// Interfacial energy gamma.
+    pub gamma: f64,
+    /// Area-penalty strength mu.
+    pub mu: f64,
+    /// Steric repulsion kappa.
+    pub kappa: f64,
+    /// Adhesion omega.
+    pub omega: f64,
+    /// Extensile activity zeta.
+    pub zeta: f64,
+    /// Substrate friction xi.
+    pub xi: f64,
+}
+
+/// Numerical choices of a simulation.
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct Numerics {
+    /// Box side L (lattice units).
+    #[serde(rename = "box")]
+    pub box_size: usize,
+    /// Packing fraction N pi R^2 / L^2; N = round(packing L^2 / (pi R^2)).
+    pub packing: f64,
+    /// Time step.
+    pub dt: f64,
+    /// Patch margin: patch side 2 margin + 1.
+    pub margin: usize,
+    /// Passive (zeta = 0) relaxation time before t = 0.
+    pub relax: f64,
+    /// Active run time after t = 0.
+    pub t_end: f64,
+    /// Time between sampled frames of cell observables.
+    pub sample_every: f64,
+    /// Time between pressure-field snapshots (0 = only the last frame).
+    pub field_every: f64,
+    /// Independent seeds (replicates).
+    pub seeds: Vec<u64>,
+}
+
+/// Optional overrides of [`Numerics`] for one panel or scenario.
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq, Default)]
+#[serde(deny_unknown_fields)]
+pub struct NumericsOverride {
+    #[serde(rename = "box")]
+    pub box_size: Option<usize>,
+    pub packing: Option<f64>,
+    pub dt: Option<f64>,
+    pub margin: Option<usize>,
+    pub relax: Option<f64>,
+    pub t_end: Option<f64>,
+    pub sample_every: Option<f64>,
+    pub field_every: Option<f64>,
+    pub seeds: Option<Vec<u64>>,
+}
+
+impl Numerics {
+    pub fn apply(&self, o: &NumericsOverride) -> Numerics {
+        Numerics {
+            box_size: o.box_size.unwrap_or(self.box_size),
+            packing: o.packing.unwrap_or(self.packing),
+            dt: o.dt.unwrap_or(self.dt),
+            margin: o.margin.unwrap_or(self.margin),
+            relax: o.relax.unwrap_or(self.relax),
+            t_end: o.t_end.unwrap_or(self.t_end),
+            sample_every: o.sample_every.unwrap_or(self.sample_every),
+            field_every: o.field_every.unwrap_or(self.field_every),
+            seeds: o.seeds.clone().unwrap_or_else(|| self.seeds.clone()),
+        }
+    }
+    /// Number of cells for this box and packing.
+    pub fn n_cells(&self, radius: f64) -> usize {
+        (self.packing * (self.box_size * self.box_size) as f64 / (std::f64::consts::PI * radius * radius)).round()
+            as usize
+    }
+}
+
+/// A perturbation of the base case (paper Table 2).
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq, Default)]
+#[serde(deny_unknown_fields)]
+pub struct Scenario {
+    #[serde(default)]
+    pub description: String,
+    pub zeta: Option<f64>,
+    #[serde(default)]
+    pub numerics: NumericsOverride,
+}
+
+#[derive(Debug, Clone, Copy, Serialize, Deserialize, PartialEq, Eq)]
+#[serde(rename_all = "snake_case")]
+pub enum PressureField {
+    /// The isotropic (osmotic) pressure P_osm of MODEL.md.
+    Osm,
+    /// The interaction pressure P_int that drives motion.
+    Int,
+}
+
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct PressureCfg {
+    pub field: PressureField,
+    /// Fraction of cells labelled high (top) and low (bottom).
+    pub high_fraction: f64,
+    pub low_fraction: f64,
+}
+
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct GrCfg {
+    /// Largest r, in cell diameters.
+    pub r_max: f64,
+    /// Bin width, in cell diameters.
+    pub dr: f64,
+    /// Exclusion radius for the segregation length, in cell diameters.
+    pub r_excl: f64,
+    /// Fewer cells of a type per frame than this flags the g(r) as unreliable.
+    pub min_cells: usize,
+}
+
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct SqCfg {
+    /// A low-q maximum in the first `unresolved_bins` bins is reported as unresolved.
+    pub unresolved_bins: usize,
+    /// Wavelengths below this (cell diameters) belong to the high-q (single-cell) peak.
+    pub split_diameters: f64,
+}
+
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct WincorrCfg {
+    /// Window sides: every divisor d of L with d_min <= d / D <= d_max (D = 2R).
+    pub d_min: f64,
+    pub d_max: f64,
+    /// Fewer windows per frame than this flags r(d) as too few windows.
+    pub min_windows: usize,
+}
+
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct Analysis {
+    pub pressure: PressureCfg,
+    pub gr: GrCfg,
+    pub sq: SqCfg,
+    pub wincorr: WincorrCfg,
+}
+
+/// What a panel shows (decides its stages and its renderer).
+#[derive(Debug, Clone, Copy, Serialize, Deserialize, PartialEq, Eq)]
+#[serde(rename_all = "snake_case")]
+pub enum PanelKind {
+    PressureMap,
+    Gr,
+    Sq,
+    Wincorr,
+    GlobalDensitySpeed,
+    CoarseMaps,
+    ExpWincorr,
+    BismPressureMap,
+    ExpGr,
+}
+
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct Panel {
+    pub kind: PanelKind,
+    /// Simulation scenario (simulation panels).
+    pub scenario: Option<String>,
+    /// Experimental dataset (experiment panels).
+    pub dataset: Option<String>,
+    /// Box sizes for the S(q) panel (one curve each).
+    pub sizes: Option<Vec<usize>>,
+    #[serde(default)]
+    pub numerics: NumericsOverride,
+    pub caption: String,
+}
+
+#[derive(Debug, Clone, Copy, Serialize, Deserialize, PartialEq, Eq)]
+#[serde(rename_all = "snake_case")]
+pub enum CheckRule {
+    /// |ours - paper| <= tolerance (+ 2 x our uncertainty).
+    Within,
+    /// ours >= paper - tolerance, or no value at all (no sign change / no crossing).
+    AtLeastOrNone,
+    /// ours is `none` (e.g. no sign change in the accessible range).
+    None,
+}
+
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct Check {
+    pub panel: String,
+    /// Key of the panel summary's `key_numbers`.
+    pub quantity: String,
+    pub rule: CheckRule,
+    pub paper: f64,
+    pub tolerance: f64,
+    pub unit: String,
+    pub source: String,
+}
+
+/// One experimental dataset (files relative to paper.toml's folder).
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct Dataset {
+    pub description: String,
+    pub licence: String,
+    pub files: BTreeMap<String, String>,
+    #[serde(default)]
+    pub units: BTreeMap<String, f64>,
+}
+
+/// The whole validated configuration for one preset.
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct Config {
+    pub default_preset: String,
+    pub cache_dir: String,
+    pub figures_dir: String,
+    pub model: Model,
+    pub numerics: Numerics,
+    pub scenarios: BTreeMap<String, Scenario>,
+    pub analysis: Analysis,
+    pub panels: BTreeMap<String, Panel>,
+    #[serde(default)]
+    pub datasets: BTreeMap<String, Dataset>,
+    #[serde(default)]
+    pub checks: BTreeMap<String, Check>,
+    #[serde(default)]
+    pub presets: BTreeMap<String, toml::Table>,
+}
+
+/// A loaded configuration: the validated values plus where they came from.
+#[derive(Debug, Clone)]
+pub struct Loaded {
+    pub config: Config,
+    pub preset: String,
+    pub path: PathBuf,
+    /// Folder of paper.toml; relative paths resolve against it.
+    pub base_dir: PathBuf,
+}
+
+impl Loaded {
+    pub fn resolve(&self, p: &str) -> PathBuf {
+        let p = Path::new(p);
+        if p.is_absolute() {
+            p.to_path_buf()
+        } else {
+            self.base_dir.join(p)
+        }
+    }
+}
+
+fn deep_merge(base: &mut toml::Table, over: &toml::Table) {
+    for (k, v) in over {
+        match (base.get_mut(k), v) {
+            (Some(toml::Value::Table(b)), toml::Value::Table(o)) => deep_merge(b, o),
+            _ => {
+                base.insert(k.clone(), v.clone());
+            }
+        }
+    }
+}
+
+/// Parse `key=value`; the value is read as TOML (so `0.05`, `[1,2]`, `true`), else a string.
+pub fn parse_set(s: &str) -> Result<(String, toml::Value)> {
+    let (k, v) = s
+        .split_once('=')
+        .ok_or_else(|| anyhow!("error in --set `{s}`: expected key=value, found no `=`"))?;
+    let k = k.trim();
+    if k.is_empty() {
+        bail!("error in --set `{s}`: expected a dotted key before `=`, found nothing");
+    }
+    let doc = format!("v = {}", v.trim());
+    let value = match doc.parse::<toml::Table>() {
+        Ok(t) => t.get("v").cloned().unwrap(),
+        Err(_) => toml::Value::String(v.trim().to_string()),
+    };
+    Ok((k.to_string(), value))
+}
+
+fn set_dotted(t: &mut toml::Table, key: &str, v: toml::Value) -> Result<()> {
+    let parts: Vec<&str> = key.split('.').collect();
+    let mut cur = t;
+    for (i, p) in parts.iter().enumerate() {
+        if i + 1 == parts.len() {
+            cur.insert(p.to_string(), v);
+            return Ok(());
+        }
+        let next = cur
+            .entry(p.to_string())
+            .or_insert_with(|| toml::Value::Table(toml::Table::new()));
+        cur = match next {
+            toml::Value::Table(t) => t,
+            other => bail!(
+                "error in --set {key}: `{}` is a {}, not a table",
+                parts[..=i].join("."),
+                other.type_str()
+            ),
+        };
+    }
+    unreachable!()
+}
+
+/// Load paper.toml, apply a preset (None = the file's default) and `--set` overrides, validate.
+pub fn load(path: &Path, preset: Option<&str>, sets: &[String]) -> Result<Loaded> {
+    let text = std::fs::read_to_string(path)
+        .map_err(|e| anyhow!("error reading {}: {e}", path.display()))?;
+    load_str(&text, path, preset, sets)
+}
+
+pub fn load_str(text: &str, path: &Path, preset: Option<&str>, sets: &[String]) -> Result<Loaded> {
+    let file = path.display().to_string();
+    // 1. The base file, typed, so its errors carry line numbers.
+    let base: Config = toml::from_str(text).map_err(|e| anyhow!("error in {file}: {}", e.to_string().trim_end()))?;
+    validate(&base, &file)?;
+    let mut table: toml::Table = text.parse().map_err(|e| anyhow!("error in {file}: {e}"))?;
+    let preset_name = preset.unwrap_or(&base.default_preset).to_string();
+    // 2. The preset.
+    let over = base.presets.get(&preset_name).ok_or_else(|| {
+        anyhow!(
+            "error in {file}: preset `{preset_name}` is not defined; expected one of {}",
+            base.presets.keys().map(|k| format!("`{k}`")).collect::<Vec<_>>().join(", ")
+        )
+    })?;
+    if over.contains_key("presets") {
+        bail!("error in {file}: `presets.{preset_name}` may not contain `presets`");
+    }
+    deep_merge(&mut table, over);
+    let cfg: Config = typed(table.clone(), &format!("{file} (preset `{preset_name}`)"))?;
+    validate(&cfg, &format!("{file} (preset `{preset_name}`)"))?;
+    // 3. --set overrides.
+    let mut cfg = cfg;
+    if !sets.is_empty() {
+        for s in sets {
+            let (k, v) = parse_set(s)?;
+            set_dotted(&mut table, &k, v)?;
+        }
+        let what = format!("--set {}", sets.join(" --set "));
+        cfg = typed(table, &what)?;
+        validate(&cfg, &what)?;
+    }
+    let base_dir = path.parent().map(|p| p.to_path_buf()).unwrap_or_default();
+    let base_dir = if base_dir.as_os_str().is_empty() { PathBuf::from(".") } else { base_dir };
+    Ok(Loaded { config: cfg, preset: preset_name, path: path.to_path_buf(), base_dir })
+}
+
+fn typed(table: toml::Table, origin: &str) -> Result<Config> {
+    serde_path_to_error::deserialize::<_, Config>(table).map_err(|e| {
+        let path = e.path().to_string();
+        let inner = e.into_inner().to_string();
+        anyhow!("error in {origin}: at `{path}`: {}", inner.trim_end())
+    })
+}
+
+struct V<'a> {
+    origin: &'a str,
+}
+
+impl V<'_> {
+    fn check(&self, ok: bool, key: &str, expected: &str, found: impl std::fmt::Display) -> Result<()> {
+        if ok {
+            Ok(())
+        } else {
+            bail!("error in {}: `{key}` must be {expected}, found {found}", self.origin)
+        }
+    }
+    fn pos(&self, key: &str, x: f64) -> Result<()> {
+        self.check(x.is_finite() && x > 0.0, key, "a finite number > 0", x)
+    }
+    fn nonneg(&self, key: &str, x: f64) -> Result<()> {
+        self.check(x.is_finite() && x >= 0.0, key, "a finite number >= 0", x)
+    }
+}
+
+fn validate_numerics(v: &V, prefix: &str, n: &Numerics, m: &Model) -> Result<()> {
+    v.check(n.box_size >= 16, &format!("{prefix}.box"), "at least 16 lattice units", n.box_size)?;
+    v.check(
+        n.packing.is_finite() && n.packing > 0.0 && n.packing <= 3.0,
+        &format!("{prefix}.packing"),
+        "in (0, 3]",
+        n.packing,
+    )?;
+    v.pos(&format!("{prefix}.dt"), n.dt)?;
+    let min_margin = (m.radius + m.lambda).ceil() as usize;
+    v.check(
+        n.margin >= min_margin,
+        &format!("{prefix}.margin"),
+        &format!("at least R + lambda = {min_margin}"),
+        n.margin,
+    )?;
+    v.check(
+        2 * n.margin + 1 <= n.box_size,
+        &format!("{prefix}.margin"),
+        &format!("such that the patch (2 margin + 1) fits in the box ({})", n.box_size),
+        n.margin,
+    )?;
+    v.nonneg(&format!("{prefix}.relax"), n.relax)?;
+    v.nonneg(&format!("{prefix}.t_end"), n.t_end)?;
+    v.pos(&format!("{prefix}.sample_every"), n.sample_every)?;
+    v.nonneg(&format!("{prefix}.field_every"), n.field_every)?;
+    v.check(!n.seeds.is_empty(), &format!("{prefix}.seeds"), "a non-empty list", "[]")?;
+    v.check(n.n_cells(m.radius) >= 1, &format!("{prefix}.packing"), "large enough for one cell", n.packing)?;
+    Ok(())
+}
+
+/// Semantic validation (ranges, cross-references).
+pub fn validate(c: &Config, origin: &str) -> Result<()> {
+    let v = V { origin };
+    let m = &c.model;
+    v.pos("model.radius", m.radius)?;
+    v.pos("model.lambda", m.lambda)?;
+    v.nonneg("model.gamma", m.gamma)?;
+    v.nonneg("model.mu", m.mu)?;
+    v.nonneg("model.kappa", m.kappa)?;
+    v.nonneg("model.omega", m.omega)?;
+    v.check(m.zeta.is_finite(), "model.zeta", "finite", m.zeta)?;
+    v.pos("model.xi", m.xi)?;
+    validate_numerics(&v, "numerics", &c.numerics, m)?;
+    for (name, s) in &c.scenarios {
+        if let Some(z) = s.zeta {
+            v.check(z.is_finite(), &format!("scenarios.{name}.zeta"), "finite", z)?;
+        }
+        validate_numerics(&v, &format!("scenarios.{name}.numerics"), &c.numerics.apply(&s.numerics), m)?;
+    }
+    let a = &c.analysis;
+    for (k, x) in [("high_fraction", a.pressure.high_fraction), ("low_fraction", a.pressure.low_fraction)] {
+        v.check(x > 0.0 && x <= 0.5, &format!("analysis.pressure.{k}"), "in (0, 0.5]", x)?;
+    }
+    v.pos("analysis.gr.dr", a.gr.dr)?;
+    v.check(a.gr.r_max > a.gr.dr, "analysis.gr.r_max", &format!("> analysis.gr.dr ({})", a.gr.dr), a.gr.r_max)?;
+    v.nonneg("analysis.gr.r_excl", a.gr.r_excl)?;
+    v.pos("analysis.sq.split_diameters", a.sq.split_diameters)?;
+    v.pos("analysis.wincorr.d_min", a.wincorr.d_min)?;
+    v.check(
+        a.wincorr.d_max >= a.wincorr.d_min,
+        "analysis.wincorr.d_max",
+        &format!(">= analysis.wincorr.d_min ({})", a.wincorr.d_min),
+        a.wincorr.d_max,
+    )?;
+    for (name, p) in &c.panels {
+        let key = format!("panels.{name}");
+        let sim = matches!(p.kind, PanelKind::PressureMap | PanelKind::Gr | PanelKind::Sq | PanelKind::Wincorr);
+        if sim {
+            let s = p.scenario.as_deref().ok_or_else(|| {
+                anyhow!("error in {origin}: `{key}.scenario` must name a scenario for a simulation panel, found nothing")
+            })?;
+            let sc = c.scenarios.get(s);
+            v.check(
+                sc.is_some(),
+                &format!("{key}.scenario"),
+                &format!(
+                    "one of {}",
+                    c.scenarios.keys().map(|k| format!("`{k}`")).collect::<Vec<_>>().join(", ")
+                ),
+                format!("`{s}`"),
+            )?;
+            let n = c.numerics.apply(&sc.unwrap().numerics).apply(&p.numerics);
+            validate_numerics(&v, &format!("{key}.numerics"), &n, m)?;
+            let d = 2.0 * m.radius;
+            v.check(
+                a.gr.r_max * d < n.box_size as f64 / 2.0,
+                "analysis.gr.r_max",
+                &format!("< half the box of `{name}` ({} cell diameters)", n.box_size as f64 / 2.0 / d),
+                a.gr.r_max,
+            )?;
+        } else if let Some(ds) = &p.dataset {
+            v.check(c.datasets.contains_key(ds), &format!("{key}.dataset"), "a dataset of [datasets]", format!("`{ds}`"))?;
+        }
+        if let Some(sizes) = &p.sizes {
+            for &l in sizes {
+                v.check(l >= 16, &format!("{key}.sizes"), "box sizes of at least 16", l)?;
+            }
+        }
+    }
+    for (name, ch) in &c.checks {
+        v.check(c.panels.contains_key(&ch.panel), &format!("checks.{name}.panel"), "a panel of [panels]", format!("`{}`", ch.panel))?;
+        v.nonneg(&format!("checks.{name}.tolerance"), ch.tolerance)?;
+    }
+    v.check(
+        c.presets.contains_key(&c.default_preset),
+        "default_preset",
+        "the name of a [presets] table",
+        format!("`{}`", c.default_preset),
+    )?;
+    Ok(())
+}
