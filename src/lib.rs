@@ -6,4 +6,5 @@
 //! into a stage graph.
 
 pub mod config;
+pub mod model;
 pub mod pipeline;

@@ -1,0 +1,598 @@
+//! The multi-phase-field model of the paper (Methods, Appendix), as specified in MODEL.md.
+//!
+//! Each cell n is a phase field phi_n on a square patch (side P = 2 margin + 1) that follows
+//! it through the periodic L x L box. Lattice units: dx = 1, time unit tau.
+//!
+//! Chemical potential of cell n at a node (p = phi_n, a0 = pi R^2, A_n = sum phi_n^2):
+//!
+//! ```text
+//! mu_n = (8 gamma/lambda) p(1-p)(1-2p) - 2 gamma lambda Lap p        (Cahn-Hilliard)
+//!      - (4 mu/a0)(1 - A_n/a0) p                                      (area)
+//!      + (2 kappa/lambda) p (S2 - p^2)                                (repulsion)
+//!      - 2 omega lambda (Lap S1 - Lap p)                              (adhesion)
+//! ```
+//!
+//! with S1 = sum_j phi_j, S2 = sum_j phi_j^2, the 5-point Laplacian and central gradients.
+//! We follow the reference code's factors (2 kappa/lambda, A = sum phi^2), not the paper's
+//! printed ones (A = int phi, 4 kappa/lambda): the paper's results come from the code.
+//!
+//! The interaction pressure P_int = sum_j phi_j mu_int_j (mu_int = the last two lines) is
+//! evaluated from global sums only, which lets one scatter pass serve the whole step:
+//! `P_int = (2 kappa/lambda)(S2^2 - S4) - 2 omega lambda (S1 Lap S1 - T)`,
+//! with S4 = sum phi^4 and T = sum phi Lap phi.
+//!
+//! Force and velocity: `F_n = sum_x [P_int grad phi_n + zeta Q . grad phi_n]` with the global
+//! nematic field Q = sum_j phi_j S_j (S_j the traceless shape tensor,
+//! `S_xx = -1/2 sum (dx^2 - dy^2)`, `S_xy = -sum dx dy`), i.e.
+//! `Fx += P dx + zeta (Qxx dx + Qxy dy)`, `Fy += P dy + zeta (Qxy dx - Qxx dy)`; v_n = F_n / xi.
+//!
+//! Dynamics: `d_t phi_n = -mu_n - v_n . grad phi_n`, forward Euler. Nothing lags: A_n and S_n
+//! are measured on the current fields at the end of each step, and v_n is computed from the
+//! current fields before the update.
+//!
+//! Layout and speed: phi is f32 on a patch padded by one zero node on each side (stencils need
+//! no bounds checks); accumulators are f64. A step is three passes: (1) scatter S1, S2, S4, T,
+//! Qxx, Qxy into global fields by row bands (each band adds its cells in index order, so the
+//! sums are bitwise the same for any thread count); (2) a row-parallel global pass for Lap S1
+//! and P_int; (3) a cell-parallel pass that computes mu_n, the force, the Euler update and the
+//! new A_n, S_n, centre and extrema of each cell, all within its patch while it sits in cache.
+//! Patch rows crossing the periodic seam are split into at most two contiguous segments.
+
+pub mod init;
+pub mod observe;
+pub mod run;
+
+use rayon::prelude::*;
+use serde::{Deserialize, Serialize};
+
+/// Physical parameters (paper Table 1), lattice units.
+#[derive(Debug, Clone, Copy, Serialize, Deserialize, PartialEq)]
+pub struct Physics {
+    pub radius: f64,
+    pub lambda: f64,
+    pub gamma: f64,
+    pub mu: f64,
+    pub kappa: f64,
+    pub omega: f64,
+    pub zeta: f64,
+    pub xi: f64,
+}
+
+impl Physics {
+    /// The paper's Table 1.
+    pub fn paper() -> Self {
+        Physics { radius: 8.0, lambda: 3.0, gamma: 0.07, mu: 5.0, kappa: 0.3, omega: 1e-3, zeta: 1.2e-2, xi: 1.0 }
+    }
+    pub fn a0(&self) -> f64 {
+        std::f64::consts::PI * self.radius * self.radius
+    }
+}
+
+/// One cell: its padded patch and the scalars measured on it.
+#[derive(Debug, Clone)]
+pub struct Cell {
+    /// Global coordinates of the patch's interior node (0, 0), in [0, L).
+    pub ox: usize,
+    pub oy: usize,
+    /// phi on (P+2) x (P+2), row-major (y rows), border nodes always 0.
+    pub phi: Vec<f32>,
+    /// A_n = sum phi^2.
+    pub area: f64,
+    /// Shape tensor S_xx, S_xy.
+    pub sxx: f64,
+    pub sxy: f64,
+    /// Centre of mass (global, in [0, L)).
+    pub cx: f64,
+    pub cy: f64,
+    /// Velocity v_n = F_n / xi of the last step.
+    pub vx: f64,
+    pub vy: f64,
+    /// Extremes of phi on the patch.
+    pub phi_min: f32,
+    pub phi_max: f32,
+}
+
+/// What went wrong when a run becomes unstable.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[error(
+    "simulation unstable at step {step} (t = {time:.3}): cell {cell} {what} with dt = {dt}; \
+     hint: reduce dt (at the paper's parameters the explicit scheme is stable to about dt = 1/3) \
+     or check the parameters"
+)]
+pub struct Unstable {
+    pub step: u64,
+    pub time: f64,
+    pub cell: usize,
+    pub what: String,
+    pub dt: f64,
+}
+
+/// Global fields, L x L each.
+struct Fields {
+    s1: Vec<f32>,
+    s2: Vec<f32>,
+    s4: Vec<f32>,
+    t: Vec<f32>,
+    qxx: Vec<f32>,
+    qxy: Vec<f32>,
+    lap_s1: Vec<f32>,
+    p_int: Vec<f32>,
+}
+
+impl Fields {
+    fn new(n: usize) -> Self {
+        let z = || vec![0f32; n];
+        Fields { s1: z(), s2: z(), s4: z(), t: z(), qxx: z(), qxy: z(), lap_s1: z(), p_int: z() }
+    }
+}
+
+/// Rows of the global fields handled by one band of the scatter pass.
+const BAND: usize = 16;
+
+/// A simulation: cells, global fields, and the workspace of a step.
+pub struct Simulation {
+    pub phys: Physics,
+    pub l: usize,
+    pub margin: usize,
+    pub dt: f64,
+    pub cells: Vec<Cell>,
+    pub step: u64,
+    pub time: f64,
+    fields: Fields,
+    /// Cells whose patch touches each band, in cell order (rebuilt every step).
+    band_cells: Vec<Vec<u32>>,
+}
+
+/// The column segments of a patch row: (local start, global start, length), at most two.
+#[inline]
+fn segments(o: usize, p: usize, l: usize) -> [(usize, usize, usize); 2] {
+    let first = (l - o).min(p);
+    [(0, o, first), (first, 0, p - first)]
+}
+
+impl Simulation {
+    pub fn patch(&self) -> usize {
+        2 * self.margin + 1
+    }
+
+    /// A simulation from cells already placed (see [`init`]); measures each cell.
+    pub fn new(phys: Physics, l: usize, margin: usize, dt: f64, cells: Vec<Cell>) -> Self {
+        let nb = l.div_ceil(BAND);
+        let mut s = Simulation {
+            phys,
+            l,
+            margin,
+            dt,
+            cells,
+            step: 0,
+            time: 0.0,
+            fields: Fields::new(l * l),
+            band_cells: vec![Vec::new(); nb],
+        };
+        let (p, l) = (s.patch(), s.l);
+        for c in &mut s.cells {
+            measure(c, p, l);
+        }
+        s
+    }
+
+    /// Estimated bytes of memory for a run of this size (cells, fields, per-thread scratch).
+    pub fn memory_estimate(l: usize, n_cells: usize, margin: usize, threads: usize) -> u64 {
+        let p = 2 * margin + 1;
+        let w = p + 2;
+        let cells = n_cells as u64 * (w * w * 4 + std::mem::size_of::<Cell>()) as u64;
+        let fields = 8 * (l * l * 4) as u64;
+        let scratch = threads as u64 * 3 * (p * p * 4) as u64;
+        cells + fields + scratch
+    }
+
+    fn build_bands(&mut self) {
+        let p = self.patch();
+        let nb = self.band_cells.len();
+        for b in &mut self.band_cells {
+            b.clear();
+        }
+        for (n, c) in self.cells.iter().enumerate() {
+            // the bands that the patch rows oy .. oy + p (mod L) touch, each once
+            let mut last = usize::MAX;
+            let mut first = usize::MAX;
+            for r in 0..p {
+                let b = ((c.oy + r) % self.l) / BAND;
+                if b != last && b != first {
+                    self.band_cells[b].push(n as u32);
+                    if first == usize::MAX {
+                        first = b;
+                    }
+                    last = b;
+                }
+            }
+        }
+        debug_assert!(self.band_cells.len() == nb);
+    }
+
+    /// Pass 1: global sums S1, S2, S4, T = sum phi Lap phi, Qxx, Qxy.
+    fn scatter(&mut self) {
+        self.build_bands();
+        let (l, p) = (self.l, self.patch());
+        let w = p + 2;
+        let cells = &self.cells;
+        let f = &mut self.fields;
+        let chunk = BAND * l;
+        f.s1.par_chunks_mut(chunk)
+            .zip(f.s2.par_chunks_mut(chunk))
+            .zip(f.s4.par_chunks_mut(chunk))
+            .zip(f.t.par_chunks_mut(chunk))
+            .zip(f.qxx.par_chunks_mut(chunk))
+            .zip(f.qxy.par_chunks_mut(chunk))
+            .zip(self.band_cells.par_iter())
+            .enumerate()
+            .for_each(|(b, ((((((s1, s2), s4), t), qxx), qxy), list))| {
+                s1.fill(0.0);
+                s2.fill(0.0);
+                s4.fill(0.0);
+                t.fill(0.0);
+                qxx.fill(0.0);
+                qxy.fill(0.0);
+                let row0 = b * BAND;
+                let rows = s1.len() / l;
+                for &n in list {
+                    let c = &cells[n as usize];
+                    let (sxx, sxy) = (c.sxx as f32, c.sxy as f32);
+                    let segs = segments(c.ox, p, l);
+                    for r in 0..p {
+                        let gr = (c.oy + r) % l;
+                        if gr < row0 || gr >= row0 + rows {
+                            continue;
+                        }
+                        let base = (gr - row0) * l;
+                        let row = (r + 1) * w + 1;
+                        for &(c0, g0, len) in &segs {
+                            if len == 0 {
+                                continue;
+                            }
+                            let i0 = row + c0;
+                            let ph = &c.phi[i0..i0 + len];
+                            let left = &c.phi[i0 - 1..i0 - 1 + len];
+                            let right = &c.phi[i0 + 1..i0 + 1 + len];
+                            let up = &c.phi[i0 - w..i0 - w + len];
+                            let down = &c.phi[i0 + w..i0 + w + len];
+                            let g = base + g0;
+                            let s1r = &mut s1[g..g + len];
+                            let s2r = &mut s2[g..g + len];
+                            let s4r = &mut s4[g..g + len];
+                            let tr = &mut t[g..g + len];
+                            let qxr = &mut qxx[g..g + len];
+                            let qyr = &mut qxy[g..g + len];
+                            for k in 0..len {
+                                let x = ph[k];
+                                let x2 = x * x;
+                                let lap = left[k] + right[k] + up[k] + down[k] - 4.0 * x;
+                                s1r[k] += x;
+                                s2r[k] += x2;
+                                s4r[k] += x2 * x2;
+                                tr[k] += x * lap;
+                                qxr[k] += x * sxx;
+                                qyr[k] += x * sxy;
+                            }
+                        }
+                    }
+                }
+            });
+    }
+
+    /// Pass 2: Lap S1 and P_int on every node.
+    fn global_pass(&mut self) {
+        let l = self.l;
+        let ph = &self.phys;
+        let (c_rep, c_adh) = ((2.0 * ph.kappa / ph.lambda) as f32, (2.0 * ph.omega * ph.lambda) as f32);
+        let f = &mut self.fields;
+        let (s1, s2, s4, t) = (&f.s1, &f.s2, &f.s4, &f.t);
+        f.lap_s1.par_chunks_mut(l).zip(f.p_int.par_chunks_mut(l)).enumerate().for_each(|(y, (lap, pint))| {
+            let up = ((y + l - 1) % l) * l;
+            let dn = ((y + 1) % l) * l;
+            let me = y * l;
+            for x in 0..l {
+                let xl = if x == 0 { l - 1 } else { x - 1 };
+                let xr = if x + 1 == l { 0 } else { x + 1 };
+                let c = s1[me + x];
+                let lp = s1[me + xl] + s1[me + xr] + s1[up + x] + s1[dn + x] - 4.0 * c;
+                lap[x] = lp;
+                let q2 = s2[me + x];
+                pint[x] = c_rep * (q2 * q2 - s4[me + x]) - c_adh * (c * lp - t[me + x]);
+            }
+        });
+    }
+
+    /// Advance one forward-Euler step with activity `zeta`.
+    pub fn step_with(&mut self, zeta: f64) -> Result<(), Unstable> {
+        self.scatter();
+        self.global_pass();
+        let (l, p) = (self.l, self.patch());
+        let ph = self.phys;
+        let dt = self.dt;
+        let f = &self.fields;
+        let a0 = ph.a0();
+        let k = Coeffs {
+            ch: (8.0 * ph.gamma / ph.lambda) as f32,
+            lap: (2.0 * ph.gamma * ph.lambda) as f32,
+            rep: (2.0 * ph.kappa / ph.lambda) as f32,
+            adh: (2.0 * ph.omega * ph.lambda) as f32,
+            zeta: zeta as f32,
+        };
+        self.cells.par_iter_mut().for_each_init(
+            || Scratch::new(p),
+            |sc, c| {
+                update_cell(c, sc, f, &k, (4.0 * ph.mu / a0) * (1.0 - c.area / a0), ph.xi, dt, p, l);
+            },
+        );
+        self.step += 1;
+        self.time += dt;
+        self.check_stability()
+    }
+
+    fn check_stability(&self) -> Result<(), Unstable> {
+        let a0 = self.phys.a0();
+        for (n, c) in self.cells.iter().enumerate() {
+            let bad = if !(c.phi_min.is_finite() && c.phi_max.is_finite() && c.area.is_finite()) {
+                Some("has a non-finite phi (NaN or inf)".to_string())
+            } else if c.phi_max > 1.5 || c.phi_min < -0.5 {
+                Some(format!("has phi in [{:.3}, {:.3}], outside [-0.5, 1.5]", c.phi_min, c.phi_max))
+            } else if c.area < 0.1 * a0 {
+                Some(format!("lost most of its area (A/a0 = {:.3})", c.area / a0))
+            } else {
+                None
+            };
+            if let Some(what) = bad {
+                return Err(Unstable { step: self.step, time: self.time, cell: n, what, dt: self.dt });
+            }
+        }
+        Ok(())
+    }
+
+    /// The interaction pressure field P_int of the current state (recomputed).
+    pub fn interaction_pressure(&mut self) -> Vec<f32> {
+        self.scatter();
+        self.global_pass();
+        self.fields.p_int.clone()
+    }
+
+    /// Global S1 = sum_j phi_j of the current state.
+    pub fn s1_field(&mut self) -> Vec<f32> {
+        self.scatter();
+        self.fields.s1.clone()
+    }
+
+    /// The total free energy (forward-difference gradients, so that its variation is exactly
+    /// the 5-point Laplacian of the chemical potential).
+    pub fn free_energy(&mut self) -> f64 {
+        self.scatter();
+        let (l, p) = (self.l, self.patch());
+        let w = p + 2;
+        let ph = self.phys;
+        let a0 = ph.a0();
+        let mut e = 0.0f64;
+        for c in &self.cells {
+            // the padded patch holds the whole support; its last row and column are zero, so
+            // forward differences from nodes 0..w-1 cover every non-zero difference
+            let mut ec = 0.0f64;
+            for r in 0..w - 1 {
+                for q in 0..w - 1 {
+                    let i = r * w + q;
+                    let x = c.phi[i] as f64;
+                    let gx = c.phi[i + 1] as f64 - x;
+                    let gy = c.phi[i + w] as f64 - x;
+                    let g2 = gx * gx + gy * gy;
+                    ec += ph.gamma * (4.0 * x * x * (1.0 - x) * (1.0 - x) / ph.lambda + ph.lambda * g2)
+                        - ph.omega * ph.lambda * g2;
+                }
+            }
+            e += ec + ph.mu * (1.0 - c.area / a0).powi(2);
+        }
+        let f = &self.fields;
+        for y in 0..l {
+            for x in 0..l {
+                let g = y * l + x;
+                let s = f.s1[g] as f64;
+                let gx = f.s1[y * l + (x + 1) % l] as f64 - s;
+                let gy = f.s1[((y + 1) % l) * l + x] as f64 - s;
+                let s2 = f.s2[g] as f64;
+                e += ph.kappa / (2.0 * ph.lambda) * (s2 * s2 - f.s4[g] as f64)
+                    + ph.omega * ph.lambda * (gx * gx + gy * gy);
+            }
+        }
+        e
+    }
+
+    /// Add a per-node contribution of every cell into one global field, by row bands (each
+    /// band adds its cells in index order: bitwise the same for any thread count).
+    /// `contrib(cell, padded patch index, global index)`.
+    pub(crate) fn scatter_with(&mut self, contrib: impl Fn(&Cell, usize, usize) -> f32 + Sync) -> Vec<f32> {
+        self.build_bands();
+        let (l, p) = (self.l, self.patch());
+        let w = p + 2;
+        let mut out = vec![0f32; l * l];
+        let cells = &self.cells;
+        out.par_chunks_mut(BAND * l).zip(self.band_cells.par_iter()).enumerate().for_each(|(b, (band, list))| {
+            let row0 = b * BAND;
+            let rows = band.len() / l;
+            for &n in list {
+                let c = &cells[n as usize];
+                for r in 0..p {
+                    let gr = (c.oy + r) % l;
+                    if gr < row0 || gr >= row0 + rows {
+                        continue;
+                    }
+                    for (c0, g0, len) in segments(c.ox, p, l) {
+                        for k in 0..len {
+                            let i = (r + 1) * w + 1 + c0 + k;
+                            let g = gr * l + g0 + k;
+                            band[g - row0 * l] += contrib(c, i, g);
+                        }
+                    }
+                }
+            }
+        });
+        out
+    }
+
+    /// Global fields after a fresh scatter + global pass: (S1, S2, Lap S1, P_int).
+    pub(crate) fn refresh(&mut self) -> (&[f32], &[f32], &[f32], &[f32]) {
+        self.scatter();
+        self.global_pass();
+        let f = &self.fields;
+        (&f.s1, &f.s2, &f.lap_s1, &f.p_int)
+    }
+}
+
+struct Coeffs {
+    ch: f32,
+    lap: f32,
+    rep: f32,
+    adh: f32,
+    zeta: f32,
+}
+
+/// Per-thread workspace of pass 3 (allocated once per thread, never in a step).
+struct Scratch {
+    dphi: Vec<f32>,
+    gx: Vec<f32>,
+    gy: Vec<f32>,
+}
+
+impl Scratch {
+    fn new(p: usize) -> Self {
+        Scratch { dphi: vec![0.0; p * p], gx: vec![0.0; p * p], gy: vec![0.0; p * p] }
+    }
+}
+
+/// Pass 3 for one cell: mu_n, force, Euler update, then re-measure and re-centre the patch.
+#[allow(clippy::too_many_arguments)]
+fn update_cell(c: &mut Cell, sc: &mut Scratch, f: &Fields, k: &Coeffs, area_coef: f64, xi: f64, dt: f64, p: usize, l: usize) {
+    let w = p + 2;
+    let area = area_coef as f32;
+    let segs = segments(c.ox, p, l);
+    let (mut fx, mut fy) = (0.0f64, 0.0f64);
+    for r in 0..p {
+        let gr = (c.oy + r) % l;
+        let row = (r + 1) * w + 1;
+        for &(c0, g0, len) in &segs {
+            if len == 0 {
+                continue;
+            }
+            let i0 = row + c0;
+            let g = gr * l + g0;
+            let ph = &c.phi[i0..i0 + len];
+            let left = &c.phi[i0 - 1..i0 - 1 + len];
+            let right = &c.phi[i0 + 1..i0 + 1 + len];
+            let up = &c.phi[i0 - w..i0 - w + len];
+            let down = &c.phi[i0 + w..i0 + w + len];
+            let s2 = &f.s2[g..g + len];
+            let ls1 = &f.lap_s1[g..g + len];
+            let pi = &f.p_int[g..g + len];
+            let qx = &f.qxx[g..g + len];
+            let qy = &f.qxy[g..g + len];
+            let j0 = r * p + c0;
+            let dphi = &mut sc.dphi[j0..j0 + len];
+            let gxs = &mut sc.gx[j0..j0 + len];
+            let gys = &mut sc.gy[j0..j0 + len];
+            let (mut rfx, mut rfy) = (0.0f32, 0.0f32);
+            for q in 0..len {
+                let x = ph[q];
+                let lap = left[q] + right[q] + up[q] + down[q] - 4.0 * x;
+                let gx = 0.5 * (right[q] - left[q]);
+                let gy = 0.5 * (down[q] - up[q]);
+                let mu = k.ch * x * (1.0 - x) * (1.0 - 2.0 * x) - k.lap * lap - area * x + k.rep * x * (s2[q] - x * x)
+                    - k.adh * (ls1[q] - lap);
+                dphi[q] = -mu;
+                gxs[q] = gx;
+                gys[q] = gy;
+                rfx += pi[q] * gx + k.zeta * (qx[q] * gx + qy[q] * gy);
+                rfy += pi[q] * gy + k.zeta * (qy[q] * gx - qx[q] * gy);
+            }
+            fx += rfx as f64;
+            fy += rfy as f64;
+        }
+    }
+    c.vx = fx / xi;
+    c.vy = fy / xi;
+    let (vx, vy, dtf) = (c.vx as f32, c.vy as f32, dt as f32);
+    for r in 0..p {
+        let row = &mut c.phi[(r + 1) * w + 1..(r + 1) * w + 1 + p];
+        let j = r * p;
+        let (d, gx, gy) = (&sc.dphi[j..j + p], &sc.gx[j..j + p], &sc.gy[j..j + p]);
+        for q in 0..p {
+            row[q] += dtf * (d[q] - vx * gx[q] - vy * gy[q]);
+        }
+    }
+    measure(c, p, l);
+    recentre(c, p, l);
+}
+
+/// Measure A_n, S_n, the centre of mass and the extremes of phi on the patch.
+fn measure(c: &mut Cell, p: usize, l: usize) {
+    let w = p + 2;
+    let (mut a, mut sxx, mut sxy, mut m, mut mx, mut my) = (0f64, 0f64, 0f64, 0f64, 0f64, 0f64);
+    let (mut lo, mut hi) = (f32::INFINITY, f32::NEG_INFINITY);
+    for r in 1..=p {
+        let (mut ra, mut rsxx, mut rsxy, mut rm, mut rmx) = (0f32, 0f32, 0f32, 0f32, 0f32);
+        for q in 1..=p {
+            let i = r * w + q;
+            let x = c.phi[i];
+            let gx = 0.5 * (c.phi[i + 1] - c.phi[i - 1]);
+            let gy = 0.5 * (c.phi[i + w] - c.phi[i - w]);
+            ra += x * x;
+            rsxx += -0.5 * (gx * gx - gy * gy);
+            rsxy += -gx * gy;
+            rm += x;
+            rmx += x * (q - 1) as f32;
+            lo = lo.min(x);
+            hi = hi.max(x);
+        }
+        a += ra as f64;
+        sxx += rsxx as f64;
+        sxy += rsxy as f64;
+        m += rm as f64;
+        mx += rmx as f64;
+        my += rm as f64 * (r - 1) as f64;
+    }
+    c.area = a;
+    c.sxx = sxx;
+    c.sxy = sxy;
+    c.phi_min = lo;
+    c.phi_max = hi;
+    let (lx, ly) = if m > 0.0 { (mx / m, my / m) } else { (p as f64 / 2.0, p as f64 / 2.0) };
+    let lf = l as f64;
+    c.cx = (c.ox as f64 + lx).rem_euclid(lf);
+    c.cy = (c.oy as f64 + ly).rem_euclid(lf);
+}
+
+/// Move the patch by whole nodes when the centre has drifted one node or more from its middle.
+fn recentre(c: &mut Cell, p: usize, l: usize) {
+    let m = (p / 2) as f64;
+    let lf = l as f64;
+    // local centre, undoing the periodic wrap of (cx - ox)
+    let lx = (c.cx - c.ox as f64).rem_euclid(lf);
+    let ly = (c.cy - c.oy as f64).rem_euclid(lf);
+    let sx = (lx - m).round() as i64;
+    let sy = (ly - m).round() as i64;
+    if sx == 0 && sy == 0 {
+        return;
+    }
+    let w = p + 2;
+    let (pi, sx_, sy_) = (p as i64, sx, sy);
+    // in place: walk rows and columns in the direction that never reads an overwritten node
+    let r_iter = |k: i64| if sy_ > 0 { 1 + k } else { pi - k };
+    let q_iter = |k: i64| if sx_ > 0 { 1 + k } else { pi - k };
+    for kr in 0..pi {
+        let r = r_iter(kr);
+        let sr = r + sy_;
+        for kq in 0..pi {
+            let q = q_iter(kq);
+            let sq = q + sx_;
+            let v = if (1..=pi).contains(&sr) && (1..=pi).contains(&sq) { c.phi[sr as usize * w + sq as usize] } else { 0.0 };
+            c.phi[r as usize * w + q as usize] = v;
+        }
+    }
+    c.ox = (c.ox as i64 + sx).rem_euclid(l as i64) as usize;
+    c.oy = (c.oy as i64 + sy).rem_euclid(l as i64) as usize;
+}

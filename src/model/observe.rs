@@ -1,0 +1,80 @@
+//! Per-frame observables: the isotropic pressure field P_osm, the interaction pressure P_int,
+//! and per-cell means of a field over a disk of radius R around each centre.
+//!
+//! P_osm(x) = sum_n [mu_n p - f_n] (MODEL.md), with the local free-energy density
+//! f_n = gamma [4 p^2 (1-p)^2/lambda + lambda |grad p|^2] + (kappa/lambda)(S2 - p^2) p^2
+//!     + (2 mu/a0)(1 - A_n/a0) p^2 - omega lambda grad p . (grad S1 - grad p).
+//! Sign: a cell squeezed below its target area (A_n < a0) has an area term
+//! mu p - f = -(2 mu/a0)(1 - A_n/a0) p^2 < 0, so P_osm is lowest in the most compressed cells.
+//! "High" P_osm therefore marks the least squeezed cells (MODEL.md notes the same); P_int
+//! ranks them the other way round. Every output names which field it holds.
+
+use super::Simulation;
+
+impl Simulation {
+    /// The isotropic pressure field P_osm of the current state.
+    pub fn osmotic_pressure(&mut self) -> Vec<f32> {
+        let (l, p) = (self.l, self.patch());
+        let w = p + 2;
+        let ph = self.phys;
+        let a0 = ph.a0();
+        let (s1, s2, lap_s1, _) = self.refresh();
+        let (s1, s2, lap_s1) = (s1.to_vec(), s2.to_vec(), lap_s1.to_vec());
+        let (g, la, ka, mu, om) = (ph.gamma, ph.lambda, ph.kappa, ph.mu, ph.omega);
+        self.scatter_with(|c, i, gi| {
+            let x = c.phi[i] as f64;
+            let lap = (c.phi[i - 1] + c.phi[i + 1] + c.phi[i - w] + c.phi[i + w]) as f64 - 4.0 * x;
+            let gx = 0.5 * (c.phi[i + 1] - c.phi[i - 1]) as f64;
+            let gy = 0.5 * (c.phi[i + w] - c.phi[i - w]) as f64;
+            let (yy, xx) = (gi / l, gi % l);
+            let sx = 0.5 * (s1[yy * l + (xx + 1) % l] - s1[yy * l + (xx + l - 1) % l]) as f64;
+            let sy = 0.5 * (s1[((yy + 1) % l) * l + xx] - s1[((yy + l - 1) % l) * l + xx]) as f64;
+            let q2 = s2[gi] as f64;
+            let area = 1.0 - c.area / a0;
+            let mu_n = (8.0 * g / la) * x * (1.0 - x) * (1.0 - 2.0 * x) - 2.0 * g * la * lap - (4.0 * mu / a0) * area * x
+                + (2.0 * ka / la) * x * (q2 - x * x)
+                - 2.0 * om * la * (lap_s1[gi] as f64 - lap);
+            let f_n = g * (4.0 * x * x * (1.0 - x) * (1.0 - x) / la + la * (gx * gx + gy * gy))
+                + (ka / la) * (q2 - x * x) * x * x
+                + (2.0 * mu / a0) * area * x * x
+                - om * la * (gx * (sx - gx) + gy * (sy - gy));
+            (mu_n * x - f_n) as f32
+        })
+    }
+}
+
+/// Mean of `field` (L x L, row-major) over nodes within `radius` of each centre (`<=`,
+/// node-centred, minimum image); NaN nodes are skipped. Returns (means, skipped NaN count).
+pub fn disk_means(field: &[f32], l: usize, centres: &[(f64, f64)], radius: f64) -> (Vec<f64>, usize) {
+    let mut nan = 0;
+    let ri = radius.ceil() as i64 + 1;
+    let li = l as i64;
+    let means = centres
+        .iter()
+        .map(|&(cx, cy)| {
+            let (bx, by) = (cx.round() as i64, cy.round() as i64);
+            let (mut s, mut n) = (0.0f64, 0usize);
+            for dy in -ri..=ri {
+                for dx in -ri..=ri {
+                    let (x, y) = (bx + dx, by + dy);
+                    let (ex, ey) = (x as f64 - cx, y as f64 - cy);
+                    if ex * ex + ey * ey <= radius * radius {
+                        let v = field[(y.rem_euclid(li) * li + x.rem_euclid(li)) as usize];
+                        if v.is_nan() {
+                            nan += 1;
+                        } else {
+                            s += v as f64;
+                            n += 1;
+                        }
+                    }
+                }
+            }
+            if n > 0 {
+                s / n as f64
+            } else {
+                f64::NAN
+            }
+        })
+        .collect();
+    (means, nan)
+}

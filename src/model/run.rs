@@ -1,0 +1,125 @@
+//! A whole run: random cells, passive relaxation (zeta = 0) for `relax`, then the active run
+//! for `t_end`, sampling cell observables every `sample_every` and pressure fields every
+//! `field_every` (and always at the last frame). Pure computation: no I/O.
+
+use super::observe::disk_means;
+use super::{init, Physics, Simulation, Unstable};
+use serde::{Deserialize, Serialize};
+
+/// Everything a run needs (the simulate stage's params).
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct RunSpec {
+    pub physics: Physics,
+    #[serde(rename = "box")]
+    pub box_size: usize,
+    pub cells: usize,
+    pub dt: f64,
+    pub margin: usize,
+    pub relax: f64,
+    pub t_end: f64,
+    pub sample_every: f64,
+    pub field_every: f64,
+    /// Initial disk radius as a fraction of R.
+    pub init_radius: f64,
+    pub seed: u64,
+}
+
+/// Per-frame cell observables, each `frames x cells` row-major.
+#[derive(Debug, Clone, Default)]
+pub struct Trajectory {
+    pub cells: usize,
+    pub time: Vec<f64>,
+    pub x: Vec<f64>,
+    pub y: Vec<f64>,
+    pub vx: Vec<f64>,
+    pub vy: Vec<f64>,
+    pub area: Vec<f64>,
+    pub sxx: Vec<f64>,
+    pub sxy: Vec<f64>,
+    /// Per-cell mean of P_osm / P_int within R of the centre.
+    pub p_osm: Vec<f64>,
+    pub p_int: Vec<f64>,
+    /// Times of the field snapshots and the fields (L x L each, f32).
+    pub field_time: Vec<f64>,
+    pub field_osm: Vec<f32>,
+    pub field_int: Vec<f32>,
+    /// Max phi over all cells at the last frame.
+    pub max_phi: f64,
+    pub steps: u64,
+}
+
+impl Trajectory {
+    pub fn frames(&self) -> usize {
+        self.time.len()
+    }
+}
+
+fn n_steps(t: f64, dt: f64) -> u64 {
+    (t / dt).round() as u64
+}
+
+/// Run a simulation. `progress(done, total)` is called now and then.
+pub fn run(spec: &RunSpec, mut progress: impl FnMut(u64, u64)) -> Result<Trajectory, Unstable> {
+    let phys = spec.physics;
+    let cells = init::random_cells(&phys, spec.box_size, spec.cells, spec.margin, spec.init_radius * phys.radius, spec.seed);
+    let mut sim = Simulation::new(phys, spec.box_size, spec.margin, spec.dt, cells);
+    let relax_steps = n_steps(spec.relax, spec.dt);
+    let active_steps = n_steps(spec.t_end, spec.dt);
+    let sample = n_steps(spec.sample_every, spec.dt).max(1);
+    let field = if spec.field_every > 0.0 { n_steps(spec.field_every, spec.dt).max(1) } else { u64::MAX };
+    let total = relax_steps + active_steps;
+    let tick = (total / 200).max(1);
+    for s in 0..relax_steps {
+        sim.step_with(0.0)?;
+        if s % tick == 0 {
+            progress(s, total);
+        }
+    }
+    sim.step = 0;
+    sim.time = 0.0;
+    let mut tr = Trajectory { cells: spec.cells, ..Default::default() };
+    for s in 0..=active_steps {
+        if s > 0 {
+            sim.step_with(phys.zeta)?;
+        }
+        if s % sample == 0 || s == active_steps {
+            let with_field = s % field == 0 || s == active_steps;
+            record(&mut sim, &mut tr, with_field);
+        }
+        if s % tick == 0 {
+            progress(relax_steps + s, total);
+        }
+    }
+    tr.max_phi = sim.cells.iter().map(|c| c.phi_max as f64).fold(f64::NEG_INFINITY, f64::max);
+    tr.steps = total;
+    progress(total, total);
+    Ok(tr)
+}
+
+fn record(sim: &mut Simulation, tr: &mut Trajectory, with_field: bool) {
+    if tr.time.last() == Some(&sim.time) {
+        return;
+    }
+    tr.time.push(sim.time);
+    let centres: Vec<(f64, f64)> = sim.cells.iter().map(|c| (c.cx, c.cy)).collect();
+    for c in &sim.cells {
+        tr.x.push(c.cx);
+        tr.y.push(c.cy);
+        tr.vx.push(c.vx);
+        tr.vy.push(c.vy);
+        tr.area.push(c.area);
+        tr.sxx.push(c.sxx);
+        tr.sxy.push(c.sxy);
+    }
+    let r = sim.phys.radius;
+    let osm = sim.osmotic_pressure();
+    let int = sim.interaction_pressure();
+    tr.p_osm.extend(disk_means(&osm, sim.l, &centres, r).0);
+    tr.p_int.extend(disk_means(&int, sim.l, &centres, r).0);
+    if with_field {
+        tr.field_time.push(sim.time);
+        tr.field_osm.extend_from_slice(&osm);
+        tr.field_int.extend_from_slice(&int);
+    }
+}
