@@ -5,6 +5,14 @@
 //! through its trait; `stages` adapts the physics to the pipeline; `plan` turns paper.toml
 //! into a stage graph.
 
+pub mod analysis;
+pub mod cli;
+pub mod commands;
 pub mod config;
+pub mod csvio;
+pub mod figures;
 pub mod model;
+pub mod npy;
 pub mod pipeline;
+pub mod plan;
+pub mod stages;

@@ -43,6 +43,31 @@ impl Simulation {
     }
 }
 
+impl Simulation {
+    /// Which cell owns each node (the largest phi there; -1 where every phi < 0.25): the
+    /// cell outlines of the pressure-map panel. Sequential, in cell order.
+    pub fn owner_field(&self) -> Vec<f32> {
+        let (l, p) = (self.l, self.patch());
+        let w = p + 2;
+        let mut best = vec![0.25f32; l * l];
+        let mut owner = vec![-1f32; l * l];
+        for (n, c) in self.cells.iter().enumerate() {
+            for r in 0..p {
+                let gr = (c.oy + r) % l;
+                for q in 0..p {
+                    let g = gr * l + (c.ox + q) % l;
+                    let v = c.phi[(r + 1) * w + q + 1];
+                    if v > best[g] {
+                        best[g] = v;
+                        owner[g] = n as f32;
+                    }
+                }
+            }
+        }
+        owner
+    }
+}
+
 /// Mean of `field` (L x L, row-major) over nodes within `radius` of each centre (`<=`,
 /// node-centred, minimum image); NaN nodes are skipped. Returns (means, skipped NaN count).
 pub fn disk_means(field: &[f32], l: usize, centres: &[(f64, f64)], radius: f64) -> (Vec<f64>, usize) {

@@ -44,6 +44,8 @@ pub struct Trajectory {
     pub field_time: Vec<f64>,
     pub field_osm: Vec<f32>,
     pub field_int: Vec<f32>,
+    /// Index of the cell owning each node (-1: none), for outlines.
+    pub field_owner: Vec<f32>,
     /// Max phi over all cells at the last frame.
     pub max_phi: f64,
     pub steps: u64,
@@ -121,5 +123,6 @@ fn record(sim: &mut Simulation, tr: &mut Trajectory, with_field: bool) {
         tr.field_time.push(sim.time);
         tr.field_osm.extend_from_slice(&osm);
         tr.field_int.extend_from_slice(&int);
+        tr.field_owner.extend(sim.owner_field());
     }
 }

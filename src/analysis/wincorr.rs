@@ -1,0 +1,132 @@
+//! Windowed density-velocity correlation (paper Fig. 2E, 4D, 5A, 5C).
+//!
+//! For a window side d dividing the box, tile the box with (L/d)^2 windows; a cell belongs to
+//! the window holding its centre (a centre exactly on an edge goes to the upper window,
+//! floor(x / d)). Per window: density = number of centres, velocity = mean speed. Empty windows
+//! are dropped. Per frame, each quantity is replaced by its percentile rank among the frame's
+//! non-empty windows, p = (average rank - 0.5) / n (ties share the average rank). Then one
+//! Pearson r over all windows of all frames.
+
+/// One frame: centres and speeds.
+pub struct Frame<'a> {
+    pub x: &'a [f64],
+    pub y: &'a [f64],
+    pub speed: &'a [f64],
+}
+
+/// r(d) for one window size.
+#[derive(Debug, Clone, PartialEq)]
+pub struct WinCorr {
+    pub d: f64,
+    /// Pearson r of the percentile ranks (NaN when undefined, e.g. one window).
+    pub r: f64,
+    /// Non-empty windows over all frames.
+    pub n_windows: usize,
+    /// Fewest non-empty windows in any frame.
+    pub min_windows_per_frame: usize,
+}
+
+/// Percentile ranks p = (average rank - 0.5) / n, ranks from 1, ties averaged.
+pub fn percentile_ranks(v: &[f64]) -> Vec<f64> {
+    let n = v.len();
+    let mut idx: Vec<usize> = (0..n).collect();
+    idx.sort_by(|&a, &b| v[a].total_cmp(&v[b]).then(a.cmp(&b)));
+    let mut out = vec![0.0; n];
+    let mut i = 0;
+    while i < n {
+        let mut j = i;
+        while j + 1 < n && v[idx[j + 1]] == v[idx[i]] {
+            j += 1;
+        }
+        let avg = (i + j) as f64 / 2.0 + 1.0; // ranks i+1 .. j+1
+        for k in i..=j {
+            out[idx[k]] = (avg - 0.5) / n as f64;
+        }
+        i = j + 1;
+    }
+    out
+}
+
+/// Pearson correlation (NaN if either variance is zero).
+pub fn pearson(a: &[f64], b: &[f64]) -> f64 {
+    let n = a.len() as f64;
+    if a.len() < 2 {
+        return f64::NAN;
+    }
+    let (ma, mb) = (a.iter().sum::<f64>() / n, b.iter().sum::<f64>() / n);
+    let (mut sab, mut saa, mut sbb) = (0.0, 0.0, 0.0);
+    for (x, y) in a.iter().zip(b) {
+        sab += (x - ma) * (y - mb);
+        saa += (x - ma) * (x - ma);
+        sbb += (y - mb) * (y - mb);
+    }
+    if saa == 0.0 || sbb == 0.0 {
+        return f64::NAN;
+    }
+    sab / (saa * sbb).sqrt()
+}
+
+/// Per-window (count, mean speed) of one frame, non-empty windows only, in window order.
+/// The box is lx x ly, tiled by windows of side d (nx = lx / d columns, ny = ly / d rows).
+pub fn windows(f: &Frame, lx: f64, ly: f64, d: f64) -> Vec<(f64, f64)> {
+    let nx = (lx / d).round() as usize;
+    let ny = (ly / d).round() as usize;
+    let mut count = vec![0usize; nx * ny];
+    let mut speed = vec![0.0f64; nx * ny];
+    for i in 0..f.x.len() {
+        let wx = ((f.x[i] / d).floor() as usize).min(nx - 1);
+        let wy = ((f.y[i] / d).floor() as usize).min(ny - 1);
+        count[wy * nx + wx] += 1;
+        speed[wy * nx + wx] += f.speed[i];
+    }
+    (0..nx * ny).filter(|&w| count[w] > 0).map(|w| (count[w] as f64, speed[w] / count[w] as f64)).collect()
+}
+
+/// r(d) pooled over frames.
+pub fn wincorr(frames: &[Frame], lx: f64, ly: f64, d: f64) -> WinCorr {
+    let (mut pa, mut pb) = (Vec::new(), Vec::new());
+    let mut min_w = usize::MAX;
+    for f in frames {
+        let w = windows(f, lx, ly, d);
+        min_w = min_w.min(w.len());
+        let dens: Vec<f64> = w.iter().map(|x| x.0).collect();
+        let sp: Vec<f64> = w.iter().map(|x| x.1).collect();
+        pa.extend(percentile_ranks(&dens));
+        pb.extend(percentile_ranks(&sp));
+    }
+    let r = if min_w < 2 { f64::NAN } else { pearson(&pa, &pb) };
+    WinCorr { d, r, n_windows: pa.len(), min_windows_per_frame: if frames.is_empty() { 0 } else { min_w } }
+}
+
+/// Where r(d) first changes sign from positive to negative, by linear interpolation between
+/// the bracketing d; None when it does not (NaN points are skipped).
+pub fn crossover(d: &[f64], r: &[f64]) -> Option<f64> {
+    let pts: Vec<(f64, f64)> = d.iter().zip(r).filter(|p| p.1.is_finite()).map(|(a, b)| (*a, *b)).collect();
+    for w in pts.windows(2) {
+        let ((d0, r0), (d1, r1)) = (w[0], w[1]);
+        if r0 > 0.0 && r1 <= 0.0 {
+            return Some(d0 + (d1 - d0) * r0 / (r0 - r1));
+        }
+    }
+    None
+}
+
+/// Divisors d of `l` with lo <= d <= hi.
+pub fn divisors(l: usize, lo: f64, hi: f64) -> Vec<usize> {
+    (1..=l).filter(|d| l % d == 0 && *d as f64 >= lo && *d as f64 <= hi).collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    #[test]
+    fn ranks_with_ties() {
+        // values 5, 1, 5, 3: ranks 3.5, 1, 3.5, 2 -> p = (rank - 0.5) / 4
+        assert_eq!(percentile_ranks(&[5.0, 1.0, 5.0, 3.0]), vec![0.75, 0.125, 0.75, 0.375]);
+    }
+    #[test]
+    fn crossover_interpolates() {
+        assert_eq!(crossover(&[1.0, 2.0, 4.0], &[0.2, 0.1, -0.1]), Some(3.0));
+        assert_eq!(crossover(&[1.0, 2.0], &[0.2, 0.1]), None);
+    }
+}

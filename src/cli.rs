@@ -1,0 +1,159 @@
+//! Command-line interface (clap derive): the pipeline commands and the standalone analyses.
+
+use clap::{Args, Parser, Subcommand};
+use std::path::PathBuf;
+
+#[derive(Parser, Debug)]
+#[command(name = "episcale", version, about = "Rebuilds every figure of 'Density-velocity relation is scale-dependent in epithelial monolayers', and runs the same analyses on your data")]
+pub struct Cli {
+    #[command(subcommand)]
+    pub cmd: Cmd,
+}
+
+#[derive(Args, Debug, Clone)]
+pub struct ConfigArgs {
+    /// The parameter file.
+    #[arg(long, default_value = "paper.toml")]
+    pub config: PathBuf,
+    /// Preset (ci, quick, paper, or any [presets.X] of the file); default: the file's default_preset.
+    #[arg(long)]
+    pub preset: Option<String>,
+    /// Override one paper.toml key after the preset, e.g. --set numerics.dt=0.01
+    #[arg(long = "set", value_name = "KEY=VALUE")]
+    pub sets: Vec<String>,
+    /// No progress bars or per-stage lines.
+    #[arg(long, short)]
+    pub quiet: bool,
+}
+
+#[derive(Subcommand, Debug)]
+pub enum Cmd {
+    /// Build targets: panels (fig4b), figures (fig4) or `all`.
+    Build {
+        #[arg(required = true)]
+        targets: Vec<String>,
+        #[command(flatten)]
+        cfg: ConfigArgs,
+        /// Dry run: say what would run and why, run nothing.
+        #[arg(short = 'n', long)]
+        dry_run: bool,
+        /// Rerun every stage the targets need, even if cached.
+        #[arg(long)]
+        force: bool,
+        /// Stages run in parallel (each stage also uses the rayon pool).
+        #[arg(long, short, default_value_t = 1)]
+        jobs: usize,
+    },
+    /// Every target, its stages, and whether it is fresh.
+    List {
+        #[command(flatten)]
+        cfg: ConfigArgs,
+    },
+    /// Per stage of a target: fresh, or why not, field by field.
+    Explain {
+        target: String,
+        #[command(flatten)]
+        cfg: ConfigArgs,
+    },
+    /// Remove cache entries that no target of paper.toml (any preset) reaches, and temp folders.
+    Gc {
+        #[command(flatten)]
+        cfg: ConfigArgs,
+        /// Only say what would be removed.
+        #[arg(short = 'n', long)]
+        dry_run: bool,
+    },
+    /// Build the panels behind the paper's key numbers and compare; exit code 1 if any fails.
+    Check {
+        #[command(flatten)]
+        cfg: ConfigArgs,
+        #[arg(long, short, default_value_t = 1)]
+        jobs: usize,
+    },
+    /// Run one planned stage from its cache key (for cluster executors).
+    ExecStage {
+        key: String,
+        /// The cache folder.
+        #[arg(long, default_value = "data/cache")]
+        cache: PathBuf,
+    },
+    /// Run the simulator alone and write a trajectory folder.
+    Simulate(SimulateArgs),
+    /// g(r) of points (x, y, optional label or scalar, optional frame) from a CSV.
+    Rdf {
+        #[arg(long)]
+        points: PathBuf,
+        #[arg(long = "box")]
+        box_size: f64,
+        #[arg(long)]
+        r_max: f64,
+        #[arg(long)]
+        dr: f64,
+        /// Exclusion radius for the segregation length (same unit as the points).
+        #[arg(long, default_value_t = 0.0)]
+        r_excl: f64,
+        /// Label the top / bottom fraction of `scalar` as high / low.
+        #[arg(long, default_value_t = 0.25)]
+        quantile: f64,
+        #[arg(long)]
+        out: PathBuf,
+    },
+    /// Radially averaged structure factor of a periodic square field (CSV rows or .npy).
+    Sq {
+        #[arg(long)]
+        field: PathBuf,
+        /// Box side in your length unit (default: the grid size, i.e. unit = grid spacing).
+        #[arg(long = "box")]
+        box_size: Option<f64>,
+        /// Wavelengths above this (your unit) count as low q.
+        #[arg(long)]
+        split: Option<f64>,
+        #[arg(long, default_value_t = 2)]
+        unresolved_bins: usize,
+        #[arg(long)]
+        out: PathBuf,
+    },
+    /// Windowed density-velocity correlation of points (frame, x, y, speed or vx, vy).
+    Wincorr {
+        #[arg(long)]
+        points: PathBuf,
+        #[arg(long = "box")]
+        box_size: f64,
+        /// Window sides, comma-separated; each must divide the box.
+        #[arg(long, value_delimiter = ',')]
+        d: Vec<f64>,
+        #[arg(long, default_value_t = 16)]
+        min_windows: usize,
+        #[arg(long)]
+        out: PathBuf,
+    },
+}
+
+#[derive(Args, Debug)]
+pub struct SimulateArgs {
+    #[command(flatten)]
+    pub cfg: ConfigArgs,
+    /// Box side L.
+    #[arg(long = "box")]
+    pub box_size: Option<usize>,
+    /// Number of cells (default: from the packing fraction).
+    #[arg(long)]
+    pub cells: Option<usize>,
+    #[arg(long)]
+    pub zeta: Option<f64>,
+    #[arg(long)]
+    pub dt: Option<f64>,
+    /// Passive (zeta = 0) relaxation time before t = 0.
+    #[arg(long)]
+    pub relax: Option<f64>,
+    /// Active run time after t = 0.
+    #[arg(long)]
+    pub t_end: Option<f64>,
+    /// Worker threads (results are identical for any count).
+    #[arg(long)]
+    pub threads: Option<usize>,
+    #[arg(long)]
+    pub seed: u64,
+    #[arg(long)]
+    pub out: PathBuf,
+}

@@ -1,0 +1,375 @@
+//! What each CLI command does. Returns the process exit code.
+
+pub mod standalone;
+
+use crate::cli::{ConfigArgs, SimulateArgs};
+use crate::config::{self, CheckRule, Loaded};
+use crate::pipeline::{exec_stage, BuildOptions, Engine, Freshness, NodeIx, Store, Ui};
+use crate::plan::{plan, Plan};
+use crate::stages::{self, write_json};
+use anyhow::{bail, Context, Result};
+use serde_json::{json, Value};
+use std::collections::{BTreeMap, BTreeSet};
+use std::path::{Path, PathBuf};
+
+fn load(cfg: &ConfigArgs) -> Result<Loaded> {
+    config::load(&cfg.config, cfg.preset.as_deref(), &cfg.sets)
+}
+
+fn store_of(l: &Loaded) -> Store {
+    Store::new(l.resolve(&l.config.cache_dir))
+}
+
+/// Copy a built panel's files into figures/ atomically (only files whose bytes changed).
+fn export(store: &Store, plan: &Plan, panel: &str, figures: &Path, key: &crate::pipeline::CacheKey) -> Result<Vec<PathBuf>> {
+    let _ = plan;
+    let dir = store.out_dir(key);
+    let mut out = Vec::new();
+    for ext in ["png", "svg", "json"] {
+        let src = dir.join(format!("{panel}.{ext}"));
+        if !src.exists() {
+            continue;
+        }
+        let bytes = std::fs::read(&src)?;
+        let dst = figures.join(format!("{panel}.{ext}"));
+        if std::fs::read(&dst).ok().as_deref() != Some(&bytes[..]) {
+            crate::pipeline::store::write_atomic(&dst, &bytes)?;
+        }
+        out.push(dst);
+    }
+    Ok(out)
+}
+
+pub fn build(targets: &[String], cfg: &ConfigArgs, dry_run: bool, force: bool, jobs: usize) -> Result<i32> {
+    let loaded = load(cfg)?;
+    let plan = plan(&loaded)?;
+    let store = store_of(&loaded);
+    let registry = stages::registry();
+    let ui = Ui::new(cfg.quiet);
+    let mut roots: Vec<(String, NodeIx)> = Vec::new();
+    let mut skipped = Vec::new();
+    for t in targets {
+        for r in plan.resolve(t)? {
+            if !roots.contains(&r) {
+                roots.push(r);
+            }
+        }
+        skipped.extend(plan.unavailable_in(t));
+    }
+    let engine = Engine { graph: &plan.graph, registry: &registry, store: &store };
+    let ix: Vec<NodeIx> = roots.iter().map(|r| r.1).collect();
+    if dry_run {
+        let ex = engine.explain(&ix)?;
+        let mut n = 0;
+        for (i, f) in &ex {
+            if let Freshness::Dirty(reasons) = f {
+                n += 1;
+                println!("would run {}: {}", plan.graph.nodes[*i].name, reasons.iter().map(|r| r.to_string()).collect::<Vec<_>>().join("; "));
+            }
+        }
+        println!("{n} of {} stages would run (preset `{}`)", ex.len(), loaded.preset);
+        return Ok(0);
+    }
+    let t0 = std::time::Instant::now();
+    let report = engine.build(&ix, &BuildOptions { jobs, force }, &ui)?;
+    let figures = loaded.resolve(&loaded.config.figures_dir);
+    let mut written = Vec::new();
+    for ((panel, _), m) in roots.iter().zip(&report.roots) {
+        written.extend(export(&store, &plan, panel, &figures, &m.key)?);
+    }
+    eprintln!(
+        "preset `{}`: ran {} stage(s), reused {}, in {:.2} s; {} figure file(s) in {}",
+        loaded.preset,
+        report.ran.len(),
+        report.reused.len(),
+        t0.elapsed().as_secs_f64(),
+        written.len(),
+        figures.display()
+    );
+    for (p, why) in skipped {
+        eprintln!("not built: {p}: {why}");
+    }
+    Ok(0)
+}
+
+pub fn list(cfg: &ConfigArgs) -> Result<i32> {
+    let loaded = load(cfg)?;
+    let plan = plan(&loaded)?;
+    let store = store_of(&loaded);
+    let registry = stages::registry();
+    let engine = Engine { graph: &plan.graph, registry: &registry, store: &store };
+    println!("preset `{}` ({})", loaded.preset, loaded.path.display());
+    println!("{:<8} {:<20} {:<7} stages", "target", "kind", "state");
+    for (name, &r) in &plan.panels {
+        let ex = engine.explain(&[r])?;
+        let fresh = ex.iter().filter(|x| matches!(x.1, Freshness::Fresh(_))).count();
+        let mut kinds: BTreeMap<&str, usize> = BTreeMap::new();
+        for (i, _) in &ex {
+            *kinds.entry(plan.graph.nodes[*i].stage).or_default() += 1;
+        }
+        let ks: Vec<String> = kinds.iter().map(|(k, n)| if *n > 1 { format!("{k} x{n}") } else { k.to_string() }).collect();
+        let state = if fresh == ex.len() { "fresh".to_string() } else { format!("stale ({}/{} fresh)", fresh, ex.len()) };
+        let kind = serde_json::to_value(loaded.config.panels[name].kind)?;
+        println!("{:<8} {:<20} {:<7} {}", name, kind.as_str().unwrap_or(""), state, ks.join(", "));
+    }
+    for (p, why) in &plan.unavailable {
+        println!("{:<8} {:<20} {:<7} {}", p, "-", "n/a", why);
+    }
+    println!("figures: fig1 .. fig5 build their panels; `all` builds every available panel");
+    println!("stage kinds: {}", registry.ids().collect::<Vec<_>>().join(", "));
+    Ok(0)
+}
+
+/// The `explain` text of a target (also snapshot-tested).
+pub fn explain_text(loaded: &Loaded, target: &str) -> Result<String> {
+    let plan = plan(loaded)?;
+    let store = store_of(loaded);
+    let registry = stages::registry();
+    let engine = Engine { graph: &plan.graph, registry: &registry, store: &store };
+    let roots = plan.resolve(target)?;
+    let ix: Vec<NodeIx> = roots.iter().map(|r| r.1).collect();
+    let mut s = format!("{target} (preset `{}`)\n", loaded.preset);
+    for (i, f) in engine.explain(&ix)? {
+        let name = &plan.graph.nodes[i].name;
+        match f {
+            Freshness::Fresh(k) => s.push_str(&format!("  fresh  {name} ({})\n", k.short())),
+            Freshness::Dirty(r) => {
+                s.push_str(&format!("  stale  {name}: {}\n", r.iter().map(|x| x.to_string()).collect::<Vec<_>>().join("; ")))
+            }
+        }
+    }
+    for (p, why) in plan.unavailable_in(target) {
+        s.push_str(&format!("  n/a    {p}: {why}\n"));
+    }
+    Ok(s)
+}
+
+pub fn explain(target: &str, cfg: &ConfigArgs) -> Result<i32> {
+    print!("{}", explain_text(&load(cfg)?, target)?);
+    Ok(0)
+}
+
+pub fn gc(cfg: &ConfigArgs, dry_run: bool) -> Result<i32> {
+    let base = load(cfg)?;
+    let store = store_of(&base);
+    let registry = stages::registry();
+    let mut keep: BTreeSet<String> = BTreeSet::new();
+    let presets: Vec<String> = base.config.presets.keys().cloned().collect();
+    for p in presets {
+        let l = config::load(&cfg.config, Some(&p), &cfg.sets)?;
+        let plan = plan(&l)?;
+        let engine = Engine { graph: &plan.graph, registry: &registry, store: &store };
+        let roots: Vec<NodeIx> = plan.panels.values().copied().collect();
+        for (_, f) in engine.explain(&roots)? {
+            if let Freshness::Fresh(k) = f {
+                keep.insert(k.0);
+            }
+        }
+    }
+    let mut removed = 0;
+    for k in store.entry_keys() {
+        if !keep.contains(&k.0) {
+            removed += 1;
+            if dry_run {
+                println!("would remove {}", k.short());
+            } else {
+                store.remove(&k)?;
+            }
+        }
+    }
+    if !dry_run {
+        for sub in ["tmp", "specs"] {
+            let d = store.root.join(sub);
+            if d.exists() {
+                std::fs::remove_dir_all(&d).with_context(|| format!("removing {}", d.display()))?;
+            }
+        }
+    }
+    println!("{} {removed} unreachable entr{}; kept {}", if dry_run { "would remove" } else { "removed" }, if removed == 1 { "y" } else { "ies" }, keep.len());
+    Ok(0)
+}
+
+/// One row of the check table.
+#[derive(Debug, Clone, serde::Serialize)]
+pub struct CheckRow {
+    pub name: String,
+    pub panel: String,
+    pub quantity: String,
+    pub paper: String,
+    pub ours: String,
+    pub tolerance: String,
+    pub pass: bool,
+}
+
+pub fn check_rows(loaded: &Loaded, jobs: usize, quiet: bool) -> Result<Vec<CheckRow>> {
+    let plan = plan(loaded)?;
+    let store = store_of(loaded);
+    let registry = stages::registry();
+    let engine = Engine { graph: &plan.graph, registry: &registry, store: &store };
+    let mut rows = Vec::new();
+    let ui = Ui::new(quiet);
+    for (name, ch) in &loaded.config.checks {
+        let Some(&r) = plan.panels.get(&ch.panel) else {
+            rows.push(CheckRow {
+                name: name.clone(),
+                panel: ch.panel.clone(),
+                quantity: ch.quantity.clone(),
+                paper: format!("{}", ch.paper),
+                ours: "not available".into(),
+                tolerance: format!("{}", ch.tolerance),
+                pass: false,
+            });
+            continue;
+        };
+        let rep = engine.build(&[r], &BuildOptions { jobs, force: false }, &ui)?;
+        let summary: Value = stages::read_json(&store.out_dir(&rep.roots[0].key).join(format!("{}.json", ch.panel)))?;
+        let kn = &summary["key_numbers"][&ch.quantity];
+        let v = kn["value"].as_f64();
+        let e = kn["err"].as_f64();
+        let pass = match ch.rule {
+            CheckRule::Within => v.is_some_and(|v| (v - ch.paper).abs() <= ch.tolerance + 2.0 * e.unwrap_or(0.0)),
+            CheckRule::AtLeastOrNone => v.is_none_or(|v| v >= ch.paper - ch.tolerance),
+            CheckRule::None => v.is_none(),
+        };
+        let ours = match (v, e) {
+            (Some(v), Some(e)) => format!("{v:.2} ± {e:.2}"),
+            (Some(v), None) => format!("{v:.2}"),
+            _ => "none".into(),
+        };
+        let (paper, tolerance) = match ch.rule {
+            CheckRule::Within => (format!("{}", ch.paper), format!("± {} (+ 2 err)", ch.tolerance)),
+            CheckRule::AtLeastOrNone => (format!(">= {} or none", ch.paper), format!("- {}", ch.tolerance)),
+            CheckRule::None => ("none".into(), "-".into()),
+        };
+        rows.push(CheckRow { name: name.clone(), panel: ch.panel.clone(), quantity: ch.quantity.clone(), paper, ours, tolerance, pass });
+    }
+    Ok(rows)
+}
+
+pub fn check(cfg: &ConfigArgs, jobs: usize) -> Result<i32> {
+    let loaded = load(cfg)?;
+    let rows = check_rows(&loaded, jobs, cfg.quiet)?;
+    println!("episcale check: preset `{}` ({}); lengths in cell diameters", loaded.preset, loaded.path.display());
+    println!("{:<24} {:<6} {:<20} {:<18} {:<16} {:<20} result", "check", "panel", "quantity", "paper", "ours", "tolerance");
+    let mut fails = 0;
+    for r in &rows {
+        if !r.pass {
+            fails += 1;
+        }
+        println!(
+            "{:<24} {:<6} {:<20} {:<18} {:<16} {:<20} {}",
+            r.name,
+            r.panel,
+            r.quantity,
+            r.paper,
+            r.ours,
+            r.tolerance,
+            if r.pass { "PASS" } else { "FAIL" }
+        );
+    }
+    println!("{} of {} checks pass", rows.len() - fails, rows.len());
+    Ok(if fails > 0 { 1 } else { 0 })
+}
+
+pub fn exec(key: &str, cache: &Path) -> Result<i32> {
+    let store = Store::new(cache);
+    let (m, ran) = exec_stage(&store, &stages::registry(), key, &Ui::new(false))?;
+    println!("{} {} ({})", if ran { "built" } else { "already built" }, m.node, m.key.short());
+    Ok(0)
+}
+
+pub fn simulate(a: &SimulateArgs) -> Result<i32> {
+    use crate::model::run::{run, RunSpec};
+    use crate::model::{Physics, Simulation};
+    let loaded = load(&a.cfg)?;
+    let c = &loaded.config;
+    let mut n = c.numerics.clone();
+    if let Some(l) = a.box_size {
+        n.box_size = l;
+    }
+    if let Some(dt) = a.dt {
+        n.dt = dt;
+    }
+    if let Some(r) = a.relax {
+        n.relax = r;
+    }
+    if let Some(t) = a.t_end {
+        n.t_end = t;
+    }
+    let m = &c.model;
+    let phys = Physics {
+        radius: m.radius,
+        lambda: m.lambda,
+        gamma: m.gamma,
+        mu: m.mu,
+        kappa: m.kappa,
+        omega: m.omega,
+        zeta: a.zeta.unwrap_or(m.zeta),
+        xi: m.xi,
+    };
+    let cells = a.cells.unwrap_or_else(|| n.n_cells(phys.radius));
+    if n.dt <= 0.0 || !n.dt.is_finite() {
+        bail!("error in --dt: expected a finite number > 0, found {}", n.dt);
+    }
+    if 2 * n.margin + 1 > n.box_size {
+        bail!("error in --box: the patch (2 margin + 1 = {}) must fit in the box, found {}", 2 * n.margin + 1, n.box_size);
+    }
+    let spec = RunSpec {
+        physics: phys,
+        box_size: n.box_size,
+        cells,
+        dt: n.dt,
+        margin: n.margin,
+        relax: n.relax,
+        t_end: n.t_end,
+        sample_every: n.sample_every,
+        field_every: n.field_every,
+        init_radius: 0.5,
+        seed: a.seed,
+    };
+    let threads = a.threads.unwrap_or_else(|| std::thread::available_parallelism().map(|x| x.get()).unwrap_or(1));
+    let mem = Simulation::memory_estimate(spec.box_size, cells, spec.margin, threads);
+    let frames = (spec.t_end / spec.sample_every).floor() as u64 + 2;
+    let fields = if spec.field_every > 0.0 { (spec.t_end / spec.field_every).floor() as u64 + 2 } else { 1 };
+    let out_bytes = frames * cells as u64 * 9 * 8 + fields * 3 * (spec.box_size * spec.box_size * 4) as u64;
+    eprintln!(
+        "simulate: L = {}, N = {cells}, dt = {}, relax {} + run {}; memory about {:.1} MiB, trajectory about {:.1} MiB",
+        spec.box_size,
+        spec.dt,
+        spec.relax,
+        spec.t_end,
+        mem as f64 / 1048576.0,
+        out_bytes as f64 / 1048576.0
+    );
+    let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build()?;
+    let bar = if a.cfg.quiet { indicatif::ProgressBar::hidden() } else { indicatif::ProgressBar::new(0) };
+    let t0 = std::time::Instant::now();
+    let tr = pool.install(|| run(&spec, |d, t| {
+        bar.set_length(t);
+        bar.set_position(d);
+    }));
+    bar.finish_and_clear();
+    let tr = tr?;
+    let wall = t0.elapsed().as_secs_f64();
+    // write into a temp folder inside DIR, then move files in; summary.json last marks it valid
+    std::fs::create_dir_all(&a.out).with_context(|| format!("creating {}", a.out.display()))?;
+    std::fs::remove_file(a.out.join("summary.json")).ok();
+    let tmp = a.out.join(format!(".partial-{}", std::process::id()));
+    std::fs::create_dir_all(&tmp)?;
+    stages::simulate::write_trajectory(&tmp, &spec, &tr)?;
+    let s = stages::simulate::summarize(&spec, &tr);
+    write_json(&tmp.join("run.json"), &s)?;
+    for e in std::fs::read_dir(&tmp)? {
+        let e = e?;
+        std::fs::rename(e.path(), a.out.join(e.file_name()))?;
+    }
+    std::fs::remove_dir(&tmp).ok();
+    let p = 2 * spec.margin + 1;
+    let mut v = serde_json::to_value(&s)?;
+    v["wall_seconds"] = json!(wall);
+    v["threads"] = json!(threads);
+    v["cell_node_updates_per_s"] = json!(tr.steps as f64 * cells as f64 * (p * p) as f64 / wall);
+    crate::pipeline::store::write_atomic(&a.out.join("summary.json"), serde_json::to_string_pretty(&v)?.as_bytes())?;
+    println!("{}", serde_json::to_string_pretty(&v)?);
+    Ok(0)
+}

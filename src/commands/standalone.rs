@@ -1,0 +1,212 @@
+//! The standalone analyses on a user's own files: `rdf`, `sq`, `wincorr`. Each writes a CSV
+//! to `--out` and prints a JSON summary on stdout; bad input gets an error naming the file,
+//! the line or column, what was expected and what was found.
+
+use crate::analysis::{pressure, rdf as rdfm, sq as sqm, wincorr as wc};
+use crate::csvio::{read_grid, Table};
+use crate::stages::analyses::{gr_csv, sq_csv};
+use anyhow::{bail, Result};
+use serde_json::json;
+use std::collections::BTreeMap;
+use std::fmt::Write as _;
+use std::path::Path;
+
+fn frames_of(t: &Table) -> Result<Vec<i64>> {
+    if t.has("frame") {
+        let f = t.f64s("frame")?;
+        f.iter()
+            .zip(&t.lines)
+            .map(|(v, ln)| {
+                if v.fract() != 0.0 || !v.is_finite() {
+                    bail!("error in {} line {ln}: column `frame`: expected an integer, found {v}", t.path)
+                }
+                Ok(*v as i64)
+            })
+            .collect()
+    } else {
+        Ok(vec![0; t.rows.len()])
+    }
+}
+
+fn check_inside(t: &Table, x: &[f64], y: &[f64], lx: f64, ly: f64) -> Result<()> {
+    for i in 0..x.len() {
+        if !(x[i] >= 0.0 && x[i] < lx && y[i] >= 0.0 && y[i] < ly) {
+            bail!(
+                "error in {} line {}: point ({}, {}) is outside the box [0, {lx}) x [0, {ly})",
+                t.path,
+                t.lines[i],
+                x[i],
+                y[i]
+            );
+        }
+    }
+    Ok(())
+}
+
+fn write(out: &Path, s: &str) -> Result<()> {
+    if let Some(d) = out.parent() {
+        if !d.as_os_str().is_empty() {
+            std::fs::create_dir_all(d)?;
+        }
+    }
+    crate::pipeline::store::write_atomic(out, s.as_bytes())
+}
+
+fn opt(v: Option<f64>) -> serde_json::Value {
+    v.map(|x| json!(x)).unwrap_or(serde_json::Value::Null)
+}
+
+pub fn rdf(points: &Path, l: f64, r_max: f64, dr: f64, r_excl: f64, quantile: f64, out: &Path) -> Result<i32> {
+    if !(l > 0.0) {
+        bail!("error in --box: expected a number > 0, found {l}");
+    }
+    if !(r_max < l / 2.0) {
+        bail!("error in --r-max: expected r_max < half the box ({}), found {r_max}", l / 2.0);
+    }
+    if !(dr > 0.0 && dr < r_max) {
+        bail!("error in --dr: expected 0 < dr < r_max ({r_max}), found {dr}");
+    }
+    if !(quantile > 0.0 && quantile <= 0.5) {
+        bail!("error in --quantile: expected a fraction in (0, 0.5], found {quantile}");
+    }
+    let t = Table::read(points)?;
+    let x = t.f64s("x")?;
+    let y = t.f64s("y")?;
+    check_inside(&t, &x, &y, l, l)?;
+    let frames = frames_of(&t)?;
+    let labels: Vec<f64> = if t.has("label") {
+        let lab = t.f64s("label")?;
+        for (v, ln) in lab.iter().zip(&t.lines) {
+            if ![-1.0, 0.0, 1.0].contains(v) {
+                bail!("error in {} line {ln}: column `label`: expected +1, -1 or 0, found {v}", t.path);
+            }
+        }
+        lab
+    } else {
+        vec![f64::NAN; x.len()]
+    };
+    let scalar = if t.has("scalar") && !t.has("label") { Some(t.f64s("scalar")?) } else { None };
+    let mut by_frame: BTreeMap<i64, Vec<usize>> = BTreeMap::new();
+    for (i, f) in frames.iter().enumerate() {
+        by_frame.entry(*f).or_default().push(i);
+    }
+    let mut g = rdfm::Rdf::new(l, r_max, dr);
+    for idx in by_frame.values() {
+        let pts: Vec<(f64, f64)> = idx.iter().map(|&i| (x[i], y[i])).collect();
+        let lab: Vec<i8> = match &scalar {
+            Some(s) => pressure::labels(&idx.iter().map(|&i| s[i]).collect::<Vec<_>>(), quantile, quantile),
+            None => idx.iter().map(|&i| if labels[i].is_nan() { 0 } else { labels[i] as i8 }).collect(),
+        };
+        g.add_frame(&pts, &lab);
+    }
+    write(out, &gr_csv(&g, 1.0))?;
+    let rc = g.r_center();
+    let seg = rdfm::segregation_length(&rc, &g.g_hl(), dr, r_excl);
+    let s = json!({
+        "points": x.len(), "frames": g.frames, "bins": g.n_bins,
+        "segregation_length": opt(seg.map(|s| s.0)),
+        "segregation_length_interp": opt(seg.map(|s| s.1)),
+        "g_cross_max_r": opt(rdfm::max_position(&rc, &g.g_hl(), dr, r_excl)),
+        "normalisation": "counts summed over frames, each frame normalised by its own N",
+        "out": out,
+    });
+    println!("{}", serde_json::to_string_pretty(&s)?);
+    Ok(0)
+}
+
+pub fn sq(field: &Path, l: Option<f64>, split: Option<f64>, unresolved: usize, out: &Path) -> Result<i32> {
+    let (data, rows, cols) = if field.extension().is_some_and(|e| e == "npy") {
+        let a = crate::npy::read(field)?;
+        if a.shape.len() != 2 {
+            bail!("error in {}: expected a 2-D array, found shape {:?}", field.display(), a.shape);
+        }
+        (a.data, a.shape[0], a.shape[1])
+    } else {
+        read_grid(field)?
+    };
+    if rows != cols {
+        bail!("error in {}: expected a square periodic field, found {rows} x {cols}", field.display());
+    }
+    if let Some((i, _)) = data.iter().enumerate().find(|(_, v)| !v.is_finite()) {
+        bail!("error in {}: value at row {}, column {} is not finite (S(q) needs a complete field)", field.display(), i / cols + 1, i % cols + 1);
+    }
+    let n = rows;
+    let box_l = l.unwrap_or(n as f64);
+    if !(box_l > 0.0) {
+        bail!("error in --box: expected a number > 0, found {box_l}");
+    }
+    let scale = box_l / n as f64; // length per grid spacing
+    let split_nodes = split.map(|s| s / scale).unwrap_or(n as f64 / 8.0);
+    let r = sqm::structure_factor(&data, n);
+    let (low, high, low_bin) = sqm::peaks(&r, split_nodes, unresolved);
+    let mut csv = String::from("n,q,S,n_modes\n");
+    for k in 1..r.s.len() {
+        writeln!(csv, "{k},{},{},{}", 2.0 * std::f64::consts::PI * k as f64 / box_l, r.s[k], r.n_modes[k])?;
+    }
+    let _ = sq_csv;
+    write(out, &csv)?;
+    let s = json!({
+        "grid": n, "box": box_l,
+        "low_q_wavelength": match &low { Some(p) => json!(p.wavelength * scale), None => json!("unresolved") },
+        "low_q_bin": low_bin,
+        "high_q_wavelength": opt(high.map(|p| p.wavelength * scale)),
+        "split_wavelength": split_nodes * scale,
+        "parseval": {"sum_S_over_N": r.parseval_sum, "variance": r.variance,
+                      "rel_error": if r.variance > 0.0 { (r.parseval_sum - r.variance).abs() / r.variance } else { 0.0 }},
+        "out": out,
+    });
+    println!("{}", serde_json::to_string_pretty(&s)?);
+    Ok(0)
+}
+
+pub fn wincorr(points: &Path, l: f64, ds: &[f64], min_windows: usize, out: &Path) -> Result<i32> {
+    if !(l > 0.0) {
+        bail!("error in --box: expected a number > 0, found {l}");
+    }
+    if ds.is_empty() {
+        bail!("error in --d: expected a comma-separated list of window sides, found none");
+    }
+    for &d in ds {
+        let k = (l / d).round();
+        if !(d > 0.0) || (k * d - l).abs() > 1e-9 * l {
+            bail!("error in --d: window side {d} does not divide the box {l} (L / d = {})", l / d);
+        }
+    }
+    let t = Table::read(points)?;
+    let x = t.f64s("x")?;
+    let y = t.f64s("y")?;
+    check_inside(&t, &x, &y, l, l)?;
+    let frames = frames_of(&t)?;
+    let speed: Vec<f64> = if t.has("speed") {
+        t.f64s("speed")?
+    } else if t.has("vx") && t.has("vy") {
+        t.f64s("vx")?.iter().zip(t.f64s("vy")?).map(|(a, b)| a.hypot(b)).collect()
+    } else {
+        bail!("error in {}: missing column `speed` (or both `vx` and `vy`); found columns: {}", t.path, t.header.join(", "));
+    };
+    let mut by_frame: BTreeMap<i64, Vec<usize>> = BTreeMap::new();
+    for (i, f) in frames.iter().enumerate() {
+        if speed[i].is_finite() {
+            by_frame.entry(*f).or_default().push(i);
+        }
+    }
+    let cols: Vec<(Vec<f64>, Vec<f64>, Vec<f64>)> = by_frame
+        .values()
+        .map(|idx| (idx.iter().map(|&i| x[i]).collect(), idx.iter().map(|&i| y[i]).collect(), idx.iter().map(|&i| speed[i]).collect()))
+        .collect();
+    let fr: Vec<wc::Frame> = cols.iter().map(|c| wc::Frame { x: &c.0, y: &c.1, speed: &c.2 }).collect();
+    let res: Vec<wc::WinCorr> = ds.iter().map(|&d| wc::wincorr(&fr, l, l, d)).collect();
+    let mut csv = String::from("d,r,n_windows\n");
+    for w in &res {
+        writeln!(csv, "{},{},{}", w.d, w.r, w.n_windows)?;
+    }
+    write(out, &csv)?;
+    let summary = crate::stages::analyses::wincorr_summary(&res, 1.0, min_windows, fr.len());
+    let s = json!({
+        "frames": fr.len(), "d": summary.d, "r": summary.r,
+        "too_few_windows": summary.too_few_windows,
+        "crossover_d": opt(summary.crossover_d), "out": out,
+    });
+    println!("{}", serde_json::to_string_pretty(&s)?);
+    Ok(0)
+}

@@ -1,0 +1,457 @@
+//! Figures: one shared journal style (DejaVu Sans bundled, so no system fonts are needed),
+//! a line-plot-with-error-bars renderer and a heat-map renderer, and one function per panel
+//! kind that turns a panel summary into PNG + SVG bytes.
+//!
+//! Sizes: 1000 x 760 px PNG, i.e. a 3.3 in journal column at 300 dpi; text 30-34 px (about
+//! 7-8 pt at that size).
+
+use anyhow::{anyhow, Result};
+use plotters::coord::Shift;
+use plotters::prelude::*;
+use serde_json::Value;
+use std::path::Path;
+
+static FONT: &[u8] = include_bytes!("../../assets/fonts/DejaVuSans.ttf");
+
+fn register_fonts() {
+    static ONCE: std::sync::Once = std::sync::Once::new();
+    ONCE.call_once(|| {
+        for style in [FontStyle::Normal, FontStyle::Bold, FontStyle::Italic] {
+            if plotters::style::register_font("sans-serif", style, FONT).is_err() {
+                panic!("the bundled DejaVu Sans font did not load");
+            }
+        }
+    });
+}
+
+pub const W: u32 = 1000;
+pub const H: u32 = 760;
+const FONT_TICK: u32 = 28;
+const FONT_AXIS: u32 = 32;
+const FONT_TITLE: u32 = 32;
+
+/// Colour-blind-safe palette (Okabe-Ito).
+pub const PALETTE: [RGBColor; 6] = [
+    RGBColor(0, 114, 178),
+    RGBColor(213, 94, 0),
+    RGBColor(0, 158, 115),
+    RGBColor(204, 121, 167),
+    RGBColor(230, 159, 0),
+    RGBColor(86, 180, 233),
+];
+
+/// One curve of a line plot.
+pub struct Series {
+    pub name: String,
+    pub x: Vec<f64>,
+    pub y: Vec<f64>,
+    pub err: Vec<f64>,
+    /// Points drawn hollow (e.g. too few windows): not data to trust.
+    pub hollow: Vec<bool>,
+    pub color: RGBColor,
+}
+
+/// A line plot: axes, curves with error bars, reference lines and marks.
+pub struct LinePlot {
+    pub title: String,
+    pub x_label: String,
+    pub y_label: String,
+    pub log_x: bool,
+    pub log_y: bool,
+    pub series: Vec<Series>,
+    /// Horizontal reference line (e.g. g = 1, r = 0).
+    pub h_line: Option<f64>,
+    /// Vertical marks: (x, label).
+    pub v_marks: Vec<(f64, String)>,
+    /// Free text drawn in the lower left (e.g. "unresolved").
+    pub note: Option<String>,
+}
+
+fn finite_range(vals: impl Iterator<Item = f64>, log: bool) -> (f64, f64) {
+    let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
+    for v in vals {
+        if v.is_finite() && (!log || v > 0.0) {
+            lo = lo.min(v);
+            hi = hi.max(v);
+        }
+    }
+    if !lo.is_finite() {
+        return if log { (0.1, 10.0) } else { (0.0, 1.0) };
+    }
+    if log {
+        (lo / 1.3, hi * 1.3)
+    } else {
+        let pad = ((hi - lo) * 0.08).max(1e-9);
+        (lo - pad, hi + pad)
+    }
+}
+
+fn draw_lines<DB: DrawingBackend>(root: &DrawingArea<DB, Shift>, p: &LinePlot) -> Result<()>
+where
+    DB::ErrorType: 'static,
+{
+    root.fill(&WHITE).map_err(|e| anyhow!("{e:?}"))?;
+    let xs = p.series.iter().flat_map(|s| s.x.iter().copied()).chain(p.v_marks.iter().map(|m| m.0));
+    let (x0, x1) = finite_range(xs, p.log_x);
+    let ys = p
+        .series
+        .iter()
+        .flat_map(|s| s.y.iter().zip(&s.err).flat_map(|(y, e)| [y - e.max(0.0).min(y.abs() * 10.0 + 10.0), y + e.max(0.0)]))
+        .chain(p.h_line);
+    let (y0, y1) = finite_range(ys.filter(|v| v.is_finite()), p.log_y);
+    let mut b = ChartBuilder::on(root);
+    b.margin(24).x_label_area_size(90).y_label_area_size(120).caption(&p.title, ("sans-serif", FONT_TITLE));
+    macro_rules! body {
+        ($chart:expr) => {{
+            let mut chart = $chart;
+            chart
+                .configure_mesh()
+                .disable_mesh()
+                .x_desc(&p.x_label)
+                .y_desc(&p.y_label)
+                .label_style(("sans-serif", FONT_TICK))
+                .axis_desc_style(("sans-serif", FONT_AXIS))
+                .x_labels(6)
+                .y_labels(6)
+                .draw()
+                .map_err(|e| anyhow!("{e:?}"))?;
+            if let Some(h) = p.h_line {
+                chart
+                    .draw_series(LineSeries::new(vec![(x0, h), (x1, h)], BLACK.mix(0.5).stroke_width(2)))
+                    .map_err(|e| anyhow!("{e:?}"))?;
+            }
+            for (x, label) in &p.v_marks {
+                chart
+                    .draw_series(DashedLineSeries::new(vec![(*x, y0), (*x, y1)], 10, 6, BLACK.stroke_width(2)))
+                    .map_err(|e| anyhow!("{e:?}"))?;
+                chart
+                    .draw_series(std::iter::once(Text::new(label.clone(), (*x, y1), ("sans-serif", FONT_TICK).into_font())))
+                    .map_err(|e| anyhow!("{e:?}"))?;
+            }
+            for s in &p.series {
+                let c = s.color;
+                let pts: Vec<(f64, f64)> = s.x.iter().zip(&s.y).filter(|(x, y)| x.is_finite() && y.is_finite()).map(|(x, y)| (*x, *y)).collect();
+                chart
+                    .draw_series(LineSeries::new(pts.clone(), c.stroke_width(3)))
+                    .map_err(|e| anyhow!("{e:?}"))?
+                    .label(s.name.clone())
+                    .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 30, y)], c.stroke_width(4)));
+                for i in 0..s.x.len() {
+                    let (x, y, e) = (s.x[i], s.y[i], s.err.get(i).copied().unwrap_or(f64::NAN));
+                    if !(x.is_finite() && y.is_finite()) {
+                        continue;
+                    }
+                    if e.is_finite() && e > 0.0 {
+                        chart
+                            .draw_series(std::iter::once(ErrorBar::new_vertical(x, y - e, y, y + e, c.stroke_width(2), 12)))
+                            .map_err(|e| anyhow!("{e:?}"))?;
+                    }
+                    let hollow = s.hollow.get(i).copied().unwrap_or(false);
+                    let style = if hollow { c.stroke_width(2) } else { c.filled() };
+                    if s.x.len() <= 60 || hollow {
+                        chart.draw_series(std::iter::once(Circle::new((x, y), 6, style))).map_err(|e| anyhow!("{e:?}"))?;
+                    }
+                }
+            }
+            chart
+                .configure_series_labels()
+                .background_style(WHITE.mix(0.85))
+                .border_style(BLACK)
+                .label_font(("sans-serif", FONT_TICK))
+                .position(SeriesLabelPosition::UpperRight)
+                .draw()
+                .map_err(|e| anyhow!("{e:?}"))?;
+            if let Some(n) = &p.note {
+                root.draw(&Text::new(n.clone(), (140, (H as i32) - 150), ("sans-serif", FONT_TICK).into_font().color(&RED)))
+                    .map_err(|e| anyhow!("{e:?}"))?;
+            }
+        }};
+    }
+    match (p.log_x, p.log_y) {
+        (true, false) => body!(b.build_cartesian_2d((x0..x1).log_scale(), y0..y1).map_err(|e| anyhow!("{e:?}"))?),
+        (true, true) => body!(b.build_cartesian_2d((x0..x1).log_scale(), (y0..y1).log_scale()).map_err(|e| anyhow!("{e:?}"))?),
+        (false, true) => body!(b.build_cartesian_2d(x0..x1, (y0..y1).log_scale()).map_err(|e| anyhow!("{e:?}"))?),
+        (false, false) => body!(b.build_cartesian_2d(x0..x1, y0..y1).map_err(|e| anyhow!("{e:?}"))?),
+    }
+    root.present().map_err(|e| anyhow!("{e:?}"))?;
+    Ok(())
+}
+
+/// Render a line plot to `<out>/<stem>.png` and `.svg`.
+pub fn line_plot(p: &LinePlot, out: &Path, stem: &str) -> Result<()> {
+    register_fonts();
+    let png = out.join(format!("{stem}.png"));
+    let svg = out.join(format!("{stem}.svg"));
+    draw_lines(&BitMapBackend::new(&png, (W, H)).into_drawing_area(), p)?;
+    draw_lines(&SVGBackend::new(&svg, (W, H)).into_drawing_area(), p)?;
+    Ok(())
+}
+
+/// A heat map of an L x L field with outlines and a colour bar.
+pub struct HeatMap {
+    pub title: String,
+    pub field: Vec<f64>,
+    pub owner: Option<Vec<f64>>,
+    pub l: usize,
+    pub unit_label: String,
+    pub axis_label: String,
+    /// Physical size of one node in axis units.
+    pub scale: f64,
+}
+
+fn colour(t: f64) -> RGBColor {
+    // diverging blue-white-red
+    let t = t.clamp(0.0, 1.0);
+    let (r, g, b) = if t < 0.5 {
+        let u = t / 0.5;
+        (33.0 + u * (247.0 - 33.0), 102.0 + u * (247.0 - 102.0), 172.0 + u * (247.0 - 172.0))
+    } else {
+        let u = (t - 0.5) / 0.5;
+        (247.0 + u * (178.0 - 247.0), 247.0 + u * (24.0 - 247.0), 247.0 + u * (43.0 - 247.0))
+    };
+    RGBColor(r as u8, g as u8, b as u8)
+}
+
+fn draw_heat<DB: DrawingBackend>(root: &DrawingArea<DB, Shift>, h: &HeatMap, max_cells: usize) -> Result<()>
+where
+    DB::ErrorType: 'static,
+{
+    root.fill(&WHITE).map_err(|e| anyhow!("{e:?}"))?;
+    let (main, bar) = root.split_horizontally(H as i32 - 20);
+    // robust colour range: 2nd-98th percentile
+    let mut v: Vec<f64> = h.field.iter().copied().filter(|x| x.is_finite()).collect();
+    v.sort_by(f64::total_cmp);
+    let (lo, hi) = if v.is_empty() { (0.0, 1.0) } else { (v[v.len() / 50], v[v.len() - 1 - v.len() / 50]) };
+    let span = (hi - lo).max(1e-12);
+    let ext = h.l as f64 * h.scale;
+    let mut chart = ChartBuilder::on(&main)
+        .margin(20)
+        .x_label_area_size(80)
+        .y_label_area_size(110)
+        .caption(&h.title, ("sans-serif", FONT_TITLE))
+        .build_cartesian_2d(0.0..ext, 0.0..ext)
+        .map_err(|e| anyhow!("{e:?}"))?;
+    chart
+        .configure_mesh()
+        .disable_mesh()
+        .x_desc(&h.axis_label)
+        .y_desc(&h.axis_label)
+        .label_style(("sans-serif", FONT_TICK))
+        .axis_desc_style(("sans-serif", FONT_AXIS))
+        .draw()
+        .map_err(|e| anyhow!("{e:?}"))?;
+    let step = h.l.div_ceil(max_cells).max(1);
+    let l = h.l;
+    let mut rects = Vec::new();
+    for y in (0..l).step_by(step) {
+        for x in (0..l).step_by(step) {
+            let val = h.field[y * l + x];
+            let c = if val.is_finite() { colour((val - lo) / span) } else { RGBColor(200, 200, 200) };
+            let (x0, y0) = (x as f64 * h.scale, y as f64 * h.scale);
+            let s = step as f64 * h.scale;
+            rects.push(Rectangle::new([(x0, y0), (x0 + s, y0 + s)], c.filled()));
+        }
+    }
+    chart.draw_series(rects).map_err(|e| anyhow!("{e:?}"))?;
+    if let Some(o) = &h.owner {
+        let mut pts = Vec::new();
+        for y in 0..l {
+            for x in 0..l {
+                let a = o[y * l + x];
+                if a != o[y * l + (x + 1) % l] || a != o[((y + 1) % l) * l + x] {
+                    pts.push(((x as f64 + 0.5) * h.scale, (y as f64 + 0.5) * h.scale));
+                }
+            }
+        }
+        chart
+            .draw_series(pts.into_iter().map(|p| Circle::new(p, 1, BLACK.mix(0.7).filled())))
+            .map_err(|e| anyhow!("{e:?}"))?;
+    }
+    // colour bar
+    let mut cb = ChartBuilder::on(&bar)
+        .margin_top(70)
+        .margin_bottom(100)
+        .margin_right(10)
+        .y_label_area_size(0)
+        .right_y_label_area_size(150)
+        .build_cartesian_2d(0.0..1.0, lo..hi)
+        .map_err(|e| anyhow!("{e:?}"))?;
+    cb.configure_mesh()
+        .disable_mesh()
+        .disable_x_axis()
+        .y_desc(&h.unit_label)
+        .label_style(("sans-serif", FONT_TICK))
+        .axis_desc_style(("sans-serif", FONT_AXIS - 4))
+        .y_labels(5)
+        .draw()
+        .map_err(|e| anyhow!("{e:?}"))?;
+    let n = 100;
+    cb.draw_series((0..n).map(|i| {
+        let a = lo + span * i as f64 / n as f64;
+        let b = lo + span * (i + 1) as f64 / n as f64;
+        Rectangle::new([(0.0, a), (1.0, b)], colour(i as f64 / n as f64).filled())
+    }))
+    .map_err(|e| anyhow!("{e:?}"))?;
+    root.present().map_err(|e| anyhow!("{e:?}"))?;
+    Ok(())
+}
+
+pub fn heat_map(h: &HeatMap, out: &Path, stem: &str) -> Result<()> {
+    register_fonts();
+    let png = out.join(format!("{stem}.png"));
+    let svg = out.join(format!("{stem}.svg"));
+    draw_heat(&BitMapBackend::new(&png, (W + 260, H)).into_drawing_area(), h, 400)?;
+    // SVG: one rect per node is huge; draw at most 120 x 120 blocks
+    let h_svg = HeatMap { owner: None, ..HeatMap { title: h.title.clone(), field: h.field.clone(), owner: None, l: h.l, unit_label: h.unit_label.clone(), axis_label: h.axis_label.clone(), scale: h.scale } };
+    draw_heat(&SVGBackend::new(&svg, (W + 260, H)).into_drawing_area(), &h_svg, 120)?;
+    Ok(())
+}
+
+fn arr(v: &Value) -> Vec<f64> {
+    v.as_array().map(|a| a.iter().map(|x| x.as_f64().unwrap_or(f64::NAN)).collect()).unwrap_or_default()
+}
+
+fn key_value(summary: &Value, k: &str) -> Option<f64> {
+    summary["key_numbers"][k]["value"].as_f64()
+}
+
+fn fmt_pm(summary: &Value, k: &str) -> String {
+    let kn = &summary["key_numbers"][k];
+    match (kn["value"].as_f64(), kn["err"].as_f64()) {
+        (Some(v), Some(e)) => format!("{v:.2} ± {e:.2}"),
+        (Some(v), None) => format!("{v:.2}"),
+        _ => "none".into(),
+    }
+}
+
+/// Draw one panel from its summary.
+pub fn render_panel(panel: &str, kind: crate::config::PanelKind, s: &Value, traj: Option<&Path>, out: &Path) -> Result<()> {
+    use crate::config::PanelKind as K;
+    let c = &s["curves"];
+    let preset = s["preset"].as_str().unwrap_or("?");
+    match kind {
+        K::Gr => {
+            let r = arr(&c["r"]);
+            let mk = |name: &str, y: &str, e: &str, i: usize| Series {
+                name: name.into(),
+                x: r.clone(),
+                y: arr(&c[y]),
+                err: arr(&c[e]),
+                hollow: vec![],
+                color: PALETTE[i],
+            };
+            let mut marks = Vec::new();
+            if let Some(v) = key_value(s, "segregation_length") {
+                marks.push((v, format!(" seg. {}", fmt_pm(s, "segregation_length"))));
+            }
+            let flagged = !s["flags"].as_array().map(|a| a.is_empty()).unwrap_or(true);
+            line_plot(
+                &LinePlot {
+                    title: format!("{panel}: pressure g(r) ({preset})"),
+                    x_label: "r (cell diameters)".into(),
+                    y_label: "g(r)".into(),
+                    log_x: false,
+                    log_y: false,
+                    series: vec![mk("high-high", "g_hh", "g_hh_sem", 1), mk("low-low", "g_ll", "g_ll_sem", 0), mk("cross", "g_hl", "g_hl_sem", 2)],
+                    h_line: Some(1.0),
+                    v_marks: marks,
+                    note: if key_value(s, "segregation_length").is_none() {
+                        Some("no upward crossing of g_cross: segregation length none".into())
+                    } else if flagged {
+                        Some("flag: too few high/low cells per frame".into())
+                    } else {
+                        None
+                    },
+                },
+                out,
+                panel,
+            )
+        }
+        K::Wincorr => {
+            let d = arr(&c["d"]);
+            let ok: Vec<bool> = c["enough_windows"].as_array().map(|a| a.iter().map(|x| x.as_bool().unwrap_or(false)).collect()).unwrap_or_default();
+            let mut marks = Vec::new();
+            if let Some(v) = key_value(s, "crossover_d") {
+                marks.push((v, format!(" d* {}", fmt_pm(s, "crossover_d"))));
+            }
+            line_plot(
+                &LinePlot {
+                    title: format!("{panel}: density-speed correlation ({preset})"),
+                    x_label: "window size d (cell diameters)".into(),
+                    y_label: "Pearson r (density, speed)".into(),
+                    log_x: true,
+                    log_y: false,
+                    series: vec![Series {
+                        name: "mean ± SEM over seeds".into(),
+                        x: d,
+                        y: arr(&c["r"]),
+                        err: arr(&c["r_sem"]),
+                        hollow: ok.iter().map(|o| !o).collect(),
+                        color: PALETTE[0],
+                    }],
+                    h_line: Some(0.0),
+                    v_marks: marks,
+                    note: if key_value(s, "crossover_d").is_none() { Some("no sign change in range".into()) } else { None },
+                },
+                out,
+                panel,
+            )
+        }
+        K::Sq => {
+            let sizes = c["sizes"].as_array().cloned().unwrap_or_default();
+            let mut series = Vec::new();
+            let mut marks = Vec::new();
+            let mut notes = Vec::new();
+            for (i, z) in sizes.iter().enumerate() {
+                let l = z["box"].as_u64().unwrap_or(0);
+                let q = arr(&z["q"]);
+                series.push(Series {
+                    name: format!("L = {l}"),
+                    x: q.clone(),
+                    y: arr(&z["s"]),
+                    err: arr(&z["s_sem"]),
+                    hollow: vec![],
+                    color: PALETTE[i % PALETTE.len()],
+                });
+                match z["low_q_wavelength"].as_f64() {
+                    Some(wl) => marks.push((2.0 * std::f64::consts::PI / wl, format!(" L={l}: {wl:.1} D"))),
+                    None => notes.push(format!("L={l}: low-q peak unresolved")),
+                }
+            }
+            line_plot(
+                &LinePlot {
+                    title: format!("{panel}: S(q) of pressure ({preset})"),
+                    x_label: "q (1 / cell diameter)".into(),
+                    y_label: "S(q) (arb. units)".into(),
+                    log_x: true,
+                    log_y: true,
+                    series,
+                    h_line: None,
+                    v_marks: marks,
+                    note: if notes.is_empty() { None } else { Some(notes.join("; ")) },
+                },
+                out,
+                panel,
+            )
+        }
+        K::PressureMap => {
+            let dir = traj.ok_or_else(|| anyhow!("pressure map needs its trajectory"))?;
+            let (_, fields, l) = crate::stages::simulate::read_fields(dir, "osm")?;
+            let (_, owners, _) = crate::stages::simulate::read_fields(dir, "owner")?;
+            heat_map(
+                &HeatMap {
+                    title: format!("{panel}: isotropic pressure P_osm ({preset})"),
+                    field: fields.last().cloned().unwrap_or_default(),
+                    owner: owners.last().cloned(),
+                    l,
+                    unit_label: "P_osm (lattice units)".into(),
+                    axis_label: "x, y (cell diameters)".into(),
+                    scale: 1.0 / 16.0,
+                },
+                out,
+                panel,
+            )
+        }
+        k => Err(anyhow!("no renderer for panel kind {k:?}")),
+    }
+}

@@ -1,0 +1,210 @@
+//! paper.toml (validated) -> the stage graph and its targets.
+//!
+//! Per simulation panel: one `simulate` node per seed (shared between panels with the same
+//! run), the per-seed analyses the panel needs, a `panel` node that combines the replicates
+//! and a `render` node. Targets: every panel (`fig4b`), every figure (`fig4` = its panels),
+//! `all`. Panels that cannot be built here (experimental panels: issue 6) are listed with the
+//! reason instead of failing the whole build.
+
+use crate::analysis::wincorr::divisors;
+use crate::config::{Loaded, PanelKind};
+use crate::model::run::RunSpec;
+use crate::model::Physics;
+use crate::pipeline::{Graph, NodeIx};
+use crate::stages::analyses::{GrParams, PressureParams, SqParams, WincorrParams};
+use crate::stages::panel::{PanelParams, RenderParams};
+use anyhow::Result;
+use serde_json::{json, to_value};
+use std::collections::BTreeMap;
+
+/// The graph of a configuration, with the panels it could not plan.
+pub struct Plan {
+    pub graph: Graph,
+    /// panel -> its render node
+    pub panels: BTreeMap<String, NodeIx>,
+    /// panel -> why it is not available
+    pub unavailable: BTreeMap<String, String>,
+}
+
+/// Initial disk radius, as a fraction of R (MODEL.md: "small disks").
+const INIT_RADIUS: f64 = 0.5;
+
+impl Plan {
+    /// Target names -> render nodes; `all`, `figN` and panel names.
+    pub fn resolve(&self, target: &str) -> Result<Vec<(String, NodeIx)>> {
+        if target == "all" {
+            return Ok(self.panels.iter().map(|(k, v)| (k.clone(), *v)).collect());
+        }
+        if let Some(&n) = self.panels.get(target) {
+            return Ok(vec![(target.to_string(), n)]);
+        }
+        if let Some(why) = self.unavailable.get(target) {
+            anyhow::bail!("target `{target}` is not available: {why}");
+        }
+        let fig: Vec<(String, NodeIx)> =
+            self.panels.iter().filter(|(k, _)| is_panel_of(k, target)).map(|(k, v)| (k.clone(), *v)).collect();
+        let missing: Vec<&String> = self.unavailable.keys().filter(|k| is_panel_of(k, target)).collect();
+        if fig.is_empty() && missing.is_empty() {
+            anyhow::bail!(
+                "unknown target `{target}`: expected `all`, a figure (fig1 .. fig5) or a panel ({})",
+                self.panels.keys().chain(self.unavailable.keys()).cloned().collect::<Vec<_>>().join(", ")
+            );
+        }
+        Ok(fig)
+    }
+
+    /// Panels of a target that are unavailable, with reasons.
+    pub fn unavailable_in(&self, target: &str) -> Vec<(String, String)> {
+        self.unavailable
+            .iter()
+            .filter(|(k, _)| target == "all" || is_panel_of(k, target) || k.as_str() == target)
+            .map(|(k, v)| (k.clone(), v.clone()))
+            .collect()
+    }
+}
+
+fn is_panel_of(panel: &str, fig: &str) -> bool {
+    panel.len() == fig.len() + 1 && panel.starts_with(fig) && panel.as_bytes()[fig.len()].is_ascii_lowercase()
+}
+
+pub fn plan(loaded: &Loaded) -> Result<Plan> {
+    let c = &loaded.config;
+    let mut g = Graph::new();
+    let mut panels = BTreeMap::new();
+    let mut unavailable = BTreeMap::new();
+    let d = 2.0 * c.model.radius;
+    for (name, p) in &c.panels {
+        let sim = matches!(p.kind, PanelKind::PressureMap | PanelKind::Gr | PanelKind::Sq | PanelKind::Wincorr);
+        if !sim {
+            unavailable.insert(
+                name.clone(),
+                "experimental panels (figures 1-3) are not implemented yet (issue 6); the paper's own movies are not public"
+                    .to_string(),
+            );
+            continue;
+        }
+        let sname = p.scenario.clone().unwrap();
+        let sc = &c.scenarios[&sname];
+        let num = c.numerics.apply(&sc.numerics).apply(&p.numerics);
+        let mut phys = Physics {
+            radius: c.model.radius,
+            lambda: c.model.lambda,
+            gamma: c.model.gamma,
+            mu: c.model.mu,
+            kappa: c.model.kappa,
+            omega: c.model.omega,
+            zeta: c.model.zeta,
+            xi: c.model.xi,
+        };
+        if let Some(z) = sc.zeta {
+            phys.zeta = z;
+        }
+        let sim_node = |g: &mut Graph, l: usize, seed: u64| -> Result<NodeIx> {
+            let mut n = num.clone();
+            n.box_size = l;
+            let spec = RunSpec {
+                physics: phys,
+                box_size: l,
+                cells: n.n_cells(phys.radius),
+                dt: n.dt,
+                margin: n.margin,
+                relax: n.relax,
+                t_end: n.t_end,
+                sample_every: n.sample_every,
+                field_every: n.field_every,
+                init_radius: INIT_RADIUS,
+                seed,
+            };
+            let base = format!("simulate/{sname}/L{l}/seed{seed}");
+            let params = to_value(&spec)?;
+            // a panel with its own numerics gets its own node name
+            let nm = match g.find(&base) {
+                Some(i) if g.nodes[i].params != params => format!("{base}@{name}"),
+                _ => base,
+            };
+            g.add(nm, "simulate", params, vec![])
+        };
+        let source = json!({
+            "kind": "simulation", "scenario": sname, "description": sc.description,
+            "box": num.box_size, "cells": num.n_cells(phys.radius), "packing": num.packing,
+            "zeta": phys.zeta, "dt": num.dt, "relax": num.relax, "t_end": num.t_end,
+            "sample_every": num.sample_every, "seeds": num.seeds, "sizes": p.sizes,
+        });
+        let tag = |l: usize| format!("{sname}/L{l}");
+        let mut inputs: Vec<(String, NodeIx)> = Vec::new();
+        match p.kind {
+            PanelKind::Gr => {
+                let pp = to_value(PressureParams {
+                    field: c.analysis.pressure.field,
+                    high_fraction: c.analysis.pressure.high_fraction,
+                    low_fraction: c.analysis.pressure.low_fraction,
+                })?;
+                let gp = to_value(GrParams {
+                    r_max: c.analysis.gr.r_max,
+                    dr: c.analysis.gr.dr,
+                    r_excl: c.analysis.gr.r_excl,
+                    min_cells: c.analysis.gr.min_cells,
+                    diameter: d,
+                })?;
+                for &s in &num.seeds {
+                    let t = sim_node(&mut g, num.box_size, s)?;
+                    let tn = g.nodes[t].name.replace("simulate/", "");
+                    let pr = g.add(format!("pressure/{tn}"), "pressure", pp.clone(), vec![("traj".into(), t)])?;
+                    let gr = g.add(format!("gr/{tn}"), "gr", gp.clone(), vec![("traj".into(), t), ("pressure".into(), pr)])?;
+                    inputs.push((format!("seed{s}"), gr));
+                }
+            }
+            PanelKind::Wincorr => {
+                let ds = divisors(num.box_size, c.analysis.wincorr.d_min * d, c.analysis.wincorr.d_max * d);
+                let wp = to_value(WincorrParams { d: ds, min_windows: c.analysis.wincorr.min_windows, diameter: d })?;
+                for &s in &num.seeds {
+                    let t = sim_node(&mut g, num.box_size, s)?;
+                    let tn = g.nodes[t].name.replace("simulate/", "");
+                    let w = g.add(format!("wincorr/{tn}"), "wincorr", wp.clone(), vec![("traj".into(), t)])?;
+                    inputs.push((format!("seed{s}"), w));
+                }
+            }
+            PanelKind::Sq => {
+                let sp = to_value(SqParams {
+                    field: c.analysis.pressure.field,
+                    unresolved_bins: c.analysis.sq.unresolved_bins,
+                    split_diameters: c.analysis.sq.split_diameters,
+                    diameter: d,
+                })?;
+                let sizes = p.sizes.clone().unwrap_or_else(|| vec![num.box_size]);
+                for &l in &sizes {
+                    for &s in &num.seeds {
+                        let t = sim_node(&mut g, l, s)?;
+                        let tn = g.nodes[t].name.replace("simulate/", "");
+                        let q = g.add(format!("sq/{tn}"), "sq", sp.clone(), vec![("traj".into(), t)])?;
+                        inputs.push((format!("L{l}/seed{s}"), q));
+                    }
+                }
+            }
+            PanelKind::PressureMap => {
+                let t = sim_node(&mut g, num.box_size, num.seeds[0])?;
+                inputs.push(("traj".into(), t));
+            }
+            _ => unreachable!(),
+        }
+        let _ = tag;
+        let pp = to_value(PanelParams {
+            panel: name.clone(),
+            kind: p.kind,
+            caption: p.caption.clone(),
+            preset: loaded.preset.clone(),
+            source,
+            r_excl: c.analysis.gr.r_excl,
+        })?;
+        let summary = g.add(format!("panel/{name}"), "panel", pp, inputs.clone())?;
+        let mut rin = vec![("summary".to_string(), summary)];
+        if p.kind == PanelKind::PressureMap {
+            rin.push(("traj".into(), inputs[0].1));
+        }
+        let rp = to_value(RenderParams { panel: name.clone(), kind: p.kind })?;
+        let r = g.add(format!("render/{name}"), "render", rp, rin)?;
+        g.add_target(name.clone(), vec![r]);
+        panels.insert(name.clone(), r);
+    }
+    Ok(Plan { graph: g, panels, unavailable })
+}

@@ -1,0 +1,339 @@
+//! Analysis stages on a simulated trajectory: pressure labels, g(r), S(q), windowed
+//! density-velocity correlation. Lengths in their outputs are in cell diameters D = 2R.
+
+use super::simulate::{read_fields, read_trajectory};
+use super::{sig, write_json};
+use crate::analysis::{pressure, rdf, sq, wincorr};
+use crate::config::PressureField;
+use crate::npy;
+use crate::pipeline::{RunCtx, Stage};
+use anyhow::{bail, Result};
+use serde::{Deserialize, Serialize};
+use std::fmt::Write as _;
+
+fn field_name(f: PressureField) -> &'static str {
+    match f {
+        PressureField::Osm => "osm",
+        PressureField::Int => "int",
+    }
+}
+
+// ---------------------------------------------------------------- pressure
+
+#[derive(Debug, Clone, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct PressureParams {
+    pub field: PressureField,
+    pub high_fraction: f64,
+    pub low_fraction: f64,
+}
+
+pub struct Pressure;
+
+impl Stage for Pressure {
+    fn id(&self) -> &'static str {
+        "pressure"
+    }
+    fn version(&self) -> u32 {
+        1
+    }
+    fn describe(&self) -> &'static str {
+        "per-cell pressure (mean within R of the centre) and high/low labels per frame"
+    }
+    fn run(&self, ctx: &RunCtx) -> Result<()> {
+        let p: PressureParams = ctx.params()?;
+        let t = read_trajectory(ctx.input("traj")?)?;
+        let vals = match p.field {
+            PressureField::Osm => &t.p_osm,
+            PressureField::Int => &t.p_int,
+        };
+        let mut labels = Vec::with_capacity(vals.len());
+        for f in 0..t.frames {
+            let lab = pressure::labels(&vals[f * t.cells..(f + 1) * t.cells], p.high_fraction, p.low_fraction);
+            labels.extend(lab.into_iter().map(|x| x as f64));
+        }
+        npy::write_f64(&ctx.out_file("pressure.npy"), &[t.frames, t.cells], vals)?;
+        npy::write_f64(&ctx.out_file("labels.npy"), &[t.frames, t.cells], &labels)?;
+        write_json(
+            &ctx.out_file("summary.json"),
+            &serde_json::json!({"field": field_name(p.field), "frames": t.frames, "cells": t.cells,
+                "sign": "P_osm: lowest in the most compressed cells (see model::observe)"}),
+        )
+    }
+}
+
+// ---------------------------------------------------------------- g(r)
+
+#[derive(Debug, Clone, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct GrParams {
+    /// In cell diameters.
+    pub r_max: f64,
+    pub dr: f64,
+    pub r_excl: f64,
+    pub min_cells: usize,
+    /// Cell diameter in lattice units.
+    pub diameter: f64,
+}
+
+/// Summary of one g(r) (lengths in cell diameters).
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
+pub struct GrSummary {
+    pub r_center: Vec<f64>,
+    pub g_all: Vec<f64>,
+    pub g_hh: Vec<f64>,
+    pub g_ll: Vec<f64>,
+    pub g_hl: Vec<f64>,
+    pub segregation_length: Option<f64>,
+    pub segregation_length_interp: Option<f64>,
+    pub g_cross_max_r: Option<f64>,
+    pub frames: usize,
+    pub min_high: usize,
+    pub min_low: usize,
+    /// Set when a frame had fewer high or low cells than `min_cells`.
+    pub too_few_cells: bool,
+}
+
+pub fn gr_csv(g: &rdf::Rdf, scale: f64) -> String {
+    let mut s = String::from("r_lo,r_hi,r_center,count_all,count_hh,count_ll,count_hl,g_all,g_hh,g_ll,g_hl\n");
+    let (ga, gh, gl, gx) = (g.g_all(), g.g_hh(), g.g_ll(), g.g_hl());
+    for i in 0..g.n_bins {
+        let lo = i as f64 * g.dr / scale;
+        let hi = (i + 1) as f64 * g.dr / scale;
+        writeln!(
+            s,
+            "{lo},{hi},{},{},{},{},{},{},{},{},{}",
+            (lo + hi) / 2.0,
+            g.count_all[i],
+            g.count_hh[i],
+            g.count_ll[i],
+            g.count_hl[i],
+            ga[i],
+            gh[i],
+            gl[i],
+            gx[i]
+        )
+        .unwrap();
+    }
+    s
+}
+
+/// Summary of an accumulated g(r); `scale` converts its length unit to the reported one.
+pub fn gr_summary(g: &rdf::Rdf, scale: f64, r_excl: f64, min_cells: usize) -> GrSummary {
+    let rc: Vec<f64> = g.r_center().iter().map(|r| r / scale).collect();
+    let dr = g.dr / scale;
+    let g_hl = g.g_hl();
+    let seg = rdf::segregation_length(&rc, &g_hl, dr, r_excl);
+    GrSummary {
+        g_all: g.g_all(),
+        g_hh: g.g_hh(),
+        g_ll: g.g_ll(),
+        segregation_length: seg.map(|s| s.0),
+        segregation_length_interp: seg.map(|s| s.1),
+        g_cross_max_r: rdf::max_position(&rc, &g_hl, dr, r_excl),
+        g_hl,
+        r_center: rc,
+        frames: g.frames,
+        min_high: g.min_high,
+        min_low: g.min_low,
+        too_few_cells: g.min_high < min_cells || g.min_low < min_cells,
+    }
+}
+
+pub struct Gr;
+
+impl Stage for Gr {
+    fn id(&self) -> &'static str {
+        "gr"
+    }
+    fn version(&self) -> u32 {
+        1
+    }
+    fn describe(&self) -> &'static str {
+        "g_all, g_hh, g_ll, g_cross of high/low-pressure cells; segregation length"
+    }
+    fn run(&self, ctx: &RunCtx) -> Result<()> {
+        let p: GrParams = ctx.params()?;
+        let t = read_trajectory(ctx.input("traj")?)?;
+        let labels = npy::read(&ctx.input("pressure")?.join("labels.npy"))?.data;
+        let d = p.diameter;
+        if p.r_max * d >= t.l as f64 / 2.0 {
+            bail!("g(r): r_max = {} D = {} must be < half the box ({})", p.r_max, p.r_max * d, t.l as f64 / 2.0);
+        }
+        let mut g = rdf::Rdf::new(t.l as f64, p.r_max * d, p.dr * d);
+        for f in 0..t.frames {
+            let s = f * t.cells..(f + 1) * t.cells;
+            let pts: Vec<(f64, f64)> = t.x[s.clone()].iter().zip(&t.y[s.clone()]).map(|(a, b)| (*a, *b)).collect();
+            let lab: Vec<i8> = labels[s].iter().map(|&x| x as i8).collect();
+            g.add_frame(&pts, &lab);
+        }
+        std::fs::write(ctx.out_file("gr.csv"), gr_csv(&g, d))?;
+        write_json(&ctx.out_file("summary.json"), &gr_summary(&g, d, p.r_excl, p.min_cells))
+    }
+}
+
+// ---------------------------------------------------------------- S(q)
+
+#[derive(Debug, Clone, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SqParams {
+    pub field: PressureField,
+    pub unresolved_bins: usize,
+    pub split_diameters: f64,
+    pub diameter: f64,
+}
+
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
+pub struct SqSummary {
+    #[serde(rename = "box")]
+    pub box_size: usize,
+    pub n: Vec<usize>,
+    /// q in 1/D (2 pi n D / L).
+    pub q: Vec<f64>,
+    pub s: Vec<f64>,
+    pub n_modes: Vec<u64>,
+    pub snapshots: usize,
+    /// Wavelengths in cell diameters; None = unresolved by this box.
+    pub low_q_wavelength: Option<f64>,
+    pub high_q_wavelength: Option<f64>,
+    /// Bin of the low-q maximum (1 or 2 means the box does not resolve it).
+    pub low_q_bin: usize,
+    /// |sum S / N - variance| / variance.
+    pub parseval_rel_error: f64,
+    /// Cell diameter (lattice units), the split wavelength (D) and unresolved bins used.
+    pub diameter: f64,
+    pub split_diameters: f64,
+    pub unresolved_bins: usize,
+}
+
+pub fn sq_summary(r: &sq::RadialS, snapshots: usize, d: f64, split: f64, unresolved: usize) -> SqSummary {
+    let (low, high, low_bin) = sq::peaks(r, split * d, unresolved);
+    let n: Vec<usize> = (1..r.s.len()).collect();
+    SqSummary {
+        box_size: r.l,
+        q: n.iter().map(|&k| 2.0 * std::f64::consts::PI * k as f64 * d / r.l as f64).collect(),
+        s: n.iter().map(|&k| r.s[k]).collect(),
+        n_modes: n.iter().map(|&k| r.n_modes[k]).collect(),
+        n,
+        snapshots,
+        low_q_wavelength: low.map(|p| p.wavelength / d),
+        high_q_wavelength: high.map(|p| p.wavelength / d),
+        low_q_bin: low_bin,
+        parseval_rel_error: if r.variance > 0.0 { (r.parseval_sum - r.variance).abs() / r.variance } else { 0.0 },
+        diameter: d,
+        split_diameters: split,
+        unresolved_bins: unresolved,
+    }
+}
+
+pub fn sq_csv(r: &sq::RadialS) -> String {
+    let mut s = String::from("n,q,S,n_modes\n");
+    for k in 1..r.s.len() {
+        let q = 2.0 * std::f64::consts::PI * k as f64 / r.l as f64;
+        writeln!(s, "{k},{q},{},{}", r.s[k], r.n_modes[k]).unwrap();
+    }
+    s
+}
+
+pub struct Sq;
+
+impl Stage for Sq {
+    fn id(&self) -> &'static str {
+        "sq"
+    }
+    fn version(&self) -> u32 {
+        1
+    }
+    fn describe(&self) -> &'static str {
+        "radially averaged structure factor of the pressure field; low-q and high-q peaks"
+    }
+    fn run(&self, ctx: &RunCtx) -> Result<()> {
+        let p: SqParams = ctx.params()?;
+        let (_, fields, l) = read_fields(ctx.input("traj")?, field_name(p.field))?;
+        if fields.is_empty() {
+            bail!("S(q): the trajectory has no field snapshots");
+        }
+        let list: Vec<sq::RadialS> = fields.iter().map(|f| sq::structure_factor(f, l)).collect();
+        let avg = sq::average(&list);
+        std::fs::write(ctx.out_file("sq.csv"), sq_csv(&avg))?;
+        let mut s = sq_summary(&avg, list.len(), p.diameter, p.split_diameters, p.unresolved_bins);
+        // FFT bits can differ between CPUs (rustfft picks SIMD paths at run time): round.
+        s.s = s.s.iter().map(|v| sig(*v, 10)).collect();
+        s.parseval_rel_error = sig(s.parseval_rel_error, 3);
+        write_json(&ctx.out_file("summary.json"), &s)
+    }
+}
+
+// ---------------------------------------------------------------- windowed correlation
+
+#[derive(Debug, Clone, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct WincorrParams {
+    /// Window sides in lattice units (divisors of the box).
+    pub d: Vec<usize>,
+    pub min_windows: usize,
+    pub diameter: f64,
+}
+
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
+pub struct WincorrSummary {
+    /// Window sides in cell diameters.
+    pub d: Vec<f64>,
+    pub r: Vec<Option<f64>>,
+    pub n_windows: Vec<usize>,
+    pub min_windows_per_frame: Vec<usize>,
+    /// Window sizes with fewer windows per frame than `min_windows`.
+    pub too_few_windows: Vec<bool>,
+    pub crossover_d: Option<f64>,
+    pub frames: usize,
+}
+
+pub struct Wincorr;
+
+impl Stage for Wincorr {
+    fn id(&self) -> &'static str {
+        "wincorr"
+    }
+    fn version(&self) -> u32 {
+        1
+    }
+    fn describe(&self) -> &'static str {
+        "windowed density-velocity correlation r(d) of percentile ranks; crossover d*"
+    }
+    fn run(&self, ctx: &RunCtx) -> Result<()> {
+        let p: WincorrParams = ctx.params()?;
+        let t = read_trajectory(ctx.input("traj")?)?;
+        let speed: Vec<f64> = t.vx.iter().zip(&t.vy).map(|(a, b)| a.hypot(*b)).collect();
+        let frames: Vec<wincorr::Frame> = (0..t.frames)
+            .map(|f| {
+                let s = f * t.cells..(f + 1) * t.cells;
+                wincorr::Frame { x: &t.x[s.clone()], y: &t.y[s.clone()], speed: &speed[s] }
+            })
+            .collect();
+        let lf = t.l as f64;
+        let res: Vec<wincorr::WinCorr> = p.d.iter().map(|&d| wincorr::wincorr(&frames, lf, lf, d as f64)).collect();
+        let mut csv = String::from("d,r,n_windows\n");
+        for w in &res {
+            writeln!(csv, "{},{},{}", w.d / p.diameter, w.r, w.n_windows).unwrap();
+        }
+        std::fs::write(ctx.out_file("wincorr.csv"), csv)?;
+        write_json(&ctx.out_file("summary.json"), &wincorr_summary(&res, p.diameter, p.min_windows, t.frames))
+    }
+}
+
+pub fn wincorr_summary(res: &[wincorr::WinCorr], scale: f64, min_windows: usize, frames: usize) -> WincorrSummary {
+    let d: Vec<f64> = res.iter().map(|w| w.d / scale).collect();
+    let ok: Vec<bool> = res.iter().map(|w| w.min_windows_per_frame >= min_windows).collect();
+    // the crossover uses only window sizes with enough windows
+    let (dd, rr): (Vec<f64>, Vec<f64>) =
+        res.iter().zip(&ok).filter(|(_, &o)| o).map(|(w, _)| (w.d / scale, w.r)).unzip();
+    WincorrSummary {
+        d,
+        r: res.iter().map(|w| w.r.is_finite().then_some(w.r)).collect(),
+        n_windows: res.iter().map(|w| w.n_windows).collect(),
+        min_windows_per_frame: res.iter().map(|w| w.min_windows_per_frame).collect(),
+        too_few_windows: ok.iter().map(|o| !o).collect(),
+        crossover_d: wincorr::crossover(&dd, &rr),
+        frames,
+    }
+}

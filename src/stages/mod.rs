@@ -1,0 +1,48 @@
+//! The concrete stages: adapters from the physics and analyses to the pipeline's [`Stage`]
+//! trait. Each declares its id, version and typed params once; the registry drives `list`,
+//! validation and the DAG.
+
+pub mod analyses;
+pub mod panel;
+pub mod simulate;
+
+use crate::pipeline::synthetic::Synthetic;
+use crate::pipeline::Registry;
+use anyhow::{Context, Result};
+use std::path::Path;
+
+/// Every stage kind episcale knows.
+pub fn registry() -> Registry {
+    let mut r = Registry::new();
+    r.add(Box::new(simulate::Simulate));
+    r.add(Box::new(analyses::Pressure));
+    r.add(Box::new(analyses::Gr));
+    r.add(Box::new(analyses::Sq));
+    r.add(Box::new(analyses::Wincorr));
+    r.add(Box::new(panel::PanelSummary));
+    r.add(Box::new(panel::Render));
+    r.add(Box::new(Synthetic));
+    r
+}
+
+/// Write JSON (pretty, trailing newline).
+pub fn write_json(path: &Path, v: &impl serde::Serialize) -> Result<()> {
+    let mut s = serde_json::to_string_pretty(v)?;
+    s.push('\n');
+    std::fs::write(path, s).with_context(|| format!("writing {}", path.display()))
+}
+
+pub fn read_json<T: serde::de::DeserializeOwned>(path: &Path) -> Result<T> {
+    let b = std::fs::read(path).with_context(|| format!("reading {}", path.display()))?;
+    serde_json::from_slice(&b).with_context(|| format!("parsing {}", path.display()))
+}
+
+/// Round to `sig` significant figures (for summaries and snapshots).
+pub fn sig(x: f64, sig: i32) -> f64 {
+    if x == 0.0 || !x.is_finite() {
+        return x;
+    }
+    let e = x.abs().log10().floor() as i32;
+    let f = 10f64.powi(sig - 1 - e);
+    (x * f).round() / f
+}

@@ -1,0 +1,232 @@
+//! Panel stages: `panel` combines the per-seed analyses of one figure panel into its numeric
+//! summary (mean +- SEM over replicates, key numbers with uncertainties, flags), and `render`
+//! draws it (PNG + SVG) beside a copy of the summary.
+//!
+//! Key numbers of a replicated curve: the value is read off the replicate-mean curve; its
+//! uncertainty is the SEM of the per-replicate values where every replicate has one, else the
+//! half-width of a seeded bootstrap interval over replicates.
+
+use super::analyses::{GrSummary, SqSummary, WincorrSummary};
+use super::{read_json, sig, write_json};
+use crate::analysis::{rdf, sq as sqm, stats, wincorr};
+use crate::config::PanelKind;
+use crate::pipeline::{RunCtx, Stage};
+use anyhow::{bail, Result};
+use serde::{Deserialize, Serialize};
+use serde_json::{json, Value};
+
+#[derive(Debug, Clone, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct PanelParams {
+    pub panel: String,
+    pub kind: PanelKind,
+    pub caption: String,
+    pub preset: String,
+    /// Where the data came from, in words (scenario, sizes, seeds, numerics).
+    pub source: Value,
+    pub r_excl: f64,
+}
+
+/// A key number with its uncertainty (None: the quantity does not exist, e.g. no crossover).
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
+pub struct KeyNumber {
+    pub value: Option<f64>,
+    pub err: Option<f64>,
+    pub unit: String,
+    pub per_replicate: Vec<Option<f64>>,
+    pub note: String,
+}
+
+fn key(value: Option<f64>, per: Vec<Option<f64>>, boot: Option<(f64, f64)>, unit: &str, note: &str) -> KeyNumber {
+    let all: Vec<f64> = per.iter().flatten().copied().collect();
+    let err = if all.len() == per.len() && all.len() >= 2 {
+        Some(stats::sem(&all))
+    } else {
+        boot.map(|(a, b)| (b - a) / 2.0)
+    };
+    KeyNumber { value, err, unit: unit.into(), per_replicate: per, note: note.into() }
+}
+
+fn mean_sem_curves(curves: &[Vec<f64>]) -> (Vec<f64>, Vec<f64>) {
+    let n = curves[0].len();
+    let col = |i: usize| -> Vec<f64> { curves.iter().map(|c| c[i]).collect() };
+    ((0..n).map(|i| stats::mean(&col(i))).collect(), (0..n).map(|i| stats::sem(&col(i))).collect())
+}
+
+pub struct PanelSummary;
+
+impl Stage for PanelSummary {
+    fn id(&self) -> &'static str {
+        "panel"
+    }
+    fn version(&self) -> u32 {
+        1
+    }
+    fn describe(&self) -> &'static str {
+        "a panel's numeric summary: replicate mean +- SEM, key numbers, flags"
+    }
+    fn run(&self, ctx: &RunCtx) -> Result<()> {
+        let p: PanelParams = ctx.params()?;
+        let mut flags: Vec<String> = Vec::new();
+        let (key_numbers, curves) = match p.kind {
+            PanelKind::Gr => {
+                let reps: Vec<GrSummary> =
+                    ctx.inputs_with_prefix("seed").iter().map(|(_, d)| read_json(&d.join("summary.json"))).collect::<Result<_>>()?;
+                let r = reps[0].r_center.clone();
+                let dr = r.get(1).map(|x| x - r[0]).unwrap_or(0.0);
+                let (hh, hh_e) = mean_sem_curves(&reps.iter().map(|x| x.g_hh.clone()).collect::<Vec<_>>());
+                let (ll, ll_e) = mean_sem_curves(&reps.iter().map(|x| x.g_ll.clone()).collect::<Vec<_>>());
+                let (hl, hl_e) = mean_sem_curves(&reps.iter().map(|x| x.g_hl.clone()).collect::<Vec<_>>());
+                let (all, _) = mean_sem_curves(&reps.iter().map(|x| x.g_all.clone()).collect::<Vec<_>>());
+                if reps.iter().any(|x| x.too_few_cells) {
+                    flags.push("too_few_cells: a frame had fewer high or low cells than analysis.gr.min_cells".into());
+                }
+                let seg_of = |c: &[Vec<f64>]| rdf::segregation_length(&r, &mean_sem_curves(c).0, dr, p.r_excl).map(|s| s.1);
+                let hls: Vec<Vec<f64>> = reps.iter().map(|x| x.g_hl.clone()).collect();
+                let boot = stats::bootstrap(&hls, 1000, 17, |s| seg_of(s));
+                let seg = key(
+                    seg_of(&hls),
+                    reps.iter().map(|x| x.segregation_length_interp).collect(),
+                    boot,
+                    "cell diameters",
+                    "first upward crossing of g_cross through 1 beyond r_excl (interpolated)",
+                );
+                let gmax = key(
+                    rdf::max_position(&r, &hl, dr, p.r_excl),
+                    reps.iter().map(|x| x.g_cross_max_r).collect(),
+                    None,
+                    "cell diameters",
+                    "position of the maximum of g_cross beyond r_excl",
+                );
+                (
+                    json!({"segregation_length": seg, "g_cross_max_r": gmax}),
+                    json!({"r": r, "g_all": all, "g_hh": hh, "g_hh_sem": hh_e, "g_ll": ll, "g_ll_sem": ll_e,
+                           "g_hl": hl, "g_hl_sem": hl_e}),
+                )
+            }
+            PanelKind::Wincorr => {
+                let reps: Vec<WincorrSummary> =
+                    ctx.inputs_with_prefix("seed").iter().map(|(_, d)| read_json(&d.join("summary.json"))).collect::<Result<_>>()?;
+                let d = reps[0].d.clone();
+                let rs: Vec<Vec<f64>> = reps.iter().map(|x| x.r.iter().map(|v| v.unwrap_or(f64::NAN)).collect()).collect();
+                let (m, e) = mean_sem_curves(&rs);
+                let ok: Vec<bool> = reps[0].too_few_windows.iter().map(|x| !x).collect();
+                if ok.iter().any(|o| !o) {
+                    flags.push("too_few_windows: window sizes with fewer than analysis.wincorr.min_windows windows per frame are drawn hollow and excluded from the crossover".into());
+                }
+                let cross_of = |c: &[Vec<f64>]| {
+                    let mc = mean_sem_curves(c).0;
+                    let (dd, rr): (Vec<f64>, Vec<f64>) = d.iter().zip(&mc).zip(&ok).filter(|x| *x.1).map(|x| (*x.0 .0, *x.0 .1)).unzip();
+                    wincorr::crossover(&dd, &rr)
+                };
+                let boot = stats::bootstrap(&rs, 1000, 23, |s| cross_of(s));
+                let cross = key(
+                    cross_of(&rs),
+                    reps.iter().map(|x| x.crossover_d).collect(),
+                    boot,
+                    "cell diameters",
+                    "sign change + -> - of the replicate-mean r(d), linear interpolation; null = none in range",
+                );
+                let at = |target: f64| -> Value {
+                    let i = (0..d.len()).filter(|&i| ok[i]).min_by(|&a, &b| (d[a] - target).abs().total_cmp(&(d[b] - target).abs()));
+                    match i {
+                        Some(i) => json!({"d": d[i], "r": m[i], "err": e[i]}),
+                        None => Value::Null,
+                    }
+                };
+                (
+                    json!({"crossover_d": cross, "r_small": at(1.0), "r_large": at(8.0)}),
+                    json!({"d": d, "r": m, "r_sem": e, "enough_windows": ok, "n_windows": reps[0].n_windows}),
+                )
+            }
+            PanelKind::Sq => {
+                // inputs "L<size>/seed<k>": average over seeds per size
+                let mut sizes: Vec<usize> = Vec::new();
+                let inputs = ctx.inputs_with_prefix("L");
+                for (role, _) in &inputs {
+                    let l: usize = role[1..role.find('/').unwrap()].parse()?;
+                    if !sizes.contains(&l) {
+                        sizes.push(l);
+                    }
+                }
+                sizes.sort();
+                let mut per_size = Vec::new();
+                let mut low_last = None;
+                for &l in &sizes {
+                    let reps: Vec<SqSummary> = inputs
+                        .iter()
+                        .filter(|(r, _)| r.starts_with(&format!("L{l}/")))
+                        .map(|(_, d)| read_json(&d.join("summary.json")))
+                        .collect::<Result<_>>()?;
+                    let s: Vec<Vec<f64>> = reps.iter().map(|x| x.s.clone()).collect();
+                    let (m, e) = mean_sem_curves(&s);
+                    let mut rad = sqm::RadialS { l, s: vec![f64::NAN], n_modes: vec![0], parseval_sum: 0.0, variance: 0.0 };
+                    rad.s.extend(&m);
+                    rad.n_modes.extend(&reps[0].n_modes);
+                    let diameter = reps[0].diameter;
+                    let (low, high, low_bin) =
+                        sqm::peaks(&rad, reps[0].split_diameters * diameter, reps[0].unresolved_bins);
+                    let lw = low.map(|p| p.wavelength / diameter);
+                    if lw.is_none() {
+                        flags.push(format!("L={l}: low-q peak unresolved (maximum in bin {low_bin})"));
+                    }
+                    low_last = Some(key(
+                        lw,
+                        reps.iter().map(|x| x.low_q_wavelength).collect(),
+                        None,
+                        "cell diameters",
+                        &format!("largest box L = {l}; null = unresolved"),
+                    ));
+                    per_size.push(json!({"box": l, "q": reps[0].q, "s": m, "s_sem": e,
+                        "low_q_wavelength": lw, "low_q_bin": low_bin,
+                        "high_q_wavelength": high.map(|p| p.wavelength / diameter),
+                        "parseval_rel_error": reps.iter().map(|x| x.parseval_rel_error).fold(0.0, f64::max)}));
+                }
+                (json!({"low_q_wavelength": low_last}), json!({"sizes": per_size}))
+            }
+            PanelKind::PressureMap => {
+                let (t, fields, l) = super::simulate::read_fields(ctx.input("traj")?, "osm")?;
+                let last = fields.last().ok_or_else(|| anyhow::anyhow!("no field snapshot"))?;
+                let (lo, hi) = last.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |a, &v| (a.0.min(v), a.1.max(v)));
+                (json!({}), json!({"box": l, "time": t.last(), "p_min": sig(lo, 6), "p_max": sig(hi, 6), "field": "P_osm"}))
+            }
+            k => bail!("panel kind {k:?} has no simulation summary"),
+        };
+        write_json(
+            &ctx.out_file("panel.json"),
+            &json!({
+                "panel": p.panel, "kind": p.kind, "preset": p.preset, "caption": p.caption,
+                "source": p.source, "key_numbers": key_numbers, "flags": flags, "curves": curves,
+            }),
+        )
+    }
+}
+
+#[derive(Debug, Clone, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RenderParams {
+    pub panel: String,
+    pub kind: PanelKind,
+}
+
+pub struct Render;
+
+impl Stage for Render {
+    fn id(&self) -> &'static str {
+        "render"
+    }
+    fn version(&self) -> u32 {
+        1
+    }
+    fn describe(&self) -> &'static str {
+        "draw a panel (PNG + SVG) beside its numeric summary JSON"
+    }
+    fn run(&self, ctx: &RunCtx) -> Result<()> {
+        let p: RenderParams = ctx.params()?;
+        let summary_dir = ctx.input("summary")?;
+        let summary: Value = read_json(&summary_dir.join("panel.json"))?;
+        let traj = ctx.inputs.get("traj").map(|x| x.as_path());
+        crate::figures::render_panel(&p.panel, p.kind, &summary, traj, ctx.out)?;
+        write_json(&ctx.out_file(&format!("{}.json", p.panel)), &summary)
+    }
+}

@@ -1,0 +1,151 @@
+//! The `simulate` stage, and the trajectory format it writes (also used by the standalone
+//! `episcale simulate` command).
+//!
+//! Trajectory folder (all NumPy .npy, little-endian, C order; F frames, N cells, K fields):
+//! - `time.npy` (F) f64: time since the end of relaxation (tau)
+//! - `x.npy`, `y.npy` (F, N) f64: centres (lattice units, [0, L))
+//! - `vx.npy`, `vy.npy` (F, N) f64: velocities F_n / xi (lattice units / tau)
+//! - `area.npy` (F, N) f64: A_n = sum phi_n^2
+//! - `sxx.npy`, `sxy.npy` (F, N) f64: shape tensor
+//! - `p_osm.npy`, `p_int.npy` (F, N) f64: per-cell mean of P_osm / P_int within R of the centre
+//! - `field_time.npy` (K) f64, `field_osm.npy`, `field_int.npy`, `field_owner.npy` (K, L, L) f32
+//! - `run.json`: the run's parameters, cells, box, steps, `mean_area_ratio`, `max_phi`,
+//!   `mean_speed` (last frame). Wall time is not in the cache entry (it would break bitwise
+//!   reproducibility); the standalone command adds it to its `summary.json`.
+
+use crate::model::run::{run, RunSpec, Trajectory};
+use crate::npy;
+use crate::pipeline::{RunCtx, Stage};
+use anyhow::{Context, Result};
+use serde::{Deserialize, Serialize};
+use std::path::Path;
+
+pub struct Simulate;
+
+/// Numbers every run reports.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+pub struct RunSummary {
+    pub spec: RunSpec,
+    pub cells: usize,
+    #[serde(rename = "box")]
+    pub box_size: usize,
+    pub steps: u64,
+    pub dt: f64,
+    pub t_end: f64,
+    pub frames: usize,
+    pub field_frames: usize,
+    pub mean_area_ratio: f64,
+    pub max_phi: f64,
+    pub mean_speed: f64,
+}
+
+pub fn summarize(spec: &RunSpec, tr: &Trajectory) -> RunSummary {
+    let n = tr.cells;
+    let f = tr.frames() - 1;
+    let a0 = spec.physics.a0();
+    let mean_area_ratio = tr.area[f * n..(f + 1) * n].iter().sum::<f64>() / n as f64 / a0;
+    let mean_speed = (0..n).map(|i| tr.vx[f * n + i].hypot(tr.vy[f * n + i])).sum::<f64>() / n as f64;
+    RunSummary {
+        spec: spec.clone(),
+        cells: n,
+        box_size: spec.box_size,
+        steps: tr.steps,
+        dt: spec.dt,
+        t_end: spec.t_end,
+        frames: tr.frames(),
+        field_frames: tr.field_time.len(),
+        mean_area_ratio,
+        max_phi: tr.max_phi,
+        mean_speed,
+    }
+}
+
+/// Write a trajectory's arrays into `dir`.
+pub fn write_trajectory(dir: &Path, spec: &RunSpec, tr: &Trajectory) -> Result<()> {
+    let (f, n, l) = (tr.frames(), tr.cells, spec.box_size);
+    let k = tr.field_time.len();
+    npy::write_f64(&dir.join("time.npy"), &[f], &tr.time)?;
+    for (name, v) in [
+        ("x", &tr.x),
+        ("y", &tr.y),
+        ("vx", &tr.vx),
+        ("vy", &tr.vy),
+        ("area", &tr.area),
+        ("sxx", &tr.sxx),
+        ("sxy", &tr.sxy),
+        ("p_osm", &tr.p_osm),
+        ("p_int", &tr.p_int),
+    ] {
+        npy::write_f64(&dir.join(format!("{name}.npy")), &[f, n], v)?;
+    }
+    npy::write_f64(&dir.join("field_time.npy"), &[k], &tr.field_time)?;
+    npy::write_f32(&dir.join("field_osm.npy"), &[k, l, l], &tr.field_osm)?;
+    npy::write_f32(&dir.join("field_int.npy"), &[k, l, l], &tr.field_int)?;
+    npy::write_f32(&dir.join("field_owner.npy"), &[k, l, l], &tr.field_owner)?;
+    Ok(())
+}
+
+/// A trajectory read back (the arrays the analyses need).
+pub struct TrajView {
+    pub frames: usize,
+    pub cells: usize,
+    pub l: usize,
+    pub time: Vec<f64>,
+    pub x: Vec<f64>,
+    pub y: Vec<f64>,
+    pub vx: Vec<f64>,
+    pub vy: Vec<f64>,
+    pub p_osm: Vec<f64>,
+    pub p_int: Vec<f64>,
+    pub summary: RunSummary,
+}
+
+pub fn read_trajectory(dir: &Path) -> Result<TrajView> {
+    let summary: RunSummary = super::read_json(&dir.join("run.json"))?;
+    let get = |n: &str| -> Result<Vec<f64>> { Ok(npy::read(&dir.join(format!("{n}.npy")))?.data) };
+    let time = get("time")?;
+    Ok(TrajView {
+        frames: time.len(),
+        cells: summary.cells,
+        l: summary.box_size,
+        time,
+        x: get("x")?,
+        y: get("y")?,
+        vx: get("vx")?,
+        vy: get("vy")?,
+        p_osm: get("p_osm")?,
+        p_int: get("p_int")?,
+        summary,
+    })
+}
+
+/// Field snapshots of a trajectory: (times, fields as f64, L).
+pub fn read_fields(dir: &Path, which: &str) -> Result<(Vec<f64>, Vec<Vec<f64>>, usize)> {
+    let t = npy::read(&dir.join("field_time.npy"))?.data;
+    let a = npy::read(&dir.join(format!("field_{which}.npy"))).context("reading a field snapshot")?;
+    let l = a.shape[1];
+    let fields = a.data.chunks_exact(l * l).map(|c| c.to_vec()).collect();
+    Ok((t, fields, l))
+}
+
+impl Stage for Simulate {
+    fn id(&self) -> &'static str {
+        "simulate"
+    }
+    fn version(&self) -> u32 {
+        1
+    }
+    fn describe(&self) -> &'static str {
+        "multi-phase-field simulation: relaxation, then the active run; trajectory + pressure fields"
+    }
+    fn run(&self, ctx: &RunCtx) -> Result<()> {
+        let spec: RunSpec = ctx.params()?;
+        ctx.progress.message(format!("L={} N={}", spec.box_size, spec.cells));
+        let tr = run(&spec, |done, total| {
+            ctx.progress.set_length(total);
+            ctx.progress.set_position(done);
+        })?;
+        write_trajectory(ctx.out, &spec, &tr)?;
+        super::write_json(&ctx.out_file("run.json"), &summarize(&spec, &tr))
+    }
+}
