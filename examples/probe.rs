@@ -11,11 +11,26 @@ fn main() {
     let steps = (tmax / dt) as u64;
     let every = (5.0 / dt) as u64;
     for s in 0..steps {
-        if let Err(e) = sim.step_with(0.0) { println!("{e}"); break; }
+        if let Err(e) = sim.step_with(0.0) {
+            println!("{e}");
+            break;
+        }
         if s % every == 0 {
-            let e = sim.free_energy(); let (i, c) = sim.cells.iter().enumerate().max_by(|a, b| a.1.phi_max.partial_cmp(&b.1.phi_max).unwrap()).unwrap();
+            let e = sim.free_energy();
+            let (i, c) = sim
+                .cells
+                .iter()
+                .enumerate()
+                .max_by(|a, b| a.1.phi_max.partial_cmp(&b.1.phi_max).unwrap())
+                .unwrap();
             let amin = sim.cells.iter().map(|c| c.area).fold(1e9, f64::min) / phys.a0();
-            println!("t={:.1} maxphi cell {i}: {:.3} A/a0={:.3}  min A/a0={amin:.3} E={:.4}", sim.time, c.phi_max, c.area / phys.a0(), e);
+            println!(
+                "t={:.1} maxphi cell {i}: {:.3} A/a0={:.3}  min A/a0={amin:.3} E={:.4}",
+                sim.time,
+                c.phi_max,
+                c.area / phys.a0(),
+                e
+            );
         }
     }
 }

@@ -4,7 +4,11 @@ use clap::{Args, Parser, Subcommand};
 use std::path::PathBuf;
 
 #[derive(Parser, Debug)]
-#[command(name = "episcale", version, about = "Rebuilds every figure of 'Density-velocity relation is scale-dependent in epithelial monolayers', and runs the same analyses on your data")]
+#[command(
+    name = "episcale",
+    version,
+    about = "Rebuilds every figure of 'Density-velocity relation is scale-dependent in epithelial monolayers', and runs the same analyses on your data"
+)]
 pub struct Cli {
     #[command(subcommand)]
     pub cmd: Cmd,

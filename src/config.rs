@@ -88,8 +88,9 @@ impl Numerics {
     }
     /// Number of cells for this box and packing.
     pub fn n_cells(&self, radius: f64) -> usize {
-        (self.packing * (self.box_size * self.box_size) as f64 / (std::f64::consts::PI * radius * radius)).round()
-            as usize
+        (self.packing * (self.box_size * self.box_size) as f64
+            / (std::f64::consts::PI * radius * radius))
+            .round() as usize
     }
 }
 
@@ -330,7 +331,8 @@ pub fn load(path: &Path, preset: Option<&str>, sets: &[String]) -> Result<Loaded
 pub fn load_str(text: &str, path: &Path, preset: Option<&str>, sets: &[String]) -> Result<Loaded> {
     let file = path.display().to_string();
     // 1. The base file, typed, so its errors carry line numbers.
-    let base: Config = toml::from_str(text).map_err(|e| anyhow!("error in {file}: {}", e.to_string().trim_end()))?;
+    let base: Config = toml::from_str(text)
+        .map_err(|e| anyhow!("error in {file}: {}", e.to_string().trim_end()))?;
     validate(&base, &file)?;
     let mut table: toml::Table = text.parse().map_err(|e| anyhow!("error in {file}: {e}"))?;
     let preset_name = preset.unwrap_or(&base.default_preset).to_string();
@@ -338,7 +340,11 @@ pub fn load_str(text: &str, path: &Path, preset: Option<&str>, sets: &[String]) 
     let over = base.presets.get(&preset_name).ok_or_else(|| {
         anyhow!(
             "error in {file}: preset `{preset_name}` is not defined; expected one of {}",
-            base.presets.keys().map(|k| format!("`{k}`")).collect::<Vec<_>>().join(", ")
+            base.presets
+                .keys()
+                .map(|k| format!("`{k}`"))
+                .collect::<Vec<_>>()
+                .join(", ")
         )
     })?;
     if over.contains_key("presets") {
@@ -359,8 +365,17 @@ pub fn load_str(text: &str, path: &Path, preset: Option<&str>, sets: &[String]) 
         validate(&cfg, &what)?;
     }
     let base_dir = path.parent().map(|p| p.to_path_buf()).unwrap_or_default();
-    let base_dir = if base_dir.as_os_str().is_empty() { PathBuf::from(".") } else { base_dir };
-    Ok(Loaded { config: cfg, preset: preset_name, path: path.to_path_buf(), base_dir })
+    let base_dir = if base_dir.as_os_str().is_empty() {
+        PathBuf::from(".")
+    } else {
+        base_dir
+    };
+    Ok(Loaded {
+        config: cfg,
+        preset: preset_name,
+        path: path.to_path_buf(),
+        base_dir,
+    })
 }
 
 fn typed(table: toml::Table, origin: &str) -> Result<Config> {
@@ -376,11 +391,20 @@ struct V<'a> {
 }
 
 impl V<'_> {
-    fn check(&self, ok: bool, key: &str, expected: &str, found: impl std::fmt::Display) -> Result<()> {
+    fn check(
+        &self,
+        ok: bool,
+        key: &str,
+        expected: &str,
+        found: impl std::fmt::Display,
+    ) -> Result<()> {
         if ok {
             Ok(())
         } else {
-            bail!("error in {}: `{key}` must be {expected}, found {found}", self.origin)
+            bail!(
+                "error in {}: `{key}` must be {expected}, found {found}",
+                self.origin
+            )
         }
     }
     fn pos(&self, key: &str, x: f64) -> Result<()> {
@@ -392,7 +416,12 @@ impl V<'_> {
 }
 
 fn validate_numerics(v: &V, prefix: &str, n: &Numerics, m: &Model) -> Result<()> {
-    v.check(n.box_size >= 16, &format!("{prefix}.box"), "at least 16 lattice units", n.box_size)?;
+    v.check(
+        n.box_size >= 16,
+        &format!("{prefix}.box"),
+        "at least 16 lattice units",
+        n.box_size,
+    )?;
     v.check(
         n.packing.is_finite() && n.packing > 0.0 && n.packing <= 3.0,
         &format!("{prefix}.packing"),
@@ -410,15 +439,28 @@ fn validate_numerics(v: &V, prefix: &str, n: &Numerics, m: &Model) -> Result<()>
     v.check(
         2 * n.margin + 1 <= n.box_size,
         &format!("{prefix}.margin"),
-        &format!("such that the patch (2 margin + 1) fits in the box ({})", n.box_size),
+        &format!(
+            "such that the patch (2 margin + 1) fits in the box ({})",
+            n.box_size
+        ),
         n.margin,
     )?;
     v.nonneg(&format!("{prefix}.relax"), n.relax)?;
     v.nonneg(&format!("{prefix}.t_end"), n.t_end)?;
     v.pos(&format!("{prefix}.sample_every"), n.sample_every)?;
     v.nonneg(&format!("{prefix}.field_every"), n.field_every)?;
-    v.check(!n.seeds.is_empty(), &format!("{prefix}.seeds"), "a non-empty list", "[]")?;
-    v.check(n.n_cells(m.radius) >= 1, &format!("{prefix}.packing"), "large enough for one cell", n.packing)?;
+    v.check(
+        !n.seeds.is_empty(),
+        &format!("{prefix}.seeds"),
+        "a non-empty list",
+        "[]",
+    )?;
+    v.check(
+        n.n_cells(m.radius) >= 1,
+        &format!("{prefix}.packing"),
+        "large enough for one cell",
+        n.packing,
+    )?;
     Ok(())
 }
 
@@ -437,16 +479,39 @@ pub fn validate(c: &Config, origin: &str) -> Result<()> {
     validate_numerics(&v, "numerics", &c.numerics, m)?;
     for (name, s) in &c.scenarios {
         if let Some(z) = s.zeta {
-            v.check(z.is_finite(), &format!("scenarios.{name}.zeta"), "finite", z)?;
+            v.check(
+                z.is_finite(),
+                &format!("scenarios.{name}.zeta"),
+                "finite",
+                z,
+            )?;
         }
-        validate_numerics(&v, &format!("scenarios.{name}.numerics"), &c.numerics.apply(&s.numerics), m)?;
+        validate_numerics(
+            &v,
+            &format!("scenarios.{name}.numerics"),
+            &c.numerics.apply(&s.numerics),
+            m,
+        )?;
     }
     let a = &c.analysis;
-    for (k, x) in [("high_fraction", a.pressure.high_fraction), ("low_fraction", a.pressure.low_fraction)] {
-        v.check(x > 0.0 && x <= 0.5, &format!("analysis.pressure.{k}"), "in (0, 0.5]", x)?;
+    for (k, x) in [
+        ("high_fraction", a.pressure.high_fraction),
+        ("low_fraction", a.pressure.low_fraction),
+    ] {
+        v.check(
+            x > 0.0 && x <= 0.5,
+            &format!("analysis.pressure.{k}"),
+            "in (0, 0.5]",
+            x,
+        )?;
     }
     v.pos("analysis.gr.dr", a.gr.dr)?;
-    v.check(a.gr.r_max > a.gr.dr, "analysis.gr.r_max", &format!("> analysis.gr.dr ({})", a.gr.dr), a.gr.r_max)?;
+    v.check(
+        a.gr.r_max > a.gr.dr,
+        "analysis.gr.r_max",
+        &format!("> analysis.gr.dr ({})", a.gr.dr),
+        a.gr.r_max,
+    )?;
     v.nonneg("analysis.gr.r_excl", a.gr.r_excl)?;
     v.pos("analysis.sq.split_diameters", a.sq.split_diameters)?;
     v.pos("analysis.wincorr.d_min", a.wincorr.d_min)?;
@@ -458,7 +523,10 @@ pub fn validate(c: &Config, origin: &str) -> Result<()> {
     )?;
     for (name, p) in &c.panels {
         let key = format!("panels.{name}");
-        let sim = matches!(p.kind, PanelKind::PressureMap | PanelKind::Gr | PanelKind::Sq | PanelKind::Wincorr);
+        let sim = matches!(
+            p.kind,
+            PanelKind::PressureMap | PanelKind::Gr | PanelKind::Sq | PanelKind::Wincorr
+        );
         if sim {
             let s = p.scenario.as_deref().ok_or_else(|| {
                 anyhow!("error in {origin}: `{key}.scenario` must name a scenario for a simulation panel, found nothing")
@@ -469,7 +537,11 @@ pub fn validate(c: &Config, origin: &str) -> Result<()> {
                 &format!("{key}.scenario"),
                 &format!(
                     "one of {}",
-                    c.scenarios.keys().map(|k| format!("`{k}`")).collect::<Vec<_>>().join(", ")
+                    c.scenarios
+                        .keys()
+                        .map(|k| format!("`{k}`"))
+                        .collect::<Vec<_>>()
+                        .join(", ")
                 ),
                 format!("`{s}`"),
             )?;
@@ -479,20 +551,38 @@ pub fn validate(c: &Config, origin: &str) -> Result<()> {
             v.check(
                 a.gr.r_max * d < n.box_size as f64 / 2.0,
                 "analysis.gr.r_max",
-                &format!("< half the box of `{name}` ({} cell diameters)", n.box_size as f64 / 2.0 / d),
+                &format!(
+                    "< half the box of `{name}` ({} cell diameters)",
+                    n.box_size as f64 / 2.0 / d
+                ),
                 a.gr.r_max,
             )?;
         } else if let Some(ds) = &p.dataset {
-            v.check(c.datasets.contains_key(ds), &format!("{key}.dataset"), "a dataset of [datasets]", format!("`{ds}`"))?;
+            v.check(
+                c.datasets.contains_key(ds),
+                &format!("{key}.dataset"),
+                "a dataset of [datasets]",
+                format!("`{ds}`"),
+            )?;
         }
         if let Some(sizes) = &p.sizes {
             for &l in sizes {
-                v.check(l >= 16, &format!("{key}.sizes"), "box sizes of at least 16", l)?;
+                v.check(
+                    l >= 16,
+                    &format!("{key}.sizes"),
+                    "box sizes of at least 16",
+                    l,
+                )?;
             }
         }
     }
     for (name, ch) in &c.checks {
-        v.check(c.panels.contains_key(&ch.panel), &format!("checks.{name}.panel"), "a panel of [panels]", format!("`{}`", ch.panel))?;
+        v.check(
+            c.panels.contains_key(&ch.panel),
+            &format!("checks.{name}.panel"),
+            "a panel of [panels]",
+            format!("`{}`", ch.panel),
+        )?;
         v.nonneg(&format!("checks.{name}.tolerance"), ch.tolerance)?;
     }
     v.check(

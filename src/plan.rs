@@ -6,13 +6,13 @@
 //! `all`. Panels that cannot be built here (experimental panels: issue 6) are listed with the
 //! reason instead of failing the whole build.
 
-use crate::analysis::wincorr::divisors;
 use crate::config::{Loaded, PanelKind};
 use crate::model::run::RunSpec;
 use crate::model::Physics;
 use crate::pipeline::{Graph, NodeIx};
 use crate::stages::analyses::{GrParams, PressureParams, SqParams, WincorrParams};
 use crate::stages::panel::{PanelParams, RenderParams};
+use crate::stages::simulate::SimParams;
 use anyhow::Result;
 use serde_json::{json, to_value};
 use std::collections::BTreeMap;
@@ -41,9 +41,17 @@ impl Plan {
         if let Some(why) = self.unavailable.get(target) {
             anyhow::bail!("target `{target}` is not available: {why}");
         }
-        let fig: Vec<(String, NodeIx)> =
-            self.panels.iter().filter(|(k, _)| is_panel_of(k, target)).map(|(k, v)| (k.clone(), *v)).collect();
-        let missing: Vec<&String> = self.unavailable.keys().filter(|k| is_panel_of(k, target)).collect();
+        let fig: Vec<(String, NodeIx)> = self
+            .panels
+            .iter()
+            .filter(|(k, _)| is_panel_of(k, target))
+            .map(|(k, v)| (k.clone(), *v))
+            .collect();
+        let missing: Vec<&String> = self
+            .unavailable
+            .keys()
+            .filter(|k| is_panel_of(k, target))
+            .collect();
         if fig.is_empty() && missing.is_empty() {
             anyhow::bail!(
                 "unknown target `{target}`: expected `all`, a figure (fig1 .. fig5) or a panel ({})",
@@ -64,7 +72,9 @@ impl Plan {
 }
 
 fn is_panel_of(panel: &str, fig: &str) -> bool {
-    panel.len() == fig.len() + 1 && panel.starts_with(fig) && panel.as_bytes()[fig.len()].is_ascii_lowercase()
+    panel.len() == fig.len() + 1
+        && panel.starts_with(fig)
+        && panel.as_bytes()[fig.len()].is_ascii_lowercase()
 }
 
 pub fn plan(loaded: &Loaded) -> Result<Plan> {
@@ -72,9 +82,11 @@ pub fn plan(loaded: &Loaded) -> Result<Plan> {
     let mut g = Graph::new();
     let mut panels = BTreeMap::new();
     let mut unavailable = BTreeMap::new();
-    let d = 2.0 * c.model.radius;
     for (name, p) in &c.panels {
-        let sim = matches!(p.kind, PanelKind::PressureMap | PanelKind::Gr | PanelKind::Sq | PanelKind::Wincorr);
+        let sim = matches!(
+            p.kind,
+            PanelKind::PressureMap | PanelKind::Gr | PanelKind::Sq | PanelKind::Wincorr
+        );
         if !sim {
             unavailable.insert(
                 name.clone(),
@@ -116,7 +128,7 @@ pub fn plan(loaded: &Loaded) -> Result<Plan> {
                 seed,
             };
             let base = format!("simulate/{sname}/L{l}/seed{seed}");
-            let params = to_value(&spec)?;
+            let params = to_value(SimParams::from(&spec))?;
             // a panel with its own numerics gets its own node name
             let nm = match g.find(&base) {
                 Some(i) if g.nodes[i].params != params => format!("{base}@{name}"),
@@ -130,53 +142,68 @@ pub fn plan(loaded: &Loaded) -> Result<Plan> {
             "zeta": phys.zeta, "dt": num.dt, "relax": num.relax, "t_end": num.t_end,
             "sample_every": num.sample_every, "seeds": num.seeds, "sizes": p.sizes,
         });
-        let tag = |l: usize| format!("{sname}/L{l}");
         let mut inputs: Vec<(String, NodeIx)> = Vec::new();
         match p.kind {
             PanelKind::Gr => {
                 let pp = to_value(PressureParams {
-                    field: c.analysis.pressure.field,
-                    high_fraction: c.analysis.pressure.high_fraction,
-                    low_fraction: c.analysis.pressure.low_fraction,
+                    pressure: c.analysis.pressure.clone(),
                 })?;
                 let gp = to_value(GrParams {
-                    r_max: c.analysis.gr.r_max,
-                    dr: c.analysis.gr.dr,
-                    r_excl: c.analysis.gr.r_excl,
-                    min_cells: c.analysis.gr.min_cells,
-                    diameter: d,
+                    gr: c.analysis.gr.clone(),
+                    radius: c.model.radius,
                 })?;
                 for &s in &num.seeds {
                     let t = sim_node(&mut g, num.box_size, s)?;
                     let tn = g.nodes[t].name.replace("simulate/", "");
-                    let pr = g.add(format!("pressure/{tn}"), "pressure", pp.clone(), vec![("traj".into(), t)])?;
-                    let gr = g.add(format!("gr/{tn}"), "gr", gp.clone(), vec![("traj".into(), t), ("pressure".into(), pr)])?;
+                    let pr = g.add(
+                        format!("pressure/{tn}"),
+                        "pressure",
+                        pp.clone(),
+                        vec![("traj".into(), t)],
+                    )?;
+                    let gr = g.add(
+                        format!("gr/{tn}"),
+                        "gr",
+                        gp.clone(),
+                        vec![("traj".into(), t), ("pressure".into(), pr)],
+                    )?;
                     inputs.push((format!("seed{s}"), gr));
                 }
             }
             PanelKind::Wincorr => {
-                let ds = divisors(num.box_size, c.analysis.wincorr.d_min * d, c.analysis.wincorr.d_max * d);
-                let wp = to_value(WincorrParams { d: ds, min_windows: c.analysis.wincorr.min_windows, diameter: d })?;
+                let wp = to_value(WincorrParams {
+                    wincorr: c.analysis.wincorr.clone(),
+                    radius: c.model.radius,
+                })?;
                 for &s in &num.seeds {
                     let t = sim_node(&mut g, num.box_size, s)?;
                     let tn = g.nodes[t].name.replace("simulate/", "");
-                    let w = g.add(format!("wincorr/{tn}"), "wincorr", wp.clone(), vec![("traj".into(), t)])?;
+                    let w = g.add(
+                        format!("wincorr/{tn}"),
+                        "wincorr",
+                        wp.clone(),
+                        vec![("traj".into(), t)],
+                    )?;
                     inputs.push((format!("seed{s}"), w));
                 }
             }
             PanelKind::Sq => {
                 let sp = to_value(SqParams {
+                    sq: c.analysis.sq.clone(),
                     field: c.analysis.pressure.field,
-                    unresolved_bins: c.analysis.sq.unresolved_bins,
-                    split_diameters: c.analysis.sq.split_diameters,
-                    diameter: d,
+                    radius: c.model.radius,
                 })?;
                 let sizes = p.sizes.clone().unwrap_or_else(|| vec![num.box_size]);
                 for &l in &sizes {
                     for &s in &num.seeds {
                         let t = sim_node(&mut g, l, s)?;
                         let tn = g.nodes[t].name.replace("simulate/", "");
-                        let q = g.add(format!("sq/{tn}"), "sq", sp.clone(), vec![("traj".into(), t)])?;
+                        let q = g.add(
+                            format!("sq/{tn}"),
+                            "sq",
+                            sp.clone(),
+                            vec![("traj".into(), t)],
+                        )?;
                         inputs.push((format!("L{l}/seed{s}"), q));
                     }
                 }
@@ -187,7 +214,6 @@ pub fn plan(loaded: &Loaded) -> Result<Plan> {
             }
             _ => unreachable!(),
         }
-        let _ = tag;
         let pp = to_value(PanelParams {
             panel: name.clone(),
             kind: p.kind,
@@ -201,10 +227,17 @@ pub fn plan(loaded: &Loaded) -> Result<Plan> {
         if p.kind == PanelKind::PressureMap {
             rin.push(("traj".into(), inputs[0].1));
         }
-        let rp = to_value(RenderParams { panel: name.clone(), kind: p.kind })?;
+        let rp = to_value(RenderParams {
+            panel: name.clone(),
+            kind: p.kind,
+        })?;
         let r = g.add(format!("render/{name}"), "render", rp, rin)?;
         g.add_target(name.clone(), vec![r]);
         panels.insert(name.clone(), r);
     }
-    Ok(Plan { graph: g, panels, unavailable })
+    Ok(Plan {
+        graph: g,
+        panels,
+        unavailable,
+    })
 }

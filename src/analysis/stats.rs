@@ -32,7 +32,12 @@ pub fn sd(v: &[f64]) -> f64 {
 
 /// Percentile bootstrap interval (2.5 %, 97.5 %) of `stat` over resampled replicates;
 /// resamples where `stat` is None are dropped; None if fewer than half survive.
-pub fn bootstrap<T: Clone>(items: &[T], n_boot: usize, seed: u64, stat: impl Fn(&[T]) -> Option<f64>) -> Option<(f64, f64)> {
+pub fn bootstrap<T: Clone>(
+    items: &[T],
+    n_boot: usize,
+    seed: u64,
+    stat: impl Fn(&[T]) -> Option<f64>,
+) -> Option<(f64, f64)> {
     if items.is_empty() {
         return None;
     }

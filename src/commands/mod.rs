@@ -21,7 +21,13 @@ fn store_of(l: &Loaded) -> Store {
 }
 
 /// Copy a built panel's files into figures/ atomically (only files whose bytes changed).
-fn export(store: &Store, plan: &Plan, panel: &str, figures: &Path, key: &crate::pipeline::CacheKey) -> Result<Vec<PathBuf>> {
+fn export(
+    store: &Store,
+    plan: &Plan,
+    panel: &str,
+    figures: &Path,
+    key: &crate::pipeline::CacheKey,
+) -> Result<Vec<PathBuf>> {
     let _ = plan;
     let dir = store.out_dir(key);
     let mut out = Vec::new();
@@ -40,7 +46,13 @@ fn export(store: &Store, plan: &Plan, panel: &str, figures: &Path, key: &crate::
     Ok(out)
 }
 
-pub fn build(targets: &[String], cfg: &ConfigArgs, dry_run: bool, force: bool, jobs: usize) -> Result<i32> {
+pub fn build(
+    targets: &[String],
+    cfg: &ConfigArgs,
+    dry_run: bool,
+    force: bool,
+    jobs: usize,
+) -> Result<i32> {
     let loaded = load(cfg)?;
     let plan = plan(&loaded)?;
     let store = store_of(&loaded);
@@ -56,7 +68,11 @@ pub fn build(targets: &[String], cfg: &ConfigArgs, dry_run: bool, force: bool, j
         }
         skipped.extend(plan.unavailable_in(t));
     }
-    let engine = Engine { graph: &plan.graph, registry: &registry, store: &store };
+    let engine = Engine {
+        graph: &plan.graph,
+        registry: &registry,
+        store: &store,
+    };
     let ix: Vec<NodeIx> = roots.iter().map(|r| r.1).collect();
     if dry_run {
         let ex = engine.explain(&ix)?;
@@ -64,10 +80,22 @@ pub fn build(targets: &[String], cfg: &ConfigArgs, dry_run: bool, force: bool, j
         for (i, f) in &ex {
             if let Freshness::Dirty(reasons) = f {
                 n += 1;
-                println!("would run {}: {}", plan.graph.nodes[*i].name, reasons.iter().map(|r| r.to_string()).collect::<Vec<_>>().join("; "));
+                println!(
+                    "would run {}: {}",
+                    plan.graph.nodes[*i].name,
+                    reasons
+                        .iter()
+                        .map(|r| r.to_string())
+                        .collect::<Vec<_>>()
+                        .join("; ")
+                );
             }
         }
-        println!("{n} of {} stages would run (preset `{}`)", ex.len(), loaded.preset);
+        println!(
+            "{n} of {} stages would run (preset `{}`)",
+            ex.len(),
+            loaded.preset
+        );
         return Ok(0);
     }
     let t0 = std::time::Instant::now();
@@ -97,26 +125,55 @@ pub fn list(cfg: &ConfigArgs) -> Result<i32> {
     let plan = plan(&loaded)?;
     let store = store_of(&loaded);
     let registry = stages::registry();
-    let engine = Engine { graph: &plan.graph, registry: &registry, store: &store };
+    let engine = Engine {
+        graph: &plan.graph,
+        registry: &registry,
+        store: &store,
+    };
     println!("preset `{}` ({})", loaded.preset, loaded.path.display());
     println!("{:<8} {:<20} {:<7} stages", "target", "kind", "state");
     for (name, &r) in &plan.panels {
         let ex = engine.explain(&[r])?;
-        let fresh = ex.iter().filter(|x| matches!(x.1, Freshness::Fresh(_))).count();
+        let fresh = ex
+            .iter()
+            .filter(|x| matches!(x.1, Freshness::Fresh(_)))
+            .count();
         let mut kinds: BTreeMap<&str, usize> = BTreeMap::new();
         for (i, _) in &ex {
             *kinds.entry(plan.graph.nodes[*i].stage).or_default() += 1;
         }
-        let ks: Vec<String> = kinds.iter().map(|(k, n)| if *n > 1 { format!("{k} x{n}") } else { k.to_string() }).collect();
-        let state = if fresh == ex.len() { "fresh".to_string() } else { format!("stale ({}/{} fresh)", fresh, ex.len()) };
+        let ks: Vec<String> = kinds
+            .iter()
+            .map(|(k, n)| {
+                if *n > 1 {
+                    format!("{k} x{n}")
+                } else {
+                    k.to_string()
+                }
+            })
+            .collect();
+        let state = if fresh == ex.len() {
+            "fresh".to_string()
+        } else {
+            format!("stale ({}/{} fresh)", fresh, ex.len())
+        };
         let kind = serde_json::to_value(loaded.config.panels[name].kind)?;
-        println!("{:<8} {:<20} {:<7} {}", name, kind.as_str().unwrap_or(""), state, ks.join(", "));
+        println!(
+            "{:<8} {:<20} {:<7} {}",
+            name,
+            kind.as_str().unwrap_or(""),
+            state,
+            ks.join(", ")
+        );
     }
     for (p, why) in &plan.unavailable {
         println!("{:<8} {:<20} {:<7} {}", p, "-", "n/a", why);
     }
     println!("figures: fig1 .. fig5 build their panels; `all` builds every available panel");
-    println!("stage kinds: {}", registry.ids().collect::<Vec<_>>().join(", "));
+    println!(
+        "stage kinds: {}",
+        registry.ids().collect::<Vec<_>>().join(", ")
+    );
     Ok(0)
 }
 
@@ -125,7 +182,11 @@ pub fn explain_text(loaded: &Loaded, target: &str) -> Result<String> {
     let plan = plan(loaded)?;
     let store = store_of(loaded);
     let registry = stages::registry();
-    let engine = Engine { graph: &plan.graph, registry: &registry, store: &store };
+    let engine = Engine {
+        graph: &plan.graph,
+        registry: &registry,
+        store: &store,
+    };
     let roots = plan.resolve(target)?;
     let ix: Vec<NodeIx> = roots.iter().map(|r| r.1).collect();
     let mut s = format!("{target} (preset `{}`)\n", loaded.preset);
@@ -133,9 +194,13 @@ pub fn explain_text(loaded: &Loaded, target: &str) -> Result<String> {
         let name = &plan.graph.nodes[i].name;
         match f {
             Freshness::Fresh(k) => s.push_str(&format!("  fresh  {name} ({})\n", k.short())),
-            Freshness::Dirty(r) => {
-                s.push_str(&format!("  stale  {name}: {}\n", r.iter().map(|x| x.to_string()).collect::<Vec<_>>().join("; ")))
-            }
+            Freshness::Dirty(r) => s.push_str(&format!(
+                "  stale  {name}: {}\n",
+                r.iter()
+                    .map(|x| x.to_string())
+                    .collect::<Vec<_>>()
+                    .join("; ")
+            )),
         }
     }
     for (p, why) in plan.unavailable_in(target) {
@@ -158,7 +223,11 @@ pub fn gc(cfg: &ConfigArgs, dry_run: bool) -> Result<i32> {
     for p in presets {
         let l = config::load(&cfg.config, Some(&p), &cfg.sets)?;
         let plan = plan(&l)?;
-        let engine = Engine { graph: &plan.graph, registry: &registry, store: &store };
+        let engine = Engine {
+            graph: &plan.graph,
+            registry: &registry,
+            store: &store,
+        };
         let roots: Vec<NodeIx> = plan.panels.values().copied().collect();
         for (_, f) in engine.explain(&roots)? {
             if let Freshness::Fresh(k) = f {
@@ -185,7 +254,12 @@ pub fn gc(cfg: &ConfigArgs, dry_run: bool) -> Result<i32> {
             }
         }
     }
-    println!("{} {removed} unreachable entr{}; kept {}", if dry_run { "would remove" } else { "removed" }, if removed == 1 { "y" } else { "ies" }, keep.len());
+    println!(
+        "{} {removed} unreachable entr{}; kept {}",
+        if dry_run { "would remove" } else { "removed" },
+        if removed == 1 { "y" } else { "ies" },
+        keep.len()
+    );
     Ok(0)
 }
 
@@ -205,7 +279,11 @@ pub fn check_rows(loaded: &Loaded, jobs: usize, quiet: bool) -> Result<Vec<Check
     let plan = plan(loaded)?;
     let store = store_of(loaded);
     let registry = stages::registry();
-    let engine = Engine { graph: &plan.graph, registry: &registry, store: &store };
+    let engine = Engine {
+        graph: &plan.graph,
+        registry: &registry,
+        store: &store,
+    };
     let mut rows = Vec::new();
     let ui = Ui::new(quiet);
     for (name, ch) in &loaded.config.checks {
@@ -222,12 +300,18 @@ pub fn check_rows(loaded: &Loaded, jobs: usize, quiet: bool) -> Result<Vec<Check
             continue;
         };
         let rep = engine.build(&[r], &BuildOptions { jobs, force: false }, &ui)?;
-        let summary: Value = stages::read_json(&store.out_dir(&rep.roots[0].key).join(format!("{}.json", ch.panel)))?;
+        let summary: Value = stages::read_json(
+            &store
+                .out_dir(&rep.roots[0].key)
+                .join(format!("{}.json", ch.panel)),
+        )?;
         let kn = &summary["key_numbers"][&ch.quantity];
         let v = kn["value"].as_f64();
         let e = kn["err"].as_f64();
         let pass = match ch.rule {
-            CheckRule::Within => v.is_some_and(|v| (v - ch.paper).abs() <= ch.tolerance + 2.0 * e.unwrap_or(0.0)),
+            CheckRule::Within => {
+                v.is_some_and(|v| (v - ch.paper).abs() <= ch.tolerance + 2.0 * e.unwrap_or(0.0))
+            }
             CheckRule::AtLeastOrNone => v.is_none_or(|v| v >= ch.paper - ch.tolerance),
             CheckRule::None => v.is_none(),
         };
@@ -237,11 +321,25 @@ pub fn check_rows(loaded: &Loaded, jobs: usize, quiet: bool) -> Result<Vec<Check
             _ => "none".into(),
         };
         let (paper, tolerance) = match ch.rule {
-            CheckRule::Within => (format!("{}", ch.paper), format!("± {} (+ 2 err)", ch.tolerance)),
-            CheckRule::AtLeastOrNone => (format!(">= {} or none", ch.paper), format!("- {}", ch.tolerance)),
+            CheckRule::Within => (
+                format!("{}", ch.paper),
+                format!("± {} (+ 2 err)", ch.tolerance),
+            ),
+            CheckRule::AtLeastOrNone => (
+                format!(">= {} or none", ch.paper),
+                format!("- {}", ch.tolerance),
+            ),
             CheckRule::None => ("none".into(), "-".into()),
         };
-        rows.push(CheckRow { name: name.clone(), panel: ch.panel.clone(), quantity: ch.quantity.clone(), paper, ours, tolerance, pass });
+        rows.push(CheckRow {
+            name: name.clone(),
+            panel: ch.panel.clone(),
+            quantity: ch.quantity.clone(),
+            paper,
+            ours,
+            tolerance,
+            pass,
+        });
     }
     Ok(rows)
 }
@@ -249,8 +347,15 @@ pub fn check_rows(loaded: &Loaded, jobs: usize, quiet: bool) -> Result<Vec<Check
 pub fn check(cfg: &ConfigArgs, jobs: usize) -> Result<i32> {
     let loaded = load(cfg)?;
     let rows = check_rows(&loaded, jobs, cfg.quiet)?;
-    println!("episcale check: preset `{}` ({}); lengths in cell diameters", loaded.preset, loaded.path.display());
-    println!("{:<24} {:<6} {:<20} {:<18} {:<16} {:<20} result", "check", "panel", "quantity", "paper", "ours", "tolerance");
+    println!(
+        "episcale check: preset `{}` ({}); lengths in cell diameters",
+        loaded.preset,
+        loaded.path.display()
+    );
+    println!(
+        "{:<24} {:<6} {:<20} {:<18} {:<16} {:<20} result",
+        "check", "panel", "quantity", "paper", "ours", "tolerance"
+    );
     let mut fails = 0;
     for r in &rows {
         if !r.pass {
@@ -274,7 +379,12 @@ pub fn check(cfg: &ConfigArgs, jobs: usize) -> Result<i32> {
 pub fn exec(key: &str, cache: &Path) -> Result<i32> {
     let store = Store::new(cache);
     let (m, ran) = exec_stage(&store, &stages::registry(), key, &Ui::new(false))?;
-    println!("{} {} ({})", if ran { "built" } else { "already built" }, m.node, m.key.short());
+    println!(
+        "{} {} ({})",
+        if ran { "built" } else { "already built" },
+        m.node,
+        m.key.short()
+    );
     Ok(0)
 }
 
@@ -309,10 +419,17 @@ pub fn simulate(a: &SimulateArgs) -> Result<i32> {
     };
     let cells = a.cells.unwrap_or_else(|| n.n_cells(phys.radius));
     if n.dt <= 0.0 || !n.dt.is_finite() {
-        bail!("error in --dt: expected a finite number > 0, found {}", n.dt);
+        bail!(
+            "error in --dt: expected a finite number > 0, found {}",
+            n.dt
+        );
     }
     if 2 * n.margin + 1 > n.box_size {
-        bail!("error in --box: the patch (2 margin + 1 = {}) must fit in the box, found {}", 2 * n.margin + 1, n.box_size);
+        bail!(
+            "error in --box: the patch (2 margin + 1 = {}) must fit in the box, found {}",
+            2 * n.margin + 1,
+            n.box_size
+        );
     }
     let spec = RunSpec {
         physics: phys,
@@ -327,11 +444,20 @@ pub fn simulate(a: &SimulateArgs) -> Result<i32> {
         init_radius: 0.5,
         seed: a.seed,
     };
-    let threads = a.threads.unwrap_or_else(|| std::thread::available_parallelism().map(|x| x.get()).unwrap_or(1));
+    let threads = a.threads.unwrap_or_else(|| {
+        std::thread::available_parallelism()
+            .map(|x| x.get())
+            .unwrap_or(1)
+    });
     let mem = Simulation::memory_estimate(spec.box_size, cells, spec.margin, threads);
     let frames = (spec.t_end / spec.sample_every).floor() as u64 + 2;
-    let fields = if spec.field_every > 0.0 { (spec.t_end / spec.field_every).floor() as u64 + 2 } else { 1 };
-    let out_bytes = frames * cells as u64 * 9 * 8 + fields * 3 * (spec.box_size * spec.box_size * 4) as u64;
+    let fields = if spec.field_every > 0.0 {
+        (spec.t_end / spec.field_every).floor() as u64 + 2
+    } else {
+        1
+    };
+    let out_bytes =
+        frames * cells as u64 * 9 * 8 + fields * 3 * (spec.box_size * spec.box_size * 4) as u64;
     eprintln!(
         "simulate: L = {}, N = {cells}, dt = {}, relax {} + run {}; memory about {:.1} MiB, trajectory about {:.1} MiB",
         spec.box_size,
@@ -341,13 +467,21 @@ pub fn simulate(a: &SimulateArgs) -> Result<i32> {
         mem as f64 / 1048576.0,
         out_bytes as f64 / 1048576.0
     );
-    let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build()?;
-    let bar = if a.cfg.quiet { indicatif::ProgressBar::hidden() } else { indicatif::ProgressBar::new(0) };
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(threads)
+        .build()?;
+    let bar = if a.cfg.quiet {
+        indicatif::ProgressBar::hidden()
+    } else {
+        indicatif::ProgressBar::new(0)
+    };
     let t0 = std::time::Instant::now();
-    let tr = pool.install(|| run(&spec, |d, t| {
-        bar.set_length(t);
-        bar.set_position(d);
-    }));
+    let tr = pool.install(|| {
+        run(&spec, |d, t| {
+            bar.set_length(t);
+            bar.set_position(d);
+        })
+    });
     bar.finish_and_clear();
     let tr = tr?;
     let wall = t0.elapsed().as_secs_f64();
@@ -369,7 +503,10 @@ pub fn simulate(a: &SimulateArgs) -> Result<i32> {
     v["wall_seconds"] = json!(wall);
     v["threads"] = json!(threads);
     v["cell_node_updates_per_s"] = json!(tr.steps as f64 * cells as f64 * (p * p) as f64 / wall);
-    crate::pipeline::store::write_atomic(&a.out.join("summary.json"), serde_json::to_string_pretty(&v)?.as_bytes())?;
+    crate::pipeline::store::write_atomic(
+        &a.out.join("summary.json"),
+        serde_json::to_string_pretty(&v)?.as_bytes(),
+    )?;
     println!("{}", serde_json::to_string_pretty(&v)?);
     Ok(0)
 }

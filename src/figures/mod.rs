@@ -91,16 +91,27 @@ where
     DB::ErrorType: 'static,
 {
     root.fill(&WHITE).map_err(|e| anyhow!("{e:?}"))?;
-    let xs = p.series.iter().flat_map(|s| s.x.iter().copied()).chain(p.v_marks.iter().map(|m| m.0));
+    let xs = p
+        .series
+        .iter()
+        .flat_map(|s| s.x.iter().copied())
+        .chain(p.v_marks.iter().map(|m| m.0));
     let (x0, x1) = finite_range(xs, p.log_x);
     let ys = p
         .series
         .iter()
-        .flat_map(|s| s.y.iter().zip(&s.err).flat_map(|(y, e)| [y - e.max(0.0).min(y.abs() * 10.0 + 10.0), y + e.max(0.0)]))
+        .flat_map(|s| {
+            s.y.iter()
+                .zip(&s.err)
+                .flat_map(|(y, e)| [y - e.max(0.0).min(y.abs() * 10.0 + 10.0), y + e.max(0.0)])
+        })
         .chain(p.h_line);
     let (y0, y1) = finite_range(ys.filter(|v| v.is_finite()), p.log_y);
     let mut b = ChartBuilder::on(root);
-    b.margin(24).x_label_area_size(90).y_label_area_size(120).caption(&p.title, ("sans-serif", FONT_TITLE));
+    b.margin(24)
+        .x_label_area_size(90)
+        .y_label_area_size(120)
+        .caption(&p.title, ("sans-serif", FONT_TITLE));
     macro_rules! body {
         ($chart:expr) => {{
             let mut chart = $chart;
@@ -117,25 +128,44 @@ where
                 .map_err(|e| anyhow!("{e:?}"))?;
             if let Some(h) = p.h_line {
                 chart
-                    .draw_series(LineSeries::new(vec![(x0, h), (x1, h)], BLACK.mix(0.5).stroke_width(2)))
+                    .draw_series(LineSeries::new(
+                        vec![(x0, h), (x1, h)],
+                        BLACK.mix(0.5).stroke_width(2),
+                    ))
                     .map_err(|e| anyhow!("{e:?}"))?;
             }
             for (x, label) in &p.v_marks {
                 chart
-                    .draw_series(DashedLineSeries::new(vec![(*x, y0), (*x, y1)], 10, 6, BLACK.stroke_width(2)))
+                    .draw_series(DashedLineSeries::new(
+                        vec![(*x, y0), (*x, y1)],
+                        10,
+                        6,
+                        BLACK.stroke_width(2),
+                    ))
                     .map_err(|e| anyhow!("{e:?}"))?;
                 chart
-                    .draw_series(std::iter::once(Text::new(label.clone(), (*x, y1), ("sans-serif", FONT_TICK).into_font())))
+                    .draw_series(std::iter::once(Text::new(
+                        label.clone(),
+                        (*x, y1),
+                        ("sans-serif", FONT_TICK).into_font(),
+                    )))
                     .map_err(|e| anyhow!("{e:?}"))?;
             }
             for s in &p.series {
                 let c = s.color;
-                let pts: Vec<(f64, f64)> = s.x.iter().zip(&s.y).filter(|(x, y)| x.is_finite() && y.is_finite()).map(|(x, y)| (*x, *y)).collect();
+                let pts: Vec<(f64, f64)> =
+                    s.x.iter()
+                        .zip(&s.y)
+                        .filter(|(x, y)| x.is_finite() && y.is_finite())
+                        .map(|(x, y)| (*x, *y))
+                        .collect();
                 chart
                     .draw_series(LineSeries::new(pts.clone(), c.stroke_width(3)))
                     .map_err(|e| anyhow!("{e:?}"))?
                     .label(s.name.clone())
-                    .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 30, y)], c.stroke_width(4)));
+                    .legend(move |(x, y)| {
+                        PathElement::new(vec![(x, y), (x + 30, y)], c.stroke_width(4))
+                    });
                 for i in 0..s.x.len() {
                     let (x, y, e) = (s.x[i], s.y[i], s.err.get(i).copied().unwrap_or(f64::NAN));
                     if !(x.is_finite() && y.is_finite()) {
@@ -143,13 +173,26 @@ where
                     }
                     if e.is_finite() && e > 0.0 {
                         chart
-                            .draw_series(std::iter::once(ErrorBar::new_vertical(x, y - e, y, y + e, c.stroke_width(2), 12)))
+                            .draw_series(std::iter::once(ErrorBar::new_vertical(
+                                x,
+                                y - e,
+                                y,
+                                y + e,
+                                c.stroke_width(2),
+                                12,
+                            )))
                             .map_err(|e| anyhow!("{e:?}"))?;
                     }
                     let hollow = s.hollow.get(i).copied().unwrap_or(false);
-                    let style = if hollow { c.stroke_width(2) } else { c.filled() };
+                    let style = if hollow {
+                        c.stroke_width(2)
+                    } else {
+                        c.filled()
+                    };
                     if s.x.len() <= 60 || hollow {
-                        chart.draw_series(std::iter::once(Circle::new((x, y), 6, style))).map_err(|e| anyhow!("{e:?}"))?;
+                        chart
+                            .draw_series(std::iter::once(Circle::new((x, y), 6, style)))
+                            .map_err(|e| anyhow!("{e:?}"))?;
                     }
                 }
             }
@@ -162,16 +205,28 @@ where
                 .draw()
                 .map_err(|e| anyhow!("{e:?}"))?;
             if let Some(n) = &p.note {
-                root.draw(&Text::new(n.clone(), (140, (H as i32) - 150), ("sans-serif", FONT_TICK).into_font().color(&RED)))
-                    .map_err(|e| anyhow!("{e:?}"))?;
+                root.draw(&Text::new(
+                    n.clone(),
+                    (140, (H as i32) - 150),
+                    ("sans-serif", FONT_TICK).into_font().color(&RED),
+                ))
+                .map_err(|e| anyhow!("{e:?}"))?;
             }
         }};
     }
     match (p.log_x, p.log_y) {
-        (true, false) => body!(b.build_cartesian_2d((x0..x1).log_scale(), y0..y1).map_err(|e| anyhow!("{e:?}"))?),
-        (true, true) => body!(b.build_cartesian_2d((x0..x1).log_scale(), (y0..y1).log_scale()).map_err(|e| anyhow!("{e:?}"))?),
-        (false, true) => body!(b.build_cartesian_2d(x0..x1, (y0..y1).log_scale()).map_err(|e| anyhow!("{e:?}"))?),
-        (false, false) => body!(b.build_cartesian_2d(x0..x1, y0..y1).map_err(|e| anyhow!("{e:?}"))?),
+        (true, false) => body!(b
+            .build_cartesian_2d((x0..x1).log_scale(), y0..y1)
+            .map_err(|e| anyhow!("{e:?}"))?),
+        (true, true) => body!(b
+            .build_cartesian_2d((x0..x1).log_scale(), (y0..y1).log_scale())
+            .map_err(|e| anyhow!("{e:?}"))?),
+        (false, true) => body!(b
+            .build_cartesian_2d(x0..x1, (y0..y1).log_scale())
+            .map_err(|e| anyhow!("{e:?}"))?),
+        (false, false) => body!(b
+            .build_cartesian_2d(x0..x1, y0..y1)
+            .map_err(|e| anyhow!("{e:?}"))?),
     }
     root.present().map_err(|e| anyhow!("{e:?}"))?;
     Ok(())
@@ -204,15 +259,27 @@ fn colour(t: f64) -> RGBColor {
     let t = t.clamp(0.0, 1.0);
     let (r, g, b) = if t < 0.5 {
         let u = t / 0.5;
-        (33.0 + u * (247.0 - 33.0), 102.0 + u * (247.0 - 102.0), 172.0 + u * (247.0 - 172.0))
+        (
+            33.0 + u * (247.0 - 33.0),
+            102.0 + u * (247.0 - 102.0),
+            172.0 + u * (247.0 - 172.0),
+        )
     } else {
         let u = (t - 0.5) / 0.5;
-        (247.0 + u * (178.0 - 247.0), 247.0 + u * (24.0 - 247.0), 247.0 + u * (43.0 - 247.0))
+        (
+            247.0 + u * (178.0 - 247.0),
+            247.0 + u * (24.0 - 247.0),
+            247.0 + u * (43.0 - 247.0),
+        )
     };
     RGBColor(r as u8, g as u8, b as u8)
 }
 
-fn draw_heat<DB: DrawingBackend>(root: &DrawingArea<DB, Shift>, h: &HeatMap, max_cells: usize) -> Result<()>
+fn draw_heat<DB: DrawingBackend>(
+    root: &DrawingArea<DB, Shift>,
+    h: &HeatMap,
+    max_cells: usize,
+) -> Result<()>
 where
     DB::ErrorType: 'static,
 {
@@ -221,7 +288,11 @@ where
     // robust colour range: 2nd-98th percentile
     let mut v: Vec<f64> = h.field.iter().copied().filter(|x| x.is_finite()).collect();
     v.sort_by(f64::total_cmp);
-    let (lo, hi) = if v.is_empty() { (0.0, 1.0) } else { (v[v.len() / 50], v[v.len() - 1 - v.len() / 50]) };
+    let (lo, hi) = if v.is_empty() {
+        (0.0, 1.0)
+    } else {
+        (v[v.len() / 50], v[v.len() - 1 - v.len() / 50])
+    };
     let span = (hi - lo).max(1e-12);
     let ext = h.l as f64 * h.scale;
     let mut chart = ChartBuilder::on(&main)
@@ -246,7 +317,11 @@ where
     for y in (0..l).step_by(step) {
         for x in (0..l).step_by(step) {
             let val = h.field[y * l + x];
-            let c = if val.is_finite() { colour((val - lo) / span) } else { RGBColor(200, 200, 200) };
+            let c = if val.is_finite() {
+                colour((val - lo) / span)
+            } else {
+                RGBColor(200, 200, 200)
+            };
             let (x0, y0) = (x as f64 * h.scale, y as f64 * h.scale);
             let s = step as f64 * h.scale;
             rects.push(Rectangle::new([(x0, y0), (x0 + s, y0 + s)], c.filled()));
@@ -264,7 +339,10 @@ where
             }
         }
         chart
-            .draw_series(pts.into_iter().map(|p| Circle::new(p, 1, BLACK.mix(0.7).filled())))
+            .draw_series(
+                pts.into_iter()
+                    .map(|p| Circle::new(p, 1, BLACK.mix(0.7).filled())),
+            )
             .map_err(|e| anyhow!("{e:?}"))?;
     }
     // colour bar
@@ -300,15 +378,36 @@ pub fn heat_map(h: &HeatMap, out: &Path, stem: &str) -> Result<()> {
     register_fonts();
     let png = out.join(format!("{stem}.png"));
     let svg = out.join(format!("{stem}.svg"));
-    draw_heat(&BitMapBackend::new(&png, (W + 260, H)).into_drawing_area(), h, 400)?;
+    draw_heat(
+        &BitMapBackend::new(&png, (W + 260, H)).into_drawing_area(),
+        h,
+        400,
+    )?;
     // SVG: one rect per node is huge; draw at most 120 x 120 blocks
-    let h_svg = HeatMap { owner: None, ..HeatMap { title: h.title.clone(), field: h.field.clone(), owner: None, l: h.l, unit_label: h.unit_label.clone(), axis_label: h.axis_label.clone(), scale: h.scale } };
-    draw_heat(&SVGBackend::new(&svg, (W + 260, H)).into_drawing_area(), &h_svg, 120)?;
+    let h_svg = HeatMap {
+        owner: None,
+        ..HeatMap {
+            title: h.title.clone(),
+            field: h.field.clone(),
+            owner: None,
+            l: h.l,
+            unit_label: h.unit_label.clone(),
+            axis_label: h.axis_label.clone(),
+            scale: h.scale,
+        }
+    };
+    draw_heat(
+        &SVGBackend::new(&svg, (W + 260, H)).into_drawing_area(),
+        &h_svg,
+        120,
+    )?;
     Ok(())
 }
 
 fn arr(v: &Value) -> Vec<f64> {
-    v.as_array().map(|a| a.iter().map(|x| x.as_f64().unwrap_or(f64::NAN)).collect()).unwrap_or_default()
+    v.as_array()
+        .map(|a| a.iter().map(|x| x.as_f64().unwrap_or(f64::NAN)).collect())
+        .unwrap_or_default()
 }
 
 fn key_value(summary: &Value, k: &str) -> Option<f64> {
@@ -325,7 +424,13 @@ fn fmt_pm(summary: &Value, k: &str) -> String {
 }
 
 /// Draw one panel from its summary.
-pub fn render_panel(panel: &str, kind: crate::config::PanelKind, s: &Value, traj: Option<&Path>, out: &Path) -> Result<()> {
+pub fn render_panel(
+    panel: &str,
+    kind: crate::config::PanelKind,
+    s: &Value,
+    traj: Option<&Path>,
+    out: &Path,
+) -> Result<()> {
     use crate::config::PanelKind as K;
     let c = &s["curves"];
     let preset = s["preset"].as_str().unwrap_or("?");
@@ -352,7 +457,11 @@ pub fn render_panel(panel: &str, kind: crate::config::PanelKind, s: &Value, traj
                     y_label: "g(r)".into(),
                     log_x: false,
                     log_y: false,
-                    series: vec![mk("high-high", "g_hh", "g_hh_sem", 1), mk("low-low", "g_ll", "g_ll_sem", 0), mk("cross", "g_hl", "g_hl_sem", 2)],
+                    series: vec![
+                        mk("high-high", "g_hh", "g_hh_sem", 1),
+                        mk("low-low", "g_ll", "g_ll_sem", 0),
+                        mk("cross", "g_hl", "g_hl_sem", 2),
+                    ],
                     h_line: Some(1.0),
                     v_marks: marks,
                     note: if key_value(s, "segregation_length").is_none() {
@@ -369,7 +478,10 @@ pub fn render_panel(panel: &str, kind: crate::config::PanelKind, s: &Value, traj
         }
         K::Wincorr => {
             let d = arr(&c["d"]);
-            let ok: Vec<bool> = c["enough_windows"].as_array().map(|a| a.iter().map(|x| x.as_bool().unwrap_or(false)).collect()).unwrap_or_default();
+            let ok: Vec<bool> = c["enough_windows"]
+                .as_array()
+                .map(|a| a.iter().map(|x| x.as_bool().unwrap_or(false)).collect())
+                .unwrap_or_default();
             let mut marks = Vec::new();
             if let Some(v) = key_value(s, "crossover_d") {
                 marks.push((v, format!(" d* {}", fmt_pm(s, "crossover_d"))));
@@ -391,7 +503,11 @@ pub fn render_panel(panel: &str, kind: crate::config::PanelKind, s: &Value, traj
                     }],
                     h_line: Some(0.0),
                     v_marks: marks,
-                    note: if key_value(s, "crossover_d").is_none() { Some("no sign change in range".into()) } else { None },
+                    note: if key_value(s, "crossover_d").is_none() {
+                        Some("no sign change in range".into())
+                    } else {
+                        None
+                    },
                 },
                 out,
                 panel,
@@ -414,7 +530,10 @@ pub fn render_panel(panel: &str, kind: crate::config::PanelKind, s: &Value, traj
                     color: PALETTE[i % PALETTE.len()],
                 });
                 match z["low_q_wavelength"].as_f64() {
-                    Some(wl) => marks.push((2.0 * std::f64::consts::PI / wl, format!(" L={l}: {wl:.1} D"))),
+                    Some(wl) => marks.push((
+                        2.0 * std::f64::consts::PI / wl,
+                        format!(" L={l}: {wl:.1} D"),
+                    )),
                     None => notes.push(format!("L={l}: low-q peak unresolved")),
                 }
             }
@@ -428,7 +547,11 @@ pub fn render_panel(panel: &str, kind: crate::config::PanelKind, s: &Value, traj
                     series,
                     h_line: None,
                     v_marks: marks,
-                    note: if notes.is_empty() { None } else { Some(notes.join("; ")) },
+                    note: if notes.is_empty() {
+                        None
+                    } else {
+                        Some(notes.join("; "))
+                    },
                 },
                 out,
                 panel,

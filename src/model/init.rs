@@ -100,6 +100,16 @@ pub fn disk_cell(x: f64, y: f64, r0: f64, phys: &Physics, l: usize, margin: usiz
 }
 
 /// `n` random cells in an `l` box, disks of radius `r0`.
-pub fn random_cells(phys: &Physics, l: usize, n: usize, margin: usize, r0: f64, seed: u64) -> Vec<Cell> {
-    random_centres(l, n, seed).into_iter().map(|(x, y)| disk_cell(x, y, r0, phys, l, margin)).collect()
+pub fn random_cells(
+    phys: &Physics,
+    l: usize,
+    n: usize,
+    margin: usize,
+    r0: f64,
+    seed: u64,
+) -> Vec<Cell> {
+    random_centres(l, n, seed)
+        .into_iter()
+        .map(|(x, y)| disk_cell(x, y, r0, phys, l, margin))
+        .collect()
 }

@@ -52,7 +52,11 @@ pub fn flatten(prefix: &str, v: &serde_json::Value, out: &mut Vec<(String, serde
     match v {
         serde_json::Value::Object(m) if !m.is_empty() => {
             for (k, x) in m {
-                let p = if prefix.is_empty() { k.clone() } else { format!("{prefix}.{k}") };
+                let p = if prefix.is_empty() {
+                    k.clone()
+                } else {
+                    format!("{prefix}.{k}")
+                };
                 flatten(&p, x, out);
             }
         }

@@ -20,7 +20,9 @@ impl Progress {
         Progress { bar }
     }
     pub fn hidden() -> Self {
-        Progress { bar: indicatif::ProgressBar::hidden() }
+        Progress {
+            bar: indicatif::ProgressBar::hidden(),
+        }
     }
     /// Announce the total amount of work (e.g. time steps).
     pub fn set_length(&self, n: u64) {
@@ -102,7 +104,10 @@ impl Registry {
     /// Register a stage kind; a duplicate id is a programming error.
     pub fn add(&mut self, s: Box<dyn Stage>) {
         let id = s.id();
-        assert!(self.stages.insert(id, s).is_none(), "stage `{id}` registered twice");
+        assert!(
+            self.stages.insert(id, s).is_none(),
+            "stage `{id}` registered twice"
+        );
     }
     pub fn get(&self, id: &str) -> Result<&dyn Stage> {
         self.stages

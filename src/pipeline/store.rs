@@ -91,7 +91,8 @@ pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
         unique_suffix()
     ));
     {
-        let mut f = fs::File::create(&tmp).with_context(|| format!("creating {}", tmp.display()))?;
+        let mut f =
+            fs::File::create(&tmp).with_context(|| format!("creating {}", tmp.display()))?;
         f.write_all(&bytes)?;
         f.sync_all()?;
     }
@@ -102,7 +103,11 @@ pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
 fn unique_suffix() -> String {
     use std::sync::atomic::{AtomicU64, Ordering};
     static N: AtomicU64 = AtomicU64::new(0);
-    format!("{}-{}", std::process::id(), N.fetch_add(1, Ordering::Relaxed))
+    format!(
+        "{}-{}",
+        std::process::id(),
+        N.fetch_add(1, Ordering::Relaxed)
+    )
 }
 
 /// Hash over an entry's file records (sorted by name).
@@ -170,7 +175,11 @@ impl Store {
         }
         let files_hash = output_hash(&m.files);
         if files_hash != m.output_hash {
-            bail!("cache entry {} ({}) has an inconsistent manifest", key.short(), m.node);
+            bail!(
+                "cache entry {} ({}) has an inconsistent manifest",
+                key.short(),
+                m.node
+            );
         }
         Ok(m)
     }
@@ -179,7 +188,10 @@ impl Store {
     pub fn remove(&self, key: &CacheKey) -> Result<()> {
         let dir = self.entry_dir(key);
         if dir.exists() {
-            let trash = self.root.join("tmp").join(format!("trash-{}-{}", key.short(), unique_suffix()));
+            let trash =
+                self.root
+                    .join("tmp")
+                    .join(format!("trash-{}-{}", key.short(), unique_suffix()));
             fs::create_dir_all(self.root.join("tmp"))?;
             fs::rename(&dir, &trash)?;
             fs::remove_dir_all(&trash).ok();
@@ -203,7 +215,8 @@ impl Store {
             Ok(()) => {}
             Err(fs::TryLockError::WouldBlock) => {
                 on_wait();
-                f.lock().with_context(|| format!("waiting for lock {}", path.display()))?;
+                f.lock()
+                    .with_context(|| format!("waiting for lock {}", path.display()))?;
             }
             Err(fs::TryLockError::Error(e)) => return Err(e).context("taking a cache lock"),
         }
@@ -212,7 +225,10 @@ impl Store {
 
     /// A fresh work folder under `tmp/` for a stage about to run.
     pub fn work_dir(&self, key: &CacheKey) -> Result<PathBuf> {
-        let dir = self.root.join("tmp").join(format!("{}-{}", key.short(), unique_suffix()));
+        let dir = self
+            .root
+            .join("tmp")
+            .join(format!("{}-{}", key.short(), unique_suffix()));
         fs::create_dir_all(dir.join("out"))?;
         Ok(dir)
     }
@@ -248,7 +264,10 @@ impl Store {
             files,
             seconds,
         };
-        write_atomic(&work.join("preimage.json"), &serde_json::to_vec_pretty(preimage)?)?;
+        write_atomic(
+            &work.join("preimage.json"),
+            &serde_json::to_vec_pretty(preimage)?,
+        )?;
         write_atomic(&work.join("spec.json"), &serde_json::to_vec_pretty(spec)?)?;
         write_atomic(&work.join("manifest.json"), &serde_json::to_vec_pretty(&m)?)?;
         let dest = self.entry_dir(key);
@@ -262,7 +281,8 @@ impl Store {
             }
             self.remove(key)?;
         }
-        fs::rename(work, &dest).with_context(|| format!("renaming entry into {}", dest.display()))?;
+        fs::rename(work, &dest)
+            .with_context(|| format!("renaming entry into {}", dest.display()))?;
         if let Ok(d) = fs::File::open(dest.parent().unwrap()) {
             d.sync_all().ok();
         }
@@ -280,18 +300,27 @@ impl Store {
     }
 
     fn node_record_path(&self, node: &str) -> PathBuf {
-        self.root.join("nodes").join(format!("{}.json", &sha256_hex(node.as_bytes())[..24]))
+        self.root
+            .join("nodes")
+            .join(format!("{}.json", &sha256_hex(node.as_bytes())[..24]))
     }
 
     /// Save the spec of a planned stage so `exec-stage <key>` can run it.
     pub fn save_spec(&self, key: &CacheKey, spec: &Spec) -> Result<()> {
-        write_atomic(&self.root.join("specs").join(format!("{}.json", key.0)), &serde_json::to_vec_pretty(spec)?)
+        write_atomic(
+            &self.root.join("specs").join(format!("{}.json", key.0)),
+            &serde_json::to_vec_pretty(spec)?,
+        )
     }
 
     pub fn load_spec(&self, key: &str) -> Result<Spec> {
-        for p in [self.root.join("specs").join(format!("{key}.json")), self.root.join("entries").join(key).join("spec.json")] {
+        for p in [
+            self.root.join("specs").join(format!("{key}.json")),
+            self.root.join("entries").join(key).join("spec.json"),
+        ] {
             if let Ok(b) = fs::read(&p) {
-                return serde_json::from_slice(&b).with_context(|| format!("reading {}", p.display()));
+                return serde_json::from_slice(&b)
+                    .with_context(|| format!("reading {}", p.display()));
             }
         }
         // allow a unique prefix
@@ -306,8 +335,12 @@ impl Store {
             }
         }
         match hits.len() {
-            1 => serde_json::from_slice(&fs::read(&hits[0])?).with_context(|| format!("reading {}", hits[0].display())),
-            0 => bail!("no planned or built stage has key `{key}` in {}", self.root.display()),
+            1 => serde_json::from_slice(&fs::read(&hits[0])?)
+                .with_context(|| format!("reading {}", hits[0].display())),
+            0 => bail!(
+                "no planned or built stage has key `{key}` in {}",
+                self.root.display()
+            ),
             _ => bail!("key prefix `{key}` is ambiguous ({} matches)", hits.len()),
         }
     }
@@ -332,7 +365,11 @@ fn collect_files(base: &Path, dir: &Path, out: &mut Vec<String>) -> Result<()> {
         if e.file_type()?.is_dir() {
             collect_files(base, &p, out)?;
         } else {
-            let rel = p.strip_prefix(base).unwrap().to_string_lossy().replace('\\', "/");
+            let rel = p
+                .strip_prefix(base)
+                .unwrap()
+                .to_string_lossy()
+                .replace('\\', "/");
             out.push(rel);
         }
     }

@@ -40,8 +40,12 @@ impl Stage for Synthetic {
     fn run(&self, ctx: &RunCtx) -> Result<()> {
         let p: Params = ctx.params()?;
         if let Some(log) = &p.log {
-            let mut f = std::fs::OpenOptions::new().create(true).append(true).open(log)?;
-            writeln!(f, "{}", ctx.node)?;
+            let mut f = std::fs::OpenOptions::new()
+                .create(true)
+                .append(true)
+                .open(log)?;
+            // one write(2) per line: O_APPEND keeps concurrent writers' lines whole
+            f.write_all(format!("{}\n", ctx.node).as_bytes())?;
         }
         if p.sleep_ms > 0 {
             std::thread::sleep(std::time::Duration::from_millis(p.sleep_ms));
@@ -51,9 +55,16 @@ impl Stage for Synthetic {
             acc.push_str(role);
             acc.push_str(&std::fs::read_to_string(dir.join("out.txt"))?);
         }
-        let body = if p.constant { "constant\n".to_string() } else { format!("{}\n", sha256_hex(acc.as_bytes())) };
+        let body = if p.constant {
+            "constant\n".to_string()
+        } else {
+            format!("{}\n", sha256_hex(acc.as_bytes()))
+        };
         let path = ctx.out_file("out.txt");
-        if p.abort_if_exists.as_ref().is_some_and(|f| std::path::Path::new(f).exists()) {
+        if p.abort_if_exists
+            .as_ref()
+            .is_some_and(|f| std::path::Path::new(f).exists())
+        {
             let mut f = std::fs::File::create(&path)?;
             f.write_all(&body.as_bytes()[..body.len() / 2])?;
             f.sync_all()?;

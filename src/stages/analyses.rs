@@ -3,8 +3,9 @@
 
 use super::simulate::{read_fields, read_trajectory};
 use super::{sig, write_json};
+use crate::analysis::wincorr::divisors;
 use crate::analysis::{pressure, rdf, sq, wincorr};
-use crate::config::PressureField;
+use crate::config::{GrCfg, PressureCfg, PressureField, SqCfg, WincorrCfg};
 use crate::npy;
 use crate::pipeline::{RunCtx, Stage};
 use anyhow::{bail, Result};
@@ -20,12 +21,13 @@ fn field_name(f: PressureField) -> &'static str {
 
 // ---------------------------------------------------------------- pressure
 
+/// Stage params are keyed by their paper.toml paths, so `explain` can name the key that
+/// changed (`param `analysis.gr.dr` changed 0.1 -> 0.05`).
 #[derive(Debug, Clone, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct PressureParams {
-    pub field: PressureField,
-    pub high_fraction: f64,
-    pub low_fraction: f64,
+    #[serde(rename = "analysis.pressure")]
+    pub pressure: PressureCfg,
 }
 
 pub struct Pressure;
@@ -41,7 +43,7 @@ impl Stage for Pressure {
         "per-cell pressure (mean within R of the centre) and high/low labels per frame"
     }
     fn run(&self, ctx: &RunCtx) -> Result<()> {
-        let p: PressureParams = ctx.params()?;
+        let p = ctx.params::<PressureParams>()?.pressure;
         let t = read_trajectory(ctx.input("traj")?)?;
         let vals = match p.field {
             PressureField::Osm => &t.p_osm,
@@ -49,7 +51,11 @@ impl Stage for Pressure {
         };
         let mut labels = Vec::with_capacity(vals.len());
         for f in 0..t.frames {
-            let lab = pressure::labels(&vals[f * t.cells..(f + 1) * t.cells], p.high_fraction, p.low_fraction);
+            let lab = pressure::labels(
+                &vals[f * t.cells..(f + 1) * t.cells],
+                p.high_fraction,
+                p.low_fraction,
+            );
             labels.extend(lab.into_iter().map(|x| x as f64));
         }
         npy::write_f64(&ctx.out_file("pressure.npy"), &[t.frames, t.cells], vals)?;
@@ -67,13 +73,11 @@ impl Stage for Pressure {
 #[derive(Debug, Clone, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct GrParams {
-    /// In cell diameters.
-    pub r_max: f64,
-    pub dr: f64,
-    pub r_excl: f64,
-    pub min_cells: usize,
-    /// Cell diameter in lattice units.
-    pub diameter: f64,
+    /// Lengths in cell diameters.
+    #[serde(rename = "analysis.gr")]
+    pub gr: GrCfg,
+    #[serde(rename = "model.radius")]
+    pub radius: f64,
 }
 
 /// Summary of one g(r) (lengths in cell diameters).
@@ -95,7 +99,9 @@ pub struct GrSummary {
 }
 
 pub fn gr_csv(g: &rdf::Rdf, scale: f64) -> String {
-    let mut s = String::from("r_lo,r_hi,r_center,count_all,count_hh,count_ll,count_hl,g_all,g_hh,g_ll,g_hl\n");
+    let mut s = String::from(
+        "r_lo,r_hi,r_center,count_all,count_hh,count_ll,count_hl,g_all,g_hh,g_ll,g_hl\n",
+    );
     let (ga, gh, gl, gx) = (g.g_all(), g.g_hh(), g.g_ll(), g.g_hl());
     for i in 0..g.n_bins {
         let lo = i as f64 * g.dr / scale;
@@ -153,22 +159,34 @@ impl Stage for Gr {
         "g_all, g_hh, g_ll, g_cross of high/low-pressure cells; segregation length"
     }
     fn run(&self, ctx: &RunCtx) -> Result<()> {
-        let p: GrParams = ctx.params()?;
+        let GrParams { gr: p, radius } = ctx.params()?;
         let t = read_trajectory(ctx.input("traj")?)?;
         let labels = npy::read(&ctx.input("pressure")?.join("labels.npy"))?.data;
-        let d = p.diameter;
+        let d = 2.0 * radius;
         if p.r_max * d >= t.l as f64 / 2.0 {
-            bail!("g(r): r_max = {} D = {} must be < half the box ({})", p.r_max, p.r_max * d, t.l as f64 / 2.0);
+            bail!(
+                "g(r): r_max = {} D = {} must be < half the box ({})",
+                p.r_max,
+                p.r_max * d,
+                t.l as f64 / 2.0
+            );
         }
         let mut g = rdf::Rdf::new(t.l as f64, p.r_max * d, p.dr * d);
         for f in 0..t.frames {
             let s = f * t.cells..(f + 1) * t.cells;
-            let pts: Vec<(f64, f64)> = t.x[s.clone()].iter().zip(&t.y[s.clone()]).map(|(a, b)| (*a, *b)).collect();
+            let pts: Vec<(f64, f64)> = t.x[s.clone()]
+                .iter()
+                .zip(&t.y[s.clone()])
+                .map(|(a, b)| (*a, *b))
+                .collect();
             let lab: Vec<i8> = labels[s].iter().map(|&x| x as i8).collect();
             g.add_frame(&pts, &lab);
         }
         std::fs::write(ctx.out_file("gr.csv"), gr_csv(&g, d))?;
-        write_json(&ctx.out_file("summary.json"), &gr_summary(&g, d, p.r_excl, p.min_cells))
+        write_json(
+            &ctx.out_file("summary.json"),
+            &gr_summary(&g, d, p.r_excl, p.min_cells),
+        )
     }
 }
 
@@ -177,10 +195,12 @@ impl Stage for Gr {
 #[derive(Debug, Clone, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct SqParams {
+    #[serde(rename = "analysis.sq")]
+    pub sq: SqCfg,
+    #[serde(rename = "analysis.pressure.field")]
     pub field: PressureField,
-    pub unresolved_bins: usize,
-    pub split_diameters: f64,
-    pub diameter: f64,
+    #[serde(rename = "model.radius")]
+    pub radius: f64,
 }
 
 #[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
@@ -206,12 +226,20 @@ pub struct SqSummary {
     pub unresolved_bins: usize,
 }
 
-pub fn sq_summary(r: &sq::RadialS, snapshots: usize, d: f64, split: f64, unresolved: usize) -> SqSummary {
+pub fn sq_summary(
+    r: &sq::RadialS,
+    snapshots: usize,
+    d: f64,
+    split: f64,
+    unresolved: usize,
+) -> SqSummary {
     let (low, high, low_bin) = sq::peaks(r, split * d, unresolved);
     let n: Vec<usize> = (1..r.s.len()).collect();
     SqSummary {
         box_size: r.l,
-        q: n.iter().map(|&k| 2.0 * std::f64::consts::PI * k as f64 * d / r.l as f64).collect(),
+        q: n.iter()
+            .map(|&k| 2.0 * std::f64::consts::PI * k as f64 * d / r.l as f64)
+            .collect(),
         s: n.iter().map(|&k| r.s[k]).collect(),
         n_modes: n.iter().map(|&k| r.n_modes[k]).collect(),
         n,
@@ -219,7 +247,11 @@ pub fn sq_summary(r: &sq::RadialS, snapshots: usize, d: f64, split: f64, unresol
         low_q_wavelength: low.map(|p| p.wavelength / d),
         high_q_wavelength: high.map(|p| p.wavelength / d),
         low_q_bin: low_bin,
-        parseval_rel_error: if r.variance > 0.0 { (r.parseval_sum - r.variance).abs() / r.variance } else { 0.0 },
+        parseval_rel_error: if r.variance > 0.0 {
+            (r.parseval_sum - r.variance).abs() / r.variance
+        } else {
+            0.0
+        },
         diameter: d,
         split_diameters: split,
         unresolved_bins: unresolved,
@@ -248,15 +280,25 @@ impl Stage for Sq {
         "radially averaged structure factor of the pressure field; low-q and high-q peaks"
     }
     fn run(&self, ctx: &RunCtx) -> Result<()> {
-        let p: SqParams = ctx.params()?;
-        let (_, fields, l) = read_fields(ctx.input("traj")?, field_name(p.field))?;
+        let SqParams {
+            sq: p,
+            field,
+            radius,
+        } = ctx.params()?;
+        let (_, fields, l) = read_fields(ctx.input("traj")?, field_name(field))?;
         if fields.is_empty() {
             bail!("S(q): the trajectory has no field snapshots");
         }
         let list: Vec<sq::RadialS> = fields.iter().map(|f| sq::structure_factor(f, l)).collect();
         let avg = sq::average(&list);
         std::fs::write(ctx.out_file("sq.csv"), sq_csv(&avg))?;
-        let mut s = sq_summary(&avg, list.len(), p.diameter, p.split_diameters, p.unresolved_bins);
+        let mut s = sq_summary(
+            &avg,
+            list.len(),
+            2.0 * radius,
+            p.split_diameters,
+            p.unresolved_bins,
+        );
         // FFT bits can differ between CPUs (rustfft picks SIMD paths at run time): round.
         s.s = s.s.iter().map(|v| sig(*v, 10)).collect();
         s.parseval_rel_error = sig(s.parseval_rel_error, 3);
@@ -269,10 +311,11 @@ impl Stage for Sq {
 #[derive(Debug, Clone, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct WincorrParams {
-    /// Window sides in lattice units (divisors of the box).
-    pub d: Vec<usize>,
-    pub min_windows: usize,
-    pub diameter: f64,
+    /// Window sides: the divisors of the box between d_min and d_max cell diameters.
+    #[serde(rename = "analysis.wincorr")]
+    pub wincorr: WincorrCfg,
+    #[serde(rename = "model.radius")]
+    pub radius: f64,
 }
 
 #[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
@@ -301,32 +344,56 @@ impl Stage for Wincorr {
         "windowed density-velocity correlation r(d) of percentile ranks; crossover d*"
     }
     fn run(&self, ctx: &RunCtx) -> Result<()> {
-        let p: WincorrParams = ctx.params()?;
+        let WincorrParams { wincorr: p, radius } = ctx.params()?;
         let t = read_trajectory(ctx.input("traj")?)?;
+        let diameter = 2.0 * radius;
+        let ds = divisors(t.l, p.d_min * diameter, p.d_max * diameter);
         let speed: Vec<f64> = t.vx.iter().zip(&t.vy).map(|(a, b)| a.hypot(*b)).collect();
         let frames: Vec<wincorr::Frame> = (0..t.frames)
             .map(|f| {
                 let s = f * t.cells..(f + 1) * t.cells;
-                wincorr::Frame { x: &t.x[s.clone()], y: &t.y[s.clone()], speed: &speed[s] }
+                wincorr::Frame {
+                    x: &t.x[s.clone()],
+                    y: &t.y[s.clone()],
+                    speed: &speed[s],
+                }
             })
             .collect();
         let lf = t.l as f64;
-        let res: Vec<wincorr::WinCorr> = p.d.iter().map(|&d| wincorr::wincorr(&frames, lf, lf, d as f64)).collect();
+        let res: Vec<wincorr::WinCorr> = ds
+            .iter()
+            .map(|&d| wincorr::wincorr(&frames, lf, lf, d as f64))
+            .collect();
         let mut csv = String::from("d,r,n_windows\n");
         for w in &res {
-            writeln!(csv, "{},{},{}", w.d / p.diameter, w.r, w.n_windows).unwrap();
+            writeln!(csv, "{},{},{}", w.d / diameter, w.r, w.n_windows).unwrap();
         }
         std::fs::write(ctx.out_file("wincorr.csv"), csv)?;
-        write_json(&ctx.out_file("summary.json"), &wincorr_summary(&res, p.diameter, p.min_windows, t.frames))
+        write_json(
+            &ctx.out_file("summary.json"),
+            &wincorr_summary(&res, diameter, p.min_windows, t.frames),
+        )
     }
 }
 
-pub fn wincorr_summary(res: &[wincorr::WinCorr], scale: f64, min_windows: usize, frames: usize) -> WincorrSummary {
+pub fn wincorr_summary(
+    res: &[wincorr::WinCorr],
+    scale: f64,
+    min_windows: usize,
+    frames: usize,
+) -> WincorrSummary {
     let d: Vec<f64> = res.iter().map(|w| w.d / scale).collect();
-    let ok: Vec<bool> = res.iter().map(|w| w.min_windows_per_frame >= min_windows).collect();
+    let ok: Vec<bool> = res
+        .iter()
+        .map(|w| w.min_windows_per_frame >= min_windows)
+        .collect();
     // the crossover uses only window sizes with enough windows
-    let (dd, rr): (Vec<f64>, Vec<f64>) =
-        res.iter().zip(&ok).filter(|(_, &o)| o).map(|(w, _)| (w.d / scale, w.r)).unzip();
+    let (dd, rr): (Vec<f64>, Vec<f64>) = res
+        .iter()
+        .zip(&ok)
+        .filter(|(_, &o)| o)
+        .map(|(w, _)| (w.d / scale, w.r))
+        .unzip();
     WincorrSummary {
         d,
         r: res.iter().map(|w| w.r.is_finite().then_some(w.r)).collect(),

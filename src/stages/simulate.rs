@@ -22,6 +22,70 @@ use std::path::Path;
 
 pub struct Simulate;
 
+/// The simulate stage's params, keyed like paper.toml (`model.zeta`, `numerics.dt`), so that
+/// `explain` names the key that changed. `numerics.cells` is derived from the packing.
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct SimParams {
+    pub model: crate::model::Physics,
+    pub numerics: SimNumerics,
+    pub seed: u64,
+}
+
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct SimNumerics {
+    #[serde(rename = "box")]
+    pub box_size: usize,
+    pub cells: usize,
+    pub dt: f64,
+    pub margin: usize,
+    pub relax: f64,
+    pub t_end: f64,
+    pub sample_every: f64,
+    pub field_every: f64,
+    pub init_radius: f64,
+}
+
+impl From<&RunSpec> for SimParams {
+    fn from(r: &RunSpec) -> Self {
+        SimParams {
+            model: r.physics,
+            numerics: SimNumerics {
+                box_size: r.box_size,
+                cells: r.cells,
+                dt: r.dt,
+                margin: r.margin,
+                relax: r.relax,
+                t_end: r.t_end,
+                sample_every: r.sample_every,
+                field_every: r.field_every,
+                init_radius: r.init_radius,
+            },
+            seed: r.seed,
+        }
+    }
+}
+
+impl From<&SimParams> for RunSpec {
+    fn from(p: &SimParams) -> Self {
+        let n = &p.numerics;
+        RunSpec {
+            physics: p.model,
+            box_size: n.box_size,
+            cells: n.cells,
+            dt: n.dt,
+            margin: n.margin,
+            relax: n.relax,
+            t_end: n.t_end,
+            sample_every: n.sample_every,
+            field_every: n.field_every,
+            init_radius: n.init_radius,
+            seed: p.seed,
+        }
+    }
+}
+
 /// Numbers every run reports.
 #[derive(Debug, Clone, Serialize, Deserialize)]
 pub struct RunSummary {
@@ -44,7 +108,10 @@ pub fn summarize(spec: &RunSpec, tr: &Trajectory) -> RunSummary {
     let f = tr.frames() - 1;
     let a0 = spec.physics.a0();
     let mean_area_ratio = tr.area[f * n..(f + 1) * n].iter().sum::<f64>() / n as f64 / a0;
-    let mean_speed = (0..n).map(|i| tr.vx[f * n + i].hypot(tr.vy[f * n + i])).sum::<f64>() / n as f64;
+    let mean_speed = (0..n)
+        .map(|i| tr.vx[f * n + i].hypot(tr.vy[f * n + i]))
+        .sum::<f64>()
+        / n as f64;
     RunSummary {
         spec: spec.clone(),
         cells: n,
@@ -122,7 +189,8 @@ pub fn read_trajectory(dir: &Path) -> Result<TrajView> {
 /// Field snapshots of a trajectory: (times, fields as f64, L).
 pub fn read_fields(dir: &Path, which: &str) -> Result<(Vec<f64>, Vec<Vec<f64>>, usize)> {
     let t = npy::read(&dir.join("field_time.npy"))?.data;
-    let a = npy::read(&dir.join(format!("field_{which}.npy"))).context("reading a field snapshot")?;
+    let a =
+        npy::read(&dir.join(format!("field_{which}.npy"))).context("reading a field snapshot")?;
     let l = a.shape[1];
     let fields = a.data.chunks_exact(l * l).map(|c| c.to_vec()).collect();
     Ok((t, fields, l))
@@ -139,8 +207,9 @@ impl Stage for Simulate {
         "multi-phase-field simulation: relaxation, then the active run; trajectory + pressure fields"
     }
     fn run(&self, ctx: &RunCtx) -> Result<()> {
-        let spec: RunSpec = ctx.params()?;
-        ctx.progress.message(format!("L={} N={}", spec.box_size, spec.cells));
+        let spec = RunSpec::from(&ctx.params::<SimParams>()?);
+        ctx.progress
+            .message(format!("L={} N={}", spec.box_size, spec.cells));
         let tr = run(&spec, |done, total| {
             ctx.progress.set_length(total);
             ctx.progress.set_position(done);

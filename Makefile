@@ -1,0 +1,37 @@
+# episcale: the Makefile only aliases the CLI.
+CARGO ?= cargo
+BIN = target/release/episcale
+PRESET ?=
+JOBS ?= 2
+ARGS = $(if $(PRESET),--preset $(PRESET),) --jobs $(JOBS)
+
+.PHONY: all fig1 fig2 fig3 fig4 fig5 test test-slow bench check list clean-cache release
+
+release:
+	$(CARGO) build --release
+
+all: release
+	$(BIN) build all $(ARGS)
+
+fig1 fig2 fig3 fig4 fig5: release
+	$(BIN) build $@ $(ARGS)
+
+check: release
+	$(BIN) check $(if $(PRESET),--preset $(PRESET),) --jobs $(JOBS)
+
+list: release
+	$(BIN) list $(if $(PRESET),--preset $(PRESET),)
+
+# The default test run: unit + integration tests, insta snapshots (ci preset), minutes.
+test:
+	$(CARGO) test --release
+
+# Slow physics checks (relaxation to the reference area, convergence order, ...).
+test-slow:
+	$(CARGO) test --release -- --ignored
+
+bench:
+	$(CARGO) bench
+
+clean-cache:
+	rm -rf data/cache

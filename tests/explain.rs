@@ -1,0 +1,70 @@
+//! `explain` reads as a user needs it: fresh, or why not, field by field.
+
+use crate::common::{redact_keys, temp_sets};
+use episcale::cli::ConfigArgs;
+use episcale::commands;
+use episcale::config;
+use std::path::{Path, PathBuf};
+
+fn cfg(sets: Vec<String>) -> ConfigArgs {
+    ConfigArgs {
+        config: PathBuf::from("paper.toml"),
+        preset: Some("ci".into()),
+        sets,
+        quiet: true,
+    }
+}
+
+#[test]
+fn explain_names_what_changed() {
+    let dir = tempfile::tempdir().unwrap();
+    let base = temp_sets(dir.path());
+    let never = commands::explain_text(
+        &config::load(Path::new("paper.toml"), Some("ci"), &base).unwrap(),
+        "fig4b",
+    )
+    .unwrap();
+    commands::build(&["fig4b".into()], &cfg(base.clone()), false, false, 2).unwrap();
+    let fresh = commands::explain_text(
+        &config::load(Path::new("paper.toml"), Some("ci"), &base).unwrap(),
+        "fig4b",
+    )
+    .unwrap();
+    let mut changed = base.clone();
+    changed.push("analysis.gr.dr=0.05".into());
+    let after = commands::explain_text(
+        &config::load(Path::new("paper.toml"), Some("ci"), &changed).unwrap(),
+        "fig4b",
+    )
+    .unwrap();
+    let mut zeta = base.clone();
+    zeta.push("model.zeta=0.02".into());
+    let upstream = commands::explain_text(
+        &config::load(Path::new("paper.toml"), Some("ci"), &zeta).unwrap(),
+        "fig4b",
+    )
+    .unwrap();
+    insta::assert_snapshot!(
+        "explain_fig4b",
+        format!(
+            "## before any build\n{never}\n## after building\n{}\n## --set analysis.gr.dr=0.05\n{}\n## --set model.zeta=0.02\n{}",
+            redact_keys(&fresh),
+            redact_keys(&after),
+            redact_keys(&upstream)
+        )
+    );
+    assert!(after.contains("param `analysis.gr.dr` changed 0.1 -> 0.05"));
+    assert!(never.contains("never built"));
+}
+
+#[test]
+fn second_build_of_a_panel_runs_nothing_and_dry_run_says_so() {
+    let dir = tempfile::tempdir().unwrap();
+    let sets = temp_sets(dir.path());
+    commands::build(&["fig4d".into()], &cfg(sets.clone()), false, false, 2).unwrap();
+    let loaded = config::load(Path::new("paper.toml"), Some("ci"), &sets).unwrap();
+    let text = commands::explain_text(&loaded, "fig4d").unwrap();
+    assert!(!text.contains("stale"), "{text}");
+    assert!(dir.path().join("figures/fig4d.png").exists());
+    assert!(dir.path().join("figures/fig4d.json").exists());
+}

@@ -1,0 +1,75 @@
+//! Snapshots of every simulation panel's numeric summary under the `ci` preset, rounded to 3
+//! significant figures (the ci runs are short, t = 2 after a relaxation of 2, so a last-bit
+//! difference between machines cannot grow to the third figure). Accepting a changed snapshot
+//! is accepting a physics change: say why in the commit.
+
+use crate::common::{round_json, temp_sets};
+use episcale::cli::ConfigArgs;
+use episcale::commands;
+use serde_json::Value;
+use std::path::PathBuf;
+
+#[test]
+fn panel_summaries_ci() {
+    let dir = tempfile::tempdir().unwrap();
+    let cfg = ConfigArgs {
+        config: PathBuf::from("paper.toml"),
+        preset: Some("ci".into()),
+        sets: temp_sets(dir.path()),
+        quiet: true,
+    };
+    commands::build(&["fig4".into(), "fig5".into()], &cfg, false, false, 2).unwrap();
+    for panel in [
+        "fig4a", "fig4b", "fig4c", "fig4d", "fig5a", "fig5b", "fig5c", "fig5d",
+    ] {
+        let fig = dir.path().join("figures");
+        for ext in ["png", "svg", "json"] {
+            let f = fig.join(format!("{panel}.{ext}"));
+            let min = if ext == "json" { 100 } else { 1000 };
+            assert!(
+                std::fs::metadata(&f)
+                    .map(|m| m.len() > min)
+                    .unwrap_or(false),
+                "{} missing or tiny",
+                f.display()
+            );
+        }
+        let v: Value =
+            serde_json::from_slice(&std::fs::read(fig.join(format!("{panel}.json"))).unwrap())
+                .unwrap();
+        let mut s = serde_json::Map::new();
+        for k in ["panel", "kind", "preset", "key_numbers", "flags"] {
+            s.insert(k.into(), v[k].clone());
+        }
+        // a few curve values, not whole arrays
+        let c = &v["curves"];
+        let head = |k: &str| {
+            Value::Array(
+                c[k].as_array()
+                    .map(|a| a.iter().take(12).cloned().collect())
+                    .unwrap_or_default(),
+            )
+        };
+        match v["kind"].as_str().unwrap() {
+            "gr" => {
+                s.insert("g_hl".into(), head("g_hl"));
+                s.insert("g_all".into(), head("g_all"));
+            }
+            "wincorr" => {
+                s.insert("d".into(), head("d"));
+                s.insert("r".into(), head("r"));
+            }
+            "sq" => {
+                let sizes: Vec<Value> = c["sizes"].as_array().unwrap().iter().map(|z| {
+                    serde_json::json!({"box": z["box"], "low_q_wavelength": z["low_q_wavelength"], "low_q_bin": z["low_q_bin"],
+                        "high_q_wavelength": z["high_q_wavelength"], "parseval_ok": z["parseval_rel_error"].as_f64().unwrap() < 1e-9})
+                }).collect();
+                s.insert("sizes".into(), Value::Array(sizes));
+            }
+            _ => {
+                s.insert("field".into(), c.clone());
+            }
+        }
+        insta::assert_json_snapshot!(format!("panel_{panel}"), round_json(&Value::Object(s), 3));
+    }
+}
