@@ -1,6 +1,13 @@
-//! All integration tests, in one binary.
+//! All integration tests, in one binary (modules under tests/suite/).
+#[path = "suite/cache.rs"]
 mod cache;
+#[path = "suite/common.rs"]
 mod common;
+#[path = "suite/config_errors.rs"]
 mod config_errors;
+#[path = "suite/explain.rs"]
 mod explain;
+#[path = "suite/panels.rs"]
 mod panels;
+#[path = "suite/physics.rs"]
+mod physics;

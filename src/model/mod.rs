@@ -540,6 +540,9 @@ fn update_cell(
     for r in 0..p {
         let gr = (c.oy + r) % l;
         let row = (r + 1) * w + 1;
+        // one accumulator per patch row, in local column order whatever the seam split, so a
+        // shifted lattice gives bitwise the same force
+        let (mut rfx, mut rfy) = (0.0f32, 0.0f32);
         for &(c0, g0, len) in &segs {
             if len == 0 {
                 continue;
@@ -560,7 +563,6 @@ fn update_cell(
             let dphi = &mut sc.dphi[j0..j0 + len];
             let gxs = &mut sc.gx[j0..j0 + len];
             let gys = &mut sc.gy[j0..j0 + len];
-            let (mut rfx, mut rfy) = (0.0f32, 0.0f32);
             for q in 0..len {
                 let x = ph[q];
                 let lap = left[q] + right[q] + up[q] + down[q] - 4.0 * x;
@@ -575,9 +577,9 @@ fn update_cell(
                 rfx += pi[q] * gx + k.zeta * (qx[q] * gx + qy[q] * gy);
                 rfy += pi[q] * gy + k.zeta * (qy[q] * gx - qx[q] * gy);
             }
-            fx += rfx as f64;
-            fy += rfy as f64;
         }
+        fx += rfx as f64;
+        fy += rfy as f64;
     }
     c.vx = fx / xi;
     c.vy = fy / xi;

@@ -1,0 +1,350 @@
+//! Physics invariants of the simulator, each with its tolerance and the reason for it.
+
+use episcale::model::init::{disk_cell, random_cells};
+use episcale::model::run::{run, RunSpec};
+use episcale::model::{Cell, Physics, Simulation};
+
+const M: usize = 18;
+
+fn passive() -> Physics {
+    Physics {
+        zeta: 0.0,
+        ..Physics::paper()
+    }
+}
+
+fn sim(cells: Vec<Cell>, l: usize, dt: f64) -> Simulation {
+    Simulation::new(passive(), l, M, dt, cells)
+}
+
+#[test]
+fn isolated_cell_relaxes_to_a_disk_of_area_near_a0() {
+    let ph = passive();
+    let mut s = sim(
+        vec![disk_cell(32.3, 31.7, 0.5 * ph.radius, &ph, 64, M)],
+        64,
+        0.05,
+    );
+    for _ in 0..6000 {
+        s.step_with(0.0).unwrap();
+    }
+    let a_before = s.cells[0].area;
+    for _ in 0..1000 {
+        s.step_with(0.0).unwrap();
+    }
+    let c = &s.cells[0];
+    // stationary: A changed by less than 1e-4 relative over the last 50 time units
+    assert!(
+        (c.area - a_before).abs() < 1e-4 * c.area,
+        "A still moving: {a_before} -> {}",
+        c.area
+    );
+    let ratio = c.area / ph.a0();
+    // Not exactly a0: the line tension of the interface, sigma = 2 gamma / 3 for the tanh
+    // profile of width lambda, balances the area penalty. With A = pi (R_e^2 - R_e lambda) for
+    // that profile, dF/dR_e = 0 gives 1 - A/a0 = sigma a0 / (mu (2 R_e - lambda)), about 0.12
+    // here. Tolerance 0.02: the sharp-interface estimate ignores lattice sums and curvature
+    // corrections of order lambda / R.
+    let re =
+        0.5 * (ph.lambda + (ph.lambda * ph.lambda + 4.0 * c.area / std::f64::consts::PI).sqrt());
+    let predicted = 1.0 - (2.0 * ph.gamma / 3.0) * ph.a0() / (ph.mu * (2.0 * re - ph.lambda));
+    assert!(
+        (ratio - predicted).abs() < 0.02,
+        "A/a0 = {ratio}, line-tension balance predicts {predicted}"
+    );
+    assert!(ratio > 0.8 && ratio < 1.0, "A/a0 = {ratio}");
+    // a disk: the traceless shape tensor is ~0 compared with its scale (perimeter / lambda)
+    let scale = 2.0 * std::f64::consts::PI * ph.radius / ph.lambda;
+    assert!(
+        c.sxx.hypot(c.sxy) < 1e-3 * scale,
+        "shape tensor {} {}",
+        c.sxx,
+        c.sxy
+    );
+    // bulk phi near 1 (the area term lifts it a little)
+    assert!((c.phi_max - 1.0).abs() < 0.05, "max phi {}", c.phi_max);
+    // it did not move (no activity, no neighbours): f32 noise only
+    assert!(
+        (c.cx - 32.3).abs() < 0.05 && (c.cy - 31.7).abs() < 0.05,
+        "centre {} {}",
+        c.cx,
+        c.cy
+    );
+}
+
+#[test]
+fn passive_relaxation_never_raises_the_free_energy() {
+    let ph = passive();
+    let l = 64;
+    let n = (1.4 * (l * l) as f64 / ph.a0()).round() as usize;
+    let mut s = sim(random_cells(&ph, l, n, M, 4.0, 3), l, 0.05);
+    let mut e = s.free_energy();
+    let e0 = e;
+    for k in 0..400 {
+        s.step_with(0.0).unwrap();
+        let e1 = s.free_energy();
+        // f32 fields: a rise below 1e-6 relative is rounding, not physics
+        assert!(
+            e1 <= e + 1e-6 * e.abs(),
+            "step {k}: free energy rose {e} -> {e1}"
+        );
+        e = e1;
+    }
+    assert!(
+        e < 0.95 * e0,
+        "the free energy should fall noticeably: {e0} -> {e}"
+    );
+}
+
+#[test]
+fn two_cells_pressed_together_move_apart_symmetrically() {
+    let ph = passive();
+    let l = 80;
+    let cells = vec![
+        disk_cell(34.0, 40.0, ph.radius, &ph, l, M),
+        disk_cell(46.0, 40.0, ph.radius, &ph, l, M),
+    ];
+    let mut s = sim(cells, l, 0.05);
+    let d0 = s.cells[1].cx - s.cells[0].cx;
+    for _ in 0..200 {
+        s.step_with(0.0).unwrap();
+        let (a, b) = (&s.cells[0], &s.cells[1]);
+        // Newton's third law: the pair force cancels; f32 sums over ~1400 nodes leave ~1e-6
+        // of the force scale
+        let scale = a.vx.abs().max(1e-6);
+        assert!(
+            (a.vx + b.vx).abs() < 1e-3 * scale + 1e-7,
+            "vx {} {}",
+            a.vx,
+            b.vx
+        );
+        assert!((a.vy + b.vy).abs() < 1e-3 * scale + 1e-7 && a.vy.abs() < 1e-3 * scale + 1e-7);
+    }
+    let d1 = s.cells[1].cx - s.cells[0].cx;
+    assert!(d1 > d0 + 0.5, "the cells should separate: {d0} -> {d1}");
+    // mirror symmetry about x = 40
+    assert!(((s.cells[0].cx - 40.0) + (s.cells[1].cx - 40.0)).abs() < 1e-3);
+}
+
+fn shifted(cells: &[Cell], dx: usize, dy: usize, l: usize) -> Vec<Cell> {
+    cells
+        .iter()
+        .map(|c| {
+            let mut c = c.clone();
+            c.ox = (c.ox + dx) % l;
+            c.oy = (c.oy + dy) % l;
+            c.cx = (c.cx + dx as f64) % l as f64;
+            c.cy = (c.cy + dy as f64) % l as f64;
+            c
+        })
+        .collect()
+}
+
+#[test]
+fn a_whole_lattice_shift_shifts_the_trajectory_exactly() {
+    let ph = Physics::paper();
+    let l = 64;
+    let n = (1.4 * (l * l) as f64 / ph.a0()).round() as usize;
+    let cells = random_cells(&ph, l, n, M, 4.0, 9);
+    let (dx, dy) = (17, 41);
+    let mut a = Simulation::new(ph, l, M, 0.05, cells.clone());
+    let mut b = Simulation::new(ph, l, M, 0.05, shifted(&cells, dx, dy, l));
+    for _ in 0..300 {
+        a.step_with(ph.zeta).unwrap();
+        b.step_with(ph.zeta).unwrap();
+    }
+    for (ca, cb) in a.cells.iter().zip(&b.cells) {
+        // phi: bitwise (every sum runs in the same order wherever the seam cuts a patch)
+        assert_eq!(ca.phi, cb.phi);
+        assert_eq!((ca.ox + dx) % l, cb.ox);
+        assert_eq!((ca.oy + dy) % l, cb.oy);
+        // centres: equal up to the rounding of adding the patch origin (~1e-14)
+        let ex = ((ca.cx + dx as f64) % l as f64 - cb.cx).abs();
+        let ey = ((ca.cy + dy as f64) % l as f64 - cb.cy).abs();
+        assert!(ex.min(l as f64 - ex) < 1e-9 && ey.min(l as f64 - ey) < 1e-9);
+        assert_eq!(ca.vx, cb.vx);
+    }
+}
+
+#[test]
+fn a_cell_crossing_the_periodic_seam_keeps_its_area_and_a_continuous_centre() {
+    let ph = passive();
+    let l = 80;
+    // the right cell of the pair is pushed across x = L
+    let pair = |x0: f64| {
+        vec![
+            disk_cell(x0, 40.0, ph.radius, &ph, l, M),
+            disk_cell(x0 + 12.0, 40.0, ph.radius, &ph, l, M),
+        ]
+    };
+    let mut seam = sim(
+        pair(l as f64 - 14.0)
+            .into_iter()
+            .map(|c| wrap(c, l))
+            .collect(),
+        l,
+        0.05,
+    );
+    let mut inner = sim(pair(20.0), l, 0.05);
+    let mut last = seam.cells[1].cx;
+    let mut unwrapped = last;
+    for _ in 0..1500 {
+        seam.step_with(0.0).unwrap();
+        inner.step_with(0.0).unwrap();
+        let x = seam.cells[1].cx;
+        let mut d = x - last;
+        if d > l as f64 / 2.0 {
+            d -= l as f64;
+        } else if d < -(l as f64) / 2.0 {
+            d += l as f64;
+        }
+        assert!(d.abs() < 0.2, "centre jumped by {d}");
+        unwrapped += d;
+        last = x;
+        // the same physics as the interior copy, to f32 rounding of the centre
+        assert!((seam.cells[1].area - inner.cells[1].area).abs() < 1e-9 * inner.cells[1].area);
+    }
+    assert!(
+        unwrapped > l as f64,
+        "the cell should have crossed the seam: x = {unwrapped}"
+    );
+}
+
+fn wrap(mut c: Cell, l: usize) -> Cell {
+    c.cx = c.cx.rem_euclid(l as f64);
+    c
+}
+
+fn final_centres(dt: f64, t: f64) -> Vec<f64> {
+    let ph = Physics::paper();
+    let l = 64;
+    let n = (1.4 * (l * l) as f64 / ph.a0()).round() as usize;
+    let mut s = Simulation::new(ph, l, M, dt, random_cells(&ph, l, n, M, 4.0, 5));
+    for _ in 0..(t / dt).round() as usize {
+        s.step_with(ph.zeta).unwrap();
+    }
+    s.cells.iter().flat_map(|c| [c.cx, c.cy, c.area]).collect()
+}
+
+#[test]
+fn forward_euler_converges_at_first_order() {
+    let t = 4.0;
+    let (a, b, c) = (
+        final_centres(0.2, t),
+        final_centres(0.1, t),
+        final_centres(0.05, t),
+    );
+    let norm = |x: &[f64], y: &[f64]| {
+        x.iter()
+            .zip(y)
+            .map(|(p, q)| (p - q).powi(2))
+            .sum::<f64>()
+            .sqrt()
+    };
+    let ratio = norm(&a, &b) / norm(&b, &c);
+    // first order: e(dt) - e(dt/2) halves with dt, so the ratio of successive differences is 2
+    // (the band allows the O(dt^2) remainder at these steps)
+    assert!(
+        (1.7..2.4).contains(&ratio),
+        "ratio of successive differences {ratio}"
+    );
+}
+
+#[test]
+fn a_step_beyond_the_stability_limit_is_caught() {
+    let ph = Physics::paper();
+    let l = 100;
+    let spec = RunSpec {
+        physics: ph,
+        box_size: l,
+        cells: (1.4 * (l * l) as f64 / ph.a0()).round() as usize,
+        dt: 0.6,
+        margin: M,
+        relax: 100.0,
+        t_end: 10.0,
+        sample_every: 5.0,
+        field_every: 0.0,
+        init_radius: 0.5,
+        seed: 1,
+    };
+    let e = run(&spec, |_, _| {}).unwrap_err();
+    let msg = e.to_string();
+    assert!(
+        msg.contains("simulation unstable at step")
+            && msg.contains("with dt = 0.6")
+            && msg.contains("cell"),
+        "{msg}"
+    );
+    assert!(msg.contains("hint: reduce dt"), "{msg}");
+    // and a step well inside the limit runs
+    run(
+        &RunSpec {
+            dt: 0.2,
+            relax: 10.0,
+            t_end: 2.0,
+            ..spec
+        },
+        |_, _| {},
+    )
+    .unwrap();
+}
+
+#[test]
+fn relaxation_at_packing_1_4_matches_the_reference_code() {
+    // Reference (MODEL.md): mean A/a0 levels off at about 0.555, max phi 1.12-1.17 after
+    // t = 80-100. Our initial disks differ from the reference's, and "about" is all it gives:
+    // we accept 0.555 +- 0.02 and max phi in [1.10, 1.19].
+    let ph = Physics::paper();
+    let l = 200;
+    let spec = RunSpec {
+        physics: ph,
+        box_size: l,
+        cells: 279,
+        dt: 0.05,
+        margin: M,
+        relax: 100.0,
+        t_end: 0.0,
+        sample_every: 1.0,
+        field_every: 0.0,
+        init_radius: 0.5,
+        seed: 1,
+    };
+    let tr = run(&spec, |_, _| {}).unwrap();
+    let mean = tr.area.iter().sum::<f64>() / 279.0 / ph.a0();
+    assert!((mean - 0.555).abs() < 0.02, "mean A/a0 = {mean}");
+    assert!(
+        (1.10..=1.19).contains(&tr.max_phi),
+        "max phi = {}",
+        tr.max_phi
+    );
+}
+
+#[test]
+fn results_do_not_depend_on_the_thread_count() {
+    let ph = Physics::paper();
+    let spec = RunSpec {
+        physics: ph,
+        box_size: 64,
+        cells: 29,
+        dt: 0.05,
+        margin: M,
+        relax: 2.0,
+        t_end: 3.0,
+        sample_every: 1.0,
+        field_every: 1.0,
+        init_radius: 0.5,
+        seed: 4,
+    };
+    let go = |k: usize| {
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(k)
+            .build()
+            .unwrap();
+        pool.install(|| run(&spec, |_, _| {}).unwrap())
+    };
+    let (a, b) = (go(1), go(2));
+    assert_eq!(a.x, b.x);
+    assert_eq!(a.vx, b.vx);
+    assert_eq!(a.p_osm, b.p_osm);
+    assert_eq!(a.field_osm, b.field_osm);
+}
