@@ -1,6 +1,10 @@
 //! All integration tests, in one binary (modules under tests/suite/).
+#[path = "suite/analysis.rs"]
+mod analysis;
 #[path = "suite/cache.rs"]
 mod cache;
+#[path = "suite/cli.rs"]
+mod cli;
 #[path = "suite/common.rs"]
 mod common;
 #[path = "suite/config_errors.rs"]
