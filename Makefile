@@ -5,7 +5,7 @@ PRESET ?=
 JOBS ?= 2
 ARGS = $(if $(PRESET),--preset $(PRESET),) --jobs $(JOBS)
 
-.PHONY: all fig1 fig2 fig3 fig4 fig5 test test-slow bench check list clean-cache release
+.PHONY: all fig1 fig2 fig3 fig4 fig5 test test-slow test-slurm bench check list clean-cache release
 
 release:
 	$(CARGO) build --release
@@ -29,6 +29,11 @@ test:
 # Slow physics checks (relaxation to the reference area, convergence order, ...).
 test-slow:
 	$(CARGO) test --release -- --ignored
+
+# The Slurm executor against a one-node Slurm (root; installs slurm-wlm and munge).
+test-slurm:
+	bash tools/slurm-localhost.sh start
+	$(CARGO) test --release --test tests slurm -- --ignored --test-threads 1
 
 bench:
 	$(CARGO) bench

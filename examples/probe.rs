@@ -17,12 +17,8 @@ fn main() {
         }
         if s % every == 0 {
             let e = sim.free_energy();
-            let (i, c) = sim
-                .cells
-                .iter()
-                .enumerate()
-                .max_by(|a, b| a.1.phi_max.partial_cmp(&b.1.phi_max).unwrap())
-                .unwrap();
+            let (i, c) =
+                sim.cells.iter().enumerate().max_by(|a, b| a.1.phi_max.partial_cmp(&b.1.phi_max).unwrap()).unwrap();
             let amin = sim.cells.iter().map(|c| c.area).fold(1e9, f64::min) / phys.a0();
             println!(
                 "t={:.1} maxphi cell {i}: {:.3} A/a0={:.3}  min A/a0={amin:.3} E={:.4}",

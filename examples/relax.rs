@@ -28,10 +28,12 @@ fn main() {
     let f = tr.frames() - 1;
     let a0 = phys.a0();
     let mean_a: f64 = tr.area[f * n..].iter().sum::<f64>() / n as f64 / a0;
-    let sp: f64 = (0..n)
-        .map(|i| (tr.vx[f * n + i].powi(2) + tr.vy[f * n + i].powi(2)).sqrt())
-        .sum::<f64>()
-        / n as f64;
+    let sp: f64 = (0..n).map(|i| (tr.vx[f * n + i].powi(2) + tr.vy[f * n + i].powi(2)).sqrt()).sum::<f64>() / n as f64;
     let upd = tr.steps as f64 * n as f64 * 37.0 * 37.0 / el;
-    println!("L={l} N={n} steps={} wall={el:.2}s mean_A/a0={mean_a:.4} max_phi={:.4} speed={sp:.5} Mupd/s={:.1}", tr.steps, tr.max_phi, upd / 1e6);
+    println!(
+        "L={l} N={n} steps={} wall={el:.2}s mean_A/a0={mean_a:.4} max_phi={:.4} speed={sp:.5} Mupd/s={:.1}",
+        tr.steps,
+        tr.max_phi,
+        upd / 1e6
+    );
 }

@@ -47,6 +47,29 @@ pub enum Cmd {
         /// Stages run in parallel (each stage also uses the rayon pool).
         #[arg(long, short, default_value_t = 1)]
         jobs: usize,
+        /// Where stages run: `local` (this machine) or `slurm` (job arrays; the cache folder
+        /// must be on a file system the compute nodes share).
+        #[arg(long, default_value = "local")]
+        executor: Executor,
+        /// With `--executor slurm`: return after submitting; `episcale status` reports.
+        #[arg(long)]
+        detach: bool,
+    },
+    /// Where the last Slurm submission stands.
+    Status {
+        #[command(flatten)]
+        cfg: ConfigArgs,
+    },
+    /// Run the nodes of one Slurm array task (used by `--executor slurm`).
+    ExecNode {
+        #[arg(long)]
+        cache: PathBuf,
+        #[arg(long)]
+        plan: String,
+        #[arg(long)]
+        tasks: PathBuf,
+        #[arg(long)]
+        index: usize,
     },
     /// Every target, its stages, and whether it is fresh.
     List {
@@ -131,6 +154,12 @@ pub enum Cmd {
         #[arg(long)]
         out: PathBuf,
     },
+}
+
+#[derive(clap::ValueEnum, Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Executor {
+    Local,
+    Slurm,
 }
 
 #[derive(Args, Debug)]

@@ -88,9 +88,8 @@ impl Numerics {
     }
     /// Number of cells for this box and packing.
     pub fn n_cells(&self, radius: f64) -> usize {
-        (self.packing * (self.box_size * self.box_size) as f64
-            / (std::f64::consts::PI * radius * radius))
-            .round() as usize
+        (self.packing * (self.box_size * self.box_size) as f64 / (std::f64::consts::PI * radius * radius)).round()
+            as usize
     }
 }
 
@@ -229,6 +228,35 @@ pub struct Dataset {
     pub units: BTreeMap<String, f64>,
 }
 
+/// Resources of one Slurm task.
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct SlurmResources {
+    pub cpus: usize,
+    /// As sbatch takes it: "4G", "500M".
+    pub mem: String,
+    /// As sbatch takes it: "02:00:00".
+    pub time: String,
+}
+
+/// The Slurm executor's settings.
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct SlurmCfg {
+    /// At most this many tasks of one array run at once (`--array=...%K`).
+    pub throttle: usize,
+    /// Stage kinds cheap enough to batch: up to `batch_size` of them run in one task.
+    pub batch: Vec<String>,
+    pub batch_size: usize,
+    /// Extra sbatch arguments (e.g. ["--partition=short"]).
+    #[serde(default)]
+    pub sbatch_args: Vec<String>,
+    /// Seconds between queue polls while waiting.
+    pub poll_seconds: f64,
+    /// Per stage kind; `default` for the rest.
+    pub resources: BTreeMap<String, SlurmResources>,
+}
+
 /// The whole validated configuration for one preset.
 #[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
 #[serde(deny_unknown_fields)]
@@ -245,6 +273,7 @@ pub struct Config {
     pub datasets: BTreeMap<String, Dataset>,
     #[serde(default)]
     pub checks: BTreeMap<String, Check>,
+    pub slurm: SlurmCfg,
     #[serde(default)]
     pub presets: BTreeMap<String, toml::Table>,
 }
@@ -283,9 +312,7 @@ fn deep_merge(base: &mut toml::Table, over: &toml::Table) {
 
 /// Parse `key=value`; the value is read as TOML (so `0.05`, `[1,2]`, `true`), else a string.
 pub fn parse_set(s: &str) -> Result<(String, toml::Value)> {
-    let (k, v) = s
-        .split_once('=')
-        .ok_or_else(|| anyhow!("error in --set `{s}`: expected key=value, found no `=`"))?;
+    let (k, v) = s.split_once('=').ok_or_else(|| anyhow!("error in --set `{s}`: expected key=value, found no `=`"))?;
     let k = k.trim();
     if k.is_empty() {
         bail!("error in --set `{s}`: expected a dotted key before `=`, found nothing");
@@ -306,16 +333,10 @@ fn set_dotted(t: &mut toml::Table, key: &str, v: toml::Value) -> Result<()> {
             cur.insert(p.to_string(), v);
             return Ok(());
         }
-        let next = cur
-            .entry(p.to_string())
-            .or_insert_with(|| toml::Value::Table(toml::Table::new()));
+        let next = cur.entry(p.to_string()).or_insert_with(|| toml::Value::Table(toml::Table::new()));
         cur = match next {
             toml::Value::Table(t) => t,
-            other => bail!(
-                "error in --set {key}: `{}` is a {}, not a table",
-                parts[..=i].join("."),
-                other.type_str()
-            ),
+            other => bail!("error in --set {key}: `{}` is a {}, not a table", parts[..=i].join("."), other.type_str()),
         };
     }
     unreachable!()
@@ -323,16 +344,14 @@ fn set_dotted(t: &mut toml::Table, key: &str, v: toml::Value) -> Result<()> {
 
 /// Load paper.toml, apply a preset (None = the file's default) and `--set` overrides, validate.
 pub fn load(path: &Path, preset: Option<&str>, sets: &[String]) -> Result<Loaded> {
-    let text = std::fs::read_to_string(path)
-        .map_err(|e| anyhow!("error reading {}: {e}", path.display()))?;
+    let text = std::fs::read_to_string(path).map_err(|e| anyhow!("error reading {}: {e}", path.display()))?;
     load_str(&text, path, preset, sets)
 }
 
 pub fn load_str(text: &str, path: &Path, preset: Option<&str>, sets: &[String]) -> Result<Loaded> {
     let file = path.display().to_string();
     // 1. The base file, typed, so its errors carry line numbers.
-    let base: Config = toml::from_str(text)
-        .map_err(|e| anyhow!("error in {file}: {}", e.to_string().trim_end()))?;
+    let base: Config = toml::from_str(text).map_err(|e| anyhow!("error in {file}: {}", e.to_string().trim_end()))?;
     validate(&base, &file)?;
     let mut table: toml::Table = text.parse().map_err(|e| anyhow!("error in {file}: {e}"))?;
     let preset_name = preset.unwrap_or(&base.default_preset).to_string();
@@ -340,11 +359,7 @@ pub fn load_str(text: &str, path: &Path, preset: Option<&str>, sets: &[String]) 
     let over = base.presets.get(&preset_name).ok_or_else(|| {
         anyhow!(
             "error in {file}: preset `{preset_name}` is not defined; expected one of {}",
-            base.presets
-                .keys()
-                .map(|k| format!("`{k}`"))
-                .collect::<Vec<_>>()
-                .join(", ")
+            base.presets.keys().map(|k| format!("`{k}`")).collect::<Vec<_>>().join(", ")
         )
     })?;
     if over.contains_key("presets") {
@@ -365,17 +380,8 @@ pub fn load_str(text: &str, path: &Path, preset: Option<&str>, sets: &[String]) 
         validate(&cfg, &what)?;
     }
     let base_dir = path.parent().map(|p| p.to_path_buf()).unwrap_or_default();
-    let base_dir = if base_dir.as_os_str().is_empty() {
-        PathBuf::from(".")
-    } else {
-        base_dir
-    };
-    Ok(Loaded {
-        config: cfg,
-        preset: preset_name,
-        path: path.to_path_buf(),
-        base_dir,
-    })
+    let base_dir = if base_dir.as_os_str().is_empty() { PathBuf::from(".") } else { base_dir };
+    Ok(Loaded { config: cfg, preset: preset_name, path: path.to_path_buf(), base_dir })
 }
 
 fn typed(table: toml::Table, origin: &str) -> Result<Config> {
@@ -391,20 +397,11 @@ struct V<'a> {
 }
 
 impl V<'_> {
-    fn check(
-        &self,
-        ok: bool,
-        key: &str,
-        expected: &str,
-        found: impl std::fmt::Display,
-    ) -> Result<()> {
+    fn check(&self, ok: bool, key: &str, expected: &str, found: impl std::fmt::Display) -> Result<()> {
         if ok {
             Ok(())
         } else {
-            bail!(
-                "error in {}: `{key}` must be {expected}, found {found}",
-                self.origin
-            )
+            bail!("error in {}: `{key}` must be {expected}, found {found}", self.origin)
         }
     }
     fn pos(&self, key: &str, x: f64) -> Result<()> {
@@ -416,12 +413,7 @@ impl V<'_> {
 }
 
 fn validate_numerics(v: &V, prefix: &str, n: &Numerics, m: &Model) -> Result<()> {
-    v.check(
-        n.box_size >= 16,
-        &format!("{prefix}.box"),
-        "at least 16 lattice units",
-        n.box_size,
-    )?;
+    v.check(n.box_size >= 16, &format!("{prefix}.box"), "at least 16 lattice units", n.box_size)?;
     v.check(
         n.packing.is_finite() && n.packing > 0.0 && n.packing <= 3.0,
         &format!("{prefix}.packing"),
@@ -439,28 +431,15 @@ fn validate_numerics(v: &V, prefix: &str, n: &Numerics, m: &Model) -> Result<()>
     v.check(
         2 * n.margin + 1 <= n.box_size,
         &format!("{prefix}.margin"),
-        &format!(
-            "such that the patch (2 margin + 1) fits in the box ({})",
-            n.box_size
-        ),
+        &format!("such that the patch (2 margin + 1) fits in the box ({})", n.box_size),
         n.margin,
     )?;
     v.nonneg(&format!("{prefix}.relax"), n.relax)?;
     v.nonneg(&format!("{prefix}.t_end"), n.t_end)?;
     v.pos(&format!("{prefix}.sample_every"), n.sample_every)?;
     v.nonneg(&format!("{prefix}.field_every"), n.field_every)?;
-    v.check(
-        !n.seeds.is_empty(),
-        &format!("{prefix}.seeds"),
-        "a non-empty list",
-        "[]",
-    )?;
-    v.check(
-        n.n_cells(m.radius) >= 1,
-        &format!("{prefix}.packing"),
-        "large enough for one cell",
-        n.packing,
-    )?;
+    v.check(!n.seeds.is_empty(), &format!("{prefix}.seeds"), "a non-empty list", "[]")?;
+    v.check(n.n_cells(m.radius) >= 1, &format!("{prefix}.packing"), "large enough for one cell", n.packing)?;
     Ok(())
 }
 
@@ -479,39 +458,16 @@ pub fn validate(c: &Config, origin: &str) -> Result<()> {
     validate_numerics(&v, "numerics", &c.numerics, m)?;
     for (name, s) in &c.scenarios {
         if let Some(z) = s.zeta {
-            v.check(
-                z.is_finite(),
-                &format!("scenarios.{name}.zeta"),
-                "finite",
-                z,
-            )?;
+            v.check(z.is_finite(), &format!("scenarios.{name}.zeta"), "finite", z)?;
         }
-        validate_numerics(
-            &v,
-            &format!("scenarios.{name}.numerics"),
-            &c.numerics.apply(&s.numerics),
-            m,
-        )?;
+        validate_numerics(&v, &format!("scenarios.{name}.numerics"), &c.numerics.apply(&s.numerics), m)?;
     }
     let a = &c.analysis;
-    for (k, x) in [
-        ("high_fraction", a.pressure.high_fraction),
-        ("low_fraction", a.pressure.low_fraction),
-    ] {
-        v.check(
-            x > 0.0 && x <= 0.5,
-            &format!("analysis.pressure.{k}"),
-            "in (0, 0.5]",
-            x,
-        )?;
+    for (k, x) in [("high_fraction", a.pressure.high_fraction), ("low_fraction", a.pressure.low_fraction)] {
+        v.check(x > 0.0 && x <= 0.5, &format!("analysis.pressure.{k}"), "in (0, 0.5]", x)?;
     }
     v.pos("analysis.gr.dr", a.gr.dr)?;
-    v.check(
-        a.gr.r_max > a.gr.dr,
-        "analysis.gr.r_max",
-        &format!("> analysis.gr.dr ({})", a.gr.dr),
-        a.gr.r_max,
-    )?;
+    v.check(a.gr.r_max > a.gr.dr, "analysis.gr.r_max", &format!("> analysis.gr.dr ({})", a.gr.dr), a.gr.r_max)?;
     v.nonneg("analysis.gr.r_excl", a.gr.r_excl)?;
     v.pos("analysis.sq.split_diameters", a.sq.split_diameters)?;
     v.pos("analysis.wincorr.d_min", a.wincorr.d_min)?;
@@ -523,26 +479,18 @@ pub fn validate(c: &Config, origin: &str) -> Result<()> {
     )?;
     for (name, p) in &c.panels {
         let key = format!("panels.{name}");
-        let sim = matches!(
-            p.kind,
-            PanelKind::PressureMap | PanelKind::Gr | PanelKind::Sq | PanelKind::Wincorr
-        );
+        let sim = matches!(p.kind, PanelKind::PressureMap | PanelKind::Gr | PanelKind::Sq | PanelKind::Wincorr);
         if sim {
             let s = p.scenario.as_deref().ok_or_else(|| {
-                anyhow!("error in {origin}: `{key}.scenario` must name a scenario for a simulation panel, found nothing")
+                anyhow!(
+                    "error in {origin}: `{key}.scenario` must name a scenario for a simulation panel, found nothing"
+                )
             })?;
             let sc = c.scenarios.get(s);
             v.check(
                 sc.is_some(),
                 &format!("{key}.scenario"),
-                &format!(
-                    "one of {}",
-                    c.scenarios
-                        .keys()
-                        .map(|k| format!("`{k}`"))
-                        .collect::<Vec<_>>()
-                        .join(", ")
-                ),
+                &format!("one of {}", c.scenarios.keys().map(|k| format!("`{k}`")).collect::<Vec<_>>().join(", ")),
                 format!("`{s}`"),
             )?;
             let n = c.numerics.apply(&sc.unwrap().numerics).apply(&p.numerics);
@@ -551,10 +499,7 @@ pub fn validate(c: &Config, origin: &str) -> Result<()> {
             v.check(
                 a.gr.r_max * d < n.box_size as f64 / 2.0,
                 "analysis.gr.r_max",
-                &format!(
-                    "< half the box of `{name}` ({} cell diameters)",
-                    n.box_size as f64 / 2.0 / d
-                ),
+                &format!("< half the box of `{name}` ({} cell diameters)", n.box_size as f64 / 2.0 / d),
                 a.gr.r_max,
             )?;
         } else if let Some(ds) = &p.dataset {
@@ -567,12 +512,7 @@ pub fn validate(c: &Config, origin: &str) -> Result<()> {
         }
         if let Some(sizes) = &p.sizes {
             for &l in sizes {
-                v.check(
-                    l >= 16,
-                    &format!("{key}.sizes"),
-                    "box sizes of at least 16",
-                    l,
-                )?;
+                v.check(l >= 16, &format!("{key}.sizes"), "box sizes of at least 16", l)?;
             }
         }
     }
@@ -584,6 +524,13 @@ pub fn validate(c: &Config, origin: &str) -> Result<()> {
             format!("`{}`", ch.panel),
         )?;
         v.nonneg(&format!("checks.{name}.tolerance"), ch.tolerance)?;
+    }
+    v.check(c.slurm.throttle >= 1, "slurm.throttle", "at least 1", c.slurm.throttle)?;
+    v.check(c.slurm.batch_size >= 1, "slurm.batch_size", "at least 1", c.slurm.batch_size)?;
+    v.pos("slurm.poll_seconds", c.slurm.poll_seconds)?;
+    v.check(c.slurm.resources.contains_key("default"), "slurm.resources", "a table with a `default` entry", "none")?;
+    for (k, r) in &c.slurm.resources {
+        v.check(r.cpus >= 1, &format!("slurm.resources.{k}.cpus"), "at least 1", r.cpus)?;
     }
     v.check(
         c.presets.contains_key(&c.default_preset),

@@ -16,35 +16,20 @@ pub struct Table {
 
 impl Table {
     pub fn read(path: &Path) -> Result<Table> {
-        let text = std::fs::read_to_string(path)
-            .with_context(|| format!("error reading {}", path.display()))?;
+        let text = std::fs::read_to_string(path).with_context(|| format!("error reading {}", path.display()))?;
         Self::parse(&text, &path.display().to_string())
     }
 
     pub fn parse(text: &str, name: &str) -> Result<Table> {
-        let mut lines = text
-            .lines()
-            .enumerate()
-            .filter(|(_, l)| !l.trim().is_empty() && !l.starts_with('#'));
-        let (_, head) = lines.next().ok_or_else(|| {
-            anyhow!("error in {name}: the file is empty (expected a header line)")
-        })?;
-        let header: Vec<String> = head
-            .split(',')
-            .map(|s| s.trim().trim_matches('"').to_string())
-            .collect();
-        let index = header
-            .iter()
-            .enumerate()
-            .map(|(i, h)| (h.clone(), i))
-            .collect();
+        let mut lines = text.lines().enumerate().filter(|(_, l)| !l.trim().is_empty() && !l.starts_with('#'));
+        let (_, head) =
+            lines.next().ok_or_else(|| anyhow!("error in {name}: the file is empty (expected a header line)"))?;
+        let header: Vec<String> = head.split(',').map(|s| s.trim().trim_matches('"').to_string()).collect();
+        let index = header.iter().enumerate().map(|(i, h)| (h.clone(), i)).collect();
         let mut rows = Vec::new();
         let mut nums = Vec::new();
         for (i, l) in lines {
-            let cells: Vec<String> = l
-                .split(',')
-                .map(|s| s.trim().trim_matches('"').to_string())
-                .collect();
+            let cells: Vec<String> = l.split(',').map(|s| s.trim().trim_matches('"').to_string()).collect();
             if cells.len() != header.len() {
                 bail!(
                     "error in {name} line {}: expected {} fields (as in the header), found {}",
@@ -56,13 +41,7 @@ impl Table {
             rows.push(cells);
             nums.push(i + 1);
         }
-        Ok(Table {
-            path: name.to_string(),
-            header,
-            index,
-            rows,
-            lines: nums,
-        })
+        Ok(Table { path: name.to_string(), header, index, rows, lines: nums })
     }
 
     pub fn has(&self, col: &str) -> bool {
@@ -72,11 +51,7 @@ impl Table {
     /// A numeric column; empty cells are NaN.
     pub fn f64s(&self, col: &str) -> Result<Vec<f64>> {
         let &j = self.index.get(col).ok_or_else(|| {
-            anyhow!(
-                "error in {}: missing column `{col}` (found columns: {})",
-                self.path,
-                self.header.join(", ")
-            )
+            anyhow!("error in {}: missing column `{col}` (found columns: {})", self.path, self.header.join(", "))
         })?;
         self.rows
             .iter()
@@ -87,10 +62,7 @@ impl Table {
                     return Ok(f64::NAN);
                 }
                 s.parse::<f64>().map_err(|_| {
-                    anyhow!(
-                        "error in {} line {ln}: column `{col}`: expected a number, found `{s}`",
-                        self.path
-                    )
+                    anyhow!("error in {} line {ln}: column `{col}`: expected a number, found `{s}`", self.path)
                 })
             })
             .collect()
@@ -99,8 +71,7 @@ impl Table {
 
 /// A grid field from CSV: one grid row per line, comma-separated numbers.
 pub fn read_grid(path: &Path) -> Result<(Vec<f64>, usize, usize)> {
-    let text = std::fs::read_to_string(path)
-        .with_context(|| format!("error reading {}", path.display()))?;
+    let text = std::fs::read_to_string(path).with_context(|| format!("error reading {}", path.display()))?;
     let mut data = Vec::new();
     let mut cols = None;
     let mut rows = 0;
@@ -112,12 +83,7 @@ pub fn read_grid(path: &Path) -> Result<(Vec<f64>, usize, usize)> {
             .split(',')
             .map(|s| {
                 s.trim().parse::<f64>().map_err(|_| {
-                    anyhow!(
-                        "error in {} line {}: expected a number, found `{}`",
-                        path.display(),
-                        i + 1,
-                        s.trim()
-                    )
+                    anyhow!("error in {} line {}: expected a number, found `{}`", path.display(), i + 1, s.trim())
                 })
             })
             .collect::<Result<_>>()?;

@@ -7,42 +7,26 @@ use episcale::commands;
 fn main() {
     let cli = Cli::parse();
     let res = match &cli.cmd {
-        Cmd::Build {
-            targets,
-            cfg,
-            dry_run,
-            force,
-            jobs,
-        } => commands::build(targets, cfg, *dry_run, *force, *jobs),
+        Cmd::Build { targets, cfg, dry_run, force, jobs, executor, detach } => {
+            commands::build_with(targets, cfg, *dry_run, *force, *jobs, *executor, *detach)
+        }
+        Cmd::Status { cfg } => commands::status(cfg),
+        Cmd::ExecNode { cache, plan, tasks, index } => commands::exec_node(cache, plan, tasks, *index),
         Cmd::List { cfg } => commands::list(cfg),
         Cmd::Explain { target, cfg } => commands::explain(target, cfg),
         Cmd::Gc { cfg, dry_run } => commands::gc(cfg, *dry_run),
         Cmd::Check { cfg, jobs } => commands::check(cfg, *jobs),
         Cmd::ExecStage { key, cache } => commands::exec(key, cache),
         Cmd::Simulate(a) => commands::simulate(a),
-        Cmd::Rdf {
-            points,
-            box_size,
-            r_max,
-            dr,
-            r_excl,
-            quantile,
-            out,
-        } => commands::standalone::rdf(points, *box_size, *r_max, *dr, *r_excl, *quantile, out),
-        Cmd::Sq {
-            field,
-            box_size,
-            split,
-            unresolved_bins,
-            out,
-        } => commands::standalone::sq(field, *box_size, *split, *unresolved_bins, out),
-        Cmd::Wincorr {
-            points,
-            box_size,
-            d,
-            min_windows,
-            out,
-        } => commands::standalone::wincorr(points, *box_size, d, *min_windows, out),
+        Cmd::Rdf { points, box_size, r_max, dr, r_excl, quantile, out } => {
+            commands::standalone::rdf(points, *box_size, *r_max, *dr, *r_excl, *quantile, out)
+        }
+        Cmd::Sq { field, box_size, split, unresolved_bins, out } => {
+            commands::standalone::sq(field, *box_size, *split, *unresolved_bins, out)
+        }
+        Cmd::Wincorr { points, box_size, d, min_windows, out } => {
+            commands::standalone::wincorr(points, *box_size, d, *min_windows, out)
+        }
     };
     match res {
         Ok(code) => std::process::exit(code),

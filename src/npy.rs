@@ -14,14 +14,7 @@ pub struct Array {
 fn header(descr: &str, shape: &[usize]) -> Vec<u8> {
     let shape_s = match shape.len() {
         1 => format!("({},)", shape[0]),
-        _ => format!(
-            "({})",
-            shape
-                .iter()
-                .map(|s| s.to_string())
-                .collect::<Vec<_>>()
-                .join(", ")
-        ),
+        _ => format!("({})", shape.iter().map(|s| s.to_string()).collect::<Vec<_>>().join(", ")),
     };
     let mut h = format!("{{'descr': '{descr}', 'fortran_order': False, 'shape': {shape_s}, }}");
     let total = 10 + h.len() + 1;
@@ -36,11 +29,7 @@ fn header(descr: &str, shape: &[usize]) -> Vec<u8> {
 
 /// Bytes of a .npy file holding f64 values.
 pub fn encode_f64(shape: &[usize], data: &[f64]) -> Vec<u8> {
-    assert_eq!(
-        shape.iter().product::<usize>(),
-        data.len(),
-        "npy shape does not match data"
-    );
+    assert_eq!(shape.iter().product::<usize>(), data.len(), "npy shape does not match data");
     let mut out = header("<f8", shape);
     for v in data {
         out.extend_from_slice(&v.to_le_bytes());
@@ -50,11 +39,7 @@ pub fn encode_f64(shape: &[usize], data: &[f64]) -> Vec<u8> {
 
 /// Bytes of a .npy file holding f32 values.
 pub fn encode_f32(shape: &[usize], data: &[f32]) -> Vec<u8> {
-    assert_eq!(
-        shape.iter().product::<usize>(),
-        data.len(),
-        "npy shape does not match data"
-    );
+    assert_eq!(shape.iter().product::<usize>(), data.len(), "npy shape does not match data");
     let mut out = header("<f4", shape);
     for v in data {
         out.extend_from_slice(&v.to_le_bytes());
@@ -63,13 +48,11 @@ pub fn encode_f32(shape: &[usize], data: &[f32]) -> Vec<u8> {
 }
 
 pub fn write_f64(path: &Path, shape: &[usize], data: &[f64]) -> Result<()> {
-    std::fs::write(path, encode_f64(shape, data))
-        .with_context(|| format!("writing {}", path.display()))
+    std::fs::write(path, encode_f64(shape, data)).with_context(|| format!("writing {}", path.display()))
 }
 
 pub fn write_f32(path: &Path, shape: &[usize], data: &[f32]) -> Result<()> {
-    std::fs::write(path, encode_f32(shape, data))
-        .with_context(|| format!("writing {}", path.display()))
+    std::fs::write(path, encode_f32(shape, data)).with_context(|| format!("writing {}", path.display()))
 }
 
 /// Read a .npy file (any supported dtype) as f64, with errors that name the file.
@@ -80,10 +63,7 @@ pub fn read(path: &Path) -> Result<Array> {
 
 pub fn decode(b: &[u8]) -> Result<Array> {
     if b.len() < 10 || &b[..6] != b"\x93NUMPY" {
-        bail!(
-            "not a .npy file (expected the magic \\x93NUMPY, found {:?})",
-            &b[..b.len().min(6)]
-        );
+        bail!("not a .npy file (expected the magic \\x93NUMPY, found {:?})", &b[..b.len().min(6)]);
     }
     let (hlen, start) = match b[6] {
         1 => (u16::from_le_bytes([b[8], b[9]]) as usize, 10),
@@ -96,21 +76,12 @@ pub fn decode(b: &[u8]) -> Result<Array> {
         v => bail!("unsupported .npy version {v}"),
     };
     if b.len() < start + hlen {
-        bail!(
-            "truncated .npy header (expected {} bytes, found {})",
-            start + hlen,
-            b.len()
-        );
+        bail!("truncated .npy header (expected {} bytes, found {})", start + hlen, b.len());
     }
     let h = std::str::from_utf8(&b[start..start + hlen])?;
     let field = |k: &str| -> Result<&str> {
-        let i = h
-            .find(&format!("'{k}'"))
-            .ok_or_else(|| anyhow!("header has no '{k}'"))?;
-        Ok(h[i + k.len() + 2..]
-            .trim_start()
-            .trim_start_matches(':')
-            .trim_start())
+        let i = h.find(&format!("'{k}'")).ok_or_else(|| anyhow!("header has no '{k}'"))?;
+        Ok(h[i + k.len() + 2..].trim_start().trim_start_matches(':').trim_start())
     };
     let descr = field("descr")?;
     let descr = descr.trim_start_matches('\'');
@@ -119,16 +90,13 @@ pub fn decode(b: &[u8]) -> Result<Array> {
         bail!("Fortran-ordered arrays are not supported (expected fortran_order False)");
     }
     let sh = field("shape")?;
-    let sh = &sh[sh.find('(').ok_or_else(|| anyhow!("bad shape"))? + 1
-        ..sh.find(')').ok_or_else(|| anyhow!("bad shape"))?];
+    let sh =
+        &sh[sh.find('(').ok_or_else(|| anyhow!("bad shape"))? + 1..sh.find(')').ok_or_else(|| anyhow!("bad shape"))?];
     let shape: Vec<usize> = sh
         .split(',')
         .map(|s| s.trim())
         .filter(|s| !s.is_empty())
-        .map(|s| {
-            s.parse::<usize>()
-                .map_err(|_| anyhow!("bad shape entry `{s}`"))
-        })
+        .map(|s| s.parse::<usize>().map_err(|_| anyhow!("bad shape entry `{s}`")))
         .collect::<Result<_>>()?;
     let n: usize = shape.iter().product();
     let body = &b[start + hlen..];
@@ -143,11 +111,7 @@ pub fn decode(b: &[u8]) -> Result<Array> {
         d => bail!("unsupported dtype `{d}` (expected <f8, <f4, <i8, <i4, |i1 or |u1)"),
     };
     if body.len() < n * size {
-        bail!(
-            "truncated .npy data: shape {shape:?} needs {} bytes, found {}",
-            n * size,
-            body.len()
-        );
+        bail!("truncated .npy data: shape {shape:?} needs {} bytes, found {}", n * size, body.len());
     }
     let data = body[..n * size].chunks_exact(size).map(conv).collect();
     Ok(Array { shape, data })

@@ -41,17 +41,9 @@ impl Plan {
         if let Some(why) = self.unavailable.get(target) {
             anyhow::bail!("target `{target}` is not available: {why}");
         }
-        let fig: Vec<(String, NodeIx)> = self
-            .panels
-            .iter()
-            .filter(|(k, _)| is_panel_of(k, target))
-            .map(|(k, v)| (k.clone(), *v))
-            .collect();
-        let missing: Vec<&String> = self
-            .unavailable
-            .keys()
-            .filter(|k| is_panel_of(k, target))
-            .collect();
+        let fig: Vec<(String, NodeIx)> =
+            self.panels.iter().filter(|(k, _)| is_panel_of(k, target)).map(|(k, v)| (k.clone(), *v)).collect();
+        let missing: Vec<&String> = self.unavailable.keys().filter(|k| is_panel_of(k, target)).collect();
         if fig.is_empty() && missing.is_empty() {
             anyhow::bail!(
                 "unknown target `{target}`: expected `all`, a figure (fig1 .. fig5) or a panel ({})",
@@ -72,9 +64,7 @@ impl Plan {
 }
 
 fn is_panel_of(panel: &str, fig: &str) -> bool {
-    panel.len() == fig.len() + 1
-        && panel.starts_with(fig)
-        && panel.as_bytes()[fig.len()].is_ascii_lowercase()
+    panel.len() == fig.len() + 1 && panel.starts_with(fig) && panel.as_bytes()[fig.len()].is_ascii_lowercase()
 }
 
 pub fn plan(loaded: &Loaded) -> Result<Plan> {
@@ -83,10 +73,7 @@ pub fn plan(loaded: &Loaded) -> Result<Plan> {
     let mut panels = BTreeMap::new();
     let mut unavailable = BTreeMap::new();
     for (name, p) in &c.panels {
-        let sim = matches!(
-            p.kind,
-            PanelKind::PressureMap | PanelKind::Gr | PanelKind::Sq | PanelKind::Wincorr
-        );
+        let sim = matches!(p.kind, PanelKind::PressureMap | PanelKind::Gr | PanelKind::Sq | PanelKind::Wincorr);
         if !sim {
             unavailable.insert(
                 name.clone(),
@@ -145,45 +132,23 @@ pub fn plan(loaded: &Loaded) -> Result<Plan> {
         let mut inputs: Vec<(String, NodeIx)> = Vec::new();
         match p.kind {
             PanelKind::Gr => {
-                let pp = to_value(PressureParams {
-                    pressure: c.analysis.pressure.clone(),
-                })?;
-                let gp = to_value(GrParams {
-                    gr: c.analysis.gr.clone(),
-                    radius: c.model.radius,
-                })?;
+                let pp = to_value(PressureParams { pressure: c.analysis.pressure.clone() })?;
+                let gp = to_value(GrParams { gr: c.analysis.gr.clone(), radius: c.model.radius })?;
                 for &s in &num.seeds {
                     let t = sim_node(&mut g, num.box_size, s)?;
                     let tn = g.nodes[t].name.replace("simulate/", "");
-                    let pr = g.add(
-                        format!("pressure/{tn}"),
-                        "pressure",
-                        pp.clone(),
-                        vec![("traj".into(), t)],
-                    )?;
-                    let gr = g.add(
-                        format!("gr/{tn}"),
-                        "gr",
-                        gp.clone(),
-                        vec![("traj".into(), t), ("pressure".into(), pr)],
-                    )?;
+                    let pr = g.add(format!("pressure/{tn}"), "pressure", pp.clone(), vec![("traj".into(), t)])?;
+                    let gr =
+                        g.add(format!("gr/{tn}"), "gr", gp.clone(), vec![("traj".into(), t), ("pressure".into(), pr)])?;
                     inputs.push((format!("seed{s}"), gr));
                 }
             }
             PanelKind::Wincorr => {
-                let wp = to_value(WincorrParams {
-                    wincorr: c.analysis.wincorr.clone(),
-                    radius: c.model.radius,
-                })?;
+                let wp = to_value(WincorrParams { wincorr: c.analysis.wincorr.clone(), radius: c.model.radius })?;
                 for &s in &num.seeds {
                     let t = sim_node(&mut g, num.box_size, s)?;
                     let tn = g.nodes[t].name.replace("simulate/", "");
-                    let w = g.add(
-                        format!("wincorr/{tn}"),
-                        "wincorr",
-                        wp.clone(),
-                        vec![("traj".into(), t)],
-                    )?;
+                    let w = g.add(format!("wincorr/{tn}"), "wincorr", wp.clone(), vec![("traj".into(), t)])?;
                     inputs.push((format!("seed{s}"), w));
                 }
             }
@@ -198,12 +163,7 @@ pub fn plan(loaded: &Loaded) -> Result<Plan> {
                     for &s in &num.seeds {
                         let t = sim_node(&mut g, l, s)?;
                         let tn = g.nodes[t].name.replace("simulate/", "");
-                        let q = g.add(
-                            format!("sq/{tn}"),
-                            "sq",
-                            sp.clone(),
-                            vec![("traj".into(), t)],
-                        )?;
+                        let q = g.add(format!("sq/{tn}"), "sq", sp.clone(), vec![("traj".into(), t)])?;
                         inputs.push((format!("L{l}/seed{s}"), q));
                     }
                 }
@@ -227,17 +187,10 @@ pub fn plan(loaded: &Loaded) -> Result<Plan> {
         if p.kind == PanelKind::PressureMap {
             rin.push(("traj".into(), inputs[0].1));
         }
-        let rp = to_value(RenderParams {
-            panel: name.clone(),
-            kind: p.kind,
-        })?;
+        let rp = to_value(RenderParams { panel: name.clone(), kind: p.kind })?;
         let r = g.add(format!("render/{name}"), "render", rp, rin)?;
         g.add_target(name.clone(), vec![r]);
         panels.insert(name.clone(), r);
     }
-    Ok(Plan {
-        graph: g,
-        panels,
-        unavailable,
-    })
+    Ok(Plan { graph: g, panels, unavailable })
 }

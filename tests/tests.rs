@@ -15,3 +15,5 @@ mod explain;
 mod panels;
 #[path = "suite/physics.rs"]
 mod physics;
+#[path = "suite/slurm.rs"]
+mod slurm;

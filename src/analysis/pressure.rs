@@ -5,9 +5,7 @@
 
 /// Labels (+1 high, -1 low, 0 neither, 0 for NaN) of one frame.
 pub fn labels(values: &[f64], high_fraction: f64, low_fraction: f64) -> Vec<i8> {
-    let mut idx: Vec<usize> = (0..values.len())
-        .filter(|&i| values[i].is_finite())
-        .collect();
+    let mut idx: Vec<usize> = (0..values.len()).filter(|&i| values[i].is_finite()).collect();
     idx.sort_by(|&a, &b| values[a].total_cmp(&values[b]).then(a.cmp(&b)));
     let n = idx.len();
     let nh = (high_fraction * n as f64).floor() as usize;
@@ -27,10 +25,7 @@ mod tests {
     #[test]
     fn quartiles() {
         let v: Vec<f64> = (0..8).map(|i| i as f64).collect();
-        assert_eq!(
-            super::labels(&v, 0.25, 0.25),
-            vec![-1, -1, 0, 0, 0, 0, 1, 1]
-        );
+        assert_eq!(super::labels(&v, 0.25, 0.25), vec![-1, -1, 0, 0, 0, 0, 1, 1]);
         let w = [1.0, f64::NAN, 3.0, 2.0, 0.0];
         assert_eq!(super::labels(&w, 0.25, 0.25), vec![0, 0, 1, 0, -1]);
     }

@@ -81,10 +81,7 @@ impl Rdf {
             order[fill[c]] = i;
             fill[c] += 1;
         }
-        let sorted: Vec<(f64, f64, i8)> = order
-            .iter()
-            .map(|&i| (pts[i].0, pts[i].1, labels[i]))
-            .collect();
+        let sorted: Vec<(f64, f64, i8)> = order.iter().map(|&i| (pts[i].0, pts[i].1, labels[i])).collect();
         // neighbour cells (deduplicated when nc < 3)
         let neigh = |c: usize| -> Vec<usize> {
             let (cx, cy) = (c % nc, c / nc);
@@ -200,9 +197,7 @@ impl Rdf {
         self.g(&self.count_hl, self.pairs_hl)
     }
     pub fn r_center(&self) -> Vec<f64> {
-        (0..self.n_bins)
-            .map(|i| (i as f64 + 0.5) * self.dr)
-            .collect()
+        (0..self.n_bins).map(|i| (i as f64 + 0.5) * self.dr).collect()
     }
 }
 
@@ -217,10 +212,7 @@ pub fn segregation_length(r_center: &[f64], g: &[f64], dr: f64, r_excl: f64) -> 
         }
         if g[i - 1] <= 1.0 && g[i] > 1.0 {
             let t = (1.0 - g[i - 1]) / (g[i] - g[i - 1]);
-            return Some((
-                r_center[i],
-                r_center[i - 1] + t * (r_center[i] - r_center[i - 1]),
-            ));
+            return Some((r_center[i], r_center[i - 1] + t * (r_center[i] - r_center[i - 1])));
         }
     }
     None

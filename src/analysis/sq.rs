@@ -40,8 +40,7 @@ pub fn structure_factor(field: &[f64], l: usize) -> RadialS {
         for x in 0..l {
             row_in[x] = field[y * l + x] - mean;
         }
-        r2c.process_with_scratch(&mut row_in, &mut half[y * nh..(y + 1) * nh], &mut scratch)
-            .expect("fft sizes");
+        r2c.process_with_scratch(&mut row_in, &mut half[y * nh..(y + 1) * nh], &mut scratch).expect("fft sizes");
     }
     let mut cp = FftPlanner::<f64>::new();
     let c2c = cp.plan_fft_forward(l);
@@ -59,11 +58,7 @@ pub fn structure_factor(field: &[f64], l: usize) -> RadialS {
         let twin = kx != 0 && !(l % 2 == 0 && kx == l / 2);
         let weight = if twin { 2 } else { 1 };
         for (iy, c) in col.iter().enumerate() {
-            let ky = if iy <= l / 2 {
-                iy as f64
-            } else {
-                iy as f64 - l as f64
-            };
+            let ky = if iy <= l / 2 { iy as f64 } else { iy as f64 - l as f64 };
             let s = c.norm_sqr() / np;
             total += weight as f64 * s;
             if kx == 0 && iy == 0 {
@@ -76,18 +71,8 @@ pub fn structure_factor(field: &[f64], l: usize) -> RadialS {
             }
         }
     }
-    let s = sum
-        .iter()
-        .zip(&modes)
-        .map(|(s, &m)| if m > 0 { s / m as f64 } else { f64::NAN })
-        .collect();
-    RadialS {
-        l,
-        s,
-        n_modes: modes,
-        parseval_sum: total / np,
-        variance,
-    }
+    let s = sum.iter().zip(&modes).map(|(s, &m)| if m > 0 { s / m as f64 } else { f64::NAN }).collect();
+    RadialS { l, s, n_modes: modes, parseval_sum: total / np, variance }
 }
 
 /// A peak of the radial S: its bin, q and wavelength (lattice units).
@@ -101,28 +86,14 @@ pub struct Peak {
 /// Low-q and high-q peaks: the maximum of S over bins with wavelength >= `split` (low q) and
 /// over the rest (high q). The low-q one is None ("unresolved") when its maximum sits in the
 /// first `unresolved_bins` bins, i.e. the box does not resolve it.
-pub fn peaks(
-    s: &RadialS,
-    split: f64,
-    unresolved_bins: usize,
-) -> (Option<Peak>, Option<Peak>, usize) {
+pub fn peaks(s: &RadialS, split: f64, unresolved_bins: usize) -> (Option<Peak>, Option<Peak>, usize) {
     let l = s.l as f64;
     let n_split = (l / split).floor() as usize;
     let argmax = |lo: usize, hi: usize| -> Option<usize> {
-        (lo..=hi.min(s.s.len() - 1))
-            .filter(|&n| s.s[n].is_finite())
-            .max_by(|&a, &b| s.s[a].total_cmp(&s.s[b]))
+        (lo..=hi.min(s.s.len() - 1)).filter(|&n| s.s[n].is_finite()).max_by(|&a, &b| s.s[a].total_cmp(&s.s[b]))
     };
-    let mk = |n: usize| Peak {
-        n,
-        q: 2.0 * std::f64::consts::PI * n as f64 / l,
-        wavelength: l / n as f64,
-    };
-    let low_n = if n_split >= 1 {
-        argmax(1, n_split)
-    } else {
-        None
-    };
+    let mk = |n: usize| Peak { n, q: 2.0 * std::f64::consts::PI * n as f64 / l, wavelength: l / n as f64 };
+    let low_n = if n_split >= 1 { argmax(1, n_split) } else { None };
     let high = argmax(n_split + 1, s.s.len() - 1).map(mk);
     let low = low_n.filter(|&n| n > unresolved_bins).map(mk);
     (low, high, low_n.unwrap_or(0))

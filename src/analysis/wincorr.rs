@@ -79,10 +79,7 @@ pub fn windows(f: &Frame, lx: f64, ly: f64, d: f64) -> Vec<(f64, f64)> {
         count[wy * nx + wx] += 1;
         speed[wy * nx + wx] += f.speed[i];
     }
-    (0..nx * ny)
-        .filter(|&w| count[w] > 0)
-        .map(|w| (count[w] as f64, speed[w] / count[w] as f64))
-        .collect()
+    (0..nx * ny).filter(|&w| count[w] > 0).map(|w| (count[w] as f64, speed[w] / count[w] as f64)).collect()
 }
 
 /// r(d) pooled over frames.
@@ -97,28 +94,14 @@ pub fn wincorr(frames: &[Frame], lx: f64, ly: f64, d: f64) -> WinCorr {
         pa.extend(percentile_ranks(&dens));
         pb.extend(percentile_ranks(&sp));
     }
-    let r = if min_w < 2 {
-        f64::NAN
-    } else {
-        pearson(&pa, &pb)
-    };
-    WinCorr {
-        d,
-        r,
-        n_windows: pa.len(),
-        min_windows_per_frame: if frames.is_empty() { 0 } else { min_w },
-    }
+    let r = if min_w < 2 { f64::NAN } else { pearson(&pa, &pb) };
+    WinCorr { d, r, n_windows: pa.len(), min_windows_per_frame: if frames.is_empty() { 0 } else { min_w } }
 }
 
 /// Where r(d) first changes sign from positive to negative, by linear interpolation between
 /// the bracketing d; None when it does not (NaN points are skipped).
 pub fn crossover(d: &[f64], r: &[f64]) -> Option<f64> {
-    let pts: Vec<(f64, f64)> = d
-        .iter()
-        .zip(r)
-        .filter(|p| p.1.is_finite())
-        .map(|(a, b)| (*a, *b))
-        .collect();
+    let pts: Vec<(f64, f64)> = d.iter().zip(r).filter(|p| p.1.is_finite()).map(|(a, b)| (*a, *b)).collect();
     for w in pts.windows(2) {
         let ((d0, r0), (d1, r1)) = (w[0], w[1]);
         if r0 > 0.0 && r1 <= 0.0 {
@@ -130,9 +113,7 @@ pub fn crossover(d: &[f64], r: &[f64]) -> Option<f64> {
 
 /// Divisors d of `l` with lo <= d <= hi.
 pub fn divisors(l: usize, lo: f64, hi: f64) -> Vec<usize> {
-    (1..=l)
-        .filter(|d| l % d == 0 && *d as f64 >= lo && *d as f64 <= hi)
-        .collect()
+    (1..=l).filter(|d| l % d == 0 && *d as f64 >= lo && *d as f64 <= hi).collect()
 }
 
 #[cfg(test)]
@@ -141,10 +122,7 @@ mod tests {
     #[test]
     fn ranks_with_ties() {
         // values 5, 1, 5, 3: ranks 3.5, 1, 3.5, 2 -> p = (rank - 0.5) / 4
-        assert_eq!(
-            percentile_ranks(&[5.0, 1.0, 5.0, 3.0]),
-            vec![0.75, 0.125, 0.75, 0.375]
-        );
+        assert_eq!(percentile_ranks(&[5.0, 1.0, 5.0, 3.0]), vec![0.75, 0.125, 0.75, 0.375]);
     }
     #[test]
     fn crossover_interpolates() {

@@ -2,8 +2,9 @@
 
 pub mod standalone;
 
-use crate::cli::{ConfigArgs, SimulateArgs};
+use crate::cli::{ConfigArgs, Executor, SimulateArgs};
 use crate::config::{self, CheckRule, Loaded};
+use crate::pipeline::slurm;
 use crate::pipeline::{exec_stage, BuildOptions, Engine, Freshness, NodeIx, Store, Ui};
 use crate::plan::{plan, Plan};
 use crate::stages::{self, write_json};
@@ -46,12 +47,18 @@ fn export(
     Ok(out)
 }
 
-pub fn build(
+pub fn build(targets: &[String], cfg: &ConfigArgs, dry_run: bool, force: bool, jobs: usize) -> Result<i32> {
+    build_with(targets, cfg, dry_run, force, jobs, Executor::Local, false)
+}
+
+pub fn build_with(
     targets: &[String],
     cfg: &ConfigArgs,
     dry_run: bool,
     force: bool,
     jobs: usize,
+    executor: Executor,
+    detach: bool,
 ) -> Result<i32> {
     let loaded = load(cfg)?;
     let plan = plan(&loaded)?;
@@ -68,11 +75,7 @@ pub fn build(
         }
         skipped.extend(plan.unavailable_in(t));
     }
-    let engine = Engine {
-        graph: &plan.graph,
-        registry: &registry,
-        store: &store,
-    };
+    let engine = Engine { graph: &plan.graph, registry: &registry, store: &store };
     let ix: Vec<NodeIx> = roots.iter().map(|r| r.1).collect();
     if dry_run {
         let ex = engine.explain(&ix)?;
@@ -83,23 +86,24 @@ pub fn build(
                 println!(
                     "would run {}: {}",
                     plan.graph.nodes[*i].name,
-                    reasons
-                        .iter()
-                        .map(|r| r.to_string())
-                        .collect::<Vec<_>>()
-                        .join("; ")
+                    reasons.iter().map(|r| r.to_string()).collect::<Vec<_>>().join("; ")
                 );
             }
         }
-        println!(
-            "{n} of {} stages would run (preset `{}`)",
-            ex.len(),
-            loaded.preset
-        );
+        println!("{n} of {} stages would run (preset `{}`)", ex.len(), loaded.preset);
         return Ok(0);
     }
     let t0 = std::time::Instant::now();
-    let report = engine.build(&ix, &BuildOptions { jobs, force }, &ui)?;
+    if executor == Executor::Slurm {
+        if force {
+            bail!("--force is not supported with --executor slurm (run `episcale gc` or change a parameter)");
+        }
+        slurm::build(&engine, &ix, &loaded.config.slurm, &slurm::default_exe()?, detach, &ui)?;
+        if detach {
+            return Ok(0);
+        }
+    }
+    let report = engine.build(&ix, &BuildOptions { jobs, force, only_roots: false }, &ui)?;
     let figures = loaded.resolve(&loaded.config.figures_dir);
     let mut written = Vec::new();
     for ((panel, _), m) in roots.iter().zip(&report.roots) {
@@ -125,55 +129,28 @@ pub fn list(cfg: &ConfigArgs) -> Result<i32> {
     let plan = plan(&loaded)?;
     let store = store_of(&loaded);
     let registry = stages::registry();
-    let engine = Engine {
-        graph: &plan.graph,
-        registry: &registry,
-        store: &store,
-    };
+    let engine = Engine { graph: &plan.graph, registry: &registry, store: &store };
     println!("preset `{}` ({})", loaded.preset, loaded.path.display());
     println!("{:<8} {:<20} {:<7} stages", "target", "kind", "state");
     for (name, &r) in &plan.panels {
         let ex = engine.explain(&[r])?;
-        let fresh = ex
-            .iter()
-            .filter(|x| matches!(x.1, Freshness::Fresh(_)))
-            .count();
+        let fresh = ex.iter().filter(|x| matches!(x.1, Freshness::Fresh(_))).count();
         let mut kinds: BTreeMap<&str, usize> = BTreeMap::new();
         for (i, _) in &ex {
             *kinds.entry(plan.graph.nodes[*i].stage).or_default() += 1;
         }
-        let ks: Vec<String> = kinds
-            .iter()
-            .map(|(k, n)| {
-                if *n > 1 {
-                    format!("{k} x{n}")
-                } else {
-                    k.to_string()
-                }
-            })
-            .collect();
-        let state = if fresh == ex.len() {
-            "fresh".to_string()
-        } else {
-            format!("stale ({}/{} fresh)", fresh, ex.len())
-        };
+        let ks: Vec<String> =
+            kinds.iter().map(|(k, n)| if *n > 1 { format!("{k} x{n}") } else { k.to_string() }).collect();
+        let state =
+            if fresh == ex.len() { "fresh".to_string() } else { format!("stale ({}/{} fresh)", fresh, ex.len()) };
         let kind = serde_json::to_value(loaded.config.panels[name].kind)?;
-        println!(
-            "{:<8} {:<20} {:<7} {}",
-            name,
-            kind.as_str().unwrap_or(""),
-            state,
-            ks.join(", ")
-        );
+        println!("{:<8} {:<20} {:<7} {}", name, kind.as_str().unwrap_or(""), state, ks.join(", "));
     }
     for (p, why) in &plan.unavailable {
         println!("{:<8} {:<20} {:<7} {}", p, "-", "n/a", why);
     }
     println!("figures: fig1 .. fig5 build their panels; `all` builds every available panel");
-    println!(
-        "stage kinds: {}",
-        registry.ids().collect::<Vec<_>>().join(", ")
-    );
+    println!("stage kinds: {}", registry.ids().collect::<Vec<_>>().join(", "));
     Ok(0)
 }
 
@@ -182,11 +159,7 @@ pub fn explain_text(loaded: &Loaded, target: &str) -> Result<String> {
     let plan = plan(loaded)?;
     let store = store_of(loaded);
     let registry = stages::registry();
-    let engine = Engine {
-        graph: &plan.graph,
-        registry: &registry,
-        store: &store,
-    };
+    let engine = Engine { graph: &plan.graph, registry: &registry, store: &store };
     let roots = plan.resolve(target)?;
     let ix: Vec<NodeIx> = roots.iter().map(|r| r.1).collect();
     let mut s = format!("{target} (preset `{}`)\n", loaded.preset);
@@ -196,10 +169,7 @@ pub fn explain_text(loaded: &Loaded, target: &str) -> Result<String> {
             Freshness::Fresh(k) => s.push_str(&format!("  fresh  {name} ({})\n", k.short())),
             Freshness::Dirty(r) => s.push_str(&format!(
                 "  stale  {name}: {}\n",
-                r.iter()
-                    .map(|x| x.to_string())
-                    .collect::<Vec<_>>()
-                    .join("; ")
+                r.iter().map(|x| x.to_string()).collect::<Vec<_>>().join("; ")
             )),
         }
     }
@@ -223,11 +193,7 @@ pub fn gc(cfg: &ConfigArgs, dry_run: bool) -> Result<i32> {
     for p in presets {
         let l = config::load(&cfg.config, Some(&p), &cfg.sets)?;
         let plan = plan(&l)?;
-        let engine = Engine {
-            graph: &plan.graph,
-            registry: &registry,
-            store: &store,
-        };
+        let engine = Engine { graph: &plan.graph, registry: &registry, store: &store };
         let roots: Vec<NodeIx> = plan.panels.values().copied().collect();
         for (_, f) in engine.explain(&roots)? {
             if let Freshness::Fresh(k) = f {
@@ -279,11 +245,7 @@ pub fn check_rows(loaded: &Loaded, jobs: usize, quiet: bool) -> Result<Vec<Check
     let plan = plan(loaded)?;
     let store = store_of(loaded);
     let registry = stages::registry();
-    let engine = Engine {
-        graph: &plan.graph,
-        registry: &registry,
-        store: &store,
-    };
+    let engine = Engine { graph: &plan.graph, registry: &registry, store: &store };
     let mut rows = Vec::new();
     let ui = Ui::new(quiet);
     for (name, ch) in &loaded.config.checks {
@@ -299,19 +261,13 @@ pub fn check_rows(loaded: &Loaded, jobs: usize, quiet: bool) -> Result<Vec<Check
             });
             continue;
         };
-        let rep = engine.build(&[r], &BuildOptions { jobs, force: false }, &ui)?;
-        let summary: Value = stages::read_json(
-            &store
-                .out_dir(&rep.roots[0].key)
-                .join(format!("{}.json", ch.panel)),
-        )?;
+        let rep = engine.build(&[r], &BuildOptions { jobs, force: false, only_roots: false }, &ui)?;
+        let summary: Value = stages::read_json(&store.out_dir(&rep.roots[0].key).join(format!("{}.json", ch.panel)))?;
         let kn = &summary["key_numbers"][&ch.quantity];
         let v = kn["value"].as_f64();
         let e = kn["err"].as_f64();
         let pass = match ch.rule {
-            CheckRule::Within => {
-                v.is_some_and(|v| (v - ch.paper).abs() <= ch.tolerance + 2.0 * e.unwrap_or(0.0))
-            }
+            CheckRule::Within => v.is_some_and(|v| (v - ch.paper).abs() <= ch.tolerance + 2.0 * e.unwrap_or(0.0)),
             CheckRule::AtLeastOrNone => v.is_none_or(|v| v >= ch.paper - ch.tolerance),
             CheckRule::None => v.is_none(),
         };
@@ -321,14 +277,8 @@ pub fn check_rows(loaded: &Loaded, jobs: usize, quiet: bool) -> Result<Vec<Check
             _ => "none".into(),
         };
         let (paper, tolerance) = match ch.rule {
-            CheckRule::Within => (
-                format!("{}", ch.paper),
-                format!("± {} (+ 2 err)", ch.tolerance),
-            ),
-            CheckRule::AtLeastOrNone => (
-                format!(">= {} or none", ch.paper),
-                format!("- {}", ch.tolerance),
-            ),
+            CheckRule::Within => (format!("{}", ch.paper), format!("± {} (+ 2 err)", ch.tolerance)),
+            CheckRule::AtLeastOrNone => (format!(">= {} or none", ch.paper), format!("- {}", ch.tolerance)),
             CheckRule::None => ("none".into(), "-".into()),
         };
         rows.push(CheckRow {
@@ -347,11 +297,7 @@ pub fn check_rows(loaded: &Loaded, jobs: usize, quiet: bool) -> Result<Vec<Check
 pub fn check(cfg: &ConfigArgs, jobs: usize) -> Result<i32> {
     let loaded = load(cfg)?;
     let rows = check_rows(&loaded, jobs, cfg.quiet)?;
-    println!(
-        "episcale check: preset `{}` ({}); lengths in cell diameters",
-        loaded.preset,
-        loaded.path.display()
-    );
+    println!("episcale check: preset `{}` ({}); lengths in cell diameters", loaded.preset, loaded.path.display());
     println!(
         "{:<24} {:<6} {:<20} {:<18} {:<16} {:<20} result",
         "check", "panel", "quantity", "paper", "ours", "tolerance"
@@ -376,15 +322,21 @@ pub fn check(cfg: &ConfigArgs, jobs: usize) -> Result<i32> {
     Ok(if fails > 0 { 1 } else { 0 })
 }
 
+pub fn status(cfg: &ConfigArgs) -> Result<i32> {
+    let loaded = load(cfg)?;
+    print!("{}", slurm::status(&store_of(&loaded), &stages::registry())?);
+    Ok(0)
+}
+
+pub fn exec_node(cache: &Path, plan: &str, tasks: &Path, index: usize) -> Result<i32> {
+    slurm::exec_node(&Store::new(cache), &stages::registry(), plan, tasks, index)?;
+    Ok(0)
+}
+
 pub fn exec(key: &str, cache: &Path) -> Result<i32> {
     let store = Store::new(cache);
     let (m, ran) = exec_stage(&store, &stages::registry(), key, &Ui::new(false))?;
-    println!(
-        "{} {} ({})",
-        if ran { "built" } else { "already built" },
-        m.node,
-        m.key.short()
-    );
+    println!("{} {} ({})", if ran { "built" } else { "already built" }, m.node, m.key.short());
     Ok(0)
 }
 
@@ -419,10 +371,7 @@ pub fn simulate(a: &SimulateArgs) -> Result<i32> {
     };
     let cells = a.cells.unwrap_or_else(|| n.n_cells(phys.radius));
     if n.dt <= 0.0 || !n.dt.is_finite() {
-        bail!(
-            "error in --dt: expected a finite number > 0, found {}",
-            n.dt
-        );
+        bail!("error in --dt: expected a finite number > 0, found {}", n.dt);
     }
     if 2 * n.margin + 1 > n.box_size {
         bail!(
@@ -444,20 +393,11 @@ pub fn simulate(a: &SimulateArgs) -> Result<i32> {
         init_radius: 0.5,
         seed: a.seed,
     };
-    let threads = a.threads.unwrap_or_else(|| {
-        std::thread::available_parallelism()
-            .map(|x| x.get())
-            .unwrap_or(1)
-    });
+    let threads = a.threads.unwrap_or_else(|| std::thread::available_parallelism().map(|x| x.get()).unwrap_or(1));
     let mem = Simulation::memory_estimate(spec.box_size, cells, spec.margin, threads);
     let frames = (spec.t_end / spec.sample_every).floor() as u64 + 2;
-    let fields = if spec.field_every > 0.0 {
-        (spec.t_end / spec.field_every).floor() as u64 + 2
-    } else {
-        1
-    };
-    let out_bytes =
-        frames * cells as u64 * 9 * 8 + fields * 3 * (spec.box_size * spec.box_size * 4) as u64;
+    let fields = if spec.field_every > 0.0 { (spec.t_end / spec.field_every).floor() as u64 + 2 } else { 1 };
+    let out_bytes = frames * cells as u64 * 9 * 8 + fields * 3 * (spec.box_size * spec.box_size * 4) as u64;
     eprintln!(
         "simulate: L = {}, N = {cells}, dt = {}, relax {} + run {}; memory about {:.1} MiB, trajectory about {:.1} MiB",
         spec.box_size,
@@ -467,14 +407,8 @@ pub fn simulate(a: &SimulateArgs) -> Result<i32> {
         mem as f64 / 1048576.0,
         out_bytes as f64 / 1048576.0
     );
-    let pool = rayon::ThreadPoolBuilder::new()
-        .num_threads(threads)
-        .build()?;
-    let bar = if a.cfg.quiet {
-        indicatif::ProgressBar::hidden()
-    } else {
-        indicatif::ProgressBar::new(0)
-    };
+    let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build()?;
+    let bar = if a.cfg.quiet { indicatif::ProgressBar::hidden() } else { indicatif::ProgressBar::new(0) };
     let t0 = std::time::Instant::now();
     let tr = pool.install(|| {
         run(&spec, |d, t| {
@@ -503,10 +437,7 @@ pub fn simulate(a: &SimulateArgs) -> Result<i32> {
     v["wall_seconds"] = json!(wall);
     v["threads"] = json!(threads);
     v["cell_node_updates_per_s"] = json!(tr.steps as f64 * cells as f64 * (p * p) as f64 / wall);
-    crate::pipeline::store::write_atomic(
-        &a.out.join("summary.json"),
-        serde_json::to_string_pretty(&v)?.as_bytes(),
-    )?;
+    crate::pipeline::store::write_atomic(&a.out.join("summary.json"), serde_json::to_string_pretty(&v)?.as_bytes())?;
     println!("{}", serde_json::to_string_pretty(&v)?);
     Ok(0)
 }

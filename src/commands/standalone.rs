@@ -18,10 +18,7 @@ fn frames_of(t: &Table) -> Result<Vec<i64>> {
             .zip(&t.lines)
             .map(|(v, ln)| {
                 if v.fract() != 0.0 || !v.is_finite() {
-                    bail!(
-                        "error in {} line {ln}: column `frame`: expected an integer, found {v}",
-                        t.path
-                    )
+                    bail!("error in {} line {ln}: column `frame`: expected an integer, found {v}", t.path)
                 }
                 Ok(*v as i64)
             })
@@ -59,23 +56,12 @@ fn opt(v: Option<f64>) -> serde_json::Value {
     v.map(|x| json!(x)).unwrap_or(serde_json::Value::Null)
 }
 
-pub fn rdf(
-    points: &Path,
-    l: f64,
-    r_max: f64,
-    dr: f64,
-    r_excl: f64,
-    quantile: f64,
-    out: &Path,
-) -> Result<i32> {
+pub fn rdf(points: &Path, l: f64, r_max: f64, dr: f64, r_excl: f64, quantile: f64, out: &Path) -> Result<i32> {
     if !(l > 0.0) {
         bail!("error in --box: expected a number > 0, found {l}");
     }
     if !(r_max < l / 2.0) {
-        bail!(
-            "error in --r-max: expected r_max < half the box ({}), found {r_max}",
-            l / 2.0
-        );
+        bail!("error in --r-max: expected r_max < half the box ({}), found {r_max}", l / 2.0);
     }
     if !(dr > 0.0 && dr < r_max) {
         bail!("error in --dr: expected 0 < dr < r_max ({r_max}), found {dr}");
@@ -92,21 +78,14 @@ pub fn rdf(
         let lab = t.f64s("label")?;
         for (v, ln) in lab.iter().zip(&t.lines) {
             if ![-1.0, 0.0, 1.0].contains(v) {
-                bail!(
-                    "error in {} line {ln}: column `label`: expected +1, -1 or 0, found {v}",
-                    t.path
-                );
+                bail!("error in {} line {ln}: column `label`: expected +1, -1 or 0, found {v}", t.path);
             }
         }
         lab
     } else {
         vec![f64::NAN; x.len()]
     };
-    let scalar = if t.has("scalar") && !t.has("label") {
-        Some(t.f64s("scalar")?)
-    } else {
-        None
-    };
+    let scalar = if t.has("scalar") && !t.has("label") { Some(t.f64s("scalar")?) } else { None };
     let mut by_frame: BTreeMap<i64, Vec<usize>> = BTreeMap::new();
     for (i, f) in frames.iter().enumerate() {
         by_frame.entry(*f).or_default().push(i);
@@ -115,21 +94,8 @@ pub fn rdf(
     for idx in by_frame.values() {
         let pts: Vec<(f64, f64)> = idx.iter().map(|&i| (x[i], y[i])).collect();
         let lab: Vec<i8> = match &scalar {
-            Some(s) => pressure::labels(
-                &idx.iter().map(|&i| s[i]).collect::<Vec<_>>(),
-                quantile,
-                quantile,
-            ),
-            None => idx
-                .iter()
-                .map(|&i| {
-                    if labels[i].is_nan() {
-                        0
-                    } else {
-                        labels[i] as i8
-                    }
-                })
-                .collect(),
+            Some(s) => pressure::labels(&idx.iter().map(|&i| s[i]).collect::<Vec<_>>(), quantile, quantile),
+            None => idx.iter().map(|&i| if labels[i].is_nan() { 0 } else { labels[i] as i8 }).collect(),
         };
         g.add_frame(&pts, &lab);
     }
@@ -148,31 +114,18 @@ pub fn rdf(
     Ok(0)
 }
 
-pub fn sq(
-    field: &Path,
-    l: Option<f64>,
-    split: Option<f64>,
-    unresolved: usize,
-    out: &Path,
-) -> Result<i32> {
+pub fn sq(field: &Path, l: Option<f64>, split: Option<f64>, unresolved: usize, out: &Path) -> Result<i32> {
     let (data, rows, cols) = if field.extension().is_some_and(|e| e == "npy") {
         let a = crate::npy::read(field)?;
         if a.shape.len() != 2 {
-            bail!(
-                "error in {}: expected a 2-D array, found shape {:?}",
-                field.display(),
-                a.shape
-            );
+            bail!("error in {}: expected a 2-D array, found shape {:?}", field.display(), a.shape);
         }
         (a.data, a.shape[0], a.shape[1])
     } else {
         read_grid(field)?
     };
     if rows != cols {
-        bail!(
-            "error in {}: expected a square periodic field, found {rows} x {cols}",
-            field.display()
-        );
+        bail!("error in {}: expected a square periodic field, found {rows} x {cols}", field.display());
     }
     if let Some((i, _)) = data.iter().enumerate().find(|(_, v)| !v.is_finite()) {
         bail!(
@@ -193,13 +146,7 @@ pub fn sq(
     let (low, high, low_bin) = sqm::peaks(&r, split_nodes, unresolved);
     let mut csv = String::from("n,q,S,n_modes\n");
     for k in 1..r.s.len() {
-        writeln!(
-            csv,
-            "{k},{},{},{}",
-            2.0 * std::f64::consts::PI * k as f64 / box_l,
-            r.s[k],
-            r.n_modes[k]
-        )?;
+        writeln!(csv, "{k},{},{},{}", 2.0 * std::f64::consts::PI * k as f64 / box_l, r.s[k], r.n_modes[k])?;
     }
     let _ = sq_csv;
     write(out, &csv)?;
@@ -227,10 +174,7 @@ pub fn wincorr(points: &Path, l: f64, ds: &[f64], min_windows: usize, out: &Path
     for &d in ds {
         let k = (l / d).round();
         if !(d > 0.0) || (k * d - l).abs() > 1e-9 * l {
-            bail!(
-                "error in --d: window side {d} does not divide the box {l} (L / d = {})",
-                l / d
-            );
+            bail!("error in --d: window side {d} does not divide the box {l} (L / d = {})", l / d);
         }
     }
     let t = Table::read(points)?;
@@ -241,11 +185,7 @@ pub fn wincorr(points: &Path, l: f64, ds: &[f64], min_windows: usize, out: &Path
     let speed: Vec<f64> = if t.has("speed") {
         t.f64s("speed")?
     } else if t.has("vx") && t.has("vy") {
-        t.f64s("vx")?
-            .iter()
-            .zip(t.f64s("vy")?)
-            .map(|(a, b)| a.hypot(b))
-            .collect()
+        t.f64s("vx")?.iter().zip(t.f64s("vy")?).map(|(a, b)| a.hypot(b)).collect()
     } else {
         bail!(
             "error in {}: missing column `speed` (or both `vx` and `vy`); found columns: {}",
@@ -269,14 +209,7 @@ pub fn wincorr(points: &Path, l: f64, ds: &[f64], min_windows: usize, out: &Path
             )
         })
         .collect();
-    let fr: Vec<wc::Frame> = cols
-        .iter()
-        .map(|c| wc::Frame {
-            x: &c.0,
-            y: &c.1,
-            speed: &c.2,
-        })
-        .collect();
+    let fr: Vec<wc::Frame> = cols.iter().map(|c| wc::Frame { x: &c.0, y: &c.1, speed: &c.2 }).collect();
     let res: Vec<wc::WinCorr> = ds.iter().map(|&d| wc::wincorr(&fr, l, l, d)).collect();
     let mut csv = String::from("d,r,n_windows\n");
     for w in &res {

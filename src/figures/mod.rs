@@ -91,27 +91,18 @@ where
     DB::ErrorType: 'static,
 {
     root.fill(&WHITE).map_err(|e| anyhow!("{e:?}"))?;
-    let xs = p
-        .series
-        .iter()
-        .flat_map(|s| s.x.iter().copied())
-        .chain(p.v_marks.iter().map(|m| m.0));
+    let xs = p.series.iter().flat_map(|s| s.x.iter().copied()).chain(p.v_marks.iter().map(|m| m.0));
     let (x0, x1) = finite_range(xs, p.log_x);
     let ys = p
         .series
         .iter()
         .flat_map(|s| {
-            s.y.iter()
-                .zip(&s.err)
-                .flat_map(|(y, e)| [y - e.max(0.0).min(y.abs() * 10.0 + 10.0), y + e.max(0.0)])
+            s.y.iter().zip(&s.err).flat_map(|(y, e)| [y - e.max(0.0).min(y.abs() * 10.0 + 10.0), y + e.max(0.0)])
         })
         .chain(p.h_line);
     let (y0, y1) = finite_range(ys.filter(|v| v.is_finite()), p.log_y);
     let mut b = ChartBuilder::on(root);
-    b.margin(24)
-        .x_label_area_size(90)
-        .y_label_area_size(120)
-        .caption(&p.title, ("sans-serif", FONT_TITLE));
+    b.margin(24).x_label_area_size(90).y_label_area_size(120).caption(&p.title, ("sans-serif", FONT_TITLE));
     macro_rules! body {
         ($chart:expr) => {{
             let mut chart = $chart;
@@ -128,20 +119,12 @@ where
                 .map_err(|e| anyhow!("{e:?}"))?;
             if let Some(h) = p.h_line {
                 chart
-                    .draw_series(LineSeries::new(
-                        vec![(x0, h), (x1, h)],
-                        BLACK.mix(0.5).stroke_width(2),
-                    ))
+                    .draw_series(LineSeries::new(vec![(x0, h), (x1, h)], BLACK.mix(0.5).stroke_width(2)))
                     .map_err(|e| anyhow!("{e:?}"))?;
             }
             for (x, label) in &p.v_marks {
                 chart
-                    .draw_series(DashedLineSeries::new(
-                        vec![(*x, y0), (*x, y1)],
-                        10,
-                        6,
-                        BLACK.stroke_width(2),
-                    ))
+                    .draw_series(DashedLineSeries::new(vec![(*x, y0), (*x, y1)], 10, 6, BLACK.stroke_width(2)))
                     .map_err(|e| anyhow!("{e:?}"))?;
                 chart
                     .draw_series(std::iter::once(Text::new(
@@ -163,9 +146,7 @@ where
                     .draw_series(LineSeries::new(pts.clone(), c.stroke_width(3)))
                     .map_err(|e| anyhow!("{e:?}"))?
                     .label(s.name.clone())
-                    .legend(move |(x, y)| {
-                        PathElement::new(vec![(x, y), (x + 30, y)], c.stroke_width(4))
-                    });
+                    .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 30, y)], c.stroke_width(4)));
                 for i in 0..s.x.len() {
                     let (x, y, e) = (s.x[i], s.y[i], s.err.get(i).copied().unwrap_or(f64::NAN));
                     if !(x.is_finite() && y.is_finite()) {
@@ -184,11 +165,7 @@ where
                             .map_err(|e| anyhow!("{e:?}"))?;
                     }
                     let hollow = s.hollow.get(i).copied().unwrap_or(false);
-                    let style = if hollow {
-                        c.stroke_width(2)
-                    } else {
-                        c.filled()
-                    };
+                    let style = if hollow { c.stroke_width(2) } else { c.filled() };
                     if s.x.len() <= 60 || hollow {
                         chart
                             .draw_series(std::iter::once(Circle::new((x, y), 6, style)))
@@ -215,18 +192,12 @@ where
         }};
     }
     match (p.log_x, p.log_y) {
-        (true, false) => body!(b
-            .build_cartesian_2d((x0..x1).log_scale(), y0..y1)
-            .map_err(|e| anyhow!("{e:?}"))?),
-        (true, true) => body!(b
-            .build_cartesian_2d((x0..x1).log_scale(), (y0..y1).log_scale())
-            .map_err(|e| anyhow!("{e:?}"))?),
-        (false, true) => body!(b
-            .build_cartesian_2d(x0..x1, (y0..y1).log_scale())
-            .map_err(|e| anyhow!("{e:?}"))?),
-        (false, false) => body!(b
-            .build_cartesian_2d(x0..x1, y0..y1)
-            .map_err(|e| anyhow!("{e:?}"))?),
+        (true, false) => body!(b.build_cartesian_2d((x0..x1).log_scale(), y0..y1).map_err(|e| anyhow!("{e:?}"))?),
+        (true, true) => {
+            body!(b.build_cartesian_2d((x0..x1).log_scale(), (y0..y1).log_scale()).map_err(|e| anyhow!("{e:?}"))?)
+        }
+        (false, true) => body!(b.build_cartesian_2d(x0..x1, (y0..y1).log_scale()).map_err(|e| anyhow!("{e:?}"))?),
+        (false, false) => body!(b.build_cartesian_2d(x0..x1, y0..y1).map_err(|e| anyhow!("{e:?}"))?),
     }
     root.present().map_err(|e| anyhow!("{e:?}"))?;
     Ok(())
@@ -259,27 +230,15 @@ fn colour(t: f64) -> RGBColor {
     let t = t.clamp(0.0, 1.0);
     let (r, g, b) = if t < 0.5 {
         let u = t / 0.5;
-        (
-            33.0 + u * (247.0 - 33.0),
-            102.0 + u * (247.0 - 102.0),
-            172.0 + u * (247.0 - 172.0),
-        )
+        (33.0 + u * (247.0 - 33.0), 102.0 + u * (247.0 - 102.0), 172.0 + u * (247.0 - 172.0))
     } else {
         let u = (t - 0.5) / 0.5;
-        (
-            247.0 + u * (178.0 - 247.0),
-            247.0 + u * (24.0 - 247.0),
-            247.0 + u * (43.0 - 247.0),
-        )
+        (247.0 + u * (178.0 - 247.0), 247.0 + u * (24.0 - 247.0), 247.0 + u * (43.0 - 247.0))
     };
     RGBColor(r as u8, g as u8, b as u8)
 }
 
-fn draw_heat<DB: DrawingBackend>(
-    root: &DrawingArea<DB, Shift>,
-    h: &HeatMap,
-    max_cells: usize,
-) -> Result<()>
+fn draw_heat<DB: DrawingBackend>(root: &DrawingArea<DB, Shift>, h: &HeatMap, max_cells: usize) -> Result<()>
 where
     DB::ErrorType: 'static,
 {
@@ -288,11 +247,7 @@ where
     // robust colour range: 2nd-98th percentile
     let mut v: Vec<f64> = h.field.iter().copied().filter(|x| x.is_finite()).collect();
     v.sort_by(f64::total_cmp);
-    let (lo, hi) = if v.is_empty() {
-        (0.0, 1.0)
-    } else {
-        (v[v.len() / 50], v[v.len() - 1 - v.len() / 50])
-    };
+    let (lo, hi) = if v.is_empty() { (0.0, 1.0) } else { (v[v.len() / 50], v[v.len() - 1 - v.len() / 50]) };
     let span = (hi - lo).max(1e-12);
     let ext = h.l as f64 * h.scale;
     let mut chart = ChartBuilder::on(&main)
@@ -317,11 +272,7 @@ where
     for y in (0..l).step_by(step) {
         for x in (0..l).step_by(step) {
             let val = h.field[y * l + x];
-            let c = if val.is_finite() {
-                colour((val - lo) / span)
-            } else {
-                RGBColor(200, 200, 200)
-            };
+            let c = if val.is_finite() { colour((val - lo) / span) } else { RGBColor(200, 200, 200) };
             let (x0, y0) = (x as f64 * h.scale, y as f64 * h.scale);
             let s = step as f64 * h.scale;
             rects.push(Rectangle::new([(x0, y0), (x0 + s, y0 + s)], c.filled()));
@@ -339,10 +290,7 @@ where
             }
         }
         chart
-            .draw_series(
-                pts.into_iter()
-                    .map(|p| Circle::new(p, 1, BLACK.mix(0.7).filled())),
-            )
+            .draw_series(pts.into_iter().map(|p| Circle::new(p, 1, BLACK.mix(0.7).filled())))
             .map_err(|e| anyhow!("{e:?}"))?;
     }
     // colour bar
@@ -378,11 +326,7 @@ pub fn heat_map(h: &HeatMap, out: &Path, stem: &str) -> Result<()> {
     register_fonts();
     let png = out.join(format!("{stem}.png"));
     let svg = out.join(format!("{stem}.svg"));
-    draw_heat(
-        &BitMapBackend::new(&png, (W + 260, H)).into_drawing_area(),
-        h,
-        400,
-    )?;
+    draw_heat(&BitMapBackend::new(&png, (W + 260, H)).into_drawing_area(), h, 400)?;
     // SVG: one rect per node is huge; draw at most 120 x 120 blocks
     let h_svg = HeatMap {
         owner: None,
@@ -396,18 +340,12 @@ pub fn heat_map(h: &HeatMap, out: &Path, stem: &str) -> Result<()> {
             scale: h.scale,
         }
     };
-    draw_heat(
-        &SVGBackend::new(&svg, (W + 260, H)).into_drawing_area(),
-        &h_svg,
-        120,
-    )?;
+    draw_heat(&SVGBackend::new(&svg, (W + 260, H)).into_drawing_area(), &h_svg, 120)?;
     Ok(())
 }
 
 fn arr(v: &Value) -> Vec<f64> {
-    v.as_array()
-        .map(|a| a.iter().map(|x| x.as_f64().unwrap_or(f64::NAN)).collect())
-        .unwrap_or_default()
+    v.as_array().map(|a| a.iter().map(|x| x.as_f64().unwrap_or(f64::NAN)).collect()).unwrap_or_default()
 }
 
 fn key_value(summary: &Value, k: &str) -> Option<f64> {
@@ -530,10 +468,7 @@ pub fn render_panel(
                     color: PALETTE[i % PALETTE.len()],
                 });
                 match z["low_q_wavelength"].as_f64() {
-                    Some(wl) => marks.push((
-                        2.0 * std::f64::consts::PI / wl,
-                        format!(" L={l}: {wl:.1} D"),
-                    )),
+                    Some(wl) => marks.push((2.0 * std::f64::consts::PI / wl, format!(" L={l}: {wl:.1} D"))),
                     None => notes.push(format!("L={l}: low-q peak unresolved")),
                 }
             }
@@ -547,11 +482,7 @@ pub fn render_panel(
                     series,
                     h_line: None,
                     v_marks: marks,
-                    note: if notes.is_empty() {
-                        None
-                    } else {
-                        Some(notes.join("; "))
-                    },
+                    note: if notes.is_empty() { None } else { Some(notes.join("; ")) },
                 },
                 out,
                 panel,

@@ -61,16 +61,7 @@ pub struct Physics {
 impl Physics {
     /// The paper's Table 1.
     pub fn paper() -> Self {
-        Physics {
-            radius: 8.0,
-            lambda: 3.0,
-            gamma: 0.07,
-            mu: 5.0,
-            kappa: 0.3,
-            omega: 1e-3,
-            zeta: 1.2e-2,
-            xi: 1.0,
-        }
+        Physics { radius: 8.0, lambda: 3.0, gamma: 0.07, mu: 5.0, kappa: 0.3, omega: 1e-3, zeta: 1.2e-2, xi: 1.0 }
     }
     pub fn a0(&self) -> f64 {
         std::f64::consts::PI * self.radius * self.radius
@@ -131,16 +122,7 @@ struct Fields {
 impl Fields {
     fn new(n: usize) -> Self {
         let z = || vec![0f32; n];
-        Fields {
-            s1: z(),
-            s2: z(),
-            s4: z(),
-            t: z(),
-            qxx: z(),
-            qxy: z(),
-            lap_s1: z(),
-            p_int: z(),
-        }
+        Fields { s1: z(), s2: z(), s4: z(), t: z(), qxx: z(), qxy: z(), lap_s1: z(), p_int: z() }
     }
 }
 
@@ -302,30 +284,23 @@ impl Simulation {
     fn global_pass(&mut self) {
         let l = self.l;
         let ph = &self.phys;
-        let (c_rep, c_adh) = (
-            (2.0 * ph.kappa / ph.lambda) as f32,
-            (2.0 * ph.omega * ph.lambda) as f32,
-        );
+        let (c_rep, c_adh) = ((2.0 * ph.kappa / ph.lambda) as f32, (2.0 * ph.omega * ph.lambda) as f32);
         let f = &mut self.fields;
         let (s1, s2, s4, t) = (&f.s1, &f.s2, &f.s4, &f.t);
-        f.lap_s1
-            .par_chunks_mut(l)
-            .zip(f.p_int.par_chunks_mut(l))
-            .enumerate()
-            .for_each(|(y, (lap, pint))| {
-                let up = ((y + l - 1) % l) * l;
-                let dn = ((y + 1) % l) * l;
-                let me = y * l;
-                for x in 0..l {
-                    let xl = if x == 0 { l - 1 } else { x - 1 };
-                    let xr = if x + 1 == l { 0 } else { x + 1 };
-                    let c = s1[me + x];
-                    let lp = s1[me + xl] + s1[me + xr] + s1[up + x] + s1[dn + x] - 4.0 * c;
-                    lap[x] = lp;
-                    let q2 = s2[me + x];
-                    pint[x] = c_rep * (q2 * q2 - s4[me + x]) - c_adh * (c * lp - t[me + x]);
-                }
-            });
+        f.lap_s1.par_chunks_mut(l).zip(f.p_int.par_chunks_mut(l)).enumerate().for_each(|(y, (lap, pint))| {
+            let up = ((y + l - 1) % l) * l;
+            let dn = ((y + 1) % l) * l;
+            let me = y * l;
+            for x in 0..l {
+                let xl = if x == 0 { l - 1 } else { x - 1 };
+                let xr = if x + 1 == l { 0 } else { x + 1 };
+                let c = s1[me + x];
+                let lp = s1[me + xl] + s1[me + xr] + s1[up + x] + s1[dn + x] - 4.0 * c;
+                lap[x] = lp;
+                let q2 = s2[me + x];
+                pint[x] = c_rep * (q2 * q2 - s4[me + x]) - c_adh * (c * lp - t[me + x]);
+            }
+        });
     }
 
     /// Advance one forward-Euler step with activity `zeta`.
@@ -347,17 +322,7 @@ impl Simulation {
         self.cells.par_iter_mut().for_each_init(
             || Scratch::new(p),
             |sc, c| {
-                update_cell(
-                    c,
-                    sc,
-                    f,
-                    &k,
-                    (4.0 * ph.mu / a0) * (1.0 - c.area / a0),
-                    ph.xi,
-                    dt,
-                    p,
-                    l,
-                );
+                update_cell(c, sc, f, &k, (4.0 * ph.mu / a0) * (1.0 - c.area / a0), ph.xi, dt, p, l);
             },
         );
         self.step += 1;
@@ -371,23 +336,14 @@ impl Simulation {
             let bad = if !(c.phi_min.is_finite() && c.phi_max.is_finite() && c.area.is_finite()) {
                 Some("has a non-finite phi (NaN or inf)".to_string())
             } else if c.phi_max > 1.5 || c.phi_min < -0.5 {
-                Some(format!(
-                    "has phi in [{:.3}, {:.3}], outside [-0.5, 1.5]",
-                    c.phi_min, c.phi_max
-                ))
+                Some(format!("has phi in [{:.3}, {:.3}], outside [-0.5, 1.5]", c.phi_min, c.phi_max))
             } else if c.area < 0.1 * a0 {
                 Some(format!("lost most of its area (A/a0 = {:.3})", c.area / a0))
             } else {
                 None
             };
             if let Some(what) = bad {
-                return Err(Unstable {
-                    step: self.step,
-                    time: self.time,
-                    cell: n,
-                    what,
-                    dt: self.dt,
-                });
+                return Err(Unstable { step: self.step, time: self.time, cell: n, what, dt: self.dt });
             }
         }
         Ok(())
@@ -426,8 +382,7 @@ impl Simulation {
                     let gx = c.phi[i + 1] as f64 - x;
                     let gy = c.phi[i + w] as f64 - x;
                     let g2 = gx * gx + gy * gy;
-                    ec += ph.gamma
-                        * (4.0 * x * x * (1.0 - x) * (1.0 - x) / ph.lambda + ph.lambda * g2)
+                    ec += ph.gamma * (4.0 * x * x * (1.0 - x) * (1.0 - x) / ph.lambda + ph.lambda * g2)
                         - ph.omega * ph.lambda * g2;
                 }
             }
@@ -451,38 +406,32 @@ impl Simulation {
     /// Add a per-node contribution of every cell into one global field, by row bands (each
     /// band adds its cells in index order: bitwise the same for any thread count).
     /// `contrib(cell, padded patch index, global index)`.
-    pub(crate) fn scatter_with(
-        &mut self,
-        contrib: impl Fn(&Cell, usize, usize) -> f32 + Sync,
-    ) -> Vec<f32> {
+    pub(crate) fn scatter_with(&mut self, contrib: impl Fn(&Cell, usize, usize) -> f32 + Sync) -> Vec<f32> {
         self.build_bands();
         let (l, p) = (self.l, self.patch());
         let w = p + 2;
         let mut out = vec![0f32; l * l];
         let cells = &self.cells;
-        out.par_chunks_mut(BAND * l)
-            .zip(self.band_cells.par_iter())
-            .enumerate()
-            .for_each(|(b, (band, list))| {
-                let row0 = b * BAND;
-                let rows = band.len() / l;
-                for &n in list {
-                    let c = &cells[n as usize];
-                    for r in 0..p {
-                        let gr = (c.oy + r) % l;
-                        if gr < row0 || gr >= row0 + rows {
-                            continue;
-                        }
-                        for (c0, g0, len) in segments(c.ox, p, l) {
-                            for k in 0..len {
-                                let i = (r + 1) * w + 1 + c0 + k;
-                                let g = gr * l + g0 + k;
-                                band[g - row0 * l] += contrib(c, i, g);
-                            }
+        out.par_chunks_mut(BAND * l).zip(self.band_cells.par_iter()).enumerate().for_each(|(b, (band, list))| {
+            let row0 = b * BAND;
+            let rows = band.len() / l;
+            for &n in list {
+                let c = &cells[n as usize];
+                for r in 0..p {
+                    let gr = (c.oy + r) % l;
+                    if gr < row0 || gr >= row0 + rows {
+                        continue;
+                    }
+                    for (c0, g0, len) in segments(c.ox, p, l) {
+                        for k in 0..len {
+                            let i = (r + 1) * w + 1 + c0 + k;
+                            let g = gr * l + g0 + k;
+                            band[g - row0 * l] += contrib(c, i, g);
                         }
                     }
                 }
-            });
+            }
+        });
         out
     }
 
@@ -512,11 +461,7 @@ struct Scratch {
 
 impl Scratch {
     fn new(p: usize) -> Self {
-        Scratch {
-            dphi: vec![0.0; p * p],
-            gx: vec![0.0; p * p],
-            gy: vec![0.0; p * p],
-        }
+        Scratch { dphi: vec![0.0; p * p], gx: vec![0.0; p * p], gy: vec![0.0; p * p] }
     }
 }
 
@@ -568,8 +513,7 @@ fn update_cell(
                 let lap = left[q] + right[q] + up[q] + down[q] - 4.0 * x;
                 let gx = 0.5 * (right[q] - left[q]);
                 let gy = 0.5 * (down[q] - up[q]);
-                let mu = k.ch * x * (1.0 - x) * (1.0 - 2.0 * x) - k.lap * lap - area * x
-                    + k.rep * x * (s2[q] - x * x)
+                let mu = k.ch * x * (1.0 - x) * (1.0 - 2.0 * x) - k.lap * lap - area * x + k.rep * x * (s2[q] - x * x)
                     - k.adh * (ls1[q] - lap);
                 dphi[q] = -mu;
                 gxs[q] = gx;
@@ -628,11 +572,7 @@ fn measure(c: &mut Cell, p: usize, l: usize) {
     c.sxy = sxy;
     c.phi_min = lo;
     c.phi_max = hi;
-    let (lx, ly) = if m > 0.0 {
-        (mx / m, my / m)
-    } else {
-        (p as f64 / 2.0, p as f64 / 2.0)
-    };
+    let (lx, ly) = if m > 0.0 { (mx / m, my / m) } else { (p as f64 / 2.0, p as f64 / 2.0) };
     let lf = l as f64;
     c.cx = (c.ox as f64 + lx).rem_euclid(lf);
     c.cy = (c.oy as f64 + ly).rem_euclid(lf);

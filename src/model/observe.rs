@@ -31,11 +31,10 @@ impl Simulation {
             let sy = 0.5 * (s1[((yy + 1) % l) * l + xx] - s1[((yy + l - 1) % l) * l + xx]) as f64;
             let q2 = s2[gi] as f64;
             let area = 1.0 - c.area / a0;
-            let mu_n = (8.0 * g / la) * x * (1.0 - x) * (1.0 - 2.0 * x)
-                - 2.0 * g * la * lap
-                - (4.0 * mu / a0) * area * x
-                + (2.0 * ka / la) * x * (q2 - x * x)
-                - 2.0 * om * la * (lap_s1[gi] as f64 - lap);
+            let mu_n =
+                (8.0 * g / la) * x * (1.0 - x) * (1.0 - 2.0 * x) - 2.0 * g * la * lap - (4.0 * mu / a0) * area * x
+                    + (2.0 * ka / la) * x * (q2 - x * x)
+                    - 2.0 * om * la * (lap_s1[gi] as f64 - lap);
             let f_n = g * (4.0 * x * x * (1.0 - x) * (1.0 - x) / la + la * (gx * gx + gy * gy))
                 + (ka / la) * (q2 - x * x) * x * x
                 + (2.0 * mu / a0) * area * x * x
@@ -72,12 +71,7 @@ impl Simulation {
 
 /// Mean of `field` (L x L, row-major) over nodes within `radius` of each centre (`<=`,
 /// node-centred, minimum image); NaN nodes are skipped. Returns (means, skipped NaN count).
-pub fn disk_means(
-    field: &[f32],
-    l: usize,
-    centres: &[(f64, f64)],
-    radius: f64,
-) -> (Vec<f64>, usize) {
+pub fn disk_means(field: &[f32], l: usize, centres: &[(f64, f64)], radius: f64) -> (Vec<f64>, usize) {
     let mut nan = 0;
     let ri = radius.ceil() as i64 + 1;
     let li = l as i64;

@@ -64,23 +64,13 @@ fn n_steps(t: f64, dt: f64) -> u64 {
 /// Run a simulation. `progress(done, total)` is called now and then.
 pub fn run(spec: &RunSpec, mut progress: impl FnMut(u64, u64)) -> Result<Trajectory, Unstable> {
     let phys = spec.physics;
-    let cells = init::random_cells(
-        &phys,
-        spec.box_size,
-        spec.cells,
-        spec.margin,
-        spec.init_radius * phys.radius,
-        spec.seed,
-    );
+    let cells =
+        init::random_cells(&phys, spec.box_size, spec.cells, spec.margin, spec.init_radius * phys.radius, spec.seed);
     let mut sim = Simulation::new(phys, spec.box_size, spec.margin, spec.dt, cells);
     let relax_steps = n_steps(spec.relax, spec.dt);
     let active_steps = n_steps(spec.t_end, spec.dt);
     let sample = n_steps(spec.sample_every, spec.dt).max(1);
-    let field = if spec.field_every > 0.0 {
-        n_steps(spec.field_every, spec.dt).max(1)
-    } else {
-        u64::MAX
-    };
+    let field = if spec.field_every > 0.0 { n_steps(spec.field_every, spec.dt).max(1) } else { u64::MAX };
     let total = relax_steps + active_steps;
     let tick = (total / 200).max(1);
     for s in 0..relax_steps {
@@ -91,10 +81,7 @@ pub fn run(spec: &RunSpec, mut progress: impl FnMut(u64, u64)) -> Result<Traject
     }
     sim.step = 0;
     sim.time = 0.0;
-    let mut tr = Trajectory {
-        cells: spec.cells,
-        ..Default::default()
-    };
+    let mut tr = Trajectory { cells: spec.cells, ..Default::default() };
     for s in 0..=active_steps {
         if s > 0 {
             sim.step_with(phys.zeta)?;
@@ -107,11 +94,7 @@ pub fn run(spec: &RunSpec, mut progress: impl FnMut(u64, u64)) -> Result<Traject
             progress(relax_steps + s, total);
         }
     }
-    tr.max_phi = sim
-        .cells
-        .iter()
-        .map(|c| c.phi_max as f64)
-        .fold(f64::NEG_INFINITY, f64::max);
+    tr.max_phi = sim.cells.iter().map(|c| c.phi_max as f64).fold(f64::NEG_INFINITY, f64::max);
     tr.steps = total;
     progress(total, total);
     Ok(tr)

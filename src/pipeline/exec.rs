@@ -98,14 +98,14 @@ struct NodeState {
 pub struct BuildOptions {
     pub jobs: usize,
     pub force: bool,
+    /// Build only the roots themselves: a missing input is an error, not work (a cluster
+    /// task must not build what another task owns).
+    pub only_roots: bool,
 }
 
 impl Default for BuildOptions {
     fn default() -> Self {
-        BuildOptions {
-            jobs: 1,
-            force: false,
-        }
+        BuildOptions { jobs: 1, force: false, only_roots: false }
     }
 }
 
@@ -152,11 +152,9 @@ impl Ui {
         }
         let pb = self.mp.add(indicatif::ProgressBar::new(0));
         pb.set_style(
-            indicatif::ProgressStyle::with_template(
-                "{spinner} {prefix:40} [{bar:30}] {pos}/{len} {msg} ({eta})",
-            )
-            .unwrap()
-            .progress_chars("=> "),
+            indicatif::ProgressStyle::with_template("{spinner} {prefix:40} [{bar:30}] {pos}/{len} {msg} ({eta})")
+                .unwrap()
+                .progress_chars("=> "),
         );
         pb.set_prefix(name.to_string());
         Progress::new(pb)
@@ -246,27 +244,15 @@ impl<'a> Engine<'a> {
                 new: new_version,
             });
         }
-        r.extend(param_diff(
-            old.get("params").unwrap_or(&Value::Null),
-            &node.params,
-        ));
+        r.extend(param_diff(old.get("params").unwrap_or(&Value::Null), &node.params));
         for (role, j) in &node.inputs {
             let up = &self.graph.nodes[*j].name;
             match &st[*j].manifest {
-                None => r.push(DirtyReason::InputStale {
-                    role: role.clone(),
-                    node: up.clone(),
-                }),
+                None => r.push(DirtyReason::InputStale { role: role.clone(), node: up.clone() }),
                 Some(m) => {
-                    let old_h = old
-                        .get("inputs")
-                        .and_then(|x| x.get(role))
-                        .and_then(|x| x.as_str());
+                    let old_h = old.get("inputs").and_then(|x| x.get(role)).and_then(|x| x.as_str());
                     if old_h != Some(m.output_hash.as_str()) {
-                        r.push(DirtyReason::InputChanged {
-                            role: role.clone(),
-                            node: up.clone(),
-                        });
+                        r.push(DirtyReason::InputChanged { role: role.clone(), node: up.clone() });
                     }
                 }
             }
@@ -323,11 +309,12 @@ impl<'a> Engine<'a> {
                 break;
             }
         }
-        let todo: Vec<NodeIx> = order
-            .iter()
-            .copied()
-            .filter(|&i| st[i].manifest.is_none())
-            .collect();
+        let todo: Vec<NodeIx> = order.iter().copied().filter(|&i| st[i].manifest.is_none()).collect();
+        if opts.only_roots {
+            if let Some(&i) = todo.iter().find(|i| !roots.contains(i)) {
+                bail!("input `{}` is not built (did its task fail?)", self.graph.nodes[i].name);
+            }
+        }
         for &i in &order {
             if st[i].manifest.is_some() {
                 report.reused.push(self.graph.nodes[i].name.clone());
@@ -343,14 +330,7 @@ impl<'a> Engine<'a> {
             ran: Vec<String>,
             reused: Vec<String>,
         }
-        let sched = Mutex::new(Sched {
-            st,
-            waiting: todo,
-            running: 0,
-            error: None,
-            ran: vec![],
-            reused: vec![],
-        });
+        let sched = Mutex::new(Sched { st, waiting: todo, running: 0, error: None, ran: vec![], reused: vec![] });
         let cv = Condvar::new();
         let jobs = opts.jobs.max(1);
         std::thread::scope(|s| {
@@ -364,10 +344,7 @@ impl<'a> Engine<'a> {
                                 return;
                             }
                             let ready = g.waiting.iter().position(|&i| {
-                                self.graph.nodes[i]
-                                    .inputs
-                                    .iter()
-                                    .all(|(_, j)| g.st[*j].manifest.is_some())
+                                self.graph.nodes[i].inputs.iter().all(|(_, j)| g.st[*j].manifest.is_some())
                             });
                             if let Some(p) = ready {
                                 let ix = g.waiting.remove(p);
@@ -380,8 +357,7 @@ impl<'a> Engine<'a> {
                                 break (ix, inputs);
                             }
                             if g.running == 0 {
-                                g.error =
-                                    Some(anyhow!("internal: no runnable stage but work remains"));
+                                g.error = Some(anyhow!("internal: no runnable stage but work remains"));
                                 continue;
                             }
                             g = cv.wait(g).unwrap();
@@ -418,24 +394,13 @@ impl<'a> Engine<'a> {
         report.ran = g.ran;
         report.reused.extend(g.reused);
         for &r in roots {
-            report.roots.push(
-                g.st[r]
-                    .manifest
-                    .clone()
-                    .ok_or_else(|| anyhow!("root not built"))?,
-            );
+            report.roots.push(g.st[r].manifest.clone().ok_or_else(|| anyhow!("root not built"))?);
         }
         Ok(report)
     }
 
     /// Run one node whose inputs are complete: save its spec, then run it as `exec-stage` would.
-    fn run_node(
-        &self,
-        ix: NodeIx,
-        inputs: &[(String, Manifest)],
-        force: bool,
-        ui: &Ui,
-    ) -> Result<(Manifest, bool)> {
+    fn run_node(&self, ix: NodeIx, inputs: &[(String, Manifest)], force: bool, ui: &Ui) -> Result<(Manifest, bool)> {
         let node = &self.graph.nodes[ix];
         let stage = self.registry.get(node.stage)?;
         let spec = Spec {
@@ -443,10 +408,7 @@ impl<'a> Engine<'a> {
             stage: node.stage.to_string(),
             version: stage.version(),
             params: node.params.clone(),
-            inputs: inputs
-                .iter()
-                .map(|(r, m)| (r.clone(), m.key.clone()))
-                .collect(),
+            inputs: inputs.iter().map(|(r, m)| (r.clone(), m.key.clone())).collect(),
         };
         let key = key_of(&spec_preimage(&spec, inputs));
         self.store.save_spec(&key, &spec)?;
@@ -478,53 +440,31 @@ pub fn param_diff(old: &Value, new: &Value) -> Vec<DirtyReason> {
     let mut r = Vec::new();
     for (k, v) in &b {
         match a.get(k) {
-            None => r.push(DirtyReason::ParamAdded {
-                path: k.clone(),
-                new: v.clone(),
-            }),
-            Some(o) if o != v => r.push(DirtyReason::ParamChanged {
-                path: k.clone(),
-                old: o.clone(),
-                new: v.clone(),
-            }),
+            None => r.push(DirtyReason::ParamAdded { path: k.clone(), new: v.clone() }),
+            Some(o) if o != v => r.push(DirtyReason::ParamChanged { path: k.clone(), old: o.clone(), new: v.clone() }),
             _ => {}
         }
     }
     for (k, v) in &a {
         if !b.contains_key(k) {
-            r.push(DirtyReason::ParamRemoved {
-                path: k.clone(),
-                old: v.clone(),
-            });
+            r.push(DirtyReason::ParamRemoved { path: k.clone(), old: v.clone() });
         }
     }
     r
 }
 
 /// Run one stage from its key: the entry point of `episcale exec-stage <key>`.
-pub fn exec_stage(
-    store: &Store,
-    registry: &Registry,
-    key: &str,
-    ui: &Ui,
-) -> Result<(Manifest, bool)> {
+pub fn exec_stage(store: &Store, registry: &Registry, key: &str, ui: &Ui) -> Result<(Manifest, bool)> {
     let spec = store.load_spec(key)?;
     let mut inputs = Vec::new();
     for (role, k) in &spec.inputs {
-        let m = store
-            .verify(k)
-            .with_context(|| format!("input `{role}` of `{}` is not available", spec.node))?;
+        let m = store.verify(k).with_context(|| format!("input `{role}` of `{}` is not available", spec.node))?;
         inputs.push((role.clone(), m));
     }
     let key = key_of(&spec_preimage(&spec, &inputs));
     let stage = registry.get(&spec.stage)?;
     if stage.version() != spec.version {
-        bail!(
-            "stage `{}` is at version {} but the spec says {}",
-            spec.stage,
-            stage.version(),
-            spec.version
-        );
+        bail!("stage `{}` is at version {} but the spec says {}", spec.stage, stage.version(), spec.version);
     }
     exec_spec(store, registry, &key, &spec, &inputs, false, ui)
 }
@@ -540,11 +480,7 @@ fn exec_spec(
 ) -> Result<(Manifest, bool)> {
     let stage = registry.get(&spec.stage)?;
     let _lock = store.lock(key, || {
-        ui.line(&format!(
-            "waiting: {} ({}) is being built by another process",
-            spec.node,
-            key.short()
-        ))
+        ui.line(&format!("waiting: {} ({}) is being built by another process", spec.node, key.short()))
     })?;
     if let Some(m) = store.manifest(key) {
         if !force {
@@ -553,20 +489,12 @@ fn exec_spec(
         store.remove(key)?;
     }
     let work = store.work_dir(key)?;
-    let input_dirs: BTreeMap<String, std::path::PathBuf> = inputs
-        .iter()
-        .map(|(r, m)| (r.clone(), store.out_dir(&m.key)))
-        .collect();
+    let input_dirs: BTreeMap<String, std::path::PathBuf> =
+        inputs.iter().map(|(r, m)| (r.clone(), store.out_dir(&m.key))).collect();
     let progress = ui.bar(&spec.node);
     let t0 = Instant::now();
     let out = work.join("out");
-    let ctx = RunCtx {
-        node: &spec.node,
-        params: &spec.params,
-        inputs: &input_dirs,
-        out: &out,
-        progress: &progress,
-    };
+    let ctx = RunCtx { node: &spec.node, params: &spec.params, inputs: &input_dirs, out: &out, progress: &progress };
     let res = stage.run(&ctx);
     progress.finish();
     if let Err(e) = res {
@@ -576,17 +504,8 @@ fn exec_spec(
     let secs = t0.elapsed().as_secs_f64();
     let preimage = spec_preimage(spec, inputs);
     let m = store.commit(&work, key, &spec.node, &spec.stage, &preimage, spec, secs)?;
-    store.record_node(&NodeRecord {
-        node: spec.node.clone(),
-        key: key.clone(),
-        preimage,
-    })?;
+    store.record_node(&NodeRecord { node: spec.node.clone(), key: key.clone(), preimage })?;
     std::fs::remove_file(store.root.join("specs").join(format!("{}.json", key.0))).ok();
-    ui.line(&format!(
-        "built {} ({}) in {:.2} s",
-        spec.node,
-        key.short(),
-        secs
-    ));
+    ui.line(&format!("built {} ({}) in {:.2} s", spec.node, key.short(), secs));
     Ok((m, true))
 }

@@ -47,12 +47,7 @@ impl Graph {
                 bail!("node `{name}`: input role `{}` given twice", w[0].0);
             }
         }
-        let node = Node {
-            name: name.clone(),
-            stage,
-            params,
-            inputs,
-        };
+        let node = Node { name: name.clone(), stage, params, inputs };
         if let Some(&ix) = self.by_name.get(&name) {
             if self.nodes[ix] != node {
                 bail!("node `{name}` declared twice with different definitions");
@@ -60,10 +55,7 @@ impl Graph {
             return Ok(ix);
         }
         for (_, i) in &node.inputs {
-            assert!(
-                *i < self.nodes.len(),
-                "input of `{name}` is not an earlier node"
-            );
+            assert!(*i < self.nodes.len(), "input of `{name}` is not an earlier node");
         }
         self.nodes.push(node);
         self.by_name.insert(name, self.nodes.len() - 1);
@@ -79,10 +71,7 @@ impl Graph {
     }
 
     pub fn target(&self, name: &str) -> Option<&[NodeIx]> {
-        self.targets
-            .iter()
-            .find(|t| t.0 == name)
-            .map(|t| t.1.as_slice())
+        self.targets.iter().find(|t| t.0 == name).map(|t| t.1.as_slice())
     }
 
     /// All nodes the given roots need, in topological order.

@@ -52,11 +52,7 @@ pub fn flatten(prefix: &str, v: &serde_json::Value, out: &mut Vec<(String, serde
     match v {
         serde_json::Value::Object(m) if !m.is_empty() => {
             for (k, x) in m {
-                let p = if prefix.is_empty() {
-                    k.clone()
-                } else {
-                    format!("{prefix}.{k}")
-                };
+                let p = if prefix.is_empty() { k.clone() } else { format!("{prefix}.{k}") };
                 flatten(&p, x, out);
             }
         }
@@ -69,10 +65,7 @@ mod tests {
     use super::*;
     #[test]
     fn known_digest() {
-        assert_eq!(
-            sha256_hex(b"abc"),
-            "ba7816bf8f01cfea414140de5dae2223b00361a396177a9cb410ff61f20015ad"
-        );
+        assert_eq!(sha256_hex(b"abc"), "ba7816bf8f01cfea414140de5dae2223b00361a396177a9cb410ff61f20015ad");
     }
     #[test]
     fn canonical_is_key_order_independent() {

@@ -20,9 +20,7 @@ impl Progress {
         Progress { bar }
     }
     pub fn hidden() -> Self {
-        Progress {
-            bar: indicatif::ProgressBar::hidden(),
-        }
+        Progress { bar: indicatif::ProgressBar::hidden() }
     }
     /// Announce the total amount of work (e.g. time steps).
     pub fn set_length(&self, n: u64) {
@@ -60,18 +58,11 @@ impl RunCtx<'_> {
     }
     /// The output folder of the input with this role.
     pub fn input(&self, role: &str) -> Result<&Path> {
-        self.inputs
-            .get(role)
-            .map(|p| p.as_path())
-            .ok_or_else(|| anyhow!("stage `{}` has no input `{role}`", self.node))
+        self.inputs.get(role).map(|p| p.as_path()).ok_or_else(|| anyhow!("stage `{}` has no input `{role}`", self.node))
     }
     /// Inputs whose role starts with `prefix`, in role order (e.g. all seeds).
     pub fn inputs_with_prefix(&self, prefix: &str) -> Vec<(&str, &Path)> {
-        self.inputs
-            .iter()
-            .filter(|(k, _)| k.starts_with(prefix))
-            .map(|(k, v)| (k.as_str(), v.as_path()))
-            .collect()
+        self.inputs.iter().filter(|(k, _)| k.starts_with(prefix)).map(|(k, v)| (k.as_str(), v.as_path())).collect()
     }
     /// Path of an output file (the folder exists).
     pub fn out_file(&self, name: &str) -> PathBuf {
@@ -104,16 +95,10 @@ impl Registry {
     /// Register a stage kind; a duplicate id is a programming error.
     pub fn add(&mut self, s: Box<dyn Stage>) {
         let id = s.id();
-        assert!(
-            self.stages.insert(id, s).is_none(),
-            "stage `{id}` registered twice"
-        );
+        assert!(self.stages.insert(id, s).is_none(), "stage `{id}` registered twice");
     }
     pub fn get(&self, id: &str) -> Result<&dyn Stage> {
-        self.stages
-            .get(id)
-            .map(|b| b.as_ref())
-            .ok_or_else(|| anyhow!("unknown stage kind `{id}`"))
+        self.stages.get(id).map(|b| b.as_ref()).ok_or_else(|| anyhow!("unknown stage kind `{id}`"))
     }
     pub fn ids(&self) -> impl Iterator<Item = &'static str> + '_ {
         self.stages.keys().copied()

@@ -85,14 +85,10 @@ pub struct Store {
 pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
     let dir = path.parent().unwrap_or(Path::new("."));
     fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
-    let tmp = dir.join(format!(
-        ".{}.tmp{}",
-        path.file_name().and_then(|s| s.to_str()).unwrap_or("file"),
-        unique_suffix()
-    ));
+    let tmp =
+        dir.join(format!(".{}.tmp{}", path.file_name().and_then(|s| s.to_str()).unwrap_or("file"), unique_suffix()));
     {
-        let mut f =
-            fs::File::create(&tmp).with_context(|| format!("creating {}", tmp.display()))?;
+        let mut f = fs::File::create(&tmp).with_context(|| format!("creating {}", tmp.display()))?;
         f.write_all(&bytes)?;
         f.sync_all()?;
     }
@@ -103,11 +99,7 @@ pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
 fn unique_suffix() -> String {
     use std::sync::atomic::{AtomicU64, Ordering};
     static N: AtomicU64 = AtomicU64::new(0);
-    format!(
-        "{}-{}",
-        std::process::id(),
-        N.fetch_add(1, Ordering::Relaxed)
-    )
+    format!("{}-{}", std::process::id(), N.fetch_add(1, Ordering::Relaxed))
 }
 
 /// Hash over an entry's file records (sorted by name).
@@ -156,9 +148,7 @@ impl Store {
 
     /// Check every file of an entry against its manifest's sha256.
     pub fn verify(&self, key: &CacheKey) -> Result<Manifest> {
-        let m = self
-            .manifest(key)
-            .ok_or_else(|| anyhow!("cache entry {} is missing or incomplete", key.short()))?;
+        let m = self.manifest(key).ok_or_else(|| anyhow!("cache entry {} is missing or incomplete", key.short()))?;
         let out = self.out_dir(key);
         for f in &m.files {
             let (h, _) = sha256_file(&out.join(&f.name))?;
@@ -175,11 +165,7 @@ impl Store {
         }
         let files_hash = output_hash(&m.files);
         if files_hash != m.output_hash {
-            bail!(
-                "cache entry {} ({}) has an inconsistent manifest",
-                key.short(),
-                m.node
-            );
+            bail!("cache entry {} ({}) has an inconsistent manifest", key.short(), m.node);
         }
         Ok(m)
     }
@@ -188,10 +174,7 @@ impl Store {
     pub fn remove(&self, key: &CacheKey) -> Result<()> {
         let dir = self.entry_dir(key);
         if dir.exists() {
-            let trash =
-                self.root
-                    .join("tmp")
-                    .join(format!("trash-{}-{}", key.short(), unique_suffix()));
+            let trash = self.root.join("tmp").join(format!("trash-{}-{}", key.short(), unique_suffix()));
             fs::create_dir_all(self.root.join("tmp"))?;
             fs::rename(&dir, &trash)?;
             fs::remove_dir_all(&trash).ok();
@@ -215,8 +198,7 @@ impl Store {
             Ok(()) => {}
             Err(fs::TryLockError::WouldBlock) => {
                 on_wait();
-                f.lock()
-                    .with_context(|| format!("waiting for lock {}", path.display()))?;
+                f.lock().with_context(|| format!("waiting for lock {}", path.display()))?;
             }
             Err(fs::TryLockError::Error(e)) => return Err(e).context("taking a cache lock"),
         }
@@ -225,10 +207,7 @@ impl Store {
 
     /// A fresh work folder under `tmp/` for a stage about to run.
     pub fn work_dir(&self, key: &CacheKey) -> Result<PathBuf> {
-        let dir = self
-            .root
-            .join("tmp")
-            .join(format!("{}-{}", key.short(), unique_suffix()));
+        let dir = self.root.join("tmp").join(format!("{}-{}", key.short(), unique_suffix()));
         fs::create_dir_all(dir.join("out"))?;
         Ok(dir)
     }
@@ -264,10 +243,7 @@ impl Store {
             files,
             seconds,
         };
-        write_atomic(
-            &work.join("preimage.json"),
-            &serde_json::to_vec_pretty(preimage)?,
-        )?;
+        write_atomic(&work.join("preimage.json"), &serde_json::to_vec_pretty(preimage)?)?;
         write_atomic(&work.join("spec.json"), &serde_json::to_vec_pretty(spec)?)?;
         write_atomic(&work.join("manifest.json"), &serde_json::to_vec_pretty(&m)?)?;
         let dest = self.entry_dir(key);
@@ -281,8 +257,7 @@ impl Store {
             }
             self.remove(key)?;
         }
-        fs::rename(work, &dest)
-            .with_context(|| format!("renaming entry into {}", dest.display()))?;
+        fs::rename(work, &dest).with_context(|| format!("renaming entry into {}", dest.display()))?;
         if let Ok(d) = fs::File::open(dest.parent().unwrap()) {
             d.sync_all().ok();
         }
@@ -300,27 +275,20 @@ impl Store {
     }
 
     fn node_record_path(&self, node: &str) -> PathBuf {
-        self.root
-            .join("nodes")
-            .join(format!("{}.json", &sha256_hex(node.as_bytes())[..24]))
+        self.root.join("nodes").join(format!("{}.json", &sha256_hex(node.as_bytes())[..24]))
     }
 
     /// Save the spec of a planned stage so `exec-stage <key>` can run it.
     pub fn save_spec(&self, key: &CacheKey, spec: &Spec) -> Result<()> {
-        write_atomic(
-            &self.root.join("specs").join(format!("{}.json", key.0)),
-            &serde_json::to_vec_pretty(spec)?,
-        )
+        write_atomic(&self.root.join("specs").join(format!("{}.json", key.0)), &serde_json::to_vec_pretty(spec)?)
     }
 
     pub fn load_spec(&self, key: &str) -> Result<Spec> {
-        for p in [
-            self.root.join("specs").join(format!("{key}.json")),
-            self.root.join("entries").join(key).join("spec.json"),
-        ] {
+        for p in
+            [self.root.join("specs").join(format!("{key}.json")), self.root.join("entries").join(key).join("spec.json")]
+        {
             if let Ok(b) = fs::read(&p) {
-                return serde_json::from_slice(&b)
-                    .with_context(|| format!("reading {}", p.display()));
+                return serde_json::from_slice(&b).with_context(|| format!("reading {}", p.display()));
             }
         }
         // allow a unique prefix
@@ -335,12 +303,8 @@ impl Store {
             }
         }
         match hits.len() {
-            1 => serde_json::from_slice(&fs::read(&hits[0])?)
-                .with_context(|| format!("reading {}", hits[0].display())),
-            0 => bail!(
-                "no planned or built stage has key `{key}` in {}",
-                self.root.display()
-            ),
+            1 => serde_json::from_slice(&fs::read(&hits[0])?).with_context(|| format!("reading {}", hits[0].display())),
+            0 => bail!("no planned or built stage has key `{key}` in {}", self.root.display()),
             _ => bail!("key prefix `{key}` is ambiguous ({} matches)", hits.len()),
         }
     }
@@ -365,11 +329,7 @@ fn collect_files(base: &Path, dir: &Path, out: &mut Vec<String>) -> Result<()> {
         if e.file_type()?.is_dir() {
             collect_files(base, &p, out)?;
         } else {
-            let rel = p
-                .strip_prefix(base)
-                .unwrap()
-                .to_string_lossy()
-                .replace('\\', "/");
+            let rel = p.strip_prefix(base).unwrap().to_string_lossy().replace('\\', "/");
             out.push(rel);
         }
     }

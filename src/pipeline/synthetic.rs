@@ -40,10 +40,7 @@ impl Stage for Synthetic {
     fn run(&self, ctx: &RunCtx) -> Result<()> {
         let p: Params = ctx.params()?;
         if let Some(log) = &p.log {
-            let mut f = std::fs::OpenOptions::new()
-                .create(true)
-                .append(true)
-                .open(log)?;
+            let mut f = std::fs::OpenOptions::new().create(true).append(true).open(log)?;
             // one write(2) per line: O_APPEND keeps concurrent writers' lines whole
             f.write_all(format!("{}\n", ctx.node).as_bytes())?;
         }
@@ -55,16 +52,9 @@ impl Stage for Synthetic {
             acc.push_str(role);
             acc.push_str(&std::fs::read_to_string(dir.join("out.txt"))?);
         }
-        let body = if p.constant {
-            "constant\n".to_string()
-        } else {
-            format!("{}\n", sha256_hex(acc.as_bytes()))
-        };
+        let body = if p.constant { "constant\n".to_string() } else { format!("{}\n", sha256_hex(acc.as_bytes())) };
         let path = ctx.out_file("out.txt");
-        if p.abort_if_exists
-            .as_ref()
-            .is_some_and(|f| std::path::Path::new(f).exists())
-        {
+        if p.abort_if_exists.as_ref().is_some_and(|f| std::path::Path::new(f).exists()) {
             let mut f = std::fs::File::create(&path)?;
             f.write_all(&body.as_bytes()[..body.len() / 2])?;
             f.sync_all()?;

@@ -51,11 +51,7 @@ impl Stage for Pressure {
         };
         let mut labels = Vec::with_capacity(vals.len());
         for f in 0..t.frames {
-            let lab = pressure::labels(
-                &vals[f * t.cells..(f + 1) * t.cells],
-                p.high_fraction,
-                p.low_fraction,
-            );
+            let lab = pressure::labels(&vals[f * t.cells..(f + 1) * t.cells], p.high_fraction, p.low_fraction);
             labels.extend(lab.into_iter().map(|x| x as f64));
         }
         npy::write_f64(&ctx.out_file("pressure.npy"), &[t.frames, t.cells], vals)?;
@@ -99,9 +95,7 @@ pub struct GrSummary {
 }
 
 pub fn gr_csv(g: &rdf::Rdf, scale: f64) -> String {
-    let mut s = String::from(
-        "r_lo,r_hi,r_center,count_all,count_hh,count_ll,count_hl,g_all,g_hh,g_ll,g_hl\n",
-    );
+    let mut s = String::from("r_lo,r_hi,r_center,count_all,count_hh,count_ll,count_hl,g_all,g_hh,g_ll,g_hl\n");
     let (ga, gh, gl, gx) = (g.g_all(), g.g_hh(), g.g_ll(), g.g_hl());
     for i in 0..g.n_bins {
         let lo = i as f64 * g.dr / scale;
@@ -164,29 +158,17 @@ impl Stage for Gr {
         let labels = npy::read(&ctx.input("pressure")?.join("labels.npy"))?.data;
         let d = 2.0 * radius;
         if p.r_max * d >= t.l as f64 / 2.0 {
-            bail!(
-                "g(r): r_max = {} D = {} must be < half the box ({})",
-                p.r_max,
-                p.r_max * d,
-                t.l as f64 / 2.0
-            );
+            bail!("g(r): r_max = {} D = {} must be < half the box ({})", p.r_max, p.r_max * d, t.l as f64 / 2.0);
         }
         let mut g = rdf::Rdf::new(t.l as f64, p.r_max * d, p.dr * d);
         for f in 0..t.frames {
             let s = f * t.cells..(f + 1) * t.cells;
-            let pts: Vec<(f64, f64)> = t.x[s.clone()]
-                .iter()
-                .zip(&t.y[s.clone()])
-                .map(|(a, b)| (*a, *b))
-                .collect();
+            let pts: Vec<(f64, f64)> = t.x[s.clone()].iter().zip(&t.y[s.clone()]).map(|(a, b)| (*a, *b)).collect();
             let lab: Vec<i8> = labels[s].iter().map(|&x| x as i8).collect();
             g.add_frame(&pts, &lab);
         }
         std::fs::write(ctx.out_file("gr.csv"), gr_csv(&g, d))?;
-        write_json(
-            &ctx.out_file("summary.json"),
-            &gr_summary(&g, d, p.r_excl, p.min_cells),
-        )
+        write_json(&ctx.out_file("summary.json"), &gr_summary(&g, d, p.r_excl, p.min_cells))
     }
 }
 
@@ -226,20 +208,12 @@ pub struct SqSummary {
     pub unresolved_bins: usize,
 }
 
-pub fn sq_summary(
-    r: &sq::RadialS,
-    snapshots: usize,
-    d: f64,
-    split: f64,
-    unresolved: usize,
-) -> SqSummary {
+pub fn sq_summary(r: &sq::RadialS, snapshots: usize, d: f64, split: f64, unresolved: usize) -> SqSummary {
     let (low, high, low_bin) = sq::peaks(r, split * d, unresolved);
     let n: Vec<usize> = (1..r.s.len()).collect();
     SqSummary {
         box_size: r.l,
-        q: n.iter()
-            .map(|&k| 2.0 * std::f64::consts::PI * k as f64 * d / r.l as f64)
-            .collect(),
+        q: n.iter().map(|&k| 2.0 * std::f64::consts::PI * k as f64 * d / r.l as f64).collect(),
         s: n.iter().map(|&k| r.s[k]).collect(),
         n_modes: n.iter().map(|&k| r.n_modes[k]).collect(),
         n,
@@ -247,11 +221,7 @@ pub fn sq_summary(
         low_q_wavelength: low.map(|p| p.wavelength / d),
         high_q_wavelength: high.map(|p| p.wavelength / d),
         low_q_bin: low_bin,
-        parseval_rel_error: if r.variance > 0.0 {
-            (r.parseval_sum - r.variance).abs() / r.variance
-        } else {
-            0.0
-        },
+        parseval_rel_error: if r.variance > 0.0 { (r.parseval_sum - r.variance).abs() / r.variance } else { 0.0 },
         diameter: d,
         split_diameters: split,
         unresolved_bins: unresolved,
@@ -280,11 +250,7 @@ impl Stage for Sq {
         "radially averaged structure factor of the pressure field; low-q and high-q peaks"
     }
     fn run(&self, ctx: &RunCtx) -> Result<()> {
-        let SqParams {
-            sq: p,
-            field,
-            radius,
-        } = ctx.params()?;
+        let SqParams { sq: p, field, radius } = ctx.params()?;
         let (_, fields, l) = read_fields(ctx.input("traj")?, field_name(field))?;
         if fields.is_empty() {
             bail!("S(q): the trajectory has no field snapshots");
@@ -292,13 +258,7 @@ impl Stage for Sq {
         let list: Vec<sq::RadialS> = fields.iter().map(|f| sq::structure_factor(f, l)).collect();
         let avg = sq::average(&list);
         std::fs::write(ctx.out_file("sq.csv"), sq_csv(&avg))?;
-        let mut s = sq_summary(
-            &avg,
-            list.len(),
-            2.0 * radius,
-            p.split_diameters,
-            p.unresolved_bins,
-        );
+        let mut s = sq_summary(&avg, list.len(), 2.0 * radius, p.split_diameters, p.unresolved_bins);
         // FFT bits can differ between CPUs (rustfft picks SIMD paths at run time): round.
         s.s = s.s.iter().map(|v| sig(*v, 10)).collect();
         s.parseval_rel_error = sig(s.parseval_rel_error, 3);
@@ -352,48 +312,26 @@ impl Stage for Wincorr {
         let frames: Vec<wincorr::Frame> = (0..t.frames)
             .map(|f| {
                 let s = f * t.cells..(f + 1) * t.cells;
-                wincorr::Frame {
-                    x: &t.x[s.clone()],
-                    y: &t.y[s.clone()],
-                    speed: &speed[s],
-                }
+                wincorr::Frame { x: &t.x[s.clone()], y: &t.y[s.clone()], speed: &speed[s] }
             })
             .collect();
         let lf = t.l as f64;
-        let res: Vec<wincorr::WinCorr> = ds
-            .iter()
-            .map(|&d| wincorr::wincorr(&frames, lf, lf, d as f64))
-            .collect();
+        let res: Vec<wincorr::WinCorr> = ds.iter().map(|&d| wincorr::wincorr(&frames, lf, lf, d as f64)).collect();
         let mut csv = String::from("d,r,n_windows\n");
         for w in &res {
             writeln!(csv, "{},{},{}", w.d / diameter, w.r, w.n_windows).unwrap();
         }
         std::fs::write(ctx.out_file("wincorr.csv"), csv)?;
-        write_json(
-            &ctx.out_file("summary.json"),
-            &wincorr_summary(&res, diameter, p.min_windows, t.frames),
-        )
+        write_json(&ctx.out_file("summary.json"), &wincorr_summary(&res, diameter, p.min_windows, t.frames))
     }
 }
 
-pub fn wincorr_summary(
-    res: &[wincorr::WinCorr],
-    scale: f64,
-    min_windows: usize,
-    frames: usize,
-) -> WincorrSummary {
+pub fn wincorr_summary(res: &[wincorr::WinCorr], scale: f64, min_windows: usize, frames: usize) -> WincorrSummary {
     let d: Vec<f64> = res.iter().map(|w| w.d / scale).collect();
-    let ok: Vec<bool> = res
-        .iter()
-        .map(|w| w.min_windows_per_frame >= min_windows)
-        .collect();
+    let ok: Vec<bool> = res.iter().map(|w| w.min_windows_per_frame >= min_windows).collect();
     // the crossover uses only window sizes with enough windows
-    let (dd, rr): (Vec<f64>, Vec<f64>) = res
-        .iter()
-        .zip(&ok)
-        .filter(|(_, &o)| o)
-        .map(|(w, _)| (w.d / scale, w.r))
-        .unzip();
+    let (dd, rr): (Vec<f64>, Vec<f64>) =
+        res.iter().zip(&ok).filter(|(_, &o)| o).map(|(w, _)| (w.d / scale, w.r)).unzip();
     WincorrSummary {
         d,
         r: res.iter().map(|w| w.r.is_finite().then_some(w.r)).collect(),

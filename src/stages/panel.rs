@@ -37,35 +37,20 @@ pub struct KeyNumber {
     pub note: String,
 }
 
-fn key(
-    value: Option<f64>,
-    per: Vec<Option<f64>>,
-    boot: Option<(f64, f64)>,
-    unit: &str,
-    note: &str,
-) -> KeyNumber {
+fn key(value: Option<f64>, per: Vec<Option<f64>>, boot: Option<(f64, f64)>, unit: &str, note: &str) -> KeyNumber {
     let all: Vec<f64> = per.iter().flatten().copied().collect();
     let err = if all.len() == per.len() && all.len() >= 2 {
         Some(stats::sem(&all))
     } else {
         boot.map(|(a, b)| (b - a) / 2.0)
     };
-    KeyNumber {
-        value,
-        err,
-        unit: unit.into(),
-        per_replicate: per,
-        note: note.into(),
-    }
+    KeyNumber { value, err, unit: unit.into(), per_replicate: per, note: note.into() }
 }
 
 fn mean_sem_curves(curves: &[Vec<f64>]) -> (Vec<f64>, Vec<f64>) {
     let n = curves[0].len();
     let col = |i: usize| -> Vec<f64> { curves.iter().map(|c| c[i]).collect() };
-    (
-        (0..n).map(|i| stats::mean(&col(i))).collect(),
-        (0..n).map(|i| stats::sem(&col(i))).collect(),
-    )
+    ((0..n).map(|i| stats::mean(&col(i))).collect(), (0..n).map(|i| stats::sem(&col(i))).collect())
 }
 
 pub struct PanelSummary;
@@ -92,20 +77,15 @@ impl Stage for PanelSummary {
                     .collect::<Result<_>>()?;
                 let r = reps[0].r_center.clone();
                 let dr = r.get(1).map(|x| x - r[0]).unwrap_or(0.0);
-                let (hh, hh_e) =
-                    mean_sem_curves(&reps.iter().map(|x| x.g_hh.clone()).collect::<Vec<_>>());
-                let (ll, ll_e) =
-                    mean_sem_curves(&reps.iter().map(|x| x.g_ll.clone()).collect::<Vec<_>>());
-                let (hl, hl_e) =
-                    mean_sem_curves(&reps.iter().map(|x| x.g_hl.clone()).collect::<Vec<_>>());
-                let (all, _) =
-                    mean_sem_curves(&reps.iter().map(|x| x.g_all.clone()).collect::<Vec<_>>());
+                let (hh, hh_e) = mean_sem_curves(&reps.iter().map(|x| x.g_hh.clone()).collect::<Vec<_>>());
+                let (ll, ll_e) = mean_sem_curves(&reps.iter().map(|x| x.g_ll.clone()).collect::<Vec<_>>());
+                let (hl, hl_e) = mean_sem_curves(&reps.iter().map(|x| x.g_hl.clone()).collect::<Vec<_>>());
+                let (all, _) = mean_sem_curves(&reps.iter().map(|x| x.g_all.clone()).collect::<Vec<_>>());
                 if reps.iter().any(|x| x.too_few_cells) {
                     flags.push("too_few_cells: a frame had fewer high or low cells than analysis.gr.min_cells".into());
                 }
-                let seg_of = |c: &[Vec<f64>]| {
-                    rdf::segregation_length(&r, &mean_sem_curves(c).0, dr, p.r_excl).map(|s| s.1)
-                };
+                let seg_of =
+                    |c: &[Vec<f64>]| rdf::segregation_length(&r, &mean_sem_curves(c).0, dr, p.r_excl).map(|s| s.1);
                 let hls: Vec<Vec<f64>> = reps.iter().map(|x| x.g_hl.clone()).collect();
                 let boot = stats::bootstrap(&hls, 1000, 17, |s| seg_of(s));
                 let seg = key(
@@ -135,10 +115,8 @@ impl Stage for PanelSummary {
                     .map(|(_, d)| read_json(&d.join("summary.json")))
                     .collect::<Result<_>>()?;
                 let d = reps[0].d.clone();
-                let rs: Vec<Vec<f64>> = reps
-                    .iter()
-                    .map(|x| x.r.iter().map(|v| v.unwrap_or(f64::NAN)).collect())
-                    .collect();
+                let rs: Vec<Vec<f64>> =
+                    reps.iter().map(|x| x.r.iter().map(|v| v.unwrap_or(f64::NAN)).collect()).collect();
                 let (m, e) = mean_sem_curves(&rs);
                 let ok: Vec<bool> = reps[0].too_few_windows.iter().map(|x| !x).collect();
                 if ok.iter().any(|o| !o) {
@@ -146,13 +124,8 @@ impl Stage for PanelSummary {
                 }
                 let cross_of = |c: &[Vec<f64>]| {
                     let mc = mean_sem_curves(c).0;
-                    let (dd, rr): (Vec<f64>, Vec<f64>) = d
-                        .iter()
-                        .zip(&mc)
-                        .zip(&ok)
-                        .filter(|x| *x.1)
-                        .map(|x| (*x.0 .0, *x.0 .1))
-                        .unzip();
+                    let (dd, rr): (Vec<f64>, Vec<f64>) =
+                        d.iter().zip(&mc).zip(&ok).filter(|x| *x.1).map(|x| (*x.0 .0, *x.0 .1)).unzip();
                     wincorr::crossover(&dd, &rr)
                 };
                 let boot = stats::bootstrap(&rs, 1000, 23, |s| cross_of(s));
@@ -198,26 +171,16 @@ impl Stage for PanelSummary {
                         .collect::<Result<_>>()?;
                     let s: Vec<Vec<f64>> = reps.iter().map(|x| x.s.clone()).collect();
                     let (m, e) = mean_sem_curves(&s);
-                    let mut rad = sqm::RadialS {
-                        l,
-                        s: vec![f64::NAN],
-                        n_modes: vec![0],
-                        parseval_sum: 0.0,
-                        variance: 0.0,
-                    };
+                    let mut rad =
+                        sqm::RadialS { l, s: vec![f64::NAN], n_modes: vec![0], parseval_sum: 0.0, variance: 0.0 };
                     rad.s.extend(&m);
                     rad.n_modes.extend(&reps[0].n_modes);
                     let diameter = reps[0].diameter;
-                    let (low, high, low_bin) = sqm::peaks(
-                        &rad,
-                        reps[0].split_diameters * diameter,
-                        reps[0].unresolved_bins,
-                    );
+                    let (low, high, low_bin) =
+                        sqm::peaks(&rad, reps[0].split_diameters * diameter, reps[0].unresolved_bins);
                     let lw = low.map(|p| p.wavelength / diameter);
                     if lw.is_none() {
-                        flags.push(format!(
-                            "L={l}: low-q peak unresolved (maximum in bin {low_bin})"
-                        ));
+                        flags.push(format!("L={l}: low-q peak unresolved (maximum in bin {low_bin})"));
                     }
                     low_last = Some(key(
                         lw,
@@ -231,21 +194,12 @@ impl Stage for PanelSummary {
                         "high_q_wavelength": high.map(|p| p.wavelength / diameter),
                         "parseval_rel_error": reps.iter().map(|x| x.parseval_rel_error).fold(0.0, f64::max)}));
                 }
-                (
-                    json!({"low_q_wavelength": low_last}),
-                    json!({"sizes": per_size}),
-                )
+                (json!({"low_q_wavelength": low_last}), json!({"sizes": per_size}))
             }
             PanelKind::PressureMap => {
                 let (t, fields, l) = super::simulate::read_fields(ctx.input("traj")?, "osm")?;
-                let last = fields
-                    .last()
-                    .ok_or_else(|| anyhow::anyhow!("no field snapshot"))?;
-                let (lo, hi) = last
-                    .iter()
-                    .fold((f64::INFINITY, f64::NEG_INFINITY), |a, &v| {
-                        (a.0.min(v), a.1.max(v))
-                    });
+                let last = fields.last().ok_or_else(|| anyhow::anyhow!("no field snapshot"))?;
+                let (lo, hi) = last.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |a, &v| (a.0.min(v), a.1.max(v)));
                 (
                     json!({}),
                     json!({"box": l, "time": t.last(), "p_min": sig(lo, 6), "p_max": sig(hi, 6), "field": "P_osm"}),

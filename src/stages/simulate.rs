@@ -108,10 +108,7 @@ pub fn summarize(spec: &RunSpec, tr: &Trajectory) -> RunSummary {
     let f = tr.frames() - 1;
     let a0 = spec.physics.a0();
     let mean_area_ratio = tr.area[f * n..(f + 1) * n].iter().sum::<f64>() / n as f64 / a0;
-    let mean_speed = (0..n)
-        .map(|i| tr.vx[f * n + i].hypot(tr.vy[f * n + i]))
-        .sum::<f64>()
-        / n as f64;
+    let mean_speed = (0..n).map(|i| tr.vx[f * n + i].hypot(tr.vy[f * n + i])).sum::<f64>() / n as f64;
     RunSummary {
         spec: spec.clone(),
         cells: n,
@@ -189,8 +186,7 @@ pub fn read_trajectory(dir: &Path) -> Result<TrajView> {
 /// Field snapshots of a trajectory: (times, fields as f64, L).
 pub fn read_fields(dir: &Path, which: &str) -> Result<(Vec<f64>, Vec<Vec<f64>>, usize)> {
     let t = npy::read(&dir.join("field_time.npy"))?.data;
-    let a =
-        npy::read(&dir.join(format!("field_{which}.npy"))).context("reading a field snapshot")?;
+    let a = npy::read(&dir.join(format!("field_{which}.npy"))).context("reading a field snapshot")?;
     let l = a.shape[1];
     let fields = a.data.chunks_exact(l * l).map(|c| c.to_vec()).collect();
     Ok((t, fields, l))
@@ -208,8 +204,7 @@ impl Stage for Simulate {
     }
     fn run(&self, ctx: &RunCtx) -> Result<()> {
         let spec = RunSpec::from(&ctx.params::<SimParams>()?);
-        ctx.progress
-            .message(format!("L={} N={}", spec.box_size, spec.cells));
+        ctx.progress.message(format!("L={} N={}", spec.box_size, spec.cells));
         let tr = run(&spec, |done, total| {
             ctx.progress.set_length(total);
             ctx.progress.set_position(done);

@@ -15,9 +15,7 @@ fn uniform_random_points_give_g_of_one() {
     let mut r = rng(1);
     let mut g = Rdf::new(l, 10.0, 0.5);
     for _ in 0..4 {
-        let pts: Vec<(f64, f64)> = (0..5000)
-            .map(|_| (r.random::<f64>() * l, r.random::<f64>() * l))
-            .collect();
+        let pts: Vec<(f64, f64)> = (0..5000).map(|_| (r.random::<f64>() * l, r.random::<f64>() * l)).collect();
         let lab: Vec<i8> = (0..5000).map(|i| [1, -1, 0, 0][i % 4]).collect();
         g.add_frame(&pts, &lab);
     }
@@ -48,20 +46,11 @@ fn a_perturbed_lattice_peaks_at_its_spacing() {
     g.add_frame(&pts, &vec![0; pts.len()]);
     let ga = g.g_all();
     // the first peak: the first local maximum above 1
-    let imax = (1..ga.len() - 1)
-        .find(|&i| ga[i] > 1.0 && ga[i] >= ga[i - 1] && ga[i] >= ga[i + 1])
-        .unwrap();
+    let imax = (1..ga.len() - 1).find(|&i| ga[i] > 1.0 && ga[i] >= ga[i - 1] && ga[i] >= ga[i + 1]).unwrap();
     let rc = g.r_center()[imax];
-    assert!(
-        (rc - a).abs() <= 0.25,
-        "first peak at {rc}, lattice spacing {a}"
-    );
+    assert!((rc - a).abs() <= 0.25, "first peak at {rc}, lattice spacing {a}");
     // nothing closer than the spacing minus the jitter
-    assert!(ga
-        .iter()
-        .zip(g.r_center())
-        .filter(|(_, r)| *r < 4.5)
-        .all(|(v, _)| *v == 0.0));
+    assert!(ga.iter().zip(g.r_center()).filter(|(_, r)| *r < 4.5).all(|(v, _)| *v == 0.0));
 }
 
 /// Normalised cross-correlation of two stripe indicators along x: high in [0, w), low in
@@ -78,15 +67,7 @@ fn stripe_c(dx: f64, p: f64, w: f64) -> f64 {
 /// g_cross(r) of the stripes: the angular average of c(r cos theta).
 fn stripe_g(r: f64, p: f64, w: f64) -> f64 {
     let n = 4000;
-    (0..n)
-        .map(|i| {
-            stripe_c(
-                r * ((i as f64 + 0.5) * std::f64::consts::PI / n as f64).cos(),
-                p,
-                w,
-            )
-        })
-        .sum::<f64>()
+    (0..n).map(|i| stripe_c(r * ((i as f64 + 0.5) * std::f64::consts::PI / n as f64).cos(), p, w)).sum::<f64>()
         / n as f64
 }
 
@@ -109,10 +90,7 @@ fn stripes_give_a_depleted_cross_g_that_crosses_one_where_the_geometry_says() {
     let (rc, ghl) = (g.r_center(), g.g_hl());
     for (r_, v) in rc.iter().zip(&ghl) {
         if r_ + dr / 2.0 <= gap {
-            assert_eq!(
-                *v, 0.0,
-                "cross g must vanish below the gap ({gap}); r = {r_}"
-            );
+            assert_eq!(*v, 0.0, "cross g must vanish below the gap ({gap}); r = {r_}");
         }
     }
     // the derived first upward crossing of 1
@@ -130,26 +108,20 @@ fn stripes_give_a_depleted_cross_g_that_crosses_one_where_the_geometry_says() {
     let expected = expected.unwrap();
     let (_, measured) = segregation_length(&rc, &ghl, dr, gap).expect("an upward crossing");
     // one bin of resolution plus sampling noise (~1e5 pairs per bin)
-    assert!(
-        (measured - expected).abs() < dr,
-        "crossing at {measured}, geometry predicts {expected}"
-    );
+    assert!((measured - expected).abs() < dr, "crossing at {measured}, geometry predicts {expected}");
 }
 
 #[test]
 fn cosine_fields_peak_at_their_wavelength_and_parseval_holds() {
     let (l, a) = (128usize, 16.0);
     let tau = 2.0 * std::f64::consts::PI;
-    let f1: Vec<f64> = (0..l * l)
-        .map(|i| (tau * (i % l) as f64 / a).cos())
-        .collect();
+    let f1: Vec<f64> = (0..l * l).map(|i| (tau * (i % l) as f64 / a).cos()).collect();
     let s1 = structure_factor(&f1, l);
     let (low, _, _) = peaks(&s1, 1.0, 2);
     assert_eq!(low.unwrap().wavelength, a);
     // cos(2 pi x/a) cos(2 pi y/a): modes (+-8, +-8), |k| = 8 sqrt 2, wavelength a / sqrt 2
-    let f2: Vec<f64> = (0..l * l)
-        .map(|i| (tau * (i % l) as f64 / a).cos() * (tau * (i / l) as f64 / a).cos())
-        .collect();
+    let f2: Vec<f64> =
+        (0..l * l).map(|i| (tau * (i % l) as f64 / a).cos() * (tau * (i / l) as f64 / a).cos()).collect();
     let s2 = structure_factor(&f2, l);
     let p = peaks(&s2, 1.0, 2).0.unwrap();
     assert_eq!(p.n, (l as f64 * 2f64.sqrt() / a).round() as usize);
@@ -162,10 +134,7 @@ fn cosine_fields_peak_at_their_wavelength_and_parseval_holds() {
     let s3 = structure_factor(&f3, l);
     assert!((s3.parseval_sum - s3.variance).abs() < 1e-10 * s3.variance);
     let modes: u64 = s3.n_modes.iter().sum();
-    assert!(
-        modes < (l * l) as u64 && modes > (l * l) as u64 / 2,
-        "modes counted {modes}"
-    );
+    assert!(modes < (l * l) as u64 && modes > (l * l) as u64 / 2, "modes counted {modes}");
 }
 
 #[test]
@@ -178,10 +147,7 @@ fn an_unresolved_low_q_peak_is_reported_as_such() {
         .collect();
     let s = structure_factor(&f, l);
     let (low, high, low_bin) = peaks(&s, 16.0, 2);
-    assert!(
-        low.is_none(),
-        "a maximum in bin {low_bin} must be reported unresolved"
-    );
+    assert!(low.is_none(), "a maximum in bin {low_bin} must be reported unresolved");
     assert_eq!(low_bin, 1);
     assert_eq!(high.unwrap().n, 8);
 }
@@ -195,11 +161,7 @@ fn hand_checked_windows_with_ties_and_edges() {
     let x = [0.0, 1.9, 2.0, 0.5, 1.0, 2.0, 3.0, 3.5];
     let y = [0.0, 0.5, 0.0, 3.9, 2.0, 2.0, 3.0, 2.5];
     let s = [1.0, 3.0, 4.0, 2.0, 2.0, 5.0, 1.0, 3.0];
-    let f = [Frame {
-        x: &x,
-        y: &y,
-        speed: &s,
-    }];
+    let f = [Frame { x: &x, y: &y, speed: &s }];
     let w = wincorr(&f, 4.0, 4.0, 2.0);
     assert_eq!(w.n_windows, 4);
     assert!((w.r + 1.0 / 3.0).abs() < 1e-12, "r = {}", w.r);
@@ -213,17 +175,9 @@ fn g_is_invariant_under_permutation_relabelling_and_rotation() {
     let l = 64.0;
     let mut r = rng(5);
     // coordinates on a 1/8 grid, so that L - x is exact and rotated distances are bitwise equal
-    let pts: Vec<(f64, f64)> = (0..3000)
-        .map(|_| {
-            (
-                (r.random_range(0..512) as f64) / 8.0,
-                (r.random_range(0..512) as f64) / 8.0,
-            )
-        })
-        .collect();
-    let lab: Vec<i8> = (0..3000)
-        .map(|_| [1i8, -1, 0][r.random_range(0..3)])
-        .collect();
+    let pts: Vec<(f64, f64)> =
+        (0..3000).map(|_| ((r.random_range(0..512) as f64) / 8.0, (r.random_range(0..512) as f64) / 8.0)).collect();
+    let lab: Vec<i8> = (0..3000).map(|_| [1i8, -1, 0][r.random_range(0..3)]).collect();
     let run = |p: &[(f64, f64)], lb: &[i8]| {
         let mut g = Rdf::new(l, 20.0, 0.5);
         g.add_frame(p, lb);
@@ -233,18 +187,12 @@ fn g_is_invariant_under_permutation_relabelling_and_rotation() {
     let mut idx: Vec<usize> = (0..pts.len()).collect();
     idx.reverse();
     idx.swap(3, 1000);
-    let perm = run(
-        &idx.iter().map(|&i| pts[i]).collect::<Vec<_>>(),
-        &idx.iter().map(|&i| lab[i]).collect::<Vec<_>>(),
-    );
+    let perm = run(&idx.iter().map(|&i| pts[i]).collect::<Vec<_>>(), &idx.iter().map(|&i| lab[i]).collect::<Vec<_>>());
     assert_eq!(base, perm);
     let swapped = run(&pts, &lab.iter().map(|x| -x).collect::<Vec<_>>());
     assert_eq!(base.count_hl, swapped.count_hl);
     assert_eq!(base.count_hh, swapped.count_ll);
-    let rot: Vec<(f64, f64)> = pts
-        .iter()
-        .map(|&(x, y)| (y, (l - x).rem_euclid(l)))
-        .collect();
+    let rot: Vec<(f64, f64)> = pts.iter().map(|&(x, y)| (y, (l - x).rem_euclid(l))).collect();
     let rotated = run(&rot, &lab);
     assert_eq!(base.count_all, rotated.count_all);
     assert_eq!(base.count_hl, rotated.count_hl);

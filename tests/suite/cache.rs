@@ -26,48 +26,20 @@ fn graph(a_value: i64, b_value: i64, b_constant: bool, extra: serde_json::Value)
         }
         m
     };
-    let a = g
-        .add("a", "synthetic", p(json!({"value": a_value})), vec![])
-        .unwrap();
-    let b = g
-        .add(
-            "b",
-            "synthetic",
-            p(json!({"value": b_value, "constant": b_constant})),
-            vec![("a".into(), a)],
-        )
-        .unwrap();
-    let c = g
-        .add(
-            "c",
-            "synthetic",
-            p(json!({"value": "c"})),
-            vec![("b".into(), b)],
-        )
-        .unwrap();
-    let d = g
-        .add("d", "synthetic", p(json!({"value": "d"})), vec![])
-        .unwrap();
+    let a = g.add("a", "synthetic", p(json!({"value": a_value})), vec![]).unwrap();
+    let b =
+        g.add("b", "synthetic", p(json!({"value": b_value, "constant": b_constant})), vec![("a".into(), a)]).unwrap();
+    let c = g.add("c", "synthetic", p(json!({"value": "c"})), vec![("b".into(), b)]).unwrap();
+    let d = g.add("d", "synthetic", p(json!({"value": "d"})), vec![]).unwrap();
     g.add_target("all", vec![c, d]);
     g
 }
 
 fn build(g: &Graph, store: &Store) -> Vec<String> {
     let reg = registry();
-    let e = Engine {
-        graph: g,
-        registry: &reg,
-        store,
-    };
+    let e = Engine { graph: g, registry: &reg, store };
     let mut ran = e
-        .build(
-            g.target("all").unwrap(),
-            &BuildOptions {
-                jobs: 2,
-                force: false,
-            },
-            &Ui::new(true),
-        )
+        .build(g.target("all").unwrap(), &BuildOptions { jobs: 2, force: false, only_roots: false }, &Ui::new(true))
         .unwrap()
         .ran;
     ran.sort();
@@ -93,15 +65,9 @@ fn changing_one_param_reruns_exactly_its_dependents() {
     let store = Store::new(dir.path());
     build(&graph(1, 2, false, no_extra()), &store);
     // b changes: b and c rerun, a and d do not.
-    assert_eq!(
-        build(&graph(1, 3, false, no_extra()), &store),
-        vec!["b", "c"]
-    );
+    assert_eq!(build(&graph(1, 3, false, no_extra()), &store), vec!["b", "c"]);
     // a changes: a, b, c.
-    assert_eq!(
-        build(&graph(5, 3, false, no_extra()), &store),
-        vec!["a", "b", "c"]
-    );
+    assert_eq!(build(&graph(5, 3, false, no_extra()), &store), vec!["a", "b", "c"]);
     // back to an old configuration: everything is still in the cache.
     assert!(build(&graph(1, 2, false, no_extra()), &store).is_empty());
 }
@@ -112,10 +78,7 @@ fn identical_bytes_stop_the_cascade() {
     let store = Store::new(dir.path());
     build(&graph(1, 2, true, no_extra()), &store);
     // a changes; b reruns but writes the same constant bytes, so c is not rerun.
-    assert_eq!(
-        build(&graph(7, 2, true, no_extra()), &store),
-        vec!["a", "b"]
-    );
+    assert_eq!(build(&graph(7, 2, true, no_extra()), &store), vec!["a", "b"]);
 }
 
 #[test]
@@ -126,18 +89,8 @@ fn corrupt_entry_is_detected_and_rebuilt() {
     build(&g, &store);
     // Flip bytes of c's output (same size, so only the hash can tell).
     let reg = registry();
-    let e = Engine {
-        graph: &g,
-        registry: &reg,
-        store: &store,
-    };
-    let key = match &e
-        .explain(&[g.find("c").unwrap()])
-        .unwrap()
-        .last()
-        .unwrap()
-        .1
-    {
+    let e = Engine { graph: &g, registry: &reg, store: &store };
+    let key = match &e.explain(&[g.find("c").unwrap()]).unwrap().last().unwrap().1 {
         episcale::pipeline::Freshness::Fresh(k) => k.clone(),
         other => panic!("c should be fresh, is {other:?}"),
     };
@@ -146,13 +99,7 @@ fn corrupt_entry_is_detected_and_rebuilt() {
     bytes[0] ^= 0x01;
     std::fs::write(&f, &bytes).unwrap();
     assert!(store.verify(&key).is_err());
-    let report = e
-        .build(
-            g.target("all").unwrap(),
-            &BuildOptions::default(),
-            &Ui::new(true),
-        )
-        .unwrap();
+    let report = e.build(g.target("all").unwrap(), &BuildOptions::default(), &Ui::new(true)).unwrap();
     assert_eq!(report.corrupt, vec!["c"]);
     assert_eq!(report.ran, vec!["c"]);
     assert!(store.verify(&key).is_ok());
@@ -166,49 +113,21 @@ fn corrupt_input_is_not_consumed() {
     // Corrupt b, then change c so that c must read b.
     let g = graph(1, 2, false, no_extra());
     let reg = registry();
-    let e = Engine {
-        graph: &g,
-        registry: &reg,
-        store: &store,
-    };
+    let e = Engine { graph: &g, registry: &reg, store: &store };
     let states = e.explain(&[g.find("b").unwrap()]).unwrap();
-    let episcale::pipeline::Freshness::Fresh(bkey) = &states.last().unwrap().1 else {
-        panic!()
-    };
+    let episcale::pipeline::Freshness::Fresh(bkey) = &states.last().unwrap().1 else { panic!() };
     std::fs::write(
         store.out_dir(bkey).join("out.txt"),
         b"garbage-of-same-length-garbage-garbage-garbage-garbage-garbage-ga\n",
     )
     .unwrap();
     let mut g2 = Graph::new();
-    let a = g2
-        .add("a", "synthetic", json!({"value": 1}), vec![])
-        .unwrap();
-    let b = g2
-        .add(
-            "b",
-            "synthetic",
-            json!({"value": 2, "constant": false}),
-            vec![("a".into(), a)],
-        )
-        .unwrap();
-    let c = g2
-        .add(
-            "c",
-            "synthetic",
-            json!({"value": "c2"}),
-            vec![("b".into(), b)],
-        )
-        .unwrap();
+    let a = g2.add("a", "synthetic", json!({"value": 1}), vec![]).unwrap();
+    let b = g2.add("b", "synthetic", json!({"value": 2, "constant": false}), vec![("a".into(), a)]).unwrap();
+    let c = g2.add("c", "synthetic", json!({"value": "c2"}), vec![("b".into(), b)]).unwrap();
     g2.add_target("c", vec![c]);
-    let e2 = Engine {
-        graph: &g2,
-        registry: &reg,
-        store: &store,
-    };
-    let report = e2
-        .build(&[c], &BuildOptions::default(), &Ui::new(true))
-        .unwrap();
+    let e2 = Engine { graph: &g2, registry: &reg, store: &store };
+    let report = e2.build(&[c], &BuildOptions::default(), &Ui::new(true)).unwrap();
     // the size changed, so the cheap check already rejects it; either way b is rebuilt first
     let mut ran = report.ran.clone();
     ran.sort();
@@ -227,36 +146,16 @@ fn child_process_entry() {
     let store = Store::new(v["store"].as_str().unwrap());
     let g = graph(1, 2, false, v["extra"].clone());
     let reg = registry();
-    let e = Engine {
-        graph: &g,
-        registry: &reg,
-        store: &store,
-    };
-    e.build(
-        g.target("all").unwrap(),
-        &BuildOptions {
-            jobs: 2,
-            force: false,
-        },
-        &Ui::new(true),
-    )
-    .unwrap();
+    let e = Engine { graph: &g, registry: &reg, store: &store };
+    e.build(g.target("all").unwrap(), &BuildOptions { jobs: 2, force: false, only_roots: false }, &Ui::new(true))
+        .unwrap();
 }
 
 fn spawn_child(store: &Path, extra: serde_json::Value) -> std::process::Child {
     let exe = std::env::current_exe().unwrap();
     Command::new(exe)
-        .args([
-            "--exact",
-            "cache::child_process_entry",
-            "--nocapture",
-            "--test-threads",
-            "1",
-        ])
-        .env(
-            "EPISCALE_TEST_CHILD",
-            json!({"store": store, "extra": extra}).to_string(),
-        )
+        .args(["--exact", "cache::child_process_entry", "--nocapture", "--test-threads", "1"])
+        .env("EPISCALE_TEST_CHILD", json!({"store": store, "extra": extra}).to_string())
         .stdout(std::process::Stdio::null())
         .stderr(std::process::Stdio::null())
         .spawn()
@@ -272,21 +171,12 @@ fn killed_stage_leaves_no_valid_entry() {
     std::fs::write(&marker, b"").unwrap();
     let extra = json!({"abort_if_exists": marker});
     let status = spawn_child(&store_dir, extra.clone()).wait().unwrap();
-    assert!(
-        !status.success(),
-        "the child must have been killed by abort()"
-    );
+    assert!(!status.success(), "the child must have been killed by abort()");
     let store = Store::new(&store_dir);
     for k in store.entry_keys() {
-        assert!(
-            store.manifest(&k).is_none(),
-            "an aborted stage left a valid entry"
-        );
+        assert!(store.manifest(&k).is_none(), "an aborted stage left a valid entry");
     }
-    assert!(
-        store.entry_keys().is_empty(),
-        "an aborted stage left an entry folder"
-    );
+    assert!(store.entry_keys().is_empty(), "an aborted stage left an entry folder");
     // The next build, with the very same keys, recomputes them.
     std::fs::remove_file(&marker).unwrap();
     let g = graph(1, 2, false, extra);
@@ -303,17 +193,9 @@ fn two_concurrent_builds_compute_each_stage_once() {
     let mut c2 = spawn_child(&store_dir, extra.clone());
     assert!(c1.wait().unwrap().success());
     assert!(c2.wait().unwrap().success());
-    let mut runs: Vec<String> = std::fs::read_to_string(&log)
-        .unwrap()
-        .lines()
-        .map(String::from)
-        .collect();
+    let mut runs: Vec<String> = std::fs::read_to_string(&log).unwrap().lines().map(String::from).collect();
     runs.sort();
-    assert_eq!(
-        runs,
-        vec!["a", "b", "c", "d"],
-        "each stage must run exactly once"
-    );
+    assert_eq!(runs, vec!["a", "b", "c", "d"], "each stage must run exactly once");
     let store = Store::new(&store_dir);
     for k in store.entry_keys() {
         store.verify(&k).unwrap();

@@ -3,10 +3,7 @@
 use std::process::Command;
 
 fn episcale(args: &[&str]) -> (i32, String, String) {
-    let o = Command::new(env!("CARGO_BIN_EXE_episcale"))
-        .args(args)
-        .output()
-        .unwrap();
+    let o = Command::new(env!("CARGO_BIN_EXE_episcale")).args(args).output().unwrap();
     (
         o.status.code().unwrap_or(-1),
         String::from_utf8_lossy(&o.stdout).into(),
@@ -23,21 +20,14 @@ fn file(dir: &std::path::Path, name: &str, text: &str) -> String {
 #[test]
 fn wincorr_command_on_the_hand_case() {
     let d = tempfile::tempdir().unwrap();
-    let pts = file(d.path(), "p.csv", "frame,x,y,speed\n0,0,0,1\n0,1.9,0.5,3\n0,2,0,4\n0,0.5,3.9,2\n0,1,2,2\n0,2,2,5\n0,3,3,1\n0,3.5,2.5,3\n");
+    let pts = file(
+        d.path(),
+        "p.csv",
+        "frame,x,y,speed\n0,0,0,1\n0,1.9,0.5,3\n0,2,0,4\n0,0.5,3.9,2\n0,1,2,2\n0,2,2,5\n0,3,3,1\n0,3.5,2.5,3\n",
+    );
     let out = d.path().join("w.csv").display().to_string();
-    let (code, stdout, err) = episcale(&[
-        "wincorr",
-        "--points",
-        &pts,
-        "--box",
-        "4",
-        "--d",
-        "1,2",
-        "--min-windows",
-        "1",
-        "--out",
-        &out,
-    ]);
+    let (code, stdout, err) =
+        episcale(&["wincorr", "--points", &pts, "--box", "4", "--d", "1,2", "--min-windows", "1", "--out", &out]);
     assert_eq!(code, 0, "{err}");
     let csv = std::fs::read_to_string(&out).unwrap();
     assert!(csv.starts_with("d,r,n_windows\n"));
@@ -51,44 +41,28 @@ fn rdf_and_sq_commands_write_their_columns() {
     let d = tempfile::tempdir().unwrap();
     let mut s = String::from("x,y,scalar\n");
     for i in 0..400 {
-        s.push_str(&format!(
-            "{},{},{}\n",
-            (i % 20) as f64 * 5.0 + 1.0,
-            (i / 20) as f64 * 5.0 + 1.0,
-            (i % 7) as f64
-        ));
+        s.push_str(&format!("{},{},{}\n", (i % 20) as f64 * 5.0 + 1.0, (i / 20) as f64 * 5.0 + 1.0, (i % 7) as f64));
     }
     let pts = file(d.path(), "p.csv", &s);
     let out = d.path().join("g.csv").display().to_string();
-    let (code, stdout, err) = episcale(&[
-        "rdf", "--points", &pts, "--box", "100", "--r-max", "20", "--dr", "1", "--out", &out,
-    ]);
+    let (code, stdout, err) =
+        episcale(&["rdf", "--points", &pts, "--box", "100", "--r-max", "20", "--dr", "1", "--out", &out]);
     assert_eq!(code, 0, "{err}");
     let csv = std::fs::read_to_string(&out).unwrap();
-    assert!(csv.starts_with(
-        "r_lo,r_hi,r_center,count_all,count_hh,count_ll,count_hl,g_all,g_hh,g_ll,g_hl\n"
-    ));
+    assert!(csv.starts_with("r_lo,r_hi,r_center,count_all,count_hh,count_ll,count_hl,g_all,g_hh,g_ll,g_hl\n"));
     let v: serde_json::Value = serde_json::from_str(&stdout).unwrap();
     assert!(v.get("segregation_length_interp").is_some());
     let mut f = String::new();
     for y in 0..16 {
-        let row: Vec<String> = (0..16)
-            .map(|x| {
-                format!(
-                    "{}",
-                    ((x as f64) * std::f64::consts::PI / 4.0).cos() + 0.01 * y as f64
-                )
-            })
-            .collect();
+        let row: Vec<String> =
+            (0..16).map(|x| format!("{}", ((x as f64) * std::f64::consts::PI / 4.0).cos() + 0.01 * y as f64)).collect();
         f.push_str(&(row.join(",") + "\n"));
     }
     let field = file(d.path(), "f.csv", &f);
     let out = d.path().join("s.csv").display().to_string();
     let (code, stdout, err) = episcale(&["sq", "--field", &field, "--out", &out]);
     assert_eq!(code, 0, "{err}");
-    assert!(std::fs::read_to_string(&out)
-        .unwrap()
-        .starts_with("n,q,S,n_modes\n"));
+    assert!(std::fs::read_to_string(&out).unwrap().starts_with("n,q,S,n_modes\n"));
     let v: serde_json::Value = serde_json::from_str(&stdout).unwrap();
     assert!(v["parseval"]["rel_error"].as_f64().unwrap() < 1e-12);
 }
@@ -179,29 +153,14 @@ fn bad_input_gets_a_clear_error_and_a_non_zero_exit() {
             "missing column `speed` (or both `vx` and `vy`)",
         ),
         (
-            vec![
-                "sq".into(),
-                "--field".into(),
-                file(d.path(), "g.csv", "1,2,3\n4,5,6\n"),
-            ],
+            vec!["sq".into(), "--field".into(), file(d.path(), "g.csv", "1,2,3\n4,5,6\n")],
             "expected a square periodic field, found 2 x 3",
         ),
         (
-            vec![
-                "sq".into(),
-                "--field".into(),
-                file(d.path(), "h.csv", "1,2\n4\n"),
-            ],
+            vec!["sq".into(), "--field".into(), file(d.path(), "h.csv", "1,2\n4\n")],
             "line 2: expected 2 values (as in line 1), found 1",
         ),
-        (
-            vec![
-                "sq".into(),
-                "--field".into(),
-                file(d.path(), "t.npy", "\u{93}NUMPY"),
-            ],
-            "not a .npy file",
-        ),
+        (vec!["sq".into(), "--field".into(), file(d.path(), "t.npy", "\u{93}NUMPY")], "not a .npy file"),
     ];
     for (mut args, expect) in cases {
         args.push("--out".into());
@@ -209,9 +168,6 @@ fn bad_input_gets_a_clear_error_and_a_non_zero_exit() {
         let a: Vec<&str> = args.iter().map(|s| s.as_str()).collect();
         let (code, _, err) = episcale(&a);
         assert_ne!(code, 0, "{a:?} should fail");
-        assert!(
-            err.contains(expect),
-            "{a:?}\n  expected: {expect}\n  got: {err}"
-        );
+        assert!(err.contains(expect), "{a:?}\n  expected: {expect}\n  got: {err}");
     }
 }

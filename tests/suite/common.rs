@@ -14,11 +14,7 @@ pub fn round_json(v: &Value, sig: i32) -> Value {
             serde_json::json!(episcale::stages::sig(x, sig))
         }
         Value::Array(a) => Value::Array(a.iter().map(|x| round_json(x, sig)).collect()),
-        Value::Object(m) => Value::Object(
-            m.iter()
-                .map(|(k, x)| (k.clone(), round_json(x, sig)))
-                .collect(),
-        ),
+        Value::Object(m) => Value::Object(m.iter().map(|(k, x)| (k.clone(), round_json(x, sig))).collect()),
         other => other.clone(),
     }
 }

@@ -10,82 +10,38 @@ fn every_bad_config_gets_its_message() {
     let base = std::fs::read_to_string("paper.toml").unwrap();
     let dir = tempfile::tempdir().unwrap();
     let mut n = 0;
-    let mut cases: Vec<_> = std::fs::read_dir("tests/bad_configs")
-        .unwrap()
-        .flatten()
-        .map(|e| e.path())
-        .collect();
+    let mut cases: Vec<_> = std::fs::read_dir("tests/bad_configs").unwrap().flatten().map(|e| e.path()).collect();
     cases.sort();
     for case in cases {
         let spec = std::fs::read_to_string(&case).unwrap();
-        let get = |k: &str| {
-            spec.lines()
-                .find_map(|l| l.strip_prefix(&format!("{k}: ")).map(|s| s.to_string()))
-        };
-        let (old, new) = get("replace")
-            .unwrap()
-            .split_once(" => ")
-            .map(|(a, b)| (a.to_string(), b.to_string()))
-            .unwrap();
-        assert!(
-            base.contains(&old),
-            "{}: paper.toml no longer contains `{old}`",
-            case.display()
-        );
+        let get = |k: &str| spec.lines().find_map(|l| l.strip_prefix(&format!("{k}: ")).map(|s| s.to_string()));
+        let (old, new) =
+            get("replace").unwrap().split_once(" => ").map(|(a, b)| (a.to_string(), b.to_string())).unwrap();
+        assert!(base.contains(&old), "{}: paper.toml no longer contains `{old}`", case.display());
         let text = base.replacen(&old, &new, 1);
-        let path = dir.path().join(format!(
-            "{}.toml",
-            case.file_stem().unwrap().to_string_lossy()
-        ));
+        let path = dir.path().join(format!("{}.toml", case.file_stem().unwrap().to_string_lossy()));
         std::fs::write(&path, &text).unwrap();
         let preset = get("preset");
-        let err = config::load(&path, preset.as_deref(), &[])
-            .expect_err(&format!("{} should fail", case.display()));
+        let err = config::load(&path, preset.as_deref(), &[]).expect_err(&format!("{} should fail", case.display()));
         let msg = format!("{err:#}");
-        let expect = get("expect")
-            .unwrap()
-            .replace("{file}", &path.display().to_string());
-        assert!(
-            msg.contains(&expect),
-            "{}:\n  expected message containing: {expect}\n  got: {msg}",
-            case.display()
-        );
+        let expect = get("expect").unwrap().replace("{file}", &path.display().to_string());
+        assert!(msg.contains(&expect), "{}:\n  expected message containing: {expect}\n  got: {msg}", case.display());
         n += 1;
     }
-    assert!(
-        n >= 10,
-        "expected the bad_configs folder to hold at least 10 cases, found {n}"
-    );
+    assert!(n >= 10, "expected the bad_configs folder to hold at least 10 cases, found {n}");
 }
 
 #[test]
 fn bad_set_overrides_name_the_key() {
     let p = Path::new("paper.toml");
-    let e = format!(
-        "{:#}",
-        config::load(p, Some("ci"), &["numerics.dt=0".into()]).unwrap_err()
-    );
-    assert!(
-        e.contains(
-            "error in --set numerics.dt=0: `numerics.dt` must be a finite number > 0, found 0"
-        ),
-        "{e}"
-    );
-    let e = format!(
-        "{:#}",
-        config::load(p, Some("ci"), &["numerics.dtt=0.1".into()]).unwrap_err()
-    );
+    let e = format!("{:#}", config::load(p, Some("ci"), &["numerics.dt=0".into()]).unwrap_err());
+    assert!(e.contains("error in --set numerics.dt=0: `numerics.dt` must be a finite number > 0, found 0"), "{e}");
+    let e = format!("{:#}", config::load(p, Some("ci"), &["numerics.dtt=0.1".into()]).unwrap_err());
     assert!(e.contains("unknown field `dtt`"), "{e}");
-    let e = format!(
-        "{:#}",
-        config::load(p, Some("ci"), &["numerics".into()]).unwrap_err()
-    );
+    let e = format!("{:#}", config::load(p, Some("ci"), &["numerics".into()]).unwrap_err());
     assert!(e.contains("expected key=value"), "{e}");
     let e = format!("{:#}", config::load(p, Some("nope"), &[]).unwrap_err());
-    assert!(
-        e.contains("preset `nope` is not defined; expected one of `ci`, `paper`, `quick`"),
-        "{e}"
-    );
+    assert!(e.contains("preset `nope` is not defined; expected one of `ci`, `paper`, `quick`"), "{e}");
 }
 
 #[test]

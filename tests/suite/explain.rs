@@ -7,43 +7,26 @@ use episcale::config;
 use std::path::{Path, PathBuf};
 
 fn cfg(sets: Vec<String>) -> ConfigArgs {
-    ConfigArgs {
-        config: PathBuf::from("paper.toml"),
-        preset: Some("ci".into()),
-        sets,
-        quiet: true,
-    }
+    ConfigArgs { config: PathBuf::from("paper.toml"), preset: Some("ci".into()), sets, quiet: true }
 }
 
 #[test]
 fn explain_names_what_changed() {
     let dir = tempfile::tempdir().unwrap();
     let base = temp_sets(dir.path());
-    let never = commands::explain_text(
-        &config::load(Path::new("paper.toml"), Some("ci"), &base).unwrap(),
-        "fig4b",
-    )
-    .unwrap();
+    let never =
+        commands::explain_text(&config::load(Path::new("paper.toml"), Some("ci"), &base).unwrap(), "fig4b").unwrap();
     commands::build(&["fig4b".into()], &cfg(base.clone()), false, false, 2).unwrap();
-    let fresh = commands::explain_text(
-        &config::load(Path::new("paper.toml"), Some("ci"), &base).unwrap(),
-        "fig4b",
-    )
-    .unwrap();
+    let fresh =
+        commands::explain_text(&config::load(Path::new("paper.toml"), Some("ci"), &base).unwrap(), "fig4b").unwrap();
     let mut changed = base.clone();
     changed.push("analysis.gr.dr=0.05".into());
-    let after = commands::explain_text(
-        &config::load(Path::new("paper.toml"), Some("ci"), &changed).unwrap(),
-        "fig4b",
-    )
-    .unwrap();
+    let after =
+        commands::explain_text(&config::load(Path::new("paper.toml"), Some("ci"), &changed).unwrap(), "fig4b").unwrap();
     let mut zeta = base.clone();
     zeta.push("model.zeta=0.02".into());
-    let upstream = commands::explain_text(
-        &config::load(Path::new("paper.toml"), Some("ci"), &zeta).unwrap(),
-        "fig4b",
-    )
-    .unwrap();
+    let upstream =
+        commands::explain_text(&config::load(Path::new("paper.toml"), Some("ci"), &zeta).unwrap(), "fig4b").unwrap();
     insta::assert_snapshot!(
         "explain_fig4b",
         format!(

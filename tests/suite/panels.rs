@@ -19,37 +19,22 @@ fn panel_summaries_ci() {
         quiet: true,
     };
     commands::build(&["fig4".into(), "fig5".into()], &cfg, false, false, 2).unwrap();
-    for panel in [
-        "fig4a", "fig4b", "fig4c", "fig4d", "fig5a", "fig5b", "fig5c", "fig5d",
-    ] {
+    for panel in ["fig4a", "fig4b", "fig4c", "fig4d", "fig5a", "fig5b", "fig5c", "fig5d"] {
         let fig = dir.path().join("figures");
         for ext in ["png", "svg", "json"] {
             let f = fig.join(format!("{panel}.{ext}"));
             let min = if ext == "json" { 100 } else { 1000 };
-            assert!(
-                std::fs::metadata(&f)
-                    .map(|m| m.len() > min)
-                    .unwrap_or(false),
-                "{} missing or tiny",
-                f.display()
-            );
+            assert!(std::fs::metadata(&f).map(|m| m.len() > min).unwrap_or(false), "{} missing or tiny", f.display());
         }
-        let v: Value =
-            serde_json::from_slice(&std::fs::read(fig.join(format!("{panel}.json"))).unwrap())
-                .unwrap();
+        let v: Value = serde_json::from_slice(&std::fs::read(fig.join(format!("{panel}.json"))).unwrap()).unwrap();
         let mut s = serde_json::Map::new();
         for k in ["panel", "kind", "preset", "key_numbers", "flags"] {
             s.insert(k.into(), v[k].clone());
         }
         // a few curve values, not whole arrays
         let c = &v["curves"];
-        let head = |k: &str| {
-            Value::Array(
-                c[k].as_array()
-                    .map(|a| a.iter().take(12).cloned().collect())
-                    .unwrap_or_default(),
-            )
-        };
+        let head =
+            |k: &str| Value::Array(c[k].as_array().map(|a| a.iter().take(12).cloned().collect()).unwrap_or_default());
         match v["kind"].as_str().unwrap() {
             "gr" => {
                 s.insert("g_hl".into(), head("g_hl"));

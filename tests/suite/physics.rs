@@ -7,10 +7,7 @@ use episcale::model::{Cell, Physics, Simulation};
 const M: usize = 18;
 
 fn passive() -> Physics {
-    Physics {
-        zeta: 0.0,
-        ..Physics::paper()
-    }
+    Physics { zeta: 0.0, ..Physics::paper() }
 }
 
 fn sim(cells: Vec<Cell>, l: usize, dt: f64) -> Simulation {
@@ -20,11 +17,7 @@ fn sim(cells: Vec<Cell>, l: usize, dt: f64) -> Simulation {
 #[test]
 fn isolated_cell_relaxes_to_a_disk_of_area_near_a0() {
     let ph = passive();
-    let mut s = sim(
-        vec![disk_cell(32.3, 31.7, 0.5 * ph.radius, &ph, 64, M)],
-        64,
-        0.05,
-    );
+    let mut s = sim(vec![disk_cell(32.3, 31.7, 0.5 * ph.radius, &ph, 64, M)], 64, 0.05);
     for _ in 0..6000 {
         s.step_with(0.0).unwrap();
     }
@@ -34,42 +27,24 @@ fn isolated_cell_relaxes_to_a_disk_of_area_near_a0() {
     }
     let c = &s.cells[0];
     // stationary: A changed by less than 1e-4 relative over the last 50 time units
-    assert!(
-        (c.area - a_before).abs() < 1e-4 * c.area,
-        "A still moving: {a_before} -> {}",
-        c.area
-    );
+    assert!((c.area - a_before).abs() < 1e-4 * c.area, "A still moving: {a_before} -> {}", c.area);
     let ratio = c.area / ph.a0();
     // Not exactly a0: the line tension of the interface, sigma = 2 gamma / 3 for the tanh
     // profile of width lambda, balances the area penalty. With A = pi (R_e^2 - R_e lambda) for
     // that profile, dF/dR_e = 0 gives 1 - A/a0 = sigma a0 / (mu (2 R_e - lambda)), about 0.12
     // here. Tolerance 0.02: the sharp-interface estimate ignores lattice sums and curvature
     // corrections of order lambda / R.
-    let re =
-        0.5 * (ph.lambda + (ph.lambda * ph.lambda + 4.0 * c.area / std::f64::consts::PI).sqrt());
+    let re = 0.5 * (ph.lambda + (ph.lambda * ph.lambda + 4.0 * c.area / std::f64::consts::PI).sqrt());
     let predicted = 1.0 - (2.0 * ph.gamma / 3.0) * ph.a0() / (ph.mu * (2.0 * re - ph.lambda));
-    assert!(
-        (ratio - predicted).abs() < 0.02,
-        "A/a0 = {ratio}, line-tension balance predicts {predicted}"
-    );
+    assert!((ratio - predicted).abs() < 0.02, "A/a0 = {ratio}, line-tension balance predicts {predicted}");
     assert!(ratio > 0.8 && ratio < 1.0, "A/a0 = {ratio}");
     // a disk: the traceless shape tensor is ~0 compared with its scale (perimeter / lambda)
     let scale = 2.0 * std::f64::consts::PI * ph.radius / ph.lambda;
-    assert!(
-        c.sxx.hypot(c.sxy) < 1e-3 * scale,
-        "shape tensor {} {}",
-        c.sxx,
-        c.sxy
-    );
+    assert!(c.sxx.hypot(c.sxy) < 1e-3 * scale, "shape tensor {} {}", c.sxx, c.sxy);
     // bulk phi near 1 (the area term lifts it a little)
     assert!((c.phi_max - 1.0).abs() < 0.05, "max phi {}", c.phi_max);
     // it did not move (no activity, no neighbours): f32 noise only
-    assert!(
-        (c.cx - 32.3).abs() < 0.05 && (c.cy - 31.7).abs() < 0.05,
-        "centre {} {}",
-        c.cx,
-        c.cy
-    );
+    assert!((c.cx - 32.3).abs() < 0.05 && (c.cy - 31.7).abs() < 0.05, "centre {} {}", c.cx, c.cy);
 }
 
 #[test]
@@ -84,26 +59,17 @@ fn passive_relaxation_never_raises_the_free_energy() {
         s.step_with(0.0).unwrap();
         let e1 = s.free_energy();
         // f32 fields: a rise below 1e-6 relative is rounding, not physics
-        assert!(
-            e1 <= e + 1e-6 * e.abs(),
-            "step {k}: free energy rose {e} -> {e1}"
-        );
+        assert!(e1 <= e + 1e-6 * e.abs(), "step {k}: free energy rose {e} -> {e1}");
         e = e1;
     }
-    assert!(
-        e < 0.95 * e0,
-        "the free energy should fall noticeably: {e0} -> {e}"
-    );
+    assert!(e < 0.95 * e0, "the free energy should fall noticeably: {e0} -> {e}");
 }
 
 #[test]
 fn two_cells_pressed_together_move_apart_symmetrically() {
     let ph = passive();
     let l = 80;
-    let cells = vec![
-        disk_cell(34.0, 40.0, ph.radius, &ph, l, M),
-        disk_cell(46.0, 40.0, ph.radius, &ph, l, M),
-    ];
+    let cells = vec![disk_cell(34.0, 40.0, ph.radius, &ph, l, M), disk_cell(46.0, 40.0, ph.radius, &ph, l, M)];
     let mut s = sim(cells, l, 0.05);
     let d0 = s.cells[1].cx - s.cells[0].cx;
     for _ in 0..200 {
@@ -112,12 +78,7 @@ fn two_cells_pressed_together_move_apart_symmetrically() {
         // Newton's third law: the pair force cancels; f32 sums over ~1400 nodes leave ~1e-6
         // of the force scale
         let scale = a.vx.abs().max(1e-6);
-        assert!(
-            (a.vx + b.vx).abs() < 1e-3 * scale + 1e-7,
-            "vx {} {}",
-            a.vx,
-            b.vx
-        );
+        assert!((a.vx + b.vx).abs() < 1e-3 * scale + 1e-7, "vx {} {}", a.vx, b.vx);
         assert!((a.vy + b.vy).abs() < 1e-3 * scale + 1e-7 && a.vy.abs() < 1e-3 * scale + 1e-7);
     }
     let d1 = s.cells[1].cx - s.cells[0].cx;
@@ -171,20 +132,9 @@ fn a_cell_crossing_the_periodic_seam_keeps_its_area_and_a_continuous_centre() {
     let ph = passive();
     let l = 80;
     // the right cell of the pair is pushed across x = L
-    let pair = |x0: f64| {
-        vec![
-            disk_cell(x0, 40.0, ph.radius, &ph, l, M),
-            disk_cell(x0 + 12.0, 40.0, ph.radius, &ph, l, M),
-        ]
-    };
-    let mut seam = sim(
-        pair(l as f64 - 14.0)
-            .into_iter()
-            .map(|c| wrap(c, l))
-            .collect(),
-        l,
-        0.05,
-    );
+    let pair =
+        |x0: f64| vec![disk_cell(x0, 40.0, ph.radius, &ph, l, M), disk_cell(x0 + 12.0, 40.0, ph.radius, &ph, l, M)];
+    let mut seam = sim(pair(l as f64 - 14.0).into_iter().map(|c| wrap(c, l)).collect(), l, 0.05);
     let mut inner = sim(pair(20.0), l, 0.05);
     let mut last = seam.cells[1].cx;
     let mut unwrapped = last;
@@ -204,10 +154,7 @@ fn a_cell_crossing_the_periodic_seam_keeps_its_area_and_a_continuous_centre() {
         // the same physics as the interior copy, to f32 rounding of the centre
         assert!((seam.cells[1].area - inner.cells[1].area).abs() < 1e-9 * inner.cells[1].area);
     }
-    assert!(
-        unwrapped > l as f64,
-        "the cell should have crossed the seam: x = {unwrapped}"
-    );
+    assert!(unwrapped > l as f64, "the cell should have crossed the seam: x = {unwrapped}");
 }
 
 fn wrap(mut c: Cell, l: usize) -> Cell {
@@ -229,25 +176,12 @@ fn final_centres(dt: f64, t: f64) -> Vec<f64> {
 #[test]
 fn forward_euler_converges_at_first_order() {
     let t = 4.0;
-    let (a, b, c) = (
-        final_centres(0.2, t),
-        final_centres(0.1, t),
-        final_centres(0.05, t),
-    );
-    let norm = |x: &[f64], y: &[f64]| {
-        x.iter()
-            .zip(y)
-            .map(|(p, q)| (p - q).powi(2))
-            .sum::<f64>()
-            .sqrt()
-    };
+    let (a, b, c) = (final_centres(0.2, t), final_centres(0.1, t), final_centres(0.05, t));
+    let norm = |x: &[f64], y: &[f64]| x.iter().zip(y).map(|(p, q)| (p - q).powi(2)).sum::<f64>().sqrt();
     let ratio = norm(&a, &b) / norm(&b, &c);
     // first order: e(dt) - e(dt/2) halves with dt, so the ratio of successive differences is 2
     // (the band allows the O(dt^2) remainder at these steps)
-    assert!(
-        (1.7..2.4).contains(&ratio),
-        "ratio of successive differences {ratio}"
-    );
+    assert!((1.7..2.4).contains(&ratio), "ratio of successive differences {ratio}");
 }
 
 #[test]
@@ -270,23 +204,12 @@ fn a_step_beyond_the_stability_limit_is_caught() {
     let e = run(&spec, |_, _| {}).unwrap_err();
     let msg = e.to_string();
     assert!(
-        msg.contains("simulation unstable at step")
-            && msg.contains("with dt = 0.6")
-            && msg.contains("cell"),
+        msg.contains("simulation unstable at step") && msg.contains("with dt = 0.6") && msg.contains("cell"),
         "{msg}"
     );
     assert!(msg.contains("hint: reduce dt"), "{msg}");
     // and a step well inside the limit runs
-    run(
-        &RunSpec {
-            dt: 0.2,
-            relax: 10.0,
-            t_end: 2.0,
-            ..spec
-        },
-        |_, _| {},
-    )
-    .unwrap();
+    run(&RunSpec { dt: 0.2, relax: 10.0, t_end: 2.0, ..spec }, |_, _| {}).unwrap();
 }
 
 #[test]
@@ -312,11 +235,7 @@ fn relaxation_at_packing_1_4_matches_the_reference_code() {
     let tr = run(&spec, |_, _| {}).unwrap();
     let mean = tr.area.iter().sum::<f64>() / 279.0 / ph.a0();
     assert!((mean - 0.555).abs() < 0.02, "mean A/a0 = {mean}");
-    assert!(
-        (1.10..=1.19).contains(&tr.max_phi),
-        "max phi = {}",
-        tr.max_phi
-    );
+    assert!((1.10..=1.19).contains(&tr.max_phi), "max phi = {}", tr.max_phi);
 }
 
 #[test]
@@ -336,10 +255,7 @@ fn results_do_not_depend_on_the_thread_count() {
         seed: 4,
     };
     let go = |k: usize| {
-        let pool = rayon::ThreadPoolBuilder::new()
-            .num_threads(k)
-            .build()
-            .unwrap();
+        let pool = rayon::ThreadPoolBuilder::new().num_threads(k).build().unwrap();
         pool.install(|| run(&spec, |_, _| {}).unwrap())
     };
     let (a, b) = (go(1), go(2));
