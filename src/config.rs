@@ -142,6 +142,17 @@ pub struct SqCfg {
     pub unresolved_bins: usize,
     /// Wavelengths below this (cell diameters) belong to the high-q (single-cell) peak.
     pub split_diameters: f64,
+    /// What field S(q) is taken of: `cells` paints each node with its owner cell's pressure
+    /// (the per-cell values that g(r) labels), `field` is the raw node field, dominated by the
+    /// interfaces between cells.
+    pub source: SqSource,
+}
+
+#[derive(Debug, Clone, Copy, Serialize, Deserialize, PartialEq, Eq)]
+#[serde(rename_all = "snake_case")]
+pub enum SqSource {
+    Cells,
+    Field,
 }
 
 #[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]

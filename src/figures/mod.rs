@@ -65,6 +65,7 @@ pub struct LinePlot {
     pub v_marks: Vec<(f64, String)>,
     /// Free text drawn in the lower left (e.g. "unresolved").
     pub note: Option<String>,
+    pub legend: SeriesLabelPosition,
 }
 
 fn finite_range(vals: impl Iterator<Item = f64>, log: bool) -> (f64, f64) {
@@ -83,6 +84,23 @@ fn finite_range(vals: impl Iterator<Item = f64>, log: bool) -> (f64, f64) {
     } else {
         let pad = ((hi - lo) * 0.08).max(1e-9);
         (lo - pad, hi + pad)
+    }
+}
+
+/// Tick text: plain decimals for moderate values, 1e-5 style otherwise.
+fn tick(v: f64) -> String {
+    let a = v.abs();
+    if v == 0.0 {
+        "0".into()
+    } else if !(1e-3..1e4).contains(&a) {
+        format!("{v:.0e}")
+    } else if a >= 10.0 {
+        format!("{v:.0}")
+    } else if a >= 1.0 {
+        format!("{v:.1}")
+    } else {
+        let s = format!("{v:.3}");
+        s.trim_end_matches('0').to_string()
     }
 }
 
@@ -115,6 +133,8 @@ where
                 .axis_desc_style(("sans-serif", FONT_AXIS))
                 .x_labels(6)
                 .y_labels(6)
+                .x_label_formatter(&|v| tick(*v))
+                .y_label_formatter(&|v| tick(*v))
                 .draw()
                 .map_err(|e| anyhow!("{e:?}"))?;
             if let Some(h) = p.h_line {
@@ -178,7 +198,7 @@ where
                 .background_style(WHITE.mix(0.85))
                 .border_style(BLACK)
                 .label_font(("sans-serif", FONT_TICK))
-                .position(SeriesLabelPosition::UpperRight)
+                .position(p.legend.clone())
                 .draw()
                 .map_err(|e| anyhow!("{e:?}"))?;
             if let Some(n) = &p.note {
@@ -244,6 +264,7 @@ where
 {
     root.fill(&WHITE).map_err(|e| anyhow!("{e:?}"))?;
     let (main, bar) = root.split_horizontally(H as i32 - 20);
+    let bar = bar.margin(0, 0, 0, 40);
     // robust colour range: 2nd-98th percentile
     let mut v: Vec<f64> = h.field.iter().copied().filter(|x| x.is_finite()).collect();
     v.sort_by(f64::total_cmp);
@@ -299,7 +320,7 @@ where
         .margin_bottom(100)
         .margin_right(10)
         .y_label_area_size(0)
-        .right_y_label_area_size(150)
+        .right_y_label_area_size(170)
         .build_cartesian_2d(0.0..1.0, lo..hi)
         .map_err(|e| anyhow!("{e:?}"))?;
     cb.configure_mesh()
@@ -409,6 +430,7 @@ pub fn render_panel(
                     } else {
                         None
                     },
+                    legend: SeriesLabelPosition::UpperRight,
                 },
                 out,
                 panel,
@@ -446,6 +468,7 @@ pub fn render_panel(
                     } else {
                         None
                     },
+                    legend: SeriesLabelPosition::UpperLeft,
                 },
                 out,
                 panel,
@@ -483,6 +506,7 @@ pub fn render_panel(
                     h_line: None,
                     v_marks: marks,
                     note: if notes.is_empty() { None } else { Some(notes.join("; ")) },
+                    legend: SeriesLabelPosition::UpperRight,
                 },
                 out,
                 panel,
@@ -490,11 +514,12 @@ pub fn render_panel(
         }
         K::PressureMap => {
             let dir = traj.ok_or_else(|| anyhow!("pressure map needs its trajectory"))?;
-            let (_, fields, l) = crate::stages::simulate::read_fields(dir, "osm")?;
+            let (t, _, l) = crate::stages::simulate::read_fields(dir, "osm")?;
+            let fields = crate::stages::analyses::painted_fields(dir, crate::config::PressureField::Osm, &t)?;
             let (_, owners, _) = crate::stages::simulate::read_fields(dir, "owner")?;
             heat_map(
                 &HeatMap {
-                    title: format!("{panel}: isotropic pressure P_osm ({preset})"),
+                    title: format!("{panel}: per-cell pressure P_osm ({preset})"),
                     field: fields.last().cloned().unwrap_or_default(),
                     owner: owners.last().cloned(),
                     l,

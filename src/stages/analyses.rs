@@ -5,7 +5,7 @@ use super::simulate::{read_fields, read_trajectory};
 use super::{sig, write_json};
 use crate::analysis::wincorr::divisors;
 use crate::analysis::{pressure, rdf, sq, wincorr};
-use crate::config::{GrCfg, PressureCfg, PressureField, SqCfg, WincorrCfg};
+use crate::config::{GrCfg, PressureCfg, PressureField, SqCfg, SqSource, WincorrCfg};
 use crate::npy;
 use crate::pipeline::{RunCtx, Stage};
 use anyhow::{bail, Result};
@@ -239,6 +239,29 @@ pub fn sq_csv(r: &sq::RadialS) -> String {
 
 pub struct Sq;
 
+/// Per-cell pressure painted on each cell's territory (owner field), one per snapshot; nodes
+/// owned by no cell get the frame's mean.
+pub fn painted_fields(dir: &std::path::Path, field: PressureField, times: &[f64]) -> Result<Vec<Vec<f64>>> {
+    let t = read_trajectory(dir)?;
+    let (_, owners, _) = read_fields(dir, "owner")?;
+    let per_cell = match field {
+        PressureField::Osm => &t.p_osm,
+        PressureField::Int => &t.p_int,
+    };
+    let mut out = Vec::new();
+    for (k, tk) in times.iter().enumerate() {
+        let f = t
+            .time
+            .iter()
+            .position(|x| x == tk)
+            .ok_or_else(|| anyhow::anyhow!("field snapshot at t = {tk} has no sampled frame"))?;
+        let p = &per_cell[f * t.cells..(f + 1) * t.cells];
+        let mean = p.iter().sum::<f64>() / t.cells as f64;
+        out.push(owners[k].iter().map(|&o| if o >= 0.0 { p[o as usize] } else { mean }).collect());
+    }
+    Ok(out)
+}
+
 impl Stage for Sq {
     fn id(&self) -> &'static str {
         "sq"
@@ -251,7 +274,11 @@ impl Stage for Sq {
     }
     fn run(&self, ctx: &RunCtx) -> Result<()> {
         let SqParams { sq: p, field, radius } = ctx.params()?;
-        let (_, fields, l) = read_fields(ctx.input("traj")?, field_name(field))?;
+        let dir = ctx.input("traj")?;
+        let (times, mut fields, l) = read_fields(dir, field_name(field))?;
+        if p.source == SqSource::Cells {
+            fields = painted_fields(dir, field, &times)?;
+        }
         if fields.is_empty() {
             bail!("S(q): the trajectory has no field snapshots");
         }

@@ -197,7 +197,9 @@ impl Stage for PanelSummary {
                 (json!({"low_q_wavelength": low_last}), json!({"sizes": per_size}))
             }
             PanelKind::PressureMap => {
-                let (t, fields, l) = super::simulate::read_fields(ctx.input("traj")?, "osm")?;
+                let dir = ctx.input("traj")?;
+                let (t, _, l) = super::simulate::read_fields(dir, "osm")?;
+                let fields = super::analyses::painted_fields(dir, crate::config::PressureField::Osm, &t)?;
                 let last = fields.last().ok_or_else(|| anyhow::anyhow!("no field snapshot"))?;
                 let (lo, hi) = last.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |a, &v| (a.0.min(v), a.1.max(v)));
                 (
