@@ -59,6 +59,24 @@ fn main() {
             });
             let bound = (n * p * p * steps) as f64 / tb;
             println!("{l:>5} {n:>6} {threads:>7} {:>14.1} {:>16.1} {:>8.2}", upd / 1e6, bound / 1e6, upd / bound);
+            // where the time goes
+            let mut acc = [0.0f64; 4];
+            pool.install(|| {
+                for _ in 0..steps {
+                    let t = sim.step_timed(ph.zeta).unwrap();
+                    for k in 0..4 {
+                        acc[k] += t[k];
+                    }
+                }
+            });
+            let tot: f64 = acc.iter().sum();
+            println!(
+                "      profile: scatter {:.0} %, global pass {:.0} %, cell update {:.0} %, stability check {:.0} %",
+                100.0 * acc[0] / tot,
+                100.0 * acc[1] / tot,
+                100.0 * acc[2] / tot,
+                100.0 * acc[3] / tot
+            );
         }
     }
 }

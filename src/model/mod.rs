@@ -305,8 +305,17 @@ impl Simulation {
 
     /// Advance one forward-Euler step with activity `zeta`.
     pub fn step_with(&mut self, zeta: f64) -> Result<(), Unstable> {
+        self.step_timed(zeta).map(|_| ())
+    }
+
+    /// One step, returning the wall seconds of its passes: [scatter, global, cell update,
+    /// stability check] (the profile the benchmark prints).
+    pub fn step_timed(&mut self, zeta: f64) -> Result<[f64; 4], Unstable> {
+        let t0 = std::time::Instant::now();
         self.scatter();
+        let t1 = std::time::Instant::now();
         self.global_pass();
+        let t2 = std::time::Instant::now();
         let (l, p) = (self.l, self.patch());
         let ph = self.phys;
         let dt = self.dt;
@@ -325,9 +334,12 @@ impl Simulation {
                 update_cell(c, sc, f, &k, (4.0 * ph.mu / a0) * (1.0 - c.area / a0), ph.xi, dt, p, l);
             },
         );
+        let t3 = std::time::Instant::now();
         self.step += 1;
         self.time += dt;
-        self.check_stability()
+        self.check_stability()?;
+        let t4 = std::time::Instant::now();
+        Ok([(t1 - t0).as_secs_f64(), (t2 - t1).as_secs_f64(), (t3 - t2).as_secs_f64(), (t4 - t3).as_secs_f64()])
     }
 
     fn check_stability(&self) -> Result<(), Unstable> {
@@ -452,16 +464,35 @@ struct Coeffs {
     zeta: f32,
 }
 
+/// Sum in 8 fixed lanes, combined in order: deterministic, and vectorisable.
+#[inline]
+fn lane_sum(v: &[f32]) -> f32 {
+    let mut acc = [0f32; 8];
+    let mut ch = v.chunks_exact(8);
+    for c in &mut ch {
+        for i in 0..8 {
+            acc[i] += c[i];
+        }
+    }
+    for (i, x) in ch.remainder().iter().enumerate() {
+        acc[i] += x;
+    }
+    ((acc[0] + acc[1]) + (acc[2] + acc[3])) + ((acc[4] + acc[5]) + (acc[6] + acc[7]))
+}
+
 /// Per-thread workspace of pass 3 (allocated once per thread, never in a step).
 struct Scratch {
     dphi: Vec<f32>,
     gx: Vec<f32>,
     gy: Vec<f32>,
+    fx: Vec<f32>,
+    fy: Vec<f32>,
 }
 
 impl Scratch {
     fn new(p: usize) -> Self {
-        Scratch { dphi: vec![0.0; p * p], gx: vec![0.0; p * p], gy: vec![0.0; p * p] }
+        let z = || vec![0.0; p * p];
+        Scratch { dphi: z(), gx: z(), gy: z(), fx: z(), fy: z() }
     }
 }
 
@@ -485,9 +516,6 @@ fn update_cell(
     for r in 0..p {
         let gr = (c.oy + r) % l;
         let row = (r + 1) * w + 1;
-        // one accumulator per patch row, in local column order whatever the seam split, so a
-        // shifted lattice gives bitwise the same force
-        let (mut rfx, mut rfy) = (0.0f32, 0.0f32);
         for &(c0, g0, len) in &segs {
             if len == 0 {
                 continue;
@@ -508,6 +536,9 @@ fn update_cell(
             let dphi = &mut sc.dphi[j0..j0 + len];
             let gxs = &mut sc.gx[j0..j0 + len];
             let gys = &mut sc.gy[j0..j0 + len];
+            let fxs = &mut sc.fx[j0..j0 + len];
+            let fys = &mut sc.fy[j0..j0 + len];
+            // element-wise (no reduction in this loop, so it vectorises)
             for q in 0..len {
                 let x = ph[q];
                 let lap = left[q] + right[q] + up[q] + down[q] - 4.0 * x;
@@ -518,12 +549,14 @@ fn update_cell(
                 dphi[q] = -mu;
                 gxs[q] = gx;
                 gys[q] = gy;
-                rfx += pi[q] * gx + k.zeta * (qx[q] * gx + qy[q] * gy);
-                rfy += pi[q] * gy + k.zeta * (qy[q] * gx - qx[q] * gy);
+                fxs[q] = pi[q] * gx + k.zeta * (qx[q] * gx + qy[q] * gy);
+                fys[q] = pi[q] * gy + k.zeta * (qy[q] * gx - qx[q] * gy);
             }
         }
-        fx += rfx as f64;
-        fy += rfy as f64;
+        // the row's force, summed in local column order whatever the seam split (so a shifted
+        // lattice gives bitwise the same force), in 8 fixed lanes (so it vectorises)
+        fx += lane_sum(&sc.fx[r * p..(r + 1) * p]) as f64;
+        fy += lane_sum(&sc.fy[r * p..(r + 1) * p]) as f64;
     }
     c.vx = fx / xi;
     c.vy = fy / xi;

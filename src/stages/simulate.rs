@@ -197,7 +197,8 @@ impl Stage for Simulate {
         "simulate"
     }
     fn version(&self) -> u32 {
-        1
+        // 2: the per-row force sum runs in 8 fixed lanes (different rounding)
+        2
     }
     fn describe(&self) -> &'static str {
         "multi-phase-field simulation: relaxation, then the active run; trajectory + pressure fields"
