@@ -165,6 +165,21 @@ pub struct WincorrCfg {
     pub min_windows: usize,
 }
 
+/// Analyses of experimental data (figures 1-3); lengths in cell diameters.
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct ExperimentCfg {
+    /// Window sides for the density-velocity correlation.
+    pub windows: Vec<f64>,
+    /// Window side of the coarse-grained maps (fig. 2A-D).
+    pub map_window: f64,
+    /// Density bins of the global density-speed panel.
+    pub density_bins: usize,
+    /// g(r) of pressure-labelled positions: range and bin width.
+    pub gr_r_max: f64,
+    pub gr_dr: f64,
+}
+
 #[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
 #[serde(deny_unknown_fields)]
 pub struct Analysis {
@@ -172,6 +187,7 @@ pub struct Analysis {
     pub gr: GrCfg,
     pub sq: SqCfg,
     pub wincorr: WincorrCfg,
+    pub experiment: ExperimentCfg,
 }
 
 /// What a panel shows (decides its stages and its renderer).
@@ -201,6 +217,8 @@ pub struct Panel {
     pub sizes: Option<Vec<usize>>,
     #[serde(default)]
     pub numerics: NumericsOverride,
+    /// Which map a coarse-maps panel shows: density, speed, density_percentile, speed_percentile.
+    pub map: Option<String>,
     pub caption: String,
 }
 

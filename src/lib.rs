@@ -10,6 +10,7 @@ pub mod cli;
 pub mod commands;
 pub mod config;
 pub mod csvio;
+pub mod experiment;
 pub mod figures;
 pub mod model;
 pub mod npy;

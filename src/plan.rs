@@ -4,13 +4,15 @@
 //! run), the per-seed analyses the panel needs, a `panel` node that combines the replicates
 //! and a `render` node. Targets: every panel (`fig4b`), every figure (`fig4` = its panels),
 //! `all`. Panels that cannot be built here (experimental panels: issue 6) are listed with the
-//! reason instead of failing the whole build.
+//! reason instead of failing the whole build. Experimental panels: one `exp_panel` node
+//! (keyed by its files' sha256, not their location) and a `render` node.
 
 use crate::config::{Loaded, PanelKind};
 use crate::model::run::RunSpec;
 use crate::model::Physics;
 use crate::pipeline::{Graph, NodeIx};
 use crate::stages::analyses::{GrParams, PressureParams, SqParams, WincorrParams};
+use crate::stages::experiment::ExpParams;
 use crate::stages::panel::{PanelParams, RenderParams};
 use crate::stages::simulate::SimParams;
 use anyhow::Result;
@@ -75,11 +77,52 @@ pub fn plan(loaded: &Loaded) -> Result<Plan> {
     for (name, p) in &c.panels {
         let sim = matches!(p.kind, PanelKind::PressureMap | PanelKind::Gr | PanelKind::Sq | PanelKind::Wincorr);
         if !sim {
-            unavailable.insert(
-                name.clone(),
-                "experimental panels (figures 1-3) are not implemented yet (issue 6); the paper's own movies are not public"
-                    .to_string(),
-            );
+            let ds_name = p.dataset.clone().unwrap_or_default();
+            let Some(ds) = c.datasets.get(&ds_name) else {
+                unavailable.insert(name.clone(), format!("panel names no dataset (`panels.{name}.dataset`)"));
+                continue;
+            };
+            let mut files = BTreeMap::new();
+            let mut paths = BTreeMap::new();
+            let mut missing = None;
+            for (role, f) in &ds.files {
+                let path = loaded.resolve(f);
+                match crate::pipeline::hash::sha256_file(&path) {
+                    Ok((h, _)) => {
+                        files.insert(role.clone(), h);
+                        paths.insert(role.clone(), path.display().to_string());
+                    }
+                    Err(e) => {
+                        missing =
+                            Some(format!("dataset `{ds_name}`: file `{}` ({role}) cannot be read: {e}", path.display()))
+                    }
+                }
+            }
+            if let Some(m) = missing {
+                unavailable.insert(name.clone(), m);
+                continue;
+            }
+            let ep = to_value(ExpParams {
+                panel: name.clone(),
+                kind: p.kind,
+                caption: p.caption.clone(),
+                preset: loaded.preset.clone(),
+                map: p.map.clone(),
+                dataset: ds_name.clone(),
+                description: ds.description.clone(),
+                licence: ds.licence.clone(),
+                files,
+                paths,
+                units: ds.units.clone(),
+                exp: c.analysis.experiment.clone(),
+                pressure: c.analysis.pressure.clone(),
+                r_excl: c.analysis.gr.r_excl,
+            })?;
+            let summary = g.add(format!("exp_panel/{name}"), "exp_panel", ep, vec![])?;
+            let rp = to_value(RenderParams { panel: name.clone(), kind: p.kind })?;
+            let r = g.add(format!("render/{name}"), "render", rp, vec![("summary".to_string(), summary)])?;
+            g.add_target(name.clone(), vec![r]);
+            panels.insert(name.clone(), r);
             continue;
         }
         let sname = p.scenario.clone().unwrap();

@@ -46,6 +46,8 @@ pub struct Series {
     pub x: Vec<f64>,
     pub y: Vec<f64>,
     pub err: Vec<f64>,
+    /// Horizontal error bars (empty: none).
+    pub xerr: Vec<f64>,
     /// Points drawn hollow (e.g. too few windows): not data to trust.
     pub hollow: Vec<bool>,
     pub color: RGBColor,
@@ -115,7 +117,10 @@ where
         .series
         .iter()
         .flat_map(|s| {
-            s.y.iter().zip(&s.err).flat_map(|(y, e)| [y - e.max(0.0).min(y.abs() * 10.0 + 10.0), y + e.max(0.0)])
+            (0..s.y.len()).flat_map(|i| {
+                let (y, e) = (s.y[i], s.err.get(i).copied().filter(|e| e.is_finite()).unwrap_or(0.0).max(0.0));
+                [y - e.min(y.abs() * 10.0 + 10.0), y + e]
+            })
         })
         .chain(p.h_line);
     let (y0, y1) = finite_range(ys.filter(|v| v.is_finite()), p.log_y);
@@ -146,22 +151,23 @@ where
                 chart
                     .draw_series(DashedLineSeries::new(vec![(*x, y0), (*x, y1)], 10, 6, BLACK.stroke_width(2)))
                     .map_err(|e| anyhow!("{e:?}"))?;
+                // the label sits low in the plot, clear of the legend
+                let ly = if p.log_y { y0 * (y1 / y0).powf(0.1) } else { y0 + 0.1 * (y1 - y0) };
                 chart
                     .draw_series(std::iter::once(Text::new(
                         label.clone(),
-                        (*x, y1),
+                        (*x, ly),
                         ("sans-serif", FONT_TICK).into_font(),
                     )))
                     .map_err(|e| anyhow!("{e:?}"))?;
             }
             for s in &p.series {
                 let c = s.color;
-                let pts: Vec<(f64, f64)> =
-                    s.x.iter()
-                        .zip(&s.y)
-                        .filter(|(x, y)| x.is_finite() && y.is_finite())
-                        .map(|(x, y)| (*x, *y))
-                        .collect();
+                // the line joins trusted points only; hollow (flagged) points stand alone
+                let pts: Vec<(f64, f64)> = (0..s.x.len())
+                    .filter(|&i| s.x[i].is_finite() && s.y[i].is_finite() && !s.hollow.get(i).copied().unwrap_or(false))
+                    .map(|i| (s.x[i], s.y[i]))
+                    .collect();
                 chart
                     .draw_series(LineSeries::new(pts.clone(), c.stroke_width(3)))
                     .map_err(|e| anyhow!("{e:?}"))?
@@ -171,6 +177,19 @@ where
                     let (x, y, e) = (s.x[i], s.y[i], s.err.get(i).copied().unwrap_or(f64::NAN));
                     if !(x.is_finite() && y.is_finite()) {
                         continue;
+                    }
+                    let xe = s.xerr.get(i).copied().unwrap_or(f64::NAN);
+                    if xe.is_finite() && xe > 0.0 {
+                        chart
+                            .draw_series(std::iter::once(ErrorBar::new_horizontal(
+                                y,
+                                x - xe,
+                                x,
+                                x + xe,
+                                c.stroke_width(2),
+                                12,
+                            )))
+                            .map_err(|e| anyhow!("{e:?}"))?;
                     }
                     if e.is_finite() && e > 0.0 {
                         chart
@@ -234,15 +253,21 @@ pub fn line_plot(p: &LinePlot, out: &Path, stem: &str) -> Result<()> {
 }
 
 /// A heat map of an L x L field with outlines and a colour bar.
+#[derive(Clone)]
 pub struct HeatMap {
     pub title: String,
+    /// ny x nx, row-major.
     pub field: Vec<f64>,
+    /// Owner cell of each node (outlines are drawn where it changes), periodic.
     pub owner: Option<Vec<f64>>,
-    pub l: usize,
+    pub nx: usize,
+    pub ny: usize,
     pub unit_label: String,
     pub axis_label: String,
     /// Physical size of one node in axis units.
     pub scale: f64,
+    /// Colour range: None = 2nd-98th percentile of the field.
+    pub range: Option<(f64, f64)>,
 }
 
 fn colour(t: f64) -> RGBColor {
@@ -268,15 +293,19 @@ where
     // robust colour range: 2nd-98th percentile
     let mut v: Vec<f64> = h.field.iter().copied().filter(|x| x.is_finite()).collect();
     v.sort_by(f64::total_cmp);
-    let (lo, hi) = if v.is_empty() { (0.0, 1.0) } else { (v[v.len() / 50], v[v.len() - 1 - v.len() / 50]) };
+    let (lo, hi) = match h.range {
+        Some(r) => r,
+        None if v.is_empty() => (0.0, 1.0),
+        None => (v[v.len() / 50], v[v.len() - 1 - v.len() / 50]),
+    };
     let span = (hi - lo).max(1e-12);
-    let ext = h.l as f64 * h.scale;
+    let (ex, ey) = (h.nx as f64 * h.scale, h.ny as f64 * h.scale);
     let mut chart = ChartBuilder::on(&main)
         .margin(20)
         .x_label_area_size(80)
         .y_label_area_size(110)
         .caption(&h.title, ("sans-serif", FONT_TITLE))
-        .build_cartesian_2d(0.0..ext, 0.0..ext)
+        .build_cartesian_2d(0.0..ex, 0.0..ey)
         .map_err(|e| anyhow!("{e:?}"))?;
     chart
         .configure_mesh()
@@ -287,12 +316,12 @@ where
         .axis_desc_style(("sans-serif", FONT_AXIS))
         .draw()
         .map_err(|e| anyhow!("{e:?}"))?;
-    let step = h.l.div_ceil(max_cells).max(1);
-    let l = h.l;
+    let step = h.nx.max(h.ny).div_ceil(max_cells).max(1);
+    let (nx, ny) = (h.nx, h.ny);
     let mut rects = Vec::new();
-    for y in (0..l).step_by(step) {
-        for x in (0..l).step_by(step) {
-            let val = h.field[y * l + x];
+    for y in (0..ny).step_by(step) {
+        for x in (0..nx).step_by(step) {
+            let val = h.field[y * nx + x];
             let c = if val.is_finite() { colour((val - lo) / span) } else { RGBColor(200, 200, 200) };
             let (x0, y0) = (x as f64 * h.scale, y as f64 * h.scale);
             let s = step as f64 * h.scale;
@@ -302,10 +331,10 @@ where
     chart.draw_series(rects).map_err(|e| anyhow!("{e:?}"))?;
     if let Some(o) = &h.owner {
         let mut pts = Vec::new();
-        for y in 0..l {
-            for x in 0..l {
-                let a = o[y * l + x];
-                if a != o[y * l + (x + 1) % l] || a != o[((y + 1) % l) * l + x] {
+        for y in 0..ny {
+            for x in 0..nx {
+                let a = o[y * nx + x];
+                if a != o[y * nx + (x + 1) % nx] || a != o[((y + 1) % ny) * nx + x] {
                     pts.push(((x as f64 + 0.5) * h.scale, (y as f64 + 0.5) * h.scale));
                 }
             }
@@ -348,19 +377,8 @@ pub fn heat_map(h: &HeatMap, out: &Path, stem: &str) -> Result<()> {
     let png = out.join(format!("{stem}.png"));
     let svg = out.join(format!("{stem}.svg"));
     draw_heat(&BitMapBackend::new(&png, (W + 260, H)).into_drawing_area(), h, 400)?;
-    // SVG: one rect per node is huge; draw at most 120 x 120 blocks
-    let h_svg = HeatMap {
-        owner: None,
-        ..HeatMap {
-            title: h.title.clone(),
-            field: h.field.clone(),
-            owner: None,
-            l: h.l,
-            unit_label: h.unit_label.clone(),
-            axis_label: h.axis_label.clone(),
-            scale: h.scale,
-        }
-    };
+    // SVG: one rect per node is huge; draw at most 120 x 120 blocks, no outlines
+    let h_svg = HeatMap { owner: None, ..h.clone() };
     draw_heat(&SVGBackend::new(&svg, (W + 260, H)).into_drawing_area(), &h_svg, 120)?;
     Ok(())
 }
@@ -394,13 +412,14 @@ pub fn render_panel(
     let c = &s["curves"];
     let preset = s["preset"].as_str().unwrap_or("?");
     match kind {
-        K::Gr => {
+        K::Gr | K::ExpGr => {
             let r = arr(&c["r"]);
             let mk = |name: &str, y: &str, e: &str, i: usize| Series {
                 name: name.into(),
                 x: r.clone(),
                 y: arr(&c[y]),
                 err: arr(&c[e]),
+                xerr: vec![],
                 hollow: vec![],
                 color: PALETTE[i],
             };
@@ -408,10 +427,19 @@ pub fn render_panel(
             if let Some(v) = key_value(s, "segregation_length") {
                 marks.push((v, format!(" seg. {}", fmt_pm(s, "segregation_length"))));
             }
-            let flagged = !s["flags"].as_array().map(|a| a.is_empty()).unwrap_or(true);
+            let flagged = s["flags"]
+                .as_array()
+                .is_some_and(|a| a.iter().any(|f| f.as_str().is_some_and(|t| t.starts_with("too_few_cells"))));
             line_plot(
                 &LinePlot {
-                    title: format!("{panel}: pressure g(r) ({preset})"),
+                    title: if kind == K::Gr {
+                        format!("{panel}: pressure g(r) ({preset})")
+                    } else {
+                        format!(
+                            "{panel}: pressure g(r), BISM nodes ({})",
+                            s["source"]["dataset"].as_str().unwrap_or("?")
+                        )
+                    },
                     x_label: "r (cell diameters)".into(),
                     y_label: "g(r)".into(),
                     log_x: false,
@@ -436,7 +464,7 @@ pub fn render_panel(
                 panel,
             )
         }
-        K::Wincorr => {
+        K::Wincorr | K::ExpWincorr => {
             let d = arr(&c["d"]);
             let ok: Vec<bool> = c["enough_windows"]
                 .as_array()
@@ -448,16 +476,28 @@ pub fn render_panel(
             }
             line_plot(
                 &LinePlot {
-                    title: format!("{panel}: density-speed correlation ({preset})"),
+                    title: if kind == K::Wincorr {
+                        format!("{panel}: density-speed correlation ({preset})")
+                    } else {
+                        format!(
+                            "{panel}: density-speed correlation ({})",
+                            s["source"]["dataset"].as_str().unwrap_or("?")
+                        )
+                    },
                     x_label: "window size d (cell diameters)".into(),
                     y_label: "Pearson r (density, speed)".into(),
                     log_x: true,
                     log_y: false,
                     series: vec![Series {
-                        name: "mean ± SEM over seeds".into(),
+                        name: if kind == K::Wincorr {
+                            "mean ± SEM over seeds".into()
+                        } else {
+                            "mean ± SEM over frames".into()
+                        },
                         x: d,
                         y: arr(&c["r"]),
                         err: arr(&c["r_sem"]),
+                        xerr: vec![],
                         hollow: ok.iter().map(|o| !o).collect(),
                         color: PALETTE[0],
                     }],
@@ -487,6 +527,7 @@ pub fn render_panel(
                     x: q.clone(),
                     y: arr(&z["s"]),
                     err: arr(&z["s_sem"]),
+                    xerr: vec![],
                     hollow: vec![],
                     color: PALETTE[i % PALETTE.len()],
                 });
@@ -522,7 +563,9 @@ pub fn render_panel(
                     title: format!("{panel}: per-cell pressure P_osm ({preset})"),
                     field: fields.last().cloned().unwrap_or_default(),
                     owner: owners.last().cloned(),
-                    l,
+                    nx: l,
+                    ny: l,
+                    range: None,
                     unit_label: "P_osm (lattice units)".into(),
                     axis_label: "x, y (cell diameters)".into(),
                     scale: 1.0 / 16.0,
@@ -531,6 +574,62 @@ pub fn render_panel(
                 panel,
             )
         }
-        k => Err(anyhow!("no renderer for panel kind {k:?}")),
+        K::GlobalDensitySpeed => line_plot(
+            &LinePlot {
+                title: format!("{panel}: global density vs speed"),
+                x_label: "density (cells per 100 x 100 µm)".into(),
+                y_label: "mean speed (µm/h)".into(),
+                log_x: false,
+                log_y: false,
+                series: vec![Series {
+                    name: "frames binned by density (mean ± SD)".into(),
+                    x: arr(&c["density"]),
+                    y: arr(&c["speed"]),
+                    err: arr(&c["speed_sd"]),
+                    xerr: arr(&c["density_sd"]),
+                    hollow: vec![],
+                    color: PALETTE[0],
+                }],
+                h_line: None,
+                v_marks: vec![],
+                note: Some(format!("data: {}", s["source"]["dataset"].as_str().unwrap_or("?"))),
+                legend: SeriesLabelPosition::UpperRight,
+            },
+            out,
+            panel,
+        ),
+        K::CoarseMaps | K::BismPressureMap => {
+            let (nx, ny) = (c["nx"].as_u64().unwrap_or(0) as usize, c["ny"].as_u64().unwrap_or(0) as usize);
+            let dia = if kind == K::CoarseMaps {
+                c["window_um"].as_f64().unwrap_or(1.0) / c["window_d"].as_f64().unwrap_or(1.0)
+            } else {
+                24.0
+            };
+            let scale = if kind == K::CoarseMaps {
+                c["window_d"].as_f64().unwrap_or(1.0)
+            } else {
+                c["spacing_um"].as_f64().unwrap_or(1.0) / dia
+            };
+            let pct = c["map"].as_str().is_some_and(|m| m.ends_with("percentile"));
+            heat_map(
+                &HeatMap {
+                    title: format!(
+                        "{panel}: {} ({})",
+                        c["unit"].as_str().unwrap_or(""),
+                        s["source"]["dataset"].as_str().unwrap_or("?")
+                    ),
+                    field: arr(&c["field"]),
+                    owner: None,
+                    nx,
+                    ny,
+                    unit_label: c["unit"].as_str().unwrap_or("").into(),
+                    axis_label: "x, y (cell diameters)".into(),
+                    scale,
+                    range: if pct { Some((0.0, 1.0)) } else { None },
+                },
+                out,
+                panel,
+            )
+        }
     }
 }

@@ -185,7 +185,7 @@ impl<'a> Engine<'a> {
             "format": FORMAT_SALT,
             "stage": stage.id(),
             "version": stage.version(),
-            "params": node.params,
+            "params": keyed_params(&node.params),
             "inputs": inputs,
         })))
     }
@@ -244,7 +244,7 @@ impl<'a> Engine<'a> {
                 new: new_version,
             });
         }
-        r.extend(param_diff(old.get("params").unwrap_or(&Value::Null), &node.params));
+        r.extend(param_diff(old.get("params").unwrap_or(&Value::Null), &keyed_params(&node.params)));
         for (role, j) in &node.inputs {
             let up = &self.graph.nodes[*j].name;
             match &st[*j].manifest {
@@ -425,9 +425,21 @@ fn spec_preimage(spec: &Spec, inputs: &[(String, Manifest)]) -> Value {
         "format": FORMAT_SALT,
         "stage": spec.stage,
         "version": spec.version,
-        "params": spec.params,
+        "params": keyed_params(&spec.params),
         "inputs": m,
     })
+}
+
+/// The params that enter the key: all but top-level entries whose name starts with `_`
+/// (locations of input files, whose content enters the key through their sha256 instead:
+/// moving a dataset must not invalidate the cache).
+pub fn keyed_params(v: &Value) -> Value {
+    match v {
+        Value::Object(m) => {
+            Value::Object(m.iter().filter(|(k, _)| !k.starts_with('_')).map(|(k, x)| (k.clone(), x.clone())).collect())
+        }
+        other => other.clone(),
+    }
 }
 
 /// Field-by-field differences between two params values.

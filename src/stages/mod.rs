@@ -3,6 +3,7 @@
 //! validation and the DAG.
 
 pub mod analyses;
+pub mod experiment;
 pub mod panel;
 pub mod simulate;
 
@@ -20,6 +21,7 @@ pub fn registry() -> Registry {
     r.add(Box::new(analyses::Sq));
     r.add(Box::new(analyses::Wincorr));
     r.add(Box::new(panel::PanelSummary));
+    r.add(Box::new(experiment::ExpPanel));
     r.add(Box::new(panel::Render));
     r.add(Box::new(Synthetic));
     r

@@ -233,7 +233,9 @@ impl Stage for Render {
         "render"
     }
     fn version(&self) -> u32 {
-        1
+        // 3: axis ranges from values without error bars, experimental titles, mark labels
+        // clear of the legend, flagged points off the line
+        3
     }
     fn describe(&self) -> &'static str {
         "draw a panel (PNG + SVG) beside its numeric summary JSON"

@@ -1,4 +1,4 @@
-//! Snapshots of every simulation panel's numeric summary under the `ci` preset, rounded to 3
+//! Snapshots of every panel's numeric summary under the `ci` preset, rounded to 3
 //! significant figures (the ci runs are short, t = 2 after a relaxation of 2, so a last-bit
 //! difference between machines cannot grow to the third figure). Accepting a changed snapshot
 //! is accepting a physics change: say why in the commit.
@@ -18,8 +18,11 @@ fn panel_summaries_ci() {
         sets: temp_sets(dir.path()),
         quiet: true,
     };
-    commands::build(&["fig4".into(), "fig5".into()], &cfg, false, false, 2).unwrap();
-    for panel in ["fig4a", "fig4b", "fig4c", "fig4d", "fig5a", "fig5b", "fig5c", "fig5d"] {
+    commands::build(&["all".into()], &cfg, false, false, 2).unwrap();
+    for panel in [
+        "fig1c", "fig2a", "fig2b", "fig2c", "fig2d", "fig2e", "fig3a", "fig3b", "fig4a", "fig4b", "fig4c", "fig4d",
+        "fig5a", "fig5b", "fig5c", "fig5d",
+    ] {
         let fig = dir.path().join("figures");
         for ext in ["png", "svg", "json"] {
             let f = fig.join(format!("{panel}.{ext}"));
@@ -36,11 +39,11 @@ fn panel_summaries_ci() {
         let head =
             |k: &str| Value::Array(c[k].as_array().map(|a| a.iter().take(12).cloned().collect()).unwrap_or_default());
         match v["kind"].as_str().unwrap() {
-            "gr" => {
+            "gr" | "exp_gr" => {
                 s.insert("g_hl".into(), head("g_hl"));
                 s.insert("g_all".into(), head("g_all"));
             }
-            "wincorr" => {
+            "wincorr" | "exp_wincorr" => {
                 s.insert("d".into(), head("d"));
                 s.insert("r".into(), head("r"));
             }
@@ -50,6 +53,15 @@ fn panel_summaries_ci() {
                         "high_q_wavelength": z["high_q_wavelength"], "parseval_ok": z["parseval_rel_error"].as_f64().unwrap() < 1e-9})
                 }).collect();
                 s.insert("sizes".into(), Value::Array(sizes));
+            }
+            "global_density_speed" => {
+                s.insert("density".into(), c["density"].clone());
+                s.insert("speed".into(), c["speed"].clone());
+            }
+            "coarse_maps" | "bism_pressure_map" => {
+                s.insert("nx".into(), c["nx"].clone());
+                s.insert("ny".into(), c["ny"].clone());
+                s.insert("field_head".into(), head("field"));
             }
             _ => {
                 s.insert("field".into(), c.clone());

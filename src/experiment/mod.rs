@@ -1,0 +1,141 @@
+//! The experimental side (figures 1-3) on public data: readers for tracked cells and stress
+//! maps, and the panel computations.
+//!
+//! Readers parse by header name and carry units explicitly:
+//! - TrackMate edges CSV (as written by CellSegmentationTracker): one row per link, with
+//!   `SPEED` (um/s), `EDGE_TIME` (s, link midpoint), `EDGE_X_LOCATION`, `EDGE_Y_LOCATION`
+//!   (um, link midpoint). Each link is one cell between two frames: its midpoint position and
+//!   its speed; links are grouped into frames by `EDGE_TIME`.
+//! - CellSegmentationTracker spots CSV: `Frame`, `X`, `Y`, `Velocity_X`/`Velocity_Y` (or
+//!   `VELOCITY_X`/`VELOCITY_Y`), in px and frames; `um_per_px` and `s_per_frame` convert.
+//! - stress maps as .npy (frames x rows x cols), Pa um, BISM convention (tension > 0).
+//!
+//! The paper's own MDCK movies are not public; every panel says which dataset it used.
+
+use crate::csvio::Table;
+use anyhow::{bail, Result};
+use std::collections::BTreeMap;
+use std::path::Path;
+
+/// Cells of one frame: positions (um) and speeds (um/h).
+#[derive(Debug, Clone, Default)]
+pub struct CellFrame {
+    pub time_s: f64,
+    pub x: Vec<f64>,
+    pub y: Vec<f64>,
+    pub speed: Vec<f64>,
+}
+
+/// Frames from a TrackMate edges CSV.
+pub fn read_edges(path: &Path) -> Result<Vec<CellFrame>> {
+    let t = Table::read(path)?;
+    let (time, x, y, speed) =
+        (t.f64s("EDGE_TIME")?, t.f64s("EDGE_X_LOCATION")?, t.f64s("EDGE_Y_LOCATION")?, t.f64s("SPEED")?);
+    let mut by: BTreeMap<i64, CellFrame> = BTreeMap::new();
+    for i in 0..time.len() {
+        if !(time[i].is_finite() && x[i].is_finite() && y[i].is_finite() && speed[i].is_finite()) {
+            continue;
+        }
+        let f = by.entry((time[i] * 1000.0).round() as i64).or_default();
+        f.time_s = time[i];
+        f.x.push(x[i]);
+        f.y.push(y[i]);
+        f.speed.push(speed[i] * 3600.0);
+    }
+    if by.is_empty() {
+        bail!("error in {}: no complete link rows (EDGE_TIME, EDGE_X/Y_LOCATION, SPEED)", path.display());
+    }
+    Ok(by.into_values().collect())
+}
+
+/// Frames from a CellSegmentationTracker spots CSV (px, frames).
+pub fn read_spots(path: &Path, um_per_px: f64, s_per_frame: f64) -> Result<Vec<CellFrame>> {
+    let t = Table::read(path)?;
+    let (vxn, vyn) = if t.has("Velocity_X") { ("Velocity_X", "Velocity_Y") } else { ("VELOCITY_X", "VELOCITY_Y") };
+    let (fr, x, y, vx, vy) = (t.f64s("Frame")?, t.f64s("X")?, t.f64s("Y")?, t.f64s(vxn)?, t.f64s(vyn)?);
+    let mut by: BTreeMap<i64, CellFrame> = BTreeMap::new();
+    for i in 0..fr.len() {
+        if !(vx[i].is_finite() && vy[i].is_finite()) {
+            continue;
+        }
+        let f = by.entry(fr[i] as i64).or_default();
+        f.time_s = fr[i] * s_per_frame;
+        f.x.push(x[i] * um_per_px);
+        f.y.push(y[i] * um_per_px);
+        f.speed.push(vx[i].hypot(vy[i]) * um_per_px / s_per_frame * 3600.0);
+    }
+    Ok(by.into_values().collect())
+}
+
+/// Pair counts on a non-periodic window, normalised by the all-pairs histogram of the same
+/// points (a ratio estimator: the window's edges cancel, no periodic image is assumed):
+/// g_XY(r) = [c_XY(r) / P_XY] / [c_all(r) / P_all], with ordered pairs for same types
+/// (P = N (N-1)) and each high-low pair once (P = N_h N_l); sums over frames.
+pub struct WindowRdf {
+    pub dr: f64,
+    pub all: Vec<u64>,
+    pub hh: Vec<u64>,
+    pub ll: Vec<u64>,
+    pub hl: Vec<u64>,
+    pub p_all: f64,
+    pub p_hh: f64,
+    pub p_ll: f64,
+    pub p_hl: f64,
+}
+
+impl WindowRdf {
+    pub fn new(r_max: f64, dr: f64) -> Self {
+        let n = (r_max / dr).round() as usize;
+        WindowRdf {
+            dr,
+            all: vec![0; n],
+            hh: vec![0; n],
+            ll: vec![0; n],
+            hl: vec![0; n],
+            p_all: 0.0,
+            p_hh: 0.0,
+            p_ll: 0.0,
+            p_hl: 0.0,
+        }
+    }
+    pub fn add(&mut self, pts: &[(f64, f64)], lab: &[i8]) {
+        let nb = self.all.len();
+        for a in 0..pts.len() {
+            for b in 0..pts.len() {
+                if a == b {
+                    continue;
+                }
+                let r = (pts[a].0 - pts[b].0).hypot(pts[a].1 - pts[b].1);
+                let k = (r / self.dr) as usize;
+                if k >= nb {
+                    continue;
+                }
+                self.all[k] += 1;
+                match (lab[a], lab[b]) {
+                    (1, 1) => self.hh[k] += 1,
+                    (-1, -1) => self.ll[k] += 1,
+                    (1, -1) => self.hl[k] += 1,
+                    _ => {}
+                }
+            }
+        }
+        let n = pts.len() as f64;
+        let nh = lab.iter().filter(|&&x| x == 1).count() as f64;
+        let nl = lab.iter().filter(|&&x| x == -1).count() as f64;
+        self.p_all += n * (n - 1.0);
+        self.p_hh += nh * (nh - 1.0);
+        self.p_ll += nl * (nl - 1.0);
+        self.p_hl += nh * nl;
+    }
+    pub fn g(&self, c: &[u64], p: f64) -> Vec<f64> {
+        (0..c.len())
+            .map(|i| {
+                if self.all[i] == 0 || p == 0.0 {
+                    f64::NAN
+                } else {
+                    (c[i] as f64 / p) / (self.all[i] as f64 / self.p_all)
+                }
+            })
+            .collect()
+    }
+}

@@ -1,0 +1,242 @@
+//! The `exp_panel` stage: one experimental panel (figures 1-3) computed from a dataset's files.
+//! The files' sha256 are part of the params, so the cache key follows their content.
+
+use super::analyses::wincorr_summary;
+use super::{sig, write_json};
+use crate::analysis::{global, pressure, rdf, stats, wincorr as wc};
+use crate::config::{ExperimentCfg, PanelKind, PressureCfg};
+use crate::experiment::{read_edges, read_spots, CellFrame, WindowRdf};
+use crate::pipeline::{RunCtx, Stage};
+use anyhow::{anyhow, bail, Result};
+use serde::{Deserialize, Serialize};
+use serde_json::{json, Value};
+use std::collections::BTreeMap;
+use std::path::PathBuf;
+
+#[derive(Debug, Clone, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ExpParams {
+    pub panel: String,
+    pub kind: PanelKind,
+    pub caption: String,
+    pub preset: String,
+    pub map: Option<String>,
+    pub dataset: String,
+    pub description: String,
+    pub licence: String,
+    /// role -> sha256 of the file's content (keyed)
+    pub files: BTreeMap<String, String>,
+    /// role -> where the file is (not keyed: see `keyed_params`)
+    #[serde(rename = "_paths")]
+    pub paths: BTreeMap<String, String>,
+    pub units: BTreeMap<String, f64>,
+    #[serde(rename = "analysis.experiment")]
+    pub exp: ExperimentCfg,
+    #[serde(rename = "analysis.pressure")]
+    pub pressure: PressureCfg,
+    #[serde(rename = "analysis.gr.r_excl")]
+    pub r_excl: f64,
+}
+
+impl ExpParams {
+    fn unit(&self, k: &str) -> Result<f64> {
+        self.units
+            .get(k)
+            .copied()
+            .ok_or_else(|| anyhow!("dataset `{}` needs `units.{k}` for panel {}", self.dataset, self.panel))
+    }
+    fn file(&self, k: &str) -> Option<PathBuf> {
+        self.paths.get(k).map(PathBuf::from)
+    }
+    fn frames(&self) -> Result<Vec<CellFrame>> {
+        if let Some(p) = self.file("edges") {
+            read_edges(&p)
+        } else if let Some(p) = self.file("spots") {
+            read_spots(&p, self.unit("um_per_px")?, self.unit("s_per_frame")?)
+        } else {
+            bail!("dataset `{}` has no `edges` or `spots` file (panel {})", self.dataset, self.panel)
+        }
+    }
+}
+
+pub struct ExpPanel;
+
+const NOT_PUBLIC: &str =
+    "the paper's own MDCK movies are not public; this panel uses the public dataset named in `source`";
+
+impl Stage for ExpPanel {
+    fn id(&self) -> &'static str {
+        "exp_panel"
+    }
+    fn version(&self) -> u32 {
+        1
+    }
+    fn describe(&self) -> &'static str {
+        "an experimental panel (figures 1-3) from a dataset's files"
+    }
+    fn run(&self, ctx: &RunCtx) -> Result<()> {
+        let p: ExpParams = ctx.params()?;
+        let dia = p.unit("cell_diameter_um")?;
+        let mut flags: Vec<String> = vec![NOT_PUBLIC.into()];
+        let (key_numbers, curves) = match p.kind {
+            PanelKind::GlobalDensitySpeed => {
+                let (w, h) = (p.unit("width_um")?, p.unit("height_um")?);
+                let frames = p.frames()?;
+                let pts: Vec<(f64, f64)> =
+                    frames.iter().map(|f| (f.x.len() as f64 / (w * h) * 1e4, stats::mean(&f.speed))).collect();
+                let bins = global::density_speed(&pts, p.exp.density_bins.min(pts.len()));
+                if frames.len() < 10 {
+                    flags.push(format!("only {} frames: each bin holds one or two frames", frames.len()));
+                }
+                (
+                    json!({}),
+                    json!({"density": bins.iter().map(|b| b.density).collect::<Vec<_>>(),
+                           "density_sd": bins.iter().map(|b| b.density_sd).collect::<Vec<_>>(),
+                           "speed": bins.iter().map(|b| b.speed).collect::<Vec<_>>(),
+                           "speed_sd": bins.iter().map(|b| b.speed_sd).collect::<Vec<_>>(),
+                           "frames": bins.iter().map(|b| b.frames).collect::<Vec<_>>(),
+                           "density_unit": "cells per 100 x 100 um", "speed_unit": "um/h"}),
+                )
+            }
+            PanelKind::ExpWincorr | PanelKind::CoarseMaps => {
+                let (w, h) = (p.unit("width_um")?, p.unit("height_um")?);
+                let frames = p.frames()?;
+                if p.kind == PanelKind::CoarseMaps {
+                    let d = p.exp.map_window * dia;
+                    let (nx, ny) = ((w / d).floor() as usize, (h / d).floor() as usize);
+                    let f = &frames[0];
+                    let (mut count, mut sp) = (vec![0.0f64; nx * ny], vec![0.0f64; nx * ny]);
+                    for i in 0..f.x.len() {
+                        let (a, b) = ((f.x[i] / d).floor() as usize, (f.y[i] / d).floor() as usize);
+                        if a < nx && b < ny {
+                            count[b * nx + a] += 1.0;
+                            sp[b * nx + a] += f.speed[i];
+                        }
+                    }
+                    let occupied: Vec<usize> = (0..nx * ny).filter(|&k| count[k] > 0.0).collect();
+                    let speed: Vec<f64> =
+                        (0..nx * ny).map(|k| if count[k] > 0.0 { sp[k] / count[k] } else { f64::NAN }).collect();
+                    let rank = |v: &[f64]| {
+                        let vals: Vec<f64> = occupied.iter().map(|&k| v[k]).collect();
+                        let r = wc::percentile_ranks(&vals);
+                        let mut out = vec![f64::NAN; nx * ny];
+                        for (j, &k) in occupied.iter().enumerate() {
+                            out[k] = r[j];
+                        }
+                        out
+                    };
+                    let dens: Vec<f64> = count.iter().map(|&c| if c > 0.0 { c } else { f64::NAN }).collect();
+                    let which = p.map.clone().unwrap_or_default();
+                    let (field, unit) = match which.as_str() {
+                        "density" => (dens.clone(), "cells per window"),
+                        "speed" => (speed.clone(), "mean speed (um/h)"),
+                        "density_percentile" => (rank(&dens), "density percentile"),
+                        _ => (rank(&speed), "speed percentile"),
+                    };
+                    (
+                        json!({}),
+                        json!({"nx": nx, "ny": ny, "window_um": d, "window_d": p.exp.map_window, "time_s": f.time_s,
+                               "map": which, "unit": unit, "field": field.iter().map(|v| sig(*v, 6)).collect::<Vec<_>>(),
+                               "rule": "windows tile [0, nx d) x [0, ny d) from the origin; the remainder strip is dropped"}),
+                    )
+                } else {
+                    // r(d) per frame (frames stand in for replicates: one public dataset)
+                    let mut per_frame: Vec<Vec<wc::WinCorr>> = Vec::new();
+                    for f in &frames {
+                        let mut row = Vec::new();
+                        for &dd in &p.exp.windows {
+                            let d = dd * dia;
+                            let (nx, ny) = ((w / d).floor(), (h / d).floor());
+                            let keep: Vec<usize> =
+                                (0..f.x.len()).filter(|&i| f.x[i] < nx * d && f.y[i] < ny * d).collect();
+                            let (x, y, s): (Vec<f64>, Vec<f64>, Vec<f64>) = (
+                                keep.iter().map(|&i| f.x[i]).collect(),
+                                keep.iter().map(|&i| f.y[i]).collect(),
+                                keep.iter().map(|&i| f.speed[i]).collect(),
+                            );
+                            row.push(wc::wincorr(&[wc::Frame { x: &x, y: &y, speed: &s }], nx * d, ny * d, d));
+                        }
+                        per_frame.push(row);
+                    }
+                    let sums: Vec<_> = per_frame.iter().map(|r| wincorr_summary(r, dia, 16, 1)).collect();
+                    let d = sums[0].d.clone();
+                    let rs: Vec<Vec<f64>> =
+                        sums.iter().map(|s| s.r.iter().map(|v| v.unwrap_or(f64::NAN)).collect()).collect();
+                    let m: Vec<f64> =
+                        (0..d.len()).map(|i| stats::mean(&rs.iter().map(|r| r[i]).collect::<Vec<_>>())).collect();
+                    let e: Vec<f64> =
+                        (0..d.len()).map(|i| stats::sem(&rs.iter().map(|r| r[i]).collect::<Vec<_>>())).collect();
+                    let ok: Vec<bool> = sums[0].too_few_windows.iter().map(|x| !x).collect();
+                    let (dd, rr): (Vec<f64>, Vec<f64>) =
+                        d.iter().zip(&m).zip(&ok).filter(|x| *x.1).map(|x| (*x.0 .0, *x.0 .1)).unzip();
+                    let cross = wc::crossover(&dd, &rr);
+                    let per: Vec<Option<f64>> = sums.iter().map(|s| s.crossover_d).collect();
+                    let all: Vec<f64> = per.iter().flatten().copied().collect();
+                    flags.push(format!("uncertainties are SEM over {} frame intervals of one dataset, not over independent experiments", frames.len()));
+                    (
+                        json!({"crossover_d": {"value": cross, "err": if all.len() == per.len() && all.len() > 1 { Some(stats::sem(&all)) } else { None },
+                                "unit": "cell diameters", "per_replicate": per,
+                                "note": "sign change + -> - of the frame-mean r(d); null = none in range"}}),
+                        json!({"d": d, "r": m, "r_sem": e, "enough_windows": ok, "n_windows": sums[0].n_windows}),
+                    )
+                }
+            }
+            PanelKind::BismPressureMap | PanelKind::ExpGr => {
+                let path =
+                    p.file("stress_iso").ok_or_else(|| anyhow!("dataset `{}` has no `stress_iso` file", p.dataset))?;
+                let a = crate::npy::read(&path)?;
+                if a.shape.len() != 3 {
+                    bail!("error in {}: expected frames x rows x cols, found shape {:?}", path.display(), a.shape);
+                }
+                let (nf, ny, nx) = (a.shape[0], a.shape[1], a.shape[2]);
+                let sp = p.unit("spacing_um")?;
+                // BISM: tension > 0, so pressure = -(sxx + syy) / 2
+                let pres: Vec<f64> = a.data.iter().map(|v| -v).collect();
+                if p.kind == PanelKind::BismPressureMap {
+                    let f0 = &pres[..nx * ny];
+                    (
+                        json!({}),
+                        json!({"nx": nx, "ny": ny, "spacing_um": sp, "frame": 0, "unit": "pressure -(sxx+syy)/2 (Pa um)",
+                               "field": f0.iter().map(|v| sig(*v, 6)).collect::<Vec<_>>()}),
+                    )
+                } else {
+                    flags.push("no segmented cell centres in the traction data: g(r) of high/low-pressure stress nodes (10.24 um grid), normalised by the all-node histogram".into());
+                    let mut g = WindowRdf::new(p.exp.gr_r_max * dia, p.exp.gr_dr * dia);
+                    for f in 0..nf {
+                        let v = &pres[f * nx * ny..(f + 1) * nx * ny];
+                        let keep: Vec<usize> = (0..nx * ny).filter(|&k| v[k].is_finite()).collect();
+                        let pts: Vec<(f64, f64)> =
+                            keep.iter().map(|&k| ((k % nx) as f64 * sp, (k / nx) as f64 * sp)).collect();
+                        let lab = pressure::labels(
+                            &keep.iter().map(|&k| v[k]).collect::<Vec<_>>(),
+                            p.pressure.high_fraction,
+                            p.pressure.low_fraction,
+                        );
+                        g.add(&pts, &lab);
+                    }
+                    let rc: Vec<f64> = (0..g.all.len()).map(|i| (i as f64 + 0.5) * p.exp.gr_dr).collect();
+                    let hl = g.g(&g.hl, g.p_hl);
+                    let seg = rdf::segregation_length(&rc, &hl, p.exp.gr_dr, p.r_excl);
+                    (
+                        json!({"segregation_length": {"value": seg.map(|s| s.1), "err": Value::Null, "unit": "cell diameters",
+                                 "per_replicate": [], "note": "first upward crossing of g_cross through 1 beyond r_excl; 15 frames pooled"},
+                               "g_cross_max_r": {"value": rdf::max_position(&rc, &hl, p.exp.gr_dr, p.r_excl), "err": Value::Null,
+                                 "unit": "cell diameters", "per_replicate": [], "note": "maximum of g_cross beyond r_excl"}}),
+                        json!({"r": rc, "g_hh": g.g(&g.hh, g.p_hh), "g_ll": g.g(&g.ll, g.p_ll), "g_hl": hl,
+                               "g_hh_sem": [], "g_ll_sem": [], "g_hl_sem": []}),
+                    )
+                }
+            }
+            k => bail!("panel kind {k:?} is not an experimental panel"),
+        };
+        write_json(
+            &ctx.out_file("panel.json"),
+            &json!({
+                "panel": p.panel, "kind": p.kind, "preset": p.preset, "caption": p.caption,
+                "source": {"kind": "experiment", "dataset": p.dataset, "description": p.description, "licence": p.licence,
+                           "files": p.files.iter().map(|(k, h)| (k.clone(), json!({"sha256": h}))).collect::<serde_json::Map<_, _>>()},
+                "key_numbers": key_numbers, "flags": flags, "curves": curves,
+            }),
+        )
+    }
+}
