@@ -203,6 +203,8 @@ pub enum PanelKind {
     ExpWincorr,
     BismPressureMap,
     ExpGr,
+    /// A speed-accuracy study (`[studies]`), not a paper panel.
+    Study,
 }
 
 #[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
@@ -257,6 +259,21 @@ pub struct Dataset {
     pub units: BTreeMap<String, f64>,
 }
 
+/// A speed-accuracy sweep of one numerics key (target `study-<name>`).
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct StudyCfg {
+    pub scenario: String,
+    /// One of `dt`, `box`, `margin`, `t_end`, `sample_every` (a key of [numerics]).
+    pub param: String,
+    pub values: Vec<f64>,
+    #[serde(default)]
+    pub numerics: NumericsOverride,
+    /// Windows (cell diameters) at which r(d) is compared.
+    pub d_small: f64,
+    pub d_large: f64,
+}
+
 /// Resources of one Slurm task.
 #[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
 #[serde(deny_unknown_fields)]
@@ -302,6 +319,8 @@ pub struct Config {
     pub datasets: BTreeMap<String, Dataset>,
     #[serde(default)]
     pub checks: BTreeMap<String, Check>,
+    #[serde(default)]
+    pub studies: BTreeMap<String, StudyCfg>,
     pub slurm: SlurmCfg,
     #[serde(default)]
     pub presets: BTreeMap<String, toml::Table>,
@@ -553,6 +572,21 @@ pub fn validate(c: &Config, origin: &str) -> Result<()> {
             format!("`{}`", ch.panel),
         )?;
         v.nonneg(&format!("checks.{name}.tolerance"), ch.tolerance)?;
+    }
+    for (name, st) in &c.studies {
+        v.check(
+            c.scenarios.contains_key(&st.scenario),
+            &format!("studies.{name}.scenario"),
+            "a scenario",
+            format!("`{}`", st.scenario),
+        )?;
+        v.check(
+            ["dt", "box", "margin", "t_end", "sample_every"].contains(&st.param.as_str()),
+            &format!("studies.{name}.param"),
+            "one of `dt`, `box`, `margin`, `t_end`, `sample_every`",
+            format!("`{}`", st.param),
+        )?;
+        v.check(!st.values.is_empty(), &format!("studies.{name}.values"), "a non-empty list", "[]")?;
     }
     v.check(c.slurm.throttle >= 1, "slurm.throttle", "at least 1", c.slurm.throttle)?;
     v.check(c.slurm.batch_size >= 1, "slurm.batch_size", "at least 1", c.slurm.batch_size)?;

@@ -15,6 +15,7 @@ use crate::stages::analyses::{GrParams, PressureParams, SqParams, WincorrParams}
 use crate::stages::experiment::ExpParams;
 use crate::stages::panel::{PanelParams, RenderParams};
 use crate::stages::simulate::SimParams;
+use crate::stages::study::StudyParams;
 use anyhow::Result;
 use serde_json::{json, to_value};
 use std::collections::BTreeMap;
@@ -24,8 +25,24 @@ pub struct Plan {
     pub graph: Graph,
     /// panel -> its render node
     pub panels: BTreeMap<String, NodeIx>,
+    /// study target (`study-dt`) -> its render node; not part of `all`
+    pub studies: BTreeMap<String, NodeIx>,
     /// panel -> why it is not available
     pub unavailable: BTreeMap<String, String>,
+}
+
+fn physics_of(c: &crate::config::Config) -> Physics {
+    let m = &c.model;
+    Physics {
+        radius: m.radius,
+        lambda: m.lambda,
+        gamma: m.gamma,
+        mu: m.mu,
+        kappa: m.kappa,
+        omega: m.omega,
+        zeta: m.zeta,
+        xi: m.xi,
+    }
 }
 
 /// Initial disk radius, as a fraction of R (MODEL.md: "small disks").
@@ -37,7 +54,7 @@ impl Plan {
         if target == "all" {
             return Ok(self.panels.iter().map(|(k, v)| (k.clone(), *v)).collect());
         }
-        if let Some(&n) = self.panels.get(target) {
+        if let Some(&n) = self.panels.get(target).or_else(|| self.studies.get(target)) {
             return Ok(vec![(target.to_string(), n)]);
         }
         if let Some(why) = self.unavailable.get(target) {
@@ -235,5 +252,63 @@ pub fn plan(loaded: &Loaded) -> Result<Plan> {
         g.add_target(name.clone(), vec![r]);
         panels.insert(name.clone(), r);
     }
-    Ok(Plan { graph: g, panels, unavailable })
+    // speed-accuracy studies: `study-<name>`, never part of `all`
+    let mut studies = BTreeMap::new();
+    for (sname, st) in &c.studies {
+        let sc = &c.scenarios[&st.scenario];
+        let base = c.numerics.apply(&sc.numerics).apply(&st.numerics);
+        let mut phys = physics_of(c);
+        if let Some(z) = sc.zeta {
+            phys.zeta = z;
+        }
+        let mut inputs = Vec::new();
+        for (i, v) in st.values.iter().enumerate() {
+            let mut n = base.clone();
+            match st.param.as_str() {
+                "dt" => n.dt = *v,
+                "box" => n.box_size = *v as usize,
+                "margin" => n.margin = *v as usize,
+                "t_end" => n.t_end = *v,
+                _ => n.sample_every = *v,
+            }
+            for &seed in &base.seeds {
+                let spec = RunSpec {
+                    physics: phys,
+                    box_size: n.box_size,
+                    cells: n.n_cells(phys.radius),
+                    dt: n.dt,
+                    margin: n.margin,
+                    relax: n.relax,
+                    t_end: n.t_end,
+                    sample_every: n.sample_every,
+                    field_every: n.field_every,
+                    init_radius: INIT_RADIUS,
+                    seed,
+                };
+                let node = g.add(
+                    format!("probe/{sname}/{}={v}/seed{seed}", st.param),
+                    "simulate_probe",
+                    to_value(SimParams::from(&spec))?,
+                    vec![],
+                )?;
+                inputs.push((format!("v{i:02}/seed{seed}"), node));
+            }
+        }
+        let sp = to_value(StudyParams {
+            study: sname.clone(),
+            param: format!("numerics.{}", st.param),
+            values: st.values.clone(),
+            seeds: base.seeds.clone(),
+            d_small: st.d_small,
+            d_large: st.d_large,
+            radius: c.model.radius,
+        })?;
+        let name = format!("study-{sname}");
+        let summary = g.add(format!("study/{sname}"), "study", sp, inputs)?;
+        let rp = to_value(RenderParams { panel: name.clone(), kind: PanelKind::Study })?;
+        let r = g.add(format!("render/{name}"), "render", rp, vec![("summary".to_string(), summary)])?;
+        g.add_target(name.clone(), vec![r]);
+        studies.insert(name, r);
+    }
+    Ok(Plan { graph: g, panels, studies, unavailable })
 }

@@ -574,6 +574,62 @@ pub fn render_panel(
                 panel,
             )
         }
+        K::Study => {
+            let rows = s["rows"].as_array().cloned().unwrap_or_default();
+            let param = s["param"].as_str().unwrap_or("?").to_string();
+            let stable: Vec<&Value> =
+                rows.iter().filter(|r| r["stable"] == Value::Bool(true) && r.get("error").is_some()).collect();
+            let cost: Vec<f64> = stable.iter().map(|r| r["wall_seconds"].as_f64().unwrap_or(f64::NAN)).collect();
+            let mut series = Vec::new();
+            for (i, k) in ["r_small", "r_large"].iter().enumerate() {
+                let err: Vec<f64> =
+                    stable.iter().map(|r| r["error"][k]["diff"].as_f64().unwrap_or(f64::NAN).abs()).collect();
+                let unc: Vec<f64> =
+                    stable.iter().map(|r| r["error"][k]["uncertainty"].as_f64().unwrap_or(f64::NAN)).collect();
+                // Pareto front: no other setting is both cheaper and more accurate
+                let front: Vec<bool> = (0..cost.len())
+                    .map(|a| {
+                        !(0..cost.len()).any(|b| {
+                            b != a && cost[b] <= cost[a] && err[b] <= err[a] && (cost[b] < cost[a] || err[b] < err[a])
+                        })
+                    })
+                    .collect();
+                series.push(Series {
+                    name: format!("|Δ r| at d = {} D (filled: Pareto front)", if i == 0 { "small" } else { "large" }),
+                    x: cost.clone(),
+                    y: err,
+                    err: unc,
+                    xerr: vec![],
+                    hollow: front.iter().map(|f| !f).collect(),
+                    color: PALETTE[i],
+                });
+            }
+            let marks: Vec<(f64, String)> = stable
+                .iter()
+                .zip(&cost)
+                .map(|(r, c)| (*c, format!(" {}", tick(r["value"].as_f64().unwrap_or(f64::NAN)))))
+                .collect();
+            let bound = &s["stability"];
+            line_plot(
+                &LinePlot {
+                    title: format!("{panel}: cost vs error, sweep of {param}"),
+                    x_label: "cost (wall seconds per run)".into(),
+                    y_label: "error vs reference (|Δ r|)".into(),
+                    log_x: true,
+                    log_y: false,
+                    series,
+                    h_line: Some(0.0),
+                    v_marks: marks,
+                    note: Some(format!(
+                        "reference {param} = {}; largest stable {}, smallest unstable {}",
+                        s["reference"], bound["largest_stable"], bound["smallest_unstable"]
+                    )),
+                    legend: SeriesLabelPosition::UpperRight,
+                },
+                out,
+                panel,
+            )
+        }
         K::GlobalDensitySpeed => line_plot(
             &LinePlot {
                 title: format!("{panel}: global density vs speed"),

@@ -6,6 +6,7 @@ pub mod analyses;
 pub mod experiment;
 pub mod panel;
 pub mod simulate;
+pub mod study;
 
 use crate::pipeline::synthetic::Synthetic;
 use crate::pipeline::Registry;
@@ -23,6 +24,8 @@ pub fn registry() -> Registry {
     r.add(Box::new(panel::PanelSummary));
     r.add(Box::new(experiment::ExpPanel));
     r.add(Box::new(panel::Render));
+    r.add(Box::new(study::SimulateProbe));
+    r.add(Box::new(study::Study));
     r.add(Box::new(Synthetic));
     r
 }
