@@ -96,13 +96,9 @@ fn tick(v: f64) -> String {
         "0".into()
     } else if !(1e-3..1e4).contains(&a) {
         format!("{v:.0e}")
-    } else if a >= 10.0 {
-        format!("{v:.0}")
-    } else if a >= 1.0 {
-        format!("{v:.1}")
     } else {
-        let s = format!("{v:.3}");
-        s.trim_end_matches('0').to_string()
+        // four significant figures, shortest form (18.02, 0.4, 10)
+        format!("{}", crate::stages::sig(v, 4))
     }
 }
 
@@ -173,6 +169,8 @@ where
                     .map_err(|e| anyhow!("{e:?}"))?
                     .label(s.name.clone())
                     .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 30, y)], c.stroke_width(4)));
+                // dense curves: bars without caps, so that they read as a band
+                let cap = if s.x.len() > 60 { 0 } else { 12 };
                 for i in 0..s.x.len() {
                     let (x, y, e) = (s.x[i], s.y[i], s.err.get(i).copied().unwrap_or(f64::NAN));
                     if !(x.is_finite() && y.is_finite()) {
@@ -199,7 +197,7 @@ where
                                 y,
                                 y + e,
                                 c.stroke_width(2),
-                                12,
+                                cap,
                             )))
                             .map_err(|e| anyhow!("{e:?}"))?;
                     }
