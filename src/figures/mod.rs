@@ -579,27 +579,41 @@ pub fn render_panel(
                 rows.iter().filter(|r| r["stable"] == Value::Bool(true) && r.get("error").is_some()).collect();
             let cost: Vec<f64> = stable.iter().map(|r| r["wall_seconds"].as_f64().unwrap_or(f64::NAN)).collect();
             let mut series = Vec::new();
+            let d_of = |k: &str| s["d"][k].as_f64().map(|v| format!("{v} D")).unwrap_or_else(|| k.to_string());
             for (i, k) in ["r_small", "r_large"].iter().enumerate() {
+                // the reference itself (error 0) cannot sit on a log axis: leave it out
+                let keep: Vec<usize> = (0..stable.len())
+                    .filter(|&j| stable[j]["error"][k]["diff"].as_f64().is_some_and(|d| d != 0.0))
+                    .collect();
                 let err: Vec<f64> =
-                    stable.iter().map(|r| r["error"][k]["diff"].as_f64().unwrap_or(f64::NAN).abs()).collect();
+                    keep.iter().map(|&j| stable[j]["error"][k]["diff"].as_f64().unwrap().abs()).collect();
                 let unc: Vec<f64> =
-                    stable.iter().map(|r| r["error"][k]["uncertainty"].as_f64().unwrap_or(f64::NAN)).collect();
+                    keep.iter().map(|&j| stable[j]["error"][k]["uncertainty"].as_f64().unwrap_or(f64::NAN)).collect();
+                let x: Vec<f64> = keep.iter().map(|&j| cost[j]).collect();
                 // Pareto front: no other setting is both cheaper and more accurate
-                let front: Vec<bool> = (0..cost.len())
+                let front: Vec<bool> = (0..x.len())
                     .map(|a| {
-                        !(0..cost.len()).any(|b| {
-                            b != a && cost[b] <= cost[a] && err[b] <= err[a] && (cost[b] < cost[a] || err[b] < err[a])
-                        })
+                        !(0..x.len())
+                            .any(|b| b != a && x[b] <= x[a] && err[b] <= err[a] && (x[b] < x[a] || err[b] < err[a]))
                     })
                     .collect();
                 series.push(Series {
-                    name: format!("|Δ r| at d = {} D (filled: Pareto front)", if i == 0 { "small" } else { "large" }),
-                    x: cost.clone(),
+                    name: format!("|Δ r({})| (filled: Pareto front)", d_of(if i == 0 { "small" } else { "large" })),
+                    x: x.clone(),
                     y: err,
-                    err: unc,
+                    err: vec![],
                     xerr: vec![],
                     hollow: front.iter().map(|f| !f).collect(),
                     color: PALETTE[i],
+                });
+                series.push(Series {
+                    name: format!("seed-to-seed uncertainty of Δ r({})", d_of(if i == 0 { "small" } else { "large" })),
+                    x,
+                    y: unc,
+                    err: vec![],
+                    xerr: vec![],
+                    hollow: vec![],
+                    color: PALETTE[i + 2],
                 });
             }
             let marks: Vec<(f64, String)> = stable
@@ -614,15 +628,15 @@ pub fn render_panel(
                     x_label: "cost (wall seconds per run)".into(),
                     y_label: "error vs reference (|Δ r|)".into(),
                     log_x: true,
-                    log_y: false,
+                    log_y: true,
                     series,
-                    h_line: Some(0.0),
+                    h_line: None,
                     v_marks: marks,
                     note: Some(format!(
-                        "reference {param} = {}; largest stable {}, smallest unstable {}",
+                        "reference {} ; stable up to {}, unstable from {}",
                         s["reference"], bound["largest_stable"], bound["smallest_unstable"]
                     )),
-                    legend: SeriesLabelPosition::UpperRight,
+                    legend: SeriesLabelPosition::MiddleRight,
                 },
                 out,
                 panel,

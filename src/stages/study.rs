@@ -72,7 +72,8 @@ impl Stage for Study {
         "study"
     }
     fn version(&self) -> u32 {
-        1
+        // 2: records the compared windows
+        2
     }
     fn describe(&self) -> &'static str {
         "a speed-accuracy sweep: cost and key numbers per setting, errors against the reference"
@@ -150,6 +151,7 @@ impl Stage for Study {
         write_json(
             &ctx.out_file("panel.json"),
             &json!({"panel": format!("study-{}", p.study), "kind": "study", "param": p.param, "seeds": p.seeds,
+                    "d": {"small": p.d_small, "large": p.d_large},
                     "reference": reference.map(|i| rows[i]["value"].clone()), "stability": boundary, "rows": rows,
                     "key_numbers": {}, "flags": [], "curves": {},
                     "note": "cost = wall seconds of each setting's simulate stage on this machine (from the cache manifest)"}),
