@@ -31,7 +31,25 @@ pub struct Plan {
     pub unavailable: BTreeMap<String, String>,
 }
 
-fn physics_of(c: &crate::config::Config) -> Physics {
+/// The run of one seed with these numerics (cells from the packing fraction).
+pub fn run_spec(physics: Physics, n: &crate::config::Numerics, seed: u64) -> RunSpec {
+    RunSpec {
+        physics,
+        box_size: n.box_size,
+        cells: n.n_cells(physics.radius),
+        dt: n.dt,
+        margin: n.margin,
+        relax: n.relax,
+        t_end: n.t_end,
+        sample_every: n.sample_every,
+        field_every: n.field_every,
+        init_radius: INIT_RADIUS,
+        seed,
+    }
+}
+
+/// The model parameters of paper.toml as the simulator's type.
+pub fn physics_of(c: &crate::config::Config) -> Physics {
     let m = &c.model;
     Physics {
         radius: m.radius,
@@ -145,35 +163,14 @@ pub fn plan(loaded: &Loaded) -> Result<Plan> {
         let sname = p.scenario.clone().unwrap();
         let sc = &c.scenarios[&sname];
         let num = c.numerics.apply(&sc.numerics).apply(&p.numerics);
-        let mut phys = Physics {
-            radius: c.model.radius,
-            lambda: c.model.lambda,
-            gamma: c.model.gamma,
-            mu: c.model.mu,
-            kappa: c.model.kappa,
-            omega: c.model.omega,
-            zeta: c.model.zeta,
-            xi: c.model.xi,
-        };
+        let mut phys = physics_of(c);
         if let Some(z) = sc.zeta {
             phys.zeta = z;
         }
         let sim_node = |g: &mut Graph, l: usize, seed: u64| -> Result<NodeIx> {
             let mut n = num.clone();
             n.box_size = l;
-            let spec = RunSpec {
-                physics: phys,
-                box_size: l,
-                cells: n.n_cells(phys.radius),
-                dt: n.dt,
-                margin: n.margin,
-                relax: n.relax,
-                t_end: n.t_end,
-                sample_every: n.sample_every,
-                field_every: n.field_every,
-                init_radius: INIT_RADIUS,
-                seed,
-            };
+            let spec = run_spec(phys, &n, seed);
             let base = format!("simulate/{sname}/L{l}/seed{seed}");
             let params = to_value(SimParams::from(&spec))?;
             // a panel with its own numerics gets its own node name
@@ -272,19 +269,7 @@ pub fn plan(loaded: &Loaded) -> Result<Plan> {
                 _ => n.sample_every = *v,
             }
             for &seed in &base.seeds {
-                let spec = RunSpec {
-                    physics: phys,
-                    box_size: n.box_size,
-                    cells: n.n_cells(phys.radius),
-                    dt: n.dt,
-                    margin: n.margin,
-                    relax: n.relax,
-                    t_end: n.t_end,
-                    sample_every: n.sample_every,
-                    field_every: n.field_every,
-                    init_radius: INIT_RADIUS,
-                    seed,
-                };
+                let spec = run_spec(phys, &n, seed);
                 let node = g.add(
                     format!("probe/{sname}/{}={v}/seed{seed}", st.param),
                     "simulate_probe",

@@ -359,16 +359,7 @@ pub fn simulate(a: &SimulateArgs) -> Result<i32> {
         n.t_end = t;
     }
     let m = &c.model;
-    let phys = Physics {
-        radius: m.radius,
-        lambda: m.lambda,
-        gamma: m.gamma,
-        mu: m.mu,
-        kappa: m.kappa,
-        omega: m.omega,
-        zeta: a.zeta.unwrap_or(m.zeta),
-        xi: m.xi,
-    };
+    let phys = Physics { zeta: a.zeta.unwrap_or(m.zeta), ..crate::plan::physics_of(c) };
     let cells = a.cells.unwrap_or_else(|| n.n_cells(phys.radius));
     if n.dt <= 0.0 || !n.dt.is_finite() {
         bail!("error in --dt: expected a finite number > 0, found {}", n.dt);
@@ -380,19 +371,7 @@ pub fn simulate(a: &SimulateArgs) -> Result<i32> {
             n.box_size
         );
     }
-    let spec = RunSpec {
-        physics: phys,
-        box_size: n.box_size,
-        cells,
-        dt: n.dt,
-        margin: n.margin,
-        relax: n.relax,
-        t_end: n.t_end,
-        sample_every: n.sample_every,
-        field_every: n.field_every,
-        init_radius: 0.5,
-        seed: a.seed,
-    };
+    let spec = RunSpec { cells, ..crate::plan::run_spec(phys, &n, a.seed) };
     let threads = a.threads.unwrap_or_else(|| std::thread::available_parallelism().map(|x| x.get()).unwrap_or(1));
     let mem = Simulation::memory_estimate(spec.box_size, cells, spec.margin, threads);
     let frames = (spec.t_end / spec.sample_every).floor() as u64 + 2;
