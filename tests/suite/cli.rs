@@ -171,3 +171,32 @@ fn bad_input_gets_a_clear_error_and_a_non_zero_exit() {
         assert!(err.contains(expect), "{a:?}\n  expected: {expect}\n  got: {err}");
     }
 }
+
+#[test]
+fn simulate_writes_a_trajectory_and_its_summary_or_nothing_valid() {
+    let d = tempfile::tempdir().unwrap();
+    let out = d.path().join("run");
+    let o = out.display().to_string();
+    let (code, stdout, err) = episcale(&[
+        "simulate", "--preset", "ci", "--box", "48", "--relax", "1", "--t-end", "1", "--dt", "0.05", "--threads", "2", "--seed", "3",
+        "--out", &o, "--quiet",
+    ]);
+    assert_eq!(code, 0, "{err}");
+    let v: serde_json::Value = serde_json::from_slice(&std::fs::read(out.join("summary.json")).unwrap()).unwrap();
+    for k in ["cells", "box", "steps", "dt", "t_end", "mean_area_ratio", "max_phi", "mean_speed", "wall_seconds", "cell_node_updates_per_s"] {
+        assert!(v.get(k).is_some(), "summary.json lacks `{k}`");
+    }
+    assert_eq!(v["box"], 48);
+    assert_eq!(v["steps"], 40);
+    assert!(stdout.contains("cell_node_updates_per_s"));
+    let x = episcale::npy::read(&out.join("x.npy")).unwrap();
+    assert_eq!(x.shape[1], v["cells"].as_u64().unwrap() as usize);
+    assert!(err.contains("memory about"), "the memory estimate is printed first: {err}");
+    // an unstable run: an error naming step, cell and dt, and no summary.json
+    let bad = d.path().join("bad");
+    let b = bad.display().to_string();
+    let (code, _, err) = episcale(&["simulate", "--preset", "ci", "--box", "64", "--dt", "0.7", "--relax", "20", "--seed", "1", "--out", &b, "--quiet"]);
+    assert_ne!(code, 0);
+    assert!(err.contains("simulation unstable at step") && err.contains("dt = 0.7"), "{err}");
+    assert!(!bad.join("summary.json").exists());
+}
