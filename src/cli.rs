@@ -140,6 +140,33 @@ pub enum Cmd {
         #[arg(long)]
         out: PathBuf,
     },
+    /// Fourier-transform traction cytometry: bead displacements -> tractions (Pa).
+    Fttc {
+        /// x displacements: a 2-D grid (.npy, or CSV with one grid row per line).
+        #[arg(long)]
+        ux: PathBuf,
+        #[arg(long)]
+        uy: PathBuf,
+        /// Grid spacing: in px when --pixel-size is given (displacements in px too), else in m.
+        #[arg(long)]
+        spacing: f64,
+        /// Metres per pixel.
+        #[arg(long)]
+        pixel_size: Option<f64>,
+        /// Young's modulus of the substrate (Pa).
+        #[arg(long)]
+        young: f64,
+        #[arg(long)]
+        poisson: f64,
+        /// Regularisation as the Fiji FTTC plugin takes it (L = lambda^2, SI units).
+        #[arg(long, conflicts_with = "tikhonov")]
+        lambda_fiji: Option<f64>,
+        /// Tikhonov parameter L directly (SI units).
+        #[arg(long)]
+        tikhonov: Option<f64>,
+        #[arg(long)]
+        out: PathBuf,
+    },
     /// Windowed density-velocity correlation of points (frame, x, y, speed or vx, vy).
     Wincorr {
         #[arg(long)]

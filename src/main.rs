@@ -24,6 +24,18 @@ fn main() {
         Cmd::Sq { field, box_size, split, unresolved_bins, out } => {
             commands::standalone::sq(field, *box_size, *split, *unresolved_bins, out)
         }
+        Cmd::Fttc { ux, uy, spacing, pixel_size, young, poisson, lambda_fiji, tikhonov, out } => {
+            commands::standalone::fttc(
+                ux,
+                uy,
+                *spacing,
+                *pixel_size,
+                *young,
+                *poisson,
+                lambda_fiji.map(|x| x * x).or(*tikhonov).unwrap_or(0.0),
+                out,
+            )
+        }
         Cmd::Wincorr { points, box_size, d, min_windows, out } => {
             commands::standalone::wincorr(points, *box_size, d, *min_windows, out)
         }

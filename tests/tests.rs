@@ -11,6 +11,8 @@ mod common;
 mod config_errors;
 #[path = "suite/explain.rs"]
 mod explain;
+#[path = "suite/fttc.rs"]
+mod fttc;
 #[path = "suite/panels.rs"]
 mod panels;
 #[path = "suite/physics.rs"]

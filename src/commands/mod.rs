@@ -150,6 +150,9 @@ pub fn list(cfg: &ConfigArgs) -> Result<i32> {
         println!("{:<8} {:<20} {:<7} {}", p, "-", "n/a", why);
     }
     println!("figures: fig1 .. fig5 build their panels; `all` builds every available panel");
+    if !plan.studies.is_empty() {
+        println!("studies (not in `all`): {}", plan.studies.keys().cloned().collect::<Vec<_>>().join(", "));
+    }
     println!("stage kinds: {}", registry.ids().collect::<Vec<_>>().join(", "));
     Ok(0)
 }

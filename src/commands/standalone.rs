@@ -225,3 +225,67 @@ pub fn wincorr(points: &Path, l: f64, ds: &[f64], min_windows: usize, out: &Path
     println!("{}", serde_json::to_string_pretty(&s)?);
     Ok(0)
 }
+
+fn read_grid_any(path: &Path) -> Result<(Vec<f64>, usize, usize)> {
+    if path.extension().is_some_and(|e| e == "npy") {
+        let a = crate::npy::read(path)?;
+        if a.shape.len() != 2 {
+            bail!("error in {}: expected a 2-D grid, found shape {:?}", path.display(), a.shape);
+        }
+        Ok((a.data, a.shape[0], a.shape[1]))
+    } else {
+        read_grid(path)
+    }
+}
+
+#[allow(clippy::too_many_arguments)]
+pub fn fttc(
+    ux: &Path,
+    uy: &Path,
+    spacing: f64,
+    pixel: Option<f64>,
+    young: f64,
+    nu: f64,
+    l: f64,
+    out: &Path,
+) -> Result<i32> {
+    if !(young > 0.0 && young.is_finite()) {
+        bail!("error in --young: expected a Young's modulus > 0 (Pa), found {young}");
+    }
+    if !(0.0..=0.5).contains(&nu) {
+        bail!("error in --poisson: expected a Poisson ratio in [0, 0.5], found {nu}");
+    }
+    if !(spacing > 0.0) {
+        bail!("error in --spacing: expected a grid spacing > 0, found {spacing}");
+    }
+    if !(l >= 0.0) {
+        bail!("error in --tikhonov/--lambda-fiji: expected a regularisation >= 0, found {l}");
+    }
+    let (a, ny, nx) = read_grid_any(ux)?;
+    let (b, ny2, nx2) = read_grid_any(uy)?;
+    if (ny, nx) != (ny2, nx2) {
+        bail!(
+            "error in {}: grid is {ny2} x {nx2}, but {} is {ny} x {nx} (the two must match)",
+            uy.display(),
+            ux.display()
+        );
+    }
+    if let Some((i, _)) = a.iter().chain(&b).enumerate().find(|(_, v)| !v.is_finite()) {
+        bail!("error in the displacement grids: value {i} is not finite (FTTC needs complete grids)");
+    }
+    let m = pixel.unwrap_or(1.0);
+    let (a, b): (Vec<f64>, Vec<f64>) = (a.iter().map(|v| v * m).collect(), b.iter().map(|v| v * m).collect());
+    let (tx, ty) = crate::experiment::fttc::traction(&a, &b, ny, nx, spacing * m, young, nu, l);
+    std::fs::create_dir_all(out)?;
+    crate::npy::write_f64(&out.join("tx.npy"), &[ny, nx], &tx)?;
+    crate::npy::write_f64(&out.join("ty.npy"), &[ny, nx], &ty)?;
+    let mag: Vec<f64> = tx.iter().zip(&ty).map(|(x, y)| x.hypot(*y)).collect();
+    let s = json!({
+        "grid": [ny, nx], "spacing_m": spacing * m, "young_pa": young, "poisson": nu, "tikhonov_L": l,
+        "units": {"tx": "Pa", "ty": "Pa", "axes": "as the input grid (image convention: y down if the PIV was)"},
+        "mean_traction_pa": crate::analysis::stats::mean(&mag), "max_traction_pa": mag.iter().copied().fold(0.0, f64::max),
+        "out": out,
+    });
+    println!("{}", serde_json::to_string_pretty(&s)?);
+    Ok(0)
+}

@@ -12,6 +12,8 @@
 //!
 //! The paper's own MDCK movies are not public; every panel says which dataset it used.
 
+pub mod fttc;
+
 use crate::csvio::Table;
 use anyhow::{bail, Result};
 use std::collections::BTreeMap;

@@ -178,12 +178,39 @@ fn simulate_writes_a_trajectory_and_its_summary_or_nothing_valid() {
     let out = d.path().join("run");
     let o = out.display().to_string();
     let (code, stdout, err) = episcale(&[
-        "simulate", "--preset", "ci", "--box", "48", "--relax", "1", "--t-end", "1", "--dt", "0.05", "--threads", "2", "--seed", "3",
-        "--out", &o, "--quiet",
+        "simulate",
+        "--preset",
+        "ci",
+        "--box",
+        "48",
+        "--relax",
+        "1",
+        "--t-end",
+        "1",
+        "--dt",
+        "0.05",
+        "--threads",
+        "2",
+        "--seed",
+        "3",
+        "--out",
+        &o,
+        "--quiet",
     ]);
     assert_eq!(code, 0, "{err}");
     let v: serde_json::Value = serde_json::from_slice(&std::fs::read(out.join("summary.json")).unwrap()).unwrap();
-    for k in ["cells", "box", "steps", "dt", "t_end", "mean_area_ratio", "max_phi", "mean_speed", "wall_seconds", "cell_node_updates_per_s"] {
+    for k in [
+        "cells",
+        "box",
+        "steps",
+        "dt",
+        "t_end",
+        "mean_area_ratio",
+        "max_phi",
+        "mean_speed",
+        "wall_seconds",
+        "cell_node_updates_per_s",
+    ] {
         assert!(v.get(k).is_some(), "summary.json lacks `{k}`");
     }
     assert_eq!(v["box"], 48);
@@ -195,8 +222,67 @@ fn simulate_writes_a_trajectory_and_its_summary_or_nothing_valid() {
     // an unstable run: an error naming step, cell and dt, and no summary.json
     let bad = d.path().join("bad");
     let b = bad.display().to_string();
-    let (code, _, err) = episcale(&["simulate", "--preset", "ci", "--box", "64", "--dt", "0.7", "--relax", "20", "--seed", "1", "--out", &b, "--quiet"]);
+    let (code, _, err) = episcale(&[
+        "simulate", "--preset", "ci", "--box", "64", "--dt", "0.7", "--relax", "20", "--seed", "1", "--out", &b,
+        "--quiet",
+    ]);
     assert_ne!(code, 0);
     assert!(err.contains("simulation unstable at step") && err.contains("dt = 0.7"), "{err}");
     assert!(!bad.join("summary.json").exists());
+}
+
+#[test]
+fn fttc_command_writes_tractions_and_refuses_bad_input() {
+    let d = tempfile::tempdir().unwrap();
+    let grid = |name: &str, v: f64| {
+        file(d.path(), name, &(0..4).map(|i| format!("{},{},{},{}\n", v * i as f64, 0.0, -v, 0.5)).collect::<String>())
+    };
+    let (ux, uy) = (grid("ux.csv", 0.1), grid("uy.csv", 0.2));
+    let out = d.path().join("t").display().to_string();
+    let base = [
+        "fttc",
+        "--ux",
+        &ux,
+        "--uy",
+        &uy,
+        "--spacing",
+        "16",
+        "--pixel-size",
+        "6.4e-7",
+        "--poisson",
+        "0.5",
+        "--lambda-fiji",
+        "9e-10",
+        "--out",
+        &out,
+    ];
+    let mut ok: Vec<&str> = base.to_vec();
+    ok.extend(["--young", "15000"]);
+    let (code, stdout, err) = episcale(&ok);
+    assert_eq!(code, 0, "{err}");
+    assert!(stdout.contains("\"tx\": \"Pa\""));
+    assert_eq!(episcale::npy::read(&d.path().join("t/tx.npy")).unwrap().shape, vec![4, 4]);
+    let mut bad: Vec<&str> = base.to_vec();
+    bad.extend(["--young", "0"]);
+    let (code, _, err) = episcale(&bad);
+    assert_ne!(code, 0);
+    assert!(err.contains("expected a Young's modulus > 0 (Pa), found 0"), "{err}");
+    let uy3 = file(d.path(), "uy3.csv", "1,2,3\n4,5,6\n");
+    let (code, _, err) = episcale(&[
+        "fttc",
+        "--ux",
+        &ux,
+        "--uy",
+        &uy3,
+        "--spacing",
+        "1",
+        "--young",
+        "1000",
+        "--poisson",
+        "0.4",
+        "--out",
+        &out,
+    ]);
+    assert_ne!(code, 0);
+    assert!(err.contains("grid is 2 x 3, but") && err.contains("is 4 x 4 (the two must match)"), "{err}");
 }
