@@ -633,8 +633,13 @@ pub fn render_panel(
                     h_line: None,
                     v_marks: marks,
                     note: Some(format!(
-                        "reference {} ; stable up to {}, unstable from {}",
-                        s["reference"], bound["largest_stable"], bound["smallest_unstable"]
+                        "reference {} ; stable up to {}; {}",
+                        s["reference"],
+                        bound["largest_stable"],
+                        match bound["smallest_unstable"].as_f64() {
+                            Some(u) => format!("unstable from {u}"),
+                            None => "no setting unstable".to_string(),
+                        }
                     )),
                     legend: SeriesLabelPosition::MiddleRight,
                 },
