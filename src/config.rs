@@ -9,27 +9,9 @@ use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
-/// Model parameters (paper Table 1), lattice units.
-#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
-#[serde(deny_unknown_fields)]
-pub struct Model {
-    /// Target cell radius R; a0 = pi R^2.
-    pub radius: f64,
-    /// Interface width lambda.
-    pub lambda: f64,
-    /// Interfacial energy gamma.
-    pub gamma: f64,
-    /// Area-penalty strength mu.
-    pub mu: f64,
-    /// Steric repulsion kappa.
-    pub kappa: f64,
-    /// Adhesion omega.
-    pub omega: f64,
-    /// Extensile activity zeta.
-    pub zeta: f64,
-    /// Substrate friction xi.
-    pub xi: f64,
-}
+/// Model parameters (paper Table 1), lattice units: the simulator's own type, so that the
+/// file, the stage params and the physics share one definition.
+pub type Model = crate::model::Physics;
 
 /// Numerical choices of a simulation.
 #[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]

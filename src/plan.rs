@@ -48,19 +48,9 @@ pub fn run_spec(physics: Physics, n: &crate::config::Numerics, seed: u64) -> Run
     }
 }
 
-/// The model parameters of paper.toml as the simulator's type.
+/// The model parameters of paper.toml (already the simulator's type).
 pub fn physics_of(c: &crate::config::Config) -> Physics {
-    let m = &c.model;
-    Physics {
-        radius: m.radius,
-        lambda: m.lambda,
-        gamma: m.gamma,
-        mu: m.mu,
-        kappa: m.kappa,
-        omega: m.omega,
-        zeta: m.zeta,
-        xi: m.xi,
-    }
+    c.model
 }
 
 /// Initial disk radius, as a fraction of R (MODEL.md: "small disks").

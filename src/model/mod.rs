@@ -47,14 +47,23 @@ use serde::{Deserialize, Serialize};
 
 /// Physical parameters (paper Table 1), lattice units.
 #[derive(Debug, Clone, Copy, Serialize, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
 pub struct Physics {
+    /// Target cell radius R; a0 = pi R^2.
     pub radius: f64,
+    /// Interface width lambda.
     pub lambda: f64,
+    /// Interfacial energy gamma.
     pub gamma: f64,
+    /// Area-penalty strength mu.
     pub mu: f64,
+    /// Steric repulsion kappa.
     pub kappa: f64,
+    /// Adhesion omega.
     pub omega: f64,
+    /// Extensile activity zeta.
     pub zeta: f64,
+    /// Substrate friction xi.
     pub xi: f64,
 }
 
