@@ -143,10 +143,13 @@ pub enum Cmd {
     /// Fourier-transform traction cytometry: bead displacements -> tractions (Pa).
     Fttc {
         /// x displacements: a 2-D grid (.npy, or CSV with one grid row per line).
-        #[arg(long)]
-        ux: PathBuf,
-        #[arg(long)]
-        uy: PathBuf,
+        #[arg(long, required_unless_present = "piv")]
+        ux: Option<PathBuf>,
+        #[arg(long, required_unless_present = "piv")]
+        uy: Option<PathBuf>,
+        /// Or both from a PIVlab text export ("x y u v" rows, x fastest; px).
+        #[arg(long, conflicts_with_all = ["ux", "uy"])]
+        piv: Option<PathBuf>,
         /// Grid spacing: in px when --pixel-size is given (displacements in px too), else in m.
         #[arg(long)]
         spacing: f64,

@@ -24,10 +24,11 @@ fn main() {
         Cmd::Sq { field, box_size, split, unresolved_bins, out } => {
             commands::standalone::sq(field, *box_size, *split, *unresolved_bins, out)
         }
-        Cmd::Fttc { ux, uy, spacing, pixel_size, young, poisson, lambda_fiji, tikhonov, out } => {
+        Cmd::Fttc { ux, uy, piv, spacing, pixel_size, young, poisson, lambda_fiji, tikhonov, out } => {
             commands::standalone::fttc(
-                ux,
-                uy,
+                ux.as_deref(),
+                uy.as_deref(),
+                piv.as_deref(),
                 *spacing,
                 *pixel_size,
                 *young,

@@ -240,8 +240,9 @@ fn read_grid_any(path: &Path) -> Result<(Vec<f64>, usize, usize)> {
 
 #[allow(clippy::too_many_arguments)]
 pub fn fttc(
-    ux: &Path,
-    uy: &Path,
+    ux: Option<&Path>,
+    uy: Option<&Path>,
+    piv: Option<&Path>,
     spacing: f64,
     pixel: Option<f64>,
     young: f64,
@@ -261,15 +262,22 @@ pub fn fttc(
     if !(l >= 0.0) {
         bail!("error in --tikhonov/--lambda-fiji: expected a regularisation >= 0, found {l}");
     }
-    let (a, ny, nx) = read_grid_any(ux)?;
-    let (b, ny2, nx2) = read_grid_any(uy)?;
-    if (ny, nx) != (ny2, nx2) {
-        bail!(
-            "error in {}: grid is {ny2} x {nx2}, but {} is {ny} x {nx} (the two must match)",
-            uy.display(),
-            ux.display()
-        );
-    }
+    let (a, b, ny, nx) = match (piv, ux, uy) {
+        (Some(p), _, _) => crate::experiment::read_pivlab_txt(p)?,
+        (None, Some(ux), Some(uy)) => {
+            let (a, ny, nx) = read_grid_any(ux)?;
+            let (b, ny2, nx2) = read_grid_any(uy)?;
+            if (ny, nx) != (ny2, nx2) {
+                bail!(
+                    "error in {}: grid is {ny2} x {nx2}, but {} is {ny} x {nx} (the two must match)",
+                    uy.display(),
+                    ux.display()
+                );
+            }
+            (a, b, ny, nx)
+        }
+        _ => bail!("error: give --ux and --uy, or --piv"),
+    };
     if let Some((i, _)) = a.iter().chain(&b).enumerate().find(|(_, v)| !v.is_finite()) {
         bail!("error in the displacement grids: value {i} is not finite (FTTC needs complete grids)");
     }

@@ -50,6 +50,42 @@ pub fn read_edges(path: &Path) -> Result<Vec<CellFrame>> {
     Ok(by.into_values().collect())
 }
 
+/// A PIVlab text export (as FTTC_Output/PIVk.txt): rows "x y u v" (px, px per pair), x
+/// varying fastest. Returns (u, v, rows, cols) on the row-major grid; v keeps its sign
+/// convention (PIVlab: positive down, image convention).
+pub fn read_pivlab_txt(path: &Path) -> Result<(Vec<f64>, Vec<f64>, usize, usize)> {
+    let text = std::fs::read_to_string(path).map_err(|e| anyhow::anyhow!("error reading {}: {e}", path.display()))?;
+    let (mut xs, mut u, mut v) = (Vec::new(), Vec::new(), Vec::new());
+    for (i, l) in text.lines().enumerate() {
+        if l.trim().is_empty() {
+            continue;
+        }
+        let f: Vec<f64> = l
+            .split_whitespace()
+            .map(|t| {
+                t.parse::<f64>().map_err(|_| {
+                    anyhow::anyhow!("error in {} line {}: expected a number, found `{t}`", path.display(), i + 1)
+                })
+            })
+            .collect::<Result<_>>()?;
+        if f.len() < 4 {
+            bail!("error in {} line {}: expected 4 columns (x y u v), found {}", path.display(), i + 1, f.len());
+        }
+        xs.push(f[0]);
+        u.push(f[2]);
+        v.push(f[3]);
+    }
+    if xs.is_empty() {
+        bail!("error in {}: no data rows", path.display());
+    }
+    // a grid row ends where x returns to its first value
+    let cols = xs.iter().skip(1).position(|&x| x <= xs[0]).map(|p| p + 1).unwrap_or(xs.len());
+    if xs.len() % cols != 0 {
+        bail!("error in {}: {} rows do not form a grid of {cols} columns", path.display(), xs.len());
+    }
+    Ok((u, v, xs.len() / cols, cols))
+}
+
 /// Frames from a CellSegmentationTracker spots CSV (px, frames).
 pub fn read_spots(path: &Path, um_per_px: f64, s_per_frame: f64) -> Result<Vec<CellFrame>> {
     let t = Table::read(path)?;

@@ -286,3 +286,38 @@ fn fttc_command_writes_tractions_and_refuses_bad_input() {
     assert_ne!(code, 0);
     assert!(err.contains("grid is 2 x 3, but") && err.contains("is 4 x 4 (the two must match)"), "{err}");
 }
+
+#[test]
+fn fttc_from_a_pivlab_export_matches_the_shipped_traction() {
+    let d = tempfile::tempdir().unwrap();
+    let out = d.path().join("t").display().to_string();
+    let (code, _, err) = episcale(&[
+        "fttc",
+        "--piv",
+        "data/ladoux-mege-tfm-mdck/FTTC_Output/PIV1.txt",
+        "--spacing",
+        "16",
+        "--pixel-size",
+        "6.4e-7",
+        "--young",
+        "15000",
+        "--poisson",
+        "0.5",
+        "--lambda-fiji",
+        "9e-10",
+        "--out",
+        &out,
+    ]);
+    assert_eq!(code, 0, "{err}");
+    let tx = episcale::npy::read(&d.path().join("t/tx.npy")).unwrap();
+    assert_eq!(tx.shape, vec![19, 32]);
+    let shipped: Vec<f64> = std::fs::read_to_string("data/ladoux-mege-tfm-mdck/FTTC_Output/Traction_PIV1.txt")
+        .unwrap()
+        .lines()
+        .map(|l| l.split_whitespace().nth(2).unwrap().parse().unwrap())
+        .collect();
+    let num: f64 = tx.data.iter().zip(&shipped).map(|(a, b)| (a - b).powi(2)).sum();
+    let den: f64 = shipped.iter().map(|b| b * b).sum();
+    // same tolerance as the library test: within 1 % (measured 0.5 %)
+    assert!((num / den).sqrt() < 0.01, "relative L2 {}", (num / den).sqrt());
+}
