@@ -34,6 +34,10 @@ pub struct KeyNumber {
     pub err: Option<f64>,
     pub unit: String,
     pub per_replicate: Vec<Option<f64>>,
+    /// Seeded percentile-bootstrap 95 % interval over replicates (resampled replicate curves,
+    /// the number recomputed from each resampled mean curve); None where not computed or
+    /// where fewer than half of the resamples have the quantity.
+    pub bootstrap_95: Option<[f64; 2]>,
     pub note: String,
 }
 
@@ -44,7 +48,14 @@ fn key(value: Option<f64>, per: Vec<Option<f64>>, boot: Option<(f64, f64)>, unit
     } else {
         boot.map(|(a, b)| (b - a) / 2.0)
     };
-    KeyNumber { value, err, unit: unit.into(), per_replicate: per, note: note.into() }
+    KeyNumber {
+        value,
+        err,
+        unit: unit.into(),
+        per_replicate: per,
+        bootstrap_95: boot.map(|(a, b)| [a, b]),
+        note: note.into(),
+    }
 }
 
 fn mean_sem_curves(curves: &[Vec<f64>]) -> (Vec<f64>, Vec<f64>) {
@@ -60,7 +71,8 @@ impl Stage for PanelSummary {
         "panel"
     }
     fn version(&self) -> u32 {
-        1
+        // 2: key numbers carry their bootstrap interval
+        2
     }
     fn describe(&self) -> &'static str {
         "a panel's numeric summary: replicate mean +- SEM, key numbers, flags"
