@@ -8,13 +8,12 @@
 //! (keyed by its files' sha256, not their location) and a `render` node.
 
 use crate::config::{Loaded, PanelKind};
-use crate::model::run::RunSpec;
+use crate::model::run::{RunNumerics, RunSpec};
 use crate::model::Physics;
 use crate::pipeline::{Graph, NodeIx};
 use crate::stages::analyses::{GrParams, PressureParams, SqParams, WincorrParams};
 use crate::stages::experiment::ExpParams;
 use crate::stages::panel::{PanelParams, RenderParams};
-use crate::stages::simulate::SimParams;
 use crate::stages::study::StudyParams;
 use anyhow::Result;
 use serde_json::{json, to_value};
@@ -34,16 +33,18 @@ pub struct Plan {
 /// The run of one seed with these numerics (cells from the packing fraction).
 pub fn run_spec(physics: Physics, n: &crate::config::Numerics, seed: u64) -> RunSpec {
     RunSpec {
-        physics,
-        box_size: n.box_size,
-        cells: n.n_cells(physics.radius),
-        dt: n.dt,
-        margin: n.margin,
-        relax: n.relax,
-        t_end: n.t_end,
-        sample_every: n.sample_every,
-        field_every: n.field_every,
-        init_radius: INIT_RADIUS,
+        model: physics,
+        numerics: RunNumerics {
+            box_size: n.box_size,
+            cells: n.n_cells(physics.radius),
+            dt: n.dt,
+            margin: n.margin,
+            relax: n.relax,
+            t_end: n.t_end,
+            sample_every: n.sample_every,
+            field_every: n.field_every,
+            init_radius: INIT_RADIUS,
+        },
         seed,
     }
 }
@@ -162,7 +163,7 @@ pub fn plan(loaded: &Loaded) -> Result<Plan> {
             n.box_size = l;
             let spec = run_spec(phys, &n, seed);
             let base = format!("simulate/{sname}/L{l}/seed{seed}");
-            let params = to_value(SimParams::from(&spec))?;
+            let params = to_value(&spec)?;
             // a panel with its own numerics gets its own node name
             let nm = match g.find(&base) {
                 Some(i) if g.nodes[i].params != params => format!("{base}@{name}"),
@@ -263,7 +264,7 @@ pub fn plan(loaded: &Loaded) -> Result<Plan> {
                 let node = g.add(
                     format!("probe/{sname}/{}={v}/seed{seed}", st.param),
                     "simulate_probe",
-                    to_value(SimParams::from(&spec))?,
+                    to_value(&spec)?,
                     vec![],
                 )?;
                 inputs.push((format!("v{i:02}/seed{seed}"), node));

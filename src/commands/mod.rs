@@ -344,7 +344,7 @@ pub fn exec(key: &str, cache: &Path) -> Result<i32> {
 }
 
 pub fn simulate(a: &SimulateArgs) -> Result<i32> {
-    use crate::model::run::{run, RunSpec};
+    use crate::model::run::run;
     use crate::model::{Physics, Simulation};
     let loaded = load(&a.cfg)?;
     let c = &loaded.config;
@@ -374,18 +374,24 @@ pub fn simulate(a: &SimulateArgs) -> Result<i32> {
             n.box_size
         );
     }
-    let spec = RunSpec { cells, ..crate::plan::run_spec(phys, &n, a.seed) };
+    let mut spec = crate::plan::run_spec(phys, &n, a.seed);
+    spec.numerics.cells = cells;
     let threads = a.threads.unwrap_or_else(|| std::thread::available_parallelism().map(|x| x.get()).unwrap_or(1));
-    let mem = Simulation::memory_estimate(spec.box_size, cells, spec.margin, threads);
-    let frames = (spec.t_end / spec.sample_every).floor() as u64 + 2;
-    let fields = if spec.field_every > 0.0 { (spec.t_end / spec.field_every).floor() as u64 + 2 } else { 1 };
-    let out_bytes = frames * cells as u64 * 9 * 8 + fields * 3 * (spec.box_size * spec.box_size * 4) as u64;
+    let mem = Simulation::memory_estimate(spec.numerics.box_size, cells, spec.numerics.margin, threads);
+    let frames = (spec.numerics.t_end / spec.numerics.sample_every).floor() as u64 + 2;
+    let fields = if spec.numerics.field_every > 0.0 {
+        (spec.numerics.t_end / spec.numerics.field_every).floor() as u64 + 2
+    } else {
+        1
+    };
+    let out_bytes =
+        frames * cells as u64 * 9 * 8 + fields * 3 * (spec.numerics.box_size * spec.numerics.box_size * 4) as u64;
     eprintln!(
         "simulate: L = {}, N = {cells}, dt = {}, relax {} + run {}; memory about {:.1} MiB, trajectory about {:.1} MiB",
-        spec.box_size,
-        spec.dt,
-        spec.relax,
-        spec.t_end,
+        spec.numerics.box_size,
+        spec.numerics.dt,
+        spec.numerics.relax,
+        spec.numerics.t_end,
         mem as f64 / 1048576.0,
         out_bytes as f64 / 1048576.0
     );
@@ -414,7 +420,7 @@ pub fn simulate(a: &SimulateArgs) -> Result<i32> {
         std::fs::rename(e.path(), a.out.join(e.file_name()))?;
     }
     std::fs::remove_dir(&tmp).ok();
-    let p = 2 * spec.margin + 1;
+    let p = 2 * spec.numerics.margin + 1;
     let mut v = serde_json::to_value(&s)?;
     v["wall_seconds"] = json!(wall);
     v["threads"] = json!(threads);

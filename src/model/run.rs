@@ -6,11 +6,20 @@ use super::observe::disk_means;
 use super::{init, Physics, Simulation, Unstable};
 use serde::{Deserialize, Serialize};
 
-/// Everything a run needs (the simulate stage's params).
+/// Everything a run needs: the simulate stage's params, nested like paper.toml (`model.zeta`,
+/// `numerics.dt`) so that `explain` names the key that changed. `numerics.cells` is derived
+/// from the packing fraction by the planner.
 #[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
 #[serde(deny_unknown_fields)]
 pub struct RunSpec {
-    pub physics: Physics,
+    pub model: Physics,
+    pub numerics: RunNumerics,
+    pub seed: u64,
+}
+
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct RunNumerics {
     #[serde(rename = "box")]
     pub box_size: usize,
     pub cells: usize,
@@ -22,7 +31,6 @@ pub struct RunSpec {
     pub field_every: f64,
     /// Initial disk radius as a fraction of R.
     pub init_radius: f64,
-    pub seed: u64,
 }
 
 /// Per-frame cell observables, each `frames x cells` row-major.
@@ -63,14 +71,24 @@ fn n_steps(t: f64, dt: f64) -> u64 {
 
 /// Run a simulation. `progress(done, total)` is called now and then.
 pub fn run(spec: &RunSpec, mut progress: impl FnMut(u64, u64)) -> Result<Trajectory, Unstable> {
-    let phys = spec.physics;
-    let cells =
-        init::random_cells(&phys, spec.box_size, spec.cells, spec.margin, spec.init_radius * phys.radius, spec.seed);
-    let mut sim = Simulation::new(phys, spec.box_size, spec.margin, spec.dt, cells);
-    let relax_steps = n_steps(spec.relax, spec.dt);
-    let active_steps = n_steps(spec.t_end, spec.dt);
-    let sample = n_steps(spec.sample_every, spec.dt).max(1);
-    let field = if spec.field_every > 0.0 { n_steps(spec.field_every, spec.dt).max(1) } else { u64::MAX };
+    let phys = spec.model;
+    let cells = init::random_cells(
+        &phys,
+        spec.numerics.box_size,
+        spec.numerics.cells,
+        spec.numerics.margin,
+        spec.numerics.init_radius * phys.radius,
+        spec.seed,
+    );
+    let mut sim = Simulation::new(phys, spec.numerics.box_size, spec.numerics.margin, spec.numerics.dt, cells);
+    let relax_steps = n_steps(spec.numerics.relax, spec.numerics.dt);
+    let active_steps = n_steps(spec.numerics.t_end, spec.numerics.dt);
+    let sample = n_steps(spec.numerics.sample_every, spec.numerics.dt).max(1);
+    let field = if spec.numerics.field_every > 0.0 {
+        n_steps(spec.numerics.field_every, spec.numerics.dt).max(1)
+    } else {
+        u64::MAX
+    };
     let total = relax_steps + active_steps;
     let tick = (total / 200).max(1);
     for s in 0..relax_steps {
@@ -81,7 +99,7 @@ pub fn run(spec: &RunSpec, mut progress: impl FnMut(u64, u64)) -> Result<Traject
     }
     sim.step = 0;
     sim.time = 0.0;
-    let mut tr = Trajectory { cells: spec.cells, ..Default::default() };
+    let mut tr = Trajectory { cells: spec.numerics.cells, ..Default::default() };
     for s in 0..=active_steps {
         if s > 0 {
             sim.step_with(phys.zeta)?;

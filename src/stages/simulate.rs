@@ -22,69 +22,8 @@ use std::path::Path;
 
 pub struct Simulate;
 
-/// The simulate stage's params, keyed like paper.toml (`model.zeta`, `numerics.dt`), so that
-/// `explain` names the key that changed. `numerics.cells` is derived from the packing.
-#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
-#[serde(deny_unknown_fields)]
-pub struct SimParams {
-    pub model: crate::model::Physics,
-    pub numerics: SimNumerics,
-    pub seed: u64,
-}
-
-#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
-#[serde(deny_unknown_fields)]
-pub struct SimNumerics {
-    #[serde(rename = "box")]
-    pub box_size: usize,
-    pub cells: usize,
-    pub dt: f64,
-    pub margin: usize,
-    pub relax: f64,
-    pub t_end: f64,
-    pub sample_every: f64,
-    pub field_every: f64,
-    pub init_radius: f64,
-}
-
-impl From<&RunSpec> for SimParams {
-    fn from(r: &RunSpec) -> Self {
-        SimParams {
-            model: r.physics,
-            numerics: SimNumerics {
-                box_size: r.box_size,
-                cells: r.cells,
-                dt: r.dt,
-                margin: r.margin,
-                relax: r.relax,
-                t_end: r.t_end,
-                sample_every: r.sample_every,
-                field_every: r.field_every,
-                init_radius: r.init_radius,
-            },
-            seed: r.seed,
-        }
-    }
-}
-
-impl From<&SimParams> for RunSpec {
-    fn from(p: &SimParams) -> Self {
-        let n = &p.numerics;
-        RunSpec {
-            physics: p.model,
-            box_size: n.box_size,
-            cells: n.cells,
-            dt: n.dt,
-            margin: n.margin,
-            relax: n.relax,
-            t_end: n.t_end,
-            sample_every: n.sample_every,
-            field_every: n.field_every,
-            init_radius: n.init_radius,
-            seed: p.seed,
-        }
-    }
-}
+/// The simulate stage's params: the run's own spec (nested like paper.toml).
+pub type SimParams = RunSpec;
 
 /// Numbers every run reports.
 #[derive(Debug, Clone, Serialize, Deserialize)]
@@ -106,16 +45,16 @@ pub struct RunSummary {
 pub fn summarize(spec: &RunSpec, tr: &Trajectory) -> RunSummary {
     let n = tr.cells;
     let f = tr.frames() - 1;
-    let a0 = spec.physics.a0();
+    let a0 = spec.model.a0();
     let mean_area_ratio = tr.area[f * n..(f + 1) * n].iter().sum::<f64>() / n as f64 / a0;
     let mean_speed = (0..n).map(|i| tr.vx[f * n + i].hypot(tr.vy[f * n + i])).sum::<f64>() / n as f64;
     RunSummary {
         spec: spec.clone(),
         cells: n,
-        box_size: spec.box_size,
+        box_size: spec.numerics.box_size,
         steps: tr.steps,
-        dt: spec.dt,
-        t_end: spec.t_end,
+        dt: spec.numerics.dt,
+        t_end: spec.numerics.t_end,
         frames: tr.frames(),
         field_frames: tr.field_time.len(),
         mean_area_ratio,
@@ -126,7 +65,7 @@ pub fn summarize(spec: &RunSpec, tr: &Trajectory) -> RunSummary {
 
 /// Write a trajectory's arrays into `dir`.
 pub fn write_trajectory(dir: &Path, spec: &RunSpec, tr: &Trajectory) -> Result<()> {
-    let (f, n, l) = (tr.frames(), tr.cells, spec.box_size);
+    let (f, n, l) = (tr.frames(), tr.cells, spec.numerics.box_size);
     let k = tr.field_time.len();
     npy::write_f64(&dir.join("time.npy"), &[f], &tr.time)?;
     for (name, v) in [
@@ -198,14 +137,15 @@ impl Stage for Simulate {
     }
     fn version(&self) -> u32 {
         // 2: the per-row force sum runs in 8 fixed lanes (different rounding)
-        2
+        // 3: run.json records the spec nested like paper.toml
+        3
     }
     fn describe(&self) -> &'static str {
         "multi-phase-field simulation: relaxation, then the active run; trajectory + pressure fields"
     }
     fn run(&self, ctx: &RunCtx) -> Result<()> {
-        let spec = RunSpec::from(&ctx.params::<SimParams>()?);
-        ctx.progress.message(format!("L={} N={}", spec.box_size, spec.cells));
+        let spec: RunSpec = ctx.params()?;
+        ctx.progress.message(format!("L={} N={}", spec.numerics.box_size, spec.numerics.cells));
         let tr = run(&spec, |done, total| {
             ctx.progress.set_length(total);
             ctx.progress.set_position(done);

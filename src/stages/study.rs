@@ -7,7 +7,7 @@
 //! correlation at a small and a large window, crossover, mean speed, mean area ratio) as mean
 //! +- SEM over seeds, and their error against the reference setting (the most expensive one).
 
-use super::simulate::{read_trajectory, summarize, write_trajectory, SimParams};
+use super::simulate::{read_trajectory, summarize, write_trajectory};
 use super::{read_json, sig, write_json};
 use crate::analysis::{stats, wincorr as wc};
 use crate::model::run::{run, RunSpec};
@@ -23,13 +23,14 @@ impl Stage for SimulateProbe {
         "simulate_probe"
     }
     fn version(&self) -> u32 {
-        1
+        // 2: run.json records the spec nested like paper.toml
+        2
     }
     fn describe(&self) -> &'static str {
         "a simulation for a study: an instability is recorded as a result, not an error"
     }
     fn run(&self, ctx: &RunCtx) -> Result<()> {
-        let spec = RunSpec::from(&ctx.params::<SimParams>()?);
+        let spec = ctx.params::<RunSpec>()?;
         match run(&spec, |d, t| {
             ctx.progress.set_length(t);
             ctx.progress.set_position(d);

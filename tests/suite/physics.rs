@@ -1,7 +1,7 @@
 //! Physics invariants of the simulator, each with its tolerance and the reason for it.
 
 use episcale::model::init::{disk_cell, random_cells};
-use episcale::model::run::{run, RunSpec};
+use episcale::model::run::{run, RunNumerics, RunSpec};
 use episcale::model::{Cell, Physics, Simulation};
 
 const M: usize = 18;
@@ -189,16 +189,18 @@ fn a_step_beyond_the_stability_limit_is_caught() {
     let ph = Physics::paper();
     let l = 100;
     let spec = RunSpec {
-        physics: ph,
-        box_size: l,
-        cells: (1.4 * (l * l) as f64 / ph.a0()).round() as usize,
-        dt: 0.6,
-        margin: M,
-        relax: 100.0,
-        t_end: 10.0,
-        sample_every: 5.0,
-        field_every: 0.0,
-        init_radius: 0.5,
+        model: ph,
+        numerics: RunNumerics {
+            box_size: l,
+            cells: (1.4 * (l * l) as f64 / ph.a0()).round() as usize,
+            dt: 0.6,
+            margin: M,
+            relax: 100.0,
+            t_end: 10.0,
+            sample_every: 5.0,
+            field_every: 0.0,
+            init_radius: 0.5,
+        },
         seed: 1,
     };
     let e = run(&spec, |_, _| {}).unwrap_err();
@@ -209,7 +211,9 @@ fn a_step_beyond_the_stability_limit_is_caught() {
     );
     assert!(msg.contains("hint: reduce dt"), "{msg}");
     // and a step well inside the limit runs
-    run(&RunSpec { dt: 0.2, relax: 10.0, t_end: 2.0, ..spec }, |_, _| {}).unwrap();
+    let mut ok = spec.clone();
+    (ok.numerics.dt, ok.numerics.relax, ok.numerics.t_end) = (0.2, 10.0, 2.0);
+    run(&ok, |_, _| {}).unwrap();
 }
 
 #[test]
@@ -220,16 +224,18 @@ fn relaxation_at_packing_1_4_matches_the_reference_code() {
     let ph = Physics::paper();
     let l = 200;
     let spec = RunSpec {
-        physics: ph,
-        box_size: l,
-        cells: 279,
-        dt: 0.05,
-        margin: M,
-        relax: 100.0,
-        t_end: 0.0,
-        sample_every: 1.0,
-        field_every: 0.0,
-        init_radius: 0.5,
+        model: ph,
+        numerics: RunNumerics {
+            box_size: l,
+            cells: 279,
+            dt: 0.05,
+            margin: M,
+            relax: 100.0,
+            t_end: 0.0,
+            sample_every: 1.0,
+            field_every: 0.0,
+            init_radius: 0.5,
+        },
         seed: 1,
     };
     let tr = run(&spec, |_, _| {}).unwrap();
@@ -242,16 +248,18 @@ fn relaxation_at_packing_1_4_matches_the_reference_code() {
 fn results_do_not_depend_on_the_thread_count() {
     let ph = Physics::paper();
     let spec = RunSpec {
-        physics: ph,
-        box_size: 64,
-        cells: 29,
-        dt: 0.05,
-        margin: M,
-        relax: 2.0,
-        t_end: 3.0,
-        sample_every: 1.0,
-        field_every: 1.0,
-        init_radius: 0.5,
+        model: ph,
+        numerics: RunNumerics {
+            box_size: 64,
+            cells: 29,
+            dt: 0.05,
+            margin: M,
+            relax: 2.0,
+            t_end: 3.0,
+            sample_every: 1.0,
+            field_every: 1.0,
+            init_radius: 0.5,
+        },
         seed: 4,
     };
     let go = |k: usize| {
