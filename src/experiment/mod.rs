@@ -8,6 +8,8 @@
 //!   its speed; links are grouped into frames by `EDGE_TIME`.
 //! - CellSegmentationTracker spots CSV: `Frame`, `X`, `Y`, `Velocity_X`/`Velocity_Y` (or
 //!   `VELOCITY_X`/`VELOCITY_Y`), in px and frames; `um_per_px` and `s_per_frame` convert.
+//! - TrackMate XML: `<Spot>` positions and frames, speeds from the tracks' `<Edge>`s.
+//! - PIVlab text exports ("x y u v", x fastest), for FTTC.
 //! - stress maps as .npy (frames x rows x cols), Pa um, BISM convention (tension > 0).
 //!
 //! The paper's own MDCK movies are not public; every panel says which dataset it used.
@@ -175,5 +177,105 @@ impl WindowRdf {
                 }
             })
             .collect()
+    }
+}
+
+/// The value of attribute `name` in one XML tag's text (`<Spot ID="3" POSITION_X="1.5" .../>`).
+fn xml_attr<'a>(tag: &'a str, name: &str) -> Option<&'a str> {
+    let mut rest = tag;
+    while let Some(i) = rest.find(name) {
+        let before = rest[..i].chars().last();
+        let after = &rest[i + name.len()..];
+        if before.is_some_and(|c| c.is_whitespace()) && after.trim_start().starts_with('=') {
+            let v = after.trim_start()[1..].trim_start();
+            let q = v.chars().next()?;
+            let v = &v[1..];
+            return v.find(q).map(|j| &v[..j]);
+        }
+        rest = &rest[i + name.len()..];
+    }
+    None
+}
+
+/// Frames from a TrackMate XML file: spots (`POSITION_X`, `POSITION_Y`, `FRAME`, in the file's
+/// spatial unit) and, for the speed, the tracks' edges: each spot's speed is the forward
+/// difference to its successor along the track (the last spot of a track repeats the previous
+/// difference; spots in no track are skipped). `um_per_unit` and `s_per_frame` convert.
+pub fn read_trackmate_xml(path: &Path, um_per_unit: f64, s_per_frame: f64) -> Result<Vec<CellFrame>> {
+    let text = std::fs::read_to_string(path).map_err(|e| anyhow::anyhow!("error reading {}: {e}", path.display()))?;
+    let num = |tag: &str, k: &str| -> Result<f64> {
+        let v = xml_attr(tag, k).ok_or_else(|| {
+            anyhow::anyhow!("error in {}: a tag lacks `{k}`: {}", path.display(), &tag[..tag.len().min(80)])
+        })?;
+        v.parse::<f64>().map_err(|_| anyhow::anyhow!("error in {}: `{k}` = `{v}` is not a number", path.display()))
+    };
+    let mut spots: BTreeMap<i64, (f64, f64, f64)> = BTreeMap::new(); // id -> (frame, x, y)
+    let mut next: BTreeMap<i64, i64> = BTreeMap::new(); // source -> target along a track
+    let mut prev: BTreeMap<i64, i64> = BTreeMap::new();
+    for tag in text.split('<').skip(1) {
+        let tag = tag.split('>').next().unwrap_or("");
+        if tag.starts_with("Spot ") {
+            spots
+                .insert(num(tag, "ID")? as i64, (num(tag, "FRAME")?, num(tag, "POSITION_X")?, num(tag, "POSITION_Y")?));
+        } else if tag.starts_with("Edge ") {
+            let (s, t) = (num(tag, "SPOT_SOURCE_ID")? as i64, num(tag, "SPOT_TARGET_ID")? as i64);
+            next.insert(s, t);
+            prev.insert(t, s);
+        }
+    }
+    if spots.is_empty() {
+        bail!("error in {}: no <Spot> elements (is this a TrackMate XML file?)", path.display());
+    }
+    let speed_between = |a: i64, b: i64| -> Option<f64> {
+        let (fa, xa, ya) = spots.get(&a)?;
+        let (fb, xb, yb) = spots.get(&b)?;
+        let dt = (fb - fa) * s_per_frame;
+        (dt > 0.0).then(|| (xb - xa).hypot(yb - ya) * um_per_unit / dt * 3600.0)
+    };
+    let mut by: BTreeMap<i64, CellFrame> = BTreeMap::new();
+    for (&id, &(f, x, y)) in &spots {
+        let sp = match next.get(&id) {
+            Some(&t) => speed_between(id, t),
+            None => prev.get(&id).and_then(|&p| speed_between(p, id)),
+        };
+        if let Some(sp) = sp {
+            let e = by.entry(f as i64).or_default();
+            e.time_s = f * s_per_frame;
+            e.x.push(x * um_per_unit);
+            e.y.push(y * um_per_unit);
+            e.speed.push(sp);
+        }
+    }
+    Ok(by.into_values().collect())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    #[test]
+    fn trackmate_xml_spots_and_edges() {
+        let xml = r#"<?xml version="1.0"?><TrackMate><Model spatialunits="pixel"><AllSpots>
+            <SpotsInFrame frame="0"><Spot ID="1" name="a" FRAME="0" POSITION_X="10.0" POSITION_Y="5.0" /></SpotsInFrame>
+            <SpotsInFrame frame="1"><Spot ID="2" FRAME="1" POSITION_X="13.0" POSITION_Y="9.0" />
+              <Spot ID="3" FRAME="1" POSITION_X="50" POSITION_Y="50" /></SpotsInFrame>
+            </AllSpots><AllTracks><Track name="T0" TRACK_ID="0"><Edge SPOT_SOURCE_ID="1" SPOT_TARGET_ID="2" /></Track></AllTracks>
+            </Model></TrackMate>"#;
+        let d = tempfile_dir();
+        let p = d.join("t.xml");
+        std::fs::write(&p, xml).unwrap();
+        // 2 um per px, 600 s per frame: a 5 px step in one frame = 10 um / 600 s = 60 um/h
+        let f = read_trackmate_xml(&p, 2.0, 600.0).unwrap();
+        assert_eq!(f.len(), 2);
+        assert_eq!((f[0].x[0], f[0].y[0]), (20.0, 10.0));
+        assert!((f[0].speed[0] - 60.0).abs() < 1e-12 && (f[1].speed[0] - 60.0).abs() < 1e-12);
+        assert_eq!(f[1].x.len(), 1, "spot 3 is in no track: no speed, skipped");
+        std::fs::write(&p, "<TrackMate></TrackMate>").unwrap();
+        assert!(read_trackmate_xml(&p, 1.0, 1.0).unwrap_err().to_string().contains("no <Spot> elements"));
+    }
+
+    fn tempfile_dir() -> std::path::PathBuf {
+        let d = std::env::temp_dir().join(format!("episcale-xml-{}", std::process::id()));
+        std::fs::create_dir_all(&d).unwrap();
+        d
     }
 }

@@ -5,7 +5,7 @@ use super::analyses::wincorr_summary;
 use super::{sig, write_json};
 use crate::analysis::{global, pressure, rdf, stats, wincorr as wc};
 use crate::config::{ExperimentCfg, PanelKind, PressureCfg};
-use crate::experiment::{read_edges, read_spots, CellFrame, WindowRdf};
+use crate::experiment::{read_edges, read_spots, read_trackmate_xml, CellFrame, WindowRdf};
 use crate::pipeline::{RunCtx, Stage};
 use anyhow::{anyhow, bail, Result};
 use serde::{Deserialize, Serialize};
@@ -53,8 +53,10 @@ impl ExpParams {
             read_edges(&p)
         } else if let Some(p) = self.file("spots") {
             read_spots(&p, self.unit("um_per_px")?, self.unit("s_per_frame")?)
+        } else if let Some(p) = self.file("trackmate_xml") {
+            read_trackmate_xml(&p, self.unit("um_per_px")?, self.unit("s_per_frame")?)
         } else {
-            bail!("dataset `{}` has no `edges` or `spots` file (panel {})", self.dataset, self.panel)
+            bail!("dataset `{}` has no `edges`, `spots` or `trackmate_xml` file (panel {})", self.dataset, self.panel)
         }
     }
 }
