@@ -6,7 +6,7 @@ use crate::cli::{ConfigArgs, Executor, SimulateArgs};
 use crate::config::{self, CheckRule, Loaded};
 use crate::pipeline::slurm;
 use crate::pipeline::{exec_stage, BuildOptions, Engine, Freshness, NodeIx, Store, Ui};
-use crate::plan::{plan, Plan};
+use crate::plan::plan;
 use crate::stages::{self, write_json};
 use anyhow::{bail, Context, Result};
 use serde_json::{json, Value};
@@ -22,14 +22,7 @@ fn store_of(l: &Loaded) -> Store {
 }
 
 /// Copy a built panel's files into figures/ atomically (only files whose bytes changed).
-fn export(
-    store: &Store,
-    plan: &Plan,
-    panel: &str,
-    figures: &Path,
-    key: &crate::pipeline::CacheKey,
-) -> Result<Vec<PathBuf>> {
-    let _ = plan;
+fn export(store: &Store, panel: &str, figures: &Path, key: &crate::pipeline::CacheKey) -> Result<Vec<PathBuf>> {
     let dir = store.out_dir(key);
     let mut out = Vec::new();
     for ext in ["png", "svg", "json"] {
@@ -107,7 +100,7 @@ pub fn build_with(
     let figures = loaded.resolve(&loaded.config.figures_dir);
     let mut written = Vec::new();
     for ((panel, _), m) in roots.iter().zip(&report.roots) {
-        written.extend(export(&store, &plan, panel, &figures, &m.key)?);
+        written.extend(export(&store, panel, &figures, &m.key)?);
     }
     eprintln!(
         "preset `{}`: ran {} stage(s), reused {}, in {:.2} s; {} figure file(s) in {}",

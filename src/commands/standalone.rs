@@ -4,7 +4,7 @@
 
 use crate::analysis::{pressure, rdf as rdfm, sq as sqm, wincorr as wc};
 use crate::csvio::{read_grid, Table};
-use crate::stages::analyses::{gr_csv, sq_csv};
+use crate::stages::analyses::gr_csv;
 use anyhow::{bail, Result};
 use serde_json::json;
 use std::collections::BTreeMap;
@@ -148,7 +148,6 @@ pub fn sq(field: &Path, l: Option<f64>, split: Option<f64>, unresolved: usize, o
     for k in 1..r.s.len() {
         writeln!(csv, "{k},{},{},{}", 2.0 * std::f64::consts::PI * k as f64 / box_l, r.s[k], r.n_modes[k])?;
     }
-    let _ = sq_csv;
     write(out, &csv)?;
     let s = json!({
         "grid": n, "box": box_l,
