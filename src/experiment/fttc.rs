@@ -54,7 +54,33 @@ fn green(ix: usize, iy: usize, nx: usize, ny: usize, spacing: f64, young: f64, n
     Some((a * (1.0 - nu * kx * kx / (k * k)), g12, a * (1.0 - nu * ky * ky / (k * k))))
 }
 
+/// FFT both components, map each wave vector's pair through `f(ix, iy, (a, b))`, transform
+/// back and keep the real parts: the shared plumbing of the forward and inverse problems.
+fn per_mode(
+    x: &[f64],
+    y: &[f64],
+    ny: usize,
+    nx: usize,
+    f: impl Fn(usize, usize, Complex<f64>, Complex<f64>) -> (Complex<f64>, Complex<f64>),
+) -> (Vec<f64>, Vec<f64>) {
+    let mut a: Vec<Complex<f64>> = x.iter().map(|&v| Complex::new(v, 0.0)).collect();
+    let mut b: Vec<Complex<f64>> = y.iter().map(|&v| Complex::new(v, 0.0)).collect();
+    fft2(&mut a, ny, nx, false);
+    fft2(&mut b, ny, nx, false);
+    for iy in 0..ny {
+        for ix in 0..nx {
+            let i = iy * nx + ix;
+            (a[i], b[i]) = f(ix, iy, a[i], b[i]);
+        }
+    }
+    fft2(&mut a, ny, nx, true);
+    fft2(&mut b, ny, nx, true);
+    let n = (nx * ny) as f64;
+    (a.iter().map(|c| c.re / n).collect(), b.iter().map(|c| c.re / n).collect())
+}
+
 /// Displacements (m) on a ny x nx grid of `spacing` (m) -> tractions (Pa), regularised by `l`.
+#[allow(clippy::too_many_arguments)]
 pub fn traction(
     ux: &[f64],
     uy: &[f64],
@@ -65,30 +91,16 @@ pub fn traction(
     nu: f64,
     l: f64,
 ) -> (Vec<f64>, Vec<f64>) {
-    let mut a: Vec<Complex<f64>> = ux.iter().map(|&v| Complex::new(v, 0.0)).collect();
-    let mut b: Vec<Complex<f64>> = uy.iter().map(|&v| Complex::new(v, 0.0)).collect();
-    fft2(&mut a, ny, nx, false);
-    fft2(&mut b, ny, nx, false);
-    for iy in 0..ny {
-        for ix in 0..nx {
-            let i = iy * nx + ix;
-            let Some((g11, g12, g22)) = green(ix, iy, nx, ny, spacing, young, nu) else {
-                a[i] = Complex::new(0.0, 0.0);
-                b[i] = Complex::new(0.0, 0.0);
-                continue;
-            };
-            // (G^T G + L I)^-1 G^T u, with G symmetric
-            let (m11, m12, m22) = (g11 * g11 + g12 * g12 + l, g11 * g12 + g12 * g22, g12 * g12 + g22 * g22 + l);
-            let det = m11 * m22 - m12 * m12;
-            let (r1, r2) = (a[i] * g11 + b[i] * g12, a[i] * g12 + b[i] * g22);
-            a[i] = (r1 * m22 - r2 * m12) / det;
-            b[i] = (r2 * m11 - r1 * m12) / det;
-        }
-    }
-    fft2(&mut a, ny, nx, true);
-    fft2(&mut b, ny, nx, true);
-    let n = (nx * ny) as f64;
-    (a.iter().map(|c| c.re / n).collect(), b.iter().map(|c| c.re / n).collect())
+    per_mode(ux, uy, ny, nx, |ix, iy, a, b| {
+        let Some((g11, g12, g22)) = green(ix, iy, nx, ny, spacing, young, nu) else {
+            return (Complex::new(0.0, 0.0), Complex::new(0.0, 0.0));
+        };
+        // (G^T G + L I)^-1 G^T u, with G symmetric
+        let (m11, m12, m22) = (g11 * g11 + g12 * g12 + l, g11 * g12 + g12 * g22, g12 * g12 + g22 * g22 + l);
+        let det = m11 * m22 - m12 * m12;
+        let (r1, r2) = (a * g11 + b * g12, a * g12 + b * g22);
+        ((r1 * m22 - r2 * m12) / det, (r2 * m11 - r1 * m12) / det)
+    })
 }
 
 /// Forward model: tractions (Pa) -> displacements (m), the same Green's function.
@@ -101,21 +113,8 @@ pub fn displacement(
     young: f64,
     nu: f64,
 ) -> (Vec<f64>, Vec<f64>) {
-    let mut a: Vec<Complex<f64>> = tx.iter().map(|&v| Complex::new(v, 0.0)).collect();
-    let mut b: Vec<Complex<f64>> = ty.iter().map(|&v| Complex::new(v, 0.0)).collect();
-    fft2(&mut a, ny, nx, false);
-    fft2(&mut b, ny, nx, false);
-    for iy in 0..ny {
-        for ix in 0..nx {
-            let i = iy * nx + ix;
-            let (g11, g12, g22) = green(ix, iy, nx, ny, spacing, young, nu).unwrap_or((0.0, 0.0, 0.0));
-            let (p, q) = (a[i] * g11 + b[i] * g12, a[i] * g12 + b[i] * g22);
-            a[i] = p;
-            b[i] = q;
-        }
-    }
-    fft2(&mut a, ny, nx, true);
-    fft2(&mut b, ny, nx, true);
-    let n = (nx * ny) as f64;
-    (a.iter().map(|c| c.re / n).collect(), b.iter().map(|c| c.re / n).collect())
+    per_mode(tx, ty, ny, nx, |ix, iy, a, b| {
+        let (g11, g12, g22) = green(ix, iy, nx, ny, spacing, young, nu).unwrap_or((0.0, 0.0, 0.0));
+        (a * g11 + b * g12, a * g12 + b * g22)
+    })
 }

@@ -337,12 +337,16 @@ impl Simulation {
             adh: (2.0 * ph.omega * ph.lambda) as f32,
             zeta: zeta as f32,
         };
-        self.cells.par_iter_mut().for_each_init(
-            || Scratch::new(p),
-            |sc, c| {
+        self.cells.par_iter_mut().for_each(|c| {
+            SCRATCH.with(|cell| {
+                let mut sc = cell.borrow_mut();
+                if sc.as_ref().is_none_or(|x| x.dphi.len() != p * p) {
+                    *sc = Some(Scratch::new(p));
+                }
+                let sc = sc.as_mut().unwrap();
                 update_cell(c, sc, f, &k, (4.0 * ph.mu / a0) * (1.0 - c.area / a0), ph.xi, dt, p, l);
-            },
-        );
+            })
+        });
         let t3 = std::time::Instant::now();
         self.step += 1;
         self.time += dt;
@@ -487,6 +491,12 @@ fn lane_sum(v: &[f32]) -> f32 {
         acc[i] += x;
     }
     ((acc[0] + acc[1]) + (acc[2] + acc[3])) + ((acc[4] + acc[5]) + (acc[6] + acc[7]))
+}
+
+thread_local! {
+    /// Each worker thread's pass-3 workspace, allocated on its first step (or when the patch
+    /// size changes) and reused by every later step.
+    static SCRATCH: std::cell::RefCell<Option<Scratch>> = const { std::cell::RefCell::new(None) };
 }
 
 /// Per-thread workspace of pass 3 (allocated once per thread, never in a step).
