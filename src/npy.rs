@@ -86,9 +86,7 @@ pub fn decode(b: &[u8]) -> Result<Array> {
     let descr = field("descr")?;
     let descr = descr.trim_start_matches('\'');
     let descr = &descr[..descr.find('\'').ok_or_else(|| anyhow!("bad descr"))?];
-    if field("fortran_order")?.starts_with("True") {
-        bail!("Fortran-ordered arrays are not supported (expected fortran_order False)");
-    }
+    let fortran = field("fortran_order")?.starts_with("True");
     let sh = field("shape")?;
     let sh =
         &sh[sh.find('(').ok_or_else(|| anyhow!("bad shape"))? + 1..sh.find(')').ok_or_else(|| anyhow!("bad shape"))?];
@@ -113,8 +111,29 @@ pub fn decode(b: &[u8]) -> Result<Array> {
     if body.len() < n * size {
         bail!("truncated .npy data: shape {shape:?} needs {} bytes, found {}", n * size, body.len());
     }
-    let data = body[..n * size].chunks_exact(size).map(conv).collect();
+    let raw: Vec<f64> = body[..n * size].chunks_exact(size).map(conv).collect();
+    let data = if fortran && shape.len() > 1 { c_order(&raw, &shape) } else { raw };
     Ok(Array { shape, data })
+}
+
+/// Reorder column-major (Fortran) data of `shape` into row-major order.
+fn c_order(f: &[f64], shape: &[usize]) -> Vec<f64> {
+    let mut out = vec![0.0; f.len()];
+    let mut idx = vec![0usize; shape.len()];
+    for (c_pos, o) in out.iter_mut().enumerate() {
+        // decompose c_pos in row-major, recompose in column-major
+        let mut rem = c_pos;
+        for d in (0..shape.len()).rev() {
+            idx[d] = rem % shape[d];
+            rem /= shape[d];
+        }
+        let mut f_pos = 0;
+        for d in (0..shape.len()).rev() {
+            f_pos = f_pos * shape[d] + idx[d];
+        }
+        *o = f[f_pos];
+    }
+    out
 }
 
 #[cfg(test)]
@@ -129,5 +148,12 @@ mod tests {
         assert_eq!(a.data[5], -6.5);
         let e = decode(&b[..b.len() - 3]).unwrap_err().to_string();
         assert!(e.contains("truncated"), "{e}");
+        // the same 2 x 3 array stored column-major reads back row-major
+        let f = encode_f64(&[2, 3], &[1.0, 4.0, 2.0, 5.0, 3.0, -6.5]);
+        let at = f.windows(5).position(|w| w == b"False").unwrap();
+        let mut fb = f.clone();
+        fb[at..at + 5].copy_from_slice(b"True ");
+        let a = decode(&fb).unwrap();
+        assert_eq!(a.data, vec![1.0, 2.0, 3.0, 4.0, 5.0, -6.5]);
     }
 }

@@ -1,6 +1,8 @@
 //! All integration tests, in one binary (modules under tests/suite/).
 #[path = "suite/analysis.rs"]
 mod analysis;
+#[path = "suite/bism.rs"]
+mod bism;
 #[path = "suite/cache.rs"]
 mod cache;
 #[path = "suite/cli.rs"]

@@ -14,7 +14,9 @@
 //!
 //! The paper's own MDCK movies are not public; every panel says which dataset it used.
 
+pub mod bism;
 pub mod fttc;
+pub mod mat;
 
 use crate::csvio::Table;
 use anyhow::{bail, Result};
@@ -52,7 +54,8 @@ pub fn read_edges(path: &Path) -> Result<Vec<CellFrame>> {
     Ok(by.into_values().collect())
 }
 
-/// A PIVlab text export (as FTTC_Output/PIVk.txt): rows "x y u v" (px, px per pair), x
+/// A PIVlab text export (as FTTC_Output/PIVk.txt; the FTTC plugin's Traction_PIVk.txt has the
+/// same layout, "x y tx ty |t|" in Pa): rows "x y u v" (px, px per pair), x
 /// varying fastest. Returns (u, v, rows, cols) on the row-major grid; v keeps its sign
 /// convention (PIVlab: positive down, image convention).
 pub fn read_pivlab_txt(path: &Path) -> Result<(Vec<f64>, Vec<f64>, usize, usize)> {
