@@ -170,6 +170,25 @@ pub enum Cmd {
         #[arg(long)]
         out: PathBuf,
     },
+    /// Bayesian inversion stress microscopy: stress from one traction frame.
+    Bism {
+        /// x traction: .npy (`file.npy:k` for frame k of a 3-D array), CSV, or `file.mat:var.path{k}`.
+        #[arg(long)]
+        tx: PathBuf,
+        #[arg(long)]
+        ty: PathBuf,
+        /// Node spacing l (um; the stress comes out in traction unit x um).
+        #[arg(long)]
+        spacing: f64,
+        /// A positive number, `map` (MAP fixed point) or `lcurve`.
+        #[arg(long, default_value = "1e-5")]
+        lambda: String,
+        /// Stress-free edges (sigma . n = 0 on the boundary) in the prior.
+        #[arg(long)]
+        free_edges: bool,
+        #[arg(long)]
+        out: PathBuf,
+    },
     /// Windowed density-velocity correlation of points (frame, x, y, speed or vx, vy).
     Wincorr {
         #[arg(long)]

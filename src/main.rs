@@ -37,6 +37,9 @@ fn main() {
                 out,
             )
         }
+        Cmd::Bism { tx, ty, spacing, lambda, free_edges, out } => {
+            commands::standalone::bism(tx, ty, *spacing, lambda, *free_edges, out)
+        }
         Cmd::Wincorr { points, box_size, d, min_windows, out } => {
             commands::standalone::wincorr(points, *box_size, d, *min_windows, out)
         }

@@ -225,16 +225,52 @@ pub fn wincorr(points: &Path, l: f64, ds: &[f64], min_windows: usize, out: &Path
     Ok(0)
 }
 
+/// A 2-D grid from `.npy` (`file.npy:k` picks frame k of a 3-D array), CSV, or
+/// `file.mat:var.field{k}`.
 fn read_grid_any(path: &Path) -> Result<(Vec<f64>, usize, usize)> {
-    if path.extension().is_some_and(|e| e == "npy") {
-        let a = crate::npy::read(path)?;
-        if a.shape.len() != 2 {
-            bail!("error in {}: expected a 2-D grid, found shape {:?}", path.display(), a.shape);
-        }
-        Ok((a.data, a.shape[0], a.shape[1]))
-    } else {
-        read_grid(path)
+    crate::experiment::mat::read_grid_spec(&path.to_string_lossy())
+}
+
+fn read_pair(a: &Path, b: &Path) -> Result<(Vec<f64>, Vec<f64>, usize, usize)> {
+    let (x, ny, nx) = read_grid_any(a)?;
+    let (y, ny2, nx2) = read_grid_any(b)?;
+    if (ny, nx) != (ny2, nx2) {
+        bail!(
+            "error in {}: grid is {ny2} x {nx2}, but {} is {ny} x {nx} (the two must match)",
+            b.display(),
+            a.display()
+        );
     }
+    Ok((x, y, ny, nx))
+}
+
+/// `episcale bism`: stress from a traction frame; writes sxx, syy, sxy (.npy) and prints a
+/// JSON summary with Lambda, R^2 and any warnings.
+pub fn bism(tx: &Path, ty: &Path, spacing: f64, lambda: &str, free_edges: bool, out: &Path) -> Result<i32> {
+    use crate::experiment::bism::{Bism, LambdaChoice};
+    let choice: LambdaChoice = lambda.parse().map_err(|e| anyhow::anyhow!("error in --lambda: {e}"))?;
+    if !(spacing > 0.0 && spacing.is_finite()) {
+        bail!("error in --spacing: expected the node spacing l > 0 (um), found {spacing}");
+    }
+    let (a, b, ny, nx) = read_pair(tx, ty)?;
+    let solver = Bism::new(ny, nx, spacing, free_edges)?;
+    let s = solver.infer(&a, &b, choice).map_err(|e| anyhow::anyhow!("error in {}: {e}", tx.display()))?;
+    std::fs::create_dir_all(out)?;
+    for (name, v) in [("sxx", &s.sxx), ("syy", &s.syy), ("sxy", &s.sxy)] {
+        crate::npy::write_f64(&out.join(format!("{name}.npy")), &[ny, nx], v)?;
+    }
+    let p: Vec<f64> = s.sxx.iter().zip(&s.syy).map(|(x, y)| -(x + y) / 2.0).collect();
+    let j = json!({
+        "grid": [ny, nx], "spacing": spacing, "free_edges": free_edges, "unknowns": solver.unknowns(),
+        "lambda": s.lambda, "lambda_method": lambda, "lambda_trace": if matches!(choice, LambdaChoice::Map) { s.lambda_trace.clone() } else { vec![] },
+        "r2": s.r2, "condition_bound": s.condition_bound, "solve_residual": s.solve_residual,
+        "mean_stress": [crate::analysis::stats::mean(&s.sxx), crate::analysis::stats::mean(&s.syy), crate::analysis::stats::mean(&s.sxy)],
+        "mean_pressure": crate::analysis::stats::mean(&p),
+        "units": {"stress": "traction unit x spacing unit (Pa um for Pa and um)", "sign": "tension positive; pressure = -(sxx+syy)/2", "axes": "as the input grid"},
+        "warnings": s.warnings, "out": out,
+    });
+    println!("{}", serde_json::to_string_pretty(&j)?);
+    Ok(0)
 }
 
 #[allow(clippy::too_many_arguments)]
@@ -263,18 +299,7 @@ pub fn fttc(
     }
     let (a, b, ny, nx) = match (piv, ux, uy) {
         (Some(p), _, _) => crate::experiment::read_pivlab_txt(p)?,
-        (None, Some(ux), Some(uy)) => {
-            let (a, ny, nx) = read_grid_any(ux)?;
-            let (b, ny2, nx2) = read_grid_any(uy)?;
-            if (ny, nx) != (ny2, nx2) {
-                bail!(
-                    "error in {}: grid is {ny2} x {nx2}, but {} is {ny} x {nx} (the two must match)",
-                    uy.display(),
-                    ux.display()
-                );
-            }
-            (a, b, ny, nx)
-        }
+        (None, Some(ux), Some(uy)) => read_pair(ux, uy)?,
         _ => bail!("error: give --ux and --uy, or --piv"),
     };
     if let Some((i, _)) = a.iter().chain(&b).enumerate().find(|(_, v)| !v.is_finite()) {

@@ -297,7 +297,7 @@ impl Bism {
             );
         }
         if let Some(k) = tx.iter().chain(ty).position(|v| !v.is_finite()) {
-            bail!("BISM traction value {} (row {}, col {}) is not finite", k, (k % n) / self.cols, k % self.cols);
+            bail!("BISM traction value {} (row {}, col {}) is not finite (BISM needs a complete grid: crop the NaN border or fill it)", k, (k % n) / self.cols, k % self.cols);
         }
         let t: Vec<f64> = tx.iter().chain(ty).copied().collect();
         let ninf = self.pattern.ncols() as f64;
@@ -382,6 +382,39 @@ impl Bism {
         }
         let (sxx, syy, sxy) = self.to_nodes(&s);
         Ok(Stress { sxx, syy, sxy, lambda, lambda_trace: trace, r2, condition_bound, solve_residual, warnings })
+    }
+
+    /// The same MAP solve by a general sparse LU of the full symmetric matrix (what a
+    /// scipy `spsolve` does): a cross-check of the Cholesky path and the benchmark baseline.
+    /// Returns the face values.
+    pub fn solve_lu(&self, lambda: f64, tx: &[f64], ty: &[f64]) -> Result<Vec<f64>> {
+        use faer::linalg::solvers::Solve;
+        use faer::sparse::{SparseColMat, Triplet};
+        let cp = self.pattern.col_ptr();
+        let ri = self.pattern.row_idx();
+        let mut trip = Vec::new();
+        for col in 0..self.unknowns() {
+            for k in cp[col]..cp[col + 1] {
+                let v = lambda * self.b_vals[k] + self.ata_vals[k];
+                trip.push(Triplet::new(ri[k], col, v));
+                if ri[k] != col {
+                    trip.push(Triplet::new(col, ri[k], v));
+                }
+            }
+        }
+        let m = SparseColMat::<usize, f64>::try_new_from_triplets(self.unknowns(), self.unknowns(), &trip)
+            .map_err(|e| anyhow::anyhow!("BISM LU assembly: {e:?}"))?;
+        let lu = m.sp_lu().map_err(|e| anyhow::anyhow!("BISM LU failed: {e:?}"))?;
+        let t: Vec<f64> = tx.iter().chain(ty).copied().collect();
+        let b = self.rhs(&t);
+        let x = lu.solve(Mat::from_fn(b.len(), 1, |i, _| b[i]));
+        Ok((0..b.len()).map(|i| x[(i, 0)]).collect())
+    }
+
+    /// Face values of the Cholesky MAP solve at a fixed Lambda.
+    pub fn solve_faces(&self, lambda: f64, tx: &[f64], ty: &[f64]) -> Result<Vec<f64>> {
+        let t: Vec<f64> = tx.iter().chain(ty).copied().collect();
+        self.solve_at(lambda, &t)
     }
 
     fn k_apply(&self, lambda: f64, s: &[f64]) -> Vec<f64> {

@@ -112,3 +112,15 @@ fn mat_reader_matches_the_npy_copies() {
     let e = sm.grid("stress.nope{1}").unwrap_err().to_string();
     assert!(e.contains("Stress_BISM.mat") && e.contains("no field `nope`") && e.contains("sxx"), "{e}");
 }
+
+#[test]
+fn cholesky_and_lu_give_the_same_stress() {
+    let (tx, ty, r, c, _) = pmarcq();
+    let b = Bism::new(r, c, 2.0, true).unwrap();
+    let ch = b.solve_faces(1e-5, &tx, &ty).unwrap();
+    let lu = b.solve_lu(1e-5, &tx, &ty).unwrap();
+    let e = ch.iter().zip(&lu).map(|(a, b)| (a - b).abs()).fold(0.0, f64::max);
+    let scale = lu.iter().map(|v| v.abs()).fold(0.0, f64::max);
+    // two factorizations of one SPD system with condition number < 1e7: agree to ~1e-9 relative
+    assert!(e < 1e-8 * scale, "max difference {e} (scale {scale})");
+}
