@@ -19,5 +19,7 @@ mod fttc;
 mod panels;
 #[path = "suite/physics.rs"]
 mod physics;
+#[path = "suite/piv.rs"]
+mod piv;
 #[path = "suite/slurm.rs"]
 mod slurm;

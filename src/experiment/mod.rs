@@ -16,7 +16,9 @@
 
 pub mod bism;
 pub mod fttc;
+pub mod image;
 pub mod mat;
+pub mod piv;
 
 use crate::csvio::Table;
 use anyhow::{bail, Result};

@@ -58,7 +58,7 @@ fn a_killed_task_is_reported_and_the_rebuild_recovers() {
     let (local, cluster) = (d.path().join("local"), d.path().join("slurm"));
     // longer simulations, so a task can be killed while it runs
     let slow = ["--set", "numerics.t_end=60.0", "--set", "numerics.sample_every=5.0"];
-    let mut child = Command::new(env!("CARGO_BIN_EXE_episcale"))
+    let child = Command::new(env!("CARGO_BIN_EXE_episcale"))
         .args(args("fig4d", &cluster, &[&["--executor", "slurm"][..], &slow[..]].concat()))
         .stdout(Stdio::piped())
         .stderr(Stdio::piped())
