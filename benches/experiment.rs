@@ -8,6 +8,7 @@
 mod common;
 
 use episcale::experiment::bism::{Bism, LambdaChoice};
+use episcale::experiment::piv::{piv, shift_plus_vortex, synthetic_pair, PivOptions};
 use rand::{RngExt, SeedableRng};
 
 fn main() {
@@ -39,4 +40,27 @@ fn main() {
         map,
         1.6 / chol
     );
+
+    let m = 512;
+    let truth = shift_plus_vortex(256.0, 256.0, 85.0);
+    let (a, b2) = synthetic_pair(m, m, 0.05, 3.0, 2.0, 11, &truth);
+    let mut rows = Vec::new();
+    for threads in [2, 1] {
+        let pool = common::pool(threads);
+        let single = common::median_secs(5, || {
+            pool.install(|| piv(&a, &b2, &PivOptions { passes: vec![32], ..Default::default() }).unwrap());
+        });
+        let multi = common::median_secs(5, || {
+            pool.install(|| piv(&a, &b2, &PivOptions::default()).unwrap());
+        });
+        rows.push((threads, single, multi));
+    }
+    for (threads, single, multi) in &rows {
+        println!(
+            "PIV 512x512, {threads} thread(s): single 32 px pass {:.1} pairs/s; 64 -> 32 with deformation {:.1} pairs/s (cost ratio {:.1}x)",
+            1.0 / single,
+            1.0 / multi,
+            multi / single
+        );
+    }
 }

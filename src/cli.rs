@@ -170,6 +170,33 @@ pub enum Cmd {
         #[arg(long)]
         out: PathBuf,
     },
+    /// PIV of one image pair (frames as .tif, .png or .npy): FFT cross-correlation, multi-pass
+    /// with window deformation, normalised median test.
+    Piv {
+        #[arg(long)]
+        frame_a: PathBuf,
+        #[arg(long)]
+        frame_b: PathBuf,
+        /// Final interrogation window (px); ignored when --passes is given.
+        #[arg(long, default_value_t = 32)]
+        window: usize,
+        /// Overlap of neighbouring windows (px, at the final window size; the same fraction in
+        /// earlier passes).
+        #[arg(long, default_value_t = 16)]
+        overlap: usize,
+        /// Window sizes of the passes, comma-separated (default: 64,32 for --window 32, i.e.
+        /// twice the window then the window).
+        #[arg(long, value_delimiter = ',')]
+        passes: Vec<usize>,
+        /// Repeats of the final window size (deformation iterations).
+        #[arg(long, default_value_t = 1)]
+        final_iterations: usize,
+        /// Normalised median test threshold.
+        #[arg(long, default_value_t = 3.0)]
+        median_threshold: f64,
+        #[arg(long)]
+        out: PathBuf,
+    },
     /// Bayesian inversion stress microscopy: stress from one traction frame.
     Bism {
         /// x traction: .npy (`file.npy:k` for frame k of a 3-D array), CSV, or `file.mat:var.path{k}`.

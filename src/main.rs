@@ -37,6 +37,18 @@ fn main() {
                 out,
             )
         }
+        Cmd::Piv { frame_a, frame_b, window, overlap, passes, final_iterations, median_threshold, out } => {
+            commands::standalone::piv(
+                frame_a,
+                frame_b,
+                *window,
+                *overlap,
+                passes,
+                *final_iterations,
+                *median_threshold,
+                out,
+            )
+        }
         Cmd::Bism { tx, ty, spacing, lambda, free_edges, out } => {
             commands::standalone::bism(tx, ty, *spacing, lambda, *free_edges, out)
         }

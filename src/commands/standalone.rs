@@ -244,6 +244,62 @@ fn read_pair(a: &Path, b: &Path) -> Result<(Vec<f64>, Vec<f64>, usize, usize)> {
     Ok((x, y, ny, nx))
 }
 
+/// `episcale piv`: writes x, y (window centres, px, 0-based), u, v (px per pair, v positive
+/// down) and replaced (1 where the median test replaced the vector) as rows x cols .npy grids.
+#[allow(clippy::too_many_arguments)]
+pub fn piv(
+    a: &Path,
+    b: &Path,
+    window: usize,
+    overlap: usize,
+    passes: &[usize],
+    final_iterations: usize,
+    median_threshold: f64,
+    out: &Path,
+) -> Result<i32> {
+    use crate::experiment::piv::{piv, PivOptions};
+    let passes = if passes.is_empty() { vec![2 * window, window] } else { passes.to_vec() };
+    let last = *passes.last().unwrap();
+    if overlap >= last {
+        bail!("error in --overlap: expected fewer px than the final window ({last}), found {overlap}");
+    }
+    if !(median_threshold > 0.0) {
+        bail!("error in --median-threshold: expected a positive number, found {median_threshold}");
+    }
+    let fa = crate::experiment::image::read(a)?;
+    let fb = crate::experiment::image::read(b)?;
+    let opt = PivOptions {
+        passes: passes.clone(),
+        overlap: overlap as f64 / last as f64,
+        final_iterations,
+        median_threshold,
+        ..Default::default()
+    };
+    let t0 = std::time::Instant::now();
+    let f = piv(&fa, &fb, &opt)
+        .map_err(|e| anyhow::anyhow!("error in --frame-a/--frame-b ({}, {}): {e}", a.display(), b.display()))?;
+    let secs = t0.elapsed().as_secs_f64();
+    let (r, c) = (f.rows(), f.cols());
+    std::fs::create_dir_all(out)?;
+    let xs: Vec<f64> = (0..r * c).map(|k| f.x[k % c]).collect();
+    let ys: Vec<f64> = (0..r * c).map(|k| f.y[k / c]).collect();
+    let rep: Vec<f64> = f.replaced.iter().map(|&x| x as u8 as f64).collect();
+    for (name, v) in [("x", &xs), ("y", &ys), ("u", &f.u), ("v", &f.v), ("replaced", &rep)] {
+        crate::npy::write_f64(&out.join(format!("{name}.npy")), &[r, c], v)?;
+    }
+    let mag: Vec<f64> = f.u.iter().zip(&f.v).map(|(u, v)| u.hypot(*v)).collect();
+    let j = json!({
+        "grid": [r, c], "image": [fa.width, fa.height], "passes": passes, "final_iterations": final_iterations,
+        "window": f.window, "step": f.step, "replaced": f.replaced.iter().filter(|&&x| x).count(),
+        "mean_displacement_px": crate::analysis::stats::mean(&mag), "max_displacement_px": mag.iter().copied().fold(0.0, f64::max),
+        "seconds": secs,
+        "units": {"x": "px (window centre, 0-based pixel index)", "y": "px (0-based, down)", "u": "px per pair", "v": "px per pair, positive DOWN (image convention)"},
+        "out": out,
+    });
+    println!("{}", serde_json::to_string_pretty(&j)?);
+    Ok(0)
+}
+
 /// `episcale bism`: stress from a traction frame; writes sxx, syy, sxy (.npy) and prints a
 /// JSON summary with Lambda, R^2 and any warnings.
 pub fn bism(tx: &Path, ty: &Path, spacing: f64, lambda: &str, free_edges: bool, out: &Path) -> Result<i32> {

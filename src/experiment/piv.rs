@@ -29,6 +29,27 @@ use realfft::num_complex::Complex;
 use realfft::RealFftPlanner;
 use rustfft::FftPlanner;
 
+#[cfg(test)]
+mod tests {
+    #[test]
+    fn fast_lanczos_weights_match_the_definition() {
+        use std::f64::consts::PI;
+        for t in [0.0, 0.1, 0.35, 0.5, 0.65, 0.99] {
+            let w = super::lanczos_weights(t);
+            let mut r = [0.0; 6];
+            for (k, v) in r.iter_mut().enumerate() {
+                let x: f64 = t - (k as f64 - 2.0);
+                *v =
+                    if x.abs() < 1e-12 { 1.0 } else { 3.0 * (PI * x).sin() * (PI * x / 3.0).sin() / (PI * PI * x * x) };
+            }
+            let sum: f64 = r.iter().sum();
+            for k in 0..6 {
+                assert!((w[k] - r[k] / sum).abs() < 1e-12, "t {t} k {k}: {} vs {}", w[k], r[k] / sum);
+            }
+        }
+    }
+}
+
 #[derive(Debug, Clone)]
 pub struct PivOptions {
     /// Window side of each pass (px), e.g. [64, 32].
@@ -187,6 +208,11 @@ fn deform(a: &Image, b: &Image, p: &PivField) -> (Image, Image) {
 /// Lanczos-3 weights (normalised to sum 1) for fractional offset t in [0, 1): taps at
 /// -2..=3 relative to floor(x).
 fn lanczos_weights(t: f64) -> [f64; 6] {
+    use std::f64::consts::PI;
+    // x_k = t - (k - 2); sin(pi x_k) = (-1)^k sin(pi t) and sin(pi x_k / 3) by angle addition,
+    // so three trigonometric calls serve all six taps.
+    let (s1, a3) = ((PI * t).sin(), PI * t / 3.0);
+    let (s3, c3) = a3.sin_cos();
     let mut w = [0.0; 6];
     let mut sum = 0.0;
     for (k, wk) in w.iter_mut().enumerate() {
@@ -194,8 +220,10 @@ fn lanczos_weights(t: f64) -> [f64; 6] {
         *wk = if x.abs() < 1e-12 {
             1.0
         } else {
-            let px = std::f64::consts::PI * x;
-            3.0 * px.sin() * (px / 3.0).sin() / (px * px)
+            let b = PI * (k as f64 - 2.0) / 3.0;
+            let sign = if k % 2 == 0 { 1.0 } else { -1.0 };
+            let sin_third = s3 * b.cos() - c3 * b.sin();
+            3.0 * sign * s1 * sin_third / (PI * PI * x * x)
         };
         sum += *wk;
     }
