@@ -162,6 +162,16 @@ pub struct ExperimentCfg {
     pub gr_dr: f64,
 }
 
+/// BISM settings for datasets that bring tractions (figure 3).
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct BismCfg {
+    /// A positive number (with l in um), "map" or "lcurve".
+    pub lambda: String,
+    /// Stress-free edges in the prior (sigma . n = 0 on the window boundary).
+    pub free_edges: bool,
+}
+
 #[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
 #[serde(deny_unknown_fields)]
 pub struct Analysis {
@@ -170,6 +180,7 @@ pub struct Analysis {
     pub sq: SqCfg,
     pub wincorr: WincorrCfg,
     pub experiment: ExperimentCfg,
+    pub bism: BismCfg,
 }
 
 /// What a panel shows (decides its stages and its renderer).
@@ -495,6 +506,9 @@ pub fn validate(c: &Config, origin: &str) -> Result<()> {
     let a = &c.analysis;
     for (k, x) in [("high_fraction", a.pressure.high_fraction), ("low_fraction", a.pressure.low_fraction)] {
         v.check(x > 0.0 && x <= 0.5, &format!("analysis.pressure.{k}"), "in (0, 0.5]", x)?;
+    }
+    if let Err(e) = a.bism.lambda.parse::<crate::experiment::bism::LambdaChoice>() {
+        bail!("error in {origin}: `analysis.bism.lambda` must be {e}");
     }
     v.pos("analysis.gr.dr", a.gr.dr)?;
     v.check(a.gr.r_max > a.gr.dr, "analysis.gr.r_max", &format!("> analysis.gr.dr ({})", a.gr.dr), a.gr.r_max)?;

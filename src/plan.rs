@@ -111,9 +111,30 @@ pub fn plan(loaded: &Loaded) -> Result<Plan> {
             let mut files = BTreeMap::new();
             let mut paths = BTreeMap::new();
             let mut missing = None;
+            let frames = ds.units.get("frames").copied().unwrap_or(0.0) as usize;
             for (role, f) in &ds.files {
                 let path = loaded.resolve(f);
-                match crate::pipeline::hash::sha256_file(&path) {
+                // `{k}` runs over frames 1..=units.frames; the hash covers every frame's file
+                let hashed = if f.contains("{k}") {
+                    if frames == 0 {
+                        missing =
+                            Some(format!("dataset `{ds_name}`: file `{f}` ({role}) has `{{k}}` but no `units.frames`"));
+                        break;
+                    }
+                    (1..=frames)
+                        .map(|k| {
+                            let pk =
+                                std::path::PathBuf::from(path.display().to_string().replace("{k}", &k.to_string()));
+                            crate::pipeline::hash::sha256_file(&pk)
+                                .map(|h| h.0)
+                                .map_err(|e| std::io::Error::new(e.kind(), format!("{}: {e}", pk.display())))
+                        })
+                        .collect::<std::io::Result<Vec<String>>>()
+                        .map(|hs| (crate::pipeline::hash::sha256_hex(hs.join("\n").as_bytes()), 0))
+                } else {
+                    crate::pipeline::hash::sha256_file(&path)
+                };
+                match hashed {
                     Ok((h, _)) => {
                         files.insert(role.clone(), h);
                         paths.insert(role.clone(), path.display().to_string());
@@ -137,14 +158,42 @@ pub fn plan(loaded: &Loaded) -> Result<Plan> {
                 dataset: ds_name.clone(),
                 description: ds.description.clone(),
                 licence: ds.licence.clone(),
-                files,
-                paths,
+                files: files.clone(),
+                paths: paths.clone(),
                 units: ds.units.clone(),
                 exp: c.analysis.experiment.clone(),
                 pressure: c.analysis.pressure.clone(),
                 r_excl: c.analysis.gr.r_excl,
             })?;
-            let summary = g.add(format!("exp_panel/{name}"), "exp_panel", ep, vec![])?;
+            let traction = ["traction_txt", "traction_tx"].iter().any(|r| files.contains_key(*r));
+            let mut inputs = vec![];
+            if matches!(p.kind, PanelKind::BismPressureMap | PanelKind::ExpGr) && traction {
+                let bname = format!("bism/{ds_name}");
+                let node = match g.find(&bname) {
+                    Some(i) => i,
+                    None => {
+                        let bp = to_value(crate::stages::tfm::BismParams {
+                            dataset: ds_name.clone(),
+                            files: files
+                                .iter()
+                                .filter(|(k, _)| k.starts_with("traction"))
+                                .map(|(k, v)| (k.clone(), v.clone()))
+                                .collect(),
+                            paths: paths
+                                .iter()
+                                .filter(|(k, _)| k.starts_with("traction"))
+                                .map(|(k, v)| (k.clone(), v.clone()))
+                                .collect(),
+                            frames,
+                            spacing_um: ds.units.get("spacing_um").copied().unwrap_or(0.0),
+                            bism: c.analysis.bism.clone(),
+                        })?;
+                        g.add(bname, "bism", bp, vec![])?
+                    }
+                };
+                inputs.push(("stress".to_string(), node));
+            }
+            let summary = g.add(format!("exp_panel/{name}"), "exp_panel", ep, inputs)?;
             let rp = to_value(RenderParams { panel: name.clone(), kind: p.kind })?;
             let r = g.add(format!("render/{name}"), "render", rp, vec![("summary".to_string(), summary)])?;
             g.add_target(name.clone(), vec![r]);

@@ -308,8 +308,8 @@ where
     chart
         .configure_mesh()
         .disable_mesh()
-        .x_desc(&h.axis_label)
-        .y_desc(&h.axis_label)
+        .x_desc(format!("x {}", h.axis_label))
+        .y_desc(format!("y {}", h.axis_label))
         .label_style(("sans-serif", FONT_TICK))
         .axis_desc_style(("sans-serif", FONT_AXIS))
         .draw()
@@ -565,7 +565,7 @@ pub fn render_panel(
                     ny: l,
                     range: None,
                     unit_label: "P_osm (lattice units)".into(),
-                    axis_label: "x, y (cell diameters)".into(),
+                    axis_label: "(cell diameters)".into(),
                     scale: 1.0 / 16.0,
                 },
                 out,
@@ -696,7 +696,7 @@ pub fn render_panel(
                     nx,
                     ny,
                     unit_label: c["unit"].as_str().unwrap_or("").into(),
-                    axis_label: "x, y (cell diameters)".into(),
+                    axis_label: "(cell diameters)".into(),
                     scale,
                     range: if pct { Some((0.0, 1.0)) } else { None },
                 },

@@ -71,7 +71,7 @@ impl Stage for ExpPanel {
         "exp_panel"
     }
     fn version(&self) -> u32 {
-        1
+        2
     }
     fn describe(&self) -> &'static str {
         "an experimental panel (figures 1-3) from a dataset's files"
@@ -184,16 +184,38 @@ impl Stage for ExpPanel {
                 }
             }
             PanelKind::BismPressureMap | PanelKind::ExpGr => {
-                let path =
-                    p.file("stress_iso").ok_or_else(|| anyhow!("dataset `{}` has no `stress_iso` file", p.dataset))?;
-                let a = crate::npy::read(&path)?;
-                if a.shape.len() != 3 {
-                    bail!("error in {}: expected frames x rows x cols, found shape {:?}", path.display(), a.shape);
-                }
-                let (nf, ny, nx) = (a.shape[0], a.shape[1], a.shape[2]);
+                let (pres, nf, ny, nx) = if let Ok(dir) = ctx.input("stress") {
+                    let (xx, yy) = (crate::npy::read(&dir.join("sxx.npy"))?, crate::npy::read(&dir.join("syy.npy"))?);
+                    let info: Value = super::read_json(&dir.join("bism.json"))?;
+                    let fr = info["frames"].as_array().cloned().unwrap_or_default();
+                    let r2: Vec<f64> = fr.iter().filter_map(|f| f["r2"].as_f64()).collect();
+                    flags.push(format!(
+                        "stress by BISM (Lambda {}, free edges {}) from the dataset's tractions; R^2 of the traction fit {:.4} to {:.4}",
+                        info["lambda_method"].as_str().unwrap_or("?"),
+                        info["free_edges"],
+                        r2.iter().copied().fold(f64::INFINITY, f64::min),
+                        r2.iter().copied().fold(f64::NEG_INFINITY, f64::max)
+                    ));
+                    for f in &fr {
+                        for w in f["warnings"].as_array().into_iter().flatten() {
+                            flags.push(format!("BISM frame {}: {}", f["frame"], w.as_str().unwrap_or("")));
+                        }
+                    }
+                    // BISM: tension > 0, so pressure = -(sxx + syy) / 2
+                    let pres: Vec<f64> = xx.data.iter().zip(&yy.data).map(|(a, b)| -(a + b) / 2.0).collect();
+                    (pres, xx.shape[0], xx.shape[1], xx.shape[2])
+                } else {
+                    let path = p
+                        .file("stress_iso")
+                        .ok_or_else(|| anyhow!("dataset `{}` has no `stress_iso` file", p.dataset))?;
+                    let a = crate::npy::read(&path)?;
+                    if a.shape.len() != 3 {
+                        bail!("error in {}: expected frames x rows x cols, found shape {:?}", path.display(), a.shape);
+                    }
+                    // stress_iso = (sxx + syy) / 2, tension > 0
+                    (a.data.iter().map(|v| -v).collect(), a.shape[0], a.shape[1], a.shape[2])
+                };
                 let sp = p.unit("spacing_um")?;
-                // BISM: tension > 0, so pressure = -(sxx + syy) / 2
-                let pres: Vec<f64> = a.data.iter().map(|v| -v).collect();
                 if p.kind == PanelKind::BismPressureMap {
                     let f0 = &pres[..nx * ny];
                     (

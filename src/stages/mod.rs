@@ -7,6 +7,7 @@ pub mod experiment;
 pub mod panel;
 pub mod simulate;
 pub mod study;
+pub mod tfm;
 
 use crate::pipeline::synthetic::Synthetic;
 use crate::pipeline::Registry;
@@ -23,6 +24,7 @@ pub fn registry() -> Registry {
     r.add(Box::new(analyses::Wincorr));
     r.add(Box::new(panel::PanelSummary));
     r.add(Box::new(experiment::ExpPanel));
+    r.add(Box::new(tfm::BismStage));
     r.add(Box::new(panel::Render));
     r.add(Box::new(study::SimulateProbe));
     r.add(Box::new(study::Study));

@@ -107,8 +107,8 @@ fn mat_reader_matches_the_npy_copies() {
     let tm = mat::read(std::path::Path::new("data/pmarcq-bism/Traction_field.mat")).unwrap();
     assert_eq!(tm.grid("traction.frame1.tx").unwrap().0, grid("data/pmarcq-bism/traction_tx_kPa.npy").0);
     let piv = mat::read(std::path::Path::new("data/ladoux-mege-tfm-mdck/PIVlab.mat")).unwrap();
-    let u = npy::read(std::path::Path::new("data/ladoux-mege-tfm-mdck/npy/pivlab_u_filtered.npy")).unwrap();
-    assert_eq!(piv.grid("u_filtered{3}").unwrap().0, u.data[2 * 608..3 * 608].to_vec());
+    let u = npy::read(std::path::Path::new("data/ladoux-mege-tfm-mdck/npy/pivlab_u_original.npy")).unwrap();
+    assert_eq!(piv.grid("u_original{3}").unwrap().0, u.data[2 * 608..3 * 608].to_vec());
     let e = sm.grid("stress.nope{1}").unwrap_err().to_string();
     assert!(e.contains("Stress_BISM.mat") && e.contains("no field `nope`") && e.contains("sxx"), "{e}");
 }

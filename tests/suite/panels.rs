@@ -70,3 +70,32 @@ fn panel_summaries_ci() {
         insta::assert_json_snapshot!(format!("panel_{panel}"), round_json(&Value::Object(s), 3));
     }
 }
+
+/// Figure 3 from the tractions through our BISM equals figure 3 from the shipped BISM stress
+/// map (the `stress_iso` route a user with ready stress maps takes): same g(r), same pressure.
+#[test]
+fn fig3_from_own_bism_matches_the_shipped_stress_route() {
+    let run = |extra: &[&str]| {
+        let dir = tempfile::tempdir().unwrap();
+        let mut sets = temp_sets(dir.path());
+        sets.extend(extra.iter().map(|s| s.to_string()));
+        let cfg = ConfigArgs { config: PathBuf::from("paper.toml"), preset: Some("ci".into()), sets, quiet: true };
+        commands::build(&["fig3".into()], &cfg, false, false, 1).unwrap();
+        let f = |p: &str| -> Value {
+            serde_json::from_slice(&std::fs::read(dir.path().join("figures").join(format!("{p}.json"))).unwrap())
+                .unwrap()
+        };
+        (f("fig3a"), f("fig3b"))
+    };
+    let (a1, b1) = run(&[]);
+    let (a2, b2) = run(&[r#"datasets.mdck_tfm.files={stress_iso="data/ladoux-mege-tfm-mdck/npy/stress_iso.npy"}"#]);
+    assert_eq!(b1["key_numbers"], b2["key_numbers"]);
+    let (fa, fb) = (a1["curves"]["field"].as_array().unwrap(), a2["curves"]["field"].as_array().unwrap());
+    assert_eq!(fa.len(), 608);
+    for (x, y) in fa.iter().zip(fb) {
+        let (x, y) = (x.as_f64().unwrap(), y.as_f64().unwrap());
+        // 6 significant figures are stored; the two stresses agree to 1e-10 relative
+        assert!((x - y).abs() <= 1e-5 * x.abs().max(1.0), "{x} vs {y}");
+    }
+    assert!(b1["flags"].to_string().contains("stress by BISM") && !b2["flags"].to_string().contains("stress by BISM"));
+}
