@@ -56,6 +56,82 @@ pub fn read_edges(path: &Path) -> Result<Vec<CellFrame>> {
     Ok(by.into_values().collect())
 }
 
+/// One frame of a CellSegmentationTracker grid-statistics CSV: squares on an nx x ny grid,
+/// row 0 at the smallest y (the file's own order starts at the largest y; we sort by centre).
+#[derive(Debug, Clone)]
+pub struct GridFrame {
+    pub time_s: f64,
+    pub nx: usize,
+    pub ny: usize,
+    /// Square centres (um).
+    pub x: Vec<f64>,
+    pub y: Vec<f64>,
+    pub cell_number: Vec<f64>,
+    /// cells / um^2 (NaN where the square is empty).
+    pub density: Vec<f64>,
+    /// Mean velocity of the cells in the square (um/s; NaN where empty).
+    pub vx: Vec<f64>,
+    pub vy: Vec<f64>,
+}
+
+/// Read a CellSegmentationTracker `*_grid_statistics.csv` (by header name: Frame, T, x_center,
+/// y_center, cell_number, number_density, mean_velocity_X, mean_velocity_Y; um, s, um/s).
+pub fn read_grid_statistics(path: &Path) -> Result<Vec<GridFrame>> {
+    let t = Table::read(path)?;
+    let (frame, time, xc, yc) = (t.f64s("Frame")?, t.f64s("T")?, t.f64s("x_center")?, t.f64s("y_center")?);
+    let (cn, nd, vx, vy) =
+        (t.f64s("cell_number")?, t.f64s("number_density")?, t.f64s("mean_velocity_X")?, t.f64s("mean_velocity_Y")?);
+    let mut by: BTreeMap<i64, Vec<usize>> = BTreeMap::new();
+    for (i, f) in frame.iter().enumerate() {
+        if !f.is_finite() {
+            bail!("error in {} line {}: column `Frame`: expected a frame number, found nothing", path.display(), i + 2);
+        }
+        by.entry(f.round() as i64).or_default().push(i);
+    }
+    let uniq = |v: Vec<f64>| {
+        let mut v = v;
+        v.sort_by(f64::total_cmp);
+        v.dedup_by(|a, b| (*a - *b).abs() < 1e-6);
+        v
+    };
+    let mut out = Vec::new();
+    for (f, rows) in by {
+        let xs = uniq(rows.iter().map(|&i| xc[i]).collect());
+        let ys = uniq(rows.iter().map(|&i| yc[i]).collect());
+        let (nx, ny) = (xs.len(), ys.len());
+        if nx * ny != rows.len() {
+            bail!(
+                "error in {}: frame {f} has {} squares, but its centres span {nx} x {ny} (expected a full grid)",
+                path.display(),
+                rows.len()
+            );
+        }
+        let find = |v: &[f64], x: f64| v.iter().position(|c| (c - x).abs() < 1e-6).unwrap();
+        let mut g = GridFrame {
+            time_s: time[rows[0]],
+            nx,
+            ny,
+            x: vec![0.0; nx * ny],
+            y: vec![0.0; nx * ny],
+            cell_number: vec![0.0; nx * ny],
+            density: vec![f64::NAN; nx * ny],
+            vx: vec![f64::NAN; nx * ny],
+            vy: vec![f64::NAN; nx * ny],
+        };
+        for &i in &rows {
+            let k = find(&ys, yc[i]) * nx + find(&xs, xc[i]);
+            g.x[k] = xc[i];
+            g.y[k] = yc[i];
+            g.cell_number[k] = cn[i];
+            g.density[k] = nd[i];
+            g.vx[k] = vx[i];
+            g.vy[k] = vy[i];
+        }
+        out.push(g);
+    }
+    Ok(out)
+}
+
 /// A PIVlab text export (as FTTC_Output/PIVk.txt; the FTTC plugin's Traction_PIVk.txt has the
 /// same layout, "x y tx ty |t|" in Pa): rows "x y u v" (px, px per pair), x
 /// varying fastest. Returns (u, v, rows, cols) on the row-major grid; v keeps its sign
@@ -252,6 +328,31 @@ pub fn read_trackmate_xml(path: &Path, um_per_unit: f64, s_per_frame: f64) -> Re
         }
     }
     Ok(by.into_values().collect())
+}
+
+#[cfg(test)]
+mod grid_tests {
+    use super::*;
+
+    #[test]
+    fn grid_statistics_are_placed_by_centre_and_gaps_stay_empty() {
+        let dir = tempfile::tempdir().unwrap();
+        let p = dir.path().join("g.csv");
+        // 2 x 2 squares, file order from the largest y (as CellSegmentationTracker writes it)
+        std::fs::write(
+            &p,
+            "Frame,T,Ngrid,x_center,y_center,cell_number,number_density,mean_velocity_X,mean_velocity_Y\n\
+             0,0,0,10,30,2,0.002,0.1,0\n0,0,1,30,30,0,,,\n0,0,2,10,10,1,0.001,0,0.2\n0,0,3,30,10,3,0.003,-0.1,0\n",
+        )
+        .unwrap();
+        let g = read_grid_statistics(&p).unwrap();
+        assert_eq!((g.len(), g[0].nx, g[0].ny), (1, 2, 2));
+        assert_eq!(g[0].cell_number, vec![1.0, 3.0, 2.0, 0.0]);
+        assert!(g[0].density[3].is_nan() && g[0].vy[0] == 0.2);
+        std::fs::write(&p, "Frame,T,x_center,y_center,cell_number\n0,0,1,1,1\n").unwrap();
+        let e = read_grid_statistics(&p).unwrap_err().to_string();
+        assert!(e.contains("g.csv") && e.contains("missing column `number_density`"), "{e}");
+    }
 }
 
 #[cfg(test)]

@@ -298,6 +298,16 @@ where
     };
     let span = (hi - lo).max(1e-12);
     let (ex, ey) = (h.nx as f64 * h.scale, h.ny as f64 * h.scale);
+    // keep the field's aspect ratio: pad the drawing area along the shorter side
+    let (mw, mh) = main.dim_in_pixel();
+    let (aw, ah) = (mw as f64 - 150.0, mh as f64 - 160.0);
+    let main = if ey / ex < ah / aw {
+        let pad = ((ah - aw * ey / ex) / 2.0) as u32;
+        main.margin(pad, pad, 0, 0)
+    } else {
+        let pad = ((aw - ah * ex / ey) / 2.0) as u32;
+        main.margin(0, 0, pad, pad)
+    };
     let mut chart = ChartBuilder::on(&main)
         .margin(20)
         .x_label_area_size(80)

@@ -102,22 +102,54 @@ impl Stage for ExpPanel {
             }
             PanelKind::ExpWincorr | PanelKind::CoarseMaps => {
                 let (w, h) = (p.unit("width_um")?, p.unit("height_um")?);
-                let frames = p.frames()?;
+                let grid_stats = p.file("grid_statistics").filter(|_| p.kind == PanelKind::CoarseMaps);
+                let frames = if grid_stats.is_some() { vec![] } else { p.frames()? };
                 if p.kind == PanelKind::CoarseMaps {
-                    let d = p.exp.map_window * dia;
-                    let (nx, ny) = ((w / d).floor() as usize, (h / d).floor() as usize);
-                    let f = &frames[0];
-                    let (mut count, mut sp) = (vec![0.0f64; nx * ny], vec![0.0f64; nx * ny]);
-                    for i in 0..f.x.len() {
-                        let (a, b) = ((f.x[i] / d).floor() as usize, (f.y[i] / d).floor() as usize);
-                        if a < nx && b < ny {
-                            count[b * nx + a] += 1.0;
-                            sp[b * nx + a] += f.speed[i];
+                    let (nx, ny, d, time_s, count, speed, rule) = if let Some(gp) = &grid_stats {
+                        // the dataset's own squares: cell counts and |mean velocity|
+                        let g = crate::experiment::read_grid_statistics(gp)?;
+                        let f = &g[0];
+                        let d = if f.nx > 1 { f.x[1] - f.x[0] } else { w };
+                        flags.push(format!(
+                            "maps from the dataset's grid statistics ({} x {} squares of {d:.1} um); speed = |mean velocity| of each square (the file holds no mean speed)",
+                            f.nx, f.ny
+                        ));
+                        let sp: Vec<f64> = f.vx.iter().zip(&f.vy).map(|(a, b)| a.hypot(*b) * 3600.0).collect();
+                        (
+                            f.nx,
+                            f.ny,
+                            d,
+                            f.time_s,
+                            f.cell_number.clone(),
+                            sp,
+                            "the dataset's own squares, row 0 at the smallest y",
+                        )
+                    } else {
+                        let d = p.exp.map_window * dia;
+                        let (nx, ny) = ((w / d).floor() as usize, (h / d).floor() as usize);
+                        let f = &frames[0];
+                        let (mut count, mut sp) = (vec![0.0f64; nx * ny], vec![0.0f64; nx * ny]);
+                        for i in 0..f.x.len() {
+                            let (a, b) = ((f.x[i] / d).floor() as usize, (f.y[i] / d).floor() as usize);
+                            if a < nx && b < ny {
+                                count[b * nx + a] += 1.0;
+                                sp[b * nx + a] += f.speed[i];
+                            }
                         }
-                    }
-                    let occupied: Vec<usize> = (0..nx * ny).filter(|&k| count[k] > 0.0).collect();
-                    let speed: Vec<f64> =
-                        (0..nx * ny).map(|k| if count[k] > 0.0 { sp[k] / count[k] } else { f64::NAN }).collect();
+                        let speed: Vec<f64> =
+                            (0..nx * ny).map(|k| if count[k] > 0.0 { sp[k] / count[k] } else { f64::NAN }).collect();
+                        (
+                            nx,
+                            ny,
+                            d,
+                            f.time_s,
+                            count,
+                            speed,
+                            "windows tile [0, nx d) x [0, ny d) from the origin; the remainder strip is dropped",
+                        )
+                    };
+                    let occupied: Vec<usize> =
+                        (0..nx * ny).filter(|&k| count[k] > 0.0 && speed[k].is_finite()).collect();
                     let rank = |v: &[f64]| {
                         let vals: Vec<f64> = occupied.iter().map(|&k| v[k]).collect();
                         let r = wc::percentile_ranks(&vals);
@@ -137,9 +169,9 @@ impl Stage for ExpPanel {
                     };
                     (
                         json!({}),
-                        json!({"nx": nx, "ny": ny, "window_um": d, "window_d": p.exp.map_window, "time_s": f.time_s,
+                        json!({"nx": nx, "ny": ny, "window_um": d, "window_d": d / dia, "time_s": time_s,
                                "map": which, "unit": unit, "field": field.iter().map(|v| sig(*v, 6)).collect::<Vec<_>>(),
-                               "rule": "windows tile [0, nx d) x [0, ny d) from the origin; the remainder strip is dropped"}),
+                               "rule": rule}),
                     )
                 } else {
                     // r(d) per frame (frames stand in for replicates: one public dataset)

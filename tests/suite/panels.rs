@@ -99,3 +99,35 @@ fn fig3_from_own_bism_matches_the_shipped_stress_route() {
     }
     assert!(b1["flags"].to_string().contains("stress by BISM") && !b2["flags"].to_string().contains("stress by BISM"));
 }
+
+/// A user's own CellSegmentationTracker grid statistics drive the coarse maps (fig. 2A-D).
+#[test]
+fn coarse_maps_from_a_users_grid_statistics() {
+    let dir = tempfile::tempdir().unwrap();
+    let csv = dir.path().join("mine_grid_statistics.csv");
+    let mut text =
+        String::from("Frame,T,Ngrid,x_center,y_center,cell_number,number_density,mean_velocity_X,mean_velocity_Y\n");
+    for (k, (i, j)) in (0..3).rev().flat_map(|j| (0..4).map(move |i| (i, j))).enumerate() {
+        let n = (i + 2 * j) % 3;
+        let (dens, vx) = if n == 0 {
+            (String::new(), String::new())
+        } else {
+            (format!("{}", n as f64 / 625.0), format!("{}", 0.001 * i as f64))
+        };
+        let vy = if n == 0 { String::new() } else { "0.0".into() };
+        text.push_str(&format!("0,0,{k},{},{},{n},{dens},{vx},{vy}\n", 12.5 + 25.0 * i as f64, 12.5 + 25.0 * j as f64));
+    }
+    std::fs::write(&csv, text).unwrap();
+    let mut sets = temp_sets(dir.path());
+    sets.push(format!("datasets.epi2500.files={{grid_statistics=\"{}\"}}", csv.display()));
+    let cfg = ConfigArgs { config: PathBuf::from("paper.toml"), preset: Some("ci".into()), sets, quiet: true };
+    commands::build(&["fig2b".into(), "fig2a".into()], &cfg, false, false, 1).unwrap();
+    let v: Value = serde_json::from_slice(&std::fs::read(dir.path().join("figures/fig2a.json")).unwrap()).unwrap();
+    assert_eq!((v["curves"]["nx"].as_u64(), v["curves"]["ny"].as_u64()), (Some(4), Some(3)));
+    assert!(v["flags"].to_string().contains("grid statistics (4 x 3 squares of 25.0 um)"), "{}", v["flags"]);
+    // square (i=2, j=0): n = 2 cells
+    assert_eq!(v["curves"]["field"][2].as_f64(), Some(2.0));
+    let s: Value = serde_json::from_slice(&std::fs::read(dir.path().join("figures/fig2b.json")).unwrap()).unwrap();
+    // speed map: |mean velocity| in um/h at (i=1, j=0): 0.001 um/s = 3.6 um/h
+    assert_eq!(s["curves"]["field"][1].as_f64(), Some(3.6));
+}
