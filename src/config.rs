@@ -257,7 +257,8 @@ pub struct Dataset {
 #[serde(deny_unknown_fields)]
 pub struct StudyCfg {
     pub scenario: String,
-    /// One of `dt`, `box`, `margin`, `t_end`, `sample_every` (a key of [numerics]).
+    /// One of `dt`, `box`, `margin`, `t_end`, `sample_every` (a key of [numerics]), or `seeds`
+    /// (values = how many of numerics.seeds each setting averages).
     pub param: String,
     pub values: Vec<f64>,
     #[serde(default)]
@@ -577,12 +578,22 @@ pub fn validate(c: &Config, origin: &str) -> Result<()> {
             format!("`{}`", st.scenario),
         )?;
         v.check(
-            ["dt", "box", "margin", "t_end", "sample_every"].contains(&st.param.as_str()),
+            ["dt", "box", "margin", "t_end", "sample_every", "seeds"].contains(&st.param.as_str()),
             &format!("studies.{name}.param"),
-            "one of `dt`, `box`, `margin`, `t_end`, `sample_every`",
+            "one of `dt`, `box`, `margin`, `t_end`, `sample_every`, `seeds`",
             format!("`{}`", st.param),
         )?;
         v.check(!st.values.is_empty(), &format!("studies.{name}.values"), "a non-empty list", "[]")?;
+        if st.param == "seeds" {
+            let have = c.numerics.apply(&c.scenarios[&st.scenario].numerics).apply(&st.numerics).seeds.len();
+            let most = st.values.iter().copied().fold(0.0, f64::max);
+            v.check(
+                st.values.iter().all(|x| x.fract() == 0.0 && *x >= 1.0) && most as usize <= have,
+                &format!("studies.{name}.values"),
+                &format!("whole numbers of seeds between 1 and the {have} seeds in the study's numerics.seeds"),
+                format!("{:?}", st.values),
+            )?;
+        }
     }
     v.check(c.slurm.throttle >= 1, "slurm.throttle", "at least 1", c.slurm.throttle)?;
     v.check(c.slurm.batch_size >= 1, "slurm.batch_size", "at least 1", c.slurm.batch_size)?;

@@ -299,7 +299,20 @@ pub fn plan(loaded: &Loaded) -> Result<Plan> {
             phys.zeta = z;
         }
         let mut inputs = Vec::new();
+        if st.param == "seeds" {
+            // one run per seed; setting k uses seeds[..k]
+            let n = base.clone();
+            let most = st.values.iter().copied().fold(0.0, f64::max) as usize;
+            for &seed in base.seeds.iter().take(most) {
+                let spec = run_spec(phys, &n, seed);
+                let node = g.add(format!("probe/{sname}/seed{seed}"), "simulate_probe", to_value(&spec)?, vec![])?;
+                inputs.push((format!("seed{seed}"), node));
+            }
+        }
         for (i, v) in st.values.iter().enumerate() {
+            if st.param == "seeds" {
+                break;
+            }
             let mut n = base.clone();
             match st.param.as_str() {
                 "dt" => n.dt = *v,
@@ -327,6 +340,9 @@ pub fn plan(loaded: &Loaded) -> Result<Plan> {
             d_small: st.d_small,
             d_large: st.d_large,
             radius: c.model.radius,
+            pressure: c.analysis.pressure.clone(),
+            gr: c.analysis.gr.clone(),
+            sq: c.analysis.sq.clone(),
         })?;
         let name = format!("study-{sname}");
         let summary = g.add(format!("study/{sname}"), "study", sp, inputs)?;

@@ -190,10 +190,12 @@ where
                             .map_err(|e| anyhow!("{e:?}"))?;
                     }
                     if e.is_finite() && e > 0.0 {
+                        // on a log axis a bar reaching zero is cut at the axis floor
+                        let lo = if p.log_y && y - e <= 0.0 { y0 } else { y - e };
                         chart
                             .draw_series(std::iter::once(ErrorBar::new_vertical(
                                 x,
-                                y - e,
+                                lo,
                                 y,
                                 y + e,
                                 c.stroke_width(2),
@@ -590,15 +592,31 @@ pub fn render_panel(
             let cost: Vec<f64> = stable.iter().map(|r| r["wall_seconds"].as_f64().unwrap_or(f64::NAN)).collect();
             let mut series = Vec::new();
             let d_of = |k: &str| s["d"][k].as_f64().map(|v| format!("{v} D")).unwrap_or_else(|| k.to_string());
-            for (i, k) in ["r_small", "r_large"].iter().enumerate() {
+            let refrow = rows.iter().find(|r| r["value"] == s["reference"]);
+            let keys = [
+                ("r_small", format!("r({})", d_of("small"))),
+                ("r_large", format!("r({})", d_of("large"))),
+                ("crossover_d", "crossover".to_string()),
+                ("segregation_length", "segregation length".to_string()),
+                ("sq_low_q_wavelength", "S(q) low-q wavelength".to_string()),
+            ];
+            for (i, (k, label)) in keys.iter().enumerate() {
+                let Some(refm) = refrow.and_then(|r| r[*k]["mean"].as_f64()).filter(|m| m.abs() > 0.0) else {
+                    continue;
+                };
                 // the reference itself (error 0) cannot sit on a log axis: leave it out
                 let keep: Vec<usize> = (0..stable.len())
-                    .filter(|&j| stable[j]["error"][k]["diff"].as_f64().is_some_and(|d| d != 0.0))
+                    .filter(|&j| stable[j]["error"][*k]["diff"].as_f64().is_some_and(|d| d != 0.0 && d.is_finite()))
                     .collect();
+                if keep.is_empty() {
+                    continue;
+                }
                 let err: Vec<f64> =
-                    keep.iter().map(|&j| stable[j]["error"][k]["diff"].as_f64().unwrap().abs()).collect();
-                let unc: Vec<f64> =
-                    keep.iter().map(|&j| stable[j]["error"][k]["uncertainty"].as_f64().unwrap_or(f64::NAN)).collect();
+                    keep.iter().map(|&j| (stable[j]["error"][*k]["diff"].as_f64().unwrap() / refm).abs()).collect();
+                let unc: Vec<f64> = keep
+                    .iter()
+                    .map(|&j| stable[j]["error"][*k]["uncertainty"].as_f64().unwrap_or(f64::NAN) / refm.abs())
+                    .collect();
                 let x: Vec<f64> = keep.iter().map(|&j| cost[j]).collect();
                 // Pareto front: no other setting is both cheaper and more accurate
                 let front: Vec<bool> = (0..x.len())
@@ -608,22 +626,13 @@ pub fn render_panel(
                     })
                     .collect();
                 series.push(Series {
-                    name: format!("|Δ r({})| (filled: Pareto front)", d_of(if i == 0 { "small" } else { "large" })),
-                    x: x.clone(),
+                    name: label.clone(),
+                    x,
                     y: err,
-                    err: vec![],
+                    err: unc,
                     xerr: vec![],
                     hollow: front.iter().map(|f| !f).collect(),
-                    color: PALETTE[i],
-                });
-                series.push(Series {
-                    name: format!("seed-to-seed uncertainty of Δ r({})", d_of(if i == 0 { "small" } else { "large" })),
-                    x,
-                    y: unc,
-                    err: vec![],
-                    xerr: vec![],
-                    hollow: vec![],
-                    color: PALETTE[i + 2],
+                    color: PALETTE[i % PALETTE.len()],
                 });
             }
             let marks: Vec<(f64, String)> = stable
@@ -635,15 +644,15 @@ pub fn render_panel(
             line_plot(
                 &LinePlot {
                     title: format!("{panel}: cost vs error, sweep of {param}"),
-                    x_label: "cost (wall seconds per run)".into(),
-                    y_label: "error vs reference (|Δ r|)".into(),
+                    x_label: if param == "numerics.seeds" { "cost (wall seconds, all seeds)".into() } else { "cost (wall seconds per run)".into() },
+                    y_label: "relative error vs reference".into(),
                     log_x: true,
                     log_y: true,
                     series,
                     h_line: None,
                     v_marks: marks,
                     note: Some(format!(
-                        "reference {} ; stable up to {}; {}",
+                        "bars: seed-to-seed uncertainty; filled: Pareto front; reference {} ; stable up to {}; {}",
                         s["reference"],
                         bound["largest_stable"],
                         match bound["smallest_unstable"].as_f64() {

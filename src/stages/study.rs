@@ -7,9 +7,11 @@
 //! correlation at a small and a large window, crossover, mean speed, mean area ratio) as mean
 //! +- SEM over seeds, and their error against the reference setting (the most expensive one).
 
-use super::simulate::{read_trajectory, summarize, write_trajectory};
+use super::analyses::{gr_summary, painted_fields, sq_summary};
+use super::simulate::{read_fields, read_trajectory, summarize, write_trajectory};
 use super::{read_json, sig, write_json};
-use crate::analysis::{stats, wincorr as wc};
+use crate::analysis::{pressure, rdf, sq, stats, wincorr as wc};
+use crate::config::{GrCfg, PressureCfg, PressureField, SqCfg};
 use crate::model::run::{run, RunSpec};
 use crate::pipeline::{RunCtx, Stage};
 use anyhow::Result;
@@ -60,9 +62,50 @@ pub struct StudyParams {
     pub d_large: f64,
     #[serde(rename = "model.radius")]
     pub radius: f64,
+    #[serde(rename = "analysis.pressure")]
+    pub pressure: PressureCfg,
+    #[serde(rename = "analysis.gr")]
+    pub gr: GrCfg,
+    #[serde(rename = "analysis.sq")]
+    pub sq: SqCfg,
 }
 
 pub struct Study;
+
+/// Segregation length (interpolated crossing, cell diameters) and whether it had enough
+/// high/low cells; None when g_cross never crosses 1 in range or r_max does not fit the box.
+fn segregation(t: &super::simulate::TrajView, p: &StudyParams) -> Option<f64> {
+    let d = 2.0 * p.radius;
+    // a small box caps the range at half its side (the crossing may then lie beyond it)
+    let r_max = (p.gr.r_max * d).min((t.l as f64 / 2.0 - p.gr.dr * d).max(p.gr.dr * d));
+    let vals = match p.pressure.field {
+        PressureField::Osm => &t.p_osm,
+        PressureField::Int => &t.p_int,
+    };
+    let mut g = rdf::Rdf::new(t.l as f64, r_max, p.gr.dr * d);
+    for f in 0..t.frames {
+        let s = f * t.cells..(f + 1) * t.cells;
+        let pts: Vec<(f64, f64)> = t.x[s.clone()].iter().zip(&t.y[s.clone()]).map(|(a, b)| (*a, *b)).collect();
+        let lab = pressure::labels(&vals[s], p.pressure.high_fraction, p.pressure.low_fraction);
+        g.add_frame(&pts, &lab);
+    }
+    gr_summary(&g, d, p.gr.r_excl, p.gr.min_cells).segregation_length_interp
+}
+
+/// Low-q peak wavelength of S(q) (cell diameters) as the sq stage computes it; Err(reason)
+/// when there are no field snapshots or the peak is unresolved.
+fn sq_low_q(dir: &std::path::Path, p: &StudyParams) -> Result<Option<f64>, &'static str> {
+    let (times, mut fields, l) = read_fields(dir, "osm").map_err(|_| "no field snapshots")?;
+    if times.is_empty() {
+        return Err("no field snapshots");
+    }
+    if p.sq.source == crate::config::SqSource::Cells {
+        fields = painted_fields(dir, p.pressure.field, &times).map_err(|_| "no owner fields")?;
+    }
+    let list: Vec<sq::RadialS> = fields.iter().map(|f| sq::structure_factor(f, l)).collect();
+    let s = sq_summary(&sq::average(&list), list.len(), 2.0 * p.radius, p.sq.split_diameters, p.sq.unresolved_bins);
+    Ok(s.low_q_wavelength)
+}
 
 fn nearest(d: &[f64], target: f64) -> usize {
     (0..d.len()).min_by(|&a, &b| (d[a] - target).abs().total_cmp(&(d[b] - target).abs())).unwrap()
@@ -73,8 +116,8 @@ impl Stage for Study {
         "study"
     }
     fn version(&self) -> u32 {
-        // 2: records the compared windows
-        2
+        // 2: records the compared windows; 3: segregation length, S(q) low-q peak, seeds sweep
+        3
     }
     fn describe(&self) -> &'static str {
         "a speed-accuracy sweep: cost and key numbers per setting, errors against the reference"
@@ -86,9 +129,20 @@ impl Stage for Study {
         for (i, v) in p.values.iter().enumerate() {
             let mut cost = Vec::new();
             let (mut rs, mut rl, mut cr, mut sp, mut ar) = (vec![], vec![], vec![], vec![], vec![]);
+            let (mut seg, mut sqw, mut sq_unresolved, mut sq_missing) = (vec![], vec![], 0usize, None);
             let mut unstable: Option<Value> = None;
-            for s in &p.seeds {
-                let dir = ctx.input(&format!("v{i:02}/seed{s}"))?;
+            // a seeds study uses the first `value` seeds; every other study all of them
+            let seeds: Vec<u64> = if p.param == "numerics.seeds" {
+                p.seeds.iter().copied().take(*v as usize).collect()
+            } else {
+                p.seeds.clone()
+            };
+            for s in &seeds {
+                let dir = if p.param == "numerics.seeds" {
+                    ctx.input(&format!("seed{s}"))?
+                } else {
+                    ctx.input(&format!("v{i:02}/seed{s}"))?
+                };
                 let man: Value = read_json(&dir.parent().unwrap().join("manifest.json"))?;
                 cost.push(man["seconds"].as_f64().unwrap_or(f64::NAN));
                 if dir.join("unstable.json").exists() {
@@ -113,11 +167,23 @@ impl Stage for Study {
                 cr.push(wc::crossover(&dd, &r).unwrap_or(f64::NAN));
                 sp.push(stats::mean(&speed));
                 ar.push(t.summary.mean_area_ratio);
+                seg.push(segregation(&t, &p).unwrap_or(f64::NAN));
+                match sq_low_q(dir, &p) {
+                    Ok(Some(w)) => sqw.push(w),
+                    Ok(None) => sq_unresolved += 1,
+                    Err(why) => sq_missing = Some(why),
+                }
             }
+            // cost of a setting: all its runs (a seeds study pays per seed)
+            let cost_total = if p.param == "numerics.seeds" { cost.iter().sum::<f64>() } else { stats::mean(&cost) };
             let ms = |v: &[f64]| json!({"mean": sig(stats::mean(v), 6), "sem": sig(stats::sem(v), 4)});
             rows.push(json!({
-                "value": v, "wall_seconds": stats::mean(&cost), "stable": unstable.is_none(), "unstable": unstable,
+                "value": v, "wall_seconds": cost_total, "stable": unstable.is_none(), "unstable": unstable,
                 "r_small": ms(&rs), "r_large": ms(&rl), "crossover_d": ms(&cr), "mean_speed": ms(&sp), "mean_area_ratio": ms(&ar),
+                "segregation_length": ms(&seg),
+                "sq_low_q_wavelength": if let Some(why) = sq_missing { json!({"status": why}) }
+                    else if sqw.is_empty() { json!({"status": "unresolved", "unresolved_seeds": sq_unresolved}) }
+                    else { json!({"mean": sig(stats::mean(&sqw), 6), "sem": sig(stats::sem(&sqw), 4), "unresolved_seeds": sq_unresolved}) },
             }));
         }
         // reference: the most expensive stable setting
@@ -132,11 +198,16 @@ impl Stage for Study {
                     continue;
                 }
                 let mut errs = serde_json::Map::new();
-                for k in ["r_small", "r_large", "mean_speed", "mean_area_ratio"] {
+                for k in ["r_small", "r_large", "crossover_d", "segregation_length", "sq_low_q_wavelength", "mean_speed", "mean_area_ratio"] {
+                    if row[k]["mean"].is_null() || refv[k]["mean"].is_null() {
+                        continue;
+                    }
                     let (a, b) =
                         (row[k]["mean"].as_f64().unwrap_or(f64::NAN), refv[k]["mean"].as_f64().unwrap_or(f64::NAN));
                     let (ea, eb) = (row[k]["sem"].as_f64().unwrap_or(0.0), refv[k]["sem"].as_f64().unwrap_or(0.0));
-                    let unc = (ea * ea + eb * eb).sqrt();
+                    // a seeds study's settings share seeds with the reference: compare against
+                    // the setting's own SEM only
+                    let unc = if p.param == "numerics.seeds" { ea } else { (ea * ea + eb * eb).sqrt() };
                     errs.insert(k.into(), json!({"diff": sig(a - b, 4), "uncertainty": sig(unc, 4), "within": (a - b).abs() <= unc.max(1e-12) * 1.0}));
                 }
                 row["error"] = Value::Object(errs);
