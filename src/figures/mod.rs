@@ -115,7 +115,7 @@ where
         .flat_map(|s| {
             (0..s.y.len()).flat_map(|i| {
                 let (y, e) = (s.y[i], s.err.get(i).copied().filter(|e| e.is_finite()).unwrap_or(0.0).max(0.0));
-                [y - e.min(y.abs() * 10.0 + 10.0), y + e]
+                [y, y - e.min(y.abs() * 10.0 + 10.0), y + e]
             })
         })
         .chain(p.h_line);
@@ -644,7 +644,11 @@ pub fn render_panel(
             line_plot(
                 &LinePlot {
                     title: format!("{panel}: cost vs error, sweep of {param}"),
-                    x_label: if param == "numerics.seeds" { "cost (wall seconds, all seeds)".into() } else { "cost (wall seconds per run)".into() },
+                    x_label: if param == "numerics.seeds" {
+                        "cost (wall seconds, all seeds)".into()
+                    } else {
+                        "cost (wall seconds per run)".into()
+                    },
                     y_label: "relative error vs reference".into(),
                     log_x: true,
                     log_y: true,
@@ -652,12 +656,11 @@ pub fn render_panel(
                     h_line: None,
                     v_marks: marks,
                     note: Some(format!(
-                        "bars: seed-to-seed uncertainty; filled: Pareto front; reference {} ; stable up to {}; {}",
-                        s["reference"],
-                        bound["largest_stable"],
+                        "bars: seed-to-seed uncertainty; filled: Pareto front; reference {}{}",
+                        tick(s["reference"].as_f64().unwrap_or(f64::NAN)),
                         match bound["smallest_unstable"].as_f64() {
-                            Some(u) => format!("unstable from {u}"),
-                            None => "no setting unstable".to_string(),
+                            Some(u) => format!("; unstable from {}", tick(u)),
+                            None => String::new(),
                         }
                     )),
                     legend: SeriesLabelPosition::MiddleRight,

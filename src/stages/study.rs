@@ -198,7 +198,15 @@ impl Stage for Study {
                     continue;
                 }
                 let mut errs = serde_json::Map::new();
-                for k in ["r_small", "r_large", "crossover_d", "segregation_length", "sq_low_q_wavelength", "mean_speed", "mean_area_ratio"] {
+                for k in [
+                    "r_small",
+                    "r_large",
+                    "crossover_d",
+                    "segregation_length",
+                    "sq_low_q_wavelength",
+                    "mean_speed",
+                    "mean_area_ratio",
+                ] {
                     if row[k]["mean"].is_null() || refv[k]["mean"].is_null() {
                         continue;
                     }

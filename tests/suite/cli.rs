@@ -321,3 +321,99 @@ fn fttc_from_a_pivlab_export_matches_the_shipped_traction() {
     // same tolerance as the library test: within 1 % (measured 0.5 %)
     assert!((num / den).sqrt() < 0.01, "relative L2 {}", (num / den).sqrt());
 }
+
+#[test]
+fn bism_command_reads_mat_and_npy_and_refuses_bad_input() {
+    let d = tempfile::tempdir().unwrap();
+    let out = d.path().join("s").display().to_string();
+    let (code, so, err) = episcale(&[
+        "bism",
+        "--tx",
+        "data/pmarcq-bism/Traction_field.mat:traction.frame1.tx",
+        "--ty",
+        "data/pmarcq-bism/traction_ty_kPa.npy",
+        "--spacing",
+        "2",
+        "--lambda",
+        "map",
+        "--free-edges",
+        "--out",
+        &out,
+    ]);
+    assert_eq!(code, 0, "{err}");
+    let j: serde_json::Value = serde_json::from_str(&so).unwrap();
+    assert_eq!(j["unknowns"], 10200);
+    assert_eq!(j["lambda_trace"].as_array().unwrap().len(), 10);
+    assert!(j["r2"].as_f64().unwrap() > 0.99 && j["warnings"].as_array().unwrap().is_empty(), "{so}");
+    for f in ["sxx", "syy", "sxy"] {
+        assert_eq!(episcale::npy::read(&d.path().join(format!("s/{f}.npy"))).unwrap().shape, vec![50, 50]);
+    }
+    // mismatched grids, a bad Lambda, a missing .mat field, a truncated .npy
+    let cases: Vec<(Vec<String>, &str)> = vec![
+        (vec!["--ty".into(), "data/ladoux-mege-tfm-mdck/npy/stress_xx.npy:0".into()], "grid is 19 x 32, but"),
+        (vec!["--lambda".into(), "0".into()], "expected a positive number, `map` or `lcurve`, found `0`"),
+        (vec!["--tx".into(), "data/pmarcq-bism/Traction_field.mat:traction.frame2.tx".into()], "no field `frame2`"),
+    ];
+    for (over, want) in cases {
+        let mut args: Vec<String> = [
+            "bism",
+            "--tx",
+            "data/pmarcq-bism/traction_tx_kPa.npy",
+            "--ty",
+            "data/pmarcq-bism/traction_ty_kPa.npy",
+            "--spacing",
+            "2",
+            "--out",
+            &out,
+        ]
+        .iter()
+        .map(|s| s.to_string())
+        .collect();
+        for pair in over.chunks(2) {
+            let i = args.iter().position(|a| *a == pair[0]).unwrap_or(args.len());
+            if i == args.len() {
+                args.push(pair[0].clone());
+                args.push(pair[1].clone());
+            } else {
+                args[i + 1] = pair[1].clone();
+            }
+        }
+        let a: Vec<&str> = args.iter().map(|s| s.as_str()).collect();
+        let (code, _, err) = episcale(&a);
+        assert!(code != 0 && err.contains(want), "{a:?}: {err}");
+    }
+    let bytes = std::fs::read("data/pmarcq-bism/traction_tx_kPa.npy").unwrap();
+    let trunc = d.path().join("trunc.npy");
+    std::fs::write(&trunc, &bytes[..bytes.len() / 2]).unwrap();
+    let t = trunc.display().to_string();
+    let (code, _, err) = episcale(&["bism", "--tx", &t, "--ty", &t, "--spacing", "2", "--out", &out]);
+    assert!(code != 0 && err.contains("trunc.npy") && err.contains("truncated .npy data"), "{err}");
+}
+
+#[test]
+fn piv_command_writes_the_grids_in_image_convention() {
+    let d = tempfile::tempdir().unwrap();
+    let out = d.path().join("p").display().to_string();
+    let f = "data/ladoux-mege-tfm-mdck/forPIV";
+    let (code, so, err) =
+        episcale(&["piv", "--frame-a", &format!("{f}/0000.tif"), "--frame-b", &format!("{f}/0001.tif"), "--out", &out]);
+    assert_eq!(code, 0, "{err}");
+    let j: serde_json::Value = serde_json::from_str(&so).unwrap();
+    assert_eq!(j["grid"], serde_json::json!([19, 32]));
+    assert!(j["units"]["v"].as_str().unwrap().contains("DOWN"));
+    let x = episcale::npy::read(&d.path().join("p/x.npy")).unwrap();
+    let y = episcale::npy::read(&d.path().join("p/y.npy")).unwrap();
+    assert_eq!((x.data[1] - x.data[0], y.data[32] - y.data[0]), (16.0, 16.0));
+    let (code, _, err) = episcale(&[
+        "piv",
+        "--frame-a",
+        &format!("{f}/0000.tif"),
+        "--frame-b",
+        &format!("{f}/0001.tif"),
+        "--overlap",
+        "32",
+        "--out",
+        &out,
+    ]);
+    assert!(code != 0 && err.contains("--overlap") && err.contains("found 32"), "{err}");
+}
