@@ -162,6 +162,23 @@ pub struct ExperimentCfg {
     pub gr_dr: f64,
 }
 
+/// PIV settings for datasets that bring bead images (figure 3).
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct PivCfg {
+    pub passes: Vec<usize>,
+    pub overlap: f64,
+    pub final_iterations: usize,
+    pub median_threshold: f64,
+}
+
+/// FTTC settings: the Fiji plugin's regularisation (L = lambda_fiji^2, SI units).
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct FttcCfg {
+    pub lambda_fiji: f64,
+}
+
 /// BISM settings for datasets that bring tractions (figure 3).
 #[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
 #[serde(deny_unknown_fields)]
@@ -181,6 +198,8 @@ pub struct Analysis {
     pub wincorr: WincorrCfg,
     pub experiment: ExperimentCfg,
     pub bism: BismCfg,
+    pub piv: PivCfg,
+    pub fttc: FttcCfg,
 }
 
 /// What a panel shows (decides its stages and its renderer).
@@ -511,6 +530,16 @@ pub fn validate(c: &Config, origin: &str) -> Result<()> {
     if let Err(e) = a.bism.lambda.parse::<crate::experiment::bism::LambdaChoice>() {
         bail!("error in {origin}: `analysis.bism.lambda` must be {e}");
     }
+    v.check(
+        !a.piv.passes.is_empty() && a.piv.passes.iter().all(|w| *w >= 8 && w % 2 == 0),
+        "analysis.piv.passes",
+        "a non-empty list of even window sizes >= 8 px",
+        format!("{:?}", a.piv.passes),
+    )?;
+    v.check((0.0..0.95).contains(&a.piv.overlap), "analysis.piv.overlap", "a fraction in [0, 0.95)", a.piv.overlap)?;
+    v.check(a.piv.final_iterations >= 1, "analysis.piv.final_iterations", "at least 1", a.piv.final_iterations)?;
+    v.pos("analysis.piv.median_threshold", a.piv.median_threshold)?;
+    v.nonneg("analysis.fttc.lambda_fiji", a.fttc.lambda_fiji)?;
     v.pos("analysis.gr.dr", a.gr.dr)?;
     v.check(a.gr.r_max > a.gr.dr, "analysis.gr.r_max", &format!("> analysis.gr.dr ({})", a.gr.dr), a.gr.r_max)?;
     v.nonneg("analysis.gr.r_excl", a.gr.r_excl)?;

@@ -115,7 +115,7 @@ pub fn plan(loaded: &Loaded) -> Result<Plan> {
             for (role, f) in &ds.files {
                 let path = loaded.resolve(f);
                 // `{k}` runs over frames 1..=units.frames; the hash covers every frame's file
-                let hashed = if f.contains("{k}") {
+                let hashed = if f.contains('{') {
                     if frames == 0 {
                         missing =
                             Some(format!("dataset `{ds_name}`: file `{f}` ({role}) has `{{k}}` but no `units.frames`"));
@@ -123,8 +123,9 @@ pub fn plan(loaded: &Loaded) -> Result<Plan> {
                     }
                     (1..=frames)
                         .map(|k| {
-                            let pk =
-                                std::path::PathBuf::from(path.display().to_string().replace("{k}", &k.to_string()));
+                            let pk = crate::experiment::frame_path(&path.display().to_string(), k)
+                                .map(std::path::PathBuf::from)
+                                .map_err(|e| std::io::Error::new(std::io::ErrorKind::InvalidInput, e.to_string()))?;
                             crate::pipeline::hash::sha256_file(&pk)
                                 .map(|h| h.0)
                                 .map_err(|e| std::io::Error::new(e.kind(), format!("{}: {e}", pk.display())))
@@ -165,7 +166,21 @@ pub fn plan(loaded: &Loaded) -> Result<Plan> {
                 pressure: c.analysis.pressure.clone(),
                 r_excl: c.analysis.gr.r_excl,
             })?;
-            let traction = ["traction_txt", "traction_tx"].iter().any(|r| files.contains_key(*r));
+            let beads = files.contains_key("bead_a") && files.contains_key("bead_b");
+            let need = ["um_per_px", "young_pa", "poisson"];
+            if beads && matches!(p.kind, PanelKind::BismPressureMap | PanelKind::ExpGr) {
+                if let Some(k) = need.iter().find(|k| !ds.units.contains_key(**k)) {
+                    unavailable.insert(
+                        name.clone(),
+                        format!(
+                            "dataset `{ds_name}` has bead images but no `units.{k}` (bead images need {})",
+                            need.join(", ")
+                        ),
+                    );
+                    continue;
+                }
+            }
+            let traction = beads || ["traction_txt", "traction_tx"].iter().any(|r| files.contains_key(*r));
             let mut inputs = vec![];
             if matches!(p.kind, PanelKind::BismPressureMap | PanelKind::ExpGr) && traction {
                 let bname = format!("bism/{ds_name}");
@@ -188,7 +203,35 @@ pub fn plan(loaded: &Loaded) -> Result<Plan> {
                             spacing_um: ds.units.get("spacing_um").copied().unwrap_or(0.0),
                             bism: c.analysis.bism.clone(),
                         })?;
-                        g.add(bname, "bism", bp, vec![])?
+                        let mut bin = vec![];
+                        if beads {
+                            let pick = |m: &BTreeMap<String, String>| -> BTreeMap<String, String> {
+                                m.iter()
+                                    .filter(|(k, _)| k.starts_with("bead"))
+                                    .map(|(k, v)| (k.clone(), v.clone()))
+                                    .collect()
+                            };
+                            let pv = to_value(crate::stages::tfm::PivStackParams {
+                                dataset: ds_name.clone(),
+                                files: pick(&files),
+                                paths: pick(&paths),
+                                frames,
+                                piv: c.analysis.piv.clone(),
+                            })?;
+                            let piv = g.add(format!("piv/{ds_name}"), "piv_stack", pv, vec![])?;
+                            let unit = |k: &str| ds.units.get(k).copied().unwrap_or(f64::NAN);
+                            let fv = to_value(crate::stages::tfm::FttcStackParams {
+                                dataset: ds_name.clone(),
+                                um_per_px: unit("um_per_px"),
+                                young_pa: unit("young_pa"),
+                                poisson: unit("poisson"),
+                                fttc: c.analysis.fttc.clone(),
+                            })?;
+                            let ft =
+                                g.add(format!("fttc/{ds_name}"), "fttc_stack", fv, vec![("piv".to_string(), piv)])?;
+                            bin.push(("traction".to_string(), ft));
+                        }
+                        g.add(bname, "bism", bp, bin)?
                     }
                 };
                 inputs.push(("stress".to_string(), node));

@@ -25,6 +25,46 @@ use anyhow::{bail, Result};
 use std::collections::BTreeMap;
 use std::path::Path;
 
+/// The file of frame `k` (1-based) from a pattern: `{k}` is replaced by k, `{k:04}` by k
+/// zero-padded to 4 digits, and `{ak+b}` / `{ak-b:04}` by a*k + b (e.g. bead pairs
+/// `forPIV/{2k-2:04}.tif` and `forPIV/{2k-1:04}.tif`). Errors name the pattern.
+pub fn frame_path(pattern: &str, k: usize) -> Result<String> {
+    let mut out = String::new();
+    let mut rest = pattern;
+    while let Some(open) = rest.find('{') {
+        out.push_str(&rest[..open]);
+        let close =
+            rest[open..].find('}').ok_or_else(|| anyhow::anyhow!("unclosed `{{` in file pattern `{pattern}`"))? + open;
+        let spec = &rest[open + 1..close];
+        let (expr, width) = match spec.split_once(':') {
+            Some((e, w)) => {
+                let w: usize = w.trim_start_matches('0').parse().map_err(|_| {
+                    anyhow::anyhow!("file pattern `{pattern}`: expected a width like `:04`, found `:{w}`")
+                })?;
+                (e, w)
+            }
+            None => (spec, 0),
+        };
+        let bad = || {
+            anyhow::anyhow!("file pattern `{pattern}`: expected `{{k}}`, `{{2k-1}}` or `{{k:04}}`, found `{{{spec}}}`")
+        };
+        let kpos = expr.find('k').ok_or_else(bad)?;
+        let a: i64 = if kpos == 0 { 1 } else { expr[..kpos].parse().map_err(|_| bad())? };
+        let b: i64 = match &expr[kpos + 1..] {
+            "" => 0,
+            t => t.strip_prefix('+').unwrap_or(t).parse().map_err(|_| bad())?,
+        };
+        let v = a * k as i64 + b;
+        if v < 0 {
+            bail!("file pattern `{pattern}`: frame {k} gives a negative index {v}");
+        }
+        out.push_str(&format!("{v:0width$}"));
+        rest = &rest[close + 1..];
+    }
+    out.push_str(rest);
+    Ok(out)
+}
+
 /// Cells of one frame: positions (um) and speeds (um/h).
 #[derive(Debug, Clone, Default)]
 pub struct CellFrame {
@@ -333,6 +373,16 @@ pub fn read_trackmate_xml(path: &Path, um_per_unit: f64, s_per_frame: f64) -> Re
 #[cfg(test)]
 mod grid_tests {
     use super::*;
+
+    #[test]
+    fn frame_patterns_expand() {
+        assert_eq!(frame_path("a/Traction_PIV{k}.txt", 12).unwrap(), "a/Traction_PIV12.txt");
+        assert_eq!(frame_path("forPIV/{2k-2:04}.tif", 1).unwrap(), "forPIV/0000.tif");
+        assert_eq!(frame_path("forPIV/{2k-1:04}.tif", 8).unwrap(), "forPIV/0015.tif");
+        assert_eq!(frame_path("x{k:03}_{3k+1}.png", 2).unwrap(), "x002_7.png");
+        assert!(frame_path("x{j}.png", 1).unwrap_err().to_string().contains("expected `{k}`"));
+        assert!(frame_path("x{k-3}.png", 1).unwrap_err().to_string().contains("negative"));
+    }
 
     #[test]
     fn grid_statistics_are_placed_by_centre_and_gaps_stay_empty() {

@@ -216,7 +216,7 @@ impl Stage for ExpPanel {
                 }
             }
             PanelKind::BismPressureMap | PanelKind::ExpGr => {
-                let (pres, nf, ny, nx) = if let Ok(dir) = ctx.input("stress") {
+                let (pres, nf, ny, nx, sp) = if let Ok(dir) = ctx.input("stress") {
                     let (xx, yy) = (crate::npy::read(&dir.join("sxx.npy"))?, crate::npy::read(&dir.join("syy.npy"))?);
                     let info: Value = super::read_json(&dir.join("bism.json"))?;
                     let fr = info["frames"].as_array().cloned().unwrap_or_default();
@@ -235,7 +235,8 @@ impl Stage for ExpPanel {
                     }
                     // BISM: tension > 0, so pressure = -(sxx + syy) / 2
                     let pres: Vec<f64> = xx.data.iter().zip(&yy.data).map(|(a, b)| -(a + b) / 2.0).collect();
-                    (pres, xx.shape[0], xx.shape[1], xx.shape[2])
+                    let sp = info["spacing_um"].as_f64().ok_or_else(|| anyhow!("bism.json without spacing_um"))?;
+                    (pres, xx.shape[0], xx.shape[1], xx.shape[2], sp)
                 } else {
                     let path = p
                         .file("stress_iso")
@@ -245,9 +246,8 @@ impl Stage for ExpPanel {
                         bail!("error in {}: expected frames x rows x cols, found shape {:?}", path.display(), a.shape);
                     }
                     // stress_iso = (sxx + syy) / 2, tension > 0
-                    (a.data.iter().map(|v| -v).collect(), a.shape[0], a.shape[1], a.shape[2])
+                    (a.data.iter().map(|v| -v).collect(), a.shape[0], a.shape[1], a.shape[2], p.unit("spacing_um")?)
                 };
-                let sp = p.unit("spacing_um")?;
                 if p.kind == PanelKind::BismPressureMap {
                     let f0 = &pres[..nx * ny];
                     (
@@ -256,7 +256,7 @@ impl Stage for ExpPanel {
                                "field": f0.iter().map(|v| sig(*v, 6)).collect::<Vec<_>>()}),
                     )
                 } else {
-                    flags.push("no segmented cell centres in the traction data: g(r) of high/low-pressure stress nodes (10.24 um grid), normalised by the all-node histogram".into());
+                    flags.push(format!("no segmented cell centres in the traction data: g(r) of high/low-pressure stress nodes ({sp} um grid), normalised by the all-node histogram"));
                     let mut g = WindowRdf::new(p.exp.gr_r_max * dia, p.exp.gr_dr * dia);
                     for f in 0..nf {
                         let v = &pres[f * nx * ny..(f + 1) * nx * ny];

@@ -25,6 +25,8 @@ pub fn registry() -> Registry {
     r.add(Box::new(panel::PanelSummary));
     r.add(Box::new(experiment::ExpPanel));
     r.add(Box::new(tfm::BismStage));
+    r.add(Box::new(tfm::PivStack));
+    r.add(Box::new(tfm::FttcStack));
     r.add(Box::new(panel::Render));
     r.add(Box::new(study::SimulateProbe));
     r.add(Box::new(study::Study));

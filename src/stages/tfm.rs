@@ -35,7 +35,7 @@ fn tractions(p: &BismParams) -> Result<(Vec<(Vec<f64>, Vec<f64>)>, usize, usize)
         let mut out = Vec::new();
         let mut shape = None;
         for k in 1..=p.frames {
-            let path = pat.replace("{k}", &k.to_string());
+            let path = crate::experiment::frame_path(pat, k)?;
             let (tx, ty, r, c) = crate::experiment::read_pivlab_txt(Path::new(&path))?;
             match shape {
                 None => shape = Some((r, c)),
@@ -78,8 +78,26 @@ impl Stage for BismStage {
     fn run(&self, ctx: &RunCtx) -> Result<()> {
         let p: BismParams = ctx.params()?;
         let choice: LambdaChoice = p.bism.lambda.parse().map_err(|e| anyhow!("analysis.bism.lambda: {e}"))?;
-        let (frames, r, c) = tractions(&p)?;
-        let solver = Bism::new(r, c, p.spacing_um, p.bism.free_edges)?;
+        let (frames, r, c, spacing) = match ctx.input("traction") {
+            Ok(dir) => {
+                let (a, b) = (crate::npy::read(&dir.join("tx.npy"))?, crate::npy::read(&dir.join("ty.npy"))?);
+                let info: serde_json::Value = super::read_json(&dir.join("fttc.json"))?;
+                let (nf, r, c) = (a.shape[0], a.shape[1], a.shape[2]);
+                let n = r * c;
+                let fr = (0..nf)
+                    .map(|f| (a.data[f * n..(f + 1) * n].to_vec(), b.data[f * n..(f + 1) * n].to_vec()))
+                    .collect();
+                (fr, r, c, info["spacing_um"].as_f64().unwrap_or(p.spacing_um))
+            }
+            Err(_) => {
+                let (fr, r, c) = tractions(&p)?;
+                (fr, r, c, p.spacing_um)
+            }
+        };
+        if !(spacing > 0.0) {
+            bail!("dataset `{}`: BISM needs the node spacing (units.spacing_um), found {spacing}", p.dataset);
+        }
+        let solver = Bism::new(r, c, spacing, p.bism.free_edges)?;
         let res: Vec<_> = frames
             .par_iter()
             .enumerate()
@@ -103,7 +121,7 @@ impl Stage for BismStage {
         write_json(
             &ctx.out_file("bism.json"),
             &json!({
-                "dataset": p.dataset, "grid": [r, c], "spacing_um": p.spacing_um, "free_edges": p.bism.free_edges,
+                "dataset": p.dataset, "grid": [r, c], "spacing_um": spacing, "free_edges": p.bism.free_edges,
                 "lambda_method": p.bism.lambda,
                 "frames": res.iter().enumerate().map(|(k, s)| json!({
                     "frame": k + 1, "lambda": s.lambda, "r2": super::sig(s.r2, 8),
@@ -111,6 +129,138 @@ impl Stage for BismStage {
                 })).collect::<Vec<_>>(),
                 "units": {"stress": "Pa um", "sign": "tension positive; pressure = -(sxx+syy)/2"},
             }),
+        )
+    }
+}
+
+// ---------------------------------------------------------------- PIV and FTTC stacks
+
+#[derive(Debug, Clone, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct PivStackParams {
+    pub dataset: String,
+    pub files: BTreeMap<String, String>,
+    #[serde(rename = "_paths")]
+    pub paths: BTreeMap<String, String>,
+    pub frames: usize,
+    #[serde(rename = "analysis.piv")]
+    pub piv: crate::config::PivCfg,
+}
+
+/// `piv_stack`: PIV of each bead pair (frame k: `bead_a`, `bead_b` patterns) -> u.npy, v.npy
+/// (frames x rows x cols, px per pair, v positive down), x.npy, y.npy (window centres, px).
+pub struct PivStack;
+
+impl Stage for PivStack {
+    fn id(&self) -> &'static str {
+        "piv_stack"
+    }
+    fn version(&self) -> u32 {
+        1
+    }
+    fn describe(&self) -> &'static str {
+        "PIV of a dataset's bead-image pairs (relaxed vs loaded)"
+    }
+    fn run(&self, ctx: &RunCtx) -> Result<()> {
+        use crate::experiment::piv::{piv, PivOptions};
+        let p: PivStackParams = ctx.params()?;
+        let (pa, pb) = (
+            p.paths.get("bead_a").ok_or_else(|| anyhow!("dataset `{}` has no `bead_a`", p.dataset))?,
+            p.paths.get("bead_b").ok_or_else(|| anyhow!("dataset `{}` has no `bead_b`", p.dataset))?,
+        );
+        let opt = PivOptions {
+            passes: p.piv.passes.clone(),
+            overlap: p.piv.overlap,
+            final_iterations: p.piv.final_iterations,
+            median_threshold: p.piv.median_threshold,
+            ..Default::default()
+        };
+        let mut fields = Vec::new();
+        for k in 1..=p.frames {
+            let (fa, fb) = (crate::experiment::frame_path(pa, k)?, crate::experiment::frame_path(pb, k)?);
+            let a = crate::experiment::image::read(Path::new(&fa))?;
+            let b = crate::experiment::image::read(Path::new(&fb))?;
+            fields.push(piv(&a, &b, &opt).map_err(|e| anyhow!("dataset `{}` frame {k} ({fa}, {fb}): {e}", p.dataset))?);
+            ctx.progress.set_length(p.frames as u64);
+            ctx.progress.set_position(k as u64);
+        }
+        let f0 = fields.first().ok_or_else(|| anyhow!("dataset `{}`: units.frames is 0", p.dataset))?;
+        let (r, c) = (f0.rows(), f0.cols());
+        let shape = [fields.len(), r, c];
+        let cat = |g: fn(&crate::experiment::piv::PivField) -> &Vec<f64>| {
+            fields.iter().flat_map(|f| g(f).clone()).collect::<Vec<f64>>()
+        };
+        crate::npy::write_f64(&ctx.out_file("u.npy"), &shape, &cat(|f| &f.u))?;
+        crate::npy::write_f64(&ctx.out_file("v.npy"), &shape, &cat(|f| &f.v))?;
+        crate::npy::write_f64(&ctx.out_file("x.npy"), &[c], &f0.x)?;
+        crate::npy::write_f64(&ctx.out_file("y.npy"), &[r], &f0.y)?;
+        write_json(
+            &ctx.out_file("piv.json"),
+            &json!({"dataset": p.dataset, "grid": [r, c], "step_px": f0.step, "window_px": f0.window,
+                    "replaced": fields.iter().map(|f| f.replaced.iter().filter(|&&x| x).count()).collect::<Vec<_>>(),
+                    "units": {"u": "px per pair", "v": "px per pair, positive down"}}),
+        )
+    }
+}
+
+#[derive(Debug, Clone, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct FttcStackParams {
+    pub dataset: String,
+    pub um_per_px: f64,
+    pub young_pa: f64,
+    pub poisson: f64,
+    #[serde(rename = "analysis.fttc")]
+    pub fttc: crate::config::FttcCfg,
+}
+
+/// `fttc_stack`: tractions (Pa) of each PIV frame -> tx.npy, ty.npy (frames x rows x cols) and
+/// fttc.json with the node spacing (um).
+pub struct FttcStack;
+
+impl Stage for FttcStack {
+    fn id(&self) -> &'static str {
+        "fttc_stack"
+    }
+    fn version(&self) -> u32 {
+        1
+    }
+    fn describe(&self) -> &'static str {
+        "FTTC tractions of a PIV stack (Boussinesq, Tikhonov)"
+    }
+    fn run(&self, ctx: &RunCtx) -> Result<()> {
+        let p: FttcStackParams = ctx.params()?;
+        if !(p.young_pa > 0.0 && p.young_pa.is_finite()) {
+            bail!("dataset `{}`: `units.young_pa` must be a Young's modulus > 0 (Pa), found {}", p.dataset, p.young_pa);
+        }
+        if !(0.0..=0.5).contains(&p.poisson) {
+            bail!("dataset `{}`: `units.poisson` must be in [0, 0.5], found {}", p.dataset, p.poisson);
+        }
+        if !(p.um_per_px > 0.0) {
+            bail!("dataset `{}`: `units.um_per_px` must be > 0, found {}", p.dataset, p.um_per_px);
+        }
+        let dir = ctx.input("piv")?;
+        let (u, v) = (crate::npy::read(&dir.join("u.npy"))?, crate::npy::read(&dir.join("v.npy"))?);
+        let info: serde_json::Value = super::read_json(&dir.join("piv.json"))?;
+        let step = info["step_px"].as_f64().ok_or_else(|| anyhow!("piv.json without step_px"))?;
+        let (nf, r, c) = (u.shape[0], u.shape[1], u.shape[2]);
+        let m = p.um_per_px * 1e-6; // m per px
+        let l = p.fttc.lambda_fiji * p.fttc.lambda_fiji;
+        let (mut tx, mut ty) = (Vec::with_capacity(u.data.len()), Vec::with_capacity(u.data.len()));
+        for f in 0..nf {
+            let s = f * r * c..(f + 1) * r * c;
+            let ux: Vec<f64> = u.data[s.clone()].iter().map(|x| x * m).collect();
+            let uy: Vec<f64> = v.data[s].iter().map(|x| x * m).collect();
+            let (a, b) = crate::experiment::fttc::traction(&ux, &uy, r, c, step * m, p.young_pa, p.poisson, l);
+            tx.extend(a);
+            ty.extend(b);
+        }
+        crate::npy::write_f64(&ctx.out_file("tx.npy"), &[nf, r, c], &tx)?;
+        crate::npy::write_f64(&ctx.out_file("ty.npy"), &[nf, r, c], &ty)?;
+        write_json(
+            &ctx.out_file("fttc.json"),
+            &json!({"dataset": p.dataset, "spacing_um": step * p.um_per_px, "young_pa": p.young_pa, "poisson": p.poisson,
+                    "tikhonov_L": l, "units": {"traction": "Pa", "axes": "image convention (y down), as the PIV"}}),
         )
     }
 }

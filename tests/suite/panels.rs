@@ -131,3 +131,32 @@ fn coarse_maps_from_a_users_grid_statistics() {
     // speed map: |mean velocity| in um/h at (i=1, j=0): 0.001 um/s = 3.6 um/h
     assert_eq!(s["curves"]["field"][1].as_f64(), Some(3.6));
 }
+
+/// Figure 3 from raw bead images: PIV -> FTTC -> BISM as three DAG stages (two of the shipped
+/// MDCK pairs), and the errors a user sees when the substrate is not described.
+#[test]
+fn fig3_from_raw_bead_images() {
+    let dir = tempfile::tempdir().unwrap();
+    let f = "data/ladoux-mege-tfm-mdck/forPIV";
+    let mut sets = temp_sets(dir.path());
+    sets.push(format!(
+        "datasets.mdck_tfm.files={{bead_a=\"{f}/{{14k-14:04}}.tif\", bead_b=\"{f}/{{14k-13:04}}.tif\"}}"
+    ));
+    sets.push(
+        "datasets.mdck_tfm.units={cell_diameter_um=24.0, frames=2, um_per_px=0.64, young_pa=15000.0, poisson=0.5}"
+            .into(),
+    );
+    let cfg =
+        ConfigArgs { config: PathBuf::from("paper.toml"), preset: Some("ci".into()), sets: sets.clone(), quiet: true };
+    commands::build(&["fig3b".into()], &cfg, false, false, 1).unwrap();
+    let v: Value = serde_json::from_slice(&std::fs::read(dir.path().join("figures/fig3b.json")).unwrap()).unwrap();
+    assert!(v["flags"].to_string().contains("stress by BISM"), "{}", v["flags"]);
+    let seg = v["key_numbers"]["segregation_length"]["value"].as_f64();
+    assert!(seg.is_some_and(|s| s > 0.5 && s < 6.0), "{seg:?}");
+    // E <= 0 is refused with the key named
+    let mut bad = sets.clone();
+    bad.push("datasets.mdck_tfm.units.young_pa=-1.0".into());
+    let cfg = ConfigArgs { config: PathBuf::from("paper.toml"), preset: Some("ci".into()), sets: bad, quiet: true };
+    let e = format!("{:#}", commands::build(&["fig3b".into()], &cfg, false, false, 1).unwrap_err());
+    assert!(e.contains("units.young_pa") && e.contains("found -1"), "{e}");
+}
