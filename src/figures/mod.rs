@@ -656,10 +656,10 @@ pub fn render_panel(
                     h_line: None,
                     v_marks: marks,
                     note: Some(format!(
-                        "bars: seed-to-seed uncertainty; filled: Pareto front; reference {}{}",
+                        "filled: Pareto front; bars: seed-to-seed; ref {}{}",
                         tick(s["reference"].as_f64().unwrap_or(f64::NAN)),
                         match bound["smallest_unstable"].as_f64() {
-                            Some(u) => format!("; unstable from {}", tick(u)),
+                            Some(u) => format!("; unstable {}", tick(u)),
                             None => String::new(),
                         }
                     )),
