@@ -505,6 +505,7 @@ fn exec_spec(
         inputs.iter().map(|(r, m)| (r.clone(), store.out_dir(&m.key))).collect();
     let progress = ui.bar(&spec.node);
     let t0 = Instant::now();
+    let cpu0 = crate::pipeline::store::process_cpu_seconds();
     let out = work.join("out");
     let ctx = RunCtx { node: &spec.node, params: &spec.params, inputs: &input_dirs, out: &out, progress: &progress };
     let res = stage.run(&ctx);
@@ -514,8 +515,12 @@ fn exec_spec(
         return Err(e.context(format!("stage `{}` ({}) failed", spec.node, key.short())));
     }
     let secs = t0.elapsed().as_secs_f64();
+    let cpu = match (cpu0, crate::pipeline::store::process_cpu_seconds()) {
+        (Some(a), Some(b)) => Some(b - a),
+        _ => None,
+    };
     let preimage = spec_preimage(spec, inputs);
-    let m = store.commit(&work, key, &spec.node, &spec.stage, &preimage, spec, secs)?;
+    let m = store.commit(&work, key, &spec.node, &spec.stage, &preimage, spec, secs, cpu)?;
     store.record_node(&NodeRecord { node: spec.node.clone(), key: key.clone(), preimage })?;
     std::fs::remove_file(store.root.join("specs").join(format!("{}.json", key.0))).ok();
     ui.line(&format!("built {} ({}) in {:.2} s", spec.node, key.short(), secs));

@@ -55,6 +55,22 @@ pub struct Manifest {
     pub files: Vec<FileRecord>,
     /// Wall seconds the stage took (informative; not part of any hash).
     pub seconds: f64,
+    /// CPU seconds of the process while the stage ran (user + system, from /proc/self/stat;
+    /// exact when it ran alone, e.g. `--jobs 1`; informative, not hashed; absent on entries
+    /// written before this field existed or where /proc is unavailable).
+    #[serde(default)]
+    pub cpu_seconds: Option<f64>,
+}
+
+/// User + system CPU seconds of this process so far (Linux /proc; None elsewhere).
+pub fn process_cpu_seconds() -> Option<f64> {
+    let s = fs::read_to_string("/proc/self/stat").ok()?;
+    // fields after the parenthesised command name; utime and stime are fields 14 and 15
+    let rest = &s[s.rfind(')')? + 2..];
+    let f: Vec<&str> = rest.split_whitespace().collect();
+    let (u, st): (f64, f64) = (f.get(11)?.parse().ok()?, f.get(12)?.parse().ok()?);
+    // USER_HZ is 100 on every Linux ABI Rust targets
+    Some((u + st) / 100.0)
 }
 
 /// How to run a stage from its key alone (`exec-stage`).
@@ -212,6 +228,7 @@ impl Store {
         Ok(dir)
     }
 
+    #[allow(clippy::too_many_arguments)]
     /// Seal a work folder whose `out/` is complete: hash the files, write preimage and
     /// manifest (last), fsync, and rename it into `entries/<key>`.
     pub fn commit(
@@ -223,6 +240,7 @@ impl Store {
         preimage: &serde_json::Value,
         spec: &Spec,
         seconds: f64,
+        cpu_seconds: Option<f64>,
     ) -> Result<Manifest> {
         let out = work.join("out");
         let mut names = Vec::new();
@@ -242,6 +260,7 @@ impl Store {
             output_hash: output_hash(&files),
             files,
             seconds,
+            cpu_seconds,
         };
         write_atomic(&work.join("preimage.json"), &serde_json::to_vec_pretty(preimage)?)?;
         write_atomic(&work.join("spec.json"), &serde_json::to_vec_pretty(spec)?)?;

@@ -128,6 +128,7 @@ impl Stage for Study {
         let mut rows = Vec::new();
         for (i, v) in p.values.iter().enumerate() {
             let mut cost = Vec::new();
+            let mut cpu: Vec<Option<f64>> = Vec::new();
             let (mut rs, mut rl, mut cr, mut sp, mut ar) = (vec![], vec![], vec![], vec![], vec![]);
             let (mut seg, mut sqw, mut sq_unresolved, mut sq_missing) = (vec![], vec![], 0usize, None);
             let mut unstable: Option<Value> = None;
@@ -145,6 +146,7 @@ impl Stage for Study {
                 };
                 let man: Value = read_json(&dir.parent().unwrap().join("manifest.json"))?;
                 cost.push(man["seconds"].as_f64().unwrap_or(f64::NAN));
+                cpu.push(man["cpu_seconds"].as_f64());
                 if dir.join("unstable.json").exists() {
                     unstable = Some(read_json(&dir.join("unstable.json"))?);
                     continue;
@@ -176,9 +178,12 @@ impl Stage for Study {
             }
             // cost of a setting: all its runs (a seeds study pays per seed)
             let cost_total = if p.param == "numerics.seeds" { cost.iter().sum::<f64>() } else { stats::mean(&cost) };
+            let cpu_all: Option<Vec<f64>> = cpu.iter().copied().collect();
+            let cpu_total =
+                cpu_all.map(|c| if p.param == "numerics.seeds" { c.iter().sum::<f64>() } else { stats::mean(&c) });
             let ms = |v: &[f64]| json!({"mean": sig(stats::mean(v), 6), "sem": sig(stats::sem(v), 4)});
             rows.push(json!({
-                "value": v, "wall_seconds": cost_total, "stable": unstable.is_none(), "unstable": unstable,
+                "value": v, "wall_seconds": cost_total, "cpu_seconds": cpu_total, "stable": unstable.is_none(), "unstable": unstable,
                 "r_small": ms(&rs), "r_large": ms(&rl), "crossover_d": ms(&cr), "mean_speed": ms(&sp), "mean_area_ratio": ms(&ar),
                 "segregation_length": ms(&seg),
                 "sq_low_q_wavelength": if let Some(why) = sq_missing { json!({"status": why}) }
@@ -234,7 +239,7 @@ impl Stage for Study {
                     "d": {"small": p.d_small, "large": p.d_large},
                     "reference": reference.map(|i| rows[i]["value"].clone()), "stability": boundary, "rows": rows,
                     "key_numbers": {}, "flags": [], "curves": {},
-                    "note": "cost = wall seconds of each setting's simulate stage on this machine (from the cache manifest)"}),
+                    "note": "cost = wall seconds of each setting's simulate stage on this machine (from the cache manifest); cpu_seconds where the manifest records it (exact for builds with --jobs 1)"}),
         )
     }
 }
