@@ -650,7 +650,11 @@ pub fn render_panel(
                         "cost (wall seconds per run)".into()
                     },
                     y_label: "relative error vs reference".into(),
-                    log_x: true,
+                    // a log axis inside one decade gets no tick labels: go linear there
+                    log_x: {
+                        let c: Vec<f64> = cost.iter().copied().filter(|c| c.is_finite() && *c > 0.0).collect();
+                        c.iter().copied().fold(0.0, f64::max) > 10.0 * c.iter().copied().fold(f64::INFINITY, f64::min)
+                    },
                     log_y: true,
                     series,
                     h_line: None,
