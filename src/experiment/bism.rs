@@ -69,8 +69,6 @@ pub struct Bism {
     pattern: SymbolicSparseColMat<usize>,
     b_vals: Vec<f64>,
     ata_vals: Vec<f64>,
-    /// B as a full matrix-vector product (for sigma^T B sigma).
-    b_full: Vec<Vec<(usize, f64)>>,
     symbolic: SymbolicLlt<usize>,
     /// Gershgorin bounds on the largest eigenvalue of B and of l^2 A^T A.
     b_bound: f64,
@@ -207,8 +205,7 @@ impl Bism {
         faer::set_global_parallelism(faer::Par::Seq);
         let symbolic = SymbolicLlt::try_new(pattern.as_ref(), Side::Lower)
             .map_err(|e| anyhow::anyhow!("BISM symbolic Cholesky failed: {e:?}"))?;
-        // full B rows for products, and Gershgorin bounds
-        let mut b_full = vec![Vec::new(); ninf];
+        // Gershgorin bounds (row sums of |entries| of the symmetric matrices)
         let mut ata_abs = vec![0.0; ninf];
         let mut b_abs = vec![0.0; ninf];
         let cp = pattern.col_ptr();
@@ -216,12 +213,6 @@ impl Bism {
         for col in 0..ninf {
             for k in cp[col]..cp[col + 1] {
                 let row = ri[k];
-                if b_vals[k] != 0.0 {
-                    b_full[row].push((col, b_vals[k]));
-                    if row != col {
-                        b_full[col].push((row, b_vals[k]));
-                    }
-                }
                 b_abs[row] += b_vals[k].abs();
                 ata_abs[row] += ata_vals[k].abs();
                 if row != col {
@@ -232,7 +223,7 @@ impl Bism {
         }
         let b_bound = b_abs.iter().cloned().fold(0.0, f64::max);
         let ata_bound = ata_abs.iter().cloned().fold(0.0, f64::max);
-        Ok(Bism { rows, cols, spacing, a_rows, pattern, b_vals, ata_vals, b_full, symbolic, b_bound, ata_bound })
+        Ok(Bism { rows, cols, spacing, a_rows, pattern, b_vals, ata_vals, symbolic, b_bound, ata_bound })
     }
 
     /// Number of stress unknowns, 4N + 2(R + C).
@@ -271,8 +262,7 @@ impl Bism {
     }
 
     fn norms(&self, s: &[f64], t: &[f64]) -> (f64, f64) {
-        let prior: f64 =
-            self.b_full.iter().zip(s).map(|(row, &si)| si * row.iter().map(|&(k, v)| v * s[k]).sum::<f64>()).sum();
+        let prior: f64 = self.sym_apply(|k| self.b_vals[k], s).iter().zip(s).map(|(a, b)| a * b).sum();
         let res: f64 = self.apply_a(s).iter().zip(t).map(|(a, b)| (b - a) * (b - a)).sum();
         (prior, res)
     }
@@ -356,7 +346,7 @@ impl Bism {
         let b = self.rhs(&t);
         let s = self.solve(&llt, &b);
         // residual of the linear solve (K s - b)
-        let ks = self.k_apply(lambda, &s);
+        let ks = self.sym_apply(|k| lambda * self.b_vals[k] + self.ata_vals[k], &s);
         let bn = b.iter().map(|v| v * v).sum::<f64>().sqrt();
         let solve_residual = ks.iter().zip(&b).map(|(a, c)| (a - c) * (a - c)).sum::<f64>().sqrt() / bn.max(1e-300);
         // lambda_min(K) >= Lambda (B >= I); lambda_max <= Lambda |B| + |l^2 A^T A| (Gershgorin)
@@ -417,14 +407,15 @@ impl Bism {
         self.solve_at(lambda, &t)
     }
 
-    fn k_apply(&self, lambda: f64, s: &[f64]) -> Vec<f64> {
+    /// Product of the symmetric matrix whose lower triangle has values `val(k)` on the
+    /// pattern with `s`.
+    fn sym_apply(&self, val: impl Fn(usize) -> f64, s: &[f64]) -> Vec<f64> {
         let mut out = vec![0.0; s.len()];
         let cp = self.pattern.col_ptr();
         let ri = self.pattern.row_idx();
         for col in 0..s.len() {
             for k in cp[col]..cp[col + 1] {
-                let row = ri[k];
-                let v = lambda * self.b_vals[k] + self.ata_vals[k];
+                let (row, v) = (ri[k], val(k));
                 out[row] += v * s[col];
                 if row != col {
                     out[col] += v * s[row];

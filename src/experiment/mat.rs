@@ -177,10 +177,8 @@ pub fn decode(b: &[u8], name: &str) -> Result<MatFile> {
     if b.len() < 128 {
         return Err(err(format!("not a MATLAB v5 file (expected a 128-byte header, found {} bytes)", b.len())));
     }
-    if &b[..6] == b"MATLAB" && &b[126..128] != b"IM" {
-        if &b[126..128] == b"MI" {
-            return Err(err("big-endian .mat files are not supported".into()));
-        }
+    if &b[126..128] == b"MI" {
+        return Err(err("big-endian .mat files are not supported".into()));
     }
     if &b[126..128] != b"IM" {
         let hdf = b.len() > 520 && &b[512..516] == b"\x89HDF";

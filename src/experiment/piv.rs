@@ -153,15 +153,13 @@ pub fn piv(a: &Image, b: &Image, opt: &PivOptions) -> Result<PivField> {
         let half = (w as f64 - 1.0) / 2.0;
         let x: Vec<f64> = sx.iter().map(|&s| s as f64 + half).collect();
         let y: Vec<f64> = sy.iter().map(|&s| s as f64 + half).collect();
-        let (da, db) = match &pred {
-            Some(p) => deform(a, b, p),
-            None => (a.clone(), b.clone()),
-        };
+        let deformed = pred.as_ref().map(|p| deform(a, b, p));
+        let (da, db) = deformed.as_ref().map_or((a, b), |(x, y)| (x, y));
         let rows: Vec<Vec<(f64, f64)>> = sy
             .par_iter()
             .map(|&y0| {
                 let mut corr = Correlator::new(w);
-                sx.iter().map(|&x0| corr.displacement(&da, &db, x0, y0)).collect()
+                sx.iter().map(|&x0| corr.displacement(da, db, x0, y0)).collect()
             })
             .collect();
         let nx = sx.len();

@@ -1,7 +1,7 @@
 //! Analysis stages on a simulated trajectory: pressure labels, g(r), S(q), windowed
 //! density-velocity correlation. Lengths in their outputs are in cell diameters D = 2R.
 
-use super::simulate::{read_fields, read_trajectory};
+use super::simulate::{read_fields, read_trajectory, TrajView};
 use super::{sig, write_json};
 use crate::analysis::wincorr::divisors;
 use crate::analysis::{pressure, rdf, sq, wincorr};
@@ -45,10 +45,7 @@ impl Stage for Pressure {
     fn run(&self, ctx: &RunCtx) -> Result<()> {
         let p = ctx.params::<PressureParams>()?.pressure;
         let t = read_trajectory(ctx.input("traj")?)?;
-        let vals = match p.field {
-            PressureField::Osm => &t.p_osm,
-            PressureField::Int => &t.p_int,
-        };
+        let vals = t.pressure(p.field);
         let mut labels = Vec::with_capacity(vals.len());
         for f in 0..t.frames {
             let lab = pressure::labels(&vals[f * t.cells..(f + 1) * t.cells], p.high_fraction, p.low_fraction);
@@ -118,6 +115,15 @@ pub fn gr_csv(g: &rdf::Rdf, scale: f64) -> String {
     s
 }
 
+/// g(r) of a trajectory accumulated over its frames, with frame `f`'s high/low labels.
+pub fn trajectory_rdf(t: &TrajView, r_max: f64, dr: f64, labels: impl Fn(usize) -> Vec<i8>) -> rdf::Rdf {
+    let mut g = rdf::Rdf::new(t.l as f64, r_max, dr);
+    for f in 0..t.frames {
+        g.add_frame(&t.points(f), &labels(f));
+    }
+    g
+}
+
 /// Summary of an accumulated g(r); `scale` converts its length unit to the reported one.
 pub fn gr_summary(g: &rdf::Rdf, scale: f64, r_excl: f64, min_cells: usize) -> GrSummary {
     let rc: Vec<f64> = g.r_center().iter().map(|r| r / scale).collect();
@@ -160,13 +166,9 @@ impl Stage for Gr {
         if p.r_max * d >= t.l as f64 / 2.0 {
             bail!("g(r): r_max = {} D = {} must be < half the box ({})", p.r_max, p.r_max * d, t.l as f64 / 2.0);
         }
-        let mut g = rdf::Rdf::new(t.l as f64, p.r_max * d, p.dr * d);
-        for f in 0..t.frames {
-            let s = f * t.cells..(f + 1) * t.cells;
-            let pts: Vec<(f64, f64)> = t.x[s.clone()].iter().zip(&t.y[s.clone()]).map(|(a, b)| (*a, *b)).collect();
-            let lab: Vec<i8> = labels[s].iter().map(|&x| x as i8).collect();
-            g.add_frame(&pts, &lab);
-        }
+        let g = trajectory_rdf(&t, p.r_max * d, p.dr * d, |f| {
+            labels[f * t.cells..(f + 1) * t.cells].iter().map(|&x| x as i8).collect()
+        });
         std::fs::write(ctx.out_file("gr.csv"), gr_csv(&g, d))?;
         write_json(&ctx.out_file("summary.json"), &gr_summary(&g, d, p.r_excl, p.min_cells))
     }
@@ -244,10 +246,7 @@ pub struct Sq;
 pub fn painted_fields(dir: &std::path::Path, field: PressureField, times: &[f64]) -> Result<Vec<Vec<f64>>> {
     let t = read_trajectory(dir)?;
     let (_, owners, _) = read_fields(dir, "owner")?;
-    let per_cell = match field {
-        PressureField::Osm => &t.p_osm,
-        PressureField::Int => &t.p_int,
-    };
+    let per_cell = t.pressure(field);
     let mut out = Vec::new();
     for (k, tk) in times.iter().enumerate() {
         let f = t
@@ -262,6 +261,20 @@ pub fn painted_fields(dir: &std::path::Path, field: PressureField, times: &[f64]
     Ok(out)
 }
 
+/// S(q) radially averaged over a trajectory's field snapshots (the raw pressure field, or the
+/// per-cell pressure painted on each cell), with the number of snapshots.
+pub fn trajectory_sq(dir: &std::path::Path, source: SqSource, field: PressureField) -> Result<(sq::RadialS, usize)> {
+    let (times, mut fields, l) = read_fields(dir, field_name(field))?;
+    if source == SqSource::Cells {
+        fields = painted_fields(dir, field, &times)?;
+    }
+    if fields.is_empty() {
+        bail!("S(q): the trajectory has no field snapshots");
+    }
+    let list: Vec<sq::RadialS> = fields.iter().map(|f| sq::structure_factor(f, l)).collect();
+    Ok((sq::average(&list), list.len()))
+}
+
 impl Stage for Sq {
     fn id(&self) -> &'static str {
         "sq"
@@ -274,18 +287,9 @@ impl Stage for Sq {
     }
     fn run(&self, ctx: &RunCtx) -> Result<()> {
         let SqParams { sq: p, field, radius } = ctx.params()?;
-        let dir = ctx.input("traj")?;
-        let (times, mut fields, l) = read_fields(dir, field_name(field))?;
-        if p.source == SqSource::Cells {
-            fields = painted_fields(dir, field, &times)?;
-        }
-        if fields.is_empty() {
-            bail!("S(q): the trajectory has no field snapshots");
-        }
-        let list: Vec<sq::RadialS> = fields.iter().map(|f| sq::structure_factor(f, l)).collect();
-        let avg = sq::average(&list);
+        let (avg, snapshots) = trajectory_sq(ctx.input("traj")?, p.source, field)?;
         std::fs::write(ctx.out_file("sq.csv"), sq_csv(&avg))?;
-        let mut s = sq_summary(&avg, list.len(), 2.0 * radius, p.split_diameters, p.unresolved_bins);
+        let mut s = sq_summary(&avg, snapshots, 2.0 * radius, p.split_diameters, p.unresolved_bins);
         // FFT bits can differ between CPUs (rustfft picks SIMD paths at run time): round.
         s.s = s.s.iter().map(|v| sig(*v, 10)).collect();
         s.parseval_rel_error = sig(s.parseval_rel_error, 3);

@@ -103,6 +103,22 @@ pub struct TrajView {
     pub summary: RunSummary,
 }
 
+impl TrajView {
+    /// Per-cell pressure (frames x cells) of the chosen field.
+    pub fn pressure(&self, field: crate::config::PressureField) -> &[f64] {
+        match field {
+            crate::config::PressureField::Osm => &self.p_osm,
+            crate::config::PressureField::Int => &self.p_int,
+        }
+    }
+
+    /// Cell positions of frame `f`.
+    pub fn points(&self, f: usize) -> Vec<(f64, f64)> {
+        let s = f * self.cells..(f + 1) * self.cells;
+        self.x[s.clone()].iter().zip(&self.y[s]).map(|(a, b)| (*a, *b)).collect()
+    }
+}
+
 pub fn read_trajectory(dir: &Path) -> Result<TrajView> {
     let summary: RunSummary = super::read_json(&dir.join("run.json"))?;
     let get = |n: &str| -> Result<Vec<f64>> { Ok(npy::read(&dir.join(format!("{n}.npy")))?.data) };

@@ -7,11 +7,11 @@
 //! correlation at a small and a large window, crossover, mean speed, mean area ratio) as mean
 //! +- SEM over seeds, and their error against the reference setting (the most expensive one).
 
-use super::analyses::{gr_summary, painted_fields, sq_summary};
-use super::simulate::{read_fields, read_trajectory, summarize, write_trajectory};
+use super::analyses::{gr_summary, sq_summary, trajectory_rdf, trajectory_sq};
+use super::simulate::{read_trajectory, summarize, write_trajectory};
 use super::{read_json, sig, write_json};
-use crate::analysis::{pressure, rdf, sq, stats, wincorr as wc};
-use crate::config::{GrCfg, PressureCfg, PressureField, SqCfg};
+use crate::analysis::{pressure, stats, wincorr as wc};
+use crate::config::{GrCfg, PressureCfg, SqCfg};
 use crate::model::run::{run, RunSpec};
 use crate::pipeline::{RunCtx, Stage};
 use anyhow::Result;
@@ -78,33 +78,18 @@ fn segregation(t: &super::simulate::TrajView, p: &StudyParams) -> Option<f64> {
     let d = 2.0 * p.radius;
     // a small box caps the range at half its side (the crossing may then lie beyond it)
     let r_max = (p.gr.r_max * d).min((t.l as f64 / 2.0 - p.gr.dr * d).max(p.gr.dr * d));
-    let vals = match p.pressure.field {
-        PressureField::Osm => &t.p_osm,
-        PressureField::Int => &t.p_int,
-    };
-    let mut g = rdf::Rdf::new(t.l as f64, r_max, p.gr.dr * d);
-    for f in 0..t.frames {
-        let s = f * t.cells..(f + 1) * t.cells;
-        let pts: Vec<(f64, f64)> = t.x[s.clone()].iter().zip(&t.y[s.clone()]).map(|(a, b)| (*a, *b)).collect();
-        let lab = pressure::labels(&vals[s], p.pressure.high_fraction, p.pressure.low_fraction);
-        g.add_frame(&pts, &lab);
-    }
+    let vals = t.pressure(p.pressure.field);
+    let g = trajectory_rdf(t, r_max, p.gr.dr * d, |f| {
+        pressure::labels(&vals[f * t.cells..(f + 1) * t.cells], p.pressure.high_fraction, p.pressure.low_fraction)
+    });
     gr_summary(&g, d, p.gr.r_excl, p.gr.min_cells).segregation_length_interp
 }
 
-/// Low-q peak wavelength of S(q) (cell diameters) as the sq stage computes it; Err(reason)
-/// when there are no field snapshots or the peak is unresolved.
-fn sq_low_q(dir: &std::path::Path, p: &StudyParams) -> Result<Option<f64>, &'static str> {
-    let (times, mut fields, l) = read_fields(dir, "osm").map_err(|_| "no field snapshots")?;
-    if times.is_empty() {
-        return Err("no field snapshots");
-    }
-    if p.sq.source == crate::config::SqSource::Cells {
-        fields = painted_fields(dir, p.pressure.field, &times).map_err(|_| "no owner fields")?;
-    }
-    let list: Vec<sq::RadialS> = fields.iter().map(|f| sq::structure_factor(f, l)).collect();
-    let s = sq_summary(&sq::average(&list), list.len(), 2.0 * p.radius, p.sq.split_diameters, p.sq.unresolved_bins);
-    Ok(s.low_q_wavelength)
+/// Low-q peak wavelength of S(q) (cell diameters) as the sq stage computes it; Err when the
+/// trajectory has no field snapshots, Ok(None) when the peak is unresolved.
+fn sq_low_q(dir: &std::path::Path, p: &StudyParams) -> Result<Option<f64>> {
+    let (avg, snapshots) = trajectory_sq(dir, p.sq.source, p.pressure.field)?;
+    Ok(sq_summary(&avg, snapshots, 2.0 * p.radius, p.sq.split_diameters, p.sq.unresolved_bins).low_q_wavelength)
 }
 
 fn nearest(d: &[f64], target: f64) -> usize {
@@ -125,6 +110,9 @@ impl Stage for Study {
     fn run(&self, ctx: &RunCtx) -> Result<()> {
         let p: StudyParams = ctx.params()?;
         let dia = 2.0 * p.radius;
+        // a seeds study: setting k uses the first k seeds, pays for all of them, and shares its
+        // seeds with the reference
+        let seeds_study = p.param == "numerics.seeds";
         let mut rows = Vec::new();
         for (i, v) in p.values.iter().enumerate() {
             let mut cost = Vec::new();
@@ -133,17 +121,11 @@ impl Stage for Study {
             let (mut seg, mut sqw, mut sq_unresolved, mut sq_missing) = (vec![], vec![], 0usize, None);
             let mut unstable: Option<Value> = None;
             // a seeds study uses the first `value` seeds; every other study all of them
-            let seeds: Vec<u64> = if p.param == "numerics.seeds" {
-                p.seeds.iter().copied().take(*v as usize).collect()
-            } else {
-                p.seeds.clone()
-            };
+            let seeds: Vec<u64> =
+                if seeds_study { p.seeds.iter().copied().take(*v as usize).collect() } else { p.seeds.clone() };
             for s in &seeds {
-                let dir = if p.param == "numerics.seeds" {
-                    ctx.input(&format!("seed{s}"))?
-                } else {
-                    ctx.input(&format!("v{i:02}/seed{s}"))?
-                };
+                let dir =
+                    if seeds_study { ctx.input(&format!("seed{s}"))? } else { ctx.input(&format!("v{i:02}/seed{s}"))? };
                 let man: Value = read_json(&dir.parent().unwrap().join("manifest.json"))?;
                 cost.push(man["seconds"].as_f64().unwrap_or(f64::NAN));
                 cpu.push(man["cpu_seconds"].as_f64());
@@ -173,14 +155,13 @@ impl Stage for Study {
                 match sq_low_q(dir, &p) {
                     Ok(Some(w)) => sqw.push(w),
                     Ok(None) => sq_unresolved += 1,
-                    Err(why) => sq_missing = Some(why),
+                    Err(_) => sq_missing = Some("no field snapshots"),
                 }
             }
             // cost of a setting: all its runs (a seeds study pays per seed)
-            let cost_total = if p.param == "numerics.seeds" { cost.iter().sum::<f64>() } else { stats::mean(&cost) };
+            let cost_total = if seeds_study { cost.iter().sum::<f64>() } else { stats::mean(&cost) };
             let cpu_all: Option<Vec<f64>> = cpu.iter().copied().collect();
-            let cpu_total =
-                cpu_all.map(|c| if p.param == "numerics.seeds" { c.iter().sum::<f64>() } else { stats::mean(&c) });
+            let cpu_total = cpu_all.map(|c| if seeds_study { c.iter().sum::<f64>() } else { stats::mean(&c) });
             let ms = |v: &[f64]| json!({"mean": sig(stats::mean(v), 6), "sem": sig(stats::sem(v), 4)});
             rows.push(json!({
                 "value": v, "wall_seconds": cost_total, "cpu_seconds": cpu_total, "stable": unstable.is_none(), "unstable": unstable,
@@ -220,7 +201,7 @@ impl Stage for Study {
                     let (ea, eb) = (row[k]["sem"].as_f64().unwrap_or(0.0), refv[k]["sem"].as_f64().unwrap_or(0.0));
                     // a seeds study's settings share seeds with the reference: compare against
                     // the setting's own SEM only
-                    let unc = if p.param == "numerics.seeds" { ea } else { (ea * ea + eb * eb).sqrt() };
+                    let unc = if seeds_study { ea } else { (ea * ea + eb * eb).sqrt() };
                     errs.insert(k.into(), json!({"diff": sig(a - b, 4), "uncertainty": sig(unc, 4), "within": (a - b).abs() <= unc.max(1e-12) * 1.0}));
                 }
                 row["error"] = Value::Object(errs);

@@ -29,6 +29,14 @@ pub struct BismParams {
     pub bism: BismCfg,
 }
 
+/// A pair of frames x rows x cols stacks (already checked to match) as (tx, ty) per frame,
+/// with the grid shape.
+fn split_frames(a: &crate::npy::Array, b: &crate::npy::Array) -> (Vec<(Vec<f64>, Vec<f64>)>, usize, usize) {
+    let (r, c) = (a.shape[1], a.shape[2]);
+    let n = r * c;
+    (a.data.chunks_exact(n).zip(b.data.chunks_exact(n)).map(|(x, y)| (x.to_vec(), y.to_vec())).collect(), r, c)
+}
+
 /// Traction frames (tx, ty per frame) and the grid shape.
 fn tractions(p: &BismParams) -> Result<(Vec<(Vec<f64>, Vec<f64>)>, usize, usize)> {
     if let Some(pat) = p.paths.get("traction_txt") {
@@ -51,13 +59,7 @@ fn tractions(p: &BismParams) -> Result<(Vec<(Vec<f64>, Vec<f64>)>, usize, usize)
         if a.shape.len() != 3 || a.shape != b.shape {
             bail!("error in {fy}: expected frames x rows x cols matching {fx} ({:?}), found {:?}", a.shape, b.shape);
         }
-        let (nf, r, c) = (a.shape[0], a.shape[1], a.shape[2]);
-        let n = r * c;
-        Ok((
-            (0..nf).map(|f| (a.data[f * n..(f + 1) * n].to_vec(), b.data[f * n..(f + 1) * n].to_vec())).collect(),
-            r,
-            c,
-        ))
+        Ok(split_frames(&a, &b))
     } else {
         bail!("dataset `{}` has no `traction_txt` or `traction_tx` + `traction_ty` files", p.dataset)
     }
@@ -82,11 +84,7 @@ impl Stage for BismStage {
             Ok(dir) => {
                 let (a, b) = (crate::npy::read(&dir.join("tx.npy"))?, crate::npy::read(&dir.join("ty.npy"))?);
                 let info: serde_json::Value = super::read_json(&dir.join("fttc.json"))?;
-                let (nf, r, c) = (a.shape[0], a.shape[1], a.shape[2]);
-                let n = r * c;
-                let fr = (0..nf)
-                    .map(|f| (a.data[f * n..(f + 1) * n].to_vec(), b.data[f * n..(f + 1) * n].to_vec()))
-                    .collect();
+                let (fr, r, c) = split_frames(&a, &b);
                 (fr, r, c, info["spacing_um"].as_f64().unwrap_or(p.spacing_um))
             }
             Err(_) => {
@@ -176,12 +174,12 @@ impl Stage for PivStack {
             ..Default::default()
         };
         let mut fields = Vec::new();
+        ctx.progress.set_length(p.frames as u64);
         for k in 1..=p.frames {
             let (fa, fb) = (crate::experiment::frame_path(pa, k)?, crate::experiment::frame_path(pb, k)?);
             let a = crate::experiment::image::read(Path::new(&fa))?;
             let b = crate::experiment::image::read(Path::new(&fb))?;
             fields.push(piv(&a, &b, &opt).map_err(|e| anyhow!("dataset `{}` frame {k} ({fa}, {fb}): {e}", p.dataset))?);
-            ctx.progress.set_length(p.frames as u64);
             ctx.progress.set_position(k as u64);
         }
         let f0 = fields.first().ok_or_else(|| anyhow!("dataset `{}`: units.frames is 0", p.dataset))?;

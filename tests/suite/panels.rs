@@ -152,6 +152,11 @@ fn fig3_from_raw_bead_images() {
     let v: Value = serde_json::from_slice(&std::fs::read(dir.path().join("figures/fig3b.json")).unwrap()).unwrap();
     assert!(v["flags"].to_string().contains("stress by BISM"), "{}", v["flags"]);
     let seg = v["key_numbers"]["segregation_length"]["value"].as_f64();
+    eprintln!("fig3b from two raw bead pairs: segregation length {seg:?} D");
+    // The shipped-traction route over all 15 frames gives 4.69 D. Two frames and our own PIV
+    // (not PIVlab's) change it, so the test asks for a crossing inside the stress window
+    // (about 8 x 14 D; g(r) reaches 6 D), past the exclusion radius, not for that value
+    // (measured 3.57 D).
     assert!(seg.is_some_and(|s| s > 0.5 && s < 6.0), "{seg:?}");
     // E <= 0 is refused with the key named
     let mut bad = sets.clone();
