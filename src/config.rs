@@ -36,6 +36,11 @@ pub struct Numerics {
     pub field_every: f64,
     /// Independent seeds (replicates).
     pub seeds: Vec<u64>,
+    /// Placements of the initial centres, each run for every seed: `lattice` (no box-scale
+    /// density wave, under-fluctuating) and/or `random` (the paper code family's placement,
+    /// over-fluctuating). The first is the panels' primary set; a second one brackets the
+    /// stationary value from the other side (the verdicts compare them).
+    pub starts: Vec<crate::model::init::Placement>,
 }
 
 /// Optional overrides of [`Numerics`] for one panel or scenario.
@@ -52,6 +57,7 @@ pub struct NumericsOverride {
     pub sample_every: Option<f64>,
     pub field_every: Option<f64>,
     pub seeds: Option<Vec<u64>>,
+    pub starts: Option<Vec<crate::model::init::Placement>>,
 }
 
 impl Numerics {
@@ -66,6 +72,7 @@ impl Numerics {
             sample_every: o.sample_every.unwrap_or(self.sample_every),
             field_every: o.field_every.unwrap_or(self.field_every),
             seeds: o.seeds.clone().unwrap_or_else(|| self.seeds.clone()),
+            starts: o.starts.clone().unwrap_or_else(|| self.starts.clone()),
         }
     }
     /// Number of cells for this box and packing.
@@ -93,6 +100,8 @@ pub enum PressureField {
     Osm,
     /// The interaction pressure P_int that drives motion.
     Int,
+    /// The trace form -tr(sigma)/2 = P_osm + gamma lambda sum |grad phi|^2.
+    Trace,
 }
 
 #[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
@@ -147,6 +156,29 @@ pub struct WincorrCfg {
     pub min_windows: usize,
 }
 
+/// Where the stationary part of a run begins (stages::stationarity).
+#[derive(Debug, Clone, Copy, Serialize, Deserialize, PartialEq, Eq)]
+#[serde(rename_all = "snake_case")]
+pub enum StationarityRule {
+    /// Chodera's automatic equilibration detection on each drifting observable, the latest.
+    Chodera,
+    /// `t_min` alone.
+    Fixed,
+}
+
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct StationarityCfg {
+    pub rule: StationarityRule,
+    /// Never use frames before this time (tau after the relaxation).
+    pub t_min: f64,
+    /// Block length (tau) of the drift diagnostics.
+    pub block: f64,
+    /// Windows (cell diameters) of the block-wise r(d).
+    pub d_small: f64,
+    pub d_large: f64,
+}
+
 /// Analyses of experimental data (figures 1-3); lengths in cell diameters.
 #[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
 #[serde(deny_unknown_fields)]
@@ -192,6 +224,7 @@ pub struct BismCfg {
 #[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
 #[serde(deny_unknown_fields)]
 pub struct Analysis {
+    pub stationarity: StationarityCfg,
     pub pressure: PressureCfg,
     pub gr: GrCfg,
     pub sq: SqCfg,
@@ -500,6 +533,19 @@ fn validate_numerics(v: &V, prefix: &str, n: &Numerics, m: &Model) -> Result<()>
     v.pos(&format!("{prefix}.sample_every"), n.sample_every)?;
     v.nonneg(&format!("{prefix}.field_every"), n.field_every)?;
     v.check(!n.seeds.is_empty(), &format!("{prefix}.seeds"), "a non-empty list", "[]")?;
+    let mut seen = std::collections::BTreeSet::new();
+    v.check(
+        n.seeds.iter().all(|s| seen.insert(*s)),
+        &format!("{prefix}.seeds"),
+        "a list of distinct seeds",
+        format!("{:?}", n.seeds),
+    )?;
+    v.check(
+        !n.starts.is_empty() && n.starts.len() <= 2 && (n.starts.len() == 1 || n.starts[0] != n.starts[1]),
+        &format!("{prefix}.starts"),
+        "one or two distinct placements (\"lattice\", \"random\")",
+        format!("{:?}", n.starts),
+    )?;
     v.check(n.n_cells(m.radius) >= 1, &format!("{prefix}.packing"), "large enough for one cell", n.packing)?;
     Ok(())
 }
@@ -540,6 +586,10 @@ pub fn validate(c: &Config, origin: &str) -> Result<()> {
     v.check(a.piv.final_iterations >= 1, "analysis.piv.final_iterations", "at least 1", a.piv.final_iterations)?;
     v.pos("analysis.piv.median_threshold", a.piv.median_threshold)?;
     v.nonneg("analysis.fttc.lambda_fiji", a.fttc.lambda_fiji)?;
+    v.nonneg("analysis.stationarity.t_min", a.stationarity.t_min)?;
+    v.pos("analysis.stationarity.block", a.stationarity.block)?;
+    v.pos("analysis.stationarity.d_small", a.stationarity.d_small)?;
+    v.pos("analysis.stationarity.d_large", a.stationarity.d_large)?;
     v.pos("analysis.gr.dr", a.gr.dr)?;
     v.check(a.gr.r_max > a.gr.dr, "analysis.gr.r_max", &format!("> analysis.gr.dr ({})", a.gr.dr), a.gr.r_max)?;
     v.nonneg("analysis.gr.r_excl", a.gr.r_excl)?;

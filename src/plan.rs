@@ -12,6 +12,7 @@ use crate::model::run::{RunNumerics, RunSpec};
 use crate::model::Physics;
 use crate::pipeline::{Graph, NodeIx};
 use crate::stages::analyses::{GrParams, PressureParams, SqParams, WincorrParams};
+use crate::stages::stationarity::StationarityParams;
 use crate::stages::experiment::ExpParams;
 use crate::stages::panel::{PanelParams, RenderParams};
 use crate::stages::study::StudyParams;
@@ -30,8 +31,19 @@ pub struct Plan {
     pub unavailable: BTreeMap<String, String>,
 }
 
-/// The run of one seed with these numerics (cells from the packing fraction).
+/// The run of one seed with these numerics (cells from the packing fraction), from the
+/// primary start (`numerics.starts[0]`).
 pub fn run_spec(physics: Physics, n: &crate::config::Numerics, seed: u64) -> RunSpec {
+    run_spec_from(physics, n, seed, n.starts[0])
+}
+
+/// The run of one seed from a given start.
+pub fn run_spec_from(
+    physics: Physics,
+    n: &crate::config::Numerics,
+    seed: u64,
+    init: crate::model::init::Placement,
+) -> RunSpec {
     RunSpec {
         model: physics,
         numerics: RunNumerics {
@@ -44,6 +56,7 @@ pub fn run_spec(physics: Physics, n: &crate::config::Numerics, seed: u64) -> Run
             sample_every: n.sample_every,
             field_every: n.field_every,
             init_radius: INIT_RADIUS,
+            init,
         },
         seed,
     }
@@ -95,8 +108,22 @@ fn is_panel_of(panel: &str, fig: &str) -> bool {
     panel.len() == fig.len() + 1 && panel.starts_with(fig) && panel.as_bytes()[fig.len()].is_ascii_lowercase()
 }
 
+/// A placement's name as paper.toml spells it.
+pub fn placement_name(p: crate::model::init::Placement) -> &'static str {
+    match p {
+        crate::model::init::Placement::Random => "random",
+        crate::model::init::Placement::Lattice => "lattice",
+    }
+}
+
 pub fn plan(loaded: &Loaded) -> Result<Plan> {
     let c = &loaded.config;
+    let stp = to_value(StationarityParams {
+        stationarity: c.analysis.stationarity.clone(),
+        pressure: c.analysis.pressure.clone(),
+        gr: c.analysis.gr.clone(),
+        radius: c.model.radius,
+    })?;
     let mut g = Graph::new();
     let mut panels = BTreeMap::new();
     let mut unavailable = BTreeMap::new();
@@ -250,11 +277,16 @@ pub fn plan(loaded: &Loaded) -> Result<Plan> {
         if let Some(z) = sc.zeta {
             phys.zeta = z;
         }
-        let sim_node = |g: &mut Graph, l: usize, seed: u64| -> Result<NodeIx> {
+        let sim_node = |g: &mut Graph, l: usize, seed: u64, start: usize| -> Result<NodeIx> {
             let mut n = num.clone();
             n.box_size = l;
-            let spec = run_spec(phys, &n, seed);
-            let base = format!("simulate/{sname}/L{l}/seed{seed}");
+            let init = n.starts[start];
+            let spec = run_spec_from(phys, &n, seed, init);
+            let base = if start == 0 {
+                format!("simulate/{sname}/L{l}/seed{seed}")
+            } else {
+                format!("simulate/{sname}/L{l}/{}/seed{seed}", placement_name(init))
+            };
             let params = to_value(&spec)?;
             // a panel with its own numerics gets its own node name
             let nm = match g.find(&base) {
@@ -263,33 +295,59 @@ pub fn plan(loaded: &Loaded) -> Result<Plan> {
             };
             g.add(nm, "simulate", params, vec![])
         };
+        // every run's stationary part: the analyses use only its frames
+        let stat_node = |g: &mut Graph, t: NodeIx| -> Result<NodeIx> {
+            let tn = g.nodes[t].name.replace("simulate/", "");
+            g.add(format!("stationarity/{tn}"), "stationarity", stp.clone(), vec![("traj".into(), t)])
+        };
         let source = json!({
             "kind": "simulation", "scenario": sname, "description": sc.description,
             "box": num.box_size, "cells": num.n_cells(phys.radius), "packing": num.packing,
             "zeta": phys.zeta, "dt": num.dt, "relax": num.relax, "t_end": num.t_end,
             "sample_every": num.sample_every, "seeds": num.seeds, "sizes": p.sizes,
+            "starts": num.starts, "pressure_field": c.analysis.pressure.field,
         });
         let mut inputs: Vec<(String, NodeIx)> = Vec::new();
+        // role of a replicate: `seed1` for the primary start, `alt/seed1` for the bracket start
+        let role = |start: usize, r: String| if start == 0 { r } else { format!("alt/{r}") };
         match p.kind {
             PanelKind::Gr => {
                 let pp = to_value(PressureParams { pressure: c.analysis.pressure.clone() })?;
                 let gp = to_value(GrParams { gr: c.analysis.gr.clone(), radius: c.model.radius })?;
-                for &s in &num.seeds {
-                    let t = sim_node(&mut g, num.box_size, s)?;
-                    let tn = g.nodes[t].name.replace("simulate/", "");
-                    let pr = g.add(format!("pressure/{tn}"), "pressure", pp.clone(), vec![("traj".into(), t)])?;
-                    let gr =
-                        g.add(format!("gr/{tn}"), "gr", gp.clone(), vec![("traj".into(), t), ("pressure".into(), pr)])?;
-                    inputs.push((format!("seed{s}"), gr));
+                for start in 0..num.starts.len() {
+                    for &s in &num.seeds {
+                        let t = sim_node(&mut g, num.box_size, s, start)?;
+                        let st = stat_node(&mut g, t)?;
+                        let tn = g.nodes[t].name.replace("simulate/", "");
+                        let pr =
+                            g.add(format!("pressure/{tn}"), "pressure", pp.clone(), vec![("traj".into(), t)])?;
+                        let gr = g.add(
+                            format!("gr/{tn}"),
+                            "gr",
+                            gp.clone(),
+                            vec![("traj".into(), t), ("pressure".into(), pr), ("stationary".into(), st)],
+                        )?;
+                        inputs.push((role(start, format!("seed{s}")), gr));
+                        inputs.push((role(start, format!("stationary/seed{s}")), st));
+                    }
                 }
             }
             PanelKind::Wincorr => {
                 let wp = to_value(WincorrParams { wincorr: c.analysis.wincorr.clone(), radius: c.model.radius })?;
-                for &s in &num.seeds {
-                    let t = sim_node(&mut g, num.box_size, s)?;
-                    let tn = g.nodes[t].name.replace("simulate/", "");
-                    let w = g.add(format!("wincorr/{tn}"), "wincorr", wp.clone(), vec![("traj".into(), t)])?;
-                    inputs.push((format!("seed{s}"), w));
+                for start in 0..num.starts.len() {
+                    for &s in &num.seeds {
+                        let t = sim_node(&mut g, num.box_size, s, start)?;
+                        let st = stat_node(&mut g, t)?;
+                        let tn = g.nodes[t].name.replace("simulate/", "");
+                        let w = g.add(
+                            format!("wincorr/{tn}"),
+                            "wincorr",
+                            wp.clone(),
+                            vec![("traj".into(), t), ("stationary".into(), st)],
+                        )?;
+                        inputs.push((role(start, format!("seed{s}")), w));
+                        inputs.push((role(start, format!("stationary/seed{s}")), st));
+                    }
                 }
             }
             PanelKind::Sq => {
@@ -299,17 +357,25 @@ pub fn plan(loaded: &Loaded) -> Result<Plan> {
                     radius: c.model.radius,
                 })?;
                 let sizes = p.sizes.clone().unwrap_or_else(|| vec![num.box_size]);
-                for &l in &sizes {
-                    for &s in &num.seeds {
-                        let t = sim_node(&mut g, l, s)?;
-                        let tn = g.nodes[t].name.replace("simulate/", "");
-                        let q = g.add(format!("sq/{tn}"), "sq", sp.clone(), vec![("traj".into(), t)])?;
-                        inputs.push((format!("L{l}/seed{s}"), q));
+                for start in 0..num.starts.len() {
+                    for &l in &sizes {
+                        for &s in &num.seeds {
+                            let t = sim_node(&mut g, l, s, start)?;
+                            let st = stat_node(&mut g, t)?;
+                            let tn = g.nodes[t].name.replace("simulate/", "");
+                            let q = g.add(
+                                format!("sq/{tn}"),
+                                "sq",
+                                sp.clone(),
+                                vec![("traj".into(), t), ("stationary".into(), st)],
+                            )?;
+                            inputs.push((role(start, format!("L{l}/seed{s}")), q));
+                        }
                     }
                 }
             }
             PanelKind::PressureMap => {
-                let t = sim_node(&mut g, num.box_size, num.seeds[0])?;
+                let t = sim_node(&mut g, num.box_size, num.seeds[0], 0)?;
                 inputs.push(("traj".into(), t));
             }
             _ => unreachable!(),

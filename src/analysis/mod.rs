@@ -2,6 +2,7 @@
 //! units are whatever the caller passes (the stages pass lattice units and convert lengths to
 //! cell diameters for reporting).
 
+pub mod equil;
 pub mod global;
 pub mod pressure;
 pub mod rdf;

@@ -111,3 +111,34 @@ pub fn average(list: &[RadialS]) -> RadialS {
     out.variance = list.iter().map(|r| r.variance).sum::<f64>() / k;
     out
 }
+
+/// Structure factor of points at the four lowest-q modes of an `l` box, (+-1, 0) and (0, +-1)
+/// (|q| = 2 pi / L), averaged: S = |sum_j w_j exp(i q . r_j)|^2 / sum_j w_j^2 with weights
+/// w_j = 1 (density: 1 for uncorrelated points, about 0 for a lattice) or, given `values`, the
+/// deviations v_j - mean(v) (a per-cell scalar field: 1 for values uncorrelated in space). This
+/// is the box-scale fluctuation that a random placement starts with and that decays as L^2.
+pub fn lowest_q(pts: &[(f64, f64)], l: f64, values: Option<&[f64]>) -> f64 {
+    if pts.is_empty() {
+        return f64::NAN;
+    }
+    let w: Vec<f64> = match values {
+        None => vec![1.0; pts.len()],
+        Some(v) => {
+            let m = v.iter().sum::<f64>() / v.len() as f64;
+            v.iter().map(|x| x - m).collect()
+        }
+    };
+    let norm: f64 = w.iter().map(|x| x * x).sum();
+    if norm <= 0.0 {
+        return f64::NAN;
+    }
+    let k = 2.0 * std::f64::consts::PI / l;
+    let (mut cx, mut sx, mut cy, mut sy) = (0.0, 0.0, 0.0, 0.0);
+    for (&(x, y), &wj) in pts.iter().zip(&w) {
+        cx += wj * (k * x).cos();
+        sx += wj * (k * x).sin();
+        cy += wj * (k * y).cos();
+        sy += wj * (k * y).sin();
+    }
+    (cx * cx + sx * sx + cy * cy + sy * sy) / 2.0 / norm
+}

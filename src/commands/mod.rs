@@ -17,6 +17,17 @@ fn load(cfg: &ConfigArgs) -> Result<Loaded> {
     config::load(&cfg.config, cfg.preset.as_deref(), &cfg.sets)
 }
 
+/// Where a preset's figures go: `figures_dir` for the file's default preset, and
+/// `figures_dir/<preset>/` for every other one, so that no preset overwrites another's.
+pub fn figures_dir_of(l: &Loaded) -> PathBuf {
+    let base = l.resolve(&l.config.figures_dir);
+    if l.preset == l.config.default_preset {
+        base
+    } else {
+        base.join(&l.preset)
+    }
+}
+
 fn store_of(l: &Loaded) -> Store {
     Store::new(l.resolve(&l.config.cache_dir))
 }
@@ -97,7 +108,7 @@ pub fn build_with(
         }
     }
     let report = engine.build(&ix, &BuildOptions { jobs, force, only_roots: false }, &ui)?;
-    let figures = loaded.resolve(&loaded.config.figures_dir);
+    let figures = figures_dir_of(&loaded);
     let mut written = Vec::new();
     for ((panel, _), m) in roots.iter().zip(&report.roots) {
         written.extend(export(&store, panel, &figures, &m.key)?);

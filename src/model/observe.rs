@@ -45,6 +45,22 @@ impl Simulation {
 }
 
 impl Simulation {
+    /// The trace form of the pressure, -tr(sigma)/2 = P_osm + gamma lambda sum_n |grad phi_n|^2
+    /// (the Korteweg stress of the interface term adds its gradient square to the trace), given
+    /// the P_osm field of the same state. Central differences, as in [`Self::osmotic_pressure`].
+    pub fn trace_pressure(&mut self, osm: &[f32]) -> Vec<f32> {
+        let w = self.patch() + 2;
+        let gl = self.phys.gamma * self.phys.lambda;
+        let extra = self.scatter_with(|c, i, _| {
+            let gx = 0.5 * (c.phi[i + 1] - c.phi[i - 1]) as f64;
+            let gy = 0.5 * (c.phi[i + w] - c.phi[i - w]) as f64;
+            (gl * (gx * gx + gy * gy)) as f32
+        });
+        osm.iter().zip(&extra).map(|(a, b)| a + b).collect()
+    }
+}
+
+impl Simulation {
     /// Which cell owns each node (the largest phi there; -1 where every phi < 0.25): the
     /// cell outlines of the pressure-map panel. Sequential, in cell order.
     pub fn owner_field(&self) -> Vec<f32> {

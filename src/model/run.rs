@@ -1,4 +1,4 @@
-//! A whole run: random cells, passive relaxation (zeta = 0) for `relax`, then the active run
+//! A whole run: cells placed by `numerics.init`, passive relaxation (zeta = 0) for `relax`, then the active run
 //! for `t_end`, sampling cell observables every `sample_every` and pressure fields every
 //! `field_every` (and always at the last frame). Pure computation: no I/O.
 
@@ -31,6 +31,8 @@ pub struct RunNumerics {
     pub field_every: f64,
     /// Initial disk radius as a fraction of R.
     pub init_radius: f64,
+    /// Placement of the initial centres.
+    pub init: init::Placement,
 }
 
 /// Per-frame cell observables, each `frames x cells` row-major.
@@ -45,9 +47,10 @@ pub struct Trajectory {
     pub area: Vec<f64>,
     pub sxx: Vec<f64>,
     pub sxy: Vec<f64>,
-    /// Per-cell mean of P_osm / P_int within R of the centre.
+    /// Per-cell mean of P_osm / P_int / the trace form -tr(sigma)/2 within R of the centre.
     pub p_osm: Vec<f64>,
     pub p_int: Vec<f64>,
+    pub p_trace: Vec<f64>,
     /// Times of the field snapshots and the fields (L x L each, f32).
     pub field_time: Vec<f64>,
     pub field_osm: Vec<f32>,
@@ -72,7 +75,8 @@ fn n_steps(t: f64, dt: f64) -> u64 {
 /// Run a simulation. `progress(done, total)` is called now and then.
 pub fn run(spec: &RunSpec, mut progress: impl FnMut(u64, u64)) -> Result<Trajectory, Unstable> {
     let phys = spec.model;
-    let cells = init::random_cells(
+    let cells = init::placed_cells(
+        spec.numerics.init,
         &phys,
         spec.numerics.box_size,
         spec.numerics.cells,
@@ -136,8 +140,10 @@ fn record(sim: &mut Simulation, tr: &mut Trajectory, with_field: bool) {
     let r = sim.phys.radius;
     let osm = sim.osmotic_pressure();
     let int = sim.interaction_pressure();
+    let trace = sim.trace_pressure(&osm);
     tr.p_osm.extend(disk_means(&osm, sim.l, &centres, r).0);
     tr.p_int.extend(disk_means(&int, sim.l, &centres, r).0);
+    tr.p_trace.extend(disk_means(&trace, sim.l, &centres, r).0);
     if with_field {
         tr.field_time.push(sim.time);
         tr.field_osm.extend_from_slice(&osm);

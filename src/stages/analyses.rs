@@ -16,6 +16,7 @@ fn field_name(f: PressureField) -> &'static str {
     match f {
         PressureField::Osm => "osm",
         PressureField::Int => "int",
+        PressureField::Trace => "trace",
     }
 }
 
@@ -85,6 +86,9 @@ pub struct GrSummary {
     pub segregation_length_interp: Option<f64>,
     pub g_cross_max_r: Option<f64>,
     pub frames: usize,
+    /// Stationary part used: first frame and its time (tau).
+    pub first_frame: usize,
+    pub t_start: f64,
     pub min_high: usize,
     pub min_low: usize,
     /// Set when a frame had fewer high or low cells than `min_cells`.
@@ -115,10 +119,17 @@ pub fn gr_csv(g: &rdf::Rdf, scale: f64) -> String {
     s
 }
 
-/// g(r) of a trajectory accumulated over its frames, with frame `f`'s high/low labels.
-pub fn trajectory_rdf(t: &TrajView, r_max: f64, dr: f64, labels: impl Fn(usize) -> Vec<i8>) -> rdf::Rdf {
+/// g(r) of a trajectory accumulated over its frames from `first` on, with frame `f`'s
+/// high/low labels.
+pub fn trajectory_rdf(
+    t: &TrajView,
+    first: usize,
+    r_max: f64,
+    dr: f64,
+    labels: impl Fn(usize) -> Vec<i8>,
+) -> rdf::Rdf {
     let mut g = rdf::Rdf::new(t.l as f64, r_max, dr);
-    for f in 0..t.frames {
+    for f in first..t.frames {
         g.add_frame(&t.points(f), &labels(f));
     }
     g
@@ -140,6 +151,8 @@ pub fn gr_summary(g: &rdf::Rdf, scale: f64, r_excl: f64, min_cells: usize) -> Gr
         g_hl,
         r_center: rc,
         frames: g.frames,
+        first_frame: 0,
+        t_start: 0.0,
         min_high: g.min_high,
         min_low: g.min_low,
         too_few_cells: g.min_high < min_cells || g.min_low < min_cells,
@@ -166,11 +179,14 @@ impl Stage for Gr {
         if p.r_max * d >= t.l as f64 / 2.0 {
             bail!("g(r): r_max = {} D = {} must be < half the box ({})", p.r_max, p.r_max * d, t.l as f64 / 2.0);
         }
-        let g = trajectory_rdf(&t, p.r_max * d, p.dr * d, |f| {
+        let st = super::stationarity::read_stationary(ctx.input("stationary")?)?;
+        let g = trajectory_rdf(&t, st.first_frame, p.r_max * d, p.dr * d, |f| {
             labels[f * t.cells..(f + 1) * t.cells].iter().map(|&x| x as i8).collect()
         });
         std::fs::write(ctx.out_file("gr.csv"), gr_csv(&g, d))?;
-        write_json(&ctx.out_file("summary.json"), &gr_summary(&g, d, p.r_excl, p.min_cells))
+        let mut s = gr_summary(&g, d, p.r_excl, p.min_cells);
+        (s.first_frame, s.t_start) = (st.first_frame, st.t_start);
+        write_json(&ctx.out_file("summary.json"), &s)
     }
 }
 
@@ -197,6 +213,8 @@ pub struct SqSummary {
     pub s: Vec<f64>,
     pub n_modes: Vec<u64>,
     pub snapshots: usize,
+    /// Stationary start (tau): snapshots before it are left out.
+    pub t_start: f64,
     /// Wavelengths in cell diameters; None = unresolved by this box.
     pub low_q_wavelength: Option<f64>,
     pub high_q_wavelength: Option<f64>,
@@ -220,6 +238,7 @@ pub fn sq_summary(r: &sq::RadialS, snapshots: usize, d: f64, split: f64, unresol
         n_modes: n.iter().map(|&k| r.n_modes[k]).collect(),
         n,
         snapshots,
+        t_start: 0.0,
         low_q_wavelength: low.map(|p| p.wavelength / d),
         high_q_wavelength: high.map(|p| p.wavelength / d),
         low_q_bin: low_bin,
@@ -263,15 +282,32 @@ pub fn painted_fields(dir: &std::path::Path, field: PressureField, times: &[f64]
 
 /// S(q) radially averaged over a trajectory's field snapshots (the raw pressure field, or the
 /// per-cell pressure painted on each cell), with the number of snapshots.
-pub fn trajectory_sq(dir: &std::path::Path, source: SqSource, field: PressureField) -> Result<(sq::RadialS, usize)> {
-    let (times, mut fields, l) = read_fields(dir, field_name(field))?;
+/// Snapshots before `t_start` are left out (the run's stationary part).
+pub fn trajectory_sq(
+    dir: &std::path::Path,
+    source: SqSource,
+    field: PressureField,
+    t_start: f64,
+) -> Result<(sq::RadialS, usize)> {
+    if source == SqSource::Field && field == PressureField::Trace {
+        bail!(
+            "S(q): `analysis.sq.source = \"field\"` needs node fields, and the trace-form pressure is stored per \
+             cell only; use `analysis.sq.source = \"cells\"` with `analysis.pressure.field = \"trace\"`"
+        );
+    }
+    let stored = if field == PressureField::Trace { PressureField::Osm } else { field };
+    let (times, mut fields, l) = read_fields(dir, field_name(stored))?;
     if source == SqSource::Cells {
         fields = painted_fields(dir, field, &times)?;
     }
     if fields.is_empty() {
         bail!("S(q): the trajectory has no field snapshots");
     }
-    let list: Vec<sq::RadialS> = fields.iter().map(|f| sq::structure_factor(f, l)).collect();
+    let used: Vec<&Vec<f64>> = fields.iter().zip(&times).filter(|(_, t)| **t >= t_start).map(|(f, _)| f).collect();
+    if used.is_empty() {
+        bail!("S(q): no field snapshot at or after the stationary start t = {t_start} (last at {:?})", times.last());
+    }
+    let list: Vec<sq::RadialS> = used.iter().map(|f| sq::structure_factor(f, l)).collect();
     Ok((sq::average(&list), list.len()))
 }
 
@@ -287,9 +323,11 @@ impl Stage for Sq {
     }
     fn run(&self, ctx: &RunCtx) -> Result<()> {
         let SqParams { sq: p, field, radius } = ctx.params()?;
-        let (avg, snapshots) = trajectory_sq(ctx.input("traj")?, p.source, field)?;
+        let st = super::stationarity::read_stationary(ctx.input("stationary")?)?;
+        let (avg, snapshots) = trajectory_sq(ctx.input("traj")?, p.source, field, st.t_start)?;
         std::fs::write(ctx.out_file("sq.csv"), sq_csv(&avg))?;
         let mut s = sq_summary(&avg, snapshots, 2.0 * radius, p.split_diameters, p.unresolved_bins);
+        s.t_start = st.t_start;
         // FFT bits can differ between CPUs (rustfft picks SIMD paths at run time): round.
         s.s = s.s.iter().map(|v| sig(*v, 10)).collect();
         s.parseval_rel_error = sig(s.parseval_rel_error, 3);
@@ -320,6 +358,9 @@ pub struct WincorrSummary {
     pub too_few_windows: Vec<bool>,
     pub crossover_d: Option<f64>,
     pub frames: usize,
+    /// Stationary part used: first frame and its time (tau).
+    pub first_frame: usize,
+    pub t_start: f64,
 }
 
 pub struct Wincorr;
@@ -340,7 +381,8 @@ impl Stage for Wincorr {
         let diameter = 2.0 * radius;
         let ds = divisors(t.l, p.d_min * diameter, p.d_max * diameter);
         let speed: Vec<f64> = t.vx.iter().zip(&t.vy).map(|(a, b)| a.hypot(*b)).collect();
-        let frames: Vec<wincorr::Frame> = (0..t.frames)
+        let st = super::stationarity::read_stationary(ctx.input("stationary")?)?;
+        let frames: Vec<wincorr::Frame> = (st.first_frame..t.frames)
             .map(|f| {
                 let s = f * t.cells..(f + 1) * t.cells;
                 wincorr::Frame { x: &t.x[s.clone()], y: &t.y[s.clone()], speed: &speed[s] }
@@ -353,7 +395,9 @@ impl Stage for Wincorr {
             writeln!(csv, "{},{},{}", w.d / diameter, w.r, w.n_windows).unwrap();
         }
         std::fs::write(ctx.out_file("wincorr.csv"), csv)?;
-        write_json(&ctx.out_file("summary.json"), &wincorr_summary(&res, diameter, p.min_windows, t.frames))
+        let mut s = wincorr_summary(&res, diameter, p.min_windows, frames.len());
+        (s.first_frame, s.t_start) = (st.first_frame, st.t_start);
+        write_json(&ctx.out_file("summary.json"), &s)
     }
 }
 
@@ -371,5 +415,7 @@ pub fn wincorr_summary(res: &[wincorr::WinCorr], scale: f64, min_windows: usize,
         too_few_windows: ok.iter().map(|o| !o).collect(),
         crossover_d: wincorr::crossover(&dd, &rr),
         frames,
+        first_frame: 0,
+        t_start: 0.0,
     }
 }

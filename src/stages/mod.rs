@@ -6,6 +6,7 @@ pub mod analyses;
 pub mod experiment;
 pub mod panel;
 pub mod simulate;
+pub mod stationarity;
 pub mod study;
 pub mod tfm;
 
@@ -18,6 +19,7 @@ use std::path::Path;
 pub fn registry() -> Registry {
     let mut r = Registry::new();
     r.add(Box::new(simulate::Simulate));
+    r.add(Box::new(stationarity::StationarityStage));
     r.add(Box::new(analyses::Pressure));
     r.add(Box::new(analyses::Gr));
     r.add(Box::new(analyses::Sq));

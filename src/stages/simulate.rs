@@ -7,7 +7,8 @@
 //! - `vx.npy`, `vy.npy` (F, N) f64: velocities F_n / xi (lattice units / tau)
 //! - `area.npy` (F, N) f64: A_n = sum phi_n^2
 //! - `sxx.npy`, `sxy.npy` (F, N) f64: shape tensor
-//! - `p_osm.npy`, `p_int.npy` (F, N) f64: per-cell mean of P_osm / P_int within R of the centre
+//! - `p_osm.npy`, `p_int.npy`, `p_trace.npy` (F, N) f64: per-cell mean of P_osm / P_int / the
+//!   trace form -tr(sigma)/2 within R of the centre
 //! - `field_time.npy` (K) f64, `field_osm.npy`, `field_int.npy`, `field_owner.npy` (K, L, L) f32
 //! - `run.json`: the run's parameters, cells, box, steps, `mean_area_ratio`, `max_phi`,
 //!   `mean_speed` (last frame). Wall time is not in the cache entry (it would break bitwise
@@ -78,6 +79,7 @@ pub fn write_trajectory(dir: &Path, spec: &RunSpec, tr: &Trajectory) -> Result<(
         ("sxy", &tr.sxy),
         ("p_osm", &tr.p_osm),
         ("p_int", &tr.p_int),
+        ("p_trace", &tr.p_trace),
     ] {
         npy::write_f64(&dir.join(format!("{name}.npy")), &[f, n], v)?;
     }
@@ -100,6 +102,9 @@ pub struct TrajView {
     pub vy: Vec<f64>,
     pub p_osm: Vec<f64>,
     pub p_int: Vec<f64>,
+    pub p_trace: Vec<f64>,
+    /// Cell areas (frames x cells); None for trajectories written without them.
+    pub area: Option<Vec<f64>>,
     pub summary: RunSummary,
 }
 
@@ -109,6 +114,7 @@ impl TrajView {
         match field {
             crate::config::PressureField::Osm => &self.p_osm,
             crate::config::PressureField::Int => &self.p_int,
+            crate::config::PressureField::Trace => &self.p_trace,
         }
     }
 
@@ -134,6 +140,8 @@ pub fn read_trajectory(dir: &Path) -> Result<TrajView> {
         vy: get("vy")?,
         p_osm: get("p_osm")?,
         p_int: get("p_int")?,
+        p_trace: get("p_trace")?,
+        area: Some(get("area")?),
         summary,
     })
 }
@@ -154,7 +162,8 @@ impl Stage for Simulate {
     fn version(&self) -> u32 {
         // 2: the per-row force sum runs in 8 fixed lanes (different rounding)
         // 3: run.json records the spec nested like paper.toml
-        3
+        // 4: numerics.init (placement) and the per-cell trace-form pressure p_trace
+        4
     }
     fn describe(&self) -> &'static str {
         "multi-phase-field simulation: relaxation, then the active run; trajectory + pressure fields"

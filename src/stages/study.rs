@@ -79,7 +79,7 @@ fn segregation(t: &super::simulate::TrajView, p: &StudyParams) -> Option<f64> {
     // a small box caps the range at half its side (the crossing may then lie beyond it)
     let r_max = (p.gr.r_max * d).min((t.l as f64 / 2.0 - p.gr.dr * d).max(p.gr.dr * d));
     let vals = t.pressure(p.pressure.field);
-    let g = trajectory_rdf(t, r_max, p.gr.dr * d, |f| {
+    let g = trajectory_rdf(t, 0, r_max, p.gr.dr * d, |f| {
         pressure::labels(&vals[f * t.cells..(f + 1) * t.cells], p.pressure.high_fraction, p.pressure.low_fraction)
     });
     gr_summary(&g, d, p.gr.r_excl, p.gr.min_cells).segregation_length_interp
@@ -88,7 +88,7 @@ fn segregation(t: &super::simulate::TrajView, p: &StudyParams) -> Option<f64> {
 /// Low-q peak wavelength of S(q) (cell diameters) as the sq stage computes it; Err when the
 /// trajectory has no field snapshots, Ok(None) when the peak is unresolved.
 fn sq_low_q(dir: &std::path::Path, p: &StudyParams) -> Result<Option<f64>> {
-    let (avg, snapshots) = trajectory_sq(dir, p.sq.source, p.pressure.field)?;
+    let (avg, snapshots) = trajectory_sq(dir, p.sq.source, p.pressure.field, f64::NEG_INFINITY)?;
     Ok(sq_summary(&avg, snapshots, 2.0 * p.radius, p.sq.split_diameters, p.sq.unresolved_bins).low_q_wavelength)
 }
 

@@ -200,6 +200,7 @@ fn a_step_beyond_the_stability_limit_is_caught() {
             sample_every: 5.0,
             field_every: 0.0,
             init_radius: 0.5,
+            init: episcale::model::init::Placement::Random,
         },
         seed: 1,
     };
@@ -235,6 +236,7 @@ fn relaxation_at_packing_1_4_matches_the_reference_code() {
             sample_every: 1.0,
             field_every: 0.0,
             init_radius: 0.5,
+            init: episcale::model::init::Placement::Random,
         },
         seed: 1,
     };
@@ -259,6 +261,7 @@ fn results_do_not_depend_on_the_thread_count() {
             sample_every: 1.0,
             field_every: 1.0,
             init_radius: 0.5,
+            init: episcale::model::init::Placement::Random,
         },
         seed: 4,
     };

@@ -1,0 +1,255 @@
+//! The `stationarity` stage: where a run's stationary part begins, as data.
+//!
+//! Per frame it records the observables that drift after a start (mean speed, mean area A/a0,
+//! the density structure factor at the lowest q of the box, the same for the per-cell
+//! pressure); per block of `analysis.stationarity.block` tau it adds the segregation length of
+//! g_cross and r(d) at two windows. The rule (`analysis.stationarity.rule`): `chodera` takes,
+//! per per-frame observable, the start that maximises the effective number of uncorrelated
+//! samples (analysis::equil) and the latest of them, never before `t_min`; `fixed` takes
+//! `t_min`. Every analysis of the run uses only frames at or after `t_start`. The stage also
+//! tests what it found: a stationary part whose halves differ by more than 3 standard errors in
+//! any observable, or with fewer than 10 effective samples, is flagged `stationary: false` with
+//! the reason, and the verdicts count such a run as not having reached its steady state.
+
+use super::simulate::{read_trajectory, TrajView};
+use super::{sig, write_json};
+use crate::analysis::{equil, pressure, rdf, sq, wincorr};
+use crate::config::{GrCfg, PressureCfg, StationarityCfg, StationarityRule};
+use crate::pipeline::{RunCtx, Stage};
+use anyhow::Result;
+use serde::{Deserialize, Serialize};
+
+#[derive(Debug, Clone, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct StationarityParams {
+    #[serde(rename = "analysis.stationarity")]
+    pub stationarity: StationarityCfg,
+    #[serde(rename = "analysis.pressure")]
+    pub pressure: PressureCfg,
+    #[serde(rename = "analysis.gr")]
+    pub gr: GrCfg,
+    #[serde(rename = "model.radius")]
+    pub radius: f64,
+}
+
+/// One observable's detected start.
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
+pub struct ObservableStart {
+    pub name: String,
+    /// Detected start (tau) of this observable alone.
+    pub t0: f64,
+    /// Statistical inefficiency of its stationary part, in tau.
+    pub correlation_time: f64,
+    /// Effective uncorrelated samples after the run's t_start.
+    pub n_eff: f64,
+    /// Difference of the two halves' means after t_start, in standard errors (None: too few
+    /// frames to tell).
+    pub drift_z: Option<f64>,
+    /// Mean after t_start.
+    pub mean: f64,
+}
+
+/// Block averages (and block-wise g(r), r(d)) of one run.
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq, Default)]
+pub struct Blocks {
+    pub t_lo: Vec<f64>,
+    pub t_hi: Vec<f64>,
+    pub speed: Vec<f64>,
+    pub area_ratio: Vec<f64>,
+    pub density_q1: Vec<f64>,
+    pub pressure_q1: Vec<f64>,
+    /// Cell diameters; None where g_cross does not cross 1 in range.
+    pub segregation_length: Vec<Option<f64>>,
+    pub r_small: Vec<Option<f64>>,
+    pub r_large: Vec<Option<f64>>,
+}
+
+/// The stage's output (`stationary.json`).
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
+pub struct Stationary {
+    pub rule: StationarityRule,
+    pub t_min: f64,
+    /// Time (tau after the relaxation) where the stationary part begins.
+    pub t_start: f64,
+    pub first_frame: usize,
+    pub frames: usize,
+    pub frames_used: usize,
+    pub t_end: f64,
+    /// False when the stationary part still drifts or is too short (see `reasons`).
+    pub stationary: bool,
+    pub reasons: Vec<String>,
+    pub observables: Vec<ObservableStart>,
+    /// Window sides (D) of the block r(d).
+    pub d_small: Option<f64>,
+    pub d_large: Option<f64>,
+    pub time: Vec<f64>,
+    pub speed: Vec<f64>,
+    pub area_ratio: Vec<f64>,
+    pub density_q1: Vec<f64>,
+    pub pressure_q1: Vec<f64>,
+    pub blocks: Blocks,
+}
+
+/// Per-frame drifting observables of a trajectory: (speed, area / a0, S_rho(q1), S_p(q1)).
+pub fn frame_series(t: &TrajView, p: &PressureCfg, a0: f64) -> [Vec<f64>; 4] {
+    let n = t.cells;
+    let pv = t.pressure(p.field);
+    let mut out: [Vec<f64>; 4] = Default::default();
+    let area = t.area.as_deref();
+    for f in 0..t.frames {
+        let s = f * n..(f + 1) * n;
+        let speed = t.vx[s.clone()].iter().zip(&t.vy[s.clone()]).map(|(a, b)| a.hypot(*b)).sum::<f64>() / n as f64;
+        out[0].push(speed);
+        out[1].push(area.map(|a| a[s.clone()].iter().sum::<f64>() / n as f64 / a0).unwrap_or(f64::NAN));
+        let pts = t.points(f);
+        out[2].push(sq::lowest_q(&pts, t.l as f64, None));
+        out[3].push(sq::lowest_q(&pts, t.l as f64, Some(&pv[s])));
+    }
+    out
+}
+
+fn mean(v: &[f64]) -> f64 {
+    v.iter().sum::<f64>() / v.len().max(1) as f64
+}
+
+/// Decide where the stationary part of a trajectory begins (module docs).
+pub fn stationarity(t: &TrajView, prm: &StationarityParams) -> Stationary {
+    let cfg = &prm.stationarity;
+    let d = 2.0 * prm.radius;
+    let a0 = std::f64::consts::PI * prm.radius * prm.radius;
+    let series = frame_series(t, &prm.pressure, a0);
+    let names = ["mean_speed", "mean_area_ratio", "density_q1", "pressure_q1"];
+    let dt_frame = if t.frames > 1 { t.time[1] - t.time[0] } else { 1.0 };
+    let stride = (t.frames / 100).max(1);
+    let detected: Vec<equil::Equilibration> = series.iter().map(|x| equil::detect(x, stride)).collect();
+    let mut first = match cfg.rule {
+        StationarityRule::Chodera => detected.iter().map(|e| e.start).max().unwrap_or(0),
+        StationarityRule::Fixed => 0,
+    };
+    while first < t.frames && t.time[first] < cfg.t_min {
+        first += 1;
+    }
+    let first = first.min(t.frames.saturating_sub(1));
+    let mut reasons = Vec::new();
+    let observables: Vec<ObservableStart> = names
+        .iter()
+        .zip(&series)
+        .zip(&detected)
+        .map(|((name, x), e)| {
+            let part = &x[first..];
+            let g = equil::statistical_inefficiency(part);
+            let n_eff = part.len() as f64 / g;
+            let z = equil::half_difference_z(part);
+            if z.is_finite() && z.abs() > 3.0 {
+                reasons.push(format!("{name}: the stationary part's halves differ by {z:.1} standard errors"));
+            }
+            if n_eff.is_finite() && n_eff < 10.0 {
+                reasons.push(format!("{name}: only {n_eff:.1} effective samples after t_start"));
+            }
+            ObservableStart {
+                name: name.to_string(),
+                t0: t.time[e.start.min(t.frames - 1)],
+                correlation_time: sig(g * dt_frame, 4),
+                n_eff: sig(n_eff, 4),
+                drift_z: z.is_finite().then(|| sig(z, 3)),
+                mean: sig(mean(part), 6),
+            }
+        })
+        .collect();
+    // blocks: block averages, and g_cross / r(d) from the block's frames
+    let mut blocks = Blocks::default();
+    let n = t.cells;
+    let t_end = *t.time.last().unwrap_or(&0.0);
+    let nb = ((t_end - t.time[0]) / cfg.block).floor().max(1.0) as usize;
+    let pv = t.pressure(prm.pressure.field);
+    let speed: Vec<f64> = t.vx.iter().zip(&t.vy).map(|(a, b)| a.hypot(*b)).collect();
+    let lf = t.l as f64;
+    let wins = |dd: f64| -> Option<f64> {
+        let ds = wincorr::divisors(t.l, 0.0, f64::INFINITY);
+        ds.into_iter().map(|x| x as f64).min_by(|a, b| (a - dd * d).abs().total_cmp(&(b - dd * d).abs()))
+    };
+    let (ws, wl) = (wins(cfg.d_small), wins(cfg.d_large));
+    for b in 0..nb {
+        let (lo, hi) = (t.time[0] + b as f64 * cfg.block, t.time[0] + (b + 1) as f64 * cfg.block);
+        let fr: Vec<usize> = (0..t.frames).filter(|&f| t.time[f] >= lo && (t.time[f] < hi || b + 1 == nb)).collect();
+        if fr.is_empty() {
+            continue;
+        }
+        blocks.t_lo.push(lo);
+        blocks.t_hi.push(if b + 1 == nb { t_end } else { hi });
+        let pick = |x: &[f64]| sig(mean(&fr.iter().map(|&f| x[f]).collect::<Vec<_>>()), 6);
+        blocks.speed.push(pick(&series[0]));
+        blocks.area_ratio.push(pick(&series[1]));
+        blocks.density_q1.push(pick(&series[2]));
+        blocks.pressure_q1.push(pick(&series[3]));
+        let r_max = prm.gr.r_max * d;
+        let seg = if r_max < lf / 2.0 {
+            let mut g = rdf::Rdf::new(lf, r_max, prm.gr.dr * d);
+            for &f in &fr {
+                let lab = pressure::labels(&pv[f * n..(f + 1) * n], prm.pressure.high_fraction, prm.pressure.low_fraction);
+                g.add_frame(&t.points(f), &lab);
+            }
+            let rc: Vec<f64> = g.r_center().iter().map(|r| r / d).collect();
+            rdf::segregation_length(&rc, &g.g_hl(), prm.gr.dr, prm.gr.r_excl).map(|s| sig(s.1, 4))
+        } else {
+            None
+        };
+        blocks.segregation_length.push(seg);
+        let frames: Vec<wincorr::Frame> = fr
+            .iter()
+            .map(|&f| {
+                let s = f * n..(f + 1) * n;
+                wincorr::Frame { x: &t.x[s.clone()], y: &t.y[s.clone()], speed: &speed[s] }
+            })
+            .collect();
+        let rd = |w: Option<f64>| {
+            w.map(|w| wincorr::wincorr(&frames, lf, lf, w).r).filter(|r| r.is_finite()).map(|r| sig(r, 4))
+        };
+        blocks.r_small.push(rd(ws));
+        blocks.r_large.push(rd(wl));
+    }
+    Stationary {
+        rule: cfg.rule,
+        t_min: cfg.t_min,
+        t_start: t.time[first],
+        first_frame: first,
+        frames: t.frames,
+        frames_used: t.frames - first,
+        t_end,
+        stationary: reasons.is_empty(),
+        reasons,
+        observables,
+        d_small: ws.map(|w| w / d),
+        d_large: wl.map(|w| w / d),
+        time: t.time.clone(),
+        speed: series[0].iter().map(|v| sig(*v, 6)).collect(),
+        area_ratio: series[1].iter().map(|v| sig(*v, 6)).collect(),
+        density_q1: series[2].iter().map(|v| sig(*v, 6)).collect(),
+        pressure_q1: series[3].iter().map(|v| sig(*v, 6)).collect(),
+        blocks,
+    }
+}
+
+/// The stationary part of a run, read back by the analyses (first frame, t_start).
+pub fn read_stationary(dir: &std::path::Path) -> Result<Stationary> {
+    super::read_json(&dir.join("stationary.json"))
+}
+
+pub struct StationarityStage;
+
+impl Stage for StationarityStage {
+    fn id(&self) -> &'static str {
+        "stationarity"
+    }
+    fn version(&self) -> u32 {
+        1
+    }
+    fn describe(&self) -> &'static str {
+        "drifting observables per frame and per block; where the stationary part begins (Chodera's rule)"
+    }
+    fn run(&self, ctx: &RunCtx) -> Result<()> {
+        let prm: StationarityParams = ctx.params()?;
+        let t = read_trajectory(ctx.input("traj")?)?;
+        write_json(&ctx.out_file("stationary.json"), &stationarity(&t, &prm))
+    }
+}
