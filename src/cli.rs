@@ -90,12 +90,18 @@ pub enum Cmd {
         #[arg(short = 'n', long)]
         dry_run: bool,
     },
-    /// Build the panels behind the paper's key numbers and compare; exit code 1 if any fails.
+    /// Build the panels behind the paper's claims and print a verdict per claim (reproduced,
+    /// contradicted, unresolved, from 95 % intervals over independent stationary runs); writes
+    /// verdicts.json beside the figures; exit code 1 on a contradicted claim or an estimator
+    /// failure.
     Check {
         #[command(flatten)]
         cfg: ConfigArgs,
         #[arg(long, short, default_value_t = 1)]
         jobs: usize,
+        /// Print the table as Markdown (for the README).
+        #[arg(long)]
+        markdown: bool,
     },
     /// Run one planned stage from its cache key (for cluster executors).
     ExecStage {

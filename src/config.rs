@@ -250,6 +250,16 @@ pub enum PanelKind {
     ExpGr,
     /// A speed-accuracy study (`[studies]`), not a paper panel.
     Study,
+    /// The drifting observables of a scenario's runs against time, from every start, with the
+    /// stationary part marked (not a paper panel: the evidence behind every verdict).
+    Drift,
+}
+
+impl PanelKind {
+    /// Panels computed from simulations (they name a scenario).
+    pub fn is_simulation(&self) -> bool {
+        matches!(self, PanelKind::PressureMap | PanelKind::Gr | PanelKind::Sq | PanelKind::Wincorr | PanelKind::Drift)
+    }
 }
 
 #[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
@@ -269,28 +279,106 @@ pub struct Panel {
     pub caption: String,
 }
 
-#[derive(Debug, Clone, Copy, Serialize, Deserialize, PartialEq, Eq)]
-#[serde(rename_all = "snake_case")]
-pub enum CheckRule {
-    /// |ours - paper| <= tolerance (+ 2 x our uncertainty).
-    Within,
-    /// ours >= paper - tolerance, or no value at all (no sign change / no crossing).
-    AtLeastOrNone,
-    /// ours is `none` (e.g. no sign change in the accessible range).
-    None,
+/// What a claim's verdict is computed from: one number per replicate run (per window for
+/// `r_all`), read from a panel's replicate sets (stationary frames only).
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
+#[serde(tag = "kind", rename_all = "snake_case", deny_unknown_fields)]
+pub enum Statistic {
+    /// r(d) at the trusted window nearest `d` (cell diameters) of a wincorr panel.
+    RAt { panel: String, d: f64 },
+    /// r(d) at the largest trusted window of a wincorr panel.
+    RLargest { panel: String },
+    /// r(d) at every trusted window of a wincorr panel (one entry per window).
+    RAll { panel: String },
+    /// The + -> - crossover of each replicate's r(d) (none: no sign change in range).
+    Crossover { panel: String },
+    /// Segregation length of g_cross (first upward crossing of 1 beyond r_excl).
+    Segregation { panel: String },
+    /// Segregation length minus crossover, per replicate (the two panels share their runs).
+    SegregationMinusCrossover { gr_panel: String, wincorr_panel: String },
+    /// Low-q S(q) of the largest box: S at the maximum of the mean curve (beyond the unresolved
+    /// bins, above the split wavelength) minus the larger neighbour, per replicate.
+    SqPeakContrast { panel: String },
+    /// Wavelength (D) of that maximum, per replicate.
+    SqPeakWavelength { panel: String },
+    /// A key number of an experimental panel (one field of view: no replicates).
+    ExpKeyNumber { panel: String, quantity: String },
 }
 
+impl Statistic {
+    /// The panels it reads.
+    pub fn panels(&self) -> Vec<&str> {
+        match self {
+            Statistic::RAt { panel, .. }
+            | Statistic::RLargest { panel }
+            | Statistic::RAll { panel }
+            | Statistic::Crossover { panel }
+            | Statistic::Segregation { panel }
+            | Statistic::SqPeakContrast { panel }
+            | Statistic::SqPeakWavelength { panel }
+            | Statistic::ExpKeyNumber { panel, .. } => vec![panel],
+            Statistic::SegregationMinusCrossover { gr_panel, wincorr_panel } => vec![gr_panel, wincorr_panel],
+        }
+    }
+}
+
+/// How a claim is decided (analysis::verdict).
+#[derive(Debug, Clone, Copy, Serialize, Deserialize, PartialEq, Eq)]
+#[serde(rename_all = "snake_case")]
+pub enum ClaimRule {
+    /// > 0 (95 % interval above zero).
+    Positive,
+    /// < 0.
+    Negative,
+    /// Every entry (window) > 0; contradicted by any entry significantly < 0.
+    AllPositive,
+    /// paper +- tolerance (the interval inside the band; contradicted when outside it).
+    Near,
+    /// No entry below `paper - tolerance` significantly negative, and (to reproduce) one at or
+    /// beyond it significantly negative: suppression only at large windows.
+    NegativeOnlyBeyond,
+    /// The statistic drops to no significant positive value and below `versus` (Welch).
+    Eliminates,
+    /// Larger than `versus` (Welch), or absent (beyond the range) in every replicate.
+    GreaterOrNone,
+    /// Exists in every replicate, inside the searched range.
+    Finite,
+}
+
+/// One claim of the paper with the statistic and rule that decide it (`episcale check`).
 #[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
 #[serde(deny_unknown_fields)]
-pub struct Check {
-    pub panel: String,
-    /// Key of the panel summary's `key_numbers`.
-    pub quantity: String,
-    pub rule: CheckRule,
-    pub paper: f64,
-    pub tolerance: f64,
-    pub unit: String,
+pub struct Claim {
+    /// The paper's figure (e.g. "4D").
+    pub figure: String,
+    /// The claim in words.
+    pub text: String,
+    /// Where in the paper it is stated.
     pub source: String,
+    pub statistic: Statistic,
+    pub rule: ClaimRule,
+    pub paper: Option<f64>,
+    pub tolerance: Option<f64>,
+    /// The comparison statistic of `eliminates` / `greater_or_none`.
+    pub versus: Option<Statistic>,
+    /// Claims that must be reproduced before this one can be (a crossover needs a significant
+    /// sign change on both sides).
+    #[serde(default)]
+    pub requires: Vec<String>,
+    pub unit: String,
+}
+
+impl Claim {
+    /// Every panel the claim reads.
+    pub fn panels(&self) -> Vec<&str> {
+        let mut v = self.statistic.panels();
+        if let Some(s) = &self.versus {
+            v.extend(s.panels());
+        }
+        v.sort();
+        v.dedup();
+        v
+    }
 }
 
 /// One experimental dataset (files relative to paper.toml's folder).
@@ -364,7 +452,7 @@ pub struct Config {
     #[serde(default)]
     pub datasets: BTreeMap<String, Dataset>,
     #[serde(default)]
-    pub checks: BTreeMap<String, Check>,
+    pub claims: BTreeMap<String, Claim>,
     #[serde(default)]
     pub studies: BTreeMap<String, StudyCfg>,
     pub slurm: SlurmCfg,
@@ -603,7 +691,7 @@ pub fn validate(c: &Config, origin: &str) -> Result<()> {
     )?;
     for (name, p) in &c.panels {
         let key = format!("panels.{name}");
-        let sim = matches!(p.kind, PanelKind::PressureMap | PanelKind::Gr | PanelKind::Sq | PanelKind::Wincorr);
+        let sim = p.kind.is_simulation();
         if sim {
             let s = p.scenario.as_deref().ok_or_else(|| {
                 anyhow!(
@@ -640,14 +728,30 @@ pub fn validate(c: &Config, origin: &str) -> Result<()> {
             }
         }
     }
-    for (name, ch) in &c.checks {
+    for (name, ch) in &c.claims {
+        for panel in ch.panels() {
+            v.check(
+                c.panels.contains_key(panel),
+                &format!("claims.{name}.statistic.panel"),
+                "a panel of [panels]",
+                format!("`{panel}`"),
+            )?;
+        }
+        let needs_band = matches!(ch.rule, ClaimRule::Near | ClaimRule::NegativeOnlyBeyond);
+        if needs_band {
+            v.check(ch.paper.is_some_and(f64::is_finite), &format!("claims.{name}.paper"), "a finite number", "nothing")?;
+            v.nonneg(&format!("claims.{name}.tolerance"), ch.tolerance.unwrap_or(f64::NAN))?;
+        }
+        let needs_versus = matches!(ch.rule, ClaimRule::Eliminates | ClaimRule::GreaterOrNone);
         v.check(
-            c.panels.contains_key(&ch.panel),
-            &format!("checks.{name}.panel"),
-            "a panel of [panels]",
-            format!("`{}`", ch.panel),
+            ch.versus.is_some() == needs_versus,
+            &format!("claims.{name}.versus"),
+            if needs_versus { "a statistic (rule compares)" } else { "absent (rule does not compare)" },
+            if ch.versus.is_some() { "one" } else { "none" },
         )?;
-        v.nonneg(&format!("checks.{name}.tolerance"), ch.tolerance)?;
+        for r in &ch.requires {
+            v.check(c.claims.contains_key(r), &format!("claims.{name}.requires"), "names of claims", format!("`{r}`"))?;
+        }
     }
     for (name, st) in &c.studies {
         v.check(

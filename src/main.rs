@@ -15,7 +15,7 @@ fn main() {
         Cmd::List { cfg } => commands::list(cfg),
         Cmd::Explain { target, cfg } => commands::explain(target, cfg),
         Cmd::Gc { cfg, dry_run } => commands::gc(cfg, *dry_run),
-        Cmd::Check { cfg, jobs } => commands::check(cfg, *jobs),
+        Cmd::Check { cfg, jobs, markdown } => commands::check(cfg, *jobs, *markdown),
         Cmd::ExecStage { key, cache } => commands::exec(key, cache),
         Cmd::Simulate(a) => commands::simulate(a),
         Cmd::Rdf { points, box_size, r_max, dr, r_excl, quantile, out } => {

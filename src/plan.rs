@@ -128,7 +128,7 @@ pub fn plan(loaded: &Loaded) -> Result<Plan> {
     let mut panels = BTreeMap::new();
     let mut unavailable = BTreeMap::new();
     for (name, p) in &c.panels {
-        let sim = matches!(p.kind, PanelKind::PressureMap | PanelKind::Gr | PanelKind::Sq | PanelKind::Wincorr);
+        let sim = p.kind.is_simulation();
         if !sim {
             let ds_name = p.dataset.clone().unwrap_or_default();
             let Some(ds) = c.datasets.get(&ds_name) else {
@@ -378,6 +378,15 @@ pub fn plan(loaded: &Loaded) -> Result<Plan> {
                 let t = sim_node(&mut g, num.box_size, num.seeds[0], 0)?;
                 inputs.push(("traj".into(), t));
             }
+            PanelKind::Drift => {
+                for start in 0..num.starts.len() {
+                    for &s in &num.seeds {
+                        let t = sim_node(&mut g, num.box_size, s, start)?;
+                        let st = stat_node(&mut g, t)?;
+                        inputs.push((role(start, format!("stationary/seed{s}")), st));
+                    }
+                }
+            }
             _ => unreachable!(),
         }
         let pp = to_value(PanelParams {
@@ -387,6 +396,13 @@ pub fn plan(loaded: &Loaded) -> Result<Plan> {
             preset: loaded.preset.clone(),
             source,
             r_excl: c.analysis.gr.r_excl,
+            starts: num.starts.iter().map(|s| placement_name(*s).to_string()).collect(),
+            claims: c
+                .claims
+                .iter()
+                .filter(|(_, cl)| cl.panels() == [name.as_str()])
+                .map(|(k, v)| (k.clone(), v.clone()))
+                .collect(),
         })?;
         let summary = g.add(format!("panel/{name}"), "panel", pp, inputs.clone())?;
         let mut rin = vec![("summary".to_string(), summary)];

@@ -4,6 +4,7 @@
 
 pub mod equil;
 pub mod global;
+pub mod verdict;
 pub mod pressure;
 pub mod rdf;
 pub mod sq;

@@ -3,7 +3,7 @@
 pub mod standalone;
 
 use crate::cli::{ConfigArgs, Executor, SimulateArgs};
-use crate::config::{self, CheckRule, Loaded};
+use crate::config::{self, Loaded};
 use crate::pipeline::slurm;
 use crate::pipeline::{exec_stage, BuildOptions, Engine, Freshness, NodeIx, Store, Ui};
 use crate::plan::plan;
@@ -236,97 +236,152 @@ pub fn gc(cfg: &ConfigArgs, dry_run: bool) -> Result<i32> {
     Ok(0)
 }
 
-/// One row of the check table.
-#[derive(Debug, Clone, serde::Serialize)]
-pub struct CheckRow {
-    pub name: String,
-    pub panel: String,
-    pub quantity: String,
-    pub paper: String,
-    pub ours: String,
-    pub tolerance: String,
-    pub pass: bool,
-}
-
-pub fn check_rows(loaded: &Loaded, jobs: usize, quiet: bool) -> Result<Vec<CheckRow>> {
+/// The verdict of every claim of paper.toml on this preset, with the simulation cost behind
+/// each (CPU seconds of the simulate stages its panels read, from the cache manifests:
+/// informative, in no key). Builds what the claims need.
+pub fn verdict_rows(loaded: &Loaded, jobs: usize, quiet: bool) -> Result<Vec<(stages::claims::VerdictRow, f64)>> {
+    use crate::pipeline::Freshness;
     let plan = plan(loaded)?;
     let store = store_of(loaded);
     let registry = stages::registry();
     let engine = Engine { graph: &plan.graph, registry: &registry, store: &store };
-    let mut rows = Vec::new();
     let ui = Ui::new(quiet);
-    for (name, ch) in &loaded.config.checks {
-        let Some(&r) = plan.panels.get(&ch.panel) else {
-            rows.push(CheckRow {
-                name: name.clone(),
-                panel: ch.panel.clone(),
-                quantity: ch.quantity.clone(),
-                paper: format!("{}", ch.paper),
-                ours: "not available".into(),
-                tolerance: format!("{}", ch.tolerance),
-                pass: false,
-            });
-            continue;
-        };
+    let mut views: BTreeMap<String, stages::claims::PanelView> = BTreeMap::new();
+    let mut sim_cost: BTreeMap<String, BTreeMap<String, f64>> = BTreeMap::new();
+    let needed: BTreeSet<&str> = loaded.config.claims.values().flat_map(|c| c.panels()).collect();
+    for panel in needed {
+        let Some(&r) = plan.panels.get(panel) else { continue };
         let rep = engine.build(&[r], &BuildOptions { jobs, force: false, only_roots: false }, &ui)?;
-        let summary: Value = stages::read_json(&store.out_dir(&rep.roots[0].key).join(format!("{}.json", ch.panel)))?;
-        let kn = &summary["key_numbers"][&ch.quantity];
-        let v = kn["value"].as_f64();
-        let e = kn["err"].as_f64();
-        let pass = match ch.rule {
-            CheckRule::Within => v.is_some_and(|v| (v - ch.paper).abs() <= ch.tolerance + 2.0 * e.unwrap_or(0.0)),
-            CheckRule::AtLeastOrNone => v.is_none_or(|v| v >= ch.paper - ch.tolerance),
-            CheckRule::None => v.is_none(),
+        let summary: Value = stages::read_json(&store.out_dir(&rep.roots[0].key).join(format!("{panel}.json")))?;
+        let sets: Vec<stages::panel::ReplicateSet> = match summary.get("replicates") {
+            Some(v) => serde_json::from_value(v.clone()).with_context(|| format!("panel `{panel}`: replicates"))?,
+            None => Vec::new(),
         };
-        let ours = match (v, e) {
-            (Some(v), Some(e)) => format!("{v:.2} ± {e:.2}"),
-            (Some(v), None) => format!("{v:.2}"),
-            _ => "none".into(),
-        };
-        let (paper, tolerance) = match ch.rule {
-            CheckRule::Within => (format!("{}", ch.paper), format!("± {} (+ 2 err)", ch.tolerance)),
-            CheckRule::AtLeastOrNone => (format!(">= {} or none", ch.paper), format!("- {}", ch.tolerance)),
-            CheckRule::None => ("none".into(), "-".into()),
-        };
-        rows.push(CheckRow {
-            name: name.clone(),
-            panel: ch.panel.clone(),
-            quantity: ch.quantity.clone(),
-            paper,
-            ours,
-            tolerance,
-            pass,
-        });
+        views.insert(
+            panel.to_string(),
+            stages::claims::PanelView { sets, key_numbers: summary["key_numbers"].clone() },
+        );
+        let mut costs = BTreeMap::new();
+        for (i, f) in engine.explain(&[r])? {
+            let node = &plan.graph.nodes[i];
+            if let (Freshness::Fresh(k), "simulate") = (&f, node.stage) {
+                let cpu = store.manifest(k).and_then(|m| m.cpu_seconds).unwrap_or(0.0);
+                costs.insert(node.name.clone(), cpu);
+            }
+        }
+        sim_cost.insert(panel.to_string(), costs);
     }
-    Ok(rows)
+    let rows = stages::claims::evaluate_all(&loaded.config.claims, &|p: &str| views.get(p).cloned());
+    let mut out = Vec::new();
+    for (name, c) in &loaded.config.claims {
+        let row = match rows.iter().find(|r| &r.claim == name) {
+            Some(r) => r.clone(),
+            None => stages::claims::failed_row(name, c, "a panel it reads is not available on this preset"),
+        };
+        let mut runs: BTreeMap<&String, f64> = BTreeMap::new();
+        for p in c.panels() {
+            for (k, v) in sim_cost.get(p).into_iter().flatten() {
+                runs.insert(k, *v);
+            }
+        }
+        out.push((row, runs.values().sum()));
+    }
+    Ok(out)
 }
 
-pub fn check(cfg: &ConfigArgs, jobs: usize) -> Result<i32> {
-    let loaded = load(cfg)?;
-    let rows = check_rows(&loaded, jobs, cfg.quiet)?;
-    println!("episcale check: preset `{}` ({}); lengths in cell diameters", loaded.preset, loaded.path.display());
-    println!(
-        "{:<24} {:<6} {:<20} {:<18} {:<16} {:<20} result",
-        "check", "panel", "quantity", "paper", "ours", "tolerance"
-    );
-    let mut fails = 0;
-    for r in &rows {
-        if !r.pass {
-            fails += 1;
-        }
-        println!(
-            "{:<24} {:<6} {:<20} {:<18} {:<16} {:<20} {}",
-            r.name,
-            r.panel,
-            r.quantity,
-            r.paper,
-            r.ours,
-            r.tolerance,
-            if r.pass { "PASS" } else { "FAIL" }
-        );
+fn fmt_est(e: &Option<crate::analysis::verdict::Estimate>) -> String {
+    match e {
+        Some(e) => match (e.mean, e.half_width) {
+            (Some(m), Some(h)) => format!("{m:.3} ± {h:.3}"),
+            (Some(m), None) => format!("{m:.3}"),
+            _ => "none".into(),
+        },
+        None => "-".into(),
     }
-    println!("{} of {} checks pass", rows.len() - fails, rows.len());
-    Ok(if fails > 0 { 1 } else { 0 })
+}
+
+/// The verdict table as Markdown (README) or aligned text (terminal).
+pub fn verdict_table(rows: &[(stages::claims::VerdictRow, f64)], markdown: bool) -> String {
+    let mut s = String::new();
+    let head = ["claim", "fig", "paper", "ours (95 %)", "n (of)", "starts agree", "halves", "stationary from", "CPU s", "verdict"];
+    let cells: Vec<[String; 10]> = rows
+        .iter()
+        .map(|(r, cost)| {
+            let n = r.estimate.as_ref().map(|e| format!("{} ({})", e.n, e.n + e.missing)).unwrap_or("-".into());
+            let halves = r
+                .halves
+                .map(|h| format!("{} / {}", h[0].map(|x| format!("{x:.3}")).unwrap_or("-".into()), h[1].map(|x| format!("{x:.3}")).unwrap_or("-".into())))
+                .unwrap_or("-".into());
+            let t = r.t_start_range.map(|t| format!("{:.0}-{:.0} of {:.0}", t[0], t[1], r.t_end.unwrap_or(0.0))).unwrap_or("-".into());
+            [
+                r.claim.clone(),
+                r.figure.clone(),
+                r.paper.clone(),
+                fmt_est(&r.estimate),
+                n,
+                r.starts_agree.map(|a| if a { "yes" } else { "no" }.to_string()).unwrap_or("-".into()),
+                halves,
+                t,
+                format!("{cost:.0}"),
+                r.verdict.as_str().to_string(),
+            ]
+        })
+        .collect();
+    if markdown {
+        s += &format!("| {} |\n|{}\n", head.join(" | "), " --- |".repeat(head.len()));
+        for c in &cells {
+            s += &format!("| {} |\n", c.join(" | "));
+        }
+    } else {
+        let w: Vec<usize> =
+            (0..head.len()).map(|i| cells.iter().map(|c| c[i].chars().count()).chain([head[i].len()]).max().unwrap_or(0)).collect();
+        let line = |c: &[String]| -> String {
+            c.iter().enumerate().map(|(i, x)| format!("{x:<w$}", w = w[i])).collect::<Vec<_>>().join("  ").trim_end().to_string()
+        };
+        s += &line(&head.iter().map(|x| x.to_string()).collect::<Vec<_>>());
+        s.push('\n');
+        for c in &cells {
+            s += &line(c);
+            s.push('\n');
+        }
+    }
+    s
+}
+
+pub fn check(cfg: &ConfigArgs, jobs: usize, markdown: bool) -> Result<i32> {
+    use crate::analysis::verdict::Verdict;
+    let loaded = load(cfg)?;
+    let rows = verdict_rows(&loaded, jobs, cfg.quiet)?;
+    println!(
+        "episcale check: preset `{}` ({}); lengths in cell diameters; 95 % intervals over independent runs",
+        loaded.preset,
+        loaded.path.display()
+    );
+    print!("{}", verdict_table(&rows, markdown));
+    println!();
+    for (r, _) in &rows {
+        println!("{} ({}): {}", r.claim, r.verdict.as_str(), r.reason);
+        if let Some(t) = &r.to_resolve {
+            println!("    to resolve: {t}");
+        }
+    }
+    let count = |v: Verdict| rows.iter().filter(|(r, _)| r.verdict == v).count();
+    let failures = rows.iter().filter(|(r, _)| r.reason.starts_with("estimator failure")).count();
+    println!(
+        "{} reproduced, {} contradicted, {} unresolved of {} claims{}",
+        count(Verdict::Reproduced),
+        count(Verdict::Contradicted),
+        count(Verdict::Unresolved),
+        rows.len(),
+        if failures > 0 { format!("; {failures} estimator failure(s)") } else { String::new() }
+    );
+    let dir = figures_dir_of(&loaded);
+    std::fs::create_dir_all(&dir).with_context(|| format!("creating {}", dir.display()))?;
+    let v: Vec<Value> = rows.iter().map(|(r, c)| json!({"row": r, "cpu_seconds": c})).collect();
+    let path = dir.join("verdicts.json");
+    crate::pipeline::store::write_atomic(&path, serde_json::to_string_pretty(&json!({"preset": loaded.preset, "verdicts": v}))?.as_bytes())
+        .with_context(|| format!("writing {}", path.display()))?;
+    Ok(if count(Verdict::Contradicted) > 0 || failures > 0 { 1 } else { 0 })
 }
 
 pub fn status(cfg: &ConfigArgs) -> Result<i32> {

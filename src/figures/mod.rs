@@ -11,9 +11,11 @@ use plotters::prelude::*;
 use serde_json::Value;
 use std::path::Path;
 
+pub mod drift;
+
 static FONT: &[u8] = include_bytes!("../../assets/fonts/DejaVuSans.ttf");
 
-fn register_fonts() {
+pub(crate) fn register_fonts() {
     static ONCE: std::sync::Once = std::sync::Once::new();
     ONCE.call_once(|| {
         for style in [FontStyle::Normal, FontStyle::Bold, FontStyle::Italic] {
@@ -70,7 +72,7 @@ pub struct LinePlot {
     pub legend: SeriesLabelPosition,
 }
 
-fn finite_range(vals: impl Iterator<Item = f64>, log: bool) -> (f64, f64) {
+pub(crate) fn finite_range(vals: impl Iterator<Item = f64>, log: bool) -> (f64, f64) {
     let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
     for v in vals {
         if v.is_finite() && (!log || v > 0.0) {
@@ -90,7 +92,7 @@ fn finite_range(vals: impl Iterator<Item = f64>, log: bool) -> (f64, f64) {
 }
 
 /// Tick text: plain decimals for moderate values, 1e-5 style otherwise.
-fn tick(v: f64) -> String {
+pub(crate) fn tick(v: f64) -> String {
     let a = v.abs();
     if v == 0.0 {
         "0".into()
@@ -584,6 +586,7 @@ pub fn render_panel(
                 panel,
             )
         }
+        K::Drift => drift::drift_figure(s, out, panel),
         K::Study => {
             let rows = s["rows"].as_array().cloned().unwrap_or_default();
             let param = s["param"].as_str().unwrap_or("?").to_string();

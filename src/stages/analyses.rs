@@ -89,6 +89,8 @@ pub struct GrSummary {
     /// Stationary part used: first frame and its time (tau).
     pub first_frame: usize,
     pub t_start: f64,
+    /// Segregation length of the first and the second half of the stationary frames.
+    pub segregation_halves: [Option<f64>; 2],
     pub min_high: usize,
     pub min_low: usize,
     /// Set when a frame had fewer high or low cells than `min_cells`.
@@ -153,6 +155,7 @@ pub fn gr_summary(g: &rdf::Rdf, scale: f64, r_excl: f64, min_cells: usize) -> Gr
         frames: g.frames,
         first_frame: 0,
         t_start: 0.0,
+        segregation_halves: [None, None],
         min_high: g.min_high,
         min_low: g.min_low,
         too_few_cells: g.min_high < min_cells || g.min_low < min_cells,
@@ -166,7 +169,8 @@ impl Stage for Gr {
         "gr"
     }
     fn version(&self) -> u32 {
-        1
+        // 2: stationary frames only; halves
+        2
     }
     fn describe(&self) -> &'static str {
         "g_all, g_hh, g_ll, g_cross of high/low-pressure cells; segregation length"
@@ -185,6 +189,15 @@ impl Stage for Gr {
         });
         std::fs::write(ctx.out_file("gr.csv"), gr_csv(&g, d))?;
         let mut s = gr_summary(&g, d, p.r_excl, p.min_cells);
+        let mid = st.first_frame + (t.frames - st.first_frame) / 2;
+        let half = |a: usize, b: usize| {
+            let mut h = rdf::Rdf::new(t.l as f64, p.r_max * d, p.dr * d);
+            for f in a..b {
+                h.add_frame(&t.points(f), &labels[f * t.cells..(f + 1) * t.cells].iter().map(|&x| x as i8).collect::<Vec<_>>());
+            }
+            gr_summary(&h, d, p.r_excl, p.min_cells).segregation_length_interp
+        };
+        s.segregation_halves = [half(st.first_frame, mid), half(mid, t.frames)];
         (s.first_frame, s.t_start) = (st.first_frame, st.t_start);
         write_json(&ctx.out_file("summary.json"), &s)
     }
@@ -316,7 +329,8 @@ impl Stage for Sq {
         "sq"
     }
     fn version(&self) -> u32 {
-        1
+        // 2: stationary snapshots only
+        2
     }
     fn describe(&self) -> &'static str {
         "radially averaged structure factor of the pressure field; low-q and high-q peaks"
@@ -361,6 +375,8 @@ pub struct WincorrSummary {
     /// Stationary part used: first frame and its time (tau).
     pub first_frame: usize,
     pub t_start: f64,
+    /// r(d) of the first and the second half of the stationary frames.
+    pub r_halves: [Vec<Option<f64>>; 2],
 }
 
 pub struct Wincorr;
@@ -370,7 +386,8 @@ impl Stage for Wincorr {
         "wincorr"
     }
     fn version(&self) -> u32 {
-        1
+        // 2: stationary frames only; halves
+        2
     }
     fn describe(&self) -> &'static str {
         "windowed density-velocity correlation r(d) of percentile ranks; crossover d*"
@@ -390,13 +407,19 @@ impl Stage for Wincorr {
             .collect();
         let lf = t.l as f64;
         let res: Vec<wincorr::WinCorr> = ds.iter().map(|&d| wincorr::wincorr(&frames, lf, lf, d as f64)).collect();
+        // the two halves of the stationary part: run-length convergence
+        let (h1, h2) = frames.split_at(frames.len() / 2);
+        let half = |h: &[wincorr::Frame]| -> Vec<Option<f64>> {
+            ds.iter().map(|&d| Some(wincorr::wincorr(h, lf, lf, d as f64).r).filter(|r| r.is_finite())).collect()
+        };
+        let halves = [half(h1), half(h2)];
         let mut csv = String::from("d,r,n_windows\n");
         for w in &res {
             writeln!(csv, "{},{},{}", w.d / diameter, w.r, w.n_windows).unwrap();
         }
         std::fs::write(ctx.out_file("wincorr.csv"), csv)?;
         let mut s = wincorr_summary(&res, diameter, p.min_windows, frames.len());
-        (s.first_frame, s.t_start) = (st.first_frame, st.t_start);
+        (s.first_frame, s.t_start, s.r_halves) = (st.first_frame, st.t_start, halves);
         write_json(&ctx.out_file("summary.json"), &s)
     }
 }
@@ -417,5 +440,6 @@ pub fn wincorr_summary(res: &[wincorr::WinCorr], scale: f64, min_windows: usize,
         frames,
         first_frame: 0,
         t_start: 0.0,
+        r_halves: [vec![], vec![]],
     }
 }

@@ -3,6 +3,7 @@
 //! validation and the DAG.
 
 pub mod analyses;
+pub mod claims;
 pub mod experiment;
 pub mod panel;
 pub mod simulate;

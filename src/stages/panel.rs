@@ -25,6 +25,147 @@ pub struct PanelParams {
     /// Where the data came from, in words (scenario, sizes, seeds, numerics).
     pub source: Value,
     pub r_excl: f64,
+    /// Placements of the replicate sets (primary first; `alt/` roles hold the second).
+    pub starts: Vec<String>,
+    /// Claims decided by this panel alone (paper.toml `[claims]`): their verdicts go into the
+    /// panel's JSON.
+    pub claims: std::collections::BTreeMap<String, crate::config::Claim>,
+}
+
+/// One run behind a replicate: where its stationary part began.
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
+pub struct RunInfo {
+    pub role: String,
+    pub t_start: f64,
+    pub frames_used: usize,
+    pub frames: usize,
+    pub t_end: f64,
+    pub stationary: bool,
+    pub reasons: Vec<String>,
+}
+
+/// The per-replicate numbers of one start (what the verdicts are computed from).
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq, Default)]
+pub struct ReplicateSet {
+    pub start: String,
+    pub runs: Vec<RunInfo>,
+    /// wincorr: window sides (D), which have enough windows, r per replicate, halves.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub d: Vec<f64>,
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub trusted: Vec<bool>,
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub r: Vec<Vec<Option<f64>>>,
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub r_halves: Vec<[Vec<Option<f64>>; 2]>,
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub crossover: Vec<Option<f64>>,
+    /// gr: segregation length per replicate (D), halves, and the range searched.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub segregation: Vec<Option<f64>>,
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub segregation_halves: Vec<[Option<f64>; 2]>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub r_max: Option<f64>,
+    /// sq: per box size, S per replicate (stationary snapshots), q (1/D), low-q bounds.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub sq: Vec<SqReplicates>,
+}
+
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
+pub struct SqReplicates {
+    #[serde(rename = "box")]
+    pub box_size: usize,
+    pub q: Vec<f64>,
+    pub s: Vec<Vec<f64>>,
+    pub t_start: Vec<f64>,
+    pub snapshots: Vec<usize>,
+    pub split_diameters: f64,
+    pub unresolved_bins: usize,
+}
+
+fn run_info(role: &str, dir: &std::path::Path) -> Result<RunInfo> {
+    let st = super::stationarity::read_stationary(dir)?;
+    Ok(RunInfo {
+        role: role.to_string(),
+        t_start: st.t_start,
+        frames_used: st.frames_used,
+        frames: st.frames,
+        t_end: st.t_end,
+        stationary: st.stationary,
+        reasons: st.reasons,
+    })
+}
+
+/// The replicate sets of a simulation panel: primary roles `seedN` / `LX/seedN`, the second
+/// start's under `alt/`.
+fn replicate_sets(ctx: &RunCtx, p: &PanelParams) -> Result<Vec<ReplicateSet>> {
+    let mut sets = Vec::new();
+    for (k, start) in p.starts.iter().enumerate() {
+        let pre = if k == 0 { String::new() } else { "alt/".to_string() };
+        let mut set = ReplicateSet { start: start.clone(), ..Default::default() };
+        let pick = |prefix: &str| -> Vec<(String, std::path::PathBuf)> {
+            ctx.inputs_with_prefix(&format!("{pre}{prefix}"))
+                .into_iter()
+                .filter(|(r, _)| k > 0 || !r.starts_with("alt/"))
+                .map(|(r, d)| (r.to_string(), d.to_path_buf()))
+                .collect()
+        };
+        for (role, d) in pick("stationary/") {
+            set.runs.push(run_info(&role, &d)?);
+        }
+        match p.kind {
+            PanelKind::Wincorr => {
+                for (_, d) in pick("seed") {
+                    let w: WincorrSummary = read_json(&d.join("summary.json"))?;
+                    set.d = w.d.clone();
+                    set.trusted = w.too_few_windows.iter().map(|x| !x).collect();
+                    set.r.push(w.r.clone());
+                    set.r_halves.push(w.r_halves.clone());
+                    set.crossover.push(w.crossover_d);
+                }
+            }
+            PanelKind::Gr => {
+                for (_, d) in pick("seed") {
+                    let g: GrSummary = read_json(&d.join("summary.json"))?;
+                    set.r_max = g.r_center.last().copied();
+                    set.segregation.push(g.segregation_length_interp);
+                    set.segregation_halves.push(g.segregation_halves);
+                }
+            }
+            PanelKind::Sq => {
+                let inputs = pick("L");
+                let mut sizes: Vec<usize> = Vec::new();
+                for (role, _) in &inputs {
+                    let rest = role.trim_start_matches("alt/");
+                    let l: usize = rest[1..rest.find('/').unwrap_or(rest.len())].parse()?;
+                    if !sizes.contains(&l) {
+                        sizes.push(l);
+                    }
+                }
+                sizes.sort();
+                for l in sizes {
+                    let reps: Vec<SqSummary> = inputs
+                        .iter()
+                        .filter(|(r, _)| r.trim_start_matches("alt/").starts_with(&format!("L{l}/")))
+                        .map(|(_, d)| read_json(&d.join("summary.json")))
+                        .collect::<Result<_>>()?;
+                    set.sq.push(SqReplicates {
+                        box_size: l,
+                        q: reps[0].q.clone(),
+                        s: reps.iter().map(|x| x.s.clone()).collect(),
+                        t_start: reps.iter().map(|x| x.t_start).collect(),
+                        snapshots: reps.iter().map(|x| x.snapshots).collect(),
+                        split_diameters: reps[0].split_diameters,
+                        unresolved_bins: reps[0].unresolved_bins,
+                    });
+                }
+            }
+            _ => {}
+        }
+        sets.push(set);
+    }
+    Ok(sets)
 }
 
 /// A key number with its uncertainty (None: the quantity does not exist, e.g. no crossover).
@@ -71,8 +212,8 @@ impl Stage for PanelSummary {
         "panel"
     }
     fn version(&self) -> u32 {
-        // 2: key numbers carry their bootstrap interval
-        2
+        // 2: key numbers carry their bootstrap interval; 3: replicate sets per start, verdicts
+        3
     }
     fn describe(&self) -> &'static str {
         "a panel's numeric summary: replicate mean +- SEM, key numbers, flags"
@@ -80,6 +221,14 @@ impl Stage for PanelSummary {
     fn run(&self, ctx: &RunCtx) -> Result<()> {
         let p: PanelParams = ctx.params()?;
         let mut flags: Vec<String> = Vec::new();
+        let sets = if matches!(p.kind, PanelKind::PressureMap | PanelKind::Drift) {
+            Vec::new()
+        } else {
+            replicate_sets(ctx, &p)?
+        };
+        let verdicts = crate::stages::claims::evaluate_all(&p.claims, &|name: &str| {
+            (name == p.panel).then(|| crate::stages::claims::PanelView { sets: sets.clone(), key_numbers: Value::Null })
+        });
         let (key_numbers, curves) = match p.kind {
             PanelKind::Gr => {
                 let reps: Vec<GrSummary> = ctx
@@ -219,6 +368,20 @@ impl Stage for PanelSummary {
                     json!({"box": l, "time": t.last(), "p_min": sig(lo, 6), "p_max": sig(hi, 6), "field": "P_osm"}),
                 )
             }
+            PanelKind::Drift => {
+                let mut runs = Vec::new();
+                for (role, dir) in ctx.inputs.iter() {
+                    let st = super::stationarity::read_stationary(dir)?;
+                    let start = if role.starts_with("alt/") { p.starts.get(1) } else { p.starts.first() };
+                    if !st.stationary {
+                        flags.push(format!("{role}: not stationary ({})", st.reasons.join("; ")));
+                    }
+                    runs.push(json!({"role": role, "start": start, "t_start": st.t_start, "t_end": st.t_end,
+                        "stationary": st.stationary, "reasons": st.reasons, "warnings": st.warnings,
+                        "observables": st.observables, "blocks": st.blocks, "d_small": st.d_small, "d_large": st.d_large}));
+                }
+                (json!({}), json!({"runs": runs}))
+            }
             k => bail!("panel kind {k:?} has no simulation summary"),
         };
         write_json(
@@ -226,6 +389,7 @@ impl Stage for PanelSummary {
             &json!({
                 "panel": p.panel, "kind": p.kind, "preset": p.preset, "caption": p.caption,
                 "source": p.source, "key_numbers": key_numbers, "flags": flags, "curves": curves,
+                "replicates": sets, "verdicts": verdicts,
             }),
         )
     }

@@ -8,8 +8,8 @@
 //! samples (analysis::equil) and the latest of them, never before `t_min`; `fixed` takes
 //! `t_min`. Every analysis of the run uses only frames at or after `t_start`. The stage also
 //! tests what it found: a stationary part whose halves differ by more than 3 standard errors in
-//! any observable, or with fewer than 10 effective samples, is flagged `stationary: false` with
-//! the reason, and the verdicts count such a run as not having reached its steady state.
+//! any observable is flagged `stationary: false` with the reason, and the verdicts leave such a
+//! run out; fewer than 10 effective samples of an observable is a warning (known roughly).
 
 use super::simulate::{read_trajectory, TrajView};
 use super::{sig, write_json};
@@ -75,9 +75,12 @@ pub struct Stationary {
     pub frames: usize,
     pub frames_used: usize,
     pub t_end: f64,
-    /// False when the stationary part still drifts or is too short (see `reasons`).
+    /// False when the stationary part still drifts (see `reasons`).
     pub stationary: bool,
     pub reasons: Vec<String>,
+    /// Observables with fewer than 10 effective samples in the stationary part: stationary,
+    /// but known only roughly (the box-scale density mode is the slowest).
+    pub warnings: Vec<String>,
     pub observables: Vec<ObservableStart>,
     /// Window sides (D) of the block r(d).
     pub d_small: Option<f64>,
@@ -131,6 +134,7 @@ pub fn stationarity(t: &TrajView, prm: &StationarityParams) -> Stationary {
     }
     let first = first.min(t.frames.saturating_sub(1));
     let mut reasons = Vec::new();
+    let mut warnings = Vec::new();
     let observables: Vec<ObservableStart> = names
         .iter()
         .zip(&series)
@@ -144,7 +148,10 @@ pub fn stationarity(t: &TrajView, prm: &StationarityParams) -> Stationary {
                 reasons.push(format!("{name}: the stationary part's halves differ by {z:.1} standard errors"));
             }
             if n_eff.is_finite() && n_eff < 10.0 {
-                reasons.push(format!("{name}: only {n_eff:.1} effective samples after t_start"));
+                warnings.push(format!(
+                    "{name}: only {n_eff:.1} effective samples after t_start (correlation time {:.0} tau)",
+                    g * dt_frame
+                ));
             }
             ObservableStart {
                 name: name.to_string(),
@@ -218,6 +225,7 @@ pub fn stationarity(t: &TrajView, prm: &StationarityParams) -> Stationary {
         t_end,
         stationary: reasons.is_empty(),
         reasons,
+        warnings,
         observables,
         d_small: ws.map(|w| w / d),
         d_large: wl.map(|w| w / d),
@@ -242,7 +250,8 @@ impl Stage for StationarityStage {
         "stationarity"
     }
     fn version(&self) -> u32 {
-        1
+        // 2: few effective samples is a warning, not a failure
+        2
     }
     fn describe(&self) -> &'static str {
         "drifting observables per frame and per block; where the stationary part begins (Chodera's rule)"

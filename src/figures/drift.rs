@@ -1,0 +1,151 @@
+//! The drift figure: the observables that drift after a start, block means of every run
+//! against time (one thin line per run, coloured by its start), with each run's stationary
+//! start dashed in its colour. Seven small panels and a key, 2 columns.
+
+use super::{finite_range, register_fonts, tick, PALETTE};
+use anyhow::{anyhow, Result};
+use plotters::coord::Shift;
+use plotters::prelude::*;
+use serde_json::Value;
+use std::path::Path;
+
+const FW: u32 = 1600;
+const FH: u32 = 1700;
+const FONT: u32 = 28;
+
+fn colour_of(start: &str) -> RGBColor {
+    if start == "random" {
+        PALETTE[1]
+    } else {
+        PALETTE[0]
+    }
+}
+
+fn series(run: &Value, key: &str) -> Vec<(f64, f64)> {
+    let b = &run["blocks"];
+    let (lo, hi) = (b["t_lo"].as_array(), b["t_hi"].as_array());
+    let v = b[key].as_array();
+    match (lo, hi, v) {
+        (Some(lo), Some(hi), Some(v)) => lo
+            .iter()
+            .zip(hi)
+            .zip(v)
+            .filter_map(|((a, b), y)| Some(((a.as_f64()? + b.as_f64()?) / 2.0, y.as_f64()?)))
+            .collect(),
+        _ => vec![],
+    }
+}
+
+fn panel<DB: DrawingBackend>(
+    area: &DrawingArea<DB, Shift>,
+    runs: &[Value],
+    key: &str,
+    label: &str,
+    log_y: bool,
+) -> Result<()>
+where
+    DB::ErrorType: 'static,
+{
+    let all: Vec<Vec<(f64, f64)>> = runs.iter().map(|r| series(r, key)).collect();
+    let t_end = runs.iter().filter_map(|r| r["t_end"].as_f64()).fold(0.0, f64::max);
+    let (y0, y1) = finite_range(all.iter().flatten().map(|p| p.1), log_y);
+    let mut b = ChartBuilder::on(area);
+    b.margin(14).x_label_area_size(60).y_label_area_size(110);
+    macro_rules! body {
+        ($chart:expr) => {{
+            let mut chart = $chart;
+            chart
+                .configure_mesh()
+                .disable_mesh()
+                .x_desc("t (tau after relaxation)")
+                .y_desc(label)
+                .label_style(("sans-serif", FONT))
+                .axis_desc_style(("sans-serif", FONT))
+                .x_labels(5)
+                .y_labels(5)
+                .x_label_formatter(&|v| tick(*v))
+                .y_label_formatter(&|v| tick(*v))
+                .draw()
+                .map_err(|e| anyhow!("{e:?}"))?;
+            for (r, pts) in runs.iter().zip(&all) {
+                let c = colour_of(r["start"].as_str().unwrap_or(""));
+                let style = if r["stationary"].as_bool().unwrap_or(true) { c.stroke_width(2) } else { c.mix(0.4).stroke_width(2) };
+                chart.draw_series(LineSeries::new(pts.clone(), style)).map_err(|e| anyhow!("{e:?}"))?;
+                if let Some(t) = r["t_start"].as_f64() {
+                    chart
+                        .draw_series(DashedLineSeries::new(vec![(t, y0), (t, y1)], 8, 6, c.mix(0.7).stroke_width(2)))
+                        .map_err(|e| anyhow!("{e:?}"))?;
+                }
+            }
+        }};
+    }
+    if log_y {
+        body!(b.build_cartesian_2d(0.0..t_end.max(1.0), (y0..y1).log_scale()).map_err(|e| anyhow!("{e:?}"))?)
+    } else {
+        body!(b.build_cartesian_2d(0.0..t_end.max(1.0), y0..y1).map_err(|e| anyhow!("{e:?}"))?)
+    }
+    Ok(())
+}
+
+fn draw<DB: DrawingBackend>(root: &DrawingArea<DB, Shift>, s: &Value) -> Result<()>
+where
+    DB::ErrorType: 'static,
+{
+    root.fill(&WHITE).map_err(|e| anyhow!("{e:?}"))?;
+    let runs: Vec<Value> = s["curves"]["runs"].as_array().cloned().unwrap_or_default();
+    let ds = runs.first().and_then(|r| r["d_small"].as_f64()).unwrap_or(f64::NAN);
+    let dl = runs.first().and_then(|r| r["d_large"].as_f64()).unwrap_or(f64::NAN);
+    let title = format!(
+        "{}: drifting observables, {} ({} runs)",
+        s["panel"].as_str().unwrap_or("?"),
+        s["source"]["description"].as_str().unwrap_or("?"),
+        runs.len()
+    );
+    let (top, body) = root.split_vertically(60);
+    top.draw(&Text::new(title, (20, 14), ("sans-serif", 32).into_font())).map_err(|e| anyhow!("{e:?}"))?;
+    let cells = body.split_evenly((4, 2));
+    let specs: [(&str, String, bool); 7] = [
+        ("speed", "mean speed".into(), false),
+        ("area_ratio", "mean A / a0".into(), false),
+        ("density_q1", "S_density(q_min)".into(), true),
+        ("pressure_q1", "S_pressure(q_min)".into(), true),
+        ("segregation_length", "segregation (D)".into(), false),
+        ("r_small", format!("r({ds} D)"), false),
+        ("r_large", format!("r({dl} D)"), false),
+    ];
+    for (cell, (key, label, log)) in cells.iter().zip(specs.iter()) {
+        panel(cell, &runs, key, label, *log)?;
+    }
+    // key
+    let k = &cells[7];
+    let mut y = 30;
+    let mut starts: Vec<String> = runs.iter().filter_map(|r| r["start"].as_str().map(String::from)).collect();
+    starts.dedup();
+    for st in &starts {
+        let c = colour_of(st);
+        k.draw(&PathElement::new(vec![(30, y + 14), (90, y + 14)], c.stroke_width(4))).map_err(|e| anyhow!("{e:?}"))?;
+        k.draw(&Text::new(format!("{st} start"), (105, y), ("sans-serif", FONT).into_font())).map_err(|e| anyhow!("{e:?}"))?;
+        y += 44;
+    }
+    for line in [
+        "dashed: where the run's stationary part begins".to_string(),
+        "(Chodera's rule; analyses use only what follows)".to_string(),
+        "faint line: run failed its drift test".to_string(),
+        "block means over analysis.stationarity.block".to_string(),
+    ] {
+        k.draw(&Text::new(line, (30, y), ("sans-serif", FONT).into_font())).map_err(|e| anyhow!("{e:?}"))?;
+        y += 40;
+    }
+    root.present().map_err(|e| anyhow!("{e:?}"))?;
+    Ok(())
+}
+
+/// Render the drift figure of a panel summary to `<out>/<stem>.png` and `.svg`.
+pub fn drift_figure(s: &Value, out: &Path, stem: &str) -> Result<()> {
+    register_fonts();
+    let png = out.join(format!("{stem}.png"));
+    let svg = out.join(format!("{stem}.svg"));
+    draw(&BitMapBackend::new(&png, (FW, FH)).into_drawing_area(), s)?;
+    draw(&SVGBackend::new(&svg, (FW, FH)).into_drawing_area(), s)?;
+    Ok(())
+}
