@@ -23,3 +23,5 @@ mod physics;
 mod piv;
 #[path = "suite/slurm.rs"]
 mod slurm;
+#[path = "suite/verdicts.rs"]
+mod verdicts;

@@ -114,8 +114,9 @@ mod tests {
 
     #[test]
     fn finds_the_end_of_a_known_transient() {
-        // an exponential transient of amplitude 8 sigma and lifetime 40 samples on AR(1) noise;
-        // the bias falls below 0.1 sigma after 40 ln 80 = 175 samples
+        // an exponential transient of amplitude 8 sigma and lifetime 40 samples on AR(1) noise
+        // (g = 3). The rule must discard at least one lifetime and at most a few, and what it
+        // keeps must estimate the true mean 0 without bias: within 3 standard errors.
         for seed in 1..=5 {
             let x: Vec<f64> = ar1(1000, 0.5, seed)
                 .iter()
@@ -123,8 +124,12 @@ mod tests {
                 .map(|(i, v)| v + 8.0 * (-(i as f64) / 40.0).exp())
                 .collect();
             let e = detect(&x, 5);
-            assert!((80..=260).contains(&e.start), "seed {seed}: start {}", e.start);
-            assert!(half_difference_z(&x[e.start..]).abs() < 3.0);
+            assert!((40..=300).contains(&e.start), "seed {seed}: start {}", e.start);
+            let part = &x[e.start..];
+            let m = part.iter().sum::<f64>() / part.len() as f64;
+            let se = (statistical_inefficiency(part) / part.len() as f64).sqrt();
+            assert!(m.abs() < 3.0 * se, "seed {seed}: mean {m} vs se {se}");
+            assert!(half_difference_z(part).abs() < 3.0);
         }
     }
 

@@ -48,8 +48,8 @@ fn second_build_of_a_panel_runs_nothing_and_dry_run_says_so() {
     let loaded = config::load(Path::new("paper.toml"), Some("ci"), &sets).unwrap();
     let text = commands::explain_text(&loaded, "fig4d").unwrap();
     assert!(!text.contains("stale"), "{text}");
-    assert!(dir.path().join("figures/fig4d.png").exists());
-    assert!(dir.path().join("figures/fig4d.json").exists());
+    assert!(dir.path().join("figures/ci/fig4d.png").exists());
+    assert!(dir.path().join("figures/ci/fig4d.json").exists());
 }
 
 #[test]
@@ -61,10 +61,11 @@ fn gc_drops_exactly_the_entries_no_target_reaches() {
     changed.push("analysis.gr.dr=0.05".into());
     commands::build(&["fig4b".into()], &cfg(changed.clone()), false, false, 2).unwrap();
     let entries = || std::fs::read_dir(dir.path().join("cache/entries")).unwrap().count();
-    // 2 simulations + 2 pressure labels shared; gr x2, panel and render built twice
-    assert_eq!(entries(), 4 + 2 * 4);
+    // 2 simulations + 2 pressure labels shared; stationarity x2 (its block diagnostics use
+    // the g(r) bins), gr x2, panel and render built twice
+    assert_eq!(entries(), 4 + 2 * 6);
     commands::gc(&cfg(changed.clone()), false).unwrap();
-    assert_eq!(entries(), 8, "gc must keep the 8 entries of the current fig4b and drop the 4 stale ones");
+    assert_eq!(entries(), 10, "gc must keep the 10 entries of the current fig4b and drop the 6 stale ones");
     // and what is left is exactly what the current configuration needs
     let loaded = config::load(Path::new("paper.toml"), Some("ci"), &changed).unwrap();
     assert!(!commands::explain_text(&loaded, "fig4b").unwrap().contains("stale"));

@@ -21,9 +21,9 @@ fn panel_summaries_ci() {
     commands::build(&["all".into()], &cfg, false, false, 2).unwrap();
     for panel in [
         "fig1c", "fig2a", "fig2b", "fig2c", "fig2d", "fig2e", "fig3a", "fig3b", "fig4a", "fig4b", "fig4c", "fig4d",
-        "fig5a", "fig5b", "fig5c", "fig5d",
+        "fig5a", "fig5b", "fig5c", "fig5d", "drift_base", "drift_low_activity", "drift_low_packing",
     ] {
-        let fig = dir.path().join("figures");
+        let fig = dir.path().join("figures/ci");
         for ext in ["png", "svg", "json"] {
             let f = fig.join(format!("{panel}.{ext}"));
             let min = if ext == "json" { 100 } else { 1000 };
@@ -33,6 +33,12 @@ fn panel_summaries_ci() {
         let mut s = serde_json::Map::new();
         for k in ["panel", "kind", "preset", "key_numbers", "flags"] {
             s.insert(k.into(), v[k].clone());
+        }
+        // the panel's own verdicts (claim -> verdict)
+        if let Some(a) = v["verdicts"].as_array() {
+            let vs: serde_json::Map<String, Value> =
+                a.iter().map(|r| (r["claim"].as_str().unwrap().to_string(), r["verdict"].clone())).collect();
+            s.insert("verdicts".into(), Value::Object(vs));
         }
         // a few curve values, not whole arrays
         let c = &v["curves"];
@@ -63,6 +69,13 @@ fn panel_summaries_ci() {
                 s.insert("ny".into(), c["ny"].clone());
                 s.insert("field_head".into(), head("field"));
             }
+            "drift" => {
+                let runs: Vec<Value> = c["runs"].as_array().unwrap().iter().map(|r| {
+                    serde_json::json!({"role": r["role"], "start": r["start"], "t_start": r["t_start"], "stationary": r["stationary"],
+                        "speed": r["blocks"]["speed"], "segregation": r["blocks"]["segregation_length"]})
+                }).collect();
+                s.insert("runs".into(), Value::Array(runs));
+            }
             _ => {
                 s.insert("field".into(), c.clone());
             }
@@ -82,7 +95,7 @@ fn fig3_from_own_bism_matches_the_shipped_stress_route() {
         let cfg = ConfigArgs { config: PathBuf::from("paper.toml"), preset: Some("ci".into()), sets, quiet: true };
         commands::build(&["fig3".into()], &cfg, false, false, 1).unwrap();
         let f = |p: &str| -> Value {
-            serde_json::from_slice(&std::fs::read(dir.path().join("figures").join(format!("{p}.json"))).unwrap())
+            serde_json::from_slice(&std::fs::read(dir.path().join("figures/ci").join(format!("{p}.json"))).unwrap())
                 .unwrap()
         };
         (f("fig3a"), f("fig3b"))
@@ -122,12 +135,12 @@ fn coarse_maps_from_a_users_grid_statistics() {
     sets.push(format!("datasets.epi2500.files={{grid_statistics=\"{}\"}}", csv.display()));
     let cfg = ConfigArgs { config: PathBuf::from("paper.toml"), preset: Some("ci".into()), sets, quiet: true };
     commands::build(&["fig2b".into(), "fig2a".into()], &cfg, false, false, 1).unwrap();
-    let v: Value = serde_json::from_slice(&std::fs::read(dir.path().join("figures/fig2a.json")).unwrap()).unwrap();
+    let v: Value = serde_json::from_slice(&std::fs::read(dir.path().join("figures/ci/fig2a.json")).unwrap()).unwrap();
     assert_eq!((v["curves"]["nx"].as_u64(), v["curves"]["ny"].as_u64()), (Some(4), Some(3)));
     assert!(v["flags"].to_string().contains("grid statistics (4 x 3 squares of 25.0 um)"), "{}", v["flags"]);
     // square (i=2, j=0): n = 2 cells
     assert_eq!(v["curves"]["field"][2].as_f64(), Some(2.0));
-    let s: Value = serde_json::from_slice(&std::fs::read(dir.path().join("figures/fig2b.json")).unwrap()).unwrap();
+    let s: Value = serde_json::from_slice(&std::fs::read(dir.path().join("figures/ci/fig2b.json")).unwrap()).unwrap();
     // speed map: |mean velocity| in um/h at (i=1, j=0): 0.001 um/s = 3.6 um/h
     assert_eq!(s["curves"]["field"][1].as_f64(), Some(3.6));
 }
@@ -149,7 +162,7 @@ fn fig3_from_raw_bead_images() {
     let cfg =
         ConfigArgs { config: PathBuf::from("paper.toml"), preset: Some("ci".into()), sets: sets.clone(), quiet: true };
     commands::build(&["fig3b".into()], &cfg, false, false, 1).unwrap();
-    let v: Value = serde_json::from_slice(&std::fs::read(dir.path().join("figures/fig3b.json")).unwrap()).unwrap();
+    let v: Value = serde_json::from_slice(&std::fs::read(dir.path().join("figures/ci/fig3b.json")).unwrap()).unwrap();
     assert!(v["flags"].to_string().contains("stress by BISM"), "{}", v["flags"]);
     let seg = v["key_numbers"]["segregation_length"]["value"].as_f64();
     eprintln!("fig3b from two raw bead pairs: segregation length {seg:?} D");

@@ -37,7 +37,7 @@ fn slurm_build_is_byte_identical_to_local() {
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     let o = episcale(&args("fig4b", &cluster, &["--executor", "slurm"]));
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
-    same_files(&local.join("figures"), &cluster.join("figures"));
+    same_files(&local.join("figures/ci"), &cluster.join("figures/ci"));
     // the same entries (keys) hold the same bytes
     let keys = |p: &Path| {
         let mut v: Vec<String> = std::fs::read_dir(p.join("cache/entries"))
@@ -89,5 +89,5 @@ fn a_killed_task_is_reported_and_the_rebuild_recovers() {
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     let o = episcale(&args("fig4d", &local, &slow));
     assert!(o.status.success());
-    same_files(&local.join("figures"), &cluster.join("figures"));
+    same_files(&local.join("figures/ci"), &cluster.join("figures/ci"));
 }

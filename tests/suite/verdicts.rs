@@ -1,0 +1,144 @@
+//! Steady state and verdicts: the lattice start has no box-scale density wave, and the claim
+//! rules decide synthetic replicates with a known answer.
+
+use episcale::analysis::sq::lowest_q;
+use episcale::analysis::verdict::Verdict;
+use episcale::config::{Claim, ClaimRule, Statistic};
+use episcale::model::init::{centres, Placement};
+use episcale::stages::claims::{evaluate_all, PanelView};
+use episcale::stages::panel::{ReplicateSet, RunInfo};
+use rand::{RngExt, SeedableRng};
+use std::collections::BTreeMap;
+
+fn mean_lowest_q(p: Placement, l: usize, n: usize) -> f64 {
+    (1..=10).map(|s| lowest_q(&centres(p, l, n, s), l as f64, None)).sum::<f64>() / 10.0
+}
+
+#[test]
+fn lattice_start_has_no_box_scale_density_wave() {
+    // L = 400 at packing 1.4 (1114 cells), 10 seeds. Uncorrelated points give S = 1 (an
+    // exponential variable per mode); the random placement's exclusion radius lowers it to
+    // about 0.3-0.5. The lattice's S at the lowest q is set by its vacancies (8 of 1122 sites,
+    // stratified: a fraction 0.007) and the +-0.1 a jitter ((q a 0.06)^2 ~ 1e-5): the bound 0.03
+    // is 4x the vacancy fraction, 10x below the random start.
+    let lat = mean_lowest_q(Placement::Lattice, 400, 1114);
+    let rnd = mean_lowest_q(Placement::Random, 400, 1114);
+    assert!(lat < 0.03, "lattice S(q_min) = {lat}");
+    assert!(rnd > 0.2, "random S(q_min) = {rnd}");
+    // the paper's largest box too (40 107 cells): still below the bound
+    let big = lowest_q(&centres(Placement::Lattice, 2400, 40107, 1), 2400.0, None);
+    assert!(big < 0.03, "L = 2400: {big}");
+    // every centre inside the box, none doubled
+    let c = centres(Placement::Lattice, 400, 1114, 3);
+    assert_eq!(c.len(), 1114);
+    assert!(c.iter().all(|p| (0.0..400.0).contains(&p.0) && (0.0..400.0).contains(&p.1)));
+}
+
+fn normal(rng: &mut rand_pcg::Pcg64) -> f64 {
+    let (u, v): (f64, f64) = (rng.random::<f64>().max(1e-300), rng.random());
+    (-2.0 * u.ln()).sqrt() * (2.0 * std::f64::consts::PI * v).cos()
+}
+
+/// Replicate sets of a wincorr panel whose r(d) = a - b d + noise, per start.
+fn wincorr_sets(a: f64, b: f64, noise: f64, reps: usize, seed: u64) -> Vec<ReplicateSet> {
+    let d = vec![0.5, 1.0, 2.0, 3.0, 4.0, 6.0];
+    let mut rng = rand_pcg::Pcg64::seed_from_u64(seed);
+    ["lattice", "random"]
+        .iter()
+        .map(|start| {
+            let mut s = ReplicateSet { start: start.to_string(), d: d.clone(), trusted: vec![true; 6], ..Default::default() };
+            for k in 0..reps {
+                let r: Vec<Option<f64>> = d.iter().map(|x| Some(a - b * x + noise * normal(&mut rng))).collect();
+                let rr: Vec<f64> = r.iter().map(|v| v.unwrap()).collect();
+                s.crossover.push(episcale::analysis::wincorr::crossover(&d, &rr));
+                s.r_halves.push([r.clone(), r.clone()]);
+                s.r.push(r);
+                s.runs.push(RunInfo {
+                    role: format!("stationary/seed{k}"),
+                    t_start: 100.0,
+                    frames_used: 100,
+                    frames: 120,
+                    t_end: 600.0,
+                    stationary: true,
+                    reasons: vec![],
+                });
+            }
+            s
+        })
+        .collect()
+}
+
+fn claims() -> BTreeMap<String, Claim> {
+    let mk = |stat: Statistic, rule: ClaimRule, paper: Option<f64>, tol: Option<f64>, requires: Vec<&str>| Claim {
+        figure: "4D".into(),
+        text: "synthetic".into(),
+        source: "test".into(),
+        statistic: stat,
+        rule,
+        paper,
+        tolerance: tol,
+        versus: None,
+        requires: requires.into_iter().map(String::from).collect(),
+        unit: "".into(),
+    };
+    let p = || "w".to_string();
+    BTreeMap::from([
+        ("small".to_string(), mk(Statistic::RAt { panel: p(), d: 1.0 }, ClaimRule::Positive, None, None, vec![])),
+        ("large".to_string(), mk(Statistic::RLargest { panel: p() }, ClaimRule::Negative, None, None, vec![])),
+        (
+            "cross".to_string(),
+            mk(Statistic::Crossover { panel: p() }, ClaimRule::Near, Some(3.5), Some(1.5), vec!["small", "large"]),
+        ),
+    ])
+}
+
+fn verdicts(sets: Vec<ReplicateSet>) -> BTreeMap<String, Verdict> {
+    let view = PanelView { sets, key_numbers: serde_json::Value::Null };
+    evaluate_all(&claims(), &|p: &str| (p == "w").then(|| view.clone())).into_iter().map(|r| (r.claim, r.verdict)).collect()
+}
+
+#[test]
+fn a_known_sign_change_is_reproduced() {
+    // r(d) = 0.1 - 0.03 d: + at 1 D, - at 6 D, crossing at 3.33 D; noise 0.01 per replicate,
+    // 3 replicates per start: every interval is far from its edge
+    let v = verdicts(wincorr_sets(0.1, 0.03, 0.01, 3, 1));
+    assert_eq!(v["small"], Verdict::Reproduced);
+    assert_eq!(v["large"], Verdict::Reproduced);
+    assert_eq!(v["cross"], Verdict::Reproduced);
+}
+
+#[test]
+fn pure_noise_is_unresolved_not_reproduced() {
+    // r(d) = noise (0.05) around 0, 3 replicates per start: no sign is significant, so the
+    // crossover (which exists in most replicates, by chance) is unresolved, never reproduced
+    for seed in 1..=5 {
+        let v = verdicts(wincorr_sets(0.0, 0.0, 0.05, 3, 10 + seed));
+        assert_ne!(v["cross"], Verdict::Reproduced, "seed {seed}: {v:?}");
+        assert_ne!(v["small"], Verdict::Reproduced, "seed {seed}: {v:?}");
+    }
+}
+
+#[test]
+fn a_sign_change_at_the_wrong_place_is_contradicted() {
+    // r(d) = 0.35 - 0.05 d stays positive up to the largest window (6 D)
+    let v = verdicts(wincorr_sets(0.35, 0.05, 0.005, 3, 3));
+    assert_eq!(v["small"], Verdict::Reproduced);
+    // r(6 D) = 0.05 > 0: the large window is significantly positive, so no sign change
+    assert_eq!(v["large"], Verdict::Contradicted);
+    assert_eq!(v["cross"], Verdict::Contradicted);
+}
+
+#[test]
+fn disagreeing_starts_only_bracket() {
+    // the lattice set crosses at 2 D, the random one at 5 D: each significant, but the two
+    // starts disagree, so the crossover's value is only bracketed
+    let mut a = wincorr_sets(0.1, 0.05, 0.005, 3, 5);
+    let b = wincorr_sets(0.1, 0.02, 0.005, 3, 6);
+    a[1] = b[1].clone();
+    let view = PanelView { sets: a, key_numbers: serde_json::Value::Null };
+    let rows = evaluate_all(&claims(), &|p: &str| (p == "w").then(|| view.clone()));
+    let cross = rows.iter().find(|r| r.claim == "cross").unwrap();
+    assert_eq!(cross.starts_agree, Some(false));
+    assert_eq!(cross.verdict, Verdict::Unresolved, "{}", cross.reason);
+    assert!(cross.reason.contains("bracketed"), "{}", cross.reason);
+}
