@@ -118,15 +118,34 @@ where
     }
     // key
     let k = &cells[7];
-    let mut y = 30;
+    let mut y = 10;
     let mut starts: Vec<String> = runs.iter().filter_map(|r| r["start"].as_str().map(String::from)).collect();
     starts.dedup();
     for st in &starts {
         let c = colour_of(st);
         k.draw(&PathElement::new(vec![(30, y + 14), (90, y + 14)], c.stroke_width(4))).map_err(|e| anyhow!("{e:?}"))?;
         k.draw(&Text::new(format!("{st} start"), (105, y), ("sans-serif", FONT).into_font())).map_err(|e| anyhow!("{e:?}"))?;
-        y += 44;
+        y += 40;
     }
+    // convergence of each observable between the two starts
+    for c in s["curves"]["convergence"].as_array().into_iter().flatten() {
+        let name = c["observable"].as_str().unwrap_or("?");
+        let per: Vec<String> = c["per_start"]
+            .as_array()
+            .into_iter()
+            .flatten()
+            .map(|p| format!("{}", tick(p["estimate"]["mean"].as_f64().unwrap_or(f64::NAN))))
+            .collect();
+        let agree = match c["starts_agree"].as_bool() {
+            Some(true) => "agree",
+            Some(false) => "DISAGREE",
+            None => "-",
+        };
+        let txt = format!("{name}: {} ({agree})", per.join(" / "));
+        k.draw(&Text::new(txt, (30, y), ("sans-serif", FONT - 4).into_font())).map_err(|e| anyhow!("{e:?}"))?;
+        y += 34;
+    }
+    y += 10;
     for line in [
         "dashed: where the run's stationary part begins".to_string(),
         "(Chodera's rule; analyses use only what follows)".to_string(),

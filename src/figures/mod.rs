@@ -94,7 +94,7 @@ pub(crate) fn finite_range(vals: impl Iterator<Item = f64>, log: bool) -> (f64, 
 /// Tick text: plain decimals for moderate values, 1e-5 style otherwise.
 pub(crate) fn tick(v: f64) -> String {
     let a = v.abs();
-    if v == 0.0 {
+    if a < 1e-12 {
         "0".into()
     } else if !(1e-3..1e4).contains(&a) {
         format!("{v:.0e}")

@@ -212,8 +212,9 @@ impl Stage for PanelSummary {
         "panel"
     }
     fn version(&self) -> u32 {
-        // 2: key numbers carry their bootstrap interval; 3: replicate sets per start, verdicts
-        3
+        // 2: key numbers carry their bootstrap interval; 3: replicate sets per start, verdicts;
+        // 4: drift panels report the starts' convergence
+        4
     }
     fn describe(&self) -> &'static str {
         "a panel's numeric summary: replicate mean +- SEM, key numbers, flags"
@@ -380,7 +381,38 @@ impl Stage for PanelSummary {
                         "stationary": st.stationary, "reasons": st.reasons, "warnings": st.warnings,
                         "observables": st.observables, "blocks": st.blocks, "d_small": st.d_small, "d_large": st.d_large}));
                 }
-                (json!({}), json!({"runs": runs}))
+                // convergence: each observable's stationary mean per start (95 % interval over
+                // seeds); the two starts agree, or the value is only bracketed
+                let mut conv = Vec::new();
+                if let Some(first) = runs.first() {
+                    let names: Vec<String> = first["observables"]
+                        .as_array()
+                        .map(|a| a.iter().filter_map(|o| o["name"].as_str().map(String::from)).collect())
+                        .unwrap_or_default();
+                    for name in names {
+                        let mut per = Vec::new();
+                        for start in &p.starts {
+                            let vals: Vec<Option<f64>> = runs
+                                .iter()
+                                .filter(|r| r["start"].as_str() == Some(start))
+                                .map(|r| {
+                                    r["observables"].as_array().and_then(|a| {
+                                        a.iter().find(|o| o["name"].as_str() == Some(&name)).and_then(|o| o["mean"].as_f64())
+                                    })
+                                })
+                                .collect();
+                            per.push((start.clone(), crate::analysis::verdict::Estimate::of(&vals)));
+                        }
+                        let agree =
+                            if per.len() == 2 { crate::analysis::verdict::consistent(&per[0].1, &per[1].1) } else { None };
+                        if agree == Some(false) {
+                            flags.push(format!("{name}: the starts disagree (only bracketed)"));
+                        }
+                        conv.push(json!({"observable": name, "starts_agree": agree,
+                            "per_start": per.iter().map(|(s, e)| json!({"start": s, "estimate": e})).collect::<Vec<_>>()}));
+                    }
+                }
+                (json!({}), json!({"runs": runs, "convergence": conv}))
             }
             k => bail!("panel kind {k:?} has no simulation summary"),
         };
@@ -410,8 +442,8 @@ impl Stage for Render {
     }
     fn version(&self) -> u32 {
         // 3: axis ranges from values without error bars, experimental titles, mark labels
-        // clear of the legend, flagged points off the line; 4: capless bars on dense curves; 5: tick labels; 6: study plot on log axes; 7: study note; 8: heat maps label x and y separately; 9: heat maps keep the aspect ratio; 10: study plots relative errors of all key numbers with error bars; 11: y range includes points whose bar reaches zero, short study note; 12: shorter study note; 13: linear cost axis inside one decade
-        13
+        // clear of the legend, flagged points off the line; 4: capless bars on dense curves; 5: tick labels; 6: study plot on log axes; 7: study note; 8: heat maps label x and y separately; 9: heat maps keep the aspect ratio; 10: study plots relative errors of all key numbers with error bars; 11: y range includes points whose bar reaches zero, short study note; 12: shorter study note; 13: linear cost axis inside one decade; 14: drift figures, zero ticks
+        14
     }
     fn describe(&self) -> &'static str {
         "draw a panel (PNG + SVG) beside its numeric summary JSON"

@@ -4,8 +4,9 @@
 //! the density structure factor at the lowest q of the box, the same for the per-cell
 //! pressure); per block of `analysis.stationarity.block` tau it adds the segregation length of
 //! g_cross and r(d) at two windows. The rule (`analysis.stationarity.rule`): `chodera` takes,
-//! per per-frame observable, the start that maximises the effective number of uncorrelated
-//! samples (analysis::equil) and the latest of them, never before `t_min`; `fixed` takes
+//! per per-frame observable and for the block series of the segregation length (which drifts
+//! longest after a random start), the start that maximises the effective number of
+//! uncorrelated samples (analysis::equil) and the latest of them, never before `t_min`; `fixed` takes
 //! `t_min`. Every analysis of the run uses only frames at or after `t_start`. The stage also
 //! tests what it found: a stationary part whose halves differ by more than 3 standard errors in
 //! any observable is flagged `stationary: false` with the reason, and the verdicts leave such a
@@ -125,44 +126,6 @@ pub fn stationarity(t: &TrajView, prm: &StationarityParams) -> Stationary {
     let dt_frame = if t.frames > 1 { t.time[1] - t.time[0] } else { 1.0 };
     let stride = (t.frames / 100).max(1);
     let detected: Vec<equil::Equilibration> = series.iter().map(|x| equil::detect(x, stride)).collect();
-    let mut first = match cfg.rule {
-        StationarityRule::Chodera => detected.iter().map(|e| e.start).max().unwrap_or(0),
-        StationarityRule::Fixed => 0,
-    };
-    while first < t.frames && t.time[first] < cfg.t_min {
-        first += 1;
-    }
-    let first = first.min(t.frames.saturating_sub(1));
-    let mut reasons = Vec::new();
-    let mut warnings = Vec::new();
-    let observables: Vec<ObservableStart> = names
-        .iter()
-        .zip(&series)
-        .zip(&detected)
-        .map(|((name, x), e)| {
-            let part = &x[first..];
-            let g = equil::statistical_inefficiency(part);
-            let n_eff = part.len() as f64 / g;
-            let z = equil::half_difference_z(part);
-            if z.is_finite() && z.abs() > 3.0 {
-                reasons.push(format!("{name}: the stationary part's halves differ by {z:.1} standard errors"));
-            }
-            if n_eff.is_finite() && n_eff < 10.0 {
-                warnings.push(format!(
-                    "{name}: only {n_eff:.1} effective samples after t_start (correlation time {:.0} tau)",
-                    g * dt_frame
-                ));
-            }
-            ObservableStart {
-                name: name.to_string(),
-                t0: t.time[e.start.min(t.frames - 1)],
-                correlation_time: sig(g * dt_frame, 4),
-                n_eff: sig(n_eff, 4),
-                drift_z: z.is_finite().then(|| sig(z, 3)),
-                mean: sig(mean(part), 6),
-            }
-        })
-        .collect();
     // blocks: block averages, and g_cross / r(d) from the block's frames
     let mut blocks = Blocks::default();
     let n = t.cells;
@@ -215,6 +178,78 @@ pub fn stationarity(t: &TrajView, prm: &StationarityParams) -> Stationary {
         blocks.r_small.push(rd(ws));
         blocks.r_large.push(rd(wl));
     }
+    // the block series of the segregation length joins the rule (a block without a crossing
+    // in range counts as r_max): it drifts longest after a random start
+    let seg_series: Vec<f64> =
+        blocks.segregation_length.iter().map(|v| v.unwrap_or(prm.gr.r_max)).collect();
+    let seg_eq = equil::detect(&seg_series, 1);
+    let seg_t0 = blocks.t_lo.get(seg_eq.start).copied().unwrap_or(0.0);
+    let mut first = match cfg.rule {
+        StationarityRule::Chodera => detected.iter().map(|e| e.start).max().unwrap_or(0),
+        StationarityRule::Fixed => 0,
+    };
+    if cfg.rule == StationarityRule::Chodera {
+        while first < t.frames && t.time[first] < seg_t0 {
+            first += 1;
+        }
+    }
+    while first < t.frames && t.time[first] < cfg.t_min {
+        first += 1;
+    }
+    let first = first.min(t.frames.saturating_sub(1));
+    let mut reasons = Vec::new();
+    let mut warnings = Vec::new();
+    let observables: Vec<ObservableStart> = names
+        .iter()
+        .zip(&series)
+        .zip(&detected)
+        .map(|((name, x), e)| {
+            let part = &x[first..];
+            let g = equil::statistical_inefficiency(part);
+            let n_eff = part.len() as f64 / g;
+            let z = equil::half_difference_z(part);
+            // the halves test needs its standard errors: with fewer than 10 effective samples
+            // (5 per half) the inefficiency of each half is underestimated and |z| > 3 is
+            // no evidence of drift; such an observable is a warning instead
+            if z.is_finite() && z.abs() > 3.0 && n_eff >= 10.0 {
+                reasons.push(format!("{name}: the stationary part's halves differ by {z:.1} standard errors"));
+            }
+            if n_eff.is_finite() && n_eff < 10.0 {
+                warnings.push(format!(
+                    "{name}: only {n_eff:.1} effective samples after t_start (correlation time {:.0} tau)",
+                    g * dt_frame
+                ));
+            }
+            ObservableStart {
+                name: name.to_string(),
+                t0: t.time[e.start.min(t.frames - 1)],
+                correlation_time: sig(g * dt_frame, 4),
+                n_eff: sig(n_eff, 4),
+                drift_z: z.is_finite().then(|| sig(z, 3)),
+                mean: sig(mean(part), 6),
+            }
+        })
+        .collect();
+    let mut observables = observables;
+    {
+        // the segregation length's own entry: blocks from t_start on
+        let t_start = t.time[first];
+        let part: Vec<f64> =
+            seg_series.iter().zip(&blocks.t_lo).filter(|(_, lo)| **lo >= t_start - 1e-9).map(|(v, _)| *v).collect();
+        let z = equil::half_difference_z(&part);
+        if z.is_finite() && z.abs() > 3.0 {
+            reasons.push(format!("segregation_length: the stationary blocks' halves differ by {z:.1} standard errors"));
+        }
+        let g = equil::statistical_inefficiency(&part);
+        observables.push(ObservableStart {
+            name: "segregation_length_blocks".into(),
+            t0: seg_t0,
+            correlation_time: sig(g * cfg.block, 4),
+            n_eff: sig(part.len() as f64 / g, 4),
+            drift_z: z.is_finite().then(|| sig(z, 3)),
+            mean: sig(mean(&part), 6),
+        });
+    }
     Stationary {
         rule: cfg.rule,
         t_min: cfg.t_min,
@@ -250,8 +285,9 @@ impl Stage for StationarityStage {
         "stationarity"
     }
     fn version(&self) -> u32 {
-        // 2: few effective samples is a warning, not a failure
-        2
+        // 2: few effective samples is a warning, not a failure; 3: the block segregation
+        // length joins the rule; 4: the halves test only with 10 effective samples
+        4
     }
     fn describe(&self) -> &'static str {
         "drifting observables per frame and per block; where the stationary part begins (Chodera's rule)"
