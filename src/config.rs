@@ -187,6 +187,9 @@ pub struct ExperimentCfg {
     pub windows: Vec<f64>,
     /// Window side of the coarse-grained maps (fig. 2A-D).
     pub map_window: f64,
+    /// Windows tile the field inside this margin (cell diameters) of its edges: cells cut by
+    /// the image border are missing from segmentations there.
+    pub edge_margin: f64,
     /// Density bins of the global density-speed panel.
     pub density_bins: usize,
     /// g(r) of pressure-labelled positions: range and bin width.
@@ -674,6 +677,7 @@ pub fn validate(c: &Config, origin: &str) -> Result<()> {
     v.check(a.piv.final_iterations >= 1, "analysis.piv.final_iterations", "at least 1", a.piv.final_iterations)?;
     v.pos("analysis.piv.median_threshold", a.piv.median_threshold)?;
     v.nonneg("analysis.fttc.lambda_fiji", a.fttc.lambda_fiji)?;
+    v.nonneg("analysis.experiment.edge_margin", a.experiment.edge_margin)?;
     v.nonneg("analysis.stationarity.t_min", a.stationarity.t_min)?;
     v.pos("analysis.stationarity.block", a.stationarity.block)?;
     v.pos("analysis.stationarity.d_small", a.stationarity.d_small)?;

@@ -497,7 +497,7 @@ pub fn render_panel(
                         )
                     },
                     x_label: "window size d (cell diameters)".into(),
-                    y_label: "Pearson r (density, speed)".into(),
+                    y_label: "r of per-frame percentile ranks".into(),
                     log_x: true,
                     log_y: false,
                     series: vec![Series {

@@ -71,7 +71,8 @@ impl Stage for ExpPanel {
         "exp_panel"
     }
     fn version(&self) -> u32 {
-        2
+        // 3: windows inside the field (analysis.experiment.edge_margin)
+        3
     }
     fn describe(&self) -> &'static str {
         "an experimental panel (figures 1-3) from a dataset's files"
@@ -126,11 +127,16 @@ impl Stage for ExpPanel {
                         )
                     } else {
                         let d = p.exp.map_window * dia;
-                        let (nx, ny) = ((w / d).floor() as usize, (h / d).floor() as usize);
+                        let m = p.exp.edge_margin * dia;
+                        let (nx, ny) = (((w - 2.0 * m) / d).floor() as usize, ((h - 2.0 * m) / d).floor() as usize);
                         let f = &frames[0];
                         let (mut count, mut sp) = (vec![0.0f64; nx * ny], vec![0.0f64; nx * ny]);
                         for i in 0..f.x.len() {
-                            let (a, b) = ((f.x[i] / d).floor() as usize, (f.y[i] / d).floor() as usize);
+                            let (x, y) = (f.x[i] - m, f.y[i] - m);
+                            if x < 0.0 || y < 0.0 {
+                                continue;
+                            }
+                            let (a, b) = ((x / d).floor() as usize, (y / d).floor() as usize);
                             if a < nx && b < ny {
                                 count[b * nx + a] += 1.0;
                                 sp[b * nx + a] += f.speed[i];
@@ -145,7 +151,7 @@ impl Stage for ExpPanel {
                             f.time_s,
                             count,
                             speed,
-                            "windows tile [0, nx d) x [0, ny d) from the origin; the remainder strip is dropped",
+                            "windows tile the field inside analysis.experiment.edge_margin of its edges (cells cut by the image border are missing there); the remainder strip is dropped",
                         )
                     };
                     let occupied: Vec<usize> =
@@ -178,14 +184,22 @@ impl Stage for ExpPanel {
                     let mut per_frame: Vec<Vec<wc::WinCorr>> = Vec::new();
                     for f in &frames {
                         let mut row = Vec::new();
+                        let m = p.exp.edge_margin * dia;
                         for &dd in &p.exp.windows {
                             let d = dd * dia;
-                            let (nx, ny) = ((w / d).floor(), (h / d).floor());
-                            let keep: Vec<usize> =
-                                (0..f.x.len()).filter(|&i| f.x[i] < nx * d && f.y[i] < ny * d).collect();
+                            let (nx, ny) = (((w - 2.0 * m) / d).floor(), ((h - 2.0 * m) / d).floor());
+                            // only windows inside the imaged field: cells cut by the image border
+                            // are missing within about a cell of it, so the tiling starts at the
+                            // margin
+                            let keep: Vec<usize> = (0..f.x.len())
+                                .filter(|&i| {
+                                    let (x, y) = (f.x[i] - m, f.y[i] - m);
+                                    x >= 0.0 && y >= 0.0 && x < nx * d && y < ny * d
+                                })
+                                .collect();
                             let (x, y, s): (Vec<f64>, Vec<f64>, Vec<f64>) = (
-                                keep.iter().map(|&i| f.x[i]).collect(),
-                                keep.iter().map(|&i| f.y[i]).collect(),
+                                keep.iter().map(|&i| f.x[i] - m).collect(),
+                                keep.iter().map(|&i| f.y[i] - m).collect(),
                                 keep.iter().map(|&i| f.speed[i]).collect(),
                             );
                             row.push(wc::wincorr(&[wc::Frame { x: &x, y: &y, speed: &s }], nx * d, ny * d, d));
