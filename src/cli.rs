@@ -82,13 +82,18 @@ pub enum Cmd {
         #[command(flatten)]
         cfg: ConfigArgs,
     },
-    /// Remove cache entries that no target of paper.toml (any preset) reaches, and temp folders.
+    /// Remove cache entries that no target of paper.toml (any preset: panels and studies)
+    /// reaches, and work folders of stages no process runs.
     Gc {
         #[command(flatten)]
         cfg: ConfigArgs,
         /// Only say what would be removed.
         #[arg(short = 'n', long)]
         dry_run: bool,
+        /// Spare entries and work folders younger than this many seconds (a running build
+        /// with other --set values may need them); locked ones are always spared.
+        #[arg(long, default_value_t = 3600)]
+        min_age: u64,
     },
     /// Build the panels behind the paper's claims and print a verdict per claim (reproduced,
     /// contradicted, unresolved, from 95 % intervals over independent stationary runs); writes

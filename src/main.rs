@@ -14,7 +14,7 @@ fn main() {
         Cmd::ExecNode { cache, plan, tasks, index } => commands::exec_node(cache, plan, tasks, *index),
         Cmd::List { cfg } => commands::list(cfg),
         Cmd::Explain { target, cfg } => commands::explain(target, cfg),
-        Cmd::Gc { cfg, dry_run } => commands::gc(cfg, *dry_run),
+        Cmd::Gc { cfg, dry_run, min_age } => commands::gc(cfg, *dry_run, std::time::Duration::from_secs(*min_age)),
         Cmd::Check { cfg, jobs, markdown } => commands::check(cfg, *jobs, *markdown),
         Cmd::ExecStage { key, cache } => commands::exec(key, cache),
         Cmd::Simulate(a) => commands::simulate(a),

@@ -191,7 +191,23 @@ pub fn explain(target: &str, cfg: &ConfigArgs) -> Result<i32> {
     Ok(0)
 }
 
-pub fn gc(cfg: &ConfigArgs, dry_run: bool) -> Result<i32> {
+/// Slurm task specs of queued jobs are kept this long.
+const GC_SPEC_AGE: std::time::Duration = std::time::Duration::from_secs(7 * 24 * 3600);
+
+fn age_of(p: &Path) -> std::time::Duration {
+    std::fs::metadata(p)
+        .and_then(|m| m.modified())
+        .ok()
+        .and_then(|t| t.elapsed().ok())
+        .unwrap_or(std::time::Duration::ZERO)
+}
+
+/// Entries, work folders and Slurm specs younger than `min_age` are never collected (a build
+/// with other `--set` values may be about to consume them), nor any whose lock is held.
+pub fn gc(cfg: &ConfigArgs, dry_run: bool, min_age: std::time::Duration) -> Result<i32> {
+    if cfg.preset.is_some() {
+        bail!("error in --preset: `gc` keeps what every preset of paper.toml reaches, so it takes no --preset");
+    }
     let base = load(cfg)?;
     let store = store_of(&base);
     let registry = stages::registry();
@@ -201,37 +217,57 @@ pub fn gc(cfg: &ConfigArgs, dry_run: bool) -> Result<i32> {
         let l = config::load(&cfg.config, Some(&p), &cfg.sets)?;
         let plan = plan(&l)?;
         let engine = Engine { graph: &plan.graph, registry: &registry, store: &store };
-        let roots: Vec<NodeIx> = plan.panels.values().copied().collect();
+        // every target: panels and studies (and whatever else the plan names)
+        let roots: Vec<NodeIx> = plan.panels.values().chain(plan.studies.values()).copied().collect();
         for (_, f) in engine.explain(&roots)? {
             if let Freshness::Fresh(k) = f {
                 keep.insert(k.0);
             }
         }
     }
-    let mut removed = 0;
+    let (mut removed, mut spared) = (0, 0);
     for k in store.entry_keys() {
-        if !keep.contains(&k.0) {
-            removed += 1;
-            if dry_run {
-                println!("would remove {}", k.short());
-            } else {
-                store.remove(&k)?;
-            }
+        if keep.contains(&k.0) {
+            continue;
+        }
+        let dir = store.entry_dir(&k);
+        if age_of(&dir.join("manifest.json")) < min_age || store.lock_held(&k.0) {
+            spared += 1;
+            continue;
+        }
+        removed += 1;
+        if dry_run {
+            println!("would remove {}", k.short());
+        } else {
+            store.remove(&k)?;
         }
     }
-    if !dry_run {
-        for sub in ["tmp", "specs"] {
-            let d = store.root.join(sub);
-            if d.exists() {
-                std::fs::remove_dir_all(&d).with_context(|| format!("removing {}", d.display()))?;
+    // work folders of stages no process runs, and old specs
+    let mut swept = 0;
+    for (sub, min_age) in [("tmp", min_age), ("specs", GC_SPEC_AGE.max(min_age))] {
+        let d = store.root.join(sub);
+        let Ok(rd) = std::fs::read_dir(&d) else { continue };
+        for e in rd.flatten() {
+            let name = e.file_name().to_string_lossy().to_string();
+            let short = name.trim_start_matches("trash-").split('-').next().unwrap_or("").to_string();
+            let busy = sub == "tmp" && !name.starts_with("trash-") && store.lock_held(&short);
+            if busy || age_of(&e.path()) < min_age {
+                continue;
+            }
+            swept += 1;
+            if !dry_run {
+                let path = e.path();
+                let r = if path.is_dir() { std::fs::remove_dir_all(&path) } else { std::fs::remove_file(&path) };
+                r.with_context(|| format!("removing {}", path.display()))?;
             }
         }
     }
     println!(
-        "{} {removed} unreachable entr{}; kept {}",
+        "{} {removed} unreachable entr{}; kept {}; spared {spared} unreachable but young or locked; {} {swept} stale work folder(s) or spec(s)",
         if dry_run { "would remove" } else { "removed" },
         if removed == 1 { "y" } else { "ies" },
-        keep.len()
+        keep.len(),
+        if dry_run { "would sweep" } else { "swept" },
     );
     Ok(0)
 }

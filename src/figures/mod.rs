@@ -413,6 +413,16 @@ fn fmt_pm(summary: &Value, k: &str) -> String {
 }
 
 /// Draw one panel from its summary.
+/// Which pressure a simulation panel uses, as its title names it (MODEL.md's P_osm =
+/// sum(mu phi - f), the trace form -tr(sigma)/2, or the interaction pressure).
+fn pressure_name(s: &Value) -> &'static str {
+    match s["source"]["pressure_field"].as_str() {
+        Some("trace") => "-tr(sigma)/2",
+        Some("int") => "P_int",
+        _ => "P_osm",
+    }
+}
+
 pub fn render_panel(
     panel: &str,
     kind: crate::config::PanelKind,
@@ -445,7 +455,7 @@ pub fn render_panel(
             line_plot(
                 &LinePlot {
                     title: if kind == K::Gr {
-                        format!("{panel}: pressure g(r) ({preset})")
+                        format!("{panel}: g(r) of {}-ranked cells ({preset})", pressure_name(s))
                     } else {
                         format!(
                             "{panel}: pressure g(r), BISM nodes ({})",
@@ -550,7 +560,7 @@ pub fn render_panel(
             }
             line_plot(
                 &LinePlot {
-                    title: format!("{panel}: S(q) of pressure ({preset})"),
+                    title: format!("{panel}: S(q) of per-cell {} ({preset})", pressure_name(s)),
                     x_label: "q (1 / cell diameter)".into(),
                     y_label: "S(q) (arb. units)".into(),
                     log_x: true,

@@ -221,6 +221,25 @@ impl Store {
         Ok(KeyLock { _file: f })
     }
 
+    /// Whether any process holds the lock of a key whose hex starts with `short` (a stage is
+    /// running, or waiting to). Taking and dropping the lock is the test: advisory locks of a
+    /// process that died are released by the kernel.
+    pub fn lock_held(&self, short: &str) -> bool {
+        let Ok(rd) = fs::read_dir(self.root.join("locks")) else { return false };
+        for e in rd.flatten() {
+            let name = e.file_name().to_string_lossy().to_string();
+            if !name.starts_with(short) {
+                continue;
+            }
+            if let Ok(f) = fs::OpenOptions::new().write(true).open(e.path()) {
+                if let Err(fs::TryLockError::WouldBlock) = f.try_lock() {
+                    return true;
+                }
+            }
+        }
+        false
+    }
+
     /// A fresh work folder under `tmp/` for a stage about to run.
     pub fn work_dir(&self, key: &CacheKey) -> Result<PathBuf> {
         let dir = self.root.join("tmp").join(format!("{}-{}", key.short(), unique_suffix()));

@@ -214,11 +214,46 @@ fn pooled(e: &Entry) -> Estimate {
     Estimate::of(&all)
 }
 
+/// Whether the two starts of a panel reach different states: their runs' stationary mean
+/// speed or mean area disagree (95 % Welch interval of the difference excludes 0). Then the
+/// replicates of the two starts are not draws of one stationary state, and no claim may pool
+/// them. Returns the disagreement in words.
+pub fn states_differ(v: &PanelView) -> Option<String> {
+    if v.sets.len() != 2 {
+        return None;
+    }
+    for obs in ["mean_speed", "mean_area_ratio"] {
+        let est = |s: &ReplicateSet| {
+            Estimate::of(&s.runs.iter().filter(|r| r.stationary).map(|r| r.means.get(obs).copied()).collect::<Vec<_>>())
+        };
+        let (a, b) = (est(&v.sets[0]), est(&v.sets[1]));
+        if verdict::consistent(&a, &b) == Some(false) {
+            return Some(format!(
+                "the two starts reach different states ({obs} {} {:.4} vs {} {:.4})",
+                v.sets[0].start,
+                a.mean.unwrap_or(f64::NAN),
+                v.sets[1].start,
+                b.mean.unwrap_or(f64::NAN)
+            ));
+        }
+    }
+    None
+}
+
+thread_local! {
+    /// Set while a claim on panels whose starts reach different states is evaluated.
+    static SPLIT: std::cell::RefCell<Option<String>> = const { std::cell::RefCell::new(None) };
+}
+
 /// Decide one entry with a single-estimate rule, bracketing over starts.
 fn bracketed(e: &Entry, rule: &dyn Fn(&Estimate) -> Decision) -> (Decision, Estimate, Vec<StartEstimate>, Option<bool>) {
     let per: Vec<StartEstimate> =
         e.per_set.iter().map(|s| StartEstimate { start: s.0.clone(), estimate: Estimate::of(&s.1) }).collect();
-    let agree = if per.len() == 2 { verdict::consistent(&per[0].estimate, &per[1].estimate) } else { None };
+    let mut agree = if per.len() == 2 { verdict::consistent(&per[0].estimate, &per[1].estimate) } else { None };
+    let split = SPLIT.with(|s| s.borrow().clone());
+    if split.is_some() && per.len() == 2 {
+        agree = Some(false);
+    }
     if agree == Some(false) {
         let d: Vec<Decision> = per.iter().map(|p| rule(&p.estimate)).collect();
         let desc = per
@@ -231,7 +266,10 @@ fn bracketed(e: &Entry, rule: &dyn Fn(&Estimate) -> Decision) -> (Decision, Esti
         } else {
             Decision {
                 verdict: Verdict::Unresolved,
-                reason: format!("the starts disagree ({desc}): the stationary value is only bracketed"),
+                reason: match &split {
+                    Some(w) => format!("{w}; per start: {desc}"),
+                    None => format!("the starts disagree ({desc}): the stationary value is only bracketed"),
+                },
                 to_resolve: Some("longer runs (or a larger t_min) until the two starts agree".into()),
             }
         };
@@ -274,6 +312,20 @@ fn describe(stat: &Statistic) -> String {
 
 /// Evaluate one claim (without its `requires`).
 pub fn evaluate(name: &str, c: &Claim, get: &dyn Fn(&str) -> Option<PanelView>) -> Result<VerdictRow> {
+    let split = c.statistic.panels().iter().filter_map(|p| get(p)).find_map(|v| states_differ(&v));
+    SPLIT.with(|s| *s.borrow_mut() = split.clone());
+    let r = evaluate_inner(name, c, get);
+    SPLIT.with(|s| *s.borrow_mut() = None);
+    let mut r = r?;
+    if let Some(w) = split {
+        if !r.reason.contains(&w) {
+            r.reason = format!("{w}; {}", r.reason);
+        }
+    }
+    Ok(r)
+}
+
+fn evaluate_inner(name: &str, c: &Claim, get: &dyn Fn(&str) -> Option<PanelView>) -> Result<VerdictRow> {
     let es = entries(&c.statistic, get)?;
     let paper = c.paper.unwrap_or(f64::NAN);
     let tol = c.tolerance.unwrap_or(0.0);
@@ -401,36 +453,66 @@ pub fn evaluate(name: &str, c: &Claim, get: &dyn Fn(&str) -> Option<PanelView>) 
         }
         ClaimRule::Eliminates | ClaimRule::GreaterOrNone => {
             let vs = entries(c.versus.as_ref().unwrap(), get)?;
-            let (a, b) = (pooled(&es[0]), pooled(&vs[0]));
-            let diff = verdict::difference(&a, &b);
-            let dtxt = diff.map(|(d, lo, hi)| format!("difference {d:.3} [{lo:.3}, {hi:.3}]")).unwrap_or("no difference interval".into());
-            let d = if c.rule == ClaimRule::Eliminates {
-                let s = verdict::sign(&a, true);
-                if s.verdict == Verdict::Reproduced {
-                    Decision { verdict: Verdict::Contradicted, reason: format!("still > 0: {}; {dtxt}", s.reason), to_resolve: None }
+            let b = pooled(&vs[0]);
+            let decide = |a: &Estimate| -> Decision {
+                let diff = verdict::difference(a, &b);
+                let dtxt = diff
+                    .map(|(d, lo, hi)| format!("difference {d:.3} [{lo:.3}, {hi:.3}]"))
+                    .unwrap_or("no difference interval".into());
+                if c.rule == ClaimRule::Eliminates {
+                    let s = verdict::sign(a, true);
+                    if s.verdict == Verdict::Reproduced {
+                        Decision { verdict: Verdict::Contradicted, reason: format!("still > 0: {}; {dtxt}", s.reason), to_resolve: None }
+                    } else if diff.is_some_and(|x| x.2 < 0.0) {
+                        Decision {
+                            verdict: Verdict::Reproduced,
+                            reason: format!("not > 0 ({}), and below the base case: {dtxt}", s.reason),
+                            to_resolve: None,
+                        }
+                    } else {
+                        Decision {
+                            verdict: Verdict::Unresolved,
+                            reason: format!("not significantly below the base case: {dtxt}"),
+                            to_resolve: Some("more replicates of both cases".into()),
+                        }
+                    }
+                } else if a.n == 0 && a.missing > 0 {
+                    Decision { verdict: Verdict::Reproduced, reason: "beyond the searched range in every run".into(), to_resolve: None }
+                } else if diff.is_some_and(|x| x.1 > 0.0) {
+                    Decision { verdict: Verdict::Reproduced, reason: format!("larger than the base case: {dtxt}"), to_resolve: None }
                 } else if diff.is_some_and(|x| x.2 < 0.0) {
-                    Decision { verdict: Verdict::Reproduced, reason: format!("not > 0 ({}), and below the base case: {dtxt}", s.reason), to_resolve: None }
+                    Decision { verdict: Verdict::Contradicted, reason: format!("smaller than the base case: {dtxt}"), to_resolve: None }
                 } else {
                     Decision {
                         verdict: Verdict::Unresolved,
-                        reason: format!("not significantly below the base case: {dtxt}"),
+                        reason: format!("not significantly different from the base case: {dtxt}"),
                         to_resolve: Some("more replicates of both cases".into()),
                     }
                 }
-            } else if a.n == 0 && a.missing > 0 {
-                Decision { verdict: Verdict::Reproduced, reason: "beyond the searched range in every run".into(), to_resolve: None }
-            } else if diff.is_some_and(|x| x.1 > 0.0) {
-                Decision { verdict: Verdict::Reproduced, reason: format!("larger than the base case: {dtxt}"), to_resolve: None }
-            } else if diff.is_some_and(|x| x.2 < 0.0) {
-                Decision { verdict: Verdict::Contradicted, reason: format!("smaller than the base case: {dtxt}"), to_resolve: None }
-            } else {
-                Decision {
-                    verdict: Verdict::Unresolved,
-                    reason: format!("not significantly different from the base case: {dtxt}"),
-                    to_resolve: Some("more replicates of both cases".into()),
-                }
             };
-            single(d, a, vec![], None, &mut row);
+            let a = pooled(&es[0]);
+            let per: Vec<StartEstimate> = es[0]
+                .per_set
+                .iter()
+                .map(|s| StartEstimate { start: s.0.clone(), estimate: Estimate::of(&s.1) })
+                .collect();
+            let split = SPLIT.with(|s| s.borrow().clone());
+            let d = if split.is_some() && per.len() == 2 {
+                // the starts reach different states: each must decide the same on its own
+                let (d0, d1) = (decide(&per[0].estimate), decide(&per[1].estimate));
+                if d0.verdict == d1.verdict {
+                    Decision { verdict: d0.verdict, reason: format!("each start on its own: {}; {}", d0.reason, d1.reason), to_resolve: None }
+                } else {
+                    Decision {
+                        verdict: Verdict::Unresolved,
+                        reason: format!("the starts decide differently: {} {}; {} {}", per[0].start, d0.reason, per[1].start, d1.reason),
+                        to_resolve: Some("runs long enough for both starts to reach one state".into()),
+                    }
+                }
+            } else {
+                decide(&a)
+            };
+            single(d, a, per, None, &mut row);
             row.halves = halves_of(&es[0]);
         }
     }

@@ -42,6 +42,9 @@ pub struct RunInfo {
     pub t_end: f64,
     pub stationary: bool,
     pub reasons: Vec<String>,
+    /// Stationary means of the run's drifting observables (mean speed, mean area, ...).
+    #[serde(default)]
+    pub means: std::collections::BTreeMap<String, f64>,
 }
 
 /// The per-replicate numbers of one start (what the verdicts are computed from).
@@ -94,6 +97,7 @@ fn run_info(role: &str, dir: &std::path::Path) -> Result<RunInfo> {
         t_end: st.t_end,
         stationary: st.stationary,
         reasons: st.reasons,
+        means: st.observables.iter().map(|o| (o.name.clone(), o.mean)).collect(),
     })
 }
 
@@ -213,8 +217,8 @@ impl Stage for PanelSummary {
     }
     fn version(&self) -> u32 {
         // 2: key numbers carry their bootstrap interval; 3: replicate sets per start, verdicts;
-        // 4: drift panels report the starts' convergence
-        4
+        // 4: drift panels report the starts' convergence; 5: runs carry their stationary means
+        5
     }
     fn describe(&self) -> &'static str {
         "a panel's numeric summary: replicate mean +- SEM, key numbers, flags"
@@ -442,8 +446,8 @@ impl Stage for Render {
     }
     fn version(&self) -> u32 {
         // 3: axis ranges from values without error bars, experimental titles, mark labels
-        // clear of the legend, flagged points off the line; 4: capless bars on dense curves; 5: tick labels; 6: study plot on log axes; 7: study note; 8: heat maps label x and y separately; 9: heat maps keep the aspect ratio; 10: study plots relative errors of all key numbers with error bars; 11: y range includes points whose bar reaches zero, short study note; 12: shorter study note; 13: linear cost axis inside one decade; 14: drift figures, zero ticks; 15: exp r(d) axis names the statistic
-        15
+        // clear of the legend, flagged points off the line; 4: capless bars on dense curves; 5: tick labels; 6: study plot on log axes; 7: study note; 8: heat maps label x and y separately; 9: heat maps keep the aspect ratio; 10: study plots relative errors of all key numbers with error bars; 11: y range includes points whose bar reaches zero, short study note; 12: shorter study note; 13: linear cost axis inside one decade; 14: drift figures, zero ticks; 15: exp r(d) axis names the statistic; 16: titles name the pressure
+        16
     }
     fn describe(&self) -> &'static str {
         "draw a panel (PNG + SVG) beside its numeric summary JSON"

@@ -64,9 +64,41 @@ fn gc_drops_exactly_the_entries_no_target_reaches() {
     // 2 simulations + 2 pressure labels shared; stationarity x2 (its block diagnostics use
     // the g(r) bins), gr x2, panel and render built twice
     assert_eq!(entries(), 4 + 2 * 6);
-    commands::gc(&cfg(changed.clone()), false).unwrap();
+    let no_preset = ConfigArgs { preset: None, ..cfg(changed.clone()) };
+    // young entries are spared by default (a build with other --set values may need them)
+    commands::gc(&no_preset, false, std::time::Duration::from_secs(3600)).unwrap();
+    assert_eq!(entries(), 4 + 2 * 6, "gc must spare entries younger than --min-age");
+    commands::gc(&no_preset, false, std::time::Duration::ZERO).unwrap();
     assert_eq!(entries(), 10, "gc must keep the 10 entries of the current fig4b and drop the 6 stale ones");
     // and what is left is exactly what the current configuration needs
     let loaded = config::load(Path::new("paper.toml"), Some("ci"), &changed).unwrap();
     assert!(!commands::explain_text(&loaded, "fig4b").unwrap().contains("stale"));
+}
+
+#[test]
+fn gc_keeps_studies_refuses_a_preset_and_spares_locked_work() {
+    use episcale::pipeline::{CacheKey, Store};
+    let dir = tempfile::tempdir().unwrap();
+    let mut sets = temp_sets(dir.path());
+    // a tiny study: two dt values, one seed, L = 48
+    sets.push("studies.dt.values=[0.05, 0.1]".into());
+    sets.push("studies.dt.numerics={ margin = 11, box = 48, relax = 1.0, t_end = 1.0, sample_every = 0.5, field_every = 0.0, seeds = [1] }".into());
+    commands::build(&["study-dt".into()], &cfg(sets.clone()), false, false, 1).unwrap();
+    let entries = || std::fs::read_dir(dir.path().join("cache/entries")).unwrap().count();
+    let n = entries();
+    assert!(n >= 4, "{n}");
+    // --preset is refused, not ignored
+    assert!(commands::gc(&cfg(sets.clone()), false, std::time::Duration::ZERO).is_err());
+    let no_preset = ConfigArgs { preset: None, ..cfg(sets.clone()) };
+    commands::gc(&no_preset, false, std::time::Duration::ZERO).unwrap();
+    assert_eq!(entries(), n, "gc removed a study's entries");
+    // a work folder whose key is locked (a running stage) survives gc; an abandoned one goes
+    let store = Store::new(dir.path().join("cache"));
+    let key = CacheKey("ab".repeat(32));
+    let _held = store.lock(&key, || {}).unwrap();
+    let busy = store.work_dir(&key).unwrap();
+    let idle = store.work_dir(&CacheKey("cd".repeat(32))).unwrap();
+    commands::gc(&no_preset, false, std::time::Duration::ZERO).unwrap();
+    assert!(busy.exists(), "gc removed the work folder of a running stage");
+    assert!(!idle.exists(), "gc kept an abandoned work folder");
 }

@@ -61,6 +61,7 @@ fn wincorr_sets(a: f64, b: f64, noise: f64, reps: usize, seed: u64) -> Vec<Repli
                     t_end: 600.0,
                     stationary: true,
                     reasons: vec![],
+                    means: BTreeMap::new(),
                 });
             }
             s
