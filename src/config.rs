@@ -300,7 +300,8 @@ pub enum Statistic {
     /// Segregation length minus crossover, per replicate (the two panels share their runs).
     SegregationMinusCrossover { gr_panel: String, wincorr_panel: String },
     /// Low-q S(q) of the largest box: S at the maximum of the mean curve (beyond the unresolved
-    /// bins, above the split wavelength) minus the larger neighbour, per replicate.
+    /// bins, above the split wavelength) minus the larger neighbour, relative to S there, per
+    /// replicate.
     SqPeakContrast { panel: String },
     /// Wavelength (D) of that maximum, per replicate.
     SqPeakWavelength { panel: String },

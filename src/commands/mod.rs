@@ -358,7 +358,7 @@ pub fn verdict_table(rows: &[(stages::claims::VerdictRow, f64)], markdown: bool)
                 r.starts_agree.map(|a| if a { "yes" } else { "no" }.to_string()).unwrap_or("-".into()),
                 halves,
                 t,
-                format!("{cost:.0}"),
+                if *cost > 0.0 { format!("{cost:.0}") } else { "-".into() },
                 r.verdict.as_str().to_string(),
             ]
         })

@@ -101,7 +101,8 @@ fn sq_peak(s: &ReplicateSet) -> Option<(usize, Vec<Option<f64>>, Vec<Option<f64>
         .map(|r| {
             let lo = if k > 0 { r[k - 1] } else { f64::NEG_INFINITY };
             let hi = r.get(k + 1).copied().unwrap_or(f64::NEG_INFINITY);
-            Some(r[k] - lo.max(hi))
+            // relative to the maximum: S is in pressure units squared
+            Some((r[k] - lo.max(hi)) / r[k].abs().max(f64::MIN_POSITIVE))
         })
         .collect();
     let own = b
@@ -250,7 +251,14 @@ fn bracketed(e: &Entry, rule: &dyn Fn(&Estimate) -> Decision) -> (Decision, Esti
     let per: Vec<StartEstimate> =
         e.per_set.iter().map(|s| StartEstimate { start: s.0.clone(), estimate: Estimate::of(&s.1) }).collect();
     let mut agree = if per.len() == 2 { verdict::consistent(&per[0].estimate, &per[1].estimate) } else { None };
-    let split = SPLIT.with(|s| s.borrow().clone());
+    let mut split = SPLIT.with(|s| s.borrow().clone());
+    if per.len() == 2 && agree.is_none() && per.iter().any(|p| p.estimate.n < 2) {
+        // the starts cannot be compared: never pool them unseen
+        split = Some(format!(
+            "the starts cannot be compared ({} and {} run(s) with a value)",
+            per[0].estimate.n, per[1].estimate.n
+        ));
+    }
     if split.is_some() && per.len() == 2 {
         agree = Some(false);
     }
