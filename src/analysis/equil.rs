@@ -82,6 +82,28 @@ pub fn half_difference_z(x: &[f64]) -> f64 {
     (mb - ma) / (va + vb).sqrt()
 }
 
+/// Trend of a stationary part: the least-squares slope in units of its standard error, the
+/// error from the residuals' variance and statistical inefficiency. A monotonic drift (a
+/// relaxation that has not finished) gives a large |z| even where its own autocorrelation is so
+/// long that the halves test has too few effective samples to see it.
+pub fn trend_z(x: &[f64]) -> f64 {
+    let n = x.len();
+    if n < 8 {
+        return f64::NAN;
+    }
+    let tm = (n as f64 - 1.0) / 2.0;
+    let xm = x.iter().sum::<f64>() / n as f64;
+    let stt: f64 = (0..n).map(|i| (i as f64 - tm).powi(2)).sum();
+    let b = (0..n).map(|i| (i as f64 - tm) * (x[i] - xm)).sum::<f64>() / stt;
+    let r: Vec<f64> = (0..n).map(|i| x[i] - xm - b * (i as f64 - tm)).collect();
+    let var = r.iter().map(|v| v * v).sum::<f64>() / (n as f64 - 2.0);
+    let se = (statistical_inefficiency(&r) * var / stt).sqrt();
+    if se <= 0.0 {
+        return if b == 0.0 { 0.0 } else { b.signum() * f64::INFINITY };
+    }
+    b / se
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -139,6 +161,17 @@ mod tests {
             let e = detect(&ar1(1000, 0.5, 10 + seed), 5);
             assert!(e.start <= 100, "seed {seed}: start {}", e.start);
         }
+    }
+
+    #[test]
+    fn trend_test_sees_a_slow_relaxation_and_not_noise() {
+        // an unfinished exponential relaxation (lifetime 2000 samples, amplitude 5 sigma over
+        // 400 samples: its own correlation time is the whole series)
+        let x: Vec<f64> = ar1(400, 0.5, 7).iter().enumerate().map(|(i, v)| v + 5.0 * (-(i as f64) / 2000.0).exp() * 10.0 - 45.0).collect();
+        assert!(trend_z(&x).abs() > 4.0, "{}", trend_z(&x));
+        // noise: |z| > 4 in at most 1 of 50 series (z is about normal with g estimated)
+        let big = (0..50).filter(|s| trend_z(&ar1(400, 0.5, 100 + s)).abs() > 4.0).count();
+        assert!(big <= 1, "{big}");
     }
 
     #[test]

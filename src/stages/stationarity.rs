@@ -8,9 +8,11 @@
 //! longest after a random start), the start that maximises the effective number of
 //! uncorrelated samples (analysis::equil) and the latest of them, never before `t_min`; `fixed` takes
 //! `t_min`. Every analysis of the run uses only frames at or after `t_start`. The stage also
-//! tests what it found: a stationary part whose halves differ by more than 3 standard errors in
-//! any observable is flagged `stationary: false` with the reason, and the verdicts leave such a
-//! run out; fewer than 10 effective samples of an observable is a warning (known roughly).
+//! tests what it found: a stationary part whose halves differ by more than 3 standard errors
+//! (where there are 10 effective samples), or whose mean speed, mean area or segregation length
+//! still trends (least-squares slope beyond 4 standard errors), is flagged `stationary: false`
+//! with the reason, and the verdicts leave such a run out; fewer than 10 effective samples, or a
+//! trend of the box-scale modes (the slowest, lifetime ~ L^2), is a warning.
 
 use super::simulate::{read_trajectory, TrajView};
 use super::{sig, write_json};
@@ -214,6 +216,16 @@ pub fn stationarity(t: &TrajView, prm: &StationarityParams) -> Stationary {
             if z.is_finite() && z.abs() > 3.0 && n_eff >= 10.0 {
                 reasons.push(format!("{name}: the stationary part's halves differ by {z:.1} standard errors"));
             }
+            // a relaxation still under way: the local observables fail the run, the box-scale
+            // modes (slowest, L^2) are a warning that box-scale statistics are not converged
+            let tz = equil::trend_z(part);
+            if tz.is_finite() && tz.abs() > 4.0 {
+                if name.starts_with("mean_") {
+                    reasons.push(format!("{name}: still drifting after t_start (trend {tz:.1} standard errors)"));
+                } else {
+                    warnings.push(format!("{name}: box-scale mode still drifting after t_start (trend {tz:.1} standard errors)"));
+                }
+            }
             if n_eff.is_finite() && n_eff < 10.0 {
                 warnings.push(format!(
                     "{name}: only {n_eff:.1} effective samples after t_start (correlation time {:.0} tau)",
@@ -239,6 +251,10 @@ pub fn stationarity(t: &TrajView, prm: &StationarityParams) -> Stationary {
         let z = equil::half_difference_z(&part);
         if z.is_finite() && z.abs() > 3.0 {
             reasons.push(format!("segregation_length: the stationary blocks' halves differ by {z:.1} standard errors"));
+        }
+        let tz = equil::trend_z(&part);
+        if tz.is_finite() && tz.abs() > 4.0 {
+            reasons.push(format!("segregation_length: still drifting after t_start (trend {tz:.1} standard errors)"));
         }
         let g = equil::statistical_inefficiency(&part);
         observables.push(ObservableStart {
@@ -286,8 +302,9 @@ impl Stage for StationarityStage {
     }
     fn version(&self) -> u32 {
         // 2: few effective samples is a warning, not a failure; 3: the block segregation
-        // length joins the rule; 4: the halves test only with 10 effective samples
-        4
+        // length joins the rule; 4: the halves test only with 10 effective samples; 5: the
+        // trend test
+        5
     }
     fn describe(&self) -> &'static str {
         "drifting observables per frame and per block; where the stationary part begins (Chodera's rule)"
