@@ -82,14 +82,25 @@ pub fn half_difference_z(x: &[f64]) -> f64 {
     (mb - ma) / (va + vb).sqrt()
 }
 
-/// Trend of a stationary part: the least-squares slope in units of its standard error, the
-/// error from the residuals' variance and statistical inefficiency. A monotonic drift (a
-/// relaxation that has not finished) gives a large |z| even where its own autocorrelation is so
-/// long that the halves test has too few effective samples to see it.
-pub fn trend_z(x: &[f64]) -> f64 {
+/// Linear trend of a stationary part.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Trend {
+    /// Least-squares slope in units of its standard error (the error from the residuals'
+    /// variance and statistical inefficiency).
+    pub z: f64,
+    /// Change over the part (slope x length) relative to its mean.
+    pub relative_change: f64,
+    /// Effective samples of the residuals (below about 10 the error, hence z, is unreliable).
+    pub n_eff: f64,
+}
+
+/// The trend of a series. A monotonic drift (a relaxation that has not finished) gives a
+/// large |z| even where its own autocorrelation is so long that the halves test has too few
+/// effective samples to see it.
+pub fn trend(x: &[f64]) -> Trend {
     let n = x.len();
     if n < 8 {
-        return f64::NAN;
+        return Trend { z: f64::NAN, relative_change: f64::NAN, n_eff: n as f64 };
     }
     let tm = (n as f64 - 1.0) / 2.0;
     let xm = x.iter().sum::<f64>() / n as f64;
@@ -97,11 +108,19 @@ pub fn trend_z(x: &[f64]) -> f64 {
     let b = (0..n).map(|i| (i as f64 - tm) * (x[i] - xm)).sum::<f64>() / stt;
     let r: Vec<f64> = (0..n).map(|i| x[i] - xm - b * (i as f64 - tm)).collect();
     let var = r.iter().map(|v| v * v).sum::<f64>() / (n as f64 - 2.0);
-    let se = (statistical_inefficiency(&r) * var / stt).sqrt();
-    if se <= 0.0 {
-        return if b == 0.0 { 0.0 } else { b.signum() * f64::INFINITY };
+    let g = statistical_inefficiency(&r);
+    let se = (g * var / stt).sqrt();
+    let z = if se > 0.0 { b / se } else if b == 0.0 { 0.0 } else { b.signum() * f64::INFINITY };
+    Trend { z, relative_change: b * (n as f64 - 1.0) / xm.abs().max(f64::MIN_POSITIVE), n_eff: n as f64 / g }
+}
+
+impl Trend {
+    /// Still relaxing: |z| > 4, and either the change is more than 10 % of the mean or the
+    /// residuals hold at least 10 effective samples (so that z itself can be trusted).
+    pub fn drifting(&self) -> bool {
+        self.z.is_finite() && self.z.abs() > 4.0 && (self.relative_change.abs() > 0.1 || self.n_eff >= 10.0)
+            || self.z.is_infinite()
     }
-    b / se
 }
 
 #[cfg(test)]
@@ -167,10 +186,13 @@ mod tests {
     fn trend_test_sees_a_slow_relaxation_and_not_noise() {
         // an unfinished exponential relaxation (lifetime 2000 samples, amplitude 5 sigma over
         // 400 samples: its own correlation time is the whole series)
-        let x: Vec<f64> = ar1(400, 0.5, 7).iter().enumerate().map(|(i, v)| v + 5.0 * (-(i as f64) / 2000.0).exp() * 10.0 - 45.0).collect();
-        assert!(trend_z(&x).abs() > 4.0, "{}", trend_z(&x));
-        // noise: |z| > 4 in at most 1 of 50 series (z is about normal with g estimated)
-        let big = (0..50).filter(|s| trend_z(&ar1(400, 0.5, 100 + s)).abs() > 4.0).count();
+        let x: Vec<f64> = ar1(400, 0.5, 7).iter().enumerate().map(|(i, v)| v + 50.0 * (-(i as f64) / 2000.0).exp()).collect();
+        assert!(trend(&x).drifting(), "{:?}", trend(&x));
+        // noise around a mean of 10: drifting in at most 1 of 50 series
+        let big = (0..50).filter(|s| {
+            let y: Vec<f64> = ar1(400, 0.5, 100 + s).iter().map(|v| v + 10.0).collect();
+            trend(&y).drifting()
+        }).count();
         assert!(big <= 1, "{big}");
     }
 

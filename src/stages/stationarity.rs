@@ -10,7 +10,8 @@
 //! `t_min`. Every analysis of the run uses only frames at or after `t_start`. The stage also
 //! tests what it found: a stationary part whose halves differ by more than 3 standard errors
 //! (where there are 10 effective samples), or whose mean speed, mean area or segregation length
-//! still trends (least-squares slope beyond 4 standard errors), is flagged `stationary: false`
+//! still trends (least-squares slope beyond 4 standard errors, and a change above 10 % of the
+//! mean or 10 effective residual samples: analysis::equil::Trend), is flagged `stationary: false`
 //! with the reason, and the verdicts leave such a run out; fewer than 10 effective samples, or a
 //! trend of the box-scale modes (the slowest, lifetime ~ L^2), is a warning.
 
@@ -218,8 +219,9 @@ pub fn stationarity(t: &TrajView, prm: &StationarityParams) -> Stationary {
             }
             // a relaxation still under way: the local observables fail the run, the box-scale
             // modes (slowest, L^2) are a warning that box-scale statistics are not converged
-            let tz = equil::trend_z(part);
-            if tz.is_finite() && tz.abs() > 4.0 {
+            let tr = equil::trend(part);
+            let tz = tr.z;
+            if tr.drifting() {
                 if name.starts_with("mean_") {
                     reasons.push(format!("{name}: still drifting after t_start (trend {tz:.1} standard errors)"));
                 } else {
@@ -252,8 +254,9 @@ pub fn stationarity(t: &TrajView, prm: &StationarityParams) -> Stationary {
         if z.is_finite() && z.abs() > 3.0 {
             reasons.push(format!("segregation_length: the stationary blocks' halves differ by {z:.1} standard errors"));
         }
-        let tz = equil::trend_z(&part);
-        if tz.is_finite() && tz.abs() > 4.0 {
+        let tr = equil::trend(&part);
+        let tz = tr.z;
+        if tr.drifting() {
             reasons.push(format!("segregation_length: still drifting after t_start (trend {tz:.1} standard errors)"));
         }
         let g = equil::statistical_inefficiency(&part);
@@ -303,8 +306,8 @@ impl Stage for StationarityStage {
     fn version(&self) -> u32 {
         // 2: few effective samples is a warning, not a failure; 3: the block segregation
         // length joins the rule; 4: the halves test only with 10 effective samples; 5: the
-        // trend test
-        5
+        // trend test; 6: a trend counts where it is large or its error is trustworthy
+        6
     }
     fn describe(&self) -> &'static str {
         "drifting observables per frame and per block; where the stationary part begins (Chodera's rule)"
