@@ -495,8 +495,14 @@ fn exec_spec(
         ui.line(&format!("waiting: {} ({}) is being built by another process", spec.node, key.short()))
     })?;
     if let Some(m) = store.manifest(key) {
-        if !force {
-            return Ok((m, false));
+        // an entry whose key only became known now (its upstream was rebuilt in this build)
+        // was never verified at planning: verify it in full before consuming it
+        match (force, store.verify(key)) {
+            (false, Ok(_)) => return Ok((m, false)),
+            (false, Err(e)) => {
+                ui.line(&format!("warning: {e:#}; removing it and rebuilding"));
+            }
+            (true, _) => {}
         }
         store.remove(key)?;
     }

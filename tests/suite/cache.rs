@@ -201,3 +201,62 @@ fn two_concurrent_builds_compute_each_stage_once() {
         store.verify(&k).unwrap();
     }
 }
+
+/// The poisoned-entry scenario of issue 13: the upstream of an entry is missing when a build
+/// starts (so the entry has no key at planning and is not verified then), the entry itself is
+/// corrupt with its size unchanged. When the upstream is rebuilt and the entry's key becomes
+/// known, it must be verified before it is consumed: rebuilt, and the result equals a clean
+/// build's.
+#[test]
+fn a_corrupt_entry_behind_a_missing_upstream_is_verified_before_use() {
+    use episcale::cli::ConfigArgs;
+    use episcale::commands;
+    let dir = tempfile::tempdir().unwrap();
+    let cfg = ConfigArgs {
+        config: std::path::PathBuf::from("paper.toml"),
+        preset: Some("ci".into()),
+        sets: crate::common::temp_sets(dir.path()),
+        quiet: true,
+    };
+    commands::build(&["fig4b".into()], &cfg, false, false, 1).unwrap();
+    let fig = dir.path().join("figures/ci/fig4b.json");
+    let clean = std::fs::read(&fig).unwrap();
+    let entries = dir.path().join("cache/entries");
+    let find = |stage: &str| -> Vec<std::path::PathBuf> {
+        std::fs::read_dir(&entries)
+            .unwrap()
+            .flatten()
+            .map(|e| e.path())
+            .filter(|p| {
+                let m: serde_json::Value = serde_json::from_slice(&std::fs::read(p.join("manifest.json")).unwrap()).unwrap();
+                m["stage"] == stage
+            })
+            .collect()
+    };
+    // corrupt every pressure entry's labels, same size: negate every f64 after the 128-byte
+    // .npy header (high <-> low), then remove the simulations upstream of them
+    for p in find("pressure") {
+        let f = p.join("out/labels.npy");
+        let mut b = std::fs::read(&f).unwrap();
+        assert_eq!(&b[..6], b"\x93NUMPY");
+        let n = b.len();
+        for i in (128 + 7..n).step_by(8) {
+            b[i] ^= 0x80;
+        }
+        std::fs::write(&f, b).unwrap();
+    }
+    let sims = find("simulate");
+    assert!(!sims.is_empty());
+    for p in sims {
+        std::fs::remove_dir_all(p).unwrap();
+    }
+    std::fs::remove_file(&fig).unwrap();
+    commands::build(&["fig4b".into()], &cfg, false, false, 1).unwrap();
+    assert_eq!(std::fs::read(&fig).unwrap(), clean, "a corrupt entry was consumed");
+    // and every pressure entry left in the cache verifies
+    let store = Store::new(dir.path().join("cache"));
+    for p in find("pressure") {
+        let key = episcale::pipeline::CacheKey(p.file_name().unwrap().to_string_lossy().to_string());
+        store.verify(&key).unwrap();
+    }
+}
