@@ -370,6 +370,7 @@ pub fn plan(loaded: &Loaded) -> Result<Plan> {
                                 vec![("traj".into(), t), ("stationary".into(), st)],
                             )?;
                             inputs.push((role(start, format!("L{l}/seed{s}")), q));
+                            inputs.push((role(start, format!("stationary/L{l}/seed{s}")), st));
                         }
                     }
                 }

@@ -195,7 +195,11 @@ fn entries(stat: &Statistic, get: &dyn Fn(&str) -> Option<PanelView>) -> Result<
             let mut per = Vec::new();
             for s in &v.sets {
                 let (_, c, w) = sq_peak(s).ok_or_else(|| anyhow!("`{panel}`: no S(q) bins to search"))?;
-                per.push((s.start.clone(), if contrast { c } else { w }, None));
+                let ok = s.sq.last().map(|b| b.stationary.clone()).unwrap_or_default();
+                let keep = |v: Vec<Option<f64>>| -> Vec<Option<f64>> {
+                    v.into_iter().enumerate().map(|(i, x)| if ok.get(i).copied().unwrap_or(true) { x } else { None }).collect()
+                };
+                per.push((s.start.clone(), keep(if contrast { c } else { w }), None));
             }
             one(if contrast { "S(q) peak contrast" } else { "S(q) low-q wavelength" }, per)
         }
@@ -386,6 +390,22 @@ fn evaluate_inner(name: &str, c: &Claim, get: &dyn Fn(&str) -> Option<PanelView>
             }
         }
     }
+    // runs of the statistic's own panels that failed their drift test
+    let excluded: usize = c
+        .statistic
+        .panels()
+        .iter()
+        .filter_map(|p| get(p))
+        .flat_map(|v| v.sets.into_iter().flat_map(|s| s.runs.into_iter()))
+        .filter(|r| !r.stationary)
+        .count();
+    let stat_runs: usize =
+        c.statistic.panels().iter().filter_map(|p| get(p)).flat_map(|v| v.sets.into_iter().map(|s| s.runs.len())).sum();
+    if stat_runs > 0 && excluded == stat_runs {
+        row.reason = format!("none of the {stat_runs} runs reached a stationary state (each still drifts after its t_start)");
+        row.to_resolve = Some("longer runs, until the drift tests pass (the drift figure of the scenario)".into());
+        return Ok(row);
+    }
     let single = |d: Decision, e: Estimate, per: Vec<StartEstimate>, agree: Option<bool>, row: &mut VerdictRow| {
         row.verdict = d.verdict;
         row.reason = d.reason;
@@ -484,7 +504,7 @@ fn evaluate_inner(name: &str, c: &Claim, get: &dyn Fn(&str) -> Option<PanelView>
                             to_resolve: Some("more replicates of both cases".into()),
                         }
                     }
-                } else if a.n == 0 && a.missing > 0 {
+                } else if a.n == 0 && a.missing > 0 && excluded == 0 {
                     Decision { verdict: Verdict::Reproduced, reason: "beyond the searched range in every run".into(), to_resolve: None }
                 } else if diff.is_some_and(|x| x.1 > 0.0) {
                     Decision { verdict: Verdict::Reproduced, reason: format!("larger than the base case: {dtxt}"), to_resolve: None }

@@ -83,6 +83,9 @@ pub struct SqReplicates {
     pub s: Vec<Vec<f64>>,
     pub t_start: Vec<f64>,
     pub snapshots: Vec<usize>,
+    /// Whether each replicate's run passed its drift test.
+    #[serde(default)]
+    pub stationary: Vec<bool>,
     pub split_diameters: f64,
     pub unresolved_bins: usize,
 }
@@ -115,8 +118,11 @@ fn replicate_sets(ctx: &RunCtx, p: &PanelParams) -> Result<Vec<ReplicateSet>> {
                 .map(|(r, d)| (r.to_string(), d.to_path_buf()))
                 .collect()
         };
-        for (role, d) in pick("stationary/") {
-            set.runs.push(run_info(&role, &d)?);
+        // runs behind the replicates (sq: per box, below)
+        if p.kind != PanelKind::Sq {
+            for (role, d) in pick("stationary/") {
+                set.runs.push(run_info(&role, &d)?);
+            }
         }
         match p.kind {
             PanelKind::Wincorr => {
@@ -148,13 +154,22 @@ fn replicate_sets(ctx: &RunCtx, p: &PanelParams) -> Result<Vec<ReplicateSet>> {
                     }
                 }
                 sizes.sort();
-                for l in sizes {
+                for &l in &sizes {
                     let reps: Vec<SqSummary> = inputs
                         .iter()
                         .filter(|(r, _)| r.trim_start_matches("alt/").starts_with(&format!("L{l}/")))
                         .map(|(_, d)| read_json(&d.join("summary.json")))
                         .collect::<Result<_>>()?;
+                    let runs: Vec<RunInfo> = pick(&format!("stationary/L{l}/"))
+                        .iter()
+                        .map(|(r, d)| run_info(r, d))
+                        .collect::<Result<_>>()?;
+                    let stationary = runs.iter().map(|r| r.stationary).collect();
+                    if Some(&l) == sizes.last() {
+                        set.runs = runs;
+                    }
                     set.sq.push(SqReplicates {
+                        stationary,
                         box_size: l,
                         q: reps[0].q.clone(),
                         s: reps.iter().map(|x| x.s.clone()).collect(),
@@ -217,8 +232,9 @@ impl Stage for PanelSummary {
     }
     fn version(&self) -> u32 {
         // 2: key numbers carry their bootstrap interval; 3: replicate sets per start, verdicts;
-        // 4: drift panels report the starts' convergence; 5: runs carry their stationary means
-        5
+        // 4: drift panels report the starts' convergence; 5: runs carry their stationary means;
+        // 6: S(q) replicates carry their runs' stationarity
+        6
     }
     fn describe(&self) -> &'static str {
         "a panel's numeric summary: replicate mean +- SEM, key numbers, flags"
