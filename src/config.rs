@@ -300,8 +300,8 @@ pub enum Statistic {
     /// Segregation length minus crossover, per replicate (the two panels share their runs).
     SegregationMinusCrossover { gr_panel: String, wincorr_panel: String },
     /// Low-q S(q) of the largest box: S at the maximum of the mean curve (beyond the unresolved
-    /// bins, above the split wavelength) minus the larger neighbour, relative to S there, per
-    /// replicate.
+    /// bins, above the split wavelength) minus the smallest S at lower q, relative to S there,
+    /// per replicate (> 0: S falls towards q -> 0, a peak).
     SqPeakContrast { panel: String },
     /// Wavelength (D) of that maximum, per replicate.
     SqPeakWavelength { panel: String },

@@ -95,14 +95,20 @@ fn sq_peak(s: &ReplicateSet) -> Option<(usize, Vec<Option<f64>>, Vec<Option<f64>
     }
     let mean = |i: usize| b.s.iter().map(|r| r[i]).sum::<f64>() / b.s.len() as f64;
     let k = *allowed.iter().max_by(|&&a, &&c| mean(a).total_cmp(&mean(c)))?;
+    // prominence on the low-q side: how far S falls from the maximum towards the smallest q
+    // of the box (relative: S is in pressure units squared). A peak has S(q -> 0) below it; the
+    // transient's monotonic rise towards q -> 0 gives a negative value. (The contrast against
+    // the next bins alone cannot see a broad peak: at L = 800 neighbouring bins differ by
+    // 2 pi / L and by their noise only.)
     let contrast = b
         .s
         .iter()
         .map(|r| {
-            let lo = if k > 0 { r[k - 1] } else { f64::NEG_INFINITY };
-            let hi = r.get(k + 1).copied().unwrap_or(f64::NEG_INFINITY);
-            // relative to the maximum: S is in pressure units squared
-            Some((r[k] - lo.max(hi)) / r[k].abs().max(f64::MIN_POSITIVE))
+            let low = r[..k].iter().copied().fold(f64::INFINITY, f64::min);
+            if k == 0 || !low.is_finite() {
+                return None;
+            }
+            Some((r[k] - low) / r[k].abs().max(f64::MIN_POSITIVE))
         })
         .collect();
     let own = b
