@@ -284,6 +284,7 @@ pub fn verdict_rows(loaded: &Loaded, jobs: usize, quiet: bool) -> Result<Vec<(st
     let ui = Ui::new(quiet);
     let mut views: BTreeMap<String, stages::claims::PanelView> = BTreeMap::new();
     let mut sim_cost: BTreeMap<String, BTreeMap<String, f64>> = BTreeMap::new();
+    let mut box_of: BTreeMap<String, String> = BTreeMap::new();
     let needed: BTreeSet<&str> = loaded.config.claims.values().flat_map(|c| c.panels()).collect();
     for panel in needed {
         let Some(&r) = plan.panels.get(panel) else { continue };
@@ -293,6 +294,12 @@ pub fn verdict_rows(loaded: &Loaded, jobs: usize, quiet: bool) -> Result<Vec<(st
             Some(v) => serde_json::from_value(v.clone()).with_context(|| format!("panel `{panel}`: replicates"))?,
             None => Vec::new(),
         };
+        let b = &summary["source"];
+        let boxes = match b["sizes"].as_array() {
+            Some(a) => a.iter().filter_map(|x| x.as_u64()).map(|x| x.to_string()).collect::<Vec<_>>().join(", "),
+            None => b["box"].as_u64().map(|x| x.to_string()).unwrap_or_else(|| "field of view".into()),
+        };
+        box_of.insert(panel.to_string(), boxes);
         views.insert(
             panel.to_string(),
             stages::claims::PanelView { sets, key_numbers: summary["key_numbers"].clone() },
@@ -320,6 +327,10 @@ pub fn verdict_rows(loaded: &Loaded, jobs: usize, quiet: bool) -> Result<Vec<(st
                 runs.insert(k, *v);
             }
         }
+        let mut row = row;
+        let mut bx: Vec<String> = c.panels().iter().filter_map(|p| box_of.get(*p).cloned()).collect();
+        bx.dedup();
+        row.box_label = bx.join(" / ");
         out.push((row, runs.values().sum()));
     }
     Ok(out)
@@ -339,8 +350,9 @@ fn fmt_est(e: &Option<crate::analysis::verdict::Estimate>) -> String {
 /// The verdict table as Markdown (README) or aligned text (terminal).
 pub fn verdict_table(rows: &[(stages::claims::VerdictRow, f64)], markdown: bool) -> String {
     let mut s = String::new();
-    let head = ["claim", "fig", "paper", "ours (95 %)", "n (of)", "starts agree", "halves", "stationary from", "CPU s", "verdict"];
-    let cells: Vec<[String; 10]> = rows
+    let head =
+        ["claim", "fig", "paper", "ours (95 %)", "n (of)", "starts agree", "halves", "box (L)", "stationary from", "CPU s", "verdict"];
+    let cells: Vec<[String; 11]> = rows
         .iter()
         .map(|(r, cost)| {
             let n = r.estimate.as_ref().map(|e| format!("{} ({})", e.n, e.n + e.missing)).unwrap_or("-".into());
@@ -357,6 +369,7 @@ pub fn verdict_table(rows: &[(stages::claims::VerdictRow, f64)], markdown: bool)
                 n,
                 r.starts_agree.map(|a| if a { "yes" } else { "no" }.to_string()).unwrap_or("-".into()),
                 halves,
+                if r.box_label.is_empty() { "-".into() } else { r.box_label.clone() },
                 t,
                 if *cost > 0.0 { format!("{cost:.0}") } else { "-".into() },
                 r.verdict.as_str().to_string(),

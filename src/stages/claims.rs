@@ -51,6 +51,9 @@ pub struct VerdictRow {
     pub t_start_range: Option<[f64; 2]>,
     pub t_end: Option<f64>,
     pub boxes: Vec<usize>,
+    /// The box sizes of the claim's panels, in words (filled by `check`).
+    #[serde(default)]
+    pub box_label: String,
 }
 
 /// Per-replicate values of one entry of a statistic, per start, with halves where known.
@@ -375,6 +378,7 @@ fn evaluate_inner(name: &str, c: &Claim, get: &dyn Fn(&str) -> Option<PanelView>
         t_start_range: None,
         t_end: None,
         boxes: vec![],
+        box_label: String::new(),
     };
     // runs behind it
     for p in c.panels() {
@@ -627,5 +631,6 @@ pub fn failed_row(name: &str, c: &Claim, why: &str) -> VerdictRow {
         t_start_range: None,
         t_end: None,
         boxes: vec![],
+        box_label: String::new(),
     }
 }
