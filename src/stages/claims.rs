@@ -360,26 +360,7 @@ fn evaluate_inner(name: &str, c: &Claim, get: &dyn Fn(&str) -> Option<PanelView>
         ClaimRule::GreaterOrNone => "larger than the base case, or beyond range".to_string(),
         ClaimRule::Finite => "finite in every run".to_string(),
     };
-    let mut row = VerdictRow {
-        claim: name.to_string(),
-        figure: c.figure.clone(),
-        text: c.text.clone(),
-        statistic: describe(&c.statistic),
-        paper: paper_txt,
-        verdict: Verdict::Unresolved,
-        reason: String::new(),
-        to_resolve: None,
-        estimate: None,
-        per_start: vec![],
-        starts_agree: None,
-        halves: None,
-        runs_used: 0,
-        runs: 0,
-        t_start_range: None,
-        t_end: None,
-        boxes: vec![],
-        box_label: String::new(),
-    };
+    let mut row = blank_row(name, c, paper_txt);
     // runs behind it
     for p in c.panels() {
         if let Some(v) = get(p) {
@@ -613,14 +594,19 @@ pub fn evaluate_all(claims: &BTreeMap<String, Claim>, get: &dyn Fn(&str) -> Opti
 
 /// An estimator failure, as a row.
 pub fn failed_row(name: &str, c: &Claim, why: &str) -> VerdictRow {
+    VerdictRow { reason: format!("estimator failure: {why}"), ..blank_row(name, c, String::new()) }
+}
+
+/// A row with nothing decided yet.
+fn blank_row(name: &str, c: &Claim, paper: String) -> VerdictRow {
     VerdictRow {
         claim: name.to_string(),
         figure: c.figure.clone(),
         text: c.text.clone(),
         statistic: describe(&c.statistic),
-        paper: String::new(),
+        paper,
         verdict: Verdict::Unresolved,
-        reason: format!("estimator failure: {why}"),
+        reason: String::new(),
         to_resolve: None,
         estimate: None,
         per_start: vec![],
