@@ -269,6 +269,9 @@ pub struct SimulateArgs {
     /// Active run time after t = 0.
     #[arg(long)]
     pub t_end: Option<f64>,
+    /// Start even when the memory estimate exceeds the memory this machine has available.
+    #[arg(long)]
+    pub ignore_memory: bool,
     /// Worker threads (results are identical for any count).
     #[arg(long)]
     pub threads: Option<usize>,

@@ -599,7 +599,12 @@ impl V<'_> {
 }
 
 fn validate_numerics(v: &V, prefix: &str, n: &Numerics, m: &Model) -> Result<()> {
-    v.check(n.box_size >= 16, &format!("{prefix}.box"), "at least 16 lattice units", n.box_size)?;
+    v.check(
+        (16..=1 << 20).contains(&n.box_size),
+        &format!("{prefix}.box"),
+        "between 16 and 1048576 lattice units",
+        n.box_size,
+    )?;
     v.check(
         n.packing.is_finite() && n.packing > 0.0 && n.packing <= 3.0,
         &format!("{prefix}.packing"),

@@ -453,7 +453,7 @@ pub fn exec(key: &str, cache: &Path) -> Result<i32> {
 
 pub fn simulate(a: &SimulateArgs) -> Result<i32> {
     use crate::model::run::run;
-    use crate::model::{Physics, Simulation};
+    use crate::model::Physics;
     let loaded = load(&a.cfg)?;
     let c = &loaded.config;
     let mut n = c.numerics.clone();
@@ -485,7 +485,7 @@ pub fn simulate(a: &SimulateArgs) -> Result<i32> {
     let mut spec = crate::plan::run_spec(phys, &n, a.seed);
     spec.numerics.cells = cells;
     let threads = a.threads.unwrap_or_else(|| std::thread::available_parallelism().map(|x| x.get()).unwrap_or(1));
-    let mem = Simulation::memory_estimate(spec.numerics.box_size, cells, spec.numerics.margin, threads);
+    let mem = crate::model::run::memory_estimate(&spec, threads).unwrap_or(u64::MAX);
     let frames = (spec.numerics.t_end / spec.numerics.sample_every).floor() as u64 + 2;
     let fields = if spec.numerics.field_every > 0.0 {
         (spec.numerics.t_end / spec.numerics.field_every).floor() as u64 + 2
@@ -504,6 +504,7 @@ pub fn simulate(a: &SimulateArgs) -> Result<i32> {
         out_bytes as f64 / 1048576.0
     );
     let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build()?;
+    pool.install(|| stages::simulate::check_memory(&spec, a.ignore_memory))?;
     let bar = if a.cfg.quiet { indicatif::ProgressBar::hidden() } else { indicatif::ProgressBar::new(0) };
     let t0 = std::time::Instant::now();
     let tr = pool.install(|| {

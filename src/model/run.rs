@@ -68,6 +68,24 @@ impl Trajectory {
     }
 }
 
+/// Bytes a run holds at its peak: the simulation (cells, global fields, per-thread scratch) and
+/// the trajectory it keeps until it is written (10 per-cell f64 arrays per frame, 3 f32 fields
+/// per snapshot). Checked arithmetic: None when it does not fit in 64 bits.
+pub fn memory_estimate(spec: &RunSpec, threads: usize) -> Option<u64> {
+    let n = &spec.numerics;
+    let l = n.box_size as u64;
+    let p = 2 * n.margin as u64 + 1;
+    let w = p + 2;
+    let cells = (n.cells as u64).checked_mul(w.checked_mul(w)?.checked_mul(4)? + 160)?;
+    let fields = 8u64.checked_mul(l.checked_mul(l)?.checked_mul(4)?)?;
+    let scratch = (threads as u64).checked_mul(3 * p * p * 4)?;
+    let frames = (n.t_end / n.sample_every).floor() as u64 + 2;
+    let snaps = if n.field_every > 0.0 { (n.t_end / n.field_every).floor() as u64 + 2 } else { 1 };
+    let traj = frames.checked_mul(n.cells as u64)?.checked_mul(10 * 8)?;
+    let snap = snaps.checked_mul(3)?.checked_mul(l.checked_mul(l)?.checked_mul(4)?)?;
+    cells.checked_add(fields)?.checked_add(scratch)?.checked_add(traj)?.checked_add(snap)
+}
+
 fn n_steps(t: f64, dt: f64) -> u64 {
     (t / dt).round() as u64
 }

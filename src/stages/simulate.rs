@@ -64,6 +64,43 @@ pub fn summarize(spec: &RunSpec, tr: &Trajectory) -> RunSummary {
     }
 }
 
+/// Memory this machine has available now (MemAvailable of /proc/meminfo), bytes.
+pub fn available_memory() -> Option<u64> {
+    let s = std::fs::read_to_string("/proc/meminfo").ok()?;
+    let line = s.lines().find(|l| l.starts_with("MemAvailable:"))?;
+    let kb: u64 = line.split_whitespace().nth(1)?.parse().ok()?;
+    kb.checked_mul(1024)
+}
+
+/// Refuse a run whose memory estimate exceeds what the machine has available (before anything
+/// is allocated), naming both; `ignore` (the `EPISCALE_IGNORE_MEMORY` variable for stages,
+/// `--ignore-memory` for the command) tries anyway.
+pub fn check_memory(spec: &RunSpec, ignore: bool) -> Result<()> {
+    let threads = rayon::current_num_threads();
+    let n = &spec.numerics;
+    let Some(need) = crate::model::run::memory_estimate(spec, threads) else {
+        anyhow::bail!(
+            "simulation L = {}, N = {}: its memory does not even fit in 64 bits; refusing to start",
+            n.box_size,
+            n.cells
+        );
+    };
+    let gib = |b: u64| b as f64 / (1u64 << 30) as f64;
+    match available_memory() {
+        Some(have) if need > have && !ignore => anyhow::bail!(
+            "simulation L = {}, N = {}, t_end = {} needs about {:.2} GiB (fields, cells and the trajectory held \
+             until it is written) but this machine has {:.2} GiB available; refusing to start (set \
+             EPISCALE_IGNORE_MEMORY=1, or --ignore-memory for `episcale simulate`, to try anyway)",
+            n.box_size,
+            n.cells,
+            n.t_end,
+            gib(need),
+            gib(have)
+        ),
+        _ => Ok(()),
+    }
+}
+
 /// Write a trajectory's arrays into `dir`.
 pub fn write_trajectory(dir: &Path, spec: &RunSpec, tr: &Trajectory) -> Result<()> {
     let (f, n, l) = (tr.frames(), tr.cells, spec.numerics.box_size);
@@ -170,6 +207,7 @@ impl Stage for Simulate {
     }
     fn run(&self, ctx: &RunCtx) -> Result<()> {
         let spec: RunSpec = ctx.params()?;
+        check_memory(&spec, std::env::var_os("EPISCALE_IGNORE_MEMORY").is_some())?;
         ctx.progress.message(format!("L={} N={}", spec.numerics.box_size, spec.numerics.cells));
         let tr = run(&spec, |done, total| {
             ctx.progress.set_length(total);

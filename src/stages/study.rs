@@ -33,6 +33,7 @@ impl Stage for SimulateProbe {
     }
     fn run(&self, ctx: &RunCtx) -> Result<()> {
         let spec = ctx.params::<RunSpec>()?;
+        super::simulate::check_memory(&spec, std::env::var_os("EPISCALE_IGNORE_MEMORY").is_some())?;
         match run(&spec, |d, t| {
             ctx.progress.set_length(t);
             ctx.progress.set_position(d);

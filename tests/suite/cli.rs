@@ -417,3 +417,26 @@ fn piv_command_writes_the_grids_in_image_convention() {
     ]);
     assert!(code != 0 && err.contains("--overlap") && err.contains("found 32"), "{err}");
 }
+
+#[test]
+fn a_run_larger_than_the_memory_is_refused_before_it_allocates() {
+    let d = tempfile::tempdir().unwrap();
+    let o = d.path().join("run").display().to_string();
+    // L = 100 000 at packing 1.4: ~70 M cells, hundreds of GiB; the estimate comes first
+    let (code, _, err) = episcale(&["simulate", "--box", "100000", "--t-end", "1", "--seed", "1", "--out", &o, "--quiet"]);
+    // an error exit, not an abort (134) or a panic (101)
+    assert!(code != 0 && code != 101 && code != 134, "{code}: {err}");
+    assert!(err.contains("GiB available; refusing to start"), "{err}");
+    assert!(!d.path().join("run/summary.json").exists());
+    // the same through the pipeline: the stage names itself and refuses
+    let mut args = vec!["build", "fig4d", "--preset", "ci", "--quiet"];
+    let sets = crate::common::temp_sets(d.path());
+    for s in &sets {
+        args.push("--set");
+        args.push(s);
+    }
+    args.extend(["--set", "numerics.box=100000", "--set", "numerics.packing=0.01"]);
+    let (code, _, err) = episcale(&args);
+    assert_ne!(code, 0);
+    assert!(err.contains("stage `simulate/base/L100000/seed1`") && err.contains("refusing to start"), "{err}");
+}
