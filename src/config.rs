@@ -190,6 +190,9 @@ pub struct ExperimentCfg {
     /// Windows tile the field inside this margin (cell diameters) of its edges: cells cut by
     /// the image border are missing from segmentations there.
     pub edge_margin: f64,
+    /// Window shape of the experimental r(d): `square` tiles (the caption) or the disks
+    /// inscribed in them (`circle`, the Methods).
+    pub window_shape: crate::analysis::wincorr::Shape,
     /// Density bins of the global density-speed panel.
     pub density_bins: usize,
     /// g(r) of pressure-labelled positions: range and bin width.

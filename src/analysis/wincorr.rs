@@ -82,12 +82,50 @@ pub fn windows(f: &Frame, lx: f64, ly: f64, d: f64) -> Vec<(f64, f64)> {
     (0..nx * ny).filter(|&w| count[w] > 0).map(|w| (count[w] as f64, speed[w] / count[w] as f64)).collect()
 }
 
-/// r(d) pooled over frames.
+/// Window shape: the paper's caption tiles squares; its Methods speak of circular windows.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Shape {
+    Square,
+    /// Disks of diameter d inscribed in the square tiles (cells in the corners between disks
+    /// belong to no window).
+    Circle,
+}
+
+/// Per-window (count, mean speed) of one frame for the inscribed disks of the d x d tiles,
+/// non-empty windows only, in window order.
+pub fn windows_circular(f: &Frame, lx: f64, ly: f64, d: f64) -> Vec<(f64, f64)> {
+    let nx = (lx / d).round() as usize;
+    let ny = (ly / d).round() as usize;
+    let mut count = vec![0usize; nx * ny];
+    let mut speed = vec![0.0f64; nx * ny];
+    let r2 = d * d / 4.0;
+    for i in 0..f.x.len() {
+        let wx = ((f.x[i] / d).floor() as usize).min(nx - 1);
+        let wy = ((f.y[i] / d).floor() as usize).min(ny - 1);
+        let (cx, cy) = ((wx as f64 + 0.5) * d, (wy as f64 + 0.5) * d);
+        if (f.x[i] - cx).powi(2) + (f.y[i] - cy).powi(2) <= r2 {
+            count[wy * nx + wx] += 1;
+            speed[wy * nx + wx] += f.speed[i];
+        }
+    }
+    (0..nx * ny).filter(|&w| count[w] > 0).map(|w| (count[w] as f64, speed[w] / count[w] as f64)).collect()
+}
+
+/// r(d) pooled over frames (square windows).
 pub fn wincorr(frames: &[Frame], lx: f64, ly: f64, d: f64) -> WinCorr {
+    wincorr_shaped(frames, lx, ly, d, Shape::Square)
+}
+
+/// r(d) pooled over frames, windows of the given shape.
+pub fn wincorr_shaped(frames: &[Frame], lx: f64, ly: f64, d: f64, shape: Shape) -> WinCorr {
     let (mut pa, mut pb) = (Vec::new(), Vec::new());
     let mut min_w = usize::MAX;
     for f in frames {
-        let w = windows(f, lx, ly, d);
+        let w = match shape {
+            Shape::Square => windows(f, lx, ly, d),
+            Shape::Circle => windows_circular(f, lx, ly, d),
+        };
         min_w = min_w.min(w.len());
         let dens: Vec<f64> = w.iter().map(|x| x.0).collect();
         let sp: Vec<f64> = w.iter().map(|x| x.1).collect();
@@ -123,6 +161,14 @@ mod tests {
     fn ranks_with_ties() {
         // values 5, 1, 5, 3: ranks 3.5, 1, 3.5, 2 -> p = (rank - 0.5) / 4
         assert_eq!(percentile_ranks(&[5.0, 1.0, 5.0, 3.0]), vec![0.75, 0.125, 0.75, 0.375]);
+    }
+    #[test]
+    fn circular_windows_leave_the_corners_out() {
+        // one 2 x 2 tile: a centre at the middle counts, one in the corner does not
+        let (x, y, sp) = ([1.0, 0.1], [1.0, 0.1], [1.0, 5.0]);
+        let f = Frame { x: &x, y: &y, speed: &sp };
+        assert_eq!(windows_circular(&f, 2.0, 2.0, 2.0), vec![(1.0, 1.0)]);
+        assert_eq!(windows(&f, 2.0, 2.0, 2.0), vec![(2.0, 3.0)]);
     }
     #[test]
     fn crossover_interpolates() {

@@ -202,7 +202,13 @@ impl Stage for ExpPanel {
                                 keep.iter().map(|&i| f.y[i] - m).collect(),
                                 keep.iter().map(|&i| f.speed[i]).collect(),
                             );
-                            row.push(wc::wincorr(&[wc::Frame { x: &x, y: &y, speed: &s }], nx * d, ny * d, d));
+                            row.push(wc::wincorr_shaped(
+                                &[wc::Frame { x: &x, y: &y, speed: &s }],
+                                nx * d,
+                                ny * d,
+                                d,
+                                p.exp.window_shape,
+                            ));
                         }
                         per_frame.push(row);
                     }
