@@ -50,7 +50,7 @@ where
     let t_end = runs.iter().filter_map(|r| r["t_end"].as_f64()).fold(0.0, f64::max);
     let (y0, y1) = finite_range(all.iter().flatten().map(|p| p.1), log_y);
     let mut b = ChartBuilder::on(area);
-    b.margin(14).x_label_area_size(60).y_label_area_size(110);
+    b.margin(14).margin_right(44).x_label_area_size(60).y_label_area_size(110);
     macro_rules! body {
         ($chart:expr) => {{
             let mut chart = $chart;
