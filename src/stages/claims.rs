@@ -254,17 +254,17 @@ pub fn states_differ(v: &PanelView) -> Option<String> {
     None
 }
 
-thread_local! {
-    /// Set while a claim on panels whose starts reach different states is evaluated.
-    static SPLIT: std::cell::RefCell<Option<String>> = const { std::cell::RefCell::new(None) };
-}
-
 /// Decide one entry with a single-estimate rule, bracketing over starts.
-fn bracketed(e: &Entry, rule: &dyn Fn(&Estimate) -> Decision) -> (Decision, Estimate, Vec<StartEstimate>, Option<bool>) {
+/// `split`: the panels' starts reach different states (never pool them).
+fn bracketed(
+    e: &Entry,
+    split: &Option<String>,
+    rule: &dyn Fn(&Estimate) -> Decision,
+) -> (Decision, Estimate, Vec<StartEstimate>, Option<bool>) {
     let per: Vec<StartEstimate> =
         e.per_set.iter().map(|s| StartEstimate { start: s.0.clone(), estimate: Estimate::of(&s.1) }).collect();
     let mut agree = if per.len() == 2 { verdict::consistent(&per[0].estimate, &per[1].estimate) } else { None };
-    let mut split = SPLIT.with(|s| s.borrow().clone());
+    let mut split = split.clone();
     if per.len() == 2 && agree.is_none() && per.iter().any(|p| p.estimate.n < 2) {
         // the starts cannot be compared: never pool them unseen
         split = Some(format!(
@@ -334,10 +334,7 @@ fn describe(stat: &Statistic) -> String {
 /// Evaluate one claim (without its `requires`).
 pub fn evaluate(name: &str, c: &Claim, get: &dyn Fn(&str) -> Option<PanelView>) -> Result<VerdictRow> {
     let split = c.statistic.panels().iter().filter_map(|p| get(p)).find_map(|v| states_differ(&v));
-    SPLIT.with(|s| *s.borrow_mut() = split.clone());
-    let r = evaluate_inner(name, c, get);
-    SPLIT.with(|s| *s.borrow_mut() = None);
-    let mut r = r?;
+    let mut r = evaluate_inner(name, c, get, &split)?;
     if let Some(w) = split {
         if !r.reason.contains(&w) {
             r.reason = format!("{w}; {}", r.reason);
@@ -346,7 +343,12 @@ pub fn evaluate(name: &str, c: &Claim, get: &dyn Fn(&str) -> Option<PanelView>) 
     Ok(r)
 }
 
-fn evaluate_inner(name: &str, c: &Claim, get: &dyn Fn(&str) -> Option<PanelView>) -> Result<VerdictRow> {
+fn evaluate_inner(
+    name: &str,
+    c: &Claim,
+    get: &dyn Fn(&str) -> Option<PanelView>,
+    split: &Option<String>,
+) -> Result<VerdictRow> {
     let es = entries(&c.statistic, get)?;
     let paper = c.paper.unwrap_or(f64::NAN);
     let tol = c.tolerance.unwrap_or(0.0);
@@ -418,7 +420,7 @@ fn evaluate_inner(name: &str, c: &Claim, get: &dyn Fn(&str) -> Option<PanelView>
                 let p = pooled(e);
                 (finite(&p), p, vec![], None)
             } else {
-                bracketed(e, &rule)
+                bracketed(e, split, &rule)
             };
             single(d, est, per, agree, &mut row);
             row.halves = halves_of(e);
@@ -439,7 +441,7 @@ fn evaluate_inner(name: &str, c: &Claim, get: &dyn Fn(&str) -> Option<PanelView>
             let threshold = paper - tol;
             for e in &es {
                 let positive = c.rule == ClaimRule::AllPositive;
-                let (d, est, _, _) = bracketed(e, &|x: &Estimate| verdict::sign(x, positive));
+                let (d, est, _, _) = bracketed(e, split, &|x: &Estimate| verdict::sign(x, positive));
                 parts.push(format!("{} {:.3} ± {:.3}", e.label, est.mean.unwrap_or(f64::NAN), est.half_width.unwrap_or(f64::NAN)));
                 let beyond = e.d.is_some_and(|d| d >= threshold);
                 match (c.rule, d.verdict) {
@@ -515,7 +517,6 @@ fn evaluate_inner(name: &str, c: &Claim, get: &dyn Fn(&str) -> Option<PanelView>
                 .iter()
                 .map(|s| StartEstimate { start: s.0.clone(), estimate: Estimate::of(&s.1) })
                 .collect();
-            let split = SPLIT.with(|s| s.borrow().clone());
             let d = if split.is_some() && per.len() == 2 {
                 // the starts reach different states: each must decide the same on its own
                 let (d0, d1) = (decide(&per[0].estimate), decide(&per[1].estimate));
