@@ -752,7 +752,12 @@ pub fn validate(c: &Config, origin: &str) -> Result<()> {
         }
         let needs_band = matches!(ch.rule, ClaimRule::Near | ClaimRule::NegativeOnlyBeyond);
         if needs_band {
-            v.check(ch.paper.is_some_and(f64::is_finite), &format!("claims.{name}.paper"), "a finite number", "nothing")?;
+            v.check(
+                ch.paper.is_some_and(f64::is_finite),
+                &format!("claims.{name}.paper"),
+                "a finite number",
+                "nothing",
+            )?;
             v.nonneg(&format!("claims.{name}.tolerance"), ch.tolerance.unwrap_or(f64::NAN))?;
         }
         let needs_versus = matches!(ch.rule, ClaimRule::Eliminates | ClaimRule::GreaterOrNone);

@@ -12,9 +12,9 @@ use crate::model::run::{RunNumerics, RunSpec};
 use crate::model::Physics;
 use crate::pipeline::{Graph, NodeIx};
 use crate::stages::analyses::{GrParams, PressureParams, SqParams, WincorrParams};
-use crate::stages::stationarity::StationarityParams;
 use crate::stages::experiment::ExpParams;
 use crate::stages::panel::{PanelParams, RenderParams};
+use crate::stages::stationarity::StationarityParams;
 use crate::stages::study::StudyParams;
 use anyhow::Result;
 use serde_json::{json, to_value};
@@ -319,8 +319,7 @@ pub fn plan(loaded: &Loaded) -> Result<Plan> {
                         let t = sim_node(&mut g, num.box_size, s, start)?;
                         let st = stat_node(&mut g, t)?;
                         let tn = g.nodes[t].name.replace("simulate/", "");
-                        let pr =
-                            g.add(format!("pressure/{tn}"), "pressure", pp.clone(), vec![("traj".into(), t)])?;
+                        let pr = g.add(format!("pressure/{tn}"), "pressure", pp.clone(), vec![("traj".into(), t)])?;
                         let gr = g.add(
                             format!("gr/{tn}"),
                             "gr",

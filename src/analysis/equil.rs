@@ -110,7 +110,13 @@ pub fn trend(x: &[f64]) -> Trend {
     let var = r.iter().map(|v| v * v).sum::<f64>() / (n as f64 - 2.0);
     let g = statistical_inefficiency(&r);
     let se = (g * var / stt).sqrt();
-    let z = if se > 0.0 { b / se } else if b == 0.0 { 0.0 } else { b.signum() * f64::INFINITY };
+    let z = if se > 0.0 {
+        b / se
+    } else if b == 0.0 {
+        0.0
+    } else {
+        b.signum() * f64::INFINITY
+    };
     Trend { z, relative_change: b * (n as f64 - 1.0) / xm.abs().max(f64::MIN_POSITIVE), n_eff: n as f64 / g }
 }
 
@@ -159,11 +165,8 @@ mod tests {
         // (g = 3). The rule must discard at least one lifetime and at most a few, and what it
         // keeps must estimate the true mean 0 without bias: within 3 standard errors.
         for seed in 1..=5 {
-            let x: Vec<f64> = ar1(1000, 0.5, seed)
-                .iter()
-                .enumerate()
-                .map(|(i, v)| v + 8.0 * (-(i as f64) / 40.0).exp())
-                .collect();
+            let x: Vec<f64> =
+                ar1(1000, 0.5, seed).iter().enumerate().map(|(i, v)| v + 8.0 * (-(i as f64) / 40.0).exp()).collect();
             let e = detect(&x, 5);
             assert!((40..=300).contains(&e.start), "seed {seed}: start {}", e.start);
             let part = &x[e.start..];
@@ -186,13 +189,16 @@ mod tests {
     fn trend_test_sees_a_slow_relaxation_and_not_noise() {
         // an unfinished exponential relaxation (lifetime 2000 samples, amplitude 5 sigma over
         // 400 samples: its own correlation time is the whole series)
-        let x: Vec<f64> = ar1(400, 0.5, 7).iter().enumerate().map(|(i, v)| v + 50.0 * (-(i as f64) / 2000.0).exp()).collect();
+        let x: Vec<f64> =
+            ar1(400, 0.5, 7).iter().enumerate().map(|(i, v)| v + 50.0 * (-(i as f64) / 2000.0).exp()).collect();
         assert!(trend(&x).drifting(), "{:?}", trend(&x));
         // noise around a mean of 10: drifting in at most 1 of 50 series
-        let big = (0..50).filter(|s| {
-            let y: Vec<f64> = ar1(400, 0.5, 100 + s).iter().map(|v| v + 10.0).collect();
-            trend(&y).drifting()
-        }).count();
+        let big = (0..50)
+            .filter(|s| {
+                let y: Vec<f64> = ar1(400, 0.5, 100 + s).iter().map(|v| v + 10.0).collect();
+                trend(&y).drifting()
+            })
+            .count();
         assert!(big <= 1, "{big}");
     }
 

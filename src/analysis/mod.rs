@@ -4,9 +4,9 @@
 
 pub mod equil;
 pub mod global;
-pub mod verdict;
 pub mod pressure;
 pub mod rdf;
 pub mod sq;
 pub mod stats;
+pub mod verdict;
 pub mod wincorr;

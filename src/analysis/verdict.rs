@@ -122,7 +122,11 @@ pub fn sign(e: &Estimate, positive: bool) -> Decision {
     };
     let (claimed, other) = if positive { (lo > 0.0, hi < 0.0) } else { (hi < 0.0, lo > 0.0) };
     if claimed {
-        Decision { verdict: Verdict::Reproduced, reason: format!("95 % interval [{lo:.3}, {hi:.3}] {want}"), to_resolve: None }
+        Decision {
+            verdict: Verdict::Reproduced,
+            reason: format!("95 % interval [{lo:.3}, {hi:.3}] {want}"),
+            to_resolve: None,
+        }
     } else if other {
         Decision {
             verdict: Verdict::Contradicted,

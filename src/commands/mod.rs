@@ -300,10 +300,8 @@ pub fn verdict_rows(loaded: &Loaded, jobs: usize, quiet: bool) -> Result<Vec<(st
             None => b["box"].as_u64().map(|x| x.to_string()).unwrap_or_else(|| "field of view".into()),
         };
         box_of.insert(panel.to_string(), boxes);
-        views.insert(
-            panel.to_string(),
-            stages::claims::PanelView { sets, key_numbers: summary["key_numbers"].clone() },
-        );
+        views
+            .insert(panel.to_string(), stages::claims::PanelView { sets, key_numbers: summary["key_numbers"].clone() });
         let mut costs = BTreeMap::new();
         for (i, f) in engine.explain(&[r])? {
             let node = &plan.graph.nodes[i];
@@ -350,17 +348,37 @@ fn fmt_est(e: &Option<crate::analysis::verdict::Estimate>) -> String {
 /// The verdict table as Markdown (README) or aligned text (terminal).
 pub fn verdict_table(rows: &[(stages::claims::VerdictRow, f64)], markdown: bool) -> String {
     let mut s = String::new();
-    let head =
-        ["claim", "fig", "paper", "ours (95 %)", "n (of)", "starts agree", "halves", "box (L)", "stationary from", "CPU s", "verdict"];
+    let head = [
+        "claim",
+        "fig",
+        "paper",
+        "ours (95 %)",
+        "n (of)",
+        "starts agree",
+        "halves",
+        "box (L)",
+        "stationary from",
+        "CPU s",
+        "verdict",
+    ];
     let cells: Vec<[String; 11]> = rows
         .iter()
         .map(|(r, cost)| {
             let n = r.estimate.as_ref().map(|e| format!("{} ({})", e.n, e.n + e.missing)).unwrap_or("-".into());
             let halves = r
                 .halves
-                .map(|h| format!("{} / {}", h[0].map(|x| format!("{x:.3}")).unwrap_or("-".into()), h[1].map(|x| format!("{x:.3}")).unwrap_or("-".into())))
+                .map(|h| {
+                    format!(
+                        "{} / {}",
+                        h[0].map(|x| format!("{x:.3}")).unwrap_or("-".into()),
+                        h[1].map(|x| format!("{x:.3}")).unwrap_or("-".into())
+                    )
+                })
                 .unwrap_or("-".into());
-            let t = r.t_start_range.map(|t| format!("{:.0}-{:.0} of {:.0}", t[0], t[1], r.t_end.unwrap_or(0.0))).unwrap_or("-".into());
+            let t = r
+                .t_start_range
+                .map(|t| format!("{:.0}-{:.0} of {:.0}", t[0], t[1], r.t_end.unwrap_or(0.0)))
+                .unwrap_or("-".into());
             [
                 r.claim.clone(),
                 r.figure.clone(),
@@ -382,10 +400,17 @@ pub fn verdict_table(rows: &[(stages::claims::VerdictRow, f64)], markdown: bool)
             s += &format!("| {} |\n", c.join(" | "));
         }
     } else {
-        let w: Vec<usize> =
-            (0..head.len()).map(|i| cells.iter().map(|c| c[i].chars().count()).chain([head[i].len()]).max().unwrap_or(0)).collect();
+        let w: Vec<usize> = (0..head.len())
+            .map(|i| cells.iter().map(|c| c[i].chars().count()).chain([head[i].len()]).max().unwrap_or(0))
+            .collect();
         let line = |c: &[String]| -> String {
-            c.iter().enumerate().map(|(i, x)| format!("{x:<w$}", w = w[i])).collect::<Vec<_>>().join("  ").trim_end().to_string()
+            c.iter()
+                .enumerate()
+                .map(|(i, x)| format!("{x:<w$}", w = w[i]))
+                .collect::<Vec<_>>()
+                .join("  ")
+                .trim_end()
+                .to_string()
         };
         s += &line(&head.iter().map(|x| x.to_string()).collect::<Vec<_>>());
         s.push('\n');
@@ -428,8 +453,11 @@ pub fn check(cfg: &ConfigArgs, jobs: usize, markdown: bool) -> Result<i32> {
     std::fs::create_dir_all(&dir).with_context(|| format!("creating {}", dir.display()))?;
     let v: Vec<Value> = rows.iter().map(|(r, c)| json!({"row": r, "cpu_seconds": c})).collect();
     let path = dir.join("verdicts.json");
-    crate::pipeline::store::write_atomic(&path, serde_json::to_string_pretty(&json!({"preset": loaded.preset, "verdicts": v}))?.as_bytes())
-        .with_context(|| format!("writing {}", path.display()))?;
+    crate::pipeline::store::write_atomic(
+        &path,
+        serde_json::to_string_pretty(&json!({"preset": loaded.preset, "verdicts": v}))?.as_bytes(),
+    )
+    .with_context(|| format!("writing {}", path.display()))?;
     Ok(if count(Verdict::Contradicted) > 0 || failures > 0 { 1 } else { 0 })
 }
 

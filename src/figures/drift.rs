@@ -69,7 +69,11 @@ where
                 .map_err(|e| anyhow!("{e:?}"))?;
             for (r, pts) in runs.iter().zip(&all) {
                 let c = colour_of(r["start"].as_str().unwrap_or(""));
-                let style = if r["stationary"].as_bool().unwrap_or(true) { c.stroke_width(2) } else { c.mix(0.4).stroke_width(2) };
+                let style = if r["stationary"].as_bool().unwrap_or(true) {
+                    c.stroke_width(2)
+                } else {
+                    c.mix(0.4).stroke_width(2)
+                };
                 chart.draw_series(LineSeries::new(pts.clone(), style)).map_err(|e| anyhow!("{e:?}"))?;
                 if let Some(t) = r["t_start"].as_f64() {
                     chart
@@ -124,7 +128,8 @@ where
     for st in &starts {
         let c = colour_of(st);
         k.draw(&PathElement::new(vec![(30, y + 14), (90, y + 14)], c.stroke_width(4))).map_err(|e| anyhow!("{e:?}"))?;
-        k.draw(&Text::new(format!("{st} start"), (105, y), ("sans-serif", FONT).into_font())).map_err(|e| anyhow!("{e:?}"))?;
+        k.draw(&Text::new(format!("{st} start"), (105, y), ("sans-serif", FONT).into_font()))
+            .map_err(|e| anyhow!("{e:?}"))?;
         y += 40;
     }
     // convergence of each observable between the two starts

@@ -123,13 +123,7 @@ pub fn gr_csv(g: &rdf::Rdf, scale: f64) -> String {
 
 /// g(r) of a trajectory accumulated over its frames from `first` on, with frame `f`'s
 /// high/low labels.
-pub fn trajectory_rdf(
-    t: &TrajView,
-    first: usize,
-    r_max: f64,
-    dr: f64,
-    labels: impl Fn(usize) -> Vec<i8>,
-) -> rdf::Rdf {
+pub fn trajectory_rdf(t: &TrajView, first: usize, r_max: f64, dr: f64, labels: impl Fn(usize) -> Vec<i8>) -> rdf::Rdf {
     let mut g = rdf::Rdf::new(t.l as f64, r_max, dr);
     for f in first..t.frames {
         g.add_frame(&t.points(f), &labels(f));
@@ -193,7 +187,10 @@ impl Stage for Gr {
         let half = |a: usize, b: usize| {
             let mut h = rdf::Rdf::new(t.l as f64, p.r_max * d, p.dr * d);
             for f in a..b {
-                h.add_frame(&t.points(f), &labels[f * t.cells..(f + 1) * t.cells].iter().map(|&x| x as i8).collect::<Vec<_>>());
+                h.add_frame(
+                    &t.points(f),
+                    &labels[f * t.cells..(f + 1) * t.cells].iter().map(|&x| x as i8).collect::<Vec<_>>(),
+                );
             }
             gr_summary(&h, d, p.r_excl, p.min_cells).segregation_length_interp
         };

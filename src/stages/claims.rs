@@ -78,11 +78,8 @@ fn masked<T: Clone>(s: &ReplicateSet, v: &[Option<T>]) -> Vec<Option<T>> {
 
 fn r_entry(s: &ReplicateSet, i: usize) -> (Vec<Option<f64>>, Option<Vec<[Option<f64>; 2]>>) {
     let v: Vec<Option<f64>> = s.r.iter().map(|r| r.get(i).copied().flatten()).collect();
-    let h: Vec<[Option<f64>; 2]> = s
-        .r_halves
-        .iter()
-        .map(|h| [h[0].get(i).copied().flatten(), h[1].get(i).copied().flatten()])
-        .collect();
+    let h: Vec<[Option<f64>; 2]> =
+        s.r_halves.iter().map(|h| [h[0].get(i).copied().flatten(), h[1].get(i).copied().flatten()]).collect();
     (masked(s, &v), Some(h))
 }
 
@@ -103,17 +100,16 @@ fn sq_peak(s: &ReplicateSet) -> Option<(usize, Vec<Option<f64>>, Vec<Option<f64>
     // transient's monotonic rise towards q -> 0 gives a negative value. (The contrast against
     // the next bins alone cannot see a broad peak: at L = 800 neighbouring bins differ by
     // 2 pi / L and by their noise only.)
-    let contrast = b
-        .s
-        .iter()
-        .map(|r| {
-            let low = r[..k].iter().copied().fold(f64::INFINITY, f64::min);
-            if k == 0 || !low.is_finite() {
-                return None;
-            }
-            Some((r[k] - low) / r[k].abs().max(f64::MIN_POSITIVE))
-        })
-        .collect();
+    let contrast =
+        b.s.iter()
+            .map(|r| {
+                let low = r[..k].iter().copied().fold(f64::INFINITY, f64::min);
+                if k == 0 || !low.is_finite() {
+                    return None;
+                }
+                Some((r[k] - low) / r[k].abs().max(f64::MIN_POSITIVE))
+            })
+            .collect();
     let own = b
         .s
         .iter()
@@ -145,7 +141,8 @@ fn entries(stat: &Statistic, get: &dyn Fn(&str) -> Option<PanelView>) -> Result<
             let mut per = Vec::new();
             let mut at = None;
             for s in &v.sets {
-                let i = (0..s.d.len()).rfind(|&i| s.trusted[i]).ok_or_else(|| anyhow!("`{panel}`: no trusted window"))?;
+                let i =
+                    (0..s.d.len()).rfind(|&i| s.trusted[i]).ok_or_else(|| anyhow!("`{panel}`: no trusted window"))?;
                 at = Some(s.d[i]);
                 let (x, h) = r_entry(s, i);
                 per.push((s.start.clone(), x, h));
@@ -206,7 +203,10 @@ fn entries(stat: &Statistic, get: &dyn Fn(&str) -> Option<PanelView>) -> Result<
                 let (_, c, w) = sq_peak(s).ok_or_else(|| anyhow!("`{panel}`: no S(q) bins to search"))?;
                 let ok = s.sq.last().map(|b| b.stationary.clone()).unwrap_or_default();
                 let keep = |v: Vec<Option<f64>>| -> Vec<Option<f64>> {
-                    v.into_iter().enumerate().map(|(i, x)| if ok.get(i).copied().unwrap_or(true) { x } else { None }).collect()
+                    v.into_iter()
+                        .enumerate()
+                        .map(|(i, x)| if ok.get(i).copied().unwrap_or(true) { x } else { None })
+                        .collect()
                 };
                 per.push((s.start.clone(), keep(if contrast { c } else { w }), None));
             }
@@ -279,11 +279,22 @@ fn bracketed(
         let d: Vec<Decision> = per.iter().map(|p| rule(&p.estimate)).collect();
         let desc = per
             .iter()
-            .map(|p| format!("{} {:.3} ± {:.3}", p.start, p.estimate.mean.unwrap_or(f64::NAN), p.estimate.half_width.unwrap_or(f64::NAN)))
+            .map(|p| {
+                format!(
+                    "{} {:.3} ± {:.3}",
+                    p.start,
+                    p.estimate.mean.unwrap_or(f64::NAN),
+                    p.estimate.half_width.unwrap_or(f64::NAN)
+                )
+            })
             .collect::<Vec<_>>()
             .join(" vs ");
         let dec = if d[0].verdict == d[1].verdict && d[0].verdict != Verdict::Unresolved {
-            Decision { verdict: d[0].verdict, reason: format!("both starts on their own ({desc}): {}", d[0].reason), to_resolve: None }
+            Decision {
+                verdict: d[0].verdict,
+                reason: format!("both starts on their own ({desc}): {}", d[0].reason),
+                to_resolve: None,
+            }
         } else {
             Decision {
                 verdict: Verdict::Unresolved,
@@ -395,7 +406,8 @@ fn evaluate_inner(
     let stat_runs: usize =
         c.statistic.panels().iter().filter_map(|p| get(p)).flat_map(|v| v.sets.into_iter().map(|s| s.runs.len())).sum();
     if stat_runs > 0 && excluded == stat_runs {
-        row.reason = format!("none of the {stat_runs} runs reached a stationary state (each still drifts after its t_start)");
+        row.reason =
+            format!("none of the {stat_runs} runs reached a stationary state (each still drifts after its t_start)");
         row.to_resolve = Some("longer runs, until the drift tests pass (the drift figure of the scenario)".into());
         return Ok(row);
     }
@@ -428,7 +440,11 @@ fn evaluate_inner(
                 row.verdict = Verdict::Unresolved;
                 row.reason = format!(
                     "one field of view of another monolayer than the paper's: no independent replicates ({})",
-                    row.estimate.as_ref().and_then(|e| e.mean).map(|m| format!("value {m:.2}")).unwrap_or("no value".into())
+                    row.estimate
+                        .as_ref()
+                        .and_then(|e| e.mean)
+                        .map(|m| format!("value {m:.2}"))
+                        .unwrap_or("no value".into())
                 );
                 row.to_resolve = Some("independent monolayers (at least 3 fields of view)".into());
             }
@@ -442,19 +458,30 @@ fn evaluate_inner(
             for e in &es {
                 let positive = c.rule == ClaimRule::AllPositive;
                 let (d, est, _, _) = bracketed(e, split, &|x: &Estimate| verdict::sign(x, positive));
-                parts.push(format!("{} {:.3} ± {:.3}", e.label, est.mean.unwrap_or(f64::NAN), est.half_width.unwrap_or(f64::NAN)));
+                parts.push(format!(
+                    "{} {:.3} ± {:.3}",
+                    e.label,
+                    est.mean.unwrap_or(f64::NAN),
+                    est.half_width.unwrap_or(f64::NAN)
+                ));
                 let beyond = e.d.is_some_and(|d| d >= threshold);
                 match (c.rule, d.verdict) {
                     (ClaimRule::AllPositive, Verdict::Reproduced) => reproduced.push(e.label.clone()),
                     (ClaimRule::AllPositive, Verdict::Contradicted) => contradicted.push(e.label.clone()),
-                    (ClaimRule::NegativeOnlyBeyond, Verdict::Reproduced) if !beyond => contradicted.push(e.label.clone()),
+                    (ClaimRule::NegativeOnlyBeyond, Verdict::Reproduced) if !beyond => {
+                        contradicted.push(e.label.clone())
+                    }
                     (ClaimRule::NegativeOnlyBeyond, Verdict::Reproduced) => reproduced.push(e.label.clone()),
                     _ => open.push(e.label.clone()),
                 }
             }
             let largest = es.iter().filter_map(|e| e.d).fold(f64::NAN, f64::max);
             (row.verdict, row.reason, row.to_resolve) = if !contradicted.is_empty() {
-                let what = if c.rule == ClaimRule::AllPositive { "significantly < 0" } else { "significantly < 0 below the threshold" };
+                let what = if c.rule == ClaimRule::AllPositive {
+                    "significantly < 0"
+                } else {
+                    "significantly < 0 below the threshold"
+                };
                 (Verdict::Contradicted, format!("{what} at {}; {}", contradicted.join(", "), parts.join("; ")), None)
             } else if c.rule == ClaimRule::AllPositive && open.is_empty() && !reproduced.is_empty() {
                 (Verdict::Reproduced, format!("> 0 at every trusted window: {}", parts.join("; ")), None)
@@ -469,7 +496,11 @@ fn evaluate_inner(
                 } else {
                     format!("more replicates at {}", open.join(", "))
                 };
-                (Verdict::Unresolved, format!("not significant at {}: {}", open.join(", "), parts.join("; ")), Some(resolve))
+                (
+                    Verdict::Unresolved,
+                    format!("not significant at {}: {}", open.join(", "), parts.join("; ")),
+                    Some(resolve),
+                )
             };
         }
         ClaimRule::Eliminates | ClaimRule::GreaterOrNone => {
@@ -483,7 +514,11 @@ fn evaluate_inner(
                 if c.rule == ClaimRule::Eliminates {
                     let s = verdict::sign(a, true);
                     if s.verdict == Verdict::Reproduced {
-                        Decision { verdict: Verdict::Contradicted, reason: format!("still > 0: {}; {dtxt}", s.reason), to_resolve: None }
+                        Decision {
+                            verdict: Verdict::Contradicted,
+                            reason: format!("still > 0: {}; {dtxt}", s.reason),
+                            to_resolve: None,
+                        }
                     } else if diff.is_some_and(|x| x.2 < 0.0) {
                         Decision {
                             verdict: Verdict::Reproduced,
@@ -498,11 +533,23 @@ fn evaluate_inner(
                         }
                     }
                 } else if a.n == 0 && a.missing > 0 && excluded == 0 {
-                    Decision { verdict: Verdict::Reproduced, reason: "beyond the searched range in every run".into(), to_resolve: None }
+                    Decision {
+                        verdict: Verdict::Reproduced,
+                        reason: "beyond the searched range in every run".into(),
+                        to_resolve: None,
+                    }
                 } else if diff.is_some_and(|x| x.1 > 0.0) {
-                    Decision { verdict: Verdict::Reproduced, reason: format!("larger than the base case: {dtxt}"), to_resolve: None }
+                    Decision {
+                        verdict: Verdict::Reproduced,
+                        reason: format!("larger than the base case: {dtxt}"),
+                        to_resolve: None,
+                    }
                 } else if diff.is_some_and(|x| x.2 < 0.0) {
-                    Decision { verdict: Verdict::Contradicted, reason: format!("smaller than the base case: {dtxt}"), to_resolve: None }
+                    Decision {
+                        verdict: Verdict::Contradicted,
+                        reason: format!("smaller than the base case: {dtxt}"),
+                        to_resolve: None,
+                    }
                 } else {
                     Decision {
                         verdict: Verdict::Unresolved,
@@ -521,11 +568,18 @@ fn evaluate_inner(
                 // the starts reach different states: each must decide the same on its own
                 let (d0, d1) = (decide(&per[0].estimate), decide(&per[1].estimate));
                 if d0.verdict == d1.verdict {
-                    Decision { verdict: d0.verdict, reason: format!("each start on its own: {}; {}", d0.reason, d1.reason), to_resolve: None }
+                    Decision {
+                        verdict: d0.verdict,
+                        reason: format!("each start on its own: {}; {}", d0.reason, d1.reason),
+                        to_resolve: None,
+                    }
                 } else {
                     Decision {
                         verdict: Verdict::Unresolved,
-                        reason: format!("the starts decide differently: {} {}; {} {}", per[0].start, d0.reason, per[1].start, d1.reason),
+                        reason: format!(
+                            "the starts decide differently: {} {}; {} {}",
+                            per[0].start, d0.reason, per[1].start, d1.reason
+                        ),
                         to_resolve: Some("runs long enough for both starts to reach one state".into()),
                     }
                 }

@@ -417,14 +417,19 @@ impl Stage for PanelSummary {
                                 .filter(|r| r["start"].as_str() == Some(start))
                                 .map(|r| {
                                     r["observables"].as_array().and_then(|a| {
-                                        a.iter().find(|o| o["name"].as_str() == Some(&name)).and_then(|o| o["mean"].as_f64())
+                                        a.iter()
+                                            .find(|o| o["name"].as_str() == Some(&name))
+                                            .and_then(|o| o["mean"].as_f64())
                                     })
                                 })
                                 .collect();
                             per.push((start.clone(), crate::analysis::verdict::Estimate::of(&vals)));
                         }
-                        let agree =
-                            if per.len() == 2 { crate::analysis::verdict::consistent(&per[0].1, &per[1].1) } else { None };
+                        let agree = if per.len() == 2 {
+                            crate::analysis::verdict::consistent(&per[0].1, &per[1].1)
+                        } else {
+                            None
+                        };
                         if agree == Some(false) {
                             flags.push(format!("{name}: the starts disagree (only bracketed)"));
                         }

@@ -159,7 +159,8 @@ pub fn stationarity(t: &TrajView, prm: &StationarityParams) -> Stationary {
         let seg = if r_max < lf / 2.0 {
             let mut g = rdf::Rdf::new(lf, r_max, prm.gr.dr * d);
             for &f in &fr {
-                let lab = pressure::labels(&pv[f * n..(f + 1) * n], prm.pressure.high_fraction, prm.pressure.low_fraction);
+                let lab =
+                    pressure::labels(&pv[f * n..(f + 1) * n], prm.pressure.high_fraction, prm.pressure.low_fraction);
                 g.add_frame(&t.points(f), &lab);
             }
             let rc: Vec<f64> = g.r_center().iter().map(|r| r / d).collect();
@@ -183,8 +184,7 @@ pub fn stationarity(t: &TrajView, prm: &StationarityParams) -> Stationary {
     }
     // the block series of the segregation length joins the rule (a block without a crossing
     // in range counts as r_max): it drifts longest after a random start
-    let seg_series: Vec<f64> =
-        blocks.segregation_length.iter().map(|v| v.unwrap_or(prm.gr.r_max)).collect();
+    let seg_series: Vec<f64> = blocks.segregation_length.iter().map(|v| v.unwrap_or(prm.gr.r_max)).collect();
     let seg_eq = equil::detect(&seg_series, 1);
     let seg_t0 = blocks.t_lo.get(seg_eq.start).copied().unwrap_or(0.0);
     let mut first = match cfg.rule {
@@ -225,7 +225,9 @@ pub fn stationarity(t: &TrajView, prm: &StationarityParams) -> Stationary {
                 if name.starts_with("mean_") {
                     reasons.push(format!("{name}: still drifting after t_start (trend {tz:.1} standard errors)"));
                 } else {
-                    warnings.push(format!("{name}: box-scale mode still drifting after t_start (trend {tz:.1} standard errors)"));
+                    warnings.push(format!(
+                        "{name}: box-scale mode still drifting after t_start (trend {tz:.1} standard errors)"
+                    ));
                 }
             }
             if n_eff.is_finite() && n_eff < 10.0 {

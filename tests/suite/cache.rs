@@ -228,7 +228,8 @@ fn a_corrupt_entry_behind_a_missing_upstream_is_verified_before_use() {
             .flatten()
             .map(|e| e.path())
             .filter(|p| {
-                let m: serde_json::Value = serde_json::from_slice(&std::fs::read(p.join("manifest.json")).unwrap()).unwrap();
+                let m: serde_json::Value =
+                    serde_json::from_slice(&std::fs::read(p.join("manifest.json")).unwrap()).unwrap();
                 m["stage"] == stage
             })
             .collect()

@@ -423,7 +423,8 @@ fn a_run_larger_than_the_memory_is_refused_before_it_allocates() {
     let d = tempfile::tempdir().unwrap();
     let o = d.path().join("run").display().to_string();
     // L = 100 000 at packing 1.4: ~70 M cells, hundreds of GiB; the estimate comes first
-    let (code, _, err) = episcale(&["simulate", "--box", "100000", "--t-end", "1", "--seed", "1", "--out", &o, "--quiet"]);
+    let (code, _, err) =
+        episcale(&["simulate", "--box", "100000", "--t-end", "1", "--seed", "1", "--out", &o, "--quiet"]);
     // an error exit, not an abort (134) or a panic (101)
     assert!(code != 0 && code != 101 && code != 134, "{code}: {err}");
     assert!(err.contains("GiB available; refusing to start"), "{err}");

@@ -20,8 +20,25 @@ fn panel_summaries_ci() {
     };
     commands::build(&["all".into()], &cfg, false, false, 2).unwrap();
     for panel in [
-        "fig1c", "fig2a", "fig2b", "fig2c", "fig2d", "fig2e", "fig3a", "fig3b", "fig4a", "fig4b", "fig4c", "fig4d",
-        "fig5a", "fig5b", "fig5c", "fig5d", "drift_base", "drift_low_activity", "drift_low_packing",
+        "fig1c",
+        "fig2a",
+        "fig2b",
+        "fig2c",
+        "fig2d",
+        "fig2e",
+        "fig3a",
+        "fig3b",
+        "fig4a",
+        "fig4b",
+        "fig4c",
+        "fig4d",
+        "fig5a",
+        "fig5b",
+        "fig5c",
+        "fig5d",
+        "drift_base",
+        "drift_low_activity",
+        "drift_low_packing",
     ] {
         let fig = dir.path().join("figures/ci");
         for ext in ["png", "svg", "json"] {

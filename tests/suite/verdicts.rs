@@ -46,7 +46,8 @@ fn wincorr_sets(a: f64, b: f64, noise: f64, reps: usize, seed: u64) -> Vec<Repli
     ["lattice", "random"]
         .iter()
         .map(|start| {
-            let mut s = ReplicateSet { start: start.to_string(), d: d.clone(), trusted: vec![true; 6], ..Default::default() };
+            let mut s =
+                ReplicateSet { start: start.to_string(), d: d.clone(), trusted: vec![true; 6], ..Default::default() };
             for k in 0..reps {
                 let r: Vec<Option<f64>> = d.iter().map(|x| Some(a - b * x + noise * normal(&mut rng))).collect();
                 let rr: Vec<f64> = r.iter().map(|v| v.unwrap()).collect();
@@ -95,7 +96,10 @@ fn claims() -> BTreeMap<String, Claim> {
 
 fn verdicts(sets: Vec<ReplicateSet>) -> BTreeMap<String, Verdict> {
     let view = PanelView { sets, key_numbers: serde_json::Value::Null };
-    evaluate_all(&claims(), &|p: &str| (p == "w").then(|| view.clone())).into_iter().map(|r| (r.claim, r.verdict)).collect()
+    evaluate_all(&claims(), &|p: &str| (p == "w").then(|| view.clone()))
+        .into_iter()
+        .map(|r| (r.claim, r.verdict))
+        .collect()
 }
 
 #[test]
