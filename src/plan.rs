@@ -108,14 +108,6 @@ fn is_panel_of(panel: &str, fig: &str) -> bool {
     panel.len() == fig.len() + 1 && panel.starts_with(fig) && panel.as_bytes()[fig.len()].is_ascii_lowercase()
 }
 
-/// A placement's name as paper.toml spells it.
-pub fn placement_name(p: crate::model::init::Placement) -> &'static str {
-    match p {
-        crate::model::init::Placement::Random => "random",
-        crate::model::init::Placement::Lattice => "lattice",
-    }
-}
-
 pub fn plan(loaded: &Loaded) -> Result<Plan> {
     let c = &loaded.config;
     let stp = to_value(StationarityParams {
@@ -285,7 +277,7 @@ pub fn plan(loaded: &Loaded) -> Result<Plan> {
             let base = if start == 0 {
                 format!("simulate/{sname}/L{l}/seed{seed}")
             } else {
-                format!("simulate/{sname}/L{l}/{}/seed{seed}", placement_name(init))
+                format!("simulate/{sname}/L{l}/{}/seed{seed}", init.name())
             };
             let params = to_value(&spec)?;
             // a panel with its own numerics gets its own node name
@@ -296,9 +288,12 @@ pub fn plan(loaded: &Loaded) -> Result<Plan> {
             g.add(nm, "simulate", params, vec![])
         };
         // every run's stationary part: the analyses use only its frames
-        let stat_node = |g: &mut Graph, t: NodeIx| -> Result<NodeIx> {
+        // one run with its stationary part: (trajectory, stationarity, the run's name)
+        let run_node = |g: &mut Graph, l: usize, seed: u64, start: usize| -> Result<(NodeIx, NodeIx, String)> {
+            let t = sim_node(g, l, seed, start)?;
             let tn = g.nodes[t].name.replace("simulate/", "");
-            g.add(format!("stationarity/{tn}"), "stationarity", stp.clone(), vec![("traj".into(), t)])
+            let st = g.add(format!("stationarity/{tn}"), "stationarity", stp.clone(), vec![("traj".into(), t)])?;
+            Ok((t, st, tn))
         };
         let source = json!({
             "kind": "simulation", "scenario": sname, "description": sc.description,
@@ -316,9 +311,7 @@ pub fn plan(loaded: &Loaded) -> Result<Plan> {
                 let gp = to_value(GrParams { gr: c.analysis.gr.clone(), radius: c.model.radius })?;
                 for start in 0..num.starts.len() {
                     for &s in &num.seeds {
-                        let t = sim_node(&mut g, num.box_size, s, start)?;
-                        let st = stat_node(&mut g, t)?;
-                        let tn = g.nodes[t].name.replace("simulate/", "");
+                        let (t, st, tn) = run_node(&mut g, num.box_size, s, start)?;
                         let pr = g.add(format!("pressure/{tn}"), "pressure", pp.clone(), vec![("traj".into(), t)])?;
                         let gr = g.add(
                             format!("gr/{tn}"),
@@ -335,9 +328,7 @@ pub fn plan(loaded: &Loaded) -> Result<Plan> {
                 let wp = to_value(WincorrParams { wincorr: c.analysis.wincorr.clone(), radius: c.model.radius })?;
                 for start in 0..num.starts.len() {
                     for &s in &num.seeds {
-                        let t = sim_node(&mut g, num.box_size, s, start)?;
-                        let st = stat_node(&mut g, t)?;
-                        let tn = g.nodes[t].name.replace("simulate/", "");
+                        let (t, st, tn) = run_node(&mut g, num.box_size, s, start)?;
                         let w = g.add(
                             format!("wincorr/{tn}"),
                             "wincorr",
@@ -359,9 +350,7 @@ pub fn plan(loaded: &Loaded) -> Result<Plan> {
                 for start in 0..num.starts.len() {
                     for &l in &sizes {
                         for &s in &num.seeds {
-                            let t = sim_node(&mut g, l, s, start)?;
-                            let st = stat_node(&mut g, t)?;
-                            let tn = g.nodes[t].name.replace("simulate/", "");
+                            let (t, st, tn) = run_node(&mut g, l, s, start)?;
                             let q = g.add(
                                 format!("sq/{tn}"),
                                 "sq",
@@ -381,8 +370,7 @@ pub fn plan(loaded: &Loaded) -> Result<Plan> {
             PanelKind::Drift => {
                 for start in 0..num.starts.len() {
                     for &s in &num.seeds {
-                        let t = sim_node(&mut g, num.box_size, s, start)?;
-                        let st = stat_node(&mut g, t)?;
+                        let (_, st, _) = run_node(&mut g, num.box_size, s, start)?;
                         inputs.push((role(start, format!("stationary/seed{s}")), st));
                     }
                 }
@@ -396,7 +384,7 @@ pub fn plan(loaded: &Loaded) -> Result<Plan> {
             preset: loaded.preset.clone(),
             source,
             r_excl: c.analysis.gr.r_excl,
-            starts: num.starts.iter().map(|s| placement_name(*s).to_string()).collect(),
+            starts: num.starts.iter().map(|s| s.name().to_string()).collect(),
             claims: c
                 .claims
                 .iter()

@@ -132,7 +132,7 @@ impl Trend {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use rand::{RngExt, SeedableRng};
+    use rand::SeedableRng;
 
     /// AR(1) noise with correlation `a` per step, unit variance.
     fn ar1(n: usize, a: f64, seed: u64) -> Vec<f64> {
@@ -141,10 +141,7 @@ mod tests {
         let s = (1.0 - a * a).sqrt();
         (0..n)
             .map(|_| {
-                // Box-Muller
-                let (u, v): (f64, f64) = (rng.random::<f64>().max(1e-300), rng.random());
-                let z = (-2.0 * u.ln()).sqrt() * (2.0 * std::f64::consts::PI * v).cos();
-                x = a * x + s * z;
+                x = a * x + s * crate::analysis::normal(&mut rng);
                 x
             })
             .collect()

@@ -202,12 +202,8 @@ pub fn consistent(a: &Estimate, b: &Estimate) -> Option<bool> {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use rand::{RngExt, SeedableRng};
-
-    fn normal(rng: &mut rand_pcg::Pcg64) -> f64 {
-        let (u, v): (f64, f64) = (rng.random::<f64>().max(1e-300), rng.random());
-        (-2.0 * u.ln()).sqrt() * (2.0 * std::f64::consts::PI * v).cos()
-    }
+    use crate::analysis::normal;
+    use rand::SeedableRng;
 
     #[test]
     fn t_quantiles() {

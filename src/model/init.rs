@@ -30,6 +30,16 @@ pub enum Placement {
     Lattice,
 }
 
+impl Placement {
+    /// The name paper.toml spells it with.
+    pub fn name(&self) -> &'static str {
+        match self {
+            Placement::Random => "random",
+            Placement::Lattice => "lattice",
+        }
+    }
+}
+
 /// Centres for `n` cells in an `l` box by the chosen placement.
 pub fn centres(placement: Placement, l: usize, n: usize, seed: u64) -> Vec<(f64, f64)> {
     match placement {

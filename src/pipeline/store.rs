@@ -225,19 +225,19 @@ impl Store {
     /// running, or waiting to). Taking and dropping the lock is the test: advisory locks of a
     /// process that died are released by the kernel.
     pub fn lock_held(&self, short: &str) -> bool {
-        let Ok(rd) = fs::read_dir(self.root.join("locks")) else { return false };
-        for e in rd.flatten() {
-            let name = e.file_name().to_string_lossy().to_string();
-            if !name.starts_with(short) {
-                continue;
-            }
-            if let Ok(f) = fs::OpenOptions::new().write(true).open(e.path()) {
-                if let Err(fs::TryLockError::WouldBlock) = f.try_lock() {
-                    return true;
-                }
-            }
+        let dir = self.root.join("locks");
+        let held = |p: &Path| {
+            fs::OpenOptions::new()
+                .write(true)
+                .open(p)
+                .is_ok_and(|f| matches!(f.try_lock(), Err(fs::TryLockError::WouldBlock)))
+        };
+        // a full key names its lock file; a short one (work folders) is looked up
+        if short.len() == 64 {
+            return held(&dir.join(format!("{short}.lock")));
         }
-        false
+        let Ok(rd) = fs::read_dir(&dir) else { return false };
+        rd.flatten().any(|e| e.file_name().to_string_lossy().starts_with(short) && held(&e.path()))
     }
 
     /// A fresh work folder under `tmp/` for a stage about to run.

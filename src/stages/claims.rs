@@ -374,37 +374,31 @@ fn evaluate_inner(
         ClaimRule::Finite => "finite in every run".to_string(),
     };
     let mut row = blank_row(name, c, paper_txt);
-    // runs behind it
+    // runs behind it; those of the statistic's own panels that failed their drift test
+    let own = c.statistic.panels();
+    let (mut stat_runs, mut excluded) = (0, 0);
     for p in c.panels() {
-        if let Some(v) = get(p) {
-            for s in &v.sets {
-                row.runs += s.runs.len();
-                row.runs_used += s.runs.iter().filter(|r| r.stationary).count();
-                for r in &s.runs {
-                    let t = row.t_start_range.get_or_insert([r.t_start, r.t_start]);
-                    t[0] = t[0].min(r.t_start);
-                    t[1] = t[1].max(r.t_start);
-                    row.t_end = Some(r.t_end);
-                }
-                for b in &s.sq {
-                    if !row.boxes.contains(&b.box_size) {
-                        row.boxes.push(b.box_size);
-                    }
+        let Some(v) = get(p) else { continue };
+        for s in &v.sets {
+            row.runs += s.runs.len();
+            row.runs_used += s.runs.iter().filter(|r| r.stationary).count();
+            if own.contains(&p) {
+                stat_runs += s.runs.len();
+                excluded += s.runs.iter().filter(|r| !r.stationary).count();
+            }
+            for r in &s.runs {
+                let t = row.t_start_range.get_or_insert([r.t_start, r.t_start]);
+                t[0] = t[0].min(r.t_start);
+                t[1] = t[1].max(r.t_start);
+                row.t_end = Some(r.t_end);
+            }
+            for b in &s.sq {
+                if !row.boxes.contains(&b.box_size) {
+                    row.boxes.push(b.box_size);
                 }
             }
         }
     }
-    // runs of the statistic's own panels that failed their drift test
-    let excluded: usize = c
-        .statistic
-        .panels()
-        .iter()
-        .filter_map(|p| get(p))
-        .flat_map(|v| v.sets.into_iter().flat_map(|s| s.runs.into_iter()))
-        .filter(|r| !r.stationary)
-        .count();
-    let stat_runs: usize =
-        c.statistic.panels().iter().filter_map(|p| get(p)).flat_map(|v| v.sets.into_iter().map(|s| s.runs.len())).sum();
     if stat_runs > 0 && excluded == stat_runs {
         row.reason =
             format!("none of the {stat_runs} runs reached a stationary state (each still drifts after its t_start)");

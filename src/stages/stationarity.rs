@@ -17,6 +17,7 @@
 
 use super::simulate::{read_trajectory, TrajView};
 use super::{sig, write_json};
+use crate::analysis::stats::mean;
 use crate::analysis::{equil, pressure, rdf, sq, wincorr};
 use crate::config::{GrCfg, PressureCfg, StationarityCfg, StationarityRule};
 use crate::pipeline::{RunCtx, Stage};
@@ -113,10 +114,6 @@ pub fn frame_series(t: &TrajView, p: &PressureCfg, a0: f64) -> [Vec<f64>; 4] {
         out[3].push(sq::lowest_q(&pts, t.l as f64, Some(&pv[s])));
     }
     out
-}
-
-fn mean(v: &[f64]) -> f64 {
-    v.iter().sum::<f64>() / v.len().max(1) as f64
 }
 
 /// Decide where the stationary part of a trajectory begins (module docs).
