@@ -100,7 +100,7 @@ fn run_info(role: &str, dir: &std::path::Path) -> Result<RunInfo> {
         t_end: st.t_end,
         stationary: st.stationary,
         reasons: st.reasons,
-        means: st.observables.iter().map(|o| (o.name.clone(), o.mean)).collect(),
+        means: st.observables.iter().filter_map(|o| Some((o.name.clone(), o.mean?))).collect(),
     })
 }
 

@@ -50,8 +50,8 @@ pub struct ObservableStart {
     /// Difference of the two halves' means after t_start, in standard errors (None: too few
     /// frames to tell).
     pub drift_z: Option<f64>,
-    /// Mean after t_start.
-    pub mean: f64,
+    /// Mean after t_start (None: nothing to average, e.g. a run shorter than one block).
+    pub mean: Option<f64>,
 }
 
 /// Block averages (and block-wise g(r), r(d)) of one run.
@@ -96,6 +96,11 @@ pub struct Stationary {
     pub density_q1: Vec<f64>,
     pub pressure_q1: Vec<f64>,
     pub blocks: Blocks,
+}
+
+/// A rounded mean, None where it is not a number (an empty series).
+fn finite(v: f64) -> Option<f64> {
+    v.is_finite().then(|| sig(v, 6))
 }
 
 /// Per-frame drifting observables of a trajectory: (speed, area / a0, S_rho(q1), S_p(q1)).
@@ -239,7 +244,7 @@ pub fn stationarity(t: &TrajView, prm: &StationarityParams) -> Stationary {
                 correlation_time: sig(g * dt_frame, 4),
                 n_eff: sig(n_eff, 4),
                 drift_z: z.is_finite().then(|| sig(z, 3)),
-                mean: sig(mean(part), 6),
+                mean: finite(mean(part)),
             }
         })
         .collect();
@@ -258,6 +263,12 @@ pub fn stationarity(t: &TrajView, prm: &StationarityParams) -> Stationary {
         if tr.drifting() {
             reasons.push(format!("segregation_length: still drifting after t_start (trend {tz:.1} standard errors)"));
         }
+        if part.is_empty() {
+            warnings.push(format!(
+                "segregation_length: no {:.0}-tau block after t_start; the run is too short to follow it",
+                cfg.block
+            ));
+        }
         let g = equil::statistical_inefficiency(&part);
         observables.push(ObservableStart {
             name: "segregation_length_blocks".into(),
@@ -265,7 +276,7 @@ pub fn stationarity(t: &TrajView, prm: &StationarityParams) -> Stationary {
             correlation_time: sig(g * cfg.block, 4),
             n_eff: sig(part.len() as f64 / g, 4),
             drift_z: z.is_finite().then(|| sig(z, 3)),
-            mean: sig(mean(&part), 6),
+            mean: finite(mean(&part)),
         });
     }
     Stationary {

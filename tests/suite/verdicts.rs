@@ -147,3 +147,33 @@ fn disagreeing_starts_only_bracket() {
     assert_eq!(cross.verdict, Verdict::Unresolved, "{}", cross.reason);
     assert!(cross.reason.contains("bracketed"), "{}", cross.reason);
 }
+
+#[test]
+fn a_run_shorter_than_one_block_builds_and_says_so() {
+    // t_end = 60 tau < the 100-tau block: the block segregation length has nothing to average.
+    // Its mean must be absent (not a NaN that the next stage cannot read back) and a warning
+    // must say why.
+    let d = tempfile::tempdir().unwrap();
+    let mut args: Vec<String> = vec!["build".into(), "fig4d".into(), "--preset".into(), "ci".into(), "--quiet".into()];
+    for s in crate::common::temp_sets(d.path())
+        .into_iter()
+        .chain(["numerics.t_end=60.0".to_string(), "numerics.sample_every=5.0".to_string()])
+    {
+        args.push("--set".into());
+        args.push(s);
+    }
+    let o = std::process::Command::new(env!("CARGO_BIN_EXE_episcale")).args(&args).output().unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let mut seen = 0;
+    for e in std::fs::read_dir(d.path().join("cache/entries")).unwrap().flatten() {
+        let p = e.path().join("out/stationary.json");
+        if let Ok(text) = std::fs::read_to_string(&p) {
+            let v: serde_json::Value = serde_json::from_str(&text).unwrap();
+            let seg = v["observables"].as_array().unwrap().iter().find(|o| o["name"] == "segregation_length_blocks");
+            assert!(seg.unwrap()["mean"].is_null(), "{text}");
+            assert!(v["warnings"].as_array().unwrap().iter().any(|w| w.as_str().unwrap().contains("too short")));
+            seen += 1;
+        }
+    }
+    assert_eq!(seen, 2, "one stationarity entry per seed");
+}
