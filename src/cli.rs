@@ -33,6 +33,11 @@ pub struct ConfigArgs {
 #[derive(Subcommand, Debug)]
 pub enum Cmd {
     /// Build targets: panels (fig4b), figures (fig4) or `all`.
+    #[command(
+        after_help = "Targets: `all` (every paper panel), a figure (fig1 ... fig5), a panel (fig1a, fig4b, ...), \
+a drift panel (drift_base, ...) or a study (study-dt, study-margin, ...; never part of `all`). \
+`episcale list` prints every target of your paper.toml with its stages and whether it is fresh."
+    )]
     Build {
         #[arg(required = true)]
         targets: Vec<String>,
@@ -45,7 +50,7 @@ pub enum Cmd {
         #[arg(long)]
         force: bool,
         /// Stages run in parallel (each stage also uses the rayon pool).
-        #[arg(long, short, default_value_t = 1)]
+        #[arg(long, short, default_value_t = 1, value_parser = at_least_one)]
         jobs: usize,
         /// Where stages run: `local` (this machine) or `slurm` (job arrays; the cache folder
         /// must be on a file system the compute nodes share).
@@ -102,7 +107,8 @@ pub enum Cmd {
     Check {
         #[command(flatten)]
         cfg: ConfigArgs,
-        #[arg(long, short, default_value_t = 1)]
+        /// Stages run in parallel.
+        #[arg(long, short, default_value_t = 1, value_parser = at_least_one)]
         jobs: usize,
         /// Print the table as Markdown (for the README).
         #[arg(long)]
@@ -118,129 +124,257 @@ pub enum Cmd {
     /// Run the simulator alone and write a trajectory folder.
     Simulate(SimulateArgs),
     /// g(r) of points (x, y, optional label or scalar, optional frame) from a CSV.
-    Rdf {
-        #[arg(long)]
-        points: PathBuf,
-        #[arg(long = "box")]
-        box_size: f64,
-        #[arg(long)]
-        r_max: f64,
-        #[arg(long)]
-        dr: f64,
-        /// Exclusion radius for the segregation length (same unit as the points).
-        #[arg(long, default_value_t = 0.0)]
-        r_excl: f64,
-        /// Label the top / bottom fraction of `scalar` as high / low.
-        #[arg(long, default_value_t = 0.25)]
-        quantile: f64,
-        #[arg(long)]
-        out: PathBuf,
-    },
+    Rdf(RdfArgs),
     /// Radially averaged structure factor of a periodic square field (CSV rows or .npy).
-    Sq {
-        #[arg(long)]
-        field: PathBuf,
-        /// Box side in your length unit (default: the grid size, i.e. unit = grid spacing).
-        #[arg(long = "box")]
-        box_size: Option<f64>,
-        /// Wavelengths above this (your unit) count as low q.
-        #[arg(long)]
-        split: Option<f64>,
-        #[arg(long, default_value_t = 2)]
-        unresolved_bins: usize,
-        #[arg(long)]
-        out: PathBuf,
-    },
+    Sq(SqArgs),
     /// Fourier-transform traction cytometry: bead displacements -> tractions (Pa).
-    Fttc {
-        /// x displacements: a 2-D grid (.npy, or CSV with one grid row per line).
-        #[arg(long, required_unless_present = "piv")]
-        ux: Option<PathBuf>,
-        #[arg(long, required_unless_present = "piv")]
-        uy: Option<PathBuf>,
-        /// Or both from a PIVlab text export ("x y u v" rows, x fastest; px).
-        #[arg(long, conflicts_with_all = ["ux", "uy"])]
-        piv: Option<PathBuf>,
-        /// Grid spacing: in px when --pixel-size is given (displacements in px too), else in m.
-        #[arg(long)]
-        spacing: f64,
-        /// Metres per pixel.
-        #[arg(long)]
-        pixel_size: Option<f64>,
-        /// Young's modulus of the substrate (Pa).
-        #[arg(long)]
-        young: f64,
-        #[arg(long)]
-        poisson: f64,
-        /// Regularisation as the Fiji FTTC plugin takes it (L = lambda^2, SI units).
-        #[arg(long, conflicts_with = "tikhonov")]
-        lambda_fiji: Option<f64>,
-        /// Tikhonov parameter L directly (SI units).
-        #[arg(long)]
-        tikhonov: Option<f64>,
-        #[arg(long)]
-        out: PathBuf,
-    },
+    Fttc(FttcArgs),
     /// PIV of one image pair (frames as .tif, .png or .npy): FFT cross-correlation, multi-pass
     /// with window deformation, normalised median test.
-    Piv {
-        #[arg(long)]
-        frame_a: PathBuf,
-        #[arg(long)]
-        frame_b: PathBuf,
-        /// Final interrogation window (px); ignored when --passes is given.
-        #[arg(long, default_value_t = 32)]
-        window: usize,
-        /// Overlap of neighbouring windows (px, at the final window size; the same fraction in
-        /// earlier passes).
-        #[arg(long, default_value_t = 16)]
-        overlap: usize,
-        /// Window sizes of the passes, comma-separated (default: 64,32 for --window 32, i.e.
-        /// twice the window then the window).
-        #[arg(long, value_delimiter = ',')]
-        passes: Vec<usize>,
-        /// Repeats of the final window size (deformation iterations).
-        #[arg(long, default_value_t = 1)]
-        final_iterations: usize,
-        /// Normalised median test threshold.
-        #[arg(long, default_value_t = 3.0)]
-        median_threshold: f64,
-        #[arg(long)]
-        out: PathBuf,
-    },
+    Piv(PivArgs),
     /// Bayesian inversion stress microscopy: stress from one traction frame.
-    Bism {
-        /// x traction: .npy (`file.npy:k` for frame k of a 3-D array), CSV, or `file.mat:var.path{k}`.
-        #[arg(long)]
-        tx: PathBuf,
-        #[arg(long)]
-        ty: PathBuf,
-        /// Node spacing l (um; the stress comes out in traction unit x um).
-        #[arg(long)]
-        spacing: f64,
-        /// A positive number, `map` (MAP fixed point) or `lcurve`.
-        #[arg(long, default_value = "1e-5")]
-        lambda: String,
-        /// Stress-free edges (sigma . n = 0 on the boundary) in the prior.
-        #[arg(long)]
-        free_edges: bool,
-        #[arg(long)]
-        out: PathBuf,
-    },
+    Bism(BismArgs),
     /// Windowed density-velocity correlation of points (frame, x, y, speed or vx, vy).
-    Wincorr {
-        #[arg(long)]
-        points: PathBuf,
-        #[arg(long = "box")]
-        box_size: f64,
-        /// Window sides, comma-separated; each must divide the box.
-        #[arg(long, value_delimiter = ',')]
-        d: Vec<f64>,
-        #[arg(long, default_value_t = 16)]
-        min_windows: usize,
-        #[arg(long)]
-        out: PathBuf,
-    },
+    Wincorr(WincorrArgs),
+}
+
+// One validation layer for command-line values: clap runs these parsers, so a bad value is
+// refused before any work with the flag named ("invalid value 'nan' for '--box <L>': ...").
+
+/// A finite number > 0.
+pub fn positive(s: &str) -> Result<f64, String> {
+    let x: f64 = s.trim().parse().map_err(|_| format!("expected a number, found `{s}`"))?;
+    if x.is_finite() && x > 0.0 {
+        Ok(x)
+    } else {
+        Err(format!("expected a finite number > 0, found {x}"))
+    }
+}
+
+/// A finite number >= 0.
+pub fn non_negative(s: &str) -> Result<f64, String> {
+    let x: f64 = s.trim().parse().map_err(|_| format!("expected a number, found `{s}`"))?;
+    if x.is_finite() && x >= 0.0 {
+        Ok(x)
+    } else {
+        Err(format!("expected a finite number >= 0, found {x}"))
+    }
+}
+
+/// A finite number.
+pub fn finite(s: &str) -> Result<f64, String> {
+    let x: f64 = s.trim().parse().map_err(|_| format!("expected a number, found `{s}`"))?;
+    if x.is_finite() {
+        Ok(x)
+    } else {
+        Err(format!("expected a finite number, found {x}"))
+    }
+}
+
+/// A fraction in (0, 0.5] (a quantile of each tail).
+pub fn tail_fraction(s: &str) -> Result<f64, String> {
+    let x = positive(s)?;
+    if x <= 0.5 {
+        Ok(x)
+    } else {
+        Err(format!("expected a fraction in (0, 0.5], found {x}"))
+    }
+}
+
+/// A Poisson ratio in [0, 0.5].
+pub fn poisson_ratio(s: &str) -> Result<f64, String> {
+    let x = non_negative(s)?;
+    if x <= 0.5 {
+        Ok(x)
+    } else {
+        Err(format!("expected a Poisson ratio in [0, 0.5], found {x}"))
+    }
+}
+
+/// A whole number >= 1.
+pub fn at_least_one(s: &str) -> Result<usize, String> {
+    let n: usize = s.trim().parse().map_err(|_| format!("expected a whole number >= 1, found `{s}`"))?;
+    if n >= 1 {
+        Ok(n)
+    } else {
+        Err("expected a whole number >= 1, found 0".into())
+    }
+}
+
+/// A window size in px: even, >= 8.
+pub fn window_px(s: &str) -> Result<usize, String> {
+    let n: usize = s.trim().parse().map_err(|_| format!("expected a window size in px, found `{s}`"))?;
+    if n >= 8 && n % 2 == 0 {
+        Ok(n)
+    } else {
+        Err(format!("expected an even window size >= 8 px, found {n}"))
+    }
+}
+
+/// A simulation box side: 16 to 2^20 lattice units.
+pub fn box_side(s: &str) -> Result<usize, String> {
+    let n: usize = s.trim().parse().map_err(|_| format!("expected a whole number of lattice units, found `{s}`"))?;
+    if (16..=1 << 20).contains(&n) {
+        Ok(n)
+    } else {
+        Err(format!("expected a box side between 16 and 1048576 lattice units, found {n}"))
+    }
+}
+
+#[derive(Args, Debug)]
+#[command(allow_negative_numbers = true)]
+pub struct RdfArgs {
+    /// CSV with columns x, y and optionally frame, label (+1 high, -1 low, 0 neither) or
+    /// scalar (labelled by --quantile); positions in [0, box).
+    #[arg(long)]
+    pub points: PathBuf,
+    /// Side of the periodic square box, in the points' unit.
+    #[arg(long = "box", value_name = "L", value_parser = positive)]
+    pub box_size: f64,
+    /// Largest distance (points' unit; less than half the box).
+    #[arg(long, value_parser = positive)]
+    pub r_max: f64,
+    /// Bin width (points' unit).
+    #[arg(long, value_parser = positive)]
+    pub dr: f64,
+    /// Exclusion radius for the segregation length (same unit as the points).
+    #[arg(long, default_value_t = 0.0, value_parser = non_negative)]
+    pub r_excl: f64,
+    /// Label the top / bottom fraction of `scalar` as high / low.
+    #[arg(long, default_value_t = 0.25, value_parser = tail_fraction)]
+    pub quantile: f64,
+    /// Output CSV: r_lo, r_hi, r_center, counts and g of all / hh / ll / hl pairs.
+    #[arg(long)]
+    pub out: PathBuf,
+}
+
+#[derive(Args, Debug)]
+#[command(allow_negative_numbers = true)]
+pub struct SqArgs {
+    /// A square periodic field: .npy (2-D) or CSV (one grid row per line, no header).
+    #[arg(long)]
+    pub field: PathBuf,
+    /// Box side in your length unit (default: the grid size, i.e. unit = grid spacing).
+    #[arg(long = "box", value_name = "L", value_parser = positive)]
+    pub box_size: Option<f64>,
+    /// Wavelengths above this (your unit) count as low q (default: box / 8).
+    #[arg(long, value_parser = positive)]
+    pub split: Option<f64>,
+    /// A low-q maximum in the lowest this many q bins is reported as unresolved.
+    #[arg(long, default_value_t = 2)]
+    pub unresolved_bins: usize,
+    /// Output CSV: n (bin), q (rad per unit), S, n_modes.
+    #[arg(long)]
+    pub out: PathBuf,
+}
+
+#[derive(Args, Debug)]
+#[command(allow_negative_numbers = true)]
+pub struct FttcArgs {
+    /// x displacements: a 2-D grid (.npy, or CSV with one grid row per line).
+    #[arg(long, required_unless_present = "piv")]
+    pub ux: Option<PathBuf>,
+    /// y displacements, the same grid as --ux.
+    #[arg(long, required_unless_present = "piv")]
+    pub uy: Option<PathBuf>,
+    /// Or both from a PIVlab text export ("x y u v" rows, x fastest; px).
+    #[arg(long, conflicts_with_all = ["ux", "uy"])]
+    pub piv: Option<PathBuf>,
+    /// Grid spacing: in px when --pixel-size is given (displacements in px too), else in m.
+    #[arg(long, value_parser = positive)]
+    pub spacing: f64,
+    /// Metres per pixel.
+    #[arg(long, value_parser = positive)]
+    pub pixel_size: Option<f64>,
+    /// Young's modulus of the substrate (Pa).
+    #[arg(long, value_parser = positive)]
+    pub young: f64,
+    /// Poisson ratio of the substrate, in [0, 0.5].
+    #[arg(long, value_parser = poisson_ratio)]
+    pub poisson: f64,
+    /// Regularisation as the Fiji FTTC plugin takes it (L = lambda^2, SI units).
+    #[arg(long, conflicts_with = "tikhonov", value_parser = non_negative)]
+    pub lambda_fiji: Option<f64>,
+    /// Tikhonov parameter L directly (SI units; default 0, no regularisation).
+    #[arg(long, value_parser = non_negative)]
+    pub tikhonov: Option<f64>,
+    /// Output folder: tx.npy, ty.npy (Pa, the input grid).
+    #[arg(long)]
+    pub out: PathBuf,
+}
+
+#[derive(Args, Debug)]
+#[command(allow_negative_numbers = true)]
+pub struct PivArgs {
+    /// First frame (.tif, .png or .npy; grey levels).
+    #[arg(long)]
+    pub frame_a: PathBuf,
+    /// Second frame, the same size.
+    #[arg(long)]
+    pub frame_b: PathBuf,
+    /// Final interrogation window (px, even, >= 8); ignored when --passes is given.
+    #[arg(long, default_value_t = 32, value_parser = window_px)]
+    pub window: usize,
+    /// Overlap of neighbouring windows (px, at the final window size; the same fraction in
+    /// earlier passes).
+    #[arg(long, default_value_t = 16)]
+    pub overlap: usize,
+    /// Window sizes of the passes, comma-separated (default: 64,32 for --window 32, i.e.
+    /// twice the window then the window).
+    #[arg(long, value_delimiter = ',', value_parser = window_px)]
+    pub passes: Vec<usize>,
+    /// Repeats of the final window size (deformation iterations).
+    #[arg(long, default_value_t = 1, value_parser = at_least_one)]
+    pub final_iterations: usize,
+    /// Normalised median test threshold.
+    #[arg(long, default_value_t = 3.0, value_parser = positive)]
+    pub median_threshold: f64,
+    /// Output folder: x, y, u, v, replaced (.npy, rows x cols of window centres).
+    #[arg(long)]
+    pub out: PathBuf,
+}
+
+#[derive(Args, Debug)]
+#[command(allow_negative_numbers = true)]
+pub struct BismArgs {
+    /// x traction: .npy (`file.npy:k` for frame k of a 3-D array), CSV, or `file.mat:var.path{k}`.
+    #[arg(long)]
+    pub tx: PathBuf,
+    /// y traction, the same grid as --tx.
+    #[arg(long)]
+    pub ty: PathBuf,
+    /// Node spacing l (um; the stress comes out in traction unit x um).
+    #[arg(long, value_parser = positive)]
+    pub spacing: f64,
+    /// A positive number, `map` (MAP fixed point) or `lcurve`.
+    #[arg(long, default_value = "1e-5")]
+    pub lambda: String,
+    /// Stress-free edges (sigma . n = 0 on the boundary) in the prior.
+    #[arg(long)]
+    pub free_edges: bool,
+    /// Output folder: sxx, syy, sxy (.npy, the input grid).
+    #[arg(long)]
+    pub out: PathBuf,
+}
+
+#[derive(Args, Debug)]
+#[command(allow_negative_numbers = true)]
+pub struct WincorrArgs {
+    /// CSV with columns x, y, and speed (or vx and vy), optionally frame; positions in [0, box).
+    #[arg(long)]
+    pub points: PathBuf,
+    /// Side of the periodic square box, in the points' unit.
+    #[arg(long = "box", value_name = "L", value_parser = positive)]
+    pub box_size: f64,
+    /// Window sides, comma-separated; each must divide the box.
+    #[arg(long, value_delimiter = ',', value_parser = positive, required = true)]
+    pub d: Vec<f64>,
+    /// Fewer (non-empty) windows than this: r(d) is reported as too few windows.
+    #[arg(long, default_value_t = 16, value_parser = at_least_one)]
+    pub min_windows: usize,
+    /// Output CSV: d, r, n_windows.
+    #[arg(long)]
+    pub out: PathBuf,
 }
 
 #[derive(clap::ValueEnum, Debug, Clone, Copy, PartialEq, Eq)]
@@ -250,33 +384,39 @@ pub enum Executor {
 }
 
 #[derive(Args, Debug)]
+#[command(allow_negative_numbers = true)]
 pub struct SimulateArgs {
     #[command(flatten)]
     pub cfg: ConfigArgs,
-    /// Box side L.
-    #[arg(long = "box")]
+    /// Box side L (lattice units; default: numerics.box of the preset).
+    #[arg(long = "box", value_name = "L", value_parser = box_side)]
     pub box_size: Option<usize>,
     /// Number of cells (default: from the packing fraction).
-    #[arg(long)]
+    #[arg(long, value_parser = at_least_one)]
     pub cells: Option<usize>,
-    #[arg(long)]
+    /// Activity zeta (default: model.zeta; > 0 extensile).
+    #[arg(long, value_parser = finite)]
     pub zeta: Option<f64>,
-    #[arg(long)]
+    /// Time step (tau; default: numerics.dt).
+    #[arg(long, value_parser = positive)]
     pub dt: Option<f64>,
-    /// Passive (zeta = 0) relaxation time before t = 0.
-    #[arg(long)]
+    /// Passive (zeta = 0) relaxation time before t = 0 (tau).
+    #[arg(long, value_parser = non_negative)]
     pub relax: Option<f64>,
-    /// Active run time after t = 0.
-    #[arg(long)]
+    /// Active run time after t = 0 (tau).
+    #[arg(long, value_parser = non_negative)]
     pub t_end: Option<f64>,
     /// Start even when the memory estimate exceeds the memory this machine has available.
     #[arg(long)]
     pub ignore_memory: bool,
     /// Worker threads (results are identical for any count).
-    #[arg(long)]
+    #[arg(long, value_parser = at_least_one)]
     pub threads: Option<usize>,
+    /// Seed of the placement and the noise.
     #[arg(long)]
     pub seed: u64,
+    /// Output folder: per-frame cell arrays (x, y, vx, vy, area, pressures: frames x cells .npy),
+    /// time.npy, pressure and owner fields (f32 .npy), run.json, summary.json (written last).
     #[arg(long)]
     pub out: PathBuf,
 }

@@ -406,13 +406,54 @@ pub struct StudyCfg {
     pub scenario: String,
     /// One of `dt`, `box`, `margin`, `t_end`, `sample_every` (a key of [numerics]), or `seeds`
     /// (values = how many of numerics.seeds each setting averages).
-    pub param: String,
+    pub param: StudyParam,
     pub values: Vec<f64>,
     #[serde(default)]
     pub numerics: NumericsOverride,
     /// Windows (cell diameters) at which r(d) is compared.
     pub d_small: f64,
     pub d_large: f64,
+}
+
+/// The numerics key a study varies.
+#[derive(Debug, Clone, Copy, Serialize, Deserialize, PartialEq, Eq)]
+#[serde(rename_all = "snake_case")]
+pub enum StudyParam {
+    Dt,
+    Box,
+    Margin,
+    TEnd,
+    SampleEvery,
+    /// How many of numerics.seeds a setting averages (the runs are shared).
+    Seeds,
+}
+
+impl StudyParam {
+    /// The key's name in [numerics].
+    pub fn name(self) -> &'static str {
+        match self {
+            StudyParam::Dt => "dt",
+            StudyParam::Box => "box",
+            StudyParam::Margin => "margin",
+            StudyParam::TEnd => "t_end",
+            StudyParam::SampleEvery => "sample_every",
+            StudyParam::Seeds => "seeds",
+        }
+    }
+
+    /// The numerics of one setting (`Seeds` leaves them as they are: the setting picks runs).
+    pub fn apply(self, base: &Numerics, v: f64) -> Numerics {
+        let mut n = base.clone();
+        match self {
+            StudyParam::Dt => n.dt = v,
+            StudyParam::Box => n.box_size = v as usize,
+            StudyParam::Margin => n.margin = v as usize,
+            StudyParam::TEnd => n.t_end = v,
+            StudyParam::SampleEvery => n.sample_every = v,
+            StudyParam::Seeds => {}
+        }
+        n
+    }
 }
 
 /// Resources of one Slurm task.
@@ -574,6 +615,21 @@ pub fn load_str(text: &str, path: &Path, preset: Option<&str>, sets: &[String]) 
 }
 
 fn typed(table: toml::Table, origin: &str) -> Result<Config> {
+    // no key of the file takes nan or inf: name the first one before serde turns it into a
+    // null that a stage cannot read back
+    fn non_finite(v: &toml::Value, at: &str) -> Option<(String, f64)> {
+        match v {
+            toml::Value::Float(x) if !x.is_finite() => Some((at.to_string(), *x)),
+            toml::Value::Array(a) => a.iter().enumerate().find_map(|(i, x)| non_finite(x, &format!("{at}[{i}]"))),
+            toml::Value::Table(t) => {
+                t.iter().find_map(|(k, x)| non_finite(x, &if at.is_empty() { k.clone() } else { format!("{at}.{k}") }))
+            }
+            _ => None,
+        }
+    }
+    if let Some((key, x)) = non_finite(&toml::Value::Table(table.clone()), "") {
+        bail!("error in {origin}: `{key}` must be a finite number, found {x}");
+    }
     serde_path_to_error::deserialize::<_, Config>(table).map_err(|e| {
         let path = e.path().to_string();
         let inner = e.into_inner().to_string();
@@ -632,6 +688,19 @@ fn validate_numerics(v: &V, prefix: &str, n: &Numerics, m: &Model) -> Result<()>
     v.nonneg(&format!("{prefix}.t_end"), n.t_end)?;
     v.pos(&format!("{prefix}.sample_every"), n.sample_every)?;
     v.nonneg(&format!("{prefix}.field_every"), n.field_every)?;
+    // a run must step at least once per sample and sample at least twice (t = 0 and later)
+    v.check(
+        n.dt <= n.sample_every,
+        &format!("{prefix}.dt"),
+        &format!("at most sample_every ({}): a sample needs a step", n.sample_every),
+        n.dt,
+    )?;
+    v.check(
+        n.t_end >= n.sample_every,
+        &format!("{prefix}.t_end"),
+        &format!("at least sample_every ({}): a run needs two samples", n.sample_every),
+        n.t_end,
+    )?;
     v.check(!n.seeds.is_empty(), &format!("{prefix}.seeds"), "a non-empty list", "[]")?;
     let mut seen = std::collections::BTreeSet::new();
     v.check(
@@ -686,7 +755,30 @@ pub fn validate(c: &Config, origin: &str) -> Result<()> {
     v.check(a.piv.final_iterations >= 1, "analysis.piv.final_iterations", "at least 1", a.piv.final_iterations)?;
     v.pos("analysis.piv.median_threshold", a.piv.median_threshold)?;
     v.nonneg("analysis.fttc.lambda_fiji", a.fttc.lambda_fiji)?;
-    v.nonneg("analysis.experiment.edge_margin", a.experiment.edge_margin)?;
+    let e = &a.experiment;
+    v.nonneg("analysis.experiment.edge_margin", e.edge_margin)?;
+    v.check(
+        !e.windows.is_empty() && e.windows.iter().all(|w| w.is_finite() && *w > 0.0),
+        "analysis.experiment.windows",
+        "a non-empty list of window sides > 0 (cell diameters)",
+        format!("{:?}", e.windows),
+    )?;
+    v.pos("analysis.experiment.map_window", e.map_window)?;
+    v.check(e.density_bins >= 2, "analysis.experiment.density_bins", "at least 2", e.density_bins)?;
+    v.pos("analysis.experiment.gr_dr", e.gr_dr)?;
+    v.check(
+        e.gr_r_max.is_finite() && e.gr_r_max > e.gr_dr,
+        "analysis.experiment.gr_r_max",
+        &format!("> analysis.experiment.gr_dr ({})", e.gr_dr),
+        e.gr_r_max,
+    )?;
+    v.check(a.gr.min_cells >= 1, "analysis.gr.min_cells", "at least 1", a.gr.min_cells)?;
+    v.check(
+        a.wincorr.min_windows >= 2,
+        "analysis.wincorr.min_windows",
+        "at least 2 (a correlation)",
+        a.wincorr.min_windows,
+    )?;
     v.nonneg("analysis.stationarity.t_min", a.stationarity.t_min)?;
     v.pos("analysis.stationarity.block", a.stationarity.block)?;
     v.pos("analysis.stationarity.d_small", a.stationarity.d_small)?;
@@ -736,8 +828,19 @@ pub fn validate(c: &Config, origin: &str) -> Result<()> {
             )?;
         }
         if let Some(sizes) = &p.sizes {
+            v.check(!sizes.is_empty(), &format!("{key}.sizes"), "a non-empty list of box sizes", "[]")?;
+            let n = p
+                .scenario
+                .as_deref()
+                .and_then(|s| c.scenarios.get(s))
+                .map(|sc| c.numerics.apply(&sc.numerics).apply(&p.numerics));
             for &l in sizes {
                 v.check(l >= 16, &format!("{key}.sizes"), "box sizes of at least 16", l)?;
+                if let Some(n) = &n {
+                    let mut at = n.clone();
+                    at.box_size = l;
+                    validate_numerics(&v, &format!("{key}.sizes ({l})"), &at, m)?;
+                }
             }
         }
     }
@@ -778,14 +881,27 @@ pub fn validate(c: &Config, origin: &str) -> Result<()> {
             "a scenario",
             format!("`{}`", st.scenario),
         )?;
-        v.check(
-            ["dt", "box", "margin", "t_end", "sample_every", "seeds"].contains(&st.param.as_str()),
-            &format!("studies.{name}.param"),
-            "one of `dt`, `box`, `margin`, `t_end`, `sample_every`, `seeds`",
-            format!("`{}`", st.param),
-        )?;
+        let base = c.numerics.apply(&c.scenarios[&st.scenario].numerics).apply(&st.numerics);
+        if st.param == StudyParam::Seeds {
+            validate_numerics(&v, &format!("studies.{name}.numerics"), &base, m)?;
+        }
         v.check(!st.values.is_empty(), &format!("studies.{name}.values"), "a non-empty list", "[]")?;
-        if st.param == "seeds" {
+        v.pos(&format!("studies.{name}.d_small"), st.d_small)?;
+        v.pos(&format!("studies.{name}.d_large"), st.d_large)?;
+        let integral = matches!(st.param, StudyParam::Box | StudyParam::Margin | StudyParam::Seeds);
+        for &x in &st.values {
+            v.check(
+                x.is_finite() && x > 0.0 && (!integral || x.fract() == 0.0),
+                &format!("studies.{name}.values"),
+                if integral { "whole numbers > 0" } else { "finite numbers > 0" },
+                format!("{:?}", st.values),
+            )?;
+            if st.param != StudyParam::Seeds {
+                let p = st.param.name();
+                validate_numerics(&v, &format!("studies.{name}.values ({p} = {x})"), &st.param.apply(&base, x), m)?;
+            }
+        }
+        if st.param == StudyParam::Seeds {
             let have = c.numerics.apply(&c.scenarios[&st.scenario].numerics).apply(&st.numerics).seeds.len();
             let most = st.values.iter().copied().fold(0.0, f64::max);
             v.check(

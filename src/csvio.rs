@@ -41,6 +41,9 @@ impl Table {
             rows.push(cells);
             nums.push(i + 1);
         }
+        if rows.is_empty() {
+            bail!("error in {name}: no data rows (expected rows below the header `{}`)", head.trim());
+        }
         Ok(Table { path: name.to_string(), header, index, rows, lines: nums })
     }
 
@@ -103,5 +106,20 @@ pub fn read_grid(path: &Path) -> Result<(Vec<f64>, usize, usize)> {
         rows += 1;
     }
     let cols = cols.ok_or_else(|| anyhow!("error in {}: no grid rows", path.display()))?;
+    finite_grid(&path.display().to_string(), &data, cols)?;
     Ok((data, rows, cols))
+}
+
+/// Refuse a grid with a NaN or an infinity: every analysis of a grid (S(q), FTTC, BISM) needs
+/// it complete, and a gap would be smeared into a plausible-looking field.
+pub fn finite_grid(name: &str, data: &[f64], cols: usize) -> Result<()> {
+    match data.iter().position(|v| !v.is_finite()) {
+        None => Ok(()),
+        Some(i) => bail!(
+            "error in {name}: value at row {}, column {} is {} (expected a complete grid of finite numbers)",
+            i / cols.max(1) + 1,
+            i % cols.max(1) + 1,
+            data[i]
+        ),
+    }
 }

@@ -18,43 +18,12 @@ fn main() {
         Cmd::Check { cfg, jobs, markdown } => commands::check(cfg, *jobs, *markdown),
         Cmd::ExecStage { key, cache } => commands::exec(key, cache),
         Cmd::Simulate(a) => commands::simulate(a),
-        Cmd::Rdf { points, box_size, r_max, dr, r_excl, quantile, out } => {
-            commands::standalone::rdf(points, *box_size, *r_max, *dr, *r_excl, *quantile, out)
-        }
-        Cmd::Sq { field, box_size, split, unresolved_bins, out } => {
-            commands::standalone::sq(field, *box_size, *split, *unresolved_bins, out)
-        }
-        Cmd::Fttc { ux, uy, piv, spacing, pixel_size, young, poisson, lambda_fiji, tikhonov, out } => {
-            commands::standalone::fttc(
-                ux.as_deref(),
-                uy.as_deref(),
-                piv.as_deref(),
-                *spacing,
-                *pixel_size,
-                *young,
-                *poisson,
-                lambda_fiji.map(|x| x * x).or(*tikhonov).unwrap_or(0.0),
-                out,
-            )
-        }
-        Cmd::Piv { frame_a, frame_b, window, overlap, passes, final_iterations, median_threshold, out } => {
-            commands::standalone::piv(
-                frame_a,
-                frame_b,
-                *window,
-                *overlap,
-                passes,
-                *final_iterations,
-                *median_threshold,
-                out,
-            )
-        }
-        Cmd::Bism { tx, ty, spacing, lambda, free_edges, out } => {
-            commands::standalone::bism(tx, ty, *spacing, lambda, *free_edges, out)
-        }
-        Cmd::Wincorr { points, box_size, d, min_windows, out } => {
-            commands::standalone::wincorr(points, *box_size, d, *min_windows, out)
-        }
+        Cmd::Rdf(a) => commands::standalone::rdf(a),
+        Cmd::Sq(a) => commands::standalone::sq(a),
+        Cmd::Fttc(a) => commands::standalone::fttc(a),
+        Cmd::Piv(a) => commands::standalone::piv(a),
+        Cmd::Bism(a) => commands::standalone::bism(a),
+        Cmd::Wincorr(a) => commands::standalone::wincorr(a),
     };
     match res {
         Ok(code) => std::process::exit(code),

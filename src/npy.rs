@@ -96,7 +96,10 @@ pub fn decode(b: &[u8]) -> Result<Array> {
         .filter(|s| !s.is_empty())
         .map(|s| s.parse::<usize>().map_err(|_| anyhow!("bad shape entry `{s}`")))
         .collect::<Result<_>>()?;
-    let n: usize = shape.iter().product();
+    let n = shape
+        .iter()
+        .try_fold(1usize, |a, &d| a.checked_mul(d))
+        .ok_or_else(|| anyhow!("shape {shape:?} has more elements than this machine can address"))?;
     let body = &b[start + hlen..];
     let (size, conv): (usize, fn(&[u8]) -> f64) = match descr {
         "<f8" => (8, |c| f64::from_le_bytes(c.try_into().unwrap())),
@@ -108,8 +111,15 @@ pub fn decode(b: &[u8]) -> Result<Array> {
         "|b1" => (1, |c| c[0] as f64),
         d => bail!("unsupported dtype `{d}` (expected <f8, <f4, <i8, <i4, |i1 or |u1)"),
     };
-    if body.len() < n * size {
-        bail!("truncated .npy data: shape {shape:?} needs {} bytes, found {}", n * size, body.len());
+    let need = n.checked_mul(size).ok_or_else(|| anyhow!("shape {shape:?} is too large"))?;
+    if body.len() < need {
+        bail!("truncated .npy data: shape {shape:?} needs {need} bytes, found {}", body.len());
+    }
+    if body.len() > need {
+        bail!(
+            "the data is longer than the header says: shape {shape:?} of {descr} needs {need} bytes, found {}",
+            body.len()
+        );
     }
     let raw: Vec<f64> = body[..n * size].chunks_exact(size).map(conv).collect();
     let data = if fortran && shape.len() > 1 { c_order(&raw, &shape) } else { raw };

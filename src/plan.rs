@@ -7,7 +7,7 @@
 //! reason instead of failing the whole build. Experimental panels: one `exp_panel` node
 //! (keyed by its files' sha256, not their location) and a `render` node.
 
-use crate::config::{Loaded, PanelKind};
+use crate::config::{Loaded, PanelKind, StudyParam};
 use crate::model::run::{RunNumerics, RunSpec};
 use crate::model::Physics;
 use crate::pipeline::{Graph, NodeIx};
@@ -87,8 +87,9 @@ impl Plan {
         let missing: Vec<&String> = self.unavailable.keys().filter(|k| is_panel_of(k, target)).collect();
         if fig.is_empty() && missing.is_empty() {
             anyhow::bail!(
-                "unknown target `{target}`: expected `all`, a figure (fig1 .. fig5) or a panel ({})",
-                self.panels.keys().chain(self.unavailable.keys()).cloned().collect::<Vec<_>>().join(", ")
+                "unknown target `{target}`: expected `all`, a figure (fig1 .. fig5), a panel ({}) or a study ({})",
+                self.panels.keys().chain(self.unavailable.keys()).cloned().collect::<Vec<_>>().join(", "),
+                self.studies.keys().cloned().collect::<Vec<_>>().join(", ")
             );
         }
         Ok(fig)
@@ -412,7 +413,7 @@ pub fn plan(loaded: &Loaded) -> Result<Plan> {
             phys.zeta = z;
         }
         let mut inputs = Vec::new();
-        if st.param == "seeds" {
+        if st.param == StudyParam::Seeds {
             // one run per seed; setting k uses seeds[..k]
             let n = base.clone();
             let most = st.values.iter().copied().fold(0.0, f64::max) as usize;
@@ -423,21 +424,14 @@ pub fn plan(loaded: &Loaded) -> Result<Plan> {
             }
         }
         for (i, v) in st.values.iter().enumerate() {
-            if st.param == "seeds" {
+            if st.param == StudyParam::Seeds {
                 break;
             }
-            let mut n = base.clone();
-            match st.param.as_str() {
-                "dt" => n.dt = *v,
-                "box" => n.box_size = *v as usize,
-                "margin" => n.margin = *v as usize,
-                "t_end" => n.t_end = *v,
-                _ => n.sample_every = *v,
-            }
+            let n = st.param.apply(&base, *v);
             for &seed in &base.seeds {
                 let spec = run_spec(phys, &n, seed);
                 let node = g.add(
-                    format!("probe/{sname}/{}={v}/seed{seed}", st.param),
+                    format!("probe/{sname}/{}={v}/seed{seed}", st.param.name()),
                     "simulate_probe",
                     to_value(&spec)?,
                     vec![],
@@ -447,7 +441,7 @@ pub fn plan(loaded: &Loaded) -> Result<Plan> {
         }
         let sp = to_value(StudyParams {
             study: sname.clone(),
-            param: format!("numerics.{}", st.param),
+            param: format!("numerics.{}", st.param.name()),
             values: st.values.clone(),
             seeds: base.seeds.clone(),
             d_small: st.d_small,

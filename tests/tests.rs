@@ -1,6 +1,8 @@
 //! All integration tests, in one binary (modules under tests/suite/).
 #[path = "suite/analysis.rs"]
 mod analysis;
+#[path = "suite/bad_inputs.rs"]
+mod bad_inputs;
 #[path = "suite/bism.rs"]
 mod bism;
 #[path = "suite/cache.rs"]

@@ -3,6 +3,7 @@
 //! the line or column, what was expected and what was found.
 
 use crate::analysis::{pressure, rdf as rdfm, sq as sqm, wincorr as wc};
+use crate::cli::{BismArgs, FttcArgs, PivArgs, RdfArgs, SqArgs, WincorrArgs};
 use crate::csvio::{read_grid, Table};
 use crate::stages::analyses::gr_csv;
 use anyhow::{bail, Result};
@@ -46,28 +47,31 @@ fn check_inside(t: &Table, x: &[f64], y: &[f64], lx: f64, ly: f64) -> Result<()>
 fn write(out: &Path, s: &str) -> Result<()> {
     if let Some(d) = out.parent() {
         if !d.as_os_str().is_empty() {
-            std::fs::create_dir_all(d)?;
+            out_dir(d)?;
         }
     }
     crate::pipeline::store::write_atomic(out, s.as_bytes())
+        .map_err(|e| anyhow::anyhow!("error in --out: cannot write {}: {e:#}", out.display()))
+}
+
+/// Create an output folder, naming it when that fails.
+fn out_dir(d: &Path) -> Result<()> {
+    std::fs::create_dir_all(d)
+        .map_err(|e| anyhow::anyhow!("error in --out: cannot create the folder {}: {e}", d.display()))
 }
 
 fn opt(v: Option<f64>) -> serde_json::Value {
     v.map(|x| json!(x)).unwrap_or(serde_json::Value::Null)
 }
 
-pub fn rdf(points: &Path, l: f64, r_max: f64, dr: f64, r_excl: f64, quantile: f64, out: &Path) -> Result<i32> {
-    if !(l > 0.0) {
-        bail!("error in --box: expected a number > 0, found {l}");
-    }
+pub fn rdf(a: &RdfArgs) -> Result<i32> {
+    let RdfArgs { points, box_size: l, r_max, dr, r_excl, quantile, out } = a;
+    let (l, r_max, dr, r_excl, quantile) = (*l, *r_max, *dr, *r_excl, *quantile);
     if !(r_max < l / 2.0) {
         bail!("error in --r-max: expected r_max < half the box ({}), found {r_max}", l / 2.0);
     }
-    if !(dr > 0.0 && dr < r_max) {
+    if !(dr < r_max) {
         bail!("error in --dr: expected 0 < dr < r_max ({r_max}), found {dr}");
-    }
-    if !(quantile > 0.0 && quantile <= 0.5) {
-        bail!("error in --quantile: expected a fraction in (0, 0.5], found {quantile}");
     }
     let t = Table::read(points)?;
     let x = t.f64s("x")?;
@@ -114,7 +118,9 @@ pub fn rdf(points: &Path, l: f64, r_max: f64, dr: f64, r_excl: f64, quantile: f6
     Ok(0)
 }
 
-pub fn sq(field: &Path, l: Option<f64>, split: Option<f64>, unresolved: usize, out: &Path) -> Result<i32> {
+pub fn sq(a: &SqArgs) -> Result<i32> {
+    let SqArgs { field, box_size: l, split, unresolved_bins: unresolved, out } = a;
+    let (l, split, unresolved) = (*l, *split, *unresolved);
     let (data, rows, cols) = if field.extension().is_some_and(|e| e == "npy") {
         let a = crate::npy::read(field)?;
         if a.shape.len() != 2 {
@@ -137,9 +143,6 @@ pub fn sq(field: &Path, l: Option<f64>, split: Option<f64>, unresolved: usize, o
     }
     let n = rows;
     let box_l = l.unwrap_or(n as f64);
-    if !(box_l > 0.0) {
-        bail!("error in --box: expected a number > 0, found {box_l}");
-    }
     let scale = box_l / n as f64; // length per grid spacing
     let split_nodes = split.map(|s| s / scale).unwrap_or(n as f64 / 8.0);
     let r = sqm::structure_factor(&data, n);
@@ -163,16 +166,12 @@ pub fn sq(field: &Path, l: Option<f64>, split: Option<f64>, unresolved: usize, o
     Ok(0)
 }
 
-pub fn wincorr(points: &Path, l: f64, ds: &[f64], min_windows: usize, out: &Path) -> Result<i32> {
-    if !(l > 0.0) {
-        bail!("error in --box: expected a number > 0, found {l}");
-    }
-    if ds.is_empty() {
-        bail!("error in --d: expected a comma-separated list of window sides, found none");
-    }
+pub fn wincorr(a: &WincorrArgs) -> Result<i32> {
+    let WincorrArgs { points, box_size: l, d: ds, min_windows, out } = a;
+    let (l, min_windows) = (*l, *min_windows);
     for &d in ds {
         let k = (l / d).round();
-        if !(d > 0.0) || (k * d - l).abs() > 1e-9 * l {
+        if (k * d - l).abs() > 1e-9 * l {
             bail!("error in --d: window side {d} does not divide the box {l} (L / d = {})", l / d);
         }
     }
@@ -197,6 +196,9 @@ pub fn wincorr(points: &Path, l: f64, ds: &[f64], min_windows: usize, out: &Path
         if speed[i].is_finite() {
             by_frame.entry(*f).or_default().push(i);
         }
+    }
+    if by_frame.is_empty() {
+        bail!("error in {}: no point with a finite speed (every speed is empty or NaN)", t.path);
     }
     let cols: Vec<(Vec<f64>, Vec<f64>, Vec<f64>)> = by_frame
         .values()
@@ -246,25 +248,15 @@ fn read_pair(a: &Path, b: &Path) -> Result<(Vec<f64>, Vec<f64>, usize, usize)> {
 
 /// `episcale piv`: writes x, y (window centres, px, 0-based), u, v (px per pair, v positive
 /// down) and replaced (1 where the median test replaced the vector) as rows x cols .npy grids.
-#[allow(clippy::too_many_arguments)]
-pub fn piv(
-    a: &Path,
-    b: &Path,
-    window: usize,
-    overlap: usize,
-    passes: &[usize],
-    final_iterations: usize,
-    median_threshold: f64,
-    out: &Path,
-) -> Result<i32> {
+pub fn piv(args: &PivArgs) -> Result<i32> {
     use crate::experiment::piv::{piv, PivOptions};
+    let PivArgs { frame_a: a, frame_b: b, window, overlap, passes, final_iterations, median_threshold, out } = args;
+    let (window, overlap, final_iterations, median_threshold) =
+        (*window, *overlap, *final_iterations, *median_threshold);
     let passes = if passes.is_empty() { vec![2 * window, window] } else { passes.to_vec() };
     let last = *passes.last().unwrap();
     if overlap >= last {
         bail!("error in --overlap: expected fewer px than the final window ({last}), found {overlap}");
-    }
-    if !(median_threshold > 0.0) {
-        bail!("error in --median-threshold: expected a positive number, found {median_threshold}");
     }
     let fa = crate::experiment::image::read(a)?;
     let fb = crate::experiment::image::read(b)?;
@@ -280,7 +272,7 @@ pub fn piv(
         .map_err(|e| anyhow::anyhow!("error in --frame-a/--frame-b ({}, {}): {e}", a.display(), b.display()))?;
     let secs = t0.elapsed().as_secs_f64();
     let (r, c) = (f.rows(), f.cols());
-    std::fs::create_dir_all(out)?;
+    out_dir(out)?;
     let xs: Vec<f64> = (0..r * c).map(|k| f.x[k % c]).collect();
     let ys: Vec<f64> = (0..r * c).map(|k| f.y[k / c]).collect();
     let rep: Vec<f64> = f.replaced.iter().map(|&x| x as u8 as f64).collect();
@@ -302,16 +294,15 @@ pub fn piv(
 
 /// `episcale bism`: stress from a traction frame; writes sxx, syy, sxy (.npy) and prints a
 /// JSON summary with Lambda, R^2 and any warnings.
-pub fn bism(tx: &Path, ty: &Path, spacing: f64, lambda: &str, free_edges: bool, out: &Path) -> Result<i32> {
+pub fn bism(a: &BismArgs) -> Result<i32> {
     use crate::experiment::bism::{Bism, LambdaChoice};
+    let BismArgs { tx, ty, spacing, lambda, free_edges, out } = a;
+    let (spacing, free_edges) = (*spacing, *free_edges);
     let choice: LambdaChoice = lambda.parse().map_err(|e| anyhow::anyhow!("error in --lambda: {e}"))?;
-    if !(spacing > 0.0 && spacing.is_finite()) {
-        bail!("error in --spacing: expected the node spacing l > 0 (um), found {spacing}");
-    }
     let (a, b, ny, nx) = read_pair(tx, ty)?;
     let solver = Bism::new(ny, nx, spacing, free_edges)?;
     let s = solver.infer(&a, &b, choice).map_err(|e| anyhow::anyhow!("error in {}: {e}", tx.display()))?;
-    std::fs::create_dir_all(out)?;
+    out_dir(out)?;
     for (name, v) in [("sxx", &s.sxx), ("syy", &s.syy), ("sxy", &s.sxy)] {
         crate::npy::write_f64(&out.join(format!("{name}.npy")), &[ny, nx], v)?;
     }
@@ -329,42 +320,26 @@ pub fn bism(tx: &Path, ty: &Path, spacing: f64, lambda: &str, free_edges: bool, 
     Ok(0)
 }
 
-#[allow(clippy::too_many_arguments)]
-pub fn fttc(
-    ux: Option<&Path>,
-    uy: Option<&Path>,
-    piv: Option<&Path>,
-    spacing: f64,
-    pixel: Option<f64>,
-    young: f64,
-    nu: f64,
-    l: f64,
-    out: &Path,
-) -> Result<i32> {
-    if !(young > 0.0 && young.is_finite()) {
-        bail!("error in --young: expected a Young's modulus > 0 (Pa), found {young}");
-    }
-    if !(0.0..=0.5).contains(&nu) {
-        bail!("error in --poisson: expected a Poisson ratio in [0, 0.5], found {nu}");
-    }
-    if !(spacing > 0.0) {
-        bail!("error in --spacing: expected a grid spacing > 0, found {spacing}");
-    }
-    if !(l >= 0.0) {
-        bail!("error in --tikhonov/--lambda-fiji: expected a regularisation >= 0, found {l}");
-    }
-    let (a, b, ny, nx) = match (piv, ux, uy) {
-        (Some(p), _, _) => crate::experiment::read_pivlab_txt(p)?,
+pub fn fttc(args: &FttcArgs) -> Result<i32> {
+    let FttcArgs { ux, uy, piv, spacing, pixel_size: pixel, young, poisson: nu, lambda_fiji, tikhonov, out } = args;
+    let (spacing, pixel, young, nu) = (*spacing, *pixel, *young, *nu);
+    // the Fiji plugin's lambda is the square root of the Tikhonov parameter
+    let l = tikhonov.or(lambda_fiji.map(|x| x * x)).unwrap_or(0.0);
+    let (a, b, ny, nx) = match (piv.as_deref(), ux.as_deref(), uy.as_deref()) {
+        (Some(p), _, _) => {
+            let (a, b, ny, nx) = crate::experiment::read_pivlab_txt(p)?;
+            let name = p.display().to_string();
+            crate::csvio::finite_grid(&format!("{name} (u)"), &a, nx)?;
+            crate::csvio::finite_grid(&format!("{name} (v)"), &b, nx)?;
+            (a, b, ny, nx)
+        }
         (None, Some(ux), Some(uy)) => read_pair(ux, uy)?,
         _ => bail!("error: give --ux and --uy, or --piv"),
     };
-    if let Some((i, _)) = a.iter().chain(&b).enumerate().find(|(_, v)| !v.is_finite()) {
-        bail!("error in the displacement grids: value {i} is not finite (FTTC needs complete grids)");
-    }
     let m = pixel.unwrap_or(1.0);
     let (a, b): (Vec<f64>, Vec<f64>) = (a.iter().map(|v| v * m).collect(), b.iter().map(|v| v * m).collect());
     let (tx, ty) = crate::experiment::fttc::traction(&a, &b, ny, nx, spacing * m, young, nu, l);
-    std::fs::create_dir_all(out)?;
+    out_dir(out)?;
     crate::npy::write_f64(&out.join("tx.npy"), &[ny, nx], &tx)?;
     crate::npy::write_f64(&out.join("ty.npy"), &[ny, nx], &ty)?;
     let mag: Vec<f64> = tx.iter().zip(&ty).map(|(x, y)| x.hypot(*y)).collect();

@@ -26,6 +26,20 @@ impl Image {
 
 /// Read an image by extension (.tif/.tiff, .png, .npy).
 pub fn read(path: &Path) -> Result<Image> {
+    let img = read_any(path)?;
+    if let Some(i) = img.data.iter().position(|v| !v.is_finite()) {
+        bail!(
+            "error in {}: pixel at row {}, column {} is {} (expected finite grey levels)",
+            path.display(),
+            i / img.width.max(1) + 1,
+            i % img.width.max(1) + 1,
+            img.data[i]
+        );
+    }
+    Ok(img)
+}
+
+fn read_any(path: &Path) -> Result<Image> {
     let ext = path.extension().and_then(|e| e.to_str()).map(|e| e.to_ascii_lowercase());
     let name = path.display().to_string();
     match ext.as_deref() {

@@ -203,7 +203,7 @@ pub fn decode(b: &[u8], name: &str) -> Result<MatFile> {
         let (vname, v) = match ty {
             MI_COMPRESSED => {
                 let raw = miniz_oxide::inflate::decompress_to_vec_zlib(body)
-                    .map_err(|e| err(format!("at byte {pos}: corrupt compressed element ({e:?})")))?;
+                    .map_err(|e| err(format!("at byte {pos}: corrupt compressed element ({:?})", e.status)))?;
                 let (ity, in_, iat) =
                     tag(&raw, 0).map_err(|e| err(format!("in compressed element at byte {pos}: {e}")))?;
                 if ity != MI_MATRIX {
@@ -374,19 +374,26 @@ pub fn read_grid_spec(spec: &str) -> Result<(Vec<f64>, usize, usize)> {
     match p.extension().and_then(|e| e.to_str()) {
         Some("mat") => {
             let sel = sel.ok_or_else(|| anyhow!("error in {file}: name the variable, as `{file}:var.field{{k}}`"))?;
-            read(p)?.grid(sel)
+            let (g, r, c) = read(p)?.grid(sel)?;
+            crate::csvio::finite_grid(spec, &g, c)?;
+            Ok((g, r, c))
         }
         Some("npy") => {
             let a = crate::npy::read(p)?;
             match (a.shape.as_slice(), sel) {
-                ([r, c], None) => Ok((a.data, *r, *c)),
+                ([r, c], None) => {
+                    crate::csvio::finite_grid(spec, &a.data, *c)?;
+                    Ok((a.data, *r, *c))
+                }
                 ([n, r, c], Some(k)) => {
                     let k: usize =
                         k.parse().map_err(|_| anyhow!("error in {spec}: expected a 0-based frame index after `:`"))?;
                     if k >= *n {
                         bail!("error in {spec}: frame {k} outside 0..{n}");
                     }
-                    Ok((a.data[k * r * c..(k + 1) * r * c].to_vec(), *r, *c))
+                    let g = a.data[k * r * c..(k + 1) * r * c].to_vec();
+                    crate::csvio::finite_grid(spec, &g, *c)?;
+                    Ok((g, *r, *c))
                 }
                 ([_, _, _], None) => bail!("error in {file}: 3-D array {:?}: pick a frame as `{file}:k`", a.shape),
                 (s, _) => bail!("error in {file}: expected a 2-D grid, found shape {s:?}"),

@@ -216,7 +216,15 @@ pub fn read_spots(path: &Path, um_per_px: f64, s_per_frame: f64) -> Result<Vec<C
     let (fr, x, y, vx, vy) = (t.f64s("Frame")?, t.f64s("X")?, t.f64s("Y")?, t.f64s(vxn)?, t.f64s(vyn)?);
     let mut by: BTreeMap<i64, CellFrame> = BTreeMap::new();
     for i in 0..fr.len() {
-        if !(vx[i].is_finite() && vy[i].is_finite()) {
+        if !(fr[i].is_finite() && fr[i].fract() == 0.0) {
+            bail!(
+                "error in {} line {}: column `Frame`: expected a frame number, found {}",
+                path.display(),
+                t.lines[i],
+                if t.rows[i].iter().all(|c| c.is_empty()) { "nothing".to_string() } else { format!("{}", fr[i]) }
+            );
+        }
+        if !(vx[i].is_finite() && vy[i].is_finite() && x[i].is_finite() && y[i].is_finite()) {
             continue;
         }
         let f = by.entry(fr[i] as i64).or_default();
@@ -224,6 +232,9 @@ pub fn read_spots(path: &Path, um_per_px: f64, s_per_frame: f64) -> Result<Vec<C
         f.x.push(x[i] * um_per_px);
         f.y.push(y[i] * um_per_px);
         f.speed.push(vx[i].hypot(vy[i]) * um_per_px / s_per_frame * 3600.0);
+    }
+    if by.is_empty() {
+        bail!("error in {}: no spot with a finite velocity and position", path.display());
     }
     Ok(by.into_values().collect())
 }
