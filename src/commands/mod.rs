@@ -211,6 +211,10 @@ pub fn gc(cfg: &ConfigArgs, dry_run: bool, min_age: std::time::Duration) -> Resu
     let base = load(cfg)?;
     let store = store_of(&base);
     let registry = stages::registry();
+    // the entries to judge are listed before the reachable set is computed: an entry a
+    // running build commits after this line is never judged (listed after, it would be
+    // missing from a reachable set computed before it existed, and removed)
+    let listed = store.entry_keys();
     let mut keep: BTreeSet<String> = BTreeSet::new();
     let presets: Vec<String> = base.config.presets.keys().cloned().collect();
     for p in presets {
@@ -226,7 +230,7 @@ pub fn gc(cfg: &ConfigArgs, dry_run: bool, min_age: std::time::Duration) -> Resu
         }
     }
     let (mut removed, mut spared) = (0, 0);
-    for k in store.entry_keys() {
+    for k in listed {
         if keep.contains(&k.0) {
             continue;
         }

@@ -261,3 +261,81 @@ fn a_corrupt_entry_behind_a_missing_upstream_is_verified_before_use() {
         store.verify(&key).unwrap();
     }
 }
+
+/// A root output (the rendered panel) corrupted in the cache, same size, and its exported copy
+/// removed: the next build must verify the entry before exporting, rebuild it, and export the
+/// clean bytes.
+#[test]
+fn a_corrupt_root_output_is_not_exported() {
+    use episcale::cli::ConfigArgs;
+    use episcale::commands;
+    let dir = tempfile::tempdir().unwrap();
+    let cfg = ConfigArgs {
+        config: std::path::PathBuf::from("paper.toml"),
+        preset: Some("ci".into()),
+        sets: crate::common::temp_sets(dir.path()),
+        quiet: true,
+    };
+    commands::build(&["fig4b".into()], &cfg, false, false, 1).unwrap();
+    let fig = dir.path().join("figures/ci/fig4b.json");
+    let clean = std::fs::read(&fig).unwrap();
+    let mut corrupted = 0;
+    for e in std::fs::read_dir(dir.path().join("cache/entries")).unwrap().flatten() {
+        let m: serde_json::Value =
+            serde_json::from_slice(&std::fs::read(e.path().join("manifest.json")).unwrap()).unwrap();
+        if m["stage"] == "render" {
+            let f = e.path().join("out/fig4b.json");
+            let mut b = std::fs::read(&f).unwrap();
+            let at = b.iter().position(|c| c.is_ascii_digit()).unwrap();
+            b[at] = if b[at] == b'9' { b'8' } else { b[at] + 1 };
+            std::fs::write(&f, b).unwrap();
+            corrupted += 1;
+        }
+    }
+    assert_eq!(corrupted, 1);
+    std::fs::remove_file(&fig).unwrap();
+    commands::build(&["fig4b".into()], &cfg, false, false, 1).unwrap();
+    assert_eq!(std::fs::read(&fig).unwrap(), clean, "a corrupt root output was exported");
+}
+
+/// `gc` run again and again while a real build runs (another process) must leave that build
+/// green, and what it built must stay fresh.
+#[test]
+fn gc_during_a_build_leaves_it_green() {
+    let dir = tempfile::tempdir().unwrap();
+    let mut sets = crate::common::temp_sets(dir.path());
+    // longer simulations, so gc runs many times while stages are under way
+    sets.push("numerics.t_end=40.0".into());
+    let args = |cmd: &[&str]| -> Vec<String> {
+        let mut v: Vec<String> = cmd.iter().map(|s| s.to_string()).collect();
+        for s in &sets {
+            v.push("--set".into());
+            v.push(s.clone());
+        }
+        v
+    };
+    let exe = env!("CARGO_BIN_EXE_episcale");
+    let mut build = Command::new(exe)
+        .args(args(&["build", "fig4d", "fig4b", "--preset", "ci", "--quiet"]))
+        .stdout(std::process::Stdio::null())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    let mut gcs = 0;
+    let status = loop {
+        if let Some(st) = build.try_wait().unwrap() {
+            break st;
+        }
+        let o = Command::new(exe).args(args(&["gc", "--min-age", "0"])).output().unwrap();
+        assert!(o.status.success(), "gc failed: {}", String::from_utf8_lossy(&o.stderr));
+        gcs += 1;
+    };
+    let mut err = String::new();
+    std::io::Read::read_to_string(build.stderr.as_mut().unwrap(), &mut err).unwrap();
+    assert!(status.success(), "the build failed while gc ran ({gcs} times): {err}");
+    assert!(gcs >= 3, "gc ran only {gcs} times during the build");
+    // everything the build made is still there: a second build runs nothing
+    let o = Command::new(exe).args(args(&["build", "fig4d", "fig4b", "--preset", "ci", "--dry-run"])).output().unwrap();
+    let text = String::from_utf8_lossy(&o.stdout).to_string() + &String::from_utf8_lossy(&o.stderr);
+    assert!(o.status.success() && text.contains("0 of "), "{text}");
+}
