@@ -1,14 +1,14 @@
 # episcale: the Makefile only aliases the CLI.
 CARGO ?= cargo
-BIN = target/release/episcale
+BIN = target/debug/episcale
 PRESET ?=
 JOBS ?= 2
 ARGS = $(if $(PRESET),--preset $(PRESET),) --jobs $(JOBS)
 
-.PHONY: all fig1 fig2 fig3 fig4 fig5 test test-slow test-slurm bench check list clean-cache release
+.PHONY: bin all fig1 fig2 fig3 fig4 fig5 test test-slow test-slurm bench check list clean-cache release
 
-release:
-	$(CARGO) build --release
+release bin:
+	$(CARGO) build
 
 all: release
 	$(BIN) build all $(ARGS)
@@ -24,16 +24,16 @@ list: release
 
 # The default test run: unit + integration tests, insta snapshots (ci preset), minutes.
 test:
-	$(CARGO) test --release
+	$(CARGO) test
 
 # Slow physics checks (relaxation to the reference area, convergence order, ...).
 test-slow:
-	$(CARGO) test --release -- --ignored
+	$(CARGO) test -- --ignored
 
 # The Slurm executor against a one-node Slurm (root; installs slurm-wlm and munge).
 test-slurm:
 	bash tools/slurm-localhost.sh start
-	$(CARGO) test --release --test tests slurm -- --ignored --test-threads 1
+	$(CARGO) test --test tests slurm -- --ignored --test-threads 1
 
 bench:
 	$(CARGO) bench

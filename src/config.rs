@@ -813,6 +813,19 @@ pub fn validate(c: &Config, origin: &str) -> Result<()> {
             let n = c.numerics.apply(&sc.unwrap().numerics).apply(&p.numerics);
             validate_numerics(&v, &format!("{key}.numerics"), &n, m)?;
             let d = 2.0 * m.radius;
+            if p.kind == PanelKind::Wincorr {
+                let ds = crate::analysis::wincorr::divisors(n.box_size, a.wincorr.d_min * d, a.wincorr.d_max * d);
+                v.check(
+                    ds.len() >= 2,
+                    "analysis.wincorr.d_max",
+                    &format!(
+                        "a range [d_min, d_max] holding at least two window sides that divide the box of `{name}` (L = {}), found {}",
+                        n.box_size,
+                        ds.len()
+                    ),
+                    a.wincorr.d_max,
+                )?;
+            }
             v.check(
                 a.gr.r_max * d < n.box_size as f64 / 2.0,
                 "analysis.gr.r_max",

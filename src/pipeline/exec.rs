@@ -172,22 +172,14 @@ impl<'a> Engine<'a> {
     fn preimage_of(&self, ix: NodeIx, states: &[NodeState]) -> Result<Option<Value>> {
         let node = &self.graph.nodes[ix];
         let stage = self.registry.get(node.stage)?;
-        let mut inputs = serde_json::Map::new();
+        let mut inputs = Vec::new();
         for (role, j) in &node.inputs {
             match &states[*j].manifest {
-                Some(m) => {
-                    inputs.insert(role.clone(), Value::String(m.output_hash.clone()));
-                }
+                Some(m) => inputs.push((role.as_str(), m.output_hash.as_str())),
                 None => return Ok(None),
             }
         }
-        Ok(Some(json!({
-            "format": FORMAT_SALT,
-            "stage": stage.id(),
-            "version": stage.version(),
-            "params": keyed_params(&node.params),
-            "inputs": inputs,
-        })))
+        Ok(Some(preimage(stage.id(), stage.version(), &node.params, inputs)))
     }
 
     /// Cheap states of the given nodes (topological order): key where inputs are known,
@@ -417,15 +409,25 @@ impl<'a> Engine<'a> {
 }
 
 fn spec_preimage(spec: &Spec, inputs: &[(String, Manifest)]) -> Value {
-    let mut m = serde_json::Map::new();
-    for (r, man) in inputs {
-        m.insert(r.clone(), Value::String(man.output_hash.clone()));
-    }
+    preimage(&spec.stage, spec.version, &spec.params, inputs.iter().map(|(r, m)| (r.as_str(), m.output_hash.as_str())))
+}
+
+/// The one key preimage: planning (`explain`, `build`), `exec-stage` and every executor hash
+/// this, so they cannot disagree. Inputs enter by their output hashes, params without their
+/// `_` entries.
+pub fn preimage<'a>(
+    stage: &str,
+    version: u32,
+    params: &Value,
+    inputs: impl IntoIterator<Item = (&'a str, &'a str)>,
+) -> Value {
+    let m: serde_json::Map<String, Value> =
+        inputs.into_iter().map(|(r, h)| (r.to_string(), Value::String(h.to_string()))).collect();
     json!({
         "format": FORMAT_SALT,
-        "stage": spec.stage,
-        "version": spec.version,
-        "params": keyed_params(&spec.params),
+        "stage": stage,
+        "version": version,
+        "params": keyed_params(params),
         "inputs": m,
     })
 }

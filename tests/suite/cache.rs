@@ -339,3 +339,23 @@ fn gc_during_a_build_leaves_it_green() {
     let text = String::from_utf8_lossy(&o.stdout).to_string() + &String::from_utf8_lossy(&o.stderr);
     assert!(o.status.success() && text.contains("0 of "), "{text}");
 }
+
+/// Keys are sha256 of the canonical JSON of the preimage, so they depend on how serde_json
+/// prints floats (ryu today). This pins the bytes: if an upgrade prints one of these floats
+/// differently, every cache key would change without a word; this test fails first, and the
+/// fix is a deliberate FORMAT_SALT bump. The floats cover the printer's regimes: integral,
+/// tiny, huge, negative zero, shortest round-trip.
+#[test]
+fn the_key_of_a_fixed_preimage_is_pinned() {
+    use episcale::pipeline::exec::preimage;
+    use episcale::pipeline::store::key_of;
+    let params = json!({"dt": 0.2, "tiny": 1e-7, "huge": 1e21, "big": 2400.0, "neg0": -0.0,
+                        "third": 1.0 / 3.0, "list": [5e-324, 1.7976931348623157e308], "_path": "ignored"});
+    let p = preimage("simulate", 4, &params, [("traj", "ab12")]);
+    let text = serde_json::to_string(&p["params"]).unwrap();
+    assert_eq!(
+        text,
+        r#"{"big":2400.0,"dt":0.2,"huge":1e+21,"list":[5e-324,1.7976931348623157e+308],"neg0":-0.0,"third":0.3333333333333333,"tiny":1e-7}"#
+    );
+    assert_eq!(key_of(&p).0, "ad11576ec511c82dc55297dbf021e3b303da1327f3546320060730c2740f036d");
+}

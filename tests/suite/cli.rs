@@ -266,7 +266,7 @@ fn fttc_command_writes_tractions_and_refuses_bad_input() {
     bad.extend(["--young", "0"]);
     let (code, _, err) = episcale(&bad);
     assert_ne!(code, 0);
-    assert!(err.contains("expected a Young's modulus > 0 (Pa), found 0"), "{err}");
+    assert!(err.contains("invalid value '0' for '--young <YOUNG>': expected a finite number > 0, found 0"), "{err}");
     let uy3 = file(d.path(), "uy3.csv", "1,2,3\n4,5,6\n");
     let (code, _, err) = episcale(&[
         "fttc",
@@ -436,7 +436,8 @@ fn a_run_larger_than_the_memory_is_refused_before_it_allocates() {
         args.push("--set");
         args.push(s);
     }
-    args.extend(["--set", "numerics.box=100000", "--set", "numerics.packing=0.01"]);
+    // packing 0.1: one cell still fits in the ci preset's smallest box (L = 48)
+    args.extend(["--set", "numerics.box=100000", "--set", "numerics.packing=0.1"]);
     let (code, _, err) = episcale(&args);
     assert_ne!(code, 0);
     assert!(err.contains("stage `simulate/base/L100000/seed1`") && err.contains("refusing to start"), "{err}");
