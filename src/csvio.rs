@@ -1,10 +1,11 @@
-//! A small CSV table reader for user files: columns by header name, numbers with errors that
-//! name the file, the line and the column.
+//! CSV tables of user files (the csv crate underneath): columns by header name, numbers with
+//! errors that name the file, the line and the column.
 
 use anyhow::{anyhow, bail, Context, Result};
 use std::collections::HashMap;
 use std::path::Path;
 
+#[derive(Debug)]
 pub struct Table {
     pub path: String,
     pub header: Vec<String>,
@@ -21,29 +22,63 @@ impl Table {
     }
 
     pub fn parse(text: &str, name: &str) -> Result<Table> {
-        let mut lines = text.lines().enumerate().filter(|(_, l)| !l.trim().is_empty() && !l.starts_with('#'));
-        let (_, head) =
-            lines.next().ok_or_else(|| anyhow!("error in {name}: the file is empty (expected a header line)"))?;
-        let header: Vec<String> = head.split(',').map(|s| s.trim().trim_matches('"').to_string()).collect();
-        let index = header.iter().enumerate().map(|(i, h)| (h.clone(), i)).collect();
+        // the csv crate: quoted fields (a comma inside quotes), CRLF, `#` comment lines
+        let mut rd = csv::ReaderBuilder::new()
+            .has_headers(false)
+            .flexible(true)
+            .comment(Some(b'#'))
+            .trim(csv::Trim::All)
+            .from_reader(text.as_bytes());
+        let mut header: Option<Vec<String>> = None;
         let mut rows = Vec::new();
         let mut nums = Vec::new();
-        for (i, l) in lines {
-            let cells: Vec<String> = l.split(',').map(|s| s.trim().trim_matches('"').to_string()).collect();
-            if cells.len() != header.len() {
-                bail!(
-                    "error in {name} line {}: expected {} fields (as in the header), found {}",
-                    i + 1,
-                    header.len(),
-                    cells.len()
-                );
+        // 1-based file line of a record: the crate's position is where reading the record
+        // began, before the blank and comment lines it skipped, so skip those here too
+        let (mut at, mut line_at) = (0usize, 1usize);
+        let mut line_of = |byte: usize| {
+            let byte = byte.min(text.len());
+            line_at += text.as_bytes()[at..byte].iter().filter(|&&b| b == b'\n').count();
+            at = byte;
+            let mut line = line_at;
+            for l in text[byte..].split('\n') {
+                let t = l.trim();
+                if !(t.is_empty() || t.starts_with('#')) {
+                    break;
+                }
+                line += 1;
             }
-            rows.push(cells);
-            nums.push(i + 1);
+            line
+        };
+        for rec in rd.records() {
+            let rec = rec.map_err(|e| {
+                let line = e.position().map(|p| p.line().to_string()).unwrap_or_else(|| "?".into());
+                anyhow!("error in {name} line {line}: not readable as CSV ({e})")
+            })?;
+            if rec.iter().all(|c| c.is_empty()) {
+                continue;
+            }
+            let line = line_of(rec.position().map(|p| p.byte() as usize).unwrap_or(0));
+            let cells: Vec<String> = rec.iter().map(|c| c.to_string()).collect();
+            match &header {
+                None => header = Some(cells),
+                Some(h) => {
+                    if cells.len() != h.len() {
+                        bail!(
+                            "error in {name} line {line}: expected {} fields (as in the header), found {}",
+                            h.len(),
+                            cells.len()
+                        );
+                    }
+                    rows.push(cells);
+                    nums.push(line);
+                }
+            }
         }
+        let header = header.ok_or_else(|| anyhow!("error in {name}: the file is empty (expected a header line)"))?;
         if rows.is_empty() {
-            bail!("error in {name}: no data rows (expected rows below the header `{}`)", head.trim());
+            bail!("error in {name}: no data rows (expected rows below the header `{}`)", header.join(","));
         }
+        let index = header.iter().enumerate().map(|(i, h)| (h.clone(), i)).collect();
         Ok(Table { path: name.to_string(), header, index, rows, lines: nums })
     }
 
@@ -121,5 +156,22 @@ pub fn finite_grid(name: &str, data: &[f64], cols: usize) -> Result<()> {
             i % cols.max(1) + 1,
             data[i]
         ),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn quoted_commas_crlf_comments_and_line_numbers() {
+        let text = "# exported by a tool\r\nname,x,y\r\n\"cell, 1\",1.5,2\r\n\r\n\"cell 2\",3,4\r\n";
+        let t = Table::parse(text, "t.csv").unwrap();
+        assert_eq!(t.header, vec!["name", "x", "y"]);
+        assert_eq!(t.rows[0][0], "cell, 1");
+        assert_eq!(t.f64s("x").unwrap(), vec![1.5, 3.0]);
+        assert_eq!(t.lines, vec![3, 5]);
+        let e = Table::parse("x,y\n1,2\n1,2,3\n", "t.csv").unwrap_err().to_string();
+        assert!(e.contains("t.csv line 3: expected 2 fields (as in the header), found 3"), "{e}");
     }
 }
