@@ -257,7 +257,25 @@ pub fn wait(engine: &Engine, sub: &Submission, cfg: &SlurmCfg, ui: &Ui) -> Resul
         }
     }
     if !failed.is_empty() {
-        bail!("{} stage(s) did not complete on Slurm:\n  {}", failed.len(), failed.join("\n  "));
+        // a task cancelled or killed after its stage committed leaves no missing stage of its
+        // own, only dependents that never ran: name it from its log
+        let mut cancelled = Vec::new();
+        for j in &sub.jobs {
+            for (t, nodes) in j.tasks.iter().enumerate() {
+                let log = j.log_pattern.replace("%A", &j.job_id).replace("%a", &t.to_string());
+                let text = std::fs::read_to_string(&log).unwrap_or_default();
+                if text.contains("CANCELLED") || text.contains("Killed") {
+                    let names: Vec<&str> = nodes.iter().map(|&i| engine.graph.nodes[i].name.as_str()).collect();
+                    cancelled.push(format!("{} (job {}_{t}; log {log})", names.join(", "), j.job_id));
+                }
+            }
+        }
+        let why = if cancelled.is_empty() {
+            String::new()
+        } else {
+            format!("\ncancelled or killed (their dependents never ran):\n  {}", cancelled.join("\n  "))
+        };
+        bail!("{} stage(s) did not complete on Slurm:\n  {}{why}", failed.len(), failed.join("\n  "));
     }
     ui.line(&format!("slurm: all {total} stages built in {:.1} s", t0.elapsed().as_secs_f64()));
     Ok(())

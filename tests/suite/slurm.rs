@@ -56,8 +56,8 @@ fn slurm_build_is_byte_identical_to_local() {
 fn a_killed_task_is_reported_and_the_rebuild_recovers() {
     let d = tempfile::tempdir().unwrap();
     let (local, cluster) = (d.path().join("local"), d.path().join("slurm"));
-    // longer simulations, so a task can be killed while it runs
-    let slow = ["--set", "numerics.t_end=60.0", "--set", "numerics.sample_every=5.0"];
+    // longer simulations (about 5 s each), so a task can be killed while it runs
+    let slow = ["--set", "numerics.t_end=1000.0", "--set", "numerics.sample_every=10.0"];
     let child = Command::new(env!("CARGO_BIN_EXE_episcale"))
         .args(args("fig4d", &cluster, &[&["--executor", "slurm"][..], &slow[..]].concat()))
         .stdout(Stdio::piped())
