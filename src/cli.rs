@@ -141,54 +141,39 @@ a drift panel (drift_base, ...) or a study (study-dt, study-margin, ...; never p
 // One validation layer for command-line values: clap runs these parsers, so a bad value is
 // refused before any work with the flag named ("invalid value 'nan' for '--box <L>': ...").
 
-/// A finite number > 0.
-pub fn positive(s: &str) -> Result<f64, String> {
+/// A number for which `ok` holds, else "expected {what}, found {x}".
+fn number(s: &str, ok: fn(f64) -> bool, what: &str) -> Result<f64, String> {
     let x: f64 = s.trim().parse().map_err(|_| format!("expected a number, found `{s}`"))?;
-    if x.is_finite() && x > 0.0 {
+    if ok(x) {
         Ok(x)
     } else {
-        Err(format!("expected a finite number > 0, found {x}"))
+        Err(format!("expected {what}, found {x}"))
     }
+}
+
+/// A finite number > 0.
+pub fn positive(s: &str) -> Result<f64, String> {
+    number(s, |x| x.is_finite() && x > 0.0, "a finite number > 0")
 }
 
 /// A finite number >= 0.
 pub fn non_negative(s: &str) -> Result<f64, String> {
-    let x: f64 = s.trim().parse().map_err(|_| format!("expected a number, found `{s}`"))?;
-    if x.is_finite() && x >= 0.0 {
-        Ok(x)
-    } else {
-        Err(format!("expected a finite number >= 0, found {x}"))
-    }
+    number(s, |x| x.is_finite() && x >= 0.0, "a finite number >= 0")
 }
 
 /// A finite number.
 pub fn finite(s: &str) -> Result<f64, String> {
-    let x: f64 = s.trim().parse().map_err(|_| format!("expected a number, found `{s}`"))?;
-    if x.is_finite() {
-        Ok(x)
-    } else {
-        Err(format!("expected a finite number, found {x}"))
-    }
+    number(s, f64::is_finite, "a finite number")
 }
 
 /// A fraction in (0, 0.5] (a quantile of each tail).
 pub fn tail_fraction(s: &str) -> Result<f64, String> {
-    let x = positive(s)?;
-    if x <= 0.5 {
-        Ok(x)
-    } else {
-        Err(format!("expected a fraction in (0, 0.5], found {x}"))
-    }
+    number(s, |x| x > 0.0 && x <= 0.5, "a fraction in (0, 0.5]")
 }
 
 /// A Poisson ratio in [0, 0.5].
 pub fn poisson_ratio(s: &str) -> Result<f64, String> {
-    let x = non_negative(s)?;
-    if x <= 0.5 {
-        Ok(x)
-    } else {
-        Err(format!("expected a Poisson ratio in [0, 0.5], found {x}"))
-    }
+    number(s, |x| (0.0..=0.5).contains(&x), "a Poisson ratio in [0, 0.5]")
 }
 
 /// A whole number >= 1.

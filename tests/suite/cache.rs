@@ -202,6 +202,21 @@ fn two_concurrent_builds_compute_each_stage_once() {
     }
 }
 
+/// fig4b built on the ci preset in a fresh folder: (folder, config, exported json, its bytes).
+fn built_fig4b() -> (tempfile::TempDir, episcale::cli::ConfigArgs, std::path::PathBuf, Vec<u8>) {
+    let dir = tempfile::tempdir().unwrap();
+    let cfg = episcale::cli::ConfigArgs {
+        config: std::path::PathBuf::from("paper.toml"),
+        preset: Some("ci".into()),
+        sets: crate::common::temp_sets(dir.path()),
+        quiet: true,
+    };
+    episcale::commands::build(&["fig4b".into()], &cfg, false, false, 1).unwrap();
+    let fig = dir.path().join("figures/ci/fig4b.json");
+    let clean = std::fs::read(&fig).unwrap();
+    (dir, cfg, fig, clean)
+}
+
 /// The poisoned-entry scenario of issue 13: the upstream of an entry is missing when a build
 /// starts (so the entry has no key at planning and is not verified then), the entry itself is
 /// corrupt with its size unchanged. When the upstream is rebuilt and the entry's key becomes
@@ -209,18 +224,8 @@ fn two_concurrent_builds_compute_each_stage_once() {
 /// build's.
 #[test]
 fn a_corrupt_entry_behind_a_missing_upstream_is_verified_before_use() {
-    use episcale::cli::ConfigArgs;
     use episcale::commands;
-    let dir = tempfile::tempdir().unwrap();
-    let cfg = ConfigArgs {
-        config: std::path::PathBuf::from("paper.toml"),
-        preset: Some("ci".into()),
-        sets: crate::common::temp_sets(dir.path()),
-        quiet: true,
-    };
-    commands::build(&["fig4b".into()], &cfg, false, false, 1).unwrap();
-    let fig = dir.path().join("figures/ci/fig4b.json");
-    let clean = std::fs::read(&fig).unwrap();
+    let (dir, cfg, fig, clean) = built_fig4b();
     let entries = dir.path().join("cache/entries");
     let find = |stage: &str| -> Vec<std::path::PathBuf> {
         std::fs::read_dir(&entries)
@@ -267,18 +272,8 @@ fn a_corrupt_entry_behind_a_missing_upstream_is_verified_before_use() {
 /// clean bytes.
 #[test]
 fn a_corrupt_root_output_is_not_exported() {
-    use episcale::cli::ConfigArgs;
     use episcale::commands;
-    let dir = tempfile::tempdir().unwrap();
-    let cfg = ConfigArgs {
-        config: std::path::PathBuf::from("paper.toml"),
-        preset: Some("ci".into()),
-        sets: crate::common::temp_sets(dir.path()),
-        quiet: true,
-    };
-    commands::build(&["fig4b".into()], &cfg, false, false, 1).unwrap();
-    let fig = dir.path().join("figures/ci/fig4b.json");
-    let clean = std::fs::read(&fig).unwrap();
+    let (dir, cfg, fig, clean) = built_fig4b();
     let mut corrupted = 0;
     for e in std::fs::read_dir(dir.path().join("cache/entries")).unwrap().flatten() {
         let m: serde_json::Value =
