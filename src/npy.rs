@@ -11,7 +11,8 @@ pub struct Array {
     pub data: Vec<f64>,
 }
 
-fn header(descr: &str, shape: &[usize]) -> Vec<u8> {
+/// The magic, version and padded header of a .npy file (the data follows it).
+pub fn header(descr: &str, shape: &[usize]) -> Vec<u8> {
     let shape_s = match shape.len() {
         1 => format!("({},)", shape[0]),
         _ => format!("({})", shape.iter().map(|s| s.to_string()).collect::<Vec<_>>().join(", ")),

@@ -504,9 +504,6 @@ pub fn simulate(a: &SimulateArgs) -> Result<i32> {
     let m = &c.model;
     let phys = Physics { zeta: a.zeta.unwrap_or(m.zeta), ..crate::plan::physics_of(c) };
     let cells = a.cells.unwrap_or_else(|| n.n_cells(phys.radius));
-    if n.dt <= 0.0 || !n.dt.is_finite() {
-        bail!("error in --dt: expected a finite number > 0, found {}", n.dt);
-    }
     if 2 * n.margin + 1 > n.box_size {
         bail!(
             "error in --box: the patch (2 margin + 1 = {}) must fit in the box, found {}",

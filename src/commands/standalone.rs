@@ -126,20 +126,13 @@ pub fn sq(a: &SqArgs) -> Result<i32> {
         if a.shape.len() != 2 {
             bail!("error in {}: expected a 2-D array, found shape {:?}", field.display(), a.shape);
         }
+        crate::csvio::finite_grid(&field.display().to_string(), &a.data, a.shape[1])?;
         (a.data, a.shape[0], a.shape[1])
     } else {
         read_grid(field)?
     };
     if rows != cols {
         bail!("error in {}: expected a square periodic field, found {rows} x {cols}", field.display());
-    }
-    if let Some((i, _)) = data.iter().enumerate().find(|(_, v)| !v.is_finite()) {
-        bail!(
-            "error in {}: value at row {}, column {} is not finite (S(q) needs a complete field)",
-            field.display(),
-            i / cols + 1,
-            i % cols + 1
-        );
     }
     let n = rows;
     let box_l = l.unwrap_or(n as f64);

@@ -2,7 +2,7 @@
 //! against time (one thin line per run, coloured by its start), with each run's stationary
 //! start dashed in its colour. Seven small panels and a key, 2 columns.
 
-use super::{finite_range, register_fonts, tick, PALETTE};
+use super::{finite_range, tick, PALETTE};
 use anyhow::{anyhow, Result};
 use plotters::coord::Shift;
 use plotters::prelude::*;
@@ -166,10 +166,5 @@ where
 
 /// Render the drift figure of a panel summary to `<out>/<stem>.png` and `.svg`.
 pub fn drift_figure(s: &Value, out: &Path, stem: &str) -> Result<()> {
-    register_fonts();
-    let png = out.join(format!("{stem}.png"));
-    let svg = out.join(format!("{stem}.svg"));
-    draw(&BitMapBackend::new(&png, (FW, FH)).into_drawing_area(), s)?;
-    draw(&SVGBackend::new(&svg, (FW, FH)).into_drawing_area(), s)?;
-    Ok(())
+    super::png_and_svg(out, stem, (FW, FH), |a| draw(a, s), |a| draw(a, s))
 }

@@ -244,14 +244,23 @@ where
     Ok(())
 }
 
+/// Draw a figure of `size` px to `<out>/<stem>.png` and `<out>/<stem>.svg` (one closure per
+/// backend: plotters' backends are distinct types).
+pub(crate) fn png_and_svg(
+    out: &Path,
+    stem: &str,
+    size: (u32, u32),
+    png: impl FnOnce(&DrawingArea<BitMapBackend, Shift>) -> Result<()>,
+    svg: impl FnOnce(&DrawingArea<SVGBackend, Shift>) -> Result<()>,
+) -> Result<()> {
+    register_fonts();
+    png(&BitMapBackend::new(&out.join(format!("{stem}.png")), size).into_drawing_area())?;
+    svg(&SVGBackend::new(&out.join(format!("{stem}.svg")), size).into_drawing_area())
+}
+
 /// Render a line plot to `<out>/<stem>.png` and `.svg`.
 pub fn line_plot(p: &LinePlot, out: &Path, stem: &str) -> Result<()> {
-    register_fonts();
-    let png = out.join(format!("{stem}.png"));
-    let svg = out.join(format!("{stem}.svg"));
-    draw_lines(&BitMapBackend::new(&png, (W, H)).into_drawing_area(), p)?;
-    draw_lines(&SVGBackend::new(&svg, (W, H)).into_drawing_area(), p)?;
-    Ok(())
+    png_and_svg(out, stem, (W, H), |a| draw_lines(a, p), |a| draw_lines(a, p))
 }
 
 /// A heat map of an L x L field with outlines and a colour bar.
@@ -385,14 +394,9 @@ where
 }
 
 pub fn heat_map(h: &HeatMap, out: &Path, stem: &str) -> Result<()> {
-    register_fonts();
-    let png = out.join(format!("{stem}.png"));
-    let svg = out.join(format!("{stem}.svg"));
-    draw_heat(&BitMapBackend::new(&png, (W + 260, H)).into_drawing_area(), h, 400)?;
     // SVG: one rect per node is huge; draw at most 120 x 120 blocks, no outlines
     let h_svg = HeatMap { owner: None, ..h.clone() };
-    draw_heat(&SVGBackend::new(&svg, (W + 260, H)).into_drawing_area(), &h_svg, 120)?;
-    Ok(())
+    png_and_svg(out, stem, (W + 260, H), |a| draw_heat(a, h, 400), |a| draw_heat(a, &h_svg, 120))
 }
 
 fn arr(v: &Value) -> Vec<f64> {

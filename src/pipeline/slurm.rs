@@ -189,6 +189,13 @@ pub fn build(
     Ok(names)
 }
 
+impl Submitted {
+    /// The log file of task `t` of this job array.
+    fn task_log(&self, t: usize) -> String {
+        self.log_pattern.replace("%A", &self.job_id).replace("%a", &t.to_string())
+    }
+}
+
 /// Queue state of the given jobs: (job or task id, state, reason).
 fn queue(ids: &[String]) -> Result<Vec<(String, String, String)>> {
     if ids.is_empty() {
@@ -250,7 +257,7 @@ pub fn wait(engine: &Engine, sub: &Submission, cfg: &SlurmCfg, ui: &Ui) -> Resul
         for (t, nodes) in j.tasks.iter().enumerate() {
             for &i in nodes {
                 if !node_built(engine, i)? {
-                    let log = j.log_pattern.replace("%A", &j.job_id).replace("%a", &t.to_string());
+                    let log = j.task_log(t);
                     failed.push(format!("{} (job {}_{t}; log {log})", engine.graph.nodes[i].name, j.job_id));
                 }
             }
@@ -262,7 +269,7 @@ pub fn wait(engine: &Engine, sub: &Submission, cfg: &SlurmCfg, ui: &Ui) -> Resul
         let mut cancelled = Vec::new();
         for j in &sub.jobs {
             for (t, nodes) in j.tasks.iter().enumerate() {
-                let log = j.log_pattern.replace("%A", &j.job_id).replace("%a", &t.to_string());
+                let log = j.task_log(t);
                 let text = std::fs::read_to_string(&log).unwrap_or_default();
                 if text.contains("CANCELLED") || text.contains("Killed") {
                     let names: Vec<&str> = nodes.iter().map(|&i| engine.graph.nodes[i].name.as_str()).collect();

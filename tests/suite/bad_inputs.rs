@@ -23,17 +23,7 @@ struct Case {
 
 fn write_npy(path: &Path, shape: &str, dtype: &str, values: &str) {
     let shape: Vec<usize> = shape.split(',').map(|s| s.parse().unwrap()).collect();
-    let shape_s = if shape.len() == 1 {
-        format!("({},)", shape[0])
-    } else {
-        format!("({})", shape.iter().map(|s| s.to_string()).collect::<Vec<_>>().join(", "))
-    };
-    let mut h = format!("{{'descr': '{dtype}', 'fortran_order': False, 'shape': {shape_s}, }}");
-    h.push_str(&" ".repeat((64 - (10 + h.len() + 1) % 64) % 64));
-    h.push('\n');
-    let mut b = b"\x93NUMPY\x01\x00".to_vec();
-    b.extend_from_slice(&(h.len() as u16).to_le_bytes());
-    b.extend_from_slice(h.as_bytes());
+    let mut b = episcale::npy::header(dtype, &shape);
     for v in values.split_whitespace() {
         let x: f64 = v.parse().unwrap();
         match dtype {
