@@ -256,6 +256,8 @@ pub enum PanelKind {
     ExpGr,
     /// A speed-accuracy study (`[studies]`), not a paper panel.
     Study,
+    /// A sweep over activity and packing (`[sweeps]`), beyond the paper.
+    Sweep,
     /// The drifting observables of a scenario's runs against time, from every start, with the
     /// stationary part marked (not a paper panel: the evidence behind every verdict).
     Drift,
@@ -415,6 +417,36 @@ pub struct StudyCfg {
     pub d_large: f64,
 }
 
+/// A sweep over the model plane (target `sweep-<name>`): every (zeta, packing) point runs
+/// `numerics.seeds` independent runs like a panel's replicates (same stationarity rule, same
+/// analyses), and the sweep tests a relation between their key numbers.
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct SweepCfg {
+    pub scenario: String,
+    /// Activities (model.zeta) of the grid.
+    pub zeta: Vec<f64>,
+    /// Packing fractions of the grid.
+    pub packing: Vec<f64>,
+    /// Patch margin per packing value (same length as `packing`); empty: numerics.margin.
+    #[serde(default)]
+    pub margin: Vec<usize>,
+    #[serde(default)]
+    pub numerics: NumericsOverride,
+    /// Text of what the sweep tests (report and README).
+    pub description: String,
+}
+
+/// The numerics of a sweep's packing column `j` (its packing and margin on `base`).
+pub fn sweep_numerics(base: &Numerics, sw: &SweepCfg, j: usize) -> Numerics {
+    let mut n = base.clone();
+    n.packing = sw.packing[j];
+    if let Some(&m) = sw.margin.get(j) {
+        n.margin = m;
+    }
+    n
+}
+
 /// The numerics key a study varies.
 #[derive(Debug, Clone, Copy, Serialize, Deserialize, PartialEq, Eq)]
 #[serde(rename_all = "snake_case")]
@@ -503,6 +535,8 @@ pub struct Config {
     pub claims: BTreeMap<String, Claim>,
     #[serde(default)]
     pub studies: BTreeMap<String, StudyCfg>,
+    #[serde(default)]
+    pub sweeps: BTreeMap<String, SweepCfg>,
     pub slurm: SlurmCfg,
     #[serde(default)]
     pub presets: BTreeMap<String, toml::Table>,
@@ -923,6 +957,35 @@ pub fn validate(c: &Config, origin: &str) -> Result<()> {
                 &format!("whole numbers of seeds between 1 and the {have} seeds in the study's numerics.seeds"),
                 format!("{:?}", st.values),
             )?;
+        }
+    }
+    for (name, sw) in &c.sweeps {
+        let at = |k: &str| format!("sweeps.{name}.{k}");
+        v.check(c.scenarios.contains_key(&sw.scenario), &at("scenario"), "a scenario", format!("`{}`", sw.scenario))?;
+        for (k, vals) in [("zeta", &sw.zeta), ("packing", &sw.packing)] {
+            v.check(
+                !vals.is_empty() && vals.iter().all(|x| x.is_finite() && *x > 0.0),
+                &at(k),
+                "a non-empty list of finite numbers > 0",
+                format!("{vals:?}"),
+            )?;
+            v.check(
+                vals.windows(2).all(|w| w[0] < w[1]),
+                &at(k),
+                "values in increasing order, each once",
+                format!("{vals:?}"),
+            )?;
+        }
+        v.check(
+            sw.margin.is_empty() || sw.margin.len() == sw.packing.len(),
+            &at("margin"),
+            &format!("one margin per packing value ({}) or none", sw.packing.len()),
+            format!("{} values", sw.margin.len()),
+        )?;
+        let base = c.numerics.apply(&c.scenarios[&sw.scenario].numerics).apply(&sw.numerics);
+        for (j, &p) in sw.packing.iter().enumerate() {
+            let n = sweep_numerics(&base, sw, j);
+            validate_numerics(&v, &format!("sweeps.{name}.numerics (packing = {p})"), &n, m)?;
         }
     }
     v.check(c.slurm.throttle >= 1, "slurm.throttle", "at least 1", c.slurm.throttle)?;

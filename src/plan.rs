@@ -458,5 +458,79 @@ pub fn plan(loaded: &Loaded) -> Result<Plan> {
         g.add_target(name.clone(), vec![r]);
         studies.insert(name, r);
     }
+    // sweeps: `sweep-<name>`, never part of `all`
+    for (swname, sw) in &c.sweeps {
+        let sc = &c.scenarios[&sw.scenario];
+        let base = c.numerics.apply(&sc.numerics).apply(&sw.numerics);
+        let wp = to_value(WincorrParams { wincorr: c.analysis.wincorr.clone(), radius: c.model.radius })?;
+        let pp = to_value(PressureParams { pressure: c.analysis.pressure.clone() })?;
+        let gp = to_value(GrParams { gr: c.analysis.gr.clone(), radius: c.model.radius })?;
+        let qp =
+            to_value(SqParams { sq: c.analysis.sq.clone(), field: c.analysis.pressure.field, radius: c.model.radius })?;
+        let shp = to_value(crate::stages::sweep::ShapeParams { min_area: 10 })?;
+        let mut inputs = Vec::new();
+        let mut points = Vec::new();
+        for &zeta in &sw.zeta {
+            for (j, &packing) in sw.packing.iter().enumerate() {
+                let k = points.len();
+                let n = crate::config::sweep_numerics(&base, sw, j);
+                let mut phys = physics_of(c);
+                phys.zeta = zeta;
+                points.push(crate::stages::sweep::PointSpec {
+                    zeta,
+                    packing,
+                    cells: n.n_cells(phys.radius),
+                    margin: n.margin,
+                });
+                for &seed in &n.seeds {
+                    let spec = run_spec(phys, &n, seed);
+                    let tn = format!("sweep-{swname}/zeta{zeta}/packing{packing}/seed{seed}");
+                    let t = g.add(format!("simulate/{tn}"), "simulate", to_value(&spec)?, vec![])?;
+                    let st =
+                        g.add(format!("stationarity/{tn}"), "stationarity", stp.clone(), vec![("traj".into(), t)])?;
+                    let pr = g.add(format!("pressure/{tn}"), "pressure", pp.clone(), vec![("traj".into(), t)])?;
+                    let both = |extra: Vec<(String, NodeIx)>| {
+                        let mut v = vec![("traj".to_string(), t), ("stationary".to_string(), st)];
+                        v.extend(extra);
+                        v
+                    };
+                    let gr = g.add(format!("gr/{tn}"), "gr", gp.clone(), both(vec![("pressure".into(), pr)]))?;
+                    let w = g.add(format!("wincorr/{tn}"), "wincorr", wp.clone(), both(vec![]))?;
+                    let q = g.add(format!("sq/{tn}"), "sq", qp.clone(), both(vec![]))?;
+                    let sh = g.add(format!("shape/{tn}"), "shape", shp.clone(), both(vec![]))?;
+                    for (kind, node) in [("wincorr", w), ("gr", gr), ("sq", q), ("stationary", st), ("shape", sh)] {
+                        inputs.push((format!("p{k:02}/{kind}/seed{seed}"), node));
+                    }
+                }
+            }
+        }
+        // the paper's three points, where the sweep's grid holds them
+        let zeta_of = |s: &str| c.scenarios.get(s).and_then(|x| x.zeta).unwrap_or(c.model.zeta);
+        let packing_of = |s: &str| c.numerics.apply(&c.scenarios[s].numerics).packing;
+        let paper_points = ["base", "low_activity", "low_packing"]
+            .iter()
+            .filter(|s| c.scenarios.contains_key(**s))
+            .map(|s| (zeta_of(s), packing_of(s), s.to_string()))
+            .collect();
+        let sp = to_value(crate::stages::sweep::SweepParams {
+            sweep: swname.clone(),
+            description: sw.description.clone(),
+            preset: loaded.preset.clone(),
+            zeta: sw.zeta.clone(),
+            packing: sw.packing.clone(),
+            box_size: base.box_size,
+            t_end: base.t_end,
+            seeds: base.seeds.clone(),
+            points,
+            r_excl: c.analysis.gr.r_excl,
+            paper_points,
+        })?;
+        let name = format!("sweep-{swname}");
+        let summary = g.add(format!("sweep/{swname}"), "sweep", sp, inputs)?;
+        let rp = to_value(RenderParams { panel: name.clone(), kind: PanelKind::Sweep })?;
+        let r = g.add(format!("render/{name}"), "render_sweep", rp, vec![("summary".to_string(), summary)])?;
+        g.add_target(name.clone(), vec![r]);
+        studies.insert(name, r);
+    }
     Ok(Plan { graph: g, panels, studies, unavailable })
 }

@@ -4,6 +4,7 @@
 
 pub mod equil;
 pub mod global;
+pub mod mechanism;
 pub mod pressure;
 pub mod rdf;
 pub mod sq;

@@ -81,6 +81,10 @@ pub fn build_with(
     }
     let engine = Engine { graph: &plan.graph, registry: &registry, store: &store };
     let ix: Vec<NodeIx> = roots.iter().map(|r| r.1).collect();
+    if roots.iter().any(|(t, _)| t.starts_with("sweep-")) {
+        // a sweep says what it costs before it runs
+        println!("{}", simulation_cost(&engine, &store, &ix)?);
+    }
     if dry_run {
         let ex = engine.explain(&ix)?;
         let mut n = 0;
@@ -126,6 +130,60 @@ pub fn build_with(
         eprintln!("not built: {p}: {why}");
     }
     Ok(0)
+}
+
+/// Cell-node updates of one run (relaxation and active run: the same kernel).
+fn node_updates(spec: &crate::model::run::RunSpec) -> f64 {
+    let n = &spec.numerics;
+    let side = (2 * n.margin + 1) as f64;
+    n.cells as f64 * side * side * ((n.relax + n.t_end) / n.dt).round()
+}
+
+/// What the simulations behind `roots` cost: runs cached and to run, their cell-node updates,
+/// and the time to expect at the rate the cached runs measured (CPU seconds, from their
+/// manifests; informative, in no key).
+pub fn simulation_cost(engine: &Engine, store: &Store, roots: &[NodeIx]) -> Result<String> {
+    let ex = engine.explain(roots)?;
+    let (mut cached, mut todo, mut todo_updates) = (0usize, 0usize, 0.0f64);
+    let mut rates = Vec::new();
+    for (i, f) in &ex {
+        let node = &engine.graph.nodes[*i];
+        if node.stage != "simulate" && node.stage != "simulate_probe" {
+            continue;
+        }
+        let spec: crate::model::run::RunSpec = serde_json::from_value(node.params.clone())?;
+        let u = node_updates(&spec);
+        match f {
+            Freshness::Fresh(k) => {
+                cached += 1;
+                if let Some(cpu) = store.manifest(k).and_then(|m| m.cpu_seconds).filter(|c| *c > 0.0) {
+                    rates.push(u / cpu);
+                }
+            }
+            Freshness::Dirty(_) => {
+                todo += 1;
+                todo_updates += u;
+            }
+        }
+    }
+    let cores = std::thread::available_parallelism().map(|n| n.get()).unwrap_or(1) as f64;
+    let (rate, source) = if rates.is_empty() {
+        // no cached run to measure from: 60 M cell-node updates per CPU-second, this 2-core
+        // machine's quick-build figure (README "Speed")
+        (60e6, "assumed (no cached run of this target to measure from)".to_string())
+    } else {
+        rates.sort_by(f64::total_cmp);
+        (rates[rates.len() / 2], format!("median of {} cached runs of this target", rates.len()))
+    };
+    let cpu_h = todo_updates / rate / 3600.0;
+    Ok(format!(
+        "cost: {} simulation(s), {cached} cached, {todo} to run: {:.3e} cell-node updates, {:.1} CPU-hours at {:.0} M updates per CPU-second ({source}), about {:.1} h on {cores} cores",
+        cached + todo,
+        todo_updates,
+        cpu_h,
+        rate / 1e6,
+        cpu_h / cores
+    ))
 }
 
 pub fn list(cfg: &ConfigArgs) -> Result<i32> {

@@ -12,6 +12,7 @@ use serde_json::Value;
 use std::path::Path;
 
 pub mod drift;
+pub mod sweep;
 
 static FONT: &[u8] = include_bytes!("../../assets/fonts/DejaVuSans.ttf");
 
@@ -601,6 +602,7 @@ pub fn render_panel(
             )
         }
         K::Drift => drift::drift_figure(s, out, panel),
+        K::Sweep => Err(anyhow!("a sweep is drawn by its own stage (`render_sweep`), not from a panel summary")),
         K::Study => {
             let rows = s["rows"].as_array().cloned().unwrap_or_default();
             let param = s["param"].as_str().unwrap_or("?").to_string();

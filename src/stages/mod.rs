@@ -9,6 +9,7 @@ pub mod panel;
 pub mod simulate;
 pub mod stationarity;
 pub mod study;
+pub mod sweep;
 pub mod tfm;
 
 use crate::pipeline::synthetic::Synthetic;
@@ -33,6 +34,9 @@ pub fn registry() -> Registry {
     r.add(Box::new(panel::Render));
     r.add(Box::new(study::SimulateProbe));
     r.add(Box::new(study::Study));
+    r.add(Box::new(sweep::Shape));
+    r.add(Box::new(sweep::Sweep));
+    r.add(Box::new(sweep::RenderSweep));
     r.add(Box::new(Synthetic));
     r
 }

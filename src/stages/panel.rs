@@ -218,6 +218,45 @@ fn key(value: Option<f64>, per: Vec<Option<f64>>, boot: Option<(f64, f64)>, unit
     }
 }
 
+/// The segregation length of replicate g(r) curves: read off the mean g_cross, its error from
+/// the replicates (panels and sweeps share it).
+pub fn segregation_key(reps: &[GrSummary], r_excl: f64) -> KeyNumber {
+    let r = &reps[0].r_center;
+    let dr = r.get(1).map(|x| x - r[0]).unwrap_or(0.0);
+    let seg_of = |c: &[Vec<f64>]| rdf::segregation_length(r, &mean_sem_curves(c).0, dr, r_excl).map(|s| s.1);
+    let hls: Vec<Vec<f64>> = reps.iter().map(|x| x.g_hl.clone()).collect();
+    let boot = stats::bootstrap(&hls, 1000, 17, |s| seg_of(s));
+    key(
+        seg_of(&hls),
+        reps.iter().map(|x| x.segregation_length_interp).collect(),
+        boot,
+        "cell diameters",
+        "first upward crossing of g_cross through 1 beyond r_excl (interpolated)",
+    )
+}
+
+/// The crossover d* of replicate r(d) curves (trusted windows only), read off the mean curve,
+/// its error from the replicates (panels and sweeps share it).
+pub fn crossover_key(reps: &[WincorrSummary]) -> KeyNumber {
+    let d = &reps[0].d;
+    let ok: Vec<bool> = reps[0].too_few_windows.iter().map(|x| !x).collect();
+    let rs: Vec<Vec<f64>> = reps.iter().map(|x| x.r.iter().map(|v| v.unwrap_or(f64::NAN)).collect()).collect();
+    let cross_of = |c: &[Vec<f64>]| {
+        let mc = mean_sem_curves(c).0;
+        let (dd, rr): (Vec<f64>, Vec<f64>) =
+            d.iter().zip(&mc).zip(&ok).filter(|x| *x.1).map(|x| (*x.0 .0, *x.0 .1)).unzip();
+        wincorr::crossover(&dd, &rr)
+    };
+    let boot = stats::bootstrap(&rs, 1000, 23, |s| cross_of(s));
+    key(
+        cross_of(&rs),
+        reps.iter().map(|x| x.crossover_d).collect(),
+        boot,
+        "cell diameters",
+        "sign change + -> - of the replicate-mean r(d), linear interpolation; null = none in range",
+    )
+}
+
 fn mean_sem_curves(curves: &[Vec<f64>]) -> (Vec<f64>, Vec<f64>) {
     let n = curves[0].len();
     let col = |i: usize| -> Vec<f64> { curves.iter().map(|c| c[i]).collect() };
@@ -266,17 +305,7 @@ impl Stage for PanelSummary {
                 if reps.iter().any(|x| x.too_few_cells) {
                     flags.push("too_few_cells: a frame had fewer high or low cells than analysis.gr.min_cells".into());
                 }
-                let seg_of =
-                    |c: &[Vec<f64>]| rdf::segregation_length(&r, &mean_sem_curves(c).0, dr, p.r_excl).map(|s| s.1);
-                let hls: Vec<Vec<f64>> = reps.iter().map(|x| x.g_hl.clone()).collect();
-                let boot = stats::bootstrap(&hls, 1000, 17, |s| seg_of(s));
-                let seg = key(
-                    seg_of(&hls),
-                    reps.iter().map(|x| x.segregation_length_interp).collect(),
-                    boot,
-                    "cell diameters",
-                    "first upward crossing of g_cross through 1 beyond r_excl (interpolated)",
-                );
+                let seg = segregation_key(&reps, p.r_excl);
                 let gmax = key(
                     rdf::max_position(&r, &hl, dr, p.r_excl),
                     reps.iter().map(|x| x.g_cross_max_r).collect(),
@@ -304,20 +333,7 @@ impl Stage for PanelSummary {
                 if ok.iter().any(|o| !o) {
                     flags.push("too_few_windows: window sizes with fewer than analysis.wincorr.min_windows windows per frame are drawn hollow and excluded from the crossover".into());
                 }
-                let cross_of = |c: &[Vec<f64>]| {
-                    let mc = mean_sem_curves(c).0;
-                    let (dd, rr): (Vec<f64>, Vec<f64>) =
-                        d.iter().zip(&mc).zip(&ok).filter(|x| *x.1).map(|x| (*x.0 .0, *x.0 .1)).unzip();
-                    wincorr::crossover(&dd, &rr)
-                };
-                let boot = stats::bootstrap(&rs, 1000, 23, |s| cross_of(s));
-                let cross = key(
-                    cross_of(&rs),
-                    reps.iter().map(|x| x.crossover_d).collect(),
-                    boot,
-                    "cell diameters",
-                    "sign change + -> - of the replicate-mean r(d), linear interpolation; null = none in range",
-                );
+                let cross = crossover_key(&reps);
                 let at = |target: f64| -> Value {
                     let i = (0..d.len())
                         .filter(|&i| ok[i])

@@ -1,0 +1,448 @@
+//! The mechanism sweep as one double-column figure (17.8 cm at 300 dpi, 2100 px wide; text
+//! 30-34 px = 7-8 pt): (a) d* against l_seg with y = x and the fitted line, (b) where the
+//! paper's claims live in the plane (regions decided from the signs of r at the smallest and
+//! largest windows), (c) d*, (d) l_seg, (e) r at the smallest window, (f) r at the largest.
+//! Maps: zeta (log-spaced columns) x packing (rows); sequential viridis for lengths, a diverging
+//! cool-warm map centred on 0 with symmetric limits for r; the paper's three points ringed.
+//! Pure: draws a typed [`SweepSummary`], reads no files.
+
+use super::png_and_svg;
+use crate::analysis::mechanism::{PointNumber, Region, SweepPoint, SweepSummary};
+use anyhow::{anyhow, Result};
+use plotters::coord::Shift;
+use plotters::prelude::*;
+use plotters::style::colors::colormaps::ViridisRGB;
+use std::path::Path;
+
+const FW: u32 = 2100;
+const FH: u32 = 1500;
+const TXT: u32 = 30;
+const LETTER: u32 = 40;
+
+fn e<E: std::fmt::Debug>(x: E) -> anyhow::Error {
+    anyhow!("{x:?}")
+}
+
+/// Moreland's cool-warm diverging map (control points in sRGB), t in [0, 1], white-ish at 0.5.
+fn coolwarm(t: f64) -> RGBColor {
+    const C: [(f64, f64, f64); 9] = [
+        (59.0, 76.0, 192.0),
+        (98.0, 130.0, 234.0),
+        (141.0, 176.0, 254.0),
+        (184.0, 208.0, 249.0),
+        (221.0, 221.0, 221.0),
+        (245.0, 196.0, 173.0),
+        (244.0, 154.0, 123.0),
+        (222.0, 96.0, 77.0),
+        (180.0, 4.0, 38.0),
+    ];
+    let x = t.clamp(0.0, 1.0) * 8.0;
+    let i = (x.floor() as usize).min(7);
+    let f = x - i as f64;
+    let m = |a: f64, b: f64| (a + (b - a) * f).round() as u8;
+    RGBColor(m(C[i].0, C[i + 1].0), m(C[i].1, C[i + 1].1), m(C[i].2, C[i + 1].2))
+}
+
+fn viridis(t: f64) -> RGBColor {
+    ViridisRGB::get_color_normalized(t.clamp(0.0, 1.0) as f32, 0.0, 1.0)
+}
+
+/// Text colour readable on a fill.
+fn ink_on(c: RGBColor) -> RGBColor {
+    let l = 0.2126 * c.0 as f64 + 0.7152 * c.1 as f64 + 0.0722 * c.2 as f64;
+    if l < 120.0 {
+        WHITE
+    } else {
+        BLACK
+    }
+}
+
+fn region_fill(r: Region) -> RGBColor {
+    match r {
+        Region::PositiveAllScales => RGBColor(230, 159, 0),
+        Region::Crossover => RGBColor(0, 158, 115),
+        Region::NegativeAllScales => RGBColor(86, 180, 233),
+        Region::Undecided => RGBColor(200, 200, 200),
+        Region::NotStationary => WHITE,
+    }
+}
+
+fn fmt_num(n: &PointNumber) -> String {
+    match (n.value, n.err) {
+        (Some(v), Some(er)) => format!("{v:.1}±{er:.1}"),
+        (Some(v), None) => format!("{v:.1}"),
+        _ => "none".into(),
+    }
+}
+
+/// One map: a value per point, its text, and a colour per value.
+struct MapSpec<'a> {
+    letter: &'a str,
+    title: String,
+    value: &'a dyn Fn(&SweepPoint) -> Option<f64>,
+    text: &'a dyn Fn(&SweepPoint) -> String,
+    colour: &'a dyn Fn(f64) -> RGBColor,
+    /// Colour-bar limits and its label.
+    limits: (f64, f64),
+    bar_label: String,
+}
+
+fn point_at(s: &SweepSummary, i: usize, j: usize) -> Option<&SweepPoint> {
+    s.points.iter().find(|p| p.zeta == s.zeta[i] && p.packing == s.packing[j])
+}
+
+fn draw_map<DB: DrawingBackend>(area: &DrawingArea<DB, Shift>, s: &SweepSummary, m: &MapSpec) -> Result<()>
+where
+    DB::ErrorType: 'static,
+{
+    let (w, h) = area.dim_in_pixel();
+    let (left, top, bottom, bar) = (150i32, 70i32, 110i32, 120i32);
+    let (pw, ph) = (w as i32 - left - bar - 20, h as i32 - top - bottom);
+    let (nz, np) = (s.zeta.len() as i32, s.packing.len() as i32);
+    let (cw, ch) = (pw / nz, ph / np);
+    let font = ("sans-serif", TXT).into_font();
+    area.draw(&Text::new(m.letter.to_string(), (10, 10), ("sans-serif", LETTER).into_font().style(FontStyle::Bold)))
+        .map_err(e)?;
+    area.draw(&Text::new(m.title.clone(), (left, 22), font.clone())).map_err(e)?;
+    for i in 0..nz {
+        for j in 0..np {
+            let (x0, y0) = (left + i * cw, top + (np - 1 - j) * ch);
+            let p = point_at(s, i as usize, j as usize);
+            let v = p.and_then(|p| (m.value)(p));
+            let fill = match (p, v) {
+                (Some(p), _) if !p.stationary => WHITE,
+                (_, Some(v)) => (m.colour)(v),
+                _ => RGBColor(235, 235, 235),
+            };
+            area.draw(&Rectangle::new([(x0, y0), (x0 + cw, y0 + ch)], fill.filled())).map_err(e)?;
+            if p.is_some_and(|p| !p.stationary) {
+                // hatched: not stationary by t_end, not placed
+                for k in (0..cw + ch).step_by(18) {
+                    let a = (x0 + k.min(cw), y0 + (k - cw).max(0));
+                    let b = (x0 + (k - ch).max(0), y0 + k.min(ch));
+                    area.draw(&PathElement::new(vec![a, b], RGBColor(170, 170, 170).stroke_width(2))).map_err(e)?;
+                }
+            }
+            area.draw(&Rectangle::new([(x0, y0), (x0 + cw, y0 + ch)], WHITE.stroke_width(2))).map_err(e)?;
+            if let Some(p) = p {
+                let t = (m.text)(p);
+                let ink = if p.stationary { ink_on(fill) } else { BLACK };
+                let style = font.clone().color(&ink).pos(plotters::style::text_anchor::Pos::new(
+                    plotters::style::text_anchor::HPos::Center,
+                    plotters::style::text_anchor::VPos::Center,
+                ));
+                for (li, line) in t.lines().enumerate() {
+                    let dy = (li as i32 - (t.lines().count() as i32 - 1) / 2) * (TXT as i32 + 4)
+                        - if t.lines().count() == 2 { (TXT as i32) / 2 } else { 0 };
+                    area.draw(&Text::new(line.to_string(), (x0 + cw / 2, y0 + ch / 2 + dy), style.clone()))
+                        .map_err(e)?;
+                }
+            }
+            if s.paper_points.iter().any(|(z, pk, _)| *z == s.zeta[i as usize] && *pk == s.packing[j as usize]) {
+                area.draw(&Rectangle::new([(x0 + 4, y0 + 4), (x0 + cw - 4, y0 + ch - 4)], BLACK.stroke_width(4)))
+                    .map_err(e)?;
+            }
+        }
+    }
+    // axes: tick labels at the cell centres
+    let centre = plotters::style::text_anchor::Pos::new(
+        plotters::style::text_anchor::HPos::Center,
+        plotters::style::text_anchor::VPos::Top,
+    );
+    for (i, z) in s.zeta.iter().enumerate() {
+        let x = left + i as i32 * cw + cw / 2;
+        area.draw(&Text::new(format!("{:.1}", z * 1e3), (x, top + ph + 8), font.clone().color(&BLACK).pos(centre)))
+            .map_err(e)?;
+    }
+    area.draw(&Text::new(
+        "activity ζ (10⁻³)".to_string(),
+        (left + pw / 2, top + ph + 50),
+        font.clone().color(&BLACK).pos(centre),
+    ))
+    .map_err(e)?;
+    let right = plotters::style::text_anchor::Pos::new(
+        plotters::style::text_anchor::HPos::Right,
+        plotters::style::text_anchor::VPos::Center,
+    );
+    for (j, p) in s.packing.iter().enumerate() {
+        let y = top + (np - 1 - j as i32) * ch + ch / 2;
+        area.draw(&Text::new(format!("{p:.1}"), (left - 10, y), font.clone().color(&BLACK).pos(right))).map_err(e)?;
+    }
+    area.draw(&Text::new(
+        "packing".to_string(),
+        (left - 80, top + ph / 2),
+        font.clone().transform(FontTransform::Rotate270).color(&BLACK).pos(centre),
+    ))
+    .map_err(e)?;
+    // colour bar: as tall as the map
+    let (bx, bw) = (left + pw + 20, 26);
+    if m.limits.1 > m.limits.0 {
+        for k in 0..ph {
+            let t = 1.0 - k as f64 / ph as f64;
+            let v = m.limits.0 + t * (m.limits.1 - m.limits.0);
+            area.draw(&Rectangle::new([(bx, top + k), (bx + bw, top + k + 1)], (m.colour)(v).filled())).map_err(e)?;
+        }
+        let left_mid = plotters::style::text_anchor::Pos::new(
+            plotters::style::text_anchor::HPos::Left,
+            plotters::style::text_anchor::VPos::Center,
+        );
+        for (v, y) in [(m.limits.1, top), (m.limits.0, top + ph)] {
+            area.draw(&Text::new(format!("{v:.2}"), (bx + bw + 6, y), font.clone().color(&BLACK).pos(left_mid)))
+                .map_err(e)?;
+        }
+        area.draw(&Text::new(
+            m.bar_label.clone(),
+            (bx + bw + 6, top + ph / 2),
+            font.clone().color(&BLACK).pos(left_mid),
+        ))
+        .map_err(e)?;
+    }
+    Ok(())
+}
+
+fn draw_regions<DB: DrawingBackend>(area: &DrawingArea<DB, Shift>, s: &SweepSummary) -> Result<()>
+where
+    DB::ErrorType: 'static,
+{
+    let text = |p: &SweepPoint| {
+        let short = match p.region {
+            Region::PositiveAllScales => "+ all",
+            Region::Crossover => "cross",
+            Region::NegativeAllScales => "− all",
+            Region::Undecided => "?",
+            Region::NotStationary => "drift",
+        };
+        short.to_string()
+    };
+    let value = |p: &SweepPoint| Some(p.region as usize as f64);
+    let colour = |v: f64| {
+        let r = [
+            Region::PositiveAllScales,
+            Region::Crossover,
+            Region::NegativeAllScales,
+            Region::Undecided,
+            Region::NotStationary,
+        ];
+        region_fill(r[(v as usize).min(4)])
+    };
+    draw_map(
+        area,
+        s,
+        &MapSpec {
+            letter: "b",
+            title: "sign of r at the smallest / largest window".into(),
+            value: &value,
+            text: &text,
+            colour: &colour,
+            limits: (0.0, 0.0),
+            bar_label: String::new(),
+        },
+    )?;
+    // legend under the title
+    let (w, _) = area.dim_in_pixel();
+    let items = [
+        (Region::PositiveAllScales, "+ all: positive at all scales"),
+        (Region::Crossover, "cross: + small, − large"),
+        (Region::NegativeAllScales, "− all: negative"),
+        (Region::Undecided, "?: undecided"),
+    ];
+    let font = ("sans-serif", 26).into_font();
+    for (k, (r, label)) in items.iter().enumerate() {
+        let (x, y) = (w as i32 - 430, 80 + k as i32 * 40);
+        area.draw(&Rectangle::new([(x, y), (x + 26, y + 26)], region_fill(*r).filled())).map_err(e)?;
+        area.draw(&Text::new(label.to_string(), (x + 34, y), font.clone())).map_err(e)?;
+    }
+    Ok(())
+}
+
+fn draw_relation<DB: DrawingBackend>(area: &DrawingArea<DB, Shift>, s: &SweepSummary) -> Result<()>
+where
+    DB::ErrorType: 'static,
+{
+    area.draw(&Text::new("a", (10, 10), ("sans-serif", LETTER).into_font().style(FontStyle::Bold))).map_err(e)?;
+    let pts: Vec<&SweepPoint> = s.relation_points.iter().map(|&i| &s.points[i]).collect();
+    let hi = pts
+        .iter()
+        .flat_map(|p| {
+            [
+                p.segregation.value.unwrap_or(0.0) + p.segregation.err.unwrap_or(0.0),
+                p.crossover.value.unwrap_or(0.0) + p.crossover.err.unwrap_or(0.0),
+            ]
+        })
+        .fold(4.0f64, f64::max)
+        * 1.1;
+    let area = area.margin(50, 10, 30, 10);
+    let mut chart = ChartBuilder::on(&area)
+        .x_label_area_size(80)
+        .y_label_area_size(100)
+        .build_cartesian_2d(0.0..hi, 0.0..hi)
+        .map_err(e)?;
+    chart
+        .configure_mesh()
+        .disable_mesh()
+        .x_desc("segregation length l_seg (D)")
+        .y_desc("crossover d* (D)")
+        .label_style(("sans-serif", TXT))
+        .axis_desc_style(("sans-serif", TXT + 2))
+        .x_labels(6)
+        .y_labels(6)
+        .draw()
+        .map_err(e)?;
+    chart
+        .draw_series(std::iter::once(PathElement::new(vec![(0.0, 0.0), (hi, hi)], BLACK.stroke_width(2))))
+        .map_err(e)?
+        .label("y = x")
+        .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 30, y)], BLACK.stroke_width(2)));
+    if let Some(f) = &s.relation.fit {
+        let c = RGBColor(213, 94, 0);
+        chart
+            .draw_series(std::iter::once(PathElement::new(
+                vec![(0.0, f.intercept), (hi, f.intercept + f.slope * hi)],
+                c.stroke_width(3),
+            )))
+            .map_err(e)?
+            .label(format!("fit: slope {:.2} [{:.2}, {:.2}]", f.slope, f.slope_95[0], f.slope_95[1]))
+            .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 30, y)], c.stroke_width(3)));
+    }
+    let blue = RGBColor(0, 114, 178);
+    for p in &pts {
+        let (x, y) = (p.segregation.value.unwrap(), p.crossover.value.unwrap());
+        let (ex, ey) = (p.segregation.err.unwrap_or(0.0), p.crossover.err.unwrap_or(0.0));
+        chart
+            .draw_series([
+                PathElement::new(vec![(x - ex, y), (x + ex, y)], blue.stroke_width(2)),
+                PathElement::new(vec![(x, y - ey), (x, y + ey)], blue.stroke_width(2)),
+            ])
+            .map_err(e)?;
+        let paper = s.paper_points.iter().any(|(z, pk, _)| *z == p.zeta && *pk == p.packing);
+        chart
+            .draw_series(std::iter::once(Circle::new(
+                (x, y),
+                if paper { 11 } else { 8 },
+                if paper { BLACK.filled() } else { blue.filled() },
+            )))
+            .map_err(e)?;
+    }
+    chart
+        .configure_series_labels()
+        .position(SeriesLabelPosition::UpperLeft)
+        .label_font(("sans-serif", TXT))
+        .background_style(WHITE.mix(0.9))
+        .border_style(BLACK.mix(0.3))
+        .draw()
+        .map_err(e)?;
+    Ok(())
+}
+
+fn draw<DB: DrawingBackend>(root: &DrawingArea<DB, Shift>, s: &SweepSummary) -> Result<()>
+where
+    DB::ErrorType: 'static,
+{
+    root.fill(&WHITE).map_err(e)?;
+    let (top, rest) = root.split_vertically(60);
+    let title = format!(
+        "Mechanism sweep ({}): L = {}, t_end = {}, {} seeds per point, stationary frames only; verdict: {}",
+        s.preset,
+        s.box_size,
+        s.t_end,
+        s.seeds.len(),
+        s.relation.verdict.replace('_', " ")
+    );
+    top.draw(&Text::new(title, (20, 14), ("sans-serif", TXT + 2).into_font())).map_err(e)?;
+    let cells = rest.split_evenly((2, 3));
+    draw_relation(&cells[0], s)?;
+    draw_regions(&cells[1], s)?;
+    let lengths = s
+        .points
+        .iter()
+        .filter(|p| p.stationary)
+        .flat_map(|p| [p.crossover.value, p.segregation.value])
+        .flatten()
+        .fold(0.0f64, f64::max)
+        .max(1.0);
+    let rmax = s
+        .points
+        .iter()
+        .filter(|p| p.stationary)
+        .flat_map(|p| [p.r_small.value, p.r_large.value])
+        .flatten()
+        .fold(0.0f64, |a, v| a.max(v.abs()))
+        .max(0.01);
+    let seq = move |v: f64| viridis(v / lengths);
+    let div = move |v: f64| coolwarm(0.5 + v / (2.0 * rmax));
+    let crossing = |p: &SweepPoint| {
+        let mut t = fmt_num(&p.crossover);
+        if p.crossover.value.is_none() {
+            t = match p.d_range {
+                Some([a, b]) => format!("none in\n{a:.1}-{b:.1}"),
+                None => "no window".into(),
+            };
+        } else if p.crossover.runs_with < p.crossover.runs {
+            t = format!("{t}\n{} of {}", p.crossover.runs_with, p.crossover.runs);
+        }
+        t
+    };
+    draw_map(
+        &cells[2],
+        s,
+        &MapSpec {
+            letter: "c",
+            title: "crossover d* (D)".into(),
+            value: &|p| p.crossover.value,
+            text: &crossing,
+            colour: &seq,
+            limits: (0.0, lengths),
+            bar_label: "D".into(),
+        },
+    )?;
+    draw_map(
+        &cells[3],
+        s,
+        &MapSpec {
+            letter: "d",
+            title: "segregation length l_seg (D)".into(),
+            value: &|p| p.segregation.value,
+            text: &|p| fmt_num(&p.segregation),
+            colour: &seq,
+            limits: (0.0, lengths),
+            bar_label: "D".into(),
+        },
+    )?;
+    let r_text = |n: &PointNumber, d: Option<f64>| match (n.value, n.err) {
+        (Some(v), Some(er)) => format!("{v:.3}\n±{er:.3} ({:.1} D)", d.unwrap_or(f64::NAN)),
+        (Some(v), None) => format!("{v:.3}"),
+        _ => "n/a".into(),
+    };
+    draw_map(
+        &cells[4],
+        s,
+        &MapSpec {
+            letter: "e",
+            title: "r at the smallest window".into(),
+            value: &|p| p.r_small.value,
+            text: &|p| r_text(&p.r_small, p.d_small),
+            colour: &div,
+            limits: (-rmax, rmax),
+            bar_label: "r".into(),
+        },
+    )?;
+    draw_map(
+        &cells[5],
+        s,
+        &MapSpec {
+            letter: "f",
+            title: "r at the largest window".into(),
+            value: &|p| p.r_large.value,
+            text: &|p| r_text(&p.r_large, p.d_large),
+            colour: &div,
+            limits: (-rmax, rmax),
+            bar_label: "r".into(),
+        },
+    )?;
+    Ok(())
+}
+
+/// Render `<out>/<stem>.png` and `.svg`.
+pub fn render(stem: &str, s: &SweepSummary, out: &Path) -> Result<()> {
+    png_and_svg(out, stem, (FW, FH), |a| draw(a, s), |a| draw(a, s))
+}
