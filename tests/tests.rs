@@ -25,5 +25,7 @@ mod physics;
 mod piv;
 #[path = "suite/slurm.rs"]
 mod slurm;
+#[path = "suite/sweep.rs"]
+mod sweep;
 #[path = "suite/verdicts.rs"]
 mod verdicts;

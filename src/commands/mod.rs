@@ -511,16 +511,55 @@ pub fn check(cfg: &ConfigArgs, jobs: usize, markdown: bool) -> Result<i32> {
         rows.len(),
         if failures > 0 { format!("; {failures} estimator failure(s)") } else { String::new() }
     );
+    let sweeps = sweep_verdicts(&loaded)?;
+    if !sweeps.is_empty() {
+        println!("\nbeyond the paper (sweeps; `episcale build sweep-<name>` builds one, check does not):");
+    }
+    for s in &sweeps {
+        println!(
+            "{} ({}): {}",
+            s["sweep"].as_str().unwrap_or("?"),
+            s["verdict"].as_str().unwrap_or("?"),
+            s["why"].as_str().unwrap_or("")
+        );
+    }
     let dir = figures_dir_of(&loaded);
     std::fs::create_dir_all(&dir).with_context(|| format!("creating {}", dir.display()))?;
     let v: Vec<Value> = rows.iter().map(|(r, c)| json!({"row": r, "cpu_seconds": c})).collect();
     let path = dir.join("verdicts.json");
     crate::pipeline::store::write_atomic(
         &path,
-        serde_json::to_string_pretty(&json!({"preset": loaded.preset, "verdicts": v}))?.as_bytes(),
+        serde_json::to_string_pretty(&json!({"preset": loaded.preset, "verdicts": v, "sweeps": sweeps}))?.as_bytes(),
     )
     .with_context(|| format!("writing {}", path.display()))?;
     Ok(if count(Verdict::Contradicted) > 0 || failures > 0 { 1 } else { 0 })
+}
+
+/// The verdict of every sweep whose summary is built (a sweep costs hours, so `check` reports
+/// it but does not run it); an unbuilt one says what it would cost.
+pub fn sweep_verdicts(loaded: &Loaded) -> Result<Vec<Value>> {
+    let plan = plan(loaded)?;
+    let store = store_of(loaded);
+    let registry = stages::registry();
+    let engine = Engine { graph: &plan.graph, registry: &registry, store: &store };
+    let mut out = Vec::new();
+    for name in loaded.config.sweeps.keys() {
+        let target = format!("sweep-{name}");
+        let Some(ix) = plan.graph.find(&format!("sweep/{name}")) else { continue };
+        let fresh = engine.explain(&[ix])?.into_iter().find(|(i, _)| *i == ix).map(|x| x.1);
+        match fresh {
+            Some(Freshness::Fresh(k)) => {
+                let s = stages::sweep::read_summary(&store.out_dir(&k))?;
+                out.push(json!({"sweep": target, "verdict": s.relation.verdict, "why": s.relation.why,
+                    "fit": s.relation.fit, "points_in_fit": s.relation_points.len(), "points": s.points.len()}));
+            }
+            _ => {
+                let cost = simulation_cost(&engine, &store, &[ix])?;
+                out.push(json!({"sweep": target, "verdict": "not built", "why": cost}));
+            }
+        }
+    }
+    Ok(out)
 }
 
 pub fn status(cfg: &ConfigArgs) -> Result<i32> {
