@@ -1,9 +1,11 @@
 //! episcale: rebuilds the figures of "Density-velocity relation is scale-dependent in
 //! epithelial monolayers" (Lu, Ma, Doostmohammadi) from first principles.
 //!
-//! Dependencies point one way: `figures -> analysis -> model`; `pipeline` knows stages only
-//! through its trait; `stages` adapts the physics to the pipeline; `plan` turns paper.toml
-//! into a stage graph.
+//! Dependencies point one way: `stages -> figures -> summary -> config`, `stages -> analysis
+//! -> model`; `figures` draws typed data (`summary`, `analysis::mechanism`) and reads no files;
+//! `pipeline` knows stages only through its trait; `stages` adapts the physics to the pipeline
+//! and is the only layer that reads trajectories; `plan` turns paper.toml into a stage graph.
+//! (`tests/suite/layers.rs` checks that `figures` imports nothing above it.)
 
 pub mod analysis;
 pub mod cli;
@@ -17,3 +19,4 @@ pub mod npy;
 pub mod pipeline;
 pub mod plan;
 pub mod stages;
+pub mod summary;

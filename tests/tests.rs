@@ -17,6 +17,8 @@ mod config_errors;
 mod explain;
 #[path = "suite/fttc.rs"]
 mod fttc;
+#[path = "suite/layers.rs"]
+mod layers;
 #[path = "suite/panels.rs"]
 mod panels;
 #[path = "suite/physics.rs"]

@@ -5,6 +5,7 @@
 //! Sizes: 1000 x 760 px PNG, i.e. a 3.3 in journal column at 300 dpi; text 30-34 px (about
 //! 7-8 pt at that size).
 
+use crate::summary::{Figure, PanelData};
 use anyhow::{anyhow, Result};
 use plotters::coord::Shift;
 use plotters::prelude::*;
@@ -101,7 +102,7 @@ pub(crate) fn tick(v: f64) -> String {
         format!("{v:.0e}")
     } else {
         // four significant figures, shortest form (18.02, 0.4, 10)
-        format!("{}", crate::stages::sig(v, 4))
+        format!("{}", crate::summary::sig(v, 4))
     }
 }
 
@@ -400,87 +401,47 @@ pub fn heat_map(h: &HeatMap, out: &Path, stem: &str) -> Result<()> {
     png_and_svg(out, stem, (W + 260, H), |a| draw_heat(a, h, 400), |a| draw_heat(a, &h_svg, 120))
 }
 
-fn arr(v: &Value) -> Vec<f64> {
-    v.as_array().map(|a| a.iter().map(|x| x.as_f64().unwrap_or(f64::NAN)).collect()).unwrap_or_default()
-}
-
-fn key_value(summary: &Value, k: &str) -> Option<f64> {
-    summary["key_numbers"][k]["value"].as_f64()
-}
-
-fn fmt_pm(summary: &Value, k: &str) -> String {
-    let kn = &summary["key_numbers"][k];
-    match (kn["value"].as_f64(), kn["err"].as_f64()) {
-        (Some(v), Some(e)) => format!("{v:.2} ± {e:.2}"),
-        (Some(v), None) => format!("{v:.2}"),
-        _ => "none".into(),
-    }
-}
-
-/// Draw one panel from its summary.
-/// Which pressure a simulation panel uses, as its title names it (MODEL.md's P_osm =
-/// sum(mu phi - f), the trace form -tr(sigma)/2, or the interaction pressure).
-fn pressure_name(s: &Value) -> &'static str {
-    match s["source"]["pressure_field"].as_str() {
-        Some("trace") => "-tr(sigma)/2",
-        Some("int") => "P_int",
-        _ => "P_osm",
-    }
-}
-
-pub fn render_panel(
-    panel: &str,
-    kind: crate::config::PanelKind,
-    s: &Value,
-    traj: Option<&Path>,
-    out: &Path,
-) -> Result<()> {
+/// Draw one paper panel from its typed data (PNG + SVG). Pure: reads no files.
+pub fn render_panel(d: &PanelData, out: &Path) -> Result<()> {
     use crate::config::PanelKind as K;
-    let c = &s["curves"];
-    let preset = s["preset"].as_str().unwrap_or("?");
-    match kind {
-        K::Gr | K::ExpGr => {
-            let r = arr(&c["r"]);
-            let mk = |name: &str, y: &str, e: &str, i: usize| Series {
+    let (panel, preset) = (d.panel.as_str(), d.preset.as_str());
+    match &d.figure {
+        Figure::Gr { curves: c, keys, too_few_cells } => {
+            let mk = |name: &str, y: &[f64], e: &[f64], i: usize| Series {
                 name: name.into(),
-                x: r.clone(),
-                y: arr(&c[y]),
-                err: arr(&c[e]),
+                x: c.r.clone(),
+                y: y.to_vec(),
+                err: e.to_vec(),
                 xerr: vec![],
                 hollow: vec![],
                 color: PALETTE[i],
             };
+            let seg = &keys.segregation_length;
             let mut marks = Vec::new();
-            if let Some(v) = key_value(s, "segregation_length") {
-                marks.push((v, format!(" seg. {}", fmt_pm(s, "segregation_length"))));
+            if let Some(v) = seg.value {
+                marks.push((v, format!(" seg. {}", seg.pm())));
             }
-            let flagged = s["flags"]
-                .as_array()
-                .is_some_and(|a| a.iter().any(|f| f.as_str().is_some_and(|t| t.starts_with("too_few_cells"))));
             line_plot(
                 &LinePlot {
-                    title: if kind == K::Gr {
-                        format!("{panel}: g(r) of {}-ranked cells ({preset})", pressure_name(s))
+                    title: if d.kind == K::Gr {
+                        format!("{panel}: g(r) of {}-ranked cells ({preset})", d.source.pressure_name())
                     } else {
-                        format!(
-                            "{panel}: pressure g(r), BISM nodes ({})",
-                            s["source"]["dataset"].as_str().unwrap_or("?")
-                        )
+                        format!("{panel}: pressure g(r), BISM nodes ({})", d.source.dataset_name())
                     },
                     x_label: "r (cell diameters)".into(),
                     y_label: "g(r)".into(),
                     log_x: false,
                     log_y: false,
                     series: vec![
-                        mk("high-high", "g_hh", "g_hh_sem", 1),
-                        mk("low-low", "g_ll", "g_ll_sem", 0),
-                        mk("cross", "g_hl", "g_hl_sem", 2),
+                        mk("high-high", &c.g_hh, &c.g_hh_sem, 1),
+                        mk("low-low", &c.g_ll, &c.g_ll_sem, 0),
+                        mk("cross", &c.g_hl, &c.g_hl_sem, 2),
                     ],
                     h_line: Some(1.0),
                     v_marks: marks,
-                    note: if key_value(s, "segregation_length").is_none() {
+                    note: if seg.value.is_none() {
                         Some("no upward crossing of g_cross: segregation length none".into())
-                    } else if flagged {
+                    } else if *too_few_cells {
                         Some("flag: too few high/low cells per frame".into())
                     } else {
                         None
@@ -491,81 +452,65 @@ pub fn render_panel(
                 panel,
             )
         }
-        K::Wincorr | K::ExpWincorr => {
-            let d = arr(&c["d"]);
-            let ok: Vec<bool> = c["enough_windows"]
-                .as_array()
-                .map(|a| a.iter().map(|x| x.as_bool().unwrap_or(false)).collect())
-                .unwrap_or_default();
+        Figure::Wincorr { curves: c, keys } => {
+            let cross = &keys.crossover_d;
             let mut marks = Vec::new();
-            if let Some(v) = key_value(s, "crossover_d") {
-                marks.push((v, format!(" d* {}", fmt_pm(s, "crossover_d"))));
+            if let Some(v) = cross.value {
+                marks.push((v, format!(" d* {}", cross.pm())));
             }
+            let sim = d.kind == K::Wincorr;
             line_plot(
                 &LinePlot {
-                    title: if kind == K::Wincorr {
+                    title: if sim {
                         format!("{panel}: density-speed correlation ({preset})")
                     } else {
-                        format!(
-                            "{panel}: density-speed correlation ({})",
-                            s["source"]["dataset"].as_str().unwrap_or("?")
-                        )
+                        format!("{panel}: density-speed correlation ({})", d.source.dataset_name())
                     },
                     x_label: "window size d (cell diameters)".into(),
                     y_label: "r of per-frame percentile ranks".into(),
                     log_x: true,
                     log_y: false,
                     series: vec![Series {
-                        name: if kind == K::Wincorr {
-                            "mean ± SEM over seeds".into()
-                        } else {
-                            "mean ± SEM over frames".into()
-                        },
-                        x: d,
-                        y: arr(&c["r"]),
-                        err: arr(&c["r_sem"]),
+                        name: if sim { "mean ± SEM over seeds".into() } else { "mean ± SEM over frames".into() },
+                        x: c.d.clone(),
+                        y: c.r.clone(),
+                        err: c.r_sem.clone(),
                         xerr: vec![],
-                        hollow: ok.iter().map(|o| !o).collect(),
+                        hollow: c.enough_windows.iter().map(|o| !o).collect(),
                         color: PALETTE[0],
                     }],
                     h_line: Some(0.0),
                     v_marks: marks,
-                    note: if key_value(s, "crossover_d").is_none() {
-                        Some("no sign change in range".into())
-                    } else {
-                        None
-                    },
+                    note: if cross.value.is_none() { Some("no sign change in range".into()) } else { None },
                     legend: SeriesLabelPosition::UpperLeft,
                 },
                 out,
                 panel,
             )
         }
-        K::Sq => {
-            let sizes = c["sizes"].as_array().cloned().unwrap_or_default();
+        Figure::Sq { curves } => {
             let mut series = Vec::new();
             let mut marks = Vec::new();
             let mut notes = Vec::new();
-            for (i, z) in sizes.iter().enumerate() {
-                let l = z["box"].as_u64().unwrap_or(0);
-                let q = arr(&z["q"]);
+            for (i, z) in curves.sizes.iter().enumerate() {
+                let l = z.box_size;
                 series.push(Series {
                     name: format!("L = {l}"),
-                    x: q.clone(),
-                    y: arr(&z["s"]),
-                    err: arr(&z["s_sem"]),
+                    x: z.q.clone(),
+                    y: z.s.clone(),
+                    err: z.s_sem.clone(),
                     xerr: vec![],
                     hollow: vec![],
                     color: PALETTE[i % PALETTE.len()],
                 });
-                match z["low_q_wavelength"].as_f64() {
+                match z.low_q_wavelength {
                     Some(wl) => marks.push((2.0 * std::f64::consts::PI / wl, format!(" L={l}: {wl:.1} D"))),
                     None => notes.push(format!("L={l}: low-q peak unresolved")),
                 }
             }
             line_plot(
                 &LinePlot {
-                    title: format!("{panel}: S(q) of per-cell {} ({preset})", pressure_name(s)),
+                    title: format!("{panel}: S(q) of per-cell {} ({preset})", d.source.pressure_name()),
                     x_label: "q (1 / cell diameter)".into(),
                     y_label: "S(q) (arb. units)".into(),
                     log_x: true,
@@ -580,29 +525,84 @@ pub fn render_panel(
                 panel,
             )
         }
-        K::PressureMap => {
-            let dir = traj.ok_or_else(|| anyhow!("pressure map needs its trajectory"))?;
-            let (t, _, l) = crate::stages::simulate::read_fields(dir, "osm")?;
-            let fields = crate::stages::analyses::painted_fields(dir, crate::config::PressureField::Osm, &t)?;
-            let (_, owners, _) = crate::stages::simulate::read_fields(dir, "owner")?;
-            heat_map(
-                &HeatMap {
-                    title: format!("{panel}: per-cell pressure P_osm ({preset})"),
-                    field: fields.last().cloned().unwrap_or_default(),
-                    owner: owners.last().cloned(),
-                    nx: l,
-                    ny: l,
-                    range: None,
-                    unit_label: "P_osm (lattice units)".into(),
-                    axis_label: "(cell diameters)".into(),
-                    scale: 1.0 / 16.0,
-                },
-                out,
-                panel,
-            )
-        }
+        Figure::PressureMap { map } => heat_map(
+            &HeatMap {
+                title: format!("{panel}: per-cell pressure P_osm ({preset})"),
+                field: map.values.clone(),
+                owner: map.owner.clone(),
+                nx: map.n,
+                ny: map.n,
+                range: None,
+                unit_label: "P_osm (lattice units)".into(),
+                axis_label: "(cell diameters)".into(),
+                scale: 1.0 / map.diameter,
+            },
+            out,
+            panel,
+        ),
+        Figure::GlobalDensitySpeed { curves: c } => line_plot(
+            &LinePlot {
+                title: format!("{panel}: global density vs speed"),
+                x_label: "density (cells per 100 x 100 µm)".into(),
+                y_label: "mean speed (µm/h)".into(),
+                log_x: false,
+                log_y: false,
+                series: vec![Series {
+                    name: "frames binned by density (mean ± SD)".into(),
+                    x: c.density.clone(),
+                    y: c.speed.clone(),
+                    err: c.speed_sd.clone(),
+                    xerr: c.density_sd.clone(),
+                    hollow: vec![],
+                    color: PALETTE[0],
+                }],
+                h_line: None,
+                v_marks: vec![],
+                note: Some(format!("data: {}", d.source.dataset_name())),
+                legend: SeriesLabelPosition::UpperRight,
+            },
+            out,
+            panel,
+        ),
+        Figure::CoarseMaps { curves: c } => heat_map(
+            &HeatMap {
+                title: format!("{panel}: {} ({})", c.unit, d.source.dataset_name()),
+                field: c.field.clone(),
+                owner: None,
+                nx: c.nx,
+                ny: c.ny,
+                unit_label: c.unit.clone(),
+                axis_label: "(cell diameters)".into(),
+                scale: c.window_d,
+                range: if c.map.ends_with("percentile") { Some((0.0, 1.0)) } else { None },
+            },
+            out,
+            panel,
+        ),
+        Figure::StressMap { curves: c } => heat_map(
+            &HeatMap {
+                title: format!("{panel}: {} ({})", c.unit, d.source.dataset_name()),
+                field: c.field.clone(),
+                owner: None,
+                nx: c.nx,
+                ny: c.ny,
+                unit_label: c.unit.clone(),
+                axis_label: "(cell diameters)".into(),
+                scale: c.spacing_um / c.cell_diameter_um,
+                range: None,
+            },
+            out,
+            panel,
+        ),
+    }
+}
+
+/// Draw a panel that is not a paper figure (drift evidence, speed-accuracy studies) from its
+/// summary JSON.
+pub fn render_evidence(panel: &str, kind: crate::config::PanelKind, s: &Value, out: &Path) -> Result<()> {
+    use crate::config::PanelKind as K;
+    match kind {
         K::Drift => drift::drift_figure(s, out, panel),
-        K::Sweep => Err(anyhow!("a sweep is drawn by its own stage (`render_sweep`), not from a panel summary")),
         K::Study => {
             let rows = s["rows"].as_array().cloned().unwrap_or_default();
             let param = s["param"].as_str().unwrap_or("?").to_string();
@@ -692,62 +692,6 @@ pub fn render_panel(
                 panel,
             )
         }
-        K::GlobalDensitySpeed => line_plot(
-            &LinePlot {
-                title: format!("{panel}: global density vs speed"),
-                x_label: "density (cells per 100 x 100 µm)".into(),
-                y_label: "mean speed (µm/h)".into(),
-                log_x: false,
-                log_y: false,
-                series: vec![Series {
-                    name: "frames binned by density (mean ± SD)".into(),
-                    x: arr(&c["density"]),
-                    y: arr(&c["speed"]),
-                    err: arr(&c["speed_sd"]),
-                    xerr: arr(&c["density_sd"]),
-                    hollow: vec![],
-                    color: PALETTE[0],
-                }],
-                h_line: None,
-                v_marks: vec![],
-                note: Some(format!("data: {}", s["source"]["dataset"].as_str().unwrap_or("?"))),
-                legend: SeriesLabelPosition::UpperRight,
-            },
-            out,
-            panel,
-        ),
-        K::CoarseMaps | K::BismPressureMap => {
-            let (nx, ny) = (c["nx"].as_u64().unwrap_or(0) as usize, c["ny"].as_u64().unwrap_or(0) as usize);
-            let dia = if kind == K::CoarseMaps {
-                c["window_um"].as_f64().unwrap_or(1.0) / c["window_d"].as_f64().unwrap_or(1.0)
-            } else {
-                24.0
-            };
-            let scale = if kind == K::CoarseMaps {
-                c["window_d"].as_f64().unwrap_or(1.0)
-            } else {
-                c["spacing_um"].as_f64().unwrap_or(1.0) / dia
-            };
-            let pct = c["map"].as_str().is_some_and(|m| m.ends_with("percentile"));
-            heat_map(
-                &HeatMap {
-                    title: format!(
-                        "{panel}: {} ({})",
-                        c["unit"].as_str().unwrap_or(""),
-                        s["source"]["dataset"].as_str().unwrap_or("?")
-                    ),
-                    field: arr(&c["field"]),
-                    owner: None,
-                    nx,
-                    ny,
-                    unit_label: c["unit"].as_str().unwrap_or("").into(),
-                    axis_label: "(cell diameters)".into(),
-                    scale,
-                    range: if pct { Some((0.0, 1.0)) } else { None },
-                },
-                out,
-                panel,
-            )
-        }
+        k => Err(anyhow!("panel kind {k:?} is drawn from typed panel data (render_panel)")),
     }
 }

@@ -71,8 +71,9 @@ impl Stage for ExpPanel {
         "exp_panel"
     }
     fn version(&self) -> u32 {
-        // 3: windows inside the field (analysis.experiment.edge_margin)
-        3
+        // 3: windows inside the field (analysis.experiment.edge_margin); 4: typed summaries
+        // (crate::summary): stress maps carry the dataset's cell diameter
+        4
     }
     fn describe(&self) -> &'static str {
         "an experimental panel (figures 1-3) from a dataset's files"
@@ -93,12 +94,15 @@ impl Stage for ExpPanel {
                 }
                 (
                     json!({}),
-                    json!({"density": bins.iter().map(|b| b.density).collect::<Vec<_>>(),
-                           "density_sd": bins.iter().map(|b| b.density_sd).collect::<Vec<_>>(),
-                           "speed": bins.iter().map(|b| b.speed).collect::<Vec<_>>(),
-                           "speed_sd": bins.iter().map(|b| b.speed_sd).collect::<Vec<_>>(),
-                           "frames": bins.iter().map(|b| b.frames).collect::<Vec<_>>(),
-                           "density_unit": "cells per 100 x 100 um", "speed_unit": "um/h"}),
+                    serde_json::to_value(crate::summary::GlobalCurves {
+                        density: bins.iter().map(|b| b.density).collect(),
+                        density_sd: bins.iter().map(|b| b.density_sd).collect(),
+                        speed: bins.iter().map(|b| b.speed).collect(),
+                        speed_sd: bins.iter().map(|b| b.speed_sd).collect(),
+                        frames: bins.iter().map(|b| b.frames).collect(),
+                        density_unit: "cells per 100 x 100 um".into(),
+                        speed_unit: "um/h".into(),
+                    })?,
                 )
             }
             PanelKind::ExpWincorr | PanelKind::CoarseMaps => {
@@ -175,9 +179,17 @@ impl Stage for ExpPanel {
                     };
                     (
                         json!({}),
-                        json!({"nx": nx, "ny": ny, "window_um": d, "window_d": d / dia, "time_s": time_s,
-                               "map": which, "unit": unit, "field": field.iter().map(|v| sig(*v, 6)).collect::<Vec<_>>(),
-                               "rule": rule}),
+                        serde_json::to_value(crate::summary::CoarseCurves {
+                            nx,
+                            ny,
+                            window_um: d,
+                            window_d: d / dia,
+                            time_s,
+                            map: which,
+                            unit: unit.into(),
+                            field: field.iter().map(|v| sig(*v, 6)).collect(),
+                            rule: rule.into(),
+                        })?,
                     )
                 } else {
                     // r(d) per frame (frames stand in for replicates: one public dataset)
@@ -228,10 +240,29 @@ impl Stage for ExpPanel {
                     let all: Vec<f64> = per.iter().flatten().copied().collect();
                     flags.push(format!("uncertainties are SEM over {} frame intervals of one dataset, not over independent experiments", frames.len()));
                     (
-                        json!({"crossover_d": {"value": cross, "err": if all.len() == per.len() && all.len() > 1 { Some(stats::sem(&all)) } else { None },
-                                "unit": "cell diameters", "per_replicate": per,
-                                "note": "sign change + -> - of the frame-mean r(d); null = none in range"}}),
-                        json!({"d": d, "r": m, "r_sem": e, "enough_windows": ok, "n_windows": sums[0].n_windows}),
+                        serde_json::to_value(crate::summary::WincorrKeys {
+                            crossover_d: crate::summary::KeyNumber {
+                                value: cross,
+                                err: if all.len() == per.len() && all.len() > 1 {
+                                    Some(stats::sem(&all))
+                                } else {
+                                    None
+                                },
+                                unit: "cell diameters".into(),
+                                per_replicate: per,
+                                bootstrap_95: None,
+                                note: "sign change + -> - of the frame-mean r(d); null = none in range".into(),
+                            },
+                            r_small: None,
+                            r_large: None,
+                        })?,
+                        serde_json::to_value(crate::summary::WincorrCurves {
+                            d: d.clone(),
+                            r: m,
+                            r_sem: e,
+                            enough_windows: ok,
+                            n_windows: sums[0].n_windows.clone(),
+                        })?,
                     )
                 }
             }
@@ -272,8 +303,15 @@ impl Stage for ExpPanel {
                     let f0 = &pres[..nx * ny];
                     (
                         json!({}),
-                        json!({"nx": nx, "ny": ny, "spacing_um": sp, "frame": 0, "unit": "pressure -(sxx+syy)/2 (Pa um)",
-                               "field": f0.iter().map(|v| sig(*v, 6)).collect::<Vec<_>>()}),
+                        serde_json::to_value(crate::summary::StressMapCurves {
+                            nx,
+                            ny,
+                            spacing_um: sp,
+                            frame: 0,
+                            unit: "pressure -(sxx+syy)/2 (Pa um)".into(),
+                            field: f0.iter().map(|v| sig(*v, 6)).collect(),
+                            cell_diameter_um: dia,
+                        })?,
                     )
                 } else {
                     flags.push(format!("no segmented cell centres in the traction data: g(r) of high/low-pressure stress nodes ({sp} um grid), normalised by the all-node histogram"));
@@ -294,12 +332,36 @@ impl Stage for ExpPanel {
                     let hl = g.g(&g.hl, g.p_hl);
                     let seg = rdf::segregation_length(&rc, &hl, p.exp.gr_dr, p.r_excl);
                     (
-                        json!({"segregation_length": {"value": seg.map(|s| s.1), "err": Value::Null, "unit": "cell diameters",
-                                 "per_replicate": [], "note": "first upward crossing of g_cross through 1 beyond r_excl; 15 frames pooled"},
-                               "g_cross_max_r": {"value": rdf::max_position(&rc, &hl, p.exp.gr_dr, p.r_excl), "err": Value::Null,
-                                 "unit": "cell diameters", "per_replicate": [], "note": "maximum of g_cross beyond r_excl"}}),
-                        json!({"r": rc, "g_hh": g.g(&g.hh, g.p_hh), "g_ll": g.g(&g.ll, g.p_ll), "g_hl": hl,
-                               "g_hh_sem": [], "g_ll_sem": [], "g_hl_sem": []}),
+                        {
+                            let pooled = |value: Option<f64>, note: &str| crate::summary::KeyNumber {
+                                value,
+                                err: None,
+                                unit: "cell diameters".into(),
+                                per_replicate: vec![],
+                                bootstrap_95: None,
+                                note: note.into(),
+                            };
+                            serde_json::to_value(crate::summary::GrKeys {
+                                segregation_length: pooled(
+                                    seg.map(|s| s.1),
+                                    "first upward crossing of g_cross through 1 beyond r_excl; 15 frames pooled",
+                                ),
+                                g_cross_max_r: pooled(
+                                    rdf::max_position(&rc, &hl, p.exp.gr_dr, p.r_excl),
+                                    "maximum of g_cross beyond r_excl",
+                                ),
+                            })?
+                        },
+                        serde_json::to_value(crate::summary::GrCurves {
+                            r: rc,
+                            g_all: vec![],
+                            g_hh: g.g(&g.hh, g.p_hh),
+                            g_hh_sem: vec![],
+                            g_ll: g.g(&g.ll, g.p_ll),
+                            g_hl: hl,
+                            g_ll_sem: vec![],
+                            g_hl_sem: vec![],
+                        })?,
                     )
                 }
             }

@@ -54,11 +54,4 @@ pub fn read_json<T: serde::de::DeserializeOwned>(path: &Path) -> Result<T> {
 }
 
 /// Round to `sig` significant figures (for summaries and snapshots).
-pub fn sig(x: f64, sig: i32) -> f64 {
-    if x == 0.0 || !x.is_finite() {
-        return x;
-    }
-    let e = x.abs().log10().floor() as i32;
-    let f = 10f64.powi(sig - 1 - e);
-    (x * f).round() / f
-}
+pub use crate::summary::sig;

@@ -187,19 +187,8 @@ fn replicate_sets(ctx: &RunCtx, p: &PanelParams) -> Result<Vec<ReplicateSet>> {
     Ok(sets)
 }
 
-/// A key number with its uncertainty (None: the quantity does not exist, e.g. no crossover).
-#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
-pub struct KeyNumber {
-    pub value: Option<f64>,
-    pub err: Option<f64>,
-    pub unit: String,
-    pub per_replicate: Vec<Option<f64>>,
-    /// Seeded percentile-bootstrap 95 % interval over replicates (resampled replicate curves,
-    /// the number recomputed from each resampled mean curve); None where not computed or
-    /// where fewer than half of the resamples have the quantity.
-    pub bootstrap_95: Option<[f64; 2]>,
-    pub note: String,
-}
+pub use crate::summary::KeyNumber;
+use crate::summary::{GrCurves, GrKeys, PressureMapCurves, RAt, SqCurves, SqKeys, SqSize, WincorrCurves, WincorrKeys};
 
 fn key(value: Option<f64>, per: Vec<Option<f64>>, boot: Option<(f64, f64)>, unit: &str, note: &str) -> KeyNumber {
     let all: Vec<f64> = per.iter().flatten().copied().collect();
@@ -272,8 +261,9 @@ impl Stage for PanelSummary {
     fn version(&self) -> u32 {
         // 2: key numbers carry their bootstrap interval; 3: replicate sets per start, verdicts;
         // 4: drift panels report the starts' convergence; 5: runs carry their stationary means;
-        // 6: S(q) replicates carry their runs' stationarity
-        6
+        // 6: S(q) replicates carry their runs' stationarity; 7: typed summaries (crate::summary):
+        // a key number without a bootstrap interval omits it instead of writing null
+        7
     }
     fn describe(&self) -> &'static str {
         "a panel's numeric summary: replicate mean +- SEM, key numbers, flags"
@@ -314,9 +304,17 @@ impl Stage for PanelSummary {
                     "position of the maximum of g_cross beyond r_excl",
                 );
                 (
-                    json!({"segregation_length": seg, "g_cross_max_r": gmax}),
-                    json!({"r": r, "g_all": all, "g_hh": hh, "g_hh_sem": hh_e, "g_ll": ll, "g_ll_sem": ll_e,
-                           "g_hl": hl, "g_hl_sem": hl_e}),
+                    serde_json::to_value(GrKeys { segregation_length: seg, g_cross_max_r: gmax })?,
+                    serde_json::to_value(GrCurves {
+                        r,
+                        g_all: all,
+                        g_hh: hh,
+                        g_hh_sem: hh_e,
+                        g_ll: ll,
+                        g_ll_sem: ll_e,
+                        g_hl: hl,
+                        g_hl_sem: hl_e,
+                    })?,
                 )
             }
             PanelKind::Wincorr => {
@@ -334,18 +332,25 @@ impl Stage for PanelSummary {
                     flags.push("too_few_windows: window sizes with fewer than analysis.wincorr.min_windows windows per frame are drawn hollow and excluded from the crossover".into());
                 }
                 let cross = crossover_key(&reps);
-                let at = |target: f64| -> Value {
-                    let i = (0..d.len())
+                let at = |target: f64| -> Option<RAt> {
+                    (0..d.len())
                         .filter(|&i| ok[i])
-                        .min_by(|&a, &b| (d[a] - target).abs().total_cmp(&(d[b] - target).abs()));
-                    match i {
-                        Some(i) => json!({"d": d[i], "r": m[i], "err": e[i]}),
-                        None => Value::Null,
-                    }
+                        .min_by(|&a, &b| (d[a] - target).abs().total_cmp(&(d[b] - target).abs()))
+                        .map(|i| RAt { d: d[i], r: m[i], err: e[i] })
                 };
                 (
-                    json!({"crossover_d": cross, "r_small": at(1.0), "r_large": at(8.0)}),
-                    json!({"d": d, "r": m, "r_sem": e, "enough_windows": ok, "n_windows": reps[0].n_windows}),
+                    serde_json::to_value(WincorrKeys {
+                        crossover_d: cross,
+                        r_small: Some(at(1.0)),
+                        r_large: Some(at(8.0)),
+                    })?,
+                    serde_json::to_value(WincorrCurves {
+                        d: d.clone(),
+                        r: m,
+                        r_sem: e,
+                        enough_windows: ok,
+                        n_windows: reps[0].n_windows.clone(),
+                    })?,
                 )
             }
             PanelKind::Sq => {
@@ -387,12 +392,21 @@ impl Stage for PanelSummary {
                         "cell diameters",
                         &format!("largest box L = {l}; null = unresolved"),
                     ));
-                    per_size.push(json!({"box": l, "q": reps[0].q, "s": m, "s_sem": e,
-                        "low_q_wavelength": lw, "low_q_bin": low_bin,
-                        "high_q_wavelength": high.map(|p| p.wavelength / diameter),
-                        "parseval_rel_error": reps.iter().map(|x| x.parseval_rel_error).fold(0.0, f64::max)}));
+                    per_size.push(SqSize {
+                        box_size: l,
+                        q: reps[0].q.clone(),
+                        s: m,
+                        s_sem: e,
+                        low_q_wavelength: lw,
+                        low_q_bin: low_bin,
+                        high_q_wavelength: high.map(|p| p.wavelength / diameter),
+                        parseval_rel_error: reps.iter().map(|x| x.parseval_rel_error).fold(0.0, f64::max),
+                    });
                 }
-                (json!({"low_q_wavelength": low_last}), json!({"sizes": per_size}))
+                (
+                    serde_json::to_value(SqKeys { low_q_wavelength: low_last })?,
+                    serde_json::to_value(SqCurves { sizes: per_size })?,
+                )
             }
             PanelKind::PressureMap => {
                 let dir = ctx.input("traj")?;
@@ -402,7 +416,13 @@ impl Stage for PanelSummary {
                 let (lo, hi) = last.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |a, &v| (a.0.min(v), a.1.max(v)));
                 (
                     json!({}),
-                    json!({"box": l, "time": t.last(), "p_min": sig(lo, 6), "p_max": sig(hi, 6), "field": "P_osm"}),
+                    serde_json::to_value(PressureMapCurves {
+                        box_size: l,
+                        time: t.last().copied(),
+                        p_min: sig(lo, 6),
+                        p_max: sig(hi, 6),
+                        field: "P_osm".into(),
+                    })?,
                 )
             }
             PanelKind::Drift => {
@@ -477,6 +497,53 @@ pub struct RenderParams {
 
 pub struct Render;
 
+/// The typed figure data of a paper panel: its summary's curves and key numbers, and for a
+/// pressure map the last snapshot of its run (read here, so the renderer reads no files).
+fn panel_data(p: &RenderParams, s: &Value, ctx: &RunCtx) -> Result<crate::summary::PanelData> {
+    use crate::summary::{Figure, MapField, PanelData};
+    let part = |k: &str| s.get(k).cloned().unwrap_or(Value::Null);
+    let (curves, keys) = (part("curves"), part("key_numbers"));
+    let flags: Vec<String> = serde_json::from_value(part("flags"))?;
+    let figure = match p.kind {
+        PanelKind::Gr | PanelKind::ExpGr => Figure::Gr {
+            curves: serde_json::from_value(curves)?,
+            keys: serde_json::from_value(keys)?,
+            too_few_cells: flags.iter().any(|f| f.starts_with("too_few_cells")),
+        },
+        PanelKind::Wincorr | PanelKind::ExpWincorr => {
+            Figure::Wincorr { curves: serde_json::from_value(curves)?, keys: serde_json::from_value(keys)? }
+        }
+        PanelKind::Sq => Figure::Sq { curves: serde_json::from_value(curves)? },
+        PanelKind::GlobalDensitySpeed => Figure::GlobalDensitySpeed { curves: serde_json::from_value(curves)? },
+        PanelKind::CoarseMaps => Figure::CoarseMaps { curves: serde_json::from_value(curves)? },
+        PanelKind::BismPressureMap => Figure::StressMap { curves: serde_json::from_value(curves)? },
+        PanelKind::PressureMap => {
+            let dir = ctx.input("traj")?;
+            let (t, _, n) = super::simulate::read_fields(dir, "osm")?;
+            let fields = super::analyses::painted_fields(dir, crate::config::PressureField::Osm, &t)?;
+            let (_, owners, _) = super::simulate::read_fields(dir, "owner")?;
+            let run: super::simulate::RunSummary = read_json(&dir.join("run.json"))?;
+            Figure::PressureMap {
+                map: MapField {
+                    values: fields.last().cloned().unwrap_or_default(),
+                    owner: owners.last().cloned(),
+                    n,
+                    diameter: 2.0 * run.spec.model.radius,
+                },
+            }
+        }
+        k => bail!("panel kind {k:?} is not a paper panel"),
+    };
+    Ok(PanelData {
+        panel: p.panel.clone(),
+        kind: p.kind,
+        preset: s["preset"].as_str().unwrap_or("?").to_string(),
+        source: serde_json::from_value(part("source"))?,
+        flags,
+        figure,
+    })
+}
+
 impl Stage for Render {
     fn id(&self) -> &'static str {
         "render"
@@ -493,8 +560,12 @@ impl Stage for Render {
         let p: RenderParams = ctx.params()?;
         let summary_dir = ctx.input("summary")?;
         let summary: Value = read_json(&summary_dir.join("panel.json"))?;
-        let traj = ctx.inputs.get("traj").map(|x| x.as_path());
-        crate::figures::render_panel(&p.panel, p.kind, &summary, traj, ctx.out)?;
+        match p.kind {
+            PanelKind::Study | PanelKind::Drift => {
+                crate::figures::render_evidence(&p.panel, p.kind, &summary, ctx.out)?
+            }
+            _ => crate::figures::render_panel(&panel_data(&p, &summary, ctx)?, ctx.out)?,
+        }
         write_json(&ctx.out_file(&format!("{}.json", p.panel)), &summary)
     }
 }

@@ -1,0 +1,266 @@
+//! The typed data of a panel summary, one type per figure kind, shared by the stages that write
+//! `panel.json` and the figures that draw it. It sits below both layers: `stages` fills these
+//! types, `figures` reads them, and neither looks up a field by a string, so a renamed field is a
+//! compile error in whichever side was not renamed:
+//!
+//! ```
+//! // the fields as the renderer reads them: compiles
+//! let c = episcale::summary::GrCurves { r: vec![], g_all: vec![], g_hh: vec![], g_hh_sem: vec![],
+//!     g_ll: vec![], g_ll_sem: vec![], g_hl: vec![], g_hl_sem: vec![] };
+//! ```
+//!
+//! ```compile_fail
+//! // the same with `g_hh` renamed: a writer that names it anything else does not compile
+//! let c = episcale::summary::GrCurves { r: vec![], g_all: vec![], g_high_high: vec![], g_hh_sem: vec![],
+//!     g_ll: vec![], g_ll_sem: vec![], g_hl: vec![], g_hl_sem: vec![] };
+//! ```
+//!
+//! Floats that may be NaN (an empty bin, a window size with no data) are written as JSON `null`
+//! by serde_json and read back as NaN (`nan_vec`), so the bytes of `panel.json` are those the
+//! untyped summaries wrote.
+
+use serde::{Deserialize, Deserializer, Serialize};
+
+/// `x` rounded to `sig` significant digits (NaN, inf and 0 unchanged).
+pub fn sig(x: f64, sig: i32) -> f64 {
+    if x == 0.0 || !x.is_finite() {
+        return x;
+    }
+    let e = x.abs().log10().floor() as i32;
+    let f = 10f64.powi(sig - 1 - e);
+    (x * f).round() / f
+}
+
+/// Reads a list of numbers in which `null` stands for NaN.
+pub fn nan_vec<'de, D: Deserializer<'de>>(d: D) -> Result<Vec<f64>, D::Error> {
+    let v: Vec<Option<f64>> = Vec::deserialize(d)?;
+    Ok(v.into_iter().map(|x| x.unwrap_or(f64::NAN)).collect())
+}
+
+/// A key number with its uncertainty (None: the quantity does not exist, e.g. no crossover).
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
+pub struct KeyNumber {
+    pub value: Option<f64>,
+    pub err: Option<f64>,
+    pub unit: String,
+    pub per_replicate: Vec<Option<f64>>,
+    /// Seeded percentile-bootstrap 95 % interval over replicates (resampled replicate curves,
+    /// the number recomputed from each resampled mean curve); None where not computed or
+    /// where fewer than half of the resamples have the quantity.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub bootstrap_95: Option<[f64; 2]>,
+    pub note: String,
+}
+
+impl KeyNumber {
+    /// "v ± e", "v" or "none", two decimals.
+    pub fn pm(&self) -> String {
+        match (self.value, self.err) {
+            (Some(v), Some(e)) => format!("{v:.2} ± {e:.2}"),
+            (Some(v), None) => format!("{v:.2}"),
+            _ => "none".into(),
+        }
+    }
+}
+
+/// g(r) of high/low-ranked points: high-high, low-low, cross (and all, for cells).
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
+pub struct GrCurves {
+    #[serde(deserialize_with = "nan_vec")]
+    pub r: Vec<f64>,
+    /// Every cell (simulations only; empty for stress nodes).
+    #[serde(default, skip_serializing_if = "Vec::is_empty", deserialize_with = "nan_vec")]
+    pub g_all: Vec<f64>,
+    #[serde(deserialize_with = "nan_vec")]
+    pub g_hh: Vec<f64>,
+    #[serde(deserialize_with = "nan_vec")]
+    pub g_hh_sem: Vec<f64>,
+    #[serde(deserialize_with = "nan_vec")]
+    pub g_ll: Vec<f64>,
+    #[serde(deserialize_with = "nan_vec")]
+    pub g_ll_sem: Vec<f64>,
+    #[serde(deserialize_with = "nan_vec")]
+    pub g_hl: Vec<f64>,
+    #[serde(deserialize_with = "nan_vec")]
+    pub g_hl_sem: Vec<f64>,
+}
+
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
+pub struct GrKeys {
+    pub segregation_length: KeyNumber,
+    pub g_cross_max_r: KeyNumber,
+}
+
+/// r(d) of window sizes d (cell diameters).
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
+pub struct WincorrCurves {
+    #[serde(deserialize_with = "nan_vec")]
+    pub d: Vec<f64>,
+    #[serde(deserialize_with = "nan_vec")]
+    pub r: Vec<f64>,
+    #[serde(deserialize_with = "nan_vec")]
+    pub r_sem: Vec<f64>,
+    /// Window sizes with at least analysis.wincorr.min_windows windows per frame.
+    pub enough_windows: Vec<bool>,
+    pub n_windows: Vec<usize>,
+}
+
+/// r at one window size, with its SEM.
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
+pub struct RAt {
+    pub d: f64,
+    pub r: f64,
+    pub err: f64,
+}
+
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
+pub struct WincorrKeys {
+    pub crossover_d: KeyNumber,
+    /// Simulation panels: r nearest 1 D and 8 D among the trusted windows.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub r_small: Option<Option<RAt>>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub r_large: Option<Option<RAt>>,
+}
+
+/// S(q) of one box size.
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
+pub struct SqSize {
+    #[serde(rename = "box")]
+    pub box_size: usize,
+    #[serde(deserialize_with = "nan_vec")]
+    pub q: Vec<f64>,
+    #[serde(deserialize_with = "nan_vec")]
+    pub s: Vec<f64>,
+    #[serde(deserialize_with = "nan_vec")]
+    pub s_sem: Vec<f64>,
+    pub low_q_wavelength: Option<f64>,
+    pub low_q_bin: usize,
+    pub high_q_wavelength: Option<f64>,
+    pub parseval_rel_error: f64,
+}
+
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
+pub struct SqCurves {
+    pub sizes: Vec<SqSize>,
+}
+
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
+pub struct SqKeys {
+    pub low_q_wavelength: Option<KeyNumber>,
+}
+
+/// The pressure-map panel's numbers (the map itself travels as a [`MapField`]).
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
+pub struct PressureMapCurves {
+    #[serde(rename = "box")]
+    pub box_size: usize,
+    pub time: Option<f64>,
+    pub p_min: f64,
+    pub p_max: f64,
+    pub field: String,
+}
+
+/// Global density against mean speed, frames binned by density.
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
+pub struct GlobalCurves {
+    #[serde(deserialize_with = "nan_vec")]
+    pub density: Vec<f64>,
+    #[serde(deserialize_with = "nan_vec")]
+    pub density_sd: Vec<f64>,
+    #[serde(deserialize_with = "nan_vec")]
+    pub speed: Vec<f64>,
+    #[serde(deserialize_with = "nan_vec")]
+    pub speed_sd: Vec<f64>,
+    pub frames: Vec<usize>,
+    pub density_unit: String,
+    pub speed_unit: String,
+}
+
+/// A coarse-grained map of the experiment (cells per window, speed, their percentiles).
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
+pub struct CoarseCurves {
+    pub nx: usize,
+    pub ny: usize,
+    pub window_um: f64,
+    pub window_d: f64,
+    pub time_s: f64,
+    pub map: String,
+    pub unit: String,
+    #[serde(deserialize_with = "nan_vec")]
+    pub field: Vec<f64>,
+    pub rule: String,
+}
+
+/// The BISM pressure of one frame on the traction grid.
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
+pub struct StressMapCurves {
+    pub nx: usize,
+    pub ny: usize,
+    pub spacing_um: f64,
+    pub frame: usize,
+    pub unit: String,
+    #[serde(deserialize_with = "nan_vec")]
+    pub field: Vec<f64>,
+    /// Cell diameter of the dataset (um): the map's length unit.
+    pub cell_diameter_um: f64,
+}
+
+/// An L x L map handed to the renderer by the render stage (not part of panel.json: the
+/// stage reads it from the run).
+#[derive(Debug, Clone, PartialEq)]
+pub struct MapField {
+    pub values: Vec<f64>,
+    pub owner: Option<Vec<f64>>,
+    pub n: usize,
+    /// Lattice units per cell diameter.
+    pub diameter: f64,
+}
+
+/// Where a panel's data came from, as far as the figures need it.
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq, Default)]
+pub struct SourceView {
+    /// The pressure a simulation panel ranks by (`osm`, `trace`, `int`).
+    #[serde(default)]
+    pub pressure_field: Option<String>,
+    /// The dataset of an experimental panel.
+    #[serde(default)]
+    pub dataset: Option<String>,
+}
+
+impl SourceView {
+    /// The pressure's name as titles print it.
+    pub fn pressure_name(&self) -> &'static str {
+        match self.pressure_field.as_deref() {
+            Some("trace") => "-tr(sigma)/2",
+            Some("int") => "P_int",
+            _ => "P_osm",
+        }
+    }
+    pub fn dataset_name(&self) -> &str {
+        self.dataset.as_deref().unwrap_or("?")
+    }
+}
+
+/// The figure data of one panel: kind-specific curves and key numbers.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Figure {
+    Gr { curves: GrCurves, keys: GrKeys, too_few_cells: bool },
+    Wincorr { curves: WincorrCurves, keys: WincorrKeys },
+    Sq { curves: SqCurves },
+    PressureMap { map: MapField },
+    GlobalDensitySpeed { curves: GlobalCurves },
+    CoarseMaps { curves: CoarseCurves },
+    StressMap { curves: StressMapCurves },
+}
+
+/// What every panel figure gets: its name, preset, source and typed data.
+#[derive(Debug, Clone, PartialEq)]
+pub struct PanelData {
+    pub panel: String,
+    pub kind: crate::config::PanelKind,
+    pub preset: String,
+    pub source: SourceView,
+    pub flags: Vec<String>,
+    pub figure: Figure,
+}
