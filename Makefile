@@ -5,7 +5,7 @@ PRESET ?=
 JOBS ?= 2
 ARGS = $(if $(PRESET),--preset $(PRESET),) --jobs $(JOBS)
 
-.PHONY: bin all fig1 fig2 fig3 fig4 fig5 test test-slow test-slurm bench check list clean-cache release
+.PHONY: bin all fig1 fig2 fig3 fig4 fig5 sweep test test-slow test-slurm bench check list clean-cache release
 
 release bin:
 	$(CARGO) build
@@ -15,6 +15,11 @@ all: release
 
 fig1 fig2 fig3 fig4 fig5: release
 	$(BIN) build $@ $(ARGS)
+
+# Beyond the paper: d* against l_seg over activity x packing (prints its cost first; about
+# 1-2 h on 2 cores at the default grid, never part of `all`).
+sweep: release
+	$(BIN) build sweep-mechanism $(ARGS)
 
 check: release
 	$(BIN) check $(if $(PRESET),--preset $(PRESET),) --jobs $(JOBS)

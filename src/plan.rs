@@ -257,7 +257,11 @@ pub fn plan(loaded: &Loaded) -> Result<Plan> {
                 inputs.push(("stress".to_string(), node));
             }
             let summary = g.add(format!("exp_panel/{name}"), "exp_panel", ep, inputs)?;
-            let rp = to_value(RenderParams { panel: name.clone(), kind: p.kind })?;
+            let rp = to_value(RenderParams {
+                panel: name.clone(),
+                kind: p.kind,
+                paper: crate::summary::paper_bands(name, &c.claims),
+            })?;
             let r = g.add(format!("render/{name}"), "render", rp, vec![("summary".to_string(), summary)])?;
             g.add_target(name.clone(), vec![r]);
             panels.insert(name.clone(), r);
@@ -398,7 +402,11 @@ pub fn plan(loaded: &Loaded) -> Result<Plan> {
         if p.kind == PanelKind::PressureMap {
             rin.push(("traj".into(), inputs[0].1));
         }
-        let rp = to_value(RenderParams { panel: name.clone(), kind: p.kind })?;
+        let rp = to_value(RenderParams {
+            panel: name.clone(),
+            kind: p.kind,
+            paper: crate::summary::paper_bands(name, &c.claims),
+        })?;
         let r = g.add(format!("render/{name}"), "render", rp, rin)?;
         g.add_target(name.clone(), vec![r]);
         panels.insert(name.clone(), r);
@@ -453,7 +461,7 @@ pub fn plan(loaded: &Loaded) -> Result<Plan> {
         })?;
         let name = format!("study-{sname}");
         let summary = g.add(format!("study/{sname}"), "study", sp, inputs)?;
-        let rp = to_value(RenderParams { panel: name.clone(), kind: PanelKind::Study })?;
+        let rp = to_value(RenderParams { panel: name.clone(), kind: PanelKind::Study, paper: vec![] })?;
         let r = g.add(format!("render/{name}"), "render", rp, vec![("summary".to_string(), summary)])?;
         g.add_target(name.clone(), vec![r]);
         studies.insert(name, r);
@@ -527,7 +535,7 @@ pub fn plan(loaded: &Loaded) -> Result<Plan> {
         })?;
         let name = format!("sweep-{swname}");
         let summary = g.add(format!("sweep/{swname}"), "sweep", sp, inputs)?;
-        let rp = to_value(RenderParams { panel: name.clone(), kind: PanelKind::Sweep })?;
+        let rp = to_value(RenderParams { panel: name.clone(), kind: PanelKind::Sweep, paper: vec![] })?;
         let r = g.add(format!("render/{name}"), "render_sweep", rp, vec![("summary".to_string(), summary)])?;
         g.add_target(name.clone(), vec![r]);
         studies.insert(name, r);

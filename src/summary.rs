@@ -242,6 +242,44 @@ impl SourceView {
     }
 }
 
+/// The paper's value of a checked panel, on the panel's x axis: a band lo..hi (the claim's
+/// tolerance) around `at`, labelled (e.g. "paper 3.5 D").
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
+pub struct PaperBand {
+    pub at: f64,
+    pub lo: f64,
+    pub hi: f64,
+    pub label: String,
+    /// The claim it comes from.
+    pub claim: String,
+}
+
+/// The paper bands of one panel from the claims on it that state a length (the claims'
+/// `paper` +- `tolerance`; S(q) wavelengths become wavenumbers 2 pi / lambda).
+pub fn paper_bands(panel: &str, claims: &std::collections::BTreeMap<String, crate::config::Claim>) -> Vec<PaperBand> {
+    use crate::config::Statistic as S;
+    let mut out = Vec::new();
+    for (name, c) in claims {
+        let (Some(v), Some(t)) = (c.paper, c.tolerance) else { continue };
+        let on = |p: &str| p == panel;
+        let q = |l: f64| 2.0 * std::f64::consts::PI / l;
+        let band = match &c.statistic {
+            S::Crossover { panel: p } | S::Segregation { panel: p } | S::RAll { panel: p } if on(p) => {
+                Some((v, v - t, v + t, format!("paper {v} D")))
+            }
+            S::ExpKeyNumber { panel: p, .. } if on(p) => Some((v, v - t, v + t, format!("paper {v} D"))),
+            S::SqPeakWavelength { panel: p } if on(p) => {
+                Some((q(v), q(v + t), if v > t { q(v - t) } else { f64::INFINITY }, format!("paper {v} D")))
+            }
+            _ => None,
+        };
+        if let Some((at, lo, hi, label)) = band {
+            out.push(PaperBand { at, lo: lo.max(0.0), hi, label, claim: name.clone() });
+        }
+    }
+    out
+}
+
 /// The figure data of one panel: kind-specific curves and key numbers.
 #[derive(Debug, Clone, PartialEq)]
 pub enum Figure {
@@ -262,5 +300,7 @@ pub struct PanelData {
     pub preset: String,
     pub source: SourceView,
     pub flags: Vec<String>,
+    /// The paper's values drawn beside ours (checked panels).
+    pub paper: Vec<PaperBand>,
     pub figure: Figure,
 }

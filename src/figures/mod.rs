@@ -72,6 +72,8 @@ pub struct LinePlot {
     /// Free text drawn in the lower left (e.g. "unresolved").
     pub note: Option<String>,
     pub legend: SeriesLabelPosition,
+    /// The paper's values: grey bands across the plot with a dotted line and a label.
+    pub paper: Vec<crate::summary::PaperBand>,
 }
 
 pub(crate) fn finite_range(vals: impl Iterator<Item = f64>, log: bool) -> (f64, f64) {
@@ -111,7 +113,12 @@ where
     DB::ErrorType: 'static,
 {
     root.fill(&WHITE).map_err(|e| anyhow!("{e:?}"))?;
-    let xs = p.series.iter().flat_map(|s| s.x.iter().copied()).chain(p.v_marks.iter().map(|m| m.0));
+    let xs = p
+        .series
+        .iter()
+        .flat_map(|s| s.x.iter().copied())
+        .chain(p.v_marks.iter().map(|m| m.0))
+        .chain(p.paper.iter().flat_map(|b| [b.at, b.lo, b.hi]));
     let (x0, x1) = finite_range(xs, p.log_x);
     let ys = p
         .series
@@ -145,6 +152,25 @@ where
             if let Some(h) = p.h_line {
                 chart
                     .draw_series(LineSeries::new(vec![(x0, h), (x1, h)], BLACK.mix(0.5).stroke_width(2)))
+                    .map_err(|e| anyhow!("{e:?}"))?;
+            }
+            for b in &p.paper {
+                let grey = RGBColor(120, 120, 120);
+                let (lo, hi) = (b.lo.max(x0), b.hi.min(x1));
+                chart
+                    .draw_series(std::iter::once(Rectangle::new([(lo, y0), (hi, y1)], grey.mix(0.15).filled())))
+                    .map_err(|e| anyhow!("{e:?}"))?;
+                chart
+                    .draw_series(DashedLineSeries::new(vec![(b.at, y0), (b.at, y1)], 4, 6, grey.stroke_width(3)))
+                    .map_err(|e| anyhow!("{e:?}"))?;
+                // the label near the top, on the band
+                let ly = if p.log_y { y0 * (y1 / y0).powf(0.93) } else { y0 + 0.93 * (y1 - y0) };
+                chart
+                    .draw_series(std::iter::once(Text::new(
+                        format!(" {}", b.label),
+                        (b.at, ly),
+                        ("sans-serif", FONT_TICK).into_font().color(&grey),
+                    )))
                     .map_err(|e| anyhow!("{e:?}"))?;
             }
             for (x, label) in &p.v_marks {
@@ -447,6 +473,7 @@ pub fn render_panel(d: &PanelData, out: &Path) -> Result<()> {
                         None
                     },
                     legend: SeriesLabelPosition::UpperRight,
+                    paper: d.paper.clone(),
                 },
                 out,
                 panel,
@@ -483,6 +510,7 @@ pub fn render_panel(d: &PanelData, out: &Path) -> Result<()> {
                     v_marks: marks,
                     note: if cross.value.is_none() { Some("no sign change in range".into()) } else { None },
                     legend: SeriesLabelPosition::UpperLeft,
+                    paper: d.paper.clone(),
                 },
                 out,
                 panel,
@@ -520,6 +548,7 @@ pub fn render_panel(d: &PanelData, out: &Path) -> Result<()> {
                     v_marks: marks,
                     note: if notes.is_empty() { None } else { Some(notes.join("; ")) },
                     legend: SeriesLabelPosition::UpperRight,
+                    paper: d.paper.clone(),
                 },
                 out,
                 panel,
@@ -560,6 +589,7 @@ pub fn render_panel(d: &PanelData, out: &Path) -> Result<()> {
                 v_marks: vec![],
                 note: Some(format!("data: {}", d.source.dataset_name())),
                 legend: SeriesLabelPosition::UpperRight,
+                paper: vec![],
             },
             out,
             panel,
@@ -687,6 +717,7 @@ pub fn render_evidence(panel: &str, kind: crate::config::PanelKind, s: &Value, o
                         }
                     )),
                     legend: SeriesLabelPosition::MiddleRight,
+                    paper: vec![],
                 },
                 out,
                 panel,

@@ -493,6 +493,10 @@ impl Stage for PanelSummary {
 pub struct RenderParams {
     pub panel: String,
     pub kind: PanelKind,
+    /// The paper's values of the claims on this panel (absent: an unchecked panel, whose key
+    /// is then what it was before paper bands existed).
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub paper: Vec<crate::summary::PaperBand>,
 }
 
 pub struct Render;
@@ -540,6 +544,7 @@ fn panel_data(p: &RenderParams, s: &Value, ctx: &RunCtx) -> Result<crate::summar
         preset: s["preset"].as_str().unwrap_or("?").to_string(),
         source: serde_json::from_value(part("source"))?,
         flags,
+        paper: p.paper.clone(),
         figure,
     })
 }
