@@ -25,6 +25,8 @@ pub struct Plan {
     pub graph: Graph,
     /// panel -> its render node
     pub panels: BTreeMap<String, NodeIx>,
+    /// figure (`fig4`) -> its composite node (part of `all` and of the figure's target)
+    pub composites: BTreeMap<String, NodeIx>,
     /// study target (`study-dt`) -> its render node; not part of `all`
     pub studies: BTreeMap<String, NodeIx>,
     /// panel -> why it is not available
@@ -74,7 +76,7 @@ impl Plan {
     /// Target names -> render nodes; `all`, `figN` and panel names.
     pub fn resolve(&self, target: &str) -> Result<Vec<(String, NodeIx)>> {
         if target == "all" {
-            return Ok(self.panels.iter().map(|(k, v)| (k.clone(), *v)).collect());
+            return Ok(self.panels.iter().chain(&self.composites).map(|(k, v)| (k.clone(), *v)).collect());
         }
         if let Some(&n) = self.panels.get(target).or_else(|| self.studies.get(target)) {
             return Ok(vec![(target.to_string(), n)]);
@@ -82,8 +84,11 @@ impl Plan {
         if let Some(why) = self.unavailable.get(target) {
             anyhow::bail!("target `{target}` is not available: {why}");
         }
-        let fig: Vec<(String, NodeIx)> =
+        let mut fig: Vec<(String, NodeIx)> =
             self.panels.iter().filter(|(k, _)| is_panel_of(k, target)).map(|(k, v)| (k.clone(), *v)).collect();
+        if let Some(&c) = self.composites.get(target) {
+            fig.push((target.to_string(), c));
+        }
         let missing: Vec<&String> = self.unavailable.keys().filter(|k| is_panel_of(k, target)).collect();
         if fig.is_empty() && missing.is_empty() {
             anyhow::bail!(
@@ -411,6 +416,39 @@ pub fn plan(loaded: &Loaded) -> Result<Plan> {
         g.add_target(name.clone(), vec![r]);
         panels.insert(name.clone(), r);
     }
+    // composite figures: `fig1` .. `fig5` from their panels' summaries, lettered
+    let mut composites = BTreeMap::new();
+    let mut figs: BTreeMap<String, Vec<String>> = BTreeMap::new();
+    for name in panels.keys() {
+        let b = name.as_bytes();
+        if name.len() == 5 && name.starts_with("fig") && b[3].is_ascii_digit() && b[4].is_ascii_lowercase() {
+            figs.entry(name[..4].to_string()).or_default().push(name.clone());
+        }
+    }
+    for (fig, names) in figs {
+        let mut entries = Vec::new();
+        let mut inputs = Vec::new();
+        for name in &names {
+            let r = panels[name];
+            let letter = name[4..].to_string();
+            let rp: RenderParams = serde_json::from_value(g.nodes[r].params.clone())?;
+            for (role, ix) in g.nodes[r].inputs.clone() {
+                inputs.push((format!("{letter}/{role}"), ix));
+            }
+            entries.push(crate::stages::panel::CompositeEntry {
+                letter,
+                render: rp,
+                caption: c.panels[name].caption.clone(),
+            });
+        }
+        let cp = to_value(crate::stages::panel::CompositeParams {
+            figure: fig.clone(),
+            preset: loaded.preset.clone(),
+            panels: entries,
+        })?;
+        let node = g.add(format!("composite/{fig}"), "composite", cp, inputs)?;
+        composites.insert(fig, node);
+    }
     // speed-accuracy studies: `study-<name>`, never part of `all`
     let mut studies = BTreeMap::new();
     for (sname, st) in &c.studies {
@@ -540,5 +578,5 @@ pub fn plan(loaded: &Loaded) -> Result<Plan> {
         g.add_target(name.clone(), vec![r]);
         studies.insert(name, r);
     }
-    Ok(Plan { graph: g, panels, studies, unavailable })
+    Ok(Plan { graph: g, panels, composites, studies, unavailable })
 }

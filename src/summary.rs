@@ -37,6 +37,11 @@ pub fn nan_vec<'de, D: Deserializer<'de>>(d: D) -> Result<Vec<f64>, D::Error> {
     Ok(v.into_iter().map(|x| x.unwrap_or(f64::NAN)).collect())
 }
 
+/// Reads a number in which `null` stands for NaN.
+pub fn nan_f64<'de, D: Deserializer<'de>>(d: D) -> Result<f64, D::Error> {
+    Ok(Option::<f64>::deserialize(d)?.unwrap_or(f64::NAN))
+}
+
 /// A key number with its uncertainty (None: the quantity does not exist, e.g. no crossover).
 #[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
 pub struct KeyNumber {
@@ -108,8 +113,11 @@ pub struct WincorrCurves {
 /// r at one window size, with its SEM.
 #[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
 pub struct RAt {
+    #[serde(deserialize_with = "nan_f64")]
     pub d: f64,
+    #[serde(deserialize_with = "nan_f64")]
     pub r: f64,
+    #[serde(deserialize_with = "nan_f64")]
     pub err: f64,
 }
 
@@ -137,6 +145,7 @@ pub struct SqSize {
     pub low_q_wavelength: Option<f64>,
     pub low_q_bin: usize,
     pub high_q_wavelength: Option<f64>,
+    #[serde(deserialize_with = "nan_f64")]
     pub parseval_rel_error: f64,
 }
 
@@ -156,7 +165,9 @@ pub struct PressureMapCurves {
     #[serde(rename = "box")]
     pub box_size: usize,
     pub time: Option<f64>,
+    #[serde(deserialize_with = "nan_f64")]
     pub p_min: f64,
+    #[serde(deserialize_with = "nan_f64")]
     pub p_max: f64,
     pub field: String,
 }
@@ -182,8 +193,11 @@ pub struct GlobalCurves {
 pub struct CoarseCurves {
     pub nx: usize,
     pub ny: usize,
+    #[serde(deserialize_with = "nan_f64")]
     pub window_um: f64,
+    #[serde(deserialize_with = "nan_f64")]
     pub window_d: f64,
+    #[serde(deserialize_with = "nan_f64")]
     pub time_s: f64,
     pub map: String,
     pub unit: String,
@@ -226,6 +240,9 @@ pub struct SourceView {
     /// The dataset of an experimental panel.
     #[serde(default)]
     pub dataset: Option<String>,
+    /// The scenario of a simulation panel (`base`, `low_activity`, ...).
+    #[serde(default)]
+    pub scenario: Option<String>,
 }
 
 impl SourceView {
@@ -235,6 +252,13 @@ impl SourceView {
             Some("trace") => "-tr(sigma)/2",
             Some("int") => "P_int",
             _ => "P_osm",
+        }
+    }
+    /// ", low activity" for a scenario other than the base case (titles name the condition).
+    pub fn condition(&self) -> String {
+        match self.scenario.as_deref() {
+            None | Some("base") => String::new(),
+            Some(s) => format!(", {}", s.replace('_', " ")),
         }
     }
     pub fn dataset_name(&self) -> &str {

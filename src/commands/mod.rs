@@ -211,7 +211,10 @@ pub fn list(cfg: &ConfigArgs) -> Result<i32> {
     for (p, why) in &plan.unavailable {
         println!("{:<8} {:<20} {:<7} {}", p, "-", "n/a", why);
     }
-    println!("figures: fig1 .. fig5 build their panels; `all` builds every available panel");
+    println!(
+        "figures: fig1 .. fig5 build their panels and the lettered composite ({}); `all` builds every available panel and composite",
+        plan.composites.keys().cloned().collect::<Vec<_>>().join(", ")
+    );
     if !plan.studies.is_empty() {
         println!("studies (not in `all`): {}", plan.studies.keys().cloned().collect::<Vec<_>>().join(", "));
     }
@@ -280,7 +283,8 @@ pub fn gc(cfg: &ConfigArgs, dry_run: bool, min_age: std::time::Duration) -> Resu
         let plan = plan(&l)?;
         let engine = Engine { graph: &plan.graph, registry: &registry, store: &store };
         // every target: panels and studies (and whatever else the plan names)
-        let roots: Vec<NodeIx> = plan.panels.values().chain(plan.studies.values()).copied().collect();
+        let roots: Vec<NodeIx> =
+            plan.panels.values().chain(plan.composites.values()).chain(plan.studies.values()).copied().collect();
         for (_, f) in engine.explain(&roots)? {
             if let Freshness::Fresh(k) = f {
                 keep.insert(k.0);

@@ -160,7 +160,6 @@ where
         k.draw(&Text::new(line, (30, y), ("sans-serif", FONT).into_font())).map_err(|e| anyhow!("{e:?}"))?;
         y += 40;
     }
-    root.present().map_err(|e| anyhow!("{e:?}"))?;
     Ok(())
 }
 

@@ -30,9 +30,12 @@ pub(crate) fn register_fonts() {
 
 pub const W: u32 = 1000;
 pub const H: u32 = 760;
-const FONT_TICK: u32 = 28;
-const FONT_AXIS: u32 = 32;
-const FONT_TITLE: u32 = 32;
+// plotters writes an SVG font-size of 0.806 x these sizes; at 1000 px for 8.6 cm (one column)
+// 36 -> 29.0 px = 7.1 pt, 38 -> 30.6 px = 7.5 pt; at 2000 px for 17.8 cm, 7.3 and 7.7 pt
+// (tests/suite/figures.rs measures it from the SVG)
+const FONT_TICK: u32 = 36;
+const FONT_AXIS: u32 = 38;
+const FONT_TITLE: u32 = 38;
 
 /// Colour-blind-safe palette (Okabe-Ito).
 pub const PALETTE: [RGBColor; 6] = [
@@ -132,7 +135,7 @@ where
         .chain(p.h_line);
     let (y0, y1) = finite_range(ys.filter(|v| v.is_finite()), p.log_y);
     let mut b = ChartBuilder::on(root);
-    b.margin(24).x_label_area_size(90).y_label_area_size(120).caption(&p.title, ("sans-serif", FONT_TITLE));
+    b.margin(24).x_label_area_size(100).y_label_area_size(150).caption(&p.title, ("sans-serif", FONT_TITLE));
     macro_rules! body {
         ($chart:expr) => {{
             let mut chart = $chart;
@@ -163,22 +166,29 @@ where
                 chart
                     .draw_series(DashedLineSeries::new(vec![(b.at, y0), (b.at, y1)], 4, 6, grey.stroke_width(3)))
                     .map_err(|e| anyhow!("{e:?}"))?;
-                // the label near the top, on the band
-                let ly = if p.log_y { y0 * (y1 / y0).powf(0.93) } else { y0 + 0.93 * (y1 - y0) };
-                chart
-                    .draw_series(std::iter::once(Text::new(
-                        format!(" {}", b.label),
-                        (b.at, ly),
-                        ("sans-serif", FONT_TICK).into_font().color(&grey),
-                    )))
-                    .map_err(|e| anyhow!("{e:?}"))?;
+                // the label on the band, below the legend's row; left of the line in the right
+                // part of the plot, so that it stays inside
+                let ly = if p.log_y { y0 * (y1 / y0).powf(0.8) } else { y0 + 0.8 * (y1 - y0) };
+                let fx = if p.log_x { (b.at / x0).ln() / (x1 / x0).ln() } else { (b.at - x0) / (x1 - x0) };
+                let (text, h) = if fx > 0.6 {
+                    (format!("{} ", b.label), plotters::style::text_anchor::HPos::Right)
+                } else {
+                    (format!(" {}", b.label), plotters::style::text_anchor::HPos::Left)
+                };
+                let style = ("sans-serif", FONT_TICK)
+                    .into_font()
+                    .color(&grey)
+                    .pos(plotters::style::text_anchor::Pos::new(h, plotters::style::text_anchor::VPos::Top));
+                chart.draw_series(std::iter::once(Text::new(text, (b.at, ly), style))).map_err(|e| anyhow!("{e:?}"))?;
             }
-            for (x, label) in &p.v_marks {
+            for (k, (x, label)) in p.v_marks.iter().enumerate() {
                 chart
                     .draw_series(DashedLineSeries::new(vec![(*x, y0), (*x, y1)], 10, 6, BLACK.stroke_width(2)))
                     .map_err(|e| anyhow!("{e:?}"))?;
                 // the label sits low in the plot, clear of the legend
-                let ly = if p.log_y { y0 * (y1 / y0).powf(0.1) } else { y0 + 0.1 * (y1 - y0) };
+                // several marks: labels one above the other
+                let f = 0.06 + 0.09 * k as f64;
+                let ly = if p.log_y { y0 * (y1 / y0).powf(f) } else { y0 + f * (y1 - y0) };
                 chart
                     .draw_series(std::iter::once(Text::new(
                         label.clone(),
@@ -268,7 +278,6 @@ where
         (false, true) => body!(b.build_cartesian_2d(x0..x1, (y0..y1).log_scale()).map_err(|e| anyhow!("{e:?}"))?),
         (false, false) => body!(b.build_cartesian_2d(x0..x1, y0..y1).map_err(|e| anyhow!("{e:?}"))?),
     }
-    root.present().map_err(|e| anyhow!("{e:?}"))?;
     Ok(())
 }
 
@@ -282,8 +291,15 @@ pub(crate) fn png_and_svg(
     svg: impl FnOnce(&DrawingArea<SVGBackend, Shift>) -> Result<()>,
 ) -> Result<()> {
     register_fonts();
-    png(&BitMapBackend::new(&out.join(format!("{stem}.png")), size).into_drawing_area())?;
-    svg(&SVGBackend::new(&out.join(format!("{stem}.svg")), size).into_drawing_area())
+    // present once, after everything is drawn: an SVG backend writes its file on present and
+    // drops what comes after (a composite draws many plots into one backend)
+    let (png_path, svg_path) = (out.join(format!("{stem}.png")), out.join(format!("{stem}.svg")));
+    let a = BitMapBackend::new(&png_path, size).into_drawing_area();
+    png(&a)?;
+    a.present().map_err(|e| anyhow!("{e:?}"))?;
+    let a = SVGBackend::new(&svg_path, size).into_drawing_area();
+    svg(&a)?;
+    a.present().map_err(|e| anyhow!("{e:?}"))
 }
 
 /// Render a line plot to `<out>/<stem>.png` and `.svg`.
@@ -351,8 +367,8 @@ where
     };
     let mut chart = ChartBuilder::on(&main)
         .margin(20)
-        .x_label_area_size(80)
-        .y_label_area_size(110)
+        .x_label_area_size(100)
+        .y_label_area_size(150)
         .caption(&h.title, ("sans-serif", FONT_TITLE))
         .build_cartesian_2d(0.0..ex, 0.0..ey)
         .map_err(|e| anyhow!("{e:?}"))?;
@@ -363,6 +379,10 @@ where
         .y_desc(format!("y {}", h.axis_label))
         .label_style(("sans-serif", FONT_TICK))
         .axis_desc_style(("sans-serif", FONT_AXIS))
+        .x_labels(5)
+        .y_labels(5)
+        .x_label_formatter(&|v| tick(*v))
+        .y_label_formatter(&|v| tick(*v))
         .draw()
         .map_err(|e| anyhow!("{e:?}"))?;
     let step = h.nx.max(h.ny).div_ceil(max_cells).max(1);
@@ -406,7 +426,7 @@ where
         .disable_x_axis()
         .y_desc(&h.unit_label)
         .label_style(("sans-serif", FONT_TICK))
-        .axis_desc_style(("sans-serif", FONT_AXIS - 4))
+        .axis_desc_style(("sans-serif", FONT_TICK))
         .y_labels(5)
         .draw()
         .map_err(|e| anyhow!("{e:?}"))?;
@@ -417,7 +437,6 @@ where
         Rectangle::new([(0.0, a), (1.0, b)], colour(i as f64 / n as f64).filled())
     }))
     .map_err(|e| anyhow!("{e:?}"))?;
-    root.present().map_err(|e| anyhow!("{e:?}"))?;
     Ok(())
 }
 
@@ -427,8 +446,8 @@ pub fn heat_map(h: &HeatMap, out: &Path, stem: &str) -> Result<()> {
     png_and_svg(out, stem, (W + 260, H), |a| draw_heat(a, h, 400), |a| draw_heat(a, &h_svg, 120))
 }
 
-/// Draw one paper panel from its typed data (PNG + SVG). Pure: reads no files.
-pub fn render_panel(d: &PanelData, out: &Path) -> Result<()> {
+/// The plot of one paper panel from its typed data. Pure: reads no files.
+pub fn plot_of(d: &PanelData) -> Plot {
     use crate::config::PanelKind as K;
     let (panel, preset) = (d.panel.as_str(), d.preset.as_str());
     match &d.figure {
@@ -447,37 +466,37 @@ pub fn render_panel(d: &PanelData, out: &Path) -> Result<()> {
             if let Some(v) = seg.value {
                 marks.push((v, format!(" seg. {}", seg.pm())));
             }
-            line_plot(
-                &LinePlot {
-                    title: if d.kind == K::Gr {
-                        format!("{panel}: g(r) of {}-ranked cells ({preset})", d.source.pressure_name())
-                    } else {
-                        format!("{panel}: pressure g(r), BISM nodes ({})", d.source.dataset_name())
-                    },
-                    x_label: "r (cell diameters)".into(),
-                    y_label: "g(r)".into(),
-                    log_x: false,
-                    log_y: false,
-                    series: vec![
-                        mk("high-high", &c.g_hh, &c.g_hh_sem, 1),
-                        mk("low-low", &c.g_ll, &c.g_ll_sem, 0),
-                        mk("cross", &c.g_hl, &c.g_hl_sem, 2),
-                    ],
-                    h_line: Some(1.0),
-                    v_marks: marks,
-                    note: if seg.value.is_none() {
-                        Some("no upward crossing of g_cross: segregation length none".into())
-                    } else if *too_few_cells {
-                        Some("flag: too few high/low cells per frame".into())
-                    } else {
-                        None
-                    },
-                    legend: SeriesLabelPosition::UpperRight,
-                    paper: d.paper.clone(),
+            Plot::Line(LinePlot {
+                title: if d.kind == K::Gr {
+                    format!(
+                        "{panel}: g(r) of {}-ranked cells{} ({preset})",
+                        d.source.pressure_name(),
+                        d.source.condition()
+                    )
+                } else {
+                    format!("{panel}: pressure g(r), BISM nodes ({})", d.source.dataset_name())
                 },
-                out,
-                panel,
-            )
+                x_label: "r (cell diameters)".into(),
+                y_label: "g(r)".into(),
+                log_x: false,
+                log_y: false,
+                series: vec![
+                    mk("high-high", &c.g_hh, &c.g_hh_sem, 1),
+                    mk("low-low", &c.g_ll, &c.g_ll_sem, 0),
+                    mk("cross", &c.g_hl, &c.g_hl_sem, 2),
+                ],
+                h_line: Some(1.0),
+                v_marks: marks,
+                note: if seg.value.is_none() {
+                    Some("no upward crossing of g_cross: segregation length none".into())
+                } else if *too_few_cells {
+                    Some("flag: too few high/low cells per frame".into())
+                } else {
+                    None
+                },
+                legend: SeriesLabelPosition::UpperRight,
+                paper: d.paper.clone(),
+            })
         }
         Figure::Wincorr { curves: c, keys } => {
             let cross = &keys.crossover_d;
@@ -486,35 +505,31 @@ pub fn render_panel(d: &PanelData, out: &Path) -> Result<()> {
                 marks.push((v, format!(" d* {}", cross.pm())));
             }
             let sim = d.kind == K::Wincorr;
-            line_plot(
-                &LinePlot {
-                    title: if sim {
-                        format!("{panel}: density-speed correlation ({preset})")
-                    } else {
-                        format!("{panel}: density-speed correlation ({})", d.source.dataset_name())
-                    },
-                    x_label: "window size d (cell diameters)".into(),
-                    y_label: "r of per-frame percentile ranks".into(),
-                    log_x: true,
-                    log_y: false,
-                    series: vec![Series {
-                        name: if sim { "mean ± SEM over seeds".into() } else { "mean ± SEM over frames".into() },
-                        x: c.d.clone(),
-                        y: c.r.clone(),
-                        err: c.r_sem.clone(),
-                        xerr: vec![],
-                        hollow: c.enough_windows.iter().map(|o| !o).collect(),
-                        color: PALETTE[0],
-                    }],
-                    h_line: Some(0.0),
-                    v_marks: marks,
-                    note: if cross.value.is_none() { Some("no sign change in range".into()) } else { None },
-                    legend: SeriesLabelPosition::UpperLeft,
-                    paper: d.paper.clone(),
+            Plot::Line(LinePlot {
+                title: if sim {
+                    format!("{panel}: density-speed correlation{} ({preset})", d.source.condition())
+                } else {
+                    format!("{panel}: density-speed correlation ({})", d.source.dataset_name())
                 },
-                out,
-                panel,
-            )
+                x_label: "window size d (cell diameters)".into(),
+                y_label: "r of per-frame percentile ranks".into(),
+                log_x: true,
+                log_y: false,
+                series: vec![Series {
+                    name: if sim { "mean ± SEM over seeds".into() } else { "mean ± SEM over frames".into() },
+                    x: c.d.clone(),
+                    y: c.r.clone(),
+                    err: c.r_sem.clone(),
+                    xerr: vec![],
+                    hollow: c.enough_windows.iter().map(|o| !o).collect(),
+                    color: PALETTE[0],
+                }],
+                h_line: Some(0.0),
+                v_marks: marks,
+                note: if cross.value.is_none() { Some("no sign change in range".into()) } else { None },
+                legend: SeriesLabelPosition::UpperLeft,
+                paper: d.paper.clone(),
+            })
         }
         Figure::Sq { curves } => {
             let mut series = Vec::new();
@@ -536,96 +551,118 @@ pub fn render_panel(d: &PanelData, out: &Path) -> Result<()> {
                     None => notes.push(format!("L={l}: low-q peak unresolved")),
                 }
             }
-            line_plot(
-                &LinePlot {
-                    title: format!("{panel}: S(q) of per-cell {} ({preset})", d.source.pressure_name()),
-                    x_label: "q (1 / cell diameter)".into(),
-                    y_label: "S(q) (arb. units)".into(),
-                    log_x: true,
-                    log_y: true,
-                    series,
-                    h_line: None,
-                    v_marks: marks,
-                    note: if notes.is_empty() { None } else { Some(notes.join("; ")) },
-                    legend: SeriesLabelPosition::UpperRight,
-                    paper: d.paper.clone(),
-                },
-                out,
-                panel,
-            )
-        }
-        Figure::PressureMap { map } => heat_map(
-            &HeatMap {
-                title: format!("{panel}: per-cell pressure P_osm ({preset})"),
-                field: map.values.clone(),
-                owner: map.owner.clone(),
-                nx: map.n,
-                ny: map.n,
-                range: None,
-                unit_label: "P_osm (lattice units)".into(),
-                axis_label: "(cell diameters)".into(),
-                scale: 1.0 / map.diameter,
-            },
-            out,
-            panel,
-        ),
-        Figure::GlobalDensitySpeed { curves: c } => line_plot(
-            &LinePlot {
-                title: format!("{panel}: global density vs speed"),
-                x_label: "density (cells per 100 x 100 µm)".into(),
-                y_label: "mean speed (µm/h)".into(),
-                log_x: false,
-                log_y: false,
-                series: vec![Series {
-                    name: "frames binned by density (mean ± SD)".into(),
-                    x: c.density.clone(),
-                    y: c.speed.clone(),
-                    err: c.speed_sd.clone(),
-                    xerr: c.density_sd.clone(),
-                    hollow: vec![],
-                    color: PALETTE[0],
-                }],
+            Plot::Line(LinePlot {
+                title: format!("{panel}: S(q) of per-cell {} ({preset})", d.source.pressure_name()),
+                x_label: "q (1 / cell diameter)".into(),
+                y_label: "S(q) (arb. units)".into(),
+                log_x: true,
+                log_y: true,
+                series,
                 h_line: None,
-                v_marks: vec![],
-                note: Some(format!("data: {}", d.source.dataset_name())),
+                v_marks: marks,
+                note: if notes.is_empty() { None } else { Some(notes.join("; ")) },
                 legend: SeriesLabelPosition::UpperRight,
-                paper: vec![],
-            },
-            out,
-            panel,
-        ),
-        Figure::CoarseMaps { curves: c } => heat_map(
-            &HeatMap {
-                title: format!("{panel}: {} ({})", c.unit, d.source.dataset_name()),
-                field: c.field.clone(),
-                owner: None,
-                nx: c.nx,
-                ny: c.ny,
-                unit_label: c.unit.clone(),
-                axis_label: "(cell diameters)".into(),
-                scale: c.window_d,
-                range: if c.map.ends_with("percentile") { Some((0.0, 1.0)) } else { None },
-            },
-            out,
-            panel,
-        ),
-        Figure::StressMap { curves: c } => heat_map(
-            &HeatMap {
-                title: format!("{panel}: {} ({})", c.unit, d.source.dataset_name()),
-                field: c.field.clone(),
-                owner: None,
-                nx: c.nx,
-                ny: c.ny,
-                unit_label: c.unit.clone(),
-                axis_label: "(cell diameters)".into(),
-                scale: c.spacing_um / c.cell_diameter_um,
-                range: None,
-            },
-            out,
-            panel,
-        ),
+                paper: d.paper.clone(),
+            })
+        }
+        Figure::PressureMap { map } => Plot::Heat(HeatMap {
+            title: format!("{panel}: per-cell pressure P_osm ({preset})"),
+            field: map.values.clone(),
+            owner: map.owner.clone(),
+            nx: map.n,
+            ny: map.n,
+            range: None,
+            unit_label: "P_osm (lattice units)".into(),
+            axis_label: "(cell diameters)".into(),
+            scale: 1.0 / map.diameter,
+        }),
+        Figure::GlobalDensitySpeed { curves: c } => Plot::Line(LinePlot {
+            title: format!("{panel}: global density vs speed"),
+            x_label: "density (cells per 100 x 100 µm)".into(),
+            y_label: "mean speed (µm/h)".into(),
+            log_x: false,
+            log_y: false,
+            series: vec![Series {
+                name: "frames binned by density (mean ± SD)".into(),
+                x: c.density.clone(),
+                y: c.speed.clone(),
+                err: c.speed_sd.clone(),
+                xerr: c.density_sd.clone(),
+                hollow: vec![],
+                color: PALETTE[0],
+            }],
+            h_line: None,
+            v_marks: vec![],
+            note: Some(format!("data: {}", d.source.dataset_name())),
+            legend: SeriesLabelPosition::UpperRight,
+            paper: vec![],
+        }),
+        Figure::CoarseMaps { curves: c } => Plot::Heat(HeatMap {
+            title: format!("{panel}: {} ({})", c.unit, d.source.dataset_name()),
+            field: c.field.clone(),
+            owner: None,
+            nx: c.nx,
+            ny: c.ny,
+            unit_label: c.unit.clone(),
+            axis_label: "(cell diameters)".into(),
+            scale: c.window_d,
+            range: if c.map.ends_with("percentile") { Some((0.0, 1.0)) } else { None },
+        }),
+        Figure::StressMap { curves: c } => Plot::Heat(HeatMap {
+            title: format!("{panel}: {} ({})", c.unit, d.source.dataset_name()),
+            field: c.field.clone(),
+            owner: None,
+            nx: c.nx,
+            ny: c.ny,
+            unit_label: c.unit.clone(),
+            axis_label: "(cell diameters)".into(),
+            scale: c.spacing_um / c.cell_diameter_um,
+            range: None,
+        }),
     }
 }
+
+/// Draw one paper panel from its typed data (PNG + SVG).
+pub fn render_panel(d: &PanelData, out: &Path) -> Result<()> {
+    match plot_of(d) {
+        Plot::Line(p) => line_plot(&p, out, &d.panel),
+        Plot::Heat(h) => heat_map(&h, out, &d.panel),
+    }
+}
+
+/// A panel's plot, before it is drawn to a file or into a composite.
+pub enum Plot {
+    Line(LinePlot),
+    Heat(HeatMap),
+}
+
+impl Plot {
+    fn set_title(&mut self, t: String) {
+        match self {
+            Plot::Line(p) => p.title = t,
+            Plot::Heat(h) => h.title = t,
+        }
+    }
+    fn title(&self) -> &str {
+        match self {
+            Plot::Line(p) => &p.title,
+            Plot::Heat(h) => &h.title,
+        }
+    }
+    /// Draw into an area (`svg`: the heat map's coarser SVG form).
+    fn draw<DB: DrawingBackend>(&self, area: &DrawingArea<DB, Shift>, svg: bool) -> Result<()>
+    where
+        DB::ErrorType: 'static,
+    {
+        match self {
+            Plot::Line(p) => draw_lines(area, p),
+            Plot::Heat(h) if svg => draw_heat(area, &HeatMap { owner: None, ..h.clone() }, 120),
+            Plot::Heat(h) => draw_heat(area, h, 400),
+        }
+    }
+}
+
+pub mod composite;
 
 /// Draw a panel that is not a paper figure (drift evidence, speed-accuracy studies) from its
 /// summary JSON.

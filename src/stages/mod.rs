@@ -32,6 +32,7 @@ pub fn registry() -> Registry {
     r.add(Box::new(tfm::PivStack));
     r.add(Box::new(tfm::FttcStack));
     r.add(Box::new(panel::Render));
+    r.add(Box::new(panel::CompositeStage));
     r.add(Box::new(study::SimulateProbe));
     r.add(Box::new(study::Study));
     r.add(Box::new(sweep::Shape));

@@ -503,7 +503,7 @@ pub struct Render;
 
 /// The typed figure data of a paper panel: its summary's curves and key numbers, and for a
 /// pressure map the last snapshot of its run (read here, so the renderer reads no files).
-fn panel_data(p: &RenderParams, s: &Value, ctx: &RunCtx) -> Result<crate::summary::PanelData> {
+fn panel_data(p: &RenderParams, s: &Value, traj: Option<&std::path::Path>) -> Result<crate::summary::PanelData> {
     use crate::summary::{Figure, MapField, PanelData};
     let part = |k: &str| s.get(k).cloned().unwrap_or(Value::Null);
     let (curves, keys) = (part("curves"), part("key_numbers"));
@@ -522,7 +522,7 @@ fn panel_data(p: &RenderParams, s: &Value, ctx: &RunCtx) -> Result<crate::summar
         PanelKind::CoarseMaps => Figure::CoarseMaps { curves: serde_json::from_value(curves)? },
         PanelKind::BismPressureMap => Figure::StressMap { curves: serde_json::from_value(curves)? },
         PanelKind::PressureMap => {
-            let dir = ctx.input("traj")?;
+            let dir = traj.ok_or_else(|| anyhow::anyhow!("panel `{}`: a pressure map needs its run", p.panel))?;
             let (t, _, n) = super::simulate::read_fields(dir, "osm")?;
             let fields = super::analyses::painted_fields(dir, crate::config::PressureField::Osm, &t)?;
             let (_, owners, _) = super::simulate::read_fields(dir, "owner")?;
@@ -555,8 +555,8 @@ impl Stage for Render {
     }
     fn version(&self) -> u32 {
         // 3: axis ranges from values without error bars, experimental titles, mark labels
-        // clear of the legend, flagged points off the line; 4: capless bars on dense curves; 5: tick labels; 6: study plot on log axes; 7: study note; 8: heat maps label x and y separately; 9: heat maps keep the aspect ratio; 10: study plots relative errors of all key numbers with error bars; 11: y range includes points whose bar reaches zero, short study note; 12: shorter study note; 13: linear cost axis inside one decade; 14: drift figures, zero ticks; 15: exp r(d) axis names the statistic; 16: titles name the pressure; 17: drift panels keep their last tick
-        17
+        // clear of the legend, flagged points off the line; 4: capless bars on dense curves; 5: tick labels; 6: study plot on log axes; 7: study note; 8: heat maps label x and y separately; 9: heat maps keep the aspect ratio; 10: study plots relative errors of all key numbers with error bars; 11: y range includes points whose bar reaches zero, short study note; 12: shorter study note; 13: linear cost axis inside one decade; 14: drift figures, zero ticks; 15: exp r(d) axis names the statistic; 16: titles name the pressure; 17: drift panels keep their last tick; 18: paper bands, 7 pt text, stacked mark labels; 19: heat maps tick 5 times, shortest labels; 20: paper labels inside, titles name the condition; 21: colour-bar label 7 pt
+        21
     }
     fn describe(&self) -> &'static str {
         "draw a panel (PNG + SVG) beside its numeric summary JSON"
@@ -569,8 +569,59 @@ impl Stage for Render {
             PanelKind::Study | PanelKind::Drift => {
                 crate::figures::render_evidence(&p.panel, p.kind, &summary, ctx.out)?
             }
-            _ => crate::figures::render_panel(&panel_data(&p, &summary, ctx)?, ctx.out)?,
+            _ => crate::figures::render_panel(
+                &panel_data(&p, &summary, ctx.inputs.get("traj").map(|x| x.as_path()))?,
+                ctx.out,
+            )?,
         }
         write_json(&ctx.out_file(&format!("{}.json", p.panel)), &summary)
+    }
+}
+
+/// One panel of a composite figure.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct CompositeEntry {
+    pub letter: String,
+    pub render: RenderParams,
+    pub caption: String,
+}
+
+#[derive(Debug, Clone, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct CompositeParams {
+    pub figure: String,
+    pub preset: String,
+    pub panels: Vec<CompositeEntry>,
+}
+
+/// A paper figure as one lettered composite of its panels (inputs `<letter>/summary`, and
+/// `<letter>/traj` for a pressure map).
+pub struct CompositeStage;
+
+impl Stage for CompositeStage {
+    fn id(&self) -> &'static str {
+        "composite"
+    }
+    fn version(&self) -> u32 {
+        6
+    }
+    fn describe(&self) -> &'static str {
+        "a paper figure: its panels lettered, at journal width (PNG + SVG)"
+    }
+    fn run(&self, ctx: &RunCtx) -> Result<()> {
+        let p: CompositeParams = ctx.params()?;
+        let mut panels = Vec::new();
+        for e in &p.panels {
+            let s: Value = read_json(&ctx.input(&format!("{}/summary", e.letter))?.join("panel.json"))?;
+            let traj = ctx.inputs.get(&format!("{}/traj", e.letter)).map(|x| x.as_path());
+            panels.push(crate::figures::composite::Lettered {
+                letter: e.letter.clone(),
+                data: panel_data(&e.render, &s, traj)?,
+                caption: e.caption.clone(),
+            });
+        }
+        let c = crate::figures::composite::Composite { figure: p.figure.clone(), preset: p.preset, panels };
+        crate::figures::composite::render(&c, ctx.out, &p.figure)
     }
 }

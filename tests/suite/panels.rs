@@ -99,6 +99,48 @@ fn panel_summaries_ci() {
         }
         insta::assert_json_snapshot!(format!("panel_{panel}"), round_json(&Value::Object(s), 3));
     }
+    journal_figures(&dir.path().join("figures/ci"));
+}
+
+/// Font sizes of an SVG (px) and its width (px).
+fn svg_fonts(svg: &str) -> (Vec<f64>, f64) {
+    let num = |s: &str, key: &str| -> Vec<f64> {
+        s.match_indices(key)
+            .filter_map(|(i, _)| {
+                let rest = &s[i + key.len()..];
+                rest[..rest.find('"')?].parse().ok()
+            })
+            .collect()
+    };
+    (num(svg, "font-size=\""), num(svg, "<svg width=\"")[0])
+}
+
+/// The composites of figures 1-5 (all built by `all`): text >= 7 pt at their final width
+/// (8.6 cm for one panel, 17.8 cm for more), read from the SVG; every checked panel draws the
+/// paper's value ("paper X D"), in its own SVG and in its composite's.
+fn journal_figures(dir: &std::path::Path) {
+    for (f, panels) in [("fig1", 1), ("fig2", 5), ("fig3", 2), ("fig4", 4), ("fig5", 4)] {
+        let svg = std::fs::read_to_string(dir.join(format!("{f}.svg"))).unwrap();
+        let (sizes, width) = svg_fonts(&svg);
+        let cm = episcale::figures::composite::width_cm(panels);
+        let pt_per_px = cm / 2.54 * 72.0 / width;
+        let smallest = sizes.iter().copied().fold(f64::INFINITY, f64::min) * pt_per_px;
+        assert!(sizes.len() > 10 && smallest >= 7.0, "{f}: smallest text {smallest:.2} pt of {} texts", sizes.len());
+        assert!(std::fs::metadata(dir.join(format!("{f}.png"))).unwrap().len() > 10_000);
+    }
+    for (panel, label, fig) in [
+        ("fig4b", "paper 3.5 D", "fig4"),
+        ("fig4c", "paper 7 D", "fig4"),
+        ("fig4d", "paper 3.5 D", "fig4"),
+        ("fig5a", "paper 32 D", "fig5"),
+        ("fig2e", "paper 7 D", "fig2"),
+        ("fig3b", "paper 7 D", "fig3"),
+    ] {
+        let own = std::fs::read_to_string(dir.join(format!("{panel}.svg"))).unwrap();
+        assert!(own.contains(label), "{panel}.svg does not draw `{label}`");
+        let comp = std::fs::read_to_string(dir.join(format!("{fig}.svg"))).unwrap();
+        assert!(comp.contains(label), "{fig}.svg does not draw `{label}` of {panel}");
+    }
 }
 
 /// Figure 3 from the tractions through our BISM equals figure 3 from the shipped BISM stress

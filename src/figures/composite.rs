@@ -1,0 +1,126 @@
+//! A paper figure as one composite: its panels lettered as in the paper (a, b, ...), two per
+//! row at double-column width (17.8 cm; one panel: single column, 8.6 cm), each panel drawn
+//! at its own 1000 x 760 px, and the panel captions printed below. At 2000 px for 17.8 cm the
+//! text of the panels is 7.3-7.7 pt at final size; at 1000 px for 8.6 cm, 7.1-7.5 pt.
+
+use super::{plot_of, png_and_svg, H, W};
+use crate::summary::PanelData;
+use anyhow::{anyhow, Result};
+use plotters::coord::Shift;
+use plotters::prelude::*;
+use std::path::Path;
+
+/// One lettered panel of a composite.
+pub struct Lettered {
+    pub letter: String,
+    pub data: PanelData,
+    pub caption: String,
+}
+
+pub struct Composite {
+    /// `fig4`
+    pub figure: String,
+    pub preset: String,
+    pub panels: Vec<Lettered>,
+}
+
+const HEADER: u32 = 56;
+const CAPTION_FONT: u32 = 36;
+const LINE: u32 = 44;
+const LETTER_FONT: u32 = 44;
+
+/// Columns of a composite with `n` panels.
+pub fn columns(n: usize) -> usize {
+    if n <= 1 {
+        1
+    } else {
+        2
+    }
+}
+
+/// Final printed width (cm) of a composite with `n` panels.
+pub fn width_cm(n: usize) -> f64 {
+    if columns(n) == 1 {
+        8.6
+    } else {
+        17.8
+    }
+}
+
+/// Greedy word wrap to at most `width` characters per line.
+fn wrap(text: &str, width: usize) -> Vec<String> {
+    let mut lines = Vec::new();
+    let mut cur = String::new();
+    for w in text.split_whitespace() {
+        if !cur.is_empty() && cur.chars().count() + 1 + w.chars().count() > width {
+            lines.push(std::mem::take(&mut cur));
+        }
+        if !cur.is_empty() {
+            cur.push(' ');
+        }
+        cur.push_str(w);
+    }
+    if !cur.is_empty() {
+        lines.push(cur);
+    }
+    lines
+}
+
+fn caption_lines(c: &Composite, px_width: u32) -> Vec<String> {
+    // DejaVu Sans averages about 0.55 em per character
+    let per_line = (px_width as f64 / (0.45 * CAPTION_FONT as f64)) as usize;
+    let mut text = String::new();
+    for p in &c.panels {
+        text.push_str(&format!("({}) {} ", p.letter, p.caption));
+    }
+    wrap(&text, per_line.saturating_sub(4))
+}
+
+fn size(c: &Composite) -> (u32, u32, usize) {
+    let cols = columns(c.panels.len());
+    let rows = c.panels.len().div_ceil(cols);
+    let w = cols as u32 * W;
+    let lines = caption_lines(c, w).len() as u32;
+    (w, HEADER + rows as u32 * H + 20 + lines * LINE + 20, cols)
+}
+
+fn draw<DB: DrawingBackend>(root: &DrawingArea<DB, Shift>, c: &Composite, svg: bool) -> Result<()>
+where
+    DB::ErrorType: 'static,
+{
+    let e = |x: DrawingAreaErrorKind<DB::ErrorType>| anyhow!("{x:?}");
+    root.fill(&WHITE).map_err(e)?;
+    let (w, _, cols) = size(c);
+    let title = format!("Figure {} (episcale, preset {})", c.figure.trim_start_matches("fig"), c.preset);
+    root.draw(&Text::new(title, (20, 12), ("sans-serif", 38).into_font().style(FontStyle::Bold))).map_err(e)?;
+    for (k, p) in c.panels.iter().enumerate() {
+        let (col, row) = ((k % cols) as i32, (k / cols) as i32);
+        let (x0, y0) = (col * W as i32, HEADER as i32 + row * H as i32);
+        let area = root.clone().shrink((x0, y0), (W, H));
+        let mut plot = plot_of(&p.data);
+        // composites name panels by letter: the title drops the internal id
+        let t = plot.title().to_string();
+        let prefix = format!("{}: ", p.data.panel);
+        plot.set_title(t.strip_prefix(&prefix).unwrap_or(&t).to_string());
+        plot.draw(&area, svg)?;
+        area.draw(&Text::new(
+            p.letter.clone(),
+            (10, 4),
+            ("sans-serif", LETTER_FONT).into_font().style(FontStyle::Bold),
+        ))
+        .map_err(e)?;
+    }
+    let rows = c.panels.len().div_ceil(cols) as i32;
+    let top = HEADER as i32 + rows * H as i32 + 20;
+    for (i, line) in caption_lines(c, w).iter().enumerate() {
+        root.draw(&Text::new(line.clone(), (24, top + i as i32 * LINE as i32), ("sans-serif", CAPTION_FONT)))
+            .map_err(e)?;
+    }
+    Ok(())
+}
+
+/// Render `<out>/<stem>.png` and `.svg`.
+pub fn render(c: &Composite, out: &Path, stem: &str) -> Result<()> {
+    let (w, h, _) = size(c);
+    png_and_svg(out, stem, (w, h), |a| draw(a, c, false), |a| draw(a, c, true))
+}
