@@ -114,6 +114,26 @@ a drift panel (drift_base, ...) or a study (study-dt, study-margin, ...; never p
         #[arg(long)]
         markdown: bool,
     },
+    /// Write one self-contained HTML page of the reproduction (verdicts first, then every
+    /// paper figure with its key numbers, the sweeps, the stage graph and provenance) beside
+    /// the preset's figures; builds what it shows.
+    Report {
+        #[command(flatten)]
+        cfg: ConfigArgs,
+        /// Stages run in parallel.
+        #[arg(long, short, default_value_t = 1, value_parser = at_least_one)]
+        jobs: usize,
+    },
+    /// The stage graph of a target (default `all`): `text` (one line per stage with its
+    /// inputs), `dot` (Graphviz) or `mermaid`.
+    Dag {
+        #[command(flatten)]
+        cfg: ConfigArgs,
+        #[arg(default_value = "all")]
+        target: String,
+        #[arg(long, default_value = "text", value_parser = ["text", "dot", "mermaid"])]
+        format: String,
+    },
     /// Run one planned stage from its cache key (for cluster executors).
     ExecStage {
         key: String,

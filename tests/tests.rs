@@ -25,6 +25,8 @@ mod panels;
 mod physics;
 #[path = "suite/piv.rs"]
 mod piv;
+#[path = "suite/report.rs"]
+mod report;
 #[path = "suite/slurm.rs"]
 mod slurm;
 #[path = "suite/sweep.rs"]

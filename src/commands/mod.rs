@@ -2,6 +2,8 @@
 
 pub mod standalone;
 
+pub mod report;
+
 use crate::cli::{ConfigArgs, Executor, SimulateArgs};
 use crate::config::{self, Loaded};
 use crate::pipeline::slurm;
@@ -13,7 +15,7 @@ use serde_json::{json, Value};
 use std::collections::{BTreeMap, BTreeSet};
 use std::path::{Path, PathBuf};
 
-fn load(cfg: &ConfigArgs) -> Result<Loaded> {
+pub(crate) fn load(cfg: &ConfigArgs) -> Result<Loaded> {
     config::load(&cfg.config, cfg.preset.as_deref(), &cfg.sets)
 }
 
@@ -28,7 +30,7 @@ pub fn figures_dir_of(l: &Loaded) -> PathBuf {
     }
 }
 
-fn store_of(l: &Loaded) -> Store {
+pub(crate) fn store_of(l: &Loaded) -> Store {
     Store::new(l.resolve(&l.config.cache_dir))
 }
 

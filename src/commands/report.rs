@@ -1,0 +1,327 @@
+//! `episcale report`: one self-contained HTML page of the reproduction, written beside the
+//! preset's figures (`figures/report.html`, `figures/<preset>/report.html`). Every asset is a
+//! file in that folder (the composites and the sweep figure) or inline (the stage graph as SVG,
+//! the style sheet); no script, no network. `episcale dag` prints the graph behind it.
+
+use super::{build, figures_dir_of, load, store_of, sweep_verdicts, verdict_rows};
+use crate::cli::ConfigArgs;
+use crate::pipeline::{Engine, Freshness, NodeIx};
+use crate::plan::{plan, Plan};
+use anyhow::{Context, Result};
+use serde_json::Value;
+use std::collections::{BTreeMap, BTreeSet};
+use std::fmt::Write;
+
+fn esc(s: &str) -> String {
+    s.replace('&', "&amp;").replace('<', "&lt;").replace('>', "&gt;").replace('"', "&quot;")
+}
+
+/// The closure of a target's nodes, in topological order.
+fn closure(p: &Plan, target: &str) -> Result<Vec<NodeIx>> {
+    let roots: Vec<NodeIx> = p.resolve(target)?.into_iter().map(|x| x.1).collect();
+    Ok(p.graph.closure(&roots))
+}
+
+/// The stage graph of a target as text, Graphviz dot or Mermaid.
+pub fn dag_text(p: &Plan, target: &str, format: &str) -> Result<String> {
+    let nodes = closure(p, target)?;
+    let g = &p.graph;
+    let id = |i: NodeIx| format!("n{i}");
+    let mut out = String::new();
+    match format {
+        "dot" => {
+            out.push_str("digraph episcale {\n  rankdir=LR;\n  node [shape=box, fontname=\"DejaVu Sans\"];\n");
+            for &i in &nodes {
+                writeln!(out, "  {} [label=\"{}\\n({})\"];", id(i), g.nodes[i].name, g.nodes[i].stage)?;
+                for (role, j) in &g.nodes[i].inputs {
+                    writeln!(out, "  {} -> {} [label=\"{role}\"];", id(*j), id(i))?;
+                }
+            }
+            out.push_str("}\n");
+        }
+        "mermaid" => {
+            out.push_str("flowchart LR\n");
+            for &i in &nodes {
+                writeln!(out, "  {}[\"{} ({})\"]", id(i), g.nodes[i].name, g.nodes[i].stage)?;
+                for (role, j) in &g.nodes[i].inputs {
+                    writeln!(out, "  {} -->|{role}| {}", id(*j), id(i))?;
+                }
+            }
+        }
+        _ => {
+            for &i in &nodes {
+                let ins: Vec<String> =
+                    g.nodes[i].inputs.iter().map(|(r, j)| format!("{r}={}", g.nodes[*j].name)).collect();
+                writeln!(out, "{} [{}] <- {}", g.nodes[i].name, g.nodes[i].stage, ins.join(", "))?;
+            }
+        }
+    }
+    Ok(out)
+}
+
+pub fn dag(cfg: &ConfigArgs, target: &str, format: &str) -> Result<i32> {
+    let loaded = load(cfg)?;
+    print!("{}", dag_text(&plan(&loaded)?, target, format)?);
+    Ok(0)
+}
+
+/// The graph of a target by stage kind (boxes with counts, columns by depth), inline SVG.
+fn dag_svg(p: &Plan, target: &str) -> Result<String> {
+    let nodes = closure(p, target)?;
+    let g = &p.graph;
+    let mut depth: BTreeMap<NodeIx, usize> = BTreeMap::new();
+    let mut kinds: BTreeMap<&str, (usize, usize)> = BTreeMap::new(); // kind -> (depth, count)
+    let mut edges: BTreeSet<(&str, &str)> = BTreeSet::new();
+    for &i in &nodes {
+        let d = g.nodes[i].inputs.iter().map(|(_, j)| depth[j] + 1).max().unwrap_or(0);
+        depth.insert(i, d);
+        let e = kinds.entry(g.nodes[i].stage).or_insert((d, 0));
+        e.0 = e.0.max(d);
+        e.1 += 1;
+        for (_, j) in &g.nodes[i].inputs {
+            edges.insert((g.nodes[*j].stage, g.nodes[i].stage));
+        }
+    }
+    let mut cols: BTreeMap<usize, Vec<&str>> = BTreeMap::new();
+    for (k, (d, _)) in &kinds {
+        cols.entry(*d).or_default().push(k);
+    }
+    let (bw, bh, gx, gy) = (170.0, 44.0, 60.0, 16.0);
+    let mut pos: BTreeMap<&str, (f64, f64)> = BTreeMap::new();
+    for (c, (_, ks)) in cols.iter().enumerate() {
+        for (r, k) in ks.iter().enumerate() {
+            pos.insert(k, (10.0 + c as f64 * (bw + gx), 10.0 + r as f64 * (bh + gy)));
+        }
+    }
+    let w = 20.0 + cols.len() as f64 * (bw + gx);
+    let h = 20.0 + cols.values().map(|v| v.len()).max().unwrap_or(1) as f64 * (bh + gy);
+    let mut s = format!(
+        "<svg xmlns=\"http://www.w3.org/2000/svg\" width=\"{w:.0}\" height=\"{h:.0}\" viewBox=\"0 0 {w:.0} {h:.0}\" font-family=\"DejaVu Sans, sans-serif\" font-size=\"13\">"
+    );
+    for (a, b) in &edges {
+        let (pa, pb) = (pos[a], pos[b]);
+        write!(
+            s,
+            "<line x1=\"{:.0}\" y1=\"{:.0}\" x2=\"{:.0}\" y2=\"{:.0}\" stroke=\"#999\"/>",
+            pa.0 + bw,
+            pa.1 + bh / 2.0,
+            pb.0,
+            pb.1 + bh / 2.0
+        )?;
+    }
+    for (k, (x, y)) in &pos {
+        write!(
+            s,
+            "<rect x=\"{x:.0}\" y=\"{y:.0}\" width=\"{bw:.0}\" height=\"{bh:.0}\" rx=\"6\" fill=\"#eef3f8\" stroke=\"#0072b2\"/><text x=\"{:.0}\" y=\"{:.0}\" text-anchor=\"middle\">{} x{}</text>",
+            x + bw / 2.0,
+            y + bh / 2.0 + 4.0,
+            esc(k),
+            kinds[k].1
+        )?;
+    }
+    s.push_str("</svg>");
+    Ok(s)
+}
+
+fn verdict_class(v: &str) -> &'static str {
+    match v {
+        "reproduced" => "ok",
+        "contradicted" => "bad",
+        _ => "open",
+    }
+}
+
+const STYLE: &str = "body{font-family:'DejaVu Sans',sans-serif;max-width:1100px;margin:2em auto;padding:0 1em;color:#222;line-height:1.4}
+table{border-collapse:collapse;margin:1em 0;font-size:0.9em}td,th{border:1px solid #ccc;padding:4px 8px;vertical-align:top;text-align:left}
+th{background:#f3f3f3}.ok{color:#007a4d;font-weight:bold}.bad{color:#b00020;font-weight:bold}.open{color:#a05a00;font-weight:bold}
+img{max-width:100%;border:1px solid #ddd}figure{margin:1.5em 0}figcaption{font-size:0.9em;color:#444}code{background:#f6f6f6;padding:0 3px}";
+
+/// Key numbers of one panel's exported summary as table rows.
+fn key_rows(panel: &str, v: &Value) -> String {
+    let mut s = String::new();
+    if let Some(m) = v["key_numbers"].as_object() {
+        for (k, n) in m {
+            if !n.is_object() {
+                continue;
+            }
+            let fmt = |x: &Value| x.as_f64().map(|f| format!("{f:.3}")).unwrap_or_else(|| "none".into());
+            let per = n["per_replicate"].as_array().map(|a| a.len()).unwrap_or(0);
+            let have = n["per_replicate"].as_array().map(|a| a.iter().filter(|x| !x.is_null()).count()).unwrap_or(0);
+            let seeds = if per > 0 { format!("{have} of {per} runs have it") } else { "pooled".into() };
+            let _ = write!(
+                s,
+                "<tr><td>{panel}</td><td>{}</td><td>{} ± {}</td><td>{}</td><td>{seeds}</td></tr>",
+                esc(k),
+                fmt(&n["value"]),
+                fmt(&n["err"]),
+                esc(n["unit"].as_str().unwrap_or(""))
+            );
+        }
+    }
+    s
+}
+
+/// Box, seeds, length and stationary frames of a panel, in words.
+fn source_line(v: &Value) -> String {
+    let src = &v["source"];
+    if src["kind"] == "experiment" {
+        return format!(
+            "data set <code>{}</code>: {} (licence: {})",
+            esc(src["dataset"].as_str().unwrap_or("?")),
+            esc(src["description"].as_str().unwrap_or("")),
+            esc(src["licence"].as_str().unwrap_or("?"))
+        );
+    }
+    let mut frames = Vec::new();
+    for set in v["replicates"].as_array().into_iter().flatten() {
+        for r in set["runs"].as_array().into_iter().flatten() {
+            frames.push(format!(
+                "{} from t = {}: {} of {} frames",
+                r["role"].as_str().unwrap_or("?"),
+                r["t_start"],
+                r["frames_used"],
+                r["frames"]
+            ));
+        }
+    }
+    format!(
+        "scenario <code>{}</code>, L = {}, {} cells, seeds {}, t_end = {}, starts {}; stationary parts: {}",
+        esc(src["scenario"].as_str().unwrap_or("?")),
+        src["box"],
+        src["cells"],
+        src["seeds"],
+        src["t_end"],
+        src["starts"],
+        if frames.is_empty() { "-".into() } else { esc(&frames.join("; ")) }
+    )
+}
+
+pub fn report(cfg: &ConfigArgs, jobs: usize) -> Result<i32> {
+    let loaded = load(cfg)?;
+    build(&["all".into()], cfg, false, false, jobs)?;
+    let rows = verdict_rows(&loaded, jobs, cfg.quiet)?;
+    let sweeps = sweep_verdicts(&loaded)?;
+    let p = plan(&loaded)?;
+    let store = store_of(&loaded);
+    let registry = crate::stages::registry();
+    let engine = Engine { graph: &p.graph, registry: &registry, store: &store };
+    let dir = figures_dir_of(&loaded);
+    let c = &loaded.config;
+    let version = std::process::Command::new("git")
+        .args(["rev-parse", "--short=12", "HEAD"])
+        .output()
+        .ok()
+        .filter(|o| o.status.success())
+        .map(|o| String::from_utf8_lossy(&o.stdout).trim().to_string())
+        .unwrap_or_else(|| "unknown".into());
+    let mut h = String::new();
+    write!(
+        h,
+        "<!DOCTYPE html><html lang=\"en\"><head><meta charset=\"utf-8\"><title>episcale report ({p})</title><style>{STYLE}</style></head><body>\
+         <h1>Density-velocity relation is scale-dependent: the reproduction</h1>\
+         <p>episcale {v} (commit {version}), preset <code>{p}</code>, {path}. Every simulated number uses only the stationary part of its runs; \
+         a verdict comes from a 95 % Student-t interval over independent runs.</p>",
+        p = esc(&loaded.preset),
+        v = env!("CARGO_PKG_VERSION"),
+        path = esc(&loaded.path.display().to_string())
+    )?;
+    // verdicts first
+    h.push_str("<h2>Verdicts</h2><table><tr><th>claim</th><th>fig.</th><th>paper</th><th>ours (95 %)</th><th>runs</th><th>verdict</th><th>why / to resolve</th></tr>");
+    for (r, _) in &rows {
+        let est = r
+            .estimate
+            .as_ref()
+            .and_then(|e| {
+                Some(match e.half_width.filter(|w| w.is_finite()) {
+                    Some(w) => format!("{:.3} ± {w:.3}", e.mean?),
+                    None => format!("{:.3} (one run)", e.mean?),
+                })
+            })
+            .unwrap_or_else(|| "-".into());
+        write!(
+            h,
+            "<tr><td>{}</td><td>{}</td><td>{}</td><td>{est}</td><td>{} / {}</td><td class=\"{}\">{}</td><td>{}{}</td></tr>",
+            esc(&r.text),
+            esc(&r.figure),
+            esc(&r.paper),
+            r.runs_used,
+            r.runs,
+            verdict_class(r.verdict.as_str()),
+            r.verdict.as_str(),
+            esc(&r.reason),
+            r.to_resolve.as_ref().map(|t| format!("<br><i>to resolve:</i> {}", esc(t))).unwrap_or_default()
+        )?;
+    }
+    h.push_str("</table>");
+    // the figures
+    for (fig, &node) in &p.composites {
+        write!(h, "<h2>Figure {}</h2>", fig.trim_start_matches("fig"))?;
+        write!(h, "<figure><img src=\"{fig}.png\" alt=\"{fig}\"><figcaption>")?;
+        let mut keys = String::new();
+        let mut sources = String::new();
+        for (name, panel) in c.panels.iter().filter(|(n, _)| n.starts_with(fig.as_str()) && n.len() == fig.len() + 1) {
+            write!(h, "<b>{}</b> {} ", &name[fig.len()..], esc(&panel.caption))?;
+            let json = dir.join(format!("{name}.json"));
+            if let Ok(bytes) = std::fs::read(&json) {
+                let v: Value = serde_json::from_slice(&bytes).with_context(|| format!("reading {}", json.display()))?;
+                keys.push_str(&key_rows(name, &v));
+                write!(sources, "<li><b>{name}</b>: {}</li>", source_line(&v))?;
+            }
+        }
+        let key = match engine.explain(&[node])?.last() {
+            Some((_, Freshness::Fresh(k))) => k.short().to_string(),
+            _ => "not built".into(),
+        };
+        write!(
+            h,
+            "</figcaption></figure><table><tr><th>panel</th><th>key number</th><th>value ± error</th><th>unit</th><th>seeds</th></tr>{keys}</table><ul>{sources}</ul><p>composite cache key <code>{key}</code></p>"
+        )?;
+    }
+    // beyond the paper
+    h.push_str("<h2>Beyond the paper: sweeps</h2>");
+    for s in &sweeps {
+        let name = s["sweep"].as_str().unwrap_or("?");
+        write!(
+            h,
+            "<p><b>{}</b>: <span class=\"{}\">{}</span>. {}</p>",
+            esc(name),
+            if s["verdict"] == "not built" { "open" } else { "ok" },
+            esc(s["verdict"].as_str().unwrap_or("?")),
+            esc(s["why"].as_str().unwrap_or(""))
+        )?;
+        if dir.join(format!("{name}.png")).exists() {
+            write!(h, "<figure><img src=\"{name}.png\" alt=\"{name}\"></figure>")?;
+        }
+    }
+    h.push_str("<h2>Speed-accuracy studies</h2><p>Targets of their own, never part of <code>all</code>; each chose a setting of the presets (paper.toml comments say which and why):</p><ul>");
+    for name in p.studies.keys().filter(|n| n.starts_with("study-")) {
+        let shown = if dir.join(format!("{name}.png")).exists()
+            || std::path::Path::new(&format!("figures/{name}.png")).exists()
+        {
+            "figure in figures/"
+        } else {
+            "not built in this preset"
+        };
+        write!(h, "<li><code>{name}</code>: {shown}</li>")?;
+    }
+    h.push_str("</ul>");
+    // the graph and provenance
+    write!(h, "<h2>What was built</h2><p>Stage kinds of <code>all</code> (count of stages; an edge: one kind feeds the other). <code>episcale dag all --format dot</code> prints every stage.</p>{}", dag_svg(&p, "all")?)?;
+    h.push_str("<h2>Provenance</h2><table><tr><th>target</th><th>cache key</th></tr>");
+    for (name, &node) in p.panels.iter().chain(&p.composites) {
+        let key = match engine.explain(&[node])?.last() {
+            Some((_, Freshness::Fresh(k))) => k.short().to_string(),
+            _ => "not built".into(),
+        };
+        write!(h, "<tr><td>{name}</td><td><code>{key}</code></td></tr>")?;
+    }
+    h.push_str("</table><h3>Data sets</h3><ul>");
+    for (name, ds) in &c.datasets {
+        write!(h, "<li><code>{name}</code>: {} (licence: {})</li>", esc(&ds.description), esc(&ds.licence))?;
+    }
+    h.push_str("</ul></body></html>\n");
+    let path = dir.join("report.html");
+    crate::pipeline::store::write_atomic(&path, h.as_bytes()).with_context(|| format!("writing {}", path.display()))?;
+    println!("report: {}", path.display());
+    Ok(0)
+}
