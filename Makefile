@@ -5,7 +5,7 @@ PRESET ?=
 JOBS ?= 2
 ARGS = $(if $(PRESET),--preset $(PRESET),) --jobs $(JOBS)
 
-.PHONY: bin all fig1 fig2 fig3 fig4 fig5 sweep test test-slow test-slurm bench check list clean-cache release
+.PHONY: bin all fig1 fig2 fig3 fig4 fig5 sweep report dag test test-slow test-slurm bench check list clean-cache release
 
 release bin:
 	$(CARGO) build
@@ -20,6 +20,10 @@ fig1 fig2 fig3 fig4 fig5: release
 # 1-2 h on 2 cores at the default grid, never part of `all`).
 sweep: release
 	$(BIN) build sweep-mechanism $(ARGS)
+
+# One HTML page of the reproduction beside the figures (figures/report.html; builds `all`).
+report: release
+	$(BIN) report $(if $(PRESET),--preset $(PRESET),) --jobs $(JOBS)
 
 check: release
 	$(BIN) check $(if $(PRESET),--preset $(PRESET),) --jobs $(JOBS)
