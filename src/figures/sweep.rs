@@ -1,5 +1,6 @@
-//! The mechanism sweep as one double-column figure (17.8 cm at 300 dpi, 2100 px wide; text
-//! 30-34 px = 7-8 pt): (a) d* against l_seg with y = x and the fitted line, (b) where the
+//! The mechanism sweep as one double-column figure (17.8 cm for 2100 px; text at nominal 37 px,
+//! which the SVG writes as 29.8 px = 7.2 pt): (a) d* against l_seg with y = x and the fitted
+//! line, (b) where the
 //! paper's claims live in the plane (regions decided from the signs of r at the smallest and
 //! largest windows), (c) d*, (d) l_seg, (e) r at the smallest window, (f) r at the largest.
 //! Maps: zeta (log-spaced columns) x packing (rows); sequential viridis for lengths, a diverging
@@ -15,9 +16,9 @@ use plotters::style::colors::colormaps::ViridisRGB;
 use std::path::Path;
 
 const FW: u32 = 2100;
-const FH: u32 = 1500;
-const TXT: u32 = 30;
-const LETTER: u32 = 40;
+const FH: u32 = 2460;
+const TXT: u32 = 37;
+const LETTER: u32 = 46;
 
 fn e<E: std::fmt::Debug>(x: E) -> anyhow::Error {
     anyhow!("{x:?}")
@@ -69,7 +70,7 @@ fn region_fill(r: Region) -> RGBColor {
 
 fn fmt_num(n: &PointNumber) -> String {
     match (n.value, n.err) {
-        (Some(v), Some(er)) => format!("{v:.1}±{er:.1}"),
+        (Some(v), Some(er)) => format!("{v:.1}\n±{er:.1}"),
         (Some(v), None) => format!("{v:.1}"),
         _ => "none".into(),
     }
@@ -96,7 +97,7 @@ where
     DB::ErrorType: 'static,
 {
     let (w, h) = area.dim_in_pixel();
-    let (left, top, bottom, bar) = (150i32, 70i32, 110i32, 120i32);
+    let (left, top, bottom, bar) = (150i32, if m.letter == "b" { 170i32 } else { 70i32 }, 120i32, 170i32);
     let (pw, ph) = (w as i32 - left - bar - 20, h as i32 - top - bottom);
     let (nz, np) = (s.zeta.len() as i32, s.packing.len() as i32);
     let (cw, ch) = (pw / nz, ph / np);
@@ -239,16 +240,15 @@ where
         },
     )?;
     // legend under the title
-    let (w, _) = area.dim_in_pixel();
     let items = [
-        (Region::PositiveAllScales, "+ all: positive at all scales"),
+        (Region::PositiveAllScales, "+ all scales"),
         (Region::Crossover, "cross: + small, − large"),
-        (Region::NegativeAllScales, "− all: negative"),
-        (Region::Undecided, "?: undecided"),
+        (Region::NegativeAllScales, "− all scales"),
+        (Region::Undecided, "? undecided (hatched: drift)"),
     ];
-    let font = ("sans-serif", 26).into_font();
+    let font = ("sans-serif", TXT).into_font();
     for (k, (r, label)) in items.iter().enumerate() {
-        let (x, y) = (w as i32 - 430, 80 + k as i32 * 40);
+        let (x, y) = (20 + (k as i32 % 2) * 420, 70 + (k as i32 / 2) * 46);
         area.draw(&Rectangle::new([(x, y), (x + 26, y + 26)], region_fill(*r).filled())).map_err(e)?;
         area.draw(&Text::new(label.to_string(), (x + 34, y), font.clone())).map_err(e)?;
     }
@@ -341,7 +341,7 @@ where
     root.fill(&WHITE).map_err(e)?;
     let (top, rest) = root.split_vertically(60);
     let title = format!(
-        "Mechanism sweep ({}): L = {}, t_end = {}, {} seeds per point, stationary frames only; verdict: {}",
+        "Mechanism sweep ({}): L = {}, t_end = {}, {} seeds per point, stationary frames; {}",
         s.preset,
         s.box_size,
         s.t_end,
@@ -349,7 +349,7 @@ where
         s.relation.verdict.replace('_', " ")
     );
     top.draw(&Text::new(title, (20, 14), ("sans-serif", TXT + 2).into_font())).map_err(e)?;
-    let cells = rest.split_evenly((2, 3));
+    let cells = rest.split_evenly((3, 2));
     draw_relation(&cells[0], s)?;
     draw_regions(&cells[1], s)?;
     let lengths = s
@@ -409,7 +409,7 @@ where
         },
     )?;
     let r_text = |n: &PointNumber, d: Option<f64>| match (n.value, n.err) {
-        (Some(v), Some(er)) => format!("{v:.3}\n±{er:.3} ({:.1} D)", d.unwrap_or(f64::NAN)),
+        (Some(v), Some(er)) => format!("{v:.2}\n±{er:.2}\n{:.1} D", d.unwrap_or(f64::NAN)),
         (Some(v), None) => format!("{v:.3}"),
         _ => "n/a".into(),
     };

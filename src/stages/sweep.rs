@@ -255,7 +255,8 @@ impl Stage for RenderSweep {
         "render_sweep"
     }
     fn version(&self) -> u32 {
-        1
+        // 2: three rows of two panels, 7 pt text
+        2
     }
     fn describe(&self) -> &'static str {
         "draw a sweep (d* against l_seg, maps over activity x packing) beside its summary JSON"
