@@ -35,9 +35,10 @@ list: release
 test:
 	$(CARGO) test
 
-# Slow physics checks (relaxation to the reference area, convergence order, ...).
+# Slow checks: every ignored test except the Slurm ones (make test-slurm) and the kill tests'
+# helper process.
 test-slow:
-	$(CARGO) test -- --ignored
+	$(CARGO) test -- --ignored --skip slurm --skip child_process_entry
 
 # The Slurm executor against a one-node Slurm (root; installs slurm-wlm and munge).
 test-slurm:

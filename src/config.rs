@@ -900,6 +900,16 @@ pub fn validate(c: &Config, origin: &str) -> Result<()> {
                 format!("`{panel}`"),
             )?;
         }
+        if let Statistic::ExpKeyNumber { quantity, .. } = &ch.statistic {
+            // a misspelled quantity would read as "none" and could pass a rule that accepts none
+            let known = ["crossover_d", "segregation_length", "g_cross_max_r"];
+            v.check(
+                known.contains(&quantity.as_str()),
+                &format!("claims.{name}.statistic.quantity"),
+                &format!("a key number of an experimental panel ({})", known.join(", ")),
+                format!("`{quantity}`"),
+            )?;
+        }
         let needs_band = matches!(ch.rule, ClaimRule::Near | ClaimRule::NegativeOnlyBeyond);
         if needs_band {
             v.check(

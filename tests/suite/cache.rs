@@ -138,10 +138,9 @@ fn corrupt_input_is_not_consumed() {
 
 /// Entry point of the child process: builds the toy graph described by EPISCALE_TEST_CHILD.
 #[test]
+#[ignore = "helper process of the kill tests (spawn_child runs it), not a test of its own"]
 fn child_process_entry() {
-    let Ok(spec) = std::env::var("EPISCALE_TEST_CHILD") else {
-        return;
-    };
+    let spec = std::env::var("EPISCALE_TEST_CHILD").expect("run by spawn_child, which sets EPISCALE_TEST_CHILD");
     let v: serde_json::Value = serde_json::from_str(&spec).unwrap();
     let store = Store::new(v["store"].as_str().unwrap());
     let g = graph(1, 2, false, v["extra"].clone());
@@ -154,7 +153,7 @@ fn child_process_entry() {
 fn spawn_child(store: &Path, extra: serde_json::Value) -> std::process::Child {
     let exe = std::env::current_exe().unwrap();
     Command::new(exe)
-        .args(["--exact", "cache::child_process_entry", "--nocapture", "--test-threads", "1"])
+        .args(["--exact", "cache::child_process_entry", "--include-ignored", "--nocapture", "--test-threads", "1"])
         .env("EPISCALE_TEST_CHILD", json!({"store": store, "extra": extra}).to_string())
         .stdout(std::process::Stdio::null())
         .stderr(std::process::Stdio::null())

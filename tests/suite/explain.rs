@@ -50,6 +50,20 @@ fn second_build_of_a_panel_runs_nothing_and_dry_run_says_so() {
     assert!(!text.contains("stale"), "{text}");
     assert!(dir.path().join("figures/ci/fig4d.png").exists());
     assert!(dir.path().join("figures/ci/fig4d.json").exists());
+    // the engine the build command drives: a dry run (explain) finds every stage fresh, and
+    // a second build runs none of them
+    use episcale::pipeline::{BuildOptions, Engine, Freshness, Store, Ui};
+    let plan = episcale::plan::plan(&loaded).unwrap();
+    let store = Store::new(PathBuf::from(&loaded.config.cache_dir));
+    let registry = episcale::stages::registry();
+    let engine = Engine { graph: &plan.graph, registry: &registry, store: &store };
+    let roots: Vec<usize> = plan.resolve("fig4d").unwrap().into_iter().map(|r| r.1).collect();
+    let ex = engine.explain(&roots).unwrap();
+    assert!(ex.len() > 5 && ex.iter().all(|(_, f)| matches!(f, Freshness::Fresh(_))), "a stage would run");
+    let report =
+        engine.build(&roots, &BuildOptions { jobs: 2, force: false, only_roots: false }, &Ui::new(true)).unwrap();
+    assert!(report.ran.is_empty(), "the second build ran {:?}", report.ran);
+    assert_eq!(report.reused.len(), ex.len());
 }
 
 #[test]
