@@ -210,3 +210,83 @@ fn g_is_invariant_under_permutation_relabelling_and_rotation() {
         assert!((u - v).abs() < 1e-10 * u.abs().max(1e-12), "{u} vs {v}");
     }
 }
+
+/// The panel statistics on synthetic replicates with a known answer (the ci runs are too short
+/// to cross or to show a low-q peak, so this is where those estimators meet a value):
+/// r(d) = 0.06 - 0.015 d crosses at 4 D; g_cross rises through 1 at 2.5 D; S(q) peaks at the
+/// mode of wavelength 7 D.
+#[test]
+fn panel_key_numbers_of_synthetic_replicates() {
+    use episcale::stages::analyses::{GrSummary, WincorrSummary};
+    use episcale::stages::panel::{crossover_key, segregation_key};
+    let d = vec![0.5, 1.0, 2.0, 3.0, 4.0, 5.0, 6.0, 8.0];
+    let noise = [0.002, -0.001, 0.0015];
+    let wc: Vec<WincorrSummary> = noise
+        .iter()
+        .map(|e| {
+            let r: Vec<Option<f64>> =
+                d.iter().enumerate().map(|(i, x)| Some(0.06 - 0.015 * x + e * (i as f64 - 3.5))).collect();
+            let rr: Vec<f64> = r.iter().map(|v| v.unwrap()).collect();
+            WincorrSummary {
+                d: d.clone(),
+                crossover_d: episcale::analysis::wincorr::crossover(&d, &rr),
+                r_halves: [r.clone(), r.clone()],
+                r,
+                n_windows: vec![400; 8],
+                min_windows_per_frame: vec![20; 8],
+                too_few_windows: vec![false; 8],
+                frames: 100,
+                first_frame: 0,
+                t_start: 0.0,
+            }
+        })
+        .collect();
+    let cross = crossover_key(&wc);
+    assert!((cross.value.unwrap() - 4.0).abs() < 0.1, "{cross:?}");
+    let r: Vec<f64> = (0..100).map(|i| (i as f64 + 0.5) * 0.1).collect();
+    let gr: Vec<GrSummary> = [0.0, 0.05, -0.05]
+        .iter()
+        .map(|shift| {
+            let g: Vec<f64> = r.iter().map(|x| 1.0 + 0.4 * ((x - 2.5 - shift) * 2.0).tanh()).collect();
+            GrSummary {
+                r_center: r.clone(),
+                g_all: vec![1.0; 100],
+                g_hh: vec![1.0; 100],
+                g_ll: vec![1.0; 100],
+                segregation_length: None,
+                segregation_length_interp: episcale::analysis::rdf::segregation_length(&r, &g, 0.1, 1.0).map(|s| s.1),
+                g_hl: g,
+                g_cross_max_r: None,
+                frames: 100,
+                first_frame: 0,
+                t_start: 0.0,
+                segregation_halves: [None, None],
+                min_high: 50,
+                min_low: 50,
+                too_few_cells: false,
+            }
+        })
+        .collect();
+    let seg = segregation_key(&gr, 1.0);
+    assert!((seg.value.unwrap() - 2.5).abs() < 0.06, "{seg:?}");
+    // S(n) of an L = 896 box (56 D): a low-q maximum at n = 8 (wavelength 112 px = 7 D)
+    let l = 896;
+    let s: Vec<f64> = (0..200)
+        .map(|n| if n == 0 { f64::NAN } else { (-((n as f64 - 8.0) / 3.0).powi(2)).exp() + 0.01 * n as f64 })
+        .collect();
+    let rad = episcale::analysis::sq::RadialS { l, s, n_modes: vec![8; 200], parseval_sum: 0.0, variance: 0.0 };
+    let (low, _, bin) = episcale::analysis::sq::peaks(&rad, 2.0 * 16.0, 2);
+    assert_eq!(bin, 8);
+    let wavelength = low.unwrap().wavelength / 16.0;
+    insta::assert_snapshot!(
+        "synthetic_panel_key_numbers",
+        format!(
+            "crossover {:.4} +- {:.4} (per replicate {:?})\nsegregation {:.4} +- {:.4}\nS(q) low-q wavelength {wavelength:.3} D (bin {bin})",
+            cross.value.unwrap(),
+            cross.err.unwrap(),
+            cross.per_replicate.iter().map(|v| v.map(|x| format!("{x:.3}"))).collect::<Vec<_>>(),
+            seg.value.unwrap(),
+            seg.err.unwrap()
+        )
+    );
+}
