@@ -355,9 +355,9 @@ mod tests {
         let x = [1.0, 2.0, 3.0, 4.0, 5.0];
         let y = [1.1, 1.9, 3.2, 3.9, 5.1];
         let f = york(&x, &[1e-9; 5], &y, &[0.1; 5]).unwrap();
-        // ordinary least squares slope of these points: 0.99
-        assert!((f.slope - 0.99).abs() < 1e-6, "{}", f.slope);
-        assert!((f.intercept - 0.05).abs() < 1e-6, "{}", f.intercept);
+        // ordinary least squares of these points (numpy.polyfit): slope 1.00, intercept 0.04
+        assert!((f.slope - 1.0).abs() < 1e-6, "{}", f.slope);
+        assert!((f.intercept - 0.04).abs() < 1e-6, "{}", f.intercept);
     }
 
     #[test]
