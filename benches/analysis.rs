@@ -65,11 +65,40 @@ fn main() {
         }
         assert!(data[1].norm_sqr() >= 0.0);
     });
+    // the bound: a bare real 2-D FFT of the same field on the same threads (rows r2c, then the
+    // half spectrum's columns, both in parallel), no mean removal, no binning
+    let t_bare = common::median_secs(3, || {
+        use rayon::prelude::*;
+        let nh = m / 2 + 1;
+        let r2c = realfft::RealFftPlanner::<f64>::new().plan_fft_forward(m);
+        let mut half = vec![Complex::new(0.0, 0.0); m * nh];
+        half.par_chunks_mut(nh).zip(field.par_chunks(m)).for_each_init(
+            || (vec![0.0; m], r2c.make_scratch_vec()),
+            |(row, scratch), (out, inp)| {
+                row.copy_from_slice(inp);
+                r2c.process_with_scratch(row, out, scratch).unwrap();
+            },
+        );
+        let c2c = FftPlanner::<f64>::new().plan_fft_forward(m);
+        let mut t = vec![Complex::new(0.0, 0.0); m * nh];
+        t.par_chunks_mut(m).enumerate().for_each(|(kx, col)| {
+            for y in 0..m {
+                col[y] = half[y * nh + kx];
+            }
+            c2c.process(col);
+        });
+        assert!(t[1].norm_sqr() >= 0.0);
+    });
+    let threads = rayon::current_num_threads();
+    let t_sq1 =
+        common::pool(1).install(|| common::median_secs(3, || assert!(structure_factor(&field, m).variance > 0.0)));
     println!(
-        "S(q) 4096^2 (real FFT + radial bins): {:.3} s; complex 2D FFT baseline {:.3} s (ratio {:.2}); vs numpy (1.4 s CPU): {:.1}x",
+        "S(q) 4096^2 (real FFT + radial bins, {threads} threads): {:.3} s; bare real 2-D FFT beside it {:.3} s (ratio {:.2}, goal <= 2); 1 thread {:.3} s; single-thread complex 2D FFT {:.3} s; vs numpy (1.4 s CPU): {:.1}x",
         t_sq,
+        t_bare,
+        t_sq / t_bare,
+        t_sq1,
         t_c2c,
-        t_sq / t_c2c,
         1.4 / t_sq
     );
 }

@@ -7,6 +7,8 @@
 //!
 //! A real FFT along rows (realfft) and a complex FFT along the columns of the half spectrum
 //! (rustfft); each half-spectrum column kx in 1 .. ceil(L/2)-1 stands for two modes (kx, -kx).
+//! Rows, and blocks of columns, run in parallel; the radial sums add up block by block in a
+//! fixed order (bitwise the same for any thread count).
 
 use realfft::RealFftPlanner;
 use rustfft::num_complex::Complex;
@@ -24,52 +26,80 @@ pub struct RadialS {
     pub variance: f64,
 }
 
-/// S(k) of one square field (row-major, L x L).
+/// Half-spectrum columns per block of the column pass: a block is gathered into contiguous
+/// columns, transformed and binned by one thread; blocks are summed in their order, so the
+/// result is the same for any thread count.
+const COLUMN_BLOCK: usize = 16;
+
+/// S(k) of one square field (row-major, L x L). Rows and column blocks run in parallel (rayon).
 pub fn structure_factor(field: &[f64], l: usize) -> RadialS {
+    use rayon::prelude::*;
     assert_eq!(field.len(), l * l, "field must be L x L");
     let np = (l * l) as f64;
     let mean = field.iter().sum::<f64>() / np;
     let variance = field.iter().map(|v| (v - mean) * (v - mean)).sum::<f64>() / np;
     let nh = l / 2 + 1;
-    let mut rp = RealFftPlanner::<f64>::new();
-    let r2c = rp.plan_fft_forward(l);
+    let r2c = RealFftPlanner::<f64>::new().plan_fft_forward(l);
     let mut half = vec![Complex::new(0.0, 0.0); l * nh];
-    let mut row_in = vec![0.0; l];
-    let mut scratch = r2c.make_scratch_vec();
-    for y in 0..l {
-        for x in 0..l {
-            row_in[x] = field[y * l + x] - mean;
-        }
-        r2c.process_with_scratch(&mut row_in, &mut half[y * nh..(y + 1) * nh], &mut scratch).expect("fft sizes");
-    }
-    let mut cp = FftPlanner::<f64>::new();
-    let c2c = cp.plan_fft_forward(l);
-    let mut col = vec![Complex::new(0.0, 0.0); l];
+    half.par_chunks_mut(nh).zip(field.par_chunks(l)).for_each_init(
+        || (vec![0.0; l], r2c.make_scratch_vec()),
+        |(row, scratch), (out, inp)| {
+            for (r, v) in row.iter_mut().zip(inp) {
+                *r = v - mean;
+            }
+            r2c.process_with_scratch(row, out, scratch).expect("fft sizes");
+        },
+    );
+    let c2c = FftPlanner::<f64>::new().plan_fft_forward(l);
     let nb = l / 2 + 1;
+    let starts: Vec<usize> = (0..nh).step_by(COLUMN_BLOCK).collect();
+    let blocks: Vec<(Vec<f64>, Vec<u64>, f64)> = starts
+        .par_iter()
+        .map(|&k0| {
+            let k1 = (k0 + COLUMN_BLOCK).min(nh);
+            let w = k1 - k0;
+            // gather the block's columns contiguously (one pass over its rows)
+            let mut cols = vec![Complex::new(0.0, 0.0); w * l];
+            for y in 0..l {
+                for (j, c) in half[y * nh + k0..y * nh + k1].iter().enumerate() {
+                    cols[j * l + y] = *c;
+                }
+            }
+            let mut sum = vec![0.0f64; nb];
+            let mut modes = vec![0u64; nb];
+            let mut total = 0.0f64;
+            for (j, col) in cols.chunks_exact_mut(l).enumerate() {
+                let kx = k0 + j;
+                c2c.process(col);
+                // modes (kx, ky) and, unless kx is 0 or the Nyquist column, (-kx, -ky)
+                let twin = kx != 0 && !(l % 2 == 0 && kx == l / 2);
+                let weight = if twin { 2 } else { 1 };
+                for (iy, c) in col.iter().enumerate() {
+                    let ky = if iy <= l / 2 { iy as f64 } else { iy as f64 - l as f64 };
+                    let s = c.norm_sqr() / np;
+                    total += weight as f64 * s;
+                    if kx == 0 && iy == 0 {
+                        continue;
+                    }
+                    let n = ((kx as f64).hypot(ky)).round() as usize;
+                    if n < nb {
+                        sum[n] += weight as f64 * s;
+                        modes[n] += weight;
+                    }
+                }
+            }
+            (sum, modes, total)
+        })
+        .collect();
     let mut sum = vec![0.0f64; nb];
     let mut modes = vec![0u64; nb];
     let mut total = 0.0f64;
-    for kx in 0..nh {
-        for y in 0..l {
-            col[y] = half[y * nh + kx];
+    for (bs, bm, bt) in &blocks {
+        for n in 0..nb {
+            sum[n] += bs[n];
+            modes[n] += bm[n];
         }
-        c2c.process(&mut col);
-        // modes (kx, ky) and, unless kx is 0 or the Nyquist column, (-kx, -ky)
-        let twin = kx != 0 && !(l % 2 == 0 && kx == l / 2);
-        let weight = if twin { 2 } else { 1 };
-        for (iy, c) in col.iter().enumerate() {
-            let ky = if iy <= l / 2 { iy as f64 } else { iy as f64 - l as f64 };
-            let s = c.norm_sqr() / np;
-            total += weight as f64 * s;
-            if kx == 0 && iy == 0 {
-                continue;
-            }
-            let n = ((kx as f64).hypot(ky)).round() as usize;
-            if n < nb {
-                sum[n] += weight as f64 * s;
-                modes[n] += weight;
-            }
-        }
+        total += bt;
     }
     let s = sum.iter().zip(&modes).map(|(s, &m)| if m > 0 { s / m as f64 } else { f64::NAN }).collect();
     RadialS { l, s, n_modes: modes, parseval_sum: total / np, variance }
@@ -141,4 +171,23 @@ pub fn lowest_q(pts: &[(f64, f64)], l: f64, values: Option<&[f64]>) -> f64 {
         sy += wj * (k * y).sin();
     }
     (cx * cx + sx * sx + cy * cy + sy * sy) / 2.0 / norm
+}
+
+#[cfg(test)]
+mod thread_tests {
+    #[test]
+    fn s_of_q_is_bitwise_the_same_on_one_and_two_threads() {
+        let l = 96;
+        let f: Vec<f64> = (0..l * l).map(|i| ((i * 7919 % 1013) as f64).sin()).collect();
+        let pool = |n| rayon::ThreadPoolBuilder::new().num_threads(n).build().unwrap();
+        let a = pool(1).install(|| super::structure_factor(&f, l));
+        let b = pool(2).install(|| super::structure_factor(&f, l));
+        assert_eq!(
+            a.s.iter().map(|x| x.to_bits()).collect::<Vec<_>>(),
+            b.s.iter().map(|x| x.to_bits()).collect::<Vec<_>>()
+        );
+        assert_eq!(a.parseval_sum.to_bits(), b.parseval_sum.to_bits());
+        // Parseval: the modes' S sum to the variance
+        assert!((a.parseval_sum - a.variance).abs() < 1e-12 * a.variance);
+    }
 }

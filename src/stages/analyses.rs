@@ -326,8 +326,8 @@ impl Stage for Sq {
         "sq"
     }
     fn version(&self) -> u32 {
-        // 2: stationary snapshots only
-        2
+        // 2: stationary snapshots only; 3: parallel S(q), radial sums added per column block
+        3
     }
     fn describe(&self) -> &'static str {
         "radially averaged structure factor of the pressure field; low-q and high-q peaks"
