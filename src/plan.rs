@@ -122,6 +122,8 @@ pub fn plan(loaded: &Loaded) -> Result<Plan> {
         gr: c.analysis.gr.clone(),
         radius: c.model.radius,
     })?;
+    // data files' hashes are remembered beside the cache (re-hashed when a file changes)
+    let memo = loaded.resolve(&c.cache_dir).join("file-hashes");
     let mut g = Graph::new();
     let mut panels = BTreeMap::new();
     let mut unavailable = BTreeMap::new();
@@ -151,14 +153,14 @@ pub fn plan(loaded: &Loaded) -> Result<Plan> {
                             let pk = crate::experiment::frame_path(&path.display().to_string(), k)
                                 .map(std::path::PathBuf::from)
                                 .map_err(|e| std::io::Error::new(std::io::ErrorKind::InvalidInput, e.to_string()))?;
-                            crate::pipeline::hash::sha256_file(&pk)
+                            crate::pipeline::hash::sha256_file_memo(&pk, Some(&memo))
                                 .map(|h| h.0)
                                 .map_err(|e| std::io::Error::new(e.kind(), format!("{}: {e}", pk.display())))
                         })
                         .collect::<std::io::Result<Vec<String>>>()
                         .map(|hs| (crate::pipeline::hash::sha256_hex(hs.join("\n").as_bytes()), 0))
                 } else {
-                    crate::pipeline::hash::sha256_file(&path)
+                    crate::pipeline::hash::sha256_file_memo(&path, Some(&memo))
                 };
                 match hashed {
                     Ok((h, _)) => {

@@ -42,6 +42,38 @@ pub fn sha256_file(path: &Path) -> std::io::Result<(String, u64)> {
     Ok((hex(&h.finalize()), n_total))
 }
 
+/// sha256 of a data file, remembered under `memo_dir` (one small JSON file per data file) with
+/// the file's size, modification and status-change times and inode: an unchanged file is not
+/// read again, a changed one (any of the four differ) is re-hashed. Without a memo folder, or
+/// where the memo cannot be written, it hashes as [`sha256_file`] does.
+pub fn sha256_file_memo(path: &Path, memo_dir: Option<&Path>) -> std::io::Result<(String, u64)> {
+    let stamp = |m: &std::fs::Metadata| -> serde_json::Value {
+        use std::os::unix::fs::MetadataExt;
+        serde_json::json!([m.len(), m.mtime(), m.mtime_nsec(), m.ctime(), m.ctime_nsec(), m.ino()])
+    };
+    let Some(dir) = memo_dir else { return sha256_file(path) };
+    let meta = std::fs::metadata(path)?;
+    let abs = std::fs::canonicalize(path)?;
+    let memo = dir.join(format!("{}.json", sha256_hex(abs.display().to_string().as_bytes())));
+    if let Ok(bytes) = std::fs::read(&memo) {
+        if let Ok(v) = serde_json::from_slice::<serde_json::Value>(&bytes) {
+            if v["stamp"] == stamp(&meta) && v["path"] == abs.display().to_string() {
+                if let Some(h) = v["sha256"].as_str() {
+                    return Ok((h.to_string(), meta.len()));
+                }
+            }
+        }
+    }
+    let (h, n) = sha256_file(path)?;
+    // the stamp after reading: a file written while it was read gets re-hashed next time
+    let after = std::fs::metadata(path)?;
+    if stamp(&after) == stamp(&meta) && std::fs::create_dir_all(dir).is_ok() {
+        let v = serde_json::json!({"path": abs.display().to_string(), "stamp": stamp(&meta), "sha256": h});
+        let _ = crate::pipeline::store::write_atomic(&memo, &canonical_json(&v));
+    }
+    Ok((h, n))
+}
+
 /// The canonical bytes of a JSON value (sorted keys, no whitespace).
 pub fn canonical_json(v: &serde_json::Value) -> Vec<u8> {
     serde_json::to_vec(v).expect("serialising a serde_json::Value cannot fail")
@@ -66,6 +98,24 @@ mod tests {
     #[test]
     fn known_digest() {
         assert_eq!(sha256_hex(b"abc"), "ba7816bf8f01cfea414140de5dae2223b00361a396177a9cb410ff61f20015ad");
+    }
+    #[test]
+    fn a_remembered_hash_follows_the_file() {
+        let d = tempfile::tempdir().unwrap();
+        let (f, memo) = (d.path().join("data.csv"), d.path().join("memo"));
+        std::fs::write(&f, b"abc").unwrap();
+        let first = sha256_file_memo(&f, Some(&memo)).unwrap().0;
+        assert_eq!(first, sha256_hex(b"abc"));
+        assert_eq!(std::fs::read_dir(&memo).unwrap().count(), 1);
+        // remembered: a forged memo with the same stamp is believed (the fast path is real)
+        let entry = std::fs::read_dir(&memo).unwrap().next().unwrap().unwrap().path();
+        let mut v: serde_json::Value = serde_json::from_slice(&std::fs::read(&entry).unwrap()).unwrap();
+        v["sha256"] = "forged".into();
+        std::fs::write(&entry, serde_json::to_vec(&v).unwrap()).unwrap();
+        assert_eq!(sha256_file_memo(&f, Some(&memo)).unwrap().0, "forged");
+        // a change of the file (same size) is seen and re-hashed
+        std::fs::write(&f, b"abd").unwrap();
+        assert_eq!(sha256_file_memo(&f, Some(&memo)).unwrap().0, sha256_hex(b"abd"));
     }
     #[test]
     fn canonical_is_key_order_independent() {
