@@ -286,7 +286,7 @@ pub struct SweepPoint {
     pub mean_speed: PointNumber,
     pub mean_area_ratio: PointNumber,
     pub shape_index: PointNumber,
-    /// r at the smallest and the largest trusted window (D), over runs.
+    /// r at the smallest and the largest trusted window (D) where every run has an r, over runs.
     pub d_small: Option<f64>,
     pub r_small: PointNumber,
     pub d_large: Option<f64>,

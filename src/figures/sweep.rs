@@ -64,7 +64,7 @@ fn region_fill(r: Region) -> RGBColor {
         Region::Crossover => RGBColor(0, 158, 115),
         Region::NegativeAllScales => RGBColor(86, 180, 233),
         Region::Undecided => RGBColor(200, 200, 200),
-        Region::NotStationary => WHITE,
+        Region::NotStationary => RGBColor(235, 235, 235),
     }
 }
 
@@ -110,24 +110,24 @@ where
             let (x0, y0) = (left + i * cw, top + (np - 1 - j) * ch);
             let p = point_at(s, i as usize, j as usize);
             let v = p.and_then(|p| (m.value)(p));
-            let fill = match (p, v) {
-                (Some(p), _) if !p.stationary => WHITE,
-                (_, Some(v)) => (m.colour)(v),
-                _ => RGBColor(235, 235, 235),
+            // every value coloured; a point whose runs still drift is hatched over its colour
+            let fill = match v {
+                Some(v) => (m.colour)(v),
+                None => RGBColor(235, 235, 235),
             };
             area.draw(&Rectangle::new([(x0, y0), (x0 + cw, y0 + ch)], fill.filled())).map_err(e)?;
             if p.is_some_and(|p| !p.stationary) {
                 // hatched: not stationary by t_end, not placed
-                for k in (0..cw + ch).step_by(18) {
+                for k in (0..cw + ch).step_by(28) {
                     let a = (x0 + k.min(cw), y0 + (k - cw).max(0));
                     let b = (x0 + (k - ch).max(0), y0 + k.min(ch));
-                    area.draw(&PathElement::new(vec![a, b], RGBColor(170, 170, 170).stroke_width(2))).map_err(e)?;
+                    area.draw(&PathElement::new(vec![a, b], WHITE.mix(0.45).stroke_width(2))).map_err(e)?;
                 }
             }
             area.draw(&Rectangle::new([(x0, y0), (x0 + cw, y0 + ch)], WHITE.stroke_width(2))).map_err(e)?;
             if let Some(p) = p {
                 let t = (m.text)(p);
-                let ink = if p.stationary { ink_on(fill) } else { BLACK };
+                let ink = ink_on(fill);
                 let style = font.clone().color(&ink).pos(plotters::style::text_anchor::Pos::new(
                     plotters::style::text_anchor::HPos::Center,
                     plotters::style::text_anchor::VPos::Center,
@@ -171,7 +171,7 @@ where
     }
     area.draw(&Text::new(
         "packing".to_string(),
-        (left - 80, top + ph / 2),
+        (left - 125, top + ph / 2),
         font.clone().transform(FontTransform::Rotate270).color(&BLACK).pos(centre),
     ))
     .map_err(e)?;
@@ -261,8 +261,10 @@ where
 {
     area.draw(&Text::new("a", (10, 10), ("sans-serif", LETTER).into_font().style(FontStyle::Bold))).map_err(e)?;
     let pts: Vec<&SweepPoint> = s.relation_points.iter().map(|&i| &s.points[i]).collect();
-    let hi = pts
+    let hi = s
+        .points
         .iter()
+        .filter(|p| p.crossover.value.is_some() && p.segregation.value.is_some())
         .flat_map(|p| {
             [
                 p.segregation.value.unwrap_or(0.0) + p.segregation.err.unwrap_or(0.0),
@@ -303,6 +305,23 @@ where
             .map_err(e)?
             .label(format!("fit: slope {:.2} [{:.2}, {:.2}]", f.slope, f.slope_95[0], f.slope_95[1]))
             .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 30, y)], c.stroke_width(3)));
+    }
+    // points whose runs still drift: grey and hollow, not fitted
+    let grey = RGBColor(150, 150, 150);
+    let drifting: Vec<&SweepPoint> = s
+        .points
+        .iter()
+        .filter(|p| !p.stationary && p.crossover.value.is_some() && p.segregation.value.is_some())
+        .filter(|p| p.crossover.value.unwrap() < hi && p.segregation.value.unwrap() < hi)
+        .collect();
+    if !drifting.is_empty() {
+        chart
+            .draw_series(drifting.iter().map(|p| {
+                Circle::new((p.segregation.value.unwrap(), p.crossover.value.unwrap()), 8, grey.stroke_width(2))
+            }))
+            .map_err(e)?
+            .label("not stationary (not fitted)")
+            .legend(move |(x, y)| Circle::new((x + 15, y), 8, grey.stroke_width(2)));
     }
     let blue = RGBColor(0, 114, 178);
     for p in &pts {
@@ -355,7 +374,6 @@ where
     let lengths = s
         .points
         .iter()
-        .filter(|p| p.stationary)
         .flat_map(|p| [p.crossover.value, p.segregation.value])
         .flatten()
         .fold(0.0f64, f64::max)
@@ -363,7 +381,6 @@ where
     let rmax = s
         .points
         .iter()
-        .filter(|p| p.stationary)
         .flat_map(|p| [p.r_small.value, p.r_large.value])
         .flatten()
         .fold(0.0f64, |a, v| a.max(v.abs()))

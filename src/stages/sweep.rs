@@ -115,7 +115,8 @@ impl Stage for Sweep {
         "sweep"
     }
     fn version(&self) -> u32 {
-        1
+        // 2: the extreme windows are those with an r in every run
+        2
     }
     fn describe(&self) -> &'static str {
         "a sweep's points (d*, l_seg, S(q) wavelength, speed, area, shape, r at the extreme windows) and the d* ~ l_seg fit"
@@ -165,7 +166,9 @@ impl Stage for Sweep {
                 )
             };
             let d = &wc[0].d;
-            let trusted: Vec<usize> = (0..d.len()).filter(|&i| !wc[0].too_few_windows[i]).collect();
+            // the extreme windows: trusted (enough windows per frame) and with an r in every run
+            let trusted: Vec<usize> =
+                (0..d.len()).filter(|&i| !wc[0].too_few_windows[i] && wc.iter().all(|w| w.r[i].is_some())).collect();
             let (i_small, i_large) = (trusted.first().copied(), trusted.last().copied());
             let r_at = |i: Option<usize>| -> PointNumber {
                 PointNumber::of_runs(wc.iter().map(|w| i.and_then(|i| w.r[i])).collect())
@@ -255,8 +258,9 @@ impl Stage for RenderSweep {
         "render_sweep"
     }
     fn version(&self) -> u32 {
-        // 2: three rows of two panels, 7 pt text
-        2
+        // 2: three rows of two panels, 7 pt text; 3: drifting points coloured, hatched over,
+        // and grey in the relation plot
+        4
     }
     fn describe(&self) -> &'static str {
         "draw a sweep (d* against l_seg, maps over activity x packing) beside its summary JSON"
