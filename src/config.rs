@@ -431,18 +431,25 @@ pub struct SweepCfg {
     /// Patch margin per packing value (same length as `packing`); empty: numerics.margin.
     #[serde(default)]
     pub margin: Vec<usize>,
+    /// Time step per activity value (same length as `zeta`); empty: numerics.dt. The explicit
+    /// scheme's stable step shrinks as the activity grows.
+    #[serde(default)]
+    pub dt: Vec<f64>,
     #[serde(default)]
     pub numerics: NumericsOverride,
     /// Text of what the sweep tests (report and README).
     pub description: String,
 }
 
-/// The numerics of a sweep's packing column `j` (its packing and margin on `base`).
-pub fn sweep_numerics(base: &Numerics, sw: &SweepCfg, j: usize) -> Numerics {
+/// The numerics of a sweep's point (zeta `i`, packing `j`): its packing, margin and dt on `base`.
+pub fn sweep_numerics(base: &Numerics, sw: &SweepCfg, i: usize, j: usize) -> Numerics {
     let mut n = base.clone();
     n.packing = sw.packing[j];
     if let Some(&m) = sw.margin.get(j) {
         n.margin = m;
+    }
+    if let Some(&dt) = sw.dt.get(i) {
+        n.dt = dt;
     }
     n
 }
@@ -992,10 +999,18 @@ pub fn validate(c: &Config, origin: &str) -> Result<()> {
             &format!("one margin per packing value ({}) or none", sw.packing.len()),
             format!("{} values", sw.margin.len()),
         )?;
+        v.check(
+            sw.dt.is_empty() || sw.dt.len() == sw.zeta.len(),
+            &at("dt"),
+            &format!("one time step per zeta value ({}) or none", sw.zeta.len()),
+            format!("{} values", sw.dt.len()),
+        )?;
         let base = c.numerics.apply(&c.scenarios[&sw.scenario].numerics).apply(&sw.numerics);
-        for (j, &p) in sw.packing.iter().enumerate() {
-            let n = sweep_numerics(&base, sw, j);
-            validate_numerics(&v, &format!("sweeps.{name}.numerics (packing = {p})"), &n, m)?;
+        for (i, &z) in sw.zeta.iter().enumerate() {
+            for (j, &p) in sw.packing.iter().enumerate() {
+                let n = sweep_numerics(&base, sw, i, j);
+                validate_numerics(&v, &format!("sweeps.{name}.numerics (zeta = {z}, packing = {p})"), &n, m)?;
+            }
         }
     }
     v.check(c.slurm.throttle >= 1, "slurm.throttle", "at least 1", c.slurm.throttle)?;

@@ -518,10 +518,10 @@ pub fn plan(loaded: &Loaded) -> Result<Plan> {
         let shp = to_value(crate::stages::sweep::ShapeParams { min_area: 10 })?;
         let mut inputs = Vec::new();
         let mut points = Vec::new();
-        for &zeta in &sw.zeta {
+        for (i, &zeta) in sw.zeta.iter().enumerate() {
             for (j, &packing) in sw.packing.iter().enumerate() {
                 let k = points.len();
-                let n = crate::config::sweep_numerics(&base, sw, j);
+                let n = crate::config::sweep_numerics(&base, sw, i, j);
                 let mut phys = physics_of(c);
                 phys.zeta = zeta;
                 points.push(crate::stages::sweep::PointSpec {
