@@ -309,7 +309,7 @@ pub struct SweepSummary {
     pub paper_points: Vec<(f64, f64, String)>,
     pub points: Vec<SweepPoint>,
     /// d* against l_seg over the points where both exist in every run and every run is
-    /// stationary.
+    /// stationary (the numbers are mean +- SEM over runs, as the verdicts use them).
     pub relation: Relation,
     pub relation_points: Vec<usize>,
     pub flags: Vec<String>,

@@ -98,16 +98,6 @@ fn decided_sign(e: &Estimate) -> Option<bool> {
     }
 }
 
-fn number(k: &super::panel::KeyNumber) -> PointNumber {
-    PointNumber {
-        value: k.value,
-        err: k.err,
-        runs_with: k.per_replicate.iter().flatten().count(),
-        runs: k.per_replicate.len(),
-        per_run: k.per_replicate.clone(),
-    }
-}
-
 pub struct Sweep;
 
 impl Stage for Sweep {
@@ -115,8 +105,9 @@ impl Stage for Sweep {
         "sweep"
     }
     fn version(&self) -> u32 {
-        // 2: the extreme windows are those with an r in every run
-        2
+        // 2: the extreme windows are those with an r in every run; 3: d* and l_seg per run
+        // (mean +- SEM), fitted only where every run has both
+        3
     }
     fn describe(&self) -> &'static str {
         "a sweep's points (d*, l_seg, S(q) wavelength, speed, area, shape, r at the extreme windows) and the d* ~ l_seg fit"
@@ -176,8 +167,10 @@ impl Stage for Sweep {
             let (r_small, r_large) = (r_at(i_small), r_at(i_large));
             let sign_of = |n: &PointNumber| decided_sign(&Estimate::of(&n.per_run));
             let region = mechanism::region(stationary, sign_of(&r_small), sign_of(&r_large));
-            let crossover = number(&super::panel::crossover_key(&wc));
-            let segregation = number(&super::panel::segregation_key(&gr, p.r_excl));
+            // the verdicts' statistics: one number per independent run, mean +- SEM over the
+            // runs that have it ("k of n" where some do not)
+            let crossover = PointNumber::of_runs(wc.iter().map(|w| w.crossover_d).collect());
+            let segregation = PointNumber::of_runs(gr.iter().map(|g| g.segregation_length_interp).collect());
             if !stationary {
                 flags.push(format!(
                     "zeta = {}, packing = {}: not stationary ({})",
@@ -210,8 +203,8 @@ impl Stage for Sweep {
                 region,
             });
         }
-        // the relation over stationary points where both numbers and their errors exist
-        let usable = |n: &PointNumber| n.value.is_some() && n.err.is_some_and(|e| e > 0.0);
+        // the relation over stationary points where every run has both numbers
+        let usable = |n: &PointNumber| n.runs_with == n.runs && n.value.is_some() && n.err.is_some_and(|e| e > 0.0);
         let relation_points: Vec<usize> = points
             .iter()
             .enumerate()
