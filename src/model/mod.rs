@@ -105,8 +105,9 @@ pub struct Cell {
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 #[error(
     "simulation unstable at step {step} (t = {time:.3}): cell {cell} {what} with dt = {dt}; \
-     hint: reduce dt (at the paper's parameters the explicit scheme is stable to about dt = 1/3) \
-     or check the parameters"
+     hint: reduce dt (at the paper's parameters the explicit scheme is stable to about dt = 1/3); \
+     a cell that loses its area at a smaller dt too is a collapse the model cannot follow (at \
+     zeta = 2.4e-2 a cell collapses at dt = 0.2 and at 0.1 alike), not a time-step problem"
 )]
 pub struct Unstable {
     pub step: u64,
