@@ -122,6 +122,12 @@ pub fn plan(loaded: &Loaded) -> Result<Plan> {
         gr: c.analysis.gr.clone(),
         radius: c.model.radius,
     })?;
+    // the per-run analyses' params, shared by panels and sweeps
+    let pp = to_value(PressureParams { pressure: c.analysis.pressure.clone() })?;
+    let gp = to_value(GrParams { gr: c.analysis.gr.clone(), radius: c.model.radius })?;
+    let wp = to_value(WincorrParams { wincorr: c.analysis.wincorr.clone(), radius: c.model.radius })?;
+    let qp =
+        to_value(SqParams { sq: c.analysis.sq.clone(), field: c.analysis.pressure.field, radius: c.model.radius })?;
     // data files' hashes are remembered beside the cache (re-hashed when a file changes)
     let memo = loaded.resolve(&c.cache_dir).join("file-hashes");
     let mut g = Graph::new();
@@ -319,8 +325,6 @@ pub fn plan(loaded: &Loaded) -> Result<Plan> {
         let role = |start: usize, r: String| if start == 0 { r } else { format!("alt/{r}") };
         match p.kind {
             PanelKind::Gr => {
-                let pp = to_value(PressureParams { pressure: c.analysis.pressure.clone() })?;
-                let gp = to_value(GrParams { gr: c.analysis.gr.clone(), radius: c.model.radius })?;
                 for start in 0..num.starts.len() {
                     for &s in &num.seeds {
                         let (t, st, tn) = run_node(&mut g, num.box_size, s, start)?;
@@ -337,7 +341,6 @@ pub fn plan(loaded: &Loaded) -> Result<Plan> {
                 }
             }
             PanelKind::Wincorr => {
-                let wp = to_value(WincorrParams { wincorr: c.analysis.wincorr.clone(), radius: c.model.radius })?;
                 for start in 0..num.starts.len() {
                     for &s in &num.seeds {
                         let (t, st, tn) = run_node(&mut g, num.box_size, s, start)?;
@@ -353,11 +356,6 @@ pub fn plan(loaded: &Loaded) -> Result<Plan> {
                 }
             }
             PanelKind::Sq => {
-                let sp = to_value(SqParams {
-                    sq: c.analysis.sq.clone(),
-                    field: c.analysis.pressure.field,
-                    radius: c.model.radius,
-                })?;
                 let sizes = p.sizes.clone().unwrap_or_else(|| vec![num.box_size]);
                 for start in 0..num.starts.len() {
                     for &l in &sizes {
@@ -366,7 +364,7 @@ pub fn plan(loaded: &Loaded) -> Result<Plan> {
                             let q = g.add(
                                 format!("sq/{tn}"),
                                 "sq",
-                                sp.clone(),
+                                qp.clone(),
                                 vec![("traj".into(), t), ("stationary".into(), st)],
                             )?;
                             inputs.push((role(start, format!("L{l}/seed{s}")), q));
@@ -510,11 +508,6 @@ pub fn plan(loaded: &Loaded) -> Result<Plan> {
     for (swname, sw) in &c.sweeps {
         let sc = &c.scenarios[&sw.scenario];
         let base = c.numerics.apply(&sc.numerics).apply(&sw.numerics);
-        let wp = to_value(WincorrParams { wincorr: c.analysis.wincorr.clone(), radius: c.model.radius })?;
-        let pp = to_value(PressureParams { pressure: c.analysis.pressure.clone() })?;
-        let gp = to_value(GrParams { gr: c.analysis.gr.clone(), radius: c.model.radius })?;
-        let qp =
-            to_value(SqParams { sq: c.analysis.sq.clone(), field: c.analysis.pressure.field, radius: c.model.radius })?;
         let shp = to_value(crate::stages::sweep::ShapeParams { min_area: 10 })?;
         let mut inputs = Vec::new();
         let mut points = Vec::new();

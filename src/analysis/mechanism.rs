@@ -165,7 +165,7 @@ pub fn relation(x: &[f64], sx: &[f64], y: &[f64], sy: &[f64]) -> Relation {
 /// orientations of a boundary is 4/pi times its Euclidean length (Cauchy-Crofton), so a disk of
 /// radius R gets about 2 pi R. A circle has 2 sqrt(pi) = 3.545; confluent tissue models jam
 /// near 3.81. Returns the mean shape index over the cells with at least `min_area` nodes.
-pub fn shape_index(owner: &[f32], l: usize, min_area: usize) -> Option<f64> {
+pub fn shape_index(owner: &[f64], l: usize, min_area: usize) -> Option<f64> {
     let labels = owner.iter().filter(|v| **v >= 0.0).fold(0usize, |a, v| a.max(*v as usize + 1));
     if labels == 0 || owner.len() != l * l {
         return None;
@@ -380,7 +380,7 @@ mod tests {
     #[test]
     fn the_shape_index_of_a_disk_is_near_two_root_pi() {
         let l = 128;
-        let mut owner = vec![-1f32; l * l];
+        let mut owner = vec![-1f64; l * l];
         for y in 0..l {
             for x in 0..l {
                 let (dx, dy) = (x as f64 - 64.0, y as f64 - 64.0);
@@ -394,7 +394,7 @@ mod tests {
         assert!((q - 3.545).abs() < 0.07, "{q}");
         // a 4:1 rectangle aligned with the grid: p/sqrt(a) = 10/2 = 5 exactly in Manhattan
         // length, times pi/4 (the orientation average) = 3.93
-        let mut rect = vec![-1f32; l * l];
+        let mut rect = vec![-1f64; l * l];
         for y in 10..30 {
             for x in 10..90 {
                 rect[y * l + x] = 0.0;

@@ -207,6 +207,17 @@ pub fn report(cfg: &ConfigArgs, jobs: usize) -> Result<i32> {
     let engine = Engine { graph: &p.graph, registry: &registry, store: &store };
     let dir = figures_dir_of(&loaded);
     let c = &loaded.config;
+    // every panel's and composite's cache key, from one pass over their stages
+    let roots: Vec<NodeIx> = p.panels.values().chain(p.composites.values()).copied().collect();
+    let keys: BTreeMap<NodeIx, String> = engine
+        .explain(&roots)?
+        .into_iter()
+        .filter_map(|(i, f)| match f {
+            Freshness::Fresh(k) => Some((i, k.short().to_string())),
+            Freshness::Dirty(_) => None,
+        })
+        .collect();
+    let key_of = |n: NodeIx| keys.get(&n).cloned().unwrap_or_else(|| "not built".into());
     let version = std::process::Command::new("git")
         .args(["rev-parse", "--short=12", "HEAD"])
         .output()
@@ -268,10 +279,7 @@ pub fn report(cfg: &ConfigArgs, jobs: usize) -> Result<i32> {
                 write!(sources, "<li><b>{name}</b>: {}</li>", source_line(&v))?;
             }
         }
-        let key = match engine.explain(&[node])?.last() {
-            Some((_, Freshness::Fresh(k))) => k.short().to_string(),
-            _ => "not built".into(),
-        };
+        let key = key_of(node);
         write!(
             h,
             "</figcaption></figure><table><tr><th>panel</th><th>key number</th><th>value ± error</th><th>unit</th><th>seeds</th></tr>{keys}</table><ul>{sources}</ul><p>composite cache key <code>{key}</code></p>"
@@ -295,9 +303,8 @@ pub fn report(cfg: &ConfigArgs, jobs: usize) -> Result<i32> {
     }
     h.push_str("<h2>Speed-accuracy studies</h2><p>Targets of their own, never part of <code>all</code>; each chose a setting of the presets (paper.toml comments say which and why):</p><ul>");
     for name in p.studies.keys().filter(|n| n.starts_with("study-")) {
-        let shown = if dir.join(format!("{name}.png")).exists()
-            || std::path::Path::new(&format!("figures/{name}.png")).exists()
-        {
+        // studies pin their numerics: built under any preset, they may sit in the default folder
+        let shown = if [&dir, &loaded.resolve(&c.figures_dir)].iter().any(|d| d.join(format!("{name}.png")).exists()) {
             "figure in figures/"
         } else {
             "not built in this preset"
@@ -309,10 +316,7 @@ pub fn report(cfg: &ConfigArgs, jobs: usize) -> Result<i32> {
     write!(h, "<h2>What was built</h2><p>Stage kinds of <code>all</code> (count of stages; an edge: one kind feeds the other). <code>episcale dag all --format dot</code> prints every stage.</p>{}", dag_svg(&p, "all")?)?;
     h.push_str("<h2>Provenance</h2><table><tr><th>target</th><th>cache key</th></tr>");
     for (name, &node) in p.panels.iter().chain(&p.composites) {
-        let key = match engine.explain(&[node])?.last() {
-            Some((_, Freshness::Fresh(k))) => k.short().to_string(),
-            _ => "not built".into(),
-        };
+        let key = key_of(node);
         write!(h, "<tr><td>{name}</td><td><code>{key}</code></td></tr>")?;
     }
     h.push_str("</table><h3>Data sets</h3><ul>");

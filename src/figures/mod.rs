@@ -597,28 +597,35 @@ pub fn plot_of(d: &PanelData) -> Plot {
             legend: SeriesLabelPosition::UpperRight,
             paper: vec![],
         }),
-        Figure::CoarseMaps { curves: c } => Plot::Heat(HeatMap {
-            title: format!("{panel}: {} ({})", c.unit, d.source.dataset_name()),
-            field: c.field.clone(),
-            owner: None,
-            nx: c.nx,
-            ny: c.ny,
-            unit_label: c.unit.clone(),
-            axis_label: "(cell diameters)".into(),
-            scale: c.window_d,
-            range: if c.map.ends_with("percentile") { Some((0.0, 1.0)) } else { None },
-        }),
-        Figure::StressMap { curves: c } => Plot::Heat(HeatMap {
-            title: format!("{panel}: {} ({})", c.unit, d.source.dataset_name()),
-            field: c.field.clone(),
-            owner: None,
-            nx: c.nx,
-            ny: c.ny,
-            unit_label: c.unit.clone(),
-            axis_label: "(cell diameters)".into(),
-            scale: c.spacing_um / c.cell_diameter_um,
-            range: None,
-        }),
+        Figure::CoarseMaps { curves: c } => {
+            let range = if c.map.ends_with("percentile") { Some((0.0, 1.0)) } else { None };
+            Plot::Heat(data_map(d, &c.unit, &c.field, (c.nx, c.ny), c.window_d, range))
+        }
+        Figure::StressMap { curves: c } => {
+            Plot::Heat(data_map(d, &c.unit, &c.field, (c.nx, c.ny), c.spacing_um / c.cell_diameter_um, None))
+        }
+    }
+}
+
+/// A map of an experimental data set (no outlines), lengths in cell diameters.
+fn data_map(
+    d: &PanelData,
+    unit: &str,
+    field: &[f64],
+    (nx, ny): (usize, usize),
+    scale: f64,
+    range: Option<(f64, f64)>,
+) -> HeatMap {
+    HeatMap {
+        title: format!("{}: {unit} ({})", d.panel, d.source.dataset_name()),
+        field: field.to_vec(),
+        owner: None,
+        nx,
+        ny,
+        unit_label: unit.to_string(),
+        axis_label: "(cell diameters)".into(),
+        scale,
+        range,
     }
 }
 

@@ -49,10 +49,7 @@ impl Stage for Shape {
             .iter()
             .zip(&fields)
             .filter(|(t, _)| **t >= st.t_start)
-            .filter_map(|(_, f)| {
-                let o: Vec<f32> = f.iter().map(|v| *v as f32).collect();
-                mechanism::shape_index(&o, l, p.min_area)
-            })
+            .filter_map(|(_, f)| mechanism::shape_index(f, l, p.min_area))
             .collect();
         let shape_index = (!per.is_empty()).then(|| super::sig(per.iter().sum::<f64>() / per.len() as f64, 6));
         write_json(

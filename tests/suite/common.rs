@@ -19,6 +19,16 @@ pub fn round_json(v: &Value, sig: i32) -> Value {
     }
 }
 
+/// The `ci` preset of paper.toml with these `--set` overrides, quiet.
+pub fn ci_cfg(sets: Vec<String>) -> episcale::cli::ConfigArgs {
+    episcale::cli::ConfigArgs {
+        config: std::path::PathBuf::from("paper.toml"),
+        preset: Some("ci".into()),
+        sets,
+        quiet: true,
+    }
+}
+
 /// `--set` overrides that point the cache and figures at a temporary folder.
 pub fn temp_sets(dir: &std::path::Path) -> Vec<String> {
     vec![

@@ -6,9 +6,7 @@ use episcale::commands;
 use episcale::config;
 use std::path::{Path, PathBuf};
 
-fn cfg(sets: Vec<String>) -> ConfigArgs {
-    ConfigArgs { config: PathBuf::from("paper.toml"), preset: Some("ci".into()), sets, quiet: true }
-}
+use crate::common::ci_cfg as cfg;
 
 #[test]
 fn explain_names_what_changed() {

@@ -12,12 +12,7 @@ use std::path::PathBuf;
 #[test]
 fn panel_summaries_ci() {
     let dir = tempfile::tempdir().unwrap();
-    let cfg = ConfigArgs {
-        config: PathBuf::from("paper.toml"),
-        preset: Some("ci".into()),
-        sets: temp_sets(dir.path()),
-        quiet: true,
-    };
+    let cfg = crate::common::ci_cfg(temp_sets(dir.path()));
     commands::build(&["all".into()], &cfg, false, false, 2).unwrap();
     for panel in [
         "fig1c",

@@ -1,26 +1,20 @@
 //! The report opens in a real headless browser (Chromium from Debian): no console message,
 //! every image it names exists beside it, and the screenshot is not blank.
 
-use crate::common::temp_sets;
-use episcale::cli::ConfigArgs;
+use crate::common::{ci_cfg, temp_sets};
 use episcale::commands;
-use std::path::PathBuf;
 use std::process::Command;
 
 #[test]
 fn the_report_loads_in_chromium_with_every_image() {
     let dir = tempfile::tempdir().unwrap();
-    let cfg = ConfigArgs {
-        config: PathBuf::from("paper.toml"),
-        preset: Some("ci".into()),
-        sets: temp_sets(dir.path()),
-        quiet: true,
-    };
+    let cfg = ci_cfg(temp_sets(dir.path()));
     commands::report::report(&cfg, 2).unwrap();
     let figs = dir.path().join("figures/ci");
     let html = std::fs::read_to_string(figs.join("report.html")).unwrap();
     // every image of the page is a local file beside it; nothing from the network
     let srcs: Vec<&str> = html.split("src=\"").skip(1).map(|s| &s[..s.find('"').unwrap()]).collect();
+    // at least the five composites (fig1 .. fig5) are shown
     assert!(srcs.len() >= 5, "{srcs:?}");
     for s in &srcs {
         assert!(!s.contains("://"), "remote asset {s}");

@@ -3,15 +3,12 @@
 
 use crate::common::temp_sets;
 use episcale::analysis::mechanism::SweepSummary;
-use episcale::cli::ConfigArgs;
 use episcale::commands;
 use episcale::config;
 use episcale::pipeline::{Engine, Freshness, Store};
 use std::path::{Path, PathBuf};
 
-fn cfg(sets: Vec<String>) -> ConfigArgs {
-    ConfigArgs { config: PathBuf::from("paper.toml"), preset: Some("ci".into()), sets, quiet: true }
-}
+use crate::common::ci_cfg as cfg;
 
 /// Simulations of the sweep that are not cached.
 fn simulations_to_run(sets: &[String]) -> usize {
