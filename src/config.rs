@@ -410,6 +410,9 @@ pub struct StudyCfg {
     /// (values = how many of numerics.seeds each setting averages).
     pub param: StudyParam,
     pub values: Vec<f64>,
+    /// The setting every other is compared with (one of `values`): declared, not picked by
+    /// measured cost, so the study is a function of paper.toml alone.
+    pub reference: f64,
     #[serde(default)]
     pub numerics: NumericsOverride,
     /// Windows (cell diameters) at which r(d) is compared.
@@ -477,6 +480,18 @@ impl StudyParam {
             StudyParam::TEnd => "t_end",
             StudyParam::SampleEvery => "sample_every",
             StudyParam::Seeds => "seeds",
+        }
+    }
+
+    /// The value this key has in `n` (`Seeds`: how many seeds).
+    pub fn value_of(self, n: &Numerics) -> f64 {
+        match self {
+            StudyParam::Dt => n.dt,
+            StudyParam::Box => n.box_size as f64,
+            StudyParam::Margin => n.margin as f64,
+            StudyParam::TEnd => n.t_end,
+            StudyParam::SampleEvery => n.sample_every,
+            StudyParam::Seeds => n.seeds.len() as f64,
         }
     }
 
@@ -613,13 +628,56 @@ fn set_dotted(t: &mut toml::Table, key: &str, v: toml::Value) -> Result<()> {
     unreachable!()
 }
 
+/// Why a configuration was refused: the error type of this module's boundary ([`load`],
+/// [`load_str`]). Every message names where (the file, the preset or the `--set`), the key,
+/// what was expected and what was found.
+#[derive(Debug, thiserror::Error)]
+pub enum ConfigError {
+    #[error("error reading {file}: {source}")]
+    Read {
+        file: String,
+        #[source]
+        source: std::io::Error,
+    },
+    /// A key that parsed but holds a value outside what it may hold.
+    #[error("error in {origin}: `{key}` must be {expected}, found {found}")]
+    Invalid { origin: String, key: String, expected: String, found: String },
+    /// The preset asked for is not in the file.
+    #[error("error in {file}: preset `{preset}` is not defined; expected one of {known}")]
+    UnknownPreset { file: String, preset: String, known: String },
+    /// TOML syntax, a wrong type or an unknown key (the message carries the line or the path).
+    #[error("{0}")]
+    Syntax(String),
+}
+
+impl ConfigError {
+    /// The typed error inside an internal error, or the message as [`ConfigError::Syntax`].
+    fn of(e: anyhow::Error) -> ConfigError {
+        match e.downcast::<ConfigError>() {
+            Ok(c) => c,
+            Err(e) => ConfigError::Syntax(format!("{e:#}")),
+        }
+    }
+}
+
 /// Load paper.toml, apply a preset (None = the file's default) and `--set` overrides, validate.
-pub fn load(path: &Path, preset: Option<&str>, sets: &[String]) -> Result<Loaded> {
-    let text = std::fs::read_to_string(path).map_err(|e| anyhow!("error reading {}: {e}", path.display()))?;
+pub fn load(path: &Path, preset: Option<&str>, sets: &[String]) -> std::result::Result<Loaded, ConfigError> {
+    let text = std::fs::read_to_string(path)
+        .map_err(|source| ConfigError::Read { file: path.display().to_string(), source })?;
     load_str(&text, path, preset, sets)
 }
 
-pub fn load_str(text: &str, path: &Path, preset: Option<&str>, sets: &[String]) -> Result<Loaded> {
+/// [`load`] of a file's text.
+pub fn load_str(
+    text: &str,
+    path: &Path,
+    preset: Option<&str>,
+    sets: &[String],
+) -> std::result::Result<Loaded, ConfigError> {
+    load_inner(text, path, preset, sets).map_err(ConfigError::of)
+}
+
+fn load_inner(text: &str, path: &Path, preset: Option<&str>, sets: &[String]) -> Result<Loaded> {
     let file = path.display().to_string();
     // 1. The base file, typed, so its errors carry line numbers.
     let base: Config = toml::from_str(text).map_err(|e| anyhow!("error in {file}: {}", e.to_string().trim_end()))?;
@@ -627,11 +685,10 @@ pub fn load_str(text: &str, path: &Path, preset: Option<&str>, sets: &[String]) 
     let mut table: toml::Table = text.parse().map_err(|e| anyhow!("error in {file}: {e}"))?;
     let preset_name = preset.unwrap_or(&base.default_preset).to_string();
     // 2. The preset.
-    let over = base.presets.get(&preset_name).ok_or_else(|| {
-        anyhow!(
-            "error in {file}: preset `{preset_name}` is not defined; expected one of {}",
-            base.presets.keys().map(|k| format!("`{k}`")).collect::<Vec<_>>().join(", ")
-        )
+    let over = base.presets.get(&preset_name).ok_or_else(|| ConfigError::UnknownPreset {
+        file: file.clone(),
+        preset: preset_name.clone(),
+        known: base.presets.keys().map(|k| format!("`{k}`")).collect::<Vec<_>>().join(", "),
     })?;
     if over.contains_key("presets") {
         bail!("error in {file}: `presets.{preset_name}` may not contain `presets`");
@@ -687,7 +744,13 @@ impl V<'_> {
         if ok {
             Ok(())
         } else {
-            bail!("error in {}: `{key}` must be {expected}, found {found}", self.origin)
+            Err(ConfigError::Invalid {
+                origin: self.origin.to_string(),
+                key: key.to_string(),
+                expected: expected.to_string(),
+                found: found.to_string(),
+            }
+            .into())
         }
     }
     fn pos(&self, key: &str, x: f64) -> Result<()> {
@@ -965,6 +1028,12 @@ pub fn validate(c: &Config, origin: &str) -> Result<()> {
                 validate_numerics(&v, &format!("studies.{name}.values ({p} = {x})"), &st.param.apply(&base, x), m)?;
             }
         }
+        v.check(
+            st.values.contains(&st.reference),
+            &format!("studies.{name}.reference"),
+            &format!("one of studies.{name}.values {:?}", st.values),
+            format!("{}", st.reference),
+        )?;
         if st.param == StudyParam::Seeds {
             let have = c.numerics.apply(&c.scenarios[&st.scenario].numerics).apply(&st.numerics).seeds.len();
             let most = st.values.iter().copied().fold(0.0, f64::max);

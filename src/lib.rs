@@ -20,3 +20,4 @@ pub mod pipeline;
 pub mod plan;
 pub mod stages;
 pub mod summary;
+pub mod tables;

@@ -459,10 +459,13 @@ pub fn plan(loaded: &Loaded) -> Result<Plan> {
             phys.zeta = z;
         }
         let mut inputs = Vec::new();
+        let mut updates = Vec::new();
         if st.param == StudyParam::Seeds {
             // one run per seed; setting k uses seeds[..k]
             let n = base.clone();
             let most = st.values.iter().copied().fold(0.0, f64::max) as usize;
+            let per_run = run_spec(phys, &n, base.seeds[0]).cell_node_updates();
+            updates = st.values.iter().map(|k| k * per_run).collect();
             for &seed in base.seeds.iter().take(most) {
                 let spec = run_spec(phys, &n, seed);
                 let node = g.add(format!("probe/{sname}/seed{seed}"), "simulate_probe", to_value(&spec)?, vec![])?;
@@ -474,6 +477,7 @@ pub fn plan(loaded: &Loaded) -> Result<Plan> {
                 break;
             }
             let n = st.param.apply(&base, *v);
+            updates.push(run_spec(phys, &n, base.seeds[0]).cell_node_updates());
             for &seed in &base.seeds {
                 let spec = run_spec(phys, &n, seed);
                 let node = g.add(
@@ -489,6 +493,13 @@ pub fn plan(loaded: &Loaded) -> Result<Plan> {
             study: sname.clone(),
             param: format!("numerics.{}", st.param.name()),
             values: st.values.clone(),
+            cell_node_updates: updates,
+            reference: st.reference,
+            chosen: {
+                let own = c.numerics.apply(&sc.numerics);
+                let v = st.param.value_of(&own);
+                st.values.contains(&v).then_some(v)
+            },
             seeds: base.seeds.clone(),
             d_small: st.d_small,
             d_large: st.d_large,

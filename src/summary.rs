@@ -328,3 +328,96 @@ pub struct PanelData {
     pub paper: Vec<PaperBand>,
     pub figure: Figure,
 }
+
+/// The key numbers a speed-accuracy study compares between settings.
+#[derive(Debug, Clone, Copy, Serialize, Deserialize, PartialEq, Eq, PartialOrd, Ord)]
+#[serde(rename_all = "snake_case")]
+pub enum StudyNumber {
+    RSmall,
+    RLarge,
+    CrossoverD,
+    SegregationLength,
+    SqLowQWavelength,
+    MeanSpeed,
+    MeanAreaRatio,
+}
+
+impl StudyNumber {
+    pub const ALL: [StudyNumber; 7] = [
+        StudyNumber::RSmall,
+        StudyNumber::RLarge,
+        StudyNumber::CrossoverD,
+        StudyNumber::SegregationLength,
+        StudyNumber::SqLowQWavelength,
+        StudyNumber::MeanSpeed,
+        StudyNumber::MeanAreaRatio,
+    ];
+    /// Its label on a chart (`d` = the compared windows, cell diameters).
+    pub fn label(self, d_small: f64, d_large: f64) -> String {
+        match self {
+            StudyNumber::RSmall => format!("r({d_small} D)"),
+            StudyNumber::RLarge => format!("r({d_large} D)"),
+            StudyNumber::CrossoverD => "crossover d* (D)".into(),
+            StudyNumber::SegregationLength => "segregation length (D)".into(),
+            StudyNumber::SqLowQWavelength => "S(q) low-q wavelength (D)".into(),
+            StudyNumber::MeanSpeed => "mean speed".into(),
+            StudyNumber::MeanAreaRatio => "mean area / pi R^2".into(),
+        }
+    }
+}
+
+/// Mean and standard error over the seeds that have the number (`n` of them).
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
+pub struct MeanSem {
+    pub mean: Option<f64>,
+    pub sem: Option<f64>,
+    pub n: usize,
+}
+
+/// A setting's difference from the reference setting: `z` = diff / uncertainty (the
+/// seed-to-seed standard errors of both combined; a seeds study's settings share seeds with
+/// the reference, so there the setting's own SEM alone).
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
+pub struct StudyError {
+    pub diff: f64,
+    pub uncertainty: f64,
+    pub z: Option<f64>,
+}
+
+/// One setting of a study.
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
+pub struct StudyRow {
+    pub value: f64,
+    /// Cost: planned cell-node updates of the setting (per run; a seeds study: all its runs).
+    /// Deterministic, so the study is a function of its key; wall seconds of the runs are in
+    /// their cache manifests and in `episcale report`, not here.
+    pub cell_node_updates: f64,
+    pub stable: bool,
+    /// The probe's record of where the run went unstable.
+    pub unstable: Option<serde_json::Value>,
+    pub numbers: std::collections::BTreeMap<StudyNumber, MeanSem>,
+    /// Seeds whose S(q) low-q peak was unresolved; `sq_status` where S(q) was not computed.
+    pub sq_unresolved_seeds: usize,
+    pub sq_status: Option<String>,
+    /// Against the reference (stable settings; the reference itself has diff 0).
+    pub error: std::collections::BTreeMap<StudyNumber, StudyError>,
+}
+
+/// A speed-accuracy study's summary (`study-<name>`): what its figure and the report draw.
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
+pub struct StudySummary {
+    pub panel: String,
+    /// The numerics key swept, e.g. `numerics.dt`.
+    pub param: String,
+    pub seeds: Vec<u64>,
+    pub d_small: f64,
+    pub d_large: f64,
+    /// The setting the others are compared with, as paper.toml declares it.
+    pub reference: f64,
+    /// The setting the preset's numerics use, if it is one of the values.
+    pub chosen: Option<f64>,
+    pub largest_stable: Option<f64>,
+    pub smallest_unstable: Option<f64>,
+    pub rows: Vec<StudyRow>,
+    pub note: String,
+}

@@ -16,7 +16,7 @@ use std::collections::{BTreeMap, BTreeSet};
 use std::path::{Path, PathBuf};
 
 pub(crate) fn load(cfg: &ConfigArgs) -> Result<Loaded> {
-    config::load(&cfg.config, cfg.preset.as_deref(), &cfg.sets)
+    Ok(config::load(&cfg.config, cfg.preset.as_deref(), &cfg.sets)?)
 }
 
 /// Where a preset's figures go: `figures_dir` for the file's default preset, and
@@ -38,7 +38,7 @@ pub(crate) fn store_of(l: &Loaded) -> Store {
 fn export(store: &Store, panel: &str, figures: &Path, key: &crate::pipeline::CacheKey) -> Result<Vec<PathBuf>> {
     let dir = store.out_dir(key);
     let mut out = Vec::new();
-    for ext in ["png", "svg", "json"] {
+    for ext in ["png", "svg", "json", "parquet"] {
         let src = dir.join(format!("{panel}.{ext}"));
         if !src.exists() {
             continue;
@@ -134,13 +134,6 @@ pub fn build_with(
     Ok(0)
 }
 
-/// Cell-node updates of one run (relaxation and active run: the same kernel).
-fn node_updates(spec: &crate::model::run::RunSpec) -> f64 {
-    let n = &spec.numerics;
-    let side = (2 * n.margin + 1) as f64;
-    n.cells as f64 * side * side * ((n.relax + n.t_end) / n.dt).round()
-}
-
 /// What the simulations behind `roots` cost: runs cached and to run, their cell-node updates,
 /// and the time to expect at the rate the cached runs measured (CPU seconds, from their
 /// manifests; informative, in no key).
@@ -154,7 +147,7 @@ pub fn simulation_cost(engine: &Engine, store: &Store, roots: &[NodeIx]) -> Resu
             continue;
         }
         let spec: crate::model::run::RunSpec = serde_json::from_value(node.params.clone())?;
-        let u = node_updates(&spec);
+        let u = spec.cell_node_updates();
         match f {
             Freshness::Fresh(k) => {
                 cached += 1;

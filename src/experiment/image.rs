@@ -1,5 +1,5 @@
-//! Grey-level images for PIV: baseline TIFF (uncompressed, 8/16/32-bit grey or float, strips,
-//! either byte order; the first page of a stack), PNG (8/16-bit grey, or RGB(A) averaged to
+//! Grey-level images for PIV: TIFF (the first page of a stack, compressed or not; see
+//! [`decode_tiff`]), PNG (8/16-bit grey, or RGB(A) averaged to
 //! grey) and 2-D .npy arrays. Intensities are f32 in the file's own units; PIV does not care
 //! about the scale. Row 0 is the top of the image (image convention, y down).
 
@@ -83,100 +83,47 @@ fn decode_png(r: impl std::io::Read) -> Result<Image> {
     Ok(Image::new(w, h, data))
 }
 
-/// Decode the first page of a baseline TIFF.
+/// Decode the first page of a TIFF (the `tiff` crate: uncompressed, LZW, Deflate or PackBits,
+/// strips or tiles, either byte order; 8/16/32/64-bit integer or float grey, or RGB(A) averaged
+/// to grey as for PNG).
 pub fn decode_tiff(b: &[u8]) -> Result<Image> {
-    if b.len() < 8 {
-        bail!("not a TIFF (file of {} bytes)", b.len());
-    }
-    let le = match &b[..2] {
-        b"II" => true,
-        b"MM" => false,
-        m => bail!("not a TIFF (expected `II` or `MM`, found {m:?})"),
+    use tiff::decoder::{Decoder, DecodingResult};
+    use tiff::ColorType;
+    let why = |e: tiff::TiffError| match e {
+        tiff::TiffError::IoError(io) if io.kind() == std::io::ErrorKind::UnexpectedEof => {
+            anyhow!("truncated TIFF: the file ends inside its header or image data ({} bytes)", b.len())
+        }
+        e => anyhow!("not a readable TIFF: {e}"),
     };
-    let u16_at = |o: usize| -> Result<u16> {
-        let s = b.get(o..o + 2).ok_or_else(|| anyhow!("truncated TIFF at byte {o}"))?;
-        Ok(if le { u16::from_le_bytes([s[0], s[1]]) } else { u16::from_be_bytes([s[0], s[1]]) })
+    let mut dec = Decoder::new(std::io::Cursor::new(b)).map_err(why)?;
+    let (w, h) = dec.dimensions().map_err(why)?;
+    let channels = match dec.colortype().map_err(why)? {
+        ColorType::Gray(_) => 1,
+        ColorType::GrayA(_) => 2,
+        ColorType::RGB(_) => 3,
+        ColorType::RGBA(_) => 4,
+        c => bail!("TIFF of colour type {c:?}: PIV needs grey (or RGB, averaged to grey)"),
     };
-    let u32_at = |o: usize| -> Result<u32> {
-        let s = b.get(o..o + 4).ok_or_else(|| anyhow!("truncated TIFF at byte {o}"))?;
-        let a = [s[0], s[1], s[2], s[3]];
-        Ok(if le { u32::from_le_bytes(a) } else { u32::from_be_bytes(a) })
+    let px: Vec<f32> = match dec.read_image().map_err(why)? {
+        DecodingResult::U8(v) => v.into_iter().map(f32::from).collect(),
+        DecodingResult::U16(v) => v.into_iter().map(f32::from).collect(),
+        DecodingResult::U32(v) => v.into_iter().map(|x| x as f32).collect(),
+        DecodingResult::U64(v) => v.into_iter().map(|x| x as f32).collect(),
+        DecodingResult::I8(v) => v.into_iter().map(f32::from).collect(),
+        DecodingResult::I16(v) => v.into_iter().map(f32::from).collect(),
+        DecodingResult::I32(v) => v.into_iter().map(|x| x as f32).collect(),
+        DecodingResult::I64(v) => v.into_iter().map(|x| x as f32).collect(),
+        DecodingResult::F32(v) => v,
+        DecodingResult::F64(v) => v.into_iter().map(|x| x as f32).collect(),
+        #[allow(unreachable_patterns)]
+        _ => bail!("TIFF with a sample format PIV does not read"),
     };
-    if u16_at(2)? != 42 {
-        bail!("unsupported TIFF variant (magic {}, expected 42; BigTIFF is not supported)", u16_at(2)?);
+    let (w, h) = (w as usize, h as usize);
+    if px.len() != w * h * channels {
+        bail!("truncated TIFF: {w} x {h} x {channels} samples needed, the image holds {}", px.len());
     }
-    let ifd = u32_at(4)? as usize;
-    let n = u16_at(ifd)? as usize;
-    // tag -> values (SHORT or LONG)
-    let mut tags = std::collections::BTreeMap::new();
-    for i in 0..n {
-        let e = ifd + 2 + 12 * i;
-        let (tag, typ, cnt) = (u16_at(e)?, u16_at(e + 2)?, u32_at(e + 4)? as usize);
-        let size = match typ {
-            3 => 2,
-            4 => 4,
-            _ => continue,
-        };
-        let at = if size * cnt <= 4 { e + 8 } else { u32_at(e + 8)? as usize };
-        let vals: Vec<usize> = (0..cnt)
-            .map(|k| {
-                if size == 2 {
-                    u16_at(at + 2 * k).map(|v| v as usize)
-                } else {
-                    u32_at(at + 4 * k).map(|v| v as usize)
-                }
-            })
-            .collect::<Result<_>>()?;
-        tags.insert(tag, vals);
-    }
-    let one = |t: u16, default: Option<usize>| -> Result<usize> {
-        tags.get(&t).and_then(|v| v.first().copied()).or(default).ok_or_else(|| anyhow!("TIFF tag {t} missing"))
-    };
-    let (w, h) = (one(256, None)?, one(257, None)?);
-    let bits = one(258, Some(1))?;
-    let compression = one(259, Some(1))?;
-    let spp = one(277, Some(1))?;
-    let format = one(339, Some(1))?;
-    if compression != 1 {
-        bail!("compressed TIFF (compression {compression}) is not supported: save it uncompressed, or as PNG/.npy");
-    }
-    if spp != 1 {
-        bail!("TIFF with {spp} samples per pixel: PIV needs a single-channel grey image");
-    }
-    if !matches!((bits, format), (8, 1) | (16, 1) | (32, 1) | (32, 3)) {
-        bail!("TIFF with {bits}-bit samples of format {format} is not supported (8/16/32-bit grey or 32-bit float)");
-    }
-    let offsets = tags.get(&273).ok_or_else(|| anyhow!("TIFF without strip offsets"))?;
-    let counts = tags.get(&279).ok_or_else(|| anyhow!("TIFF without strip byte counts"))?;
-    let bpp = bits / 8;
-    let mut raw = Vec::with_capacity(w * h * bpp);
-    for (&o, &c) in offsets.iter().zip(counts) {
-        let s = b
-            .get(o..o + c)
-            .ok_or_else(|| anyhow!("truncated TIFF: strip at byte {o} of {c} bytes, file has {}", b.len()))?;
-        raw.extend_from_slice(s);
-    }
-    if raw.len() < w * h * bpp {
-        bail!("truncated TIFF: {} x {} x {bpp} bytes needed, strips hold {}", w, h, raw.len());
-    }
-    let data = raw[..w * h * bpp]
-        .chunks_exact(bpp)
-        .map(|c| match (bpp, format) {
-            (1, _) => c[0] as f32,
-            (2, _) => (if le { u16::from_le_bytes([c[0], c[1]]) } else { u16::from_be_bytes([c[0], c[1]]) }) as f32,
-            (4, 3) => {
-                let a = [c[0], c[1], c[2], c[3]];
-                if le {
-                    f32::from_le_bytes(a)
-                } else {
-                    f32::from_be_bytes(a)
-                }
-            }
-            _ => {
-                let a = [c[0], c[1], c[2], c[3]];
-                (if le { u32::from_le_bytes(a) } else { u32::from_be_bytes(a) }) as f32
-            }
-        })
-        .collect();
+    // grey: the colour channels averaged, alpha dropped
+    let colour = if channels >= 3 { 3 } else { 1 };
+    let data = px.chunks_exact(channels).map(|c| c[..colour].iter().sum::<f32>() / colour as f32).collect();
     Ok(Image::new(w, h, data))
 }

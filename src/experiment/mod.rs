@@ -312,63 +312,72 @@ impl WindowRdf {
     }
 }
 
-/// The value of attribute `name` in one XML tag's text (`<Spot ID="3" POSITION_X="1.5" .../>`).
-fn xml_attr<'a>(tag: &'a str, name: &str) -> Option<&'a str> {
-    let mut rest = tag;
-    while let Some(i) = rest.find(name) {
-        let before = rest[..i].chars().last();
-        let after = &rest[i + name.len()..];
-        if before.is_some_and(|c| c.is_whitespace()) && after.trim_start().starts_with('=') {
-            let v = after.trim_start()[1..].trim_start();
-            let q = v.chars().next()?;
-            let v = &v[1..];
-            return v.find(q).map(|j| &v[..j]);
-        }
-        rest = &rest[i + name.len()..];
-    }
-    None
-}
-
-/// Frames from a TrackMate XML file: spots (`POSITION_X`, `POSITION_Y`, `FRAME`, in the file's
-/// spatial unit) and, for the speed, the tracks' edges: each spot's speed is the forward
-/// difference to its successor along the track (the last spot of a track repeats the previous
-/// difference; spots in no track are skipped). `um_per_unit` and `s_per_frame` convert.
+/// Frames from a TrackMate XML file (parsed by roxmltree): spots (`POSITION_X`, `POSITION_Y`,
+/// `FRAME`, in the file's spatial unit) and, for the speed, the tracks' edges (oriented forward
+/// in time whichever way the file writes them). A spot's speed is the step to the centroid of
+/// its successors over their mean frame gap: one successor along a plain track, both daughters
+/// where the cell divides (the mother keeps the motion of her centre, each daughter its own). The
+/// last spot of a track takes the step from its predecessors' centroid; spots in no track are
+/// skipped. `um_per_unit` and `s_per_frame` convert. Errors name the file and the line.
 pub fn read_trackmate_xml(path: &Path, um_per_unit: f64, s_per_frame: f64) -> Result<Vec<CellFrame>> {
-    let text = std::fs::read_to_string(path).map_err(|e| anyhow::anyhow!("error reading {}: {e}", path.display()))?;
-    let num = |tag: &str, k: &str| -> Result<f64> {
-        let v = xml_attr(tag, k).ok_or_else(|| {
-            anyhow::anyhow!("error in {}: a tag lacks `{k}`: {}", path.display(), &tag[..tag.len().min(80)])
+    let name = path.display();
+    let text = std::fs::read_to_string(path).map_err(|e| anyhow::anyhow!("error reading {name}: {e}"))?;
+    let doc =
+        roxmltree::Document::parse(&text).map_err(|e| anyhow::anyhow!("error in {name}: not well-formed XML: {e}"))?;
+    let num = |n: roxmltree::Node, k: &str| -> Result<f64> {
+        let line = doc.text_pos_at(n.range().start).row;
+        let v = n.attribute(k).ok_or_else(|| {
+            anyhow::anyhow!("error in {name}, line {line}: <{}> lacks the attribute `{k}`", n.tag_name().name())
         })?;
-        v.parse::<f64>().map_err(|_| anyhow::anyhow!("error in {}: `{k}` = `{v}` is not a number", path.display()))
+        v.trim()
+            .parse::<f64>()
+            .map_err(|_| anyhow::anyhow!("error in {name}, line {line}: `{k}` = `{v}` (expected a number)"))
     };
     let mut spots: BTreeMap<i64, (f64, f64, f64)> = BTreeMap::new(); // id -> (frame, x, y)
-    let mut next: BTreeMap<i64, i64> = BTreeMap::new(); // source -> target along a track
-    let mut prev: BTreeMap<i64, i64> = BTreeMap::new();
-    for tag in text.split('<').skip(1) {
-        let tag = tag.split('>').next().unwrap_or("");
-        if tag.starts_with("Spot ") {
-            spots
-                .insert(num(tag, "ID")? as i64, (num(tag, "FRAME")?, num(tag, "POSITION_X")?, num(tag, "POSITION_Y")?));
-        } else if tag.starts_with("Edge ") {
-            let (s, t) = (num(tag, "SPOT_SOURCE_ID")? as i64, num(tag, "SPOT_TARGET_ID")? as i64);
-            next.insert(s, t);
-            prev.insert(t, s);
+    let mut links: Vec<(i64, i64, u32)> = Vec::new();
+    for n in doc.descendants().filter(|n| n.is_element()) {
+        match n.tag_name().name() {
+            "Spot" => {
+                spots.insert(num(n, "ID")? as i64, (num(n, "FRAME")?, num(n, "POSITION_X")?, num(n, "POSITION_Y")?));
+            }
+            "Edge" => links.push((
+                num(n, "SPOT_SOURCE_ID")? as i64,
+                num(n, "SPOT_TARGET_ID")? as i64,
+                doc.text_pos_at(n.range().start).row,
+            )),
+            _ => {}
         }
     }
     if spots.is_empty() {
-        bail!("error in {}: no <Spot> elements (is this a TrackMate XML file?)", path.display());
+        bail!("error in {name}: no <Spot> elements (is this a TrackMate XML file?)");
     }
-    let speed_between = |a: i64, b: i64| -> Option<f64> {
-        let (fa, xa, ya) = spots.get(&a)?;
-        let (fb, xb, yb) = spots.get(&b)?;
+    let mut next: BTreeMap<i64, Vec<i64>> = BTreeMap::new();
+    let mut prev: BTreeMap<i64, Vec<i64>> = BTreeMap::new();
+    for (s, t, line) in links {
+        let (Some(a), Some(b)) = (spots.get(&s), spots.get(&t)) else {
+            bail!(
+                "error in {name}, line {line}: an <Edge> links spot {s} to spot {t}, and one of them is not a <Spot>"
+            );
+        };
+        let (s, t) = if b.0 >= a.0 { (s, t) } else { (t, s) };
+        next.entry(s).or_default().push(t);
+        prev.entry(t).or_default().push(s);
+    }
+    // the centroid and mean frame of a set of spots
+    let centroid = |ids: &[i64]| -> (f64, f64, f64) {
+        let n = ids.len() as f64;
+        ids.iter().map(|i| spots[i]).fold((0.0, 0.0, 0.0), |a, b| (a.0 + b.0 / n, a.1 + b.1 / n, a.2 + b.2 / n))
+    };
+    let speed = |(fa, xa, ya): (f64, f64, f64), (fb, xb, yb): (f64, f64, f64)| -> Option<f64> {
         let dt = (fb - fa) * s_per_frame;
         (dt > 0.0).then(|| (xb - xa).hypot(yb - ya) * um_per_unit / dt * 3600.0)
     };
     let mut by: BTreeMap<i64, CellFrame> = BTreeMap::new();
     for (&id, &(f, x, y)) in &spots {
-        let sp = match next.get(&id) {
-            Some(&t) => speed_between(id, t),
-            None => prev.get(&id).and_then(|&p| speed_between(p, id)),
+        let sp = match (next.get(&id), prev.get(&id)) {
+            (Some(t), _) => speed((f, x, y), centroid(t)),
+            (None, Some(p)) => speed(centroid(p), (f, x, y)),
+            (None, None) => None,
         };
         if let Some(sp) = sp {
             let e = by.entry(f as i64).or_default();
@@ -438,6 +447,40 @@ mod tests {
         assert_eq!(f[1].x.len(), 1, "spot 3 is in no track: no speed, skipped");
         std::fs::write(&p, "<TrackMate></TrackMate>").unwrap();
         assert!(read_trackmate_xml(&p, 1.0, 1.0).unwrap_err().to_string().contains("no <Spot> elements"));
+        std::fs::write(&p, "<TrackMate>\n<Spot ID=\"1\" FRAME=\"0\" POSITION_X=\"a\" POSITION_Y=\"1\"/></TrackMate>")
+            .unwrap();
+        let e = read_trackmate_xml(&p, 1.0, 1.0).unwrap_err().to_string();
+        assert!(e.contains("line 2") && e.contains("`POSITION_X` = `a`"), "{e}");
+        std::fs::write(&p, "<TrackMate><Spot ID=\"1\"</TrackMate>").unwrap();
+        assert!(read_trackmate_xml(&p, 1.0, 1.0).unwrap_err().to_string().contains("not well-formed XML"));
+    }
+
+    #[test]
+    fn a_dividing_cell_keeps_both_daughters() {
+        // mother 1 at (10, 10) divides into 2 at (10, 14) and 3 at (16, 10); each daughter moves on
+        let xml = r#"<TrackMate><Model><AllSpots>
+            <Spot ID="1" FRAME="0" POSITION_X="10" POSITION_Y="10"/>
+            <Spot ID="2" FRAME="1" POSITION_X="10" POSITION_Y="14"/>
+            <Spot ID="3" FRAME="1" POSITION_X="16" POSITION_Y="10"/>
+            <Spot ID="4" FRAME="2" POSITION_X="10" POSITION_Y="15"/>
+            <Spot ID="5" FRAME="2" POSITION_X="19" POSITION_Y="14"/>
+            </AllSpots><AllTracks><Track TRACK_ID="0">
+            <Edge SPOT_SOURCE_ID="1" SPOT_TARGET_ID="2"/><Edge SPOT_SOURCE_ID="1" SPOT_TARGET_ID="3"/>
+            <Edge SPOT_SOURCE_ID="4" SPOT_TARGET_ID="2"/><Edge SPOT_SOURCE_ID="3" SPOT_TARGET_ID="5"/>
+            </Track></AllTracks></Model></TrackMate>"#;
+        let d = tempfile_dir();
+        let p = d.join("division.xml");
+        std::fs::write(&p, xml).unwrap();
+        // 1 unit per frame-second, speeds in units/h: x 3600
+        let f = read_trackmate_xml(&p, 1.0, 1.0).unwrap();
+        assert_eq!(f.iter().map(|c| c.x.len()).collect::<Vec<_>>(), [1, 2, 2], "all five spots kept");
+        // the mother moves to the daughters' centroid (13, 12): |(3, 2)|
+        assert!((f[0].speed[0] / 3600.0 - 13f64.sqrt()).abs() < 1e-12);
+        // daughter 2 -> 4 (the edge written backwards in time is turned round): 1 unit
+        assert!((f[1].speed[0] / 3600.0 - 1.0).abs() < 1e-12);
+        // daughter 3 -> 5: |(3, 4)| = 5; the track ends take their predecessor's step
+        assert!((f[1].speed[1] / 3600.0 - 5.0).abs() < 1e-12);
+        assert!((f[2].speed[0] / 3600.0 - 1.0).abs() < 1e-12 && (f[2].speed[1] / 3600.0 - 5.0).abs() < 1e-12);
     }
 
     fn tempfile_dir() -> std::path::PathBuf {

@@ -670,6 +670,7 @@ impl Plot {
 }
 
 pub mod composite;
+pub mod study;
 
 /// Draw a panel that is not a paper figure (drift evidence, speed-accuracy studies) from its
 /// summary JSON.
@@ -678,94 +679,9 @@ pub fn render_evidence(panel: &str, kind: crate::config::PanelKind, s: &Value, o
     match kind {
         K::Drift => drift::drift_figure(s, out, panel),
         K::Study => {
-            let rows = s["rows"].as_array().cloned().unwrap_or_default();
-            let param = s["param"].as_str().unwrap_or("?").to_string();
-            let stable: Vec<&Value> =
-                rows.iter().filter(|r| r["stable"] == Value::Bool(true) && r.get("error").is_some()).collect();
-            let cost: Vec<f64> = stable.iter().map(|r| r["wall_seconds"].as_f64().unwrap_or(f64::NAN)).collect();
-            let mut series = Vec::new();
-            let d_of = |k: &str| s["d"][k].as_f64().map(|v| format!("{v} D")).unwrap_or_else(|| k.to_string());
-            let refrow = rows.iter().find(|r| r["value"] == s["reference"]);
-            let keys = [
-                ("r_small", format!("r({})", d_of("small"))),
-                ("r_large", format!("r({})", d_of("large"))),
-                ("crossover_d", "crossover".to_string()),
-                ("segregation_length", "segregation length".to_string()),
-                ("sq_low_q_wavelength", "S(q) low-q wavelength".to_string()),
-            ];
-            for (i, (k, label)) in keys.iter().enumerate() {
-                let Some(refm) = refrow.and_then(|r| r[*k]["mean"].as_f64()).filter(|m| m.abs() > 0.0) else {
-                    continue;
-                };
-                // the reference itself (error 0) cannot sit on a log axis: leave it out
-                let keep: Vec<usize> = (0..stable.len())
-                    .filter(|&j| stable[j]["error"][*k]["diff"].as_f64().is_some_and(|d| d != 0.0 && d.is_finite()))
-                    .collect();
-                if keep.is_empty() {
-                    continue;
-                }
-                let err: Vec<f64> =
-                    keep.iter().map(|&j| (stable[j]["error"][*k]["diff"].as_f64().unwrap() / refm).abs()).collect();
-                let unc: Vec<f64> = keep
-                    .iter()
-                    .map(|&j| stable[j]["error"][*k]["uncertainty"].as_f64().unwrap_or(f64::NAN) / refm.abs())
-                    .collect();
-                let x: Vec<f64> = keep.iter().map(|&j| cost[j]).collect();
-                // Pareto front: no other setting is both cheaper and more accurate
-                let front: Vec<bool> = (0..x.len())
-                    .map(|a| {
-                        !(0..x.len())
-                            .any(|b| b != a && x[b] <= x[a] && err[b] <= err[a] && (x[b] < x[a] || err[b] < err[a]))
-                    })
-                    .collect();
-                series.push(Series {
-                    name: label.clone(),
-                    x,
-                    y: err,
-                    err: unc,
-                    xerr: vec![],
-                    hollow: front.iter().map(|f| !f).collect(),
-                    color: PALETTE[i % PALETTE.len()],
-                });
-            }
-            let marks: Vec<(f64, String)> = stable
-                .iter()
-                .zip(&cost)
-                .map(|(r, c)| (*c, format!(" {}", tick(r["value"].as_f64().unwrap_or(f64::NAN)))))
-                .collect();
-            let bound = &s["stability"];
-            line_plot(
-                &LinePlot {
-                    title: format!("{panel}: cost vs error, sweep of {param}"),
-                    x_label: if param == "numerics.seeds" {
-                        "cost (wall seconds, all seeds)".into()
-                    } else {
-                        "cost (wall seconds per run)".into()
-                    },
-                    y_label: "relative error vs reference".into(),
-                    // a log axis inside one decade gets no tick labels: go linear there
-                    log_x: {
-                        let c: Vec<f64> = cost.iter().copied().filter(|c| c.is_finite() && *c > 0.0).collect();
-                        c.iter().copied().fold(0.0, f64::max) > 10.0 * c.iter().copied().fold(f64::INFINITY, f64::min)
-                    },
-                    log_y: true,
-                    series,
-                    h_line: None,
-                    v_marks: marks,
-                    note: Some(format!(
-                        "filled: Pareto front; bars: seed-to-seed; ref {}{}",
-                        tick(s["reference"].as_f64().unwrap_or(f64::NAN)),
-                        match bound["smallest_unstable"].as_f64() {
-                            Some(u) => format!("; unstable {}", tick(u)),
-                            None => String::new(),
-                        }
-                    )),
-                    legend: SeriesLabelPosition::MiddleRight,
-                    paper: vec![],
-                },
-                out,
-                panel,
-            )
+            let t: crate::summary::StudySummary = serde_json::from_value(s.clone())
+                .map_err(|er| anyhow!("{panel}: the study summary does not have the StudySummary fields: {er}"))?;
+            study::study_figure(&t, out, panel)
         }
         k => Err(anyhow!("panel kind {k:?} is drawn from typed panel data (render_panel)")),
     }

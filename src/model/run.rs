@@ -17,6 +17,15 @@ pub struct RunSpec {
     pub seed: u64,
 }
 
+impl RunSpec {
+    /// Cell-node updates of the run (relaxation and active run: the same kernel), planned.
+    pub fn cell_node_updates(&self) -> f64 {
+        let n = &self.numerics;
+        let side = (2 * n.margin + 1) as f64;
+        n.cells as f64 * side * side * ((n.relax + n.t_end) / n.dt).round()
+    }
+}
+
 #[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
 #[serde(deny_unknown_fields)]
 pub struct RunNumerics {

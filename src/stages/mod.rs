@@ -12,12 +12,12 @@ pub mod study;
 pub mod sweep;
 pub mod tfm;
 
-use crate::pipeline::synthetic::Synthetic;
 use crate::pipeline::Registry;
 use anyhow::{Context, Result};
 use std::path::Path;
 
-/// Every stage kind episcale knows.
+/// Every stage kind episcale knows (the engine tests' toy `synthetic` stage, which can abort
+/// the process, is not one of them: tests and benches register it themselves).
 pub fn registry() -> Registry {
     let mut r = Registry::new();
     r.add(Box::new(simulate::Simulate));
@@ -38,7 +38,6 @@ pub fn registry() -> Registry {
     r.add(Box::new(sweep::Shape));
     r.add(Box::new(sweep::Sweep));
     r.add(Box::new(sweep::RenderSweep));
-    r.add(Box::new(Synthetic));
     r
 }
 
@@ -56,3 +55,13 @@ pub fn read_json<T: serde::de::DeserializeOwned>(path: &Path) -> Result<T> {
 
 /// Round to `sig` significant figures (for summaries and snapshots).
 pub use crate::summary::sig;
+
+#[cfg(test)]
+mod tests {
+    #[test]
+    fn the_production_registry_has_no_test_stage() {
+        let ids: Vec<&str> = super::registry().ids().collect();
+        assert!(ids.contains(&"simulate") && ids.contains(&"render"), "{ids:?}");
+        assert!(!ids.contains(&"synthetic"), "the toy stage that can abort the process is registered: {ids:?}");
+    }
+}

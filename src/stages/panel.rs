@@ -554,9 +554,11 @@ impl Stage for Render {
         "render"
     }
     fn version(&self) -> u32 {
+        // 22-23: study figures redrawn (one panel per key number, z against the setting), every
+        // panel's curves also as <panel>.parquet
         // 3: axis ranges from values without error bars, experimental titles, mark labels
         // clear of the legend, flagged points off the line; 4: capless bars on dense curves; 5: tick labels; 6: study plot on log axes; 7: study note; 8: heat maps label x and y separately; 9: heat maps keep the aspect ratio; 10: study plots relative errors of all key numbers with error bars; 11: y range includes points whose bar reaches zero, short study note; 12: shorter study note; 13: linear cost axis inside one decade; 14: drift figures, zero ticks; 15: exp r(d) axis names the statistic; 16: titles name the pressure; 17: drift panels keep their last tick; 18: paper bands, 7 pt text, stacked mark labels; 19: heat maps tick 5 times, shortest labels; 20: paper labels inside, titles name the condition; 21: colour-bar label 7 pt
-        21
+        23
     }
     fn describe(&self) -> &'static str {
         "draw a panel (PNG + SVG) beside its numeric summary JSON"
@@ -565,14 +567,21 @@ impl Stage for Render {
         let p: RenderParams = ctx.params()?;
         let summary_dir = ctx.input("summary")?;
         let summary: Value = read_json(&summary_dir.join("panel.json"))?;
+        let table = ctx.out_file(&format!("{}.parquet", p.panel));
         match p.kind {
-            PanelKind::Study | PanelKind::Drift => {
-                crate::figures::render_evidence(&p.panel, p.kind, &summary, ctx.out)?
+            PanelKind::Study => {
+                crate::figures::render_evidence(&p.panel, p.kind, &summary, ctx.out)?;
+                let s: crate::summary::StudySummary = serde_json::from_value(summary.clone())?;
+                crate::tables::of_study(&s).write_parquet(&table)?;
             }
-            _ => crate::figures::render_panel(
-                &panel_data(&p, &summary, ctx.inputs.get("traj").map(|x| x.as_path()))?,
-                ctx.out,
-            )?,
+            PanelKind::Drift => crate::figures::render_evidence(&p.panel, p.kind, &summary, ctx.out)?,
+            _ => {
+                let d = panel_data(&p, &summary, ctx.inputs.get("traj").map(|x| x.as_path()))?;
+                crate::figures::render_panel(&d, ctx.out)?;
+                if let Some(t) = crate::tables::of_panel(&d) {
+                    t.write_parquet(&table)?;
+                }
+            }
         }
         write_json(&ctx.out_file(&format!("{}.json", p.panel)), &summary)
     }

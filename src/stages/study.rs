@@ -2,10 +2,12 @@
 //!
 //! `simulate_probe` is `simulate` that records an instability as a result instead of failing
 //! (a study must find the stability boundary, not stop at it). `study` reads every probe of a
-//! sweep and reports, per setting, the cost (wall seconds of its simulate stage, read from the
-//! cache manifest: informative, so it is not part of any key) and the key numbers (windowed
-//! correlation at a small and a large window, crossover, mean speed, mean area ratio) as mean
-//! +- SEM over seeds, and their error against the reference setting (the most expensive one).
+//! sweep and writes a typed [`StudySummary`]: per setting, the cost (planned cell-node updates:
+//! deterministic, so the study is a function of its key; measured seconds stay in the runs'
+//! manifests) and the key numbers (windowed correlation at a small and a large window,
+//! crossover, segregation length, S(q) low-q wavelength, mean speed, mean area ratio) as mean
+//! +- SEM over seeds, and their difference from the reference setting paper.toml declares, in
+//! units of the seed-to-seed uncertainty.
 
 use super::analyses::{gr_summary, sq_summary, trajectory_rdf, trajectory_sq};
 use super::simulate::{read_trajectory, summarize, write_trajectory};
@@ -17,6 +19,7 @@ use crate::pipeline::{RunCtx, Stage};
 use anyhow::Result;
 use serde::{Deserialize, Serialize};
 use serde_json::{json, Value};
+use std::collections::BTreeMap;
 
 pub struct SimulateProbe;
 
@@ -57,6 +60,11 @@ pub struct StudyParams {
     /// The numerics key swept, e.g. `numerics.dt`.
     pub param: String,
     pub values: Vec<f64>,
+    /// Planned cell-node updates per setting (per run; a seeds study: all its runs).
+    pub cell_node_updates: Vec<f64>,
+    pub reference: f64,
+    /// The preset's own setting, if it is one of the values.
+    pub chosen: Option<f64>,
     pub seeds: Vec<u64>,
     /// Windows (cell diameters) at which r(d) is compared.
     pub d_small: f64,
@@ -102,13 +110,15 @@ impl Stage for Study {
         "study"
     }
     fn version(&self) -> u32 {
-        // 2: records the compared windows; 3: segregation length, S(q) low-q peak, seeds sweep
-        3
+        // 2: records the compared windows; 3: segregation length, S(q) low-q peak, seeds sweep;
+        // 4: typed summary, declared reference, cost in cell-node updates, z = diff / uncertainty
+        4
     }
     fn describe(&self) -> &'static str {
-        "a speed-accuracy sweep: cost and key numbers per setting, errors against the reference"
+        "a speed-accuracy sweep: cost and key numbers per setting, differences from the reference"
     }
     fn run(&self, ctx: &RunCtx) -> Result<()> {
+        use crate::summary::{MeanSem, StudyError, StudyNumber as N, StudyRow, StudySummary};
         let p: StudyParams = ctx.params()?;
         let dia = 2.0 * p.radius;
         // a seeds study: setting k uses the first k seeds, pays for all of them, and shares its
@@ -116,10 +126,8 @@ impl Stage for Study {
         let seeds_study = p.param == "numerics.seeds";
         let mut rows = Vec::new();
         for (i, v) in p.values.iter().enumerate() {
-            let mut cost = Vec::new();
-            let mut cpu: Vec<Option<f64>> = Vec::new();
-            let (mut rs, mut rl, mut cr, mut sp, mut ar) = (vec![], vec![], vec![], vec![], vec![]);
-            let (mut seg, mut sqw, mut sq_unresolved, mut sq_missing) = (vec![], vec![], 0usize, None);
+            let mut got: BTreeMap<N, Vec<f64>> = BTreeMap::new();
+            let (mut sq_unresolved, mut sq_status) = (0usize, None);
             let mut unstable: Option<Value> = None;
             // a seeds study uses the first `value` seeds; every other study all of them
             let seeds: Vec<u64> =
@@ -127,9 +135,6 @@ impl Stage for Study {
             for s in &seeds {
                 let dir =
                     if seeds_study { ctx.input(&format!("seed{s}"))? } else { ctx.input(&format!("v{i:02}/seed{s}"))? };
-                let man: Value = read_json(&dir.parent().unwrap().join("manifest.json"))?;
-                cost.push(man["seconds"].as_f64().unwrap_or(f64::NAN));
-                cpu.push(man["cpu_seconds"].as_f64());
                 if dir.join("unstable.json").exists() {
                     unstable = Some(read_json(&dir.join("unstable.json"))?);
                     continue;
@@ -147,81 +152,83 @@ impl Stage for Study {
                     ds.iter().map(|&d| wc::wincorr(&frames, t.l as f64, t.l as f64, d as f64)).collect();
                 let dd: Vec<f64> = res.iter().map(|w| w.d / dia).collect();
                 let r: Vec<f64> = res.iter().map(|w| w.r).collect();
-                rs.push(r[nearest(&dd, p.d_small)]);
-                rl.push(r[nearest(&dd, p.d_large)]);
-                cr.push(wc::crossover(&dd, &r).unwrap_or(f64::NAN));
-                sp.push(stats::mean(&speed));
-                ar.push(t.summary.mean_area_ratio);
-                seg.push(segregation(&t, &p).unwrap_or(f64::NAN));
+                let mut put = |k: N, x: Option<f64>| {
+                    if let Some(x) = x.filter(|x| x.is_finite()) {
+                        got.entry(k).or_default().push(x);
+                    }
+                };
+                put(N::RSmall, Some(r[nearest(&dd, p.d_small)]));
+                put(N::RLarge, Some(r[nearest(&dd, p.d_large)]));
+                put(N::CrossoverD, wc::crossover(&dd, &r));
+                put(N::MeanSpeed, Some(stats::mean(&speed)));
+                put(N::MeanAreaRatio, Some(t.summary.mean_area_ratio));
+                put(N::SegregationLength, segregation(&t, &p));
                 match sq_low_q(dir, &p) {
-                    Ok(Some(w)) => sqw.push(w),
+                    Ok(Some(w)) => put(N::SqLowQWavelength, Some(w)),
                     Ok(None) => sq_unresolved += 1,
-                    Err(_) => sq_missing = Some("no field snapshots"),
+                    Err(_) => sq_status = Some("no field snapshots".to_string()),
                 }
             }
-            // cost of a setting: all its runs (a seeds study pays per seed)
-            let cost_total = if seeds_study { cost.iter().sum::<f64>() } else { stats::mean(&cost) };
-            let cpu_all: Option<Vec<f64>> = cpu.iter().copied().collect();
-            let cpu_total = cpu_all.map(|c| if seeds_study { c.iter().sum::<f64>() } else { stats::mean(&c) });
-            let ms = |v: &[f64]| json!({"mean": sig(stats::mean(v), 6), "sem": sig(stats::sem(v), 4)});
-            rows.push(json!({
-                "value": v, "wall_seconds": cost_total, "cpu_seconds": cpu_total, "stable": unstable.is_none(), "unstable": unstable,
-                "r_small": ms(&rs), "r_large": ms(&rl), "crossover_d": ms(&cr), "mean_speed": ms(&sp), "mean_area_ratio": ms(&ar),
-                "segregation_length": ms(&seg),
-                "sq_low_q_wavelength": if let Some(why) = sq_missing { json!({"status": why}) }
-                    else if sqw.is_empty() { json!({"status": "unresolved", "unresolved_seeds": sq_unresolved}) }
-                    else { json!({"mean": sig(stats::mean(&sqw), 6), "sem": sig(stats::sem(&sqw), 4), "unresolved_seeds": sq_unresolved}) },
-            }));
+            let numbers = N::ALL
+                .iter()
+                .map(|&k| {
+                    let x = got.get(&k).cloned().unwrap_or_default();
+                    let ms = MeanSem {
+                        mean: (!x.is_empty()).then(|| sig(stats::mean(&x), 6)),
+                        sem: (x.len() > 1).then(|| sig(stats::sem(&x), 4)),
+                        n: x.len(),
+                    };
+                    (k, ms)
+                })
+                .collect();
+            rows.push(StudyRow {
+                value: *v,
+                cell_node_updates: p.cell_node_updates[i],
+                stable: unstable.is_none(),
+                unstable,
+                numbers,
+                sq_unresolved_seeds: sq_unresolved,
+                sq_status,
+                error: BTreeMap::new(),
+            });
         }
-        // reference: the most expensive stable setting
-        let stable: Vec<usize> = (0..rows.len()).filter(|&i| rows[i]["stable"].as_bool() == Some(true)).collect();
-        let reference = stable.iter().copied().max_by(|&a, &b| {
-            rows[a]["wall_seconds"].as_f64().unwrap_or(0.0).total_cmp(&rows[b]["wall_seconds"].as_f64().unwrap_or(0.0))
-        });
-        if let Some(r0) = reference {
-            let refv = rows[r0].clone();
-            for row in rows.iter_mut() {
-                if row["stable"].as_bool() != Some(true) {
-                    continue;
-                }
-                let mut errs = serde_json::Map::new();
-                for k in [
-                    "r_small",
-                    "r_large",
-                    "crossover_d",
-                    "segregation_length",
-                    "sq_low_q_wavelength",
-                    "mean_speed",
-                    "mean_area_ratio",
-                ] {
-                    if row[k]["mean"].is_null() || refv[k]["mean"].is_null() {
-                        continue;
-                    }
-                    let (a, b) =
-                        (row[k]["mean"].as_f64().unwrap_or(f64::NAN), refv[k]["mean"].as_f64().unwrap_or(f64::NAN));
-                    let (ea, eb) = (row[k]["sem"].as_f64().unwrap_or(0.0), refv[k]["sem"].as_f64().unwrap_or(0.0));
+        let r0 = p.values.iter().position(|v| *v == p.reference).filter(|&i| rows[i].stable);
+        if let Some(r0) = r0 {
+            let refv = rows[r0].numbers.clone();
+            for row in rows.iter_mut().filter(|r| r.stable) {
+                for k in N::ALL {
+                    let (a, b) = (&row.numbers[&k], &refv[&k]);
+                    let (Some(ma), Some(mb)) = (a.mean, b.mean) else { continue };
+                    let (ea, eb) = (a.sem.unwrap_or(0.0), b.sem.unwrap_or(0.0));
                     // a seeds study's settings share seeds with the reference: compare against
                     // the setting's own SEM only
                     let unc = if seeds_study { ea } else { (ea * ea + eb * eb).sqrt() };
-                    errs.insert(k.into(), json!({"diff": sig(a - b, 4), "uncertainty": sig(unc, 4), "within": (a - b).abs() <= unc.max(1e-12) * 1.0}));
+                    let diff = ma - mb;
+                    let z = (unc > 0.0).then(|| sig(diff / unc, 4));
+                    row.error.insert(k, StudyError { diff: sig(diff, 4), uncertainty: sig(unc, 4), z });
                 }
-                row["error"] = Value::Object(errs);
             }
         }
-        let boundary = {
-            let st: Vec<f64> =
-                rows.iter().filter(|r| r["stable"] == json!(true)).map(|r| r["value"].as_f64().unwrap()).collect();
-            let un: Vec<f64> =
-                rows.iter().filter(|r| r["stable"] == json!(false)).map(|r| r["value"].as_f64().unwrap()).collect();
-            json!({"largest_stable": st.iter().copied().fold(f64::NAN, f64::max), "smallest_unstable": un.iter().copied().fold(f64::NAN, f64::min)})
+        let fold = |stable: bool, f: fn(f64, f64) -> f64| {
+            rows.iter().filter(|r| r.stable == stable).map(|r| r.value).reduce(f)
         };
-        write_json(
-            &ctx.out_file("panel.json"),
-            &json!({"panel": format!("study-{}", p.study), "kind": "study", "param": p.param, "seeds": p.seeds,
-                    "d": {"small": p.d_small, "large": p.d_large},
-                    "reference": reference.map(|i| rows[i]["value"].clone()), "stability": boundary, "rows": rows,
-                    "key_numbers": {}, "flags": [], "curves": {},
-                    "note": "cost = wall seconds of each setting's simulate stage on this machine (from the cache manifest); cpu_seconds where the manifest records it (exact for builds with --jobs 1)"}),
-        )
+        let summary = StudySummary {
+            panel: format!("study-{}", p.study),
+            param: p.param.clone(),
+            seeds: p.seeds.clone(),
+            d_small: p.d_small,
+            d_large: p.d_large,
+            reference: p.reference,
+            chosen: p.chosen,
+            largest_stable: fold(true, f64::max),
+            smallest_unstable: fold(false, f64::min),
+            note: if r0.is_none() {
+                "the reference setting went unstable: no differences".into()
+            } else {
+                "z = (setting - reference) / seed-to-seed uncertainty; cost = planned cell-node updates".into()
+            },
+            rows,
+        };
+        write_json(&ctx.out_file("panel.json"), &serde_json::to_value(&summary)?)
     }
 }

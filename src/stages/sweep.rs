@@ -249,8 +249,8 @@ impl Stage for RenderSweep {
     }
     fn version(&self) -> u32 {
         // 2: three rows of two panels, 7 pt text; 3: drifting points coloured, hatched over,
-        // and grey in the relation plot
-        4
+        // and grey in the relation plot; 5: the points also as <sweep>.parquet
+        5
     }
     fn describe(&self) -> &'static str {
         "draw a sweep (d* against l_seg, maps over activity x packing) beside its summary JSON"
@@ -259,6 +259,7 @@ impl Stage for RenderSweep {
         let p: super::panel::RenderParams = ctx.params()?;
         let s = read_summary(ctx.input("summary")?)?;
         crate::figures::sweep::render(&p.panel, &s, ctx.out)?;
+        crate::tables::of_sweep(&s).write_parquet(&ctx.out_file(&format!("{}.parquet", p.panel)))?;
         write_json(&ctx.out_file(&format!("{}.json", p.panel)), &s)
     }
 }

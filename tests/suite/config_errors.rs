@@ -45,6 +45,22 @@ fn bad_set_overrides_name_the_key() {
 }
 
 #[test]
+fn config_errors_are_typed_at_the_boundary() {
+    use episcale::config::ConfigError;
+    let p = Path::new("paper.toml");
+    match config::load(p, Some("ci"), &["numerics.dt=0".into()]) {
+        Err(ConfigError::Invalid { key, expected, found, .. }) => {
+            assert_eq!((key.as_str(), expected.as_str(), found.as_str()), ("numerics.dt", "a finite number > 0", "0"))
+        }
+        other => panic!("expected ConfigError::Invalid, got {other:?}"),
+    }
+    assert!(
+        matches!(config::load(p, Some("nope"), &[]), Err(ConfigError::UnknownPreset { preset, .. }) if preset == "nope")
+    );
+    assert!(matches!(config::load(Path::new("no-such.toml"), None, &[]), Err(ConfigError::Read { .. })));
+}
+
+#[test]
 fn the_shipped_config_is_valid_under_every_preset() {
     for p in ["ci", "quick", "paper"] {
         config::load(Path::new("paper.toml"), Some(p), &[]).unwrap();

@@ -94,6 +94,7 @@ fn gc_keeps_studies_refuses_a_preset_and_spares_locked_work() {
     let mut sets = temp_sets(dir.path());
     // a tiny study: two dt values, one seed, L = 48
     sets.push("studies.dt.values=[0.05, 0.1]".into());
+    sets.push("studies.dt.reference=0.05".into());
     sets.push("studies.dt.numerics={ margin = 11, box = 48, relax = 1.0, t_end = 1.0, sample_every = 0.5, field_every = 0.0, seeds = [1] }".into());
     commands::build(&["study-dt".into()], &cfg(sets.clone()), false, false, 1).unwrap();
     let entries = || std::fs::read_dir(dir.path().join("cache/entries")).unwrap().count();

@@ -88,3 +88,30 @@ fn tiff_png_and_npy_frames_read_the_same_pixels() {
     episcale::npy::write_f64(&npy_path, &[330, 540], &d).unwrap();
     assert_eq!(image::read(&npy_path).unwrap(), tif);
 }
+
+#[test]
+fn compressed_and_16_bit_tiffs_read_as_the_plain_one() {
+    use tiff::encoder::{colortype, Compression, DeflateLevel, TiffEncoder};
+    let tif = image::read(Path::new("data/ladoux-mege-tfm-mdck/forPIV/0001.tif")).unwrap();
+    let grey: Vec<u8> = tif.data.iter().map(|&v| v as u8).collect();
+    let dir = tempfile::tempdir().unwrap();
+    let write = |name: &str, c: Compression, wide: Option<&[u16]>| {
+        let p = dir.path().join(name);
+        let mut e = TiffEncoder::new(std::fs::File::create(&p).unwrap()).unwrap().with_compression(c);
+        match wide {
+            Some(w) => e.write_image::<colortype::Gray16>(540, 330, w).unwrap(),
+            None => e.write_image::<colortype::Gray8>(540, 330, &grey).unwrap(),
+        }
+        p
+    };
+    let lzw = write("lzw.tif", Compression::Lzw, None);
+    let deflate = write("deflate.tif", Compression::Deflate(DeflateLevel::default()), None);
+    let packbits = write("packbits.tif", Compression::Packbits, None);
+    let wide: Vec<u16> = grey.iter().map(|&v| v as u16 * 256).collect();
+    let sixteen = write("16bit.tif", Compression::Lzw, Some(&wide));
+    assert_eq!(image::read(&packbits).unwrap(), tif, "PackBits");
+    assert_eq!(image::read(&lzw).unwrap(), tif, "LZW");
+    assert_eq!(image::read(&deflate).unwrap(), tif, "Deflate");
+    let w = image::read(&sixteen).unwrap();
+    assert!(w.data.iter().zip(&tif.data).all(|(a, b)| *a == b * 256.0), "16-bit grey levels kept");
+}

@@ -1,0 +1,436 @@
+//! A speed-accuracy study as one double-column figure (17.8 cm for 2100 px, text at nominal 37
+//! px = 7.2 pt in the SVG): one small panel per key number (a-g) with x = the setting and y = the
+//! signed difference from the reference in units of the seed-to-seed uncertainty (z), grey bands
+//! at +-1 and +-2; (h) the cost (planned cell-node updates) against the setting; (i) the cost
+//! against the worst |z| over the numbers, each point labelled with its setting. Unstable
+//! settings are hatched strips, the reference a dashed line, the preset's chosen setting a green
+//! line. A setting where a number exists in fewer seeds than the study has is drawn hollow.
+//! Pure: draws a typed [`StudySummary`], reads no files.
+
+use super::{png_and_svg, tick};
+use crate::summary::{StudyNumber, StudyRow, StudySummary};
+use anyhow::{anyhow, Result};
+use plotters::coord::ranged1d::{DefaultFormatting, KeyPointHint, Ranged};
+use plotters::coord::Shift;
+use plotters::prelude::*;
+use std::path::Path;
+
+const FW: u32 = 2100;
+const FH: u32 = 2200;
+const TXT: u32 = 37;
+const LETTER: u32 = 46;
+const CHOSEN: RGBColor = RGBColor(0, 140, 90);
+
+fn e<E: std::fmt::Debug>(x: E) -> anyhow::Error {
+    anyhow!("{x:?}")
+}
+
+/// The x axis of a study: log10 of the setting where the values span more than a decade.
+struct XAxis {
+    log: bool,
+    lo: f64,
+    hi: f64,
+}
+
+impl XAxis {
+    fn of(values: &[f64]) -> XAxis {
+        let (mn, mx) = values.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &v| (a.min(v), b.max(v)));
+        let log = mn > 0.0 && mx > 10.0 * mn;
+        let (a, b) = if log { (mn.log10(), mx.log10()) } else { (mn, mx) };
+        let pad = if b > a { 0.08 * (b - a) } else { 0.5 };
+        // a linear axis of a positive quantity starts at its physical zero where that is near
+        let lo = if !log && mn >= 0.0 && a - pad < 0.3 * (b - a) { 0.0 } else { a - pad };
+        XAxis { log, lo, hi: b + pad }
+    }
+    fn at(&self, v: f64) -> f64 {
+        if self.log {
+            v.log10()
+        } else {
+            v
+        }
+    }
+    fn label(&self, u: f64) -> String {
+        tick(if self.log { 10f64.powf(u) } else { u })
+    }
+    /// Tick positions (axis units): decades (and 2, 5 within fewer than two decades) on a log
+    /// axis, steps of 1, 2 or 5 x 10^k on a linear one.
+    fn ticks(&self) -> Vec<f64> {
+        if self.log {
+            let few = self.hi - self.lo < 2.0;
+            let mut t = Vec::new();
+            for k in self.lo.floor() as i32..=self.hi.ceil() as i32 {
+                for m in if few { &[1.0, 2.0, 5.0][..] } else { &[1.0][..] } {
+                    let u = (m * 10f64.powi(k)).log10();
+                    if u >= self.lo && u <= self.hi {
+                        t.push(u);
+                    }
+                }
+            }
+            t
+        } else {
+            nice_ticks(self.lo, self.hi)
+        }
+    }
+    /// Half the width of a hatched strip, in axis units.
+    fn strip(&self) -> f64 {
+        0.025 * (self.hi - self.lo)
+    }
+}
+
+/// Ticks at a 1-2-5 step giving 3 to 6 labels inside [lo, hi].
+fn nice_ticks(lo: f64, hi: f64) -> Vec<f64> {
+    let span = (hi - lo).max(1e-12);
+    let mut step = 10f64.powf((span / 5.0).log10().floor());
+    for m in [1.0, 2.0, 5.0, 10.0] {
+        if span / (m * step) <= 6.0 {
+            step *= m;
+            break;
+        }
+    }
+    let first = (lo / step).ceil() as i64;
+    let last = (hi / step).floor() as i64;
+    (first..=last).map(|k| k as f64 * step).collect()
+}
+
+/// A linear axis over [lo, hi] whose ticks are exactly the given positions.
+#[derive(Clone)]
+struct Ticked {
+    lo: f64,
+    hi: f64,
+    ticks: Vec<f64>,
+}
+
+impl Ranged for Ticked {
+    type FormatOption = DefaultFormatting;
+    type ValueType = f64;
+    fn map(&self, v: &f64, limit: (i32, i32)) -> i32 {
+        let t = (v - self.lo) / (self.hi - self.lo);
+        limit.0 + (t * (limit.1 - limit.0) as f64).round() as i32
+    }
+    fn key_points<H: KeyPointHint>(&self, _hint: H) -> Vec<f64> {
+        self.ticks.clone()
+    }
+    fn range(&self) -> std::ops::Range<f64> {
+        self.lo..self.hi
+    }
+}
+
+fn ticked(lo: f64, hi: f64, ticks: Vec<f64>) -> Ticked {
+    Ticked { lo, hi, ticks }
+}
+
+type Coord = Cartesian2d<Ticked, Ticked>;
+
+fn param_label(s: &StudySummary) -> String {
+    match s.param.as_str() {
+        "numerics.dt" => "time step dt".into(),
+        "numerics.box" => "box side L".into(),
+        "numerics.margin" => "patch margin".into(),
+        "numerics.t_end" => "run length t_end".into(),
+        "numerics.sample_every" => "sampling interval".into(),
+        "numerics.seeds" => "seeds averaged".into(),
+        p => p.to_string(),
+    }
+}
+
+fn worst(r: &StudyRow) -> Option<(f64, StudyNumber)> {
+    r.error.iter().filter_map(|(k, er)| er.z.map(|z| (z.abs(), *k))).max_by(|a, b| a.0.total_cmp(&b.0))
+}
+
+/// Draw the marks every panel shares: unstable strips, the reference and the chosen setting.
+fn marks<DB: DrawingBackend>(
+    ch: &mut ChartContext<DB, Coord>,
+    s: &StudySummary,
+    x: &XAxis,
+    (y0, y1): (f64, f64),
+) -> Result<()>
+where
+    DB::ErrorType: 'static,
+{
+    let w = x.strip();
+    for r in s.rows.iter().filter(|r| !r.stable) {
+        let c = x.at(r.value);
+        ch.draw_series(std::iter::once(Rectangle::new([(c - w, y0), (c + w, y1)], RGBColor(235, 235, 235).filled())))
+            .map_err(e)?;
+        let n = 10;
+        for k in 0..=n {
+            let t = k as f64 / n as f64;
+            let ya = y0 + t * (y1 - y0);
+            let yb = (ya + 0.25 * (y1 - y0)).min(y1);
+            ch.draw_series(std::iter::once(PathElement::new(
+                vec![(c - w, ya), (c + w, yb)],
+                RGBColor(150, 150, 150).stroke_width(2),
+            )))
+            .map_err(e)?;
+        }
+    }
+    let dashed = |u: f64| -> Vec<PathElement<(f64, f64)>> {
+        (0..12)
+            .filter(|k| k % 2 == 0)
+            .map(|k| {
+                let (a, b) = (y0 + k as f64 / 12.0 * (y1 - y0), y0 + (k + 1) as f64 / 12.0 * (y1 - y0));
+                PathElement::new(vec![(u, a), (u, b)], BLACK.stroke_width(2))
+            })
+            .collect()
+    };
+    ch.draw_series(dashed(x.at(s.reference))).map_err(e)?;
+    if let Some(c) = s.chosen {
+        ch.draw_series(std::iter::once(PathElement::new(vec![(x.at(c), y0), (x.at(c), y1)], CHOSEN.stroke_width(3))))
+            .map_err(e)?;
+    }
+    Ok(())
+}
+
+fn chart<'a, DB: DrawingBackend>(
+    area: &'a DrawingArea<DB, Shift>,
+    letter: &str,
+    title: &str,
+    x: &XAxis,
+    y: (f64, f64),
+    xdesc: &str,
+) -> Result<ChartContext<'a, DB, Coord>>
+where
+    DB::ErrorType: 'static,
+{
+    area.draw(&Text::new(letter.to_string(), (6, 4), ("sans-serif", LETTER).into_font().style(FontStyle::Bold)))
+        .map_err(e)?;
+    let mut ch = ChartBuilder::on(area)
+        .margin_top(12)
+        .margin_right(24)
+        .caption(title, ("sans-serif", TXT))
+        .x_label_area_size(105)
+        .y_label_area_size(110)
+        .build_cartesian_2d(ticked(x.lo, x.hi, x.ticks()), ticked(y.0, y.1, nice_ticks(y.0, y.1)))
+        .map_err(e)?;
+    ch.configure_mesh()
+        .disable_mesh()
+        .x_label_formatter(&|u| x.label(*u))
+        .y_label_formatter(&|v| tick(*v))
+        .x_desc(xdesc)
+        .y_desc("z")
+        .label_style(("sans-serif", TXT))
+        .axis_desc_style(("sans-serif", TXT))
+        .draw()
+        .map_err(e)?;
+    Ok(ch)
+}
+
+fn number_panel<DB: DrawingBackend>(
+    area: &DrawingArea<DB, Shift>,
+    s: &StudySummary,
+    k: StudyNumber,
+    letter: &str,
+) -> Result<()>
+where
+    DB::ErrorType: 'static,
+{
+    let x = XAxis::of(&s.rows.iter().map(|r| r.value).collect::<Vec<_>>());
+    let pts: Vec<(f64, f64, bool)> = s
+        .rows
+        .iter()
+        .filter_map(|r| {
+            r.error.get(&k).and_then(|er| er.z).map(|z| (x.at(r.value), z, r.numbers[&k].n < s.seeds_of(r)))
+        })
+        .collect();
+    let zmax = pts.iter().map(|p| p.1.abs()).fold(3.0f64, f64::max).min(50.0) * 1.1;
+    let y = (-zmax, zmax);
+    let reference = s.rows.iter().find(|r| r.value == s.reference).map(|r| &r.numbers[&k]);
+    let at_ref = match reference.and_then(|m| m.mean) {
+        Some(m) => format!(
+            "ref {}{}",
+            tick(crate::summary::sig(m, 3)),
+            reference
+                .and_then(|r| r.sem)
+                .map(|e| format!(" ± {}", tick(crate::summary::sig(e, 2))))
+                .unwrap_or_default()
+        ),
+        None => match (s.rows.iter().find(|r| r.value == s.reference), k) {
+            (Some(r), StudyNumber::SqLowQWavelength) if r.sq_status.is_some() => {
+                format!("not computed: {}", r.sq_status.clone().unwrap_or_default())
+            }
+            (Some(r), StudyNumber::SqLowQWavelength) if r.sq_unresolved_seeds > 0 => {
+                format!("unresolved in {} of {} seeds at the reference", r.sq_unresolved_seeds, s.seeds_of(r))
+            }
+            _ => "none at the reference".into(),
+        },
+    };
+    let mut ch = chart(area, letter, &k.label(s.d_small, s.d_large), &x, y, &param_label(s))?;
+    for (b, c) in [(2.0, RGBColor(236, 236, 236)), (1.0, RGBColor(212, 212, 212))] {
+        ch.draw_series(std::iter::once(Rectangle::new([(x.lo, -b), (x.hi, b)], c.filled()))).map_err(e)?;
+    }
+    ch.draw_series(std::iter::once(PathElement::new(vec![(x.lo, 0.0), (x.hi, 0.0)], BLACK.stroke_width(1))))
+        .map_err(e)?;
+    marks(&mut ch, s, &x, y)?;
+    let c = RGBColor(0, 90, 181);
+    let clip = |z: f64| z.clamp(y.0, y.1);
+    ch.draw_series(pts.iter().map(|&(u, z, partial)| {
+        let st = if partial { c.stroke_width(3) } else { c.filled() };
+        Circle::new((u, clip(z)), 11, st)
+    }))
+    .map_err(e)?;
+    let (w, _) = area.dim_in_pixel();
+    area.draw(&Text::new(
+        at_ref,
+        (w as i32 - 24, 64),
+        ("sans-serif", TXT).into_font().color(&BLACK).pos(plotters::style::text_anchor::Pos::new(
+            plotters::style::text_anchor::HPos::Right,
+            plotters::style::text_anchor::VPos::Top,
+        )),
+    ))
+    .map_err(e)?;
+    Ok(())
+}
+
+impl StudySummary {
+    /// Seeds a setting averages (a seeds study: the setting's value).
+    fn seeds_of(&self, r: &StudyRow) -> usize {
+        if self.param == "numerics.seeds" {
+            r.value as usize
+        } else {
+            self.seeds.len()
+        }
+    }
+}
+
+fn cost_panel<DB: DrawingBackend>(area: &DrawingArea<DB, Shift>, s: &StudySummary) -> Result<()>
+where
+    DB::ErrorType: 'static,
+{
+    let x = XAxis::of(&s.rows.iter().map(|r| r.value).collect::<Vec<_>>());
+    let c: Vec<f64> = s.rows.iter().map(|r| r.cell_node_updates.log10()).collect();
+    let (a, b) = c.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &v| (a.min(v), b.max(v)));
+    let y = (a - 0.15 * (b - a).max(0.5), b + 0.15 * (b - a).max(0.5));
+    let mut ch = ChartBuilder::on(area)
+        .margin_top(12)
+        .margin_right(24)
+        .caption("cost: cell-node updates", ("sans-serif", TXT))
+        .x_label_area_size(105)
+        .y_label_area_size(110)
+        .build_cartesian_2d(
+            ticked(x.lo, x.hi, x.ticks()),
+            ticked(y.0, y.1, (y.0.ceil() as i32..=y.1.floor() as i32).map(f64::from).collect()),
+        )
+        .map_err(e)?;
+    ch.configure_mesh()
+        .disable_mesh()
+        .x_label_formatter(&|u| x.label(*u))
+        .y_label_formatter(&|v| format!("{:.0e}", 10f64.powf(*v)))
+        .x_desc(param_label(s))
+        .label_style(("sans-serif", TXT))
+        .axis_desc_style(("sans-serif", TXT))
+        .draw()
+        .map_err(e)?;
+    area.draw(&Text::new("h".to_string(), (6, 4), ("sans-serif", LETTER).into_font().style(FontStyle::Bold)))
+        .map_err(e)?;
+    marks(&mut ch, s, &x, y)?;
+    let pts: Vec<(f64, f64)> = s.rows.iter().zip(&c).map(|(r, c)| (x.at(r.value), *c)).collect();
+    ch.draw_series(LineSeries::new(pts.clone(), BLACK.stroke_width(2))).map_err(e)?;
+    ch.draw_series(pts.iter().map(|p| Circle::new(*p, 9, BLACK.filled()))).map_err(e)?;
+    Ok(())
+}
+
+fn summary_panel<DB: DrawingBackend>(area: &DrawingArea<DB, Shift>, s: &StudySummary) -> Result<()>
+where
+    DB::ErrorType: 'static,
+{
+    let pts: Vec<(f64, f64, &StudyRow)> = s
+        .rows
+        .iter()
+        .filter(|r| r.stable)
+        .filter_map(|r| worst(r).map(|(z, _)| (r.cell_node_updates.log10(), z, r)))
+        .collect();
+    let (a, b) = pts.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), p| (a.min(p.0), b.max(p.0)));
+    let (a, b) = if a.is_finite() { (a, b) } else { (0.0, 1.0) };
+    let x = (a - 0.12 * (b - a).max(0.5), b + 0.25 * (b - a).max(0.5));
+    let ymax = pts.iter().map(|p| p.1).fold(3.0f64, f64::max).min(50.0) * 1.5;
+    let mut ch = ChartBuilder::on(area)
+        .margin_top(12)
+        .margin_right(24)
+        .caption("worst |z| against cost", ("sans-serif", TXT))
+        .x_label_area_size(105)
+        .y_label_area_size(110)
+        .build_cartesian_2d(
+            ticked(x.0, x.1, (x.0.ceil() as i32..=x.1.floor() as i32).map(f64::from).collect()),
+            ticked(0.0, ymax, nice_ticks(0.0, ymax)),
+        )
+        .map_err(e)?;
+    ch.configure_mesh()
+        .disable_mesh()
+        .x_label_formatter(&|v| format!("{:.0e}", 10f64.powf(*v)))
+        .y_label_formatter(&|v| tick(*v))
+        .x_desc("cell-node updates")
+        .y_desc("worst |z|")
+        .label_style(("sans-serif", TXT))
+        .axis_desc_style(("sans-serif", TXT))
+        .draw()
+        .map_err(e)?;
+    area.draw(&Text::new("i".to_string(), (6, 4), ("sans-serif", LETTER).into_font().style(FontStyle::Bold)))
+        .map_err(e)?;
+    for (bnd, c) in [(2.0, RGBColor(236, 236, 236)), (1.0, RGBColor(212, 212, 212))] {
+        ch.draw_series(std::iter::once(Rectangle::new([(x.0, 0.0), (x.1, bnd)], c.filled()))).map_err(e)?;
+    }
+    let font = ("sans-serif", TXT).into_font();
+    for (u, z, r) in &pts {
+        let col = if Some(r.value) == s.chosen { CHOSEN } else { RGBColor(0, 90, 181) };
+        ch.draw_series(std::iter::once(Circle::new((*u, z.min(ymax)), 10, col.filled()))).map_err(e)?;
+        // labels upright above their points (rotated: the points sit close on the cost axis)
+        ch.draw_series(std::iter::once(Text::new(
+            tick(r.value),
+            (*u, z.min(ymax) + 0.05 * ymax),
+            font.clone().color(&col).transform(FontTransform::Rotate270).pos(plotters::style::text_anchor::Pos::new(
+                plotters::style::text_anchor::HPos::Left,
+                plotters::style::text_anchor::VPos::Center,
+            )),
+        )))
+        .map_err(e)?;
+    }
+    Ok(())
+}
+
+fn draw<DB: DrawingBackend>(root: &DrawingArea<DB, Shift>, s: &StudySummary) -> Result<()>
+where
+    DB::ErrorType: 'static,
+{
+    root.fill(&WHITE).map_err(e)?;
+    let (head, body) = root.split_vertically(150);
+    let font = ("sans-serif", TXT).into_font();
+    let unstable = match s.smallest_unstable {
+        Some(u) => format!("; unstable from {} (hatched)", tick(u)),
+        None => String::new(),
+    };
+    head.draw(&Text::new(
+        format!("{}: {} swept, {} seed(s){unstable}", s.panel, param_label(s), s.seeds.len()),
+        (20, 14),
+        ("sans-serif", TXT + 4).into_font().style(FontStyle::Bold),
+    ))
+    .map_err(e)?;
+    head.draw(&Text::new(
+        format!(
+            "z = (setting − reference) / seed-to-seed uncertainty; bands ±1, ±2; dashed: reference {}; green: chosen {}",
+            tick(s.reference),
+            s.chosen.map(tick).unwrap_or_else(|| "(not among the values)".into())
+        ),
+        (20, 64),
+        font.clone(),
+    ))
+    .map_err(e)?;
+    head.draw(&Text::new(
+        "hollow: the number exists in fewer seeds than the setting averages".to_string(),
+        (20, 106),
+        font,
+    ))
+    .map_err(e)?;
+    let cells = body.split_evenly((3, 3));
+    let letters = ["a", "b", "c", "d", "e", "f", "g"];
+    for (i, k) in StudyNumber::ALL.iter().enumerate() {
+        number_panel(&cells[i], s, *k, letters[i])?;
+    }
+    cost_panel(&cells[7], s)?;
+    summary_panel(&cells[8], s)?;
+    Ok(())
+}
+
+/// Render a study to `<out>/<stem>.png` and `.svg`.
+pub fn study_figure(s: &StudySummary, out: &Path, stem: &str) -> Result<()> {
+    png_and_svg(out, stem, (FW, FH), |a| draw(a, s), |a| draw(a, s))
+}
