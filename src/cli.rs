@@ -38,28 +38,7 @@ pub enum Cmd {
 a drift panel (drift_base, ...) or a study (study-dt, study-margin, ...; never part of `all`). \
 `episcale list` prints every target of your paper.toml with its stages and whether it is fresh."
     )]
-    Build {
-        #[arg(required = true)]
-        targets: Vec<String>,
-        #[command(flatten)]
-        cfg: ConfigArgs,
-        /// Dry run: say what would run and why, run nothing.
-        #[arg(short = 'n', long)]
-        dry_run: bool,
-        /// Rerun every stage the targets need, even if cached.
-        #[arg(long)]
-        force: bool,
-        /// Stages run in parallel (each stage also uses the rayon pool).
-        #[arg(long, short, default_value_t = 1, value_parser = at_least_one)]
-        jobs: usize,
-        /// Where stages run: `local` (this machine) or `slurm` (job arrays; the cache folder
-        /// must be on a file system the compute nodes share).
-        #[arg(long, default_value = "local")]
-        executor: Executor,
-        /// With `--executor slurm`: return after submitting; `episcale status` reports.
-        #[arg(long)]
-        detach: bool,
-    },
+    Build(BuildArgs),
     /// Where the last Slurm submission stands.
     Status {
         #[command(flatten)]
@@ -424,4 +403,49 @@ pub struct SimulateArgs {
     /// time.npy, pressure and owner fields (f32 .npy), run.json, summary.json (written last).
     #[arg(long)]
     pub out: PathBuf,
+}
+
+/// The options of `episcale build`, validated by clap (targets given, jobs >= 1, a known
+/// executor), handed whole to the build command.
+#[derive(clap::Args, Debug, Clone)]
+pub struct BuildArgs {
+    #[arg(required = true)]
+    pub targets: Vec<String>,
+    #[command(flatten)]
+    pub cfg: ConfigArgs,
+    /// Dry run: say what would run and why, run nothing.
+    #[arg(short = 'n', long)]
+    pub dry_run: bool,
+    /// Rerun every stage the targets need, even if cached.
+    #[arg(long)]
+    pub force: bool,
+    /// Stages run in parallel (each stage also uses the rayon pool).
+    #[arg(long, short, default_value_t = 1, value_parser = at_least_one)]
+    pub jobs: usize,
+    /// Where stages run: `local` (this machine) or `slurm` (job arrays; the cache folder
+    /// must be on a file system the compute nodes share).
+    #[arg(long, default_value = "local")]
+    pub executor: Executor,
+    /// With `--executor slurm`: return after submitting; `episcale status` reports.
+    #[arg(long)]
+    pub detach: bool,
+}
+
+impl BuildArgs {
+    /// A local build of `targets` with one job (the command line's defaults).
+    pub fn of(targets: &[&str], cfg: &ConfigArgs) -> BuildArgs {
+        BuildArgs {
+            targets: targets.iter().map(|t| t.to_string()).collect(),
+            cfg: cfg.clone(),
+            dry_run: false,
+            force: false,
+            jobs: 1,
+            executor: Executor::Local,
+            detach: false,
+        }
+    }
+    pub fn jobs(mut self, jobs: usize) -> BuildArgs {
+        self.jobs = jobs;
+        self
+    }
 }

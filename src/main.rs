@@ -7,9 +7,7 @@ use episcale::commands;
 fn main() {
     let cli = Cli::parse();
     let res = match &cli.cmd {
-        Cmd::Build { targets, cfg, dry_run, force, jobs, executor, detach } => {
-            commands::build_with(targets, cfg, *dry_run, *force, *jobs, *executor, *detach)
-        }
+        Cmd::Build(a) => commands::build(a),
         Cmd::Status { cfg } => commands::status(cfg),
         Cmd::ExecNode { cache, plan, tasks, index } => commands::exec_node(cache, plan, tasks, *index),
         Cmd::List { cfg } => commands::list(cfg),

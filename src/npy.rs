@@ -1,5 +1,7 @@
-//! Minimal NumPy `.npy` (format 1.0/2.0) reading and writing for little-endian f64, f32,
-//! i64, i32, i8 and u8 arrays in C order: the interchange format for fields and trajectories.
+//! NumPy `.npy`: reading through the `npyz` crate (any byte order, C or Fortran order, the
+//! plain number types), writing little-endian f64/f32 in C order with a header laid out as
+//! numpy writes it (kept here, byte for byte, because cached trajectories are hashed by their
+//! bytes: a writer that padded differently would change every run's output hash).
 
 use anyhow::{anyhow, bail, Context, Result};
 use std::path::Path;
@@ -62,69 +64,67 @@ pub fn read(path: &Path) -> Result<Array> {
     decode(&bytes).map_err(|e| anyhow!("error in {}: {e}", path.display()))
 }
 
+/// Decode .npy bytes (the `npyz` crate reads the header and the data: either byte order, C or
+/// Fortran order, bool, (u)int 8-64 and float 32/64) as f64 in C order.
 pub fn decode(b: &[u8]) -> Result<Array> {
+    use npyz::{DType, TypeChar};
     if b.len() < 10 || &b[..6] != b"\x93NUMPY" {
         bail!("not a .npy file (expected the magic \\x93NUMPY, found {:?})", &b[..b.len().min(6)]);
     }
-    let (hlen, start) = match b[6] {
-        1 => (u16::from_le_bytes([b[8], b[9]]) as usize, 10),
-        2 | 3 => {
-            if b.len() < 12 {
-                bail!("truncated .npy header");
-            }
-            (u32::from_le_bytes([b[8], b[9], b[10], b[11]]) as usize, 12)
-        }
-        v => bail!("unsupported .npy version {v}"),
+    let f = npyz::NpyFile::new(b).map_err(|e| anyhow!("unreadable .npy header: {e}"))?;
+    let shape: Vec<usize> = f.shape().iter().map(|&d| d as usize).collect();
+    let fortran = f.order() == npyz::Order::Fortran;
+    let DType::Plain(ts) = f.dtype() else {
+        bail!("unsupported dtype {:?} (expected a plain number type such as <f8)", f.dtype());
     };
-    if b.len() < start + hlen {
-        bail!("truncated .npy header (expected {} bytes, found {})", start + hlen, b.len());
-    }
-    let h = std::str::from_utf8(&b[start..start + hlen])?;
-    let field = |k: &str| -> Result<&str> {
-        let i = h.find(&format!("'{k}'")).ok_or_else(|| anyhow!("header has no '{k}'"))?;
-        Ok(h[i + k.len() + 2..].trim_start().trim_start_matches(':').trim_start())
-    };
-    let descr = field("descr")?;
-    let descr = descr.trim_start_matches('\'');
-    let descr = &descr[..descr.find('\'').ok_or_else(|| anyhow!("bad descr"))?];
-    let fortran = field("fortran_order")?.starts_with("True");
-    let sh = field("shape")?;
-    let sh =
-        &sh[sh.find('(').ok_or_else(|| anyhow!("bad shape"))? + 1..sh.find(')').ok_or_else(|| anyhow!("bad shape"))?];
-    let shape: Vec<usize> = sh
-        .split(',')
-        .map(|s| s.trim())
-        .filter(|s| !s.is_empty())
-        .map(|s| s.parse::<usize>().map_err(|_| anyhow!("bad shape entry `{s}`")))
-        .collect::<Result<_>>()?;
     let n = shape
         .iter()
         .try_fold(1usize, |a, &d| a.checked_mul(d))
         .ok_or_else(|| anyhow!("shape {shape:?} has more elements than this machine can address"))?;
-    let body = &b[start + hlen..];
-    let (size, conv): (usize, fn(&[u8]) -> f64) = match descr {
-        "<f8" => (8, |c| f64::from_le_bytes(c.try_into().unwrap())),
-        "<f4" => (4, |c| f32::from_le_bytes(c.try_into().unwrap()) as f64),
-        "<i8" => (8, |c| i64::from_le_bytes(c.try_into().unwrap()) as f64),
-        "<i4" => (4, |c| i32::from_le_bytes(c.try_into().unwrap()) as f64),
-        "|i1" => (1, |c| c[0] as i8 as f64),
-        "|u1" => (1, |c| c[0] as f64),
-        "|b1" => (1, |c| c[0] as f64),
-        d => bail!("unsupported dtype `{d}` (expected <f8, <f4, <i8, <i4, |i1 or |u1)"),
-    };
+    let size = ts.size_field() as usize;
+    let known = matches!(
+        (ts.type_char(), size),
+        (TypeChar::Float, 4 | 8) | (TypeChar::Int | TypeChar::Uint, 1 | 2 | 4 | 8) | (TypeChar::Bool, 1)
+    );
+    if !known {
+        bail!("unsupported dtype `{ts}` (expected a float of 4 or 8 bytes, an integer or a bool)");
+    }
     let need = n.checked_mul(size).ok_or_else(|| anyhow!("shape {shape:?} is too large"))?;
-    if body.len() < need {
-        bail!("truncated .npy data: shape {shape:?} needs {need} bytes, found {}", body.len());
+    // npyz reads what the header promises; a body of another length is refused here, by name
+    let data_len = b.len().saturating_sub(header_len(b)?);
+    if data_len < need {
+        bail!("truncated .npy data: shape {shape:?} needs {need} bytes, found {data_len}");
     }
-    if body.len() > need {
-        bail!(
-            "the data is longer than the header says: shape {shape:?} of {descr} needs {need} bytes, found {}",
-            body.len()
-        );
+    if data_len > need {
+        bail!("the data is longer than the header says: shape {shape:?} of {ts} needs {need} bytes, found {data_len}");
     }
-    let raw: Vec<f64> = body[..n * size].chunks_exact(size).map(conv).collect();
+    let io = |e: std::io::Error| anyhow!("reading .npy data: {e}");
+    let raw: Vec<f64> = match (ts.type_char(), size) {
+        (TypeChar::Float, 8) => f.into_vec::<f64>().map_err(io)?,
+        (TypeChar::Float, 4) => f.into_vec::<f32>().map_err(io)?.into_iter().map(f64::from).collect(),
+        (TypeChar::Int, 8) => f.into_vec::<i64>().map_err(io)?.into_iter().map(|x| x as f64).collect(),
+        (TypeChar::Int, 4) => f.into_vec::<i32>().map_err(io)?.into_iter().map(f64::from).collect(),
+        (TypeChar::Int, 2) => f.into_vec::<i16>().map_err(io)?.into_iter().map(f64::from).collect(),
+        (TypeChar::Int, 1) => f.into_vec::<i8>().map_err(io)?.into_iter().map(f64::from).collect(),
+        (TypeChar::Uint, 8) => f.into_vec::<u64>().map_err(io)?.into_iter().map(|x| x as f64).collect(),
+        (TypeChar::Uint, 4) => f.into_vec::<u32>().map_err(io)?.into_iter().map(f64::from).collect(),
+        (TypeChar::Uint, 2) => f.into_vec::<u16>().map_err(io)?.into_iter().map(f64::from).collect(),
+        (TypeChar::Uint, 1) => f.into_vec::<u8>().map_err(io)?.into_iter().map(f64::from).collect(),
+        (TypeChar::Bool, 1) => f.into_vec::<bool>().map_err(io)?.into_iter().map(|x| x as u8 as f64).collect(),
+        _ => bail!("unsupported dtype `{ts}` (expected a float of 4 or 8 bytes, an integer or a bool)"),
+    };
     let data = if fortran && shape.len() > 1 { c_order(&raw, &shape) } else { raw };
     Ok(Array { shape, data })
+}
+
+/// Bytes of the magic, version and header before the data.
+fn header_len(b: &[u8]) -> Result<usize> {
+    let (hlen, start) = match b[6] {
+        1 => (u16::from_le_bytes([b[8], b[9]]) as usize, 10),
+        2 | 3 if b.len() >= 12 => (u32::from_le_bytes([b[8], b[9], b[10], b[11]]) as usize, 12),
+        v => bail!("unsupported .npy version {v}"),
+    };
+    Ok(start + hlen)
 }
 
 /// Reorder column-major (Fortran) data of `shape` into row-major order.
@@ -166,5 +166,20 @@ mod tests {
         fb[at..at + 5].copy_from_slice(b"True ");
         let a = decode(&fb).unwrap();
         assert_eq!(a.data, vec![1.0, 2.0, 3.0, 4.0, 5.0, -6.5]);
+    }
+    #[test]
+    fn big_endian_and_16_bit_arrays_read() {
+        let mut b = header(">f8", &[3]);
+        for x in [1.5f64, -2.0, 1e300] {
+            b.extend_from_slice(&x.to_be_bytes());
+        }
+        assert_eq!(decode(&b).unwrap().data, vec![1.5, -2.0, 1e300]);
+        let mut b = header("<u2", &[2]);
+        for x in [7u16, 65535] {
+            b.extend_from_slice(&x.to_le_bytes());
+        }
+        assert_eq!(decode(&b).unwrap().data, vec![7.0, 65535.0]);
+        let b = header("<c16", &[1]);
+        assert!(decode(&b).unwrap_err().to_string().contains("unsupported dtype `<c16`"));
     }
 }

@@ -53,19 +53,9 @@ fn export(store: &Store, panel: &str, figures: &Path, key: &crate::pipeline::Cac
     Ok(out)
 }
 
-pub fn build(targets: &[String], cfg: &ConfigArgs, dry_run: bool, force: bool, jobs: usize) -> Result<i32> {
-    build_with(targets, cfg, dry_run, force, jobs, Executor::Local, false)
-}
-
-pub fn build_with(
-    targets: &[String],
-    cfg: &ConfigArgs,
-    dry_run: bool,
-    force: bool,
-    jobs: usize,
-    executor: Executor,
-    detach: bool,
-) -> Result<i32> {
+pub fn build(a: &crate::cli::BuildArgs) -> Result<i32> {
+    let crate::cli::BuildArgs { targets, cfg, dry_run, force, jobs, executor, detach } = a;
+    let (dry_run, force, jobs, executor, detach) = (*dry_run, *force, *jobs, *executor, *detach);
     let loaded = load(cfg)?;
     let plan = plan(&loaded)?;
     let store = store_of(&loaded);

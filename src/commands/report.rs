@@ -198,7 +198,7 @@ fn source_line(v: &Value) -> String {
 
 pub fn report(cfg: &ConfigArgs, jobs: usize) -> Result<i32> {
     let loaded = load(cfg)?;
-    build(&["all".into()], cfg, false, false, jobs)?;
+    build(&crate::cli::BuildArgs::of(&["all"], cfg).jobs(jobs))?;
     let rows = verdict_rows(&loaded, jobs, cfg.quiet)?;
     let sweeps = sweep_verdicts(&loaded)?;
     let p = plan(&loaded)?;

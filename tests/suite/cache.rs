@@ -4,6 +4,7 @@
 //!   a -> b -> c        d (independent)
 //! ```
 
+use episcale::cli::BuildArgs;
 use episcale::pipeline::synthetic::Synthetic;
 use episcale::pipeline::{BuildOptions, Engine, Graph, Registry, Store, Ui};
 use serde_json::json;
@@ -210,7 +211,7 @@ fn built_fig4b() -> (tempfile::TempDir, episcale::cli::ConfigArgs, std::path::Pa
         sets: crate::common::temp_sets(dir.path()),
         quiet: true,
     };
-    episcale::commands::build(&["fig4b".into()], &cfg, false, false, 1).unwrap();
+    episcale::commands::build(&BuildArgs::of(&["fig4b"], &cfg).jobs(1)).unwrap();
     let fig = dir.path().join("figures/ci/fig4b.json");
     let clean = std::fs::read(&fig).unwrap();
     (dir, cfg, fig, clean)
@@ -256,7 +257,7 @@ fn a_corrupt_entry_behind_a_missing_upstream_is_verified_before_use() {
         std::fs::remove_dir_all(p).unwrap();
     }
     std::fs::remove_file(&fig).unwrap();
-    commands::build(&["fig4b".into()], &cfg, false, false, 1).unwrap();
+    commands::build(&BuildArgs::of(&["fig4b"], &cfg).jobs(1)).unwrap();
     assert_eq!(std::fs::read(&fig).unwrap(), clean, "a corrupt entry was consumed");
     // and every pressure entry left in the cache verifies
     let store = Store::new(dir.path().join("cache"));
@@ -288,7 +289,7 @@ fn a_corrupt_root_output_is_not_exported() {
     }
     assert_eq!(corrupted, 1);
     std::fs::remove_file(&fig).unwrap();
-    commands::build(&["fig4b".into()], &cfg, false, false, 1).unwrap();
+    commands::build(&BuildArgs::of(&["fig4b"], &cfg).jobs(1)).unwrap();
     assert_eq!(std::fs::read(&fig).unwrap(), clean, "a corrupt root output was exported");
 }
 

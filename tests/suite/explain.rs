@@ -1,6 +1,7 @@
 //! `explain` reads as a user needs it: fresh, or why not, field by field.
 
 use crate::common::{redact_keys, temp_sets};
+use episcale::cli::BuildArgs;
 use episcale::cli::ConfigArgs;
 use episcale::commands;
 use episcale::config;
@@ -14,7 +15,7 @@ fn explain_names_what_changed() {
     let base = temp_sets(dir.path());
     let never =
         commands::explain_text(&config::load(Path::new("paper.toml"), Some("ci"), &base).unwrap(), "fig4b").unwrap();
-    commands::build(&["fig4b".into()], &cfg(base.clone()), false, false, 2).unwrap();
+    commands::build(&BuildArgs::of(&["fig4b"], &cfg(base.clone())).jobs(2)).unwrap();
     let fresh =
         commands::explain_text(&config::load(Path::new("paper.toml"), Some("ci"), &base).unwrap(), "fig4b").unwrap();
     let mut changed = base.clone();
@@ -42,7 +43,7 @@ fn explain_names_what_changed() {
 fn second_build_of_a_panel_runs_nothing_and_dry_run_says_so() {
     let dir = tempfile::tempdir().unwrap();
     let sets = temp_sets(dir.path());
-    commands::build(&["fig4d".into()], &cfg(sets.clone()), false, false, 2).unwrap();
+    commands::build(&BuildArgs::of(&["fig4d"], &cfg(sets.clone())).jobs(2)).unwrap();
     let loaded = config::load(Path::new("paper.toml"), Some("ci"), &sets).unwrap();
     let text = commands::explain_text(&loaded, "fig4d").unwrap();
     assert!(!text.contains("stale"), "{text}");
@@ -68,10 +69,10 @@ fn second_build_of_a_panel_runs_nothing_and_dry_run_says_so() {
 fn gc_drops_exactly_the_entries_no_target_reaches() {
     let dir = tempfile::tempdir().unwrap();
     let base = temp_sets(dir.path());
-    commands::build(&["fig4b".into()], &cfg(base.clone()), false, false, 2).unwrap();
+    commands::build(&BuildArgs::of(&["fig4b"], &cfg(base.clone())).jobs(2)).unwrap();
     let mut changed = base.clone();
     changed.push("analysis.gr.dr=0.05".into());
-    commands::build(&["fig4b".into()], &cfg(changed.clone()), false, false, 2).unwrap();
+    commands::build(&BuildArgs::of(&["fig4b"], &cfg(changed.clone())).jobs(2)).unwrap();
     let entries = || std::fs::read_dir(dir.path().join("cache/entries")).unwrap().count();
     // 2 simulations + 2 pressure labels shared; stationarity x2 (its block diagnostics use
     // the g(r) bins), gr x2, panel and render built twice
@@ -96,7 +97,7 @@ fn gc_keeps_studies_refuses_a_preset_and_spares_locked_work() {
     sets.push("studies.dt.values=[0.05, 0.1]".into());
     sets.push("studies.dt.reference=0.05".into());
     sets.push("studies.dt.numerics={ margin = 11, box = 48, relax = 1.0, t_end = 1.0, sample_every = 0.5, field_every = 0.0, seeds = [1] }".into());
-    commands::build(&["study-dt".into()], &cfg(sets.clone()), false, false, 1).unwrap();
+    commands::build(&BuildArgs::of(&["study-dt"], &cfg(sets.clone())).jobs(1)).unwrap();
     let entries = || std::fs::read_dir(dir.path().join("cache/entries")).unwrap().count();
     let n = entries();
     assert!(n >= 4, "{n}");

@@ -4,6 +4,7 @@
 //! is accepting a physics change: say why in the commit.
 
 use crate::common::{round_json, temp_sets};
+use episcale::cli::BuildArgs;
 use episcale::cli::ConfigArgs;
 use episcale::commands;
 use serde_json::Value;
@@ -13,7 +14,7 @@ use std::path::PathBuf;
 fn panel_summaries_ci() {
     let dir = tempfile::tempdir().unwrap();
     let cfg = crate::common::ci_cfg(temp_sets(dir.path()));
-    commands::build(&["all".into()], &cfg, false, false, 2).unwrap();
+    commands::build(&BuildArgs::of(&["all"], &cfg).jobs(2)).unwrap();
     for panel in [
         "fig1c",
         "fig2a",
@@ -147,7 +148,7 @@ fn fig3_from_own_bism_matches_the_shipped_stress_route() {
         let mut sets = temp_sets(dir.path());
         sets.extend(extra.iter().map(|s| s.to_string()));
         let cfg = ConfigArgs { config: PathBuf::from("paper.toml"), preset: Some("ci".into()), sets, quiet: true };
-        commands::build(&["fig3".into()], &cfg, false, false, 1).unwrap();
+        commands::build(&BuildArgs::of(&["fig3"], &cfg).jobs(1)).unwrap();
         let f = |p: &str| -> Value {
             serde_json::from_slice(&std::fs::read(dir.path().join("figures/ci").join(format!("{p}.json"))).unwrap())
                 .unwrap()
@@ -188,7 +189,7 @@ fn coarse_maps_from_a_users_grid_statistics() {
     let mut sets = temp_sets(dir.path());
     sets.push(format!("datasets.epi2500.files={{grid_statistics=\"{}\"}}", csv.display()));
     let cfg = ConfigArgs { config: PathBuf::from("paper.toml"), preset: Some("ci".into()), sets, quiet: true };
-    commands::build(&["fig2b".into(), "fig2a".into()], &cfg, false, false, 1).unwrap();
+    commands::build(&BuildArgs::of(&["fig2b", "fig2a"], &cfg).jobs(1)).unwrap();
     let v: Value = serde_json::from_slice(&std::fs::read(dir.path().join("figures/ci/fig2a.json")).unwrap()).unwrap();
     assert_eq!((v["curves"]["nx"].as_u64(), v["curves"]["ny"].as_u64()), (Some(4), Some(3)));
     assert!(v["flags"].to_string().contains("grid statistics (4 x 3 squares of 25.0 um)"), "{}", v["flags"]);
@@ -215,7 +216,7 @@ fn fig3_from_raw_bead_images() {
     );
     let cfg =
         ConfigArgs { config: PathBuf::from("paper.toml"), preset: Some("ci".into()), sets: sets.clone(), quiet: true };
-    commands::build(&["fig3b".into()], &cfg, false, false, 1).unwrap();
+    commands::build(&BuildArgs::of(&["fig3b"], &cfg).jobs(1)).unwrap();
     let v: Value = serde_json::from_slice(&std::fs::read(dir.path().join("figures/ci/fig3b.json")).unwrap()).unwrap();
     assert!(v["flags"].to_string().contains("stress by BISM"), "{}", v["flags"]);
     let seg = v["key_numbers"]["segregation_length"]["value"].as_f64();
@@ -229,6 +230,6 @@ fn fig3_from_raw_bead_images() {
     let mut bad = sets.clone();
     bad.push("datasets.mdck_tfm.units.young_pa=-1.0".into());
     let cfg = ConfigArgs { config: PathBuf::from("paper.toml"), preset: Some("ci".into()), sets: bad, quiet: true };
-    let e = format!("{:#}", commands::build(&["fig3b".into()], &cfg, false, false, 1).unwrap_err());
+    let e = format!("{:#}", commands::build(&BuildArgs::of(&["fig3b"], &cfg).jobs(1)).unwrap_err());
     assert!(e.contains("units.young_pa") && e.contains("found -1"), "{e}");
 }

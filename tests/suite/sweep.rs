@@ -3,6 +3,7 @@
 
 use crate::common::temp_sets;
 use episcale::analysis::mechanism::SweepSummary;
+use episcale::cli::BuildArgs;
 use episcale::commands;
 use episcale::config;
 use episcale::pipeline::{Engine, Freshness, Store};
@@ -32,7 +33,7 @@ fn the_sweep_builds_each_point_and_a_finer_grid_reuses_it() {
     let sets = temp_sets(dir.path());
     // ci: 2 zeta x 2 packing x 2 seeds
     assert_eq!(simulations_to_run(&sets), 8);
-    commands::build(&["sweep-mechanism".into()], &cfg(sets.clone()), false, false, 2).unwrap();
+    commands::build(&BuildArgs::of(&["sweep-mechanism"], &cfg(sets.clone())).jobs(2)).unwrap();
     assert_eq!(simulations_to_run(&sets), 0);
     let loaded = config::load(Path::new("paper.toml"), Some("ci"), &sets).unwrap();
     let json = commands::figures_dir_of(&loaded).join("sweep-mechanism.json");
