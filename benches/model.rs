@@ -12,7 +12,97 @@ use episcale::model::init::random_cells;
 use episcale::model::{Physics, Simulation};
 use rayon::prelude::*;
 
+/// Rates (M cell-node updates/s) of `steps` steps, `reps` times alternating the two cell orders
+/// (spatial, then index order), so that both see the same machine load: medians and spreads.
+fn ordered_rates(sim: &mut Simulation, steps: usize, reps: usize, pool: &rayon::ThreadPool) -> [(f64, f64, f64); 2] {
+    let ph = sim.phys;
+    let p = sim.patch();
+    let work = (sim.cells.len() * p * p * steps) as f64;
+    let mut r = [Vec::new(), Vec::new()];
+    for _ in 0..reps {
+        for (k, spatial) in [true, false].into_iter().enumerate() {
+            sim.spatial_order = spatial;
+            let t0 = std::time::Instant::now();
+            pool.install(|| {
+                for _ in 0..steps {
+                    sim.step_with(ph.zeta).unwrap();
+                }
+            });
+            r[k].push(work / t0.elapsed().as_secs_f64() / 1e6);
+        }
+    }
+    sim.spatial_order = true;
+    r.map(|mut v| {
+        v.sort_by(f64::total_cmp);
+        (v[v.len() / 2], v[0], v[v.len() - 1])
+    })
+}
+
+/// Locality: L = 400 against L = 2400 (the paper's box) on 2 threads at margin 14 and
+/// packing 1.4, each in spatial and in index order, beside the bare 5-point stencil over the
+/// L = 400 patches; and simulated cell-tau per wall second at dt = 0.2 (the dt study's
+/// choice) against the reference C++ code at its own settings (dt = 2e-3, margin 25, 7.5 M
+/// node updates/s per core at L = 200 measured on this machine kind: 5.8 cell-tau/s per core).
+fn locality() {
+    let ph = Physics::paper();
+    let margin = 14;
+    let p = 2 * margin + 1;
+    let pool = common::pool(2);
+    println!("\nlocality, 2 threads, margin {margin}: M cell-node updates/s, median [min, max] of alternating reps");
+    let mut at = Vec::new();
+    for (l, steps, reps) in [(400usize, 40usize, 5usize), (2400, 4, 5)] {
+        let n = (1.4 * (l * l) as f64 / ph.a0()).round() as usize;
+        let mut sim = Simulation::new(ph, l, margin, 0.2, random_cells(&ph, l, n, margin, 4.0, 1));
+        pool.install(|| {
+            for _ in 0..10 {
+                sim.step_with(0.0).unwrap();
+            }
+        });
+        let [sp, ix] = ordered_rates(&mut sim, steps, reps, &pool);
+        println!(
+            "  L = {l:>4} ({n:>5} cells): spatial order {:.1} [{:.1}, {:.1}], index order {:.1} [{:.1}, {:.1}], spatial / index {:.2}",
+            sp.0, sp.1, sp.2, ix.0, ix.1, ix.2, sp.0 / ix.0
+        );
+        at.push((l, sp.0, ix.0));
+        let mut acc = [0.0f64; 4];
+        pool.install(|| {
+            for _ in 0..steps {
+                let t = sim.step_timed(ph.zeta).unwrap();
+                (0..4).for_each(|k| acc[k] += t[k]);
+            }
+        });
+        let tot: f64 = acc.iter().sum();
+        println!(
+            "      profile (spatial order): scatter {:.0} %, global pass {:.0} %, cell update {:.0} %, stability check {:.0} %",
+            100.0 * acc[0] / tot,
+            100.0 * acc[1] / tot,
+            100.0 * acc[2] / tot,
+            100.0 * acc[3] / tot
+        );
+    }
+    let (r400, r2400) = (at[0].1, at[1].1);
+    println!(
+        "  L = 2400 / L = 400 per-node rate: spatial order {:.2}, index order {:.2}",
+        r2400 / r400,
+        at[1].2 / at[0].2
+    );
+    let cell_tau = |rate: f64| rate * 1e6 / (p * p) as f64 * 0.2;
+    let reference = 7.5e6 / (51.0 * 51.0) * 2e-3 * 2.0; // two cores, as generous to it as can be
+    println!(
+        "  cell-tau per wall second at dt = 0.2: L = 400 {:.0}, L = 2400 {:.0}; reference code (dt = 2e-3, margin 25, 2 cores) {:.1}: ratio {:.0}x",
+        cell_tau(r400),
+        cell_tau(r2400),
+        reference,
+        cell_tau(r2400) / reference
+    );
+}
+
 fn main() {
+    if std::env::var("EPISCALE_BENCH").as_deref() == Ok("locality") {
+        locality();
+        return;
+    }
+    locality();
     let ph = Physics::paper();
     let margin = 18;
     let p = 2 * margin + 1;

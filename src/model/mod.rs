@@ -151,6 +151,11 @@ pub struct Simulation {
     fields: Fields,
     /// Cells whose patch touches each band, in cell order (rebuilt every step).
     band_cells: Vec<Vec<u32>>,
+    /// Update the cells in spatial order (row band of the patch origin, then column), so that
+    /// the global rows each thread reads stay in cache as it walks its share; `false`: in cell
+    /// order (the benchmark's baseline). A cell's update reads only the global fields and its
+    /// own patch, and the scatter keeps cell order, so both give the same bits.
+    pub spatial_order: bool,
 }
 
 /// The column segments of a patch row: (local start, global start, length), at most two.
@@ -178,6 +183,7 @@ impl Simulation {
             time: 0.0,
             fields: Fields::new(l * l),
             band_cells: vec![Vec::new(); nb],
+            spatial_order: true,
         };
         let (p, l) = (s.patch(), s.l);
         for c in &mut s.cells {
@@ -338,7 +344,7 @@ impl Simulation {
             adh: (2.0 * ph.omega * ph.lambda) as f32,
             zeta: zeta as f32,
         };
-        self.cells.par_iter_mut().for_each(|c| {
+        let update = |c: &mut Cell| {
             SCRATCH.with(|cell| {
                 let mut sc = cell.borrow_mut();
                 if sc.as_ref().is_none_or(|x| x.dphi.len() != p * p) {
@@ -347,7 +353,20 @@ impl Simulation {
                 let sc = sc.as_mut().unwrap();
                 update_cell(c, sc, f, &k, (4.0 * ph.mu / a0) * (1.0 - c.area / a0), ph.xi, dt, p, l);
             })
-        });
+        };
+        if self.spatial_order {
+            // cells by (band of the patch origin's row, column, index): rayon hands each thread
+            // contiguous runs of this order, i.e. neighbouring patches
+            let mut order: Vec<(u32, u32, u32)> =
+                self.cells.iter().enumerate().map(|(i, c)| ((c.oy / BAND) as u32, c.ox as u32, i as u32)).collect();
+            order.sort_unstable();
+            let mut slots: Vec<Option<&mut Cell>> = self.cells.iter_mut().map(Some).collect();
+            let mut walk: Vec<&mut Cell> =
+                order.iter().map(|&(_, _, i)| slots[i as usize].take().expect("each cell once")).collect();
+            walk.par_iter_mut().for_each(|c| update(c));
+        } else {
+            self.cells.par_iter_mut().for_each(update);
+        }
         let t3 = std::time::Instant::now();
         self.step += 1;
         self.time += dt;

@@ -275,3 +275,21 @@ fn results_do_not_depend_on_the_thread_count() {
     assert_eq!(a.p_osm, b.p_osm);
     assert_eq!(a.field_osm, b.field_osm);
 }
+
+#[test]
+fn spatial_update_order_gives_the_same_bits_as_cell_order() {
+    // the cell update walks cells in spatial order for locality; a cell's update reads only the
+    // global fields and its own patch, so the order must not change one bit
+    let ph = Physics::paper();
+    let (l, n) = (96, 40);
+    let cells = episcale::model::init::random_cells(&ph, l, n, 12, 4.0, 3);
+    let go = |spatial: bool| {
+        let mut sim = episcale::model::Simulation::new(ph, l, 12, 0.1, cells.clone());
+        sim.spatial_order = spatial;
+        for _ in 0..30 {
+            sim.step_with(ph.zeta).unwrap();
+        }
+        sim.cells.iter().map(|c| (c.ox, c.oy, c.phi.clone(), c.vx.to_bits(), c.vy.to_bits())).collect::<Vec<_>>()
+    };
+    assert!(go(true) == go(false), "spatial and cell order differ");
+}
