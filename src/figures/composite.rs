@@ -100,8 +100,11 @@ where
         let mut plot = plot_of(&p.data);
         // composites name panels by letter: the title drops the internal id
         let t = plot.title().to_string();
+        // and the preset, which the figure's header names
         let prefix = format!("{}: ", p.data.panel);
-        plot.set_title(t.strip_prefix(&prefix).unwrap_or(&t).to_string());
+        let t = t.strip_prefix(&prefix).unwrap_or(&t);
+        let t = t.strip_suffix(&format!(" ({})", c.preset)).unwrap_or(t);
+        plot.set_title(t.to_string());
         plot.draw(&area, svg)?;
         area.draw(&Text::new(
             p.letter.clone(),

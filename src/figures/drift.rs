@@ -50,7 +50,7 @@ where
     let t_end = runs.iter().filter_map(|r| r["t_end"].as_f64()).fold(0.0, f64::max);
     let (y0, y1) = finite_range(all.iter().flatten().map(|p| p.1), log_y);
     let mut b = ChartBuilder::on(area);
-    b.margin(14).margin_right(44).x_label_area_size(60).y_label_area_size(110);
+    b.margin(14).margin_right(44).x_label_area_size(60).y_label_area_size(140);
     macro_rules! body {
         ($chart:expr) => {{
             let mut chart = $chart;
@@ -64,7 +64,7 @@ where
                 .x_labels(5)
                 .y_labels(5)
                 .x_label_formatter(&|v| tick(*v))
-                .y_label_formatter(&|v| tick(*v))
+                .y_label_formatter(&|v| super::tick_in(*v, y1 - y0))
                 .draw()
                 .map_err(|e| anyhow!("{e:?}"))?;
             for (r, pts) in runs.iter().zip(&all) {
@@ -105,8 +105,18 @@ where
         s["source"]["description"].as_str().unwrap_or("?"),
         runs.len()
     );
-    let (top, body) = root.split_vertically(60);
-    top.draw(&Text::new(title, (20, 14), ("sans-serif", 32).into_font())).map_err(|e| anyhow!("{e:?}"))?;
+    let (top, body) = root.split_vertically(100);
+    // two lines where the description is long (it names the scenario in full)
+    let (w, _) = top.dim_in_pixel();
+    let per_line = (w as usize - 40) * 10 / (32 * 6);
+    let (first, second) = match title.char_indices().filter(|(i, c)| *c == ' ' && *i < per_line).last() {
+        Some((i, _)) if title.chars().count() > per_line => (title[..i].to_string(), title[i + 1..].to_string()),
+        _ => (title.clone(), String::new()),
+    };
+    for (k, line) in [first, second].into_iter().enumerate() {
+        top.draw(&Text::new(line, (20, 10 + 42 * k as i32), ("sans-serif", 32).into_font()))
+            .map_err(|e| anyhow!("{e:?}"))?;
+    }
     let cells = body.split_evenly((4, 2));
     let specs: [(&str, String, bool); 7] = [
         ("speed", "mean speed".into(), false),

@@ -6,7 +6,7 @@
 //! 7-8 pt at that size).
 
 use crate::summary::{Figure, PanelData};
-use anyhow::{anyhow, Result};
+use anyhow::{anyhow, Context, Result};
 use plotters::coord::Shift;
 use plotters::prelude::*;
 use serde_json::Value;
@@ -108,6 +108,26 @@ pub(crate) fn tick(v: f64) -> String {
     } else {
         // four significant figures, shortest form (18.02, 0.4, 10)
         format!("{}", crate::summary::sig(v, 4))
+    }
+}
+
+/// A tick label with as many decimals as a range of `span` needs to tell its ticks apart
+/// (five ticks: one decimal below a fifth of the span), else [`tick`].
+pub(crate) fn tick_in(v: f64, span: f64) -> String {
+    if !(span.is_finite() && span > 0.0) || v.abs() < 1e-12 {
+        return tick(v);
+    }
+    if span < 1e-6 * v.abs() {
+        // a flat series: its ticks cannot be told apart at any sensible precision
+        return tick(v);
+    }
+    let dec = ((1.0 - (span / 5.0).log10().floor()).max(0.0) as usize).min(6);
+    let t = tick(v);
+    // tick's four significant figures suffice unless the span is narrow against the value
+    if t.parse::<f64>().is_ok_and(|x| ((x - v) / span).abs() < 0.02) {
+        t
+    } else {
+        format!("{v:.dec$}")
     }
 }
 
@@ -261,12 +281,20 @@ where
                 .draw()
                 .map_err(|e| anyhow!("{e:?}"))?;
             if let Some(n) = &p.note {
-                root.draw(&Text::new(
-                    n.clone(),
-                    (140, (H as i32) - 150),
-                    ("sans-serif", FONT_TICK).into_font().color(&RED),
-                ))
-                .map_err(|e| anyhow!("{e:?}"))?;
+                // inside the plot, bottom left, one line per `; ` part (a composite's panel is
+                // narrower than the note on one line)
+                let (xr, yr) = chart.plotting_area().get_pixel_range();
+                let base = root.get_base_pixel();
+                let lines: Vec<&str> = n.split("; ").collect();
+                for (k, line) in lines.iter().enumerate() {
+                    let y = yr.end - base.1 - 14 - (lines.len() - k) as i32 * (FONT_TICK as i32 + 6);
+                    root.draw(&Text::new(
+                        line.to_string(),
+                        (xr.start - base.0 + 14, y),
+                        ("sans-serif", FONT_TICK).into_font().color(&RED),
+                    ))
+                    .map_err(|e| anyhow!("{e:?}"))?;
+                }
             }
         }};
     }
@@ -294,9 +322,24 @@ pub(crate) fn png_and_svg(
     // present once, after everything is drawn: an SVG backend writes its file on present and
     // drops what comes after (a composite draws many plots into one backend)
     let (png_path, svg_path) = (out.join(format!("{stem}.png")), out.join(format!("{stem}.svg")));
-    let a = BitMapBackend::new(&png_path, size).into_drawing_area();
-    png(&a)?;
-    a.present().map_err(|e| anyhow!("{e:?}"))?;
+    // drawn into memory and encoded here, so that the PNG carries its print resolution (pHYs):
+    // figures 1800 px and wider span two columns (17.8 cm), others one (8.6 cm)
+    let mut rgb = vec![0u8; size.0 as usize * size.1 as usize * 3];
+    {
+        let a = BitMapBackend::with_buffer(&mut rgb, size).into_drawing_area();
+        png(&a)?;
+        a.present().map_err(|e| anyhow!("{e:?}"))?;
+    }
+    let cm = if size.0 >= 1800 { 17.8 } else { 8.6 };
+    let ppm = (size.0 as f64 / (cm / 100.0)).round() as u32;
+    let file = std::fs::File::create(&png_path).with_context(|| format!("writing {}", png_path.display()))?;
+    let mut enc = ::png::Encoder::new(std::io::BufWriter::new(file), size.0, size.1);
+    enc.set_color(::png::ColorType::Rgb);
+    enc.set_depth(::png::BitDepth::Eight);
+    enc.set_pixel_dims(Some(::png::PixelDimensions { xppu: ppm, yppu: ppm, unit: ::png::Unit::Meter }));
+    enc.write_header()
+        .and_then(|mut w| w.write_image_data(&rgb))
+        .map_err(|e| anyhow!("writing {}: {e}", png_path.display()))?;
     let a = SVGBackend::new(&svg_path, size).into_drawing_area();
     svg(&a)?;
     a.present().map_err(|e| anyhow!("{e:?}"))
@@ -321,31 +364,34 @@ pub struct HeatMap {
     pub axis_label: String,
     /// Physical size of one node in axis units.
     pub scale: f64,
-    /// Colour range: None = 2nd-98th percentile of the field.
+    /// Colour range: None = 2nd-98th percentile of the field (a diverging scale: symmetric
+    /// about its centre, wide enough for both percentiles).
     pub range: Option<(f64, f64)>,
+    pub scale_kind: ColourScale,
 }
 
-fn colour(t: f64) -> RGBColor {
-    // diverging blue-white-red
-    let t = t.clamp(0.0, 1.0);
-    let (r, g, b) = if t < 0.5 {
-        let u = t / 0.5;
-        (33.0 + u * (247.0 - 33.0), 102.0 + u * (247.0 - 102.0), 172.0 + u * (247.0 - 172.0))
+/// How values map to colours: sequential (viridis: counts, speeds, densities) or diverging
+/// about a stated centre (Moreland's cool-warm, symmetric limits: pressure about 0).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum ColourScale {
+    Sequential,
+    Diverging { centre: f64 },
+}
+
+/// The median of the finite values (0 if none).
+fn median(v: &[f64]) -> f64 {
+    let mut f: Vec<f64> = v.iter().copied().filter(|x| x.is_finite()).collect();
+    f.sort_by(f64::total_cmp);
+    if f.is_empty() {
+        0.0
     } else {
-        let u = (t - 0.5) / 0.5;
-        (247.0 + u * (178.0 - 247.0), 247.0 + u * (24.0 - 247.0), 247.0 + u * (43.0 - 247.0))
-    };
-    RGBColor(r as u8, g as u8, b as u8)
+        f[f.len() / 2]
+    }
 }
 
-fn draw_heat<DB: DrawingBackend>(root: &DrawingArea<DB, Shift>, h: &HeatMap, max_cells: usize) -> Result<()>
-where
-    DB::ErrorType: 'static,
-{
-    root.fill(&WHITE).map_err(|e| anyhow!("{e:?}"))?;
-    let (main, bar) = root.split_horizontally(H as i32 - 20);
-    let bar = bar.margin(0, 0, 0, 40);
-    // robust colour range: 2nd-98th percentile
+/// The colour limits of a heat map and the fractions of its finite values below and above
+/// them (clipped, marked on the colour bar).
+pub fn heat_limits(h: &HeatMap) -> (f64, f64, f64, f64) {
     let mut v: Vec<f64> = h.field.iter().copied().filter(|x| x.is_finite()).collect();
     v.sort_by(f64::total_cmp);
     let (lo, hi) = match h.range {
@@ -353,7 +399,98 @@ where
         None if v.is_empty() => (0.0, 1.0),
         None => (v[v.len() / 50], v[v.len() - 1 - v.len() / 50]),
     };
+    let (lo, hi) = match (h.range, h.scale_kind) {
+        (None, ColourScale::Diverging { centre }) => {
+            let half = (lo - centre).abs().max((hi - centre).abs()).max(1e-12);
+            (centre - half, centre + half)
+        }
+        _ => (lo, hi.max(lo + 1e-12)),
+    };
+    let n = v.len().max(1) as f64;
+    (lo, hi, v.iter().filter(|x| **x < lo).count() as f64 / n, v.iter().filter(|x| **x > hi).count() as f64 / n)
+}
+
+/// Moreland's cool-warm diverging map (control points in sRGB), t in [0, 1], white-ish at 0.5.
+pub(crate) fn coolwarm(t: f64) -> RGBColor {
+    const C: [(f64, f64, f64); 9] = [
+        (59.0, 76.0, 192.0),
+        (98.0, 130.0, 234.0),
+        (141.0, 176.0, 254.0),
+        (184.0, 208.0, 249.0),
+        (221.0, 221.0, 221.0),
+        (245.0, 196.0, 173.0),
+        (244.0, 154.0, 123.0),
+        (222.0, 96.0, 77.0),
+        (180.0, 4.0, 38.0),
+    ];
+    let x = t.clamp(0.0, 1.0) * 8.0;
+    let i = (x.floor() as usize).min(7);
+    let f = x - i as f64;
+    let m = |a: f64, b: f64| (a + (b - a) * f).round() as u8;
+    RGBColor(m(C[i].0, C[i + 1].0), m(C[i].1, C[i + 1].1), m(C[i].2, C[i + 1].2))
+}
+
+pub(crate) fn viridis(t: f64) -> RGBColor {
+    plotters::style::colors::colormaps::ViridisRGB::get_color_normalized(t.clamp(0.0, 1.0) as f32, 0.0, 1.0)
+}
+
+/// Ticks at a 1-2-5 step giving 3 to 6 labels inside [lo, hi].
+pub(crate) fn nice_ticks(lo: f64, hi: f64) -> Vec<f64> {
     let span = (hi - lo).max(1e-12);
+    let mut step = 10f64.powf((span / 5.0).log10().floor());
+    for m in [1.0, 2.0, 5.0, 10.0] {
+        if span / (m * step) <= 6.0 {
+            step *= m;
+            break;
+        }
+    }
+    let first = (lo / step).ceil() as i64;
+    let last = (hi / step).floor() as i64;
+    (first..=last).map(|k| k as f64 * step).collect()
+}
+
+/// A linear axis over [lo, hi] whose ticks are exactly the given positions.
+#[derive(Clone)]
+pub(crate) struct Ticked {
+    lo: f64,
+    hi: f64,
+    ticks: Vec<f64>,
+}
+
+impl plotters::coord::ranged1d::Ranged for Ticked {
+    type FormatOption = plotters::coord::ranged1d::DefaultFormatting;
+    type ValueType = f64;
+    fn map(&self, v: &f64, limit: (i32, i32)) -> i32 {
+        let t = (v - self.lo) / (self.hi - self.lo);
+        limit.0 + (t * (limit.1 - limit.0) as f64).round() as i32
+    }
+    fn key_points<H: plotters::coord::ranged1d::KeyPointHint>(&self, _hint: H) -> Vec<f64> {
+        self.ticks.clone()
+    }
+    fn range(&self) -> std::ops::Range<f64> {
+        self.lo..self.hi
+    }
+}
+
+pub(crate) fn ticked(lo: f64, hi: f64, ticks: Vec<f64>) -> Ticked {
+    Ticked { lo, hi, ticks }
+}
+
+fn draw_heat<DB: DrawingBackend>(root: &DrawingArea<DB, Shift>, h: &HeatMap, max_cells: usize) -> Result<()>
+where
+    DB::ErrorType: 'static,
+{
+    let er = |e: DrawingAreaErrorKind<DB::ErrorType>| anyhow!("{e:?}");
+    root.fill(&WHITE).map_err(er)?;
+    let (rw, _) = root.dim_in_pixel();
+    // the colour bar and its labels take the right 250 px
+    let (main, _) = root.split_horizontally(rw as i32 - 250);
+    let (lo, hi, below, above) = heat_limits(h);
+    let span = hi - lo;
+    let colour = |t: f64| match h.scale_kind {
+        ColourScale::Sequential => viridis(t),
+        ColourScale::Diverging { .. } => coolwarm(t),
+    };
     let (ex, ey) = (h.nx as f64 * h.scale, h.ny as f64 * h.scale);
     // keep the field's aspect ratio: pad the drawing area along the shorter side
     let (mw, mh) = main.dim_in_pixel();
@@ -371,7 +508,7 @@ where
         .y_label_area_size(150)
         .caption(&h.title, ("sans-serif", FONT_TITLE))
         .build_cartesian_2d(0.0..ex, 0.0..ey)
-        .map_err(|e| anyhow!("{e:?}"))?;
+        .map_err(er)?;
     chart
         .configure_mesh()
         .disable_mesh()
@@ -384,7 +521,7 @@ where
         .x_label_formatter(&|v| tick(*v))
         .y_label_formatter(&|v| tick(*v))
         .draw()
-        .map_err(|e| anyhow!("{e:?}"))?;
+        .map_err(er)?;
     let step = h.nx.max(h.ny).div_ceil(max_cells).max(1);
     let (nx, ny) = (h.nx, h.ny);
     let mut rects = Vec::new();
@@ -397,7 +534,7 @@ where
             rects.push(Rectangle::new([(x0, y0), (x0 + s, y0 + s)], c.filled()));
         }
     }
-    chart.draw_series(rects).map_err(|e| anyhow!("{e:?}"))?;
+    chart.draw_series(rects).map_err(er)?;
     if let Some(o) = &h.owner {
         let mut pts = Vec::new();
         for y in 0..ny {
@@ -408,35 +545,76 @@ where
                 }
             }
         }
-        chart
-            .draw_series(pts.into_iter().map(|p| Circle::new(p, 1, BLACK.mix(0.7).filled())))
-            .map_err(|e| anyhow!("{e:?}"))?;
+        chart.draw_series(pts.into_iter().map(|p| Circle::new(p, 1, BLACK.mix(0.7).filled()))).map_err(er)?;
     }
-    // colour bar
-    let mut cb = ChartBuilder::on(&bar)
-        .margin_top(70)
-        .margin_bottom(100)
-        .margin_right(10)
-        .y_label_area_size(0)
-        .right_y_label_area_size(170)
-        .build_cartesian_2d(0.0..1.0, lo..hi)
-        .map_err(|e| anyhow!("{e:?}"))?;
-    cb.configure_mesh()
-        .disable_mesh()
-        .disable_x_axis()
-        .y_desc(&h.unit_label)
-        .label_style(("sans-serif", FONT_TICK))
-        .axis_desc_style(("sans-serif", FONT_TICK))
-        .y_labels(5)
-        .draw()
-        .map_err(|e| anyhow!("{e:?}"))?;
-    let n = 100;
-    cb.draw_series((0..n).map(|i| {
-        let a = lo + span * i as f64 / n as f64;
-        let b = lo + span * (i + 1) as f64 / n as f64;
-        Rectangle::new([(0.0, a), (1.0, b)], colour(i as f64 / n as f64).filled())
-    }))
-    .map_err(|e| anyhow!("{e:?}"))?;
+    // scale bar, bottom left inside the map: a 1-2-5 length near a fifth of the width, its
+    // label above it, both on a white card
+    let len = nice_ticks(0.0, ex).get(1).copied().unwrap_or(ex / 5.0);
+    let unit = if h.axis_label.contains("diameter") { "D" } else { h.axis_label.as_str() };
+    let label = format!("{} {unit}", tick(len));
+    let (pw, ph) = chart.plotting_area().dim_in_pixel();
+    let (per_x, per_y) = (ex / pw.max(1) as f64, ey / ph.max(1) as f64);
+    let (sx, sy, bh) = (0.04 * ex, 0.04 * ey, 8.0 * per_y);
+    let (lw, lh) = (label.chars().count() as f64 * 0.62 * FONT_TICK as f64 * per_x, FONT_TICK as f64 * per_y);
+    let pad = 8.0 * per_x;
+    chart
+        .draw_series(std::iter::once(Rectangle::new(
+            [(sx - pad, sy - 8.0 * per_y), (sx + len.max(lw) + pad, sy + bh + lh + 14.0 * per_y)],
+            WHITE.mix(0.85).filled(),
+        )))
+        .map_err(er)?;
+    chart.draw_series(std::iter::once(Rectangle::new([(sx, sy), (sx + len, sy + bh)], BLACK.filled()))).map_err(er)?;
+    chart
+        .draw_series(std::iter::once(Text::new(
+            label,
+            (sx, sy + bh + 6.0 * per_y),
+            ("sans-serif", FONT_TICK).into_font().color(&BLACK).pos(plotters::style::text_anchor::Pos::new(
+                plotters::style::text_anchor::HPos::Left,
+                plotters::style::text_anchor::VPos::Bottom,
+            )),
+        )))
+        .map_err(er)?;
+    // colour bar: as tall as the map, slim, beside it; ticks at 1-2-5 steps
+    let (xr, yr) = chart.plotting_area().get_pixel_range();
+    let base = root.get_base_pixel();
+    let (top, bot) = (yr.start - base.1, yr.end - base.1);
+    let (bx, bw) = (xr.end - base.0 + 36, 30);
+    let hpx = (bot - top).max(1);
+    for k in 0..hpx {
+        let t = 1.0 - (k as f64 + 0.5) / hpx as f64;
+        root.draw(&Rectangle::new([(bx, top + k), (bx + bw, top + k + 1)], colour(t).filled())).map_err(er)?;
+    }
+    root.draw(&Rectangle::new([(bx, top), (bx + bw, bot)], BLACK.stroke_width(1))).map_err(er)?;
+    let left_mid = plotters::style::text_anchor::Pos::new(
+        plotters::style::text_anchor::HPos::Left,
+        plotters::style::text_anchor::VPos::Center,
+    );
+    let font = ("sans-serif", FONT_TICK).into_font();
+    let ticks = nice_ticks(lo, hi);
+    let widest = ticks.iter().map(|v| tick_in(*v, span).chars().count()).max().unwrap_or(1);
+    for v in ticks {
+        let y = bot - ((v - lo) / span * hpx as f64).round() as i32;
+        root.draw(&PathElement::new(vec![(bx + bw, y), (bx + bw + 8, y)], BLACK.stroke_width(1))).map_err(er)?;
+        root.draw(&Text::new(tick_in(v, span), (bx + bw + 12, y), font.clone().color(&BLACK).pos(left_mid)))
+            .map_err(er)?;
+    }
+    // clipped values: a triangle beyond the bar's end, in the end's colour
+    for (frac, y, dir, t) in [(above, top, -1, 1.0), (below, bot, 1, 0.0)] {
+        if frac > 0.0 {
+            let tip = (bx + bw / 2, y + dir * 26);
+            root.draw(&Polygon::new(vec![(bx, y + dir * 2), (bx + bw, y + dir * 2), tip], colour(t).filled()))
+                .map_err(er)?;
+        }
+    }
+    root.draw(&Text::new(
+        h.unit_label.clone(),
+        (((bx + bw + 20) as f64 + widest as f64 * 0.62 * FONT_TICK as f64) as i32 + 8, (top + bot) / 2),
+        font.clone().color(&BLACK).transform(FontTransform::Rotate270).pos(plotters::style::text_anchor::Pos::new(
+            plotters::style::text_anchor::HPos::Center,
+            plotters::style::text_anchor::VPos::Top,
+        )),
+    ))
+    .map_err(er)?;
     Ok(())
 }
 
@@ -572,7 +750,10 @@ pub fn plot_of(d: &PanelData) -> Plot {
             nx: map.n,
             ny: map.n,
             range: None,
-            unit_label: "P_osm (lattice units)".into(),
+            // high and low pressure are ranks (the top and bottom fractions of the cells), and
+            // P_osm is negative throughout: the scale diverges about the median cell
+            scale_kind: ColourScale::Diverging { centre: median(&map.values) },
+            unit_label: "P_osm (lattice units; white: median)".into(),
             axis_label: "(cell diameters)".into(),
             scale: 1.0 / map.diameter,
         }),
@@ -599,11 +780,17 @@ pub fn plot_of(d: &PanelData) -> Plot {
         }),
         Figure::CoarseMaps { curves: c } => {
             let range = if c.map.ends_with("percentile") { Some((0.0, 1.0)) } else { None };
-            Plot::Heat(data_map(d, &c.unit, &c.field, (c.nx, c.ny), c.window_d, range))
+            Plot::Heat(data_map(d, &c.unit, &c.field, (c.nx, c.ny), c.window_d, range, ColourScale::Sequential))
         }
-        Figure::StressMap { curves: c } => {
-            Plot::Heat(data_map(d, &c.unit, &c.field, (c.nx, c.ny), c.spacing_um / c.cell_diameter_um, None))
-        }
+        Figure::StressMap { curves: c } => Plot::Heat(data_map(
+            d,
+            &c.unit,
+            &c.field,
+            (c.nx, c.ny),
+            c.spacing_um / c.cell_diameter_um,
+            None,
+            ColourScale::Diverging { centre: 0.0 },
+        )),
     }
 }
 
@@ -615,6 +802,7 @@ fn data_map(
     (nx, ny): (usize, usize),
     scale: f64,
     range: Option<(f64, f64)>,
+    scale_kind: ColourScale,
 ) -> HeatMap {
     HeatMap {
         title: format!("{}: {unit} ({})", d.panel, d.source.dataset_name()),
@@ -626,6 +814,7 @@ fn data_map(
         axis_label: "(cell diameters)".into(),
         scale,
         range,
+        scale_kind,
     }
 }
 

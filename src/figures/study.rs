@@ -7,10 +7,9 @@
 //! line. A setting where a number exists in fewer seeds than the study has is drawn hollow.
 //! Pure: draws a typed [`StudySummary`], reads no files.
 
-use super::{png_and_svg, tick};
+use super::{nice_ticks, png_and_svg, tick, ticked, Ticked};
 use crate::summary::{StudyNumber, StudyRow, StudySummary};
 use anyhow::{anyhow, Result};
-use plotters::coord::ranged1d::{DefaultFormatting, KeyPointHint, Ranged};
 use plotters::coord::Shift;
 use plotters::prelude::*;
 use std::path::Path;
@@ -75,48 +74,6 @@ impl XAxis {
     fn strip(&self) -> f64 {
         0.025 * (self.hi - self.lo)
     }
-}
-
-/// Ticks at a 1-2-5 step giving 3 to 6 labels inside [lo, hi].
-fn nice_ticks(lo: f64, hi: f64) -> Vec<f64> {
-    let span = (hi - lo).max(1e-12);
-    let mut step = 10f64.powf((span / 5.0).log10().floor());
-    for m in [1.0, 2.0, 5.0, 10.0] {
-        if span / (m * step) <= 6.0 {
-            step *= m;
-            break;
-        }
-    }
-    let first = (lo / step).ceil() as i64;
-    let last = (hi / step).floor() as i64;
-    (first..=last).map(|k| k as f64 * step).collect()
-}
-
-/// A linear axis over [lo, hi] whose ticks are exactly the given positions.
-#[derive(Clone)]
-struct Ticked {
-    lo: f64,
-    hi: f64,
-    ticks: Vec<f64>,
-}
-
-impl Ranged for Ticked {
-    type FormatOption = DefaultFormatting;
-    type ValueType = f64;
-    fn map(&self, v: &f64, limit: (i32, i32)) -> i32 {
-        let t = (v - self.lo) / (self.hi - self.lo);
-        limit.0 + (t * (limit.1 - limit.0) as f64).round() as i32
-    }
-    fn key_points<H: KeyPointHint>(&self, _hint: H) -> Vec<f64> {
-        self.ticks.clone()
-    }
-    fn range(&self) -> std::ops::Range<f64> {
-        self.lo..self.hi
-    }
-}
-
-fn ticked(lo: f64, hi: f64, ticks: Vec<f64>) -> Ticked {
-    Ticked { lo, hi, ticks }
 }
 
 type Coord = Cartesian2d<Ticked, Ticked>;
@@ -249,7 +206,7 @@ where
                 format!("not computed: {}", r.sq_status.clone().unwrap_or_default())
             }
             (Some(r), StudyNumber::SqLowQWavelength) if r.sq_unresolved_seeds > 0 => {
-                format!("unresolved in {} of {} seeds at the reference", r.sq_unresolved_seeds, s.seeds_of(r))
+                format!("ref unresolved ({}/{} seeds)", r.sq_unresolved_seeds, s.seeds_of(r))
             }
             _ => "none at the reference".into(),
         },
@@ -370,13 +327,24 @@ where
         ch.draw_series(std::iter::once(Rectangle::new([(x.0, 0.0), (x.1, bnd)], c.filled()))).map_err(e)?;
     }
     let font = ("sans-serif", TXT).into_font();
+    // a label is rotated upright; where points share a cost (a sampling study: one trajectory)
+    // the next label moves right until it clears those placed
+    let (w, _) = area.dim_in_pixel();
+    let label_w = (TXT as f64 + 6.0) / w as f64 * (x.1 - x.0) * 1.25;
+    let mut placed: Vec<(f64, f64, f64)> = Vec::new(); // (x, y from, y to)
     for (u, z, r) in &pts {
+        let (y_lo, y_hi) = (z.min(ymax) + 0.05 * ymax, z.min(ymax) + 0.05 * ymax + 0.3 * ymax);
+        let mut lx = *u;
+        while placed.iter().any(|&(px, a, b)| (px - lx).abs() < label_w && y_lo < b && a < y_hi) {
+            lx += label_w;
+        }
+        placed.push((lx, y_lo, y_hi));
         let col = if Some(r.value) == s.chosen { CHOSEN } else { RGBColor(0, 90, 181) };
         ch.draw_series(std::iter::once(Circle::new((*u, z.min(ymax)), 10, col.filled()))).map_err(e)?;
         // labels upright above their points (rotated: the points sit close on the cost axis)
         ch.draw_series(std::iter::once(Text::new(
             tick(r.value),
-            (*u, z.min(ymax) + 0.05 * ymax),
+            (lx, y_lo),
             font.clone().color(&col).transform(FontTransform::Rotate270).pos(plotters::style::text_anchor::Pos::new(
                 plotters::style::text_anchor::HPos::Left,
                 plotters::style::text_anchor::VPos::Center,

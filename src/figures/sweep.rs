@@ -7,12 +7,11 @@
 //! cool-warm map centred on 0 with symmetric limits for r; the paper's three points ringed.
 //! Pure: draws a typed [`SweepSummary`], reads no files.
 
-use super::png_and_svg;
+use super::{coolwarm, png_and_svg, viridis};
 use crate::analysis::mechanism::{PointNumber, Region, SweepPoint, SweepSummary};
 use anyhow::{anyhow, Result};
 use plotters::coord::Shift;
 use plotters::prelude::*;
-use plotters::style::colors::colormaps::ViridisRGB;
 use std::path::Path;
 
 const FW: u32 = 2100;
@@ -22,30 +21,6 @@ const LETTER: u32 = 46;
 
 fn e<E: std::fmt::Debug>(x: E) -> anyhow::Error {
     anyhow!("{x:?}")
-}
-
-/// Moreland's cool-warm diverging map (control points in sRGB), t in [0, 1], white-ish at 0.5.
-fn coolwarm(t: f64) -> RGBColor {
-    const C: [(f64, f64, f64); 9] = [
-        (59.0, 76.0, 192.0),
-        (98.0, 130.0, 234.0),
-        (141.0, 176.0, 254.0),
-        (184.0, 208.0, 249.0),
-        (221.0, 221.0, 221.0),
-        (245.0, 196.0, 173.0),
-        (244.0, 154.0, 123.0),
-        (222.0, 96.0, 77.0),
-        (180.0, 4.0, 38.0),
-    ];
-    let x = t.clamp(0.0, 1.0) * 8.0;
-    let i = (x.floor() as usize).min(7);
-    let f = x - i as f64;
-    let m = |a: f64, b: f64| (a + (b - a) * f).round() as u8;
-    RGBColor(m(C[i].0, C[i + 1].0), m(C[i].1, C[i + 1].1), m(C[i].2, C[i + 1].2))
-}
-
-fn viridis(t: f64) -> RGBColor {
-    ViridisRGB::get_color_normalized(t.clamp(0.0, 1.0) as f32, 0.0, 1.0)
 }
 
 /// Text colour readable on a fill.

@@ -111,6 +111,65 @@ fn svg_fonts(svg: &str) -> (Vec<f64>, f64) {
     (num(svg, "font-size=\""), num(svg, "<svg width=\"")[0])
 }
 
+/// The text boxes of an SVG as plotters writes it (x, y, font-size, text-anchor, dy, rotate):
+/// (x0, y0, x1, y1, text). Glyphs are taken 0.62 em wide (DejaVu Sans averages 0.55-0.64) and
+/// 0.75 em tall (cap height with a margin), so a box is a little generous, never short.
+fn text_boxes(svg: &str) -> Vec<(f64, f64, f64, f64, String)> {
+    let doc = roxmltree::Document::parse(svg).expect("the SVG parses as XML");
+    let mut out = Vec::new();
+    for n in doc.descendants().filter(|n| n.has_tag_name("text")) {
+        let t: String = n.text().unwrap_or("").trim().to_string();
+        if t.is_empty() {
+            continue;
+        }
+        let f = |k: &str| n.attribute(k).and_then(|v| v.parse::<f64>().ok());
+        let (x, y, fs) = (f("x").unwrap_or(0.0), f("y").unwrap_or(0.0), f("font-size").unwrap_or(10.0));
+        let (w, h) = (0.62 * fs * t.chars().count() as f64, 0.75 * fs);
+        let along = match n.attribute("text-anchor") {
+            Some("middle") => -w / 2.0,
+            Some("end") => -w,
+            _ => 0.0,
+        };
+        let (v0, v1) = match n.attribute("dy") {
+            Some("0.76em") => (0.05 * fs, 0.05 * fs + h),
+            Some("0.5ex") => (-h / 2.0 + 0.125 * fs, h / 2.0 + 0.125 * fs),
+            Some("-0.5ex") => (-h - 0.25 * fs, -0.25 * fs),
+            _ => (-h, 0.0),
+        };
+        let rot = n.attribute("transform").and_then(|t| t.strip_prefix("rotate(")).and_then(|t| t.split(',').next());
+        out.push(match rot.map(str::trim) {
+            Some("270") | Some("-90") => (x + v0, y - (along + w), x + v1, y - along, t),
+            Some("90") => (x - v1, y + along, x - v0, y + along + w, t),
+            _ => (x + along, y + v0, x + along + w, y + v1, t),
+        });
+    }
+    out
+}
+
+/// Pairs of text boxes of an SVG that overlap by more than 3 px both ways (a corner graze of
+/// two axes' first labels is not a collision a reader sees).
+fn overlapping_texts(svg: &str) -> Vec<(String, String)> {
+    let b = text_boxes(svg);
+    let mut out = Vec::new();
+    for i in 0..b.len() {
+        for j in i + 1..b.len() {
+            let (p, q) = (&b[i], &b[j]);
+            if p.2.min(q.2) - p.0.max(q.0) > 3.0 && p.3.min(q.3) - p.1.max(q.1) > 3.0 {
+                out.push((p.4.clone(), q.4.clone()));
+            }
+        }
+    }
+    out
+}
+
+#[test]
+fn the_overlap_check_sees_a_collision() {
+    let svg = r#"<svg xmlns="http://www.w3.org/2000/svg" width="100" height="100">
+        <text x="10" y="50" font-size="20">0.5759</text><text x="30" y="52" font-size="20">mean A</text>
+        <text x="10" y="90" font-size="20">apart</text></svg>"#;
+    assert_eq!(overlapping_texts(svg), vec![("0.5759".to_string(), "mean A".to_string())]);
+}
+
 /// The composites of figures 1-5 (all built by `all`): text >= 7 pt at their final width
 /// (8.6 cm for one panel, 17.8 cm for more), read from the SVG; every checked panel draws the
 /// paper's value ("paper X D"), in its own SVG and in its composite's.
@@ -123,7 +182,27 @@ fn journal_figures(dir: &std::path::Path) {
         let smallest = sizes.iter().copied().fold(f64::INFINITY, f64::min) * pt_per_px;
         assert!(sizes.len() > 10 && smallest >= 7.0, "{f}: smallest text {smallest:.2} pt of {} texts", sizes.len());
         assert!(std::fs::metadata(dir.join(format!("{f}.png"))).unwrap().len() > 10_000);
+        // the PNG carries its print resolution: its width in pixels over the column width
+        let dec =
+            png::Decoder::new(std::io::BufReader::new(std::fs::File::open(dir.join(format!("{f}.png"))).unwrap()));
+        let reader = dec.read_info().unwrap();
+        let info = reader.info();
+        let dims = info.pixel_dims.expect("a pHYs chunk");
+        let dpi = dims.xppu as f64 * 0.0254;
+        let want = info.width as f64 / (cm / 2.54);
+        assert!((dpi - want).abs() < 1.0 && dims.unit == png::Unit::Meter, "{f}: {dpi:.1} dpi, expected {want:.1}");
     }
+    // no two texts of any figure of the build collide
+    let mut bad = Vec::new();
+    for e in std::fs::read_dir(dir).unwrap() {
+        let p = e.unwrap().path();
+        if p.extension().is_some_and(|x| x == "svg") {
+            for pair in overlapping_texts(&std::fs::read_to_string(&p).unwrap()) {
+                bad.push(format!("{}: {pair:?}", p.file_name().unwrap().to_string_lossy()));
+            }
+        }
+    }
+    assert!(bad.is_empty(), "overlapping texts:\n{}", bad.join("\n"));
     for (panel, label, fig) in [
         ("fig4b", "paper 3.5 D", "fig4"),
         ("fig4c", "paper 7 D", "fig4"),
