@@ -301,17 +301,53 @@ pub fn report(cfg: &ConfigArgs, jobs: usize) -> Result<i32> {
             write!(h, "<figure><img src=\"{name}.png\" alt=\"{name}\"></figure>")?;
         }
     }
-    h.push_str("<h2>Speed-accuracy studies</h2><p>Targets of their own, never part of <code>all</code>; each chose a setting of the presets (paper.toml comments say which and why):</p><ul>");
+    h.push_str("<h2>Speed-accuracy studies</h2><p>Targets of their own, never part of <code>all</code>. Each compares its settings with the reference paper.toml declares, in units of the seed-to-seed uncertainty (z); cost is the planned cell-node updates (the runs' measured seconds are in their cache manifests). The preset's own setting is marked <b>chosen</b>; paper.toml's comments say why it was chosen.</p>");
     for name in p.studies.keys().filter(|n| n.starts_with("study-")) {
         // studies pin their numerics: built under any preset, they may sit in the default folder
-        let shown = if [&dir, &loaded.resolve(&c.figures_dir)].iter().any(|d| d.join(format!("{name}.png")).exists()) {
-            "figure in figures/"
-        } else {
-            "not built in this preset"
+        let found = [&dir, &loaded.resolve(&c.figures_dir)]
+            .into_iter()
+            .find(|d| d.join(format!("{name}.json")).exists() && d.join(format!("{name}.png")).exists())
+            .cloned();
+        let Some(at) = found else {
+            write!(h, "<h3>{name}</h3><p class=\"open\">not built (<code>episcale build {name}</code>)</p>")?;
+            continue;
         };
-        write!(h, "<li><code>{name}</code>: {shown}</li>")?;
+        let s: crate::summary::StudySummary = serde_json::from_slice(&std::fs::read(at.join(format!("{name}.json")))?)
+            .with_context(|| format!("reading {}", at.join(format!("{name}.json")).display()))?;
+        write!(
+            h,
+            "<h3>{name}: {}</h3><table><tr><th>setting</th><th>cell-node updates</th><th>stable</th><th>worst |z| (number)</th><th></th></tr>",
+            esc(&s.param)
+        )?;
+        for r in &s.rows {
+            let worst = r
+                .error
+                .iter()
+                .filter_map(|(k, e)| e.z.map(|z| (z.abs(), *k)))
+                .max_by(|a, b| a.0.total_cmp(&b.0))
+                .map(|(z, k)| format!("{z:.2} ({})", k.label(s.d_small, s.d_large)))
+                .unwrap_or_else(|| "-".into());
+            let mut role = Vec::new();
+            if r.value == s.reference {
+                role.push("reference");
+            }
+            if Some(r.value) == s.chosen {
+                role.push("<b>chosen</b>");
+            }
+            write!(
+                h,
+                "<tr><td>{}</td><td>{:.3e}</td><td>{}</td><td>{}</td><td>{}</td></tr>",
+                r.value,
+                r.cell_node_updates,
+                if r.stable { "yes" } else { "<span class=\"open\">no</span>" },
+                esc(&worst),
+                role.join(", ")
+            )?;
+        }
+        // a preset's report sits one folder below the default figures (figures/<preset>/)
+        let rel = if at == dir { format!("{name}.png") } else { format!("../{name}.png") };
+        write!(h, "</table><figure><img src=\"{rel}\" alt=\"{name}\"></figure>")?;
     }
-    h.push_str("</ul>");
     // the graph and provenance
     write!(h, "<h2>What was built</h2><p>Stage kinds of <code>all</code> (count of stages; an edge: one kind feeds the other). <code>episcale dag all --format dot</code> prints every stage.</p>{}", dag_svg(&p, "all")?)?;
     h.push_str("<h2>Provenance</h2><table><tr><th>target</th><th>cache key</th></tr>");
