@@ -12,6 +12,27 @@ use episcale::model::init::random_cells;
 use episcale::model::{Physics, Simulation};
 use rayon::prelude::*;
 
+/// Where a step's time goes over `steps` steps: the share of each pass.
+fn profile(sim: &mut Simulation, steps: usize, pool: &rayon::ThreadPool) -> String {
+    let zeta = sim.phys.zeta;
+    let mut acc = [0.0f64; 4];
+    pool.install(|| {
+        for _ in 0..steps {
+            let t = sim.step_timed(zeta).unwrap();
+            (0..4).for_each(|k| acc[k] += t[k]);
+        }
+    });
+    let tot: f64 = acc.iter().sum();
+    let pc = |k: usize| 100.0 * acc[k] / tot;
+    format!(
+        "scatter {:.0} %, global pass {:.0} %, cell update {:.0} %, stability check {:.0} %",
+        pc(0),
+        pc(1),
+        pc(2),
+        pc(3)
+    )
+}
+
 /// Rates (M cell-node updates/s) of `steps` steps, `reps` times alternating the two cell orders
 /// (spatial, then index order), so that both see the same machine load: medians and spreads.
 fn ordered_rates(sim: &mut Simulation, steps: usize, reps: usize, pool: &rayon::ThreadPool) -> [(f64, f64, f64); 2] {
@@ -64,21 +85,7 @@ fn locality() {
             sp.0, sp.1, sp.2, ix.0, ix.1, ix.2, sp.0 / ix.0
         );
         at.push((l, sp.0, ix.0));
-        let mut acc = [0.0f64; 4];
-        pool.install(|| {
-            for _ in 0..steps {
-                let t = sim.step_timed(ph.zeta).unwrap();
-                (0..4).for_each(|k| acc[k] += t[k]);
-            }
-        });
-        let tot: f64 = acc.iter().sum();
-        println!(
-            "      profile (spatial order): scatter {:.0} %, global pass {:.0} %, cell update {:.0} %, stability check {:.0} %",
-            100.0 * acc[0] / tot,
-            100.0 * acc[1] / tot,
-            100.0 * acc[2] / tot,
-            100.0 * acc[3] / tot
-        );
+        println!("      profile (spatial order): {}", profile(&mut sim, steps, &pool));
     }
     let (r400, r2400) = (at[0].1, at[1].1);
     println!(
@@ -149,24 +156,7 @@ fn main() {
             });
             let bound = (n * p * p * steps) as f64 / tb;
             println!("{l:>5} {n:>6} {threads:>7} {:>14.1} {:>16.1} {:>8.2}", upd / 1e6, bound / 1e6, upd / bound);
-            // where the time goes
-            let mut acc = [0.0f64; 4];
-            pool.install(|| {
-                for _ in 0..steps {
-                    let t = sim.step_timed(ph.zeta).unwrap();
-                    for k in 0..4 {
-                        acc[k] += t[k];
-                    }
-                }
-            });
-            let tot: f64 = acc.iter().sum();
-            println!(
-                "      profile: scatter {:.0} %, global pass {:.0} %, cell update {:.0} %, stability check {:.0} %",
-                100.0 * acc[0] / tot,
-                100.0 * acc[1] / tot,
-                100.0 * acc[2] / tot,
-                100.0 * acc[3] / tot
-            );
+            println!("      profile: {}", profile(&mut sim, steps, &pool));
         }
     }
 }
