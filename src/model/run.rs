@@ -77,9 +77,11 @@ impl Trajectory {
     }
 }
 
-/// Bytes a run holds at its peak: the simulation (cells, global fields, per-thread scratch) and
+/// Bytes a run holds at its peak: the simulation (cells, global fields, per-thread scratch),
 /// the trajectory it keeps until it is written (10 per-cell f64 arrays per frame, 3 f32 fields
-/// per snapshot). Checked arithmetic: None when it does not fit in 64 bits.
+/// per snapshot, reserved at their final size), the fields a recorded frame computes on the
+/// way (three pressures and the owner: 4 L x L arrays) and, while writing, the encoded bytes of
+/// the largest array. Checked arithmetic: None when it does not fit in 64 bits.
 pub fn memory_estimate(spec: &RunSpec, threads: usize) -> Option<u64> {
     let n = &spec.numerics;
     let l = n.box_size as u64;
@@ -88,11 +90,30 @@ pub fn memory_estimate(spec: &RunSpec, threads: usize) -> Option<u64> {
     let cells = (n.cells as u64).checked_mul(w.checked_mul(w)?.checked_mul(4)? + 160)?;
     let fields = 8u64.checked_mul(l.checked_mul(l)?.checked_mul(4)?)?;
     let scratch = (threads as u64).checked_mul(3 * p * p * 4)?;
-    let frames = (n.t_end / n.sample_every).floor() as u64 + 2;
-    let snaps = if n.field_every > 0.0 { (n.t_end / n.field_every).floor() as u64 + 2 } else { 1 };
+    let sample = n_steps(n.sample_every, n.dt).max(1);
+    let field = if n.field_every > 0.0 { n_steps(n.field_every, n.dt).max(1) } else { u64::MAX };
+    let (frames, snaps) = recorded(n_steps(n.t_end, n.dt), sample, field);
+    let (frames, snaps) = (frames as u64, snaps as u64);
     let traj = frames.checked_mul(n.cells as u64)?.checked_mul(10 * 8)?;
-    let snap = snaps.checked_mul(3)?.checked_mul(l.checked_mul(l)?.checked_mul(4)?)?;
-    cells.checked_add(fields)?.checked_add(scratch)?.checked_add(traj)?.checked_add(snap)
+    let one_field = l.checked_mul(l)?.checked_mul(4)?;
+    let snap = snaps.checked_mul(3)?.checked_mul(one_field)?;
+    let transient = 4u64.checked_mul(one_field)?;
+    let encode = (frames.checked_mul(n.cells as u64)?.checked_mul(8)?).max(snaps.checked_mul(one_field)?);
+    cells
+        .checked_add(fields)?
+        .checked_add(scratch)?
+        .checked_add(traj)?
+        .checked_add(snap)?
+        .checked_add(transient)?
+        .checked_add(encode)
+}
+
+/// Frames and field snapshots the active run records (the loop in [`run`]: every `sample`
+/// steps, fields every `field` steps, and always the last step).
+fn recorded(active: u64, sample: u64, field: u64) -> (usize, usize) {
+    let frames = (0..=active).filter(|s| s % sample == 0 || *s == active).count();
+    let snaps = (0..=active).filter(|s| (s % sample == 0 || *s == active) && (s % field == 0 || *s == active)).count();
+    (frames, snaps)
 }
 
 fn n_steps(t: f64, dt: f64) -> u64 {
@@ -130,7 +151,23 @@ pub fn run(spec: &RunSpec, mut progress: impl FnMut(u64, u64)) -> Result<Traject
     }
     sim.step = 0;
     sim.time = 0.0;
-    let mut tr = Trajectory { cells: spec.numerics.cells, ..Default::default() };
+    // every array at its final size from the start: growing by doubling would copy it (old and
+    // new buffer alive at once: a peak of twice its bytes) at every reallocation
+    let (frames, snaps) = recorded(active_steps, sample, field);
+    let nc = spec.numerics.cells;
+    let ll = spec.numerics.box_size * spec.numerics.box_size;
+    let mut tr = Trajectory { cells: nc, ..Default::default() };
+    tr.time.reserve_exact(frames);
+    for v in [&mut tr.x, &mut tr.y, &mut tr.vx, &mut tr.vy, &mut tr.area, &mut tr.sxx, &mut tr.sxy] {
+        v.reserve_exact(frames * nc);
+    }
+    for v in [&mut tr.p_osm, &mut tr.p_int, &mut tr.p_trace] {
+        v.reserve_exact(frames * nc);
+    }
+    tr.field_time.reserve_exact(snaps);
+    for v in [&mut tr.field_osm, &mut tr.field_int, &mut tr.field_owner] {
+        v.reserve_exact(snaps * ll);
+    }
     for s in 0..=active_steps {
         if s > 0 {
             sim.step_with(phys.zeta)?;

@@ -293,3 +293,31 @@ fn spatial_update_order_gives_the_same_bits_as_cell_order() {
     };
     assert!(go(true) == go(false), "spatial and cell order differ");
 }
+
+#[test]
+fn a_trajectory_is_reserved_at_its_final_size() {
+    // the memory estimate counts every array once: none may grow (and so copy) while recording
+    let spec = RunSpec {
+        model: Physics::paper(),
+        numerics: RunNumerics {
+            box_size: 64,
+            cells: 29,
+            dt: 0.1,
+            margin: M,
+            relax: 1.0,
+            t_end: 3.05,
+            sample_every: 0.4,
+            field_every: 1.0,
+            init_radius: 0.5,
+            init: episcale::model::init::Placement::Random,
+        },
+        seed: 2,
+    };
+    let tr = run(&spec, |_, _| {}).unwrap();
+    assert_eq!(tr.time.capacity(), tr.time.len(), "frames");
+    assert_eq!(tr.x.capacity(), tr.x.len());
+    assert_eq!(tr.p_trace.capacity(), tr.p_trace.len());
+    assert_eq!(tr.field_time.capacity(), tr.field_time.len(), "snapshots");
+    assert_eq!(tr.field_owner.capacity(), tr.field_owner.len());
+    assert!(tr.field_time.len() >= 2 && tr.frames() > tr.field_time.len());
+}
