@@ -78,6 +78,26 @@ impl XAxis {
 
 type Coord = Cartesian2d<Ticked, Ticked>;
 
+/// Ticks of a log10 axis over [a, b]: its decades, or its middle where no decade falls inside
+/// (a study whose settings all cost the same: a sampling study records one trajectory).
+fn log_ticks(a: f64, b: f64) -> Vec<f64> {
+    let t: Vec<f64> = (a.ceil() as i32..=b.floor() as i32).map(f64::from).collect();
+    if t.is_empty() {
+        vec![(a + b) / 2.0]
+    } else {
+        t
+    }
+}
+
+/// The label of a log10 tick: `1e9` at a decade, `3.1e9` between.
+fn log_label(v: f64) -> String {
+    if (v - v.round()).abs() < 1e-9 {
+        format!("{:.0e}", 10f64.powf(v))
+    } else {
+        format!("{:.1e}", 10f64.powf(v))
+    }
+}
+
 fn param_label(s: &StudySummary) -> String {
     match s.param.as_str() {
         "numerics.dt" => "time step dt".into(),
@@ -263,15 +283,12 @@ where
         .caption("cost: cell-node updates", ("sans-serif", TXT))
         .x_label_area_size(105)
         .y_label_area_size(110)
-        .build_cartesian_2d(
-            ticked(x.lo, x.hi, x.ticks()),
-            ticked(y.0, y.1, (y.0.ceil() as i32..=y.1.floor() as i32).map(f64::from).collect()),
-        )
+        .build_cartesian_2d(ticked(x.lo, x.hi, x.ticks()), ticked(y.0, y.1, log_ticks(y.0, y.1)))
         .map_err(e)?;
     ch.configure_mesh()
         .disable_mesh()
         .x_label_formatter(&|u| x.label(*u))
-        .y_label_formatter(&|v| format!("{:.0e}", 10f64.powf(*v)))
+        .y_label_formatter(&|v| log_label(*v))
         .x_desc(param_label(s))
         .label_style(("sans-serif", TXT))
         .axis_desc_style(("sans-serif", TXT))
@@ -306,14 +323,11 @@ where
         .caption("worst |z| against cost", ("sans-serif", TXT))
         .x_label_area_size(105)
         .y_label_area_size(110)
-        .build_cartesian_2d(
-            ticked(x.0, x.1, (x.0.ceil() as i32..=x.1.floor() as i32).map(f64::from).collect()),
-            ticked(0.0, ymax, nice_ticks(0.0, ymax)),
-        )
+        .build_cartesian_2d(ticked(x.0, x.1, log_ticks(x.0, x.1)), ticked(0.0, ymax, nice_ticks(0.0, ymax)))
         .map_err(e)?;
     ch.configure_mesh()
         .disable_mesh()
-        .x_label_formatter(&|v| format!("{:.0e}", 10f64.powf(*v)))
+        .x_label_formatter(&|v| log_label(*v))
         .y_label_formatter(&|v| tick(*v))
         .x_desc("cell-node updates")
         .y_desc("worst |z|")
