@@ -59,10 +59,15 @@ pub struct KeyNumber {
 
 impl KeyNumber {
     /// "v ± e", "v" or "none", two decimals.
+    /// `v ± e`, with "(k of n)" where the number exists in only k of its n replicates (a
+    /// crossover that one seed never reaches: the mean is of the k that do).
     pub fn pm(&self) -> String {
+        let n = self.per_replicate.len();
+        let k = self.per_replicate.iter().filter(|x| x.is_some()).count();
+        let of = if n > 0 && k < n { format!(" ({k} of {n})") } else { String::new() };
         match (self.value, self.err) {
-            (Some(v), Some(e)) => format!("{v:.2} ± {e:.2}"),
-            (Some(v), None) => format!("{v:.2}"),
+            (Some(v), Some(e)) => format!("{v:.2} ± {e:.2}{of}"),
+            (Some(v), None) => format!("{v:.2}{of}"),
             _ => "none".into(),
         }
     }
