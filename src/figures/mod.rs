@@ -142,7 +142,13 @@ where
         .flat_map(|s| s.x.iter().copied())
         .chain(p.v_marks.iter().map(|m| m.0))
         .chain(p.paper.iter().flat_map(|b| [b.at, b.lo, b.hi]));
-    let (x0, x1) = finite_range(xs, p.log_x);
+    // a quantity that is never negative starts its axis at its physical zero, not padded below
+    let from_zero = |v: Vec<f64>, log: bool| {
+        let (lo, hi) = finite_range(v.iter().copied(), log);
+        let nonneg = v.iter().filter(|x| x.is_finite()).all(|x| *x >= 0.0);
+        (if !log && nonneg && lo < 0.0 { 0.0 } else { lo }, hi)
+    };
+    let (x0, x1) = from_zero(xs.collect(), p.log_x);
     let ys = p
         .series
         .iter()
@@ -153,7 +159,7 @@ where
             })
         })
         .chain(p.h_line);
-    let (y0, y1) = finite_range(ys.filter(|v| v.is_finite()), p.log_y);
+    let (y0, y1) = from_zero(ys.filter(|v| v.is_finite()).collect(), p.log_y);
     let mut b = ChartBuilder::on(root);
     b.margin(24).x_label_area_size(100).y_label_area_size(150).caption(&p.title, ("sans-serif", FONT_TITLE));
     macro_rules! body {
@@ -209,13 +215,20 @@ where
                 // several marks: labels one above the other
                 let f = 0.06 + 0.09 * k as f64;
                 let ly = if p.log_y { y0 * (y1 / y0).powf(f) } else { y0 + f * (y1 - y0) };
-                chart
-                    .draw_series(std::iter::once(Text::new(
-                        label.clone(),
-                        (*x, ly),
-                        ("sans-serif", FONT_TICK).into_font(),
-                    )))
-                    .map_err(|e| anyhow!("{e:?}"))?;
+                // right of the line where the label fits before the plot's edge, else left of it
+                let (pw, _) = chart.plotting_area().dim_in_pixel();
+                let fx = if p.log_x { (x / x0).ln() / (x1 / x0).ln() } else { (x - x0) / (x1 - x0) };
+                let width = label.chars().count() as f64 * 0.62 * FONT_TICK as f64 * 0.806 / pw.max(1) as f64;
+                let (text, h) = if fx + width > 0.98 {
+                    (format!("{} ", label.trim_start()), plotters::style::text_anchor::HPos::Right)
+                } else {
+                    (label.clone(), plotters::style::text_anchor::HPos::Left)
+                };
+                let style = ("sans-serif", FONT_TICK)
+                    .into_font()
+                    .color(&BLACK)
+                    .pos(plotters::style::text_anchor::Pos::new(h, plotters::style::text_anchor::VPos::Top));
+                chart.draw_series(std::iter::once(Text::new(text, (*x, ly), style))).map_err(|e| anyhow!("{e:?}"))?;
             }
             for s in &p.series {
                 let c = s.color;
