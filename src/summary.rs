@@ -408,6 +408,13 @@ pub struct StudyRow {
     pub error: std::collections::BTreeMap<StudyNumber, StudyError>,
 }
 
+impl StudyRow {
+    /// The largest |z| over the key numbers, and the number it is in (None: nothing compared).
+    pub fn worst_z(&self) -> Option<(f64, StudyNumber)> {
+        self.error.iter().filter_map(|(k, e)| e.z.map(|z| (z.abs(), *k))).max_by(|a, b| a.0.total_cmp(&b.0))
+    }
+}
+
 /// A speed-accuracy study's summary (`study-<name>`): what its figure and the report draw.
 #[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
 pub struct StudySummary {
@@ -425,4 +432,15 @@ pub struct StudySummary {
     pub smallest_unstable: Option<f64>,
     pub rows: Vec<StudyRow>,
     pub note: String,
+}
+
+impl StudySummary {
+    /// Seeds a setting averages (a seeds study: the setting's value).
+    pub fn seeds_of(&self, r: &StudyRow) -> usize {
+        if self.param == "numerics.seeds" {
+            r.value as usize
+        } else {
+            self.seeds.len()
+        }
+    }
 }

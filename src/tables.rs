@@ -4,8 +4,8 @@
 //! nothing else here uses it: the numeric kernels and the stages hand over plain columns.
 //!
 //! A missing value (NaN: an empty bin, a window size without data) is a Parquet null. The
-//! bytes are a function of the columns alone: one row group, no statistics that depend on the
-//! thread count, polars' own thread pool capped at one thread for the write.
+//! bytes are a function of the columns alone: one row group, no column statistics, and a
+//! rewrite of the same columns gives the same bytes (a unit test).
 
 use crate::analysis::mechanism::{PointNumber, SweepSummary};
 use crate::summary::{Figure, PanelData, StudyNumber, StudySummary};

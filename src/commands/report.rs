@@ -321,10 +321,7 @@ pub fn report(cfg: &ConfigArgs, jobs: usize) -> Result<i32> {
         )?;
         for r in &s.rows {
             let worst = r
-                .error
-                .iter()
-                .filter_map(|(k, e)| e.z.map(|z| (z.abs(), *k)))
-                .max_by(|a, b| a.0.total_cmp(&b.0))
+                .worst_z()
                 .map(|(z, k)| format!("{z:.2} ({})", k.label(s.d_small, s.d_large)))
                 .unwrap_or_else(|| "-".into());
             let mut role = Vec::new();

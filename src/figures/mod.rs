@@ -833,9 +833,14 @@ fn data_map(
 
 /// Draw one paper panel from its typed data (PNG + SVG).
 pub fn render_panel(d: &PanelData, out: &Path) -> Result<()> {
-    match plot_of(d) {
-        Plot::Line(p) => line_plot(&p, out, &d.panel),
-        Plot::Heat(h) => heat_map(&h, out, &d.panel),
+    render_plot(&plot_of(d), out, &d.panel)
+}
+
+/// Draw a plot already built by [`plot_of`] to `<out>/<stem>.png` and `.svg`.
+pub fn render_plot(plot: &Plot, out: &Path, stem: &str) -> Result<()> {
+    match plot {
+        Plot::Line(p) => line_plot(p, out, stem),
+        Plot::Heat(h) => heat_map(h, out, stem),
     }
 }
 
@@ -874,17 +879,12 @@ impl Plot {
 pub mod composite;
 pub mod study;
 
-/// Draw a panel that is not a paper figure (drift evidence, speed-accuracy studies) from its
-/// summary JSON.
+/// Draw the drift evidence from its summary JSON (studies are drawn from their typed summary by
+/// [`study::study_figure`], paper panels by [`render_panel`]).
 pub fn render_evidence(panel: &str, kind: crate::config::PanelKind, s: &Value, out: &Path) -> Result<()> {
     use crate::config::PanelKind as K;
     match kind {
         K::Drift => drift::drift_figure(s, out, panel),
-        K::Study => {
-            let t: crate::summary::StudySummary = serde_json::from_value(s.clone())
-                .map_err(|er| anyhow!("{panel}: the study summary does not have the StudySummary fields: {er}"))?;
-            study::study_figure(&t, out, panel)
-        }
-        k => Err(anyhow!("panel kind {k:?} is drawn from typed panel data (render_panel)")),
+        k => Err(anyhow!("panel kind {k:?} is drawn from typed data (render_panel, study::study_figure)")),
     }
 }

@@ -110,10 +110,6 @@ fn param_label(s: &StudySummary) -> String {
     }
 }
 
-fn worst(r: &StudyRow) -> Option<(f64, StudyNumber)> {
-    r.error.iter().filter_map(|(k, er)| er.z.map(|z| (z.abs(), *k))).max_by(|a, b| a.0.total_cmp(&b.0))
-}
-
 /// Draw the marks every panel shares: unstable strips, the reference and the chosen setting.
 fn marks<DB: DrawingBackend>(
     ch: &mut ChartContext<DB, Coord>,
@@ -158,13 +154,22 @@ where
     Ok(())
 }
 
+/// The axes of one small panel: ranges with their ticks, tick labels and descriptions.
+struct Axes<'f> {
+    x: Ticked,
+    y: Ticked,
+    x_fmt: &'f dyn Fn(&f64) -> String,
+    y_fmt: &'f dyn Fn(&f64) -> String,
+    x_desc: String,
+    y_desc: Option<&'f str>,
+}
+
+/// A small panel: its letter, its title and its axes drawn, ready for series.
 fn chart<'a, DB: DrawingBackend>(
     area: &'a DrawingArea<DB, Shift>,
     letter: &str,
     title: &str,
-    x: &XAxis,
-    y: (f64, f64),
-    xdesc: &str,
+    axes: Axes,
 ) -> Result<ChartContext<'a, DB, Coord>>
 where
     DB::ErrorType: 'static,
@@ -177,18 +182,19 @@ where
         .caption(title, ("sans-serif", TXT))
         .x_label_area_size(105)
         .y_label_area_size(110)
-        .build_cartesian_2d(ticked(x.lo, x.hi, x.ticks()), ticked(y.0, y.1, nice_ticks(y.0, y.1)))
+        .build_cartesian_2d(axes.x, axes.y)
         .map_err(e)?;
-    ch.configure_mesh()
-        .disable_mesh()
-        .x_label_formatter(&|u| x.label(*u))
-        .y_label_formatter(&|v| tick(*v))
-        .x_desc(xdesc)
-        .y_desc("z")
+    let mut mesh = ch.configure_mesh();
+    mesh.disable_mesh()
+        .x_label_formatter(axes.x_fmt)
+        .y_label_formatter(axes.y_fmt)
+        .x_desc(axes.x_desc)
         .label_style(("sans-serif", TXT))
-        .axis_desc_style(("sans-serif", TXT))
-        .draw()
-        .map_err(e)?;
+        .axis_desc_style(("sans-serif", TXT));
+    if let Some(d) = axes.y_desc {
+        mesh.y_desc(d);
+    }
+    mesh.draw().map_err(e)?;
     Ok(ch)
 }
 
@@ -231,7 +237,15 @@ where
             _ => "none at the reference".into(),
         },
     };
-    let mut ch = chart(area, letter, &k.label(s.d_small, s.d_large), &x, y, &param_label(s))?;
+    let axes = Axes {
+        x: ticked(x.lo, x.hi, x.ticks()),
+        y: ticked(y.0, y.1, nice_ticks(y.0, y.1)),
+        x_fmt: &|u| x.label(*u),
+        y_fmt: &|v| tick(*v),
+        x_desc: param_label(s),
+        y_desc: Some("z"),
+    };
+    let mut ch = chart(area, letter, &k.label(s.d_small, s.d_large), axes)?;
     for (b, c) in [(2.0, RGBColor(236, 236, 236)), (1.0, RGBColor(212, 212, 212))] {
         ch.draw_series(std::iter::once(Rectangle::new([(x.lo, -b), (x.hi, b)], c.filled()))).map_err(e)?;
     }
@@ -258,17 +272,6 @@ where
     Ok(())
 }
 
-impl StudySummary {
-    /// Seeds a setting averages (a seeds study: the setting's value).
-    fn seeds_of(&self, r: &StudyRow) -> usize {
-        if self.param == "numerics.seeds" {
-            r.value as usize
-        } else {
-            self.seeds.len()
-        }
-    }
-}
-
 fn cost_panel<DB: DrawingBackend>(area: &DrawingArea<DB, Shift>, s: &StudySummary) -> Result<()>
 where
     DB::ErrorType: 'static,
@@ -277,25 +280,15 @@ where
     let c: Vec<f64> = s.rows.iter().map(|r| r.cell_node_updates.log10()).collect();
     let (a, b) = c.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &v| (a.min(v), b.max(v)));
     let y = (a - 0.15 * (b - a).max(0.5), b + 0.15 * (b - a).max(0.5));
-    let mut ch = ChartBuilder::on(area)
-        .margin_top(12)
-        .margin_right(24)
-        .caption("cost: cell-node updates", ("sans-serif", TXT))
-        .x_label_area_size(105)
-        .y_label_area_size(110)
-        .build_cartesian_2d(ticked(x.lo, x.hi, x.ticks()), ticked(y.0, y.1, log_ticks(y.0, y.1)))
-        .map_err(e)?;
-    ch.configure_mesh()
-        .disable_mesh()
-        .x_label_formatter(&|u| x.label(*u))
-        .y_label_formatter(&|v| log_label(*v))
-        .x_desc(param_label(s))
-        .label_style(("sans-serif", TXT))
-        .axis_desc_style(("sans-serif", TXT))
-        .draw()
-        .map_err(e)?;
-    area.draw(&Text::new("h".to_string(), (6, 4), ("sans-serif", LETTER).into_font().style(FontStyle::Bold)))
-        .map_err(e)?;
+    let axes = Axes {
+        x: ticked(x.lo, x.hi, x.ticks()),
+        y: ticked(y.0, y.1, log_ticks(y.0, y.1)),
+        x_fmt: &|u| x.label(*u),
+        y_fmt: &|v| log_label(*v),
+        x_desc: param_label(s),
+        y_desc: None,
+    };
+    let mut ch = chart(area, "h", "cost: cell-node updates", axes)?;
     marks(&mut ch, s, &x, y)?;
     let pts: Vec<(f64, f64)> = s.rows.iter().zip(&c).map(|(r, c)| (x.at(r.value), *c)).collect();
     ch.draw_series(LineSeries::new(pts.clone(), BLACK.stroke_width(2))).map_err(e)?;
@@ -311,32 +304,21 @@ where
         .rows
         .iter()
         .filter(|r| r.stable)
-        .filter_map(|r| worst(r).map(|(z, _)| (r.cell_node_updates.log10(), z, r)))
+        .filter_map(|r| r.worst_z().map(|(z, _)| (r.cell_node_updates.log10(), z, r)))
         .collect();
     let (a, b) = pts.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), p| (a.min(p.0), b.max(p.0)));
     let (a, b) = if a.is_finite() { (a, b) } else { (0.0, 1.0) };
     let x = (a - 0.12 * (b - a).max(0.5), b + 0.25 * (b - a).max(0.5));
     let ymax = pts.iter().map(|p| p.1).fold(3.0f64, f64::max).min(50.0) * 1.5;
-    let mut ch = ChartBuilder::on(area)
-        .margin_top(12)
-        .margin_right(24)
-        .caption("worst |z| against cost", ("sans-serif", TXT))
-        .x_label_area_size(105)
-        .y_label_area_size(110)
-        .build_cartesian_2d(ticked(x.0, x.1, log_ticks(x.0, x.1)), ticked(0.0, ymax, nice_ticks(0.0, ymax)))
-        .map_err(e)?;
-    ch.configure_mesh()
-        .disable_mesh()
-        .x_label_formatter(&|v| log_label(*v))
-        .y_label_formatter(&|v| tick(*v))
-        .x_desc("cell-node updates")
-        .y_desc("worst |z|")
-        .label_style(("sans-serif", TXT))
-        .axis_desc_style(("sans-serif", TXT))
-        .draw()
-        .map_err(e)?;
-    area.draw(&Text::new("i".to_string(), (6, 4), ("sans-serif", LETTER).into_font().style(FontStyle::Bold)))
-        .map_err(e)?;
+    let axes = Axes {
+        x: ticked(x.0, x.1, log_ticks(x.0, x.1)),
+        y: ticked(0.0, ymax, nice_ticks(0.0, ymax)),
+        x_fmt: &|v| log_label(*v),
+        y_fmt: &|v| tick(*v),
+        x_desc: "cell-node updates".into(),
+        y_desc: Some("worst |z|"),
+    };
+    let mut ch = chart(area, "i", "worst |z| against cost", axes)?;
     for (bnd, c) in [(2.0, RGBColor(236, 236, 236)), (1.0, RGBColor(212, 212, 212))] {
         ch.draw_series(std::iter::once(Rectangle::new([(x.0, 0.0), (x.1, bnd)], c.filled()))).map_err(e)?;
     }

@@ -554,13 +554,14 @@ impl Stage for Render {
         "render"
     }
     fn version(&self) -> u32 {
+        // 35: study panels h and i draw their letter first (SVG element order only)
         // 24: heat maps in viridis / cool-warm about 0, colour bar as tall as the map with its
         // clipping marked, scale bar, limits in the JSON; drift tick decimals; overlap fixes
         // 22-23: study figures redrawn (one panel per key number, z against the setting), every
         // panel's curves also as <panel>.parquet
         // 3: axis ranges from values without error bars, experimental titles, mark labels
         // clear of the legend, flagged points off the line; 4: capless bars on dense curves; 5: tick labels; 6: study plot on log axes; 7: study note; 8: heat maps label x and y separately; 9: heat maps keep the aspect ratio; 10: study plots relative errors of all key numbers with error bars; 11: y range includes points whose bar reaches zero, short study note; 12: shorter study note; 13: linear cost axis inside one decade; 14: drift figures, zero ticks; 15: exp r(d) axis names the statistic; 16: titles name the pressure; 17: drift panels keep their last tick; 18: paper bands, 7 pt text, stacked mark labels; 19: heat maps tick 5 times, shortest labels; 20: paper labels inside, titles name the condition; 21: colour-bar label 7 pt
-        34
+        35
     }
     fn describe(&self) -> &'static str {
         "draw a panel (PNG + SVG) beside its numeric summary JSON"
@@ -568,31 +569,32 @@ impl Stage for Render {
     fn run(&self, ctx: &RunCtx) -> Result<()> {
         let p: RenderParams = ctx.params()?;
         let summary_dir = ctx.input("summary")?;
-        let summary: Value = read_json(&summary_dir.join("panel.json"))?;
+        let mut summary: Value = read_json(&summary_dir.join("panel.json"))?;
         let table = ctx.out_file(&format!("{}.parquet", p.panel));
         match p.kind {
             PanelKind::Study => {
-                crate::figures::render_evidence(&p.panel, p.kind, &summary, ctx.out)?;
-                let s: crate::summary::StudySummary = serde_json::from_value(summary.clone())?;
+                let s: crate::summary::StudySummary = serde_json::from_value(summary.clone()).map_err(|er| {
+                    anyhow::anyhow!("{}: the study summary does not have the StudySummary fields: {er}", p.panel)
+                })?;
+                crate::figures::study::study_figure(&s, ctx.out, &p.panel)?;
                 crate::tables::of_study(&s).write_parquet(&table)?;
             }
             PanelKind::Drift => crate::figures::render_evidence(&p.panel, p.kind, &summary, ctx.out)?,
             _ => {
                 let d = panel_data(&p, &summary, ctx.inputs.get("traj").map(|x| x.as_path()))?;
-                crate::figures::render_panel(&d, ctx.out)?;
+                let plot = crate::figures::plot_of(&d);
+                crate::figures::render_plot(&plot, ctx.out, &d.panel)?;
                 if let Some(t) = crate::tables::of_panel(&d) {
                     t.write_parquet(&table)?;
                 }
                 // a map's colour limits (and how much of the field they clip) beside its numbers
-                if let crate::figures::Plot::Heat(h) = crate::figures::plot_of(&d) {
-                    let (lo, hi, below, above) = crate::figures::heat_limits(&h);
-                    let mut s = summary.clone();
-                    s["colour_limits"] = serde_json::json!({
+                if let crate::figures::Plot::Heat(h) = &plot {
+                    let (lo, hi, below, above) = crate::figures::heat_limits(h);
+                    summary["colour_limits"] = serde_json::json!({
                         "low": crate::summary::sig(lo, 6), "high": crate::summary::sig(hi, 6),
                         "clipped_below": crate::summary::sig(below, 4), "clipped_above": crate::summary::sig(above, 4),
                         "scale": format!("{:?}", h.scale_kind),
                     });
-                    return write_json(&ctx.out_file(&format!("{}.json", p.panel)), &s);
                 }
             }
         }
