@@ -284,6 +284,10 @@ pub struct Panel {
     pub numerics: NumericsOverride,
     /// Which map a coarse-maps panel shows: density, speed, density_percentile, speed_percentile.
     pub map: Option<String>,
+    /// Another panel of the same kind drawn in grey behind this one (a fig. 5 condition over
+    /// the base case of fig. 4).
+    #[serde(default)]
+    pub compare: Option<String>,
     pub caption: String,
 }
 
@@ -315,6 +319,20 @@ pub enum Statistic {
 }
 
 impl Statistic {
+    /// Its symbol on a figure (`r(1 D)`, `d*`, `l_seg`).
+    pub fn symbol(&self) -> String {
+        match self {
+            Statistic::RAt { d, .. } => format!("r({d} D)"),
+            Statistic::RLargest { .. } => "r(largest d)".into(),
+            Statistic::RAll { .. } => "r(d)".into(),
+            Statistic::Crossover { .. } => "d*".into(),
+            Statistic::Segregation { .. } => "l_seg".into(),
+            Statistic::SegregationMinusCrossover { .. } => "l_seg - d*".into(),
+            Statistic::SqPeakContrast { .. } => "S(q) low-q peak".into(),
+            Statistic::SqPeakWavelength { .. } => "S(q) low-q λ".into(),
+            Statistic::ExpKeyNumber { quantity, .. } => quantity.replace('_', " "),
+        }
+    }
     /// The panels it reads.
     pub fn panels(&self) -> Vec<&str> {
         match self {
@@ -559,6 +577,9 @@ pub struct Config {
     pub studies: BTreeMap<String, StudyCfg>,
     #[serde(default)]
     pub sweeps: BTreeMap<String, SweepCfg>,
+    /// The paper's own caption of each figure (`fig4`), printed beside ours by `report`.
+    #[serde(default)]
+    pub paper_captions: BTreeMap<String, String>,
     pub slurm: SlurmCfg,
     #[serde(default)]
     pub presets: BTreeMap<String, toml::Table>,
@@ -898,6 +919,15 @@ pub fn validate(c: &Config, origin: &str) -> Result<()> {
         &format!(">= analysis.wincorr.d_min ({})", a.wincorr.d_min),
         a.wincorr.d_max,
     )?;
+    for fig in c.paper_captions.keys() {
+        let has_panels = c.panels.keys().any(|p| p.len() == fig.len() + 1 && p.starts_with(fig.as_str()));
+        v.check(
+            has_panels,
+            &format!("paper_captions.{fig}"),
+            "a figure with panels (`fig4` for panels fig4a, fig4b, ...)",
+            format!("`{fig}`"),
+        )?;
+    }
     for (name, p) in &c.panels {
         let key = format!("panels.{name}");
         let sim = p.kind.is_simulation();
@@ -942,6 +972,19 @@ pub fn validate(c: &Config, origin: &str) -> Result<()> {
                 &format!("{key}.dataset"),
                 "a dataset of [datasets]",
                 format!("`{ds}`"),
+            )?;
+        }
+        if let Some(other) = &p.compare {
+            let kind = c.panels.get(other).map(|o| o.kind);
+            v.check(
+                kind == Some(p.kind) && other != name,
+                &format!("{key}.compare"),
+                &format!("another panel of kind {:?}", p.kind),
+                match kind {
+                    None => format!("`{other}`, which is not a panel"),
+                    Some(k) if other == name => format!("`{other}` (itself, {k:?})"),
+                    Some(k) => format!("`{other}` of kind {k:?}"),
+                },
             )?;
         }
         if let Some(sizes) = &p.sizes {

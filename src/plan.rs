@@ -132,6 +132,8 @@ pub fn plan(loaded: &Loaded) -> Result<Plan> {
     let memo = loaded.resolve(&c.cache_dir).join("file-hashes");
     let mut g = Graph::new();
     let mut panels = BTreeMap::new();
+    // panel -> its summary node and the render node's inputs
+    let mut summaries: BTreeMap<String, (NodeIx, Vec<(String, NodeIx)>)> = BTreeMap::new();
     let mut unavailable = BTreeMap::new();
     for (name, p) in &c.panels {
         let sim = p.kind.is_simulation();
@@ -270,14 +272,7 @@ pub fn plan(loaded: &Loaded) -> Result<Plan> {
                 inputs.push(("stress".to_string(), node));
             }
             let summary = g.add(format!("exp_panel/{name}"), "exp_panel", ep, inputs)?;
-            let rp = to_value(RenderParams {
-                panel: name.clone(),
-                kind: p.kind,
-                paper: crate::summary::paper_bands(name, &c.claims),
-            })?;
-            let r = g.add(format!("render/{name}"), "render", rp, vec![("summary".to_string(), summary)])?;
-            g.add_target(name.clone(), vec![r]);
-            panels.insert(name.clone(), r);
+            summaries.insert(name.clone(), (summary, vec![("summary".to_string(), summary)]));
             continue;
         }
         let sname = p.scenario.clone().unwrap();
@@ -407,10 +402,27 @@ pub fn plan(loaded: &Loaded) -> Result<Plan> {
         if p.kind == PanelKind::PressureMap {
             rin.push(("traj".into(), inputs[0].1));
         }
+        summaries.insert(name.clone(), (summary, rin));
+    }
+    // render nodes once every summary exists (a panel may be drawn over another's)
+    for (name, (_, mut rin)) in summaries.clone() {
+        let p = &c.panels[&name];
+        // (a compared panel whose data set is missing is left out)
+        let compare = p.compare.as_ref().and_then(|o| summaries.get(o).map(|s| (o.clone(), s.0)));
+        if let Some((_, ix)) = &compare {
+            rin.push(("compare/summary".to_string(), *ix));
+        }
         let rp = to_value(RenderParams {
             panel: name.clone(),
             kind: p.kind,
-            paper: crate::summary::paper_bands(name, &c.claims),
+            paper: crate::summary::paper_bands(&name, &c.claims),
+            compare: compare.map(|c| c.0),
+            symbols: c
+                .claims
+                .iter()
+                .filter(|(_, cl)| cl.panels() == [name.as_str()])
+                .map(|(k, cl)| (k.clone(), cl.statistic.symbol()))
+                .collect(),
         })?;
         let r = g.add(format!("render/{name}"), "render", rp, rin)?;
         g.add_target(name.clone(), vec![r]);
@@ -510,7 +522,13 @@ pub fn plan(loaded: &Loaded) -> Result<Plan> {
         })?;
         let name = format!("study-{sname}");
         let summary = g.add(format!("study/{sname}"), "study", sp, inputs)?;
-        let rp = to_value(RenderParams { panel: name.clone(), kind: PanelKind::Study, paper: vec![] })?;
+        let rp = to_value(RenderParams {
+            panel: name.clone(),
+            kind: PanelKind::Study,
+            paper: vec![],
+            compare: None,
+            symbols: Default::default(),
+        })?;
         let r = g.add(format!("render/{name}"), "render", rp, vec![("summary".to_string(), summary)])?;
         g.add_target(name.clone(), vec![r]);
         studies.insert(name, r);
@@ -579,7 +597,13 @@ pub fn plan(loaded: &Loaded) -> Result<Plan> {
         })?;
         let name = format!("sweep-{swname}");
         let summary = g.add(format!("sweep/{swname}"), "sweep", sp, inputs)?;
-        let rp = to_value(RenderParams { panel: name.clone(), kind: PanelKind::Sweep, paper: vec![] })?;
+        let rp = to_value(RenderParams {
+            panel: name.clone(),
+            kind: PanelKind::Sweep,
+            paper: vec![],
+            compare: None,
+            symbols: Default::default(),
+        })?;
         let r = g.add(format!("render/{name}"), "render_sweep", rp, vec![("summary".to_string(), summary)])?;
         g.add_target(name.clone(), vec![r]);
         studies.insert(name, r);

@@ -309,16 +309,45 @@ pub fn paper_bands(panel: &str, claims: &std::collections::BTreeMap<String, crat
     out
 }
 
+/// A claim's verdict as a figure prints it: `label` = symbol and the paper's value
+/// (`r(1 D) > 0`), `verdict` = reproduced / contradicted / unresolved.
+#[derive(Debug, Clone, PartialEq)]
+pub struct VerdictMark {
+    pub claim: String,
+    pub label: String,
+    pub verdict: String,
+}
+
 /// The figure data of one panel: kind-specific curves and key numbers.
 #[derive(Debug, Clone, PartialEq)]
 pub enum Figure {
-    Gr { curves: GrCurves, keys: GrKeys, too_few_cells: bool },
-    Wincorr { curves: WincorrCurves, keys: WincorrKeys },
-    Sq { curves: SqCurves },
-    PressureMap { map: MapField },
-    GlobalDensitySpeed { curves: GlobalCurves },
-    CoarseMaps { curves: CoarseCurves },
-    StressMap { curves: StressMapCurves },
+    Gr {
+        curves: GrCurves,
+        keys: GrKeys,
+        too_few_cells: bool,
+    },
+    /// `seeds`: r(d) of each replicate on the same windows (NaN where a seed has none; empty
+    /// for an experiment, whose error is over frames).
+    Wincorr {
+        curves: WincorrCurves,
+        keys: WincorrKeys,
+        seeds: Vec<Vec<f64>>,
+    },
+    Sq {
+        curves: SqCurves,
+    },
+    PressureMap {
+        map: MapField,
+    },
+    GlobalDensitySpeed {
+        curves: GlobalCurves,
+    },
+    CoarseMaps {
+        curves: CoarseCurves,
+    },
+    StressMap {
+        curves: StressMapCurves,
+    },
 }
 
 /// What every panel figure gets: its name, preset, source and typed data.
@@ -332,6 +361,10 @@ pub struct PanelData {
     /// The paper's values drawn beside ours (checked panels).
     pub paper: Vec<PaperBand>,
     pub figure: Figure,
+    /// The verdicts of the claims this panel decides alone.
+    pub verdicts: Vec<VerdictMark>,
+    /// A panel of the same kind drawn in grey behind this one (paper.toml `compare`).
+    pub compare: Option<Box<PanelData>>,
 }
 
 /// The key numbers a speed-accuracy study compares between settings.

@@ -127,13 +127,19 @@ pub fn of_panel(d: &PanelData) -> Option<Table> {
             .f64("g_cross", &c.g_hl)
             .f64("g_cross_sem", &c.g_hl_sem)
             .drop_empty(),
-        Figure::Wincorr { curves: c, .. } => Table::new()
-            .f64("window_over_d", &c.d)
-            .f64("r", &c.r)
-            .f64("r_sem", &c.r_sem)
-            .with("enough_windows", Col::Bool(c.enough_windows.clone()))
-            .with("n_windows", Col::U64(c.n_windows.iter().map(|&n| n as u64).collect()))
-            .drop_empty(),
+        Figure::Wincorr { curves: c, seeds, .. } => {
+            let mut t = Table::new()
+                .f64("window_over_d", &c.d)
+                .f64("r", &c.r)
+                .f64("r_sem", &c.r_sem)
+                .with("enough_windows", Col::Bool(c.enough_windows.clone()))
+                .with("n_windows", Col::U64(c.n_windows.iter().map(|&n| n as u64).collect()));
+            // one column per replicate: r_seed1, r_seed2, ... (in the order the panel lists them)
+            for (k, r) in seeds.iter().enumerate() {
+                t = t.f64(&format!("r_seed{}", k + 1), r);
+            }
+            t.drop_empty()
+        }
         Figure::Sq { curves } => {
             let (mut l, mut q, mut s, mut e) = (vec![], vec![], vec![], vec![]);
             for z in &curves.sizes {

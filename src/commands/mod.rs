@@ -38,7 +38,7 @@ pub(crate) fn store_of(l: &Loaded) -> Store {
 fn export(store: &Store, panel: &str, figures: &Path, key: &crate::pipeline::CacheKey) -> Result<Vec<PathBuf>> {
     let dir = store.out_dir(key);
     let mut out = Vec::new();
-    for ext in ["png", "svg", "json", "parquet"] {
+    for ext in ["png", "svg", "pdf", "json", "parquet"] {
         let src = dir.join(format!("{panel}.{ext}"));
         if !src.exists() {
             continue;

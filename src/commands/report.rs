@@ -134,7 +134,7 @@ fn verdict_class(v: &str) -> &'static str {
 const STYLE: &str = "body{font-family:'DejaVu Sans',sans-serif;max-width:1100px;margin:2em auto;padding:0 1em;color:#222;line-height:1.4}
 table{border-collapse:collapse;margin:1em 0;font-size:0.9em}td,th{border:1px solid #ccc;padding:4px 8px;vertical-align:top;text-align:left}
 th{background:#f3f3f3}.ok{color:#007a4d;font-weight:bold}.bad{color:#b00020;font-weight:bold}.open{color:#a05a00;font-weight:bold}
-img{max-width:100%;border:1px solid #ddd}figure{margin:1.5em 0}figcaption{font-size:0.9em;color:#444}code{background:#f6f6f6;padding:0 3px}";
+img{max-width:100%;border:1px solid #ddd}figure{margin:1.5em 0}figcaption{font-size:0.9em;color:#444}.captions{display:flex;gap:1.5em}.captions>div{flex:1}code{background:#f6f6f6;padding:0 3px}";
 
 /// Key numbers of one panel's exported summary as table rows.
 fn key_rows(panel: &str, v: &Value) -> String {
@@ -145,6 +145,19 @@ fn key_rows(panel: &str, v: &Value) -> String {
                 continue;
             }
             let fmt = |x: &Value| x.as_f64().map(|f| format!("{f:.3}")).unwrap_or_else(|| "none".into());
+            if n.get("d").is_some() {
+                // r at one window (r_small, r_large): the window names the number
+                let _ = write!(
+                    s,
+                    "<tr><td>{panel}</td><td>{} = r({} D)</td><td>{} ± {}</td><td></td><td>SEM over {}</td></tr>",
+                    esc(k),
+                    n["d"],
+                    fmt(&n["r"]),
+                    fmt(&n["err"]),
+                    if v["source"]["kind"] == "experiment" { "frames" } else { "seeds" }
+                );
+                continue;
+            }
             let per = n["per_replicate"].as_array().map(|a| a.len()).unwrap_or(0);
             let have = n["per_replicate"].as_array().map(|a| a.iter().filter(|x| !x.is_null()).count()).unwrap_or(0);
             let seeds = if per > 0 { format!("{have} of {per} runs have it") } else { "pooled".into() };
@@ -178,7 +191,7 @@ fn source_line(v: &Value) -> String {
             frames.push(format!(
                 "{} from t = {}: {} of {} frames",
                 r["role"].as_str().unwrap_or("?"),
-                r["t_start"],
+                r["t_start"].as_f64().map_or("?".to_string(), |t| crate::summary::sig(t, 4).to_string()),
                 r["frames_used"],
                 r["frames"]
             ));
@@ -268,6 +281,12 @@ pub fn report(cfg: &ConfigArgs, jobs: usize) -> Result<i32> {
     for (fig, &node) in &p.composites {
         write!(h, "<h2>Figure {}</h2>", fig.trim_start_matches("fig"))?;
         write!(h, "<figure><img src=\"{fig}.png\" alt=\"{fig}\"><figcaption>")?;
+        if dir.join(format!("{fig}.pdf")).exists() {
+            write!(h, "<a href=\"{fig}.pdf\">PDF</a> · <a href=\"{fig}.svg\">SVG</a><br>")?;
+        }
+        if let Some(pc) = c.paper_captions.get(fig) {
+            write!(h, "<div class=\"captions\"><div><b>The paper's caption.</b> {}</div><div><b>Ours.</b> ", esc(pc))?;
+        }
         let mut keys = String::new();
         let mut sources = String::new();
         for (name, panel) in c.panels.iter().filter(|(n, _)| n.starts_with(fig.as_str()) && n.len() == fig.len() + 1) {
@@ -278,6 +297,9 @@ pub fn report(cfg: &ConfigArgs, jobs: usize) -> Result<i32> {
                 keys.push_str(&key_rows(name, &v));
                 write!(sources, "<li><b>{name}</b>: {}</li>", source_line(&v))?;
             }
+        }
+        if c.paper_captions.contains_key(fig) {
+            h.push_str("</div></div>");
         }
         let key = key_of(node);
         write!(

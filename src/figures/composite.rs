@@ -3,9 +3,10 @@
 //! at its own 1000 x 760 px, and the panel captions printed below. At 2000 px for 17.8 cm the
 //! text of the panels is 7.3-7.7 pt at final size; at 1000 px for 8.6 cm, 7.1-7.5 pt.
 
+use super::FAMILY;
 use super::{plot_of, png_and_svg, H, W};
 use crate::summary::PanelData;
-use anyhow::{anyhow, Result};
+use anyhow::{anyhow, Context, Result};
 use plotters::coord::Shift;
 use plotters::prelude::*;
 use std::path::Path;
@@ -73,6 +74,9 @@ fn caption_lines(c: &Composite, px_width: u32) -> Vec<String> {
     for p in &c.panels {
         text.push_str(&format!("({}) {} ", p.letter, p.caption));
     }
+    if c.panels.iter().any(|p| !p.data.verdicts.is_empty()) {
+        text.push_str(super::VERDICT_KEY);
+    }
     wrap(&text, per_line.saturating_sub(4))
 }
 
@@ -92,7 +96,7 @@ where
     root.fill(&WHITE).map_err(e)?;
     let (w, _, cols) = size(c);
     let title = format!("Figure {} (episcale, preset {})", c.figure.trim_start_matches("fig"), c.preset);
-    root.draw(&Text::new(title, (20, 12), ("sans-serif", 38).into_font().style(FontStyle::Bold))).map_err(e)?;
+    root.draw(&Text::new(title, (20, 12), (FAMILY, 38).into_font().style(FontStyle::Bold))).map_err(e)?;
     for (k, p) in c.panels.iter().enumerate() {
         let (col, row) = ((k % cols) as i32, (k / cols) as i32);
         let (x0, y0) = (col * W as i32, HEADER as i32 + row * H as i32);
@@ -106,24 +110,24 @@ where
         let t = t.strip_suffix(&format!(" ({})", c.preset)).unwrap_or(t);
         plot.set_title(t.to_string());
         plot.draw(&area, svg)?;
-        area.draw(&Text::new(
-            p.letter.clone(),
-            (10, 4),
-            ("sans-serif", LETTER_FONT).into_font().style(FontStyle::Bold),
-        ))
-        .map_err(e)?;
+        area.draw(&Text::new(p.letter.clone(), (10, 4), (FAMILY, LETTER_FONT).into_font().style(FontStyle::Bold)))
+            .map_err(e)?;
     }
     let rows = c.panels.len().div_ceil(cols) as i32;
     let top = HEADER as i32 + rows * H as i32 + 20;
     for (i, line) in caption_lines(c, w).iter().enumerate() {
-        root.draw(&Text::new(line.clone(), (24, top + i as i32 * LINE as i32), ("sans-serif", CAPTION_FONT)))
-            .map_err(e)?;
+        root.draw(&Text::new(line.clone(), (24, top + i as i32 * LINE as i32), (FAMILY, CAPTION_FONT))).map_err(e)?;
     }
     Ok(())
 }
 
-/// Render `<out>/<stem>.png` and `.svg`.
+/// Render `<out>/<stem>.png`, `.svg` and `.pdf` (the PDF made from the SVG, at the printed
+/// width).
 pub fn render(c: &Composite, out: &Path, stem: &str) -> Result<()> {
     let (w, h, _) = size(c);
-    png_and_svg(out, stem, (w, h), |a| draw(a, c, false), |a| draw(a, c, true))
+    let svg = png_and_svg(out, stem, (w, h), |a| draw(a, c, false), |a| draw(a, c, true))?;
+    let pdf = super::pdf_of_svg(&svg, w, width_cm(c.panels.len()))
+        .with_context(|| format!("converting {stem}.svg to PDF"))?;
+    let pdf_path = out.join(format!("{stem}.pdf"));
+    std::fs::write(&pdf_path, pdf).with_context(|| format!("writing {}", pdf_path.display()))
 }

@@ -2,6 +2,7 @@
 //! against time (one thin line per run, coloured by its start), with each run's stationary
 //! start dashed in its colour. Seven small panels and a key, 2 columns.
 
+use super::FAMILY;
 use super::{finite_range, tick, PALETTE};
 use anyhow::{anyhow, Result};
 use plotters::coord::Shift;
@@ -59,8 +60,8 @@ where
                 .disable_mesh()
                 .x_desc("t (tau after relaxation)")
                 .y_desc(label)
-                .label_style(("sans-serif", FONT))
-                .axis_desc_style(("sans-serif", FONT))
+                .label_style((FAMILY, FONT))
+                .axis_desc_style((FAMILY, FONT))
                 .x_labels(5)
                 .y_labels(5)
                 .x_label_formatter(&|v| tick(*v))
@@ -114,8 +115,7 @@ where
         _ => (title.clone(), String::new()),
     };
     for (k, line) in [first, second].into_iter().enumerate() {
-        top.draw(&Text::new(line, (20, 10 + 42 * k as i32), ("sans-serif", 32).into_font()))
-            .map_err(|e| anyhow!("{e:?}"))?;
+        top.draw(&Text::new(line, (20, 10 + 42 * k as i32), (FAMILY, 32).into_font())).map_err(|e| anyhow!("{e:?}"))?;
     }
     let cells = body.split_evenly((4, 2));
     let specs: [(&str, String, bool); 7] = [
@@ -138,7 +138,7 @@ where
     for st in &starts {
         let c = colour_of(st);
         k.draw(&PathElement::new(vec![(30, y + 14), (90, y + 14)], c.stroke_width(4))).map_err(|e| anyhow!("{e:?}"))?;
-        k.draw(&Text::new(format!("{st} start"), (105, y), ("sans-serif", FONT).into_font()))
+        k.draw(&Text::new(format!("{st} start"), (105, y), (FAMILY, FONT).into_font()))
             .map_err(|e| anyhow!("{e:?}"))?;
         y += 40;
     }
@@ -157,7 +157,7 @@ where
             None => "-",
         };
         let txt = format!("{name}: {} ({agree})", per.join(" / "));
-        k.draw(&Text::new(txt, (30, y), ("sans-serif", FONT - 4).into_font())).map_err(|e| anyhow!("{e:?}"))?;
+        k.draw(&Text::new(txt, (30, y), (FAMILY, FONT - 4).into_font())).map_err(|e| anyhow!("{e:?}"))?;
         y += 34;
     }
     y += 10;
@@ -167,7 +167,7 @@ where
         "faint line: run failed its drift test".to_string(),
         "block means over analysis.stationarity.block".to_string(),
     ] {
-        k.draw(&Text::new(line, (30, y), ("sans-serif", FONT).into_font())).map_err(|e| anyhow!("{e:?}"))?;
+        k.draw(&Text::new(line, (30, y), (FAMILY, FONT).into_font())).map_err(|e| anyhow!("{e:?}"))?;
         y += 40;
     }
     Ok(())
@@ -175,5 +175,5 @@ where
 
 /// Render the drift figure of a panel summary to `<out>/<stem>.png` and `.svg`.
 pub fn drift_figure(s: &Value, out: &Path, stem: &str) -> Result<()> {
-    super::png_and_svg(out, stem, (FW, FH), |a| draw(a, s), |a| draw(a, s))
+    super::png_and_svg(out, stem, (FW, FH), |a| draw(a, s), |a| draw(a, s)).map(|_| ())
 }

@@ -16,12 +16,16 @@ pub mod drift;
 pub mod sweep;
 
 static FONT: &[u8] = include_bytes!("../../assets/fonts/DejaVuSans.ttf");
+/// The font family every text names: the bundled font by name (so an SVG or the PDF made from
+/// it asks for the font the PNG was drawn with), a generic fallback after it. Plotters looks
+/// fonts up by this exact string, under which [`register_fonts`] registers the bytes.
+pub(crate) const FAMILY: &str = "DejaVu Sans, sans-serif";
 
 pub(crate) fn register_fonts() {
     static ONCE: std::sync::Once = std::sync::Once::new();
     ONCE.call_once(|| {
         for style in [FontStyle::Normal, FontStyle::Bold, FontStyle::Italic] {
-            if plotters::style::register_font("sans-serif", style, FONT).is_err() {
+            if plotters::style::register_font(FAMILY, style, FONT).is_err() {
                 panic!("the bundled DejaVu Sans font did not load");
             }
         }
@@ -57,7 +61,79 @@ pub struct Series {
     pub xerr: Vec<f64>,
     /// Points drawn hollow (e.g. too few windows): not data to trust.
     pub hollow: Vec<bool>,
+    /// A dashed line (a compared panel's curve).
+    pub dashed: bool,
     pub color: RGBColor,
+}
+
+/// Height of a hand-drawn title, a header row, the gap between two header entries (px).
+const TITLE_H: i32 = 48;
+const VERDICT_LINE: i32 = 40;
+const VERDICT_GAP: f64 = 40.0;
+
+/// Width (px) of a text of `FONT_TICK`, estimated as the overlap test does (0.62 em a glyph).
+fn text_width(t: &str) -> f64 {
+    t.chars().count() as f64 * 0.62 * FONT_TICK as f64 * 0.806
+}
+
+/// Header entries packed into rows of at most `width` px, with each one's width.
+fn header_rows(entries: &[(String, RGBColor)], width: f64) -> Vec<Vec<(&(String, RGBColor), f64)>> {
+    let mut rows: Vec<Vec<(&(String, RGBColor), f64)>> = Vec::new();
+    let mut used = 0.0;
+    for e in entries {
+        let w = text_width(&e.0);
+        match rows.last_mut() {
+            Some(row) if used + VERDICT_GAP + w <= width => {
+                row.push((e, w));
+                used += VERDICT_GAP + w;
+            }
+            _ => {
+                rows.push(vec![(e, w)]);
+                used = w;
+            }
+        }
+    }
+    rows
+}
+
+/// A verdict as printed: a mark that needs no colour (✓ reproduced, ✗ contradicted, ?
+/// unresolved; [`VERDICT_KEY`] says so in a composite's caption) and the claim.
+fn verdict_text(m: &crate::summary::VerdictMark) -> String {
+    let mark = match m.verdict.as_str() {
+        "reproduced" => "✓",
+        "contradicted" => "✗",
+        _ => "?",
+    };
+    format!("{mark} {}", m.label)
+}
+
+/// What the marks under a panel's title mean.
+pub const VERDICT_KEY: &str =
+    "Under a panel's title: the claims it decides, ✓ reproduced, ? unresolved, ✗ contradicted (the report gives each interval).";
+
+/// The colour of a panel's notes (flags, what is missing).
+const NOTE: RGBColor = RGBColor(170, 30, 30);
+
+/// Green for reproduced, vermillion for contradicted, grey for unresolved (Okabe-Ito).
+fn verdict_colour(verdict: &str) -> RGBColor {
+    match verdict {
+        "reproduced" => RGBColor(0, 140, 100),
+        "contradicted" => PALETTE[1],
+        _ => RGBColor(110, 110, 110),
+    }
+}
+
+impl Series {
+    fn is_hollow(&self, i: usize) -> bool {
+        self.hollow.get(i).copied().unwrap_or(false)
+    }
+}
+
+/// A curve's colour greyed (60 % towards mid grey): its excluded points (too few windows),
+/// drawn hollow, still tell which curve they belong to.
+fn greyed(c: RGBColor) -> RGBColor {
+    let g = |v: u8| (0.4 * v as f64 + 0.6 * 160.0).round() as u8;
+    RGBColor(g(c.0), g(c.1), g(c.2))
 }
 
 /// A line plot: axes, curves with error bars, reference lines and marks.
@@ -77,6 +153,11 @@ pub struct LinePlot {
     pub legend: SeriesLabelPosition,
     /// The paper's values: grey bands across the plot with a dotted line and a label.
     pub paper: Vec<crate::summary::PaperBand>,
+    /// Curves drawn thin and light behind the series, without bars or legend (each seed
+    /// behind the mean over seeds).
+    pub behind: Vec<Series>,
+    /// The panel's verdicts, printed under the title.
+    pub verdicts: Vec<crate::summary::VerdictMark>,
 }
 
 pub(crate) fn finite_range(vals: impl Iterator<Item = f64>, log: bool) -> (f64, f64) {
@@ -152,16 +233,70 @@ where
     let ys = p
         .series
         .iter()
+        .chain(&p.behind)
         .flat_map(|s| {
-            (0..s.y.len()).flat_map(|i| {
+            // excluded (hollow) points do not set the range: they are drawn only where they fall
+            // inside the one the trusted points span
+            (0..s.y.len()).filter(|&i| !s.is_hollow(i)).flat_map(|i| {
                 let (y, e) = (s.y[i], s.err.get(i).copied().filter(|e| e.is_finite()).unwrap_or(0.0).max(0.0));
                 [y, y - e.min(y.abs() * 10.0 + 10.0), y + e]
             })
         })
         .chain(p.h_line);
     let (y0, y1) = from_zero(ys.filter(|v| v.is_finite()).collect(), p.log_y);
+    // headroom for a legend at the top, so that it covers no curve
+    let (y0, y1) = match (&p.legend, p.log_y) {
+        (SeriesLabelPosition::UpperLeft | SeriesLabelPosition::UpperRight, false) => (y0, y1 + 0.25 * (y1 - y0)),
+        (SeriesLabelPosition::UpperLeft | SeriesLabelPosition::UpperRight, true) => (y0, y1 * (y1 / y0).powf(0.25)),
+        _ => (y0, y1),
+    };
+    // excluded points outside the trusted range are not drawn; the header says how many
+    let off_scale: usize = p
+        .series
+        .iter()
+        .map(|s| {
+            (0..s.x.len())
+                .filter(|&i| s.is_hollow(i) && s.x[i].is_finite() && s.y[i].is_finite() && !(y0..=y1).contains(&s.y[i]))
+                .count()
+        })
+        .sum();
+    // the header under the title: the panel's verdicts, then its notes (outside the data)
+    let mut header: Vec<(String, RGBColor)> =
+        p.verdicts.iter().map(|m| (verdict_text(m), verdict_colour(&m.verdict))).collect();
+    for part in p.note.iter().flat_map(|n| n.split("; ")) {
+        header.push((part.to_string(), NOTE));
+    }
+    match off_scale {
+        0 => {}
+        1 => header.push(("1 point off scale".into(), NOTE)),
+        k => header.push((format!("{k} points off scale"), NOTE)),
+    }
     let mut b = ChartBuilder::on(root);
-    b.margin(24).x_label_area_size(100).y_label_area_size(150).caption(&p.title, ("sans-serif", FONT_TITLE));
+    b.margin(24).x_label_area_size(100).y_label_area_size(150);
+    // the header rows stay right of the y-label column (its rotated label can reach up to them)
+    let (vx0, vx1) = (24.0 + 150.0, root.dim_in_pixel().0 as f64 - 24.0);
+    let rows = header_rows(&header, vx1 - vx0);
+    if rows.is_empty() {
+        b.caption(&p.title, (FAMILY, FONT_TITLE));
+    } else {
+        // the title, then the header's rows below it
+        use plotters::style::text_anchor::{HPos, Pos, VPos};
+        let w = root.dim_in_pixel().0 as i32;
+        let top = Pos::new(HPos::Center, VPos::Top);
+        root.draw(&Text::new(p.title.clone(), (w / 2, 24), (FAMILY, FONT_TITLE).into_font().color(&BLACK).pos(top)))
+            .map_err(|e| anyhow!("{e:?}"))?;
+        for (k, row) in rows.iter().enumerate() {
+            let y = 24 + TITLE_H + k as i32 * VERDICT_LINE;
+            let total: f64 = row.iter().map(|(_, w)| w).sum::<f64>() + VERDICT_GAP * (row.len() - 1) as f64;
+            let mut x = (vx0 + vx1) / 2.0 - total / 2.0;
+            for ((text, colour), width) in row {
+                let style = (FAMILY, FONT_TICK).into_font().color(colour);
+                root.draw(&Text::new(text.clone(), (x as i32, y), style)).map_err(|e| anyhow!("{e:?}"))?;
+                x += width + VERDICT_GAP;
+            }
+        }
+        b.margin_top(24 + TITLE_H as u32 + rows.len() as u32 * VERDICT_LINE as u32);
+    }
     macro_rules! body {
         ($chart:expr) => {{
             let mut chart = $chart;
@@ -170,8 +305,8 @@ where
                 .disable_mesh()
                 .x_desc(&p.x_label)
                 .y_desc(&p.y_label)
-                .label_style(("sans-serif", FONT_TICK))
-                .axis_desc_style(("sans-serif", FONT_AXIS))
+                .label_style((FAMILY, FONT_TICK))
+                .axis_desc_style((FAMILY, FONT_AXIS))
                 .x_labels(6)
                 .y_labels(6)
                 .x_label_formatter(&|v| tick(*v))
@@ -194,14 +329,14 @@ where
                     .map_err(|e| anyhow!("{e:?}"))?;
                 // the label on the band, below the legend's row; left of the line in the right
                 // part of the plot, so that it stays inside
-                let ly = if p.log_y { y0 * (y1 / y0).powf(0.8) } else { y0 + 0.8 * (y1 - y0) };
+                let ly = if p.log_y { y0 * (y1 / y0).powf(0.62) } else { y0 + 0.62 * (y1 - y0) };
                 let fx = if p.log_x { (b.at / x0).ln() / (x1 / x0).ln() } else { (b.at - x0) / (x1 - x0) };
                 let (text, h) = if fx > 0.6 {
                     (format!("{} ", b.label), plotters::style::text_anchor::HPos::Right)
                 } else {
                     (format!(" {}", b.label), plotters::style::text_anchor::HPos::Left)
                 };
-                let style = ("sans-serif", FONT_TICK)
+                let style = (FAMILY, FONT_TICK)
                     .into_font()
                     .color(&grey)
                     .pos(plotters::style::text_anchor::Pos::new(h, plotters::style::text_anchor::VPos::Top));
@@ -224,24 +359,41 @@ where
                 } else {
                     (label.clone(), plotters::style::text_anchor::HPos::Left)
                 };
-                let style = ("sans-serif", FONT_TICK)
+                let style = (FAMILY, FONT_TICK)
                     .into_font()
                     .color(&BLACK)
                     .pos(plotters::style::text_anchor::Pos::new(h, plotters::style::text_anchor::VPos::Top));
                 chart.draw_series(std::iter::once(Text::new(text, (*x, ly), style))).map_err(|e| anyhow!("{e:?}"))?;
             }
+            for s in &p.behind {
+                let pts: Vec<(f64, f64)> = (0..s.x.len())
+                    .filter(|&i| s.x[i].is_finite() && s.y[i].is_finite() && !s.is_hollow(i))
+                    .map(|i| (s.x[i], s.y[i]))
+                    .collect();
+                chart
+                    .draw_series(LineSeries::new(pts, s.color.mix(0.35).stroke_width(2)))
+                    .map_err(|e| anyhow!("{e:?}"))?;
+            }
             for s in &p.series {
                 let c = s.color;
                 // the line joins trusted points only; hollow (flagged) points stand alone
                 let pts: Vec<(f64, f64)> = (0..s.x.len())
-                    .filter(|&i| s.x[i].is_finite() && s.y[i].is_finite() && !s.hollow.get(i).copied().unwrap_or(false))
+                    .filter(|&i| s.x[i].is_finite() && s.y[i].is_finite() && !s.is_hollow(i))
                     .map(|i| (s.x[i], s.y[i]))
                     .collect();
-                chart
-                    .draw_series(LineSeries::new(pts.clone(), c.stroke_width(3)))
-                    .map_err(|e| anyhow!("{e:?}"))?
-                    .label(s.name.clone())
-                    .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 30, y)], c.stroke_width(4)));
+                if s.dashed {
+                    chart
+                        .draw_series(DashedLineSeries::new(pts.clone(), 14, 8, c.stroke_width(3)))
+                        .map_err(|e| anyhow!("{e:?}"))?
+                        .label(s.name.clone())
+                        .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 30, y)], c.stroke_width(2)));
+                } else {
+                    chart
+                        .draw_series(LineSeries::new(pts.clone(), c.stroke_width(3)))
+                        .map_err(|e| anyhow!("{e:?}"))?
+                        .label(s.name.clone())
+                        .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 30, y)], c.stroke_width(4)));
+                }
                 // dense curves: bars without caps, so that they read as a band
                 let cap = if s.x.len() > 60 { 0 } else { 12 };
                 for i in 0..s.x.len() {
@@ -249,6 +401,13 @@ where
                     if !(x.is_finite() && y.is_finite()) {
                         continue;
                     }
+                    let hollow = s.is_hollow(i);
+                    if hollow && !(y0..=y1).contains(&y) {
+                        continue;
+                    }
+                    // excluded points greyed, their bars cut at the axis
+                    let c = if hollow { greyed(c) } else { c };
+                    let clip = |v: f64| if hollow { v.clamp(y0, y1) } else { v };
                     let xe = s.xerr.get(i).copied().unwrap_or(f64::NAN);
                     if xe.is_finite() && xe > 0.0 {
                         chart
@@ -268,15 +427,14 @@ where
                         chart
                             .draw_series(std::iter::once(ErrorBar::new_vertical(
                                 x,
-                                lo,
+                                clip(lo),
                                 y,
-                                y + e,
+                                clip(y + e),
                                 c.stroke_width(2),
                                 cap,
                             )))
                             .map_err(|e| anyhow!("{e:?}"))?;
                     }
-                    let hollow = s.hollow.get(i).copied().unwrap_or(false);
                     let style = if hollow { c.stroke_width(2) } else { c.filled() };
                     if s.x.len() <= 60 || hollow {
                         chart
@@ -287,28 +445,13 @@ where
             }
             chart
                 .configure_series_labels()
+                .legend_area_size(46)
                 .background_style(WHITE.mix(0.85))
                 .border_style(BLACK)
-                .label_font(("sans-serif", FONT_TICK))
+                .label_font((FAMILY, FONT_TICK))
                 .position(p.legend.clone())
                 .draw()
                 .map_err(|e| anyhow!("{e:?}"))?;
-            if let Some(n) = &p.note {
-                // inside the plot, bottom left, one line per `; ` part (a composite's panel is
-                // narrower than the note on one line)
-                let (xr, yr) = chart.plotting_area().get_pixel_range();
-                let base = root.get_base_pixel();
-                let lines: Vec<&str> = n.split("; ").collect();
-                for (k, line) in lines.iter().enumerate() {
-                    let y = yr.end - base.1 - 14 - (lines.len() - k) as i32 * (FONT_TICK as i32 + 6);
-                    root.draw(&Text::new(
-                        line.to_string(),
-                        (xr.start - base.0 + 14, y),
-                        ("sans-serif", FONT_TICK).into_font().color(&RED),
-                    ))
-                    .map_err(|e| anyhow!("{e:?}"))?;
-                }
-            }
         }};
     }
     match (p.log_x, p.log_y) {
@@ -323,14 +466,14 @@ where
 }
 
 /// Draw a figure of `size` px to `<out>/<stem>.png` and `<out>/<stem>.svg` (one closure per
-/// backend: plotters' backends are distinct types).
+/// backend: plotters' backends are distinct types); returns the SVG's text.
 pub(crate) fn png_and_svg(
     out: &Path,
     stem: &str,
     size: (u32, u32),
     png: impl FnOnce(&DrawingArea<BitMapBackend, Shift>) -> Result<()>,
     svg: impl FnOnce(&DrawingArea<SVGBackend, Shift>) -> Result<()>,
-) -> Result<()> {
+) -> Result<String> {
     register_fonts();
     // present once, after everything is drawn: an SVG backend writes its file on present and
     // drops what comes after (a composite draws many plots into one backend)
@@ -353,14 +496,94 @@ pub(crate) fn png_and_svg(
     enc.write_header()
         .and_then(|mut w| w.write_image_data(&rgb))
         .map_err(|e| anyhow!("writing {}: {e}", png_path.display()))?;
-    let a = SVGBackend::new(&svg_path, size).into_drawing_area();
-    svg(&a)?;
-    a.present().map_err(|e| anyhow!("{e:?}"))
+    let mut text = String::new();
+    {
+        let a = SVGBackend::with_string(&mut text, size).into_drawing_area();
+        svg(&a)?;
+        a.present().map_err(|e| anyhow!("{e:?}"))?;
+    }
+    std::fs::write(&svg_path, &text).with_context(|| format!("writing {}", svg_path.display()))?;
+    Ok(text)
+}
+
+/// A one-page PDF of `svg` (drawn `width_px` wide) printed `width_cm` wide: vector paths, the
+/// text kept as text in the bundled font, embedded as a subset (no system font is looked up).
+pub(crate) fn pdf_of_svg(svg: &str, width_px: u32, width_cm: f64) -> Result<Vec<u8>> {
+    use svg2pdf::usvg;
+    let mut opt = usvg::Options { font_family: "DejaVu Sans".into(), ..Default::default() };
+    opt.fontdb_mut().load_font_data(FONT.to_vec());
+    let tree = usvg::Tree::from_str(svg, &opt)?;
+    // px per inch at the printed width: the page is then `width_cm` wide
+    let page = svg2pdf::PageOptions { dpi: (width_px as f64 / (width_cm / 2.54)) as f32 };
+    let pdf = svg2pdf::to_pdf(&tree, svg2pdf::ConversionOptions::default(), page).map_err(|e| anyhow!("{e}"))?;
+    Ok(canonical_pdf(pdf))
+}
+
+/// The PDF with the entries of its resource dictionaries in name order. svg2pdf lists a page's
+/// resources (`/xo12 32 0 R` lines) in hash-map order, so the same SVG gave different bytes from
+/// run to run; a dictionary's order carries no meaning in PDF, and sorting a run of such lines
+/// in place keeps every byte offset of the cross-reference table valid. Streams (fonts, page
+/// content) are skipped by their `/Length`.
+fn canonical_pdf(mut pdf: Vec<u8>) -> Vec<u8> {
+    let find = |hay: &[u8], pat: &[u8], from: usize| {
+        hay.get(from..).and_then(|h| h.windows(pat.len()).position(|w| w == pat)).map(|i| i + from)
+    };
+    let mut at = 0;
+    while at < pdf.len() {
+        // the text up to the next stream, then the stream's bytes are jumped over
+        let (end, skip_to) = match find(&pdf, b">>\nstream\n", at) {
+            Some(i) => {
+                let dict_start = pdf[..i].windows(5).rposition(|w| w == b" obj\n").unwrap_or(at).max(at);
+                let len = String::from_utf8_lossy(&pdf[dict_start..i])
+                    .split("/Length ")
+                    .nth(1)
+                    .and_then(|t| t.split_whitespace().next().and_then(|n| n.parse::<usize>().ok()));
+                let body = i + ">>\nstream\n".len();
+                (i, len.map_or(pdf.len(), |n| body + n))
+            }
+            None => (pdf.len(), pdf.len()),
+        };
+        sort_reference_runs(&mut pdf[at..end]);
+        at = skip_to;
+    }
+    pdf
+}
+
+/// Sort each run of consecutive lines of the form `  /name N 0 R` in place.
+fn sort_reference_runs(text: &mut [u8]) {
+    let is_ref = |l: &[u8]| {
+        let t = String::from_utf8_lossy(l);
+        let w: Vec<&str> = t.split_whitespace().collect();
+        w.len() == 4 && w[0].starts_with('/') && w[1].parse::<u64>().is_ok() && w[2] == "0" && w[3] == "R"
+    };
+    let mut lines: Vec<(usize, usize)> = Vec::new(); // (start, end) without the newline
+    let mut s = 0;
+    for (i, &b) in text.iter().enumerate() {
+        if b == b'\n' {
+            lines.push((s, i));
+            s = i + 1;
+        }
+    }
+    let mut k = 0;
+    while k < lines.len() {
+        let mut j = k;
+        while j < lines.len() && is_ref(&text[lines[j].0..lines[j].1]) {
+            j += 1;
+        }
+        if j > k + 1 {
+            let (from, to) = (lines[k].0, lines[j - 1].1);
+            let mut run: Vec<Vec<u8>> = lines[k..j].iter().map(|&(a, b)| text[a..b].to_vec()).collect();
+            run.sort();
+            let joined = run.join(&b'\n');
+            text[from..to].copy_from_slice(&joined);
+        }
+        k = j.max(k + 1);
+    }
 }
 
 /// Render a line plot to `<out>/<stem>.png` and `.svg`.
 pub fn line_plot(p: &LinePlot, out: &Path, stem: &str) -> Result<()> {
-    png_and_svg(out, stem, (W, H), |a| draw_lines(a, p), |a| draw_lines(a, p))
+    png_and_svg(out, stem, (W, H), |a| draw_lines(a, p), |a| draw_lines(a, p)).map(|_| ())
 }
 
 /// A heat map of an L x L field with outlines and a colour bar.
@@ -519,7 +742,7 @@ where
         .margin(20)
         .x_label_area_size(100)
         .y_label_area_size(150)
-        .caption(&h.title, ("sans-serif", FONT_TITLE))
+        .caption(&h.title, (FAMILY, FONT_TITLE))
         .build_cartesian_2d(0.0..ex, 0.0..ey)
         .map_err(er)?;
     chart
@@ -527,8 +750,8 @@ where
         .disable_mesh()
         .x_desc(format!("x {}", h.axis_label))
         .y_desc(format!("y {}", h.axis_label))
-        .label_style(("sans-serif", FONT_TICK))
-        .axis_desc_style(("sans-serif", FONT_AXIS))
+        .label_style((FAMILY, FONT_TICK))
+        .axis_desc_style((FAMILY, FONT_AXIS))
         .x_labels(5)
         .y_labels(5)
         .x_label_formatter(&|v| tick(*v))
@@ -581,7 +804,7 @@ where
         .draw_series(std::iter::once(Text::new(
             label,
             (sx, sy + bh + 6.0 * per_y),
-            ("sans-serif", FONT_TICK).into_font().color(&BLACK).pos(plotters::style::text_anchor::Pos::new(
+            (FAMILY, FONT_TICK).into_font().color(&BLACK).pos(plotters::style::text_anchor::Pos::new(
                 plotters::style::text_anchor::HPos::Left,
                 plotters::style::text_anchor::VPos::Bottom,
             )),
@@ -602,7 +825,7 @@ where
         plotters::style::text_anchor::HPos::Left,
         plotters::style::text_anchor::VPos::Center,
     );
-    let font = ("sans-serif", FONT_TICK).into_font();
+    let font = (FAMILY, FONT_TICK).into_font();
     let ticks = nice_ticks(lo, hi);
     let widest = ticks.iter().map(|v| tick_in(*v, span).chars().count()).max().unwrap_or(1);
     for v in ticks {
@@ -634,11 +857,41 @@ where
 pub fn heat_map(h: &HeatMap, out: &Path, stem: &str) -> Result<()> {
     // SVG: one rect per node is huge; draw at most 120 x 120 blocks, no outlines
     let h_svg = HeatMap { owner: None, ..h.clone() };
-    png_and_svg(out, stem, (W + 260, H), |a| draw_heat(a, h, 400), |a| draw_heat(a, &h_svg, 120))
+    png_and_svg(out, stem, (W + 260, H), |a| draw_heat(a, h, 400), |a| draw_heat(a, &h_svg, 120)).map(|_| ())
 }
 
 /// The plot of one paper panel from its typed data. Pure: reads no files.
 pub fn plot_of(d: &PanelData) -> Plot {
+    let mut plot = plot_of_own(d);
+    if let (Some(other), Plot::Line(p)) = (&d.compare, &mut plot) {
+        if let Plot::Line(o) = plot_of_own(other) {
+            // the compared panel's mean curves in grey, drawn first (behind); of a g(r) only the
+            // cross curve, which carries the segregation length
+            let scenario = other.source.scenario.as_deref().unwrap_or("?").replace('_', " ");
+            let grey: Vec<Series> = o
+                .series
+                .into_iter()
+                .filter(|s| !matches!(other.figure, Figure::Gr { .. }) || s.name == "cross")
+                .map(|s| Series {
+                    name: format!("{scenario} ({}){}", other.panel, if s.name == "cross" { ", cross" } else { "" }),
+                    color: COMPARED,
+                    // its trusted points only
+                    y: (0..s.y.len()).map(|i| if s.is_hollow(i) { f64::NAN } else { s.y[i] }).collect(),
+                    hollow: vec![],
+                    dashed: true,
+                    ..s
+                })
+                .collect();
+            p.series.splice(0..0, grey);
+        }
+    }
+    plot
+}
+
+/// The grey of a compared panel's curves (drawn dashed, apart from the solid reference lines).
+const COMPARED: RGBColor = RGBColor(120, 120, 120);
+
+fn plot_of_own(d: &PanelData) -> Plot {
     use crate::config::PanelKind as K;
     let (panel, preset) = (d.panel.as_str(), d.preset.as_str());
     match &d.figure {
@@ -650,6 +903,7 @@ pub fn plot_of(d: &PanelData) -> Plot {
                 err: e.to_vec(),
                 xerr: vec![],
                 hollow: vec![],
+                dashed: false,
                 color: PALETTE[i],
             };
             let seg = &keys.segregation_length;
@@ -687,9 +941,11 @@ pub fn plot_of(d: &PanelData) -> Plot {
                 },
                 legend: SeriesLabelPosition::UpperRight,
                 paper: d.paper.clone(),
+                verdicts: d.verdicts.clone(),
+                behind: vec![],
             })
         }
-        Figure::Wincorr { curves: c, keys } => {
+        Figure::Wincorr { curves: c, keys, seeds } => {
             let cross = &keys.crossover_d;
             let mut marks = Vec::new();
             if let Some(v) = cross.value {
@@ -707,19 +963,39 @@ pub fn plot_of(d: &PanelData) -> Plot {
                 log_x: true,
                 log_y: false,
                 series: vec![Series {
-                    name: if sim { "mean ± SEM over seeds".into() } else { "mean ± SEM over frames".into() },
+                    name: match (sim, seeds.is_empty()) {
+                        (true, false) => "mean ± SEM over seeds (thin: each seed)".into(),
+                        (true, true) => "mean ± SEM over seeds".into(),
+                        (false, _) => "mean ± SEM over frames".into(),
+                    },
                     x: c.d.clone(),
                     y: c.r.clone(),
                     err: c.r_sem.clone(),
                     xerr: vec![],
                     hollow: c.enough_windows.iter().map(|o| !o).collect(),
+                    dashed: false,
                     color: PALETTE[0],
                 }],
+                // each seed's curve on the windows the mean trusts
+                behind: seeds
+                    .iter()
+                    .map(|r| Series {
+                        name: String::new(),
+                        x: c.d.clone(),
+                        y: r.iter().zip(&c.enough_windows).map(|(v, ok)| if *ok { *v } else { f64::NAN }).collect(),
+                        err: vec![],
+                        xerr: vec![],
+                        hollow: vec![],
+                        dashed: false,
+                        color: PALETTE[0],
+                    })
+                    .collect(),
                 h_line: Some(0.0),
                 v_marks: marks,
                 note: if cross.value.is_none() { Some("no sign change in range".into()) } else { None },
                 legend: SeriesLabelPosition::UpperLeft,
                 paper: d.paper.clone(),
+                verdicts: d.verdicts.clone(),
             })
         }
         Figure::Sq { curves } => {
@@ -735,6 +1011,7 @@ pub fn plot_of(d: &PanelData) -> Plot {
                     err: z.s_sem.clone(),
                     xerr: vec![],
                     hollow: vec![],
+                    dashed: false,
                     color: PALETTE[i % PALETTE.len()],
                 });
                 match z.low_q_wavelength {
@@ -754,6 +1031,8 @@ pub fn plot_of(d: &PanelData) -> Plot {
                 note: if notes.is_empty() { None } else { Some(notes.join("; ")) },
                 legend: SeriesLabelPosition::UpperRight,
                 paper: d.paper.clone(),
+                verdicts: d.verdicts.clone(),
+                behind: vec![],
             })
         }
         Figure::PressureMap { map } => Plot::Heat(HeatMap {
@@ -783,6 +1062,7 @@ pub fn plot_of(d: &PanelData) -> Plot {
                 err: c.speed_sd.clone(),
                 xerr: c.density_sd.clone(),
                 hollow: vec![],
+                dashed: false,
                 color: PALETTE[0],
             }],
             h_line: None,
@@ -790,6 +1070,8 @@ pub fn plot_of(d: &PanelData) -> Plot {
             note: Some(format!("data: {}", d.source.dataset_name())),
             legend: SeriesLabelPosition::UpperRight,
             paper: vec![],
+            behind: vec![],
+            verdicts: vec![],
         }),
         Figure::CoarseMaps { curves: c } => {
             let range = if c.map.ends_with("percentile") { Some((0.0, 1.0)) } else { None };
@@ -886,5 +1168,79 @@ pub fn render_evidence(panel: &str, kind: crate::config::PanelKind, s: &Value, o
     match kind {
         K::Drift => drift::drift_figure(s, out, panel),
         k => Err(anyhow!("panel kind {k:?} is drawn from typed data (render_panel, study::study_figure)")),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    /// The PDF of an SVG is a function of its bytes (cached figures are hashed by theirs).
+    #[test]
+    fn pdf_bytes_repeat() {
+        let svg = r##"<svg width="200" height="100" viewBox="0 0 200 100" xmlns="http://www.w3.org/2000/svg">
+<rect x="0" y="0" width="200" height="100" fill="#FFFFFF"/>
+<text x="10" y="40" font-family="DejaVu Sans, sans-serif" font-size="20">g(r) ± 0.1 µm</text>
+<line x1="10" y1="60" x2="190" y2="60" stroke="black"/></svg>"##;
+        let a = super::pdf_of_svg(svg, 200, 8.6).unwrap();
+        let b = super::pdf_of_svg(svg, 200, 8.6).unwrap();
+        assert!(a.starts_with(b"%PDF-") && String::from_utf8_lossy(&a).contains("/FontFile2"));
+        assert_eq!(a, b);
+        // a drawn line plot: bands, legend and bars give many resources, which svg2pdf lists
+        // in hash-map order
+        let dir = tempfile::tempdir().unwrap();
+        let series = |k: usize| super::Series {
+            name: format!("curve {k}"),
+            x: (1..40).map(|i| i as f64).collect(),
+            y: (1..40).map(|i| ((i * (k + 1)) as f64).sin()).collect(),
+            err: vec![0.1; 39],
+            xerr: vec![],
+            hollow: (1..40).map(|i| i % 7 == 0).collect(),
+            dashed: false,
+            color: super::PALETTE[k],
+        };
+        let band = |at: f64| crate::summary::PaperBand {
+            at,
+            lo: at - 2.0,
+            hi: at + 2.0,
+            label: format!("paper {at} D"),
+            claim: "c".into(),
+        };
+        let p = super::LinePlot {
+            title: "t".into(),
+            x_label: "x".into(),
+            y_label: "y".into(),
+            log_x: false,
+            log_y: false,
+            series: (0..4).map(series).collect(),
+            h_line: Some(0.0),
+            v_marks: vec![(5.0, " d* 5".into())],
+            note: Some("a; b".into()),
+            legend: plotters::prelude::SeriesLabelPosition::UpperRight,
+            paper: vec![band(10.0), band(30.0)],
+            behind: vec![series(5)],
+            verdicts: vec![],
+        };
+        let big = super::png_and_svg(
+            dir.path(),
+            "p",
+            (super::W, super::H),
+            |a| super::draw_lines(a, &p),
+            |a| super::draw_lines(a, &p),
+        )
+        .unwrap();
+        let a = super::pdf_of_svg(&big, super::W, 8.6).unwrap();
+        let b = super::pdf_of_svg(&big, super::W, 8.6).unwrap();
+        assert!(a == b, "two conversions of one SVG differ");
+    }
+
+    #[test]
+    fn reference_runs_sort_in_place() {
+        let mut t = b"<<\n  /XObject <<\n    /xo2 12 0 R\n    /xo10 28 0 R\n    /xo1 10 0 R\n  >>\n>>\n".to_vec();
+        let n = t.len();
+        super::sort_reference_runs(&mut t);
+        assert_eq!(n, t.len());
+        assert_eq!(
+            String::from_utf8(t).unwrap(),
+            "<<\n  /XObject <<\n    /xo1 10 0 R\n    /xo10 28 0 R\n    /xo2 12 0 R\n  >>\n>>\n"
+        );
     }
 }

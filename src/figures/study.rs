@@ -7,6 +7,7 @@
 //! line. A setting where a number exists in fewer seeds than the study has is drawn hollow.
 //! Pure: draws a typed [`StudySummary`], reads no files.
 
+use super::FAMILY;
 use super::{nice_ticks, png_and_svg, tick, ticked, Ticked};
 use crate::summary::{StudyNumber, StudyRow, StudySummary};
 use anyhow::{anyhow, Result};
@@ -174,12 +175,12 @@ fn chart<'a, DB: DrawingBackend>(
 where
     DB::ErrorType: 'static,
 {
-    area.draw(&Text::new(letter.to_string(), (6, 4), ("sans-serif", LETTER).into_font().style(FontStyle::Bold)))
+    area.draw(&Text::new(letter.to_string(), (6, 4), (FAMILY, LETTER).into_font().style(FontStyle::Bold)))
         .map_err(e)?;
     let mut ch = ChartBuilder::on(area)
         .margin_top(12)
         .margin_right(24)
-        .caption(title, ("sans-serif", TXT))
+        .caption(title, (FAMILY, TXT))
         .x_label_area_size(105)
         .y_label_area_size(110)
         .build_cartesian_2d(axes.x, axes.y)
@@ -189,8 +190,8 @@ where
         .x_label_formatter(axes.x_fmt)
         .y_label_formatter(axes.y_fmt)
         .x_desc(axes.x_desc)
-        .label_style(("sans-serif", TXT))
-        .axis_desc_style(("sans-serif", TXT));
+        .label_style((FAMILY, TXT))
+        .axis_desc_style((FAMILY, TXT));
     if let Some(d) = axes.y_desc {
         mesh.y_desc(d);
     }
@@ -263,7 +264,7 @@ where
     area.draw(&Text::new(
         at_ref,
         (w as i32 - 24, 64),
-        ("sans-serif", TXT).into_font().color(&BLACK).pos(plotters::style::text_anchor::Pos::new(
+        (FAMILY, TXT).into_font().color(&BLACK).pos(plotters::style::text_anchor::Pos::new(
             plotters::style::text_anchor::HPos::Right,
             plotters::style::text_anchor::VPos::Top,
         )),
@@ -322,7 +323,7 @@ where
     for (bnd, c) in [(2.0, RGBColor(236, 236, 236)), (1.0, RGBColor(212, 212, 212))] {
         ch.draw_series(std::iter::once(Rectangle::new([(x.0, 0.0), (x.1, bnd)], c.filled()))).map_err(e)?;
     }
-    let font = ("sans-serif", TXT).into_font();
+    let font = (FAMILY, TXT).into_font();
     // a label is rotated upright; where points share a cost (a sampling study: one trajectory)
     // the next label moves right until it clears those placed
     let (w, _) = area.dim_in_pixel();
@@ -357,7 +358,7 @@ where
 {
     root.fill(&WHITE).map_err(e)?;
     let (head, body) = root.split_vertically(150);
-    let font = ("sans-serif", TXT).into_font();
+    let font = (FAMILY, TXT).into_font();
     let unstable = match s.smallest_unstable {
         Some(u) => format!("; unstable from {} (hatched)", tick(u)),
         None => String::new(),
@@ -365,7 +366,7 @@ where
     head.draw(&Text::new(
         format!("{}: {} swept, {} seed(s){unstable}", s.panel, param_label(s), s.seeds.len()),
         (20, 14),
-        ("sans-serif", TXT + 4).into_font().style(FontStyle::Bold),
+        (FAMILY, TXT + 4).into_font().style(FontStyle::Bold),
     ))
     .map_err(e)?;
     head.draw(&Text::new(
@@ -396,5 +397,5 @@ where
 
 /// Render a study to `<out>/<stem>.png` and `.svg`.
 pub fn study_figure(s: &StudySummary, out: &Path, stem: &str) -> Result<()> {
-    png_and_svg(out, stem, (FW, FH), |a| draw(a, s), |a| draw(a, s))
+    png_and_svg(out, stem, (FW, FH), |a| draw(a, s), |a| draw(a, s)).map(|_| ())
 }

@@ -7,6 +7,7 @@
 //! cool-warm map centred on 0 with symmetric limits for r; the paper's three points ringed.
 //! Pure: draws a typed [`SweepSummary`], reads no files.
 
+use super::FAMILY;
 use super::{coolwarm, png_and_svg, viridis};
 use crate::analysis::mechanism::{PointNumber, Region, SweepPoint, SweepSummary};
 use anyhow::{anyhow, Result};
@@ -76,8 +77,8 @@ where
     let (pw, ph) = (w as i32 - left - bar - 20, h as i32 - top - bottom);
     let (nz, np) = (s.zeta.len() as i32, s.packing.len() as i32);
     let (cw, ch) = (pw / nz, ph / np);
-    let font = ("sans-serif", TXT).into_font();
-    area.draw(&Text::new(m.letter.to_string(), (10, 10), ("sans-serif", LETTER).into_font().style(FontStyle::Bold)))
+    let font = (FAMILY, TXT).into_font();
+    area.draw(&Text::new(m.letter.to_string(), (10, 10), (FAMILY, LETTER).into_font().style(FontStyle::Bold)))
         .map_err(e)?;
     area.draw(&Text::new(m.title.clone(), (left, 22), font.clone())).map_err(e)?;
     for i in 0..nz {
@@ -221,7 +222,7 @@ where
         (Region::NegativeAllScales, "− all scales"),
         (Region::Undecided, "? undecided (hatched: drift)"),
     ];
-    let font = ("sans-serif", TXT).into_font();
+    let font = (FAMILY, TXT).into_font();
     for (k, (r, label)) in items.iter().enumerate() {
         let (x, y) = (20 + (k as i32 % 2) * 420, 70 + (k as i32 / 2) * 46);
         area.draw(&Rectangle::new([(x, y), (x + 26, y + 26)], region_fill(*r).filled())).map_err(e)?;
@@ -234,7 +235,7 @@ fn draw_relation<DB: DrawingBackend>(area: &DrawingArea<DB, Shift>, s: &SweepSum
 where
     DB::ErrorType: 'static,
 {
-    area.draw(&Text::new("a", (10, 10), ("sans-serif", LETTER).into_font().style(FontStyle::Bold))).map_err(e)?;
+    area.draw(&Text::new("a", (10, 10), (FAMILY, LETTER).into_font().style(FontStyle::Bold))).map_err(e)?;
     let pts: Vec<&SweepPoint> = s.relation_points.iter().map(|&i| &s.points[i]).collect();
     let hi = s
         .points
@@ -259,8 +260,8 @@ where
         .disable_mesh()
         .x_desc("segregation length l_seg (D)")
         .y_desc("crossover d* (D)")
-        .label_style(("sans-serif", TXT))
-        .axis_desc_style(("sans-serif", TXT + 2))
+        .label_style((FAMILY, TXT))
+        .axis_desc_style((FAMILY, TXT + 2))
         .x_labels(6)
         .y_labels(6)
         .draw()
@@ -320,7 +321,7 @@ where
     chart
         .configure_series_labels()
         .position(SeriesLabelPosition::UpperLeft)
-        .label_font(("sans-serif", TXT))
+        .label_font((FAMILY, TXT))
         .background_style(WHITE.mix(0.9))
         .border_style(BLACK.mix(0.3))
         .draw()
@@ -342,7 +343,7 @@ where
         s.seeds.len(),
         s.relation.verdict.replace('_', " ")
     );
-    top.draw(&Text::new(title, (20, 14), ("sans-serif", TXT + 2).into_font())).map_err(e)?;
+    top.draw(&Text::new(title, (20, 14), (FAMILY, TXT + 2).into_font())).map_err(e)?;
     let cells = rest.split_evenly((3, 2));
     draw_relation(&cells[0], s)?;
     draw_regions(&cells[1], s)?;
@@ -436,5 +437,5 @@ where
 
 /// Render `<out>/<stem>.png` and `.svg`.
 pub fn render(stem: &str, s: &SweepSummary, out: &Path) -> Result<()> {
-    png_and_svg(out, stem, (FW, FH), |a| draw(a, s), |a| draw(a, s))
+    png_and_svg(out, stem, (FW, FH), |a| draw(a, s), |a| draw(a, s)).map(|_| ())
 }

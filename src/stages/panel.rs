@@ -497,9 +497,58 @@ pub struct RenderParams {
     /// is then what it was before paper bands existed).
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub paper: Vec<crate::summary::PaperBand>,
+    /// The panel drawn in grey behind this one (input `compare/summary`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub compare: Option<String>,
+    /// The symbols of the claims decided by this panel alone (claim -> `r(1 D)`): their
+    /// verdicts, from the summary, are printed on the figure.
+    #[serde(default, skip_serializing_if = "std::collections::BTreeMap::is_empty")]
+    pub symbols: std::collections::BTreeMap<String, String>,
 }
 
 pub struct Render;
+
+/// The verdicts of the panel's own claims, as the figure prints them (`r(1 D) > 0: reproduced`),
+/// in claim order.
+fn verdict_marks(p: &RenderParams, s: &Value) -> Vec<crate::summary::VerdictMark> {
+    let rows = s.get("verdicts").and_then(|v| v.as_array()).cloned().unwrap_or_default();
+    p.symbols
+        .iter()
+        .filter_map(|(claim, symbol)| {
+            let row = rows.iter().find(|r| r["claim"] == claim.as_str())?;
+            // the paper's value as a relation: `d* = 3.5 ± 1.5`, `r(1 D) > 0`
+            let paper = row["paper"].as_str().unwrap_or("?");
+            let eq = if paper.starts_with(|ch: char| ch.is_ascii_digit()) { "= " } else { "" };
+            Some(crate::summary::VerdictMark {
+                claim: claim.clone(),
+                label: format!("{symbol} {eq}{paper}"),
+                verdict: row["verdict"].as_str().unwrap_or("?").to_string(),
+            })
+        })
+        .collect()
+}
+
+/// [`panel_data`] with the panel it is compared with (its summary in `compare`) attached.
+fn panel_data_compared(
+    p: &RenderParams,
+    s: &Value,
+    traj: Option<&std::path::Path>,
+    compare: Option<&std::path::Path>,
+) -> Result<crate::summary::PanelData> {
+    let mut d = panel_data(p, s, traj)?;
+    if let (Some(name), Some(dir)) = (&p.compare, compare) {
+        let cs: Value = read_json(&dir.join("panel.json"))?;
+        let cp = RenderParams {
+            panel: name.clone(),
+            kind: p.kind,
+            paper: vec![],
+            compare: None,
+            symbols: Default::default(),
+        };
+        d.compare = Some(Box::new(panel_data(&cp, &cs, None)?));
+    }
+    Ok(d)
+}
 
 /// The typed figure data of a paper panel: its summary's curves and key numbers, and for a
 /// pressure map the last snapshot of its run (read here, so the renderer reads no files).
@@ -515,7 +564,16 @@ fn panel_data(p: &RenderParams, s: &Value, traj: Option<&std::path::Path>) -> Re
             too_few_cells: flags.iter().any(|f| f.starts_with("too_few_cells")),
         },
         PanelKind::Wincorr | PanelKind::ExpWincorr => {
-            Figure::Wincorr { curves: serde_json::from_value(curves)?, keys: serde_json::from_value(keys)? }
+            // the primary start's per-replicate curves (on the summary's windows)
+            let sets: Vec<ReplicateSet> = serde_json::from_value(part("replicates")).unwrap_or_default();
+            let curves: crate::summary::WincorrCurves = serde_json::from_value(curves)?;
+            let seeds = match sets.first() {
+                Some(set) if set.d == curves.d => {
+                    set.r.iter().map(|r| r.iter().map(|v| v.unwrap_or(f64::NAN)).collect()).collect()
+                }
+                _ => Vec::new(),
+            };
+            Figure::Wincorr { curves, keys: serde_json::from_value(keys)?, seeds }
         }
         PanelKind::Sq => Figure::Sq { curves: serde_json::from_value(curves)? },
         PanelKind::GlobalDensitySpeed => Figure::GlobalDensitySpeed { curves: serde_json::from_value(curves)? },
@@ -545,7 +603,9 @@ fn panel_data(p: &RenderParams, s: &Value, traj: Option<&std::path::Path>) -> Re
         source: serde_json::from_value(part("source"))?,
         flags,
         paper: p.paper.clone(),
+        verdicts: verdict_marks(p, s),
         figure,
+        compare: None,
     })
 }
 
@@ -554,6 +614,12 @@ impl Stage for Render {
         "render"
     }
     fn version(&self) -> u32 {
+        // 45: verdicts as marks (the key in the caption); 44: paper labels lower, clear of a top legend; 43: notes in the header under the title (off the data), headroom for a top legend,
+        // compared curves dashed, legend text padded, verdicts marked ✓ ? ✗
+        // 41-42: mark labels clear of the note, verdicts right of the y label; 39-40: the verdicts of the panel's own claims under its title
+        // 38: the SVG drawn into memory, then written (same bytes)
+        // 37: SVG text names the bundled font (DejaVu Sans); excluded points greyed and out of
+        // the axis range; each seed's r(d) behind the mean; a compared panel in grey
         // 35: study panels h and i draw their letter first (SVG element order only)
         // 24: heat maps in viridis / cool-warm about 0, colour bar as tall as the map with its
         // clipping marked, scale bar, limits in the JSON; drift tick decimals; overlap fixes
@@ -561,7 +627,7 @@ impl Stage for Render {
         // panel's curves also as <panel>.parquet
         // 3: axis ranges from values without error bars, experimental titles, mark labels
         // clear of the legend, flagged points off the line; 4: capless bars on dense curves; 5: tick labels; 6: study plot on log axes; 7: study note; 8: heat maps label x and y separately; 9: heat maps keep the aspect ratio; 10: study plots relative errors of all key numbers with error bars; 11: y range includes points whose bar reaches zero, short study note; 12: shorter study note; 13: linear cost axis inside one decade; 14: drift figures, zero ticks; 15: exp r(d) axis names the statistic; 16: titles name the pressure; 17: drift panels keep their last tick; 18: paper bands, 7 pt text, stacked mark labels; 19: heat maps tick 5 times, shortest labels; 20: paper labels inside, titles name the condition; 21: colour-bar label 7 pt
-        35
+        45
     }
     fn describe(&self) -> &'static str {
         "draw a panel (PNG + SVG) beside its numeric summary JSON"
@@ -581,7 +647,8 @@ impl Stage for Render {
             }
             PanelKind::Drift => crate::figures::render_evidence(&p.panel, p.kind, &summary, ctx.out)?,
             _ => {
-                let d = panel_data(&p, &summary, ctx.inputs.get("traj").map(|x| x.as_path()))?;
+                let input = |r: &str| ctx.inputs.get(r).map(|x| x.as_path());
+                let d = panel_data_compared(&p, &summary, input("traj"), input("compare/summary"))?;
                 let plot = crate::figures::plot_of(&d);
                 crate::figures::render_plot(&plot, ctx.out, &d.panel)?;
                 if let Some(t) = crate::tables::of_panel(&d) {
@@ -628,21 +695,24 @@ impl Stage for CompositeStage {
         "composite"
     }
     // 7: heat maps drawn with the perceptual scales, colour bar as tall as the map
+    // 19-20: also a PDF (resources in name order); SVG text names the bundled font; the
+    // panels' v37 changes
+    // 21: the PDF from the SVG in memory (same bytes); 22: panel verdicts
     fn version(&self) -> u32 {
-        17
+        28
     }
     fn describe(&self) -> &'static str {
-        "a paper figure: its panels lettered, at journal width (PNG + SVG)"
+        "a paper figure: its panels lettered, at journal width (PNG, SVG, PDF)"
     }
     fn run(&self, ctx: &RunCtx) -> Result<()> {
         let p: CompositeParams = ctx.params()?;
         let mut panels = Vec::new();
         for e in &p.panels {
             let s: Value = read_json(&ctx.input(&format!("{}/summary", e.letter))?.join("panel.json"))?;
-            let traj = ctx.inputs.get(&format!("{}/traj", e.letter)).map(|x| x.as_path());
+            let input = |r: &str| ctx.inputs.get(&format!("{}/{r}", e.letter)).map(|x| x.as_path());
             panels.push(crate::figures::composite::Lettered {
                 letter: e.letter.clone(),
-                data: panel_data(&e.render, &s, traj)?,
+                data: panel_data_compared(&e.render, &s, input("traj"), input("compare/summary"))?,
                 caption: e.caption.clone(),
             });
         }

@@ -191,6 +191,22 @@ fn journal_figures(dir: &std::path::Path) {
         let dpi = dims.xppu as f64 * 0.0254;
         let want = info.width as f64 / (cm / 2.54);
         assert!((dpi - want).abs() < 1.0 && dims.unit == png::Unit::Meter, "{f}: {dpi:.1} dpi, expected {want:.1}");
+        // the SVG names the bundled font; the PDF is a page of the printed width with that font
+        // embedded (a FontFile2 stream: text stays text, in DejaVu Sans)
+        assert!(svg.contains("font-family=\"DejaVu Sans"), "{f}.svg does not name the bundled font");
+        let pdf = std::fs::read(dir.join(format!("{f}.pdf"))).unwrap();
+        let text = String::from_utf8_lossy(&pdf);
+        assert!(pdf.starts_with(b"%PDF-"), "{f}.pdf is not a PDF");
+        let media = text.split("/MediaBox [").nth(1).expect("a MediaBox");
+        let nums: Vec<f64> = media.split(']').next().unwrap().split_whitespace().map(|x| x.parse().unwrap()).collect();
+        let want_pt = cm / 2.54 * 72.0;
+        assert!((nums[2] - nums[0] - want_pt).abs() < 1.0, "{f}.pdf: page {:?}, expected {want_pt:.1} pt wide", nums);
+        assert!(text.contains("/FontFile2") && text.contains("DejaVuSans"), "{f}.pdf: the font is not embedded");
+    }
+    // fig. 5 draws the base case behind each condition; r(d) panels draw each seed behind the mean
+    for (panel, label) in [("fig5a", "base (fig4d)"), ("fig5b", "base (fig4b), cross"), ("fig4d", "thin: each seed")] {
+        let own = std::fs::read_to_string(dir.join(format!("{panel}.svg"))).unwrap();
+        assert!(own.contains(label), "{panel}.svg does not draw `{label}`");
     }
     // no two texts of any figure of the build collide
     let mut bad = Vec::new();
