@@ -330,7 +330,11 @@ impl Statistic {
             Statistic::SegregationMinusCrossover { .. } => "l_seg - d*".into(),
             Statistic::SqPeakContrast { .. } => "S(q) low-q peak".into(),
             Statistic::SqPeakWavelength { .. } => "S(q) low-q λ".into(),
-            Statistic::ExpKeyNumber { quantity, .. } => quantity.replace('_', " "),
+            Statistic::ExpKeyNumber { quantity, .. } => match quantity.as_str() {
+                "crossover_d" => "d*".into(),
+                "segregation_length" => "l_seg".into(),
+                q => q.replace('_', " "),
+            },
         }
     }
     /// The panels it reads.

@@ -200,6 +200,12 @@ pub fn plan(loaded: &Loaded) -> Result<Plan> {
                 exp: c.analysis.experiment.clone(),
                 pressure: c.analysis.pressure.clone(),
                 r_excl: c.analysis.gr.r_excl,
+                claims: c
+                    .claims
+                    .iter()
+                    .filter(|(_, cl)| cl.panels() == [name.as_str()])
+                    .map(|(k, v)| (k.clone(), v.clone()))
+                    .collect(),
             })?;
             let beads = files.contains_key("bead_a") && files.contains_key("bead_b");
             let need = ["um_per_px", "young_pa", "poisson"];

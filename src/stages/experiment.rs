@@ -36,6 +36,10 @@ pub struct ExpParams {
     pub pressure: PressureCfg,
     #[serde(rename = "analysis.gr.r_excl")]
     pub r_excl: f64,
+    /// Claims decided by this panel alone: their verdicts go into the panel's JSON (absent:
+    /// an unchecked panel, whose key and output are what they were before).
+    #[serde(default, skip_serializing_if = "BTreeMap::is_empty")]
+    pub claims: BTreeMap<String, crate::config::Claim>,
 }
 
 impl ExpParams {
@@ -367,14 +371,19 @@ impl Stage for ExpPanel {
             }
             k => bail!("panel kind {k:?} is not an experimental panel"),
         };
-        write_json(
-            &ctx.out_file("panel.json"),
-            &json!({
-                "panel": p.panel, "kind": p.kind, "preset": p.preset, "caption": p.caption,
-                "source": {"kind": "experiment", "dataset": p.dataset, "description": p.description, "licence": p.licence,
-                           "files": p.files.iter().map(|(k, h)| (k.clone(), json!({"sha256": h}))).collect::<serde_json::Map<_, _>>()},
-                "key_numbers": key_numbers, "flags": flags, "curves": curves,
-            }),
-        )
+        let mut out = json!({
+            "panel": p.panel, "kind": p.kind, "preset": p.preset, "caption": p.caption,
+            "source": {"kind": "experiment", "dataset": p.dataset, "description": p.description, "licence": p.licence,
+                       "files": p.files.iter().map(|(k, h)| (k.clone(), json!({"sha256": h}))).collect::<serde_json::Map<_, _>>()},
+            "key_numbers": key_numbers, "flags": flags, "curves": curves,
+        });
+        if !p.claims.is_empty() {
+            let kn = out["key_numbers"].clone();
+            let verdicts = crate::stages::claims::evaluate_all(&p.claims, &|name: &str| {
+                (name == p.panel).then(|| crate::stages::claims::PanelView { sets: vec![], key_numbers: kn.clone() })
+            });
+            out["verdicts"] = serde_json::to_value(verdicts)?;
+        }
+        write_json(&ctx.out_file("panel.json"), &out)
     }
 }

@@ -231,6 +231,20 @@ fn journal_figures(dir: &std::path::Path) {
         assert!(own.contains(label), "{panel}.svg does not draw `{label}`");
         let comp = std::fs::read_to_string(dir.join(format!("{fig}.svg"))).unwrap();
         assert!(comp.contains(label), "{fig}.svg does not draw `{label}` of {panel}");
+        // and its verdict: a mark (✓ ? ✗) before the claim, under the title
+        let json: Value = serde_json::from_slice(&std::fs::read(dir.join(format!("{panel}.json"))).unwrap()).unwrap();
+        let rows = json["verdicts"].as_array().unwrap_or_else(|| panic!("{panel}.json has no verdicts"));
+        assert!(!rows.is_empty(), "{panel}: no verdict");
+        for r in rows {
+            let mark = match r["verdict"].as_str().unwrap() {
+                "reproduced" => "✓ ",
+                "contradicted" => "✗ ",
+                _ => "? ",
+            };
+            let paper = r["paper"].as_str().unwrap().replace('<', "&lt;").replace('>', "&gt;");
+            let drawn = own.lines().any(|l| l.starts_with(mark) && l.ends_with(&paper));
+            assert!(drawn, "{panel}.svg does not print the verdict of `{}` ({mark}... {paper})", r["claim"]);
+        }
     }
 }
 
