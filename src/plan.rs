@@ -10,6 +10,7 @@
 use crate::config::{Loaded, PanelKind, StudyParam};
 use crate::model::run::{RunNumerics, RunSpec};
 use crate::model::Physics;
+use crate::pipeline::role::{Replicate, Role};
 use crate::pipeline::{Graph, NodeIx};
 use crate::stages::analyses::{GrParams, PressureParams, SqParams, WincorrParams};
 use crate::stages::experiment::ExpParams;
@@ -114,6 +115,75 @@ fn is_panel_of(panel: &str, fig: &str) -> bool {
     panel.len() == fig.len() + 1 && panel.starts_with(fig) && panel.as_bytes()[fig.len()].is_ascii_lowercase()
 }
 
+/// What a simulation panel takes from each of its runs besides the run's stationary part:
+/// the table from panel kind to per-run stages (the panel stage of the kind combines them,
+/// `figures::plot_of` draws the kind). `None` for a pressure map, which shows one frame of the
+/// first run.
+#[derive(Debug, Clone, Copy, PartialEq)]
+enum PerRun {
+    /// pressure, then g(r) of its high/low cells
+    Gr,
+    /// r(d)
+    Wincorr,
+    /// S(q), one run per box of the panel's `sizes`
+    Sq,
+    /// nothing more: the drift panel reads the stationarity stages alone
+    Stationary,
+}
+
+impl PerRun {
+    fn of(kind: PanelKind) -> Option<PerRun> {
+        match kind {
+            PanelKind::Gr => Some(PerRun::Gr),
+            PanelKind::Wincorr => Some(PerRun::Wincorr),
+            PanelKind::Sq => Some(PerRun::Sq),
+            PanelKind::Drift => Some(PerRun::Stationary),
+            _ => None,
+        }
+    }
+}
+
+/// The per-run analysis stages with their parameters (one slice of the configuration each).
+struct RunChain {
+    pressure: serde_json::Value,
+    gr: serde_json::Value,
+    wincorr: serde_json::Value,
+    sq: serde_json::Value,
+}
+
+impl RunChain {
+    fn of(c: &crate::config::Config) -> Result<RunChain> {
+        Ok(RunChain {
+            pressure: to_value(PressureParams { pressure: c.analysis.pressure.clone() })?,
+            gr: to_value(GrParams { gr: c.analysis.gr.clone(), radius: c.model.radius })?,
+            wincorr: to_value(WincorrParams { wincorr: c.analysis.wincorr.clone(), radius: c.model.radius })?,
+            sq: to_value(SqParams {
+                sq: c.analysis.sq.clone(),
+                field: c.analysis.pressure.field,
+                radius: c.model.radius,
+            })?,
+        })
+    }
+
+    /// The node of analysis `a` of run `tn` (trajectory `t`, stationary part `st`); `None`
+    /// where `a` needs nothing beyond the stationary part.
+    fn analysis(&self, g: &mut Graph, a: PerRun, tn: &str, t: NodeIx, st: NodeIx) -> Result<Option<NodeIx>> {
+        let both = vec![("traj".to_string(), t), ("stationary".to_string(), st)];
+        Ok(Some(match a {
+            PerRun::Gr => {
+                let pr =
+                    g.add(format!("pressure/{tn}"), "pressure", self.pressure.clone(), vec![("traj".into(), t)])?;
+                let mut inputs = both;
+                inputs.push(("pressure".into(), pr));
+                g.add(format!("gr/{tn}"), "gr", self.gr.clone(), inputs)?
+            }
+            PerRun::Wincorr => g.add(format!("wincorr/{tn}"), "wincorr", self.wincorr.clone(), both)?,
+            PerRun::Sq => g.add(format!("sq/{tn}"), "sq", self.sq.clone(), both)?,
+            PerRun::Stationary => return Ok(None),
+        }))
+    }
+}
+
 pub fn plan(loaded: &Loaded) -> Result<Plan> {
     let c = &loaded.config;
     let stp = to_value(StationarityParams {
@@ -122,12 +192,8 @@ pub fn plan(loaded: &Loaded) -> Result<Plan> {
         gr: c.analysis.gr.clone(),
         radius: c.model.radius,
     })?;
-    // the per-run analyses' params, shared by panels and sweeps
-    let pp = to_value(PressureParams { pressure: c.analysis.pressure.clone() })?;
-    let gp = to_value(GrParams { gr: c.analysis.gr.clone(), radius: c.model.radius })?;
-    let wp = to_value(WincorrParams { wincorr: c.analysis.wincorr.clone(), radius: c.model.radius })?;
-    let qp =
-        to_value(SqParams { sq: c.analysis.sq.clone(), field: c.analysis.pressure.field, radius: c.model.radius })?;
+    // the per-run analyses, shared by panels and sweeps
+    let chain = RunChain::of(c)?;
     // data files' hashes are remembered beside the cache (re-hashed when a file changes)
     let memo = loaded.resolve(&c.cache_dir).join("file-hashes");
     let mut g = Graph::new();
@@ -322,71 +388,33 @@ pub fn plan(loaded: &Loaded) -> Result<Plan> {
             "starts": num.starts, "pressure_field": c.analysis.pressure.field,
         });
         let mut inputs: Vec<(String, NodeIx)> = Vec::new();
-        // role of a replicate: `seed1` for the primary start, `alt/seed1` for the bracket start
-        let role = |start: usize, r: String| if start == 0 { r } else { format!("alt/{r}") };
-        match p.kind {
-            PanelKind::Gr => {
+        match PerRun::of(p.kind) {
+            Some(per_run) => {
+                // every start x box x seed: the run, its stationary part and the kind's analysis
+                let sizes = match (per_run, &p.sizes) {
+                    (PerRun::Sq, Some(sizes)) => sizes.iter().map(|&l| Some(l)).collect(),
+                    (PerRun::Sq, None) => vec![Some(num.box_size)],
+                    _ => vec![None],
+                };
                 for start in 0..num.starts.len() {
-                    for &s in &num.seeds {
-                        let (t, st, tn) = run_node(&mut g, num.box_size, s, start)?;
-                        let pr = g.add(format!("pressure/{tn}"), "pressure", pp.clone(), vec![("traj".into(), t)])?;
-                        let gr = g.add(
-                            format!("gr/{tn}"),
-                            "gr",
-                            gp.clone(),
-                            vec![("traj".into(), t), ("pressure".into(), pr), ("stationary".into(), st)],
-                        )?;
-                        inputs.push((role(start, format!("seed{s}")), gr));
-                        inputs.push((role(start, format!("stationary/seed{s}")), st));
-                    }
-                }
-            }
-            PanelKind::Wincorr => {
-                for start in 0..num.starts.len() {
-                    for &s in &num.seeds {
-                        let (t, st, tn) = run_node(&mut g, num.box_size, s, start)?;
-                        let w = g.add(
-                            format!("wincorr/{tn}"),
-                            "wincorr",
-                            wp.clone(),
-                            vec![("traj".into(), t), ("stationary".into(), st)],
-                        )?;
-                        inputs.push((role(start, format!("seed{s}")), w));
-                        inputs.push((role(start, format!("stationary/seed{s}")), st));
-                    }
-                }
-            }
-            PanelKind::Sq => {
-                let sizes = p.sizes.clone().unwrap_or_else(|| vec![num.box_size]);
-                for start in 0..num.starts.len() {
-                    for &l in &sizes {
-                        for &s in &num.seeds {
-                            let (t, st, tn) = run_node(&mut g, l, s, start)?;
-                            let q = g.add(
-                                format!("sq/{tn}"),
-                                "sq",
-                                qp.clone(),
-                                vec![("traj".into(), t), ("stationary".into(), st)],
-                            )?;
-                            inputs.push((role(start, format!("L{l}/seed{s}")), q));
-                            inputs.push((role(start, format!("stationary/L{l}/seed{s}")), st));
+                    for &size in &sizes {
+                        for &seed in &num.seeds {
+                            let (t, st, tn) = run_node(&mut g, size.unwrap_or(num.box_size), seed, start)?;
+                            let rep = Replicate { alt: start > 0, size, seed };
+                            if let Some(a) = chain.analysis(&mut g, per_run, &tn, t, st)? {
+                                inputs.push((Role::Analysis(rep).to_string(), a));
+                            }
+                            inputs.push((Role::Stationary(rep).to_string(), st));
                         }
                     }
                 }
             }
-            PanelKind::PressureMap => {
+            // a map of one frame: the first seed's trajectory from the primary start
+            None if p.kind == PanelKind::PressureMap => {
                 let t = sim_node(&mut g, num.box_size, num.seeds[0], 0)?;
                 inputs.push(("traj".into(), t));
             }
-            PanelKind::Drift => {
-                for start in 0..num.starts.len() {
-                    for &s in &num.seeds {
-                        let (_, st, _) = run_node(&mut g, num.box_size, s, start)?;
-                        inputs.push((role(start, format!("stationary/seed{s}")), st));
-                    }
-                }
-            }
-            _ => unreachable!(),
+            None => anyhow::bail!("panel `{name}`: kind {:?} is not a simulation panel", p.kind),
         }
         let pp = to_value(PanelParams {
             panel: name.clone(),
@@ -564,16 +592,12 @@ pub fn plan(loaded: &Loaded) -> Result<Plan> {
                     let t = g.add(format!("simulate/{tn}"), "simulate", to_value(&spec)?, vec![])?;
                     let st =
                         g.add(format!("stationarity/{tn}"), "stationarity", stp.clone(), vec![("traj".into(), t)])?;
-                    let pr = g.add(format!("pressure/{tn}"), "pressure", pp.clone(), vec![("traj".into(), t)])?;
-                    let both = |extra: Vec<(String, NodeIx)>| {
-                        let mut v = vec![("traj".to_string(), t), ("stationary".to_string(), st)];
-                        v.extend(extra);
-                        v
+                    let mut of = |a: PerRun| -> Result<NodeIx> {
+                        Ok(chain.analysis(&mut g, a, &tn, t, st)?.expect("an analysis node"))
                     };
-                    let gr = g.add(format!("gr/{tn}"), "gr", gp.clone(), both(vec![("pressure".into(), pr)]))?;
-                    let w = g.add(format!("wincorr/{tn}"), "wincorr", wp.clone(), both(vec![]))?;
-                    let q = g.add(format!("sq/{tn}"), "sq", qp.clone(), both(vec![]))?;
-                    let sh = g.add(format!("shape/{tn}"), "shape", shp.clone(), both(vec![]))?;
+                    let (gr, w, q) = (of(PerRun::Gr)?, of(PerRun::Wincorr)?, of(PerRun::Sq)?);
+                    let both = vec![("traj".to_string(), t), ("stationary".to_string(), st)];
+                    let sh = g.add(format!("shape/{tn}"), "shape", shp.clone(), both)?;
                     for (kind, node) in [("wincorr", w), ("gr", gr), ("sq", q), ("stationary", st), ("shape", sh)] {
                         inputs.push((format!("p{k:02}/{kind}/seed{seed}"), node));
                     }

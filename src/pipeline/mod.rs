@@ -5,6 +5,7 @@
 pub mod exec;
 pub mod graph;
 pub mod hash;
+pub mod role;
 pub mod slurm;
 pub mod stage;
 pub mod store;

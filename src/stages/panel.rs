@@ -10,6 +10,7 @@ use super::analyses::{GrSummary, SqSummary, WincorrSummary};
 use super::{read_json, sig, write_json};
 use crate::analysis::{rdf, sq as sqm, stats, wincorr};
 use crate::config::PanelKind;
+use crate::pipeline::role::{Replicate, Role};
 use crate::pipeline::{RunCtx, Stage};
 use anyhow::{bail, Result};
 use serde::{Deserialize, Serialize};
@@ -104,29 +105,50 @@ fn run_info(role: &str, dir: &std::path::Path) -> Result<RunInfo> {
     })
 }
 
-/// The replicate sets of a simulation panel: primary roles `seedN` / `LX/seedN`, the second
-/// start's under `alt/`.
+/// The replicate inputs of a panel stage with their typed roles, in the order of the roles'
+/// text (the order of every per-replicate array).
+fn replicates<'a>(ctx: &'a RunCtx) -> Vec<(Role, &'a std::path::Path)> {
+    ctx.inputs.iter().filter_map(|(k, v)| Role::parse(k).map(|r| (r, v.as_path()))).collect()
+}
+
+/// The analyses of the primary start's replicates (what the mean curves average).
+fn primary_analyses<'a>(ctx: &'a RunCtx) -> Vec<(Replicate, &'a std::path::Path)> {
+    replicates(ctx)
+        .into_iter()
+        .filter_map(|(r, d)| match r {
+            Role::Analysis(x) if !x.alt => Some((x, d)),
+            _ => None,
+        })
+        .collect()
+}
+
+/// The replicate sets of a simulation panel, one per start (the second start's roles are
+/// `alt/`).
 fn replicate_sets(ctx: &RunCtx, p: &PanelParams) -> Result<Vec<ReplicateSet>> {
+    let reps = replicates(ctx);
     let mut sets = Vec::new();
     for (k, start) in p.starts.iter().enumerate() {
-        let pre = if k == 0 { String::new() } else { "alt/".to_string() };
+        let alt = k > 0;
         let mut set = ReplicateSet { start: start.clone(), ..Default::default() };
-        let pick = |prefix: &str| -> Vec<(String, std::path::PathBuf)> {
-            ctx.inputs_with_prefix(&format!("{pre}{prefix}"))
-                .into_iter()
-                .filter(|(r, _)| k > 0 || !r.starts_with("alt/"))
-                .map(|(r, d)| (r.to_string(), d.to_path_buf()))
+        // this start's analyses / stationary parts, optionally of one box
+        let pick = |stationary: bool, size: Option<usize>| -> Vec<(Role, std::path::PathBuf)> {
+            reps.iter()
+                .filter(|(r, _)| {
+                    let x = r.replicate();
+                    x.alt == alt && matches!(r, Role::Stationary(_)) == stationary && (size.is_none() || x.size == size)
+                })
+                .map(|(r, d)| (*r, d.to_path_buf()))
                 .collect()
         };
         // runs behind the replicates (sq: per box, below)
         if p.kind != PanelKind::Sq {
-            for (role, d) in pick("stationary/") {
-                set.runs.push(run_info(&role, &d)?);
+            for (role, d) in pick(true, None) {
+                set.runs.push(run_info(&role.to_string(), &d)?);
             }
         }
         match p.kind {
             PanelKind::Wincorr => {
-                for (_, d) in pick("seed") {
+                for (_, d) in pick(false, None) {
                     let w: WincorrSummary = read_json(&d.join("summary.json"))?;
                     set.d = w.d.clone();
                     set.trusted = w.too_few_windows.iter().map(|x| !x).collect();
@@ -136,7 +158,7 @@ fn replicate_sets(ctx: &RunCtx, p: &PanelParams) -> Result<Vec<ReplicateSet>> {
                 }
             }
             PanelKind::Gr => {
-                for (_, d) in pick("seed") {
+                for (_, d) in pick(false, None) {
                     let g: GrSummary = read_json(&d.join("summary.json"))?;
                     set.r_max = g.r_center.last().copied();
                     set.segregation.push(g.segregation_length_interp);
@@ -144,26 +166,16 @@ fn replicate_sets(ctx: &RunCtx, p: &PanelParams) -> Result<Vec<ReplicateSet>> {
                 }
             }
             PanelKind::Sq => {
-                let inputs = pick("L");
-                let mut sizes: Vec<usize> = Vec::new();
-                for (role, _) in &inputs {
-                    let rest = role.trim_start_matches("alt/");
-                    let l: usize = rest[1..rest.find('/').unwrap_or(rest.len())].parse()?;
-                    if !sizes.contains(&l) {
-                        sizes.push(l);
-                    }
-                }
+                let mut sizes: Vec<usize> = pick(false, None).iter().filter_map(|(r, _)| r.replicate().size).collect();
                 sizes.sort();
+                sizes.dedup();
                 for &l in &sizes {
-                    let reps: Vec<SqSummary> = inputs
+                    let reps: Vec<SqSummary> = pick(false, Some(l))
                         .iter()
-                        .filter(|(r, _)| r.trim_start_matches("alt/").starts_with(&format!("L{l}/")))
                         .map(|(_, d)| read_json(&d.join("summary.json")))
                         .collect::<Result<_>>()?;
-                    let runs: Vec<RunInfo> = pick(&format!("stationary/L{l}/"))
-                        .iter()
-                        .map(|(r, d)| run_info(r, d))
-                        .collect::<Result<_>>()?;
+                    let runs: Vec<RunInfo> =
+                        pick(true, Some(l)).iter().map(|(r, d)| run_info(&r.to_string(), d)).collect::<Result<_>>()?;
                     let stationary = runs.iter().map(|r| r.stationary).collect();
                     if Some(&l) == sizes.last() {
                         set.runs = runs;
@@ -281,8 +293,7 @@ impl Stage for PanelSummary {
         });
         let (key_numbers, curves) = match p.kind {
             PanelKind::Gr => {
-                let reps: Vec<GrSummary> = ctx
-                    .inputs_with_prefix("seed")
+                let reps: Vec<GrSummary> = primary_analyses(ctx)
                     .iter()
                     .map(|(_, d)| read_json(&d.join("summary.json")))
                     .collect::<Result<_>>()?;
@@ -318,8 +329,7 @@ impl Stage for PanelSummary {
                 )
             }
             PanelKind::Wincorr => {
-                let reps: Vec<WincorrSummary> = ctx
-                    .inputs_with_prefix("seed")
+                let reps: Vec<WincorrSummary> = primary_analyses(ctx)
                     .iter()
                     .map(|(_, d)| read_json(&d.join("summary.json")))
                     .collect::<Result<_>>()?;
@@ -354,22 +364,17 @@ impl Stage for PanelSummary {
                 )
             }
             PanelKind::Sq => {
-                // inputs "L<size>/seed<k>": average over seeds per size
-                let mut sizes: Vec<usize> = Vec::new();
-                let inputs = ctx.inputs_with_prefix("L");
-                for (role, _) in &inputs {
-                    let l: usize = role[1..role.find('/').unwrap()].parse()?;
-                    if !sizes.contains(&l) {
-                        sizes.push(l);
-                    }
-                }
+                // one analysis per box and seed: average over seeds per box
+                let inputs = primary_analyses(ctx);
+                let mut sizes: Vec<usize> = inputs.iter().filter_map(|(r, _)| r.size).collect();
                 sizes.sort();
+                sizes.dedup();
                 let mut per_size = Vec::new();
                 let mut low_last = None;
                 for &l in &sizes {
                     let reps: Vec<SqSummary> = inputs
                         .iter()
-                        .filter(|(r, _)| r.starts_with(&format!("L{l}/")))
+                        .filter(|(r, _)| r.size == Some(l))
                         .map(|(_, d)| read_json(&d.join("summary.json")))
                         .collect::<Result<_>>()?;
                     let s: Vec<Vec<f64>> = reps.iter().map(|x| x.s.clone()).collect();
