@@ -477,3 +477,90 @@ impl StudySummary {
         }
     }
 }
+
+// ---- the drift panel (the evidence behind "stationary") ----
+
+pub use crate::analysis::verdict::Estimate;
+
+/// One observable's detected start.
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
+pub struct ObservableStart {
+    pub name: String,
+    /// Detected start (tau) of this observable alone.
+    pub t0: f64,
+    /// Statistical inefficiency of its stationary part, in tau.
+    pub correlation_time: f64,
+    /// Effective uncorrelated samples after the run's t_start.
+    pub n_eff: f64,
+    /// Difference of the two halves' means after t_start, in standard errors (None: too few
+    /// frames to tell).
+    pub drift_z: Option<f64>,
+    /// Mean after t_start (None: nothing to average, e.g. a run shorter than one block).
+    pub mean: Option<f64>,
+}
+
+/// Block averages (and block-wise g(r), r(d)) of one run.
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq, Default)]
+pub struct Blocks {
+    pub t_lo: Vec<f64>,
+    pub t_hi: Vec<f64>,
+    pub speed: Vec<f64>,
+    pub area_ratio: Vec<f64>,
+    pub density_q1: Vec<f64>,
+    pub pressure_q1: Vec<f64>,
+    /// Cell diameters; None where g_cross does not cross 1 in range.
+    pub segregation_length: Vec<Option<f64>>,
+    pub r_small: Vec<Option<f64>>,
+    pub r_large: Vec<Option<f64>>,
+}
+
+/// One start's estimate of a statistic.
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
+pub struct StartEstimate {
+    pub start: String,
+    pub estimate: Estimate,
+}
+
+/// One run of a drift panel: where its stationary part begins, whether it passed the drift
+/// test, and its block means against time.
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
+pub struct DriftRun {
+    /// Its input role (`stationary/seed1`, `alt/stationary/seed1`).
+    pub role: String,
+    /// The start it came from (`lattice`, `random`).
+    pub start: Option<String>,
+    pub t_start: f64,
+    pub t_end: f64,
+    pub stationary: bool,
+    pub reasons: Vec<String>,
+    pub warnings: Vec<String>,
+    pub observables: Vec<ObservableStart>,
+    pub blocks: Blocks,
+    /// Window sides (D) of the block r(d).
+    pub d_small: Option<f64>,
+    pub d_large: Option<f64>,
+}
+
+/// One observable's stationary mean per start, and whether the starts agree (None: one start,
+/// or no interval).
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
+pub struct DriftConvergence {
+    pub observable: String,
+    pub starts_agree: Option<bool>,
+    pub per_start: Vec<StartEstimate>,
+}
+
+/// The curves of a drift panel.
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
+pub struct DriftCurves {
+    pub runs: Vec<DriftRun>,
+    pub convergence: Vec<DriftConvergence>,
+}
+
+/// What the drift figure draws: the panel, its scenario in words and the curves.
+#[derive(Debug, Clone, PartialEq)]
+pub struct DriftData {
+    pub panel: String,
+    pub description: String,
+    pub curves: DriftCurves,
+}

@@ -4,10 +4,10 @@
 
 use super::FAMILY;
 use super::{finite_range, tick, PALETTE};
+use crate::summary::{DriftData, DriftRun};
 use anyhow::{anyhow, Result};
 use plotters::coord::Shift;
 use plotters::prelude::*;
-use serde_json::Value;
 use std::path::Path;
 
 const FW: u32 = 1600;
@@ -22,24 +22,32 @@ fn colour_of(start: &str) -> RGBColor {
     }
 }
 
-fn series(run: &Value, key: &str) -> Vec<(f64, f64)> {
-    let b = &run["blocks"];
-    let (lo, hi) = (b["t_lo"].as_array(), b["t_hi"].as_array());
-    let v = b[key].as_array();
-    match (lo, hi, v) {
-        (Some(lo), Some(hi), Some(v)) => lo
-            .iter()
-            .zip(hi)
-            .zip(v)
-            .filter_map(|((a, b), y)| Some(((a.as_f64()? + b.as_f64()?) / 2.0, y.as_f64()?)))
-            .collect(),
+/// The block means of observable `key` of a run, at the blocks' midpoints (blocks with no
+/// value left out).
+fn series(run: &DriftRun, key: &str) -> Vec<(f64, f64)> {
+    let b = &run.blocks;
+    let some = |v: &[f64]| v.iter().map(|x| Some(*x)).collect::<Vec<_>>();
+    let v: Vec<Option<f64>> = match key {
+        "speed" => some(&b.speed),
+        "area_ratio" => some(&b.area_ratio),
+        "density_q1" => some(&b.density_q1),
+        "pressure_q1" => some(&b.pressure_q1),
+        "segregation_length" => b.segregation_length.clone(),
+        "r_small" => b.r_small.clone(),
+        "r_large" => b.r_large.clone(),
         _ => vec![],
-    }
+    };
+    b.t_lo
+        .iter()
+        .zip(&b.t_hi)
+        .zip(v)
+        .filter_map(|((a, c), y)| y.filter(|y| y.is_finite()).map(|y| ((a + c) / 2.0, y)))
+        .collect()
 }
 
 fn panel<DB: DrawingBackend>(
     area: &DrawingArea<DB, Shift>,
-    runs: &[Value],
+    runs: &[DriftRun],
     key: &str,
     label: &str,
     log_y: bool,
@@ -48,7 +56,7 @@ where
     DB::ErrorType: 'static,
 {
     let all: Vec<Vec<(f64, f64)>> = runs.iter().map(|r| series(r, key)).collect();
-    let t_end = runs.iter().filter_map(|r| r["t_end"].as_f64()).fold(0.0, f64::max);
+    let t_end = runs.iter().map(|r| r.t_end).fold(0.0, f64::max);
     let (y0, y1) = finite_range(all.iter().flatten().map(|p| p.1), log_y);
     let mut b = ChartBuilder::on(area);
     b.margin(14).margin_right(44).x_label_area_size(60).y_label_area_size(140);
@@ -69,18 +77,13 @@ where
                 .draw()
                 .map_err(|e| anyhow!("{e:?}"))?;
             for (r, pts) in runs.iter().zip(&all) {
-                let c = colour_of(r["start"].as_str().unwrap_or(""));
-                let style = if r["stationary"].as_bool().unwrap_or(true) {
-                    c.stroke_width(2)
-                } else {
-                    c.mix(0.4).stroke_width(2)
-                };
+                let c = colour_of(r.start.as_deref().unwrap_or(""));
+                let style = if r.stationary { c.stroke_width(2) } else { c.mix(0.4).stroke_width(2) };
                 chart.draw_series(LineSeries::new(pts.clone(), style)).map_err(|e| anyhow!("{e:?}"))?;
-                if let Some(t) = r["t_start"].as_f64() {
-                    chart
-                        .draw_series(DashedLineSeries::new(vec![(t, y0), (t, y1)], 8, 6, c.mix(0.7).stroke_width(2)))
-                        .map_err(|e| anyhow!("{e:?}"))?;
-                }
+                let t = r.t_start;
+                chart
+                    .draw_series(DashedLineSeries::new(vec![(t, y0), (t, y1)], 8, 6, c.mix(0.7).stroke_width(2)))
+                    .map_err(|e| anyhow!("{e:?}"))?;
             }
         }};
     }
@@ -92,20 +95,15 @@ where
     Ok(())
 }
 
-fn draw<DB: DrawingBackend>(root: &DrawingArea<DB, Shift>, s: &Value) -> Result<()>
+fn draw<DB: DrawingBackend>(root: &DrawingArea<DB, Shift>, s: &DriftData) -> Result<()>
 where
     DB::ErrorType: 'static,
 {
     root.fill(&WHITE).map_err(|e| anyhow!("{e:?}"))?;
-    let runs: Vec<Value> = s["curves"]["runs"].as_array().cloned().unwrap_or_default();
-    let ds = runs.first().and_then(|r| r["d_small"].as_f64()).unwrap_or(f64::NAN);
-    let dl = runs.first().and_then(|r| r["d_large"].as_f64()).unwrap_or(f64::NAN);
-    let title = format!(
-        "{}: drifting observables, {} ({} runs)",
-        s["panel"].as_str().unwrap_or("?"),
-        s["source"]["description"].as_str().unwrap_or("?"),
-        runs.len()
-    );
+    let runs = &s.curves.runs;
+    let ds = runs.first().and_then(|r| r.d_small).unwrap_or(f64::NAN);
+    let dl = runs.first().and_then(|r| r.d_large).unwrap_or(f64::NAN);
+    let title = format!("{}: drifting observables, {} ({} runs)", s.panel, s.description, runs.len());
     let (top, body) = root.split_vertically(100);
     // two lines where the description is long (it names the scenario in full)
     let (w, _) = top.dim_in_pixel();
@@ -128,12 +126,12 @@ where
         ("r_large", format!("r({dl} D)"), false),
     ];
     for (cell, (key, label, log)) in cells.iter().zip(specs.iter()) {
-        panel(cell, &runs, key, label, *log)?;
+        panel(cell, runs, key, label, *log)?;
     }
     // key
     let k = &cells[7];
     let mut y = 10;
-    let mut starts: Vec<String> = runs.iter().filter_map(|r| r["start"].as_str().map(String::from)).collect();
+    let mut starts: Vec<String> = runs.iter().filter_map(|r| r.start.clone()).collect();
     starts.dedup();
     for st in &starts {
         let c = colour_of(st);
@@ -143,15 +141,11 @@ where
         y += 40;
     }
     // convergence of each observable between the two starts
-    for c in s["curves"]["convergence"].as_array().into_iter().flatten() {
-        let name = c["observable"].as_str().unwrap_or("?");
-        let per: Vec<String> = c["per_start"]
-            .as_array()
-            .into_iter()
-            .flatten()
-            .map(|p| format!("{}", tick(p["estimate"]["mean"].as_f64().unwrap_or(f64::NAN))))
-            .collect();
-        let agree = match c["starts_agree"].as_bool() {
+    for c in &s.curves.convergence {
+        let name = &c.observable;
+        let per: Vec<String> =
+            c.per_start.iter().map(|p| tick(p.estimate.mean.unwrap_or(f64::NAN)).to_string()).collect();
+        let agree = match c.starts_agree {
             Some(true) => "agree",
             Some(false) => "DISAGREE",
             None => "-",
@@ -174,6 +168,6 @@ where
 }
 
 /// Render the drift figure of a panel summary to `<out>/<stem>.png` and `.svg`.
-pub fn drift_figure(s: &Value, out: &Path, stem: &str) -> Result<()> {
+pub fn drift_figure(s: &DriftData, out: &Path, stem: &str) -> Result<()> {
     super::png_and_svg(out, stem, (FW, FH), |a| draw(a, s), |a| draw(a, s)).map(|_| ())
 }

@@ -9,7 +9,6 @@ use crate::summary::{Figure, PanelData};
 use anyhow::{anyhow, Context, Result};
 use plotters::coord::Shift;
 use plotters::prelude::*;
-use serde_json::Value;
 use std::path::Path;
 
 pub mod drift;
@@ -1160,16 +1159,6 @@ impl Plot {
 
 pub mod composite;
 pub mod study;
-
-/// Draw the drift evidence from its summary JSON (studies are drawn from their typed summary by
-/// [`study::study_figure`], paper panels by [`render_panel`]).
-pub fn render_evidence(panel: &str, kind: crate::config::PanelKind, s: &Value, out: &Path) -> Result<()> {
-    use crate::config::PanelKind as K;
-    match kind {
-        K::Drift => drift::drift_figure(s, out, panel),
-        k => Err(anyhow!("panel kind {k:?} is drawn from typed data (render_panel, study::study_figure)")),
-    }
-}
 
 #[cfg(test)]
 mod tests {

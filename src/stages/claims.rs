@@ -20,12 +20,7 @@ pub struct PanelView {
     pub key_numbers: serde_json::Value,
 }
 
-/// One start's estimate of a statistic.
-#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
-pub struct StartEstimate {
-    pub start: String,
-    pub estimate: Estimate,
-}
+pub use crate::summary::StartEstimate;
 
 /// A claim's verdict with everything it rests on.
 #[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]

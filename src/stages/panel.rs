@@ -431,6 +431,7 @@ impl Stage for PanelSummary {
                 )
             }
             PanelKind::Drift => {
+                use crate::summary::{DriftConvergence, DriftCurves, DriftRun, StartEstimate};
                 let mut runs = Vec::new();
                 for (role, dir) in ctx.inputs.iter() {
                     let st = super::stationarity::read_stationary(dir)?;
@@ -438,47 +439,52 @@ impl Stage for PanelSummary {
                     if !st.stationary {
                         flags.push(format!("{role}: not stationary ({})", st.reasons.join("; ")));
                     }
-                    runs.push(json!({"role": role, "start": start, "t_start": st.t_start, "t_end": st.t_end,
-                        "stationary": st.stationary, "reasons": st.reasons, "warnings": st.warnings,
-                        "observables": st.observables, "blocks": st.blocks, "d_small": st.d_small, "d_large": st.d_large}));
+                    runs.push(DriftRun {
+                        role: role.clone(),
+                        start: start.cloned(),
+                        t_start: st.t_start,
+                        t_end: st.t_end,
+                        stationary: st.stationary,
+                        reasons: st.reasons,
+                        warnings: st.warnings,
+                        observables: st.observables,
+                        blocks: st.blocks,
+                        d_small: st.d_small,
+                        d_large: st.d_large,
+                    });
                 }
                 // convergence: each observable's stationary mean per start (95 % interval over
                 // seeds); the two starts agree, or the value is only bracketed
-                let mut conv = Vec::new();
-                if let Some(first) = runs.first() {
-                    let names: Vec<String> = first["observables"]
-                        .as_array()
-                        .map(|a| a.iter().filter_map(|o| o["name"].as_str().map(String::from)).collect())
-                        .unwrap_or_default();
-                    for name in names {
-                        let mut per = Vec::new();
-                        for start in &p.starts {
+                let mut convergence = Vec::new();
+                let names: Vec<String> =
+                    runs.first().map(|r| r.observables.iter().map(|o| o.name.clone()).collect()).unwrap_or_default();
+                for name in names {
+                    let per: Vec<StartEstimate> = p
+                        .starts
+                        .iter()
+                        .map(|start| {
                             let vals: Vec<Option<f64>> = runs
                                 .iter()
-                                .filter(|r| r["start"].as_str() == Some(start))
-                                .map(|r| {
-                                    r["observables"].as_array().and_then(|a| {
-                                        a.iter()
-                                            .find(|o| o["name"].as_str() == Some(&name))
-                                            .and_then(|o| o["mean"].as_f64())
-                                    })
-                                })
+                                .filter(|r| r.start.as_ref() == Some(start))
+                                .map(|r| r.observables.iter().find(|o| o.name == name).and_then(|o| o.mean))
                                 .collect();
-                            per.push((start.clone(), crate::analysis::verdict::Estimate::of(&vals)));
-                        }
-                        let agree = if per.len() == 2 {
-                            crate::analysis::verdict::consistent(&per[0].1, &per[1].1)
-                        } else {
-                            None
-                        };
-                        if agree == Some(false) {
-                            flags.push(format!("{name}: the starts disagree (only bracketed)"));
-                        }
-                        conv.push(json!({"observable": name, "starts_agree": agree,
-                            "per_start": per.iter().map(|(s, e)| json!({"start": s, "estimate": e})).collect::<Vec<_>>()}));
+                            StartEstimate {
+                                start: start.clone(),
+                                estimate: crate::analysis::verdict::Estimate::of(&vals),
+                            }
+                        })
+                        .collect();
+                    let starts_agree = if per.len() == 2 {
+                        crate::analysis::verdict::consistent(&per[0].estimate, &per[1].estimate)
+                    } else {
+                        None
+                    };
+                    if starts_agree == Some(false) {
+                        flags.push(format!("{name}: the starts disagree (only bracketed)"));
                     }
+                    convergence.push(DriftConvergence { observable: name, starts_agree, per_start: per });
                 }
-                (json!({}), json!({"runs": runs, "convergence": conv}))
+                (json!({}), serde_json::to_value(DriftCurves { runs, convergence })?)
             }
             k => bail!("panel kind {k:?} has no simulation summary"),
         };
@@ -619,7 +625,7 @@ impl Stage for Render {
         "render"
     }
     fn version(&self) -> u32 {
-        // 45: verdicts as marks (the key in the caption); 44: paper labels lower, clear of a top legend; 43: notes in the header under the title (off the data), headroom for a top legend,
+        // 46: drift figures drawn from typed data (same bytes); 45: verdicts as marks (the key in the caption); 44: paper labels lower, clear of a top legend; 43: notes in the header under the title (off the data), headroom for a top legend,
         // compared curves dashed, legend text padded, verdicts marked ✓ ? ✗
         // 41-42: mark labels clear of the note, verdicts right of the y label; 39-40: the verdicts of the panel's own claims under its title
         // 38: the SVG drawn into memory, then written (same bytes)
@@ -632,7 +638,7 @@ impl Stage for Render {
         // panel's curves also as <panel>.parquet
         // 3: axis ranges from values without error bars, experimental titles, mark labels
         // clear of the legend, flagged points off the line; 4: capless bars on dense curves; 5: tick labels; 6: study plot on log axes; 7: study note; 8: heat maps label x and y separately; 9: heat maps keep the aspect ratio; 10: study plots relative errors of all key numbers with error bars; 11: y range includes points whose bar reaches zero, short study note; 12: shorter study note; 13: linear cost axis inside one decade; 14: drift figures, zero ticks; 15: exp r(d) axis names the statistic; 16: titles name the pressure; 17: drift panels keep their last tick; 18: paper bands, 7 pt text, stacked mark labels; 19: heat maps tick 5 times, shortest labels; 20: paper labels inside, titles name the condition; 21: colour-bar label 7 pt
-        45
+        46
     }
     fn describe(&self) -> &'static str {
         "draw a panel (PNG + SVG) beside its numeric summary JSON"
@@ -650,7 +656,17 @@ impl Stage for Render {
                 crate::figures::study::study_figure(&s, ctx.out, &p.panel)?;
                 crate::tables::of_study(&s).write_parquet(&table)?;
             }
-            PanelKind::Drift => crate::figures::render_evidence(&p.panel, p.kind, &summary, ctx.out)?,
+            PanelKind::Drift => {
+                let curves = serde_json::from_value(summary["curves"].clone()).map_err(|er| {
+                    anyhow::anyhow!("{}: the drift summary does not have the DriftCurves fields: {er}", p.panel)
+                })?;
+                let d = crate::summary::DriftData {
+                    panel: p.panel.clone(),
+                    description: summary["source"]["description"].as_str().unwrap_or("?").to_string(),
+                    curves,
+                };
+                crate::figures::drift::drift_figure(&d, ctx.out, &p.panel)?;
+            }
             _ => {
                 let input = |r: &str| ctx.inputs.get(r).map(|x| x.as_path());
                 let d = panel_data_compared(&p, &summary, input("traj"), input("compare/summary"))?;

@@ -37,37 +37,7 @@ pub struct StationarityParams {
     pub radius: f64,
 }
 
-/// One observable's detected start.
-#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
-pub struct ObservableStart {
-    pub name: String,
-    /// Detected start (tau) of this observable alone.
-    pub t0: f64,
-    /// Statistical inefficiency of its stationary part, in tau.
-    pub correlation_time: f64,
-    /// Effective uncorrelated samples after the run's t_start.
-    pub n_eff: f64,
-    /// Difference of the two halves' means after t_start, in standard errors (None: too few
-    /// frames to tell).
-    pub drift_z: Option<f64>,
-    /// Mean after t_start (None: nothing to average, e.g. a run shorter than one block).
-    pub mean: Option<f64>,
-}
-
-/// Block averages (and block-wise g(r), r(d)) of one run.
-#[derive(Debug, Clone, Serialize, Deserialize, PartialEq, Default)]
-pub struct Blocks {
-    pub t_lo: Vec<f64>,
-    pub t_hi: Vec<f64>,
-    pub speed: Vec<f64>,
-    pub area_ratio: Vec<f64>,
-    pub density_q1: Vec<f64>,
-    pub pressure_q1: Vec<f64>,
-    /// Cell diameters; None where g_cross does not cross 1 in range.
-    pub segregation_length: Vec<Option<f64>>,
-    pub r_small: Vec<Option<f64>>,
-    pub r_large: Vec<Option<f64>>,
-}
+pub use crate::summary::{Blocks, ObservableStart};
 
 /// The stage's output (`stationary.json`).
 #[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]

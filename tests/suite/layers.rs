@@ -96,11 +96,15 @@ fn the_module_graph_has_no_cycle_and_figures_sit_below_stages() {
         assert!(bad.is_empty(), "`{m}` imports {bad:?}; it may import only {ok:?}");
     };
     allowed("figures", &["analysis", "config", "summary"]);
-    allowed("summary", &["config"]);
+    // the summary types sit on the configuration and the analyses' plain result types
+    // (analysis imports nothing of ours, so this adds no cycle)
+    allowed("summary", &["config", "analysis"]);
     // the figures read no files (the render stages hand them their data)
     for call in ["std::fs::read", "File::open", "read_json", "npy::", "read_to_string"] {
         assert!(!text["figures"].contains(call), "src/figures calls `{call}`");
     }
+    // and draw typed data only: no JSON value is looked up by a string there
+    assert!(!text["figures"].contains("serde_json"), "src/figures reads serde_json values");
     // and the stages do depend on the figures (the check above is not vacuous)
     assert!(g["stages"].contains("figures"));
 }

@@ -83,6 +83,9 @@ fn panel_summaries_ci() {
                 s.insert("field_head".into(), head("field"));
             }
             "drift" => {
+                // the typed drift summary reads what the panel wrote, losslessly
+                let typed: episcale::summary::DriftCurves = serde_json::from_value(c.clone()).unwrap();
+                assert_eq!(&serde_json::to_value(&typed).unwrap(), c, "{panel}: DriftCurves round trip");
                 let runs: Vec<Value> = c["runs"].as_array().unwrap().iter().map(|r| {
                     serde_json::json!({"role": r["role"], "start": r["start"], "t_start": r["t_start"], "stationary": r["stationary"],
                         "speed": r["blocks"]["speed"], "segregation": r["blocks"]["segregation_length"]})
