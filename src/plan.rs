@@ -115,6 +115,14 @@ fn is_panel_of(panel: &str, fig: &str) -> bool {
     panel.len() == fig.len() + 1 && panel.starts_with(fig) && panel.as_bytes()[fig.len()].is_ascii_lowercase()
 }
 
+/// The claims a panel decides alone (their verdicts go into its summary and onto its figure).
+fn own_claims<'a>(
+    c: &'a crate::config::Config,
+    panel: &'a str,
+) -> impl Iterator<Item = (&'a String, &'a crate::config::Claim)> + 'a {
+    c.claims.iter().filter(move |(_, cl)| cl.panels() == [panel])
+}
+
 /// What a simulation panel takes from each of its runs besides the run's stationary part:
 /// the table from panel kind to per-run stages (the panel stage of the kind combines them,
 /// `figures::plot_of` draws the kind). `None` for a pressure map, which shows one frame of the
@@ -266,12 +274,7 @@ pub fn plan(loaded: &Loaded) -> Result<Plan> {
                 exp: c.analysis.experiment.clone(),
                 pressure: c.analysis.pressure.clone(),
                 r_excl: c.analysis.gr.r_excl,
-                claims: c
-                    .claims
-                    .iter()
-                    .filter(|(_, cl)| cl.panels() == [name.as_str()])
-                    .map(|(k, v)| (k.clone(), v.clone()))
-                    .collect(),
+                claims: own_claims(c, name).map(|(k, v)| (k.clone(), v.clone())).collect(),
             })?;
             let beads = files.contains_key("bead_a") && files.contains_key("bead_b");
             let need = ["um_per_px", "young_pa", "poisson"];
@@ -424,12 +427,7 @@ pub fn plan(loaded: &Loaded) -> Result<Plan> {
             source,
             r_excl: c.analysis.gr.r_excl,
             starts: num.starts.iter().map(|s| s.name().to_string()).collect(),
-            claims: c
-                .claims
-                .iter()
-                .filter(|(_, cl)| cl.panels() == [name.as_str()])
-                .map(|(k, v)| (k.clone(), v.clone()))
-                .collect(),
+            claims: own_claims(c, name).map(|(k, v)| (k.clone(), v.clone())).collect(),
         })?;
         let summary = g.add(format!("panel/{name}"), "panel", pp, inputs.clone())?;
         let mut rin = vec![("summary".to_string(), summary)];
@@ -451,12 +449,7 @@ pub fn plan(loaded: &Loaded) -> Result<Plan> {
             kind: p.kind,
             paper: crate::summary::paper_bands(&name, &c.claims),
             compare: compare.map(|c| c.0),
-            symbols: c
-                .claims
-                .iter()
-                .filter(|(_, cl)| cl.panels() == [name.as_str()])
-                .map(|(k, cl)| (k.clone(), cl.statistic.symbol()))
-                .collect(),
+            symbols: own_claims(c, &name).map(|(k, cl)| (k.clone(), cl.statistic.symbol())).collect(),
         })?;
         let r = g.add(format!("render/{name}"), "render", rp, rin)?;
         g.add_target(name.clone(), vec![r]);
