@@ -219,7 +219,13 @@ where
     let xs = p
         .series
         .iter()
-        .flat_map(|s| s.x.iter().copied())
+        .flat_map(|s| {
+            // horizontal bars included, so that none is cut at the axis
+            (0..s.x.len()).flat_map(|i| {
+                let e = s.xerr.get(i).copied().filter(|e| e.is_finite()).unwrap_or(0.0).max(0.0);
+                [s.x[i], s.x[i] - e, s.x[i] + e]
+            })
+        })
         .chain(p.v_marks.iter().map(|m| m.0))
         .chain(p.paper.iter().flat_map(|b| [b.at, b.lo, b.hi]));
     // a quantity that is never negative starts its axis at its physical zero, not padded below

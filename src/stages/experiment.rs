@@ -76,8 +76,9 @@ impl Stage for ExpPanel {
     }
     fn version(&self) -> u32 {
         // 3: windows inside the field (analysis.experiment.edge_margin); 4: typed summaries
-        // (crate::summary): stress maps carry the dataset's cell diameter
-        4
+        // (crate::summary): stress maps carry the dataset's cell diameter; 5: units as printed
+        // (µm/h, −(σxx + σyy)/2 in Pa·µm)
+        5
     }
     fn describe(&self) -> &'static str {
         "an experimental panel (figures 1-3) from a dataset's files"
@@ -105,7 +106,7 @@ impl Stage for ExpPanel {
                         speed_sd: bins.iter().map(|b| b.speed_sd).collect(),
                         frames: bins.iter().map(|b| b.frames).collect(),
                         density_unit: "cells per 100 x 100 um".into(),
-                        speed_unit: "um/h".into(),
+                        speed_unit: "µm/h".into(),
                     })?,
                 )
             }
@@ -177,7 +178,7 @@ impl Stage for ExpPanel {
                     let which = p.map.clone().unwrap_or_default();
                     let (field, unit) = match which.as_str() {
                         "density" => (dens.clone(), "cells per window"),
-                        "speed" => (speed.clone(), "mean speed (um/h)"),
+                        "speed" => (speed.clone(), "mean speed (µm/h)"),
                         "density_percentile" => (rank(&dens), "density percentile"),
                         _ => (rank(&speed), "speed percentile"),
                     };
@@ -312,7 +313,7 @@ impl Stage for ExpPanel {
                             ny,
                             spacing_um: sp,
                             frame: 0,
-                            unit: "pressure -(sxx+syy)/2 (Pa um)".into(),
+                            unit: "pressure −(σxx + σyy)/2 (Pa·µm)".into(),
                             field: f0.iter().map(|v| sig(*v, 6)).collect(),
                             cell_diameter_um: dia,
                         })?,

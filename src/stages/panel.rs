@@ -625,7 +625,7 @@ impl Stage for Render {
         "render"
     }
     fn version(&self) -> u32 {
-        // 46: drift figures drawn from typed data (same bytes); 45: verdicts as marks (the key in the caption); 44: paper labels lower, clear of a top legend; 43: notes in the header under the title (off the data), headroom for a top legend,
+        // 47: x ranges hold the horizontal error bars; 46: drift figures drawn from typed data (same bytes); 45: verdicts as marks (the key in the caption); 44: paper labels lower, clear of a top legend; 43: notes in the header under the title (off the data), headroom for a top legend,
         // compared curves dashed, legend text padded, verdicts marked ✓ ? ✗
         // 41-42: mark labels clear of the note, verdicts right of the y label; 39-40: the verdicts of the panel's own claims under its title
         // 38: the SVG drawn into memory, then written (same bytes)
@@ -638,7 +638,7 @@ impl Stage for Render {
         // panel's curves also as <panel>.parquet
         // 3: axis ranges from values without error bars, experimental titles, mark labels
         // clear of the legend, flagged points off the line; 4: capless bars on dense curves; 5: tick labels; 6: study plot on log axes; 7: study note; 8: heat maps label x and y separately; 9: heat maps keep the aspect ratio; 10: study plots relative errors of all key numbers with error bars; 11: y range includes points whose bar reaches zero, short study note; 12: shorter study note; 13: linear cost axis inside one decade; 14: drift figures, zero ticks; 15: exp r(d) axis names the statistic; 16: titles name the pressure; 17: drift panels keep their last tick; 18: paper bands, 7 pt text, stacked mark labels; 19: heat maps tick 5 times, shortest labels; 20: paper labels inside, titles name the condition; 21: colour-bar label 7 pt
-        46
+        47
     }
     fn describe(&self) -> &'static str {
         "draw a panel (PNG + SVG) beside its numeric summary JSON"
@@ -720,7 +720,7 @@ impl Stage for CompositeStage {
     // panels' v37 changes
     // 21: the PDF from the SVG in memory (same bytes); 22: panel verdicts
     fn version(&self) -> u32 {
-        28
+        29
     }
     fn describe(&self) -> &'static str {
         "a paper figure: its panels lettered, at journal width (PNG, SVG, PDF)"
