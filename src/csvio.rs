@@ -1,9 +1,40 @@
 //! CSV tables of user files (the csv crate underneath): columns by header name, numbers with
 //! errors that name the file, the line and the column.
 
-use anyhow::{anyhow, bail, Context, Result};
 use std::collections::HashMap;
 use std::path::Path;
+
+/// What is wrong with a user's table or grid file; every message names the file, and the line
+/// and column where there is one, what was expected and what was found.
+#[derive(Debug, thiserror::Error)]
+pub enum TableError {
+    #[error("error reading {file}: {source}")]
+    Read { file: String, source: std::io::Error },
+    #[error("error in {file} line {line}: not readable as CSV ({detail})")]
+    NotCsv { file: String, line: String, detail: String },
+    #[error("error in {file} line {line}: expected {expected} fields (as in the header), found {found}")]
+    FieldCount { file: String, line: usize, expected: usize, found: usize },
+    #[error("error in {file}: the file is empty (expected a header line)")]
+    Empty { file: String },
+    #[error("error in {file}: no data rows (expected rows below the header `{header}`)")]
+    NoRows { file: String, header: String },
+    #[error("error in {file}: missing column `{column}` (found columns: {found})")]
+    MissingColumn { file: String, column: String, found: String },
+    #[error("error in {file} line {line}: column `{column}`: expected a number, found `{found}`")]
+    NotANumber { file: String, line: usize, column: String, found: String },
+    #[error("error in {file} line {line}: expected a number, found `{found}`")]
+    GridNotANumber { file: String, line: usize, found: String },
+    #[error("error in {file} line {line}: expected {expected} values (as in line 1), found {found}")]
+    GridRowLength { file: String, line: usize, expected: usize, found: usize },
+    #[error("error in {file}: no grid rows")]
+    NoGridRows { file: String },
+    #[error(
+        "error in {file}: value at row {row}, column {column} is {value} (expected a complete grid of finite numbers)"
+    )]
+    NotFinite { file: String, row: usize, column: usize, value: f64 },
+}
+
+type Result<T> = std::result::Result<T, TableError>;
 
 #[derive(Debug)]
 pub struct Table {
@@ -17,7 +48,8 @@ pub struct Table {
 
 impl Table {
     pub fn read(path: &Path) -> Result<Table> {
-        let text = std::fs::read_to_string(path).with_context(|| format!("error reading {}", path.display()))?;
+        let text = std::fs::read_to_string(path)
+            .map_err(|source| TableError::Read { file: path.display().to_string(), source })?;
         Self::parse(&text, &path.display().to_string())
     }
 
@@ -50,9 +82,10 @@ impl Table {
             line
         };
         for rec in rd.records() {
-            let rec = rec.map_err(|e| {
-                let line = e.position().map(|p| p.line().to_string()).unwrap_or_else(|| "?".into());
-                anyhow!("error in {name} line {line}: not readable as CSV ({e})")
+            let rec = rec.map_err(|e| TableError::NotCsv {
+                file: name.to_string(),
+                line: e.position().map(|p| p.line().to_string()).unwrap_or_else(|| "?".into()),
+                detail: e.to_string(),
             })?;
             if rec.iter().all(|c| c.is_empty()) {
                 continue;
@@ -63,20 +96,21 @@ impl Table {
                 None => header = Some(cells),
                 Some(h) => {
                     if cells.len() != h.len() {
-                        bail!(
-                            "error in {name} line {line}: expected {} fields (as in the header), found {}",
-                            h.len(),
-                            cells.len()
-                        );
+                        return Err(TableError::FieldCount {
+                            file: name.to_string(),
+                            line,
+                            expected: h.len(),
+                            found: cells.len(),
+                        });
                     }
                     rows.push(cells);
                     nums.push(line);
                 }
             }
         }
-        let header = header.ok_or_else(|| anyhow!("error in {name}: the file is empty (expected a header line)"))?;
+        let header = header.ok_or_else(|| TableError::Empty { file: name.to_string() })?;
         if rows.is_empty() {
-            bail!("error in {name}: no data rows (expected rows below the header `{}`)", header.join(","));
+            return Err(TableError::NoRows { file: name.to_string(), header: header.join(",") });
         }
         let index = header.iter().enumerate().map(|(i, h)| (h.clone(), i)).collect();
         Ok(Table { path: name.to_string(), header, index, rows, lines: nums })
@@ -88,8 +122,10 @@ impl Table {
 
     /// A numeric column; empty cells are NaN.
     pub fn f64s(&self, col: &str) -> Result<Vec<f64>> {
-        let &j = self.index.get(col).ok_or_else(|| {
-            anyhow!("error in {}: missing column `{col}` (found columns: {})", self.path, self.header.join(", "))
+        let &j = self.index.get(col).ok_or_else(|| TableError::MissingColumn {
+            file: self.path.clone(),
+            column: col.to_string(),
+            found: self.header.join(", "),
         })?;
         self.rows
             .iter()
@@ -99,8 +135,11 @@ impl Table {
                 if s.is_empty() || s.eq_ignore_ascii_case("nan") {
                     return Ok(f64::NAN);
                 }
-                s.parse::<f64>().map_err(|_| {
-                    anyhow!("error in {} line {ln}: column `{col}`: expected a number, found `{s}`", self.path)
+                s.parse::<f64>().map_err(|_| TableError::NotANumber {
+                    file: self.path.clone(),
+                    line: ln,
+                    column: col.to_string(),
+                    found: s.clone(),
                 })
             })
             .collect()
@@ -109,7 +148,8 @@ impl Table {
 
 /// A grid field from CSV: one grid row per line, comma-separated numbers.
 pub fn read_grid(path: &Path) -> Result<(Vec<f64>, usize, usize)> {
-    let text = std::fs::read_to_string(path).with_context(|| format!("error reading {}", path.display()))?;
+    let file = path.display().to_string();
+    let text = std::fs::read_to_string(path).map_err(|source| TableError::Read { file: file.clone(), source })?;
     let mut data = Vec::new();
     let mut cols = None;
     let mut rows = 0;
@@ -120,28 +160,25 @@ pub fn read_grid(path: &Path) -> Result<(Vec<f64>, usize, usize)> {
         let vals: Vec<f64> = l
             .split(',')
             .map(|s| {
-                s.trim().parse::<f64>().map_err(|_| {
-                    anyhow!("error in {} line {}: expected a number, found `{}`", path.display(), i + 1, s.trim())
+                s.trim().parse::<f64>().map_err(|_| TableError::GridNotANumber {
+                    file: file.clone(),
+                    line: i + 1,
+                    found: s.trim().to_string(),
                 })
             })
             .collect::<Result<_>>()?;
         match cols {
             None => cols = Some(vals.len()),
             Some(c) if c != vals.len() => {
-                bail!(
-                    "error in {} line {}: expected {c} values (as in line 1), found {}",
-                    path.display(),
-                    i + 1,
-                    vals.len()
-                )
+                return Err(TableError::GridRowLength { file, line: i + 1, expected: c, found: vals.len() });
             }
             _ => {}
         }
         data.extend(vals);
         rows += 1;
     }
-    let cols = cols.ok_or_else(|| anyhow!("error in {}: no grid rows", path.display()))?;
-    finite_grid(&path.display().to_string(), &data, cols)?;
+    let cols = cols.ok_or_else(|| TableError::NoGridRows { file: file.clone() })?;
+    finite_grid(&file, &data, cols)?;
     Ok((data, rows, cols))
 }
 
@@ -150,12 +187,12 @@ pub fn read_grid(path: &Path) -> Result<(Vec<f64>, usize, usize)> {
 pub fn finite_grid(name: &str, data: &[f64], cols: usize) -> Result<()> {
     match data.iter().position(|v| !v.is_finite()) {
         None => Ok(()),
-        Some(i) => bail!(
-            "error in {name}: value at row {}, column {} is {} (expected a complete grid of finite numbers)",
-            i / cols.max(1) + 1,
-            i % cols.max(1) + 1,
-            data[i]
-        ),
+        Some(i) => Err(TableError::NotFinite {
+            file: name.to_string(),
+            row: i / cols.max(1) + 1,
+            column: i % cols.max(1) + 1,
+            value: data[i],
+        }),
     }
 }
 
@@ -171,7 +208,14 @@ mod tests {
         assert_eq!(t.rows[0][0], "cell, 1");
         assert_eq!(t.f64s("x").unwrap(), vec![1.5, 3.0]);
         assert_eq!(t.lines, vec![3, 5]);
-        let e = Table::parse("x,y\n1,2\n1,2,3\n", "t.csv").unwrap_err().to_string();
-        assert!(e.contains("t.csv line 3: expected 2 fields (as in the header), found 3"), "{e}");
+        let e = Table::parse("x,y\n1,2\n1,2,3\n", "t.csv").unwrap_err();
+        assert!(matches!(e, TableError::FieldCount { line: 3, expected: 2, found: 3, .. }), "{e:?}");
+        assert!(e.to_string().contains("t.csv line 3: expected 2 fields (as in the header), found 3"), "{e}");
+        let e = Table::parse("x,y\n1,z\n", "t.csv").unwrap().f64s("y").unwrap_err();
+        assert!(matches!(&e, TableError::NotANumber { line: 2, column, found, .. } if column == "y" && found == "z"));
+        assert!(matches!(
+            Table::parse("x,y\n1,2\n", "t.csv").unwrap().f64s("q"),
+            Err(TableError::MissingColumn { .. })
+        ));
     }
 }

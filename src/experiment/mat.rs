@@ -399,7 +399,7 @@ pub fn read_grid_spec(spec: &str) -> Result<(Vec<f64>, usize, usize)> {
                 (s, _) => bail!("error in {file}: expected a 2-D grid, found shape {s:?}"),
             }
         }
-        Some("csv") | Some("txt") => crate::csvio::read_grid(p),
+        Some("csv") | Some("txt") => Ok(crate::csvio::read_grid(p)?),
         _ => bail!("error in {spec}: expected a .npy, .csv or .mat file"),
     }
 }

@@ -94,8 +94,8 @@ fn read(spec: &str) -> anyhow::Result<()> {
     let w: Vec<&str> = spec.split_whitespace().collect();
     let p = Path::new(w[1]);
     match w[0] {
-        "table" => episcale::csvio::Table::read(p).map(|_| ()),
-        "grid_csv" => episcale::csvio::read_grid(p).map(|_| ()),
+        "table" => episcale::csvio::Table::read(p).map(|_| ()).map_err(Into::into),
+        "grid_csv" => episcale::csvio::read_grid(p).map(|_| ()).map_err(Into::into),
         "grid" => ex::mat::read_grid_spec(w[1]).map(|_| ()),
         "npy" => episcale::npy::read(p).map(|_| ()),
         "image" => ex::image::read(p).map(|_| ()),
