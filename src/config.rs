@@ -270,6 +270,11 @@ impl PanelKind {
     }
 }
 
+/// Whether `panel` is a lettered panel of figure `fig` (`fig4b` of `fig4`).
+pub fn is_panel_of(panel: &str, fig: &str) -> bool {
+    panel.len() == fig.len() + 1 && panel.starts_with(fig) && panel.as_bytes()[fig.len()].is_ascii_lowercase()
+}
+
 #[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
 #[serde(deny_unknown_fields)]
 pub struct Panel {
@@ -924,7 +929,7 @@ pub fn validate(c: &Config, origin: &str) -> Result<()> {
         a.wincorr.d_max,
     )?;
     for fig in c.paper_captions.keys() {
-        let has_panels = c.panels.keys().any(|p| p.len() == fig.len() + 1 && p.starts_with(fig.as_str()));
+        let has_panels = c.panels.keys().any(|p| is_panel_of(p, fig));
         v.check(
             has_panels,
             &format!("paper_captions.{fig}"),

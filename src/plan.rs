@@ -7,7 +7,7 @@
 //! reason instead of failing the whole build. Experimental panels: one `exp_panel` node
 //! (keyed by its files' sha256, not their location) and a `render` node.
 
-use crate::config::{Loaded, PanelKind, StudyParam};
+use crate::config::{is_panel_of, Loaded, PanelKind, StudyParam};
 use crate::model::run::{RunNumerics, RunSpec};
 use crate::model::Physics;
 use crate::pipeline::role::{Replicate, Role};
@@ -109,10 +109,6 @@ impl Plan {
             .map(|(k, v)| (k.clone(), v.clone()))
             .collect()
     }
-}
-
-fn is_panel_of(panel: &str, fig: &str) -> bool {
-    panel.len() == fig.len() + 1 && panel.starts_with(fig) && panel.as_bytes()[fig.len()].is_ascii_lowercase()
 }
 
 /// The claims a panel decides alone (their verdicts go into its summary and onto its figure).

@@ -284,12 +284,13 @@ pub fn report(cfg: &ConfigArgs, jobs: usize) -> Result<i32> {
         if dir.join(format!("{fig}.pdf")).exists() {
             write!(h, "<a href=\"{fig}.pdf\">PDF</a> · <a href=\"{fig}.svg\">SVG</a><br>")?;
         }
-        if let Some(pc) = c.paper_captions.get(fig) {
+        let paper_caption = c.paper_captions.get(fig);
+        if let Some(pc) = paper_caption {
             write!(h, "<div class=\"captions\"><div><b>The paper's caption.</b> {}</div><div><b>Ours.</b> ", esc(pc))?;
         }
         let mut keys = String::new();
         let mut sources = String::new();
-        for (name, panel) in c.panels.iter().filter(|(n, _)| n.starts_with(fig.as_str()) && n.len() == fig.len() + 1) {
+        for (name, panel) in c.panels.iter().filter(|(n, _)| crate::config::is_panel_of(n, fig)) {
             write!(h, "<b>{}</b> {} ", &name[fig.len()..], esc(&panel.caption))?;
             let json = dir.join(format!("{name}.json"));
             if let Ok(bytes) = std::fs::read(&json) {
@@ -298,7 +299,7 @@ pub fn report(cfg: &ConfigArgs, jobs: usize) -> Result<i32> {
                 write!(sources, "<li><b>{name}</b>: {}</li>", source_line(&v))?;
             }
         }
-        if c.paper_captions.contains_key(fig) {
+        if paper_caption.is_some() {
             h.push_str("</div></div>");
         }
         let key = key_of(node);

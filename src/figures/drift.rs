@@ -4,7 +4,7 @@
 
 use super::FAMILY;
 use super::{finite_range, tick, PALETTE};
-use crate::summary::{DriftData, DriftRun};
+use crate::summary::{Blocks, DriftData, DriftRun};
 use anyhow::{anyhow, Result};
 use plotters::coord::Shift;
 use plotters::prelude::*;
@@ -22,25 +22,21 @@ fn colour_of(start: &str) -> RGBColor {
     }
 }
 
-/// The block means of observable `key` of a run, at the blocks' midpoints (blocks with no
-/// value left out).
-fn series(run: &DriftRun, key: &str) -> Vec<(f64, f64)> {
+/// One observable's block means, read from a run's blocks (None: a block without a value).
+type Observable = fn(&Blocks) -> Vec<Option<f64>>;
+
+fn each(v: &[f64]) -> Vec<Option<f64>> {
+    v.iter().map(|x| Some(*x)).collect()
+}
+
+/// The block means of one observable of a run, at the blocks' midpoints (blocks with no value
+/// left out).
+fn series(run: &DriftRun, of: Observable) -> Vec<(f64, f64)> {
     let b = &run.blocks;
-    let some = |v: &[f64]| v.iter().map(|x| Some(*x)).collect::<Vec<_>>();
-    let v: Vec<Option<f64>> = match key {
-        "speed" => some(&b.speed),
-        "area_ratio" => some(&b.area_ratio),
-        "density_q1" => some(&b.density_q1),
-        "pressure_q1" => some(&b.pressure_q1),
-        "segregation_length" => b.segregation_length.clone(),
-        "r_small" => b.r_small.clone(),
-        "r_large" => b.r_large.clone(),
-        _ => vec![],
-    };
     b.t_lo
         .iter()
         .zip(&b.t_hi)
-        .zip(v)
+        .zip(of(b))
         .filter_map(|((a, c), y)| y.filter(|y| y.is_finite()).map(|y| ((a + c) / 2.0, y)))
         .collect()
 }
@@ -48,14 +44,14 @@ fn series(run: &DriftRun, key: &str) -> Vec<(f64, f64)> {
 fn panel<DB: DrawingBackend>(
     area: &DrawingArea<DB, Shift>,
     runs: &[DriftRun],
-    key: &str,
+    of: Observable,
     label: &str,
     log_y: bool,
 ) -> Result<()>
 where
     DB::ErrorType: 'static,
 {
-    let all: Vec<Vec<(f64, f64)>> = runs.iter().map(|r| series(r, key)).collect();
+    let all: Vec<Vec<(f64, f64)>> = runs.iter().map(|r| series(r, of)).collect();
     let t_end = runs.iter().map(|r| r.t_end).fold(0.0, f64::max);
     let (y0, y1) = finite_range(all.iter().flatten().map(|p| p.1), log_y);
     let mut b = ChartBuilder::on(area);
@@ -116,17 +112,17 @@ where
         top.draw(&Text::new(line, (20, 10 + 42 * k as i32), (FAMILY, 32).into_font())).map_err(|e| anyhow!("{e:?}"))?;
     }
     let cells = body.split_evenly((4, 2));
-    let specs: [(&str, String, bool); 7] = [
-        ("speed", "mean speed".into(), false),
-        ("area_ratio", "mean A / a0".into(), false),
-        ("density_q1", "S_density(q_min)".into(), true),
-        ("pressure_q1", "S_pressure(q_min)".into(), true),
-        ("segregation_length", "segregation (D)".into(), false),
-        ("r_small", format!("r({ds} D)"), false),
-        ("r_large", format!("r({dl} D)"), false),
+    let specs: [(Observable, String, bool); 7] = [
+        (|b| each(&b.speed), "mean speed".into(), false),
+        (|b| each(&b.area_ratio), "mean A / a0".into(), false),
+        (|b| each(&b.density_q1), "S_density(q_min)".into(), true),
+        (|b| each(&b.pressure_q1), "S_pressure(q_min)".into(), true),
+        (|b| b.segregation_length.clone(), "segregation (D)".into(), false),
+        (|b| b.r_small.clone(), format!("r({ds} D)"), false),
+        (|b| b.r_large.clone(), format!("r({dl} D)"), false),
     ];
-    for (cell, (key, label, log)) in cells.iter().zip(specs.iter()) {
-        panel(cell, runs, key, label, *log)?;
+    for (cell, (of, label, log)) in cells.iter().zip(specs.iter()) {
+        panel(cell, runs, *of, label, *log)?;
     }
     // key
     let k = &cells[7];

@@ -67,8 +67,8 @@ pub struct Series {
 
 /// Height of a hand-drawn title, a header row, the gap between two header entries (px).
 const TITLE_H: i32 = 48;
-const VERDICT_LINE: i32 = 40;
-const VERDICT_GAP: f64 = 40.0;
+const HEADER_LINE: i32 = 40;
+const HEADER_GAP: f64 = 40.0;
 
 /// Width (px) of a text of `FONT_TICK`, estimated as the overlap test does (0.62 em a glyph).
 fn text_width(t: &str) -> f64 {
@@ -82,9 +82,9 @@ fn header_rows(entries: &[(String, RGBColor)], width: f64) -> Vec<Vec<(&(String,
     for e in entries {
         let w = text_width(&e.0);
         match rows.last_mut() {
-            Some(row) if used + VERDICT_GAP + w <= width => {
+            Some(row) if used + HEADER_GAP + w <= width => {
                 row.push((e, w));
-                used += VERDICT_GAP + w;
+                used += HEADER_GAP + w;
             }
             _ => {
                 rows.push(vec![(e, w)]);
@@ -96,14 +96,15 @@ fn header_rows(entries: &[(String, RGBColor)], width: f64) -> Vec<Vec<(&(String,
 }
 
 /// A verdict as printed: a mark that needs no colour (✓ reproduced, ✗ contradicted, ?
-/// unresolved; [`VERDICT_KEY`] says so in a composite's caption) and the claim.
-fn verdict_text(m: &crate::summary::VerdictMark) -> String {
-    let mark = match m.verdict.as_str() {
-        "reproduced" => "✓",
-        "contradicted" => "✗",
-        _ => "?",
+/// unresolved; [`VERDICT_KEY`] says so in a composite's caption) before the claim, in green,
+/// vermillion or grey (Okabe-Ito) as well.
+fn verdict_entry(m: &crate::summary::VerdictMark) -> (String, RGBColor) {
+    let (mark, colour) = match m.verdict.as_str() {
+        "reproduced" => ("✓", RGBColor(0, 140, 100)),
+        "contradicted" => ("✗", PALETTE[1]),
+        _ => ("?", RGBColor(110, 110, 110)),
     };
-    format!("{mark} {}", m.label)
+    (format!("{mark} {}", m.label), colour)
 }
 
 /// What the marks under a panel's title mean.
@@ -113,18 +114,13 @@ pub const VERDICT_KEY: &str =
 /// The colour of a panel's notes (flags, what is missing).
 const NOTE: RGBColor = RGBColor(170, 30, 30);
 
-/// Green for reproduced, vermillion for contradicted, grey for unresolved (Okabe-Ito).
-fn verdict_colour(verdict: &str) -> RGBColor {
-    match verdict {
-        "reproduced" => RGBColor(0, 140, 100),
-        "contradicted" => PALETTE[1],
-        _ => RGBColor(110, 110, 110),
-    }
-}
-
 impl Series {
     fn is_hollow(&self, i: usize) -> bool {
         self.hollow.get(i).copied().unwrap_or(false)
+    }
+    /// An excluded point outside the y range `(y0, y1)` the trusted points set: not drawn.
+    fn off_scale(&self, i: usize, (y0, y1): (f64, f64)) -> bool {
+        self.is_hollow(i) && self.y[i].is_finite() && !(y0..=y1).contains(&self.y[i])
     }
 }
 
@@ -259,15 +255,10 @@ where
     let off_scale: usize = p
         .series
         .iter()
-        .map(|s| {
-            (0..s.x.len())
-                .filter(|&i| s.is_hollow(i) && s.x[i].is_finite() && s.y[i].is_finite() && !(y0..=y1).contains(&s.y[i]))
-                .count()
-        })
+        .map(|s| (0..s.x.len()).filter(|&i| s.x[i].is_finite() && s.off_scale(i, (y0, y1))).count())
         .sum();
     // the header under the title: the panel's verdicts, then its notes (outside the data)
-    let mut header: Vec<(String, RGBColor)> =
-        p.verdicts.iter().map(|m| (verdict_text(m), verdict_colour(&m.verdict))).collect();
+    let mut header: Vec<(String, RGBColor)> = p.verdicts.iter().map(verdict_entry).collect();
     for part in p.note.iter().flat_map(|n| n.split("; ")) {
         header.push((part.to_string(), NOTE));
     }
@@ -291,16 +282,16 @@ where
         root.draw(&Text::new(p.title.clone(), (w / 2, 24), (FAMILY, FONT_TITLE).into_font().color(&BLACK).pos(top)))
             .map_err(|e| anyhow!("{e:?}"))?;
         for (k, row) in rows.iter().enumerate() {
-            let y = 24 + TITLE_H + k as i32 * VERDICT_LINE;
-            let total: f64 = row.iter().map(|(_, w)| w).sum::<f64>() + VERDICT_GAP * (row.len() - 1) as f64;
+            let y = 24 + TITLE_H + k as i32 * HEADER_LINE;
+            let total: f64 = row.iter().map(|(_, w)| w).sum::<f64>() + HEADER_GAP * (row.len() - 1) as f64;
             let mut x = (vx0 + vx1) / 2.0 - total / 2.0;
             for ((text, colour), width) in row {
                 let style = (FAMILY, FONT_TICK).into_font().color(colour);
                 root.draw(&Text::new(text.clone(), (x as i32, y), style)).map_err(|e| anyhow!("{e:?}"))?;
-                x += width + VERDICT_GAP;
+                x += width + HEADER_GAP;
             }
         }
-        b.margin_top(24 + TITLE_H as u32 + rows.len() as u32 * VERDICT_LINE as u32);
+        b.margin_top(24 + TITLE_H as u32 + rows.len() as u32 * HEADER_LINE as u32);
     }
     macro_rules! body {
         ($chart:expr) => {{
@@ -358,7 +349,7 @@ where
                 // right of the line where the label fits before the plot's edge, else left of it
                 let (pw, _) = chart.plotting_area().dim_in_pixel();
                 let fx = if p.log_x { (x / x0).ln() / (x1 / x0).ln() } else { (x - x0) / (x1 - x0) };
-                let width = label.chars().count() as f64 * 0.62 * FONT_TICK as f64 * 0.806 / pw.max(1) as f64;
+                let width = text_width(label) / pw.max(1) as f64;
                 let (text, h) = if fx + width > 0.98 {
                     (format!("{} ", label.trim_start()), plotters::style::text_anchor::HPos::Right)
                 } else {
@@ -386,19 +377,17 @@ where
                     .filter(|&i| s.x[i].is_finite() && s.y[i].is_finite() && !s.is_hollow(i))
                     .map(|i| (s.x[i], s.y[i]))
                     .collect();
-                if s.dashed {
-                    chart
-                        .draw_series(DashedLineSeries::new(pts.clone(), 14, 8, c.stroke_width(3)))
-                        .map_err(|e| anyhow!("{e:?}"))?
-                        .label(s.name.clone())
-                        .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 30, y)], c.stroke_width(2)));
+                let drawn = if s.dashed {
+                    chart.draw_series(DashedLineSeries::new(pts.clone(), 14, 8, c.stroke_width(3)))
                 } else {
-                    chart
-                        .draw_series(LineSeries::new(pts.clone(), c.stroke_width(3)))
-                        .map_err(|e| anyhow!("{e:?}"))?
-                        .label(s.name.clone())
-                        .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 30, y)], c.stroke_width(4)));
-                }
+                    chart.draw_series(LineSeries::new(pts.clone(), c.stroke_width(3)))
+                };
+                // a dashed line's key is thinner (plotters' legend has no dashes)
+                let key_width = if s.dashed { 2 } else { 4 };
+                drawn
+                    .map_err(|e| anyhow!("{e:?}"))?
+                    .label(s.name.clone())
+                    .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 30, y)], c.stroke_width(key_width)));
                 // dense curves: bars without caps, so that they read as a band
                 let cap = if s.x.len() > 60 { 0 } else { 12 };
                 for i in 0..s.x.len() {
@@ -406,10 +395,10 @@ where
                     if !(x.is_finite() && y.is_finite()) {
                         continue;
                     }
-                    let hollow = s.is_hollow(i);
-                    if hollow && !(y0..=y1).contains(&y) {
+                    if s.off_scale(i, (y0, y1)) {
                         continue;
                     }
+                    let hollow = s.is_hollow(i);
                     // excluded points greyed, their bars cut at the axis
                     let c = if hollow { greyed(c) } else { c };
                     let clip = |v: f64| if hollow { v.clamp(y0, y1) } else { v };

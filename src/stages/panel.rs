@@ -435,7 +435,8 @@ impl Stage for PanelSummary {
                 let mut runs = Vec::new();
                 for (role, dir) in ctx.inputs.iter() {
                     let st = super::stationarity::read_stationary(dir)?;
-                    let start = if role.starts_with("alt/") { p.starts.get(1) } else { p.starts.first() };
+                    let alt = Role::parse(role).is_some_and(|r| r.replicate().alt);
+                    let start = if alt { p.starts.get(1) } else { p.starts.first() };
                     if !st.stationary {
                         flags.push(format!("{role}: not stationary ({})", st.reasons.join("; ")));
                     }
@@ -576,7 +577,11 @@ fn panel_data(p: &RenderParams, s: &Value, traj: Option<&std::path::Path>) -> Re
         },
         PanelKind::Wincorr | PanelKind::ExpWincorr => {
             // the primary start's per-replicate curves (on the summary's windows)
-            let sets: Vec<ReplicateSet> = serde_json::from_value(part("replicates")).unwrap_or_default();
+            let sets: Vec<ReplicateSet> = match part("replicates") {
+                // an experimental r(d) has none (its error is over frames)
+                Value::Null => Vec::new(),
+                v => serde_json::from_value(v)?,
+            };
             let curves: crate::summary::WincorrCurves = serde_json::from_value(curves)?;
             let seeds = match sets.first() {
                 Some(set) if set.d == curves.d => {
@@ -625,9 +630,12 @@ impl Stage for Render {
         "render"
     }
     fn version(&self) -> u32 {
-        // 47: x ranges hold the horizontal error bars; 46: drift figures drawn from typed data (same bytes); 45: verdicts as marks (the key in the caption); 44: paper labels lower, clear of a top legend; 43: notes in the header under the title (off the data), headroom for a top legend,
-        // compared curves dashed, legend text padded, verdicts marked ✓ ? ✗
-        // 41-42: mark labels clear of the note, verdicts right of the y label; 39-40: the verdicts of the panel's own claims under its title
+        // 48: review mends, same bytes (a rerun that checks it); 47: x ranges hold the horizontal error bars; 46: drift figures from typed data (same
+        // bytes); 45: verdicts as marks (the key in the caption); 44: paper labels lower, clear
+        // of a top legend; 43: notes in the header under the title (off the data), headroom
+        // for a top legend, compared curves dashed, legend text padded, verdicts marked ✓ ? ✗;
+        // 41-42: mark labels clear of the note, verdicts right of the y label; 39-40: the
+        // verdicts of the panel's own claims under its title
         // 38: the SVG drawn into memory, then written (same bytes)
         // 37: SVG text names the bundled font (DejaVu Sans); excluded points greyed and out of
         // the axis range; each seed's r(d) behind the mean; a compared panel in grey
@@ -638,7 +646,7 @@ impl Stage for Render {
         // panel's curves also as <panel>.parquet
         // 3: axis ranges from values without error bars, experimental titles, mark labels
         // clear of the legend, flagged points off the line; 4: capless bars on dense curves; 5: tick labels; 6: study plot on log axes; 7: study note; 8: heat maps label x and y separately; 9: heat maps keep the aspect ratio; 10: study plots relative errors of all key numbers with error bars; 11: y range includes points whose bar reaches zero, short study note; 12: shorter study note; 13: linear cost axis inside one decade; 14: drift figures, zero ticks; 15: exp r(d) axis names the statistic; 16: titles name the pressure; 17: drift panels keep their last tick; 18: paper bands, 7 pt text, stacked mark labels; 19: heat maps tick 5 times, shortest labels; 20: paper labels inside, titles name the condition; 21: colour-bar label 7 pt
-        47
+        48
     }
     fn describe(&self) -> &'static str {
         "draw a panel (PNG + SVG) beside its numeric summary JSON"
@@ -715,12 +723,12 @@ impl Stage for CompositeStage {
     fn id(&self) -> &'static str {
         "composite"
     }
-    // 7: heat maps drawn with the perceptual scales, colour bar as tall as the map
-    // 19-20: also a PDF (resources in name order); SVG text names the bundled font; the
-    // panels' v37 changes
-    // 21: the PDF from the SVG in memory (same bytes); 22: panel verdicts
+    // The composite draws its panels with the render stage's code, so its version is its own
+    // (x 1000) plus the render stage's: a change of either reruns it. Up to 29 it was one
+    // number bumped by hand with each render change (18-29: PDF output with its resources in
+    // name order, the verdict key in the caption); own version 1 since.
     fn version(&self) -> u32 {
-        29
+        1000 + Render.version()
     }
     fn describe(&self) -> &'static str {
         "a paper figure: its panels lettered, at journal width (PNG, SVG, PDF)"

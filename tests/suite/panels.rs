@@ -202,6 +202,7 @@ fn journal_figures(dir: &std::path::Path) {
         assert!(pdf.starts_with(b"%PDF-"), "{f}.pdf is not a PDF");
         let media = text.split("/MediaBox [").nth(1).expect("a MediaBox");
         let nums: Vec<f64> = media.split(']').next().unwrap().split_whitespace().map(|x| x.parse().unwrap()).collect();
+        // within 1 pt (0.35 mm): the page comes from an f32 dpi and a px width
         let want_pt = cm / 2.54 * 72.0;
         assert!((nums[2] - nums[0] - want_pt).abs() < 1.0, "{f}.pdf: page {:?}, expected {want_pt:.1} pt wide", nums);
         assert!(text.contains("/FontFile2") && text.contains("DejaVuSans"), "{f}.pdf: the font is not embedded");
