@@ -4,6 +4,7 @@
 use std::time::Instant;
 
 /// Median wall seconds of `reps` runs of `f` (after one warm-up run).
+#[allow(dead_code)]
 pub fn median_secs(reps: usize, mut f: impl FnMut()) -> f64 {
     f();
     let mut t: Vec<f64> = (0..reps)

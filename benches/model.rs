@@ -1,7 +1,9 @@
 //! Simulator throughput (cell-node updates per second: cells x patch nodes x steps / s) at
 //! L = 200 (N = 279) and L = 400 (N = 1114), packing 1.4, margin 18, with 1 and 2 threads,
 //! against a baseline in the same process: a simple 5-point stencil + Euler step over the
-//! same bytes (every cell's padded f32 patch), which bounds what any patch method can reach.
+//! same bytes (every cell's padded f32 patch), which bounds what any patch method can reach;
+//! first the locality table (margin 14, L = 400 and 2400, the best kernels against the portable
+//! ones and cell order in one process; `EPISCALE_BENCH=locality` prints only it).
 //! Reference C++ code on this machine: 15 M/s in cache (L = 100), 6-7.5 M/s at L = 200-400 on
 //! one core, no gain from a second thread.
 
@@ -9,7 +11,7 @@
 mod common;
 
 use episcale::model::init::random_cells;
-use episcale::model::{Physics, Simulation};
+use episcale::model::{Kernels, Physics, Simulation};
 use rayon::prelude::*;
 
 /// Where a step's time goes over `steps` steps: the share of each pass.
@@ -33,16 +35,31 @@ fn profile(sim: &mut Simulation, steps: usize, pool: &rayon::ThreadPool) -> Stri
     )
 }
 
-/// Rates (M cell-node updates/s) of `steps` steps, `reps` times alternating the two cell orders
-/// (spatial, then index order), so that both see the same machine load: medians and spreads.
-fn ordered_rates(sim: &mut Simulation, steps: usize, reps: usize, pool: &rayon::ThreadPool) -> [(f64, f64, f64); 2] {
+/// One way to run the step: kernels' instruction set and cell order.
+#[derive(Clone, Copy)]
+struct Way {
+    label: &'static str,
+    kernels: Kernels,
+    spatial: bool,
+}
+
+/// Rates (M cell-node updates/s) of `steps` steps, `reps` times alternating the ways, so that
+/// all see the same machine load: (median, min, max) for each way, in the ways' order.
+fn rates(
+    sim: &mut Simulation,
+    ways: &[Way],
+    steps: usize,
+    reps: usize,
+    pool: &rayon::ThreadPool,
+) -> Vec<(f64, f64, f64)> {
     let ph = sim.phys;
     let p = sim.patch();
     let work = (sim.cells.len() * p * p * steps) as f64;
-    let mut r = [Vec::new(), Vec::new()];
+    let mut r = vec![Vec::new(); ways.len()];
     for _ in 0..reps {
-        for (k, spatial) in [true, false].into_iter().enumerate() {
-            sim.spatial_order = spatial;
+        for (k, way) in ways.iter().enumerate() {
+            sim.spatial_order = way.spatial;
+            sim.set_kernels(way.kernels);
             let t0 = std::time::Instant::now();
             pool.install(|| {
                 for _ in 0..steps {
@@ -53,25 +70,86 @@ fn ordered_rates(sim: &mut Simulation, steps: usize, reps: usize, pool: &rayon::
         }
     }
     sim.spatial_order = true;
-    r.map(|mut v| {
-        v.sort_by(f64::total_cmp);
-        (v[v.len() / 2], v[0], v[v.len() - 1])
-    })
+    sim.set_kernels(Kernels::best());
+    r.into_iter().map(|v| spread(&v)).collect()
 }
 
-/// Locality: L = 400 against L = 2400 (the paper's box) on 2 threads at margin 14 and
-/// packing 1.4, each in spatial and in index order, beside the bare 5-point stencil over the
-/// L = 400 patches; and simulated cell-tau per wall second at dt = 0.2 (the dt study's
-/// choice) against the reference C++ code at its own settings (dt = 2e-3, margin 25, 7.5 M
-/// node updates/s per core at L = 200 measured on this machine kind: 5.8 cell-tau/s per core).
+/// (median, min, max) of a sample.
+fn spread(v: &[f64]) -> (f64, f64, f64) {
+    let mut v = v.to_vec();
+    v.sort_by(f64::total_cmp);
+    (v[v.len() / 2], v[0], v[v.len() - 1])
+}
+
+/// The bare-stencil bound: one 5-point stencil + Euler update per node of every cell's padded
+/// f32 patch (the same bytes a patch method must touch), `steps` times.
+#[inline(always)]
+fn stencil_steps(patches: &mut [Vec<f32>], scratch: &mut [Vec<f32>], p: usize, steps: usize) {
+    let w = p + 2;
+    for _ in 0..steps {
+        patches.par_iter_mut().zip(scratch.par_iter_mut()).for_each(|(ph_, sc)| {
+            for r in 1..=p {
+                for q in 1..=p {
+                    let i = r * w + q;
+                    let x = ph_[i];
+                    let lap = ph_[i - 1] + ph_[i + 1] + ph_[i - w] + ph_[i + w] - 4.0 * x;
+                    sc[i] = x + 0.01 * (lap - x * (1.0 - x) * (1.0 - 2.0 * x));
+                }
+            }
+            std::mem::swap(ph_, sc);
+        });
+    }
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn stencil_steps_avx2(patches: &mut [Vec<f32>], scratch: &mut [Vec<f32>], p: usize, steps: usize) {
+    stencil_steps(patches, scratch, p, steps)
+}
+
+/// The bare-stencil rate (M node updates/s) over the patches of `sim`, with the best kernels the
+/// machine has (the bound is what the hardware allows, so it gets the widest vectors).
+fn stencil_rate(sim: &Simulation, steps: usize, reps: usize, pool: &rayon::ThreadPool) -> (f64, f64, f64) {
+    let p = sim.patch();
+    let mut patches: Vec<Vec<f32>> = sim.cells.iter().map(|c| c.phi.clone()).collect();
+    let mut scratch: Vec<Vec<f32>> = patches.clone();
+    let work = (sim.cells.len() * p * p * steps) as f64;
+    let mut v = Vec::new();
+    for _ in 0..reps {
+        let t0 = std::time::Instant::now();
+        pool.install(|| match Kernels::best() {
+            Kernels::Portable => stencil_steps(&mut patches, &mut scratch, p, steps),
+            #[cfg(target_arch = "x86_64")]
+            // SAFETY: best() offers Avx2 only where the CPU has it
+            Kernels::Avx2 => unsafe { stencil_steps_avx2(&mut patches, &mut scratch, p, steps) },
+        });
+        v.push(work / t0.elapsed().as_secs_f64() / 1e6);
+    }
+    spread(&v)
+}
+
+/// Locality and instruction set: L = 400 against L = 2400 (the paper's box) on 2 threads at
+/// margin 14 and packing 1.4, with the best kernels in spatial order, the portable kernels in
+/// spatial order and in index order (the baselines), beside the bare 5-point stencil over the
+/// same patches; and simulated cell-tau per wall second at dt = 0.2 (the dt study's choice)
+/// against the reference C++ code at its own settings (dt = 2e-3, margin 25, 7.5 M node
+/// updates/s per core at L = 200 measured on this machine kind: 5.8 cell-tau/s per core).
 fn locality() {
     let ph = Physics::paper();
     let margin = 14;
     let p = 2 * margin + 1;
     let pool = common::pool(2);
-    println!("\nlocality, 2 threads, margin {margin}: M cell-node updates/s, median [min, max] of alternating reps");
+    let best = Kernels::best();
+    let ways = [
+        Way { label: "best", kernels: best, spatial: true },
+        Way { label: "portable", kernels: Kernels::Portable, spatial: true },
+        Way { label: "portable, index order", kernels: Kernels::Portable, spatial: false },
+    ];
+    println!(
+        "\nlocality, 2 threads, margin {margin}, best kernels {best:?}: M cell-node updates/s, median [min, max] of 5 alternating reps"
+    );
     let mut at = Vec::new();
-    for (l, steps, reps) in [(400usize, 40usize, 5usize), (2400, 4, 5)] {
+    for (l, steps) in [(400usize, 40usize), (2400, 4)] {
         let n = (1.4 * (l * l) as f64 / ph.a0()).round() as usize;
         let mut sim = Simulation::new(ph, l, margin, 0.2, random_cells(&ph, l, n, margin, 4.0, 1));
         pool.install(|| {
@@ -79,20 +157,24 @@ fn locality() {
                 sim.step_with(0.0).unwrap();
             }
         });
-        let [sp, ix] = ordered_rates(&mut sim, steps, reps, &pool);
+        let r = rates(&mut sim, &ways, steps, 5, &pool);
+        let bound = stencil_rate(&sim, steps, 5, &pool);
+        println!("  L = {l:>4} ({n:>5} cells):");
+        for (way, x) in ways.iter().zip(&r) {
+            println!("      {:<22} {:>6.1} [{:.1}, {:.1}]", way.label, x.0, x.1, x.2);
+        }
+        println!("      {:<22} {:>6.1} [{:.1}, {:.1}]", "bare stencil", bound.0, bound.1, bound.2);
         println!(
-            "  L = {l:>4} ({n:>5} cells): spatial order {:.1} [{:.1}, {:.1}], index order {:.1} [{:.1}, {:.1}], spatial / index {:.2}",
-            sp.0, sp.1, sp.2, ix.0, ix.1, ix.2, sp.0 / ix.0
+            "      best / portable {:.2}, spatial / index order {:.2}, best / bare stencil {:.2}",
+            r[0].0 / r[1].0,
+            r[1].0 / r[2].0,
+            r[0].0 / bound.0
         );
-        at.push((l, sp.0, ix.0));
-        println!("      profile (spatial order): {}", profile(&mut sim, steps, &pool));
+        at.push((l, r[0].0, r[1].0));
+        println!("      profile (best): {}", profile(&mut sim, steps, &pool));
     }
     let (r400, r2400) = (at[0].1, at[1].1);
-    println!(
-        "  L = 2400 / L = 400 per-node rate: spatial order {:.2}, index order {:.2}",
-        r2400 / r400,
-        at[1].2 / at[0].2
-    );
+    println!("  L = 2400 / L = 400 per-node rate: best {:.2}, portable {:.2}", r2400 / r400, at[1].2 / at[0].2);
     let cell_tau = |rate: f64| rate * 1e6 / (p * p) as f64 * 0.2;
     let reference = 7.5e6 / (51.0 * 51.0) * 2e-3 * 2.0; // two cores, as generous to it as can be
     println!(
@@ -112,7 +194,6 @@ fn main() {
     locality();
     let ph = Physics::paper();
     let margin = 18;
-    let p = 2 * margin + 1;
     let steps = 40;
     println!("{:>5} {:>6} {:>7} {:>14} {:>16} {:>8}", "L", "cells", "threads", "model M/s", "stencil M/s", "ratio");
     for l in [200usize, 400] {
@@ -125,36 +206,9 @@ fn main() {
                     sim.step_with(0.0).unwrap();
                 }
             });
-            let t = common::median_secs(5, || {
-                pool.install(|| {
-                    for _ in 0..steps {
-                        sim.step_with(ph.zeta).unwrap();
-                    }
-                })
-            });
-            let upd = (n * p * p * steps) as f64 / t;
-            // baseline: the same padded patches, one 5-point stencil + Euler update per node
-            let w = p + 2;
-            let mut patches: Vec<Vec<f32>> = sim.cells.iter().map(|c| c.phi.clone()).collect();
-            let mut scratch: Vec<Vec<f32>> = vec![vec![0f32; w * w]; n];
-            let tb = common::median_secs(5, || {
-                pool.install(|| {
-                    for _ in 0..steps {
-                        patches.par_iter_mut().zip(scratch.par_iter_mut()).for_each(|(ph_, sc)| {
-                            for r in 1..=p {
-                                for q in 1..=p {
-                                    let i = r * w + q;
-                                    let x = ph_[i];
-                                    let lap = ph_[i - 1] + ph_[i + 1] + ph_[i - w] + ph_[i + w] - 4.0 * x;
-                                    sc[i] = x + 0.01 * (lap - x * (1.0 - x) * (1.0 - 2.0 * x));
-                                }
-                            }
-                            std::mem::swap(ph_, sc);
-                        });
-                    }
-                })
-            });
-            let bound = (n * p * p * steps) as f64 / tb;
+            let best = Way { label: "best", kernels: Kernels::best(), spatial: true };
+            let upd = rates(&mut sim, &[best], steps, 5, &pool)[0].0 * 1e6;
+            let bound = stencil_rate(&sim, steps, 5, &pool).0 * 1e6;
             println!("{l:>5} {n:>6} {threads:>7} {:>14.1} {:>16.1} {:>8.2}", upd / 1e6, bound / 1e6, upd / bound);
             println!("      profile: {}", profile(&mut sim, steps, &pool));
         }

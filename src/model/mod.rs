@@ -37,11 +37,20 @@
 //! and P_int; (3) a cell-parallel pass that computes mu_n, the force, the Euler update and the
 //! new A_n, S_n, centre and extrema of each cell, all within its patch while it sits in cache.
 //! Patch rows crossing the periodic seam are split into at most two contiguous segments.
+//!
+//! The element-wise loops run in explicit blocks of 8 nodes ([`lanes`]) and each pass is also
+//! compiled for AVX2, chosen at run time ([`Kernels`]); the row sums of pass 3's measurement
+//! run with one lane per row over a transposed copy of the patch (a row's f32 sum is a chain of
+//! dependent adds; eight rows' chains run side by side); the global rows under a patch are
+//! prefetched a few rows ahead. None of this changes a bit: every node evaluates the same
+//! expression in the same order, which a test pins with the hash of a short run.
 
 pub mod init;
+pub mod lanes;
 pub mod observe;
 pub mod run;
 
+use lanes::{blocks, Lanes, F8, LANES};
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
@@ -139,6 +148,50 @@ impl Fields {
 /// Rows of the global fields handled by one band of the scatter pass.
 const BAND: usize = 16;
 
+/// The instruction set the step's kernels are compiled for. Every choice gives the same bits:
+/// the kernels add and multiply in one fixed order and Rust never contracts `a * b + c` into
+/// an FMA, so wider vectors only do more lanes at once (a test pins the hash of a short run for
+/// each choice this machine offers).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Kernels {
+    /// The target's baseline (SSE2 on x86-64: 4 f32 lanes).
+    Portable,
+    /// AVX2 (8 f32 lanes), chosen at run time where the CPU has it. No FMA: `fma` is not
+    /// enabled, so not even a future LLVM that contracted without permission could use it.
+    #[cfg(target_arch = "x86_64")]
+    Avx2,
+}
+
+impl Kernels {
+    /// The fastest this machine runs.
+    pub fn best() -> Self {
+        *Self::available().last().expect("Portable always runs")
+    }
+    /// Every choice this machine runs, slowest first.
+    pub fn available() -> Vec<Self> {
+        let mut v = vec![Kernels::Portable];
+        #[cfg(target_arch = "x86_64")]
+        if std::arch::is_x86_feature_detected!("avx2") {
+            v.push(Kernels::Avx2);
+        }
+        v
+    }
+}
+
+/// `kernel!(kernels, f, g; args)`: call `f(args)` (the portable body, `#[inline(always)]`) or
+/// its AVX2 twin `g(args)` (a `#[target_feature(enable = "avx2")]` shell around the same body).
+macro_rules! kernel {
+    ($k:expr, $portable:ident, $avx2:ident; $($arg:expr),* $(,)?) => {
+        match $k {
+            Kernels::Portable => $portable($($arg),*),
+            #[cfg(target_arch = "x86_64")]
+            // SAFETY: a Simulation holds Avx2 only where the CPU has it (`Simulation::new` takes
+            // `Kernels::best`, `set_kernels` refuses what `Kernels::available` does not list)
+            Kernels::Avx2 => unsafe { $avx2($($arg),*) },
+        }
+    };
+}
+
 /// A simulation: cells, global fields, and the workspace of a step.
 pub struct Simulation {
     pub phys: Physics,
@@ -156,18 +209,120 @@ pub struct Simulation {
     /// order (the benchmark's baseline). A cell's update reads only the global fields and its
     /// own patch, and the scatter keeps cell order, so both give the same bits.
     pub spatial_order: bool,
+    /// The instruction set of the kernels ([`Kernels::best`] unless set; all give the same bits).
+    kernels: Kernels,
 }
 
 /// The column segments of a patch row: (local start, global start, length), at most two.
-#[inline]
+#[inline(always)]
 fn segments(o: usize, p: usize, l: usize) -> [(usize, usize, usize); 2] {
     let first = (l - o).min(p);
     [(0, o, first), (first, 0, p - first)]
 }
 
+/// One band of the global sums: rows row0 .. row0 + rows of S1, S2, S4, T, Qxx, Qxy.
+struct Band<'a> {
+    row0: usize,
+    s1: &'a mut [f32],
+    s2: &'a mut [f32],
+    s4: &'a mut [f32],
+    t: &'a mut [f32],
+    qxx: &'a mut [f32],
+    qxy: &'a mut [f32],
+}
+
+/// Pass 1 for one band: zero it, then add every listed cell's rows in list (cell) order.
+#[inline(always)]
+fn scatter_band(band: Band, list: &[u32], cells: &[Cell], p: usize, l: usize) {
+    let Band { row0, s1, s2, s4, t, qxx, qxy } = band;
+    let w = p + 2;
+    s1.fill(0.0);
+    s2.fill(0.0);
+    s4.fill(0.0);
+    t.fill(0.0);
+    qxx.fill(0.0);
+    qxy.fill(0.0);
+    let rows = s1.len() / l;
+    // the patch rows of a cell that this band needs (its own rows and the stencil's neighbours)
+    let span = |c: &Cell| {
+        let first = (0..p).find(|&r| (row0..row0 + rows).contains(&((c.oy + r) % l))).unwrap_or(0);
+        let last = (0..p).rev().find(|&r| (row0..row0 + rows).contains(&((c.oy + r) % l))).unwrap_or(0);
+        first * w..(last + 3) * w
+    };
+    for (i, &n) in list.iter().enumerate() {
+        let c = &cells[n as usize];
+        // patches live far apart in memory (cells are in index order): fetch the next one's
+        // rows while this one is added
+        if let Some(&next) = list.get(i + 1) {
+            let nc = &cells[next as usize];
+            prefetch(&nc.phi[span(nc)]);
+        }
+        let (sxx, sxy) = (c.sxx as f32, c.sxy as f32);
+        let segs = segments(c.ox, p, l);
+        for r in 0..p {
+            let gr = (c.oy + r) % l;
+            if gr < row0 || gr >= row0 + rows {
+                continue;
+            }
+            let base = (gr - row0) * l;
+            let row = (r + 1) * w + 1;
+            for &(c0, g0, len) in &segs {
+                if len == 0 {
+                    continue;
+                }
+                let i0 = row + c0;
+                let ph = &c.phi[i0..i0 + len];
+                let left = &c.phi[i0 - 1..i0 - 1 + len];
+                let right = &c.phi[i0 + 1..i0 + 1 + len];
+                let up = &c.phi[i0 - w..i0 - w + len];
+                let down = &c.phi[i0 + w..i0 + w + len];
+                let g = base + g0;
+                let s1r = &mut s1[g..g + len];
+                let s2r = &mut s2[g..g + len];
+                let s4r = &mut s4[g..g + len];
+                let tr = &mut t[g..g + len];
+                let qxr = &mut qxx[g..g + len];
+                let qyr = &mut qxy[g..g + len];
+                blocks!(len, |k: T| {
+                    let x = T::load(ph, k);
+                    let x2 = x * x;
+                    let lap =
+                        T::load(left, k) + T::load(right, k) + T::load(up, k) + T::load(down, k) - T::splat(4.0) * x;
+                    (T::load(s1r, k) + x).store(s1r, k);
+                    (T::load(s2r, k) + x2).store(s2r, k);
+                    (T::load(s4r, k) + x2 * x2).store(s4r, k);
+                    (T::load(tr, k) + x * lap).store(tr, k);
+                    (T::load(qxr, k) + x * T::splat(sxx)).store(qxr, k);
+                    (T::load(qyr, k) + x * T::splat(sxy)).store(qyr, k);
+                });
+            }
+        }
+    }
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn scatter_band_avx2(band: Band, list: &[u32], cells: &[Cell], p: usize, l: usize) {
+    scatter_band(band, list, cells, p, l)
+}
+
 impl Simulation {
     pub fn patch(&self) -> usize {
         2 * self.margin + 1
+    }
+
+    /// Run the kernels with this instruction set (the benchmark's baseline and the pinned-bits
+    /// test use it; the bits are the same for every choice).
+    ///
+    /// # Panics
+    /// If this CPU cannot run `k` (it is not in [`Kernels::available`]).
+    pub fn set_kernels(&mut self, k: Kernels) {
+        assert!(Kernels::available().contains(&k), "this CPU cannot run the {k:?} kernels");
+        self.kernels = k;
+    }
+
+    pub fn kernels(&self) -> Kernels {
+        self.kernels
     }
 
     /// A simulation from cells already placed (see [`init`]); measures each cell.
@@ -184,10 +339,12 @@ impl Simulation {
             fields: Fields::new(l * l),
             band_cells: vec![Vec::new(); nb],
             spatial_order: true,
+            kernels: Kernels::best(),
         };
         let (p, l) = (s.patch(), s.l);
+        let mut ms = MeasureScratch::new(p);
         for c in &mut s.cells {
-            measure(c, p, l);
+            measure(c, &mut ms, p, l);
         }
         s
     }
@@ -230,8 +387,8 @@ impl Simulation {
     fn scatter(&mut self) {
         self.build_bands();
         let (l, p) = (self.l, self.patch());
-        let w = p + 2;
         let cells = &self.cells;
+        let kern = self.kernels;
         let f = &mut self.fields;
         let chunk = BAND * l;
         f.s1.par_chunks_mut(chunk)
@@ -243,56 +400,8 @@ impl Simulation {
             .zip(self.band_cells.par_iter())
             .enumerate()
             .for_each(|(b, ((((((s1, s2), s4), t), qxx), qxy), list))| {
-                s1.fill(0.0);
-                s2.fill(0.0);
-                s4.fill(0.0);
-                t.fill(0.0);
-                qxx.fill(0.0);
-                qxy.fill(0.0);
-                let row0 = b * BAND;
-                let rows = s1.len() / l;
-                for &n in list {
-                    let c = &cells[n as usize];
-                    let (sxx, sxy) = (c.sxx as f32, c.sxy as f32);
-                    let segs = segments(c.ox, p, l);
-                    for r in 0..p {
-                        let gr = (c.oy + r) % l;
-                        if gr < row0 || gr >= row0 + rows {
-                            continue;
-                        }
-                        let base = (gr - row0) * l;
-                        let row = (r + 1) * w + 1;
-                        for &(c0, g0, len) in &segs {
-                            if len == 0 {
-                                continue;
-                            }
-                            let i0 = row + c0;
-                            let ph = &c.phi[i0..i0 + len];
-                            let left = &c.phi[i0 - 1..i0 - 1 + len];
-                            let right = &c.phi[i0 + 1..i0 + 1 + len];
-                            let up = &c.phi[i0 - w..i0 - w + len];
-                            let down = &c.phi[i0 + w..i0 + w + len];
-                            let g = base + g0;
-                            let s1r = &mut s1[g..g + len];
-                            let s2r = &mut s2[g..g + len];
-                            let s4r = &mut s4[g..g + len];
-                            let tr = &mut t[g..g + len];
-                            let qxr = &mut qxx[g..g + len];
-                            let qyr = &mut qxy[g..g + len];
-                            for k in 0..len {
-                                let x = ph[k];
-                                let x2 = x * x;
-                                let lap = left[k] + right[k] + up[k] + down[k] - 4.0 * x;
-                                s1r[k] += x;
-                                s2r[k] += x2;
-                                s4r[k] += x2 * x2;
-                                tr[k] += x * lap;
-                                qxr[k] += x * sxx;
-                                qyr[k] += x * sxy;
-                            }
-                        }
-                    }
-                }
+                let band = Band { row0: b * BAND, s1, s2, s4, t, qxx, qxy };
+                kernel!(kern, scatter_band, scatter_band_avx2; band, list, cells, p, l)
             });
     }
 
@@ -303,19 +412,9 @@ impl Simulation {
         let (c_rep, c_adh) = ((2.0 * ph.kappa / ph.lambda) as f32, (2.0 * ph.omega * ph.lambda) as f32);
         let f = &mut self.fields;
         let (s1, s2, s4, t) = (&f.s1, &f.s2, &f.s4, &f.t);
+        let kern = self.kernels;
         f.lap_s1.par_chunks_mut(l).zip(f.p_int.par_chunks_mut(l)).enumerate().for_each(|(y, (lap, pint))| {
-            let up = ((y + l - 1) % l) * l;
-            let dn = ((y + 1) % l) * l;
-            let me = y * l;
-            for x in 0..l {
-                let xl = if x == 0 { l - 1 } else { x - 1 };
-                let xr = if x + 1 == l { 0 } else { x + 1 };
-                let c = s1[me + x];
-                let lp = s1[me + xl] + s1[me + xr] + s1[up + x] + s1[dn + x] - 4.0 * c;
-                lap[x] = lp;
-                let q2 = s2[me + x];
-                pint[x] = c_rep * (q2 * q2 - s4[me + x]) - c_adh * (c * lp - t[me + x]);
-            }
+            kernel!(kern, global_row, global_row_avx2; y, lap, pint, [s1, s2, s4, t], [c_rep, c_adh])
         });
     }
 
@@ -336,6 +435,7 @@ impl Simulation {
         let ph = self.phys;
         let dt = self.dt;
         let f = &self.fields;
+        let kern = self.kernels;
         let a0 = ph.a0();
         let k = Coeffs {
             ch: (8.0 * ph.gamma / ph.lambda) as f32,
@@ -351,7 +451,8 @@ impl Simulation {
                     *sc = Some(Scratch::new(p));
                 }
                 let sc = sc.as_mut().unwrap();
-                update_cell(c, sc, f, &k, (4.0 * ph.mu / a0) * (1.0 - c.area / a0), ph.xi, dt, p, l);
+                let area = (4.0 * ph.mu / a0) * (1.0 - c.area / a0);
+                kernel!(kern, update_cell, update_cell_avx2; c, sc, f, &k, area, ph.xi, dt, p, l);
             })
         };
         if self.spatial_order {
@@ -489,6 +590,32 @@ impl Simulation {
     }
 }
 
+/// Pass 2 for row y: Lap S1 and P_int from the global sums `[S1, S2, S4, T]`.
+#[inline(always)]
+fn global_row(y: usize, lap: &mut [f32], pint: &mut [f32], sums: [&[f32]; 4], coef: [f32; 2]) {
+    let [s1, s2, s4, t] = sums;
+    let [c_rep, c_adh] = coef;
+    let l = lap.len();
+    let up = ((y + l - 1) % l) * l;
+    let dn = ((y + 1) % l) * l;
+    let me = y * l;
+    for x in 0..l {
+        let xl = if x == 0 { l - 1 } else { x - 1 };
+        let xr = if x + 1 == l { 0 } else { x + 1 };
+        let c = s1[me + x];
+        let lp = s1[me + xl] + s1[me + xr] + s1[up + x] + s1[dn + x] - 4.0 * c;
+        lap[x] = lp;
+        let q2 = s2[me + x];
+        pint[x] = c_rep * (q2 * q2 - s4[me + x]) - c_adh * (c * lp - t[me + x]);
+    }
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn global_row_avx2(y: usize, lap: &mut [f32], pint: &mut [f32], sums: [&[f32]; 4], coef: [f32; 2]) {
+    global_row(y, lap, pint, sums, coef)
+}
+
 struct Coeffs {
     ch: f32,
     lap: f32,
@@ -498,7 +625,7 @@ struct Coeffs {
 }
 
 /// Sum in 8 fixed lanes, combined in order: deterministic, and vectorisable.
-#[inline]
+#[inline(always)]
 fn lane_sum(v: &[f32]) -> f32 {
     let mut acc = [0f32; 8];
     let mut ch = v.chunks_exact(8);
@@ -521,6 +648,7 @@ thread_local! {
 
 /// Per-thread workspace of pass 3 (allocated once per thread, never in a step).
 struct Scratch {
+    measure: MeasureScratch,
     dphi: Vec<f32>,
     gx: Vec<f32>,
     gy: Vec<f32>,
@@ -531,11 +659,100 @@ struct Scratch {
 impl Scratch {
     fn new(p: usize) -> Self {
         let z = || vec![0.0; p * p];
-        Scratch { dphi: z(), gx: z(), gy: z(), fx: z(), fy: z() }
+        Scratch { measure: MeasureScratch::new(p), dphi: z(), gx: z(), gy: z(), fx: z(), fy: z() }
     }
 }
 
+/// Rows of a patch whose global fields pass 3 asks the cache for ahead of use.
+const PREFETCH: usize = 3;
+
+/// Hint the cache to fetch the five global fields pass 3 reads under a patch row (global row
+/// `gr`, column segments `segs`).
+#[inline(always)]
+fn prefetch_rows(f: &Fields, gr: usize, segs: &[(usize, usize, usize); 2], l: usize) {
+    for &(_, g0, len) in segs {
+        for a in [&f.s2, &f.lap_s1, &f.p_int, &f.qxx, &f.qxy] {
+            prefetch(&a[gr * l + g0..gr * l + g0 + len]);
+        }
+    }
+}
+
+/// Hint the cache to fetch `s` (one hint per 64-byte line; a hint never faults and changes no
+/// value). A no-op off x86-64.
+#[inline(always)]
+fn prefetch(s: &[f32]) {
+    #[cfg(target_arch = "x86_64")]
+    {
+        use std::arch::x86_64::{_mm_prefetch, _MM_HINT_T0};
+        let at = s.as_ptr();
+        let mut k = 0;
+        while k < s.len() {
+            // SAFETY: the address lies inside `s`, and a prefetch reads nothing into the program
+            unsafe { _mm_prefetch::<_MM_HINT_T0>(at.add(k).cast()) };
+            k += 16;
+        }
+        if let Some(last) = s.last() {
+            // the last line, where the slice does not start on a line boundary
+            // SAFETY: as above
+            unsafe { _mm_prefetch::<_MM_HINT_T0>((last as *const f32).cast()) };
+        }
+    }
+    #[cfg(not(target_arch = "x86_64"))]
+    let _ = s;
+}
+
+/// The inputs of one patch row segment in pass 3: phi and its four neighbours, then the global
+/// S2, Lap S1, P_int, Qxx, Qxy under it.
+struct NodeIn<'a> {
+    ph: &'a [f32],
+    left: &'a [f32],
+    right: &'a [f32],
+    up: &'a [f32],
+    down: &'a [f32],
+    s2: &'a [f32],
+    ls1: &'a [f32],
+    pi: &'a [f32],
+    qx: &'a [f32],
+    qy: &'a [f32],
+}
+
+/// Pass 3 at the node(s) `q ..` of a segment: [-mu, grad_x phi, grad_y phi, force density x,
+/// y].
+#[inline(always)]
+fn node_update<T: Lanes>(n: &NodeIn, q: usize, k: &Coeffs, area: f32) -> [T; 5] {
+    let s = T::splat;
+    let x = T::load(n.ph, q);
+    let (left, right, up, down) = (T::load(n.left, q), T::load(n.right, q), T::load(n.up, q), T::load(n.down, q));
+    let lap = left + right + up + down - s(4.0) * x;
+    let gx = s(0.5) * (right - left);
+    let gy = s(0.5) * (down - up);
+    let mu = s(k.ch) * x * (s(1.0) - x) * (s(1.0) - s(2.0) * x) - s(k.lap) * lap - s(area) * x
+        + s(k.rep) * x * (T::load(n.s2, q) - x * x)
+        - s(k.adh) * (T::load(n.ls1, q) - lap);
+    let (pi, qx, qy) = (T::load(n.pi, q), T::load(n.qx, q), T::load(n.qy, q));
+    let zeta = s(k.zeta);
+    [-mu, gx, gy, pi * gx + zeta * (qx * gx + qy * gy), pi * gy + zeta * (qy * gx - qx * gy)]
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+#[allow(clippy::too_many_arguments)]
+fn update_cell_avx2(
+    c: &mut Cell,
+    sc: &mut Scratch,
+    f: &Fields,
+    k: &Coeffs,
+    area_coef: f64,
+    xi: f64,
+    dt: f64,
+    p: usize,
+    l: usize,
+) {
+    update_cell(c, sc, f, k, area_coef, xi, dt, p, l)
+}
+
 /// Pass 3 for one cell: mu_n, force, Euler update, then re-measure and re-centre the patch.
+#[inline(always)]
 #[allow(clippy::too_many_arguments)]
 fn update_cell(
     c: &mut Cell,
@@ -552,8 +769,16 @@ fn update_cell(
     let area = area_coef as f32;
     let segs = segments(c.ox, p, l);
     let (mut fx, mut fy) = (0.0f64, 0.0f64);
+    // the global rows under a patch are 29 nodes at a stride of L: too short for the hardware
+    // prefetcher, so ask for the rows PREFETCH ahead (a hint: no value depends on it)
+    for r in 0..PREFETCH.min(p) {
+        prefetch_rows(f, (c.oy + r) % l, &segs, l);
+    }
     for r in 0..p {
         let gr = (c.oy + r) % l;
+        if r + PREFETCH < p {
+            prefetch_rows(f, (gr + PREFETCH) % l, &segs, l);
+        }
         let row = (r + 1) * w + 1;
         for &(c0, g0, len) in &segs {
             if len == 0 {
@@ -577,20 +802,16 @@ fn update_cell(
             let gys = &mut sc.gy[j0..j0 + len];
             let fxs = &mut sc.fx[j0..j0 + len];
             let fys = &mut sc.fy[j0..j0 + len];
-            // element-wise (no reduction in this loop, so it vectorises)
-            for q in 0..len {
-                let x = ph[q];
-                let lap = left[q] + right[q] + up[q] + down[q] - 4.0 * x;
-                let gx = 0.5 * (right[q] - left[q]);
-                let gy = 0.5 * (down[q] - up[q]);
-                let mu = k.ch * x * (1.0 - x) * (1.0 - 2.0 * x) - k.lap * lap - area * x + k.rep * x * (s2[q] - x * x)
-                    - k.adh * (ls1[q] - lap);
-                dphi[q] = -mu;
-                gxs[q] = gx;
-                gys[q] = gy;
-                fxs[q] = pi[q] * gx + k.zeta * (qx[q] * gx + qy[q] * gy);
-                fys[q] = pi[q] * gy + k.zeta * (qy[q] * gx - qx[q] * gy);
-            }
+            // element-wise (no reduction in this loop): vector blocks, then single nodes
+            let inp = NodeIn { ph, left, right, up, down, s2, ls1, pi, qx, qy };
+            blocks!(len, |q: T| {
+                let [d, gx, gy, fx, fy] = node_update::<T>(&inp, q, k, area);
+                d.store(dphi, q);
+                gx.store(gxs, q);
+                gy.store(gys, q);
+                fx.store(fxs, q);
+                fy.store(fys, q);
+            });
         }
         // the row's force, summed in local column order whatever the seam split (so a shifted
         // lattice gives bitwise the same force), in 8 fixed lanes (so it vectorises)
@@ -604,40 +825,60 @@ fn update_cell(
         let row = &mut c.phi[(r + 1) * w + 1..(r + 1) * w + 1 + p];
         let j = r * p;
         let (d, gx, gy) = (&sc.dphi[j..j + p], &sc.gx[j..j + p], &sc.gy[j..j + p]);
-        for q in 0..p {
-            row[q] += dtf * (d[q] - vx * gx[q] - vy * gy[q]);
-        }
+        blocks!(p, |q: T| {
+            let s = T::splat;
+            let v = T::load(row, q) + s(dtf) * (T::load(d, q) - s(vx) * T::load(gx, q) - s(vy) * T::load(gy, q));
+            v.store(row, q);
+        });
     }
-    measure(c, p, l);
+    measure(c, &mut sc.measure, p, l);
     recentre(c, p, l);
 }
 
 /// Measure A_n, S_n, the centre of mass and the extremes of phi on the patch.
-fn measure(c: &mut Cell, p: usize, l: usize) {
+///
+/// Each row's sums run in f32 in column order, then the rows add up in f64 in row order (the
+/// rounding every cached run has). A row's sum is a chain of dependent adds, so the lanes run
+/// over rows instead: the patch is transposed into the workspace (where the rows r .. r + 8 of
+/// one column lie side by side) and each lane adds its own row's terms in column order, exactly
+/// as a loop along the row does. Blocks of rows overlap at the end (a row computed twice gives
+/// the same sums twice); patches narrower than a block go row by row.
+#[inline(always)]
+fn measure(c: &mut Cell, ms: &mut MeasureScratch, p: usize, l: usize) {
     let w = p + 2;
-    let (mut a, mut sxx, mut sxy, mut m, mut mx, mut my) = (0f64, 0f64, 0f64, 0f64, 0f64, 0f64);
-    let (mut lo, mut hi) = (f32::INFINITY, f32::NEG_INFINITY);
+    let t = &mut ms.t;
     for r in 1..=p {
-        let (mut ra, mut rsxx, mut rsxy, mut rm, mut rmx) = (0f32, 0f32, 0f32, 0f32, 0f32);
         for q in 1..=p {
-            let i = r * w + q;
-            let x = c.phi[i];
-            let gx = 0.5 * (c.phi[i + 1] - c.phi[i - 1]);
-            let gy = 0.5 * (c.phi[i + w] - c.phi[i - w]);
-            ra += x * x;
-            rsxx += -0.5 * (gx * gx - gy * gy);
-            rsxy += -gx * gy;
-            rm += x;
-            rmx += x * (q - 1) as f32;
-            lo = lo.min(x);
-            hi = hi.max(x);
+            t[q * w + r] = c.phi[r * w + q];
         }
-        a += ra as f64;
-        sxx += rsxx as f64;
-        sxy += rsxy as f64;
-        m += rm as f64;
-        mx += rmx as f64;
-        my += rm as f64 * (r - 1) as f64;
+    }
+    let (mut lo, mut hi) = (f32::INFINITY, f32::NEG_INFINITY);
+    if p >= LANES {
+        let mut r0 = 1;
+        loop {
+            let start = r0.min(p + 1 - LANES);
+            let (a, b) = row_sums::<F8>(t, &mut ms.rows, w, p, start);
+            (lo, hi) = (lo.min(a), hi.max(b));
+            if start + LANES > p {
+                break;
+            }
+            r0 += LANES;
+        }
+    } else {
+        for r in 1..=p {
+            let (a, b) = row_sums::<f32>(t, &mut ms.rows, w, p, r);
+            (lo, hi) = (lo.min(a), hi.max(b));
+        }
+    }
+    let (mut a, mut sxx, mut sxy, mut m, mut mx, mut my) = (0f64, 0f64, 0f64, 0f64, 0f64, 0f64);
+    let [ra, rsxx, rsxy, rm, rmx] = &ms.rows;
+    for r in 0..p {
+        a += ra[r] as f64;
+        sxx += rsxx[r] as f64;
+        sxy += rsxy[r] as f64;
+        m += rm[r] as f64;
+        mx += rmx[r] as f64;
+        my += rm[r] as f64 * r as f64;
     }
     c.area = a;
     c.sxx = sxx;
@@ -648,6 +889,47 @@ fn measure(c: &mut Cell, p: usize, l: usize) {
     let lf = l as f64;
     c.cx = (c.ox as f64 + lx).rem_euclid(lf);
     c.cy = (c.oy as f64 + ly).rem_euclid(lf);
+}
+
+/// The f32 sums of the patch rows `r0 ..` (one row per lane) over the transposed patch `t`:
+/// sum phi^2, sum -(gx^2 - gy^2)/2, sum -gx gy, sum phi, sum phi (q - 1), written to `rows` at
+/// the rows' (0-based) places; returns the extremes of phi on those rows.
+#[inline(always)]
+fn row_sums<T: Lanes>(t: &[f32], rows: &mut [Vec<f32>; 5], w: usize, p: usize, r0: usize) -> (f32, f32) {
+    let s = T::splat;
+    let z = s(0.0);
+    let (mut ra, mut rsxx, mut rsxy, mut rm, mut rmx) = (z, z, z, z, z);
+    let (mut lo, mut hi) = (s(f32::INFINITY), s(f32::NEG_INFINITY));
+    for q in 1..=p {
+        let col = q * w + r0;
+        let x = T::load(t, col);
+        let gx = s(0.5) * (T::load(t, col + w) - T::load(t, col - w));
+        let gy = s(0.5) * (T::load(t, col + 1) - T::load(t, col - 1));
+        ra = ra + x * x;
+        rsxx = rsxx + s(-0.5) * (gx * gx - gy * gy);
+        rsxy = rsxy + -gx * gy;
+        rm = rm + x;
+        rmx = rmx + x * s((q - 1) as f32);
+        lo = lo.min(x);
+        hi = hi.max(x);
+    }
+    for (out, v) in rows.iter_mut().zip([ra, rsxx, rsxy, rm, rmx]) {
+        v.store(out, r0 - 1);
+    }
+    (lo.min_lane(), hi.max_lane())
+}
+
+/// The workspace of [`measure`]: the transposed padded patch (its border stays zero) and the
+/// five row sums.
+struct MeasureScratch {
+    t: Vec<f32>,
+    rows: [Vec<f32>; 5],
+}
+
+impl MeasureScratch {
+    fn new(p: usize) -> Self {
+        MeasureScratch { t: vec![0.0; (p + 2) * (p + 2)], rows: std::array::from_fn(|_| vec![0.0; p]) }
+    }
 }
 
 /// Move the patch by whole nodes when the centre has drifted one node or more from its middle.

@@ -321,3 +321,40 @@ fn a_trajectory_is_reserved_at_its_final_size() {
     assert_eq!(tr.field_owner.capacity(), tr.field_owner.len());
     assert!(tr.field_time.len() >= 2 && tr.frames() > tr.field_time.len());
 }
+
+/// The bits of a short active run (random start, patches crossing the seam and re-centring),
+/// hashed: every state array of every cell after 40 steps.
+fn state_hash(kernels: Option<episcale::model::Kernels>) -> String {
+    let ph = Physics::paper();
+    let (l, n) = (96, 40);
+    let mut sim = episcale::model::Simulation::new(ph, l, 12, 0.2, random_cells(&ph, l, n, 12, 4.0, 5));
+    if let Some(k) = kernels {
+        sim.set_kernels(k);
+    }
+    for _ in 0..40 {
+        sim.step_with(ph.zeta).unwrap();
+    }
+    let mut bytes = Vec::new();
+    for c in &sim.cells {
+        bytes.extend((c.ox as u64).to_le_bytes());
+        bytes.extend((c.oy as u64).to_le_bytes());
+        bytes.extend(c.phi.iter().flat_map(|x| x.to_le_bytes()));
+        for v in [c.area, c.sxx, c.sxy, c.cx, c.cy, c.vx, c.vy] {
+            bytes.extend(v.to_le_bytes());
+        }
+    }
+    episcale::pipeline::hash::sha256_hex(&bytes)
+}
+
+#[test]
+fn the_simulators_bits_are_pinned() {
+    // Every cached trajectory is keyed by the simulate stage's version, not by the bits the
+    // kernels produce: a kernel change that alters one bit must bump that version (and so rerun
+    // every cached run). This hash was recorded with simulate v4; each instruction set the
+    // machine offers must reproduce it (the kernels add and multiply in one fixed order and
+    // Rust never contracts a * b + c into an FMA, so wider vectors change no rounding).
+    const PINNED: &str = "896b8ff9f2698f51912212db7de6b870c29765a6b8ca26b4bd34ae20f8176bba";
+    for k in episcale::model::Kernels::available() {
+        assert_eq!(state_hash(Some(k)), PINNED, "kernels {k:?} changed the simulator's bits");
+    }
+}

@@ -1,0 +1,187 @@
+//! Element-wise arithmetic written once for one node (`f32`) and for a block of [`LANES`] nodes
+//! ([`F8`]), so that the kernels' vector blocks and their scalar tails evaluate the very same
+//! expression tree: each lane of a block rounds exactly as the scalar code does, and the bits of
+//! a run do not depend on how its rows split into blocks (the pinned-bits test checks it).
+//!
+//! `F8` is a plain `[f32; 8]` whose operators work lane by lane; inlined into a kernel compiled
+//! for AVX2 each becomes one 8-wide instruction, for SSE2 two 4-wide ones. The compiler does not
+//! get there by itself: a patch row is 29 nodes at margin 14, and its loop vectoriser interleaves
+//! four vectors (32 nodes) an iteration, so a row never reaches the vector loop.
+
+use std::ops::{Add, Mul, Neg, Sub};
+
+/// Nodes per block (one AVX2 register of f32).
+pub const LANES: usize = 8;
+
+/// The arithmetic a kernel's node expression needs.
+pub trait Lanes: Copy + Add<Output = Self> + Sub<Output = Self> + Mul<Output = Self> + Neg<Output = Self> {
+    /// The same value in every lane.
+    fn splat(x: f32) -> Self;
+    /// The nodes `at ..` of a row (one node, or a block).
+    fn load(s: &[f32], at: usize) -> Self;
+    /// Write the nodes `at ..` of a row.
+    fn store(self, s: &mut [f32], at: usize);
+    /// Lane by lane `f32::min` / `f32::max` (order-free: the extremes of a set).
+    fn min(self, o: Self) -> Self;
+    fn max(self, o: Self) -> Self;
+    /// The smallest / largest lane.
+    fn min_lane(self) -> f32;
+    fn max_lane(self) -> f32;
+}
+
+impl Lanes for f32 {
+    #[inline(always)]
+    fn splat(x: f32) -> Self {
+        x
+    }
+    #[inline(always)]
+    fn load(s: &[f32], at: usize) -> Self {
+        s[at]
+    }
+    #[inline(always)]
+    fn store(self, s: &mut [f32], at: usize) {
+        s[at] = self;
+    }
+    #[inline(always)]
+    fn min(self, o: Self) -> Self {
+        f32::min(self, o)
+    }
+    #[inline(always)]
+    fn max(self, o: Self) -> Self {
+        f32::max(self, o)
+    }
+    #[inline(always)]
+    fn min_lane(self) -> f32 {
+        self
+    }
+    #[inline(always)]
+    fn max_lane(self) -> f32 {
+        self
+    }
+}
+
+/// A block of [`LANES`] nodes.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct F8(pub [f32; LANES]);
+
+macro_rules! lanewise {
+    ($tr:ident, $f:ident, $op:tt) => {
+        impl $tr for F8 {
+            type Output = F8;
+            #[inline(always)]
+            fn $f(self, o: F8) -> F8 {
+                let mut r = self.0;
+                for i in 0..LANES {
+                    r[i] = self.0[i] $op o.0[i];
+                }
+                F8(r)
+            }
+        }
+    };
+}
+lanewise!(Add, add, +);
+lanewise!(Sub, sub, -);
+lanewise!(Mul, mul, *);
+
+impl Neg for F8 {
+    type Output = F8;
+    #[inline(always)]
+    fn neg(self) -> F8 {
+        F8(self.0.map(|x| -x))
+    }
+}
+
+impl Lanes for F8 {
+    #[inline(always)]
+    fn splat(x: f32) -> Self {
+        F8([x; LANES])
+    }
+    #[inline(always)]
+    fn load(s: &[f32], at: usize) -> Self {
+        F8(s[at..at + LANES].try_into().expect("a block lies inside its row"))
+    }
+    #[inline(always)]
+    fn store(self, s: &mut [f32], at: usize) {
+        s[at..at + LANES].copy_from_slice(&self.0);
+    }
+    #[inline(always)]
+    fn min(self, o: Self) -> Self {
+        let mut r = self.0;
+        for i in 0..LANES {
+            r[i] = f32::min(self.0[i], o.0[i]);
+        }
+        F8(r)
+    }
+    #[inline(always)]
+    fn max(self, o: Self) -> Self {
+        let mut r = self.0;
+        for i in 0..LANES {
+            r[i] = f32::max(self.0[i], o.0[i]);
+        }
+        F8(r)
+    }
+    #[inline(always)]
+    fn min_lane(self) -> f32 {
+        self.0.into_iter().fold(f32::INFINITY, f32::min)
+    }
+    #[inline(always)]
+    fn max_lane(self) -> f32 {
+        self.0.into_iter().fold(f32::NEG_INFINITY, f32::max)
+    }
+}
+
+/// Call `f(at)` with blocks over `0 .. len`: `F8` blocks while a whole one fits, then `f32`
+/// nodes. `f` is generic over the lane type, so a row's nodes see one expression either way.
+macro_rules! blocks {
+    ($len:expr, |$at:ident: $t:ident| $body:block) => {{
+        let len = $len;
+        let full = len - len % $crate::model::lanes::LANES;
+        let mut q = 0;
+        while q < full {
+            {
+                type $t = $crate::model::lanes::F8;
+                let $at = q;
+                $body
+            }
+            q += $crate::model::lanes::LANES;
+        }
+        while q < len {
+            {
+                type $t = f32;
+                let $at = q;
+                $body
+            }
+            q += 1;
+        }
+    }};
+}
+pub(crate) use blocks;
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_block_rounds_as_its_lanes_do() {
+        // every lane of a block must give the scalar expression's bits, whatever the values
+        let v: Vec<f32> = (0..LANES).map(|i| 0.1 + 0.37 * i as f32 - 1e-3 * (i * i) as f32).collect();
+        let e = |x: f32, y: f32| -(x * (1.0 - x) * (1.0 - 2.0 * x)) + y * 0.5 - x * y;
+        let (x, y) = (F8::load(&v, 0), F8::load(&v, 0) * F8::splat(3.0));
+        let b = -(x * (F8::splat(1.0) - x) * (F8::splat(1.0) - F8::splat(2.0) * x)) + y * F8::splat(0.5) - x * y;
+        for i in 0..LANES {
+            assert_eq!(b.0[i].to_bits(), e(v[i], v[i] * 3.0).to_bits(), "lane {i}");
+        }
+    }
+
+    #[test]
+    fn blocks_visit_every_node_once_in_order() {
+        for len in [0, 3, 8, 13, 16, 29] {
+            let mut seen = Vec::new();
+            blocks!(len, |at: T| {
+                let n = std::mem::size_of::<T>() / 4;
+                seen.extend(at..at + n);
+            });
+            assert_eq!(seen, (0..len).collect::<Vec<_>>(), "len {len}");
+        }
+    }
+}
