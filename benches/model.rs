@@ -2,8 +2,8 @@
 //! L = 200 (N = 279) and L = 400 (N = 1114), packing 1.4, margin 18, with 1 and 2 threads,
 //! against a baseline in the same process: a simple 5-point stencil + Euler step over the
 //! same bytes (every cell's padded f32 patch), which bounds what any patch method can reach;
-//! first the locality table (margin 14, L = 400 and 2400, the best kernels against the portable
-//! ones and cell order in one process; `EPISCALE_BENCH=locality` prints only it).
+//! first the locality table (margin 14, L = 400 and 2400, spatial against index order in one
+//! process; `EPISCALE_BENCH=locality` prints only it).
 //! Reference C++ code on this machine: 15 M/s in cache (L = 100), 6-7.5 M/s at L = 200-400 on
 //! one core, no gain from a second thread.
 
@@ -11,7 +11,7 @@
 mod common;
 
 use episcale::model::init::random_cells;
-use episcale::model::{Kernels, Physics, Simulation};
+use episcale::model::{Physics, Simulation};
 use rayon::prelude::*;
 
 /// Where a step's time goes over `steps` steps: the share of each pass.
@@ -35,11 +35,10 @@ fn profile(sim: &mut Simulation, steps: usize, pool: &rayon::ThreadPool) -> Stri
     )
 }
 
-/// One way to run the step: kernels' instruction set and cell order.
+/// One way to run the step: the order the cells are updated in.
 #[derive(Clone, Copy)]
 struct Way {
     label: &'static str,
-    kernels: Kernels,
     spatial: bool,
 }
 
@@ -59,7 +58,6 @@ fn rates(
     for _ in 0..reps {
         for (k, way) in ways.iter().enumerate() {
             sim.spatial_order = way.spatial;
-            sim.set_kernels(way.kernels);
             let t0 = std::time::Instant::now();
             pool.install(|| {
                 for _ in 0..steps {
@@ -70,7 +68,6 @@ fn rates(
         }
     }
     sim.spatial_order = true;
-    sim.set_kernels(Kernels::best());
     r.into_iter().map(|v| spread(&v)).collect()
 }
 
@@ -83,7 +80,6 @@ fn spread(v: &[f64]) -> (f64, f64, f64) {
 
 /// The bare-stencil bound: one 5-point stencil + Euler update per node of every cell's padded
 /// f32 patch (the same bytes a patch method must touch), `steps` times.
-#[inline(always)]
 fn stencil_steps(patches: &mut [Vec<f32>], scratch: &mut [Vec<f32>], p: usize, steps: usize) {
     let w = p + 2;
     for _ in 0..steps {
@@ -101,14 +97,7 @@ fn stencil_steps(patches: &mut [Vec<f32>], scratch: &mut [Vec<f32>], p: usize, s
     }
 }
 
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2")]
-fn stencil_steps_avx2(patches: &mut [Vec<f32>], scratch: &mut [Vec<f32>], p: usize, steps: usize) {
-    stencil_steps(patches, scratch, p, steps)
-}
-
-/// The bare-stencil rate (M node updates/s) over the patches of `sim`, with the best kernels the
-/// machine has (the bound is what the hardware allows, so it gets the widest vectors).
+/// The bare-stencil rate (M node updates/s) over the patches of `sim`: (median, min, max).
 fn stencil_rate(sim: &Simulation, steps: usize, reps: usize, pool: &rayon::ThreadPool) -> (f64, f64, f64) {
     let p = sim.patch();
     let mut patches: Vec<Vec<f32>> = sim.cells.iter().map(|c| c.phi.clone()).collect();
@@ -117,37 +106,25 @@ fn stencil_rate(sim: &Simulation, steps: usize, reps: usize, pool: &rayon::Threa
     let mut v = Vec::new();
     for _ in 0..reps {
         let t0 = std::time::Instant::now();
-        pool.install(|| match Kernels::best() {
-            Kernels::Portable => stencil_steps(&mut patches, &mut scratch, p, steps),
-            #[cfg(target_arch = "x86_64")]
-            // SAFETY: best() offers Avx2 only where the CPU has it
-            Kernels::Avx2 => unsafe { stencil_steps_avx2(&mut patches, &mut scratch, p, steps) },
-        });
+        pool.install(|| stencil_steps(&mut patches, &mut scratch, p, steps));
         v.push(work / t0.elapsed().as_secs_f64() / 1e6);
     }
     spread(&v)
 }
 
-/// Locality and instruction set: L = 400 against L = 2400 (the paper's box) on 2 threads at
-/// margin 14 and packing 1.4, with the best kernels in spatial order, the portable kernels in
-/// spatial order and in index order (the baselines), beside the bare 5-point stencil over the
-/// same patches; and simulated cell-tau per wall second at dt = 0.2 (the dt study's choice)
-/// against the reference C++ code at its own settings (dt = 2e-3, margin 25, 7.5 M node
-/// updates/s per core at L = 200 measured on this machine kind: 5.8 cell-tau/s per core).
+/// Locality: L = 400 against L = 2400 (the paper's box) on 2 threads at margin 14 and packing
+/// 1.4, cells updated in spatial order and in index order (the baseline), beside the bare
+/// 5-point stencil over the same patches; and simulated cell-tau per wall second at dt = 0.2
+/// (the dt study's choice) against the reference C++ code at its own settings (dt = 2e-3,
+/// margin 25, 7.5 M node updates/s per core at L = 200 measured on this machine kind: 5.8
+/// cell-tau/s per core).
 fn locality() {
     let ph = Physics::paper();
     let margin = 14;
     let p = 2 * margin + 1;
     let pool = common::pool(2);
-    let best = Kernels::best();
-    let ways = [
-        Way { label: "best", kernels: best, spatial: true },
-        Way { label: "portable", kernels: Kernels::Portable, spatial: true },
-        Way { label: "portable, index order", kernels: Kernels::Portable, spatial: false },
-    ];
-    println!(
-        "\nlocality, 2 threads, margin {margin}, best kernels {best:?}: M cell-node updates/s, median [min, max] of 5 alternating reps"
-    );
+    let ways = [Way { label: "spatial order", spatial: true }, Way { label: "index order", spatial: false }];
+    println!("\nlocality, 2 threads, margin {margin}: M cell-node updates/s, median [min, max] of 5 alternating reps");
     let mut at = Vec::new();
     for (l, steps) in [(400usize, 40usize), (2400, 4)] {
         let n = (1.4 * (l * l) as f64 / ph.a0()).round() as usize;
@@ -161,20 +138,19 @@ fn locality() {
         let bound = stencil_rate(&sim, steps, 5, &pool);
         println!("  L = {l:>4} ({n:>5} cells):");
         for (way, x) in ways.iter().zip(&r) {
-            println!("      {:<22} {:>6.1} [{:.1}, {:.1}]", way.label, x.0, x.1, x.2);
+            println!("      {:<14} {:>6.1} [{:.1}, {:.1}]", way.label, x.0, x.1, x.2);
         }
-        println!("      {:<22} {:>6.1} [{:.1}, {:.1}]", "bare stencil", bound.0, bound.1, bound.2);
-        println!(
-            "      best / portable {:.2}, spatial / index order {:.2}, best / bare stencil {:.2}",
-            r[0].0 / r[1].0,
-            r[1].0 / r[2].0,
-            r[0].0 / bound.0
-        );
+        println!("      {:<14} {:>6.1} [{:.1}, {:.1}]", "bare stencil", bound.0, bound.1, bound.2);
+        println!("      spatial / index order {:.2}, spatial / bare stencil {:.2}", r[0].0 / r[1].0, r[0].0 / bound.0);
         at.push((l, r[0].0, r[1].0));
-        println!("      profile (best): {}", profile(&mut sim, steps, &pool));
+        println!("      profile (spatial order): {}", profile(&mut sim, steps, &pool));
     }
     let (r400, r2400) = (at[0].1, at[1].1);
-    println!("  L = 2400 / L = 400 per-node rate: best {:.2}, portable {:.2}", r2400 / r400, at[1].2 / at[0].2);
+    println!(
+        "  L = 2400 / L = 400 per-node rate: spatial order {:.2}, index order {:.2}",
+        r2400 / r400,
+        at[1].2 / at[0].2
+    );
     let cell_tau = |rate: f64| rate * 1e6 / (p * p) as f64 * 0.2;
     let reference = 7.5e6 / (51.0 * 51.0) * 2e-3 * 2.0; // two cores, as generous to it as can be
     println!(
@@ -206,8 +182,8 @@ fn main() {
                     sim.step_with(0.0).unwrap();
                 }
             });
-            let best = Way { label: "best", kernels: Kernels::best(), spatial: true };
-            let upd = rates(&mut sim, &[best], steps, 5, &pool)[0].0 * 1e6;
+            let spatial = Way { label: "spatial order", spatial: true };
+            let upd = rates(&mut sim, &[spatial], steps, 5, &pool)[0].0 * 1e6;
             let bound = stencil_rate(&sim, steps, 5, &pool).0 * 1e6;
             println!("{l:>5} {n:>6} {threads:>7} {:>14.1} {:>16.1} {:>8.2}", upd / 1e6, bound / 1e6, upd / bound);
             println!("      profile: {}", profile(&mut sim, steps, &pool));

@@ -3,7 +3,7 @@
 //! numpy writes it (kept here, byte for byte, because cached trajectories are hashed by their
 //! bytes: a writer that padded differently would change every run's output hash).
 
-use anyhow::{anyhow, bail, Context, Result};
+use anyhow::{Context, Result};
 use std::path::Path;
 
 /// An array read from a .npy file, converted to f64.
@@ -58,47 +58,82 @@ pub fn write_f32(path: &Path, shape: &[usize], data: &[f32]) -> Result<()> {
     std::fs::write(path, encode_f32(shape, data)).with_context(|| format!("writing {}", path.display()))
 }
 
+/// Why a .npy file could not be read; each names the file.
+#[derive(Debug, thiserror::Error)]
+pub enum NpyError {
+    #[error("error reading {file}: {source}")]
+    Read { file: String, source: std::io::Error },
+    #[error("error in {file}: {problem}")]
+    Bad { file: String, problem: NpyProblem },
+}
+
+/// What is wrong with the bytes of a .npy file.
+#[derive(Debug, thiserror::Error)]
+pub enum NpyProblem {
+    #[error("not a .npy file (expected the magic \\x93NUMPY, found {found:?})")]
+    NotNpy { found: Vec<u8> },
+    #[error("unreadable .npy header: {0}")]
+    Header(String),
+    #[error("unsupported .npy version {0}")]
+    Version(u8),
+    #[error("unsupported dtype {0} (expected a plain number type such as <f8)")]
+    NotPlain(String),
+    #[error("unsupported dtype `{0}` (expected a float of 4 or 8 bytes, an integer or a bool)")]
+    Dtype(String),
+    #[error("shape {shape:?} has more elements than this machine can address")]
+    TooManyElements { shape: Vec<usize> },
+    #[error("shape {shape:?} is too large")]
+    TooLarge { shape: Vec<usize> },
+    #[error("truncated .npy data: shape {shape:?} needs {need} bytes, found {found}")]
+    Truncated { shape: Vec<usize>, need: usize, found: usize },
+    #[error("the data is longer than the header says: shape {shape:?} of {dtype} needs {need} bytes, found {found}")]
+    TooLong { shape: Vec<usize>, dtype: String, need: usize, found: usize },
+    #[error("reading .npy data: {0}")]
+    Data(std::io::Error),
+}
+
 /// Read a .npy file (any supported dtype) as f64, with errors that name the file.
-pub fn read(path: &Path) -> Result<Array> {
-    let bytes = std::fs::read(path).with_context(|| format!("reading {}", path.display()))?;
-    decode(&bytes).map_err(|e| anyhow!("error in {}: {e}", path.display()))
+pub fn read(path: &Path) -> std::result::Result<Array, NpyError> {
+    let file = || path.display().to_string();
+    let bytes = std::fs::read(path).map_err(|source| NpyError::Read { file: file(), source })?;
+    decode(&bytes).map_err(|problem| NpyError::Bad { file: file(), problem })
 }
 
 /// Decode .npy bytes (the `npyz` crate reads the header and the data: either byte order, C or
 /// Fortran order, bool, (u)int 8-64 and float 32/64) as f64 in C order.
-pub fn decode(b: &[u8]) -> Result<Array> {
+pub fn decode(b: &[u8]) -> std::result::Result<Array, NpyProblem> {
     use npyz::{DType, TypeChar};
     if b.len() < 10 || &b[..6] != b"\x93NUMPY" {
-        bail!("not a .npy file (expected the magic \\x93NUMPY, found {:?})", &b[..b.len().min(6)]);
+        return Err(NpyProblem::NotNpy { found: b[..b.len().min(6)].to_vec() });
     }
-    let f = npyz::NpyFile::new(b).map_err(|e| anyhow!("unreadable .npy header: {e}"))?;
+    let f = npyz::NpyFile::new(b).map_err(|e| NpyProblem::Header(e.to_string()))?;
     let shape: Vec<usize> = f.shape().iter().map(|&d| d as usize).collect();
     let fortran = f.order() == npyz::Order::Fortran;
     let DType::Plain(ts) = f.dtype() else {
-        bail!("unsupported dtype {:?} (expected a plain number type such as <f8)", f.dtype());
+        return Err(NpyProblem::NotPlain(format!("{:?}", f.dtype())));
     };
     let n = shape
         .iter()
         .try_fold(1usize, |a, &d| a.checked_mul(d))
-        .ok_or_else(|| anyhow!("shape {shape:?} has more elements than this machine can address"))?;
+        .ok_or_else(|| NpyProblem::TooManyElements { shape: shape.clone() })?;
     let size = ts.size_field() as usize;
     let known = matches!(
         (ts.type_char(), size),
         (TypeChar::Float, 4 | 8) | (TypeChar::Int | TypeChar::Uint, 1 | 2 | 4 | 8) | (TypeChar::Bool, 1)
     );
     if !known {
-        bail!("unsupported dtype `{ts}` (expected a float of 4 or 8 bytes, an integer or a bool)");
+        return Err(NpyProblem::Dtype(ts.to_string()));
     }
-    let need = n.checked_mul(size).ok_or_else(|| anyhow!("shape {shape:?} is too large"))?;
+    let need = n.checked_mul(size).ok_or_else(|| NpyProblem::TooLarge { shape: shape.clone() })?;
     // npyz reads what the header promises; a body of another length is refused here, by name
-    let data_len = b.len().saturating_sub(header_len(b)?);
-    if data_len < need {
-        bail!("truncated .npy data: shape {shape:?} needs {need} bytes, found {data_len}");
+    let found = b.len().saturating_sub(header_len(b)?);
+    if found < need {
+        return Err(NpyProblem::Truncated { shape, need, found });
     }
-    if data_len > need {
-        bail!("the data is longer than the header says: shape {shape:?} of {ts} needs {need} bytes, found {data_len}");
+    if found > need {
+        return Err(NpyProblem::TooLong { shape, dtype: ts.to_string(), need, found });
     }
-    let io = |e: std::io::Error| anyhow!("reading .npy data: {e}");
+    let io = NpyProblem::Data;
     let raw: Vec<f64> = match (ts.type_char(), size) {
         (TypeChar::Float, 8) => f.into_vec::<f64>().map_err(io)?,
         (TypeChar::Float, 4) => f.into_vec::<f32>().map_err(io)?.into_iter().map(f64::from).collect(),
@@ -111,18 +146,18 @@ pub fn decode(b: &[u8]) -> Result<Array> {
         (TypeChar::Uint, 2) => f.into_vec::<u16>().map_err(io)?.into_iter().map(f64::from).collect(),
         (TypeChar::Uint, 1) => f.into_vec::<u8>().map_err(io)?.into_iter().map(f64::from).collect(),
         (TypeChar::Bool, 1) => f.into_vec::<bool>().map_err(io)?.into_iter().map(|x| x as u8 as f64).collect(),
-        _ => bail!("unsupported dtype `{ts}` (expected a float of 4 or 8 bytes, an integer or a bool)"),
+        _ => return Err(NpyProblem::Dtype(ts.to_string())),
     };
     let data = if fortran && shape.len() > 1 { c_order(&raw, &shape) } else { raw };
     Ok(Array { shape, data })
 }
 
 /// Bytes of the magic, version and header before the data.
-fn header_len(b: &[u8]) -> Result<usize> {
+fn header_len(b: &[u8]) -> std::result::Result<usize, NpyProblem> {
     let (hlen, start) = match b[6] {
         1 => (u16::from_le_bytes([b[8], b[9]]) as usize, 10),
         2 | 3 if b.len() >= 12 => (u32::from_le_bytes([b[8], b[9], b[10], b[11]]) as usize, 12),
-        v => bail!("unsupported .npy version {v}"),
+        v => return Err(NpyProblem::Version(v)),
     };
     Ok(start + hlen)
 }

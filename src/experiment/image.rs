@@ -3,7 +3,7 @@
 //! grey) and 2-D .npy arrays. Intensities are f32 in the file's own units; PIV does not care
 //! about the scale. Row 0 is the top of the image (image convention, y down).
 
-use anyhow::{anyhow, bail, Result};
+use super::error::{self, PngProblem, ReadError, TiffProblem};
 use std::path::Path;
 
 #[derive(Debug, Clone, PartialEq)]
@@ -25,49 +25,48 @@ impl Image {
 }
 
 /// Read an image by extension (.tif/.tiff, .png, .npy).
-pub fn read(path: &Path) -> Result<Image> {
+pub fn read(path: &Path) -> Result<Image, ReadError> {
     let img = read_any(path)?;
     if let Some(i) = img.data.iter().position(|v| !v.is_finite()) {
-        bail!(
-            "error in {}: pixel at row {}, column {} is {} (expected finite grey levels)",
-            path.display(),
-            i / img.width.max(1) + 1,
-            i % img.width.max(1) + 1,
-            img.data[i]
-        );
+        return Err(ReadError::NonFinitePixel {
+            file: path.display().to_string(),
+            row: i / img.width.max(1) + 1,
+            column: i % img.width.max(1) + 1,
+            value: img.data[i],
+        });
     }
     Ok(img)
 }
 
-fn read_any(path: &Path) -> Result<Image> {
+fn read_any(path: &Path) -> Result<Image, ReadError> {
     let ext = path.extension().and_then(|e| e.to_str()).map(|e| e.to_ascii_lowercase());
-    let name = path.display().to_string();
+    let file = || path.display().to_string();
     match ext.as_deref() {
         Some("tif") | Some("tiff") => {
-            let b = std::fs::read(path).map_err(|e| anyhow!("error reading {name}: {e}"))?;
-            decode_tiff(&b).map_err(|e| anyhow!("error in {name}: {e}"))
+            let b = std::fs::read(path).map_err(error::io(path))?;
+            decode_tiff(&b).map_err(|problem| ReadError::Tiff { file: file(), problem })
         }
         Some("png") => {
-            let f = std::fs::File::open(path).map_err(|e| anyhow!("error reading {name}: {e}"))?;
-            decode_png(f).map_err(|e| anyhow!("error in {name}: {e}"))
+            let f = std::fs::File::open(path).map_err(error::io(path))?;
+            decode_png(f).map_err(|problem| ReadError::Png { file: file(), problem })
         }
         Some("npy") => {
             let a = crate::npy::read(path)?;
             if a.shape.len() != 2 {
-                bail!("error in {name}: expected a 2-D image array, found shape {:?}", a.shape);
+                return Err(ReadError::ImageShape { file: file(), shape: a.shape });
             }
             Ok(Image::new(a.shape[1], a.shape[0], a.data.iter().map(|&v| v as f32).collect()))
         }
-        _ => bail!("error in {name}: expected an image as .tif, .png or .npy"),
+        _ => Err(ReadError::ImageExtension { file: file() }),
     }
 }
 
-fn decode_png(r: impl std::io::Read) -> Result<Image> {
+fn decode_png(r: impl std::io::Read) -> Result<Image, PngProblem> {
     let mut dec = png::Decoder::new(std::io::BufReader::new(r));
     dec.set_transformations(png::Transformations::EXPAND);
-    let mut reader = dec.read_info().map_err(|e| anyhow!("not a readable PNG ({e})"))?;
+    let mut reader = dec.read_info().map_err(|e| PngProblem::NotPng(e.to_string()))?;
     let mut buf = vec![0u8; reader.output_buffer_size()];
-    let info = reader.next_frame(&mut buf).map_err(|e| anyhow!("corrupt PNG data ({e})"))?;
+    let info = reader.next_frame(&mut buf).map_err(|e| PngProblem::Corrupt(e.to_string()))?;
     let (w, h) = (info.width as usize, info.height as usize);
     let ch = info.color_type.samples();
     let wide = info.bit_depth == png::BitDepth::Sixteen;
@@ -86,14 +85,14 @@ fn decode_png(r: impl std::io::Read) -> Result<Image> {
 /// Decode the first page of a TIFF (the `tiff` crate: uncompressed, LZW, Deflate or PackBits,
 /// strips or tiles, either byte order; 8/16/32/64-bit integer or float grey, or RGB(A) averaged
 /// to grey as for PNG).
-pub fn decode_tiff(b: &[u8]) -> Result<Image> {
+pub fn decode_tiff(b: &[u8]) -> Result<Image, TiffProblem> {
     use tiff::decoder::{Decoder, DecodingResult};
     use tiff::ColorType;
     let why = |e: tiff::TiffError| match e {
         tiff::TiffError::IoError(io) if io.kind() == std::io::ErrorKind::UnexpectedEof => {
-            anyhow!("truncated TIFF: the file ends inside its header or image data ({} bytes)", b.len())
+            TiffProblem::EndsEarly { bytes: b.len() }
         }
-        e => anyhow!("not a readable TIFF: {e}"),
+        e => TiffProblem::Unreadable(e.to_string()),
     };
     let mut dec = Decoder::new(std::io::Cursor::new(b)).map_err(why)?;
     let (w, h) = dec.dimensions().map_err(why)?;
@@ -102,7 +101,7 @@ pub fn decode_tiff(b: &[u8]) -> Result<Image> {
         ColorType::GrayA(_) => 2,
         ColorType::RGB(_) => 3,
         ColorType::RGBA(_) => 4,
-        c => bail!("TIFF of colour type {c:?}: PIV needs grey (or RGB, averaged to grey)"),
+        c => return Err(TiffProblem::ColourType(format!("{c:?}"))),
     };
     let px: Vec<f32> = match dec.read_image().map_err(why)? {
         DecodingResult::U8(v) => v.into_iter().map(f32::from).collect(),
@@ -116,11 +115,11 @@ pub fn decode_tiff(b: &[u8]) -> Result<Image> {
         DecodingResult::F32(v) => v,
         DecodingResult::F64(v) => v.into_iter().map(|x| x as f32).collect(),
         #[allow(unreachable_patterns)]
-        _ => bail!("TIFF with a sample format PIV does not read"),
+        _ => return Err(TiffProblem::SampleFormat),
     };
     let (w, h) = (w as usize, h as usize);
     if px.len() != w * h * channels {
-        bail!("truncated TIFF: {w} x {h} x {channels} samples needed, the image holds {}", px.len());
+        return Err(TiffProblem::TooFewSamples { width: w, height: h, channels, found: px.len() });
     }
     // grey: the colour channels averaged, alpha dropped
     let colour = if channels >= 3 { 3 } else { 1 };

@@ -15,39 +15,39 @@
 //! The paper's own MDCK movies are not public; every panel says which dataset it used.
 
 pub mod bism;
+pub mod error;
 pub mod fttc;
 pub mod image;
 pub mod mat;
 pub mod piv;
 
 use crate::csvio::Table;
-use anyhow::{bail, Result};
+pub use error::ReadError;
 use std::collections::BTreeMap;
 use std::path::Path;
 
 /// The file of frame `k` (1-based) from a pattern: `{k}` is replaced by k, `{k:04}` by k
 /// zero-padded to 4 digits, and `{ak+b}` / `{ak-b:04}` by a*k + b (e.g. bead pairs
 /// `forPIV/{2k-2:04}.tif` and `forPIV/{2k-1:04}.tif`). Errors name the pattern.
-pub fn frame_path(pattern: &str, k: usize) -> Result<String> {
+pub fn frame_path(pattern: &str, k: usize) -> Result<String, ReadError> {
+    let pat = || pattern.to_string();
     let mut out = String::new();
     let mut rest = pattern;
     while let Some(open) = rest.find('{') {
         out.push_str(&rest[..open]);
-        let close =
-            rest[open..].find('}').ok_or_else(|| anyhow::anyhow!("unclosed `{{` in file pattern `{pattern}`"))? + open;
+        let close = rest[open..].find('}').ok_or_else(|| ReadError::PatternUnclosed { pattern: pat() })? + open;
         let spec = &rest[open + 1..close];
         let (expr, width) = match spec.split_once(':') {
             Some((e, w)) => {
-                let w: usize = w.trim_start_matches('0').parse().map_err(|_| {
-                    anyhow::anyhow!("file pattern `{pattern}`: expected a width like `:04`, found `:{w}`")
-                })?;
+                let w: usize = w
+                    .trim_start_matches('0')
+                    .parse()
+                    .map_err(|_| ReadError::PatternWidth { pattern: pat(), found: w.to_string() })?;
                 (e, w)
             }
             None => (spec, 0),
         };
-        let bad = || {
-            anyhow::anyhow!("file pattern `{pattern}`: expected `{{k}}`, `{{2k-1}}` or `{{k:04}}`, found `{{{spec}}}`")
-        };
+        let bad = || ReadError::PatternTerm { pattern: pat(), found: spec.to_string() };
         let kpos = expr.find('k').ok_or_else(bad)?;
         let a: i64 = if kpos == 0 { 1 } else { expr[..kpos].parse().map_err(|_| bad())? };
         let b: i64 = match &expr[kpos + 1..] {
@@ -56,7 +56,7 @@ pub fn frame_path(pattern: &str, k: usize) -> Result<String> {
         };
         let v = a * k as i64 + b;
         if v < 0 {
-            bail!("file pattern `{pattern}`: frame {k} gives a negative index {v}");
+            return Err(ReadError::PatternNegative { pattern: pat(), frame: k, index: v });
         }
         out.push_str(&format!("{v:0width$}"));
         rest = &rest[close + 1..];
@@ -75,7 +75,7 @@ pub struct CellFrame {
 }
 
 /// Frames from a TrackMate edges CSV.
-pub fn read_edges(path: &Path) -> Result<Vec<CellFrame>> {
+pub fn read_edges(path: &Path) -> Result<Vec<CellFrame>, ReadError> {
     let t = Table::read(path)?;
     let (time, x, y, speed) =
         (t.f64s("EDGE_TIME")?, t.f64s("EDGE_X_LOCATION")?, t.f64s("EDGE_Y_LOCATION")?, t.f64s("SPEED")?);
@@ -91,7 +91,7 @@ pub fn read_edges(path: &Path) -> Result<Vec<CellFrame>> {
         f.speed.push(speed[i] * 3600.0);
     }
     if by.is_empty() {
-        bail!("error in {}: no complete link rows (EDGE_TIME, EDGE_X/Y_LOCATION, SPEED)", path.display());
+        return Err(ReadError::NoLinks { file: path.display().to_string() });
     }
     Ok(by.into_values().collect())
 }
@@ -116,7 +116,7 @@ pub struct GridFrame {
 
 /// Read a CellSegmentationTracker `*_grid_statistics.csv` (by header name: Frame, T, x_center,
 /// y_center, cell_number, number_density, mean_velocity_X, mean_velocity_Y; um, s, um/s).
-pub fn read_grid_statistics(path: &Path) -> Result<Vec<GridFrame>> {
+pub fn read_grid_statistics(path: &Path) -> Result<Vec<GridFrame>, ReadError> {
     let t = Table::read(path)?;
     let (frame, time, xc, yc) = (t.f64s("Frame")?, t.f64s("T")?, t.f64s("x_center")?, t.f64s("y_center")?);
     let (cn, nd, vx, vy) =
@@ -124,7 +124,8 @@ pub fn read_grid_statistics(path: &Path) -> Result<Vec<GridFrame>> {
     let mut by: BTreeMap<i64, Vec<usize>> = BTreeMap::new();
     for (i, f) in frame.iter().enumerate() {
         if !f.is_finite() {
-            bail!("error in {} line {}: column `Frame`: expected a frame number, found nothing", path.display(), i + 2);
+            let found = "nothing".to_string();
+            return Err(ReadError::NoFrameNumber { file: path.display().to_string(), line: i + 2, found });
         }
         by.entry(f.round() as i64).or_default().push(i);
     }
@@ -140,11 +141,8 @@ pub fn read_grid_statistics(path: &Path) -> Result<Vec<GridFrame>> {
         let ys = uniq(rows.iter().map(|&i| yc[i]).collect());
         let (nx, ny) = (xs.len(), ys.len());
         if nx * ny != rows.len() {
-            bail!(
-                "error in {}: frame {f} has {} squares, but its centres span {nx} x {ny} (expected a full grid)",
-                path.display(),
-                rows.len()
-            );
+            let file = path.display().to_string();
+            return Err(ReadError::IncompleteGrid { file, frame: f, squares: rows.len(), nx, ny });
         }
         let find = |v: &[f64], x: f64| v.iter().position(|c| (c - x).abs() < 1e-6).unwrap();
         let mut g = GridFrame {
@@ -176,8 +174,9 @@ pub fn read_grid_statistics(path: &Path) -> Result<Vec<GridFrame>> {
 /// same layout, "x y tx ty |t|" in Pa): rows "x y u v" (px, px per pair), x
 /// varying fastest. Returns (u, v, rows, cols) on the row-major grid; v keeps its sign
 /// convention (PIVlab: positive down, image convention).
-pub fn read_pivlab_txt(path: &Path) -> Result<(Vec<f64>, Vec<f64>, usize, usize)> {
-    let text = std::fs::read_to_string(path).map_err(|e| anyhow::anyhow!("error reading {}: {e}", path.display()))?;
+pub fn read_pivlab_txt(path: &Path) -> Result<(Vec<f64>, Vec<f64>, usize, usize), ReadError> {
+    let text = std::fs::read_to_string(path).map_err(error::io(path))?;
+    let file = || path.display().to_string();
     let (mut xs, mut u, mut v) = (Vec::new(), Vec::new(), Vec::new());
     for (i, l) in text.lines().enumerate() {
         if l.trim().is_empty() {
@@ -186,43 +185,42 @@ pub fn read_pivlab_txt(path: &Path) -> Result<(Vec<f64>, Vec<f64>, usize, usize)
         let f: Vec<f64> = l
             .split_whitespace()
             .map(|t| {
-                t.parse::<f64>().map_err(|_| {
-                    anyhow::anyhow!("error in {} line {}: expected a number, found `{t}`", path.display(), i + 1)
+                t.parse::<f64>().map_err(|_| ReadError::TextNotANumber {
+                    file: file(),
+                    line: i + 1,
+                    found: t.to_string(),
                 })
             })
-            .collect::<Result<_>>()?;
+            .collect::<Result<_, _>>()?;
         if f.len() < 4 {
-            bail!("error in {} line {}: expected 4 columns (x y u v), found {}", path.display(), i + 1, f.len());
+            return Err(ReadError::PivColumns { file: file(), line: i + 1, found: f.len() });
         }
         xs.push(f[0]);
         u.push(f[2]);
         v.push(f[3]);
     }
     if xs.is_empty() {
-        bail!("error in {}: no data rows", path.display());
+        return Err(ReadError::NoDataRows { file: file() });
     }
     // a grid row ends where x returns to its first value
     let cols = xs.iter().skip(1).position(|&x| x <= xs[0]).map(|p| p + 1).unwrap_or(xs.len());
     if xs.len() % cols != 0 {
-        bail!("error in {}: {} rows do not form a grid of {cols} columns", path.display(), xs.len());
+        return Err(ReadError::NotAGrid { file: file(), rows: xs.len(), cols });
     }
     Ok((u, v, xs.len() / cols, cols))
 }
 
 /// Frames from a CellSegmentationTracker spots CSV (px, frames).
-pub fn read_spots(path: &Path, um_per_px: f64, s_per_frame: f64) -> Result<Vec<CellFrame>> {
+pub fn read_spots(path: &Path, um_per_px: f64, s_per_frame: f64) -> Result<Vec<CellFrame>, ReadError> {
     let t = Table::read(path)?;
     let (vxn, vyn) = if t.has("Velocity_X") { ("Velocity_X", "Velocity_Y") } else { ("VELOCITY_X", "VELOCITY_Y") };
     let (fr, x, y, vx, vy) = (t.f64s("Frame")?, t.f64s("X")?, t.f64s("Y")?, t.f64s(vxn)?, t.f64s(vyn)?);
     let mut by: BTreeMap<i64, CellFrame> = BTreeMap::new();
     for i in 0..fr.len() {
         if !(fr[i].is_finite() && fr[i].fract() == 0.0) {
-            bail!(
-                "error in {} line {}: column `Frame`: expected a frame number, found {}",
-                path.display(),
-                t.lines[i],
-                if t.rows[i].iter().all(|c| c.is_empty()) { "nothing".to_string() } else { format!("{}", fr[i]) }
-            );
+            let found =
+                if t.rows[i].iter().all(|c| c.is_empty()) { "nothing".to_string() } else { format!("{}", fr[i]) };
+            return Err(ReadError::NoFrameNumber { file: path.display().to_string(), line: t.lines[i], found });
         }
         if !(vx[i].is_finite() && vy[i].is_finite() && x[i].is_finite() && y[i].is_finite()) {
             continue;
@@ -234,7 +232,7 @@ pub fn read_spots(path: &Path, um_per_px: f64, s_per_frame: f64) -> Result<Vec<C
         f.speed.push(vx[i].hypot(vy[i]) * um_per_px / s_per_frame * 3600.0);
     }
     if by.is_empty() {
-        bail!("error in {}: no spot with a finite velocity and position", path.display());
+        return Err(ReadError::NoSpots { file: path.display().to_string() });
     }
     Ok(by.into_values().collect())
 }
@@ -319,19 +317,25 @@ impl WindowRdf {
 /// where the cell divides (the mother keeps the motion of her centre, each daughter its own). The
 /// last spot of a track takes the step from its predecessors' centroid; spots in no track are
 /// skipped. `um_per_unit` and `s_per_frame` convert. Errors name the file and the line.
-pub fn read_trackmate_xml(path: &Path, um_per_unit: f64, s_per_frame: f64) -> Result<Vec<CellFrame>> {
-    let name = path.display();
-    let text = std::fs::read_to_string(path).map_err(|e| anyhow::anyhow!("error reading {name}: {e}"))?;
+pub fn read_trackmate_xml(path: &Path, um_per_unit: f64, s_per_frame: f64) -> Result<Vec<CellFrame>, ReadError> {
+    let file = || path.display().to_string();
+    let text = std::fs::read_to_string(path).map_err(error::io(path))?;
     let doc =
-        roxmltree::Document::parse(&text).map_err(|e| anyhow::anyhow!("error in {name}: not well-formed XML: {e}"))?;
-    let num = |n: roxmltree::Node, k: &str| -> Result<f64> {
+        roxmltree::Document::parse(&text).map_err(|e| ReadError::NotXml { file: file(), detail: e.to_string() })?;
+    let num = |n: roxmltree::Node, k: &str| -> Result<f64, ReadError> {
         let line = doc.text_pos_at(n.range().start).row;
-        let v = n.attribute(k).ok_or_else(|| {
-            anyhow::anyhow!("error in {name}, line {line}: <{}> lacks the attribute `{k}`", n.tag_name().name())
+        let v = n.attribute(k).ok_or_else(|| ReadError::MissingAttribute {
+            file: file(),
+            line,
+            element: n.tag_name().name().to_string(),
+            attribute: k.to_string(),
         })?;
-        v.trim()
-            .parse::<f64>()
-            .map_err(|_| anyhow::anyhow!("error in {name}, line {line}: `{k}` = `{v}` (expected a number)"))
+        v.trim().parse::<f64>().map_err(|_| ReadError::AttributeNotANumber {
+            file: file(),
+            line,
+            attribute: k.to_string(),
+            found: v.to_string(),
+        })
     };
     let mut spots: BTreeMap<i64, (f64, f64, f64)> = BTreeMap::new(); // id -> (frame, x, y)
     let mut links: Vec<(i64, i64, u32)> = Vec::new();
@@ -349,15 +353,13 @@ pub fn read_trackmate_xml(path: &Path, um_per_unit: f64, s_per_frame: f64) -> Re
         }
     }
     if spots.is_empty() {
-        bail!("error in {name}: no <Spot> elements (is this a TrackMate XML file?)");
+        return Err(ReadError::NoSpotElements { file: file() });
     }
     let mut next: BTreeMap<i64, Vec<i64>> = BTreeMap::new();
     let mut prev: BTreeMap<i64, Vec<i64>> = BTreeMap::new();
     for (s, t, line) in links {
         let (Some(a), Some(b)) = (spots.get(&s), spots.get(&t)) else {
-            bail!(
-                "error in {name}, line {line}: an <Edge> links spot {s} to spot {t}, and one of them is not a <Spot>"
-            );
+            return Err(ReadError::DanglingEdge { file: file(), line, from: s, to: t });
         };
         let (s, t) = if b.0 >= a.0 { (s, t) } else { (t, s) };
         next.entry(s).or_default().push(t);

@@ -3,14 +3,14 @@
 //! expression tree: each lane of a block rounds exactly as the scalar code does, and the bits of
 //! a run do not depend on how its rows split into blocks (the pinned-bits test checks it).
 //!
-//! `F8` is a plain `[f32; 8]` whose operators work lane by lane; inlined into a kernel compiled
-//! for AVX2 each becomes one 8-wide instruction, for SSE2 two 4-wide ones. The compiler does not
+//! `F8` is a plain `[f32; 8]` whose operators work lane by lane; inlined into a kernel each
+//! becomes two 4-wide SSE2 instructions (one 8-wide where AVX is enabled). The compiler does not
 //! get there by itself: a patch row is 29 nodes at margin 14, and its loop vectoriser interleaves
-//! four vectors (32 nodes) an iteration, so a row never reaches the vector loop.
+//! four vectors an iteration (16 nodes at SSE2, 32 at AVX), so a row never reaches the vector loop.
 
 use std::ops::{Add, Mul, Neg, Sub};
 
-/// Nodes per block (one AVX2 register of f32).
+/// Nodes per block (two SSE2 registers of f32, one AVX one).
 pub const LANES: usize = 8;
 
 /// The arithmetic a kernel's node expression needs.

@@ -38,12 +38,14 @@
 //! new A_n, S_n, centre and extrema of each cell, all within its patch while it sits in cache.
 //! Patch rows crossing the periodic seam are split into at most two contiguous segments.
 //!
-//! The element-wise loops run in explicit blocks of 8 nodes ([`lanes`]) and each pass is also
-//! compiled for AVX2, chosen at run time ([`Kernels`]); the row sums of pass 3's measurement
-//! run with one lane per row over a transposed copy of the patch (a row's f32 sum is a chain of
-//! dependent adds; eight rows' chains run side by side); the global rows under a patch are
-//! prefetched a few rows ahead. None of this changes a bit: every node evaluates the same
-//! expression in the same order, which a test pins with the hash of a short run.
+//! The element-wise loops run in explicit blocks of 8 nodes ([`lanes`]); the row sums of pass
+//! 3's measurement run with one lane per row over a transposed copy of the patch (a row's f32
+//! sum is a chain of dependent adds; eight rows' chains run side by side); the global rows under
+//! a patch are prefetched a few rows ahead, and the scatter fetches the next cell's patch. None
+//! of this changes a bit: every node evaluates the same expression in the same order, which a
+//! test pins with the hash of a short run. (Compiling the passes for AVX2 as well, chosen at
+//! run time, was measured at 0.93-1.05x of these SSE2 blocks at L = 200, 400 and 2400: the
+//! update waits on loads, not on arithmetic, so it is not done.)
 
 pub mod init;
 pub mod lanes;
@@ -148,50 +150,6 @@ impl Fields {
 /// Rows of the global fields handled by one band of the scatter pass.
 const BAND: usize = 16;
 
-/// The instruction set the step's kernels are compiled for. Every choice gives the same bits:
-/// the kernels add and multiply in one fixed order and Rust never contracts `a * b + c` into
-/// an FMA, so wider vectors only do more lanes at once (a test pins the hash of a short run for
-/// each choice this machine offers).
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum Kernels {
-    /// The target's baseline (SSE2 on x86-64: 4 f32 lanes).
-    Portable,
-    /// AVX2 (8 f32 lanes), chosen at run time where the CPU has it. No FMA: `fma` is not
-    /// enabled, so not even a future LLVM that contracted without permission could use it.
-    #[cfg(target_arch = "x86_64")]
-    Avx2,
-}
-
-impl Kernels {
-    /// The fastest this machine runs.
-    pub fn best() -> Self {
-        *Self::available().last().expect("Portable always runs")
-    }
-    /// Every choice this machine runs, slowest first.
-    pub fn available() -> Vec<Self> {
-        let mut v = vec![Kernels::Portable];
-        #[cfg(target_arch = "x86_64")]
-        if std::arch::is_x86_feature_detected!("avx2") {
-            v.push(Kernels::Avx2);
-        }
-        v
-    }
-}
-
-/// `kernel!(kernels, f, g; args)`: call `f(args)` (the portable body, `#[inline(always)]`) or
-/// its AVX2 twin `g(args)` (a `#[target_feature(enable = "avx2")]` shell around the same body).
-macro_rules! kernel {
-    ($k:expr, $portable:ident, $avx2:ident; $($arg:expr),* $(,)?) => {
-        match $k {
-            Kernels::Portable => $portable($($arg),*),
-            #[cfg(target_arch = "x86_64")]
-            // SAFETY: a Simulation holds Avx2 only where the CPU has it (`Simulation::new` takes
-            // `Kernels::best`, `set_kernels` refuses what `Kernels::available` does not list)
-            Kernels::Avx2 => unsafe { $avx2($($arg),*) },
-        }
-    };
-}
-
 /// A simulation: cells, global fields, and the workspace of a step.
 pub struct Simulation {
     pub phys: Physics,
@@ -209,8 +167,6 @@ pub struct Simulation {
     /// order (the benchmark's baseline). A cell's update reads only the global fields and its
     /// own patch, and the scatter keeps cell order, so both give the same bits.
     pub spatial_order: bool,
-    /// The instruction set of the kernels ([`Kernels::best`] unless set; all give the same bits).
-    kernels: Kernels,
 }
 
 /// The column segments of a patch row: (local start, global start, length), at most two.
@@ -232,7 +188,6 @@ struct Band<'a> {
 }
 
 /// Pass 1 for one band: zero it, then add every listed cell's rows in list (cell) order.
-#[inline(always)]
 fn scatter_band(band: Band, list: &[u32], cells: &[Cell], p: usize, l: usize) {
     let Band { row0, s1, s2, s4, t, qxx, qxy } = band;
     let w = p + 2;
@@ -300,29 +255,9 @@ fn scatter_band(band: Band, list: &[u32], cells: &[Cell], p: usize, l: usize) {
     }
 }
 
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2")]
-fn scatter_band_avx2(band: Band, list: &[u32], cells: &[Cell], p: usize, l: usize) {
-    scatter_band(band, list, cells, p, l)
-}
-
 impl Simulation {
     pub fn patch(&self) -> usize {
         2 * self.margin + 1
-    }
-
-    /// Run the kernels with this instruction set (the benchmark's baseline and the pinned-bits
-    /// test use it; the bits are the same for every choice).
-    ///
-    /// # Panics
-    /// If this CPU cannot run `k` (it is not in [`Kernels::available`]).
-    pub fn set_kernels(&mut self, k: Kernels) {
-        assert!(Kernels::available().contains(&k), "this CPU cannot run the {k:?} kernels");
-        self.kernels = k;
-    }
-
-    pub fn kernels(&self) -> Kernels {
-        self.kernels
     }
 
     /// A simulation from cells already placed (see [`init`]); measures each cell.
@@ -339,7 +274,6 @@ impl Simulation {
             fields: Fields::new(l * l),
             band_cells: vec![Vec::new(); nb],
             spatial_order: true,
-            kernels: Kernels::best(),
         };
         let (p, l) = (s.patch(), s.l);
         let mut ms = MeasureScratch::new(p);
@@ -388,7 +322,6 @@ impl Simulation {
         self.build_bands();
         let (l, p) = (self.l, self.patch());
         let cells = &self.cells;
-        let kern = self.kernels;
         let f = &mut self.fields;
         let chunk = BAND * l;
         f.s1.par_chunks_mut(chunk)
@@ -401,7 +334,7 @@ impl Simulation {
             .enumerate()
             .for_each(|(b, ((((((s1, s2), s4), t), qxx), qxy), list))| {
                 let band = Band { row0: b * BAND, s1, s2, s4, t, qxx, qxy };
-                kernel!(kern, scatter_band, scatter_band_avx2; band, list, cells, p, l)
+                scatter_band(band, list, cells, p, l)
             });
     }
 
@@ -412,10 +345,11 @@ impl Simulation {
         let (c_rep, c_adh) = ((2.0 * ph.kappa / ph.lambda) as f32, (2.0 * ph.omega * ph.lambda) as f32);
         let f = &mut self.fields;
         let (s1, s2, s4, t) = (&f.s1, &f.s2, &f.s4, &f.t);
-        let kern = self.kernels;
-        f.lap_s1.par_chunks_mut(l).zip(f.p_int.par_chunks_mut(l)).enumerate().for_each(|(y, (lap, pint))| {
-            kernel!(kern, global_row, global_row_avx2; y, lap, pint, [s1, s2, s4, t], [c_rep, c_adh])
-        });
+        f.lap_s1
+            .par_chunks_mut(l)
+            .zip(f.p_int.par_chunks_mut(l))
+            .enumerate()
+            .for_each(|(y, (lap, pint))| global_row(y, lap, pint, [s1, s2, s4, t], [c_rep, c_adh]));
     }
 
     /// Advance one forward-Euler step with activity `zeta`.
@@ -435,7 +369,6 @@ impl Simulation {
         let ph = self.phys;
         let dt = self.dt;
         let f = &self.fields;
-        let kern = self.kernels;
         let a0 = ph.a0();
         let k = Coeffs {
             ch: (8.0 * ph.gamma / ph.lambda) as f32,
@@ -452,7 +385,7 @@ impl Simulation {
                 }
                 let sc = sc.as_mut().unwrap();
                 let area = (4.0 * ph.mu / a0) * (1.0 - c.area / a0);
-                kernel!(kern, update_cell, update_cell_avx2; c, sc, f, &k, area, ph.xi, dt, p, l);
+                update_cell(c, sc, f, &k, area, ph.xi, dt, p, l);
             })
         };
         if self.spatial_order {
@@ -591,7 +524,6 @@ impl Simulation {
 }
 
 /// Pass 2 for row y: Lap S1 and P_int from the global sums `[S1, S2, S4, T]`.
-#[inline(always)]
 fn global_row(y: usize, lap: &mut [f32], pint: &mut [f32], sums: [&[f32]; 4], coef: [f32; 2]) {
     let [s1, s2, s4, t] = sums;
     let [c_rep, c_adh] = coef;
@@ -608,12 +540,6 @@ fn global_row(y: usize, lap: &mut [f32], pint: &mut [f32], sums: [&[f32]; 4], co
         let q2 = s2[me + x];
         pint[x] = c_rep * (q2 * q2 - s4[me + x]) - c_adh * (c * lp - t[me + x]);
     }
-}
-
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2")]
-fn global_row_avx2(y: usize, lap: &mut [f32], pint: &mut [f32], sums: [&[f32]; 4], coef: [f32; 2]) {
-    global_row(y, lap, pint, sums, coef)
 }
 
 struct Coeffs {
@@ -734,25 +660,7 @@ fn node_update<T: Lanes>(n: &NodeIn, q: usize, k: &Coeffs, area: f32) -> [T; 5] 
     [-mu, gx, gy, pi * gx + zeta * (qx * gx + qy * gy), pi * gy + zeta * (qy * gx - qx * gy)]
 }
 
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2")]
-#[allow(clippy::too_many_arguments)]
-fn update_cell_avx2(
-    c: &mut Cell,
-    sc: &mut Scratch,
-    f: &Fields,
-    k: &Coeffs,
-    area_coef: f64,
-    xi: f64,
-    dt: f64,
-    p: usize,
-    l: usize,
-) {
-    update_cell(c, sc, f, k, area_coef, xi, dt, p, l)
-}
-
 /// Pass 3 for one cell: mu_n, force, Euler update, then re-measure and re-centre the patch.
-#[inline(always)]
 #[allow(clippy::too_many_arguments)]
 fn update_cell(
     c: &mut Cell,
@@ -843,7 +751,7 @@ fn update_cell(
 /// one column lie side by side) and each lane adds its own row's terms in column order, exactly
 /// as a loop along the row does. Blocks of rows overlap at the end (a row computed twice gives
 /// the same sums twice); patches narrower than a block go row by row.
-#[inline(always)]
+#[inline]
 fn measure(c: &mut Cell, ms: &mut MeasureScratch, p: usize, l: usize) {
     let w = p + 2;
     let t = &mut ms.t;

@@ -54,11 +54,11 @@ impl ExpParams {
     }
     fn frames(&self) -> Result<Vec<CellFrame>> {
         if let Some(p) = self.file("edges") {
-            read_edges(&p)
+            Ok(read_edges(&p)?)
         } else if let Some(p) = self.file("spots") {
-            read_spots(&p, self.unit("um_per_px")?, self.unit("s_per_frame")?)
+            Ok(read_spots(&p, self.unit("um_per_px")?, self.unit("s_per_frame")?)?)
         } else if let Some(p) = self.file("trackmate_xml") {
-            read_trackmate_xml(&p, self.unit("um_per_px")?, self.unit("s_per_frame")?)
+            Ok(read_trackmate_xml(&p, self.unit("um_per_px")?, self.unit("s_per_frame")?)?)
         } else {
             bail!("dataset `{}` has no `edges`, `spots` or `trackmate_xml` file (panel {})", self.dataset, self.panel)
         }

@@ -324,13 +324,10 @@ fn a_trajectory_is_reserved_at_its_final_size() {
 
 /// The bits of a short active run (random start, patches crossing the seam and re-centring),
 /// hashed: every state array of every cell after 40 steps.
-fn state_hash(kernels: Option<episcale::model::Kernels>) -> String {
+fn state_hash() -> String {
     let ph = Physics::paper();
     let (l, n) = (96, 40);
     let mut sim = episcale::model::Simulation::new(ph, l, 12, 0.2, random_cells(&ph, l, n, 12, 4.0, 5));
-    if let Some(k) = kernels {
-        sim.set_kernels(k);
-    }
     for _ in 0..40 {
         sim.step_with(ph.zeta).unwrap();
     }
@@ -350,11 +347,8 @@ fn state_hash(kernels: Option<episcale::model::Kernels>) -> String {
 fn the_simulators_bits_are_pinned() {
     // Every cached trajectory is keyed by the simulate stage's version, not by the bits the
     // kernels produce: a kernel change that alters one bit must bump that version (and so rerun
-    // every cached run). This hash was recorded with simulate v4; each instruction set the
-    // machine offers must reproduce it (the kernels add and multiply in one fixed order and
-    // Rust never contracts a * b + c into an FMA, so wider vectors change no rounding).
+    // every cached run), and update this hash. Recorded with simulate v4 before the kernels were
+    // blocked into 8-node lanes and the row sums transposed; those reproduce it.
     const PINNED: &str = "896b8ff9f2698f51912212db7de6b870c29765a6b8ca26b4bd34ae20f8176bba";
-    for k in episcale::model::Kernels::available() {
-        assert_eq!(state_hash(Some(k)), PINNED, "kernels {k:?} changed the simulator's bits");
-    }
+    assert_eq!(state_hash(), PINNED, "the simulator's bits changed: bump the simulate stage's version");
 }
