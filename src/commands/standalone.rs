@@ -223,7 +223,7 @@ pub fn wincorr(a: &WincorrArgs) -> Result<i32> {
 /// A 2-D grid from `.npy` (`file.npy:k` picks frame k of a 3-D array), CSV, or
 /// `file.mat:var.field{k}`.
 fn read_grid_any(path: &Path) -> Result<(Vec<f64>, usize, usize)> {
-    crate::experiment::mat::read_grid_spec(&path.to_string_lossy())
+    Ok(crate::experiment::mat::read_grid_spec(&path.to_string_lossy())?)
 }
 
 fn read_pair(a: &Path, b: &Path) -> Result<(Vec<f64>, Vec<f64>, usize, usize)> {

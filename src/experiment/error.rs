@@ -2,7 +2,8 @@
 //! CellSegmentationTracker grid statistics, PIVlab text exports, frame-file patterns and the
 //! images PIV reads (TIFF, PNG, 2-D .npy). Each names the file, the line (or element, pixel)
 //! where the reader stopped, what it expected and what it found. The CSV tables underneath
-//! bring their own [`TableError`]; `.npy` bytes theirs ([`NpyError`]).
+//! bring their own [`TableError`]; `.npy` bytes theirs ([`NpyError`]); `.mat` files and grid
+//! specs theirs ([`crate::experiment::mat::MatError`]).
 
 use crate::csvio::TableError;
 use crate::npy::NpyError;

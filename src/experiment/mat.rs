@@ -13,9 +13,133 @@
 //! Values are addressed by a path: `stress.sxx{3}` (field `sxx` of struct `stress`, third cell,
 //! 1-based as in MATLAB), `traction.frame1.tx`.
 
-use anyhow::{anyhow, bail, Result};
+use crate::csvio::TableError;
+use crate::npy::NpyError;
 use std::collections::BTreeMap;
 use std::path::Path;
+
+/// Why a `.mat` file, a value path in it or a grid spec could not be read; each names the file
+/// (or the spec) and, inside the file, the byte offset or the value path.
+#[derive(Debug, thiserror::Error)]
+pub enum MatError {
+    #[error("error reading {file}: {source}")]
+    Read { file: String, source: std::io::Error },
+    #[error("error in {file}: {problem}")]
+    Decode { file: String, problem: DecodeProblem },
+    #[error("error in {file}: `{path}`: {problem}")]
+    Value { file: String, path: String, problem: ValueProblem },
+    #[error("error in {file}: name the variable, as `{file}:var.field{{k}}`")]
+    NoVariableNamed { file: String },
+    #[error("error in {spec}: expected a 0-based frame index after `:`")]
+    FrameIndex { spec: String },
+    #[error("error in {spec}: frame {k} outside 0..{n}")]
+    FrameOutside { spec: String, k: usize, n: usize },
+    #[error("error in {file}: 3-D array {shape:?}: pick a frame as `{file}:k`")]
+    PickFrame { file: String, shape: Vec<usize> },
+    #[error("error in {file}: expected a 2-D grid, found shape {shape:?}")]
+    NotGrid { file: String, shape: Vec<usize> },
+    #[error("error in {spec}: expected a .npy, .csv or .mat file")]
+    SpecExtension { spec: String },
+    #[error(transparent)]
+    Table(#[from] TableError),
+    #[error(transparent)]
+    Npy(#[from] NpyError),
+}
+
+/// What is wrong with the bytes of a `.mat` file (the file is named by [`MatError::Decode`]).
+#[derive(Debug, thiserror::Error)]
+pub enum DecodeProblem {
+    #[error("not a MATLAB v5 file (expected a 128-byte header, found {bytes} bytes)")]
+    TooShort { bytes: usize },
+    #[error("big-endian .mat files are not supported")]
+    BigEndian,
+    #[error("this is a MATLAB v7.3 (HDF5) file; save it with `save -v7` or convert it to .npy")]
+    Hdf5,
+    #[error("not a MATLAB v5 file (expected the endian mark `IM` at byte 126, found {found:?})")]
+    NoEndianMark { found: [u8; 2] },
+    #[error("at byte {at}: {problem}")]
+    Tag { at: usize, problem: ElementProblem },
+    #[error("truncated element at byte {at}: {declared} bytes declared, {left} left")]
+    Truncated { at: usize, declared: usize, left: usize },
+    #[error("at byte {at}: corrupt compressed element ({status})")]
+    Corrupt { at: usize, status: String },
+    #[error("in compressed element at byte {at}: {problem}")]
+    CompressedTag { at: usize, problem: ElementProblem },
+    #[error("compressed element at byte {at} holds type {ty}, expected miMATRIX")]
+    CompressedType { at: usize, ty: u32 },
+    #[error("in variable at byte {at}: {problem}")]
+    Variable { at: usize, problem: ElementProblem },
+    #[error("at byte {at}: expected a variable (miMATRIX or miCOMPRESSED), found type {ty}")]
+    NotVariable { at: usize, ty: u32 },
+}
+
+/// What is wrong inside one element (a variable's matrix, its sub-elements, their tags).
+#[derive(Debug, thiserror::Error)]
+pub enum ElementProblem {
+    #[error("truncated tag")]
+    TruncatedTag,
+    #[error("truncated sub-element: {declared} bytes declared, {left} left")]
+    TruncatedSub { declared: usize, left: usize },
+    #[error("unsupported numeric storage type {0}")]
+    StorageType(u32),
+    #[error("matrix with {0} sub-elements, expected flags, dimensions and name")]
+    TooFewSubElements(usize),
+    #[error("cell `{name}` has {found} elements, dimensions {dims:?} say {count}")]
+    CellCount { name: String, found: usize, dims: Vec<usize>, count: usize },
+    #[error("struct `{name}` without field names")]
+    StructNoFields { name: String },
+    #[error("struct `{name}` has {found} values, expected {count} elements x {fields} fields")]
+    StructCount { name: String, found: usize, count: usize, fields: usize },
+    #[error("`{name}` is complex; only real arrays are supported")]
+    Complex { name: String },
+    #[error("`{name}` holds {found} numbers, dimensions {dims:?} say {count}")]
+    NumberCount { name: String, found: usize, dims: Vec<usize>, count: usize },
+    #[error("`{name}` is a sparse matrix (not supported: save it full)")]
+    Sparse { name: String },
+    #[error("`{name}` has MATLAB class {class} (object/function handle), not supported")]
+    Class { name: String, class: u32 },
+    #[error("expected a miMATRIX element inside a cell or struct, found type {0}")]
+    NotMatrix(u32),
+}
+
+/// Why a value path does not lead to what was asked for (named by [`MatError::Value`]).
+#[derive(Debug, thiserror::Error)]
+pub enum ValueProblem {
+    #[error("expected a 2-D numeric array, found dimensions {0:?}")]
+    GridDims(Vec<usize>),
+    #[error("expected a 2-D numeric array, found a {0}")]
+    GridKind(&'static str),
+    #[error("expected a scalar, found dimensions {0:?}")]
+    ScalarDims(Vec<usize>),
+    #[error("expected a scalar, found a {0}")]
+    ScalarKind(&'static str),
+    #[error("no field `{field}` (fields: {fields})")]
+    NoField { field: String, fields: String },
+    #[error("field `{field}` of a struct array with dimensions {dims:?}: index it first")]
+    FieldOfArray { field: String, dims: Vec<usize> },
+    #[error("cell index {{{k}}} outside 1..={n}")]
+    CellIndex { k: usize, n: usize },
+    #[error("indexing struct arrays (dimensions {0:?}) is not supported")]
+    StructArrayIndex(Vec<usize>),
+    #[error("index {{{k}}} outside 1..={n}")]
+    Index { k: usize, n: usize },
+    #[error("`.{field}` applied to a {kind}")]
+    FieldOn { field: String, kind: &'static str },
+    #[error("`{{{k}}}` applied to a {kind}")]
+    IndexOn { k: usize, kind: &'static str },
+    #[error("unclosed `{{` in `{0}`")]
+    Unclosed(String),
+    #[error("expected a 1-based index in `{0}`")]
+    IndexNotNumber(String),
+    #[error("cannot parse path `{0}`")]
+    Unparsable(String),
+    #[error("empty variable name in `{0}`")]
+    EmptyName(String),
+    #[error("no variable `{var}` (variables: {vars})")]
+    NoVariable { var: String, vars: String },
+}
+
+type Result<T, E = ElementProblem> = std::result::Result<T, E>;
 
 /// One MATLAB value.
 #[derive(Debug, Clone, PartialEq)]
@@ -49,11 +173,11 @@ impl MatValue {
     }
 
     /// A 2-D numeric array as (row-major data, rows, cols). A vector is one row.
-    pub fn grid(&self) -> Result<(Vec<f64>, usize, usize)> {
+    pub fn grid(&self) -> Result<(Vec<f64>, usize, usize), ValueProblem> {
         match self {
             MatValue::Numeric { dims, data } => {
                 if dims.len() != 2 {
-                    bail!("expected a 2-D numeric array, found dimensions {dims:?}");
+                    return Err(ValueProblem::GridDims(dims.clone()));
                 }
                 let (r, c) = (dims[0], dims[1]);
                 let mut out = vec![0.0; r * c];
@@ -64,41 +188,41 @@ impl MatValue {
                 }
                 Ok(if r == 1 || c == 1 { (out, 1, r * c) } else { (out, r, c) })
             }
-            other => bail!("expected a 2-D numeric array, found a {}", other.kind()),
+            other => Err(ValueProblem::GridKind(other.kind())),
         }
     }
 
     /// A scalar number.
-    pub fn scalar(&self) -> Result<f64> {
+    pub fn scalar(&self) -> Result<f64, ValueProblem> {
         match self {
             MatValue::Numeric { data, .. } if data.len() == 1 => Ok(data[0]),
-            MatValue::Numeric { dims, .. } => bail!("expected a scalar, found dimensions {dims:?}"),
-            other => bail!("expected a scalar, found a {}", other.kind()),
+            MatValue::Numeric { dims, .. } => Err(ValueProblem::ScalarDims(dims.clone())),
+            other => Err(ValueProblem::ScalarKind(other.kind())),
         }
     }
 
     /// Follow one path step: `.field` or `{k}` (1-based).
-    fn step(&self, seg: &Seg) -> Result<&MatValue> {
+    fn step(&self, seg: &Seg) -> Result<&MatValue, ValueProblem> {
         match (seg, self) {
             (Seg::Field(f), MatValue::Struct { elems, .. }) if elems.len() == 1 => {
                 elems[0].iter().find(|(n, _)| n == f).map(|(_, v)| v).ok_or_else(|| {
                     let names: Vec<&str> = elems[0].iter().map(|(n, _)| n.as_str()).collect();
-                    anyhow!("no field `{f}` (fields: {})", names.join(", "))
+                    ValueProblem::NoField { field: f.clone(), fields: names.join(", ") }
                 })
             }
             (Seg::Field(f), MatValue::Struct { dims, .. }) => {
-                bail!("field `{f}` of a struct array with dimensions {dims:?}: index it first")
+                Err(ValueProblem::FieldOfArray { field: f.clone(), dims: dims.clone() })
             }
             (Seg::Index(k), MatValue::Cell { items, .. }) => {
-                items.get(k.wrapping_sub(1)).ok_or_else(|| anyhow!("cell index {{{k}}} outside 1..={}", items.len()))
+                items.get(k.wrapping_sub(1)).ok_or(ValueProblem::CellIndex { k: *k, n: items.len() })
             }
             (Seg::Index(k), MatValue::Struct { dims, elems }) => match elems.get(k.wrapping_sub(1)) {
                 Some(_) if elems.len() == 1 => Ok(self),
-                Some(_) => bail!("indexing struct arrays (dimensions {dims:?}) is not supported"),
-                None => bail!("index {{{k}}} outside 1..={}", elems.len()),
+                Some(_) => Err(ValueProblem::StructArrayIndex(dims.clone())),
+                None => Err(ValueProblem::Index { k: *k, n: elems.len() }),
             },
-            (Seg::Field(f), v) => bail!("`.{f}` applied to a {}", v.kind()),
-            (Seg::Index(k), v) => bail!("`{{{k}}}` applied to a {}", v.kind()),
+            (Seg::Field(f), v) => Err(ValueProblem::FieldOn { field: f.clone(), kind: v.kind() }),
+            (Seg::Index(k), v) => Err(ValueProblem::IndexOn { k: *k, kind: v.kind() }),
         }
     }
 }
@@ -108,7 +232,7 @@ enum Seg {
     Index(usize),
 }
 
-fn parse_path(p: &str) -> Result<(String, Vec<Seg>)> {
+fn parse_path(p: &str) -> Result<(String, Vec<Seg>), ValueProblem> {
     let mut segs = Vec::new();
     let mut rest = p;
     let end = rest.find(['.', '{']).unwrap_or(rest.len());
@@ -120,16 +244,16 @@ fn parse_path(p: &str) -> Result<(String, Vec<Seg>)> {
             segs.push(Seg::Field(r[..end].to_string()));
             rest = &r[end..];
         } else if let Some(r) = rest.strip_prefix('{') {
-            let close = r.find('}').ok_or_else(|| anyhow!("unclosed `{{` in `{p}`"))?;
-            let k = r[..close].trim().parse().map_err(|_| anyhow!("expected a 1-based index in `{p}`"))?;
+            let close = r.find('}').ok_or_else(|| ValueProblem::Unclosed(p.to_string()))?;
+            let k = r[..close].trim().parse().map_err(|_| ValueProblem::IndexNotNumber(p.to_string()))?;
             segs.push(Seg::Index(k));
             rest = &r[close + 1..];
         } else {
-            bail!("cannot parse path `{p}`");
+            return Err(ValueProblem::Unparsable(p.to_string()));
         }
     }
     if var.is_empty() {
-        bail!("empty variable name in `{p}`");
+        return Err(ValueProblem::EmptyName(p.to_string()));
     }
     Ok((var, segs))
 }
@@ -143,12 +267,12 @@ pub struct MatFile {
 
 impl MatFile {
     /// The value at `path` (`var.field{k}...`), with an error naming the file and path.
-    pub fn get(&self, path: &str) -> Result<&MatValue> {
-        let ctx = |e: anyhow::Error| anyhow!("error in {}: `{path}`: {e}", self.name);
+    pub fn get(&self, path: &str) -> Result<&MatValue, MatError> {
+        let ctx = |problem: ValueProblem| MatError::Value { file: self.name.clone(), path: path.to_string(), problem };
         let (var, segs) = parse_path(path).map_err(ctx)?;
         let mut v = self.vars.get(&var).ok_or_else(|| {
             let names: Vec<&str> = self.vars.keys().map(|s| s.as_str()).collect();
-            ctx(anyhow!("no variable `{var}` (variables: {})", names.join(", ")))
+            ctx(ValueProblem::NoVariable { var: var.clone(), vars: names.join(", ") })
         })?;
         for s in &segs {
             v = v.step(s).map_err(ctx)?;
@@ -156,15 +280,20 @@ impl MatFile {
         Ok(v)
     }
 
-    pub fn grid(&self, path: &str) -> Result<(Vec<f64>, usize, usize)> {
-        self.get(path)?.grid().map_err(|e| anyhow!("error in {}: `{path}`: {e}", self.name))
+    pub fn grid(&self, path: &str) -> Result<(Vec<f64>, usize, usize), MatError> {
+        self.get(path)?.grid().map_err(|problem| MatError::Value {
+            file: self.name.clone(),
+            path: path.to_string(),
+            problem,
+        })
     }
 }
 
 /// Read a .mat v5 file.
-pub fn read(path: &Path) -> Result<MatFile> {
-    let bytes = std::fs::read(path).map_err(|e| anyhow!("error reading {}: {e}", path.display()))?;
-    decode(&bytes, &path.display().to_string())
+pub fn read(path: &Path) -> Result<MatFile, MatError> {
+    let file = path.display().to_string();
+    let bytes = std::fs::read(path).map_err(|source| MatError::Read { file: file.clone(), source })?;
+    decode(&bytes, &file)
 }
 
 const MI_INT8: u32 = 1;
@@ -172,57 +301,52 @@ const MI_MATRIX: u32 = 14;
 const MI_COMPRESSED: u32 = 15;
 
 /// Decode the bytes of a .mat v5 file; `name` is used in errors.
-pub fn decode(b: &[u8], name: &str) -> Result<MatFile> {
-    let err = |m: String| anyhow!("error in {name}: {m}");
+pub fn decode(b: &[u8], name: &str) -> Result<MatFile, MatError> {
+    decode_vars(b)
+        .map(|vars| MatFile { name: name.to_string(), vars })
+        .map_err(|problem| MatError::Decode { file: name.to_string(), problem })
+}
+
+fn decode_vars(b: &[u8]) -> Result<BTreeMap<String, MatValue>, DecodeProblem> {
     if b.len() < 128 {
-        return Err(err(format!("not a MATLAB v5 file (expected a 128-byte header, found {} bytes)", b.len())));
+        return Err(DecodeProblem::TooShort { bytes: b.len() });
     }
     if &b[126..128] == b"MI" {
-        return Err(err("big-endian .mat files are not supported".into()));
+        return Err(DecodeProblem::BigEndian);
     }
     if &b[126..128] != b"IM" {
         let hdf = b.len() > 520 && &b[512..516] == b"\x89HDF";
-        return Err(err(if hdf {
-            "this is a MATLAB v7.3 (HDF5) file; save it with `save -v7` or convert it to .npy".into()
-        } else {
-            format!("not a MATLAB v5 file (expected the endian mark `IM` at byte 126, found {:?})", &b[126..128])
-        }));
+        return Err(if hdf { DecodeProblem::Hdf5 } else { DecodeProblem::NoEndianMark { found: [b[126], b[127]] } });
     }
     let mut vars = BTreeMap::new();
     let mut pos = 128;
     while pos + 8 <= b.len() {
-        let (ty, n, data_at) = tag(b, pos).map_err(|e| err(format!("at byte {pos}: {e}")))?;
+        let (ty, n, data_at) = tag(b, pos).map_err(|problem| DecodeProblem::Tag { at: pos, problem })?;
         let next = data_at + n;
         if next > b.len() {
-            return Err(err(format!(
-                "truncated element at byte {pos}: {n} bytes declared, {} left",
-                b.len() - data_at
-            )));
+            return Err(DecodeProblem::Truncated { at: pos, declared: n, left: b.len() - data_at });
         }
         let body = &b[data_at..next];
+        let variable = |problem| DecodeProblem::Variable { at: pos, problem };
         let (vname, v) = match ty {
             MI_COMPRESSED => {
                 let raw = miniz_oxide::inflate::decompress_to_vec_zlib(body)
-                    .map_err(|e| err(format!("at byte {pos}: corrupt compressed element ({:?})", e.status)))?;
+                    .map_err(|e| DecodeProblem::Corrupt { at: pos, status: format!("{:?}", e.status) })?;
                 let (ity, in_, iat) =
-                    tag(&raw, 0).map_err(|e| err(format!("in compressed element at byte {pos}: {e}")))?;
+                    tag(&raw, 0).map_err(|problem| DecodeProblem::CompressedTag { at: pos, problem })?;
                 if ity != MI_MATRIX {
-                    return Err(err(format!("compressed element at byte {pos} holds type {ity}, expected miMATRIX")));
+                    return Err(DecodeProblem::CompressedType { at: pos, ty: ity });
                 }
                 let end = (iat + in_).min(raw.len());
-                matrix(&raw[iat..end]).map_err(|e| err(format!("in variable at byte {pos}: {e}")))?
+                matrix(&raw[iat..end]).map_err(variable)?
             }
-            MI_MATRIX => matrix(body).map_err(|e| err(format!("in variable at byte {pos}: {e}")))?,
-            other => {
-                return Err(err(format!(
-                    "at byte {pos}: expected a variable (miMATRIX or miCOMPRESSED), found type {other}"
-                )))
-            }
+            MI_MATRIX => matrix(body).map_err(variable)?,
+            other => return Err(DecodeProblem::NotVariable { at: pos, ty: other }),
         };
         vars.insert(vname, v);
         pos = if ty == MI_COMPRESSED { next } else { pad8(next) };
     }
-    Ok(MatFile { name: name.to_string(), vars })
+    Ok(vars)
 }
 
 fn pad8(n: usize) -> usize {
@@ -230,7 +354,7 @@ fn pad8(n: usize) -> usize {
 }
 
 fn u32_at(b: &[u8], at: usize) -> Result<u32> {
-    b.get(at..at + 4).map(|s| u32::from_le_bytes([s[0], s[1], s[2], s[3]])).ok_or_else(|| anyhow!("truncated tag"))
+    b.get(at..at + 4).map(|s| u32::from_le_bytes([s[0], s[1], s[2], s[3]])).ok_or(ElementProblem::TruncatedTag)
 }
 
 /// (type, byte count, offset of the data) of the element at `pos`.
@@ -250,7 +374,7 @@ fn elements(b: &[u8]) -> Result<Vec<(u32, &[u8])>> {
     while pos + 4 <= b.len() {
         let (ty, n, at) = tag(b, pos)?;
         if at + n > b.len() {
-            bail!("truncated sub-element: {n} bytes declared, {} left", b.len() - at);
+            return Err(ElementProblem::TruncatedSub { declared: n, left: b.len() - at });
         }
         out.push((ty, &b[at..at + n]));
         pos = if at == pos + 4 { pos + 8 } else { pad8(at + n) };
@@ -279,7 +403,7 @@ fn numbers(ty: u32, d: &[u8]) -> Result<Vec<f64>> {
         16 => d.iter().map(|&x| x as f64).collect(),
         17 => conv!(u16, 2),
         18 => conv!(u32, 4),
-        t => bail!("unsupported numeric storage type {t}"),
+        t => return Err(ElementProblem::StorageType(t)),
     })
 }
 
@@ -290,7 +414,7 @@ fn matrix(b: &[u8]) -> Result<(String, MatValue)> {
     }
     let el = elements(b)?;
     if el.len() < 3 {
-        bail!("matrix with {} sub-elements, expected flags, dimensions and name", el.len());
+        return Err(ElementProblem::TooFewSubElements(el.len()));
     }
     let flags = u32_at(el[0].1, 0)?;
     let class = flags & 0xff;
@@ -302,25 +426,20 @@ fn matrix(b: &[u8]) -> Result<(String, MatValue)> {
         1 => {
             let items = el[3..].iter().map(|(ty, d)| sub_matrix(*ty, d)).collect::<Result<Vec<_>>>()?;
             if items.len() != count {
-                bail!("cell `{name}` has {} elements, dimensions {dims:?} say {count}", items.len());
+                return Err(ElementProblem::CellCount { name, found: items.len(), dims, count });
             }
             MatValue::Cell { dims, items }
         }
         2 => {
             let flen = numbers(el[3].0, el[3].1)?.first().copied().unwrap_or(0.0) as usize;
             if el.len() < 5 || el[4].0 != MI_INT8 || flen == 0 {
-                bail!("struct `{name}` without field names");
+                return Err(ElementProblem::StructNoFields { name });
             }
             let names: Vec<String> =
                 el[4].1.chunks(flen).map(|c| String::from_utf8_lossy(c).trim_end_matches('\0').to_string()).collect();
             let vals = &el[5..];
             if vals.len() != count * names.len() {
-                bail!(
-                    "struct `{name}` has {} values, expected {} elements x {} fields",
-                    vals.len(),
-                    count,
-                    names.len()
-                );
+                return Err(ElementProblem::StructCount { name, found: vals.len(), count, fields: names.len() });
             }
             let mut elems = Vec::with_capacity(count);
             for e in 0..count {
@@ -339,33 +458,33 @@ fn matrix(b: &[u8]) -> Result<(String, MatValue)> {
         }
         6..=15 => {
             if complex {
-                bail!("`{name}` is complex; only real arrays are supported");
+                return Err(ElementProblem::Complex { name });
             }
             let data = match el.get(3) {
                 Some((ty, d)) => numbers(*ty, d)?,
                 None => vec![],
             };
             if data.len() != count {
-                bail!("`{name}` holds {} numbers, dimensions {dims:?} say {count}", data.len());
+                return Err(ElementProblem::NumberCount { name, found: data.len(), dims, count });
             }
             MatValue::Numeric { dims, data }
         }
-        5 => bail!("`{name}` is a sparse matrix (not supported: save it full)"),
-        c => bail!("`{name}` has MATLAB class {c} (object/function handle), not supported"),
+        5 => return Err(ElementProblem::Sparse { name }),
+        c => return Err(ElementProblem::Class { name, class: c }),
     };
     Ok((name, value))
 }
 
 fn sub_matrix(ty: u32, d: &[u8]) -> Result<MatValue> {
     if ty != MI_MATRIX {
-        bail!("expected a miMATRIX element inside a cell or struct, found type {ty}");
+        return Err(ElementProblem::NotMatrix(ty));
     }
     Ok(matrix(d)?.1)
 }
 
 /// Read a 2-D grid from `file.npy`, `file.csv` or `file.mat:path.to{k}`; returns
 /// (row-major data, rows, cols). A 3-D .npy needs `file.npy:k` (0-based first index).
-pub fn read_grid_spec(spec: &str) -> Result<(Vec<f64>, usize, usize)> {
+pub fn read_grid_spec(spec: &str) -> Result<(Vec<f64>, usize, usize), MatError> {
     let (file, sel) = match spec.rsplit_once(':') {
         Some((f, s)) if !f.is_empty() && !s.contains('/') => (f, Some(s)),
         _ => (spec, None),
@@ -373,7 +492,7 @@ pub fn read_grid_spec(spec: &str) -> Result<(Vec<f64>, usize, usize)> {
     let p = Path::new(file);
     match p.extension().and_then(|e| e.to_str()) {
         Some("mat") => {
-            let sel = sel.ok_or_else(|| anyhow!("error in {file}: name the variable, as `{file}:var.field{{k}}`"))?;
+            let sel = sel.ok_or_else(|| MatError::NoVariableNamed { file: file.to_string() })?;
             let (g, r, c) = read(p)?.grid(sel)?;
             crate::csvio::finite_grid(spec, &g, c)?;
             Ok((g, r, c))
@@ -386,21 +505,20 @@ pub fn read_grid_spec(spec: &str) -> Result<(Vec<f64>, usize, usize)> {
                     Ok((a.data, *r, *c))
                 }
                 ([n, r, c], Some(k)) => {
-                    let k: usize =
-                        k.parse().map_err(|_| anyhow!("error in {spec}: expected a 0-based frame index after `:`"))?;
+                    let k: usize = k.parse().map_err(|_| MatError::FrameIndex { spec: spec.to_string() })?;
                     if k >= *n {
-                        bail!("error in {spec}: frame {k} outside 0..{n}");
+                        return Err(MatError::FrameOutside { spec: spec.to_string(), k, n: *n });
                     }
                     let g = a.data[k * r * c..(k + 1) * r * c].to_vec();
                     crate::csvio::finite_grid(spec, &g, *c)?;
                     Ok((g, *r, *c))
                 }
-                ([_, _, _], None) => bail!("error in {file}: 3-D array {:?}: pick a frame as `{file}:k`", a.shape),
-                (s, _) => bail!("error in {file}: expected a 2-D grid, found shape {s:?}"),
+                ([_, _, _], None) => Err(MatError::PickFrame { file: file.to_string(), shape: a.shape.clone() }),
+                (s, _) => Err(MatError::NotGrid { file: file.to_string(), shape: s.to_vec() }),
             }
         }
         Some("csv") | Some("txt") => Ok(crate::csvio::read_grid(p)?),
-        _ => bail!("error in {spec}: expected a .npy, .csv or .mat file"),
+        _ => Err(MatError::SpecExtension { spec: spec.to_string() }),
     }
 }
 
@@ -464,5 +582,30 @@ mod tests {
         assert!(e.contains("t.mat") && e.contains("truncated"), "{e}");
         let e = decode(b"\x93NUMPY not a mat file at all", "x.mat").unwrap_err().to_string();
         assert!(e.contains("x.mat") && e.contains("128-byte header"), "{e}");
+    }
+
+    #[test]
+    fn errors_are_typed_with_their_place() {
+        let m = decode(&sample(), "sample.mat").unwrap();
+        match m.get("s.b").unwrap_err() {
+            MatError::Value { path, problem: ValueProblem::NoField { field, fields }, .. } => {
+                assert_eq!((path.as_str(), field.as_str(), fields.as_str()), ("s.b", "b", "a"))
+            }
+            e => panic!("unexpected {e:?}"),
+        }
+        assert!(matches!(
+            m.get("c{3}").unwrap_err(),
+            MatError::Value { problem: ValueProblem::CellIndex { k: 3, n: 2 }, .. }
+        ));
+        let b = sample();
+        assert!(matches!(
+            decode(&b[..b.len() - 20], "t.mat").unwrap_err(),
+            MatError::Decode { problem: DecodeProblem::Truncated { at: 128.., .. }, .. }
+        ));
+        assert!(matches!(
+            decode(&[0u8; 10], "x.mat").unwrap_err(),
+            MatError::Decode { problem: DecodeProblem::TooShort { bytes: 10 }, .. }
+        ));
+        assert!(matches!(read_grid_spec("a.jpg").unwrap_err(), MatError::SpecExtension { .. }));
     }
 }

@@ -96,10 +96,10 @@ fn read(spec: &str) -> anyhow::Result<()> {
     match w[0] {
         "table" => episcale::csvio::Table::read(p).map(|_| ()).map_err(Into::into),
         "grid_csv" => episcale::csvio::read_grid(p).map(|_| ()).map_err(Into::into),
-        "grid" => ex::mat::read_grid_spec(w[1]).map(|_| ()),
+        "grid" => ex::mat::read_grid_spec(w[1]).map(|_| ()).map_err(Into::into),
         "npy" => episcale::npy::read(p).map(|_| ()).map_err(Into::into),
         "image" => ex::image::read(p).map(|_| ()).map_err(Into::into),
-        "mat" => ex::mat::read(p).and_then(|m| m.grid(w[2]).map(|_| ())),
+        "mat" => ex::mat::read(p).and_then(|m| m.grid(w[2]).map(|_| ())).map_err(Into::into),
         "edges" => ex::read_edges(p).map(|_| ()).map_err(Into::into),
         "grid_statistics" => ex::read_grid_statistics(p).map(|_| ()).map_err(Into::into),
         "pivlab" => ex::read_pivlab_txt(p).map(|_| ()).map_err(Into::into),
