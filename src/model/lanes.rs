@@ -64,25 +64,17 @@ impl Lanes for f32 {
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct F8(pub [f32; LANES]);
 
-impl F8 {
-    /// `f` lane by lane.
-    #[inline(always)]
-    fn zip(self, o: F8, f: impl Fn(f32, f32) -> f32) -> F8 {
-        let mut r = self.0;
-        for (x, y) in r.iter_mut().zip(o.0) {
-            *x = f(*x, y);
-        }
-        F8(r)
-    }
-}
-
 macro_rules! lanewise {
     ($tr:ident, $f:ident, $op:tt) => {
         impl $tr for F8 {
             type Output = F8;
             #[inline(always)]
             fn $f(self, o: F8) -> F8 {
-                self.zip(o, |a, b| a $op b)
+                let mut r = self.0;
+                for i in 0..LANES {
+                    r[i] = self.0[i] $op o.0[i];
+                }
+                F8(r)
             }
         }
     };
@@ -114,11 +106,19 @@ impl Lanes for F8 {
     }
     #[inline(always)]
     fn min(self, o: Self) -> Self {
-        self.zip(o, f32::min)
+        let mut r = self.0;
+        for i in 0..LANES {
+            r[i] = f32::min(self.0[i], o.0[i]);
+        }
+        F8(r)
     }
     #[inline(always)]
     fn max(self, o: Self) -> Self {
-        self.zip(o, f32::max)
+        let mut r = self.0;
+        for i in 0..LANES {
+            r[i] = f32::max(self.0[i], o.0[i]);
+        }
+        F8(r)
     }
     #[inline(always)]
     fn min_lane(self) -> f32 {
