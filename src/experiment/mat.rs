@@ -267,8 +267,13 @@ pub struct MatFile {
 
 impl MatFile {
     /// The value at `path` (`var.field{k}...`), with an error naming the file and path.
+    /// A value-path problem as the error that names this file and `path`.
+    fn at<'a>(&'a self, path: &'a str) -> impl Fn(ValueProblem) -> MatError + Copy + 'a {
+        move |problem| MatError::Value { file: self.name.clone(), path: path.to_string(), problem }
+    }
+
     pub fn get(&self, path: &str) -> Result<&MatValue, MatError> {
-        let ctx = |problem: ValueProblem| MatError::Value { file: self.name.clone(), path: path.to_string(), problem };
+        let ctx = self.at(path);
         let (var, segs) = parse_path(path).map_err(ctx)?;
         let mut v = self.vars.get(&var).ok_or_else(|| {
             let names: Vec<&str> = self.vars.keys().map(|s| s.as_str()).collect();
@@ -281,11 +286,7 @@ impl MatFile {
     }
 
     pub fn grid(&self, path: &str) -> Result<(Vec<f64>, usize, usize), MatError> {
-        self.get(path)?.grid().map_err(|problem| MatError::Value {
-            file: self.name.clone(),
-            path: path.to_string(),
-            problem,
-        })
+        self.get(path)?.grid().map_err(self.at(path))
     }
 }
 

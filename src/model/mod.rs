@@ -198,10 +198,15 @@ fn scatter_band(band: Band, list: &[u32], cells: &[Cell], p: usize, l: usize) {
     qxx.fill(0.0);
     qxy.fill(0.0);
     let rows = s1.len() / l;
-    // the patch rows of a cell that this band needs (its own rows and the stencil's neighbours)
+    // the global row of patch row r of cell c, if it lies in this band
+    let in_band = |c: &Cell, r: usize| {
+        let gr = (c.oy + r) % l;
+        (row0..row0 + rows).contains(&gr).then_some(gr)
+    };
+    // the padded patch rows of a cell that this band reads (its rows and the stencil's neighbours)
     let span = |c: &Cell| {
-        let first = (0..p).find(|&r| (row0..row0 + rows).contains(&((c.oy + r) % l))).unwrap_or(0);
-        let last = (0..p).rev().find(|&r| (row0..row0 + rows).contains(&((c.oy + r) % l))).unwrap_or(0);
+        let first = (0..p).find(|&r| in_band(c, r).is_some()).unwrap_or(0);
+        let last = (0..p).rev().find(|&r| in_band(c, r).is_some()).unwrap_or(0);
         first * w..(last + 3) * w
     };
     for (i, &n) in list.iter().enumerate() {
@@ -215,10 +220,7 @@ fn scatter_band(band: Band, list: &[u32], cells: &[Cell], p: usize, l: usize) {
         let (sxx, sxy) = (c.sxx as f32, c.sxy as f32);
         let segs = segments(c.ox, p, l);
         for r in 0..p {
-            let gr = (c.oy + r) % l;
-            if gr < row0 || gr >= row0 + rows {
-                continue;
-            }
+            let Some(gr) = in_band(c, r) else { continue };
             let base = (gr - row0) * l;
             let row = (r + 1) * w + 1;
             for &(c0, g0, len) in &segs {
@@ -345,11 +347,20 @@ impl Simulation {
         let (c_rep, c_adh) = ((2.0 * ph.kappa / ph.lambda) as f32, (2.0 * ph.omega * ph.lambda) as f32);
         let f = &mut self.fields;
         let (s1, s2, s4, t) = (&f.s1, &f.s2, &f.s4, &f.t);
-        f.lap_s1
-            .par_chunks_mut(l)
-            .zip(f.p_int.par_chunks_mut(l))
-            .enumerate()
-            .for_each(|(y, (lap, pint))| global_row(y, lap, pint, [s1, s2, s4, t], [c_rep, c_adh]));
+        f.lap_s1.par_chunks_mut(l).zip(f.p_int.par_chunks_mut(l)).enumerate().for_each(|(y, (lap, pint))| {
+            let up = ((y + l - 1) % l) * l;
+            let dn = ((y + 1) % l) * l;
+            let me = y * l;
+            for x in 0..l {
+                let xl = if x == 0 { l - 1 } else { x - 1 };
+                let xr = if x + 1 == l { 0 } else { x + 1 };
+                let c = s1[me + x];
+                let lp = s1[me + xl] + s1[me + xr] + s1[up + x] + s1[dn + x] - 4.0 * c;
+                lap[x] = lp;
+                let q2 = s2[me + x];
+                pint[x] = c_rep * (q2 * q2 - s4[me + x]) - c_adh * (c * lp - t[me + x]);
+            }
+        });
     }
 
     /// Advance one forward-Euler step with activity `zeta`.
@@ -520,25 +531,6 @@ impl Simulation {
         self.global_pass();
         let f = &self.fields;
         (&f.s1, &f.s2, &f.lap_s1, &f.p_int)
-    }
-}
-
-/// Pass 2 for row y: Lap S1 and P_int from the global sums `[S1, S2, S4, T]`.
-fn global_row(y: usize, lap: &mut [f32], pint: &mut [f32], sums: [&[f32]; 4], coef: [f32; 2]) {
-    let [s1, s2, s4, t] = sums;
-    let [c_rep, c_adh] = coef;
-    let l = lap.len();
-    let up = ((y + l - 1) % l) * l;
-    let dn = ((y + 1) % l) * l;
-    let me = y * l;
-    for x in 0..l {
-        let xl = if x == 0 { l - 1 } else { x - 1 };
-        let xr = if x + 1 == l { 0 } else { x + 1 };
-        let c = s1[me + x];
-        let lp = s1[me + xl] + s1[me + xr] + s1[up + x] + s1[dn + x] - 4.0 * c;
-        lap[x] = lp;
-        let q2 = s2[me + x];
-        pint[x] = c_rep * (q2 * q2 - s4[me + x]) - c_adh * (c * lp - t[me + x]);
     }
 }
 
