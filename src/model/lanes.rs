@@ -4,7 +4,8 @@
 //! a run do not depend on how its rows split into blocks (the pinned-bits test checks it).
 //!
 //! `F8` is a plain `[f32; 8]` whose operators work lane by lane; inlined into a kernel each
-//! becomes two 4-wide SSE2 instructions (one 8-wide where AVX is enabled). The compiler does not
+//! becomes two 4-wide SSE2 instructions (one 8-wide where AVX is enabled). A row's tail after its
+//! whole blocks takes one `F4` (one SSE2 instruction) where four nodes remain. The compiler does not
 //! get there by itself: a patch row is 29 nodes at margin 14, and its loop vectoriser interleaves
 //! four vectors an iteration (16 nodes at SSE2, 32 at AVX), so a row never reaches the vector loop.
 
@@ -60,21 +61,26 @@ impl Lanes for f32 {
     }
 }
 
-/// A block of [`LANES`] nodes.
+/// A block of `N` nodes: [`F8`], and [`F4`] for the tail of a row.
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub struct F8(pub [f32; LANES]);
+pub struct Block<const N: usize>(pub [f32; N]);
+
+/// A block of [`LANES`] nodes.
+pub type F8 = Block<LANES>;
+/// Half a block (one SSE2 register): the tail of a row after its whole blocks.
+pub type F4 = Block<4>;
 
 macro_rules! lanewise {
     ($tr:ident, $f:ident, $op:tt) => {
-        impl $tr for F8 {
-            type Output = F8;
+        impl<const N: usize> $tr for Block<N> {
+            type Output = Block<N>;
             #[inline(always)]
-            fn $f(self, o: F8) -> F8 {
+            fn $f(self, o: Block<N>) -> Block<N> {
                 let mut r = self.0;
-                for i in 0..LANES {
+                for i in 0..N {
                     r[i] = self.0[i] $op o.0[i];
                 }
-                F8(r)
+                Block(r)
             }
         }
     };
@@ -83,42 +89,42 @@ lanewise!(Add, add, +);
 lanewise!(Sub, sub, -);
 lanewise!(Mul, mul, *);
 
-impl Neg for F8 {
-    type Output = F8;
+impl<const N: usize> Neg for Block<N> {
+    type Output = Block<N>;
     #[inline(always)]
-    fn neg(self) -> F8 {
-        F8(self.0.map(|x| -x))
+    fn neg(self) -> Block<N> {
+        Block(self.0.map(|x| -x))
     }
 }
 
-impl Lanes for F8 {
+impl<const N: usize> Lanes for Block<N> {
     #[inline(always)]
     fn splat(x: f32) -> Self {
-        F8([x; LANES])
+        Block([x; N])
     }
     #[inline(always)]
     fn load(s: &[f32], at: usize) -> Self {
-        F8(s[at..at + LANES].try_into().expect("a block lies inside its row"))
+        Block(s[at..at + N].try_into().expect("a block lies inside its row"))
     }
     #[inline(always)]
     fn store(self, s: &mut [f32], at: usize) {
-        s[at..at + LANES].copy_from_slice(&self.0);
+        s[at..at + N].copy_from_slice(&self.0);
     }
     #[inline(always)]
     fn min(self, o: Self) -> Self {
         let mut r = self.0;
-        for i in 0..LANES {
+        for i in 0..N {
             r[i] = f32::min(self.0[i], o.0[i]);
         }
-        F8(r)
+        Block(r)
     }
     #[inline(always)]
     fn max(self, o: Self) -> Self {
         let mut r = self.0;
-        for i in 0..LANES {
+        for i in 0..N {
             r[i] = f32::max(self.0[i], o.0[i]);
         }
-        F8(r)
+        Block(r)
     }
     #[inline(always)]
     fn min_lane(self) -> f32 {
@@ -130,8 +136,10 @@ impl Lanes for F8 {
     }
 }
 
-/// Call `f(at)` with blocks over `0 .. len`: `F8` blocks while a whole one fits, then `f32`
-/// nodes. `f` is generic over the lane type, so a row's nodes see one expression either way.
+/// Call `f(at)` with blocks over `0 .. len`: `F8` blocks while a whole one fits, then at most
+/// one `F4` block, then `f32` nodes (at most three). `f` is generic over the lane type, so a
+/// row's nodes see one expression either way. (A row of 29 nodes, margin 14, is 3 + 1/2 blocks
+/// and one node; with single nodes after the whole blocks it was 3 blocks and five nodes.)
 macro_rules! blocks {
     ($len:expr, |$at:ident: $t:ident| $body:block) => {{
         let len = $len;
@@ -144,6 +152,14 @@ macro_rules! blocks {
                 $body
             }
             q += $crate::model::lanes::LANES;
+        }
+        if q + 4 <= len {
+            {
+                type $t = $crate::model::lanes::F4;
+                let $at = q;
+                $body
+            }
+            q += 4;
         }
         while q < len {
             {
@@ -175,7 +191,7 @@ mod tests {
 
     #[test]
     fn blocks_visit_every_node_once_in_order() {
-        for len in [0, 3, 8, 13, 16, 29] {
+        for len in [0, 3, 4, 7, 8, 12, 13, 16, 29, 37] {
             let mut seen = Vec::new();
             blocks!(len, |at: T| {
                 let n = std::mem::size_of::<T>() / 4;

@@ -46,11 +46,13 @@
 //! approximation is that truncation (`study-support` measures it). The rectangle is recomputed
 //! after every update, before the measurement, and moves with the patch when it is re-centred.
 //!
-//! The element-wise loops run in explicit blocks of 8 nodes ([`lanes`]); the row sums of pass
-//! 3's measurement run with one lane per row over a transposed copy of the patch (a row's f32
-//! sum is a chain of dependent adds; eight rows' chains run side by side); the global rows under
-//! a patch are prefetched a few rows ahead, and the scatter fetches the next cell's patch. None
-//! of this changes a bit: every node evaluates the same expression in the same order, which a
+//! The element-wise loops run in explicit blocks of 8 nodes, the row tails in a block of 4 and
+//! single nodes ([`lanes`]); the row sums of pass 3's measurement run with one lane per row over
+//! a transposed copy of the patch (a row's f32 sum is a chain of dependent adds; eight rows'
+//! chains run side by side); the global rows under a patch are prefetched a few rows ahead,
+//! pass 3 fetches the next cell's patch in its walk, and the scatter the patch two cells ahead
+//! in a band's list. None of this changes a bit: every node evaluates the same expression in
+//! the same order, which a
 //! test pins with the hash of a short run. (Compiling the passes for AVX2 as well, chosen at
 //! run time, was measured at 0.93-1.05x of these SSE2 blocks at L = 200, 400 and 2400: the
 //! update waits on loads, not on arithmetic, so it is not done.)
@@ -213,6 +215,13 @@ impl Fields {
 /// Rows of the global fields handled by one band of the scatter pass.
 const BAND: usize = 16;
 
+/// How many cells ahead in a band's list the scatter asks for a patch (2 and 4 measured alike
+/// at L = 2400; 1 was 7 % slower there).
+const SCATTER_AHEAD: usize = 2;
+
+/// Cells per piece of pass 3's spatial walk that a thread takes at once.
+const WALK_PIECE: usize = 16;
+
 /// A simulation: cells, global fields, and the workspace of a step.
 pub struct Simulation {
     pub phys: Physics,
@@ -280,9 +289,9 @@ fn scatter_band(band: Band, list: &[u32], cells: &[Cell], p: usize, l: usize) {
     };
     for (i, &n) in list.iter().enumerate() {
         let c = &cells[n as usize];
-        // patches live far apart in memory (cells are in index order): fetch the next one's
-        // rows while this one is added
-        if let Some(&next) = list.get(i + 1) {
+        // patches live far apart in memory (cells are in index order): fetch the rows of the
+        // one SCATTER_AHEAD on while this one is added
+        if let Some(&next) = list.get(i + SCATTER_AHEAD) {
             let nc = &cells[next as usize];
             prefetch(&nc.phi[span(nc)]);
         }
@@ -490,7 +499,16 @@ impl Simulation {
             let mut slots: Vec<Option<&mut Cell>> = self.cells.iter_mut().map(Some).collect();
             let mut walk: Vec<&mut Cell> =
                 order.iter().map(|&(_, _, i)| slots[i as usize].take().expect("each cell once")).collect();
-            walk.par_iter_mut().for_each(|c| update(c));
+            // pieces of neighbouring cells: a thread walks its piece in order and asks for the
+            // next cell's patch while it updates one (a hint: no value depends on it)
+            walk.par_chunks_mut(WALK_PIECE).for_each(|piece| {
+                for i in 0..piece.len() {
+                    if let Some(next) = piece.get(i + 1) {
+                        prefetch(&next.phi);
+                    }
+                    update(&mut piece[i]);
+                }
+            });
         } else {
             self.cells.par_iter_mut().for_each(update);
         }

@@ -333,10 +333,11 @@ fn a_trajectory_is_reserved_at_its_final_size() {
 
 /// The bits of a short active run (random start, patches crossing the seam and re-centring),
 /// hashed: every state array of every cell after 40 steps.
-fn state_hash() -> String {
+fn state_hash(margin: usize, support: f32) -> String {
     let ph = Physics::paper();
     let (l, n) = (96, 40);
-    let mut sim = episcale::model::Simulation::new(ph, l, 12, 0.2, random_cells(&ph, l, n, 12, 4.0, 5));
+    let mut sim = episcale::model::Simulation::new(ph, l, margin, 0.2, random_cells(&ph, l, n, margin, 4.0, 5));
+    sim.support = support;
     for _ in 0..40 {
         sim.step_with(ph.zeta).unwrap();
     }
@@ -356,10 +357,25 @@ fn state_hash() -> String {
 fn the_simulators_bits_are_pinned() {
     // Every cached trajectory is keyed by the simulate stage's version, not by the bits the
     // kernels produce: a kernel change that alters one bit must bump that version (and so rerun
-    // every cached run), and update this hash. Recorded with simulate v4 before the kernels were
-    // blocked into 8-node lanes and the row sums transposed; those reproduce it.
-    const PINNED: &str = "896b8ff9f2698f51912212db7de6b870c29765a6b8ca26b4bd34ae20f8176bba";
-    assert_eq!(state_hash(), PINNED, "the simulator's bits changed: bump the simulate stage's version");
+    // every cached run), and update these hashes. Margin 12 was recorded with simulate v4 before
+    // the kernels were blocked into 8-node lanes and the row sums transposed; margins 14 (the
+    // presets' patch, rows of 29 = 3 blocks + 5 nodes) and 18 (37 nodes), with the whole patch
+    // and with an adaptive support, were recorded with the 8-node blocks before their tails were
+    // blocked in 4 (December 2026); every later kernel reproduces them.
+    const PINNED: [(usize, f32, &str); 5] = [
+        (12, 0.0, "896b8ff9f2698f51912212db7de6b870c29765a6b8ca26b4bd34ae20f8176bba"),
+        (14, 0.0, "065cbb512819b1a87ce95ce4d989a2b3a825aa464316132a8b6b9709ea125038"),
+        (14, 1e-2, "bf85a0023be016c53e1cea68eb791b2384311eeb76b103a01ca4a597d94dade1"),
+        (18, 0.0, "b919880eea9a31a915f7b1d35640d6f6934ed43215e299f1a29e3fbb42d6caae"),
+        (18, 1e-2, "d934a68d3de7b3bac7a69293347edc0d5351f98a2a8148218599e7570875f337"),
+    ];
+    for (margin, support, pinned) in PINNED {
+        assert_eq!(
+            state_hash(margin, support),
+            pinned,
+            "the simulator's bits changed at margin {margin}, support {support}: bump the simulate stage's version"
+        );
+    }
 }
 
 #[test]
