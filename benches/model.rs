@@ -36,11 +36,13 @@ fn profile(sim: &mut Simulation, steps: usize, pool: &rayon::ThreadPool) -> Stri
     )
 }
 
-/// One way to run the step: the order the cells are updated in.
+/// One way to run the step: the order the cells are updated in, and whether the scatter is
+/// fused into the update (`Simulation::fused`).
 #[derive(Clone, Copy)]
 struct Way {
     label: &'static str,
     spatial: bool,
+    fused: bool,
 }
 
 /// Rates (M cell-node updates/s) of `steps` steps, `reps` times alternating the ways, so that
@@ -59,6 +61,9 @@ fn rates(
     for _ in 0..reps {
         for (k, way) in ways.iter().enumerate() {
             sim.spatial_order = way.spatial;
+            sim.fused = way.fused;
+            // untimed: a switch to the fused scatter starts with one banded scatter
+            pool.install(|| sim.step_with(ph.zeta).unwrap());
             let t0 = std::time::Instant::now();
             pool.install(|| {
                 for _ in 0..steps {
@@ -69,6 +74,7 @@ fn rates(
         }
     }
     sim.spatial_order = true;
+    sim.fused = false;
     r.into_iter().map(|v| spread(&v)).collect()
 }
 
@@ -124,10 +130,14 @@ fn locality() {
     let margin = 14;
     let p = 2 * margin + 1;
     let pool = common::pool(2);
-    let ways = [Way { label: "spatial order", spatial: true }, Way { label: "index order", spatial: false }];
+    let ways = [
+        Way { label: "spatial order", spatial: true, fused: false },
+        Way { label: "index order", spatial: false, fused: false },
+        Way { label: "fused scatter", spatial: true, fused: true },
+    ];
     println!("\nlocality, 2 threads, margin {margin}: M cell-node updates/s, median [min, max] of 5 alternating reps");
     let mut at = Vec::new();
-    for (l, steps) in [(400usize, 40usize), (2400, 4)] {
+    for (l, steps) in [(400usize, 40usize), (2400, 6)] {
         let n = (1.4 * (l * l) as f64 / ph.a0()).round() as usize;
         let mut sim = Simulation::new(ph, l, margin, 0.2, random_cells(&ph, l, n, margin, 4.0, 1));
         pool.install(|| {
@@ -142,20 +152,30 @@ fn locality() {
             println!("      {:<14} {:>6.1} [{:.1}, {:.1}]", way.label, x.0, x.1, x.2);
         }
         println!("      {:<14} {:>6.1} [{:.1}, {:.1}]", "bare stencil", bound.0, bound.1, bound.2);
-        println!("      spatial / index order {:.2}, spatial / bare stencil {:.2}", r[0].0 / r[1].0, r[0].0 / bound.0);
-        at.push((l, r[0].0, r[1].0));
+        println!(
+            "      spatial / index order {:.2}, spatial / bare stencil {:.2}, fused / spatial {:.2}, fused / bare stencil {:.2}",
+            r[0].0 / r[1].0,
+            r[0].0 / bound.0,
+            r[2].0 / r[0].0,
+            r[2].0 / bound.0
+        );
+        at.push((l, r[0].0, r[1].0, r[2].0));
         println!("      profile (spatial order): {}", profile(&mut sim, steps, &pool));
+        sim.fused = true;
+        println!("      profile (fused scatter): {}", profile(&mut sim, steps, &pool));
+        sim.fused = false;
     }
-    let (r400, r2400) = (at[0].1, at[1].1);
     println!(
-        "  L = 2400 / L = 400 per-node rate: spatial order {:.2}, index order {:.2}",
-        r2400 / r400,
-        at[1].2 / at[0].2
+        "  L = 2400 / L = 400 per-node rate: spatial order {:.2}, index order {:.2}, fused scatter {:.2}",
+        at[1].1 / at[0].1,
+        at[1].2 / at[0].2,
+        at[1].3 / at[0].3
     );
+    let (r400, r2400) = (at[0].3, at[1].3);
     let cell_tau = |rate: f64| rate * 1e6 / (p * p) as f64 * 0.2;
     let reference = 7.5e6 / (51.0 * 51.0) * 2e-3 * 2.0; // two cores, as generous to it as can be
     println!(
-        "  cell-tau per wall second at dt = 0.2: L = 400 {:.0}, L = 2400 {:.0}; reference code (dt = 2e-3, margin 25, 2 cores) {:.1}: ratio {:.0}x",
+        "  cell-tau per wall second at dt = 0.2, fused scatter: L = 400 {:.0}, L = 2400 {:.0}; reference code (dt = 2e-3, margin 25, 2 cores) {:.1}: ratio {:.0}x",
         cell_tau(r400),
         cell_tau(r2400),
         reference,
@@ -230,7 +250,7 @@ fn main() {
                     sim.step_with(0.0).unwrap();
                 }
             });
-            let spatial = Way { label: "spatial order", spatial: true };
+            let spatial = Way { label: "spatial order", spatial: true, fused: false };
             let upd = rates(&mut sim, &[spatial], steps, 5, &pool)[0].0 * 1e6;
             let bound = stencil_rate(&sim, steps, 5, &pool).0 * 1e6;
             println!("{l:>5} {n:>6} {threads:>7} {:>14.1} {:>16.1} {:>8.2}", upd / 1e6, bound / 1e6, upd / bound);

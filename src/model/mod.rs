@@ -38,6 +38,16 @@
 //! new A_n, S_n, centre and extrema of each cell, all within its patch while it sits in cache.
 //! Patch rows crossing the periodic seam are split into at most two contiguous segments.
 //!
+//! Fused scatter ([`Simulation::fused`], `numerics.fused`; off by default): pass 3 adds each
+//! cell's new phi to the next step's sums as soon as the cell is updated, while its patch is in
+//! cache, and pass 1 is skipped. The cells go by tiles of about 160 nodes a side (at least four a
+//! side where they fit), in four phases by tile row and column parity; the tiles of one phase
+//! write disjoint nodes and run in parallel, each walking its cells by row. Every node thus adds
+//! its cells in an order fixed by their positions (not by cell index, as pass 1 does): the bits
+//! are the same for any thread count, but not those of the banded scatter. It costs six more
+//! global arrays. At L = 2400 it is 1.1x the banded step (the patches are not read back from
+//! memory); at L = 400, where they stay in cache, it gains nothing.
+//!
 //! Support: by default every pass covers each cell's whole patch. With an adaptive support
 //! ([`Simulation::support`] > 0, `numerics.support`) a cell covers only the bounding rectangle
 //! of its nodes where phi exceeds the threshold, padded by [`SUPPORT_PAD`] nodes, and phi is
@@ -245,6 +255,183 @@ pub struct Simulation {
     pub support: f32,
     /// Cell-node updates done so far (the supports' nodes, summed over cells and steps).
     pub node_updates: u64,
+    /// Fused scatter: pass 3 adds each cell's new phi to the next step's global sums while its
+    /// patch is in cache, instead of a separate scatter pass re-reading every patch. The sums
+    /// then add their cells in the walk's order (tiles, then rows), not in cell order: the
+    /// same numbers up to rounding, but other bits (the `fused` study measures it). `false`:
+    /// the banded scatter in cell order, the bits of every cached run.
+    pub fused: bool,
+    /// Whether `fields` holds the sums of the current cells (set by a fused step).
+    sums_valid: bool,
+    /// The fused step's next sums (allocated on its first step).
+    next: Option<Sums>,
+}
+
+/// The six global sums a fused step accumulates for the next one.
+struct Sums {
+    s1: Vec<f32>,
+    s2: Vec<f32>,
+    s4: Vec<f32>,
+    t: Vec<f32>,
+    qxx: Vec<f32>,
+    qxy: Vec<f32>,
+}
+
+impl Sums {
+    fn zeros(n: usize) -> Self {
+        let z = || vec![0f32; n];
+        Sums { s1: z(), s2: z(), s4: z(), t: z(), qxx: z(), qxy: z() }
+    }
+    fn for_each(&mut self, mut f: impl FnMut(&mut Vec<f32>)) {
+        for v in [&mut self.s1, &mut self.s2, &mut self.s4, &mut self.t, &mut self.qxx, &mut self.qxy] {
+            f(v);
+        }
+    }
+}
+
+/// Pass 3 of a fused step: update every cell (`update`) and add its new patch to the sums behind
+/// `out`. The cells go by tiles of their patch origin, in four phases (tile row and column
+/// parity); the tiles of a phase run in parallel and write disjoint nodes ([`tiling`]), each
+/// walking its cells by (row, column, index) and adding each one as soon as it is updated. A
+/// cell whose origin moved more than [`TILE_SLACK`] out of its tile is added after the four
+/// phases, in the same order. The order of every node's additions is thus fixed by the cells'
+/// positions, whatever the thread count.
+fn fused_pass(cells: &mut [Cell], out: SumsPtr, p: usize, l: usize, update: &(impl Fn(&mut Cell) + Sync)) {
+    let (starts, of) = tiling(l, p);
+    let nt = starts.len() - 1;
+    let tile_id = |c: &Cell| {
+        let (ti, tj) = (of[c.oy] as usize, of[c.ox] as usize);
+        (((ti % 2) * 2 + tj % 2) * nt * nt + ti * nt + tj) as u32
+    };
+    let mut order: Vec<(u32, u32, u32, u32)> =
+        cells.iter().enumerate().map(|(i, c)| (tile_id(c), c.oy as u32, c.ox as u32, i as u32)).collect();
+    order.sort_unstable();
+    let mut slots: Vec<Option<&mut Cell>> = cells.iter_mut().map(Some).collect();
+    let mut walk: Vec<&mut Cell> =
+        order.iter().map(|&(_, _, _, i)| slots[i as usize].take().expect("each cell once")).collect();
+    // the walk cut into its tiles, in tile order (phase-major)
+    let mut pieces: Vec<(usize, &mut [&mut Cell])> = Vec::new();
+    let mut rest: &mut [&mut Cell] = &mut walk;
+    let mut k = 0;
+    while k < order.len() {
+        let t = order[k].0;
+        let e = k + order[k..].iter().take_while(|o| o.0 == t).count();
+        let (a, b) = rest.split_at_mut(e - k);
+        pieces.push((t as usize, a));
+        rest = b;
+        k = e;
+    }
+    let mut later: Vec<Vec<u32>> = Vec::with_capacity(pieces.len());
+    let mut first = 0;
+    for phase in 0..4 {
+        let end = first + pieces[first..].iter().take_while(|(t, _)| t / (nt * nt) == phase).count();
+        let done: Vec<Vec<u32>> = pieces[first..end]
+            .par_iter_mut()
+            .map(|(t, piece)| {
+                let (ti, tj) = ((*t % (nt * nt)) / nt, *t % nt);
+                let mut moved = Vec::new();
+                for i in 0..piece.len() {
+                    if let Some(next) = piece.get(i + 1) {
+                        prefetch(&next.phi);
+                    }
+                    let c = &mut *piece[i];
+                    update(c);
+                    let inside = within_tile(c.oy, starts[ti], starts[ti + 1], nt, l)
+                        && within_tile(c.ox, starts[tj], starts[tj + 1], nt, l);
+                    if inside {
+                        // SAFETY: this tile's cells write only nodes no other tile of the phase
+                        // writes (`tiling`), and this thread adds them one after another
+                        unsafe { scatter_cell(c, out, p, l) };
+                    } else {
+                        moved.push(i as u32);
+                    }
+                }
+                moved
+            })
+            .collect();
+        later.extend(done);
+        first = end;
+    }
+    for ((_, piece), moved) in pieces.iter().zip(&later) {
+        for &i in moved {
+            // SAFETY: every phase is over; this thread alone writes the sums
+            unsafe { scatter_cell(piece[i as usize], out, p, l) };
+        }
+    }
+}
+
+/// Raw pointers to the six next sums, shared by the threads of one phase of a fused step.
+#[derive(Clone, Copy)]
+struct SumsPtr([*mut f32; 6]);
+
+// SAFETY: the pointers are only written through by `scatter_cell`, and the tiles of one phase
+// of a fused step write disjoint nodes (see `tiling`); the deferred cells are added after every
+// phase, by one thread.
+unsafe impl Send for SumsPtr {}
+unsafe impl Sync for SumsPtr {}
+
+/// Nodes a cell's patch origin may move (by re-centring) beyond its tile in one fused step and
+/// still be added by the tile's thread; a cell that moves further is added after the phases.
+const TILE_SLACK: usize = 2;
+
+/// The side the fused step's tiles aim at (wider than a patch, so that a node's additions come
+/// mostly from one tile).
+const TILE_TARGET: usize = 160;
+
+/// The fused step's tiles along one axis of the box: their starts (and L at the end) and the
+/// tile of every coordinate. An even number of tiles, each at least `p - 1 + 2 TILE_SLACK`
+/// wide, so that tiles two apart (the same phase) write disjoint rows (or columns): tile k
+/// writes patch rows from `start_k - TILE_SLACK` to `start_{k+1} - 1 + TILE_SLACK + p - 1`,
+/// tile k + 2 from `start_{k+2} - TILE_SLACK`. One tile where the box is too small for two.
+fn tiling(l: usize, p: usize) -> (Vec<usize>, Vec<u32>) {
+    let min = p - 1 + 2 * TILE_SLACK;
+    // about TILE_TARGET a side, but at least four a side where they fit (four tiles a phase)
+    let mut n = (l / TILE_TARGET).max(4).min(l / min);
+    n -= n % 2;
+    let n = n.max(1);
+    let starts: Vec<usize> = (0..=n).map(|k| k * l / n).collect();
+    let mut of = vec![0u32; l];
+    for k in 0..n {
+        of[starts[k]..starts[k + 1]].fill(k as u32);
+    }
+    (starts, of)
+}
+
+/// Whether a patch origin `o` lies within `TILE_SLACK` of the tile `start .. end` (periodic
+/// box of side `l`); always, with fewer than four tiles on the axis (no other tile of the same
+/// phase shares it).
+fn within_tile(o: usize, start: usize, end: usize, tiles: usize, l: usize) -> bool {
+    if tiles < 4 {
+        return true;
+    }
+    // the signed offset of o from the tile's start, in (-l/2, l/2]
+    let d = (o + l - start) % l;
+    let d = if d > l / 2 { d as i64 - l as i64 } else { d as i64 };
+    d >= -(TILE_SLACK as i64) && d < (end - start + TILE_SLACK) as i64
+}
+
+/// Add a cell's patch (its support) to the sums behind `out`.
+///
+/// # Safety
+/// No other thread may access the nodes under the patch while it runs.
+unsafe fn scatter_cell(c: &Cell, out: SumsPtr, p: usize, l: usize) {
+    let w = p + 2;
+    let (sxx, sxy) = (c.sxx as f32, c.sxy as f32);
+    let sup = c.support;
+    let segs = clip(segments(c.ox, p, l), sup.q0, sup.q1);
+    for r in sup.r0..sup.r1 {
+        let gr = (c.oy + r) % l;
+        let row = (r + 1) * w + 1;
+        for &(c0, g0, len) in &segs {
+            if len == 0 {
+                continue;
+            }
+            let g = gr * l + g0;
+            // SAFETY: g + len <= L^2, the length of every sum; the caller excludes other access
+            let sl = |k: usize| unsafe { std::slice::from_raw_parts_mut(out.0[k].add(g), len) };
+            add_row(&c.phi, row + c0, w, [sl(0), sl(1), sl(2), sl(3), sl(4), sl(5)], sxx, sxy);
+        }
+    }
 }
 
 /// The column segments of a patch row: (local start, global start, length), at most two.
@@ -307,34 +494,49 @@ fn scatter_band(band: Band, list: &[u32], cells: &[Cell], p: usize, l: usize) {
                 if len == 0 {
                     continue;
                 }
-                let i0 = row + c0;
-                let ph = &c.phi[i0..i0 + len];
-                let left = &c.phi[i0 - 1..i0 - 1 + len];
-                let right = &c.phi[i0 + 1..i0 + 1 + len];
-                let up = &c.phi[i0 - w..i0 - w + len];
-                let down = &c.phi[i0 + w..i0 + w + len];
                 let g = base + g0;
-                let s1r = &mut s1[g..g + len];
-                let s2r = &mut s2[g..g + len];
-                let s4r = &mut s4[g..g + len];
-                let tr = &mut t[g..g + len];
-                let qxr = &mut qxx[g..g + len];
-                let qyr = &mut qxy[g..g + len];
-                blocks!(len, |k: T| {
-                    let x = T::load(ph, k);
-                    let x2 = x * x;
-                    let lap =
-                        T::load(left, k) + T::load(right, k) + T::load(up, k) + T::load(down, k) - T::splat(4.0) * x;
-                    (T::load(s1r, k) + x).store(s1r, k);
-                    (T::load(s2r, k) + x2).store(s2r, k);
-                    (T::load(s4r, k) + x2 * x2).store(s4r, k);
-                    (T::load(tr, k) + x * lap).store(tr, k);
-                    (T::load(qxr, k) + x * T::splat(sxx)).store(qxr, k);
-                    (T::load(qyr, k) + x * T::splat(sxy)).store(qyr, k);
-                });
+                add_row(
+                    &c.phi,
+                    row + c0,
+                    w,
+                    [
+                        &mut s1[g..g + len],
+                        &mut s2[g..g + len],
+                        &mut s4[g..g + len],
+                        &mut t[g..g + len],
+                        &mut qxx[g..g + len],
+                        &mut qxy[g..g + len],
+                    ],
+                    sxx,
+                    sxy,
+                );
             }
         }
     }
+}
+
+/// Add one patch row segment (padded index `i0 ..`, `len` = the slices' length) to the global
+/// sums S1, S2, S4, T, Qxx, Qxy under it.
+#[inline(always)]
+fn add_row(phi: &[f32], i0: usize, w: usize, out: [&mut [f32]; 6], sxx: f32, sxy: f32) {
+    let [s1r, s2r, s4r, tr, qxr, qyr] = out;
+    let len = s1r.len();
+    let ph = &phi[i0..i0 + len];
+    let left = &phi[i0 - 1..i0 - 1 + len];
+    let right = &phi[i0 + 1..i0 + 1 + len];
+    let up = &phi[i0 - w..i0 - w + len];
+    let down = &phi[i0 + w..i0 + w + len];
+    blocks!(len, |k: T| {
+        let x = T::load(ph, k);
+        let x2 = x * x;
+        let lap = T::load(left, k) + T::load(right, k) + T::load(up, k) + T::load(down, k) - T::splat(4.0) * x;
+        (T::load(s1r, k) + x).store(s1r, k);
+        (T::load(s2r, k) + x2).store(s2r, k);
+        (T::load(s4r, k) + x2 * x2).store(s4r, k);
+        (T::load(tr, k) + x * lap).store(tr, k);
+        (T::load(qxr, k) + x * T::splat(sxx)).store(qxr, k);
+        (T::load(qyr, k) + x * T::splat(sxy)).store(qyr, k);
+    });
 }
 
 impl Simulation {
@@ -358,6 +560,9 @@ impl Simulation {
             spatial_order: true,
             support: 0.0,
             node_updates: 0,
+            fused: false,
+            sums_valid: false,
+            next: None,
         };
         let (p, l) = (s.patch(), s.l);
         let mut ms = MeasureScratch::new(p);
@@ -399,6 +604,13 @@ impl Simulation {
             }
         }
         debug_assert!(self.band_cells.len() == nb);
+    }
+
+    /// The global sums of the current cells: kept from a fused step, else scattered now.
+    fn sums(&mut self) {
+        if !(self.fused && self.sums_valid) {
+            self.scatter();
+        }
     }
 
     /// Pass 1: global sums S1, S2, S4, T = sum phi Lap phi, Qxx, Qxy.
@@ -454,7 +666,7 @@ impl Simulation {
     /// stability check] (the profile the benchmark prints).
     pub fn step_timed(&mut self, zeta: f64) -> Result<[f64; 4], Unstable> {
         let t0 = std::time::Instant::now();
-        self.scatter();
+        self.sums();
         let t1 = std::time::Instant::now();
         self.global_pass();
         let t2 = std::time::Instant::now();
@@ -490,7 +702,27 @@ impl Simulation {
                 recentre(c, p, l);
             })
         };
-        if self.spatial_order {
+        if self.fused {
+            let next = self.next.get_or_insert_with(|| Sums::zeros(l * l));
+            next.for_each(|v| v.par_chunks_mut(1 << 16).for_each(|c| c.fill(0.0)));
+            let out = SumsPtr([
+                next.s1.as_mut_ptr(),
+                next.s2.as_mut_ptr(),
+                next.s4.as_mut_ptr(),
+                next.t.as_mut_ptr(),
+                next.qxx.as_mut_ptr(),
+                next.qxy.as_mut_ptr(),
+            ]);
+            fused_pass(&mut self.cells, out, p, l, &update);
+            let f = &mut self.fields;
+            std::mem::swap(&mut f.s1, &mut next.s1);
+            std::mem::swap(&mut f.s2, &mut next.s2);
+            std::mem::swap(&mut f.s4, &mut next.s4);
+            std::mem::swap(&mut f.t, &mut next.t);
+            std::mem::swap(&mut f.qxx, &mut next.qxx);
+            std::mem::swap(&mut f.qxy, &mut next.qxy);
+            self.sums_valid = true;
+        } else if self.spatial_order {
             // cells by (band of the patch origin's row, column, index): rayon hands each thread
             // contiguous runs of this order, i.e. neighbouring patches
             let mut order: Vec<(u32, u32, u32)> =
@@ -511,6 +743,9 @@ impl Simulation {
             });
         } else {
             self.cells.par_iter_mut().for_each(update);
+        }
+        if !self.fused {
+            self.sums_valid = false;
         }
         let t3 = std::time::Instant::now();
         self.node_updates += updated;
@@ -542,21 +777,21 @@ impl Simulation {
 
     /// The interaction pressure field P_int of the current state (recomputed).
     pub fn interaction_pressure(&mut self) -> Vec<f32> {
-        self.scatter();
+        self.sums();
         self.global_pass();
         self.fields.p_int.clone()
     }
 
     /// Global S1 = sum_j phi_j of the current state.
     pub fn s1_field(&mut self) -> Vec<f32> {
-        self.scatter();
+        self.sums();
         self.fields.s1.clone()
     }
 
     /// The total free energy (forward-difference gradients, so that its variation is exactly
     /// the 5-point Laplacian of the chemical potential).
     pub fn free_energy(&mut self) -> f64 {
-        self.scatter();
+        self.sums();
         let (l, p) = (self.l, self.patch());
         let w = p + 2;
         let ph = self.phys;
@@ -628,7 +863,7 @@ impl Simulation {
 
     /// Global fields after a fresh scatter + global pass: (S1, S2, Lap S1, P_int).
     pub(crate) fn refresh(&mut self) -> (&[f32], &[f32], &[f32], &[f32]) {
-        self.scatter();
+        self.sums();
         self.global_pass();
         let f = &self.fields;
         (&f.s1, &f.s2, &f.lap_s1, &f.p_int)
@@ -1032,5 +1267,70 @@ fn recentre(c: &mut Cell, p: usize, l: usize) {
         let shift = |a: usize, s: i64| (a as i64 - s).clamp(0, pi) as usize;
         let moved = Rect { r0: shift(sup.r0, sy), r1: shift(sup.r1, sy), q0: shift(sup.q0, sx), q1: shift(sup.q1, sx) };
         c.support = if moved.r0 < moved.r1 && moved.q0 < moved.q1 { moved } else { Rect::full(p) };
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn fused_sums_equal_the_banded_ones_up_to_rounding_also_for_cells_that_leave_their_tile() {
+        // L = 160, margin 12: four tiles of 40 a side, so the tile check is live; the update
+        // moves every third patch 15 nodes (far beyond the slack), so some cells are added after
+        // the phases, and every cell must be added once, at its new place
+        let ph = Physics::paper();
+        let (l, n, margin) = (160, 90, 12);
+        let p = 2 * margin + 1;
+        let mut s = Simulation::new(ph, l, margin, 0.1, init::random_cells(&ph, l, n, margin, 4.0, 7));
+        let (starts, _) = tiling(l, p);
+        assert_eq!(starts, vec![0, 40, 80, 120, 160]);
+        let mut next = Sums::zeros(l * l);
+        let out = SumsPtr([
+            next.s1.as_mut_ptr(),
+            next.s2.as_mut_ptr(),
+            next.s4.as_mut_ptr(),
+            next.t.as_mut_ptr(),
+            next.qxx.as_mut_ptr(),
+            next.qxy.as_mut_ptr(),
+        ]);
+        let moved = |c: &Cell| c.cx as usize % 3 == 0;
+        let n_moved = s.cells.iter().filter(|c| moved(c)).count();
+        assert!(n_moved > 10, "{n_moved} cells moved");
+        let update = |c: &mut Cell| {
+            if moved(c) {
+                c.ox = (c.ox + 15) % l;
+                c.oy = (c.oy + l - 15) % l;
+            }
+        };
+        fused_pass(&mut s.cells, out, p, l, &update);
+        s.scatter();
+        let f = &s.fields;
+        for (name, a, b) in [
+            ("S1", &next.s1, &f.s1),
+            ("S2", &next.s2, &f.s2),
+            ("S4", &next.s4, &f.s4),
+            ("T", &next.t, &f.t),
+            ("Qxx", &next.qxx, &f.qxx),
+            ("Qxy", &next.qxy, &f.qxy),
+        ] {
+            let scale = b.iter().fold(0f32, |m, x| m.max(x.abs()));
+            let worst = a.iter().zip(b).fold(0f32, |m, (x, y)| m.max((x - y).abs()));
+            // a node sums at most a few cells' f32 terms in another order: a few ulps of the scale
+            assert!(scale > 0.0 && worst <= 1e-6 * scale, "{name}: differs by {worst} (scale {scale})");
+        }
+    }
+
+    #[test]
+    fn tiles_are_even_and_wide_enough_or_one() {
+        for (l, p) in [(96, 25), (160, 25), (400, 29), (2400, 29), (50, 37), (64, 29)] {
+            let (starts, of) = tiling(l, p);
+            let n = starts.len() - 1;
+            assert!(n == 1 || n % 2 == 0, "L {l}: {n} tiles");
+            assert_eq!((starts[0], starts[n], of.len()), (0, l, l));
+            for k in 0..n {
+                assert!(n == 1 || starts[k + 1] - starts[k] >= p - 1 + 2 * TILE_SLACK, "L {l} tile {k}");
+            }
+        }
     }
 }

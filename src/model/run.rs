@@ -44,6 +44,10 @@ pub struct RunNumerics {
     /// Left out of the serialised spec when 0, so the keys of every whole-patch run stay.
     #[serde(default, skip_serializing_if = "is_zero")]
     pub support: f64,
+    /// Fused scatter (see [`super::Simulation::fused`]). Left out of the serialised spec when
+    /// false, so the keys of every banded run stay.
+    #[serde(default, skip_serializing_if = "is_false")]
+    pub fused: bool,
     /// Initial disk radius as a fraction of R.
     pub init_radius: f64,
     /// Placement of the initial centres.
@@ -52,6 +56,10 @@ pub struct RunNumerics {
 
 fn is_zero(x: &f64) -> bool {
     *x == 0.0
+}
+
+fn is_false(x: &bool) -> bool {
+    !*x
 }
 
 /// Per-frame cell observables, each `frames x cells` row-major.
@@ -110,7 +118,9 @@ pub fn memory_estimate(spec: &RunSpec, threads: usize) -> Option<u64> {
     let p = 2 * n.margin as u64 + 1;
     let w = p + 2;
     let cells = (n.cells as u64).checked_mul(w.checked_mul(w)?.checked_mul(4)? + 160)?;
-    let fields = 8u64.checked_mul(l.checked_mul(l)?.checked_mul(4)?)?;
+    // the eight global fields, and the fused scatter's six next sums
+    let n_fields = if n.fused { 14u64 } else { 8 };
+    let fields = n_fields.checked_mul(l.checked_mul(l)?.checked_mul(4)?)?;
     let scratch = (threads as u64).checked_mul(3 * p * p * 4)?;
     let frames = recorded_counts(spec).0 as u64;
     let traj = frames.checked_mul(n.cells as u64)?.checked_mul(10 * 8)?;
@@ -180,6 +190,7 @@ fn run_with(
     );
     let mut sim = Simulation::new(phys, spec.numerics.box_size, spec.numerics.margin, spec.numerics.dt, cells);
     sim.support = spec.numerics.support as f32;
+    sim.fused = spec.numerics.fused;
     let relax_steps = n_steps(spec.numerics.relax, spec.numerics.dt);
     let active_steps = n_steps(spec.numerics.t_end, spec.numerics.dt);
     let sample = n_steps(spec.numerics.sample_every, spec.numerics.dt).max(1);
