@@ -2,8 +2,9 @@
 //! L = 200 (N = 279) and L = 400 (N = 1114), packing 1.4, margin 18, with 1 and 2 threads,
 //! against a baseline in the same process: a simple 5-point stencil + Euler step over the
 //! same bytes (every cell's padded f32 patch), which bounds what any patch method can reach;
-//! first the locality table (margin 14, L = 400 and 2400, spatial against index order in one
-//! process; `EPISCALE_BENCH=locality` prints only it), then the adaptive support's cell-tau per
+//! first the locality table (margin 14, L = 400 and 2400: spatial against index order, and the
+//! fused scatter (`Simulation::fused`, opt-in) against the banded one, in one process;
+//! `EPISCALE_BENCH=locality` prints only it), then the adaptive support's cell-tau per
 //! second against the whole patch (`EPISCALE_BENCH=support` prints only that).
 //! Reference C++ code on this machine: 15 M/s in cache (L = 100), 6-7.5 M/s at L = 200-400 on
 //! one core, no gain from a second thread.
@@ -162,7 +163,12 @@ fn locality() {
         at.push((l, r[0].0, r[1].0, r[2].0));
         println!("      profile (spatial order): {}", profile(&mut sim, steps, &pool));
         sim.fused = true;
-        println!("      profile (fused scatter): {}", profile(&mut sim, steps, &pool));
+        // untimed: the first fused step scatters by bands (no sums kept yet)
+        pool.install(|| sim.step_with(ph.zeta).unwrap());
+        println!(
+            "      profile (fused scatter, its scatter inside the cell update): {}",
+            profile(&mut sim, steps, &pool)
+        );
         sim.fused = false;
     }
     println!(
@@ -171,16 +177,20 @@ fn locality() {
         at[1].2 / at[0].2,
         at[1].3 / at[0].3
     );
-    let (r400, r2400) = (at[0].3, at[1].3);
     let cell_tau = |rate: f64| rate * 1e6 / (p * p) as f64 * 0.2;
+    // the rates of way k (1: spatial order, 3: fused) at L = 400 and 2400
+    let tau = |k: usize| {
+        let pick = |r: &(usize, f64, f64, f64)| [r.1, r.2, r.3][k - 1];
+        (cell_tau(pick(&at[0])), cell_tau(pick(&at[1])))
+    };
     let reference = 7.5e6 / (51.0 * 51.0) * 2e-3 * 2.0; // two cores, as generous to it as can be
-    println!(
-        "  cell-tau per wall second at dt = 0.2, fused scatter: L = 400 {:.0}, L = 2400 {:.0}; reference code (dt = 2e-3, margin 25, 2 cores) {:.1}: ratio {:.0}x",
-        cell_tau(r400),
-        cell_tau(r2400),
-        reference,
-        cell_tau(r2400) / reference
-    );
+    for (k, label) in [(1, "banded scatter (the presets)"), (3, "fused scatter")] {
+        let (t400, t2400) = tau(k);
+        println!(
+            "  cell-tau per wall second at dt = 0.2, {label}: L = 400 {t400:.0}, L = 2400 {t2400:.0}; reference code (dt = 2e-3, margin 25, 2 cores) {reference:.1}: ratio {:.0}x at L = 2400",
+            t2400 / reference
+        );
+    }
 }
 
 /// Adaptive support (numerics.support): simulated cell-tau per wall second at margin 18 (the

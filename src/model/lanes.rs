@@ -28,6 +28,9 @@ pub trait Lanes: Copy + Add<Output = Self> + Sub<Output = Self> + Mul<Output = S
     /// The smallest / largest lane.
     fn min_lane(self) -> f32;
     fn max_lane(self) -> f32;
+    /// Add the nodes `at ..` of a row to the running sums of its 8 fixed lanes (node q goes to
+    /// lane q % 8), as summing the row's chunks of 8 in order would.
+    fn add_lanes(self, acc: &mut [f32; LANES], at: usize);
 }
 
 impl Lanes for f32 {
@@ -58,6 +61,10 @@ impl Lanes for f32 {
     #[inline(always)]
     fn max_lane(self) -> f32 {
         self
+    }
+    #[inline(always)]
+    fn add_lanes(self, acc: &mut [f32; LANES], at: usize) {
+        acc[at % LANES] += self;
     }
 }
 
@@ -134,6 +141,14 @@ impl<const N: usize> Lanes for Block<N> {
     fn max_lane(self) -> f32 {
         self.0.into_iter().fold(f32::NEG_INFINITY, f32::max)
     }
+    #[inline(always)]
+    fn add_lanes(self, acc: &mut [f32; LANES], at: usize) {
+        // a block starts on a multiple of its width within the row (see `blocks!`)
+        let o = at % LANES;
+        for i in 0..N {
+            acc[o + i] += self.0[i];
+        }
+    }
 }
 
 /// Call `f(at)` with blocks over `0 .. len`: `F8` blocks while a whole one fits, then at most
@@ -186,6 +201,12 @@ mod tests {
         let b = -(x * (F8::splat(1.0) - x) * (F8::splat(1.0) - F8::splat(2.0) * x)) + y * F8::splat(0.5) - x * y;
         for i in 0..LANES {
             assert_eq!(b.0[i].to_bits(), e(v[i], v[i] * 3.0).to_bits(), "lane {i}");
+        }
+        // and the tail's half block
+        let (x, y) = (F4::load(&v, 4), F4::load(&v, 4) * F4::splat(3.0));
+        let b = -(x * (F4::splat(1.0) - x) * (F4::splat(1.0) - F4::splat(2.0) * x)) + y * F4::splat(0.5) - x * y;
+        for i in 0..4 {
+            assert_eq!(b.0[i].to_bits(), e(v[4 + i], v[4 + i] * 3.0).to_bits(), "tail lane {i}");
         }
     }
 

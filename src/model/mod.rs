@@ -45,8 +45,10 @@
 //! write disjoint nodes and run in parallel, each walking its cells by row. Every node thus adds
 //! its cells in an order fixed by their positions (not by cell index, as pass 1 does): the bits
 //! are the same for any thread count, but not those of the banded scatter. It costs six more
-//! global arrays. At L = 2400 it is 1.1x the banded step (the patches are not read back from
-//! memory); at L = 400, where they stay in cache, it gains nothing.
+//! global arrays. Where no sums are kept (the first step, or after a banded one) the step scatters
+//! by bands first. At L = 2400 it is 1.1x the banded step (the patches are not read back from
+//! memory); at L = 400, where they stay in cache, it gains nothing. Below four tiles a side
+//! (L < 4 (P + 3)) a phase is one tile, run by one thread.
 //!
 //! Support: by default every pass covers each cell's whole patch. With an adaptive support
 //! ([`Simulation::support`] > 0, `numerics.support`) a cell covers only the bounding rectangle
@@ -259,7 +261,12 @@ pub struct Simulation {
     /// patch is in cache, instead of a separate scatter pass re-reading every patch. The sums
     /// then add their cells in the walk's order (tiles, then rows), not in cell order: the
     /// same numbers up to rounding, but other bits (the `fused` study measures it). `false`:
-    /// the banded scatter in cell order, the bits of every cached run.
+    /// the banded scatter in cell order, the bits of every cached run. A fused step walks its
+    /// tiles whatever `spatial_order` says, and starts with a banded scatter where the sums are
+    /// not yet kept (its first step, or after a banded one). It keeps the sums between steps: code
+    /// that edits `cells` between fused steps must call [`Simulation::invalidate_sums`]. Below
+    /// four tiles a side (L < 4 (P + 3), e.g. L < 128 at margin 14) each phase is one tile, so
+    /// pass 3 runs on one thread.
     pub fused: bool,
     /// Whether `fields` holds the sums of the current cells (set by a fused step).
     sums_valid: bool,
@@ -282,6 +289,16 @@ impl Sums {
         let z = || vec![0f32; n];
         Sums { s1: z(), s2: z(), s4: z(), t: z(), qxx: z(), qxy: z() }
     }
+    fn ptr(&mut self) -> SumsPtr {
+        SumsPtr([
+            self.s1.as_mut_ptr(),
+            self.s2.as_mut_ptr(),
+            self.s4.as_mut_ptr(),
+            self.t.as_mut_ptr(),
+            self.qxx.as_mut_ptr(),
+            self.qxy.as_mut_ptr(),
+        ])
+    }
     fn for_each(&mut self, mut f: impl FnMut(&mut Vec<f32>)) {
         for v in [&mut self.s1, &mut self.s2, &mut self.s4, &mut self.t, &mut self.qxx, &mut self.qxy] {
             f(v);
@@ -296,7 +313,13 @@ impl Sums {
 /// cell whose origin moved more than [`TILE_SLACK`] out of its tile is added after the four
 /// phases, in the same order. The order of every node's additions is thus fixed by the cells'
 /// positions, whatever the thread count.
-fn fused_pass(cells: &mut [Cell], out: SumsPtr, p: usize, l: usize, update: &(impl Fn(&mut Cell) + Sync)) {
+fn fused_pass(cells: &mut [Cell], next: &mut Sums, p: usize, l: usize, update: &(impl Fn(&mut Cell) + Sync)) {
+    // a patch row's segments each fit in a row of the box, and every sum holds the box
+    assert!(p <= l, "a patch of side {p} does not fit in a box of side {l}");
+    let mut n = 0;
+    next.for_each(|v| n += usize::from(v.len() == l * l));
+    assert_eq!(n, 6, "the next sums must hold L^2 nodes each");
+    let out = next.ptr();
     let (starts, of) = tiling(l, p);
     let nt = starts.len() - 1;
     let tile_id = |c: &Cell| {
@@ -364,9 +387,9 @@ fn fused_pass(cells: &mut [Cell], out: SumsPtr, p: usize, l: usize, update: &(im
 #[derive(Clone, Copy)]
 struct SumsPtr([*mut f32; 6]);
 
-// SAFETY: the pointers are only written through by `scatter_cell`, and the tiles of one phase
-// of a fused step write disjoint nodes (see `tiling`); the deferred cells are added after every
-// phase, by one thread.
+// SAFETY: the pointers are written through only by `scatter_cell`, where the tiles of one phase
+// of a fused step write disjoint nodes (see `tiling`) and the deferred cells are added after
+// every phase by one thread, and by the global pass, one task a row.
 unsafe impl Send for SumsPtr {}
 unsafe impl Sync for SumsPtr {}
 
@@ -572,16 +595,6 @@ impl Simulation {
         s
     }
 
-    /// Estimated bytes of memory for a run of this size (cells, fields, per-thread scratch).
-    pub fn memory_estimate(l: usize, n_cells: usize, margin: usize, threads: usize) -> u64 {
-        let p = 2 * margin + 1;
-        let w = p + 2;
-        let cells = n_cells as u64 * (w * w * 4 + std::mem::size_of::<Cell>()) as u64;
-        let fields = 8 * (l * l * 4) as u64;
-        let scratch = threads as u64 * 3 * (p * p * 4) as u64;
-        cells + fields + scratch
-    }
-
     fn build_bands(&mut self) {
         let p = self.patch();
         let nb = self.band_cells.len();
@@ -604,6 +617,12 @@ impl Simulation {
             }
         }
         debug_assert!(self.band_cells.len() == nb);
+    }
+
+    /// Forget the sums a fused step kept (after editing `cells` by hand): the next step or
+    /// observation scatters them afresh.
+    pub fn invalidate_sums(&mut self) {
+        self.sums_valid = false;
     }
 
     /// The global sums of the current cells: kept from a fused step, else scattered now.
@@ -635,13 +654,26 @@ impl Simulation {
     }
 
     /// Pass 2: Lap S1 and P_int on every node.
+    ///
+    /// In a fused run it also zeroes the next sums (where they exist), row by row beside the rows
+    /// it computes (one pass over memory instead of two); pass 3 adds into them next.
     fn global_pass(&mut self) {
         let l = self.l;
         let ph = &self.phys;
         let (c_rep, c_adh) = ((2.0 * ph.kappa / ph.lambda) as f32, (2.0 * ph.omega * ph.lambda) as f32);
         let f = &mut self.fields;
         let (s1, s2, s4, t) = (&f.s1, &f.s2, &f.s4, &f.t);
+        let next = self.next.as_mut().filter(|_| self.fused).map(|n| {
+            assert!(n.s1.len() == l * l);
+            n.ptr()
+        });
         f.lap_s1.par_chunks_mut(l).zip(f.p_int.par_chunks_mut(l)).enumerate().for_each(|(y, (lap, pint))| {
+            if let Some(out) = next {
+                for a in out.0 {
+                    // SAFETY: row y of each L x L sum, touched by this task alone (one task a row)
+                    unsafe { std::slice::from_raw_parts_mut(a.add(y * l), l) }.fill(0.0);
+                }
+            }
             let up = ((y + l - 1) % l) * l;
             let dn = ((y + 1) % l) * l;
             let me = y * l;
@@ -703,17 +735,9 @@ impl Simulation {
             })
         };
         if self.fused {
+            // zeroed by the global pass above (or just allocated)
             let next = self.next.get_or_insert_with(|| Sums::zeros(l * l));
-            next.for_each(|v| v.par_chunks_mut(1 << 16).for_each(|c| c.fill(0.0)));
-            let out = SumsPtr([
-                next.s1.as_mut_ptr(),
-                next.s2.as_mut_ptr(),
-                next.s4.as_mut_ptr(),
-                next.t.as_mut_ptr(),
-                next.qxx.as_mut_ptr(),
-                next.qxy.as_mut_ptr(),
-            ]);
-            fused_pass(&mut self.cells, out, p, l, &update);
+            fused_pass(&mut self.cells, next, p, l, &update);
             let f = &mut self.fields;
             std::mem::swap(&mut f.s1, &mut next.s1);
             std::mem::swap(&mut f.s2, &mut next.s2);
@@ -861,7 +885,8 @@ impl Simulation {
         out
     }
 
-    /// Global fields after a fresh scatter + global pass: (S1, S2, Lap S1, P_int).
+    /// Global fields of the current cells after a global pass: (S1, S2, Lap S1, P_int) (the sums
+    /// scattered afresh, or kept from a fused step).
     pub(crate) fn refresh(&mut self) -> (&[f32], &[f32], &[f32], &[f32]) {
         self.sums();
         self.global_pass();
@@ -891,6 +916,12 @@ fn lane_sum(v: &[f32]) -> f32 {
     for (i, x) in ch.remainder().iter().enumerate() {
         acc[i] += x;
     }
+    combine_lanes(acc)
+}
+
+/// The 8 lanes' sums of [`lane_sum`] combined, in its order.
+#[inline(always)]
+fn combine_lanes(acc: [f32; 8]) -> f32 {
     ((acc[0] + acc[1]) + (acc[2] + acc[3])) + ((acc[4] + acc[5]) + (acc[6] + acc[7]))
 }
 
@@ -1018,6 +1049,8 @@ fn update_cell(
         }
     };
     let segs = clip(segments(c.ox, p, l), ev.q0, ev.q1);
+    // whether the rows lie in one piece of the box (the patch does not cross the seam there)
+    let one_segment = segs.iter().any(|&(c0, _, len)| c0 == ev.q0 && len == ev.q1 - ev.q0);
     let (mut fx, mut fy) = (0.0f64, 0.0f64);
     // the global rows under a patch are 29 nodes at a stride of L: too short for the hardware
     // prefetcher, so ask for the rows PREFETCH ahead (a hint: no value depends on it)
@@ -1030,6 +1063,7 @@ fn update_cell(
             prefetch_rows(f, (gr + PREFETCH) % l, &segs, l);
         }
         let row = (r + 1) * w + 1;
+        let (mut lanes_x, mut lanes_y) = ([0f32; LANES], [0f32; LANES]);
         for &(c0, g0, len) in &segs {
             if len == 0 {
                 continue;
@@ -1050,23 +1084,41 @@ fn update_cell(
             let dphi = &mut sc.dphi[j0..j0 + len];
             let gxs = &mut sc.gx[j0..j0 + len];
             let gys = &mut sc.gy[j0..j0 + len];
-            let fxs = &mut sc.fx[j0..j0 + len];
-            let fys = &mut sc.fy[j0..j0 + len];
-            // element-wise (no reduction in this loop): vector blocks, then single nodes
             let inp = NodeIn { ph, left, right, up, down, s2, ls1, pi, qx, qy };
-            blocks!(len, |q: T| {
-                let [d, gx, gy, fx, fy] = node_update::<T>(&inp, q, k, area);
-                d.store(dphi, q);
-                gx.store(gxs, q);
-                gy.store(gys, q);
-                fx.store(fxs, q);
-                fy.store(fys, q);
-            });
+            if one_segment {
+                // the row in one piece from ev.q0: its force goes straight into the 8 lanes
+                // lane_sum would sum it in (the same adds in the same order)
+                blocks!(len, |q: T| {
+                    let [d, gx, gy, fx, fy] = node_update::<T>(&inp, q, k, area);
+                    d.store(dphi, q);
+                    gx.store(gxs, q);
+                    gy.store(gys, q);
+                    fx.add_lanes(&mut lanes_x, q);
+                    fy.add_lanes(&mut lanes_y, q);
+                });
+            } else {
+                let fxs = &mut sc.fx[j0..j0 + len];
+                let fys = &mut sc.fy[j0..j0 + len];
+                // element-wise (no reduction in this loop): vector blocks, then single nodes
+                blocks!(len, |q: T| {
+                    let [d, gx, gy, fx, fy] = node_update::<T>(&inp, q, k, area);
+                    d.store(dphi, q);
+                    gx.store(gxs, q);
+                    gy.store(gys, q);
+                    fx.store(fxs, q);
+                    fy.store(fys, q);
+                });
+            }
         }
         // the row's force, summed in local column order whatever the seam split (so a shifted
         // lattice gives bitwise the same force), in 8 fixed lanes (so it vectorises)
-        fx += lane_sum(&sc.fx[r * p + ev.q0..r * p + ev.q1]) as f64;
-        fy += lane_sum(&sc.fy[r * p + ev.q0..r * p + ev.q1]) as f64;
+        if one_segment {
+            fx += combine_lanes(lanes_x) as f64;
+            fy += combine_lanes(lanes_y) as f64;
+        } else {
+            fx += lane_sum(&sc.fx[r * p + ev.q0..r * p + ev.q1]) as f64;
+            fy += lane_sum(&sc.fy[r * p + ev.q0..r * p + ev.q1]) as f64;
+        }
     }
     c.vx = fx / xi;
     c.vy = fy / xi;
@@ -1286,14 +1338,6 @@ mod tests {
         let (starts, _) = tiling(l, p);
         assert_eq!(starts, vec![0, 40, 80, 120, 160]);
         let mut next = Sums::zeros(l * l);
-        let out = SumsPtr([
-            next.s1.as_mut_ptr(),
-            next.s2.as_mut_ptr(),
-            next.s4.as_mut_ptr(),
-            next.t.as_mut_ptr(),
-            next.qxx.as_mut_ptr(),
-            next.qxy.as_mut_ptr(),
-        ]);
         let moved = |c: &Cell| c.cx as usize % 3 == 0;
         let n_moved = s.cells.iter().filter(|c| moved(c)).count();
         assert!(n_moved > 10, "{n_moved} cells moved");
@@ -1303,7 +1347,7 @@ mod tests {
                 c.oy = (c.oy + l - 15) % l;
             }
         };
-        fused_pass(&mut s.cells, out, p, l, &update);
+        fused_pass(&mut s.cells, &mut next, p, l, &update);
         s.scatter();
         let f = &s.fields;
         for (name, a, b) in [
@@ -1319,6 +1363,44 @@ mod tests {
             // a node sums at most a few cells' f32 terms in another order: a few ulps of the scale
             assert!(scale > 0.0 && worst <= 1e-6 * scale, "{name}: differs by {worst} (scale {scale})");
         }
+    }
+
+    /// The six sums of `s` as they are, then the largest difference of each from a banded scatter
+    /// of the current cells, relative to its largest value.
+    fn kept_against_scattered(s: &mut Simulation) -> [f32; 6] {
+        let f = &s.fields;
+        let kept = [&f.s1, &f.s2, &f.s4, &f.t, &f.qxx, &f.qxy].map(|v| v.clone());
+        s.scatter();
+        let f = &s.fields;
+        let now = [&f.s1, &f.s2, &f.s4, &f.t, &f.qxx, &f.qxy];
+        std::array::from_fn(|k| {
+            let scale = now[k].iter().fold(0f32, |m, x| m.max(x.abs()));
+            kept[k].iter().zip(now[k]).fold(0f32, |m, (x, y)| m.max((x - y).abs())) / scale
+        })
+    }
+
+    #[test]
+    fn kept_sums_are_the_cells_sums_with_an_adaptive_support_and_across_switches() {
+        // fused steps with an adaptive support (phi cut to 0 outside it), switched off for two
+        // steps and on again: after every fused step the kept sums must be those of the cells
+        let ph = Physics::paper();
+        let (l, n, margin) = (160, 90, 14);
+        let mut s = Simulation::new(ph, l, margin, 0.2, init::random_cells(&ph, l, n, margin, 4.0, 11));
+        s.support = 1e-2;
+        s.fused = true;
+        let mut checked = 0;
+        for k in 0..12 {
+            s.fused = !(5..7).contains(&k);
+            s.step_with(ph.zeta).unwrap();
+            assert_eq!(s.sums_valid, s.fused, "step {k}");
+            if s.fused {
+                let worst = kept_against_scattered(&mut s);
+                assert!(worst.iter().all(|&d| d <= 1e-6), "step {k}: {worst:?}");
+                checked += 1;
+            }
+        }
+        assert_eq!(checked, 10);
+        assert!(s.node_updates < (12 * n * (2 * margin + 1).pow(2)) as u64, "the support should have shrunk");
     }
 
     #[test]
