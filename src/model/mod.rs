@@ -205,22 +205,16 @@ pub struct Unstable {
     pub dt: f64,
 }
 
-/// Global fields, L x L each.
+/// Global fields, L x L each: the six sums and what the global pass derives from them.
 struct Fields {
-    s1: Vec<f32>,
-    s2: Vec<f32>,
-    s4: Vec<f32>,
-    t: Vec<f32>,
-    qxx: Vec<f32>,
-    qxy: Vec<f32>,
+    sums: Sums,
     lap_s1: Vec<f32>,
     p_int: Vec<f32>,
 }
 
 impl Fields {
     fn new(n: usize) -> Self {
-        let z = || vec![0f32; n];
-        Fields { s1: z(), s2: z(), s4: z(), t: z(), qxx: z(), qxy: z(), lap_s1: z(), p_int: z() }
+        Fields { sums: Sums::zeros(n), lap_s1: vec![0f32; n], p_int: vec![0f32; n] }
     }
 }
 
@@ -274,7 +268,8 @@ pub struct Simulation {
     next: Option<Sums>,
 }
 
-/// The six global sums a fused step accumulates for the next one.
+/// The six global sums S1, S2, S4, T, Qxx, Qxy (pass 1 scatters them; a fused step accumulates
+/// the next step's in a second set).
 struct Sums {
     s1: Vec<f32>,
     s2: Vec<f32>,
@@ -639,12 +634,14 @@ impl Simulation {
         let cells = &self.cells;
         let f = &mut self.fields;
         let chunk = BAND * l;
-        f.s1.par_chunks_mut(chunk)
-            .zip(f.s2.par_chunks_mut(chunk))
-            .zip(f.s4.par_chunks_mut(chunk))
-            .zip(f.t.par_chunks_mut(chunk))
-            .zip(f.qxx.par_chunks_mut(chunk))
-            .zip(f.qxy.par_chunks_mut(chunk))
+        f.sums
+            .s1
+            .par_chunks_mut(chunk)
+            .zip(f.sums.s2.par_chunks_mut(chunk))
+            .zip(f.sums.s4.par_chunks_mut(chunk))
+            .zip(f.sums.t.par_chunks_mut(chunk))
+            .zip(f.sums.qxx.par_chunks_mut(chunk))
+            .zip(f.sums.qxy.par_chunks_mut(chunk))
             .zip(self.band_cells.par_iter())
             .enumerate()
             .for_each(|(b, ((((((s1, s2), s4), t), qxx), qxy), list))| {
@@ -662,7 +659,7 @@ impl Simulation {
         let ph = &self.phys;
         let (c_rep, c_adh) = ((2.0 * ph.kappa / ph.lambda) as f32, (2.0 * ph.omega * ph.lambda) as f32);
         let f = &mut self.fields;
-        let (s1, s2, s4, t) = (&f.s1, &f.s2, &f.s4, &f.t);
+        let (s1, s2, s4, t) = (&f.sums.s1, &f.sums.s2, &f.sums.s4, &f.sums.t);
         let next = self.next.as_mut().filter(|_| self.fused).map(|n| {
             assert!(n.s1.len() == l * l);
             n.ptr()
@@ -738,13 +735,7 @@ impl Simulation {
             // zeroed by the global pass above (or just allocated)
             let next = self.next.get_or_insert_with(|| Sums::zeros(l * l));
             fused_pass(&mut self.cells, next, p, l, &update);
-            let f = &mut self.fields;
-            std::mem::swap(&mut f.s1, &mut next.s1);
-            std::mem::swap(&mut f.s2, &mut next.s2);
-            std::mem::swap(&mut f.s4, &mut next.s4);
-            std::mem::swap(&mut f.t, &mut next.t);
-            std::mem::swap(&mut f.qxx, &mut next.qxx);
-            std::mem::swap(&mut f.qxy, &mut next.qxy);
+            std::mem::swap(&mut self.fields.sums, next);
             self.sums_valid = true;
         } else if self.spatial_order {
             // cells by (band of the patch origin's row, column, index): rayon hands each thread
@@ -809,7 +800,7 @@ impl Simulation {
     /// Global S1 = sum_j phi_j of the current state.
     pub fn s1_field(&mut self) -> Vec<f32> {
         self.sums();
-        self.fields.s1.clone()
+        self.fields.sums.s1.clone()
     }
 
     /// The total free energy (forward-difference gradients, so that its variation is exactly
@@ -842,11 +833,11 @@ impl Simulation {
         for y in 0..l {
             for x in 0..l {
                 let g = y * l + x;
-                let s = f.s1[g] as f64;
-                let gx = f.s1[y * l + (x + 1) % l] as f64 - s;
-                let gy = f.s1[((y + 1) % l) * l + x] as f64 - s;
-                let s2 = f.s2[g] as f64;
-                e += ph.kappa / (2.0 * ph.lambda) * (s2 * s2 - f.s4[g] as f64)
+                let s = f.sums.s1[g] as f64;
+                let gx = f.sums.s1[y * l + (x + 1) % l] as f64 - s;
+                let gy = f.sums.s1[((y + 1) % l) * l + x] as f64 - s;
+                let s2 = f.sums.s2[g] as f64;
+                e += ph.kappa / (2.0 * ph.lambda) * (s2 * s2 - f.sums.s4[g] as f64)
                     + ph.omega * ph.lambda * (gx * gx + gy * gy);
             }
         }
@@ -891,7 +882,7 @@ impl Simulation {
         self.sums();
         self.global_pass();
         let f = &self.fields;
-        (&f.s1, &f.s2, &f.lap_s1, &f.p_int)
+        (&f.sums.s1, &f.sums.s2, &f.lap_s1, &f.p_int)
     }
 }
 
@@ -956,7 +947,7 @@ const PREFETCH: usize = 3;
 #[inline(always)]
 fn prefetch_rows(f: &Fields, gr: usize, segs: &[(usize, usize, usize); 2], l: usize) {
     for &(_, g0, len) in segs {
-        for a in [&f.s2, &f.lap_s1, &f.p_int, &f.qxx, &f.qxy] {
+        for a in [&f.sums.s2, &f.lap_s1, &f.p_int, &f.sums.qxx, &f.sums.qxy] {
             prefetch(&a[gr * l + g0..gr * l + g0 + len]);
         }
     }
@@ -1075,11 +1066,11 @@ fn update_cell(
             let right = &c.phi[i0 + 1..i0 + 1 + len];
             let up = &c.phi[i0 - w..i0 - w + len];
             let down = &c.phi[i0 + w..i0 + w + len];
-            let s2 = &f.s2[g..g + len];
+            let s2 = &f.sums.s2[g..g + len];
             let ls1 = &f.lap_s1[g..g + len];
             let pi = &f.p_int[g..g + len];
-            let qx = &f.qxx[g..g + len];
-            let qy = &f.qxy[g..g + len];
+            let qx = &f.sums.qxx[g..g + len];
+            let qy = &f.sums.qxy[g..g + len];
             let j0 = r * p + c0;
             let dphi = &mut sc.dphi[j0..j0 + len];
             let gxs = &mut sc.gx[j0..j0 + len];
@@ -1351,12 +1342,12 @@ mod tests {
         s.scatter();
         let f = &s.fields;
         for (name, a, b) in [
-            ("S1", &next.s1, &f.s1),
-            ("S2", &next.s2, &f.s2),
-            ("S4", &next.s4, &f.s4),
-            ("T", &next.t, &f.t),
-            ("Qxx", &next.qxx, &f.qxx),
-            ("Qxy", &next.qxy, &f.qxy),
+            ("S1", &next.s1, &f.sums.s1),
+            ("S2", &next.s2, &f.sums.s2),
+            ("S4", &next.s4, &f.sums.s4),
+            ("T", &next.t, &f.sums.t),
+            ("Qxx", &next.qxx, &f.sums.qxx),
+            ("Qxy", &next.qxy, &f.sums.qxy),
         ] {
             let scale = b.iter().fold(0f32, |m, x| m.max(x.abs()));
             let worst = a.iter().zip(b).fold(0f32, |m, (x, y)| m.max((x - y).abs()));
@@ -1369,10 +1360,10 @@ mod tests {
     /// of the current cells, relative to its largest value.
     fn kept_against_scattered(s: &mut Simulation) -> [f32; 6] {
         let f = &s.fields;
-        let kept = [&f.s1, &f.s2, &f.s4, &f.t, &f.qxx, &f.qxy].map(|v| v.clone());
+        let kept = [&f.sums.s1, &f.sums.s2, &f.sums.s4, &f.sums.t, &f.sums.qxx, &f.sums.qxy].map(|v| v.clone());
         s.scatter();
         let f = &s.fields;
-        let now = [&f.s1, &f.s2, &f.s4, &f.t, &f.qxx, &f.qxy];
+        let now = [&f.sums.s1, &f.sums.s2, &f.sums.s4, &f.sums.t, &f.sums.qxx, &f.sums.qxy];
         std::array::from_fn(|k| {
             let scale = now[k].iter().fold(0f32, |m, x| m.max(x.abs()));
             kept[k].iter().zip(now[k]).fold(0f32, |m, (x, y)| m.max((x - y).abs())) / scale
