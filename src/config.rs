@@ -41,7 +41,7 @@ pub struct Numerics {
     pub support: f64,
     /// Fused scatter: each cell adds its new phi to the next step's global sums as soon as it is
     /// updated, by tiles in a fixed order, instead of a separate banded pass in cell order: the
-    /// same sums up to rounding, 1.1x faster at L = 2400 (study `fused` measures the key numbers;
+    /// same sums up to rounding, 1.13-1.18x faster at L = 2400 (study `fused` measures the key numbers;
     /// false, the default, keeps the bits of every cached run).
     #[serde(default)]
     pub fused: bool,

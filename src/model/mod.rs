@@ -46,7 +46,7 @@
 //! its cells in an order fixed by their positions (not by cell index, as pass 1 does): the bits
 //! are the same for any thread count, but not those of the banded scatter. It costs six more
 //! global arrays. Where no sums are kept (the first step, or after a banded one) the step scatters
-//! by bands first. At L = 2400 it is 1.1x the banded step (the patches are not read back from
+//! by bands first. At L = 2400 it is 1.13-1.18x the banded step (the patches are not read back from
 //! memory); at L = 400, where they stay in cache, it gains nothing. Below four tiles a side
 //! (L < 4 (P + 3)) a phase is one tile, run by one thread.
 //!
