@@ -160,7 +160,7 @@ fn locality() {
             r[2].0 / r[0].0,
             r[2].0 / bound.0
         );
-        at.push((l, r[0].0, r[1].0, r[2].0));
+        at.push([r[0].0, r[1].0, r[2].0]);
         println!("      profile (spatial order): {}", profile(&mut sim, steps, &pool));
         sim.fused = true;
         // untimed: the first fused step scatters by bands (no sums kept yet)
@@ -173,19 +173,14 @@ fn locality() {
     }
     println!(
         "  L = 2400 / L = 400 per-node rate: spatial order {:.2}, index order {:.2}, fused scatter {:.2}",
-        at[1].1 / at[0].1,
-        at[1].2 / at[0].2,
-        at[1].3 / at[0].3
+        at[1][0] / at[0][0],
+        at[1][1] / at[0][1],
+        at[1][2] / at[0][2]
     );
     let cell_tau = |rate: f64| rate * 1e6 / (p * p) as f64 * 0.2;
-    // the rates of way k (1: spatial order, 3: fused) at L = 400 and 2400
-    let tau = |k: usize| {
-        let pick = |r: &(usize, f64, f64, f64)| [r.1, r.2, r.3][k - 1];
-        (cell_tau(pick(&at[0])), cell_tau(pick(&at[1])))
-    };
     let reference = 7.5e6 / (51.0 * 51.0) * 2e-3 * 2.0; // two cores, as generous to it as can be
-    for (k, label) in [(1, "banded scatter (the presets)"), (3, "fused scatter")] {
-        let (t400, t2400) = tau(k);
+    for (k, label) in [(0, "banded scatter (the presets)"), (2, "fused scatter")] {
+        let (t400, t2400) = (cell_tau(at[0][k]), cell_tau(at[1][k]));
         println!(
             "  cell-tau per wall second at dt = 0.2, {label}: L = 400 {t400:.0}, L = 2400 {t2400:.0}; reference code (dt = 2e-3, margin 25, 2 cores) {reference:.1}: ratio {:.0}x at L = 2400",
             t2400 / reference

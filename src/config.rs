@@ -1102,12 +1102,10 @@ pub fn validate(c: &Config, origin: &str) -> Result<()> {
         // the support threshold's 0 is a setting (the whole patch), and so is the fused scatter's
         // 0 (off); every other key needs > 0
         let zero_ok = matches!(st.param, StudyParam::Support | StudyParam::Fused);
-        if st.param == StudyParam::Fused {
-            for &x in &st.values {
+        for &x in &st.values {
+            if st.param == StudyParam::Fused {
                 v.check(x == 0.0 || x == 1.0, &format!("studies.{name}.values"), "0 (banded) or 1 (fused)", x)?;
             }
-        }
-        for &x in &st.values {
             v.check(
                 x.is_finite() && (x > 0.0 || (zero_ok && x == 0.0)) && (!integral || x.fract() == 0.0),
                 &format!("studies.{name}.values"),

@@ -270,6 +270,7 @@ pub struct Simulation {
 
 /// The six global sums S1, S2, S4, T, Qxx, Qxy (pass 1 scatters them; a fused step accumulates
 /// the next step's in a second set).
+#[derive(Clone)]
 struct Sums {
     s1: Vec<f32>,
     s2: Vec<f32>,
@@ -294,10 +295,29 @@ impl Sums {
             self.qxy.as_mut_ptr(),
         ])
     }
-    fn for_each(&mut self, mut f: impl FnMut(&mut Vec<f32>)) {
-        for v in [&mut self.s1, &mut self.s2, &mut self.s4, &mut self.t, &mut self.qxx, &mut self.qxy] {
-            f(v);
+    /// S1, S2, S4, T, Qxx, Qxy.
+    #[cfg(test)]
+    fn all(&self) -> [&Vec<f32>; 6] {
+        [&self.s1, &self.s2, &self.s4, &self.t, &self.qxx, &self.qxy]
+    }
+}
+
+/// The cells in the order of `key` (ties by index), each borrowed once.
+fn walk_by<K: Ord>(cells: &mut [Cell], key: impl Fn(&Cell) -> K) -> Vec<&mut Cell> {
+    let mut order: Vec<(K, usize)> = cells.iter().enumerate().map(|(i, c)| (key(c), i)).collect();
+    order.sort_unstable();
+    let mut slots: Vec<Option<&mut Cell>> = cells.iter_mut().map(Some).collect();
+    order.iter().map(|&(_, i)| slots[i].take().expect("each cell once")).collect()
+}
+
+/// Call `f(i, cell)` for the cells of a piece of a walk in order, asking the cache for the next
+/// cell's patch while one is worked on (a hint: no value depends on it).
+fn walk_piece(piece: &mut [&mut Cell], mut f: impl FnMut(usize, &mut Cell)) {
+    for i in 0..piece.len() {
+        if let Some(next) = piece.get(i + 1) {
+            prefetch(&next.phi);
         }
+        f(i, &mut *piece[i]);
     }
 }
 
@@ -311,33 +331,25 @@ impl Sums {
 fn fused_pass(cells: &mut [Cell], next: &mut Sums, p: usize, l: usize, update: &(impl Fn(&mut Cell) + Sync)) {
     // a patch row's segments each fit in a row of the box, and every sum holds the box
     assert!(p <= l, "a patch of side {p} does not fit in a box of side {l}");
-    let mut n = 0;
-    next.for_each(|v| n += usize::from(v.len() == l * l));
-    assert_eq!(n, 6, "the next sums must hold L^2 nodes each");
+    // the six sums are made together, at one length
+    assert_eq!(next.s1.len(), l * l, "the next sums must hold L^2 nodes each");
     let out = next.ptr();
     let (starts, of) = tiling(l, p);
     let nt = starts.len() - 1;
     let tile_id = |c: &Cell| {
         let (ti, tj) = (of[c.oy] as usize, of[c.ox] as usize);
-        (((ti % 2) * 2 + tj % 2) * nt * nt + ti * nt + tj) as u32
+        ((ti % 2) * 2 + tj % 2) * nt * nt + ti * nt + tj
     };
-    let mut order: Vec<(u32, u32, u32, u32)> =
-        cells.iter().enumerate().map(|(i, c)| (tile_id(c), c.oy as u32, c.ox as u32, i as u32)).collect();
-    order.sort_unstable();
-    let mut slots: Vec<Option<&mut Cell>> = cells.iter_mut().map(Some).collect();
-    let mut walk: Vec<&mut Cell> =
-        order.iter().map(|&(_, _, _, i)| slots[i as usize].take().expect("each cell once")).collect();
-    // the walk cut into its tiles, in tile order (phase-major)
+    let mut walk = walk_by(cells, |c| (tile_id(c), c.oy, c.ox));
+    // the walk cut into its tiles, in tile order (phase-major), before any cell moves
     let mut pieces: Vec<(usize, &mut [&mut Cell])> = Vec::new();
     let mut rest: &mut [&mut Cell] = &mut walk;
-    let mut k = 0;
-    while k < order.len() {
-        let t = order[k].0;
-        let e = k + order[k..].iter().take_while(|o| o.0 == t).count();
-        let (a, b) = rest.split_at_mut(e - k);
-        pieces.push((t as usize, a));
+    while !rest.is_empty() {
+        let t = tile_id(rest[0]);
+        let len = rest.iter().take_while(|c| tile_id(c) == t).count();
+        let (a, b) = rest.split_at_mut(len);
+        pieces.push((t, a));
         rest = b;
-        k = e;
     }
     let mut later: Vec<Vec<u32>> = Vec::with_capacity(pieces.len());
     let mut first = 0;
@@ -348,11 +360,7 @@ fn fused_pass(cells: &mut [Cell], next: &mut Sums, p: usize, l: usize, update: &
             .map(|(t, piece)| {
                 let (ti, tj) = ((*t % (nt * nt)) / nt, *t % nt);
                 let mut moved = Vec::new();
-                for i in 0..piece.len() {
-                    if let Some(next) = piece.get(i + 1) {
-                        prefetch(&next.phi);
-                    }
-                    let c = &mut *piece[i];
+                walk_piece(piece, |i, c| {
                     update(c);
                     let inside = within_tile(c.oy, starts[ti], starts[ti + 1], nt, l)
                         && within_tile(c.ox, starts[tj], starts[tj + 1], nt, l);
@@ -363,7 +371,7 @@ fn fused_pass(cells: &mut [Cell], next: &mut Sums, p: usize, l: usize, update: &
                     } else {
                         moved.push(i as u32);
                     }
-                }
+                });
                 moved
             })
             .collect();
@@ -736,32 +744,16 @@ impl Simulation {
             let next = self.next.get_or_insert_with(|| Sums::zeros(l * l));
             fused_pass(&mut self.cells, next, p, l, &update);
             std::mem::swap(&mut self.fields.sums, next);
-            self.sums_valid = true;
         } else if self.spatial_order {
             // cells by (band of the patch origin's row, column, index): rayon hands each thread
-            // contiguous runs of this order, i.e. neighbouring patches
-            let mut order: Vec<(u32, u32, u32)> =
-                self.cells.iter().enumerate().map(|(i, c)| ((c.oy / BAND) as u32, c.ox as u32, i as u32)).collect();
-            order.sort_unstable();
-            let mut slots: Vec<Option<&mut Cell>> = self.cells.iter_mut().map(Some).collect();
-            let mut walk: Vec<&mut Cell> =
-                order.iter().map(|&(_, _, i)| slots[i as usize].take().expect("each cell once")).collect();
-            // pieces of neighbouring cells: a thread walks its piece in order and asks for the
-            // next cell's patch while it updates one (a hint: no value depends on it)
-            walk.par_chunks_mut(WALK_PIECE).for_each(|piece| {
-                for i in 0..piece.len() {
-                    if let Some(next) = piece.get(i + 1) {
-                        prefetch(&next.phi);
-                    }
-                    update(&mut piece[i]);
-                }
-            });
+            // contiguous pieces of this order, i.e. neighbouring patches
+            let mut walk = walk_by(&mut self.cells, |c| (c.oy / BAND, c.ox));
+            walk.par_chunks_mut(WALK_PIECE).for_each(|piece| walk_piece(piece, |_, c| update(c)));
         } else {
             self.cells.par_iter_mut().for_each(update);
         }
-        if !self.fused {
-            self.sums_valid = false;
-        }
+        // a fused step keeps the sums of the cells it leaves; a banded one none
+        self.sums_valid = self.fused;
         let t3 = std::time::Instant::now();
         self.node_updates += updated;
         self.step += 1;
@@ -1170,8 +1162,8 @@ fn measure(c: &mut Cell, ms: &mut MeasureScratch, p: usize, l: usize) {
     let t = &mut ms.t;
     let sup = c.support;
     let whole = sup == Rect::full(p);
-    // padded coordinates of the rows and columns summed
-    // the patch is copied (a smaller support: zeros around it), then `rows` x `cols` summed
+    // the patch is copied (a smaller support: zeros around it), then the support and its ring
+    // summed, `rows` x `cols` in padded coordinates
     let (rows, cols) = if whole {
         (1..p + 1, 1..p + 1)
     } else {
@@ -1339,35 +1331,31 @@ mod tests {
             }
         };
         fused_pass(&mut s.cells, &mut next, p, l, &update);
-        s.scatter();
-        let f = &s.fields;
-        for (name, a, b) in [
-            ("S1", &next.s1, &f.sums.s1),
-            ("S2", &next.s2, &f.sums.s2),
-            ("S4", &next.s4, &f.sums.s4),
-            ("T", &next.t, &f.sums.t),
-            ("Qxx", &next.qxx, &f.sums.qxx),
-            ("Qxy", &next.qxy, &f.sums.qxy),
-        ] {
-            let scale = b.iter().fold(0f32, |m, x| m.max(x.abs()));
-            let worst = a.iter().zip(b).fold(0f32, |m, (x, y)| m.max((x - y).abs()));
-            // a node sums at most a few cells' f32 terms in another order: a few ulps of the scale
-            assert!(scale > 0.0 && worst <= 1e-6 * scale, "{name}: differs by {worst} (scale {scale})");
-        }
+        let worst = against_scattered(&next, &mut s);
+        // a node sums at most a few cells' f32 terms in another order: a few ulps of the scale
+        assert!(worst.iter().all(|&d| d <= 1e-6), "S1, S2, S4, T, Qxx, Qxy differ by {worst:?} of their scale");
     }
 
-    /// The six sums of `s` as they are, then the largest difference of each from a banded scatter
-    /// of the current cells, relative to its largest value.
-    fn kept_against_scattered(s: &mut Simulation) -> [f32; 6] {
-        let f = &s.fields;
-        let kept = [&f.sums.s1, &f.sums.s2, &f.sums.s4, &f.sums.t, &f.sums.qxx, &f.sums.qxy].map(|v| v.clone());
+    /// The largest difference of each of the six sums `a` from a banded scatter of the cells of
+    /// `s`, relative to the scattered sum's largest value (NaN where that is 0: no sum to compare).
+    fn against_scattered(a: &Sums, s: &mut Simulation) -> [f32; 6] {
         s.scatter();
-        let f = &s.fields;
-        let now = [&f.sums.s1, &f.sums.s2, &f.sums.s4, &f.sums.t, &f.sums.qxx, &f.sums.qxy];
+        let now = s.fields.sums.all();
         std::array::from_fn(|k| {
             let scale = now[k].iter().fold(0f32, |m, x| m.max(x.abs()));
-            kept[k].iter().zip(now[k]).fold(0f32, |m, (x, y)| m.max((x - y).abs())) / scale
+            let worst = a.all()[k].iter().zip(now[k]).fold(0f32, |m, (x, y)| m.max((x - y).abs()));
+            if scale > 0.0 {
+                worst / scale
+            } else {
+                f32::NAN
+            }
         })
+    }
+
+    /// The kept sums of `s`, against a banded scatter of its cells ([`against_scattered`]).
+    fn kept_against_scattered(s: &mut Simulation) -> [f32; 6] {
+        let kept = s.fields.sums.clone();
+        against_scattered(&kept, s)
     }
 
     #[test]
