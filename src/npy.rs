@@ -76,35 +76,79 @@ pub fn write_array<D: ndarray::Dimension>(path: &Path, a: ndarray::ArrayView<f64
     write_f64(path, a.shape(), a.as_slice().expect("standard layout is contiguous"))
 }
 
-/// A little-endian f32 .npy file written as its data comes: the header for the final `shape`
-/// first, then the values in row-major order; [`StreamF32::finish`] checks that exactly the
-/// shape's count arrived. The bytes equal [`encode_f32`] of the whole array.
-pub struct StreamF32 {
+/// A number type a .npy stream holds: its dtype and its little-endian bytes.
+pub trait Element: Copy {
+    const DESCR: &'static str;
+    const SIZE: usize;
+    fn put_le(self, out: &mut [u8]);
+}
+
+impl Element for f32 {
+    const DESCR: &'static str = "<f4";
+    const SIZE: usize = 4;
+    fn put_le(self, out: &mut [u8]) {
+        out.copy_from_slice(&self.to_le_bytes());
+    }
+}
+
+impl Element for f64 {
+    const DESCR: &'static str = "<f8";
+    const SIZE: usize = 8;
+    fn put_le(self, out: &mut [u8]) {
+        out.copy_from_slice(&self.to_le_bytes());
+    }
+}
+
+/// A little-endian .npy file written as its data comes: the header for the final `shape` first,
+/// then the values in row-major order; [`Stream::finish`] checks that exactly the shape's count
+/// arrived. The bytes equal [`encode_f32`] / [`encode_f64`] of the whole array. It holds its
+/// 1 MiB buffer ([`STREAM_BUFFER`]) and nothing else.
+pub struct Stream<T: Element> {
     path: std::path::PathBuf,
     out: std::io::BufWriter<std::fs::File>,
     remaining: usize,
+    _values: std::marker::PhantomData<T>,
 }
 
-impl StreamF32 {
-    pub fn create(path: &Path, shape: &[usize]) -> Result<StreamF32> {
+/// The write buffer of each [`Stream`], bytes.
+pub const STREAM_BUFFER: usize = 1 << 20;
+
+/// A stream of field snapshots.
+pub type StreamF32 = Stream<f32>;
+/// A stream of per-cell series.
+pub type StreamF64 = Stream<f64>;
+
+impl<T: Element> Stream<T> {
+    pub fn create(path: &Path, shape: &[usize]) -> Result<Stream<T>> {
         use std::io::Write;
         let file = std::fs::File::create(path).with_context(|| format!("creating {}", path.display()))?;
-        let mut out = std::io::BufWriter::with_capacity(1 << 20, file);
-        out.write_all(&header("<f4", shape)).with_context(|| format!("writing {}", path.display()))?;
-        Ok(StreamF32 { path: path.to_path_buf(), out, remaining: shape.iter().product() })
+        let mut out = std::io::BufWriter::with_capacity(STREAM_BUFFER, file);
+        out.write_all(&header(T::DESCR, shape)).with_context(|| format!("writing {}", path.display()))?;
+        Ok(Stream {
+            path: path.to_path_buf(),
+            out,
+            remaining: shape.iter().product(),
+            _values: std::marker::PhantomData,
+        })
     }
 
-    pub fn append(&mut self, data: &[f32]) -> Result<()> {
+    pub fn append(&mut self, data: &[T]) -> Result<()> {
         use std::io::Write;
         if data.len() > self.remaining {
             anyhow::bail!("{}: {} more values than its shape holds", self.path.display(), data.len() - self.remaining);
         }
         self.remaining -= data.len();
-        let mut bytes = Vec::with_capacity(4 * data.len());
-        for v in data {
-            bytes.extend_from_slice(&v.to_le_bytes());
+        // encoded through a small buffer on the stack (no copy of `data` on the heap)
+        let mut bytes = [0u8; 8192];
+        for chunk in data.chunks(bytes.len() / T::SIZE) {
+            for (v, b) in chunk.iter().zip(bytes.chunks_exact_mut(T::SIZE)) {
+                v.put_le(b);
+            }
+            self.out
+                .write_all(&bytes[..chunk.len() * T::SIZE])
+                .with_context(|| format!("writing {}", self.path.display()))?;
         }
-        self.out.write_all(&bytes).with_context(|| format!("writing {}", self.path.display()))
+        Ok(())
     }
 
     pub fn finish(mut self) -> Result<()> {
@@ -248,6 +292,29 @@ fn c_order(f: &[f64], shape: &[usize]) -> Vec<f64> {
 #[cfg(test)]
 mod tests {
     use super::*;
+    #[test]
+    fn a_stream_writes_the_bytes_of_the_whole_array_and_counts_its_values() {
+        let dir = tempfile::tempdir().unwrap();
+        // 3 x 1500 values in pieces of 1500 (more than one stack buffer) and a tail of 7
+        let v: Vec<f64> = (0..4507).map(|i| (i as f64).sin() * 1e3).collect();
+        let path = dir.path().join("s.npy");
+        let mut s = StreamF64::create(&path, &[v.len()]).unwrap();
+        for piece in v.chunks(1500) {
+            s.append(piece).unwrap();
+        }
+        s.finish().unwrap();
+        assert_eq!(std::fs::read(&path).unwrap(), encode_f64(&[v.len()], &v));
+        let f: Vec<f32> = v.iter().map(|x| *x as f32).collect();
+        let mut s = StreamF32::create(&path, &[2, 2]).unwrap();
+        s.append(&f[..4]).unwrap();
+        assert!(s.append(&f[..1]).unwrap_err().to_string().contains("1 more values than its shape holds"));
+        s.finish().unwrap();
+        assert_eq!(std::fs::read(&path).unwrap(), encode_f32(&[2, 2], &f[..4]));
+        let mut s = StreamF64::create(&path, &[3]).unwrap();
+        s.append(&v[..2]).unwrap();
+        assert!(s.finish().unwrap_err().to_string().contains("1 values short of its shape"));
+    }
+
     #[test]
     fn roundtrip_and_truncation() {
         let b = encode_f64(&[2, 3], &[1.0, 2.0, 3.0, 4.0, 5.0, -6.5]);

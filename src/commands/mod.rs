@@ -614,14 +614,10 @@ pub fn simulate(a: &SimulateArgs) -> Result<i32> {
     spec.numerics.cells = cells;
     let threads = a.threads.unwrap_or_else(|| std::thread::available_parallelism().map(|x| x.get()).unwrap_or(1));
     let mem = crate::model::run::memory_estimate(&spec, threads).unwrap_or(u64::MAX);
-    let frames = (spec.numerics.t_end / spec.numerics.sample_every).floor() as u64 + 2;
-    let fields = if spec.numerics.field_every > 0.0 {
-        (spec.numerics.t_end / spec.numerics.field_every).floor() as u64 + 2
-    } else {
-        1
-    };
-    let out_bytes =
-        frames * cells as u64 * 9 * 8 + fields * 3 * (spec.numerics.box_size * spec.numerics.box_size * 4) as u64;
+    let (frames, snaps) = crate::model::run::recorded_counts(&spec);
+    let series = crate::model::run::SERIES.len() as u64;
+    let out_bytes = frames as u64 * (cells as u64 * series + 1) * 8
+        + snaps as u64 * (3 * (spec.numerics.box_size * spec.numerics.box_size * 4) + 8) as u64;
     eprintln!(
         "simulate: L = {}, N = {cells}, dt = {}, relax {} + run {}; memory about {:.1} MiB, trajectory about {:.1} MiB",
         spec.numerics.box_size,

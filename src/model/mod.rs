@@ -1171,11 +1171,7 @@ fn measure(c: &mut Cell, ms: &mut MeasureScratch, p: usize, l: usize) {
         (sup.r0.max(1)..(sup.r1 + 2).min(p + 1), sup.q0.max(1)..(sup.q1 + 2).min(p + 1))
     };
     let (copy_r, copy_q) = if whole { (1..p + 1, 1..p + 1) } else { (sup.r0 + 1..sup.r1 + 1, sup.q0 + 1..sup.q1 + 1) };
-    for r in copy_r {
-        for q in copy_q.clone() {
-            t[q * w + r] = c.phi[r * w + q];
-        }
-    }
+    transpose(&c.phi, t, w, copy_r, copy_q);
     let (mut lo, mut hi) = if whole { (f32::INFINITY, f32::NEG_INFINITY) } else { (0.0f32, 0.0f32) };
     if p >= LANES {
         let mut r0 = rows.start;
@@ -1213,6 +1209,57 @@ fn measure(c: &mut Cell, ms: &mut MeasureScratch, p: usize, l: usize) {
     let lf = l as f64;
     c.cx = (c.ox as f64 + lx).rem_euclid(lf);
     c.cy = (c.oy as f64 + ly).rem_euclid(lf);
+}
+
+/// `t[q w + r] = src[r w + q]` for `r` in `rows`, `q` in `cols` (both within `0 .. w`): a copy,
+/// so no bit changes. Blocks of 4 x 4 go through SSE registers (four loads, eight shuffles,
+/// four stores); the remaining rows and columns node by node.
+#[inline]
+fn transpose(src: &[f32], t: &mut [f32], w: usize, rows: std::ops::Range<usize>, cols: std::ops::Range<usize>) {
+    assert!(rows.end <= w && cols.end <= w && src.len() >= w * w && t.len() >= w * w);
+    let (r4, q4) = (rows.start + (rows.len() / 4) * 4, cols.start + (cols.len() / 4) * 4);
+    #[cfg(target_arch = "x86_64")]
+    {
+        use std::arch::x86_64::{
+            _mm_loadu_ps, _mm_movehl_ps, _mm_movelh_ps, _mm_storeu_ps, _mm_unpackhi_ps, _mm_unpacklo_ps,
+        };
+        let (s, d) = (src.as_ptr(), t.as_mut_ptr());
+        for r in (rows.start..r4).step_by(4) {
+            for q in (cols.start..q4).step_by(4) {
+                // SAFETY: r + 3 < w and q + 3 < w (asserted ranges), so every address lies in the
+                // w x w arrays; SSE is part of x86-64
+                unsafe {
+                    let a = _mm_loadu_ps(s.add(r * w + q));
+                    let b = _mm_loadu_ps(s.add((r + 1) * w + q));
+                    let c = _mm_loadu_ps(s.add((r + 2) * w + q));
+                    let e = _mm_loadu_ps(s.add((r + 3) * w + q));
+                    let (ab_lo, ab_hi) = (_mm_unpacklo_ps(a, b), _mm_unpackhi_ps(a, b));
+                    let (ce_lo, ce_hi) = (_mm_unpacklo_ps(c, e), _mm_unpackhi_ps(c, e));
+                    _mm_storeu_ps(d.add(q * w + r), _mm_movelh_ps(ab_lo, ce_lo));
+                    _mm_storeu_ps(d.add((q + 1) * w + r), _mm_movehl_ps(ce_lo, ab_lo));
+                    _mm_storeu_ps(d.add((q + 2) * w + r), _mm_movelh_ps(ab_hi, ce_hi));
+                    _mm_storeu_ps(d.add((q + 3) * w + r), _mm_movehl_ps(ce_hi, ab_hi));
+                }
+            }
+        }
+    }
+    #[cfg(not(target_arch = "x86_64"))]
+    for r in rows.start..r4 {
+        for q in cols.start..q4 {
+            t[q * w + r] = src[r * w + q];
+        }
+    }
+    // the columns right of the blocks, then the rows below them
+    for r in rows.start..r4 {
+        for q in q4..cols.end {
+            t[q * w + r] = src[r * w + q];
+        }
+    }
+    for r in r4..rows.end {
+        for q in cols.clone() {
+            t[q * w + r] = src[r * w + q];
+        }
+    }
 }
 
 /// The f32 sums of the patch rows `r0 ..` (one row per lane) over the transposed patch `t`:
@@ -1380,6 +1427,22 @@ mod tests {
         }
         assert_eq!(checked, 10);
         assert!(s.node_updates < (12 * n * (2 * margin + 1).pow(2)) as u64, "the support should have shrunk");
+    }
+
+    #[test]
+    fn the_block_transpose_is_the_nodewise_one() {
+        let w = 31;
+        let src: Vec<f32> = (0..w * w).map(|i| i as f32 * 0.5 - 7.0).collect();
+        for (rows, cols) in [(1..30, 1..30), (0..31, 0..31), (3..10, 5..22), (2..5, 1..30), (4..4, 2..9)] {
+            let (mut t, mut e) = (vec![-1.0f32; w * w], vec![-1.0f32; w * w]);
+            transpose(&src, &mut t, w, rows.clone(), cols.clone());
+            for r in rows.clone() {
+                for q in cols.clone() {
+                    e[q * w + r] = src[r * w + q];
+                }
+            }
+            assert_eq!(t, e, "rows {rows:?}, cols {cols:?}");
+        }
     }
 
     #[test]

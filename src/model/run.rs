@@ -1,8 +1,9 @@
 //! A whole run: cells placed by `numerics.init`, passive relaxation (zeta = 0) for `relax`, then the active run
 //! for `t_end`, sampling cell observables every `sample_every` and pressure fields every
-//! `field_every` (and always at the last frame). Pure computation: no I/O. The field snapshots
-//! are handed to a [`FieldSink`] as they are recorded ([`run_into`]: the stages stream them to
-//! disk, so a big box holds one snapshot, not all of them), or held in the trajectory ([`run`]).
+//! `field_every` (and always at the last frame). Pure computation: no I/O. Each frame's per-cell
+//! series and each field snapshot are handed to a [`Sink`] as they are recorded ([`run_into`]:
+//! the stages stream them to disk, so a big box holds one frame and one snapshot, not all of
+//! them), or held in the trajectory ([`run`]).
 
 use super::observe::disk_means;
 use super::{init, Physics, Simulation, Unstable};
@@ -62,7 +63,8 @@ fn is_false(x: &bool) -> bool {
     !*x
 }
 
-/// Per-frame cell observables, each `frames x cells` row-major.
+/// Per-frame cell observables, each `frames x cells` row-major (a run into a [`Sink`] keeps only
+/// the last frame of them: `cells` values each; the times are all kept).
 #[derive(Debug, Clone, Default)]
 pub struct Trajectory {
     pub cells: usize,
@@ -92,25 +94,51 @@ pub struct Trajectory {
     pub node_updates: u64,
 }
 
+/// The names of the per-cell series, in the order of [`Trajectory::series`] and of
+/// [`Sink::frame`] (each is written as `NAME.npy`).
+pub const SERIES: [&str; 10] = ["x", "y", "vx", "vy", "area", "sxx", "sxy", "p_osm", "p_int", "p_trace"];
+
 impl Trajectory {
     pub fn frames(&self) -> usize {
         self.time.len()
     }
+
+    /// The per-cell series, in [`SERIES`] order.
+    pub fn series(&self) -> [&[f64]; 10] {
+        [
+            &self.x,
+            &self.y,
+            &self.vx,
+            &self.vy,
+            &self.area,
+            &self.sxx,
+            &self.sxy,
+            &self.p_osm,
+            &self.p_int,
+            &self.p_trace,
+        ]
+    }
+
+    /// The last recorded frame of a per-cell series (`cells` values; held or streamed).
+    pub fn last<'a>(&self, series: &'a [f64]) -> &'a [f64] {
+        &series[series.len() - self.cells..]
+    }
 }
 
-/// Where a run's field snapshots go as they are recorded.
-pub trait FieldSink {
+/// Where a run's frames go as they are recorded.
+pub trait Sink {
+    /// One frame of the per-cell series, in [`SERIES`] order, `cells` values each.
+    fn frame(&mut self, series: [&[f64]; 10]);
     /// One snapshot: P_osm, P_int and the owner field (cell index, -1 for none), each L x L
     /// row-major.
-    fn put(&mut self, osm: &[f32], int: &[f32], owner: &[f32]);
+    fn field(&mut self, osm: &[f32], int: &[f32], owner: &[f32]);
 }
 
-/// Bytes a run with streamed snapshots ([`run_into`], what every stage and command runs) holds
-/// at its peak: the simulation (cells, global fields, per-thread scratch), the per-cell series
-/// it keeps until they are written (10 f64 arrays per frame, reserved at their final size), the
-/// fields a recorded frame computes on the way (three pressures, the owner field and its
-/// best-phi work array: 5 L x L arrays) and the larger of the encoded bytes of one series (at
-/// the end) and, while running, one encoded field with the three files' 1 MiB buffers.
+/// Bytes a streamed run ([`run_into`], what every stage and command runs) holds at its peak:
+/// the simulation (cells, global fields, per-thread scratch), the last frame of the per-cell
+/// series (10 f64 per cell), the fields a recorded frame computes on the way (three pressures,
+/// the owner field and its best-phi work array: 5 L x L arrays) and the 13 files' write buffers
+/// ([`crate::npy::STREAM_BUFFER`] each). Nothing grows with the run's length but its times.
 /// Checked arithmetic: None when it does not fit in 64 bits.
 pub fn memory_estimate(spec: &RunSpec, threads: usize) -> Option<u64> {
     let n = &spec.numerics;
@@ -122,13 +150,18 @@ pub fn memory_estimate(spec: &RunSpec, threads: usize) -> Option<u64> {
     let n_fields = if n.fused { 14u64 } else { 8 };
     let fields = n_fields.checked_mul(l.checked_mul(l)?.checked_mul(4)?)?;
     let scratch = (threads as u64).checked_mul(3 * p * p * 4)?;
-    let frames = recorded_counts(spec).0 as u64;
-    let traj = frames.checked_mul(n.cells as u64)?.checked_mul(10 * 8)?;
-    let one_field = l.checked_mul(l)?.checked_mul(4)?;
-    let transient = 5u64.checked_mul(one_field)?;
-    let series = frames.checked_mul(n.cells as u64)?.checked_mul(8)?;
-    let encode = series.max(one_field + (3 << 20));
-    cells.checked_add(fields)?.checked_add(scratch)?.checked_add(traj)?.checked_add(transient)?.checked_add(encode)
+    let (frames, snaps) = recorded_counts(spec);
+    let last_frame = (n.cells as u64).checked_mul(10 * 8)?;
+    let times = 8 * (frames + snaps) as u64;
+    let transient = 5u64.checked_mul(l.checked_mul(l)?.checked_mul(4)?)?;
+    let buffers = 13 * crate::npy::STREAM_BUFFER as u64;
+    cells
+        .checked_add(fields)?
+        .checked_add(scratch)?
+        .checked_add(last_frame)?
+        .checked_add(times)?
+        .checked_add(transient)?
+        .checked_add(buffers)
 }
 
 /// Frames and field snapshots a run of `spec` records, known before it starts.
@@ -157,26 +190,23 @@ fn n_steps(t: f64, dt: f64) -> u64 {
     (t / dt).round() as u64
 }
 
-/// Run a simulation, holding its field snapshots in the trajectory. `progress(done, total)` is
-/// called now and then.
+/// Run a simulation, holding its per-cell series and field snapshots in the trajectory.
+/// `progress(done, total)` is called now and then.
 pub fn run(spec: &RunSpec, progress: impl FnMut(u64, u64)) -> Result<Trajectory, Unstable> {
     run_with(spec, progress, None)
 }
 
-/// Run a simulation, handing each field snapshot to `sink` as it is recorded (the trajectory's
-/// `field_osm`, `field_int` and `field_owner` stay empty; `field_time` has the snapshots' times).
-pub fn run_into(
-    spec: &RunSpec,
-    progress: impl FnMut(u64, u64),
-    sink: &mut dyn FieldSink,
-) -> Result<Trajectory, Unstable> {
+/// Run a simulation, handing each frame and each field snapshot to `sink` as it is recorded
+/// (the trajectory keeps the last frame of its series, and `field_osm`, `field_int` and
+/// `field_owner` stay empty; `time` and `field_time` have every frame's time).
+pub fn run_into(spec: &RunSpec, progress: impl FnMut(u64, u64), sink: &mut dyn Sink) -> Result<Trajectory, Unstable> {
     run_with(spec, progress, Some(sink))
 }
 
 fn run_with(
     spec: &RunSpec,
     mut progress: impl FnMut(u64, u64),
-    mut sink: Option<&mut dyn FieldSink>,
+    mut sink: Option<&mut dyn Sink>,
 ) -> Result<Trajectory, Unstable> {
     let phys = spec.model;
     let cells = init::placed_cells(
@@ -212,11 +242,9 @@ fn run_with(
     let ll = spec.numerics.box_size * spec.numerics.box_size;
     let mut tr = Trajectory { cells: nc, ..Default::default() };
     tr.time.reserve_exact(frames);
-    for v in [&mut tr.x, &mut tr.y, &mut tr.vx, &mut tr.vy, &mut tr.area, &mut tr.sxx, &mut tr.sxy] {
-        v.reserve_exact(frames * nc);
-    }
-    for v in [&mut tr.p_osm, &mut tr.p_int, &mut tr.p_trace] {
-        v.reserve_exact(frames * nc);
+    let held = if sink.is_none() { frames } else { 1 };
+    for v in tr.series_mut() {
+        v.reserve_exact(held * nc);
     }
     tr.field_time.reserve_exact(snaps);
     if sink.is_none() {
@@ -243,11 +271,32 @@ fn run_with(
     Ok(tr)
 }
 
-fn record(sim: &mut Simulation, tr: &mut Trajectory, with_field: bool, sink: &mut Option<&mut dyn FieldSink>) {
+impl Trajectory {
+    fn series_mut(&mut self) -> [&mut Vec<f64>; 10] {
+        [
+            &mut self.x,
+            &mut self.y,
+            &mut self.vx,
+            &mut self.vy,
+            &mut self.area,
+            &mut self.sxx,
+            &mut self.sxy,
+            &mut self.p_osm,
+            &mut self.p_int,
+            &mut self.p_trace,
+        ]
+    }
+}
+
+fn record(sim: &mut Simulation, tr: &mut Trajectory, with_field: bool, sink: &mut Option<&mut dyn Sink>) {
     if tr.time.last() == Some(&sim.time) {
         return;
     }
     tr.time.push(sim.time);
+    if sink.is_some() {
+        // streamed: the series hold this frame only
+        tr.series_mut().into_iter().for_each(Vec::clear);
+    }
     let centres: Vec<(f64, f64)> = sim.cells.iter().map(|c| (c.cx, c.cy)).collect();
     for c in &sim.cells {
         tr.x.push(c.cx);
@@ -265,10 +314,13 @@ fn record(sim: &mut Simulation, tr: &mut Trajectory, with_field: bool, sink: &mu
     tr.p_osm.extend(disk_means(&osm, sim.l, &centres, r).0);
     tr.p_int.extend(disk_means(&int, sim.l, &centres, r).0);
     tr.p_trace.extend(disk_means(&trace, sim.l, &centres, r).0);
+    if let Some(sink) = sink.as_mut() {
+        sink.frame(tr.series());
+    }
     if with_field {
         tr.field_time.push(sim.time);
         match sink.as_mut() {
-            Some(sink) => sink.put(&osm, &int, &sim.owner_field()),
+            Some(sink) => sink.field(&osm, &int, &sim.owner_field()),
             None => {
                 tr.field_osm.extend_from_slice(&osm);
                 tr.field_int.extend_from_slice(&int);

@@ -14,7 +14,7 @@
 //!   `mean_speed` (last frame). Wall time is not in the cache entry (it would break bitwise
 //!   reproducibility); the standalone command adds it to its `summary.json`.
 
-use crate::model::run::{RunSpec, Trajectory};
+use crate::model::run::{RunSpec, Trajectory, SERIES};
 use crate::npy;
 use crate::pipeline::{RunCtx, Stage};
 use anyhow::{bail, Context, Result};
@@ -50,10 +50,9 @@ pub struct RunSummary {
 
 pub fn summarize(spec: &RunSpec, tr: &Trajectory) -> RunSummary {
     let n = tr.cells;
-    let f = tr.frames() - 1;
     let a0 = spec.model.a0();
-    let mean_area_ratio = tr.area[f * n..(f + 1) * n].iter().sum::<f64>() / n as f64 / a0;
-    let mean_speed = (0..n).map(|i| tr.vx[f * n + i].hypot(tr.vy[f * n + i])).sum::<f64>() / n as f64;
+    let mean_area_ratio = tr.last(&tr.area).iter().sum::<f64>() / n as f64 / a0;
+    let mean_speed = tr.last(&tr.vx).iter().zip(tr.last(&tr.vy)).map(|(a, b)| a.hypot(*b)).sum::<f64>() / n as f64;
     RunSummary {
         spec: spec.clone(),
         cells: n,
@@ -94,8 +93,8 @@ pub fn check_memory(spec: &RunSpec, ignore: bool) -> Result<()> {
     let gib = |b: u64| b as f64 / (1u64 << 30) as f64;
     match available_memory() {
         Some(have) if need > have && !ignore => anyhow::bail!(
-            "simulation L = {}, N = {}, t_end = {} needs about {:.2} GiB (fields, cells and the trajectory held \
-             until it is written) but this machine has {:.2} GiB available; refusing to start (set \
+            "simulation L = {}, N = {}, t_end = {} needs about {:.2} GiB (cells, fields, one frame and one snapshot \
+             on their way to disk) but this machine has {:.2} GiB available; refusing to start (set \
              EPISCALE_IGNORE_MEMORY=1, or --ignore-memory for `episcale simulate`, to try anyway)",
             n.box_size,
             n.cells,
@@ -117,77 +116,86 @@ pub fn write_trajectory(dir: &Path, spec: &RunSpec, tr: &Trajectory) -> Result<(
     Ok(())
 }
 
-/// The per-cell series and the snapshot times (everything but the snapshots themselves).
+/// The per-cell series (held: every frame) and the times.
 fn write_series(dir: &Path, tr: &Trajectory) -> Result<()> {
-    let (f, n) = (tr.frames(), tr.cells);
-    npy::write_f64(&dir.join("time.npy"), &[f], &tr.time)?;
-    for (name, v) in [
-        ("x", &tr.x),
-        ("y", &tr.y),
-        ("vx", &tr.vx),
-        ("vy", &tr.vy),
-        ("area", &tr.area),
-        ("sxx", &tr.sxx),
-        ("sxy", &tr.sxy),
-        ("p_osm", &tr.p_osm),
-        ("p_int", &tr.p_int),
-        ("p_trace", &tr.p_trace),
-    ] {
-        npy::write_f64(&dir.join(format!("{name}.npy")), &[f, n], v)?;
+    for (name, v) in SERIES.iter().zip(tr.series()) {
+        npy::write_f64(&dir.join(format!("{name}.npy")), &[tr.frames(), tr.cells], v)?;
     }
-    npy::write_f64(&dir.join("field_time.npy"), &[tr.field_time.len()], &tr.field_time)?;
-    Ok(())
+    write_times(dir, tr)
 }
 
-/// The three snapshot files of a run, streamed: each snapshot is written as it is recorded
-/// (header for K x L x L first; K is known before the run), so a run holds one snapshot, not
-/// K. The bytes equal [`write_trajectory`]'s. A write error is kept and reported by `finish`.
-struct SnapshotFiles {
-    files: Vec<npy::StreamF32>,
+/// `time.npy` and `field_time.npy`.
+fn write_times(dir: &Path, tr: &Trajectory) -> Result<()> {
+    npy::write_f64(&dir.join("time.npy"), &[tr.frames()], &tr.time)?;
+    npy::write_f64(&dir.join("field_time.npy"), &[tr.field_time.len()], &tr.field_time)
+}
+
+/// A run's series and snapshot files, streamed: each frame and snapshot is written as it is
+/// recorded (the header for F x N or K x L x L first; F and K are known before the run), so a
+/// run holds one frame and one snapshot, not all of them. The bytes equal
+/// [`write_trajectory`]'s. A write error is kept and reported after the run.
+struct Streams {
+    series: Vec<npy::StreamF64>,
+    fields: Vec<npy::StreamF32>,
     error: Option<anyhow::Error>,
 }
 
-impl crate::model::run::FieldSink for SnapshotFiles {
-    fn put(&mut self, osm: &[f32], int: &[f32], owner: &[f32]) {
+impl Streams {
+    fn keep(&mut self, r: Result<()>) {
+        if let (Err(e), None) = (r, &self.error) {
+            self.error = Some(e);
+        }
+    }
+}
+
+impl crate::model::run::Sink for Streams {
+    fn frame(&mut self, series: [&[f64]; 10]) {
         if self.error.is_none() {
-            for (f, data) in self.files.iter_mut().zip([osm, int, owner]) {
-                if let Err(e) = f.append(data) {
-                    self.error = Some(e);
-                    return;
-                }
-            }
+            let r = self.series.iter_mut().zip(series).try_for_each(|(f, data)| f.append(data));
+            self.keep(r);
+        }
+    }
+
+    fn field(&mut self, osm: &[f32], int: &[f32], owner: &[f32]) {
+        if self.error.is_none() {
+            let r = self.fields.iter_mut().zip([osm, int, owner]).try_for_each(|(f, data)| f.append(data));
+            self.keep(r);
         }
     }
 }
 
 const SNAPSHOT_FILES: [&str; 3] = ["field_osm.npy", "field_int.npy", "field_owner.npy"];
 
-/// Run `spec` and write its trajectory into `dir`, streaming the field snapshots; an unstable
-/// run leaves no file behind and is returned as the inner error.
+/// Run `spec` and write its trajectory into `dir`, streaming the series and the field
+/// snapshots; an unstable run leaves no file behind and is returned as the inner error.
 pub fn simulate_into(
     dir: &Path,
     spec: &RunSpec,
     progress: impl FnMut(u64, u64),
 ) -> Result<std::result::Result<Trajectory, crate::model::Unstable>> {
     let l = spec.numerics.box_size;
-    let (_, snaps) = crate::model::run::recorded_counts(spec);
-    let files =
+    let (frames, snaps) = crate::model::run::recorded_counts(spec);
+    let series_files: Vec<String> = SERIES.iter().map(|n| format!("{n}.npy")).collect();
+    let series = series_files
+        .iter()
+        .map(|f| npy::StreamF64::create(&dir.join(f), &[frames, spec.numerics.cells]))
+        .collect::<Result<_>>()?;
+    let fields =
         SNAPSHOT_FILES.iter().map(|f| npy::StreamF32::create(&dir.join(f), &[snaps, l, l])).collect::<Result<_>>()?;
-    let mut sink = SnapshotFiles { files, error: None };
+    let mut sink = Streams { series, fields, error: None };
     match crate::model::run::run_into(spec, progress, &mut sink) {
         Ok(tr) => {
             if let Some(e) = sink.error {
                 return Err(e);
             }
-            for f in sink.files {
-                f.finish()?;
-            }
-            write_series(dir, &tr)?;
+            sink.series.into_iter().try_for_each(npy::Stream::finish)?;
+            sink.fields.into_iter().try_for_each(npy::Stream::finish)?;
+            write_times(dir, &tr)?;
             Ok(Ok(tr))
         }
         Err(u) => {
             drop(sink);
-            for f in SNAPSHOT_FILES {
+            for f in series_files.iter().map(String::as_str).chain(SNAPSHOT_FILES) {
                 std::fs::remove_file(dir.join(f)).with_context(|| format!("removing {f} of an unstable run"))?;
             }
             Ok(Err(u))

@@ -419,15 +419,22 @@ fn the_simulators_bits_are_pinned() {
 }
 
 #[test]
-fn streamed_snapshots_equal_the_held_ones_byte_for_byte_and_an_unstable_run_leaves_none() {
-    // the stages stream each field snapshot to disk as it is recorded (a big box holds one
-    // snapshot, not all); the files must be the bytes of writing the held arrays at the end
+fn streamed_series_and_snapshots_equal_the_held_ones_byte_for_byte_and_an_unstable_run_leaves_none() {
+    // the stages stream each frame's series and each field snapshot to disk as they are
+    // recorded (a big box holds one of each, not all); the files must be the bytes of writing
+    // the held arrays at the end
     let spec = small_run();
     let (held, streamed) = (tempfile::tempdir().unwrap(), tempfile::tempdir().unwrap());
     let tr = run(&spec, |_, _| {}).unwrap();
     episcale::stages::simulate::write_trajectory(held.path(), &spec, &tr).unwrap();
     let tr2 = episcale::stages::simulate::simulate_into(streamed.path(), &spec, |_, _| {}).unwrap().unwrap();
     assert!(tr2.field_osm.is_empty() && tr2.field_time == tr.field_time && tr2.field_time.len() >= 3);
+    // the series too: the streamed run holds their last frame only, and it is the held one's
+    assert!(tr2.time == tr.time && tr.frames() >= 3);
+    for (a, b) in tr.series().into_iter().zip(tr2.series()) {
+        assert_eq!(b.len(), tr.cells);
+        assert_eq!(tr.last(a), b);
+    }
     let names = |d: &std::path::Path| {
         let mut v: Vec<_> = std::fs::read_dir(d).unwrap().map(|e| e.unwrap().file_name()).collect();
         v.sort();
