@@ -310,14 +310,16 @@ fn the_fused_scatter_is_bitwise_the_same_for_any_thread_count_and_agrees_with_th
     let ph = Physics::paper();
     let (l, n, margin) = (160, 110, 12);
     let cells = episcale::model::init::random_cells(&ph, l, n, margin, 4.0, 9);
-    let go = |fused: bool, threads: usize| {
+    let go_with = |fused: bool, threads: usize, kernels: episcale::model::Kernels| {
         let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
         let mut sim = episcale::model::Simulation::new(ph, l, margin, 0.2, cells.clone());
         sim.fused = fused;
+        sim.set_kernels(kernels);
         pool.install(|| (0..40).for_each(|_| sim.step_with(ph.zeta).unwrap()));
         let p = sim.interaction_pressure();
         (sim.cells, p)
     };
+    let go = |fused: bool, threads: usize| go_with(fused, threads, episcale::model::Kernels::best());
     let state = |c: &[episcale::model::Cell]| {
         c.iter().map(|c| (c.ox, c.oy, c.phi.clone(), c.vx.to_bits(), c.area.to_bits())).collect::<Vec<_>>()
     };
@@ -326,6 +328,11 @@ fn the_fused_scatter_is_bitwise_the_same_for_any_thread_count_and_agrees_with_th
     let (f3, p3) = go(true, 3);
     assert!(state(&f1) == state(&f2) && state(&f1) == state(&f3), "the fused run depends on the thread count");
     assert!(p1 == p2 && p1 == p3);
+    // and for any block kernels (the pinned-bits test covers the banded scatter)
+    for k in episcale::model::Kernels::available() {
+        let (fk, pk) = go_with(true, 2, k);
+        assert!(state(&fk) == state(&f2) && pk == p2, "the fused run depends on the kernels ({k:?})");
+    }
     let (b, _) = go(false, 2);
     assert!(state(&b) != state(&f2), "the fused run should round differently");
     let worst = b.iter().zip(&f2).fold(0f64, |m, (x, y)| {
@@ -373,11 +380,12 @@ fn a_trajectory_is_reserved_at_its_final_size() {
 
 /// The bits of a short active run (random start, patches crossing the seam and re-centring),
 /// hashed: every state array of every cell after 40 steps.
-fn state_hash(margin: usize, support: f32) -> String {
+fn state_hash(margin: usize, support: f32, kernels: episcale::model::Kernels) -> String {
     let ph = Physics::paper();
     let (l, n) = (96, 40);
     let mut sim = episcale::model::Simulation::new(ph, l, margin, 0.2, random_cells(&ph, l, n, margin, 4.0, 5));
     sim.support = support;
+    sim.set_kernels(kernels);
     for _ in 0..40 {
         sim.step_with(ph.zeta).unwrap();
     }
@@ -409,12 +417,17 @@ fn the_simulators_bits_are_pinned() {
         (18, 0.0, "b919880eea9a31a915f7b1d35640d6f6934ed43215e299f1a29e3fbb42d6caae"),
         (18, 1e-2, "d934a68d3de7b3bac7a69293347edc0d5351f98a2a8148218599e7570875f337"),
     ];
-    for (margin, support, pinned) in PINNED {
-        assert_eq!(
-            state_hash(margin, support),
-            pinned,
-            "the simulator's bits changed at margin {margin}, support {support}: bump the simulate stage's version"
-        );
+    // every block kernel this CPU has (SSE2 and AVX) must give them
+    let kernels = episcale::model::Kernels::available();
+    assert_eq!(kernels[0], episcale::model::Kernels::Portable);
+    for k in kernels {
+        for (margin, support, pinned) in PINNED {
+            assert_eq!(
+                state_hash(margin, support, k),
+                pinned,
+                "the simulator's bits changed at margin {margin}, support {support} with the {k:?} kernels: bump the simulate stage's version"
+            );
+        }
     }
 }
 

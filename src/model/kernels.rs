@@ -1,0 +1,327 @@
+// The kernels that run in blocks of 8 nodes (`W8`): included twice by mod.rs, in `portable`
+// (W8 = F8) and `avx` (W8 = Y8). Every function is inlined into its caller, so that the AVX
+// copies compile inside their `#[target_feature]` entry points.
+
+/// Add a cell's patch (its support) to the sums behind `out`.
+///
+/// # Safety
+/// No other thread may access the nodes under the patch while it runs.
+#[inline(always)]
+pub(super) unsafe fn scatter_cell(c: &Cell, out: SumsPtr, p: usize, l: usize) {
+    let w = p + 2;
+    let (sxx, sxy) = (c.sxx as f32, c.sxy as f32);
+    let sup = c.support;
+    let segs = clip(segments(c.ox, p, l), sup.q0, sup.q1);
+    for r in sup.r0..sup.r1 {
+        let gr = (c.oy + r) % l;
+        let row = (r + 1) * w + 1;
+        for &(c0, g0, len) in &segs {
+            if len == 0 {
+                continue;
+            }
+            let g = gr * l + g0;
+            // SAFETY: g + len <= L^2, the length of every sum; the caller excludes other access
+            let sl = |k: usize| unsafe { std::slice::from_raw_parts_mut(out.0[k].add(g), len) };
+            add_row(&c.phi, row + c0, w, [sl(0), sl(1), sl(2), sl(3), sl(4), sl(5)], sxx, sxy);
+        }
+    }
+}
+
+/// Pass 1 for one band: zero it, then add every listed cell's rows in list (cell) order.
+#[inline(always)]
+pub(super) fn scatter_band(band: Band, list: &[u32], cells: &[Cell], p: usize, l: usize) {
+    let Band { row0, s1, s2, s4, t, qxx, qxy } = band;
+    let w = p + 2;
+    s1.fill(0.0);
+    s2.fill(0.0);
+    s4.fill(0.0);
+    t.fill(0.0);
+    qxx.fill(0.0);
+    qxy.fill(0.0);
+    let rows = s1.len() / l;
+    // the global row of patch row r of cell c, if it lies in this band
+    let in_band = |c: &Cell, r: usize| {
+        let gr = (c.oy + r) % l;
+        (row0..row0 + rows).contains(&gr).then_some(gr)
+    };
+    // the padded patch rows of a cell that this band reads (its rows and the stencil's neighbours)
+    let span = |c: &Cell| {
+        let first = (0..p).find(|&r| in_band(c, r).is_some()).unwrap_or(0);
+        let last = (0..p).rev().find(|&r| in_band(c, r).is_some()).unwrap_or(0);
+        first * w..(last + 3) * w
+    };
+    for (i, &n) in list.iter().enumerate() {
+        let c = &cells[n as usize];
+        // patches live far apart in memory (cells are in index order): fetch the rows of the
+        // one SCATTER_AHEAD on while this one is added
+        if let Some(&next) = list.get(i + SCATTER_AHEAD) {
+            let nc = &cells[next as usize];
+            prefetch(&nc.phi[span(nc)]);
+        }
+        let (sxx, sxy) = (c.sxx as f32, c.sxy as f32);
+        // outside the support phi is exactly 0 and adds exactly 0 to every sum: skip it
+        let sup = c.support;
+        let segs = clip(segments(c.ox, p, l), sup.q0, sup.q1);
+        for r in sup.r0..sup.r1 {
+            let Some(gr) = in_band(c, r) else { continue };
+            let base = (gr - row0) * l;
+            let row = (r + 1) * w + 1;
+            for &(c0, g0, len) in &segs {
+                if len == 0 {
+                    continue;
+                }
+                let g = base + g0;
+                add_row(
+                    &c.phi,
+                    row + c0,
+                    w,
+                    [
+                        &mut s1[g..g + len],
+                        &mut s2[g..g + len],
+                        &mut s4[g..g + len],
+                        &mut t[g..g + len],
+                        &mut qxx[g..g + len],
+                        &mut qxy[g..g + len],
+                    ],
+                    sxx,
+                    sxy,
+                );
+            }
+        }
+    }
+}
+
+/// Add one patch row segment (padded index `i0 ..`, `len` = the slices' length) to the global
+/// sums S1, S2, S4, T, Qxx, Qxy under it.
+#[inline(always)]
+fn add_row(phi: &[f32], i0: usize, w: usize, out: [&mut [f32]; 6], sxx: f32, sxy: f32) {
+    let [s1r, s2r, s4r, tr, qxr, qyr] = out;
+    let len = s1r.len();
+    let ph = &phi[i0..i0 + len];
+    let left = &phi[i0 - 1..i0 - 1 + len];
+    let right = &phi[i0 + 1..i0 + 1 + len];
+    let up = &phi[i0 - w..i0 - w + len];
+    let down = &phi[i0 + w..i0 + w + len];
+    blocks!(len, |k: T| {
+        let x = T::load(ph, k);
+        let x2 = x * x;
+        let lap = T::load(left, k) + T::load(right, k) + T::load(up, k) + T::load(down, k) - T::splat(4.0) * x;
+        (T::load(s1r, k) + x).store(s1r, k);
+        (T::load(s2r, k) + x2).store(s2r, k);
+        (T::load(s4r, k) + x2 * x2).store(s4r, k);
+        (T::load(tr, k) + x * lap).store(tr, k);
+        (T::load(qxr, k) + x * T::splat(sxx)).store(qxr, k);
+        (T::load(qyr, k) + x * T::splat(sxy)).store(qyr, k);
+    });
+}
+
+/// Pass 3 for one cell: mu_n, force and the Euler update (the caller then re-measures and
+/// re-centres the patch). With an adaptive support the force also sums the ring of nodes just
+/// outside it: phi is 0 there but its gradient is not.
+#[allow(clippy::too_many_arguments)]
+#[inline(always)]
+fn update_cell(
+    c: &mut Cell,
+    sc: &mut Scratch,
+    f: &Fields,
+    k: &Coeffs,
+    area_coef: f64,
+    xi: f64,
+    dt: f64,
+    p: usize,
+    l: usize,
+) {
+    let w = p + 2;
+    let area = area_coef as f32;
+    let sup = c.support;
+    // the nodes pass 3 evaluates: the support and, for the force, the ring around it
+    let ev = if sup == Rect::full(p) {
+        sup
+    } else {
+        Rect {
+            r0: sup.r0.saturating_sub(1),
+            r1: (sup.r1 + 1).min(p),
+            q0: sup.q0.saturating_sub(1),
+            q1: (sup.q1 + 1).min(p),
+        }
+    };
+    let segs = clip(segments(c.ox, p, l), ev.q0, ev.q1);
+    // whether the rows lie in one piece of the box (the patch does not cross the seam there)
+    let one_segment = segs.iter().any(|&(c0, _, len)| c0 == ev.q0 && len == ev.q1 - ev.q0);
+    let (mut fx, mut fy) = (0.0f64, 0.0f64);
+    // the global rows under a patch are 29 nodes at a stride of L: too short for the hardware
+    // prefetcher, so ask for the rows PREFETCH ahead (a hint: no value depends on it)
+    for r in ev.r0..(ev.r0 + PREFETCH).min(ev.r1) {
+        prefetch_rows(f, (c.oy + r) % l, &segs, l);
+    }
+    for r in ev.r0..ev.r1 {
+        let gr = (c.oy + r) % l;
+        if r + PREFETCH < ev.r1 {
+            prefetch_rows(f, (gr + PREFETCH) % l, &segs, l);
+        }
+        let row = (r + 1) * w + 1;
+        let (mut lanes_x, mut lanes_y) = ([0f32; LANES], [0f32; LANES]);
+        for &(c0, g0, len) in &segs {
+            if len == 0 {
+                continue;
+            }
+            let i0 = row + c0;
+            let g = gr * l + g0;
+            let ph = &c.phi[i0..i0 + len];
+            let left = &c.phi[i0 - 1..i0 - 1 + len];
+            let right = &c.phi[i0 + 1..i0 + 1 + len];
+            let up = &c.phi[i0 - w..i0 - w + len];
+            let down = &c.phi[i0 + w..i0 + w + len];
+            let s2 = &f.sums.s2[g..g + len];
+            let ls1 = &f.lap_s1[g..g + len];
+            let pi = &f.p_int[g..g + len];
+            let qx = &f.sums.qxx[g..g + len];
+            let qy = &f.sums.qxy[g..g + len];
+            let j0 = r * p + c0;
+            let dphi = &mut sc.dphi[j0..j0 + len];
+            let gxs = &mut sc.gx[j0..j0 + len];
+            let gys = &mut sc.gy[j0..j0 + len];
+            let inp = NodeIn { ph, left, right, up, down, s2, ls1, pi, qx, qy };
+            if one_segment {
+                // the row in one piece from ev.q0: its force goes straight into the 8 lanes
+                // lane_sum would sum it in (the same adds in the same order)
+                blocks!(len, |q: T| {
+                    let [d, gx, gy, fx, fy] = node_update::<T>(&inp, q, k, area);
+                    d.store(dphi, q);
+                    gx.store(gxs, q);
+                    gy.store(gys, q);
+                    fx.add_lanes(&mut lanes_x, q);
+                    fy.add_lanes(&mut lanes_y, q);
+                });
+            } else {
+                let fxs = &mut sc.fx[j0..j0 + len];
+                let fys = &mut sc.fy[j0..j0 + len];
+                // element-wise (no reduction in this loop): vector blocks, then single nodes
+                blocks!(len, |q: T| {
+                    let [d, gx, gy, fx, fy] = node_update::<T>(&inp, q, k, area);
+                    d.store(dphi, q);
+                    gx.store(gxs, q);
+                    gy.store(gys, q);
+                    fx.store(fxs, q);
+                    fy.store(fys, q);
+                });
+            }
+        }
+        // the row's force, summed in local column order whatever the seam split (so a shifted
+        // lattice gives bitwise the same force), in 8 fixed lanes (so it vectorises)
+        if one_segment {
+            fx += combine_lanes(lanes_x) as f64;
+            fy += combine_lanes(lanes_y) as f64;
+        } else {
+            fx += lane_sum(&sc.fx[r * p + ev.q0..r * p + ev.q1]) as f64;
+            fy += lane_sum(&sc.fy[r * p + ev.q0..r * p + ev.q1]) as f64;
+        }
+    }
+    c.vx = fx / xi;
+    c.vy = fy / xi;
+    let (vx, vy, dtf) = (c.vx as f32, c.vy as f32, dt as f32);
+    let width = sup.q1 - sup.q0;
+    for r in sup.r0..sup.r1 {
+        let row = &mut c.phi[(r + 1) * w + 1 + sup.q0..(r + 1) * w + 1 + sup.q1];
+        let j = r * p + sup.q0;
+        let (d, gx, gy) = (&sc.dphi[j..j + width], &sc.gx[j..j + width], &sc.gy[j..j + width]);
+        blocks!(width, |q: T| {
+            let s = T::splat;
+            let v = T::load(row, q) + s(dtf) * (T::load(d, q) - s(vx) * T::load(gx, q) - s(vy) * T::load(gy, q));
+            v.store(row, q);
+        });
+    }
+}
+
+/// Measure A_n, S_n, the centre of mass and the extremes of phi on the patch.
+///
+/// Each row's sums run in f32 in column order, then the rows add up in f64 in row order (the
+/// rounding every cached run has). A row's sum is a chain of dependent adds, so the lanes run
+/// over rows instead: the patch is transposed into the workspace ([`transpose`]; the rows
+/// r .. r + 8 of one column then lie side by side) and each lane adds its own row's terms in
+/// column order, exactly as a loop along the row does. Blocks of rows overlap at the end (a row computed twice gives
+/// the same sums twice); patches narrower than a block go row by row.
+///
+/// With an adaptive support smaller than the patch only the support and the ring of nodes
+/// around it (where the gradients are not zero) are summed: phi is exactly 0 everywhere else,
+/// so the skipped terms are exact zeros (and 0 is among the extremes).
+#[inline(always)]
+pub(super) fn measure(c: &mut Cell, ms: &mut MeasureScratch, p: usize, l: usize) {
+    let w = p + 2;
+    let t = &mut ms.t;
+    let sup = c.support;
+    let whole = sup == Rect::full(p);
+    // the patch is copied (a smaller support: zeros around it), then the support and its ring
+    // summed, `rows` x `cols` in padded coordinates
+    let (rows, cols) = if whole {
+        (1..p + 1, 1..p + 1)
+    } else {
+        t.fill(0.0);
+        (sup.r0.max(1)..(sup.r1 + 2).min(p + 1), sup.q0.max(1)..(sup.q1 + 2).min(p + 1))
+    };
+    let (copy_r, copy_q) = if whole { (1..p + 1, 1..p + 1) } else { (sup.r0 + 1..sup.r1 + 1, sup.q0 + 1..sup.q1 + 1) };
+    transpose(&c.phi, t, w, copy_r, copy_q);
+    let (mut lo, mut hi) = if whole { (f32::INFINITY, f32::NEG_INFINITY) } else { (0.0f32, 0.0f32) };
+    if p >= LANES {
+        let mut r0 = rows.start;
+        loop {
+            let start = r0.min(p + 1 - LANES);
+            let (a, b) = row_sums::<W8>(t, &mut ms.rows, w, cols.clone(), start);
+            (lo, hi) = (lo.min(a), hi.max(b));
+            if start + LANES >= rows.end {
+                break;
+            }
+            r0 += LANES;
+        }
+    } else {
+        for r in rows.clone() {
+            let (a, b) = row_sums::<f32>(t, &mut ms.rows, w, cols.clone(), r);
+            (lo, hi) = (lo.min(a), hi.max(b));
+        }
+    }
+    let (mut a, mut sxx, mut sxy, mut m, mut mx, mut my) = (0f64, 0f64, 0f64, 0f64, 0f64, 0f64);
+    let [ra, rsxx, rsxy, rm, rmx] = &ms.rows;
+    for r in rows.start - 1..rows.end - 1 {
+        a += ra[r] as f64;
+        sxx += rsxx[r] as f64;
+        sxy += rsxy[r] as f64;
+        m += rm[r] as f64;
+        mx += rmx[r] as f64;
+        my += rm[r] as f64 * r as f64;
+    }
+    c.area = a;
+    c.sxx = sxx;
+    c.sxy = sxy;
+    c.phi_min = lo;
+    c.phi_max = hi;
+    let (lx, ly) = if m > 0.0 { (mx / m, my / m) } else { (p as f64 / 2.0, p as f64 / 2.0) };
+    let lf = l as f64;
+    c.cx = (c.ox as f64 + lx).rem_euclid(lf);
+    c.cy = (c.oy as f64 + ly).rem_euclid(lf);
+}
+
+
+/// Pass 3 for one cell: the update, the truncation to an adaptive support (`threshold` > 0),
+/// the measurement and the re-centring.
+#[allow(clippy::too_many_arguments)]
+#[inline(always)]
+pub(super) fn cell_step(
+    c: &mut Cell,
+    sc: &mut Scratch,
+    f: &Fields,
+    k: &Coeffs,
+    area_coef: f64,
+    xi: f64,
+    dt: f64,
+    p: usize,
+    l: usize,
+    threshold: f32,
+) {
+    update_cell(c, sc, f, k, area_coef, xi, dt, p, l);
+    // the truncation first, so that A_n, S_n and the centre are the field's as kept
+    if threshold > 0.0 {
+        adapt_support(c, threshold, p);
+    }
+    measure(c, &mut sc.measure, p, l);
+    recentre(c, p, l);
+}
