@@ -13,7 +13,7 @@
 mod common;
 
 use episcale::model::init::random_cells;
-use episcale::model::{Physics, Simulation};
+use episcale::model::{Kernels, Physics, Simulation};
 use rayon::prelude::*;
 
 /// Where a step's time goes over `steps` steps: the share of each pass.
@@ -44,6 +44,7 @@ struct Way {
     label: &'static str,
     spatial: bool,
     fused: bool,
+    kernels: Kernels,
 }
 
 /// Rates (M cell-node updates/s) of `steps` steps, `reps` times alternating the ways, so that
@@ -63,6 +64,7 @@ fn rates(
         for (k, way) in ways.iter().enumerate() {
             sim.spatial_order = way.spatial;
             sim.fused = way.fused;
+            sim.set_kernels(way.kernels);
             // untimed: a switch to the fused scatter starts with one banded scatter
             pool.install(|| sim.step_with(ph.zeta).unwrap());
             let t0 = std::time::Instant::now();
@@ -76,6 +78,7 @@ fn rates(
     }
     sim.spatial_order = true;
     sim.fused = false;
+    sim.set_kernels(Kernels::best());
     r.into_iter().map(|v| spread(&v)).collect()
 }
 
@@ -131,12 +134,16 @@ fn locality() {
     let margin = 14;
     let p = 2 * margin + 1;
     let pool = common::pool(2);
+    let best = Kernels::best();
     let ways = [
-        Way { label: "spatial order", spatial: true, fused: false },
-        Way { label: "index order", spatial: false, fused: false },
-        Way { label: "fused scatter", spatial: true, fused: true },
+        Way { label: "spatial order", spatial: true, fused: false, kernels: best },
+        Way { label: "index order", spatial: false, fused: false, kernels: best },
+        Way { label: "fused scatter", spatial: true, fused: true, kernels: best },
+        Way { label: "spatial, SSE2", spatial: true, fused: false, kernels: Kernels::Portable },
     ];
-    println!("\nlocality, 2 threads, margin {margin}: M cell-node updates/s, median [min, max] of 5 alternating reps");
+    println!(
+        "\nlocality, 2 threads, margin {margin}, {best:?} kernels (and spatial order with the SSE2 ones): M cell-node updates/s, median [min, max] of 5 alternating reps"
+    );
     let mut at = Vec::new();
     for (l, steps) in [(400usize, 40usize), (2400, 6)] {
         let n = (1.4 * (l * l) as f64 / ph.a0()).round() as usize;
@@ -154,11 +161,12 @@ fn locality() {
         }
         println!("      {:<14} {:>6.1} [{:.1}, {:.1}]", "bare stencil", bound.0, bound.1, bound.2);
         println!(
-            "      spatial / index order {:.2}, spatial / bare stencil {:.2}, fused / spatial {:.2}, fused / bare stencil {:.2}",
+            "      spatial / index order {:.2}, spatial / bare stencil {:.2}, fused / spatial {:.2}, fused / bare stencil {:.2}, {best:?} / SSE2 kernels {:.2}",
             r[0].0 / r[1].0,
             r[0].0 / bound.0,
             r[2].0 / r[0].0,
-            r[2].0 / bound.0
+            r[2].0 / bound.0,
+            r[0].0 / r[3].0
         );
         at.push([r[0].0, r[1].0, r[2].0]);
         println!("      profile (spatial order): {}", profile(&mut sim, steps, &pool));
@@ -255,7 +263,7 @@ fn main() {
                     sim.step_with(0.0).unwrap();
                 }
             });
-            let spatial = Way { label: "spatial order", spatial: true, fused: false };
+            let spatial = Way { label: "spatial order", spatial: true, fused: false, kernels: Kernels::best() };
             let upd = rates(&mut sim, &[spatial], steps, 5, &pool)[0].0 * 1e6;
             let bound = stencil_rate(&sim, steps, 5, &pool).0 * 1e6;
             println!("{l:>5} {n:>6} {threads:>7} {:>14.1} {:>16.1} {:>8.2}", upd / 1e6, bound / 1e6, upd / bound);

@@ -1,6 +1,7 @@
 // The kernels that run in blocks of 8 nodes (`W8`): included twice by mod.rs, in `portable`
-// (W8 = F8) and `avx` (W8 = Y8). Every function is inlined into its caller, so that the AVX
-// copies compile inside their `#[target_feature]` entry points.
+// (W8 = F8) and `avx` (W8 = Y8). Every function here, and every one it calls that uses `W8`,
+// is `#[inline(always)]`, so that the AVX copies compile inside their `#[target_feature]` entry
+// points.
 
 /// Add a cell's patch (its support) to the sums behind `out`.
 ///
@@ -239,8 +240,8 @@ fn update_cell(
 /// rounding every cached run has). A row's sum is a chain of dependent adds, so the lanes run
 /// over rows instead: the patch is transposed into the workspace ([`transpose`]; the rows
 /// r .. r + 8 of one column then lie side by side) and each lane adds its own row's terms in
-/// column order, exactly as a loop along the row does. Blocks of rows overlap at the end (a row computed twice gives
-/// the same sums twice); patches narrower than a block go row by row.
+/// column order, exactly as a loop along the row does. Blocks of rows overlap at the end (a row
+/// computed twice gives the same sums twice); patches narrower than a block go row by row.
 ///
 /// With an adaptive support smaller than the patch only the support and the ring of nodes
 /// around it (where the gradients are not zero) are summed: phi is exactly 0 everywhere else,
@@ -299,7 +300,6 @@ pub(super) fn measure(c: &mut Cell, ms: &mut MeasureScratch, p: usize, l: usize)
     c.cx = (c.ox as f64 + lx).rem_euclid(lf);
     c.cy = (c.oy as f64 + ly).rem_euclid(lf);
 }
-
 
 /// Pass 3 for one cell: the update, the truncation to an adaptive support (`threshold` > 0),
 /// the measurement and the re-centring.

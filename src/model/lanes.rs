@@ -24,7 +24,11 @@ pub trait Lanes: Copy + Add<Output = Self> + Sub<Output = Self> + Mul<Output = S
     fn load(s: &[f32], at: usize) -> Self;
     /// Write the nodes `at ..` of a row.
     fn store(self, s: &mut [f32], at: usize);
-    /// Lane by lane `f32::min` / `f32::max` (order-free: the extremes of a set).
+    /// Lane by lane the smaller / larger value, `o` where they tie or either is NaN (SSE's
+    /// `minps` / `maxps` rule, fully specified, so every block type gives the same bits; `f32::min`
+    /// leaves the sign of a tie of +0 and -0 open, and LLVM lowers it differently by instruction
+    /// set). Order-free on the extremes of a set without NaN; a NaN phi also makes the area NaN,
+    /// which the stability check reports.
     fn min(self, o: Self) -> Self;
     fn max(self, o: Self) -> Self;
     /// The smallest / largest lane.
@@ -50,11 +54,19 @@ impl Lanes for f32 {
     }
     #[inline(always)]
     fn min(self, o: Self) -> Self {
-        f32::min(self, o)
+        if self < o {
+            self
+        } else {
+            o
+        }
     }
     #[inline(always)]
     fn max(self, o: Self) -> Self {
-        f32::max(self, o)
+        if self > o {
+            self
+        } else {
+            o
+        }
     }
     #[inline(always)]
     fn min_lane(self) -> f32 {
@@ -123,7 +135,7 @@ impl<const N: usize> Lanes for Block<N> {
     fn min(self, o: Self) -> Self {
         let mut r = self.0;
         for i in 0..N {
-            r[i] = f32::min(self.0[i], o.0[i]);
+            r[i] = Lanes::min(self.0[i], o.0[i]);
         }
         Block(r)
     }
@@ -131,17 +143,17 @@ impl<const N: usize> Lanes for Block<N> {
     fn max(self, o: Self) -> Self {
         let mut r = self.0;
         for i in 0..N {
-            r[i] = f32::max(self.0[i], o.0[i]);
+            r[i] = Lanes::max(self.0[i], o.0[i]);
         }
         Block(r)
     }
     #[inline(always)]
     fn min_lane(self) -> f32 {
-        self.0.into_iter().fold(f32::INFINITY, f32::min)
+        self.0.into_iter().fold(f32::INFINITY, Lanes::min)
     }
     #[inline(always)]
     fn max_lane(self) -> f32 {
-        self.0.into_iter().fold(f32::NEG_INFINITY, f32::max)
+        self.0.into_iter().fold(f32::NEG_INFINITY, Lanes::max)
     }
     #[inline(always)]
     fn add_lanes(self, acc: &mut [f32; LANES], at: usize) {
@@ -156,11 +168,12 @@ impl<const N: usize> Lanes for Block<N> {
 /// A block of [`LANES`] nodes in one AVX register: the same lane-by-lane arithmetic as [`F8`]
 /// (IEEE single precision, no fused multiply-add), so the same bits, in half the instructions.
 /// Only code compiled with AVX (the `#[target_feature(enable = "avx")]` entry points of
-/// `model::avx`, where every callee is inlined) may use it, and only on a CPU that has AVX
-/// (`model::Kernels::available`).
+/// `model::avx`, into which every function that uses it is inlined) may use it, and only on a
+/// CPU that has AVX (`model::Kernels::available`): a crate-private invariant, which is why the
+/// type is not public (its safe methods run AVX instructions).
 #[cfg(target_arch = "x86_64")]
 #[derive(Clone, Copy)]
-pub struct Y8(std::arch::x86_64::__m256);
+pub(crate) struct Y8(std::arch::x86_64::__m256);
 
 #[cfg(target_arch = "x86_64")]
 mod y8 {
@@ -224,36 +237,27 @@ mod y8 {
             assert!(at + LANES <= s.len(), "a block lies inside its row");
             unsafe { _mm256_storeu_ps(s.as_mut_ptr().add(at), self.0) }
         }
-        /// `f32::min` lane by lane, NaN rule included: `minps` gives its second operand `o`
-        /// where either is NaN, and `self` is put back where `o` is the NaN.
+        /// `vminps`: the rule of [`Lanes::min`] (`o` where they tie or either is NaN).
         #[inline(always)]
         fn min(self, o: Self) -> Self {
-            unsafe {
-                let m = _mm256_min_ps(self.0, o.0);
-                let o_nan = _mm256_cmp_ps::<_CMP_UNORD_Q>(o.0, o.0);
-                Y8(_mm256_blendv_ps(m, self.0, o_nan))
-            }
+            Y8(unsafe { _mm256_min_ps(self.0, o.0) })
         }
         #[inline(always)]
         fn max(self, o: Self) -> Self {
-            unsafe {
-                let m = _mm256_max_ps(self.0, o.0);
-                let o_nan = _mm256_cmp_ps::<_CMP_UNORD_Q>(o.0, o.0);
-                Y8(_mm256_blendv_ps(m, self.0, o_nan))
-            }
+            Y8(unsafe { _mm256_max_ps(self.0, o.0) })
         }
         #[inline(always)]
         fn min_lane(self) -> f32 {
-            self.lanes().into_iter().fold(f32::INFINITY, f32::min)
+            self.lanes().into_iter().fold(f32::INFINITY, Lanes::min)
         }
         #[inline(always)]
         fn max_lane(self) -> f32 {
-            self.lanes().into_iter().fold(f32::NEG_INFINITY, f32::max)
+            self.lanes().into_iter().fold(f32::NEG_INFINITY, Lanes::max)
         }
         #[inline(always)]
         fn add_lanes(self, acc: &mut [f32; LANES], at: usize) {
             // a whole block starts on a multiple of 8 within its row (see `blocks!`)
-            debug_assert_eq!(at % LANES, 0);
+            assert_eq!(at % LANES, 0, "an 8-node block starts on a multiple of 8");
             (Y8::load(acc, 0) + self).store(acc, 0);
         }
     }
@@ -345,6 +349,7 @@ mod tests {
             let mut p = v.clone();
             let mut q = w.clone();
             (p[1], q[2], p[3], q[3]) = (f32::NAN, f32::NAN, f32::NAN, f32::NAN);
+            (p[4], q[4], p[5], q[5], p[6], q[6]) = (0.0, -0.0, -0.0, 0.0, -0.0, -0.0);
             for (f8, y8) in [
                 (F8::load(&p, 0).min(F8::load(&q, 0)), Y8::load(&p, 0).min(Y8::load(&q, 0))),
                 (F8::load(&p, 0).max(F8::load(&q, 0)), Y8::load(&p, 0).max(Y8::load(&q, 0))),
@@ -352,7 +357,7 @@ mod tests {
                 let mut out = vec![0f32; LANES];
                 y8.store(&mut out, 0);
                 for i in 0..LANES {
-                    assert!(f8.0[i].to_bits() == out[i].to_bits() || (f8.0[i].is_nan() && out[i].is_nan()), "lane {i}");
+                    assert_eq!(f8.0[i].to_bits(), out[i].to_bits(), "lane {i}");
                 }
             }
             assert_eq!(Y8::load(&v, 0).min_lane(), F8::load(&v, 0).min_lane());

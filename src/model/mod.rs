@@ -487,7 +487,8 @@ mod portable {
 }
 
 /// The block kernels with `W8` = [`lanes::Y8`], behind `#[target_feature(enable = "avx")]`
-/// entry points (their callees are all inlined, so they compile with AVX too).
+/// entry points (every function that uses `W8` is `#[inline(always)]`, so it compiles with AVX
+/// inside them; the others, which see no `W8`, may stay calls).
 #[cfg(target_arch = "x86_64")]
 mod avx {
     use super::lanes::Y8 as W8;

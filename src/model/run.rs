@@ -119,6 +119,21 @@ impl Trajectory {
         ]
     }
 
+    fn series_mut(&mut self) -> [&mut Vec<f64>; 10] {
+        [
+            &mut self.x,
+            &mut self.y,
+            &mut self.vx,
+            &mut self.vy,
+            &mut self.area,
+            &mut self.sxx,
+            &mut self.sxy,
+            &mut self.p_osm,
+            &mut self.p_int,
+            &mut self.p_trace,
+        ]
+    }
+
     /// The last recorded frame of a per-cell series (`cells` values; held or streamed).
     pub fn last<'a>(&self, series: &'a [f64]) -> &'a [f64] {
         &series[series.len() - self.cells..]
@@ -149,7 +164,8 @@ pub fn memory_estimate(spec: &RunSpec, threads: usize) -> Option<u64> {
     // the eight global fields, and the fused scatter's six next sums
     let n_fields = if n.fused { 14u64 } else { 8 };
     let fields = n_fields.checked_mul(l.checked_mul(l)?.checked_mul(4)?)?;
-    let scratch = (threads as u64).checked_mul(3 * p * p * 4)?;
+    // pass 3's workspace: five p^2 arrays, the transposed padded patch and five row sums
+    let scratch = (threads as u64).checked_mul((5 * p * p + w * w + 5 * p) * 4)?;
     let (frames, snaps) = recorded_counts(spec);
     let last_frame = (n.cells as u64).checked_mul(10 * 8)?;
     let times = 8 * (frames + snaps) as u64;
@@ -271,27 +287,9 @@ fn run_with(
     Ok(tr)
 }
 
-impl Trajectory {
-    fn series_mut(&mut self) -> [&mut Vec<f64>; 10] {
-        [
-            &mut self.x,
-            &mut self.y,
-            &mut self.vx,
-            &mut self.vy,
-            &mut self.area,
-            &mut self.sxx,
-            &mut self.sxy,
-            &mut self.p_osm,
-            &mut self.p_int,
-            &mut self.p_trace,
-        ]
-    }
-}
-
 fn record(sim: &mut Simulation, tr: &mut Trajectory, with_field: bool, sink: &mut Option<&mut dyn Sink>) {
-    if tr.time.last() == Some(&sim.time) {
-        return;
-    }
+    // one record a step (`recorded` counts the frames so, and the streams' headers hold that count)
+    assert!(tr.time.last() != Some(&sim.time), "a frame recorded twice at t = {}", sim.time);
     tr.time.push(sim.time);
     if sink.is_some() {
         // streamed: the series hold this frame only

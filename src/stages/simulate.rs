@@ -106,8 +106,16 @@ pub fn check_memory(spec: &RunSpec, ignore: bool) -> Result<()> {
     }
 }
 
-/// Write a trajectory's arrays into `dir`.
+/// Write a held trajectory's arrays ([`crate::model::run::run`]) into `dir`.
 pub fn write_trajectory(dir: &Path, spec: &RunSpec, tr: &Trajectory) -> Result<()> {
+    if tr.x.len() != tr.frames() * tr.cells {
+        bail!(
+            "cannot write the trajectory into {}: it holds {} of its {} frames (a streamed run writes its files as it goes)",
+            dir.display(),
+            tr.x.len() / tr.cells.max(1),
+            tr.frames()
+        );
+    }
     write_series(dir, tr)?;
     let (k, l) = (tr.field_time.len(), spec.numerics.box_size);
     npy::write_f32(&dir.join("field_osm.npy"), &[k, l, l], &tr.field_osm)?;
@@ -176,29 +184,49 @@ pub fn simulate_into(
     let l = spec.numerics.box_size;
     let (frames, snaps) = crate::model::run::recorded_counts(spec);
     let series_files: Vec<String> = SERIES.iter().map(|n| format!("{n}.npy")).collect();
-    let series = series_files
-        .iter()
-        .map(|f| npy::StreamF64::create(&dir.join(f), &[frames, spec.numerics.cells]))
-        .collect::<Result<_>>()?;
-    let fields =
-        SNAPSHOT_FILES.iter().map(|f| npy::StreamF32::create(&dir.join(f), &[snaps, l, l])).collect::<Result<_>>()?;
-    let mut sink = Streams { series, fields, error: None };
-    match crate::model::run::run_into(spec, progress, &mut sink) {
-        Ok(tr) => {
+    // every file this run may have created, removed again where it fails or is unstable
+    let remove_all = || {
+        for f in series_files.iter().map(String::as_str).chain(SNAPSHOT_FILES) {
+            match std::fs::remove_file(dir.join(f)) {
+                Err(e) if e.kind() != std::io::ErrorKind::NotFound => {
+                    return Err(anyhow::Error::new(e).context(format!("removing {f} of a failed run")));
+                }
+                _ => {}
+            }
+        }
+        Ok(())
+    };
+    let run = || -> Result<std::result::Result<Trajectory, crate::model::Unstable>> {
+        let series = series_files
+            .iter()
+            .map(|f| npy::StreamF64::create(&dir.join(f), &[frames, spec.numerics.cells]))
+            .collect::<Result<_>>()?;
+        let fields = SNAPSHOT_FILES
+            .iter()
+            .map(|f| npy::StreamF32::create(&dir.join(f), &[snaps, l, l]))
+            .collect::<Result<_>>()?;
+        let mut sink = Streams { series, fields, error: None };
+        let out = crate::model::run::run_into(spec, progress, &mut sink);
+        if let Ok(tr) = out {
             if let Some(e) = sink.error {
                 return Err(e);
             }
             sink.series.into_iter().try_for_each(npy::Stream::finish)?;
             sink.fields.into_iter().try_for_each(npy::Stream::finish)?;
             write_times(dir, &tr)?;
-            Ok(Ok(tr))
+            return Ok(Ok(tr));
         }
-        Err(u) => {
-            drop(sink);
-            for f in series_files.iter().map(String::as_str).chain(SNAPSHOT_FILES) {
-                std::fs::remove_file(dir.join(f)).with_context(|| format!("removing {f} of an unstable run"))?;
-            }
+        Ok(out)
+    };
+    match run() {
+        Ok(Ok(tr)) => Ok(Ok(tr)),
+        Ok(Err(u)) => {
+            remove_all()?;
             Ok(Err(u))
+        }
+        Err(e) => {
+            remove_all()?;
+            Err(e)
         }
     }
 }
