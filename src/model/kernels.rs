@@ -119,19 +119,9 @@ fn add_row(phi: &[f32], i0: usize, w: usize, out: [&mut [f32]; 6], sxx: f32, sxy
 /// Pass 3 for one cell: mu_n, force and the Euler update (the caller then re-measures and
 /// re-centres the patch). With an adaptive support the force also sums the ring of nodes just
 /// outside it: phi is 0 there but its gradient is not.
-#[allow(clippy::too_many_arguments)]
 #[inline(always)]
-fn update_cell(
-    c: &mut Cell,
-    sc: &mut Scratch,
-    f: &Fields,
-    k: &Coeffs,
-    area_coef: f64,
-    xi: f64,
-    dt: f64,
-    p: usize,
-    l: usize,
-) {
+fn update_cell(c: &mut Cell, sc: &mut Scratch, step: &Pass3, area_coef: f64) {
+    let Pass3 { f, k, xi, dt, p, l, .. } = *step;
     let w = p + 2;
     let area = area_coef as f32;
     let sup = c.support;
@@ -301,27 +291,15 @@ pub(super) fn measure(c: &mut Cell, ms: &mut MeasureScratch, p: usize, l: usize)
     c.cy = (c.oy as f64 + ly).rem_euclid(lf);
 }
 
-/// Pass 3 for one cell: the update, the truncation to an adaptive support (`threshold` > 0),
-/// the measurement and the re-centring.
-#[allow(clippy::too_many_arguments)]
+/// Pass 3 for one cell: the update (`area_coef`: the area term's factor for this cell), the
+/// truncation to an adaptive support, the measurement and the re-centring.
 #[inline(always)]
-pub(super) fn cell_step(
-    c: &mut Cell,
-    sc: &mut Scratch,
-    f: &Fields,
-    k: &Coeffs,
-    area_coef: f64,
-    xi: f64,
-    dt: f64,
-    p: usize,
-    l: usize,
-    threshold: f32,
-) {
-    update_cell(c, sc, f, k, area_coef, xi, dt, p, l);
+pub(super) fn cell_step(c: &mut Cell, sc: &mut Scratch, step: &Pass3, area_coef: f64) {
+    update_cell(c, sc, step, area_coef);
     // the truncation first, so that A_n, S_n and the centre are the field's as kept
-    if threshold > 0.0 {
-        adapt_support(c, threshold, p);
+    if step.threshold > 0.0 {
+        adapt_support(c, step.threshold, step.p);
     }
-    measure(c, &mut sc.measure, p, l);
-    recentre(c, p, l);
+    measure(c, &mut sc.measure, step.p, step.l);
+    recentre(c, step.p, step.l);
 }

@@ -502,21 +502,9 @@ mod avx {
     ///
     /// # Safety
     /// The CPU must have AVX.
-    #[allow(clippy::too_many_arguments)]
     #[target_feature(enable = "avx")]
-    pub(super) unsafe fn cell_step(
-        c: &mut Cell,
-        sc: &mut Scratch,
-        f: &Fields,
-        k: &Coeffs,
-        area_coef: f64,
-        xi: f64,
-        dt: f64,
-        p: usize,
-        l: usize,
-        threshold: f32,
-    ) {
-        inner::cell_step(c, sc, f, k, area_coef, xi, dt, p, l, threshold)
+    pub(super) unsafe fn cell_step(c: &mut Cell, sc: &mut Scratch, step: &Pass3, area_coef: f64) {
+        inner::cell_step(c, sc, step, area_coef)
     }
 
     /// [`super::portable::scatter_band`] with AVX blocks.
@@ -750,6 +738,7 @@ impl Simulation {
         };
         let threshold = self.support;
         let kernels = self.kernels;
+        let step = Pass3 { f, k: &k, xi: ph.xi, dt, p, l, threshold };
         // the supports this step updates (before the update moves them)
         let updated: u64 = self.cells.iter().map(|c| c.support.nodes() as u64).sum();
         let update = |c: &mut Cell| {
@@ -761,10 +750,10 @@ impl Simulation {
                 let sc = sc.as_mut().unwrap();
                 let area = (4.0 * ph.mu / a0) * (1.0 - c.area / a0);
                 match kernels {
-                    Kernels::Portable => portable::cell_step(c, sc, f, &k, area, ph.xi, dt, p, l, threshold),
+                    Kernels::Portable => portable::cell_step(c, sc, &step, area),
                     // SAFETY: `Kernels::Avx` is set only where the CPU has AVX (`set_kernels`)
                     #[cfg(target_arch = "x86_64")]
-                    Kernels::Avx => unsafe { avx::cell_step(c, sc, f, &k, area, ph.xi, dt, p, l, threshold) },
+                    Kernels::Avx => unsafe { avx::cell_step(c, sc, &step, area) },
                 }
             })
         };
@@ -905,6 +894,19 @@ impl Simulation {
         let f = &self.fields;
         (&f.sums.s1, &f.sums.s2, &f.lap_s1, &f.p_int)
     }
+}
+
+/// What pass 3 needs besides the cell: the global fields, the coefficients, the friction, the
+/// step, the patch side, the box side and the support threshold (0: the whole patch).
+#[derive(Clone, Copy)]
+struct Pass3<'a> {
+    f: &'a Fields,
+    k: &'a Coeffs,
+    xi: f64,
+    dt: f64,
+    p: usize,
+    l: usize,
+    threshold: f32,
 }
 
 struct Coeffs {
