@@ -46,28 +46,20 @@ pub fn header(descr: &str, shape: &[usize]) -> Vec<u8> {
     out
 }
 
-/// Bytes of a .npy file holding f64 values.
-pub fn encode_f64(shape: &[usize], data: &[f64]) -> Vec<u8> {
+/// Bytes of a .npy file holding f64 or f32 values.
+pub fn encode<T: Element>(shape: &[usize], data: &[T]) -> Vec<u8> {
     assert_eq!(shape.iter().product::<usize>(), data.len(), "npy shape does not match data");
-    let mut out = header("<f8", shape);
-    for v in data {
-        out.extend_from_slice(&v.to_le_bytes());
-    }
-    out
-}
-
-/// Bytes of a .npy file holding f32 values.
-pub fn encode_f32(shape: &[usize], data: &[f32]) -> Vec<u8> {
-    assert_eq!(shape.iter().product::<usize>(), data.len(), "npy shape does not match data");
-    let mut out = header("<f4", shape);
-    for v in data {
-        out.extend_from_slice(&v.to_le_bytes());
+    let mut out = header(T::DESCR, shape);
+    let at = out.len();
+    out.resize(at + data.len() * T::SIZE, 0);
+    for (v, b) in data.iter().zip(out[at..].chunks_exact_mut(T::SIZE)) {
+        v.put_le(b);
     }
     out
 }
 
 pub fn write_f64(path: &Path, shape: &[usize], data: &[f64]) -> Result<()> {
-    std::fs::write(path, encode_f64(shape, data)).with_context(|| format!("writing {}", path.display()))
+    std::fs::write(path, encode(shape, data)).with_context(|| format!("writing {}", path.display()))
 }
 
 /// Write an f64 array of any shape, in row-major order whatever its memory layout.
@@ -101,7 +93,7 @@ impl Element for f64 {
 
 /// A little-endian .npy file written as its data comes: the header for the final `shape` first,
 /// then the values in row-major order; [`Stream::finish`] checks that exactly the shape's count
-/// arrived. The bytes equal [`encode_f32`] / [`encode_f64`] of the whole array. It holds its
+/// arrived. The bytes equal [`encode`] of the whole array. It holds its
 /// 1 MiB buffer ([`STREAM_BUFFER`]) and nothing else.
 pub struct Stream<T: Element> {
     path: std::path::PathBuf,
@@ -162,7 +154,7 @@ impl<T: Element> Stream<T> {
 }
 
 pub fn write_f32(path: &Path, shape: &[usize], data: &[f32]) -> Result<()> {
-    std::fs::write(path, encode_f32(shape, data)).with_context(|| format!("writing {}", path.display()))
+    std::fs::write(path, encode(shape, data)).with_context(|| format!("writing {}", path.display()))
 }
 
 /// Why a .npy file could not be read; each names the file.
@@ -303,13 +295,13 @@ mod tests {
             s.append(piece).unwrap();
         }
         s.finish().unwrap();
-        assert_eq!(std::fs::read(&path).unwrap(), encode_f64(&[v.len()], &v));
+        assert_eq!(std::fs::read(&path).unwrap(), encode(&[v.len()], &v));
         let f: Vec<f32> = v.iter().map(|x| *x as f32).collect();
         let mut s = StreamF32::create(&path, &[2, 2]).unwrap();
         s.append(&f[..4]).unwrap();
         assert!(s.append(&f[..1]).unwrap_err().to_string().contains("1 more values than its shape holds"));
         s.finish().unwrap();
-        assert_eq!(std::fs::read(&path).unwrap(), encode_f32(&[2, 2], &f[..4]));
+        assert_eq!(std::fs::read(&path).unwrap(), encode(&[2, 2], &f[..4]));
         let mut s = StreamF64::create(&path, &[3]).unwrap();
         s.append(&v[..2]).unwrap();
         assert!(s.finish().unwrap_err().to_string().contains("1 values short of its shape"));
@@ -317,7 +309,7 @@ mod tests {
 
     #[test]
     fn roundtrip_and_truncation() {
-        let b = encode_f64(&[2, 3], &[1.0, 2.0, 3.0, 4.0, 5.0, -6.5]);
+        let b = encode(&[2, 3], &[1.0, 2.0, 3.0, 4.0, 5.0, -6.5]);
         assert_eq!(b.len() % 16, 0);
         let a = decode(&b).unwrap();
         assert_eq!(a.shape, vec![2, 3]);
@@ -325,7 +317,7 @@ mod tests {
         let e = decode(&b[..b.len() - 3]).unwrap_err().to_string();
         assert!(e.contains("truncated"), "{e}");
         // the same 2 x 3 array stored column-major reads back row-major
-        let f = encode_f64(&[2, 3], &[1.0, 4.0, 2.0, 5.0, 3.0, -6.5]);
+        let f = encode(&[2, 3], &[1.0, 4.0, 2.0, 5.0, 3.0, -6.5]);
         let at = f.windows(5).position(|w| w == b"False").unwrap();
         let mut fb = f.clone();
         fb[at..at + 5].copy_from_slice(b"True ");

@@ -183,27 +183,20 @@ mod y8 {
     use std::arch::x86_64::*;
     use std::ops::{Add, Mul, Neg, Sub};
 
-    impl Add for Y8 {
-        type Output = Y8;
-        #[inline(always)]
-        fn add(self, o: Y8) -> Y8 {
-            Y8(unsafe { _mm256_add_ps(self.0, o.0) })
-        }
+    macro_rules! y8_op {
+        ($tr:ident, $f:ident, $intrinsic:ident) => {
+            impl $tr for Y8 {
+                type Output = Y8;
+                #[inline(always)]
+                fn $f(self, o: Y8) -> Y8 {
+                    Y8(unsafe { $intrinsic(self.0, o.0) })
+                }
+            }
+        };
     }
-    impl Sub for Y8 {
-        type Output = Y8;
-        #[inline(always)]
-        fn sub(self, o: Y8) -> Y8 {
-            Y8(unsafe { _mm256_sub_ps(self.0, o.0) })
-        }
-    }
-    impl Mul for Y8 {
-        type Output = Y8;
-        #[inline(always)]
-        fn mul(self, o: Y8) -> Y8 {
-            Y8(unsafe { _mm256_mul_ps(self.0, o.0) })
-        }
-    }
+    y8_op!(Add, add, _mm256_add_ps);
+    y8_op!(Sub, sub, _mm256_sub_ps);
+    y8_op!(Mul, mul, _mm256_mul_ps);
     impl Neg for Y8 {
         type Output = Y8;
         /// The sign bit flipped, as `-x` does.

@@ -628,11 +628,6 @@ impl Simulation {
         self.kernels = k;
     }
 
-    /// The block kernels the steps run.
-    pub fn kernels(&self) -> Kernels {
-        self.kernels
-    }
-
     /// Forget the sums a fused step kept (after editing `cells` by hand): the next step or
     /// observation scatters them afresh.
     pub fn invalidate_sums(&mut self) {
@@ -1064,7 +1059,11 @@ fn adapt_support(c: &mut Cell, threshold: f32, p: usize) {
 #[inline]
 fn transpose(src: &[f32], t: &mut [f32], w: usize, rows: std::ops::Range<usize>, cols: std::ops::Range<usize>) {
     assert!(rows.end <= w && cols.end <= w && src.len() >= w * w && t.len() >= w * w);
+    // the rows and columns the 4 x 4 blocks cover (none off x86-64)
+    #[cfg(target_arch = "x86_64")]
     let (r4, q4) = (rows.start + (rows.len() / 4) * 4, cols.start + (cols.len() / 4) * 4);
+    #[cfg(not(target_arch = "x86_64"))]
+    let (r4, q4) = (rows.start, cols.start);
     #[cfg(target_arch = "x86_64")]
     {
         use std::arch::x86_64::{
@@ -1090,23 +1089,16 @@ fn transpose(src: &[f32], t: &mut [f32], w: usize, rows: std::ops::Range<usize>,
             }
         }
     }
-    #[cfg(not(target_arch = "x86_64"))]
-    for r in rows.start..r4 {
-        for q in cols.start..q4 {
-            t[q * w + r] = src[r * w + q];
+    // node by node what the blocks leave: the columns right of them, then the rows below
+    let mut nodes = |rr: std::ops::Range<usize>, qq: std::ops::Range<usize>| {
+        for r in rr {
+            for q in qq.clone() {
+                t[q * w + r] = src[r * w + q];
+            }
         }
-    }
-    // the columns right of the blocks, then the rows below them
-    for r in rows.start..r4 {
-        for q in q4..cols.end {
-            t[q * w + r] = src[r * w + q];
-        }
-    }
-    for r in r4..rows.end {
-        for q in cols.clone() {
-            t[q * w + r] = src[r * w + q];
-        }
-    }
+    };
+    nodes(rows.start..r4, q4..cols.end);
+    nodes(r4..rows.end, cols);
 }
 
 /// The f32 sums of the patch rows `r0 ..` (one row per lane) over the transposed patch `t`:

@@ -148,26 +148,16 @@ struct Streams {
     error: Option<anyhow::Error>,
 }
 
-impl Streams {
-    fn keep(&mut self, r: Result<()>) {
-        if let (Err(e), None) = (r, &self.error) {
-            self.error = Some(e);
-        }
-    }
-}
-
 impl crate::model::run::Sink for Streams {
     fn frame(&mut self, series: [&[f64]; 10]) {
         if self.error.is_none() {
-            let r = self.series.iter_mut().zip(series).try_for_each(|(f, data)| f.append(data));
-            self.keep(r);
+            self.error = self.series.iter_mut().zip(series).try_for_each(|(f, data)| f.append(data)).err();
         }
     }
 
     fn field(&mut self, osm: &[f32], int: &[f32], owner: &[f32]) {
         if self.error.is_none() {
-            let r = self.fields.iter_mut().zip([osm, int, owner]).try_for_each(|(f, data)| f.append(data));
-            self.keep(r);
+            self.error = self.fields.iter_mut().zip([osm, int, owner]).try_for_each(|(f, data)| f.append(data)).err();
         }
     }
 }
