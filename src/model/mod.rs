@@ -46,9 +46,18 @@
 //! its cells in an order fixed by their positions (not by cell index, as pass 1 does): the bits
 //! are the same for any thread count, but not those of the banded scatter. It costs six more
 //! global arrays. Where no sums are kept (the first step, or after a banded one) the step scatters
-//! by bands first. At L = 2400 it is 1.13-1.18x the banded step (the patches are not read back from
-//! memory); at L = 400, where they stay in cache, it gains nothing. Below four tiles a side
-//! (L < 4 (P + 3)) a phase is one tile, run by one thread.
+//! by bands first. Each tile zeroes its share of the next sums just before it adds its cells
+//! ([`first_writes`]), so no separate pass over memory zeroes them. Session 10 measured it at
+//! 1.13-1.18x the banded step at L = 2400 (the patches are not read back from memory); since the
+//! AVX kernels and the patches' relayout (below) it is level with the banded step, and at L = 400,
+//! where everything stays in cache, it never gained. Below four tiles a side (L < 4 (P + 3)) a
+//! phase is one tile, run by one thread.
+//!
+//! Memory order: pass 3 walks the cells by the fused step's tiles (then row, column), so that
+//! the global rows a thread reads stay in its cache, and every [`RELAYOUT`] steps the patches
+//! are copied into fresh memory in that order ([`Simulation::relayout`]), so that the walk
+//! streams through memory. Neither changes a bit (no value depends on where it is stored or on
+//! the order cells are updated in); the scatter still adds each band's cells in index order.
 //!
 //! Support: by default every pass covers each cell's whole patch. With an adaptive support
 //! ([`Simulation::support`] > 0, `numerics.support`) a cell covers only the bounding rectangle
@@ -229,6 +238,10 @@ const BAND: usize = 16;
 /// at L = 2400; 1 was 7 % slower there).
 const SCATTER_AHEAD: usize = 2;
 
+/// Steps between two relayouts of the patches in walk order ([`Simulation::relayout`]; cells
+/// move a fraction of a node a step, so the walk order changes slowly).
+const RELAYOUT: u64 = 100;
+
 /// Cells per piece of pass 3's spatial walk that a thread takes at once.
 const WALK_PIECE: usize = 16;
 
@@ -244,10 +257,11 @@ pub struct Simulation {
     fields: Fields,
     /// Cells whose patch touches each band, in cell order (rebuilt every step).
     band_cells: Vec<Vec<u32>>,
-    /// Update the cells in spatial order (row band of the patch origin, then column), so that
-    /// the global rows each thread reads stay in cache as it walks its share; `false`: in cell
-    /// order (the benchmark's baseline). A cell's update reads only the global fields and its
-    /// own patch, and the scatter keeps cell order, so both give the same bits.
+    /// Update the cells in spatial order (the fused step's tile of the patch origin, then row,
+    /// column), so that the global rows each thread reads stay in cache as it walks its share,
+    /// with the patches laid out in memory in that order ([`Simulation::relayout`]); `false`: in
+    /// cell order (the benchmark's baseline). A cell's update reads only the global fields and
+    /// its own patch, and the scatter keeps cell order, so both give the same bits.
     pub spatial_order: bool,
     /// Adaptive support: 0 updates every cell's whole patch; a threshold > 0 updates only the
     /// bounding rectangle of the nodes where phi exceeds it, padded by [`SUPPORT_PAD`], and
@@ -309,12 +323,18 @@ impl Sums {
     }
 }
 
-/// The cells in the order of `key` (ties by index), each borrowed once.
-fn walk_by<K: Ord>(cells: &mut [Cell], key: impl Fn(&Cell) -> K) -> Vec<&mut Cell> {
+/// The indices of the cells in the order of `key` (ties by index).
+fn sorted_by<K: Ord>(cells: &[Cell], key: impl Fn(&Cell) -> K) -> Vec<usize> {
     let mut order: Vec<(K, usize)> = cells.iter().enumerate().map(|(i, c)| (key(c), i)).collect();
     order.sort_unstable();
+    order.into_iter().map(|(_, i)| i).collect()
+}
+
+/// The cells in the order of `key` (ties by index), each borrowed once.
+fn walk_by<K: Ord>(cells: &mut [Cell], key: impl Fn(&Cell) -> K) -> Vec<&mut Cell> {
+    let order = sorted_by(cells, key);
     let mut slots: Vec<Option<&mut Cell>> = cells.iter_mut().map(Some).collect();
-    order.iter().map(|&(_, i)| slots[i].take().expect("each cell once")).collect()
+    order.iter().map(|&i| slots[i].take().expect("each cell once")).collect()
 }
 
 /// Call `f(i, cell)` for the cells of a piece of a walk in order, asking the cache for the next
@@ -350,20 +370,32 @@ fn fused_pass(
     let out = next.ptr();
     let (starts, of) = tiling(l, p);
     let nt = starts.len() - 1;
-    let tile_id = |c: &Cell| {
-        let (ti, tj) = (of[c.oy] as usize, of[c.ox] as usize);
-        ((ti % 2) * 2 + tj % 2) * nt * nt + ti * nt + tj
-    };
+    let tile_id = |c: &Cell| tile_of(&of, nt, c);
     let mut walk = walk_by(cells, |c| (tile_id(c), c.oy, c.ox));
-    // the walk cut into its tiles, in tile order (phase-major), before any cell moves
-    let mut pieces: Vec<(usize, &mut [&mut Cell])> = Vec::new();
+    // the walk cut into its tiles (every tile, empty ones too), in tile order (phase-major),
+    // before any cell moves
+    let mut pieces: Vec<(usize, &mut [&mut Cell])> = Vec::with_capacity(4 * nt * nt);
     let mut rest: &mut [&mut Cell] = &mut walk;
-    while !rest.is_empty() {
-        let t = tile_id(rest[0]);
+    for t in 0..4 * nt * nt {
+        let (ti, tj) = ((t % (nt * nt)) / nt, t % nt);
+        if ((ti % 2) * 2 + tj % 2) * nt * nt + ti * nt + tj != t {
+            continue;
+        }
         let len = rest.iter().take_while(|c| tile_id(c) == t).count();
-        let (a, b) = rest.split_at_mut(len);
+        let (a, b) = std::mem::take(&mut rest).split_at_mut(len);
         pieces.push((t, a));
         rest = b;
+    }
+    debug_assert!(rest.is_empty());
+    // the next sums start at 0: with fewer than four tiles a side a tile may write anywhere, so
+    // all at once; else each tile zeroes its share of the box (`first_writes`) just before it
+    // adds its cells, while those rows are in cache
+    let shares = (nt >= 4).then(|| first_writes(&starts, p, l));
+    if shares.is_none() {
+        for a in out.0 {
+            // SAFETY: each sum holds L^2 nodes (asserted above), and no thread reads them yet
+            unsafe { std::slice::from_raw_parts_mut(a, l * l) }.fill(0.0);
+        }
     }
     let mut later: Vec<Vec<u32>> = Vec::with_capacity(pieces.len());
     let mut first = 0;
@@ -373,6 +405,11 @@ fn fused_pass(
             .par_iter_mut()
             .map(|(t, piece)| {
                 let (ti, tj) = ((*t % (nt * nt)) / nt, *t % nt);
+                if let Some(z) = &shares {
+                    // SAFETY: the nodes a tile zeroes lie within those it writes (`first_writes`),
+                    // which no other tile of the phase touches
+                    unsafe { zero_share(out, z[ti], z[tj], l) };
+                }
                 let mut moved = Vec::new();
                 walk_piece(piece, |i, c| {
                     update(c);
@@ -400,13 +437,58 @@ fn fused_pass(
     }
 }
 
+/// The share of an axis of the box that each fused tile zeroes, as (first node, length; the
+/// interval may wrap at L), for four or more tiles a side. Tile k writes within W_k =
+/// [start_k - TILE_SLACK, start_{k+1} + TILE_SLACK + p - 1) ([`tiling`]); the even tiles' W are
+/// disjoint, and the gap G_k an odd tile's core leaves between its even neighbours' W is
+/// [start_k + TILE_SLACK + p - 1, start_{k+1} - TILE_SLACK). A tile zeroes W on its even axes
+/// and G on its odd ones: phase 0 (even, even) W x W, phase 1 W x G, phase 2 G x W, phase 3
+/// G x G. These rectangles tile the box (W of the even tiles and G of the odd ones partition
+/// the axis), and none of them holds a node an earlier phase writes: phase 0 writes within
+/// E x E (E: the union of the even W), phase 1 within E x all, phase 2 within all x E, and a
+/// later phase's rectangle leaves E on the axis it takes G on. Nor does any tile write what
+/// another tile of its phase zeroes, as it writes only in its own W x W.
+fn first_writes(starts: &[usize], p: usize, l: usize) -> Vec<(usize, usize)> {
+    let n = starts.len() - 1;
+    debug_assert!(n >= 4 && n % 2 == 0);
+    let reach = TILE_SLACK + p - 1;
+    (0..n)
+        .map(|k| {
+            let (a, b) = (starts[k], starts[k + 1]);
+            if k % 2 == 0 {
+                ((a + l - TILE_SLACK) % l, b - a + TILE_SLACK + reach)
+            } else {
+                (a + reach, (b - TILE_SLACK).saturating_sub(a + reach))
+            }
+        })
+        .collect()
+}
+
+/// Zero the rectangle `rows` x `cols` ((first node, length), periodic) of the sums behind `out`.
+///
+/// # Safety
+/// No other thread may access those nodes while it runs.
+unsafe fn zero_share(out: SumsPtr, rows: (usize, usize), cols: (usize, usize), l: usize) {
+    let segs = [(cols.0, cols.1.min(l - cols.0)), (0, cols.1.saturating_sub(l - cols.0))];
+    for r in 0..rows.1 {
+        let y = (rows.0 + r) % l;
+        for &(x0, len) in &segs {
+            for a in out.0 {
+                // SAFETY: y < L and x0 + len <= L, so inside the L x L sum; the caller excludes
+                // other access
+                unsafe { std::slice::from_raw_parts_mut(a.add(y * l + x0), len) }.fill(0.0);
+            }
+        }
+    }
+}
+
 /// Raw pointers to the six next sums, shared by the threads of one phase of a fused step.
 #[derive(Clone, Copy)]
 struct SumsPtr([*mut f32; 6]);
 
-// SAFETY: the pointers are written through only by `scatter_cell`, where the tiles of one phase
-// of a fused step write disjoint nodes (see `tiling`) and the deferred cells are added after
-// every phase by one thread, and by the global pass, one task a row.
+// SAFETY: the pointers are written through only in `fused_pass`: by `zero_share` and
+// `scatter_cell`, where the tiles of one phase write disjoint nodes (see `tiling` and
+// `first_writes`), and for the deferred cells after every phase by one thread.
 unsafe impl Send for SumsPtr {}
 unsafe impl Sync for SumsPtr {}
 
@@ -435,6 +517,13 @@ fn tiling(l: usize, p: usize) -> (Vec<usize>, Vec<u32>) {
         of[starts[k]..starts[k + 1]].fill(k as u32);
     }
     (starts, of)
+}
+
+/// The fused step's tile of a cell's patch origin, numbered phase-major (phase = tile row
+/// parity x 2 + tile column parity), then by tile row and column; `of` and `nt` from [`tiling`].
+fn tile_of(of: &[u32], nt: usize, c: &Cell) -> usize {
+    let (ti, tj) = (of[c.oy] as usize, of[c.ox] as usize);
+    ((ti % 2) * 2 + tj % 2) * nt * nt + ti * nt + tj
 }
 
 /// Whether a patch origin `o` lies within `TILE_SLACK` of the tile `start .. end` (periodic
@@ -671,26 +760,13 @@ impl Simulation {
     }
 
     /// Pass 2: Lap S1 and P_int on every node.
-    ///
-    /// In a fused run it also zeroes the next sums (where they exist), row by row beside the rows
-    /// it computes (one pass over memory instead of two); pass 3 adds into them next.
     fn global_pass(&mut self) {
         let l = self.l;
         let ph = &self.phys;
         let (c_rep, c_adh) = ((2.0 * ph.kappa / ph.lambda) as f32, (2.0 * ph.omega * ph.lambda) as f32);
         let f = &mut self.fields;
         let (s1, s2, s4, t) = (&f.sums.s1, &f.sums.s2, &f.sums.s4, &f.sums.t);
-        let next = self.next.as_mut().filter(|_| self.fused).map(|n| {
-            assert!(n.s1.len() == l * l);
-            n.ptr()
-        });
         f.lap_s1.par_chunks_mut(l).zip(f.p_int.par_chunks_mut(l)).enumerate().for_each(|(y, (lap, pint))| {
-            if let Some(out) = next {
-                for a in out.0 {
-                    // SAFETY: row y of each L x L sum, touched by this task alone (one task a row)
-                    unsafe { std::slice::from_raw_parts_mut(a.add(y * l), l) }.fill(0.0);
-                }
-            }
             let up = ((y + l - 1) % l) * l;
             let dn = ((y + 1) % l) * l;
             let me = y * l;
@@ -718,6 +794,9 @@ impl Simulation {
         self.sums();
         let t1 = std::time::Instant::now();
         self.global_pass();
+        if self.step % RELAYOUT == 0 {
+            self.relayout();
+        }
         let t2 = std::time::Instant::now();
         let (l, p) = (self.l, self.patch());
         let ph = self.phys;
@@ -753,14 +832,17 @@ impl Simulation {
             })
         };
         if self.fused {
-            // zeroed by the global pass above (or just allocated)
+            // zeroed by the fused pass itself
             let next = self.next.get_or_insert_with(|| Sums::zeros(l * l));
             fused_pass(&mut self.cells, next, p, l, kernels, &update);
             std::mem::swap(&mut self.fields.sums, next);
         } else if self.spatial_order {
-            // cells by (band of the patch origin's row, column, index): rayon hands each thread
-            // contiguous pieces of this order, i.e. neighbouring patches
-            let mut walk = walk_by(&mut self.cells, |c| (c.oy / BAND, c.ox));
+            // cells by (tile of the patch origin, row, column, index): rayon hands each thread
+            // contiguous pieces of this order, i.e. neighbouring patches (a tile's rows of the
+            // global fields, 160 nodes wide, stay in cache; a band of rows 2400 wide would not)
+            let (starts, of) = tiling(l, p);
+            let nt = starts.len() - 1;
+            let mut walk = walk_by(&mut self.cells, |c| (tile_of(&of, nt, c), c.oy, c.ox));
             walk.par_chunks_mut(WALK_PIECE).for_each(|piece| walk_piece(piece, |_, c| update(c)));
         } else {
             self.cells.par_iter_mut().for_each(update);
@@ -774,6 +856,26 @@ impl Simulation {
         self.check_stability()?;
         let t4 = std::time::Instant::now();
         Ok([(t1 - t0).as_secs_f64(), (t2 - t1).as_secs_f64(), (t3 - t2).as_secs_f64(), (t4 - t3).as_secs_f64()])
+    }
+
+    /// Lay the cells' patches out in memory in the order pass 3 walks them (fresh allocations,
+    /// one after another, made before the old ones are freed: the system allocator then hands
+    /// them out consecutively), so that the walk streams through memory instead of jumping
+    /// across it. At L = 2400 the patches take 150 MB, far beyond the caches, and a jump costs a
+    /// miss on every line of a patch. Only where the numbers live changes, not one bit of them;
+    /// the copy costs about one step's scatter every [`RELAYOUT`] steps.
+    fn relayout(&mut self) {
+        let order: Vec<usize> = if self.fused || self.spatial_order {
+            let (starts, of) = tiling(self.l, self.patch());
+            let nt = starts.len() - 1;
+            sorted_by(&self.cells, |c| (tile_of(&of, nt, c), c.oy, c.ox))
+        } else {
+            (0..self.cells.len()).collect()
+        };
+        let fresh: Vec<Vec<f32>> = order.iter().map(|&i| self.cells[i].phi.clone()).collect();
+        for (i, phi) in order.into_iter().zip(fresh) {
+            self.cells[i].phi = phi;
+        }
     }
 
     fn check_stability(&self) -> Result<(), Unstable> {
@@ -1206,7 +1308,11 @@ mod tests {
         let mut s = Simulation::new(ph, l, margin, 0.1, init::random_cells(&ph, l, n, margin, 4.0, 7));
         let (starts, _) = tiling(l, p);
         assert_eq!(starts, vec![0, 40, 80, 120, 160]);
+        // NaN where the pass should zero first: a node it leaves unzeroed stays NaN
         let mut next = Sums::zeros(l * l);
+        for a in out_all(&mut next) {
+            a.fill(f32::NAN);
+        }
         let moved = |c: &Cell| c.cx as usize % 3 == 0;
         let n_moved = s.cells.iter().filter(|c| moved(c)).count();
         assert!(n_moved > 10, "{n_moved} cells moved");
@@ -1229,7 +1335,14 @@ mod tests {
         let now = s.fields.sums.all();
         std::array::from_fn(|k| {
             let scale = now[k].iter().fold(0f32, |m, x| m.max(x.abs()));
-            let worst = a.all()[k].iter().zip(now[k]).fold(0f32, |m, (x, y)| m.max((x - y).abs()));
+            // a NaN counts as the worst difference (f32::max would skip it)
+            let worst = a.all()[k].iter().zip(now[k]).map(|(x, y)| (x - y).abs()).fold(0f32, |m, d| {
+                if d.is_nan() {
+                    f32::INFINITY
+                } else {
+                    m.max(d)
+                }
+            });
             if scale > 0.0 {
                 worst / scale
             } else {
@@ -1266,6 +1379,47 @@ mod tests {
         }
         assert_eq!(checked, 10);
         assert!(s.node_updates < (12 * n * (2 * margin + 1).pow(2)) as u64, "the support should have shrunk");
+    }
+
+    fn out_all(s: &mut Sums) -> [&mut Vec<f32>; 6] {
+        [&mut s.s1, &mut s.s2, &mut s.s4, &mut s.t, &mut s.qxx, &mut s.qxy]
+    }
+
+    #[test]
+    fn the_fused_tiles_zero_every_node_once_before_any_tile_writes_it() {
+        // equal and unequal tiles, the narrowest allowed (no gap G) and wide ones
+        for (l, p) in [(160, 25), (112, 25), (130, 29), (400, 29), (960, 25)] {
+            let (starts, _) = tiling(l, p);
+            let n = starts.len() - 1;
+            assert!(n >= 4, "L {l}, p {p}: {n} tiles");
+            let z = first_writes(&starts, p, l);
+            let inside = |(a, len): (usize, usize), x: usize| (x + l - a) % l < len;
+            // W_k: where tile k's cells may write along an axis
+            let w = |k: usize| ((starts[k] + l - TILE_SLACK) % l, starts[k + 1] - starts[k] + 2 * TILE_SLACK + p - 1);
+            let phase = |i: usize, j: usize| (i % 2) * 2 + j % 2;
+            for y in 0..l {
+                for x in 0..l {
+                    let zeroed: Vec<(usize, usize)> = (0..n)
+                        .flat_map(|i| (0..n).map(move |j| (i, j)))
+                        .filter(|&(i, j)| inside(z[i], y) && inside(z[j], x))
+                        .collect();
+                    assert_eq!(zeroed.len(), 1, "L {l}, p {p}: node ({y}, {x}) zeroed by tiles {zeroed:?}");
+                    let (i, j) = zeroed[0];
+                    // the tile that zeroes a node may write it; no tile of an earlier phase nor
+                    // another tile of its own may
+                    assert!(inside(w(i), y) && inside(w(j), x));
+                    for a in 0..n {
+                        for b in 0..n {
+                            let before = phase(a, b) < phase(i, j) || (phase(a, b) == phase(i, j) && (a, b) != (i, j));
+                            assert!(
+                                !(before && inside(w(a), y) && inside(w(b), x)),
+                                "L {l}, p {p}: node ({y}, {x}), zeroed by tile ({i}, {j}), is written by ({a}, {b})"
+                            );
+                        }
+                    }
+                }
+            }
+        }
     }
 
     #[test]

@@ -169,7 +169,9 @@ pub fn memory_estimate(spec: &RunSpec, threads: usize) -> Option<u64> {
     let (frames, snaps) = recorded_counts(spec);
     let last_frame = (n.cells as u64).checked_mul(10 * 8)?;
     let times = 8 * (frames + snaps) as u64;
-    let transient = 5u64.checked_mul(l.checked_mul(l)?.checked_mul(4)?)?;
+    // an observation's five L^2 fields, or the second copy of the patches while a step lays
+    // them out afresh (`Simulation::relayout`): never both at once
+    let transient = 5u64.checked_mul(l.checked_mul(l)?.checked_mul(4)?)?.max((n.cells as u64).checked_mul(w * w * 4)?);
     let buffers = 13 * crate::npy::STREAM_BUFFER as u64;
     cells
         .checked_add(fields)?
