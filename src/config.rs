@@ -41,8 +41,9 @@ pub struct Numerics {
     pub support: f64,
     /// Fused scatter: each cell adds its new phi to the next step's global sums as soon as it is
     /// updated, by tiles in a fixed order, instead of a separate banded pass in cell order: the
-    /// same sums up to rounding, 1.13-1.18x faster at L = 2400 (study `fused` measures the key numbers;
-    /// false, the default, keeps the bits of every cached run).
+    /// same sums up to rounding (study `fused` measures the key numbers). 1.13-1.18x faster at
+    /// L = 2400 when it was made, level with the banded step since the patches are laid out in
+    /// walk order; false, the default and every preset's choice, keeps the bits of every cached run.
     #[serde(default)]
     pub fused: bool,
     /// Independent seeds (replicates).
