@@ -65,7 +65,9 @@ fn rates(
             sim.spatial_order = way.spatial;
             sim.fused = way.fused;
             sim.set_kernels(way.kernels);
-            // untimed: a switch to the fused scatter starts with one banded scatter
+            // untimed: the patches laid out in this way's walk (the step does it every 100
+            // steps), and a switch to the fused scatter starts with one banded scatter
+            sim.relayout();
             pool.install(|| sim.step_with(ph.zeta).unwrap());
             let t0 = std::time::Instant::now();
             pool.install(|| {

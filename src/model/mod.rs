@@ -316,6 +316,10 @@ impl Sums {
             self.qxy.as_mut_ptr(),
         ])
     }
+    /// S1, S2, S4, T, Qxx, Qxy, to write.
+    fn all_mut(&mut self) -> [&mut Vec<f32>; 6] {
+        [&mut self.s1, &mut self.s2, &mut self.s4, &mut self.t, &mut self.qxx, &mut self.qxy]
+    }
     /// S1, S2, S4, T, Qxx, Qxy.
     #[cfg(test)]
     fn all(&self) -> [&Vec<f32>; 6] {
@@ -348,8 +352,8 @@ fn walk_piece(piece: &mut [&mut Cell], mut f: impl FnMut(usize, &mut Cell)) {
     }
 }
 
-/// Pass 3 of a fused step: update every cell (`update`) and add its new patch to the sums behind
-/// `out`. The cells go by tiles of their patch origin, in four phases (tile row and column
+/// Pass 3 of a fused step: update every cell (`update`) and write the sums of the new patches
+/// into `next` (whatever it held: the pass zeroes it itself, tile by tile). The cells go by tiles of their patch origin, in four phases (tile row and column
 /// parity); the tiles of a phase run in parallel and write disjoint nodes ([`tiling`]), each
 /// walking its cells by (row, column, index) and adding each one as soon as it is updated. A
 /// cell whose origin moved more than [`TILE_SLACK`] out of its tile is added after the four
@@ -365,8 +369,7 @@ fn fused_pass(
 ) {
     // a patch row's segments each fit in a row of the box, and every sum holds the box
     assert!(p <= l, "a patch of side {p} does not fit in a box of side {l}");
-    // the six sums are made together, at one length
-    assert_eq!(next.s1.len(), l * l, "the next sums must hold L^2 nodes each");
+    assert!(next.all_mut().iter().all(|a| a.len() == l * l), "the next sums must hold L^2 nodes each");
     let out = next.ptr();
     let (starts, of) = tiling(l, p);
     let nt = starts.len() - 1;
@@ -374,7 +377,7 @@ fn fused_pass(
     let mut walk = walk_by(cells, |c| (tile_id(c), c.oy, c.ox));
     // the walk cut into its tiles (every tile, empty ones too), in tile order (phase-major),
     // before any cell moves
-    let mut pieces: Vec<(usize, &mut [&mut Cell])> = Vec::with_capacity(4 * nt * nt);
+    let mut pieces: Vec<(usize, &mut [&mut Cell])> = Vec::with_capacity(nt * nt);
     let mut rest: &mut [&mut Cell] = &mut walk;
     for t in 0..4 * nt * nt {
         let (ti, tj) = ((t % (nt * nt)) / nt, t % nt);
@@ -393,7 +396,8 @@ fn fused_pass(
     let shares = (nt >= 4).then(|| first_writes(&starts, p, l));
     if shares.is_none() {
         for a in out.0 {
-            // SAFETY: each sum holds L^2 nodes (asserted above), and no thread reads them yet
+            // SAFETY: each sum holds L^2 nodes (asserted above), and no phase has started, so no
+            // other thread can reach them
             unsafe { std::slice::from_raw_parts_mut(a, l * l) }.fill(0.0);
         }
     }
@@ -406,8 +410,8 @@ fn fused_pass(
             .map(|(t, piece)| {
                 let (ti, tj) = ((*t % (nt * nt)) / nt, *t % nt);
                 if let Some(z) = &shares {
-                    // SAFETY: the nodes a tile zeroes lie within those it writes (`first_writes`),
-                    // which no other tile of the phase touches
+                    // SAFETY: the nodes a tile zeroes lie within W_ti x W_tj, the nodes its cells
+                    // may write (`first_writes`), which no other tile of the phase touches
                     unsafe { zero_share(out, z[ti], z[tj], l) };
                 }
                 let mut moved = Vec::new();
@@ -469,6 +473,7 @@ fn first_writes(starts: &[usize], p: usize, l: usize) -> Vec<(usize, usize)> {
 /// # Safety
 /// No other thread may access those nodes while it runs.
 unsafe fn zero_share(out: SumsPtr, rows: (usize, usize), cols: (usize, usize), l: usize) {
+    debug_assert!(rows.0 < l && rows.1 <= l && cols.0 < l && cols.1 <= l);
     let segs = [(cols.0, cols.1.min(l - cols.0)), (0, cols.1.saturating_sub(l - cols.0))];
     for r in 0..rows.1 {
         let y = (rows.0 + r) % l;
@@ -486,9 +491,10 @@ unsafe fn zero_share(out: SumsPtr, rows: (usize, usize), cols: (usize, usize), l
 #[derive(Clone, Copy)]
 struct SumsPtr([*mut f32; 6]);
 
-// SAFETY: the pointers are written through only in `fused_pass`: by `zero_share` and
-// `scatter_cell`, where the tiles of one phase write disjoint nodes (see `tiling` and
-// `first_writes`), and for the deferred cells after every phase by one thread.
+// SAFETY: the pointers are written through only in `fused_pass`: by one thread before the
+// phases (zeroing all, below four tiles a side), by `zero_share` and `scatter_cell`, where the
+// tiles of one phase write disjoint nodes (see `tiling` and `first_writes`), and for the
+// deferred cells after every phase by one thread.
 unsafe impl Send for SumsPtr {}
 unsafe impl Sync for SumsPtr {}
 
@@ -794,10 +800,11 @@ impl Simulation {
         self.sums();
         let t1 = std::time::Instant::now();
         self.global_pass();
+        let t2 = std::time::Instant::now();
+        // counted in the cell update's time, which it serves
         if self.step % RELAYOUT == 0 {
             self.relayout();
         }
-        let t2 = std::time::Instant::now();
         let (l, p) = (self.l, self.patch());
         let ph = self.phys;
         let dt = self.dt;
@@ -864,14 +871,16 @@ impl Simulation {
     /// across it. At L = 2400 the patches take 150 MB, far beyond the caches, and a jump costs a
     /// miss on every line of a patch. Only where the numbers live changes, not one bit of them;
     /// the copy costs about one step's scatter every [`RELAYOUT`] steps.
-    fn relayout(&mut self) {
-        let order: Vec<usize> = if self.fused || self.spatial_order {
-            let (starts, of) = tiling(self.l, self.patch());
-            let nt = starts.len() - 1;
-            sorted_by(&self.cells, |c| (tile_of(&of, nt, c), c.oy, c.ox))
-        } else {
-            (0..self.cells.len()).collect()
-        };
+    ///
+    /// The step calls it every [`RELAYOUT`] steps; the benchmark also calls it when it switches
+    /// the walk. A walk in cell order (`spatial_order` and `fused` off) keeps the layout it has.
+    pub fn relayout(&mut self) {
+        if !(self.fused || self.spatial_order) {
+            return;
+        }
+        let (starts, of) = tiling(self.l, self.patch());
+        let nt = starts.len() - 1;
+        let order = sorted_by(&self.cells, |c| (tile_of(&of, nt, c), c.oy, c.ox));
         let fresh: Vec<Vec<f32>> = order.iter().map(|&i| self.cells[i].phi.clone()).collect();
         for (i, phi) in order.into_iter().zip(fresh) {
             self.cells[i].phi = phi;
@@ -1310,7 +1319,7 @@ mod tests {
         assert_eq!(starts, vec![0, 40, 80, 120, 160]);
         // NaN where the pass should zero first: a node it leaves unzeroed stays NaN
         let mut next = Sums::zeros(l * l);
-        for a in out_all(&mut next) {
+        for a in next.all_mut() {
             a.fill(f32::NAN);
         }
         let moved = |c: &Cell| c.cx as usize % 3 == 0;
@@ -1325,6 +1334,24 @@ mod tests {
         fused_pass(&mut s.cells, &mut next, p, l, Kernels::Portable, &update);
         let worst = against_scattered(&next, &mut s);
         // a node sums at most a few cells' f32 terms in another order: a few ulps of the scale
+        assert!(worst.iter().all(|&d| d <= 1e-6), "S1, S2, S4, T, Qxx, Qxy differ by {worst:?} of their scale");
+    }
+
+    #[test]
+    fn below_four_tiles_a_side_the_fused_pass_zeroes_all_sums_first() {
+        // L = 96, margin 12: two tiles a side, so a tile may write anywhere and the pass zeroes
+        // every sum before its phases; NaN everywhere before it
+        let ph = Physics::paper();
+        let (l, n, margin) = (96, 30, 12);
+        let p = 2 * margin + 1;
+        let mut s = Simulation::new(ph, l, margin, 0.1, init::random_cells(&ph, l, n, margin, 4.0, 3));
+        assert_eq!(tiling(l, p).0.len() - 1, 2);
+        let mut next = Sums::zeros(l * l);
+        for a in next.all_mut() {
+            a.fill(f32::NAN);
+        }
+        fused_pass(&mut s.cells, &mut next, p, l, Kernels::Portable, &|_: &mut Cell| {});
+        let worst = against_scattered(&next, &mut s);
         assert!(worst.iter().all(|&d| d <= 1e-6), "S1, S2, S4, T, Qxx, Qxy differ by {worst:?} of their scale");
     }
 
@@ -1379,10 +1406,6 @@ mod tests {
         }
         assert_eq!(checked, 10);
         assert!(s.node_updates < (12 * n * (2 * margin + 1).pow(2)) as u64, "the support should have shrunk");
-    }
-
-    fn out_all(s: &mut Sums) -> [&mut Vec<f32>; 6] {
-        [&mut s.s1, &mut s.s2, &mut s.s4, &mut s.t, &mut s.qxx, &mut s.qxy]
     }
 
     #[test]

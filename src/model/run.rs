@@ -150,7 +150,8 @@ pub trait Sink {
 }
 
 /// Bytes a streamed run ([`run_into`], what every stage and command runs) holds at its peak:
-/// the simulation (cells, global fields, per-thread scratch), the last frame of the per-cell
+/// the simulation (cells, with a second copy of the patches that [`super::Simulation::relayout`]
+/// leaves with the allocator, global fields, per-thread scratch), the last frame of the per-cell
 /// series (10 f64 per cell), the fields a recorded frame computes on the way (three pressures,
 /// the owner field and its best-phi work array: 5 L x L arrays) and the 13 files' write buffers
 /// ([`crate::npy::STREAM_BUFFER`] each). Nothing grows with the run's length but its times.
@@ -160,7 +161,9 @@ pub fn memory_estimate(spec: &RunSpec, threads: usize) -> Option<u64> {
     let l = n.box_size as u64;
     let p = 2 * n.margin as u64 + 1;
     let w = p + 2;
-    let cells = (n.cells as u64).checked_mul(w.checked_mul(w)?.checked_mul(4)? + 160)?;
+    // each patch twice: the relayout copies them into fresh memory, and the old copy's pages
+    // stay with the allocator (freed in one piece mid-heap; the next relayout reuses them)
+    let cells = (n.cells as u64).checked_mul(w.checked_mul(w)?.checked_mul(8)? + 160)?;
     // the eight global fields, and the fused scatter's six next sums
     let n_fields = if n.fused { 14u64 } else { 8 };
     let fields = n_fields.checked_mul(l.checked_mul(l)?.checked_mul(4)?)?;
@@ -169,9 +172,7 @@ pub fn memory_estimate(spec: &RunSpec, threads: usize) -> Option<u64> {
     let (frames, snaps) = recorded_counts(spec);
     let last_frame = (n.cells as u64).checked_mul(10 * 8)?;
     let times = 8 * (frames + snaps) as u64;
-    // an observation's five L^2 fields, or the second copy of the patches while a step lays
-    // them out afresh (`Simulation::relayout`): never both at once
-    let transient = 5u64.checked_mul(l.checked_mul(l)?.checked_mul(4)?)?.max((n.cells as u64).checked_mul(w * w * 4)?);
+    let transient = 5u64.checked_mul(l.checked_mul(l)?.checked_mul(4)?)?;
     let buffers = 13 * crate::npy::STREAM_BUFFER as u64;
     cells
         .checked_add(fields)?
