@@ -1317,11 +1317,7 @@ mod tests {
         let mut s = Simulation::new(ph, l, margin, 0.1, init::random_cells(&ph, l, n, margin, 4.0, 7));
         let (starts, _) = tiling(l, p);
         assert_eq!(starts, vec![0, 40, 80, 120, 160]);
-        // NaN where the pass should zero first: a node it leaves unzeroed stays NaN
-        let mut next = Sums::zeros(l * l);
-        for a in next.all_mut() {
-            a.fill(f32::NAN);
-        }
+        let mut next = nan_sums(l);
         let moved = |c: &Cell| c.cx as usize % 3 == 0;
         let n_moved = s.cells.iter().filter(|c| moved(c)).count();
         assert!(n_moved > 10, "{n_moved} cells moved");
@@ -1346,13 +1342,20 @@ mod tests {
         let p = 2 * margin + 1;
         let mut s = Simulation::new(ph, l, margin, 0.1, init::random_cells(&ph, l, n, margin, 4.0, 3));
         assert_eq!(tiling(l, p).0.len() - 1, 2);
+        let mut next = nan_sums(l);
+        fused_pass(&mut s.cells, &mut next, p, l, Kernels::Portable, &|_: &mut Cell| {});
+        let worst = against_scattered(&next, &mut s);
+        assert!(worst.iter().all(|&d| d <= 1e-6), "S1, S2, S4, T, Qxx, Qxy differ by {worst:?} of their scale");
+    }
+
+    /// Six L x L sums of NaN, where the fused pass should zero first: a node it leaves unzeroed
+    /// stays NaN.
+    fn nan_sums(l: usize) -> Sums {
         let mut next = Sums::zeros(l * l);
         for a in next.all_mut() {
             a.fill(f32::NAN);
         }
-        fused_pass(&mut s.cells, &mut next, p, l, Kernels::Portable, &|_: &mut Cell| {});
-        let worst = against_scattered(&next, &mut s);
-        assert!(worst.iter().all(|&d| d <= 1e-6), "S1, S2, S4, T, Qxx, Qxy differ by {worst:?} of their scale");
+        next
     }
 
     /// The largest difference of each of the six sums `a` from a banded scatter of the cells of
