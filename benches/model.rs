@@ -66,7 +66,8 @@ fn rates(
             sim.fused = way.fused;
             sim.set_kernels(way.kernels);
             // untimed: the patches laid out in this way's walk (the step does it every 100
-            // steps), and a switch to the fused scatter starts with one banded scatter
+            // steps; a walk in cell order keeps the layout it finds), and a switch to the fused
+            // scatter starts with one banded scatter
             sim.relayout();
             pool.install(|| sim.step_with(ph.zeta).unwrap());
             let t0 = std::time::Instant::now();

@@ -374,16 +374,15 @@ fn fused_pass(
     let (starts, of) = tiling(l, p);
     let nt = starts.len() - 1;
     let tile_id = |c: &Cell| tile_of(&of, nt, c);
-    let mut walk = walk_by(cells, |c| (tile_id(c), c.oy, c.ox));
+    let mut walk = walk_by(cells, |c| walk_key(&of, nt, c));
     // the walk cut into its tiles (every tile, empty ones too), in tile order (phase-major),
     // before any cell moves
     let mut pieces: Vec<(usize, &mut [&mut Cell])> = Vec::with_capacity(nt * nt);
     let mut rest: &mut [&mut Cell] = &mut walk;
-    for t in 0..4 * nt * nt {
-        let (ti, tj) = ((t % (nt * nt)) / nt, t % nt);
-        if ((ti % 2) * 2 + tj % 2) * nt * nt + ti * nt + tj != t {
-            continue;
-        }
+    let ids = (0..4).flat_map(|ph| {
+        (ph / 2..nt).step_by(2).flat_map(move |ti| (ph % 2..nt).step_by(2).map(move |tj| ph * nt * nt + ti * nt + tj))
+    });
+    for t in ids {
         let len = rest.iter().take_while(|c| tile_id(c) == t).count();
         let (a, b) = std::mem::take(&mut rest).split_at_mut(len);
         pieces.push((t, a));
@@ -530,6 +529,12 @@ fn tiling(l: usize, p: usize) -> (Vec<usize>, Vec<u32>) {
 fn tile_of(of: &[u32], nt: usize, c: &Cell) -> usize {
     let (ti, tj) = (of[c.oy] as usize, of[c.ox] as usize);
     ((ti % 2) * 2 + tj % 2) * nt * nt + ti * nt + tj
+}
+
+/// The key of pass 3's walk (fused or not) and of the patches' layout: (tile, row, column of
+/// the patch origin); ties go by cell index.
+fn walk_key(of: &[u32], nt: usize, c: &Cell) -> (usize, usize, usize) {
+    (tile_of(of, nt, c), c.oy, c.ox)
 }
 
 /// Whether a patch origin `o` lies within `TILE_SLACK` of the tile `start .. end` (periodic
@@ -849,7 +854,7 @@ impl Simulation {
             // global fields, 160 nodes wide, stay in cache; a band of rows 2400 wide would not)
             let (starts, of) = tiling(l, p);
             let nt = starts.len() - 1;
-            let mut walk = walk_by(&mut self.cells, |c| (tile_of(&of, nt, c), c.oy, c.ox));
+            let mut walk = walk_by(&mut self.cells, |c| walk_key(&of, nt, c));
             walk.par_chunks_mut(WALK_PIECE).for_each(|piece| walk_piece(piece, |_, c| update(c)));
         } else {
             self.cells.par_iter_mut().for_each(update);
@@ -870,7 +875,7 @@ impl Simulation {
     /// them out consecutively), so that the walk streams through memory instead of jumping
     /// across it. At L = 2400 the patches take 150 MB, far beyond the caches, and a jump costs a
     /// miss on every line of a patch. Only where the numbers live changes, not one bit of them;
-    /// the copy costs about one step's scatter every [`RELAYOUT`] steps.
+    /// it copies every patch once every [`RELAYOUT`] steps.
     ///
     /// The step calls it every [`RELAYOUT`] steps; the benchmark also calls it when it switches
     /// the walk. A walk in cell order (`spatial_order` and `fused` off) keeps the layout it has.
@@ -880,7 +885,7 @@ impl Simulation {
         }
         let (starts, of) = tiling(self.l, self.patch());
         let nt = starts.len() - 1;
-        let order = sorted_by(&self.cells, |c| (tile_of(&of, nt, c), c.oy, c.ox));
+        let order = sorted_by(&self.cells, |c| walk_key(&of, nt, c));
         let fresh: Vec<Vec<f32>> = order.iter().map(|&i| self.cells[i].phi.clone()).collect();
         for (i, phi) in order.into_iter().zip(fresh) {
             self.cells[i].phi = phi;
@@ -1420,8 +1425,17 @@ mod tests {
             assert!(n >= 4, "L {l}, p {p}: {n} tiles");
             let z = first_writes(&starts, p, l);
             let inside = |(a, len): (usize, usize), x: usize| (x + l - a) % l < len;
-            // W_k: where tile k's cells may write along an axis
-            let w = |k: usize| ((starts[k] + l - TILE_SLACK) % l, starts[k + 1] - starts[k] + 2 * TILE_SLACK + p - 1);
+            // where tile k's cells may write along an axis: the p rows (columns) from every
+            // origin that `within_tile` keeps with the tile
+            let may: Vec<Vec<bool>> = (0..n)
+                .map(|k| {
+                    let mut m = vec![false; l];
+                    for o in (0..l).filter(|&o| within_tile(o, starts[k], starts[k + 1], n, l)) {
+                        (0..p).for_each(|r| m[(o + r) % l] = true);
+                    }
+                    m
+                })
+                .collect();
             let phase = |i: usize, j: usize| (i % 2) * 2 + j % 2;
             for y in 0..l {
                 for x in 0..l {
@@ -1433,12 +1447,12 @@ mod tests {
                     let (i, j) = zeroed[0];
                     // the tile that zeroes a node may write it; no tile of an earlier phase nor
                     // another tile of its own may
-                    assert!(inside(w(i), y) && inside(w(j), x));
+                    assert!(may[i][y] && may[j][x]);
                     for a in 0..n {
                         for b in 0..n {
                             let before = phase(a, b) < phase(i, j) || (phase(a, b) == phase(i, j) && (a, b) != (i, j));
                             assert!(
-                                !(before && inside(w(a), y) && inside(w(b), x)),
+                                !(before && may[a][y] && may[b][x]),
                                 "L {l}, p {p}: node ({y}, {x}), zeroed by tile ({i}, {j}), is written by ({a}, {b})"
                             );
                         }
