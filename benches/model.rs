@@ -3,7 +3,9 @@
 //! against a baseline in the same process: a simple 5-point stencil + Euler step over the
 //! same bytes (every cell's padded f32 patch), which bounds what any patch method can reach;
 //! first the locality table (margin 14, L = 400 and 2400: spatial against index order, and the
-//! fused scatter (`Simulation::fused`, opt-in) against the banded one, in one process;
+//! fused scatter (`Simulation::fused`, opt-in) against the banded one, in one process; the
+//! per-node rate of L = 2400 against L = 400, beside the bare stencil's own, which is below 1
+//! as well: at L = 2400 its 150 MB of patches stream from memory, at L = 400 from cache;
 //! `EPISCALE_BENCH=locality` prints only it), then the adaptive support's cell-tau per
 //! second against the whole patch (`EPISCALE_BENCH=support` prints only that).
 //! Reference C++ code on this machine: 15 M/s in cache (L = 100), 6-7.5 M/s at L = 200-400 on
@@ -171,7 +173,7 @@ fn locality() {
             r[2].0 / bound.0,
             r[0].0 / r[3].0
         );
-        at.push([r[0].0, r[1].0, r[2].0]);
+        at.push([r[0].0, r[1].0, r[2].0, bound.0]);
         println!("      profile (spatial order): {}", profile(&mut sim, steps, &pool));
         sim.fused = true;
         // untimed: the first fused step scatters by bands (no sums kept yet)
@@ -187,6 +189,13 @@ fn locality() {
         at[1][0] / at[0][0],
         at[1][1] / at[0][1],
         at[1][2] / at[0][2]
+    );
+    // the bound loses to L too: its patches stream from memory at L = 2400, from cache at 400
+    let bound_ratio = at[1][3] / at[0][3];
+    println!(
+        "  the bare stencil's own L = 2400 / L = 400 rate {bound_ratio:.2}; against it: spatial order {:.2}, fused scatter {:.2}",
+        at[1][0] / at[0][0] / bound_ratio,
+        at[1][2] / at[0][2] / bound_ratio
     );
     let cell_tau = |rate: f64| rate * 1e6 / (p * p) as f64 * 0.2;
     let reference = 7.5e6 / (51.0 * 51.0) * 2e-3 * 2.0; // two cores, as generous to it as can be
