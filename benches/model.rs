@@ -5,7 +5,8 @@
 //! first the locality table (margin 14, L = 400 and 2400: spatial against index order, and the
 //! fused scatter (`Simulation::fused`, opt-in) against the banded one, in one process; the
 //! per-node rate of L = 2400 against L = 400, beside the bare stencil's own, which is below 1
-//! as well: at L = 2400 its 150 MB of patches stream from memory, at L = 400 from cache;
+//! as well: at L = 2400 its patches and their second copy (2 x 150 MB) stream from memory, at
+//! L = 400 (2 x 4 MB) from cache;
 //! `EPISCALE_BENCH=locality` prints only it), then the adaptive support's cell-tau per
 //! second against the whole patch (`EPISCALE_BENCH=support` prints only that).
 //! Reference C++ code on this machine: 15 M/s in cache (L = 100), 6-7.5 M/s at L = 200-400 on
@@ -128,162 +129,10 @@ fn stencil_rate(sim: &Simulation, steps: usize, reps: usize, pool: &rayon::Threa
     spread(&v)
 }
 
-/// The bare patch method: the bare stencil's update over every patch, plus the memory traffic
-/// of the model's passes with trivial arithmetic: a banded scatter of each patch into six
-/// global sums (16-row bands, a band's cells in index order, as pass 1), a pass deriving two
-/// fields from four sums (as pass 2), and the update reading five global fields under every
-/// node (as pass 3), its cells walked by 160-node tiles over patches laid out in that order.
-/// What the memory system allows a patch method of the model's bytes per node.
-struct BareMethod {
-    l: usize,
-    p: usize,
-    /// (oy, ox) and patch of each cell, in walk order
-    at: Vec<(usize, usize)>,
-    patches: Vec<Vec<f32>>,
-    scratch: Vec<Vec<f32>>,
-    /// each band's cells (positions in `patches`) in the cells' index order
-    bands: Vec<Vec<u32>>,
-    /// S1, S2, S4, T, Qxx, Qxy, then the two derived fields
-    fields: Vec<Vec<f32>>,
-}
-
-impl BareMethod {
-    const BAND: usize = 16;
-
-    fn new(sim: &Simulation) -> Self {
-        let (l, p) = (sim.l, sim.patch());
-        let mut walk: Vec<usize> = (0..sim.cells.len()).collect();
-        walk.sort_by_key(|&i| {
-            let c = &sim.cells[i];
-            (c.oy / 160, c.ox / 160, c.oy, c.ox, i)
-        });
-        let at: Vec<(usize, usize)> = walk.iter().map(|&i| (sim.cells[i].oy, sim.cells[i].ox)).collect();
-        let patches: Vec<Vec<f32>> = walk.iter().map(|&i| sim.cells[i].phi.clone()).collect();
-        let scratch = patches.clone();
-        let mut pos = vec![0u32; walk.len()];
-        for (k, &i) in walk.iter().enumerate() {
-            pos[i] = k as u32;
-        }
-        let mut bands = vec![Vec::new(); l.div_ceil(Self::BAND)];
-        for (i, c) in sim.cells.iter().enumerate() {
-            let mut touched: Vec<usize> = (0..p).map(|r| ((c.oy + r) % l) / Self::BAND).collect();
-            touched.dedup();
-            if touched.len() > 1 && touched[0] == touched[touched.len() - 1] {
-                touched.pop();
-            }
-            for b in touched {
-                bands[b].push(pos[i]);
-            }
-        }
-        BareMethod { l, p, at, patches, scratch, bands, fields: vec![vec![0.01f32; l * l]; 8] }
-    }
-
-    /// The global columns of patch row segments: (local start, global start, length).
-    fn segments(o: usize, p: usize, l: usize) -> [(usize, usize, usize); 2] {
-        let first = (l - o).min(p);
-        [(0, o, first), (first, 0, p - first)]
-    }
-
-    fn step(&mut self) {
-        let (l, p, w) = (self.l, self.p, self.p + 2);
-        let chunk = Self::BAND * l;
-        let (sums, derived) = self.fields.split_at_mut(6);
-        let [s1, s2, s4, t, qx, qy] = sums else { unreachable!() };
-        let (patches, at) = (&self.patches, &self.at);
-        s1.par_chunks_mut(chunk)
-            .zip(s2.par_chunks_mut(chunk))
-            .zip(s4.par_chunks_mut(chunk))
-            .zip(t.par_chunks_mut(chunk))
-            .zip(qx.par_chunks_mut(chunk))
-            .zip(qy.par_chunks_mut(chunk))
-            .zip(self.bands.par_iter())
-            .enumerate()
-            .for_each(|(b, ((((((s1, s2), s4), t), qx), qy), list))| {
-                let mut out = [s1, s2, s4, t, qx, qy];
-                out.iter_mut().for_each(|a| a.fill(0.0));
-                let [s1, s2, s4, t, qx, qy] = out;
-                let (row0, rows) = (b * Self::BAND, s1.len() / l);
-                for &k in list {
-                    let ((oy, ox), ph) = (at[k as usize], &patches[k as usize]);
-                    for r in 0..p {
-                        let gr = (oy + r) % l;
-                        if !(row0..row0 + rows).contains(&gr) {
-                            continue;
-                        }
-                        for (c0, g0, len) in Self::segments(ox, p, l) {
-                            let (g, i) = ((gr - row0) * l + g0, (r + 1) * w + 1 + c0);
-                            let (x, nb) = (&ph[i..i + len], &ph[i + 1..i + 1 + len]);
-                            let (a1, a2, a4) = (&mut s1[g..g + len], &mut s2[g..g + len], &mut s4[g..g + len]);
-                            let (at, ax, ay) = (&mut t[g..g + len], &mut qx[g..g + len], &mut qy[g..g + len]);
-                            for q in 0..len {
-                                let v = x[q];
-                                a1[q] += v;
-                                a2[q] += v * v;
-                                a4[q] += v * v * v;
-                                at[q] += v * nb[q];
-                                ax[q] += v * 0.5;
-                                ay[q] -= v * 0.5;
-                            }
-                        }
-                    }
-                }
-            });
-        let [s1, s2, s4, t, ..] = &*sums else { unreachable!() };
-        let [d1, d2] = derived else { unreachable!() };
-        d1.par_chunks_mut(l).zip(d2.par_chunks_mut(l)).enumerate().for_each(|(y, (a, b))| {
-            for x in 0..l {
-                let g = y * l + x;
-                a[x] = s1[g] + s2[g];
-                b[x] = s4[g] - t[g];
-            }
-        });
-        let f = &self.fields;
-        let (f1, f2, f3, f4, f5) = (&f[6], &f[7], &f[0], &f[4], &f[5]);
-        self.patches.par_chunks_mut(16).zip(self.scratch.par_chunks_mut(16)).zip(self.at.par_chunks(16)).for_each(
-            |((ps, ss), ats)| {
-                for ((ph, sc), &(oy, ox)) in ps.iter_mut().zip(ss.iter_mut()).zip(ats) {
-                    for r in 0..p {
-                        let gr = (oy + r) % l;
-                        for (c0, g0, len) in Self::segments(ox, p, l) {
-                            let (g, i) = (gr * l + g0, (r + 1) * w + 1 + c0);
-                            let (x, le, ri) = (&ph[i..i + len], &ph[i - 1..i - 1 + len], &ph[i + 1..i + 1 + len]);
-                            let (up, dn) = (&ph[i - w..i - w + len], &ph[i + w..i + w + len]);
-                            let (g1, g2, g3) = (&f1[g..g + len], &f2[g..g + len], &f3[g..g + len]);
-                            let (g4, g5) = (&f4[g..g + len], &f5[g..g + len]);
-                            let out = &mut sc[i..i + len];
-                            for q in 0..len {
-                                let v = x[q];
-                                let lap = le[q] + ri[q] + up[q] + dn[q] - 4.0 * v;
-                                let drive = g1[q] * v + g2[q] + g3[q] * lap + g4[q] * g5[q];
-                                out[q] = v + 0.01 * (lap - v * (1.0 - v) * (1.0 - 2.0 * v)) + 1e-6 * drive;
-                            }
-                        }
-                    }
-                    std::mem::swap(ph, sc);
-                }
-            },
-        );
-    }
-}
-
-/// The bare patch method's rate (M node updates/s) over the patches of `sim`: (median, min, max).
-fn bare_method_rate(sim: &Simulation, steps: usize, reps: usize, pool: &rayon::ThreadPool) -> (f64, f64, f64) {
-    let mut m = BareMethod::new(sim);
-    let work = (sim.cells.len() * m.p * m.p * steps) as f64;
-    pool.install(|| m.step());
-    let v: Vec<f64> = (0..reps)
-        .map(|_| {
-            let t0 = std::time::Instant::now();
-            pool.install(|| (0..steps).for_each(|_| m.step()));
-            work / t0.elapsed().as_secs_f64() / 1e6
-        })
-        .collect();
-    spread(&v)
-}
-
 /// Locality: L = 400 against L = 2400 (the paper's box) on 2 threads at margin 14 and packing
 /// 1.4, cells updated in spatial order and in index order (the baseline), beside the bare
-/// 5-point stencil over the same patches; and simulated cell-tau per wall second at dt = 0.2
+/// 5-point stencil over the same patches, with the per-node rate of L = 2400 against L = 400
+/// of each (the stencil timed after the model's ways, not alternated with them); and simulated cell-tau per wall second at dt = 0.2
 /// (the dt study's choice) against the reference C++ code at its own settings (dt = 2e-3,
 /// margin 25, 7.5 M node updates/s per core at L = 200 measured on this machine kind: 5.8
 /// cell-tau/s per core).
@@ -313,13 +162,11 @@ fn locality() {
         });
         let r = rates(&mut sim, &ways, steps, 5, &pool);
         let bound = stencil_rate(&sim, steps, 5, &pool);
-        let method = bare_method_rate(&sim, steps, 5, &pool);
         println!("  L = {l:>4} ({n:>5} cells):");
         for (way, x) in ways.iter().zip(&r) {
             println!("      {:<14} {:>6.1} [{:.1}, {:.1}]", way.label, x.0, x.1, x.2);
         }
         println!("      {:<14} {:>6.1} [{:.1}, {:.1}]", "bare stencil", bound.0, bound.1, bound.2);
-        println!("      {:<14} {:>6.1} [{:.1}, {:.1}]", "bare method", method.0, method.1, method.2);
         println!(
             "      spatial / index order {:.2}, spatial / bare stencil {:.2}, fused / spatial {:.2}, fused / bare stencil {:.2}, {best:?} / SSE2 kernels {:.2}",
             r[0].0 / r[1].0,
@@ -328,7 +175,7 @@ fn locality() {
             r[2].0 / bound.0,
             r[0].0 / r[3].0
         );
-        at.push([r[0].0, r[1].0, r[2].0, bound.0, method.0]);
+        at.push([r[0].0, r[1].0, r[2].0, bound.0]);
         println!("      profile (spatial order): {}", profile(&mut sim, steps, &pool));
         sim.fused = true;
         // untimed: the first fused step scatters by bands (no sums kept yet)
@@ -352,12 +199,6 @@ fn locality() {
         at[1][0] / at[0][0] / bound_ratio,
         at[1][2] / at[0][2] / bound_ratio
     );
-    let method_ratio = at[1][4] / at[0][4];
-    println!(
-        "  the bare patch method's own L = 2400 / L = 400 rate {method_ratio:.2}; against it: spatial order {:.2}, fused scatter {:.2}",
-        at[1][0] / at[0][0] / method_ratio,
-        at[1][2] / at[0][2] / method_ratio
-    );
     let cell_tau = |rate: f64| rate * 1e6 / (p * p) as f64 * 0.2;
     let reference = 7.5e6 / (51.0 * 51.0) * 2e-3 * 2.0; // two cores, as generous to it as can be
     for (k, label) in [(0, "banded scatter (the presets)"), (2, "fused scatter")] {
@@ -369,8 +210,8 @@ fn locality() {
     }
 }
 
-/// Adaptive support (numerics.support): simulated cell-tau per wall second at margin 18 (the
-/// margin of the paper preset's packing-1.0 panels and of every study), L = 400, 2 threads,
+/// Adaptive support (numerics.support): simulated cell-tau per wall second at margin 14 (the
+/// presets') and 18 (the low-packing scenario's and the support study's), L = 400, 2 threads,
 /// the whole patch against thresholds 1e-2 and 3e-2, alternating in one process after 60 steps
 /// in which the supports settle; with the share of the whole patches' node updates done. The
 /// accuracy side is `episcale build study-support`.
@@ -381,6 +222,7 @@ fn support() {
     }
 }
 
+/// The support table at one margin (see [`support`]).
 fn support_at(margin: usize) {
     let ph = Physics::paper();
     let (l, steps, dt) = (400usize, 20usize, 0.2);

@@ -36,7 +36,10 @@ pub struct Numerics {
     pub field_every: f64,
     /// Adaptive support: 0 (the default) updates each cell's whole patch; a threshold in
     /// (0, 0.5) updates only the bounding rectangle of the nodes where phi exceeds it, padded by
-    /// 2 nodes, with phi = 0 outside (study `support` measures what that truncation costs).
+    /// 2 nodes, with phi = 0 outside (study `support` measures what that truncation costs). It
+    /// pays at margin 18 (1e-2: 1.13-1.18x the cell-tau per second), not at the presets' margin
+    /// 14 (0.87-0.95x, 0.84 of the nodes updated; `EPISCALE_BENCH=support cargo bench --bench
+    /// model`).
     #[serde(default)]
     pub support: f64,
     /// Fused scatter: each cell adds its new phi to the next step's global sums as soon as it is
