@@ -132,8 +132,8 @@ fn stencil_rate(sim: &Simulation, steps: usize, reps: usize, pool: &rayon::Threa
 /// Locality: L = 400 against L = 2400 (the paper's box) on 2 threads at margin 14 and packing
 /// 1.4, cells updated in spatial order and in index order (the baseline), beside the bare
 /// 5-point stencil over the same patches, with the per-node rate of L = 2400 against L = 400
-/// of each (the stencil timed after the model's ways, not alternated with them); and simulated cell-tau per wall second at dt = 0.2
-/// (the dt study's choice) against the reference C++ code at its own settings (dt = 2e-3,
+/// of each (the stencil timed after the model's ways, not alternated with them); and simulated
+/// cell-tau per wall second at dt = 0.2 (the dt study's choice) against the reference C++ code at its own settings (dt = 2e-3,
 /// margin 25, 7.5 M node updates/s per core at L = 200 measured on this machine kind: 5.8
 /// cell-tau/s per core).
 fn locality() {
@@ -216,7 +216,6 @@ fn locality() {
 /// in which the supports settle; with the share of the whole patches' node updates done. The
 /// accuracy side is `episcale build study-support`.
 fn support() {
-    // the presets' margin and the support study's
     for margin in [14, 18] {
         support_at(margin);
     }

@@ -46,7 +46,8 @@ pub struct Numerics {
     /// updated, by tiles in a fixed order, instead of a separate banded pass in cell order: the
     /// same sums up to rounding (study `fused` measures the key numbers). 1.13-1.18x faster at
     /// L = 2400 when it was made, level with the banded step since the patches are laid out in
-    /// walk order; false, the default and every preset's choice, keeps the bits of every cached run.
+    /// walk order; false, the default and every preset's choice, keeps the bits of every cached
+    /// run.
     #[serde(default)]
     pub fused: bool,
     /// Independent seeds (replicates).

@@ -317,11 +317,11 @@ impl Sums {
         ])
     }
     /// S1, S2, S4, T, Qxx, Qxy, to write.
+    #[cfg(test)]
     fn all_mut(&mut self) -> [&mut Vec<f32>; 6] {
         [&mut self.s1, &mut self.s2, &mut self.s4, &mut self.t, &mut self.qxx, &mut self.qxy]
     }
     /// S1, S2, S4, T, Qxx, Qxy.
-    #[cfg(test)]
     fn all(&self) -> [&Vec<f32>; 6] {
         [&self.s1, &self.s2, &self.s4, &self.t, &self.qxx, &self.qxy]
     }
@@ -353,8 +353,8 @@ fn walk_piece(piece: &mut [&mut Cell], mut f: impl FnMut(usize, &mut Cell)) {
 }
 
 /// Pass 3 of a fused step: update every cell (`update`) and write the sums of the new patches
-/// into `next` (whatever it held: the pass zeroes it itself, tile by tile). The cells go by tiles of their patch origin, in four phases (tile row and column
-/// parity); the tiles of a phase run in parallel and write disjoint nodes ([`tiling`]), each
+/// into `next` (whatever it held: the pass zeroes it itself, tile by tile). The cells go by
+/// tiles of their patch origin, in four phases (tile row and column parity); the tiles of a phase run in parallel and write disjoint nodes ([`tiling`]), each
 /// walking its cells by (row, column, index) and adding each one as soon as it is updated. A
 /// cell whose origin moved more than [`TILE_SLACK`] out of its tile is added after the four
 /// phases, in the same order. The order of every node's additions is thus fixed by the cells'
@@ -369,7 +369,7 @@ fn fused_pass(
 ) {
     // a patch row's segments each fit in a row of the box, and every sum holds the box
     assert!(p <= l, "a patch of side {p} does not fit in a box of side {l}");
-    assert!(next.all_mut().iter().all(|a| a.len() == l * l), "the next sums must hold L^2 nodes each");
+    assert!(next.all().iter().all(|a| a.len() == l * l), "the next sums must hold L^2 nodes each");
     let out = next.ptr();
     let (starts, of) = tiling(l, p);
     let nt = starts.len() - 1;

@@ -93,9 +93,10 @@ pub fn check_memory(spec: &RunSpec, ignore: bool) -> Result<()> {
     let gib = |b: u64| b as f64 / (1u64 << 30) as f64;
     match available_memory() {
         Some(have) if need > have && !ignore => anyhow::bail!(
-            "simulation L = {}, N = {}, t_end = {} needs about {:.2} GiB (cells and a second copy of their patches, fields, one \
-             frame and one snapshot on their way to disk) but this machine has {:.2} GiB available; refusing to start (set \
-             EPISCALE_IGNORE_MEMORY=1, or --ignore-memory for `episcale simulate`, to try anyway)",
+            "simulation L = {}, N = {}, t_end = {} needs about {:.2} GiB (cells and a second copy of their \
+             patches, fields, one frame and one snapshot on their way to disk) but this machine has {:.2} GiB \
+             available; refusing to start (set EPISCALE_IGNORE_MEMORY=1, or --ignore-memory for \
+             `episcale simulate`, to try anyway)",
             n.box_size,
             n.cells,
             n.t_end,
