@@ -93,6 +93,21 @@ a drift panel (drift_base, ...) or a study (study-dt, study-margin, ...; never p
         #[arg(long)]
         markdown: bool,
     },
+    /// Rewrite the README's generated blocks (`<!-- generated:NAME:PRESET -->` ...
+    /// `<!-- /generated -->`: the verdict and calibration tables) from the committed
+    /// figures/<preset>/verdicts.json and calibration.json; `--check` only compares, and exits 1
+    /// when the README and the JSON disagree.
+    Readme {
+        /// The README to rewrite.
+        #[arg(long, default_value = "README.md")]
+        path: PathBuf,
+        /// The folder of the presets' figures.
+        #[arg(long, default_value = "figures")]
+        figures: PathBuf,
+        /// Compare only; change nothing.
+        #[arg(long)]
+        check: bool,
+    },
     /// Write one self-contained HTML page of the reproduction (verdicts first, then every
     /// paper figure with its key numbers, the sweeps, the stage graph and provenance) beside
     /// the preset's figures; builds what it shows.

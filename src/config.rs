@@ -329,18 +329,75 @@ pub enum Statistic {
     RAll { panel: String },
     /// The + -> - crossover of each replicate's r(d) (none: no sign change in range).
     Crossover { panel: String },
-    /// Segregation length of g_cross (first upward crossing of 1 beyond r_excl).
-    Segregation { panel: String },
+    /// The sign of r at the edges of a band [lo, hi] (cell diameters): r > 0 at the smallest
+    /// trusted window >= lo and r < 0 at the largest <= hi put a single sign change inside the
+    /// band; r < 0 at a window <= lo or r > 0 at one >= hi puts it outside. Runs without a sign
+    /// change count (they are not dropped).
+    CrossoverBand { panel: String, lo: f64, hi: f64 },
+    /// Segregation length of g_cross: first upward crossing of 1 beyond r_excl, in `unit`.
+    Segregation {
+        panel: String,
+        #[serde(default)]
+        unit: LengthUnit,
+    },
+    /// Position of the maximum of g_cross beyond r_excl from a least-squares parabola over
+    /// +- `half_width` (cell diameters) around the maximum of its running mean over as many
+    /// bins, in `unit`.
+    GCrossMax {
+        panel: String,
+        half_width: f64,
+        #[serde(default)]
+        unit: LengthUnit,
+    },
+    /// Depletion of g_cross against g_all: mean of g_cross / g_all - 1 over the bins with
+    /// centres in [lo, hi] (cell diameters). Shuffled labels give 0 in expectation.
+    Depletion { panel: String, lo: f64, hi: f64 },
     /// Segregation length minus crossover, per replicate (the two panels share their runs).
     SegregationMinusCrossover { gr_panel: String, wincorr_panel: String },
     /// Low-q S(q) of the largest box: S at the maximum of the mean curve (beyond the unresolved
     /// bins, above the split wavelength) minus the smallest S at lower q, relative to S there,
-    /// per replicate (> 0: S falls towards q -> 0, a peak).
+    /// per replicate (> 0: S falls towards q -> 0, a peak). Fails its calibration (a flat S(q)
+    /// passes it about half the time); kept for the record of a revised claim.
     SqPeakContrast { panel: String },
-    /// Wavelength (D) of that maximum, per replicate.
+    /// Wavelength (D) of that maximum, per replicate (the argmax of each run).
     SqPeakWavelength { panel: String },
+    /// ln of the mean S(q) over the bins whose wavelength lies in `peak` (cell diameters)
+    /// minus the largest ln mean S over the `flanks` bands, per replicate of the largest box:
+    /// > 0 is a maximum inside `peak`. Bands fixed in advance, none chosen from the data.
+    SqBandContrast { panel: String, peak: [f64; 2], flanks: Vec<[f64; 2]> },
+    /// Wavelength (D) of the S(q) maximum of the largest box from a least-squares parabola in
+    /// ln q of ln S over the bins within a factor `window` (> 1) in q of the maximum of the mean
+    /// ln S of all runs (beyond the unresolved bins, above the split wavelength); the windows
+    /// `window` ^ (3/4) and `window` ^ (4/3) give its systematic. (A peak symmetric in ln q, as
+    /// a wavelength peak is, gives a vertex without the bias a parabola in q has.)
+    SqPeakFit { panel: String, window: f64 },
+    /// The ratio of two statistics' means, `num / (factor * den)`, with the delta method's
+    /// standard error (the runs behind the two need not be the same).
+    Ratio { num: Box<Statistic>, den: Box<Statistic>, factor: f64 },
     /// A key number of an experimental panel (one field of view: no replicates).
     ExpKeyNumber { panel: String, quantity: String },
+}
+
+/// The length unit of a simulated length statistic. `D`: the relaxed diameter 2R (16 lattice
+/// units); `area_spacing`: the measured cell spacing 2 sqrt(L^2 / (N pi)) (a disk of the area
+/// per cell); `gall_peak`: the first peak of g_all (the nearest-neighbour distance).
+#[derive(Debug, Clone, Copy, Serialize, Deserialize, PartialEq, Eq, Default)]
+#[serde(rename_all = "snake_case")]
+pub enum LengthUnit {
+    #[default]
+    D,
+    AreaSpacing,
+    GallPeak,
+}
+
+impl LengthUnit {
+    pub fn label(&self) -> &'static str {
+        match self {
+            LengthUnit::D => "D = 2R",
+            LengthUnit::AreaSpacing => "measured cell spacing (area per cell)",
+            LengthUnit::GallPeak => "nearest-neighbour distance (first peak of g_all)",
+        }
+    }
 }
 
 impl Statistic {
@@ -351,10 +408,16 @@ impl Statistic {
             Statistic::RLargest { .. } => "r(largest d)".into(),
             Statistic::RAll { .. } => "r(d)".into(),
             Statistic::Crossover { .. } => "d*".into(),
+            Statistic::CrossoverBand { lo, hi, .. } => format!("sign of r at {lo} and {hi} D"),
             Statistic::Segregation { .. } => "l_seg".into(),
+            Statistic::GCrossMax { .. } => "g_cross max".into(),
+            Statistic::Depletion { .. } => "g_cross/g_all - 1".into(),
             Statistic::SegregationMinusCrossover { .. } => "l_seg - d*".into(),
             Statistic::SqPeakContrast { .. } => "S(q) low-q peak".into(),
             Statistic::SqPeakWavelength { .. } => "S(q) low-q λ".into(),
+            Statistic::SqBandContrast { .. } => "S(q) band contrast".into(),
+            Statistic::SqPeakFit { .. } => "S(q) peak λ".into(),
+            Statistic::Ratio { num, den, .. } => format!("{} / {}", num.symbol(), den.symbol()),
             Statistic::ExpKeyNumber { quantity, .. } => match quantity.as_str() {
                 "crossover_d" => "d*".into(),
                 "segregation_length" => "l_seg".into(),
@@ -369,11 +432,33 @@ impl Statistic {
             | Statistic::RLargest { panel }
             | Statistic::RAll { panel }
             | Statistic::Crossover { panel }
-            | Statistic::Segregation { panel }
+            | Statistic::CrossoverBand { panel, .. }
+            | Statistic::Segregation { panel, .. }
+            | Statistic::GCrossMax { panel, .. }
+            | Statistic::Depletion { panel, .. }
             | Statistic::SqPeakContrast { panel }
             | Statistic::SqPeakWavelength { panel }
+            | Statistic::SqBandContrast { panel, .. }
+            | Statistic::SqPeakFit { panel, .. }
             | Statistic::ExpKeyNumber { panel, .. } => vec![panel],
             Statistic::SegregationMinusCrossover { gr_panel, wincorr_panel } => vec![gr_panel, wincorr_panel],
+            Statistic::Ratio { num, den, .. } => {
+                let mut v = num.panels();
+                v.extend(den.panels());
+                v
+            }
+        }
+    }
+    /// Whether it reads the box-scale modes (S(q) at low q): such a statistic needs the runs'
+    /// box-scale stationarity, the others only the local one.
+    pub fn box_scale(&self) -> bool {
+        match self {
+            Statistic::SqPeakContrast { .. }
+            | Statistic::SqPeakWavelength { .. }
+            | Statistic::SqBandContrast { .. }
+            | Statistic::SqPeakFit { .. } => true,
+            Statistic::Ratio { num, den, .. } => num.box_scale() || den.box_scale(),
+            _ => false,
         }
     }
 }
@@ -382,11 +467,12 @@ impl Statistic {
 #[derive(Debug, Clone, Copy, Serialize, Deserialize, PartialEq, Eq)]
 #[serde(rename_all = "snake_case")]
 pub enum ClaimRule {
-    /// > 0 (95 % interval above zero).
+    /// > 0 (interval above zero).
     Positive,
     /// < 0.
     Negative,
-    /// Every entry (window) > 0; contradicted by any entry significantly < 0.
+    /// Every entry (window) > 0; contradicted by any entry significantly < 0 (Bonferroni over
+    /// the windows).
     AllPositive,
     /// paper +- tolerance (the interval inside the band; contradicted when outside it).
     Near,
@@ -397,11 +483,39 @@ pub enum ClaimRule {
     Eliminates,
     /// Larger than `versus` (Welch), or absent (beyond the range) in every replicate.
     GreaterOrNone,
-    /// Exists in every replicate, inside the searched range.
+    /// Exists in every replicate, inside the searched range. Fails its calibration (shuffled
+    /// labels pass it); kept for the record of a revised claim.
     Finite,
+    /// A `crossover_band` statistic: a single sign change inside the band.
+    SignChangeWithin,
+}
+
+/// A statistic or rule replaced after its data were seen: the old one is still evaluated and
+/// shown beside the new verdict, never dropped.
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct Revision {
+    pub statistic: Statistic,
+    pub rule: ClaimRule,
+    /// Why it was replaced (its calibration, its definition).
+    pub why: String,
+}
+
+/// A defensible other definition or unit of a claim's statistic, decided by the same rule: a
+/// claim whose verdict differs between them is reported with both, not as a verdict.
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct Alternative {
+    pub label: String,
+    pub statistic: Statistic,
+    /// The paper's words it rests on.
+    pub definition: String,
 }
 
 /// One claim of the paper with the statistic and rule that decide it (`episcale check`).
+/// Everything a verdict rests on is declared here, before the data: the statistic and its
+/// definition, the unit, the null, the tolerance with its reason, the level, and the margin
+/// within which the two starts count as one state.
 #[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
 #[serde(deny_unknown_fields)]
 pub struct Claim {
@@ -412,24 +526,52 @@ pub struct Claim {
     /// Where in the paper it is stated.
     pub source: String,
     pub statistic: Statistic,
+    /// What the statistic measures, quoting the paper's words it rests on.
+    pub definition: String,
     pub rule: ClaimRule,
     pub paper: Option<f64>,
     pub tolerance: Option<f64>,
+    /// Why the tolerance is what it is (required with a tolerance).
+    #[serde(default)]
+    pub tolerance_reason: Option<String>,
+    /// The null hypothesis the rule tests against, in words.
+    pub null: String,
+    /// Two-sided level of the intervals (0.05: 95 %).
+    pub level: f64,
+    /// Equivalence margin (the statistic's unit) within which two starts' means count as one
+    /// stationary state (TOST at 5 %); required for simulated statistics.
+    #[serde(default)]
+    pub starts_margin: Option<f64>,
+    /// Why the margin is what it is (required with a margin).
+    #[serde(default)]
+    pub starts_margin_reason: Option<String>,
     /// The comparison statistic of `eliminates` / `greater_or_none`.
     pub versus: Option<Statistic>,
-    /// Claims that must be reproduced before this one can be (a crossover needs a significant
-    /// sign change on both sides).
+    /// Claims that must be reproduced before this one can be decided (a crossover needs a
+    /// significant sign change on both sides).
     #[serde(default)]
     pub requires: Vec<String>,
     pub unit: String,
+    /// Other defensible definitions or units, decided by the same rule.
+    #[serde(default)]
+    pub alternatives: Vec<Alternative>,
+    /// Statistics this claim used before, with why they were replaced.
+    #[serde(default)]
+    pub revisions: Vec<Revision>,
 }
 
 impl Claim {
-    /// Every panel the claim reads.
+    /// Every panel the claim reads (its alternatives' and revisions' included).
     pub fn panels(&self) -> Vec<&str> {
         let mut v = self.statistic.panels();
         if let Some(s) = &self.versus {
             v.extend(s.panels());
+        }
+        for a in &self.alternatives {
+            v.extend(a.statistic.panels());
+        }
+        for r in &self.revisions {
+            v.extend(r.statistic.panels());
         }
         v.sort();
         v.dedup();
@@ -821,6 +963,45 @@ impl V<'_> {
     }
 }
 
+/// A claim statistic's own numbers: bands ordered and positive, fit widths that fit.
+fn validate_statistic(v: &V, key: &str, st: &Statistic) -> Result<()> {
+    match st {
+        Statistic::RAt { d, .. } => v.pos(&format!("{key}.d"), *d),
+        Statistic::CrossoverBand { lo, hi, .. } | Statistic::Depletion { lo, hi, .. } => {
+            v.nonneg(&format!("{key}.lo"), *lo)?;
+            v.check(hi > lo, &format!("{key}.hi"), &format!("a number above lo ({lo})"), hi)
+        }
+        Statistic::GCrossMax { half_width, .. } => v.pos(&format!("{key}.half_width"), *half_width),
+        Statistic::SqPeakFit { window, .. } => {
+            v.check(window.is_finite() && *window > 1.0, &format!("{key}.window"), "a factor > 1 in q", window)
+        }
+        Statistic::SqBandContrast { peak, flanks, .. } => {
+            v.check(
+                peak[0] > 0.0 && peak[1] > peak[0],
+                &format!("{key}.peak"),
+                "[lo, hi] with 0 < lo < hi",
+                format!("{peak:?}"),
+            )?;
+            v.check(!flanks.is_empty(), &format!("{key}.flanks"), "at least one band", "[]")?;
+            for f in flanks {
+                v.check(
+                    f[0] > 0.0 && f[1] > f[0],
+                    &format!("{key}.flanks"),
+                    "bands [lo, hi] with 0 < lo < hi",
+                    format!("{f:?}"),
+                )?;
+            }
+            Ok(())
+        }
+        Statistic::Ratio { num, den, factor } => {
+            v.pos(&format!("{key}.factor"), *factor)?;
+            validate_statistic(v, &format!("{key}.num"), num)?;
+            validate_statistic(v, &format!("{key}.den"), den)
+        }
+        _ => Ok(()),
+    }
+}
+
 fn validate_numerics(v: &V, prefix: &str, n: &Numerics, m: &Model) -> Result<()> {
     v.check(
         (16..=1 << 20).contains(&n.box_size),
@@ -1060,7 +1241,7 @@ pub fn validate(c: &Config, origin: &str) -> Result<()> {
         }
         if let Statistic::ExpKeyNumber { quantity, .. } = &ch.statistic {
             // a misspelled quantity would read as "none" and could pass a rule that accepts none
-            let known = ["crossover_d", "segregation_length", "g_cross_max_r"];
+            let known = ["crossover_d", "segregation_length", "g_cross_max_r", "global_slope", "r_1d"];
             v.check(
                 known.contains(&quantity.as_str()),
                 &format!("claims.{name}.statistic.quantity"),
@@ -1087,6 +1268,76 @@ pub fn validate(c: &Config, origin: &str) -> Result<()> {
         )?;
         for r in &ch.requires {
             v.check(c.claims.contains_key(r), &format!("claims.{name}.requires"), "names of claims", format!("`{r}`"))?;
+            v.check(r != name, &format!("claims.{name}.requires"), "other claims (not itself)", format!("`{r}`"))?;
+        }
+        v.check(
+            ch.level > 0.0 && ch.level < 0.5,
+            &format!("claims.{name}.level"),
+            "a two-sided level in (0, 0.5), e.g. 0.05",
+            ch.level,
+        )?;
+        for (key, text) in [("definition", &ch.definition), ("null", &ch.null)] {
+            v.check(
+                !text.trim().is_empty(),
+                &format!("claims.{name}.{key}"),
+                "a statement in words",
+                "an empty string",
+            )?;
+        }
+        if ch.tolerance.is_some() {
+            v.check(
+                ch.tolerance_reason.as_ref().is_some_and(|t| !t.trim().is_empty()),
+                &format!("claims.{name}.tolerance_reason"),
+                "why the tolerance is what it is (a tolerance is declared)",
+                "nothing",
+            )?;
+        }
+        let simulated = !matches!(ch.statistic, Statistic::ExpKeyNumber { .. });
+        if simulated {
+            v.check(
+                ch.starts_margin.is_some_and(|m| m.is_finite() && m > 0.0),
+                &format!("claims.{name}.starts_margin"),
+                "a margin > 0 within which two starts count as one state",
+                ch.starts_margin.map(|m| m.to_string()).unwrap_or("nothing".into()),
+            )?;
+            v.check(
+                ch.starts_margin_reason.as_ref().is_some_and(|t| !t.trim().is_empty()),
+                &format!("claims.{name}.starts_margin_reason"),
+                "why the margin is what it is",
+                "nothing",
+            )?;
+        }
+        let band_rule = ch.rule == ClaimRule::SignChangeWithin;
+        let band_stat = matches!(ch.statistic, Statistic::CrossoverBand { .. });
+        v.check(
+            band_rule == band_stat,
+            &format!("claims.{name}.rule"),
+            "`sign_change_within` exactly with a `crossover_band` statistic",
+            format!("{:?} with {}", ch.rule, ch.statistic.symbol()),
+        )?;
+        let stats = std::iter::once(&ch.statistic)
+            .chain(ch.alternatives.iter().map(|a| &a.statistic))
+            .chain(ch.revisions.iter().map(|r| &r.statistic));
+        for st in stats {
+            validate_statistic(&v, &format!("claims.{name}.statistic"), st)?;
+        }
+    }
+    // `requires` must not loop: every claim's prerequisites resolve in finitely many steps
+    for name in c.claims.keys() {
+        let mut seen = std::collections::BTreeSet::new();
+        let mut todo = vec![name.as_str()];
+        while let Some(n) = todo.pop() {
+            for r in c.claims.get(n).map(|x| x.requires.as_slice()).unwrap_or(&[]) {
+                v.check(
+                    r != name,
+                    &format!("claims.{name}.requires"),
+                    "no cycle of prerequisites",
+                    format!("a cycle through `{r}`"),
+                )?;
+                if seen.insert(r.as_str()) {
+                    todo.push(r);
+                }
+            }
         }
     }
     for (name, st) in &c.studies {

@@ -8,6 +8,7 @@
 //! (`tests/suite/layers.rs` checks that `figures` imports nothing above it.)
 
 pub mod analysis;
+pub mod calibration;
 pub mod cli;
 pub mod commands;
 pub mod config;

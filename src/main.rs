@@ -14,6 +14,7 @@ fn main() {
         Cmd::Explain { target, cfg } => commands::explain(target, cfg),
         Cmd::Gc { cfg, dry_run, min_age } => commands::gc(cfg, *dry_run, std::time::Duration::from_secs(*min_age)),
         Cmd::Check { cfg, jobs, markdown } => commands::check(cfg, *jobs, *markdown),
+        Cmd::Readme { path, figures, check } => commands::readme::readme(path, figures, *check),
         Cmd::Report { cfg, jobs } => commands::report::report(cfg, *jobs),
         Cmd::Dag { cfg, target, format } => commands::report::dag(cfg, target, format),
         Cmd::ExecStage { key, cache } => commands::exec(key, cache),

@@ -134,6 +134,9 @@ pub struct WincorrKeys {
     pub r_small: Option<Option<RAt>>,
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub r_large: Option<Option<RAt>>,
+    /// Experimental panels: the frame-mean r at the trusted window nearest 1 D.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub r_1d: Option<KeyNumber>,
 }
 
 /// S(q) of one box size.
@@ -293,11 +296,16 @@ pub fn paper_bands(panel: &str, claims: &std::collections::BTreeMap<String, crat
         let on = |p: &str| p == panel;
         let q = |l: f64| 2.0 * std::f64::consts::PI / l;
         let band = match &c.statistic {
-            S::Crossover { panel: p } | S::Segregation { panel: p } | S::RAll { panel: p } if on(p) => {
+            S::Crossover { panel: p }
+            | S::CrossoverBand { panel: p, .. }
+            | S::Segregation { panel: p, .. }
+            | S::RAll { panel: p }
+                if on(p) =>
+            {
                 Some((v, v - t, v + t, format!("paper {v} D")))
             }
             S::ExpKeyNumber { panel: p, .. } if on(p) => Some((v, v - t, v + t, format!("paper {v} D"))),
-            S::SqPeakWavelength { panel: p } if on(p) => {
+            S::SqPeakWavelength { panel: p } | S::SqPeakFit { panel: p, .. } if on(p) => {
                 Some((q(v), q(v + t), if v > t { q(v - t) } else { f64::INFINITY }, format!("paper {v} D")))
             }
             _ => None,

@@ -7,6 +7,8 @@ mod bad_inputs;
 mod bism;
 #[path = "suite/cache.rs"]
 mod cache;
+#[path = "suite/calibration.rs"]
+mod calibration;
 #[path = "suite/cli.rs"]
 mod cli;
 #[path = "suite/common.rs"]

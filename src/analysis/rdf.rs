@@ -231,3 +231,120 @@ pub fn max_position(r_center: &[f64], g: &[f64], dr: f64, r_excl: f64) -> Option
     }
     best.map(|b| b.0)
 }
+
+/// Least-squares parabola y = a + b x + c x^2 through the points; its vertex when it opens
+/// downwards (c < 0), else None.
+pub fn parabola_vertex(x: &[f64], y: &[f64]) -> Option<f64> {
+    let n = x.len();
+    if n < 3 || y.len() != n {
+        return None;
+    }
+    // centred abscissa for conditioning
+    let xm = x.iter().sum::<f64>() / n as f64;
+    let mut s = [0.0f64; 5];
+    let mut t = [0.0f64; 3];
+    for (xi, yi) in x.iter().zip(y) {
+        let u = xi - xm;
+        let mut p = 1.0;
+        for (k, sk) in s.iter_mut().enumerate() {
+            *sk += p;
+            if k < 3 {
+                t[k] += p * yi;
+            }
+            p *= u;
+        }
+    }
+    // normal equations [[s0 s1 s2] [s1 s2 s3] [s2 s3 s4]] (a b c) = t, by Cramer's rule
+    let det3 = |m: [[f64; 3]; 3]| {
+        m[0][0] * (m[1][1] * m[2][2] - m[1][2] * m[2][1]) - m[0][1] * (m[1][0] * m[2][2] - m[1][2] * m[2][0])
+            + m[0][2] * (m[1][0] * m[2][1] - m[1][1] * m[2][0])
+    };
+    let det = det3([[s[0], s[1], s[2]], [s[1], s[2], s[3]], [s[2], s[3], s[4]]]);
+    if det.abs() < 1e-300 {
+        return None;
+    }
+    let b = det3([[s[0], t[0], s[2]], [s[1], t[1], s[3]], [s[2], t[2], s[4]]]) / det;
+    let c = det3([[s[0], s[1], t[0]], [s[1], s[2], t[1]], [s[2], s[3], t[2]]]) / det;
+    (c < 0.0).then(|| xm - b / (2.0 * c))
+}
+
+/// Position of the maximum of g over the bins whose lower edge is >= `r_min` and whose centre
+/// is <= `r_hi`, from a smooth fit: the maximum of the running mean over 2 h + 1 bins (h =
+/// round(half_width / dr)) locates it, a least-squares parabola through those bins of g places
+/// it. Where the parabola opens upwards or puts its vertex outside those bins, the running
+/// mean's maximum is the answer. None without 2 h + 1 consecutive finite bins in range.
+pub fn fitted_max_position(
+    r_center: &[f64],
+    g: &[f64],
+    dr: f64,
+    r_min: f64,
+    r_hi: f64,
+    half_width: f64,
+) -> Option<f64> {
+    let h = ((half_width / dr).round() as usize).max(1);
+    let idx: Vec<usize> = (0..g.len())
+        .filter(|&i| r_center[i] - dr / 2.0 + 1e-12 >= r_min && r_center[i] <= r_hi + 1e-12 && g[i].is_finite())
+        .collect();
+    if idx.len() < 2 * h + 1 {
+        return None;
+    }
+    let mut best: Option<(usize, f64)> = None;
+    for w in idx.windows(2 * h + 1) {
+        if w[2 * h] - w[0] != 2 * h {
+            continue; // a gap (a non-finite bin) inside the window
+        }
+        let m = w.iter().map(|&i| g[i]).sum::<f64>() / (2 * h + 1) as f64;
+        if best.is_none_or(|b| m > b.1) {
+            best = Some((w[h], m));
+        }
+    }
+    let (c, _) = best?;
+    let xs: Vec<f64> = (c - h..=c + h).map(|i| r_center[i]).collect();
+    let ys: Vec<f64> = (c - h..=c + h).map(|i| g[i]).collect();
+    match parabola_vertex(&xs, &ys) {
+        Some(v) if v >= xs[0] && v <= xs[2 * h] => Some(v),
+        _ => Some(r_center[c]),
+    }
+}
+
+#[cfg(test)]
+mod fit_tests {
+    use super::*;
+
+    #[test]
+    fn the_parabola_finds_a_vertex_between_bins() {
+        let x: Vec<f64> = (0..7).map(|i| i as f64 * 0.1).collect();
+        let y: Vec<f64> = x.iter().map(|v| 2.0 - (v - 0.33f64).powi(2)).collect();
+        assert!((parabola_vertex(&x, &y).unwrap() - 0.33).abs() < 1e-9);
+        let up: Vec<f64> = x.iter().map(|v| (v - 0.33f64).powi(2)).collect();
+        assert_eq!(parabola_vertex(&x, &up), None);
+    }
+
+    #[test]
+    fn a_noisy_broad_maximum_is_placed_by_the_fit() {
+        // g = 1 + 0.2 cos(2 pi (r - 3) / 6): maximum at r = 3, flat-topped over bins of 0.1
+        let dr = 0.1;
+        let r: Vec<f64> = (0..100).map(|i| (i as f64 + 0.5) * dr).collect();
+        let g: Vec<f64> = r
+            .iter()
+            .enumerate()
+            .map(|(i, v)| {
+                1.0 + 0.2 * (2.0 * std::f64::consts::PI * (v - 3.0) / 6.0).cos()
+                    + 0.01 * ((i * 7919 % 13) as f64 / 6.0 - 1.0)
+            })
+            .collect();
+        let m = fitted_max_position(&r, &g, dr, 1.0, 6.0, 0.5).unwrap();
+        assert!((m - 3.0).abs() < 0.15, "{m}");
+    }
+}
+
+/// Mean of g_cross / g_all - 1 over the bins with centres in [lo, hi] (and g_all > 0).
+pub fn depletion(r: &[f64], g_hl: &[f64], g_all: &[f64], lo: f64, hi: f64) -> Option<f64> {
+    let v: Vec<f64> = r
+        .iter()
+        .zip(g_hl.iter().zip(g_all))
+        .filter(|(r, (x, a))| **r >= lo && **r <= hi && **a > 0.0 && x.is_finite())
+        .map(|(_, (x, a))| x / a - 1.0)
+        .collect();
+    (!v.is_empty()).then(|| v.iter().sum::<f64>() / v.len() as f64)
+}

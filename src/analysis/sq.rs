@@ -197,3 +197,46 @@ mod thread_tests {
         assert!((a.parseval_sum - a.variance).abs() < 1e-12 * a.variance);
     }
 }
+
+/// ln of the mean S over the bins whose wavelength (D) lies in `band`; None without a bin.
+pub fn band_log_mean(q: &[f64], s: &[f64], band: [f64; 2]) -> Option<f64> {
+    let v: Vec<f64> = q
+        .iter()
+        .zip(s)
+        .filter(|(q, _)| {
+            let l = 2.0 * std::f64::consts::PI / **q;
+            l >= band[0] && l <= band[1]
+        })
+        .map(|(_, s)| *s)
+        .collect();
+    if v.is_empty() {
+        return None;
+    }
+    let m = v.iter().sum::<f64>() / v.len() as f64;
+    (m > 0.0).then(|| m.ln())
+}
+
+/// The band contrast of one S(q): ln mean S(peak band) - max over flanks of ln mean S(flank).
+pub fn band_contrast(q: &[f64], s: &[f64], peak: [f64; 2], flanks: &[[f64; 2]]) -> Option<f64> {
+    let p = band_log_mean(q, s, peak)?;
+    let mut f = f64::NEG_INFINITY;
+    for b in flanks {
+        f = f.max(band_log_mean(q, s, *b)?);
+    }
+    Some(p - f)
+}
+
+/// The wavelength (D) of the vertex of a parabola in ln q through ln S over the bins of
+/// `allowed` whose q lies within a factor `window` of q[k]; None where it opens upwards, has
+/// fewer than 3 bins, or puts its vertex outside them.
+pub fn sq_fit_wavelength(q: &[f64], s: &[f64], allowed: &[usize], k: usize, window: f64) -> Option<f64> {
+    let bins: Vec<usize> =
+        allowed.iter().copied().filter(|&i| (q[i] / q[k]).ln().abs() <= window.ln() + 1e-12 && s[i] > 0.0).collect();
+    if bins.len() < 3 {
+        return None;
+    }
+    let x: Vec<f64> = bins.iter().map(|&i| q[i].ln()).collect();
+    let y: Vec<f64> = bins.iter().map(|&i| s[i].ln()).collect();
+    let v = super::rdf::parabola_vertex(&x, &y)?;
+    (v >= x[0] && v <= x[x.len() - 1]).then(|| 2.0 * std::f64::consts::PI / v.exp())
+}

@@ -2,6 +2,7 @@
 
 pub mod standalone;
 
+pub mod readme;
 pub mod report;
 
 use crate::cli::{ConfigArgs, Executor, SimulateArgs};
@@ -396,52 +397,64 @@ fn fmt_est(e: &Option<crate::analysis::verdict::Estimate>) -> String {
     }
 }
 
-/// The verdict table as Markdown (README) or aligned text (terminal).
+/// An estimate as `mean ± 95 % half-width (n)`.
+fn fmt_start(e: &crate::analysis::verdict::Estimate) -> String {
+    match (e.mean, e.half_width) {
+        (Some(m), Some(h)) => format!("{m:.3} ± {h:.3}"),
+        (Some(m), None) => format!("{m:.3}"),
+        _ => "-".into(),
+    }
+}
+
+/// The verdict table as Markdown (README) or aligned text (terminal): per claim the paper's
+/// value, the estimate per start and the stratified one (95 % intervals over runs), n, whether
+/// the starts agree within the declared margin, the verdict, the verdict under Holm's
+/// correction over the claim family, and the runs that 80 % power would need.
 pub fn verdict_table(rows: &[(stages::claims::VerdictRow, f64)], markdown: bool) -> String {
     let mut s = String::new();
     let head = [
         "claim",
         "fig",
         "paper",
-        "ours (95 %)",
+        "lattice (95 % CI)",
+        "random (95 % CI)",
+        "stratified (95 % CI)",
         "n (of)",
         "starts agree",
-        "halves",
-        "box (L)",
         "stationary from",
-        "CPU s",
         "verdict",
+        "Holm",
+        "runs for 80 %",
     ];
-    let cells: Vec<[String; 11]> = rows
+    let cells: Vec<Vec<String>> = rows
         .iter()
-        .map(|(r, cost)| {
+        .map(|(r, _)| {
             let n = r.estimate.as_ref().map(|e| format!("{} ({})", e.n, e.n + e.missing)).unwrap_or("-".into());
-            let halves = r
-                .halves
-                .map(|h| {
-                    format!(
-                        "{} / {}",
-                        h[0].map(|x| format!("{x:.3}")).unwrap_or("-".into()),
-                        h[1].map(|x| format!("{x:.3}")).unwrap_or("-".into())
-                    )
-                })
-                .unwrap_or("-".into());
+            let start = |k: &str| {
+                r.per_start.iter().find(|p| p.start == k).map(|p| fmt_start(&p.estimate)).unwrap_or("-".into())
+            };
             let t = r
                 .t_start_range
                 .map(|t| format!("{:.0}-{:.0} of {:.0}", t[0], t[1], r.t_end.unwrap_or(0.0)))
                 .unwrap_or("-".into());
-            [
+            let verdict = if r.definition_dependent {
+                format!("{} (definition-dependent)", r.verdict.as_str())
+            } else {
+                r.verdict.as_str().to_string()
+            };
+            vec![
                 r.claim.clone(),
                 r.figure.clone(),
                 r.paper.clone(),
+                start("lattice"),
+                start("random"),
                 fmt_est(&r.estimate),
                 n,
-                r.starts_agree.map(|a| if a { "yes" } else { "no" }.to_string()).unwrap_or("-".into()),
-                halves,
-                if r.box_label.is_empty() { "-".into() } else { r.box_label.clone() },
+                r.starts_agree.map(|a| if a { "yes" } else { "not shown" }.to_string()).unwrap_or("-".into()),
                 t,
-                if *cost > 0.0 { format!("{cost:.0}") } else { "-".into() },
-                r.verdict.as_str().to_string(),
+                verdict,
+                r.holm.map(|h| h.as_str().to_string()).unwrap_or("-".into()),
+                r.runs_needed.map(|n| n.to_string()).unwrap_or("-".into()),
             ]
         })
         .collect();
@@ -473,6 +486,47 @@ pub fn verdict_table(rows: &[(stages::claims::VerdictRow, f64)], markdown: bool)
     s
 }
 
+/// Monte Carlo draws per calibration row, and its seed (the table is committed output).
+pub const CALIBRATION_DRAWS: usize = 2000;
+pub const CALIBRATION_SEED: u64 = 2029;
+
+/// The calibration table as Markdown or aligned text.
+pub fn calibration_table(rows: &[crate::calibration::CalibrationRow], markdown: bool) -> String {
+    let head =
+        ["claim", "rule", "statistic", "null", "false verdict", "rate (nominal)", "alternative", "power", "calibrated"];
+    let cells: Vec<Vec<String>> = rows
+        .iter()
+        .map(|r| {
+            vec![
+                r.claim.clone(),
+                r.rule.clone(),
+                if r.current { "current".into() } else { "revised".into() },
+                r.null.clone(),
+                r.false_verdict.as_str().into(),
+                format!("{:.3} ({:.3})", r.false_positive, r.nominal),
+                if r.alternative.is_empty() { "-".into() } else { r.alternative.clone() },
+                r.power.map(|p| format!("{p:.2}")).unwrap_or("-".into()),
+                if r.calibrated { "yes".into() } else { "NO".into() },
+            ]
+        })
+        .collect();
+    let mut s = String::new();
+    if markdown {
+        s += &format!("| {} |\n|{}\n", head.join(" | "), " --- |".repeat(head.len()));
+        for c in &cells {
+            s += &format!("| {} |\n", c.join(" | "));
+        }
+    } else {
+        for c in &cells {
+            s += &format!(
+                "  {}: {} [{}] under {}: {} {} ; power {} vs {}; calibrated {}\n",
+                c[0], c[1], c[2], c[3], c[4], c[5], c[7], c[6], c[8]
+            );
+        }
+    }
+    s
+}
+
 pub fn check(cfg: &ConfigArgs, jobs: usize, markdown: bool) -> Result<i32> {
     use crate::analysis::verdict::Verdict;
     let loaded = load(cfg)?;
@@ -488,6 +542,18 @@ pub fn check(cfg: &ConfigArgs, jobs: usize, markdown: bool) -> Result<i32> {
         println!("{} ({}): {}", r.claim, r.verdict.as_str(), r.reason);
         if let Some(t) = &r.to_resolve {
             println!("    to resolve: {t}");
+        }
+        for a in &r.alternatives {
+            println!("    under {}: {} ({}) {}", a.label, a.verdict.as_str(), fmt_est(&a.estimate), a.reason);
+        }
+        for a in &r.revisions {
+            println!(
+                "    revised statistic {}: {} ({}); replaced because {}",
+                a.statistic,
+                a.verdict.as_str(),
+                fmt_est(&a.estimate),
+                a.note
+            );
         }
     }
     let count = |v: Verdict| rows.iter().filter(|(r, _)| r.verdict == v).count();
@@ -514,11 +580,23 @@ pub fn check(cfg: &ConfigArgs, jobs: usize, markdown: bool) -> Result<i32> {
     }
     let dir = figures_dir_of(&loaded);
     std::fs::create_dir_all(&dir).with_context(|| format!("creating {}", dir.display()))?;
-    let v: Vec<Value> = rows.iter().map(|(r, c)| json!({"row": r, "cpu_seconds": c})).collect();
+    // committed output: no timings (the CPU seconds stay in the cache manifests)
+    let v: Vec<Value> = rows.iter().map(|(r, _)| json!({"row": r})).collect();
     let path = dir.join("verdicts.json");
     crate::pipeline::store::write_atomic(
         &path,
         serde_json::to_string_pretty(&json!({"preset": loaded.preset, "verdicts": v, "sweeps": sweeps}))?.as_bytes(),
+    )
+    .with_context(|| format!("writing {}", path.display()))?;
+    // every rule calibrated against its null (Monte Carlo on synthetic inputs, fixed seed)
+    let cal = crate::calibration::table(&loaded.config.claims, CALIBRATION_DRAWS, CALIBRATION_SEED);
+    println!("\ncalibration of the rules against their nulls ({CALIBRATION_DRAWS} draws a row; docs/METHODS.md):");
+    print!("{}", calibration_table(&cal, false));
+    let path = dir.join("calibration.json");
+    crate::pipeline::store::write_atomic(
+        &path,
+        serde_json::to_string_pretty(&json!({"draws": CALIBRATION_DRAWS, "seed": CALIBRATION_SEED, "rows": cal}))?
+            .as_bytes(),
     )
     .with_context(|| format!("writing {}", path.display()))?;
     Ok(if count(Verdict::Contradicted) > 0 || failures > 0 { 1 } else { 0 })

@@ -96,6 +96,10 @@ pub struct GrSummary {
     pub min_low: usize,
     /// Set when a frame had fewer high or low cells than `min_cells`.
     pub too_few_cells: bool,
+    /// The measured cell spacing in the reported unit: the diameter 2 sqrt(A / pi) of a disk of
+    /// the area per cell A = L^2 / N (simulations; None for point sets without a box).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub spacing_area: Option<f64>,
 }
 
 pub fn gr_csv(g: &rdf::Rdf, scale: f64) -> String {
@@ -154,6 +158,7 @@ pub fn gr_summary(g: &rdf::Rdf, scale: f64, r_excl: f64, min_cells: usize) -> Gr
         min_high: g.min_high,
         min_low: g.min_low,
         too_few_cells: g.min_high < min_cells || g.min_low < min_cells,
+        spacing_area: None,
     }
 }
 
@@ -164,8 +169,8 @@ impl Stage for Gr {
         "gr"
     }
     fn version(&self) -> u32 {
-        // 2: stationary frames only; halves
-        2
+        // 2: stationary frames only; halves; 3: the measured cell spacing (area per cell)
+        3
     }
     fn describe(&self) -> &'static str {
         "g_all, g_hh, g_ll, g_cross of high/low-pressure cells; segregation length"
@@ -194,6 +199,8 @@ impl Stage for Gr {
         };
         s.segregation_halves = [half(st.first_frame, mid), half(mid, t.frames)];
         (s.first_frame, s.t_start) = (st.first_frame, st.t_start);
+        let area = (t.l as f64).powi(2) / t.cells as f64;
+        s.spacing_area = Some(2.0 * (area / std::f64::consts::PI).sqrt() / d);
         write_json(&ctx.out_file("summary.json"), &s)
     }
 }
@@ -327,8 +334,9 @@ impl Stage for Sq {
         "sq"
     }
     fn version(&self) -> u32 {
-        // 2: stationary snapshots only; 3: parallel S(q), radial sums added per column block
-        3
+        // 2: stationary snapshots only; 3: parallel S(q), radial sums added per column block;
+        // 4: from the box-scale stationary start
+        4
     }
     fn describe(&self) -> &'static str {
         "radially averaged structure factor of the pressure field; low-q and high-q peaks"
@@ -336,10 +344,10 @@ impl Stage for Sq {
     fn run(&self, ctx: &RunCtx) -> Result<()> {
         let SqParams { sq: p, field, radius } = ctx.params()?;
         let st = super::stationarity::read_stationary(ctx.input("stationary")?)?;
-        let (avg, snapshots) = trajectory_sq(ctx.input("traj")?, p.source, field, st.t_start)?;
+        let (avg, snapshots) = trajectory_sq(ctx.input("traj")?, p.source, field, st.box_t_start)?;
         std::fs::write(ctx.out_file("sq.csv"), sq_csv(&avg))?;
         let mut s = sq_summary(&avg, snapshots, 2.0 * radius, p.split_diameters, p.unresolved_bins);
-        s.t_start = st.t_start;
+        s.t_start = st.box_t_start;
         // FFT bits can differ between CPUs (rustfft picks SIMD paths at run time): round.
         s.s = s.s.iter().map(|v| sig(*v, 10)).collect();
         s.parseval_rel_error = sig(s.parseval_rel_error, 3);

@@ -77,8 +77,9 @@ impl Stage for ExpPanel {
     fn version(&self) -> u32 {
         // 3: windows inside the field (analysis.experiment.edge_margin); 4: typed summaries
         // (crate::summary): stress maps carry the dataset's cell diameter; 5: units as printed
-        // (µm/h, −(σxx + σyy)/2 in Pa·µm)
-        5
+        // (µm/h, −(σxx + σyy)/2 in Pa·µm); 6: the global slope (fig. 1C) and r near 1 D
+        // (fig. 2E) as key numbers
+        6
     }
     fn describe(&self) -> &'static str {
         "an experimental panel (figures 1-3) from a dataset's files"
@@ -97,8 +98,24 @@ impl Stage for ExpPanel {
                 if frames.len() < 10 {
                     flags.push(format!("only {} frames: each bin holds one or two frames", frames.len()));
                 }
+                // least-squares slope of the frames' mean speed on their density (fig. 1C's
+                // "negative correlation" as one number; frames are not independent samples)
+                let (mx, my) = (
+                    stats::mean(&pts.iter().map(|p| p.0).collect::<Vec<_>>()),
+                    stats::mean(&pts.iter().map(|p| p.1).collect::<Vec<_>>()),
+                );
+                let sxx: f64 = pts.iter().map(|p| (p.0 - mx).powi(2)).sum();
+                let sxy: f64 = pts.iter().map(|p| (p.0 - mx) * (p.1 - my)).sum();
+                let slope = (sxx > 0.0).then(|| sxy / sxx).filter(|v| v.is_finite());
                 (
-                    json!({}),
+                    json!({"global_slope": crate::summary::KeyNumber {
+                        value: slope,
+                        err: None,
+                        unit: "µm/h per cell per 100 x 100 um".into(),
+                        per_replicate: vec![],
+                        bootstrap_95: None,
+                        note: "least-squares slope of the frames' mean speed on their density".into(),
+                    }}),
                     serde_json::to_value(crate::summary::GlobalCurves {
                         density: bins.iter().map(|b| b.density).collect(),
                         density_sd: bins.iter().map(|b| b.density_sd).collect(),
@@ -260,6 +277,17 @@ impl Stage for ExpPanel {
                             },
                             r_small: None,
                             r_large: None,
+                            r_1d: (0..d.len())
+                                .filter(|&i| ok[i])
+                                .min_by(|&a, &b| (d[a] - 1.0).abs().total_cmp(&(d[b] - 1.0).abs()))
+                                .map(|i| crate::summary::KeyNumber {
+                                    value: m[i].is_finite().then_some(m[i]),
+                                    err: e[i].is_finite().then_some(e[i]),
+                                    unit: "Pearson r of percentile ranks".into(),
+                                    per_replicate: vec![],
+                                    bootstrap_95: None,
+                                    note: format!("frame-mean r at the trusted window nearest 1 D ({} D)", d[i]),
+                                }),
                         })?,
                         serde_json::to_value(crate::summary::WincorrCurves {
                             d: d.clone(),

@@ -46,6 +46,21 @@ pub struct RunInfo {
     /// Stationary means of the run's drifting observables (mean speed, mean area, ...).
     #[serde(default)]
     pub means: std::collections::BTreeMap<String, f64>,
+    /// The observables not shown stationary in this run, with why (a claim leaves the run out
+    /// where it uses one of them).
+    #[serde(default)]
+    pub failed: std::collections::BTreeMap<String, String>,
+}
+
+impl RunInfo {
+    /// Whether every observable in `needs` was shown stationary (a run summarised before the
+    /// per-observable tests: its overall flag).
+    pub fn stationary_for(&self, needs: &[&str]) -> bool {
+        if self.failed.is_empty() {
+            return self.stationary;
+        }
+        needs.iter().all(|n| !self.failed.contains_key(*n))
+    }
 }
 
 /// The per-replicate numbers of one start (what the verdicts are computed from).
@@ -71,6 +86,19 @@ pub struct ReplicateSet {
     pub segregation_halves: Vec<[Option<f64>; 2]>,
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub r_max: Option<f64>,
+    /// gr: bin centres (D) and each replicate's g_cross and g_all, and its measured cell
+    /// spacing (D, from the area per cell): what the other definitions and units read.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub gr_r: Vec<f64>,
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub g_hl: Vec<Vec<f64>>,
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub g_all: Vec<Vec<f64>>,
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub spacing_area: Vec<Option<f64>>,
+    /// gr: the first-neighbour shell (D) that the segregation crossing skips.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub r_excl: Option<f64>,
     /// sq: per box size, S per replicate (stationary snapshots), q (1/D), low-q bounds.
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub sq: Vec<SqReplicates>,
@@ -91,7 +119,10 @@ pub struct SqReplicates {
     pub unresolved_bins: usize,
 }
 
-fn run_info(role: &str, dir: &std::path::Path) -> Result<RunInfo> {
+/// What a box-scale statistic (S(q) at low q) needs shown stationary in a run.
+pub const BOX_SCALE: &[&str] = &["mean_speed", "mean_area_ratio", "density_q1", "pressure_q1"];
+
+pub fn run_info(role: &str, dir: &std::path::Path) -> Result<RunInfo> {
     let st = super::stationarity::read_stationary(dir)?;
     Ok(RunInfo {
         role: role.to_string(),
@@ -102,6 +133,12 @@ fn run_info(role: &str, dir: &std::path::Path) -> Result<RunInfo> {
         stationary: st.stationary,
         reasons: st.reasons,
         means: st.observables.iter().filter_map(|o| Some((o.name.clone(), o.mean?))).collect(),
+        failed: st
+            .tests
+            .iter()
+            .filter(|x| !x.passed)
+            .map(|x| (x.name.clone(), x.reason.clone().unwrap_or_default()))
+            .collect(),
     })
 }
 
@@ -163,6 +200,11 @@ fn replicate_sets(ctx: &RunCtx, p: &PanelParams) -> Result<Vec<ReplicateSet>> {
                     set.r_max = g.r_center.last().copied();
                     set.segregation.push(g.segregation_length_interp);
                     set.segregation_halves.push(g.segregation_halves);
+                    set.gr_r = g.r_center.clone();
+                    set.g_hl.push(g.g_hl.clone());
+                    set.g_all.push(g.g_all.clone());
+                    set.spacing_area.push(g.spacing_area);
+                    set.r_excl = Some(p.r_excl);
                 }
             }
             PanelKind::Sq => {
@@ -176,7 +218,7 @@ fn replicate_sets(ctx: &RunCtx, p: &PanelParams) -> Result<Vec<ReplicateSet>> {
                         .collect::<Result<_>>()?;
                     let runs: Vec<RunInfo> =
                         pick(true, Some(l)).iter().map(|(r, d)| run_info(&r.to_string(), d)).collect::<Result<_>>()?;
-                    let stationary = runs.iter().map(|r| r.stationary).collect();
+                    let stationary = runs.iter().map(|r| r.stationary_for(BOX_SCALE)).collect();
                     if Some(&l) == sizes.last() {
                         set.runs = runs;
                     }
@@ -274,8 +316,9 @@ impl Stage for PanelSummary {
         // 2: key numbers carry their bootstrap interval; 3: replicate sets per start, verdicts;
         // 4: drift panels report the starts' convergence; 5: runs carry their stationary means;
         // 6: S(q) replicates carry their runs' stationarity; 7: typed summaries (crate::summary):
-        // a key number without a bootstrap interval omits it instead of writing null
-        7
+        // a key number without a bootstrap interval omits it instead of writing null; 8: g(r)
+        // replicate sets carry each run's g_cross, g_all and cell spacing; declared claims
+        8
     }
     fn describe(&self) -> &'static str {
         "a panel's numeric summary: replicate mean +- SEM, key numbers, flags"
@@ -288,9 +331,13 @@ impl Stage for PanelSummary {
         } else {
             replicate_sets(ctx, &p)?
         };
-        let verdicts = crate::stages::claims::evaluate_all(&p.claims, &|name: &str| {
+        let mut verdicts = crate::stages::claims::evaluate_all(&p.claims, &|name: &str| {
             (name == p.panel).then(|| crate::stages::claims::PanelView { sets: sets.clone(), key_numbers: Value::Null })
         });
+        // Holm's correction runs over the whole family of claims (`check`), not one panel's
+        for v in &mut verdicts {
+            v.holm = None;
+        }
         let (key_numbers, curves) = match p.kind {
             PanelKind::Gr => {
                 let reps: Vec<GrSummary> = primary_analyses(ctx)
@@ -353,6 +400,7 @@ impl Stage for PanelSummary {
                         crossover_d: cross,
                         r_small: Some(at(1.0)),
                         r_large: Some(at(8.0)),
+                        r_1d: None,
                     })?,
                     serde_json::to_value(WincorrCurves {
                         d: d.clone(),

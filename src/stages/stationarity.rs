@@ -6,14 +6,20 @@
 //! g_cross and r(d) at two windows. The rule (`analysis.stationarity.rule`): `chodera` takes,
 //! per per-frame observable and for the block series of the segregation length (which drifts
 //! longest after a random start), the start that maximises the effective number of
-//! uncorrelated samples (analysis::equil) and the latest of them, never before `t_min`; `fixed` takes
-//! `t_min`. Every analysis of the run uses only frames at or after `t_start`. The stage also
-//! tests what it found: a stationary part whose halves differ by more than 3 standard errors
-//! (where there are 10 effective samples), or whose mean speed, mean area or segregation length
-//! still trends (least-squares slope beyond 4 standard errors, and a change above 10 % of the
-//! mean or 10 effective residual samples: analysis::equil::Trend), is flagged `stationary: false`
-//! with the reason, and the verdicts leave such a run out; fewer than 10 effective samples, or a
-//! trend of the box-scale modes (the slowest, lifetime ~ L^2), is a warning.
+//! uncorrelated samples (analysis::equil), never before `t_min`; `fixed` takes `t_min`. There
+//! is one start per class of claim: the local one (the latest over mean speed, mean area and
+//! the segregation blocks), which the local analyses (g(r), r(d)) use, and the box-scale one
+//! (never earlier; the lowest-q modes as well), which S(q) uses.
+//!
+//! Stationarity is a finding, never a default. Each observable is tested on its class's
+//! stationary part: the halves' means (more than 3 standard errors apart fails), the trend
+//! (least-squares slope beyond 4 standard errors and a change above 10 % of the mean or 10
+//! effective residual samples: analysis::equil::Trend), and where Chodera's search stopped (a
+//! start at the last candidate means the transient's end was not found). An observable whose
+//! test cannot run (fewer than 10 effective samples, or fewer than 8 blocks) is not shown
+//! stationary either. The block series of the segregation length and of r at the two windows
+//! are tested the same way. A claim leaves out the runs that fail a test of an observable it
+//! uses (stages::claims), and says so.
 
 use super::simulate::{frame, read_trajectory, TrajView};
 use super::{sig, write_json};
@@ -39,6 +45,16 @@ pub struct StationarityParams {
 
 pub use crate::summary::{Blocks, ObservableStart};
 
+/// One observable's stationarity test: its class (`local` or `box`), whether it passed, and
+/// why not (a drift, a start at the search limit, or too few samples or blocks to test).
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
+pub struct ObservableTest {
+    pub name: String,
+    pub class: String,
+    pub passed: bool,
+    pub reason: Option<String>,
+}
+
 /// The stage's output (`stationary.json`).
 #[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
 pub struct Stationary {
@@ -50,9 +66,23 @@ pub struct Stationary {
     pub frames: usize,
     pub frames_used: usize,
     pub t_end: f64,
-    /// False when the stationary part still drifts (see `reasons`).
+    /// False when the local observables' stationary part is not shown stationary (see
+    /// `reasons`: a drift, a start at the search limit, or a test that could not run).
     pub stationary: bool,
     pub reasons: Vec<String>,
+    /// The box-scale class (the lowest-q density and pressure modes, slowest): its own start
+    /// (never before the local one) and its own finding.
+    #[serde(default)]
+    pub box_t_start: f64,
+    #[serde(default)]
+    pub box_first_frame: usize,
+    #[serde(default)]
+    pub box_stationary: bool,
+    #[serde(default)]
+    pub box_reasons: Vec<String>,
+    /// Every test that ran (or could not), per observable.
+    #[serde(default)]
+    pub tests: Vec<ObservableTest>,
     /// Observables with fewer than 10 effective samples in the stationary part: stationary,
     /// but known only roughly (the box-scale density mode is the slowest).
     pub warnings: Vec<String>,
@@ -152,55 +182,70 @@ pub fn stationarity(t: &TrajView, prm: &StationarityParams) -> Stationary {
     let seg_series: Vec<f64> = blocks.segregation_length.iter().map(|v| v.unwrap_or(prm.gr.r_max)).collect();
     let seg_eq = equil::detect(&seg_series, 1);
     let seg_t0 = blocks.t_lo.get(seg_eq.start).copied().unwrap_or(0.0);
-    let mut first = match cfg.rule {
-        StationarityRule::Chodera => detected.iter().map(|e| e.start).max().unwrap_or(0),
-        StationarityRule::Fixed => 0,
-    };
-    if cfg.rule == StationarityRule::Chodera {
-        while first < t.frames && t.time[first] < seg_t0 {
-            first += 1;
+    let chodera = cfg.rule == StationarityRule::Chodera;
+    // one start per class: the local observables (speed, area, the block segregation length)
+    // for the local claims; the box-scale modes as well for the box-scale ones
+    let advance = |mut f: usize, t0: f64| {
+        while f < t.frames && t.time[f] < t0 {
+            f += 1;
         }
+        f
+    };
+    let (mut first, mut first_box) = if chodera {
+        let local = detected[0].start.max(detected[1].start);
+        (local, local.max(detected[2].start).max(detected[3].start))
+    } else {
+        (0, 0)
+    };
+    if chodera {
+        first = advance(first, seg_t0);
+        first_box = first_box.max(first);
     }
-    while first < t.frames && t.time[first] < cfg.t_min {
-        first += 1;
-    }
-    let first = first.min(t.frames.saturating_sub(1));
-    let mut reasons = Vec::new();
+    first = advance(first, cfg.t_min).min(t.frames.saturating_sub(1));
+    first_box = advance(first_box, cfg.t_min).min(t.frames.saturating_sub(1));
+    // the last start Chodera's search may pick: a start there means it never found the end
+    // of the transient, so the run is not shown stationary
+    let limit = |n: usize, stride: usize| ((3 * n / 4).max(1) - 1) / stride * stride;
+    let mut tests: Vec<ObservableTest> = Vec::new();
     let mut warnings = Vec::new();
+    let mut test = |name: &str, class: &str, failure: Option<String>| {
+        tests.push(ObservableTest {
+            name: name.into(),
+            class: class.into(),
+            passed: failure.is_none(),
+            reason: failure,
+        });
+    };
     let observables: Vec<ObservableStart> = names
         .iter()
         .zip(&series)
         .zip(&detected)
-        .map(|((name, x), e)| {
-            let part = &x[first..];
+        .enumerate()
+        .map(|(k, ((name, x), e))| {
+            let local = k < 2;
+            let from = if local { first } else { first_box };
+            let class = if local { "local" } else { "box" };
+            let part = &x[from..];
             let g = equil::statistical_inefficiency(part);
             let n_eff = part.len() as f64 / g;
             let z = equil::half_difference_z(part);
-            // the halves test needs its standard errors: with fewer than 10 effective samples
-            // (5 per half) the inefficiency of each half is underestimated and |z| > 3 is
-            // no evidence of drift; such an observable is a warning instead
-            if z.is_finite() && z.abs() > 3.0 && n_eff >= 10.0 {
-                reasons.push(format!("{name}: the stationary part's halves differ by {z:.1} standard errors"));
-            }
-            // a relaxation still under way: the local observables fail the run, the box-scale
-            // modes (slowest, L^2) are a warning that box-scale statistics are not converged
             let tr = equil::trend(part);
             let tz = tr.z;
-            if tr.drifting() {
-                if name.starts_with("mean_") {
-                    reasons.push(format!("{name}: still drifting after t_start (trend {tz:.1} standard errors)"));
-                } else {
-                    warnings.push(format!(
-                        "{name}: box-scale mode still drifting after t_start (trend {tz:.1} standard errors)"
-                    ));
-                }
-            }
-            if n_eff.is_finite() && n_eff < 10.0 {
-                warnings.push(format!(
-                    "{name}: only {n_eff:.1} effective samples after t_start (correlation time {:.0} tau)",
-                    g * dt_frame
-                ));
-            }
+            // the halves test needs its standard errors: with fewer than 10 effective samples
+            // (5 per half) the inefficiency of each half is underestimated, so the test cannot
+            // run and the observable is not shown stationary
+            let failure = if chodera && e.start == limit(t.frames, stride) {
+                Some(format!("{name}: its detected start is the last the search may pick (t = {:.0}): the transient's end was not found", t.time[e.start]))
+            } else if !(z.is_finite() && n_eff >= 10.0) {
+                Some(format!("{name}: only {n_eff:.1} effective samples after t_start: the halves test cannot run (correlation time {:.0} tau)", g * dt_frame))
+            } else if z.abs() > 3.0 {
+                Some(format!("{name}: the stationary part's halves differ by {z:.1} standard errors"))
+            } else if tr.drifting() {
+                Some(format!("{name}: still drifting after t_start (trend {tz:.1} standard errors)"))
+            } else {
+                None
+            };
+            test(name, class, failure);
             ObservableStart {
                 name: name.to_string(),
                 t0: t.time[e.start.min(t.frames - 1)],
@@ -212,46 +257,75 @@ pub fn stationarity(t: &TrajView, prm: &StationarityParams) -> Stationary {
         })
         .collect();
     let mut observables = observables;
-    {
-        // the segregation length's own entry: blocks from t_start on
-        let t_start = t.time[first];
-        let part: Vec<f64> =
-            seg_series.iter().zip(&blocks.t_lo).filter(|(_, lo)| **lo >= t_start - 1e-9).map(|(v, _)| *v).collect();
-        let z = equil::half_difference_z(&part);
-        if z.is_finite() && z.abs() > 3.0 {
-            reasons.push(format!("segregation_length: the stationary blocks' halves differ by {z:.1} standard errors"));
-        }
-        let tr = equil::trend(&part);
+    let t_start = t.time[first];
+    // block series from t_start on: the segregation length and r at the two windows
+    let block_part = |v: &[Option<f64>], missing: Option<f64>| -> Vec<f64> {
+        v.iter().zip(&blocks.t_lo).filter(|(_, lo)| **lo >= t_start - 1e-9).filter_map(|(x, _)| x.or(missing)).collect()
+    };
+    let seg_part = block_part(&blocks.segregation_length, Some(prm.gr.r_max));
+    let r_small = block_part(&blocks.r_small, None);
+    let r_large = block_part(&blocks.r_large, None);
+    for (name, part, at_limit) in [
+        (
+            "segregation_length_blocks",
+            &seg_part,
+            chodera && seg_eq.start == limit(seg_series.len(), 1) && seg_series.len() > 1,
+        ),
+        ("r_small_blocks", &r_small, false),
+        ("r_large_blocks", &r_large, false),
+    ] {
+        let z = equil::half_difference_z(part);
+        let tr = equil::trend(part);
         let tz = tr.z;
-        if tr.drifting() {
-            reasons.push(format!("segregation_length: still drifting after t_start (trend {tz:.1} standard errors)"));
+        let failure = if at_limit {
+            Some(format!(
+                "{name}: its detected start is the last block the search may pick: the transient's end was not found"
+            ))
+        } else if !z.is_finite() {
+            Some(format!("{name}: {} {:.0}-tau blocks after t_start: the halves test needs 8", part.len(), cfg.block))
+        } else if z.abs() > 3.0 {
+            Some(format!("{name}: the stationary blocks' halves differ by {z:.1} standard errors"))
+        } else if tr.drifting() {
+            Some(format!("{name}: still drifting after t_start (trend {tz:.1} standard errors)"))
+        } else {
+            None
+        };
+        test(name, "local", failure);
+        if name == "segregation_length_blocks" {
+            if part.is_empty() {
+                warnings.push(format!(
+                    "{name}: no {:.0}-tau block after t_start; the run is too short to follow it",
+                    cfg.block
+                ));
+            }
+            let g = equil::statistical_inefficiency(part);
+            observables.push(ObservableStart {
+                name: name.into(),
+                t0: seg_t0,
+                correlation_time: sig(g * cfg.block, 4),
+                n_eff: sig(part.len() as f64 / g, 4),
+                drift_z: z.is_finite().then(|| sig(z, 3)),
+                mean: finite(mean(part)),
+            });
         }
-        if part.is_empty() {
-            warnings.push(format!(
-                "segregation_length: no {:.0}-tau block after t_start; the run is too short to follow it",
-                cfg.block
-            ));
-        }
-        let g = equil::statistical_inefficiency(&part);
-        observables.push(ObservableStart {
-            name: "segregation_length_blocks".into(),
-            t0: seg_t0,
-            correlation_time: sig(g * cfg.block, 4),
-            n_eff: sig(part.len() as f64 / g, 4),
-            drift_z: z.is_finite().then(|| sig(z, 3)),
-            mean: finite(mean(&part)),
-        });
     }
+    let reasons: Vec<String> = tests.iter().filter(|x| x.class == "local").filter_map(|x| x.reason.clone()).collect();
+    let box_reasons: Vec<String> = tests.iter().filter(|x| x.class == "box").filter_map(|x| x.reason.clone()).collect();
     Stationary {
         rule: cfg.rule,
         t_min: cfg.t_min,
-        t_start: t.time[first],
+        t_start,
         first_frame: first,
         frames: t.frames,
         frames_used: t.frames - first,
         t_end,
         stationary: reasons.is_empty(),
         reasons,
+        box_t_start: t.time[first_box],
+        box_first_frame: first_box,
+        box_stationary: box_reasons.is_empty(),
+        box_reasons,
+        tests,
         warnings,
         observables,
         d_small: ws.map(|w| w / d),
@@ -279,8 +353,10 @@ impl Stage for StationarityStage {
     fn version(&self) -> u32 {
         // 2: few effective samples is a warning, not a failure; 3: the block segregation
         // length joins the rule; 4: the halves test only with 10 effective samples; 5: the
-        // trend test; 6: a trend counts where it is large or its error is trustworthy
-        6
+        // trend test; 6: a trend counts where it is large or its error is trustworthy; 7: one
+        // start per class (local, box-scale), a start at the search limit or a test that cannot
+        // run is not shown stationary, r at the two windows tested like the segregation length
+        7
     }
     fn describe(&self) -> &'static str {
         "drifting observables per frame and per block; where the stationary part begins (Chodera's rule)"

@@ -269,6 +269,7 @@ fn panel_key_numbers_of_synthetic_replicates() {
                 min_high: 50,
                 min_low: 50,
                 too_few_cells: false,
+                spacing_area: None,
             }
         })
         .collect();

@@ -63,6 +63,7 @@ fn wincorr_sets(a: f64, b: f64, noise: f64, reps: usize, seed: u64) -> Vec<Repli
                     stationary: true,
                     reasons: vec![],
                     means: BTreeMap::new(),
+                    failed: BTreeMap::new(),
                 });
             }
             s
@@ -70,26 +71,47 @@ fn wincorr_sets(a: f64, b: f64, noise: f64, reps: usize, seed: u64) -> Vec<Repli
         .collect()
 }
 
-fn claims() -> BTreeMap<String, Claim> {
-    let mk = |stat: Statistic, rule: ClaimRule, paper: Option<f64>, tol: Option<f64>, requires: Vec<&str>| Claim {
+fn claim(stat: Statistic, rule: ClaimRule, paper: Option<f64>, tol: Option<f64>, requires: Vec<&str>) -> Claim {
+    Claim {
         figure: "4D".into(),
         text: "synthetic".into(),
         source: "test".into(),
         statistic: stat,
+        definition: "synthetic".into(),
         rule,
         paper,
         tolerance: tol,
+        tolerance_reason: tol.map(|_| "test".into()),
+        null: "synthetic".into(),
+        level: 0.05,
+        starts_margin: Some(0.03),
+        starts_margin_reason: Some("test".into()),
         versus: None,
         requires: requires.into_iter().map(String::from).collect(),
         unit: "".into(),
-    };
+        alternatives: vec![],
+        revisions: vec![],
+    }
+}
+
+fn claims() -> BTreeMap<String, Claim> {
     let p = || "w".to_string();
     BTreeMap::from([
-        ("small".to_string(), mk(Statistic::RAt { panel: p(), d: 1.0 }, ClaimRule::Positive, None, None, vec![])),
-        ("large".to_string(), mk(Statistic::RLargest { panel: p() }, ClaimRule::Negative, None, None, vec![])),
+        ("small".to_string(), claim(Statistic::RAt { panel: p(), d: 1.0 }, ClaimRule::Positive, None, None, vec![])),
+        ("large".to_string(), claim(Statistic::RLargest { panel: p() }, ClaimRule::Negative, None, None, vec![])),
         (
             "cross".to_string(),
-            mk(Statistic::Crossover { panel: p() }, ClaimRule::Near, Some(3.5), Some(1.5), vec!["small", "large"]),
+            claim(
+                Statistic::CrossoverBand { panel: p(), lo: 2.0, hi: 5.0 },
+                ClaimRule::SignChangeWithin,
+                Some(3.5),
+                Some(1.5),
+                vec![],
+            ),
+        ),
+        (
+            "cross_mean".to_string(),
+            claim(Statistic::Crossover { panel: p() }, ClaimRule::Near, Some(3.5), Some(1.5), vec!["cross"]),
         ),
     ])
 }
@@ -110,6 +132,7 @@ fn a_known_sign_change_is_reproduced() {
     assert_eq!(v["small"], Verdict::Reproduced);
     assert_eq!(v["large"], Verdict::Reproduced);
     assert_eq!(v["cross"], Verdict::Reproduced);
+    assert_eq!(v["cross_mean"], Verdict::Reproduced);
 }
 
 #[test]
@@ -119,6 +142,7 @@ fn pure_noise_is_unresolved_not_reproduced() {
     for seed in 1..=5 {
         let v = verdicts(wincorr_sets(0.0, 0.0, 0.05, 3, 10 + seed));
         assert_ne!(v["cross"], Verdict::Reproduced, "seed {seed}: {v:?}");
+        assert_ne!(v["cross_mean"], Verdict::Reproduced, "seed {seed}: {v:?}");
         assert_ne!(v["small"], Verdict::Reproduced, "seed {seed}: {v:?}");
     }
 }
@@ -130,13 +154,16 @@ fn a_sign_change_at_the_wrong_place_is_contradicted() {
     assert_eq!(v["small"], Verdict::Reproduced);
     // r(6 D) = 0.05 > 0: the large window is significantly positive, so no sign change
     assert_eq!(v["large"], Verdict::Contradicted);
+    // r > 0 at and above the band's upper edge: the sign change lies beyond it
     assert_eq!(v["cross"], Verdict::Contradicted);
+    // the dependent claim decides nothing while what it presupposes is not reproduced
+    assert_eq!(v["cross_mean"], Verdict::Unresolved);
 }
 
 #[test]
 fn disagreeing_starts_only_bracket() {
     // the lattice set crosses at 2 D, the random one at 5 D: each significant, but the two
-    // starts disagree, so the crossover's value is only bracketed
+    // starts are not shown to agree, so the crossover's value is only bracketed
     let mut a = wincorr_sets(0.1, 0.05, 0.005, 3, 5);
     let b = wincorr_sets(0.1, 0.02, 0.005, 3, 6);
     a[1] = b[1].clone();
@@ -144,8 +171,40 @@ fn disagreeing_starts_only_bracket() {
     let rows = evaluate_all(&claims(), &|p: &str| (p == "w").then(|| view.clone()));
     let cross = rows.iter().find(|r| r.claim == "cross").unwrap();
     assert_eq!(cross.starts_agree, Some(false));
-    assert_eq!(cross.verdict, Verdict::Unresolved, "{}", cross.reason);
-    assert!(cross.reason.contains("bracketed"), "{}", cross.reason);
+    assert_ne!(cross.verdict, Verdict::Reproduced, "{}", cross.reason);
+    assert!(cross.reason.contains("not shown to agree"), "{}", cross.reason);
+}
+
+#[test]
+fn a_prerequisite_not_reproduced_leaves_its_dependents_unresolved_transitively() {
+    // three claims in a chain: c requires b requires a; a is unresolved (noise), so b and c
+    // decide nothing even where their own statistic would
+    let p = || "w".to_string();
+    let claims = BTreeMap::from([
+        ("a".to_string(), claim(Statistic::RAt { panel: p(), d: 6.0 }, ClaimRule::Positive, None, None, vec![])),
+        ("b".to_string(), claim(Statistic::RAt { panel: p(), d: 1.0 }, ClaimRule::Positive, None, None, vec!["a"])),
+        ("c".to_string(), claim(Statistic::RAt { panel: p(), d: 0.5 }, ClaimRule::Positive, None, None, vec!["b"])),
+    ]);
+    // r = 0.3 - 0.05 d: r(6 D) = 0, r(1 D) = 0.25, r(0.5 D) = 0.275
+    let view = PanelView { sets: wincorr_sets(0.3, 0.05, 0.01, 3, 7), key_numbers: serde_json::Value::Null };
+    let rows = evaluate_all(&claims, &|x: &str| (x == "w").then(|| view.clone()));
+    let v = |n: &str| rows.iter().find(|r| r.claim == n).unwrap().verdict;
+    assert_eq!(v("a"), Verdict::Unresolved);
+    assert_eq!(v("b"), Verdict::Unresolved);
+    assert_eq!(v("c"), Verdict::Unresolved);
+    let c = rows.iter().find(|r| r.claim == "c").unwrap();
+    assert!(c.reason.contains("`b` is unresolved") && c.reason.contains("on its own: reproduced"), "{}", c.reason);
+}
+
+#[test]
+fn holm_never_decides_more_than_each_claims_own_test() {
+    let view = PanelView { sets: wincorr_sets(0.1, 0.03, 0.01, 3, 1), key_numbers: serde_json::Value::Null };
+    let rows = evaluate_all(&claims(), &|p: &str| (p == "w").then(|| view.clone()));
+    for r in &rows {
+        let h = r.holm.expect("every simulated claim is in the family");
+        // Holm never decides more than the claim's own test
+        assert!(h == r.verdict || h == Verdict::Unresolved, "{}: {:?} vs {:?}", r.claim, h, r.verdict);
+    }
 }
 
 #[test]

@@ -1,0 +1,712 @@
+//! Every claim rule calibrated against its null, by Monte Carlo on synthetic inputs (seconds,
+//! no simulation): the rate at which the declared claim of paper.toml says `reproduced` (and
+//! `contradicted`) when its null holds, and how often it says `reproduced` under a stated
+//! alternative. The synthetic inputs go through the same code as the real ones
+//! (`stages::claims::evaluate` with the claim as declared), with the verdict preset's shape: two
+//! starts of three runs each, the L = 400 windows, the L = 800 S(q) bins, g(r) of labelled
+//! point sets.
+//!
+//! The nulls: independent noise of zero mean for signs and crossovers (and a crossover at the
+//! band's edge); a value at the band's edge for equivalence; labels shuffled over the points
+//! for the g(r) depletion (and for the `finite` rule it replaced); a flat and an
+//! Ornstein-Zernike S(q) for the low-q peak (and for the contrast it replaced). A rule whose
+//! false-positive rate exceeds its level by more than three binomial standard errors fails its
+//! calibration; `tests/suite/calibration.rs` holds every current rule to that.
+
+use crate::analysis::rdf::Rdf;
+use crate::analysis::verdict::{self, Verdict};
+use crate::config::{Claim, ClaimRule, Statistic};
+use crate::stages::claims::{evaluate, PanelView};
+use crate::stages::panel::{ReplicateSet, RunInfo, SqReplicates};
+use rand::{RngExt, SeedableRng};
+use rand_pcg::Pcg64;
+use serde::{Deserialize, Serialize};
+use std::collections::BTreeMap;
+use std::f64::consts::PI;
+
+/// One row of the calibration table.
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
+pub struct CalibrationRow {
+    /// The claim of paper.toml whose rule and statistic were calibrated (or the family rule).
+    pub claim: String,
+    pub rule: String,
+    /// Whether the claim uses this statistic now (false: a revised one, kept for the record).
+    pub current: bool,
+    pub null: String,
+    pub draws: usize,
+    /// The verdict that the null should rarely give, and its nominal rate (one side of the
+    /// two-sided level).
+    pub false_verdict: Verdict,
+    pub nominal: f64,
+    pub false_positive: f64,
+    pub alternative: String,
+    /// How often the alternative is reproduced (None: no alternative drawn).
+    pub power: Option<f64>,
+    /// false_positive <= nominal + 3 binomial standard errors.
+    pub calibrated: bool,
+}
+
+const STARTS: [&str; 2] = ["lattice", "random"];
+const RUNS: usize = 3;
+
+fn normal(rng: &mut Pcg64) -> f64 {
+    let (u, v): (f64, f64) = (rng.random::<f64>().max(1e-300), rng.random());
+    (-2.0 * u.ln()).sqrt() * (2.0 * PI * v).cos()
+}
+
+/// Gamma(shape, 1) by Marsaglia and Tsang (shape >= 1).
+fn gamma(rng: &mut Pcg64, shape: f64) -> f64 {
+    let d = shape - 1.0 / 3.0;
+    let c = 1.0 / (9.0 * d).sqrt();
+    loop {
+        let x = normal(rng);
+        let v = (1.0 + c * x).powi(3);
+        if v <= 0.0 {
+            continue;
+        }
+        let u: f64 = rng.random();
+        if u.ln() < 0.5 * x * x + d - d * v + d * v.ln() {
+            return d * v;
+        }
+    }
+}
+
+fn run_info(k: usize) -> RunInfo {
+    RunInfo {
+        role: format!("stationary/seed{k}"),
+        t_start: 500.0,
+        frames_used: 300,
+        frames: 400,
+        t_end: 2000.0,
+        stationary: true,
+        reasons: vec![],
+        means: BTreeMap::new(),
+        failed: BTreeMap::new(),
+    }
+}
+
+/// Window sides of the verdict preset's fig. 4D (L = 400, trusted).
+const WINDOWS: [f64; 7] = [0.5, 1.0, 1.25, 2.5, 3.125, 5.0, 6.25];
+
+/// Wincorr sets whose r at window d is mean(d) + sd N(0, 1) per run, per start (`offset` added
+/// to the second start).
+fn wincorr_sets(rng: &mut Pcg64, mean: &dyn Fn(f64) -> f64, sd: f64, offset: f64) -> Vec<ReplicateSet> {
+    STARTS
+        .iter()
+        .enumerate()
+        .map(|(k, start)| {
+            let mut s = ReplicateSet {
+                start: start.to_string(),
+                d: WINDOWS.to_vec(),
+                trusted: vec![true; WINDOWS.len()],
+                ..Default::default()
+            };
+            for j in 0..RUNS {
+                let r: Vec<Option<f64>> =
+                    WINDOWS.iter().map(|&d| Some(mean(d) + k as f64 * offset + sd * normal(rng))).collect();
+                let rr: Vec<f64> = r.iter().map(|v| v.unwrap()).collect();
+                s.crossover.push(crate::analysis::wincorr::crossover(&WINDOWS, &rr));
+                s.r_halves.push([r.clone(), r.clone()]);
+                s.r.push(r);
+                s.runs.push(run_info(j));
+            }
+            s
+        })
+        .collect()
+}
+
+/// g(r) sets whose segregation length (D) is value + sd N(0, 1) per run (`offset` on the
+/// second start); no curves (the rule is what is calibrated, not the crossing's estimator).
+fn value_sets(rng: &mut Pcg64, value: f64, sd: f64, offset: f64) -> Vec<ReplicateSet> {
+    STARTS
+        .iter()
+        .enumerate()
+        .map(|(k, start)| {
+            let mut s = ReplicateSet { start: start.to_string(), ..Default::default() };
+            for j in 0..RUNS {
+                let v = value + k as f64 * offset + sd * normal(rng);
+                s.segregation.push(Some(v));
+                s.segregation_halves.push([Some(v), Some(v)]);
+                s.spacing_area.push(Some(1.0));
+                s.runs.push(run_info(j));
+            }
+            s
+        })
+        .collect()
+}
+
+/// Labelled point sets: n points of a jittered triangular lattice in an l x l box (spacing
+/// about 0.845 D, the verdict preset's at packing 1.4, D = 16), labelled by quartiles of a
+/// field: `domain` > 0 draws a random field of that wavelength (D) whose quartiles segregate;
+/// 0 gives independent (shuffled) labels.
+fn labelled_frame(rng: &mut Pcg64, l: f64, domain: f64) -> (Vec<(f64, f64)>, Vec<i8>) {
+    let d = 16.0;
+    let a = 0.845 * d * (2.0f64 / 3.0f64.sqrt()).sqrt();
+    let (nx, ny) = ((l / a).round() as usize, (l / (a * 3.0f64.sqrt() / 2.0)).round() as usize);
+    let (ax, ay) = (l / nx as f64, l / ny as f64);
+    let mut pts = Vec::with_capacity(nx * ny);
+    for j in 0..ny {
+        for i in 0..nx {
+            let x = (i as f64 + 0.5 * (j % 2) as f64) * ax + 0.15 * ax * normal(rng);
+            let y = j as f64 * ay + 0.15 * ay * normal(rng);
+            pts.push((x.rem_euclid(l), y.rem_euclid(l)));
+        }
+    }
+    let values: Vec<f64> = if domain > 0.0 {
+        // a sum of plane waves of |k| = 2 pi / (domain D) with random directions and phases
+        let waves: Vec<(f64, f64, f64)> = (0..8)
+            .map(|_| {
+                let th: f64 = 2.0 * PI * rng.random::<f64>();
+                // the nearest wave vector the periodic box allows
+                let k = 2.0 * PI / (domain * d);
+                let (kx, ky) = ((k * th.cos() * l / (2.0 * PI)).round(), (k * th.sin() * l / (2.0 * PI)).round());
+                (2.0 * PI * kx / l, 2.0 * PI * ky / l, 2.0 * PI * rng.random::<f64>())
+            })
+            .collect();
+        pts.iter()
+            .map(|(x, y)| {
+                waves.iter().map(|(kx, ky, ph)| (kx * x + ky * y + ph).cos()).sum::<f64>() + 0.5 * normal(rng)
+            })
+            .collect()
+    } else {
+        pts.iter().map(|_| rng.random::<f64>()).collect()
+    };
+    (pts, crate::analysis::pressure::labels(&values, 0.25, 0.25))
+}
+
+/// g(r) sets of labelled point sets (curves in D, dr = 0.1 D, to 2 D), `frames` frames a run.
+fn gr_sets(rng: &mut Pcg64, domain: f64, frames: usize) -> Vec<ReplicateSet> {
+    let (l, d) = (200.0, 16.0);
+    STARTS
+        .iter()
+        .map(|start| {
+            let mut s =
+                ReplicateSet { start: start.to_string(), r_excl: Some(1.0), r_max: Some(2.0), ..Default::default() };
+            for j in 0..RUNS {
+                let mut g = Rdf::new(l, 2.0 * d, 0.1 * d);
+                for _ in 0..frames {
+                    let (p, lab) = labelled_frame(rng, l, domain);
+                    g.add_frame(&p, &lab);
+                }
+                s.gr_r = g.r_center().iter().map(|r| r / d).collect();
+                let hl = g.g_hl();
+                s.segregation.push(crate::analysis::rdf::segregation_length(&s.gr_r, &hl, 0.1, 1.0).map(|x| x.1));
+                s.segregation_halves.push([None, None]);
+                s.g_hl.push(hl);
+                s.g_all.push(g.g_all());
+                s.spacing_area.push(Some(0.845));
+                s.runs.push(run_info(j));
+            }
+            s
+        })
+        .collect()
+}
+
+/// The verdict preset's S(q) bins at L = 800 (50 D): q_n = 2 pi n / 50 rad/D up to the
+/// single-cell scale, with about pi n independent modes each.
+fn sq_bins() -> (Vec<f64>, Vec<f64>) {
+    let lbox = 50.0;
+    let n_max = 100;
+    let q = (1..=n_max).map(|n| 2.0 * PI * n as f64 / lbox).collect();
+    let modes = (1..=n_max).map(|n| (PI * n as f64).round().max(1.0)).collect();
+    (q, modes)
+}
+
+/// S(q) sets: each run's S(q_n) = shape(lambda_n) x Gamma(m k, 1) / (m k) for m modes and
+/// k independent snapshots (5: the verdict preset's 10-19 snapshots, 100 tau apart, are not
+/// independent at low q).
+fn sq_sets(rng: &mut Pcg64, shape: &dyn Fn(f64) -> f64) -> Vec<ReplicateSet> {
+    let (q, modes) = sq_bins();
+    let k = 5.0;
+    STARTS
+        .iter()
+        .map(|start| {
+            let s_runs: Vec<Vec<f64>> = (0..RUNS)
+                .map(|_| {
+                    q.iter().zip(&modes).map(|(qq, m)| shape(2.0 * PI / qq) * gamma(rng, m * k) / (m * k)).collect()
+                })
+                .collect();
+            ReplicateSet {
+                start: start.to_string(),
+                runs: (0..RUNS).map(run_info).collect(),
+                sq: vec![SqReplicates {
+                    box_size: 800,
+                    q: q.clone(),
+                    s: s_runs,
+                    t_start: vec![500.0; RUNS],
+                    snapshots: vec![15; RUNS],
+                    stationary: vec![true; RUNS],
+                    split_diameters: 2.0,
+                    unresolved_bins: 2,
+                }],
+                ..Default::default()
+            }
+        })
+        .collect()
+}
+
+/// A flat spectrum, an Ornstein-Zernike one (monotonic, correlation length 3 D), and a peak
+/// at 7 D over a flat background (the alternative).
+fn flat(_: f64) -> f64 {
+    1.0
+}
+fn ornstein_zernike(lambda: f64) -> f64 {
+    let q = 2.0 * PI / lambda;
+    1.0 / (1.0 + (3.0 * q).powi(2))
+}
+fn peak_at(center: f64) -> impl Fn(f64) -> f64 {
+    move |lambda: f64| 1.0 + 2.0 * (-(lambda / center).ln().powi(2) / (2.0 * 0.25f64.powi(2))).exp()
+}
+/// A peak at one diameter over a flat background.
+fn cell_peak(lambda: f64) -> f64 {
+    1.0 + 2.0 * (-(lambda.ln()).powi(2) / (2.0 * 0.12f64.powi(2))).exp()
+}
+
+/// The share of draws in which `claim` (on panel data from `make`) reaches `v`.
+fn rate(
+    claim: &Claim,
+    draws: usize,
+    seed: u64,
+    v: Verdict,
+    make: &mut dyn FnMut(&mut Pcg64) -> Vec<(String, Vec<ReplicateSet>)>,
+) -> f64 {
+    let mut rng = Pcg64::seed_from_u64(seed);
+    let mut hits = 0;
+    let mut bare = claim.clone();
+    bare.alternatives.clear();
+    bare.revisions.clear();
+    bare.requires.clear();
+    for _ in 0..draws {
+        let panels: BTreeMap<String, PanelView> = make(&mut rng)
+            .into_iter()
+            .map(|(p, sets)| (p, PanelView { sets, key_numbers: serde_json::Value::Null }))
+            .collect();
+        let r = evaluate("calibration", &bare, &|p: &str| panels.get(p).cloned());
+        if r.is_ok_and(|r| r.verdict == v) {
+            hits += 1;
+        }
+    }
+    hits as f64 / draws as f64
+}
+
+fn row(
+    claim: &str,
+    c: &Claim,
+    current: bool,
+    null: &str,
+    draws: usize,
+    false_verdict: Verdict,
+    fp: f64,
+    alternative: &str,
+    power: Option<f64>,
+) -> CalibrationRow {
+    let nominal = c.level / 2.0;
+    let se = (nominal * (1.0 - nominal) / draws as f64).sqrt();
+    CalibrationRow {
+        claim: claim.into(),
+        rule: format!("{:?}", c.rule).to_lowercase(),
+        current,
+        null: null.into(),
+        draws,
+        false_verdict,
+        nominal,
+        false_positive: fp,
+        alternative: alternative.into(),
+        power,
+        calibrated: fp <= nominal + 3.0 * se,
+    }
+}
+
+/// The calibration table of the declared claims (`draws` Monte Carlo draws per row; the
+/// g(r) rows use a quarter of them, each draw being a point-set g(r)).
+pub fn table(claims: &BTreeMap<String, Claim>, draws: usize, seed: u64) -> Vec<CalibrationRow> {
+    let mut out = Vec::new();
+    let mut seed = seed;
+    let mut next = || {
+        seed += 1;
+        seed
+    };
+    for (name, c) in claims {
+        // the statistic as declared, and any revised ones
+        let readings = std::iter::once((c.statistic.clone(), c.rule, true))
+            .chain(c.revisions.iter().map(|r| (r.statistic.clone(), r.rule, false)));
+        for (stat, rule, current) in readings {
+            let mut cc = c.clone();
+            cc.statistic = stat.clone();
+            cc.rule = rule;
+            let one = |p: &str, s: Vec<ReplicateSet>| vec![(p.to_string(), s)];
+            match (&stat, rule) {
+                (
+                    Statistic::RAt { panel, .. } | Statistic::RLargest { panel },
+                    ClaimRule::Positive | ClaimRule::Negative,
+                ) => {
+                    let sign = if rule == ClaimRule::Positive { 1.0 } else { -1.0 };
+                    let fp = rate(&cc, draws, next(), Verdict::Reproduced, &mut |g| {
+                        one(panel, wincorr_sets(g, &|_| 0.0, 0.01, 0.0))
+                    });
+                    let pw = rate(&cc, draws, next(), Verdict::Reproduced, &mut |g| {
+                        one(panel, wincorr_sets(g, &|_| sign * 0.02, 0.01, 0.0))
+                    });
+                    out.push(row(
+                        name,
+                        &cc,
+                        current,
+                        "r = 0 at every window (sd 0.01 per run)",
+                        draws,
+                        Verdict::Reproduced,
+                        fp,
+                        "r = ±0.02 (2 sd) with the claimed sign",
+                        Some(pw),
+                    ));
+                    // the starts' equivalence: a true difference at the margin must rarely pool
+                    let m = c.starts_margin.unwrap_or(0.03);
+                    let mut pooled = 0;
+                    let mut g = Pcg64::seed_from_u64(next());
+                    for _ in 0..draws {
+                        let sets = wincorr_sets(&mut g, &|_| 0.0, 0.01, m);
+                        let e: Vec<_> = sets
+                            .iter()
+                            .map(|s| verdict::Estimate::of(&s.r.iter().map(|r| r[1]).collect::<Vec<_>>()))
+                            .collect();
+                        if verdict::equivalent(&e[0], &e[1], m) == Some(true) {
+                            pooled += 1;
+                        }
+                    }
+                    let mut eq = row(
+                        name,
+                        &cc,
+                        current,
+                        &format!("the starts differ by the margin ({m})"),
+                        draws,
+                        Verdict::Reproduced,
+                        pooled as f64 / draws as f64,
+                        "",
+                        None,
+                    );
+                    eq.rule = "starts_equivalent".into();
+                    eq.nominal = 0.05;
+                    eq.calibrated = eq.false_positive <= 0.05 + 3.0 * (0.05 * 0.95 / draws as f64).sqrt();
+                    out.push(eq);
+                }
+                (Statistic::CrossoverBand { panel, lo, hi }, ClaimRule::SignChangeWithin) => {
+                    let (lo, hi) = (*lo, *hi);
+                    // null 1: no signal; null 2: the sign change at the band's upper edge
+                    let fp0 = rate(&cc, draws, next(), Verdict::Reproduced, &mut |g| {
+                        one(panel, wincorr_sets(g, &|_| 0.0, 0.01, 0.0))
+                    });
+                    out.push(row(
+                        name,
+                        &cc,
+                        current,
+                        "r = 0 at every window",
+                        draws,
+                        Verdict::Reproduced,
+                        fp0,
+                        "",
+                        None,
+                    ));
+                    let edge = move |d: f64| 0.02 * (hi - d) / (hi - lo);
+                    let fp1 = rate(&cc, draws, next(), Verdict::Reproduced, &mut |g| {
+                        one(panel, wincorr_sets(g, &edge, 0.01, 0.0))
+                    });
+                    let mid = 0.5 * (lo + hi);
+                    let inside = move |d: f64| 0.03 * (mid - d) / (hi - lo) * 2.0;
+                    let pw = rate(&cc, draws, next(), Verdict::Reproduced, &mut |g| {
+                        one(panel, wincorr_sets(g, &inside, 0.01, 0.0))
+                    });
+                    out.push(row(
+                        name,
+                        &cc,
+                        current,
+                        &format!("a single sign change at the band's edge ({hi} D)"),
+                        draws,
+                        Verdict::Reproduced,
+                        fp1,
+                        &format!("a sign change at {mid} D, r = ±0.03 at the edges"),
+                        Some(pw),
+                    ));
+                    let fpc = rate(&cc, draws, next(), Verdict::Contradicted, &mut |g| {
+                        one(panel, wincorr_sets(g, &inside, 0.01, 0.0))
+                    });
+                    out.push(row(
+                        name,
+                        &cc,
+                        current,
+                        &format!("a sign change at {mid} D (the claim true)"),
+                        draws,
+                        Verdict::Contradicted,
+                        fpc,
+                        "",
+                        None,
+                    ));
+                }
+                (Statistic::Crossover { panel }, ClaimRule::Near) => {
+                    // the revised statistic: a crossing at the band's edge, mean over runs with one
+                    let (p, t) = (c.paper.unwrap_or(3.5), c.tolerance.unwrap_or(1.5));
+                    let at = p + t;
+                    let f = move |d: f64| 0.02 * (at - d) / 3.0;
+                    let fp = rate(&cc, draws, next(), Verdict::Reproduced, &mut |g| {
+                        one(panel, wincorr_sets(g, &f, 0.01, 0.0))
+                    });
+                    out.push(row(
+                        name,
+                        &cc,
+                        current,
+                        &format!("a single sign change at the band's edge ({at} D)"),
+                        draws,
+                        Verdict::Reproduced,
+                        fp,
+                        "",
+                        None,
+                    ));
+                }
+                (Statistic::Segregation { panel, .. }, ClaimRule::Near) => {
+                    let (p, t) = (c.paper.unwrap_or(0.0), c.tolerance.unwrap_or(1.0));
+                    let sd = t / 3.0;
+                    let fp = rate(&cc, draws, next(), Verdict::Reproduced, &mut |g| {
+                        one(panel, value_sets(g, p + t, sd, 0.0))
+                    });
+                    let pw = rate(&cc, draws, next(), Verdict::Reproduced, &mut |g| {
+                        one(panel, value_sets(g, p, sd / 2.0, 0.0))
+                    });
+                    out.push(row(
+                        name,
+                        &cc,
+                        current,
+                        &format!("the value at the band's edge ({}; sd {sd:.2} per run)", p + t),
+                        draws,
+                        Verdict::Reproduced,
+                        fp,
+                        &format!("the value at {p}, sd {:.2}", sd / 2.0),
+                        Some(pw),
+                    ));
+                    let fpc = rate(&cc, draws, next(), Verdict::Contradicted, &mut |g| {
+                        one(panel, value_sets(g, p + t, sd, 0.0))
+                    });
+                    out.push(row(
+                        name,
+                        &cc,
+                        current,
+                        "the value at the band's edge (inside: the claim true)",
+                        draws,
+                        Verdict::Contradicted,
+                        fpc,
+                        "",
+                        None,
+                    ));
+                }
+                (Statistic::Depletion { panel, .. }, ClaimRule::Negative)
+                | (Statistic::Segregation { panel, .. }, ClaimRule::Finite) => {
+                    let n = (draws / 4).max(100);
+                    let fp = rate(&cc, n, next(), Verdict::Reproduced, &mut |g| one(panel, gr_sets(g, 0.0, 2)));
+                    let pw = rate(&cc, n, next(), Verdict::Reproduced, &mut |g| one(panel, gr_sets(g, 6.0, 2)));
+                    out.push(row(
+                        name,
+                        &cc,
+                        current,
+                        "labels shuffled over the points (jittered lattice)",
+                        n,
+                        Verdict::Reproduced,
+                        fp,
+                        "quartile labels of a random field of wavelength 6 D",
+                        Some(pw),
+                    ));
+                }
+                (Statistic::SqBandContrast { panel, peak, .. }, ClaimRule::Positive) => {
+                    let high = peak[1] < 2.0;
+                    let fp = rate(&cc, draws, next(), Verdict::Reproduced, &mut |g| one(panel, sq_sets(g, &flat)));
+                    let alt: Box<dyn Fn(f64) -> f64> = if high { Box::new(cell_peak) } else { Box::new(peak_at(7.0)) };
+                    let pw = rate(&cc, draws, next(), Verdict::Reproduced, &mut |g| one(panel, sq_sets(g, &*alt)));
+                    let what = if high {
+                        "a peak at 1 D over a flat background"
+                    } else {
+                        "a peak at 7 D (height 2, width 0.25 in ln λ) over a flat background"
+                    };
+                    out.push(row(
+                        name,
+                        &cc,
+                        current,
+                        "a flat S(q) (5 independent snapshots a run)",
+                        draws,
+                        Verdict::Reproduced,
+                        fp,
+                        what,
+                        Some(pw),
+                    ));
+                    if !high {
+                        let oz = rate(&cc, draws, next(), Verdict::Reproduced, &mut |g| {
+                            one(panel, sq_sets(g, &ornstein_zernike))
+                        });
+                        out.push(row(
+                            name,
+                            &cc,
+                            current,
+                            "an Ornstein-Zernike S(q) (monotonic, ξ = 3 D)",
+                            draws,
+                            Verdict::Reproduced,
+                            oz,
+                            "",
+                            None,
+                        ));
+                    }
+                }
+                (Statistic::SqPeakContrast { panel }, ClaimRule::Positive) => {
+                    let fp = rate(&cc, draws, next(), Verdict::Reproduced, &mut |g| one(panel, sq_sets(g, &flat)));
+                    out.push(row(
+                        name,
+                        &cc,
+                        current,
+                        "a flat S(q) (5 independent snapshots a run)",
+                        draws,
+                        Verdict::Reproduced,
+                        fp,
+                        "",
+                        None,
+                    ));
+                }
+                (Statistic::SqPeakFit { panel, .. }, ClaimRule::Near) => {
+                    let (p, t) = (c.paper.unwrap_or(7.0), c.tolerance.unwrap_or(2.0));
+                    let fp =
+                        rate(&cc, draws, next(), Verdict::Reproduced, &mut |g| one(panel, sq_sets(g, &peak_at(p + t))));
+                    let pw =
+                        rate(&cc, draws, next(), Verdict::Reproduced, &mut |g| one(panel, sq_sets(g, &peak_at(p))));
+                    out.push(row(
+                        name,
+                        &cc,
+                        current,
+                        &format!("the peak at the band's edge ({} D)", p + t),
+                        draws,
+                        Verdict::Reproduced,
+                        fp,
+                        &format!("the peak at {p} D"),
+                        Some(pw),
+                    ));
+                }
+                (Statistic::RAll { panel }, ClaimRule::AllPositive) => {
+                    let one_zero = |d: f64| if (d - 2.5).abs() < 1e-9 { 0.0 } else { 0.03 };
+                    let fp = rate(&cc, draws, next(), Verdict::Reproduced, &mut |g| {
+                        one(panel, wincorr_sets(g, &one_zero, 0.01, 0.0))
+                    });
+                    let pw = rate(&cc, draws, next(), Verdict::Reproduced, &mut |g| {
+                        one(panel, wincorr_sets(g, &|_| 0.03, 0.01, 0.0))
+                    });
+                    out.push(row(
+                        name,
+                        &cc,
+                        current,
+                        "r = 0 at one window (2.5 D), 0.03 at the others",
+                        draws,
+                        Verdict::Reproduced,
+                        fp,
+                        "r = 0.03 (3 sd) at every window",
+                        Some(pw),
+                    ));
+                    let fpc = rate(&cc, draws, next(), Verdict::Contradicted, &mut |g| {
+                        one(panel, wincorr_sets(g, &|_| 0.0, 0.01, 0.0))
+                    });
+                    out.push(row(
+                        name,
+                        &cc,
+                        current,
+                        &format!("r = 0 at all {} windows", WINDOWS.len()),
+                        draws,
+                        Verdict::Contradicted,
+                        fpc,
+                        "",
+                        None,
+                    ));
+                }
+                (Statistic::RAll { panel }, ClaimRule::NegativeOnlyBeyond) => {
+                    let fpc = rate(&cc, draws, next(), Verdict::Contradicted, &mut |g| {
+                        one(panel, wincorr_sets(g, &|_| 0.0, 0.01, 0.0))
+                    });
+                    out.push(row(
+                        name,
+                        &cc,
+                        current,
+                        &format!("r = 0 at all {} windows", WINDOWS.len()),
+                        draws,
+                        Verdict::Contradicted,
+                        fpc,
+                        "",
+                        None,
+                    ));
+                }
+                (Statistic::RAt { panel, .. }, ClaimRule::Eliminates) => {
+                    let Some(Statistic::RAt { panel: base, .. }) = &c.versus else { continue };
+                    let (pa, pb) = (panel.clone(), base.clone());
+                    let fp = rate(&cc, draws, next(), Verdict::Reproduced, &mut |g| {
+                        vec![
+                            (pa.clone(), wincorr_sets(g, &|_| 0.0, 0.01, 0.0)),
+                            (pb.clone(), wincorr_sets(g, &|_| 0.0, 0.01, 0.0)),
+                        ]
+                    });
+                    let pw = rate(&cc, draws, next(), Verdict::Reproduced, &mut |g| {
+                        vec![
+                            (pa.clone(), wincorr_sets(g, &|_| 0.0, 0.01, 0.0)),
+                            (pb.clone(), wincorr_sets(g, &|_| 0.03, 0.01, 0.0)),
+                        ]
+                    });
+                    out.push(row(
+                        name,
+                        &cc,
+                        current,
+                        "r(1 D) = 0 in both cases (not below the base case)",
+                        draws,
+                        Verdict::Reproduced,
+                        fp,
+                        "r(1 D) = 0 against 0.03 in the base case",
+                        Some(pw),
+                    ));
+                }
+                (Statistic::Segregation { panel, .. }, ClaimRule::GreaterOrNone) => {
+                    let Some(Statistic::Segregation { panel: base, .. }) = &c.versus else { continue };
+                    let (pa, pb) = (panel.clone(), base.clone());
+                    let fp = rate(&cc, draws, next(), Verdict::Reproduced, &mut |g| {
+                        vec![(pa.clone(), value_sets(g, 2.0, 0.1, 0.0)), (pb.clone(), value_sets(g, 2.0, 0.1, 0.0))]
+                    });
+                    let pw = rate(&cc, draws, next(), Verdict::Reproduced, &mut |g| {
+                        vec![(pa.clone(), value_sets(g, 2.3, 0.1, 0.0)), (pb.clone(), value_sets(g, 2.0, 0.1, 0.0))]
+                    });
+                    out.push(row(
+                        name,
+                        &cc,
+                        current,
+                        "the same length in both cases (sd 0.1 D a run)",
+                        draws,
+                        Verdict::Reproduced,
+                        fp,
+                        "0.3 D (3 sd) larger",
+                        Some(pw),
+                    ));
+                }
+                _ => {}
+            }
+        }
+    }
+    // Holm over a family of true nulls the size of the claims': the family-wise error rate
+    let m = claims.values().filter(|c| !matches!(c.statistic, Statistic::ExpKeyNumber { .. })).count().max(1);
+    let mut g = Pcg64::seed_from_u64(next());
+    let mut any = 0;
+    for _ in 0..draws {
+        let p: Vec<f64> = (0..m).map(|_| g.random::<f64>()).collect();
+        if verdict::holm(&p, 0.025).iter().any(|x| *x) {
+            any += 1;
+        }
+    }
+    let fwer = any as f64 / draws as f64;
+    out.push(CalibrationRow {
+        claim: "(family)".into(),
+        rule: "holm".into(),
+        current: true,
+        null: format!("{m} true nulls, uniform p-values"),
+        draws,
+        false_verdict: Verdict::Reproduced,
+        nominal: 0.025,
+        false_positive: fwer,
+        alternative: String::new(),
+        power: None,
+        calibrated: fwer <= 0.025 + 3.0 * (0.025 * 0.975 / draws as f64).sqrt(),
+    });
+    out
+}

@@ -1,0 +1,50 @@
+//! Every claim rule of paper.toml calibrated against its null (src/calibration.rs): a current
+//! rule's false-positive rate stays within three binomial standard errors of its nominal rate;
+//! the two rules that were replaced fail that, which is why they were replaced; the
+//! alternatives are detected more often than the null.
+
+use episcale::calibration::table;
+
+fn claims() -> std::collections::BTreeMap<String, episcale::config::Claim> {
+    episcale::config::load(std::path::Path::new("paper.toml"), Some("verdict"), &[]).unwrap().config.claims
+}
+
+#[test]
+fn every_current_rule_keeps_its_level_and_the_replaced_ones_do_not() {
+    // 1000 draws a row: the binomial SE at a nominal 2.5 % is 0.49 %, so 2.5 % and 5 % differ by
+    // 5 SE, and 3 SE above nominal (4 %) is the failing line (`check` writes the table from 2000)
+    let rows = table(&claims(), 1000, 2029);
+    print!("{}", episcale::commands::calibration_table(&rows, true));
+    assert!(rows.len() >= 20, "{} rows", rows.len());
+    for r in &rows {
+        if r.current {
+            assert!(
+                r.calibrated,
+                "{} ({}) under '{}': {:.4} against {:.3}",
+                r.claim, r.rule, r.null, r.false_positive, r.nominal
+            );
+        }
+        if let (Some(p), true) = (r.power, r.current) {
+            // an alternative the rule cannot tell from its null would make the rule useless
+            assert!(p > 4.0 * r.nominal, "{} ({}): power {p:.3} against '{}'", r.claim, r.rule, r.alternative);
+        }
+    }
+    let revised = |claim: &str| rows.iter().find(|r| r.claim == claim && !r.current).unwrap();
+    assert!(
+        !revised("sq_peak").calibrated,
+        "the argmax contrast on a flat S(q): {:.3}",
+        revised("sq_peak").false_positive
+    );
+    assert!(revised("sq_peak").false_positive > 0.3);
+    assert!(!revised("low_packing_segregation").calibrated);
+    assert!(revised("low_packing_segregation").false_positive > 0.9, "finite under shuffled labels");
+    // Holm keeps the family-wise error rate
+    let holm = rows.iter().find(|r| r.rule == "holm").unwrap();
+    assert!(holm.calibrated, "{holm:?}");
+}
+
+#[test]
+fn the_table_is_deterministic() {
+    let c = claims();
+    assert_eq!(table(&c, 200, 7), table(&c, 200, 7));
+}
