@@ -42,7 +42,10 @@ pub struct CalibrationRow {
     pub alternative: String,
     /// How often the alternative is reproduced (None: no alternative drawn).
     pub power: Option<f64>,
-    /// false_positive <= nominal + 3 binomial standard errors.
+    /// Draws on which the claim could not be evaluated (any fails the row).
+    #[serde(default)]
+    pub errors: usize,
+    /// false_positive <= nominal + 3 binomial standard errors, and no estimator failure.
     pub calibrated: bool,
 }
 
@@ -262,16 +265,17 @@ fn cell_peak(lambda: f64) -> f64 {
     1.0 + 2.0 * (-(lambda.ln()).powi(2) / (2.0 * 0.12f64.powi(2))).exp()
 }
 
-/// The share of draws in which `claim` (on panel data from `make`) reaches `v`.
+/// The share of draws in which `claim` (on panel data from `make`) reaches `v`, and how many
+/// draws the claim could not be evaluated on (an estimator failure: the row then fails).
 fn rate(
     claim: &Claim,
     draws: usize,
     seed: u64,
     v: Verdict,
     make: &mut dyn FnMut(&mut Pcg64) -> Vec<(String, Vec<ReplicateSet>)>,
-) -> f64 {
+) -> (f64, usize) {
     let mut rng = Pcg64::seed_from_u64(seed);
-    let mut hits = 0;
+    let (mut hits, mut errors) = (0, 0);
     let mut bare = claim.clone();
     bare.alternatives.clear();
     bare.revisions.clear();
@@ -281,14 +285,17 @@ fn rate(
             .into_iter()
             .map(|(p, sets)| (p, PanelView { sets, key_numbers: serde_json::Value::Null }))
             .collect();
-        let r = evaluate("calibration", &bare, &|p: &str| panels.get(p).cloned());
-        if r.is_ok_and(|r| r.verdict == v) {
-            hits += 1;
+        match evaluate("calibration", &bare, &|p: &str| panels.get(p).cloned()) {
+            Ok(r) if r.verdict == v => hits += 1,
+            Ok(r) if r.reason.starts_with("estimator failure") => errors += 1,
+            Ok(_) => {}
+            Err(_) => errors += 1,
         }
     }
-    hits as f64 / draws as f64
+    (hits as f64 / draws as f64, errors)
 }
 
+#[allow(clippy::too_many_arguments)]
 fn row(
     claim: &str,
     c: &Claim,
@@ -296,12 +303,13 @@ fn row(
     null: &str,
     draws: usize,
     false_verdict: Verdict,
-    fp: f64,
+    fp: (f64, usize),
     alternative: &str,
-    power: Option<f64>,
+    power: Option<(f64, usize)>,
 ) -> CalibrationRow {
     let nominal = c.level / 2.0;
     let se = (nominal * (1.0 - nominal) / draws as f64).sqrt();
+    let errors = fp.1 + power.map(|p| p.1).unwrap_or(0);
     CalibrationRow {
         claim: claim.into(),
         rule: format!("{:?}", c.rule).to_lowercase(),
@@ -310,15 +318,16 @@ fn row(
         draws,
         false_verdict,
         nominal,
-        false_positive: fp,
+        false_positive: fp.0,
         alternative: alternative.into(),
-        power,
-        calibrated: fp <= nominal + 3.0 * se,
+        power: power.map(|p| p.0),
+        errors,
+        calibrated: fp.0 <= nominal + 3.0 * se && errors == 0,
     }
 }
 
 /// The calibration table of the declared claims (`draws` Monte Carlo draws per row; the
-/// g(r) rows use a quarter of them, each draw being a point-set g(r)).
+/// g(r) rows use half of them, each draw being a point-set g(r)).
 pub fn table(claims: &BTreeMap<String, Claim>, draws: usize, seed: u64) -> Vec<CalibrationRow> {
     let mut out = Vec::new();
     let mut seed = seed;
@@ -379,7 +388,7 @@ pub fn table(claims: &BTreeMap<String, Claim>, draws: usize, seed: u64) -> Vec<C
                         &format!("the starts differ by the margin ({m})"),
                         draws,
                         Verdict::Reproduced,
-                        pooled as f64 / draws as f64,
+                        (pooled as f64 / draws as f64, 0),
                         "",
                         None,
                     );
@@ -425,14 +434,15 @@ pub fn table(claims: &BTreeMap<String, Claim>, draws: usize, seed: u64) -> Vec<C
                         &format!("a sign change at {mid} D, r = ±0.03 at the edges"),
                         Some(pw),
                     ));
+                    // the least favourable true claim: the sign change at the band's upper edge
                     let fpc = rate(&cc, draws, next(), Verdict::Contradicted, &mut |g| {
-                        one(panel, wincorr_sets(g, &inside, 0.01, 0.0))
+                        one(panel, wincorr_sets(g, &edge, 0.01, 0.0))
                     });
                     out.push(row(
                         name,
                         &cc,
                         current,
-                        &format!("a sign change at {mid} D (the claim true)"),
+                        &format!("a sign change at the band's edge {hi} D (the claim true)"),
                         draws,
                         Verdict::Contradicted,
                         fpc,
@@ -497,7 +507,7 @@ pub fn table(claims: &BTreeMap<String, Claim>, draws: usize, seed: u64) -> Vec<C
                 }
                 (Statistic::Depletion { panel, .. }, ClaimRule::Negative)
                 | (Statistic::Segregation { panel, .. }, ClaimRule::Finite) => {
-                    let n = (draws / 4).max(100);
+                    let n = (draws / 2).max(100);
                     let fp = rate(&cc, n, next(), Verdict::Reproduced, &mut |g| one(panel, gr_sets(g, 0.0, 2)));
                     let pw = rate(&cc, n, next(), Verdict::Reproduced, &mut |g| one(panel, gr_sets(g, 6.0, 2)));
                     out.push(row(
@@ -580,6 +590,19 @@ pub fn table(claims: &BTreeMap<String, Claim>, draws: usize, seed: u64) -> Vec<C
                         fp,
                         &format!("the peak at {p} D"),
                         Some(pw),
+                    ));
+                    let lo =
+                        rate(&cc, draws, next(), Verdict::Reproduced, &mut |g| one(panel, sq_sets(g, &peak_at(p - t))));
+                    out.push(row(
+                        name,
+                        &cc,
+                        current,
+                        &format!("the peak at the band's edge ({} D)", p - t),
+                        draws,
+                        Verdict::Reproduced,
+                        lo,
+                        "",
+                        None,
                     ));
                 }
                 (Statistic::RAll { panel }, ClaimRule::AllPositive) => {
@@ -680,17 +703,82 @@ pub fn table(claims: &BTreeMap<String, Claim>, draws: usize, seed: u64) -> Vec<C
                         Some(pw),
                     ));
                 }
+                (Statistic::Ratio { num, den, factor }, ClaimRule::Near) => {
+                    let (Statistic::SqPeakFit { panel: sp, .. }, Statistic::Segregation { panel: gp, .. }) =
+                        (&**num, &**den)
+                    else {
+                        continue;
+                    };
+                    let (p, t, f) = (c.paper.unwrap_or(1.0), c.tolerance.unwrap_or(0.25), *factor);
+                    let (sp, gp) = (sp.clone(), gp.clone());
+                    // the segregation length 3.5 D (sd 0.1 a run); the peak where the ratio sits
+                    // at the band's edge, and where it is the paper's
+                    let at = move |ratio: f64| ratio * f * 3.5;
+                    let fp = rate(&cc, draws, next(), Verdict::Reproduced, &mut |g| {
+                        vec![(sp.clone(), sq_sets(g, &peak_at(at(p + t)))), (gp.clone(), value_sets(g, 3.5, 0.1, 0.0))]
+                    });
+                    let pw = rate(&cc, draws, next(), Verdict::Reproduced, &mut |g| {
+                        vec![(sp.clone(), sq_sets(g, &peak_at(at(p)))), (gp.clone(), value_sets(g, 3.5, 0.1, 0.0))]
+                    });
+                    out.push(row(
+                        name,
+                        &cc,
+                        current,
+                        &format!(
+                            "the ratio at the band's edge ({}: a peak at {:.2} D over 2 x 3.5 D)",
+                            p + t,
+                            at(p + t)
+                        ),
+                        draws,
+                        Verdict::Reproduced,
+                        fp,
+                        &format!("the ratio {p}"),
+                        Some(pw),
+                    ));
+                }
+                (Statistic::SegregationMinusCrossover { gr_panel, wincorr_panel }, ClaimRule::Near) => {
+                    let (p, t) = (c.paper.unwrap_or(0.0), c.tolerance.unwrap_or(1.5));
+                    let (gp, wp) = (gr_panel.clone(), wincorr_panel.clone());
+                    let make = move |g: &mut Pcg64, diff: f64| {
+                        let gr = value_sets(g, 3.0 + diff, t / 3.0, 0.0);
+                        let mut w = value_sets(g, 3.0, 0.01, 0.0);
+                        for s in &mut w {
+                            s.crossover = std::mem::take(&mut s.segregation);
+                        }
+                        vec![(gp.clone(), gr), (wp.clone(), w)]
+                    };
+                    let fp = rate(&cc, draws, next(), Verdict::Reproduced, &mut |g| make(g, p + t));
+                    let pw = rate(&cc, draws, next(), Verdict::Reproduced, &mut |g| make(g, p));
+                    out.push(row(
+                        name,
+                        &cc,
+                        current,
+                        &format!("the difference at the band's edge ({}; sd {:.2} a run)", p + t, t / 3.0),
+                        draws,
+                        Verdict::Reproduced,
+                        fp,
+                        &format!("the difference {p}"),
+                        Some(pw),
+                    ));
+                }
                 _ => {}
             }
         }
     }
-    // Holm over a family of true nulls the size of the claims': the family-wise error rate
+    // Holm over a family of true nulls the size of the claims', as claims.rs feeds it: each
+    // claim's p the smaller one-sided p doubled, Holm at the two-sided level
     let m = claims.values().filter(|c| !matches!(c.statistic, Statistic::ExpKeyNumber { .. })).count().max(1);
+    let level = claims.values().map(|c| c.level).fold(0.05, f64::min);
     let mut g = Pcg64::seed_from_u64(next());
     let mut any = 0;
     for _ in 0..draws {
-        let p: Vec<f64> = (0..m).map(|_| g.random::<f64>()).collect();
-        if verdict::holm(&p, 0.025).iter().any(|x| *x) {
+        let p: Vec<f64> = (0..m)
+            .map(|_| {
+                let u = g.random::<f64>();
+                (2.0 * u.min(1.0 - u)).min(1.0)
+            })
+            .collect();
+        if verdict::holm(&p, level).iter().any(|x| *x) {
             any += 1;
         }
     }
@@ -699,14 +787,15 @@ pub fn table(claims: &BTreeMap<String, Claim>, draws: usize, seed: u64) -> Vec<C
         claim: "(family)".into(),
         rule: "holm".into(),
         current: true,
-        null: format!("{m} true nulls, uniform p-values"),
+        null: format!("{m} true nulls, either verdict wrong (two-sided p)"),
         draws,
         false_verdict: Verdict::Reproduced,
-        nominal: 0.025,
+        nominal: level,
         false_positive: fwer,
         alternative: String::new(),
         power: None,
-        calibrated: fwer <= 0.025 + 3.0 * (0.025 * 0.975 / draws as f64).sqrt(),
+        errors: 0,
+        calibrated: fwer <= level + 3.0 * (level * (1.0 - level) / draws as f64).sqrt(),
     });
     out
 }

@@ -250,7 +250,7 @@ pub fn report(cfg: &ConfigArgs, jobs: usize) -> Result<i32> {
         path = esc(&loaded.path.display().to_string())
     )?;
     // verdicts first
-    h.push_str("<h2>Verdicts</h2><table><tr><th>claim</th><th>fig.</th><th>paper</th><th>ours (95 %)</th><th>runs</th><th>verdict</th><th>why / to resolve</th></tr>");
+    h.push_str("<h2>Verdicts</h2><table><tr><th>claim</th><th>fig.</th><th>paper</th><th>ours (95 % CI, stratified)</th><th>per start</th><th>runs</th><th>verdict</th><th>Holm</th><th>why / to resolve</th></tr>");
     for (r, _) in &rows {
         let est = r
             .estimate
@@ -264,16 +264,58 @@ pub fn report(cfg: &ConfigArgs, jobs: usize) -> Result<i32> {
             .unwrap_or_else(|| "-".into());
         write!(
             h,
-            "<tr><td>{}</td><td>{}</td><td>{}</td><td>{est}</td><td>{} / {}</td><td class=\"{}\">{}</td><td>{}{}</td></tr>",
+            "<tr><td>{}</td><td>{}</td><td>{}</td><td>{est}</td><td>{}</td><td>{} / {}</td><td class=\"{}\">{}</td><td>{}</td><td>{}{}</td></tr>",
             esc(&r.text),
             esc(&r.figure),
             esc(&r.paper),
+            esc(&r
+                .per_start
+                .iter()
+                .map(|p| format!(
+                    "{} {}",
+                    p.start,
+                    match (p.estimate.mean, p.estimate.half_width) {
+                        (Some(m), Some(w)) => format!("{m:.3} ± {w:.3}"),
+                        (Some(m), None) => format!("{m:.3}"),
+                        _ => "-".into(),
+                    }
+                ))
+                .collect::<Vec<_>>()
+                .join("; ")),
             r.runs_used,
             r.runs,
             verdict_class(r.verdict.as_str()),
-            r.verdict.as_str(),
+            if r.definition_dependent { format!("{} (definition-dependent)", r.verdict.as_str()) } else { r.verdict.as_str().to_string() },
+            r.holm.map(|v| v.as_str()).unwrap_or("-"),
             esc(&r.reason),
             r.to_resolve.as_ref().map(|t| format!("<br><i>to resolve:</i> {}", esc(t))).unwrap_or_default()
+        )?;
+    }
+    h.push_str("</table>");
+    // the rules' calibration against their nulls
+    let cal = crate::calibration::table(&loaded.config.claims, super::CALIBRATION_DRAWS, super::CALIBRATION_SEED);
+    write!(
+        h,
+        "<h2>Calibration of the rules</h2><p>Each declared rule on synthetic data through the same code ({} draws a row): \
+         how often its null gives the verdict it should rarely give, against the nominal rate, and the power against a stated alternative.</p>\
+         <table><tr><th>claim</th><th>rule</th><th>statistic</th><th>null</th><th>false verdict</th><th>rate (nominal)</th><th>alternative</th><th>power</th><th>calibrated</th></tr>",
+        super::CALIBRATION_DRAWS
+    )?;
+    for r in &cal {
+        write!(
+            h,
+            "<tr><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{:.3} ({:.3})</td><td>{}</td><td>{}</td><td class=\"{}\">{}</td></tr>",
+            esc(&r.claim),
+            esc(&r.rule),
+            if r.current { "current" } else { "revised" },
+            esc(&r.null),
+            r.false_verdict.as_str(),
+            r.false_positive,
+            r.nominal,
+            esc(if r.alternative.is_empty() { "-" } else { &r.alternative }),
+            r.power.map(|p| format!("{p:.2}")).unwrap_or("-".into()),
+            if r.calibrated { "ok" } else { "bad" },
+            if r.calibrated { "yes" } else { "no" },
         )?;
     }
     h.push_str("</table>");

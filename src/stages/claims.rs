@@ -709,6 +709,7 @@ fn paper_text(c: &Claim) -> String {
     let paper = c.paper.unwrap_or(f64::NAN);
     let tol = c.tolerance.unwrap_or(0.0);
     match c.rule {
+        ClaimRule::Positive if matches!(c.statistic, Statistic::SqBandContrast { .. }) => "is a maximum".to_string(),
         ClaimRule::Positive => "> 0".to_string(),
         ClaimRule::Negative => "< 0".to_string(),
         ClaimRule::AllPositive => "> 0 at every window".to_string(),
@@ -718,7 +719,7 @@ fn paper_text(c: &Claim) -> String {
         ClaimRule::GreaterOrNone => "larger than the base case, or beyond range".to_string(),
         ClaimRule::Finite => "finite in every run".to_string(),
         ClaimRule::SignChangeWithin => match &c.statistic {
-            Statistic::CrossoverBand { lo, hi, .. } => format!("one sign change + -> - in [{lo}, {hi}]"),
+            Statistic::CrossoverBand { lo, hi, .. } => format!("in [{lo}, {hi}] D"),
             _ => "a sign change in the band".into(),
         },
     }
@@ -924,19 +925,32 @@ fn evaluate_inner(
             let mut p_con_all = Vec::new();
             let threshold = paper - tol;
             let positive = c.rule == ClaimRule::AllPositive;
-            // contradiction at any one of k windows: Bonferroni over them
+            // a verdict decided by any one of k windows: Bonferroni over them (contradiction
+            // for all_positive; both verdicts for negative_only_beyond, over the windows below
+            // and at or beyond the threshold)
             let k = es.len().max(1) as f64;
+            let k_beyond = es.iter().filter(|e| e.d.is_some_and(|d| d >= threshold)).count().max(1) as f64;
+            let k_below = es.iter().filter(|e| !e.d.is_some_and(|d| d >= threshold)).count().max(1) as f64;
             for e in &es {
-                let (d, est, _, _) = bracketed(e, split, margin, &|x: &Estimate| verdict::sign_at(x, positive, level));
+                let beyond = e.d.is_some_and(|d| d >= threshold);
+                let k_side = if positive {
+                    1.0
+                } else if beyond {
+                    k_beyond
+                } else {
+                    1.0
+                };
+                let (d, est, _, _) =
+                    bracketed(e, split, margin, &|x: &Estimate| verdict::sign_at(x, positive, level / k_side));
+                let k_con = if positive { k } else { k_below };
                 let (dk, _, _, _) =
-                    bracketed(e, split, margin, &|x: &Estimate| verdict::sign_at(x, positive, level / k));
+                    bracketed(e, split, margin, &|x: &Estimate| verdict::sign_at(x, positive, level / k_con));
                 parts.push(format!(
                     "{} {:.3} ± {:.3}",
                     e.label,
                     est.mean.unwrap_or(f64::NAN),
                     est.half_width.unwrap_or(f64::NAN)
                 ));
-                let beyond = e.d.is_some_and(|d| d >= threshold);
                 match c.rule {
                     ClaimRule::AllPositive => {
                         p_rep_all.extend(d.p_reproduced);
@@ -967,17 +981,15 @@ fn evaluate_inner(
             let (p_rep, p_con) = if positive {
                 (max(&p_rep_all), min(&p_con_all).map(|p| (p * k).min(1.0)))
             } else {
-                (
-                    min(&p_rep_all).map(|p| (p * p_rep_all.len() as f64).min(1.0)),
-                    min(&p_con_all).map(|p| (p * k).min(1.0)),
-                )
+                (min(&p_rep_all).map(|p| (p * k_beyond).min(1.0)), min(&p_con_all).map(|p| (p * k_below).min(1.0)))
             };
             let d = if !contradicted.is_empty() {
                 let what = if positive { "significantly < 0" } else { "significantly < 0 below the threshold" };
+                let kk = if positive { k } else { k_below };
                 Decision::new(
                     Verdict::Contradicted,
                     format!(
-                        "{what} (Bonferroni over {k} windows) at {}; {}",
+                        "{what} (Bonferroni over {kk} windows) at {}; {}",
                         contradicted.join(", "),
                         parts.join("; ")
                     ),
@@ -1035,7 +1047,8 @@ fn evaluate_inner(
                         )
                     };
                     Decision { p_reproduced: p.0, p_contradicted: p.1, ..d }
-                } else if a.n == 0 && a.missing > 0 {
+                } else if a.n == 0 && a.missing > 0 && excluded == 0 && b.n > 0 {
+                    // every run shown stationary, none crossing in range, the base case crossing
                     Decision::new(Verdict::Reproduced, "beyond the searched range in every run".into())
                 } else {
                     let d = if diff.is_some_and(|x| x.1 > 0.0) {
@@ -1176,25 +1189,18 @@ pub fn evaluate_all(claims: &BTreeMap<String, Claim>, get: &dyn Fn(&str) -> Opti
         }
         rows.insert(name.clone(), row);
     }
-    // Holm over the simulated claims: each tested by the p-value of the verdict it reached
-    // (or, undecided, of the nearer verdict)
-    let family: Vec<String> = rows
-        .iter()
-        .filter(|(n, r)| {
-            !matches!(claims[*n].statistic, Statistic::ExpKeyNumber { .. })
-                && (r.p_reproduced.is_some() || r.p_contradicted.is_some())
-        })
-        .map(|(n, _)| n.clone())
-        .collect();
+    // Holm over the simulated claims, the family fixed by the claims (a claim without a
+    // p-value counts with p = 1). A claim's p is that of the verdict it reached, or undecided
+    // the nearer one; either direction may be reached, so its two-sided p is twice the smaller
+    // one-sided p, and Holm runs at the claims' two-sided level.
+    let family: Vec<String> =
+        rows.keys().filter(|n| !matches!(claims[*n].statistic, Statistic::ExpKeyNumber { .. })).cloned().collect();
     let p_of = |r: &VerdictRow| -> f64 {
-        match r.verdict {
-            Verdict::Reproduced => r.p_reproduced.unwrap_or(1.0),
-            Verdict::Contradicted => r.p_contradicted.unwrap_or(1.0),
-            Verdict::Unresolved => r.p_reproduced.unwrap_or(1.0).min(r.p_contradicted.unwrap_or(1.0)),
-        }
+        let one = r.p_reproduced.unwrap_or(1.0).min(r.p_contradicted.unwrap_or(1.0));
+        (2.0 * one).min(1.0)
     };
     let ps: Vec<f64> = family.iter().map(|n| p_of(&rows[n])).collect();
-    let alpha = family.first().map(|n| claims[n].level / 2.0).unwrap_or(0.025);
+    let alpha = family.iter().map(|n| claims[n].level).fold(0.05, f64::min);
     let rejected = verdict::holm(&ps, alpha);
     for (n, rej) in family.iter().zip(rejected) {
         let r = rows.get_mut(n).unwrap();

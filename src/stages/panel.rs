@@ -317,8 +317,9 @@ impl Stage for PanelSummary {
         // 4: drift panels report the starts' convergence; 5: runs carry their stationary means;
         // 6: S(q) replicates carry their runs' stationarity; 7: typed summaries (crate::summary):
         // a key number without a bootstrap interval omits it instead of writing null; 8: g(r)
-        // replicate sets carry each run's g_cross, g_all and cell spacing; declared claims
-        8
+        // replicate sets carry each run's g_cross, g_all and cell spacing; declared claims;
+        // 9: Bonferroni on both verdicts of negative_only_beyond, the band's signs as found
+        9
     }
     fn describe(&self) -> &'static str {
         "a panel's numeric summary: replicate mean +- SEM, key numbers, flags"

@@ -29,6 +29,12 @@ fn every_current_rule_keeps_its_level_and_the_replaced_ones_do_not() {
             assert!(p > 4.0 * r.nominal, "{} ({}): power {p:.3} against '{}'", r.claim, r.rule, r.alternative);
         }
     }
+    // every simulated claim's current rule has a row
+    for (name, c) in claims() {
+        if !matches!(c.statistic, episcale::config::Statistic::ExpKeyNumber { .. }) {
+            assert!(rows.iter().any(|r| r.claim == name && r.current), "{name} has no calibration row");
+        }
+    }
     let revised = |claim: &str| rows.iter().find(|r| r.claim == claim && !r.current).unwrap();
     assert!(
         !revised("sq_peak").calibrated,

@@ -442,3 +442,30 @@ fn a_run_larger_than_the_memory_is_refused_before_it_allocates() {
     assert_ne!(code, 0);
     assert!(err.contains("stage `simulate/base/L100000/seed1`") && err.contains("refusing to start"), "{err}");
 }
+
+#[test]
+fn the_readme_numbers_are_the_committed_json() {
+    // every generated block of the README equals what figures/<preset>/*.json give
+    let bin = env!("CARGO_BIN_EXE_episcale");
+    let o = std::process::Command::new(bin).args(["readme", "--check"]).output().unwrap();
+    assert!(o.status.success(), "{}{}", String::from_utf8_lossy(&o.stdout), String::from_utf8_lossy(&o.stderr));
+    // and a number edited by hand inside a block is caught
+    let text = std::fs::read_to_string("README.md").unwrap();
+    let start = text.find("<!-- generated:verdicts:verdict -->").expect("the verdict block");
+    let row = start + text[start..].find("| small_window_positive |").expect("a row of the table");
+    // the lattice start's estimate: the fourth cell of the row
+    let cell = row + text[row..].match_indices('|').nth(3).unwrap().0;
+    let digit = cell + text[cell..].find(|c: char| c.is_ascii_digit()).unwrap();
+    let mut edited = text.clone();
+    let d = edited.as_bytes()[digit];
+    edited.replace_range(digit..digit + 1, if d == b'9' { "8" } else { "9" });
+    let dir = tempfile::tempdir().unwrap();
+    let p = dir.path().join("README.md");
+    std::fs::write(&p, &edited).unwrap();
+    let o = std::process::Command::new(bin)
+        .args(["readme", "--check", "--path", p.to_str().unwrap(), "--figures", "figures"])
+        .output()
+        .unwrap();
+    assert_eq!(o.status.code(), Some(1), "{}", String::from_utf8_lossy(&o.stderr));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("differs from what the JSON gives"));
+}

@@ -66,3 +66,17 @@ fn the_shipped_config_is_valid_under_every_preset() {
         config::load(Path::new("paper.toml"), Some(p), &[]).unwrap();
     }
 }
+
+#[test]
+fn a_cycle_of_prerequisites_is_refused() {
+    // sq_peak requires sq_wavelength, which requires sq_peak
+    let base = std::fs::read_to_string("paper.toml").unwrap();
+    let text = base.replacen("[claims.sq_peak]\n", "[claims.sq_peak]\nrequires = [\"sq_wavelength\"]\n", 1);
+    assert_ne!(text, base);
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("cycle.toml");
+    std::fs::write(&path, &text).unwrap();
+    let err = config::load(&path, None, &[]).expect_err("a cycle must fail");
+    let msg = format!("{err:#}");
+    assert!(msg.contains("`claims.sq_peak.requires` must be no cycle of prerequisites"), "{msg}");
+}
