@@ -74,31 +74,24 @@ fn beta_cf(a: f64, b: f64, x: f64) -> f64 {
     }
     d = 1.0 / d;
     let mut h = d;
+    // one Lentz update of (d, c) by the coefficient aa; returns the factor for h
+    let mut step = |aa: f64| {
+        d = 1.0 + aa * d;
+        if d.abs() < tiny {
+            d = tiny;
+        }
+        c = 1.0 + aa / c;
+        if c.abs() < tiny {
+            c = tiny;
+        }
+        d = 1.0 / d;
+        d * c
+    };
     for m in 1..400 {
         let m = m as f64;
         let m2 = 2.0 * m;
-        let aa = m * (b - m) * x / ((qam + m2) * (a + m2));
-        d = 1.0 + aa * d;
-        if d.abs() < tiny {
-            d = tiny;
-        }
-        c = 1.0 + aa / c;
-        if c.abs() < tiny {
-            c = tiny;
-        }
-        d = 1.0 / d;
-        h *= d * c;
-        let aa = -(a + m) * (qab + m) * x / ((a + m2) * (qap + m2));
-        d = 1.0 + aa * d;
-        if d.abs() < tiny {
-            d = tiny;
-        }
-        c = 1.0 + aa / c;
-        if c.abs() < tiny {
-            c = tiny;
-        }
-        d = 1.0 / d;
-        let del = d * c;
+        h *= step(m * (b - m) * x / ((qam + m2) * (a + m2)));
+        let del = step(-(a + m) * (qab + m) * x / ((a + m2) * (qap + m2)));
         h *= del;
         if (del - 1.0).abs() < 1e-15 {
             break;
@@ -207,8 +200,7 @@ pub fn p_one_sided(mean: f64, sem: f64, dof: f64, positive: bool) -> f64 {
 
 /// Runs for 80 % power of a one-sided level-`alpha` t test against a true effect `delta` with
 /// replicate standard deviation `sd`: the smallest n with t_{1-alpha, n-1} + t_{0.8, n-1} <=
-/// |delta| sqrt(n) / sd (exact t quantiles; the noncentral t's own power differs by under one
-/// run at n >= 4). None without a spread or an effect; capped at 100 000.
+/// |delta| sqrt(n) / sd (exact t quantiles in the usual approximation to the noncentral t's power). None without a spread or an effect; capped at 100 000.
 pub fn runs_for_power(delta: f64, sd: f64, alpha: f64, power: f64) -> Option<usize> {
     if !(sd > 0.0) || !(delta.abs() > 0.0) || !delta.is_finite() {
         return None;

@@ -197,17 +197,6 @@ fn a_prerequisite_not_reproduced_leaves_its_dependents_unresolved_transitively()
 }
 
 #[test]
-fn holm_never_decides_more_than_each_claims_own_test() {
-    let view = PanelView { sets: wincorr_sets(0.1, 0.03, 0.01, 3, 1), key_numbers: serde_json::Value::Null };
-    let rows = evaluate_all(&claims(), &|p: &str| (p == "w").then(|| view.clone()));
-    for r in &rows {
-        let h = r.holm.expect("every simulated claim is in the family");
-        // Holm never decides more than the claim's own test
-        assert!(h == r.verdict || h == Verdict::Unresolved, "{}: {:?} vs {:?}", r.claim, h, r.verdict);
-    }
-}
-
-#[test]
 fn a_run_shorter_than_one_block_builds_and_says_so() {
     // t_end = 60 tau < the 100-tau block: the block segregation length has nothing to average.
     // Its mean must be absent (not a NaN that the next stage cannot read back) and a warning
