@@ -87,7 +87,7 @@ a drift panel (drift_base, ...) or a study (study-dt, study-margin, ...; never p
         #[command(flatten)]
         cfg: ConfigArgs,
         /// Stages run in parallel.
-        #[arg(long, short, default_value_t = 1, value_parser = at_least_one)]
+        #[arg(long, short, default_value_t = 1, value_parser = jobs_count)]
         jobs: usize,
         /// Print the table as Markdown (for the README).
         #[arg(long)]
@@ -115,7 +115,7 @@ a drift panel (drift_base, ...) or a study (study-dt, study-margin, ...; never p
         #[command(flatten)]
         cfg: ConfigArgs,
         /// Stages run in parallel.
-        #[arg(long, short, default_value_t = 1, value_parser = at_least_one)]
+        #[arg(long, short, default_value_t = 1, value_parser = jobs_count)]
         jobs: usize,
     },
     /// The stage graph of a target (default `all`): `text` (one line per stage with its
@@ -191,6 +191,16 @@ pub fn poisson_ratio(s: &str) -> Result<f64, String> {
 }
 
 /// A whole number >= 1.
+/// Stages run side by side: 1 to 256 (each also uses the thread pool; more would only queue).
+pub const MAX_JOBS: usize = 256;
+pub fn jobs_count(s: &str) -> Result<usize, String> {
+    let n = at_least_one(s)?;
+    if n > MAX_JOBS {
+        return Err(format!("expected at most {MAX_JOBS} stages side by side, found {n}"));
+    }
+    Ok(n)
+}
+
 pub fn at_least_one(s: &str) -> Result<usize, String> {
     let n: usize = s.trim().parse().map_err(|_| format!("expected a whole number >= 1, found `{s}`"))?;
     if n >= 1 {
@@ -436,7 +446,7 @@ pub struct BuildArgs {
     #[arg(long)]
     pub force: bool,
     /// Stages run in parallel (each stage also uses the rayon pool).
-    #[arg(long, short, default_value_t = 1, value_parser = at_least_one)]
+    #[arg(long, short, default_value_t = 1, value_parser = jobs_count)]
     pub jobs: usize,
     /// Where stages run: `local` (this machine) or `slurm` (job arrays; the cache folder
     /// must be on a file system the compute nodes share).

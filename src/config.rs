@@ -174,6 +174,19 @@ pub struct WincorrCfg {
     pub d_max: f64,
     /// Fewer windows per frame than this flags r(d) as too few windows.
     pub min_windows: usize,
+    /// Sliding windows instead of the tiling: absent, the windows tile the box.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub sliding: Option<SlidingCfg>,
+}
+
+/// Sliding windows (`analysis.wincorr.sliding`): squares with a corner at every node of a
+/// grid of spacing `stride` (cell diameters) over the periodic box, of the sides `sizes`
+/// (cell diameters, multiples of `stride`, at most half the box).
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct SlidingCfg {
+    pub stride: f64,
+    pub sizes: Vec<f64>,
 }
 
 /// Where the stationary part of a run begins (stages::stationarity).
@@ -369,13 +382,32 @@ pub enum Statistic {
     /// ln q of ln S over the bins within a factor `window` (> 1) in q of the maximum of the mean
     /// ln S of all runs (beyond the unresolved bins, above the split wavelength); the windows
     /// `window` ^ (3/4) and `window` ^ (4/3) give its systematic. (A peak symmetric in ln q, as
-    /// a wavelength peak is, gives a vertex without the bias a parabola in q has.)
-    SqPeakFit { panel: String, window: f64 },
+    /// a wavelength peak is, gives a vertex without the bias a parabola in q has.) `centre`
+    /// says where the window sits: on that maximum's bin, or (`vertex`) on the vertex of the
+    /// same fit to the pooled mean ln S, iterated, so that it is symmetric about the peak
+    /// even when the peak falls between bins.
+    SqPeakFit {
+        panel: String,
+        window: f64,
+        #[serde(default)]
+        centre: FitCentre,
+    },
     /// The ratio of two statistics' means, `num / (factor * den)`, with the delta method's
     /// standard error (the runs behind the two need not be the same).
     Ratio { num: Box<Statistic>, den: Box<Statistic>, factor: f64 },
     /// A key number of an experimental panel (one field of view: no replicates).
     ExpKeyNumber { panel: String, quantity: String },
+}
+
+/// Where the S(q) fit window of `sq_peak_fit` is centred.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum FitCentre {
+    /// the bin of the pooled mean ln S's maximum
+    #[default]
+    MaxBin,
+    /// the vertex of the parabola through the pooled mean ln S, iterated to a fixed point
+    Vertex,
 }
 
 /// The length unit of a simulated length statistic. `D`: the relaxed diameter 2R (16 lattice
@@ -423,6 +455,42 @@ impl Statistic {
                 "segregation_length" => "l_seg".into(),
                 q => q.replace('_', " "),
             },
+        }
+    }
+    /// Each panel it reads, with the panel kinds that hold what it reads there.
+    pub fn panel_kinds(&self) -> Vec<(&str, &'static [PanelKind])> {
+        const WIN: &[PanelKind] = &[PanelKind::Wincorr];
+        const GR: &[PanelKind] = &[PanelKind::Gr];
+        const SQ: &[PanelKind] = &[PanelKind::Sq];
+        const EXP: &[PanelKind] = &[
+            PanelKind::GlobalDensitySpeed,
+            PanelKind::CoarseMaps,
+            PanelKind::ExpWincorr,
+            PanelKind::BismPressureMap,
+            PanelKind::ExpGr,
+        ];
+        match self {
+            Statistic::RAt { panel, .. }
+            | Statistic::RLargest { panel }
+            | Statistic::RAll { panel }
+            | Statistic::Crossover { panel }
+            | Statistic::CrossoverBand { panel, .. } => vec![(panel, WIN)],
+            Statistic::Segregation { panel, .. } | Statistic::GCrossMax { panel, .. } | Statistic::Depletion { panel, .. } => {
+                vec![(panel, GR)]
+            }
+            Statistic::SqPeakContrast { panel }
+            | Statistic::SqPeakWavelength { panel }
+            | Statistic::SqBandContrast { panel, .. }
+            | Statistic::SqPeakFit { panel, .. } => vec![(panel, SQ)],
+            Statistic::ExpKeyNumber { panel, .. } => vec![(panel, EXP)],
+            Statistic::SegregationMinusCrossover { gr_panel, wincorr_panel } => {
+                vec![(gr_panel, GR), (wincorr_panel, WIN)]
+            }
+            Statistic::Ratio { num, den, .. } => {
+                let mut v = num.panel_kinds();
+                v.extend(den.panel_kinds());
+                v
+            }
         }
     }
     /// The panels it reads.
@@ -1071,8 +1139,82 @@ fn validate_numerics(v: &V, prefix: &str, n: &Numerics, m: &Model) -> Result<()>
 }
 
 /// Semantic validation (ranges, cross-references).
+/// The file roles a dataset may name, and its units (`[datasets.X]`).
+pub const DATASET_FILES: [&str; 8] =
+    ["edges", "spots", "traction_txt", "traction_tx", "traction_ty", "bead_a", "bead_b", "stress_iso"];
+pub const DATASET_UNITS: [&str; 9] = [
+    "cell_diameter_um",
+    "width_um",
+    "height_um",
+    "um_per_px",
+    "s_per_frame",
+    "spacing_um",
+    "frames",
+    "young_pa",
+    "poisson",
+];
+
+/// A name that becomes a file name, a DOT node and an HTML id: letters, digits, `_` and `-`.
+fn valid_name(n: &str) -> bool {
+    !n.is_empty() && n.len() <= 64 && n.chars().all(|ch| ch.is_ascii_alphanumeric() || ch == '_' || ch == '-')
+}
+
+fn validate_names(v: &V, c: &Config) -> Result<()> {
+    let tables: [(&str, Vec<&String>); 7] = [
+        ("scenarios", c.scenarios.keys().collect()),
+        ("panels", c.panels.keys().collect()),
+        ("datasets", c.datasets.keys().collect()),
+        ("claims", c.claims.keys().collect()),
+        ("studies", c.studies.keys().collect()),
+        ("sweeps", c.sweeps.keys().collect()),
+        ("presets", c.presets.keys().collect()),
+    ];
+    for (table, names) in tables {
+        for n in names {
+            v.check(
+                valid_name(n),
+                &format!("{table}.{n}"),
+                "a name of letters, digits, `_` and `-` (at most 64)",
+                format!("`{n}`"),
+            )?;
+        }
+    }
+    v.check(valid_name(&c.default_preset), "default_preset", "a preset name", format!("`{}`", c.default_preset))?;
+    for (name, d) in &c.datasets {
+        for role in d.files.keys() {
+            v.check(
+                DATASET_FILES.contains(&role.as_str()),
+                &format!("datasets.{name}.files.{role}"),
+                &format!("one of {}", DATASET_FILES.join(", ")),
+                format!("`{role}`"),
+            )?;
+        }
+        for (u, x) in &d.units {
+            let key = format!("datasets.{name}.units.{u}");
+            v.check(
+                DATASET_UNITS.contains(&u.as_str()),
+                &key,
+                &format!("one of {}", DATASET_UNITS.join(", ")),
+                format!("`{u}`"),
+            )?;
+            match u.as_str() {
+                "poisson" => v.check(x.is_finite() && *x > -1.0 && *x < 0.5, &key, "a Poisson ratio in (-1, 0.5)", x)?,
+                "frames" => v.check(
+                    x.is_finite() && *x >= 1.0 && x.fract() == 0.0 && *x <= 1e6,
+                    &key,
+                    "a whole number of frames >= 1",
+                    x,
+                )?,
+                _ => v.pos(&key, *x)?,
+            }
+        }
+    }
+    Ok(())
+}
+
 pub fn validate(c: &Config, origin: &str) -> Result<()> {
     let v = V { origin };
+    validate_names(&v, c)?;
     let m = &c.model;
     v.pos("model.radius", m.radius)?;
     v.pos("model.lambda", m.lambda)?;
@@ -1087,7 +1229,15 @@ pub fn validate(c: &Config, origin: &str) -> Result<()> {
         if let Some(z) = s.zeta {
             v.check(z.is_finite(), &format!("scenarios.{name}.zeta"), "finite", z)?;
         }
-        validate_numerics(&v, &format!("scenarios.{name}.numerics"), &c.numerics.apply(&s.numerics), m)?;
+        let n = c.numerics.apply(&s.numerics);
+        validate_numerics(&v, &format!("scenarios.{name}.numerics"), &n, m)?;
+        // a stationary part that starts after the run ends would be clamped to its last frame
+        v.check(
+            c.analysis.stationarity.t_min < n.t_end,
+            "analysis.stationarity.t_min",
+            &format!("a time before the end of the runs (scenario `{name}`: t_end = {})", n.t_end),
+            c.analysis.stationarity.t_min,
+        )?;
     }
     let a = &c.analysis;
     for (k, x) in [("high_fraction", a.pressure.high_fraction), ("low_fraction", a.pressure.low_fraction)] {
@@ -1109,9 +1259,11 @@ pub fn validate(c: &Config, origin: &str) -> Result<()> {
     let e = &a.experiment;
     v.nonneg("analysis.experiment.edge_margin", e.edge_margin)?;
     v.check(
-        !e.windows.is_empty() && e.windows.iter().all(|w| w.is_finite() && *w > 0.0),
+        !e.windows.is_empty()
+            && e.windows.iter().all(|w| w.is_finite() && *w > 0.0)
+            && e.windows.windows(2).all(|w| w[0] < w[1]),
         "analysis.experiment.windows",
-        "a non-empty list of window sides > 0 (cell diameters)",
+        "a non-empty list of window sides > 0 (cell diameters), increasing, each once",
         format!("{:?}", e.windows),
     )?;
     v.pos("analysis.experiment.map_window", e.map_window)?;
@@ -1145,6 +1297,21 @@ pub fn validate(c: &Config, origin: &str) -> Result<()> {
         &format!(">= analysis.wincorr.d_min ({})", a.wincorr.d_min),
         a.wincorr.d_max,
     )?;
+    if let Some(sl) = &a.wincorr.sliding {
+        v.pos("analysis.wincorr.sliding.stride", sl.stride)?;
+        v.check(!sl.sizes.is_empty(), "analysis.wincorr.sliding.sizes", "at least one window side", "[]")?;
+        let mut last = 0.0;
+        for &d in &sl.sizes {
+            let m = d / sl.stride;
+            v.check(
+                d > last && d.is_finite() && (m - m.round()).abs() < 1e-9,
+                "analysis.wincorr.sliding.sizes",
+                &format!("increasing positive multiples of the stride ({})", sl.stride),
+                d,
+            )?;
+            last = d;
+        }
+    }
     for fig in c.paper_captions.keys() {
         let has_panels = c.panels.keys().any(|p| is_panel_of(p, fig));
         v.check(
@@ -1238,6 +1405,24 @@ pub fn validate(c: &Config, origin: &str) -> Result<()> {
                 "a panel of [panels]",
                 format!("`{panel}`"),
             )?;
+        }
+        let all = std::iter::once(&ch.statistic)
+            .chain(ch.alternatives.iter().map(|a| &a.statistic))
+            .chain(ch.revisions.iter().map(|r| &r.statistic));
+        for st in all {
+            for (panel, kinds) in st.panel_kinds() {
+                let Some(p) = c.panels.get(panel) else { continue };
+                v.check(
+                    kinds.contains(&p.kind),
+                    &format!("claims.{name}.statistic.panel"),
+                    &format!(
+                        "a panel of kind {} for a `{}` statistic",
+                        kinds.iter().map(|k| format!("{k:?}")).collect::<Vec<_>>().join(" or "),
+                        st.symbol()
+                    ),
+                    format!("`{panel}` of kind {:?}", p.kind),
+                )?;
+            }
         }
         if let Statistic::ExpKeyNumber { quantity, .. } = &ch.statistic {
             // a misspelled quantity would read as "none" and could pass a rule that accepts none

@@ -226,17 +226,40 @@ pub fn band_contrast(q: &[f64], s: &[f64], peak: [f64; 2], flanks: &[[f64; 2]]) 
     Some(p - f)
 }
 
-/// The wavelength (D) of the vertex of a parabola in ln q through ln S over the bins of
-/// `allowed` whose q lies within a factor `window` of q[k]; None where it opens upwards, has
-/// fewer than 3 bins, or puts its vertex outside them.
-pub fn sq_fit_wavelength(q: &[f64], s: &[f64], allowed: &[usize], k: usize, window: f64) -> Option<f64> {
-    let bins: Vec<usize> =
-        allowed.iter().copied().filter(|&i| (q[i] / q[k]).ln().abs() <= window.ln() + 1e-12 && s[i] > 0.0).collect();
+/// The ln q of the vertex of a parabola in ln q through ln S over the bins of `allowed`
+/// whose q lies within a factor `window` of `centre` (a wave number); None where it opens
+/// upwards, has fewer than 3 bins, or puts its vertex outside them.
+pub fn sq_fit_vertex(q: &[f64], s: &[f64], allowed: &[usize], centre: f64, window: f64) -> Option<f64> {
+    let bins: Vec<usize> = allowed
+        .iter()
+        .copied()
+        .filter(|&i| (q[i] / centre).ln().abs() <= window.ln() + 1e-12 && s[i] > 0.0 && s[i].is_finite())
+        .collect();
     if bins.len() < 3 {
         return None;
     }
     let x: Vec<f64> = bins.iter().map(|&i| q[i].ln()).collect();
     let y: Vec<f64> = bins.iter().map(|&i| s[i].ln()).collect();
     let v = super::rdf::parabola_vertex(&x, &y)?;
-    (v >= x[0] && v <= x[x.len() - 1]).then(|| 2.0 * std::f64::consts::PI / v.exp())
+    (v >= x[0] && v <= x[x.len() - 1]).then_some(v)
+}
+
+/// The wavelength (D) of that vertex.
+pub fn sq_fit_wavelength(q: &[f64], s: &[f64], allowed: &[usize], centre: f64, window: f64) -> Option<f64> {
+    sq_fit_vertex(q, s, allowed, centre, window).map(|v| 2.0 * std::f64::consts::PI / v.exp())
+}
+
+/// A window centre that sits on the peak: starting at the wave number `start`, the vertex of
+/// the fit to `s` over the window around the current centre, until it moves by less than
+/// 1e-9 in ln q (at most 50 steps). None where a fit fails or the centre does not settle.
+pub fn sq_fit_centre(q: &[f64], s: &[f64], allowed: &[usize], start: f64, window: f64) -> Option<f64> {
+    let mut c = start.ln();
+    for _ in 0..50 {
+        let v = sq_fit_vertex(q, s, allowed, c.exp(), window)?;
+        if (v - c).abs() < 1e-9 {
+            return Some(v.exp());
+        }
+        c = v;
+    }
+    None
 }

@@ -270,6 +270,11 @@ impl Estimate {
             return Estimate { mean: Some(m), sem: None, half_width: None, n, missing, dof: None };
         }
         let var = v.iter().map(|x| (x - m) * (x - m)).sum::<f64>() / (n as f64 - 1.0);
+        if var == 0.0 {
+            // runs that all give the same value measured no spread (a binned statistic landing
+            // in one bin): an interval of zero width would be decisive about nothing
+            return Estimate { mean: Some(m), sem: None, half_width: None, n, missing, dof: None };
+        }
         let sem = (var / n as f64).sqrt();
         let dof = n as f64 - 1.0;
         Estimate { mean: Some(m), sem: Some(sem), half_width: Some(t95(dof) * sem), n, missing, dof: Some(dof) }
@@ -378,8 +383,9 @@ fn need(n: Option<usize>, now: usize, what: &str) -> String {
 }
 
 fn no_interval(e: &Estimate) -> Decision {
+    let why = if e.n >= 2 { "every one the same value, no spread measured" } else { "too few for a spread" };
     Decision::unresolved(
-        format!("{} run(s) with a value ({} without): no interval", e.n, e.missing),
+        format!("{} run(s) with a value ({} without), {why}: no interval", e.n, e.missing),
         need(None, e.n, ""),
     )
 }
@@ -510,6 +516,15 @@ mod tests {
     use super::*;
     use crate::analysis::normal;
     use rand::SeedableRng;
+
+    #[test]
+    fn runs_without_spread_decide_nothing() {
+        // two runs in one g(r) bin: no interval, so no verdict either way
+        let e = Estimate::of(&[Some(2.0), Some(2.0)]);
+        assert_eq!((e.mean, e.sem, e.half_width), (Some(2.0), None, None));
+        assert_eq!(sign_at(&e, true, 0.05).verdict, Verdict::Unresolved);
+        assert_eq!(near_at(&e, 2.0, 0.5, 0.05).verdict, Verdict::Unresolved);
+    }
 
     #[test]
     fn t_quantiles_match_the_tables() {

@@ -136,6 +136,66 @@ pub fn wincorr_shaped(frames: &[Frame], lx: f64, ly: f64, d: f64, shape: Shape) 
     WinCorr { d, r, n_windows: pa.len(), min_windows_per_frame: if frames.is_empty() { 0 } else { min_w } }
 }
 
+/// r(d) pooled over frames with sliding windows: squares of side `m` grid cells placed at every
+/// node of a grid of `g` x `g` cells over the periodic box (side `l`), so every location is a
+/// window's corner and any side up to half the box is available. A cell belongs to the grid
+/// cell holding its centre; a window counts the centres in its m x m grid cells (periodic).
+/// Per frame the non-empty windows are ranked as in the tiling; overlapping windows are not
+/// independent, so `n_windows` counts windows, not independent samples (the verdicts use runs).
+/// With m = 1 and the grid cell the window, this is the tiling.
+pub fn wincorr_sliding(frames: &[Frame], l: f64, g: usize, m: usize) -> WinCorr {
+    let cell = l / g as f64;
+    let (mut pa, mut pb) = (Vec::new(), Vec::new());
+    let mut min_w = usize::MAX;
+    let mut count = vec![0.0f64; g * g];
+    let mut speed = vec![0.0f64; g * g];
+    for f in frames {
+        count.iter_mut().for_each(|c| *c = 0.0);
+        speed.iter_mut().for_each(|c| *c = 0.0);
+        for i in 0..f.x.len() {
+            let gx = ((f.x[i].rem_euclid(l) / cell).floor() as usize).min(g - 1);
+            let gy = ((f.y[i].rem_euclid(l) / cell).floor() as usize).min(g - 1);
+            count[gy * g + gx] += 1.0;
+            speed[gy * g + gx] += f.speed[i];
+        }
+        let (c, v) = (box_sum_periodic(&count, g, m), box_sum_periodic(&speed, g, m));
+        let (dens, sp): (Vec<f64>, Vec<f64>) =
+            c.iter().zip(&v).filter(|(n, _)| **n > 0.5).map(|(n, s)| (*n, s / n)).unzip();
+        min_w = min_w.min(dens.len());
+        pa.extend(percentile_ranks(&dens));
+        pb.extend(percentile_ranks(&sp));
+    }
+    let r = if min_w < 2 { f64::NAN } else { pearson(&pa, &pb) };
+    WinCorr {
+        d: m as f64 * cell,
+        r,
+        n_windows: pa.len(),
+        min_windows_per_frame: if frames.is_empty() { 0 } else { min_w },
+    }
+}
+
+/// Sums of `a` (g x g, row-major, periodic) over the m x m squares whose lower corner is each
+/// node: out[y][x] = sum of a over rows y..y+m and columns x..x+m, wrapped.
+fn box_sum_periodic(a: &[f64], g: usize, m: usize) -> Vec<f64> {
+    let run = |get: &dyn Fn(usize) -> f64, out: &mut dyn FnMut(usize, f64)| {
+        // running sum of m consecutive values along one periodic line
+        let mut s: f64 = (0..m).map(|k| get(k % g)).sum();
+        for i in 0..g {
+            out(i, s);
+            s += get((i + m) % g) - get(i);
+        }
+    };
+    let mut rows = vec![0.0; g * g];
+    for y in 0..g {
+        run(&|x| a[y * g + x], &mut |x, v| rows[y * g + x] = v);
+    }
+    let mut out = vec![0.0; g * g];
+    for x in 0..g {
+        run(&|y| rows[y * g + x], &mut |y, v| out[y * g + x] = v);
+    }
+    out
+}
+
 /// Where r(d) first changes sign from positive to negative, by linear interpolation between
 /// the bracketing d; None when it does not (NaN points are skipped).
 pub fn crossover(d: &[f64], r: &[f64]) -> Option<f64> {
@@ -169,6 +229,36 @@ mod tests {
         let f = Frame { x: &x, y: &y, speed: &sp };
         assert_eq!(windows_circular(&f, 2.0, 2.0, 2.0), vec![(1.0, 1.0)]);
         assert_eq!(windows(&f, 2.0, 2.0, 2.0), vec![(2.0, 3.0)]);
+    }
+    #[test]
+    fn sliding_windows_of_one_grid_cell_are_the_tiling() {
+        // 200 centres in a box of 8: sliding windows of one grid cell (side 2) are the 4 x 4 tiles
+        let mut rng = 12345u64;
+        let mut u = || {
+            rng = rng.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+            (rng >> 11) as f64 / (1u64 << 53) as f64
+        };
+        let pts: Vec<(f64, f64, f64)> = (0..200).map(|_| (8.0 * u(), 8.0 * u(), u())).collect();
+        let (x, y, sp): (Vec<f64>, Vec<f64>, Vec<f64>) = (
+            pts.iter().map(|p| p.0).collect(),
+            pts.iter().map(|p| p.1).collect(),
+            pts.iter().map(|p| p.2).collect(),
+        );
+        let f = [Frame { x: &x, y: &y, speed: &sp }];
+        let (t, s) = (wincorr(&f, 8.0, 8.0, 2.0), wincorr_sliding(&f, 8.0, 4, 1));
+        assert!((t.r - s.r).abs() < 1e-12, "{} vs {}", t.r, s.r);
+        assert_eq!((t.n_windows, s.d), (s.n_windows, 2.0));
+    }
+    #[test]
+    fn sliding_box_sums_wrap() {
+        // a single 1 at (x, y) = (0, 0): the 2 x 2 squares whose corner is at x, y in {g-1, 0}
+        // hold it
+        let mut a = vec![0.0; 16];
+        a[0] = 1.0;
+        let s = box_sum_periodic(&a, 4, 2);
+        let holding: Vec<usize> = (0..16).filter(|&i| s[i] == 1.0).collect();
+        assert_eq!(holding, vec![0, 3, 12, 15]);
+        assert_eq!(s.iter().sum::<f64>(), 4.0);
     }
     #[test]
     fn crossover_interpolates() {

@@ -37,6 +37,7 @@ pub(crate) fn store_of(l: &Loaded) -> Store {
 
 /// Copy a built panel's files into figures/ atomically (only files whose bytes changed).
 fn export(store: &Store, panel: &str, figures: &Path, key: &crate::pipeline::CacheKey) -> Result<Vec<PathBuf>> {
+    let _reading = store.read_lock(key)?;
     let dir = store.out_dir(key);
     let mut out = Vec::new();
     for ext in ["png", "svg", "pdf", "json", "parquet"] {
@@ -57,6 +58,9 @@ fn export(store: &Store, panel: &str, figures: &Path, key: &crate::pipeline::Cac
 pub fn build(a: &crate::cli::BuildArgs) -> Result<i32> {
     let crate::cli::BuildArgs { targets, cfg, dry_run, force, jobs, executor, detach } = a;
     let (dry_run, force, jobs, executor, detach) = (*dry_run, *force, *jobs, *executor, *detach);
+    if detach && executor != Executor::Slurm {
+        bail!("error in --detach: expected it with --executor slurm (a local build cannot return before it ends)");
+    }
     let loaded = load(cfg)?;
     let plan = plan(&loaded)?;
     let store = store_of(&loaded);
@@ -104,11 +108,19 @@ pub fn build(a: &crate::cli::BuildArgs) -> Result<i32> {
             return Ok(0);
         }
     }
-    let report = engine.build(&ix, &BuildOptions { jobs, force, only_roots: false }, &ui)?;
+    let report = engine.build(&ix, &BuildOptions { jobs, force, only_roots: false, keep_going: true }, &ui)?;
     let figures = figures_dir_of(&loaded);
     let mut written = Vec::new();
-    for ((panel, _), m) in roots.iter().zip(&report.roots) {
-        written.extend(export(&store, panel, &figures, &m.key)?);
+    let mut removed = Vec::new();
+    for (panel, i) in &roots {
+        match report.built.get(i) {
+            Some(m) => written.extend(export(&store, panel, &figures, &m.key)?),
+            // a target that did not build leaves no earlier output looking current
+            None => removed.extend(unexport(panel, &figures)?),
+        }
+    }
+    for (p, _) in &skipped {
+        removed.extend(unexport(p, &figures)?);
     }
     eprintln!(
         "preset `{}`: ran {} stage(s), reused {}, in {:.2} s; {} figure file(s) in {}",
@@ -122,7 +134,29 @@ pub fn build(a: &crate::cli::BuildArgs) -> Result<i32> {
     for (p, why) in skipped {
         eprintln!("not built: {p}: {why}");
     }
-    Ok(0)
+    for (node, e) in &report.failed {
+        eprintln!("failed: stage `{node}`: {e}");
+    }
+    if !report.blocked.is_empty() {
+        eprintln!("not run (an input failed): {}", report.blocked.join(", "));
+    }
+    for f in &removed {
+        eprintln!("removed the earlier {} (its target did not build)", f.display());
+    }
+    Ok(if report.failed.is_empty() { 0 } else { 1 })
+}
+
+/// Remove a target's exported files from the figures folder (what `export` writes).
+fn unexport(panel: &str, figures: &Path) -> Result<Vec<PathBuf>> {
+    let mut out = Vec::new();
+    for ext in ["png", "svg", "pdf", "json", "parquet"] {
+        let f = figures.join(format!("{panel}.{ext}"));
+        if f.is_file() {
+            std::fs::remove_file(&f).with_context(|| format!("removing the stale {}", f.display()))?;
+            out.push(f);
+        }
+    }
+    Ok(out)
 }
 
 /// What the simulations behind `roots` cost: runs cached and to run, their cell-node updates,
@@ -265,7 +299,8 @@ pub fn gc(cfg: &ConfigArgs, dry_run: bool, min_age: std::time::Duration) -> Resu
     let mut keep: BTreeSet<String> = BTreeSet::new();
     let presets: Vec<String> = base.config.presets.keys().cloned().collect();
     for p in presets {
-        let l = config::load(&cfg.config, Some(&p), &cfg.sets)?;
+        let l = config::load(&cfg.config, Some(&p), &cfg.sets)
+            .with_context(|| format!("under preset `{p}` (gc keeps what every preset reaches)"))?;
         let plan = plan(&l)?;
         let engine = Engine { graph: &plan.graph, registry: &registry, store: &store };
         // every target: panels and studies (and whatever else the plan names)
@@ -287,6 +322,11 @@ pub fn gc(cfg: &ConfigArgs, dry_run: bool, min_age: std::time::Duration) -> Resu
             spared += 1;
             continue;
         }
+        // an entry some process reads (or a build planned to) is spared
+        let Some(_x) = store.try_replace_lock(&k) else {
+            spared += 1;
+            continue;
+        };
         removed += 1;
         if dry_run {
             println!("would remove {}", k.short());
@@ -338,10 +378,23 @@ pub fn verdict_rows(loaded: &Loaded, jobs: usize, quiet: bool) -> Result<Vec<(st
     let mut sim_cost: BTreeMap<String, BTreeMap<String, f64>> = BTreeMap::new();
     let mut box_of: BTreeMap<String, String> = BTreeMap::new();
     let needed: BTreeSet<&str> = loaded.config.claims.values().flat_map(|c| c.panels()).collect();
+    // a panel that fails to build fails alone: its claims say so, the others are decided
+    let mut failed: BTreeMap<String, String> = BTreeMap::new();
     for panel in needed {
         let Some(&r) = plan.panels.get(panel) else { continue };
-        let rep = engine.build(&[r], &BuildOptions { jobs, force: false, only_roots: false }, &ui)?;
-        let summary: Value = stages::read_json(&store.out_dir(&rep.roots[0].key).join(format!("{panel}.json")))?;
+        let rep = match engine.build(&[r], &BuildOptions { jobs, force: false, only_roots: false, keep_going: false }, &ui)
+        {
+            Ok(rep) => rep,
+            Err(e) => {
+                ui.line(&format!("panel `{panel}` failed: {e:#}"));
+                failed.insert(panel.to_string(), format!("{e:#}"));
+                continue;
+            }
+        };
+        let summary: Value = {
+            let _reading = store.read_lock(&rep.roots[0].key)?;
+            stages::read_json(&store.out_dir(&rep.roots[0].key).join(format!("{panel}.json")))?
+        };
         let sets: Vec<stages::panel::ReplicateSet> = match summary.get("replicates") {
             Some(v) => serde_json::from_value(v.clone()).with_context(|| format!("panel `{panel}`: replicates"))?,
             None => Vec::new(),
@@ -367,9 +420,11 @@ pub fn verdict_rows(loaded: &Loaded, jobs: usize, quiet: bool) -> Result<Vec<(st
     let rows = stages::claims::evaluate_all(&loaded.config.claims, &|p: &str| views.get(p).cloned());
     let mut out = Vec::new();
     for (name, c) in &loaded.config.claims {
-        let row = match rows.iter().find(|r| &r.claim == name) {
-            Some(r) => r.clone(),
-            None => stages::claims::failed_row(name, c, "a panel it reads is not available on this preset"),
+        let broken = c.panels().into_iter().find_map(|p| failed.get(p).map(|e| (p, e)));
+        let row = match (broken, rows.iter().find(|r| &r.claim == name)) {
+            (Some((p, e)), _) => stages::claims::failed_row(name, c, &format!("panel `{p}` failed to build: {e}")),
+            (None, Some(r)) => r.clone(),
+            (None, None) => stages::claims::failed_row(name, c, "a panel it reads is not available on this preset"),
         };
         let mut runs: BTreeMap<&String, f64> = BTreeMap::new();
         for p in c.panels() {
@@ -461,7 +516,7 @@ pub fn verdict_table(rows: &[(stages::claims::VerdictRow, f64)], markdown: bool)
     if markdown {
         s += &format!("| {} |\n|{}\n", head.join(" | "), " --- |".repeat(head.len()));
         for c in &cells {
-            s += &format!("| {} |\n", c.join(" | "));
+            s += &format!("| {} |\n", md_row(c));
         }
     } else {
         let w: Vec<usize> = (0..head.len())
@@ -484,6 +539,38 @@ pub fn verdict_table(rows: &[(stages::claims::VerdictRow, f64)], markdown: bool)
         }
     }
     s
+}
+
+/// A claim whose current rule fails its calibration (its false-positive rate above nominal +
+/// 3 binomial SE, or an estimator failure on synthetic data) is unresolved, whatever its data
+/// say: the rule's level is not what it declares.
+pub fn apply_calibration(rows: &mut [(stages::claims::VerdictRow, f64)], cal: &[crate::calibration::CalibrationRow]) {
+    use crate::analysis::verdict::Verdict;
+    for (r, _) in rows.iter_mut() {
+        let Some(bad) = cal.iter().find(|c| c.claim == r.claim && c.current && !c.calibrated) else { continue };
+        let why = format!(
+            "its rule fails its calibration ({} under '{}': {:.3} against a nominal {:.3}, {} estimator failures)",
+            bad.false_verdict.as_str(),
+            bad.null,
+            bad.false_positive,
+            bad.nominal,
+            bad.errors
+        );
+        if r.verdict != Verdict::Unresolved {
+            r.reason = format!("{why}; the data alone would say {}: {}", r.verdict.as_str(), r.reason);
+            r.verdict = Verdict::Unresolved;
+        } else {
+            r.reason = format!("{why}; {}", r.reason);
+        }
+        if r.holm.is_some() {
+            r.holm = Some(Verdict::Unresolved);
+        }
+    }
+}
+
+/// A Markdown table row's cells, `|` escaped so a cell cannot split.
+fn md_row(c: &[String]) -> String {
+    c.iter().map(|x| x.replace('|', "\\|")).collect::<Vec<_>>().join(" | ")
 }
 
 /// Monte Carlo draws per calibration row, and its seed (the table is committed output).
@@ -514,7 +601,7 @@ pub fn calibration_table(rows: &[crate::calibration::CalibrationRow], markdown: 
     if markdown {
         s += &format!("| {} |\n|{}\n", head.join(" | "), " --- |".repeat(head.len()));
         for c in &cells {
-            s += &format!("| {} |\n", c.join(" | "));
+            s += &format!("| {} |\n", md_row(c));
         }
     } else {
         for c in &cells {
@@ -530,7 +617,11 @@ pub fn calibration_table(rows: &[crate::calibration::CalibrationRow], markdown: 
 pub fn check(cfg: &ConfigArgs, jobs: usize, markdown: bool) -> Result<i32> {
     use crate::analysis::verdict::Verdict;
     let loaded = load(cfg)?;
-    let rows = verdict_rows(&loaded, jobs, cfg.quiet)?;
+    let mut rows = verdict_rows(&loaded, jobs, cfg.quiet)?;
+    // every rule calibrated against its null (Monte Carlo on synthetic inputs, fixed seed); a
+    // claim whose rule fails its calibration decides nothing
+    let cal = crate::calibration::table(&loaded.config.claims, CALIBRATION_DRAWS, CALIBRATION_SEED);
+    apply_calibration(&mut rows, &cal);
     println!(
         "episcale check: preset `{}` ({}); lengths in cell diameters; 95 % intervals over independent runs",
         loaded.preset,
@@ -588,8 +679,6 @@ pub fn check(cfg: &ConfigArgs, jobs: usize, markdown: bool) -> Result<i32> {
         serde_json::to_string_pretty(&json!({"preset": loaded.preset, "verdicts": v, "sweeps": sweeps}))?.as_bytes(),
     )
     .with_context(|| format!("writing {}", path.display()))?;
-    // every rule calibrated against its null (Monte Carlo on synthetic inputs, fixed seed)
-    let cal = crate::calibration::table(&loaded.config.claims, CALIBRATION_DRAWS, CALIBRATION_SEED);
     println!("\ncalibration of the rules against their nulls ({CALIBRATION_DRAWS} draws a row; docs/METHODS.md):");
     print!("{}", calibration_table(&cal, false));
     let path = dir.join("calibration.json");
@@ -641,6 +730,9 @@ pub fn exec_node(cache: &Path, plan: &str, tasks: &Path, index: usize) -> Result
 }
 
 pub fn exec(key: &str, cache: &Path) -> Result<i32> {
+    if key.len() != 64 || !key.bytes().all(|b| b.is_ascii_hexdigit()) {
+        bail!("error in KEY: expected a cache key (64 hex digits), found `{key}`");
+    }
     let store = Store::new(cache);
     let (m, ran) = exec_stage(&store, &stages::registry(), key, &Ui::new(false))?;
     println!("{} {} ({})", if ran { "built" } else { "already built" }, m.node, m.key.short());
@@ -678,6 +770,11 @@ pub fn simulate(a: &SimulateArgs) -> Result<i32> {
     if let Some(t) = a.t_end {
         n.t_end = t;
     }
+    for (flag, t) in [("--relax", n.relax), ("--t-end", n.t_end)] {
+        if t > 0.0 && t < n.dt {
+            bail!("error in {flag}: expected 0 or at least one step (dt = {}), found {t}", n.dt);
+        }
+    }
     let m = &c.model;
     let phys = Physics { zeta: a.zeta.unwrap_or(m.zeta), ..crate::plan::physics_of(c) };
     let cells = a.cells.unwrap_or_else(|| n.n_cells(phys.radius));
@@ -706,7 +803,7 @@ pub fn simulate(a: &SimulateArgs) -> Result<i32> {
         out_bytes as f64 / 1048576.0
     );
     let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build()?;
-    pool.install(|| stages::simulate::check_memory(&spec, a.ignore_memory))?;
+    let _reserved = pool.install(|| stages::simulate::check_memory(&spec, a.ignore_memory))?;
     let bar = if a.cfg.quiet { indicatif::ProgressBar::hidden() } else { indicatif::ProgressBar::new(0) };
     // write into a temp folder inside DIR (snapshots streamed there as the run records them),
     // then move files in; summary.json last marks it valid. A killed run's temp folder is

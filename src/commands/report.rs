@@ -12,6 +12,39 @@ use serde_json::Value;
 use std::collections::{BTreeMap, BTreeSet};
 use std::fmt::Write;
 
+/// The commit of the repository that holds the configuration (not of the current folder),
+/// with "-dirty" when its tracked files differ from that commit, and the configuration's
+/// path relative to that repository (its file name outside one): no absolute path of this
+/// machine goes into a page.
+pub fn provenance(config: &std::path::Path) -> (String, String) {
+    let abs = config.canonicalize().unwrap_or_else(|_| config.to_path_buf());
+    let dir = abs.parent().map(|d| d.to_path_buf()).unwrap_or_else(|| ".".into());
+    let git = |args: &[&str]| -> Option<String> {
+        std::process::Command::new("git")
+            .arg("-C")
+            .arg(&dir)
+            .args(args)
+            .output()
+            .ok()
+            .filter(|o| o.status.success())
+            .map(|o| String::from_utf8_lossy(&o.stdout).trim().to_string())
+    };
+    let name = abs.file_name().map(|n| n.to_string_lossy().to_string()).unwrap_or_default();
+    let Some(commit) = git(&["rev-parse", "--short=12", "HEAD"]) else {
+        return ("unknown (not in a git repository)".into(), name);
+    };
+    let dirty = git(&["status", "--porcelain", "--untracked-files=no"]).is_none_or(|s| !s.is_empty());
+    let rel = git(&["rev-parse", "--show-toplevel"])
+        .and_then(|top| abs.strip_prefix(std::path::Path::new(&top)).ok().map(|r| r.display().to_string()))
+        .unwrap_or(name);
+    (if dirty { format!("{commit}-dirty") } else { commit }, rel)
+}
+
+/// A label inside the double quotes of Graphviz dot or Mermaid.
+fn quoted_label(s: &str) -> String {
+    s.replace('\\', "\\\\").replace('"', "\\\"")
+}
+
 fn esc(s: &str) -> String {
     s.replace('&', "&amp;").replace('<', "&lt;").replace('>', "&gt;").replace('"', "&quot;")
 }
@@ -32,9 +65,15 @@ pub fn dag_text(p: &Plan, target: &str, format: &str) -> Result<String> {
         "dot" => {
             out.push_str("digraph episcale {\n  rankdir=LR;\n  node [shape=box, fontname=\"DejaVu Sans\"];\n");
             for &i in &nodes {
-                writeln!(out, "  {} [label=\"{}\\n({})\"];", id(i), g.nodes[i].name, g.nodes[i].stage)?;
+                writeln!(
+                    out,
+                    "  {} [label=\"{}\\n({})\"];",
+                    id(i),
+                    quoted_label(&g.nodes[i].name),
+                    g.nodes[i].stage
+                )?;
                 for (role, j) in &g.nodes[i].inputs {
-                    writeln!(out, "  {} -> {} [label=\"{role}\"];", id(*j), id(i))?;
+                    writeln!(out, "  {} -> {} [label=\"{}\"];", id(*j), id(i), quoted_label(role))?;
                 }
             }
             out.push_str("}\n");
@@ -42,7 +81,7 @@ pub fn dag_text(p: &Plan, target: &str, format: &str) -> Result<String> {
         "mermaid" => {
             out.push_str("flowchart LR\n");
             for &i in &nodes {
-                writeln!(out, "  {}[\"{} ({})\"]", id(i), g.nodes[i].name, g.nodes[i].stage)?;
+                writeln!(out, "  {}[\"{} ({})\"]", id(i), quoted_label(&g.nodes[i].name), g.nodes[i].stage)?;
                 for (role, j) in &g.nodes[i].inputs {
                     writeln!(out, "  {} -->|{role}| {}", id(*j), id(i))?;
                 }
@@ -212,7 +251,10 @@ fn source_line(v: &Value) -> String {
 pub fn report(cfg: &ConfigArgs, jobs: usize) -> Result<i32> {
     let loaded = load(cfg)?;
     build(&crate::cli::BuildArgs::of(&["all"], cfg).jobs(jobs))?;
-    let rows = verdict_rows(&loaded, jobs, cfg.quiet)?;
+    let mut rows = verdict_rows(&loaded, jobs, cfg.quiet)?;
+    // the rules' calibration against their nulls; a rule that fails it decides nothing
+    let cal = crate::calibration::table(&loaded.config.claims, super::CALIBRATION_DRAWS, super::CALIBRATION_SEED);
+    super::apply_calibration(&mut rows, &cal);
     let sweeps = sweep_verdicts(&loaded)?;
     let p = plan(&loaded)?;
     let store = store_of(&loaded);
@@ -231,13 +273,7 @@ pub fn report(cfg: &ConfigArgs, jobs: usize) -> Result<i32> {
         })
         .collect();
     let key_of = |n: NodeIx| keys.get(&n).cloned().unwrap_or_else(|| "not built".into());
-    let version = std::process::Command::new("git")
-        .args(["rev-parse", "--short=12", "HEAD"])
-        .output()
-        .ok()
-        .filter(|o| o.status.success())
-        .map(|o| String::from_utf8_lossy(&o.stdout).trim().to_string())
-        .unwrap_or_else(|| "unknown".into());
+    let (version, config_name) = provenance(&loaded.path);
     let mut h = String::new();
     write!(
         h,
@@ -247,7 +283,7 @@ pub fn report(cfg: &ConfigArgs, jobs: usize) -> Result<i32> {
          a verdict comes from a 95 % Student-t interval over independent runs.</p>",
         p = esc(&loaded.preset),
         v = env!("CARGO_PKG_VERSION"),
-        path = esc(&loaded.path.display().to_string())
+        path = esc(&config_name)
     )?;
     // verdicts first
     h.push_str("<h2>Verdicts</h2><table><tr><th>claim</th><th>fig.</th><th>paper</th><th>ours (95 % CI, stratified)</th><th>per start</th><th>runs</th><th>verdict</th><th>Holm</th><th>why / to resolve</th></tr>");
@@ -292,8 +328,6 @@ pub fn report(cfg: &ConfigArgs, jobs: usize) -> Result<i32> {
         )?;
     }
     h.push_str("</table>");
-    // the rules' calibration against their nulls
-    let cal = crate::calibration::table(&loaded.config.claims, super::CALIBRATION_DRAWS, super::CALIBRATION_SEED);
     write!(
         h,
         "<h2>Calibration of the rules</h2><p>Each declared rule on synthetic data through the same code ({} draws a row): \

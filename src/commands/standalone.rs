@@ -45,6 +45,22 @@ fn check_inside(t: &Table, x: &[f64], y: &[f64], lx: f64, ly: f64) -> Result<()>
     Ok(())
 }
 
+/// Refuse an `--out` that is (or links to) one of the inputs: writing it would destroy them.
+fn not_an_input(out: &Path, inputs: &[&Path]) -> Result<()> {
+    let target = crate::pipeline::store::write_target(out).map_err(|e| anyhow::anyhow!("error in --out: {e:#}"))?;
+    let Ok(t) = target.canonicalize() else { return Ok(()) };
+    for i in inputs {
+        if i.canonicalize().is_ok_and(|c| c == t) {
+            bail!("error in --out: expected a path other than the input {}, found the same file", i.display());
+        }
+    }
+    Ok(())
+}
+
+/// The most bins or windows a standalone analysis allocates (a guard against a typo such as
+/// `--dr 1e-7`, which would ask for gigabytes).
+const MAX_CELLS: f64 = 1e7;
+
 fn write(out: &Path, s: &str) -> Result<()> {
     if let Some(d) = out.parent() {
         if !d.as_os_str().is_empty() {
@@ -74,6 +90,13 @@ pub fn rdf(a: &RdfArgs) -> Result<i32> {
     if !(dr < r_max) {
         bail!("error in --dr: expected 0 < dr < r_max ({r_max}), found {dr}");
     }
+    if r_max / dr > MAX_CELLS {
+        bail!("error in --dr: expected at most {MAX_CELLS:e} bins up to --r-max {r_max}, found {:.3e}", r_max / dr);
+    }
+    if !(l * l).is_finite() {
+        bail!("error in --box: expected a side whose area is a finite number, found {l}");
+    }
+    not_an_input(out, &[points])?;
     let t = Table::read(points)?;
     let x = t.f64s("x")?;
     let y = t.f64s("y")?;
@@ -90,10 +113,33 @@ pub fn rdf(a: &RdfArgs) -> Result<i32> {
     } else {
         vec![f64::NAN; x.len()]
     };
-    let scalar = if t.has("scalar") && !t.has("label") { Some(t.f64s("scalar")?) } else { None };
+    if t.has("scalar") && t.has("label") {
+        bail!("error in {}: expected one of the columns `label` and `scalar`, found both", t.path);
+    }
+    let scalar = if t.has("scalar") { Some(t.f64s("scalar")?) } else { None };
     let mut by_frame: BTreeMap<i64, Vec<usize>> = BTreeMap::new();
     for (i, f) in frames.iter().enumerate() {
         by_frame.entry(*f).or_default().push(i);
+    }
+    if by_frame.values().all(|idx| idx.len() < 2) {
+        bail!("error in {}: expected a frame with at least 2 points (g(r) counts pairs), found {} point(s) per frame at most", t.path, by_frame.values().map(Vec::len).max().unwrap_or(0));
+    }
+    let mut dropped = 0usize;
+    if let Some(s) = &scalar {
+        dropped = s.iter().filter(|v| !v.is_finite()).count();
+        if dropped == s.len() {
+            bail!("error in {}: column `scalar`: expected finite values to label, found none ({dropped} empty or NaN)", t.path);
+        }
+        for (f, idx) in &by_frame {
+            let v: Vec<f64> = idx.iter().map(|&i| s[i]).filter(|v| v.is_finite()).collect();
+            let ties = pressure::ties_across_cuts(&v, quantile, quantile);
+            if ties > 0 {
+                bail!(
+                    "error in {}: column `scalar`, frame {f}: {ties} points share the value at a --quantile {quantile} cut, so which of them are high or low would be arbitrary; expected distinct values there (or give a `label` column)",
+                    t.path
+                );
+            }
+        }
     }
     let mut g = rdfm::Rdf::new(l, r_max, dr);
     for idx in by_frame.values() {
@@ -108,7 +154,7 @@ pub fn rdf(a: &RdfArgs) -> Result<i32> {
     let rc = g.r_center();
     let seg = rdfm::segregation_length(&rc, &g.g_hl(), dr, r_excl);
     let s = json!({
-        "points": x.len(), "frames": g.frames, "bins": g.n_bins,
+        "points": x.len(), "frames": g.frames, "bins": g.n_bins, "scalar_not_finite": dropped,
         "segregation_length": opt(seg.map(|s| s.0)),
         "segregation_length_interp": opt(seg.map(|s| s.1)),
         "g_cross_max_r": opt(rdfm::max_position(&rc, &g.g_hl(), dr, r_excl)),
@@ -122,6 +168,7 @@ pub fn rdf(a: &RdfArgs) -> Result<i32> {
 pub fn sq(a: &SqArgs) -> Result<i32> {
     let SqArgs { field, box_size: l, split, unresolved_bins: unresolved, out } = a;
     let (l, split, unresolved) = (*l, *split, *unresolved);
+    not_an_input(out, &[field])?;
     let data = if field.extension().is_some_and(|e| e == "npy") {
         let a = crate::npy::read(field)?;
         let shape = a.shape.clone();
@@ -138,6 +185,17 @@ pub fn sq(a: &SqArgs) -> Result<i32> {
         bail!("error in {}: expected a square periodic field, found {rows} x {cols}", field.display());
     }
     let n = rows;
+    if n < 4 {
+        bail!("error in {}: expected a field of at least 4 x 4 nodes, found {n} x {n}", field.display());
+    }
+    let mean = data.sum() / (n * n) as f64;
+    if data.iter().all(|v| *v == mean) || data.iter().all(|v| *v == data[[0, 0]]) {
+        bail!(
+            "error in {}: expected a field that varies, found the constant {} (S(q) would be 0 at every q)",
+            field.display(),
+            data[[0, 0]]
+        );
+    }
     let box_l = l.unwrap_or(n as f64);
     let scale = box_l / n as f64; // length per grid spacing
     let split_nodes = split.map(|s| s / scale).unwrap_or(n as f64 / 8.0);
@@ -170,7 +228,15 @@ pub fn wincorr(a: &WincorrArgs) -> Result<i32> {
         if (k * d - l).abs() > 1e-9 * l {
             bail!("error in --d: window side {d} does not divide the box {l} (L / d = {})", l / d);
         }
+        if (l / d).powi(2) > MAX_CELLS {
+            bail!("error in --d: expected at most {MAX_CELLS:e} windows per frame, found {:.3e} for d = {d}", (l / d).powi(2));
+        }
     }
+    // windows in increasing size, each once: the crossover reads r(d) in that order
+    let mut ds = ds.clone();
+    ds.sort_by(f64::total_cmp);
+    ds.dedup();
+    not_an_input(out, &[points])?;
     let t = Table::read(points)?;
     let x = t.f64s("x")?;
     let y = t.f64s("y")?;

@@ -101,11 +101,14 @@ pub struct BuildOptions {
     /// Build only the roots themselves: a missing input is an error, not work (a cluster
     /// task must not build what another task owns).
     pub only_roots: bool,
+    /// On a failed stage, go on with every stage that does not depend on it (`make -k`): the
+    /// failures are in the report, and only then is the build an error.
+    pub keep_going: bool,
 }
 
 impl Default for BuildOptions {
     fn default() -> Self {
-        BuildOptions { jobs: 1, force: false, only_roots: false }
+        BuildOptions { jobs: 1, force: false, only_roots: false, keep_going: false }
     }
 }
 
@@ -118,8 +121,14 @@ pub struct BuildReport {
     pub reused: Vec<String>,
     /// Entries found corrupt and removed.
     pub corrupt: Vec<String>,
-    /// The manifest of each requested root, in order.
+    /// The manifest of each requested root, in order (every root built).
     pub roots: Vec<Manifest>,
+    /// With `keep_going`: the manifest of each root that was built.
+    pub built: BTreeMap<NodeIx, Manifest>,
+    /// With `keep_going`: the stages that failed, with their errors, and those not run
+    /// because an input failed.
+    pub failed: Vec<(String, String)>,
+    pub blocked: Vec<String>,
 }
 
 /// Output lines and progress bars; hidden when stderr is not a terminal.
@@ -301,6 +310,15 @@ impl<'a> Engine<'a> {
                 break;
             }
         }
+        // every complete entry this build may read stays as it is until the build ends: a
+        // `gc` or `--force` beside it waits for (or skips) it
+        let mut held = Vec::new();
+        for &i in &order {
+            if let (Some(k), Some(_)) = (&st[i].key, &st[i].manifest) {
+                held.push(self.store.read_lock(k)?);
+            }
+        }
+        let held = Mutex::new(held);
         let todo: Vec<NodeIx> = order.iter().copied().filter(|&i| st[i].manifest.is_none()).collect();
         if opts.only_roots {
             if let Some(&i) = todo.iter().find(|i| !roots.contains(i)) {
@@ -321,8 +339,19 @@ impl<'a> Engine<'a> {
             error: Option<anyhow::Error>,
             ran: Vec<String>,
             reused: Vec<String>,
+            failed: Vec<(String, String)>,
+            blocked: Vec<String>,
         }
-        let sched = Mutex::new(Sched { st, waiting: todo, running: 0, error: None, ran: vec![], reused: vec![] });
+        let sched = Mutex::new(Sched {
+            st,
+            waiting: todo,
+            running: 0,
+            error: None,
+            ran: vec![],
+            reused: vec![],
+            failed: vec![],
+            blocked: vec![],
+        });
         let cv = Condvar::new();
         let jobs = opts.jobs.max(1);
         std::thread::scope(|s| {
@@ -366,8 +395,34 @@ impl<'a> Engine<'a> {
                             } else {
                                 g.reused.push(name);
                             }
+                            if let Ok(l) = self.store.read_lock(&m.key) {
+                                held.lock().unwrap().push(l);
+                            }
                             g.st[ix].key = Some(m.key.clone());
                             g.st[ix].manifest = Some(m);
+                        }
+                        Err(e) if opts.keep_going => {
+                            g.failed.push((self.graph.nodes[ix].name.clone(), format!("{e:#}")));
+                            // every waiting stage downstream of it is blocked
+                            let mut dead = vec![ix];
+                            loop {
+                                let before = dead.len();
+                                let mut k = 0;
+                                while k < g.waiting.len() {
+                                    let w = g.waiting[k];
+                                    if self.graph.nodes[w].inputs.iter().any(|(_, j)| dead.contains(j)) {
+                                        dead.push(w);
+                                        g.waiting.remove(k);
+                                        let name = self.graph.nodes[w].name.clone();
+                                        g.blocked.push(name);
+                                    } else {
+                                        k += 1;
+                                    }
+                                }
+                                if dead.len() == before {
+                                    break;
+                                }
+                            }
                         }
                         Err(e) => {
                             if g.error.is_none() {
@@ -386,7 +441,16 @@ impl<'a> Engine<'a> {
         report.ran = g.ran;
         report.reused.extend(g.reused);
         for &r in roots {
-            report.roots.push(g.st[r].manifest.clone().ok_or_else(|| anyhow!("root not built"))?);
+            if let Some(m) = &g.st[r].manifest {
+                report.built.insert(r, m.clone());
+            }
+        }
+        report.failed = g.failed;
+        report.blocked = g.blocked;
+        if report.failed.is_empty() {
+            for &r in roots {
+                report.roots.push(g.st[r].manifest.clone().ok_or_else(|| anyhow!("root not built"))?);
+            }
         }
         Ok(report)
     }
@@ -506,9 +570,13 @@ fn exec_spec(
             }
             (true, _) => {}
         }
-        store.remove(key)?;
+        if !force {
+            store.remove(key)?;
+        }
     }
     let work = store.work_dir(key)?;
+    // the inputs stay as they are while the stage reads them
+    let _reading: Vec<_> = inputs.iter().map(|(_, m)| store.read_lock(&m.key)).collect::<Result<_>>()?;
     let input_dirs: BTreeMap<String, std::path::PathBuf> =
         inputs.iter().map(|(r, m)| (r.clone(), store.out_dir(&m.key))).collect();
     let progress = ui.bar(&spec.node);
@@ -528,7 +596,7 @@ fn exec_spec(
         _ => None,
     };
     let preimage = spec_preimage(spec, inputs);
-    let m = store.commit(&work, key, &spec.node, &spec.stage, &preimage, spec, secs, cpu)?;
+    let m = store.commit(&work, key, &spec.node, &spec.stage, &preimage, spec, secs, cpu, force)?;
     store.record_node(&NodeRecord { node: spec.node.clone(), key: key.clone(), preimage })?;
     std::fs::remove_file(store.root.join("specs").join(format!("{}.json", key.0))).ok();
     ui.line(&format!("built {} ({}) in {:.2} s", spec.node, key.short(), secs));

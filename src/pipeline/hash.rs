@@ -68,7 +68,10 @@ pub fn sha256_file_memo(path: &Path, memo_dir: Option<&Path>) -> std::io::Result
     let (h, n) = sha256_file(path)?;
     // the stamp after reading: a file written while it was read gets re-hashed next time
     let after = std::fs::metadata(path)?;
-    if stamp(&after) == stamp(&meta) && std::fs::create_dir_all(dir).is_ok() {
+    // remembered only inside a cache that exists: a read-only command (`list`, `gc -n`)
+    // creates no cache folder
+    let cache_exists = dir.parent().is_some_and(|c| c.is_dir());
+    if stamp(&after) == stamp(&meta) && cache_exists && std::fs::create_dir_all(dir).is_ok() {
         let v = serde_json::json!({"path": abs.display().to_string(), "stamp": stamp(&meta), "sha256": h});
         let _ = crate::pipeline::store::write_atomic(&memo, &canonical_json(&v));
     }

@@ -151,11 +151,13 @@ pub fn build(
             write_atomic(&tasks_file, &serde_json::to_vec(&tasks)?)?;
             let name = format!("episcale-L{lv}-{class}");
             let log_pattern = logs.join(format!("{name}-%A_%a.log")).display().to_string();
+            // sbatch hands --wrap to /bin/sh: every interpolated path is quoted
             let wrap = format!(
-                "{} exec-node --cache {} --plan {hash} --tasks {} --index $SLURM_ARRAY_TASK_ID",
-                exe.display(),
-                cache.display(),
-                tasks_file.display()
+                "{} exec-node --cache {} --plan {} --tasks {} --index \"$SLURM_ARRAY_TASK_ID\"",
+                sh_quote(&exe.display().to_string()),
+                sh_quote(&cache.display().to_string()),
+                sh_quote(&hash),
+                sh_quote(&tasks_file.display().to_string())
             );
             let mut cmd = Command::new("sbatch");
             cmd.arg("--parsable")
@@ -301,7 +303,7 @@ pub fn exec_node(store: &Store, reg: &Registry, plan: &str, tasks_file: &Path, i
     let engine = Engine { graph: &g, registry: reg, store };
     let ui = Ui::new(false);
     for &i in mine {
-        engine.build(&[i], &BuildOptions { jobs: 1, force: false, only_roots: true }, &ui)?;
+        engine.build(&[i], &BuildOptions { jobs: 1, force: false, only_roots: true, keep_going: false }, &ui)?;
     }
     Ok(())
 }
@@ -338,6 +340,28 @@ pub fn status(store: &Store, reg: &Registry) -> Result<String> {
     Ok(s)
 }
 
+/// One word for /bin/sh whatever `s` holds: in single quotes, each `'` written as `'\''`.
+pub fn sh_quote(s: &str) -> String {
+    format!("'{}'", s.replace('\'', "'\\''"))
+}
+
 pub fn default_exe() -> Result<PathBuf> {
     std::env::current_exe().context("finding the episcale executable")
+}
+
+#[cfg(test)]
+mod tests {
+    #[test]
+    fn quoted_words_reach_the_command_unchanged() {
+        // a space, a command separator, a quote, a variable and a glob: /bin/sh prints each back
+        for w in ["/tmp/a cache", "x;touch /tmp/episcale-pwned;", "it's", "$HOME", "*", ""] {
+            let o = std::process::Command::new("sh")
+                .arg("-c")
+                .arg(format!("printf %s {}", super::sh_quote(w)))
+                .output()
+                .unwrap();
+            assert_eq!(String::from_utf8(o.stdout).unwrap(), w);
+        }
+        assert!(!std::path::Path::new("/tmp/episcale-pwned").exists());
+    }
 }

@@ -97,18 +97,48 @@ pub struct Store {
     pub root: PathBuf,
 }
 
-/// Write bytes to `path` atomically: temp file in the same folder, fsync, rename.
+/// Where a write to `path` lands: a symbolic link is followed to its final target (so the
+/// link stays and its target is updated); anything there that is not a regular file (a
+/// folder, a device, a socket) is refused.
+pub fn write_target(path: &Path) -> Result<PathBuf> {
+    let mut p = path.to_path_buf();
+    for _ in 0..40 {
+        match fs::symlink_metadata(&p) {
+            Err(e) if e.kind() == std::io::ErrorKind::NotFound => return Ok(p),
+            Err(e) => return Err(anyhow::anyhow!("cannot inspect {}: {e}", p.display())),
+            Ok(m) if m.file_type().is_symlink() => {
+                let t = fs::read_link(&p).with_context(|| format!("reading the link {}", p.display()))?;
+                p = if t.is_absolute() { t } else { p.parent().unwrap_or(Path::new(".")).join(t) };
+            }
+            Ok(m) if m.is_file() => return Ok(p),
+            Ok(m) => {
+                let what = if m.is_dir() { "a folder" } else { "a device, socket or pipe" };
+                anyhow::bail!("expected a regular file or a new path at {}, found {what}", p.display());
+            }
+        }
+    }
+    anyhow::bail!("{}: more than 40 symbolic links in a chain", path.display())
+}
+
+/// Write bytes to `path` atomically: temp file in the same folder, fsync, rename. A link is
+/// written through to its target; a folder or device at the path is refused; a failed write
+/// leaves no temp file behind, and the error names the path.
 pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
-    let dir = path.parent().unwrap_or(Path::new("."));
+    let path = &write_target(path)?;
+    let dir = path.parent().filter(|d| !d.as_os_str().is_empty()).unwrap_or(Path::new("."));
     fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
     let tmp =
         dir.join(format!(".{}.tmp{}", path.file_name().and_then(|s| s.to_str()).unwrap_or("file"), unique_suffix()));
-    {
-        let mut f = fs::File::create(&tmp).with_context(|| format!("creating {}", tmp.display()))?;
-        f.write_all(&bytes)?;
+    let done = (|| -> std::io::Result<()> {
+        let mut f = fs::File::create(&tmp)?;
+        f.write_all(bytes)?;
         f.sync_all()?;
+        fs::rename(&tmp, path)
+    })();
+    if let Err(e) = done {
+        let _ = fs::remove_file(&tmp);
+        return Err(anyhow::anyhow!("writing {}: {e}", path.display()));
     }
-    fs::rename(&tmp, path).with_context(|| format!("renaming into {}", path.display()))?;
     Ok(())
 }
 
@@ -221,6 +251,49 @@ impl Store {
         Ok(KeyLock { _file: f })
     }
 
+    /// A shared lock on an entry's contents, held while they are read (a stage consuming
+    /// it, `check` and `report` reading it, a build that planned to consume it): whoever would
+    /// remove or replace the entry (`gc`, `--force`) needs the exclusive one.
+    pub fn read_lock(&self, key: &CacheKey) -> Result<KeyLock> {
+        let f = self.reader_file(key)?;
+        f.lock_shared().with_context(|| format!("taking a read lock on entry {}", key.short()))?;
+        Ok(KeyLock { _file: f })
+    }
+
+    /// The exclusive lock on an entry's contents, waiting for its readers; `on_wait` once if
+    /// it has to wait.
+    pub fn replace_lock(&self, key: &CacheKey, on_wait: impl FnOnce()) -> Result<KeyLock> {
+        let f = self.reader_file(key)?;
+        match f.try_lock() {
+            Ok(()) => {}
+            Err(fs::TryLockError::WouldBlock) => {
+                on_wait();
+                f.lock().with_context(|| format!("waiting for the readers of entry {}", key.short()))?;
+            }
+            Err(fs::TryLockError::Error(e)) => return Err(e).context("taking a cache lock"),
+        }
+        Ok(KeyLock { _file: f })
+    }
+
+    /// The exclusive lock on an entry's contents if nobody reads it now.
+    pub fn try_replace_lock(&self, key: &CacheKey) -> Option<KeyLock> {
+        let f = self.reader_file(key).ok()?;
+        f.try_lock().ok()?;
+        Some(KeyLock { _file: f })
+    }
+
+    fn reader_file(&self, key: &CacheKey) -> Result<fs::File> {
+        let dir = self.root.join("locks");
+        fs::create_dir_all(&dir).with_context(|| format!("creating {}", dir.display()))?;
+        let path = dir.join(format!("{}.read", key.0));
+        fs::OpenOptions::new()
+            .create(true)
+            .truncate(false)
+            .write(true)
+            .open(&path)
+            .with_context(|| format!("opening lock {}", path.display()))
+    }
+
     /// Whether any process holds the lock of a key whose hex starts with `short` (a stage is
     /// running, or waiting to). Taking and dropping the lock is the test: advisory locks of a
     /// process that died are released by the kernel.
@@ -249,7 +322,8 @@ impl Store {
 
     #[allow(clippy::too_many_arguments)]
     /// Seal a work folder whose `out/` is complete: hash the files, write preimage and
-    /// manifest (last), fsync, and rename it into `entries/<key>`.
+    /// manifest (last), fsync, and rename it into `entries/<key>`. With `replace` (a forced
+    /// rebuild) a valid entry already there is swapped out once its readers are done.
     pub fn commit(
         &self,
         work: &Path,
@@ -260,6 +334,7 @@ impl Store {
         spec: &Spec,
         seconds: f64,
         cpu_seconds: Option<f64>,
+        replace: bool,
     ) -> Result<Manifest> {
         let out = work.join("out");
         let mut names = Vec::new();
@@ -286,6 +361,15 @@ impl Store {
         write_atomic(&work.join("manifest.json"), &serde_json::to_vec_pretty(&m)?)?;
         let dest = self.entry_dir(key);
         fs::create_dir_all(dest.parent().unwrap())?;
+        if replace && dest.exists() {
+            // a forced rebuild: once no process reads the old entry, swap the new one in
+            let _x = self.replace_lock(key, || {})?;
+            let trash = self.root.join("tmp").join(format!("trash-{}-{}", key.short(), unique_suffix()));
+            fs::rename(&dest, &trash).with_context(|| format!("moving the old entry {} aside", dest.display()))?;
+            fs::rename(work, &dest).with_context(|| format!("renaming entry into {}", dest.display()))?;
+            fs::remove_dir_all(&trash).ok();
+            return Ok(m);
+        }
         if dest.exists() {
             // Someone else (without our lock: a stale entry being replaced) got here; ours wins
             // only if theirs is not valid.

@@ -409,11 +409,43 @@ impl Stage for Wincorr {
             .map(|f| wincorr::Frame { x: frame(&t.x, f), y: frame(&t.y, f), speed: frame(&speed, f) })
             .collect();
         let lf = t.l as f64;
-        let res: Vec<wincorr::WinCorr> = ds.iter().map(|&d| wincorr::wincorr(&frames, lf, lf, d as f64)).collect();
+        // the windows: the tiling's divisors, or sliding squares on a grid of the stride
+        let sliding = match &p.sliding {
+            None => None,
+            Some(sl) => {
+                let g = lf / (sl.stride * diameter);
+                if (g - g.round()).abs() > 1e-9 || g < 1.0 {
+                    bail!(
+                        "analysis.wincorr.sliding.stride: expected a stride ({} D = {} lattice units) that divides the box (L = {}), found {} grid cells",
+                        sl.stride,
+                        sl.stride * diameter,
+                        t.l,
+                        g
+                    );
+                }
+                let g = g.round() as usize;
+                let ms: Vec<usize> = sl.sizes.iter().map(|d| (d / sl.stride).round() as usize).collect();
+                if let Some(&m) = ms.iter().find(|&&m| 2 * m > g) {
+                    bail!(
+                        "analysis.wincorr.sliding.sizes: expected sides up to half the box ({} D), found {} D",
+                        lf / diameter / 2.0,
+                        m as f64 * sl.stride
+                    );
+                }
+                Some((g, ms))
+            }
+        };
+        let at = |h: &[wincorr::Frame]| -> Vec<wincorr::WinCorr> {
+            match &sliding {
+                None => ds.iter().map(|&d| wincorr::wincorr(h, lf, lf, d as f64)).collect(),
+                Some((g, ms)) => ms.iter().map(|&m| wincorr::wincorr_sliding(h, lf, *g, m)).collect(),
+            }
+        };
+        let res = at(&frames);
         // the two halves of the stationary part: run-length convergence
         let (h1, h2) = frames.split_at(frames.len() / 2);
         let half = |h: &[wincorr::Frame]| -> Vec<Option<f64>> {
-            ds.iter().map(|&d| Some(wincorr::wincorr(h, lf, lf, d as f64).r).filter(|r| r.is_finite())).collect()
+            at(h).iter().map(|w| Some(w.r).filter(|r| r.is_finite())).collect()
         };
         let halves = [half(h1), half(h2)];
         let mut csv = String::from("d,r,n_windows\n");

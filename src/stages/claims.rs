@@ -17,7 +17,7 @@
 use super::panel::ReplicateSet;
 use crate::analysis::verdict::{self, Decision, Estimate, Verdict};
 use crate::analysis::{rdf, sq};
-use crate::config::{Claim, ClaimRule, LengthUnit, Statistic};
+use crate::config::{Claim, ClaimRule, FitCentre, LengthUnit, Statistic};
 use anyhow::{anyhow, bail, Result};
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
@@ -149,6 +149,11 @@ struct Entries {
 fn nearest_trusted(s: &ReplicateSet, d: f64) -> Option<usize> {
     (0..s.d.len()).filter(|&i| s.trusted[i]).min_by(|&a, &b| (s.d[a] - d).abs().total_cmp(&(s.d[b] - d).abs()))
 }
+
+/// How far the window that decides "r at d" may lie from d: within this factor (a box whose
+/// divisors miss d reads the nearest trusted side, 0.75 D for 1 D at L = 48, 1.25 D at
+/// L = 500; beyond it the statistic would be about another scale).
+pub const WINDOW_FACTOR: f64 = 4.0 / 3.0;
 
 /// The observables a statistic needs shown stationary in a run: mean speed and area always;
 /// r at the block windows for r(d) statistics, the block segregation length for g(r) ones, the
@@ -288,19 +293,46 @@ fn sq_peak_old(v: &SqView) -> (Vec<Option<f64>>, Vec<Option<f64>>) {
 fn pooled_sq_centre(v: &PanelView, panel: &str) -> Result<usize> {
     let views: Vec<SqView> = v.sets.iter().map(|s| sq_view(s, panel)).collect::<Result<_>>()?;
     let first = views.first().ok_or_else(|| anyhow!("`{panel}` has no replicates"))?;
-    let mean = |i: usize| {
-        let all: Vec<f64> =
-            views.iter().flat_map(|w| w.s.iter().map(move |r| r[i].max(f64::MIN_POSITIVE).ln())).collect();
-        all.iter().sum::<f64>() / all.len() as f64
-    };
-    Ok(*first.allowed.iter().max_by(|&&a, &&c| mean(a).total_cmp(&mean(c))).expect("allowed is not empty"))
+    let mean = pooled_log_sq(&views);
+    Ok(*first.allowed.iter().max_by(|&&a, &&c| mean[a].total_cmp(&mean[c])).expect("allowed is not empty"))
 }
 
-fn sq_fit_entry(v: &PanelView, panel: &str, window: f64, k: usize) -> Result<Entry> {
+/// The mean ln S of every run of every start, per bin.
+fn pooled_log_sq(views: &[SqView]) -> Vec<f64> {
+    let nq = views.first().map_or(0, |w| w.q.len());
+    (0..nq)
+        .map(|i| {
+            let all: Vec<f64> =
+                views.iter().flat_map(|w| w.s.iter().map(move |r| r[i].max(f64::MIN_POSITIVE).ln())).collect();
+            all.iter().sum::<f64>() / all.len() as f64
+        })
+        .collect()
+}
+
+/// The fit window's centre (a wave number): the maximum's bin, or the fixed point of the fit
+/// to the pooled mean ln S started there.
+fn sq_fit_centre(v: &PanelView, panel: &str, window: f64, centre: FitCentre) -> Result<f64> {
+    let k = pooled_sq_centre(v, panel)?;
+    let views: Vec<SqView> = v.sets.iter().map(|s| sq_view(s, panel)).collect::<Result<_>>()?;
+    let w = &views[0];
+    match centre {
+        FitCentre::MaxBin => Ok(w.q[k]),
+        FitCentre::Vertex => {
+            let mean: Vec<f64> = pooled_log_sq(&views).iter().map(|x| x.exp()).collect();
+            sq::sq_fit_centre(w.q, &mean, &w.allowed, w.q[k], window).ok_or_else(|| {
+                anyhow!(
+                    "`{panel}`: the S(q) fit over q × / ÷ {window} around the pooled maximum finds no vertex that stays inside its window"
+                )
+            })
+        }
+    }
+}
+
+fn sq_fit_entry(v: &PanelView, panel: &str, window: f64, centre: f64) -> Result<Entry> {
     let mut strata = Vec::new();
     for s in &v.sets {
         let w = sq_view(s, panel)?;
-        let vals = w.s.iter().map(|r| sq::sq_fit_wavelength(w.q, r, &w.allowed, k, window)).collect();
+        let vals = w.s.iter().map(|r| sq::sq_fit_wavelength(w.q, r, &w.allowed, centre, window)).collect();
         strata.push(Stratum::new(&s.start, keep_ok(vals, w.ok), None));
     }
     Ok(Entry { label: format!("S(q) peak λ (fit over q × / ÷ {window})"), d: None, strata })
@@ -345,7 +377,16 @@ fn entries(stat: &Statistic, get: &dyn Fn(&str) -> Option<PanelView>) -> Result<
     Ok(match stat {
         Statistic::RAt { panel, d } => {
             let v = view(panel)?;
-            Entries { entries: vec![r_at(&v, panel, "", &|s| nearest_trusted(s, *d))?], notes: vec![] }
+            let e = r_at(&v, panel, "", &|s| nearest_trusted(s, *d))?;
+            let at = e.d.unwrap_or(f64::NAN);
+            if !((at / d).ln().abs() <= WINDOW_FACTOR.ln() + 1e-9) {
+                bail!(
+                    "`{panel}`: the trusted window nearest to {d} D is {at} D, beyond a factor {:.2} of it",
+                    WINDOW_FACTOR
+                );
+            }
+            let notes = if (at - d).abs() > 1e-9 { vec![format!("read at the trusted window {at} D (nearest to {d} D)")] } else { vec![] };
+            Entries { entries: vec![e], notes }
         }
         Statistic::RLargest { panel } => {
             let v = view(panel)?;
@@ -505,19 +546,23 @@ fn entries(stat: &Statistic, get: &dyn Fn(&str) -> Option<PanelView>) -> Result<
             }
             one("ln S(peak band) - ln S(flank)", strata)
         }
-        Statistic::SqPeakFit { panel, window } => {
+        Statistic::SqPeakFit { panel, window, centre } => {
             let v = view(panel)?;
-            let k = pooled_sq_centre(&v, panel)?;
-            let e = sq_fit_entry(&v, panel, *window, k)?;
-            let q = v.sets[0].sq.last().map(|b| b.q[k]).unwrap_or(f64::NAN);
+            let q = sq_fit_centre(&v, panel, *window, *centre)?;
+            let e = sq_fit_entry(&v, panel, *window, q)?;
             let mut sys = Vec::new();
             for w in [window.powf(0.75), window.powf(4.0 / 3.0)] {
-                let other = sq_fit_entry(&v, panel, w, k)?;
+                let qw = sq_fit_centre(&v, panel, w, *centre)?;
+                let other = sq_fit_entry(&v, panel, w, qw)?;
                 let all: Vec<Option<f64>> = other.strata.iter().flat_map(|s| s.values.clone()).collect();
                 sys.push(format!("window {w:.2}: {:.2} D", Estimate::of(&all).mean.unwrap_or(f64::NAN)));
             }
+            let at = match centre {
+                FitCentre::MaxBin => "the pooled maximum's bin",
+                FitCentre::Vertex => "the pooled fit's vertex",
+            };
             let notes = vec![format!(
-                "fit centred on the pooled maximum at λ = {:.2} D; fit-range systematic: {}",
+                "fit window centred on {at} at λ = {:.2} D; fit-range systematic: {}",
                 2.0 * PI / q,
                 sys.join(", ")
             )];
@@ -575,14 +620,17 @@ pub fn states_differ(v: &PanelView) -> Option<String> {
     None
 }
 
+/// `mean ± 95 % half-width`, `mean (no interval)` or `none`: never `NaN ± NaN`.
+fn pm(e: &Estimate) -> String {
+    match (e.mean, e.half_width.filter(|h| h.is_finite())) {
+        (Some(m), Some(h)) => format!("{m:.3} ± {h:.3}"),
+        (Some(m), None) => format!("{m:.3} (no interval)"),
+        _ => "none".into(),
+    }
+}
+
 fn fmt_start(p: &StartEstimate) -> String {
-    format!(
-        "{} {:.3} ± {:.3} (n {})",
-        p.start,
-        p.estimate.mean.unwrap_or(f64::NAN),
-        p.estimate.half_width.unwrap_or(f64::NAN),
-        p.estimate.n
-    )
+    format!("{} {} (n {})", p.start, pm(&p.estimate), p.estimate.n)
 }
 
 /// Decide one entry with a single-estimate rule over its starts: pooled (stratified) when the
@@ -685,8 +733,12 @@ fn describe(stat: &Statistic) -> String {
         Statistic::SqBandContrast { panel, peak, flanks } => {
             format!("{panel}: ln S over λ in {peak:?} D - ln S over the flanks {flanks:?} D")
         }
-        Statistic::SqPeakFit { panel, window } => {
-            format!("{panel}: S(q) peak λ (parabola in ln q of ln S, q within × / ÷ {window})")
+        Statistic::SqPeakFit { panel, window, centre } => {
+            let at = match centre {
+                FitCentre::MaxBin => "the maximum's bin",
+                FitCentre::Vertex => "the pooled vertex",
+            };
+            format!("{panel}: S(q) peak λ (parabola in ln q of ln S, q within × / ÷ {window} of {at})")
         }
         Statistic::Ratio { num, den, factor } => format!("({}) / ({factor} x {})", describe(num), describe(den)),
         Statistic::ExpKeyNumber { panel, quantity } => format!("{panel}: {quantity}"),
@@ -845,7 +897,7 @@ fn evaluate_inner(
                     (Verdict::Reproduced, false) | (Verdict::Contradicted, true) => "< 0",
                     _ => "no sign",
                 };
-                format!("{l} {:.3} ± {:.3} ({sign})", d.1.mean.unwrap_or(f64::NAN), d.1.half_width.unwrap_or(f64::NAN))
+                format!("{l} {} ({sign})", pm(&d.1))
             };
             let mut parts = vec![part(&lo_in, label(0), true), part(&hi_in, label(1), false)];
             if let (Some(d), Some(i)) = (&lo_out, below) {
@@ -945,12 +997,7 @@ fn evaluate_inner(
                 let k_con = if positive { k } else { k_below };
                 let (dk, _, _, _) =
                     bracketed(e, split, margin, &|x: &Estimate| verdict::sign_at(x, positive, level / k_con));
-                parts.push(format!(
-                    "{} {:.3} ± {:.3}",
-                    e.label,
-                    est.mean.unwrap_or(f64::NAN),
-                    est.half_width.unwrap_or(f64::NAN)
-                ));
+                parts.push(format!("{} {}", e.label, pm(&est)));
                 match c.rule {
                     ClaimRule::AllPositive => {
                         p_rep_all.extend(d.p_reproduced);
@@ -1015,7 +1062,8 @@ fn evaluate_inner(
                 } else {
                     "no window at or beyond the threshold significantly < 0; open at"
                 };
-                Decision::unresolved(format!("{what} {}: {}", open.join(", "), parts.join("; ")), resolve)
+                let at = if open.is_empty() { "no window".to_string() } else { open.join(", ") };
+                Decision::unresolved(format!("{what} {at}: {}", parts.join("; ")), resolve)
             };
             apply(Decision { p_reproduced: p_rep, p_contradicted: p_con, ..d }, &mut row);
         }

@@ -72,15 +72,84 @@ pub fn summarize(spec: &RunSpec, tr: &Trajectory) -> RunSummary {
 /// Memory this machine has available now (MemAvailable of /proc/meminfo), bytes.
 pub fn available_memory() -> Option<u64> {
     let s = std::fs::read_to_string("/proc/meminfo").ok()?;
-    let line = s.lines().find(|l| l.starts_with("MemAvailable:"))?;
+    kib_field(&s, "MemAvailable:")
+}
+
+fn kib_field(text: &str, key: &str) -> Option<u64> {
+    let line = text.lines().find(|l| l.starts_with(key))?;
     let kb: u64 = line.split_whitespace().nth(1)?.parse().ok()?;
     kb.checked_mul(1024)
 }
 
-/// Refuse a run whose memory estimate exceeds what the machine has available (before anything
-/// is allocated), naming both; `ignore` (the `EPISCALE_IGNORE_MEMORY` variable for stages,
-/// `--ignore-memory` for the command) tries anyway.
-pub fn check_memory(spec: &RunSpec, ignore: bool) -> Result<()> {
+/// What this process may still allocate, and what bounds it: the least of the machine's
+/// available memory, the room left under the address-space limit (`ulimit -v`), and the room
+/// left under the memory limit of its cgroup (a container's or a Slurm job's `mem`).
+pub fn memory_room() -> Option<(u64, &'static str)> {
+    let mut best: Option<(u64, &'static str)> = available_memory().map(|m| (m, "available memory"));
+    let mut take = |v: Option<u64>, what: &'static str| {
+        if let Some(v) = v {
+            if best.is_none_or(|b| v < b.0) {
+                best = Some((v, what));
+            }
+        }
+    };
+    take(address_space_room(), "room under the address-space limit");
+    take(cgroup_room(), "room under the cgroup memory limit");
+    best
+}
+
+fn address_space_room() -> Option<u64> {
+    let limits = std::fs::read_to_string("/proc/self/limits").ok()?;
+    let line = limits.lines().find(|l| l.starts_with("Max address space"))?;
+    let soft: u64 = line.split_whitespace().nth(3)?.parse().ok()?; // "unlimited" -> None
+    let status = std::fs::read_to_string("/proc/self/status").ok()?;
+    let used = kib_field(&status, "VmSize:").unwrap_or(0);
+    Some(soft.saturating_sub(used))
+}
+
+fn cgroup_room() -> Option<u64> {
+    let cg = std::fs::read_to_string("/proc/self/cgroup").ok()?;
+    let num = |p: std::path::PathBuf| -> Option<u64> { std::fs::read_to_string(p).ok()?.trim().parse().ok() };
+    for line in cg.lines() {
+        let mut f = line.splitn(3, ':');
+        let (_, ctrl, path) = (f.next()?, f.next()?, f.next()?);
+        let path = path.trim_start_matches('/');
+        if ctrl.is_empty() {
+            // cgroup v2: memory.max ("max" when unlimited) minus memory.current
+            let dir = std::path::Path::new("/sys/fs/cgroup").join(path);
+            if let Some(max) = num(dir.join("memory.max")) {
+                return Some(max.saturating_sub(num(dir.join("memory.current")).unwrap_or(0)));
+            }
+        } else if ctrl.split(',').any(|c| c == "memory") {
+            let dir = std::path::Path::new("/sys/fs/cgroup/memory").join(path);
+            if let Some(max) = num(dir.join("memory.limit_in_bytes")).filter(|&m| m < 1 << 60) {
+                return Some(max.saturating_sub(num(dir.join("memory.usage_in_bytes")).unwrap_or(0)));
+            }
+        }
+    }
+    None
+}
+
+/// Memory promised to simulations of this process that are running now (bytes): two stages
+/// side by side (`-j 2`) each see the other's estimate as taken, before either allocates.
+static RESERVED: std::sync::Mutex<u64> = std::sync::Mutex::new(0);
+
+/// A simulation's share of [`RESERVED`], given back on drop.
+pub struct MemoryReservation(u64);
+
+impl Drop for MemoryReservation {
+    fn drop(&mut self) {
+        let mut r = RESERVED.lock().unwrap_or_else(|e| e.into_inner());
+        *r = r.saturating_sub(self.0);
+    }
+}
+
+/// Refuse a run whose memory estimate exceeds what this process may still allocate (before
+/// anything is allocated, net of what simulations running beside it have reserved), naming
+/// both and the bound; `ignore` (the `EPISCALE_IGNORE_MEMORY` variable for stages,
+/// `--ignore-memory` for the command) tries anyway. Holds the estimate reserved while the
+/// returned value lives.
+pub fn check_memory(spec: &RunSpec, ignore: bool) -> Result<MemoryReservation> {
     let threads = rayon::current_num_threads();
     let n = &spec.numerics;
     let Some(need) = crate::model::run::memory_estimate(spec, threads) else {
@@ -91,20 +160,30 @@ pub fn check_memory(spec: &RunSpec, ignore: bool) -> Result<()> {
         );
     };
     let gib = |b: u64| b as f64 / (1u64 << 30) as f64;
-    match available_memory() {
-        Some(have) if need > have && !ignore => anyhow::bail!(
-            "simulation L = {}, N = {}, t_end = {} needs about {:.2} GiB (cells and a second copy of their \
-             patches, fields, one frame and one snapshot on their way to disk) but this machine has {:.2} GiB \
-             available; refusing to start (set EPISCALE_IGNORE_MEMORY=1, or --ignore-memory for \
-             `episcale simulate`, to try anyway)",
-            n.box_size,
-            n.cells,
-            n.t_end,
-            gib(need),
-            gib(have)
-        ),
-        _ => Ok(()),
+    let mut reserved = RESERVED.lock().unwrap_or_else(|e| e.into_inner());
+    if let Some((room, what)) = memory_room() {
+        let have = room.saturating_sub(*reserved);
+        if need > have && !ignore {
+            anyhow::bail!(
+                "simulation L = {}, N = {}, t_end = {} needs about {:.2} GiB (cells and a second copy of their \
+                 patches, fields, one frame and one snapshot on their way to disk) but this process has {:.2} GiB \
+                 ({what}{}); refusing to start (set EPISCALE_IGNORE_MEMORY=1, or --ignore-memory for \
+                 `episcale simulate`, to try anyway)",
+                n.box_size,
+                n.cells,
+                n.t_end,
+                gib(need),
+                gib(have),
+                if *reserved > 0 {
+                    format!(", less {:.2} GiB held by simulations running beside it", gib(*reserved))
+                } else {
+                    String::new()
+                }
+            );
+        }
     }
+    *reserved += need;
+    Ok(MemoryReservation(need))
 }
 
 /// Write a held trajectory's arrays ([`crate::model::run::run`]) into `dir`.
@@ -337,7 +416,7 @@ impl Stage for Simulate {
     }
     fn run(&self, ctx: &RunCtx) -> Result<()> {
         let spec: RunSpec = ctx.params()?;
-        check_memory(&spec, std::env::var_os("EPISCALE_IGNORE_MEMORY").is_some())?;
+        let _reserved = check_memory(&spec, std::env::var_os("EPISCALE_IGNORE_MEMORY").is_some())?;
         ctx.progress.message(format!("L={} N={}", spec.numerics.box_size, spec.numerics.cells));
         let tr = simulate_into(ctx.out, &spec, |done, total| {
             ctx.progress.set_length(total);

@@ -40,7 +40,7 @@ fn build(g: &Graph, store: &Store) -> Vec<String> {
     let reg = registry();
     let e = Engine { graph: g, registry: &reg, store };
     let mut ran = e
-        .build(g.target("all").unwrap(), &BuildOptions { jobs: 2, force: false, only_roots: false }, &Ui::new(true))
+        .build(g.target("all").unwrap(), &BuildOptions { jobs: 2, force: false, only_roots: false, keep_going: false }, &Ui::new(true))
         .unwrap()
         .ran;
     ran.sort();
@@ -147,7 +147,7 @@ fn child_process_entry() {
     let g = graph(1, 2, false, v["extra"].clone());
     let reg = registry();
     let e = Engine { graph: &g, registry: &reg, store: &store };
-    e.build(g.target("all").unwrap(), &BuildOptions { jobs: 2, force: false, only_roots: false }, &Ui::new(true))
+    e.build(g.target("all").unwrap(), &BuildOptions { jobs: 2, force: false, only_roots: false, keep_going: false }, &Ui::new(true))
         .unwrap();
 }
 
@@ -353,4 +353,52 @@ fn the_key_of_a_fixed_preimage_is_pinned() {
         r#"{"big":2400.0,"dt":0.2,"huge":1e+21,"list":[5e-324,1.7976931348623157e+308],"neg0":-0.0,"third":0.3333333333333333,"tiny":1e-7}"#
     );
     assert_eq!(key_of(&p).0, "ad11576ec511c82dc55297dbf021e3b303da1327f3546320060730c2740f036d");
+}
+
+/// `build --force`, `gc --min-age 0`, `check` and `report` beside a build of the same entries,
+/// as separate processes: every one succeeds, and the exported figure keeps the bytes of a
+/// clean build. The builds use a `--set` no preset has, so `gc` sees their entries as
+/// unreachable: only the readers' locks keep them. Two trials.
+#[test]
+fn force_gc_check_and_report_beside_a_build_all_succeed() {
+    let dir = tempfile::tempdir().unwrap();
+    let sets = crate::common::temp_sets(dir.path());
+    let run = |args: &[&str], extra: bool| -> Command {
+        let mut c = Command::new(env!("CARGO_BIN_EXE_episcale"));
+        c.args(args).arg("-q");
+        for s in &sets {
+            c.args(["--set", s]);
+        }
+        if extra {
+            c.args(["--set", "numerics.t_end=2.5"]);
+        }
+        c.stdout(std::process::Stdio::null()).stderr(std::process::Stdio::piped());
+        c
+    };
+    let ok = |mut c: Command, what: &str| {
+        let o = c.output().unwrap();
+        assert!(o.status.success(), "{what}: {}", String::from_utf8_lossy(&o.stderr));
+    };
+    ok(run(&["build", "fig4b", "--preset", "ci"], true), "clean build");
+    let fig = dir.path().join("figures/ci/fig4b.json");
+    let clean = std::fs::read(&fig).unwrap();
+    for trial in 0..2 {
+        let mut procs: Vec<(&str, std::process::Child)> = vec![
+            ("build --force", run(&["build", "fig4b", "--preset", "ci", "--force"], true).spawn().unwrap()),
+            ("build", run(&["build", "fig4b", "--preset", "ci"], true).spawn().unwrap()),
+            ("gc --min-age 0", run(&["gc", "--min-age", "0"], false).spawn().unwrap()),
+            ("check", run(&["check", "--preset", "ci"], true).spawn().unwrap()),
+        ];
+        if trial == 1 {
+            procs.push(("report", run(&["report", "--preset", "ci"], true).spawn().unwrap()));
+        }
+        for (what, p) in procs {
+            let o = p.wait_with_output().unwrap();
+            // check exits 1 on an estimator failure of the tiny ci runs: that is a verdict, not
+            // a failed process (2 and above are errors)
+            let code = o.status.code().unwrap_or(-1);
+            assert!(code == 0 || (what == "check" && code == 1), "trial {trial}, {what}: exit {code}: {}", String::from_utf8_lossy(&o.stderr));
+        }
+        assert_eq!(std::fs::read(&fig).unwrap(), clean, "trial {trial}: fig4b.json differs from the clean build's");
+    }
 }

@@ -54,3 +54,34 @@ fn the_table_is_deterministic() {
     let c = claims();
     assert_eq!(table(&c, 200, 7), table(&c, 200, 7));
 }
+
+#[test]
+fn a_claim_whose_rule_fails_its_calibration_decides_nothing() {
+    use episcale::analysis::verdict::Verdict;
+    let claims = claims();
+    let c = &claims["sq_wavelength"];
+    let mut row = episcale::stages::claims::failed_row("sq_wavelength", c, "x");
+    row.verdict = Verdict::Reproduced;
+    row.holm = Some(Verdict::Reproduced);
+    row.reason = "inside the band".into();
+    let cal = |calibrated: bool| episcale::calibration::CalibrationRow {
+        claim: "sq_wavelength".into(),
+        rule: "near".into(),
+        current: true,
+        null: "the peak at the band's edge (9 D)".into(),
+        draws: 2000,
+        false_verdict: Verdict::Reproduced,
+        nominal: 0.025,
+        false_positive: if calibrated { 0.02 } else { 0.0365 },
+        alternative: String::new(),
+        power: None,
+        errors: 0,
+        calibrated,
+    };
+    let mut rows = vec![(row.clone(), 0.0)];
+    episcale::commands::apply_calibration(&mut rows, &[cal(true)]);
+    assert_eq!(rows[0].0.verdict, Verdict::Reproduced);
+    episcale::commands::apply_calibration(&mut rows, &[cal(false)]);
+    assert_eq!((rows[0].0.verdict, rows[0].0.holm), (Verdict::Unresolved, Some(Verdict::Unresolved)));
+    assert!(rows[0].0.reason.contains("fails its calibration") && rows[0].0.reason.contains("would say reproduced"));
+}

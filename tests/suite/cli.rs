@@ -41,13 +41,44 @@ fn rdf_and_sq_commands_write_their_columns() {
     let d = tempfile::tempdir().unwrap();
     let mut s = String::from("x,y,scalar\n");
     for i in 0..400 {
-        s.push_str(&format!("{},{},{}\n", (i % 20) as f64 * 5.0 + 1.0, (i / 20) as f64 * 5.0 + 1.0, (i % 7) as f64));
+        s.push_str(&format!("{},{},{}\n", (i % 20) as f64 * 5.0 + 1.0, (i / 20) as f64 * 5.0 + 1.0, (i % 7) as f64 + 1e-3 * i as f64));
     }
     let pts = file(d.path(), "p.csv", &s);
     let out = d.path().join("g.csv").display().to_string();
     let (code, stdout, err) =
         episcale(&["rdf", "--points", &pts, "--box", "100", "--r-max", "20", "--dr", "1", "--out", &out]);
     assert_eq!(code, 0, "{err}");
+    // an --out that is a link is written through: the link stays, its target holds the table
+    let target = d.path().join("target.csv");
+    std::fs::write(&target, "old").unwrap();
+    let link = d.path().join("link.csv");
+    std::os::unix::fs::symlink(&target, &link).unwrap();
+    let (code, _, err) = episcale(&[
+        "rdf",
+        "--points",
+        &pts,
+        "--box",
+        "100",
+        "--r-max",
+        "20",
+        "--dr",
+        "1",
+        "--out",
+        &link.display().to_string(),
+    ]);
+    assert_eq!(code, 0, "{err}");
+    assert!(std::fs::symlink_metadata(&link).unwrap().file_type().is_symlink());
+    assert_eq!(std::fs::read(&target).unwrap(), std::fs::read(&out).unwrap());
+    // windows typed in any order, or twice, give the same r(d) in increasing d
+    let pts = file(d.path(), "v.csv", &s.replacen("x,y,scalar", "x,y,speed", 1));
+    let w = |ds: &str| {
+        let o = d.path().join(format!("w{}.csv", ds.len())).display().to_string();
+        let (code, stdout, err) = episcale(&["wincorr", "--points", &pts, "--box", "100", "--d", ds, "--out", &o]);
+        assert_eq!(code, 0, "{err}");
+        let v: serde_json::Value = serde_json::from_str(&stdout).unwrap();
+        (v["d"].clone(), v["r"].clone())
+    };
+    assert_eq!(w("10,20,50"), w("50,10,20,10,20"));
     let csv = std::fs::read_to_string(&out).unwrap();
     assert!(csv.starts_with("r_lo,r_hi,r_center,count_all,count_hh,count_ll,count_hl,g_all,g_hh,g_ll,g_hl\n"));
     let v: serde_json::Value = serde_json::from_str(&stdout).unwrap();
@@ -427,7 +458,7 @@ fn a_run_larger_than_the_memory_is_refused_before_it_allocates() {
         episcale(&["simulate", "--box", "100000", "--t-end", "1", "--seed", "1", "--out", &o, "--quiet"]);
     // an error exit, not an abort (134) or a panic (101)
     assert!(code != 0 && code != 101 && code != 134, "{code}: {err}");
-    assert!(err.contains("GiB available; refusing to start"), "{err}");
+    assert!(err.contains("needs about") && err.contains("; refusing to start"), "{err}");
     assert!(!d.path().join("run/summary.json").exists());
     // the same through the pipeline: the stage names itself and refuses
     let mut args = vec!["build", "fig4d", "--preset", "ci", "--quiet"];
@@ -441,6 +472,21 @@ fn a_run_larger_than_the_memory_is_refused_before_it_allocates() {
     let (code, _, err) = episcale(&args);
     assert_ne!(code, 0);
     assert!(err.contains("stage `simulate/base/L100000/seed1`") && err.contains("refusing to start"), "{err}");
+}
+
+#[test]
+fn the_memory_guard_sees_an_address_space_limit() {
+    // under `ulimit -v` of 3 GiB a run of L = 6000 (about 250 000 cells, several GiB) fits the
+    // machine's available memory but not the process's address space: refused, naming the limit
+    let d = tempfile::tempdir().unwrap();
+    let o = d.path().join("run").display().to_string();
+    let exe = env!("CARGO_BIN_EXE_episcale");
+    let cmd = format!("ulimit -v 3145728; exec '{exe}' simulate --box 6000 --t-end 1 --seed 1 --out '{o}' --quiet");
+    let out = Command::new("sh").arg("-c").arg(&cmd).output().unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    let code = out.status.code().unwrap_or(-1);
+    assert!(code != 0 && code != 101 && code != 134, "{code}: {err}");
+    assert!(err.contains("room under the address-space limit") && err.contains("refusing to start"), "{err}");
 }
 
 #[test]
