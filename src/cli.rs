@@ -92,6 +92,16 @@ a drift panel (drift_base, ...) or a study (study-dt, study-margin, ...; never p
         /// Print the table as Markdown (for the README).
         #[arg(long)]
         markdown: bool,
+        /// Decide only these claims (comma-separated) and the claims they require; the Holm
+        /// family is then that subset. For a numerical control, e.g. `--claims segregation
+        /// --set numerics.dt=0.05 --set figures_dir=...`.
+        #[arg(long, value_delimiter = ',')]
+        claims: Vec<String>,
+        /// Compare every claim's estimates (per start and stratified) with those of another
+        /// verdicts.json: the difference's 90 % Welch interval against the claim's
+        /// `starts_margin` (equivalent when inside it); written to comparison.json.
+        #[arg(long, value_name = "VERDICTS_JSON")]
+        against: Option<PathBuf>,
     },
     /// Rewrite the README's generated blocks (`<!-- generated:NAME:PRESET -->` ...
     /// `<!-- /generated -->`: the verdict and calibration tables) from the committed

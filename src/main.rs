@@ -13,7 +13,9 @@ fn main() {
         Cmd::List { cfg } => commands::list(cfg),
         Cmd::Explain { target, cfg } => commands::explain(target, cfg),
         Cmd::Gc { cfg, dry_run, min_age } => commands::gc(cfg, *dry_run, std::time::Duration::from_secs(*min_age)),
-        Cmd::Check { cfg, jobs, markdown } => commands::check(cfg, *jobs, *markdown),
+        Cmd::Check { cfg, jobs, markdown, claims, against } => {
+            commands::check(cfg, *jobs, *markdown, claims, against.as_deref())
+        }
         Cmd::Readme { path, figures, check } => commands::readme::readme(path, figures, *check),
         Cmd::Report { cfg, jobs } => commands::report::report(cfg, *jobs),
         Cmd::Dag { cfg, target, format } => commands::report::dag(cfg, target, format),

@@ -11,7 +11,7 @@ use crate::pipeline::slurm;
 use crate::pipeline::{exec_stage, BuildOptions, Engine, Freshness, NodeIx, Store, Ui};
 use crate::plan::plan;
 use crate::stages::{self, write_json};
-use anyhow::{bail, Context, Result};
+use anyhow::{anyhow, bail, Context, Result};
 use serde_json::{json, Value};
 use std::collections::{BTreeMap, BTreeSet};
 use std::path::{Path, PathBuf};
@@ -541,6 +541,53 @@ pub fn verdict_table(rows: &[(stages::claims::VerdictRow, f64)], markdown: bool)
     s
 }
 
+/// Each claim's estimates per start and stratified against those of another verdicts.json:
+/// the difference and its 90 % Welch interval (TOST at 5 %) against the claim's
+/// starts_margin.
+fn compare_verdicts(
+    rows: &[(stages::claims::VerdictRow, f64)],
+    claims: &BTreeMap<String, config::Claim>,
+    other: &Path,
+) -> Result<Vec<Value>> {
+    use crate::analysis::verdict::{difference_at, Estimate};
+    let theirs: Value = stages::read_json(other)?;
+    let list = theirs["verdicts"].as_array().ok_or_else(|| anyhow!("error in {}: no `verdicts` list", other.display()))?;
+    let mut out = Vec::new();
+    let r3 = |x: f64| json!(crate::stages::sig(x, 4));
+    for (r, _) in rows {
+        let Some(t) = list.iter().find(|v| v["row"]["claim"] == r.claim.as_str()) else { continue };
+        let t: stages::claims::VerdictRow = serde_json::from_value(t["row"].clone())
+            .with_context(|| format!("error in {}: the row of `{}`", other.display(), r.claim))?;
+        let margin = claims.get(&r.claim).and_then(|c| c.starts_margin).unwrap_or(f64::NAN);
+        let mut pairs: Vec<(String, Estimate, Estimate)> = Vec::new();
+        for p in &r.per_start {
+            if let Some(q) = t.per_start.iter().find(|q| q.start == p.start) {
+                pairs.push((p.start.clone(), p.estimate.clone(), q.estimate.clone()));
+            }
+        }
+        if let (Some(a), Some(b)) = (&r.estimate, &t.estimate) {
+            pairs.push(("stratified".into(), a.clone(), b.clone()));
+        }
+        for (start, a, b) in pairs {
+            let d = difference_at(&a, &b, 0.10);
+            let equivalent = match d {
+                Some((_, lo, hi)) if lo >= -margin && hi <= margin => "equivalent",
+                Some((_, lo, hi)) if lo > margin || hi < -margin => "different",
+                Some(_) => "not shown equivalent",
+                None => "no interval",
+            };
+            out.push(json!({
+                "claim": r.claim, "start": start,
+                "ours": a.mean.map(r3), "theirs": b.mean.map(r3),
+                "n": [a.n, b.n],
+                "difference": d.map(|x| r3(x.0)), "lo": d.map(|x| r3(x.1)), "hi": d.map(|x| r3(x.2)),
+                "margin": margin, "equivalent": equivalent,
+            }));
+        }
+    }
+    Ok(out)
+}
+
 /// A claim whose current rule fails its calibration (its false-positive rate above nominal +
 /// 3 binomial SE, or an estimator failure on synthetic data) is unresolved, whatever its data
 /// say: the rule's level is not what it declares.
@@ -614,9 +661,26 @@ pub fn calibration_table(rows: &[crate::calibration::CalibrationRow], markdown: 
     s
 }
 
-pub fn check(cfg: &ConfigArgs, jobs: usize, markdown: bool) -> Result<i32> {
+pub fn check(cfg: &ConfigArgs, jobs: usize, markdown: bool, only: &[String], against: Option<&Path>) -> Result<i32> {
     use crate::analysis::verdict::Verdict;
-    let loaded = load(cfg)?;
+    let mut loaded = load(cfg)?;
+    if !only.is_empty() {
+        let all = &loaded.config.claims;
+        let mut keep: BTreeSet<String> = BTreeSet::new();
+        let mut todo: Vec<String> = only.to_vec();
+        while let Some(n) = todo.pop() {
+            let Some(c) = all.get(&n) else {
+                bail!(
+                    "error in --claims: expected claims of [claims] ({}), found `{n}`",
+                    all.keys().cloned().collect::<Vec<_>>().join(", ")
+                );
+            };
+            if keep.insert(n) {
+                todo.extend(c.requires.iter().cloned());
+            }
+        }
+        loaded.config.claims.retain(|k, _| keep.contains(k));
+    }
     let mut rows = verdict_rows(&loaded, jobs, cfg.quiet)?;
     // every rule calibrated against its null (Monte Carlo on synthetic inputs, fixed seed); a
     // claim whose rule fails its calibration decides nothing
@@ -671,6 +735,29 @@ pub fn check(cfg: &ConfigArgs, jobs: usize, markdown: bool) -> Result<i32> {
     }
     let dir = figures_dir_of(&loaded);
     std::fs::create_dir_all(&dir).with_context(|| format!("creating {}", dir.display()))?;
+    if let Some(other) = against {
+        let cmp = compare_verdicts(&rows, &loaded.config.claims, other)?;
+        println!("\nagainst {}:", other.display());
+        for c in &cmp {
+            println!(
+                "  {} [{}]: {} vs {}; difference {} (90 % [{}, {}]), margin ± {}: {}",
+                c["claim"].as_str().unwrap_or(""),
+                c["start"].as_str().unwrap_or(""),
+                c["ours"],
+                c["theirs"],
+                c["difference"],
+                c["lo"],
+                c["hi"],
+                c["margin"],
+                c["equivalent"].as_str().unwrap_or("")
+            );
+        }
+        let path = dir.join("comparison.json");
+        crate::pipeline::store::write_atomic(
+            &path,
+            serde_json::to_string_pretty(&json!({"preset": loaded.preset, "against": other, "rows": cmp}))?.as_bytes(),
+        )?;
+    }
     // committed output: no timings (the CPU seconds stay in the cache manifests)
     let v: Vec<Value> = rows.iter().map(|(r, _)| json!({"row": r})).collect();
     let path = dir.join("verdicts.json");
