@@ -1140,8 +1140,18 @@ fn validate_numerics(v: &V, prefix: &str, n: &Numerics, m: &Model) -> Result<()>
 
 /// Semantic validation (ranges, cross-references).
 /// The file roles a dataset may name, and its units (`[datasets.X]`).
-pub const DATASET_FILES: [&str; 8] =
-    ["edges", "spots", "traction_txt", "traction_tx", "traction_ty", "bead_a", "bead_b", "stress_iso"];
+pub const DATASET_FILES: [&str; 10] = [
+    "edges",
+    "spots",
+    "trackmate_xml",
+    "grid_statistics",
+    "traction_txt",
+    "traction_tx",
+    "traction_ty",
+    "bead_a",
+    "bead_b",
+    "stress_iso",
+];
 pub const DATASET_UNITS: [&str; 9] = [
     "cell_diameter_um",
     "width_um",
@@ -1198,7 +1208,7 @@ fn validate_names(v: &V, c: &Config) -> Result<()> {
                 format!("`{u}`"),
             )?;
             match u.as_str() {
-                "poisson" => v.check(x.is_finite() && *x > -1.0 && *x < 0.5, &key, "a Poisson ratio in (-1, 0.5)", x)?,
+                "poisson" => v.check(x.is_finite() && *x > -1.0 && *x <= 0.5, &key, "a Poisson ratio in (-1, 0.5]", x)?,
                 "frames" => v.check(
                     x.is_finite() && *x >= 1.0 && x.fract() == 0.0 && *x <= 1e6,
                     &key,
