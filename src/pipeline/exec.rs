@@ -596,7 +596,14 @@ fn exec_spec(
         _ => None,
     };
     let preimage = spec_preimage(spec, inputs);
-    let m = store.commit(&work, key, &spec.node, &spec.stage, &preimage, spec, secs, cpu, force)?;
+    let m = match store.commit(&work, key, &spec.node, &spec.stage, &preimage, spec, secs, cpu, force) {
+        Ok(m) => m,
+        Err(e) => {
+            // a commit that failed (a full disk) leaves no work folder behind
+            std::fs::remove_dir_all(&work).ok();
+            return Err(e.context(format!("committing stage `{}` ({})", spec.node, key.short())));
+        }
+    };
     store.record_node(&NodeRecord { node: spec.node.clone(), key: key.clone(), preimage })?;
     std::fs::remove_file(store.root.join("specs").join(format!("{}.json", key.0))).ok();
     ui.line(&format!("built {} ({}) in {:.2} s", spec.node, key.short(), secs));
