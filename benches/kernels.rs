@@ -293,7 +293,7 @@ mod pipeline {
     }
 
     fn options() -> BuildOptions {
-        BuildOptions { jobs: 2, force: false, only_roots: false }
+        BuildOptions { jobs: 2, ..BuildOptions::default() }
     }
 
     #[divan::bench(sample_count = 21)]

@@ -8,7 +8,8 @@
 //! as well: at L = 2400 its patches and their second copy (2 x 150 MB) stream from memory, at
 //! L = 400 (2 x 4 MB) from cache;
 //! `EPISCALE_BENCH=locality` prints only it), then the adaptive support's cell-tau per
-//! second against the whole patch (`EPISCALE_BENCH=support` prints only that).
+//! second against the whole patch (`EPISCALE_BENCH=support` prints only that). Before all of
+//! them, what recording a frame costs in steps (`EPISCALE_BENCH=recording`).
 //! Reference C++ code on this machine: 15 M/s in cache (L = 100), 6-7.5 M/s at L = 200-400 on
 //! one core, no gain from a second thread.
 
@@ -262,12 +263,56 @@ fn support_at(margin: usize) {
     }
 }
 
+/// What recording a frame costs against the step it follows (L = 400, margin 14 as the
+/// presets, 1 and 2 threads, in one process): the pressure fields from one scatter and the three
+/// per-cell disk means from one pass, as the recorder computes them, in steps per frame, and
+/// the share of a run that goes to recording when a frame is taken every 25 steps (every 5 tau
+/// at dt = 0.2).
+fn recording() {
+    let ph = Physics::paper();
+    let (l, margin) = (400usize, 14);
+    let n = (1.4 * (l * l) as f64 / ph.a0()).round() as usize;
+    println!("recording at L = {l} (N = {n}), margin {margin}: median (min-max) of 7, alternating");
+    println!("{:>7} {:>12} {:>14} {:>16} {:>22}", "threads", "step ms", "frame ms", "frame / step", "share at 1 frame/25 steps");
+    for threads in [1usize, 2] {
+        let pool = common::pool(threads);
+        let mut sim = Simulation::new(ph, l, margin, 0.2, random_cells(&ph, l, n, margin, 4.0, 1));
+        pool.install(|| (0..20).for_each(|_| sim.step_with(ph.zeta).unwrap()));
+        let (mut step, mut frame) = (Vec::new(), Vec::new());
+        for _ in 0..7 {
+            let t0 = std::time::Instant::now();
+            pool.install(|| (0..5).for_each(|_| sim.step_with(ph.zeta).unwrap()));
+            step.push(t0.elapsed().as_secs_f64() / 5.0 * 1e3);
+            let t0 = std::time::Instant::now();
+            pool.install(|| {
+                let p = sim.pressures();
+                let centres: Vec<(f64, f64)> = sim.cells.iter().map(|c| (c.cx, c.cy)).collect();
+                let m = episcale::model::observe::disk_means_many([&p.osm, &p.int, &p.trace], l, &centres, ph.radius);
+                std::hint::black_box(m);
+            });
+            frame.push(t0.elapsed().as_secs_f64() * 1e3);
+        }
+        let ratio: Vec<f64> = frame.iter().zip(&step).map(|(f, s)| f / s).collect();
+        let share: Vec<f64> = ratio.iter().map(|r| 100.0 * r / (25.0 + r)).collect();
+        let (s, f, r, sh) = (spread(&step), spread(&frame), spread(&ratio), spread(&share));
+        println!(
+            "{threads:>7} {:>12.2} {:>14.2} {:>16} {:>22}",
+            s.0,
+            f.0,
+            format!("{:.2} ({:.2}-{:.2})", r.0, r.1, r.2),
+            format!("{:.1} % ({:.1}-{:.1})", sh.0, sh.1, sh.2)
+        );
+    }
+}
+
 fn main() {
     match std::env::var("EPISCALE_BENCH").as_deref() {
         Ok("locality") => return locality(),
         Ok("support") => return support(),
+        Ok("recording") => return recording(),
         _ => {}
     }
+    recording();
     locality();
     support();
     let ph = Physics::paper();

@@ -965,18 +965,22 @@ impl Simulation {
         e
     }
 
-    /// Add a per-node contribution of every cell into one global field, by row bands (each
+    /// Add `K` per-node contributions of every cell into `K` global fields, by row bands (each
     /// band adds its cells in index order: bitwise the same for any thread count).
     /// `contrib(cell, padded patch index, global index)`.
-    pub(crate) fn scatter_with(&mut self, contrib: impl Fn(&Cell, usize, usize) -> f32 + Sync) -> Vec<f32> {
+    pub(crate) fn scatter_many<const K: usize>(
+        &mut self,
+        contrib: impl Fn(&Cell, usize, usize) -> [f32; K] + Sync,
+    ) -> [Vec<f32>; K] {
         self.build_bands();
         let (l, p) = (self.l, self.patch());
         let w = p + 2;
-        let mut out = vec![0f32; l * l];
+        // the K fields interleaved node by node, so that one band chunk holds all of them
+        let mut out = vec![0f32; K * l * l];
         let cells = &self.cells;
-        out.par_chunks_mut(BAND * l).zip(self.band_cells.par_iter()).enumerate().for_each(|(b, (band, list))| {
+        out.par_chunks_mut(K * BAND * l).zip(self.band_cells.par_iter()).enumerate().for_each(|(b, (band, list))| {
             let row0 = b * BAND;
-            let rows = band.len() / l;
+            let rows = band.len() / (K * l);
             for &n in list {
                 let c = &cells[n as usize];
                 for r in 0..p {
@@ -988,13 +992,17 @@ impl Simulation {
                         for k in 0..len {
                             let i = (r + 1) * w + 1 + c0 + k;
                             let g = gr * l + g0 + k;
-                            band[g - row0 * l] += contrib(c, i, g);
+                            let v = contrib(c, i, g);
+                            let at = K * (g - row0 * l);
+                            for (o, v) in band[at..at + K].iter_mut().zip(v) {
+                                *o += v;
+                            }
                         }
                     }
                 }
             }
         });
-        out
+        std::array::from_fn(|k| out.iter().skip(k).step_by(K).copied().collect())
     }
 
     /// Global fields of the current cells after a global pass: (S1, S2, Lap S1, P_int) (the sums

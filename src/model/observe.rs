@@ -10,25 +10,53 @@
 //! ranks them the other way round. Every output names which field it holds.
 
 use super::Simulation;
+use rayon::prelude::*;
+
+/// The pressure fields of one state, from one scatter of the global sums.
+pub struct Pressures {
+    /// P_osm (see the module doc)
+    pub osm: Vec<f32>,
+    /// P_int, the interaction pressure of the global pass
+    pub int: Vec<f32>,
+    /// the trace form -tr(sigma)/2 = P_osm + gamma lambda sum_n |grad phi_n|^2 (the Korteweg
+    /// stress of the interface term adds its gradient square to the trace)
+    pub trace: Vec<f32>,
+}
 
 impl Simulation {
     /// The isotropic pressure field P_osm of the current state.
     pub fn osmotic_pressure(&mut self) -> Vec<f32> {
+        self.pressures().osm
+    }
+
+    /// P_osm, P_int and the trace form of the current state. The global sums are scattered
+    /// once and the per-node terms of P_osm and of the trace form summed in one pass over the
+    /// patches (central differences), each node's terms added in cell order as a pass of its
+    /// own would add them.
+    pub fn pressures(&mut self) -> Pressures {
         let (l, p) = (self.l, self.patch());
         let w = p + 2;
         let ph = self.phys;
         let a0 = ph.a0();
-        let (s1, s2, lap_s1, _) = self.refresh();
-        let (s1, s2, lap_s1) = (s1.to_vec(), s2.to_vec(), lap_s1.to_vec());
+        let (s1, s2, lap_s1, p_int) = self.refresh();
+        // the central differences of S1 once per node of the box (periodic), not once per
+        // node of every patch that covers it
+        let mut ds1 = vec![[0f32; 2]; l * l];
+        ds1.par_chunks_mut(l).enumerate().for_each(|(y, row)| {
+            let (up, dn) = (((y + l - 1) % l) * l, ((y + 1) % l) * l);
+            for (x, d) in row.iter_mut().enumerate() {
+                let (xl, xr) = (if x == 0 { l - 1 } else { x - 1 }, if x + 1 == l { 0 } else { x + 1 });
+                *d = [s1[y * l + xr] - s1[y * l + xl], s1[dn + x] - s1[up + x]];
+            }
+        });
+        let (s2, lap_s1, int) = (s2.to_vec(), lap_s1.to_vec(), p_int.to_vec());
         let (g, la, ka, mu, om) = (ph.gamma, ph.lambda, ph.kappa, ph.mu, ph.omega);
-        self.scatter_with(|c, i, gi| {
+        let [osm, extra] = self.scatter_many(|c, i, gi| {
             let x = c.phi[i] as f64;
             let lap = (c.phi[i - 1] + c.phi[i + 1] + c.phi[i - w] + c.phi[i + w]) as f64 - 4.0 * x;
             let gx = 0.5 * (c.phi[i + 1] - c.phi[i - 1]) as f64;
             let gy = 0.5 * (c.phi[i + w] - c.phi[i - w]) as f64;
-            let (yy, xx) = (gi / l, gi % l);
-            let sx = 0.5 * (s1[yy * l + (xx + 1) % l] - s1[yy * l + (xx + l - 1) % l]) as f64;
-            let sy = 0.5 * (s1[((yy + 1) % l) * l + xx] - s1[((yy + l - 1) % l) * l + xx]) as f64;
+            let (sx, sy) = (0.5 * ds1[gi][0] as f64, 0.5 * ds1[gi][1] as f64);
             let q2 = s2[gi] as f64;
             let area = 1.0 - c.area / a0;
             let mu_n =
@@ -39,24 +67,10 @@ impl Simulation {
                 + (ka / la) * (q2 - x * x) * x * x
                 + (2.0 * mu / a0) * area * x * x
                 - om * la * (gx * (sx - gx) + gy * (sy - gy));
-            (mu_n * x - f_n) as f32
-        })
-    }
-}
-
-impl Simulation {
-    /// The trace form of the pressure, -tr(sigma)/2 = P_osm + gamma lambda sum_n |grad phi_n|^2
-    /// (the Korteweg stress of the interface term adds its gradient square to the trace), given
-    /// the P_osm field of the same state. Central differences, as in [`Self::osmotic_pressure`].
-    pub fn trace_pressure(&mut self, osm: &[f32]) -> Vec<f32> {
-        let w = self.patch() + 2;
-        let gl = self.phys.gamma * self.phys.lambda;
-        let extra = self.scatter_with(|c, i, _| {
-            let gx = 0.5 * (c.phi[i + 1] - c.phi[i - 1]) as f64;
-            let gy = 0.5 * (c.phi[i + w] - c.phi[i - w]) as f64;
-            (gl * (gx * gx + gy * gy)) as f32
+            [(mu_n * x - f_n) as f32, (g * la * (gx * gx + gy * gy)) as f32]
         });
-        osm.iter().zip(&extra).map(|(a, b)| a + b).collect()
+        let trace = osm.iter().zip(&extra).map(|(a, b)| a + b).collect();
+        Pressures { osm, int, trace }
     }
 }
 
@@ -88,35 +102,47 @@ impl Simulation {
 /// Mean of `field` (L x L, row-major) over nodes within `radius` of each centre (`<=`,
 /// node-centred, minimum image); NaN nodes are skipped. Returns (means, skipped NaN count).
 pub fn disk_means(field: &[f32], l: usize, centres: &[(f64, f64)], radius: f64) -> (Vec<f64>, usize) {
-    let mut nan = 0;
+    let ([means], nan) = disk_means_many([field], l, centres, radius);
+    (means, nan)
+}
+
+/// [`disk_means`] of `K` fields over the same disks in one pass, the cells in parallel (each
+/// cell's sums in node order, so the means do not depend on the thread count). The NaN count
+/// is over all `K` fields.
+pub fn disk_means_many<const K: usize>(
+    fields: [&[f32]; K],
+    l: usize,
+    centres: &[(f64, f64)],
+    radius: f64,
+) -> ([Vec<f64>; K], usize) {
     let ri = radius.ceil() as i64 + 1;
     let li = l as i64;
-    let means = centres
-        .iter()
+    let per_cell: Vec<([f64; K], usize)> = centres
+        .par_iter()
         .map(|&(cx, cy)| {
             let (bx, by) = (cx.round() as i64, cy.round() as i64);
-            let (mut s, mut n) = (0.0f64, 0usize);
+            let (mut s, mut n, mut nan) = ([0.0f64; K], [0usize; K], 0);
             for dy in -ri..=ri {
                 for dx in -ri..=ri {
                     let (x, y) = (bx + dx, by + dy);
                     let (ex, ey) = (x as f64 - cx, y as f64 - cy);
                     if ex * ex + ey * ey <= radius * radius {
-                        let v = field[(y.rem_euclid(li) * li + x.rem_euclid(li)) as usize];
-                        if v.is_nan() {
-                            nan += 1;
-                        } else {
-                            s += v as f64;
-                            n += 1;
+                        let g = (y.rem_euclid(li) * li + x.rem_euclid(li)) as usize;
+                        for k in 0..K {
+                            let v = fields[k][g];
+                            if v.is_nan() {
+                                nan += 1;
+                            } else {
+                                s[k] += v as f64;
+                                n[k] += 1;
+                            }
                         }
                     }
                 }
             }
-            if n > 0 {
-                s / n as f64
-            } else {
-                f64::NAN
-            }
+            (std::array::from_fn(|k| if n[k] > 0 { s[k] / n[k] as f64 } else { f64::NAN }), nan)
         })
         .collect();
-    (means, nan)
+    let nan = per_cell.iter().map(|c| c.1).sum();
+    (std::array::from_fn(|k| per_cell.iter().map(|c| c.0[k]).collect()), nan)
 }

@@ -5,7 +5,7 @@
 //! the stages stream them to disk, so a big box holds one frame and one snapshot, not all of
 //! them), or held in the trajectory ([`run`]).
 
-use super::observe::disk_means;
+use super::observe::disk_means_many;
 use super::{init, Physics, Simulation, Unstable};
 use serde::{Deserialize, Serialize};
 
@@ -309,12 +309,11 @@ fn record(sim: &mut Simulation, tr: &mut Trajectory, with_field: bool, sink: &mu
         tr.sxy.push(c.sxy);
     }
     let r = sim.phys.radius;
-    let osm = sim.osmotic_pressure();
-    let int = sim.interaction_pressure();
-    let trace = sim.trace_pressure(&osm);
-    tr.p_osm.extend(disk_means(&osm, sim.l, &centres, r).0);
-    tr.p_int.extend(disk_means(&int, sim.l, &centres, r).0);
-    tr.p_trace.extend(disk_means(&trace, sim.l, &centres, r).0);
+    let super::observe::Pressures { osm, int, trace } = sim.pressures();
+    let ([p_osm, p_int, p_trace], _) = disk_means_many([&osm, &int, &trace], sim.l, &centres, r);
+    tr.p_osm.extend(p_osm);
+    tr.p_int.extend(p_int);
+    tr.p_trace.extend(p_trace);
     if let Some(sink) = sink.as_mut() {
         sink.frame(tr.series());
     }

@@ -354,28 +354,38 @@ impl<'a> Engine<'a> {
         });
         let cv = Condvar::new();
         let jobs = opts.jobs.max(1);
+        // stages side by side each get their own share of the threads (two simulations with one
+        // thread each finish more runs an hour than two that contend for one pool); a stage
+        // that starts with nothing else running or ready takes them all. Results do not depend
+        // on the thread count.
+        let share = (rayon::current_num_threads() / jobs).max(1);
         std::thread::scope(|s| {
+            let (sched, cv, held) = (&sched, &cv, &held);
             for _ in 0..jobs {
-                s.spawn(|| loop {
-                    let (ix, inputs) = {
+                let pool = if jobs > 1 { rayon::ThreadPoolBuilder::new().num_threads(share).build().ok() } else { None };
+                s.spawn(move || loop {
+                    let (ix, inputs, alone) = {
                         let mut g = sched.lock().unwrap();
                         loop {
                             if g.error.is_some() || (g.waiting.is_empty()) {
                                 cv.notify_all();
                                 return;
                             }
-                            let ready = g.waiting.iter().position(|&i| {
+                            let is_ready = |i: usize, g: &Sched| {
                                 self.graph.nodes[i].inputs.iter().all(|(_, j)| g.st[*j].manifest.is_some())
-                            });
+                            };
+                            let ready = g.waiting.iter().position(|&i| is_ready(i, &*g));
                             if let Some(p) = ready {
                                 let ix = g.waiting.remove(p);
+                                // nothing else running or ready: this stage may use every thread
+                                let alone = g.running == 0 && !g.waiting.iter().any(|&i| is_ready(i, &*g));
                                 g.running += 1;
                                 let inputs: Vec<(String, Manifest)> = self.graph.nodes[ix]
                                     .inputs
                                     .iter()
                                     .map(|(r, j)| (r.clone(), g.st[*j].manifest.clone().unwrap()))
                                     .collect();
-                                break (ix, inputs);
+                                break (ix, inputs, alone);
                             }
                             if g.running == 0 {
                                 g.error = Some(anyhow!("internal: no runnable stage but work remains"));
@@ -384,7 +394,10 @@ impl<'a> Engine<'a> {
                             g = cv.wait(g).unwrap();
                         }
                     };
-                    let res = self.run_node(ix, &inputs, opts.force, ui);
+                    let res = match &pool {
+                        Some(p) if !alone => p.install(|| self.run_node(ix, &inputs, opts.force, ui)),
+                        _ => self.run_node(ix, &inputs, opts.force, ui),
+                    };
                     let mut g = sched.lock().unwrap();
                     g.running -= 1;
                     match res {

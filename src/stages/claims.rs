@@ -814,7 +814,11 @@ fn evaluate_inner(
                 for r in out {
                     let why: Vec<String> = need.iter().filter_map(|n| r.failed.get(*n).cloned()).collect();
                     let why = if why.is_empty() { r.reasons.join("; ") } else { why.join("; ") };
-                    row.not_shown_stationary.push(format!("{} {}: {why}", s.start, r.role));
+                    // a run shared by two of the statistic's panels is listed once
+                    let line = format!("{} {}: {why}", s.start, r.role);
+                    if !row.not_shown_stationary.contains(&line) {
+                        row.not_shown_stationary.push(line);
+                    }
                 }
             }
             for r in &s.runs {

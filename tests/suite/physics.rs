@@ -517,3 +517,40 @@ fn an_adaptive_support_keeps_zeros_outside_covers_the_cell_and_ignores_the_threa
         }
     }
 }
+
+#[test]
+fn one_pass_pressures_equal_their_fields_computed_apart_at_any_thread_count() {
+    // the recorder takes P_osm, P_int and the trace form from one scatter and their disk means
+    // from one pass over the cells; each must be bitwise what its own pass gives, whatever the
+    // threads (a term dropped or added twice changes the fields by far more than rounding)
+    use episcale::model::observe::{disk_means, disk_means_many};
+    let ph = Physics::paper();
+    let (l, n, margin) = (120, 60, 12);
+    let cells = episcale::model::init::random_cells(&ph, l, n, margin, 4.0, 3);
+    let run = |threads: usize| {
+        let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
+        let mut sim = episcale::model::Simulation::new(ph, l, margin, 0.2, cells.clone());
+        pool.install(|| {
+            (0..10).for_each(|_| sim.step_with(ph.zeta).unwrap());
+            let p = sim.pressures();
+            let int = sim.interaction_pressure();
+            let centres: Vec<(f64, f64)> = sim.cells.iter().map(|c| (c.cx, c.cy)).collect();
+            let ([a, b, c], nan) = disk_means_many([&p.osm, &p.int, &p.trace], l, &centres, ph.radius);
+            (p, int, centres, [a, b, c], nan)
+        })
+    };
+    let (p, int, centres, means, nan) = run(1);
+    assert!(p.int == int, "P_int of the one-pass recorder differs from the global pass's");
+    // the gradient square is non-negative, so the trace form lies above P_osm, strictly on
+    // interfaces
+    assert!(p.trace.iter().zip(&p.osm).all(|(t, o)| t >= o));
+    assert!(p.trace.iter().zip(&p.osm).any(|(t, o)| t > o));
+    for (k, f) in [&p.osm, &p.int, &p.trace].into_iter().enumerate() {
+        let (one, _) = disk_means(f, l, &centres, ph.radius);
+        assert!(one.iter().zip(&means[k]).all(|(a, b)| a.to_bits() == b.to_bits()), "field {k}");
+    }
+    assert_eq!(nan, 0);
+    let (p3, _, _, means3, _) = run(3);
+    assert!(p3.osm == p.osm && p3.int == p.int && p3.trace == p.trace, "the fields depend on the threads");
+    assert!(means3 == means);
+}

@@ -32,7 +32,8 @@ fn same_files(a: &Path, b: &Path) {
 #[ignore = "needs a running Slurm: make test-slurm"]
 fn slurm_build_is_byte_identical_to_local() {
     let d = tempfile::tempdir().unwrap();
-    let (local, cluster) = (d.path().join("local"), d.path().join("slurm"));
+    // the cluster's cache path holds a space and a `;`: the task line quotes every path
+    let (local, cluster) = (d.path().join("local"), d.path().join("slurm cache;true"));
     let o = episcale(&args("fig4b", &local, &[]));
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     let o = episcale(&args("fig4b", &cluster, &["--executor", "slurm"]));
@@ -55,7 +56,8 @@ fn slurm_build_is_byte_identical_to_local() {
 #[ignore = "needs a running Slurm: make test-slurm"]
 fn a_killed_task_is_reported_and_the_rebuild_recovers() {
     let d = tempfile::tempdir().unwrap();
-    let (local, cluster) = (d.path().join("local"), d.path().join("slurm"));
+    // the cluster's cache path holds a space and a `;`: the task line quotes every path
+    let (local, cluster) = (d.path().join("local"), d.path().join("slurm cache;true"));
     // longer simulations (about 5 s each), so a task can be killed while it runs
     let slow = ["--set", "numerics.t_end=1000.0", "--set", "numerics.sample_every=10.0"];
     let child = Command::new(env!("CARGO_BIN_EXE_episcale"))
