@@ -313,9 +313,11 @@ pub fn status(store: &Store, reg: &Registry) -> Result<String> {
     let p = store.root.join("plans").join("last-submission.json");
     let sub: Submission = serde_json::from_slice(
         &std::fs::read(&p).with_context(|| format!("no Slurm submission recorded ({})", p.display()))?,
-    )?;
-    let pf: PlanFile =
-        serde_json::from_slice(&std::fs::read(store.root.join("plans").join(format!("{}.json", sub.plan)))?)?;
+    )
+    .with_context(|| format!("reading {}: not a submission record (truncated or edited?)", p.display()))?;
+    let plan = store.root.join("plans").join(format!("{}.json", sub.plan));
+    let pf: PlanFile = serde_json::from_slice(&std::fs::read(&plan).with_context(|| format!("reading {}", plan.display()))?)
+        .with_context(|| format!("reading {}: not a plan file (truncated or edited?)", plan.display()))?;
     let g = pf.graph(reg)?;
     let engine = Engine { graph: &g, registry: reg, store };
     let ids: Vec<String> = sub.jobs.iter().map(|j| j.job_id.clone()).collect();

@@ -5,7 +5,7 @@
 //! (exit 101), no abort (134) or signal, and no dump (stderr under 2 000 characters).
 //!
 //! File sections:
-//! - `--- NAME` then text lines: a text file;
+//! - `--- NAME` then text lines: a text file (NAME may hold folders);
 //! - `--- npy NAME SHAPE DTYPE` then whitespace-separated values: a .npy whose header says
 //!   SHAPE (comma-separated) and whose body holds the values as given (so a case can lie);
 //! - `--- copy NAME FROM [truncate=N] [garble=AT:LEN]`: a file of the repository, cut to N
@@ -78,6 +78,9 @@ fn load(path: &Path, dir: &Path) -> Case {
                 let mut s = body.join("\n");
                 if !s.is_empty() {
                     s.push('\n');
+                }
+                if let Some(parent) = dir.join(name).parent() {
+                    std::fs::create_dir_all(parent).unwrap();
                 }
                 std::fs::write(dir.join(name), s).unwrap();
             }
