@@ -24,8 +24,8 @@ pub enum TableError {
     NoRows { file: String, header: String },
     #[error("error in {file}: missing column `{column}` (found columns: {found})")]
     MissingColumn { file: String, column: String, found: String },
-    #[error("error in {file} line {line}: column `{column}`: expected a number, found `{found}`")]
-    NotANumber { file: String, line: usize, column: String, found: String },
+    #[error("error in {file} {place}: column `{column}`: expected a number, found `{found}`")]
+    NotANumber { file: String, place: String, column: String, found: String },
     #[error("error in {file} line {line}: expected a number, found `{found}`")]
     GridNotANumber { file: String, line: usize, found: String },
     #[error("error in {file} line {line}: expected {expected} values (as in line 1), found {found}")]
@@ -50,8 +50,10 @@ pub struct Table {
     pub header: Vec<String>,
     index: HashMap<String, usize>,
     pub rows: Vec<Vec<String>>,
-    /// 1-based line number of each row in the file.
+    /// 1-based line number of each row in the file (a Parquet file: its 1-based row number).
     pub lines: Vec<usize>,
+    /// Read from Parquet: rows are named "row N", not "line N".
+    parquet: bool,
 }
 
 impl Table {
@@ -124,7 +126,7 @@ impl Table {
             return Err(TableError::NoRows { file: name.to_string(), header: header.join(",") });
         }
         let index = header.iter().enumerate().map(|(i, h)| (h.clone(), i)).collect();
-        Ok(Table { path: name.to_string(), header, index, rows, lines: nums })
+        Ok(Table { path: name.to_string(), header, index, rows, lines: nums, parquet: false })
     }
 
     fn read_parquet(path: &Path) -> Result<Table> {
@@ -174,16 +176,21 @@ impl Table {
         if n == 0 {
             return Err(TableError::NoRows { file, header: header.join(",") });
         }
-        // as in a CSV, a row of empty cells is skipped (it keeps its line number's place)
+        // as in a CSV, a row of empty cells is skipped (it keeps its row number's place)
         let (rows, lines): (Vec<Vec<String>>, Vec<usize>) = (0..n)
-            .map(|k| (columns.iter().map(|c| c[k].clone()).collect::<Vec<_>>(), k + 2))
+            .map(|k| (columns.iter().map(|c| c[k].clone()).collect::<Vec<_>>(), k + 1))
             .filter(|(cells, _)| !cells.iter().all(|c| c.is_empty()))
             .unzip();
         if rows.is_empty() {
             return Err(TableError::NoRows { file, header: header.join(",") });
         }
         let index = header.iter().enumerate().map(|(i, h)| (h.clone(), i)).collect();
-        Ok(Table { path: file, header, index, rows, lines })
+        Ok(Table { path: file, header, index, rows, lines, parquet: true })
+    }
+
+    /// Where row `i` is in the file, for a message: "line N" (CSV) or "row N" (Parquet).
+    pub fn place(&self, i: usize) -> String {
+        format!("{} {}", if self.parquet { "row" } else { "line" }, self.lines[i])
     }
 
     pub fn has(&self, col: &str) -> bool {
@@ -199,15 +206,15 @@ impl Table {
         })?;
         self.rows
             .iter()
-            .zip(&self.lines)
-            .map(|(r, &ln)| {
+            .enumerate()
+            .map(|(i, r)| {
                 let s = &r[j];
                 if s.is_empty() || s.eq_ignore_ascii_case("nan") {
                     return Ok(f64::NAN);
                 }
                 s.parse::<f64>().map_err(|_| TableError::NotANumber {
                     file: self.path.clone(),
-                    line: ln,
+                    place: self.place(i),
                     column: col.to_string(),
                     found: s.clone(),
                 })
@@ -305,8 +312,8 @@ mod tests {
         assert_eq!(t.f64s("w").unwrap(), vec![12.3, 0.1, 1.0, 2.5]);
         assert_eq!(t.rows[0][t.header.iter().position(|h| h == "id").unwrap()], u64::MAX.to_string());
         match t.f64s("name").unwrap_err() {
-            TableError::NotANumber { line, column, found, .. } => {
-                assert_eq!((line, column.as_str(), found.as_str()), (2, "name", "a"))
+            TableError::NotANumber { place, column, found, .. } => {
+                assert_eq!((place.as_str(), column.as_str(), found.as_str()), ("row 1", "name", "a"))
             }
             e => panic!("unexpected {e:?}"),
         }
@@ -328,7 +335,7 @@ mod tests {
         assert!(matches!(e, TableError::FieldCount { line: 3, expected: 2, found: 3, .. }), "{e:?}");
         assert!(e.to_string().contains("t.csv line 3: expected 2 fields (as in the header), found 3"), "{e}");
         let e = Table::parse("x,y\n1,z\n", "t.csv").unwrap().f64s("y").unwrap_err();
-        assert!(matches!(&e, TableError::NotANumber { line: 2, column, found, .. } if column == "y" && found == "z"));
+        assert!(matches!(&e, TableError::NotANumber { place, column, found, .. } if place == "line 2" && column == "y" && found == "z"));
         assert!(matches!(
             Table::parse("x,y\n1,2\n", "t.csv").unwrap().f64s("q"),
             Err(TableError::MissingColumn { .. })

@@ -34,9 +34,9 @@ fn check_inside(t: &Table, x: &[f64], y: &[f64], lx: f64, ly: f64) -> Result<()>
     for i in 0..x.len() {
         if !(x[i] >= 0.0 && x[i] < lx && y[i] >= 0.0 && y[i] < ly) {
             bail!(
-                "error in {} line {}: point ({}, {}) is outside the box [0, {lx}) x [0, {ly})",
+                "error in {} {}: point ({}, {}) is outside the box [0, {lx}) x [0, {ly})",
                 t.path,
-                t.lines[i],
+                t.place(i),
                 x[i],
                 y[i]
             );

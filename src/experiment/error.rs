@@ -30,8 +30,8 @@ pub enum ReadError {
     // tracked cells (CSV and XML)
     #[error("error in {file}: no complete link rows (EDGE_TIME, EDGE_X/Y_LOCATION, SPEED)")]
     NoLinks { file: String },
-    #[error("error in {file} line {line}: column `Frame`: expected a frame number, found {found}")]
-    NoFrameNumber { file: String, line: usize, found: String },
+    #[error("error in {file} {place}: column `Frame`: expected a frame number, found {found}")]
+    NoFrameNumber { file: String, place: String, found: String },
     #[error("error in {file}: no spot with a finite velocity and position")]
     NoSpots { file: String },
     #[error(

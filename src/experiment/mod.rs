@@ -126,7 +126,7 @@ pub fn read_grid_statistics(path: &Path) -> Result<Vec<GridFrame>, ReadError> {
     for (i, f) in frame.iter().enumerate() {
         if !f.is_finite() {
             let found = "nothing".to_string();
-            return Err(ReadError::NoFrameNumber { file: path.display().to_string(), line: i + 2, found });
+            return Err(ReadError::NoFrameNumber { file: path.display().to_string(), place: t.place(i), found });
         }
         by.entry(f.round() as i64).or_default().push(i);
     }
@@ -223,7 +223,7 @@ pub fn read_spots(path: &Path, um_per_px: f64, s_per_frame: f64) -> Result<Vec<C
         if !(fr[i].is_finite() && fr[i].fract() == 0.0) {
             let found =
                 if t.rows[i].iter().all(|c| c.is_empty()) { "nothing".to_string() } else { format!("{}", fr[i]) };
-            return Err(ReadError::NoFrameNumber { file: path.display().to_string(), line: t.lines[i], found });
+            return Err(ReadError::NoFrameNumber { file: path.display().to_string(), place: t.place(i), found });
         }
         if !(vx[i].is_finite() && vy[i].is_finite() && x[i].is_finite() && y[i].is_finite()) {
             continue;
