@@ -24,11 +24,6 @@ pub struct Pressures {
 }
 
 impl Simulation {
-    /// The isotropic pressure field P_osm of the current state.
-    pub fn osmotic_pressure(&mut self) -> Vec<f32> {
-        self.pressures().osm
-    }
-
     /// P_osm, P_int and the trace form of the current state. The global sums are scattered
     /// once and the per-node terms of P_osm and of the trace form summed in one pass over the
     /// patches (central differences), each node's terms added in cell order as a pass of its
