@@ -273,7 +273,10 @@ fn recording() {
     let (l, margin) = (400usize, 14);
     let n = (1.4 * (l * l) as f64 / ph.a0()).round() as usize;
     println!("recording at L = {l} (N = {n}), margin {margin}: median (min-max) of 7, alternating");
-    println!("{:>7} {:>12} {:>14} {:>16} {:>22}", "threads", "step ms", "frame ms", "frame / step", "share at 1 frame/25 steps");
+    println!(
+        "{:>7} {:>12} {:>14} {:>16} {:>22}",
+        "threads", "step ms", "frame ms", "frame / step", "share at 1 frame/25 steps"
+    );
     for threads in [1usize, 2] {
         let pool = common::pool(threads);
         let mut sim = Simulation::new(ph, l, margin, 0.2, random_cells(&ph, l, n, margin, 4.0, 1));

@@ -475,7 +475,9 @@ impl Statistic {
             | Statistic::RAll { panel }
             | Statistic::Crossover { panel }
             | Statistic::CrossoverBand { panel, .. } => vec![(panel, WIN)],
-            Statistic::Segregation { panel, .. } | Statistic::GCrossMax { panel, .. } | Statistic::Depletion { panel, .. } => {
+            Statistic::Segregation { panel, .. }
+            | Statistic::GCrossMax { panel, .. }
+            | Statistic::Depletion { panel, .. } => {
                 vec![(panel, GR)]
             }
             Statistic::SqPeakContrast { panel }
@@ -1208,7 +1210,9 @@ fn validate_names(v: &V, c: &Config) -> Result<()> {
                 format!("`{u}`"),
             )?;
             match u.as_str() {
-                "poisson" => v.check(x.is_finite() && *x > -1.0 && *x <= 0.5, &key, "a Poisson ratio in (-1, 0.5]", x)?,
+                "poisson" => {
+                    v.check(x.is_finite() && *x > -1.0 && *x <= 0.5, &key, "a Poisson ratio in (-1, 0.5]", x)?
+                }
                 "frames" => v.check(
                     x.is_finite() && *x >= 1.0 && x.fract() == 0.0 && *x <= 1e6,
                     &key,

@@ -335,7 +335,9 @@ mod tests {
         assert!(matches!(e, TableError::FieldCount { line: 3, expected: 2, found: 3, .. }), "{e:?}");
         assert!(e.to_string().contains("t.csv line 3: expected 2 fields (as in the header), found 3"), "{e}");
         let e = Table::parse("x,y\n1,z\n", "t.csv").unwrap().f64s("y").unwrap_err();
-        assert!(matches!(&e, TableError::NotANumber { place, column, found, .. } if place == "line 2" && column == "y" && found == "z"));
+        assert!(
+            matches!(&e, TableError::NotANumber { place, column, found, .. } if place == "line 2" && column == "y" && found == "z")
+        );
         assert!(matches!(
             Table::parse("x,y\n1,2\n", "t.csv").unwrap().f64s("q"),
             Err(TableError::MissingColumn { .. })

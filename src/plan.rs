@@ -3,8 +3,8 @@
 //! Per simulation panel: one `simulate` node per seed (shared between panels with the same
 //! run), the per-seed analyses the panel needs, a `panel` node that combines the replicates
 //! and a `render` node. Targets: every panel (`fig4b`), every figure (`fig4` = its panels),
-//! `all`. Panels that cannot be built here (experimental panels: issue 6) are listed with the
-//! reason instead of failing the whole build. Experimental panels: one `exp_panel` node
+//! `all`. Panels that cannot be built here (an experimental panel that names no dataset, or
+//! whose files cannot be read) are listed with the reason instead of failing the whole build. Experimental panels: one `exp_panel` node
 //! (keyed by its files' sha256, not their location) and a `render` node.
 
 use crate::config::{is_panel_of, Loaded, PanelKind, StudyParam};

@@ -239,11 +239,8 @@ mod tests {
             (rng >> 11) as f64 / (1u64 << 53) as f64
         };
         let pts: Vec<(f64, f64, f64)> = (0..200).map(|_| (8.0 * u(), 8.0 * u(), u())).collect();
-        let (x, y, sp): (Vec<f64>, Vec<f64>, Vec<f64>) = (
-            pts.iter().map(|p| p.0).collect(),
-            pts.iter().map(|p| p.1).collect(),
-            pts.iter().map(|p| p.2).collect(),
-        );
+        let (x, y, sp): (Vec<f64>, Vec<f64>, Vec<f64>) =
+            (pts.iter().map(|p| p.0).collect(), pts.iter().map(|p| p.1).collect(), pts.iter().map(|p| p.2).collect());
         let f = [Frame { x: &x, y: &y, speed: &sp }];
         let (t, s) = (wincorr(&f, 8.0, 8.0, 2.0), wincorr_sliding(&f, 8.0, 4, 1));
         assert!((t.r - s.r).abs() < 1e-12, "{} vs {}", t.r, s.r);

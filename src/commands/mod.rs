@@ -382,15 +382,15 @@ pub fn verdict_rows(loaded: &Loaded, jobs: usize, quiet: bool) -> Result<Vec<(st
     let mut failed: BTreeMap<String, String> = BTreeMap::new();
     for panel in needed {
         let Some(&r) = plan.panels.get(panel) else { continue };
-        let rep = match engine.build(&[r], &BuildOptions { jobs, force: false, only_roots: false, keep_going: false }, &ui)
-        {
-            Ok(rep) => rep,
-            Err(e) => {
-                ui.line(&format!("panel `{panel}` failed: {e:#}"));
-                failed.insert(panel.to_string(), format!("{e:#}"));
-                continue;
-            }
-        };
+        let rep =
+            match engine.build(&[r], &BuildOptions { jobs, force: false, only_roots: false, keep_going: false }, &ui) {
+                Ok(rep) => rep,
+                Err(e) => {
+                    ui.line(&format!("panel `{panel}` failed: {e:#}"));
+                    failed.insert(panel.to_string(), format!("{e:#}"));
+                    continue;
+                }
+            };
         let summary: Value = {
             let _reading = store.read_lock(&rep.roots[0].key)?;
             stages::read_json(&store.out_dir(&rep.roots[0].key).join(format!("{panel}.json")))?
@@ -551,7 +551,8 @@ fn compare_verdicts(
 ) -> Result<Vec<Value>> {
     use crate::analysis::verdict::{difference_at, Estimate};
     let theirs: Value = stages::read_json(other)?;
-    let list = theirs["verdicts"].as_array().ok_or_else(|| anyhow!("error in {}: no `verdicts` list", other.display()))?;
+    let list =
+        theirs["verdicts"].as_array().ok_or_else(|| anyhow!("error in {}: no `verdicts` list", other.display()))?;
     let mut out = Vec::new();
     let r3 = |x: f64| json!(crate::stages::sig(x, 4));
     for (r, _) in rows {

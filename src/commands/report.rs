@@ -65,13 +65,7 @@ pub fn dag_text(p: &Plan, target: &str, format: &str) -> Result<String> {
         "dot" => {
             out.push_str("digraph episcale {\n  rankdir=LR;\n  node [shape=box, fontname=\"DejaVu Sans\"];\n");
             for &i in &nodes {
-                writeln!(
-                    out,
-                    "  {} [label=\"{}\\n({})\"];",
-                    id(i),
-                    quoted_label(&g.nodes[i].name),
-                    g.nodes[i].stage
-                )?;
+                writeln!(out, "  {} [label=\"{}\\n({})\"];", id(i), quoted_label(&g.nodes[i].name), g.nodes[i].stage)?;
                 for (role, j) in &g.nodes[i].inputs {
                     writeln!(out, "  {} -> {} [label=\"{}\"];", id(*j), id(i), quoted_label(role))?;
                 }

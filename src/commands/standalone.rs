@@ -128,7 +128,10 @@ pub fn rdf(a: &RdfArgs) -> Result<i32> {
     if let Some(s) = &scalar {
         dropped = s.iter().filter(|v| !v.is_finite()).count();
         if dropped == s.len() {
-            bail!("error in {}: column `scalar`: expected finite values to label, found none ({dropped} empty or NaN)", t.path);
+            bail!(
+                "error in {}: column `scalar`: expected finite values to label, found none ({dropped} empty or NaN)",
+                t.path
+            );
         }
         for (f, idx) in &by_frame {
             let v: Vec<f64> = idx.iter().map(|&i| s[i]).filter(|v| v.is_finite()).collect();
@@ -229,7 +232,10 @@ pub fn wincorr(a: &WincorrArgs) -> Result<i32> {
             bail!("error in --d: window side {d} does not divide the box {l} (L / d = {})", l / d);
         }
         if (l / d).powi(2) > MAX_CELLS {
-            bail!("error in --d: expected at most {MAX_CELLS:e} windows per frame, found {:.3e} for d = {d}", (l / d).powi(2));
+            bail!(
+                "error in --d: expected at most {MAX_CELLS:e} windows per frame, found {:.3e} for d = {d}",
+                (l / d).powi(2)
+            );
         }
     }
     // windows in increasing size, each once: the crossover reads r(d) in that order

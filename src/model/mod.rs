@@ -47,7 +47,7 @@
 //! are the same for any thread count, but not those of the banded scatter. It costs six more
 //! global arrays. Where no sums are kept (the first step, or after a banded one) the step scatters
 //! by bands first. Each tile zeroes its share of the next sums just before it adds its cells
-//! ([`first_writes`]), so no separate pass over memory zeroes them. Session 10 measured it at
+//! ([`first_writes`]), so no separate pass over memory zeroes them. It measured
 //! 1.13-1.18x the banded step at L = 2400 (the patches are not read back from memory); since the
 //! AVX kernels and the patches' relayout (below) it is level with the banded step, and at L = 400,
 //! where everything stays in cache, it never gained. Below four tiles a side (L < 4 (P + 3)) a

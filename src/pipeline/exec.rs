@@ -362,7 +362,8 @@ impl<'a> Engine<'a> {
         std::thread::scope(|s| {
             let (sched, cv, held) = (&sched, &cv, &held);
             for _ in 0..jobs {
-                let pool = if jobs > 1 { rayon::ThreadPoolBuilder::new().num_threads(share).build().ok() } else { None };
+                let pool =
+                    if jobs > 1 { rayon::ThreadPoolBuilder::new().num_threads(share).build().ok() } else { None };
                 s.spawn(move || loop {
                     let (ix, inputs, alone) = {
                         let mut g = sched.lock().unwrap();

@@ -316,8 +316,9 @@ pub fn status(store: &Store, reg: &Registry) -> Result<String> {
     )
     .with_context(|| format!("reading {}: not a submission record (truncated or edited?)", p.display()))?;
     let plan = store.root.join("plans").join(format!("{}.json", sub.plan));
-    let pf: PlanFile = serde_json::from_slice(&std::fs::read(&plan).with_context(|| format!("reading {}", plan.display()))?)
-        .with_context(|| format!("reading {}: not a plan file (truncated or edited?)", plan.display()))?;
+    let pf: PlanFile =
+        serde_json::from_slice(&std::fs::read(&plan).with_context(|| format!("reading {}", plan.display()))?)
+            .with_context(|| format!("reading {}: not a plan file (truncated or edited?)", plan.display()))?;
     let g = pf.graph(reg)?;
     let engine = Engine { graph: &g, registry: reg, store };
     let ids: Vec<String> = sub.jobs.iter().map(|j| j.job_id.clone()).collect();

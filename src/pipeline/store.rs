@@ -316,9 +316,8 @@ impl Store {
     /// A fresh work folder under `tmp/` for a stage about to run.
     pub fn work_dir(&self, key: &CacheKey) -> Result<PathBuf> {
         let dir = self.root.join("tmp").join(format!("{}-{}", key.short(), unique_suffix()));
-        fs::create_dir_all(dir.join("out")).with_context(|| {
-            format!("creating the work folder {} (is the cache folder writable?)", dir.display())
-        })?;
+        fs::create_dir_all(dir.join("out"))
+            .with_context(|| format!("creating the work folder {} (is the cache folder writable?)", dir.display()))?;
         Ok(dir)
     }
 

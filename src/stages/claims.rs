@@ -385,7 +385,11 @@ fn entries(stat: &Statistic, get: &dyn Fn(&str) -> Option<PanelView>) -> Result<
                     WINDOW_FACTOR
                 );
             }
-            let notes = if (at - d).abs() > 1e-9 { vec![format!("read at the trusted window {at} D (nearest to {d} D)")] } else { vec![] };
+            let notes = if (at - d).abs() > 1e-9 {
+                vec![format!("read at the trusted window {at} D (nearest to {d} D)")]
+            } else {
+                vec![]
+            };
             Entries { entries: vec![e], notes }
         }
         Statistic::RLargest { panel } => {

@@ -682,7 +682,7 @@ impl Stage for Render {
         "render"
     }
     fn version(&self) -> u32 {
-        // 48: review mends, same bytes (a rerun that checks it); 47: x ranges hold the horizontal error bars; 46: drift figures from typed data (same
+        // 48: internal tidying, same bytes (a rerun that checks it); 47: x ranges hold the horizontal error bars; 46: drift figures from typed data (same
         // bytes); 45: verdicts as marks (the key in the caption); 44: paper labels lower, clear
         // of a top legend; 43: notes in the header under the title (off the data), headroom
         // for a top legend, compared curves dashed, legend text padded, verdicts marked ✓ ? ✗;

@@ -40,7 +40,11 @@ fn build(g: &Graph, store: &Store) -> Vec<String> {
     let reg = registry();
     let e = Engine { graph: g, registry: &reg, store };
     let mut ran = e
-        .build(g.target("all").unwrap(), &BuildOptions { jobs: 2, force: false, only_roots: false, keep_going: false }, &Ui::new(true))
+        .build(
+            g.target("all").unwrap(),
+            &BuildOptions { jobs: 2, force: false, only_roots: false, keep_going: false },
+            &Ui::new(true),
+        )
         .unwrap()
         .ran;
     ran.sort();
@@ -147,8 +151,12 @@ fn child_process_entry() {
     let g = graph(1, 2, false, v["extra"].clone());
     let reg = registry();
     let e = Engine { graph: &g, registry: &reg, store: &store };
-    e.build(g.target("all").unwrap(), &BuildOptions { jobs: 2, force: false, only_roots: false, keep_going: false }, &Ui::new(true))
-        .unwrap();
+    e.build(
+        g.target("all").unwrap(),
+        &BuildOptions { jobs: 2, force: false, only_roots: false, keep_going: false },
+        &Ui::new(true),
+    )
+    .unwrap();
 }
 
 fn spawn_child(store: &Path, extra: serde_json::Value) -> std::process::Child {
@@ -217,7 +225,7 @@ fn built_fig4b() -> (tempfile::TempDir, episcale::cli::ConfigArgs, std::path::Pa
     (dir, cfg, fig, clean)
 }
 
-/// The poisoned-entry scenario of issue 13: the upstream of an entry is missing when a build
+/// A poisoned entry: the upstream of an entry is missing when a build
 /// starts (so the entry has no key at planning and is not verified then), the entry itself is
 /// corrupt with its size unchanged. When the upstream is rebuilt and the entry's key becomes
 /// known, it must be verified before it is consumed: rebuilt, and the result equals a clean
@@ -397,7 +405,11 @@ fn force_gc_check_and_report_beside_a_build_all_succeed() {
             // check exits 1 on an estimator failure of the tiny ci runs: that is a verdict, not
             // a failed process (2 and above are errors)
             let code = o.status.code().unwrap_or(-1);
-            assert!(code == 0 || (what == "check" && code == 1), "trial {trial}, {what}: exit {code}: {}", String::from_utf8_lossy(&o.stderr));
+            assert!(
+                code == 0 || (what == "check" && code == 1),
+                "trial {trial}, {what}: exit {code}: {}",
+                String::from_utf8_lossy(&o.stderr)
+            );
         }
         assert_eq!(std::fs::read(&fig).unwrap(), clean, "trial {trial}: fig4b.json differs from the clean build's");
     }

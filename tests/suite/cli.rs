@@ -41,7 +41,12 @@ fn rdf_and_sq_commands_write_their_columns() {
     let d = tempfile::tempdir().unwrap();
     let mut s = String::from("x,y,scalar\n");
     for i in 0..400 {
-        s.push_str(&format!("{},{},{}\n", (i % 20) as f64 * 5.0 + 1.0, (i / 20) as f64 * 5.0 + 1.0, (i % 7) as f64 + 1e-3 * i as f64));
+        s.push_str(&format!(
+            "{},{},{}\n",
+            (i % 20) as f64 * 5.0 + 1.0,
+            (i / 20) as f64 * 5.0 + 1.0,
+            (i % 7) as f64 + 1e-3 * i as f64
+        ));
     }
     let pts = file(d.path(), "p.csv", &s);
     let out = d.path().join("g.csv").display().to_string();

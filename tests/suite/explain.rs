@@ -59,8 +59,9 @@ fn second_build_of_a_panel_runs_nothing_and_dry_run_says_so() {
     let roots: Vec<usize> = plan.resolve("fig4d").unwrap().into_iter().map(|r| r.1).collect();
     let ex = engine.explain(&roots).unwrap();
     assert!(ex.len() > 5 && ex.iter().all(|(_, f)| matches!(f, Freshness::Fresh(_))), "a stage would run");
-    let report =
-        engine.build(&roots, &BuildOptions { jobs: 2, force: false, only_roots: false, keep_going: false }, &Ui::new(true)).unwrap();
+    let report = engine
+        .build(&roots, &BuildOptions { jobs: 2, force: false, only_roots: false, keep_going: false }, &Ui::new(true))
+        .unwrap();
     assert!(report.ran.is_empty(), "the second build ran {:?}", report.ran);
     assert_eq!(report.reused.len(), ex.len());
 }
