@@ -5,7 +5,7 @@ PRESET ?=
 JOBS ?= 2
 ARGS = $(if $(PRESET),--preset $(PRESET),) --jobs $(JOBS)
 
-.PHONY: bin all fig1 fig2 fig3 fig4 fig5 sweep report dag test test-slow test-slurm bench check list clean-cache release
+.PHONY: bin all fig1 fig2 fig3 fig4 fig5 sweep report dag test test-slow test-slurm bench check decide arrest list clean-cache release
 
 release bin:
 	$(CARGO) build
@@ -27,6 +27,16 @@ report: release
 
 check: release
 	$(BIN) check $(if $(PRESET),--preset $(PRESET),) --jobs $(JOBS)
+
+# The decision campaign of paper.toml's [decide] (Stein's two-stage design): prints its plan,
+# then runs stage 1, fixes and runs stage 2, decides; BUDGET is wall time on this machine.
+BUDGET ?= 4h
+decide: release
+	$(BIN) decide $(ARGS) --budget $(BUDGET)
+
+# Fluid or arrested: MSD, self-overlap and psi_6 of the cached runs of fig4d and fig5a.
+arrest: release
+	$(BIN) arrest $(if $(PRESET),--preset $(PRESET),)
 
 list: release
 	$(BIN) list $(if $(PRESET),--preset $(PRESET),)

@@ -103,6 +103,37 @@ a drift panel (drift_base, ...) or a study (study-dt, study-margin, ...; never p
         #[arg(long, value_name = "VERDICTS_JSON")]
         against: Option<PathBuf>,
     },
+    /// Fluid or arrested: two-time MSD, self-overlap Q (a = 0.3 D), tau_alpha and psi_6 of the
+    /// cached runs behind some panels (build them first); writes arrest.json and the figure
+    /// `arrest` beside the preset's figures
+    Arrest {
+        #[command(flatten)]
+        cfg: ConfigArgs,
+        /// Panels whose runs to read (one per scenario), comma-separated.
+        #[arg(long, value_delimiter = ',', default_value = "fig4d,fig5a")]
+        panels: Vec<String>,
+    },
+    /// The decision campaign of paper.toml's [decide]: Stein's two-stage design. Prints the
+    /// plan (claims, runs, CPU-hours, what stays open within the budget) before anything runs,
+    /// runs stage 1, fixes stage 2 from stage 1's spread (written to decide.json before it
+    /// runs), runs it and decides each claim per start; every run is a cached stage (resumable)
+    Decide {
+        #[command(flatten)]
+        cfg: ConfigArgs,
+        /// Stages run in parallel.
+        #[arg(long, short, default_value_t = 1, value_parser = jobs_count)]
+        jobs: usize,
+        /// Wall-clock time on this machine's cores (4h, 90m, 1800s; a bare number is hours):
+        /// claims are served in decide.claims' order while their predicted cost fits.
+        #[arg(long, default_value = "4h", value_parser = crate::commands::decide::parse_budget)]
+        budget: f64,
+        /// Print the plan and run nothing.
+        #[arg(long)]
+        dry_run: bool,
+        /// Where the simulations run.
+        #[arg(long, value_enum, default_value_t = Executor::Local)]
+        executor: Executor,
+    },
     /// Rewrite the README's generated blocks (`<!-- generated:NAME:PRESET -->` ...
     /// `<!-- /generated -->`: the verdict and calibration tables) from the committed
     /// figures/<preset>/verdicts.json and calibration.json; `--check` only compares, and exits 1

@@ -808,6 +808,34 @@ pub struct SlurmCfg {
     pub resources: BTreeMap<String, SlurmResources>,
 }
 
+/// The decision campaign (`episcale decide`): Stein's two-stage design, declared before its
+/// runs (`analysis::twostage`).
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct DecideCfg {
+    /// Active run time of every campaign run (both stages).
+    pub t_end: f64,
+    /// Runs per start in stage 1.
+    pub pilot_runs: usize,
+    /// First seed of stage 1 and of stage 2 (runs count up from each, up to max_runs x 10);
+    /// the ranges may not meet each other or the seeds of the preset that `decide` starts from.
+    pub seeds: [u64; 2],
+    /// Power at the declared effect.
+    pub power: f64,
+    /// Stationary runs per claim and start beyond which the claim stays open (a cluster's).
+    pub max_runs: usize,
+    /// The claims the campaign decides, in the order the budget serves them; each a sign
+    /// (`positive`, `negative`) or `near` claim of one statistic.
+    pub claims: Vec<String>,
+    /// The effect each sign claim is powered against (the statistic's unit); `near` claims
+    /// power against their tolerance.
+    #[serde(default)]
+    pub effects: BTreeMap<String, f64>,
+    /// Why each effect is what it is.
+    #[serde(default)]
+    pub effect_reasons: BTreeMap<String, String>,
+}
+
 /// The whole validated configuration for one preset.
 #[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
 #[serde(deny_unknown_fields)]
@@ -832,6 +860,8 @@ pub struct Config {
     #[serde(default)]
     pub paper_captions: BTreeMap<String, String>,
     pub slurm: SlurmCfg,
+    #[serde(default)]
+    pub decide: Option<DecideCfg>,
     #[serde(default)]
     pub presets: BTreeMap<String, toml::Table>,
 }
@@ -982,6 +1012,66 @@ fn load_inner(text: &str, path: &Path, preset: Option<&str>, sets: &[String]) ->
     let base_dir = path.parent().map(|p| p.to_path_buf()).unwrap_or_default();
     let base_dir = if base_dir.as_os_str().is_empty() { PathBuf::from(".") } else { base_dir };
     Ok(Loaded { config: cfg, preset: preset_name, path: path.to_path_buf(), base_dir })
+}
+
+fn validate_decide(v: &V, c: &Config, d: &DecideCfg) -> Result<()> {
+    v.pos("decide.t_end", d.t_end)?;
+    v.check(d.pilot_runs >= 2, "decide.pilot_runs", "at least 2 (stage 1 needs a spread)", d.pilot_runs)?;
+    v.check(d.power > 0.5 && d.power < 1.0, "decide.power", "a number in (0.5, 1)", d.power)?;
+    v.check(d.max_runs >= d.pilot_runs, "decide.max_runs", "at least decide.pilot_runs", d.max_runs)?;
+    // the stage ranges are as long as max_runs / 0.1 (stage 2 asks for more runs when stage 1
+    // lost some to the stationarity test); they meet neither each other nor numerics.seeds
+    let span = (d.max_runs * 10) as u64;
+    let [a, b] = d.seeds;
+    let hits = |s: u64, lo: u64| s >= lo && s < lo + span;
+    v.check(
+        !(hits(b, a) || hits(a, b)),
+        "decide.seeds",
+        &format!("two first seeds at least {span} apart (decide.max_runs x 10)"),
+        format!("{:?}", d.seeds),
+    )?;
+    for name in &d.claims {
+        let Some(cl) = c.claims.get(name) else {
+            return v.check(false, "decide.claims", "names of [claims] tables", format!("`{name}`"));
+        };
+        let key = format!("decide.claims ({name})");
+        match cl.rule {
+            ClaimRule::Positive | ClaimRule::Negative => {
+                let e = d.effects.get(name).copied();
+                v.check(
+                    e.is_some_and(|e| e > 0.0 && e.is_finite()),
+                    &format!("decide.effects.{name}"),
+                    "a positive effect for a sign claim",
+                    e.map(|e| e.to_string()).unwrap_or_else(|| "none".into()),
+                )?;
+                v.check(
+                    d.effect_reasons.get(name).is_some_and(|r| !r.trim().is_empty()),
+                    &format!("decide.effect_reasons.{name}"),
+                    "why the effect is what it is",
+                    "none",
+                )?;
+            }
+            ClaimRule::Near => {}
+            _ => v.check(false, &key, "a claim whose rule is positive, negative or near", format!("{:?}", cl.rule))?,
+        }
+        v.check(
+            !matches!(
+                cl.statistic,
+                Statistic::ExpKeyNumber { .. }
+                    | Statistic::Ratio { .. }
+                    | Statistic::RAll { .. }
+                    | Statistic::CrossoverBand { .. }
+                    | Statistic::SqPeakFit { .. }
+            ),
+            &key,
+            "a simulated statistic with one value per run",
+            "a statistic of the experiment, a ratio, a fit over pooled runs or one of several windows",
+        )?;
+    }
+    for k in d.effects.keys() {
+        v.check(d.claims.contains(k), &format!("decide.effects.{k}"), "a claim listed in decide.claims", "another")?;
+    }
+    Ok(())
 }
 
 fn typed(table: toml::Table, origin: &str) -> Result<Config> {
@@ -1631,6 +1721,9 @@ pub fn validate(c: &Config, origin: &str) -> Result<()> {
                 validate_numerics(&v, &format!("sweeps.{name}.numerics (zeta = {z}, packing = {p})"), &n, m)?;
             }
         }
+    }
+    if let Some(d) = &c.decide {
+        validate_decide(&v, c, d)?;
     }
     v.check(c.slurm.throttle >= 1, "slurm.throttle", "at least 1", c.slurm.throttle)?;
     v.check(c.slurm.batch_size >= 1, "slurm.batch_size", "at least 1", c.slurm.batch_size)?;

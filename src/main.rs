@@ -16,6 +16,10 @@ fn main() {
         Cmd::Check { cfg, jobs, markdown, claims, against } => {
             commands::check(cfg, *jobs, *markdown, claims, against.as_deref())
         }
+        Cmd::Arrest { cfg, panels } => commands::arrest::arrest(cfg, panels),
+        Cmd::Decide { cfg, jobs, budget, dry_run, executor } => {
+            commands::decide::decide(cfg, *jobs, *budget, *dry_run, *executor)
+        }
         Cmd::Readme { path, figures, check } => commands::readme::readme(path, figures, *check),
         Cmd::Report { cfg, jobs } => commands::report::report(cfg, *jobs),
         Cmd::Dag { cfg, target, format } => commands::report::dag(cfg, target, format),

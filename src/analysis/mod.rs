@@ -2,6 +2,7 @@
 //! units are whatever the caller passes (the stages pass lattice units and convert lengths to
 //! cell diameters for reporting).
 
+pub mod arrest;
 pub mod equil;
 pub mod global;
 pub mod mechanism;
@@ -9,6 +10,7 @@ pub mod pressure;
 pub mod rdf;
 pub mod sq;
 pub mod stats;
+pub mod twostage;
 pub mod verdict;
 pub mod wincorr;
 

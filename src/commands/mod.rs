@@ -2,6 +2,8 @@
 
 pub mod standalone;
 
+pub mod arrest;
+pub mod decide;
 pub mod readme;
 pub mod report;
 
@@ -364,6 +366,29 @@ pub fn gc(cfg: &ConfigArgs, dry_run: bool, min_age: std::time::Duration) -> Resu
     Ok(0)
 }
 
+/// What the verdicts read of a built panel (its replicates and key numbers), and its box sizes
+/// in words.
+pub fn read_view(
+    store: &Store,
+    key: &crate::pipeline::CacheKey,
+    panel: &str,
+) -> Result<(stages::claims::PanelView, String)> {
+    let summary: Value = {
+        let _reading = store.read_lock(key)?;
+        stages::read_json(&store.out_dir(key).join(format!("{panel}.json")))?
+    };
+    let sets: Vec<stages::panel::ReplicateSet> = match summary.get("replicates") {
+        Some(v) => serde_json::from_value(v.clone()).with_context(|| format!("panel `{panel}`: replicates"))?,
+        None => Vec::new(),
+    };
+    let b = &summary["source"];
+    let boxes = match b["sizes"].as_array() {
+        Some(a) => a.iter().filter_map(|x| x.as_u64()).map(|x| x.to_string()).collect::<Vec<_>>().join(", "),
+        None => b["box"].as_u64().map(|x| x.to_string()).unwrap_or_else(|| "field of view".into()),
+    };
+    Ok((stages::claims::PanelView { sets, key_numbers: summary["key_numbers"].clone() }, boxes))
+}
+
 /// The verdict of every claim of paper.toml on this preset, with the simulation cost behind
 /// each (CPU seconds of the simulate stages its panels read, from the cache manifests:
 /// informative, in no key). Builds what the claims need.
@@ -391,22 +416,9 @@ pub fn verdict_rows(loaded: &Loaded, jobs: usize, quiet: bool) -> Result<Vec<(st
                     continue;
                 }
             };
-        let summary: Value = {
-            let _reading = store.read_lock(&rep.roots[0].key)?;
-            stages::read_json(&store.out_dir(&rep.roots[0].key).join(format!("{panel}.json")))?
-        };
-        let sets: Vec<stages::panel::ReplicateSet> = match summary.get("replicates") {
-            Some(v) => serde_json::from_value(v.clone()).with_context(|| format!("panel `{panel}`: replicates"))?,
-            None => Vec::new(),
-        };
-        let b = &summary["source"];
-        let boxes = match b["sizes"].as_array() {
-            Some(a) => a.iter().filter_map(|x| x.as_u64()).map(|x| x.to_string()).collect::<Vec<_>>().join(", "),
-            None => b["box"].as_u64().map(|x| x.to_string()).unwrap_or_else(|| "field of view".into()),
-        };
+        let (view, boxes) = read_view(&store, &rep.roots[0].key, panel)?;
         box_of.insert(panel.to_string(), boxes);
-        views
-            .insert(panel.to_string(), stages::claims::PanelView { sets, key_numbers: summary["key_numbers"].clone() });
+        views.insert(panel.to_string(), view);
         let mut costs = BTreeMap::new();
         for (i, f) in engine.explain(&[r])? {
             let node = &plan.graph.nodes[i];

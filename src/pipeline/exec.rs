@@ -605,8 +605,10 @@ fn exec_spec(
         return Err(e.context(format!("stage `{}` ({}) failed", spec.node, key.short())));
     }
     let secs = t0.elapsed().as_secs_f64();
+    // the process's CPU time counts every stage running beside this one: bound it by what
+    // this stage's threads could use (its worker's pool, or the global one for a stage alone)
     let cpu = match (cpu0, crate::pipeline::store::process_cpu_seconds()) {
-        (Some(a), Some(b)) => Some(b - a),
+        (Some(a), Some(b)) => Some((b - a).min(secs * rayon::current_num_threads() as f64)),
         _ => None,
     };
     let preimage = spec_preimage(spec, inputs);

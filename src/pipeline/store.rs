@@ -55,9 +55,9 @@ pub struct Manifest {
     pub files: Vec<FileRecord>,
     /// Wall seconds the stage took (informative; not part of any hash).
     pub seconds: f64,
-    /// CPU seconds of the process while the stage ran (user + system, from /proc/self/stat;
-    /// exact when it ran alone, e.g. `--jobs 1`; informative, not hashed; absent on entries
-    /// written before this field existed or where /proc is unavailable).
+    /// CPU seconds of the process while the stage ran (user + system, from /proc/self/stat),
+    /// at most the wall seconds times the threads of the pool it ran on (stages side by side
+    /// share the process's count); informative, not hashed; absent where /proc is unavailable.
     #[serde(default)]
     pub cpu_seconds: Option<f64>,
 }

@@ -592,6 +592,23 @@ fn entries(stat: &Statistic, get: &dyn Fn(&str) -> Option<PanelView>) -> Result<
     })
 }
 
+/// Per start, the per-run values of a statistic with one value per run (None: a run not shown
+/// stationary in what the statistic needs, or without a value), in run order; what the decision
+/// campaign reads.
+pub fn run_values(
+    stat: &Statistic,
+    get: &dyn Fn(&str) -> Option<PanelView>,
+) -> Result<Vec<(String, Vec<Option<f64>>)>> {
+    let e = entries(stat, get)?;
+    let [one] = e.entries.as_slice() else {
+        bail!("the statistic has {} entries, not one value per run", e.entries.len());
+    };
+    if one.strata.iter().any(|s| s.fixed.is_some()) {
+        bail!("the statistic is not formed from per-run values");
+    }
+    Ok(one.strata.iter().map(|s| (s.start.clone(), s.values.clone())).collect())
+}
+
 /// Whether the two starts of a panel reach different states: their runs' stationary mean
 /// speed or mean area differ significantly (95 % Welch interval of the difference excludes 0).
 /// Then the replicates of the two starts are not draws of one stationary state, and no claim

@@ -1,0 +1,504 @@
+//! `episcale decide`: the decision campaign of paper.toml's `[decide]`, a two-stage design
+//! (`analysis::twostage`) run as ordinary cached stages.
+//!
+//! 1. Plan: for each listed claim, the runs of stage 1 (`pilot_runs` fresh seeds per start at
+//!    `decide.t_end`) and a prediction of stage 2 from the preset's cached runs (their spread
+//!    taken as stage 1's), priced from the cached runs' measured CPU time; claims are served in
+//!    their listed order while the budget lasts. The plan prints before anything runs.
+//! 2. Stage 1 runs; its stationary runs fix, per claim and start, the total N (Stein). The
+//!    fixed second stage is written (`decide.json`, `stage_2`) before any of its runs.
+//! 3. Stage 2 runs its fresh seeds; each claim is decided per start on all stationary runs
+//!    with stage 1's spread, and over the starts as an intersection (every start must agree).
+//!
+//! Simulations and panels are the cache's, so a campaign resumes where it stopped; with
+//! `--executor slurm` each stage's simulations go to the cluster. `decide.json` holds runs and
+//! verdicts only (no timings): the same runs give the same bytes.
+
+use super::{figures_dir_of, load, read_view, store_of};
+use crate::analysis::twostage::{self, Pilot, Rule};
+use crate::analysis::verdict::Verdict;
+use crate::cli::{ConfigArgs, Executor};
+use crate::config::{ClaimRule, DecideCfg, Loaded};
+use crate::model::run::RunSpec;
+use crate::pipeline::{slurm, BuildOptions, Engine, Freshness, NodeIx, Store, Ui};
+use crate::plan::{plan, Plan};
+use crate::stages::claims::{self, PanelView};
+use anyhow::{anyhow, bail, Context, Result};
+use serde::Serialize;
+use std::collections::{BTreeMap, BTreeSet};
+
+/// A wall-clock budget: `4h`, `90m`, `1800s` or a number of hours.
+pub fn parse_budget(s: &str) -> Result<f64, String> {
+    let t = s.trim();
+    let (num, unit) = match t.char_indices().find(|(_, c)| c.is_ascii_alphabetic()) {
+        Some((i, _)) => t.split_at(i),
+        None => (t, "h"),
+    };
+    let x: f64 =
+        num.trim().parse().map_err(|_| format!("expected a duration such as 4h, 90m or 1800s, found `{s}`"))?;
+    let hours = match unit.trim() {
+        "h" => x,
+        "m" | "min" => x / 60.0,
+        "s" => x / 3600.0,
+        u => return Err(format!("expected the unit h, m or s, found `{u}` in `{s}`")),
+    };
+    if !(hours > 0.0) || !hours.is_finite() {
+        return Err(format!("expected a positive duration, found `{s}`"));
+    }
+    Ok(hours)
+}
+
+/// The two-stage rule of a claim, and what N powers against.
+fn rule_of(c: &crate::config::Claim, d: &DecideCfg, name: &str) -> Result<(Rule, f64)> {
+    Ok(match c.rule {
+        ClaimRule::Positive => (Rule::Positive, d.effects[name]),
+        ClaimRule::Negative => (Rule::Negative, d.effects[name]),
+        ClaimRule::Near => {
+            let (centre, tolerance) = (
+                c.paper.ok_or_else(|| anyhow!("claim `{name}`: a near claim without `paper`"))?,
+                c.tolerance.ok_or_else(|| anyhow!("claim `{name}`: a near claim without `tolerance`"))?,
+            );
+            (Rule::Near { centre, tolerance }, tolerance)
+        }
+        _ => bail!("claim `{name}`: rule {:?} is not a two-stage rule", c.rule),
+    })
+}
+
+/// The configuration of one stage: the preset with the stage's seeds and run length in every
+/// scenario.
+fn stage_config(cfg: &ConfigArgs, base: &Loaded, first_seed: u64, runs: usize, t_end: f64) -> Result<Loaded> {
+    let seeds: Vec<String> = (0..runs as u64).map(|i| (first_seed + i).to_string()).collect();
+    let seeds = format!("[{}]", seeds.join(", "));
+    let mut sets = cfg.sets.clone();
+    sets.push(format!("numerics.seeds={seeds}"));
+    sets.push(format!("numerics.t_end={t_end}"));
+    for name in base.config.scenarios.keys() {
+        sets.push(format!("scenarios.{name}.numerics.seeds={seeds}"));
+        sets.push(format!("scenarios.{name}.numerics.t_end={t_end}"));
+    }
+    Ok(crate::config::load(&cfg.config, Some(&base.preset), &sets)?)
+}
+
+/// The simulations behind some panels: node index, run spec, and cache key when cached.
+fn simulations(engine: &Engine, roots: &[NodeIx]) -> Result<Vec<(NodeIx, RunSpec, Option<crate::pipeline::CacheKey>)>> {
+    let mut out = Vec::new();
+    for (i, f) in engine.explain(roots)? {
+        let node = &engine.graph.nodes[i];
+        if node.stage != "simulate" {
+            continue;
+        }
+        let spec: RunSpec = serde_json::from_value(node.params.clone())?;
+        let key = match f {
+            Freshness::Fresh(k) => Some(k),
+            Freshness::Dirty(_) => None,
+        };
+        out.push((i, spec, key));
+    }
+    Ok(out)
+}
+
+/// Cell-node updates per CPU-second of the cached simulations behind some panels, sorted.
+fn run_rates(engine: &Engine, store: &Store, roots: &[NodeIx]) -> Result<Vec<f64>> {
+    let mut rates: Vec<f64> = simulations(engine, roots)?
+        .iter()
+        .filter_map(|(_, s, k)| {
+            let cpu = store.manifest(k.as_ref()?).and_then(|m| m.cpu_seconds).filter(|c| *c > 0.0)?;
+            Some(s.cell_node_updates() / cpu)
+        })
+        .collect();
+    rates.sort_by(f64::total_cmp);
+    Ok(rates)
+}
+
+fn cpu_h_at(updates: f64, rate: f64) -> f64 {
+    updates / rate / 3600.0
+}
+
+/// Panel roots of `names` in a plan.
+fn roots_of(p: &Plan, names: &BTreeSet<&str>) -> Result<Vec<NodeIx>> {
+    names
+        .iter()
+        .map(|n| p.panels.get(*n).copied().ok_or_else(|| anyhow!("panel `{n}` is not available on this preset")))
+        .collect()
+}
+
+/// Views of panels, read only when cached (None otherwise).
+fn cached_views(
+    engine: &Engine,
+    store: &Store,
+    p: &Plan,
+    names: &BTreeSet<&str>,
+) -> Result<BTreeMap<String, PanelView>> {
+    let mut out = BTreeMap::new();
+    for n in names {
+        let Some(&r) = p.panels.get(*n) else { continue };
+        let ex = engine.explain(&[r])?;
+        if let Some((_, Freshness::Fresh(k))) = ex.iter().find(|(i, _)| *i == r) {
+            out.insert(n.to_string(), read_view(store, k, n)?.0);
+        }
+    }
+    Ok(out)
+}
+
+/// Build panels (their simulations on Slurm first when asked) and read them.
+fn build_views(
+    engine: &Engine,
+    store: &Store,
+    p: &Plan,
+    names: &BTreeSet<&str>,
+    jobs: usize,
+    executor: Executor,
+    loaded: &Loaded,
+    ui: &Ui,
+) -> Result<BTreeMap<String, PanelView>> {
+    let roots = roots_of(p, names)?;
+    if executor == Executor::Slurm {
+        slurm::build(engine, &roots, &loaded.config.slurm, &slurm::default_exe()?, false, ui)?;
+    }
+    let rep = engine.build(&roots, &BuildOptions { jobs, force: false, only_roots: false, keep_going: true }, ui)?;
+    if let Some((node, e)) = rep.failed.first() {
+        bail!("stage `{node}` failed: {e}");
+    }
+    let v = cached_views(engine, store, p, names)?;
+    if let Some(n) = names.iter().find(|n| !v.contains_key(**n)) {
+        bail!("panel `{n}` did not build");
+    }
+    Ok(v)
+}
+
+#[derive(Debug, Clone, Serialize)]
+struct StartResult {
+    start: String,
+    /// Stage 1: runs, runs shown stationary with a value, and their mean and sd.
+    stage1_runs: usize,
+    pilot: Option<Pilot>,
+    /// Stationary runs in all that Stein's rule asks for (None: no pilot, or beyond max_runs).
+    planned_total: Option<usize>,
+    /// After stage 2: stationary runs used, their mean, the interval and its verdict.
+    used: Option<usize>,
+    mean: Option<f64>,
+    interval: Option<[f64; 2]>,
+    verdict: Option<Verdict>,
+}
+
+#[derive(Debug, Clone, Serialize)]
+struct ClaimResult {
+    claim: String,
+    rule: Rule,
+    effect: f64,
+    unit: String,
+    panels: Vec<String>,
+    per_start: Vec<StartResult>,
+    verdict: Verdict,
+    reason: String,
+    /// Whether the budget served its stage 2 (otherwise its pilot and N only).
+    in_budget: bool,
+}
+
+#[derive(Debug, Serialize)]
+struct Campaign<'a> {
+    preset: String,
+    design: &'static str,
+    decide: &'a DecideCfg,
+    /// Stage 2's runs per scenario (seeds count up from decide.seeds[1]), fixed by stage 1.
+    stage_2: BTreeMap<String, usize>,
+    claims: Vec<ClaimResult>,
+    /// Claims the budget or max_runs leaves open, with the runs they would need.
+    open: Vec<String>,
+}
+
+/// Runs per start that stage 2 asks for: the stationary runs still missing, over stage 1's
+/// fraction of stationary runs (a run the stationarity test rejects counts for nothing).
+fn stage2_requests(p: &Pilot, total: usize, stage1_runs: usize) -> usize {
+    let missing = total.saturating_sub(p.runs);
+    let frac = p.runs as f64 / stage1_runs.max(1) as f64;
+    (missing as f64 / frac).ceil() as usize
+}
+
+pub fn decide(cfg: &ConfigArgs, jobs: usize, budget_h: f64, dry_run: bool, executor: Executor) -> Result<i32> {
+    let loaded = load(cfg)?;
+    let d = loaded
+        .config
+        .decide
+        .clone()
+        .ok_or_else(|| anyhow!("error in {}: no [decide] table (the campaign's design)", loaded.path.display()))?;
+    // seeds are never reused: the preset's runs (which only predict) stay out of the stages
+    let span = (d.max_runs * 10) as u64;
+    let mut used: Vec<u64> = loaded.config.numerics.seeds.clone();
+    used.extend(loaded.config.scenarios.values().filter_map(|s| s.numerics.seeds.clone()).flatten());
+    if let Some(s) = used.iter().find(|s| d.seeds.iter().any(|a| **s >= *a && **s < a + span)) {
+        bail!(
+            "error in {} (preset `{}`): `decide.seeds` must give ranges [{a}, {}) and [{b}, {}) that no seed of numerics.seeds or a scenario uses, found seed {s} inside them",
+            loaded.path.display(),
+            loaded.preset,
+            d.seeds[0] + span,
+            d.seeds[1] + span,
+            a = d.seeds[0],
+            b = d.seeds[1]
+        );
+    }
+    let ui = Ui::new(cfg.quiet);
+    let registry = crate::stages::registry();
+    let store = store_of(&loaded);
+    let level = 0.05;
+    let cores = std::thread::available_parallelism().map(|n| n.get()).unwrap_or(1) as f64;
+
+    // the preset's cached runs: the rate that prices a run, and the spread that predicts stage 2
+    let p0 = plan(&loaded)?;
+    let e0 = Engine { graph: &p0.graph, registry: &registry, store: &store };
+    let all_panels: BTreeSet<&str> = d.claims.iter().flat_map(|c| loaded.config.claims[c].panels()).collect();
+    let roots0 = roots_of(&p0, &all_panels)?;
+    let rates = run_rates(&e0, &store, &roots0)?;
+    let (rate, rate_source) = match rates.get(rates.len() / 2) {
+        Some(r) => (*r, format!("the median of {} cached runs of preset `{}`", rates.len(), loaded.preset)),
+        None => (60e6, "assumed: no cached run of these panels to measure from".to_string()),
+    };
+    let views0 = cached_views(&e0, &store, &p0, &all_panels)?;
+
+    let s1 = stage_config(cfg, &loaded, d.seeds[0], d.pilot_runs, d.t_end)?;
+    let p1 = plan(&s1)?;
+    let e1 = Engine { graph: &p1.graph, registry: &registry, store: &store };
+    let cpu_h = |u: f64| cpu_h_at(u, rate);
+
+    println!(
+        "episcale decide: preset `{}`; Stein's two-stage design, stage 1 = {} runs per start at t = {} (seeds from {}), stage 2 from seed {}; power {} at the declared effect; 95 % intervals",
+        loaded.preset, d.pilot_runs, d.t_end, d.seeds[0], d.seeds[1], d.power
+    );
+    println!(
+        "budget {budget_h:.2} h on {cores} cores = {:.2} CPU-h; a run priced at {:.0} M cell-node updates per CPU-second ({rate_source})",
+        budget_h * cores,
+        rate / 1e6
+    );
+    let mut left = budget_h * cores;
+    let mut counted: BTreeSet<NodeIx> = BTreeSet::new();
+    let mut served: Vec<String> = Vec::new();
+    let mut open: Vec<String> = Vec::new();
+    println!("{:<26} {:<8} {:>9} {:>14} {:>10}  {}", "claim", "start", "stage 1", "stage 2 (pred)", "CPU-h", "basis");
+    for name in &d.claims {
+        let c = &loaded.config.claims[name];
+        let (rule, effect) = rule_of(c, &d, name)?;
+        let names: BTreeSet<&str> = c.panels().into_iter().collect();
+        let sims = simulations(&e1, &roots_of(&p1, &names)?)?;
+        let new: Vec<&(NodeIx, RunSpec, Option<_>)> = sims.iter().filter(|(i, _, _)| !counted.contains(i)).collect();
+        let u1: f64 = new.iter().filter(|(_, _, k)| k.is_none()).map(|(_, s, _)| s.cell_node_updates()).sum();
+        let per_run = sims.first().map(|(_, s, _)| s.cell_node_updates()).unwrap_or(0.0);
+        // stage 2 predicted from the preset's runs, their spread taken as stage 1's
+        let pred: Vec<(String, Option<usize>, String)> =
+            match claims::run_values(&c.statistic, &|p| views0.get(p).cloned()) {
+                Ok(v) => v
+                    .into_iter()
+                    .map(|(start, vals)| {
+                        let n_runs = vals.len();
+                        match Pilot::of(&vals) {
+                            Some(p) => {
+                                let assumed = Pilot { runs: d.pilot_runs, ..p };
+                                let n = twostage::total_runs(&assumed, rule, effect, level, d.power, d.max_runs);
+                                let frac = (p.runs as f64 / n_runs.max(1) as f64).max(0.25);
+                                let more = n.map(|n| ((n.saturating_sub(d.pilot_runs)) as f64 / frac).ceil() as usize);
+                                (start, more, format!("sd {:.4} of {} of {} cached runs", p.sd, p.runs, n_runs))
+                            }
+                            None => (start, None, format!("{} cached runs, under 2 stationary with a value", n_runs)),
+                        }
+                    })
+                    .collect(),
+                Err(e) => vec![("-".into(), None, format!("no cached runs to predict from ({e})"))],
+            };
+        let more_runs = pred.iter().filter_map(|x| x.1).max().unwrap_or(0);
+        let u2 = more_runs as f64 * per_run * sims.len() as f64 / d.pilot_runs as f64;
+        let cost = cpu_h(u1 + u2);
+        for (i, (start, more, basis)) in pred.iter().enumerate() {
+            println!(
+                "{:<26} {:<8} {:>9} {:>14} {:>10}  {}",
+                if i == 0 { name.as_str() } else { "" },
+                start,
+                d.pilot_runs,
+                more.map(|m| m.to_string()).unwrap_or_else(|| "stage 1 says".into()),
+                if i == 0 { format!("{cost:.2}") } else { String::new() },
+                basis
+            );
+        }
+        if cost <= left {
+            left -= cost;
+            counted.extend(new.iter().map(|x| x.0));
+            served.push(name.clone());
+        } else {
+            open.push(format!("{name}: {cost:.2} CPU-h predicted, beyond the {left:.2} CPU-h left of the budget"));
+        }
+    }
+    println!("within the budget: {}", if served.is_empty() { "none".to_string() } else { served.join(", ") });
+    for o in &open {
+        println!("stays open: {o}");
+    }
+    if dry_run || served.is_empty() {
+        return Ok(0);
+    }
+
+    // stage 1
+    let names1: BTreeSet<&str> = served.iter().flat_map(|c| loaded.config.claims[c].panels()).collect();
+    let views1 = build_views(&e1, &store, &p1, &names1, jobs, executor, &s1, &ui)?;
+    let mut results: Vec<ClaimResult> = Vec::new();
+    let mut stage_2: BTreeMap<String, usize> = BTreeMap::new();
+    // every listed claim whose panels stage 1 built gets its pilot and N; stage 2 runs for
+    // those the budget serves, the others say what their stage 2 would cost
+    let rates1 = run_rates(&e1, &store, &roots_of(&p1, &names1)?)?;
+    let rate = rates1.get(rates1.len() / 2).copied().unwrap_or(rate);
+    let per_run: f64 =
+        simulations(&e1, &roots_of(&p1, &names1)?)?.first().map(|x| x.1.cell_node_updates()).unwrap_or(0.0);
+    let with_pilot: Vec<&String> =
+        d.claims.iter().filter(|c| loaded.config.claims[*c].panels().iter().all(|p| names1.contains(p))).collect();
+    for name in with_pilot {
+        let c = &loaded.config.claims[name];
+        let in_budget = served.contains(name);
+        let mut wanted = 0usize;
+        let (rule, effect) = rule_of(c, &d, name)?;
+        let vals = claims::run_values(&c.statistic, &|p| views1.get(p).cloned())
+            .with_context(|| format!("claim `{name}` on stage 1"))?;
+        let mut per_start = Vec::new();
+        for (start, v) in vals {
+            let pilot = Pilot::of(&v);
+            let planned_total = pilot.and_then(|p| twostage::total_runs(&p, rule, effect, level, d.power, d.max_runs));
+            if let (Some(p), Some(n)) = (pilot, planned_total) {
+                wanted = wanted.max(stage2_requests(&p, n, v.len()));
+                if in_budget {
+                    for panel in c.panels() {
+                        let sc = loaded.config.panels[panel].scenario.clone().unwrap_or_else(|| "base".into());
+                        let e = stage_2.entry(sc).or_insert(0);
+                        *e = (*e).max(stage2_requests(&p, n, v.len()));
+                    }
+                }
+            }
+            per_start.push(StartResult {
+                start,
+                stage1_runs: v.len(),
+                pilot,
+                planned_total,
+                used: None,
+                mean: None,
+                interval: None,
+                verdict: None,
+            });
+        }
+        results.push(ClaimResult {
+            claim: name.clone(),
+            rule,
+            effect,
+            unit: c.unit.clone(),
+            panels: c.panels().iter().map(|s| s.to_string()).collect(),
+            per_start,
+            verdict: Verdict::Unresolved,
+            reason: String::new(),
+            in_budget,
+        });
+        if !in_budget {
+            let starts = results.last().map(|r| r.per_start.len()).unwrap_or(1);
+            let line = format!(
+                "{name}: stage 2 asks {wanted} more runs per start ({} runs, {:.2} CPU-h at {:.0} M cell-node updates per CPU-second)",
+                wanted * starts,
+                cpu_h_at(wanted as f64 * starts as f64 * per_run, rate),
+                rate / 1e6
+            );
+            open.retain(|o| !o.starts_with(&format!("{name}:")));
+            open.push(line);
+        }
+    }
+    let out_dir = figures_dir_of(&loaded);
+    let write = |campaign: &Campaign| -> Result<()> {
+        std::fs::create_dir_all(&out_dir)?;
+        crate::stages::write_json(&out_dir.join("decide.json"), &serde_json::to_value(campaign)?)
+    };
+    // the second stage is fixed (and written) before any of its runs
+    let mut campaign = Campaign {
+        preset: loaded.preset.clone(),
+        design: "Stein two-stage: N from stage 1's sd, final interval with stage 1's sd and dof; starts decided each on its own, reproduced when all agree",
+        decide: &d,
+        stage_2: stage_2.clone(),
+        claims: results.clone(),
+        open: open.clone(),
+    };
+    write(&campaign)?;
+    let n2 = stage_2.values().copied().max().unwrap_or(0);
+    println!("stage 2 (fixed by stage 1): {n2} runs per start and scenario ({stage_2:?})");
+    let views2 = if n2 > 0 {
+        let s2 = stage_config(cfg, &loaded, d.seeds[1], n2, d.t_end)?;
+        let p2 = plan(&s2)?;
+        let e2 = Engine { graph: &p2.graph, registry: &registry, store: &store };
+        let names2: BTreeSet<&str> = results
+            .iter()
+            .filter(|r| r.per_start.iter().any(|s| s.planned_total.is_some()))
+            .flat_map(|r| r.panels.iter().map(|s| s.as_str()))
+            .collect();
+        let u: f64 = simulations(&e2, &roots_of(&p2, &names2)?)?
+            .iter()
+            .filter(|x| x.2.is_none())
+            .map(|x| x.1.cell_node_updates())
+            .sum();
+        println!("stage 2 runs {:.2} CPU-h", cpu_h_at(u, rate));
+        build_views(&e2, &store, &p2, &names2, jobs, executor, &s2, &ui)?
+    } else {
+        BTreeMap::new()
+    };
+
+    // decide
+    for r in results.iter_mut().filter(|r| r.in_budget) {
+        let c = &loaded.config.claims[&r.claim];
+        let v2: BTreeMap<String, Vec<Option<f64>>> = if r.panels.iter().all(|p| views2.contains_key(p)) {
+            claims::run_values(&c.statistic, &|p| views2.get(p).cloned())?.into_iter().collect()
+        } else {
+            BTreeMap::new()
+        };
+        let v1: BTreeMap<String, Vec<Option<f64>>> =
+            claims::run_values(&c.statistic, &|p| views1.get(p).cloned())?.into_iter().collect();
+        let mut reasons = Vec::new();
+        for s in &mut r.per_start {
+            let (Some(p), Some(_)) = (s.pilot, s.planned_total) else {
+                reasons.push(match s.pilot {
+                    None => format!("{}: stage 1 gave under 2 stationary runs with a value", s.start),
+                    Some(_) => format!("{}: Stein's N exceeds max_runs = {}", s.start, d.max_runs),
+                });
+                continue;
+            };
+            let all: Vec<f64> = v1[&s.start]
+                .iter()
+                .chain(v2.get(&s.start).into_iter().flatten())
+                .flatten()
+                .copied()
+                .filter(|x| x.is_finite())
+                .collect();
+            let mean = all.iter().sum::<f64>() / all.len() as f64;
+            let (lo, hi) = twostage::interval(&p, mean, all.len(), level);
+            let v = twostage::decide(r.rule, (lo, hi));
+            reasons.push(format!(
+                "{}: {mean:.3} [{lo:.3}, {hi:.3}] over {} runs (N = {}) -> {}",
+                s.start,
+                all.len(),
+                s.planned_total.unwrap_or(0),
+                v.as_str()
+            ));
+            (s.used, s.mean, s.interval, s.verdict) = (Some(all.len()), Some(mean), Some([lo, hi]), Some(v));
+        }
+        let vs: Vec<Verdict> = r.per_start.iter().map(|s| s.verdict.unwrap_or(Verdict::Unresolved)).collect();
+        r.verdict = twostage::combine(&vs);
+        r.reason = reasons.join("; ");
+        println!("{} ({}): {}", r.claim, r.verdict.as_str(), r.reason);
+    }
+    campaign.claims = results;
+    write(&campaign)?;
+    println!("wrote {}", out_dir.join("decide.json").display());
+    Ok(0)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::parse_budget;
+
+    #[test]
+    fn budgets_read_with_units() {
+        assert_eq!(parse_budget("4h"), Ok(4.0));
+        assert_eq!(parse_budget("90m"), Ok(1.5));
+        assert_eq!(parse_budget("1800s"), Ok(0.5));
+        assert_eq!(parse_budget("2"), Ok(2.0));
+        assert!(parse_budget("4d").unwrap_err().contains("unit"));
+        assert!(parse_budget("-1h").is_err());
+        assert!(parse_budget("h").is_err());
+    }
+}
