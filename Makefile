@@ -29,7 +29,7 @@ check: release
 	$(BIN) check $(if $(PRESET),--preset $(PRESET),) --jobs $(JOBS)
 
 # The decision campaign of paper.toml's [decide] (Stein's two-stage design): prints its plan,
-# then runs stage 1, fixes and runs stage 2, decides; BUDGET is wall time on this machine.
+# then runs stage 1, fixes and runs stage 2, decides; BUDGET is wall time on the local cores.
 BUDGET ?= 4h
 decide: release
 	$(BIN) decide $(ARGS) --budget $(BUDGET)

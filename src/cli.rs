@@ -125,7 +125,7 @@ a drift panel (drift_base, ...) or a study (study-dt, study-margin, ...; never p
         jobs: usize,
         /// Wall-clock time on this machine's cores (4h, 90m, 1800s; a bare number is hours):
         /// claims are served in decide.claims' order while their predicted cost fits.
-        #[arg(long, default_value = "4h", value_parser = crate::commands::decide::parse_budget)]
+        #[arg(long, default_value = "4h", value_parser = parse_budget)]
         budget: f64,
         /// Print the plan and run nothing.
         #[arg(long)]
@@ -234,6 +234,27 @@ pub fn poisson_ratio(s: &str) -> Result<f64, String> {
 /// A whole number >= 1.
 /// Stages run side by side: 1 to 256 (each also uses the thread pool; more would only queue).
 pub const MAX_JOBS: usize = 256;
+/// A wall-clock budget: `4h`, `90m`, `1800s` or a number of hours.
+pub fn parse_budget(s: &str) -> Result<f64, String> {
+    let t = s.trim();
+    let (num, unit) = match t.char_indices().find(|(_, c)| c.is_ascii_alphabetic()) {
+        Some((i, _)) => t.split_at(i),
+        None => (t, "h"),
+    };
+    let x: f64 =
+        num.trim().parse().map_err(|_| format!("expected a duration such as 4h, 90m or 1800s, found `{s}`"))?;
+    let hours = match unit.trim() {
+        "h" => x,
+        "m" | "min" => x / 60.0,
+        "s" => x / 3600.0,
+        u => return Err(format!("expected the unit h, m or s, found `{u}` in `{s}`")),
+    };
+    if !(hours > 0.0) || !hours.is_finite() {
+        return Err(format!("expected a positive duration, found `{s}`"));
+    }
+    Ok(hours)
+}
+
 pub fn jobs_count(s: &str) -> Result<usize, String> {
     let n = at_least_one(s)?;
     if n > MAX_JOBS {

@@ -27,27 +27,6 @@ use anyhow::{anyhow, bail, Context, Result};
 use serde::Serialize;
 use std::collections::{BTreeMap, BTreeSet};
 
-/// A wall-clock budget: `4h`, `90m`, `1800s` or a number of hours.
-pub fn parse_budget(s: &str) -> Result<f64, String> {
-    let t = s.trim();
-    let (num, unit) = match t.char_indices().find(|(_, c)| c.is_ascii_alphabetic()) {
-        Some((i, _)) => t.split_at(i),
-        None => (t, "h"),
-    };
-    let x: f64 =
-        num.trim().parse().map_err(|_| format!("expected a duration such as 4h, 90m or 1800s, found `{s}`"))?;
-    let hours = match unit.trim() {
-        "h" => x,
-        "m" | "min" => x / 60.0,
-        "s" => x / 3600.0,
-        u => return Err(format!("expected the unit h, m or s, found `{u}` in `{s}`")),
-    };
-    if !(hours > 0.0) || !hours.is_finite() {
-        return Err(format!("expected a positive duration, found `{s}`"));
-    }
-    Ok(hours)
-}
-
 /// The two-stage rule of a claim, and what N powers against.
 fn rule_of(c: &crate::config::Claim, d: &DecideCfg, name: &str) -> Result<(Rule, f64)> {
     Ok(match c.rule {
@@ -322,13 +301,11 @@ pub fn decide(cfg: &ConfigArgs, jobs: usize, budget_h: f64, dry_run: bool, execu
             counted.extend(new.iter().map(|x| x.0));
             served.push(name.clone());
         } else {
-            open.push(format!("{name}: {cost:.2} CPU-h predicted, beyond the {left:.2} CPU-h left of the budget"));
+            println!("stays open: {name}: {cost:.2} CPU-h predicted, beyond the {left:.2} CPU-h left of the budget");
+            open.push(format!("{name}: beyond the budget before stage 1"));
         }
     }
     println!("within the budget: {}", if served.is_empty() { "none".to_string() } else { served.join(", ") });
-    for o in &open {
-        println!("stays open: {o}");
-    }
     if dry_run || served.is_empty() {
         return Ok(0);
     }
@@ -390,9 +367,23 @@ pub fn decide(cfg: &ConfigArgs, jobs: usize, budget_h: f64, dry_run: bool, execu
             in_budget,
         });
         if !in_budget {
-            let starts = results.last().map(|r| r.per_start.len()).unwrap_or(1);
-            let line = format!(
-                "{name}: stage 2 asks {wanted} more runs per start ({} runs, {:.2} CPU-h at {:.0} M cell-node updates per CPU-second)",
+            let r = results.last().expect("pushed above");
+            let per: Vec<String> = r
+                .per_start
+                .iter()
+                .map(|s| match (s.pilot, s.planned_total) {
+                    (None, _) => format!("{}: under 2 stationary runs in stage 1", s.start),
+                    (Some(_), None) => format!("{}: N beyond max_runs = {}", s.start, d.max_runs),
+                    (Some(p), Some(n)) => {
+                        format!("{}: N = {n} ({} more runs)", s.start, stage2_requests(&p, n, s.stage1_runs))
+                    }
+                })
+                .collect();
+            let starts = r.per_start.len();
+            // the JSON holds runs, the terminal their price too (a timing: never committed)
+            let line = format!("{name}: stage 2 beyond the budget; {}", per.join(", "));
+            println!(
+                "stays open: {line}: {} runs, {:.2} CPU-h at {:.0} M cell-node updates per CPU-second",
                 wanted * starts,
                 cpu_h_at(wanted as f64 * starts as f64 * per_run, rate),
                 rate / 1e6
@@ -489,7 +480,7 @@ pub fn decide(cfg: &ConfigArgs, jobs: usize, budget_h: f64, dry_run: bool, execu
 
 #[cfg(test)]
 mod tests {
-    use super::parse_budget;
+    use crate::cli::parse_budget;
 
     #[test]
     fn budgets_read_with_units() {

@@ -520,3 +520,36 @@ fn the_readme_numbers_are_the_committed_json() {
     assert_eq!(o.status.code(), Some(1), "{}", String::from_utf8_lossy(&o.stderr));
     assert!(String::from_utf8_lossy(&o.stderr).contains("differs from what the JSON gives"));
 }
+
+#[test]
+fn decide_prints_its_plan_and_refuses_a_bad_budget() {
+    let d = tempfile::tempdir().unwrap();
+    let sets: Vec<String> =
+        crate::common::temp_sets(d.path()).into_iter().flat_map(|s| ["--set".to_string(), s]).collect();
+    let mut args: Vec<&str> = vec!["decide", "--preset", "ci", "--dry-run", "--budget", "90m", "--quiet"];
+    args.extend(sets.iter().map(|s| s.as_str()));
+    let (code, out, err) = episcale(&args);
+    assert_eq!(code, 0, "{err}");
+    // nothing cached: every claim's stage 2 waits for stage 1, and the plan says what fits
+    assert!(out.contains("budget 1.50 h") && out.contains("within the budget:"), "{out}");
+    assert!(out.contains("stage 1 says"), "{out}");
+    assert!(!d.path().join("figures").join("ci").join("decide.json").exists(), "a dry run writes nothing");
+    let (code, _, err) = episcale(&["decide", "--preset", "ci", "--budget", "4d"]);
+    assert_eq!(code, 2);
+    assert!(err.contains("expected the unit h, m or s, found `d`"), "{err}");
+}
+
+#[test]
+fn arrest_names_the_panel_to_build_first() {
+    let d = tempfile::tempdir().unwrap();
+    let sets: Vec<String> =
+        crate::common::temp_sets(d.path()).into_iter().flat_map(|s| ["--set".to_string(), s]).collect();
+    let mut args: Vec<&str> = vec!["arrest", "--preset", "ci", "--panels", "fig4d"];
+    args.extend(sets.iter().map(|s| s.as_str()));
+    let (code, _, err) = episcale(&args);
+    assert_eq!(code, 2);
+    assert!(err.contains("is not cached: build `fig4d` on preset `ci` first"), "{err}");
+    let (code, _, err) = episcale(&["arrest", "--preset", "ci", "--panels", "nope"]);
+    assert_eq!(code, 2);
+    assert!(err.contains("`nope` is not a panel of preset `ci`"), "{err}");
+}
