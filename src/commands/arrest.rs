@@ -102,6 +102,10 @@ pub fn arrest(cfg: &ConfigArgs, panels: &[String]) -> Result<i32> {
                 lags.push(lag);
                 lag = ((lag as f64 * 1.5).ceil() as usize).max(lag + 1);
             }
+            // the grid ends at half the run exactly
+            if lags.last().is_some_and(|l| *l < n / 2) {
+                lags.push(n / 2);
+            }
             let (mut msd, mut q) = (Vec::new(), Vec::new());
             for &lg in &lags {
                 // start frames every lag/4 (at least 1) keep the cost linear in the run
