@@ -836,6 +836,14 @@ pub struct DecideCfg {
     pub effect_reasons: BTreeMap<String, String>,
 }
 
+impl DecideCfg {
+    /// How many seeds each stage's range holds: max_runs x 10 (stage 2 asks for more runs when
+    /// stage 1 lost some to the stationarity test).
+    pub fn seed_span(&self) -> u64 {
+        (self.max_runs * 10) as u64
+    }
+}
+
 /// The whole validated configuration for one preset.
 #[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
 #[serde(deny_unknown_fields)]
@@ -1019,9 +1027,8 @@ fn validate_decide(v: &V, c: &Config, d: &DecideCfg) -> Result<()> {
     v.check(d.pilot_runs >= 2, "decide.pilot_runs", "at least 2 (stage 1 needs a spread)", d.pilot_runs)?;
     v.check(d.power > 0.5 && d.power < 1.0, "decide.power", "a number in (0.5, 1)", d.power)?;
     v.check(d.max_runs >= d.pilot_runs, "decide.max_runs", "at least decide.pilot_runs", d.max_runs)?;
-    // the stage ranges are as long as max_runs / 0.1 (stage 2 asks for more runs when stage 1
-    // lost some to the stationarity test); they meet neither each other nor numerics.seeds
-    let span = (d.max_runs * 10) as u64;
+    // the two stage ranges may not meet
+    let span = d.seed_span();
     let [a, b] = d.seeds;
     let hits = |s: u64, lo: u64| s >= lo && s < lo + span;
     v.check(

@@ -43,9 +43,10 @@ pub fn two_time(disp: &[Vec<(f64, f64)>], w: usize, lag: usize, a: f64) -> Optio
     Some((msd / n, inside as f64 / n))
 }
 
-/// MSD(lag) and Q(lag) averaged over every start frame at or after `from`.
-pub fn averaged(disp: &[Vec<(f64, f64)>], from: usize, lag: usize, a: f64) -> Option<(f64, f64)> {
-    let starts: Vec<usize> = (from..disp.len().saturating_sub(lag)).collect();
+/// MSD(lag) and Q(lag) averaged over start frames 0, `stride`, 2 `stride`, ... (every frame
+/// that has a partner `lag` later).
+pub fn averaged(disp: &[Vec<(f64, f64)>], lag: usize, stride: usize, a: f64) -> Option<(f64, f64)> {
+    let starts: Vec<usize> = (0..disp.len().saturating_sub(lag)).step_by(stride.max(1)).collect();
     if starts.is_empty() {
         return None;
     }
@@ -158,6 +159,10 @@ mod tests {
         assert!((msd - 0.64).abs() < 1e-12);
         assert_eq!(q, 0.0);
         assert_eq!(two_time(&d, 0, 1, 0.5).map(|x| x.1), Some(1.0));
+        // every start frame with lag 1 (stride 1): each step moves the pair 0.4 apart
+        let (m, q) = averaged(&d, 1, 1, 0.5).unwrap();
+        assert!((m - 0.04).abs() < 1e-12 && q == 1.0, "{m} {q}");
+        assert!(averaged(&d, 5, 1, 0.5).is_none(), "no frame has a partner 5 later");
         assert_eq!(tau_alpha(&[1, 2, 4], &[1.0, 0.5, 0.2]), Some(4));
         assert_eq!(tau_alpha(&[1, 2], &[1.0, 0.9]), None);
     }

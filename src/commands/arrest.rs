@@ -108,17 +108,10 @@ pub fn arrest(cfg: &ConfigArgs, panels: &[String]) -> Result<i32> {
             }
             let (mut msd, mut q) = (Vec::new(), Vec::new());
             for &lg in &lags {
-                // start frames every lag/4 (at least 1) keep the cost linear in the run
-                let step = (lg / 4).max(1);
-                let mut acc = (0.0, 0.0, 0usize);
-                let mut w = 0;
-                while w + lg < n {
-                    let (m, qq) = arrest::two_time(&disp, w, lg, a).unwrap();
-                    acc = (acc.0 + m, acc.1 + qq, acc.2 + 1);
-                    w += step;
-                }
-                msd.push(acc.0 / acc.2 as f64 / (diameter * diameter));
-                q.push(acc.1 / acc.2 as f64);
+                // start frames every lag/4 keep the cost linear in the run
+                let (m, qq) = arrest::averaged(&disp, lg, lg / 4, a).expect("a lag of at most half the run");
+                msd.push(m / (diameter * diameter));
+                q.push(qq);
             }
             let tau_alpha = arrest::tau_alpha(&lags, &q).map(|l| l as f64 * dt);
             let quarter = (n / 4).max(1);

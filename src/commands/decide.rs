@@ -76,9 +76,9 @@ fn simulations(engine: &Engine, roots: &[NodeIx]) -> Result<Vec<(NodeIx, RunSpec
     Ok(out)
 }
 
-/// Cell-node updates per CPU-second of the cached simulations behind some panels, sorted.
-fn run_rates(engine: &Engine, store: &Store, roots: &[NodeIx]) -> Result<Vec<f64>> {
-    let mut rates: Vec<f64> = simulations(engine, roots)?
+/// Cell-node updates per CPU-second of the cached ones of some simulations, sorted.
+fn run_rates(store: &Store, sims: &[(NodeIx, RunSpec, Option<crate::pipeline::CacheKey>)]) -> Vec<f64> {
+    let mut rates: Vec<f64> = sims
         .iter()
         .filter_map(|(_, s, k)| {
             let cpu = store.manifest(k.as_ref()?).and_then(|m| m.cpu_seconds).filter(|c| *c > 0.0)?;
@@ -86,7 +86,7 @@ fn run_rates(engine: &Engine, store: &Store, roots: &[NodeIx]) -> Result<Vec<f64
         })
         .collect();
     rates.sort_by(f64::total_cmp);
-    Ok(rates)
+    rates
 }
 
 fn cpu_h_at(updates: f64, rate: f64) -> f64 {
@@ -202,7 +202,7 @@ pub fn decide(cfg: &ConfigArgs, jobs: usize, budget_h: f64, dry_run: bool, execu
         .clone()
         .ok_or_else(|| anyhow!("error in {}: no [decide] table (the campaign's design)", loaded.path.display()))?;
     // seeds are never reused: the preset's runs (which only predict) stay out of the stages
-    let span = (d.max_runs * 10) as u64;
+    let span = d.seed_span();
     let mut used: Vec<u64> = loaded.config.numerics.seeds.clone();
     used.extend(loaded.config.scenarios.values().filter_map(|s| s.numerics.seeds.clone()).flatten());
     if let Some(s) = used.iter().find(|s| d.seeds.iter().any(|a| **s >= *a && **s < a + span)) {
@@ -227,7 +227,7 @@ pub fn decide(cfg: &ConfigArgs, jobs: usize, budget_h: f64, dry_run: bool, execu
     let e0 = Engine { graph: &p0.graph, registry: &registry, store: &store };
     let all_panels: BTreeSet<&str> = d.claims.iter().flat_map(|c| loaded.config.claims[c].panels()).collect();
     let roots0 = roots_of(&p0, &all_panels)?;
-    let rates = run_rates(&e0, &store, &roots0)?;
+    let rates = run_rates(&store, &simulations(&e0, &roots0)?);
     let (rate, rate_source) = match rates.get(rates.len() / 2) {
         Some(r) => (*r, format!("the median of {} cached runs of preset `{}`", rates.len(), loaded.preset)),
         None => (60e6, "assumed: no cached run of these panels to measure from".to_string()),
@@ -317,16 +317,17 @@ pub fn decide(cfg: &ConfigArgs, jobs: usize, budget_h: f64, dry_run: bool, execu
     let mut stage_2: BTreeMap<String, usize> = BTreeMap::new();
     // every listed claim whose panels stage 1 built gets its pilot and N; stage 2 runs for
     // those the budget serves, the others say what their stage 2 would cost
-    let rates1 = run_rates(&e1, &store, &roots_of(&p1, &names1)?)?;
+    let rates1 = run_rates(&store, &simulations(&e1, &roots_of(&p1, &names1)?)?);
     let rate = rates1.get(rates1.len() / 2).copied().unwrap_or(rate);
-    let per_run: f64 =
-        simulations(&e1, &roots_of(&p1, &names1)?)?.first().map(|x| x.1.cell_node_updates()).unwrap_or(0.0);
     let with_pilot: Vec<&String> =
         d.claims.iter().filter(|c| loaded.config.claims[*c].panels().iter().all(|p| names1.contains(p))).collect();
     for name in with_pilot {
         let c = &loaded.config.claims[name];
         let in_budget = served.contains(name);
         let mut wanted = 0usize;
+        // the price of one more run of this claim's own scenario
+        let own: BTreeSet<&str> = c.panels().into_iter().collect();
+        let per_run = simulations(&e1, &roots_of(&p1, &own)?)?.first().map(|x| x.1.cell_node_updates()).unwrap_or(0.0);
         let (rule, effect) = rule_of(c, &d, name)?;
         let vals = claims::run_values(&c.statistic, &|p| views1.get(p).cloned())
             .with_context(|| format!("claim `{name}` on stage 1"))?;
