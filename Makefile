@@ -56,7 +56,7 @@ test-slurm:
 	$(CARGO) test --test tests slurm -- --ignored --test-threads 1
 
 bench:
-	$(CARGO) bench
+	bash tools/bench-doc.sh
 
 clean-cache:
 	rm -rf data/cache

@@ -5,7 +5,7 @@
 //! (README, "Speed"). The simulator's tables (`benches/model.rs`) keep their own harness: their
 //! ratios compare configurations alternated round by round, which divan cannot express.
 //!
-//! References measured on this machine kind (what the baselines cannot be: other programs):
+//! References measured on a machine of the CI's kind (what the baselines cannot be: other programs):
 //! freud 3.4 g(r) on 2 threads, 1e5 points 3 s CPU, 1e6 points 78 s CPU; numpy's 2-D FFT of
 //! 4096^2 about 1.4 s CPU; scipy's sparse LU of the 80 x 80 BISM system 1.6 s; Snakemake 9
 //! about 2 s for a no-op run of 1000 jobs.

@@ -10,7 +10,7 @@
 //! `EPISCALE_BENCH=locality` prints only it), then the adaptive support's cell-tau per
 //! second against the whole patch (`EPISCALE_BENCH=support` prints only that). Before all of
 //! them, what recording a frame costs in steps (`EPISCALE_BENCH=recording`).
-//! Reference C++ code on this machine: 15 M/s in cache (L = 100), 6-7.5 M/s at L = 200-400 on
+//! Reference C++ code on a machine of the CI's kind: 15 M/s in cache (L = 100), 6-7.5 M/s at L = 200-400 on
 //! one core, no gain from a second thread.
 
 #[path = "common.rs"]
@@ -135,7 +135,7 @@ fn stencil_rate(sim: &Simulation, steps: usize, reps: usize, pool: &rayon::Threa
 /// 5-point stencil over the same patches, with the per-node rate of L = 2400 against L = 400
 /// of each (the stencil timed after the model's ways, not alternated with them); and simulated
 /// cell-tau per wall second at dt = 0.2 (the dt study's choice) against the reference C++ code at its own settings (dt = 2e-3,
-/// margin 25, 7.5 M node updates/s per core at L = 200 measured on this machine kind: 5.8
+/// margin 25, 7.5 M node updates/s per core at L = 200 measured on a machine of the CI's kind: 5.8
 /// cell-tau/s per core).
 fn locality() {
     let ph = Physics::paper();

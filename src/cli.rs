@@ -123,7 +123,7 @@ a drift panel (drift_base, ...) or a study (study-dt, study-margin, ...; never p
         /// Stages run in parallel.
         #[arg(long, short, default_value_t = 1, value_parser = jobs_count)]
         jobs: usize,
-        /// Wall-clock time on this machine's cores (4h, 90m, 1800s; a bare number is hours):
+        /// Wall-clock time on the local machine's cores (4h, 90m, 1800s; a bare number is hours):
         /// claims are served in decide.claims' order while their predicted cost fits.
         #[arg(long, default_value = "4h", value_parser = parse_budget)]
         budget: f64,
@@ -134,17 +134,33 @@ a drift panel (drift_base, ...) or a study (study-dt, study-margin, ...; never p
         #[arg(long, value_enum, default_value_t = Executor::Local)]
         executor: Executor,
     },
+    /// The lifetime of the box-scale density modes against the box (paper.toml's
+    /// [relaxation]): prints the runs and their price, runs what is missing as cached stages,
+    /// fits each run's decay and the exponent of tau ~ L^z; writes relaxation.json and figures
+    Relaxation {
+        #[command(flatten)]
+        cfg: ConfigArgs,
+        /// Stages run in parallel.
+        #[arg(long, short, default_value_t = 1, value_parser = jobs_count)]
+        jobs: usize,
+        /// Print the runs and their price; run nothing.
+        #[arg(long)]
+        dry_run: bool,
+    },
     /// Rewrite the README's generated blocks (`<!-- generated:NAME:PRESET -->` ...
     /// `<!-- /generated -->`: the verdict and calibration tables) from the committed
     /// figures/<preset>/verdicts.json and calibration.json; `--check` only compares, and exits 1
     /// when the README and the JSON disagree.
     Readme {
-        /// The README to rewrite.
-        #[arg(long, default_value = "README.md")]
-        path: PathBuf,
+        /// The Markdown files to rewrite.
+        #[arg(long, num_args = 1.., default_values = ["README.md", "docs/METHODS.md", "docs/DATA.md"])]
+        path: Vec<PathBuf>,
         /// The folder of the presets' figures.
         #[arg(long, default_value = "figures")]
         figures: PathBuf,
+        /// The parameter file (the `presets` block).
+        #[arg(long, default_value = "paper.toml")]
+        config: PathBuf,
         /// Compare only; change nothing.
         #[arg(long)]
         check: bool,
@@ -478,7 +494,7 @@ pub struct SimulateArgs {
     /// Active run time after t = 0 (tau).
     #[arg(long, value_parser = non_negative)]
     pub t_end: Option<f64>,
-    /// Start even when the memory estimate exceeds the memory this machine has available.
+    /// Start even when the memory estimate exceeds the memory the machine has available.
     #[arg(long)]
     pub ignore_memory: bool,
     /// Worker threads (results are identical for any count).
@@ -510,7 +526,7 @@ pub struct BuildArgs {
     /// Stages run in parallel (each stage also uses the rayon pool).
     #[arg(long, short, default_value_t = 1, value_parser = jobs_count)]
     pub jobs: usize,
-    /// Where stages run: `local` (this machine) or `slurm` (job arrays; the cache folder
+    /// Where stages run: `local` (the machine it runs on) or `slurm` (job arrays; the cache folder
     /// must be on a file system the compute nodes share).
     #[arg(long, default_value = "local")]
     pub executor: Executor,

@@ -844,6 +844,31 @@ impl DecideCfg {
     }
 }
 
+/// The lifetime of the box-scale density modes against the box (`episcale relaxation`):
+/// runs from one start at several boxes, each run's shell powers fitted by an exponential
+/// decay, the exponent of tau ~ L^z tested against `null_exponent`.
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct RelaxationCfg {
+    /// The scenario whose runs are measured.
+    pub scenario: String,
+    /// The start whose excess relaxes (`random`: over-fluctuating at t = 0).
+    pub start: crate::model::init::Placement,
+    /// Box sides L (lattice units), at least two different.
+    pub boxes: Vec<usize>,
+    /// Runs per box (seeds count up from `first_seed`).
+    pub runs: Vec<usize>,
+    pub first_seed: u64,
+    /// Active run time of every run.
+    pub t_end: f64,
+    /// Shells |n|^2 of q = 2 pi n / L measured (1: the box's lowest q); each a sum of two squares.
+    pub shells: Vec<i64>,
+    /// The exponent of the null (diffusive relaxation: 2).
+    pub null_exponent: f64,
+    /// Why the null is what it is.
+    pub null_reason: String,
+}
+
 /// The whole validated configuration for one preset.
 #[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
 #[serde(deny_unknown_fields)]
@@ -870,6 +895,8 @@ pub struct Config {
     pub slurm: SlurmCfg,
     #[serde(default)]
     pub decide: Option<DecideCfg>,
+    #[serde(default)]
+    pub relaxation: Option<RelaxationCfg>,
     #[serde(default)]
     pub presets: BTreeMap<String, toml::Table>,
 }
@@ -1020,6 +1047,39 @@ fn load_inner(text: &str, path: &Path, preset: Option<&str>, sets: &[String]) ->
     let base_dir = path.parent().map(|p| p.to_path_buf()).unwrap_or_default();
     let base_dir = if base_dir.as_os_str().is_empty() { PathBuf::from(".") } else { base_dir };
     Ok(Loaded { config: cfg, preset: preset_name, path: path.to_path_buf(), base_dir })
+}
+
+fn validate_relaxation(v: &V, c: &Config, r: &RelaxationCfg) -> Result<()> {
+    v.check(
+        c.scenarios.contains_key(&r.scenario),
+        "relaxation.scenario",
+        "a [scenarios] name",
+        format!("`{}`", r.scenario),
+    )?;
+    let distinct: std::collections::BTreeSet<usize> = r.boxes.iter().copied().collect();
+    v.check(distinct.len() >= 2, "relaxation.boxes", "at least two different box sides", format!("{:?}", r.boxes))?;
+    v.check(
+        r.boxes.iter().all(|b| *b >= 16),
+        "relaxation.boxes",
+        "box sides of at least 16",
+        format!("{:?}", r.boxes),
+    )?;
+    v.check(
+        r.runs.len() == r.boxes.len() && r.runs.iter().all(|n| *n >= 1),
+        "relaxation.runs",
+        &format!("{} counts of at least 1 (one per box)", r.boxes.len()),
+        format!("{:?}", r.runs),
+    )?;
+    v.pos("relaxation.t_end", r.t_end)?;
+    let two_squares = |k: i64| k >= 1 && (0..=k).any(|a| (0..=k).any(|b| a * a + b * b == k));
+    v.check(
+        !r.shells.is_empty() && r.shells.iter().all(|k| two_squares(*k)),
+        "relaxation.shells",
+        "sums of two squares |n|^2 >= 1 (1, 2, 4, 5, ...)",
+        format!("{:?}", r.shells),
+    )?;
+    v.check(r.null_exponent.is_finite(), "relaxation.null_exponent", "a finite number", r.null_exponent)?;
+    v.check(!r.null_reason.trim().is_empty(), "relaxation.null_reason", "why the null is what it is", "none")
 }
 
 fn validate_decide(v: &V, c: &Config, d: &DecideCfg) -> Result<()> {
@@ -1731,6 +1791,9 @@ pub fn validate(c: &Config, origin: &str) -> Result<()> {
     }
     if let Some(d) = &c.decide {
         validate_decide(&v, c, d)?;
+    }
+    if let Some(r) = &c.relaxation {
+        validate_relaxation(&v, c, r)?;
     }
     v.check(c.slurm.throttle >= 1, "slurm.throttle", "at least 1", c.slurm.throttle)?;
     v.check(c.slurm.batch_size >= 1, "slurm.batch_size", "at least 1", c.slurm.batch_size)?;

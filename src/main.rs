@@ -20,7 +20,8 @@ fn main() {
         Cmd::Decide { cfg, jobs, budget, dry_run, executor } => {
             commands::decide::decide(cfg, *jobs, *budget, *dry_run, *executor)
         }
-        Cmd::Readme { path, figures, check } => commands::readme::readme(path, figures, *check),
+        Cmd::Relaxation { cfg, jobs, dry_run } => commands::relaxation::relaxation(cfg, *jobs, *dry_run),
+        Cmd::Readme { path, figures, config, check } => commands::readme::readme(path, figures, config, *check),
         Cmd::Report { cfg, jobs } => commands::report::report(cfg, *jobs),
         Cmd::Dag { cfg, target, format } => commands::report::dag(cfg, target, format),
         Cmd::ExecStage { key, cache } => commands::exec(key, cache),

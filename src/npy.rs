@@ -179,7 +179,7 @@ pub enum NpyProblem {
     NotPlain(String),
     #[error("unsupported dtype `{0}` (expected a float of 4 or 8 bytes, an integer or a bool)")]
     Dtype(String),
-    #[error("shape {shape:?} has more elements than this machine can address")]
+    #[error("shape {shape:?} has more elements than the machine can address")]
     TooManyElements { shape: Vec<usize> },
     #[error("shape {shape:?} is too large")]
     TooLarge { shape: Vec<usize> },

@@ -8,6 +8,7 @@ pub mod global;
 pub mod mechanism;
 pub mod pressure;
 pub mod rdf;
+pub mod relaxation;
 pub mod sq;
 pub mod stats;
 pub mod twostage;

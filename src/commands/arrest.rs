@@ -163,6 +163,7 @@ pub fn arrest(cfg: &ConfigArgs, panels: &[String]) -> Result<i32> {
                 x: of[0].lag.clone(),
                 y,
                 err: vec![],
+                err_lo: vec![],
                 xerr: vec![],
                 hollow: vec![],
                 dashed: st != "lattice",

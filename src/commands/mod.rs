@@ -5,6 +5,7 @@ pub mod standalone;
 pub mod arrest;
 pub mod decide;
 pub mod readme;
+pub mod relaxation;
 pub mod report;
 
 use crate::cli::{ConfigArgs, Executor, SimulateArgs};
@@ -190,8 +191,8 @@ pub fn simulation_cost(engine: &Engine, store: &Store, roots: &[NodeIx]) -> Resu
     }
     let cores = std::thread::available_parallelism().map(|n| n.get()).unwrap_or(1) as f64;
     let (rate, source) = if rates.is_empty() {
-        // no cached run to measure from: 60 M cell-node updates per CPU-second, this 2-core
-        // machine's quick-build figure (README "Speed")
+        // no cached run to measure from: 60 M cell-node updates per CPU-second, a 2-core
+        // machine's quick-build figure (docs/PERFORMANCE.md)
         (60e6, "assumed (no cached run of this target to measure from)".to_string())
     } else {
         rates.sort_by(f64::total_cmp);

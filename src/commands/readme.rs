@@ -1,9 +1,12 @@
 //! The README's numbers come from the committed JSON, never from a hand: every block between
-//! `<!-- generated:NAME:PRESET -->` and `<!-- /generated -->` is rewritten from
-//! `figures/<preset>/verdicts.json` (NAME `verdicts`: the verdict table; `readings`: each
-//! claim's other definitions and revised statistics) or `figures/<preset>/calibration.json`
-//! (`calibration`). `episcale readme --check` fails when the committed README and the JSON
-//! disagree (a test runs it).
+//! `<!-- generated:NAME:PRESET -->` and `<!-- /generated -->` is rewritten from the preset's
+//! committed outputs in `figures/<preset>/`: `verdicts.json` (NAME `verdicts`: the verdict
+//! table; `readings`: each claim's other definitions and revised statistics),
+//! `calibration.json` (`calibration`), `decide.json` (`decide`: the decision campaign),
+//! `relaxation.json` (`relaxation`: the box-scale modes' lifetime against L), `arrest.json`
+//! (`arrest`: fluid or arrested), or from paper.toml itself (`presets`: what each preset runs;
+//! `datasets`: the data sets and their licences; PRESET is then `all`). The same blocks may sit in any Markdown file (docs/METHODS.md).
+//! `episcale readme --check` fails when a committed file and the JSON disagree (a test runs it).
 
 use crate::calibration::CalibrationRow;
 use crate::stages::claims::VerdictRow;
@@ -72,18 +75,235 @@ fn readings_table(rows: &[(VerdictRow, f64)]) -> String {
     s
 }
 
+fn read_json(figures: &Path, preset: &str, file: &str) -> Result<serde_json::Value> {
+    let path = figures.join(preset).join(file);
+    let text = std::fs::read_to_string(&path).with_context(|| format!("reading {}", path.display()))?;
+    serde_json::from_str(&text).with_context(|| format!("parsing {}", path.display()))
+}
+
+/// A number of a JSON value to 3 decimals, or "-".
+fn num(v: &serde_json::Value, digits: usize) -> String {
+    v.as_f64().map(|x| format!("{x:.digits$}")).unwrap_or_else(|| "-".into())
+}
+
+/// The decision campaign: per claim and start, stage 1, Stein's N, the runs used and the
+/// final interval.
+fn decide_table(v: &serde_json::Value) -> Result<String> {
+    let claims = v["claims"].as_array().context("decide.json: no `claims` list")?;
+    let mut s = String::from(
+        "| claim | start | stage 1: stationary of runs, mean (sd) | N (Stein) | runs used | mean [95 % CI] | verdict |\n| --- | --- | --- | --- | --- | --- | --- |\n",
+    );
+    for c in claims {
+        let name = c["claim"].as_str().unwrap_or("?");
+        for st in c["per_start"].as_array().into_iter().flatten() {
+            let p = &st["pilot"];
+            let stage1 = if p.is_null() {
+                format!("under 2 of {}", st["stage1_runs"])
+            } else {
+                format!("{} of {}, {} ({})", p["runs"], st["stage1_runs"], num(&p["mean"], 3), num(&p["sd"], 3))
+            };
+            let n = st["planned_total"].as_u64().map(|n| n.to_string()).unwrap_or_else(|| {
+                if p.is_null() {
+                    "-".into()
+                } else {
+                    format!("> {}", v["decide"]["max_runs"])
+                }
+            });
+            let ci = match st["interval"].as_array() {
+                Some(i) => format!("{} [{}, {}]", num(&st["mean"], 3), num(&i[0], 3), num(&i[1], 3)),
+                None => "-".into(),
+            };
+            let used = st["used"].as_u64().map(|n| n.to_string()).unwrap_or_else(|| "-".into());
+            let verdict = st["verdict"].as_str().unwrap_or("open");
+            s += &format!(
+                "| {name} | {} | {stage1} | {n} | {used} | {ci} | {verdict} |\n",
+                st["start"].as_str().unwrap_or("?")
+            );
+        }
+    }
+    for o in v["open"].as_array().into_iter().flatten() {
+        s += &format!("\nOpen: {}.\n", o.as_str().unwrap_or("?"));
+    }
+    Ok(s)
+}
+
+/// The box-scale modes' lifetime: per box and shell the geometric-mean tau, then the exponent.
+fn relaxation_table(v: &serde_json::Value) -> Result<String> {
+    let boxes = v["boxes"].as_array().context("relaxation.json: no `boxes` list")?;
+    let shells: Vec<String> = v["declared"]["shells"]
+        .as_array()
+        .into_iter()
+        .flatten()
+        .map(|k| format!("tau at \\|n\\|^2 = {k} [95 % CI] (runs counted)"))
+        .collect();
+    let mut s =
+        format!("| L | L (D) | cells | runs | {} |\n|{}\n", shells.join(" | "), " --- |".repeat(4 + shells.len()));
+    for b in boxes {
+        let cells: Vec<String> = b["shells"]
+            .as_array()
+            .into_iter()
+            .flatten()
+            .map(|sh| match sh["interval"].as_array() {
+                Some(i) => {
+                    // an upper end beyond a thousand times the estimate is no bound at all
+                    let hi = match (i[1].as_f64(), sh["tau"].as_f64()) {
+                        (Some(h), Some(t)) if h > 1e3 * t => "unbounded".to_string(),
+                        _ => num(&i[1], 0),
+                    };
+                    format!("{} [{}, {hi}] ({})", num(&sh["tau"], 0), num(&i[0], 0), sh["counted"])
+                }
+                None => format!("- ({} counted)", sh["counted"]),
+            })
+            .collect();
+        s += &format!(
+            "| {} | {} | {} | {} | {} |\n",
+            b["box_size"],
+            num(&b["box_d"], 1),
+            b["cells"],
+            b["runs"].as_array().map(|r| r.len()).unwrap_or(0),
+            cells.join(" | ")
+        );
+    }
+    s += &format!("\n**{}**", v["verdict"].as_str().unwrap_or("?"));
+    if let Some(q) = v["exponent_in_q"].as_object() {
+        s += &format!(
+            "; over every shell and box, tau ~ q^-z with z = {} [{}, {}] ({} fits in {} groups)",
+            num(&q["exponent"], 2),
+            num(&q["interval"][0], 2),
+            num(&q["interval"][1], 2),
+            q["runs"],
+            q["groups"]
+        );
+    }
+    s += ".\n";
+    Ok(s)
+}
+
+/// Fluid or arrested: per scenario and start, the range over runs of tau_alpha, of the rms
+/// displacement over the run and of the order at the end; then each scenario's reading.
+fn arrest_table(v: &serde_json::Value) -> Result<String> {
+    let sc = v.as_array().context("arrest.json: not a list of scenarios")?;
+    let mut s = String::from(
+        "| scenario | start | runs | tau_alpha (tau) | rms displacement over the run (D) | Q(T/4) from t_w = 0, T/4, T/2 (mean) | local psi_6 at the start, at the end |\n| --- | --- | --- | --- | --- | --- | --- |\n",
+    );
+    let range = |xs: &[f64], d: usize| -> String {
+        let (lo, hi) = xs.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |a, x| (a.0.min(*x), a.1.max(*x)));
+        if xs.is_empty() {
+            "-".into()
+        } else if (hi - lo).abs() < 0.5 * 10f64.powi(-(d as i32)) {
+            format!("{lo:.d$}")
+        } else {
+            format!("{lo:.d$}-{hi:.d$}")
+        }
+    };
+    for x in sc {
+        let runs: Vec<&serde_json::Value> = x["runs"].as_array().into_iter().flatten().collect();
+        let mut starts: Vec<&str> = Vec::new();
+        for r in &runs {
+            let st = r["start"].as_str().unwrap_or("?");
+            if !starts.contains(&st) {
+                starts.push(st);
+            }
+        }
+        for st in starts {
+            let of: Vec<&&serde_json::Value> = runs.iter().filter(|r| r["start"].as_str() == Some(st)).collect();
+            let taus: Vec<f64> = of.iter().filter_map(|r| r["tau_alpha"].as_f64()).collect();
+            let tau = if taus.len() == of.len() {
+                range(&taus, 0)
+            } else {
+                format!("none within half a run in {} of {}", of.len() - taus.len(), of.len())
+            };
+            let rms: Vec<f64> = of.iter().filter_map(|r| r["rms_whole_run"].as_f64()).collect();
+            let q: Vec<String> = (0..3)
+                .map(|k| {
+                    let v: Vec<f64> = of.iter().filter_map(|r| r["aging_q"][k].as_f64()).collect();
+                    if v.is_empty() {
+                        "-".into()
+                    } else {
+                        format!("{:.2}", v.iter().sum::<f64>() / v.len() as f64)
+                    }
+                })
+                .collect();
+            let psi = |k: usize| -> Vec<f64> {
+                of.iter()
+                    .filter_map(|r| {
+                        r["psi6"].as_array().and_then(|p| if k == 0 { p.first() } else { p.last() })?[2].as_f64()
+                    })
+                    .collect()
+            };
+            s += &format!(
+                "| {} | {st} | {} | {tau} | {} | {} | {}, {} |\n",
+                x["scenario"].as_str().unwrap_or("?"),
+                of.len(),
+                range(&rms, 2),
+                q.join(", "),
+                range(&psi(0), 2),
+                range(&psi(1), 2)
+            );
+        }
+    }
+    for x in sc {
+        s += &format!("\n{}: {}.\n", x["scenario"].as_str().unwrap_or("?"), x["reading"].as_str().unwrap_or("?"));
+    }
+    Ok(s)
+}
+
+/// What each preset of paper.toml runs.
+fn presets_table(config: &Path) -> Result<String> {
+    let base = crate::config::load(config, None, &[])?;
+    let mut s = String::from(
+        "| preset | box L | fig. 4C boxes | seeds | starts | relax + t_end (tau) | dt | margin |\n| --- | --- | --- | --- | --- | --- | --- | --- |\n",
+    );
+    for name in base.config.presets.keys() {
+        let c = crate::config::load(config, Some(name), &[])?.config;
+        let n = &c.numerics;
+        let sizes = c.panels.get("fig4c").and_then(|p| p.sizes.clone()).unwrap_or_default();
+        let starts: Vec<&str> = n.starts.iter().map(|p| p.name()).collect();
+        s += &format!(
+            "| `{name}` | {} | {} | {} | {} | {} + {} | {} | {} |\n",
+            n.box_size,
+            sizes.iter().map(|x| x.to_string()).collect::<Vec<_>>().join(", "),
+            n.seeds.len(),
+            starts.join(", "),
+            n.relax,
+            n.t_end,
+            n.dt,
+            n.margin
+        );
+    }
+    Ok(s)
+}
+
+/// The data sets of paper.toml with their licences and files.
+fn datasets_table(config: &Path) -> Result<String> {
+    let c = crate::config::load(config, None, &[])?.config;
+    let mut s = String::from("| data set | what it is | licence | files |\n| --- | --- | --- | --- |\n");
+    for (name, d) in &c.datasets {
+        let files: Vec<String> = d.files.iter().map(|(k, v)| format!("{k}: `{v}`")).collect();
+        s += &format!("| `{name}` | {} | {} | {} |\n", d.description, d.licence, files.join("<br>"));
+    }
+    Ok(s)
+}
+
 /// The text of one generated block.
-fn block(name: &str, preset: &str, figures: &Path) -> Result<String> {
+fn block(name: &str, preset: &str, figures: &Path, config: &Path) -> Result<String> {
     Ok(match name {
         "verdicts" => super::verdict_table(&read_rows(figures, preset)?, true),
         "readings" => readings_table(&read_rows(figures, preset)?),
         "calibration" => super::calibration_table(&read_calibration(figures, preset)?, true),
-        other => bail!("README: unknown generated block `{other}` (verdicts, readings, calibration)"),
+        "decide" => decide_table(&read_json(figures, preset, "decide.json")?)?,
+        "relaxation" => relaxation_table(&read_json(figures, preset, "relaxation.json")?)?,
+        "arrest" => arrest_table(&read_json(figures, preset, "arrest.json")?)?,
+        "presets" => presets_table(config)?,
+        "datasets" => datasets_table(config)?,
+        other => bail!(
+            "unknown generated block `{other}` (verdicts, readings, calibration, decide, relaxation, arrest, presets, datasets)"
+        ),
     })
 }
 
 /// The README with every generated block rewritten.
-pub fn regenerate(text: &str, figures: &Path) -> Result<String> {
+pub fn regenerate(text: &str, figures: &Path, config: &Path) -> Result<String> {
     let mut out = String::new();
     let mut rest = text;
     while let Some(i) = rest.find(OPEN) {
@@ -97,7 +317,7 @@ pub fn regenerate(text: &str, figures: &Path) -> Result<String> {
             .with_context(|| format!("README: block `{tag}` has no {CLOSE}"))?;
         out.push_str(&rest[..head_end]);
         out.push('\n');
-        out.push_str(&block(name, preset, figures)?);
+        out.push_str(&block(name, preset, figures, config)?);
         out.push_str(CLOSE);
         rest = &rest[close + CLOSE.len()..];
     }
@@ -105,9 +325,17 @@ pub fn regenerate(text: &str, figures: &Path) -> Result<String> {
     Ok(out)
 }
 
-pub fn readme(path: &Path, figures: &Path, check: bool) -> Result<i32> {
+pub fn readme(paths: &[std::path::PathBuf], figures: &Path, config: &Path, check: bool) -> Result<i32> {
+    let mut code = 0;
+    for p in paths {
+        code = code.max(one(p, figures, config, check)?);
+    }
+    Ok(code)
+}
+
+fn one(path: &Path, figures: &Path, config: &Path, check: bool) -> Result<i32> {
     let text = std::fs::read_to_string(path).with_context(|| format!("reading {}", path.display()))?;
-    let new = regenerate(&text, figures)?;
+    let new = regenerate(&text, figures, config).with_context(|| format!("in {}", path.display()))?;
     if check {
         if new == text {
             println!("{}: every generated block matches the JSON", path.display());

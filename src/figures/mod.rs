@@ -56,6 +56,9 @@ pub struct Series {
     pub x: Vec<f64>,
     pub y: Vec<f64>,
     pub err: Vec<f64>,
+    /// The bars' lower reach where it differs from the upper (an interval of a log-normal
+    /// quantity); empty: `err` both ways.
+    pub err_lo: Vec<f64>,
     /// Horizontal error bars (empty: none).
     pub xerr: Vec<f64>,
     /// Points drawn hollow (e.g. too few windows): not data to trust.
@@ -240,7 +243,8 @@ where
             // inside the one the trusted points span
             (0..s.y.len()).filter(|&i| !s.is_hollow(i)).flat_map(|i| {
                 let (y, e) = (s.y[i], s.err.get(i).copied().filter(|e| e.is_finite()).unwrap_or(0.0).max(0.0));
-                [y, y - e.min(y.abs() * 10.0 + 10.0), y + e]
+                let el = s.err_lo.get(i).copied().filter(|e| e.is_finite()).unwrap_or(e).max(0.0);
+                [y, y - el.min(y.abs() * 10.0 + 10.0), y + e]
             })
         })
         .chain(p.h_line);
@@ -417,7 +421,8 @@ where
                     }
                     if e.is_finite() && e > 0.0 {
                         // on a log axis a bar reaching zero is cut at the axis floor
-                        let lo = if p.log_y && y - e <= 0.0 { y0 } else { y - e };
+                        let el = s.err_lo.get(i).copied().filter(|e| e.is_finite()).unwrap_or(e);
+                        let lo = if p.log_y && y - el <= 0.0 { y0 } else { y - el };
                         chart
                             .draw_series(std::iter::once(ErrorBar::new_vertical(
                                 x,
@@ -895,6 +900,7 @@ fn plot_of_own(d: &PanelData) -> Plot {
                 x: c.r.clone(),
                 y: y.to_vec(),
                 err: e.to_vec(),
+                err_lo: vec![],
                 xerr: vec![],
                 hollow: vec![],
                 dashed: false,
@@ -965,6 +971,7 @@ fn plot_of_own(d: &PanelData) -> Plot {
                     x: c.d.clone(),
                     y: c.r.clone(),
                     err: c.r_sem.clone(),
+                    err_lo: vec![],
                     xerr: vec![],
                     hollow: c.enough_windows.iter().map(|o| !o).collect(),
                     dashed: false,
@@ -978,6 +985,7 @@ fn plot_of_own(d: &PanelData) -> Plot {
                         x: c.d.clone(),
                         y: r.iter().zip(&c.enough_windows).map(|(v, ok)| if *ok { *v } else { f64::NAN }).collect(),
                         err: vec![],
+                        err_lo: vec![],
                         xerr: vec![],
                         hollow: vec![],
                         dashed: false,
@@ -1003,6 +1011,7 @@ fn plot_of_own(d: &PanelData) -> Plot {
                     x: z.q.clone(),
                     y: z.s.clone(),
                     err: z.s_sem.clone(),
+                    err_lo: vec![],
                     xerr: vec![],
                     hollow: vec![],
                     dashed: false,
@@ -1054,6 +1063,7 @@ fn plot_of_own(d: &PanelData) -> Plot {
                 x: c.density.clone(),
                 y: c.speed.clone(),
                 err: c.speed_sd.clone(),
+                err_lo: vec![],
                 xerr: c.density_sd.clone(),
                 hollow: vec![],
                 dashed: false,
@@ -1176,6 +1186,7 @@ mod tests {
             x: (1..40).map(|i| i as f64).collect(),
             y: (1..40).map(|i| ((i * (k + 1)) as f64).sin()).collect(),
             err: vec![0.1; 39],
+            err_lo: vec![],
             xerr: vec![],
             hollow: (1..40).map(|i| i % 7 == 0).collect(),
             dashed: false,

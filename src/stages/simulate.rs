@@ -69,7 +69,7 @@ pub fn summarize(spec: &RunSpec, tr: &Trajectory) -> RunSummary {
     }
 }
 
-/// Memory this machine has available now (MemAvailable of /proc/meminfo), bytes.
+/// Memory the machine has available now (MemAvailable of /proc/meminfo), bytes.
 pub fn available_memory() -> Option<u64> {
     let s = std::fs::read_to_string("/proc/meminfo").ok()?;
     kib_field(&s, "MemAvailable:")

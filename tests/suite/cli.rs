@@ -553,3 +553,35 @@ fn arrest_names_the_panel_to_build_first() {
     assert_eq!(code, 2);
     assert!(err.contains("`nope` is not a panel of preset `ci`"), "{err}");
 }
+
+#[test]
+fn relaxation_runs_its_design_and_refuses_a_bad_one() {
+    let d = tempfile::tempdir().unwrap();
+    let sets: Vec<String> =
+        crate::common::temp_sets(d.path()).into_iter().flat_map(|s| ["--set".to_string(), s]).collect();
+    let with = |extra: &[&str]| -> Vec<String> {
+        let mut a: Vec<String> = ["relaxation", "--preset", "ci", "--quiet"].iter().map(|s| s.to_string()).collect();
+        a.extend(extra.iter().map(|s| s.to_string()));
+        a.extend(sets.iter().cloned());
+        a
+    };
+    let args = with(&["--dry-run"]);
+    let (code, out, err) = episcale(&args.iter().map(|s| s.as_str()).collect::<Vec<_>>());
+    assert_eq!(code, 0, "{err}");
+    assert!(out.contains("L = 32 (7 cells): 2 runs, 0 cached, 2 to run"), "{out}");
+    assert!(!d.path().join("figures").join("ci").join("relaxation.json").exists(), "a dry run writes nothing");
+    // the tiny runs decide nothing, and say why
+    let args = with(&[]);
+    let (code, out, err) = episcale(&args.iter().map(|s| s.as_str()).collect::<Vec<_>>());
+    assert_eq!(code, 0, "{err}");
+    assert!(out.contains("unresolved: "), "{out}");
+    let json = std::fs::read_to_string(d.path().join("figures").join("ci").join("relaxation.json")).unwrap();
+    let v: serde_json::Value = serde_json::from_str(&json).unwrap();
+    assert_eq!(v["boxes"].as_array().unwrap().len(), 2);
+    assert!(d.path().join("figures").join("ci").join("relaxation_tau.svg").exists());
+    // a shell that is no sum of two squares is refused by name
+    let args = with(&["--set", "relaxation.shells=[1, 3]"]);
+    let (code, _, err) = episcale(&args.iter().map(|s| s.as_str()).collect::<Vec<_>>());
+    assert_eq!(code, 2);
+    assert!(err.contains("relaxation.shells") && err.contains("sums of two squares"), "{err}");
+}

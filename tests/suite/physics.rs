@@ -409,7 +409,7 @@ fn the_simulators_bits_are_pinned() {
     // the kernels were blocked into 8-node lanes and the row sums transposed; margins 14 (the
     // presets' patch, rows of 29 = 3 blocks + 5 nodes) and 18 (37 nodes), with the whole patch
     // and with an adaptive support, were recorded with the 8-node blocks before their tails were
-    // blocked in 4 (December 2026); every later kernel reproduces them.
+    // blocked in 4; every later kernel reproduces them.
     const PINNED: [(usize, f32, &str); 5] = [
         (12, 0.0, "896b8ff9f2698f51912212db7de6b870c29765a6b8ca26b4bd34ae20f8176bba"),
         (14, 0.0, "065cbb512819b1a87ce95ce4d989a2b3a825aa464316132a8b6b9709ea125038"),
