@@ -5,7 +5,7 @@ PRESET ?=
 JOBS ?= 2
 ARGS = $(if $(PRESET),--preset $(PRESET),) --jobs $(JOBS)
 
-.PHONY: bin all fig1 fig2 fig3 fig4 fig5 sweep report dag test test-slow test-slurm bench check decide arrest list clean-cache release
+.PHONY: bin all fig1 fig2 fig3 fig4 fig5 sweep report dag test test-slow test-slurm bench check decide arrest relaxation readme list clean-cache release
 
 release bin:
 	$(CARGO) build
@@ -37,6 +37,18 @@ decide: release
 # Fluid or arrested: MSD, self-overlap and psi_6 of the cached runs of fig4d and fig5a.
 arrest: release
 	$(BIN) arrest $(if $(PRESET),--preset $(PRESET),)
+
+# The lifetime of the box-scale density modes against L (paper.toml's [relaxation]).
+relaxation: release
+	$(BIN) relaxation $(ARGS)
+
+# The README's and docs' generated tables, from the committed JSON.
+readme: release
+	$(BIN) readme
+
+# The stage graph of all targets (text; `episcale dag --format dot` for Graphviz).
+dag: release
+	$(BIN) dag $(if $(PRESET),--preset $(PRESET),)
 
 list: release
 	$(BIN) list $(if $(PRESET),--preset $(PRESET),)

@@ -44,9 +44,8 @@ pub struct Numerics {
     pub support: f64,
     /// Fused scatter: each cell adds its new phi to the next step's global sums as soon as it is
     /// updated, by tiles in a fixed order, instead of a separate banded pass in cell order: the
-    /// same sums up to rounding (study `fused` measures the key numbers). 1.13-1.18x faster at
-    /// L = 2400 when it was made, level with the banded step since the patches are laid out in
-    /// walk order; false, the default and every preset's choice, keeps the bits of every cached
+    /// same sums up to rounding (study `fused` measures the key numbers). level with the banded
+    /// step at L = 2400 now that the patches are laid out in walk order; false, the default and every preset's choice, keeps the bits of every cached
     /// run.
     #[serde(default)]
     pub fused: bool,

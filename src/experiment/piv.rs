@@ -543,7 +543,7 @@ pub fn synthetic_pair(
     (a, b)
 }
 
-/// The known-truth field: a uniform shift of 3.3 px in x plus a vortex of 2 px peak
+/// The known-truth field of the accuracy test: a uniform shift of 3.3 px in x plus a vortex of 2 px peak
 /// azimuthal displacement at radius `rc` around the image centre (Lamb-Oseen-like profile
 /// `u_theta = 2 (r / rc) exp((1 - r^2 / rc^2) / 2)`).
 pub fn shift_plus_vortex(cx: f64, cy: f64, rc: f64) -> impl Fn(f64, f64) -> (f64, f64) {

@@ -260,7 +260,7 @@ mod y8 {
 /// [`F8`] or [`Y8`]) while a whole one fits, then at most
 /// one `F4` block, then `f32` nodes (at most three). `f` is generic over the lane type, so a
 /// row's nodes see one expression either way. (A row of 29 nodes, margin 14, is 3 + 1/2 blocks
-/// and one node; with single nodes after the whole blocks it was 3 blocks and five nodes.)
+/// and one node.)
 macro_rules! blocks {
     ($len:expr, |$at:ident: $t:ident| $body:block) => {{
         let len = $len;

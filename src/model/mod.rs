@@ -47,10 +47,9 @@
 //! are the same for any thread count, but not those of the banded scatter. It costs six more
 //! global arrays. Where no sums are kept (the first step, or after a banded one) the step scatters
 //! by bands first. Each tile zeroes its share of the next sums just before it adds its cells
-//! ([`first_writes`]), so no separate pass over memory zeroes them. It measured
-//! 1.13-1.18x the banded step at L = 2400 (the patches are not read back from memory); since the
-//! AVX kernels and the patches' relayout (below) it is level with the banded step, and at L = 400,
-//! where everything stays in cache, it never gained. Below four tiles a side (L < 4 (P + 3)) a
+//! ([`first_writes`]), so no separate pass over memory zeroes them. With the AVX
+//! kernels and the patches laid out in walk order (below) it is level with the banded step at
+//! L = 2400, and at L = 400, where everything stays in cache, it does not gain. Below four tiles a side (L < 4 (P + 3)) a
 //! phase is one tile, run by one thread.
 //!
 //! Memory order: pass 3 walks the cells by the fused step's tiles (then row, column), so that
@@ -77,8 +76,8 @@
 //! ([`lanes::F8`]) and of one AVX register ([`lanes::Y8`], chosen at run time where the CPU has
 //! it: [`Kernels`]). None of this changes a bit: every node evaluates the same expression in the
 //! same order (no fused multiply-add), which a test pins with the hash of a short run for every
-//! kernel the CPU has. (An AVX2 build of the `[f32; 8]` blocks alone measured 0.93-1.05x, here
-//! and in an earlier dispatch: built for x86-64-v3 they still compile mostly to 4-wide
+//! kernel the CPU has. (An AVX2 build of the `[f32; 8]` blocks alone measured 0.93-1.05x: built for
+//! x86-64-v3 they still compile mostly to 4-wide
 //! instructions, 47 of the measurement's 443 vector registers named being ymm. `Y8` is an
 //! `__m256`.)
 

@@ -556,7 +556,7 @@ pub struct RenderParams {
     pub panel: String,
     pub kind: PanelKind,
     /// The paper's values of the claims on this panel (absent: an unchecked panel, whose key
-    /// is then what it was before paper bands existed).
+    /// then holds no `paper` entry).
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub paper: Vec<crate::summary::PaperBand>,
     /// The panel drawn in grey behind this one (input `compare/summary`).
@@ -776,9 +776,7 @@ impl Stage for CompositeStage {
         "composite"
     }
     // The composite draws its panels with the render stage's code, so its version is its own
-    // (x 1000) plus the render stage's: a change of either reruns it. Up to 29 it was one
-    // number bumped by hand with each render change (18-29: PDF output with its resources in
-    // name order, the verdict key in the caption); own version 1 since.
+    // (x 1000) plus the render stage's: a change of either reruns it.
     fn version(&self) -> u32 {
         1000 + Render.version()
     }

@@ -15,7 +15,7 @@ fn synthetic_shift_plus_vortex_is_recovered() {
     let multi = piv(&a, &b, &PivOptions::default()).unwrap();
     let (es, em) = (rms_error(&single, &truth), rms_error(&multi, &truth));
     // Measured (seed 11): single pass 0.082 px, 64 -> 32 with deformation 0.027 px; the
-    // issue's marks for good PIV are about 0.1 and 0.06 px. The single-pass error is mostly
+    // marks for good PIV are about 0.1 and 0.06 px. The single-pass error is mostly
     // the loss-of-pairs bias at 3.3 px (mean u error -0.046 px), which deformation removes.
     assert!(es < 0.1, "single pass rms {es}");
     assert!(em < 0.06 && em < 0.6 * es, "multi-pass rms {em} (single {es})");
