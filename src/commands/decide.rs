@@ -238,6 +238,8 @@ pub fn decide(cfg: &ConfigArgs, jobs: usize, budget_h: f64, dry_run: bool, execu
     let p1 = plan(&s1)?;
     let e1 = Engine { graph: &p1.graph, registry: &registry, store: &store };
     let cpu_h = |u: f64| cpu_h_at(u, rate);
+    // stage 1's panels where they are cached: the plan then prices stage 2 from them
+    let views1 = cached_views(&e1, &store, &p1, &all_panels)?;
 
     println!(
         "episcale decide: preset `{}`; Stein's two-stage design, stage 1 = {} runs per start at t = {} (seeds from {}), stage 2 from seed {}; power {} at the declared effect; 95 % intervals",
@@ -262,7 +264,35 @@ pub fn decide(cfg: &ConfigArgs, jobs: usize, budget_h: f64, dry_run: bool, execu
         let u1: f64 = new.iter().filter(|(_, _, k)| k.is_none()).map(|(_, s, _)| s.cell_node_updates()).sum();
         let per_run = sims.first().map(|(_, s, _)| s.cell_node_updates()).unwrap_or(0.0);
         // stage 2 predicted from the preset's runs, their spread taken as stage 1's
-        let pred: Vec<(String, Option<usize>, String)> =
+        // stage 2 from stage 1's own runs where they are cached (what `decide` will fix), else
+        // predicted from the preset's runs, their spread taken as stage 1's
+        let stage1_done = names.iter().all(|p| views1.contains_key(*p));
+        let pred: Vec<(String, Option<usize>, String)> = if stage1_done {
+            claims::run_values(&c.statistic, &|p| views1.get(p).cloned())?
+                .into_iter()
+                .map(|(start, vals)| {
+                    let n_runs = vals.len();
+                    match Pilot::of(&vals) {
+                        Some(p) => match twostage::total_runs(&p, rule, effect, level, d.power, d.max_runs) {
+                            Some(n) => (
+                                start,
+                                Some(stage2_requests(&p, n, n_runs)),
+                                format!("stage 1 (cached): sd {:.4} of {} of {} runs, N = {n}", p.sd, p.runs, n_runs),
+                            ),
+                            None => (
+                                start,
+                                None,
+                                format!(
+                                    "stage 1 (cached): sd {:.4} of {} of {} runs, N beyond max_runs = {}",
+                                    p.sd, p.runs, n_runs, d.max_runs
+                                ),
+                            ),
+                        },
+                        None => (start, None, format!("stage 1 (cached): under 2 of {n_runs} runs stationary")),
+                    }
+                })
+                .collect()
+        } else {
             match claims::run_values(&c.statistic, &|p| views0.get(p).cloned()) {
                 Ok(v) => v
                     .into_iter()
@@ -281,7 +311,8 @@ pub fn decide(cfg: &ConfigArgs, jobs: usize, budget_h: f64, dry_run: bool, execu
                     })
                     .collect(),
                 Err(e) => vec![("-".into(), None, format!("no cached runs to predict from ({e})"))],
-            };
+            }
+        };
         let more_runs = pred.iter().filter_map(|x| x.1).max().unwrap_or(0);
         let u2 = more_runs as f64 * per_run * sims.len() as f64 / d.pilot_runs as f64;
         let cost = cpu_h(u1 + u2);
@@ -291,7 +322,7 @@ pub fn decide(cfg: &ConfigArgs, jobs: usize, budget_h: f64, dry_run: bool, execu
                 if i == 0 { name.as_str() } else { "" },
                 start,
                 d.pilot_runs,
-                more.map(|m| m.to_string()).unwrap_or_else(|| "stage 1 says".into()),
+                more.map(|m| m.to_string()).unwrap_or_else(|| if stage1_done { "-" } else { "stage 1 says" }.into()),
                 if i == 0 { format!("{cost:.2}") } else { String::new() },
                 basis
             );
