@@ -385,42 +385,34 @@ fn draw(r: &Report, dir: &std::path::Path, diameter: f64) -> Result<()> {
     };
     line_plot(&plot, dir, "relaxation_decay")?;
 
-    let mut pts = Vec::new();
-    let mut fits = Vec::new();
-    for (si, (k2, law)) in r.exponent_in_l.iter().enumerate() {
-        let color = PALETTE[si % PALETTE.len()];
-        let (mut x, mut y, mut up, mut lo) = (Vec::new(), Vec::new(), Vec::new(), Vec::new());
-        for b in &r.boxes {
-            let s = &b.shells[si];
-            if let (Some(t), Some(i)) = (s.tau, s.interval) {
-                x.push(b.box_size as f64 / diameter);
-                y.push(t);
-                up.push(i[1] - t);
-                lo.push(t - i[0]);
-            }
-        }
-        let fit = match law {
-            Some(p) => format!("z = {:.2} [{:.2}, {:.2}]", p.exponent, p.interval[0], p.interval[1]),
-            None => "no fit".into(),
-        };
-        // the declared statistic (the lowest shell) with its intervals; the higher shells'
-        // means only (their intervals, often unbounded with two runs, are in the JSON)
-        let drawn = if si == 0 {
-            Series { err: up, err_lo: lo, ..series(format!("|n|² = {k2}, 95 % CI: {fit}"), x, y, color, false) }
-        } else {
-            series(format!("|n|² = {k2} (mean only): {fit}"), x, y, color, true)
-        };
-        pts.push(drawn);
-        if let (Some(p), 0) = (law, si) {
-            let ls: Vec<f64> = r.boxes.iter().map(|b| b.box_size as f64).collect();
-            let (a, b) = (ls.iter().cloned().fold(f64::INFINITY, f64::min), ls.iter().cloned().fold(0.0, f64::max));
-            let xs = vec![a / diameter, b / diameter];
-            let ys = vec![p.prefactor * a.powf(p.exponent), p.prefactor * b.powf(p.exponent)];
-            fits.push(series(String::new(), xs, ys, color, false));
+    // the declared statistic, the lowest shell, with its intervals (the higher shells, whose
+    // intervals are often unbounded with two runs, are in the JSON and the README's table)
+    let (k2, law) = &r.exponent_in_l[0];
+    let color = PALETTE[0];
+    let (mut x, mut y, mut up, mut lo) = (Vec::new(), Vec::new(), Vec::new(), Vec::new());
+    for b in &r.boxes {
+        if let (Some(t), Some(i)) = (b.shells[0].tau, b.shells[0].interval) {
+            x.push(b.box_size as f64 / diameter);
+            y.push(t);
+            up.push(i[1] - t);
+            lo.push(t - i[0]);
         }
     }
+    let fit = match law {
+        Some(p) => format!("z = {:.2} [{:.2}, {:.2}]", p.exponent, p.interval[0], p.interval[1]),
+        None => "no fit".into(),
+    };
+    let pts =
+        vec![Series { err: up, err_lo: lo, ..series(format!("|n|² = {k2}, 95 % CI; {fit}"), x, y, color, false) }];
+    let mut fits = Vec::new();
+    if let Some(p) = law {
+        let ls: Vec<f64> = r.boxes.iter().map(|b| b.box_size as f64).collect();
+        let (a, b) = (ls.iter().cloned().fold(f64::INFINITY, f64::min), ls.iter().cloned().fold(0.0, f64::max));
+        let ys = vec![p.prefactor * a.powf(p.exponent), p.prefactor * b.powf(p.exponent)];
+        fits.push(series(String::new(), vec![a / diameter, b / diameter], ys, color, false));
+    }
     let plot = LinePlot {
-        title: format!("lifetime of the box-scale density modes, {} start", r.declared.start.name()),
+        title: format!("lifetime of the box's lowest density mode, {} start", r.declared.start.name()),
         x_label: format!(
             "box side L (D = 2R = {} lattice units): {} D",
             diameter,
@@ -433,7 +425,7 @@ fn draw(r: &Report, dir: &std::path::Path, diameter: f64) -> Result<()> {
         h_line: None,
         v_marks: vec![],
         note: Some(format!("geometric mean over runs; thin: the fit; null z = {}", r.declared.null_exponent)),
-        legend: SeriesLabelPosition::LowerRight,
+        legend: SeriesLabelPosition::UpperLeft,
         paper: vec![],
         behind: fits,
         verdicts: vec![],

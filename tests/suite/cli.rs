@@ -585,3 +585,24 @@ fn relaxation_runs_its_design_and_refuses_a_bad_one() {
     assert_eq!(code, 2);
     assert!(err.contains("relaxation.shells") && err.contains("sums of two squares"), "{err}");
 }
+
+#[test]
+fn a_slurm_dry_run_says_what_it_would_ask_for() {
+    let d = tempfile::tempdir().unwrap();
+    let sets: Vec<String> =
+        crate::common::temp_sets(d.path()).into_iter().flat_map(|s| ["--set".to_string(), s]).collect();
+    let mut args: Vec<&str> = vec!["build", "fig4b", "--preset", "ci", "-n", "--executor", "slurm"];
+    args.extend(sets.iter().map(|s| s.as_str()));
+    let (code, out, err) = episcale(&args);
+    assert_eq!(code, 0, "{err}");
+    // the ci preset's two seeds of the base case, nothing cached
+    assert!(out.contains("cost: 2 simulation(s), 0 cached, 2 to run"), "{out}");
+    assert!(
+        out.contains(
+            "slurm: simulate: 2 stage(s) in 2 task(s) of 2 cpus, mem 8G, time 12:00:00; peak memory estimate per run"
+        ),
+        "{out}"
+    );
+    // batched kinds go out batch_size a task
+    assert!(out.contains("slurm: gr: 2 stage(s) in 1 task(s)"), "{out}");
+}
