@@ -132,7 +132,8 @@ fn fit_decay_with(t: &[f64], s: &[f64], nonneg: bool) -> Option<Decay> {
     };
     let grid = 160;
     let at = |i: usize| lo + (hi - lo) * i as f64 / grid as f64;
-    let best = (0..=grid).min_by(|a, b| eval(at(*a)).2.total_cmp(&eval(at(*b)).2)).expect("a grid");
+    let rss: Vec<f64> = (0..=grid).map(|i| eval(at(i)).2).collect();
+    let best = (0..=grid).min_by(|a, b| rss[*a].total_cmp(&rss[*b])).expect("a grid");
     let inside = best > 0 && best < grid;
     // golden section between the best point's neighbours
     let (mut a, mut b) = (at(best.saturating_sub(1)), at((best + 1).min(grid)));
@@ -260,6 +261,8 @@ mod tests {
         let t: Vec<f64> = (0..801).map(|i| i as f64 * 5.0).collect();
         let s: Vec<f64> = t.iter().map(|t| 0.02 + 0.9 * (-t / 700.0).exp()).collect();
         let d = fit_decay(&t, &s).unwrap();
+        // noiseless data: what is left is the golden section's bracket (40 steps of 0.618 from
+        // a grid cell of 0.1 in ln tau: about 1e-9) and rounding; 1e-4 only guards that margin
         assert!((d.tau / 700.0 - 1.0).abs() < 1e-4 && (d.s_inf - 0.02).abs() < 1e-5 && d.counted, "{d:?}");
         // a floor below zero: the free fit finds it, the floored one puts S_inf at 0
         let s: Vec<f64> = t.iter().map(|t| -0.1 + 0.9 * (-t / 700.0).exp()).collect();
@@ -329,6 +332,8 @@ mod tests {
         println!("false rejections of z = 2: {rate}, median exponent {median}");
         let bound = 0.05 + 4.0 * (0.05f64 * 0.95 / 600.0).sqrt();
         assert!(rate <= bound, "false rejections of z = 2: {rate} (bound {bound})");
+        // 0.15 is three times the bias measured here (median 1.95: the slowest L = 800 runs
+        // are censored), which the margin must hold at another seed as well
         assert!((median - 2.0).abs() < 0.15, "median exponent {median}");
         // power against diffusion at half the exponent (z = 1), 300 trials: two runs at
         // L = 800 give the interval few degrees of freedom, so it is modest (0.71 measured);

@@ -194,6 +194,21 @@ fn stage2_requests(p: &Pilot, total: usize, stage1_runs: usize) -> usize {
     (missing as f64 / frac).ceil() as usize
 }
 
+/// Stein's plan of one start from its stage-1 values: the pilot, the total N (None beyond
+/// max_runs) and the runs stage 2 asks for.
+fn stein_plan(
+    v: &[Option<f64>],
+    rule: Rule,
+    effect: f64,
+    level: f64,
+    d: &DecideCfg,
+) -> (Option<Pilot>, Option<usize>, Option<usize>) {
+    let pilot = Pilot::of(v);
+    let total = pilot.and_then(|p| twostage::total_runs(&p, rule, effect, level, d.power, d.max_runs));
+    let more = pilot.zip(total).map(|(p, n)| stage2_requests(&p, n, v.len()));
+    (pilot, total, more)
+}
+
 pub fn decide(cfg: &ConfigArgs, jobs: usize, budget_h: f64, dry_run: bool, executor: Executor) -> Result<i32> {
     let loaded = load(cfg)?;
     let d = loaded
@@ -263,7 +278,6 @@ pub fn decide(cfg: &ConfigArgs, jobs: usize, budget_h: f64, dry_run: bool, execu
         let new: Vec<&(NodeIx, RunSpec, Option<_>)> = sims.iter().filter(|(i, _, _)| !counted.contains(i)).collect();
         let u1: f64 = new.iter().filter(|(_, _, k)| k.is_none()).map(|(_, s, _)| s.cell_node_updates()).sum();
         let per_run = sims.first().map(|(_, s, _)| s.cell_node_updates()).unwrap_or(0.0);
-        // stage 2 predicted from the preset's runs, their spread taken as stage 1's
         // stage 2 from stage 1's own runs where they are cached (what `decide` will fix), else
         // predicted from the preset's runs, their spread taken as stage 1's
         let stage1_done = names.iter().all(|p| views1.contains_key(*p));
@@ -272,24 +286,18 @@ pub fn decide(cfg: &ConfigArgs, jobs: usize, budget_h: f64, dry_run: bool, execu
                 .into_iter()
                 .map(|(start, vals)| {
                     let n_runs = vals.len();
-                    match Pilot::of(&vals) {
-                        Some(p) => match twostage::total_runs(&p, rule, effect, level, d.power, d.max_runs) {
-                            Some(n) => (
-                                start,
-                                Some(stage2_requests(&p, n, n_runs)),
-                                format!("stage 1 (cached): sd {:.4} of {} of {} runs, N = {n}", p.sd, p.runs, n_runs),
-                            ),
-                            None => (
-                                start,
-                                None,
-                                format!(
-                                    "stage 1 (cached): sd {:.4} of {} of {} runs, N beyond max_runs = {}",
-                                    p.sd, p.runs, n_runs, d.max_runs
-                                ),
-                            ),
-                        },
-                        None => (start, None, format!("stage 1 (cached): under 2 of {n_runs} runs stationary")),
-                    }
+                    let (pilot, total, more) = stein_plan(&vals, rule, effect, level, &d);
+                    let basis = match (pilot, total) {
+                        (Some(p), Some(n)) => {
+                            format!("stage 1 (cached): sd {:.4} of {} of {n_runs} runs, N = {n}", p.sd, p.runs)
+                        }
+                        (Some(p), None) => format!(
+                            "stage 1 (cached): sd {:.4} of {} of {n_runs} runs, N beyond max_runs = {}",
+                            p.sd, p.runs, d.max_runs
+                        ),
+                        (None, _) => format!("stage 1 (cached): under 2 of {n_runs} runs stationary"),
+                    };
+                    (start, more, basis)
                 })
                 .collect()
         } else {
@@ -364,15 +372,14 @@ pub fn decide(cfg: &ConfigArgs, jobs: usize, budget_h: f64, dry_run: bool, execu
             .with_context(|| format!("claim `{name}` on stage 1"))?;
         let mut per_start = Vec::new();
         for (start, v) in vals {
-            let pilot = Pilot::of(&v);
-            let planned_total = pilot.and_then(|p| twostage::total_runs(&p, rule, effect, level, d.power, d.max_runs));
-            if let (Some(p), Some(n)) = (pilot, planned_total) {
-                wanted = wanted.max(stage2_requests(&p, n, v.len()));
+            let (pilot, planned_total, more) = stein_plan(&v, rule, effect, level, &d);
+            if let Some(m) = more {
+                wanted = wanted.max(m);
                 if in_budget {
                     for panel in c.panels() {
                         let sc = loaded.config.panels[panel].scenario.clone().unwrap_or_else(|| "base".into());
                         let e = stage_2.entry(sc).or_insert(0);
-                        *e = (*e).max(stage2_requests(&p, n, v.len()));
+                        *e = (*e).max(m);
                     }
                 }
             }

@@ -169,41 +169,45 @@ fn unexport(panel: &str, figures: &Path) -> Result<Vec<PathBuf>> {
     Ok(out)
 }
 
-/// Per stage kind to run: the stages, the Slurm tasks they go out as (batched kinds
-/// `batch_size` a task), the resources each task asks for, and for simulations the peak memory
-/// a run is estimated to need against the memory asked for.
+/// Per stage kind to run: the stages, the Slurm tasks holding them (from the arrays the
+/// executor would submit: batched kinds `batch_size` a task, per DAG level), the resources
+/// each task asks for, and for simulations the peak memory a run is estimated to need.
 fn slurm_requests(engine: &Engine, roots: &[NodeIx], cfg: &config::SlurmCfg) -> Result<Vec<String>> {
-    let mut kinds: BTreeMap<String, (usize, u64)> = BTreeMap::new();
-    for (i, f) in engine.explain(roots)? {
-        if !matches!(f, Freshness::Dirty(_)) {
-            continue;
+    let (_, arrays) = slurm::arrays(engine, roots, cfg)?;
+    // kind -> (stages, tasks holding one, resource class, peak memory of a run)
+    let mut kinds: BTreeMap<&str, (usize, usize, &str, u64)> = BTreeMap::new();
+    for a in &arrays {
+        let cpus = cfg.resources[&a.class].cpus;
+        for task in &a.tasks {
+            let mut in_task = BTreeSet::new();
+            for &i in task {
+                let node = &engine.graph.nodes[i];
+                let mem = if node.stage == "simulate" {
+                    let spec: crate::model::run::RunSpec = serde_json::from_value(node.params.clone())?;
+                    crate::model::run::memory_estimate(&spec, cpus).unwrap_or(u64::MAX)
+                } else {
+                    0
+                };
+                let e = kinds.entry(node.stage).or_insert((0, 0, a.class.as_str(), 0));
+                e.0 += 1;
+                e.1 += usize::from(in_task.insert(node.stage));
+                e.3 = e.3.max(mem);
+            }
         }
-        let node = &engine.graph.nodes[i];
-        let res = cfg.resources.get(node.stage).or_else(|| cfg.resources.get("default"));
-        let mem = if node.stage == "simulate" {
-            let spec: crate::model::run::RunSpec = serde_json::from_value(node.params.clone())?;
-            crate::model::run::memory_estimate(&spec, res.map(|r| r.cpus).unwrap_or(1)).unwrap_or(u64::MAX)
-        } else {
-            0
-        };
-        let e = kinds.entry(node.stage.to_string()).or_insert((0, 0));
-        e.0 += 1;
-        e.1 = e.1.max(mem);
     }
     Ok(kinds
         .iter()
-        .map(|(kind, (n, mem))| {
-            let res = cfg.resources.get(kind).or_else(|| cfg.resources.get("default"));
-            let tasks = if cfg.batch.contains(kind) { n.div_ceil(cfg.batch_size) } else { *n };
-            let ask = res
-                .map(|r| format!("{} cpus, mem {}, time {}", r.cpus, r.mem, r.time))
-                .unwrap_or_else(|| "no [slurm.resources] entry".into());
+        .map(|(kind, (n, tasks, class, mem))| {
+            let r = &cfg.resources[*class];
             let peak = if *mem > 0 {
                 format!("; peak memory estimate per run {:.2} GiB", *mem as f64 / (1u64 << 30) as f64)
             } else {
                 String::new()
             };
-            format!("slurm: {kind}: {n} stage(s) in {tasks} task(s) of {ask}{peak}")
+            format!(
+                "slurm: {kind}: {n} stage(s) in {tasks} task(s) of {} cpus, mem {}, time {}{peak}",
+                r.cpus, r.mem, r.time
+            )
         })
         .collect())
 }

@@ -17,9 +17,8 @@ const OPEN: &str = "<!-- generated:";
 const CLOSE: &str = "<!-- /generated -->";
 
 fn read_rows(figures: &Path, preset: &str) -> Result<Vec<(VerdictRow, f64)>> {
+    let v = read_json(figures, preset, "verdicts.json")?;
     let path = figures.join(preset).join("verdicts.json");
-    let text = std::fs::read_to_string(&path).with_context(|| format!("reading {}", path.display()))?;
-    let v: serde_json::Value = serde_json::from_str(&text).with_context(|| format!("parsing {}", path.display()))?;
     let rows = v["verdicts"].as_array().with_context(|| format!("{}: no `verdicts` list", path.display()))?;
     rows.iter()
         .map(|r| {
@@ -31,10 +30,15 @@ fn read_rows(figures: &Path, preset: &str) -> Result<Vec<(VerdictRow, f64)>> {
 }
 
 fn read_calibration(figures: &Path, preset: &str) -> Result<Vec<CalibrationRow>> {
-    let path = figures.join(preset).join("calibration.json");
+    let v = read_json(figures, preset, "calibration.json")?;
+    serde_json::from_value(v["rows"].clone())
+        .with_context(|| format!("{}: `rows`", figures.join(preset).join("calibration.json").display()))
+}
+
+fn read_json(figures: &Path, preset: &str, file: &str) -> Result<serde_json::Value> {
+    let path = figures.join(preset).join(file);
     let text = std::fs::read_to_string(&path).with_context(|| format!("reading {}", path.display()))?;
-    let v: serde_json::Value = serde_json::from_str(&text).with_context(|| format!("parsing {}", path.display()))?;
-    serde_json::from_value(v["rows"].clone()).with_context(|| format!("{}: `rows`", path.display()))
+    serde_json::from_str(&text).with_context(|| format!("parsing {}", path.display()))
 }
 
 fn fmt(e: &Option<crate::analysis::verdict::Estimate>) -> String {
@@ -73,12 +77,6 @@ fn readings_table(rows: &[(VerdictRow, f64)]) -> String {
         }
     }
     s
-}
-
-fn read_json(figures: &Path, preset: &str, file: &str) -> Result<serde_json::Value> {
-    let path = figures.join(preset).join(file);
-    let text = std::fs::read_to_string(&path).with_context(|| format!("reading {}", path.display()))?;
-    serde_json::from_str(&text).with_context(|| format!("parsing {}", path.display()))
 }
 
 /// A number of a JSON value to 3 decimals, or "-".

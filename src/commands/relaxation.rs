@@ -72,11 +72,20 @@ struct Report<'a> {
 }
 
 fn sig(x: f64) -> f64 {
-    if x == 0.0 || !x.is_finite() {
-        return x;
-    }
-    let p = 10f64.powi(5 - x.abs().log10().ceil() as i32);
-    (x * p).round() / p
+    crate::summary::sig(x, 5)
+}
+
+/// The counted taus of shell `si` over some runs, from the fit `pick` reads.
+fn counted_taus(runs: &[RunFit], si: usize, pick: fn(&ShellFit) -> Option<Decay>) -> Vec<f64> {
+    runs.iter().filter_map(|f| pick(&f.shells[si]).filter(|d| d.counted).map(|d| d.tau)).collect()
+}
+
+fn declared(s: &ShellFit) -> Option<Decay> {
+    s.decay
+}
+
+fn nonneg(s: &ShellFit) -> Option<Decay> {
+    s.decay_nonneg
 }
 
 pub fn relaxation(cfg: &ConfigArgs, jobs: usize, dry_run: bool) -> Result<i32> {
@@ -165,7 +174,7 @@ pub fn relaxation(cfg: &ConfigArgs, jobs: usize, dry_run: bool) -> Result<i32> {
     let fresh = engine.explain(&roots)?;
 
     let mut boxes: Vec<BoxResult> = Vec::new();
-    for (&l, _) in r.boxes.iter().zip(&r.runs) {
+    for &l in &r.boxes {
         let mut fits = Vec::new();
         let mut curves: Vec<(Vec<f64>, Vec<f64>)> = Vec::new();
         let mut cells = 0;
@@ -201,8 +210,7 @@ pub fn relaxation(cfg: &ConfigArgs, jobs: usize, dry_run: bool) -> Result<i32> {
             .iter()
             .enumerate()
             .map(|(si, &k2)| {
-                let taus: Vec<f64> =
-                    fits.iter().filter_map(|f| f.shells[si].decay.filter(|d| d.counted).map(|d| d.tau)).collect();
+                let taus = counted_taus(&fits, si, declared);
                 let gm = relaxation::geometric_mean(&taus, LEVEL);
                 ShellSummary { k2, counted: taus.len(), tau: gm.map(|x| sig(x.0)), interval: gm.map(|x| x.1.map(sig)) }
             })
@@ -227,13 +235,8 @@ pub fn relaxation(cfg: &ConfigArgs, jobs: usize, dry_run: bool) -> Result<i32> {
         .iter()
         .enumerate()
         .map(|(si, &k2)| {
-            let groups: Vec<(f64, Vec<f64>)> = boxes
-                .iter()
-                .map(|b| {
-                    let taus = b.runs.iter().filter_map(|f| f.shells[si].decay.filter(|d| d.counted).map(|d| d.tau));
-                    (b.box_size as f64, taus.collect())
-                })
-                .collect();
+            let groups: Vec<(f64, Vec<f64>)> =
+                boxes.iter().map(|b| (b.box_size as f64, counted_taus(&b.runs, si, declared))).collect();
             (k2, relaxation::power_law(&groups, LEVEL))
         })
         .collect();
@@ -241,10 +244,7 @@ pub fn relaxation(cfg: &ConfigArgs, jobs: usize, dry_run: bool) -> Result<i32> {
     let q_groups: Vec<(f64, Vec<f64>)> = boxes
         .iter()
         .flat_map(|b| {
-            (0..r.shells.len()).map(move |si| {
-                let taus = b.runs.iter().filter_map(|f| f.shells[si].decay.filter(|d| d.counted).map(|d| d.tau));
-                (b.runs[0].shells[si].q_per_d, taus.collect::<Vec<f64>>())
-            })
+            (0..r.shells.len()).map(move |si| (b.runs[0].shells[si].q_per_d, counted_taus(&b.runs, si, declared)))
         })
         .filter(|g| g.1.len() >= 2)
         .collect();
@@ -254,13 +254,8 @@ pub fn relaxation(cfg: &ConfigArgs, jobs: usize, dry_run: bool) -> Result<i32> {
         ..p
     });
     let lowest = &exponent_in_l[0];
-    let groups_nonneg: Vec<(f64, Vec<f64>)> = boxes
-        .iter()
-        .map(|b| {
-            let taus = b.runs.iter().filter_map(|f| f.shells[0].decay_nonneg.filter(|d| d.counted).map(|d| d.tau));
-            (b.box_size as f64, taus.collect())
-        })
-        .collect();
+    let groups_nonneg: Vec<(f64, Vec<f64>)> =
+        boxes.iter().map(|b| (b.box_size as f64, counted_taus(&b.runs, 0, nonneg))).collect();
     let exponent_in_l_nonneg = relaxation::power_law(&groups_nonneg, LEVEL);
     let inside = |p: &PowerLaw| p.interval[0] <= r.null_exponent && r.null_exponent <= p.interval[1];
     let uncounted: Vec<String> = boxes

@@ -118,6 +118,10 @@ pub const VERDICT_KEY: &str =
 const NOTE: RGBColor = RGBColor(170, 30, 30);
 
 impl Series {
+    /// The bar's reach below point `i`: `err_lo` where given, else `up` (the bar above).
+    fn err_below(&self, i: usize, up: f64) -> f64 {
+        self.err_lo.get(i).copied().filter(|e| e.is_finite()).unwrap_or(up)
+    }
     fn is_hollow(&self, i: usize) -> bool {
         self.hollow.get(i).copied().unwrap_or(false)
     }
@@ -243,7 +247,7 @@ where
             // inside the one the trusted points span
             (0..s.y.len()).filter(|&i| !s.is_hollow(i)).flat_map(|i| {
                 let (y, e) = (s.y[i], s.err.get(i).copied().filter(|e| e.is_finite()).unwrap_or(0.0).max(0.0));
-                let el = s.err_lo.get(i).copied().filter(|e| e.is_finite()).unwrap_or(e).max(0.0);
+                let el = s.err_below(i, e).max(0.0);
                 [y, y - el.min(y.abs() * 10.0 + 10.0), y + e]
             })
         })
@@ -421,7 +425,7 @@ where
                     }
                     if e.is_finite() && e > 0.0 {
                         // on a log axis a bar reaching zero is cut at the axis floor
-                        let el = s.err_lo.get(i).copied().filter(|e| e.is_finite()).unwrap_or(e);
+                        let el = s.err_below(i, e);
                         let lo = if p.log_y && y - el <= 0.0 { y0 } else { y - el };
                         chart
                             .draw_series(std::iter::once(ErrorBar::new_vertical(

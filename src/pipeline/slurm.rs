@@ -93,6 +93,59 @@ fn run_cmd(cmd: &mut Command) -> Result<String> {
     Ok(String::from_utf8_lossy(&out.stdout).trim().to_string())
 }
 
+/// One job array: the stages of one DAG level and resource class, a task each, or up to
+/// `batch_size` a task for the batched kinds.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Array {
+    pub level: usize,
+    pub class: String,
+    pub tasks: Vec<Vec<NodeIx>>,
+}
+
+/// The stages the roots need (not cached) and the arrays they go out as, in level order, each
+/// level's arrays by class: what `build` submits and what a dry run reports.
+pub fn arrays(engine: &Engine, roots: &[NodeIx], cfg: &SlurmCfg) -> Result<(Vec<NodeIx>, Vec<Array>)> {
+    let g = engine.graph;
+    let ex = engine.explain(roots)?;
+    let dirty: Vec<NodeIx> = ex.iter().filter(|x| matches!(x.1, Freshness::Dirty(_))).map(|x| x.0).collect();
+    let mut level = vec![0usize; g.nodes.len()];
+    for &i in &dirty {
+        level[i] = 1 + g.nodes[i].inputs.iter().map(|(_, j)| level[*j]).max().unwrap_or(0);
+    }
+    let max_level = dirty.iter().map(|&i| level[i]).max().unwrap_or(0);
+    let mut out = Vec::new();
+    for lv in 1..=max_level {
+        // resource class -> tasks
+        let mut classes: BTreeMap<String, Vec<Vec<usize>>> = BTreeMap::new();
+        let mut batched: BTreeMap<String, Vec<usize>> = BTreeMap::new();
+        for &i in dirty.iter().filter(|&&i| level[i] == lv) {
+            let kind = g.nodes[i].stage.to_string();
+            let class = class_of(cfg, &kind);
+            if cfg.batch.contains(&kind) {
+                batched.entry(class).or_default().push(i);
+            } else {
+                classes.entry(class).or_default().push(vec![i]);
+            }
+        }
+        for (class, nodes) in batched {
+            for chunk in nodes.chunks(cfg.batch_size) {
+                classes.entry(class.clone()).or_default().push(chunk.to_vec());
+            }
+        }
+        out.extend(classes.into_iter().map(|(class, tasks)| Array { level: lv, class, tasks }));
+    }
+    Ok((dirty, out))
+}
+
+/// The resource class of a stage kind: its own `[slurm.resources.<kind>]`, else `default`.
+fn class_of(cfg: &SlurmCfg, kind: &str) -> String {
+    if cfg.resources.contains_key(kind) {
+        kind.to_string()
+    } else {
+        "default".to_string()
+    }
+}
+
 /// Submit the stages the roots need; wait unless `detach`. Returns the names of the nodes
 /// that were to run.
 pub fn build(
@@ -106,15 +159,10 @@ pub fn build(
     let store = engine.store;
     let cache = std::fs::canonicalize(&store.root).unwrap_or(store.root.clone());
     let g = engine.graph;
-    let ex = engine.explain(roots)?;
-    let dirty: Vec<NodeIx> = ex.iter().filter(|x| matches!(x.1, Freshness::Dirty(_))).map(|x| x.0).collect();
+    let (dirty, planned) = arrays(engine, roots, cfg)?;
     if dirty.is_empty() {
         ui.line("slurm: nothing to run");
         return Ok(vec![]);
-    }
-    let mut level = vec![0usize; g.nodes.len()];
-    for &i in &dirty {
-        level[i] = 1 + g.nodes[i].inputs.iter().map(|(_, j)| level[*j]).max().unwrap_or(0);
     }
     let plan = PlanFile::of(g);
     let bytes = serde_json::to_vec(&plan)?;
@@ -123,62 +171,46 @@ pub fn build(
     write_atomic(&plans.join(format!("{hash}.json")), &bytes)?;
     let logs = cache.join("logs").join(&hash);
     std::fs::create_dir_all(&logs)?;
-    let max_level = dirty.iter().map(|&i| level[i]).max().unwrap();
     let mut jobs: Vec<Submitted> = Vec::new();
-    let mut prev: Vec<String> = Vec::new();
-    for lv in 1..=max_level {
-        // resource class -> tasks
-        let mut classes: BTreeMap<String, Vec<Vec<usize>>> = BTreeMap::new();
-        let mut batched: BTreeMap<String, Vec<usize>> = BTreeMap::new();
-        for &i in dirty.iter().filter(|&&i| level[i] == lv) {
-            let kind = g.nodes[i].stage.to_string();
-            let class = if cfg.resources.contains_key(&kind) { kind.clone() } else { "default".to_string() };
-            if cfg.batch.contains(&kind) {
-                batched.entry(class).or_default().push(i);
-            } else {
-                classes.entry(class).or_default().push(vec![i]);
-            }
+    // the arrays come in level order: each waits on every array of the level before
+    let (mut prev, mut this_level): (Vec<String>, Vec<String>) = (Vec::new(), Vec::new());
+    let mut lv_now = 0;
+    for Array { level: lv, class, tasks } in planned {
+        if lv != lv_now {
+            prev = std::mem::take(&mut this_level);
+            lv_now = lv;
         }
-        for (class, nodes) in batched {
-            for chunk in nodes.chunks(cfg.batch_size) {
-                classes.entry(class.clone()).or_default().push(chunk.to_vec());
-            }
+        let r = &cfg.resources[&class];
+        let tasks_file = plans.join(format!("{hash}.L{lv}.{class}.json"));
+        write_atomic(&tasks_file, &serde_json::to_vec(&tasks)?)?;
+        let name = format!("episcale-L{lv}-{class}");
+        let log_pattern = logs.join(format!("{name}-%A_%a.log")).display().to_string();
+        // sbatch hands --wrap to /bin/sh: every interpolated path is quoted
+        let wrap = format!(
+            "{} exec-node --cache {} --plan {} --tasks {} --index \"$SLURM_ARRAY_TASK_ID\"",
+            sh_quote(&exe.display().to_string()),
+            sh_quote(&cache.display().to_string()),
+            sh_quote(&hash),
+            sh_quote(&tasks_file.display().to_string())
+        );
+        let mut cmd = Command::new("sbatch");
+        cmd.arg("--parsable")
+            .arg(format!("--job-name={name}"))
+            .arg(format!("--array=0-{}%{}", tasks.len() - 1, cfg.throttle))
+            .arg(format!("--cpus-per-task={}", r.cpus))
+            .arg(format!("--mem={}", r.mem))
+            .arg(format!("--time={}", r.time))
+            .arg(format!("--output={log_pattern}"))
+            .args(&cfg.sbatch_args);
+        if !prev.is_empty() {
+            cmd.arg(format!("--dependency=afterok:{}", prev.join(":")));
         }
-        let mut this_level = Vec::new();
-        for (class, tasks) in classes {
-            let r = &cfg.resources[&class];
-            let tasks_file = plans.join(format!("{hash}.L{lv}.{class}.json"));
-            write_atomic(&tasks_file, &serde_json::to_vec(&tasks)?)?;
-            let name = format!("episcale-L{lv}-{class}");
-            let log_pattern = logs.join(format!("{name}-%A_%a.log")).display().to_string();
-            // sbatch hands --wrap to /bin/sh: every interpolated path is quoted
-            let wrap = format!(
-                "{} exec-node --cache {} --plan {} --tasks {} --index \"$SLURM_ARRAY_TASK_ID\"",
-                sh_quote(&exe.display().to_string()),
-                sh_quote(&cache.display().to_string()),
-                sh_quote(&hash),
-                sh_quote(&tasks_file.display().to_string())
-            );
-            let mut cmd = Command::new("sbatch");
-            cmd.arg("--parsable")
-                .arg(format!("--job-name={name}"))
-                .arg(format!("--array=0-{}%{}", tasks.len() - 1, cfg.throttle))
-                .arg(format!("--cpus-per-task={}", r.cpus))
-                .arg(format!("--mem={}", r.mem))
-                .arg(format!("--time={}", r.time))
-                .arg(format!("--output={log_pattern}"))
-                .args(&cfg.sbatch_args);
-            if !prev.is_empty() {
-                cmd.arg(format!("--dependency=afterok:{}", prev.join(":")));
-            }
-            cmd.arg(format!("--wrap={wrap}"));
-            let id = run_cmd(&mut cmd)?;
-            let id = id.split(';').next().unwrap_or("").to_string();
-            ui.line(&format!("slurm: submitted {name} as job {id} ({} task(s))", tasks.len()));
-            this_level.push(id.clone());
-            jobs.push(Submitted { job_id: id, level: lv, class, tasks, log_pattern });
-        }
-        prev = this_level;
+        cmd.arg(format!("--wrap={wrap}"));
+        let id = run_cmd(&mut cmd)?;
+        let id = id.split(';').next().unwrap_or("").to_string();
+        ui.line(&format!("slurm: submitted {name} as job {id} ({} task(s))", tasks.len()));
+        this_level.push(id.clone());
+        jobs.push(Submitted { job_id: id, level: lv, class, tasks, log_pattern });
     }
     let sub = Submission { plan: hash.clone(), roots: roots.to_vec(), jobs };
     write_atomic(&plans.join("last-submission.json"), &serde_json::to_vec_pretty(&sub)?)?;

@@ -11,6 +11,14 @@ fn episcale(args: &[&str]) -> (i32, String, String) {
     )
 }
 
+/// [`episcale`] with the cache and figures folders inside `dir`.
+fn episcale_in(dir: &std::path::Path, args: &[&str]) -> (i32, String, String) {
+    let sets: Vec<String> = crate::common::temp_sets(dir).into_iter().flat_map(|s| ["--set".to_string(), s]).collect();
+    let mut all: Vec<&str> = args.to_vec();
+    all.extend(sets.iter().map(|s| s.as_str()));
+    episcale(&all)
+}
+
 fn file(dir: &std::path::Path, name: &str, text: &str) -> String {
     let p = dir.join(name);
     std::fs::write(&p, text).unwrap();
@@ -524,11 +532,8 @@ fn the_readme_numbers_are_the_committed_json() {
 #[test]
 fn decide_prints_its_plan_and_refuses_a_bad_budget() {
     let d = tempfile::tempdir().unwrap();
-    let sets: Vec<String> =
-        crate::common::temp_sets(d.path()).into_iter().flat_map(|s| ["--set".to_string(), s]).collect();
-    let mut args: Vec<&str> = vec!["decide", "--preset", "ci", "--dry-run", "--budget", "90m", "--quiet"];
-    args.extend(sets.iter().map(|s| s.as_str()));
-    let (code, out, err) = episcale(&args);
+    let (code, out, err) =
+        episcale_in(d.path(), &["decide", "--preset", "ci", "--dry-run", "--budget", "90m", "--quiet"]);
     assert_eq!(code, 0, "{err}");
     // nothing cached: every claim's stage 2 waits for stage 1, and the plan says what fits
     assert!(out.contains("budget 1.50 h") && out.contains("within the budget:"), "{out}");
@@ -542,11 +547,7 @@ fn decide_prints_its_plan_and_refuses_a_bad_budget() {
 #[test]
 fn arrest_names_the_panel_to_build_first() {
     let d = tempfile::tempdir().unwrap();
-    let sets: Vec<String> =
-        crate::common::temp_sets(d.path()).into_iter().flat_map(|s| ["--set".to_string(), s]).collect();
-    let mut args: Vec<&str> = vec!["arrest", "--preset", "ci", "--panels", "fig4d"];
-    args.extend(sets.iter().map(|s| s.as_str()));
-    let (code, _, err) = episcale(&args);
+    let (code, _, err) = episcale_in(d.path(), &["arrest", "--preset", "ci", "--panels", "fig4d"]);
     assert_eq!(code, 2);
     assert!(err.contains("is not cached: build `fig4d` on preset `ci` first"), "{err}");
     let (code, _, err) = episcale(&["arrest", "--preset", "ci", "--panels", "nope"]);
@@ -557,22 +558,17 @@ fn arrest_names_the_panel_to_build_first() {
 #[test]
 fn relaxation_runs_its_design_and_refuses_a_bad_one() {
     let d = tempfile::tempdir().unwrap();
-    let sets: Vec<String> =
-        crate::common::temp_sets(d.path()).into_iter().flat_map(|s| ["--set".to_string(), s]).collect();
-    let with = |extra: &[&str]| -> Vec<String> {
-        let mut a: Vec<String> = ["relaxation", "--preset", "ci", "--quiet"].iter().map(|s| s.to_string()).collect();
-        a.extend(extra.iter().map(|s| s.to_string()));
-        a.extend(sets.iter().cloned());
-        a
+    let with = |extra: &[&str]| {
+        let mut a = vec!["relaxation", "--preset", "ci", "--quiet"];
+        a.extend(extra);
+        episcale_in(d.path(), &a)
     };
-    let args = with(&["--dry-run"]);
-    let (code, out, err) = episcale(&args.iter().map(|s| s.as_str()).collect::<Vec<_>>());
+    let (code, out, err) = with(&["--dry-run"]);
     assert_eq!(code, 0, "{err}");
     assert!(out.contains("L = 32 (7 cells): 2 runs, 0 cached, 2 to run"), "{out}");
     assert!(!d.path().join("figures").join("ci").join("relaxation.json").exists(), "a dry run writes nothing");
     // the tiny runs decide nothing, and say why
-    let args = with(&[]);
-    let (code, out, err) = episcale(&args.iter().map(|s| s.as_str()).collect::<Vec<_>>());
+    let (code, out, err) = with(&[]);
     assert_eq!(code, 0, "{err}");
     assert!(out.contains("unresolved: "), "{out}");
     let json = std::fs::read_to_string(d.path().join("figures").join("ci").join("relaxation.json")).unwrap();
@@ -580,8 +576,7 @@ fn relaxation_runs_its_design_and_refuses_a_bad_one() {
     assert_eq!(v["boxes"].as_array().unwrap().len(), 2);
     assert!(d.path().join("figures").join("ci").join("relaxation_tau.svg").exists());
     // a shell that is no sum of two squares is refused by name
-    let args = with(&["--set", "relaxation.shells=[1, 3]"]);
-    let (code, _, err) = episcale(&args.iter().map(|s| s.as_str()).collect::<Vec<_>>());
+    let (code, _, err) = with(&["--set", "relaxation.shells=[1, 3]"]);
     assert_eq!(code, 2);
     assert!(err.contains("relaxation.shells") && err.contains("sums of two squares"), "{err}");
 }
@@ -589,11 +584,7 @@ fn relaxation_runs_its_design_and_refuses_a_bad_one() {
 #[test]
 fn a_slurm_dry_run_says_what_it_would_ask_for() {
     let d = tempfile::tempdir().unwrap();
-    let sets: Vec<String> =
-        crate::common::temp_sets(d.path()).into_iter().flat_map(|s| ["--set".to_string(), s]).collect();
-    let mut args: Vec<&str> = vec!["build", "fig4b", "--preset", "ci", "-n", "--executor", "slurm"];
-    args.extend(sets.iter().map(|s| s.as_str()));
-    let (code, out, err) = episcale(&args);
+    let (code, out, err) = episcale_in(d.path(), &["build", "fig4b", "--preset", "ci", "-n", "--executor", "slurm"]);
     assert_eq!(code, 0, "{err}");
     // the ci preset's two seeds of the base case, nothing cached
     assert!(out.contains("cost: 2 simulation(s), 0 cached, 2 to run"), "{out}");
