@@ -21,9 +21,12 @@ fig1 fig2 fig3 fig4 fig5: release
 sweep: release
 	$(BIN) build sweep-mechanism $(ARGS)
 
-# One HTML page of the reproduction beside the figures (figures/report.html; builds `all`).
+# One HTML page of the reproduction beside the figures, with its screenshot (builds `all`;
+# the verdict preset's unless PRESET says otherwise: figures/verdict/report.html).
+REPORT_PRESET = $(or $(PRESET),verdict)
 report: release
-	$(BIN) report $(if $(PRESET),--preset $(PRESET),) --jobs $(JOBS)
+	$(BIN) report --preset $(REPORT_PRESET) --jobs $(JOBS)
+	bash tools/report-shot.sh $(if $(filter quick,$(REPORT_PRESET)),figures,figures/$(REPORT_PRESET))
 
 check: release
 	$(BIN) check $(if $(PRESET),--preset $(PRESET),) --jobs $(JOBS)

@@ -174,6 +174,10 @@ a drift panel (drift_base, ...) or a study (study-dt, study-margin, ...; never p
         /// Stages run in parallel.
         #[arg(long, short, default_value_t = 1, value_parser = jobs_count)]
         jobs: usize,
+        /// Build nothing: exit 1 when the committed report (its panels' and composites' cache
+        /// keys, its screenshot) no longer matches the code and paper.toml.
+        #[arg(long)]
+        check: bool,
     },
     /// The stage graph of a target (default `all`): `text` (one line per stage with its
     /// inputs), `dot` (Graphviz) or `mermaid`.

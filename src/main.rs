@@ -22,7 +22,8 @@ fn main() {
         }
         Cmd::Relaxation { cfg, jobs, dry_run } => commands::relaxation::relaxation(cfg, *jobs, *dry_run),
         Cmd::Readme { path, figures, config, check } => commands::readme::readme(path, figures, config, *check),
-        Cmd::Report { cfg, jobs } => commands::report::report(cfg, *jobs),
+        Cmd::Report { cfg, jobs, check: false } => commands::report::report(cfg, *jobs),
+        Cmd::Report { cfg, check: true, .. } => commands::report::check(cfg),
         Cmd::Dag { cfg, target, format } => commands::report::dag(cfg, target, format),
         Cmd::ExecStage { key, cache } => commands::exec(key, cache),
         Cmd::Simulate(a) => commands::simulate(a),

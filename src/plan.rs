@@ -383,7 +383,7 @@ pub fn plan(loaded: &Loaded) -> Result<Plan> {
         };
         let source = json!({
             "kind": "simulation", "scenario": sname, "description": sc.description,
-            "box": num.box_size, "cells": num.n_cells(phys.radius), "packing": num.packing,
+            "box": num.box_size, "cells": num.n_cells(phys.radius), "packing": num.packing, "radius": phys.radius,
             "zeta": phys.zeta, "dt": num.dt, "relax": num.relax, "t_end": num.t_end,
             "sample_every": num.sample_every, "seeds": num.seeds, "sizes": p.sizes,
             "starts": num.starts, "pressure_field": c.analysis.pressure.field,

@@ -6,13 +6,13 @@
 //! ```
 //! // the fields as the renderer reads them: compiles
 //! let c = episcale::summary::GrCurves { r: vec![], g_all: vec![], g_hh: vec![], g_hh_sem: vec![],
-//!     g_ll: vec![], g_ll_sem: vec![], g_hl: vec![], g_hl_sem: vec![] };
+//!     g_ll: vec![], g_ll_sem: vec![], g_hl: vec![], g_hl_sem: vec![], by_start: None };
 //! ```
 //!
 //! ```compile_fail
 //! // the same with `g_hh` renamed: a writer that names it anything else does not compile
 //! let c = episcale::summary::GrCurves { r: vec![], g_all: vec![], g_high_high: vec![], g_hh_sem: vec![],
-//!     g_ll: vec![], g_ll_sem: vec![], g_hl: vec![], g_hl_sem: vec![] };
+//!     g_ll: vec![], g_ll_sem: vec![], g_hl: vec![], g_hl_sem: vec![], by_start: None };
 //! ```
 //!
 //! Floats that may be NaN (an empty bin, a window size with no data) are written as JSON `null`
@@ -42,13 +42,29 @@ pub fn nan_f64<'de, D: Deserializer<'de>>(d: D) -> Result<f64, D::Error> {
     Ok(Option::<f64>::deserialize(d)?.unwrap_or(f64::NAN))
 }
 
-/// A key number with its uncertainty (None: the quantity does not exist, e.g. no crossover).
+/// A key number with its interval (None: the quantity does not exist, e.g. no crossover).
 #[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
 pub struct KeyNumber {
     pub value: Option<f64>,
+    /// Half-width of the interval `interval` names.
     pub err: Option<f64>,
+    /// What `err` is, in words: `95 % CI over runs` (a simulated key number: the verdicts'
+    /// estimate), `SEM over frames` (one experiment), `SEM over seeds` (a study's setting).
+    #[serde(default, skip_serializing_if = "String::is_empty")]
+    pub interval: String,
+    /// The runs with a value, and the runs in all (simulated key numbers).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub n: Option<usize>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub runs: Option<usize>,
+    /// The window side (D) a number at one window was read at.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub at: Option<f64>,
     pub unit: String,
     pub per_replicate: Vec<Option<f64>>,
+    /// Each start's own estimate (simulated key numbers).
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub per_start: Vec<StartEstimate>,
     /// Seeded percentile-bootstrap 95 % interval over replicates (resampled replicate curves,
     /// the number recomputed from each resampled mean curve); None where not computed or
     /// where fewer than half of the resamples have the quantity.
@@ -58,19 +74,79 @@ pub struct KeyNumber {
 }
 
 impl KeyNumber {
-    /// "v ± e", "v" or "none", two decimals.
-    /// `v ± e`, with "(k of n)" where the number exists in only k of its n replicates (a
-    /// crossover that one seed never reaches: the mean is of the k that do).
+    /// A number without an interval or replicates (one pooled measurement).
+    pub fn single(value: Option<f64>, unit: &str, note: &str) -> KeyNumber {
+        KeyNumber {
+            value,
+            err: None,
+            interval: String::new(),
+            n: None,
+            runs: None,
+            at: None,
+            unit: unit.into(),
+            per_replicate: vec![],
+            per_start: vec![],
+            bootstrap_95: None,
+            note: note.into(),
+        }
+    }
+
+    /// `v ± e (what e is, n k of m)`, `v (k of m)` or `none`, two decimals (three for a
+    /// correlation read at one window).
     pub fn pm(&self) -> String {
-        let n = self.per_replicate.len();
-        let k = self.per_replicate.iter().filter(|x| x.is_some()).count();
-        let of = if n > 0 && k < n { format!(" ({k} of {n})") } else { String::new() };
+        let n = self.runs.unwrap_or(self.per_replicate.len());
+        let k = self.n.unwrap_or_else(|| self.per_replicate.iter().filter(|x| x.is_some()).count());
+        let of = match (n > 0, k < n) {
+            (true, true) => format!("n {k} of {n}"),
+            (true, false) => format!("n {n}"),
+            _ => String::new(),
+        };
+        let digits = if self.at.is_some() { 3 } else { 2 };
+        let what = [self.interval.as_str(), of.as_str()].iter().filter(|x| !x.is_empty()).copied().collect::<Vec<_>>();
         match (self.value, self.err) {
-            (Some(v), Some(e)) => format!("{v:.2} ± {e:.2}{of}"),
-            (Some(v), None) => format!("{v:.2}{of}"),
+            (Some(v), Some(e)) if what.is_empty() => format!("{v:.digits$} ± {e:.digits$}"),
+            (Some(v), Some(e)) => format!("{v:.digits$} ± {e:.digits$} ({})", what.join(", ")),
+            (Some(v), None) if of.is_empty() => format!("{v:.digits$}"),
+            (Some(v), None) => format!("{v:.digits$} ({of})"),
             _ => "none".into(),
         }
     }
+}
+
+/// The mean curve of one start over its runs shown stationary, with each point's 95 % CI
+/// half-width over those runs.
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
+pub struct StartCurve {
+    pub start: String,
+    /// Runs of this start, and those shown stationary (the curve's runs).
+    pub runs: usize,
+    pub used: usize,
+    #[serde(deserialize_with = "nan_vec")]
+    pub y: Vec<f64>,
+    #[serde(deserialize_with = "nan_vec")]
+    pub ci95: Vec<f64>,
+}
+
+/// One run's curve, and whether its stationarity test admitted it.
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
+pub struct RunCurve {
+    pub start: String,
+    pub role: String,
+    pub stationary: bool,
+    #[serde(deserialize_with = "nan_vec")]
+    pub y: Vec<f64>,
+}
+
+/// A replicated simulated curve as the verdicts read it: each start's mean over its runs shown
+/// stationary, every run (rejected ones marked), and whether the panel's claims pool the
+/// starts (the stratified mean, `ci95` its 95 % CI, is then the curve they decide on).
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
+pub struct ByStart {
+    pub starts: Vec<StartCurve>,
+    pub runs: Vec<RunCurve>,
+    pub pooled: bool,
+    #[serde(deserialize_with = "nan_vec")]
+    pub ci95: Vec<f64>,
 }
 
 /// g(r) of high/low-ranked points: high-high, low-low, cross (and all, for cells).
@@ -93,6 +169,10 @@ pub struct GrCurves {
     pub g_hl: Vec<f64>,
     #[serde(deserialize_with = "nan_vec")]
     pub g_hl_sem: Vec<f64>,
+    /// Simulations: g_cross per start and per run (the curves above are then the stratified
+    /// means over the runs shown stationary, and `*_sem` their standard errors).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub by_start: Option<ByStart>,
 }
 
 #[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
@@ -113,27 +193,20 @@ pub struct WincorrCurves {
     /// Window sizes with at least analysis.wincorr.min_windows windows per frame.
     pub enough_windows: Vec<bool>,
     pub n_windows: Vec<usize>,
-}
-
-/// r at one window size, with its SEM.
-#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
-pub struct RAt {
-    #[serde(deserialize_with = "nan_f64")]
-    pub d: f64,
-    #[serde(deserialize_with = "nan_f64")]
-    pub r: f64,
-    #[serde(deserialize_with = "nan_f64")]
-    pub err: f64,
+    /// Simulations: r(d) per start and per run (`r` is then the stratified mean over the runs
+    /// shown stationary, `r_sem` its standard error).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub by_start: Option<ByStart>,
 }
 
 #[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
 pub struct WincorrKeys {
     pub crossover_d: KeyNumber,
-    /// Simulation panels: r nearest 1 D and 8 D among the trusted windows.
+    /// Simulation panels: r at the trusted windows nearest 1 D and the largest trusted one.
     #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub r_small: Option<Option<RAt>>,
+    pub r_small: Option<KeyNumber>,
     #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub r_large: Option<Option<RAt>>,
+    pub r_large: Option<KeyNumber>,
     /// Experimental panels: the frame-mean r at the trusted window nearest 1 D.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub r_1d: Option<KeyNumber>,
@@ -155,6 +228,10 @@ pub struct SqSize {
     pub high_q_wavelength: Option<f64>,
     #[serde(deserialize_with = "nan_f64")]
     pub parseval_rel_error: f64,
+    /// S per start and per run (`s` is then the stratified mean over the runs shown
+    /// stationary in the box-scale modes).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub by_start: Option<ByStart>,
 }
 
 #[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
@@ -251,6 +328,13 @@ pub struct SourceView {
     /// The scenario of a simulation panel (`base`, `low_activity`, ...).
     #[serde(default)]
     pub scenario: Option<String>,
+    /// A simulation's box side and cell radius (lattice units) and its number of cells.
+    #[serde(default, rename = "box")]
+    pub box_size: Option<f64>,
+    #[serde(default)]
+    pub radius: Option<f64>,
+    #[serde(default)]
+    pub cells: Option<f64>,
 }
 
 impl SourceView {
@@ -271,6 +355,17 @@ impl SourceView {
     }
     pub fn dataset_name(&self) -> &str {
         self.dataset.as_deref().unwrap_or("?")
+    }
+    /// A simulation's length unit in words, the cell diameter D = 2R in lattice units; None
+    /// for an experiment (whose diameters are measured).
+    pub fn length_unit(&self) -> Option<String> {
+        Some(format!("D = 2R = {} lattice units", crate::summary::sig(2.0 * self.radius?, 4)))
+    }
+    /// A simulation's measured cell spacing 2 sqrt(L^2 / (N pi)) in D: compressed cells sit
+    /// closer than D.
+    pub fn cell_spacing(&self) -> Option<f64> {
+        let (l, n, r) = (self.box_size?, self.cells?, self.radius?);
+        (n > 0.0).then(|| 2.0 * (l * l / (n * std::f64::consts::PI)).sqrt() / (2.0 * r))
     }
 }
 
@@ -334,15 +429,14 @@ pub enum Figure {
         keys: GrKeys,
         too_few_cells: bool,
     },
-    /// `seeds`: r(d) of each replicate on the same windows (NaN where a seed has none; empty
-    /// for an experiment, whose error is over frames).
+    /// r(d): a simulation's curves carry each start and run (`by_start`).
     Wincorr {
         curves: WincorrCurves,
         keys: WincorrKeys,
-        seeds: Vec<Vec<f64>>,
     },
     Sq {
         curves: SqCurves,
+        keys: SqKeys,
     },
     PressureMap {
         map: MapField,

@@ -61,6 +61,22 @@ impl Table {
         }
         self
     }
+    /// A simulated curve's starts and runs (`by_start`): per start its mean and 95 % CI over
+    /// the runs shown stationary, per run its curve (`<what>_<run>`, `_rejected` where the
+    /// stationarity test rejected the run).
+    pub fn by_start(mut self, what: &str, by: Option<&crate::summary::ByStart>) -> Table {
+        let Some(by) = by else { return self };
+        for c in &by.starts {
+            self =
+                self.f64(&format!("{what}_{}_mean", c.start), &c.y).f64(&format!("{what}_{}_ci95", c.start), &c.ci95);
+        }
+        for r in &by.runs {
+            let role = r.role.rsplit('/').next().unwrap_or(&r.role);
+            let tag = if r.stationary { "" } else { "_rejected" };
+            self = self.f64(&format!("{what}_{}_{role}{tag}", r.start), &r.y);
+        }
+        self
+    }
     pub fn rows(&self) -> usize {
         self.columns.first().map_or(0, |c| c.1.len())
     }
@@ -126,21 +142,17 @@ pub fn of_panel(d: &PanelData) -> Option<Table> {
             .f64("g_low_low_sem", &c.g_ll_sem)
             .f64("g_cross", &c.g_hl)
             .f64("g_cross_sem", &c.g_hl_sem)
+            .by_start("g_cross", c.by_start.as_ref())
             .drop_empty(),
-        Figure::Wincorr { curves: c, seeds, .. } => {
-            let mut t = Table::new()
-                .f64("window_over_d", &c.d)
-                .f64("r", &c.r)
-                .f64("r_sem", &c.r_sem)
-                .with("enough_windows", Col::Bool(c.enough_windows.clone()))
-                .with("n_windows", Col::U64(c.n_windows.iter().map(|&n| n as u64).collect()));
-            // one column per replicate: r_seed1, r_seed2, ... (in the order the panel lists them)
-            for (k, r) in seeds.iter().enumerate() {
-                t = t.f64(&format!("r_seed{}", k + 1), r);
-            }
-            t.drop_empty()
-        }
-        Figure::Sq { curves } => {
+        Figure::Wincorr { curves: c, .. } => Table::new()
+            .f64("window_over_d", &c.d)
+            .f64("r", &c.r)
+            .f64("r_sem", &c.r_sem)
+            .with("enough_windows", Col::Bool(c.enough_windows.clone()))
+            .with("n_windows", Col::U64(c.n_windows.iter().map(|&n| n as u64).collect()))
+            .by_start("r", c.by_start.as_ref())
+            .drop_empty(),
+        Figure::Sq { curves, .. } => {
             let (mut l, mut q, mut s, mut e) = (vec![], vec![], vec![], vec![]);
             for z in &curves.sizes {
                 l.extend(std::iter::repeat_n(z.box_size as u64, z.q.len()));

@@ -165,6 +165,7 @@ pub fn arrest(cfg: &ConfigArgs, panels: &[String]) -> Result<i32> {
                 err: vec![],
                 err_lo: vec![],
                 xerr: vec![],
+                xerr_lo: vec![],
                 hollow: vec![],
                 dashed: st != "lattice",
                 color: PALETTE[k % PALETTE.len()],

@@ -861,8 +861,10 @@ pub fn sweep_verdicts(loaded: &Loaded) -> Result<Vec<Value>> {
                     "fit": s.relation.fit, "points_in_fit": s.relation_points.len(), "points": s.points.len()}));
             }
             _ => {
-                let cost = simulation_cost(&engine, &store, &[ix])?;
-                out.push(json!({"sweep": target, "verdict": "not built", "why": cost}));
+                // no cost in the file: it depends on the cache and the machine's timings, and a
+                // committed file holds neither (`episcale build -n` prices it where it runs)
+                let why = format!("not built (`episcale build -n {target}` prices it)");
+                out.push(json!({"sweep": target, "verdict": "not built", "why": why}));
             }
         }
     }

@@ -344,7 +344,7 @@ pub fn relaxation(cfg: &ConfigArgs, jobs: usize, dry_run: bool) -> Result<i32> {
 }
 
 fn series(name: String, x: Vec<f64>, y: Vec<f64>, color: plotters::style::RGBColor, dashed: bool) -> Series {
-    Series { name, x, y, err: vec![], err_lo: vec![], xerr: vec![], hollow: vec![], dashed, color }
+    Series { name, x, y, err: vec![], err_lo: vec![], xerr: vec![], xerr_lo: vec![], hollow: vec![], dashed, color }
 }
 
 fn draw(r: &Report, dir: &std::path::Path, diameter: f64) -> Result<()> {

@@ -169,40 +169,60 @@ table{border-collapse:collapse;margin:1em 0;font-size:0.9em}td,th{border:1px sol
 th{background:#f3f3f3}.ok{color:#007a4d;font-weight:bold}.bad{color:#b00020;font-weight:bold}.open{color:#a05a00;font-weight:bold}
 img{max-width:100%;border:1px solid #ddd}figure{margin:1.5em 0}figcaption{font-size:0.9em;color:#444}.captions{display:flex;gap:1.5em}.captions>div{flex:1}code{background:#f6f6f6;padding:0 3px}";
 
-/// Key numbers of one panel's exported summary as table rows.
+/// Key numbers of one panel's exported summary as table rows: the value, its interval as
+/// the panel states it (a simulated number: the verdicts' 95 % CI over the runs shown
+/// stationary), the unit and the runs behind it.
 fn key_rows(panel: &str, v: &Value) -> String {
     let mut s = String::new();
     if let Some(m) = v["key_numbers"].as_object() {
         for (k, n) in m {
-            if !n.is_object() {
-                continue;
-            }
-            let fmt = |x: &Value| x.as_f64().map(|f| format!("{f:.3}")).unwrap_or_else(|| "none".into());
-            if n.get("d").is_some() {
-                // r at one window (r_small, r_large): the window names the number
-                let _ = write!(
-                    s,
-                    "<tr><td>{panel}</td><td>{} = r({} D)</td><td>{} ± {}</td><td></td><td>SEM over {}</td></tr>",
-                    esc(k),
-                    n["d"],
-                    fmt(&n["r"]),
-                    fmt(&n["err"]),
-                    if v["source"]["kind"] == "experiment" { "frames" } else { "seeds" }
-                );
-                continue;
-            }
-            let per = n["per_replicate"].as_array().map(|a| a.len()).unwrap_or(0);
-            let have = n["per_replicate"].as_array().map(|a| a.iter().filter(|x| !x.is_null()).count()).unwrap_or(0);
-            let seeds = if per > 0 { format!("{have} of {per} runs have it") } else { "pooled".into() };
+            let Ok(n) = serde_json::from_value::<crate::summary::KeyNumber>(n.clone()) else { continue };
+            let fmt = |x: Option<f64>| x.map(|f| format!("{f:.3}")).unwrap_or_else(|| "-".into());
+            let name = match n.at {
+                Some(at) => format!("{} = r({at} D)", esc(k)),
+                None => esc(k),
+            };
+            let runs = n.runs.unwrap_or(n.per_replicate.len());
+            let have = n.n.unwrap_or_else(|| n.per_replicate.iter().filter(|x| x.is_some()).count());
+            let basis = match (runs, n.interval.as_str()) {
+                (0, "") => "one measurement".to_string(),
+                (0, i) => i.to_string(),
+                (r, "") => format!("{have} of {r} runs"),
+                (r, i) => format!("{i}; {have} of {r} runs"),
+            };
             let _ = write!(
                 s,
-                "<tr><td>{panel}</td><td>{}</td><td>{} ± {}</td><td>{}</td><td>{seeds}</td></tr>",
-                esc(k),
-                fmt(&n["value"]),
-                fmt(&n["err"]),
-                esc(n["unit"].as_str().unwrap_or(""))
+                "<tr><td>{panel}</td><td>{name}</td><td>{} ± {}</td><td>{}</td><td>{}</td></tr>",
+                fmt(n.value),
+                fmt(n.err),
+                esc(&n.unit),
+                esc(&basis)
             );
         }
+    }
+    s
+}
+
+/// A claim's panels as thumbnails linking to their composites, with a link to the drift
+/// figure of each simulated panel's scenario (the evidence behind "stationary"); only what
+/// is built is shown.
+fn claim_thumbnails(cl: &crate::config::Claim, dir: &std::path::Path, c: &crate::config::Config) -> String {
+    let mut s = String::new();
+    let mut seen = std::collections::BTreeSet::new();
+    for panel in cl.statistic.panels() {
+        if !seen.insert(panel.to_string()) || !dir.join(format!("{panel}.png")).exists() {
+            continue;
+        }
+        let fig = panel.get(..4).unwrap_or(panel);
+        let target =
+            if dir.join(format!("{fig}.png")).exists() { format!("{fig}.png") } else { format!("{panel}.png") };
+        let _ = write!(s, "<a href=\"{target}\"><img src=\"{panel}.png\" width=\"150\" alt=\"{panel}\"></a>");
+        if let Some(sc) = c.panels.get(panel).and_then(|p| p.scenario.as_deref()) {
+            if dir.join(format!("drift_{sc}.png")).exists() {
+                let _ = write!(s, "<br><a href=\"drift_{sc}.png\">drift: {}</a>", esc(&sc.replace('_', " ")));
+            }
+        }
+        s.push_str("<br>");
     }
     s
 }
@@ -242,6 +262,63 @@ fn source_line(v: &Value) -> String {
     )
 }
 
+/// What of a preset's committed report no longer matches the code and paper.toml: each
+/// panel's and composite's cache key in the report's provenance table against the key the
+/// current code computes (nothing needs building: keys follow from parameters and stage
+/// versions), and the screenshot's record of the report it was taken of. Empty: fresh.
+pub fn stale(cfg: &ConfigArgs) -> Result<Vec<String>> {
+    let loaded = load(cfg)?;
+    let p = plan(&loaded)?;
+    let store = store_of(&loaded);
+    let registry = crate::stages::registry();
+    let engine = Engine { graph: &p.graph, registry: &registry, store: &store };
+    let dir = figures_dir_of(&loaded);
+    let path = dir.join("report.html");
+    let html = std::fs::read_to_string(&path).with_context(|| format!("reading {}", path.display()))?;
+    let roots: Vec<NodeIx> = p.panels.values().chain(p.composites.values()).copied().collect();
+    let recipes: BTreeMap<NodeIx, String> =
+        engine.recipes(&roots)?.into_iter().map(|(i, k)| (i, k.short().to_string())).collect();
+    let mut out = Vec::new();
+    for (name, node) in p.panels.iter().chain(&p.composites) {
+        let want = recipes.get(node).map(String::as_str).unwrap_or("?");
+        let start = format!("<tr><td>{name}</td><td><code>");
+        let cell = format!("</code></td><td><code>{want}</code></td></tr>");
+        let fresh = html
+            .split(&start)
+            .nth(1)
+            .is_some_and(|rest| rest.split("</tr>").next().is_some_and(|r| format!("{r}</tr>").ends_with(&cell)));
+        if !fresh {
+            out.push(format!(
+                "{}: `{name}` was not built by the code and paper.toml of now (recipe {want})",
+                path.display()
+            ));
+        }
+    }
+    // the screenshot names the report it shows by its SHA-256
+    let shot = dir.join("report.png.json");
+    if dir.join("report.png").exists() {
+        let sha = crate::pipeline::hash::sha256_hex(html.as_bytes());
+        let rec: Option<serde_json::Value> = std::fs::read(&shot).ok().and_then(|b| serde_json::from_slice(&b).ok());
+        if rec.as_ref().and_then(|r| r["report_sha256"].as_str()) != Some(sha.as_str()) {
+            out.push(format!(
+                "{}: the screenshot is not of the committed report ({} has no matching report_sha256)",
+                dir.join("report.png").display(),
+                shot.display()
+            ));
+        }
+    }
+    Ok(out)
+}
+
+/// `episcale report --check`: prints what is stale; 1 when anything is, 0 when fresh.
+pub fn check(cfg: &ConfigArgs) -> Result<i32> {
+    let stale = stale(cfg)?;
+    for s in &stale {
+        eprintln!("stale: {s}");
+    }
+    Ok(if stale.is_empty() { 0 } else { 1 })
+}
+
 pub fn report(cfg: &ConfigArgs, jobs: usize) -> Result<i32> {
     let loaded = load(cfg)?;
     build(&crate::cli::BuildArgs::of(&["all"], cfg).jobs(jobs))?;
@@ -267,6 +344,8 @@ pub fn report(cfg: &ConfigArgs, jobs: usize) -> Result<i32> {
         })
         .collect();
     let key_of = |n: NodeIx| keys.get(&n).cloned().unwrap_or_else(|| "not built".into());
+    let recipes: BTreeMap<NodeIx, String> =
+        engine.recipes(&roots)?.into_iter().map(|(i, k)| (i, k.short().to_string())).collect();
     let (version, config_name) = provenance(&loaded.path);
     let mut h = String::new();
     write!(
@@ -280,8 +359,12 @@ pub fn report(cfg: &ConfigArgs, jobs: usize) -> Result<i32> {
         path = esc(&config_name)
     )?;
     // verdicts first
-    h.push_str("<h2>Verdicts</h2><table><tr><th>claim</th><th>fig.</th><th>paper</th><th>ours (95 % CI, stratified)</th><th>per start</th><th>runs</th><th>verdict</th><th>Holm</th><th>why / to resolve</th></tr>");
+    // one row per claim, in figure order: its panel, the paper's value, ours with its interval
+    // and runs, how many of its runs were shown stationary (the drift figure is the evidence)
+    h.push_str("<h2>Verdicts</h2><table><tr><th>panel</th><th>claim</th><th>fig.</th><th>paper</th><th>ours (95 % CI, stratified)</th><th>per start</th><th>runs stationary / in all</th><th>verdict</th><th>Holm</th><th>why / to resolve</th></tr>");
+    rows.sort_by(|a, b| (&a.0.figure, &a.0.claim).cmp(&(&b.0.figure, &b.0.claim)));
     for (r, _) in &rows {
+        let thumb = c.claims.get(&r.claim).map(|cl| claim_thumbnails(cl, &dir, c)).unwrap_or_default();
         let est = r
             .estimate
             .as_ref()
@@ -294,7 +377,7 @@ pub fn report(cfg: &ConfigArgs, jobs: usize) -> Result<i32> {
             .unwrap_or_else(|| "-".into());
         write!(
             h,
-            "<tr><td>{}</td><td>{}</td><td>{}</td><td>{est}</td><td>{}</td><td>{} / {}</td><td class=\"{}\">{}</td><td>{}</td><td>{}{}</td></tr>",
+            "<tr><td>{thumb}</td><td>{}</td><td>{}</td><td>{}</td><td>{est}</td><td>{}</td><td>{} / {}</td><td class=\"{}\">{}</td><td>{}</td><td>{}{}</td></tr>",
             esc(&r.text),
             esc(&r.figure),
             esc(&r.paper),
@@ -375,7 +458,7 @@ pub fn report(cfg: &ConfigArgs, jobs: usize) -> Result<i32> {
         let key = key_of(node);
         write!(
             h,
-            "</figcaption></figure><table><tr><th>panel</th><th>key number</th><th>value ± error</th><th>unit</th><th>seeds</th></tr>{keys}</table><ul>{sources}</ul><p>composite cache key <code>{key}</code></p>"
+            "</figcaption></figure><table><tr><th>panel</th><th>key number</th><th>value ± half-width</th><th>unit</th><th>interval; runs</th></tr>{keys}</table><ul>{sources}</ul><p>composite cache key <code>{key}</code></p>"
         )?;
     }
     // beyond the paper
@@ -440,10 +523,11 @@ pub fn report(cfg: &ConfigArgs, jobs: usize) -> Result<i32> {
     }
     // the graph and provenance
     write!(h, "<h2>What was built</h2><p>Stage kinds of <code>all</code> (count of stages; an edge: one kind feeds the other). <code>episcale dag all --format dot</code> prints every stage.</p>{}", dag_svg(&p, "all")?)?;
-    h.push_str("<h2>Provenance</h2><table><tr><th>target</th><th>cache key</th></tr>");
+    h.push_str("<h2>Provenance</h2><table><tr><th>target</th><th>cache key (its inputs' contents)</th><th>recipe (code version and parameters; <code>episcale report --check</code>)</th></tr>");
     for (name, &node) in p.panels.iter().chain(&p.composites) {
         let key = key_of(node);
-        write!(h, "<tr><td>{name}</td><td><code>{key}</code></td></tr>")?;
+        let recipe = recipes.get(&node).map(String::as_str).unwrap_or("?");
+        write!(h, "<tr><td>{name}</td><td><code>{key}</code></td><td><code>{recipe}</code></td></tr>")?;
     }
     h.push_str("</table><h3>Data sets</h3><ul>");
     for (name, ds) in &c.datasets {

@@ -74,6 +74,23 @@ fn caption_lines(c: &Composite, px_width: u32) -> Vec<String> {
     for p in &c.panels {
         text.push_str(&format!("({}) {} ", p.letter, p.caption));
     }
+    // the simulated length unit, and how far apart the cells sit in it (per packing)
+    if let Some(unit) = c.panels.iter().find_map(|p| p.data.source.length_unit()) {
+        let mut groups: Vec<(String, Vec<&str>)> = Vec::new();
+        for p in &c.panels {
+            if let Some(s) = p.data.source.cell_spacing() {
+                let s = format!("{s:.2} D");
+                match groups.iter_mut().find(|g| g.0 == s) {
+                    Some(g) => g.1.push(&p.letter),
+                    None => groups.push((s, vec![&p.letter])),
+                }
+            }
+        }
+        let spacing: Vec<String> = groups.iter().map(|(s, l)| format!("{s} in ({})", l.join(", "))).collect();
+        let spacing =
+            if spacing.is_empty() { String::new() } else { format!("; the cells sit {} apart", spacing.join(", ")) };
+        text.push_str(&format!("Simulated lengths in {unit}{spacing}. "));
+    }
     if c.panels.iter().any(|p| !p.data.verdicts.is_empty()) {
         text.push_str(super::VERDICT_KEY);
     }

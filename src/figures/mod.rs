@@ -61,11 +61,31 @@ pub struct Series {
     pub err_lo: Vec<f64>,
     /// Horizontal error bars (empty: none).
     pub xerr: Vec<f64>,
+    /// Their left reach where it differs from the right (an interval in wavelength drawn on a
+    /// q axis); empty: `xerr` both ways.
+    pub xerr_lo: Vec<f64>,
     /// Points drawn hollow (e.g. too few windows): not data to trust.
     pub hollow: Vec<bool>,
     /// A dashed line (a compared panel's curve).
     pub dashed: bool,
     pub color: RGBColor,
+}
+
+impl Default for Series {
+    fn default() -> Series {
+        Series {
+            name: String::new(),
+            x: vec![],
+            y: vec![],
+            err: vec![],
+            err_lo: vec![],
+            xerr: vec![],
+            xerr_lo: vec![],
+            hollow: vec![],
+            dashed: false,
+            color: BLACK,
+        }
+    }
 }
 
 /// Height of a hand-drawn title, a header row, the gap between two header entries (px).
@@ -79,10 +99,25 @@ fn text_width(t: &str) -> f64 {
 }
 
 /// Header entries packed into rows of at most `width` px, with each one's width.
-fn header_rows(entries: &[(String, RGBColor)], width: f64) -> Vec<Vec<(&(String, RGBColor), f64)>> {
-    let mut rows: Vec<Vec<(&(String, RGBColor), f64)>> = Vec::new();
+fn header_rows(entries: &[(String, RGBColor)], width: f64) -> Vec<Vec<((String, RGBColor), f64)>> {
+    // an entry wider than a row is broken at spaces into pieces that fit
+    let mut pieces: Vec<(String, RGBColor)> = Vec::new();
+    for (text, colour) in entries {
+        let mut cur = String::new();
+        for word in text.split(' ') {
+            let next = if cur.is_empty() { word.to_string() } else { format!("{cur} {word}") };
+            if !cur.is_empty() && text_width(&next) > width {
+                pieces.push((std::mem::take(&mut cur), *colour));
+                cur = word.to_string();
+            } else {
+                cur = next;
+            }
+        }
+        pieces.push((cur, *colour));
+    }
+    let mut rows: Vec<Vec<((String, RGBColor), f64)>> = Vec::new();
     let mut used = 0.0;
-    for e in entries {
+    for e in pieces {
         let w = text_width(&e.0);
         match rows.last_mut() {
             Some(row) if used + HEADER_GAP + w <= width => {
@@ -121,6 +156,10 @@ impl Series {
     /// The bar's reach below point `i`: `err_lo` where given, else `up` (the bar above).
     fn err_below(&self, i: usize, up: f64) -> f64 {
         self.err_lo.get(i).copied().filter(|e| e.is_finite()).unwrap_or(up)
+    }
+    /// The horizontal bar's reach left of point `i`: `xerr_lo` where given, else `right`.
+    fn xerr_left(&self, i: usize, right: f64) -> f64 {
+        self.xerr_lo.get(i).copied().filter(|e| e.is_finite()).unwrap_or(right)
     }
     fn is_hollow(&self, i: usize) -> bool {
         self.hollow.get(i).copied().unwrap_or(false)
@@ -226,7 +265,7 @@ where
             // horizontal bars included, so that none is cut at the axis
             (0..s.x.len()).flat_map(|i| {
                 let e = s.xerr.get(i).copied().filter(|e| e.is_finite()).unwrap_or(0.0).max(0.0);
-                [s.x[i], s.x[i] - e, s.x[i] + e]
+                [s.x[i], s.x[i] - s.xerr_left(i, e), s.x[i] + e]
             })
         })
         .chain(p.v_marks.iter().map(|m| m.0))
@@ -266,7 +305,15 @@ where
         .map(|s| (0..s.x.len()).filter(|&i| s.x[i].is_finite() && s.off_scale(i, (y0, y1))).count())
         .sum();
     // the header under the title: the panel's verdicts, then its notes (outside the data)
-    let mut header: Vec<(String, RGBColor)> = p.verdicts.iter().map(verdict_entry).collect();
+    // a verdict's claim and our estimate as two entries (in reading order), so that a row fits
+    let mut header: Vec<(String, RGBColor)> = p
+        .verdicts
+        .iter()
+        .flat_map(|m| {
+            let (text, colour) = verdict_entry(m);
+            text.split("; ").map(|t| (t.to_string(), colour)).collect::<Vec<_>>()
+        })
+        .collect();
     for part in p.note.iter().flat_map(|n| n.split("; ")) {
         header.push((part.to_string(), NOTE));
     }
@@ -331,25 +378,20 @@ where
                 chart
                     .draw_series(DashedLineSeries::new(vec![(b.at, y0), (b.at, y1)], 4, 6, grey.stroke_width(3)))
                     .map_err(|e| anyhow!("{e:?}"))?;
-                // the label on the band, below the legend's row; left of the line in the right
-                // part of the plot, so that it stays inside
-                let ly = if p.log_y { y0 * (y1 / y0).powf(0.62) } else { y0 + 0.62 * (y1 - y0) };
-                let fx = if p.log_x { (b.at / x0).ln() / (x1 / x0).ln() } else { (b.at - x0) / (x1 - x0) };
-                let (text, h) = if fx > 0.6 {
-                    (format!("{} ", b.label), plotters::style::text_anchor::HPos::Right)
-                } else {
-                    (format!(" {}", b.label), plotters::style::text_anchor::HPos::Left)
-                };
-                let style = (FAMILY, FONT_TICK)
-                    .into_font()
-                    .color(&grey)
-                    .pos(plotters::style::text_anchor::Pos::new(h, plotters::style::text_anchor::VPos::Top));
-                chart.draw_series(std::iter::once(Text::new(text, (b.at, ly), style))).map_err(|e| anyhow!("{e:?}"))?;
+                // the band's label in the legend (no text on the data)
+                chart
+                    .draw_series(std::iter::empty::<Circle<(f64, f64), i32>>())
+                    .map_err(|e| anyhow!("{e:?}"))?
+                    .label(format!("{} (band: its tolerance)", b.label))
+                    .legend(move |(x, y)| Rectangle::new([(x, y - 8), (x + 30, y + 8)], grey.mix(0.35).filled()));
             }
             for (k, (x, label)) in p.v_marks.iter().enumerate() {
                 chart
                     .draw_series(DashedLineSeries::new(vec![(*x, y0), (*x, y1)], 10, 6, BLACK.stroke_width(2)))
                     .map_err(|e| anyhow!("{e:?}"))?;
+                if label.is_empty() {
+                    continue;
+                }
                 // the label sits low in the plot, clear of the legend
                 // several marks: labels one above the other
                 let f = 0.06 + 0.09 * k as f64;
@@ -415,7 +457,7 @@ where
                         chart
                             .draw_series(std::iter::once(ErrorBar::new_horizontal(
                                 y,
-                                x - xe,
+                                x - s.xerr_left(i, xe),
                                 x,
                                 x + xe,
                                 c.stroke_width(2),
@@ -789,7 +831,8 @@ where
     // scale bar, bottom left inside the map: a 1-2-5 length near a fifth of the width, its
     // label above it, both on a white card
     let len = nice_ticks(0.0, ex).get(1).copied().unwrap_or(ex / 5.0);
-    let unit = if h.axis_label.contains("diameter") { "D" } else { h.axis_label.as_str() };
+    let unit =
+        if h.axis_label.contains("diameter") || h.axis_label.contains("D = 2R") { "D" } else { h.axis_label.as_str() };
     let label = format!("{} {unit}", tick(len));
     let (pw, ph) = chart.plotting_area().dim_in_pixel();
     let (per_x, per_y) = (ex / pw.max(1) as f64, ey / ph.max(1) as f64);
@@ -874,12 +917,22 @@ pub fn plot_of(d: &PanelData) -> Plot {
             let grey: Vec<Series> = o
                 .series
                 .into_iter()
-                .filter(|s| !matches!(other.figure, Figure::Gr { .. }) || s.name == "cross")
+                .filter(|s| !matches!(other.figure, Figure::Gr { .. }) || s.name.starts_with("cross"))
+                // its curves only (not its brackets, nor a start none of whose runs is stationary)
+                .filter(|s| s.x.len() > 1 && s.color != REJECTED)
                 .map(|s| Series {
-                    name: format!("{scenario} ({}){}", other.panel, if s.name == "cross" { ", cross" } else { "" }),
+                    name: format!(
+                        "{scenario} ({}){}",
+                        other.panel,
+                        s.name
+                            .split_once(',')
+                            .map(|x| format!(",{}", x.1.split(':').next().unwrap_or("")))
+                            .unwrap_or_default()
+                    ),
                     color: COMPARED,
                     // its trusted points only
                     y: (0..s.y.len()).map(|i| if s.is_hollow(i) { f64::NAN } else { s.y[i] }).collect(),
+                    err: vec![],
                     hollow: vec![],
                     dashed: true,
                     ..s
@@ -891,8 +944,155 @@ pub fn plot_of(d: &PanelData) -> Plot {
     plot
 }
 
-/// The grey of a compared panel's curves (drawn dashed, apart from the solid reference lines).
-const COMPARED: RGBColor = RGBColor(120, 120, 120);
+/// The grey of runs their stationarity test rejected (drawn behind, decide nothing).
+const REJECTED: RGBColor = RGBColor(165, 165, 165);
+
+/// A replicated simulated curve as its verdicts read it: every run behind (those the
+/// stationarity test rejected in grey), then the stratified mean over both starts with its 95 %
+/// CI where the panel's claims pool them (each start's mean as a plain line), else each start's
+/// mean with its 95 % CI (the second start dashed); a start none of whose runs is stationary
+/// is drawn as its runs' grey mean, which decides nothing.
+fn start_series(
+    x: &[f64],
+    by: &crate::summary::ByStart,
+    pooled: &[f64],
+    hollow: &[bool],
+    what: &str,
+    colours: &[RGBColor; 2],
+) -> (Vec<Series>, Vec<Series>) {
+    let k_of = |start: &str| by.starts.iter().position(|s| s.start == start).unwrap_or(0).min(1);
+    let behind = by
+        .runs
+        .iter()
+        .map(|r| Series {
+            x: x.to_vec(),
+            y: r.y.iter().enumerate().map(|(i, v)| if hollow.get(i) == Some(&true) { f64::NAN } else { *v }).collect(),
+            color: if r.stationary { colours[k_of(&r.start)] } else { REJECTED },
+            ..Default::default()
+        })
+        .collect();
+    let mut series = Vec::new();
+    for (k, c) in by.starts.iter().enumerate() {
+        let dashed = k > 0;
+        if c.used == 0 {
+            let mine: Vec<&crate::summary::RunCurve> = by.runs.iter().filter(|r| r.start == c.start).collect();
+            let mean = (0..x.len())
+                .map(|i| {
+                    let v: Vec<f64> =
+                        mine.iter().filter_map(|r| r.y.get(i).copied()).filter(|v| v.is_finite()).collect();
+                    if v.is_empty() {
+                        f64::NAN
+                    } else {
+                        v.iter().sum::<f64>() / v.len() as f64
+                    }
+                })
+                .collect();
+            series.push(Series {
+                name: format!("{what}, {}: none of {} runs stationary", c.start, c.runs),
+                x: x.to_vec(),
+                y: mean,
+                hollow: hollow.to_vec(),
+                dashed: true,
+                color: REJECTED,
+                ..Default::default()
+            });
+            continue;
+        }
+        let of = if c.used < c.runs { format!("{} of {}", c.used, c.runs) } else { c.used.to_string() };
+        series.push(Series {
+            name: if by.pooled {
+                format!("{what}, {} (n {of})", c.start)
+            } else {
+                format!("{what}, {}: mean, 95 % CI (n {of})", c.start)
+            },
+            x: x.to_vec(),
+            y: c.y.clone(),
+            err: if by.pooled { vec![] } else { c.ci95.clone() },
+            hollow: hollow.to_vec(),
+            dashed,
+            color: colours[k.min(1)],
+            ..Default::default()
+        });
+    }
+    if by.pooled {
+        series.push(Series {
+            name: format!("{what}, both starts pooled: mean, 95 % CI"),
+            x: x.to_vec(),
+            y: pooled.to_vec(),
+            err: by.ci95.clone(),
+            hollow: hollow.to_vec(),
+            color: BLACK,
+            ..Default::default()
+        });
+    }
+    (series, behind)
+}
+
+/// Our key number as a bracket (its 95 % CI) below the curves, named in the legend, so that it
+/// sits beside the paper's band without text on the data. None: no value.
+fn bracket(name: &str, k: &crate::summary::KeyNumber, series: &[Series], _log_x: bool, log_y: bool) -> Option<Series> {
+    let v = k.value?;
+    let e = k.err.unwrap_or(0.0);
+    bracket_at(name, v, e, e, series, log_y)
+}
+
+/// A bracket at `x` reaching `left` and `right`, below the lowest point of `series`.
+fn bracket_at(name: &str, x: f64, left: f64, right: f64, series: &[Series], log_y: bool) -> Option<Series> {
+    let ys = series.iter().flat_map(|s| {
+        (0..s.y.len()).filter(|&i| !s.is_hollow(i)).flat_map(move |i| {
+            let e = s.err.get(i).copied().filter(|e| e.is_finite()).unwrap_or(0.0);
+            [s.y[i] - s.err_below(i, e), s.y[i] + e]
+        })
+    });
+    let (lo, hi) = finite_range(ys, log_y);
+    if !(lo.is_finite() && hi.is_finite() && x.is_finite()) {
+        return None;
+    }
+    let y = if log_y { lo / (hi / lo).max(1.0 + 1e-9).powf(0.06) } else { lo - 0.06 * (hi - lo).max(1e-9) };
+    Some(Series {
+        name: name.into(),
+        x: vec![x],
+        y: vec![y],
+        xerr: vec![right],
+        xerr_lo: vec![left],
+        color: BLACK,
+        ..Default::default()
+    })
+}
+
+/// Why a key number has no value: no run has it (an experiment: not in range), or a start
+/// has no stationary run with it (the stratified estimate needs both).
+fn missing_key(symbol: &str, k: &crate::summary::KeyNumber) -> String {
+    if k.per_start.is_empty() {
+        return format!("{symbol}: none in range");
+    }
+    let per: Vec<String> = k.per_start.iter().map(|p| format!("{} {}", p.start, p.estimate.n)).collect();
+    format!("{symbol}: no estimate (runs with one: {})", per.join(", "))
+}
+
+/// The panel's notes: `extra`, then the flags a reader must see on the figure (no run
+/// stationary).
+fn notes(d: &PanelData, extra: Option<&str>) -> Option<String> {
+    // where no run is stationary, that alone is the note (nothing else was estimated)
+    let none = d.flags.iter().any(|f| f.starts_with("no run stationary"));
+    let mut v: Vec<String> = extra.filter(|_| !none).map(|e| vec![e.to_string()]).unwrap_or_default();
+    for f in &d.flags {
+        if f.contains("no run stationary") {
+            v.push(f.split(" (").next().unwrap_or(f).to_string());
+        }
+    }
+    (!v.is_empty()).then(|| v.join("; "))
+}
+
+/// The length unit of a panel's axes: the cell diameter D in lattice units and the measured
+/// cell spacing for a simulation, measured cell diameters for an experiment.
+fn length_unit(d: &PanelData) -> String {
+    d.source.length_unit().unwrap_or_else(|| "cell diameters".into())
+}
+
+/// The colour of a compared panel's curves (drawn dashed, without bars; darker than the grey
+/// of rejected runs).
+const COMPARED: RGBColor = RGBColor(60, 60, 60);
 
 fn plot_of_own(d: &PanelData) -> Plot {
     use crate::config::PanelKind as K;
@@ -904,16 +1104,47 @@ fn plot_of_own(d: &PanelData) -> Plot {
                 x: c.r.clone(),
                 y: y.to_vec(),
                 err: e.to_vec(),
-                err_lo: vec![],
-                xerr: vec![],
-                hollow: vec![],
-                dashed: false,
                 color: PALETTE[i],
+                ..Default::default()
             };
             let seg = &keys.segregation_length;
-            let mut marks = Vec::new();
-            if let Some(v) = seg.value {
-                marks.push((v, format!(" seg. {}", seg.pm())));
+            let (mut series, behind, mut v_marks) = match &c.by_start {
+                // a simulation: high-high and low-low over the runs shown stationary (± SEM), the
+                // cross curve, which carries the segregation length, as its verdict reads it
+                Some(by) => {
+                    let both = if by.pooled { "both starts" } else { "stationary runs" };
+                    let mut v = vec![
+                        mk(&format!("high-high ({both}, ± SEM)"), &c.g_hh, &c.g_hh_sem, 1),
+                        mk(&format!("low-low ({both}, ± SEM)"), &c.g_ll, &c.g_ll_sem, 0),
+                    ];
+                    // without a stationary run there is no mean to draw
+                    v.retain(|s| s.y.iter().any(|y| y.is_finite()));
+                    let (cross, behind) = start_series(&c.r, by, &c.g_hl, &[], "cross", &[PALETTE[2], PALETTE[3]]);
+                    v.extend(cross);
+                    (v, behind, vec![])
+                }
+                None => {
+                    let mut marks = Vec::new();
+                    if let Some(v) = seg.value {
+                        marks.push((v, String::new()));
+                    }
+                    (
+                        vec![
+                            mk("high-high", &c.g_hh, &c.g_hh_sem, 1),
+                            mk("low-low", &c.g_ll, &c.g_ll_sem, 0),
+                            mk("cross", &c.g_hl, &c.g_hl_sem, 2),
+                        ],
+                        vec![],
+                        marks,
+                    )
+                }
+            };
+            if c.by_start.is_some() {
+                series.extend(bracket(&format!("segregation length {}", seg.pm()), seg, &series, false, false));
+            } else if let Some(v) = seg.value {
+                // one field of view: the number in the legend, a line where it is
+                series.push(Series { name: format!("segregation length {}", seg.pm()), ..Default::default() });
+                v_marks = vec![(v, String::new())];
             }
             Plot::Line(LinePlot {
                 title: if d.kind == K::Gr {
@@ -925,121 +1156,129 @@ fn plot_of_own(d: &PanelData) -> Plot {
                 } else {
                     format!("{panel}: pressure g(r), BISM nodes ({})", d.source.dataset_name())
                 },
-                x_label: "r (cell diameters)".into(),
+                x_label: format!("r ({})", length_unit(d)),
                 y_label: "g(r)".into(),
                 log_x: false,
                 log_y: false,
-                series: vec![
-                    mk("high-high", &c.g_hh, &c.g_hh_sem, 1),
-                    mk("low-low", &c.g_ll, &c.g_ll_sem, 0),
-                    mk("cross", &c.g_hl, &c.g_hl_sem, 2),
-                ],
+                series,
                 h_line: Some(1.0),
-                v_marks: marks,
-                note: if seg.value.is_none() {
-                    Some("no upward crossing of g_cross: segregation length none".into())
-                } else if *too_few_cells {
-                    Some("flag: too few high/low cells per frame".into())
-                } else {
-                    None
-                },
+                v_marks,
+                note: notes(
+                    d,
+                    if seg.value.is_none() {
+                        Some(missing_key("l_seg", seg))
+                    } else if *too_few_cells {
+                        Some("flag: too few high/low cells per frame".into())
+                    } else {
+                        None
+                    }
+                    .as_deref(),
+                ),
                 legend: SeriesLabelPosition::UpperRight,
                 paper: d.paper.clone(),
                 verdicts: d.verdicts.clone(),
-                behind: vec![],
+                behind,
             })
         }
-        Figure::Wincorr { curves: c, keys, seeds } => {
+        Figure::Wincorr { curves: c, keys } => {
             let cross = &keys.crossover_d;
-            let mut marks = Vec::new();
-            if let Some(v) = cross.value {
-                marks.push((v, format!(" d* {}", cross.pm())));
-            }
             let sim = d.kind == K::Wincorr;
+            let hollow: Vec<bool> = c.enough_windows.iter().map(|o| !o).collect();
+            let (mut series, behind, v_marks) = match &c.by_start {
+                Some(by) => {
+                    let (s, b) = start_series(&c.d, by, &c.r, &hollow, "r(d)", &[PALETTE[0], PALETTE[1]]);
+                    (s, b, vec![])
+                }
+                None => (
+                    vec![Series {
+                        name: "mean ± SEM over frames".into(),
+                        x: c.d.clone(),
+                        y: c.r.clone(),
+                        err: c.r_sem.clone(),
+                        hollow: hollow.clone(),
+                        color: PALETTE[0],
+                        ..Default::default()
+                    }],
+                    vec![],
+                    cross.value.map(|v| vec![(v, String::new())]).unwrap_or_default(),
+                ),
+            };
+            if c.by_start.is_some() {
+                series.extend(bracket(&format!("d* {}", cross.pm()), cross, &series, true, false));
+            } else if cross.value.is_some() {
+                series.push(Series { name: format!("d* {}", cross.pm()), ..Default::default() });
+            }
             Plot::Line(LinePlot {
                 title: if sim {
                     format!("{panel}: density-speed correlation{} ({preset})", d.source.condition())
                 } else {
                     format!("{panel}: density-speed correlation ({})", d.source.dataset_name())
                 },
-                x_label: "window size d (cell diameters)".into(),
+                x_label: format!("window size d ({})", length_unit(d)),
                 y_label: "r of per-frame percentile ranks".into(),
                 log_x: true,
                 log_y: false,
-                series: vec![Series {
-                    name: match (sim, seeds.is_empty()) {
-                        (true, false) => "mean ± SEM over seeds (thin: each seed)".into(),
-                        (true, true) => "mean ± SEM over seeds".into(),
-                        (false, _) => "mean ± SEM over frames".into(),
-                    },
-                    x: c.d.clone(),
-                    y: c.r.clone(),
-                    err: c.r_sem.clone(),
-                    err_lo: vec![],
-                    xerr: vec![],
-                    hollow: c.enough_windows.iter().map(|o| !o).collect(),
-                    dashed: false,
-                    color: PALETTE[0],
-                }],
-                // each seed's curve on the windows the mean trusts
-                behind: seeds
-                    .iter()
-                    .map(|r| Series {
-                        name: String::new(),
-                        x: c.d.clone(),
-                        y: r.iter().zip(&c.enough_windows).map(|(v, ok)| if *ok { *v } else { f64::NAN }).collect(),
-                        err: vec![],
-                        err_lo: vec![],
-                        xerr: vec![],
-                        hollow: vec![],
-                        dashed: false,
-                        color: PALETTE[0],
-                    })
-                    .collect(),
+                series,
+                behind,
                 h_line: Some(0.0),
-                v_marks: marks,
-                note: if cross.value.is_none() { Some("no sign change in range".into()) } else { None },
+                v_marks,
+                note: notes(d, cross.value.is_none().then(|| missing_key("d*", cross)).as_deref()),
                 legend: SeriesLabelPosition::UpperLeft,
                 paper: d.paper.clone(),
                 verdicts: d.verdicts.clone(),
             })
         }
-        Figure::Sq { curves } => {
+        Figure::Sq { curves, keys } => {
             let mut series = Vec::new();
-            let mut marks = Vec::new();
-            let mut notes = Vec::new();
+            let mut behind = Vec::new();
+            let mut notes_sq = Vec::new();
             for (i, z) in curves.sizes.iter().enumerate() {
                 let l = z.box_size;
-                series.push(Series {
-                    name: format!("L = {l}"),
-                    x: z.q.clone(),
-                    y: z.s.clone(),
-                    err: z.s_sem.clone(),
-                    err_lo: vec![],
-                    xerr: vec![],
-                    hollow: vec![],
-                    dashed: false,
-                    color: PALETTE[i % PALETTE.len()],
-                });
-                match z.low_q_wavelength {
-                    Some(wl) => marks.push((2.0 * std::f64::consts::PI / wl, format!(" L={l}: {wl:.1} D"))),
-                    None => notes.push(format!("L={l}: low-q peak unresolved")),
+                let colour = PALETTE[i % PALETTE.len()];
+                match &z.by_start {
+                    Some(by) => {
+                        let (s, b) = start_series(&z.q, by, &z.s, &[], &format!("L = {l}"), &[colour, colour]);
+                        series.extend(s);
+                        behind.extend(b);
+                    }
+                    None => series.push(Series {
+                        name: format!("L = {l}"),
+                        x: z.q.clone(),
+                        y: z.s.clone(),
+                        err: z.s_sem.clone(),
+                        color: colour,
+                        ..Default::default()
+                    }),
+                }
+                let stationary = z.by_start.as_ref().is_none_or(|b| b.starts.iter().any(|s| s.used > 0));
+                if z.low_q_wavelength.is_none() && stationary {
+                    notes_sq.push(format!("L={l}: low-q maximum in the unresolved bins"));
+                }
+            }
+            // the largest box's low-q peak as the claims read it, as a bracket in q
+            if let Some(k) = &keys.low_q_wavelength {
+                if let Some(v) = k.value {
+                    let q = |l: f64| 2.0 * std::f64::consts::PI / l;
+                    let e = k.err.unwrap_or(0.0);
+                    let (left, right) = (q(v) - q(v + e), if v > e { q(v - e) - q(v) } else { 0.0 });
+                    let name = format!("low-q peak λ {}", k.pm());
+                    series.extend(bracket_at(&name, q(v), left, right, &series, true));
                 }
             }
             Plot::Line(LinePlot {
                 title: format!("{panel}: S(q) of per-cell {} ({preset})", d.source.pressure_name()),
-                x_label: "q (1 / cell diameter)".into(),
+                x_label: format!("q (rad / {})", length_unit(d)),
                 y_label: "S(q) (arb. units)".into(),
                 log_x: true,
                 log_y: true,
                 series,
+                behind,
                 h_line: None,
-                v_marks: marks,
-                note: if notes.is_empty() { None } else { Some(notes.join("; ")) },
+                v_marks: vec![],
+                note: notes(d, Some(notes_sq.join("; ")).filter(|n| !n.is_empty()).as_deref()),
                 legend: SeriesLabelPosition::UpperRight,
                 paper: d.paper.clone(),
                 verdicts: d.verdicts.clone(),
-                behind: vec![],
             })
         }
         Figure::PressureMap { map } => Plot::Heat(HeatMap {
@@ -1053,7 +1292,7 @@ fn plot_of_own(d: &PanelData) -> Plot {
             // P_osm is negative throughout: the scale diverges about the median cell
             scale_kind: ColourScale::Diverging { centre: median(&map.values) },
             unit_label: "P_osm (lattice units; white: median)".into(),
-            axis_label: "(cell diameters)".into(),
+            axis_label: format!("({})", length_unit(d)),
             scale: 1.0 / map.diameter,
         }),
         Figure::GlobalDensitySpeed { curves: c } => Plot::Line(LinePlot {
@@ -1069,6 +1308,7 @@ fn plot_of_own(d: &PanelData) -> Plot {
                 err: c.speed_sd.clone(),
                 err_lo: vec![],
                 xerr: c.density_sd.clone(),
+                xerr_lo: vec![],
                 hollow: vec![],
                 dashed: false,
                 color: PALETTE[0],
@@ -1192,6 +1432,7 @@ mod tests {
             err: vec![0.1; 39],
             err_lo: vec![],
             xerr: vec![],
+            xerr_lo: vec![],
             hollow: (1..40).map(|i| i % 7 == 0).collect(),
             dashed: false,
             color: super::PALETTE[k],

@@ -206,6 +206,27 @@ impl<'a> Engine<'a> {
         Ok(st)
     }
 
+    /// The recipe of every node the roots need, built or not: the hash of its stage, version
+    /// and parameters and of its inputs' recipes (a cache key hashes the inputs' output
+    /// contents instead, so it is known only once they are built). Two builds with the same
+    /// recipe ran the same code version on the same parameters.
+    pub fn recipes(&self, roots: &[NodeIx]) -> Result<Vec<(NodeIx, CacheKey)>> {
+        let order = self.graph.closure(roots);
+        let mut rec: Vec<Option<CacheKey>> = vec![None; self.graph.nodes.len()];
+        for &i in &order {
+            let node = &self.graph.nodes[i];
+            let stage = self.registry.get(node.stage)?;
+            let ins: Vec<(&str, String)> = node
+                .inputs
+                .iter()
+                .map(|(role, j)| (role.as_str(), rec[*j].as_ref().map(|k| k.0.clone()).unwrap_or_default()))
+                .collect();
+            let inputs: Vec<(&str, &str)> = ins.iter().map(|(r, k)| (*r, k.as_str())).collect();
+            rec[i] = Some(key_of(&preimage(stage.id(), stage.version(), &node.params, inputs)));
+        }
+        Ok(order.iter().filter_map(|&i| rec[i].clone().map(|k| (i, k))).collect())
+    }
+
     /// Freshness of every node the roots need, in topological order, with reasons.
     pub fn explain(&self, roots: &[NodeIx]) -> Result<Vec<(NodeIx, Freshness)>> {
         let order = self.graph.closure(roots);

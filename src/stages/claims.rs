@@ -609,6 +609,38 @@ pub fn run_values(
     Ok(one.strata.iter().map(|s| (s.start.clone(), s.values.clone())).collect())
 }
 
+/// A statistic with one value per run, estimated as a verdict estimates it: each start over its
+/// runs shown stationary in what the statistic needs, stratified over the starts (what a
+/// panel's key numbers quote, so that a drawn number is the tabled one).
+#[derive(Debug, Clone)]
+pub struct StatEstimate {
+    pub label: String,
+    /// The window side (D) a per-window statistic was read at.
+    pub at: Option<f64>,
+    pub estimate: Estimate,
+    pub per_start: Vec<StartEstimate>,
+    /// Per run, start by start in run order (None: left out, or no value).
+    pub per_run: Vec<Option<f64>>,
+    pub notes: Vec<String>,
+}
+
+pub fn estimate_of(stat: &Statistic, get: &dyn Fn(&str) -> Option<PanelView>) -> Result<StatEstimate> {
+    let e = entries(stat, get)?;
+    let [one] = e.entries.as_slice() else {
+        bail!("the statistic has {} entries, not one value per run", e.entries.len());
+    };
+    let per_start: Vec<StartEstimate> =
+        one.strata.iter().map(|s| StartEstimate { start: s.start.clone(), estimate: s.estimate() }).collect();
+    Ok(StatEstimate {
+        label: one.label.clone(),
+        at: one.d,
+        estimate: Estimate::stratified(&per_start.iter().map(|p| p.estimate.clone()).collect::<Vec<_>>()),
+        per_start,
+        per_run: one.strata.iter().flat_map(|s| s.values.clone()).collect(),
+        notes: e.notes,
+    })
+}
+
 /// Whether the two starts of a panel reach different states: their runs' stationary mean
 /// speed or mean area differ significantly (95 % Welch interval of the difference excludes 0).
 /// Then the replicates of the two starts are not draws of one stationary state, and no claim

@@ -108,14 +108,11 @@ impl Stage for ExpPanel {
                 let sxy: f64 = pts.iter().map(|p| (p.0 - mx) * (p.1 - my)).sum();
                 let slope = (sxx > 0.0).then(|| sxy / sxx).filter(|v| v.is_finite());
                 (
-                    json!({"global_slope": crate::summary::KeyNumber {
-                        value: slope,
-                        err: None,
-                        unit: "µm/h per cell per 100 x 100 um".into(),
-                        per_replicate: vec![],
-                        bootstrap_95: None,
-                        note: "least-squares slope of the frames' mean speed on their density".into(),
-                    }}),
+                    json!({"global_slope": crate::summary::KeyNumber::single(
+                        slope,
+                        "µm/h per cell per 100 x 100 um",
+                        "least-squares slope of the frames' mean speed on their density",
+                    )}),
                     serde_json::to_value(crate::summary::GlobalCurves {
                         density: bins.iter().map(|b| b.density).collect(),
                         density_sd: bins.iter().map(|b| b.density_sd).collect(),
@@ -263,17 +260,23 @@ impl Stage for ExpPanel {
                     flags.push(format!("uncertainties are SEM over {} frame intervals of one dataset, not over independent experiments", frames.len()));
                     (
                         serde_json::to_value(crate::summary::WincorrKeys {
-                            crossover_d: crate::summary::KeyNumber {
-                                value: cross,
-                                err: if all.len() == per.len() && all.len() > 1 {
-                                    Some(stats::sem(&all))
-                                } else {
-                                    None
-                                },
-                                unit: "cell diameters".into(),
-                                per_replicate: per,
-                                bootstrap_95: None,
-                                note: "sign change + -> - of the frame-mean r(d); null = none in range".into(),
+                            crossover_d: {
+                                let err =
+                                    if all.len() == per.len() && all.len() > 1 { Some(stats::sem(&all)) } else { None };
+                                crate::summary::KeyNumber {
+                                    err,
+                                    interval: if err.is_some() {
+                                        "SEM over frame intervals".into()
+                                    } else {
+                                        String::new()
+                                    },
+                                    per_replicate: per,
+                                    ..crate::summary::KeyNumber::single(
+                                        cross,
+                                        "cell diameters",
+                                        "sign change + -> - of the frame-mean r(d); null = none in range",
+                                    )
+                                }
                             },
                             r_small: None,
                             r_large: None,
@@ -281,12 +284,13 @@ impl Stage for ExpPanel {
                                 .filter(|&i| ok[i])
                                 .min_by(|&a, &b| (d[a] - 1.0).abs().total_cmp(&(d[b] - 1.0).abs()))
                                 .map(|i| crate::summary::KeyNumber {
-                                    value: m[i].is_finite().then_some(m[i]),
                                     err: e[i].is_finite().then_some(e[i]),
-                                    unit: "Pearson r of percentile ranks".into(),
-                                    per_replicate: vec![],
-                                    bootstrap_95: None,
-                                    note: format!("frame-mean r at the trusted window nearest 1 D ({} D)", d[i]),
+                                    interval: "SEM over frame intervals".into(),
+                                    ..crate::summary::KeyNumber::single(
+                                        m[i].is_finite().then_some(m[i]),
+                                        "Pearson r of percentile ranks",
+                                        &format!("frame-mean r at the trusted window nearest 1 D ({} D)", d[i]),
+                                    )
                                 }),
                         })?,
                         serde_json::to_value(crate::summary::WincorrCurves {
@@ -295,6 +299,7 @@ impl Stage for ExpPanel {
                             r_sem: e,
                             enough_windows: ok,
                             n_windows: sums[0].n_windows.clone(),
+                            by_start: None,
                         })?,
                     )
                 }
@@ -365,13 +370,8 @@ impl Stage for ExpPanel {
                     let seg = rdf::segregation_length(&rc, &hl, p.exp.gr_dr, p.r_excl);
                     (
                         {
-                            let pooled = |value: Option<f64>, note: &str| crate::summary::KeyNumber {
-                                value,
-                                err: None,
-                                unit: "cell diameters".into(),
-                                per_replicate: vec![],
-                                bootstrap_95: None,
-                                note: note.into(),
+                            let pooled = |value: Option<f64>, note: &str| {
+                                crate::summary::KeyNumber::single(value, "cell diameters", note)
                             };
                             serde_json::to_value(crate::summary::GrKeys {
                                 segregation_length: pooled(
@@ -393,6 +393,7 @@ impl Stage for ExpPanel {
                             g_hl: hl,
                             g_ll_sem: vec![],
                             g_hl_sem: vec![],
+                            by_start: None,
                         })?,
                     )
                 }

@@ -148,17 +148,6 @@ fn replicates<'a>(ctx: &'a RunCtx) -> Vec<(Role, &'a std::path::Path)> {
     ctx.inputs.iter().filter_map(|(k, v)| Role::parse(k).map(|r| (r, v.as_path()))).collect()
 }
 
-/// The analyses of the primary start's replicates (what the mean curves average).
-fn primary_analyses<'a>(ctx: &'a RunCtx) -> Vec<(Replicate, &'a std::path::Path)> {
-    replicates(ctx)
-        .into_iter()
-        .filter_map(|(r, d)| match r {
-            Role::Analysis(x) if !x.alt => Some((x, d)),
-            _ => None,
-        })
-        .collect()
-}
-
 /// The replicate sets of a simulation panel, one per start (the second start's roles are
 /// `alt/`).
 fn replicate_sets(ctx: &RunCtx, p: &PanelParams) -> Result<Vec<ReplicateSet>> {
@@ -241,23 +230,27 @@ fn replicate_sets(ctx: &RunCtx, p: &PanelParams) -> Result<Vec<ReplicateSet>> {
     Ok(sets)
 }
 
+use crate::config::Statistic;
 pub use crate::summary::KeyNumber;
-use crate::summary::{GrCurves, GrKeys, PressureMapCurves, RAt, SqCurves, SqKeys, SqSize, WincorrCurves, WincorrKeys};
+use crate::summary::{
+    ByStart, GrCurves, GrKeys, PressureMapCurves, RunCurve, SqCurves, SqKeys, SqSize, StartCurve, WincorrCurves,
+    WincorrKeys,
+};
 
 fn key(value: Option<f64>, per: Vec<Option<f64>>, boot: Option<(f64, f64)>, unit: &str, note: &str) -> KeyNumber {
     let all: Vec<f64> = per.iter().flatten().copied().collect();
-    let err = if all.len() == per.len() && all.len() >= 2 {
-        Some(stats::sem(&all))
+    let (err, interval) = if all.len() == per.len() && all.len() >= 2 {
+        (Some(stats::sem(&all)), "SEM over seeds")
     } else {
-        boot.map(|(a, b)| (b - a) / 2.0)
+        (boot.map(|(a, b)| (b - a) / 2.0), "bootstrap 95 % half-width over seeds")
     };
     KeyNumber {
         value,
         err,
-        unit: unit.into(),
-        per_replicate: per,
+        interval: if err.is_some() { interval.into() } else { String::new() },
         bootstrap_95: boot.map(|(a, b)| [a, b]),
-        note: note.into(),
+        per_replicate: per,
+        ..KeyNumber::single(None, unit, note)
     }
 }
 
@@ -306,6 +299,104 @@ fn mean_sem_curves(curves: &[Vec<f64>]) -> (Vec<f64>, Vec<f64>) {
     ((0..n).map(|i| stats::mean(&col(i))).collect(), (0..n).map(|i| stats::sem(&col(i))).collect())
 }
 
+/// The analyses of start `k`'s replicates (`alt/` roles: the second start), in role order.
+fn start_analyses<'a>(ctx: &'a RunCtx, k: usize) -> Vec<(Replicate, &'a std::path::Path)> {
+    replicates(ctx)
+        .into_iter()
+        .filter_map(|(r, d)| match r {
+            Role::Analysis(x) if x.alt == (k > 0) => Some((x, d)),
+            _ => None,
+        })
+        .collect()
+}
+
+/// Point-wise estimates of replicated curves: each start's mean and 95 % CI over its runs
+/// shown stationary, and the stratified mean over the starts that have such runs with its SEM
+/// (NaN where none has).
+fn by_start(runs: Vec<RunCurve>, starts: &[String], pooled: bool) -> (ByStart, Vec<f64>, Vec<f64>) {
+    use crate::analysis::verdict::Estimate;
+    let n = runs.first().map(|r| r.y.len()).unwrap_or(0);
+    let nan = |x: Option<f64>| x.unwrap_or(f64::NAN);
+    let mut curves = Vec::new();
+    let mut per: Vec<Vec<Estimate>> = Vec::new();
+    for st in starts {
+        let mine: Vec<&RunCurve> = runs.iter().filter(|r| &r.start == st).collect();
+        let used: Vec<&RunCurve> = mine.iter().filter(|r| r.stationary).copied().collect();
+        let est: Vec<Estimate> =
+            (0..n).map(|i| Estimate::of(&used.iter().map(|r| r.y.get(i).copied()).collect::<Vec<_>>())).collect();
+        curves.push(StartCurve {
+            start: st.clone(),
+            runs: mine.len(),
+            used: used.len(),
+            y: est.iter().map(|e| nan(e.mean)).collect(),
+            ci95: est.iter().map(|e| nan(e.half_width)).collect(),
+        });
+        if !used.is_empty() {
+            per.push(est);
+        }
+    }
+    let strat: Vec<Estimate> =
+        (0..n).map(|i| Estimate::stratified(&per.iter().map(|e| e[i].clone()).collect::<Vec<_>>())).collect();
+    let (m, e, ci) = if per.is_empty() {
+        (vec![f64::NAN; n], vec![f64::NAN; n], vec![f64::NAN; n])
+    } else {
+        (
+            strat.iter().map(|e| nan(e.mean)).collect(),
+            strat.iter().map(|e| nan(e.sem)).collect(),
+            strat.iter().map(|e| nan(e.half_width)).collect(),
+        )
+    };
+    (ByStart { starts: curves, runs, pooled: pooled && per.len() > 1, ci95: ci }, m, e)
+}
+
+/// Flags a replicated curve none of whose runs is shown stationary.
+fn no_run_stationary(by: &ByStart, flags: &mut Vec<String>) {
+    if by.starts.iter().all(|s| s.used == 0) {
+        flags.push("no run stationary: decides nothing (the runs are drawn grey)".into());
+    }
+}
+
+/// A statistic of this panel as a key number: the verdicts' estimate (stratified over the starts,
+/// 95 % CI over the runs shown stationary).
+fn keyed(
+    stat: Statistic,
+    view: &dyn Fn(&str) -> Option<crate::stages::claims::PanelView>,
+    unit: &str,
+    note: &str,
+) -> KeyNumber {
+    match crate::stages::claims::estimate_of(&stat, view) {
+        Ok(e) => {
+            let notes = if e.notes.is_empty() { String::new() } else { format!("; {}", e.notes.join("; ")) };
+            KeyNumber {
+                value: e.estimate.mean,
+                err: e.estimate.half_width,
+                interval: "95 % CI over runs".into(),
+                n: Some(e.estimate.n),
+                runs: Some(e.per_run.len()),
+                at: e.at,
+                unit: unit.into(),
+                per_replicate: e.per_run,
+                per_start: e.per_start,
+                bootstrap_95: None,
+                note: format!("{note}, over the runs shown stationary, stratified over the starts{notes}"),
+            }
+        }
+        Err(er) => KeyNumber::single(None, unit, &format!("{note}: {er}")),
+    }
+}
+
+/// The first statistic of this panel's own claims (their statistics, alternatives and
+/// revisions) that `pick` accepts: a key number reads a quantity as the claims define it.
+fn declared(p: &PanelParams, pick: &dyn Fn(&Statistic) -> bool) -> Option<Statistic> {
+    p.claims.values().find_map(|c| {
+        std::iter::once(&c.statistic)
+            .chain(c.alternatives.iter().map(|a| &a.statistic))
+            .chain(c.revisions.iter().map(|r| &r.statistic))
+            .find(|s| pick(s))
+            .cloned()
+    })
+}
+
 pub struct PanelSummary;
 
 impl Stage for PanelSummary {
@@ -318,8 +409,10 @@ impl Stage for PanelSummary {
         // 6: S(q) replicates carry their runs' stationarity; 7: typed summaries (crate::summary):
         // a key number without a bootstrap interval omits it instead of writing null; 8: g(r)
         // replicate sets carry each run's g_cross, g_all and cell spacing; declared claims;
-        // 9: Bonferroni on both verdicts of negative_only_beyond, the band's signs as found
-        9
+        // 9: Bonferroni on both verdicts of negative_only_beyond, the band's signs as found;
+        // 10: curves per start and run (rejected runs marked), key numbers the verdicts'
+        // estimates (95 % CI over the runs shown stationary)
+        10
     }
     fn describe(&self) -> &'static str {
         "a panel's numeric summary: replicate mean +- SEM, key numbers, flags"
@@ -339,29 +432,66 @@ impl Stage for PanelSummary {
         for v in &mut verdicts {
             v.holm = None;
         }
+        let view = |name: &str| {
+            (name == p.panel).then(|| crate::stages::claims::PanelView { sets: sets.clone(), key_numbers: Value::Null })
+        };
+        // the starts are pooled on the figure where the panel's own claims pool them
+        let pooled = verdicts.iter().any(|v| v.starts_agree == Some(true));
+        let kn = |stat: Statistic, unit: &str, note: &str| keyed(stat, &view, unit, note);
         let (key_numbers, curves) = match p.kind {
             PanelKind::Gr => {
-                let reps: Vec<GrSummary> = primary_analyses(ctx)
-                    .iter()
-                    .map(|(_, d)| read_json(&d.join("summary.json")))
-                    .collect::<Result<_>>()?;
-                let r = reps[0].r_center.clone();
-                let dr = r.get(1).map(|x| x - r[0]).unwrap_or(0.0);
-                let (hh, hh_e) = mean_sem_curves(&reps.iter().map(|x| x.g_hh.clone()).collect::<Vec<_>>());
-                let (ll, ll_e) = mean_sem_curves(&reps.iter().map(|x| x.g_ll.clone()).collect::<Vec<_>>());
-                let (hl, hl_e) = mean_sem_curves(&reps.iter().map(|x| x.g_hl.clone()).collect::<Vec<_>>());
-                let (all, _) = mean_sem_curves(&reps.iter().map(|x| x.g_all.clone()).collect::<Vec<_>>());
-                if reps.iter().any(|x| x.too_few_cells) {
+                let need = crate::stages::claims::needs(&Statistic::Segregation {
+                    panel: p.panel.clone(),
+                    unit: Default::default(),
+                });
+                let mut per_run: Vec<(RunCurve, GrSummary)> = Vec::new();
+                for (k, set) in sets.iter().enumerate() {
+                    for ((_, d), run) in start_analyses(ctx, k).iter().zip(&set.runs) {
+                        let g: GrSummary = read_json(&d.join("summary.json"))?;
+                        let rc = RunCurve {
+                            start: set.start.clone(),
+                            role: run.role.clone(),
+                            stationary: run.stationary_for(&need),
+                            y: g.g_hl.clone(),
+                        };
+                        per_run.push((rc, g));
+                    }
+                }
+                let first = &per_run.first().ok_or_else(|| anyhow::anyhow!("`{}` has no runs", p.panel))?.1;
+                let r = first.r_center.clone();
+                let curve = |f: &dyn Fn(&GrSummary) -> Vec<f64>| {
+                    by_start(
+                        per_run.iter().map(|(rc, g)| RunCurve { y: f(g), ..rc.clone() }).collect(),
+                        &p.starts,
+                        pooled,
+                    )
+                };
+                let (_, hh, hh_e) = curve(&|g| g.g_hh.clone());
+                let (_, ll, ll_e) = curve(&|g| g.g_ll.clone());
+                let (_, all, _) = curve(&|g| g.g_all.clone());
+                let (cross, hl, hl_e) = curve(&|g| g.g_hl.clone());
+                if per_run.iter().any(|(_, g)| g.too_few_cells) {
                     flags.push("too_few_cells: a frame had fewer high or low cells than analysis.gr.min_cells".into());
                 }
-                let seg = segregation_key(&reps, p.r_excl);
-                let gmax = key(
-                    rdf::max_position(&r, &hl, dr, p.r_excl),
-                    reps.iter().map(|x| x.g_cross_max_r).collect(),
-                    None,
+                no_run_stationary(&cross, &mut flags);
+                let seg = kn(
+                    Statistic::Segregation { panel: p.panel.clone(), unit: Default::default() },
                     "cell diameters",
-                    "position of the maximum of g_cross beyond r_excl",
+                    "first upward crossing of g_cross through 1 beyond r_excl (interpolated), per run",
                 );
+                let gmax = match declared(
+                    &p,
+                    &|s| matches!(s, Statistic::GCrossMax { unit, .. } if *unit == Default::default()),
+                ) {
+                    Some(stat) => kn(
+                        stat,
+                        "cell diameters",
+                        "position of the maximum of g_cross beyond r_excl (fitted parabola), per run",
+                    ),
+                    None => {
+                        KeyNumber::single(None, "cell diameters", "no claim on this panel declares the g_cross maximum")
+                    }
+                };
                 (
                     serde_json::to_value(GrKeys { segregation_length: seg, g_cross_max_r: gmax })?,
                     serde_json::to_value(GrCurves {
@@ -373,92 +503,110 @@ impl Stage for PanelSummary {
                         g_ll_sem: ll_e,
                         g_hl: hl,
                         g_hl_sem: hl_e,
+                        by_start: Some(cross),
                     })?,
                 )
             }
             PanelKind::Wincorr => {
-                let reps: Vec<WincorrSummary> = primary_analyses(ctx)
-                    .iter()
-                    .map(|(_, d)| read_json(&d.join("summary.json")))
-                    .collect::<Result<_>>()?;
-                let d = reps[0].d.clone();
-                let rs: Vec<Vec<f64>> =
-                    reps.iter().map(|x| x.r.iter().map(|v| v.unwrap_or(f64::NAN)).collect()).collect();
-                let (m, e) = mean_sem_curves(&rs);
-                let ok: Vec<bool> = reps[0].too_few_windows.iter().map(|x| !x).collect();
+                let need = crate::stages::claims::needs(&Statistic::RAll { panel: p.panel.clone() });
+                let first = sets.first().ok_or_else(|| anyhow::anyhow!("`{}` has no runs", p.panel))?;
+                let d = first.d.clone();
+                let ok = first.trusted.clone();
+                let mut runs = Vec::new();
+                for set in &sets {
+                    for (r, run) in set.r.iter().zip(&set.runs) {
+                        runs.push(RunCurve {
+                            start: set.start.clone(),
+                            role: run.role.clone(),
+                            stationary: run.stationary_for(&need),
+                            y: r.iter().map(|v| v.unwrap_or(f64::NAN)).collect(),
+                        });
+                    }
+                }
+                let (by, m, e) = by_start(runs, &p.starts, pooled);
                 if ok.iter().any(|o| !o) {
                     flags.push("too_few_windows: window sizes with fewer than analysis.wincorr.min_windows windows per frame are drawn hollow and excluded from the crossover".into());
                 }
-                let cross = crossover_key(&reps);
-                let at = |target: f64| -> Option<RAt> {
-                    (0..d.len())
-                        .filter(|&i| ok[i])
-                        .min_by(|&a, &b| (d[a] - target).abs().total_cmp(&(d[b] - target).abs()))
-                        .map(|i| RAt { d: d[i], r: m[i], err: e[i] })
-                };
+                no_run_stationary(&by, &mut flags);
+                let n_windows = start_analyses(ctx, 0)
+                    .first()
+                    .map(|(_, dir)| read_json::<WincorrSummary>(&dir.join("summary.json")).map(|w| w.n_windows))
+                    .transpose()?
+                    .unwrap_or_default();
+                let panel = p.panel.clone();
                 (
                     serde_json::to_value(WincorrKeys {
-                        crossover_d: cross,
-                        r_small: Some(at(1.0)),
-                        r_large: Some(at(8.0)),
+                        crossover_d: kn(
+                            Statistic::Crossover { panel: panel.clone() },
+                            "cell diameters",
+                            "each run's sign change + -> - of r(d) (linear interpolation, trusted windows); runs without one in range have none",
+                        ),
+                        r_small: Some(kn(Statistic::RAt { panel: panel.clone(), d: 1.0 }, "Pearson r of percentile ranks", "r at the trusted window nearest 1 D, per run")),
+                        r_large: Some(kn(Statistic::RLargest { panel }, "Pearson r of percentile ranks", "r at the largest trusted window, per run")),
                         r_1d: None,
                     })?,
-                    serde_json::to_value(WincorrCurves {
-                        d: d.clone(),
-                        r: m,
-                        r_sem: e,
-                        enough_windows: ok,
-                        n_windows: reps[0].n_windows.clone(),
-                    })?,
+                    serde_json::to_value(WincorrCurves { d, r: m, r_sem: e, enough_windows: ok, n_windows, by_start: Some(by) })?,
                 )
             }
             PanelKind::Sq => {
-                // one analysis per box and seed: average over seeds per box
-                let inputs = primary_analyses(ctx);
-                let mut sizes: Vec<usize> = inputs.iter().filter_map(|(r, _)| r.size).collect();
-                sizes.sort();
-                sizes.dedup();
+                // per box: the runs of each start, those shown stationary in the box-scale modes
                 let mut per_size = Vec::new();
-                let mut low_last = None;
-                for &l in &sizes {
-                    let reps: Vec<SqSummary> = inputs
-                        .iter()
-                        .filter(|(r, _)| r.size == Some(l))
-                        .map(|(_, d)| read_json(&d.join("summary.json")))
-                        .collect::<Result<_>>()?;
-                    let s: Vec<Vec<f64>> = reps.iter().map(|x| x.s.clone()).collect();
-                    let (m, e) = mean_sem_curves(&s);
+                let n_boxes = sets.first().map(|s| s.sq.len()).unwrap_or(0);
+                for b in 0..n_boxes {
+                    let l = sets[0].sq[b].box_size;
+                    let mut runs = Vec::new();
+                    for (k, set) in sets.iter().enumerate() {
+                        let reps: Vec<SqSummary> = start_analyses(ctx, k)
+                            .iter()
+                            .filter(|(r, _)| r.size == Some(l))
+                            .map(|(_, d)| read_json(&d.join("summary.json")))
+                            .collect::<Result<_>>()?;
+                        let sq = &set.sq[b];
+                        for (i, rep) in reps.iter().enumerate() {
+                            runs.push((
+                                RunCurve {
+                                    start: set.start.clone(),
+                                    role: format!("{}/seed{}", set.start, i + 1),
+                                    stationary: sq.stationary.get(i).copied().unwrap_or(false),
+                                    y: rep.s.clone(),
+                                },
+                                rep.clone(),
+                            ));
+                        }
+                    }
+                    let first = &runs.first().ok_or_else(|| anyhow::anyhow!("`{}`: no runs at L = {l}", p.panel))?.1;
+                    let (by, m, e) = by_start(runs.iter().map(|x| x.0.clone()).collect(), &p.starts, false);
+                    if by.starts.iter().all(|s| s.used == 0) {
+                        flags.push(format!(
+                            "L={l}: no run stationary: decides nothing (none shown stationary in the box-scale modes)"
+                        ));
+                    }
                     let mut rad =
                         sqm::RadialS { l, s: vec![f64::NAN], n_modes: vec![0], parseval_sum: 0.0, variance: 0.0 };
                     rad.s.extend(&m);
-                    rad.n_modes.extend(&reps[0].n_modes);
-                    let diameter = reps[0].diameter;
+                    rad.n_modes.extend(&first.n_modes);
+                    let diameter = first.diameter;
                     let (low, high, low_bin) =
-                        sqm::peaks(&rad, reps[0].split_diameters * diameter, reps[0].unresolved_bins);
-                    let lw = low.map(|p| p.wavelength / diameter);
-                    if lw.is_none() {
-                        flags.push(format!("L={l}: low-q peak unresolved (maximum in bin {low_bin})"));
-                    }
-                    low_last = Some(key(
-                        lw,
-                        reps.iter().map(|x| x.low_q_wavelength).collect(),
-                        None,
-                        "cell diameters",
-                        &format!("largest box L = {l}; null = unresolved"),
-                    ));
+                        sqm::peaks(&rad, first.split_diameters * diameter, first.unresolved_bins);
                     per_size.push(SqSize {
                         box_size: l,
-                        q: reps[0].q.clone(),
+                        q: first.q.clone(),
                         s: m,
                         s_sem: e,
-                        low_q_wavelength: lw,
+                        low_q_wavelength: low.map(|p| p.wavelength / diameter),
                         low_q_bin: low_bin,
                         high_q_wavelength: high.map(|p| p.wavelength / diameter),
-                        parseval_rel_error: reps.iter().map(|x| x.parseval_rel_error).fold(0.0, f64::max),
+                        parseval_rel_error: runs.iter().map(|x| x.1.parseval_rel_error).fold(0.0, f64::max),
+                        by_start: Some(by),
                     });
                 }
+                // the largest box's low-q peak as the panel's claims read it (their fit), else
+                // the per-run maximum
+                let stat = declared(&p, &|s| matches!(s, Statistic::SqPeakFit { .. }))
+                    .unwrap_or(Statistic::SqPeakWavelength { panel: p.panel.clone() });
+                let low = kn(stat, "cell diameters", "low-q S(q) peak wavelength of the largest box, per run");
                 (
-                    serde_json::to_value(SqKeys { low_q_wavelength: low_last })?,
+                    serde_json::to_value(SqKeys { low_q_wavelength: Some(low) })?,
                     serde_json::to_value(SqCurves { sizes: per_size })?,
                 )
             }
@@ -578,16 +726,32 @@ fn verdict_marks(p: &RenderParams, s: &Value) -> Vec<crate::summary::VerdictMark
         .iter()
         .filter_map(|(claim, symbol)| {
             let row = rows.iter().find(|r| r["claim"] == claim.as_str())?;
-            // the paper's value as a relation: `d* = 3.5 ± 1.5`, `r(1 D) > 0`
+            // the paper's value as a relation: `d* = 3.5 ± 1.5`, `r(1 D) > 0`; then ours, the
+            // estimate the verdict used
             let paper = row["paper"].as_str().unwrap_or("?");
             let eq = if paper.starts_with(|ch: char| ch.is_ascii_digit()) { "= " } else { "" };
+            let est = &row["estimate"];
+            let ours = match (est["mean"].as_f64(), est["half_width"].as_f64()) {
+                (Some(m), Some(h)) => format!("; ours {} ± {} (95 % CI, n {})", sig_text(m), sig_text(h), est["n"]),
+                (Some(m), None) => format!("; ours {} (n {})", sig_text(m), est["n"]),
+                // no run usable: the panel's note says so once
+                _ if row["runs_used"] == 0 => String::new(),
+                _ => format!("; n {} of {} runs usable", row["runs_used"], row["runs"]),
+            };
+            let apart = if row["starts_agree"] == false { "; the starts apart" } else { "" };
             Some(crate::summary::VerdictMark {
                 claim: claim.clone(),
-                label: format!("{symbol} {eq}{paper}"),
+                label: format!("{symbol} {eq}{paper}{ours}{apart}"),
                 verdict: row["verdict"].as_str().unwrap_or("?").to_string(),
             })
         })
         .collect()
+}
+
+/// A number with three significant digits, as a verdict mark prints it.
+fn sig_text(x: f64) -> String {
+    let digits = if x == 0.0 { 0 } else { (2 - x.abs().log10().floor() as i32).max(0) as usize };
+    format!("{x:.digits$}")
 }
 
 /// [`panel_data`] with the panel it is compared with (its summary in `compare`) attached.
@@ -626,22 +790,9 @@ fn panel_data(p: &RenderParams, s: &Value, traj: Option<&std::path::Path>) -> Re
             too_few_cells: flags.iter().any(|f| f.starts_with("too_few_cells")),
         },
         PanelKind::Wincorr | PanelKind::ExpWincorr => {
-            // the primary start's per-replicate curves (on the summary's windows)
-            let sets: Vec<ReplicateSet> = match part("replicates") {
-                // an experimental r(d) has none (its error is over frames)
-                Value::Null => Vec::new(),
-                v => serde_json::from_value(v)?,
-            };
-            let curves: crate::summary::WincorrCurves = serde_json::from_value(curves)?;
-            let seeds = match sets.first() {
-                Some(set) if set.d == curves.d => {
-                    set.r.iter().map(|r| r.iter().map(|v| v.unwrap_or(f64::NAN)).collect()).collect()
-                }
-                _ => Vec::new(),
-            };
-            Figure::Wincorr { curves, keys: serde_json::from_value(keys)?, seeds }
+            Figure::Wincorr { curves: serde_json::from_value(curves)?, keys: serde_json::from_value(keys)? }
         }
-        PanelKind::Sq => Figure::Sq { curves: serde_json::from_value(curves)? },
+        PanelKind::Sq => Figure::Sq { curves: serde_json::from_value(curves)?, keys: serde_json::from_value(keys)? },
         PanelKind::GlobalDensitySpeed => Figure::GlobalDensitySpeed { curves: serde_json::from_value(curves)? },
         PanelKind::CoarseMaps => Figure::CoarseMaps { curves: serde_json::from_value(curves)? },
         PanelKind::BismPressureMap => Figure::StressMap { curves: serde_json::from_value(curves)? },
@@ -682,7 +833,8 @@ impl Stage for Render {
         "render"
     }
     fn version(&self) -> u32 {
-        // 48: internal tidying, same bytes (a rerun that checks it); 47: x ranges hold the horizontal error bars; 46: drift figures from typed data (same
+        // 49-55: both starts, rejected runs grey, our interval as a bracket, paper labels in the
+        // legend, units D = 2R; 48: internal tidying, same bytes (a rerun that checks it); 47: x ranges hold the horizontal error bars; 46: drift figures from typed data (same
         // bytes); 45: verdicts as marks (the key in the caption); 44: paper labels lower, clear
         // of a top legend; 43: notes in the header under the title (off the data), headroom
         // for a top legend, compared curves dashed, legend text padded, verdicts marked ✓ ? ✗;
@@ -698,7 +850,7 @@ impl Stage for Render {
         // panel's curves also as <panel>.parquet
         // 3: axis ranges from values without error bars, experimental titles, mark labels
         // clear of the legend, flagged points off the line; 4: capless bars on dense curves; 5: tick labels; 6: study plot on log axes; 7: study note; 8: heat maps label x and y separately; 9: heat maps keep the aspect ratio; 10: study plots relative errors of all key numbers with error bars; 11: y range includes points whose bar reaches zero, short study note; 12: shorter study note; 13: linear cost axis inside one decade; 14: drift figures, zero ticks; 15: exp r(d) axis names the statistic; 16: titles name the pressure; 17: drift panels keep their last tick; 18: paper bands, 7 pt text, stacked mark labels; 19: heat maps tick 5 times, shortest labels; 20: paper labels inside, titles name the condition; 21: colour-bar label 7 pt
-        48
+        55
     }
     fn describe(&self) -> &'static str {
         "draw a panel (PNG + SVG) beside its numeric summary JSON"

@@ -597,3 +597,43 @@ fn a_slurm_dry_run_says_what_it_would_ask_for() {
     // batched kinds go out batch_size a task
     assert!(out.contains("slurm: gr: 2 stage(s) in 1 task(s)"), "{out}");
 }
+
+#[test]
+fn the_committed_reports_are_what_the_code_builds() {
+    // the default and the verdict preset's reports name, per panel and composite, the recipe
+    // (stage versions, parameters) that built them: equal to the one the code gives now, and
+    // the screenshot is of the committed report
+    let bin = env!("CARGO_BIN_EXE_episcale");
+    for preset in [None, Some("verdict")] {
+        let mut args = vec!["report", "--check"];
+        if let Some(p) = preset {
+            args.extend(["--preset", p]);
+        }
+        let o = std::process::Command::new(bin).args(&args).output().unwrap();
+        assert!(o.status.success(), "{preset:?}: {}", String::from_utf8_lossy(&o.stderr));
+    }
+    // a render stage bumped past the committed report is caught
+    let dir = tempfile::tempdir().unwrap();
+    let html = std::fs::read_to_string("figures/verdict/report.html").unwrap();
+    let row = html.find("<tr><td>fig4d</td><td><code>").expect("fig4d's provenance row");
+    let row_end = row + html[row..].find("</tr>").unwrap();
+    let recipe = row + html[row..row_end].rfind("<code>").unwrap() + "<code>".len();
+    let recipe_end = recipe + html[recipe..].find('<').unwrap();
+    assert!(recipe_end > recipe, "an empty recipe cell");
+    let mut edited = html.clone();
+    edited.replace_range(recipe..recipe_end, "000000000000");
+    let figs = dir.path().join("figures/verdict");
+    std::fs::create_dir_all(&figs).unwrap();
+    std::fs::write(figs.join("report.html"), &edited).unwrap();
+    for f in ["report.png", "report.png.json"] {
+        std::fs::copy(format!("figures/verdict/{f}"), figs.join(f)).unwrap();
+    }
+    let o = std::process::Command::new(bin)
+        .args(["report", "--check", "--preset", "verdict", "--set"])
+        .arg(format!("figures_dir={}", dir.path().join("figures").display()))
+        .output()
+        .unwrap();
+    assert_eq!(o.status.code(), Some(1), "{}", String::from_utf8_lossy(&o.stderr));
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(err.contains("`fig4d` was not built by the code") && err.contains("screenshot"), "{err}");
+}

@@ -114,9 +114,27 @@ fn svg_fonts(svg: &str) -> (Vec<f64>, f64) {
     (num(svg, "font-size=\""), num(svg, "<svg width=\"")[0])
 }
 
+/// Width of `text` at font size `fs` (px) in the bundled DejaVu Sans, from its glyph advances
+/// (a glyph it lacks counts 0.62 em).
+fn text_width(text: &str, fs: f64) -> f64 {
+    static FONT: std::sync::OnceLock<Vec<u8>> = std::sync::OnceLock::new();
+    let data = FONT.get_or_init(|| {
+        std::fs::read(PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("assets/fonts/DejaVuSans.ttf")).unwrap()
+    });
+    let face = ttf_parser::Face::parse(data, 0).expect("the bundled font parses");
+    let em = face.units_per_em() as f64;
+    text.chars()
+        .map(|c| match face.glyph_index(c).and_then(|g| face.glyph_hor_advance(g)) {
+            Some(a) => a as f64 / em,
+            None => 0.62,
+        })
+        .sum::<f64>()
+        * fs
+}
+
 /// The text boxes of an SVG as plotters writes it (x, y, font-size, text-anchor, dy, rotate):
-/// (x0, y0, x1, y1, text). Glyphs are taken 0.62 em wide (DejaVu Sans averages 0.55-0.64) and
-/// 0.75 em tall (cap height with a margin), so a box is a little generous, never short.
+/// (x0, y0, x1, y1, text). Widths from the bundled font's advances; 0.75 em tall (cap height
+/// with a margin).
 fn text_boxes(svg: &str) -> Vec<(f64, f64, f64, f64, String)> {
     let doc = roxmltree::Document::parse(svg).expect("the SVG parses as XML");
     let mut out = Vec::new();
@@ -127,7 +145,7 @@ fn text_boxes(svg: &str) -> Vec<(f64, f64, f64, f64, String)> {
         }
         let f = |k: &str| n.attribute(k).and_then(|v| v.parse::<f64>().ok());
         let (x, y, fs) = (f("x").unwrap_or(0.0), f("y").unwrap_or(0.0), f("font-size").unwrap_or(10.0));
-        let (w, h) = (0.62 * fs * t.chars().count() as f64, 0.75 * fs);
+        let (w, h) = (text_width(&t, fs), 0.75 * fs);
         let along = match n.attribute("text-anchor") {
             Some("middle") => -w / 2.0,
             Some("end") => -w,
@@ -173,6 +191,157 @@ fn the_overlap_check_sees_a_collision() {
     assert_eq!(overlapping_texts(svg), vec![("0.5759".to_string(), "mean A".to_string())]);
 }
 
+/// What an SVG draws that a text may not cover, in document order: text boxes (as
+/// [`text_boxes`]), plotted marks (circles), line segments (polylines, lines) and covers (rects
+/// filled at >= 80 % opacity, a legend's background: what was drawn before one is hidden under
+/// the texts on it).
+enum Drawn {
+    Text([f64; 4], String),
+    Mark([f64; 4]),
+    Segment([f64; 2], [f64; 2]),
+    Cover([f64; 4]),
+}
+
+fn drawn(svg: &str) -> Vec<Drawn> {
+    let doc = roxmltree::Document::parse(svg).expect("the SVG parses as XML");
+    let mut texts = text_boxes(svg).into_iter();
+    let mut out = Vec::new();
+    for n in doc.descendants() {
+        let f = |k: &str| n.attribute(k).and_then(|v| v.parse::<f64>().ok()).unwrap_or(0.0);
+        match n.tag_name().name() {
+            "text" if !n.text().unwrap_or("").trim().is_empty() => {
+                let (x0, y0, x1, y1, t) = texts.next().expect("text_boxes sees every text");
+                out.push(Drawn::Text([x0, y0, x1, y1], t));
+            }
+            "circle" => {
+                let (x, y, r) = (f("cx"), f("cy"), f("r"));
+                out.push(Drawn::Mark([x - r, y - r, x + r, y + r]));
+            }
+            "line" => out.push(Drawn::Segment([f("x1"), f("y1")], [f("x2"), f("y2")])),
+            "polyline" => {
+                let pts: Vec<[f64; 2]> = n
+                    .attribute("points")
+                    .unwrap_or("")
+                    .split_whitespace()
+                    .filter_map(|p| p.split_once(',').and_then(|(a, b)| Some([a.parse().ok()?, b.parse().ok()?])))
+                    .collect();
+                out.extend(pts.windows(2).map(|w| Drawn::Segment(w[0], w[1])));
+            }
+            "rect" => {
+                let opacity = n.attribute("opacity").and_then(|v| v.parse::<f64>().ok()).unwrap_or(1.0);
+                if opacity >= 0.8 && !matches!(n.attribute("fill"), None | Some("none")) {
+                    let (x, y) = (f("x"), f("y"));
+                    out.push(Drawn::Cover([x, y, x + f("width"), y + f("height")]));
+                }
+            }
+            _ => {}
+        }
+    }
+    out
+}
+
+/// Whether segment a-b passes through the box shrunk by 1 px (Liang-Barsky).
+fn crosses(b: &[f64; 4], a: [f64; 2], c: [f64; 2]) -> bool {
+    let (x0, y0, x1, y1) = (b[0] + 1.0, b[1] + 1.0, b[2] - 1.0, b[3] - 1.0);
+    if x0 >= x1 || y0 >= y1 {
+        return false;
+    }
+    let (dx, dy) = (c[0] - a[0], c[1] - a[1]);
+    let (mut t0, mut t1) = (0.0f64, 1.0f64);
+    for (p, q) in [(-dx, a[0] - x0), (dx, x1 - a[0]), (-dy, a[1] - y0), (dy, y1 - a[1])] {
+        if p == 0.0 {
+            if q < 0.0 {
+                return false;
+            }
+        } else {
+            let t = q / p;
+            if p < 0.0 {
+                t0 = t0.max(t);
+            } else {
+                t1 = t1.min(t);
+            }
+            if t0 > t1 {
+                return false;
+            }
+        }
+    }
+    true
+}
+
+/// Texts of an SVG that lie on a plotted mark or line (by more than 2 px, or crossed by a
+/// segment), or on another text, with what they lie on. A text on a legend's background
+/// covers nothing drawn before that background.
+fn text_on_data(svg: &str) -> Vec<(String, String)> {
+    let items = drawn(svg);
+    let mut out = Vec::new();
+    for (i, it) in items.iter().enumerate() {
+        let Drawn::Text(b, t) = it else { continue };
+        let (cx, cy) = ((b[0] + b[2]) / 2.0, (b[1] + b[3]) / 2.0);
+        let hidden_until = items[..i]
+            .iter()
+            .rposition(|c| matches!(c, Drawn::Cover(r) if (r[0]..=r[2]).contains(&cx) && (r[1]..=r[3]).contains(&cy)))
+            .unwrap_or(0);
+        for (j, other) in items.iter().enumerate() {
+            if j == i || j < hidden_until {
+                continue;
+            }
+            let overlap =
+                |r: &[f64; 4], by: f64| b[2].min(r[2]) - b[0].max(r[0]) > by && b[3].min(r[3]) - b[1].max(r[1]) > by;
+            match other {
+                Drawn::Text(r, u) if j > i && overlap(r, 3.0) => out.push((t.clone(), u.clone())),
+                Drawn::Mark(r) if overlap(r, 2.0) => out.push((t.clone(), "a plotted mark".into())),
+                Drawn::Segment(a, c) if crosses(b, *a, *c) => out.push((t.clone(), "a line".into())),
+                _ => {}
+            }
+        }
+    }
+    out
+}
+
+#[test]
+fn the_text_on_data_check_sees_a_label_on_a_curve_and_not_one_on_a_legend() {
+    let svg = r##"<svg xmlns="http://www.w3.org/2000/svg" width="200" height="100">
+        <polyline points="0,50 200,50"/><text x="10" y="55" font-size="20">on the curve</text>
+        <circle cx="150" cy="90" r="4"/><text x="140" y="95" font-size="10">dot</text>
+        <polyline points="0,20 200,20"/><rect x="0" y="5" width="200" height="25" opacity="0.85" fill="#FFFFFF"/>
+        <text x="10" y="25" font-size="12">legend</text></svg>"##;
+    let hits = text_on_data(svg);
+    assert!(hits.contains(&("on the curve".into(), "a line".into())), "{hits:?}");
+    assert!(hits.contains(&("dot".into(), "a plotted mark".into())), "{hits:?}");
+    assert!(!hits.iter().any(|h| h.0 == "legend"), "{hits:?}");
+}
+
+/// Every committed figure of the presets (panels, composites, drift, relaxation and arrest
+/// figures of `figures/` and `figures/verdict/`) puts no text on its data or on another text.
+#[test]
+fn committed_figures_put_no_text_on_data() {
+    // another tree's figures (an older commit's, to count what it had): EPISCALE_FIGURES
+    let root = std::env::var_os("EPISCALE_FIGURES")
+        .map(PathBuf::from)
+        .unwrap_or_else(|| PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("figures"));
+    let mut bad = Vec::new();
+    let mut checked = 0;
+    let mut collisions = 0;
+    for dir in [root.clone(), root.join("verdict")] {
+        for e in std::fs::read_dir(&dir).unwrap() {
+            let p = e.unwrap().path();
+            let name = p.file_name().unwrap().to_string_lossy().to_string();
+            let kind = ["fig", "drift_", "relaxation", "arrest"].iter().any(|k| name.starts_with(k));
+            if !(kind && name.ends_with(".svg")) {
+                continue;
+            }
+            checked += 1;
+            let hits = text_on_data(&std::fs::read_to_string(&p).unwrap());
+            collisions += hits.len();
+            if !hits.is_empty() {
+                bad.push(format!("{}: {} ({:?} ...)", p.display(), hits.len(), &hits[..hits.len().min(3)]));
+            }
+        }
+    }
+    assert!(checked > 40, "only {checked} committed SVGs found");
+    assert!(bad.is_empty(), "{collisions} texts on data in {} of {checked} SVGs:\n{}", bad.len(), bad.join("\n"));
+}
+
 /// The composites of figures 1-5 (all built by `all`): text >= 7 pt at their final width
 /// (8.6 cm for one panel, 17.8 cm for more), read from the SVG; every checked panel draws the
 /// paper's value ("paper X D"), in its own SVG and in its composite's.
@@ -207,22 +376,29 @@ fn journal_figures(dir: &std::path::Path) {
         assert!((nums[2] - nums[0] - want_pt).abs() < 1.0, "{f}.pdf: page {:?}, expected {want_pt:.1} pt wide", nums);
         assert!(text.contains("/FontFile2") && text.contains("DejaVuSans"), "{f}.pdf: the font is not embedded");
     }
-    // fig. 5 draws the base case behind each condition; r(d) panels draw each seed behind the mean
-    for (panel, label) in [("fig5a", "base (fig4d)"), ("fig5b", "base (fig4b), cross"), ("fig4d", "thin: each seed")] {
-        let own = std::fs::read_to_string(dir.join(format!("{panel}.svg"))).unwrap();
-        assert!(own.contains(label), "{panel}.svg does not draw `{label}`");
+    // fig. 5 draws the base case behind each condition where the base has a stationary run (a
+    // mean to compare with); r(d) panels draw each start's mean, or say it has no stationary run
+    let own = |panel: &str| std::fs::read_to_string(dir.join(format!("{panel}.svg"))).unwrap();
+    assert!(own("fig4d").contains("r(d), lattice"), "fig4d.svg does not draw the lattice start");
+    for (panel, base, curve) in [("fig5a", "fig4d", "r"), ("fig5b", "fig4b", "g_hl")] {
+        let json: Value = serde_json::from_slice(&std::fs::read(dir.join(format!("{base}.json"))).unwrap()).unwrap();
+        let used =
+            json["curves"]["by_start"]["starts"].as_array().unwrap().iter().any(|s| s["used"].as_u64() > Some(0));
+        assert!(!json["curves"][curve].is_null(), "{base}.json has no `{curve}`");
+        let label = format!("base ({base}), lattice");
+        assert_eq!(own(panel).contains(&label), used, "{panel}.svg: `{label}` drawn: expected {used}");
     }
-    // no two texts of any figure of the build collide
+    // no text of any figure of the build lies on its data or on another text
     let mut bad = Vec::new();
     for e in std::fs::read_dir(dir).unwrap() {
         let p = e.unwrap().path();
         if p.extension().is_some_and(|x| x == "svg") {
-            for pair in overlapping_texts(&std::fs::read_to_string(&p).unwrap()) {
+            for pair in text_on_data(&std::fs::read_to_string(&p).unwrap()) {
                 bad.push(format!("{}: {pair:?}", p.file_name().unwrap().to_string_lossy()));
             }
         }
     }
-    assert!(bad.is_empty(), "overlapping texts:\n{}", bad.join("\n"));
+    assert!(bad.is_empty(), "texts on data:\n{}", bad.join("\n"));
     for (panel, label, fig) in [
         ("fig4b", "paper 3.5 D", "fig4"),
         ("fig4c", "paper 7 D", "fig4"),

@@ -73,5 +73,6 @@ fn the_sweep_builds_each_point_and_a_finer_grid_reuses_it() {
     let unbuilt =
         commands::sweep_verdicts(&config::load(Path::new("paper.toml"), Some("ci"), &finer).unwrap()).unwrap();
     assert_eq!(unbuilt[0]["verdict"], "not built");
-    assert!(unbuilt[0]["why"].as_str().unwrap().contains("4 to run"), "{}", unbuilt[0]["why"]);
+    // and says how to price it, without the cache- and machine-dependent cost (committed)
+    assert!(unbuilt[0]["why"].as_str().unwrap().contains("episcale build -n sweep-mechanism"), "{}", unbuilt[0]["why"]);
 }
