@@ -5,7 +5,7 @@ PRESET ?=
 JOBS ?= 2
 ARGS = $(if $(PRESET),--preset $(PRESET),) --jobs $(JOBS)
 
-.PHONY: bin all fig1 fig2 fig3 fig4 fig5 sweep report dag test test-slow test-slurm bench check decide arrest relaxation readme list clean-cache release
+.PHONY: bin all fig1 fig2 fig3 fig4 fig5 sweep report dag test test-slurm bench check decide arrest relaxation readme list clean-cache release
 
 release bin:
 	$(CARGO) build
@@ -59,11 +59,6 @@ list: release
 # The default test run: unit + integration tests, insta snapshots (ci preset), minutes.
 test:
 	$(CARGO) test
-
-# Slow checks: every ignored test except the Slurm ones (make test-slurm) and the kill tests'
-# helper process.
-test-slow:
-	$(CARGO) test -- --ignored --skip slurm --skip child_process_entry
 
 # The Slurm executor against a one-node Slurm (root; installs slurm-wlm and munge).
 test-slurm:

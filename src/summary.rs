@@ -413,12 +413,13 @@ pub fn paper_bands(panel: &str, claims: &std::collections::BTreeMap<String, crat
 }
 
 /// A claim's verdict as a figure prints it: `label` = symbol and the paper's value
-/// (`r(1 D) > 0`), `verdict` = reproduced / contradicted / unresolved.
+/// (`r(1 D) > 0`) and our estimate, `verdict` the claim's verdict (an enum through serde, so
+/// that a renamed variant is a compile error where a figure marks it).
 #[derive(Debug, Clone, PartialEq)]
 pub struct VerdictMark {
     pub claim: String,
     pub label: String,
-    pub verdict: String,
+    pub verdict: crate::analysis::verdict::Verdict,
 }
 
 /// The figure data of one panel: kind-specific curves and key numbers.

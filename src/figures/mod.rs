@@ -137,10 +137,11 @@ fn header_rows(entries: &[(String, RGBColor)], width: f64) -> Vec<Vec<((String, 
 /// unresolved; [`VERDICT_KEY`] says so in a composite's caption) before the claim, in green,
 /// vermillion or grey (Okabe-Ito) as well.
 fn verdict_entry(m: &crate::summary::VerdictMark) -> (String, RGBColor) {
-    let (mark, colour) = match m.verdict.as_str() {
-        "reproduced" => ("✓", RGBColor(0, 140, 100)),
-        "contradicted" => ("✗", PALETTE[1]),
-        _ => ("?", RGBColor(110, 110, 110)),
+    use crate::analysis::verdict::Verdict;
+    let (mark, colour) = match m.verdict {
+        Verdict::Reproduced => ("✓", RGBColor(0, 140, 100)),
+        Verdict::Contradicted => ("✗", PALETTE[1]),
+        Verdict::Unresolved => ("?", RGBColor(110, 110, 110)),
     };
     (format!("{mark} {}", m.label), colour)
 }

@@ -73,7 +73,7 @@ pub fn sha256_file_memo(path: &Path, memo_dir: Option<&Path>) -> std::io::Result
     let cache_exists = dir.parent().is_some_and(|c| c.is_dir());
     if stamp(&after) == stamp(&meta) && cache_exists && std::fs::create_dir_all(dir).is_ok() {
         let v = serde_json::json!({"path": abs.display().to_string(), "stamp": stamp(&meta), "sha256": h});
-        let _ = crate::pipeline::store::write_atomic(&memo, &canonical_json(&v));
+        let _ = super::atomic::write_atomic(&memo, &canonical_json(&v));
     }
     Ok((h, n))
 }

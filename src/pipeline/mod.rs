@@ -2,6 +2,7 @@
 //!
 //! Knows stages only through the [`Stage`] trait; nothing here knows about physics.
 
+pub mod atomic;
 pub mod exec;
 pub mod graph;
 pub mod hash;

@@ -14,7 +14,7 @@
 //! Every decision carries its p-value, and the family of simulated claims is corrected by
 //! Holm's method beside the per-claim verdicts.
 
-use super::panel::ReplicateSet;
+use super::replicates::{ReplicateSet, RunInfo};
 use crate::analysis::verdict::{self, Decision, Estimate, Verdict};
 use crate::analysis::{rdf, sq};
 use crate::config::{Claim, ClaimRule, FitCentre, LengthUnit, Statistic};
@@ -862,7 +862,7 @@ fn evaluate_inner(
             row.runs_used += s.runs.iter().filter(|r| r.stationary_for(&need)).count();
             if own.contains(&p) {
                 stat_runs += s.runs.len();
-                let out: Vec<&super::panel::RunInfo> = s.runs.iter().filter(|r| !r.stationary_for(&need)).collect();
+                let out: Vec<&RunInfo> = s.runs.iter().filter(|r| !r.stationary_for(&need)).collect();
                 excluded += out.len();
                 for r in out {
                     let why: Vec<String> = need.iter().filter_map(|n| r.failed.get(*n).cloned()).collect();

@@ -6,6 +6,7 @@ pub mod analyses;
 pub mod claims;
 pub mod experiment;
 pub mod panel;
+pub mod replicates;
 pub mod simulate;
 pub mod stationarity;
 pub mod study;

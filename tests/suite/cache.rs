@@ -199,6 +199,9 @@ fn two_concurrent_builds_compute_each_stage_once() {
     let extra = json!({"sleep_ms": 300, "log": log});
     let mut c1 = spawn_child(&store_dir, extra.clone());
     let mut c2 = spawn_child(&store_dir, extra.clone());
+    // the builds overlap: the first (four stages of 300 ms) is still running when the second
+    // has started, so they contend for the same keys
+    assert!(c1.try_wait().unwrap().is_none(), "the first build ended before the second started");
     assert!(c1.wait().unwrap().success());
     assert!(c2.wait().unwrap().success());
     let mut runs: Vec<String> = std::fs::read_to_string(&log).unwrap().lines().map(String::from).collect();
