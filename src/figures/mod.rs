@@ -989,7 +989,7 @@ fn start_series(
                 })
                 .collect();
             series.push(Series {
-                name: format!("{what}, {}: none of {} runs stationary", c.start, c.runs),
+                name: format!("{what}, {}: no run stationary (of {})", c.start, c.runs),
                 x: x.to_vec(),
                 y: mean,
                 hollow: hollow.to_vec(),
