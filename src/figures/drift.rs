@@ -10,9 +10,11 @@ use plotters::coord::Shift;
 use plotters::prelude::*;
 use std::path::Path;
 
-const FW: u32 = 1600;
-const FH: u32 = 1700;
+// 1800 px print at two columns (17.8 cm): 28 px is 7.9 pt, the key's 25 px 7.0 pt
+const FW: u32 = 1800;
+const FH: u32 = 1900;
 const FONT: u32 = 28;
+const KEY_FONT: u32 = 25;
 
 fn colour_of(start: &str) -> RGBColor {
     if start == "random" {
@@ -99,11 +101,12 @@ where
     let runs = &s.curves.runs;
     let ds = runs.first().and_then(|r| r.d_small).unwrap_or(f64::NAN);
     let dl = runs.first().and_then(|r| r.d_large).unwrap_or(f64::NAN);
-    let title = format!("{}: drifting observables, {} ({} runs)", s.panel, s.description, runs.len());
+    let title = format!("Drift of the observables after the start: {} ({} runs)", s.description, runs.len());
     let (top, body) = root.split_vertically(100);
     // two lines where the description is long (it names the scenario in full)
     let (w, _) = top.dim_in_pixel();
     let per_line = (w as usize - 40) * 10 / (32 * 6);
+    let block = runs.first().and_then(|r| Some(r.blocks.t_hi.first()? - r.blocks.t_lo.first()?)).unwrap_or(f64::NAN);
     let (first, second) = match title.char_indices().filter(|(i, c)| *c == ' ' && *i < per_line).last() {
         Some((i, _)) if title.chars().count() > per_line => (title[..i].to_string(), title[i + 1..].to_string()),
         _ => (title.clone(), String::new()),
@@ -115,9 +118,9 @@ where
     let specs: [(Observable, String, bool); 7] = [
         (|b| each(&b.speed), "mean speed".into(), false),
         (|b| each(&b.area_ratio), "mean A / a0".into(), false),
-        (|b| each(&b.density_q1), "S_density(q_min)".into(), true),
-        (|b| each(&b.pressure_q1), "S_pressure(q_min)".into(), true),
-        (|b| b.segregation_length.clone(), "segregation (D)".into(), false),
+        (|b| each(&b.density_q1), "S_ρ(q_min), density".into(), true),
+        (|b| each(&b.pressure_q1), "S_P(q_min), pressure".into(), true),
+        (|b| b.segregation_length.clone(), "segregation length (D)".into(), false),
         (|b| b.r_small.clone(), format!("r({ds} D)"), false),
         (|b| b.r_large.clone(), format!("r({dl} D)"), false),
     ];
@@ -134,33 +137,50 @@ where
         k.draw(&PathElement::new(vec![(30, y + 14), (90, y + 14)], c.stroke_width(4))).map_err(|e| anyhow!("{e:?}"))?;
         k.draw(&Text::new(format!("{st} start"), (105, y), (FAMILY, FONT).into_font()))
             .map_err(|e| anyhow!("{e:?}"))?;
-        y += 40;
+        y += 38;
     }
-    // convergence of each observable between the two starts
+    // each observable's stationary mean per start, and whether the starts agree by the rule
+    // that lets a claim treat them as one state
     for c in &s.curves.convergence {
-        let name = &c.observable;
-        let per: Vec<String> =
-            c.per_start.iter().map(|p| tick(p.estimate.mean.unwrap_or(f64::NAN)).to_string()).collect();
+        let per: Vec<String> = c
+            .per_start
+            .iter()
+            .map(|p| format!("{} {}", p.start, tick(p.estimate.mean.unwrap_or(f64::NAN))))
+            .collect();
         let agree = match c.starts_agree {
-            Some(true) => "agree",
-            Some(false) => "DISAGREE",
-            None => "-",
+            Some(true) => ": agree",
+            Some(false) => ": differ",
+            None => "",
         };
-        let txt = format!("{name}: {} ({agree})", per.join(" / "));
-        k.draw(&Text::new(txt, (30, y), (FAMILY, FONT - 4).into_font())).map_err(|e| anyhow!("{e:?}"))?;
-        y += 34;
+        let txt = format!("{}: {}{agree}", display_name(&c.observable, ds, dl), per.join(", "));
+        k.draw(&Text::new(txt, (30, y), (FAMILY, KEY_FONT).into_font())).map_err(|e| anyhow!("{e:?}"))?;
+        y += 32;
     }
-    y += 10;
+    y += 8;
     for line in [
-        "dashed: where the run's stationary part begins".to_string(),
-        "(Chodera's rule; analyses use only what follows)".to_string(),
-        "faint line: run failed its drift test".to_string(),
-        "block means over analysis.stationarity.block".to_string(),
+        "agree / differ: the Welch 95 % interval of the".to_string(),
+        "starts' difference holds 0 or not (as the verdicts)".to_string(),
+        "dashed: where a run's stationary part begins".to_string(),
+        format!("faint: drift test failed; blocks of {} tau", tick(block)),
     ] {
-        k.draw(&Text::new(line, (30, y), (FAMILY, FONT).into_font())).map_err(|e| anyhow!("{e:?}"))?;
-        y += 40;
+        k.draw(&Text::new(line, (30, y), (FAMILY, KEY_FONT).into_font())).map_err(|e| anyhow!("{e:?}"))?;
+        y += 32;
     }
     Ok(())
+}
+
+/// An observable's name as the figure prints it.
+fn display_name(name: &str, ds: f64, dl: f64) -> String {
+    match name {
+        "mean_speed" => "mean speed".into(),
+        "mean_area_ratio" => "mean A / a0".into(),
+        "density_q1" => "S_ρ(q_min)".into(),
+        "pressure_q1" => "S_P(q_min)".into(),
+        "segregation_length_blocks" => "segregation length".into(),
+        "r_small_blocks" => format!("r({} D)", tick(ds)),
+        "r_large_blocks" => format!("r({} D)", tick(dl)),
+        other => other.replace('_', " "),
+    }
 }
 
 /// Render the drift figure of a panel summary to `<out>/<stem>.png` and `.svg`.
