@@ -3,8 +3,7 @@
 //! against a baseline in the same process: a simple 5-point stencil + Euler step over the
 //! same bytes (every cell's padded f32 patch), which bounds what any patch method can reach;
 //! first the locality table (margin 14, L = 400 and 2400: spatial against index order, and the
-//! fused scatter (`Simulation::fused`, opt-in) against the banded one, in one process; the
-//! per-node rate of L = 2400 against L = 400, beside the bare stencil's own, which is below 1
+//! AVX kernels against the SSE2 ones, in one process; the per-node rate of L = 2400 against L = 400, beside the bare stencil's own, which is below 1
 //! as well: at L = 2400 its patches and their second copy (2 x 150 MB) stream from memory, at
 //! L = 400 (2 x 4 MB) from cache;
 //! `EPISCALE_BENCH=locality` prints only it), then the adaptive support's cell-tau per
@@ -41,13 +40,11 @@ fn profile(sim: &mut Simulation, steps: usize, pool: &rayon::ThreadPool) -> Stri
     )
 }
 
-/// One way to run the step: the order the cells are updated in, and whether the scatter is
-/// fused into the update (`Simulation::fused`).
+/// One way to run the step: the order the cells are updated in, and the kernels.
 #[derive(Clone, Copy)]
 struct Way {
     label: &'static str,
     spatial: bool,
-    fused: bool,
     kernels: Kernels,
 }
 
@@ -67,11 +64,9 @@ fn rates(
     for _ in 0..reps {
         for (k, way) in ways.iter().enumerate() {
             sim.spatial_order = way.spatial;
-            sim.fused = way.fused;
             sim.set_kernels(way.kernels);
             // untimed: the patches laid out in this way's walk (the step does it every 100
-            // steps; a walk in cell order keeps the layout it finds), and a switch to the fused
-            // scatter starts with one banded scatter
+            // steps; a walk in cell order keeps the layout it finds)
             sim.relayout();
             pool.install(|| sim.step_with(ph.zeta).unwrap());
             let t0 = std::time::Instant::now();
@@ -84,7 +79,6 @@ fn rates(
         }
     }
     sim.spatial_order = true;
-    sim.fused = false;
     sim.set_kernels(Kernels::best());
     r.into_iter().map(|v| spread(&v)).collect()
 }
@@ -144,10 +138,9 @@ fn locality() {
     let pool = common::pool(2);
     let best = Kernels::best();
     let ways = [
-        Way { label: "spatial order", spatial: true, fused: false, kernels: best },
-        Way { label: "index order", spatial: false, fused: false, kernels: best },
-        Way { label: "fused scatter", spatial: true, fused: true, kernels: best },
-        Way { label: "spatial, SSE2", spatial: true, fused: false, kernels: Kernels::Portable },
+        Way { label: "spatial order", spatial: true, kernels: best },
+        Way { label: "index order", spatial: false, kernels: best },
+        Way { label: "spatial, SSE2", spatial: true, kernels: Kernels::Portable },
     ];
     println!(
         "\nlocality, 2 threads, margin {margin}, {best:?} kernels (and spatial order with the SSE2 ones): M cell-node updates/s, median [min, max] of 5 alternating reps"
@@ -169,40 +162,28 @@ fn locality() {
         }
         println!("      {:<14} {:>6.1} [{:.1}, {:.1}]", "bare stencil", bound.0, bound.1, bound.2);
         println!(
-            "      spatial / index order {:.2}, spatial / bare stencil {:.2}, fused / spatial {:.2}, fused / bare stencil {:.2}, {best:?} / SSE2 kernels {:.2}",
+            "      spatial / index order {:.2}, spatial / bare stencil {:.2}, {best:?} / SSE2 kernels {:.2}",
             r[0].0 / r[1].0,
             r[0].0 / bound.0,
-            r[2].0 / r[0].0,
-            r[2].0 / bound.0,
-            r[0].0 / r[3].0
+            r[0].0 / r[2].0
         );
-        at.push([r[0].0, r[1].0, r[2].0, bound.0]);
+        at.push([r[0].0, r[1].0, bound.0]);
         println!("      profile (spatial order): {}", profile(&mut sim, steps, &pool));
-        sim.fused = true;
-        // untimed: the first fused step scatters by bands (no sums kept yet)
-        pool.install(|| sim.step_with(ph.zeta).unwrap());
-        println!(
-            "      profile (fused scatter, its scatter inside the cell update): {}",
-            profile(&mut sim, steps, &pool)
-        );
-        sim.fused = false;
     }
     println!(
-        "  L = 2400 / L = 400 per-node rate: spatial order {:.2}, index order {:.2}, fused scatter {:.2}",
+        "  L = 2400 / L = 400 per-node rate: spatial order {:.2}, index order {:.2}",
         at[1][0] / at[0][0],
-        at[1][1] / at[0][1],
-        at[1][2] / at[0][2]
+        at[1][1] / at[0][1]
     );
     // the bound loses to L too: its patches stream from memory at L = 2400, from cache at 400
-    let bound_ratio = at[1][3] / at[0][3];
+    let bound_ratio = at[1][2] / at[0][2];
     println!(
-        "  the bare stencil's own L = 2400 / L = 400 rate {bound_ratio:.2}; against it: spatial order {:.2}, fused scatter {:.2}",
-        at[1][0] / at[0][0] / bound_ratio,
-        at[1][2] / at[0][2] / bound_ratio
+        "  the bare stencil's own L = 2400 / L = 400 rate {bound_ratio:.2}; against it: spatial order {:.2}",
+        at[1][0] / at[0][0] / bound_ratio
     );
     let cell_tau = |rate: f64| rate * 1e6 / (p * p) as f64 * 0.2;
     let reference = 7.5e6 / (51.0 * 51.0) * 2e-3 * 2.0; // two cores, as generous to it as can be
-    for (k, label) in [(0, "banded scatter (the presets)"), (2, "fused scatter")] {
+    for (k, label) in [(0, "banded scatter (the presets)")] {
         let (t400, t2400) = (cell_tau(at[0][k]), cell_tau(at[1][k]));
         println!(
             "  cell-tau per wall second at dt = 0.2, {label}: L = 400 {t400:.0}, L = 2400 {t2400:.0}; reference code (dt = 2e-3, margin 25, 2 cores) {reference:.1}: ratio {:.0}x at L = 2400",
@@ -332,7 +313,7 @@ fn main() {
                     sim.step_with(0.0).unwrap();
                 }
             });
-            let spatial = Way { label: "spatial order", spatial: true, fused: false, kernels: Kernels::best() };
+            let spatial = Way { label: "spatial order", spatial: true, kernels: Kernels::best() };
             let upd = rates(&mut sim, &[spatial], steps, 5, &pool)[0].0 * 1e6;
             let bound = stencil_rate(&sim, steps, 5, &pool).0 * 1e6;
             println!("{l:>5} {n:>6} {threads:>7} {:>14.1} {:>16.1} {:>8.2}", upd / 1e6, bound / 1e6, upd / bound);

@@ -42,13 +42,6 @@ pub struct Numerics {
     /// model`).
     #[serde(default)]
     pub support: f64,
-    /// Fused scatter: each cell adds its new phi to the next step's global sums as soon as it is
-    /// updated, by tiles in a fixed order, instead of a separate banded pass in cell order: the
-    /// same sums up to rounding (study `fused` measures the key numbers). level with the banded
-    /// step at L = 2400 now that the patches are laid out in walk order; false, the default and every preset's choice, keeps the bits of every cached
-    /// run.
-    #[serde(default)]
-    pub fused: bool,
     /// Independent seeds (replicates).
     pub seeds: Vec<u64>,
     /// Placements of the initial centres, each run for every seed: `lattice` (no box-scale
@@ -72,7 +65,6 @@ pub struct NumericsOverride {
     pub sample_every: Option<f64>,
     pub field_every: Option<f64>,
     pub support: Option<f64>,
-    pub fused: Option<bool>,
     pub seeds: Option<Vec<u64>>,
     pub starts: Option<Vec<crate::model::init::Placement>>,
 }
@@ -89,7 +81,6 @@ impl Numerics {
             sample_every: o.sample_every.unwrap_or(self.sample_every),
             field_every: o.field_every.unwrap_or(self.field_every),
             support: o.support.unwrap_or(self.support),
-            fused: o.fused.unwrap_or(self.fused),
             seeds: o.seeds.clone().unwrap_or_else(|| self.seeds.clone()),
             starts: o.starts.clone().unwrap_or_else(|| self.starts.clone()),
         }
@@ -726,8 +717,6 @@ pub enum StudyParam {
     SampleEvery,
     /// The adaptive support's threshold (0: the whole patch).
     Support,
-    /// The fused scatter: 0 (the banded scatter) or 1 (fused).
-    Fused,
     /// How many of numerics.seeds a setting averages (the runs are shared).
     Seeds,
 }
@@ -742,7 +731,6 @@ impl StudyParam {
             StudyParam::TEnd => "t_end",
             StudyParam::SampleEvery => "sample_every",
             StudyParam::Support => "support",
-            StudyParam::Fused => "fused",
             StudyParam::Seeds => "seeds",
         }
     }
@@ -756,7 +744,6 @@ impl StudyParam {
             StudyParam::TEnd => n.t_end,
             StudyParam::SampleEvery => n.sample_every,
             StudyParam::Support => n.support,
-            StudyParam::Fused => f64::from(u8::from(n.fused)),
             StudyParam::Seeds => n.seeds.len() as f64,
         }
     }
@@ -771,7 +758,6 @@ impl StudyParam {
             StudyParam::TEnd => n.t_end = v,
             StudyParam::SampleEvery => n.sample_every = v,
             StudyParam::Support => n.support = v,
-            StudyParam::Fused => n.fused = v != 0.0,
             StudyParam::Seeds => {}
         }
         n
@@ -1710,13 +1696,9 @@ pub fn validate(c: &Config, origin: &str) -> Result<()> {
         v.pos(&format!("studies.{name}.d_small"), st.d_small)?;
         v.pos(&format!("studies.{name}.d_large"), st.d_large)?;
         let integral = matches!(st.param, StudyParam::Box | StudyParam::Margin | StudyParam::Seeds);
-        // the support threshold's 0 is a setting (the whole patch), and so is the fused scatter's
-        // 0 (off); every other key needs > 0
-        let zero_ok = matches!(st.param, StudyParam::Support | StudyParam::Fused);
+        // the support threshold's 0 is a setting (the whole patch); every other key needs > 0
+        let zero_ok = matches!(st.param, StudyParam::Support);
         for &x in &st.values {
-            if st.param == StudyParam::Fused {
-                v.check(x == 0.0 || x == 1.0, &format!("studies.{name}.values"), "0 (banded) or 1 (fused)", x)?;
-            }
             v.check(
                 x.is_finite() && (x > 0.0 || (zero_ok && x == 0.0)) && (!integral || x.fract() == 0.0),
                 &format!("studies.{name}.values"),

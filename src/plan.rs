@@ -59,7 +59,6 @@ pub fn run_spec_from(
             sample_every: n.sample_every,
             field_every: n.field_every,
             support: n.support,
-            fused: n.fused,
             init_radius: INIT_RADIUS,
             init,
         },

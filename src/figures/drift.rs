@@ -142,11 +142,8 @@ where
     // each observable's stationary mean per start, and whether the starts agree by the rule
     // that lets a claim treat them as one state
     for c in &s.curves.convergence {
-        let per: Vec<String> = c
-            .per_start
-            .iter()
-            .map(|p| format!("{} {}", p.start, tick(p.estimate.mean.unwrap_or(f64::NAN))))
-            .collect();
+        let per: Vec<String> =
+            c.per_start.iter().map(|p| format!("{} {}", p.start, tick(p.estimate.mean.unwrap_or(f64::NAN)))).collect();
         let agree = match c.starts_agree {
             Some(true) => ": agree",
             Some(false) => ": differ",

@@ -3,31 +3,6 @@
 // is `#[inline(always)]`, so that the AVX copies compile inside their `#[target_feature]` entry
 // points.
 
-/// Add a cell's patch (its support) to the sums behind `out`.
-///
-/// # Safety
-/// No other thread may access the nodes under the patch while it runs.
-#[inline(always)]
-pub(super) unsafe fn scatter_cell(c: &Cell, out: SumsPtr, p: usize, l: usize) {
-    let w = p + 2;
-    let (sxx, sxy) = (c.sxx as f32, c.sxy as f32);
-    let sup = c.support;
-    let segs = clip(segments(c.ox, p, l), sup.q0, sup.q1);
-    for r in sup.r0..sup.r1 {
-        let gr = (c.oy + r) % l;
-        let row = (r + 1) * w + 1;
-        for &(c0, g0, len) in &segs {
-            if len == 0 {
-                continue;
-            }
-            let g = gr * l + g0;
-            // SAFETY: g + len <= L^2, the length of every sum; the caller excludes other access
-            let sl = |k: usize| unsafe { std::slice::from_raw_parts_mut(out.0[k].add(g), len) };
-            add_row(&c.phi, row + c0, w, [sl(0), sl(1), sl(2), sl(3), sl(4), sl(5)], sxx, sxy);
-        }
-    }
-}
-
 /// Pass 1 for one band: zero it, then add every listed cell's rows in list (cell) order.
 #[inline(always)]
 pub(super) fn scatter_band(band: Band, list: &[u32], cells: &[Cell], p: usize, l: usize) {

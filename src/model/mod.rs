@@ -38,21 +38,8 @@
 //! new A_n, S_n, centre and extrema of each cell, all within its patch while it sits in cache.
 //! Patch rows crossing the periodic seam are split into at most two contiguous segments.
 //!
-//! Fused scatter ([`Simulation::fused`], `numerics.fused`; off by default): pass 3 adds each
-//! cell's new phi to the next step's sums as soon as the cell is updated, while its patch is in
-//! cache, and pass 1 is skipped. The cells go by tiles of about 160 nodes a side (at least four a
-//! side where they fit), in four phases by tile row and column parity; the tiles of one phase
-//! write disjoint nodes and run in parallel, each walking its cells by row. Every node thus adds
-//! its cells in an order fixed by their positions (not by cell index, as pass 1 does): the bits
-//! are the same for any thread count, but not those of the banded scatter. It costs six more
-//! global arrays. Where no sums are kept (the first step, or after a banded one) the step scatters
-//! by bands first. Each tile zeroes its share of the next sums just before it adds its cells
-//! ([`first_writes`]), so no separate pass over memory zeroes them. With the AVX
-//! kernels and the patches laid out in walk order (below) it is level with the banded step at
-//! L = 2400, and at L = 400, where everything stays in cache, it does not gain. Below four tiles a side (L < 4 (P + 3)) a
-//! phase is one tile, run by one thread.
-//!
-//! Memory order: pass 3 walks the cells by the fused step's tiles (then row, column), so that
+//! Memory order: pass 3 walks the cells by tiles of about 160 nodes a side (then row,
+//! column), so that
 //! the global rows a thread reads stay in its cache, and every [`RELAYOUT`] steps the patches
 //! are copied into fresh memory in that order ([`Simulation::relayout`]), so that the walk
 //! streams through memory. Neither changes a bit (no value depends on where it is stored or on
@@ -256,7 +243,7 @@ pub struct Simulation {
     fields: Fields,
     /// Cells whose patch touches each band, in cell order (rebuilt every step).
     band_cells: Vec<Vec<u32>>,
-    /// Update the cells in spatial order (the fused step's tile of the patch origin, then row,
+    /// Update the cells in spatial order (the tile of the patch origin, then row,
     /// column), so that the global rows each thread reads stay in cache as it walks its share,
     /// with the patches laid out in memory in that order ([`Simulation::relayout`]); `false`: in
     /// cell order (the benchmark's baseline). A cell's update reads only the global fields and
@@ -268,28 +255,12 @@ pub struct Simulation {
     pub support: f32,
     /// Cell-node updates done so far (the supports' nodes, summed over cells and steps).
     pub node_updates: u64,
-    /// Fused scatter: pass 3 adds each cell's new phi to the next step's global sums while its
-    /// patch is in cache, instead of a separate scatter pass re-reading every patch. The sums
-    /// then add their cells in the walk's order (tiles, then rows), not in cell order: the
-    /// same numbers up to rounding, but other bits (the `fused` study measures it). `false`:
-    /// the banded scatter in cell order, the bits of every cached run. A fused step walks its
-    /// tiles whatever `spatial_order` says, and starts with a banded scatter where the sums are
-    /// not yet kept (its first step, or after a banded one). It keeps the sums between steps: code
-    /// that edits `cells` between fused steps must call [`Simulation::invalidate_sums`]. Below
-    /// four tiles a side (L < 4 (P + 3), e.g. L < 128 at margin 14) each phase is one tile, so
-    /// pass 3 runs on one thread.
-    pub fused: bool,
-    /// Whether `fields` holds the sums of the current cells (set by a fused step).
-    sums_valid: bool,
-    /// The fused step's next sums (allocated on its first step).
-    next: Option<Sums>,
     /// The block kernels ([`Kernels::best`] unless set by [`Simulation::set_kernels`]; all give
     /// the same bits).
     kernels: Kernels,
 }
 
-/// The six global sums S1, S2, S4, T, Qxx, Qxy (pass 1 scatters them; a fused step accumulates
-/// the next step's in a second set).
+/// The six global sums S1, S2, S4, T, Qxx, Qxy (pass 1 scatters them).
 #[derive(Clone)]
 struct Sums {
     s1: Vec<f32>,
@@ -304,25 +275,6 @@ impl Sums {
     fn zeros(n: usize) -> Self {
         let z = || vec![0f32; n];
         Sums { s1: z(), s2: z(), s4: z(), t: z(), qxx: z(), qxy: z() }
-    }
-    fn ptr(&mut self) -> SumsPtr {
-        SumsPtr([
-            self.s1.as_mut_ptr(),
-            self.s2.as_mut_ptr(),
-            self.s4.as_mut_ptr(),
-            self.t.as_mut_ptr(),
-            self.qxx.as_mut_ptr(),
-            self.qxy.as_mut_ptr(),
-        ])
-    }
-    /// S1, S2, S4, T, Qxx, Qxy, to write.
-    #[cfg(test)]
-    fn all_mut(&mut self) -> [&mut Vec<f32>; 6] {
-        [&mut self.s1, &mut self.s2, &mut self.s4, &mut self.t, &mut self.qxx, &mut self.qxy]
-    }
-    /// S1, S2, S4, T, Qxx, Qxy.
-    fn all(&self) -> [&Vec<f32>; 6] {
-        [&self.s1, &self.s2, &self.s4, &self.t, &self.qxx, &self.qxy]
     }
 }
 
@@ -351,160 +303,15 @@ fn walk_piece(piece: &mut [&mut Cell], mut f: impl FnMut(usize, &mut Cell)) {
     }
 }
 
-/// Pass 3 of a fused step: update every cell (`update`) and write the sums of the new patches
-/// into `next` (whatever it held: the pass zeroes it itself, tile by tile). The cells go by
-/// tiles of their patch origin, in four phases (tile row and column parity); the tiles of a phase run in parallel and write disjoint nodes ([`tiling`]), each
-/// walking its cells by (row, column, index) and adding each one as soon as it is updated. A
-/// cell whose origin moved more than [`TILE_SLACK`] out of its tile is added after the four
-/// phases, in the same order. The order of every node's additions is thus fixed by the cells'
-/// positions, whatever the thread count.
-fn fused_pass(
-    cells: &mut [Cell],
-    next: &mut Sums,
-    p: usize,
-    l: usize,
-    kernels: Kernels,
-    update: &(impl Fn(&mut Cell) + Sync),
-) {
-    // a patch row's segments each fit in a row of the box, and every sum holds the box
-    assert!(p <= l, "a patch of side {p} does not fit in a box of side {l}");
-    assert!(next.all().iter().all(|a| a.len() == l * l), "the next sums must hold L^2 nodes each");
-    let out = next.ptr();
-    let (starts, of) = tiling(l, p);
-    let nt = starts.len() - 1;
-    let tile_id = |c: &Cell| tile_of(&of, nt, c);
-    let mut walk = walk_by(cells, |c| walk_key(&of, nt, c));
-    // the walk cut into its tiles (every tile, empty ones too), in tile order (phase-major),
-    // before any cell moves
-    let mut pieces: Vec<(usize, &mut [&mut Cell])> = Vec::with_capacity(nt * nt);
-    let mut rest: &mut [&mut Cell] = &mut walk;
-    let ids = (0..4).flat_map(|ph| {
-        (ph / 2..nt).step_by(2).flat_map(move |ti| (ph % 2..nt).step_by(2).map(move |tj| ph * nt * nt + ti * nt + tj))
-    });
-    for t in ids {
-        let len = rest.iter().take_while(|c| tile_id(c) == t).count();
-        let (a, b) = std::mem::take(&mut rest).split_at_mut(len);
-        pieces.push((t, a));
-        rest = b;
-    }
-    debug_assert!(rest.is_empty());
-    // the next sums start at 0: with fewer than four tiles a side a tile may write anywhere, so
-    // all at once; else each tile zeroes its share of the box (`first_writes`) just before it
-    // adds its cells, while those rows are in cache
-    let shares = (nt >= 4).then(|| first_writes(&starts, p, l));
-    if shares.is_none() {
-        for a in out.0 {
-            // SAFETY: each sum holds L^2 nodes (asserted above), and no phase has started, so no
-            // other thread can reach them
-            unsafe { std::slice::from_raw_parts_mut(a, l * l) }.fill(0.0);
-        }
-    }
-    let mut later: Vec<Vec<u32>> = Vec::with_capacity(pieces.len());
-    let mut first = 0;
-    for phase in 0..4 {
-        let end = first + pieces[first..].iter().take_while(|(t, _)| t / (nt * nt) == phase).count();
-        let done: Vec<Vec<u32>> = pieces[first..end]
-            .par_iter_mut()
-            .map(|(t, piece)| {
-                let (ti, tj) = ((*t % (nt * nt)) / nt, *t % nt);
-                if let Some(z) = &shares {
-                    // SAFETY: the nodes a tile zeroes lie within W_ti x W_tj, the nodes its cells
-                    // may write (`first_writes`), which no other tile of the phase touches
-                    unsafe { zero_share(out, z[ti], z[tj], l) };
-                }
-                let mut moved = Vec::new();
-                walk_piece(piece, |i, c| {
-                    update(c);
-                    let inside = within_tile(c.oy, starts[ti], starts[ti + 1], nt, l)
-                        && within_tile(c.ox, starts[tj], starts[tj + 1], nt, l);
-                    if inside {
-                        // SAFETY: this tile's cells write only nodes no other tile of the phase
-                        // writes (`tiling`), and this thread adds them one after another
-                        unsafe { scatter_cell(kernels, c, out, p, l) };
-                    } else {
-                        moved.push(i as u32);
-                    }
-                });
-                moved
-            })
-            .collect();
-        later.extend(done);
-        first = end;
-    }
-    for ((_, piece), moved) in pieces.iter().zip(&later) {
-        for &i in moved {
-            // SAFETY: every phase is over; this thread alone writes the sums
-            unsafe { scatter_cell(kernels, piece[i as usize], out, p, l) };
-        }
-    }
-}
-
-/// The share of an axis of the box that each fused tile zeroes, as (first node, length; the
-/// interval may wrap at L), for four or more tiles a side. Tile k writes within W_k =
-/// [start_k - TILE_SLACK, start_{k+1} + TILE_SLACK + p - 1) ([`tiling`]); the even tiles' W are
-/// disjoint, and the gap G_k an odd tile's core leaves between its even neighbours' W is
-/// [start_k + TILE_SLACK + p - 1, start_{k+1} - TILE_SLACK). A tile zeroes W on its even axes
-/// and G on its odd ones: phase 0 (even, even) W x W, phase 1 W x G, phase 2 G x W, phase 3
-/// G x G. These rectangles tile the box (W of the even tiles and G of the odd ones partition
-/// the axis), and none of them holds a node an earlier phase writes: phase 0 writes within
-/// E x E (E: the union of the even W), phase 1 within E x all, phase 2 within all x E, and a
-/// later phase's rectangle leaves E on the axis it takes G on. Nor does any tile write what
-/// another tile of its phase zeroes, as it writes only in its own W x W.
-fn first_writes(starts: &[usize], p: usize, l: usize) -> Vec<(usize, usize)> {
-    let n = starts.len() - 1;
-    debug_assert!(n >= 4 && n % 2 == 0);
-    let reach = TILE_SLACK + p - 1;
-    (0..n)
-        .map(|k| {
-            let (a, b) = (starts[k], starts[k + 1]);
-            if k % 2 == 0 {
-                ((a + l - TILE_SLACK) % l, b - a + TILE_SLACK + reach)
-            } else {
-                (a + reach, (b - TILE_SLACK).saturating_sub(a + reach))
-            }
-        })
-        .collect()
-}
-
-/// Zero the rectangle `rows` x `cols` ((first node, length), periodic) of the sums behind `out`.
-///
-/// # Safety
-/// No other thread may access those nodes while it runs.
-unsafe fn zero_share(out: SumsPtr, rows: (usize, usize), cols: (usize, usize), l: usize) {
-    debug_assert!(rows.0 < l && rows.1 <= l && cols.0 < l && cols.1 <= l);
-    let segs = [(cols.0, cols.1.min(l - cols.0)), (0, cols.1.saturating_sub(l - cols.0))];
-    for r in 0..rows.1 {
-        let y = (rows.0 + r) % l;
-        for &(x0, len) in &segs {
-            for a in out.0 {
-                // SAFETY: y < L and x0 + len <= L, so inside the L x L sum; the caller excludes
-                // other access
-                unsafe { std::slice::from_raw_parts_mut(a.add(y * l + x0), len) }.fill(0.0);
-            }
-        }
-    }
-}
-
-/// Raw pointers to the six next sums, shared by the threads of one phase of a fused step.
-#[derive(Clone, Copy)]
-struct SumsPtr([*mut f32; 6]);
-
-// SAFETY: the pointers are written through only in `fused_pass`: by one thread before the
-// phases (zeroing all, below four tiles a side), by `zero_share` and `scatter_cell`, where the
-// tiles of one phase write disjoint nodes (see `tiling` and `first_writes`), and for the
-// deferred cells after every phase by one thread.
-unsafe impl Send for SumsPtr {}
-unsafe impl Sync for SumsPtr {}
-
-/// Nodes a cell's patch origin may move (by re-centring) beyond its tile in one fused step and
-/// still be added by the tile's thread; a cell that moves further is added after the phases.
+/// The margin (nodes) a tile keeps beyond a patch on each side: tiles are at least
+/// `p - 1 + 2 TILE_SLACK` wide (part of the walk order, hence of the patches' layout).
 const TILE_SLACK: usize = 2;
 
-/// The side the fused step's tiles aim at (wider than a patch, so that a node's additions come
-/// mostly from one tile).
+/// The side the walk's tiles aim at (wider than a patch, so that a tile's rows of the global
+/// fields stay in cache).
 const TILE_TARGET: usize = 160;
 
-/// The fused step's tiles along one axis of the box: their starts (and L at the end) and the
+/// The walk's tiles along one axis of the box: their starts (and L at the end) and the
 /// tile of every coordinate. An even number of tiles, each at least `p - 1 + 2 TILE_SLACK`
 /// wide, so that tiles two apart (the same phase) write disjoint rows (or columns): tile k
 /// writes patch rows from `start_k - TILE_SLACK` to `start_{k+1} - 1 + TILE_SLACK + p - 1`,
@@ -523,30 +330,17 @@ fn tiling(l: usize, p: usize) -> (Vec<usize>, Vec<u32>) {
     (starts, of)
 }
 
-/// The fused step's tile of a cell's patch origin, numbered phase-major (phase = tile row
+/// The tile of a cell's patch origin, numbered phase-major (phase = tile row
 /// parity x 2 + tile column parity), then by tile row and column; `of` and `nt` from [`tiling`].
 fn tile_of(of: &[u32], nt: usize, c: &Cell) -> usize {
     let (ti, tj) = (of[c.oy] as usize, of[c.ox] as usize);
     ((ti % 2) * 2 + tj % 2) * nt * nt + ti * nt + tj
 }
 
-/// The key of pass 3's walk (fused or not) and of the patches' layout: (tile, row, column of
+/// The key of pass 3's walk and of the patches' layout: (tile, row, column of
 /// the patch origin); ties go by cell index.
 fn walk_key(of: &[u32], nt: usize, c: &Cell) -> (usize, usize, usize) {
     (tile_of(of, nt, c), c.oy, c.ox)
-}
-
-/// Whether a patch origin `o` lies within `TILE_SLACK` of the tile `start .. end` (periodic
-/// box of side `l`); always, with fewer than four tiles on the axis (no other tile of the same
-/// phase shares it).
-fn within_tile(o: usize, start: usize, end: usize, tiles: usize, l: usize) -> bool {
-    if tiles < 4 {
-        return true;
-    }
-    // the signed offset of o from the tile's start, in (-l/2, l/2]
-    let d = (o + l - start) % l;
-    let d = if d > l / 2 { d as i64 - l as i64 } else { d as i64 };
-    d >= -(TILE_SLACK as i64) && d < (end - start + TILE_SLACK) as i64
 }
 
 /// The kernels that run in blocks of 8 nodes, compiled for SSE2 (any x86-64; plain arrays
@@ -614,31 +408,6 @@ mod avx {
     pub(super) unsafe fn scatter_band(band: Band, list: &[u32], cells: &[Cell], p: usize, l: usize) {
         inner::scatter_band(band, list, cells, p, l)
     }
-
-    /// [`super::portable::scatter_cell`] with AVX blocks.
-    ///
-    /// # Safety
-    /// The CPU must have AVX, and `scatter_cell`'s own condition holds.
-    #[target_feature(enable = "avx")]
-    pub(super) unsafe fn scatter_cell(c: &Cell, out: SumsPtr, p: usize, l: usize) {
-        // SAFETY: passed on to the caller
-        unsafe { inner::scatter_cell(c, out, p, l) }
-    }
-}
-
-/// Add a cell's patch to the sums behind `out` with `kernels`.
-///
-/// # Safety
-/// No other thread may access the nodes under the patch while it runs.
-#[inline(always)]
-unsafe fn scatter_cell(kernels: Kernels, c: &Cell, out: SumsPtr, p: usize, l: usize) {
-    match kernels {
-        // SAFETY: the caller's
-        Kernels::Portable => unsafe { portable::scatter_cell(c, out, p, l) },
-        // SAFETY: the caller's, and `Kernels::Avx` is set only where the CPU has AVX
-        #[cfg(target_arch = "x86_64")]
-        Kernels::Avx => unsafe { avx::scatter_cell(c, out, p, l) },
-    }
 }
 
 /// The column segments of a patch row: (local start, global start, length), at most two.
@@ -680,9 +449,6 @@ impl Simulation {
             spatial_order: true,
             support: 0.0,
             node_updates: 0,
-            fused: false,
-            sums_valid: false,
-            next: None,
             kernels: Kernels::best(),
         };
         let (p, l) = (s.patch(), s.l);
@@ -725,19 +491,6 @@ impl Simulation {
     pub fn set_kernels(&mut self, k: Kernels) {
         assert!(Kernels::available().contains(&k), "this CPU cannot run the {k:?} kernels");
         self.kernels = k;
-    }
-
-    /// Forget the sums a fused step kept (after editing `cells` by hand): the next step or
-    /// observation scatters them afresh.
-    pub fn invalidate_sums(&mut self) {
-        self.sums_valid = false;
-    }
-
-    /// The global sums of the current cells: kept from a fused step, else scattered now.
-    fn sums(&mut self) {
-        if !(self.fused && self.sums_valid) {
-            self.scatter();
-        }
     }
 
     /// Pass 1: global sums S1, S2, S4, T = sum phi Lap phi, Qxx, Qxy.
@@ -801,7 +554,7 @@ impl Simulation {
     /// stability check] (the profile the benchmark prints).
     pub fn step_timed(&mut self, zeta: f64) -> Result<[f64; 4], Unstable> {
         let t0 = std::time::Instant::now();
-        self.sums();
+        self.scatter();
         let t1 = std::time::Instant::now();
         self.global_pass();
         let t2 = std::time::Instant::now();
@@ -842,12 +595,7 @@ impl Simulation {
                 }
             })
         };
-        if self.fused {
-            // zeroed by the fused pass itself
-            let next = self.next.get_or_insert_with(|| Sums::zeros(l * l));
-            fused_pass(&mut self.cells, next, p, l, kernels, &update);
-            std::mem::swap(&mut self.fields.sums, next);
-        } else if self.spatial_order {
+        if self.spatial_order {
             // cells by (tile of the patch origin, row, column, index): rayon hands each thread
             // contiguous pieces of this order, i.e. neighbouring patches (a tile's rows of the
             // global fields, 160 nodes wide, stay in cache; a band of rows 2400 wide would not)
@@ -858,8 +606,6 @@ impl Simulation {
         } else {
             self.cells.par_iter_mut().for_each(update);
         }
-        // a fused step keeps the sums of the cells it leaves; a banded one none
-        self.sums_valid = self.fused;
         let t3 = std::time::Instant::now();
         self.node_updates += updated;
         self.step += 1;
@@ -877,9 +623,9 @@ impl Simulation {
     /// it copies every patch once every [`RELAYOUT`] steps.
     ///
     /// The step calls it every [`RELAYOUT`] steps; the benchmark also calls it when it switches
-    /// the walk. A walk in cell order (`spatial_order` and `fused` off) keeps the layout it has.
+    /// the walk. A walk in cell order (`spatial_order` off) keeps the layout it has.
     pub fn relayout(&mut self) {
-        if !(self.fused || self.spatial_order) {
+        if !self.spatial_order {
             return;
         }
         let (starts, of) = tiling(self.l, self.patch());
@@ -912,21 +658,21 @@ impl Simulation {
 
     /// The interaction pressure field P_int of the current state (recomputed).
     pub fn interaction_pressure(&mut self) -> Vec<f32> {
-        self.sums();
+        self.scatter();
         self.global_pass();
         self.fields.p_int.clone()
     }
 
     /// Global S1 = sum_j phi_j of the current state.
     pub fn s1_field(&mut self) -> Vec<f32> {
-        self.sums();
+        self.scatter();
         self.fields.sums.s1.clone()
     }
 
     /// The total free energy (forward-difference gradients, so that its variation is exactly
     /// the 5-point Laplacian of the chemical potential).
     pub fn free_energy(&mut self) -> f64 {
-        self.sums();
+        self.scatter();
         let (l, p) = (self.l, self.patch());
         let w = p + 2;
         let ph = self.phys;
@@ -1005,9 +751,9 @@ impl Simulation {
     }
 
     /// Global fields of the current cells after a global pass: (S1, S2, Lap S1, P_int) (the sums
-    /// scattered afresh, or kept from a fused step).
+    /// scattered afresh).
     pub(crate) fn refresh(&mut self) -> (&[f32], &[f32], &[f32], &[f32]) {
-        self.sums();
+        self.scatter();
         self.global_pass();
         let f = &self.fields;
         (&f.sums.s1, &f.sums.s2, &f.lap_s1, &f.p_int)
@@ -1317,157 +1063,6 @@ fn recentre(c: &mut Cell, p: usize, l: usize) {
 #[cfg(test)]
 mod tests {
     use super::*;
-
-    #[test]
-    fn fused_sums_equal_the_banded_ones_up_to_rounding_also_for_cells_that_leave_their_tile() {
-        // L = 160, margin 12: four tiles of 40 a side, so the tile check is live; the update
-        // moves every third patch 15 nodes (far beyond the slack), so some cells are added after
-        // the phases, and every cell must be added once, at its new place
-        let ph = Physics::paper();
-        let (l, n, margin) = (160, 90, 12);
-        let p = 2 * margin + 1;
-        let mut s = Simulation::new(ph, l, margin, 0.1, init::random_cells(&ph, l, n, margin, 4.0, 7));
-        let (starts, _) = tiling(l, p);
-        assert_eq!(starts, vec![0, 40, 80, 120, 160]);
-        let mut next = nan_sums(l);
-        let moved = |c: &Cell| c.cx as usize % 3 == 0;
-        let n_moved = s.cells.iter().filter(|c| moved(c)).count();
-        assert!(n_moved > 10, "{n_moved} cells moved");
-        let update = |c: &mut Cell| {
-            if moved(c) {
-                c.ox = (c.ox + 15) % l;
-                c.oy = (c.oy + l - 15) % l;
-            }
-        };
-        fused_pass(&mut s.cells, &mut next, p, l, Kernels::Portable, &update);
-        let worst = against_scattered(&next, &mut s);
-        // a node sums at most a few cells' f32 terms in another order: a few ulps of the scale
-        assert!(worst.iter().all(|&d| d <= 1e-6), "S1, S2, S4, T, Qxx, Qxy differ by {worst:?} of their scale");
-    }
-
-    #[test]
-    fn below_four_tiles_a_side_the_fused_pass_zeroes_all_sums_first() {
-        // L = 96, margin 12: two tiles a side, so a tile may write anywhere and the pass zeroes
-        // every sum before its phases; NaN everywhere before it
-        let ph = Physics::paper();
-        let (l, n, margin) = (96, 30, 12);
-        let p = 2 * margin + 1;
-        let mut s = Simulation::new(ph, l, margin, 0.1, init::random_cells(&ph, l, n, margin, 4.0, 3));
-        assert_eq!(tiling(l, p).0.len() - 1, 2);
-        let mut next = nan_sums(l);
-        fused_pass(&mut s.cells, &mut next, p, l, Kernels::Portable, &|_: &mut Cell| {});
-        let worst = against_scattered(&next, &mut s);
-        assert!(worst.iter().all(|&d| d <= 1e-6), "S1, S2, S4, T, Qxx, Qxy differ by {worst:?} of their scale");
-    }
-
-    /// Six L x L sums of NaN, where the fused pass should zero first: a node it leaves unzeroed
-    /// stays NaN.
-    fn nan_sums(l: usize) -> Sums {
-        let mut next = Sums::zeros(l * l);
-        for a in next.all_mut() {
-            a.fill(f32::NAN);
-        }
-        next
-    }
-
-    /// The largest difference of each of the six sums `a` from a banded scatter of the cells of
-    /// `s`, relative to the scattered sum's largest value (NaN where that is 0: no sum to compare).
-    fn against_scattered(a: &Sums, s: &mut Simulation) -> [f32; 6] {
-        s.scatter();
-        let now = s.fields.sums.all();
-        std::array::from_fn(|k| {
-            let scale = now[k].iter().fold(0f32, |m, x| m.max(x.abs()));
-            // a NaN counts as the worst difference (f32::max would skip it)
-            let worst = a.all()[k].iter().zip(now[k]).map(|(x, y)| (x - y).abs()).fold(0f32, |m, d| {
-                if d.is_nan() {
-                    f32::INFINITY
-                } else {
-                    m.max(d)
-                }
-            });
-            if scale > 0.0 {
-                worst / scale
-            } else {
-                f32::NAN
-            }
-        })
-    }
-
-    /// The kept sums of `s`, against a banded scatter of its cells ([`against_scattered`]).
-    fn kept_against_scattered(s: &mut Simulation) -> [f32; 6] {
-        let kept = s.fields.sums.clone();
-        against_scattered(&kept, s)
-    }
-
-    #[test]
-    fn kept_sums_are_the_cells_sums_with_an_adaptive_support_and_across_switches() {
-        // fused steps with an adaptive support (phi cut to 0 outside it), switched off for two
-        // steps and on again: after every fused step the kept sums must be those of the cells
-        let ph = Physics::paper();
-        let (l, n, margin) = (160, 90, 14);
-        let mut s = Simulation::new(ph, l, margin, 0.2, init::random_cells(&ph, l, n, margin, 4.0, 11));
-        s.support = 1e-2;
-        s.fused = true;
-        let mut checked = 0;
-        for k in 0..12 {
-            s.fused = !(5..7).contains(&k);
-            s.step_with(ph.zeta).unwrap();
-            assert_eq!(s.sums_valid, s.fused, "step {k}");
-            if s.fused {
-                let worst = kept_against_scattered(&mut s);
-                assert!(worst.iter().all(|&d| d <= 1e-6), "step {k}: {worst:?}");
-                checked += 1;
-            }
-        }
-        assert_eq!(checked, 10);
-        assert!(s.node_updates < (12 * n * (2 * margin + 1).pow(2)) as u64, "the support should have shrunk");
-    }
-
-    #[test]
-    fn the_fused_tiles_zero_every_node_once_before_any_tile_writes_it() {
-        // equal and unequal tiles, the narrowest allowed (no gap G) and wide ones
-        for (l, p) in [(160, 25), (112, 25), (130, 29), (400, 29), (960, 25)] {
-            let (starts, _) = tiling(l, p);
-            let n = starts.len() - 1;
-            assert!(n >= 4, "L {l}, p {p}: {n} tiles");
-            let z = first_writes(&starts, p, l);
-            let inside = |(a, len): (usize, usize), x: usize| (x + l - a) % l < len;
-            // where tile k's cells may write along an axis: the p rows (columns) from every
-            // origin that `within_tile` keeps with the tile
-            let may: Vec<Vec<bool>> = (0..n)
-                .map(|k| {
-                    let mut m = vec![false; l];
-                    for o in (0..l).filter(|&o| within_tile(o, starts[k], starts[k + 1], n, l)) {
-                        (0..p).for_each(|r| m[(o + r) % l] = true);
-                    }
-                    m
-                })
-                .collect();
-            let phase = |i: usize, j: usize| (i % 2) * 2 + j % 2;
-            for y in 0..l {
-                for x in 0..l {
-                    let zeroed: Vec<(usize, usize)> = (0..n)
-                        .flat_map(|i| (0..n).map(move |j| (i, j)))
-                        .filter(|&(i, j)| inside(z[i], y) && inside(z[j], x))
-                        .collect();
-                    assert_eq!(zeroed.len(), 1, "L {l}, p {p}: node ({y}, {x}) zeroed by tiles {zeroed:?}");
-                    let (i, j) = zeroed[0];
-                    // the tile that zeroes a node may write it; no tile of an earlier phase nor
-                    // another tile of its own may
-                    assert!(may[i][y] && may[j][x]);
-                    for a in 0..n {
-                        for b in 0..n {
-                            let before = phase(a, b) < phase(i, j) || (phase(a, b) == phase(i, j) && (a, b) != (i, j));
-                            assert!(
-                                !(before && may[a][y] && may[b][x]),
-                                "L {l}, p {p}: node ({y}, {x}), zeroed by tile ({i}, {j}), is written by ({a}, {b})"
-                            );
-                        }
-                    }
-                }
-            }
-        }
-    }
 
     #[test]
     fn the_block_transpose_is_the_nodewise_one() {

@@ -45,10 +45,6 @@ pub struct RunNumerics {
     /// Left out of the serialised spec when 0, so the keys of every whole-patch run stay.
     #[serde(default, skip_serializing_if = "is_zero")]
     pub support: f64,
-    /// Fused scatter (see [`super::Simulation::fused`]). Left out of the serialised spec when
-    /// false, so the keys of every banded run stay.
-    #[serde(default, skip_serializing_if = "is_false")]
-    pub fused: bool,
     /// Initial disk radius as a fraction of R.
     pub init_radius: f64,
     /// Placement of the initial centres.
@@ -57,10 +53,6 @@ pub struct RunNumerics {
 
 fn is_zero(x: &f64) -> bool {
     *x == 0.0
-}
-
-fn is_false(x: &bool) -> bool {
-    !*x
 }
 
 /// Per-frame cell observables, each `frames x cells` row-major (a run into a [`Sink`] keeps only
@@ -164,8 +156,8 @@ pub fn memory_estimate(spec: &RunSpec, threads: usize) -> Option<u64> {
     // each patch twice: the relayout copies them into fresh memory, and the old copy's pages
     // stay with the allocator (freed in one piece mid-heap; the next relayout reuses them)
     let cells = (n.cells as u64).checked_mul(w.checked_mul(w)?.checked_mul(8)? + 160)?;
-    // the eight global fields, and the fused scatter's six next sums
-    let n_fields = if n.fused { 14u64 } else { 8 };
+    // the eight global fields
+    let n_fields = 8u64;
     let fields = n_fields.checked_mul(l.checked_mul(l)?.checked_mul(4)?)?;
     // pass 3's workspace: five p^2 arrays, the transposed padded patch and five row sums
     let scratch = (threads as u64).checked_mul((5 * p * p + w * w + 5 * p) * 4)?;
@@ -239,7 +231,6 @@ fn run_with(
     );
     let mut sim = Simulation::new(phys, spec.numerics.box_size, spec.numerics.margin, spec.numerics.dt, cells);
     sim.support = spec.numerics.support as f32;
-    sim.fused = spec.numerics.fused;
     let relax_steps = n_steps(spec.numerics.relax, spec.numerics.dt);
     let active_steps = n_steps(spec.numerics.t_end, spec.numerics.dt);
     let sample = n_steps(spec.numerics.sample_every, spec.numerics.dt).max(1);

@@ -200,7 +200,6 @@ fn a_step_beyond_the_stability_limit_is_caught() {
             sample_every: 5.0,
             field_every: 0.0,
             support: 0.0,
-            fused: false,
             init_radius: 0.5,
             init: episcale::model::init::Placement::Random,
         },
@@ -238,7 +237,6 @@ fn relaxation_at_packing_1_4_matches_the_reference_code() {
             sample_every: 1.0,
             field_every: 0.0,
             support: 0.0,
-            fused: false,
             init_radius: 0.5,
             init: episcale::model::init::Placement::Random,
         },
@@ -265,7 +263,6 @@ fn results_do_not_depend_on_the_thread_count() {
             sample_every: 1.0,
             field_every: 1.0,
             support: 0.0,
-            fused: false,
             init_radius: 0.5,
             init: episcale::model::init::Placement::Random,
         },
@@ -300,49 +297,6 @@ fn spatial_update_order_gives_the_same_bits_as_cell_order() {
     assert!(go(true) == go(false), "spatial and cell order differ");
 }
 
-#[test]
-fn the_fused_scatter_is_bitwise_the_same_for_any_thread_count_and_agrees_with_the_bands() {
-    // the fused step adds each node's cells in an order fixed by the cells' positions (tiles,
-    // phases), not by the threads; it differs from the banded scatter (cell order) in rounding
-    // only: after 40 steps of a chaotic active run the cells are still where the banded run has
-    // them to well within a lattice unit (measured: 5e-7), while a missing or doubled patch moves them
-    // by 1e-2 or more
-    let ph = Physics::paper();
-    let (l, n, margin) = (160, 110, 12);
-    let cells = episcale::model::init::random_cells(&ph, l, n, margin, 4.0, 9);
-    let go_with = |fused: bool, threads: usize, kernels: episcale::model::Kernels| {
-        let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
-        let mut sim = episcale::model::Simulation::new(ph, l, margin, 0.2, cells.clone());
-        sim.fused = fused;
-        sim.set_kernels(kernels);
-        pool.install(|| (0..40).for_each(|_| sim.step_with(ph.zeta).unwrap()));
-        let p = sim.interaction_pressure();
-        (sim.cells, p)
-    };
-    let go = |fused: bool, threads: usize| go_with(fused, threads, episcale::model::Kernels::best());
-    let state = |c: &[episcale::model::Cell]| {
-        c.iter().map(|c| (c.ox, c.oy, c.phi.clone(), c.vx.to_bits(), c.area.to_bits())).collect::<Vec<_>>()
-    };
-    let (f1, p1) = go(true, 1);
-    let (f2, p2) = go(true, 2);
-    let (f3, p3) = go(true, 3);
-    assert!(state(&f1) == state(&f2) && state(&f1) == state(&f3), "the fused run depends on the thread count");
-    assert!(p1 == p2 && p1 == p3);
-    // and for any block kernels (the pinned-bits test covers the banded scatter)
-    for k in episcale::model::Kernels::available() {
-        let (fk, pk) = go_with(true, 2, k);
-        assert!(state(&fk) == state(&f2) && pk == p2, "the fused run depends on the kernels ({k:?})");
-    }
-    let (b, _) = go(false, 2);
-    assert!(state(&b) != state(&f2), "the fused run should round differently");
-    let worst = b.iter().zip(&f2).fold(0f64, |m, (x, y)| {
-        let d = |a: f64, b: f64| ((a - b + l as f64 / 2.0).rem_euclid(l as f64) - l as f64 / 2.0).abs();
-        m.max(d(x.cx, y.cx)).max(d(x.cy, y.cy))
-    });
-    eprintln!("fused against banded after 40 steps: largest centre difference {worst:.2e}");
-    assert!(worst < 1e-4, "fused and banded centres differ by {worst}");
-}
-
 /// A short run of 29 cells in a 64 box, sampled every 0.4 with a field snapshot every 1.
 fn small_run() -> RunSpec {
     RunSpec {
@@ -357,7 +311,6 @@ fn small_run() -> RunSpec {
             sample_every: 0.4,
             field_every: 1.0,
             support: 0.0,
-            fused: false,
             init_radius: 0.5,
             init: episcale::model::init::Placement::Random,
         },
