@@ -265,7 +265,8 @@ fn source_line(v: &Value) -> String {
 /// What of a preset's committed report no longer matches the code and paper.toml: each
 /// panel's and composite's cache key in the report's provenance table against the key the
 /// current code computes (nothing needs building: keys follow from parameters and stage
-/// versions), and the screenshot's record of the report it was taken of. Empty: fresh.
+/// versions), the images it shows, and the screenshot's record of the report it was taken
+/// of. Empty: fresh.
 pub fn stale(cfg: &ConfigArgs) -> Result<Vec<String>> {
     let loaded = load(cfg)?;
     let p = plan(&loaded)?;
@@ -292,6 +293,12 @@ pub fn stale(cfg: &ConfigArgs) -> Result<Vec<String>> {
                 "{}: `{name}` was not built by the code and paper.toml of now (recipe {want})",
                 path.display()
             ));
+        }
+    }
+    // every image the report shows is beside it
+    for src in html.split("src=\"").skip(1).filter_map(|r| r.split('"').next()) {
+        if !dir.join(src).is_file() {
+            out.push(format!("{}: shows {src}, which is not there", path.display()));
         }
     }
     // the screenshot names the report it shows by its SHA-256
