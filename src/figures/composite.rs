@@ -86,9 +86,9 @@ fn caption_lines(c: &Composite, px_width: u32) -> Vec<String> {
                 }
             }
         }
-        let spacing: Vec<String> = groups.iter().map(|(s, l)| format!("{s} in ({})", l.join(", "))).collect();
+        let spacing: Vec<String> = groups.iter().map(|(s, l)| format!("{s} apart in ({})", l.join(", "))).collect();
         let spacing =
-            if spacing.is_empty() { String::new() } else { format!("; the cells sit {} apart", spacing.join(", ")) };
+            if spacing.is_empty() { String::new() } else { format!("; the cells sit {}", spacing.join(", ")) };
         text.push_str(&format!("Simulated lengths in {unit}{spacing}. "));
     }
     if c.panels.iter().any(|p| !p.data.verdicts.is_empty()) {

@@ -15,6 +15,8 @@ pub mod drift;
 pub mod sweep;
 
 static FONT: &[u8] = include_bytes!("../../assets/fonts/DejaVuSans.ttf");
+/// Its bold face (composite letters and titles), so that bold is bold in the PNG and the PDF.
+static FONT_BOLD: &[u8] = include_bytes!("../../assets/fonts/DejaVuSans-Bold.ttf");
 /// The font family every text names: the bundled font by name (so an SVG or the PDF made from
 /// it asks for the font the PNG was drawn with), a generic fallback after it. Plotters looks
 /// fonts up by this exact string, under which [`register_fonts`] registers the bytes.
@@ -23,8 +25,8 @@ pub(crate) const FAMILY: &str = "DejaVu Sans, sans-serif";
 pub(crate) fn register_fonts() {
     static ONCE: std::sync::Once = std::sync::Once::new();
     ONCE.call_once(|| {
-        for style in [FontStyle::Normal, FontStyle::Bold, FontStyle::Italic] {
-            if plotters::style::register_font(FAMILY, style, FONT).is_err() {
+        for (style, bytes) in [(FontStyle::Normal, FONT), (FontStyle::Bold, FONT_BOLD), (FontStyle::Italic, FONT)] {
+            if plotters::style::register_font(FAMILY, style, bytes).is_err() {
                 panic!("the bundled DejaVu Sans font did not load");
             }
         }
@@ -558,6 +560,7 @@ pub(crate) fn pdf_of_svg(svg: &str, width_px: u32, width_cm: f64) -> Result<Vec<
     use svg2pdf::usvg;
     let mut opt = usvg::Options { font_family: "DejaVu Sans".into(), ..Default::default() };
     opt.fontdb_mut().load_font_data(FONT.to_vec());
+    opt.fontdb_mut().load_font_data(FONT_BOLD.to_vec());
     let tree = usvg::Tree::from_str(svg, &opt)?;
     // px per inch at the printed width: the page is then `width_cm` wide
     let page = svg2pdf::PageOptions { dpi: (width_px as f64 / (width_cm / 2.54)) as f32 };

@@ -375,6 +375,10 @@ fn journal_figures(dir: &std::path::Path) {
         let want_pt = cm / 2.54 * 72.0;
         assert!((nums[2] - nums[0] - want_pt).abs() < 1.0, "{f}.pdf: page {:?}, expected {want_pt:.1} pt wide", nums);
         assert!(text.contains("/FontFile2") && text.contains("DejaVuSans"), "{f}.pdf: the font is not embedded");
+        // and its bold face where the SVG asks for bold (the letters, the title)
+        if svg.contains("font-weight=\"bold\"") {
+            assert!(text.contains("DejaVuSans-Bold"), "{f}.pdf: bold text without the bold face embedded");
+        }
     }
     // fig. 5 draws the base case behind each condition where the base has a stationary run (a
     // mean to compare with); r(d) panels draw each start's mean, or say it has no stationary run
