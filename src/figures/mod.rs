@@ -1034,7 +1034,7 @@ fn start_series(
 
 /// Our key number as a bracket (its 95 % CI) below the curves, named in the legend, so that it
 /// sits beside the paper's band without text on the data. None: no value.
-fn bracket(name: &str, k: &crate::summary::KeyNumber, series: &[Series], _log_x: bool, log_y: bool) -> Option<Series> {
+fn bracket(name: &str, k: &crate::summary::KeyNumber, series: &[Series], log_y: bool) -> Option<Series> {
     let v = k.value?;
     let e = k.err.unwrap_or(0.0);
     bracket_at(name, v, e, e, series, log_y)
@@ -1144,7 +1144,7 @@ fn plot_of_own(d: &PanelData) -> Plot {
                 }
             };
             if c.by_start.is_some() {
-                series.extend(bracket(&format!("segregation length {}", seg.pm()), seg, &series, false, false));
+                series.extend(bracket(&format!("segregation length {}", seg.pm()), seg, &series, false));
             } else if let Some(v) = seg.value {
                 // one field of view: the number in the legend, a line where it is
                 series.push(Series { name: format!("segregation length {}", seg.pm()), ..Default::default() });
@@ -1208,7 +1208,7 @@ fn plot_of_own(d: &PanelData) -> Plot {
                 ),
             };
             if c.by_start.is_some() {
-                series.extend(bracket(&format!("d* {}", cross.pm()), cross, &series, true, false));
+                series.extend(bracket(&format!("d* {}", cross.pm()), cross, &series, false));
             } else if cross.value.is_some() {
                 series.push(Series { name: format!("d* {}", cross.pm()), ..Default::default() });
             }
