@@ -204,6 +204,7 @@ pub fn arrest(cfg: &ConfigArgs, panels: &[String]) -> Result<i32> {
     std::fs::create_dir_all(&dir)?;
     crate::stages::write_json(&dir.join("arrest.json"), &serde_json::to_value(&out)?)?;
     let plot = LinePlot {
+        top_wavelength: false,
         title: "mean-squared displacement, centre of mass removed".into(),
         x_label: "lag (tau)".into(),
         y_label: "MSD (D², D = 2R = 16 lattice units)".into(),
@@ -220,6 +221,7 @@ pub fn arrest(cfg: &ConfigArgs, panels: &[String]) -> Result<i32> {
     };
     line_plot(&plot, &dir, "arrest_msd")?;
     let plot = LinePlot {
+        top_wavelength: false,
         title: format!("self-overlap Q(lag), a = {OVERLAP_D} D"),
         x_label: "lag (tau)".into(),
         y_label: "Q: fraction of cells moved less than a".into(),

@@ -364,6 +364,7 @@ fn draw(r: &Report, dir: &std::path::Path, diameter: f64) -> Result<()> {
         }
     }
     let plot = LinePlot {
+        top_wavelength: false,
         title: format!("box-scale density mode, |q| = 2π|n|/L, |n|² = {k2}, {} start", r.declared.start.name()),
         x_label: "t (τ)".into(),
         y_label: "density mode power S(q, t)".into(),
@@ -407,6 +408,7 @@ fn draw(r: &Report, dir: &std::path::Path, diameter: f64) -> Result<()> {
         fits.push(series(String::new(), vec![a / diameter, b / diameter], ys, color, false));
     }
     let plot = LinePlot {
+        top_wavelength: false,
         title: format!("lifetime of the box's lowest density mode, {} start", r.declared.start.name()),
         x_label: format!(
             "box side L (D = 2R = {} lattice units): {} D",

@@ -6,7 +6,7 @@
 //! 7-8 pt at that size).
 
 use crate::summary::{Figure, PanelData};
-use anyhow::{anyhow, Context, Result};
+use anyhow::{anyhow, bail, Context, Result};
 use plotters::coord::Shift;
 use plotters::prelude::*;
 use std::path::Path;
@@ -202,6 +202,8 @@ pub struct LinePlot {
     pub behind: Vec<Series>,
     /// The panel's verdicts, printed under the title.
     pub verdicts: Vec<crate::summary::VerdictMark>,
+    /// A wavelength axis lambda = 2 pi / x on top (S(q): x is q in rad / D; log-log plots).
+    pub top_wavelength: bool,
 }
 
 pub(crate) fn finite_range(vals: impl Iterator<Item = f64>, log: bool) -> (f64, f64) {
@@ -327,6 +329,9 @@ where
     }
     let mut b = ChartBuilder::on(root);
     b.margin(24).x_label_area_size(100).y_label_area_size(150);
+    if p.top_wavelength {
+        b.top_x_label_area_size(90);
+    }
     // the header rows stay right of the y-label column (its rotated label can reach up to them)
     let (vx0, vx1) = (24.0 + 150.0, root.dim_in_pixel().0 as f64 - 24.0);
     let rows = header_rows(&header, vx1 - vx0);
@@ -352,9 +357,9 @@ where
         b.margin_top(24 + TITLE_H as u32 + rows.len() as u32 * HEADER_LINE as u32);
     }
     macro_rules! body {
-        ($chart:expr) => {{
-            let mut chart = $chart;
-            chart
+        ($chart:ident = $make:expr $(, $then:block)?) => {{
+            let mut $chart = $make;
+            $chart
                 .configure_mesh()
                 .disable_mesh()
                 .x_desc(&p.x_label)
@@ -368,28 +373,28 @@ where
                 .draw()
                 .map_err(|e| anyhow!("{e:?}"))?;
             if let Some(h) = p.h_line {
-                chart
+                $chart
                     .draw_series(LineSeries::new(vec![(x0, h), (x1, h)], BLACK.mix(0.5).stroke_width(2)))
                     .map_err(|e| anyhow!("{e:?}"))?;
             }
             for b in &p.paper {
                 let grey = RGBColor(120, 120, 120);
                 let (lo, hi) = (b.lo.max(x0), b.hi.min(x1));
-                chart
+                $chart
                     .draw_series(std::iter::once(Rectangle::new([(lo, y0), (hi, y1)], grey.mix(0.15).filled())))
                     .map_err(|e| anyhow!("{e:?}"))?;
-                chart
+                $chart
                     .draw_series(DashedLineSeries::new(vec![(b.at, y0), (b.at, y1)], 4, 6, grey.stroke_width(3)))
                     .map_err(|e| anyhow!("{e:?}"))?;
                 // the band's label in the legend (no text on the data)
-                chart
+                $chart
                     .draw_series(std::iter::empty::<Circle<(f64, f64), i32>>())
                     .map_err(|e| anyhow!("{e:?}"))?
                     .label(format!("{} (band: its tolerance)", b.label))
                     .legend(move |(x, y)| Rectangle::new([(x, y - 8), (x + 30, y + 8)], grey.mix(0.35).filled()));
             }
             for (k, (x, label)) in p.v_marks.iter().enumerate() {
-                chart
+                $chart
                     .draw_series(DashedLineSeries::new(vec![(*x, y0), (*x, y1)], 10, 6, BLACK.stroke_width(2)))
                     .map_err(|e| anyhow!("{e:?}"))?;
                 if label.is_empty() {
@@ -400,7 +405,7 @@ where
                 let f = 0.06 + 0.09 * k as f64;
                 let ly = if p.log_y { y0 * (y1 / y0).powf(f) } else { y0 + f * (y1 - y0) };
                 // right of the line where the label fits before the plot's edge, else left of it
-                let (pw, _) = chart.plotting_area().dim_in_pixel();
+                let (pw, _) = $chart.plotting_area().dim_in_pixel();
                 let fx = if p.log_x { (x / x0).ln() / (x1 / x0).ln() } else { (x - x0) / (x1 - x0) };
                 let width = text_width(label) / pw.max(1) as f64;
                 let (text, h) = if fx + width > 0.98 {
@@ -412,14 +417,14 @@ where
                     .into_font()
                     .color(&BLACK)
                     .pos(plotters::style::text_anchor::Pos::new(h, plotters::style::text_anchor::VPos::Top));
-                chart.draw_series(std::iter::once(Text::new(text, (*x, ly), style))).map_err(|e| anyhow!("{e:?}"))?;
+                $chart.draw_series(std::iter::once(Text::new(text, (*x, ly), style))).map_err(|e| anyhow!("{e:?}"))?;
             }
             for s in &p.behind {
                 let pts: Vec<(f64, f64)> = (0..s.x.len())
                     .filter(|&i| s.x[i].is_finite() && s.y[i].is_finite() && !s.is_hollow(i))
                     .map(|i| (s.x[i], s.y[i]))
                     .collect();
-                chart
+                $chart
                     .draw_series(LineSeries::new(pts, s.color.mix(0.35).stroke_width(2)))
                     .map_err(|e| anyhow!("{e:?}"))?;
             }
@@ -431,9 +436,9 @@ where
                     .map(|i| (s.x[i], s.y[i]))
                     .collect();
                 let drawn = if s.dashed {
-                    chart.draw_series(DashedLineSeries::new(pts.clone(), 14, 8, c.stroke_width(3)))
+                    $chart.draw_series(DashedLineSeries::new(pts.clone(), 14, 8, c.stroke_width(3)))
                 } else {
-                    chart.draw_series(LineSeries::new(pts.clone(), c.stroke_width(3)))
+                    $chart.draw_series(LineSeries::new(pts.clone(), c.stroke_width(3)))
                 };
                 // a dashed line's key is thinner (plotters' legend has no dashes)
                 let key_width = if s.dashed { 2 } else { 4 };
@@ -457,7 +462,7 @@ where
                     let clip = |v: f64| if hollow { v.clamp(y0, y1) } else { v };
                     let xe = s.xerr.get(i).copied().unwrap_or(f64::NAN);
                     if xe.is_finite() && xe > 0.0 {
-                        chart
+                        $chart
                             .draw_series(std::iter::once(ErrorBar::new_horizontal(
                                 y,
                                 x - s.xerr_left(i, xe),
@@ -472,7 +477,7 @@ where
                         // on a log axis a bar reaching zero is cut at the axis floor
                         let el = s.err_below(i, e);
                         let lo = if p.log_y && y - el <= 0.0 { y0 } else { y - el };
-                        chart
+                        $chart
                             .draw_series(std::iter::once(ErrorBar::new_vertical(
                                 x,
                                 clip(lo),
@@ -485,13 +490,13 @@ where
                     }
                     let style = if hollow { c.stroke_width(2) } else { c.filled() };
                     if s.x.len() <= 60 || hollow {
-                        chart
+                        $chart
                             .draw_series(std::iter::once(Circle::new((x, y), 6, style)))
                             .map_err(|e| anyhow!("{e:?}"))?;
                     }
                 }
             }
-            chart
+            $chart
                 .configure_series_labels()
                 .legend_area_size(46)
                 .background_style(WHITE.mix(0.85))
@@ -500,15 +505,51 @@ where
                 .position(p.legend.clone())
                 .draw()
                 .map_err(|e| anyhow!("{e:?}"))?;
+            $($then)?
         }};
     }
     match (p.log_x, p.log_y) {
-        (true, false) => body!(b.build_cartesian_2d((x0..x1).log_scale(), y0..y1).map_err(|e| anyhow!("{e:?}"))?),
-        (true, true) => {
-            body!(b.build_cartesian_2d((x0..x1).log_scale(), (y0..y1).log_scale()).map_err(|e| anyhow!("{e:?}"))?)
+        (true, false) => {
+            body!(chart = b.build_cartesian_2d((x0..x1).log_scale(), y0..y1).map_err(|e| anyhow!("{e:?}"))?)
         }
-        (false, true) => body!(b.build_cartesian_2d(x0..x1, (y0..y1).log_scale()).map_err(|e| anyhow!("{e:?}"))?),
-        (false, false) => body!(b.build_cartesian_2d(x0..x1, y0..y1).map_err(|e| anyhow!("{e:?}"))?),
+        (true, true) => {
+            if p.top_wavelength {
+                // a wavelength axis on top: lambda = 2 pi / q, on a linear axis over ln q (the
+                // same positions as the log q axis below), ticked at round lambdas
+                let ticks: Vec<f64> = [0.5, 1.0, 2.0, 5.0, 10.0, 20.0, 50.0, 100.0]
+                    .iter()
+                    .map(|l: &f64| (2.0 * std::f64::consts::PI / l).ln())
+                    .filter(|t| (x0.ln()..=x1.ln()).contains(t))
+                    .collect();
+                body!(
+                    chart = b
+                        .build_cartesian_2d((x0..x1).log_scale(), (y0..y1).log_scale())
+                        .map_err(|e| anyhow!("{e:?}"))?
+                        .set_secondary_coord(ticked(x0.ln(), x1.ln(), ticks), ticked(0.0, 1.0, vec![])),
+                    {
+                        chart
+                            .configure_secondary_axes()
+                            .x_desc("λ = 2π / q (D)")
+                            .label_style((FAMILY, FONT_TICK))
+                            .axis_desc_style((FAMILY, FONT_AXIS))
+                            .x_label_formatter(&|t| tick(2.0 * std::f64::consts::PI / t.exp()))
+                            .y_labels(0)
+                            .draw()
+                            .map_err(|e| anyhow!("{e:?}"))?;
+                    }
+                )
+            } else {
+                body!(
+                    chart = b
+                        .build_cartesian_2d((x0..x1).log_scale(), (y0..y1).log_scale())
+                        .map_err(|e| anyhow!("{e:?}"))?
+                )
+            }
+        }
+        (false, true) => {
+            body!(chart = b.build_cartesian_2d(x0..x1, (y0..y1).log_scale()).map_err(|e| anyhow!("{e:?}"))?)
+        }
+        (false, false) => body!(chart = b.build_cartesian_2d(x0..x1, y0..y1).map_err(|e| anyhow!("{e:?}"))?),
     }
     Ok(())
 }
@@ -564,8 +605,25 @@ pub(crate) fn pdf_of_svg(svg: &str, width_px: u32, width_cm: f64) -> Result<Vec<
     let tree = usvg::Tree::from_str(svg, &opt)?;
     // px per inch at the printed width: the page is then `width_cm` wide
     let page = svg2pdf::PageOptions { dpi: (width_px as f64 / (width_cm / 2.54)) as f32 };
-    let pdf = svg2pdf::to_pdf(&tree, svg2pdf::ConversionOptions::default(), page).map_err(|e| anyhow!("{e}"))?;
-    Ok(canonical_pdf(pdf))
+    // svg2pdf numbers the embedded faces in hash-map order, so a PDF with both faces comes out
+    // in one of two orders; the one with the regular face first is kept (each conversion draws
+    // its order afresh), so that the same SVG gives the same bytes
+    for _ in 0..64 {
+        let pdf = svg2pdf::to_pdf(&tree, svg2pdf::ConversionOptions::default(), page).map_err(|e| anyhow!("{e}"))?;
+        if regular_face_first(&pdf) {
+            return Ok(canonical_pdf(pdf));
+        }
+    }
+    bail!("svg2pdf put the bold face first in 64 conversions of one figure")
+}
+
+/// Whether the PDF's regular DejaVu Sans font object comes before its bold one (or it has only one).
+fn regular_face_first(pdf: &[u8]) -> bool {
+    let find = |pat: &[u8]| pdf.windows(pat.len()).position(|w| w == pat);
+    match (find(b"+DejaVuSans\n"), find(b"+DejaVuSans-Bold\n")) {
+        (Some(r), Some(b)) => r < b,
+        _ => true,
+    }
 }
 
 /// The PDF with the entries of its resource dictionaries in name order. svg2pdf lists a page's
@@ -1151,6 +1209,7 @@ fn plot_of_own(d: &PanelData) -> Plot {
                 v_marks = vec![(v, String::new())];
             }
             Plot::Line(LinePlot {
+                top_wavelength: false,
                 title: if d.kind == K::Gr {
                     format!(
                         "{panel}: g(r) of {}-ranked cells{} ({preset})",
@@ -1213,6 +1272,7 @@ fn plot_of_own(d: &PanelData) -> Plot {
                 series.push(Series { name: format!("d* {}", cross.pm()), ..Default::default() });
             }
             Plot::Line(LinePlot {
+                top_wavelength: false,
                 title: if sim {
                     format!("{panel}: density-speed correlation{} ({preset})", d.source.condition())
                 } else {
@@ -1270,6 +1330,7 @@ fn plot_of_own(d: &PanelData) -> Plot {
                 }
             }
             Plot::Line(LinePlot {
+                top_wavelength: true,
                 title: format!("{panel}: S(q) of per-cell {} ({preset})", d.source.pressure_name()),
                 x_label: format!("q (rad / {})", length_unit(d)),
                 y_label: "S(q) (arb. units)".into(),
@@ -1300,6 +1361,7 @@ fn plot_of_own(d: &PanelData) -> Plot {
             scale: 1.0 / map.diameter,
         }),
         Figure::GlobalDensitySpeed { curves: c } => Plot::Line(LinePlot {
+            top_wavelength: false,
             title: format!("{panel}: global density vs speed"),
             x_label: "density (cells per 100 x 100 µm)".into(),
             y_label: "mean speed (µm/h)".into(),
@@ -1449,6 +1511,7 @@ mod tests {
             claim: "c".into(),
         };
         let p = super::LinePlot {
+            top_wavelength: false,
             title: "t".into(),
             x_label: "x".into(),
             y_label: "y".into(),
