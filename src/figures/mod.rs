@@ -1090,12 +1090,12 @@ fn start_series(
     (series, behind)
 }
 
-/// Our key number as a bracket (its 95 % CI) below the curves, named in the legend, so that it
-/// sits beside the paper's band without text on the data. None: no value.
-fn bracket(name: &str, k: &crate::summary::KeyNumber, series: &[Series], log_y: bool) -> Option<Series> {
+/// Our key number as a bracket (its 95 % CI) below the curves of a linear-y plot, named in the
+/// legend, so that it sits beside the paper's band without text on the data. None: no value.
+fn bracket(name: &str, k: &crate::summary::KeyNumber, series: &[Series]) -> Option<Series> {
     let v = k.value?;
     let e = k.err.unwrap_or(0.0);
-    bracket_at(name, v, e, e, series, log_y)
+    bracket_at(name, v, e, e, series, false)
 }
 
 /// A bracket at `x` reaching `left` and `right`, below the lowest point of `series`.
@@ -1202,7 +1202,7 @@ fn plot_of_own(d: &PanelData) -> Plot {
                 }
             };
             if c.by_start.is_some() {
-                series.extend(bracket(&format!("segregation length {}", seg.pm()), seg, &series, false));
+                series.extend(bracket(&format!("segregation length {}", seg.pm()), seg, &series));
             } else if let Some(v) = seg.value {
                 // one field of view: the number in the legend, a line where it is
                 series.push(Series { name: format!("segregation length {}", seg.pm()), ..Default::default() });
@@ -1267,7 +1267,7 @@ fn plot_of_own(d: &PanelData) -> Plot {
                 ),
             };
             if c.by_start.is_some() {
-                series.extend(bracket(&format!("d* {}", cross.pm()), cross, &series, false));
+                series.extend(bracket(&format!("d* {}", cross.pm()), cross, &series));
             } else if cross.value.is_some() {
                 series.push(Series { name: format!("d* {}", cross.pm()), ..Default::default() });
             }

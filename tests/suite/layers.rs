@@ -296,6 +296,7 @@ fn no_two_source_files_import_each_other_even_through_others() {
     let g = file_graph();
     // the parse sees real edges (not vacuous): claims reads the panels' replicate sets
     assert!(g["stages::claims"].iter().any(|d| d.starts_with("analysis")), "{:?}", g["stages::claims"]);
+    // src holds 67 files besides main.rs and lib.rs: under 60 means the walk or the path mapping lost some
     assert!(g.len() > 60, "only {} files", g.len());
     let found = circles(&g);
     assert!(found.is_empty(), "import circles between files: {found:?}");

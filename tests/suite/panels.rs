@@ -338,6 +338,7 @@ fn committed_figures_put_no_text_on_data() {
             }
         }
     }
+    // the two presets commit 52 such SVGs (24 and 28): under 40 means a folder was not scanned
     assert!(checked > 40, "only {checked} committed SVGs found");
     assert!(bad.is_empty(), "{collisions} texts on data in {} of {checked} SVGs:\n{}", bad.len(), bad.join("\n"));
 }
