@@ -543,6 +543,21 @@ pub fn plan(loaded: &Loaded) -> Result<Plan> {
             pressure: c.analysis.pressure.clone(),
             gr: c.analysis.gr.clone(),
             sq: c.analysis.sq.clone(),
+            stationarity: c.analysis.stationarity.clone(),
+            setup: crate::summary::StudySetup {
+                scenario: st.scenario.clone(),
+                zeta: phys.zeta,
+                box_size: base.box_size,
+                cells: base.n_cells(phys.radius),
+                packing: base.packing,
+                dt: base.dt,
+                margin: base.margin,
+                relax: base.relax,
+                t_end: base.t_end,
+                sample_every: base.sample_every,
+                field_every: base.field_every,
+                start: base.starts[0],
+            },
         })?;
         let name = format!("study-{sname}");
         let summary = g.add(format!("study/{sname}"), "study", sp, inputs)?;

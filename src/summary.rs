@@ -534,6 +534,12 @@ pub struct StudyRow {
     /// their cache manifests and in `episcale report`, not here.
     pub cell_node_updates: f64,
     pub stable: bool,
+    /// Runs that finished; of them, those the stationarity test passed (their stationary
+    /// frames are the only ones the numbers use), and those shown stationary in the box-scale
+    /// modes too (the only ones the S(q) number uses).
+    pub runs: usize,
+    pub stationary_runs: usize,
+    pub box_stationary_runs: usize,
     /// The probe's record of where the run went unstable.
     pub unstable: Option<serde_json::Value>,
     pub numbers: std::collections::BTreeMap<StudyNumber, MeanSem>,
@@ -551,6 +557,43 @@ impl StudyRow {
     }
 }
 
+/// What every setting of a study shares: its numerics before the swept one is applied, the
+/// scenario's activity and the start the runs begin from.
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct StudySetup {
+    pub scenario: String,
+    pub zeta: f64,
+    #[serde(rename = "box")]
+    pub box_size: usize,
+    pub cells: usize,
+    pub packing: f64,
+    pub dt: f64,
+    pub margin: usize,
+    pub relax: f64,
+    pub t_end: f64,
+    pub sample_every: f64,
+    pub field_every: f64,
+    pub start: crate::model::init::Placement,
+}
+
+impl StudySetup {
+    /// One line for a chart: box, cells, length, step, margin, sampling, start.
+    pub fn line(&self) -> String {
+        format!(
+            "L = {} ({} cells), t = {} after {} of relaxation, dt {}, margin {}, frames every {}, {} start",
+            self.box_size,
+            self.cells,
+            self.t_end,
+            self.relax,
+            self.dt,
+            self.margin,
+            self.sample_every,
+            self.start.name()
+        )
+    }
+}
+
 /// A speed-accuracy study's summary (`study-<name>`): what its figure and the report draw.
 #[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
 pub struct StudySummary {
@@ -564,6 +607,7 @@ pub struct StudySummary {
     pub reference: f64,
     /// The setting the preset's numerics use, if it is one of the values.
     pub chosen: Option<f64>,
+    pub setup: StudySetup,
     pub largest_stable: Option<f64>,
     pub smallest_unstable: Option<f64>,
     pub rows: Vec<StudyRow>,

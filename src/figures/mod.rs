@@ -1,5 +1,5 @@
 //! Figures: one shared journal style (DejaVu Sans bundled, so no system fonts are needed),
-//! a line-plot-with-error-bars renderer and a heat-map renderer, and one function per panel
+//! a line-plot-with-error-bars renderer, the heat-map renderer (`heat`), and one function per panel
 //! kind that turns a panel summary into PNG + SVG bytes.
 //!
 //! Sizes: 1000 x 760 px PNG, i.e. a 3.3 in journal column at 300 dpi; text 30-34 px (about
@@ -12,7 +12,11 @@ use plotters::prelude::*;
 use std::path::Path;
 
 pub mod drift;
+mod heat;
 pub mod sweep;
+
+use heat::{draw_heat, median};
+pub use heat::{heat_limits, heat_map, ColourScale, HeatMap};
 
 static FONT: &[u8] = include_bytes!("../../assets/fonts/DejaVuSans.ttf");
 /// Its bold face (composite letters and titles), so that bold is bold in the PNG and the PDF.
@@ -586,11 +590,13 @@ pub(crate) fn png_and_svg(
         .and_then(|mut w| w.write_image_data(&rgb))
         .map_err(|e| anyhow!("writing {}: {e}", png_path.display()))?;
     let mut text = String::new();
+    heat::clear_rasters();
     {
         let a = SVGBackend::with_string(&mut text, size).into_drawing_area();
         svg(&a)?;
         a.present().map_err(|e| anyhow!("{e:?}"))?;
     }
+    heat::embed_rasters(&mut text)?;
     std::fs::write(&svg_path, &text).with_context(|| format!("writing {}", svg_path.display()))?;
     Ok(text)
 }
@@ -693,66 +699,6 @@ pub fn line_plot(p: &LinePlot, out: &Path, stem: &str) -> Result<()> {
     png_and_svg(out, stem, (W, H), |a| draw_lines(a, p), |a| draw_lines(a, p)).map(|_| ())
 }
 
-/// A heat map of an L x L field with outlines and a colour bar.
-#[derive(Clone)]
-pub struct HeatMap {
-    pub title: String,
-    /// ny x nx, row-major.
-    pub field: Vec<f64>,
-    /// Owner cell of each node (outlines are drawn where it changes), periodic.
-    pub owner: Option<Vec<f64>>,
-    pub nx: usize,
-    pub ny: usize,
-    pub unit_label: String,
-    pub axis_label: String,
-    /// Physical size of one node in axis units.
-    pub scale: f64,
-    /// Colour range: None = 2nd-98th percentile of the field (a diverging scale: symmetric
-    /// about its centre, wide enough for both percentiles).
-    pub range: Option<(f64, f64)>,
-    pub scale_kind: ColourScale,
-}
-
-/// How values map to colours: sequential (viridis: counts, speeds, densities) or diverging
-/// about a stated centre (Moreland's cool-warm, symmetric limits: pressure about 0).
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub enum ColourScale {
-    Sequential,
-    Diverging { centre: f64 },
-}
-
-/// The median of the finite values (0 if none).
-fn median(v: &[f64]) -> f64 {
-    let mut f: Vec<f64> = v.iter().copied().filter(|x| x.is_finite()).collect();
-    f.sort_by(f64::total_cmp);
-    if f.is_empty() {
-        0.0
-    } else {
-        f[f.len() / 2]
-    }
-}
-
-/// The colour limits of a heat map and the fractions of its finite values below and above
-/// them (clipped, marked on the colour bar).
-pub fn heat_limits(h: &HeatMap) -> (f64, f64, f64, f64) {
-    let mut v: Vec<f64> = h.field.iter().copied().filter(|x| x.is_finite()).collect();
-    v.sort_by(f64::total_cmp);
-    let (lo, hi) = match h.range {
-        Some(r) => r,
-        None if v.is_empty() => (0.0, 1.0),
-        None => (v[v.len() / 50], v[v.len() - 1 - v.len() / 50]),
-    };
-    let (lo, hi) = match (h.range, h.scale_kind) {
-        (None, ColourScale::Diverging { centre }) => {
-            let half = (lo - centre).abs().max((hi - centre).abs()).max(1e-12);
-            (centre - half, centre + half)
-        }
-        _ => (lo, hi.max(lo + 1e-12)),
-    };
-    let n = v.len().max(1) as f64;
-    (lo, hi, v.iter().filter(|x| **x < lo).count() as f64 / n, v.iter().filter(|x| **x > hi).count() as f64 / n)
-}
-
 /// Moreland's cool-warm diverging map (control points in sRGB), t in [0, 1], white-ish at 0.5.
 pub(crate) fn coolwarm(t: f64) -> RGBColor {
     const C: [(f64, f64, f64); 9] = [
@@ -817,155 +763,6 @@ impl plotters::coord::ranged1d::Ranged for Ticked {
 
 pub(crate) fn ticked(lo: f64, hi: f64, ticks: Vec<f64>) -> Ticked {
     Ticked { lo, hi, ticks }
-}
-
-fn draw_heat<DB: DrawingBackend>(root: &DrawingArea<DB, Shift>, h: &HeatMap, max_cells: usize) -> Result<()>
-where
-    DB::ErrorType: 'static,
-{
-    let er = |e: DrawingAreaErrorKind<DB::ErrorType>| anyhow!("{e:?}");
-    root.fill(&WHITE).map_err(er)?;
-    let (rw, _) = root.dim_in_pixel();
-    // the colour bar and its labels take the right 250 px
-    let (main, _) = root.split_horizontally(rw as i32 - 250);
-    let (lo, hi, below, above) = heat_limits(h);
-    let span = hi - lo;
-    let colour = |t: f64| match h.scale_kind {
-        ColourScale::Sequential => viridis(t),
-        ColourScale::Diverging { .. } => coolwarm(t),
-    };
-    let (ex, ey) = (h.nx as f64 * h.scale, h.ny as f64 * h.scale);
-    // keep the field's aspect ratio: pad the drawing area along the shorter side
-    let (mw, mh) = main.dim_in_pixel();
-    let (aw, ah) = (mw as f64 - 150.0, mh as f64 - 160.0);
-    let main = if ey / ex < ah / aw {
-        let pad = ((ah - aw * ey / ex) / 2.0) as u32;
-        main.margin(pad, pad, 0, 0)
-    } else {
-        let pad = ((aw - ah * ex / ey) / 2.0) as u32;
-        main.margin(0, 0, pad, pad)
-    };
-    let mut chart = ChartBuilder::on(&main)
-        .margin(20)
-        .x_label_area_size(100)
-        .y_label_area_size(150)
-        .caption(&h.title, (FAMILY, FONT_TITLE))
-        .build_cartesian_2d(0.0..ex, 0.0..ey)
-        .map_err(er)?;
-    chart
-        .configure_mesh()
-        .disable_mesh()
-        .x_desc(format!("x {}", h.axis_label))
-        .y_desc(format!("y {}", h.axis_label))
-        .label_style((FAMILY, FONT_TICK))
-        .axis_desc_style((FAMILY, FONT_AXIS))
-        .x_labels(5)
-        .y_labels(5)
-        .x_label_formatter(&|v| tick(*v))
-        .y_label_formatter(&|v| tick(*v))
-        .draw()
-        .map_err(er)?;
-    let step = h.nx.max(h.ny).div_ceil(max_cells).max(1);
-    let (nx, ny) = (h.nx, h.ny);
-    let mut rects = Vec::new();
-    for y in (0..ny).step_by(step) {
-        for x in (0..nx).step_by(step) {
-            let val = h.field[y * nx + x];
-            let c = if val.is_finite() { colour((val - lo) / span) } else { RGBColor(200, 200, 200) };
-            let (x0, y0) = (x as f64 * h.scale, y as f64 * h.scale);
-            let s = step as f64 * h.scale;
-            rects.push(Rectangle::new([(x0, y0), (x0 + s, y0 + s)], c.filled()));
-        }
-    }
-    chart.draw_series(rects).map_err(er)?;
-    if let Some(o) = &h.owner {
-        let mut pts = Vec::new();
-        for y in 0..ny {
-            for x in 0..nx {
-                let a = o[y * nx + x];
-                if a != o[y * nx + (x + 1) % nx] || a != o[((y + 1) % ny) * nx + x] {
-                    pts.push(((x as f64 + 0.5) * h.scale, (y as f64 + 0.5) * h.scale));
-                }
-            }
-        }
-        chart.draw_series(pts.into_iter().map(|p| Circle::new(p, 1, BLACK.mix(0.7).filled()))).map_err(er)?;
-    }
-    // scale bar, bottom left inside the map: a 1-2-5 length near a fifth of the width, its
-    // label above it, both on a white card
-    let len = nice_ticks(0.0, ex).get(1).copied().unwrap_or(ex / 5.0);
-    let unit =
-        if h.axis_label.contains("diameter") || h.axis_label.contains("D = 2R") { "D" } else { h.axis_label.as_str() };
-    let label = format!("{} {unit}", tick(len));
-    let (pw, ph) = chart.plotting_area().dim_in_pixel();
-    let (per_x, per_y) = (ex / pw.max(1) as f64, ey / ph.max(1) as f64);
-    let (sx, sy, bh) = (0.04 * ex, 0.04 * ey, 8.0 * per_y);
-    let (lw, lh) = (label.chars().count() as f64 * 0.62 * FONT_TICK as f64 * per_x, FONT_TICK as f64 * per_y);
-    let pad = 8.0 * per_x;
-    chart
-        .draw_series(std::iter::once(Rectangle::new(
-            [(sx - pad, sy - 8.0 * per_y), (sx + len.max(lw) + pad, sy + bh + lh + 14.0 * per_y)],
-            WHITE.mix(0.85).filled(),
-        )))
-        .map_err(er)?;
-    chart.draw_series(std::iter::once(Rectangle::new([(sx, sy), (sx + len, sy + bh)], BLACK.filled()))).map_err(er)?;
-    chart
-        .draw_series(std::iter::once(Text::new(
-            label,
-            (sx, sy + bh + 6.0 * per_y),
-            (FAMILY, FONT_TICK).into_font().color(&BLACK).pos(plotters::style::text_anchor::Pos::new(
-                plotters::style::text_anchor::HPos::Left,
-                plotters::style::text_anchor::VPos::Bottom,
-            )),
-        )))
-        .map_err(er)?;
-    // colour bar: as tall as the map, slim, beside it; ticks at 1-2-5 steps
-    let (xr, yr) = chart.plotting_area().get_pixel_range();
-    let base = root.get_base_pixel();
-    let (top, bot) = (yr.start - base.1, yr.end - base.1);
-    let (bx, bw) = (xr.end - base.0 + 36, 30);
-    let hpx = (bot - top).max(1);
-    for k in 0..hpx {
-        let t = 1.0 - (k as f64 + 0.5) / hpx as f64;
-        root.draw(&Rectangle::new([(bx, top + k), (bx + bw, top + k + 1)], colour(t).filled())).map_err(er)?;
-    }
-    root.draw(&Rectangle::new([(bx, top), (bx + bw, bot)], BLACK.stroke_width(1))).map_err(er)?;
-    let left_mid = plotters::style::text_anchor::Pos::new(
-        plotters::style::text_anchor::HPos::Left,
-        plotters::style::text_anchor::VPos::Center,
-    );
-    let font = (FAMILY, FONT_TICK).into_font();
-    let ticks = nice_ticks(lo, hi);
-    let widest = ticks.iter().map(|v| tick_in(*v, span).chars().count()).max().unwrap_or(1);
-    for v in ticks {
-        let y = bot - ((v - lo) / span * hpx as f64).round() as i32;
-        root.draw(&PathElement::new(vec![(bx + bw, y), (bx + bw + 8, y)], BLACK.stroke_width(1))).map_err(er)?;
-        root.draw(&Text::new(tick_in(v, span), (bx + bw + 12, y), font.clone().color(&BLACK).pos(left_mid)))
-            .map_err(er)?;
-    }
-    // clipped values: a triangle beyond the bar's end, in the end's colour
-    for (frac, y, dir, t) in [(above, top, -1, 1.0), (below, bot, 1, 0.0)] {
-        if frac > 0.0 {
-            let tip = (bx + bw / 2, y + dir * 26);
-            root.draw(&Polygon::new(vec![(bx, y + dir * 2), (bx + bw, y + dir * 2), tip], colour(t).filled()))
-                .map_err(er)?;
-        }
-    }
-    root.draw(&Text::new(
-        h.unit_label.clone(),
-        (((bx + bw + 20) as f64 + widest as f64 * 0.62 * FONT_TICK as f64) as i32 + 8, (top + bot) / 2),
-        font.clone().color(&BLACK).transform(FontTransform::Rotate270).pos(plotters::style::text_anchor::Pos::new(
-            plotters::style::text_anchor::HPos::Center,
-            plotters::style::text_anchor::VPos::Top,
-        )),
-    ))
-    .map_err(er)?;
-    Ok(())
-}
-
-pub fn heat_map(h: &HeatMap, out: &Path, stem: &str) -> Result<()> {
-    // SVG: one rect per node is huge; draw at most 120 x 120 blocks, no outlines
-    let h_svg = HeatMap { owner: None, ..h.clone() };
-    png_and_svg(out, stem, (W + 260, H), |a| draw_heat(a, h, 400), |a| draw_heat(a, &h_svg, 120)).map(|_| ())
 }
 
 /// The plot of one paper panel from its typed data. Pure: reads no files.
@@ -1459,15 +1256,14 @@ impl Plot {
             Plot::Heat(h) => &h.title,
         }
     }
-    /// Draw into an area (`svg`: the heat map's coarser SVG form).
+    /// Draw into an area (`svg`: a heat map's field as one raster, for an SVG).
     fn draw<DB: DrawingBackend>(&self, area: &DrawingArea<DB, Shift>, svg: bool) -> Result<()>
     where
         DB::ErrorType: 'static,
     {
         match self {
             Plot::Line(p) => draw_lines(area, p),
-            Plot::Heat(h) if svg => draw_heat(area, &HeatMap { owner: None, ..h.clone() }, 120),
-            Plot::Heat(h) => draw_heat(area, h, 400),
+            Plot::Heat(h) => draw_heat(area, h, svg),
         }
     }
 }

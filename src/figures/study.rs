@@ -235,6 +235,10 @@ where
             (Some(r), StudyNumber::SqLowQWavelength) if r.sq_unresolved_seeds > 0 => {
                 format!("ref unresolved ({}/{} seeds)", r.sq_unresolved_seeds, s.seeds_of(r))
             }
+            (Some(r), StudyNumber::SqLowQWavelength) if r.box_stationary_runs == 0 => {
+                "ref: no run stationary in the box modes".into()
+            }
+            (Some(r), _) if r.stationary_runs == 0 => "ref: no run stationary".into(),
             _ => "none at the reference".into(),
         },
     };
@@ -357,34 +361,45 @@ where
     DB::ErrorType: 'static,
 {
     root.fill(&WHITE).map_err(e)?;
-    let (head, body) = root.split_vertically(150);
+    let (head, body) = root.split_vertically(236);
     let font = (FAMILY, TXT).into_font();
     let unstable = match s.smallest_unstable {
         Some(u) => format!("; unstable from {} (hatched)", tick(u)),
         None => String::new(),
     };
     head.draw(&Text::new(
-        format!("{}: {} swept, {} seed(s){unstable}", s.panel, param_label(s), s.seeds.len()),
+        format!(
+            "{}: {} swept, {} seed(s), {} (packing {}){unstable}",
+            s.panel,
+            param_label(s),
+            s.seeds.len(),
+            s.setup.scenario,
+            tick(s.setup.packing)
+        ),
         (20, 14),
         (FAMILY, TXT + 4).into_font().style(FontStyle::Bold),
     ))
     .map_err(e)?;
-    head.draw(&Text::new(
+    let counts: Vec<String> = s
+        .rows
+        .iter()
+        .filter(|r| r.stable)
+        .map(|r| format!("{}: {}/{}", tick(r.value), r.stationary_runs, r.runs))
+        .collect();
+    let lines = [
+        s.setup.line(),
+        format!("stationary runs and frames only (the panels' test); runs stationary: {}", counts.join(", ")),
         format!(
             "z = (setting − reference) / seed-to-seed uncertainty; bands ±1, ±2; dashed: reference {}; green: chosen {}",
             tick(s.reference),
             s.chosen.map(tick).unwrap_or_else(|| "(not among the values)".into())
         ),
-        (20, 64),
-        font.clone(),
-    ))
-    .map_err(e)?;
-    head.draw(&Text::new(
-        "hollow: the number exists in fewer seeds than the setting averages".to_string(),
-        (20, 106),
-        font,
-    ))
-    .map_err(e)?;
+        "ref: mean ± SEM over its stationary runs; hollow: the number exists in fewer runs than the setting has seeds"
+            .to_string(),
+    ];
+    for (i, l) in lines.into_iter().enumerate() {
+        head.draw(&Text::new(l, (20, 62 + 42 * i as i32), font.clone())).map_err(e)?;
+    }
     let cells = body.split_evenly((3, 3));
     let letters = ["a", "b", "c", "d", "e", "f", "g"];
     for (i, k) in StudyNumber::ALL.iter().enumerate() {

@@ -11,11 +11,13 @@
 
 use super::analyses::{gr_summary, sq_summary, trajectory_rdf, trajectory_sq};
 use super::simulate::{frame, read_trajectory, simulate_into, summarize};
+use super::stationarity::{stationarity, StationarityParams};
 use super::{read_json, sig, write_json};
 use crate::analysis::{pressure, stats, wincorr as wc};
-use crate::config::{GrCfg, PressureCfg, SqCfg};
+use crate::config::{GrCfg, PressureCfg, SqCfg, StationarityCfg};
 use crate::model::run::RunSpec;
 use crate::pipeline::{RunCtx, Stage};
+use crate::summary::StudySetup;
 use anyhow::Result;
 use serde::{Deserialize, Serialize};
 use serde_json::{json, Value};
@@ -74,27 +76,33 @@ pub struct StudyParams {
     pub gr: GrCfg,
     #[serde(rename = "analysis.sq")]
     pub sq: SqCfg,
+    /// The test that decides which runs and frames count (the panels' own).
+    #[serde(rename = "analysis.stationarity")]
+    pub stationarity: StationarityCfg,
+    /// What every setting shares: the numerics before the swept one is applied.
+    pub setup: StudySetup,
 }
 
 pub struct Study;
 
 /// Segregation length (interpolated crossing, cell diameters) and whether it had enough
 /// high/low cells; None when g_cross never crosses 1 in range or r_max does not fit the box.
-fn segregation(t: &super::simulate::TrajView, p: &StudyParams) -> Option<f64> {
+fn segregation(t: &super::simulate::TrajView, first: usize, p: &StudyParams) -> Option<f64> {
     let d = 2.0 * p.radius;
     // a small box caps the range at half its side (the crossing may then lie beyond it)
     let r_max = (p.gr.r_max * d).min((t.l as f64 / 2.0 - p.gr.dr * d).max(p.gr.dr * d));
     let vals = t.pressure(p.pressure.field);
-    let g = trajectory_rdf(t, 0, r_max, p.gr.dr * d, |f| {
+    let g = trajectory_rdf(t, first, r_max, p.gr.dr * d, |f| {
         pressure::labels(frame(vals, f), p.pressure.high_fraction, p.pressure.low_fraction)
     });
     gr_summary(&g, d, p.gr.r_excl, p.gr.min_cells).segregation_length_interp
 }
 
-/// Low-q peak wavelength of S(q) (cell diameters) as the sq stage computes it; Err when the
-/// trajectory has no field snapshots, Ok(None) when the peak is unresolved.
-fn sq_low_q(dir: &std::path::Path, p: &StudyParams) -> Result<Option<f64>> {
-    let (avg, snapshots) = trajectory_sq(dir, p.sq.source, p.pressure.field, f64::NEG_INFINITY)?;
+/// Low-q peak wavelength of S(q) (cell diameters) as the sq stage computes it, from the
+/// snapshots at or after `t_start`; Err when the trajectory has no field snapshots, Ok(None)
+/// when the peak is unresolved.
+fn sq_low_q(dir: &std::path::Path, t_start: f64, p: &StudyParams) -> Result<Option<f64>> {
+    let (avg, snapshots) = trajectory_sq(dir, p.sq.source, p.pressure.field, t_start)?;
     Ok(sq_summary(&avg, snapshots, 2.0 * p.radius, p.sq.split_diameters, p.sq.unresolved_bins).low_q_wavelength)
 }
 
@@ -108,8 +116,9 @@ impl Stage for Study {
     }
     fn version(&self) -> u32 {
         // 2: records the compared windows; 3: segregation length, S(q) low-q peak, seeds sweep;
-        // 4: typed summary, declared reference, cost in cell-node updates, z = diff / uncertainty
-        4
+        // 4: typed summary, declared reference, cost in cell-node updates, z = diff / uncertainty;
+        // 5: stationary runs and frames only, the setup recorded
+        5
     }
     fn describe(&self) -> &'static str {
         "a speed-accuracy sweep: cost and key numbers per setting, differences from the reference"
@@ -121,6 +130,12 @@ impl Stage for Study {
         // a seeds study: setting k uses the first k seeds, pays for all of them, and shares its
         // seeds with the reference
         let seeds_study = p.param == "numerics.seeds";
+        let stationarity_params = StationarityParams {
+            stationarity: p.stationarity.clone(),
+            pressure: p.pressure.clone(),
+            gr: p.gr.clone(),
+            radius: p.radius,
+        };
         let mut rows = Vec::new();
         let mut adaptive = false;
         for (i, v) in p.values.iter().enumerate() {
@@ -130,6 +145,7 @@ impl Stage for Study {
             // node updates done, when the runs record them (an adaptive support does fewer than
             // planned; a whole-patch run records none and costs what was planned)
             let mut done: Vec<Option<u64>> = Vec::new();
+            let (mut runs, mut stationary_runs, mut box_stationary_runs) = (0usize, 0usize, 0usize);
             // a seeds study uses the first `value` seeds; every other study all of them
             let seeds: Vec<u64> =
                 if seeds_study { p.seeds.iter().copied().take(*v as usize).collect() } else { p.seeds.clone() };
@@ -142,9 +158,22 @@ impl Stage for Study {
                 }
                 let t = read_trajectory(dir)?;
                 done.push(t.summary.node_updates);
+                runs += 1;
+                // a run counts from its stationary part, where the panels' test finds one
+                let st = stationarity(&t, &stationarity_params);
+                if !st.stationary {
+                    continue;
+                }
+                stationary_runs += 1;
+                let f0 = st.first_frame;
                 let speed = t.speed();
-                let frames: Vec<wc::Frame> = (0..t.frames)
-                    .map(|f| wc::Frame { x: frame(&t.x, f), y: frame(&t.y, f), speed: frame(&speed, f) })
+                let speed = speed.slice(ndarray::s![f0.., ..]);
+                let frames: Vec<wc::Frame> = (0..t.frames - f0)
+                    .map(|f| wc::Frame {
+                        x: frame(&t.x, f0 + f),
+                        y: frame(&t.y, f0 + f),
+                        speed: speed.row(f).to_slice().expect("standard layout"),
+                    })
                     .collect();
                 let ds = wc::divisors(t.l, 0.5 * dia, t.l as f64 / 4.0);
                 let res: Vec<wc::WinCorr> =
@@ -159,13 +188,24 @@ impl Stage for Study {
                 put(N::RSmall, Some(r[nearest(&dd, p.d_small)]));
                 put(N::RLarge, Some(r[nearest(&dd, p.d_large)]));
                 put(N::CrossoverD, wc::crossover(&dd, &r));
-                put(N::MeanSpeed, Some(stats::mean(speed.as_slice().expect("standard layout"))));
-                put(N::MeanAreaRatio, Some(t.summary.mean_area_ratio));
-                put(N::SegregationLength, segregation(&t, &p));
-                match sq_low_q(dir, &p) {
-                    Ok(Some(w)) => put(N::SqLowQWavelength, Some(w)),
-                    Ok(None) => sq_unresolved += 1,
-                    Err(_) => sq_status = Some("no field snapshots".to_string()),
+                put(N::MeanSpeed, Some(stats::mean(&speed.iter().copied().collect::<Vec<f64>>())));
+                let a0 = std::f64::consts::PI * p.radius * p.radius;
+                put(
+                    N::MeanAreaRatio,
+                    t.area.as_ref().map(|a| {
+                        a.slice(ndarray::s![f0.., ..]).iter().sum::<f64>()
+                            / (a0 * a.slice(ndarray::s![f0.., ..]).len() as f64)
+                    }),
+                );
+                put(N::SegregationLength, segregation(&t, f0, &p));
+                // S(q) reads the box-scale modes: only a run shown stationary in them
+                if st.box_stationary {
+                    box_stationary_runs += 1;
+                    match sq_low_q(dir, st.box_t_start, &p) {
+                        Ok(Some(w)) => put(N::SqLowQWavelength, Some(w)),
+                        Ok(None) => sq_unresolved += 1,
+                        Err(_) => sq_status = Some("no field snapshots".to_string()),
+                    }
                 }
             }
             let numbers = N::ALL
@@ -200,6 +240,9 @@ impl Stage for Study {
                 stable: unstable.is_none(),
                 unstable,
                 numbers,
+                runs,
+                stationary_runs,
+                box_stationary_runs,
                 sq_unresolved_seeds: sq_unresolved,
                 sq_status,
                 error: BTreeMap::new(),
@@ -233,6 +276,7 @@ impl Stage for Study {
             d_large: p.d_large,
             reference: p.reference,
             chosen: p.chosen,
+            setup: p.setup.clone(),
             largest_stable: fold(true, f64::max),
             smallest_unstable: fold(false, f64::min),
             note: if r0.is_none() {

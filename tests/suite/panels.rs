@@ -381,6 +381,21 @@ fn journal_figures(dir: &std::path::Path) {
             assert!(text.contains("DejaVuSans-Bold"), "{f}.pdf: bold text without the bold face embedded");
         }
     }
+    // a heat map is one raster at one pixel per node in the SVG and the PDF, its cell outlines
+    // vector polylines (not dots, not a down-sampled grid of rectangles)
+    let fig4a: Value = serde_json::from_slice(&std::fs::read(dir.join("fig4a.json")).unwrap()).unwrap();
+    let side = fig4a["curves"]["box"].as_u64().expect("fig4a.json: curves.box");
+    let svg = std::fs::read_to_string(dir.join("fig4a.svg")).unwrap();
+    assert_eq!(svg.matches("<image ").count(), 1, "fig4a.svg: one raster of the field");
+    assert!(svg.matches("<polyline").count() > 10, "fig4a.svg: the cell outlines are not polylines");
+    // (the colour bar is a stack of one-pixel rectangles, fewer than half the field's nodes)
+    let rects = svg.matches("<rect").count() as u64;
+    assert!(rects < side * side / 2, "fig4a.svg: {rects} rectangles, the field drawn as rectangles");
+    let pdf = String::from_utf8_lossy(&std::fs::read(dir.join("fig4.pdf")).unwrap()).into_owned();
+    assert!(
+        pdf.contains("/Subtype /Image") && pdf.contains(&format!("/Width {side}")),
+        "fig4.pdf: no {side}-pixel-wide raster of the field"
+    );
     // fig. 5 draws the base case behind each condition where the base has a stationary run (a
     // mean to compare with); r(d) panels draw each start's mean, or say it has no stationary run
     let own = |panel: &str| std::fs::read_to_string(dir.join(format!("{panel}.svg"))).unwrap();
