@@ -6,9 +6,8 @@
 //! AVX kernels against the SSE2 ones, in one process; the per-node rate of L = 2400 against L = 400, beside the bare stencil's own, which is below 1
 //! as well: at L = 2400 its patches and their second copy (2 x 150 MB) stream from memory, at
 //! L = 400 (2 x 4 MB) from cache;
-//! `EPISCALE_BENCH=locality` prints only it), then the adaptive support's cell-tau per
-//! second against the whole patch (`EPISCALE_BENCH=support` prints only that). Before all of
-//! them, what recording a frame costs in steps (`EPISCALE_BENCH=recording`).
+//! `EPISCALE_BENCH=locality` prints only it). Before it, what recording a frame costs in steps
+//! (`EPISCALE_BENCH=recording`).
 //! Reference C++ code on a machine of the CI's kind: 15 M/s in cache (L = 100), 6-7.5 M/s at L = 200-400 on
 //! one core, no gain from a second thread.
 
@@ -192,58 +191,6 @@ fn locality() {
     }
 }
 
-/// Adaptive support (numerics.support): simulated cell-tau per wall second at margin 14 (the
-/// presets') and 18 (the low-packing scenario's and the support study's), L = 400, 2 threads,
-/// the whole patch against thresholds 1e-2 and 3e-2, alternating in one process after 60 steps
-/// in which the supports settle; with the share of the whole patches' node updates done. The
-/// accuracy side is `episcale build study-support`.
-fn support() {
-    for margin in [14, 18] {
-        support_at(margin);
-    }
-}
-
-/// The support table at one margin (see [`support`]).
-fn support_at(margin: usize) {
-    let ph = Physics::paper();
-    let (l, steps, dt) = (400usize, 20usize, 0.2);
-    let p = 2 * margin + 1;
-    let n = (1.4 * (l * l) as f64 / ph.a0()).round() as usize;
-    let pool = common::pool(2);
-    let thresholds = [0.0f32, 1e-2, 3e-2];
-    let cells = random_cells(&ph, l, n, margin, 4.0, 1);
-    let mut sims: Vec<Simulation> = thresholds
-        .iter()
-        .map(|&s| {
-            let mut sim = Simulation::new(ph, l, margin, dt, cells.clone());
-            sim.support = s;
-            pool.install(|| (0..60).for_each(|_| sim.step_with(ph.zeta).unwrap()));
-            sim
-        })
-        .collect();
-    let mut tau = vec![Vec::new(); sims.len()];
-    let mut share = vec![0.0; sims.len()];
-    for _ in 0..5 {
-        for (k, sim) in sims.iter_mut().enumerate() {
-            let before = sim.node_updates;
-            let t0 = std::time::Instant::now();
-            pool.install(|| (0..steps).for_each(|_| sim.step_with(ph.zeta).unwrap()));
-            tau[k].push((n * steps) as f64 * dt / t0.elapsed().as_secs_f64());
-            share[k] = (sim.node_updates - before) as f64 / (n * p * p * steps) as f64;
-        }
-    }
-    println!("\nadaptive support, L = {l} ({n} cells), margin {margin}, 2 threads: cell-tau per wall second, median [min, max] of 5 alternating reps");
-    let whole = spread(&tau[0]).0;
-    for (k, s) in thresholds.iter().enumerate() {
-        let (m, lo, hi) = spread(&tau[k]);
-        println!(
-            "  support {s:<6} {m:>8.0} [{lo:.0}, {hi:.0}]  node updates {:.2} of the whole patches, speed {:.2}x the whole patch",
-            share[k],
-            m / whole
-        );
-    }
-}
-
 /// What recording a frame costs against the step it follows (L = 400, margin 14 as the
 /// presets, 1 and 2 threads, in one process): the pressure fields from one scatter and the three
 /// per-cell disk means from one pass, as the recorder computes them, in steps per frame, and
@@ -292,13 +239,11 @@ fn recording() {
 fn main() {
     match std::env::var("EPISCALE_BENCH").as_deref() {
         Ok("locality") => return locality(),
-        Ok("support") => return support(),
         Ok("recording") => return recording(),
         _ => {}
     }
     recording();
     locality();
-    support();
     let ph = Physics::paper();
     let margin = 18;
     let steps = 40;

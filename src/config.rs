@@ -34,14 +34,6 @@ pub struct Numerics {
     pub sample_every: f64,
     /// Time between pressure-field snapshots (0 = only the last frame).
     pub field_every: f64,
-    /// Adaptive support: 0 (the default) updates each cell's whole patch; a threshold in
-    /// (0, 0.5) updates only the bounding rectangle of the nodes where phi exceeds it, padded by
-    /// 2 nodes, with phi = 0 outside (study `support` measures what that truncation costs). It
-    /// pays at margin 18 (1e-2: 1.13-1.18x the cell-tau per second), not at the presets' margin
-    /// 14 (0.87-0.95x, 0.84 of the nodes updated; `EPISCALE_BENCH=support cargo bench --bench
-    /// model`).
-    #[serde(default)]
-    pub support: f64,
     /// Independent seeds (replicates).
     pub seeds: Vec<u64>,
     /// Placements of the initial centres, each run for every seed: `lattice` (no box-scale
@@ -64,7 +56,6 @@ pub struct NumericsOverride {
     pub t_end: Option<f64>,
     pub sample_every: Option<f64>,
     pub field_every: Option<f64>,
-    pub support: Option<f64>,
     pub seeds: Option<Vec<u64>>,
     pub starts: Option<Vec<crate::model::init::Placement>>,
 }
@@ -80,7 +71,6 @@ impl Numerics {
             t_end: o.t_end.unwrap_or(self.t_end),
             sample_every: o.sample_every.unwrap_or(self.sample_every),
             field_every: o.field_every.unwrap_or(self.field_every),
-            support: o.support.unwrap_or(self.support),
             seeds: o.seeds.clone().unwrap_or_else(|| self.seeds.clone()),
             starts: o.starts.clone().unwrap_or_else(|| self.starts.clone()),
         }
@@ -715,8 +705,6 @@ pub enum StudyParam {
     Margin,
     TEnd,
     SampleEvery,
-    /// The adaptive support's threshold (0: the whole patch).
-    Support,
     /// How many of numerics.seeds a setting averages (the runs are shared).
     Seeds,
 }
@@ -730,7 +718,6 @@ impl StudyParam {
             StudyParam::Margin => "margin",
             StudyParam::TEnd => "t_end",
             StudyParam::SampleEvery => "sample_every",
-            StudyParam::Support => "support",
             StudyParam::Seeds => "seeds",
         }
     }
@@ -743,7 +730,6 @@ impl StudyParam {
             StudyParam::Margin => n.margin as f64,
             StudyParam::TEnd => n.t_end,
             StudyParam::SampleEvery => n.sample_every,
-            StudyParam::Support => n.support,
             StudyParam::Seeds => n.seeds.len() as f64,
         }
     }
@@ -757,7 +743,6 @@ impl StudyParam {
             StudyParam::Margin => n.margin = v as usize,
             StudyParam::TEnd => n.t_end = v,
             StudyParam::SampleEvery => n.sample_every = v,
-            StudyParam::Support => n.support = v,
             StudyParam::Seeds => {}
         }
         n
@@ -1245,12 +1230,6 @@ fn validate_numerics(v: &V, prefix: &str, n: &Numerics, m: &Model) -> Result<()>
     v.nonneg(&format!("{prefix}.t_end"), n.t_end)?;
     v.pos(&format!("{prefix}.sample_every"), n.sample_every)?;
     v.nonneg(&format!("{prefix}.field_every"), n.field_every)?;
-    v.check(
-        n.support == 0.0 || (n.support > 0.0 && n.support < 0.5),
-        &format!("{prefix}.support"),
-        "0 (the whole patch) or a phi threshold in (0, 0.5)",
-        n.support,
-    )?;
     // a run must step at least once per sample and sample at least twice (t = 0 and later)
     v.check(
         n.dt <= n.sample_every,
@@ -1696,19 +1675,11 @@ pub fn validate(c: &Config, origin: &str) -> Result<()> {
         v.pos(&format!("studies.{name}.d_small"), st.d_small)?;
         v.pos(&format!("studies.{name}.d_large"), st.d_large)?;
         let integral = matches!(st.param, StudyParam::Box | StudyParam::Margin | StudyParam::Seeds);
-        // the support threshold's 0 is a setting (the whole patch); every other key needs > 0
-        let zero_ok = matches!(st.param, StudyParam::Support);
         for &x in &st.values {
             v.check(
-                x.is_finite() && (x > 0.0 || (zero_ok && x == 0.0)) && (!integral || x.fract() == 0.0),
+                x.is_finite() && x > 0.0 && (!integral || x.fract() == 0.0),
                 &format!("studies.{name}.values"),
-                if integral {
-                    "whole numbers > 0"
-                } else if zero_ok {
-                    "finite numbers >= 0"
-                } else {
-                    "finite numbers > 0"
-                },
+                if integral { "whole numbers > 0" } else { "finite numbers > 0" },
                 format!("{:?}", st.values),
             )?;
             if st.param != StudyParam::Seeds {

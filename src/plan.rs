@@ -58,7 +58,6 @@ pub fn run_spec_from(
             t_end: n.t_end,
             sample_every: n.sample_every,
             field_every: n.field_every,
-            support: n.support,
             init_radius: INIT_RADIUS,
             init,
         },

@@ -995,9 +995,9 @@ pub fn simulate(a: &SimulateArgs) -> Result<i32> {
     let mut v = serde_json::to_value(&s)?;
     v["wall_seconds"] = json!(wall);
     v["threads"] = json!(threads);
-    v["cell_node_updates_per_s"] = json!(tr.node_updates as f64 / wall);
-    v["cell_node_updates"] = json!(tr.node_updates);
-    v["patch_node_updates"] = json!(tr.steps as f64 * cells as f64 * (p * p) as f64);
+    let updates = tr.steps as f64 * cells as f64 * (p * p) as f64;
+    v["cell_node_updates_per_s"] = json!(updates / wall);
+    v["cell_node_updates"] = json!(updates);
     crate::pipeline::store::write_atomic(&a.out.join("summary.json"), serde_json::to_string_pretty(&v)?.as_bytes())?;
     println!("{}", serde_json::to_string_pretty(&v)?);
     Ok(0)

@@ -4,7 +4,7 @@
 //! table; `readings`: each claim's other definitions and revised statistics),
 //! `calibration.json` (`calibration`), `decide.json` (`decide`: the decision campaign),
 //! `relaxation.json` (`relaxation`: the box-scale modes' lifetime against L), `arrest.json`
-//! (`arrest`: fluid or arrested), or from paper.toml itself (`presets`: what each preset runs;
+//! (`arrest`: fluid or arrested), `study-*.json` (`studies`: the speed-accuracy studies), or from paper.toml itself (`presets`: what each preset runs;
 //! `datasets`: the data sets and their licences; PRESET is then `all`). The same blocks may sit in any Markdown file (docs/METHODS.md).
 //! `episcale readme --check` fails when a committed file and the JSON disagree (a test runs it).
 
@@ -283,6 +283,73 @@ fn datasets_table(config: &Path) -> Result<String> {
     Ok(s)
 }
 
+/// The speed-accuracy studies built for `preset` (`figures/<preset>/study-*.json`): per study
+/// its shared setup, then per setting the runs the stationarity test passed, the cost and each
+/// key number as mean ± SEM over the stationary runs with z against the reference.
+fn studies_table(figures: &Path, preset: &str) -> Result<String> {
+    use crate::summary::{StudyNumber, StudySummary};
+    let dir = figures.join(preset);
+    let mut files: Vec<_> = std::fs::read_dir(&dir)
+        .with_context(|| format!("reading {}", dir.display()))?
+        .filter_map(|e| e.ok().map(|e| e.path()))
+        .filter(|p| {
+            let n = p.file_name().and_then(|n| n.to_str()).unwrap_or("");
+            n.starts_with("study-") && n.ends_with(".json")
+        })
+        .collect();
+    files.sort();
+    if files.is_empty() {
+        bail!(
+            "{}: no study-*.json (build the studies: `episcale build study-dt ... --preset {preset}`)",
+            dir.display()
+        );
+    }
+    let cell = |m: &crate::summary::MeanSem, z: Option<f64>| -> String {
+        let v = match (m.mean, m.sem) {
+            (Some(a), Some(e)) => format!("{} ± {}", crate::summary::sig(a, 3), crate::summary::sig(e, 2)),
+            (Some(a), None) => format!("{}", crate::summary::sig(a, 3)),
+            _ => return "-".into(),
+        };
+        match z {
+            Some(z) => format!("{v} (z {:.1})", z),
+            None => v,
+        }
+    };
+    let mut s = String::new();
+    for f in files {
+        let text = std::fs::read_to_string(&f).with_context(|| format!("reading {}", f.display()))?;
+        let st: StudySummary =
+            serde_json::from_str(&text).with_context(|| format!("{}: not a study summary", f.display()))?;
+        s += &format!(
+            "\n**{}** ({} swept; reference {}): {}, {} seeds, {} (packing {}).\n\n",
+            st.panel,
+            st.param,
+            st.reference,
+            st.setup.line(),
+            st.seeds.len(),
+            st.setup.scenario,
+            st.setup.packing
+        );
+        s += "| setting | stationary runs | cell-node updates |";
+        for k in StudyNumber::ALL {
+            s += &format!(" {} |", k.label(st.d_small, st.d_large));
+        }
+        s += "\n| --- | --- | --- |";
+        s += &" --- |".repeat(StudyNumber::ALL.len());
+        s += "\n";
+        for r in &st.rows {
+            let runs = if r.stable { format!("{} of {}", r.stationary_runs, r.runs) } else { "unstable".to_string() };
+            s += &format!("| {} | {runs} | {:.2e} |", r.value, r.cell_node_updates);
+            for k in StudyNumber::ALL {
+                let z = r.error.get(&k).and_then(|e| e.z);
+                s += &format!(" {} |", r.numbers.get(&k).map(|m| cell(m, z)).unwrap_or_else(|| "-".into()));
+            }
+            s += "\n";
+        }
+    }
+    Ok(s.trim_start().to_string())
+}
+
 /// The text of one generated block.
 fn block(name: &str, preset: &str, figures: &Path, config: &Path) -> Result<String> {
     Ok(match name {
@@ -294,8 +361,9 @@ fn block(name: &str, preset: &str, figures: &Path, config: &Path) -> Result<Stri
         "arrest" => arrest_table(&read_json(figures, preset, "arrest.json")?)?,
         "presets" => presets_table(config)?,
         "datasets" => datasets_table(config)?,
+        "studies" => studies_table(figures, preset)?,
         other => bail!(
-            "unknown generated block `{other}` (verdicts, readings, calibration, decide, relaxation, arrest, presets, datasets)"
+            "unknown generated block `{other}` (verdicts, readings, calibration, decide, relaxation, arrest, studies, presets, datasets)"
         ),
     })
 }

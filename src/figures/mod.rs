@@ -935,10 +935,19 @@ fn notes(d: &PanelData, extra: Option<&str>) -> Option<String> {
     // where no run is stationary, that alone is the note (nothing else was estimated)
     let none = d.flags.iter().any(|f| f.starts_with("no run stationary"));
     let mut v: Vec<String> = extra.filter(|_| !none).map(|e| vec![e.to_string()]).unwrap_or_default();
+    // one line for the boxes that have none ("L = 400, 800: ..."), not one per box
+    let mut boxes = Vec::new();
     for f in &d.flags {
-        if f.contains("no run stationary") {
+        if let Some(l) =
+            f.strip_prefix("L=").and_then(|r| r.split(':').next()).filter(|_| f.contains("no run stationary"))
+        {
+            boxes.push(l.to_string());
+        } else if f.contains("no run stationary") {
             v.push(f.split(" (").next().unwrap_or(f).to_string());
         }
+    }
+    if !boxes.is_empty() {
+        v.push(format!("L = {}: none stationary, decides nothing", boxes.join(", ")));
     }
     (!v.is_empty()).then(|| v.join("; "))
 }

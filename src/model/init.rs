@@ -178,22 +178,7 @@ pub fn disk_cell(x: f64, y: f64, r0: f64, phys: &Physics, l: usize, margin: usiz
             phi[(r + 1) * w + q + 1] = (0.5 * (1.0 - ((d - r0) / phys.lambda).tanh())) as f32;
         }
     }
-    let support = super::Rect::full(p);
-    Cell {
-        ox,
-        oy,
-        phi,
-        support,
-        area: 0.0,
-        sxx: 0.0,
-        sxy: 0.0,
-        cx: x,
-        cy: y,
-        vx: 0.0,
-        vy: 0.0,
-        phi_min: 0.0,
-        phi_max: 0.0,
-    }
+    Cell { ox, oy, phi, area: 0.0, sxx: 0.0, sxy: 0.0, cx: x, cy: y, vx: 0.0, vy: 0.0, phi_min: 0.0, phi_max: 0.0 }
 }
 
 /// `n` random cells in an `l` box, disks of radius `r0`.

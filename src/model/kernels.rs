@@ -35,10 +35,8 @@ pub(super) fn scatter_band(band: Band, list: &[u32], cells: &[Cell], p: usize, l
             prefetch(&nc.phi[span(nc)]);
         }
         let (sxx, sxy) = (c.sxx as f32, c.sxy as f32);
-        // outside the support phi is exactly 0 and adds exactly 0 to every sum: skip it
-        let sup = c.support;
-        let segs = clip(segments(c.ox, p, l), sup.q0, sup.q1);
-        for r in sup.r0..sup.r1 {
+        let segs = segments(c.ox, p, l);
+        for r in 0..p {
             let Some(gr) = in_band(c, r) else { continue };
             let base = (gr - row0) * l;
             let row = (r + 1) * w + 1;
@@ -92,37 +90,24 @@ fn add_row(phi: &[f32], i0: usize, w: usize, out: [&mut [f32]; 6], sxx: f32, sxy
 }
 
 /// Pass 3 for one cell: mu_n, force and the Euler update (the caller then re-measures and
-/// re-centres the patch). With an adaptive support the force also sums the ring of nodes just
-/// outside it: phi is 0 there but its gradient is not.
+/// re-centres the patch).
 #[inline(always)]
 fn update_cell(c: &mut Cell, sc: &mut Scratch, step: &Pass3, area_coef: f64) {
     let Pass3 { f, k, xi, dt, p, l, .. } = *step;
     let w = p + 2;
     let area = area_coef as f32;
-    let sup = c.support;
-    // the nodes pass 3 evaluates: the support and, for the force, the ring around it
-    let ev = if sup == Rect::full(p) {
-        sup
-    } else {
-        Rect {
-            r0: sup.r0.saturating_sub(1),
-            r1: (sup.r1 + 1).min(p),
-            q0: sup.q0.saturating_sub(1),
-            q1: (sup.q1 + 1).min(p),
-        }
-    };
-    let segs = clip(segments(c.ox, p, l), ev.q0, ev.q1);
+    let segs = segments(c.ox, p, l);
     // whether the rows lie in one piece of the box (the patch does not cross the seam there)
-    let one_segment = segs.iter().any(|&(c0, _, len)| c0 == ev.q0 && len == ev.q1 - ev.q0);
+    let one_segment = segs.iter().any(|&(c0, _, len)| c0 == 0 && len == p);
     let (mut fx, mut fy) = (0.0f64, 0.0f64);
     // the global rows under a patch are 29 nodes at a stride of L: too short for the hardware
     // prefetcher, so ask for the rows PREFETCH ahead (a hint: no value depends on it)
-    for r in ev.r0..(ev.r0 + PREFETCH).min(ev.r1) {
+    for r in 0..PREFETCH.min(p) {
         prefetch_rows(f, (c.oy + r) % l, &segs, l);
     }
-    for r in ev.r0..ev.r1 {
+    for r in 0..p {
         let gr = (c.oy + r) % l;
-        if r + PREFETCH < ev.r1 {
+        if r + PREFETCH < p {
             prefetch_rows(f, (gr + PREFETCH) % l, &segs, l);
         }
         let row = (r + 1) * w + 1;
@@ -149,7 +134,7 @@ fn update_cell(c: &mut Cell, sc: &mut Scratch, step: &Pass3, area_coef: f64) {
             let gys = &mut sc.gy[j0..j0 + len];
             let inp = NodeIn { ph, left, right, up, down, s2, ls1, pi, qx, qy };
             if one_segment {
-                // the row in one piece from ev.q0: its force goes straight into the 8 lanes
+                // the row in one piece from column 0: its force goes straight into the 8 lanes
                 // lane_sum would sum it in (the same adds in the same order)
                 blocks!(len, |q: T| {
                     let [d, gx, gy, fx, fy] = node_update::<T>(&inp, q, k, area);
@@ -179,17 +164,17 @@ fn update_cell(c: &mut Cell, sc: &mut Scratch, step: &Pass3, area_coef: f64) {
             fx += combine_lanes(lanes_x) as f64;
             fy += combine_lanes(lanes_y) as f64;
         } else {
-            fx += lane_sum(&sc.fx[r * p + ev.q0..r * p + ev.q1]) as f64;
-            fy += lane_sum(&sc.fy[r * p + ev.q0..r * p + ev.q1]) as f64;
+            fx += lane_sum(&sc.fx[r * p..r * p + p]) as f64;
+            fy += lane_sum(&sc.fy[r * p..r * p + p]) as f64;
         }
     }
     c.vx = fx / xi;
     c.vy = fy / xi;
     let (vx, vy, dtf) = (c.vx as f32, c.vy as f32, dt as f32);
-    let width = sup.q1 - sup.q0;
-    for r in sup.r0..sup.r1 {
-        let row = &mut c.phi[(r + 1) * w + 1 + sup.q0..(r + 1) * w + 1 + sup.q1];
-        let j = r * p + sup.q0;
+    let width = p;
+    for r in 0..p {
+        let row = &mut c.phi[(r + 1) * w + 1..(r + 1) * w + 1 + p];
+        let j = r * p;
         let (d, gx, gy) = (&sc.dphi[j..j + width], &sc.gx[j..j + width], &sc.gy[j..j + width]);
         blocks!(width, |q: T| {
             let s = T::splat;
@@ -207,27 +192,14 @@ fn update_cell(c: &mut Cell, sc: &mut Scratch, step: &Pass3, area_coef: f64) {
 /// r .. r + 8 of one column then lie side by side) and each lane adds its own row's terms in
 /// column order, exactly as a loop along the row does. Blocks of rows overlap at the end (a row
 /// computed twice gives the same sums twice); patches narrower than a block go row by row.
-///
-/// With an adaptive support smaller than the patch only the support and the ring of nodes
-/// around it (where the gradients are not zero) are summed: phi is exactly 0 everywhere else,
-/// so the skipped terms are exact zeros (and 0 is among the extremes).
 #[inline(always)]
 pub(super) fn measure(c: &mut Cell, ms: &mut MeasureScratch, p: usize, l: usize) {
     let w = p + 2;
     let t = &mut ms.t;
-    let sup = c.support;
-    let whole = sup == Rect::full(p);
-    // the patch is copied (a smaller support: zeros around it), then the support and its ring
-    // summed, `rows` x `cols` in padded coordinates
-    let (rows, cols) = if whole {
-        (1..p + 1, 1..p + 1)
-    } else {
-        t.fill(0.0);
-        (sup.r0.max(1)..(sup.r1 + 2).min(p + 1), sup.q0.max(1)..(sup.q1 + 2).min(p + 1))
-    };
-    let (copy_r, copy_q) = if whole { (1..p + 1, 1..p + 1) } else { (sup.r0 + 1..sup.r1 + 1, sup.q0 + 1..sup.q1 + 1) };
-    transpose(&c.phi, t, w, copy_r, copy_q);
-    let (mut lo, mut hi) = if whole { (f32::INFINITY, f32::NEG_INFINITY) } else { (0.0f32, 0.0f32) };
+    // the patch's interior, `rows` x `cols` in padded coordinates
+    let (rows, cols) = (1..p + 1, 1..p + 1);
+    transpose(&c.phi, t, w, rows.clone(), cols.clone());
+    let (mut lo, mut hi) = (f32::INFINITY, f32::NEG_INFINITY);
     if p >= LANES {
         let mut r0 = rows.start;
         loop {
@@ -267,14 +239,10 @@ pub(super) fn measure(c: &mut Cell, ms: &mut MeasureScratch, p: usize, l: usize)
 }
 
 /// Pass 3 for one cell: the update (`area_coef`: the area term's factor for this cell), the
-/// truncation to an adaptive support, the measurement and the re-centring.
+/// measurement and the re-centring.
 #[inline(always)]
 pub(super) fn cell_step(c: &mut Cell, sc: &mut Scratch, step: &Pass3, area_coef: f64) {
     update_cell(c, sc, step, area_coef);
-    // the truncation first, so that A_n, S_n and the centre are the field's as kept
-    if step.threshold > 0.0 {
-        adapt_support(c, step.threshold, step.p);
-    }
     measure(c, &mut sc.measure, step.p, step.l);
     recentre(c, step.p, step.l);
 }

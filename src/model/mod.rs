@@ -45,13 +45,7 @@
 //! streams through memory. Neither changes a bit (no value depends on where it is stored or on
 //! the order cells are updated in); the scatter still adds each band's cells in index order.
 //!
-//! Support: by default every pass covers each cell's whole patch. With an adaptive support
-//! ([`Simulation::support`] > 0, `numerics.support`) a cell covers only the bounding rectangle
-//! of its nodes where phi exceeds the threshold, padded by [`SUPPORT_PAD`] nodes, and phi is
-//! set to exactly 0 outside it; the scatter and the measurement skip only exact zeros, and the
-//! force also sums the ring just outside the support (phi = 0, grad phi not), so the one
-//! approximation is that truncation (`study-support` measures it). The rectangle is recomputed
-//! after every update, before the measurement, and moves with the patch when it is re-centred.
+//! Every pass covers each cell's whole patch.
 //!
 //! The element-wise loops run in explicit blocks of 8 nodes, the row tails in a block of 4 and
 //! single nodes ([`lanes`]); the row sums of pass 3's measurement run with one lane per row over
@@ -117,9 +111,6 @@ pub struct Cell {
     pub oy: usize,
     /// phi on (P+2) x (P+2), row-major (y rows), border nodes always 0.
     pub phi: Vec<f32>,
-    /// The part of the patch the cell's update covers; phi is exactly 0 outside it. The whole
-    /// patch unless the run's support is adaptive ([`Simulation::support`]).
-    pub support: Rect,
     /// A_n = sum phi^2.
     pub area: f64,
     /// Shape tensor S_xx, S_xy.
@@ -135,58 +126,6 @@ pub struct Cell {
     pub phi_min: f32,
     pub phi_max: f32,
 }
-
-/// Rows `r0 .. r1` and columns `q0 .. q1` of a patch's interior (0-based).
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub struct Rect {
-    pub r0: usize,
-    pub r1: usize,
-    pub q0: usize,
-    pub q1: usize,
-}
-
-impl Rect {
-    pub fn full(p: usize) -> Rect {
-        Rect { r0: 0, r1: p, q0: 0, q1: p }
-    }
-    pub fn nodes(&self) -> usize {
-        (self.r1 - self.r0) * (self.q1 - self.q0)
-    }
-}
-
-/// The segments of `segs` that lie in the columns `q0 .. q1`.
-#[inline(always)]
-fn clip(segs: [(usize, usize, usize); 2], q0: usize, q1: usize) -> [(usize, usize, usize); 2] {
-    segs.map(|(c0, g0, len)| {
-        let (lo, hi) = (c0.max(q0), (c0 + len).min(q1));
-        if lo >= hi {
-            (c0, g0, 0)
-        } else {
-            (lo, g0 + (lo - c0), hi - lo)
-        }
-    })
-}
-
-/// Nodes of a cell's padded patch (row-major, side `w`) above `threshold`: their bounding
-/// rectangle inside `within`, None when there is none.
-fn bounding(phi: &[f32], w: usize, within: Rect, threshold: f32) -> Option<Rect> {
-    let mut b: Option<Rect> = None;
-    for r in within.r0..within.r1 {
-        let row = &phi[(r + 1) * w + 1..(r + 1) * w + 1 + w - 2];
-        let first = (within.q0..within.q1).find(|&q| row[q] > threshold);
-        let Some(first) = first else { continue };
-        let last = (first..within.q1).rev().find(|&q| row[q] > threshold).unwrap_or(first);
-        b = Some(match b {
-            None => Rect { r0: r, r1: r + 1, q0: first, q1: last + 1 },
-            Some(x) => Rect { r0: x.r0, r1: r + 1, q0: x.q0.min(first), q1: x.q1.max(last + 1) },
-        });
-    }
-    b
-}
-
-/// Nodes of padding around the nodes above the support threshold: the support can grow by
-/// this much per step, far more than a cell moves (|v| dt is a small fraction of a node).
-pub const SUPPORT_PAD: usize = 2;
 
 /// What went wrong when a run becomes unstable.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
@@ -249,12 +188,6 @@ pub struct Simulation {
     /// cell order (the benchmark's baseline). A cell's update reads only the global fields and
     /// its own patch, and the scatter keeps cell order, so both give the same bits.
     pub spatial_order: bool,
-    /// Adaptive support: 0 updates every cell's whole patch; a threshold > 0 updates only the
-    /// bounding rectangle of the nodes where phi exceeds it, padded by [`SUPPORT_PAD`], and
-    /// sets phi to exactly 0 outside (the truncation the support study measures).
-    pub support: f32,
-    /// Cell-node updates done so far (the supports' nodes, summed over cells and steps).
-    pub node_updates: u64,
     /// The block kernels ([`Kernels::best`] unless set by [`Simulation::set_kernels`]; all give
     /// the same bits).
     kernels: Kernels,
@@ -447,8 +380,6 @@ impl Simulation {
             fields: Fields::new(l * l),
             band_cells: vec![Vec::new(); nb],
             spatial_order: true,
-            support: 0.0,
-            node_updates: 0,
             kernels: Kernels::best(),
         };
         let (p, l) = (s.patch(), s.l);
@@ -574,11 +505,8 @@ impl Simulation {
             adh: (2.0 * ph.omega * ph.lambda) as f32,
             zeta: zeta as f32,
         };
-        let threshold = self.support;
         let kernels = self.kernels;
-        let step = Pass3 { f, k: &k, xi: ph.xi, dt, p, l, threshold };
-        // the supports this step updates (before the update moves them)
-        let updated: u64 = self.cells.iter().map(|c| c.support.nodes() as u64).sum();
+        let step = Pass3 { f, k: &k, xi: ph.xi, dt, p, l };
         let update = |c: &mut Cell| {
             SCRATCH.with(|cell| {
                 let mut sc = cell.borrow_mut();
@@ -607,7 +535,6 @@ impl Simulation {
             self.cells.par_iter_mut().for_each(update);
         }
         let t3 = std::time::Instant::now();
-        self.node_updates += updated;
         self.step += 1;
         self.time += dt;
         self.check_stability()?;
@@ -679,7 +606,7 @@ impl Simulation {
         let a0 = ph.a0();
         let mut e = 0.0f64;
         for c in &self.cells {
-            // the padded patch holds the whole support; its last row and column are zero, so
+            // the padded patch holds the whole cell; its last row and column are zero, so
             // forward differences from nodes 0..w-1 cover every non-zero difference
             let mut ec = 0.0f64;
             for r in 0..w - 1 {
@@ -761,7 +688,7 @@ impl Simulation {
 }
 
 /// What pass 3 needs besides the cell: the global fields, the coefficients, the friction, the
-/// step, the patch side, the box side and the support threshold (0: the whole patch).
+/// step, the patch side and the box side.
 #[derive(Clone, Copy)]
 struct Pass3<'a> {
     f: &'a Fields,
@@ -770,7 +697,6 @@ struct Pass3<'a> {
     dt: f64,
     p: usize,
     l: usize,
-    threshold: f32,
 }
 
 struct Coeffs {
@@ -895,31 +821,6 @@ fn node_update<T: Lanes>(n: &NodeIn, q: usize, k: &Coeffs, area: f32) -> [T; 5] 
     let (pi, qx, qy) = (T::load(n.pi, q), T::load(n.qx, q), T::load(n.qy, q));
     let zeta = s(k.zeta);
     [-mu, gx, gy, pi * gx + zeta * (qx * gx + qy * gy), pi * gy + zeta * (qy * gx - qx * gy)]
-}
-
-/// The next step's support: the bounding rectangle of the nodes above `threshold`, padded by
-/// [`SUPPORT_PAD`] and clipped to the patch; phi is set to 0 where the old support is left.
-/// (Outside the support phi is 0, so the nodes above the threshold all lie inside it.)
-fn adapt_support(c: &mut Cell, threshold: f32, p: usize) {
-    let w = p + 2;
-    let old = c.support;
-    let Some(b) = bounding(&c.phi, w, old, threshold) else { return };
-    let new = Rect {
-        r0: b.r0.saturating_sub(SUPPORT_PAD),
-        r1: (b.r1 + SUPPORT_PAD).min(p),
-        q0: b.q0.saturating_sub(SUPPORT_PAD),
-        q1: (b.q1 + SUPPORT_PAD).min(p),
-    };
-    for r in old.r0..old.r1 {
-        let row = &mut c.phi[(r + 1) * w + 1..(r + 1) * w + 1 + p];
-        if r < new.r0 || r >= new.r1 {
-            row[old.q0..old.q1].fill(0.0);
-        } else {
-            row[old.q0..new.q0.max(old.q0)].fill(0.0);
-            row[new.q1.min(old.q1)..old.q1].fill(0.0);
-        }
-    }
-    c.support = new;
 }
 
 /// `t[q w + r] = src[r w + q]` for `r` in `rows`, `q` in `cols` (both within `0 .. w`): a copy,
@@ -1050,14 +951,6 @@ fn recentre(c: &mut Cell, p: usize, l: usize) {
     }
     c.ox = (c.ox as i64 + sx).rem_euclid(l as i64) as usize;
     c.oy = (c.oy as i64 + sy).rem_euclid(l as i64) as usize;
-    // an adaptive support moves with the content (node o of the old patch is node o - s of the
-    // new one); a whole-patch support stays whole
-    let sup = c.support;
-    if sup != Rect::full(p) {
-        let shift = |a: usize, s: i64| (a as i64 - s).clamp(0, pi) as usize;
-        let moved = Rect { r0: shift(sup.r0, sy), r1: shift(sup.r1, sy), q0: shift(sup.q0, sx), q1: shift(sup.q1, sx) };
-        c.support = if moved.r0 < moved.r1 && moved.q0 < moved.q1 { moved } else { Rect::full(p) };
-    }
 }
 
 #[cfg(test)]

@@ -41,18 +41,10 @@ pub struct RunNumerics {
     pub t_end: f64,
     pub sample_every: f64,
     pub field_every: f64,
-    /// Adaptive support threshold (0: the whole patch; see [`super::Simulation::support`]).
-    /// Left out of the serialised spec when 0, so the keys of every whole-patch run stay.
-    #[serde(default, skip_serializing_if = "is_zero")]
-    pub support: f64,
     /// Initial disk radius as a fraction of R.
     pub init_radius: f64,
     /// Placement of the initial centres.
     pub init: init::Placement,
-}
-
-fn is_zero(x: &f64) -> bool {
-    *x == 0.0
 }
 
 /// Per-frame cell observables, each `frames x cells` row-major (a run into a [`Sink`] keeps only
@@ -81,9 +73,6 @@ pub struct Trajectory {
     /// Max phi over all cells at the last frame.
     pub max_phi: f64,
     pub steps: u64,
-    /// Cell-node updates done (relaxation and active run): the planned
-    /// [`RunSpec::cell_node_updates`] for a whole-patch run, fewer with an adaptive support.
-    pub node_updates: u64,
 }
 
 /// The names of the per-cell series, in the order of [`Trajectory::series`] and of
@@ -230,7 +219,6 @@ fn run_with(
         spec.seed,
     );
     let mut sim = Simulation::new(phys, spec.numerics.box_size, spec.numerics.margin, spec.numerics.dt, cells);
-    sim.support = spec.numerics.support as f32;
     let relax_steps = n_steps(spec.numerics.relax, spec.numerics.dt);
     let active_steps = n_steps(spec.numerics.t_end, spec.numerics.dt);
     let sample = n_steps(spec.numerics.sample_every, spec.numerics.dt).max(1);
@@ -276,7 +264,6 @@ fn run_with(
     }
     tr.max_phi = sim.cells.iter().map(|c| c.phi_max as f64).fold(f64::NEG_INFINITY, f64::max);
     tr.steps = total;
-    tr.node_updates = sim.node_updates;
     progress(total, total);
     Ok(tr)
 }

@@ -42,10 +42,6 @@ pub struct RunSummary {
     pub mean_area_ratio: f64,
     pub max_phi: f64,
     pub mean_speed: f64,
-    /// Cell-node updates done, for an adaptive-support run (a whole-patch run does the planned
-    /// `RunSpec::cell_node_updates`; left out, so its run.json stays as it was).
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub node_updates: Option<u64>,
 }
 
 pub fn summarize(spec: &RunSpec, tr: &Trajectory) -> RunSummary {
@@ -65,7 +61,6 @@ pub fn summarize(spec: &RunSpec, tr: &Trajectory) -> RunSummary {
         mean_area_ratio,
         max_phi: tr.max_phi,
         mean_speed,
-        node_updates: (spec.numerics.support > 0.0).then_some(tr.node_updates),
     }
 }
 

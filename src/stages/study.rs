@@ -137,14 +137,10 @@ impl Stage for Study {
             radius: p.radius,
         };
         let mut rows = Vec::new();
-        let mut adaptive = false;
         for (i, v) in p.values.iter().enumerate() {
             let mut got: BTreeMap<N, Vec<f64>> = BTreeMap::new();
             let (mut sq_unresolved, mut sq_status) = (0usize, None);
             let mut unstable: Option<Value> = None;
-            // node updates done, when the runs record them (an adaptive support does fewer than
-            // planned; a whole-patch run records none and costs what was planned)
-            let mut done: Vec<Option<u64>> = Vec::new();
             let (mut runs, mut stationary_runs, mut box_stationary_runs) = (0usize, 0usize, 0usize);
             // a seeds study uses the first `value` seeds; every other study all of them
             let seeds: Vec<u64> =
@@ -157,7 +153,6 @@ impl Stage for Study {
                     continue;
                 }
                 let t = read_trajectory(dir)?;
-                done.push(t.summary.node_updates);
                 runs += 1;
                 // a run counts from its stationary part, where the panels' test finds one
                 let st = stationarity(&t, &stationarity_params);
@@ -220,20 +215,8 @@ impl Stage for Study {
                     (k, ms)
                 })
                 .collect();
-            let measured: Option<Vec<u64>> = done.iter().copied().collect();
-            // a seeds study's setting pays for its seeds (as planned), any other one per run
-            let cost = match measured {
-                Some(m) if !m.is_empty() => {
-                    adaptive = true;
-                    let total = m.iter().map(|&x| x as f64).sum::<f64>();
-                    if seeds_study {
-                        total
-                    } else {
-                        total / m.len() as f64
-                    }
-                }
-                _ => p.cell_node_updates[i],
-            };
+            // a seeds study's setting pays for its seeds, any other one per run (as planned)
+            let cost = p.cell_node_updates[i];
             rows.push(StudyRow {
                 value: *v,
                 cell_node_updates: cost,
@@ -281,10 +264,6 @@ impl Stage for Study {
             smallest_unstable: fold(false, f64::min),
             note: if r0.is_none() {
                 "the reference setting went unstable: no differences".into()
-            } else if adaptive {
-                "z = (setting - reference) / seed-to-seed uncertainty; cost = cell-node updates done (mean over \
-                 seeds; an adaptive support does fewer than the whole patch)"
-                    .into()
             } else {
                 "z = (setting - reference) / seed-to-seed uncertainty; cost = planned cell-node updates".into()
             },

@@ -199,7 +199,6 @@ fn a_step_beyond_the_stability_limit_is_caught() {
             t_end: 10.0,
             sample_every: 5.0,
             field_every: 0.0,
-            support: 0.0,
             init_radius: 0.5,
             init: episcale::model::init::Placement::Random,
         },
@@ -236,7 +235,6 @@ fn relaxation_at_packing_1_4_matches_the_reference_code() {
             t_end: 0.0,
             sample_every: 1.0,
             field_every: 0.0,
-            support: 0.0,
             init_radius: 0.5,
             init: episcale::model::init::Placement::Random,
         },
@@ -262,7 +260,6 @@ fn results_do_not_depend_on_the_thread_count() {
             t_end: 3.0,
             sample_every: 1.0,
             field_every: 1.0,
-            support: 0.0,
             init_radius: 0.5,
             init: episcale::model::init::Placement::Random,
         },
@@ -310,7 +307,6 @@ fn small_run() -> RunSpec {
             t_end: 3.05,
             sample_every: 0.4,
             field_every: 1.0,
-            support: 0.0,
             init_radius: 0.5,
             init: episcale::model::init::Placement::Random,
         },
@@ -333,11 +329,10 @@ fn a_trajectory_is_reserved_at_its_final_size() {
 
 /// The bits of a short active run (random start, patches crossing the seam and re-centring),
 /// hashed: every state array of every cell after 40 steps.
-fn state_hash(margin: usize, support: f32, kernels: episcale::model::Kernels) -> String {
+fn state_hash(margin: usize, kernels: episcale::model::Kernels) -> String {
     let ph = Physics::paper();
     let (l, n) = (96, 40);
     let mut sim = episcale::model::Simulation::new(ph, l, margin, 0.2, random_cells(&ph, l, n, margin, 4.0, 5));
-    sim.support = support;
     sim.set_kernels(kernels);
     for _ in 0..40 {
         sim.step_with(ph.zeta).unwrap();
@@ -360,25 +355,22 @@ fn the_simulators_bits_are_pinned() {
     // kernels produce: a kernel change that alters one bit must bump that version (and so rerun
     // every cached run), and update these hashes. Margin 12 was recorded with simulate v4 before
     // the kernels were blocked into 8-node lanes and the row sums transposed; margins 14 (the
-    // presets' patch, rows of 29 = 3 blocks + 5 nodes) and 18 (37 nodes), with the whole patch
-    // and with an adaptive support, were recorded with the 8-node blocks before their tails were
-    // blocked in 4; every later kernel reproduces them.
-    const PINNED: [(usize, f32, &str); 5] = [
-        (12, 0.0, "896b8ff9f2698f51912212db7de6b870c29765a6b8ca26b4bd34ae20f8176bba"),
-        (14, 0.0, "065cbb512819b1a87ce95ce4d989a2b3a825aa464316132a8b6b9709ea125038"),
-        (14, 1e-2, "bf85a0023be016c53e1cea68eb791b2384311eeb76b103a01ca4a597d94dade1"),
-        (18, 0.0, "b919880eea9a31a915f7b1d35640d6f6934ed43215e299f1a29e3fbb42d6caae"),
-        (18, 1e-2, "d934a68d3de7b3bac7a69293347edc0d5351f98a2a8148218599e7570875f337"),
+    // presets' patch, rows of 29 = 3 blocks + 5 nodes) and 18 (37 nodes) were recorded with the
+    // 8-node blocks before their tails were blocked in 4; every later kernel reproduces them.
+    const PINNED: [(usize, &str); 3] = [
+        (12, "896b8ff9f2698f51912212db7de6b870c29765a6b8ca26b4bd34ae20f8176bba"),
+        (14, "065cbb512819b1a87ce95ce4d989a2b3a825aa464316132a8b6b9709ea125038"),
+        (18, "b919880eea9a31a915f7b1d35640d6f6934ed43215e299f1a29e3fbb42d6caae"),
     ];
     // every block kernel this CPU has (SSE2 and AVX) must give them
     let kernels = episcale::model::Kernels::available();
     assert_eq!(kernels[0], episcale::model::Kernels::Portable);
     for k in kernels {
-        for (margin, support, pinned) in PINNED {
+        for (margin, pinned) in PINNED {
             assert_eq!(
-                state_hash(margin, support, k),
+                state_hash(margin, k),
                 pinned,
-                "the simulator's bits changed at margin {margin}, support {support} with the {k:?} kernels: bump the simulate stage's version"
+                "the simulator's bits changed at margin {margin} with the {k:?} kernels: bump the simulate stage's version"
             );
         }
     }
@@ -417,58 +409,6 @@ fn streamed_series_and_snapshots_equal_the_held_ones_byte_for_byte_and_an_unstab
     let out = episcale::stages::simulate::simulate_into(dir.path(), &bad, |_, _| {}).unwrap();
     assert!(out.is_err(), "dt = 0.9 must be unstable");
     assert!(names(dir.path()).is_empty(), "an unstable run left {:?}", names(dir.path()));
-}
-
-#[test]
-fn an_adaptive_support_keeps_zeros_outside_covers_the_cell_and_ignores_the_thread_count() {
-    // numerics.support > 0: each cell updates only the padded bounding rectangle of its nodes
-    // above the threshold and holds exact zeros elsewhere; the result must not depend on the
-    // thread count, and the work must be less than the whole patches'
-    let ph = Physics::paper();
-    let (l, n, margin, steps) = (96, 40, 18, 60);
-    let cells = random_cells(&ph, l, n, margin, 4.0, 7);
-    let go = |threads: usize| {
-        let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
-        pool.install(|| {
-            let mut sim = Simulation::new(ph, l, margin, 0.2, cells.clone());
-            sim.support = 1e-2;
-            for _ in 0..steps {
-                sim.step_with(ph.zeta).unwrap();
-            }
-            sim
-        })
-    };
-    let (a, b) = (go(1), go(2));
-    let state = |s: &Simulation| {
-        s.cells.iter().map(|c| (c.ox, c.oy, c.support, c.phi.clone(), c.vx.to_bits())).collect::<Vec<_>>()
-    };
-    assert!(state(&a) == state(&b), "1 and 2 threads differ");
-    assert_eq!(a.node_updates, b.node_updates);
-    let p = 2 * margin + 1;
-    let whole = (steps * n * p * p) as u64;
-    // measured 0.51 here (0.52 at L = 400 in study-support); 0.7 fails only if the supports
-    // stop shrinking (the first, whole-patch step alone is 1/60 of the work)
-    eprintln!("adaptive support: {:.2} of the whole patches' node updates", a.node_updates as f64 / whole as f64);
-    assert!(a.node_updates < whole * 7 / 10, "{} of {whole} node updates", a.node_updates);
-    let w = p + 2;
-    for c in &a.cells {
-        let s = c.support;
-        assert!(s.nodes() < p * p, "a support stayed the whole patch: {s:?}");
-        for r in 0..p {
-            for q in 0..p {
-                let v = c.phi[(r + 1) * w + q + 1];
-                let inside = (s.r0..s.r1).contains(&r) && (s.q0..s.q1).contains(&q);
-                assert!(inside || v == 0.0, "phi {v} outside the support {s:?} at ({r}, {q})");
-                // the nodes above the threshold sit at least the padding inside the support's
-                // edges (or at the patch's)
-                if v > 1e-2 {
-                    let rows = (r >= s.r0 + 2 || s.r0 == 0) && (r + 2 < s.r1 || s.r1 == p);
-                    let cols = (q >= s.q0 + 2 || s.q0 == 0) && (q + 2 < s.q1 || s.q1 == p);
-                    assert!(rows && cols, "phi {v} at ({r}, {q}) within the padding of {s:?}");
-                }
-            }
-        }
-    }
 }
 
 #[test]
