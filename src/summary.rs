@@ -578,17 +578,19 @@ pub struct StudySetup {
 }
 
 impl StudySetup {
-    /// One line for a chart: box, cells, length, step, margin, sampling, start.
-    pub fn line(&self) -> String {
+    /// One line for a chart: box, cells, length, step, margin, sampling, start; the swept key
+    /// (`numerics.<name>`) reads "swept".
+    pub fn line(&self, swept: &str) -> String {
+        let v = |key: &str, x: String| if swept == format!("numerics.{key}") { "swept".to_string() } else { x };
+        let cells = if swept == "numerics.box" { String::new() } else { format!(" ({} cells)", self.cells) };
         format!(
-            "L = {} ({} cells), t = {} after {} of relaxation, dt {}, margin {}, frames every {}, {} start",
-            self.box_size,
-            self.cells,
-            self.t_end,
+            "L = {}{cells}, t = {} after {} of relaxation, dt {}, margin {}, frames every {}, {} start",
+            v("box", self.box_size.to_string()),
+            v("t_end", self.t_end.to_string()),
             self.relax,
-            self.dt,
-            self.margin,
-            self.sample_every,
+            v("dt", self.dt.to_string()),
+            v("margin", self.margin.to_string()),
+            v("sample_every", self.sample_every.to_string()),
             self.start.name()
         )
     }

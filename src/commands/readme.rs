@@ -325,7 +325,7 @@ fn studies_table(figures: &Path, preset: &str) -> Result<String> {
             st.panel,
             st.param,
             st.reference,
-            st.setup.line(),
+            st.setup.line(&st.param),
             st.seeds.len(),
             st.setup.scenario,
             st.setup.packing

@@ -485,21 +485,23 @@ pub fn report(cfg: &ConfigArgs, jobs: usize) -> Result<i32> {
         }
     }
     h.push_str("<h2>Speed-accuracy studies</h2><p>Targets of their own, never part of <code>all</code>. Each compares its settings with the reference paper.toml declares, in units of the seed-to-seed uncertainty (z); cost is the planned cell-node updates (the runs' measured seconds are in their cache manifests). The preset's own setting is marked <b>chosen</b>; paper.toml's comments say why it was chosen.</p>");
+    let mut missing: Vec<String> = Vec::new();
     for name in p.studies.keys().filter(|n| n.starts_with("study-")) {
         // studies pin their numerics: built under any preset, they may sit in the default folder
         let found = [&dir, &loaded.resolve(&c.figures_dir)]
             .into_iter()
             .find(|d| d.join(format!("{name}.json")).exists() && d.join(format!("{name}.png")).exists())
             .cloned();
+        // a study not built for this preset is not shown (nothing here is "not built")
         let Some(at) = found else {
-            write!(h, "<h3>{name}</h3><p class=\"open\">not built (<code>episcale build {name}</code>)</p>")?;
+            missing.push(name.clone());
             continue;
         };
         let s: crate::summary::StudySummary = serde_json::from_slice(&std::fs::read(at.join(format!("{name}.json")))?)
             .with_context(|| format!("reading {}", at.join(format!("{name}.json")).display()))?;
         write!(
             h,
-            "<h3>{name}: {}</h3><table><tr><th>setting</th><th>cell-node updates</th><th>stable</th><th>worst |z| (number)</th><th></th></tr>",
+            "<h3>{name}: {}</h3><table><tr><th>setting</th><th>cell-node updates</th><th>stable</th><th>runs stationary</th><th>worst |z| (number)</th><th></th></tr>",
             esc(&s.param)
         )?;
         for r in &s.rows {
@@ -516,10 +518,12 @@ pub fn report(cfg: &ConfigArgs, jobs: usize) -> Result<i32> {
             }
             write!(
                 h,
-                "<tr><td>{}</td><td>{:.3e}</td><td>{}</td><td>{}</td><td>{}</td></tr>",
+                "<tr><td>{}</td><td>{:.3e}</td><td>{}</td><td>{} of {}</td><td>{}</td><td>{}</td></tr>",
                 r.value,
                 r.cell_node_updates,
                 if r.stable { "yes" } else { "<span class=\"open\">no</span>" },
+                r.stationary_runs,
+                r.runs,
                 esc(&worst),
                 role.join(", ")
             )?;
@@ -527,6 +531,13 @@ pub fn report(cfg: &ConfigArgs, jobs: usize) -> Result<i32> {
         // a preset's report sits one folder below the default figures (figures/<preset>/)
         let rel = if at == dir { format!("{name}.png") } else { format!("../{name}.png") };
         write!(h, "</table><figure><img src=\"{rel}\" alt=\"{name}\"></figure>")?;
+    }
+    if !missing.is_empty() {
+        write!(
+            h,
+            "<p>{} are built and shown under the verdict preset (<code>episcale build study-dt --preset verdict</code>).</p>",
+            esc(&missing.join(", "))
+        )?;
     }
     // the graph and provenance
     write!(h, "<h2>What was built</h2><p>Stage kinds of <code>all</code> (count of stages; an edge: one kind feeds the other). <code>episcale dag all --format dot</code> prints every stage.</p>{}", dag_svg(&p, "all")?)?;

@@ -165,11 +165,13 @@ struct Axes<'f> {
     y_desc: Option<&'f str>,
 }
 
-/// A small panel: its letter, its title and its axes drawn, ready for series.
+/// A small panel: its letter, its title (and a second line under it, `sub`: the reference's
+/// value, kept off the plotted points) and its axes drawn, ready for series.
 fn chart<'a, DB: DrawingBackend>(
     area: &'a DrawingArea<DB, Shift>,
     letter: &str,
     title: &str,
+    sub: Option<&str>,
     axes: Axes,
 ) -> Result<ChartContext<'a, DB, Coord>>
 where
@@ -177,10 +179,23 @@ where
 {
     area.draw(&Text::new(letter.to_string(), (6, 4), (FAMILY, LETTER).into_font().style(FontStyle::Bold)))
         .map_err(e)?;
+    let (w, _) = area.dim_in_pixel();
+    let centre = plotters::style::text_anchor::Pos::new(
+        plotters::style::text_anchor::HPos::Center,
+        plotters::style::text_anchor::VPos::Top,
+    );
+    let lines: Vec<&str> = std::iter::once(title).chain(sub).collect();
+    for (i, l) in lines.iter().enumerate() {
+        area.draw(&Text::new(
+            l.to_string(),
+            (w as i32 / 2, 12 + 44 * i as i32),
+            (FAMILY, TXT).into_font().color(&BLACK).pos(centre),
+        ))
+        .map_err(e)?;
+    }
     let mut ch = ChartBuilder::on(area)
-        .margin_top(12)
+        .margin_top(12 + 44 * lines.len() as u32 + 8)
         .margin_right(24)
-        .caption(title, (FAMILY, TXT))
         .x_label_area_size(105)
         .y_label_area_size(110)
         .build_cartesian_2d(axes.x, axes.y)
@@ -250,7 +265,7 @@ where
         x_desc: param_label(s),
         y_desc: Some("z"),
     };
-    let mut ch = chart(area, letter, &k.label(s.d_small, s.d_large), axes)?;
+    let mut ch = chart(area, letter, &k.label(s.d_small, s.d_large), Some(&at_ref), axes)?;
     for (b, c) in [(2.0, RGBColor(236, 236, 236)), (1.0, RGBColor(212, 212, 212))] {
         ch.draw_series(std::iter::once(Rectangle::new([(x.lo, -b), (x.hi, b)], c.filled()))).map_err(e)?;
     }
@@ -263,16 +278,6 @@ where
         let st = if partial { c.stroke_width(3) } else { c.filled() };
         Circle::new((u, clip(z)), 11, st)
     }))
-    .map_err(e)?;
-    let (w, _) = area.dim_in_pixel();
-    area.draw(&Text::new(
-        at_ref,
-        (w as i32 - 24, 64),
-        (FAMILY, TXT).into_font().color(&BLACK).pos(plotters::style::text_anchor::Pos::new(
-            plotters::style::text_anchor::HPos::Right,
-            plotters::style::text_anchor::VPos::Top,
-        )),
-    ))
     .map_err(e)?;
     Ok(())
 }
@@ -293,7 +298,7 @@ where
         x_desc: param_label(s),
         y_desc: None,
     };
-    let mut ch = chart(area, "h", "cost: cell-node updates", axes)?;
+    let mut ch = chart(area, "h", "cost: cell-node updates", None, axes)?;
     marks(&mut ch, s, &x, y)?;
     let pts: Vec<(f64, f64)> = s.rows.iter().zip(&c).map(|(r, c)| (x.at(r.value), *c)).collect();
     ch.draw_series(LineSeries::new(pts.clone(), BLACK.stroke_width(2))).map_err(e)?;
@@ -323,7 +328,7 @@ where
         x_desc: "cell-node updates".into(),
         y_desc: Some("worst |z|"),
     };
-    let mut ch = chart(area, "i", "worst |z| against cost", axes)?;
+    let mut ch = chart(area, "i", "worst |z| against cost", None, axes)?;
     for (bnd, c) in [(2.0, RGBColor(236, 236, 236)), (1.0, RGBColor(212, 212, 212))] {
         ch.draw_series(std::iter::once(Rectangle::new([(x.0, 0.0), (x.1, bnd)], c.filled()))).map_err(e)?;
     }
@@ -387,7 +392,7 @@ where
         .map(|r| format!("{}: {}/{}", tick(r.value), r.stationary_runs, r.runs))
         .collect();
     let lines = [
-        s.setup.line(),
+        s.setup.line(&s.param),
         format!("stationary runs and frames only (the panels' test); runs stationary: {}", counts.join(", ")),
         format!(
             "z = (setting − reference) / seed-to-seed uncertainty; bands ±1, ±2; dashed: reference {}; green: chosen {}",

@@ -326,7 +326,7 @@ fn committed_figures_put_no_text_on_data() {
         for e in std::fs::read_dir(&dir).unwrap() {
             let p = e.unwrap().path();
             let name = p.file_name().unwrap().to_string_lossy().to_string();
-            let kind = ["fig", "drift_", "relaxation", "arrest"].iter().any(|k| name.starts_with(k));
+            let kind = ["fig", "drift_", "relaxation", "arrest", "study-"].iter().any(|k| name.starts_with(k));
             if !(kind && name.ends_with(".svg")) {
                 continue;
             }
