@@ -470,7 +470,17 @@ pub fn report(cfg: &ConfigArgs, jobs: usize) -> Result<i32> {
     }
     // beyond the paper
     h.push_str("<h2>Beyond the paper: sweeps</h2>");
-    for s in &sweeps {
+    // a sweep not in this cache is named once, not shown
+    let unbuilt: Vec<&str> =
+        sweeps.iter().filter(|s| s["verdict"] == "not built").filter_map(|s| s["sweep"].as_str()).collect();
+    if !unbuilt.is_empty() {
+        write!(
+            h,
+            "<p>Targets of their own, priced by <code>episcale build -n &lt;target&gt;</code>: {}.</p>",
+            esc(&unbuilt.join(", "))
+        )?;
+    }
+    for s in sweeps.iter().filter(|s| s["verdict"] != "not built") {
         let name = s["sweep"].as_str().unwrap_or("?");
         write!(
             h,
