@@ -555,7 +555,7 @@ pub fn plan(loaded: &Loaded) -> Result<Plan> {
                 t_end: base.t_end,
                 sample_every: base.sample_every,
                 field_every: base.field_every,
-                start: base.starts[0],
+                start: base.starts[0].name().to_string(),
             },
         })?;
         let name = format!("study-{sname}");

@@ -557,8 +557,9 @@ impl StudyRow {
     }
 }
 
-/// What every setting of a study shares: its numerics before the swept one is applied, the
-/// scenario's activity and the start the runs begin from.
+/// What every setting of a study shares: its numerics before the swept one is applied (the
+/// swept key holds the preset's value, which the rows replace), the scenario's activity and
+/// the start the runs begin from (`lattice` or `random`).
 #[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
 #[serde(deny_unknown_fields)]
 pub struct StudySetup {
@@ -574,25 +575,27 @@ pub struct StudySetup {
     pub t_end: f64,
     pub sample_every: f64,
     pub field_every: f64,
-    pub start: crate::model::init::Placement,
+    pub start: String,
 }
 
 impl StudySetup {
-    /// One line for a chart: box, cells, length, step, margin, sampling, start; the swept key
-    /// (`numerics.<name>`) reads "swept".
+    /// One line for a chart: box, cells, length, step, margin, sampling, start, leaving out
+    /// the swept key (`numerics.<name>`: the title names it).
     pub fn line(&self, swept: &str) -> String {
-        let v = |key: &str, x: String| if swept == format!("numerics.{key}") { "swept".to_string() } else { x };
-        let cells = if swept == "numerics.box" { String::new() } else { format!(" ({} cells)", self.cells) };
-        format!(
-            "L = {}{cells}, t = {} after {} of relaxation, dt {}, margin {}, frames every {}, {} start",
-            v("box", self.box_size.to_string()),
-            v("t_end", self.t_end.to_string()),
-            self.relax,
-            v("dt", self.dt.to_string()),
-            v("margin", self.margin.to_string()),
-            v("sample_every", self.sample_every.to_string()),
-            self.start.name()
-        )
+        let parts = [
+            ("box", format!("L = {} ({} cells)", self.box_size, self.cells)),
+            ("t_end", format!("t = {} after {} of relaxation", self.t_end, self.relax)),
+            ("dt", format!("dt {}", self.dt)),
+            ("margin", format!("margin {}", self.margin)),
+            ("sample_every", format!("frames every {}", self.sample_every)),
+        ];
+        let mut v: Vec<String> =
+            parts.into_iter().filter(|(k, _)| swept != format!("numerics.{k}")).map(|(_, x)| x).collect();
+        if swept == "numerics.t_end" {
+            v.insert(1, format!("after {} of relaxation", self.relax));
+        }
+        v.push(format!("{} start", self.start));
+        v.join(", ")
     }
 }
 

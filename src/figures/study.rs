@@ -196,6 +196,8 @@ where
     let mut ch = ChartBuilder::on(area)
         .margin_top(12 + 44 * lines.len() as u32 + 8)
         .margin_right(24)
+        // clear of the next row's title
+        .margin_bottom(28)
         .x_label_area_size(105)
         .y_label_area_size(110)
         .build_cartesian_2d(axes.x, axes.y)
@@ -231,7 +233,7 @@ where
             r.error.get(&k).and_then(|er| er.z).map(|z| (x.at(r.value), z, r.numbers[&k].n < s.seeds_of(r)))
         })
         .collect();
-    let zmax = pts.iter().map(|p| p.1.abs()).fold(3.0f64, f64::max).min(50.0) * 1.1;
+    let zmax = pts.iter().map(|p| p.1.abs()).fold(3.0f64, f64::max) * 1.1;
     let y = (-zmax, zmax);
     let reference = s.rows.iter().find(|r| r.value == s.reference).map(|r| &r.numbers[&k]);
     let at_ref = match reference.and_then(|m| m.mean) {
@@ -319,7 +321,8 @@ where
     let (a, b) = pts.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), p| (a.min(p.0), b.max(p.0)));
     let (a, b) = if a.is_finite() { (a, b) } else { (0.0, 1.0) };
     let x = (a - 0.12 * (b - a).max(0.5), b + 0.25 * (b - a).max(0.5));
-    let ymax = pts.iter().map(|p| p.1).fold(3.0f64, f64::max).min(50.0) * 1.5;
+    // room above the highest point for its upright label
+    let ymax = pts.iter().map(|p| p.1).fold(3.0f64, f64::max) * 1.75;
     let axes = Axes {
         x: ticked(x.0, x.1, log_ticks(x.0, x.1)),
         y: ticked(0.0, ymax, nice_ticks(0.0, ymax)),
@@ -391,16 +394,23 @@ where
         .filter(|r| r.stable)
         .map(|r| format!("{}: {}/{}", tick(r.value), r.stationary_runs, r.runs))
         .collect();
+    let own = if s.param == "numerics.seeds" {
+        "the setting's SEM (its runs are the reference's)"
+    } else {
+        "the two SEMs combined"
+    };
     let lines = [
         s.setup.line(&s.param),
-        format!("stationary runs and frames only (the panels' test); runs stationary: {}", counts.join(", ")),
         format!(
-            "z = (setting − reference) / seed-to-seed uncertainty; bands ±1, ±2; dashed: reference {}; green: chosen {}",
+            "runs the panels' stationarity test passed (only their stationary frames count): {}",
+            counts.join(", ")
+        ),
+        format!("z = (setting − reference) / {own}, a side with one run adding none; bands ±1, ±2"),
+        format!(
+            "dashed: reference {}; green: the preset's {}; hollow: fewer runs than seeds; ref: mean ± SEM",
             tick(s.reference),
             s.chosen.map(tick).unwrap_or_else(|| "(not among the values)".into())
         ),
-        "ref: mean ± SEM over its stationary runs; hollow: the number exists in fewer runs than the setting has seeds"
-            .to_string(),
     ];
     for (i, l) in lines.into_iter().enumerate() {
         head.draw(&Text::new(l, (20, 62 + 42 * i as i32), font.clone())).map_err(e)?;
