@@ -301,10 +301,16 @@ where
         })
         .chain(p.h_line);
     let (y0, y1) = from_zero(ys.filter(|v| v.is_finite()).collect(), p.log_y);
-    // headroom for a legend at the top, so that it covers no curve
+    // room for a legend at the top (or bottom), so that it covers no curve: a share of the plot's
+    // height that grows with its entries (one per named curve and per paper band)
+    let entries = p.series.iter().filter(|s| !s.name.is_empty()).count() + p.paper.len();
+    let share = (0.05 + 0.065 * entries as f64).clamp(0.2, 0.5);
+    let up = share / (1.0 - share);
     let (y0, y1) = match (&p.legend, p.log_y) {
-        (SeriesLabelPosition::UpperLeft | SeriesLabelPosition::UpperRight, false) => (y0, y1 + 0.25 * (y1 - y0)),
-        (SeriesLabelPosition::UpperLeft | SeriesLabelPosition::UpperRight, true) => (y0, y1 * (y1 / y0).powf(0.25)),
+        (SeriesLabelPosition::UpperLeft | SeriesLabelPosition::UpperRight, false) => (y0, y1 + up * (y1 - y0)),
+        (SeriesLabelPosition::UpperLeft | SeriesLabelPosition::UpperRight, true) => (y0, y1 * (y1 / y0).powf(up)),
+        (SeriesLabelPosition::LowerLeft | SeriesLabelPosition::LowerRight, false) => (y0 - up * (y1 - y0), y1),
+        (SeriesLabelPosition::LowerLeft | SeriesLabelPosition::LowerRight, true) => (y0 / (y1 / y0).powf(up), y1),
         _ => (y0, y1),
     };
     // excluded points outside the trusted range are not drawn; the header says how many
@@ -847,7 +853,7 @@ fn start_series(
                 })
                 .collect();
             series.push(Series {
-                name: format!("{what}, {}: no run stationary (of {})", c.start, c.runs),
+                name: format!("{what}, {}: none stationary (of {})", c.start, c.runs),
                 x: x.to_vec(),
                 y: mean,
                 hollow: hollow.to_vec(),
@@ -1147,7 +1153,8 @@ fn plot_of_own(d: &PanelData) -> Plot {
                 h_line: None,
                 v_marks: vec![],
                 note: notes(d, Some(notes_sq.join("; ")).filter(|n| !n.is_empty()).as_deref()),
-                legend: SeriesLabelPosition::UpperRight,
+                // S(q) falls from the upper left: the lower left is free for the legend
+                legend: SeriesLabelPosition::LowerLeft,
                 paper: d.paper.clone(),
                 verdicts: d.verdicts.clone(),
             })
