@@ -79,10 +79,15 @@ impl XAxis {
 
 type Coord = Cartesian2d<Ticked, Ticked>;
 
-/// Ticks of a log10 axis over [a, b]: its decades, or its middle where no decade falls inside
-/// (a study whose settings all cost the same: a sampling study records one trajectory).
+/// Ticks of a log10 axis over [a, b]: its decades, with 2 and 5 between them where the axis
+/// spans under two decades, or its middle where none of those falls inside (a study whose
+/// settings all cost the same: a sampling study records one trajectory).
 fn log_ticks(a: f64, b: f64) -> Vec<f64> {
-    let t: Vec<f64> = (a.ceil() as i32..=b.floor() as i32).map(f64::from).collect();
+    let steps: &[f64] = if b - a < 2.0 { &[1.0, 2.0, 5.0] } else { &[1.0] };
+    let t: Vec<f64> = (a.floor() as i32..=b.ceil() as i32)
+        .flat_map(|k| steps.iter().map(move |m| (m * 10f64.powi(k)).log10()))
+        .filter(|u| *u >= a && *u <= b)
+        .collect();
     if t.is_empty() {
         vec![(a + b) / 2.0]
     } else {
