@@ -182,13 +182,11 @@ fn locality() {
     );
     let cell_tau = |rate: f64| rate * 1e6 / (p * p) as f64 * 0.2;
     let reference = 7.5e6 / (51.0 * 51.0) * 2e-3 * 2.0; // two cores, as generous to it as can be
-    for (k, label) in [(0, "banded scatter (the presets)")] {
-        let (t400, t2400) = (cell_tau(at[0][k]), cell_tau(at[1][k]));
-        println!(
-            "  cell-tau per wall second at dt = 0.2, {label}: L = 400 {t400:.0}, L = 2400 {t2400:.0}; reference code (dt = 2e-3, margin 25, 2 cores) {reference:.1}: ratio {:.0}x at L = 2400",
-            t2400 / reference
-        );
-    }
+    let (t400, t2400) = (cell_tau(at[0][0]), cell_tau(at[1][0]));
+    println!(
+        "  cell-tau per wall second at dt = 0.2, banded scatter (the presets): L = 400 {t400:.0}, L = 2400 {t2400:.0}; reference code (dt = 2e-3, margin 25, 2 cores) {reference:.1}: ratio {:.0}x at L = 2400",
+        t2400 / reference
+    );
 }
 
 /// What recording a frame costs against the step it follows (L = 400, margin 14 as the

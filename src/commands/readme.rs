@@ -4,8 +4,10 @@
 //! table; `readings`: each claim's other definitions and revised statistics),
 //! `calibration.json` (`calibration`), `decide.json` (`decide`: the decision campaign),
 //! `relaxation.json` (`relaxation`: the box-scale modes' lifetime against L), `arrest.json`
-//! (`arrest`: fluid or arrested), `study-*.json` (`studies`: the speed-accuracy studies), or from paper.toml itself (`presets`: what each preset runs;
-//! `datasets`: the data sets and their licences; PRESET is then `all`). The same blocks may sit in any Markdown file (docs/METHODS.md).
+//! (`arrest`: fluid or arrested), `study-*.json` (`studies`: the speed-accuracy studies), or
+//! from paper.toml itself (`presets`: what each preset runs; `datasets`: the data sets and
+//! their licences; PRESET is then `all`). The same blocks may sit in any Markdown file
+//! (docs/METHODS.md).
 //! `episcale readme --check` fails when a committed file and the JSON disagree (a test runs it).
 
 use crate::calibration::CalibrationRow;

@@ -107,7 +107,7 @@ where
     let (w, _) = top.dim_in_pixel();
     let per_line = (w as usize - 40) * 10 / (32 * 6);
     let block = runs.first().and_then(|r| Some(r.blocks.t_hi.first()? - r.blocks.t_lo.first()?)).unwrap_or(f64::NAN);
-    let (first, second) = match title.char_indices().filter(|(i, c)| *c == ' ' && *i < per_line).last() {
+    let (first, second) = match title.char_indices().rfind(|(i, c)| *c == ' ' && *i < per_line) {
         Some((i, _)) if title.chars().count() > per_line => (title[..i].to_string(), title[i + 1..].to_string()),
         _ => (title.clone(), String::new()),
     };

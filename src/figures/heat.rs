@@ -3,7 +3,8 @@
 //! field is one raster image at its native resolution, one pixel per node.
 
 use super::{
-    coolwarm, nice_ticks, png_and_svg, tick, tick_in, viridis, FAMILY, FONT_AXIS, FONT_TICK, FONT_TITLE, H, W,
+    coolwarm, encode_png, nice_ticks, png_and_svg, tick, tick_in, viridis, FAMILY, FONT_AXIS, FONT_TICK, FONT_TITLE, H,
+    W,
 };
 use anyhow::{anyhow, bail, Result};
 use plotters::coord::Shift;
@@ -150,8 +151,7 @@ where
     }
     if let Some(o) = &h.owner {
         let lines = outlines(o, nx, ny);
-        // opaque: a translucent stroke becomes one transparency group per line in a PDF
-        let style = RGBColor(60, 60, 60).stroke_width(2);
+        let style = OUTLINE.stroke_width(2);
         chart
             .draw_series(lines.into_iter().map(|l| {
                 PathElement::new(l.into_iter().map(|(x, y)| (x * h.scale, y * h.scale)).collect::<Vec<_>>(), style)
@@ -234,6 +234,10 @@ pub fn heat_map(h: &HeatMap, out: &Path, stem: &str) -> Result<()> {
     png_and_svg(out, stem, (W + 260, H), |a| draw_heat(a, h, false), |a| draw_heat(a, h, true)).map(|_| ())
 }
 
+/// The cell outlines' colour (`#3C3C3C` in an SVG): opaque, since a translucent stroke becomes
+/// one transparency group per line in a PDF.
+const OUTLINE: RGBColor = RGBColor(60, 60, 60);
+
 /// A field raster drawn by the SVG pass, waiting for [`embed_rasters`].
 struct Raster {
     id: u8,
@@ -283,18 +287,12 @@ pub(crate) fn embed_rasters(svg: &mut String) -> Result<()> {
         let attr = |k: &str| -> Result<String> {
             let key = format!(" {k}=\"");
             let i = tag.find(&key).ok_or_else(|| anyhow!("heat map {}: placeholder without {k}", r.id))? + key.len();
-            Ok(tag[i..i + tag[i..].find('"').unwrap_or(0)].to_string())
+            let len = tag[i..].find('"').ok_or_else(|| anyhow!("heat map {}: unterminated {k}", r.id))?;
+            Ok(tag[i..i + len].to_string())
         };
         let (x, y, w, h) = (attr("x")?, attr("y")?, attr("width")?, attr("height")?);
         let mut png = Vec::new();
-        {
-            let mut enc = ::png::Encoder::new(&mut png, r.width, r.height);
-            enc.set_color(::png::ColorType::Rgb);
-            enc.set_depth(::png::BitDepth::Eight);
-            enc.write_header()
-                .and_then(|mut wr| wr.write_image_data(&r.rgb))
-                .map_err(|e| anyhow!("heat map PNG: {e}"))?;
-        }
+        encode_png(&mut png, (r.width, r.height), &r.rgb, None)?;
         let data = base64::engine::general_purpose::STANDARD.encode(&png);
         let image = format!(
             "<image x=\"{x}\" y=\"{y}\" width=\"{w}\" height=\"{h}\" preserveAspectRatio=\"none\" \

@@ -588,13 +588,8 @@ pub(crate) fn png_and_svg(
     let cm = if size.0 >= 1800 { 17.8 } else { 8.6 };
     let ppm = (size.0 as f64 / (cm / 100.0)).round() as u32;
     let file = std::fs::File::create(&png_path).with_context(|| format!("writing {}", png_path.display()))?;
-    let mut enc = ::png::Encoder::new(std::io::BufWriter::new(file), size.0, size.1);
-    enc.set_color(::png::ColorType::Rgb);
-    enc.set_depth(::png::BitDepth::Eight);
-    enc.set_pixel_dims(Some(::png::PixelDimensions { xppu: ppm, yppu: ppm, unit: ::png::Unit::Meter }));
-    enc.write_header()
-        .and_then(|mut w| w.write_image_data(&rgb))
-        .map_err(|e| anyhow!("writing {}: {e}", png_path.display()))?;
+    encode_png(std::io::BufWriter::new(file), size, &rgb, Some(ppm))
+        .with_context(|| format!("writing {}", png_path.display()))?;
     let mut text = String::new();
     heat::clear_rasters();
     {
@@ -605,6 +600,16 @@ pub(crate) fn png_and_svg(
     heat::embed_rasters(&mut text)?;
     std::fs::write(&svg_path, &text).with_context(|| format!("writing {}", svg_path.display()))?;
     Ok(text)
+}
+
+/// An 8-bit RGB image (`size` = width, height; rows top to bottom) as PNG into `w`, with its
+/// print resolution in pixels per metre where given.
+pub(crate) fn encode_png(w: impl std::io::Write, size: (u32, u32), rgb: &[u8], ppm: Option<u32>) -> Result<()> {
+    let mut enc = ::png::Encoder::new(w, size.0, size.1);
+    enc.set_color(::png::ColorType::Rgb);
+    enc.set_depth(::png::BitDepth::Eight);
+    enc.set_pixel_dims(ppm.map(|p| ::png::PixelDimensions { xppu: p, yppu: p, unit: ::png::Unit::Meter }));
+    enc.write_header().and_then(|mut wr| wr.write_image_data(rgb)).map_err(|e| anyhow!("PNG: {e}"))
 }
 
 /// A one-page PDF of `svg` (drawn `width_px` wide) printed `width_cm` wide: vector paths, the

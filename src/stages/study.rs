@@ -183,13 +183,14 @@ impl Stage for Study {
                 put(N::RSmall, Some(r[nearest(&dd, p.d_small)]));
                 put(N::RLarge, Some(r[nearest(&dd, p.d_large)]));
                 put(N::CrossoverD, wc::crossover(&dd, &r));
-                put(N::MeanSpeed, Some(stats::mean(&speed.iter().copied().collect::<Vec<f64>>())));
+                // the rows from f0 of a standard-layout array are one contiguous slice
+                put(N::MeanSpeed, Some(stats::mean(speed.as_slice().expect("standard layout"))));
                 let a0 = std::f64::consts::PI * p.radius * p.radius;
                 put(
                     N::MeanAreaRatio,
                     t.area.as_ref().map(|a| {
-                        a.slice(ndarray::s![f0.., ..]).iter().sum::<f64>()
-                            / (a0 * a.slice(ndarray::s![f0.., ..]).len() as f64)
+                        let a = a.slice(ndarray::s![f0.., ..]);
+                        a.iter().sum::<f64>() / (a0 * a.len() as f64)
                     }),
                 );
                 put(N::SegregationLength, segregation(&t, f0, &p));

@@ -387,7 +387,16 @@ fn journal_figures(dir: &std::path::Path) {
     let side = fig4a["curves"]["box"].as_u64().expect("fig4a.json: curves.box");
     let svg = std::fs::read_to_string(dir.join("fig4a.svg")).unwrap();
     assert_eq!(svg.matches("<image ").count(), 1, "fig4a.svg: one raster of the field");
-    assert!(svg.matches("<polyline").count() > 10, "fig4a.svg: the cell outlines are not polylines");
+    // the outlines are polylines in their own colour (figures/heat.rs `OUTLINE`); the axes' are
+    // black. A periodic tiling of N cells has about 3N / 2 sides between junctions, each one
+    // polyline, so fewer than N means the outlines are missing
+    let cells = fig4a["source"]["cells"].as_u64().expect("fig4a.json: source.cells");
+    let coloured = svg
+        .split("<polyline")
+        .skip(1)
+        .filter(|p| p.split("/>").next().is_some_and(|tag| tag.contains("stroke=\"#3C3C3C\"")))
+        .count() as u64;
+    assert!(coloured >= cells, "fig4a.svg: {coloured} outline polylines for {cells} cells");
     // (the colour bar is a stack of one-pixel rectangles, fewer than half the field's nodes)
     let rects = svg.matches("<rect").count() as u64;
     assert!(rects < side * side / 2, "fig4a.svg: {rects} rectangles, the field drawn as rectangles");
