@@ -281,10 +281,8 @@ fn rate(
     bare.revisions.clear();
     bare.requires.clear();
     for _ in 0..draws {
-        let panels: BTreeMap<String, PanelView> = make(&mut rng)
-            .into_iter()
-            .map(|(p, sets)| (p, PanelView { sets, key_numbers: serde_json::Value::Null }))
-            .collect();
+        let panels: BTreeMap<String, PanelView> =
+            make(&mut rng).into_iter().map(|(p, sets)| (p, PanelView::of_sets(sets))).collect();
         match evaluate("calibration", &bare, &|p: &str| panels.get(p).cloned()) {
             Ok(r) if r.verdict == v => hits += 1,
             Ok(r) if r.reason.starts_with("estimator failure") => errors += 1,

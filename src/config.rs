@@ -9,6 +9,9 @@ use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
+/// How a run's initial centres are placed (`numerics.starts`).
+pub use crate::model::init::Placement;
+
 /// Model parameters (paper Table 1), lattice units: the simulator's own type, so that the
 /// file, the stage params and the physics share one definition.
 pub type Model = crate::model::Physics;

@@ -18,7 +18,7 @@ use crate::stages::panel::{PanelParams, RenderParams};
 use crate::stages::stationarity::StationarityParams;
 use crate::stages::study::StudyParams;
 use anyhow::Result;
-use serde_json::{json, to_value};
+use serde_json::to_value;
 use std::collections::BTreeMap;
 
 /// The graph of a configuration, with the panels it could not plan.
@@ -379,12 +379,22 @@ pub fn plan(loaded: &Loaded) -> Result<Plan> {
             let st = g.add(format!("stationarity/{tn}"), "stationarity", stp.clone(), vec![("traj".into(), t)])?;
             Ok((t, st, tn))
         };
-        let source = json!({
-            "kind": "simulation", "scenario": sname, "description": sc.description,
-            "box": num.box_size, "cells": num.n_cells(phys.radius), "packing": num.packing, "radius": phys.radius,
-            "zeta": phys.zeta, "dt": num.dt, "relax": num.relax, "t_end": num.t_end,
-            "sample_every": num.sample_every, "seeds": num.seeds, "sizes": p.sizes,
-            "starts": num.starts, "pressure_field": c.analysis.pressure.field,
+        let source = crate::summary::Source::Simulation(crate::summary::SimulationSource {
+            scenario: sname.to_string(),
+            description: sc.description.clone(),
+            box_size: num.box_size,
+            cells: num.n_cells(phys.radius),
+            packing: num.packing,
+            radius: phys.radius,
+            zeta: phys.zeta,
+            dt: num.dt,
+            relax: num.relax,
+            t_end: num.t_end,
+            sample_every: num.sample_every,
+            seeds: num.seeds.clone(),
+            sizes: p.sizes.clone(),
+            starts: num.starts.clone(),
+            pressure_field: c.analysis.pressure.field,
         });
         let mut inputs: Vec<(String, NodeIx)> = Vec::new();
         match PerRun::of(p.kind) {

@@ -316,55 +316,108 @@ pub struct MapField {
     pub diameter: f64,
 }
 
-/// Where a panel's data came from, as far as the figures need it.
-#[derive(Debug, Clone, Serialize, Deserialize, PartialEq, Default)]
-pub struct SourceView {
-    /// The pressure a simulation panel ranks by (`osm`, `trace`, `int`).
-    #[serde(default)]
-    pub pressure_field: Option<String>,
-    /// The dataset of an experimental panel.
-    #[serde(default)]
-    pub dataset: Option<String>,
-    /// The scenario of a simulation panel (`base`, `low_activity`, ...).
-    #[serde(default)]
-    pub scenario: Option<String>,
-    /// A simulation's box side and cell radius (lattice units) and its number of cells.
-    #[serde(default, rename = "box")]
-    pub box_size: Option<f64>,
-    #[serde(default)]
-    pub radius: Option<f64>,
-    #[serde(default)]
-    pub cells: Option<f64>,
+/// Where a panel's data came from: a simulation (its scenario, box and numerics) or a dataset
+/// (its files' hashes and licence). Written into `panel.json` as `source`, tagged by `kind`.
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
+#[serde(tag = "kind", rename_all = "snake_case")]
+pub enum Source {
+    Simulation(SimulationSource),
+    Experiment(ExperimentSource),
 }
 
-impl SourceView {
+/// A simulation panel's runs in words and numbers: the scenario, its box and numerics.
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
+pub struct SimulationSource {
+    /// The scenario (`base`, `low_activity`, ...).
+    pub scenario: String,
+    pub description: String,
+    /// Box side (lattice units).
+    #[serde(rename = "box")]
+    pub box_size: usize,
+    pub cells: usize,
+    pub packing: f64,
+    /// Cell radius R (lattice units).
+    pub radius: f64,
+    pub zeta: f64,
+    pub dt: f64,
+    pub relax: f64,
+    pub t_end: f64,
+    pub sample_every: f64,
+    pub seeds: Vec<u64>,
+    /// The box sides of an S(q) panel with several boxes.
+    pub sizes: Option<Vec<usize>>,
+    pub starts: Vec<crate::config::Placement>,
+    /// The pressure the panel ranks cells by.
+    pub pressure_field: crate::config::PressureField,
+}
+
+/// An experimental panel's dataset.
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
+pub struct ExperimentSource {
+    pub dataset: String,
+    pub description: String,
+    pub licence: String,
+    /// role -> the file's content hash
+    pub files: std::collections::BTreeMap<String, FileHash>,
+}
+
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
+pub struct FileHash {
+    pub sha256: String,
+}
+
+impl Source {
+    pub fn is_simulation(&self) -> bool {
+        matches!(self, Source::Simulation(_))
+    }
+    pub fn simulation(&self) -> Option<&SimulationSource> {
+        match self {
+            Source::Simulation(s) => Some(s),
+            Source::Experiment(_) => None,
+        }
+    }
+    pub fn description(&self) -> &str {
+        match self {
+            Source::Simulation(s) => &s.description,
+            Source::Experiment(e) => &e.description,
+        }
+    }
     /// The pressure's name as titles print it.
     pub fn pressure_name(&self) -> &'static str {
-        match self.pressure_field.as_deref() {
-            Some("trace") => "-tr(sigma)/2",
-            Some("int") => "P_int",
+        use crate::config::PressureField as P;
+        match self.simulation().map(|s| s.pressure_field) {
+            Some(P::Trace) => "-tr(sigma)/2",
+            Some(P::Int) => "P_int",
             _ => "P_osm",
         }
     }
     /// ", low activity" for a scenario other than the base case (titles name the condition).
     pub fn condition(&self) -> String {
-        match self.scenario.as_deref() {
+        match self.simulation().map(|s| s.scenario.as_str()) {
             None | Some("base") => String::new(),
             Some(s) => format!(", {}", s.replace('_', " ")),
         }
     }
+    /// The scenario in words (`low activity`; `?` for an experiment).
+    pub fn scenario_name(&self) -> String {
+        self.simulation().map(|s| s.scenario.replace('_', " ")).unwrap_or_else(|| "?".into())
+    }
     pub fn dataset_name(&self) -> &str {
-        self.dataset.as_deref().unwrap_or("?")
+        match self {
+            Source::Experiment(e) => &e.dataset,
+            Source::Simulation(_) => "?",
+        }
     }
     /// A simulation's length unit in words, the cell diameter D = 2R in lattice units; None
     /// for an experiment (whose diameters are measured).
     pub fn length_unit(&self) -> Option<String> {
-        Some(format!("D = 2R = {} lattice units", crate::summary::sig(2.0 * self.radius?, 4)))
+        Some(format!("D = 2R = {} lattice units", crate::summary::sig(2.0 * self.simulation()?.radius, 4)))
     }
     /// A simulation's measured cell spacing 2 sqrt(L^2 / (N pi)) in D: compressed cells sit
     /// closer than D.
     pub fn cell_spacing(&self) -> Option<f64> {
-        let (l, n, r) = (self.box_size?, self.cells?, self.radius?);
+        let s = self.simulation()?;
+        let (l, n, r) = (s.box_size as f64, s.cells as f64, s.radius);
         (n > 0.0).then(|| 2.0 * (l * l / (n * std::f64::consts::PI)).sqrt() / (2.0 * r))
     }
 }
@@ -422,6 +475,86 @@ pub struct VerdictMark {
     pub verdict: crate::analysis::verdict::Verdict,
 }
 
+/// A panel without key numbers (a map, the drift evidence): `{}` in `panel.json`.
+#[derive(Debug, Clone, Default, Serialize, Deserialize, PartialEq)]
+pub struct NoKeys {}
+
+/// fig. 1C's key number: the slope of the frames' mean speed on their density.
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
+pub struct GlobalKeys {
+    pub global_slope: KeyNumber,
+}
+
+/// A panel's kind-specific part of `panel.json`: its key numbers and curves, tagged by the
+/// panel kind (`"kind": "wincorr"`), so that the kind and the data it names cannot disagree.
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
+#[serde(tag = "kind", rename_all = "snake_case")]
+pub enum PanelBody {
+    PressureMap { key_numbers: NoKeys, curves: PressureMapCurves },
+    Gr { key_numbers: GrKeys, curves: GrCurves },
+    Sq { key_numbers: SqKeys, curves: SqCurves },
+    Wincorr { key_numbers: WincorrKeys, curves: WincorrCurves },
+    GlobalDensitySpeed { key_numbers: GlobalKeys, curves: GlobalCurves },
+    CoarseMaps { key_numbers: NoKeys, curves: CoarseCurves },
+    ExpWincorr { key_numbers: WincorrKeys, curves: WincorrCurves },
+    BismPressureMap { key_numbers: NoKeys, curves: StressMapCurves },
+    ExpGr { key_numbers: GrKeys, curves: GrCurves },
+    Drift { key_numbers: NoKeys, curves: DriftCurves },
+}
+
+impl PanelBody {
+    /// The panel kind this body is (the tag it is written with).
+    pub fn kind(&self) -> crate::config::PanelKind {
+        use crate::config::PanelKind as K;
+        match self {
+            PanelBody::PressureMap { .. } => K::PressureMap,
+            PanelBody::Gr { .. } => K::Gr,
+            PanelBody::Sq { .. } => K::Sq,
+            PanelBody::Wincorr { .. } => K::Wincorr,
+            PanelBody::GlobalDensitySpeed { .. } => K::GlobalDensitySpeed,
+            PanelBody::CoarseMaps { .. } => K::CoarseMaps,
+            PanelBody::ExpWincorr { .. } => K::ExpWincorr,
+            PanelBody::BismPressureMap { .. } => K::BismPressureMap,
+            PanelBody::ExpGr { .. } => K::ExpGr,
+            PanelBody::Drift { .. } => K::Drift,
+        }
+    }
+
+    /// The key numbers by the names `panel.json` gives them, in name order (absent ones
+    /// left out): what a claim's `quantity` and the report's key-number table read.
+    pub fn key_numbers(&self) -> Vec<(&'static str, &KeyNumber)> {
+        let mut out: Vec<(&'static str, &KeyNumber)> = match self {
+            PanelBody::Gr { key_numbers: k, .. } | PanelBody::ExpGr { key_numbers: k, .. } => {
+                vec![("segregation_length", &k.segregation_length), ("g_cross_max_r", &k.g_cross_max_r)]
+            }
+            PanelBody::Wincorr { key_numbers: k, .. } | PanelBody::ExpWincorr { key_numbers: k, .. } => {
+                let mut v = vec![("crossover_d", &k.crossover_d)];
+                for (name, x) in [("r_small", &k.r_small), ("r_large", &k.r_large), ("r_1d", &k.r_1d)] {
+                    if let Some(x) = x {
+                        v.push((name, x));
+                    }
+                }
+                v
+            }
+            PanelBody::Sq { key_numbers: k, .. } => {
+                k.low_q_wavelength.iter().map(|x| ("low_q_wavelength", x)).collect()
+            }
+            PanelBody::GlobalDensitySpeed { key_numbers: k, .. } => vec![("global_slope", &k.global_slope)],
+            PanelBody::PressureMap { .. }
+            | PanelBody::CoarseMaps { .. }
+            | PanelBody::BismPressureMap { .. }
+            | PanelBody::Drift { .. } => vec![],
+        };
+        out.sort_by_key(|x| x.0);
+        out
+    }
+
+    /// The key number named `name` (a claim's `quantity`), if the panel has it.
+    pub fn key_number(&self, name: &str) -> Option<&KeyNumber> {
+        self.key_numbers().into_iter().find(|x| x.0 == name).map(|x| x.1)
+    }
+}
+
 /// The figure data of one panel: kind-specific curves and key numbers.
 #[derive(Debug, Clone, PartialEq)]
 pub enum Figure {
@@ -457,9 +590,8 @@ pub enum Figure {
 #[derive(Debug, Clone, PartialEq)]
 pub struct PanelData {
     pub panel: String,
-    pub kind: crate::config::PanelKind,
     pub preset: String,
-    pub source: SourceView,
+    pub source: Source,
     pub flags: Vec<String>,
     /// The paper's values drawn beside ours (checked panels).
     pub paper: Vec<PaperBand>,

@@ -107,11 +107,39 @@ pub fn york(x: &[f64], sx: &[f64], y: &[f64], sy: &[f64]) -> Option<Fit> {
 /// The verdict on a relation y = a + b x.
 #[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
 pub struct Relation {
-    /// `proportional_slope_1`, `proportional_other_slope`, `linear_with_offset`, `no_relation`
-    /// or `unresolved`.
-    pub verdict: String,
+    pub verdict: RelationVerdict,
     pub why: String,
     pub fit: Option<Fit>,
+}
+
+/// What a York fit of d* on l_seg says of their relation.
+#[derive(Debug, Clone, Copy, Serialize, Deserialize, PartialEq, Eq)]
+#[serde(rename_all = "snake_case")]
+pub enum RelationVerdict {
+    /// d* = l_seg: the slope interval holds 1 and the intercept's holds 0.
+    #[serde(rename = "proportional_slope_1")]
+    ProportionalSlope1,
+    /// Proportional, but the slope interval excludes 1.
+    ProportionalOtherSlope,
+    /// A non-zero slope and an intercept interval that excludes 0.
+    LinearWithOffset,
+    /// The slope interval holds 0 and is narrow.
+    NoRelation,
+    /// The slope interval holds 0 but is too wide to exclude a relation, or too few points.
+    Unresolved,
+}
+
+impl RelationVerdict {
+    /// In words, as the sweep figure prints it (`proportional slope 1`).
+    pub fn words(&self) -> &'static str {
+        match self {
+            RelationVerdict::ProportionalSlope1 => "proportional slope 1",
+            RelationVerdict::ProportionalOtherSlope => "proportional other slope",
+            RelationVerdict::LinearWithOffset => "linear with offset",
+            RelationVerdict::NoRelation => "no relation",
+            RelationVerdict::Unresolved => "unresolved",
+        }
+    }
 }
 
 /// Slope intervals narrower than this (half-width) around 0 count as "no relation"; wider ones
@@ -122,7 +150,7 @@ pub const NO_RELATION_HALF_WIDTH: f64 = 0.5;
 pub fn relation(x: &[f64], sx: &[f64], y: &[f64], sy: &[f64]) -> Relation {
     let Some(f) = york(x, sx, y, sy) else {
         return Relation {
-            verdict: "unresolved".into(),
+            verdict: RelationVerdict::Unresolved,
             why: format!(
                 "{} point(s) with both numbers and their errors; a line with an interval needs at least 3",
                 x.len()
@@ -146,18 +174,21 @@ pub fn relation(x: &[f64], sx: &[f64], y: &[f64], sy: &[f64]) -> Relation {
     );
     let (verdict, why) = if has(s, 0.0) {
         if (s[1] - s[0]) / 2.0 <= NO_RELATION_HALF_WIDTH {
-            ("no_relation", format!("{line}: the slope interval holds 0 and is narrow"))
+            (RelationVerdict::NoRelation, format!("{line}: the slope interval holds 0 and is narrow"))
         } else {
-            ("unresolved", format!("{line}: the slope interval holds 0 but is too wide to exclude a relation; more points or seeds narrow it"))
+            (RelationVerdict::Unresolved, format!("{line}: the slope interval holds 0 but is too wide to exclude a relation; more points or seeds narrow it"))
         }
     } else if !has(i, 0.0) {
-        ("linear_with_offset", format!("{line}: the slope is non-zero and the intercept interval excludes 0"))
+        (
+            RelationVerdict::LinearWithOffset,
+            format!("{line}: the slope is non-zero and the intercept interval excludes 0"),
+        )
     } else if has(s, 1.0) {
-        ("proportional_slope_1", format!("{line}: d* = l_seg within the interval"))
+        (RelationVerdict::ProportionalSlope1, format!("{line}: d* = l_seg within the interval"))
     } else {
-        ("proportional_other_slope", format!("{line}: proportional, but the slope interval excludes 1"))
+        (RelationVerdict::ProportionalOtherSlope, format!("{line}: proportional, but the slope interval excludes 1"))
     };
-    Relation { verdict: verdict.into(), why, fit: Some(f) }
+    Relation { verdict, why, fit: Some(f) }
 }
 
 /// Per labelled region of an owner field (labels >= 0; -1 = no cell), its perimeter and area
@@ -366,17 +397,17 @@ mod tests {
     #[test]
     fn the_relation_verdicts_separate_the_cases() {
         let (x, sx, y, sy) = synthetic(0.0, 1.0, 12, 0.1, 0.1, 1);
-        assert_eq!(relation(&x, &sx, &y, &sy).verdict, "proportional_slope_1");
+        assert_eq!(relation(&x, &sx, &y, &sy).verdict, RelationVerdict::ProportionalSlope1);
         let (x, sx, y, sy) = synthetic(0.0, 2.0, 12, 0.1, 0.1, 2);
-        assert_eq!(relation(&x, &sx, &y, &sy).verdict, "proportional_other_slope");
+        assert_eq!(relation(&x, &sx, &y, &sy).verdict, RelationVerdict::ProportionalOtherSlope);
         let (x, sx, y, sy) = synthetic(3.0, 1.0, 12, 0.1, 0.1, 3);
-        assert_eq!(relation(&x, &sx, &y, &sy).verdict, "linear_with_offset");
+        assert_eq!(relation(&x, &sx, &y, &sy).verdict, RelationVerdict::LinearWithOffset);
         let (x, sx, y, sy) = synthetic(4.0, 0.0, 12, 0.1, 0.1, 4);
-        assert_eq!(relation(&x, &sx, &y, &sy).verdict, "no_relation");
+        assert_eq!(relation(&x, &sx, &y, &sy).verdict, RelationVerdict::NoRelation);
         let (x, sx, y, sy) = synthetic(4.0, 0.0, 4, 3.0, 3.0, 5);
-        assert_eq!(relation(&x, &sx, &y, &sy).verdict, "unresolved");
+        assert_eq!(relation(&x, &sx, &y, &sy).verdict, RelationVerdict::Unresolved);
         let r = relation(&x[..2], &sx[..2], &y[..2], &sy[..2]);
-        assert_eq!(r.verdict, "unresolved");
+        assert_eq!(r.verdict, RelationVerdict::Unresolved);
         assert!(r.why.contains("at least 3"), "{}", r.why);
     }
 

@@ -424,20 +424,18 @@ pub fn read_view(
     key: &crate::pipeline::CacheKey,
     panel: &str,
 ) -> Result<(stages::claims::PanelView, String)> {
-    let summary: Value = {
+    let summary = {
         let _reading = store.read_lock(key)?;
-        stages::read_json(&store.out_dir(key).join(format!("{panel}.json")))?
+        stages::panel_file::PanelFile::read(&store.out_dir(key).join(format!("{panel}.json")))?
     };
-    let sets: Vec<stages::panel::ReplicateSet> = match summary.get("replicates") {
-        Some(v) => serde_json::from_value(v.clone()).with_context(|| format!("panel `{panel}`: replicates"))?,
-        None => Vec::new(),
+    let boxes = match summary.source.simulation() {
+        Some(s) => match &s.sizes {
+            Some(sizes) => sizes.iter().map(|x| x.to_string()).collect::<Vec<_>>().join(", "),
+            None => s.box_size.to_string(),
+        },
+        None => "field of view".into(),
     };
-    let b = &summary["source"];
-    let boxes = match b["sizes"].as_array() {
-        Some(a) => a.iter().filter_map(|x| x.as_u64()).map(|x| x.to_string()).collect::<Vec<_>>().join(", "),
-        None => b["box"].as_u64().map(|x| x.to_string()).unwrap_or_else(|| "field of view".into()),
-    };
-    Ok((stages::claims::PanelView { sets, key_numbers: summary["key_numbers"].clone() }, boxes))
+    Ok((summary.view(), boxes))
 }
 
 /// The verdict of every claim of paper.toml on this preset, with the simulation cost behind

@@ -7,8 +7,8 @@ use super::{build, figures_dir_of, load, store_of, sweep_verdicts, verdict_rows}
 use crate::cli::ConfigArgs;
 use crate::pipeline::{Engine, Freshness, NodeIx};
 use crate::plan::{plan, Plan};
+use crate::stages::panel_file::PanelFile;
 use anyhow::{Context, Result};
-use serde_json::Value;
 use std::collections::{BTreeMap, BTreeSet};
 use std::fmt::Write;
 
@@ -156,11 +156,12 @@ fn dag_svg(p: &Plan, target: &str) -> Result<String> {
     Ok(s)
 }
 
-fn verdict_class(v: &str) -> &'static str {
+fn verdict_class(v: crate::analysis::verdict::Verdict) -> &'static str {
+    use crate::analysis::verdict::Verdict as V;
     match v {
-        "reproduced" => "ok",
-        "contradicted" => "bad",
-        _ => "open",
+        V::Reproduced => "ok",
+        V::Contradicted => "bad",
+        V::Unresolved => "open",
     }
 }
 
@@ -172,11 +173,10 @@ img{max-width:100%;border:1px solid #ddd}figure{margin:1.5em 0}figcaption{font-s
 /// Key numbers of one panel's exported summary as table rows: the value, its interval as
 /// the panel states it (a simulated number: the verdicts' 95 % CI over the runs shown
 /// stationary), the unit and the runs behind it.
-fn key_rows(panel: &str, v: &Value) -> String {
+fn key_rows(panel: &str, v: &PanelFile) -> String {
     let mut s = String::new();
-    if let Some(m) = v["key_numbers"].as_object() {
-        for (k, n) in m {
-            let Ok(n) = serde_json::from_value::<crate::summary::KeyNumber>(n.clone()) else { continue };
+    {
+        for (k, n) in v.body.key_numbers() {
             let fmt = |x: Option<f64>| x.map(|f| format!("{f:.3}")).unwrap_or_else(|| "-".into());
             let name = match n.at {
                 Some(at) => format!("{} = r({at} D)", esc(k)),
@@ -228,36 +228,36 @@ fn claim_thumbnails(cl: &crate::config::Claim, dir: &std::path::Path, c: &crate:
 }
 
 /// Box, seeds, length and stationary frames of a panel, in words.
-fn source_line(v: &Value) -> String {
-    let src = &v["source"];
-    if src["kind"] == "experiment" {
-        return format!(
-            "data set <code>{}</code>: {} (licence: {})",
-            esc(src["dataset"].as_str().unwrap_or("?")),
-            esc(src["description"].as_str().unwrap_or("")),
-            esc(src["licence"].as_str().unwrap_or("?"))
-        );
-    }
+fn source_line(v: &PanelFile) -> String {
+    let src = match &v.source {
+        crate::summary::Source::Experiment(e) => {
+            return format!(
+                "data set <code>{}</code>: {} (licence: {})",
+                esc(&e.dataset),
+                esc(&e.description),
+                esc(&e.licence)
+            )
+        }
+        crate::summary::Source::Simulation(s) => s,
+    };
     let mut frames = Vec::new();
-    for set in v["replicates"].as_array().into_iter().flatten() {
-        for r in set["runs"].as_array().into_iter().flatten() {
-            frames.push(format!(
-                "{} from t = {}: {} of {} frames",
-                r["role"].as_str().unwrap_or("?"),
-                r["t_start"].as_f64().map_or("?".to_string(), |t| crate::summary::sig(t, 4).to_string()),
-                r["frames_used"],
-                r["frames"]
-            ));
+    for set in v.sets() {
+        for r in &set.runs {
+            let t = if r.t_start.is_finite() { crate::summary::sig(r.t_start, 4).to_string() } else { "?".into() };
+            frames.push(format!("{} from t = {t}: {} of {} frames", r.role, r.frames_used, r.frames));
         }
     }
+    // seeds and starts as compact JSON lists, t_end as JSON prints it (2000.0)
+    let seeds = serde_json::to_string(&src.seeds).unwrap_or_default();
+    let starts = serde_json::to_string(&src.starts).unwrap_or_default();
     format!(
         "scenario <code>{}</code>, L = {}, {} cells, seeds {}, t_end = {}, starts {}; stationary parts: {}",
-        esc(src["scenario"].as_str().unwrap_or("?")),
-        src["box"],
-        src["cells"],
-        src["seeds"],
-        src["t_end"],
-        src["starts"],
+        esc(&src.scenario),
+        src.box_size,
+        src.cells,
+        seeds,
+        serde_json::Value::from(src.t_end),
+        starts,
         if frames.is_empty() { "-".into() } else { esc(&frames.join("; ")) }
     )
 }
@@ -404,7 +404,7 @@ pub fn report(cfg: &ConfigArgs, jobs: usize) -> Result<i32> {
                 .join("; ")),
             r.runs_used,
             r.runs,
-            verdict_class(r.verdict.as_str()),
+            verdict_class(r.verdict),
             if r.definition_dependent { format!("{} (definition-dependent)", r.verdict.as_str()) } else { r.verdict.as_str().to_string() },
             r.holm.map(|v| v.as_str()).unwrap_or("-"),
             esc(&r.reason),
@@ -453,8 +453,8 @@ pub fn report(cfg: &ConfigArgs, jobs: usize) -> Result<i32> {
         for (name, panel) in c.panels.iter().filter(|(n, _)| crate::config::is_panel_of(n, fig)) {
             write!(h, "<b>{}</b> {} ", &name[fig.len()..], esc(&panel.caption))?;
             let json = dir.join(format!("{name}.json"));
-            if let Ok(bytes) = std::fs::read(&json) {
-                let v: Value = serde_json::from_slice(&bytes).with_context(|| format!("reading {}", json.display()))?;
+            if json.exists() {
+                let v = PanelFile::read(&json)?;
                 keys.push_str(&key_rows(name, &v));
                 write!(sources, "<li><b>{name}</b>: {}</li>", source_line(&v))?;
             }

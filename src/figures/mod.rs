@@ -783,7 +783,7 @@ pub fn plot_of(d: &PanelData) -> Plot {
         if let Plot::Line(o) = plot_of_own(other) {
             // the compared panel's mean curves in grey, drawn first (behind); of a g(r) only the
             // cross curve, which carries the segregation length
-            let scenario = other.source.scenario.as_deref().unwrap_or("?").replace('_', " ");
+            let scenario = other.source.scenario_name();
             let grey: Vec<Series> = o
                 .series
                 .into_iter()
@@ -974,7 +974,6 @@ fn length_unit(d: &PanelData) -> String {
 const COMPARED: RGBColor = RGBColor(60, 60, 60);
 
 fn plot_of_own(d: &PanelData) -> Plot {
-    use crate::config::PanelKind as K;
     let (panel, preset) = (d.panel.as_str(), d.preset.as_str());
     match &d.figure {
         Figure::Gr { curves: c, keys, too_few_cells } => {
@@ -1027,7 +1026,7 @@ fn plot_of_own(d: &PanelData) -> Plot {
             }
             Plot::Line(LinePlot {
                 top_wavelength: false,
-                title: if d.kind == K::Gr {
+                title: if d.source.is_simulation() {
                     format!(
                         "{panel}: g(r) of {}-ranked cells{} ({preset})",
                         d.source.pressure_name(),
@@ -1062,7 +1061,7 @@ fn plot_of_own(d: &PanelData) -> Plot {
         }
         Figure::Wincorr { curves: c, keys } => {
             let cross = &keys.crossover_d;
-            let sim = d.kind == K::Wincorr;
+            let sim = d.source.is_simulation();
             let hollow: Vec<bool> = c.enough_windows.iter().map(|o| !o).collect();
             let (mut series, behind, v_marks) = match &c.by_start {
                 Some(by) => {

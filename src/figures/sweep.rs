@@ -341,7 +341,7 @@ where
         s.box_size,
         s.t_end,
         s.seeds.len(),
-        s.relation.verdict.replace('_', " ")
+        s.relation.verdict.words()
     );
     top.draw(&Text::new(title, (20, 14), (FAMILY, TXT + 2).into_font())).map_err(e)?;
     let cells = rest.split_evenly((3, 2));

@@ -27,8 +27,15 @@ use std::f64::consts::PI;
 #[derive(Debug, Clone, Default)]
 pub struct PanelView {
     pub sets: Vec<ReplicateSet>,
-    /// The panel's key numbers (experimental panels).
-    pub key_numbers: serde_json::Value,
+    /// The panel's key numbers by name (what an experimental claim's `quantity` names).
+    pub key_numbers: BTreeMap<String, crate::summary::KeyNumber>,
+}
+
+impl PanelView {
+    /// A simulation panel's view: its replicate sets, no key numbers.
+    pub fn of_sets(sets: Vec<ReplicateSet>) -> PanelView {
+        PanelView { sets, key_numbers: BTreeMap::new() }
+    }
 }
 
 pub use crate::summary::StartEstimate;
@@ -583,10 +590,10 @@ fn entries(stat: &Statistic, get: &dyn Fn(&str) -> Option<PanelView>) -> Result<
         }
         Statistic::ExpKeyNumber { panel, quantity } => {
             let v = view(panel)?;
-            if v.key_numbers.get(quantity.as_str()).is_none() {
+            let Some(k) = v.key_numbers.get(quantity.as_str()) else {
                 bail!("`{panel}` has no key number `{quantity}`");
-            }
-            let x = v.key_numbers[quantity.as_str()]["value"].as_f64();
+            };
+            let x = k.value;
             one(quantity, vec![Stratum::new("one field of view", vec![x], None)])
         }
     })

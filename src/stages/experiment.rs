@@ -2,14 +2,14 @@
 //! The files' sha256 are part of the params, so the cache key follows their content.
 
 use super::analyses::wincorr_summary;
-use super::{sig, write_json};
+use super::sig;
 use crate::analysis::{global, pressure, rdf, stats, wincorr as wc};
 use crate::config::{ExperimentCfg, PanelKind, PressureCfg};
 use crate::experiment::{read_edges, read_spots, read_trackmate_xml, CellFrame, WindowRdf};
 use crate::pipeline::{RunCtx, Stage};
 use anyhow::{anyhow, bail, Result};
 use serde::{Deserialize, Serialize};
-use serde_json::{json, Value};
+use serde_json::Value;
 use std::collections::BTreeMap;
 use std::path::PathBuf;
 
@@ -88,7 +88,8 @@ impl Stage for ExpPanel {
         let p: ExpParams = ctx.params()?;
         let dia = p.unit("cell_diameter_um")?;
         let mut flags: Vec<String> = vec![NOT_PUBLIC.into()];
-        let (key_numbers, curves) = match p.kind {
+        use crate::summary::{NoKeys, PanelBody};
+        let body = match p.kind {
             PanelKind::GlobalDensitySpeed => {
                 let (w, h) = (p.unit("width_um")?, p.unit("height_um")?);
                 let frames = p.frames()?;
@@ -107,13 +108,15 @@ impl Stage for ExpPanel {
                 let sxx: f64 = pts.iter().map(|p| (p.0 - mx).powi(2)).sum();
                 let sxy: f64 = pts.iter().map(|p| (p.0 - mx) * (p.1 - my)).sum();
                 let slope = (sxx > 0.0).then(|| sxy / sxx).filter(|v| v.is_finite());
-                (
-                    json!({"global_slope": crate::summary::KeyNumber::single(
-                        slope,
-                        "µm/h per cell per 100 x 100 um",
-                        "least-squares slope of the frames' mean speed on their density",
-                    )}),
-                    serde_json::to_value(crate::summary::GlobalCurves {
+                PanelBody::GlobalDensitySpeed {
+                    key_numbers: crate::summary::GlobalKeys {
+                        global_slope: crate::summary::KeyNumber::single(
+                            slope,
+                            "µm/h per cell per 100 x 100 um",
+                            "least-squares slope of the frames' mean speed on their density",
+                        ),
+                    },
+                    curves: crate::summary::GlobalCurves {
                         density: bins.iter().map(|b| b.density).collect(),
                         density_sd: bins.iter().map(|b| b.density_sd).collect(),
                         speed: bins.iter().map(|b| b.speed).collect(),
@@ -121,8 +124,8 @@ impl Stage for ExpPanel {
                         frames: bins.iter().map(|b| b.frames).collect(),
                         density_unit: "cells per 100 x 100 um".into(),
                         speed_unit: "µm/h".into(),
-                    })?,
-                )
+                    },
+                }
             }
             PanelKind::ExpWincorr | PanelKind::CoarseMaps => {
                 let (w, h) = (p.unit("width_um")?, p.unit("height_um")?);
@@ -196,9 +199,9 @@ impl Stage for ExpPanel {
                         "density_percentile" => (rank(&dens), "density percentile"),
                         _ => (rank(&speed), "speed percentile"),
                     };
-                    (
-                        json!({}),
-                        serde_json::to_value(crate::summary::CoarseCurves {
+                    PanelBody::CoarseMaps {
+                        key_numbers: NoKeys {},
+                        curves: crate::summary::CoarseCurves {
                             nx,
                             ny,
                             window_um: d,
@@ -208,8 +211,8 @@ impl Stage for ExpPanel {
                             unit: unit.into(),
                             field: field.iter().map(|v| sig(*v, 6)).collect(),
                             rule: rule.into(),
-                        })?,
-                    )
+                        },
+                    }
                 } else {
                     // r(d) per frame (frames stand in for replicates: one public dataset)
                     let mut per_frame: Vec<Vec<wc::WinCorr>> = Vec::new();
@@ -258,8 +261,8 @@ impl Stage for ExpPanel {
                     let per: Vec<Option<f64>> = sums.iter().map(|s| s.crossover_d).collect();
                     let all: Vec<f64> = per.iter().flatten().copied().collect();
                     flags.push(format!("uncertainties are SEM over {} frame intervals of one dataset, not over independent experiments", frames.len()));
-                    (
-                        serde_json::to_value(crate::summary::WincorrKeys {
+                    PanelBody::ExpWincorr {
+                        key_numbers: crate::summary::WincorrKeys {
                             crossover_d: {
                                 let err =
                                     if all.len() == per.len() && all.len() > 1 { Some(stats::sem(&all)) } else { None };
@@ -292,16 +295,16 @@ impl Stage for ExpPanel {
                                         &format!("frame-mean r at the trusted window nearest 1 D ({} D)", d[i]),
                                     )
                                 }),
-                        })?,
-                        serde_json::to_value(crate::summary::WincorrCurves {
+                        },
+                        curves: crate::summary::WincorrCurves {
                             d: d.clone(),
                             r: m,
                             r_sem: e,
                             enough_windows: ok,
                             n_windows: sums[0].n_windows.clone(),
                             by_start: None,
-                        })?,
-                    )
+                        },
+                    }
                 }
             }
             PanelKind::BismPressureMap | PanelKind::ExpGr => {
@@ -341,9 +344,9 @@ impl Stage for ExpPanel {
                 if p.kind == PanelKind::BismPressureMap {
                     let f0 =
                         pres.outer_iter().next().ok_or_else(|| anyhow!("dataset `{}`: no stress frame", p.dataset))?;
-                    (
-                        json!({}),
-                        serde_json::to_value(crate::summary::StressMapCurves {
+                    PanelBody::BismPressureMap {
+                        key_numbers: NoKeys {},
+                        curves: crate::summary::StressMapCurves {
                             nx,
                             ny,
                             spacing_um: sp,
@@ -351,8 +354,8 @@ impl Stage for ExpPanel {
                             unit: "pressure −(σxx + σyy)/2 (Pa·µm)".into(),
                             field: f0.iter().map(|v| sig(*v, 6)).collect(),
                             cell_diameter_um: dia,
-                        })?,
-                    )
+                        },
+                    }
                 } else {
                     flags.push(format!("no segmented cell centres in the traction data: g(r) of high/low-pressure stress nodes ({sp} um grid), normalised by the all-node histogram"));
                     let mut g = WindowRdf::new(p.exp.gr_r_max * dia, p.exp.gr_dr * dia);
@@ -368,23 +371,21 @@ impl Stage for ExpPanel {
                     let rc: Vec<f64> = (0..g.all.len()).map(|i| (i as f64 + 0.5) * p.exp.gr_dr).collect();
                     let hl = g.g(&g.hl, g.p_hl);
                     let seg = rdf::segregation_length(&rc, &hl, p.exp.gr_dr, p.r_excl);
-                    (
-                        {
-                            let pooled = |value: Option<f64>, note: &str| {
-                                crate::summary::KeyNumber::single(value, "cell diameters", note)
-                            };
-                            serde_json::to_value(crate::summary::GrKeys {
-                                segregation_length: pooled(
-                                    seg.map(|s| s.1),
-                                    "first upward crossing of g_cross through 1 beyond r_excl; 15 frames pooled",
-                                ),
-                                g_cross_max_r: pooled(
-                                    rdf::max_position(&rc, &hl, p.exp.gr_dr, p.r_excl),
-                                    "maximum of g_cross beyond r_excl",
-                                ),
-                            })?
+                    let pooled = |value: Option<f64>, note: &str| {
+                        crate::summary::KeyNumber::single(value, "cell diameters", note)
+                    };
+                    PanelBody::ExpGr {
+                        key_numbers: crate::summary::GrKeys {
+                            segregation_length: pooled(
+                                seg.map(|s| s.1),
+                                "first upward crossing of g_cross through 1 beyond r_excl; 15 frames pooled",
+                            ),
+                            g_cross_max_r: pooled(
+                                rdf::max_position(&rc, &hl, p.exp.gr_dr, p.r_excl),
+                                "maximum of g_cross beyond r_excl",
+                            ),
                         },
-                        serde_json::to_value(crate::summary::GrCurves {
+                        curves: crate::summary::GrCurves {
                             r: rc,
                             g_all: vec![],
                             g_hh: g.g(&g.hh, g.p_hh),
@@ -394,25 +395,35 @@ impl Stage for ExpPanel {
                             g_ll_sem: vec![],
                             g_hl_sem: vec![],
                             by_start: None,
-                        })?,
-                    )
+                        },
+                    }
                 }
             }
             k => bail!("panel kind {k:?} is not an experimental panel"),
         };
-        let mut out = json!({
-            "panel": p.panel, "kind": p.kind, "preset": p.preset, "caption": p.caption,
-            "source": {"kind": "experiment", "dataset": p.dataset, "description": p.description, "licence": p.licence,
-                       "files": p.files.iter().map(|(k, h)| (k.clone(), json!({"sha256": h}))).collect::<serde_json::Map<_, _>>()},
-            "key_numbers": key_numbers, "flags": flags, "curves": curves,
+        let source = crate::summary::Source::Experiment(crate::summary::ExperimentSource {
+            dataset: p.dataset.clone(),
+            description: p.description.clone(),
+            licence: p.licence.clone(),
+            files: p.files.iter().map(|(k, h)| (k.clone(), crate::summary::FileHash { sha256: h.clone() })).collect(),
         });
+        let mut out = super::panel_file::PanelFile {
+            panel: p.panel.clone(),
+            preset: p.preset.clone(),
+            caption: p.caption.clone(),
+            source,
+            body,
+            flags,
+            replicates: None,
+            verdicts: None,
+            colour_limits: None,
+        };
         if !p.claims.is_empty() {
-            let kn = out["key_numbers"].clone();
-            let verdicts = crate::stages::claims::evaluate_all(&p.claims, &|name: &str| {
-                (name == p.panel).then(|| crate::stages::claims::PanelView { sets: vec![], key_numbers: kn.clone() })
-            });
-            out["verdicts"] = serde_json::to_value(verdicts)?;
+            let view = out.view();
+            out.verdicts = Some(crate::stages::claims::evaluate_all(&p.claims, &|name: &str| {
+                (name == p.panel).then(|| view.clone())
+            }));
         }
-        write_json(&ctx.out_file("panel.json"), &out)
+        out.write(&ctx.out_file("panel.json"))
     }
 }

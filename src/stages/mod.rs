@@ -6,6 +6,7 @@ pub mod analyses;
 pub mod claims;
 pub mod experiment;
 pub mod panel;
+pub mod panel_file;
 pub mod replicates;
 pub mod simulate;
 pub mod stationarity;

@@ -7,6 +7,7 @@
 //! half-width of a seeded bootstrap interval over replicates.
 
 use super::analyses::{GrSummary, SqSummary, WincorrSummary};
+use super::panel_file::{ColourLimits, PanelFile};
 use super::{read_json, sig, write_json};
 use crate::analysis::{rdf, sq as sqm, stats, wincorr};
 use crate::config::PanelKind;
@@ -14,7 +15,6 @@ use crate::pipeline::role::{Replicate, Role};
 use crate::pipeline::{RunCtx, Stage};
 use anyhow::{bail, Result};
 use serde::{Deserialize, Serialize};
-use serde_json::{json, Value};
 
 #[derive(Debug, Clone, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -23,8 +23,8 @@ pub struct PanelParams {
     pub kind: PanelKind,
     pub caption: String,
     pub preset: String,
-    /// Where the data came from, in words (scenario, sizes, seeds, numerics).
-    pub source: Value,
+    /// Where the data came from (scenario, sizes, seeds, numerics).
+    pub source: crate::summary::Source,
     pub r_excl: f64,
     /// Placements of the replicate sets (primary first; `alt/` roles hold the second).
     pub starts: Vec<String>,
@@ -319,19 +319,18 @@ impl Stage for PanelSummary {
             replicate_sets(ctx, &p)?
         };
         let mut verdicts = crate::stages::claims::evaluate_all(&p.claims, &|name: &str| {
-            (name == p.panel).then(|| crate::stages::claims::PanelView { sets: sets.clone(), key_numbers: Value::Null })
+            (name == p.panel).then(|| crate::stages::claims::PanelView::of_sets(sets.clone()))
         });
         // Holm's correction runs over the whole family of claims (`check`), not one panel's
         for v in &mut verdicts {
             v.holm = None;
         }
-        let view = |name: &str| {
-            (name == p.panel).then(|| crate::stages::claims::PanelView { sets: sets.clone(), key_numbers: Value::Null })
-        };
+        let view = |name: &str| (name == p.panel).then(|| crate::stages::claims::PanelView::of_sets(sets.clone()));
         // the starts are pooled on the figure where the panel's own claims pool them
         let pooled = verdicts.iter().any(|v| v.starts_agree == Some(true));
         let kn = |stat: Statistic, unit: &str, note: &str| keyed(stat, &view, unit, note);
-        let (key_numbers, curves) = match p.kind {
+        use crate::summary::{NoKeys, PanelBody};
+        let body = match p.kind {
             PanelKind::Gr => {
                 let need = crate::stages::claims::needs(&Statistic::Segregation {
                     panel: p.panel.clone(),
@@ -385,9 +384,9 @@ impl Stage for PanelSummary {
                         KeyNumber::single(None, "cell diameters", "no claim on this panel declares the g_cross maximum")
                     }
                 };
-                (
-                    serde_json::to_value(GrKeys { segregation_length: seg, g_cross_max_r: gmax })?,
-                    serde_json::to_value(GrCurves {
+                PanelBody::Gr {
+                    key_numbers: GrKeys { segregation_length: seg, g_cross_max_r: gmax },
+                    curves: GrCurves {
                         r,
                         g_all: all,
                         g_hh: hh,
@@ -397,8 +396,8 @@ impl Stage for PanelSummary {
                         g_hl: hl,
                         g_hl_sem: hl_e,
                         by_start: Some(cross),
-                    })?,
-                )
+                    },
+                }
             }
             PanelKind::Wincorr => {
                 let need = crate::stages::claims::needs(&Statistic::RAll { panel: p.panel.clone() });
@@ -427,8 +426,8 @@ impl Stage for PanelSummary {
                     .transpose()?
                     .unwrap_or_default();
                 let panel = p.panel.clone();
-                (
-                    serde_json::to_value(WincorrKeys {
+                PanelBody::Wincorr {
+                    key_numbers: WincorrKeys {
                         crossover_d: kn(
                             Statistic::Crossover { panel: panel.clone() },
                             "cell diameters",
@@ -437,9 +436,9 @@ impl Stage for PanelSummary {
                         r_small: Some(kn(Statistic::RAt { panel: panel.clone(), d: 1.0 }, "Pearson r of percentile ranks", "r at the trusted window nearest 1 D, per run")),
                         r_large: Some(kn(Statistic::RLargest { panel }, "Pearson r of percentile ranks", "r at the largest trusted window, per run")),
                         r_1d: None,
-                    })?,
-                    serde_json::to_value(WincorrCurves { d, r: m, r_sem: e, enough_windows: ok, n_windows, by_start: Some(by) })?,
-                )
+                    },
+                    curves: WincorrCurves { d, r: m, r_sem: e, enough_windows: ok, n_windows, by_start: Some(by) },
+                }
             }
             PanelKind::Sq => {
                 // per box: the runs of each start, those shown stationary in the box-scale modes
@@ -498,10 +497,10 @@ impl Stage for PanelSummary {
                 let stat = declared(&p, &|s| matches!(s, Statistic::SqPeakFit { .. }))
                     .unwrap_or(Statistic::SqPeakWavelength { panel: p.panel.clone() });
                 let low = kn(stat, "cell diameters", "low-q S(q) peak wavelength of the largest box, per run");
-                (
-                    serde_json::to_value(SqKeys { low_q_wavelength: Some(low) })?,
-                    serde_json::to_value(SqCurves { sizes: per_size })?,
-                )
+                PanelBody::Sq {
+                    key_numbers: SqKeys { low_q_wavelength: Some(low) },
+                    curves: SqCurves { sizes: per_size },
+                }
             }
             PanelKind::PressureMap => {
                 let dir = ctx.input("traj")?;
@@ -510,16 +509,16 @@ impl Stage for PanelSummary {
                 let l = fields.dim().1;
                 let last = fields.outer_iter().last().ok_or_else(|| anyhow::anyhow!("no field snapshot"))?;
                 let (lo, hi) = last.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |a, &v| (a.0.min(v), a.1.max(v)));
-                (
-                    json!({}),
-                    serde_json::to_value(PressureMapCurves {
+                PanelBody::PressureMap {
+                    key_numbers: NoKeys {},
+                    curves: PressureMapCurves {
                         box_size: l,
                         time: t.last().copied(),
                         p_min: sig(lo, 6),
                         p_max: sig(hi, 6),
                         field: "P_osm".into(),
-                    })?,
-                )
+                    },
+                }
             }
             PanelKind::Drift => {
                 use crate::summary::{DriftConvergence, DriftCurves, DriftRun, StartEstimate};
@@ -576,18 +575,22 @@ impl Stage for PanelSummary {
                     }
                     convergence.push(DriftConvergence { observable: name, starts_agree, per_start: per });
                 }
-                (json!({}), serde_json::to_value(DriftCurves { runs, convergence })?)
+                PanelBody::Drift { key_numbers: NoKeys {}, curves: DriftCurves { runs, convergence } }
             }
             k => bail!("panel kind {k:?} has no simulation summary"),
         };
-        write_json(
-            &ctx.out_file("panel.json"),
-            &json!({
-                "panel": p.panel, "kind": p.kind, "preset": p.preset, "caption": p.caption,
-                "source": p.source, "key_numbers": key_numbers, "flags": flags, "curves": curves,
-                "replicates": sets, "verdicts": verdicts,
-            }),
-        )
+        PanelFile {
+            panel: p.panel,
+            preset: p.preset,
+            caption: p.caption,
+            source: p.source,
+            body,
+            flags,
+            replicates: Some(sets),
+            verdicts: Some(verdicts),
+            colour_limits: None,
+        }
+        .write(&ctx.out_file("panel.json"))
     }
 }
 
@@ -613,31 +616,28 @@ pub struct Render;
 
 /// The verdicts of the panel's own claims, as the figure prints them (`r(1 D) > 0: reproduced`),
 /// in claim order.
-fn verdict_marks(p: &RenderParams, s: &Value) -> Vec<crate::summary::VerdictMark> {
-    let rows = s.get("verdicts").and_then(|v| v.as_array()).cloned().unwrap_or_default();
+fn verdict_marks(p: &RenderParams, s: &PanelFile) -> Vec<crate::summary::VerdictMark> {
+    let rows = s.verdicts.as_deref().unwrap_or_default();
     p.symbols
         .iter()
         .filter_map(|(claim, symbol)| {
-            let row = rows.iter().find(|r| r["claim"] == claim.as_str())?;
+            let row = rows.iter().find(|r| r.claim == *claim)?;
             // the paper's value as a relation: `d* = 3.5 ± 1.5`, `r(1 D) > 0`; then ours, the
             // estimate the verdict used
-            let paper = row["paper"].as_str().unwrap_or("?");
+            let paper = row.paper.as_str();
             let eq = if paper.starts_with(|ch: char| ch.is_ascii_digit()) { "= " } else { "" };
-            let est = &row["estimate"];
-            let ours = match (est["mean"].as_f64(), est["half_width"].as_f64()) {
-                (Some(m), Some(h)) => format!("; ours {} ± {} (95 % CI, n {})", sig_text(m), sig_text(h), est["n"]),
-                (Some(m), None) => format!("; ours {} (n {})", sig_text(m), est["n"]),
+            let ours = match row.estimate.as_ref().map(|e| (e.mean, e.half_width, e.n)) {
+                Some((Some(m), Some(h), n)) => format!("; ours {} ± {} (95 % CI, n {n})", sig_text(m), sig_text(h)),
+                Some((Some(m), None, n)) => format!("; ours {} (n {n})", sig_text(m)),
                 // no run usable: the panel's note says so once
-                _ if row["runs_used"] == 0 => String::new(),
-                _ => format!("; n {} of {} runs usable", row["runs_used"], row["runs"]),
+                _ if row.runs_used == 0 => String::new(),
+                _ => format!("; n {} of {} runs usable", row.runs_used, row.runs),
             };
-            let apart = if row["starts_agree"] == false { "; the starts apart" } else { "" };
+            let apart = if row.starts_agree == Some(false) { "; the starts apart" } else { "" };
             Some(crate::summary::VerdictMark {
                 claim: claim.clone(),
                 label: format!("{symbol} {eq}{paper}{ours}{apart}"),
-                // a row without a readable verdict decides nothing: unresolved
-                verdict: serde_json::from_value(row["verdict"].clone())
-                    .unwrap_or(crate::analysis::verdict::Verdict::Unresolved),
+                verdict: row.verdict,
             })
         })
         .collect()
@@ -652,13 +652,13 @@ fn sig_text(x: f64) -> String {
 /// [`panel_data`] with the panel it is compared with (its summary in `compare`) attached.
 fn panel_data_compared(
     p: &RenderParams,
-    s: &Value,
+    s: &PanelFile,
     traj: Option<&std::path::Path>,
     compare: Option<&std::path::Path>,
 ) -> Result<crate::summary::PanelData> {
     let mut d = panel_data(p, s, traj)?;
     if let (Some(name), Some(dir)) = (&p.compare, compare) {
-        let cs: Value = read_json(&dir.join("panel.json"))?;
+        let cs = PanelFile::read(&dir.join("panel.json"))?;
         let cp = RenderParams {
             panel: name.clone(),
             kind: p.kind,
@@ -673,25 +673,22 @@ fn panel_data_compared(
 
 /// The typed figure data of a paper panel: its summary's curves and key numbers, and for a
 /// pressure map the last snapshot of its run (read here, so the renderer reads no files).
-fn panel_data(p: &RenderParams, s: &Value, traj: Option<&std::path::Path>) -> Result<crate::summary::PanelData> {
-    use crate::summary::{Figure, MapField, PanelData};
-    let part = |k: &str| s.get(k).cloned().unwrap_or(Value::Null);
-    let (curves, keys) = (part("curves"), part("key_numbers"));
-    let flags: Vec<String> = serde_json::from_value(part("flags"))?;
-    let figure = match p.kind {
-        PanelKind::Gr | PanelKind::ExpGr => Figure::Gr {
-            curves: serde_json::from_value(curves)?,
-            keys: serde_json::from_value(keys)?,
-            too_few_cells: flags.iter().any(|f| f.starts_with("too_few_cells")),
+fn panel_data(p: &RenderParams, s: &PanelFile, traj: Option<&std::path::Path>) -> Result<crate::summary::PanelData> {
+    use crate::summary::{Figure, MapField, PanelBody as B, PanelData};
+    let figure = match &s.body {
+        B::Gr { curves, key_numbers } | B::ExpGr { curves, key_numbers } => Figure::Gr {
+            curves: curves.clone(),
+            keys: key_numbers.clone(),
+            too_few_cells: s.flags.iter().any(|f| f.starts_with("too_few_cells")),
         },
-        PanelKind::Wincorr | PanelKind::ExpWincorr => {
-            Figure::Wincorr { curves: serde_json::from_value(curves)?, keys: serde_json::from_value(keys)? }
+        B::Wincorr { curves, key_numbers } | B::ExpWincorr { curves, key_numbers } => {
+            Figure::Wincorr { curves: curves.clone(), keys: key_numbers.clone() }
         }
-        PanelKind::Sq => Figure::Sq { curves: serde_json::from_value(curves)?, keys: serde_json::from_value(keys)? },
-        PanelKind::GlobalDensitySpeed => Figure::GlobalDensitySpeed { curves: serde_json::from_value(curves)? },
-        PanelKind::CoarseMaps => Figure::CoarseMaps { curves: serde_json::from_value(curves)? },
-        PanelKind::BismPressureMap => Figure::StressMap { curves: serde_json::from_value(curves)? },
-        PanelKind::PressureMap => {
+        B::Sq { curves, key_numbers } => Figure::Sq { curves: curves.clone(), keys: key_numbers.clone() },
+        B::GlobalDensitySpeed { curves, .. } => Figure::GlobalDensitySpeed { curves: curves.clone() },
+        B::CoarseMaps { curves, .. } => Figure::CoarseMaps { curves: curves.clone() },
+        B::BismPressureMap { curves, .. } => Figure::StressMap { curves: curves.clone() },
+        B::PressureMap { .. } => {
             let dir = traj.ok_or_else(|| anyhow::anyhow!("panel `{}`: a pressure map needs its run", p.panel))?;
             let t = super::simulate::read_field_times(dir)?;
             let fields = super::analyses::painted_fields(dir, crate::config::PressureField::Osm, &t)?;
@@ -708,14 +705,13 @@ fn panel_data(p: &RenderParams, s: &Value, traj: Option<&std::path::Path>) -> Re
                 },
             }
         }
-        k => bail!("panel kind {k:?} is not a paper panel"),
+        B::Drift { .. } => bail!("panel `{}`: a drift panel is drawn by its own figure", p.panel),
     };
     Ok(PanelData {
         panel: p.panel.clone(),
-        kind: p.kind,
-        preset: s["preset"].as_str().unwrap_or("?").to_string(),
-        source: serde_json::from_value(part("source"))?,
-        flags,
+        preset: s.preset.clone(),
+        source: s.source.clone(),
+        flags: s.flags.clone(),
         paper: p.paper.clone(),
         verdicts: verdict_marks(p, s),
         figure,
@@ -753,24 +749,22 @@ impl Stage for Render {
     fn run(&self, ctx: &RunCtx) -> Result<()> {
         let p: RenderParams = ctx.params()?;
         let summary_dir = ctx.input("summary")?;
-        let mut summary: Value = read_json(&summary_dir.join("panel.json"))?;
         let table = ctx.out_file(&format!("{}.parquet", p.panel));
-        match p.kind {
-            PanelKind::Study => {
-                let s: crate::summary::StudySummary = serde_json::from_value(summary.clone()).map_err(|er| {
-                    anyhow::anyhow!("{}: the study summary does not have the StudySummary fields: {er}", p.panel)
-                })?;
-                crate::figures::study::study_figure(&s, ctx.out, &p.panel)?;
-                crate::tables::of_study(&s).write_parquet(&table)?;
-            }
-            PanelKind::Drift => {
-                let curves = serde_json::from_value(summary["curves"].clone()).map_err(|er| {
-                    anyhow::anyhow!("{}: the drift summary does not have the DriftCurves fields: {er}", p.panel)
-                })?;
+        let out = ctx.out_file(&format!("{}.json", p.panel));
+        if p.kind == PanelKind::Study {
+            // a study's summary is its own type (settings against key numbers)
+            let s: crate::summary::StudySummary = read_json(&summary_dir.join("panel.json"))?;
+            crate::figures::study::study_figure(&s, ctx.out, &p.panel)?;
+            crate::tables::of_study(&s).write_parquet(&table)?;
+            return write_json(&out, &serde_json::to_value(&s)?);
+        }
+        let mut summary = PanelFile::read(&summary_dir.join("panel.json"))?;
+        match &summary.body {
+            crate::summary::PanelBody::Drift { curves, .. } => {
                 let d = crate::summary::DriftData {
                     panel: p.panel.clone(),
-                    description: summary["source"]["description"].as_str().unwrap_or("?").to_string(),
-                    curves,
+                    description: summary.source.description().to_string(),
+                    curves: curves.clone(),
                 };
                 crate::figures::drift::drift_figure(&d, ctx.out, &p.panel)?;
             }
@@ -785,15 +779,17 @@ impl Stage for Render {
                 // a map's colour limits (and how much of the field they clip) beside its numbers
                 if let crate::figures::Plot::Heat(h) = &plot {
                     let (lo, hi, below, above) = crate::figures::heat_limits(h);
-                    summary["colour_limits"] = serde_json::json!({
-                        "low": crate::summary::sig(lo, 6), "high": crate::summary::sig(hi, 6),
-                        "clipped_below": crate::summary::sig(below, 4), "clipped_above": crate::summary::sig(above, 4),
-                        "scale": format!("{:?}", h.scale_kind),
+                    summary.colour_limits = Some(ColourLimits {
+                        low: sig(lo, 6),
+                        high: sig(hi, 6),
+                        clipped_below: sig(below, 4),
+                        clipped_above: sig(above, 4),
+                        scale: format!("{:?}", h.scale_kind),
                     });
                 }
             }
         }
-        write_json(&ctx.out_file(&format!("{}.json", p.panel)), &summary)
+        summary.write(&out)
     }
 }
 
@@ -834,7 +830,7 @@ impl Stage for CompositeStage {
         let p: CompositeParams = ctx.params()?;
         let mut panels = Vec::new();
         for e in &p.panels {
-            let s: Value = read_json(&ctx.input(&format!("{}/summary", e.letter))?.join("panel.json"))?;
+            let s = PanelFile::read(&ctx.input(&format!("{}/summary", e.letter))?.join("panel.json"))?;
             let input = |r: &str| ctx.inputs.get(&format!("{}/{r}", e.letter)).map(|x| x.as_path());
             panels.push(crate::figures::composite::Lettered {
                 letter: e.letter.clone(),

@@ -551,3 +551,38 @@ fn fig3_from_raw_bead_images() {
     let e = format!("{:#}", commands::build(&BuildArgs::of(&["fig3b"], &cfg).jobs(1)).unwrap_err());
     assert!(e.contains("units.young_pa") && e.contains("found -1"), "{e}");
 }
+
+/// Every committed panel file (every preset's `<panel>.json` beside its figure) reads as the
+/// typed `PanelFile` and writes back to the same JSON: the type holds everything the files
+/// hold, and the kind it reads is the kind the file names. Likewise every study summary.
+#[test]
+fn committed_panel_files_round_trip_through_their_types() {
+    use episcale::stages::panel_file::PanelFile;
+    let mut files = Vec::new();
+    for dir in ["figures", "figures/verdict", "figures/ci", "figures/controls"] {
+        for e in std::fs::read_dir(dir).into_iter().flatten().flatten() {
+            let p = e.path();
+            if p.extension().is_some_and(|x| x == "json") {
+                files.push(p);
+            }
+        }
+    }
+    let (mut panels, mut studies) = (0, 0);
+    for f in files {
+        let v: Value = serde_json::from_slice(&std::fs::read(&f).unwrap()).unwrap();
+        let name = f.file_name().unwrap().to_string_lossy().to_string();
+        if v.get("key_numbers").is_some() {
+            let typed = PanelFile::read(&f).unwrap_or_else(|e| panic!("{e:#}"));
+            let kind: episcale::config::PanelKind = serde_json::from_value(v["kind"].clone()).unwrap();
+            assert_eq!(typed.kind(), kind, "{}", f.display());
+            assert_eq!(serde_json::to_value(&typed).unwrap(), v, "{} does not round-trip", f.display());
+            panels += 1;
+        } else if name.starts_with("study-") {
+            let typed: episcale::summary::StudySummary = serde_json::from_value(v.clone()).unwrap();
+            assert_eq!(serde_json::to_value(&typed).unwrap(), v, "{} does not round-trip", f.display());
+            studies += 1;
+        }
+    }
+    // both shipped presets' panels (19 each) and the verdict preset's six studies
+    assert!(panels >= 38 && studies >= 6, "{panels} panel files, {studies} study summaries");
+}

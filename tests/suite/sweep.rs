@@ -45,7 +45,7 @@ fn the_sweep_builds_each_point_and_a_finer_grid_reuses_it() {
     assert_eq!(cells, vec![14, 16, 14, 16]);
     // the ci runs (t = 20) are far too short to be stationary: no point enters the fit
     assert!(s.points.iter().all(|p| !p.stationary), "{:?}", s.flags);
-    assert_eq!(s.relation.verdict, "unresolved");
+    assert_eq!(s.relation.verdict, episcale::analysis::mechanism::RelationVerdict::Unresolved);
     assert!(s.relation.why.contains("at least 3"), "{}", s.relation.why);
     let summary: Vec<String> = s
         .points

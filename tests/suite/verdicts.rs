@@ -117,7 +117,7 @@ fn claims() -> BTreeMap<String, Claim> {
 }
 
 fn verdicts(sets: Vec<ReplicateSet>) -> BTreeMap<String, Verdict> {
-    let view = PanelView { sets, key_numbers: serde_json::Value::Null };
+    let view = PanelView::of_sets(sets);
     evaluate_all(&claims(), &|p: &str| (p == "w").then(|| view.clone()))
         .into_iter()
         .map(|r| (r.claim, r.verdict))
@@ -167,7 +167,7 @@ fn disagreeing_starts_only_bracket() {
     let mut a = wincorr_sets(0.1, 0.05, 0.005, 3, 5);
     let b = wincorr_sets(0.1, 0.02, 0.005, 3, 6);
     a[1] = b[1].clone();
-    let view = PanelView { sets: a, key_numbers: serde_json::Value::Null };
+    let view = PanelView::of_sets(a);
     let rows = evaluate_all(&claims(), &|p: &str| (p == "w").then(|| view.clone()));
     let cross = rows.iter().find(|r| r.claim == "cross").unwrap();
     assert_eq!(cross.starts_agree, Some(false));
@@ -186,7 +186,7 @@ fn a_prerequisite_not_reproduced_leaves_its_dependents_unresolved_transitively()
         ("c".to_string(), claim(Statistic::RAt { panel: p(), d: 0.5 }, ClaimRule::Positive, None, None, vec!["b"])),
     ]);
     // r = 0.3 - 0.05 d: r(6 D) = 0, r(1 D) = 0.25, r(0.5 D) = 0.275
-    let view = PanelView { sets: wincorr_sets(0.3, 0.05, 0.01, 3, 7), key_numbers: serde_json::Value::Null };
+    let view = PanelView::of_sets(wincorr_sets(0.3, 0.05, 0.01, 3, 7));
     let rows = evaluate_all(&claims, &|x: &str| (x == "w").then(|| view.clone()));
     let v = |n: &str| rows.iter().find(|r| r.claim == n).unwrap().verdict;
     assert_eq!(v("a"), Verdict::Unresolved);
