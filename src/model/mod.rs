@@ -54,7 +54,7 @@
 //! prefetched a few rows ahead, pass 3 fetches the next cell's patch in its walk, and the scatter
 //! the patch two cells ahead in a band's list. The block kernels (`kernels.rs`: the scatter, the
 //! update, the measurement) are compiled twice, with 8-node blocks of two SSE2 registers
-//! ([`lanes::F8`]) and of one AVX register ([`lanes::Y8`], chosen at run time where the CPU has
+//! ([`lanes::F8`]) and of one AVX register (`avx::Y8`, chosen at run time where the CPU has
 //! it: [`Kernels`]). None of this changes a bit: every node evaluates the same expression in the
 //! same order (no fused multiply-add), which a test pins with the hash of a short run for every
 //! kernel the CPU has. (An AVX2 build of the `[f32; 8]` blocks alone measured 0.93-1.05x: built for
@@ -279,13 +279,23 @@ fn walk_key(of: &[u32], nt: usize, c: &Cell) -> (usize, usize, usize) {
 /// The kernels that run in blocks of 8 nodes, compiled for SSE2 (any x86-64; plain arrays
 /// elsewhere) and for AVX (chosen at run time where the CPU has it). Both evaluate the same
 /// expressions in the same order, so they give the same bits (the pinned-bits test runs both).
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[derive(Clone, Copy, PartialEq, Eq)]
 pub enum Kernels {
     /// [`lanes::F8`]: two SSE2 registers a block.
     Portable,
-    /// [`lanes::Y8`]: one AVX register a block.
+    /// One AVX register a block, with the proof that this CPU has AVX.
     #[cfg(target_arch = "x86_64")]
-    Avx,
+    Avx(avx::Avx),
+}
+
+impl std::fmt::Debug for Kernels {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(match self {
+            Kernels::Portable => "Portable",
+            #[cfg(target_arch = "x86_64")]
+            Kernels::Avx(_) => "Avx",
+        })
+    }
 }
 
 impl Kernels {
@@ -293,8 +303,8 @@ impl Kernels {
     pub fn available() -> Vec<Kernels> {
         let mut v = vec![Kernels::Portable];
         #[cfg(target_arch = "x86_64")]
-        if std::arch::is_x86_feature_detected!("avx") {
-            v.push(Kernels::Avx);
+        if let Some(proof) = avx::Avx::detect() {
+            v.push(Kernels::Avx(proof));
         }
         v
     }
@@ -312,36 +322,9 @@ mod portable {
     include!("kernels.rs");
 }
 
-/// The block kernels with `W8` = [`lanes::Y8`], behind `#[target_feature(enable = "avx")]`
-/// entry points (every function that uses `W8` is `#[inline(always)]`, so it compiles with AVX
-/// inside them; the others, which see no `W8`, may stay calls).
+/// The block kernels with `W8` = one AVX register, entered with a proof that the CPU has AVX.
 #[cfg(target_arch = "x86_64")]
-mod avx {
-    use super::lanes::Y8 as W8;
-    use super::*;
-    mod inner {
-        use super::*;
-        include!("kernels.rs");
-    }
-
-    /// [`super::portable::cell_step`] with AVX blocks.
-    ///
-    /// # Safety
-    /// The CPU must have AVX.
-    #[target_feature(enable = "avx")]
-    pub(super) unsafe fn cell_step(c: &mut Cell, sc: &mut Scratch, step: &Pass3, area_coef: f64) {
-        inner::cell_step(c, sc, step, area_coef)
-    }
-
-    /// [`super::portable::scatter_band`] with AVX blocks.
-    ///
-    /// # Safety
-    /// The CPU must have AVX.
-    #[target_feature(enable = "avx")]
-    pub(super) unsafe fn scatter_band(band: Band, list: &[u32], cells: &[Cell], p: usize, l: usize) {
-        inner::scatter_band(band, list, cells, p, l)
-    }
-}
+pub mod avx;
 
 /// The column segments of a patch row: (local start, global start, length), at most two.
 #[inline(always)]
@@ -446,9 +429,8 @@ impl Simulation {
                 let band = Band { row0: b * BAND, s1, s2, s4, t, qxx, qxy };
                 match kernels {
                     Kernels::Portable => portable::scatter_band(band, list, cells, p, l),
-                    // SAFETY: `Kernels::Avx` is set only where the CPU has AVX (`set_kernels`)
                     #[cfg(target_arch = "x86_64")]
-                    Kernels::Avx => unsafe { avx::scatter_band(band, list, cells, p, l) },
+                    Kernels::Avx(proof) => avx::scatter_band(proof, band, list, cells, p, l),
                 }
             });
     }
@@ -517,9 +499,8 @@ impl Simulation {
                 let area = (4.0 * ph.mu / a0) * (1.0 - c.area / a0);
                 match kernels {
                     Kernels::Portable => portable::cell_step(c, sc, &step, area),
-                    // SAFETY: `Kernels::Avx` is set only where the CPU has AVX (`set_kernels`)
                     #[cfg(target_arch = "x86_64")]
-                    Kernels::Avx => unsafe { avx::cell_step(c, sc, &step, area) },
+                    Kernels::Avx(proof) => avx::cell_step(proof, c, sc, &step, area),
                 }
             })
         };
