@@ -1,6 +1,6 @@
 //! Tables of user files, columns by header name, numbers with errors that name the file, the
-//! line and the column: CSV through the csv crate, Parquet through polars (`.parquet`: each
-//! value becomes the text a CSV would hold, numbers in their shortest round-trip form so they
+//! line and the column: CSV through the csv crate, Parquet through the parquet crate
+//! (`.parquet`, any of its codecs: each value becomes the text a CSV would hold, numbers in their shortest round-trip form so they
 //! parse back to the same bits, a null an empty cell; data row k counts as "line" k + 1, the
 //! header being line 1 as in a CSV export of the same table).
 
@@ -130,57 +130,64 @@ impl Table {
     }
 
     fn read_parquet(path: &Path) -> Result<Table> {
-        use polars::prelude::*;
+        use parquet::file::reader::{FileReader, SerializedFileReader};
+        use parquet::record::Field;
         let file = path.display().to_string();
         let f = std::fs::File::open(path).map_err(|source| TableError::Read { file: file.clone(), source })?;
-        let not_parquet = |e: PolarsError| TableError::NotParquet { file: file.clone(), detail: e.to_string() };
-        let df = ParquetReader::new(f).finish().map_err(not_parquet)?;
-        let header: Vec<String> = df.get_column_names().iter().map(|s| s.to_string()).collect();
+        let not_parquet =
+            |e: parquet::errors::ParquetError| TableError::NotParquet { file: file.clone(), detail: e.to_string() };
+        let reader = SerializedFileReader::new(f).map_err(not_parquet)?;
+        let header: Vec<String> = reader
+            .metadata()
+            .file_metadata()
+            .schema_descr()
+            .root_schema()
+            .get_fields()
+            .iter()
+            .map(|f| f.name().to_string())
+            .collect();
         if header.is_empty() {
             return Err(TableError::Empty { file });
         }
-        let mut columns: Vec<Vec<String>> = Vec::with_capacity(header.len());
-        for (c, name) in df.columns().iter().zip(&header) {
-            let dt = c.dtype().clone();
-            // each value's text, a null an empty cell
-            fn texts<T: ToString>(n: usize, get: impl Fn(usize) -> Option<T>) -> Vec<String> {
-                (0..n).map(|i| get(i).map(|x| x.to_string()).unwrap_or_default()).collect()
+        let mut rows = Vec::new();
+        let mut lines = Vec::new();
+        for (k, row) in reader.get_row_iter(None).map_err(not_parquet)?.enumerate() {
+            let row = row.map_err(not_parquet)?;
+            // each value's text, a null an empty cell; an f32 as its own shortest digits (what a
+            // CSV export of it holds), not its f64 widening
+            let cells = row
+                .get_column_iter()
+                .map(|(name, v)| {
+                    Ok(match v {
+                        Field::Null => String::new(),
+                        Field::Bool(x) => x.to_string(),
+                        Field::Byte(x) => x.to_string(),
+                        Field::Short(x) => x.to_string(),
+                        Field::Int(x) => x.to_string(),
+                        Field::Long(x) => x.to_string(),
+                        Field::UByte(x) => x.to_string(),
+                        Field::UShort(x) => x.to_string(),
+                        Field::UInt(x) => x.to_string(),
+                        Field::ULong(x) => x.to_string(),
+                        Field::Float(x) => x.to_string(),
+                        Field::Double(x) => x.to_string(),
+                        Field::Str(x) => x.trim().to_string(),
+                        other => {
+                            return Err(TableError::ColumnType {
+                                file: file.clone(),
+                                column: name.clone(),
+                                found: field_kind(other),
+                            })
+                        }
+                    })
+                })
+                .collect::<Result<Vec<String>>>()?;
+            // as in a CSV, a row of empty cells is skipped (it keeps its row number's place)
+            if !cells.iter().all(|c| c.is_empty()) {
+                rows.push(cells);
+                lines.push(k + 1);
             }
-            let cells: Vec<String> = if dt == DataType::String {
-                let ca = c.str().map_err(not_parquet)?;
-                (0..ca.len()).map(|i| ca.get(i).unwrap_or("").trim().to_string()).collect()
-            } else if dt == DataType::Float32 {
-                // an f32's own shortest digits (what a CSV export of it holds), not its f64 widening
-                let ca = c.f32().map_err(not_parquet)?;
-                texts(ca.len(), |i| ca.get(i))
-            } else if dt == DataType::UInt64 {
-                let ca = c.u64().map_err(not_parquet)?;
-                texts(ca.len(), |i| ca.get(i))
-            } else if dt.is_float() {
-                let f = c.cast(&DataType::Float64).map_err(not_parquet)?;
-                let ca = f.f64().map_err(not_parquet)?;
-                texts(ca.len(), |i| ca.get(i))
-            } else if dt.is_integer() {
-                let i = c.cast(&DataType::Int64).map_err(not_parquet)?;
-                let ca = i.i64().map_err(not_parquet)?;
-                texts(ca.len(), |i| ca.get(i))
-            } else if dt == DataType::Boolean {
-                let ca = c.bool().map_err(not_parquet)?;
-                texts(ca.len(), |i| ca.get(i))
-            } else {
-                return Err(TableError::ColumnType { file, column: name.clone(), found: dt.to_string() });
-            };
-            columns.push(cells);
         }
-        let n = df.height();
-        if n == 0 {
-            return Err(TableError::NoRows { file, header: header.join(",") });
-        }
-        // as in a CSV, a row of empty cells is skipped (it keeps its row number's place)
-        let (rows, lines): (Vec<Vec<String>>, Vec<usize>) = (0..n)
-            .map(|k| (columns.iter().map(|c| c[k].clone()).collect::<Vec<_>>(), k + 1))
-            .filter(|(cells, _)| !cells.iter().all(|c| c.is_empty()))
-            .unzip();
         if rows.is_empty() {
             return Err(TableError::NoRows { file, header: header.join(",") });
         }
@@ -221,6 +228,24 @@ impl Table {
             })
             .collect()
     }
+}
+
+/// What a Parquet value that is neither a number nor text is, for a message.
+fn field_kind(v: &parquet::record::Field) -> String {
+    use parquet::record::Field;
+    match v {
+        Field::Float16(_) => "16-bit float",
+        Field::Decimal(_) => "decimal",
+        Field::Bytes(_) => "binary",
+        Field::Date(_) => "date",
+        Field::TimeMillis(_) | Field::TimeMicros(_) => "time",
+        Field::TimestampMillis(_) | Field::TimestampMicros(_) => "timestamp",
+        Field::Group(_) => "nested (struct)",
+        Field::ListInternal(_) => "list",
+        Field::MapInternal(_) => "map",
+        _ => "other",
+    }
+    .to_string()
 }
 
 /// A grid field from CSV: one grid row per line, comma-separated numbers; rows x cols.
@@ -277,23 +302,10 @@ mod tests {
 
     #[test]
     fn a_parquet_table_reads_like_its_csv_with_the_same_bits() {
-        use polars::prelude::*;
         let d = tempfile::tempdir().unwrap();
         let p = d.path().join("spots.parquet");
         let x = [0.1, 1e-300, 123456789.123456789, -0.0];
-        let mut df = DataFrame::new(
-            4,
-            vec![
-                Column::new("POSITION_X".into(), x.to_vec()),
-                Column::new("FRAME".into(), vec![0i32, 1, 2, 3]),
-                Column::new("area".into(), vec![Some(2.5), None, Some(3.0), Some(f64::NAN)]),
-                Column::new("name".into(), vec!["a", "b, c", "", "d"]),
-                Column::new("w".into(), vec![12.3f32, 0.1, 1.0, 2.5]),
-                Column::new("id".into(), vec![u64::MAX, 1, 2, 3]),
-            ],
-        )
-        .unwrap();
-        ParquetWriter::new(std::fs::File::create(&p).unwrap()).finish(&mut df).unwrap();
+        write_user_parquet(&p, &x);
         let t = Table::read(&p).unwrap();
         let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
         assert_eq!(bits(&t.f64s("POSITION_X").unwrap()), bits(&x));
@@ -321,6 +333,45 @@ mod tests {
         assert!(e.contains("spots.parquet") && e.contains("missing column `POSITION_Y`") && e.contains("FRAME"), "{e}");
         std::fs::write(&p, b"PAR1 not really").unwrap();
         assert!(matches!(Table::read(&p).unwrap_err(), TableError::NotParquet { .. }));
+    }
+
+    /// A user's table as pandas or polars would write it (zstd pages): a double column, an
+    /// int32 frame, a nullable double, strings, a float32 and an unsigned 64-bit id.
+    fn write_user_parquet(p: &Path, x: &[f64; 4]) {
+        use parquet::basic::Compression;
+        use parquet::data_type::{ByteArray, ByteArrayType, DoubleType, FloatType, Int32Type, Int64Type};
+        use parquet::file::properties::WriterProperties;
+        use parquet::file::writer::SerializedFileWriter;
+        use std::sync::Arc;
+        let schema = parquet::schema::parser::parse_message_type(
+            "message spots { REQUIRED DOUBLE POSITION_X; REQUIRED INT32 FRAME; OPTIONAL DOUBLE area;
+             REQUIRED BINARY name (UTF8); REQUIRED FLOAT w; REQUIRED INT64 id (INTEGER(64, false)); }",
+        )
+        .unwrap();
+        let zstd = Compression::ZSTD(Default::default());
+        let props = Arc::new(WriterProperties::builder().set_compression(zstd).build());
+        let mut w = SerializedFileWriter::new(std::fs::File::create(p).unwrap(), Arc::new(schema), props).unwrap();
+        let mut rg = w.next_row_group().unwrap();
+        let mut k = 0;
+        while let Some(mut c) = rg.next_column().unwrap() {
+            match k {
+                0 => c.typed::<DoubleType>().write_batch(x, None, None),
+                1 => c.typed::<Int32Type>().write_batch(&[0, 1, 2, 3], None, None),
+                // 2.5, null, 3.0, NaN (a NaN value, not a null)
+                2 => c.typed::<DoubleType>().write_batch(&[2.5, 3.0, f64::NAN], Some(&[1, 0, 1, 1]), None),
+                3 => {
+                    let v: Vec<ByteArray> = ["a", "b, c", "", "d"].iter().map(|s| ByteArray::from(*s)).collect();
+                    c.typed::<ByteArrayType>().write_batch(&v, None, None)
+                }
+                4 => c.typed::<FloatType>().write_batch(&[12.3f32, 0.1, 1.0, 2.5], None, None),
+                _ => c.typed::<Int64Type>().write_batch(&[u64::MAX as i64, 1, 2, 3], None, None),
+            }
+            .unwrap();
+            c.close().unwrap();
+            k += 1;
+        }
+        rg.close().unwrap();
+        w.close().unwrap();
     }
 
     #[test]

@@ -1,11 +1,12 @@
 //! Tables we write for users: every panel's curves, a study's rows and a sweep's points as one
 //! Parquet file beside the figure (`figures/<panel>.parquet`), so that pandas or polars loads it
-//! in one line (`pandas.read_parquet("figures/fig2c.parquet")`). Polars does the writing and
-//! nothing else here uses it: the numeric kernels and the stages hand over plain columns.
+//! in one line (`pandas.read_parquet("figures/fig2c.parquet")`), written by the parquet crate's
+//! column writers: the numeric kernels and the stages hand over plain columns.
 //!
-//! A missing value (NaN: an empty bin, a window size without data) is a Parquet null. The
-//! bytes are a function of the columns alone: one row group, no column statistics, and a
-//! rewrite of the same columns gives the same bytes (a unit test).
+//! A missing value (NaN: an empty bin, a window size without data) is a Parquet null: numbers
+//! are optional doubles, counts required unsigned 64-bit integers, flags booleans, names UTF-8
+//! strings; snappy pages. The bytes are a function of the columns alone: one row group, no
+//! column statistics, and a rewrite of the same columns gives the same bytes (a unit test).
 
 use crate::analysis::mechanism::{PointNumber, SweepSummary};
 use crate::summary::{Figure, PanelData, StudyNumber, StudySummary};
@@ -83,7 +84,6 @@ impl Table {
 
     /// Write the table as Parquet (atomically: a temporary file renamed into place).
     pub fn write_parquet(&self, path: &Path) -> Result<()> {
-        use polars::prelude::*;
         let n = self.rows();
         if let Some((name, c)) = self.columns.iter().find(|c| c.1.len() != n) {
             return Err(anyhow!(
@@ -92,32 +92,78 @@ impl Table {
                 c.len()
             ));
         }
-        let cols: Vec<Column> = self
-            .columns
-            .iter()
-            .map(|(name, c)| {
-                let name = PlSmallStr::from(name.as_str());
-                match c {
-                    Col::F64(v) => {
-                        let o: Vec<Option<f64>> = v.iter().map(|x| x.is_finite().then_some(*x)).collect();
-                        Column::new(name, o)
-                    }
-                    Col::U64(v) => Column::new(name, v.clone()),
-                    Col::Bool(v) => Column::new(name, v.clone()),
-                    Col::Str(v) => Column::new(name, v.clone()),
-                }
-            })
-            .collect();
-        let mut df = DataFrame::new(n, cols).map_err(|e| anyhow!("table for {}: {e}", path.display()))?;
-        let mut bytes = Vec::new();
-        ParquetWriter::new(&mut bytes)
-            .with_statistics(StatisticsOptions::empty())
-            .with_row_group_size(Some(n.max(1)))
-            .finish(&mut df)
-            .map_err(|e| anyhow!("writing {}: {e}", path.display()))?;
+        let bytes = self.parquet_bytes().with_context(|| format!("writing {}", path.display()))?;
         let tmp = path.with_extension("parquet.tmp");
         std::fs::write(&tmp, &bytes).with_context(|| format!("writing {}", tmp.display()))?;
         std::fs::rename(&tmp, path).with_context(|| format!("writing {}", path.display()))
+    }
+
+    /// The Parquet file's bytes.
+    fn parquet_bytes(&self) -> Result<Vec<u8>> {
+        use parquet::basic::{Compression, LogicalType, Repetition, Type as Physical};
+        use parquet::data_type::{BoolType, ByteArray, ByteArrayType, DoubleType, Int64Type};
+        use parquet::file::properties::{EnabledStatistics, WriterProperties};
+        use parquet::file::writer::SerializedFileWriter;
+        use parquet::schema::types::Type;
+        use std::sync::Arc;
+        let fields =
+            self.columns
+                .iter()
+                .map(|(name, c)| {
+                    let b =
+                        match c {
+                            Col::F64(_) => Type::primitive_type_builder(name, Physical::DOUBLE)
+                                .with_repetition(Repetition::OPTIONAL),
+                            Col::U64(_) => Type::primitive_type_builder(name, Physical::INT64)
+                                .with_repetition(Repetition::REQUIRED)
+                                .with_logical_type(Some(LogicalType::integer(64, false))),
+                            Col::Bool(_) => Type::primitive_type_builder(name, Physical::BOOLEAN)
+                                .with_repetition(Repetition::REQUIRED),
+                            Col::Str(_) => Type::primitive_type_builder(name, Physical::BYTE_ARRAY)
+                                .with_repetition(Repetition::REQUIRED)
+                                .with_logical_type(Some(LogicalType::String)),
+                        };
+                    Ok(Arc::new(b.build()?))
+                })
+                .collect::<Result<Vec<_>>>()?;
+        let schema = Arc::new(Type::group_type_builder("schema").with_fields(fields).build()?);
+        let props = Arc::new(
+            WriterProperties::builder()
+                .set_compression(Compression::SNAPPY)
+                .set_statistics_enabled(EnabledStatistics::None)
+                .build(),
+        );
+        let mut out = Vec::new();
+        let mut w = SerializedFileWriter::new(&mut out, schema, props)?;
+        let mut rg = w.next_row_group()?;
+        let mut cols = self.columns.iter();
+        while let Some(mut cw) = rg.next_column()? {
+            let (_, c) = cols.next().ok_or_else(|| anyhow!("a Parquet column without its table column"))?;
+            match c {
+                Col::F64(v) => {
+                    // a null is a definition level 0 and no value
+                    let values: Vec<f64> = v.iter().copied().filter(|x| x.is_finite()).collect();
+                    let defined: Vec<i16> = v.iter().map(|x| i16::from(x.is_finite())).collect();
+                    cw.typed::<DoubleType>().write_batch(&values, Some(&defined), None)?;
+                }
+                // unsigned 64-bit: the bits of an i64 (the logical type says how to read them)
+                Col::U64(v) => {
+                    let values: Vec<i64> = v.iter().map(|&x| x as i64).collect();
+                    cw.typed::<Int64Type>().write_batch(&values, None, None)?;
+                }
+                Col::Bool(v) => {
+                    cw.typed::<BoolType>().write_batch(v, None, None)?;
+                }
+                Col::Str(v) => {
+                    let values: Vec<ByteArray> = v.iter().map(|x| ByteArray::from(x.as_str())).collect();
+                    cw.typed::<ByteArrayType>().write_batch(&values, None, None)?;
+                }
+            }
+            cw.close()?;
+        }
+        rg.close()?;
+        w.close()?;
+        Ok(out)
     }
 }
 
@@ -235,21 +281,22 @@ mod tests {
     use super::*;
     #[test]
     fn a_table_round_trips_through_parquet_with_nulls_for_nan() {
-        use polars::prelude::*;
         let d = tempfile::tempdir().unwrap();
         let p = d.path().join("t.parquet");
         let t = Table::new()
             .f64("r", &[0.5, 1.5, f64::NAN])
-            .with("n", Col::U64(vec![1, 2, 3]))
+            .with("n", Col::U64(vec![1, 2, u64::MAX]))
             .with("ok", Col::Bool(vec![true, false, true]))
-            .with("what", Col::Str(vec!["a".into(), "b".into(), "c".into()]));
+            .with("what", Col::Str(vec!["a".into(), "b, c".into(), "c".into()]));
         t.write_parquet(&p).unwrap();
         let first = std::fs::read(&p).unwrap();
-        let df = ParquetReader::new(std::fs::File::open(&p).unwrap()).finish().unwrap();
-        assert_eq!(df.shape(), (3, 4));
-        let ca = df.column("r").unwrap().f64().unwrap().clone();
-        let r: Vec<Option<f64>> = (0..3).map(|i| ca.get(i)).collect();
-        assert_eq!(r, vec![Some(0.5), Some(1.5), None]);
+        // read back by the users' table reader
+        let back = crate::csvio::Table::read(&p).unwrap();
+        assert_eq!(back.header, vec!["r", "n", "ok", "what"]);
+        let r = back.f64s("r").unwrap();
+        assert!(r[0] == 0.5 && r[1] == 1.5 && r[2].is_nan(), "{r:?}");
+        assert_eq!(back.rows[2][1], u64::MAX.to_string());
+        assert_eq!((back.rows[1][2].as_str(), back.rows[1][3].as_str()), ("false", "b, c"));
         // the same columns give the same bytes
         t.write_parquet(&p).unwrap();
         assert_eq!(std::fs::read(&p).unwrap(), first);

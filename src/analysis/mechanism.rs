@@ -130,6 +130,17 @@ pub enum RelationVerdict {
 }
 
 impl RelationVerdict {
+    /// As the JSON spells it (`proportional_slope_1`).
+    pub fn name(&self) -> &'static str {
+        match self {
+            RelationVerdict::ProportionalSlope1 => "proportional_slope_1",
+            RelationVerdict::ProportionalOtherSlope => "proportional_other_slope",
+            RelationVerdict::LinearWithOffset => "linear_with_offset",
+            RelationVerdict::NoRelation => "no_relation",
+            RelationVerdict::Unresolved => "unresolved",
+        }
+    }
+
     /// In words, as the sweep figure prints it (`proportional slope 1`).
     pub fn words(&self) -> &'static str {
         match self {

@@ -14,7 +14,7 @@ use crate::pipeline::slurm;
 use crate::pipeline::{exec_stage, BuildOptions, Engine, Freshness, NodeIx, Store, Ui};
 use crate::plan::plan;
 use crate::stages::{self, write_json};
-use anyhow::{anyhow, bail, Context, Result};
+use anyhow::{bail, Context, Result};
 use serde_json::{json, Value};
 use std::collections::{BTreeMap, BTreeSet};
 use std::path::{Path, PathBuf};
@@ -611,15 +611,11 @@ fn compare_verdicts(
     other: &Path,
 ) -> Result<Vec<Value>> {
     use crate::analysis::verdict::{difference_at, Estimate};
-    let theirs: Value = stages::read_json(other)?;
-    let list =
-        theirs["verdicts"].as_array().ok_or_else(|| anyhow!("error in {}: no `verdicts` list", other.display()))?;
+    let theirs = stages::verdicts_file::VerdictsFile::read(other)?;
     let mut out = Vec::new();
     let r3 = |x: f64| json!(crate::stages::sig(x, 4));
     for (r, _) in rows {
-        let Some(t) = list.iter().find(|v| v["row"]["claim"] == r.claim.as_str()) else { continue };
-        let t: stages::claims::VerdictRow = serde_json::from_value(t["row"].clone())
-            .with_context(|| format!("error in {}: the row of `{}`", other.display(), r.claim))?;
+        let Some(t) = theirs.row(&r.claim) else { continue };
         let margin = claims.get(&r.claim).and_then(|c| c.starts_margin).unwrap_or(f64::NAN);
         let mut pairs: Vec<(String, Estimate, Estimate)> = Vec::new();
         for p in &r.per_start {
@@ -788,12 +784,7 @@ pub fn check(cfg: &ConfigArgs, jobs: usize, markdown: bool, only: &[String], aga
         println!("\nbeyond the paper (sweeps; `episcale build sweep-<name>` builds one, check does not):");
     }
     for s in &sweeps {
-        println!(
-            "{} ({}): {}",
-            s["sweep"].as_str().unwrap_or("?"),
-            s["verdict"].as_str().unwrap_or("?"),
-            s["why"].as_str().unwrap_or("")
-        );
+        println!("{} ({}): {}", s.sweep(), s.verdict_name(), s.why());
     }
     let dir = figures_dir_of(&loaded);
     std::fs::create_dir_all(&dir).with_context(|| format!("creating {}", dir.display()))?;
@@ -821,13 +812,12 @@ pub fn check(cfg: &ConfigArgs, jobs: usize, markdown: bool, only: &[String], aga
         )?;
     }
     // committed output: no timings (the CPU seconds stay in the cache manifests)
-    let v: Vec<Value> = rows.iter().map(|(r, _)| json!({"row": r})).collect();
-    let path = dir.join("verdicts.json");
-    crate::pipeline::store::write_atomic(
-        &path,
-        serde_json::to_string_pretty(&json!({"preset": loaded.preset, "verdicts": v, "sweeps": sweeps}))?.as_bytes(),
-    )
-    .with_context(|| format!("writing {}", path.display()))?;
+    let file = stages::verdicts_file::VerdictsFile {
+        preset: loaded.preset.clone(),
+        verdicts: rows.iter().map(|(r, _)| stages::verdicts_file::VerdictEntry { row: r.clone() }).collect(),
+        sweeps,
+    };
+    file.write(&dir.join("verdicts.json"))?;
     println!("\ncalibration of the rules against their nulls ({CALIBRATION_DRAWS} draws a row; docs/METHODS.md):");
     print!("{}", calibration_table(&cal, false));
     let path = dir.join("calibration.json");
@@ -842,7 +832,8 @@ pub fn check(cfg: &ConfigArgs, jobs: usize, markdown: bool, only: &[String], aga
 
 /// The verdict of every sweep whose summary is built (a sweep costs hours, so `check` reports
 /// it but does not run it); an unbuilt one says what it would cost.
-pub fn sweep_verdicts(loaded: &Loaded) -> Result<Vec<Value>> {
+pub fn sweep_verdicts(loaded: &Loaded) -> Result<Vec<stages::verdicts_file::SweepOutcome>> {
+    use stages::verdicts_file::{NotBuilt, SweepOutcome};
     let plan = plan(loaded)?;
     let store = store_of(loaded);
     let registry = stages::registry();
@@ -855,14 +846,20 @@ pub fn sweep_verdicts(loaded: &Loaded) -> Result<Vec<Value>> {
         match fresh {
             Some(Freshness::Fresh(k)) => {
                 let s = stages::sweep::read_summary(&store.out_dir(&k))?;
-                out.push(json!({"sweep": target, "verdict": s.relation.verdict, "why": s.relation.why,
-                    "fit": s.relation.fit, "points_in_fit": s.relation_points.len(), "points": s.points.len()}));
+                out.push(SweepOutcome::Built {
+                    sweep: target,
+                    verdict: s.relation.verdict,
+                    why: s.relation.why,
+                    fit: s.relation.fit,
+                    points_in_fit: s.relation_points.len(),
+                    points: s.points.len(),
+                });
             }
             _ => {
                 // no cost in the file: it depends on the cache and the machine's timings, and a
                 // committed file holds neither (`episcale build -n` prices it where it runs)
                 let why = format!("not built (`episcale build -n {target}` prices it)");
-                out.push(json!({"sweep": target, "verdict": "not built", "why": why}));
+                out.push(SweepOutcome::NotBuilt { sweep: target, verdict: NotBuilt::NotBuilt, why });
             }
         }
     }

@@ -6,12 +6,14 @@
 //! `relaxation.json` (`relaxation`: the box-scale modes' lifetime against L), `arrest.json`
 //! (`arrest`: fluid or arrested), `study-*.json` (`studies`: the speed-accuracy studies), or
 //! from paper.toml itself (`presets`: what each preset runs; `datasets`: the data sets and
-//! their licences; PRESET is then `all`). The same blocks may sit in any Markdown file
+//! their licences; `setup`: the measured set-up times of docs/PERFORMANCE.md; PRESET is then
+//! `all`). The same blocks may sit in any Markdown file
 //! (docs/METHODS.md).
 //! `episcale readme --check` fails when a committed file and the JSON disagree (a test runs it).
 
 use crate::calibration::CalibrationRow;
 use crate::stages::claims::VerdictRow;
+use crate::stages::verdicts_file::VerdictsFile;
 use anyhow::{bail, Context, Result};
 use std::path::Path;
 
@@ -19,16 +21,7 @@ const OPEN: &str = "<!-- generated:";
 const CLOSE: &str = "<!-- /generated -->";
 
 fn read_rows(figures: &Path, preset: &str) -> Result<Vec<(VerdictRow, f64)>> {
-    let v = read_json(figures, preset, "verdicts.json")?;
-    let path = figures.join(preset).join("verdicts.json");
-    let rows = v["verdicts"].as_array().with_context(|| format!("{}: no `verdicts` list", path.display()))?;
-    rows.iter()
-        .map(|r| {
-            let row: VerdictRow = serde_json::from_value(r["row"].clone())
-                .with_context(|| format!("{}: a verdict row that does not parse", path.display()))?;
-            Ok((row, 0.0))
-        })
-        .collect()
+    Ok(VerdictsFile::read(&figures.join(preset).join("verdicts.json"))?.rows())
 }
 
 fn read_calibration(figures: &Path, preset: &str) -> Result<Vec<CalibrationRow>> {
@@ -274,6 +267,19 @@ fn presets_table(config: &Path) -> Result<String> {
     Ok(s)
 }
 
+/// The measured set-up times: the `<!-- setup -->` section of docs/PERFORMANCE.md beside
+/// paper.toml, which `make bench` writes.
+fn setup_times(config: &Path) -> Result<String> {
+    let path = config.parent().unwrap_or(Path::new(".")).join("docs").join("PERFORMANCE.md");
+    let text = std::fs::read_to_string(&path).with_context(|| format!("reading {}", path.display()))?;
+    let section = text
+        .split_once("<!-- setup -->\n")
+        .and_then(|(_, rest)| rest.split_once("<!-- /setup -->"))
+        .map(|(s, _)| s.trim())
+        .with_context(|| format!("{}: no `<!-- setup -->` ... `<!-- /setup -->` section", path.display()))?;
+    Ok(format!("{section}\n"))
+}
+
 /// The data sets of paper.toml with their licences and files.
 fn datasets_table(config: &Path) -> Result<String> {
     let c = crate::config::load(config, None, &[])?.config;
@@ -364,8 +370,9 @@ fn block(name: &str, preset: &str, figures: &Path, config: &Path) -> Result<Stri
         "presets" => presets_table(config)?,
         "datasets" => datasets_table(config)?,
         "studies" => studies_table(figures, preset)?,
+        "setup" => setup_times(config)?,
         other => bail!(
-            "unknown generated block `{other}` (verdicts, readings, calibration, decide, relaxation, arrest, studies, presets, datasets)"
+            "unknown generated block `{other}` (verdicts, readings, calibration, decide, relaxation, arrest, studies, presets, datasets, setup)"
         ),
     })
 }

@@ -471,8 +471,7 @@ pub fn report(cfg: &ConfigArgs, jobs: usize) -> Result<i32> {
     // beyond the paper
     h.push_str("<h2>Beyond the paper: sweeps</h2>");
     // a sweep not in this cache is named once, not shown
-    let unbuilt: Vec<&str> =
-        sweeps.iter().filter(|s| s["verdict"] == "not built").filter_map(|s| s["sweep"].as_str()).collect();
+    let unbuilt: Vec<&str> = sweeps.iter().filter(|s| !s.is_built()).map(|s| s.sweep()).collect();
     if !unbuilt.is_empty() {
         write!(
             h,
@@ -480,15 +479,15 @@ pub fn report(cfg: &ConfigArgs, jobs: usize) -> Result<i32> {
             esc(&unbuilt.join(", "))
         )?;
     }
-    for s in sweeps.iter().filter(|s| s["verdict"] != "not built") {
-        let name = s["sweep"].as_str().unwrap_or("?");
+    for s in sweeps.iter().filter(|s| s.is_built()) {
+        let name = s.sweep();
         write!(
             h,
             "<p><b>{}</b>: <span class=\"{}\">{}</span>. {}</p>",
             esc(name),
-            if s["verdict"] == "not built" { "open" } else { "ok" },
-            esc(s["verdict"].as_str().unwrap_or("?")),
-            esc(s["why"].as_str().unwrap_or(""))
+            "ok",
+            esc(s.verdict_name()),
+            esc(s.why())
         )?;
         if dir.join(format!("{name}.png")).exists() {
             write!(h, "<figure><img src=\"{name}.png\" alt=\"{name}\"></figure>")?;

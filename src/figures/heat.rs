@@ -34,7 +34,8 @@ pub struct HeatMap {
 
 /// How values map to colours: sequential (viridis: counts, speeds, densities) or diverging
 /// about a stated centre (Moreland's cool-warm, symmetric limits: pressure about 0).
-#[derive(Clone, Copy, Debug, PartialEq)]
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "snake_case")]
 pub enum ColourScale {
     Sequential,
     Diverging { centre: f64 },

@@ -98,6 +98,10 @@ impl Default for Series {
 const TITLE_H: i32 = 48;
 const HEADER_LINE: i32 = 40;
 const HEADER_GAP: f64 = 40.0;
+/// A legend's height per entry and its padding with the gap to the plot's edge (pixels, as
+/// plotters draws a legend in FONT_TICK).
+const LEGEND_ROW: f64 = 44.0;
+const LEGEND_PAD: f64 = 28.0;
 
 /// Width (px) of a text of `FONT_TICK`, estimated as the overlap test does (0.62 em a glyph).
 fn text_width(t: &str) -> f64 {
@@ -301,24 +305,6 @@ where
         })
         .chain(p.h_line);
     let (y0, y1) = from_zero(ys.filter(|v| v.is_finite()).collect(), p.log_y);
-    // room for a legend at the top (or bottom), so that it covers no curve: a share of the plot's
-    // height that grows with its entries (one per named curve and per paper band)
-    let entries = p.series.iter().filter(|s| !s.name.is_empty()).count() + p.paper.len();
-    let share = (0.05 + 0.065 * entries as f64).clamp(0.2, 0.5);
-    let up = share / (1.0 - share);
-    let (y0, y1) = match (&p.legend, p.log_y) {
-        (SeriesLabelPosition::UpperLeft | SeriesLabelPosition::UpperRight, false) => (y0, y1 + up * (y1 - y0)),
-        (SeriesLabelPosition::UpperLeft | SeriesLabelPosition::UpperRight, true) => (y0, y1 * (y1 / y0).powf(up)),
-        (SeriesLabelPosition::LowerLeft | SeriesLabelPosition::LowerRight, false) => (y0 - up * (y1 - y0), y1),
-        (SeriesLabelPosition::LowerLeft | SeriesLabelPosition::LowerRight, true) => (y0 / (y1 / y0).powf(up), y1),
-        _ => (y0, y1),
-    };
-    // excluded points outside the trusted range are not drawn; the header says how many
-    let off_scale: usize = p
-        .series
-        .iter()
-        .map(|s| (0..s.x.len()).filter(|&i| s.x[i].is_finite() && s.off_scale(i, (y0, y1))).count())
-        .sum();
     // the header under the title: the panel's verdicts, then its notes (outside the data)
     // a verdict's claim and our estimate as two entries (in reading order), so that a row fits
     let mut header: Vec<(String, RGBColor)> = p
@@ -332,7 +318,33 @@ where
     for part in p.note.iter().flat_map(|n| n.split("; ")) {
         header.push((part.to_string(), NOTE));
     }
-    match off_scale {
+    // excluded points outside the trusted range are not drawn; the header says how many
+    let off_scale = |range: (f64, f64)| -> usize {
+        p.series.iter().map(|s| (0..s.x.len()).filter(|&i| s.x[i].is_finite() && s.off_scale(i, range)).count()).sum()
+    };
+    // the header rows stay right of the y-label column (its rotated label can reach up to them)
+    let (vx0, vx1) = (24.0 + 150.0, root.dim_in_pixel().0 as f64 - 24.0);
+    // room for a legend at the top (or bottom), so that it covers no curve: its height in pixels
+    // (one row per named curve and per paper band) as a share of the plot's, which is what the
+    // title, the header rows and the axes leave
+    let entries = p.series.iter().filter(|s| !s.name.is_empty()).count() + p.paper.len();
+    let header_rows_n = header_rows(&header, vx1 - vx0).len() + usize::from(off_scale((y0, y1)) > 0);
+    let plot_px = root.dim_in_pixel().1 as f64
+        - (24 + TITLE_H + header_rows_n as i32 * HEADER_LINE) as f64
+        - 24.0
+        - 100.0
+        - if p.top_wavelength { 90.0 } else { 0.0 };
+    let legend_px = LEGEND_ROW * entries as f64 + LEGEND_PAD;
+    let share = (legend_px / plot_px.max(1.0)).clamp(0.2, 0.65);
+    let up = share / (1.0 - share);
+    let (y0, y1) = match (&p.legend, p.log_y) {
+        (SeriesLabelPosition::UpperLeft | SeriesLabelPosition::UpperRight, false) => (y0, y1 + up * (y1 - y0)),
+        (SeriesLabelPosition::UpperLeft | SeriesLabelPosition::UpperRight, true) => (y0, y1 * (y1 / y0).powf(up)),
+        (SeriesLabelPosition::LowerLeft | SeriesLabelPosition::LowerRight, false) => (y0 - up * (y1 - y0), y1),
+        (SeriesLabelPosition::LowerLeft | SeriesLabelPosition::LowerRight, true) => (y0 / (y1 / y0).powf(up), y1),
+        _ => (y0, y1),
+    };
+    match off_scale((y0, y1)) {
         0 => {}
         1 => header.push(("1 point off scale".into(), NOTE)),
         k => header.push((format!("{k} points off scale"), NOTE)),
@@ -342,8 +354,6 @@ where
     if p.top_wavelength {
         b.top_x_label_area_size(90);
     }
-    // the header rows stay right of the y-label column (its rotated label can reach up to them)
-    let (vx0, vx1) = (24.0 + 150.0, root.dim_in_pixel().0 as f64 - 24.0);
     let rows = header_rows(&header, vx1 - vx0);
     if rows.is_empty() {
         b.caption(&p.title, (FAMILY, FONT_TITLE));
@@ -898,6 +908,50 @@ fn start_series(
     (series, behind)
 }
 
+/// Where two or more boxes' starts have no stationary run, their grey means look alike: one
+/// legend entry names them all ("L = 400, 800, lattice and random: none stationary (of 3
+/// each)") and the others are drawn unnamed.
+fn merge_rejected(series: &mut [Series], curves: &crate::summary::SqCurves) {
+    let mut boxes: Vec<usize> = Vec::new();
+    let mut starts: Vec<String> = Vec::new();
+    let mut runs: Vec<usize> = Vec::new();
+    let mut rejected = 0;
+    for z in &curves.sizes {
+        for c in z.by_start.iter().flat_map(|b| &b.starts).filter(|c| c.used == 0) {
+            rejected += 1;
+            if !boxes.contains(&z.box_size) {
+                boxes.push(z.box_size);
+            }
+            if !starts.contains(&c.start) {
+                starts.push(c.start.clone());
+            }
+            if !runs.contains(&c.runs) {
+                runs.push(c.runs);
+            }
+        }
+    }
+    // one entry only where it names exactly the sets drawn: every start of every named box
+    if rejected < 2 || rejected != boxes.len() * starts.len() {
+        return;
+    }
+    let (lo, hi) = (runs.iter().min().copied().unwrap_or(0), runs.iter().max().copied().unwrap_or(0));
+    let each = if lo == hi { format!("of {lo} each") } else { format!("of {lo} to {hi} each") };
+    let list = |v: Vec<String>| match v.len() {
+        1 => v[0].clone(),
+        _ => format!("{} and {}", v[..v.len() - 1].join(", "), v[v.len() - 1]),
+    };
+    let name = format!(
+        "L = {}, {}: none stationary ({each})",
+        boxes.iter().map(|b| b.to_string()).collect::<Vec<_>>().join(", "),
+        list(starts)
+    );
+    let mut first = true;
+    for s in series.iter_mut().filter(|s| s.color == REJECTED && s.name.contains(": none stationary")) {
+        s.name = if first { name.clone() } else { String::new() };
+        first = false;
+    }
+}
+
 /// Our key number as a bracket (its 95 % CI) below the curves of a linear-y plot, named in the
 /// legend, so that it sits beside the paper's band without text on the data. None: no value.
 fn bracket(name: &str, k: &crate::summary::KeyNumber, series: &[Series]) -> Option<Series> {
@@ -1135,6 +1189,7 @@ fn plot_of_own(d: &PanelData) -> Plot {
                     notes_sq.push(format!("L={l}: low-q maximum in the unresolved bins"));
                 }
             }
+            merge_rejected(&mut series, curves);
             // the largest box's low-q peak as the claims read it, as a bracket in q
             if let Some(k) = &keys.low_q_wavelength {
                 if let Some(v) = k.value {

@@ -317,11 +317,18 @@ fn summary_panel<DB: DrawingBackend>(area: &DrawingArea<DB, Shift>, s: &StudySum
 where
     DB::ErrorType: 'static,
 {
-    let pts: Vec<(f64, f64, &StudyRow)> = s
+    // hollow, as in the panels above, where the worst number exists in fewer seeds than the
+    // study has
+    let pts: Vec<(f64, f64, &StudyRow, bool)> = s
         .rows
         .iter()
         .filter(|r| r.stable)
-        .filter_map(|r| r.worst_z().map(|(z, _)| (r.cell_node_updates.log10(), z, r)))
+        .filter_map(|r| {
+            r.worst_z().map(|(z, k)| {
+                let partial = r.numbers.get(&k).is_some_and(|m| m.n < s.seeds_of(r));
+                (r.cell_node_updates.log10(), z, r, partial)
+            })
+        })
         .collect();
     let (a, b) = pts.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), p| (a.min(p.0), b.max(p.0)));
     let (a, b) = if a.is_finite() { (a, b) } else { (0.0, 1.0) };
@@ -346,7 +353,7 @@ where
     let (w, _) = area.dim_in_pixel();
     let label_w = (TXT as f64 + 6.0) / w as f64 * (x.1 - x.0) * 1.25;
     let mut placed: Vec<(f64, f64, f64)> = Vec::new(); // (x, y from, y to)
-    for (u, z, r) in &pts {
+    for (u, z, r, partial) in &pts {
         let (y_lo, y_hi) = (z.min(ymax) + 0.05 * ymax, z.min(ymax) + 0.05 * ymax + 0.3 * ymax);
         let mut lx = *u;
         while placed.iter().any(|&(px, a, b)| (px - lx).abs() < label_w && y_lo < b && a < y_hi) {
@@ -354,7 +361,8 @@ where
         }
         placed.push((lx, y_lo, y_hi));
         let col = if Some(r.value) == s.chosen { CHOSEN } else { RGBColor(0, 90, 181) };
-        ch.draw_series(std::iter::once(Circle::new((*u, z.min(ymax)), 10, col.filled()))).map_err(e)?;
+        let st = if *partial { col.stroke_width(3) } else { col.filled() };
+        ch.draw_series(std::iter::once(Circle::new((*u, z.min(ymax)), 10, st))).map_err(e)?;
         // labels upright above their points (rotated: the points sit close on the cost axis)
         ch.draw_series(std::iter::once(Text::new(
             tick(r.value),

@@ -9,7 +9,6 @@ use crate::experiment::{read_edges, read_spots, read_trackmate_xml, CellFrame, W
 use crate::pipeline::{RunCtx, Stage};
 use anyhow::{anyhow, bail, Result};
 use serde::{Deserialize, Serialize};
-use serde_json::Value;
 use std::collections::BTreeMap;
 use std::path::PathBuf;
 
@@ -311,19 +310,18 @@ impl Stage for ExpPanel {
                 let (pres, sp) = if let Ok(dir) = ctx.input("stress") {
                     let (xx, yy) =
                         (crate::npy::read_stack(&dir.join("sxx.npy"))?, crate::npy::read_stack(&dir.join("syy.npy"))?);
-                    let info: Value = super::read_json(&dir.join("bism.json"))?;
-                    let fr = info["frames"].as_array().cloned().unwrap_or_default();
-                    let r2: Vec<f64> = fr.iter().filter_map(|f| f["r2"].as_f64()).collect();
+                    let info: super::tfm::BismInfo = super::read_json(&dir.join("bism.json"))?;
+                    let r2: Vec<f64> = info.frames.iter().map(|f| f.r2).filter(|x| !x.is_nan()).collect();
                     flags.push(format!(
                         "stress by BISM (Lambda {}, free edges {}) from the dataset's tractions; R^2 of the traction fit {:.4} to {:.4}",
-                        info["lambda_method"].as_str().unwrap_or("?"),
-                        info["free_edges"],
+                        info.lambda_method,
+                        info.free_edges,
                         r2.iter().copied().fold(f64::INFINITY, f64::min),
                         r2.iter().copied().fold(f64::NEG_INFINITY, f64::max)
                     ));
-                    for f in &fr {
-                        for w in f["warnings"].as_array().into_iter().flatten() {
-                            flags.push(format!("BISM frame {}: {}", f["frame"], w.as_str().unwrap_or("")));
+                    for f in &info.frames {
+                        for w in &f.warnings {
+                            flags.push(format!("BISM frame {}: {w}", f.frame));
                         }
                     }
                     // BISM: tension > 0, so pressure = -(sxx + syy) / 2
@@ -331,7 +329,7 @@ impl Stage for ExpPanel {
                         bail!("BISM stage output: sxx is {:?}, syy {:?} (frames x rows x cols)", xx.dim(), yy.dim());
                     }
                     let pres = ndarray::Zip::from(&xx).and(&yy).map_collect(|a, b| -(a + b) / 2.0);
-                    let sp = info["spacing_um"].as_f64().ok_or_else(|| anyhow!("bism.json without spacing_um"))?;
+                    let sp = info.spacing_um;
                     (pres, sp)
                 } else {
                     let path = p

@@ -13,6 +13,7 @@ pub mod stationarity;
 pub mod study;
 pub mod sweep;
 pub mod tfm;
+pub mod verdicts_file;
 
 use crate::pipeline::Registry;
 use anyhow::{Context, Result};

@@ -67,8 +67,8 @@ pub struct ColourLimits {
     pub clipped_below: f64,
     #[serde(deserialize_with = "nan_f64")]
     pub clipped_above: f64,
-    /// The colour scale as the renderer names it (`Sequential`, `Diverging { centre: .. }`).
-    pub scale: String,
+    /// The colour scale: `"sequential"` or `{"diverging": {"centre": ..}}`.
+    pub scale: crate::figures::ColourScale,
 }
 
 impl PanelFile {

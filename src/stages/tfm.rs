@@ -116,19 +116,65 @@ impl Stage for BismStage {
             let all = ndarray::stack(Axis(0), &res.iter().map(get).collect::<Vec<_>>())?;
             crate::npy::write_array(&ctx.out_file(&format!("{name}.npy")), all.view())?;
         }
-        write_json(
-            &ctx.out_file("bism.json"),
-            &json!({
-                "dataset": p.dataset, "grid": [r, c], "spacing_um": spacing, "free_edges": p.bism.free_edges,
-                "lambda_method": p.bism.lambda,
-                "frames": res.iter().enumerate().map(|(k, s)| json!({
-                    "frame": k + 1, "lambda": s.lambda, "r2": super::sig(s.r2, 8),
-                    "condition_bound": super::sig(s.condition_bound, 3), "warnings": s.warnings,
-                })).collect::<Vec<_>>(),
-                "units": {"stress": "Pa um", "sign": "tension positive; pressure = -(sxx+syy)/2"},
-            }),
-        )
+        let info = BismInfo {
+            dataset: p.dataset.clone(),
+            grid: [r, c],
+            spacing_um: spacing,
+            free_edges: p.bism.free_edges,
+            lambda_method: p.bism.lambda.clone(),
+            frames: res
+                .iter()
+                .enumerate()
+                .map(|(k, s)| BismFrame {
+                    frame: k + 1,
+                    lambda: s.lambda,
+                    r2: super::sig(s.r2, 8),
+                    condition_bound: super::sig(s.condition_bound, 3),
+                    warnings: s.warnings.clone(),
+                })
+                .collect(),
+            units: BismUnits { stress: "Pa um".into(), sign: "tension positive; pressure = -(sxx+syy)/2".into() },
+        };
+        // keys sorted, as every earlier bism.json
+        write_json(&ctx.out_file("bism.json"), &serde_json::to_value(&info)?)
     }
+}
+
+/// `bism.json`: what the BISM stage inferred, frame by frame, beside its stress stacks.
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct BismInfo {
+    pub dataset: String,
+    /// Rows and columns of the stress grid.
+    pub grid: [usize; 2],
+    pub spacing_um: f64,
+    pub free_edges: bool,
+    /// As paper.toml gives it: a number, "map" or "lcurve".
+    pub lambda_method: String,
+    pub frames: Vec<BismFrame>,
+    pub units: BismUnits,
+}
+
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct BismFrame {
+    /// From 1.
+    pub frame: usize,
+    #[serde(deserialize_with = "crate::summary::nan_f64")]
+    pub lambda: f64,
+    /// R^2 of the traction fit.
+    #[serde(deserialize_with = "crate::summary::nan_f64")]
+    pub r2: f64,
+    #[serde(deserialize_with = "crate::summary::nan_f64")]
+    pub condition_bound: f64,
+    pub warnings: Vec<String>,
+}
+
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct BismUnits {
+    pub stress: String,
+    pub sign: String,
 }
 
 // ---------------------------------------------------------------- PIV and FTTC stacks

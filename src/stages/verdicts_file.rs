@@ -1,0 +1,131 @@
+//! `verdicts.json`, the committed table of a preset's claims: one type, written by `check` and
+//! read by the report, the README generator and `check --against`.
+
+use super::claims::VerdictRow;
+use crate::analysis::mechanism::{Fit, RelationVerdict};
+use anyhow::{Context, Result};
+use serde::{Deserialize, Serialize};
+use std::path::Path;
+
+/// The claims' verdicts of one preset, and the verdict of every sweep it names.
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct VerdictsFile {
+    pub preset: String,
+    pub verdicts: Vec<VerdictEntry>,
+    pub sweeps: Vec<SweepOutcome>,
+}
+
+/// One claim's row.
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct VerdictEntry {
+    pub row: VerdictRow,
+}
+
+/// A sweep's relation verdict, or why there is none (a sweep costs hours: `check` reads a
+/// built one and never runs it).
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
+#[serde(untagged)]
+pub enum SweepOutcome {
+    Built {
+        sweep: String,
+        verdict: RelationVerdict,
+        why: String,
+        fit: Option<Fit>,
+        points_in_fit: usize,
+        points: usize,
+    },
+    NotBuilt {
+        sweep: String,
+        verdict: NotBuilt,
+        why: String,
+    },
+}
+
+/// The verdict of a sweep that is not in the cache.
+#[derive(Debug, Clone, Copy, Serialize, Deserialize, PartialEq, Eq)]
+pub enum NotBuilt {
+    #[serde(rename = "not built")]
+    NotBuilt,
+}
+
+impl SweepOutcome {
+    /// The sweep's target (`sweep-<name>`).
+    pub fn sweep(&self) -> &str {
+        match self {
+            SweepOutcome::Built { sweep, .. } | SweepOutcome::NotBuilt { sweep, .. } => sweep,
+        }
+    }
+
+    /// The verdict as the file spells it (`proportional_slope_1`, `not built`).
+    pub fn verdict_name(&self) -> &'static str {
+        match self {
+            SweepOutcome::Built { verdict, .. } => verdict.name(),
+            SweepOutcome::NotBuilt { .. } => "not built",
+        }
+    }
+
+    pub fn why(&self) -> &str {
+        match self {
+            SweepOutcome::Built { why, .. } | SweepOutcome::NotBuilt { why, .. } => why,
+        }
+    }
+
+    pub fn is_built(&self) -> bool {
+        matches!(self, SweepOutcome::Built { .. })
+    }
+}
+
+impl VerdictsFile {
+    pub fn read(path: &Path) -> Result<VerdictsFile> {
+        let b = std::fs::read(path).with_context(|| format!("reading {}", path.display()))?;
+        let mut de = serde_json::Deserializer::from_slice(&b);
+        serde_path_to_error::deserialize(&mut de)
+            .map_err(|e| anyhow::anyhow!("{}: not a verdicts file: at `{}`: {}", path.display(), e.path(), e.inner()))
+    }
+
+    /// Written atomically with its keys sorted and no trailing newline (the bytes every
+    /// earlier verdicts.json has).
+    pub fn write(&self, path: &Path) -> Result<()> {
+        let text = serde_json::to_string_pretty(&serde_json::to_value(self)?)?;
+        crate::pipeline::store::write_atomic(path, text.as_bytes())
+            .with_context(|| format!("writing {}", path.display()))
+    }
+
+    /// The rows, each with the weight 0 that the tables' row type carries.
+    pub fn rows(&self) -> Vec<(VerdictRow, f64)> {
+        self.verdicts.iter().map(|e| (e.row.clone(), 0.0)).collect()
+    }
+
+    pub fn row(&self, claim: &str) -> Option<&VerdictRow> {
+        self.verdicts.iter().map(|e| &e.row).find(|r| r.claim == claim)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Every committed verdicts.json parses as the type and writes back to its own bytes.
+    #[test]
+    fn committed_verdicts_files_round_trip() {
+        let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("figures");
+        let mut seen = 0;
+        for dir in std::iter::once(root.clone())
+            .chain(std::fs::read_dir(&root).unwrap().flatten().map(|e| e.path()).filter(|p| p.is_dir()))
+        {
+            let path = dir.join("verdicts.json");
+            if !path.exists() {
+                continue;
+            }
+            let file = VerdictsFile::read(&path).unwrap();
+            let out = std::env::temp_dir().join(format!("episcale-verdicts-{}-{seen}.json", std::process::id()));
+            file.write(&out).unwrap();
+            assert_eq!(std::fs::read(&out).unwrap(), std::fs::read(&path).unwrap(), "{}", path.display());
+            std::fs::remove_file(&out).ok();
+            seen += 1;
+        }
+        assert!(seen >= 2, "the verdict and ci presets' verdicts.json are committed; found {seen}");
+    }
+}
