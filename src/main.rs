@@ -6,6 +6,8 @@ use episcale::commands;
 
 fn main() {
     let cli = Cli::parse();
+    // the environment is read here, at the edge, and handed to the stages
+    episcale::stages::simulate::set_ignore_memory(std::env::var_os("EPISCALE_IGNORE_MEMORY").is_some());
     let res = match &cli.cmd {
         Cmd::Build(a) => commands::build(a),
         Cmd::Status { cfg } => commands::status(cfg),

@@ -139,6 +139,18 @@ impl Drop for MemoryReservation {
     }
 }
 
+static IGNORE_MEMORY: std::sync::atomic::AtomicBool = std::sync::atomic::AtomicBool::new(false);
+
+/// Whether the stages try a run the memory guard refuses: the binary sets it once at start from
+/// the `EPISCALE_IGNORE_MEMORY` variable (stages read no environment themselves).
+pub fn set_ignore_memory(on: bool) {
+    IGNORE_MEMORY.store(on, std::sync::atomic::Ordering::Relaxed);
+}
+
+pub(crate) fn ignore_memory() -> bool {
+    IGNORE_MEMORY.load(std::sync::atomic::Ordering::Relaxed)
+}
+
 /// Refuse a run whose memory estimate exceeds what this process may still allocate (before
 /// anything is allocated, net of what simulations running beside it have reserved), naming
 /// both and the bound; `ignore` (the `EPISCALE_IGNORE_MEMORY` variable for stages,
@@ -411,7 +423,7 @@ impl Stage for Simulate {
     }
     fn run(&self, ctx: &RunCtx) -> Result<()> {
         let spec: RunSpec = ctx.params()?;
-        let _reserved = check_memory(&spec, std::env::var_os("EPISCALE_IGNORE_MEMORY").is_some())?;
+        let _reserved = check_memory(&spec, ignore_memory())?;
         ctx.progress.message(format!("L={} N={}", spec.numerics.box_size, spec.numerics.cells));
         let tr = simulate_into(ctx.out, &spec, |done, total| {
             ctx.progress.set_length(total);

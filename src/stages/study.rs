@@ -38,7 +38,7 @@ impl Stage for SimulateProbe {
     }
     fn run(&self, ctx: &RunCtx) -> Result<()> {
         let spec = ctx.params::<RunSpec>()?;
-        let _reserved = super::simulate::check_memory(&spec, std::env::var_os("EPISCALE_IGNORE_MEMORY").is_some())?;
+        let _reserved = super::simulate::check_memory(&spec, super::simulate::ignore_memory())?;
         match simulate_into(ctx.out, &spec, |d, t| {
             ctx.progress.set_length(t);
             ctx.progress.set_position(d);

@@ -599,6 +599,21 @@ fn a_slurm_dry_run_says_what_it_would_ask_for() {
 }
 
 #[test]
+fn a_batched_slurm_kind_must_be_a_stage() {
+    let d = tempfile::tempdir().unwrap();
+    let text = std::fs::read_to_string("paper.toml").unwrap();
+    let old = r#"batch = ["pressure", "gr","#;
+    assert!(text.contains(old), "paper.toml no longer batches `pressure` first");
+    let bad = file(d.path(), "paper.toml", &text.replacen(old, r#"batch = ["presure", "gr","#, 1));
+    let (code, _, err) = episcale(&["build", "fig4b", "--preset", "ci", "-n", "--config", &bad]);
+    assert_ne!(code, 0);
+    assert!(
+        err.contains("slurm.batch: expected stage kinds (any of simulate,") && err.contains("found `presure`"),
+        "{err}"
+    );
+}
+
+#[test]
 fn the_committed_reports_are_what_the_code_builds() {
     // the default and the verdict preset's reports name, per panel and composite, the recipe
     // (stage versions, parameters) that built them: equal to the one the code gives now, and

@@ -1,0 +1,453 @@
+//! The line plot with error bars: series, header rows of verdicts and notes, the legend
+//! placed where it covers no curve.
+
+use super::*;
+
+/// One curve of a line plot.
+pub struct Series {
+    pub name: String,
+    pub x: Vec<f64>,
+    pub y: Vec<f64>,
+    pub err: Vec<f64>,
+    /// The bars' lower reach where it differs from the upper (an interval of a log-normal
+    /// quantity); empty: `err` both ways.
+    pub err_lo: Vec<f64>,
+    /// Horizontal error bars (empty: none).
+    pub xerr: Vec<f64>,
+    /// Their left reach where it differs from the right (an interval in wavelength drawn on a
+    /// q axis); empty: `xerr` both ways.
+    pub xerr_lo: Vec<f64>,
+    /// Points drawn hollow (e.g. too few windows): not data to trust.
+    pub hollow: Vec<bool>,
+    /// A dashed line (a compared panel's curve).
+    pub dashed: bool,
+    pub color: RGBColor,
+}
+impl Default for Series {
+    fn default() -> Series {
+        Series {
+            name: String::new(),
+            x: vec![],
+            y: vec![],
+            err: vec![],
+            err_lo: vec![],
+            xerr: vec![],
+            xerr_lo: vec![],
+            hollow: vec![],
+            dashed: false,
+            color: BLACK,
+        }
+    }
+}
+/// Height of a hand-drawn title, a header row, the gap between two header entries (px).
+pub(crate) const TITLE_H: i32 = 48;
+pub(crate) const HEADER_LINE: i32 = 40;
+pub(crate) const HEADER_GAP: f64 = 40.0;
+/// A legend's height per entry and its padding with the gap to the plot's edge (pixels, as
+/// plotters draws a legend in FONT_TICK).
+pub(crate) const LEGEND_ROW: f64 = 44.0;
+pub(crate) const LEGEND_PAD: f64 = 28.0;
+/// Header entries packed into rows of at most `width` px, with each one's width.
+pub(crate) fn header_rows(entries: &[(String, RGBColor)], width: f64) -> Vec<Vec<((String, RGBColor), f64)>> {
+    // an entry wider than a row is broken at spaces into pieces that fit
+    let mut pieces: Vec<(String, RGBColor)> = Vec::new();
+    for (text, colour) in entries {
+        let mut cur = String::new();
+        for word in text.split(' ') {
+            let next = if cur.is_empty() { word.to_string() } else { format!("{cur} {word}") };
+            if !cur.is_empty() && text_width(&next) > width {
+                pieces.push((std::mem::take(&mut cur), *colour));
+                cur = word.to_string();
+            } else {
+                cur = next;
+            }
+        }
+        pieces.push((cur, *colour));
+    }
+    let mut rows: Vec<Vec<((String, RGBColor), f64)>> = Vec::new();
+    let mut used = 0.0;
+    for e in pieces {
+        let w = text_width(&e.0);
+        match rows.last_mut() {
+            Some(row) if used + HEADER_GAP + w <= width => {
+                row.push((e, w));
+                used += HEADER_GAP + w;
+            }
+            _ => {
+                rows.push(vec![(e, w)]);
+                used = w;
+            }
+        }
+    }
+    rows
+}
+/// A verdict as printed: a mark that needs no colour (✓ reproduced, ✗ contradicted, ?
+/// unresolved; [`VERDICT_KEY`] says so in a composite's caption) before the claim, in green,
+/// vermillion or grey (Okabe-Ito) as well.
+pub(crate) fn verdict_entry(m: &crate::summary::VerdictMark) -> (String, RGBColor) {
+    use crate::analysis::verdict::Verdict;
+    let (mark, colour) = match m.verdict {
+        Verdict::Reproduced => ("✓", RGBColor(0, 140, 100)),
+        Verdict::Contradicted => ("✗", PALETTE[1]),
+        Verdict::Unresolved => ("?", RGBColor(110, 110, 110)),
+    };
+    (format!("{mark} {}", m.label), colour)
+}
+/// What the marks under a panel's title mean.
+pub const VERDICT_KEY: &str =
+    "Under a panel's title: the claims it decides, ✓ reproduced, ? unresolved, ✗ contradicted (the report gives each interval).";
+/// The colour of a panel's notes (flags, what is missing).
+pub(crate) const NOTE: RGBColor = RGBColor(170, 30, 30);
+impl Series {
+    /// The bar's reach below point `i`: `err_lo` where given, else `up` (the bar above).
+    pub(crate) fn err_below(&self, i: usize, up: f64) -> f64 {
+        self.err_lo.get(i).copied().filter(|e| e.is_finite()).unwrap_or(up)
+    }
+    /// The horizontal bar's reach left of point `i`: `xerr_lo` where given, else `right`.
+    pub(crate) fn xerr_left(&self, i: usize, right: f64) -> f64 {
+        self.xerr_lo.get(i).copied().filter(|e| e.is_finite()).unwrap_or(right)
+    }
+    pub(crate) fn is_hollow(&self, i: usize) -> bool {
+        self.hollow.get(i).copied().unwrap_or(false)
+    }
+    /// An excluded point outside the y range `(y0, y1)` the trusted points set: not drawn.
+    pub(crate) fn off_scale(&self, i: usize, (y0, y1): (f64, f64)) -> bool {
+        self.is_hollow(i) && self.y[i].is_finite() && !(y0..=y1).contains(&self.y[i])
+    }
+}
+/// A line plot: axes, curves with error bars, reference lines and marks.
+pub struct LinePlot {
+    pub title: String,
+    pub x_label: String,
+    pub y_label: String,
+    pub log_x: bool,
+    pub log_y: bool,
+    pub series: Vec<Series>,
+    /// Horizontal reference line (e.g. g = 1, r = 0).
+    pub h_line: Option<f64>,
+    /// Vertical marks: (x, label).
+    pub v_marks: Vec<(f64, String)>,
+    /// Free text drawn in the lower left (e.g. "unresolved").
+    pub note: Option<String>,
+    pub legend: SeriesLabelPosition,
+    /// The paper's values: grey bands across the plot with a dotted line and a label.
+    pub paper: Vec<crate::summary::PaperBand>,
+    /// Curves drawn thin and light behind the series, without bars or legend (each seed
+    /// behind the mean over seeds).
+    pub behind: Vec<Series>,
+    /// The panel's verdicts, printed under the title.
+    pub verdicts: Vec<crate::summary::VerdictMark>,
+    /// A wavelength axis lambda = 2 pi / x on top (S(q): x is q in rad / D; log-log plots).
+    pub top_wavelength: bool,
+}
+pub(crate) fn draw_lines<DB: DrawingBackend>(root: &DrawingArea<DB, Shift>, p: &LinePlot) -> Result<()>
+where
+    DB::ErrorType: 'static,
+{
+    root.fill(&WHITE).map_err(|e| anyhow!("{e:?}"))?;
+    let xs = p
+        .series
+        .iter()
+        .flat_map(|s| {
+            // horizontal bars included, so that none is cut at the axis
+            (0..s.x.len()).flat_map(|i| {
+                let e = s.xerr.get(i).copied().filter(|e| e.is_finite()).unwrap_or(0.0).max(0.0);
+                [s.x[i], s.x[i] - s.xerr_left(i, e), s.x[i] + e]
+            })
+        })
+        .chain(p.v_marks.iter().map(|m| m.0))
+        .chain(p.paper.iter().flat_map(|b| [b.at, b.lo, b.hi]));
+    // a quantity that is never negative starts its axis at its physical zero, not padded below
+    let from_zero = |v: Vec<f64>, log: bool| {
+        let (lo, hi) = finite_range(v.iter().copied(), log);
+        let nonneg = v.iter().filter(|x| x.is_finite()).all(|x| *x >= 0.0);
+        (if !log && nonneg && lo < 0.0 { 0.0 } else { lo }, hi)
+    };
+    let (x0, x1) = from_zero(xs.collect(), p.log_x);
+    let ys = p
+        .series
+        .iter()
+        .chain(&p.behind)
+        .flat_map(|s| {
+            // excluded (hollow) points do not set the range: they are drawn only where they fall
+            // inside the one the trusted points span
+            (0..s.y.len()).filter(|&i| !s.is_hollow(i)).flat_map(|i| {
+                let (y, e) = (s.y[i], s.err.get(i).copied().filter(|e| e.is_finite()).unwrap_or(0.0).max(0.0));
+                let el = s.err_below(i, e).max(0.0);
+                [y, y - el.min(y.abs() * 10.0 + 10.0), y + e]
+            })
+        })
+        .chain(p.h_line);
+    let (y0, y1) = from_zero(ys.filter(|v| v.is_finite()).collect(), p.log_y);
+    // the header under the title: the panel's verdicts, then its notes (outside the data)
+    // a verdict's claim and our estimate as two entries (in reading order), so that a row fits
+    let mut header: Vec<(String, RGBColor)> = p
+        .verdicts
+        .iter()
+        .flat_map(|m| {
+            let (text, colour) = verdict_entry(m);
+            text.split("; ").map(|t| (t.to_string(), colour)).collect::<Vec<_>>()
+        })
+        .collect();
+    for part in p.note.iter().flat_map(|n| n.split("; ")) {
+        header.push((part.to_string(), NOTE));
+    }
+    // excluded points outside the trusted range are not drawn; the header says how many
+    let off_scale = |range: (f64, f64)| -> usize {
+        p.series.iter().map(|s| (0..s.x.len()).filter(|&i| s.x[i].is_finite() && s.off_scale(i, range)).count()).sum()
+    };
+    // the header rows stay right of the y-label column (its rotated label can reach up to them)
+    let (vx0, vx1) = (24.0 + 150.0, root.dim_in_pixel().0 as f64 - 24.0);
+    // room for a legend at the top (or bottom), so that it covers no curve: its height in pixels
+    // (one row per named curve and per paper band) as a share of the plot's, which is what the
+    // title, the header rows and the axes leave
+    let entries = p.series.iter().filter(|s| !s.name.is_empty()).count() + p.paper.len();
+    let header_rows_n = header_rows(&header, vx1 - vx0).len() + usize::from(off_scale((y0, y1)) > 0);
+    let plot_px = root.dim_in_pixel().1 as f64
+        - (24 + TITLE_H + header_rows_n as i32 * HEADER_LINE) as f64
+        - 24.0
+        - 100.0
+        - if p.top_wavelength { 90.0 } else { 0.0 };
+    let legend_px = LEGEND_ROW * entries as f64 + LEGEND_PAD;
+    let share = (legend_px / plot_px.max(1.0)).clamp(0.2, 0.65);
+    let up = share / (1.0 - share);
+    let (y0, y1) = match (&p.legend, p.log_y) {
+        (SeriesLabelPosition::UpperLeft | SeriesLabelPosition::UpperRight, false) => (y0, y1 + up * (y1 - y0)),
+        (SeriesLabelPosition::UpperLeft | SeriesLabelPosition::UpperRight, true) => (y0, y1 * (y1 / y0).powf(up)),
+        (SeriesLabelPosition::LowerLeft | SeriesLabelPosition::LowerRight, false) => (y0 - up * (y1 - y0), y1),
+        (SeriesLabelPosition::LowerLeft | SeriesLabelPosition::LowerRight, true) => (y0 / (y1 / y0).powf(up), y1),
+        _ => (y0, y1),
+    };
+    match off_scale((y0, y1)) {
+        0 => {}
+        1 => header.push(("1 point off scale".into(), NOTE)),
+        k => header.push((format!("{k} points off scale"), NOTE)),
+    }
+    let mut b = ChartBuilder::on(root);
+    b.margin(24).x_label_area_size(100).y_label_area_size(150);
+    if p.top_wavelength {
+        b.top_x_label_area_size(90);
+    }
+    let rows = header_rows(&header, vx1 - vx0);
+    if rows.is_empty() {
+        b.caption(&p.title, (FAMILY, FONT_TITLE));
+    } else {
+        // the title, then the header's rows below it
+        use plotters::style::text_anchor::{HPos, Pos, VPos};
+        let w = root.dim_in_pixel().0 as i32;
+        let top = Pos::new(HPos::Center, VPos::Top);
+        root.draw(&Text::new(p.title.clone(), (w / 2, 24), (FAMILY, FONT_TITLE).into_font().color(&BLACK).pos(top)))
+            .map_err(|e| anyhow!("{e:?}"))?;
+        for (k, row) in rows.iter().enumerate() {
+            let y = 24 + TITLE_H + k as i32 * HEADER_LINE;
+            let total: f64 = row.iter().map(|(_, w)| w).sum::<f64>() + HEADER_GAP * (row.len() - 1) as f64;
+            let mut x = (vx0 + vx1) / 2.0 - total / 2.0;
+            for ((text, colour), width) in row {
+                let style = (FAMILY, FONT_TICK).into_font().color(colour);
+                root.draw(&Text::new(text.clone(), (x as i32, y), style)).map_err(|e| anyhow!("{e:?}"))?;
+                x += width + HEADER_GAP;
+            }
+        }
+        b.margin_top(24 + TITLE_H as u32 + rows.len() as u32 * HEADER_LINE as u32);
+    }
+    macro_rules! body {
+        ($chart:ident = $make:expr $(, $then:block)?) => {{
+            let mut $chart = $make;
+            $chart
+                .configure_mesh()
+                .disable_mesh()
+                .x_desc(&p.x_label)
+                .y_desc(&p.y_label)
+                .label_style((FAMILY, FONT_TICK))
+                .axis_desc_style((FAMILY, FONT_AXIS))
+                .x_labels(6)
+                .y_labels(6)
+                .x_label_formatter(&|v| tick(*v))
+                .y_label_formatter(&|v| tick(*v))
+                .draw()
+                .map_err(|e| anyhow!("{e:?}"))?;
+            if let Some(h) = p.h_line {
+                $chart
+                    .draw_series(LineSeries::new(vec![(x0, h), (x1, h)], BLACK.mix(0.5).stroke_width(2)))
+                    .map_err(|e| anyhow!("{e:?}"))?;
+            }
+            for b in &p.paper {
+                let grey = RGBColor(120, 120, 120);
+                let (lo, hi) = (b.lo.max(x0), b.hi.min(x1));
+                $chart
+                    .draw_series(std::iter::once(Rectangle::new([(lo, y0), (hi, y1)], grey.mix(0.15).filled())))
+                    .map_err(|e| anyhow!("{e:?}"))?;
+                $chart
+                    .draw_series(DashedLineSeries::new(vec![(b.at, y0), (b.at, y1)], 4, 6, grey.stroke_width(3)))
+                    .map_err(|e| anyhow!("{e:?}"))?;
+                // the band's label in the legend (no text on the data)
+                $chart
+                    .draw_series(std::iter::empty::<Circle<(f64, f64), i32>>())
+                    .map_err(|e| anyhow!("{e:?}"))?
+                    .label(format!("{} (band: its tolerance)", b.label))
+                    .legend(move |(x, y)| Rectangle::new([(x, y - 8), (x + 30, y + 8)], grey.mix(0.35).filled()));
+            }
+            for (k, (x, label)) in p.v_marks.iter().enumerate() {
+                $chart
+                    .draw_series(DashedLineSeries::new(vec![(*x, y0), (*x, y1)], 10, 6, BLACK.stroke_width(2)))
+                    .map_err(|e| anyhow!("{e:?}"))?;
+                if label.is_empty() {
+                    continue;
+                }
+                // the label sits low in the plot, clear of the legend
+                // several marks: labels one above the other
+                let f = 0.06 + 0.09 * k as f64;
+                let ly = if p.log_y { y0 * (y1 / y0).powf(f) } else { y0 + f * (y1 - y0) };
+                // right of the line where the label fits before the plot's edge, else left of it
+                let (pw, _) = $chart.plotting_area().dim_in_pixel();
+                let fx = if p.log_x { (x / x0).ln() / (x1 / x0).ln() } else { (x - x0) / (x1 - x0) };
+                let width = text_width(label) / pw.max(1) as f64;
+                let (text, h) = if fx + width > 0.98 {
+                    (format!("{} ", label.trim_start()), plotters::style::text_anchor::HPos::Right)
+                } else {
+                    (label.clone(), plotters::style::text_anchor::HPos::Left)
+                };
+                let style = (FAMILY, FONT_TICK)
+                    .into_font()
+                    .color(&BLACK)
+                    .pos(plotters::style::text_anchor::Pos::new(h, plotters::style::text_anchor::VPos::Top));
+                $chart.draw_series(std::iter::once(Text::new(text, (*x, ly), style))).map_err(|e| anyhow!("{e:?}"))?;
+            }
+            for s in &p.behind {
+                let pts: Vec<(f64, f64)> = (0..s.x.len())
+                    .filter(|&i| s.x[i].is_finite() && s.y[i].is_finite() && !s.is_hollow(i))
+                    .map(|i| (s.x[i], s.y[i]))
+                    .collect();
+                $chart
+                    .draw_series(LineSeries::new(pts, s.color.mix(0.35).stroke_width(2)))
+                    .map_err(|e| anyhow!("{e:?}"))?;
+            }
+            for s in &p.series {
+                let c = s.color;
+                // the line joins trusted points only; hollow (flagged) points stand alone
+                let pts: Vec<(f64, f64)> = (0..s.x.len())
+                    .filter(|&i| s.x[i].is_finite() && s.y[i].is_finite() && !s.is_hollow(i))
+                    .map(|i| (s.x[i], s.y[i]))
+                    .collect();
+                let drawn = if s.dashed {
+                    $chart.draw_series(DashedLineSeries::new(pts.clone(), 14, 8, c.stroke_width(3)))
+                } else {
+                    $chart.draw_series(LineSeries::new(pts.clone(), c.stroke_width(3)))
+                };
+                // a dashed line's key is thinner (plotters' legend has no dashes)
+                let key_width = if s.dashed { 2 } else { 4 };
+                drawn
+                    .map_err(|e| anyhow!("{e:?}"))?
+                    .label(s.name.clone())
+                    .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 30, y)], c.stroke_width(key_width)));
+                // dense curves: bars without caps, so that they read as a band
+                let cap = if s.x.len() > 60 { 0 } else { 12 };
+                for i in 0..s.x.len() {
+                    let (x, y, e) = (s.x[i], s.y[i], s.err.get(i).copied().unwrap_or(f64::NAN));
+                    if !(x.is_finite() && y.is_finite()) {
+                        continue;
+                    }
+                    if s.off_scale(i, (y0, y1)) {
+                        continue;
+                    }
+                    let hollow = s.is_hollow(i);
+                    // excluded points greyed, their bars cut at the axis
+                    let c = if hollow { greyed(c) } else { c };
+                    let clip = |v: f64| if hollow { v.clamp(y0, y1) } else { v };
+                    let xe = s.xerr.get(i).copied().unwrap_or(f64::NAN);
+                    if xe.is_finite() && xe > 0.0 {
+                        $chart
+                            .draw_series(std::iter::once(ErrorBar::new_horizontal(
+                                y,
+                                x - s.xerr_left(i, xe),
+                                x,
+                                x + xe,
+                                c.stroke_width(2),
+                                12,
+                            )))
+                            .map_err(|e| anyhow!("{e:?}"))?;
+                    }
+                    if e.is_finite() && e > 0.0 {
+                        // on a log axis a bar reaching zero is cut at the axis floor
+                        let el = s.err_below(i, e);
+                        let lo = if p.log_y && y - el <= 0.0 { y0 } else { y - el };
+                        $chart
+                            .draw_series(std::iter::once(ErrorBar::new_vertical(
+                                x,
+                                clip(lo),
+                                y,
+                                clip(y + e),
+                                c.stroke_width(2),
+                                cap,
+                            )))
+                            .map_err(|e| anyhow!("{e:?}"))?;
+                    }
+                    let style = if hollow { c.stroke_width(2) } else { c.filled() };
+                    if s.x.len() <= 60 || hollow {
+                        $chart
+                            .draw_series(std::iter::once(Circle::new((x, y), 6, style)))
+                            .map_err(|e| anyhow!("{e:?}"))?;
+                    }
+                }
+            }
+            $chart
+                .configure_series_labels()
+                .legend_area_size(46)
+                .background_style(WHITE.mix(0.85))
+                .border_style(BLACK)
+                .label_font((FAMILY, FONT_TICK))
+                .position(p.legend.clone())
+                .draw()
+                .map_err(|e| anyhow!("{e:?}"))?;
+            $($then)?
+        }};
+    }
+    match (p.log_x, p.log_y) {
+        (true, false) => {
+            body!(chart = b.build_cartesian_2d((x0..x1).log_scale(), y0..y1).map_err(|e| anyhow!("{e:?}"))?)
+        }
+        (true, true) => {
+            if p.top_wavelength {
+                // a wavelength axis on top: lambda = 2 pi / q, on a linear axis over ln q (the
+                // same positions as the log q axis below), ticked at round lambdas
+                let ticks: Vec<f64> = [0.5, 1.0, 2.0, 5.0, 10.0, 20.0, 50.0, 100.0]
+                    .iter()
+                    .map(|l: &f64| (2.0 * std::f64::consts::PI / l).ln())
+                    .filter(|t| (x0.ln()..=x1.ln()).contains(t))
+                    .collect();
+                body!(
+                    chart = b
+                        .build_cartesian_2d((x0..x1).log_scale(), (y0..y1).log_scale())
+                        .map_err(|e| anyhow!("{e:?}"))?
+                        .set_secondary_coord(ticked(x0.ln(), x1.ln(), ticks), ticked(0.0, 1.0, vec![])),
+                    {
+                        chart
+                            .configure_secondary_axes()
+                            .x_desc("λ = 2π / q (D)")
+                            .label_style((FAMILY, FONT_TICK))
+                            .axis_desc_style((FAMILY, FONT_AXIS))
+                            .x_label_formatter(&|t| tick(2.0 * std::f64::consts::PI / t.exp()))
+                            .y_labels(0)
+                            .draw()
+                            .map_err(|e| anyhow!("{e:?}"))?;
+                    }
+                )
+            } else {
+                body!(
+                    chart = b
+                        .build_cartesian_2d((x0..x1).log_scale(), (y0..y1).log_scale())
+                        .map_err(|e| anyhow!("{e:?}"))?
+                )
+            }
+        }
+        (false, true) => {
+            body!(chart = b.build_cartesian_2d(x0..x1, (y0..y1).log_scale()).map_err(|e| anyhow!("{e:?}"))?)
+        }
+        (false, false) => body!(chart = b.build_cartesian_2d(x0..x1, y0..y1).map_err(|e| anyhow!("{e:?}"))?),
+    }
+    Ok(())
+}
+/// Render a line plot to `<out>/<stem>.png` and `.svg`.
+pub fn line_plot(p: &LinePlot, out: &Path, stem: &str) -> Result<()> {
+    png_and_svg(out, stem, (W, H), |a| draw_lines(a, p), |a| draw_lines(a, p)).map(|_| ())
+}

@@ -1,0 +1,162 @@
+//! The journal style: the bundled font, sizes, the palette and colour maps, ticks.
+
+use super::*;
+
+pub(crate) static FONT: &[u8] = include_bytes!("../../assets/fonts/DejaVuSans.ttf");
+/// Its bold face (composite letters and titles), so that bold is bold in the PNG and the PDF.
+pub(crate) static FONT_BOLD: &[u8] = include_bytes!("../../assets/fonts/DejaVuSans-Bold.ttf");
+/// The font family every text names: the bundled font by name (so an SVG or the PDF made from
+/// it asks for the font the PNG was drawn with), a generic fallback after it. Plotters looks
+/// fonts up by this exact string, under which [`register_fonts`] registers the bytes.
+pub(crate) const FAMILY: &str = "DejaVu Sans, sans-serif";
+pub(crate) fn register_fonts() {
+    static ONCE: std::sync::Once = std::sync::Once::new();
+    ONCE.call_once(|| {
+        for (style, bytes) in [(FontStyle::Normal, FONT), (FontStyle::Bold, FONT_BOLD), (FontStyle::Italic, FONT)] {
+            if plotters::style::register_font(FAMILY, style, bytes).is_err() {
+                panic!("the bundled DejaVu Sans font did not load");
+            }
+        }
+    });
+}
+pub const W: u32 = 1000;
+pub const H: u32 = 760;
+// plotters writes an SVG font-size of 0.806 x these sizes; at 1000 px for 8.6 cm (one column)
+// 36 -> 29.0 px = 7.1 pt, 38 -> 30.6 px = 7.5 pt; at 2000 px for 17.8 cm, 7.3 and 7.7 pt
+// (tests/suite/figures.rs measures it from the SVG)
+pub(crate) const FONT_TICK: u32 = 36;
+pub(crate) const FONT_AXIS: u32 = 38;
+pub(crate) const FONT_TITLE: u32 = 38;
+/// Colour-blind-safe palette (Okabe-Ito).
+pub const PALETTE: [RGBColor; 6] = [
+    RGBColor(0, 114, 178),
+    RGBColor(213, 94, 0),
+    RGBColor(0, 158, 115),
+    RGBColor(204, 121, 167),
+    RGBColor(230, 159, 0),
+    RGBColor(86, 180, 233),
+];
+/// Width (px) of a text of `FONT_TICK`, estimated as the overlap test does (0.62 em a glyph).
+pub(crate) fn text_width(t: &str) -> f64 {
+    t.chars().count() as f64 * 0.62 * FONT_TICK as f64 * 0.806
+}
+/// A curve's colour greyed (60 % towards mid grey): its excluded points (too few windows),
+/// drawn hollow, still tell which curve they belong to.
+pub(crate) fn greyed(c: RGBColor) -> RGBColor {
+    let g = |v: u8| (0.4 * v as f64 + 0.6 * 160.0).round() as u8;
+    RGBColor(g(c.0), g(c.1), g(c.2))
+}
+pub(crate) fn finite_range(vals: impl Iterator<Item = f64>, log: bool) -> (f64, f64) {
+    let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
+    for v in vals {
+        if v.is_finite() && (!log || v > 0.0) {
+            lo = lo.min(v);
+            hi = hi.max(v);
+        }
+    }
+    if !lo.is_finite() {
+        return if log { (0.1, 10.0) } else { (0.0, 1.0) };
+    }
+    if log {
+        (lo / 1.3, hi * 1.3)
+    } else {
+        let pad = ((hi - lo) * 0.08).max(1e-9);
+        (lo - pad, hi + pad)
+    }
+}
+/// Tick text: plain decimals for moderate values, 1e-5 style otherwise.
+pub(crate) fn tick(v: f64) -> String {
+    let a = v.abs();
+    if a < 1e-12 {
+        "0".into()
+    } else if !(1e-3..1e4).contains(&a) {
+        format!("{v:.0e}")
+    } else {
+        // four significant figures, shortest form (18.02, 0.4, 10)
+        format!("{}", crate::summary::sig(v, 4))
+    }
+}
+/// A tick label with as many decimals as a range of `span` needs to tell its ticks apart
+/// (five ticks: one decimal below a fifth of the span), else [`tick`].
+pub(crate) fn tick_in(v: f64, span: f64) -> String {
+    if !(span.is_finite() && span > 0.0) || v.abs() < 1e-12 {
+        return tick(v);
+    }
+    if span < 1e-6 * v.abs() {
+        // a flat series: its ticks cannot be told apart at any sensible precision
+        return tick(v);
+    }
+    let dec = ((1.0 - (span / 5.0).log10().floor()).max(0.0) as usize).min(6);
+    let t = tick(v);
+    // tick's four significant figures suffice unless the span is narrow against the value
+    if t.parse::<f64>().is_ok_and(|x| ((x - v) / span).abs() < 0.02) {
+        t
+    } else {
+        format!("{v:.dec$}")
+    }
+}
+/// Moreland's cool-warm diverging map (control points in sRGB), t in [0, 1], white-ish at 0.5.
+pub(crate) fn coolwarm(t: f64) -> RGBColor {
+    const C: [(f64, f64, f64); 9] = [
+        (59.0, 76.0, 192.0),
+        (98.0, 130.0, 234.0),
+        (141.0, 176.0, 254.0),
+        (184.0, 208.0, 249.0),
+        (221.0, 221.0, 221.0),
+        (245.0, 196.0, 173.0),
+        (244.0, 154.0, 123.0),
+        (222.0, 96.0, 77.0),
+        (180.0, 4.0, 38.0),
+    ];
+    let x = t.clamp(0.0, 1.0) * 8.0;
+    let i = (x.floor() as usize).min(7);
+    let f = x - i as f64;
+    let m = |a: f64, b: f64| (a + (b - a) * f).round() as u8;
+    RGBColor(m(C[i].0, C[i + 1].0), m(C[i].1, C[i + 1].1), m(C[i].2, C[i + 1].2))
+}
+pub(crate) fn viridis(t: f64) -> RGBColor {
+    plotters::style::colors::colormaps::ViridisRGB::get_color_normalized(t.clamp(0.0, 1.0) as f32, 0.0, 1.0)
+}
+/// Ticks at a 1-2-5 step giving 3 to 6 labels inside [lo, hi].
+pub(crate) fn nice_ticks(lo: f64, hi: f64) -> Vec<f64> {
+    let span = (hi - lo).max(1e-12);
+    let mut step = 10f64.powf((span / 5.0).log10().floor());
+    for m in [1.0, 2.0, 5.0, 10.0] {
+        if span / (m * step) <= 6.0 {
+            step *= m;
+            break;
+        }
+    }
+    let first = (lo / step).ceil() as i64;
+    let last = (hi / step).floor() as i64;
+    (first..=last).map(|k| k as f64 * step).collect()
+}
+/// A linear axis over [lo, hi] whose ticks are exactly the given positions.
+#[derive(Clone)]
+pub(crate) struct Ticked {
+    lo: f64,
+    hi: f64,
+    ticks: Vec<f64>,
+}
+impl plotters::coord::ranged1d::Ranged for Ticked {
+    type FormatOption = plotters::coord::ranged1d::DefaultFormatting;
+    type ValueType = f64;
+    fn map(&self, v: &f64, limit: (i32, i32)) -> i32 {
+        let t = (v - self.lo) / (self.hi - self.lo);
+        limit.0 + (t * (limit.1 - limit.0) as f64).round() as i32
+    }
+    fn key_points<H: plotters::coord::ranged1d::KeyPointHint>(&self, _hint: H) -> Vec<f64> {
+        self.ticks.clone()
+    }
+    fn range(&self) -> std::ops::Range<f64> {
+        self.lo..self.hi
+    }
+}
+pub(crate) fn ticked(lo: f64, hi: f64, ticks: Vec<f64>) -> Ticked {
+    Ticked { lo, hi, ticks }
+}
+/// The grey of runs their stationarity test rejected (drawn behind, decide nothing).
+pub(crate) const REJECTED: RGBColor = RGBColor(165, 165, 165);
+/// The colour of a compared panel's curves (drawn dashed, without bars; darker than the grey
+/// of rejected runs).
+pub(crate) const COMPARED: RGBColor = RGBColor(60, 60, 60);
