@@ -69,10 +69,11 @@ fn the_sweep_builds_each_point_and_a_finer_grid_reuses_it() {
     assert_eq!(simulations_to_run(&finer), 4);
     // check reports the built sweep's verdict without running anything
     let v = commands::sweep_verdicts(&loaded).unwrap();
-    assert_eq!(v[0]["verdict"], "unresolved");
+    assert_eq!(v[0].verdict_name(), "unresolved");
+    assert!(v[0].is_built());
     let unbuilt =
         commands::sweep_verdicts(&config::load(Path::new("paper.toml"), Some("ci"), &finer).unwrap()).unwrap();
-    assert_eq!(unbuilt[0]["verdict"], "not built");
+    assert_eq!(unbuilt[0].verdict_name(), "not built");
     // and says how to price it, without the cache- and machine-dependent cost (committed)
-    assert!(unbuilt[0]["why"].as_str().unwrap().contains("episcale build -n sweep-mechanism"), "{}", unbuilt[0]["why"]);
+    assert!(unbuilt[0].why().contains("episcale build -n sweep-mechanism"), "{}", unbuilt[0].why());
 }
