@@ -120,8 +120,8 @@ pub(crate) fn start_series(
     (series, behind)
 }
 /// Where two or more boxes' starts have no stationary run, their grey means look alike: one
-/// legend entry names them all ("L = 400, 800, lattice and random: none stationary (of 3
-/// each)") and the others are drawn unnamed.
+/// legend entry names them all ("L = 400, 800, both starts: none stationary") and the others
+/// are drawn unnamed.
 pub(crate) fn merge_rejected(series: &mut [Series], curves: &crate::summary::SqCurves) {
     let mut boxes: Vec<usize> = Vec::new();
     let mut starts: Vec<String> = Vec::new();
@@ -151,11 +151,11 @@ pub(crate) fn merge_rejected(series: &mut [Series], curves: &crate::summary::SqC
         1 => v[0].clone(),
         _ => format!("{} and {}", v[..v.len() - 1].join(", "), v[v.len() - 1]),
     };
-    let name = format!(
-        "L = {}, {}: none stationary ({each})",
-        boxes.iter().map(|b| b.to_string()).collect::<Vec<_>>().join(", "),
-        list(starts)
-    );
+    // the run counts where they fit on the legend's one line
+    let boxes = boxes.iter().map(|b| b.to_string()).collect::<Vec<_>>().join(", ");
+    let starts = if starts.len() == 2 { "both starts".to_string() } else { list(starts) };
+    let long = format!("L = {boxes}, {starts}: none stationary ({each})");
+    let name = if long.chars().count() <= 44 { long } else { format!("L = {boxes}, {starts}: none stationary") };
     let mut first = true;
     for s in series.iter_mut().filter(|s| s.color == REJECTED && s.name.contains(": none stationary")) {
         s.name = if first { name.clone() } else { String::new() };
@@ -219,7 +219,13 @@ pub(crate) fn notes(d: &PanelData, extra: Option<&str>) -> Option<String> {
         }
     }
     if !boxes.is_empty() {
-        v.push(format!("L = {}: none stationary, decides nothing", boxes.join(", ")));
+        // every box without one: the legend names them, the note says what it means
+        let all = matches!(&d.figure, Figure::Sq { curves, .. } if curves.sizes.len() == boxes.len());
+        v.push(if all {
+            "no run stationary: decides nothing".to_string()
+        } else {
+            format!("L = {}: none stationary, decides nothing", boxes.join(", "))
+        });
     }
     (!v.is_empty()).then(|| v.join("; "))
 }

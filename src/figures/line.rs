@@ -336,10 +336,13 @@ where
                 };
                 // a dashed line's key is thinner (plotters' legend has no dashes)
                 let key_width = if s.dashed { 2 } else { 4 };
-                drawn
-                    .map_err(|e| anyhow!("{e:?}"))?
-                    .label(s.name.clone())
-                    .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 30, y)], c.stroke_width(key_width)));
+                let drawn = drawn.map_err(|e| anyhow!("{e:?}"))?;
+                // an unnamed curve has no legend row
+                if !s.name.is_empty() {
+                    drawn
+                        .label(s.name.clone())
+                        .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 30, y)], c.stroke_width(key_width)));
+                }
                 // dense curves: bars without caps, so that they read as a band
                 let cap = if s.x.len() > 60 { 0 } else { 12 };
                 for i in 0..s.x.len() {
