@@ -3,10 +3,11 @@
 //! at its own 1000 x 760 px, and the panel captions printed below. At 2000 px for 17.8 cm the
 //! text of the panels is 7.3-7.7 pt at final size; at 1000 px for 8.6 cm, 7.1-7.5 pt.
 
+use super::Drawn;
 use super::FAMILY;
 use super::{plot_of, png_and_svg, H, W};
 use crate::summary::PanelData;
-use anyhow::{anyhow, Context, Result};
+use anyhow::{Context, Result};
 use plotters::coord::Shift;
 use plotters::prelude::*;
 use std::path::Path;
@@ -109,11 +110,10 @@ fn draw<DB: DrawingBackend>(root: &DrawingArea<DB, Shift>, c: &Composite, svg: b
 where
     DB::ErrorType: 'static,
 {
-    let e = |x: DrawingAreaErrorKind<DB::ErrorType>| anyhow!("{x:?}");
-    root.fill(&WHITE).map_err(e)?;
+    root.fill(&WHITE).drawn()?;
     let (w, _, cols) = size(c);
     let title = format!("Figure {} (episcale, preset {})", c.figure.trim_start_matches("fig"), c.preset);
-    root.draw(&Text::new(title, (20, 12), (FAMILY, 38).into_font().style(FontStyle::Bold))).map_err(e)?;
+    root.draw(&Text::new(title, (20, 12), (FAMILY, 38).into_font().style(FontStyle::Bold))).drawn()?;
     for (k, p) in c.panels.iter().enumerate() {
         let (col, row) = ((k % cols) as i32, (k / cols) as i32);
         let (x0, y0) = (col * W as i32, HEADER as i32 + row * H as i32);
@@ -128,12 +128,12 @@ where
         plot.set_title(t.to_string());
         plot.draw(&area, svg)?;
         area.draw(&Text::new(p.letter.clone(), (10, 4), (FAMILY, LETTER_FONT).into_font().style(FontStyle::Bold)))
-            .map_err(e)?;
+            .drawn()?;
     }
     let rows = c.panels.len().div_ceil(cols) as i32;
     let top = HEADER as i32 + rows * H as i32 + 20;
     for (i, line) in caption_lines(c, w).iter().enumerate() {
-        root.draw(&Text::new(line.clone(), (24, top + i as i32 * LINE as i32), (FAMILY, CAPTION_FONT))).map_err(e)?;
+        root.draw(&Text::new(line.clone(), (24, top + i as i32 * LINE as i32), (FAMILY, CAPTION_FONT))).drawn()?;
     }
     Ok(())
 }

@@ -2,10 +2,11 @@
 //! against time (one thin line per run, coloured by its start), with each run's stationary
 //! start dashed in its colour. Seven small panels and a key, 2 columns.
 
+use super::Drawn;
 use super::FAMILY;
 use super::{finite_range, tick, PALETTE};
 use crate::summary::{Blocks, DriftData, DriftRun};
-use anyhow::{anyhow, Result};
+use anyhow::Result;
 use plotters::coord::Shift;
 use plotters::prelude::*;
 use std::path::Path;
@@ -73,22 +74,22 @@ where
                 .x_label_formatter(&|v| tick(*v))
                 .y_label_formatter(&|v| super::tick_in(*v, y1 - y0))
                 .draw()
-                .map_err(|e| anyhow!("{e:?}"))?;
+                .drawn()?;
             for (r, pts) in runs.iter().zip(&all) {
                 let c = colour_of(r.start.as_deref().unwrap_or(""));
                 let style = if r.stationary { c.stroke_width(2) } else { c.mix(0.4).stroke_width(2) };
-                chart.draw_series(LineSeries::new(pts.clone(), style)).map_err(|e| anyhow!("{e:?}"))?;
+                chart.draw_series(LineSeries::new(pts.clone(), style)).drawn()?;
                 let t = r.t_start;
                 chart
                     .draw_series(DashedLineSeries::new(vec![(t, y0), (t, y1)], 8, 6, c.mix(0.7).stroke_width(2)))
-                    .map_err(|e| anyhow!("{e:?}"))?;
+                    .drawn()?;
             }
         }};
     }
     if log_y {
-        body!(b.build_cartesian_2d(0.0..t_end.max(1.0), (y0..y1).log_scale()).map_err(|e| anyhow!("{e:?}"))?)
+        body!(b.build_cartesian_2d(0.0..t_end.max(1.0), (y0..y1).log_scale()).drawn()?)
     } else {
-        body!(b.build_cartesian_2d(0.0..t_end.max(1.0), y0..y1).map_err(|e| anyhow!("{e:?}"))?)
+        body!(b.build_cartesian_2d(0.0..t_end.max(1.0), y0..y1).drawn()?)
     }
     Ok(())
 }
@@ -97,7 +98,7 @@ fn draw<DB: DrawingBackend>(root: &DrawingArea<DB, Shift>, s: &DriftData) -> Res
 where
     DB::ErrorType: 'static,
 {
-    root.fill(&WHITE).map_err(|e| anyhow!("{e:?}"))?;
+    root.fill(&WHITE).drawn()?;
     let runs = &s.curves.runs;
     let ds = runs.first().and_then(|r| r.d_small).unwrap_or(f64::NAN);
     let dl = runs.first().and_then(|r| r.d_large).unwrap_or(f64::NAN);
@@ -112,7 +113,7 @@ where
         _ => (title.clone(), String::new()),
     };
     for (k, line) in [first, second].into_iter().enumerate() {
-        top.draw(&Text::new(line, (20, 10 + 42 * k as i32), (FAMILY, 32).into_font())).map_err(|e| anyhow!("{e:?}"))?;
+        top.draw(&Text::new(line, (20, 10 + 42 * k as i32), (FAMILY, 32).into_font())).drawn()?;
     }
     let cells = body.split_evenly((4, 2));
     let specs: [(Observable, String, bool); 7] = [
@@ -134,9 +135,8 @@ where
     starts.dedup();
     for st in &starts {
         let c = colour_of(st);
-        k.draw(&PathElement::new(vec![(30, y + 14), (90, y + 14)], c.stroke_width(4))).map_err(|e| anyhow!("{e:?}"))?;
-        k.draw(&Text::new(format!("{st} start"), (105, y), (FAMILY, FONT).into_font()))
-            .map_err(|e| anyhow!("{e:?}"))?;
+        k.draw(&PathElement::new(vec![(30, y + 14), (90, y + 14)], c.stroke_width(4))).drawn()?;
+        k.draw(&Text::new(format!("{st} start"), (105, y), (FAMILY, FONT).into_font())).drawn()?;
         y += 38;
     }
     // each observable's stationary mean per start, and whether the starts agree by the rule
@@ -150,7 +150,7 @@ where
             None => "",
         };
         let txt = format!("{}: {}{agree}", display_name(&c.observable, ds, dl), per.join(", "));
-        k.draw(&Text::new(txt, (30, y), (FAMILY, KEY_FONT).into_font())).map_err(|e| anyhow!("{e:?}"))?;
+        k.draw(&Text::new(txt, (30, y), (FAMILY, KEY_FONT).into_font())).drawn()?;
         y += 32;
     }
     y += 8;
@@ -160,7 +160,7 @@ where
         "dashed: where a run's stationary part begins".to_string(),
         format!("faint: drift test failed; blocks of {} tau", tick(block)),
     ] {
-        k.draw(&Text::new(line, (30, y), (FAMILY, KEY_FONT).into_font())).map_err(|e| anyhow!("{e:?}"))?;
+        k.draw(&Text::new(line, (30, y), (FAMILY, KEY_FONT).into_font())).drawn()?;
         y += 32;
     }
     Ok(())

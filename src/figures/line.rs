@@ -144,7 +144,7 @@ pub(crate) fn draw_lines<DB: DrawingBackend>(root: &DrawingArea<DB, Shift>, p: &
 where
     DB::ErrorType: 'static,
 {
-    root.fill(&WHITE).map_err(|e| anyhow!("{e:?}"))?;
+    root.fill(&WHITE).drawn()?;
     let xs = p
         .series
         .iter()
@@ -237,14 +237,14 @@ where
         let w = root.dim_in_pixel().0 as i32;
         let top = Pos::new(HPos::Center, VPos::Top);
         root.draw(&Text::new(p.title.clone(), (w / 2, 24), (FAMILY, FONT_TITLE).into_font().color(&BLACK).pos(top)))
-            .map_err(|e| anyhow!("{e:?}"))?;
+            .drawn()?;
         for (k, row) in rows.iter().enumerate() {
             let y = 24 + TITLE_H + k as i32 * HEADER_LINE;
             let total: f64 = row.iter().map(|(_, w)| w).sum::<f64>() + HEADER_GAP * (row.len() - 1) as f64;
             let mut x = (vx0 + vx1) / 2.0 - total / 2.0;
             for ((text, colour), width) in row {
                 let style = (FAMILY, FONT_TICK).into_font().color(colour);
-                root.draw(&Text::new(text.clone(), (x as i32, y), style)).map_err(|e| anyhow!("{e:?}"))?;
+                root.draw(&Text::new(text.clone(), (x as i32, y), style)).drawn()?;
                 x += width + HEADER_GAP;
             }
         }
@@ -265,32 +265,32 @@ where
                 .x_label_formatter(&|v| tick(*v))
                 .y_label_formatter(&|v| tick(*v))
                 .draw()
-                .map_err(|e| anyhow!("{e:?}"))?;
+                .drawn()?;
             if let Some(h) = p.h_line {
                 $chart
                     .draw_series(LineSeries::new(vec![(x0, h), (x1, h)], BLACK.mix(0.5).stroke_width(2)))
-                    .map_err(|e| anyhow!("{e:?}"))?;
+                    .drawn()?;
             }
             for b in &p.paper {
                 let grey = RGBColor(120, 120, 120);
                 let (lo, hi) = (b.lo.max(x0), b.hi.min(x1));
                 $chart
                     .draw_series(std::iter::once(Rectangle::new([(lo, y0), (hi, y1)], grey.mix(0.15).filled())))
-                    .map_err(|e| anyhow!("{e:?}"))?;
+                    .drawn()?;
                 $chart
                     .draw_series(DashedLineSeries::new(vec![(b.at, y0), (b.at, y1)], 4, 6, grey.stroke_width(3)))
-                    .map_err(|e| anyhow!("{e:?}"))?;
+                    .drawn()?;
                 // the band's label in the legend (no text on the data)
                 $chart
                     .draw_series(std::iter::empty::<Circle<(f64, f64), i32>>())
-                    .map_err(|e| anyhow!("{e:?}"))?
+                    .drawn()?
                     .label(format!("{} (band: its tolerance)", b.label))
                     .legend(move |(x, y)| Rectangle::new([(x, y - 8), (x + 30, y + 8)], grey.mix(0.35).filled()));
             }
             for (k, (x, label)) in p.v_marks.iter().enumerate() {
                 $chart
                     .draw_series(DashedLineSeries::new(vec![(*x, y0), (*x, y1)], 10, 6, BLACK.stroke_width(2)))
-                    .map_err(|e| anyhow!("{e:?}"))?;
+                    .drawn()?;
                 if label.is_empty() {
                     continue;
                 }
@@ -311,7 +311,7 @@ where
                     .into_font()
                     .color(&BLACK)
                     .pos(plotters::style::text_anchor::Pos::new(h, plotters::style::text_anchor::VPos::Top));
-                $chart.draw_series(std::iter::once(Text::new(text, (*x, ly), style))).map_err(|e| anyhow!("{e:?}"))?;
+                $chart.draw_series(std::iter::once(Text::new(text, (*x, ly), style))).drawn()?;
             }
             for s in &p.behind {
                 let pts: Vec<(f64, f64)> = (0..s.x.len())
@@ -320,7 +320,7 @@ where
                     .collect();
                 $chart
                     .draw_series(LineSeries::new(pts, s.color.mix(0.35).stroke_width(2)))
-                    .map_err(|e| anyhow!("{e:?}"))?;
+                    .drawn()?;
             }
             for s in &p.series {
                 let c = s.color;
@@ -336,7 +336,7 @@ where
                 };
                 // a dashed line's key is thinner (plotters' legend has no dashes)
                 let key_width = if s.dashed { 2 } else { 4 };
-                let drawn = drawn.map_err(|e| anyhow!("{e:?}"))?;
+                let drawn = drawn.drawn()?;
                 // an unnamed curve has no legend row
                 if !s.name.is_empty() {
                     drawn
@@ -368,7 +368,7 @@ where
                                 c.stroke_width(2),
                                 12,
                             )))
-                            .map_err(|e| anyhow!("{e:?}"))?;
+                            .drawn()?;
                     }
                     if e.is_finite() && e > 0.0 {
                         // on a log axis a bar reaching zero is cut at the axis floor
@@ -383,13 +383,13 @@ where
                                 c.stroke_width(2),
                                 cap,
                             )))
-                            .map_err(|e| anyhow!("{e:?}"))?;
+                            .drawn()?;
                     }
                     let style = if hollow { c.stroke_width(2) } else { c.filled() };
                     if s.x.len() <= 60 || hollow {
                         $chart
                             .draw_series(std::iter::once(Circle::new((x, y), 6, style)))
-                            .map_err(|e| anyhow!("{e:?}"))?;
+                            .drawn()?;
                     }
                 }
             }
@@ -401,13 +401,13 @@ where
                 .label_font((FAMILY, FONT_TICK))
                 .position(p.legend.clone())
                 .draw()
-                .map_err(|e| anyhow!("{e:?}"))?;
+                .drawn()?;
             $($then)?
         }};
     }
     match (p.log_x, p.log_y) {
         (true, false) => {
-            body!(chart = b.build_cartesian_2d((x0..x1).log_scale(), y0..y1).map_err(|e| anyhow!("{e:?}"))?)
+            body!(chart = b.build_cartesian_2d((x0..x1).log_scale(), y0..y1).drawn()?)
         }
         (true, true) => {
             if p.top_wavelength {
@@ -421,7 +421,7 @@ where
                 body!(
                     chart = b
                         .build_cartesian_2d((x0..x1).log_scale(), (y0..y1).log_scale())
-                        .map_err(|e| anyhow!("{e:?}"))?
+                        .drawn()?
                         .set_secondary_coord(ticked(x0.ln(), x1.ln(), ticks), ticked(0.0, 1.0, vec![])),
                     {
                         chart
@@ -432,21 +432,17 @@ where
                             .x_label_formatter(&|t| tick(2.0 * std::f64::consts::PI / t.exp()))
                             .y_labels(0)
                             .draw()
-                            .map_err(|e| anyhow!("{e:?}"))?;
+                            .drawn()?;
                     }
                 )
             } else {
-                body!(
-                    chart = b
-                        .build_cartesian_2d((x0..x1).log_scale(), (y0..y1).log_scale())
-                        .map_err(|e| anyhow!("{e:?}"))?
-                )
+                body!(chart = b.build_cartesian_2d((x0..x1).log_scale(), (y0..y1).log_scale()).drawn()?)
             }
         }
         (false, true) => {
-            body!(chart = b.build_cartesian_2d(x0..x1, (y0..y1).log_scale()).map_err(|e| anyhow!("{e:?}"))?)
+            body!(chart = b.build_cartesian_2d(x0..x1, (y0..y1).log_scale()).drawn()?)
         }
-        (false, false) => body!(chart = b.build_cartesian_2d(x0..x1, y0..y1).map_err(|e| anyhow!("{e:?}"))?),
+        (false, false) => body!(chart = b.build_cartesian_2d(x0..x1, y0..y1).drawn()?),
     }
     Ok(())
 }

@@ -21,7 +21,7 @@ pub(crate) fn png_and_svg(
     {
         let a = BitMapBackend::with_buffer(&mut rgb, size).into_drawing_area();
         png(&a)?;
-        a.present().map_err(|e| anyhow!("{e:?}"))?;
+        a.present().drawn()?;
     }
     let cm = if size.0 >= 1800 { 17.8 } else { 8.6 };
     let ppm = (size.0 as f64 / (cm / 100.0)).round() as u32;
@@ -33,7 +33,7 @@ pub(crate) fn png_and_svg(
     {
         let a = SVGBackend::with_string(&mut text, size).into_drawing_area();
         svg(&a)?;
-        a.present().map_err(|e| anyhow!("{e:?}"))?;
+        a.present().drawn()?;
     }
     heat::embed_rasters(&mut text)?;
     std::fs::write(&svg_path, &text).with_context(|| format!("writing {}", svg_path.display()))?;

@@ -7,10 +7,11 @@
 //! line. A setting where a number exists in fewer seeds than the study has is drawn hollow.
 //! Pure: draws a typed [`StudySummary`], reads no files.
 
+use super::Drawn;
 use super::FAMILY;
 use super::{nice_ticks, png_and_svg, tick, ticked, Ticked};
 use crate::summary::{StudyNumber, StudyRow, StudySummary};
-use anyhow::{anyhow, Result};
+use anyhow::Result;
 use plotters::coord::Shift;
 use plotters::prelude::*;
 use std::path::Path;
@@ -20,10 +21,6 @@ const FH: u32 = 2200;
 const TXT: u32 = 37;
 const LETTER: u32 = 46;
 const CHOSEN: RGBColor = RGBColor(0, 140, 90);
-
-fn e<E: std::fmt::Debug>(x: E) -> anyhow::Error {
-    anyhow!("{x:?}")
-}
 
 /// The x axis of a study: log10 of the setting where the values span more than a decade.
 struct XAxis {
@@ -130,7 +127,7 @@ where
     for r in s.rows.iter().filter(|r| !r.stable) {
         let c = x.at(r.value);
         ch.draw_series(std::iter::once(Rectangle::new([(c - w, y0), (c + w, y1)], RGBColor(235, 235, 235).filled())))
-            .map_err(e)?;
+            .drawn()?;
         let n = 10;
         for k in 0..=n {
             let t = k as f64 / n as f64;
@@ -140,7 +137,7 @@ where
                 vec![(c - w, ya), (c + w, yb)],
                 RGBColor(150, 150, 150).stroke_width(2),
             )))
-            .map_err(e)?;
+            .drawn()?;
         }
     }
     let dashed = |u: f64| -> Vec<PathElement<(f64, f64)>> {
@@ -152,10 +149,10 @@ where
             })
             .collect()
     };
-    ch.draw_series(dashed(x.at(s.reference))).map_err(e)?;
+    ch.draw_series(dashed(x.at(s.reference))).drawn()?;
     if let Some(c) = s.chosen {
         ch.draw_series(std::iter::once(PathElement::new(vec![(x.at(c), y0), (x.at(c), y1)], CHOSEN.stroke_width(3))))
-            .map_err(e)?;
+            .drawn()?;
     }
     Ok(())
 }
@@ -182,8 +179,7 @@ fn chart<'a, DB: DrawingBackend>(
 where
     DB::ErrorType: 'static,
 {
-    area.draw(&Text::new(letter.to_string(), (6, 4), (FAMILY, LETTER).into_font().style(FontStyle::Bold)))
-        .map_err(e)?;
+    area.draw(&Text::new(letter.to_string(), (6, 4), (FAMILY, LETTER).into_font().style(FontStyle::Bold))).drawn()?;
     let (w, _) = area.dim_in_pixel();
     let centre = plotters::style::text_anchor::Pos::new(
         plotters::style::text_anchor::HPos::Center,
@@ -196,7 +192,7 @@ where
             (w as i32 / 2, 12 + 44 * i as i32),
             (FAMILY, TXT).into_font().color(&BLACK).pos(centre),
         ))
-        .map_err(e)?;
+        .drawn()?;
     }
     let mut ch = ChartBuilder::on(area)
         .margin_top(12 + 44 * lines.len() as u32 + 8)
@@ -206,7 +202,7 @@ where
         .x_label_area_size(105)
         .y_label_area_size(110)
         .build_cartesian_2d(axes.x, axes.y)
-        .map_err(e)?;
+        .drawn()?;
     let mut mesh = ch.configure_mesh();
     mesh.disable_mesh()
         .x_label_formatter(axes.x_fmt)
@@ -217,7 +213,7 @@ where
     if let Some(d) = axes.y_desc {
         mesh.y_desc(d);
     }
-    mesh.draw().map_err(e)?;
+    mesh.draw().drawn()?;
     Ok(ch)
 }
 
@@ -274,10 +270,9 @@ where
     };
     let mut ch = chart(area, letter, &k.label(s.d_small, s.d_large), Some(&at_ref), axes)?;
     for (b, c) in [(2.0, RGBColor(236, 236, 236)), (1.0, RGBColor(212, 212, 212))] {
-        ch.draw_series(std::iter::once(Rectangle::new([(x.lo, -b), (x.hi, b)], c.filled()))).map_err(e)?;
+        ch.draw_series(std::iter::once(Rectangle::new([(x.lo, -b), (x.hi, b)], c.filled()))).drawn()?;
     }
-    ch.draw_series(std::iter::once(PathElement::new(vec![(x.lo, 0.0), (x.hi, 0.0)], BLACK.stroke_width(1))))
-        .map_err(e)?;
+    ch.draw_series(std::iter::once(PathElement::new(vec![(x.lo, 0.0), (x.hi, 0.0)], BLACK.stroke_width(1)))).drawn()?;
     marks(&mut ch, s, &x, y)?;
     let c = RGBColor(0, 90, 181);
     let clip = |z: f64| z.clamp(y.0, y.1);
@@ -285,7 +280,7 @@ where
         let st = if partial { c.stroke_width(3) } else { c.filled() };
         Circle::new((u, clip(z)), 11, st)
     }))
-    .map_err(e)?;
+    .drawn()?;
     Ok(())
 }
 
@@ -308,8 +303,8 @@ where
     let mut ch = chart(area, "h", "cost: cell-node updates", None, axes)?;
     marks(&mut ch, s, &x, y)?;
     let pts: Vec<(f64, f64)> = s.rows.iter().zip(&c).map(|(r, c)| (x.at(r.value), *c)).collect();
-    ch.draw_series(LineSeries::new(pts.clone(), BLACK.stroke_width(2))).map_err(e)?;
-    ch.draw_series(pts.iter().map(|p| Circle::new(*p, 9, BLACK.filled()))).map_err(e)?;
+    ch.draw_series(LineSeries::new(pts.clone(), BLACK.stroke_width(2))).drawn()?;
+    ch.draw_series(pts.iter().map(|p| Circle::new(*p, 9, BLACK.filled()))).drawn()?;
     Ok(())
 }
 
@@ -345,7 +340,7 @@ where
     };
     let mut ch = chart(area, "i", "worst |z| against cost", None, axes)?;
     for (bnd, c) in [(2.0, RGBColor(236, 236, 236)), (1.0, RGBColor(212, 212, 212))] {
-        ch.draw_series(std::iter::once(Rectangle::new([(x.0, 0.0), (x.1, bnd)], c.filled()))).map_err(e)?;
+        ch.draw_series(std::iter::once(Rectangle::new([(x.0, 0.0), (x.1, bnd)], c.filled()))).drawn()?;
     }
     let font = (FAMILY, TXT).into_font();
     // a label is rotated upright; where points share a cost (a sampling study: one trajectory)
@@ -362,7 +357,7 @@ where
         placed.push((lx, y_lo, y_hi));
         let col = if Some(r.value) == s.chosen { CHOSEN } else { RGBColor(0, 90, 181) };
         let st = if *partial { col.stroke_width(3) } else { col.filled() };
-        ch.draw_series(std::iter::once(Circle::new((*u, z.min(ymax)), 10, st))).map_err(e)?;
+        ch.draw_series(std::iter::once(Circle::new((*u, z.min(ymax)), 10, st))).drawn()?;
         // labels upright above their points (rotated: the points sit close on the cost axis)
         ch.draw_series(std::iter::once(Text::new(
             tick(r.value),
@@ -372,7 +367,7 @@ where
                 plotters::style::text_anchor::VPos::Center,
             )),
         )))
-        .map_err(e)?;
+        .drawn()?;
     }
     Ok(())
 }
@@ -381,7 +376,7 @@ fn draw<DB: DrawingBackend>(root: &DrawingArea<DB, Shift>, s: &StudySummary) -> 
 where
     DB::ErrorType: 'static,
 {
-    root.fill(&WHITE).map_err(e)?;
+    root.fill(&WHITE).drawn()?;
     let (head, body) = root.split_vertically(236);
     let font = (FAMILY, TXT).into_font();
     let unstable = match s.smallest_unstable {
@@ -400,7 +395,7 @@ where
         (20, 14),
         (FAMILY, TXT + 4).into_font().style(FontStyle::Bold),
     ))
-    .map_err(e)?;
+    .drawn()?;
     let counts: Vec<String> = s
         .rows
         .iter()
@@ -426,7 +421,7 @@ where
         ),
     ];
     for (i, l) in lines.into_iter().enumerate() {
-        head.draw(&Text::new(l, (20, 62 + 42 * i as i32), font.clone())).map_err(e)?;
+        head.draw(&Text::new(l, (20, 62 + 42 * i as i32), font.clone())).drawn()?;
     }
     let cells = body.split_evenly((3, 3));
     let letters = ["a", "b", "c", "d", "e", "f", "g"];

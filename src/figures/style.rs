@@ -160,3 +160,15 @@ pub(crate) const REJECTED: RGBColor = RGBColor(165, 165, 165);
 /// The colour of a compared panel's curves (drawn dashed, without bars; darker than the grey
 /// of rejected runs).
 pub(crate) const COMPARED: RGBColor = RGBColor(60, 60, 60);
+
+/// A plotters result as ours: its error (a drawing-area or backend error, which plotters gives
+/// no Display) in its Debug form.
+pub(crate) trait Drawn<T> {
+    fn drawn(self) -> Result<T>;
+}
+
+impl<T, E: std::fmt::Debug> Drawn<T> for std::result::Result<T, E> {
+    fn drawn(self) -> Result<T> {
+        self.map_err(|e| anyhow!("{e:?}"))
+    }
+}

@@ -7,10 +7,11 @@
 //! cool-warm map centred on 0 with symmetric limits for r; the paper's three points ringed.
 //! Pure: draws a typed [`SweepSummary`], reads no files.
 
+use super::Drawn;
 use super::FAMILY;
 use super::{coolwarm, png_and_svg, viridis};
 use crate::analysis::mechanism::{PointNumber, Region, SweepPoint, SweepSummary};
-use anyhow::{anyhow, Result};
+use anyhow::Result;
 use plotters::coord::Shift;
 use plotters::prelude::*;
 use std::path::Path;
@@ -19,10 +20,6 @@ const FW: u32 = 2100;
 const FH: u32 = 2460;
 const TXT: u32 = 37;
 const LETTER: u32 = 46;
-
-fn e<E: std::fmt::Debug>(x: E) -> anyhow::Error {
-    anyhow!("{x:?}")
-}
 
 /// Text colour readable on a fill.
 fn ink_on(c: RGBColor) -> RGBColor {
@@ -79,8 +76,8 @@ where
     let (cw, ch) = (pw / nz, ph / np);
     let font = (FAMILY, TXT).into_font();
     area.draw(&Text::new(m.letter.to_string(), (10, 10), (FAMILY, LETTER).into_font().style(FontStyle::Bold)))
-        .map_err(e)?;
-    area.draw(&Text::new(m.title.clone(), (left, 22), font.clone())).map_err(e)?;
+        .drawn()?;
+    area.draw(&Text::new(m.title.clone(), (left, 22), font.clone())).drawn()?;
     for i in 0..nz {
         for j in 0..np {
             let (x0, y0) = (left + i * cw, top + (np - 1 - j) * ch);
@@ -91,16 +88,16 @@ where
                 Some(v) => (m.colour)(v),
                 None => RGBColor(235, 235, 235),
             };
-            area.draw(&Rectangle::new([(x0, y0), (x0 + cw, y0 + ch)], fill.filled())).map_err(e)?;
+            area.draw(&Rectangle::new([(x0, y0), (x0 + cw, y0 + ch)], fill.filled())).drawn()?;
             if p.is_some_and(|p| !p.stationary) {
                 // hatched: not stationary by t_end, not placed
                 for k in (0..cw + ch).step_by(28) {
                     let a = (x0 + k.min(cw), y0 + (k - cw).max(0));
                     let b = (x0 + (k - ch).max(0), y0 + k.min(ch));
-                    area.draw(&PathElement::new(vec![a, b], WHITE.mix(0.45).stroke_width(2))).map_err(e)?;
+                    area.draw(&PathElement::new(vec![a, b], WHITE.mix(0.45).stroke_width(2))).drawn()?;
                 }
             }
-            area.draw(&Rectangle::new([(x0, y0), (x0 + cw, y0 + ch)], WHITE.stroke_width(2))).map_err(e)?;
+            area.draw(&Rectangle::new([(x0, y0), (x0 + cw, y0 + ch)], WHITE.stroke_width(2))).drawn()?;
             if let Some(p) = p {
                 let t = (m.text)(p);
                 let ink = ink_on(fill);
@@ -111,13 +108,12 @@ where
                 for (li, line) in t.lines().enumerate() {
                     let dy = (li as i32 - (t.lines().count() as i32 - 1) / 2) * (TXT as i32 + 4)
                         - if t.lines().count() == 2 { (TXT as i32) / 2 } else { 0 };
-                    area.draw(&Text::new(line.to_string(), (x0 + cw / 2, y0 + ch / 2 + dy), style.clone()))
-                        .map_err(e)?;
+                    area.draw(&Text::new(line.to_string(), (x0 + cw / 2, y0 + ch / 2 + dy), style.clone())).drawn()?;
                 }
             }
             if s.paper_points.iter().any(|(z, pk, _)| *z == s.zeta[i as usize] && *pk == s.packing[j as usize]) {
                 area.draw(&Rectangle::new([(x0 + 4, y0 + 4), (x0 + cw - 4, y0 + ch - 4)], BLACK.stroke_width(4)))
-                    .map_err(e)?;
+                    .drawn()?;
             }
         }
     }
@@ -129,35 +125,35 @@ where
     for (i, z) in s.zeta.iter().enumerate() {
         let x = left + i as i32 * cw + cw / 2;
         area.draw(&Text::new(format!("{:.1}", z * 1e3), (x, top + ph + 8), font.clone().color(&BLACK).pos(centre)))
-            .map_err(e)?;
+            .drawn()?;
     }
     area.draw(&Text::new(
         "activity ζ (10⁻³)".to_string(),
         (left + pw / 2, top + ph + 50),
         font.clone().color(&BLACK).pos(centre),
     ))
-    .map_err(e)?;
+    .drawn()?;
     let right = plotters::style::text_anchor::Pos::new(
         plotters::style::text_anchor::HPos::Right,
         plotters::style::text_anchor::VPos::Center,
     );
     for (j, p) in s.packing.iter().enumerate() {
         let y = top + (np - 1 - j as i32) * ch + ch / 2;
-        area.draw(&Text::new(format!("{p:.1}"), (left - 10, y), font.clone().color(&BLACK).pos(right))).map_err(e)?;
+        area.draw(&Text::new(format!("{p:.1}"), (left - 10, y), font.clone().color(&BLACK).pos(right))).drawn()?;
     }
     area.draw(&Text::new(
         "packing".to_string(),
         (left - 125, top + ph / 2),
         font.clone().transform(FontTransform::Rotate270).color(&BLACK).pos(centre),
     ))
-    .map_err(e)?;
+    .drawn()?;
     // colour bar: as tall as the map
     let (bx, bw) = (left + pw + 20, 26);
     if m.limits.1 > m.limits.0 {
         for k in 0..ph {
             let t = 1.0 - k as f64 / ph as f64;
             let v = m.limits.0 + t * (m.limits.1 - m.limits.0);
-            area.draw(&Rectangle::new([(bx, top + k), (bx + bw, top + k + 1)], (m.colour)(v).filled())).map_err(e)?;
+            area.draw(&Rectangle::new([(bx, top + k), (bx + bw, top + k + 1)], (m.colour)(v).filled())).drawn()?;
         }
         let left_mid = plotters::style::text_anchor::Pos::new(
             plotters::style::text_anchor::HPos::Left,
@@ -165,14 +161,14 @@ where
         );
         for (v, y) in [(m.limits.1, top), (m.limits.0, top + ph)] {
             area.draw(&Text::new(format!("{v:.2}"), (bx + bw + 6, y), font.clone().color(&BLACK).pos(left_mid)))
-                .map_err(e)?;
+                .drawn()?;
         }
         area.draw(&Text::new(
             m.bar_label.clone(),
             (bx + bw + 6, top + ph / 2),
             font.clone().color(&BLACK).pos(left_mid),
         ))
-        .map_err(e)?;
+        .drawn()?;
     }
     Ok(())
 }
@@ -225,8 +221,8 @@ where
     let font = (FAMILY, TXT).into_font();
     for (k, (r, label)) in items.iter().enumerate() {
         let (x, y) = (20 + (k as i32 % 2) * 420, 70 + (k as i32 / 2) * 46);
-        area.draw(&Rectangle::new([(x, y), (x + 26, y + 26)], region_fill(*r).filled())).map_err(e)?;
-        area.draw(&Text::new(label.to_string(), (x + 34, y), font.clone())).map_err(e)?;
+        area.draw(&Rectangle::new([(x, y), (x + 26, y + 26)], region_fill(*r).filled())).drawn()?;
+        area.draw(&Text::new(label.to_string(), (x + 34, y), font.clone())).drawn()?;
     }
     Ok(())
 }
@@ -235,7 +231,7 @@ fn draw_relation<DB: DrawingBackend>(area: &DrawingArea<DB, Shift>, s: &SweepSum
 where
     DB::ErrorType: 'static,
 {
-    area.draw(&Text::new("a", (10, 10), (FAMILY, LETTER).into_font().style(FontStyle::Bold))).map_err(e)?;
+    area.draw(&Text::new("a", (10, 10), (FAMILY, LETTER).into_font().style(FontStyle::Bold))).drawn()?;
     let pts: Vec<&SweepPoint> = s.relation_points.iter().map(|&i| &s.points[i]).collect();
     let hi = s
         .points
@@ -254,7 +250,7 @@ where
         .x_label_area_size(80)
         .y_label_area_size(100)
         .build_cartesian_2d(0.0..hi, 0.0..hi)
-        .map_err(e)?;
+        .drawn()?;
     chart
         .configure_mesh()
         .disable_mesh()
@@ -265,10 +261,10 @@ where
         .x_labels(6)
         .y_labels(6)
         .draw()
-        .map_err(e)?;
+        .drawn()?;
     chart
         .draw_series(std::iter::once(PathElement::new(vec![(0.0, 0.0), (hi, hi)], BLACK.stroke_width(2))))
-        .map_err(e)?
+        .drawn()?
         .label("y = x")
         .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 30, y)], BLACK.stroke_width(2)));
     if let Some(f) = &s.relation.fit {
@@ -278,7 +274,7 @@ where
                 vec![(0.0, f.intercept), (hi, f.intercept + f.slope * hi)],
                 c.stroke_width(3),
             )))
-            .map_err(e)?
+            .drawn()?
             .label(format!("fit: slope {:.2} [{:.2}, {:.2}]", f.slope, f.slope_95[0], f.slope_95[1]))
             .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 30, y)], c.stroke_width(3)));
     }
@@ -295,7 +291,7 @@ where
             .draw_series(drifting.iter().map(|p| {
                 Circle::new((p.segregation.value.unwrap(), p.crossover.value.unwrap()), 8, grey.stroke_width(2))
             }))
-            .map_err(e)?
+            .drawn()?
             .label("not stationary (not fitted)")
             .legend(move |(x, y)| Circle::new((x + 15, y), 8, grey.stroke_width(2)));
     }
@@ -308,7 +304,7 @@ where
                 PathElement::new(vec![(x - ex, y), (x + ex, y)], blue.stroke_width(2)),
                 PathElement::new(vec![(x, y - ey), (x, y + ey)], blue.stroke_width(2)),
             ])
-            .map_err(e)?;
+            .drawn()?;
         let paper = s.paper_points.iter().any(|(z, pk, _)| *z == p.zeta && *pk == p.packing);
         chart
             .draw_series(std::iter::once(Circle::new(
@@ -316,7 +312,7 @@ where
                 if paper { 11 } else { 8 },
                 if paper { BLACK.filled() } else { blue.filled() },
             )))
-            .map_err(e)?;
+            .drawn()?;
     }
     chart
         .configure_series_labels()
@@ -325,7 +321,7 @@ where
         .background_style(WHITE.mix(0.9))
         .border_style(BLACK.mix(0.3))
         .draw()
-        .map_err(e)?;
+        .drawn()?;
     Ok(())
 }
 
@@ -333,7 +329,7 @@ fn draw<DB: DrawingBackend>(root: &DrawingArea<DB, Shift>, s: &SweepSummary) -> 
 where
     DB::ErrorType: 'static,
 {
-    root.fill(&WHITE).map_err(e)?;
+    root.fill(&WHITE).drawn()?;
     let (top, rest) = root.split_vertically(60);
     let title = format!(
         "Mechanism sweep ({}): L = {}, t_end = {}, {} seeds per point, stationary frames; {}",
@@ -343,7 +339,7 @@ where
         s.seeds.len(),
         s.relation.verdict.words()
     );
-    top.draw(&Text::new(title, (20, 14), (FAMILY, TXT + 2).into_font())).map_err(e)?;
+    top.draw(&Text::new(title, (20, 14), (FAMILY, TXT + 2).into_font())).drawn()?;
     let cells = rest.split_evenly((3, 2));
     draw_relation(&cells[0], s)?;
     draw_regions(&cells[1], s)?;
