@@ -608,7 +608,9 @@ fn a_batched_slurm_kind_must_be_a_stage() {
     let (code, _, err) = episcale(&["build", "fig4b", "--preset", "ci", "-n", "--config", &bad]);
     assert_ne!(code, 0);
     assert!(
-        err.contains("slurm.batch: expected stage kinds (any of simulate,") && err.contains("found `presure`"),
+        err.contains("slurm.batch: expected stage kinds (any of ")
+            && err.contains(" pressure, ")
+            && err.contains("found `presure`"),
         "{err}"
     );
 }
