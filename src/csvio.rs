@@ -1,8 +1,9 @@
 //! Tables of user files, columns by header name, numbers with errors that name the file, the
 //! line and the column: CSV through the csv crate, Parquet through the parquet crate
-//! (`.parquet`, any of its codecs: each value becomes the text a CSV would hold, numbers in their shortest round-trip form so they
-//! parse back to the same bits, a null an empty cell; data row k counts as "line" k + 1, the
-//! header being line 1 as in a CSV export of the same table).
+//! (`.parquet`, any of its codecs: each value becomes the text a CSV would hold, numbers in
+//! their shortest round-trip form so they parse back to the same bits, a null an empty cell;
+//! data row k counts as "line" k + 1, the header being line 1 as in a CSV export of the same
+//! table).
 
 use ndarray::{Array2, ArrayView2};
 use std::collections::HashMap;

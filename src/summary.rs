@@ -760,6 +760,12 @@ impl StudySummary {
             self.seeds.len()
         }
     }
+
+    /// Whether a setting's number `k` exists in fewer seeds than the setting averages (the
+    /// study figure draws it hollow).
+    pub fn partial(&self, r: &StudyRow, k: StudyNumber) -> bool {
+        r.numbers.get(&k).is_some_and(|m| m.n < self.seeds_of(r))
+    }
 }
 
 // ---- the drift panel (the evidence behind "stationary") ----

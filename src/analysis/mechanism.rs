@@ -142,14 +142,8 @@ impl RelationVerdict {
     }
 
     /// In words, as the sweep figure prints it (`proportional slope 1`).
-    pub fn words(&self) -> &'static str {
-        match self {
-            RelationVerdict::ProportionalSlope1 => "proportional slope 1",
-            RelationVerdict::ProportionalOtherSlope => "proportional other slope",
-            RelationVerdict::LinearWithOffset => "linear with offset",
-            RelationVerdict::NoRelation => "no relation",
-            RelationVerdict::Unresolved => "unresolved",
-        }
+    pub fn words(&self) -> String {
+        self.name().replace('_', " ")
     }
 }
 

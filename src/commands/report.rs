@@ -175,31 +175,30 @@ img{max-width:100%;border:1px solid #ddd}figure{margin:1.5em 0}figcaption{font-s
 /// stationary), the unit and the runs behind it.
 fn key_rows(panel: &str, v: &PanelFile) -> String {
     let mut s = String::new();
-    {
-        for (k, n) in v.body.key_numbers() {
-            let fmt = |x: Option<f64>| x.map(|f| format!("{f:.3}")).unwrap_or_else(|| "-".into());
-            let name = match n.at {
-                Some(at) => format!("{} = r({at} D)", esc(k)),
-                None => esc(k),
-            };
-            let runs = n.runs.unwrap_or(n.per_replicate.len());
-            let have = n.n.unwrap_or_else(|| n.per_replicate.iter().filter(|x| x.is_some()).count());
-            let basis = match (runs, n.interval.as_str()) {
-                (0, "") => "one measurement".to_string(),
-                (0, i) => i.to_string(),
-                (r, "") => format!("{have} of {r} runs"),
-                (r, i) => format!("{i}; {have} of {r} runs"),
-            };
-            let _ = write!(
-                s,
-                "<tr><td>{panel}</td><td>{name}</td><td>{} ± {}</td><td>{}</td><td>{}</td></tr>",
-                fmt(n.value),
-                fmt(n.err),
-                esc(&n.unit),
-                esc(&basis)
-            );
-        }
+    for (k, n) in v.body.key_numbers() {
+        let fmt = |x: Option<f64>| x.map(|f| format!("{f:.3}")).unwrap_or_else(|| "-".into());
+        let name = match n.at {
+            Some(at) => format!("{} = r({at} D)", esc(k)),
+            None => esc(k),
+        };
+        let runs = n.runs.unwrap_or(n.per_replicate.len());
+        let have = n.n.unwrap_or_else(|| n.per_replicate.iter().filter(|x| x.is_some()).count());
+        let basis = match (runs, n.interval.as_str()) {
+            (0, "") => "one measurement".to_string(),
+            (0, i) => i.to_string(),
+            (r, "") => format!("{have} of {r} runs"),
+            (r, i) => format!("{i}; {have} of {r} runs"),
+        };
+        let _ = write!(
+            s,
+            "<tr><td>{panel}</td><td>{name}</td><td>{} ± {}</td><td>{}</td><td>{}</td></tr>",
+            fmt(n.value),
+            fmt(n.err),
+            esc(&n.unit),
+            esc(&basis)
+        );
     }
+
     s
 }
 
@@ -483,9 +482,8 @@ pub fn report(cfg: &ConfigArgs, jobs: usize) -> Result<i32> {
         let name = s.sweep();
         write!(
             h,
-            "<p><b>{}</b>: <span class=\"{}\">{}</span>. {}</p>",
+            "<p><b>{}</b>: <span class=\"ok\">{}</span>. {}</p>",
             esc(name),
-            "ok",
             esc(s.verdict_name()),
             esc(s.why())
         )?;

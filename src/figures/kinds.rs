@@ -147,13 +147,9 @@ pub(crate) fn merge_rejected(series: &mut [Series], curves: &crate::summary::SqC
     }
     let (lo, hi) = (runs.iter().min().copied().unwrap_or(0), runs.iter().max().copied().unwrap_or(0));
     let each = if lo == hi { format!("of {lo} each") } else { format!("of {lo} to {hi} each") };
-    let list = |v: Vec<String>| match v.len() {
-        1 => v[0].clone(),
-        _ => format!("{} and {}", v[..v.len() - 1].join(", "), v[v.len() - 1]),
-    };
-    // the run counts where they fit on the legend's one line
+    // the run counts where they fit on the legend's one line; there are two starts at most
     let boxes = boxes.iter().map(|b| b.to_string()).collect::<Vec<_>>().join(", ");
-    let starts = if starts.len() == 2 { "both starts".to_string() } else { list(starts) };
+    let starts = if starts.len() == 1 { starts[0].clone() } else { "both starts".to_string() };
     let long = format!("L = {boxes}, {starts}: none stationary ({each})");
     let name = if long.chars().count() <= 44 { long } else { format!("L = {boxes}, {starts}: none stationary") };
     let mut first = true;

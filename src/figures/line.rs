@@ -39,6 +39,12 @@ impl Default for Series {
         }
     }
 }
+/// The plot's margin and its axis label areas (pixels): the chart is built with them, and the
+/// legend's room is reckoned from them.
+pub(crate) const MARGIN: i32 = 24;
+pub(crate) const X_LABEL_AREA: i32 = 100;
+pub(crate) const Y_LABEL_AREA: i32 = 150;
+pub(crate) const TOP_LABEL_AREA: i32 = 90;
 /// Height of a hand-drawn title, a header row, the gap between two header entries (px).
 pub(crate) const TITLE_H: i32 = 48;
 pub(crate) const HEADER_LINE: i32 = 40;
@@ -197,17 +203,17 @@ where
         p.series.iter().map(|s| (0..s.x.len()).filter(|&i| s.x[i].is_finite() && s.off_scale(i, range)).count()).sum()
     };
     // the header rows stay right of the y-label column (its rotated label can reach up to them)
-    let (vx0, vx1) = (24.0 + 150.0, root.dim_in_pixel().0 as f64 - 24.0);
+    let (vx0, vx1) = ((MARGIN + Y_LABEL_AREA) as f64, root.dim_in_pixel().0 as f64 - MARGIN as f64);
     // room for a legend at the top (or bottom), so that it covers no curve: its height in pixels
     // (one row per named curve and per paper band) as a share of the plot's, which is what the
     // title, the header rows and the axes leave
     let entries = p.series.iter().filter(|s| !s.name.is_empty()).count() + p.paper.len();
     let header_rows_n = header_rows(&header, vx1 - vx0).len() + usize::from(off_scale((y0, y1)) > 0);
     let plot_px = root.dim_in_pixel().1 as f64
-        - (24 + TITLE_H + header_rows_n as i32 * HEADER_LINE) as f64
-        - 24.0
-        - 100.0
-        - if p.top_wavelength { 90.0 } else { 0.0 };
+        - (MARGIN + TITLE_H + header_rows_n as i32 * HEADER_LINE) as f64
+        - MARGIN as f64
+        - X_LABEL_AREA as f64
+        - if p.top_wavelength { TOP_LABEL_AREA as f64 } else { 0.0 };
     let legend_px = LEGEND_ROW * entries as f64 + LEGEND_PAD;
     let share = (legend_px / plot_px.max(1.0)).clamp(0.2, 0.65);
     let up = share / (1.0 - share);
@@ -224,9 +230,9 @@ where
         k => header.push((format!("{k} points off scale"), NOTE)),
     }
     let mut b = ChartBuilder::on(root);
-    b.margin(24).x_label_area_size(100).y_label_area_size(150);
+    b.margin(MARGIN as u32).x_label_area_size(X_LABEL_AREA as u32).y_label_area_size(Y_LABEL_AREA as u32);
     if p.top_wavelength {
-        b.top_x_label_area_size(90);
+        b.top_x_label_area_size(TOP_LABEL_AREA as u32);
     }
     let rows = header_rows(&header, vx1 - vx0);
     if rows.is_empty() {
@@ -236,10 +242,14 @@ where
         use plotters::style::text_anchor::{HPos, Pos, VPos};
         let w = root.dim_in_pixel().0 as i32;
         let top = Pos::new(HPos::Center, VPos::Top);
-        root.draw(&Text::new(p.title.clone(), (w / 2, 24), (FAMILY, FONT_TITLE).into_font().color(&BLACK).pos(top)))
-            .drawn()?;
+        root.draw(&Text::new(
+            p.title.clone(),
+            (w / 2, MARGIN),
+            (FAMILY, FONT_TITLE).into_font().color(&BLACK).pos(top),
+        ))
+        .drawn()?;
         for (k, row) in rows.iter().enumerate() {
-            let y = 24 + TITLE_H + k as i32 * HEADER_LINE;
+            let y = MARGIN + TITLE_H + k as i32 * HEADER_LINE;
             let total: f64 = row.iter().map(|(_, w)| w).sum::<f64>() + HEADER_GAP * (row.len() - 1) as f64;
             let mut x = (vx0 + vx1) / 2.0 - total / 2.0;
             for ((text, colour), width) in row {
@@ -248,7 +258,7 @@ where
                 x += width + HEADER_GAP;
             }
         }
-        b.margin_top(24 + TITLE_H as u32 + rows.len() as u32 * HEADER_LINE as u32);
+        b.margin_top((MARGIN + TITLE_H) as u32 + rows.len() as u32 * HEADER_LINE as u32);
     }
     macro_rules! body {
         ($chart:ident = $make:expr $(, $then:block)?) => {{

@@ -230,9 +230,7 @@ where
     let pts: Vec<(f64, f64, bool)> = s
         .rows
         .iter()
-        .filter_map(|r| {
-            r.error.get(&k).and_then(|er| er.z).map(|z| (x.at(r.value), z, r.numbers[&k].n < s.seeds_of(r)))
-        })
+        .filter_map(|r| r.error.get(&k).and_then(|er| er.z).map(|z| (x.at(r.value), z, s.partial(r, k))))
         .collect();
     let zmax = pts.iter().map(|p| p.1.abs()).fold(3.0f64, f64::max) * 1.1;
     let y = (-zmax, zmax);
@@ -318,12 +316,7 @@ where
         .rows
         .iter()
         .filter(|r| r.stable)
-        .filter_map(|r| {
-            r.worst_z().map(|(z, k)| {
-                let partial = r.numbers.get(&k).is_some_and(|m| m.n < s.seeds_of(r));
-                (r.cell_node_updates.log10(), z, r, partial)
-            })
-        })
+        .filter_map(|r| r.worst_z().map(|(z, k)| (r.cell_node_updates.log10(), z, r, s.partial(r, k))))
         .collect();
     let (a, b) = pts.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), p| (a.min(p.0), b.max(p.0)));
     let (a, b) = if a.is_finite() { (a, b) } else { (0.0, 1.0) };

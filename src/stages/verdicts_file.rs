@@ -102,29 +102,3 @@ impl VerdictsFile {
         self.verdicts.iter().map(|e| &e.row).find(|r| r.claim == claim)
     }
 }
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    /// Every committed verdicts.json parses as the type and writes back every field and value
-    /// it holds (compared as JSON values: both sides through the same number parser).
-    #[test]
-    fn committed_verdicts_files_round_trip() {
-        let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("figures");
-        let mut seen = 0;
-        for dir in std::iter::once(root.clone())
-            .chain(std::fs::read_dir(&root).unwrap().flatten().map(|e| e.path()).filter(|p| p.is_dir()))
-        {
-            let path = dir.join("verdicts.json");
-            if !path.exists() {
-                continue;
-            }
-            let file = VerdictsFile::read(&path).unwrap();
-            let v: serde_json::Value = serde_json::from_slice(&std::fs::read(&path).unwrap()).unwrap();
-            assert_eq!(serde_json::to_value(&file).unwrap(), v, "{} does not round-trip", path.display());
-            seen += 1;
-        }
-        assert!(seen >= 2, "the verdict and ci presets' verdicts.json are committed; found {seen}");
-    }
-}

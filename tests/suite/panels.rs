@@ -554,7 +554,8 @@ fn fig3_from_raw_bead_images() {
 
 /// Every committed panel file (every preset's `<panel>.json` beside its figure) reads as the
 /// typed `PanelFile` and writes back to the same JSON: the type holds everything the files
-/// hold, and the kind it reads is the kind the file names. Likewise every study summary.
+/// hold, and the kind it reads is the kind the file names. Likewise every study summary and
+/// every verdicts.json (compared as JSON values: both sides through the same number parser).
 #[test]
 fn committed_panel_files_round_trip_through_their_types() {
     use episcale::stages::panel_file::PanelFile;
@@ -567,7 +568,7 @@ fn committed_panel_files_round_trip_through_their_types() {
             }
         }
     }
-    let (mut panels, mut studies) = (0, 0);
+    let (mut panels, mut studies, mut verdicts) = (0, 0, 0);
     for f in files {
         let v: Value = serde_json::from_slice(&std::fs::read(&f).unwrap()).unwrap();
         let name = f.file_name().unwrap().to_string_lossy().to_string();
@@ -581,8 +582,15 @@ fn committed_panel_files_round_trip_through_their_types() {
             let typed: episcale::summary::StudySummary = serde_json::from_value(v.clone()).unwrap();
             assert_eq!(serde_json::to_value(&typed).unwrap(), v, "{} does not round-trip", f.display());
             studies += 1;
+        } else if name == "verdicts.json" {
+            let typed = episcale::stages::verdicts_file::VerdictsFile::read(&f).unwrap_or_else(|e| panic!("{e:#}"));
+            assert_eq!(serde_json::to_value(&typed).unwrap(), v, "{} does not round-trip", f.display());
+            verdicts += 1;
         }
     }
-    // both shipped presets' panels (19 each) and the verdict preset's six studies
-    assert!(panels >= 38 && studies >= 6, "{panels} panel files, {studies} study summaries");
+    // both shipped presets' panels (19 each) and verdicts, and the verdict preset's six studies
+    assert!(
+        panels >= 38 && studies >= 6 && verdicts >= 2,
+        "{panels} panel files, {studies} study summaries, {verdicts} verdicts files"
+    );
 }
