@@ -5,7 +5,7 @@ PRESET ?=
 JOBS ?= 2
 ARGS = $(if $(PRESET),--preset $(PRESET),) --jobs $(JOBS)
 
-.PHONY: bin all fig1 fig2 fig3 fig4 fig5 sweep report dag test test-slurm bench check decide arrest relaxation readme list clean-cache release
+.PHONY: bin all fig1 fig2 fig3 fig4 fig5 sweep report dag test test-slurm bench check decide arrest relaxation bracket readme list clean-cache release
 
 release bin:
 	$(CARGO) build
@@ -44,6 +44,10 @@ arrest: release
 # The lifetime of the box-scale density modes against L (paper.toml's [relaxation]).
 relaxation: release
 	$(BIN) relaxation $(ARGS)
+
+# Starts side by side at one box (paper.toml's [bracket]; the long800 preset's numerics).
+bracket: release
+	$(BIN) bracket --preset $(or $(PRESET),long800) --jobs $(JOBS)
 
 # The README's and docs' generated tables, from the committed JSON.
 readme: release

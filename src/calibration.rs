@@ -52,10 +52,7 @@ pub struct CalibrationRow {
 const STARTS: [&str; 2] = ["lattice", "random"];
 const RUNS: usize = 3;
 
-fn normal(rng: &mut Pcg64) -> f64 {
-    let (u, v): (f64, f64) = (rng.random::<f64>().max(1e-300), rng.random());
-    (-2.0 * u.ln()).sqrt() * (2.0 * PI * v).cos()
-}
+use crate::model::init::normal;
 
 /// Gamma(shape, 1) by Marsaglia and Tsang (shape >= 1).
 fn gamma(rng: &mut Pcg64, shape: f64) -> f64 {

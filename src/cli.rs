@@ -147,6 +147,22 @@ a drift panel (drift_base, ...) or a study (study-dt, study-margin, ...; never p
         #[arg(long)]
         dry_run: bool,
     },
+    /// Starts side by side at one box (paper.toml's [bracket]): runs what is missing as cached
+    /// stages, then each start's density mode powers S(q, t) against time and when each pair of
+    /// bracketing starts agrees; writes bracket.json and one figure per shell
+    Bracket {
+        #[command(flatten)]
+        cfg: ConfigArgs,
+        /// Stages run in parallel.
+        #[arg(long, short, default_value_t = 1, value_parser = jobs_count)]
+        jobs: usize,
+        /// Print the runs and their price; run nothing.
+        #[arg(long)]
+        dry_run: bool,
+        /// Read a built S(q) panel of the preset instead: where in q its two starts agree.
+        #[arg(long)]
+        panel: Option<String>,
+    },
     /// Rewrite the README's generated blocks (`<!-- generated:NAME:PRESET -->` ...
     /// `<!-- /generated -->`: the verdict and calibration tables) from the committed
     /// figures/<preset>/verdicts.json and calibration.json; `--check` only compares, and exits 1

@@ -44,6 +44,32 @@ pub struct Numerics {
     /// over-fluctuating). The first is the panels' primary set; a second one brackets the
     /// stationary value from the other side (the verdicts compare them).
     pub starts: Vec<crate::model::init::Placement>,
+    /// The file's `[matched]` spectra, copied here at load so that a run spec of a matched
+    /// start can be made from its numerics alone (never read from a preset's numerics).
+    #[serde(skip)]
+    pub matched: Option<MatchedCfg>,
+}
+
+/// The declared long-wave density spectra of the matched starts (`[matched]`):
+/// S(q) = s_ref (q / q_ref)^exponent for 0 < q <= q_ref, one per start.
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct MatchedCfg {
+    /// The band's upper end, in radians per cell diameter.
+    pub q_ref_per_d: f64,
+    /// `matched_below`'s spectrum, the lower edge of the steady state's band.
+    pub below: SpectrumDecl,
+    /// `matched_above`'s spectrum, the upper edge.
+    pub above: SpectrumDecl,
+    /// Where the spectra come from (the data and the fit).
+    pub reason: String,
+}
+
+#[derive(Debug, Clone, Copy, Serialize, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct SpectrumDecl {
+    pub s_ref: f64,
+    pub exponent: f64,
 }
 
 /// Optional overrides of [`Numerics`] for one panel or scenario.
@@ -76,6 +102,7 @@ impl Numerics {
             field_every: o.field_every.unwrap_or(self.field_every),
             seeds: o.seeds.clone().unwrap_or_else(|| self.seeds.clone()),
             starts: o.starts.clone().unwrap_or_else(|| self.starts.clone()),
+            matched: self.matched.clone(),
         }
     }
     /// Number of cells for this box and packing.
@@ -842,6 +869,28 @@ pub struct RelaxationCfg {
     pub null_reason: String,
 }
 
+/// The starts compared at one box (`episcale bracket`, `[bracket]`): their density mode powers
+/// against time, and when each pair of bracketing starts agrees.
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct BracketCfg {
+    pub scenario: String,
+    #[serde(rename = "box")]
+    pub box_size: usize,
+    pub seeds: Vec<u64>,
+    /// The starts, each with its active run time (`t_end`, one per start).
+    pub starts: Vec<crate::model::init::Placement>,
+    pub t_end: Vec<f64>,
+    /// Shells |n|^2 of q = 2 pi n / L.
+    pub shells: Vec<i64>,
+    /// Block length (tau) of the mode powers' block means.
+    pub block: f64,
+    /// Two starts agree on a shell from the first block after which every block mean's ratio
+    /// stays within this factor.
+    pub agree_factor: f64,
+    pub agree_reason: String,
+}
+
 /// The whole validated configuration for one preset.
 #[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
 #[serde(deny_unknown_fields)]
@@ -870,6 +919,10 @@ pub struct Config {
     pub decide: Option<DecideCfg>,
     #[serde(default)]
     pub relaxation: Option<RelaxationCfg>,
+    #[serde(default)]
+    pub matched: Option<MatchedCfg>,
+    #[serde(default)]
+    pub bracket: Option<BracketCfg>,
     #[serde(default)]
     pub presets: BTreeMap<String, toml::Table>,
 }
@@ -990,7 +1043,8 @@ pub fn load_str(
 fn load_inner(text: &str, path: &Path, preset: Option<&str>, sets: &[String]) -> Result<Loaded> {
     let file = path.display().to_string();
     // 1. The base file, typed, so its errors carry line numbers.
-    let base: Config = toml::from_str(text).map_err(|e| anyhow!("error in {file}: {}", e.to_string().trim_end()))?;
+    let base: Config =
+        resolved(toml::from_str(text).map_err(|e| anyhow!("error in {file}: {}", e.to_string().trim_end()))?);
     validate(&base, &file)?;
     let mut table: toml::Table = text.parse().map_err(|e| anyhow!("error in {file}: {e}"))?;
     let preset_name = preset.unwrap_or(&base.default_preset).to_string();
@@ -1044,15 +1098,74 @@ fn validate_relaxation(v: &V, c: &Config, r: &RelaxationCfg) -> Result<()> {
         format!("{:?}", r.runs),
     )?;
     v.pos("relaxation.t_end", r.t_end)?;
-    let two_squares = |k: i64| k >= 1 && (0..=k).any(|a| (0..=k).any(|b| a * a + b * b == k));
     v.check(
-        !r.shells.is_empty() && r.shells.iter().all(|k| two_squares(*k)),
+        !r.start.is_matched() || c.matched.is_some(),
+        "relaxation.start",
+        "a [matched] table (the spectra) for a matched start",
+        "none",
+    )?;
+    v.check(
+        !r.shells.is_empty() && r.shells.iter().all(|k| sum_of_two_squares(*k)),
         "relaxation.shells",
         "sums of two squares |n|^2 >= 1 (1, 2, 4, 5, ...)",
         format!("{:?}", r.shells),
     )?;
     v.check(r.null_exponent.is_finite(), "relaxation.null_exponent", "a finite number", r.null_exponent)?;
     v.check(!r.null_reason.trim().is_empty(), "relaxation.null_reason", "why the null is what it is", "none")
+}
+
+fn sum_of_two_squares(k: i64) -> bool {
+    k >= 1 && (0..=k).any(|a| (0..=k).any(|b| a * a + b * b == k))
+}
+
+fn validate_bracket(v: &V, c: &Config, b: &BracketCfg) -> Result<()> {
+    v.check(
+        c.scenarios.contains_key(&b.scenario),
+        "bracket.scenario",
+        "a [scenarios] name",
+        format!("`{}`", b.scenario),
+    )?;
+    v.check(b.box_size >= 16, "bracket.box", "a box side of at least 16", b.box_size)?;
+    let distinct: std::collections::BTreeSet<u64> = b.seeds.iter().copied().collect();
+    v.check(
+        !b.seeds.is_empty() && distinct.len() == b.seeds.len(),
+        "bracket.seeds",
+        "distinct seeds",
+        format!("{:?}", b.seeds),
+    )?;
+    let names: std::collections::BTreeSet<&str> = b.starts.iter().map(|s| s.name()).collect();
+    v.check(
+        b.starts.len() >= 2 && names.len() == b.starts.len(),
+        "bracket.starts",
+        "at least two distinct placements",
+        format!("{:?}", b.starts),
+    )?;
+    v.check(
+        b.t_end.len() == b.starts.len() && b.t_end.iter().all(|t| t.is_finite() && *t > 0.0),
+        "bracket.t_end",
+        &format!("{} run times > 0 (one per start)", b.starts.len()),
+        format!("{:?}", b.t_end),
+    )?;
+    v.check(
+        !b.starts.iter().any(|s| s.is_matched()) || c.matched.is_some(),
+        "bracket.starts",
+        "a [matched] table (the spectra) for a matched start",
+        "none",
+    )?;
+    v.check(
+        !b.shells.is_empty() && b.shells.iter().all(|k| sum_of_two_squares(*k)),
+        "bracket.shells",
+        "sums of two squares |n|^2 >= 1 (1, 2, 4, 5, ...)",
+        format!("{:?}", b.shells),
+    )?;
+    v.pos("bracket.block", b.block)?;
+    v.check(
+        b.agree_factor.is_finite() && b.agree_factor > 1.0,
+        "bracket.agree_factor",
+        "a factor > 1",
+        b.agree_factor,
+    )?;
+    v.check(!b.agree_reason.trim().is_empty(), "bracket.agree_reason", "why the factor is what it is", "none")
 }
 
 fn validate_decide(v: &V, c: &Config, d: &DecideCfg) -> Result<()> {
@@ -1130,11 +1243,17 @@ fn typed(table: toml::Table, origin: &str) -> Result<Config> {
     if let Some((key, x)) = non_finite(&toml::Value::Table(table.clone()), "") {
         bail!("error in {origin}: `{key}` must be a finite number, found {x}");
     }
-    serde_path_to_error::deserialize::<_, Config>(table).map_err(|e| {
+    serde_path_to_error::deserialize::<_, Config>(table).map(resolved).map_err(|e| {
         let path = e.path().to_string();
         let inner = e.into_inner().to_string();
         anyhow!("error in {origin}: at `{path}`: {}", inner.trim_end())
     })
+}
+
+/// A parsed configuration with what its numerics carry from elsewhere in the file.
+fn resolved(mut c: Config) -> Config {
+    c.numerics.matched = c.matched.clone();
+    c
 }
 
 struct V<'a> {
@@ -1257,8 +1376,14 @@ fn validate_numerics(v: &V, prefix: &str, n: &Numerics, m: &Model) -> Result<()>
     v.check(
         !n.starts.is_empty() && n.starts.len() <= 2 && (n.starts.len() == 1 || n.starts[0] != n.starts[1]),
         &format!("{prefix}.starts"),
-        "one or two distinct placements (\"lattice\", \"random\")",
+        "one or two distinct placements (\"lattice\", \"random\", \"matched_below\", \"matched_above\")",
         format!("{:?}", n.starts),
+    )?;
+    v.check(
+        !n.starts.iter().any(|s| s.is_matched()) || n.matched.is_some(),
+        &format!("{prefix}.starts"),
+        "a [matched] table (the spectra) for a matched start",
+        "none",
     )?;
     v.check(n.n_cells(m.radius) >= 1, &format!("{prefix}.packing"), "large enough for one cell", n.packing)?;
     Ok(())
@@ -1363,6 +1488,20 @@ pub fn validate(c: &Config, origin: &str) -> Result<()> {
     v.check(m.zeta.is_finite(), "model.zeta", "finite", m.zeta)?;
     v.pos("model.xi", m.xi)?;
     validate_numerics(&v, "numerics", &c.numerics, m)?;
+    if let Some(mc) = &c.matched {
+        v.pos("matched.q_ref_per_d", mc.q_ref_per_d)?;
+        for (k, d) in [("below", mc.below), ("above", mc.above)] {
+            v.pos(&format!("matched.{k}.s_ref"), d.s_ref)?;
+            v.check(d.exponent.is_finite(), &format!("matched.{k}.exponent"), "a finite number", d.exponent)?;
+        }
+        v.check(
+            mc.below.s_ref <= mc.above.s_ref,
+            "matched.below.s_ref",
+            &format!("at most matched.above.s_ref = {} (below is the band's lower edge at q_ref)", mc.above.s_ref),
+            mc.below.s_ref,
+        )?;
+        v.check(!mc.reason.trim().is_empty(), "matched.reason", "where the spectra come from", "none")?;
+    }
     for (name, s) in &c.scenarios {
         if let Some(z) = s.zeta {
             v.check(z.is_finite(), &format!("scenarios.{name}.zeta"), "finite", z)?;
@@ -1749,6 +1888,9 @@ pub fn validate(c: &Config, origin: &str) -> Result<()> {
     }
     if let Some(r) = &c.relaxation {
         validate_relaxation(&v, c, r)?;
+    }
+    if let Some(b) = &c.bracket {
+        validate_bracket(&v, c, b)?;
     }
     v.check(c.slurm.throttle >= 1, "slurm.throttle", "at least 1", c.slurm.throttle)?;
     v.check(c.slurm.batch_size >= 1, "slurm.batch_size", "at least 1", c.slurm.batch_size)?;

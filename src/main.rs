@@ -23,6 +23,9 @@ fn main() {
             commands::decide::decide(cfg, *jobs, *budget, *dry_run, *executor)
         }
         Cmd::Relaxation { cfg, jobs, dry_run } => commands::relaxation::relaxation(cfg, *jobs, *dry_run),
+        Cmd::Bracket { cfg, jobs, dry_run, panel } => {
+            commands::bracket::bracket(cfg, *jobs, *dry_run, panel.as_deref())
+        }
         Cmd::Readme { path, figures, config, check } => commands::readme::readme(path, figures, config, *check),
         Cmd::Report { cfg, jobs, check: false } => commands::report::report(cfg, *jobs),
         Cmd::Report { cfg, check: true, .. } => commands::report::check(cfg),

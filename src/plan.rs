@@ -60,9 +60,26 @@ pub fn run_spec_from(
             field_every: n.field_every,
             init_radius: INIT_RADIUS,
             init,
+            spectrum: spectrum_of(physics, n, init),
         },
         seed,
     }
+}
+
+/// A matched start's spectrum from `[matched]` (q_ref from per-diameter to per-node units).
+fn spectrum_of(
+    physics: Physics,
+    n: &crate::config::Numerics,
+    init: crate::model::init::Placement,
+) -> Option<crate::model::init::Spectrum> {
+    use crate::model::init::Placement;
+    let m = n.matched.as_ref().filter(|_| init.is_matched())?;
+    let d = if init == Placement::MatchedBelow { m.below } else { m.above };
+    Some(crate::model::init::Spectrum {
+        s_ref: d.s_ref,
+        q_ref: m.q_ref_per_d / (2.0 * physics.radius),
+        exponent: d.exponent,
+    })
 }
 
 /// The model parameters of paper.toml (already the simulator's type).

@@ -18,7 +18,5 @@ pub mod wincorr;
 /// A standard normal draw (Box-Muller) for the unit tests' synthetic series.
 #[cfg(test)]
 pub(crate) fn normal(rng: &mut rand_pcg::Pcg64) -> f64 {
-    use rand::RngExt;
-    let (u, v): (f64, f64) = (rng.random::<f64>().max(1e-300), rng.random());
-    (-2.0 * u.ln()).sqrt() * (2.0 * std::f64::consts::PI * v).cos()
+    crate::model::init::normal(rng)
 }

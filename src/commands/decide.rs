@@ -102,7 +102,7 @@ fn roots_of(p: &Plan, names: &BTreeSet<&str>) -> Result<Vec<NodeIx>> {
 }
 
 /// Views of panels, read only when cached (None otherwise).
-fn cached_views(
+pub(crate) fn cached_views(
     engine: &Engine,
     store: &Store,
     p: &Plan,

@@ -3,6 +3,7 @@
 pub mod standalone;
 
 pub mod arrest;
+pub mod bracket;
 pub mod decide;
 pub mod readme;
 pub mod relaxation;
@@ -114,7 +115,8 @@ pub fn build(a: &crate::cli::BuildArgs) -> Result<i32> {
         if executor == Executor::Slurm {
             // what the cluster would be asked for, and what the runs cost
             println!("{}", simulation_cost(&engine, &store, &ix)?);
-            for line in slurm_requests(&engine, &ix, &loaded.config.slurm)? {
+            let rate = simulation_rate(&engine, &store, &ix)?.0;
+            for line in slurm_requests(&engine, &ix, &loaded.config.slurm, rate)? {
                 println!("{line}");
             }
         }
@@ -184,10 +186,14 @@ fn unexport(panel: &str, figures: &Path) -> Result<Vec<PathBuf>> {
 /// Per stage kind to run: the stages, the Slurm tasks holding them (from the arrays the
 /// executor would submit: batched kinds `batch_size` a task, per DAG level), the resources
 /// each task asks for, and for simulations the peak memory a run is estimated to need.
-fn slurm_requests(engine: &Engine, roots: &[NodeIx], cfg: &config::SlurmCfg) -> Result<Vec<String>> {
+/// A simulation's wall time is estimated from `rate` (cell-node updates per CPU-second) on its
+/// task's cpus, and a run that would outlast its class's time limit is named.
+fn slurm_requests(engine: &Engine, roots: &[NodeIx], cfg: &config::SlurmCfg, rate: f64) -> Result<Vec<String>> {
     let (_, arrays) = slurm::arrays(engine, roots, cfg)?;
     // kind -> (stages, tasks holding one, resource class, peak memory of a run)
     let mut kinds: BTreeMap<&str, (usize, usize, &str, u64)> = BTreeMap::new();
+    // the longest simulation: its wall hours on its task's cpus, and its class
+    let mut longest: Option<(f64, &str)> = None;
     for a in &arrays {
         let cpus = cfg.resources[&a.class].cpus;
         for task in &a.tasks {
@@ -196,6 +202,10 @@ fn slurm_requests(engine: &Engine, roots: &[NodeIx], cfg: &config::SlurmCfg) -> 
                 let node = &engine.graph.nodes[i];
                 let mem = if node.stage == "simulate" {
                     let spec: crate::model::run::RunSpec = serde_json::from_value(node.params.clone())?;
+                    let hours = spec.cell_node_updates() / rate / cpus as f64 / 3600.0;
+                    if longest.is_none_or(|l| hours > l.0) {
+                        longest = Some((hours, a.class.as_str()));
+                    }
                     crate::model::run::memory_estimate(&spec, cpus).unwrap_or(u64::MAX)
                 } else {
                     0
@@ -221,45 +231,93 @@ fn slurm_requests(engine: &Engine, roots: &[NodeIx], cfg: &config::SlurmCfg) -> 
                 r.cpus, r.mem, r.time
             )
         })
+        .chain(longest.and_then(|(hours, class)| {
+            let r = &cfg.resources[class];
+            let limit = slurm_hours(&r.time)?;
+            (hours > limit).then(|| {
+                format!(
+                    "slurm: the longest simulation needs about {hours:.1} h on {} cpus (at the rate above, perfect scaling), beyond its time limit {}: raise slurm.resources.{class}.time or .cpus",
+                    r.cpus, r.time
+                )
+            })
+        }))
         .collect())
 }
 
-/// What the simulations behind `roots` cost: runs cached and to run, their cell-node updates,
-/// and the time to expect at the rate the cached runs measured (CPU seconds, from their
-/// manifests; informative, in no key).
-pub fn simulation_cost(engine: &Engine, store: &Store, roots: &[NodeIx]) -> Result<String> {
-    let ex = engine.explain(roots)?;
-    let (mut cached, mut todo, mut todo_updates) = (0usize, 0usize, 0.0f64);
+/// Hours of a Slurm time limit ("MM", "MM:SS", "HH:MM:SS", "D-HH", "D-HH:MM", "D-HH:MM:SS");
+/// None when it is none of these.
+pub fn slurm_hours(t: &str) -> Option<f64> {
+    let (days, rest) = match t.split_once('-') {
+        Some((d, r)) => (d.parse::<f64>().ok()?, Some(r)),
+        None => (0.0, None),
+    };
+    let nums = |s: &str| s.split(':').map(|x| x.parse::<f64>().ok()).collect::<Option<Vec<f64>>>();
+    let h = match rest {
+        // with days: hours first
+        Some(r) => match nums(r)?.as_slice() {
+            [h] => *h,
+            [h, m] => h + m / 60.0,
+            [h, m, s] => h + m / 60.0 + s / 3600.0,
+            _ => return None,
+        },
+        None => match nums(t)?.as_slice() {
+            [m] => m / 60.0,
+            [m, s] => m / 60.0 + s / 3600.0,
+            [h, m, s] => h + m / 60.0 + s / 3600.0,
+            _ => return None,
+        },
+    };
+    Some(days * 24.0 + h)
+}
+
+/// Cell-node updates per CPU-second of the cached simulations behind `roots` (their median,
+/// from the manifests' CPU seconds), and where the figure comes from.
+pub fn simulation_rate(engine: &Engine, store: &Store, roots: &[NodeIx]) -> Result<(f64, String)> {
     let mut rates = Vec::new();
-    for (i, f) in &ex {
-        let node = &engine.graph.nodes[*i];
+    for (i, f) in engine.explain(roots)? {
+        let node = &engine.graph.nodes[i];
         if node.stage != "simulate" && node.stage != "simulate_probe" {
             continue;
         }
-        let spec: crate::model::run::RunSpec = serde_json::from_value(node.params.clone())?;
-        let u = spec.cell_node_updates();
-        match f {
-            Freshness::Fresh(k) => {
-                cached += 1;
-                if let Some(cpu) = store.manifest(k).and_then(|m| m.cpu_seconds).filter(|c| *c > 0.0) {
-                    rates.push(u / cpu);
-                }
-            }
-            Freshness::Dirty(_) => {
-                todo += 1;
-                todo_updates += u;
+        if let Freshness::Fresh(k) = f {
+            let spec: crate::model::run::RunSpec = serde_json::from_value(node.params.clone())?;
+            if let Some(cpu) = store.manifest(&k).and_then(|m| m.cpu_seconds).filter(|c| *c > 0.0) {
+                rates.push(spec.cell_node_updates() / cpu);
             }
         }
     }
-    let cores = std::thread::available_parallelism().map(|n| n.get()).unwrap_or(1) as f64;
-    let (rate, source) = if rates.is_empty() {
+    Ok(if rates.is_empty() {
         // no cached run to measure from: 60 M cell-node updates per CPU-second, a 2-core
         // machine's quick-build figure (docs/PERFORMANCE.md)
         (60e6, "assumed (no cached run of this target to measure from)".to_string())
     } else {
         rates.sort_by(f64::total_cmp);
         (rates[rates.len() / 2], format!("median of {} cached runs of this target", rates.len()))
-    };
+    })
+}
+
+/// What the simulations behind `roots` cost: runs cached and to run, their cell-node updates,
+/// and the time to expect at the rate the cached runs measured (CPU seconds, from their
+/// manifests; informative, in no key).
+pub fn simulation_cost(engine: &Engine, store: &Store, roots: &[NodeIx]) -> Result<String> {
+    let (rate, source) = simulation_rate(engine, store, roots)?;
+    let ex = engine.explain(roots)?;
+    let (mut cached, mut todo, mut todo_updates) = (0usize, 0usize, 0.0f64);
+    for (i, f) in &ex {
+        let node = &engine.graph.nodes[*i];
+        if node.stage != "simulate" && node.stage != "simulate_probe" {
+            continue;
+        }
+        let spec: crate::model::run::RunSpec = serde_json::from_value(node.params.clone())?;
+        match f {
+            Freshness::Fresh(_) => cached += 1,
+            Freshness::Dirty(_) => {
+                todo += 1;
+                todo_updates += spec.cell_node_updates();
+            }
+        }
+    }
+    let cores = std::thread::available_parallelism().map(|n| n.get()).unwrap_or(1) as f64;
     let cpu_h = todo_updates / rate / 3600.0;
     Ok(format!(
         "cost: {} simulation(s), {cached} cached, {todo} to run: {:.3e} cell-node updates, {:.1} CPU-hours at {:.0} M updates per CPU-second ({source}), about {:.1} h on {cores} cores",
@@ -1008,4 +1066,125 @@ pub fn simulate(a: &SimulateArgs) -> Result<i32> {
     crate::pipeline::store::write_atomic(&a.out.join("summary.json"), serde_json::to_string_pretty(&v)?.as_bytes())?;
     println!("{}", serde_json::to_string_pretty(&v)?);
     Ok(0)
+}
+
+/// Simulations a measurement command needs (`relaxation`, `bracket`): their graph, cache and
+/// what each costs. [`MeasuredRuns::price`] prints, per group, the runs cached and the CPU-hours
+/// of the missing ones at the median rate of the cached runs; [`MeasuredRuns::build`] runs them
+/// as ordinary cached stages (resumable, shared with any panel of the same spec).
+pub(crate) struct MeasuredRuns {
+    pub graph: crate::pipeline::Graph,
+    /// Group label (printed), node and spec of each run.
+    pub runs: Vec<(String, NodeIx, crate::model::run::RunSpec)>,
+    pub store: Store,
+}
+
+impl MeasuredRuns {
+    pub fn new(loaded: &Loaded) -> Self {
+        MeasuredRuns { graph: crate::pipeline::Graph::new(), runs: Vec::new(), store: store_of(loaded) }
+    }
+
+    pub fn add(&mut self, group: String, name: String, spec: crate::model::run::RunSpec) -> Result<NodeIx> {
+        let ix = self.graph.add(name, "simulate", serde_json::to_value(&spec)?, vec![])?;
+        self.runs.push((group, ix, spec));
+        Ok(ix)
+    }
+
+    fn fresh(&self) -> Result<Vec<(NodeIx, Freshness)>> {
+        let registry = stages::registry();
+        let engine = Engine { graph: &self.graph, registry: &registry, store: &self.store };
+        engine.explain(&self.runs.iter().map(|x| x.1).collect::<Vec<_>>())
+    }
+
+    /// Print each group's runs and the price of the missing ones.
+    pub fn price(&self) -> Result<()> {
+        let fresh = self.fresh()?;
+        let key = |ix: NodeIx| {
+            fresh.iter().find(|(i, _)| *i == ix).and_then(|(_, f)| match f {
+                Freshness::Fresh(k) => Some(k.clone()),
+                Freshness::Dirty(_) => None,
+            })
+        };
+        let mut rates: Vec<f64> = self
+            .runs
+            .iter()
+            .filter_map(|(_, ix, spec)| {
+                let cpu = self.store.manifest(&key(*ix)?).and_then(|m| m.cpu_seconds).filter(|c| *c > 0.0)?;
+                Some(spec.cell_node_updates() / cpu)
+            })
+            .collect();
+        rates.sort_by(f64::total_cmp);
+        let rate = rates.get(rates.len() / 2).copied().unwrap_or(60e6);
+        let mut groups: Vec<&str> = Vec::new();
+        for (g, _, _) in &self.runs {
+            if !groups.contains(&g.as_str()) {
+                groups.push(g);
+            }
+        }
+        let mut missing = 0.0;
+        for g in groups {
+            let of: Vec<_> = self.runs.iter().filter(|x| x.0 == g).collect();
+            let todo: Vec<_> = of.iter().filter(|x| key(x.1).is_none()).collect();
+            let u: f64 = todo.iter().map(|x| x.2.cell_node_updates()).sum::<f64>().max(0.0);
+            missing += u;
+            println!(
+                "  {g} ({} cells): {} runs, {} cached, {} to run ({:.2} CPU-h)",
+                of[0].2.numerics.cells,
+                of.len(),
+                of.len() - todo.len(),
+                todo.len(),
+                u / rate / 3600.0
+            );
+        }
+        println!(
+            "to run: {:.2} CPU-h at {:.0} M cell-node updates per CPU-second ({})",
+            missing / rate / 3600.0,
+            rate / 1e6,
+            if rates.is_empty() {
+                "assumed: no run cached".to_string()
+            } else {
+                format!("the median of {} cached runs", rates.len())
+            }
+        );
+        Ok(())
+    }
+
+    /// Build what is missing; each run's cache key, in the order added.
+    pub fn build(&self, jobs: usize, quiet: bool) -> Result<Vec<crate::pipeline::CacheKey>> {
+        let registry = stages::registry();
+        let engine = Engine { graph: &self.graph, registry: &registry, store: &self.store };
+        let roots: Vec<NodeIx> = self.runs.iter().map(|x| x.1).collect();
+        let rep = engine.build(
+            &roots,
+            &BuildOptions { jobs, force: false, only_roots: false, keep_going: true },
+            &Ui::new(quiet),
+        )?;
+        if let Some((node, e)) = rep.failed.first() {
+            bail!("stage `{node}` failed: {e}");
+        }
+        let fresh = engine.explain(&roots)?;
+        roots
+            .iter()
+            .map(|ix| match fresh.iter().find(|(i, _)| i == ix) {
+                Some((_, Freshness::Fresh(k))) => Ok(k.clone()),
+                _ => bail!("run `{}` did not build", self.graph.nodes[*ix].name),
+            })
+            .collect()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    #[test]
+    fn slurm_time_limits_read_in_every_sbatch_form() {
+        use super::slurm_hours;
+        assert_eq!(slurm_hours("30"), Some(0.5));
+        assert_eq!(slurm_hours("90:00"), Some(1.5));
+        assert_eq!(slurm_hours("12:00:00"), Some(12.0));
+        assert_eq!(slurm_hours("2-06"), Some(54.0));
+        assert_eq!(slurm_hours("1-00:30"), Some(24.5));
+        assert_eq!(slurm_hours("1-01:00:00"), Some(25.0));
+        assert_eq!(slurm_hours("soon"), None);
+        assert_eq!(slurm_hours("1:2:3:4"), None);
+    }
 }

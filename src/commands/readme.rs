@@ -171,6 +171,59 @@ fn relaxation_table(v: &serde_json::Value) -> Result<String> {
     Ok(s)
 }
 
+/// Starts side by side at one box: per start, each shell's mode power at t = 0 and over the
+/// run's second half (mean over seeds), then when each bracketing pair agrees.
+fn bracket_table(v: &serde_json::Value) -> Result<String> {
+    let starts = v["starts"].as_array().context("bracket.json: no `starts` list")?;
+    let shells: Vec<String> = v["declared"]["shells"]
+        .as_array()
+        .into_iter()
+        .flatten()
+        .map(|k| format!("\\|n\\|^2 = {k}: t = 0 / second half"))
+        .collect();
+    let mut s = format!("| start | t_end | runs | {} |\n|{}\n", shells.join(" | "), " --- |".repeat(3 + shells.len()));
+    for st in starts {
+        let cells: Vec<String> = st["shells"]
+            .as_array()
+            .into_iter()
+            .flatten()
+            .map(|h| {
+                let late: Vec<f64> =
+                    h["late_per_seed"].as_array().into_iter().flatten().filter_map(|x| x.as_f64()).collect();
+                let mean = late.iter().sum::<f64>() / late.len().max(1) as f64;
+                format!("{:.2e} / {mean:.2e}", h["at_start"].as_f64().unwrap_or(f64::NAN))
+            })
+            .collect();
+        s += &format!(
+            "| {} | {} | {} | {} |\n",
+            st["start"].as_str().unwrap_or("?"),
+            num(&st["t_end"], 0),
+            st["runs"].as_array().map(|r| r.len()).unwrap_or(0),
+            cells.join(" | ")
+        );
+    }
+    for a in v["agreement"].as_array().into_iter().flatten() {
+        let per: Vec<String> = a["from"]
+            .as_array()
+            .into_iter()
+            .flatten()
+            .map(|f| match f[1].as_f64() {
+                Some(t) => format!("\\|n\\|^2 = {}: from t = {t:.0}", f[0]),
+                None => format!("\\|n\\|^2 = {}: not at the end", f[0]),
+            })
+            .collect();
+        s += &format!(
+            "\n- {} and {} agree within a factor {}: {}.",
+            a["pair"][0].as_str().unwrap_or("?"),
+            a["pair"][1].as_str().unwrap_or("?"),
+            num(&v["declared"]["agree_factor"], 1),
+            per.join("; ")
+        );
+    }
+    s += "\n";
+    Ok(s)
+}
+
 /// Fluid or arrested: per scenario and start, the range over runs of tau_alpha, of the rms
 /// displacement over the run and of the order at the end; then each scenario's reading.
 fn arrest_table(v: &serde_json::Value) -> Result<String> {
@@ -366,12 +419,13 @@ fn block(name: &str, preset: &str, figures: &Path, config: &Path) -> Result<Stri
         "decide" => decide_table(&read_json(figures, preset, "decide.json")?)?,
         "relaxation" => relaxation_table(&read_json(figures, preset, "relaxation.json")?)?,
         "arrest" => arrest_table(&read_json(figures, preset, "arrest.json")?)?,
+        "bracket" => bracket_table(&read_json(figures, preset, "bracket.json")?)?,
         "presets" => presets_table(config)?,
         "datasets" => datasets_table(config)?,
         "studies" => studies_table(figures, preset)?,
         "setup" => setup_times(config)?,
         other => bail!(
-            "unknown generated block `{other}` (verdicts, readings, calibration, decide, relaxation, arrest, studies, presets, datasets, setup)"
+            "unknown generated block `{other}` (verdicts, readings, calibration, decide, relaxation, arrest, bracket, studies, presets, datasets, setup)"
         ),
     })
 }

@@ -7,12 +7,11 @@
 //! `relaxation_tau` (PNG, SVG) into the preset's figures folder. Prints the runs and their
 //! price before anything runs; `--dry-run` stops there.
 
-use super::{figures_dir_of, load, store_of};
+use super::{figures_dir_of, load};
 use crate::analysis::relaxation::{self, Decay, PowerLaw};
 use crate::cli::ConfigArgs;
 use crate::figures::{line_plot, LinePlot, Series, PALETTE};
-use crate::pipeline::{BuildOptions, Engine, Freshness, Graph, NodeIx, Ui};
-use anyhow::{anyhow, bail, Result};
+use anyhow::{anyhow, Result};
 use plotters::prelude::SeriesLabelPosition;
 use serde::Serialize;
 
@@ -101,8 +100,8 @@ pub fn relaxation(cfg: &ConfigArgs, jobs: usize, dry_run: bool) -> Result<i32> {
         phys.zeta = z;
     }
     let diameter = 2.0 * phys.radius;
-    let mut g = Graph::new();
-    let mut runs: Vec<(usize, u64, NodeIx, crate::model::run::RunSpec)> = Vec::new();
+    let mut m = super::MeasuredRuns::new(&loaded);
+    let mut runs: Vec<(usize, u64, crate::model::run::RunSpec)> = Vec::new();
     for (&l, &n) in r.boxes.iter().zip(&r.runs) {
         for seed in r.first_seed..r.first_seed + n as u64 {
             let mut num = base.clone();
@@ -110,27 +109,10 @@ pub fn relaxation(cfg: &ConfigArgs, jobs: usize, dry_run: bool) -> Result<i32> {
             num.t_end = r.t_end;
             let spec = crate::plan::run_spec_from(phys, &num, seed, r.start);
             let name = format!("simulate/{}/L{l}/{}/seed{seed}", r.scenario, r.start.name());
-            let ix = g.add(name, "simulate", serde_json::to_value(&spec)?, vec![])?;
-            runs.push((l, seed, ix, spec));
+            m.add(format!("L = {l}"), name, spec.clone())?;
+            runs.push((l, seed, spec));
         }
     }
-    let registry = crate::stages::registry();
-    let store = store_of(&loaded);
-    let engine = Engine { graph: &g, registry: &registry, store: &store };
-    let roots: Vec<NodeIx> = runs.iter().map(|x| x.2).collect();
-    let fresh = engine.explain(&roots)?;
-    let cached = |ix: NodeIx| fresh.iter().any(|(i, f)| *i == ix && matches!(f, Freshness::Fresh(_)));
-    // the price of what is missing, at the median rate of the cached runs
-    let mut rates: Vec<f64> = runs
-        .iter()
-        .filter_map(|(_, _, ix, spec)| {
-            let (_, Freshness::Fresh(k)) = fresh.iter().find(|(i, _)| i == ix)? else { return None };
-            let cpu = store.manifest(k).and_then(|m| m.cpu_seconds).filter(|c| *c > 0.0)?;
-            Some(spec.cell_node_updates() / cpu)
-        })
-        .collect();
-    rates.sort_by(f64::total_cmp);
-    let rate = rates.get(rates.len() / 2).copied().unwrap_or(60e6);
     println!(
         "episcale relaxation: preset `{}`, scenario `{}`, {} start, t = {} per run; tau ~ L^z against z = {}",
         loaded.preset,
@@ -139,49 +121,19 @@ pub fn relaxation(cfg: &ConfigArgs, jobs: usize, dry_run: bool) -> Result<i32> {
         r.t_end,
         r.null_exponent
     );
-    let mut missing = 0.0;
-    for (&l, &n) in r.boxes.iter().zip(&r.runs) {
-        let of: Vec<_> = runs.iter().filter(|x| x.0 == l).collect();
-        let todo: Vec<_> = of.iter().filter(|x| !cached(x.2)).collect();
-        let u: f64 = todo.iter().map(|x| x.3.cell_node_updates()).sum::<f64>().max(0.0);
-        missing += u;
-        println!(
-            "  L = {l} ({} cells): {n} runs, {} cached, {} to run ({:.2} CPU-h)",
-            of[0].3.numerics.cells,
-            n - todo.len(),
-            todo.len(),
-            u / rate / 3600.0
-        );
-    }
-    println!(
-        "to run: {:.2} CPU-h at {:.0} M cell-node updates per CPU-second ({})",
-        missing / rate / 3600.0,
-        rate / 1e6,
-        if rates.is_empty() {
-            "assumed: no run cached".to_string()
-        } else {
-            format!("the median of {} cached runs", rates.len())
-        }
-    );
+    m.price()?;
     if dry_run {
         return Ok(0);
     }
-    let ui = Ui::new(cfg.quiet);
-    let rep = engine.build(&roots, &BuildOptions { jobs, force: false, only_roots: false, keep_going: true }, &ui)?;
-    if let Some((node, e)) = rep.failed.first() {
-        bail!("stage `{node}` failed: {e}");
-    }
-    let fresh = engine.explain(&roots)?;
+    let keys = m.build(jobs, cfg.quiet)?;
+    let store = &m.store;
 
     let mut boxes: Vec<BoxResult> = Vec::new();
     for &l in &r.boxes {
         let mut fits = Vec::new();
         let mut curves: Vec<(Vec<f64>, Vec<f64>)> = Vec::new();
         let mut cells = 0;
-        for (_, seed, ix, spec) in runs.iter().filter(|x| x.0 == l) {
-            let Some((_, Freshness::Fresh(key))) = fresh.iter().find(|(i, _)| i == ix) else {
-                bail!("run `{}` did not build", g.nodes[*ix].name);
-            };
+        for ((_, seed, spec), (key, (_, ix, _))) in runs.iter().zip(keys.iter().zip(&m.runs)).filter(|x| x.0 .0 == l) {
             let _reading = store.read_lock(key)?;
             let tr = crate::stages::simulate::read_trajectory(&store.out_dir(key))?;
             cells = spec.numerics.cells;
@@ -203,7 +155,7 @@ pub fn relaxation(cfg: &ConfigArgs, jobs: usize, dry_run: bool) -> Result<i32> {
                 let q = 2.0 * std::f64::consts::PI * (k2 as f64).sqrt() / l as f64 * diameter;
                 shells.push(ShellFit { k2, q_per_d: sig(q), decay, decay_nonneg });
             }
-            fits.push(RunFit { run: g.nodes[*ix].name.clone(), seed: *seed, shells });
+            fits.push(RunFit { run: m.graph.nodes[*ix].name.clone(), seed: *seed, shells });
         }
         let summaries = r
             .shells

@@ -45,6 +45,10 @@ pub struct RunNumerics {
     pub init_radius: f64,
     /// Placement of the initial centres.
     pub init: init::Placement,
+    /// The long-wave density spectrum a matched start carries (absent for the others, so
+    /// their specs and cache keys are what they were).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub spectrum: Option<init::Spectrum>,
 }
 
 /// Per-frame cell observables, each `frames x cells` row-major (a run into a [`Sink`] keeps only
@@ -217,6 +221,7 @@ fn run_with(
         spec.numerics.margin,
         spec.numerics.init_radius * phys.radius,
         spec.seed,
+        spec.numerics.spectrum.as_ref(),
     );
     let mut sim = Simulation::new(phys, spec.numerics.box_size, spec.numerics.margin, spec.numerics.dt, cells);
     let relax_steps = n_steps(spec.numerics.relax, spec.numerics.dt);

@@ -582,6 +582,38 @@ fn relaxation_runs_its_design_and_refuses_a_bad_one() {
 }
 
 #[test]
+fn bracket_runs_its_starts_and_refuses_a_bad_design() {
+    let d = tempfile::tempdir().unwrap();
+    let with = |extra: &[&str]| {
+        let mut a = vec!["bracket", "--preset", "ci", "--quiet"];
+        a.extend(extra);
+        episcale_in(d.path(), &a)
+    };
+    let (code, out, err) = with(&["--dry-run"]);
+    assert_eq!(code, 0, "{err}");
+    assert!(out.contains("matched_above to t = 4 (16 cells): 1 runs, 0 cached, 1 to run"), "{out}");
+    let (code, out, err) = with(&[]);
+    assert_eq!(code, 0, "{err}");
+    assert!(out.contains("matched_below and matched_above agree (factor 3)"), "{out}");
+    let json = std::fs::read_to_string(d.path().join("figures").join("ci").join("bracket.json")).unwrap();
+    let v: serde_json::Value = serde_json::from_str(&json).unwrap();
+    let starts = v["starts"].as_array().unwrap();
+    assert_eq!(starts.len(), 4);
+    // the matched starts' lowest mode is drawn, not the lattice's: their t = 0 powers differ
+    let s0 = |i: usize| starts[i]["shells"][0]["at_start"].as_f64().unwrap();
+    assert!(s0(2) != s0(0) && s0(3) != s0(0), "{}", v["starts"]);
+    assert!(d.path().join("figures").join("ci").join("bracket_n1.svg").exists());
+    // a start listed twice, and run times that do not pair with the starts, are refused by key
+    let (code, _, err) =
+        with(&["--set", "bracket.starts=[\"lattice\", \"lattice\"]", "--set", "bracket.t_end=[4.0, 4.0]"]);
+    assert_eq!(code, 2);
+    assert!(err.contains("bracket.starts") && err.contains("distinct"), "{err}");
+    let (code, _, err) = with(&["--set", "bracket.t_end=[4.0]"]);
+    assert_eq!(code, 2);
+    assert!(err.contains("bracket.t_end") && err.contains("one per start"), "{err}");
+}
+
+#[test]
 fn a_slurm_dry_run_says_what_it_would_ask_for() {
     let d = tempfile::tempdir().unwrap();
     let (code, out, err) = episcale_in(d.path(), &["build", "fig4b", "--preset", "ci", "-n", "--executor", "slurm"]);
@@ -596,6 +628,24 @@ fn a_slurm_dry_run_says_what_it_would_ask_for() {
     );
     // batched kinds go out batch_size a task
     assert!(out.contains("slurm: gr: 2 stage(s) in 1 task(s)"), "{out}");
+    assert!(!out.contains("beyond its time limit"), "{out}");
+    // a run that would outlast its class's time limit is named
+    let (code, out, err) = episcale_in(
+        d.path(),
+        &[
+            "build",
+            "fig4b",
+            "--preset",
+            "ci",
+            "-n",
+            "--executor",
+            "slurm",
+            "--set",
+            "slurm.resources.simulate.time=0:00:00",
+        ],
+    );
+    assert_eq!(code, 0, "{err}");
+    assert!(out.contains("beyond its time limit 0:00:00: raise slurm.resources.simulate.time"), "{out}");
 }
 
 #[test]

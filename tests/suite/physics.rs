@@ -201,6 +201,7 @@ fn a_step_beyond_the_stability_limit_is_caught() {
             field_every: 0.0,
             init_radius: 0.5,
             init: episcale::model::init::Placement::Random,
+            spectrum: None,
         },
         seed: 1,
     };
@@ -237,6 +238,7 @@ fn relaxation_at_packing_1_4_matches_the_reference_code() {
             field_every: 0.0,
             init_radius: 0.5,
             init: episcale::model::init::Placement::Random,
+            spectrum: None,
         },
         seed: 1,
     };
@@ -262,6 +264,7 @@ fn results_do_not_depend_on_the_thread_count() {
             field_every: 1.0,
             init_radius: 0.5,
             init: episcale::model::init::Placement::Random,
+            spectrum: None,
         },
         seed: 4,
     };
@@ -309,6 +312,7 @@ fn small_run() -> RunSpec {
             field_every: 1.0,
             init_radius: 0.5,
             init: episcale::model::init::Placement::Random,
+            spectrum: None,
         },
         seed: 2,
     }
@@ -446,4 +450,47 @@ fn one_pass_pressures_equal_their_fields_computed_apart_at_any_thread_count() {
     let (p3, _, _, means3, _) = run(3);
     assert!(p3.osm == p.osm && p3.int == p.int && p3.trace == p.trace, "the fields depend on the threads");
     assert!(means3 == means);
+}
+
+/// paper.toml's `[matched]` spectra bracket the steady spectrum they were declared from: the
+/// least-squares line of ln S_inf on ln q over the committed relaxation fits (wavelength
+/// >= 12.5 D, decay over within a third of the run) lies between `below` and `above` from the lowest q
+/// of the paper's largest box (L = 2400) up to q_ref. A refit that leaves the band (new runs,
+/// another fit) fails here until the declaration is revisited.
+#[test]
+fn matched_spectra_bracket_the_measured_steady_spectrum() {
+    let cfg = episcale::config::load(std::path::Path::new("paper.toml"), Some("verdict"), &[]).unwrap();
+    let m = cfg.config.matched.clone().expect("paper.toml declares [matched]");
+    let text = std::fs::read_to_string("figures/verdict/relaxation.json").unwrap();
+    let r: serde_json::Value = serde_json::from_str(&text).unwrap();
+    let t_end = r["declared"]["t_end"].as_f64().unwrap();
+    let mut pts = Vec::new();
+    for b in r["boxes"].as_array().unwrap() {
+        for run in b["runs"].as_array().unwrap() {
+            for s in run["shells"].as_array().unwrap() {
+                let q = s["q_per_d"].as_f64().unwrap();
+                let d = &s["decay"];
+                // the fits at wavelengths of 12.5 D and longer (the declaration's data)
+                if d.is_null() || 2.0 * std::f64::consts::PI / q < 12.5 * (1.0 - 1e-9) {
+                    continue;
+                }
+                let (tau, s_inf) = (d["tau"].as_f64().unwrap(), d["s_inf"].as_f64().unwrap());
+                if d["counted"].as_bool().unwrap() && s_inf > 0.0 && tau * std::f64::consts::LN_2 <= t_end / 3.0 {
+                    pts.push(((q / m.q_ref_per_d).ln(), s_inf.ln()));
+                }
+            }
+        }
+    }
+    assert!(pts.len() >= 10, "{} fits to refit", pts.len());
+    let n = pts.len() as f64;
+    let (mx, my) = (pts.iter().map(|p| p.0).sum::<f64>() / n, pts.iter().map(|p| p.1).sum::<f64>() / n);
+    let slope =
+        pts.iter().map(|p| (p.0 - mx) * (p.1 - my)).sum::<f64>() / pts.iter().map(|p| (p.0 - mx).powi(2)).sum::<f64>();
+    let at = |x: f64| (my + slope * (x - mx)).exp();
+    let q_low = 2.0 * std::f64::consts::PI / (2400.0 / 16.0);
+    for i in 0..=20 {
+        let x = (q_low / m.q_ref_per_d).ln() * (1.0 - i as f64 / 20.0);
+        let (lo, hi) = (m.below.s_ref * (m.below.exponent * x).exp(), m.above.s_ref * (m.above.exponent * x).exp());
+        assert!(lo < at(x) && at(x) < hi, "q/q_ref = {:.3}: fit {:.2e} outside [{lo:.2e}, {hi:.2e}]", x.exp(), at(x));
+    }
 }

@@ -7,11 +7,11 @@ use episcale::config::{Claim, ClaimRule, Statistic};
 use episcale::model::init::{centres, Placement};
 use episcale::stages::claims::{evaluate_all, PanelView};
 use episcale::stages::panel::{ReplicateSet, RunInfo};
-use rand::{RngExt, SeedableRng};
+use rand::SeedableRng;
 use std::collections::BTreeMap;
 
 fn mean_lowest_q(p: Placement, l: usize, n: usize) -> f64 {
-    (1..=10).map(|s| lowest_q(&centres(p, l, n, s), l as f64, None)).sum::<f64>() / 10.0
+    (1..=10).map(|s| lowest_q(&centres(p, l, n, s, None), l as f64, None)).sum::<f64>() / 10.0
 }
 
 #[test]
@@ -26,18 +26,15 @@ fn lattice_start_has_no_box_scale_density_wave() {
     assert!(lat < 0.03, "lattice S(q_min) = {lat}");
     assert!(rnd > 0.2, "random S(q_min) = {rnd}");
     // the paper's largest box too (40 107 cells): still below the bound
-    let big = lowest_q(&centres(Placement::Lattice, 2400, 40107, 1), 2400.0, None);
+    let big = lowest_q(&centres(Placement::Lattice, 2400, 40107, 1, None), 2400.0, None);
     assert!(big < 0.03, "L = 2400: {big}");
     // every centre inside the box, none doubled
-    let c = centres(Placement::Lattice, 400, 1114, 3);
+    let c = centres(Placement::Lattice, 400, 1114, 3, None);
     assert_eq!(c.len(), 1114);
     assert!(c.iter().all(|p| (0.0..400.0).contains(&p.0) && (0.0..400.0).contains(&p.1)));
 }
 
-fn normal(rng: &mut rand_pcg::Pcg64) -> f64 {
-    let (u, v): (f64, f64) = (rng.random::<f64>().max(1e-300), rng.random());
-    (-2.0 * u.ln()).sqrt() * (2.0 * std::f64::consts::PI * v).cos()
-}
+use episcale::model::init::normal;
 
 /// Replicate sets of a wincorr panel whose r(d) = a - b d + noise, per start.
 fn wincorr_sets(a: f64, b: f64, noise: f64, reps: usize, seed: u64) -> Vec<ReplicateSet> {
