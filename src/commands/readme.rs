@@ -224,6 +224,29 @@ fn bracket_table(v: &serde_json::Value) -> Result<String> {
     Ok(s)
 }
 
+/// Where a panel's two starts agree (`bracket --panel fig4c`): the agreed range and each
+/// band-contrast claim's reading.
+fn bracket_panel_line(v: &serde_json::Value) -> Result<String> {
+    let starts: Vec<&str> =
+        v["starts"].as_array().context("bracket_fig4c.json: no `starts`")?.iter().filter_map(|x| x.as_str()).collect();
+    let runs = |k: usize| format!("{} run(s), {} shown stationary", v["runs"][k], v["stationary"][k]);
+    let mut s = format!(
+        "L = {}, {} ({}) against {} ({}): S(q) agrees within {} in ln S from the single-cell end up to {} D.\n",
+        v["box_size"],
+        starts.first().unwrap_or(&"?"),
+        runs(0),
+        starts.get(1).unwrap_or(&"?"),
+        runs(1),
+        num(&v["margin"], 2),
+        num(&v["agreed_up_to"], 1)
+    );
+    for c in v["claims"].as_array().into_iter().flatten() {
+        s += &format!("\n- {}: {}.", c["claim"].as_str().unwrap_or("?"), c["reading"].as_str().unwrap_or("?"));
+    }
+    s += "\n";
+    Ok(s)
+}
+
 /// Fluid or arrested: per scenario and start, the range over runs of tau_alpha, of the rms
 /// displacement over the run and of the order at the end; then each scenario's reading.
 fn arrest_table(v: &serde_json::Value) -> Result<String> {
@@ -420,12 +443,13 @@ fn block(name: &str, preset: &str, figures: &Path, config: &Path) -> Result<Stri
         "relaxation" => relaxation_table(&read_json(figures, preset, "relaxation.json")?)?,
         "arrest" => arrest_table(&read_json(figures, preset, "arrest.json")?)?,
         "bracket" => bracket_table(&read_json(figures, preset, "bracket.json")?)?,
+        "bracket_fig4c" => bracket_panel_line(&read_json(figures, preset, "bracket_fig4c.json")?)?,
         "presets" => presets_table(config)?,
         "datasets" => datasets_table(config)?,
         "studies" => studies_table(figures, preset)?,
         "setup" => setup_times(config)?,
         other => bail!(
-            "unknown generated block `{other}` (verdicts, readings, calibration, decide, relaxation, arrest, bracket, studies, presets, datasets, setup)"
+            "unknown generated block `{other}` (verdicts, readings, calibration, decide, relaxation, arrest, bracket, bracket_fig4c, studies, presets, datasets, setup)"
         ),
     })
 }

@@ -310,8 +310,11 @@ fn a_corrupt_root_output_is_not_exported() {
 fn gc_during_a_build_leaves_it_green() {
     let dir = tempfile::tempdir().unwrap();
     let mut sets = crate::common::temp_sets(dir.path());
-    // longer simulations, so gc runs many times while stages are under way
+    // longer simulations, so gc runs many times while stages are under way; gc reads every
+    // preset under these sets, so the sampling is the ci preset's own (a preset that samples
+    // coarser than t_end would be invalid under them)
     sets.push("numerics.t_end=40.0".into());
+    sets.push("numerics.sample_every=0.5".into());
     let args = |cmd: &[&str]| -> Vec<String> {
         let mut v: Vec<String> = cmd.iter().map(|s| s.to_string()).collect();
         for s in &sets {

@@ -41,7 +41,8 @@ fn bad_set_overrides_name_the_key() {
     let e = format!("{:#}", config::load(p, Some("ci"), &["numerics".into()]).unwrap_err());
     assert!(e.contains("expected key=value"), "{e}");
     let e = format!("{:#}", config::load(p, Some("nope"), &[]).unwrap_err());
-    assert!(e.contains("preset `nope` is not defined; expected one of `ci`, `paper`, `quick`"), "{e}");
+    assert!(e.contains("preset `nope` is not defined; expected one of `ci`, "), "{e}");
+    assert!(["`paper`", "`quick`", "`verdict`"].iter().all(|p| e.contains(p)), "{e}");
 }
 
 #[test]
