@@ -501,7 +501,7 @@ fn draw_panel(a: &PanelAgreement, dir: &std::path::Path) -> Result<()> {
         .iter()
         .enumerate()
         .map(|(k, st)| Series {
-            name: format!("{st}, mean of {} run(s), {} stationary", a.runs[k], a.stationary[k]),
+            name: format!("{st}, {} run(s)", a.runs[k]),
             x: keep.iter().map(|&i| 2.0 * std::f64::consts::PI / a.wavelength[i]).collect(),
             y: keep.iter().map(|&i| a.s[k][i]).collect(),
             err: vec![],
@@ -524,8 +524,11 @@ fn draw_panel(a: &PanelAgreement, dir: &std::path::Path) -> Result<()> {
         series,
         h_line: None,
         v_marks,
-        note: Some(format!("filled: the starts agree within {} in ln S; dashed line: where that ends", a.margin)),
-        legend: SeriesLabelPosition::UpperRight,
+        note: Some(format!(
+            "filled: the starts agree within {} in ln S (dashed: where that ends); shown stationary: {} and {} run(s)",
+            a.margin, a.stationary[0], a.stationary[1]
+        )),
+        legend: SeriesLabelPosition::LowerRight,
         paper: vec![],
         behind: vec![],
         verdicts: vec![],

@@ -286,14 +286,54 @@ pub fn simulation_rate(engine: &Engine, store: &Store, roots: &[NodeIx]) -> Resu
             }
         }
     }
+    if rates.is_empty() {
+        // none of the target's own: the cached runs of its boxes and margins (the rate per
+        // node depends on the box through the memory traffic, docs/PERFORMANCE.md)
+        let shapes: BTreeSet<(usize, usize)> = engine
+            .explain(roots)?
+            .iter()
+            .filter(|(i, _)| engine.graph.nodes[*i].stage == "simulate")
+            .filter_map(|(i, _)| {
+                serde_json::from_value::<crate::model::run::RunSpec>(engine.graph.nodes[*i].params.clone()).ok()
+            })
+            .map(|s| (s.numerics.box_size, s.numerics.margin))
+            .collect();
+        for (spec, cpu) in cached_simulations(store) {
+            if shapes.contains(&(spec.numerics.box_size, spec.numerics.margin)) {
+                rates.push(spec.cell_node_updates() / cpu);
+            }
+        }
+        if !rates.is_empty() {
+            rates.sort_by(f64::total_cmp);
+            return Ok((
+                rates[rates.len() / 2],
+                format!("median of {} cached runs of the same box and margin", rates.len()),
+            ));
+        }
+    }
     Ok(if rates.is_empty() {
         // no cached run to measure from: 60 M cell-node updates per CPU-second, a 2-core
         // machine's quick-build figure (docs/PERFORMANCE.md)
-        (60e6, "assumed (no cached run of this target to measure from)".to_string())
+        (60e6, "assumed (no cached run of this box to measure from)".to_string())
     } else {
         rates.sort_by(f64::total_cmp);
         (rates[rates.len() / 2], format!("median of {} cached runs of this target", rates.len()))
     })
+}
+
+/// Every simulation in the cache with its CPU seconds (entries without either are skipped).
+fn cached_simulations(store: &Store) -> Vec<(crate::model::run::RunSpec, f64)> {
+    store
+        .entry_keys()
+        .iter()
+        .filter_map(|k| {
+            let m = store.manifest(k).filter(|m| m.stage == "simulate")?;
+            let cpu = m.cpu_seconds.filter(|c| *c > 0.0)?;
+            let dir = store.out_dir(k);
+            let spec: Value = serde_json::from_slice(&std::fs::read(dir.parent()?.join("spec.json")).ok()?).ok()?;
+            Some((serde_json::from_value(spec.get("params")?.clone()).ok()?, cpu))
+        })
+        .collect()
 }
 
 /// What the simulations behind `roots` cost: runs cached and to run, their cell-node updates,
