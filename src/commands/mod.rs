@@ -638,12 +638,26 @@ fn fmt_start(e: &crate::analysis::verdict::Estimate) -> String {
 /// correction over the claim family, and the runs that 80 % power would need.
 pub fn verdict_table(rows: &[(stages::claims::VerdictRow, f64)], markdown: bool) -> String {
     let mut s = String::new();
+    // the two start columns: the starts the rows were decided on, in order (lattice and
+    // random where the rows name fewer)
+    let mut starts: Vec<&str> = Vec::new();
+    for p in rows.iter().flat_map(|(r, _)| &r.per_start) {
+        if !starts.contains(&p.start.as_str()) && starts.len() < 2 {
+            starts.push(&p.start);
+        }
+    }
+    for d in ["lattice", "random"] {
+        if starts.len() < 2 && !starts.contains(&d) {
+            starts.push(d);
+        }
+    }
+    let (c0, c1) = (format!("{} (95 % CI)", starts[0]), format!("{} (95 % CI)", starts[1]));
     let head = [
         "claim",
         "fig",
         "paper",
-        "lattice (95 % CI)",
-        "random (95 % CI)",
+        c0.as_str(),
+        c1.as_str(),
         "stratified (95 % CI)",
         "n (of)",
         "starts agree",
@@ -672,8 +686,8 @@ pub fn verdict_table(rows: &[(stages::claims::VerdictRow, f64)], markdown: bool)
                 r.claim.clone(),
                 r.figure.clone(),
                 r.paper.clone(),
-                start("lattice"),
-                start("random"),
+                start(starts[0]),
+                start(starts[1]),
                 fmt_est(&r.estimate),
                 n,
                 r.starts_agree.map(|a| if a { "yes" } else { "not shown" }.to_string()).unwrap_or("-".into()),
