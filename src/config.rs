@@ -1098,12 +1098,7 @@ fn validate_relaxation(v: &V, c: &Config, r: &RelaxationCfg) -> Result<()> {
         format!("{:?}", r.runs),
     )?;
     v.pos("relaxation.t_end", r.t_end)?;
-    v.check(
-        !r.start.is_matched() || c.matched.is_some(),
-        "relaxation.start",
-        "a [matched] table (the spectra) for a matched start",
-        "none",
-    )?;
+    v.matched_declared("relaxation.start", &[r.start], c.matched.is_some())?;
     v.check(
         !r.shells.is_empty() && r.shells.iter().all(|k| sum_of_two_squares(*k)),
         "relaxation.shells",
@@ -1146,12 +1141,7 @@ fn validate_bracket(v: &V, c: &Config, b: &BracketCfg) -> Result<()> {
         &format!("{} run times > 0 (one per start)", b.starts.len()),
         format!("{:?}", b.t_end),
     )?;
-    v.check(
-        !b.starts.iter().any(|s| s.is_matched()) || c.matched.is_some(),
-        "bracket.starts",
-        "a [matched] table (the spectra) for a matched start",
-        "none",
-    )?;
+    v.matched_declared("bracket.starts", &b.starts, c.matched.is_some())?;
     v.check(
         !b.shells.is_empty() && b.shells.iter().all(|k| sum_of_two_squares(*k)),
         "bracket.shells",
@@ -1280,6 +1270,11 @@ impl V<'_> {
     fn nonneg(&self, key: &str, x: f64) -> Result<()> {
         self.check(x.is_finite() && x >= 0.0, key, "a finite number >= 0", x)
     }
+    /// A matched start needs the file's `[matched]` spectra.
+    fn matched_declared(&self, key: &str, starts: &[crate::model::init::Placement], declared: bool) -> Result<()> {
+        let matched = starts.iter().any(|s| s.is_matched());
+        self.check(!matched || declared, key, "a [matched] table (the spectra) for a matched start", "none")
+    }
 }
 
 /// A claim statistic's own numbers: bands ordered and positive, fit widths that fit.
@@ -1379,12 +1374,7 @@ fn validate_numerics(v: &V, prefix: &str, n: &Numerics, m: &Model) -> Result<()>
         "one or two distinct placements (\"lattice\", \"random\", \"matched_below\", \"matched_above\")",
         format!("{:?}", n.starts),
     )?;
-    v.check(
-        !n.starts.iter().any(|s| s.is_matched()) || n.matched.is_some(),
-        &format!("{prefix}.starts"),
-        "a [matched] table (the spectra) for a matched start",
-        "none",
-    )?;
+    v.matched_declared(&format!("{prefix}.starts"), &n.starts, n.matched.is_some())?;
     v.check(n.n_cells(m.radius) >= 1, &format!("{prefix}.packing"), "large enough for one cell", n.packing)?;
     Ok(())
 }

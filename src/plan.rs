@@ -67,7 +67,7 @@ pub fn run_spec_from(
 }
 
 /// A matched start's spectrum from `[matched]` (q_ref from per-diameter to per-node units).
-fn spectrum_of(
+pub fn spectrum_of(
     physics: Physics,
     n: &crate::config::Numerics,
     init: crate::model::init::Placement,
@@ -80,6 +80,11 @@ fn spectrum_of(
         q_ref: m.q_ref_per_d / (2.0 * physics.radius),
         exponent: d.exponent,
     })
+}
+
+/// The model parameters of a scenario: paper.toml's, with the scenario's activity.
+pub fn scenario_physics(c: &crate::config::Config, sc: &crate::config::Scenario) -> Physics {
+    Physics { zeta: sc.zeta.unwrap_or(c.model.zeta), ..physics_of(c) }
 }
 
 /// The model parameters of paper.toml (already the simulator's type).
@@ -366,10 +371,7 @@ pub fn plan(loaded: &Loaded) -> Result<Plan> {
         let sname = p.scenario.clone().unwrap();
         let sc = &c.scenarios[&sname];
         let num = c.numerics.apply(&sc.numerics).apply(&p.numerics);
-        let mut phys = physics_of(c);
-        if let Some(z) = sc.zeta {
-            phys.zeta = z;
-        }
+        let phys = scenario_physics(c, sc);
         let sim_node = |g: &mut Graph, l: usize, seed: u64, start: usize| -> Result<NodeIx> {
             let mut n = num.clone();
             n.box_size = l;
@@ -516,10 +518,7 @@ pub fn plan(loaded: &Loaded) -> Result<Plan> {
     for (sname, st) in &c.studies {
         let sc = &c.scenarios[&st.scenario];
         let base = c.numerics.apply(&sc.numerics).apply(&st.numerics);
-        let mut phys = physics_of(c);
-        if let Some(z) = sc.zeta {
-            phys.zeta = z;
-        }
+        let phys = scenario_physics(c, sc);
         let mut inputs = Vec::new();
         let mut updates = Vec::new();
         if st.param == StudyParam::Seeds {

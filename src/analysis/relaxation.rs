@@ -54,13 +54,8 @@ pub fn shell_power(xs: &[f64], ys: &[f64], l: f64, k2: i64) -> f64 {
     let k = 2.0 * std::f64::consts::PI / l;
     let mut total = 0.0;
     for &(a, b) in &vecs {
-        let (qx, qy) = (k * a as f64, k * b as f64);
-        let (mut c, mut s) = (0.0, 0.0);
-        for (x, y) in xs.iter().zip(ys) {
-            let ph = qx * x + qy * y;
-            c += ph.cos();
-            s += ph.sin();
-        }
+        let pts = xs.iter().copied().zip(ys.iter().copied());
+        let (c, s) = crate::model::init::mode_amplitude(pts, k * a as f64, k * b as f64);
         total += (c * c + s * s) / xs.len() as f64;
     }
     total / vecs.len() as f64

@@ -16,7 +16,6 @@
 //! verdict: it does not ask the runs to be stationary. Writes `bracket_<P>.json` and a figure.
 
 use super::{figures_dir_of, load};
-use crate::analysis::relaxation;
 use crate::cli::ConfigArgs;
 use crate::figures::{line_plot, LinePlot, Series, PALETTE};
 use crate::model::init::Placement;
@@ -66,11 +65,7 @@ struct Report<'a> {
 }
 
 fn sig(x: f64) -> f64 {
-    if x.is_finite() && x != 0.0 {
-        format!("{x:.5e}").parse().unwrap_or(x)
-    } else {
-        x
-    }
+    crate::summary::sig(x, 5)
 }
 
 pub fn bracket(cfg: &ConfigArgs, jobs: usize, dry_run: bool, panel: Option<&str>) -> Result<i32> {
@@ -85,10 +80,7 @@ pub fn bracket(cfg: &ConfigArgs, jobs: usize, dry_run: bool, panel: Option<&str>
         .ok_or_else(|| anyhow!("error in {}: no [bracket] table (the comparison's design)", loaded.path.display()))?;
     let sc = &c.scenarios[&b.scenario];
     let base = c.numerics.apply(&sc.numerics);
-    let mut phys = crate::plan::physics_of(c);
-    if let Some(z) = sc.zeta {
-        phys.zeta = z;
-    }
+    let phys = crate::plan::scenario_physics(c, sc);
     let diameter = 2.0 * phys.radius;
     let l = b.box_size;
     let mut m = super::MeasuredRuns::new(&loaded);
@@ -125,30 +117,10 @@ pub fn bracket(cfg: &ConfigArgs, jobs: usize, dry_run: bool, panel: Option<&str>
         let mut names = Vec::new();
         for k in 0..n_seeds {
             let i = si * n_seeds + k;
-            let key = &keys[i];
-            let _reading = m.store.read_lock(key)?;
-            let tr = crate::stages::simulate::read_trajectory(&m.store.out_dir(key))?;
-            let f0 = tr.time.iter().position(|t| *t >= 0.0).unwrap_or(0);
-            time = tr.time[f0..].to_vec();
+            let (t, p) = m.shell_powers(i, &keys[i], &b.shells)?;
+            time = t;
             names.push(m.graph.nodes[m.runs[i].1].name.clone());
-            powers.push(
-                b.shells
-                    .iter()
-                    .map(|&k2| {
-                        (f0..tr.frames)
-                            .map(|f| {
-                                let (x, y) = (tr.x.row(f), tr.y.row(f));
-                                relaxation::shell_power(
-                                    x.as_slice().expect("rows"),
-                                    y.as_slice().expect("rows"),
-                                    l as f64,
-                                    k2,
-                                )
-                            })
-                            .collect()
-                    })
-                    .collect(),
-            );
+            powers.push(p);
         }
         let frames = powers.iter().flat_map(|p| p.iter().map(|s| s.len())).min().unwrap_or(0);
         let time = &time[..frames];
@@ -206,19 +178,17 @@ pub fn bracket(cfg: &ConfigArgs, jobs: usize, dry_run: bool, panel: Option<&str>
             from.iter().map(|f| f.1).collect::<Option<Vec<f64>>>().map(|v| v.into_iter().fold(0.0, f64::max));
         agreement.push(Agreement { pair: [a, z], from, all_shells });
     }
+    // the spectra the matched runs carry (the planner's), inside their band
+    let spectra = [Placement::MatchedBelow, Placement::MatchedAbove].map(|p| crate::plan::spectrum_of(phys, &base, p));
     let band = b
         .shells
         .iter()
         .map(|&k2| {
             let q = q_of(k2);
-            let at = |s: crate::config::SpectrumDecl, mc: &crate::config::MatchedCfg| {
-                s.s_ref * (q * diameter / mc.q_ref_per_d).powf(s.exponent)
+            let v = match spectra {
+                [Some(lo), Some(hi)] if q <= lo.q_ref * (1.0 + 1e-9) => Some([sig(lo.at(q)), sig(hi.at(q))]),
+                _ => None,
             };
-            let v = c
-                .matched
-                .as_ref()
-                .filter(|mc| q * diameter <= mc.q_ref_per_d * (1.0 + 1e-9))
-                .map(|mc| [sig(at(mc.below, mc)), sig(at(mc.above, mc))]);
             (k2, v)
         })
         .collect();
@@ -400,14 +370,17 @@ fn panel_agreement(cfg: &ConfigArgs, panel: &str) -> Result<i32> {
     let s: Vec<Vec<f64>> = boxes.iter().map(|b| mean(b)).collect();
     // the margin: the band-contrast claims' own starts margin on this panel (ln S; the
     // smallest), the claims that read S(q) in that unit
-    let on_panel: Vec<(&String, &crate::config::Claim)> = c
+    let on_panel: Vec<(&String, &crate::config::Claim, [f64; 2], &[[f64; 2]])> = c
         .claims
         .iter()
-        .filter(|(_, cl)| matches!(&cl.statistic, Statistic::SqBandContrast { panel: p, .. } if p == panel))
+        .filter_map(|(name, cl)| match &cl.statistic {
+            Statistic::SqBandContrast { panel: p, peak, flanks } if p == panel => Some((name, cl, *peak, &flanks[..])),
+            _ => None,
+        })
         .collect();
     let (margin, margin_from) = on_panel
         .iter()
-        .filter_map(|(n, cl)| Some((cl.starts_margin?, n.as_str())))
+        .filter_map(|(n, cl, _, _)| Some((cl.starts_margin?, n.as_str())))
         .min_by(|a, b| a.0.total_cmp(&b.0))
         .map(|(m, n)| (m, format!("claims.{n}.starts_margin (ln S)")))
         .ok_or_else(|| anyhow!("no band-contrast claim on `{panel}` declares a starts_margin"))?;
@@ -429,11 +402,10 @@ fn panel_agreement(cfg: &ConfigArgs, panel: &str) -> Result<i32> {
         up_to = Some(sig(wavelength[i]));
     }
     let mut claims = Vec::new();
-    for (name, cl) in &on_panel {
-        let Statistic::SqBandContrast { peak, flanks, .. } = &cl.statistic else { continue };
+    for &(name, cl, peak, flanks) in &on_panel {
         let per_start: Vec<Option<f64>> =
-            s.iter().map(|si| crate::analysis::sq::band_contrast(q, si, *peak, flanks).map(sig)).collect();
-        let bands: Vec<[f64; 2]> = std::iter::once(*peak).chain(flanks.iter().copied()).collect();
+            s.iter().map(|si| crate::analysis::sq::band_contrast(q, si, peak, flanks).map(sig)).collect();
+        let bands: Vec<[f64; 2]> = std::iter::once(peak).chain(flanks.iter().copied()).collect();
         let inside = (0..q.len())
             .filter(|&i| bands.iter().any(|b| wavelength[i] >= b[0] && wavelength[i] <= b[1]))
             .all(|i| agreed[i]);

@@ -96,7 +96,7 @@ pub fn build(a: &crate::cli::BuildArgs) -> Result<i32> {
     let ix: Vec<NodeIx> = roots.iter().map(|r| r.1).collect();
     if roots.iter().any(|(t, _)| t.starts_with("sweep-")) {
         // a sweep says what it costs before it runs
-        println!("{}", simulation_cost(&engine, &store, &ix)?);
+        println!("{}", simulation_cost(&engine, &ix, &simulation_rate(&engine, &store, &ix)?)?);
     }
     if dry_run {
         let ex = engine.explain(&ix)?;
@@ -114,9 +114,9 @@ pub fn build(a: &crate::cli::BuildArgs) -> Result<i32> {
         println!("{n} of {} stages would run (preset `{}`)", ex.len(), loaded.preset);
         if executor == Executor::Slurm {
             // what the cluster would be asked for, and what the runs cost
-            println!("{}", simulation_cost(&engine, &store, &ix)?);
-            let rate = simulation_rate(&engine, &store, &ix)?.0;
-            for line in slurm_requests(&engine, &ix, &loaded.config.slurm, rate)? {
+            let rate = simulation_rate(&engine, &store, &ix)?;
+            println!("{}", simulation_cost(&engine, &ix, &rate)?);
+            for line in slurm_requests(&engine, &ix, &loaded.config.slurm, rate.0)? {
                 println!("{line}");
             }
         }
@@ -273,74 +273,58 @@ pub fn slurm_hours(t: &str) -> Option<f64> {
 /// Cell-node updates per CPU-second of the cached simulations behind `roots` (their median,
 /// from the manifests' CPU seconds), and where the figure comes from.
 pub fn simulation_rate(engine: &Engine, store: &Store, roots: &[NodeIx]) -> Result<(f64, String)> {
-    let mut rates = Vec::new();
+    // the target's simulations, with their cache keys where cached
+    let mut own = Vec::new();
     for (i, f) in engine.explain(roots)? {
         let node = &engine.graph.nodes[i];
-        if node.stage != "simulate" && node.stage != "simulate_probe" {
-            continue;
-        }
-        if let Freshness::Fresh(k) = f {
+        if node.stage == "simulate" || node.stage == "simulate_probe" {
             let spec: crate::model::run::RunSpec = serde_json::from_value(node.params.clone())?;
-            if let Some(cpu) = store.manifest(&k).and_then(|m| m.cpu_seconds).filter(|c| *c > 0.0) {
-                rates.push(spec.cell_node_updates() / cpu);
-            }
-        }
-    }
-    if rates.is_empty() {
-        // none of the target's own: the cached runs of its boxes and margins (the rate per
-        // node depends on the box through the memory traffic, docs/PERFORMANCE.md)
-        let shapes: BTreeSet<(usize, usize)> = engine
-            .explain(roots)?
-            .iter()
-            .filter(|(i, _)| engine.graph.nodes[*i].stage == "simulate")
-            .filter_map(|(i, _)| {
-                serde_json::from_value::<crate::model::run::RunSpec>(engine.graph.nodes[*i].params.clone()).ok()
-            })
-            .map(|s| (s.numerics.box_size, s.numerics.margin))
-            .collect();
-        for (spec, cpu) in cached_simulations(store) {
-            if shapes.contains(&(spec.numerics.box_size, spec.numerics.margin)) {
-                rates.push(spec.cell_node_updates() / cpu);
-            }
-        }
-        if !rates.is_empty() {
-            rates.sort_by(f64::total_cmp);
-            return Ok((
-                rates[rates.len() / 2],
-                format!("median of {} cached runs of the same box and margin", rates.len()),
+            own.push((
+                spec,
+                match f {
+                    Freshness::Fresh(k) => Some(k),
+                    Freshness::Dirty(_) => None,
+                },
             ));
         }
     }
-    Ok(if rates.is_empty() {
-        // no cached run to measure from: 60 M cell-node updates per CPU-second, a 2-core
-        // machine's quick-build figure (docs/PERFORMANCE.md)
-        (60e6, "assumed (no cached run of this box to measure from)".to_string())
-    } else {
-        rates.sort_by(f64::total_cmp);
-        (rates[rates.len() / 2], format!("median of {} cached runs of this target", rates.len()))
-    })
-}
-
-/// Every simulation in the cache with its CPU seconds (entries without either are skipped).
-fn cached_simulations(store: &Store) -> Vec<(crate::model::run::RunSpec, f64)> {
-    store
+    let cpu_of = |k: &crate::pipeline::CacheKey| store.manifest(k).and_then(|m| m.cpu_seconds).filter(|c| *c > 0.0);
+    let rates: Vec<f64> =
+        own.iter().filter_map(|(spec, k)| Some(spec.cell_node_updates() / cpu_of(k.as_ref()?)?)).collect();
+    if let Some((r, n)) = median(rates) {
+        return Ok((r, format!("median of {n} cached runs of this target")));
+    }
+    // none of the target's own: the cached runs of its boxes and margins (the rate per node
+    // depends on the box through the memory traffic, docs/PERFORMANCE.md)
+    let shapes: BTreeSet<(usize, usize)> = own.iter().map(|(s, _)| (s.numerics.box_size, s.numerics.margin)).collect();
+    let rates: Vec<f64> = store
         .entry_keys()
         .iter()
         .filter_map(|k| {
-            let m = store.manifest(k).filter(|m| m.stage == "simulate")?;
-            let cpu = m.cpu_seconds.filter(|c| *c > 0.0)?;
-            let dir = store.out_dir(k);
-            let spec: Value = serde_json::from_slice(&std::fs::read(dir.parent()?.join("spec.json")).ok()?).ok()?;
-            Some((serde_json::from_value(spec.get("params")?.clone()).ok()?, cpu))
+            let cpu = cpu_of(k)?;
+            let spec = store.load_spec(&k.0).ok().filter(|s| s.stage == "simulate")?;
+            let spec: crate::model::run::RunSpec = serde_json::from_value(spec.params).ok()?;
+            shapes.contains(&(spec.numerics.box_size, spec.numerics.margin)).then(|| spec.cell_node_updates() / cpu)
         })
-        .collect()
+        .collect();
+    Ok(match median(rates) {
+        Some((r, n)) => (r, format!("median of {n} cached runs of the same box and margin")),
+        // no cached run to measure from: 60 M cell-node updates per CPU-second, a 2-core
+        // machine's quick-build figure (docs/PERFORMANCE.md)
+        None => (60e6, "assumed (no cached run of this box to measure from)".to_string()),
+    })
+}
+
+/// The (upper) median of some rates, and how many they are.
+fn median(mut v: Vec<f64>) -> Option<(f64, usize)> {
+    v.sort_by(f64::total_cmp);
+    v.get(v.len() / 2).map(|m| (*m, v.len()))
 }
 
 /// What the simulations behind `roots` cost: runs cached and to run, their cell-node updates,
-/// and the time to expect at the rate the cached runs measured (CPU seconds, from their
-/// manifests; informative, in no key).
-pub fn simulation_cost(engine: &Engine, store: &Store, roots: &[NodeIx]) -> Result<String> {
-    let (rate, source) = simulation_rate(engine, store, roots)?;
+/// and the time to expect at `rate` ([`simulation_rate`]: what the cached runs measured, with
+/// where it comes from; informative, in no key).
+pub fn simulation_cost(engine: &Engine, roots: &[NodeIx], (rate, source): &(f64, String)) -> Result<String> {
     let ex = engine.explain(roots)?;
     let (mut cached, mut todo, mut todo_updates) = (0usize, 0usize, 0.0f64);
     for (i, f) in &ex {
@@ -1144,31 +1128,14 @@ impl MeasuredRuns {
         Ok(ix)
     }
 
-    fn fresh(&self) -> Result<Vec<(NodeIx, Freshness)>> {
+    /// Print each group's runs and the price of the missing ones (at [`simulation_rate`]).
+    pub fn price(&self) -> Result<()> {
         let registry = stages::registry();
         let engine = Engine { graph: &self.graph, registry: &registry, store: &self.store };
-        engine.explain(&self.runs.iter().map(|x| x.1).collect::<Vec<_>>())
-    }
-
-    /// Print each group's runs and the price of the missing ones.
-    pub fn price(&self) -> Result<()> {
-        let fresh = self.fresh()?;
-        let key = |ix: NodeIx| {
-            fresh.iter().find(|(i, _)| *i == ix).and_then(|(_, f)| match f {
-                Freshness::Fresh(k) => Some(k.clone()),
-                Freshness::Dirty(_) => None,
-            })
-        };
-        let mut rates: Vec<f64> = self
-            .runs
-            .iter()
-            .filter_map(|(_, ix, spec)| {
-                let cpu = self.store.manifest(&key(*ix)?).and_then(|m| m.cpu_seconds).filter(|c| *c > 0.0)?;
-                Some(spec.cell_node_updates() / cpu)
-            })
-            .collect();
-        rates.sort_by(f64::total_cmp);
-        let rate = rates.get(rates.len() / 2).copied().unwrap_or(60e6);
+        let roots: Vec<NodeIx> = self.runs.iter().map(|x| x.1).collect();
+        let fresh = engine.explain(&roots)?;
+        let cached = |ix: NodeIx| fresh.iter().any(|(i, f)| *i == ix && matches!(f, Freshness::Fresh(_)));
+        let (rate, source) = simulation_rate(&engine, &self.store, &roots)?;
         let mut groups: Vec<&str> = Vec::new();
         for (g, _, _) in &self.runs {
             if !groups.contains(&g.as_str()) {
@@ -1178,7 +1145,7 @@ impl MeasuredRuns {
         let mut missing = 0.0;
         for g in groups {
             let of: Vec<_> = self.runs.iter().filter(|x| x.0 == g).collect();
-            let todo: Vec<_> = of.iter().filter(|x| key(x.1).is_none()).collect();
+            let todo: Vec<_> = of.iter().filter(|x| !cached(x.1)).collect();
             let u: f64 = todo.iter().map(|x| x.2.cell_node_updates()).sum::<f64>().max(0.0);
             missing += u;
             println!(
@@ -1191,16 +1158,43 @@ impl MeasuredRuns {
             );
         }
         println!(
-            "to run: {:.2} CPU-h at {:.0} M cell-node updates per CPU-second ({})",
+            "to run: {:.2} CPU-h at {:.0} M cell-node updates per CPU-second ({source})",
             missing / rate / 3600.0,
-            rate / 1e6,
-            if rates.is_empty() {
-                "assumed: no run cached".to_string()
-            } else {
-                format!("the median of {} cached runs", rates.len())
-            }
+            rate / 1e6
         );
         Ok(())
+    }
+
+    /// Run `run`'s active frames (t >= 0), read from its entry `key` (what [`Self::build`]
+    /// returned): their times and, per shell |n|^2 of `shells`, the density mode power of each
+    /// frame (`analysis::relaxation::shell_power`).
+    pub fn shell_powers(
+        &self,
+        run: usize,
+        key: &crate::pipeline::CacheKey,
+        shells: &[i64],
+    ) -> Result<(Vec<f64>, Vec<Vec<f64>>)> {
+        let _reading = self.store.read_lock(key)?;
+        let tr = stages::simulate::read_trajectory(&self.store.out_dir(key))?;
+        let l = self.runs[run].2.numerics.box_size as f64;
+        let f0 = tr.time.iter().position(|t| *t >= 0.0).unwrap_or(0);
+        let powers = shells
+            .iter()
+            .map(|&k2| {
+                (f0..tr.frames)
+                    .map(|f| {
+                        let (x, y) = (tr.x.row(f), tr.y.row(f));
+                        crate::analysis::relaxation::shell_power(
+                            x.as_slice().expect("rows"),
+                            y.as_slice().expect("rows"),
+                            l,
+                            k2,
+                        )
+                    })
+                    .collect()
+            })
+            .collect();
+        Ok((tr.time[f0..].to_vec(), powers))
     }
 
     /// Build what is missing; each run's cache key, in the order added.

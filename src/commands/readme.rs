@@ -224,11 +224,15 @@ fn bracket_table(v: &serde_json::Value) -> Result<String> {
     Ok(s)
 }
 
-/// Where a panel's two starts agree (`bracket --panel fig4c`): the agreed range and each
-/// band-contrast claim's reading.
-fn bracket_panel_line(v: &serde_json::Value) -> Result<String> {
-    let starts: Vec<&str> =
-        v["starts"].as_array().context("bracket_fig4c.json: no `starts`")?.iter().filter_map(|x| x.as_str()).collect();
+/// Where a panel's two starts agree (`bracket --panel P`, the block `bracket_P`): the agreed
+/// range and each band-contrast claim's reading.
+fn bracket_panel_line(v: &serde_json::Value, block: &str) -> Result<String> {
+    let starts: Vec<&str> = v["starts"]
+        .as_array()
+        .with_context(|| format!("{block}.json: no `starts` list"))?
+        .iter()
+        .filter_map(|x| x.as_str())
+        .collect();
     let runs = |k: usize| format!("{} run(s), {} shown stationary", v["runs"][k], v["stationary"][k]);
     let mut s = format!(
         "L = {}, {} ({}) against {} ({}): S(q) agrees within {} in ln S from the single-cell end up to {} D.\n",
@@ -443,13 +447,16 @@ fn block(name: &str, preset: &str, figures: &Path, config: &Path) -> Result<Stri
         "relaxation" => relaxation_table(&read_json(figures, preset, "relaxation.json")?)?,
         "arrest" => arrest_table(&read_json(figures, preset, "arrest.json")?)?,
         "bracket" => bracket_table(&read_json(figures, preset, "bracket.json")?)?,
-        "bracket_fig4c" => bracket_panel_line(&read_json(figures, preset, "bracket_fig4c.json")?)?,
+        // `bracket --panel P` writes bracket_P.json
+        panel if panel.starts_with("bracket_") => {
+            bracket_panel_line(&read_json(figures, preset, &format!("{panel}.json"))?, panel)?
+        }
         "presets" => presets_table(config)?,
         "datasets" => datasets_table(config)?,
         "studies" => studies_table(figures, preset)?,
         "setup" => setup_times(config)?,
         other => bail!(
-            "unknown generated block `{other}` (verdicts, readings, calibration, decide, relaxation, arrest, bracket, bracket_fig4c, studies, presets, datasets, setup)"
+            "unknown generated block `{other}` (verdicts, readings, calibration, decide, relaxation, arrest, bracket, bracket_<panel>, studies, presets, datasets, setup)"
         ),
     })
 }

@@ -95,13 +95,11 @@ pub fn relaxation(cfg: &ConfigArgs, jobs: usize, dry_run: bool) -> Result<i32> {
     })?;
     let sc = &c.scenarios[&r.scenario];
     let base = c.numerics.apply(&sc.numerics);
-    let mut phys = crate::plan::physics_of(c);
-    if let Some(z) = sc.zeta {
-        phys.zeta = z;
-    }
+    let phys = crate::plan::scenario_physics(c, sc);
     let diameter = 2.0 * phys.radius;
     let mut m = super::MeasuredRuns::new(&loaded);
-    let mut runs: Vec<(usize, u64, crate::model::run::RunSpec)> = Vec::new();
+    // box and seed of each run of `m`, in its order
+    let mut runs: Vec<(usize, u64)> = Vec::new();
     for (&l, &n) in r.boxes.iter().zip(&r.runs) {
         for seed in r.first_seed..r.first_seed + n as u64 {
             let mut num = base.clone();
@@ -109,8 +107,8 @@ pub fn relaxation(cfg: &ConfigArgs, jobs: usize, dry_run: bool) -> Result<i32> {
             num.t_end = r.t_end;
             let spec = crate::plan::run_spec_from(phys, &num, seed, r.start);
             let name = format!("simulate/{}/L{l}/{}/seed{seed}", r.scenario, r.start.name());
-            m.add(format!("L = {l}"), name, spec.clone())?;
-            runs.push((l, seed, spec));
+            m.add(format!("L = {l}"), name, spec)?;
+            runs.push((l, seed));
         }
     }
     println!(
@@ -126,27 +124,18 @@ pub fn relaxation(cfg: &ConfigArgs, jobs: usize, dry_run: bool) -> Result<i32> {
         return Ok(0);
     }
     let keys = m.build(jobs, cfg.quiet)?;
-    let store = &m.store;
 
     let mut boxes: Vec<BoxResult> = Vec::new();
     for &l in &r.boxes {
         let mut fits = Vec::new();
         let mut curves: Vec<(Vec<f64>, Vec<f64>)> = Vec::new();
         let mut cells = 0;
-        for ((_, seed, spec), (key, (_, ix, _))) in runs.iter().zip(keys.iter().zip(&m.runs)).filter(|x| x.0 .0 == l) {
-            let _reading = store.read_lock(key)?;
-            let tr = crate::stages::simulate::read_trajectory(&store.out_dir(key))?;
+        for (i, &(_, seed)) in runs.iter().enumerate().filter(|x| x.1 .0 == l) {
+            let (_, ix, spec) = &m.runs[i];
             cells = spec.numerics.cells;
-            let f0 = tr.time.iter().position(|t| *t >= 0.0).unwrap_or(0);
-            let time: Vec<f64> = tr.time[f0..].to_vec();
+            let (time, powers) = m.shell_powers(i, &keys[i], &r.shells)?;
             let mut shells = Vec::new();
-            for (si, &k2) in r.shells.iter().enumerate() {
-                let s: Vec<f64> = (f0..tr.frames)
-                    .map(|f| {
-                        let (x, y) = (tr.x.row(f), tr.y.row(f));
-                        relaxation::shell_power(x.as_slice().expect("rows"), y.as_slice().expect("rows"), l as f64, k2)
-                    })
-                    .collect();
+            for ((si, &k2), s) in r.shells.iter().enumerate().zip(powers) {
                 let decay = relaxation::fit_decay(&time, &s);
                 let decay_nonneg = relaxation::fit_decay_nonneg(&time, &s);
                 if si == 0 {
@@ -155,7 +144,7 @@ pub fn relaxation(cfg: &ConfigArgs, jobs: usize, dry_run: bool) -> Result<i32> {
                 let q = 2.0 * std::f64::consts::PI * (k2 as f64).sqrt() / l as f64 * diameter;
                 shells.push(ShellFit { k2, q_per_d: sig(q), decay, decay_nonneg });
             }
-            fits.push(RunFit { run: m.graph.nodes[*ix].name.clone(), seed: *seed, shells });
+            fits.push(RunFit { run: m.graph.nodes[*ix].name.clone(), seed, shells });
         }
         let summaries = r
             .shells

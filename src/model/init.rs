@@ -107,17 +107,17 @@ pub fn half_plane_modes(l: f64, q_max: f64) -> Vec<(f64, f64)> {
     out
 }
 
-/// rho_q = sum_j exp(i q . r_j) of each mode, as (re, im).
+/// rho_q = sum_j exp(i q . r_j) of one wave vector (qx, qy), as (re, im).
+pub fn mode_amplitude(pts: impl Iterator<Item = (f64, f64)>, qx: f64, qy: f64) -> (f64, f64) {
+    pts.fold((0.0, 0.0), |(re, im), (x, y)| {
+        let (s, c) = (qx * x + qy * y).sin_cos();
+        (re + c, im + s)
+    })
+}
+
+/// [`mode_amplitude`] of each mode.
 pub fn mode_amplitudes(pts: &[(f64, f64)], modes: &[(f64, f64)]) -> Vec<(f64, f64)> {
-    modes
-        .iter()
-        .map(|&(qx, qy)| {
-            pts.iter().fold((0.0, 0.0), |(re, im), &(x, y)| {
-                let (s, c) = (qx * x + qy * y).sin_cos();
-                (re + c, im + s)
-            })
-        })
-        .collect()
+    modes.iter().map(|&(qx, qy)| mode_amplitude(pts.iter().copied(), qx, qy)).collect()
 }
 
 /// Centres on the lattice displaced so that the long-wave modes carry a Gaussian draw of
