@@ -2,8 +2,8 @@
 CARGO ?= cargo
 BIN = target/debug/episcale
 PRESET ?=
-JOBS ?= 2
-ARGS = $(if $(PRESET),--preset $(PRESET),) --jobs $(JOBS)
+JOBS ?=
+ARGS = $(if $(PRESET),--preset $(PRESET),) $(if $(JOBS),--jobs $(JOBS),)
 
 .PHONY: bin all fig1 fig2 fig3 fig4 fig5 sweep report dag test test-slurm bench check decide arrest relaxation bracket readme list clean-cache release
 
@@ -25,11 +25,11 @@ sweep: release
 # the verdict preset's unless PRESET says otherwise: figures/verdict/report.html).
 REPORT_PRESET = $(or $(PRESET),verdict)
 report: release
-	$(BIN) report --preset $(REPORT_PRESET) --jobs $(JOBS)
+	$(BIN) report --preset $(REPORT_PRESET) $(if $(JOBS),--jobs $(JOBS),)
 	bash tools/report-shot.sh $(if $(filter quick,$(REPORT_PRESET)),figures,figures/$(REPORT_PRESET))
 
 check: release
-	$(BIN) check $(if $(PRESET),--preset $(PRESET),) --jobs $(JOBS)
+	$(BIN) check $(if $(PRESET),--preset $(PRESET),) $(if $(JOBS),--jobs $(JOBS),)
 
 # The decision campaign of paper.toml's [decide] (Stein's two-stage design): prints its plan,
 # then runs stage 1, fixes and runs stage 2, decides; BUDGET is wall time on the local cores.
@@ -47,7 +47,7 @@ relaxation: release
 
 # Starts side by side at one box (paper.toml's [bracket]; the long800 preset's numerics).
 bracket: release
-	$(BIN) bracket --preset $(or $(PRESET),long800) --jobs $(JOBS)
+	$(BIN) bracket --preset $(or $(PRESET),long800) $(if $(JOBS),--jobs $(JOBS),)
 
 # The README's and docs' generated tables, from the committed JSON.
 readme: release

@@ -6,15 +6,17 @@
 //! AVX kernels against the SSE2 ones, in one process; the per-node rate of L = 2400 against L = 400, beside the bare stencil's own, which is below 1
 //! as well: at L = 2400 its patches and their second copy (2 x 150 MB) stream from memory, at
 //! L = 400 (2 x 4 MB) from cache;
-//! `EPISCALE_BENCH=locality` prints only it). Before it, what recording a frame costs in steps
-//! (`EPISCALE_BENCH=recording`).
+//! `EPISCALE_BENCH=locality` prints only it). Before it, what recording costs a run
+//! (`EPISCALE_BENCH=recording`) and the runs per hour of two runs side by side against one
+//! after the other (`EPISCALE_BENCH=split`).
 //! Reference C++ code on a machine of the CI's kind: 15 M/s in cache (L = 100), 6-7.5 M/s at L = 200-400 on
 //! one core, no gain from a second thread.
 
 #[path = "common.rs"]
 mod common;
 
-use episcale::model::init::random_cells;
+use episcale::model::init::{random_cells, Placement};
+use episcale::model::run::{run, RunNumerics, RunSpec};
 use episcale::model::{Kernels, Physics, Simulation};
 use rayon::prelude::*;
 
@@ -189,48 +191,104 @@ fn locality() {
     );
 }
 
-/// What recording a frame costs against the step it follows (L = 400, margin 14 as the
-/// presets, 1 and 2 threads, in one process): the pressure fields from one scatter and the three
-/// per-cell disk means from one pass, as the recorder computes them, in steps per frame, and
-/// the share of a run that goes to recording when a frame is taken every 25 steps (every 5 tau
-/// at dt = 0.2).
-fn recording() {
+/// A run of the verdict preset's numerics (margin 14, dt = 0.2, fields every 100) at box `l`,
+/// packing 1.4, lattice start: `steps` active steps after 10 of relaxation, a frame every
+/// `sample` steps.
+fn preset_run(l: usize, steps: usize, sample: usize, seed: u64) -> RunSpec {
     let ph = Physics::paper();
-    let (l, margin) = (400usize, 14);
-    let n = (1.4 * (l * l) as f64 / ph.a0()).round() as usize;
-    println!("recording at L = {l} (N = {n}), margin {margin}: median (min-max) of 7, alternating");
+    let dt = 0.2;
+    RunSpec {
+        model: ph,
+        numerics: RunNumerics {
+            box_size: l,
+            cells: (1.4 * (l * l) as f64 / ph.a0()).round() as usize,
+            dt,
+            margin: 14,
+            relax: 10.0 * dt,
+            t_end: steps as f64 * dt,
+            sample_every: sample as f64 * dt,
+            field_every: 100.0,
+            init_radius: 0.5,
+            init: Placement::Lattice,
+            spectrum: None,
+        },
+        seed,
+    }
+}
+
+/// M cell-node updates per second of one run of `spec` on `threads` threads.
+fn run_rate(spec: &RunSpec, threads: usize) -> f64 {
+    let pool = common::pool(threads);
+    let t0 = std::time::Instant::now();
+    std::hint::black_box(pool.install(|| run(spec, |_, _| {}).unwrap()));
+    spec.cell_node_updates() / t0.elapsed().as_secs_f64() / 1e6
+}
+
+/// What recording costs a whole run (`model::run`, frames taken inside the next step, L = 400,
+/// 1 000 steps): a frame every 25 steps (every 5 tau, the presets' sampling) against one every
+/// 500 (every 100 tau), alternating in one process; the share of the run that goes to
+/// recording is 1 - rate(25) / rate(500).
+fn recording() {
+    let (l, steps, reps) = (400usize, 1000usize, 5);
+    println!("recording at L = {l}, margin 14, {steps} steps: median (min-max) of {reps}, alternating");
     println!(
-        "{:>7} {:>12} {:>14} {:>16} {:>22}",
-        "threads", "step ms", "frame ms", "frame / step", "share at 1 frame/25 steps"
+        "{:>7} {:>22} {:>22} {:>22}",
+        "threads", "M/s, frame/25 steps", "M/s, frame/500 steps", "share of the run"
     );
     for threads in [1usize, 2] {
-        let pool = common::pool(threads);
-        let mut sim = Simulation::new(ph, l, margin, 0.2, random_cells(&ph, l, n, margin, 4.0, 1));
-        pool.install(|| (0..20).for_each(|_| sim.step_with(ph.zeta).unwrap()));
-        let (mut step, mut frame) = (Vec::new(), Vec::new());
-        for _ in 0..7 {
-            let t0 = std::time::Instant::now();
-            pool.install(|| (0..5).for_each(|_| sim.step_with(ph.zeta).unwrap()));
-            step.push(t0.elapsed().as_secs_f64() / 5.0 * 1e3);
-            let t0 = std::time::Instant::now();
-            pool.install(|| {
-                let p = sim.pressures();
-                let centres: Vec<(f64, f64)> = sim.cells.iter().map(|c| (c.cx, c.cy)).collect();
-                let m = episcale::model::observe::disk_means_many([&p.osm, &p.int, &p.trace], l, &centres, ph.radius);
-                std::hint::black_box(m);
-            });
-            frame.push(t0.elapsed().as_secs_f64() * 1e3);
+        let (mut every, mut rare, mut share) = (Vec::new(), Vec::new(), Vec::new());
+        for rep in 0..reps {
+            let a = run_rate(&preset_run(l, steps, 25, 1 + rep as u64), threads);
+            let b = run_rate(&preset_run(l, steps, 500, 1 + rep as u64), threads);
+            every.push(a);
+            rare.push(b);
+            share.push(100.0 * (1.0 - a / b));
         }
-        let ratio: Vec<f64> = frame.iter().zip(&step).map(|(f, s)| f / s).collect();
-        let share: Vec<f64> = ratio.iter().map(|r| 100.0 * r / (25.0 + r)).collect();
-        let (s, f, r, sh) = (spread(&step), spread(&frame), spread(&ratio), spread(&share));
-        println!(
-            "{threads:>7} {:>12.2} {:>14.2} {:>16} {:>22}",
-            s.0,
-            f.0,
-            format!("{:.2} ({:.2}-{:.2})", r.0, r.1, r.2),
-            format!("{:.1} % ({:.1}-{:.1})", sh.0, sh.1, sh.2)
-        );
+        let f = |v: &[f64], d: usize| {
+            let (m, lo, hi) = spread(v);
+            format!("{m:.d$} ({lo:.d$}-{hi:.d$})")
+        };
+        println!("{threads:>7} {:>22} {:>22} {:>22}", f(&every, 0), f(&rare, 0), format!("{} %", f(&share, 1)));
+    }
+}
+
+/// Independent runs at two cores: two one-thread runs side by side against the same two runs
+/// one after the other on two threads each (the verdict preset's numerics, random start, a
+/// frame every 25 steps, lattice start), alternating in one process: runs per hour of each way and their
+/// ratio.
+fn split() {
+    let reps = 3;
+    println!("two runs on 2 cores: side by side (1 thread each) against one after the other (2 threads each); median (min-max) of {reps}, alternating");
+    println!(
+        "{:>5} {:>6} {:>22} {:>22} {:>20}",
+        "L", "steps", "runs/h, 2 x 1 thread", "runs/h, 1 x 2 threads", "ratio"
+    );
+    for (l, steps) in [(400usize, 1000usize), (800, 500)] {
+        let (mut side, mut seq, mut ratio) = (Vec::new(), Vec::new(), Vec::new());
+        for rep in 0..reps {
+            let specs = [preset_run(l, steps, 25, 10 + 2 * rep as u64), preset_run(l, steps, 25, 11 + 2 * rep as u64)];
+            let t0 = std::time::Instant::now();
+            std::thread::scope(|s| {
+                for spec in &specs {
+                    s.spawn(move || std::hint::black_box(common::pool(1).install(|| run(spec, |_, _| {}).unwrap())));
+                }
+            });
+            let a = 2.0 * 3600.0 / t0.elapsed().as_secs_f64();
+            let pool = common::pool(2);
+            let t0 = std::time::Instant::now();
+            for spec in &specs {
+                std::hint::black_box(pool.install(|| run(spec, |_, _| {}).unwrap()));
+            }
+            let b = 2.0 * 3600.0 / t0.elapsed().as_secs_f64();
+            side.push(a);
+            seq.push(b);
+            ratio.push(a / b);
+        }
+        let f = |v: &[f64], d: usize| {
+            let (m, lo, hi) = spread(v);
+            format!("{m:.d$} ({lo:.d$}-{hi:.d$})")
+        };
+        println!("{l:>5} {steps:>6} {:>22} {:>22} {:>20}", f(&side, 0), f(&seq, 0), f(&ratio, 2));
     }
 }
 
@@ -238,9 +296,11 @@ fn main() {
     match std::env::var("EPISCALE_BENCH").as_deref() {
         Ok("locality") => return locality(),
         Ok("recording") => return recording(),
+        Ok("split") => return split(),
         _ => {}
     }
     recording();
+    split();
     locality();
     let ph = Physics::paper();
     let margin = 18;

@@ -86,8 +86,8 @@ a drift panel (drift_base, ...) or a study (study-dt, study-margin, ...; never p
     Check {
         #[command(flatten)]
         cfg: ConfigArgs,
-        /// Stages run in parallel.
-        #[arg(long, short, default_value_t = 1, value_parser = jobs_count)]
+        /// Stages run in parallel (default: one per core).
+        #[arg(long, short, default_value_t = default_jobs(), value_parser = jobs_count)]
         jobs: usize,
         /// Print the table as Markdown (for the README).
         #[arg(long)]
@@ -120,8 +120,8 @@ a drift panel (drift_base, ...) or a study (study-dt, study-margin, ...; never p
     Decide {
         #[command(flatten)]
         cfg: ConfigArgs,
-        /// Stages run in parallel.
-        #[arg(long, short, default_value_t = 1, value_parser = jobs_count)]
+        /// Stages run in parallel (default: one per core).
+        #[arg(long, short, default_value_t = default_jobs(), value_parser = jobs_count)]
         jobs: usize,
         /// Wall-clock time on the local machine's cores (4h, 90m, 1800s; a bare number is hours):
         /// claims are served in decide.claims' order while their predicted cost fits.
@@ -140,8 +140,8 @@ a drift panel (drift_base, ...) or a study (study-dt, study-margin, ...; never p
     Relaxation {
         #[command(flatten)]
         cfg: ConfigArgs,
-        /// Stages run in parallel.
-        #[arg(long, short, default_value_t = 1, value_parser = jobs_count)]
+        /// Stages run in parallel (default: one per core).
+        #[arg(long, short, default_value_t = default_jobs(), value_parser = jobs_count)]
         jobs: usize,
         /// Print the runs and their price; run nothing.
         #[arg(long)]
@@ -153,8 +153,8 @@ a drift panel (drift_base, ...) or a study (study-dt, study-margin, ...; never p
     Bracket {
         #[command(flatten)]
         cfg: ConfigArgs,
-        /// Stages run in parallel.
-        #[arg(long, short, default_value_t = 1, value_parser = jobs_count)]
+        /// Stages run in parallel (default: one per core).
+        #[arg(long, short, default_value_t = default_jobs(), value_parser = jobs_count)]
         jobs: usize,
         /// Print the runs and their price; run nothing.
         #[arg(long)]
@@ -187,8 +187,8 @@ a drift panel (drift_base, ...) or a study (study-dt, study-margin, ...; never p
     Report {
         #[command(flatten)]
         cfg: ConfigArgs,
-        /// Stages run in parallel.
-        #[arg(long, short, default_value_t = 1, value_parser = jobs_count)]
+        /// Stages run in parallel (default: one per core).
+        #[arg(long, short, default_value_t = default_jobs(), value_parser = jobs_count)]
         jobs: usize,
         /// Build nothing: exit 1 when the committed report (its panels' and composites' cache
         /// keys, its screenshot) no longer matches the code and paper.toml.
@@ -267,9 +267,16 @@ pub fn poisson_ratio(s: &str) -> Result<f64, String> {
     number(s, |x| (0.0..=0.5).contains(&x), "a Poisson ratio in [0, 0.5]")
 }
 
-/// A whole number >= 1.
 /// Stages run side by side: 1 to 256 (each also uses the thread pool; more would only queue).
 pub const MAX_JOBS: usize = 256;
+
+/// The default of `--jobs`: one stage per core. Stages side by side share the threads, so
+/// independent simulations run one thread each, which finishes more runs an hour than one
+/// run on every thread after another (`make bench`, docs/PERFORMANCE.md); a stage with
+/// nothing else to run beside it takes every thread.
+pub fn default_jobs() -> usize {
+    std::thread::available_parallelism().map_or(1, |n| n.get()).clamp(1, MAX_JOBS)
+}
 /// A wall-clock budget: `4h`, `90m`, `1800s` or a number of hours.
 pub fn parse_budget(s: &str) -> Result<f64, String> {
     let t = s.trim();
@@ -299,6 +306,7 @@ pub fn jobs_count(s: &str) -> Result<usize, String> {
     Ok(n)
 }
 
+/// A whole number >= 1.
 pub fn at_least_one(s: &str) -> Result<usize, String> {
     let n: usize = s.trim().parse().map_err(|_| format!("expected a whole number >= 1, found `{s}`"))?;
     if n >= 1 {
@@ -543,8 +551,8 @@ pub struct BuildArgs {
     /// Rerun every stage the targets need, even if cached.
     #[arg(long)]
     pub force: bool,
-    /// Stages run in parallel (each stage also uses the rayon pool).
-    #[arg(long, short, default_value_t = 1, value_parser = jobs_count)]
+    /// Stages run in parallel, sharing the threads (default: one per core).
+    #[arg(long, short, default_value_t = default_jobs(), value_parser = jobs_count)]
     pub jobs: usize,
     /// Where stages run: `local` (the machine it runs on) or `slurm` (job arrays; the cache folder
     /// must be on a file system the compute nodes share).

@@ -10,8 +10,8 @@ cd "$(dirname "$0")/.."
 out=docs/PERFORMANCE.md
 work=$(mktemp -d)
 trap 'rm -rf "$work"' EXIT
-cargo bench --bench kernels | tee "$work/kernels.txt"
-cargo bench --bench model | tee "$work/model.txt"
+cargo bench --profile dev --bench kernels | tee "$work/kernels.txt"
+cargo bench --profile dev --bench model | tee "$work/model.txt"
 setup_section() {
   if [ "${SETUP:-0}" = 1 ]; then
     git clone -q . "$work/clone"

@@ -143,6 +143,23 @@ pub(super) fn scatter_band(_: Avx, band: Band, list: &[u32], cells: &[Cell], p: 
     unsafe { run(band, list, cells, p, l) }
 }
 
+/// The portable `pressure_row` with AVX (four doubles a register).
+pub(super) fn pressure_row(
+    _: Avx,
+    k: &RowCoefs,
+    stencil: [&[f32]; 5],
+    fields: [&[f32]; 4],
+    o_osm: &mut [f32],
+    o_extra: &mut [f32],
+) {
+    #[target_feature(enable = "avx")]
+    fn run(k: &RowCoefs, stencil: [&[f32]; 5], fields: [&[f32]; 4], o_osm: &mut [f32], o_extra: &mut [f32]) {
+        inner::pressure_row(k, stencil, fields, o_osm, o_extra)
+    }
+    // SAFETY: an `Avx` exists only where the CPU has AVX
+    unsafe { run(k, stencil, fields, o_osm, o_extra) }
+}
+
 #[cfg(test)]
 mod tests {
     use super::super::lanes::F8;

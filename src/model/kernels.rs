@@ -246,3 +246,41 @@ pub(super) fn cell_step(c: &mut Cell, sc: &mut Scratch, step: &Pass3, area_coef:
     measure(c, &mut sc.measure, step.p, step.l);
     recentre(c, step.p, step.l);
 }
+
+/// Add P_osm's and the trace form's extra term at the `n` nodes of one patch row segment (in
+/// double precision, each rounded to single) to `o_osm` and `o_extra`: `stencil` is phi at the nodes, left, right, up and down of them; `fields`
+/// the central differences of S1 (x, y), S2 and Lap S1 there. A plain loop over slices, so
+/// that it compiles to vector instructions (lane by lane the same IEEE operations, so the
+/// same bits whatever the width: plain in `portable`, four doubles a register in `avx`).
+#[inline(always)]
+pub(super) fn pressure_row(
+    k: &RowCoefs,
+    stencil: [&[f32]; 5],
+    fields: [&[f32]; 4],
+    o_osm: &mut [f32],
+    o_extra: &mut [f32],
+) {
+    let n = o_osm.len();
+    let [pc, pl, pr, pu, pd] = stencil.map(|v| &v[..n]);
+    let [dx, dy, s2, lap_s1] = fields.map(|v| &v[..n]);
+    let o_extra = &mut o_extra[..n];
+    let (g, la, ka, mu, om) = (k.phys.gamma, k.phys.lambda, k.phys.kappa, k.phys.mu, k.phys.omega);
+    let (a0, area) = (k.a0, k.area);
+    for j in 0..n {
+        let x = pc[j] as f64;
+        let lap = (pl[j] + pr[j] + pu[j] + pd[j]) as f64 - 4.0 * x;
+        let gx = 0.5 * (pr[j] - pl[j]) as f64;
+        let gy = 0.5 * (pd[j] - pu[j]) as f64;
+        let (sx, sy) = (0.5 * dx[j] as f64, 0.5 * dy[j] as f64);
+        let q2 = s2[j] as f64;
+        let mu_n = (8.0 * g / la) * x * (1.0 - x) * (1.0 - 2.0 * x) - 2.0 * g * la * lap - (4.0 * mu / a0) * area * x
+            + (2.0 * ka / la) * x * (q2 - x * x)
+            - 2.0 * om * la * (lap_s1[j] as f64 - lap);
+        let f_n = g * (4.0 * x * x * (1.0 - x) * (1.0 - x) / la + la * (gx * gx + gy * gy))
+            + (ka / la) * (q2 - x * x) * x * x
+            + (2.0 * mu / a0) * area * x * x
+            - om * la * (gx * (sx - gx) + gy * (sy - gy));
+        o_osm[j] += (mu_n * x - f_n) as f32;
+        o_extra[j] += (g * la * (gx * gx + gy * gy)) as f32;
+    }
+}

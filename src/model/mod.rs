@@ -466,11 +466,19 @@ impl Simulation {
     /// One step, returning the wall seconds of its passes: [scatter, global, cell update,
     /// stability check] (the profile the benchmark prints).
     pub fn step_timed(&mut self, zeta: f64) -> Result<[f64; 4], Unstable> {
+        self.step_inner(zeta, |_| ()).map(|(t, _)| t)
+    }
+
+    /// One step, `observe` handed the state it starts from between the global pass and the
+    /// cell update (its time counted in neither).
+    fn step_inner<T>(&mut self, zeta: f64, observe: impl FnOnce(Fresh<'_>) -> T) -> Result<([f64; 4], T), Unstable> {
         let t0 = std::time::Instant::now();
         self.scatter();
         let t1 = std::time::Instant::now();
         self.global_pass();
         let t2 = std::time::Instant::now();
+        let seen = observe(Fresh(self));
+        let t2u = std::time::Instant::now();
         // counted in the cell update's time, which it serves
         if self.step % RELAYOUT == 0 {
             self.relayout();
@@ -520,7 +528,10 @@ impl Simulation {
         self.time += dt;
         self.check_stability()?;
         let t4 = std::time::Instant::now();
-        Ok([(t1 - t0).as_secs_f64(), (t2 - t1).as_secs_f64(), (t3 - t2).as_secs_f64(), (t4 - t3).as_secs_f64()])
+        Ok((
+            [(t1 - t0).as_secs_f64(), (t2 - t1).as_secs_f64(), (t3 - t2u).as_secs_f64(), (t4 - t3).as_secs_f64()],
+            seen,
+        ))
     }
 
     /// Lay the cells' patches out in memory in the order pass 3 walks them (fresh allocations,
@@ -619,53 +630,85 @@ impl Simulation {
     }
 
     /// Add `K` per-node contributions of every cell into `K` global fields, by row bands (each
-    /// band adds its cells in index order: bitwise the same for any thread count).
-    /// `contrib(cell, padded patch index, global index)`.
-    pub(crate) fn scatter_many<const K: usize>(
-        &mut self,
-        contrib: impl Fn(&Cell, usize, usize) -> [f32; K] + Sync,
-    ) -> [Vec<f32>; K] {
-        self.build_bands();
+    /// band adds its cells in index order: bitwise the same for any thread count). The band
+    /// lists must be those of the current cells (a [`Fresh`] state's). `row(cell, i0, g0, out)`
+    /// adds term `k` of the node `j` places right of padded patch index `i0` and global index
+    /// `g0` to `out[k][j]`: one patch row's segment, contiguous in both, so that `row` can be a
+    /// plain loop over slices.
+    fn scatter_rows<const K: usize>(&self, row: impl Fn(&Cell, usize, usize, [&mut [f32]; K]) + Sync) -> [Vec<f32>; K] {
         let (l, p) = (self.l, self.patch());
         let w = p + 2;
-        // the K fields interleaved node by node, so that one band chunk holds all of them
+        // band by band, the band's rows of each field one after another, so that one chunk
+        // holds all K fields of a band
         let mut out = vec![0f32; K * l * l];
         let cells = &self.cells;
         out.par_chunks_mut(K * BAND * l).zip(self.band_cells.par_iter()).enumerate().for_each(|(b, (band, list))| {
             let row0 = b * BAND;
-            let rows = band.len() / (K * l);
+            let size = band.len() / K;
+            let mut parts = band.chunks_exact_mut(size);
+            let mut fields: [&mut [f32]; K] = std::array::from_fn(|_| parts.next().expect("K parts"));
             for &n in list {
                 let c = &cells[n as usize];
                 for r in 0..p {
                     let gr = (c.oy + r) % l;
-                    if gr < row0 || gr >= row0 + rows {
+                    if gr < row0 || gr >= row0 + size / l {
                         continue;
                     }
                     for (c0, g0, len) in segments(c.ox, p, l) {
-                        for k in 0..len {
-                            let i = (r + 1) * w + 1 + c0 + k;
-                            let g = gr * l + g0 + k;
-                            let v = contrib(c, i, g);
-                            let at = K * (g - row0 * l);
-                            for (o, v) in band[at..at + K].iter_mut().zip(v) {
-                                *o += v;
-                            }
-                        }
+                        let at = gr * l + g0 - row0 * l;
+                        let g = gr * l + g0;
+                        row(c, (r + 1) * w + 1 + c0, g, fields.each_mut().map(|f| &mut f[at..at + len]));
                     }
                 }
             }
         });
-        std::array::from_fn(|k| out.iter().skip(k).step_by(K).copied().collect())
+        std::array::from_fn(|k| {
+            out.chunks(K * BAND * l)
+                .flat_map(|band| band.chunks_exact(band.len() / K).nth(k).expect("K parts"))
+                .copied()
+                .collect()
+        })
     }
 
-    /// Global fields of the current cells after a global pass: (S1, S2, Lap S1, P_int) (the sums
-    /// scattered afresh).
-    pub(crate) fn refresh(&mut self) -> (&[f32], &[f32], &[f32], &[f32]) {
+    /// The current state with its global fields (S1, S2, Lap S1, P_int) and band lists
+    /// scattered afresh.
+    pub fn fresh(&mut self) -> Fresh<'_> {
         self.scatter();
         self.global_pass();
-        let f = &self.fields;
+        Fresh(self)
+    }
+
+    /// One step that first hands `observe` the state it starts from, with the global fields
+    /// the step scatters anyway: a frame taken so costs no scatter of its own, and is the
+    /// frame [`Simulation::fresh`] would give after the previous step, to the bit.
+    pub fn step_observed<T>(&mut self, zeta: f64, observe: impl FnOnce(Fresh<'_>) -> T) -> Result<T, Unstable> {
+        self.step_inner(zeta, observe).map(|(_, t)| t)
+    }
+}
+
+/// A state whose global fields and band lists are those of its cells: made only by
+/// [`Simulation::fresh`] and inside [`Simulation::step_observed`], and it borrows the
+/// simulation, so no cell can change while it lives.
+#[derive(Clone, Copy)]
+pub struct Fresh<'a>(&'a Simulation);
+
+impl<'a> Fresh<'a> {
+    pub fn sim(&self) -> &'a Simulation {
+        self.0
+    }
+
+    /// (S1, S2, Lap S1, P_int).
+    pub(crate) fn fields(&self) -> (&'a [f32], &'a [f32], &'a [f32], &'a [f32]) {
+        let f = &self.0.fields;
         (&f.sums.s1, &f.sums.s2, &f.lap_s1, &f.p_int)
     }
+}
+
+/// What the pressure row kernel (`kernels.rs`, `pressure_row`) needs of one cell: the physics, a0 and its area term 1 - A/a0.
+pub(crate) struct RowCoefs {
+    pub(crate) phys: Physics,
+    pub(crate) a0: f64,
+    pub(crate) area: f64,
 }
 
 /// What pass 3 needs besides the cell: the global fields, the coefficients, the friction, the

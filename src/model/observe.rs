@@ -9,7 +9,7 @@
 //! "High" P_osm therefore marks the least squeezed cells (MODEL.md notes the same); P_int
 //! ranks them the other way round. Every output names which field it holds.
 
-use super::Simulation;
+use super::{Fresh, Kernels, Simulation};
 use rayon::prelude::*;
 
 /// The pressure fields of one state, from one scatter of the global sums.
@@ -24,48 +24,49 @@ pub struct Pressures {
 }
 
 impl Simulation {
-    /// P_osm, P_int and the trace form of the current state. The global sums are scattered
-    /// once and the per-node terms of P_osm and of the trace form summed in one pass over the
-    /// patches (central differences), each node's terms added in cell order as a pass of its
-    /// own would add them.
+    /// P_osm, P_int and the trace form of the current state (its sums scattered afresh).
     pub fn pressures(&mut self) -> Pressures {
-        let (l, p) = (self.l, self.patch());
+        self.fresh().pressures()
+    }
+}
+
+impl Fresh<'_> {
+    /// P_osm, P_int and the trace form of this state. The per-node terms of P_osm and of the
+    /// trace form are summed in one pass over the patches (central differences), a patch row
+    /// at a time, each node's terms added in cell order as a pass of its own would add them.
+    pub fn pressures(&self) -> Pressures {
+        let sim = self.sim();
+        let (l, p) = (sim.l, sim.patch());
         let w = p + 2;
-        let ph = self.phys;
+        let ph = sim.phys;
         let a0 = ph.a0();
-        let (s1, s2, lap_s1, p_int) = self.refresh();
+        let (s1, s2, lap_s1, int) = self.fields();
         // the central differences of S1 once per node of the box (periodic), not once per
         // node of every patch that covers it
-        let mut ds1 = vec![[0f32; 2]; l * l];
-        ds1.par_chunks_mut(l).enumerate().for_each(|(y, row)| {
+        let (mut dsx, mut dsy) = (vec![0f32; l * l], vec![0f32; l * l]);
+        dsx.par_chunks_mut(l).zip(dsy.par_chunks_mut(l)).enumerate().for_each(|(y, (rx, ry))| {
             let (up, dn) = (((y + l - 1) % l) * l, ((y + 1) % l) * l);
-            for (x, d) in row.iter_mut().enumerate() {
+            for (x, (dx, dy)) in rx.iter_mut().zip(ry.iter_mut()).enumerate() {
                 let (xl, xr) = (if x == 0 { l - 1 } else { x - 1 }, if x + 1 == l { 0 } else { x + 1 });
-                *d = [s1[y * l + xr] - s1[y * l + xl], s1[dn + x] - s1[up + x]];
+                (*dx, *dy) = (s1[y * l + xr] - s1[y * l + xl], s1[dn + x] - s1[up + x]);
             }
         });
-        let (s2, lap_s1, int) = (s2.to_vec(), lap_s1.to_vec(), p_int.to_vec());
-        let (g, la, ka, mu, om) = (ph.gamma, ph.lambda, ph.kappa, ph.mu, ph.omega);
-        let [osm, extra] = self.scatter_many(|c, i, gi| {
-            let x = c.phi[i] as f64;
-            let lap = (c.phi[i - 1] + c.phi[i + 1] + c.phi[i - w] + c.phi[i + w]) as f64 - 4.0 * x;
-            let gx = 0.5 * (c.phi[i + 1] - c.phi[i - 1]) as f64;
-            let gy = 0.5 * (c.phi[i + w] - c.phi[i - w]) as f64;
-            let (sx, sy) = (0.5 * ds1[gi][0] as f64, 0.5 * ds1[gi][1] as f64);
-            let q2 = s2[gi] as f64;
-            let area = 1.0 - c.area / a0;
-            let mu_n =
-                (8.0 * g / la) * x * (1.0 - x) * (1.0 - 2.0 * x) - 2.0 * g * la * lap - (4.0 * mu / a0) * area * x
-                    + (2.0 * ka / la) * x * (q2 - x * x)
-                    - 2.0 * om * la * (lap_s1[gi] as f64 - lap);
-            let f_n = g * (4.0 * x * x * (1.0 - x) * (1.0 - x) / la + la * (gx * gx + gy * gy))
-                + (ka / la) * (q2 - x * x) * x * x
-                + (2.0 * mu / a0) * area * x * x
-                - om * la * (gx * (sx - gx) + gy * (sy - gy));
-            [(mu_n * x - f_n) as f32, (g * la * (gx * gx + gy * gy)) as f32]
+        let kernels = sim.kernels;
+        let [osm, extra] = sim.scatter_rows(|c, i0, g0, [o_osm, o_extra]| {
+            let n = o_osm.len();
+            let phi = &c.phi;
+            let stencil =
+                [&phi[i0..][..n], &phi[i0 - 1..][..n], &phi[i0 + 1..][..n], &phi[i0 - w..][..n], &phi[i0 + w..][..n]];
+            let fields = [&dsx[g0..][..n], &dsy[g0..][..n], &s2[g0..][..n], &lap_s1[g0..][..n]];
+            let k = super::RowCoefs { phys: ph, a0, area: 1.0 - c.area / a0 };
+            match kernels {
+                Kernels::Portable => super::portable::pressure_row(&k, stencil, fields, o_osm, o_extra),
+                #[cfg(target_arch = "x86_64")]
+                Kernels::Avx(proof) => super::avx::pressure_row(proof, &k, stencil, fields, o_osm, o_extra),
+            }
         });
         let trace = osm.iter().zip(&extra).map(|(a, b)| a + b).collect();
-        Pressures { osm, int, trace }
+        Pressures { osm, int: int.to_vec(), trace }
     }
 }
 
@@ -117,12 +118,15 @@ pub fn disk_means_many<const K: usize>(
         .map(|&(cx, cy)| {
             let (bx, by) = (cx.round() as i64, cy.round() as i64);
             let (mut s, mut n, mut nan) = ([0.0f64; K], [0usize; K], 0);
+            // the disk's columns wrapped once, not at every node
+            let cols: Vec<usize> = (-ri..=ri).map(|dx| (bx + dx).rem_euclid(li) as usize).collect();
             for dy in -ri..=ri {
-                for dx in -ri..=ri {
-                    let (x, y) = (bx + dx, by + dy);
-                    let (ex, ey) = (x as f64 - cx, y as f64 - cy);
+                let y = by + dy;
+                let (ey, row) = (y as f64 - cy, y.rem_euclid(li) as usize * l);
+                for (dx, col) in (-ri..=ri).zip(&cols) {
+                    let ex = (bx + dx) as f64 - cx;
                     if ex * ex + ey * ey <= radius * radius {
-                        let g = (y.rem_euclid(li) * li + x.rem_euclid(li)) as usize;
+                        let g = row + col;
                         for k in 0..K {
                             let v = fields[k][g];
                             if v.is_nan() {
@@ -140,4 +144,105 @@ pub fn disk_means_many<const K: usize>(
         .collect();
     let nan = per_cell.iter().map(|c| c.1).sum();
     (std::array::from_fn(|k| per_cell.iter().map(|c| c.0[k]).collect()), nan)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::super::init::random_cells;
+    use super::*;
+    use crate::model::Physics;
+
+    /// A small crowded box a few steps into its run.
+    fn crowded(kernels: Kernels) -> Simulation {
+        let ph = Physics::paper();
+        let (l, margin) = (96, 14);
+        let n = (1.4 * (l * l) as f64 / ph.a0()).round() as usize;
+        let mut sim = Simulation::new(ph, l, margin, 0.2, random_cells(&ph, l, n, margin, 4.0, 3));
+        sim.set_kernels(kernels);
+        (0..5).for_each(|_| sim.step_with(ph.zeta).unwrap());
+        sim
+    }
+
+    /// The definition node by node: every cell's terms added in cell order into the box, each
+    /// term in double precision and rounded to single, as the row kernels must add them.
+    fn nodewise(sim: &mut Simulation) -> (Vec<f32>, Vec<f32>) {
+        let (l, p) = (sim.l, sim.patch());
+        let w = p + 2;
+        let ph = sim.phys;
+        let a0 = ph.a0();
+        let state = sim.fresh();
+        let (s1, s2, lap_s1, _) = state.fields();
+        let (g, la, ka, mu, om) = (ph.gamma, ph.lambda, ph.kappa, ph.mu, ph.omega);
+        let (mut osm, mut extra) = (vec![0f32; l * l], vec![0f32; l * l]);
+        for c in &state.sim().cells {
+            for r in 0..p {
+                for q in 0..p {
+                    let (gy, gx0) = ((c.oy + r) % l, (c.ox + q) % l);
+                    let gi = gy * l + gx0;
+                    let i = (r + 1) * w + q + 1;
+                    let (xl, xr) = ((gx0 + l - 1) % l, (gx0 + 1) % l);
+                    let (up, dn) = (((gy + l - 1) % l) * l, ((gy + 1) % l) * l);
+                    let ds = [s1[gy * l + xr] - s1[gy * l + xl], s1[dn + gx0] - s1[up + gx0]];
+                    let x = c.phi[i] as f64;
+                    let lap = (c.phi[i - 1] + c.phi[i + 1] + c.phi[i - w] + c.phi[i + w]) as f64 - 4.0 * x;
+                    let gx = 0.5 * (c.phi[i + 1] - c.phi[i - 1]) as f64;
+                    let gy_ = 0.5 * (c.phi[i + w] - c.phi[i - w]) as f64;
+                    let (sx, sy) = (0.5 * ds[0] as f64, 0.5 * ds[1] as f64);
+                    let q2 = s2[gi] as f64;
+                    let area = 1.0 - c.area / a0;
+                    let mu_n = (8.0 * g / la) * x * (1.0 - x) * (1.0 - 2.0 * x)
+                        - 2.0 * g * la * lap
+                        - (4.0 * mu / a0) * area * x
+                        + (2.0 * ka / la) * x * (q2 - x * x)
+                        - 2.0 * om * la * (lap_s1[gi] as f64 - lap);
+                    let f_n = g * (4.0 * x * x * (1.0 - x) * (1.0 - x) / la + la * (gx * gx + gy_ * gy_))
+                        + (ka / la) * (q2 - x * x) * x * x
+                        + (2.0 * mu / a0) * area * x * x
+                        - om * la * (gx * (sx - gx) + gy_ * (sy - gy_));
+                    osm[gi] += (mu_n * x - f_n) as f32;
+                    extra[gi] += (g * la * (gx * gx + gy_ * gy_)) as f32;
+                }
+            }
+        }
+        (osm, extra)
+    }
+
+    fn bits(v: &[f32]) -> Vec<u32> {
+        v.iter().map(|x| x.to_bits()).collect()
+    }
+
+    #[test]
+    fn row_kernels_give_the_nodewise_pressures_to_the_bit() {
+        for k in Kernels::available() {
+            let mut sim = crowded(k);
+            let (osm, extra) = nodewise(&mut sim);
+            let p = sim.pressures();
+            assert_eq!(bits(&p.osm), bits(&osm), "P_osm, {k:?} kernels");
+            let trace: Vec<f32> = osm.iter().zip(&extra).map(|(a, b)| a + b).collect();
+            assert_eq!(bits(&p.trace), bits(&trace), "trace form, {k:?} kernels");
+            assert!(p.osm.iter().any(|x| *x != 0.0), "a crowded box has pressure");
+        }
+    }
+
+    #[test]
+    fn a_frame_taken_inside_the_next_step_is_the_frame_after_the_last() {
+        let zeta = Physics::paper().zeta;
+        let (mut a, mut b) = (crowded(Kernels::best()), crowded(Kernels::best()));
+        let after = a.pressures();
+        a.step_with(zeta).unwrap();
+        let inside = b.step_observed(zeta, |state| state.pressures()).unwrap();
+        for (x, y, what) in [
+            (&after.osm, &inside.osm, "P_osm"),
+            (&after.int, &inside.int, "P_int"),
+            (&after.trace, &inside.trace, "trace"),
+        ] {
+            assert_eq!(bits(x), bits(y), "{what}");
+        }
+        // and the step that took it went on as a plain step
+        let pos = |s: &Simulation| {
+            s.cells.iter().map(|c| (c.cx.to_bits(), c.cy.to_bits(), c.vx.to_bits())).collect::<Vec<_>>()
+        };
+        assert_eq!(pos(&a), pos(&b));
+        assert_eq!(bits(&a.pressures().osm), bits(&b.pressures().osm));
+    }
 }

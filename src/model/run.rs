@@ -6,7 +6,7 @@
 //! them), or held in the trajectory ([`run`]).
 
 use super::observe::disk_means_many;
-use super::{init, Physics, Simulation, Unstable};
+use super::{init, Fresh, Physics, Simulation, Unstable};
 use serde::{Deserialize, Serialize};
 
 /// Everything a run needs: the simulate stage's params, nested like paper.toml (`model.zeta`,
@@ -255,13 +255,16 @@ fn run_with(
             v.reserve_exact(snaps * ll);
         }
     }
+    // the frame of state s is taken at the start of step s + 1, from the fields that step
+    // scatters anyway (the last one from a scatter of its own)
     for s in 0..=active_steps {
-        if s > 0 {
+        let with_field = s % field == 0 || s == active_steps;
+        if s == active_steps {
+            record(sim.fresh(), &mut tr, with_field, &mut sink);
+        } else if s % sample == 0 {
+            sim.step_observed(phys.zeta, |state| record(state, &mut tr, with_field, &mut sink))?;
+        } else {
             sim.step_with(phys.zeta)?;
-        }
-        if s % sample == 0 || s == active_steps {
-            let with_field = s % field == 0 || s == active_steps;
-            record(&mut sim, &mut tr, with_field, &mut sink);
         }
         if s % tick == 0 {
             progress(relax_steps + s, total);
@@ -273,7 +276,8 @@ fn run_with(
     Ok(tr)
 }
 
-fn record(sim: &mut Simulation, tr: &mut Trajectory, with_field: bool, sink: &mut Option<&mut dyn Sink>) {
+fn record(state: Fresh<'_>, tr: &mut Trajectory, with_field: bool, sink: &mut Option<&mut dyn Sink>) {
+    let sim = state.sim();
     // one record a step (`recorded` counts the frames so, and the streams' headers hold that count)
     assert!(tr.time.last() != Some(&sim.time), "a frame recorded twice at t = {}", sim.time);
     tr.time.push(sim.time);
@@ -292,7 +296,7 @@ fn record(sim: &mut Simulation, tr: &mut Trajectory, with_field: bool, sink: &mu
         tr.sxy.push(c.sxy);
     }
     let r = sim.phys.radius;
-    let super::observe::Pressures { osm, int, trace } = sim.pressures();
+    let super::observe::Pressures { osm, int, trace } = state.pressures();
     let ([p_osm, p_int, p_trace], _) = disk_means_many([&osm, &int, &trace], sim.l, &centres, r);
     tr.p_osm.extend(p_osm);
     tr.p_int.extend(p_int);
