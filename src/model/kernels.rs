@@ -248,8 +248,9 @@ pub(super) fn cell_step(c: &mut Cell, sc: &mut Scratch, step: &Pass3, area_coef:
 }
 
 /// Add P_osm's and the trace form's extra term at the `n` nodes of one patch row segment (in
-/// double precision, each rounded to single) to `o_osm` and `o_extra`: `stencil` is phi at the nodes, left, right, up and down of them; `fields`
-/// the central differences of S1 (x, y), S2 and Lap S1 there. A plain loop over slices, so
+/// double precision, each rounded to single) to `o_osm` and `o_extra`: `stencil` is phi at the
+/// nodes and left, right, up and down of them; `fields` the central differences of S1 (x, y),
+/// S2 and Lap S1 there. A plain loop over slices, so
 /// that it compiles to vector instructions (lane by lane the same IEEE operations, so the
 /// same bits whatever the width: plain in `portable`, four doubles a register in `avx`).
 #[inline(always)]

@@ -704,7 +704,8 @@ impl<'a> Fresh<'a> {
     }
 }
 
-/// What the pressure row kernel (`kernels.rs`, `pressure_row`) needs of one cell: the physics, a0 and its area term 1 - A/a0.
+/// What the pressure row kernel (`kernels.rs`, `pressure_row`) needs of one cell: the
+/// physics, a0 and the cell's area term 1 - A/a0.
 pub(crate) struct RowCoefs {
     pub(crate) phys: Physics,
     pub(crate) a0: f64,
