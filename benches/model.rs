@@ -16,6 +16,7 @@
 mod common;
 
 use episcale::model::init::{random_cells, Placement};
+use episcale::model::observe::disk_means_many;
 use episcale::model::run::{run, RunNumerics, RunSpec};
 use episcale::model::{Kernels, Physics, Simulation};
 use rayon::prelude::*;
@@ -252,12 +253,69 @@ fn recording() {
     }
 }
 
+/// What one frame costs, timed against the step it rides on (L = 400, margin 14, 1 and 2
+/// threads, alternating 9 times in one process): a step that takes a frame as the recorder
+/// does (the pressures from the fields the step scatters anyway, the three per-cell disk means)
+/// against a plain step; the frame's extra time in steps, and the share of a run at one frame
+/// every 25 steps (every 5 tau at dt = 0.2). Adjacent short timings: far less noisy than
+/// whole runs.
+fn frame_cost() {
+    let ph = Physics::paper();
+    let (l, margin) = (400usize, 14);
+    let n = (1.4 * (l * l) as f64 / ph.a0()).round() as usize;
+    println!("a frame inside its step at L = {l} (N = {n}), margin {margin}: median (min-max) of 9, alternating");
+    println!(
+        "{:>7} {:>12} {:>18} {:>20} {:>26}",
+        "threads", "step ms", "step + frame ms", "frame / step", "share at 1 frame/25 steps"
+    );
+    for threads in [1usize, 2] {
+        let pool = common::pool(threads);
+        let mut sim = Simulation::new(ph, l, margin, 0.2, random_cells(&ph, l, n, margin, 4.0, 1));
+        pool.install(|| (0..20).for_each(|_| sim.step_with(ph.zeta).unwrap()));
+        let (mut plain, mut with, mut ratio) = (Vec::new(), Vec::new(), Vec::new());
+        for _ in 0..9 {
+            let t0 = std::time::Instant::now();
+            pool.install(|| (0..4).for_each(|_| sim.step_with(ph.zeta).unwrap()));
+            let a = t0.elapsed().as_secs_f64() / 4.0 * 1e3;
+            let t0 = std::time::Instant::now();
+            pool.install(|| {
+                for _ in 0..4 {
+                    let m = sim
+                        .step_observed(ph.zeta, |state| {
+                            let p = state.pressures();
+                            let centres: Vec<(f64, f64)> = state.sim().cells.iter().map(|c| (c.cx, c.cy)).collect();
+                            disk_means_many([&p.osm, &p.int, &p.trace], l, &centres, ph.radius)
+                        })
+                        .unwrap();
+                    std::hint::black_box(m);
+                }
+            });
+            let b = t0.elapsed().as_secs_f64() / 4.0 * 1e3;
+            plain.push(a);
+            with.push(b);
+            ratio.push((b - a) / a);
+        }
+        let share: Vec<f64> = ratio.iter().map(|r| 100.0 * r / (25.0 + r)).collect();
+        let f = |v: &[f64], d: usize| {
+            let (m, lo, hi) = spread(v);
+            format!("{m:.d$} ({lo:.d$}-{hi:.d$})")
+        };
+        println!(
+            "{threads:>7} {:>12} {:>18} {:>20} {:>26}",
+            f(&plain, 2),
+            f(&with, 2),
+            f(&ratio, 2),
+            format!("{} %", f(&share, 1))
+        );
+    }
+}
+
 /// Independent runs at two cores: two one-thread runs side by side against the same two runs
 /// one after the other on two threads each (the verdict preset's numerics, random start, a
 /// frame every 25 steps, lattice start), alternating in one process: runs per hour of each way and their
 /// ratio.
 fn split() {
-    let reps = 3;
+    let reps = 5;
     println!("two runs on 2 cores: side by side (1 thread each) against one after the other (2 threads each); median (min-max) of {reps}, alternating");
     println!(
         "{:>5} {:>6} {:>22} {:>22} {:>20}",
@@ -295,10 +353,14 @@ fn split() {
 fn main() {
     match std::env::var("EPISCALE_BENCH").as_deref() {
         Ok("locality") => return locality(),
-        Ok("recording") => return recording(),
+        Ok("recording") => {
+            frame_cost();
+            return recording();
+        }
         Ok("split") => return split(),
         _ => {}
     }
+    frame_cost();
     recording();
     split();
     locality();
