@@ -313,7 +313,7 @@ fn gc_during_a_build_leaves_it_green() {
     // longer simulations, so gc runs many times while stages are under way; gc reads every
     // preset under these sets, so the sampling is the ci preset's own (a preset that samples
     // coarser than t_end would be invalid under them)
-    sets.push("numerics.t_end=40.0".into());
+    sets.push("numerics.t_end=200.0".into());
     sets.push("numerics.sample_every=0.5".into());
     let args = |cmd: &[&str]| -> Vec<String> {
         let mut v: Vec<String> = cmd.iter().map(|s| s.to_string()).collect();
