@@ -6,7 +6,8 @@
 //!    taken as stage 1's), priced from the cached runs' measured CPU time; claims are served in
 //!    their listed order while the budget lasts. The plan prints before anything runs.
 //! 2. Stage 1 runs; its stationary runs fix, per claim and start, the total N (Stein). The
-//!    fixed second stage is written (`decide.json`, `stage_2`) before any of its runs.
+//!    fixed second stage is written (`decide.json`, `stage_2`) before any of its runs; it runs
+//!    only the starts that Stein's N can serve (a start whose N is beyond max_runs gets none).
 //! 3. Stage 2 runs its fresh seeds; each claim is decided per start on all stationary runs
 //!    with stage 1's spread, and over the starts as an intersection (every start must agree).
 //!
@@ -44,16 +45,29 @@ fn rule_of(c: &crate::config::Claim, d: &DecideCfg, name: &str) -> Result<(Rule,
 }
 
 /// The configuration of one stage: the preset with the stage's seeds and run length in every
-/// scenario.
-fn stage_config(cfg: &ConfigArgs, base: &Loaded, first_seed: u64, runs: usize, t_end: f64) -> Result<Loaded> {
+/// scenario, and with `start` only that start.
+fn stage_config(
+    cfg: &ConfigArgs,
+    base: &Loaded,
+    first_seed: u64,
+    runs: usize,
+    t_end: f64,
+    start: Option<&str>,
+) -> Result<Loaded> {
     let seeds: Vec<String> = (0..runs as u64).map(|i| (first_seed + i).to_string()).collect();
     let seeds = format!("[{}]", seeds.join(", "));
     let mut sets = cfg.sets.clone();
     sets.push(format!("numerics.seeds={seeds}"));
     sets.push(format!("numerics.t_end={t_end}"));
+    if let Some(s) = start {
+        sets.push(format!("numerics.starts=[\"{s}\"]"));
+    }
     for name in base.config.scenarios.keys() {
         sets.push(format!("scenarios.{name}.numerics.seeds={seeds}"));
         sets.push(format!("scenarios.{name}.numerics.t_end={t_end}"));
+        if let Some(s) = start {
+            sets.push(format!("scenarios.{name}.numerics.starts=[\"{s}\"]"));
+        }
     }
     Ok(crate::config::load(&cfg.config, Some(&base.preset), &sets)?)
 }
@@ -179,7 +193,8 @@ struct Campaign<'a> {
     preset: String,
     design: &'static str,
     decide: &'a DecideCfg,
-    /// Stage 2's runs per scenario (seeds count up from decide.seeds[1]), fixed by stage 1.
+    /// Stage 2's runs per scenario and start (`scenario/start`; seeds count up from
+    /// decide.seeds[1]), fixed by stage 1: a start whose N is beyond max_runs runs none.
     stage_2: BTreeMap<String, usize>,
     claims: Vec<ClaimResult>,
     /// Claims the budget or max_runs leaves open, with the runs they would need.
@@ -249,7 +264,7 @@ pub fn decide(cfg: &ConfigArgs, jobs: usize, budget_h: f64, dry_run: bool, execu
     };
     let views0 = cached_views(&e0, &store, &p0, &all_panels)?;
 
-    let s1 = stage_config(cfg, &loaded, d.seeds[0], d.pilot_runs, d.t_end)?;
+    let s1 = stage_config(cfg, &loaded, d.seeds[0], d.pilot_runs, d.t_end, None)?;
     let p1 = plan(&s1)?;
     let e1 = Engine { graph: &p1.graph, registry: &registry, store: &store };
     let cpu_h = |u: f64| cpu_h_at(u, rate);
@@ -321,8 +336,9 @@ pub fn decide(cfg: &ConfigArgs, jobs: usize, budget_h: f64, dry_run: bool, execu
                 Err(e) => vec![("-".into(), None, format!("no cached runs to predict from ({e})"))],
             }
         };
-        let more_runs = pred.iter().filter_map(|x| x.1).max().unwrap_or(0);
-        let u2 = more_runs as f64 * per_run * sims.len() as f64 / d.pilot_runs as f64;
+        // stage 2 runs only the starts whose N is finite, each its own number of runs
+        let per_start_runs = sims.len() as f64 / (d.pilot_runs * pred.len().max(1)) as f64;
+        let u2 = pred.iter().filter_map(|x| x.1).fold(0.0, |u, m| u + m as f64 * per_run * per_start_runs);
         let cost = cpu_h(u1 + u2);
         for (i, (start, more, basis)) in pred.iter().enumerate() {
             println!(
@@ -374,11 +390,11 @@ pub fn decide(cfg: &ConfigArgs, jobs: usize, budget_h: f64, dry_run: bool, execu
         for (start, v) in vals {
             let (pilot, planned_total, more) = stein_plan(&v, rule, effect, level, &d);
             if let Some(m) = more {
-                wanted = wanted.max(m);
+                wanted += m;
                 if in_budget {
                     for panel in c.panels() {
                         let sc = loaded.config.panels[panel].scenario.clone().unwrap_or_else(|| "base".into());
-                        let e = stage_2.entry(sc).or_insert(0);
+                        let e = stage_2.entry(format!("{sc}/{start}")).or_insert(0);
                         *e = (*e).max(m);
                     }
                 }
@@ -418,13 +434,11 @@ pub fn decide(cfg: &ConfigArgs, jobs: usize, budget_h: f64, dry_run: bool, execu
                     }
                 })
                 .collect();
-            let starts = r.per_start.len();
             // the JSON holds runs, the terminal their price too (a timing: never committed)
             let line = format!("{name}: stage 2 beyond the budget; {}", per.join(", "));
             println!(
-                "stays open: {line}: {} runs, {:.2} CPU-h at {:.0} M cell-node updates per CPU-second",
-                wanted * starts,
-                cpu_h_at(wanted as f64 * starts as f64 * per_run, rate),
+                "stays open: {line}: {wanted} runs, {:.2} CPU-h at {:.0} M cell-node updates per CPU-second",
+                cpu_h_at(wanted as f64 * per_run, rate),
                 rate / 1e6
             );
             open.retain(|o| !o.starts_with(&format!("{name}:")));
@@ -446,36 +460,52 @@ pub fn decide(cfg: &ConfigArgs, jobs: usize, budget_h: f64, dry_run: bool, execu
         open: open.clone(),
     };
     write(&campaign)?;
-    let n2 = stage_2.values().copied().max().unwrap_or(0);
-    println!("stage 2 (fixed by stage 1): {n2} runs per start and scenario ({stage_2:?})");
-    let views2 = if n2 > 0 {
-        let s2 = stage_config(cfg, &loaded, d.seeds[1], n2, d.t_end)?;
+    let n2: usize = stage_2.values().sum();
+    println!("stage 2 (fixed by stage 1): {n2} runs ({stage_2:?}; a start whose N is beyond max_runs runs none)");
+    // per start, the runs of the scenarios that asked for it (each scenario its own number
+    // would need a configuration each; the largest serves them all)
+    let mut per_start: BTreeMap<String, (usize, BTreeSet<String>)> = BTreeMap::new();
+    for (k, n) in stage_2.iter().filter(|(_, n)| **n > 0) {
+        let (sc, start) = k.split_once('/').expect("stage_2 keys are scenario/start");
+        let e = per_start.entry(start.to_string()).or_default();
+        e.0 = e.0.max(*n);
+        e.1.insert(sc.to_string());
+    }
+    // the panels each start's stage 2 builds: those of the served claims in its scenarios
+    let mut views2: BTreeMap<String, BTreeMap<String, PanelView>> = BTreeMap::new();
+    for (start, (n, scenarios)) in &per_start {
+        let s2 = stage_config(cfg, &loaded, d.seeds[1], *n, d.t_end, Some(start))?;
         let p2 = plan(&s2)?;
         let e2 = Engine { graph: &p2.graph, registry: &registry, store: &store };
         let names2: BTreeSet<&str> = results
             .iter()
-            .filter(|r| r.per_start.iter().any(|s| s.planned_total.is_some()))
+            .filter(|r| r.in_budget && r.per_start.iter().any(|s| &s.start == start && s.planned_total.is_some()))
             .flat_map(|r| r.panels.iter().map(|s| s.as_str()))
+            .filter(|p| scenarios.contains(loaded.config.panels[*p].scenario.as_deref().unwrap_or("base")))
             .collect();
         let u: f64 = simulations(&e2, &roots_of(&p2, &names2)?)?
             .iter()
             .filter(|x| x.2.is_none())
             .map(|x| x.1.cell_node_updates())
             .sum();
-        println!("stage 2 runs {:.2} CPU-h", cpu_h_at(u, rate));
-        build_views(&e2, &store, &p2, &names2, jobs, executor, &s2, &ui)?
-    } else {
-        BTreeMap::new()
-    };
+        println!("stage 2, {start} start: {n} runs per scenario ({scenarios:?}), {:.2} CPU-h", cpu_h_at(u, rate));
+        views2.insert(start.clone(), build_views(&e2, &store, &p2, &names2, jobs, executor, &s2, &ui)?);
+    }
 
     // decide
     for r in results.iter_mut().filter(|r| r.in_budget) {
         let c = &loaded.config.claims[&r.claim];
-        let v2: BTreeMap<String, Vec<Option<f64>>> = if r.panels.iter().all(|p| views2.contains_key(p)) {
-            claims::run_values(&c.statistic, &|p| views2.get(p).cloned())?.into_iter().collect()
-        } else {
-            BTreeMap::new()
-        };
+        // each start's stage 2 from its own build (a start built alone is that build's only start)
+        let mut v2: BTreeMap<String, Vec<Option<f64>>> = BTreeMap::new();
+        for (start, views) in &views2 {
+            if r.panels.iter().all(|p| views.contains_key(p)) {
+                for (s, vals) in claims::run_values(&c.statistic, &|p| views.get(p).cloned())? {
+                    if &s == start {
+                        v2.insert(s, vals);
+                    }
+                }
+            }
+        }
         let v1: BTreeMap<String, Vec<Option<f64>>> =
             claims::run_values(&c.statistic, &|p| views1.get(p).cloned())?.into_iter().collect();
         let mut reasons = Vec::new();

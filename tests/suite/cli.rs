@@ -530,6 +530,47 @@ fn the_readme_numbers_are_the_committed_json() {
 }
 
 #[test]
+fn decide_runs_stage_2_only_for_the_starts_it_can_serve() {
+    // a small campaign on the ci box that reaches stage 2: the lattice start's stage 1 fixes a
+    // finite N for the low-packing claim, the random start's runs are not stationary (no N),
+    // so stage 2 runs lattice runs only, and decides the lattice start on stage 1 and 2 together
+    let d = tempfile::tempdir().unwrap();
+    let (code, out, err) = episcale_in(
+        d.path(),
+        &[
+            "decide",
+            "--preset",
+            "ci",
+            "--budget",
+            "1h",
+            "--quiet",
+            "--set",
+            "decide.t_end=2000",
+            "--set",
+            "decide.pilot_runs=3",
+            "--set",
+            "decide.claims=[\"low_packing_segregation\"]",
+            "--set",
+            "decide.effects={ low_packing_segregation = 0.3 }",
+            "--set",
+            "decide.effect_reasons={ low_packing_segregation = \"a test's effect\" }",
+            "--set",
+            "numerics.starts=[\"lattice\", \"random\"]",
+        ],
+    );
+    assert_eq!(code, 0, "{out}{err}");
+    let text = std::fs::read_to_string(d.path().join("figures").join("ci").join("decide.json")).unwrap();
+    let j: serde_json::Value = serde_json::from_str(&text).unwrap();
+    let stage_2 = j["stage_2"].as_object().unwrap();
+    assert!(stage_2["low_packing/lattice"].as_u64().unwrap() > 0, "{text}");
+    assert!(!stage_2.contains_key("low_packing/random"), "the random start has no N: {text}");
+    let starts = j["claims"][0]["per_start"].as_array().unwrap();
+    let lattice = starts.iter().find(|s| s["start"] == "lattice").unwrap();
+    assert!(lattice["used"].as_u64().unwrap() > lattice["pilot"]["runs"].as_u64().unwrap(), "{text}");
+    assert!(out.contains("stage 2, lattice start:") && !out.contains("stage 2, random start:"), "{out}");
+}
+
+#[test]
 fn decide_prints_its_plan_and_refuses_a_bad_budget() {
     let d = tempfile::tempdir().unwrap();
     let (code, out, err) =
