@@ -92,6 +92,12 @@ fn spread(v: &[f64]) -> (f64, f64, f64) {
     (v[v.len() / 2], v[0], v[v.len() - 1])
 }
 
+/// "median (min-max)" of `v` at `d` decimals.
+fn median_range(v: &[f64], d: usize) -> String {
+    let (m, lo, hi) = spread(v);
+    format!("{m:.d$} ({lo:.d$}-{hi:.d$})")
+}
+
 /// The bare-stencil bound: one 5-point stencil + Euler update per node of every cell's padded
 /// f32 patch (the same bytes a patch method must touch), `steps` times.
 fn stencil_steps(patches: &mut [Vec<f32>], scratch: &mut [Vec<f32>], p: usize, steps: usize) {
@@ -245,11 +251,12 @@ fn recording() {
             rare.push(b);
             share.push(100.0 * (1.0 - a / b));
         }
-        let f = |v: &[f64], d: usize| {
-            let (m, lo, hi) = spread(v);
-            format!("{m:.d$} ({lo:.d$}-{hi:.d$})")
-        };
-        println!("{threads:>7} {:>22} {:>22} {:>22}", f(&every, 0), f(&rare, 0), format!("{} %", f(&share, 1)));
+        println!(
+            "{threads:>7} {:>22} {:>22} {:>22}",
+            median_range(&every, 0),
+            median_range(&rare, 0),
+            format!("{} %", median_range(&share, 1))
+        );
     }
 }
 
@@ -296,16 +303,12 @@ fn frame_cost() {
             ratio.push((b - a) / a);
         }
         let share: Vec<f64> = ratio.iter().map(|r| 100.0 * r / (25.0 + r)).collect();
-        let f = |v: &[f64], d: usize| {
-            let (m, lo, hi) = spread(v);
-            format!("{m:.d$} ({lo:.d$}-{hi:.d$})")
-        };
         println!(
             "{threads:>7} {:>12} {:>18} {:>20} {:>26}",
-            f(&plain, 2),
-            f(&with, 2),
-            f(&ratio, 2),
-            format!("{} %", f(&share, 1))
+            median_range(&plain, 2),
+            median_range(&with, 2),
+            median_range(&ratio, 2),
+            format!("{} %", median_range(&share, 1))
         );
     }
 }
@@ -342,11 +345,12 @@ fn split() {
             seq.push(b);
             ratio.push(a / b);
         }
-        let f = |v: &[f64], d: usize| {
-            let (m, lo, hi) = spread(v);
-            format!("{m:.d$} ({lo:.d$}-{hi:.d$})")
-        };
-        println!("{l:>5} {steps:>6} {:>22} {:>22} {:>20}", f(&side, 0), f(&seq, 0), f(&ratio, 2));
+        println!(
+            "{l:>5} {steps:>6} {:>22} {:>22} {:>20}",
+            median_range(&side, 0),
+            median_range(&seq, 0),
+            median_range(&ratio, 2)
+        );
     }
 }
 
