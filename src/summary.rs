@@ -65,11 +65,6 @@ pub struct KeyNumber {
     /// Each start's own estimate (simulated key numbers).
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub per_start: Vec<StartEstimate>,
-    /// Seeded percentile-bootstrap 95 % interval over replicates (resampled replicate curves,
-    /// the number recomputed from each resampled mean curve); None where not computed or
-    /// where fewer than half of the resamples have the quantity.
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub bootstrap_95: Option<[f64; 2]>,
     pub note: String,
 }
 
@@ -86,7 +81,6 @@ impl KeyNumber {
             unit: unit.into(),
             per_replicate: vec![],
             per_start: vec![],
-            bootstrap_95: None,
             note: note.into(),
         }
     }

@@ -1,7 +1,5 @@
-//! Replicate statistics: mean and standard error of the mean over independent runs, and a
-//! seeded bootstrap for derived numbers (crossover and segregation lengths).
-
-use rand::{RngExt, SeedableRng};
+//! Replicate statistics: mean, standard deviation and standard error of the mean over
+//! independent runs.
 
 /// Mean of the finite values (NaN if none).
 pub fn mean(v: &[f64]) -> f64 {
@@ -28,39 +26,6 @@ pub fn sem(v: &[f64]) -> f64 {
 /// Sample standard deviation (n - 1).
 pub fn sd(v: &[f64]) -> f64 {
     sem(v) * (v.iter().filter(|x| x.is_finite()).count() as f64).sqrt()
-}
-
-/// Percentile bootstrap interval (2.5 %, 97.5 %) of `stat` over resampled replicates;
-/// resamples where `stat` is None are dropped; None if fewer than half survive.
-pub fn bootstrap<T: Clone>(
-    items: &[T],
-    n_boot: usize,
-    seed: u64,
-    stat: impl Fn(&[T]) -> Option<f64>,
-) -> Option<(f64, f64)> {
-    if items.is_empty() {
-        return None;
-    }
-    let mut rng = rand_pcg::Pcg64::seed_from_u64(seed);
-    let mut vals = Vec::with_capacity(n_boot);
-    let mut sample = Vec::with_capacity(items.len());
-    for _ in 0..n_boot {
-        sample.clear();
-        for _ in 0..items.len() {
-            sample.push(items[rng.random_range(0..items.len())].clone());
-        }
-        if let Some(v) = stat(&sample) {
-            if v.is_finite() {
-                vals.push(v);
-            }
-        }
-    }
-    if vals.len() * 2 < n_boot {
-        return None;
-    }
-    vals.sort_by(f64::total_cmp);
-    let q = |p: f64| vals[((p * (vals.len() - 1) as f64).round() as usize).min(vals.len() - 1)];
-    Some((q(0.025), q(0.975)))
 }
 
 #[cfg(test)]

@@ -1,15 +1,14 @@
 //! Panel stages: `panel` combines the per-seed analyses of one figure panel into its numeric
-//! summary (mean +- SEM over replicates, key numbers with uncertainties, flags), and `render`
+//! summary (each start's mean curve over its runs shown stationary, key numbers, flags), and `render`
 //! draws it (PNG + SVG) beside a copy of the summary.
 //!
-//! Key numbers of a replicated curve: the value is read off the replicate-mean curve; its
-//! uncertainty is the SEM of the per-replicate values where every replicate has one, else the
-//! half-width of a seeded bootstrap interval over replicates.
+//! Key numbers of a replicated curve are the verdicts' estimates (`claims::estimate_of`): each
+//! run's own value, a 95 % interval over the runs shown stationary, stratified over the starts.
 
 use super::analyses::{GrSummary, SqSummary, WincorrSummary};
 use super::panel_file::{ColourLimits, PanelFile};
 use super::{read_json, sig, write_json};
-use crate::analysis::{rdf, sq as sqm, stats, wincorr};
+use crate::analysis::sq as sqm;
 use crate::config::PanelKind;
 use crate::pipeline::role::{Replicate, Role};
 use crate::pipeline::{RunCtx, Stage};
@@ -130,68 +129,6 @@ use crate::summary::{
     WincorrKeys,
 };
 
-fn key(value: Option<f64>, per: Vec<Option<f64>>, boot: Option<(f64, f64)>, unit: &str, note: &str) -> KeyNumber {
-    let all: Vec<f64> = per.iter().flatten().copied().collect();
-    let (err, interval) = if all.len() == per.len() && all.len() >= 2 {
-        (Some(stats::sem(&all)), "SEM over seeds")
-    } else {
-        (boot.map(|(a, b)| (b - a) / 2.0), "bootstrap 95 % half-width over seeds")
-    };
-    KeyNumber {
-        value,
-        err,
-        interval: if err.is_some() { interval.into() } else { String::new() },
-        bootstrap_95: boot.map(|(a, b)| [a, b]),
-        per_replicate: per,
-        ..KeyNumber::single(None, unit, note)
-    }
-}
-
-/// The segregation length of replicate g(r) curves: read off the mean g_cross, its error from
-/// the replicates (panels and sweeps share it).
-pub fn segregation_key(reps: &[GrSummary], r_excl: f64) -> KeyNumber {
-    let r = &reps[0].r_center;
-    let dr = r.get(1).map(|x| x - r[0]).unwrap_or(0.0);
-    let seg_of = |c: &[Vec<f64>]| rdf::segregation_length(r, &mean_sem_curves(c).0, dr, r_excl).map(|s| s.1);
-    let hls: Vec<Vec<f64>> = reps.iter().map(|x| x.g_hl.clone()).collect();
-    let boot = stats::bootstrap(&hls, 1000, 17, |s| seg_of(s));
-    key(
-        seg_of(&hls),
-        reps.iter().map(|x| x.segregation_length_interp).collect(),
-        boot,
-        "cell diameters",
-        "first upward crossing of g_cross through 1 beyond r_excl (interpolated)",
-    )
-}
-
-/// The crossover d* of replicate r(d) curves (trusted windows only), read off the mean curve,
-/// its error from the replicates (panels and sweeps share it).
-pub fn crossover_key(reps: &[WincorrSummary]) -> KeyNumber {
-    let d = &reps[0].d;
-    let ok: Vec<bool> = reps[0].too_few_windows.iter().map(|x| !x).collect();
-    let rs: Vec<Vec<f64>> = reps.iter().map(|x| x.r.iter().map(|v| v.unwrap_or(f64::NAN)).collect()).collect();
-    let cross_of = |c: &[Vec<f64>]| {
-        let mc = mean_sem_curves(c).0;
-        let (dd, rr): (Vec<f64>, Vec<f64>) =
-            d.iter().zip(&mc).zip(&ok).filter(|x| *x.1).map(|x| (*x.0 .0, *x.0 .1)).unzip();
-        wincorr::crossover(&dd, &rr)
-    };
-    let boot = stats::bootstrap(&rs, 1000, 23, |s| cross_of(s));
-    key(
-        cross_of(&rs),
-        reps.iter().map(|x| x.crossover_d).collect(),
-        boot,
-        "cell diameters",
-        "sign change + -> - of the replicate-mean r(d), linear interpolation; null = none in range",
-    )
-}
-
-fn mean_sem_curves(curves: &[Vec<f64>]) -> (Vec<f64>, Vec<f64>) {
-    let n = curves[0].len();
-    let col = |i: usize| -> Vec<f64> { curves.iter().map(|c| c[i]).collect() };
-    ((0..n).map(|i| stats::mean(&col(i))).collect(), (0..n).map(|i| stats::sem(&col(i))).collect())
-}
-
 /// The analyses of start `k`'s replicates (`alt/` roles: the second start), in role order.
 fn start_analyses<'a>(ctx: &'a RunCtx, k: usize) -> Vec<(Replicate, &'a std::path::Path)> {
     replicates(ctx)
@@ -270,7 +207,6 @@ fn keyed(
                 unit: unit.into(),
                 per_replicate: e.per_run,
                 per_start: e.per_start,
-                bootstrap_95: None,
                 note: format!("{note}, over the runs shown stationary, stratified over the starts{notes}"),
             }
         }

@@ -216,65 +216,80 @@ fn g_is_invariant_under_permutation_relabelling_and_rotation() {
     }
 }
 
-/// The panel statistics on synthetic replicates with a known answer (the ci runs are too short
-/// to cross or to show a low-q peak, so this is where those estimators meet a value):
-/// r(d) = 0.06 - 0.015 d crosses at 4 D; g_cross rises through 1 at 2.5 D; S(q) peaks at the
-/// mode of wavelength 7 D.
+/// The panel statistics on synthetic replicates with a known answer, through the estimator
+/// the panels and verdicts use (each run's own value, a 95 % interval over the runs shown
+/// stationary; the ci runs are too short to cross or to show a low-q peak, so this is where
+/// those estimators meet a value): r(d) = 0.06 - 0.015 d crosses at 4 D; g_cross rises
+/// through 1 at 2.5 D; S(q) peaks at the mode of wavelength 7 D.
 #[test]
 fn panel_key_numbers_of_synthetic_replicates() {
-    use episcale::stages::analyses::{GrSummary, WincorrSummary};
-    use episcale::stages::panel::{crossover_key, segregation_key};
+    use episcale::config::{LengthUnit, Statistic};
+    use episcale::stages::claims::{estimate_of, PanelView};
+    use episcale::stages::panel::{ReplicateSet, RunInfo};
+    let run = |i: usize| RunInfo {
+        role: format!("stationary/seed{}", i + 1),
+        t_start: 0.0,
+        frames_used: 100,
+        frames: 100,
+        t_end: 100.0,
+        stationary: true,
+        reasons: vec![],
+        means: Default::default(),
+        failed: Default::default(),
+    };
     let d = vec![0.5, 1.0, 2.0, 3.0, 4.0, 5.0, 6.0, 8.0];
     let noise = [0.002, -0.001, 0.0015];
-    let wc: Vec<WincorrSummary> = noise
+    let r: Vec<Vec<Option<f64>>> = noise
         .iter()
-        .map(|e| {
-            let r: Vec<Option<f64>> =
-                d.iter().enumerate().map(|(i, x)| Some(0.06 - 0.015 * x + e * (i as f64 - 3.5))).collect();
-            let rr: Vec<f64> = r.iter().map(|v| v.unwrap()).collect();
-            WincorrSummary {
-                d: d.clone(),
-                crossover_d: episcale::analysis::wincorr::crossover(&d, &rr),
-                r_halves: [r.clone(), r.clone()],
-                r,
-                n_windows: vec![400; 8],
-                min_windows_per_frame: vec![20; 8],
-                too_few_windows: vec![false; 8],
-                frames: 100,
-                first_frame: 0,
-                t_start: 0.0,
-            }
-        })
+        .map(|e| d.iter().enumerate().map(|(i, x)| Some(0.06 - 0.015 * x + e * (i as f64 - 3.5))).collect())
         .collect();
-    let cross = crossover_key(&wc);
-    assert!((cross.value.unwrap() - 4.0).abs() < 0.1, "{cross:?}");
-    let r: Vec<f64> = (0..100).map(|i| (i as f64 + 0.5) * 0.1).collect();
-    let gr: Vec<GrSummary> = [0.0, 0.05, -0.05]
+    let crossover: Vec<Option<f64>> = r
         .iter()
-        .map(|shift| {
-            let g: Vec<f64> = r.iter().map(|x| 1.0 + 0.4 * ((x - 2.5 - shift) * 2.0).tanh()).collect();
-            GrSummary {
-                r_center: r.clone(),
-                g_all: vec![1.0; 100],
-                g_hh: vec![1.0; 100],
-                g_ll: vec![1.0; 100],
-                segregation_length: None,
-                segregation_length_interp: episcale::analysis::rdf::segregation_length(&r, &g, 0.1, 1.0).map(|s| s.1),
-                g_hl: g,
-                g_cross_max_r: None,
-                frames: 100,
-                first_frame: 0,
-                t_start: 0.0,
-                segregation_halves: [None, None],
-                min_high: 50,
-                min_low: 50,
-                too_few_cells: false,
-                spacing_area: None,
-            }
-        })
+        .map(|c| episcale::analysis::wincorr::crossover(&d, &c.iter().map(|v| v.unwrap()).collect::<Vec<_>>()))
         .collect();
-    let seg = segregation_key(&gr, 1.0);
-    assert!((seg.value.unwrap() - 2.5).abs() < 0.06, "{seg:?}");
+    let wc = ReplicateSet {
+        start: "lattice".into(),
+        runs: (0..3).map(run).collect(),
+        d: d.clone(),
+        trusted: vec![true; 8],
+        r_halves: r.iter().map(|c| [c.clone(), c.clone()]).collect(),
+        r,
+        crossover,
+        ..Default::default()
+    };
+    let rg: Vec<f64> = (0..100).map(|i| (i as f64 + 0.5) * 0.1).collect();
+    let g_hl: Vec<Vec<f64>> = [0.0, 0.05, -0.05]
+        .iter()
+        .map(|shift| rg.iter().map(|x| 1.0 + 0.4 * ((x - 2.5 - shift) * 2.0).tanh()).collect())
+        .collect();
+    let gr = ReplicateSet {
+        start: "lattice".into(),
+        runs: (0..3).map(run).collect(),
+        segregation: g_hl
+            .iter()
+            .map(|g| episcale::analysis::rdf::segregation_length(&rg, g, 0.1, 1.0).map(|s| s.1))
+            .collect(),
+        segregation_halves: vec![[None, None]; 3],
+        r_max: rg.last().copied(),
+        gr_r: rg.clone(),
+        g_all: vec![vec![1.0; 100]; 3],
+        g_hl,
+        spacing_area: vec![None; 3],
+        r_excl: Some(1.0),
+        ..Default::default()
+    };
+    let view = |p: &str| match p {
+        "wc" => Some(PanelView::of_sets(vec![wc.clone()])),
+        "gr" => Some(PanelView::of_sets(vec![gr.clone()])),
+        _ => None,
+    };
+    let cross = estimate_of(&Statistic::Crossover { panel: "wc".into() }, &view).unwrap();
+    let seg = estimate_of(&Statistic::Segregation { panel: "gr".into(), unit: LengthUnit::default() }, &view).unwrap();
+    let (cm, ch) = (cross.estimate.mean.unwrap(), cross.estimate.half_width.unwrap());
+    let (sm, sh) = (seg.estimate.mean.unwrap(), seg.estimate.half_width.unwrap());
+    assert_eq!((cross.estimate.n, seg.estimate.n), (3, 3));
+    assert!((cm - 4.0).abs() < 0.1 && ch > 0.0 && cm - ch < 4.0 && 4.0 < cm + ch, "crossover {cm} +- {ch}");
+    assert!((sm - 2.5).abs() < 0.06 && sh > 0.0 && sm - sh < 2.5 && 2.5 < sm + sh, "segregation {sm} +- {sh}");
     // S(n) of an L = 896 box (56 D): a low-q maximum at n = 8 (wavelength 112 px = 7 D)
     let l = 896;
     let s: Vec<f64> = (0..200)
@@ -287,12 +302,8 @@ fn panel_key_numbers_of_synthetic_replicates() {
     insta::assert_snapshot!(
         "synthetic_panel_key_numbers",
         format!(
-            "crossover {:.4} +- {:.4} (per replicate {:?})\nsegregation {:.4} +- {:.4}\nS(q) low-q wavelength {wavelength:.3} D (bin {bin})",
-            cross.value.unwrap(),
-            cross.err.unwrap(),
-            cross.per_replicate.iter().map(|v| v.map(|x| format!("{x:.3}"))).collect::<Vec<_>>(),
-            seg.value.unwrap(),
-            seg.err.unwrap()
+            "crossover {cm:.4} +- {ch:.4} (95 % CI, n = 3; per run {:?})\nsegregation {sm:.4} +- {sh:.4} (95 % CI, n = 3)\nS(q) low-q wavelength {wavelength:.3} D (bin {bin})",
+            cross.per_run.iter().map(|v| v.map(|x| format!("{x:.3}"))).collect::<Vec<_>>(),
         )
     );
 }

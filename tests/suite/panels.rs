@@ -10,6 +10,24 @@ use episcale::commands;
 use serde_json::Value;
 use std::path::PathBuf;
 
+/// Every run's own curve (role, start, whether the stationarity test passed it, twelve values
+/// spread over the curve). The ci runs are far too short to be stationary, so the pooled curves
+/// and key numbers, which count stationary runs only, are null there; the runs' own curves are
+/// what the ci preset computes and what a change of the analysis moves.
+fn run_curves(by_start: &Value) -> Value {
+    let runs = by_start["runs"].as_array().expect("curves.by_start.runs");
+    Value::Array(
+        runs.iter()
+            .map(|r| {
+                let y = r["y"].as_array().expect("a run's y");
+                let step = y.len().div_ceil(12).max(1);
+                serde_json::json!({"role": r["role"], "start": r["start"], "stationary": r["stationary"],
+                    "y": y.iter().step_by(step).cloned().collect::<Vec<_>>()})
+            })
+            .collect(),
+    )
+}
+
 #[test]
 fn panel_summaries_ci() {
     let dir = tempfile::tempdir().unwrap();
@@ -61,15 +79,22 @@ fn panel_summaries_ci() {
             "gr" | "exp_gr" => {
                 s.insert("g_hl".into(), head("g_hl"));
                 s.insert("g_all".into(), head("g_all"));
+                if v["kind"] == "gr" {
+                    s.insert("runs".into(), run_curves(&c["by_start"]));
+                }
             }
             "wincorr" | "exp_wincorr" => {
                 s.insert("d".into(), head("d"));
                 s.insert("r".into(), head("r"));
+                if v["kind"] == "wincorr" {
+                    s.insert("runs".into(), run_curves(&c["by_start"]));
+                }
             }
             "sq" => {
                 let sizes: Vec<Value> = c["sizes"].as_array().unwrap().iter().map(|z| {
                     serde_json::json!({"box": z["box"], "low_q_wavelength": z["low_q_wavelength"], "low_q_bin": z["low_q_bin"],
-                        "high_q_wavelength": z["high_q_wavelength"], "parseval_ok": z["parseval_rel_error"].as_f64().unwrap() < 1e-9})
+                        "high_q_wavelength": z["high_q_wavelength"], "parseval_ok": z["parseval_rel_error"].as_f64().unwrap() < 1e-9,
+                        "runs": run_curves(&z["by_start"])})
                 }).collect();
                 s.insert("sizes".into(), Value::Array(sizes));
             }
