@@ -1,6 +1,13 @@
 //! Each panel kind's recipe: its typed summary as a line plot or a heat map.
 
-use super::*;
+use super::heat::{draw_heat, heat_map, median, ColourScale, HeatMap};
+use super::line::{draw_lines, line_plot, LinePlot, Series};
+use super::style::{finite_range, COMPARED, PALETTE, REJECTED};
+use crate::summary::{Figure, PanelData};
+use anyhow::Result;
+use plotters::coord::Shift;
+use plotters::prelude::*;
+use std::path::Path;
 
 /// The plot of one paper panel from its typed data. Pure: reads no files.
 pub fn plot_of(d: &PanelData) -> Plot {

@@ -1,7 +1,14 @@
 //! The line plot with error bars: series, header rows of verdicts and notes, the legend
 //! placed where it covers no curve.
 
-use super::*;
+use super::output::png_and_svg;
+use super::style::{
+    finite_range, greyed, text_width, tick, ticked, Drawn, FAMILY, FONT_AXIS, FONT_TICK, FONT_TITLE, H, PALETTE, W,
+};
+use anyhow::Result;
+use plotters::coord::Shift;
+use plotters::prelude::*;
+use std::path::Path;
 
 /// One curve of a line plot.
 pub struct Series {

@@ -6,17 +6,10 @@
 //! Sizes: 1000 x 760 px PNG, i.e. a 3.3 in journal column at 300 dpi; text 30-34 px (about
 //! 7-8 pt at that size).
 
-use crate::summary::{Figure, PanelData};
-use anyhow::{anyhow, bail, Context, Result};
-use plotters::coord::Shift;
-use plotters::prelude::*;
-use std::path::Path;
-
 pub mod drift;
 mod heat;
 pub mod sweep;
 
-use heat::{draw_heat, median};
 pub use heat::{heat_limits, heat_map, ColourScale, HeatMap};
 
 mod kinds;

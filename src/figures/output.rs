@@ -1,6 +1,11 @@
 //! Figure files: PNG and SVG from one drawing, the PNG encoder, and deterministic PDFs of SVGs.
 
-use super::*;
+use super::heat;
+use super::style::{register_fonts, Drawn, FONT, FONT_BOLD};
+use anyhow::{anyhow, bail, Context, Result};
+use plotters::coord::Shift;
+use plotters::prelude::*;
+use std::path::Path;
 
 /// Draw a figure of `size` px to `<out>/<stem>.png` and `<out>/<stem>.svg` (one closure per
 /// backend: plotters' backends are distinct types); returns the SVG's text.

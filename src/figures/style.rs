@@ -1,6 +1,7 @@
 //! The journal style: the bundled font, sizes, the palette and colour maps, ticks.
 
-use super::*;
+use anyhow::{anyhow, Result};
+use plotters::prelude::*;
 
 pub(crate) static FONT: &[u8] = include_bytes!("../../assets/fonts/DejaVuSans.ttf");
 /// Its bold face (composite letters and titles), so that bold is bold in the PNG and the PDF.
