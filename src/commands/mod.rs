@@ -16,7 +16,7 @@ use crate::pipeline::{exec_stage, BuildOptions, Engine, Freshness, NodeIx, Store
 use crate::plan::plan;
 use crate::stages::{self, write_json};
 use anyhow::{bail, Context, Result};
-use serde_json::{json, Value};
+use serde_json::json;
 use std::collections::{BTreeMap, BTreeSet};
 use std::path::{Path, PathBuf};
 
@@ -717,14 +717,15 @@ fn compare_verdicts(
     rows: &[(stages::claims::VerdictRow, f64)],
     claims: &BTreeMap<String, config::Claim>,
     other: &Path,
-) -> Result<Vec<Value>> {
+) -> Result<Vec<stages::verdicts_file::ComparisonRow>> {
     use crate::analysis::verdict::{difference_at, Estimate};
+    use stages::verdicts_file::{ComparisonRow, Equivalence};
     let theirs = stages::verdicts_file::VerdictsFile::read(other)?;
     let mut out = Vec::new();
-    let r3 = |x: f64| json!(crate::stages::sig(x, 4));
+    let r4 = |x: f64| crate::stages::sig(x, 4);
     for (r, _) in rows {
         let Some(t) = theirs.row(&r.claim) else { continue };
-        let margin = claims.get(&r.claim).and_then(|c| c.starts_margin).unwrap_or(f64::NAN);
+        let margin = claims.get(&r.claim).and_then(|c| c.starts_margin);
         let mut pairs: Vec<(String, Estimate, Estimate)> = Vec::new();
         for p in &r.per_start {
             if let Some(q) = t.per_start.iter().find(|q| q.start == p.start) {
@@ -736,19 +737,25 @@ fn compare_verdicts(
         }
         for (start, a, b) in pairs {
             let d = difference_at(&a, &b, 0.10);
+            let m = margin.unwrap_or(f64::NAN);
             let equivalent = match d {
-                Some((_, lo, hi)) if lo >= -margin && hi <= margin => "equivalent",
-                Some((_, lo, hi)) if lo > margin || hi < -margin => "different",
-                Some(_) => "not shown equivalent",
-                None => "no interval",
+                Some((_, lo, hi)) if lo >= -m && hi <= m => Equivalence::Equivalent,
+                Some((_, lo, hi)) if lo > m || hi < -m => Equivalence::Different,
+                Some(_) => Equivalence::NotShown,
+                None => Equivalence::NoInterval,
             };
-            out.push(json!({
-                "claim": r.claim, "start": start,
-                "ours": a.mean.map(r3), "theirs": b.mean.map(r3),
-                "n": [a.n, b.n],
-                "difference": d.map(|x| r3(x.0)), "lo": d.map(|x| r3(x.1)), "hi": d.map(|x| r3(x.2)),
-                "margin": margin, "equivalent": equivalent,
-            }));
+            out.push(ComparisonRow {
+                claim: r.claim.clone(),
+                start,
+                ours: a.mean.map(r4),
+                theirs: b.mean.map(r4),
+                n: [a.n, b.n],
+                difference: d.map(|x| r4(x.0)),
+                lo: d.map(|x| r4(x.1)),
+                hi: d.map(|x| r4(x.2)),
+                margin,
+                equivalent,
+            });
         }
     }
     Ok(out)
@@ -899,25 +906,27 @@ pub fn check(cfg: &ConfigArgs, jobs: usize, markdown: bool, only: &[String], aga
     if let Some(other) = against {
         let cmp = compare_verdicts(&rows, &loaded.config.claims, other)?;
         println!("\nagainst {}:", other.display());
+        let num = |x: Option<f64>| x.map(|v| v.to_string()).unwrap_or_else(|| "null".into());
         for c in &cmp {
             println!(
                 "  {} [{}]: {} vs {}; difference {} (90 % [{}, {}]), margin ± {}: {}",
-                c["claim"].as_str().unwrap_or(""),
-                c["start"].as_str().unwrap_or(""),
-                c["ours"],
-                c["theirs"],
-                c["difference"],
-                c["lo"],
-                c["hi"],
-                c["margin"],
-                c["equivalent"].as_str().unwrap_or("")
+                c.claim,
+                c.start,
+                num(c.ours),
+                num(c.theirs),
+                num(c.difference),
+                num(c.lo),
+                num(c.hi),
+                num(c.margin),
+                c.equivalent.as_str()
             );
         }
-        let path = dir.join("comparison.json");
-        crate::pipeline::store::write_atomic(
-            &path,
-            serde_json::to_string_pretty(&json!({"preset": loaded.preset, "against": other, "rows": cmp}))?.as_bytes(),
-        )?;
+        let file = stages::verdicts_file::ComparisonFile {
+            against: other.display().to_string(),
+            preset: loaded.preset.clone(),
+            rows: cmp,
+        };
+        file.write(&dir.join("comparison.json"))?;
     }
     // committed output: no timings (the CPU seconds stay in the cache manifests)
     let file = stages::verdicts_file::VerdictsFile {

@@ -12,7 +12,7 @@
 
 use crate::calibration::CalibrationRow;
 use crate::stages::claims::VerdictRow;
-use crate::stages::verdicts_file::VerdictsFile;
+use crate::stages::verdicts_file::{ComparisonFile, VerdictsFile};
 use anyhow::{bail, Context, Result};
 use std::path::Path;
 
@@ -169,6 +169,35 @@ fn relaxation_table(v: &serde_json::Value) -> Result<String> {
     }
     s += ".\n";
     Ok(s)
+}
+
+/// A numerical control against the preset it controls (`check --against`'s comparison.json):
+/// per claim and start, both settings' means, the difference with its 90 % interval, the
+/// margin and the equivalence test's outcome.
+fn comparison_table(c: &ComparisonFile) -> String {
+    let n = |x: Option<f64>| x.map(|v| crate::summary::sig(v, 3).to_string()).unwrap_or_else(|| "-".into());
+    let mut s = format!(
+        "| claim | start | this setting | `{}` | difference (90 % CI) | margin | runs (this, other) | TOST |\n| --- | --- | --- | --- | --- | --- | --- | --- |\n",
+        c.against
+    );
+    for r in &c.rows {
+        let diff = match (r.difference, r.lo, r.hi) {
+            (Some(d), Some(lo), Some(hi)) => format!("{} [{}, {}]", n(Some(d)), n(Some(lo)), n(Some(hi))),
+            _ => "-".into(),
+        };
+        s += &format!(
+            "| {} | {} | {} | {} | {diff} | ± {} | {}, {} | {} |\n",
+            r.claim,
+            r.start,
+            n(r.ours),
+            n(r.theirs),
+            n(r.margin),
+            r.n[0],
+            r.n[1],
+            r.equivalent.as_str()
+        );
+    }
+    s
 }
 
 /// Starts side by side at one box: per start, each shell's mode power at t = 0 and over the
@@ -447,6 +476,8 @@ fn block(name: &str, preset: &str, figures: &Path, config: &Path) -> Result<Stri
         "relaxation" => relaxation_table(&read_json(figures, preset, "relaxation.json")?)?,
         "arrest" => arrest_table(&read_json(figures, preset, "arrest.json")?)?,
         "bracket" => bracket_table(&read_json(figures, preset, "bracket.json")?)?,
+        // a control's directory under figures/, e.g. `comparison:controls/dt0.05/verdict`
+        "comparison" => comparison_table(&ComparisonFile::read(&figures.join(preset).join("comparison.json"))?),
         // `bracket --panel P` writes bracket_P.json
         panel if panel.starts_with("bracket_") => {
             bracket_panel_line(&read_json(figures, preset, &format!("{panel}.json"))?, panel)?
@@ -456,7 +487,7 @@ fn block(name: &str, preset: &str, figures: &Path, config: &Path) -> Result<Stri
         "studies" => studies_table(figures, preset)?,
         "setup" => setup_times(config)?,
         other => bail!(
-            "unknown generated block `{other}` (verdicts, readings, calibration, decide, relaxation, arrest, bracket, bracket_<panel>, studies, presets, datasets, setup)"
+            "unknown generated block `{other}` (verdicts, readings, calibration, decide, relaxation, arrest, bracket, bracket_<panel>, comparison, studies, presets, datasets, setup)"
         ),
     })
 }

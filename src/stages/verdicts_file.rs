@@ -1,5 +1,6 @@
 //! `verdicts.json`, the committed table of a preset's claims: one type, written by `check` and
-//! read by the report, the README generator and `check --against`.
+//! read by the report, the README generator and `check --against`; and `comparison.json`, what
+//! `check --against` writes (a numerical control's estimates against another preset's).
 
 use super::claims::VerdictRow;
 use crate::analysis::mechanism::{Fit, RelationVerdict};
@@ -100,5 +101,79 @@ impl VerdictsFile {
 
     pub fn row(&self, claim: &str) -> Option<&VerdictRow> {
         self.verdicts.iter().map(|e| &e.row).find(|r| r.claim == claim)
+    }
+}
+
+/// `comparison.json`: every claim's estimates (per start and stratified) against those of
+/// another verdicts.json, as `check --against` writes it.
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct ComparisonFile {
+    /// The verdicts file compared with.
+    pub against: String,
+    pub preset: String,
+    pub rows: Vec<ComparisonRow>,
+}
+
+/// One claim and start: the difference of the two settings' run means (this one minus the
+/// other) with its 90 % Welch interval, against the claim's `starts_margin` (a TOST). Fields
+/// in alphabetical order, the order of every earlier comparison.json.
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct ComparisonRow {
+    pub claim: String,
+    pub difference: Option<f64>,
+    pub equivalent: Equivalence,
+    pub hi: Option<f64>,
+    pub lo: Option<f64>,
+    /// None where the claim declares no margin.
+    pub margin: Option<f64>,
+    /// Runs with a value: this setting, the other.
+    pub n: [usize; 2],
+    pub ours: Option<f64>,
+    /// A start, or "stratified" (the claim's pooled estimate).
+    pub start: String,
+    pub theirs: Option<f64>,
+}
+
+/// The TOST's outcome for one row.
+#[derive(Debug, Clone, Copy, Serialize, Deserialize, PartialEq, Eq)]
+pub enum Equivalence {
+    /// The 90 % interval lies inside +- margin.
+    #[serde(rename = "equivalent")]
+    Equivalent,
+    /// The 90 % interval lies wholly beyond the margin.
+    #[serde(rename = "different")]
+    Different,
+    #[serde(rename = "not shown equivalent")]
+    NotShown,
+    /// A side has fewer than two runs with a value.
+    #[serde(rename = "no interval")]
+    NoInterval,
+}
+
+impl Equivalence {
+    pub fn as_str(&self) -> &'static str {
+        match self {
+            Equivalence::Equivalent => "equivalent",
+            Equivalence::Different => "different",
+            Equivalence::NotShown => "not shown equivalent",
+            Equivalence::NoInterval => "no interval",
+        }
+    }
+}
+
+impl ComparisonFile {
+    pub fn read(path: &Path) -> Result<ComparisonFile> {
+        let b = std::fs::read(path).with_context(|| format!("reading {}", path.display()))?;
+        let mut de = serde_json::Deserializer::from_slice(&b);
+        serde_path_to_error::deserialize(&mut de)
+            .map_err(|e| anyhow::anyhow!("{}: not a comparison file: at `{}`: {}", path.display(), e.path(), e.inner()))
+    }
+
+    pub fn write(&self, path: &Path) -> Result<()> {
+        let text = serde_json::to_string_pretty(self)?;
+        crate::pipeline::store::write_atomic(path, text.as_bytes())
+            .with_context(|| format!("writing {}", path.display()))
     }
 }
