@@ -711,6 +711,11 @@ pub struct SweepCfg {
     pub numerics: NumericsOverride,
     /// Text of what the sweep tests (report and README).
     pub description: String,
+    /// Scenarios marked on the sweep's plane at their own activity and packing (where the
+    /// grid holds them).
+    pub paper_points: Vec<String>,
+    /// Cells with fewer phase-field nodes than this are left out of the mean shape index.
+    pub min_area: usize,
 }
 
 /// The numerics of a sweep's point (zeta `i`, packing `j`): its packing, margin and dt on `base`.
@@ -1865,6 +1870,10 @@ pub fn validate(c: &Config, origin: &str) -> Result<()> {
             &format!("one time step per zeta value ({}) or none", sw.zeta.len()),
             format!("{} values", sw.dt.len()),
         )?;
+        for p in &sw.paper_points {
+            v.check(c.scenarios.contains_key(p), &at("paper_points"), "scenario names", format!("`{p}`"))?;
+        }
+        v.check(sw.min_area > 0, &at("min_area"), "a node count > 0", sw.min_area.to_string())?;
         let base = c.numerics.apply(&c.scenarios[&sw.scenario].numerics).apply(&sw.numerics);
         for (i, &z) in sw.zeta.iter().enumerate() {
             for (j, &p) in sw.packing.iter().enumerate() {

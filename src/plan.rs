@@ -601,7 +601,7 @@ pub fn plan(loaded: &Loaded) -> Result<Plan> {
     for (swname, sw) in &c.sweeps {
         let sc = &c.scenarios[&sw.scenario];
         let base = c.numerics.apply(&sc.numerics).apply(&sw.numerics);
-        let shp = to_value(crate::stages::sweep::ShapeParams { min_area: 10 })?;
+        let shp = to_value(crate::stages::sweep::ShapeParams { min_area: sw.min_area })?;
         let mut inputs = Vec::new();
         let mut points = Vec::new();
         for (i, &zeta) in sw.zeta.iter().enumerate() {
@@ -634,14 +634,10 @@ pub fn plan(loaded: &Loaded) -> Result<Plan> {
                 }
             }
         }
-        // the paper's three points, where the sweep's grid holds them
+        // the scenarios marked on the plane (paper.toml `paper_points`)
         let zeta_of = |s: &str| c.scenarios.get(s).and_then(|x| x.zeta).unwrap_or(c.model.zeta);
         let packing_of = |s: &str| c.numerics.apply(&c.scenarios[s].numerics).packing;
-        let paper_points = ["base", "low_activity", "low_packing"]
-            .iter()
-            .filter(|s| c.scenarios.contains_key(**s))
-            .map(|s| (zeta_of(s), packing_of(s), s.to_string()))
-            .collect();
+        let paper_points = sw.paper_points.iter().map(|s| (zeta_of(s), packing_of(s), s.clone())).collect();
         let sp = to_value(crate::stages::sweep::SweepParams {
             sweep: swname.clone(),
             description: sw.description.clone(),
