@@ -24,6 +24,7 @@
 //!   tolerance (two one-sided tests), contradicted when interval and band do not meet; N powers
 //!   the equivalence at a true mean equal to the centre.
 
+pub use super::verdict::combine;
 use super::verdict::{t_quantile, Verdict};
 use serde::{Deserialize, Serialize};
 
@@ -106,22 +107,6 @@ pub fn decide(rule: Rule, (lo, hi): (f64, f64)) -> Verdict {
         Rule::Near { centre, tolerance } if lo > centre - tolerance && hi < centre + tolerance => Verdict::Reproduced,
         Rule::Near { centre, tolerance } if hi < centre - tolerance || lo > centre + tolerance => Verdict::Contradicted,
         _ => Verdict::Unresolved,
-    }
-}
-
-/// A claim over strata (the starts), each decided on its own: reproduced when every stratum
-/// reproduces it, contradicted when every stratum contradicts it, else unresolved (an
-/// intersection-union test: its level is each stratum's, with no correction and no pooling of
-/// starts that may not share a state).
-pub fn combine(per_stratum: &[Verdict]) -> Verdict {
-    if per_stratum.is_empty() {
-        Verdict::Unresolved
-    } else if per_stratum.iter().all(|v| *v == Verdict::Reproduced) {
-        Verdict::Reproduced
-    } else if per_stratum.iter().all(|v| *v == Verdict::Contradicted) {
-        Verdict::Contradicted
-    } else {
-        Verdict::Unresolved
     }
 }
 

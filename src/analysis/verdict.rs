@@ -419,6 +419,36 @@ pub fn sign_at(e: &Estimate, positive: bool, level: f64) -> Decision {
     d.with_p(p_rep, p_con)
 }
 
+/// A claim over strata (the starts), each decided on its own: reproduced when every stratum
+/// reproduces it, contradicted when every stratum contradicts it, else unresolved (an
+/// intersection-union test: its level is each stratum's, with no correction and no pooling of
+/// starts that may not share a state).
+pub fn combine(per_stratum: &[Verdict]) -> Verdict {
+    if per_stratum.is_empty() {
+        Verdict::Unresolved
+    } else if per_stratum.iter().all(|v| *v == Verdict::Reproduced) {
+        Verdict::Reproduced
+    } else if per_stratum.iter().all(|v| *v == Verdict::Contradicted) {
+        Verdict::Contradicted
+    } else {
+        Verdict::Unresolved
+    }
+}
+
+/// A sign claim on the steady state from two starts that bracket it (one below, one above):
+/// each start's runs decide the sign at two-sided `level` on their own, and the claim holds
+/// when both starts give it (an intersection-union test, [`combine`]). The runs need
+/// not be stationary: if the statistic's expectation moves monotonically from each start
+/// towards the steady value, the steady value lies between the starts' expectations, so a sign
+/// both starts show is the steady state's. Its level: with the steady value <= 0, the start
+/// whose expectation lies at or below it must show a significant > 0 by chance, which happens
+/// with probability at most level / 2 (a Monte Carlo in the tests checks it).
+pub fn bracketed_sign(per_start: &[Estimate], positive: bool, level: f64) -> (Verdict, Vec<Decision>) {
+    let d: Vec<Decision> = per_start.iter().map(|e| sign_at(e, positive, level)).collect();
+    let v = if d.len() < 2 { Verdict::Unresolved } else { combine(&d.iter().map(|x| x.verdict).collect::<Vec<_>>()) };
+    (v, d)
+}
+
 /// A sign claim at the 95 % level.
 pub fn sign(e: &Estimate, positive: bool) -> Decision {
     sign_at(e, positive, 0.05)
@@ -513,6 +543,42 @@ pub fn equivalent(a: &Estimate, b: &Estimate, margin: f64) -> Option<bool> {
 
 #[cfg(test)]
 mod tests {
+    /// The bracketed rule keeps its level: with the steady value at 0 and the two starts'
+    /// expectations on either side of it (the lower exactly at 0, the worst case, or below),
+    /// a false "reproduced" (> 0) comes at most level / 2 of the time, for 2 to 8 runs a start;
+    /// and it has power when both starts lie above 0.
+    #[test]
+    fn bracketed_sign_keeps_its_level_when_the_starts_bracket_the_null() {
+        use rand::SeedableRng;
+        let mut rng = rand_pcg::Pcg64::seed_from_u64(41);
+        let mut runs = |m: f64, n: usize, rng: &mut rand_pcg::Pcg64| {
+            Estimate::of(&(0..n).map(|_| Some(m + crate::analysis::normal(rng))).collect::<Vec<_>>())
+        };
+        let draws = 10_000;
+        for n in [2usize, 3, 5, 8] {
+            for (below, above) in [(0.0, 0.5), (0.0, 3.0), (-0.5, 0.5)] {
+                let mut false_pos = 0;
+                for _ in 0..draws {
+                    let (a, b) = (runs(below, n, &mut rng), runs(above, n, &mut rng));
+                    let (v, _) = bracketed_sign(&[a, b], true, 0.05);
+                    false_pos += (v == Verdict::Reproduced) as usize;
+                }
+                let rate = false_pos as f64 / draws as f64;
+                let se = (0.025f64 * 0.975 / draws as f64).sqrt();
+                assert!(rate <= 0.025 + 3.0 * se, "n {n}, starts at {below} and {above}: {rate}");
+            }
+        }
+        // both starts well above 0: decided
+        let mut hits = 0;
+        for _ in 0..2000 {
+            let (a, b) = (runs(3.0, 5, &mut rng), runs(3.0, 5, &mut rng));
+            hits += (bracketed_sign(&[a, b], true, 0.05).0 == Verdict::Reproduced) as usize;
+        }
+        assert!(hits > 1800, "power {hits} of 2000");
+        // one start alone decides nothing
+        assert_eq!(bracketed_sign(&[Estimate::of(&[Some(5.0), Some(6.0)])], true, 0.05).0, Verdict::Unresolved);
+    }
+
     use super::*;
     use crate::analysis::normal;
     use rand::SeedableRng;

@@ -333,10 +333,24 @@ struct ClaimReading {
     /// Whether every bin of every band lies inside the agreed range.
     inside: bool,
     reading: String,
+    /// The bracketed rule (`verdict::bracketed_sign`): each run's own contrast, each start's
+    /// estimate over its runs, and the verdict on the steady state when both starts give the
+    /// claimed sign; None for a claim whose rule is not a sign.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    bracketed: Option<Bracketed>,
+}
+
+#[derive(Debug, Serialize)]
+struct Bracketed {
+    runs: Vec<Vec<Option<f64>>>,
+    estimates: Vec<crate::analysis::verdict::Estimate>,
+    verdict: crate::analysis::verdict::Verdict,
+    reason: String,
 }
 
 fn panel_agreement(cfg: &ConfigArgs, panel: &str) -> Result<i32> {
-    use crate::config::Statistic;
+    use crate::analysis::verdict::{bracketed_sign, Estimate};
+    use crate::config::{ClaimRule, Statistic};
     let loaded = load(cfg)?;
     let c = &loaded.config;
     let p = crate::plan::plan(&loaded)?;
@@ -429,7 +443,28 @@ fn panel_agreement(cfg: &ConfigArgs, panel: &str) -> Result<i32> {
             ),
             _ => "a band holds no bin".to_string(),
         };
-        claims.push(ClaimReading { claim: name.to_string(), per_start, inside, reading });
+        let bracketed = match cl.rule {
+            ClaimRule::Positive | ClaimRule::Negative => {
+                let runs: Vec<Vec<Option<f64>>> = boxes
+                    .iter()
+                    .map(|b| {
+                        b.s.iter().map(|r| crate::analysis::sq::band_contrast(q, r, peak, flanks).map(sig)).collect()
+                    })
+                    .collect();
+                let estimates: Vec<Estimate> = runs.iter().map(|r| Estimate::of(r)).collect();
+                let (verdict, d) = bracketed_sign(&estimates, cl.rule == ClaimRule::Positive, cl.level);
+                let reason = view
+                    .sets
+                    .iter()
+                    .zip(&d)
+                    .map(|(set, x)| format!("{}: {}", set.start, x.reason))
+                    .collect::<Vec<_>>()
+                    .join("; ");
+                Some(Bracketed { runs, estimates, verdict, reason })
+            }
+            _ => None,
+        };
+        claims.push(ClaimReading { claim: name.to_string(), per_start, inside, reading, bracketed });
     }
     let out = PanelAgreement {
         preset: loaded.preset.clone(),
@@ -457,6 +492,9 @@ fn panel_agreement(cfg: &ConfigArgs, panel: &str) -> Result<i32> {
     );
     for r in &out.claims {
         println!("  {}: {}", r.claim, r.reading);
+        if let Some(b) = &r.bracketed {
+            println!("    bracketed over the runs: {} ({})", b.verdict.as_str(), b.reason);
+        }
     }
     let dir = figures_dir_of(&loaded);
     std::fs::create_dir_all(&dir)?;

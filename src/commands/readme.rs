@@ -275,6 +275,13 @@ fn bracket_panel_line(v: &serde_json::Value, block: &str) -> Result<String> {
     );
     for c in v["claims"].as_array().into_iter().flatten() {
         s += &format!("\n- {}: {}.", c["claim"].as_str().unwrap_or("?"), c["reading"].as_str().unwrap_or("?"));
+        if let Some(b) = c.get("bracketed") {
+            s += &format!(
+                " Bracketed over the runs: **{}** ({}).",
+                b["verdict"].as_str().unwrap_or("?"),
+                b["reason"].as_str().unwrap_or("?")
+            );
+        }
     }
     s += "\n";
     Ok(s)
