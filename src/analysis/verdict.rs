@@ -544,28 +544,35 @@ pub fn equivalent(a: &Estimate, b: &Estimate, margin: f64) -> Option<bool> {
 #[cfg(test)]
 mod tests {
     /// The bracketed rule keeps its level: with the steady value at 0 and the two starts'
-    /// expectations on either side of it (the lower exactly at 0, the worst case, or below),
-    /// a false "reproduced" (> 0) comes at most level / 2 of the time, for 2 to 8 runs a start;
-    /// and it has power when both starts lie above 0.
+    /// expectations on either side of it (one exactly at 0, the worst case, or beyond), a false
+    /// "reproduced" (> 0), and in the mirror case a false "contradicted", comes at most level / 2
+    /// of the time, for 2 to 8 runs a start, whichever start comes first; and it has power when
+    /// both starts lie above 0.
     #[test]
     fn bracketed_sign_keeps_its_level_when_the_starts_bracket_the_null() {
-        use rand::SeedableRng;
+        use rand::{RngExt, SeedableRng};
         let mut rng = rand_pcg::Pcg64::seed_from_u64(41);
         let mut runs = |m: f64, n: usize, rng: &mut rand_pcg::Pcg64| {
             Estimate::of(&(0..n).map(|_| Some(m + crate::analysis::normal(rng))).collect::<Vec<_>>())
         };
         let draws = 10_000;
         for n in [2usize, 3, 5, 8] {
-            for (below, above) in [(0.0, 0.5), (0.0, 3.0), (-0.5, 0.5)] {
+            for (lo, hi, false_verdict) in [
+                (0.0, 0.5, Verdict::Reproduced),
+                (0.0, 3.0, Verdict::Reproduced),
+                (-0.5, 0.5, Verdict::Reproduced),
+                (-3.0, 0.0, Verdict::Contradicted),
+                (-0.5, 0.0, Verdict::Contradicted),
+            ] {
                 let mut false_pos = 0;
                 for _ in 0..draws {
-                    let (a, b) = (runs(below, n, &mut rng), runs(above, n, &mut rng));
-                    let (v, _) = bracketed_sign(&[a, b], true, 0.05);
-                    false_pos += (v == Verdict::Reproduced) as usize;
+                    let (a, b) = (runs(lo, n, &mut rng), runs(hi, n, &mut rng));
+                    let pair = if rng.random::<bool>() { [a, b] } else { [b, a] };
+                    false_pos += (bracketed_sign(&pair, true, 0.05).0 == false_verdict) as usize;
                 }
                 let rate = false_pos as f64 / draws as f64;
                 let se = (0.025f64 * 0.975 / draws as f64).sqrt();
-                assert!(rate <= 0.025 + 3.0 * se, "n {n}, starts at {below} and {above}: {rate}");
+                assert!(rate <= 0.025 + 3.0 * se, "n {n}, starts at {lo} and {hi}: {false_verdict:?} {rate}");
             }
         }
         // both starts well above 0: decided

@@ -335,7 +335,8 @@ struct ClaimReading {
     reading: String,
     /// The bracketed rule (`verdict::bracketed_sign`): each run's own contrast, each start's
     /// estimate over its runs, and the verdict on the steady state when both starts give the
-    /// claimed sign; None for a claim whose rule is not a sign.
+    /// claimed sign; unresolved with why where the bands do not let the starts bracket it;
+    /// None for a claim whose rule is not a sign.
     #[serde(skip_serializing_if = "Option::is_none")]
     bracketed: Option<Bracketed>,
 }
@@ -443,7 +444,26 @@ fn panel_agreement(cfg: &ConfigArgs, panel: &str) -> Result<i32> {
             ),
             _ => "a band holds no bin".to_string(),
         };
+        // the bracketed rule applies where the starts can bracket the statistic: its peak band
+        // inside the agreed range (the starts equal there within the margin) and a flank
+        // beyond it (where the starts' long-wave spectra lie on either side of the steady one);
+        // with every band inside, the starts agree but nothing shows that they bracket the
+        // steady state there (both may approach it from one side)
+        let band_inside =
+            |b: [f64; 2]| (0..q.len()).filter(|&i| wavelength[i] >= b[0] && wavelength[i] <= b[1]).all(|i| agreed[i]);
+        let applies = band_inside(peak) && !inside;
+        let not_applied = if !band_inside(peak) {
+            "the peak band reaches beyond the agreed range, where the starts may differ on either side"
+        } else {
+            "every band lies inside the agreed range: the starts agree there, but nothing shows that they bracket the steady state"
+        };
         let bracketed = match cl.rule {
+            _ if !applies => Some(Bracketed {
+                runs: vec![],
+                estimates: vec![],
+                verdict: crate::analysis::verdict::Verdict::Unresolved,
+                reason: format!("does not apply: {not_applied}"),
+            }),
             ClaimRule::Positive | ClaimRule::Negative => {
                 let runs: Vec<Vec<Option<f64>>> = boxes
                     .iter()

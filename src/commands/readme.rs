@@ -277,7 +277,7 @@ fn bracket_panel_line(v: &serde_json::Value, block: &str) -> Result<String> {
         s += &format!("\n- {}: {}.", c["claim"].as_str().unwrap_or("?"), c["reading"].as_str().unwrap_or("?"));
         if let Some(b) = c.get("bracketed") {
             s += &format!(
-                " Bracketed over the runs: **{}** ({}).",
+                " Bracketed rule: **{}** ({}).",
                 b["verdict"].as_str().unwrap_or("?"),
                 b["reason"].as_str().unwrap_or("?")
             );
