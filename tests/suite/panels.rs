@@ -577,45 +577,78 @@ fn fig3_from_raw_bead_images() {
     assert!(e.contains("units.young_pa") && e.contains("found -1"), "{e}");
 }
 
-/// Every committed panel file (every preset's `<panel>.json` beside its figure) reads as the
-/// typed `PanelFile` and writes back to the same JSON: the type holds everything the files
-/// hold, and the kind it reads is the kind the file names. Likewise every study summary and
-/// every verdicts.json (compared as JSON values: both sides through the same number parser).
+/// Every committed panel file (every `<panel>.json` under figures/, any preset or control)
+/// reads as the typed `PanelFile` and writes back to the same JSON: the type holds everything
+/// the files hold, and the kind it reads is the kind the file names; a file written by an
+/// estimator that no longer exists fails here. Likewise every study summary, verdicts.json and
+/// comparison.json (compared as JSON values: both sides through the same number parser).
 #[test]
 fn committed_panel_files_round_trip_through_their_types() {
     use episcale::stages::panel_file::PanelFile;
-    let mut files = Vec::new();
-    for dir in ["figures", "figures/verdict", "figures/ci", "figures/controls"] {
+    // every JSON file under figures/, at any depth (controls and other presets included)
+    fn walk(dir: &std::path::Path, out: &mut Vec<std::path::PathBuf>) {
         for e in std::fs::read_dir(dir).into_iter().flatten().flatten() {
             let p = e.path();
-            if p.extension().is_some_and(|x| x == "json") {
-                files.push(p);
+            if p.is_dir() {
+                walk(&p, out);
+            } else if p.extension().is_some_and(|x| x == "json") {
+                out.push(p);
             }
         }
     }
-    let (mut panels, mut studies, mut verdicts) = (0, 0, 0);
+    let mut files = Vec::new();
+    walk(std::path::Path::new("figures"), &mut files);
+    let (mut panels, mut studies, mut verdicts, mut comparisons) = (0, 0, 0, 0);
+    // every file that fails, so that one run names them all
+    let mut bad: Vec<String> = Vec::new();
+    fn same<T: serde::Serialize>(typed: &T, v: &Value, f: &std::path::Path) -> Result<(), String> {
+        let back = serde_json::to_value(typed).map_err(|e| format!("{}: {e}", f.display()))?;
+        if &back == v {
+            Ok(())
+        } else {
+            Err(format!("{} does not round-trip", f.display()))
+        }
+    }
     for f in files {
         let v: Value = serde_json::from_slice(&std::fs::read(&f).unwrap()).unwrap();
         let name = f.file_name().unwrap().to_string_lossy().to_string();
-        if v.get("key_numbers").is_some() {
-            let typed = PanelFile::read(&f).unwrap_or_else(|e| panic!("{e:#}"));
-            let kind: episcale::config::PanelKind = serde_json::from_value(v["kind"].clone()).unwrap();
-            assert_eq!(typed.kind(), kind, "{}", f.display());
-            assert_eq!(serde_json::to_value(&typed).unwrap(), v, "{} does not round-trip", f.display());
+        let res: Result<(), String> = if v.get("key_numbers").is_some() {
             panels += 1;
+            PanelFile::read(&f).map_err(|e| format!("{e:#}")).and_then(|typed| {
+                let kind: episcale::config::PanelKind =
+                    serde_json::from_value(v["kind"].clone()).map_err(|e| format!("{}: kind: {e}", f.display()))?;
+                if typed.kind() != kind {
+                    return Err(format!("{}: reads as kind {:?}, names {kind:?}", f.display(), typed.kind()));
+                }
+                same(&typed, &v, &f)
+            })
         } else if name.starts_with("study-") {
-            let typed: episcale::summary::StudySummary = serde_json::from_value(v.clone()).unwrap();
-            assert_eq!(serde_json::to_value(&typed).unwrap(), v, "{} does not round-trip", f.display());
             studies += 1;
+            serde_json::from_value::<episcale::summary::StudySummary>(v.clone())
+                .map_err(|e| format!("{}: {e}", f.display()))
+                .and_then(|t| same(&t, &v, &f))
         } else if name == "verdicts.json" {
-            let typed = episcale::stages::verdicts_file::VerdictsFile::read(&f).unwrap_or_else(|e| panic!("{e:#}"));
-            assert_eq!(serde_json::to_value(&typed).unwrap(), v, "{} does not round-trip", f.display());
             verdicts += 1;
+            episcale::stages::verdicts_file::VerdictsFile::read(&f)
+                .map_err(|e| format!("{e:#}"))
+                .and_then(|t| same(&t, &v, &f))
+        } else if name == "comparison.json" {
+            comparisons += 1;
+            episcale::stages::verdicts_file::ComparisonFile::read(&f)
+                .map_err(|e| format!("{e:#}"))
+                .and_then(|t| same(&t, &v, &f))
+        } else {
+            Ok(())
+        };
+        if let Err(e) = res {
+            bad.push(e);
         }
     }
-    // both shipped presets' panels (19 each) and verdicts, and the verdict preset's six studies
+    assert!(bad.is_empty(), "{} committed files do not read as their types:\n{}", bad.len(), bad.join("\n"));
+    // both shipped presets' panels (19 each) and verdicts, the verdict preset's six studies,
+    // the numerical controls' comparisons
     assert!(
-        panels >= 38 && studies >= 6 && verdicts >= 2,
-        "{panels} panel files, {studies} study summaries, {verdicts} verdicts files"
+        panels >= 38 && studies >= 6 && verdicts >= 2 && comparisons >= 4,
+        "{panels} panel files, {studies} study summaries, {verdicts} verdicts files, {comparisons} comparisons"
     );
 }
