@@ -552,7 +552,7 @@ mod tests {
     fn bracketed_sign_keeps_its_level_when_the_starts_bracket_the_null() {
         use rand::{RngExt, SeedableRng};
         let mut rng = rand_pcg::Pcg64::seed_from_u64(41);
-        let mut runs = |m: f64, n: usize, rng: &mut rand_pcg::Pcg64| {
+        let runs = |m: f64, n: usize, rng: &mut rand_pcg::Pcg64| {
             Estimate::of(&(0..n).map(|_| Some(m + crate::analysis::normal(rng))).collect::<Vec<_>>())
         };
         let draws = 10_000;
