@@ -287,7 +287,7 @@ mod tests {
             .collect()
     }
 
-    /// The rule on synthetic runs: boxes 200, 400, 800 with 4, 4 and 2 runs of 4000 tau,
+    /// The rule on synthetic runs: boxes 200, 400, 800 with 4, 4 and 4 runs of 4000 tau,
     /// tau = 700 (L / 400)^z; how often the interval excludes the true exponent.
     fn excluded(z_true: f64, z_tested: f64, trials: usize, seed: u64) -> (f64, f64) {
         let mut rng = rand_pcg::Pcg64::seed_from_u64(seed);
@@ -295,7 +295,7 @@ mod tests {
         let (mut out, mut zs) = (0usize, Vec::new());
         for _ in 0..trials {
             let mut groups = Vec::new();
-            for (l, runs) in [(200.0, 4), (400.0, 4), (800.0, 2)] {
+            for (l, runs) in [(200.0, 4), (400.0, 4), (800.0, 4)] {
                 let tau = 700.0 * (l / 400.0f64).powf(z_true);
                 let taus: Vec<f64> = (0..runs)
                     .filter_map(|_| {
@@ -330,9 +330,8 @@ mod tests {
         // 0.15 is three times the bias measured here (median 1.95: the slowest L = 800 runs
         // are censored), which the margin must hold at another seed as well
         assert!((median - 2.0).abs() < 0.15, "median exponent {median}");
-        // power against diffusion at half the exponent (z = 1), 300 trials: two runs at
-        // L = 800 give the interval few degrees of freedom, so it is modest (0.71 measured);
-        // the bound is 4 binomial sd under one half
+        // power against diffusion at half the exponent (z = 1), 300 trials (0.99 measured
+        // with four runs at L = 800, 0.71 with two); the bound is 4 binomial sd under one half
         let (power, _) = excluded(1.0, 2.0, 300, 12);
         println!("power against z = 1: {power}");
         assert!(power >= 0.5 - 4.0 * (0.25f64 / 300.0).sqrt(), "power against z = 1: {power}");

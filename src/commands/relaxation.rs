@@ -306,7 +306,7 @@ fn draw(r: &Report, dir: &std::path::Path, diameter: f64) -> Result<()> {
     }
     let plot = LinePlot {
         top_wavelength: false,
-        title: format!("box-scale density mode, |q| = 2π|n|/L, |n|² = {k2}, {} start", r.declared.start.name()),
+        title: format!("density mode |n|² = {k2} (q = 2π|n|/L), {} start", r.declared.start.name()),
         x_label: "t (τ)".into(),
         y_label: "density mode power S(q, t)".into(),
         log_x: false,
@@ -352,7 +352,7 @@ fn draw(r: &Report, dir: &std::path::Path, diameter: f64) -> Result<()> {
         top_wavelength: false,
         title: format!("lifetime of the box's lowest density mode, {} start", r.declared.start.name()),
         x_label: format!(
-            "box side L (D = 2R = {} lattice units): {} D",
+            "L (D = 2R = {} lattice units): {} D",
             diameter,
             r.boxes.iter().map(|b| format!("{}", b.box_d)).collect::<Vec<_>>().join(", ")
         ),
