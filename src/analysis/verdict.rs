@@ -575,7 +575,9 @@ mod tests {
                 assert!(rate <= 0.025 + 3.0 * se, "n {n}, starts at {lo} and {hi}: {false_verdict:?} {rate}");
             }
         }
-        // both starts well above 0: decided
+        // both starts well above 0: decided (each start's interval excludes 0 with probability
+        // above 0.99 at mean 3, sd 1, 5 runs, so about 1990 of 2000 are expected; 1800 leaves
+        // room for the seed and fails only if the rule loses its power)
         let mut hits = 0;
         for _ in 0..2000 {
             let (a, b) = (runs(3.0, 5, &mut rng), runs(3.0, 5, &mut rng));

@@ -458,7 +458,7 @@ fn panel_agreement(cfg: &ConfigArgs, panel: &str) -> Result<i32> {
             "every band lies inside the agreed range: the starts agree there, but nothing shows that they bracket the steady state"
         };
         let bracketed = match cl.rule {
-            _ if !applies => Some(Bracketed {
+            ClaimRule::Positive | ClaimRule::Negative if !applies => Some(Bracketed {
                 runs: vec![],
                 estimates: vec![],
                 verdict: crate::analysis::verdict::Verdict::Unresolved,

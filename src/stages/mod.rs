@@ -51,6 +51,22 @@ pub fn write_json(path: &Path, v: &impl serde::Serialize) -> Result<()> {
     std::fs::write(path, s).with_context(|| format!("writing {}", path.display()))
 }
 
+/// Read a committed typed file (`what`: "a panel file", ...): a field that does not fit the
+/// type is named by its path in the message.
+pub fn read_typed<T: serde::de::DeserializeOwned>(path: &Path, what: &str) -> Result<T> {
+    let b = std::fs::read(path).with_context(|| format!("reading {}", path.display()))?;
+    let mut de = serde_json::Deserializer::from_slice(&b);
+    serde_path_to_error::deserialize(&mut de)
+        .map_err(|e| anyhow::anyhow!("{}: not {what}: at `{}`: {}", path.display(), e.path(), e.inner()))
+}
+
+/// Write a committed typed file atomically, pretty, its keys sorted and without a trailing
+/// newline (the bytes of every earlier verdicts.json and comparison.json).
+pub fn write_sorted(path: &Path, v: &impl serde::Serialize) -> Result<()> {
+    let text = serde_json::to_string_pretty(&serde_json::to_value(v)?)?;
+    crate::pipeline::store::write_atomic(path, text.as_bytes()).with_context(|| format!("writing {}", path.display()))
+}
+
 pub fn read_json<T: serde::de::DeserializeOwned>(path: &Path) -> Result<T> {
     let b = std::fs::read(path).with_context(|| format!("reading {}", path.display()))?;
     serde_json::from_slice(&b).with_context(|| format!("parsing {}", path.display()))

@@ -28,7 +28,7 @@ use super::claims::VerdictRow;
 use super::replicates::ReplicateSet;
 use crate::config::PanelKind;
 use crate::summary::{nan_f64, PanelBody, Source};
-use anyhow::{Context, Result};
+use anyhow::Result;
 use serde::{Deserialize, Serialize};
 use std::path::Path;
 
@@ -77,10 +77,7 @@ impl PanelFile {
     }
 
     pub fn read(path: &Path) -> Result<PanelFile> {
-        let b = std::fs::read(path).with_context(|| format!("reading {}", path.display()))?;
-        let mut de = serde_json::Deserializer::from_slice(&b);
-        serde_path_to_error::deserialize(&mut de)
-            .map_err(|e| anyhow::anyhow!("{}: not a panel file: at `{}`: {}", path.display(), e.path(), e.inner()))
+        super::read_typed(path, "a panel file")
     }
 
     /// Written with its keys sorted (the bytes every earlier panel file has).

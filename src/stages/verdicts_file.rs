@@ -4,7 +4,7 @@
 
 use super::claims::VerdictRow;
 use crate::analysis::mechanism::{Fit, RelationVerdict};
-use anyhow::{Context, Result};
+use anyhow::Result;
 use serde::{Deserialize, Serialize};
 use std::path::Path;
 
@@ -80,18 +80,11 @@ impl SweepOutcome {
 
 impl VerdictsFile {
     pub fn read(path: &Path) -> Result<VerdictsFile> {
-        let b = std::fs::read(path).with_context(|| format!("reading {}", path.display()))?;
-        let mut de = serde_json::Deserializer::from_slice(&b);
-        serde_path_to_error::deserialize(&mut de)
-            .map_err(|e| anyhow::anyhow!("{}: not a verdicts file: at `{}`: {}", path.display(), e.path(), e.inner()))
+        super::read_typed(path, "a verdicts file")
     }
 
-    /// Written atomically with its keys sorted and no trailing newline (the bytes every
-    /// earlier verdicts.json has).
     pub fn write(&self, path: &Path) -> Result<()> {
-        let text = serde_json::to_string_pretty(&serde_json::to_value(self)?)?;
-        crate::pipeline::store::write_atomic(path, text.as_bytes())
-            .with_context(|| format!("writing {}", path.display()))
+        super::write_sorted(path, self)
     }
 
     /// The rows, each with the weight 0 that the tables' row type carries.
@@ -116,8 +109,7 @@ pub struct ComparisonFile {
 }
 
 /// One claim and start: the difference of the two settings' run means (this one minus the
-/// other) with its 90 % Welch interval, against the claim's `starts_margin` (a TOST). Fields
-/// in alphabetical order, the order of every earlier comparison.json.
+/// other) with its 90 % Welch interval, against the claim's `starts_margin` (a TOST).
 #[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
 #[serde(deny_unknown_fields)]
 pub struct ComparisonRow {
@@ -165,15 +157,10 @@ impl Equivalence {
 
 impl ComparisonFile {
     pub fn read(path: &Path) -> Result<ComparisonFile> {
-        let b = std::fs::read(path).with_context(|| format!("reading {}", path.display()))?;
-        let mut de = serde_json::Deserializer::from_slice(&b);
-        serde_path_to_error::deserialize(&mut de)
-            .map_err(|e| anyhow::anyhow!("{}: not a comparison file: at `{}`: {}", path.display(), e.path(), e.inner()))
+        super::read_typed(path, "a comparison file")
     }
 
     pub fn write(&self, path: &Path) -> Result<()> {
-        let text = serde_json::to_string_pretty(self)?;
-        crate::pipeline::store::write_atomic(path, text.as_bytes())
-            .with_context(|| format!("writing {}", path.display()))
+        super::write_sorted(path, self)
     }
 }
