@@ -4,7 +4,7 @@
 use super::graph::{Graph, NodeIx};
 use super::hash::flatten;
 use super::stage::{Progress, Registry, RunCtx};
-use super::store::{key_of, CacheKey, Manifest, NodeRecord, Spec, Store};
+use super::store::{key_of, CacheKey, KeyLock, Manifest, NodeRecord, Spec, Store};
 use anyhow::{anyhow, bail, Context, Result};
 use serde_json::{json, Value};
 use std::collections::BTreeMap;
@@ -129,6 +129,10 @@ pub struct BuildReport {
     /// because an input failed.
     pub failed: Vec<(String, String)>,
     pub blocked: Vec<String>,
+    /// Read locks on every entry the build consumed or made: while the report lives, `gc`
+    /// and `--force` beside it leave them as they are (what a caller exports or reads after
+    /// the build is the build's).
+    pub held: std::sync::Arc<Vec<KeyLock>>,
 }
 
 /// Output lines and progress bars; hidden when stderr is not a terminal.
@@ -294,7 +298,8 @@ impl<'a> Engine<'a> {
         // (an input of a stage that runs, or a root); a corrupt one is removed and rebuilt.
         let mut verified = vec![false; self.graph.nodes.len()];
         let mut st;
-        loop {
+        let mut held;
+        'plan: loop {
             st = self.states(&order)?;
             if opts.force {
                 for &i in &order {
@@ -327,17 +332,22 @@ impl<'a> Engine<'a> {
                     }
                 }
             }
-            if !bad {
-                break;
+            if bad {
+                continue;
             }
-        }
-        // every complete entry this build may read stays as it is until the build ends: a
-        // `gc` or `--force` beside it waits for (or skips) it
-        let mut held = Vec::new();
-        for &i in &order {
-            if let (Some(k), Some(_)) = (&st[i].key, &st[i].manifest) {
-                held.push(self.store.read_lock(k)?);
+            // every complete entry this build may read stays as it is until the build ends: a
+            // `gc` or `--force` beside it waits for (or skips) it. One removed between planning
+            // and locking means planning again.
+            held = Vec::new();
+            for &i in &order {
+                if let (Some(k), Some(_)) = (&st[i].key, &st[i].manifest) {
+                    match self.store.try_read_lock(k)? {
+                        Some(l) => held.push(l),
+                        None => continue 'plan,
+                    }
+                }
             }
+            break;
         }
         let held = Mutex::new(held);
         let todo: Vec<NodeIx> = order.iter().copied().filter(|&i| st[i].manifest.is_none()).collect();
@@ -423,16 +433,14 @@ impl<'a> Engine<'a> {
                     let mut g = sched.lock().unwrap();
                     g.running -= 1;
                     match res {
-                        Ok((m, ran)) => {
+                        Ok((m, ran, reading)) => {
                             let name = self.graph.nodes[ix].name.clone();
                             if ran {
                                 g.ran.push(name);
                             } else {
                                 g.reused.push(name);
                             }
-                            if let Ok(l) = self.store.read_lock(&m.key) {
-                                held.lock().unwrap().push(l);
-                            }
+                            held.lock().unwrap().push(reading);
                             g.st[ix].key = Some(m.key.clone());
                             g.st[ix].manifest = Some(m);
                         }
@@ -482,6 +490,7 @@ impl<'a> Engine<'a> {
         }
         report.failed = g.failed;
         report.blocked = g.blocked;
+        report.held = std::sync::Arc::new(held.into_inner().unwrap());
         if report.failed.is_empty() {
             for &r in roots {
                 report.roots.push(g.st[r].manifest.clone().ok_or_else(|| anyhow!("root not built"))?);
@@ -491,7 +500,13 @@ impl<'a> Engine<'a> {
     }
 
     /// Run one node whose inputs are complete: save its spec, then run it as `exec-stage` would.
-    fn run_node(&self, ix: NodeIx, inputs: &[(String, Manifest)], force: bool, ui: &Ui) -> Result<(Manifest, bool)> {
+    fn run_node(
+        &self,
+        ix: NodeIx,
+        inputs: &[(String, Manifest)],
+        force: bool,
+        ui: &Ui,
+    ) -> Result<(Manifest, bool, KeyLock)> {
         let node = &self.graph.nodes[ix];
         let stage = self.registry.get(node.stage)?;
         let spec = Spec {
@@ -579,7 +594,7 @@ pub fn exec_stage(store: &Store, registry: &Registry, key: &str, ui: &Ui) -> Res
     if stage.version() != spec.version {
         bail!("stage `{}` is at version {} but the spec says {}", spec.stage, stage.version(), spec.version);
     }
-    exec_spec(store, registry, &key, &spec, &inputs, false, ui)
+    exec_spec(store, registry, &key, &spec, &inputs, false, ui).map(|(m, ran, _)| (m, ran))
 }
 
 fn exec_spec(
@@ -590,23 +605,25 @@ fn exec_spec(
     inputs: &[(String, Manifest)],
     force: bool,
     ui: &Ui,
-) -> Result<(Manifest, bool)> {
+) -> Result<(Manifest, bool, KeyLock)> {
     let stage = registry.get(&spec.stage)?;
     let _lock = store.lock(key, || {
         ui.line(&format!("waiting: {} ({}) is being built by another process", spec.node, key.short()))
     })?;
-    if let Some(m) = store.manifest(key) {
+    if !force && store.manifest(key).is_some() {
         // an entry whose key only became known now (its upstream was rebuilt in this build)
-        // was never verified at planning: verify it in full before consuming it
-        match (force, store.verify(key)) {
-            (false, Ok(_)) => return Ok((m, false)),
-            (false, Err(e)) => {
-                ui.line(&format!("warning: {e:#}; removing it and rebuilding"));
+        // was never verified at planning: verify it in full before consuming it. It is locked
+        // for reading first (and the lock kept past the build lock), so a `gc` beside this
+        // build cannot remove it unseen; one removed before the lock is built again.
+        if let Some(reading) = store.try_read_lock(key)? {
+            match store.verify(key) {
+                Ok(m) => return Ok((m, false, reading)),
+                Err(e) => {
+                    ui.line(&format!("warning: {e:#}; removing it and rebuilding"));
+                    drop(reading);
+                    store.remove(key)?;
+                }
             }
-            (true, _) => {}
-        }
-        if !force {
-            store.remove(key)?;
         }
     }
     let work = store.work_dir(key)?;
@@ -644,5 +661,8 @@ fn exec_spec(
     store.record_node(&NodeRecord { node: spec.node.clone(), key: key.clone(), preimage })?;
     std::fs::remove_file(store.root.join("specs").join(format!("{}.json", key.0))).ok();
     ui.line(&format!("built {} ({}) in {:.2} s", spec.node, key.short(), secs));
-    Ok((m, true))
+    // the new entry is locked for reading before the build lock goes: a `gc` beside this
+    // build sees one lock or the other, never neither
+    let reading = store.read_lock(key)?;
+    Ok((m, true, reading))
 }

@@ -108,6 +108,7 @@ pub fn output_hash(files: &[FileRecord]) -> String {
 }
 
 /// A held per-key lock; released on drop.
+#[derive(Debug)]
 pub struct KeyLock {
     _file: fs::File,
 }
@@ -204,10 +205,24 @@ impl Store {
     /// A shared lock on an entry's contents, held while they are read (a stage consuming
     /// it, `check` and `report` reading it, a build that planned to consume it): whoever would
     /// remove or replace the entry (`gc`, `--force`) needs the exclusive one.
+    ///
+    /// The entry is checked after the lock is taken: one removed (by `gc`) between the caller
+    /// finding it and locking it is an error that says so, never a missing file later.
     pub fn read_lock(&self, key: &CacheKey) -> Result<KeyLock> {
+        self.try_read_lock(key)?.ok_or_else(|| {
+            anyhow!(
+                "cache entry {} was removed before it could be read (a `gc` beside this command?); run it again",
+                key.short()
+            )
+        })
+    }
+
+    /// The shared lock on an entry that is complete once locked; `None` when it is not (removed,
+    /// or never committed).
+    pub fn try_read_lock(&self, key: &CacheKey) -> Result<Option<KeyLock>> {
         let f = self.reader_file(key)?;
         f.lock_shared().with_context(|| format!("taking a read lock on entry {}", key.short()))?;
-        Ok(KeyLock { _file: f })
+        Ok(self.manifest(key).is_some().then_some(KeyLock { _file: f }))
     }
 
     /// The exclusive lock on an entry's contents, waiting for its readers; `on_wait` once if

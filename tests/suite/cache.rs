@@ -86,6 +86,49 @@ fn identical_bytes_stop_the_cascade() {
     assert_eq!(build(&graph(7, 2, true, no_extra()), &store), vec!["a", "b"]);
 }
 
+/// Every entry a build made or consumed stays read-locked while its report lives, so a `gc`
+/// (which needs the exclusive lock) spares what the caller exports or reads after the build;
+/// once the report is dropped the entries are free. An entry removed before a reader locks it
+/// is reported as removed, not read as missing files.
+#[test]
+fn a_build_report_holds_its_entries_for_reading() {
+    let dir = tempfile::tempdir().unwrap();
+    let store = Store::new(dir.path());
+    let g = graph(1, 2, false, no_extra());
+    let reg = registry();
+    let e = Engine { graph: &g, registry: &reg, store: &store };
+    let roots = g.target("all").unwrap();
+    let opts = BuildOptions { jobs: 2, force: false, only_roots: false, keep_going: false };
+    let keys = |e: &Engine| -> Vec<episcale::pipeline::CacheKey> {
+        e.explain(roots)
+            .unwrap()
+            .into_iter()
+            .filter_map(|(_, f)| match f {
+                episcale::pipeline::Freshness::Fresh(k) => Some(k),
+                _ => None,
+            })
+            .collect()
+    };
+    // a first build that makes every entry, a second that only consumes them
+    for round in ["made", "reused"] {
+        let report = e.build(roots, &opts, &Ui::new(true)).unwrap();
+        let ks = keys(&e);
+        assert_eq!(ks.len(), 4, "{round}");
+        for k in &ks {
+            assert!(store.try_replace_lock(k).is_none(), "{round}: entry {} is free while the report lives", k.short());
+        }
+        drop(report);
+        for k in &ks {
+            assert!(store.try_replace_lock(k).is_some(), "{round}: entry {} still locked", k.short());
+        }
+    }
+    let k = keys(&e).remove(0);
+    store.remove(&k).unwrap();
+    assert!(store.try_read_lock(&k).unwrap().is_none());
+    let err = format!("{:#}", store.read_lock(&k).unwrap_err());
+    assert!(err.contains(k.short()) && err.contains("removed"), "{err}");
+}
+
 #[test]
 fn corrupt_entry_is_detected_and_rebuilt() {
     let dir = tempfile::tempdir().unwrap();
