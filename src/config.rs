@@ -443,14 +443,22 @@ impl LengthUnit {
 }
 
 impl Statistic {
-    /// Its symbol on a figure (`r(1 D)`, `d*`, `l_seg`).
+    /// What a figure's verdict mark prints before the paper's value: the symbol, or nothing
+    /// where the verdict row's paper value names it (a crossover band's `r(5 D) < 0 ...`).
+    pub fn mark_symbol(&self) -> String {
+        match self {
+            Statistic::CrossoverBand { .. } => String::new(),
+            s => s.symbol(),
+        }
+    }
+    /// Its symbol (`r(1 D)`, `d*`, `l_seg`).
     pub fn symbol(&self) -> String {
         match self {
             Statistic::RAt { d, .. } => format!("r({d} D)"),
             Statistic::RLargest { .. } => "r(largest d)".into(),
             Statistic::RAll { .. } => "r(d)".into(),
             Statistic::Crossover { .. } => "d*".into(),
-            Statistic::CrossoverBand { .. } => "d*".into(),
+            Statistic::CrossoverBand { .. } => "r at the band's edges".into(),
             Statistic::Segregation { .. } => "l_seg".into(),
             Statistic::GCrossMax { .. } => "g_cross max".into(),
             Statistic::Depletion { .. } => "g_cross/g_all - 1".into(),

@@ -414,6 +414,7 @@ pub fn plan(loaded: &Loaded) -> Result<Plan> {
             sizes: p.sizes.clone(),
             starts: num.starts.clone(),
             pressure_field: c.analysis.pressure.field,
+            sq_source: (p.kind == PanelKind::Sq).then_some(c.analysis.sq.source),
         });
         let mut inputs: Vec<(String, NodeIx)> = Vec::new();
         match PerRun::of(p.kind) {
@@ -474,7 +475,7 @@ pub fn plan(loaded: &Loaded) -> Result<Plan> {
             kind: p.kind,
             paper: crate::summary::paper_bands(&name, &c.claims),
             compare: compare.map(|c| c.0),
-            symbols: own_claims(c, &name).map(|(k, cl)| (k.clone(), cl.statistic.symbol())).collect(),
+            symbols: own_claims(c, &name).map(|(k, cl)| (k.clone(), cl.statistic.mark_symbol())).collect(),
         })?;
         let r = g.add(format!("render/{name}"), "render", rp, rin)?;
         g.add_target(name.clone(), vec![r]);

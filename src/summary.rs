@@ -343,6 +343,9 @@ pub struct SimulationSource {
     pub starts: Vec<crate::config::Placement>,
     /// The pressure the panel ranks cells by.
     pub pressure_field: crate::config::PressureField,
+    /// What an S(q) panel takes S(q) of (absent on other kinds).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub sq_source: Option<crate::config::SqSource>,
 }
 
 /// An experimental panel's dataset.
@@ -374,6 +377,14 @@ impl Source {
         match self {
             Source::Simulation(s) => &s.description,
             Source::Experiment(e) => &e.description,
+        }
+    }
+    /// What an S(q) panel's title says it is of: `per-cell P_osm` (the per-cell values painted
+    /// on their cells) or `the P_osm field` (the raw node field).
+    pub fn sq_of(&self) -> String {
+        match self.simulation().and_then(|s| s.sq_source) {
+            Some(crate::config::SqSource::Field) => format!("the {} field", self.pressure_name()),
+            _ => format!("per-cell {}", self.pressure_name()),
         }
     }
     /// The pressure's name as titles print it.

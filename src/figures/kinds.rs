@@ -412,7 +412,7 @@ pub(crate) fn plot_of_own(d: &PanelData) -> Plot {
             }
             Plot::Line(LinePlot {
                 top_wavelength: true,
-                title: format!("{panel}: S(q) of per-cell {} ({preset})", d.source.pressure_name()),
+                title: format!("{panel}: S(q) of {} ({preset})", d.source.sq_of()),
                 x_label: format!("q (rad / {})", length_unit(d)),
                 y_label: "S(q) (arb. units)".into(),
                 log_x: true,

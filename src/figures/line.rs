@@ -94,6 +94,77 @@ pub(crate) fn header_rows(entries: &[(String, RGBColor)], width: f64) -> Vec<Vec
     }
     rows
 }
+/// How far a trusted point's error bar may reach beyond the points, in spans of the points
+/// (with the reference line): a bar beyond is cut there, without its cap.
+pub(crate) const BAR_REACH: f64 = 1.5;
+/// The largest share of the plot's height a legend inside it may take; a larger one goes below.
+pub(crate) const LEGEND_INSIDE: f64 = 0.3;
+/// A legend entry's key: a curve's line (colour, width) or a paper band's grey patch.
+#[derive(Clone, Copy)]
+pub(crate) enum Key {
+    Line(RGBColor, u32),
+    Band,
+}
+/// The legend's entries in the order the plot draws them (paper bands, then named curves),
+/// packed into rows of at most `width` px: (key, label, width of the entry).
+fn legend_layout(p: &LinePlot, width: f64) -> Vec<Vec<(Key, String, f64)>> {
+    let entries = p.paper.iter().map(|b| (Key::Band, format!("{} (band: its tolerance)", b.label))).chain(
+        p.series
+            .iter()
+            .filter(|s| !s.name.is_empty())
+            .map(|s| (Key::Line(s.color, if s.dashed { 2 } else { 4 }), s.name.clone())),
+    );
+    let mut rows: Vec<Vec<(Key, String, f64)>> = Vec::new();
+    let mut used = 0.0;
+    for (key, label) in entries {
+        let w = LEGEND_KEY + text_width(&label);
+        match rows.last_mut() {
+            Some(row) if used + HEADER_GAP + w <= width => {
+                row.push((key, label, w));
+                used += HEADER_GAP + w;
+            }
+            _ => {
+                rows.push(vec![(key, label, w)]);
+                used = w;
+            }
+        }
+    }
+    rows
+}
+/// A legend key's length with the gap before its label (px).
+const LEGEND_KEY: f64 = 44.0;
+/// The legend below the axes: its rows centred between `x0` and `x1`, the first at `top`.
+fn draw_legend_below<DB: DrawingBackend>(
+    root: &DrawingArea<DB, Shift>,
+    rows: &[Vec<(Key, String, f64)>],
+    (x0, x1): (f64, f64),
+    top: f64,
+) -> Result<()>
+where
+    DB::ErrorType: 'static,
+{
+    use plotters::style::text_anchor::{HPos, Pos, VPos};
+    for (k, row) in rows.iter().enumerate() {
+        let y = (top + (k as f64 + 0.5) * LEGEND_ROW) as i32;
+        let total: f64 = row.iter().map(|e| e.2).sum::<f64>() + HEADER_GAP * (row.len() - 1) as f64;
+        let mut x = (x0 + x1) / 2.0 - total / 2.0;
+        for (key, label, w) in row {
+            let xi = x as i32;
+            match key {
+                Key::Line(c, width) => {
+                    root.draw(&PathElement::new(vec![(xi, y), (xi + 30, y)], c.stroke_width(*width))).drawn()?
+                }
+                Key::Band => root
+                    .draw(&Rectangle::new([(xi, y - 8), (xi + 30, y + 8)], RGBColor(120, 120, 120).mix(0.35).filled()))
+                    .drawn()?,
+            }
+            let style = (FAMILY, FONT_TICK).into_font().color(&BLACK).pos(Pos::new(HPos::Left, VPos::Center));
+            root.draw(&Text::new(label.clone(), (xi + LEGEND_KEY as i32, y), style)).drawn()?;
+            x += w + HEADER_GAP;
+        }
+    }
+    Ok(())
+}
 /// A verdict as printed: a mark that needs no colour (✓ reproduced, ✗ contradicted, ?
 /// unresolved; [`VERDICT_KEY`] says so in a composite's caption) before the claim, in green,
 /// vermillion or grey (Okabe-Ito) as well.
@@ -177,21 +248,51 @@ where
         (if !log && nonneg && lo < 0.0 { 0.0 } else { lo }, hi)
     };
     let (x0, x1) = from_zero(xs.collect(), p.log_x);
+    // on a linear axis the bars reach at most BAR_REACH spans of the points beyond them: a bar
+    // longer than that (a 95 % interval from two runs) is cut at that reach, drawn without its
+    // cap, and counted in the header, so that it does not flatten the curves it belongs to
+    let cut = if p.log_y {
+        (f64::NEG_INFINITY, f64::INFINITY)
+    } else {
+        let means = p
+            .series
+            .iter()
+            .chain(&p.behind)
+            .flat_map(|s| (0..s.y.len()).filter(|&i| !s.is_hollow(i)).map(|i| s.y[i]).collect::<Vec<_>>());
+        let (m0, m1) = finite_range(means.chain(p.h_line), false);
+        let span = m1 - m0;
+        (m0 - BAR_REACH * span, m1 + BAR_REACH * span)
+    };
+    // (the curves behind are drawn without bars: their values count, not their errors)
+    let behind = p.behind.iter().flat_map(|s| (0..s.y.len()).filter(|&i| !s.is_hollow(i)).map(|i| s.y[i]));
     let ys = p
         .series
         .iter()
-        .chain(&p.behind)
         .flat_map(|s| {
             // excluded (hollow) points do not set the range: they are drawn only where they fall
             // inside the one the trusted points span
-            (0..s.y.len()).filter(|&i| !s.is_hollow(i)).flat_map(|i| {
+            (0..s.y.len()).filter(|&i| !s.is_hollow(i) && s.y[i].is_finite()).flat_map(|i| {
                 let (y, e) = (s.y[i], s.err.get(i).copied().filter(|e| e.is_finite()).unwrap_or(0.0).max(0.0));
                 let el = s.err_below(i, e).max(0.0);
-                [y, y - el.min(y.abs() * 10.0 + 10.0), y + e]
+                [y, (y - el.min(y.abs() * 10.0 + 10.0)).max(cut.0), (y + e).min(cut.1)]
             })
         })
+        .chain(behind)
         .chain(p.h_line);
     let (y0, y1) = from_zero(ys.filter(|v| v.is_finite()).collect(), p.log_y);
+    let cut_bars: usize = p
+        .series
+        .iter()
+        .map(|s| {
+            (0..s.y.len())
+                .filter(|&i| !s.is_hollow(i) && s.x[i].is_finite() && s.y[i].is_finite())
+                .filter(|&i| {
+                    let e = s.err.get(i).copied().filter(|e| e.is_finite()).unwrap_or(0.0).max(0.0);
+                    s.y[i] + e > cut.1 || s.y[i] - s.err_below(i, e) < cut.0
+                })
+                .count()
+        })
+        .sum();
     // the header under the title: the panel's verdicts, then its notes (outside the data)
     // a verdict's claim and our estimate as two entries (in reading order), so that a row fits
     let mut header: Vec<(String, RGBColor)> = p
@@ -204,6 +305,11 @@ where
         .collect();
     for part in p.note.iter().flat_map(|n| n.split("; ")) {
         header.push((part.to_string(), NOTE));
+    }
+    match cut_bars {
+        0 => {}
+        1 => header.push(("1 bar cut (no cap)".into(), NOTE)),
+        k => header.push((format!("{k} bars cut (no cap)"), NOTE)),
     }
     // excluded points outside the trusted range are not drawn; the header says how many
     let off_scale = |range: (f64, f64)| -> usize {
@@ -222,8 +328,12 @@ where
         - X_LABEL_AREA as f64
         - if p.top_wavelength { TOP_LABEL_AREA as f64 } else { 0.0 };
     let legend_px = LEGEND_ROW * entries as f64 + LEGEND_PAD;
+    // a legend that would take more than LEGEND_INSIDE of the plot's height goes below the
+    // axes, in rows, and the y range stays the data's
+    let below = entries > 0 && legend_px / plot_px.max(1.0) > LEGEND_INSIDE;
+    let legend_rows = if below { legend_layout(p, vx1 - vx0) } else { vec![] };
     let share = (legend_px / plot_px.max(1.0)).clamp(0.2, 0.65);
-    let up = share / (1.0 - share);
+    let up = if below { 0.0 } else { share / (1.0 - share) };
     let (y0, y1) = match (&p.legend, p.log_y) {
         (SeriesLabelPosition::UpperLeft | SeriesLabelPosition::UpperRight, false) => (y0, y1 + up * (y1 - y0)),
         (SeriesLabelPosition::UpperLeft | SeriesLabelPosition::UpperRight, true) => (y0, y1 * (y1 / y0).powf(up)),
@@ -266,6 +376,12 @@ where
             }
         }
         b.margin_top((MARGIN + TITLE_H) as u32 + rows.len() as u32 * HEADER_LINE as u32);
+    }
+    if !legend_rows.is_empty() {
+        let h = legend_rows.len() as f64 * LEGEND_ROW + LEGEND_PAD / 2.0;
+        b.margin_bottom((MARGIN as f64 + h) as u32);
+        let top = root.dim_in_pixel().1 as f64 - MARGIN as f64 - h + LEGEND_PAD / 2.0;
+        draw_legend_below(root, &legend_rows, (vx0, vx1), top)?;
     }
     macro_rules! body {
         ($chart:ident = $make:expr $(, $then:block)?) => {{
@@ -371,9 +487,10 @@ where
                         continue;
                     }
                     let hollow = s.is_hollow(i);
-                    // excluded points greyed, their bars cut at the axis
+                    // excluded points greyed, their bars cut at the axis; a trusted point's bar
+                    // cut at the reach the means set
                     let c = if hollow { greyed(c) } else { c };
-                    let clip = |v: f64| if hollow { v.clamp(y0, y1) } else { v };
+                    let clip = |v: f64| if hollow { v.clamp(y0, y1) } else { v.clamp(cut.0, cut.1) };
                     let xe = s.xerr.get(i).copied().unwrap_or(f64::NAN);
                     if xe.is_finite() && xe > 0.0 {
                         $chart
@@ -391,6 +508,7 @@ where
                         // on a log axis a bar reaching zero is cut at the axis floor
                         let el = s.err_below(i, e);
                         let lo = if p.log_y && y - el <= 0.0 { y0 } else { y - el };
+                        let cap = if !hollow && (clip(lo) != lo || clip(y + e) != y + e) { 0 } else { cap };
                         $chart
                             .draw_series(std::iter::once(ErrorBar::new_vertical(
                                 x,
@@ -410,6 +528,7 @@ where
                     }
                 }
             }
+            if !below {
             $chart
                 .configure_series_labels()
                 .legend_area_size(46)
@@ -419,6 +538,7 @@ where
                 .position(p.legend.clone())
                 .draw()
                 .drawn()?;
+            }
             $($then)?
         }};
     }

@@ -831,7 +831,7 @@ fn paper_text(c: &Claim) -> String {
         ClaimRule::GreaterOrNone => "larger than the base case, or beyond range".to_string(),
         ClaimRule::Finite => "finite in every run".to_string(),
         ClaimRule::SignChangeWithin => match &c.statistic {
-            Statistic::CrossoverBand { lo, hi, .. } => format!("in [{lo}, {hi}] D"),
+            Statistic::CrossoverBand { lo, hi, .. } => format!("r < 0 at the top of [{lo}, {hi}] D (+ → − in it)"),
             _ => "a sign change in the band".into(),
         },
     }
@@ -1026,7 +1026,11 @@ fn evaluate_inner(
                 }
             };
             apply(Decision { p_reproduced: p_rep, p_contradicted: p_con, ..d }, &mut row);
-            // the row's estimate: the high edge (where the sign must turn)
+            // the row's estimate: the high edge (where the sign must turn), named in the row's
+            // paper value so that a table or figure showing the estimate says what it is
+            if let (Statistic::CrossoverBand { lo, hi, .. }, Some(d)) = (&c.statistic, es[1].d) {
+                row.paper = format!("r({d} D) < 0 (+ → − in [{lo}, {hi}] D)");
+            }
             row.estimate = Some(hi_in.1.clone());
             row.per_start = hi_in.2.clone();
             row.starts_agree = hi_in.3;

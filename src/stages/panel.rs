@@ -240,8 +240,9 @@ impl Stage for PanelSummary {
         // replicate sets carry each run's g_cross, g_all and cell spacing; declared claims;
         // 9: Bonferroni on both verdicts of negative_only_beyond, the band's signs as found;
         // 10: curves per start and run (rejected runs marked), key numbers the verdicts'
-        // estimates (95 % CI over the runs shown stationary)
-        10
+        // estimates (95 % CI over the runs shown stationary); 11: a crossover band's verdict
+        // row names the window its estimate is at
+        11
     }
     fn describe(&self) -> &'static str {
         "a panel's numeric summary: replicate mean +- SEM, key numbers, flags"
@@ -572,7 +573,7 @@ fn verdict_marks(p: &RenderParams, s: &PanelFile) -> Vec<crate::summary::Verdict
             let apart = if row.starts_agree == Some(false) { "; the starts apart" } else { "" };
             Some(crate::summary::VerdictMark {
                 claim: claim.clone(),
-                label: format!("{symbol} {eq}{paper}{ours}{apart}"),
+                label: format!("{symbol} {eq}{paper}{ours}{apart}").trim_start().to_string(),
                 verdict: row.verdict,
             })
         })
@@ -660,7 +661,9 @@ impl Stage for Render {
         "render"
     }
     fn version(&self) -> u32 {
-        // 75: unnamed curves have no legend row, one note where no box has a stationary run; 74: tables written by the parquet crate (snappy); 73: legend room from its height in pixels against the plot's, S(q) boxes with no stationary run share one legend entry, the study's worst-|z| panel draws partial settings hollow, colour limits name their scale as an enum; 72: study cost axes tick at 1, 2, 5 within two decades; 69-71: legend room grows with its entries, S(q) legends lower left, "none stationary" in legends; 67-68: study panels put the reference value under their title, the swept key reads "swept"; 65-66: one note for the boxes with no stationary run; 62-64: heat maps as one raster in SVG and PDF, cell outlines as opaque polylines; 61: PDFs with the regular face first (deterministic); 60: S(q) with a wavelength axis on top; 59: caption wording; 58: bold faces from the bundled DejaVu Sans Bold; 57: drift figures at 17.8 cm, names typeset, the agreement rule stated; 49-56: both starts, rejected runs grey, our interval as a bracket, paper labels in the
+        // 76-77: a legend taller than LEGEND_INSIDE of the plot goes below the axes, error bars
+        // beyond BAR_REACH spans of the points are cut (no cap) and counted, S(q) titles name
+        // their source; 75: unnamed curves have no legend row, one note where no box has a stationary run; 74: tables written by the parquet crate (snappy); 73: legend room from its height in pixels against the plot's, S(q) boxes with no stationary run share one legend entry, the study's worst-|z| panel draws partial settings hollow, colour limits name their scale as an enum; 72: study cost axes tick at 1, 2, 5 within two decades; 69-71: legend room grows with its entries, S(q) legends lower left, "none stationary" in legends; 67-68: study panels put the reference value under their title, the swept key reads "swept"; 65-66: one note for the boxes with no stationary run; 62-64: heat maps as one raster in SVG and PDF, cell outlines as opaque polylines; 61: PDFs with the regular face first (deterministic); 60: S(q) with a wavelength axis on top; 59: caption wording; 58: bold faces from the bundled DejaVu Sans Bold; 57: drift figures at 17.8 cm, names typeset, the agreement rule stated; 49-56: both starts, rejected runs grey, our interval as a bracket, paper labels in the
         // legend, units D = 2R; 48: internal tidying, same bytes (a rerun that checks it); 47: x ranges hold the horizontal error bars; 46: drift figures from typed data (same
         // bytes); 45: verdicts as marks (the key in the caption); 44: paper labels lower, clear
         // of a top legend; 43: notes in the header under the title (off the data), headroom
@@ -677,7 +680,7 @@ impl Stage for Render {
         // panel's curves also as <panel>.parquet
         // 3: axis ranges from values without error bars, experimental titles, mark labels
         // clear of the legend, flagged points off the line; 4: capless bars on dense curves; 5: tick labels; 6: study plot on log axes; 7: study note; 8: heat maps label x and y separately; 9: heat maps keep the aspect ratio; 10: study plots relative errors of all key numbers with error bars; 11: y range includes points whose bar reaches zero, short study note; 12: shorter study note; 13: linear cost axis inside one decade; 14: drift figures, zero ticks; 15: exp r(d) axis names the statistic; 16: titles name the pressure; 17: drift panels keep their last tick; 18: paper bands, 7 pt text, stacked mark labels; 19: heat maps tick 5 times, shortest labels; 20: paper labels inside, titles name the condition; 21: colour-bar label 7 pt
-        75
+        77
     }
     fn describe(&self) -> &'static str {
         "draw a panel (PNG + SVG) beside its numeric summary JSON"

@@ -487,6 +487,25 @@ fn matched_spectra_bracket_the_measured_steady_spectrum() {
     let slope =
         pts.iter().map(|p| (p.0 - mx) * (p.1 - my)).sum::<f64>() / pts.iter().map(|p| (p.0 - mx).powi(2)).sum::<f64>();
     let at = |x: f64| (my + slope * (x - mx)).exp();
+    // the reason quotes this fit ("now gives S about <s> (q / q_ref)^<exponent>, exponent sd
+    // <sd>"): each number as printed, to its last digit
+    let sxx = pts.iter().map(|p| (p.0 - mx).powi(2)).sum::<f64>();
+    let s2 = pts.iter().map(|p| (p.1 - my - slope * (p.0 - mx)).powi(2)).sum::<f64>() / (n - 2.0);
+    let sd = (s2 / sxx).sqrt();
+    let quoted = m.reason.split("now gives S about ").nth(1).expect("the reason quotes the current fit");
+    let num = |t: &str| -> (f64, f64) {
+        let t: String = t.chars().take_while(|c| c.is_ascii_digit() || *c == '.').collect();
+        let digits = t.split('.').nth(1).map_or(0, |f| f.len());
+        (t.parse().unwrap(), 0.5 * 10f64.powi(-(digits as i32)))
+    };
+    let (s_q, ds) = num(quoted);
+    let (e_q, de) = num(quoted.split(")^").nth(1).unwrap());
+    let (sd_q, dsd) = num(quoted.split("exponent sd ").nth(1).unwrap());
+    for (what, fit, (q, d)) in
+        [("S(q_ref)", at(0.0), (s_q, ds)), ("exponent", slope, (e_q, de)), ("sd", sd, (sd_q, dsd))]
+    {
+        assert!((fit - q).abs() <= d + 1e-12, "[matched] reason quotes {what} {q}, the fit gives {fit:.4}");
+    }
     let q_low = 2.0 * std::f64::consts::PI / (2400.0 / 16.0);
     for i in 0..=20 {
         let x = (q_low / m.q_ref_per_d).ln() * (1.0 - i as f64 / 20.0);
