@@ -55,34 +55,44 @@ pub(crate) const TOP_LABEL_AREA: i32 = 90;
 /// Height of a hand-drawn title, a header row, the gap between two header entries (px).
 pub(crate) const TITLE_H: i32 = 48;
 pub(crate) const HEADER_LINE: i32 = 40;
-pub(crate) const HEADER_GAP: f64 = 40.0;
+pub(crate) const HEADER_GAP: f64 = 32.0;
 /// A legend's height per entry and its padding with the gap to the plot's edge (pixels, as
 /// plotters draws a legend in FONT_TICK).
 pub(crate) const LEGEND_ROW: f64 = 44.0;
 pub(crate) const LEGEND_PAD: f64 = 28.0;
+/// One header entry: its text, its colour, and whether it starts a row (the first entry of a
+/// claim's mark, so that a claim and its estimate are never split across another claim).
+pub(crate) struct HeaderEntry {
+    pub text: String,
+    pub colour: RGBColor,
+    pub new_row: bool,
+}
 /// Header entries packed into rows of at most `width` px, with each one's width.
-pub(crate) fn header_rows(entries: &[(String, RGBColor)], width: f64) -> Vec<Vec<((String, RGBColor), f64)>> {
+pub(crate) fn header_rows(entries: &[HeaderEntry], width: f64) -> Vec<Vec<((String, RGBColor), f64)>> {
     // an entry wider than a row is broken at spaces into pieces that fit
-    let mut pieces: Vec<(String, RGBColor)> = Vec::new();
-    for (text, colour) in entries {
+    let mut pieces: Vec<(String, RGBColor, bool)> = Vec::new();
+    for e in entries {
         let mut cur = String::new();
-        for word in text.split(' ') {
+        let mut first = e.new_row;
+        for word in e.text.split(' ') {
             let next = if cur.is_empty() { word.to_string() } else { format!("{cur} {word}") };
             if !cur.is_empty() && text_width(&next) > width {
-                pieces.push((std::mem::take(&mut cur), *colour));
+                pieces.push((std::mem::take(&mut cur), e.colour, first));
+                first = false;
                 cur = word.to_string();
             } else {
                 cur = next;
             }
         }
-        pieces.push((cur, *colour));
+        pieces.push((cur, e.colour, first));
     }
     let mut rows: Vec<Vec<((String, RGBColor), f64)>> = Vec::new();
     let mut used = 0.0;
-    for e in pieces {
+    for (text, colour, new_row) in pieces {
+        let e = (text, colour);
         let w = text_width(&e.0);
         match rows.last_mut() {
-            Some(row) if used + HEADER_GAP + w <= width => {
+            Some(row) if !new_row && used + HEADER_GAP + w <= width => {
                 row.push((e, w));
                 used += HEADER_GAP + w;
             }
@@ -102,17 +112,26 @@ pub(crate) const LEGEND_INSIDE: f64 = 0.3;
 /// A legend entry's key: a curve's line (colour, width) or a paper band's grey patch.
 #[derive(Clone, Copy)]
 pub(crate) enum Key {
-    Line(RGBColor, u32),
+    Line(RGBColor),
+    Dashed(RGBColor),
+    /// A single point with a horizontal bar (an interval drawn as a bracket).
+    Bracket(RGBColor),
     Band,
 }
 /// The legend's entries in the order the plot draws them (paper bands, then named curves),
 /// packed into rows of at most `width` px: (key, label, width of the entry).
 fn legend_layout(p: &LinePlot, width: f64) -> Vec<Vec<(Key, String, f64)>> {
     let entries = p.paper.iter().map(|b| (Key::Band, format!("{} (band: its tolerance)", b.label))).chain(
-        p.series
-            .iter()
-            .filter(|s| !s.name.is_empty())
-            .map(|s| (Key::Line(s.color, if s.dashed { 2 } else { 4 }), s.name.clone())),
+        p.series.iter().filter(|s| !s.name.is_empty()).map(|s| {
+            let key = if s.x.len() == 1 && !s.xerr.is_empty() {
+                Key::Bracket(s.color)
+            } else if s.dashed {
+                Key::Dashed(s.color)
+            } else {
+                Key::Line(s.color)
+            };
+            (key, s.name.clone())
+        }),
     );
     let mut rows: Vec<Vec<(Key, String, f64)>> = Vec::new();
     let mut used = 0.0;
@@ -151,8 +170,19 @@ where
         for (key, label, w) in row {
             let xi = x as i32;
             match key {
-                Key::Line(c, width) => {
-                    root.draw(&PathElement::new(vec![(xi, y), (xi + 30, y)], c.stroke_width(*width))).drawn()?
+                Key::Line(c) => root.draw(&PathElement::new(vec![(xi, y), (xi + 30, y)], c.stroke_width(3))).drawn()?,
+                Key::Dashed(c) => {
+                    for k in 0..3 {
+                        let x0 = xi + 12 * k;
+                        root.draw(&PathElement::new(vec![(x0, y), (x0 + 7, y)], c.stroke_width(3))).drawn()?;
+                    }
+                }
+                Key::Bracket(c) => {
+                    root.draw(&PathElement::new(vec![(xi, y), (xi + 30, y)], c.stroke_width(2))).drawn()?;
+                    for x in [xi, xi + 30] {
+                        root.draw(&PathElement::new(vec![(x, y - 8), (x, y + 8)], c.stroke_width(2))).drawn()?;
+                    }
+                    root.draw(&Circle::new((xi + 15, y), 6, c.filled())).drawn()?;
                 }
                 Key::Band => root
                     .draw(&Rectangle::new([(xi, y - 8), (xi + 30, y + 8)], RGBColor(120, 120, 120).mix(0.35).filled()))
@@ -295,21 +325,22 @@ where
         .sum();
     // the header under the title: the panel's verdicts, then its notes (outside the data)
     // a verdict's claim and our estimate as two entries (in reading order), so that a row fits
-    let mut header: Vec<(String, RGBColor)> = p
+    let entry = |text: &str, colour: RGBColor, new_row: bool| HeaderEntry { text: text.to_string(), colour, new_row };
+    let mut header: Vec<HeaderEntry> = p
         .verdicts
         .iter()
         .flat_map(|m| {
             let (text, colour) = verdict_entry(m);
-            text.split("; ").map(|t| (t.to_string(), colour)).collect::<Vec<_>>()
+            text.split("; ").enumerate().map(|(k, t)| entry(t, colour, k == 0)).collect::<Vec<_>>()
         })
         .collect();
-    for part in p.note.iter().flat_map(|n| n.split("; ")) {
-        header.push((part.to_string(), NOTE));
+    for (k, part) in p.note.iter().flat_map(|n| n.split("; ")).enumerate() {
+        header.push(entry(part, NOTE, k == 0));
     }
     match cut_bars {
         0 => {}
-        1 => header.push(("1 bar cut (no cap)".into(), NOTE)),
-        k => header.push((format!("{k} bars cut (no cap)"), NOTE)),
+        1 => header.push(entry("1 bar cut (no cap)", NOTE, false)),
+        k => header.push(entry(&format!("{k} bars cut (no cap)"), NOTE, false)),
     }
     // excluded points outside the trusted range are not drawn; the header says how many
     let off_scale = |range: (f64, f64)| -> usize {
@@ -343,8 +374,8 @@ where
     };
     match off_scale((y0, y1)) {
         0 => {}
-        1 => header.push(("1 point off scale".into(), NOTE)),
-        k => header.push((format!("{k} points off scale"), NOTE)),
+        1 => header.push(entry("1 point off scale", NOTE, false)),
+        k => header.push(entry(&format!("{k} points off scale"), NOTE, false)),
     }
     let mut b = ChartBuilder::on(root);
     b.margin(MARGIN as u32).x_label_area_size(X_LABEL_AREA as u32).y_label_area_size(Y_LABEL_AREA as u32);

@@ -37,9 +37,18 @@ pub const PALETTE: [RGBColor; 6] = [
     RGBColor(230, 159, 0),
     RGBColor(86, 180, 233),
 ];
-/// Width (px) of a text of `FONT_TICK`, estimated as the overlap test does (0.62 em a glyph).
+/// Width (px) of a text of `FONT_TICK` as drawn: the bundled font's glyph advances (a glyph it
+/// lacks counts 0.62 em) at the size the PNG draws it (the SVG's is 0.806 of it, so what fits
+/// the PNG fits both).
 pub(crate) fn text_width(t: &str) -> f64 {
-    t.chars().count() as f64 * 0.62 * FONT_TICK as f64 * 0.806
+    static FACE: std::sync::OnceLock<Option<ttf_parser::Face<'static>>> = std::sync::OnceLock::new();
+    let em = |c: char| -> f64 {
+        FACE.get_or_init(|| ttf_parser::Face::parse(FONT, 0).ok())
+            .as_ref()
+            .and_then(|f| Some(f.glyph_hor_advance(f.glyph_index(c)?)? as f64 / f.units_per_em() as f64))
+            .unwrap_or(0.62)
+    };
+    t.chars().map(em).sum::<f64>() * FONT_TICK as f64
 }
 /// A curve's colour greyed (60 % towards mid grey): its excluded points (too few windows),
 /// drawn hollow, still tell which curve they belong to.

@@ -564,13 +564,18 @@ fn verdict_marks(p: &RenderParams, s: &PanelFile) -> Vec<crate::summary::Verdict
             let paper = row.paper.as_str();
             let eq = if paper.starts_with(|ch: char| ch.is_ascii_digit()) { "= " } else { "" };
             let ours = match row.estimate.as_ref().map(|e| (e.mean, e.half_width, e.n)) {
-                Some((Some(m), Some(h), n)) => format!("; ours {} ± {} (95 % CI, n {n})", sig_text(m), sig_text(h)),
+                Some((Some(m), Some(h), n)) => format!("; ours {} (95 % CI, n {n})", pm_text(m, h)),
                 Some((Some(m), None, n)) => format!("; ours {} (n {n})", sig_text(m)),
                 // no run usable: the panel's note says so once
                 _ if row.runs_used == 0 => String::new(),
-                _ => format!("; n {} of {} runs usable", row.runs_used, row.runs),
+                _ => format!("; n {} of {}", row.runs_used, row.runs),
             };
-            let apart = if row.starts_agree == Some(false) { "; the starts apart" } else { "" };
+            // the starts' disagreement stays with the estimate it qualifies (one header entry)
+            let apart = match (row.starts_agree, ours.is_empty()) {
+                (Some(false), false) => ", starts apart",
+                (Some(false), true) => "; starts apart",
+                _ => "",
+            };
             Some(crate::summary::VerdictMark {
                 claim: claim.clone(),
                 label: format!("{symbol} {eq}{paper}{ours}{apart}").trim_start().to_string(),
@@ -580,10 +585,24 @@ fn verdict_marks(p: &RenderParams, s: &PanelFile) -> Vec<crate::summary::Verdict
         .collect()
 }
 
-/// A number with three significant digits, as a verdict mark prints it.
+/// A number with two significant digits, as a verdict mark prints it (the tables and the JSON
+/// carry more).
 fn sig_text(x: f64) -> String {
-    let digits = if x == 0.0 { 0 } else { (2 - x.abs().log10().floor() as i32).max(0) as usize };
+    let digits = decimals_for(x);
     format!("{x:.digits$}")
+}
+/// The decimals that give `x` two significant digits.
+fn decimals_for(x: f64) -> usize {
+    if x == 0.0 || !x.is_finite() {
+        0
+    } else {
+        (1 - x.abs().log10().floor() as i32).max(0) as usize
+    }
+}
+/// `m ± h` with the half-width at two significant digits and the mean to the same decimal.
+fn pm_text(m: f64, h: f64) -> String {
+    let digits = decimals_for(h);
+    format!("{m:.digits$} ± {h:.digits$}")
 }
 
 /// [`panel_data`] with the panel it is compared with (its summary in `compare`) attached.
@@ -661,9 +680,11 @@ impl Stage for Render {
         "render"
     }
     fn version(&self) -> u32 {
-        // 76-77: a legend taller than LEGEND_INSIDE of the plot goes below the axes, error bars
-        // beyond BAR_REACH spans of the points are cut (no cap) and counted, S(q) titles name
-        // their source; 75: unnamed curves have no legend row, one note where no box has a stationary run; 74: tables written by the parquet crate (snappy); 73: legend room from its height in pixels against the plot's, S(q) boxes with no stationary run share one legend entry, the study's worst-|z| panel draws partial settings hollow, colour limits name their scale as an enum; 72: study cost axes tick at 1, 2, 5 within two decades; 69-71: legend room grows with its entries, S(q) legends lower left, "none stationary" in legends; 67-68: study panels put the reference value under their title, the swept key reads "swept"; 65-66: one note for the boxes with no stationary run; 62-64: heat maps as one raster in SVG and PDF, cell outlines as opaque polylines; 61: PDFs with the regular face first (deterministic); 60: S(q) with a wavelength axis on top; 59: caption wording; 58: bold faces from the bundled DejaVu Sans Bold; 57: drift figures at 17.8 cm, names typeset, the agreement rule stated; 49-56: both starts, rejected runs grey, our interval as a bracket, paper labels in the
+        // 76-81: header and legend rows packed by the font's glyph advances; a legend taller than LEGEND_INSIDE of the plot goes below the axes (dashed and
+        // bracket keys as drawn), error bars beyond BAR_REACH spans of the points are cut (no
+        // cap) and counted, a claim's mark starts a header row, marks print half-widths to two significant digits,
+        // S(q) titles name their source;
+        // 75: unnamed curves have no legend row, one note where no box has a stationary run; 74: tables written by the parquet crate (snappy); 73: legend room from its height in pixels against the plot's, S(q) boxes with no stationary run share one legend entry, the study's worst-|z| panel draws partial settings hollow, colour limits name their scale as an enum; 72: study cost axes tick at 1, 2, 5 within two decades; 69-71: legend room grows with its entries, S(q) legends lower left, "none stationary" in legends; 67-68: study panels put the reference value under their title, the swept key reads "swept"; 65-66: one note for the boxes with no stationary run; 62-64: heat maps as one raster in SVG and PDF, cell outlines as opaque polylines; 61: PDFs with the regular face first (deterministic); 60: S(q) with a wavelength axis on top; 59: caption wording; 58: bold faces from the bundled DejaVu Sans Bold; 57: drift figures at 17.8 cm, names typeset, the agreement rule stated; 49-56: both starts, rejected runs grey, our interval as a bracket, paper labels in the
         // legend, units D = 2R; 48: internal tidying, same bytes (a rerun that checks it); 47: x ranges hold the horizontal error bars; 46: drift figures from typed data (same
         // bytes); 45: verdicts as marks (the key in the caption); 44: paper labels lower, clear
         // of a top legend; 43: notes in the header under the title (off the data), headroom
@@ -680,7 +701,7 @@ impl Stage for Render {
         // panel's curves also as <panel>.parquet
         // 3: axis ranges from values without error bars, experimental titles, mark labels
         // clear of the legend, flagged points off the line; 4: capless bars on dense curves; 5: tick labels; 6: study plot on log axes; 7: study note; 8: heat maps label x and y separately; 9: heat maps keep the aspect ratio; 10: study plots relative errors of all key numbers with error bars; 11: y range includes points whose bar reaches zero, short study note; 12: shorter study note; 13: linear cost axis inside one decade; 14: drift figures, zero ticks; 15: exp r(d) axis names the statistic; 16: titles name the pressure; 17: drift panels keep their last tick; 18: paper bands, 7 pt text, stacked mark labels; 19: heat maps tick 5 times, shortest labels; 20: paper labels inside, titles name the condition; 21: colour-bar label 7 pt
-        77
+        81
     }
     fn describe(&self) -> &'static str {
         "draw a panel (PNG + SVG) beside its numeric summary JSON"
