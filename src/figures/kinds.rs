@@ -101,6 +101,9 @@ pub(crate) fn start_series(
         series.push(Series {
             name: if by.pooled {
                 format!("{what}, {} (n {of})", c.start)
+            } else if c.used < 2 {
+                // one run gives a curve but no interval
+                format!("{what}, {}: one run, no interval (n {of})", c.start)
             } else {
                 format!("{what}, {}: mean, 95 % CI (n {of})", c.start)
             },
