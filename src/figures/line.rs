@@ -86,18 +86,27 @@ pub(crate) fn header_rows(entries: &[HeaderEntry], width: f64) -> Vec<Vec<((Stri
         }
         pieces.push((cur, e.colour, first));
     }
-    let mut rows: Vec<Vec<((String, RGBColor), f64)>> = Vec::new();
+    pack_rows(
+        pieces.into_iter().map(|(text, colour, new_row)| {
+            let w = text_width(&text);
+            ((text, colour), w, new_row)
+        }),
+        width,
+    )
+}
+/// Items of known width packed greedily into rows of at most `width` px, `HEADER_GAP` apart;
+/// an item marked `new_row` starts a row. Each item keeps its width.
+fn pack_rows<T>(items: impl Iterator<Item = (T, f64, bool)>, width: f64) -> Vec<Vec<(T, f64)>> {
+    let mut rows: Vec<Vec<(T, f64)>> = Vec::new();
     let mut used = 0.0;
-    for (text, colour, new_row) in pieces {
-        let e = (text, colour);
-        let w = text_width(&e.0);
+    for (item, w, new_row) in items {
         match rows.last_mut() {
             Some(row) if !new_row && used + HEADER_GAP + w <= width => {
-                row.push((e, w));
+                row.push((item, w));
                 used += HEADER_GAP + w;
             }
             _ => {
-                rows.push(vec![(e, w)]);
+                rows.push(vec![(item, w)]);
                 used = w;
             }
         }
@@ -119,8 +128,8 @@ pub(crate) enum Key {
     Band,
 }
 /// The legend's entries in the order the plot draws them (paper bands, then named curves),
-/// packed into rows of at most `width` px: (key, label, width of the entry).
-fn legend_layout(p: &LinePlot, width: f64) -> Vec<Vec<(Key, String, f64)>> {
+/// packed into rows of at most `width` px: ((key, label), width of the entry).
+fn legend_layout(p: &LinePlot, width: f64) -> Vec<Vec<((Key, String), f64)>> {
     let entries = p.paper.iter().map(|b| (Key::Band, format!("{} (band: its tolerance)", b.label))).chain(
         p.series.iter().filter(|s| !s.name.is_empty()).map(|s| {
             let key = if s.x.len() == 1 && !s.xerr.is_empty() {
@@ -133,29 +142,22 @@ fn legend_layout(p: &LinePlot, width: f64) -> Vec<Vec<(Key, String, f64)>> {
             (key, s.name.clone())
         }),
     );
-    let mut rows: Vec<Vec<(Key, String, f64)>> = Vec::new();
-    let mut used = 0.0;
-    for (key, label) in entries {
-        let w = LEGEND_KEY + text_width(&label);
-        match rows.last_mut() {
-            Some(row) if used + HEADER_GAP + w <= width => {
-                row.push((key, label, w));
-                used += HEADER_GAP + w;
-            }
-            _ => {
-                rows.push(vec![(key, label, w)]);
-                used = w;
-            }
-        }
-    }
-    rows
+    pack_rows(
+        entries.map(|(key, label)| {
+            let w = LEGEND_KEY + text_width(&label);
+            ((key, label), w, false)
+        }),
+        width,
+    )
 }
+/// The paper's bands and their legend key.
+const PAPER_GREY: RGBColor = RGBColor(120, 120, 120);
 /// A legend key's length with the gap before its label (px).
 const LEGEND_KEY: f64 = 44.0;
 /// The legend below the axes: its rows centred between `x0` and `x1`, the first at `top`.
 fn draw_legend_below<DB: DrawingBackend>(
     root: &DrawingArea<DB, Shift>,
-    rows: &[Vec<(Key, String, f64)>],
+    rows: &[Vec<((Key, String), f64)>],
     (x0, x1): (f64, f64),
     top: f64,
 ) -> Result<()>
@@ -165,9 +167,9 @@ where
     use plotters::style::text_anchor::{HPos, Pos, VPos};
     for (k, row) in rows.iter().enumerate() {
         let y = (top + (k as f64 + 0.5) * LEGEND_ROW) as i32;
-        let total: f64 = row.iter().map(|e| e.2).sum::<f64>() + HEADER_GAP * (row.len() - 1) as f64;
+        let total: f64 = row.iter().map(|e| e.1).sum::<f64>() + HEADER_GAP * (row.len() - 1) as f64;
         let mut x = (x0 + x1) / 2.0 - total / 2.0;
-        for (key, label, w) in row {
+        for ((key, label), w) in row {
             let xi = x as i32;
             match key {
                 Key::Line(c) => root.draw(&PathElement::new(vec![(xi, y), (xi + 30, y)], c.stroke_width(3))).drawn()?,
@@ -185,7 +187,7 @@ where
                     root.draw(&Circle::new((xi + 15, y), 6, c.filled())).drawn()?;
                 }
                 Key::Band => root
-                    .draw(&Rectangle::new([(xi, y - 8), (xi + 30, y + 8)], RGBColor(120, 120, 120).mix(0.35).filled()))
+                    .draw(&Rectangle::new([(xi, y - 8), (xi + 30, y + 8)], PAPER_GREY.mix(0.35).filled()))
                     .drawn()?,
             }
             let style = (FAMILY, FONT_TICK).into_font().color(&BLACK).pos(Pos::new(HPos::Left, VPos::Center));
@@ -213,6 +215,14 @@ pub const VERDICT_KEY: &str =
 /// The colour of a panel's notes (flags, what is missing).
 pub(crate) const NOTE: RGBColor = RGBColor(170, 30, 30);
 impl Series {
+    /// The values of its trusted (not hollow) points.
+    pub(crate) fn trusted_y(&self) -> impl Iterator<Item = f64> + '_ {
+        (0..self.y.len()).filter(|&i| !self.is_hollow(i)).map(|i| self.y[i])
+    }
+    /// The bar's reach above point `i` (0 where it has none).
+    pub(crate) fn err_above(&self, i: usize) -> f64 {
+        self.err.get(i).copied().filter(|e| e.is_finite()).unwrap_or(0.0).max(0.0)
+    }
     /// The bar's reach below point `i`: `err_lo` where given, else `up` (the bar above).
     pub(crate) fn err_below(&self, i: usize, up: f64) -> f64 {
         self.err_lo.get(i).copied().filter(|e| e.is_finite()).unwrap_or(up)
@@ -284,17 +294,13 @@ where
     let cut = if p.log_y {
         (f64::NEG_INFINITY, f64::INFINITY)
     } else {
-        let means = p
-            .series
-            .iter()
-            .chain(&p.behind)
-            .flat_map(|s| (0..s.y.len()).filter(|&i| !s.is_hollow(i)).map(|i| s.y[i]).collect::<Vec<_>>());
-        let (m0, m1) = finite_range(means.chain(p.h_line), false);
+        let (m0, m1) =
+            finite_range(p.series.iter().chain(&p.behind).flat_map(Series::trusted_y).chain(p.h_line), false);
         let span = m1 - m0;
         (m0 - BAR_REACH * span, m1 + BAR_REACH * span)
     };
     // (the curves behind are drawn without bars: their values count, not their errors)
-    let behind = p.behind.iter().flat_map(|s| (0..s.y.len()).filter(|&i| !s.is_hollow(i)).map(|i| s.y[i]));
+    let behind = p.behind.iter().flat_map(Series::trusted_y);
     let ys = p
         .series
         .iter()
@@ -302,7 +308,7 @@ where
             // excluded (hollow) points do not set the range: they are drawn only where they fall
             // inside the one the trusted points span
             (0..s.y.len()).filter(|&i| !s.is_hollow(i) && s.y[i].is_finite()).flat_map(|i| {
-                let (y, e) = (s.y[i], s.err.get(i).copied().filter(|e| e.is_finite()).unwrap_or(0.0).max(0.0));
+                let (y, e) = (s.y[i], s.err_above(i));
                 let el = s.err_below(i, e).max(0.0);
                 [y, (y - el.min(y.abs() * 10.0 + 10.0)).max(cut.0), (y + e).min(cut.1)]
             })
@@ -317,7 +323,7 @@ where
             (0..s.y.len())
                 .filter(|&i| !s.is_hollow(i) && s.x[i].is_finite() && s.y[i].is_finite())
                 .filter(|&i| {
-                    let e = s.err.get(i).copied().filter(|e| e.is_finite()).unwrap_or(0.0).max(0.0);
+                    let e = s.err_above(i);
                     s.y[i] + e > cut.1 || s.y[i] - s.err_below(i, e) < cut.0
                 })
                 .count()
@@ -436,7 +442,7 @@ where
                     .drawn()?;
             }
             for b in &p.paper {
-                let grey = RGBColor(120, 120, 120);
+                let grey = PAPER_GREY;
                 let (lo, hi) = (b.lo.max(x0), b.hi.min(x1));
                 $chart
                     .draw_series(std::iter::once(Rectangle::new([(lo, y0), (hi, y1)], grey.mix(0.15).filled())))
