@@ -247,7 +247,7 @@ fn draw(r: &Report, dir: &std::path::Path, diameter: f64) -> Result<()> {
             let h = &s.shells[hi];
             let color = PALETTE[i % PALETTE.len()];
             curves.push(Series {
-                name: format!("{}, mean of {} runs", s.start.name(), s.runs.len()),
+                name: format!("{}, mean of {} runs", s.start.label(), s.runs.len()),
                 x: h.block_t.clone(),
                 y: h.block_mean.clone(),
                 err: vec![],
@@ -519,19 +519,31 @@ fn panel_agreement(cfg: &ConfigArgs, panel: &str) -> Result<i32> {
     let dir = figures_dir_of(&loaded);
     std::fs::create_dir_all(&dir)?;
     crate::stages::write_json(&dir.join(format!("bracket_{panel}.json")), &serde_json::to_value(&out)?)?;
-    draw_panel(&out, &dir)?;
+    // the q axis's unit, D = 2R of the panel's scenario
+    let diameter = c.panels[panel]
+        .scenario
+        .as_ref()
+        .and_then(|s| c.scenarios.get(s))
+        .map(|sc| 2.0 * crate::plan::scenario_physics(c, sc).radius)
+        .ok_or_else(|| anyhow!("`{panel}` names no scenario of preset `{}`", loaded.preset))?;
+    draw_panel(&out, &dir, diameter)?;
     println!("wrote {} and its figure (PNG, SVG)", dir.join(format!("bracket_{panel}.json")).display());
     Ok(0)
 }
 
-fn draw_panel(a: &PanelAgreement, dir: &std::path::Path) -> Result<()> {
+fn draw_panel(a: &PanelAgreement, dir: &std::path::Path, diameter: f64) -> Result<()> {
     let keep: Vec<usize> = (0..a.wavelength.len()).filter(|&i| a.s.iter().all(|s| s[i] > 0.0)).collect();
     let series: Vec<Series> = a
         .starts
         .iter()
         .enumerate()
         .map(|(k, st)| Series {
-            name: format!("{st}, {} run(s)", a.runs[k]),
+            name: format!(
+                "{}, {} of {} run(s) stationary",
+                Placement::from_name(st).map_or(st.as_str(), |p| p.label()),
+                a.stationary[k],
+                a.runs[k]
+            ),
             x: keep.iter().map(|&i| 2.0 * std::f64::consts::PI / a.wavelength[i]).collect(),
             y: keep.iter().map(|&i| a.s[k][i]).collect(),
             err: vec![],
@@ -547,17 +559,14 @@ fn draw_panel(a: &PanelAgreement, dir: &std::path::Path) -> Result<()> {
     let plot = LinePlot {
         top_wavelength: true,
         title: format!("{}: S(q) of both starts, L = {}", a.panel, a.box_size),
-        x_label: "q (1/D)".into(),
+        x_label: format!("q (rad / D = 2R = {} lattice units)", crate::summary::sig(diameter, 4)),
         y_label: "S(q)".into(),
         log_x: true,
         log_y: true,
         series,
         h_line: None,
         v_marks,
-        note: Some(format!(
-            "filled: the starts agree within {} in ln S (dashed: where that ends); shown stationary: {} and {} run(s)",
-            a.margin, a.stationary[0], a.stationary[1]
-        )),
+        note: Some(format!("filled: the starts agree within {} in ln S (dashed line: where that ends)", a.margin)),
         legend: SeriesLabelPosition::LowerRight,
         paper: vec![],
         behind: vec![],

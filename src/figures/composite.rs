@@ -1,6 +1,7 @@
 //! A paper figure as one composite: its panels lettered as in the paper (a, b, ...), two per
 //! row at double-column width (17.8 cm; one panel: single column, 8.6 cm), each panel drawn
-//! at its own 1000 x 760 px, and the panel captions printed below. At 2000 px for 17.8 cm the
+//! 1000 px wide and 760 px high (a row with a panel whose header is tall: as high as that
+//! panel needs to keep its data area), and the panel captions printed below. At 2000 px for 17.8 cm the
 //! text of the panels is 7.3-7.7 pt at final size; at 1000 px for 8.6 cm, 7.1-7.5 pt.
 
 use super::Drawn;
@@ -98,12 +99,27 @@ fn caption_lines(c: &Composite, px_width: u32) -> Vec<String> {
     wrap(&text, per_line.saturating_sub(4))
 }
 
+/// Each row's top (px) and the height of its panels: the tallest panel's of the row, so that
+/// a panel with a tall header keeps its data area; the panels' plots, in order.
+struct Grid {
+    plots: Vec<super::Plot>,
+    tops: Vec<u32>,
+    heights: Vec<u32>,
+}
+
+fn grid(c: &Composite, cols: usize) -> Grid {
+    let plots: Vec<super::Plot> = c.panels.iter().map(|p| plot_of(&p.data)).collect();
+    let heights: Vec<u32> = plots.chunks(cols).map(|row| row.iter().map(|p| p.height()).max().unwrap_or(H)).collect();
+    let tops = heights.iter().scan(HEADER, |top, h| Some(std::mem::replace(top, *top + h))).collect();
+    Grid { plots, tops, heights }
+}
+
 fn size(c: &Composite) -> (u32, u32, usize) {
     let cols = columns(c.panels.len());
-    let rows = c.panels.len().div_ceil(cols);
     let w = cols as u32 * W;
     let lines = caption_lines(c, w).len() as u32;
-    (w, HEADER + rows as u32 * H + 20 + lines * LINE + 20, cols)
+    let body: u32 = grid(c, cols).heights.iter().sum();
+    (w, HEADER + body + 20 + lines * LINE + 20, cols)
 }
 
 fn draw<DB: DrawingBackend>(root: &DrawingArea<DB, Shift>, c: &Composite, svg: bool) -> Result<()>
@@ -114,11 +130,11 @@ where
     let (w, _, cols) = size(c);
     let title = format!("Figure {} (episcale, preset {})", c.figure.trim_start_matches("fig"), c.preset);
     root.draw(&Text::new(title, (20, 12), (FAMILY, 38).into_font().style(FontStyle::Bold))).drawn()?;
-    for (k, p) in c.panels.iter().enumerate() {
-        let (col, row) = ((k % cols) as i32, (k / cols) as i32);
-        let (x0, y0) = (col * W as i32, HEADER as i32 + row * H as i32);
-        let area = root.clone().shrink((x0, y0), (W, H));
-        let mut plot = plot_of(&p.data);
+    let Grid { plots, tops, heights } = grid(c, cols);
+    for ((k, p), mut plot) in c.panels.iter().enumerate().zip(plots) {
+        let (col, row) = (k % cols, k / cols);
+        let (x0, y0) = (col as i32 * W as i32, tops[row] as i32);
+        let area = root.clone().shrink((x0, y0), (W, heights[row]));
         // composites name panels by letter: the title drops the internal id
         let t = plot.title().to_string();
         // and the preset, which the figure's header names
@@ -130,8 +146,7 @@ where
         area.draw(&Text::new(p.letter.clone(), (10, 4), (FAMILY, LETTER_FONT).into_font().style(FontStyle::Bold)))
             .drawn()?;
     }
-    let rows = c.panels.len().div_ceil(cols) as i32;
-    let top = HEADER as i32 + rows * H as i32 + 20;
+    let top = (HEADER + heights.iter().sum::<u32>()) as i32 + 20;
     for (i, line) in caption_lines(c, w).iter().enumerate() {
         root.draw(&Text::new(line.clone(), (24, top + i as i32 * LINE as i32), (FAMILY, CAPTION_FONT))).drawn()?;
     }

@@ -2,6 +2,7 @@
 //! against time (one thin line per run, coloured by its start), with each run's stationary
 //! start dashed in its colour. Seven small panels and a key, 2 columns.
 
+use super::style::log_ticks;
 use super::Drawn;
 use super::FAMILY;
 use super::{finite_range, tick, PALETTE};
@@ -87,7 +88,9 @@ where
         }};
     }
     if log_y {
-        body!(b.build_cartesian_2d(0.0..t_end.max(1.0), (y0..y1).log_scale()).drawn()?)
+        body!(b
+            .build_cartesian_2d(0.0..t_end.max(1.0), (y0..y1).log_scale().with_key_points(log_ticks(y0, y1)))
+            .drawn()?)
     } else {
         body!(b.build_cartesian_2d(0.0..t_end.max(1.0), y0..y1).drawn()?)
     }

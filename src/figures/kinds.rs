@@ -539,6 +539,14 @@ impl Plot {
             Plot::Heat(h) => &h.title,
         }
     }
+    /// The height (px) the plot asks for at width `W`: a line plot grows past `H` to keep its
+    /// data area under a tall header; a heat map keeps `H`.
+    pub(crate) fn height(&self) -> u32 {
+        match self {
+            Plot::Line(p) => super::line::natural_height(p, super::W),
+            Plot::Heat(_) => super::H,
+        }
+    }
     /// Draw into an area (`svg`: a heat map's field as one raster, for an SVG).
     pub(crate) fn draw<DB: DrawingBackend>(&self, area: &DrawingArea<DB, Shift>, svg: bool) -> Result<()>
     where

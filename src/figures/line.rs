@@ -3,7 +3,8 @@
 
 use super::output::png_and_svg;
 use super::style::{
-    finite_range, greyed, text_width, tick, ticked, Drawn, FAMILY, FONT_AXIS, FONT_TICK, FONT_TITLE, H, PALETTE, W,
+    finite_range, greyed, log_ticks, text_width, tick, ticked, Drawn, FAMILY, FONT_AXIS, FONT_TICK, FONT_TITLE, H,
+    PALETTE, W,
 };
 use anyhow::Result;
 use plotters::coord::Shift;
@@ -56,6 +57,8 @@ pub(crate) const TOP_LABEL_AREA: i32 = 90;
 pub(crate) const TITLE_H: i32 = 48;
 pub(crate) const HEADER_LINE: i32 = 40;
 pub(crate) const HEADER_GAP: f64 = 32.0;
+/// The least height (px) a line plot keeps for its data (see `natural_height`).
+pub(crate) const MIN_DATA_PX: f64 = 360.0;
 /// A legend's height per entry and its padding with the gap to the plot's edge (pixels, as
 /// plotters draws a legend in FONT_TICK).
 pub(crate) const LEGEND_ROW: f64 = 44.0;
@@ -264,11 +267,19 @@ pub struct LinePlot {
     /// A wavelength axis lambda = 2 pi / x on top (S(q): x is q in rad / D; log-log plots).
     pub top_wavelength: bool,
 }
-pub(crate) fn draw_lines<DB: DrawingBackend>(root: &DrawingArea<DB, Shift>, p: &LinePlot) -> Result<()>
-where
-    DB::ErrorType: 'static,
-{
-    root.fill(&WHITE).drawn()?;
+/// Where a line plot's parts go in a `w` x `h` px image: the axes' ranges, the reach bars are
+/// cut at, the header's horizontal extent and rows, and the rows of a legend below the axes
+/// (none where the legend fits inside).
+struct Layout {
+    x: (f64, f64),
+    y: (f64, f64),
+    cut: (f64, f64),
+    vx: (f64, f64),
+    rows: Vec<Vec<((String, RGBColor), f64)>>,
+    legend_rows: Vec<Vec<((Key, String), f64)>>,
+    below: bool,
+}
+fn layout(p: &LinePlot, (w, h): (u32, u32)) -> Layout {
     let xs = p
         .series
         .iter()
@@ -353,13 +364,13 @@ where
         p.series.iter().map(|s| (0..s.x.len()).filter(|&i| s.x[i].is_finite() && s.off_scale(i, range)).count()).sum()
     };
     // the header rows stay right of the y-label column (its rotated label can reach up to them)
-    let (vx0, vx1) = ((MARGIN + Y_LABEL_AREA) as f64, root.dim_in_pixel().0 as f64 - MARGIN as f64);
+    let (vx0, vx1) = ((MARGIN + Y_LABEL_AREA) as f64, w as f64 - MARGIN as f64);
     // room for a legend at the top (or bottom), so that it covers no curve: its height in pixels
     // (one row per named curve and per paper band) as a share of the plot's, which is what the
     // title, the header rows and the axes leave
     let entries = p.series.iter().filter(|s| !s.name.is_empty()).count() + p.paper.len();
     let header_rows_n = header_rows(&header, vx1 - vx0).len() + usize::from(off_scale((y0, y1)) > 0);
-    let plot_px = root.dim_in_pixel().1 as f64
+    let plot_px = h as f64
         - (MARGIN + TITLE_H + header_rows_n as i32 * HEADER_LINE) as f64
         - MARGIN as f64
         - X_LABEL_AREA as f64
@@ -383,12 +394,44 @@ where
         1 => header.push(entry("1 point off scale", NOTE, false)),
         k => header.push(entry(&format!("{k} points off scale"), NOTE, false)),
     }
+    let rows = header_rows(&header, vx1 - vx0);
+    Layout { x: (x0, x1), y: (y0, y1), cut, vx: (vx0, vx1), rows, legend_rows, below }
+}
+/// The smallest height (px, at least `H`) at which a line plot `w` px wide keeps MIN_DATA_PX
+/// for its data between the header above and the axis (and a legend) below: a panel with
+/// many claims grows rather than squeezing its data.
+pub(crate) fn natural_height(p: &LinePlot, w: u32) -> u32 {
+    let data_px = |h: u32| {
+        let l = layout(p, (w, h));
+        let top = (MARGIN + TITLE_H) as f64 + l.rows.len() as f64 * HEADER_LINE as f64;
+        let legend =
+            if l.legend_rows.is_empty() { 0.0 } else { l.legend_rows.len() as f64 * LEGEND_ROW + LEGEND_PAD / 2.0 };
+        let wave = if p.top_wavelength { TOP_LABEL_AREA as f64 } else { 0.0 };
+        h as f64 - top - wave - legend - (2 * MARGIN + X_LABEL_AREA) as f64
+    };
+    let mut h = H;
+    // a taller plot can move the legend inside (more room): a few passes settle it
+    for _ in 0..3 {
+        let short = MIN_DATA_PX - data_px(h);
+        if short <= 0.0 {
+            break;
+        }
+        h += short.ceil() as u32;
+    }
+    h
+}
+pub(crate) fn draw_lines<DB: DrawingBackend>(root: &DrawingArea<DB, Shift>, p: &LinePlot) -> Result<()>
+where
+    DB::ErrorType: 'static,
+{
+    root.fill(&WHITE).drawn()?;
+    let Layout { x: (x0, x1), y: (y0, y1), cut, vx: (vx0, vx1), rows, legend_rows, below } =
+        layout(p, root.dim_in_pixel());
     let mut b = ChartBuilder::on(root);
     b.margin(MARGIN as u32).x_label_area_size(X_LABEL_AREA as u32).y_label_area_size(Y_LABEL_AREA as u32);
     if p.top_wavelength {
         b.top_x_label_area_size(TOP_LABEL_AREA as u32);
     }
-    let rows = header_rows(&header, vx1 - vx0);
     if rows.is_empty() {
         b.caption(&p.title, (FAMILY, FONT_TITLE));
     } else {
@@ -581,7 +624,10 @@ where
     }
     match (p.log_x, p.log_y) {
         (true, false) => {
-            body!(chart = b.build_cartesian_2d((x0..x1).log_scale(), y0..y1).drawn()?)
+            body!(
+                chart =
+                    b.build_cartesian_2d((x0..x1).log_scale().with_key_points(log_ticks(x0, x1)), y0..y1).drawn()?
+            )
         }
         (true, true) => {
             if p.top_wavelength {
@@ -594,7 +640,10 @@ where
                     .collect();
                 body!(
                     chart = b
-                        .build_cartesian_2d((x0..x1).log_scale(), (y0..y1).log_scale())
+                        .build_cartesian_2d(
+                            (x0..x1).log_scale().with_key_points(log_ticks(x0, x1)),
+                            (y0..y1).log_scale().with_key_points(log_ticks(y0, y1))
+                        )
                         .drawn()?
                         .set_secondary_coord(ticked(x0.ln(), x1.ln(), ticks), ticked(0.0, 1.0, vec![])),
                     {
@@ -610,11 +659,21 @@ where
                     }
                 )
             } else {
-                body!(chart = b.build_cartesian_2d((x0..x1).log_scale(), (y0..y1).log_scale()).drawn()?)
+                body!(
+                    chart = b
+                        .build_cartesian_2d(
+                            (x0..x1).log_scale().with_key_points(log_ticks(x0, x1)),
+                            (y0..y1).log_scale().with_key_points(log_ticks(y0, y1))
+                        )
+                        .drawn()?
+                )
             }
         }
         (false, true) => {
-            body!(chart = b.build_cartesian_2d(x0..x1, (y0..y1).log_scale()).drawn()?)
+            body!(
+                chart =
+                    b.build_cartesian_2d(x0..x1, (y0..y1).log_scale().with_key_points(log_ticks(y0, y1))).drawn()?
+            )
         }
         (false, false) => body!(chart = b.build_cartesian_2d(x0..x1, y0..y1).drawn()?),
     }
@@ -622,5 +681,5 @@ where
 }
 /// Render a line plot to `<out>/<stem>.png` and `.svg`.
 pub fn line_plot(p: &LinePlot, out: &Path, stem: &str) -> Result<()> {
-    png_and_svg(out, stem, (W, H), |a| draw_lines(a, p), |a| draw_lines(a, p)).map(|_| ())
+    png_and_svg(out, stem, (W, natural_height(p, W)), |a| draw_lines(a, p), |a| draw_lines(a, p)).map(|_| ())
 }

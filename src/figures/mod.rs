@@ -3,8 +3,8 @@
 //! figure files (`output`: PNG, SVG, deterministic PDF), and one recipe per panel kind (`kinds`)
 //! that turns a panel summary into a plot.
 //!
-//! Sizes: 1000 x 760 px PNG, i.e. a 3.3 in journal column at 300 dpi; text 30-34 px (about
-//! 7-8 pt at that size).
+//! Sizes: 1000 x 760 px PNG, i.e. a 3.3 in journal column at 300 dpi (a line plot with a tall
+//! header grows taller, to keep its data area); text 30-34 px (about 7-8 pt at that size).
 
 pub mod drift;
 mod heat;

@@ -141,6 +141,38 @@ pub(crate) fn nice_ticks(lo: f64, hi: f64) -> Vec<f64> {
     let last = (hi / step).floor() as i64;
     (first..=last).map(|k| k as f64 * step).collect()
 }
+/// The ticks of a log axis over [lo, hi] with 6 labels: the powers of ten plotters' log axis
+/// labels (the same values, computed the same way), or, where those are fewer than 3 (a range
+/// under about two decades), every 1-2-5 multiple of a power of ten inside the range.
+pub(crate) fn log_ticks(lo: f64, hi: f64) -> Vec<f64> {
+    let (start, end) = if lo < hi { (lo, hi) } else { (hi, lo) };
+    if !(start > 0.0 && end.is_finite()) {
+        return vec![];
+    }
+    let ln10 = 10f64.ln();
+    let decades = ((end / start).ln().abs() / ln10).floor().max(1.0) as usize;
+    let mut multiplier = 10.0;
+    let mut cnt = 1;
+    while 6 < decades / cnt {
+        multiplier *= 10.0;
+        cnt += 1;
+    }
+    let mut powers = Vec::new();
+    let mut v = 10f64.powf((start.ln() / ln10).ceil());
+    while v <= end {
+        powers.push(v);
+        v *= multiplier;
+    }
+    if powers.len() >= 3 {
+        return powers;
+    }
+    let first = (start.log10().floor() as i32) - 1;
+    let last = end.log10().ceil() as i32;
+    (first..=last)
+        .flat_map(|e| [1.0, 2.0, 5.0].map(|m| m * 10f64.powi(e)))
+        .filter(|t| (start..=end).contains(t))
+        .collect()
+}
 /// A linear axis over [lo, hi] whose ticks are exactly the given positions.
 #[derive(Clone)]
 pub(crate) struct Ticked {
@@ -180,5 +212,27 @@ pub(crate) trait Drawn<T> {
 impl<T, E: std::fmt::Debug> Drawn<T> for std::result::Result<T, E> {
     fn drawn(self) -> Result<T> {
         self.map_err(|e| anyhow!("{e:?}"))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::log_ticks;
+
+    /// Over three decades or more the ticks are plotters' powers of ten; under about two, the
+    /// 1-2-5 multiples inside the range, so that a narrow log axis keeps at least three labels.
+    #[test]
+    fn log_ticks_label_narrow_ranges_at_1_2_5() {
+        let close =
+            |a: &[f64], b: &[f64]| a.len() == b.len() && a.iter().zip(b).all(|(x, y)| (x / y - 1.0).abs() < 1e-12);
+        let wide = log_ticks(3e-7, 0.02);
+        assert!(close(&wide, &[1e-6, 1e-5, 1e-4, 1e-3, 1e-2]), "{wide:?}");
+        let narrow = log_ticks(1.3e-3, 0.35);
+        assert!(close(&narrow, &[2e-3, 5e-3, 1e-2, 2e-2, 5e-2, 0.1, 0.2]), "{narrow:?}");
+        // every tick inside the range, whichever way round it is given
+        assert_eq!(log_ticks(0.35, 1.3e-3), narrow);
+        assert!(log_ticks(0.0, 1.0).is_empty());
+        // nine decades: every hundredfold, as plotters labels six at most
+        assert_eq!(log_ticks(0.5e-9, 2.0).len(), 5);
     }
 }

@@ -52,6 +52,23 @@ impl Placement {
         }
     }
 
+    /// The name a figure prints ("matched start, below").
+    pub fn label(&self) -> &'static str {
+        match self {
+            Placement::Random => "random start",
+            Placement::Lattice => "lattice start",
+            Placement::MatchedBelow => "matched start, below",
+            Placement::MatchedAbove => "matched start, above",
+        }
+    }
+
+    /// The placement paper.toml spells `name` with.
+    pub fn from_name(name: &str) -> Option<Placement> {
+        [Placement::Random, Placement::Lattice, Placement::MatchedBelow, Placement::MatchedAbove]
+            .into_iter()
+            .find(|p| p.name() == name)
+    }
+
     /// Whether the start carries a declared long-wave spectrum.
     pub fn is_matched(&self) -> bool {
         matches!(self, Placement::MatchedBelow | Placement::MatchedAbove)
