@@ -792,33 +792,11 @@ impl StudyParam {
     }
 }
 
-/// Resources of one Slurm task.
-#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
-#[serde(deny_unknown_fields)]
-pub struct SlurmResources {
-    pub cpus: usize,
-    /// As sbatch takes it: "4G", "500M".
-    pub mem: String,
-    /// As sbatch takes it: "02:00:00".
-    pub time: String,
-}
+pub use crate::pipeline::slurm::{SlurmCfg, SlurmResources};
 
-/// The Slurm executor's settings.
-#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
-#[serde(deny_unknown_fields)]
-pub struct SlurmCfg {
-    /// At most this many tasks of one array run at once (`--array=...%K`).
-    pub throttle: usize,
-    /// Stage kinds cheap enough to batch: up to `batch_size` of them run in one task.
-    pub batch: Vec<String>,
-    pub batch_size: usize,
-    /// Extra sbatch arguments (e.g. ["--partition=short"]).
-    #[serde(default)]
-    pub sbatch_args: Vec<String>,
-    /// Seconds between queue polls while waiting.
-    pub poll_seconds: f64,
-    /// Per stage kind; `default` for the rest.
-    pub resources: BTreeMap<String, SlurmResources>,
+/// The stage kinds `slurm.batch` and `slurm.resources` may name, as an error lists them.
+fn stage_kinds() -> String {
+    crate::pipeline::StageId::ALL.iter().map(|id| format!("`{id}`")).collect::<Vec<_>>().join(", ")
 }
 
 /// The decision campaign (`episcale decide`): Stein's two-stage design, declared before its
@@ -1904,7 +1882,21 @@ pub fn validate(c: &Config, origin: &str) -> Result<()> {
     v.pos("slurm.poll_seconds", c.slurm.poll_seconds)?;
     v.check(c.slurm.resources.contains_key("default"), "slurm.resources", "a table with a `default` entry", "none")?;
     for (k, r) in &c.slurm.resources {
+        v.check(
+            k == "default" || crate::pipeline::StageId::parse(k).is_some(),
+            &format!("slurm.resources.{k}"),
+            &format!("`default` or a stage kind ({})", stage_kinds()),
+            format!("`{k}`"),
+        )?;
         v.check(r.cpus >= 1, &format!("slurm.resources.{k}.cpus"), "at least 1", r.cpus)?;
+    }
+    for (i, k) in c.slurm.batch.iter().enumerate() {
+        v.check(
+            crate::pipeline::StageId::parse(k).is_some(),
+            &format!("slurm.batch[{i}]"),
+            &format!("a stage kind ({})", stage_kinds()),
+            format!("`{k}`"),
+        )?;
     }
     v.check(
         c.presets.contains_key(&c.default_preset),

@@ -17,6 +17,7 @@ use crate::stages::experiment::ExpParams;
 use crate::stages::panel::{PanelParams, RenderParams};
 use crate::stages::stationarity::StationarityParams;
 use crate::stages::study::StudyParams;
+use crate::stages::StageId;
 use anyhow::Result;
 use serde_json::to_value;
 use std::collections::BTreeMap;
@@ -197,14 +198,20 @@ impl RunChain {
         let both = vec![("traj".to_string(), t), ("stationary".to_string(), st)];
         Ok(Some(match a {
             PerRun::Gr => {
-                let pr =
-                    g.add(format!("pressure/{tn}"), "pressure", self.pressure.clone(), vec![("traj".into(), t)])?;
+                let pr = g.add(
+                    StageId::Pressure.node(&tn),
+                    StageId::Pressure.as_str(),
+                    self.pressure.clone(),
+                    vec![("traj".into(), t)],
+                )?;
                 let mut inputs = both;
                 inputs.push(("pressure".into(), pr));
-                g.add(format!("gr/{tn}"), "gr", self.gr.clone(), inputs)?
+                g.add(StageId::Gr.node(&tn), StageId::Gr.as_str(), self.gr.clone(), inputs)?
             }
-            PerRun::Wincorr => g.add(format!("wincorr/{tn}"), "wincorr", self.wincorr.clone(), both)?,
-            PerRun::Sq => g.add(format!("sq/{tn}"), "sq", self.sq.clone(), both)?,
+            PerRun::Wincorr => {
+                g.add(StageId::Wincorr.node(&tn), StageId::Wincorr.as_str(), self.wincorr.clone(), both)?
+            }
+            PerRun::Sq => g.add(StageId::Sq.node(&tn), StageId::Sq.as_str(), self.sq.clone(), both)?,
             PerRun::Stationary => return Ok(None),
         }))
     }
@@ -311,7 +318,7 @@ pub fn plan(loaded: &Loaded) -> Result<Plan> {
             let traction = beads || ["traction_txt", "traction_tx"].iter().any(|r| files.contains_key(*r));
             let mut inputs = vec![];
             if matches!(p.kind, PanelKind::BismPressureMap | PanelKind::ExpGr) && traction {
-                let bname = format!("bism/{ds_name}");
+                let bname = StageId::Bism.node(&ds_name);
                 let node = match g.find(&bname) {
                     Some(i) => i,
                     None => {
@@ -346,7 +353,8 @@ pub fn plan(loaded: &Loaded) -> Result<Plan> {
                                 frames,
                                 piv: c.analysis.piv.clone(),
                             })?;
-                            let piv = g.add(format!("piv/{ds_name}"), "piv_stack", pv, vec![])?;
+                            let piv =
+                                g.add(StageId::PivStack.node(&ds_name), StageId::PivStack.as_str(), pv, vec![])?;
                             let unit = |k: &str| ds.units.get(k).copied().unwrap_or(f64::NAN);
                             let fv = to_value(crate::stages::tfm::FttcStackParams {
                                 dataset: ds_name.clone(),
@@ -355,16 +363,20 @@ pub fn plan(loaded: &Loaded) -> Result<Plan> {
                                 poisson: unit("poisson"),
                                 fttc: c.analysis.fttc.clone(),
                             })?;
-                            let ft =
-                                g.add(format!("fttc/{ds_name}"), "fttc_stack", fv, vec![("piv".to_string(), piv)])?;
+                            let ft = g.add(
+                                StageId::FttcStack.node(&ds_name),
+                                StageId::FttcStack.as_str(),
+                                fv,
+                                vec![("piv".to_string(), piv)],
+                            )?;
                             bin.push(("traction".to_string(), ft));
                         }
-                        g.add(bname, "bism", bp, bin)?
+                        g.add(bname, StageId::Bism.as_str(), bp, bin)?
                     }
                 };
                 inputs.push(("stress".to_string(), node));
             }
-            let summary = g.add(format!("exp_panel/{name}"), "exp_panel", ep, inputs)?;
+            let summary = g.add(StageId::ExpPanel.node(&name), StageId::ExpPanel.as_str(), ep, inputs)?;
             summaries.insert(name.clone(), (summary, vec![("summary".to_string(), summary)]));
             continue;
         }
@@ -378,9 +390,9 @@ pub fn plan(loaded: &Loaded) -> Result<Plan> {
             let init = n.starts[start];
             let spec = run_spec_from(phys, &n, seed, init);
             let base = if start == 0 {
-                format!("simulate/{sname}/L{l}/seed{seed}")
+                StageId::Simulate.node(format!("{sname}/L{l}/seed{seed}"))
             } else {
-                format!("simulate/{sname}/L{l}/{}/seed{seed}", init.name())
+                StageId::Simulate.node(format!("{sname}/L{l}/{}/seed{seed}", init.name()))
             };
             let params = to_value(&spec)?;
             // a panel with its own numerics gets its own node name
@@ -388,14 +400,19 @@ pub fn plan(loaded: &Loaded) -> Result<Plan> {
                 Some(i) if g.nodes[i].params != params => format!("{base}@{name}"),
                 _ => base,
             };
-            g.add(nm, "simulate", params, vec![])
+            g.add(nm, StageId::Simulate.as_str(), params, vec![])
         };
         // every run's stationary part: the analyses use only its frames
         // one run with its stationary part: (trajectory, stationarity, the run's name)
         let run_node = |g: &mut Graph, l: usize, seed: u64, start: usize| -> Result<(NodeIx, NodeIx, String)> {
             let t = sim_node(g, l, seed, start)?;
-            let tn = g.nodes[t].name.replace("simulate/", "");
-            let st = g.add(format!("stationarity/{tn}"), "stationarity", stp.clone(), vec![("traj".into(), t)])?;
+            let tn = g.nodes[t].name.replace(&StageId::Simulate.node(""), "");
+            let st = g.add(
+                StageId::Stationarity.node(&tn),
+                StageId::Stationarity.as_str(),
+                stp.clone(),
+                vec![("traj".into(), t)],
+            )?;
             Ok((t, st, tn))
         };
         let source = crate::summary::Source::Simulation(crate::summary::SimulationSource {
@@ -455,7 +472,7 @@ pub fn plan(loaded: &Loaded) -> Result<Plan> {
             starts: num.starts.iter().map(|s| s.name().to_string()).collect(),
             claims: own_claims(c, name).map(|(k, v)| (k.clone(), v.clone())).collect(),
         })?;
-        let summary = g.add(format!("panel/{name}"), "panel", pp, inputs.clone())?;
+        let summary = g.add(StageId::Panel.node(&name), StageId::Panel.as_str(), pp, inputs.clone())?;
         let mut rin = vec![("summary".to_string(), summary)];
         if p.kind == PanelKind::PressureMap {
             rin.push(("traj".into(), inputs[0].1));
@@ -477,7 +494,7 @@ pub fn plan(loaded: &Loaded) -> Result<Plan> {
             compare: compare.map(|c| c.0),
             symbols: own_claims(c, &name).map(|(k, cl)| (k.clone(), cl.statistic.mark_symbol())).collect(),
         })?;
-        let r = g.add(format!("render/{name}"), "render", rp, rin)?;
+        let r = g.add(StageId::Render.node(&name), StageId::Render.as_str(), rp, rin)?;
         g.add_target(name.clone(), vec![r]);
         panels.insert(name.clone(), r);
     }
@@ -511,7 +528,7 @@ pub fn plan(loaded: &Loaded) -> Result<Plan> {
             preset: loaded.preset.clone(),
             panels: entries,
         })?;
-        let node = g.add(format!("composite/{fig}"), "composite", cp, inputs)?;
+        let node = g.add(StageId::Composite.node(&fig), StageId::Composite.as_str(), cp, inputs)?;
         composites.insert(fig, node);
     }
     // speed-accuracy studies: `study-<name>`, never part of `all`
@@ -530,7 +547,12 @@ pub fn plan(loaded: &Loaded) -> Result<Plan> {
             updates = st.values.iter().map(|k| k * per_run).collect();
             for &seed in base.seeds.iter().take(most) {
                 let spec = run_spec(phys, &n, seed);
-                let node = g.add(format!("probe/{sname}/seed{seed}"), "simulate_probe", to_value(&spec)?, vec![])?;
+                let node = g.add(
+                    StageId::SimulateProbe.node(format!("{sname}/seed{seed}")),
+                    StageId::SimulateProbe.as_str(),
+                    to_value(&spec)?,
+                    vec![],
+                )?;
                 inputs.push((format!("seed{seed}"), node));
             }
         }
@@ -543,8 +565,8 @@ pub fn plan(loaded: &Loaded) -> Result<Plan> {
             for &seed in &base.seeds {
                 let spec = run_spec(phys, &n, seed);
                 let node = g.add(
-                    format!("probe/{sname}/{}={v}/seed{seed}", st.param.name()),
-                    "simulate_probe",
+                    StageId::SimulateProbe.node(format!("{sname}/{}={v}/seed{seed}", st.param.name())),
+                    StageId::SimulateProbe.as_str(),
                     to_value(&spec)?,
                     vec![],
                 )?;
@@ -586,7 +608,7 @@ pub fn plan(loaded: &Loaded) -> Result<Plan> {
             },
         })?;
         let name = format!("study-{sname}");
-        let summary = g.add(format!("study/{sname}"), "study", sp, inputs)?;
+        let summary = g.add(StageId::Study.node(&sname), StageId::Study.as_str(), sp, inputs)?;
         let rp = to_value(RenderParams {
             panel: name.clone(),
             kind: PanelKind::Study,
@@ -594,7 +616,8 @@ pub fn plan(loaded: &Loaded) -> Result<Plan> {
             compare: None,
             symbols: Default::default(),
         })?;
-        let r = g.add(format!("render/{name}"), "render", rp, vec![("summary".to_string(), summary)])?;
+        let r =
+            g.add(StageId::Render.node(&name), StageId::Render.as_str(), rp, vec![("summary".to_string(), summary)])?;
         g.add_target(name.clone(), vec![r]);
         studies.insert(name, r);
     }
@@ -620,15 +643,19 @@ pub fn plan(loaded: &Loaded) -> Result<Plan> {
                 for &seed in &n.seeds {
                     let spec = run_spec(phys, &n, seed);
                     let tn = format!("sweep-{swname}/zeta{zeta}/packing{packing}/seed{seed}");
-                    let t = g.add(format!("simulate/{tn}"), "simulate", to_value(&spec)?, vec![])?;
-                    let st =
-                        g.add(format!("stationarity/{tn}"), "stationarity", stp.clone(), vec![("traj".into(), t)])?;
+                    let t = g.add(StageId::Simulate.node(&tn), StageId::Simulate.as_str(), to_value(&spec)?, vec![])?;
+                    let st = g.add(
+                        StageId::Stationarity.node(&tn),
+                        StageId::Stationarity.as_str(),
+                        stp.clone(),
+                        vec![("traj".into(), t)],
+                    )?;
                     let mut of = |a: PerRun| -> Result<NodeIx> {
                         Ok(chain.analysis(&mut g, a, &tn, t, st)?.expect("an analysis node"))
                     };
                     let (gr, w, q) = (of(PerRun::Gr)?, of(PerRun::Wincorr)?, of(PerRun::Sq)?);
                     let both = vec![("traj".to_string(), t), ("stationary".to_string(), st)];
-                    let sh = g.add(format!("shape/{tn}"), "shape", shp.clone(), both)?;
+                    let sh = g.add(StageId::Shape.node(&tn), StageId::Shape.as_str(), shp.clone(), both)?;
                     for (kind, node) in [("wincorr", w), ("gr", gr), ("sq", q), ("stationary", st), ("shape", sh)] {
                         inputs.push((format!("p{k:02}/{kind}/seed{seed}"), node));
                     }
@@ -653,7 +680,7 @@ pub fn plan(loaded: &Loaded) -> Result<Plan> {
             paper_points,
         })?;
         let name = format!("sweep-{swname}");
-        let summary = g.add(format!("sweep/{swname}"), "sweep", sp, inputs)?;
+        let summary = g.add(StageId::Sweep.node(&swname), StageId::Sweep.as_str(), sp, inputs)?;
         let rp = to_value(RenderParams {
             panel: name.clone(),
             kind: PanelKind::Sweep,
@@ -661,7 +688,12 @@ pub fn plan(loaded: &Loaded) -> Result<Plan> {
             compare: None,
             symbols: Default::default(),
         })?;
-        let r = g.add(format!("render/{name}"), "render_sweep", rp, vec![("summary".to_string(), summary)])?;
+        let r = g.add(
+            StageId::RenderSweep.node(&name),
+            StageId::RenderSweep.as_str(),
+            rp,
+            vec![("summary".to_string(), summary)],
+        )?;
         g.add_target(name.clone(), vec![r]);
         studies.insert(name, r);
     }

@@ -17,6 +17,7 @@ use crate::cli::ConfigArgs;
 use crate::figures::{line_plot, LinePlot, Series, PALETTE};
 use crate::pipeline::{Engine, Freshness};
 use crate::plan::plan;
+use crate::stages::StageId;
 use anyhow::{anyhow, bail, Result};
 use plotters::prelude::SeriesLabelPosition;
 use serde::Serialize;
@@ -74,7 +75,7 @@ pub fn arrest(cfg: &ConfigArgs, panels: &[String]) -> Result<i32> {
         for (i, f) in engine.explain(&[root])? {
             let node = &p.graph.nodes[i];
             // a panel that compares with another scenario reads its runs too: keep its own
-            if node.stage != "simulate" || !node.name.contains(&format!("/{scenario}/")) {
+            if node.stage != StageId::Simulate.as_str() || !node.name.contains(&format!("/{scenario}/")) {
                 continue;
             }
             let Freshness::Fresh(key) = f else {

@@ -24,6 +24,7 @@ use crate::model::run::RunSpec;
 use crate::pipeline::{slurm, BuildOptions, Engine, Freshness, NodeIx, Store, Ui};
 use crate::plan::{plan, Plan};
 use crate::stages::claims::{self, PanelView};
+use crate::stages::StageId;
 use anyhow::{anyhow, bail, Context, Result};
 use serde::Serialize;
 use std::collections::{BTreeMap, BTreeSet};
@@ -77,7 +78,7 @@ fn simulations(engine: &Engine, roots: &[NodeIx]) -> Result<Vec<(NodeIx, RunSpec
     let mut out = Vec::new();
     for (i, f) in engine.explain(roots)? {
         let node = &engine.graph.nodes[i];
-        if node.stage != "simulate" {
+        if node.stage != StageId::Simulate.as_str() {
             continue;
         }
         let spec: RunSpec = serde_json::from_value(node.params.clone())?;

@@ -14,6 +14,7 @@ use crate::config::{self, Loaded};
 use crate::pipeline::slurm;
 use crate::pipeline::{exec_stage, BuildOptions, Engine, Freshness, NodeIx, Store, Ui};
 use crate::plan::plan;
+use crate::stages::StageId;
 use crate::stages::{self, write_json};
 use anyhow::{bail, Context, Result};
 use serde_json::json;
@@ -200,7 +201,7 @@ fn slurm_requests(engine: &Engine, roots: &[NodeIx], cfg: &config::SlurmCfg, rat
             let mut in_task = BTreeSet::new();
             for &i in task {
                 let node = &engine.graph.nodes[i];
-                let mem = if node.stage == "simulate" {
+                let mem = if node.stage == StageId::Simulate.as_str() {
                     let spec: crate::model::run::RunSpec = serde_json::from_value(node.params.clone())?;
                     let hours = spec.cell_node_updates() / rate / cpus as f64 / 3600.0;
                     if longest.is_none_or(|l| hours > l.0) {
@@ -277,7 +278,7 @@ pub fn simulation_rate(engine: &Engine, store: &Store, roots: &[NodeIx]) -> Resu
     let mut own = Vec::new();
     for (i, f) in engine.explain(roots)? {
         let node = &engine.graph.nodes[i];
-        if node.stage == "simulate" || node.stage == "simulate_probe" {
+        if StageId::parse(node.stage).is_some_and(StageId::simulates) {
             let spec: crate::model::run::RunSpec = serde_json::from_value(node.params.clone())?;
             own.push((
                 spec,
@@ -302,7 +303,7 @@ pub fn simulation_rate(engine: &Engine, store: &Store, roots: &[NodeIx]) -> Resu
         .iter()
         .filter_map(|k| {
             let cpu = cpu_of(k)?;
-            let spec = store.load_spec(&k.0).ok().filter(|s| s.stage == "simulate")?;
+            let spec = store.load_spec(&k.0).ok().filter(|s| s.stage == StageId::Simulate.as_str())?;
             let spec: crate::model::run::RunSpec = serde_json::from_value(spec.params).ok()?;
             shapes.contains(&(spec.numerics.box_size, spec.numerics.margin)).then(|| spec.cell_node_updates() / cpu)
         })
@@ -329,7 +330,7 @@ pub fn simulation_cost(engine: &Engine, roots: &[NodeIx], (rate, source): &(f64,
     let (mut cached, mut todo, mut todo_updates) = (0usize, 0usize, 0.0f64);
     for (i, f) in &ex {
         let node = &engine.graph.nodes[*i];
-        if node.stage != "simulate" && node.stage != "simulate_probe" {
+        if !StageId::parse(node.stage).is_some_and(StageId::simulates) {
             continue;
         }
         let spec: crate::model::run::RunSpec = serde_json::from_value(node.params.clone())?;

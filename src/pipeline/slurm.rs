@@ -20,12 +20,40 @@ use super::graph::{Graph, NodeIx};
 use super::hash::sha256_hex;
 use super::stage::Registry;
 use super::store::{write_atomic, Store};
-use crate::config::SlurmCfg;
 use anyhow::{anyhow, bail, Context, Result};
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 use std::process::Command;
+
+/// Resources of one Slurm task.
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct SlurmResources {
+    pub cpus: usize,
+    /// As sbatch takes it: "4G", "500M".
+    pub mem: String,
+    /// As sbatch takes it: "02:00:00".
+    pub time: String,
+}
+
+/// The Slurm executor's settings.
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct SlurmCfg {
+    /// At most this many tasks of one array run at once (`--array=...%K`).
+    pub throttle: usize,
+    /// Stage kinds cheap enough to batch: up to `batch_size` of them run in one task.
+    pub batch: Vec<String>,
+    pub batch_size: usize,
+    /// Extra sbatch arguments (e.g. ["--partition=short"]).
+    #[serde(default)]
+    pub sbatch_args: Vec<String>,
+    /// Seconds between queue polls while waiting.
+    pub poll_seconds: f64,
+    /// Per stage kind; `default` for the rest.
+    pub resources: BTreeMap<String, SlurmResources>,
+}
 
 #[derive(Debug, Clone, Serialize, Deserialize)]
 pub struct PlanNode {

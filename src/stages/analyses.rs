@@ -36,7 +36,7 @@ pub struct Pressure;
 
 impl Stage for Pressure {
     fn id(&self) -> &'static str {
-        "pressure"
+        crate::stages::StageId::Pressure.as_str()
     }
     fn version(&self) -> u32 {
         1
@@ -166,7 +166,7 @@ pub struct Gr;
 
 impl Stage for Gr {
     fn id(&self) -> &'static str {
-        "gr"
+        crate::stages::StageId::Gr.as_str()
     }
     fn version(&self) -> u32 {
         // 2: stationary frames only; halves; 3: the measured cell spacing (area per cell)
@@ -331,7 +331,7 @@ pub fn trajectory_sq(
 
 impl Stage for Sq {
     fn id(&self) -> &'static str {
-        "sq"
+        crate::stages::StageId::Sq.as_str()
     }
     fn version(&self) -> u32 {
         // 2: stationary snapshots only; 3: parallel S(q), radial sums added per column block;
@@ -389,7 +389,7 @@ pub struct Wincorr;
 
 impl Stage for Wincorr {
     fn id(&self) -> &'static str {
-        "wincorr"
+        crate::stages::StageId::Wincorr.as_str()
     }
     fn version(&self) -> u32 {
         // 2: stationary frames only; halves

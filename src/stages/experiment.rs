@@ -71,7 +71,7 @@ const NOT_PUBLIC: &str =
 
 impl Stage for ExpPanel {
     fn id(&self) -> &'static str {
-        "exp_panel"
+        crate::stages::StageId::ExpPanel.as_str()
     }
     fn version(&self) -> u32 {
         // 3: windows inside the field (analysis.experiment.edge_margin); 4: typed summaries

@@ -15,32 +15,43 @@ pub mod sweep;
 pub mod tfm;
 pub mod verdicts_file;
 
+pub use crate::pipeline::StageId;
+
 use crate::pipeline::Registry;
 use anyhow::{Context, Result};
 use std::path::Path;
+
+/// The stage of each kind (exhaustive: a new kind does not compile without its stage).
+pub fn stage_of(id: StageId) -> Box<dyn crate::pipeline::Stage> {
+    match id {
+        StageId::Simulate => Box::new(simulate::Simulate),
+        StageId::Stationarity => Box::new(stationarity::StationarityStage),
+        StageId::Pressure => Box::new(analyses::Pressure),
+        StageId::Gr => Box::new(analyses::Gr),
+        StageId::Sq => Box::new(analyses::Sq),
+        StageId::Wincorr => Box::new(analyses::Wincorr),
+        StageId::Panel => Box::new(panel::PanelSummary),
+        StageId::ExpPanel => Box::new(experiment::ExpPanel),
+        StageId::Bism => Box::new(tfm::BismStage),
+        StageId::PivStack => Box::new(tfm::PivStack),
+        StageId::FttcStack => Box::new(tfm::FttcStack),
+        StageId::Render => Box::new(panel::Render),
+        StageId::Composite => Box::new(panel::CompositeStage),
+        StageId::SimulateProbe => Box::new(study::SimulateProbe),
+        StageId::Study => Box::new(study::Study),
+        StageId::Shape => Box::new(sweep::Shape),
+        StageId::Sweep => Box::new(sweep::Sweep),
+        StageId::RenderSweep => Box::new(sweep::RenderSweep),
+    }
+}
 
 /// Every stage kind episcale knows (the engine tests' toy `synthetic` stage, which can abort
 /// the process, is not one of them: tests and benches register it themselves).
 pub fn registry() -> Registry {
     let mut r = Registry::new();
-    r.add(Box::new(simulate::Simulate));
-    r.add(Box::new(stationarity::StationarityStage));
-    r.add(Box::new(analyses::Pressure));
-    r.add(Box::new(analyses::Gr));
-    r.add(Box::new(analyses::Sq));
-    r.add(Box::new(analyses::Wincorr));
-    r.add(Box::new(panel::PanelSummary));
-    r.add(Box::new(experiment::ExpPanel));
-    r.add(Box::new(tfm::BismStage));
-    r.add(Box::new(tfm::PivStack));
-    r.add(Box::new(tfm::FttcStack));
-    r.add(Box::new(panel::Render));
-    r.add(Box::new(panel::CompositeStage));
-    r.add(Box::new(study::SimulateProbe));
-    r.add(Box::new(study::Study));
-    r.add(Box::new(sweep::Shape));
-    r.add(Box::new(sweep::Sweep));
-    r.add(Box::new(sweep::RenderSweep));
+    for id in StageId::ALL {
+        r.add(stage_of(id));
+    }
     r
 }
 
@@ -77,6 +88,18 @@ pub use crate::summary::sig;
 
 #[cfg(test)]
 mod tests {
+    use super::{stage_of, StageId};
+
+    /// Each kind's stage answers that kind's id, and every id parses back to its kind.
+    #[test]
+    fn every_stage_answers_its_own_id() {
+        for id in StageId::ALL {
+            assert_eq!(stage_of(id).id(), id.as_str(), "the stage of {id:?}");
+            assert_eq!(StageId::parse(id.as_str()), Some(id));
+        }
+        assert_eq!(StageId::parse("synthetic"), None);
+    }
+
     #[test]
     fn the_production_registry_has_no_test_stage() {
         let ids: Vec<&str> = super::registry().ids().collect();

@@ -230,7 +230,7 @@ pub struct PanelSummary;
 
 impl Stage for PanelSummary {
     fn id(&self) -> &'static str {
-        "panel"
+        crate::stages::StageId::Panel.as_str()
     }
     fn version(&self) -> u32 {
         // 2: key numbers carry their bootstrap interval; 3: replicate sets per start, verdicts;
@@ -677,7 +677,7 @@ fn panel_data(p: &RenderParams, s: &PanelFile, traj: Option<&std::path::Path>) -
 
 impl Stage for Render {
     fn id(&self) -> &'static str {
-        "render"
+        crate::stages::StageId::Render.as_str()
     }
     fn version(&self) -> u32 {
         // 83: a line plot grows past 760 px to keep 360 px of data under a tall header, a log
@@ -778,7 +778,7 @@ pub struct CompositeStage;
 
 impl Stage for CompositeStage {
     fn id(&self) -> &'static str {
-        "composite"
+        crate::stages::StageId::Composite.as_str()
     }
     // The composite draws its panels with the render stage's code, so its version is its own
     // (x 1000) plus the render stage's: a change of either reruns it.

@@ -410,7 +410,7 @@ pub fn read_fields(dir: &Path, which: &str) -> Result<(Vec<f64>, Array3<f64>)> {
 
 impl Stage for Simulate {
     fn id(&self) -> &'static str {
-        "simulate"
+        crate::stages::StageId::Simulate.as_str()
     }
     fn version(&self) -> u32 {
         // 2: the per-row force sum runs in 8 fixed lanes (different rounding)

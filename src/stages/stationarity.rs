@@ -348,7 +348,7 @@ pub struct StationarityStage;
 
 impl Stage for StationarityStage {
     fn id(&self) -> &'static str {
-        "stationarity"
+        crate::stages::StageId::Stationarity.as_str()
     }
     fn version(&self) -> u32 {
         // 2: few effective samples is a warning, not a failure; 3: the block segregation

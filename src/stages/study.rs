@@ -27,7 +27,7 @@ pub struct SimulateProbe;
 
 impl Stage for SimulateProbe {
     fn id(&self) -> &'static str {
-        "simulate_probe"
+        crate::stages::StageId::SimulateProbe.as_str()
     }
     fn version(&self) -> u32 {
         // 2: run.json records the spec nested like paper.toml
@@ -112,7 +112,7 @@ fn nearest(d: &[f64], target: f64) -> usize {
 
 impl Stage for Study {
     fn id(&self) -> &'static str {
-        "study"
+        crate::stages::StageId::Study.as_str()
     }
     fn version(&self) -> u32 {
         // 2: records the compared windows; 3: segregation length, S(q) low-q peak, seeds sweep;

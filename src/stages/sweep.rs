@@ -33,7 +33,7 @@ pub struct Shape;
 
 impl Stage for Shape {
     fn id(&self) -> &'static str {
-        "shape"
+        crate::stages::StageId::Shape.as_str()
     }
     fn version(&self) -> u32 {
         1
@@ -99,7 +99,7 @@ pub struct Sweep;
 
 impl Stage for Sweep {
     fn id(&self) -> &'static str {
-        "sweep"
+        crate::stages::StageId::Sweep.as_str()
     }
     fn version(&self) -> u32 {
         // 2: the extreme windows are those with an r in every run; 3: d* and l_seg per run
@@ -245,7 +245,7 @@ pub struct RenderSweep;
 
 impl Stage for RenderSweep {
     fn id(&self) -> &'static str {
-        "render_sweep"
+        crate::stages::StageId::RenderSweep.as_str()
     }
     fn version(&self) -> u32 {
         // 2: three rows of two panels, 7 pt text; 3: drifting points coloured, hatched over,

@@ -71,7 +71,7 @@ pub struct BismStage;
 
 impl Stage for BismStage {
     fn id(&self) -> &'static str {
-        "bism"
+        crate::stages::StageId::Bism.as_str()
     }
     fn version(&self) -> u32 {
         1
@@ -197,7 +197,7 @@ pub struct PivStack;
 
 impl Stage for PivStack {
     fn id(&self) -> &'static str {
-        "piv_stack"
+        crate::stages::StageId::PivStack.as_str()
     }
     fn version(&self) -> u32 {
         1
@@ -263,7 +263,7 @@ pub struct FttcStack;
 
 impl Stage for FttcStack {
     fn id(&self) -> &'static str {
-        "fttc_stack"
+        crate::stages::StageId::FttcStack.as_str()
     }
     fn version(&self) -> u32 {
         1
