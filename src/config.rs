@@ -1004,6 +1004,21 @@ pub enum ConfigError {
     Syntax(String),
 }
 
+impl Config {
+    /// A scenario's numerics: `[numerics]` under the scenario's own overrides, then `over` (a
+    /// panel's, a study's or a sweep's; `NumericsOverride::default()` for none). The one place
+    /// the layers are resolved. Panics on an unknown scenario (validation names it first).
+    pub fn numerics_of(&self, scenario: &str, over: &NumericsOverride) -> Numerics {
+        self.numerics.apply(&self.scenarios[scenario].numerics).apply(over)
+    }
+
+    /// A scenario's physics: `[model]` with the scenario's activity.
+    pub fn physics_of(&self, scenario: &str) -> crate::model::Physics {
+        let sc = &self.scenarios[scenario];
+        crate::model::Physics { zeta: sc.zeta.unwrap_or(self.model.zeta), ..self.model }
+    }
+}
+
 impl ConfigError {
     /// The typed error inside an internal error, or the message as [`ConfigError::Syntax`].
     fn of(e: anyhow::Error) -> ConfigError {
@@ -1595,7 +1610,7 @@ pub fn validate(c: &Config, origin: &str) -> Result<()> {
                 &format!("one of {}", c.scenarios.keys().map(|k| format!("`{k}`")).collect::<Vec<_>>().join(", ")),
                 format!("`{s}`"),
             )?;
-            let n = c.numerics.apply(&sc.unwrap().numerics).apply(&p.numerics);
+            let n = c.numerics_of(s, &p.numerics);
             validate_numerics(&v, &format!("{key}.numerics"), &n, m)?;
             let d = 2.0 * m.radius;
             if p.kind == PanelKind::Wincorr {
@@ -1640,11 +1655,8 @@ pub fn validate(c: &Config, origin: &str) -> Result<()> {
         }
         if let Some(sizes) = &p.sizes {
             v.check(!sizes.is_empty(), &format!("{key}.sizes"), "a non-empty list of box sizes", "[]")?;
-            let n = p
-                .scenario
-                .as_deref()
-                .and_then(|s| c.scenarios.get(s))
-                .map(|sc| c.numerics.apply(&sc.numerics).apply(&p.numerics));
+            let n =
+                p.scenario.as_deref().filter(|s| c.scenarios.contains_key(*s)).map(|s| c.numerics_of(s, &p.numerics));
             for &l in sizes {
                 v.check(l >= 16, &format!("{key}.sizes"), "box sizes of at least 16", l)?;
                 if let Some(n) = &n {
@@ -1790,7 +1802,7 @@ pub fn validate(c: &Config, origin: &str) -> Result<()> {
             "a scenario",
             format!("`{}`", st.scenario),
         )?;
-        let base = c.numerics.apply(&c.scenarios[&st.scenario].numerics).apply(&st.numerics);
+        let base = c.numerics_of(&st.scenario, &st.numerics);
         if st.param == StudyParam::Seeds {
             validate_numerics(&v, &format!("studies.{name}.numerics"), &base, m)?;
         }
@@ -1817,7 +1829,7 @@ pub fn validate(c: &Config, origin: &str) -> Result<()> {
             format!("{}", st.reference),
         )?;
         if st.param == StudyParam::Seeds {
-            let have = c.numerics.apply(&c.scenarios[&st.scenario].numerics).apply(&st.numerics).seeds.len();
+            let have = c.numerics_of(&st.scenario, &st.numerics).seeds.len();
             let most = st.values.iter().copied().fold(0.0, f64::max);
             v.check(
                 st.values.iter().all(|x| x.fract() == 0.0 && *x >= 1.0) && most as usize <= have,
@@ -1860,7 +1872,7 @@ pub fn validate(c: &Config, origin: &str) -> Result<()> {
             v.check(c.scenarios.contains_key(p), &at("paper_points"), "scenario names", format!("`{p}`"))?;
         }
         v.check(sw.min_area > 0, &at("min_area"), "a node count > 0", sw.min_area.to_string())?;
-        let base = c.numerics.apply(&c.scenarios[&sw.scenario].numerics).apply(&sw.numerics);
+        let base = c.numerics_of(&sw.scenario, &sw.numerics);
         for (i, &z) in sw.zeta.iter().enumerate() {
             for (j, &p) in sw.packing.iter().enumerate() {
                 let n = sweep_numerics(&base, sw, i, j);

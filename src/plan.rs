@@ -83,16 +83,6 @@ pub fn spectrum_of(
     })
 }
 
-/// The model parameters of a scenario: paper.toml's, with the scenario's activity.
-pub fn scenario_physics(c: &crate::config::Config, sc: &crate::config::Scenario) -> Physics {
-    Physics { zeta: sc.zeta.unwrap_or(c.model.zeta), ..physics_of(c) }
-}
-
-/// The model parameters of paper.toml (already the simulator's type).
-pub fn physics_of(c: &crate::config::Config) -> Physics {
-    c.model
-}
-
 /// Initial disk radius, as a fraction of R (MODEL.md: "small disks").
 const INIT_RADIUS: f64 = 0.5;
 
@@ -381,9 +371,8 @@ pub fn plan(loaded: &Loaded) -> Result<Plan> {
             continue;
         }
         let sname = p.scenario.clone().unwrap();
-        let sc = &c.scenarios[&sname];
-        let num = c.numerics.apply(&sc.numerics).apply(&p.numerics);
-        let phys = scenario_physics(c, sc);
+        let num = c.numerics_of(&sname, &p.numerics);
+        let phys = c.physics_of(&sname);
         let sim_node = |g: &mut Graph, l: usize, seed: u64, start: usize| -> Result<NodeIx> {
             let mut n = num.clone();
             n.box_size = l;
@@ -417,7 +406,7 @@ pub fn plan(loaded: &Loaded) -> Result<Plan> {
         };
         let source = crate::summary::Source::Simulation(crate::summary::SimulationSource {
             scenario: sname.to_string(),
-            description: sc.description.clone(),
+            description: c.scenarios[&sname].description.clone(),
             box_size: num.box_size,
             cells: num.n_cells(phys.radius),
             packing: num.packing,
@@ -534,9 +523,8 @@ pub fn plan(loaded: &Loaded) -> Result<Plan> {
     // speed-accuracy studies: `study-<name>`, never part of `all`
     let mut studies = BTreeMap::new();
     for (sname, st) in &c.studies {
-        let sc = &c.scenarios[&st.scenario];
-        let base = c.numerics.apply(&sc.numerics).apply(&st.numerics);
-        let phys = scenario_physics(c, sc);
+        let base = c.numerics_of(&st.scenario, &st.numerics);
+        let phys = c.physics_of(&st.scenario);
         let mut inputs = Vec::new();
         let mut updates = Vec::new();
         if st.param == StudyParam::Seeds {
@@ -580,7 +568,7 @@ pub fn plan(loaded: &Loaded) -> Result<Plan> {
             cell_node_updates: updates,
             reference: st.reference,
             chosen: {
-                let own = c.numerics.apply(&sc.numerics);
+                let own = c.numerics_of(&st.scenario, &Default::default());
                 let v = st.param.value_of(&own);
                 st.values.contains(&v).then_some(v)
             },
@@ -623,8 +611,7 @@ pub fn plan(loaded: &Loaded) -> Result<Plan> {
     }
     // sweeps: `sweep-<name>`, never part of `all`
     for (swname, sw) in &c.sweeps {
-        let sc = &c.scenarios[&sw.scenario];
-        let base = c.numerics.apply(&sc.numerics).apply(&sw.numerics);
+        let base = c.numerics_of(&sw.scenario, &sw.numerics);
         let shp = to_value(crate::stages::sweep::ShapeParams { min_area: sw.min_area })?;
         let mut inputs = Vec::new();
         let mut points = Vec::new();
@@ -632,7 +619,7 @@ pub fn plan(loaded: &Loaded) -> Result<Plan> {
             for (j, &packing) in sw.packing.iter().enumerate() {
                 let k = points.len();
                 let n = crate::config::sweep_numerics(&base, sw, i, j);
-                let mut phys = physics_of(c);
+                let mut phys = c.model;
                 phys.zeta = zeta;
                 points.push(crate::stages::sweep::PointSpec {
                     zeta,
@@ -664,7 +651,7 @@ pub fn plan(loaded: &Loaded) -> Result<Plan> {
         }
         // the scenarios marked on the plane (paper.toml `paper_points`)
         let zeta_of = |s: &str| c.scenarios.get(s).and_then(|x| x.zeta).unwrap_or(c.model.zeta);
-        let packing_of = |s: &str| c.numerics.apply(&c.scenarios[s].numerics).packing;
+        let packing_of = |s: &str| c.numerics_of(s, &Default::default()).packing;
         let paper_points = sw.paper_points.iter().map(|s| (zeta_of(s), packing_of(s), s.clone())).collect();
         let sp = to_value(crate::stages::sweep::SweepParams {
             sweep: swname.clone(),

@@ -78,9 +78,8 @@ pub fn bracket(cfg: &ConfigArgs, jobs: usize, dry_run: bool, panel: Option<&str>
         .bracket
         .clone()
         .ok_or_else(|| anyhow!("error in {}: no [bracket] table (the comparison's design)", loaded.path.display()))?;
-    let sc = &c.scenarios[&b.scenario];
-    let base = c.numerics.apply(&sc.numerics);
-    let phys = crate::plan::scenario_physics(c, sc);
+    let base = c.numerics_of(&b.scenario, &Default::default());
+    let phys = c.physics_of(&b.scenario);
     let diameter = 2.0 * phys.radius;
     let l = b.box_size;
     let mut m = super::MeasuredRuns::new(&loaded);
@@ -523,8 +522,8 @@ fn panel_agreement(cfg: &ConfigArgs, panel: &str) -> Result<i32> {
     let diameter = c.panels[panel]
         .scenario
         .as_ref()
-        .and_then(|s| c.scenarios.get(s))
-        .map(|sc| 2.0 * crate::plan::scenario_physics(c, sc).radius)
+        .filter(|s| c.scenarios.contains_key(*s))
+        .map(|s| 2.0 * c.physics_of(s).radius)
         .ok_or_else(|| anyhow!("`{panel}` names no scenario of preset `{}`", loaded.preset))?;
     draw_panel(&out, &dir, diameter)?;
     println!("wrote {} and its figure (PNG, SVG)", dir.join(format!("bracket_{panel}.json")).display());

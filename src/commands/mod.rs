@@ -1042,7 +1042,7 @@ pub fn simulate(a: &SimulateArgs) -> Result<i32> {
         }
     }
     let m = &c.model;
-    let phys = Physics { zeta: a.zeta.unwrap_or(m.zeta), ..crate::plan::physics_of(c) };
+    let phys = Physics { zeta: a.zeta.unwrap_or(m.zeta), ..c.model };
     let cells = a.cells.unwrap_or_else(|| n.n_cells(phys.radius));
     if 2 * n.margin + 1 > n.box_size {
         bail!(

@@ -93,9 +93,8 @@ pub fn relaxation(cfg: &ConfigArgs, jobs: usize, dry_run: bool) -> Result<i32> {
     let r = c.relaxation.clone().ok_or_else(|| {
         anyhow!("error in {}: no [relaxation] table (the measurement's design)", loaded.path.display())
     })?;
-    let sc = &c.scenarios[&r.scenario];
-    let base = c.numerics.apply(&sc.numerics);
-    let phys = crate::plan::scenario_physics(c, sc);
+    let base = c.numerics_of(&r.scenario, &Default::default());
+    let phys = c.physics_of(&r.scenario);
     let diameter = 2.0 * phys.radius;
     let mut m = super::MeasuredRuns::new(&loaded);
     // box and seed of each run of `m`, in its order
