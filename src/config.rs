@@ -465,7 +465,7 @@ impl Statistic {
             Statistic::SegregationMinusCrossover { .. } => "l_seg - d*".into(),
             Statistic::SqPeakContrast { .. } => "S(q) low-q peak".into(),
             Statistic::SqPeakWavelength { .. } => "S(q) low-q λ".into(),
-            Statistic::SqBandContrast { peak, .. } => format!("S(q) at {}-{} D", peak[0], peak[1]),
+            Statistic::SqBandContrast { peak, .. } => format!("S(q) at λ = {}-{} D", peak[0], peak[1]),
             Statistic::SqPeakFit { .. } => "S(q) peak λ".into(),
             Statistic::Ratio { num, den, .. } => format!("{} / {}", num.symbol(), den.symbol()),
             Statistic::ExpKeyNumber { quantity, .. } => match quantity.as_str() {

@@ -565,7 +565,10 @@ fn draw_panel(a: &PanelAgreement, dir: &std::path::Path, diameter: f64) -> Resul
         series,
         h_line: None,
         v_marks,
-        note: Some(format!("filled: the starts agree within {} in ln S (dashed line: where that ends)", a.margin)),
+        note: Some(format!(
+            "line: the starts agree within {} in ln S; circles: they do not (dashed line: where agreement ends)",
+            a.margin
+        )),
         legend: SeriesLabelPosition::LowerRight,
         paper: vec![],
         behind: vec![],

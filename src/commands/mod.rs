@@ -22,19 +22,8 @@ use std::collections::{BTreeMap, BTreeSet};
 use std::path::{Path, PathBuf};
 
 pub(crate) fn load(cfg: &ConfigArgs) -> Result<Loaded> {
-    let loaded = config::load(&cfg.config, cfg.preset.as_deref(), &cfg.sets)?;
-    // the Slurm executor's batched kinds name stages of the registry (which the configuration
-    // below it does not know)
-    let registry = stages::registry();
-    let ids: Vec<&str> = registry.ids().collect();
-    if let Some(bad) = loaded.config.slurm.batch.iter().find(|b| !ids.contains(&b.as_str())) {
-        bail!(
-            "error in {}: slurm.batch: expected stage kinds (any of {}), found `{bad}`",
-            cfg.config.display(),
-            ids.join(", ")
-        );
-    }
-    Ok(loaded)
+    // (slurm.batch and slurm.resources are checked against the stage kinds there)
+    Ok(config::load(&cfg.config, cfg.preset.as_deref(), &cfg.sets)?)
 }
 
 /// Where a preset's figures go: `figures_dir` for the file's default preset, and

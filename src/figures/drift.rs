@@ -66,7 +66,7 @@ where
             chart
                 .configure_mesh()
                 .disable_mesh()
-                .x_desc("t (tau after relaxation)")
+                .x_desc("t (τ after relaxation)")
                 .y_desc(label)
                 .label_style((FAMILY, FONT))
                 .axis_desc_style((FAMILY, FONT))
@@ -105,7 +105,7 @@ where
     let runs = &s.curves.runs;
     let ds = runs.first().and_then(|r| r.d_small).unwrap_or(f64::NAN);
     let dl = runs.first().and_then(|r| r.d_large).unwrap_or(f64::NAN);
-    let title = format!("Drift of the observables after the start: {} ({} runs)", s.description, runs.len());
+    let title = format!("Drift of the observables after the start: {}; {} runs", s.description, runs.len());
     let (top, body) = root.split_vertically(100);
     // two lines where the description is long (it names the scenario in full)
     let (w, _) = top.dim_in_pixel();
@@ -161,7 +161,7 @@ where
         "agree / differ: the Welch 95 % interval of the".to_string(),
         "starts' difference holds 0 or not (as the verdicts)".to_string(),
         "dashed: where a run's stationary part begins".to_string(),
-        format!("faint: drift test failed; blocks of {} tau", tick(block)),
+        format!("faint: drift test failed; blocks of {} τ", tick(block)),
     ] {
         k.draw(&Text::new(line, (30, y), (FAMILY, KEY_FONT).into_font())).drawn()?;
         y += 32;

@@ -377,8 +377,10 @@ fn layout(p: &LinePlot, (w, h): (u32, u32)) -> Layout {
         - if p.top_wavelength { TOP_LABEL_AREA as f64 } else { 0.0 };
     let legend_px = LEGEND_ROW * entries as f64 + LEGEND_PAD;
     // a legend that would take more than LEGEND_INSIDE of the plot's height goes below the
-    // axes, in rows, and the y range stays the data's
-    let below = entries > 0 && legend_px / plot_px.max(1.0) > LEGEND_INSIDE;
+    // axes, in rows, and the y range stays the data's; decided at the height H, so that a plot
+    // grown to keep its data area (natural_height) keeps its legend where it was
+    let base_px = plot_px - h.saturating_sub(H) as f64;
+    let below = entries > 0 && legend_px / base_px.max(1.0) > LEGEND_INSIDE;
     let legend_rows = if below { legend_layout(p, vx1 - vx0) } else { vec![] };
     let share = (legend_px / plot_px.max(1.0)).clamp(0.2, 0.65);
     let up = if below { 0.0 } else { share / (1.0 - share) };
@@ -612,7 +614,7 @@ where
             $chart
                 .configure_series_labels()
                 .legend_area_size(46)
-                .background_style(WHITE.mix(0.85))
+                .background_style(WHITE)
                 .border_style(BLACK)
                 .label_font((FAMILY, FONT_TICK))
                 .position(p.legend.clone())

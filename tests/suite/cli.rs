@@ -699,8 +699,8 @@ fn a_batched_slurm_kind_must_be_a_stage() {
     let (code, _, err) = episcale(&["build", "fig4b", "--preset", "ci", "-n", "--config", &bad]);
     assert_ne!(code, 0);
     assert!(
-        err.contains("slurm.batch: expected stage kinds (any of ")
-            && err.contains(" pressure, ")
+        err.contains("`slurm.batch[0]` must be a stage kind (`simulate`, ")
+            && err.contains(" `pressure`, ")
             && err.contains("found `presure`"),
         "{err}"
     );
