@@ -7,6 +7,7 @@ pub mod claims;
 pub mod experiment;
 pub mod panel;
 pub mod panel_file;
+mod panels;
 pub mod replicates;
 pub mod simulate;
 pub mod stationarity;

@@ -5,44 +5,21 @@
 //! Key numbers of a replicated curve are the verdicts' estimates (`claims::estimate_of`): each
 //! run's own value, a 95 % interval over the runs shown stationary, stratified over the starts.
 
-use super::analyses::{GrSummary, SqSummary, WincorrSummary};
 use super::panel_file::{ColourLimits, PanelFile};
+pub use super::panels::PanelParams;
+use super::panels::{replicates, simulation_kind, SimulationKind, Summarising};
 use super::{read_json, sig, write_json};
-use crate::analysis::sq as sqm;
 use crate::config::PanelKind;
-use crate::pipeline::role::{Replicate, Role};
+use crate::pipeline::role::Role;
 use crate::pipeline::{RunCtx, Stage};
 use anyhow::{bail, Result};
 use serde::{Deserialize, Serialize};
 
-#[derive(Debug, Clone, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct PanelParams {
-    pub panel: String,
-    pub kind: PanelKind,
-    pub caption: String,
-    pub preset: String,
-    /// Where the data came from (scenario, sizes, seeds, numerics).
-    pub source: crate::summary::Source,
-    pub r_excl: f64,
-    /// Placements of the replicate sets (primary first; `alt/` roles hold the second).
-    pub starts: Vec<String>,
-    /// Claims decided by this panel alone (paper.toml `[claims]`): their verdicts go into the
-    /// panel's JSON.
-    pub claims: std::collections::BTreeMap<String, crate::config::Claim>,
-}
-
 pub use super::replicates::{run_info, ReplicateSet, RunInfo, SqReplicates, BOX_SCALE};
-
-/// The replicate inputs of a panel stage with their typed roles, in the order of the roles'
-/// text (the order of every per-replicate array).
-fn replicates<'a>(ctx: &'a RunCtx) -> Vec<(Role, &'a std::path::Path)> {
-    ctx.inputs.iter().filter_map(|(k, v)| Role::parse(k).map(|r| (r, v.as_path()))).collect()
-}
 
 /// The replicate sets of a simulation panel, one per start (the second start's roles are
 /// `alt/`).
-fn replicate_sets(ctx: &RunCtx, p: &PanelParams) -> Result<Vec<ReplicateSet>> {
+fn replicate_sets(ctx: &RunCtx, p: &PanelParams, kind: &dyn SimulationKind) -> Result<Vec<ReplicateSet>> {
     let reps = replicates(ctx);
     let mut sets = Vec::new();
     for (k, start) in p.starts.iter().enumerate() {
@@ -58,173 +35,17 @@ fn replicate_sets(ctx: &RunCtx, p: &PanelParams) -> Result<Vec<ReplicateSet>> {
                 .map(|(r, d)| (*r, d.to_path_buf()))
                 .collect()
         };
-        // runs behind the replicates (sq: per box, below)
-        if p.kind != PanelKind::Sq {
-            for (role, d) in pick(true, None) {
-                set.runs.push(run_info(&role.to_string(), &d)?);
-            }
+        // the runs behind the replicates (a kind with several boxes keeps one box's)
+        for (role, d) in pick(true, None) {
+            set.runs.push(run_info(&role.to_string(), &d)?);
         }
-        match p.kind {
-            PanelKind::Wincorr => {
-                for (_, d) in pick(false, None) {
-                    let w: WincorrSummary = read_json(&d.join("summary.json"))?;
-                    set.d = w.d.clone();
-                    set.trusted = w.too_few_windows.iter().map(|x| !x).collect();
-                    set.r.push(w.r.clone());
-                    set.r_halves.push(w.r_halves.clone());
-                    set.crossover.push(w.crossover_d);
-                }
-            }
-            PanelKind::Gr => {
-                for (_, d) in pick(false, None) {
-                    let g: GrSummary = read_json(&d.join("summary.json"))?;
-                    set.r_max = g.r_center.last().copied();
-                    set.segregation.push(g.segregation_length_interp);
-                    set.segregation_halves.push(g.segregation_halves);
-                    set.gr_r = g.r_center.clone();
-                    set.g_hl.push(g.g_hl.clone());
-                    set.g_all.push(g.g_all.clone());
-                    set.spacing_area.push(g.spacing_area);
-                    set.r_excl = Some(p.r_excl);
-                }
-            }
-            PanelKind::Sq => {
-                let mut sizes: Vec<usize> = pick(false, None).iter().filter_map(|(r, _)| r.replicate().size).collect();
-                sizes.sort();
-                sizes.dedup();
-                for &l in &sizes {
-                    let reps: Vec<SqSummary> = pick(false, Some(l))
-                        .iter()
-                        .map(|(_, d)| read_json(&d.join("summary.json")))
-                        .collect::<Result<_>>()?;
-                    let runs: Vec<RunInfo> =
-                        pick(true, Some(l)).iter().map(|(r, d)| run_info(&r.to_string(), d)).collect::<Result<_>>()?;
-                    let stationary = runs.iter().map(|r| r.stationary_for(BOX_SCALE)).collect();
-                    if Some(&l) == sizes.last() {
-                        set.runs = runs;
-                    }
-                    set.sq.push(SqReplicates {
-                        stationary,
-                        box_size: l,
-                        q: reps[0].q.clone(),
-                        s: reps.iter().map(|x| x.s.clone()).collect(),
-                        t_start: reps.iter().map(|x| x.t_start).collect(),
-                        snapshots: reps.iter().map(|x| x.snapshots).collect(),
-                        split_diameters: reps[0].split_diameters,
-                        unresolved_bins: reps[0].unresolved_bins,
-                    });
-                }
-            }
-            _ => {}
-        }
+        kind.read_start(&mut set, &pick, p)?;
         sets.push(set);
     }
     Ok(sets)
 }
 
-use crate::config::Statistic;
 pub use crate::summary::KeyNumber;
-use crate::summary::{
-    ByStart, GrCurves, GrKeys, PressureMapCurves, RunCurve, SqCurves, SqKeys, SqSize, StartCurve, WincorrCurves,
-    WincorrKeys,
-};
-
-/// The analyses of start `k`'s replicates (`alt/` roles: the second start), in role order.
-fn start_analyses<'a>(ctx: &'a RunCtx, k: usize) -> Vec<(Replicate, &'a std::path::Path)> {
-    replicates(ctx)
-        .into_iter()
-        .filter_map(|(r, d)| match r {
-            Role::Analysis(x) if x.alt == (k > 0) => Some((x, d)),
-            _ => None,
-        })
-        .collect()
-}
-
-/// Point-wise estimates of replicated curves: each start's mean and 95 % CI over its runs
-/// shown stationary, and the stratified mean over the starts that have such runs with its SEM
-/// (NaN where none has).
-fn by_start(runs: Vec<RunCurve>, starts: &[String], pooled: bool) -> (ByStart, Vec<f64>, Vec<f64>) {
-    use crate::analysis::verdict::Estimate;
-    let n = runs.first().map(|r| r.y.len()).unwrap_or(0);
-    let nan = |x: Option<f64>| x.unwrap_or(f64::NAN);
-    let mut curves = Vec::new();
-    let mut per: Vec<Vec<Estimate>> = Vec::new();
-    for st in starts {
-        let mine: Vec<&RunCurve> = runs.iter().filter(|r| &r.start == st).collect();
-        let used: Vec<&RunCurve> = mine.iter().filter(|r| r.stationary).copied().collect();
-        let est: Vec<Estimate> =
-            (0..n).map(|i| Estimate::of(&used.iter().map(|r| r.y.get(i).copied()).collect::<Vec<_>>())).collect();
-        curves.push(StartCurve {
-            start: st.clone(),
-            runs: mine.len(),
-            used: used.len(),
-            y: est.iter().map(|e| nan(e.mean)).collect(),
-            ci95: est.iter().map(|e| nan(e.half_width)).collect(),
-        });
-        if !used.is_empty() {
-            per.push(est);
-        }
-    }
-    let strat: Vec<Estimate> =
-        (0..n).map(|i| Estimate::stratified(&per.iter().map(|e| e[i].clone()).collect::<Vec<_>>())).collect();
-    let (m, e, ci) = if per.is_empty() {
-        (vec![f64::NAN; n], vec![f64::NAN; n], vec![f64::NAN; n])
-    } else {
-        (
-            strat.iter().map(|e| nan(e.mean)).collect(),
-            strat.iter().map(|e| nan(e.sem)).collect(),
-            strat.iter().map(|e| nan(e.half_width)).collect(),
-        )
-    };
-    (ByStart { starts: curves, runs, pooled: pooled && per.len() > 1, ci95: ci }, m, e)
-}
-
-/// Flags a replicated curve none of whose runs is shown stationary.
-fn no_run_stationary(by: &ByStart, flags: &mut Vec<String>) {
-    if by.starts.iter().all(|s| s.used == 0) {
-        flags.push("no run stationary: decides nothing (the runs are drawn grey)".into());
-    }
-}
-
-/// A statistic of this panel as a key number: the verdicts' estimate (stratified over the starts,
-/// 95 % CI over the runs shown stationary).
-fn keyed(
-    stat: Statistic,
-    view: &dyn Fn(&str) -> Option<crate::stages::claims::PanelView>,
-    unit: &str,
-    note: &str,
-) -> KeyNumber {
-    match crate::stages::claims::estimate_of(&stat, view) {
-        Ok(e) => {
-            let notes = if e.notes.is_empty() { String::new() } else { format!("; {}", e.notes.join("; ")) };
-            KeyNumber {
-                value: e.estimate.mean,
-                err: e.estimate.half_width,
-                interval: "95 % CI over runs".into(),
-                n: Some(e.estimate.n),
-                runs: Some(e.per_run.len()),
-                at: e.at,
-                unit: unit.into(),
-                per_replicate: e.per_run,
-                per_start: e.per_start,
-                note: format!("{note}, over the runs shown stationary, stratified over the starts{notes}"),
-            }
-        }
-        Err(er) => KeyNumber::single(None, unit, &format!("{note}: {er}")),
-    }
-}
-
-/// The first statistic of this panel's own claims (their statistics, alternatives and
-/// revisions) that `pick` accepts: a key number reads a quantity as the claims define it.
-fn declared(p: &PanelParams, pick: &dyn Fn(&Statistic) -> bool) -> Option<Statistic> {
-    p.claims.values().find_map(|c| {
-        std::iter::once(&c.statistic)
-            .chain(c.alternatives.iter().map(|a| &a.statistic))
-            .chain(c.revisions.iter().map(|r| &r.statistic))
-            .find(|s| pick(s))
-            .cloned()
-    })
-}
 
 pub struct PanelSummary;
 
@@ -249,12 +70,10 @@ impl Stage for PanelSummary {
     }
     fn run(&self, ctx: &RunCtx) -> Result<()> {
         let p: PanelParams = ctx.params()?;
+        let kind = simulation_kind(p.kind)
+            .ok_or_else(|| anyhow::anyhow!("panel kind {:?} has no simulation summary", p.kind))?;
         let mut flags: Vec<String> = Vec::new();
-        let sets = if matches!(p.kind, PanelKind::PressureMap | PanelKind::Drift) {
-            Vec::new()
-        } else {
-            replicate_sets(ctx, &p)?
-        };
+        let sets = if kind.replicated() { replicate_sets(ctx, &p, kind)? } else { Vec::new() };
         let mut verdicts = crate::stages::claims::evaluate_all(&p.claims, &|name: &str| {
             (name == p.panel).then(|| crate::stages::claims::PanelView::of_sets(sets.clone()))
         });
@@ -262,260 +81,9 @@ impl Stage for PanelSummary {
         for v in &mut verdicts {
             v.holm = None;
         }
-        let view = |name: &str| (name == p.panel).then(|| crate::stages::claims::PanelView::of_sets(sets.clone()));
         // the starts are pooled on the figure where the panel's own claims pool them
         let pooled = verdicts.iter().any(|v| v.starts_agree == Some(true));
-        let kn = |stat: Statistic, unit: &str, note: &str| keyed(stat, &view, unit, note);
-        use crate::summary::{NoKeys, PanelBody};
-        let body = match p.kind {
-            PanelKind::Gr => {
-                let need = crate::stages::claims::needs(&Statistic::Segregation {
-                    panel: p.panel.clone(),
-                    unit: Default::default(),
-                });
-                let mut per_run: Vec<(RunCurve, GrSummary)> = Vec::new();
-                for (k, set) in sets.iter().enumerate() {
-                    for ((_, d), run) in start_analyses(ctx, k).iter().zip(&set.runs) {
-                        let g: GrSummary = read_json(&d.join("summary.json"))?;
-                        let rc = RunCurve {
-                            start: set.start.clone(),
-                            role: run.role.clone(),
-                            stationary: run.stationary_for(&need),
-                            y: g.g_hl.clone(),
-                        };
-                        per_run.push((rc, g));
-                    }
-                }
-                let first = &per_run.first().ok_or_else(|| anyhow::anyhow!("`{}` has no runs", p.panel))?.1;
-                let r = first.r_center.clone();
-                let curve = |f: &dyn Fn(&GrSummary) -> Vec<f64>| {
-                    by_start(
-                        per_run.iter().map(|(rc, g)| RunCurve { y: f(g), ..rc.clone() }).collect(),
-                        &p.starts,
-                        pooled,
-                    )
-                };
-                let (_, hh, hh_e) = curve(&|g| g.g_hh.clone());
-                let (_, ll, ll_e) = curve(&|g| g.g_ll.clone());
-                let (_, all, _) = curve(&|g| g.g_all.clone());
-                let (cross, hl, hl_e) = curve(&|g| g.g_hl.clone());
-                if per_run.iter().any(|(_, g)| g.too_few_cells) {
-                    flags.push("too_few_cells: a frame had fewer high or low cells than analysis.gr.min_cells".into());
-                }
-                no_run_stationary(&cross, &mut flags);
-                let seg = kn(
-                    Statistic::Segregation { panel: p.panel.clone(), unit: Default::default() },
-                    "cell diameters",
-                    "first upward crossing of g_cross through 1 beyond r_excl (interpolated), per run",
-                );
-                let gmax = match declared(
-                    &p,
-                    &|s| matches!(s, Statistic::GCrossMax { unit, .. } if *unit == Default::default()),
-                ) {
-                    Some(stat) => kn(
-                        stat,
-                        "cell diameters",
-                        "position of the maximum of g_cross beyond r_excl (fitted parabola), per run",
-                    ),
-                    None => {
-                        KeyNumber::single(None, "cell diameters", "no claim on this panel declares the g_cross maximum")
-                    }
-                };
-                PanelBody::Gr {
-                    key_numbers: GrKeys { segregation_length: seg, g_cross_max_r: gmax },
-                    curves: GrCurves {
-                        r,
-                        g_all: all,
-                        g_hh: hh,
-                        g_hh_sem: hh_e,
-                        g_ll: ll,
-                        g_ll_sem: ll_e,
-                        g_hl: hl,
-                        g_hl_sem: hl_e,
-                        by_start: Some(cross),
-                    },
-                }
-            }
-            PanelKind::Wincorr => {
-                let need = crate::stages::claims::needs(&Statistic::RAll { panel: p.panel.clone() });
-                let first = sets.first().ok_or_else(|| anyhow::anyhow!("`{}` has no runs", p.panel))?;
-                let d = first.d.clone();
-                let ok = first.trusted.clone();
-                let mut runs = Vec::new();
-                for set in &sets {
-                    for (r, run) in set.r.iter().zip(&set.runs) {
-                        runs.push(RunCurve {
-                            start: set.start.clone(),
-                            role: run.role.clone(),
-                            stationary: run.stationary_for(&need),
-                            y: r.iter().map(|v| v.unwrap_or(f64::NAN)).collect(),
-                        });
-                    }
-                }
-                let (by, m, e) = by_start(runs, &p.starts, pooled);
-                if ok.iter().any(|o| !o) {
-                    flags.push("too_few_windows: window sizes with fewer than analysis.wincorr.min_windows windows per frame are drawn hollow and excluded from the crossover".into());
-                }
-                no_run_stationary(&by, &mut flags);
-                let n_windows = start_analyses(ctx, 0)
-                    .first()
-                    .map(|(_, dir)| read_json::<WincorrSummary>(&dir.join("summary.json")).map(|w| w.n_windows))
-                    .transpose()?
-                    .unwrap_or_default();
-                let panel = p.panel.clone();
-                PanelBody::Wincorr {
-                    key_numbers: WincorrKeys {
-                        crossover_d: kn(
-                            Statistic::Crossover { panel: panel.clone() },
-                            "cell diameters",
-                            "each run's sign change + -> - of r(d) (linear interpolation, trusted windows); runs without one in range have none",
-                        ),
-                        r_small: Some(kn(Statistic::RAt { panel: panel.clone(), d: 1.0 }, "Pearson r of percentile ranks", "r at the trusted window nearest 1 D, per run")),
-                        r_large: Some(kn(Statistic::RLargest { panel }, "Pearson r of percentile ranks", "r at the largest trusted window, per run")),
-                        r_1d: None,
-                    },
-                    curves: WincorrCurves { d, r: m, r_sem: e, enough_windows: ok, n_windows, by_start: Some(by) },
-                }
-            }
-            PanelKind::Sq => {
-                // per box: the runs of each start, those shown stationary in the box-scale modes
-                let mut per_size = Vec::new();
-                let n_boxes = sets.first().map(|s| s.sq.len()).unwrap_or(0);
-                for b in 0..n_boxes {
-                    let l = sets[0].sq[b].box_size;
-                    let mut runs = Vec::new();
-                    for (k, set) in sets.iter().enumerate() {
-                        let reps: Vec<SqSummary> = start_analyses(ctx, k)
-                            .iter()
-                            .filter(|(r, _)| r.size == Some(l))
-                            .map(|(_, d)| read_json(&d.join("summary.json")))
-                            .collect::<Result<_>>()?;
-                        let sq = &set.sq[b];
-                        for (i, rep) in reps.iter().enumerate() {
-                            runs.push((
-                                RunCurve {
-                                    start: set.start.clone(),
-                                    role: format!("{}/seed{}", set.start, i + 1),
-                                    stationary: sq.stationary.get(i).copied().unwrap_or(false),
-                                    y: rep.s.clone(),
-                                },
-                                rep.clone(),
-                            ));
-                        }
-                    }
-                    let first = &runs.first().ok_or_else(|| anyhow::anyhow!("`{}`: no runs at L = {l}", p.panel))?.1;
-                    let (by, m, e) = by_start(runs.iter().map(|x| x.0.clone()).collect(), &p.starts, false);
-                    if by.starts.iter().all(|s| s.used == 0) {
-                        flags.push(format!(
-                            "L={l}: no run stationary: decides nothing (none shown stationary in the box-scale modes)"
-                        ));
-                    }
-                    let mut rad =
-                        sqm::RadialS { l, s: vec![f64::NAN], n_modes: vec![0], parseval_sum: 0.0, variance: 0.0 };
-                    rad.s.extend(&m);
-                    rad.n_modes.extend(&first.n_modes);
-                    let diameter = first.diameter;
-                    let (low, high, low_bin) =
-                        sqm::peaks(&rad, first.split_diameters * diameter, first.unresolved_bins);
-                    per_size.push(SqSize {
-                        box_size: l,
-                        q: first.q.clone(),
-                        s: m,
-                        s_sem: e,
-                        low_q_wavelength: low.map(|p| p.wavelength / diameter),
-                        low_q_bin: low_bin,
-                        high_q_wavelength: high.map(|p| p.wavelength / diameter),
-                        parseval_rel_error: runs.iter().map(|x| x.1.parseval_rel_error).fold(0.0, f64::max),
-                        by_start: Some(by),
-                    });
-                }
-                // the largest box's low-q peak as the panel's claims read it (their fit), else
-                // the per-run maximum
-                let stat = declared(&p, &|s| matches!(s, Statistic::SqPeakFit { .. }))
-                    .unwrap_or(Statistic::SqPeakWavelength { panel: p.panel.clone() });
-                let low = kn(stat, "cell diameters", "low-q S(q) peak wavelength of the largest box, per run");
-                PanelBody::Sq {
-                    key_numbers: SqKeys { low_q_wavelength: Some(low) },
-                    curves: SqCurves { sizes: per_size },
-                }
-            }
-            PanelKind::PressureMap => {
-                let dir = ctx.input("traj")?;
-                let t = super::simulate::read_field_times(dir)?;
-                let fields = super::analyses::painted_fields(dir, crate::config::PressureField::Osm, &t)?;
-                let l = fields.dim().1;
-                let last = fields.outer_iter().last().ok_or_else(|| anyhow::anyhow!("no field snapshot"))?;
-                let (lo, hi) = last.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |a, &v| (a.0.min(v), a.1.max(v)));
-                PanelBody::PressureMap {
-                    key_numbers: NoKeys {},
-                    curves: PressureMapCurves {
-                        box_size: l,
-                        time: t.last().copied(),
-                        p_min: sig(lo, 6),
-                        p_max: sig(hi, 6),
-                        field: "P_osm".into(),
-                    },
-                }
-            }
-            PanelKind::Drift => {
-                use crate::summary::{DriftConvergence, DriftCurves, DriftRun, StartEstimate};
-                let mut runs = Vec::new();
-                for (role, dir) in ctx.inputs.iter() {
-                    let st = super::stationarity::read_stationary(dir)?;
-                    let alt = Role::parse(role).is_some_and(|r| r.replicate().alt);
-                    let start = if alt { p.starts.get(1) } else { p.starts.first() };
-                    if !st.stationary {
-                        flags.push(format!("{role}: not stationary ({})", st.reasons.join("; ")));
-                    }
-                    runs.push(DriftRun {
-                        role: role.clone(),
-                        start: start.cloned(),
-                        t_start: st.t_start,
-                        t_end: st.t_end,
-                        stationary: st.stationary,
-                        reasons: st.reasons,
-                        warnings: st.warnings,
-                        observables: st.observables,
-                        blocks: st.blocks,
-                        d_small: st.d_small,
-                        d_large: st.d_large,
-                    });
-                }
-                // convergence: each observable's stationary mean per start (95 % interval over
-                // seeds); the two starts agree, or the value is only bracketed
-                let mut convergence = Vec::new();
-                let names: Vec<String> =
-                    runs.first().map(|r| r.observables.iter().map(|o| o.name.clone()).collect()).unwrap_or_default();
-                for name in names {
-                    let per: Vec<StartEstimate> = p
-                        .starts
-                        .iter()
-                        .map(|start| {
-                            let vals: Vec<Option<f64>> = runs
-                                .iter()
-                                .filter(|r| r.start.as_ref() == Some(start))
-                                .map(|r| r.observables.iter().find(|o| o.name == name).and_then(|o| o.mean))
-                                .collect();
-                            StartEstimate {
-                                start: start.clone(),
-                                estimate: crate::analysis::verdict::Estimate::of(&vals),
-                            }
-                        })
-                        .collect();
-                    let starts_agree = if per.len() == 2 {
-                        crate::analysis::verdict::consistent(&per[0].estimate, &per[1].estimate)
-                    } else {
-                        None
-                    };
-                    if starts_agree == Some(false) {
-                        flags.push(format!("{name}: the starts disagree (only bracketed)"));
-                    }
-                    convergence.push(DriftConvergence { observable: name, starts_agree, per_start: per });
-                }
-                PanelBody::Drift { key_numbers: NoKeys {}, curves: DriftCurves { runs, convergence } }
-            }
-            k => bail!("panel kind {k:?} has no simulation summary"),
-        };
+        let body = kind.summarise(&Summarising { ctx, p: &p, sets: &sets, pooled }, &mut flags)?;
         PanelFile {
             panel: p.panel,
             preset: p.preset,
