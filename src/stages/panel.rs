@@ -1,6 +1,7 @@
 //! Panel stages: `panel` combines the per-seed analyses of one figure panel into its numeric
 //! summary (each start's mean curve over its runs shown stationary, key numbers, flags), and `render`
-//! draws it (PNG + SVG) beside a copy of the summary.
+//! draws it (PNG + SVG) beside a copy of the summary. What each simulation kind reads and how it
+//! summarises is its own module in `stages::panels`.
 //!
 //! Key numbers of a replicated curve are the verdicts' estimates (`claims::estimate_of`): each
 //! run's own value, a 95 % interval over the runs shown stationary, stratified over the starts.
