@@ -1,6 +1,6 @@
 //! The drift figure: the observables that drift after a start, block means of every run
-//! against time (one thin line per run, coloured by its start), with each run's stationary
-//! start dashed in its colour. Seven small panels and a key, 2 columns.
+//! against time (one thin line per run, coloured by its start), with each stationary run's
+//! stationary start dashed in its colour. Seven small panels and a key, 2 columns.
 
 use super::style::log_ticks;
 use super::Drawn;
@@ -80,10 +80,13 @@ where
                 let c = colour_of(r.start.as_deref().unwrap_or(""));
                 let style = if r.stationary { c.stroke_width(2) } else { c.mix(0.4).stroke_width(2) };
                 chart.draw_series(LineSeries::new(pts.clone(), style)).drawn()?;
-                let t = r.t_start;
-                chart
-                    .draw_series(DashedLineSeries::new(vec![(t, y0), (t, y1)], 8, 6, c.mix(0.7).stroke_width(2)))
-                    .drawn()?;
+                // a rejected run has no stationary part to mark
+                if r.stationary {
+                    let t = r.t_start;
+                    chart
+                        .draw_series(DashedLineSeries::new(vec![(t, y0), (t, y1)], 8, 6, c.mix(0.7).stroke_width(2)))
+                        .drawn()?;
+                }
             }
         }};
     }
@@ -160,7 +163,7 @@ where
     for line in [
         "agree / differ: the Welch 95 % interval of the".to_string(),
         "starts' difference holds 0 or not (as the verdicts)".to_string(),
-        "dashed: where a run's stationary part begins".to_string(),
+        "dashed: where a stationary run's stationary part begins".to_string(),
         format!("faint: drift test failed; blocks of {} τ", tick(block)),
     ] {
         k.draw(&Text::new(line, (30, y), (FAMILY, KEY_FONT).into_font())).drawn()?;

@@ -369,7 +369,16 @@ pub(crate) fn plot_of_own(d: &PanelData) -> Plot {
                 behind,
                 h_line: Some(0.0),
                 v_marks,
-                note: notes(d, cross.value.is_none().then(|| missing_key("d*", cross)).as_deref()),
+                note: {
+                    // excluded windows are drawn hollow: the header says why
+                    let few =
+                        hollow.iter().any(|h| *h).then(|| "hollow: too few windows a frame, excluded".to_string());
+                    let n = notes(d, cross.value.is_none().then(|| missing_key("d*", cross)).as_deref());
+                    match (n, few) {
+                        (Some(n), Some(f)) => Some(format!("{n}; {f}")),
+                        (n, f) => n.or(f),
+                    }
+                },
                 legend: SeriesLabelPosition::UpperLeft,
                 paper: d.paper.clone(),
                 verdicts: d.verdicts.clone(),

@@ -234,6 +234,11 @@ impl Series {
     pub(crate) fn xerr_left(&self, i: usize, right: f64) -> f64 {
         self.xerr_lo.get(i).copied().filter(|e| e.is_finite()).unwrap_or(right)
     }
+    /// Whether point `i`'s horizontal bar reaches zero or below (cut there on a log x axis).
+    pub(crate) fn cut_at_log_zero(&self, i: usize) -> bool {
+        let xe = self.xerr.get(i).copied().unwrap_or(f64::NAN);
+        xe.is_finite() && xe > 0.0 && self.x[i] - self.xerr_left(i, xe) <= 0.0
+    }
     pub(crate) fn is_hollow(&self, i: usize) -> bool {
         self.hollow.get(i).copied().unwrap_or(false)
     }
@@ -339,7 +344,12 @@ fn layout(p: &LinePlot, (w, h): (u32, u32)) -> Layout {
                 })
                 .count()
         })
-        .sum();
+        .sum::<usize>()
+        // on a log x axis a horizontal bar reaching zero is cut at the axis
+        + p.series
+            .iter()
+            .map(|s| (0..s.x.len()).filter(|&i| p.log_x && s.x[i].is_finite() && s.cut_at_log_zero(i)).count())
+            .sum::<usize>();
     // the header under the title: the panel's verdicts, then its notes (outside the data)
     // a verdict's claim and our estimate as two entries (in reading order), so that a row fits
     let entry = |text: &str, colour: RGBColor, new_row: bool| HeaderEntry { text: text.to_string(), colour, new_row };
@@ -575,14 +585,17 @@ where
                     let clip = |v: f64| if hollow { v.clamp(y0, y1) } else { v.clamp(cut.0, cut.1) };
                     let xe = s.xerr.get(i).copied().unwrap_or(f64::NAN);
                     if xe.is_finite() && xe > 0.0 {
+                        // on a log axis a bar reaching zero is cut at the axis, without caps
+                        let zero = p.log_x && s.cut_at_log_zero(i);
+                        let lo = if zero { x0 } else { x - s.xerr_left(i, xe) };
                         $chart
                             .draw_series(std::iter::once(ErrorBar::new_horizontal(
                                 y,
-                                x - s.xerr_left(i, xe),
+                                lo,
                                 x,
                                 x + xe,
                                 c.stroke_width(2),
-                                12,
+                                if zero { 0 } else { 12 },
                             )))
                             .drawn()?;
                     }
