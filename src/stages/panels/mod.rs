@@ -1,10 +1,15 @@
-//! The simulation panel kinds, one module each: what a kind reads from its runs' analyses into
-//! each start's replicate set, and how it summarises them into its panel file's body. The panel
-//! stage (`stages::panel`) is written once over [`SimulationKind`]; [`simulation_kind`] lists
-//! the kinds. (How a kind is drawn is a pure function of its typed data in `figures`, which
+//! The panel kinds, one module each. A simulation kind says what it reads from its runs'
+//! analyses into each start's replicate set and how it summarises them into its panel file's
+//! body; an experimental kind how it summarises its dataset's files. The panel
+//! stages (`stages::panel`, `stages::experiment`) are written once over [`SimulationKind`] and
+//! [`ExperimentKind`]; [`simulation_kind`] and [`experiment_kind`] list the kinds. (How a kind is drawn is a pure function of its typed data in `figures`, which
 //! sits below the stages.)
 
 mod drift;
+mod exp_global;
+mod exp_params;
+mod exp_stress;
+mod exp_windows;
 mod gr;
 mod pressure_map;
 mod sq;
@@ -71,6 +76,25 @@ pub(crate) trait SimulationKind: Sync {
     }
     /// The panel file's body (curves and key numbers); `flags` collects what a reader must know.
     fn summarise(&self, cx: &Summarising, flags: &mut Vec<String>) -> Result<PanelBody>;
+}
+
+pub use exp_params::ExpParams;
+
+/// One experimental panel kind (computed from a dataset's files).
+pub(crate) trait ExperimentKind: Sync {
+    /// The panel file's body; `dia` is the dataset's cell diameter (µm), `flags` collects what
+    /// a reader must know.
+    fn summarise(&self, ctx: &RunCtx, p: &ExpParams, dia: f64, flags: &mut Vec<String>) -> Result<PanelBody>;
+}
+
+/// The kinds computed from a dataset, by their paper.toml name (two pairs share one analysis).
+pub(crate) fn experiment_kind(kind: PanelKind) -> Option<&'static dyn ExperimentKind> {
+    Some(match kind {
+        PanelKind::GlobalDensitySpeed => &exp_global::GlobalDensity,
+        PanelKind::ExpWincorr | PanelKind::CoarseMaps => &exp_windows::Windows,
+        PanelKind::BismPressureMap | PanelKind::ExpGr => &exp_stress::Stress,
+        _ => return None,
+    })
 }
 
 /// The kinds computed from simulations, by their paper.toml name.
