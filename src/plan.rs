@@ -10,7 +10,7 @@
 use crate::config::{is_panel_of, Loaded, PanelKind, StudyParam};
 use crate::model::run::{RunNumerics, RunSpec};
 use crate::model::Physics;
-use crate::pipeline::role::{Replicate, Role};
+use crate::pipeline::role::{Port, Replicate, Role};
 use crate::pipeline::{Graph, NodeIx};
 use crate::stages::analyses::{GrParams, PressureParams, SqParams, WincorrParams};
 use crate::stages::experiment::ExpParams;
@@ -185,17 +185,17 @@ impl RunChain {
     /// The node of analysis `a` of run `tn` (trajectory `t`, stationary part `st`); `None`
     /// where `a` needs nothing beyond the stationary part.
     fn analysis(&self, g: &mut Graph, a: PerRun, tn: &str, t: NodeIx, st: NodeIx) -> Result<Option<NodeIx>> {
-        let both = vec![("traj".to_string(), t), ("stationary".to_string(), st)];
+        let both = vec![(Port::Traj.to_string(), t), (Port::Stationary.to_string(), st)];
         Ok(Some(match a {
             PerRun::Gr => {
                 let pr = g.add(
                     StageId::Pressure.node(&tn),
                     StageId::Pressure.as_str(),
                     self.pressure.clone(),
-                    vec![("traj".into(), t)],
+                    vec![(Port::Traj.to_string(), t)],
                 )?;
                 let mut inputs = both;
-                inputs.push(("pressure".into(), pr));
+                inputs.push((Port::Pressure.to_string(), pr));
                 g.add(StageId::Gr.node(&tn), StageId::Gr.as_str(), self.gr.clone(), inputs)?
             }
             PerRun::Wincorr => {
@@ -357,17 +357,17 @@ pub fn plan(loaded: &Loaded) -> Result<Plan> {
                                 StageId::FttcStack.node(&ds_name),
                                 StageId::FttcStack.as_str(),
                                 fv,
-                                vec![("piv".to_string(), piv)],
+                                vec![(Port::Piv.to_string(), piv)],
                             )?;
-                            bin.push(("traction".to_string(), ft));
+                            bin.push((Port::Traction.to_string(), ft));
                         }
                         g.add(bname, StageId::Bism.as_str(), bp, bin)?
                     }
                 };
-                inputs.push(("stress".to_string(), node));
+                inputs.push((Port::Stress.to_string(), node));
             }
             let summary = g.add(StageId::ExpPanel.node(&name), StageId::ExpPanel.as_str(), ep, inputs)?;
-            summaries.insert(name.clone(), (summary, vec![("summary".to_string(), summary)]));
+            summaries.insert(name.clone(), (summary, vec![(Port::Summary.to_string(), summary)]));
             continue;
         }
         let sname = p.scenario.clone().unwrap();
@@ -400,7 +400,7 @@ pub fn plan(loaded: &Loaded) -> Result<Plan> {
                 StageId::Stationarity.node(&tn),
                 StageId::Stationarity.as_str(),
                 stp.clone(),
-                vec![("traj".into(), t)],
+                vec![(Port::Traj.to_string(), t)],
             )?;
             Ok((t, st, tn))
         };
@@ -447,7 +447,7 @@ pub fn plan(loaded: &Loaded) -> Result<Plan> {
             // a map of one frame: the first seed's trajectory from the primary start
             None if p.kind == PanelKind::PressureMap => {
                 let t = sim_node(&mut g, num.box_size, num.seeds[0], 0)?;
-                inputs.push(("traj".into(), t));
+                inputs.push((Port::Traj.to_string(), t));
             }
             None => anyhow::bail!("panel `{name}`: kind {:?} is not a simulation panel", p.kind),
         }
@@ -462,9 +462,9 @@ pub fn plan(loaded: &Loaded) -> Result<Plan> {
             claims: own_claims(c, name).map(|(k, v)| (k.clone(), v.clone())).collect(),
         })?;
         let summary = g.add(StageId::Panel.node(&name), StageId::Panel.as_str(), pp, inputs.clone())?;
-        let mut rin = vec![("summary".to_string(), summary)];
+        let mut rin = vec![(Port::Summary.to_string(), summary)];
         if p.kind == PanelKind::PressureMap {
-            rin.push(("traj".into(), inputs[0].1));
+            rin.push((Port::Traj.to_string(), inputs[0].1));
         }
         summaries.insert(name.clone(), (summary, rin));
     }
@@ -474,7 +474,7 @@ pub fn plan(loaded: &Loaded) -> Result<Plan> {
         // (a compared panel whose data set is missing is left out)
         let compare = p.compare.as_ref().and_then(|o| summaries.get(o).map(|s| (o.clone(), s.0)));
         if let Some((_, ix)) = &compare {
-            rin.push(("compare/summary".to_string(), *ix));
+            rin.push((Port::CompareSummary.to_string(), *ix));
         }
         let rp = to_value(RenderParams {
             panel: name.clone(),
@@ -604,8 +604,12 @@ pub fn plan(loaded: &Loaded) -> Result<Plan> {
             compare: None,
             symbols: Default::default(),
         })?;
-        let r =
-            g.add(StageId::Render.node(&name), StageId::Render.as_str(), rp, vec![("summary".to_string(), summary)])?;
+        let r = g.add(
+            StageId::Render.node(&name),
+            StageId::Render.as_str(),
+            rp,
+            vec![(Port::Summary.to_string(), summary)],
+        )?;
         g.add_target(name.clone(), vec![r]);
         studies.insert(name, r);
     }
@@ -635,13 +639,13 @@ pub fn plan(loaded: &Loaded) -> Result<Plan> {
                         StageId::Stationarity.node(&tn),
                         StageId::Stationarity.as_str(),
                         stp.clone(),
-                        vec![("traj".into(), t)],
+                        vec![(Port::Traj.to_string(), t)],
                     )?;
                     let mut of = |a: PerRun| -> Result<NodeIx> {
                         Ok(chain.analysis(&mut g, a, &tn, t, st)?.expect("an analysis node"))
                     };
                     let (gr, w, q) = (of(PerRun::Gr)?, of(PerRun::Wincorr)?, of(PerRun::Sq)?);
-                    let both = vec![("traj".to_string(), t), ("stationary".to_string(), st)];
+                    let both = vec![(Port::Traj.to_string(), t), (Port::Stationary.to_string(), st)];
                     let sh = g.add(StageId::Shape.node(&tn), StageId::Shape.as_str(), shp.clone(), both)?;
                     for (kind, node) in [("wincorr", w), ("gr", gr), ("sq", q), ("stationary", st), ("shape", sh)] {
                         inputs.push((format!("p{k:02}/{kind}/seed{seed}"), node));
@@ -679,7 +683,7 @@ pub fn plan(loaded: &Loaded) -> Result<Plan> {
             StageId::RenderSweep.node(&name),
             StageId::RenderSweep.as_str(),
             rp,
-            vec![("summary".to_string(), summary)],
+            vec![(Port::Summary.to_string(), summary)],
         )?;
         g.add_target(name.clone(), vec![r]);
         studies.insert(name, r);

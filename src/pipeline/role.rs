@@ -1,6 +1,6 @@
-//! The roles of a panel stage's replicate inputs, typed: the plan writes them and the panel
-//! stage reads them back with the same type, so that neither side formats or parses a role
-//! string of its own.
+//! The roles of a stage's inputs, typed: the plan writes them and the stage reads them back with
+//! the same type, so that neither side formats or parses a role string of its own. A [`Port`] is
+//! one fixed input (`traj`, `summary`, ...); a [`Role`] one of a panel's replicate inputs.
 //!
 //! The text form is the one the cache keys hold (inputs are keyed by role name), so it must not
 //! change: `seed3` (a replicate's analysis), `L800/seed3` (of a sized panel, e.g. S(q) per box),
@@ -8,6 +8,53 @@
 //! the second start.
 
 use std::fmt;
+
+/// A stage's fixed input, by the name its cache key holds (which must not change).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Hash)]
+pub enum Port {
+    /// A run's trajectory (a `simulate` entry).
+    Traj,
+    /// A run's stationary part (a `stationarity` entry).
+    Stationary,
+    /// A run's per-cell pressure labels (a `pressure` entry).
+    Pressure,
+    /// A panel's summary (a `panel`, `exp_panel`, `study` or `sweep` entry).
+    Summary,
+    /// The summary of the panel a figure draws in grey behind its own.
+    CompareSummary,
+    /// A dataset's monolayer stress (a `bism` entry).
+    Stress,
+    /// A dataset's tractions (an `fttc_stack` entry).
+    Traction,
+    /// A dataset's displacement fields (a `piv_stack` entry).
+    Piv,
+}
+
+impl Port {
+    pub fn as_str(self) -> &'static str {
+        match self {
+            Port::Traj => "traj",
+            Port::Stationary => "stationary",
+            Port::Pressure => "pressure",
+            Port::Summary => "summary",
+            Port::CompareSummary => "compare/summary",
+            Port::Stress => "stress",
+            Port::Traction => "traction",
+            Port::Piv => "piv",
+        }
+    }
+
+    /// The port with the name a composite gives it for its panel `letter` (`b/summary`).
+    pub fn of_panel(self, letter: &str) -> String {
+        format!("{letter}/{}", self.as_str())
+    }
+}
+
+impl fmt::Display for Port {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(self.as_str())
+    }
+}
 
 /// One replicate run of a panel: which start, which box (sized panels only), which seed.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Hash)]

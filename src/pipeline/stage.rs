@@ -57,7 +57,11 @@ impl RunCtx<'_> {
             .with_context(|| format!("stage `{}`: params do not match its type", self.node))
     }
     /// The output folder of the input with this role.
-    pub fn input(&self, role: &str) -> Result<&Path> {
+    pub fn input(&self, port: super::role::Port) -> Result<&Path> {
+        self.input_named(port.as_str())
+    }
+    /// An input by a role name made at run time (a replicate's `seed3`, a composite's `b/summary`).
+    pub fn input_named(&self, role: &str) -> Result<&Path> {
         self.inputs.get(role).map(|p| p.as_path()).ok_or_else(|| anyhow!("stage `{}` has no input `{role}`", self.node))
     }
     /// Inputs whose role starts with `prefix`, in role order (e.g. all seeds).

@@ -7,6 +7,7 @@ use crate::analysis::wincorr::divisors;
 use crate::analysis::{pressure, rdf, sq, wincorr};
 use crate::config::{GrCfg, PressureCfg, PressureField, SqCfg, SqSource, WincorrCfg};
 use crate::npy;
+use crate::pipeline::role::Port;
 use crate::pipeline::{RunCtx, Stage};
 use anyhow::{bail, Result};
 use ndarray::{Array2, Array3, Axis};
@@ -46,7 +47,7 @@ impl Stage for Pressure {
     }
     fn run(&self, ctx: &RunCtx) -> Result<()> {
         let p = ctx.params::<PressureParams>()?.pressure;
-        let t = read_trajectory(ctx.input("traj")?)?;
+        let t = read_trajectory(ctx.input(Port::Traj)?)?;
         let vals = t.pressure(p.field);
         let mut labels = Array2::zeros(vals.dim());
         for (f, mut row) in labels.outer_iter_mut().enumerate() {
@@ -177,15 +178,15 @@ impl Stage for Gr {
     }
     fn run(&self, ctx: &RunCtx) -> Result<()> {
         let GrParams { gr: p, radius } = ctx.params()?;
-        let t = read_trajectory(ctx.input("traj")?)?;
-        let labels = npy::read(&ctx.input("pressure")?.join("labels.npy"))?.into_ndarray();
+        let t = read_trajectory(ctx.input(Port::Traj)?)?;
+        let labels = npy::read(&ctx.input(Port::Pressure)?.join("labels.npy"))?.into_ndarray();
         let labels = labels.into_shape_with_order((t.frames, t.cells))?;
         let labels_of = |f: usize| -> Vec<i8> { labels.row(f).iter().map(|&x| x as i8).collect() };
         let d = 2.0 * radius;
         if p.r_max * d >= t.l as f64 / 2.0 {
             bail!("g(r): r_max = {} D = {} must be < half the box ({})", p.r_max, p.r_max * d, t.l as f64 / 2.0);
         }
-        let st = super::stationarity::read_stationary(ctx.input("stationary")?)?;
+        let st = super::stationarity::read_stationary(ctx.input(Port::Stationary)?)?;
         let g = trajectory_rdf(&t, st.first_frame, p.r_max * d, p.dr * d, labels_of);
         std::fs::write(ctx.out_file("gr.csv"), gr_csv(&g, d))?;
         let mut s = gr_summary(&g, d, p.r_excl, p.min_cells);
@@ -343,8 +344,8 @@ impl Stage for Sq {
     }
     fn run(&self, ctx: &RunCtx) -> Result<()> {
         let SqParams { sq: p, field, radius } = ctx.params()?;
-        let st = super::stationarity::read_stationary(ctx.input("stationary")?)?;
-        let (avg, snapshots) = trajectory_sq(ctx.input("traj")?, p.source, field, st.box_t_start)?;
+        let st = super::stationarity::read_stationary(ctx.input(Port::Stationary)?)?;
+        let (avg, snapshots) = trajectory_sq(ctx.input(Port::Traj)?, p.source, field, st.box_t_start)?;
         std::fs::write(ctx.out_file("sq.csv"), sq_csv(&avg))?;
         let mut s = sq_summary(&avg, snapshots, 2.0 * radius, p.split_diameters, p.unresolved_bins);
         s.t_start = st.box_t_start;
@@ -400,11 +401,11 @@ impl Stage for Wincorr {
     }
     fn run(&self, ctx: &RunCtx) -> Result<()> {
         let WincorrParams { wincorr: p, radius } = ctx.params()?;
-        let t = read_trajectory(ctx.input("traj")?)?;
+        let t = read_trajectory(ctx.input(Port::Traj)?)?;
         let diameter = 2.0 * radius;
         let ds = divisors(t.l, p.d_min * diameter, p.d_max * diameter);
         let speed = t.speed();
-        let st = super::stationarity::read_stationary(ctx.input("stationary")?)?;
+        let st = super::stationarity::read_stationary(ctx.input(Port::Stationary)?)?;
         let frames: Vec<wincorr::Frame> = (st.first_frame..t.frames)
             .map(|f| wincorr::Frame { x: frame(&t.x, f), y: frame(&t.y, f), speed: frame(&speed, f) })
             .collect();

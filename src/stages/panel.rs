@@ -11,6 +11,7 @@ pub use super::panels::PanelParams;
 use super::panels::{replicates, simulation_kind, SimulationKind, Summarising};
 use super::{read_json, sig, write_json};
 use crate::config::PanelKind;
+use crate::pipeline::role::Port;
 use crate::pipeline::role::Role;
 use crate::pipeline::{RunCtx, Stage};
 use anyhow::{bail, Result};
@@ -282,7 +283,7 @@ impl Stage for Render {
     }
     fn run(&self, ctx: &RunCtx) -> Result<()> {
         let p: RenderParams = ctx.params()?;
-        let summary_dir = ctx.input("summary")?;
+        let summary_dir = ctx.input(Port::Summary)?;
         let table = ctx.out_file(&format!("{}.parquet", p.panel));
         let out = ctx.out_file(&format!("{}.json", p.panel));
         if p.kind == PanelKind::Study {
@@ -303,8 +304,8 @@ impl Stage for Render {
                 crate::figures::drift::drift_figure(&d, ctx.out, &p.panel)?;
             }
             _ => {
-                let input = |r: &str| ctx.inputs.get(r).map(|x| x.as_path());
-                let d = panel_data_compared(&p, &summary, input("traj"), input("compare/summary"))?;
+                let input = |r: Port| ctx.input(r).ok();
+                let d = panel_data_compared(&p, &summary, input(Port::Traj), input(Port::CompareSummary))?;
                 let plot = crate::figures::plot_of(&d);
                 crate::figures::render_plot(&plot, ctx.out, &d.panel)?;
                 if let Some(t) = crate::tables::of_panel(&d) {
@@ -364,11 +365,11 @@ impl Stage for CompositeStage {
         let p: CompositeParams = ctx.params()?;
         let mut panels = Vec::new();
         for e in &p.panels {
-            let s = PanelFile::read(&ctx.input(&format!("{}/summary", e.letter))?.join("panel.json"))?;
-            let input = |r: &str| ctx.inputs.get(&format!("{}/{r}", e.letter)).map(|x| x.as_path());
+            let s = PanelFile::read(&ctx.input_named(&Port::Summary.of_panel(&e.letter))?.join("panel.json"))?;
+            let input = |r: Port| ctx.input_named(&r.of_panel(&e.letter)).ok();
             panels.push(crate::figures::composite::Lettered {
                 letter: e.letter.clone(),
-                data: panel_data_compared(&e.render, &s, input("traj"), input("compare/summary"))?,
+                data: panel_data_compared(&e.render, &s, input(Port::Traj), input(Port::CompareSummary))?,
                 caption: e.caption.clone(),
             });
         }

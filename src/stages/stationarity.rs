@@ -26,6 +26,7 @@ use super::{sig, write_json};
 use crate::analysis::stats::mean;
 use crate::analysis::{equil, pressure, rdf, sq, wincorr};
 use crate::config::{GrCfg, PressureCfg, StationarityCfg, StationarityRule};
+use crate::pipeline::role::Port;
 use crate::pipeline::{RunCtx, Stage};
 use anyhow::Result;
 use serde::{Deserialize, Serialize};
@@ -363,7 +364,7 @@ impl Stage for StationarityStage {
     }
     fn run(&self, ctx: &RunCtx) -> Result<()> {
         let prm: StationarityParams = ctx.params()?;
-        let t = read_trajectory(ctx.input("traj")?)?;
+        let t = read_trajectory(ctx.input(Port::Traj)?)?;
         write_json(&ctx.out_file("stationary.json"), &stationarity(&t, &prm))
     }
 }

@@ -146,8 +146,11 @@ impl Stage for Study {
             let seeds: Vec<u64> =
                 if seeds_study { p.seeds.iter().copied().take(*v as usize).collect() } else { p.seeds.clone() };
             for s in &seeds {
-                let dir =
-                    if seeds_study { ctx.input(&format!("seed{s}"))? } else { ctx.input(&format!("v{i:02}/seed{s}"))? };
+                let dir = if seeds_study {
+                    ctx.input_named(&format!("seed{s}"))?
+                } else {
+                    ctx.input_named(&format!("v{i:02}/seed{s}"))?
+                };
                 if dir.join("unstable.json").exists() {
                     unstable = Some(read_json(&dir.join("unstable.json"))?);
                     continue;

@@ -9,6 +9,7 @@ use super::analyses::{GrSummary, SqSummary, WincorrSummary};
 use super::{read_json, write_json};
 use crate::analysis::mechanism::{self, PointNumber, SweepPoint, SweepSummary};
 use crate::analysis::verdict::{self, Estimate, Verdict};
+use crate::pipeline::role::Port;
 use crate::pipeline::{RunCtx, Stage};
 use anyhow::{Context, Result};
 use serde::{Deserialize, Serialize};
@@ -43,8 +44,8 @@ impl Stage for Shape {
     }
     fn run(&self, ctx: &RunCtx) -> Result<()> {
         let p: ShapeParams = ctx.params()?;
-        let st = super::stationarity::read_stationary(ctx.input("stationary")?)?;
-        let (t, fields) = super::simulate::read_fields(ctx.input("traj")?, "owner")?;
+        let st = super::stationarity::read_stationary(ctx.input(Port::Stationary)?)?;
+        let (t, fields) = super::simulate::read_fields(ctx.input(Port::Traj)?, "owner")?;
         let per: Vec<f64> = t
             .iter()
             .zip(fields.outer_iter())
@@ -257,7 +258,7 @@ impl Stage for RenderSweep {
     }
     fn run(&self, ctx: &RunCtx) -> Result<()> {
         let p: super::panel::RenderParams = ctx.params()?;
-        let s = read_summary(ctx.input("summary")?)?;
+        let s = read_summary(ctx.input(Port::Summary)?)?;
         crate::figures::sweep::render(&p.panel, &s, ctx.out)?;
         crate::tables::of_sweep(&s).write_parquet(&ctx.out_file(&format!("{}.parquet", p.panel)))?;
         write_json(&ctx.out_file(&format!("{}.json", p.panel)), &s)

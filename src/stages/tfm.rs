@@ -9,6 +9,7 @@ use crate::config::BismCfg;
 use crate::experiment::bism::{Bism, LambdaChoice};
 use crate::experiment::fttc::Substrate;
 use crate::npy::read_stack;
+use crate::pipeline::role::Port;
 use crate::pipeline::{RunCtx, Stage};
 use anyhow::{anyhow, bail, Result};
 use ndarray::{Array2, Array3, ArrayView2, Axis};
@@ -82,7 +83,7 @@ impl Stage for BismStage {
     fn run(&self, ctx: &RunCtx) -> Result<()> {
         let p: BismParams = ctx.params()?;
         let choice: LambdaChoice = p.bism.lambda.parse().map_err(|e| anyhow!("analysis.bism.lambda: {e}"))?;
-        let (frames, spacing) = match ctx.input("traction") {
+        let (frames, spacing) = match ctx.input(Port::Traction) {
             Ok(dir) => {
                 let (fx, fy) = (dir.join("tx.npy"), dir.join("ty.npy"));
                 let (a, b) = (read_stack(&fx)?, read_stack(&fy)?);
@@ -282,7 +283,7 @@ impl Stage for FttcStack {
         if !(p.um_per_px > 0.0) {
             bail!("dataset `{}`: `units.um_per_px` must be > 0, found {}", p.dataset, p.um_per_px);
         }
-        let dir = ctx.input("piv")?;
+        let dir = ctx.input(Port::Piv)?;
         let (u, v) = (read_stack(&dir.join("u.npy"))?, read_stack(&dir.join("v.npy"))?);
         if u.dim() != v.dim() {
             bail!("PIV stage output: u.npy is {:?}, v.npy {:?} (frames x rows x cols)", u.dim(), v.dim());

@@ -6,6 +6,7 @@ use super::{ExpParams, ExperimentKind};
 use crate::analysis::{pressure, rdf};
 use crate::config::PanelKind;
 use crate::experiment::WindowRdf;
+use crate::pipeline::role::Port;
 use crate::pipeline::RunCtx;
 use crate::stages::sig;
 use crate::summary::NoKeys;
@@ -18,7 +19,7 @@ pub(super) struct Stress;
 impl ExperimentKind for Stress {
     fn summarise(&self, ctx: &RunCtx, p: &ExpParams, dia: f64, flags: &mut Vec<String>) -> Result<PanelBody> {
         Ok({
-            let (pres, sp) = if let Ok(dir) = ctx.input("stress") {
+            let (pres, sp) = if let Ok(dir) = ctx.input(Port::Stress) {
                 let (xx, yy) =
                     (crate::npy::read_stack(&dir.join("sxx.npy"))?, crate::npy::read_stack(&dir.join("syy.npy"))?);
                 let info: crate::stages::tfm::BismInfo = crate::stages::read_json(&dir.join("bism.json"))?;

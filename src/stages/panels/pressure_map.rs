@@ -2,6 +2,7 @@
 //! stage paints the field).
 
 use super::{SimulationKind, Summarising};
+use crate::pipeline::role::Port;
 use crate::stages::sig;
 use crate::summary::{NoKeys, PanelBody, PressureMapCurves};
 use anyhow::Result;
@@ -15,7 +16,7 @@ impl SimulationKind for PressureMap {
     fn summarise(&self, cx: &Summarising, _flags: &mut Vec<String>) -> Result<PanelBody> {
         let ctx = cx.ctx;
         Ok({
-            let dir = ctx.input("traj")?;
+            let dir = ctx.input(Port::Traj)?;
             let t = crate::stages::simulate::read_field_times(dir)?;
             let fields = crate::stages::analyses::painted_fields(dir, crate::config::PressureField::Osm, &t)?;
             let l = fields.dim().1;
