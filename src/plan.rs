@@ -188,20 +188,14 @@ impl RunChain {
         let both = vec![(Port::Traj.to_string(), t), (Port::Stationary.to_string(), st)];
         Ok(Some(match a {
             PerRun::Gr => {
-                let pr = g.add(
-                    StageId::Pressure.node(&tn),
-                    StageId::Pressure.as_str(),
-                    self.pressure.clone(),
-                    vec![(Port::Traj.to_string(), t)],
-                )?;
+                let pr =
+                    g.add_stage(StageId::Pressure, &tn, self.pressure.clone(), vec![(Port::Traj.to_string(), t)])?;
                 let mut inputs = both;
                 inputs.push((Port::Pressure.to_string(), pr));
-                g.add(StageId::Gr.node(&tn), StageId::Gr.as_str(), self.gr.clone(), inputs)?
+                g.add_stage(StageId::Gr, &tn, self.gr.clone(), inputs)?
             }
-            PerRun::Wincorr => {
-                g.add(StageId::Wincorr.node(&tn), StageId::Wincorr.as_str(), self.wincorr.clone(), both)?
-            }
-            PerRun::Sq => g.add(StageId::Sq.node(&tn), StageId::Sq.as_str(), self.sq.clone(), both)?,
+            PerRun::Wincorr => g.add_stage(StageId::Wincorr, &tn, self.wincorr.clone(), both)?,
+            PerRun::Sq => g.add_stage(StageId::Sq, &tn, self.sq.clone(), both)?,
             PerRun::Stationary => return Ok(None),
         }))
     }
@@ -343,8 +337,7 @@ pub fn plan(loaded: &Loaded) -> Result<Plan> {
                                 frames,
                                 piv: c.analysis.piv.clone(),
                             })?;
-                            let piv =
-                                g.add(StageId::PivStack.node(&ds_name), StageId::PivStack.as_str(), pv, vec![])?;
+                            let piv = g.add_stage(StageId::PivStack, &ds_name, pv, vec![])?;
                             let unit = |k: &str| ds.units.get(k).copied().unwrap_or(f64::NAN);
                             let fv = to_value(crate::stages::tfm::FttcStackParams {
                                 dataset: ds_name.clone(),
@@ -353,12 +346,8 @@ pub fn plan(loaded: &Loaded) -> Result<Plan> {
                                 poisson: unit("poisson"),
                                 fttc: c.analysis.fttc.clone(),
                             })?;
-                            let ft = g.add(
-                                StageId::FttcStack.node(&ds_name),
-                                StageId::FttcStack.as_str(),
-                                fv,
-                                vec![(Port::Piv.to_string(), piv)],
-                            )?;
+                            let ft =
+                                g.add_stage(StageId::FttcStack, &ds_name, fv, vec![(Port::Piv.to_string(), piv)])?;
                             bin.push((Port::Traction.to_string(), ft));
                         }
                         g.add(bname, StageId::Bism.as_str(), bp, bin)?
@@ -366,7 +355,7 @@ pub fn plan(loaded: &Loaded) -> Result<Plan> {
                 };
                 inputs.push((Port::Stress.to_string(), node));
             }
-            let summary = g.add(StageId::ExpPanel.node(&name), StageId::ExpPanel.as_str(), ep, inputs)?;
+            let summary = g.add_stage(StageId::ExpPanel, &name, ep, inputs)?;
             summaries.insert(name.clone(), (summary, vec![(Port::Summary.to_string(), summary)]));
             continue;
         }
@@ -396,12 +385,7 @@ pub fn plan(loaded: &Loaded) -> Result<Plan> {
         let run_node = |g: &mut Graph, l: usize, seed: u64, start: usize| -> Result<(NodeIx, NodeIx, String)> {
             let t = sim_node(g, l, seed, start)?;
             let tn = g.nodes[t].name.replace(&StageId::Simulate.node(""), "");
-            let st = g.add(
-                StageId::Stationarity.node(&tn),
-                StageId::Stationarity.as_str(),
-                stp.clone(),
-                vec![(Port::Traj.to_string(), t)],
-            )?;
+            let st = g.add_stage(StageId::Stationarity, &tn, stp.clone(), vec![(Port::Traj.to_string(), t)])?;
             Ok((t, st, tn))
         };
         let source = crate::summary::Source::Simulation(crate::summary::SimulationSource {
@@ -461,7 +445,7 @@ pub fn plan(loaded: &Loaded) -> Result<Plan> {
             starts: num.starts.iter().map(|s| s.name().to_string()).collect(),
             claims: own_claims(c, name).map(|(k, v)| (k.clone(), v.clone())).collect(),
         })?;
-        let summary = g.add(StageId::Panel.node(&name), StageId::Panel.as_str(), pp, inputs.clone())?;
+        let summary = g.add_stage(StageId::Panel, &name, pp, inputs.clone())?;
         let mut rin = vec![(Port::Summary.to_string(), summary)];
         if p.kind == PanelKind::PressureMap {
             rin.push((Port::Traj.to_string(), inputs[0].1));
@@ -483,7 +467,7 @@ pub fn plan(loaded: &Loaded) -> Result<Plan> {
             compare: compare.map(|c| c.0),
             symbols: own_claims(c, &name).map(|(k, cl)| (k.clone(), cl.statistic.mark_symbol())).collect(),
         })?;
-        let r = g.add(StageId::Render.node(&name), StageId::Render.as_str(), rp, rin)?;
+        let r = g.add_stage(StageId::Render, &name, rp, rin)?;
         g.add_target(name.clone(), vec![r]);
         panels.insert(name.clone(), r);
     }
@@ -517,7 +501,7 @@ pub fn plan(loaded: &Loaded) -> Result<Plan> {
             preset: loaded.preset.clone(),
             panels: entries,
         })?;
-        let node = g.add(StageId::Composite.node(&fig), StageId::Composite.as_str(), cp, inputs)?;
+        let node = g.add_stage(StageId::Composite, &fig, cp, inputs)?;
         composites.insert(fig, node);
     }
     // speed-accuracy studies: `study-<name>`, never part of `all`
@@ -535,12 +519,8 @@ pub fn plan(loaded: &Loaded) -> Result<Plan> {
             updates = st.values.iter().map(|k| k * per_run).collect();
             for &seed in base.seeds.iter().take(most) {
                 let spec = run_spec(phys, &n, seed);
-                let node = g.add(
-                    StageId::SimulateProbe.node(format!("{sname}/seed{seed}")),
-                    StageId::SimulateProbe.as_str(),
-                    to_value(&spec)?,
-                    vec![],
-                )?;
+                let node =
+                    g.add_stage(StageId::SimulateProbe, format!("{sname}/seed{seed}"), to_value(&spec)?, vec![])?;
                 inputs.push((format!("seed{seed}"), node));
             }
         }
@@ -552,9 +532,9 @@ pub fn plan(loaded: &Loaded) -> Result<Plan> {
             updates.push(run_spec(phys, &n, base.seeds[0]).cell_node_updates());
             for &seed in &base.seeds {
                 let spec = run_spec(phys, &n, seed);
-                let node = g.add(
-                    StageId::SimulateProbe.node(format!("{sname}/{}={v}/seed{seed}", st.param.name())),
-                    StageId::SimulateProbe.as_str(),
+                let node = g.add_stage(
+                    StageId::SimulateProbe,
+                    format!("{sname}/{}={v}/seed{seed}", st.param.name()),
                     to_value(&spec)?,
                     vec![],
                 )?;
@@ -596,7 +576,7 @@ pub fn plan(loaded: &Loaded) -> Result<Plan> {
             },
         })?;
         let name = format!("study-{sname}");
-        let summary = g.add(StageId::Study.node(&sname), StageId::Study.as_str(), sp, inputs)?;
+        let summary = g.add_stage(StageId::Study, &sname, sp, inputs)?;
         let rp = to_value(RenderParams {
             panel: name.clone(),
             kind: PanelKind::Study,
@@ -604,12 +584,7 @@ pub fn plan(loaded: &Loaded) -> Result<Plan> {
             compare: None,
             symbols: Default::default(),
         })?;
-        let r = g.add(
-            StageId::Render.node(&name),
-            StageId::Render.as_str(),
-            rp,
-            vec![(Port::Summary.to_string(), summary)],
-        )?;
+        let r = g.add_stage(StageId::Render, &name, rp, vec![(Port::Summary.to_string(), summary)])?;
         g.add_target(name.clone(), vec![r]);
         studies.insert(name, r);
     }
@@ -634,19 +609,14 @@ pub fn plan(loaded: &Loaded) -> Result<Plan> {
                 for &seed in &n.seeds {
                     let spec = run_spec(phys, &n, seed);
                     let tn = format!("sweep-{swname}/zeta{zeta}/packing{packing}/seed{seed}");
-                    let t = g.add(StageId::Simulate.node(&tn), StageId::Simulate.as_str(), to_value(&spec)?, vec![])?;
-                    let st = g.add(
-                        StageId::Stationarity.node(&tn),
-                        StageId::Stationarity.as_str(),
-                        stp.clone(),
-                        vec![(Port::Traj.to_string(), t)],
-                    )?;
+                    let t = g.add_stage(StageId::Simulate, &tn, to_value(&spec)?, vec![])?;
+                    let st = g.add_stage(StageId::Stationarity, &tn, stp.clone(), vec![(Port::Traj.to_string(), t)])?;
                     let mut of = |a: PerRun| -> Result<NodeIx> {
                         Ok(chain.analysis(&mut g, a, &tn, t, st)?.expect("an analysis node"))
                     };
                     let (gr, w, q) = (of(PerRun::Gr)?, of(PerRun::Wincorr)?, of(PerRun::Sq)?);
                     let both = vec![(Port::Traj.to_string(), t), (Port::Stationary.to_string(), st)];
-                    let sh = g.add(StageId::Shape.node(&tn), StageId::Shape.as_str(), shp.clone(), both)?;
+                    let sh = g.add_stage(StageId::Shape, &tn, shp.clone(), both)?;
                     for (kind, node) in [("wincorr", w), ("gr", gr), ("sq", q), ("stationary", st), ("shape", sh)] {
                         inputs.push((format!("p{k:02}/{kind}/seed{seed}"), node));
                     }
@@ -671,7 +641,7 @@ pub fn plan(loaded: &Loaded) -> Result<Plan> {
             paper_points,
         })?;
         let name = format!("sweep-{swname}");
-        let summary = g.add(StageId::Sweep.node(&swname), StageId::Sweep.as_str(), sp, inputs)?;
+        let summary = g.add_stage(StageId::Sweep, &swname, sp, inputs)?;
         let rp = to_value(RenderParams {
             panel: name.clone(),
             kind: PanelKind::Sweep,
@@ -679,12 +649,7 @@ pub fn plan(loaded: &Loaded) -> Result<Plan> {
             compare: None,
             symbols: Default::default(),
         })?;
-        let r = g.add(
-            StageId::RenderSweep.node(&name),
-            StageId::RenderSweep.as_str(),
-            rp,
-            vec![(Port::Summary.to_string(), summary)],
-        )?;
+        let r = g.add_stage(StageId::RenderSweep, &name, rp, vec![(Port::Summary.to_string(), summary)])?;
         g.add_target(name.clone(), vec![r]);
         studies.insert(name, r);
     }

@@ -66,6 +66,17 @@ impl Graph {
         self.by_name.get(name).copied()
     }
 
+    /// Add a node of stage kind `id`, named `<its prefix>/<rest>` (`gr/base/L400/seed1`).
+    pub fn add_stage(
+        &mut self,
+        id: super::StageId,
+        rest: impl std::fmt::Display,
+        params: serde_json::Value,
+        inputs: Vec<(String, NodeIx)>,
+    ) -> Result<NodeIx> {
+        self.add(id.node(rest), id.as_str(), params, inputs)
+    }
+
     pub fn add_target(&mut self, name: impl Into<String>, nodes: Vec<NodeIx>) {
         self.targets.push((name.into(), nodes));
     }
