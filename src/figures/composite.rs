@@ -99,54 +99,63 @@ fn caption_lines(c: &Composite, px_width: u32) -> Vec<String> {
     wrap(&text, per_line.saturating_sub(4))
 }
 
-/// Each row's top (px) and the height of its panels: the tallest panel's of the row, so that
-/// a panel with a tall header keeps its data area; the panels' plots, in order.
+/// The composite's panels laid out: the columns, each panel's plot (titled by its letter),
+/// and each row's top (px) and height, the tallest panel's of the row, so that a panel with a
+/// tall header keeps its data area. Made once per composite and drawn into each format.
 struct Grid {
+    cols: usize,
     plots: Vec<super::Plot>,
     tops: Vec<u32>,
     heights: Vec<u32>,
 }
 
-fn grid(c: &Composite, cols: usize) -> Grid {
-    let plots: Vec<super::Plot> = c.panels.iter().map(|p| plot_of(&p.data)).collect();
+fn grid(c: &Composite) -> Grid {
+    let cols = columns(c.panels.len());
+    let plots: Vec<super::Plot> = c
+        .panels
+        .iter()
+        .map(|p| {
+            let mut plot = plot_of(&p.data);
+            // composites name panels by letter: the title drops the internal id
+            let t = plot.title().to_string();
+            // and the preset, which the figure's header names
+            let prefix = format!("{}: ", p.data.panel);
+            let t = t.strip_prefix(&prefix).unwrap_or(&t);
+            let t = t.strip_suffix(&format!(" ({})", c.preset)).unwrap_or(t);
+            plot.set_title(t.to_string());
+            plot
+        })
+        .collect();
     let heights: Vec<u32> = plots.chunks(cols).map(|row| row.iter().map(|p| p.height()).max().unwrap_or(H)).collect();
     let tops = heights.iter().scan(HEADER, |top, h| Some(std::mem::replace(top, *top + h))).collect();
-    Grid { plots, tops, heights }
+    Grid { cols, plots, tops, heights }
 }
 
-fn size(c: &Composite) -> (u32, u32, usize) {
-    let cols = columns(c.panels.len());
-    let w = cols as u32 * W;
+/// The composite's width and height (px).
+fn size(c: &Composite, g: &Grid) -> (u32, u32) {
+    let w = g.cols as u32 * W;
     let lines = caption_lines(c, w).len() as u32;
-    let body: u32 = grid(c, cols).heights.iter().sum();
-    (w, HEADER + body + 20 + lines * LINE + 20, cols)
+    let body: u32 = g.heights.iter().sum();
+    (w, HEADER + body + 20 + lines * LINE + 20)
 }
 
-fn draw<DB: DrawingBackend>(root: &DrawingArea<DB, Shift>, c: &Composite, svg: bool) -> Result<()>
+fn draw<DB: DrawingBackend>(root: &DrawingArea<DB, Shift>, c: &Composite, g: &Grid, svg: bool) -> Result<()>
 where
     DB::ErrorType: 'static,
 {
     root.fill(&WHITE).drawn()?;
-    let (w, _, cols) = size(c);
+    let (w, _) = size(c, g);
     let title = format!("Figure {} (episcale, preset {})", c.figure.trim_start_matches("fig"), c.preset);
     root.draw(&Text::new(title, (20, 12), (FAMILY, 38).into_font().style(FontStyle::Bold))).drawn()?;
-    let Grid { plots, tops, heights } = grid(c, cols);
-    for ((k, p), mut plot) in c.panels.iter().enumerate().zip(plots) {
-        let (col, row) = (k % cols, k / cols);
-        let (x0, y0) = (col as i32 * W as i32, tops[row] as i32);
-        let area = root.clone().shrink((x0, y0), (W, heights[row]));
-        // composites name panels by letter: the title drops the internal id
-        let t = plot.title().to_string();
-        // and the preset, which the figure's header names
-        let prefix = format!("{}: ", p.data.panel);
-        let t = t.strip_prefix(&prefix).unwrap_or(&t);
-        let t = t.strip_suffix(&format!(" ({})", c.preset)).unwrap_or(t);
-        plot.set_title(t.to_string());
+    for (k, (p, plot)) in c.panels.iter().zip(&g.plots).enumerate() {
+        let (col, row) = (k % g.cols, k / g.cols);
+        let (x0, y0) = (col as i32 * W as i32, g.tops[row] as i32);
+        let area = root.clone().shrink((x0, y0), (W, g.heights[row]));
         plot.draw(&area, svg)?;
         area.draw(&Text::new(p.letter.clone(), (10, 4), (FAMILY, LETTER_FONT).into_font().style(FontStyle::Bold)))
             .drawn()?;
     }
-    let top = (HEADER + heights.iter().sum::<u32>()) as i32 + 20;
+    let top = (HEADER + g.heights.iter().sum::<u32>()) as i32 + 20;
     for (i, line) in caption_lines(c, w).iter().enumerate() {
         root.draw(&Text::new(line.clone(), (24, top + i as i32 * LINE as i32), (FAMILY, CAPTION_FONT))).drawn()?;
     }
@@ -156,8 +165,9 @@ where
 /// Render `<out>/<stem>.png`, `.svg` and `.pdf` (the PDF made from the SVG, at the printed
 /// width).
 pub fn render(c: &Composite, out: &Path, stem: &str) -> Result<()> {
-    let (w, h, _) = size(c);
-    let svg = png_and_svg(out, stem, (w, h), |a| draw(a, c, false), |a| draw(a, c, true))?;
+    let g = grid(c);
+    let (w, h) = size(c, &g);
+    let svg = png_and_svg(out, stem, (w, h), |a| draw(a, c, &g, false), |a| draw(a, c, &g, true))?;
     let pdf = super::pdf_of_svg(&svg, w, width_cm(c.panels.len()))
         .with_context(|| format!("converting {stem}.svg to PDF"))?;
     let pdf_path = out.join(format!("{stem}.pdf"));

@@ -2,7 +2,7 @@
 //! against time (one thin line per run, coloured by its start), with each stationary run's
 //! stationary start dashed in its colour. Seven small panels and a key, 2 columns.
 
-use super::style::log_ticks;
+use super::style::log_axis;
 use super::Drawn;
 use super::FAMILY;
 use super::{finite_range, tick, PALETTE};
@@ -91,9 +91,7 @@ where
         }};
     }
     if log_y {
-        body!(b
-            .build_cartesian_2d(0.0..t_end.max(1.0), (y0..y1).log_scale().with_key_points(log_ticks(y0, y1)))
-            .drawn()?)
+        body!(b.build_cartesian_2d(0.0..t_end.max(1.0), log_axis(y0, y1)).drawn()?)
     } else {
         body!(b.build_cartesian_2d(0.0..t_end.max(1.0), y0..y1).drawn()?)
     }

@@ -3,7 +3,7 @@
 
 use super::output::png_and_svg;
 use super::style::{
-    finite_range, greyed, log_ticks, text_width, tick, ticked, Drawn, FAMILY, FONT_AXIS, FONT_TICK, FONT_TITLE, H,
+    finite_range, greyed, log_axis, text_width, tick, ticked, Drawn, FAMILY, FONT_AXIS, FONT_TICK, FONT_TITLE, H,
     PALETTE, W,
 };
 use anyhow::Result;
@@ -282,7 +282,17 @@ struct Layout {
     vx: (f64, f64),
     rows: Vec<Vec<((String, RGBColor), f64)>>,
     legend_rows: Vec<Vec<((Key, String), f64)>>,
-    below: bool,
+}
+
+impl Layout {
+    /// The height (px) of the legend below the axes with its padding (0: the legend is inside).
+    fn legend_below_px(&self) -> f64 {
+        if self.legend_rows.is_empty() {
+            0.0
+        } else {
+            self.legend_rows.len() as f64 * LEGEND_ROW + LEGEND_PAD / 2.0
+        }
+    }
 }
 fn layout(p: &LinePlot, (w, h): (u32, u32)) -> Layout {
     let xs = p
@@ -407,7 +417,7 @@ fn layout(p: &LinePlot, (w, h): (u32, u32)) -> Layout {
         k => header.push(entry(&format!("{k} points off scale"), NOTE, false)),
     }
     let rows = header_rows(&header, vx1 - vx0);
-    Layout { x: (x0, x1), y: (y0, y1), cut, vx: (vx0, vx1), rows, legend_rows, below }
+    Layout { x: (x0, x1), y: (y0, y1), cut, vx: (vx0, vx1), rows, legend_rows }
 }
 /// The smallest height (px, at least `H`) at which a line plot `w` px wide keeps MIN_DATA_PX
 /// for its data between the header above and the axis (and a legend) below: a panel with
@@ -416,13 +426,12 @@ pub(crate) fn natural_height(p: &LinePlot, w: u32) -> u32 {
     let data_px = |h: u32| {
         let l = layout(p, (w, h));
         let top = (MARGIN + TITLE_H) as f64 + l.rows.len() as f64 * HEADER_LINE as f64;
-        let legend =
-            if l.legend_rows.is_empty() { 0.0 } else { l.legend_rows.len() as f64 * LEGEND_ROW + LEGEND_PAD / 2.0 };
         let wave = if p.top_wavelength { TOP_LABEL_AREA as f64 } else { 0.0 };
-        h as f64 - top - wave - legend - (2 * MARGIN + X_LABEL_AREA) as f64
+        h as f64 - top - wave - l.legend_below_px() - (2 * MARGIN + X_LABEL_AREA) as f64
     };
     let mut h = H;
-    // a taller plot can move the legend inside (more room): a few passes settle it
+    // a legend inside gets its room from the plot's height, so the y range, and with it the
+    // header's off-scale row, can change as the plot grows: a few passes settle it
     for _ in 0..3 {
         let short = MIN_DATA_PX - data_px(h);
         if short <= 0.0 {
@@ -437,8 +446,10 @@ where
     DB::ErrorType: 'static,
 {
     root.fill(&WHITE).drawn()?;
-    let Layout { x: (x0, x1), y: (y0, y1), cut, vx: (vx0, vx1), rows, legend_rows, below } =
-        layout(p, root.dim_in_pixel());
+    let l = layout(p, root.dim_in_pixel());
+    let legend_px = l.legend_below_px();
+    let Layout { x: (x0, x1), y: (y0, y1), cut, vx: (vx0, vx1), rows, legend_rows } = l;
+    let below = !legend_rows.is_empty();
     let mut b = ChartBuilder::on(root);
     b.margin(MARGIN as u32).x_label_area_size(X_LABEL_AREA as u32).y_label_area_size(Y_LABEL_AREA as u32);
     if p.top_wavelength {
@@ -469,10 +480,9 @@ where
         }
         b.margin_top((MARGIN + TITLE_H) as u32 + rows.len() as u32 * HEADER_LINE as u32);
     }
-    if !legend_rows.is_empty() {
-        let h = legend_rows.len() as f64 * LEGEND_ROW + LEGEND_PAD / 2.0;
-        b.margin_bottom((MARGIN as f64 + h) as u32);
-        let top = root.dim_in_pixel().1 as f64 - MARGIN as f64 - h + LEGEND_PAD / 2.0;
+    if below {
+        b.margin_bottom((MARGIN as f64 + legend_px) as u32);
+        let top = root.dim_in_pixel().1 as f64 - MARGIN as f64 - legend_px + LEGEND_PAD / 2.0;
         draw_legend_below(root, &legend_rows, (vx0, vx1), top)?;
     }
     macro_rules! body {
@@ -639,10 +649,7 @@ where
     }
     match (p.log_x, p.log_y) {
         (true, false) => {
-            body!(
-                chart =
-                    b.build_cartesian_2d((x0..x1).log_scale().with_key_points(log_ticks(x0, x1)), y0..y1).drawn()?
-            )
+            body!(chart = b.build_cartesian_2d(log_axis(x0, x1), y0..y1).drawn()?)
         }
         (true, true) => {
             if p.top_wavelength {
@@ -655,10 +662,7 @@ where
                     .collect();
                 body!(
                     chart = b
-                        .build_cartesian_2d(
-                            (x0..x1).log_scale().with_key_points(log_ticks(x0, x1)),
-                            (y0..y1).log_scale().with_key_points(log_ticks(y0, y1))
-                        )
+                        .build_cartesian_2d(log_axis(x0, x1), log_axis(y0, y1))
                         .drawn()?
                         .set_secondary_coord(ticked(x0.ln(), x1.ln(), ticks), ticked(0.0, 1.0, vec![])),
                     {
@@ -674,21 +678,11 @@ where
                     }
                 )
             } else {
-                body!(
-                    chart = b
-                        .build_cartesian_2d(
-                            (x0..x1).log_scale().with_key_points(log_ticks(x0, x1)),
-                            (y0..y1).log_scale().with_key_points(log_ticks(y0, y1))
-                        )
-                        .drawn()?
-                )
+                body!(chart = b.build_cartesian_2d(log_axis(x0, x1), log_axis(y0, y1)).drawn()?)
             }
         }
         (false, true) => {
-            body!(
-                chart =
-                    b.build_cartesian_2d(x0..x1, (y0..y1).log_scale().with_key_points(log_ticks(y0, y1))).drawn()?
-            )
+            body!(chart = b.build_cartesian_2d(x0..x1, log_axis(y0, y1)).drawn()?)
         }
         (false, false) => body!(chart = b.build_cartesian_2d(x0..x1, y0..y1).drawn()?),
     }

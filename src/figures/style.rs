@@ -173,6 +173,14 @@ pub(crate) fn log_ticks(lo: f64, hi: f64) -> Vec<f64> {
         .filter(|t| (start..=end).contains(t))
         .collect()
 }
+/// A log axis over [lo, hi] ticked at [`log_ticks`].
+pub(crate) fn log_axis(
+    lo: f64,
+    hi: f64,
+) -> plotters::coord::combinators::WithKeyPoints<plotters::coord::combinators::LogCoord<f64>> {
+    use plotters::coord::combinators::{BindKeyPoints, IntoLogRange};
+    (lo..hi).log_scale().with_key_points(log_ticks(lo, hi))
+}
 /// A linear axis over [lo, hi] whose ticks are exactly the given positions.
 #[derive(Clone)]
 pub(crate) struct Ticked {
@@ -223,6 +231,7 @@ mod tests {
     /// 1-2-5 multiples inside the range, so that a narrow log axis keeps at least three labels.
     #[test]
     fn log_ticks_label_narrow_ranges_at_1_2_5() {
+        // equal but for the rounding of powf and repeated products (relative 1e-12)
         let close =
             |a: &[f64], b: &[f64]| a.len() == b.len() && a.iter().zip(b).all(|(x, y)| (x / y - 1.0).abs() < 1e-12);
         let wide = log_ticks(3e-7, 0.02);
