@@ -134,6 +134,17 @@ pub enum PressureField {
     Trace,
 }
 
+impl PressureField {
+    /// Its symbol as figures print it.
+    pub fn symbol(self) -> &'static str {
+        match self {
+            PressureField::Osm => "Pₒₛₘ",
+            PressureField::Int => "Pᵢₙₜ",
+            PressureField::Trace => "−tr σ / 2",
+        }
+    }
+}
+
 #[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
 #[serde(deny_unknown_fields)]
 pub struct PressureCfg {
@@ -451,7 +462,7 @@ impl Statistic {
             s => s.symbol(),
         }
     }
-    /// Its symbol (`r(1 D)`, `d*`, `l_seg`).
+    /// Its symbol as figures and tables print it (`r(1 D)`, `d*`, `seg. length`).
     pub fn symbol(&self) -> String {
         match self {
             Statistic::RAt { d, .. } => format!("r({d} D)"),
@@ -459,10 +470,10 @@ impl Statistic {
             Statistic::RAll { .. } => "r(d)".into(),
             Statistic::Crossover { .. } => "d*".into(),
             Statistic::CrossoverBand { .. } => "r at the band's edges".into(),
-            Statistic::Segregation { .. } => "l_seg".into(),
-            Statistic::GCrossMax { .. } => "g_cross max".into(),
-            Statistic::Depletion { .. } => "g_cross/g_all - 1".into(),
-            Statistic::SegregationMinusCrossover { .. } => "l_seg - d*".into(),
+            Statistic::Segregation { .. } => "seg. length".into(),
+            Statistic::GCrossMax { .. } => "cross g(r) max".into(),
+            Statistic::Depletion { .. } => "cross g(r) / g(r) − 1".into(),
+            Statistic::SegregationMinusCrossover { .. } => "seg. length − d*".into(),
             Statistic::SqPeakContrast { .. } => "S(q) low-q peak".into(),
             Statistic::SqPeakWavelength { .. } => "S(q) low-q λ".into(),
             Statistic::SqBandContrast { peak, .. } => format!("S(q) at λ = {}-{} D", peak[0], peak[1]),
@@ -470,7 +481,7 @@ impl Statistic {
             Statistic::Ratio { num, den, .. } => format!("{} / {}", num.symbol(), den.symbol()),
             Statistic::ExpKeyNumber { quantity, .. } => match quantity.as_str() {
                 "crossover_d" => "d*".into(),
-                "segregation_length" => "l_seg".into(),
+                "segregation_length" => "seg. length".into(),
                 q => q.replace('_', " "),
             },
         }
@@ -1010,6 +1021,28 @@ impl Config {
     /// the layers are resolved. Panics on an unknown scenario (validation names it first).
     pub fn numerics_of(&self, scenario: &str, over: &NumericsOverride) -> Numerics {
         self.numerics.apply(&self.scenarios[scenario].numerics).apply(over)
+    }
+
+    /// Why a claim cannot be decided in the box its panel simulates, known before any run: a
+    /// `negative_only_beyond` claim reads windows of at least paper - tolerance, and a window
+    /// counts only with `analysis.wincorr.min_windows` of them in a frame, so the box must be
+    /// sqrt(min_windows) such windows wide.
+    pub fn box_cannot_test(&self, claim: &Claim) -> Option<String> {
+        let (ClaimRule::NegativeOnlyBeyond, Statistic::RAll { panel }, Some(v), Some(t)) =
+            (&claim.rule, &claim.statistic, claim.paper, claim.tolerance)
+        else {
+            return None;
+        };
+        let p = self.panels.get(panel)?;
+        let side = self.numerics_of(p.scenario.as_deref()?, &p.numerics).box_size as f64 / (2.0 * self.model.radius);
+        let (threshold, need) = self.window_box_needed(v - t);
+        (side < need)
+            .then(|| format!("untestable here: {threshold} D windows need a {need:.0} D box (this one {side:.0} D)"))
+    }
+    /// The windows of at least `threshold` D and the box side (D) that holds
+    /// `analysis.wincorr.min_windows` of them a frame.
+    pub fn window_box_needed(&self, threshold: f64) -> (f64, f64) {
+        (threshold, threshold * (self.analysis.wincorr.min_windows as f64).sqrt())
     }
 
     /// A scenario's physics: `[model]` with the scenario's activity.

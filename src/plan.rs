@@ -466,6 +466,7 @@ pub fn plan(loaded: &Loaded) -> Result<Plan> {
             paper: crate::summary::paper_bands(&name, &c.claims),
             compare: compare.map(|c| c.0),
             symbols: own_claims(c, &name).map(|(k, cl)| (k.clone(), cl.statistic.mark_symbol())).collect(),
+            untestable: own_claims(c, &name).filter_map(|(k, cl)| Some((k.clone(), c.box_cannot_test(cl)?))).collect(),
         })?;
         let r = g.add_stage(StageId::Render, &name, rp, rin)?;
         g.add_target(name.clone(), vec![r]);
@@ -577,13 +578,7 @@ pub fn plan(loaded: &Loaded) -> Result<Plan> {
         })?;
         let name = format!("study-{sname}");
         let summary = g.add_stage(StageId::Study, &sname, sp, inputs)?;
-        let rp = to_value(RenderParams {
-            panel: name.clone(),
-            kind: PanelKind::Study,
-            paper: vec![],
-            compare: None,
-            symbols: Default::default(),
-        })?;
+        let rp = to_value(RenderParams::unchecked(&name, PanelKind::Study))?;
         let r = g.add_stage(StageId::Render, &name, rp, vec![(Port::Summary.to_string(), summary)])?;
         g.add_target(name.clone(), vec![r]);
         studies.insert(name, r);
@@ -642,13 +637,7 @@ pub fn plan(loaded: &Loaded) -> Result<Plan> {
         })?;
         let name = format!("sweep-{swname}");
         let summary = g.add_stage(StageId::Sweep, &swname, sp, inputs)?;
-        let rp = to_value(RenderParams {
-            panel: name.clone(),
-            kind: PanelKind::Sweep,
-            paper: vec![],
-            compare: None,
-            symbols: Default::default(),
-        })?;
+        let rp = to_value(RenderParams::unchecked(&name, PanelKind::Sweep))?;
         let r = g.add_stage(StageId::RenderSweep, &name, rp, vec![(Port::Summary.to_string(), summary)])?;
         g.add_target(name.clone(), vec![r]);
         studies.insert(name, r);

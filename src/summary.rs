@@ -379,8 +379,8 @@ impl Source {
             Source::Experiment(e) => &e.description,
         }
     }
-    /// What an S(q) panel's title says it is of: `per-cell P_osm` (the per-cell values painted
-    /// on their cells) or `the P_osm field` (the raw node field).
+    /// What an S(q) panel's title says it is of: `per-cell Pₒₛₘ` (the per-cell values painted
+    /// on their cells) or `the Pₒₛₘ field` (the raw node field).
     pub fn sq_of(&self) -> String {
         match self.simulation().and_then(|s| s.sq_source) {
             Some(crate::config::SqSource::Field) => format!("the {} field", self.pressure_name()),
@@ -389,12 +389,7 @@ impl Source {
     }
     /// The pressure's name as titles print it.
     pub fn pressure_name(&self) -> &'static str {
-        use crate::config::PressureField as P;
-        match self.simulation().map(|s| s.pressure_field) {
-            Some(P::Trace) => "-tr(sigma)/2",
-            Some(P::Int) => "P_int",
-            _ => "P_osm",
-        }
+        self.simulation().map_or(crate::config::PressureField::Osm, |s| s.pressure_field).symbol()
     }
     /// ", low activity" for a scenario other than the base case (titles name the condition).
     pub fn condition(&self) -> String {

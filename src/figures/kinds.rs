@@ -207,6 +207,9 @@ pub(crate) fn missing_key(symbol: &str, k: &crate::summary::KeyNumber) -> String
     let per: Vec<String> = k.per_start.iter().map(|p| format!("{} {}", p.start, p.estimate.n)).collect();
     format!("{symbol}: no estimate (runs with one: {})", per.join(", "))
 }
+/// How an S(q) panel names its stationarity test: the box-scale density modes, where the other
+/// panels test their own observables.
+const SQ_TEST: &str = " in the box-scale modes";
 /// The panel's notes: `extra`, then the flags a reader must see on the figure (no run
 /// stationary).
 pub(crate) fn notes(d: &PanelData, extra: Option<&str>) -> Option<String> {
@@ -225,12 +228,13 @@ pub(crate) fn notes(d: &PanelData, extra: Option<&str>) -> Option<String> {
         }
     }
     if !boxes.is_empty() {
-        // every box without one: the legend names them, the note says what it means
+        // every box without one: the legend names them, the note says what it means (and by
+        // which test: S(q) reads the box-scale modes, not the observables b and d read)
         let all = matches!(&d.figure, Figure::Sq { curves, .. } if curves.sizes.len() == boxes.len());
         v.push(if all {
-            "no run stationary: decides nothing".to_string()
+            format!("no run stationary{}: decides nothing", SQ_TEST)
         } else {
-            format!("L = {}: none stationary, decides nothing", boxes.join(", "))
+            format!("L = {}: none stationary{}, decides nothing", boxes.join(", "), SQ_TEST)
         });
     }
     (!v.is_empty()).then(|| v.join("; "))
@@ -312,7 +316,7 @@ pub(crate) fn plot_of_own(d: &PanelData) -> Plot {
                 note: notes(
                     d,
                     if seg.value.is_none() {
-                        Some(missing_key("l_seg", seg))
+                        Some(missing_key("seg. length", seg))
                     } else if *too_few_cells {
                         Some("flag: too few high/low cells per frame".into())
                     } else {
@@ -388,6 +392,7 @@ pub(crate) fn plot_of_own(d: &PanelData) -> Plot {
             let mut series = Vec::new();
             let mut behind = Vec::new();
             let mut notes_sq = Vec::new();
+            let mut any_tested = false;
             for (i, z) in curves.sizes.iter().enumerate() {
                 let l = z.box_size;
                 let colour = PALETTE[i % PALETTE.len()];
@@ -410,6 +415,10 @@ pub(crate) fn plot_of_own(d: &PanelData) -> Plot {
                 if z.low_q_wavelength.is_none() && stationary {
                     notes_sq.push(format!("L={l}: low-q maximum in the unresolved bins"));
                 }
+                any_tested |= z.by_start.as_ref().is_some_and(|b| b.starts.iter().any(|s| s.used > 0));
+            }
+            if any_tested {
+                notes_sq.insert(0, format!("runs shown: stationary{SQ_TEST}"));
             }
             merge_rejected(&mut series, curves);
             // the largest box's low-q peak as the claims read it, as a bracket in q
@@ -441,16 +450,17 @@ pub(crate) fn plot_of_own(d: &PanelData) -> Plot {
             })
         }
         Figure::PressureMap { map } => Plot::Heat(HeatMap {
-            title: format!("{panel}: per-cell pressure P_osm ({preset})"),
+            title: format!("{panel}: per-cell pressure {} ({preset})", crate::config::PressureField::Osm.symbol()),
             field: map.values.clone(),
             owner: map.owner.clone(),
             nx: map.n,
             ny: map.n,
             range: None,
+            // (the map is painted from Pₒₛₘ whatever the panel's pressure field)
             // high and low pressure are ranks (the top and bottom fractions of the cells), and
-            // P_osm is negative throughout: the scale diverges about the median cell
+            // Pₒₛₘ is negative throughout: the scale diverges about the median cell
             scale_kind: ColourScale::Diverging { centre: median(&map.values) },
-            unit_label: "P_osm (lattice units; white: median)".into(),
+            unit_label: format!("{} (lattice units; white: median)", crate::config::PressureField::Osm.symbol()),
             axis_label: format!("({})", length_unit(d)),
             scale: 1.0 / map.diameter,
         }),

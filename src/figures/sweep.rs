@@ -254,7 +254,7 @@ where
     chart
         .configure_mesh()
         .disable_mesh()
-        .x_desc("segregation length l_seg (D)")
+        .x_desc("segregation length (D)")
         .y_desc("crossover d* (D)")
         .label_style((FAMILY, TXT))
         .axis_desc_style((FAMILY, TXT + 2))
@@ -389,7 +389,7 @@ where
         s,
         &MapSpec {
             letter: "d",
-            title: "segregation length l_seg (D)".into(),
+            title: "segregation length (D)".into(),
             value: &|p| p.segregation.value,
             text: &|p| fmt_num(&p.segregation),
             colour: &seq,

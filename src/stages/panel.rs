@@ -117,6 +117,25 @@ pub struct RenderParams {
     /// verdicts, from the summary, are printed on the figure.
     #[serde(default, skip_serializing_if = "std::collections::BTreeMap::is_empty")]
     pub symbols: std::collections::BTreeMap<String, String>,
+    /// Those of its claims that its box cannot test, with why ([`crate::config::Config::box_cannot_test`]):
+    /// known before any run, printed with their marks.
+    #[serde(default, skip_serializing_if = "std::collections::BTreeMap::is_empty")]
+    pub untestable: std::collections::BTreeMap<String, String>,
+}
+
+impl RenderParams {
+    /// A panel drawn without the paper's values or verdict marks (a study, a sweep, a panel
+    /// drawn behind another).
+    pub fn unchecked(panel: &str, kind: PanelKind) -> RenderParams {
+        RenderParams {
+            panel: panel.to_string(),
+            kind,
+            paper: vec![],
+            compare: None,
+            symbols: Default::default(),
+            untestable: Default::default(),
+        }
+    }
 }
 
 pub struct Render;
@@ -146,9 +165,10 @@ fn verdict_marks(p: &RenderParams, s: &PanelFile) -> Vec<crate::summary::Verdict
                 (Some(false), true) => "; starts apart",
                 _ => "",
             };
+            let why = p.untestable.get(claim).map(|w| format!("; {w}")).unwrap_or_default();
             Some(crate::summary::VerdictMark {
                 claim: claim.clone(),
-                label: format!("{symbol} {eq}{paper}{ours}{apart}").trim_start().to_string(),
+                label: format!("{symbol} {eq}{paper}{ours}{apart}{why}").trim_start().to_string(),
                 verdict: row.verdict,
             })
         })
@@ -185,13 +205,7 @@ fn panel_data_compared(
     let mut d = panel_data(p, s, traj)?;
     if let (Some(name), Some(dir)) = (&p.compare, compare) {
         let cs = PanelFile::read(&dir.join("panel.json"))?;
-        let cp = RenderParams {
-            panel: name.clone(),
-            kind: p.kind,
-            paper: vec![],
-            compare: None,
-            symbols: Default::default(),
-        };
+        let cp = RenderParams::unchecked(name, p.kind);
         d.compare = Some(Box::new(panel_data(&cp, &cs, None)?));
     }
     Ok(d)
@@ -250,6 +264,8 @@ impl Stage for Render {
         crate::stages::StageId::Render.as_str()
     }
     fn version(&self) -> u32 {
+        // 87: pressures typeset (Pₒₛₘ), the segregation length and cross g(r) by name, an S(q)
+        // panel names its stationarity test;
         // 85: hollow windows named in the header, a horizontal bar reaching zero on a log
         // axis cut without caps and counted;
         // 84: legends inside the axes opaque, a grown plot keeps its legend below;
@@ -276,7 +292,7 @@ impl Stage for Render {
         // panel's curves also as <panel>.parquet
         // 3: axis ranges from values without error bars, experimental titles, mark labels
         // clear of the legend, flagged points off the line; 4: capless bars on dense curves; 5: tick labels; 6: study plot on log axes; 7: study note; 8: heat maps label x and y separately; 9: heat maps keep the aspect ratio; 10: study plots relative errors of all key numbers with error bars; 11: y range includes points whose bar reaches zero, short study note; 12: shorter study note; 13: linear cost axis inside one decade; 14: drift figures, zero ticks; 15: exp r(d) axis names the statistic; 16: titles name the pressure; 17: drift panels keep their last tick; 18: paper bands, 7 pt text, stacked mark labels; 19: heat maps tick 5 times, shortest labels; 20: paper labels inside, titles name the condition; 21: colour-bar label 7 pt
-        85
+        87
     }
     fn describe(&self) -> &'static str {
         "draw a panel (PNG + SVG) beside its numeric summary JSON"

@@ -222,3 +222,23 @@ fn a_run_shorter_than_one_block_builds_and_says_so() {
     }
     assert_eq!(seen, 2, "one stationarity entry per seed");
 }
+
+/// A claim on windows beyond the box is said to be untestable before any run, from the box and
+/// `analysis.wincorr.min_windows`, and only then: fig. 5A's "from 16 D" needs 16 windows of
+/// 16 D a frame, a 64 D box; the verdict preset's L = 400 is 25 D, L = 1200 is 75 D.
+#[test]
+fn a_claim_beyond_the_box_is_untestable_before_any_run() {
+    let small = episcale::config::load(std::path::Path::new("paper.toml"), Some("verdict"), &[]).unwrap();
+    let c = &small.config;
+    let claim = &c.claims["low_activity_crossover"];
+    let why = c.box_cannot_test(claim).expect("25 D box: untestable");
+    assert!(why.contains("64 D box") && why.contains("this one 25 D"), "{why}");
+    // the other claims of the panel say nothing
+    assert!(c.box_cannot_test(&c.claims["low_activity_small_scale"]).is_none());
+    for set in ["numerics.box=1200", "analysis.wincorr.min_windows=2"] {
+        // a 75 D box; or two windows a frame, which 16 D x sqrt(2) = 23 D holds
+        let l =
+            episcale::config::load(std::path::Path::new("paper.toml"), Some("verdict"), &[set.to_string()]).unwrap();
+        assert_eq!(l.config.box_cannot_test(&l.config.claims["low_activity_crossover"]), None, "{set}");
+    }
+}
