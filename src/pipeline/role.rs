@@ -1,6 +1,7 @@
 //! The roles of a stage's inputs, typed: the plan writes them and the stage reads them back with
 //! the same type, so that neither side formats or parses a role string of its own. A [`Port`] is
-//! one fixed input (`traj`, `summary`, ...); a [`Role`] one of a panel's replicate inputs.
+//! one fixed input (`traj`, `summary`, ...); a [`Role`] one of a panel's replicate inputs; a
+//! [`StudyRun`] a study's run and a [`PointInput`] what a sweep reads of a point's run.
 //!
 //! The text form is the one the cache keys hold (inputs are keyed by role name), so it must not
 //! change: `seed3` (a replicate's analysis), `L800/seed3` (of a sized panel, e.g. S(q) per box),
@@ -122,6 +123,68 @@ impl fmt::Display for Role {
     }
 }
 
+/// A run of a speed-accuracy study: `seed3` (a seeds study, whose setting k uses the first k
+/// seeds) or `v02/seed3` (setting 2 of the study's values).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Hash)]
+pub struct StudyRun {
+    /// The setting's index among the study's values (`None`: a seeds study).
+    pub value: Option<usize>,
+    pub seed: u64,
+}
+
+impl fmt::Display for StudyRun {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        if let Some(i) = self.value {
+            write!(f, "v{i:02}/")?;
+        }
+        write!(f, "seed{}", self.seed)
+    }
+}
+
+/// What a sweep reads of each run of a point.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Hash)]
+pub enum PointPort {
+    Wincorr,
+    Gr,
+    Sq,
+    Stationary,
+    Shape,
+}
+
+impl PointPort {
+    pub fn as_str(self) -> &'static str {
+        match self {
+            PointPort::Wincorr => "wincorr",
+            PointPort::Gr => "gr",
+            PointPort::Sq => "sq",
+            PointPort::Stationary => "stationary",
+            PointPort::Shape => "shape",
+        }
+    }
+}
+
+/// One input of a sweep: what it reads (`port`) of one run (`seed`) of point `point`
+/// (`p03/gr/seed2`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Hash)]
+pub struct PointInput {
+    pub point: usize,
+    pub port: PointPort,
+    pub seed: u64,
+}
+
+impl PointInput {
+    /// The prefix every run's input of `port` at `point` starts with (`p03/gr/`).
+    pub fn prefix(point: usize, port: PointPort) -> String {
+        format!("p{point:02}/{}/", port.as_str())
+    }
+}
+
+impl fmt::Display for PointInput {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        write!(f, "{}seed{}", PointInput::prefix(self.point, self.port), self.seed)
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -142,5 +205,11 @@ mod tests {
         for other in ["traj", "summary", "compare/summary", "seed", "Lx/seed1", "stationary/seedx"] {
             assert_eq!(Role::parse(other), None, "{other}");
         }
+        // a study's and a sweep's inputs keep the text their cache keys hold
+        assert_eq!(StudyRun { value: None, seed: 4 }.to_string(), "seed4");
+        assert_eq!(StudyRun { value: Some(3), seed: 1 }.to_string(), "v03/seed1");
+        let p = PointInput { point: 7, port: PointPort::Stationary, seed: 2 };
+        assert_eq!(p.to_string(), "p07/stationary/seed2");
+        assert!(p.to_string().starts_with(&PointInput::prefix(7, PointPort::Stationary)));
     }
 }

@@ -8,37 +8,9 @@ use crate::pipeline::role::{Port, Replicate, Role};
 use crate::pipeline::{Graph, NodeIx};
 use crate::stages::analyses::{GrParams, PressureParams, SqParams, WincorrParams};
 use crate::stages::panel::PanelParams;
-use crate::stages::StageId;
+use crate::stages::{PerRun, StageId};
 use anyhow::Result;
 use serde_json::to_value;
-
-/// What a simulation panel takes from each of its runs besides the run's stationary part:
-/// the table from panel kind to per-run stages (the panel stage of the kind combines them,
-/// `figures::plot_of` draws the kind). `None` for a pressure map, which shows one frame of the
-/// first run.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub(super) enum PerRun {
-    /// pressure, then g(r) of its high/low cells
-    Gr,
-    /// r(d)
-    Wincorr,
-    /// S(q), one run per box of the panel's `sizes`
-    Sq,
-    /// nothing more: the drift panel reads the stationarity stages alone
-    Stationary,
-}
-
-impl PerRun {
-    pub(super) fn of(kind: PanelKind) -> Option<PerRun> {
-        match kind {
-            PanelKind::Gr => Some(PerRun::Gr),
-            PanelKind::Wincorr => Some(PerRun::Wincorr),
-            PanelKind::Sq => Some(PerRun::Sq),
-            PanelKind::Drift => Some(PerRun::Stationary),
-            _ => None,
-        }
-    }
-}
 
 /// The per-run analysis stages with their parameters (one slice of the configuration each).
 pub(super) struct RunChain {
@@ -133,7 +105,7 @@ pub(super) fn panel(x: &Ctx, g: &mut Graph, name: &String, p: &Panel) -> Result<
         sq_source: (p.kind == PanelKind::Sq).then_some(c.analysis.sq.source),
     });
     let mut inputs: Vec<(String, NodeIx)> = Vec::new();
-    match PerRun::of(p.kind) {
+    match crate::stages::simulation_kind(p.kind).and_then(|k| k.per_run()) {
         Some(per_run) => {
             // every start x box x seed: the run, its stationary part and the kind's analysis
             let sizes = match (per_run, &p.sizes) {

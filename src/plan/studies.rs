@@ -1,14 +1,13 @@
 //! The speed-accuracy studies (`study-<name>`) and the parameter sweeps (`sweep-<name>`):
 //! their runs, their summary and render nodes; neither is part of `all`.
 
-use super::simulation::PerRun;
 use super::{run_spec, Ctx};
 use crate::config::{PanelKind, StudyParam};
-use crate::pipeline::role::Port;
+use crate::pipeline::role::{PointInput, PointPort, Port, StudyRun};
 use crate::pipeline::{Graph, NodeIx};
 use crate::stages::panel::RenderParams;
 use crate::stages::study::StudyParams;
-use crate::stages::StageId;
+use crate::stages::{PerRun, StageId};
 use anyhow::Result;
 use serde_json::to_value;
 use std::collections::BTreeMap;
@@ -32,7 +31,7 @@ pub(super) fn studies(x: &Ctx, g: &mut Graph) -> Result<BTreeMap<String, NodeIx>
                 let spec = run_spec(phys, &n, seed);
                 let node =
                     g.add_stage(StageId::SimulateProbe, format!("{sname}/seed{seed}"), to_value(&spec)?, vec![])?;
-                inputs.push((format!("seed{seed}"), node));
+                inputs.push((StudyRun { value: None, seed }.to_string(), node));
             }
         }
         for (i, v) in st.values.iter().enumerate() {
@@ -49,7 +48,7 @@ pub(super) fn studies(x: &Ctx, g: &mut Graph) -> Result<BTreeMap<String, NodeIx>
                     to_value(&spec)?,
                     vec![],
                 )?;
-                inputs.push((format!("v{i:02}/seed{seed}"), node));
+                inputs.push((StudyRun { value: Some(i), seed }.to_string(), node));
             }
         }
         let sp = to_value(StudyParams {
@@ -122,8 +121,14 @@ pub(super) fn studies(x: &Ctx, g: &mut Graph) -> Result<BTreeMap<String, NodeIx>
                     let (gr, w, q) = (of(PerRun::Gr)?, of(PerRun::Wincorr)?, of(PerRun::Sq)?);
                     let both = vec![(Port::Traj.to_string(), t), (Port::Stationary.to_string(), st)];
                     let sh = g.add_stage(StageId::Shape, &tn, shp.clone(), both)?;
-                    for (kind, node) in [("wincorr", w), ("gr", gr), ("sq", q), ("stationary", st), ("shape", sh)] {
-                        inputs.push((format!("p{k:02}/{kind}/seed{seed}"), node));
+                    for (port, node) in [
+                        (PointPort::Wincorr, w),
+                        (PointPort::Gr, gr),
+                        (PointPort::Sq, q),
+                        (PointPort::Stationary, st),
+                        (PointPort::Shape, sh),
+                    ] {
+                        inputs.push((PointInput { point: k, port, seed }.to_string(), node));
                     }
                 }
             }

@@ -17,6 +17,7 @@ pub mod tfm;
 pub mod verdicts_file;
 
 pub use crate::pipeline::StageId;
+pub(crate) use panels::{simulation_kind, PerRun};
 
 use crate::pipeline::Registry;
 use anyhow::{Context, Result};

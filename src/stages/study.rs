@@ -146,11 +146,8 @@ impl Stage for Study {
             let seeds: Vec<u64> =
                 if seeds_study { p.seeds.iter().copied().take(*v as usize).collect() } else { p.seeds.clone() };
             for s in &seeds {
-                let dir = if seeds_study {
-                    ctx.input_named(&format!("seed{s}"))?
-                } else {
-                    ctx.input_named(&format!("v{i:02}/seed{s}"))?
-                };
+                let run = crate::pipeline::role::StudyRun { value: (!seeds_study).then_some(i), seed: *s };
+                let dir = ctx.input_named(&run.to_string())?;
                 if dir.join("unstable.json").exists() {
                     unstable = Some(read_json(&dir.join("unstable.json"))?);
                     continue;

@@ -3,13 +3,13 @@
 //! gr, sq and stationarity entries a panel uses) into a [`SweepSummary`] and tests the relation
 //! d* ~ l_seg across the points.
 //!
-//! Inputs of `sweep`, per point k and seed s: `p{k:02}/{wincorr,gr,sq,stationary,shape}/seed{s}`.
+//! Inputs of `sweep`, per point k and seed s: [`PointInput`] (`p03/gr/seed2`).
 
 use super::analyses::{GrSummary, SqSummary, WincorrSummary};
 use super::{read_json, write_json};
 use crate::analysis::mechanism::{self, PointNumber, SweepPoint, SweepSummary};
 use crate::analysis::verdict::{self, Estimate, Verdict};
-use crate::pipeline::role::Port;
+use crate::pipeline::role::{PointInput, PointPort, Port};
 use crate::pipeline::{RunCtx, Stage};
 use anyhow::{Context, Result};
 use serde::{Deserialize, Serialize};
@@ -115,28 +115,30 @@ impl Stage for Sweep {
         let mut points = Vec::new();
         let mut flags = Vec::new();
         for (k, spec) in p.points.iter().enumerate() {
-            let at = |kind: &str| -> Vec<std::path::PathBuf> {
-                ctx.inputs_with_prefix(&format!("p{k:02}/{kind}/")).into_iter().map(|(_, d)| d.to_path_buf()).collect()
+            let at = |port: PointPort| -> Vec<std::path::PathBuf> {
+                ctx.inputs_with_prefix(&PointInput::prefix(k, port)).into_iter().map(|(_, d)| d.to_path_buf()).collect()
             };
             let ctxt = || format!("sweep point zeta = {}, packing = {}", spec.zeta, spec.packing);
-            let wc: Vec<WincorrSummary> = at("wincorr")
+            let wc: Vec<WincorrSummary> = at(PointPort::Wincorr)
                 .iter()
                 .map(|d| read_json(&d.join("summary.json")))
                 .collect::<Result<_>>()
                 .with_context(ctxt)?;
-            let gr: Vec<GrSummary> = at("gr")
+            let gr: Vec<GrSummary> = at(PointPort::Gr)
                 .iter()
                 .map(|d| read_json(&d.join("summary.json")))
                 .collect::<Result<_>>()
                 .with_context(ctxt)?;
-            let sq: Vec<SqSummary> = at("sq")
+            let sq: Vec<SqSummary> = at(PointPort::Sq)
                 .iter()
                 .map(|d| read_json(&d.join("summary.json")))
                 .collect::<Result<_>>()
                 .with_context(ctxt)?;
-            let st: Vec<super::stationarity::Stationary> =
-                at("stationary").iter().map(|d| super::stationarity::read_stationary(d)).collect::<Result<_>>()?;
-            let sh: Vec<ShapeSummary> = at("shape")
+            let st: Vec<super::stationarity::Stationary> = at(PointPort::Stationary)
+                .iter()
+                .map(|d| super::stationarity::read_stationary(d))
+                .collect::<Result<_>>()?;
+            let sh: Vec<ShapeSummary> = at(PointPort::Shape)
                 .iter()
                 .map(|d| read_json(&d.join("shape.json")))
                 .collect::<Result<_>>()

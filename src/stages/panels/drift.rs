@@ -1,7 +1,7 @@
 //! The drift of a scenario's observables after the start (`drift` panels): every run's stationarity
 //! test, and each observable's stationary mean per start with whether the starts agree.
 
-use super::{SimulationKind, Summarising};
+use super::{PerRun, SimulationKind, Summarising};
 use crate::pipeline::role::Role;
 use crate::summary::{NoKeys, PanelBody};
 use anyhow::Result;
@@ -9,6 +9,9 @@ use anyhow::Result;
 pub(super) struct Drift;
 
 impl SimulationKind for Drift {
+    fn per_run(&self) -> Option<PerRun> {
+        Some(PerRun::Stationary)
+    }
     fn replicated(&self) -> bool {
         false
     }

@@ -1,7 +1,7 @@
 //! g(r) of high- and low-pressure cells (`gr` panels): each start's g_hh, g_ll and g_cross over its
 //! runs shown stationary, and the segregation length and g_cross maximum as the claims read them.
 
-use super::{by_start, declared, no_run_stationary, start_analyses, Pick, SimulationKind, Summarising};
+use super::{by_start, declared, no_run_stationary, start_analyses, PerRun, Pick, SimulationKind, Summarising};
 use crate::config::Statistic;
 use crate::stages::analyses::GrSummary;
 use crate::stages::panel::PanelParams;
@@ -13,6 +13,9 @@ use anyhow::Result;
 pub(super) struct Gr;
 
 impl SimulationKind for Gr {
+    fn per_run(&self) -> Option<PerRun> {
+        Some(PerRun::Gr)
+    }
     fn read_start(&self, set: &mut ReplicateSet, pick: Pick, p: &PanelParams) -> Result<()> {
         for (_, d) in pick(false, None) {
             let g: GrSummary = read_json(&d.join("summary.json"))?;

@@ -63,8 +63,25 @@ impl Summarising<'_> {
     }
 }
 
+/// What a simulation panel takes from each of its runs besides the run's stationary part (the
+/// planner adds these stages per run; the kind's [`SimulationKind::summarise`] combines them).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum PerRun {
+    /// pressure, then g(r) of its high/low cells
+    Gr,
+    /// r(d)
+    Wincorr,
+    /// S(q), one run per box of the panel's `sizes`
+    Sq,
+    /// nothing more: the drift panel reads the stationarity stages alone
+    Stationary,
+}
+
 /// One simulation panel kind.
 pub(crate) trait SimulationKind: Sync {
+    /// What it takes from each run besides the stationary part; `None`: one frame of the first
+    /// run (a pressure map), no replicates.
+    fn per_run(&self) -> Option<PerRun>;
     /// Whether the kind pools replicate sets (a pressure map and a drift panel read their runs
     /// directly).
     fn replicated(&self) -> bool {

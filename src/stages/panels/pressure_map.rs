@@ -1,7 +1,7 @@
 //! The pressure field of one run (`pressure_map` panels): the last snapshot's range (the render
 //! stage paints the field).
 
-use super::{SimulationKind, Summarising};
+use super::{PerRun, SimulationKind, Summarising};
 use crate::pipeline::role::Port;
 use crate::stages::sig;
 use crate::summary::{NoKeys, PanelBody, PressureMapCurves};
@@ -10,6 +10,9 @@ use anyhow::Result;
 pub(super) struct PressureMap;
 
 impl SimulationKind for PressureMap {
+    fn per_run(&self) -> Option<PerRun> {
+        None
+    }
     fn replicated(&self) -> bool {
         false
     }

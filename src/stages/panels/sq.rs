@@ -1,7 +1,7 @@
 //! The structure factor of pressure per box (`sq` panels): each start's S(q) over its runs shown
 //! stationary in the box-scale modes, and the low-q peak as the claims read it.
 
-use super::{by_start, declared, start_analyses, Pick, SimulationKind, Summarising};
+use super::{by_start, declared, start_analyses, PerRun, Pick, SimulationKind, Summarising};
 use crate::analysis::sq as sqm;
 use crate::config::Statistic;
 use crate::stages::analyses::SqSummary;
@@ -15,6 +15,9 @@ use anyhow::Result;
 pub(super) struct Sq;
 
 impl SimulationKind for Sq {
+    fn per_run(&self) -> Option<PerRun> {
+        Some(PerRun::Sq)
+    }
     fn read_start(&self, set: &mut ReplicateSet, pick: Pick, _p: &PanelParams) -> Result<()> {
         // the runs behind the replicates are the largest box's (below)
         set.runs.clear();

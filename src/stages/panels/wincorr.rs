@@ -1,7 +1,7 @@
 //! The windowed density-speed correlation r(d) (`wincorr` panels): each start's mean over its runs
 //! shown stationary, the crossover d* and r at the small and large windows as the claims read them.
 
-use super::{by_start, no_run_stationary, start_analyses, Pick, SimulationKind, Summarising};
+use super::{by_start, no_run_stationary, start_analyses, PerRun, Pick, SimulationKind, Summarising};
 use crate::config::Statistic;
 use crate::stages::analyses::WincorrSummary;
 use crate::stages::panel::PanelParams;
@@ -13,6 +13,9 @@ use anyhow::Result;
 pub(super) struct Wincorr;
 
 impl SimulationKind for Wincorr {
+    fn per_run(&self) -> Option<PerRun> {
+        Some(PerRun::Wincorr)
+    }
     fn read_start(&self, set: &mut ReplicateSet, pick: Pick, _p: &PanelParams) -> Result<()> {
         for (_, d) in pick(false, None) {
             let w: WincorrSummary = read_json(&d.join("summary.json"))?;
