@@ -326,10 +326,6 @@ fn row(
 pub fn table(claims: &BTreeMap<String, Claim>, draws: usize, seed: u64) -> Vec<CalibrationRow> {
     let mut out = Vec::new();
     let mut seed = seed;
-    let mut next = || {
-        seed += 1;
-        seed
-    };
     for (name, c) in claims {
         // the statistic as declared, and any revised ones
         let readings = std::iter::once((c.statistic.clone(), c.rule, true))
@@ -338,433 +334,372 @@ pub fn table(claims: &BTreeMap<String, Claim>, draws: usize, seed: u64) -> Vec<C
             let mut cc = c.clone();
             cc.statistic = stat.clone();
             cc.rule = rule;
-            let one = |p: &str, s: Vec<ReplicateSet>| vec![(p.to_string(), s)];
-            match (&stat, rule) {
-                (
-                    Statistic::RAt { panel, .. } | Statistic::RLargest { panel },
-                    ClaimRule::Positive | ClaimRule::Negative,
-                ) => {
-                    let sign = if rule == ClaimRule::Positive { 1.0 } else { -1.0 };
-                    let fp = rate(&cc, draws, next(), Verdict::Reproduced, &mut |g| {
-                        one(panel, wincorr_sets(g, &|_| 0.0, 0.01, 0.0))
-                    });
-                    let pw = rate(&cc, draws, next(), Verdict::Reproduced, &mut |g| {
-                        one(panel, wincorr_sets(g, &|_| sign * 0.02, 0.01, 0.0))
-                    });
-                    out.push(row(
-                        name,
-                        &cc,
-                        current,
-                        "r = 0 at every window (sd 0.01 per run)",
-                        draws,
-                        Verdict::Reproduced,
-                        fp,
-                        "r = ±0.02 (2 sd) with the claimed sign",
-                        Some(pw),
-                    ));
-                    // the starts' equivalence: a true difference at the margin must rarely pool
-                    let m = c.starts_margin.unwrap_or(0.03);
-                    let mut pooled = 0;
-                    let mut g = Pcg64::seed_from_u64(next());
-                    for _ in 0..draws {
-                        let sets = wincorr_sets(&mut g, &|_| 0.0, 0.01, m);
-                        let e: Vec<_> = sets
-                            .iter()
-                            .map(|s| verdict::Estimate::of(&s.r.iter().map(|r| r[1]).collect::<Vec<_>>()))
-                            .collect();
-                        if verdict::equivalent(&e[0], &e[1], m) == Some(true) {
-                            pooled += 1;
-                        }
-                    }
-                    let mut eq = row(
-                        name,
-                        &cc,
-                        current,
-                        &format!("the starts differ by the margin ({m})"),
-                        draws,
-                        Verdict::Reproduced,
-                        (pooled as f64 / draws as f64, 0),
-                        "",
-                        None,
-                    );
-                    eq.rule = "starts_equivalent".into();
-                    eq.nominal = 0.05;
-                    eq.calibrated = eq.false_positive <= 0.05 + 3.0 * (0.05 * 0.95 / draws as f64).sqrt();
-                    out.push(eq);
-                }
-                (Statistic::CrossoverBand { panel, lo, hi }, ClaimRule::SignChangeWithin) => {
-                    let (lo, hi) = (*lo, *hi);
-                    // null 1: no signal; null 2: the sign change at the band's upper edge
-                    let fp0 = rate(&cc, draws, next(), Verdict::Reproduced, &mut |g| {
-                        one(panel, wincorr_sets(g, &|_| 0.0, 0.01, 0.0))
-                    });
-                    out.push(row(
-                        name,
-                        &cc,
-                        current,
-                        "r = 0 at every window",
-                        draws,
-                        Verdict::Reproduced,
-                        fp0,
-                        "",
-                        None,
-                    ));
-                    let edge = move |d: f64| 0.02 * (hi - d) / (hi - lo);
-                    let fp1 = rate(&cc, draws, next(), Verdict::Reproduced, &mut |g| {
-                        one(panel, wincorr_sets(g, &edge, 0.01, 0.0))
-                    });
-                    let mid = 0.5 * (lo + hi);
-                    let inside = move |d: f64| 0.03 * (mid - d) / (hi - lo) * 2.0;
-                    let pw = rate(&cc, draws, next(), Verdict::Reproduced, &mut |g| {
-                        one(panel, wincorr_sets(g, &inside, 0.01, 0.0))
-                    });
-                    out.push(row(
-                        name,
-                        &cc,
-                        current,
-                        &format!("a single sign change at the band's edge ({hi} D)"),
-                        draws,
-                        Verdict::Reproduced,
-                        fp1,
-                        &format!("a sign change at {mid} D, r = ±0.03 at the edges"),
-                        Some(pw),
-                    ));
-                    // the least favourable true claim: the sign change at the band's upper edge
-                    let fpc = rate(&cc, draws, next(), Verdict::Contradicted, &mut |g| {
-                        one(panel, wincorr_sets(g, &edge, 0.01, 0.0))
-                    });
-                    out.push(row(
-                        name,
-                        &cc,
-                        current,
-                        &format!("a sign change at the band's edge {hi} D (the claim true)"),
-                        draws,
-                        Verdict::Contradicted,
-                        fpc,
-                        "",
-                        None,
-                    ));
-                }
-                (Statistic::Crossover { panel }, ClaimRule::Near) => {
-                    // the revised statistic: a crossing at the band's edge, mean over runs with one
-                    let (p, t) = (c.paper.unwrap_or(3.5), c.tolerance.unwrap_or(1.5));
-                    let at = p + t;
-                    let f = move |d: f64| 0.02 * (at - d) / 3.0;
-                    let fp = rate(&cc, draws, next(), Verdict::Reproduced, &mut |g| {
-                        one(panel, wincorr_sets(g, &f, 0.01, 0.0))
-                    });
-                    out.push(row(
-                        name,
-                        &cc,
-                        current,
-                        &format!("a single sign change at the band's edge ({at} D)"),
-                        draws,
-                        Verdict::Reproduced,
-                        fp,
-                        "",
-                        None,
-                    ));
-                }
-                (Statistic::Segregation { panel, .. }, ClaimRule::Near) => {
-                    let (p, t) = (c.paper.unwrap_or(0.0), c.tolerance.unwrap_or(1.0));
-                    let sd = t / 3.0;
-                    let fp = rate(&cc, draws, next(), Verdict::Reproduced, &mut |g| {
-                        one(panel, value_sets(g, p + t, sd, 0.0))
-                    });
-                    let pw = rate(&cc, draws, next(), Verdict::Reproduced, &mut |g| {
-                        one(panel, value_sets(g, p, sd / 2.0, 0.0))
-                    });
-                    out.push(row(
-                        name,
-                        &cc,
-                        current,
-                        &format!("the value at the band's edge ({}; sd {sd:.2} per run)", p + t),
-                        draws,
-                        Verdict::Reproduced,
-                        fp,
-                        &format!("the value at {p}, sd {:.2}", sd / 2.0),
-                        Some(pw),
-                    ));
-                    let fpc = rate(&cc, draws, next(), Verdict::Contradicted, &mut |g| {
-                        one(panel, value_sets(g, p + t, sd, 0.0))
-                    });
-                    out.push(row(
-                        name,
-                        &cc,
-                        current,
-                        "the value at the band's edge (inside: the claim true)",
-                        draws,
-                        Verdict::Contradicted,
-                        fpc,
-                        "",
-                        None,
-                    ));
-                }
-                (Statistic::Depletion { panel, .. }, ClaimRule::Negative)
-                | (Statistic::Segregation { panel, .. }, ClaimRule::Finite) => {
-                    let n = (draws / 2).max(100);
-                    let fp = rate(&cc, n, next(), Verdict::Reproduced, &mut |g| one(panel, gr_sets(g, 0.0, 2)));
-                    let pw = rate(&cc, n, next(), Verdict::Reproduced, &mut |g| one(panel, gr_sets(g, 6.0, 2)));
-                    out.push(row(
-                        name,
-                        &cc,
-                        current,
-                        "labels shuffled over the points (jittered lattice)",
-                        n,
-                        Verdict::Reproduced,
-                        fp,
-                        "quartile labels of a random field of wavelength 6 D",
-                        Some(pw),
-                    ));
-                }
-                (Statistic::SqBandContrast { panel, peak, .. }, ClaimRule::Positive) => {
-                    let high = peak[1] < 2.0;
-                    let fp = rate(&cc, draws, next(), Verdict::Reproduced, &mut |g| one(panel, sq_sets(g, &flat)));
-                    let alt: Box<dyn Fn(f64) -> f64> = if high { Box::new(cell_peak) } else { Box::new(peak_at(7.0)) };
-                    let pw = rate(&cc, draws, next(), Verdict::Reproduced, &mut |g| one(panel, sq_sets(g, &*alt)));
-                    let what = if high {
-                        "a peak at 1 D over a flat background"
-                    } else {
-                        "a peak at 7 D (height 2, width 0.25 in ln λ) over a flat background"
-                    };
-                    out.push(row(
-                        name,
-                        &cc,
-                        current,
-                        "a flat S(q) (5 independent snapshots a run)",
-                        draws,
-                        Verdict::Reproduced,
-                        fp,
-                        what,
-                        Some(pw),
-                    ));
-                    if !high {
-                        let oz = rate(&cc, draws, next(), Verdict::Reproduced, &mut |g| {
-                            one(panel, sq_sets(g, &ornstein_zernike))
-                        });
-                        out.push(row(
-                            name,
-                            &cc,
-                            current,
-                            "an Ornstein-Zernike S(q) (monotonic, ξ = 3 D)",
-                            draws,
-                            Verdict::Reproduced,
-                            oz,
-                            "",
-                            None,
-                        ));
-                    }
-                }
-                (Statistic::SqPeakContrast { panel }, ClaimRule::Positive) => {
-                    let fp = rate(&cc, draws, next(), Verdict::Reproduced, &mut |g| one(panel, sq_sets(g, &flat)));
-                    out.push(row(
-                        name,
-                        &cc,
-                        current,
-                        "a flat S(q) (5 independent snapshots a run)",
-                        draws,
-                        Verdict::Reproduced,
-                        fp,
-                        "",
-                        None,
-                    ));
-                }
-                (Statistic::SqPeakFit { panel, .. }, ClaimRule::Near) => {
-                    let (p, t) = (c.paper.unwrap_or(7.0), c.tolerance.unwrap_or(2.0));
-                    let fp =
-                        rate(&cc, draws, next(), Verdict::Reproduced, &mut |g| one(panel, sq_sets(g, &peak_at(p + t))));
-                    let pw =
-                        rate(&cc, draws, next(), Verdict::Reproduced, &mut |g| one(panel, sq_sets(g, &peak_at(p))));
-                    out.push(row(
-                        name,
-                        &cc,
-                        current,
-                        &format!("the peak at the band's edge ({} D)", p + t),
-                        draws,
-                        Verdict::Reproduced,
-                        fp,
-                        &format!("the peak at {p} D"),
-                        Some(pw),
-                    ));
-                    let lo =
-                        rate(&cc, draws, next(), Verdict::Reproduced, &mut |g| one(panel, sq_sets(g, &peak_at(p - t))));
-                    out.push(row(
-                        name,
-                        &cc,
-                        current,
-                        &format!("the peak at the band's edge ({} D)", p - t),
-                        draws,
-                        Verdict::Reproduced,
-                        lo,
-                        "",
-                        None,
-                    ));
-                }
-                (Statistic::RAll { panel }, ClaimRule::AllPositive) => {
-                    let one_zero = |d: f64| if (d - 2.5).abs() < 1e-9 { 0.0 } else { 0.03 };
-                    let fp = rate(&cc, draws, next(), Verdict::Reproduced, &mut |g| {
-                        one(panel, wincorr_sets(g, &one_zero, 0.01, 0.0))
-                    });
-                    let pw = rate(&cc, draws, next(), Verdict::Reproduced, &mut |g| {
-                        one(panel, wincorr_sets(g, &|_| 0.03, 0.01, 0.0))
-                    });
-                    out.push(row(
-                        name,
-                        &cc,
-                        current,
-                        "r = 0 at one window (2.5 D), 0.03 at the others",
-                        draws,
-                        Verdict::Reproduced,
-                        fp,
-                        "r = 0.03 (3 sd) at every window",
-                        Some(pw),
-                    ));
-                    let fpc = rate(&cc, draws, next(), Verdict::Contradicted, &mut |g| {
-                        one(panel, wincorr_sets(g, &|_| 0.0, 0.01, 0.0))
-                    });
-                    out.push(row(
-                        name,
-                        &cc,
-                        current,
-                        &format!("r = 0 at all {} windows", WINDOWS.len()),
-                        draws,
-                        Verdict::Contradicted,
-                        fpc,
-                        "",
-                        None,
-                    ));
-                }
-                (Statistic::RAll { panel }, ClaimRule::NegativeOnlyBeyond) => {
-                    let fpc = rate(&cc, draws, next(), Verdict::Contradicted, &mut |g| {
-                        one(panel, wincorr_sets(g, &|_| 0.0, 0.01, 0.0))
-                    });
-                    out.push(row(
-                        name,
-                        &cc,
-                        current,
-                        &format!("r = 0 at all {} windows", WINDOWS.len()),
-                        draws,
-                        Verdict::Contradicted,
-                        fpc,
-                        "",
-                        None,
-                    ));
-                }
-                (Statistic::RAt { panel, .. }, ClaimRule::Eliminates) => {
-                    let Some(Statistic::RAt { panel: base, .. }) = &c.versus else { continue };
-                    let (pa, pb) = (panel.clone(), base.clone());
-                    let fp = rate(&cc, draws, next(), Verdict::Reproduced, &mut |g| {
-                        vec![
-                            (pa.clone(), wincorr_sets(g, &|_| 0.0, 0.01, 0.0)),
-                            (pb.clone(), wincorr_sets(g, &|_| 0.0, 0.01, 0.0)),
-                        ]
-                    });
-                    let pw = rate(&cc, draws, next(), Verdict::Reproduced, &mut |g| {
-                        vec![
-                            (pa.clone(), wincorr_sets(g, &|_| 0.0, 0.01, 0.0)),
-                            (pb.clone(), wincorr_sets(g, &|_| 0.03, 0.01, 0.0)),
-                        ]
-                    });
-                    out.push(row(
-                        name,
-                        &cc,
-                        current,
-                        "r(1 D) = 0 in both cases (not below the base case)",
-                        draws,
-                        Verdict::Reproduced,
-                        fp,
-                        "r(1 D) = 0 against 0.03 in the base case",
-                        Some(pw),
-                    ));
-                }
-                (Statistic::Segregation { panel, .. }, ClaimRule::GreaterOrNone) => {
-                    let Some(Statistic::Segregation { panel: base, .. }) = &c.versus else { continue };
-                    let (pa, pb) = (panel.clone(), base.clone());
-                    let fp = rate(&cc, draws, next(), Verdict::Reproduced, &mut |g| {
-                        vec![(pa.clone(), value_sets(g, 2.0, 0.1, 0.0)), (pb.clone(), value_sets(g, 2.0, 0.1, 0.0))]
-                    });
-                    let pw = rate(&cc, draws, next(), Verdict::Reproduced, &mut |g| {
-                        vec![(pa.clone(), value_sets(g, 2.3, 0.1, 0.0)), (pb.clone(), value_sets(g, 2.0, 0.1, 0.0))]
-                    });
-                    out.push(row(
-                        name,
-                        &cc,
-                        current,
-                        "the same length in both cases (sd 0.1 D a run)",
-                        draws,
-                        Verdict::Reproduced,
-                        fp,
-                        "0.3 D (3 sd) larger",
-                        Some(pw),
-                    ));
-                }
-                (Statistic::Ratio { num, den, factor }, ClaimRule::Near) => {
-                    let (Statistic::SqPeakFit { panel: sp, .. }, Statistic::Segregation { panel: gp, .. }) =
-                        (&**num, &**den)
-                    else {
-                        continue;
-                    };
-                    let (p, t, f) = (c.paper.unwrap_or(1.0), c.tolerance.unwrap_or(0.25), *factor);
-                    let (sp, gp) = (sp.clone(), gp.clone());
-                    // the segregation length 3.5 D (sd 0.1 a run); the peak where the ratio sits
-                    // at the band's edge, and where it is the paper's
-                    let at = move |ratio: f64| ratio * f * 3.5;
-                    let fp = rate(&cc, draws, next(), Verdict::Reproduced, &mut |g| {
-                        vec![(sp.clone(), sq_sets(g, &peak_at(at(p + t)))), (gp.clone(), value_sets(g, 3.5, 0.1, 0.0))]
-                    });
-                    let pw = rate(&cc, draws, next(), Verdict::Reproduced, &mut |g| {
-                        vec![(sp.clone(), sq_sets(g, &peak_at(at(p)))), (gp.clone(), value_sets(g, 3.5, 0.1, 0.0))]
-                    });
-                    out.push(row(
-                        name,
-                        &cc,
-                        current,
-                        &format!(
-                            "the ratio at the band's edge ({}: a peak at {:.2} D over 2 x 3.5 D)",
-                            p + t,
-                            at(p + t)
-                        ),
-                        draws,
-                        Verdict::Reproduced,
-                        fp,
-                        &format!("the ratio {p}"),
-                        Some(pw),
-                    ));
-                }
-                (Statistic::SegregationMinusCrossover { gr_panel, wincorr_panel }, ClaimRule::Near) => {
-                    let (p, t) = (c.paper.unwrap_or(0.0), c.tolerance.unwrap_or(1.5));
-                    let (gp, wp) = (gr_panel.clone(), wincorr_panel.clone());
-                    let make = move |g: &mut Pcg64, diff: f64| {
-                        let gr = value_sets(g, 3.0 + diff, t / 3.0, 0.0);
-                        let mut w = value_sets(g, 3.0, 0.01, 0.0);
-                        for s in &mut w {
-                            s.crossover = std::mem::take(&mut s.segregation);
-                        }
-                        vec![(gp.clone(), gr), (wp.clone(), w)]
-                    };
-                    let fp = rate(&cc, draws, next(), Verdict::Reproduced, &mut |g| make(g, p + t));
-                    let pw = rate(&cc, draws, next(), Verdict::Reproduced, &mut |g| make(g, p));
-                    out.push(row(
-                        name,
-                        &cc,
-                        current,
-                        &format!("the difference at the band's edge ({}; sd {:.2} a run)", p + t, t / 3.0),
-                        draws,
-                        Verdict::Reproduced,
-                        fp,
-                        &format!("the difference {p}"),
-                        Some(pw),
-                    ));
-                }
-                _ => {}
-            }
+            Reading { name, claim: c, cc, current, draws, seed: &mut seed, out: &mut out }.rows(&stat, rule);
         }
     }
-    // Holm over a family of true nulls the size of the claims', as claims.rs feeds it: each
-    // claim's p the smaller one-sided p doubled, Holm at the two-sided level
+    seed += 1;
+    out.push(family_row(claims, draws, seed));
+    out
+}
+
+/// One panel's replicate sets, as a Monte Carlo draw hands them to the claim.
+fn one(panel: &str, sets: Vec<ReplicateSet>) -> Vec<(String, Vec<ReplicateSet>)> {
+    vec![(panel.to_string(), sets)]
+}
+
+/// The rows of one reading of a claim (its statistic as declared, or a revision): each Monte
+/// Carlo rate draws from the next seed of the table's sequence.
+struct Reading<'a> {
+    name: &'a str,
+    /// The claim as declared (its paper value, tolerance, margin and comparison).
+    claim: &'a Claim,
+    /// The claim with this reading's statistic and rule.
+    cc: Claim,
+    current: bool,
+    draws: usize,
+    seed: &'a mut u64,
+    out: &'a mut Vec<CalibrationRow>,
+}
+
+impl Reading<'_> {
+    fn next(&mut self) -> u64 {
+        *self.seed += 1;
+        *self.seed
+    }
+    /// The rate of verdict `v` (and of estimator failures) over `n` draws of `make`.
+    fn rate(
+        &mut self,
+        n: usize,
+        v: Verdict,
+        make: &mut dyn FnMut(&mut Pcg64) -> Vec<(String, Vec<ReplicateSet>)>,
+    ) -> (f64, usize) {
+        let seed = self.next();
+        rate(&self.cc, n, seed, v, make)
+    }
+    /// One row: verdict `v` at rate `fp` under `null` over `n` draws, with its power under
+    /// `alternative`.
+    fn push(
+        &mut self,
+        null: &str,
+        n: usize,
+        v: Verdict,
+        fp: (f64, usize),
+        alternative: &str,
+        power: Option<(f64, usize)>,
+    ) -> &mut CalibrationRow {
+        self.out.push(row(self.name, &self.cc, self.current, null, n, v, fp, alternative, power));
+        self.out.last_mut().expect("just pushed")
+    }
+    /// The rows of a statistic read under a rule (none where the pair has no calibration).
+    fn rows(&mut self, stat: &Statistic, rule: ClaimRule) {
+        match (stat, rule) {
+            (
+                Statistic::RAt { panel, .. } | Statistic::RLargest { panel },
+                ClaimRule::Positive | ClaimRule::Negative,
+            ) => self.sign(panel, rule),
+            (Statistic::CrossoverBand { panel, lo, hi }, ClaimRule::SignChangeWithin) => self.band(panel, *lo, *hi),
+            (Statistic::Crossover { panel }, ClaimRule::Near) => self.crossover_near(panel),
+            (Statistic::Segregation { panel, .. }, ClaimRule::Near) => self.segregation_near(panel),
+            (Statistic::Depletion { panel, .. }, ClaimRule::Negative)
+            | (Statistic::Segregation { panel, .. }, ClaimRule::Finite) => self.gr_null(panel),
+            (Statistic::SqBandContrast { panel, peak, .. }, ClaimRule::Positive) => self.sq_band(panel, *peak),
+            (Statistic::SqPeakContrast { panel }, ClaimRule::Positive) => self.sq_contrast(panel),
+            (Statistic::SqPeakFit { panel, .. }, ClaimRule::Near) => self.sq_fit(panel),
+            (Statistic::RAll { panel }, ClaimRule::AllPositive) => self.all_positive(panel),
+            (Statistic::RAll { panel }, ClaimRule::NegativeOnlyBeyond) => self.negative_beyond(panel),
+            (Statistic::RAt { panel, .. }, ClaimRule::Eliminates) => self.eliminates(panel),
+            (Statistic::Segregation { panel, .. }, ClaimRule::GreaterOrNone) => self.greater_or_none(panel),
+            (Statistic::Ratio { num, den, factor }, ClaimRule::Near) => self.ratio(num, den, *factor),
+            (Statistic::SegregationMinusCrossover { gr_panel, wincorr_panel }, ClaimRule::Near) => {
+                self.difference(gr_panel, wincorr_panel)
+            }
+            _ => {}
+        }
+    }
+    /// R at one window with a sign: no signal, the claimed sign, and the starts pooled at the margin.
+    fn sign(&mut self, panel: &str, rule: ClaimRule) {
+        let draws = self.draws;
+        let sign = if rule == ClaimRule::Positive { 1.0 } else { -1.0 };
+        let fp = self.rate(draws, Verdict::Reproduced, &mut |g| one(panel, wincorr_sets(g, &|_| 0.0, 0.01, 0.0)));
+        let pw =
+            self.rate(draws, Verdict::Reproduced, &mut |g| one(panel, wincorr_sets(g, &|_| sign * 0.02, 0.01, 0.0)));
+        self.push(
+            "r = 0 at every window (sd 0.01 per run)",
+            draws,
+            Verdict::Reproduced,
+            fp,
+            "r = ±0.02 (2 sd) with the claimed sign",
+            Some(pw),
+        );
+        // the starts' equivalence: a true difference at the margin must rarely pool
+        let m = self.claim.starts_margin.unwrap_or(0.03);
+        let mut pooled = 0;
+        let mut g = Pcg64::seed_from_u64(self.next());
+        for _ in 0..draws {
+            let sets = wincorr_sets(&mut g, &|_| 0.0, 0.01, m);
+            let e: Vec<_> =
+                sets.iter().map(|s| verdict::Estimate::of(&s.r.iter().map(|r| r[1]).collect::<Vec<_>>())).collect();
+            if verdict::equivalent(&e[0], &e[1], m) == Some(true) {
+                pooled += 1;
+            }
+        }
+        let eq = self.push(
+            &format!("the starts differ by the margin ({m})"),
+            draws,
+            Verdict::Reproduced,
+            (pooled as f64 / draws as f64, 0),
+            "",
+            None,
+        );
+        eq.rule = "starts_equivalent".into();
+        eq.nominal = 0.05;
+        eq.calibrated = eq.false_positive <= 0.05 + 3.0 * (0.05 * 0.95 / draws as f64).sqrt();
+    }
+    /// A sign change inside a band: no signal, the change at the band's edge (both verdicts).
+    fn band(&mut self, panel: &str, lo: f64, hi: f64) {
+        let draws = self.draws;
+        // null 1: no signal; null 2: the sign change at the band's upper edge
+        let fp0 = self.rate(draws, Verdict::Reproduced, &mut |g| one(panel, wincorr_sets(g, &|_| 0.0, 0.01, 0.0)));
+        self.push("r = 0 at every window", draws, Verdict::Reproduced, fp0, "", None);
+        let edge = move |d: f64| 0.02 * (hi - d) / (hi - lo);
+        let fp1 = self.rate(draws, Verdict::Reproduced, &mut |g| one(panel, wincorr_sets(g, &edge, 0.01, 0.0)));
+        let mid = 0.5 * (lo + hi);
+        let inside = move |d: f64| 0.03 * (mid - d) / (hi - lo) * 2.0;
+        let pw = self.rate(draws, Verdict::Reproduced, &mut |g| one(panel, wincorr_sets(g, &inside, 0.01, 0.0)));
+        self.push(
+            &format!("a single sign change at the band's edge ({hi} D)"),
+            draws,
+            Verdict::Reproduced,
+            fp1,
+            &format!("a sign change at {mid} D, r = ±0.03 at the edges"),
+            Some(pw),
+        );
+        // the least favourable true claim: the sign change at the band's upper edge
+        let fpc = self.rate(draws, Verdict::Contradicted, &mut |g| one(panel, wincorr_sets(g, &edge, 0.01, 0.0)));
+        self.push(
+            &format!("a sign change at the band's edge {hi} D (the claim true)"),
+            draws,
+            Verdict::Contradicted,
+            fpc,
+            "",
+            None,
+        );
+    }
+    /// The crossover near the paper's value: a crossing at the band's edge.
+    fn crossover_near(&mut self, panel: &str) {
+        let draws = self.draws;
+        // the revised statistic: a crossing at the band's edge, mean over runs with one
+        let (p, t) = (self.claim.paper.unwrap_or(3.5), self.claim.tolerance.unwrap_or(1.5));
+        let at = p + t;
+        let f = move |d: f64| 0.02 * (at - d) / 3.0;
+        let fp = self.rate(draws, Verdict::Reproduced, &mut |g| one(panel, wincorr_sets(g, &f, 0.01, 0.0)));
+        self.push(
+            &format!("a single sign change at the band's edge ({at} D)"),
+            draws,
+            Verdict::Reproduced,
+            fp,
+            "",
+            None,
+        );
+    }
+    /// A length near the paper's value: at the band's edge (both verdicts) and at the paper's.
+    fn segregation_near(&mut self, panel: &str) {
+        let draws = self.draws;
+        let (p, t) = (self.claim.paper.unwrap_or(0.0), self.claim.tolerance.unwrap_or(1.0));
+        let sd = t / 3.0;
+        let fp = self.rate(draws, Verdict::Reproduced, &mut |g| one(panel, value_sets(g, p + t, sd, 0.0)));
+        let pw = self.rate(draws, Verdict::Reproduced, &mut |g| one(panel, value_sets(g, p, sd / 2.0, 0.0)));
+        self.push(
+            &format!("the value at the band's edge ({}; sd {sd:.2} per run)", p + t),
+            draws,
+            Verdict::Reproduced,
+            fp,
+            &format!("the value at {p}, sd {:.2}", sd / 2.0),
+            Some(pw),
+        );
+        let fpc = self.rate(draws, Verdict::Contradicted, &mut |g| one(panel, value_sets(g, p + t, sd, 0.0)));
+        self.push("the value at the band's edge (inside: the claim true)", draws, Verdict::Contradicted, fpc, "", None);
+    }
+    /// A g(r) statistic: labels shuffled over the points against a pressure-like field.
+    fn gr_null(&mut self, panel: &str) {
+        let draws = self.draws;
+        let n = (draws / 2).max(100);
+        let fp = self.rate(n, Verdict::Reproduced, &mut |g| one(panel, gr_sets(g, 0.0, 2)));
+        let pw = self.rate(n, Verdict::Reproduced, &mut |g| one(panel, gr_sets(g, 6.0, 2)));
+        self.push(
+            "labels shuffled over the points (jittered lattice)",
+            n,
+            Verdict::Reproduced,
+            fp,
+            "quartile labels of a random field of wavelength 6 D",
+            Some(pw),
+        );
+    }
+    /// An S(q) band maximum: a flat S(q), a peak in the band, and (low q) an Ornstein-Zernike S(q).
+    fn sq_band(&mut self, panel: &str, peak: [f64; 2]) {
+        let draws = self.draws;
+        let high = peak[1] < 2.0;
+        let fp = self.rate(draws, Verdict::Reproduced, &mut |g| one(panel, sq_sets(g, &flat)));
+        let alt: Box<dyn Fn(f64) -> f64> = if high { Box::new(cell_peak) } else { Box::new(peak_at(7.0)) };
+        let pw = self.rate(draws, Verdict::Reproduced, &mut |g| one(panel, sq_sets(g, &*alt)));
+        let what = if high {
+            "a peak at 1 D over a flat background"
+        } else {
+            "a peak at 7 D (height 2, width 0.25 in ln λ) over a flat background"
+        };
+        self.push("a flat S(q) (5 independent snapshots a run)", draws, Verdict::Reproduced, fp, what, Some(pw));
+        if !high {
+            let oz = self.rate(draws, Verdict::Reproduced, &mut |g| one(panel, sq_sets(g, &ornstein_zernike)));
+            self.push("an Ornstein-Zernike S(q) (monotonic, ξ = 3 D)", draws, Verdict::Reproduced, oz, "", None);
+        }
+    }
+    /// The low-q peak contrast: a flat S(q).
+    fn sq_contrast(&mut self, panel: &str) {
+        let draws = self.draws;
+        let fp = self.rate(draws, Verdict::Reproduced, &mut |g| one(panel, sq_sets(g, &flat)));
+        self.push("a flat S(q) (5 independent snapshots a run)", draws, Verdict::Reproduced, fp, "", None);
+    }
+    /// The fitted S(q) peak near the paper's wavelength: at both band edges and at the paper's.
+    fn sq_fit(&mut self, panel: &str) {
+        let draws = self.draws;
+        let (p, t) = (self.claim.paper.unwrap_or(7.0), self.claim.tolerance.unwrap_or(2.0));
+        let fp = self.rate(draws, Verdict::Reproduced, &mut |g| one(panel, sq_sets(g, &peak_at(p + t))));
+        let pw = self.rate(draws, Verdict::Reproduced, &mut |g| one(panel, sq_sets(g, &peak_at(p))));
+        self.push(
+            &format!("the peak at the band's edge ({} D)", p + t),
+            draws,
+            Verdict::Reproduced,
+            fp,
+            &format!("the peak at {p} D"),
+            Some(pw),
+        );
+        let lo = self.rate(draws, Verdict::Reproduced, &mut |g| one(panel, sq_sets(g, &peak_at(p - t))));
+        self.push(&format!("the peak at the band's edge ({} D)", p - t), draws, Verdict::Reproduced, lo, "", None);
+    }
+    /// R > 0 at every window: one window at 0, and r = 0 everywhere (a contradiction).
+    fn all_positive(&mut self, panel: &str) {
+        let draws = self.draws;
+        let one_zero = |d: f64| if (d - 2.5).abs() < 1e-9 { 0.0 } else { 0.03 };
+        let fp = self.rate(draws, Verdict::Reproduced, &mut |g| one(panel, wincorr_sets(g, &one_zero, 0.01, 0.0)));
+        let pw = self.rate(draws, Verdict::Reproduced, &mut |g| one(panel, wincorr_sets(g, &|_| 0.03, 0.01, 0.0)));
+        self.push(
+            "r = 0 at one window (2.5 D), 0.03 at the others",
+            draws,
+            Verdict::Reproduced,
+            fp,
+            "r = 0.03 (3 sd) at every window",
+            Some(pw),
+        );
+        let fpc = self.rate(draws, Verdict::Contradicted, &mut |g| one(panel, wincorr_sets(g, &|_| 0.0, 0.01, 0.0)));
+        self.push(&format!("r = 0 at all {} windows", WINDOWS.len()), draws, Verdict::Contradicted, fpc, "", None);
+    }
+    /// R < 0 only beyond a threshold: r = 0 everywhere (a contradiction).
+    fn negative_beyond(&mut self, panel: &str) {
+        let draws = self.draws;
+        let fpc = self.rate(draws, Verdict::Contradicted, &mut |g| one(panel, wincorr_sets(g, &|_| 0.0, 0.01, 0.0)));
+        self.push(&format!("r = 0 at all {} windows", WINDOWS.len()), draws, Verdict::Contradicted, fpc, "", None);
+    }
+    /// A case eliminating the base case's r: equal, and below it.
+    fn eliminates(&mut self, panel: &str) {
+        let draws = self.draws;
+        let Some(Statistic::RAt { panel: base, .. }) = &self.claim.versus else { return };
+        let (pa, pb) = (panel.to_string(), base.to_string());
+        let fp = self.rate(draws, Verdict::Reproduced, &mut |g| {
+            vec![(pa.clone(), wincorr_sets(g, &|_| 0.0, 0.01, 0.0)), (pb.clone(), wincorr_sets(g, &|_| 0.0, 0.01, 0.0))]
+        });
+        let pw = self.rate(draws, Verdict::Reproduced, &mut |g| {
+            vec![
+                (pa.clone(), wincorr_sets(g, &|_| 0.0, 0.01, 0.0)),
+                (pb.clone(), wincorr_sets(g, &|_| 0.03, 0.01, 0.0)),
+            ]
+        });
+        self.push(
+            "r(1 D) = 0 in both cases (not below the base case)",
+            draws,
+            Verdict::Reproduced,
+            fp,
+            "r(1 D) = 0 against 0.03 in the base case",
+            Some(pw),
+        );
+    }
+    /// A length greater than the base case's or none: equal, and larger.
+    fn greater_or_none(&mut self, panel: &str) {
+        let draws = self.draws;
+        let Some(Statistic::Segregation { panel: base, .. }) = &self.claim.versus else { return };
+        let (pa, pb) = (panel.to_string(), base.to_string());
+        let fp = self.rate(draws, Verdict::Reproduced, &mut |g| {
+            vec![(pa.clone(), value_sets(g, 2.0, 0.1, 0.0)), (pb.clone(), value_sets(g, 2.0, 0.1, 0.0))]
+        });
+        let pw = self.rate(draws, Verdict::Reproduced, &mut |g| {
+            vec![(pa.clone(), value_sets(g, 2.3, 0.1, 0.0)), (pb.clone(), value_sets(g, 2.0, 0.1, 0.0))]
+        });
+        self.push(
+            "the same length in both cases (sd 0.1 D a run)",
+            draws,
+            Verdict::Reproduced,
+            fp,
+            "0.3 D (3 sd) larger",
+            Some(pw),
+        );
+    }
+    /// The S(q) wavelength over twice the segregation length: at the band's edge and at the paper's.
+    fn ratio(&mut self, num: &Statistic, den: &Statistic, factor: f64) {
+        let draws = self.draws;
+        let (Statistic::SqPeakFit { panel: sp, .. }, Statistic::Segregation { panel: gp, .. }) = (num, den) else {
+            return;
+        };
+        let (p, t, f) = (self.claim.paper.unwrap_or(1.0), self.claim.tolerance.unwrap_or(0.25), factor);
+        let (sp, gp) = (sp.to_string(), gp.to_string());
+        // the segregation length 3.5 D (sd 0.1 a run); the peak where the ratio sits
+        // at the band's edge, and where it is the paper's
+        let at = move |ratio: f64| ratio * f * 3.5;
+        let fp = self.rate(draws, Verdict::Reproduced, &mut |g| {
+            vec![(sp.clone(), sq_sets(g, &peak_at(at(p + t)))), (gp.clone(), value_sets(g, 3.5, 0.1, 0.0))]
+        });
+        let pw = self.rate(draws, Verdict::Reproduced, &mut |g| {
+            vec![(sp.clone(), sq_sets(g, &peak_at(at(p)))), (gp.clone(), value_sets(g, 3.5, 0.1, 0.0))]
+        });
+        self.push(
+            &format!("the ratio at the band's edge ({}: a peak at {:.2} D over 2 x 3.5 D)", p + t, at(p + t)),
+            draws,
+            Verdict::Reproduced,
+            fp,
+            &format!("the ratio {p}"),
+            Some(pw),
+        );
+    }
+    /// The segregation length minus the crossover: at the band's edge and at the paper's.
+    fn difference(&mut self, gr_panel: &str, wincorr_panel: &str) {
+        let draws = self.draws;
+        let (p, t) = (self.claim.paper.unwrap_or(0.0), self.claim.tolerance.unwrap_or(1.5));
+        let (gp, wp) = (gr_panel.to_string(), wincorr_panel.to_string());
+        let make = move |g: &mut Pcg64, diff: f64| {
+            let gr = value_sets(g, 3.0 + diff, t / 3.0, 0.0);
+            let mut w = value_sets(g, 3.0, 0.01, 0.0);
+            for s in &mut w {
+                s.crossover = std::mem::take(&mut s.segregation);
+            }
+            vec![(gp.clone(), gr), (wp.clone(), w)]
+        };
+        let fp = self.rate(draws, Verdict::Reproduced, &mut |g| make(g, p + t));
+        let pw = self.rate(draws, Verdict::Reproduced, &mut |g| make(g, p));
+        self.push(
+            &format!("the difference at the band's edge ({}; sd {:.2} a run)", p + t, t / 3.0),
+            draws,
+            Verdict::Reproduced,
+            fp,
+            &format!("the difference {p}"),
+            Some(pw),
+        );
+    }
+}
+
+/// Holm over a family of true nulls the size of the claims', as claims.rs feeds it: each
+/// claim's p the smaller one-sided p doubled, Holm at the two-sided level.
+fn family_row(claims: &BTreeMap<String, Claim>, draws: usize, seed: u64) -> CalibrationRow {
     let m = claims.values().filter(|c| !matches!(c.statistic, Statistic::ExpKeyNumber { .. })).count().max(1);
     let level = claims.values().map(|c| c.level).fold(0.05, f64::min);
-    let mut g = Pcg64::seed_from_u64(next());
+    let mut g = Pcg64::seed_from_u64(seed);
     let mut any = 0;
     for _ in 0..draws {
         let p: Vec<f64> = (0..m)
@@ -778,7 +713,7 @@ pub fn table(claims: &BTreeMap<String, Claim>, draws: usize, seed: u64) -> Vec<C
         }
     }
     let fwer = any as f64 / draws as f64;
-    out.push(CalibrationRow {
+    CalibrationRow {
         claim: "(family)".into(),
         rule: "holm".into(),
         current: true,
@@ -791,6 +726,5 @@ pub fn table(claims: &BTreeMap<String, Claim>, draws: usize, seed: u64) -> Vec<C
         power: None,
         errors: 0,
         calibrated: fwer <= level + 3.0 * (level * (1.0 - level) / draws as f64).sqrt(),
-    });
-    out
+    }
 }
