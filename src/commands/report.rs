@@ -189,11 +189,26 @@ fn key_rows(panel: &str, v: &PanelFile) -> String {
             (r, "") => format!("{have} of {r} runs"),
             (r, i) => format!("{i}; {have} of {r} runs"),
         };
+        // no value over both starts: each start's, where it has one
+        let per: Vec<String> = n
+            .per_start
+            .iter()
+            .filter_map(|p| {
+                let m = p.estimate.mean?;
+                Some(match p.estimate.half_width {
+                    Some(w) => format!("{} {m:.3} ± {w:.3} (n {})", p.start, p.estimate.n),
+                    None => format!("{} {m:.3} (n {})", p.start, p.estimate.n),
+                })
+            })
+            .collect();
+        let value = match (n.value, per.is_empty()) {
+            (Some(_), _) | (None, true) => format!("{} ± {}", fmt(n.value), fmt(n.err)),
+            (None, false) => format!("- over both starts; {}", per.join(", ")),
+        };
         let _ = write!(
             s,
-            "<tr><td>{panel}</td><td>{name}</td><td>{} ± {}</td><td>{}</td><td>{}</td></tr>",
-            fmt(n.value),
-            fmt(n.err),
+            "<tr><td>{panel}</td><td>{name}</td><td>{}</td><td>{}</td><td>{}</td></tr>",
+            esc(&value),
             esc(&n.unit),
             esc(&basis)
         );
@@ -243,14 +258,16 @@ fn source_line(v: &PanelFile) -> String {
     for set in v.sets() {
         for r in &set.runs {
             let t = if r.t_start.is_finite() { crate::summary::sig(r.t_start, 4).to_string() } else { "?".into() };
-            frames.push(format!("{} from t = {t}: {} of {} frames", r.role, r.frames_used, r.frames));
+            // a run the drift test rejects has no stationary part: its frames decide nothing
+            let shown = if r.stationary { "" } else { ", not stationary (unused)" };
+            frames.push(format!("{} from t = {t}: {} of {} frames{shown}", r.role, r.frames_used, r.frames));
         }
     }
     // seeds and starts as compact JSON lists, t_end as JSON prints it (2000.0)
     let seeds = serde_json::to_string(&src.seeds).unwrap_or_default();
     let starts = serde_json::to_string(&src.starts).unwrap_or_default();
     format!(
-        "scenario <code>{}</code>, L = {}, {} cells, seeds {}, t_end = {}, starts {}; stationary parts: {}",
+        "scenario <code>{}</code>, L = {}, {} cells, seeds {}, t_end = {}, starts {}; each run's part after its drift test's start: {}",
         esc(&src.scenario),
         src.box_size,
         src.cells,
@@ -367,7 +384,7 @@ pub fn report(cfg: &ConfigArgs, jobs: usize) -> Result<i32> {
     // verdicts first
     // one row per claim, in figure order: its panel, the paper's value, ours with its interval
     // and runs, how many of its runs were shown stationary (the drift figure is the evidence)
-    h.push_str("<h2>Verdicts</h2><table><tr><th>panel</th><th>claim</th><th>fig.</th><th>paper</th><th>ours (95 % CI, stratified)</th><th>per start</th><th>runs stationary / in all</th><th>verdict</th><th>Holm</th><th>why / to resolve</th></tr>");
+    h.push_str("<h2>Verdicts</h2><table><tr><th>panel</th><th>claim</th><th>fig.</th><th>paper</th><th>ours (95 % CI, stratified)</th><th>per start</th><th>runs stationary / in all (every panel it reads)</th><th>verdict</th><th>Holm</th><th>why / to resolve</th></tr>");
     rows.sort_by(|a, b| (&a.0.figure, &a.0.claim).cmp(&(&b.0.figure, &b.0.claim)));
     for (r, _) in &rows {
         let thumb = c.claims.get(&r.claim).map(|cl| claim_thumbnails(cl, &dir, c)).unwrap_or_default();
@@ -377,7 +394,7 @@ pub fn report(cfg: &ConfigArgs, jobs: usize) -> Result<i32> {
             .and_then(|e| {
                 Some(match e.half_width.filter(|w| w.is_finite()) {
                     Some(w) => format!("{:.3} ± {w:.3}", e.mean?),
-                    None => format!("{:.3} (one run)", e.mean?),
+                    None => format!("{:.3} (n {}, no interval)", e.mean?, e.n),
                 })
             })
             .unwrap_or_else(|| "-".into());

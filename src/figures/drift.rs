@@ -122,9 +122,9 @@ where
     let cells = body.split_evenly((4, 2));
     let specs: [(Observable, String, bool); 7] = [
         (|b| each(&b.speed), "mean speed".into(), false),
-        (|b| each(&b.area_ratio), "mean A / a0".into(), false),
-        (|b| each(&b.density_q1), "S_ρ(q_min), density".into(), true),
-        (|b| each(&b.pressure_q1), "S_P(q_min), pressure".into(), true),
+        (|b| each(&b.area_ratio), AREA.into(), false),
+        (|b| each(&b.density_q1), format!("{S_RHO}, density"), true),
+        (|b| each(&b.pressure_q1), format!("{S_P}, pressure"), true),
         (|b| b.segregation_length.clone(), "segregation length (D)".into(), false),
         (|b| b.r_small.clone(), format!("r({ds} D)"), false),
         (|b| b.r_large.clone(), format!("r({dl} D)"), false),
@@ -143,13 +143,14 @@ where
         k.draw(&Text::new(format!("{st} start"), (105, y), (FAMILY, FONT).into_font())).drawn()?;
         y += 38;
     }
-    // each observable's stationary mean per start, and whether the starts agree by the rule
-    // that lets a claim treat them as one state
+    // each observable's stationary mean per start, and whether the starts differ by the test
+    // the verdicts use for one state (a claim's pooling asks more: equivalence within its margin)
     for c in &s.curves.convergence {
         let per: Vec<String> =
             c.per_start.iter().map(|p| format!("{} {}", p.start, tick(p.estimate.mean.unwrap_or(f64::NAN)))).collect();
+        // "consistent": not shown to differ, which is not "the same" (a wide interval holds 0)
         let agree = match c.starts_agree {
-            Some(true) => ": agree",
+            Some(true) => ": consistent",
             Some(false) => ": differ",
             None => "",
         };
@@ -159,8 +160,10 @@ where
     }
     y += 8;
     for line in [
-        "agree / differ: the Welch 95 % interval of the".to_string(),
-        "starts' difference holds 0 or not (as the verdicts)".to_string(),
+        "consistent / differ: the Welch 95 % interval of the".to_string(),
+        "starts' difference holds 0 or not (the verdicts' test".to_string(),
+        "of one state, on speed and area); a claim pools its".to_string(),
+        "starts only where they are equivalent within its margin".to_string(),
         "dashed: where a stationary run's stationary part begins".to_string(),
         format!("faint: drift test failed; blocks of {} τ", tick(block)),
     ] {
@@ -170,13 +173,19 @@ where
     Ok(())
 }
 
+/// The mean cell area over the target area a₀ = πR².
+const AREA: &str = "mean A / a₀";
+/// The lowest-q shell of the density and pressure structure factors.
+const S_RHO: &str = "Sᵨ(qₘᵢₙ)";
+const S_P: &str = "Sₚ(qₘᵢₙ)";
+
 /// An observable's name as the figure prints it.
 fn display_name(name: &str, ds: f64, dl: f64) -> String {
     match name {
         "mean_speed" => "mean speed".into(),
-        "mean_area_ratio" => "mean A / a0".into(),
-        "density_q1" => "S_ρ(q_min)".into(),
-        "pressure_q1" => "S_P(q_min)".into(),
+        "mean_area_ratio" => AREA.into(),
+        "density_q1" => S_RHO.into(),
+        "pressure_q1" => S_P.into(),
         "segregation_length_blocks" => "segregation length".into(),
         "r_small_blocks" => format!("r({} D)", tick(ds)),
         "r_large_blocks" => format!("r({} D)", tick(dl)),

@@ -205,7 +205,7 @@ pub(crate) fn missing_key(symbol: &str, k: &crate::summary::KeyNumber) -> String
         return format!("{symbol}: none in range");
     }
     let per: Vec<String> = k.per_start.iter().map(|p| format!("{} {}", p.start, p.estimate.n)).collect();
-    format!("{symbol}: no estimate (runs with one: {})", per.join(", "))
+    format!("{symbol}: no estimate over both starts (runs with one: {})", per.join(", "))
 }
 /// How an S(q) panel names its stationarity test: the box-scale density modes, where the other
 /// panels test their own observables.

@@ -825,7 +825,7 @@ fn paper_text(c: &Claim) -> String {
         ClaimRule::Positive => "> 0".to_string(),
         ClaimRule::Negative => "< 0".to_string(),
         ClaimRule::AllPositive => "> 0 at every window".to_string(),
-        ClaimRule::Near => format!("{paper} ± {tol}"),
+        ClaimRule::Near => format!("{paper} (tolerance ± {tol})"),
         ClaimRule::NegativeOnlyBeyond => format!("< 0 only from ~{paper} (>= {})", paper - tol),
         ClaimRule::Eliminates => "not > 0, and below the base case".to_string(),
         ClaimRule::GreaterOrNone => "larger than the base case, or beyond range".to_string(),

@@ -64,8 +64,9 @@ impl Stage for PanelSummary {
         // 9: Bonferroni on both verdicts of negative_only_beyond, the band's signs as found;
         // 10: curves per start and run (rejected runs marked), key numbers the verdicts'
         // estimates (95 % CI over the runs shown stationary); 11: a crossover band's verdict
-        // row names the window its estimate is at
-        11
+        // row names the window its estimate is at; 13: a Near claim's paper value names its
+        // tolerance
+        13
     }
     fn describe(&self) -> &'static str {
         "a panel's numeric summary: replicate mean +- SEM, key numbers, flags"
@@ -148,16 +149,24 @@ fn verdict_marks(p: &RenderParams, s: &PanelFile) -> Vec<crate::summary::Verdict
         .iter()
         .filter_map(|(claim, symbol)| {
             let row = rows.iter().find(|r| r.claim == *claim)?;
-            // the paper's value as a relation: `d* = 3.5 ± 1.5`, `r(1 D) > 0`; then ours, the
-            // estimate the verdict used
+            // the paper's value, named as the paper's: `d*: paper 3.5 (tolerance ± 1.5)`, or as a
+            // relation, `r(1 D) > 0`; then ours, the estimate the verdict used, or each start's
+            // where the starts were not pooled
             let paper = row.paper.as_str();
-            let eq = if paper.starts_with(|ch: char| ch.is_ascii_digit()) { "= " } else { "" };
-            let ours = match row.estimate.as_ref().map(|e| (e.mean, e.half_width, e.n)) {
-                Some((Some(m), Some(h), n)) => format!("; ours {} (95 % CI, n {n})", pm_text(m, h)),
-                Some((Some(m), None, n)) => format!("; ours {} (n {n})", sig_text(m)),
+            let eq = if paper.starts_with(|ch: char| ch.is_ascii_digit()) { ": paper " } else { " " };
+            let one = |e: &crate::analysis::verdict::Estimate| match (e.mean, e.half_width) {
+                (Some(m), Some(h)) => Some(format!("{} (95 % CI, n {})", pm_text(m, h), e.n)),
+                (Some(m), None) => Some(format!("{} (n {})", sig_text(m), e.n)),
+                _ => None,
+            };
+            let starts: Vec<String> =
+                row.per_start.iter().filter_map(|s| Some(format!("{} {}", s.start, one(&s.estimate)?))).collect();
+            let ours = match row.estimate.as_ref().and_then(one) {
+                Some(o) => format!("; ours {o}"),
                 // no run usable: the panel's note says so once
-                _ if row.runs_used == 0 => String::new(),
-                _ => format!("; n {} of {}", row.runs_used, row.runs),
+                None if row.runs_used == 0 => String::new(),
+                None if !starts.is_empty() => format!("; ours {}", starts.join(", ")),
+                None => format!("; n {} of {}", row.runs_used, row.runs),
             };
             // the starts' disagreement stays with the estimate it qualifies (one header entry)
             let apart = match (row.starts_agree, ours.is_empty()) {
@@ -168,7 +177,7 @@ fn verdict_marks(p: &RenderParams, s: &PanelFile) -> Vec<crate::summary::Verdict
             let why = p.untestable.get(claim).map(|w| format!("; {w}")).unwrap_or_default();
             Some(crate::summary::VerdictMark {
                 claim: claim.clone(),
-                label: format!("{symbol} {eq}{paper}{ours}{apart}{why}").trim_start().to_string(),
+                label: format!("{symbol}{eq}{paper}{ours}{apart}{why}").trim_start().to_string(),
                 verdict: row.verdict,
             })
         })
@@ -264,6 +273,9 @@ impl Stage for Render {
         crate::stages::StageId::Render.as_str()
     }
     fn version(&self) -> u32 {
+        // 90: drift figures typeset their observables' names; 89: drift figures call the starts
+        // consistent, not "agree", and say which test;
+        // 88: a missing pooled key number says it is the estimate over both starts;
         // 87: pressures typeset (Pₒₛₘ), the segregation length and cross g(r) by name, an S(q)
         // panel names its stationarity test;
         // 85: hollow windows named in the header, a horizontal bar reaching zero on a log
@@ -292,7 +304,7 @@ impl Stage for Render {
         // panel's curves also as <panel>.parquet
         // 3: axis ranges from values without error bars, experimental titles, mark labels
         // clear of the legend, flagged points off the line; 4: capless bars on dense curves; 5: tick labels; 6: study plot on log axes; 7: study note; 8: heat maps label x and y separately; 9: heat maps keep the aspect ratio; 10: study plots relative errors of all key numbers with error bars; 11: y range includes points whose bar reaches zero, short study note; 12: shorter study note; 13: linear cost axis inside one decade; 14: drift figures, zero ticks; 15: exp r(d) axis names the statistic; 16: titles name the pressure; 17: drift panels keep their last tick; 18: paper bands, 7 pt text, stacked mark labels; 19: heat maps tick 5 times, shortest labels; 20: paper labels inside, titles name the condition; 21: colour-bar label 7 pt
-        87
+        90
     }
     fn describe(&self) -> &'static str {
         "draw a panel (PNG + SVG) beside its numeric summary JSON"
