@@ -25,6 +25,8 @@ pub struct Composite {
     pub figure: String,
     pub preset: String,
     pub panels: Vec<Lettered>,
+    /// The verdicts of the claims read across its panels, for its caption.
+    pub across: Vec<crate::summary::VerdictMark>,
 }
 
 const HEADER: u32 = 56;
@@ -93,7 +95,11 @@ fn caption_lines(c: &Composite, px_width: u32) -> Vec<String> {
             if spacing.is_empty() { String::new() } else { format!("; the cells sit {}", spacing.join(", ")) };
         text.push_str(&format!("Simulated lengths in {unit}{spacing}. "));
     }
-    if c.panels.iter().any(|p| !p.data.verdicts.is_empty()) {
+    if !c.across.is_empty() {
+        let marks: Vec<String> = c.across.iter().map(|m| super::line::verdict_entry(m).0).collect();
+        text.push_str(&format!("Read across panels: {}. ", marks.join("; ")));
+    }
+    if c.panels.iter().any(|p| !p.data.verdicts.is_empty()) || !c.across.is_empty() {
         text.push_str(super::VERDICT_KEY);
     }
     wrap(&text, per_line.saturating_sub(4))

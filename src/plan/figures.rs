@@ -76,6 +76,7 @@ pub(super) fn composites(
             figure: fig.clone(),
             preset: loaded.preset.clone(),
             panels: entries,
+            across: crate::stages::panel::CompositeParams::across_of(&c.claims, &names),
         })?;
         let node = g.add_stage(StageId::Composite, &fig, cp, inputs)?;
         composites.insert(fig, node);

@@ -371,6 +371,38 @@ pub struct CompositeParams {
     pub figure: String,
     pub preset: String,
     pub panels: Vec<CompositeEntry>,
+    /// The claims that read two or more of its panels and nothing outside it (with the
+    /// prerequisites they need, all inside it): decided from its panels' files, their verdicts
+    /// in its caption.
+    #[serde(default, skip_serializing_if = "std::collections::BTreeMap::is_empty")]
+    pub across: std::collections::BTreeMap<String, crate::config::Claim>,
+}
+
+impl CompositeParams {
+    /// The claims of `claims` a composite of `panels` decides across them: every panel they
+    /// read (and every panel their prerequisites read) among `panels`, two or more of them for
+    /// the claim itself; their prerequisites come along, to be decided first.
+    pub fn across_of(
+        claims: &std::collections::BTreeMap<String, crate::config::Claim>,
+        panels: &[String],
+    ) -> std::collections::BTreeMap<String, crate::config::Claim> {
+        let inside = |c: &crate::config::Claim| c.panels().iter().all(|p| panels.iter().any(|q| q == p));
+        let mut out = std::collections::BTreeMap::new();
+        for name in claims.iter().filter(|(_, c)| c.panels().len() > 1 && inside(c)).map(|(n, _)| n) {
+            let mut todo = vec![name.as_str()];
+            let mut need = std::collections::BTreeMap::new();
+            while let Some(n) = todo.pop() {
+                let Some(cl) = claims.get(n) else { continue };
+                if need.insert(n.to_string(), cl.clone()).is_none() {
+                    todo.extend(cl.requires.iter().map(String::as_str));
+                }
+            }
+            if need.values().all(inside) {
+                out.extend(need);
+            }
+        }
+        out
+    }
 }
 
 /// A paper figure as one lettered composite of its panels (inputs `<letter>/summary`, and
@@ -392,8 +424,11 @@ impl Stage for CompositeStage {
     fn run(&self, ctx: &RunCtx) -> Result<()> {
         let p: CompositeParams = ctx.params()?;
         let mut panels = Vec::new();
+        // panel -> (its letter, its view for the claims read across panels)
+        let mut views = std::collections::BTreeMap::new();
         for e in &p.panels {
             let s = PanelFile::read(&ctx.input_named(&Port::Summary.of_panel(&e.letter))?.join("panel.json"))?;
+            views.insert(e.render.panel.clone(), (e.letter.clone(), s.view()));
             let input = |r: Port| ctx.input_named(&r.of_panel(&e.letter)).ok();
             panels.push(crate::figures::composite::Lettered {
                 letter: e.letter.clone(),
@@ -401,7 +436,22 @@ impl Stage for CompositeStage {
                 caption: e.caption.clone(),
             });
         }
-        let c = crate::figures::composite::Composite { figure: p.figure.clone(), preset: p.preset, panels };
+        // the claims read across its panels, from the same panel files the panels are drawn from
+        let rows = crate::stages::claims::evaluate_all(&p.across, &|name: &str| views.get(name).map(|v| v.1.clone()));
+        let across = rows
+            .iter()
+            .filter(|r| p.across[&r.claim].panels().len() > 1)
+            .map(|r| {
+                let letters: Vec<String> =
+                    p.across[&r.claim].panels().iter().filter_map(|q| views.get(*q).map(|v| v.0.clone())).collect();
+                crate::summary::VerdictMark {
+                    claim: r.claim.clone(),
+                    label: format!("{} ({})", r.text, letters.join(", ")),
+                    verdict: r.verdict,
+                }
+            })
+            .collect();
+        let c = crate::figures::composite::Composite { figure: p.figure.clone(), preset: p.preset, panels, across };
         crate::figures::composite::render(&c, ctx.out, &p.figure)
     }
 }

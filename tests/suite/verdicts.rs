@@ -242,3 +242,24 @@ fn a_claim_beyond_the_box_is_untestable_before_any_run() {
         assert_eq!(l.config.box_cannot_test(&l.config.claims["low_activity_crossover"]), None, "{set}");
     }
 }
+
+/// A composite decides the claims read across its panels, with their prerequisites, and only
+/// those whose every panel (theirs and their prerequisites') it holds: fig. 4's two (b-d and
+/// b-c), and none for fig. 5, whose claims also read fig. 4's panels.
+#[test]
+fn a_composite_decides_only_the_claims_inside_it() {
+    use episcale::stages::panel::CompositeParams;
+    let l = episcale::config::load(std::path::Path::new("paper.toml"), Some("verdict"), &[]).unwrap();
+    let claims = &l.config.claims;
+    let names = |fig: &str| -> Vec<String> { l.config.panels.keys().filter(|p| p.starts_with(fig)).cloned().collect() };
+    let fig4 = CompositeParams::across_of(claims, &names("fig4"));
+    let across: Vec<&String> = fig4.iter().filter(|(_, c)| c.panels().len() > 1).map(|(k, _)| k).collect();
+    assert_eq!(across, ["coincidence", "sq_twice_segregation"], "{:?}", fig4.keys());
+    // every prerequisite comes along, and nothing reads a panel outside fig. 4
+    for c in fig4.values() {
+        assert!(c.requires.iter().all(|r| fig4.contains_key(r)));
+        assert!(c.panels().iter().all(|p| p.starts_with("fig4")));
+    }
+    let fig5 = CompositeParams::across_of(claims, &names("fig5"));
+    assert!(fig5.values().all(|c| c.panels().len() == 1), "{:?}", fig5.keys());
+}
