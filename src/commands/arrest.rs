@@ -171,7 +171,7 @@ pub fn arrest(cfg: &ConfigArgs, panels: &[String]) -> Result<i32> {
                 dashed: st != "lattice",
                 color: PALETTE[k % PALETTE.len()],
             };
-            let name = format!("{scenario}, {st} start ({} runs)", of.len());
+            let name = format!("{}, {st} start ({} runs)", scenario.replace('_', " "), of.len());
             curves.push(series(mean(&|r| &r.msd), name.clone()));
             q_curves.push(series(mean(&|r| &r.q), name));
             for r in &of {
@@ -207,7 +207,7 @@ pub fn arrest(cfg: &ConfigArgs, panels: &[String]) -> Result<i32> {
     let plot = LinePlot {
         top_wavelength: false,
         title: "mean-squared displacement, centre of mass removed".into(),
-        x_label: "lag (tau)".into(),
+        x_label: "lag (τ)".into(),
         y_label: "MSD (D², D = 2R)".into(),
         log_x: true,
         log_y: true,
@@ -224,14 +224,14 @@ pub fn arrest(cfg: &ConfigArgs, panels: &[String]) -> Result<i32> {
     let plot = LinePlot {
         top_wavelength: false,
         title: format!("self-overlap Q(lag), a = {OVERLAP_D} D"),
-        x_label: "lag (tau)".into(),
+        x_label: "lag (τ)".into(),
         y_label: "self-overlap Q (moved < a)".into(),
         log_x: true,
         log_y: false,
         series: q_curves,
         h_line: Some((-1.0f64).exp()),
         v_marks: vec![],
-        note: Some("mean over runs, each run thin; line: 1/e (tau_alpha)".into()),
+        note: Some("mean over runs, each run thin; line: 1/e, where Q falls at τα".into()),
         legend: SeriesLabelPosition::LowerLeft,
         paper: vec![],
         behind: q_behind,

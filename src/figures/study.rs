@@ -106,7 +106,7 @@ fn param_label(s: &StudySummary) -> String {
         "numerics.dt" => "time step dt".into(),
         "numerics.box" => "box side L".into(),
         "numerics.margin" => "patch margin".into(),
-        "numerics.t_end" => "run length t_end".into(),
+        "numerics.t_end" => "run length (τ)".into(),
         "numerics.sample_every" => "sampling interval".into(),
         "numerics.seeds" => "seeds averaged".into(),
         p => p.to_string(),

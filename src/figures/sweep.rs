@@ -332,7 +332,7 @@ where
     root.fill(&WHITE).drawn()?;
     let (top, rest) = root.split_vertically(60);
     let title = format!(
-        "Mechanism sweep ({}): L = {}, t_end = {}, {} seeds per point, stationary frames; {}",
+        "Mechanism sweep ({}): L = {}, t = {} τ, {} seeds per point, stationary frames; {}",
         s.preset,
         s.box_size,
         s.t_end,
