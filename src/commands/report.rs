@@ -483,6 +483,24 @@ pub fn report(cfg: &ConfigArgs, jobs: usize) -> Result<i32> {
             h,
             "</figcaption></figure><table><tr><th>panel</th><th>key number</th><th>value ± half-width</th><th>unit</th><th>interval; runs</th></tr>{keys}</table><ul>{sources}</ul><p>composite cache key <code>{key}</code></p>"
         )?;
+        // the evidence behind "stationary" in this figure: the drift figure of each scenario
+        // its simulated panels run
+        let mut scenarios: Vec<&str> = c
+            .panels
+            .iter()
+            .filter(|(n, _)| crate::config::is_panel_of(n, fig))
+            .filter_map(|(_, p)| p.scenario.as_deref())
+            .collect();
+        scenarios.sort();
+        scenarios.dedup();
+        for sc in scenarios.into_iter().filter(|sc| dir.join(format!("drift_{sc}.png")).exists()) {
+            write!(
+                h,
+                "<figure><img src=\"drift_{sc}.png\" alt=\"drift_{sc}\"><figcaption>Stationarity evidence for figure {}: the drifting observables of every {} run (block means against time), where each run's stationary part begins, and whether the two starts differ.</figcaption></figure>",
+                fig.trim_start_matches("fig"),
+                esc(&sc.replace('_', " "))
+            )?;
+        }
     }
     // beyond the paper
     h.push_str("<h2>Beyond the paper: sweeps</h2>");
