@@ -487,7 +487,12 @@ pub fn gc(cfg: &ConfigArgs, dry_run: bool, min_age: std::time::Duration) -> Resu
             if !dry_run {
                 let path = e.path();
                 let r = if path.is_dir() { std::fs::remove_dir_all(&path) } else { std::fs::remove_file(&path) };
-                r.with_context(|| format!("removing {}", path.display()))?;
+                match r {
+                    // a trash folder's own process (or another gc) removed it, or part of it,
+                    // first: it is gone, as sweeping wants
+                    Err(e) if e.kind() == std::io::ErrorKind::NotFound => {}
+                    r => r.with_context(|| format!("removing {}", path.display()))?,
+                }
             }
         }
     }
