@@ -193,13 +193,8 @@ fn key_rows(panel: &str, v: &PanelFile) -> String {
         let per: Vec<String> = n
             .per_start
             .iter()
-            .filter_map(|p| {
-                let m = p.estimate.mean?;
-                Some(match p.estimate.half_width {
-                    Some(w) => format!("{} {m:.3} ± {w:.3} (n {})", p.start, p.estimate.n),
-                    None => format!("{} {m:.3} (n {})", p.start, p.estimate.n),
-                })
-            })
+            .filter(|p| p.estimate.mean.is_some())
+            .map(|p| format!("{} {} (n {})", p.start, super::fmt_est(&Some(p.estimate.clone())), p.estimate.n))
             .collect();
         let value = match (n.value, per.is_empty()) {
             (Some(_), _) | (None, true) => format!("{} ± {}", fmt(n.value), fmt(n.err)),

@@ -706,14 +706,10 @@ impl Config {
         };
         let p = self.panels.get(panel)?;
         let side = self.numerics_of(p.scenario.as_deref()?, &p.numerics).box_size as f64 / (2.0 * self.model.radius);
-        let (threshold, need) = self.window_box_needed(v - t);
+        let threshold = v - t;
+        let need = threshold * (self.analysis.wincorr.min_windows as f64).sqrt();
         (side < need)
             .then(|| format!("untestable here: {threshold} D windows need a {need:.0} D box (this one {side:.0} D)"))
-    }
-    /// The windows of at least `threshold` D and the box side (D) that holds
-    /// `analysis.wincorr.min_windows` of them a frame.
-    pub fn window_box_needed(&self, threshold: f64) -> (f64, f64) {
-        (threshold, threshold * (self.analysis.wincorr.min_windows as f64).sqrt())
     }
 
     /// A scenario's physics: `[model]` with the scenario's activity.
