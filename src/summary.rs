@@ -352,6 +352,8 @@ pub struct SimulationSource {
 #[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
 pub struct ExperimentSource {
     pub dataset: String,
+    /// Its short name on figures (paper.toml's `label`, else the dataset's key).
+    pub label: String,
     pub description: String,
     pub licence: String,
     /// role -> the file's content hash
@@ -402,9 +404,10 @@ impl Source {
     pub fn scenario_name(&self) -> String {
         self.simulation().map(|s| s.scenario.replace('_', " ")).unwrap_or_else(|| "?".into())
     }
+    /// An experiment's short name on figures.
     pub fn dataset_name(&self) -> &str {
         match self {
-            Source::Experiment(e) => &e.dataset,
+            Source::Experiment(e) => &e.label,
             Source::Simulation(_) => "?",
         }
     }

@@ -359,6 +359,9 @@ pub use claims::*;
 #[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
 #[serde(deny_unknown_fields)]
 pub struct Dataset {
+    /// Its short name on figures ("MDCK, TFM"); the table's key when absent.
+    #[serde(default)]
+    pub label: Option<String>,
     pub description: String,
     pub licence: String,
     pub files: BTreeMap<String, String>,

@@ -311,6 +311,15 @@ fn validate_names(v: &V, c: &Config) -> Result<()> {
     }
     v.check(valid_name(&c.default_preset), "default_preset", "a preset name", format!("`{}`", c.default_preset))?;
     for (name, d) in &c.datasets {
+        if let Some(l) = &d.label {
+            let n = l.chars().count();
+            v.check(
+                (1..=40).contains(&n) && !l.contains('\n'),
+                &format!("datasets.{name}.label"),
+                "a one-line name of 1 to 40 characters",
+                format!("{n} characters"),
+            )?;
+        }
         for role in d.files.keys() {
             v.check(
                 DATASET_FILES.contains(&role.as_str()),

@@ -5,18 +5,24 @@
 use super::style::log_axis;
 use super::Drawn;
 use super::FAMILY;
-use super::{finite_range, tick, PALETTE};
+use super::{finite_range, tick, wrap_px, PALETTE};
 use crate::summary::{Blocks, DriftData, DriftRun};
 use anyhow::Result;
 use plotters::coord::Shift;
 use plotters::prelude::*;
 use std::path::Path;
 
-// 1800 px print at two columns (17.8 cm): 28 px is 7.9 pt, the key's 25 px 7.0 pt
+// 1800 px print at two columns (17.8 cm); plotters writes an SVG font-size of 0.806 x these
+// sizes, so 32 px is 7.2 pt and the key's 31 px 7.0 pt there
 const FW: u32 = 1800;
-const FH: u32 = 1900;
-const FONT: u32 = 28;
-const KEY_FONT: u32 = 25;
+const FONT: u32 = 32;
+const KEY_FONT: u32 = 31;
+/// A key line's height and a continuation line's indent (px).
+const KEY_LINE: u32 = 40;
+const INDENT: i32 = 30;
+/// The title's height and a panel row's (px).
+const TITLE_H: u32 = 100;
+const ROW: u32 = 450;
 
 fn colour_of(start: &str) -> RGBColor {
     if start == "random" {
@@ -98,50 +104,26 @@ where
     Ok(())
 }
 
-fn draw<DB: DrawingBackend>(root: &DrawingArea<DB, Shift>, s: &DriftData) -> Result<()>
-where
-    DB::ErrorType: 'static,
-{
-    root.fill(&WHITE).drawn()?;
+/// The key's lines: each start's line sample, each observable's stationary mean per start
+/// with the test of one state, then what the figure's marks mean, wrapped to the key's width.
+fn key_lines(s: &DriftData, ds: f64, dl: f64) -> Vec<KeyLine> {
     let runs = &s.curves.runs;
-    let ds = runs.first().and_then(|r| r.d_small).unwrap_or(f64::NAN);
-    let dl = runs.first().and_then(|r| r.d_large).unwrap_or(f64::NAN);
-    let title = format!("Drift of the observables after the start: {}; {} runs", s.description, runs.len());
-    let (top, body) = root.split_vertically(100);
-    // two lines where the description is long (it names the scenario in full)
-    let (w, _) = top.dim_in_pixel();
-    let per_line = (w as usize - 40) * 10 / (32 * 6);
-    let block = runs.first().and_then(|r| Some(r.blocks.t_hi.first()? - r.blocks.t_lo.first()?)).unwrap_or(f64::NAN);
-    let (first, second) = match title.char_indices().rfind(|(i, c)| *c == ' ' && *i < per_line) {
-        Some((i, _)) if title.chars().count() > per_line => (title[..i].to_string(), title[i + 1..].to_string()),
-        _ => (title.clone(), String::new()),
+    let width = FW as f64 / 2.0 - 60.0;
+    let mut out: Vec<KeyLine> = Vec::new();
+    // a wrapped entry: its first line at the margin, the rest indented, a gap before a paragraph
+    let entry = |out: &mut Vec<KeyLine>, text: &str, gap: bool| {
+        let first = wrap_px(text, KEY_FONT, width);
+        let Some(head) = first.first() else { return };
+        let rest = text.split_whitespace().skip(head.split_whitespace().count()).collect::<Vec<_>>().join(" ");
+        out.push(KeyLine { colour: None, indent: false, gap, text: head.clone() });
+        for l in wrap_px(&rest, KEY_FONT, width - INDENT as f64) {
+            out.push(KeyLine { colour: None, indent: true, gap: false, text: l });
+        }
     };
-    for (k, line) in [first, second].into_iter().enumerate() {
-        top.draw(&Text::new(line, (20, 10 + 42 * k as i32), (FAMILY, 32).into_font())).drawn()?;
-    }
-    let cells = body.split_evenly((4, 2));
-    let specs: [(Observable, String, bool); 7] = [
-        (|b| each(&b.speed), "mean speed".into(), false),
-        (|b| each(&b.area_ratio), AREA.into(), false),
-        (|b| each(&b.density_q1), format!("{S_RHO}, density"), true),
-        (|b| each(&b.pressure_q1), format!("{S_P}, pressure"), true),
-        (|b| b.segregation_length.clone(), "segregation length (D)".into(), false),
-        (|b| b.r_small.clone(), format!("r({ds} D)"), false),
-        (|b| b.r_large.clone(), format!("r({dl} D)"), false),
-    ];
-    for (cell, (of, label, log)) in cells.iter().zip(specs.iter()) {
-        panel(cell, runs, *of, label, *log)?;
-    }
-    // key
-    let k = &cells[7];
-    let mut y = 10;
     let mut starts: Vec<String> = runs.iter().filter_map(|r| r.start.clone()).collect();
     starts.dedup();
     for st in &starts {
-        let c = colour_of(st);
-        k.draw(&PathElement::new(vec![(30, y + 14), (90, y + 14)], c.stroke_width(4))).drawn()?;
-        k.draw(&Text::new(format!("{st} start"), (105, y), (FAMILY, FONT).into_font())).drawn()?;
-        y += 38;
+        out.push(KeyLine { colour: Some(colour_of(st)), indent: false, gap: false, text: format!("{st} start") });
     }
     // each observable's stationary mean per start, and whether the starts differ by the test
     // the verdicts use for one state (a claim's pooling asks more: equivalence within its margin)
@@ -155,20 +137,87 @@ where
             None => "",
         };
         let txt = format!("{}: {}{agree}", display_name(&c.observable, ds, dl), per.join(", "));
-        k.draw(&Text::new(txt, (30, y), (FAMILY, KEY_FONT).into_font())).drawn()?;
-        y += 32;
+        entry(&mut out, &txt, false);
     }
-    y += 8;
-    for line in [
-        "consistent / differ: the Welch 95 % interval of the".to_string(),
-        "starts' difference holds 0 or not (the verdicts' test".to_string(),
-        "of one state, on speed and area); a claim pools its".to_string(),
-        "starts only where they are equivalent within its margin".to_string(),
-        "dashed: where a stationary run's stationary part begins".to_string(),
-        format!("faint: drift test failed; blocks of {} τ", tick(block)),
+    let block = runs.first().and_then(|r| Some(r.blocks.t_hi.first()? - r.blocks.t_lo.first()?)).unwrap_or(f64::NAN);
+    for para in [
+        "consistent / differ: whether the Welch 95 % interval of the starts' difference holds 0 (the verdicts' \
+         test of one state, on speed and area); a claim pools its starts only where they are equivalent within \
+         its margin."
+            .to_string(),
+        format!(
+            "Dashed: where a stationary run's stationary part begins; faint: drift test failed; blocks of {} τ.",
+            tick(block)
+        ),
     ] {
-        k.draw(&Text::new(line, (30, y), (FAMILY, KEY_FONT).into_font())).drawn()?;
-        y += 32;
+        entry(&mut out, &para, true);
+    }
+    out
+}
+
+/// A line of the drift figure's key.
+struct KeyLine {
+    /// A start's line sample before the text.
+    colour: Option<RGBColor>,
+    /// A continuation of the entry above.
+    indent: bool,
+    /// A paragraph's first line (a half line's gap above).
+    gap: bool,
+    text: String,
+}
+
+/// Height of the key (px).
+fn key_height(lines: &[KeyLine]) -> u32 {
+    20 + lines.iter().map(|l| KEY_LINE + if l.gap { KEY_LINE / 2 } else { 0 }).sum::<u32>()
+}
+
+fn draw<DB: DrawingBackend>(root: &DrawingArea<DB, Shift>, s: &DriftData) -> Result<()>
+where
+    DB::ErrorType: 'static,
+{
+    root.fill(&WHITE).drawn()?;
+    let runs = &s.curves.runs;
+    let ds = runs.first().and_then(|r| r.d_small).unwrap_or(f64::NAN);
+    let dl = runs.first().and_then(|r| r.d_large).unwrap_or(f64::NAN);
+    let title = format!("Drift of the observables after the start: {}; {} runs", s.description, runs.len());
+    let (top, body) = root.split_vertically(TITLE_H);
+    // two lines where the description is long (it names the scenario in full)
+    let (w, _) = top.dim_in_pixel();
+    for (k, line) in wrap_px(&title, FONT, w as f64 - 40.0).into_iter().take(2).enumerate() {
+        top.draw(&Text::new(line, (20, 8 + 42 * k as i32), (FAMILY, FONT).into_font())).drawn()?;
+    }
+    let (rows, last) = body.split_vertically(3 * ROW);
+    let mut cells = rows.split_evenly((3, 2));
+    let (left, key) = last.split_horizontally(FW / 2);
+    let last_panel = left.shrink((0, 0), (FW / 2, ROW));
+    cells.push(last_panel);
+    let specs: [(Observable, String, bool); 7] = [
+        (|b| each(&b.speed), "mean speed".into(), false),
+        (|b| each(&b.area_ratio), AREA.into(), false),
+        (|b| each(&b.density_q1), format!("{S_RHO}, density"), true),
+        (|b| each(&b.pressure_q1), format!("{S_P}, pressure"), true),
+        (|b| b.segregation_length.clone(), "segregation length (D)".into(), false),
+        (|b| b.r_small.clone(), format!("r({ds} D)"), false),
+        (|b| b.r_large.clone(), format!("r({dl} D)"), false),
+    ];
+    for (cell, (of, label, log)) in cells.iter().zip(specs.iter()) {
+        panel(cell, runs, *of, label, *log)?;
+    }
+    let mut y = 10;
+    for l in key_lines(s, ds, dl) {
+        if l.gap {
+            y += KEY_LINE as i32 / 2;
+        }
+        let x = match l.colour {
+            Some(c) => {
+                key.draw(&PathElement::new(vec![(30, y + 15), (90, y + 15)], c.stroke_width(4))).drawn()?;
+                105
+            }
+            None if l.indent => 30 + INDENT,
+            None => 30,
+        };
+        key.draw(&Text::new(l.text, (x, y), (FAMILY, KEY_FONT).into_font())).drawn()?;
+        y += KEY_LINE as i32;
     }
     Ok(())
 }
@@ -195,5 +244,9 @@ fn display_name(name: &str, ds: f64, dl: f64) -> String {
 
 /// Render the drift figure of a panel summary to `<out>/<stem>.png` and `.svg`.
 pub fn drift_figure(s: &DriftData, out: &Path, stem: &str) -> Result<()> {
-    super::png_and_svg(out, stem, (FW, FH), |a| draw(a, s), |a| draw(a, s)).map(|_| ())
+    // the last row holds a panel and the key, as tall as the key needs
+    let ds = s.curves.runs.first().and_then(|r| r.d_small).unwrap_or(f64::NAN);
+    let dl = s.curves.runs.first().and_then(|r| r.d_large).unwrap_or(f64::NAN);
+    let fh = TITLE_H + 3 * ROW + ROW.max(key_height(&key_lines(s, ds, dl)));
+    super::png_and_svg(out, stem, (FW, fh), |a| draw(a, s), |a| draw(a, s)).map(|_| ())
 }

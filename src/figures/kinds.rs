@@ -493,10 +493,21 @@ pub(crate) fn plot_of_own(d: &PanelData) -> Plot {
         }),
         Figure::CoarseMaps { curves: c } => {
             let range = if c.map.ends_with("percentile") { Some((0.0, 1.0)) } else { None };
-            Plot::Heat(data_map(d, &c.unit, &c.field, (c.nx, c.ny), c.window_d, range, ColourScale::Sequential))
+            Plot::Heat(data_map(
+                d,
+                &c.unit,
+                &c.unit,
+                &c.field,
+                (c.nx, c.ny),
+                c.window_d,
+                range,
+                ColourScale::Sequential,
+            ))
         }
+        // the title names the field; its formula and unit are on the colour bar
         Figure::StressMap { curves: c } => Plot::Heat(data_map(
             d,
+            "pressure, BISM",
             &c.unit,
             &c.field,
             (c.nx, c.ny),
@@ -506,9 +517,12 @@ pub(crate) fn plot_of_own(d: &PanelData) -> Plot {
         )),
     }
 }
-/// A map of an experimental data set (no outlines), lengths in cell diameters.
+/// A map of an experimental data set (no outlines), lengths in cell diameters; `what` is
+/// named in the title, `unit` on the colour bar.
+#[allow(clippy::too_many_arguments)]
 pub(crate) fn data_map(
     d: &PanelData,
+    what: &str,
     unit: &str,
     field: &[f64],
     (nx, ny): (usize, usize),
@@ -517,7 +531,7 @@ pub(crate) fn data_map(
     scale_kind: ColourScale,
 ) -> HeatMap {
     HeatMap {
-        title: format!("{}: {unit} ({})", d.panel, d.source.dataset_name()),
+        title: format!("{}: {what} ({})", d.panel, d.source.dataset_name()),
         field: field.to_vec(),
         owner: None,
         nx,

@@ -41,6 +41,10 @@ pub const PALETTE: [RGBColor; 6] = [
 /// lacks counts 0.62 em) at the size the PNG draws it (the SVG's is 0.806 of it, so what fits
 /// the PNG fits both).
 pub(crate) fn text_width(t: &str) -> f64 {
+    text_width_at(t, FONT_TICK)
+}
+/// Width (px) of a text at font size `size` as drawn (as [`text_width`]).
+pub(crate) fn text_width_at(t: &str, size: u32) -> f64 {
     static FACE: std::sync::OnceLock<Option<ttf_parser::Face<'static>>> = std::sync::OnceLock::new();
     let em = |c: char| -> f64 {
         FACE.get_or_init(|| ttf_parser::Face::parse(FONT, 0).ok())
@@ -48,7 +52,24 @@ pub(crate) fn text_width(t: &str) -> f64 {
             .and_then(|f| Some(f.glyph_hor_advance(f.glyph_index(c)?)? as f64 / f.units_per_em() as f64))
             .unwrap_or(0.62)
     };
-    t.chars().map(em).sum::<f64>() * FONT_TICK as f64
+    t.chars().map(em).sum::<f64>() * size as f64
+}
+/// Greedy word wrap of `text` at font size `size` to lines at most `max_px` wide as drawn.
+pub(crate) fn wrap_px(text: &str, size: u32, max_px: f64) -> Vec<String> {
+    let mut lines = Vec::new();
+    let mut cur = String::new();
+    for w in text.split_whitespace() {
+        let next = if cur.is_empty() { w.to_string() } else { format!("{cur} {w}") };
+        if !cur.is_empty() && text_width_at(&next, size) > max_px {
+            lines.push(std::mem::replace(&mut cur, w.to_string()));
+        } else {
+            cur = next;
+        }
+    }
+    if !cur.is_empty() {
+        lines.push(cur);
+    }
+    lines
 }
 /// A curve's colour greyed (60 % towards mid grey): its excluded points (too few windows),
 /// drawn hollow, still tell which curve they belong to.

@@ -330,16 +330,23 @@ where
     DB::ErrorType: 'static,
 {
     root.fill(&WHITE).drawn()?;
-    let (top, rest) = root.split_vertically(60);
+    let (top, rest) = root.split_vertically(104);
     let title = format!(
-        "Mechanism sweep ({}): L = {}, t = {} τ, {} seeds per point, stationary frames; {}",
+        "Mechanism sweep ({}): L = {}, t = {} τ, {} seeds per point; {}",
         s.preset,
         s.box_size,
         s.t_end,
         s.seeds.len(),
         s.relation.verdict.words()
     );
-    top.draw(&Text::new(title, (20, 14), (FAMILY, TXT + 2).into_font())).drawn()?;
+    let stationary = s.points.iter().filter(|p| p.stationary).count();
+    let sub = format!(
+        "{stationary} of {} points stationary by their drift test (the others hatched); each run's frames from its \
+         test's start; ± SEM over runs",
+        s.points.len()
+    );
+    top.draw(&Text::new(title, (20, 10), (FAMILY, TXT + 2).into_font())).drawn()?;
+    top.draw(&Text::new(sub, (20, 58), (FAMILY, TXT).into_font())).drawn()?;
     let cells = rest.split_evenly((3, 2));
     draw_relation(&cells[0], s)?;
     draw_regions(&cells[1], s)?;

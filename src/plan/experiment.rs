@@ -68,6 +68,7 @@ pub(super) fn panel(x: &Ctx, g: &mut Graph, name: &String, p: &Panel) -> Result<
         preset: loaded.preset.clone(),
         map: p.map.clone(),
         dataset: ds_name.clone(),
+        label: ds.label.clone().unwrap_or_else(|| ds_name.clone()),
         description: ds.description.clone(),
         licence: ds.licence.clone(),
         files: files.clone(),

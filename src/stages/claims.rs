@@ -916,9 +916,12 @@ fn evaluate_inner(
                 _ => finite(x),
             };
             let (d, est, per, agree) = if c.rule == ClaimRule::Finite {
-                let all: Vec<Option<f64>> = e.strata.iter().flat_map(|s| s.values.clone()).collect();
-                let p = Estimate::of(&all);
-                (finite(&p), p, vec![], None)
+                // decided by the count over every run; its value is the one estimator of the
+                // panels (stratified over the starts), so drawn and tabled numbers are one
+                let per: Vec<StartEstimate> =
+                    e.strata.iter().map(|s| StartEstimate { start: s.start.clone(), estimate: s.estimate() }).collect();
+                let p = Estimate::stratified(&per.iter().map(|p| p.estimate.clone()).collect::<Vec<_>>());
+                (finite(&p), p, per, None)
             } else {
                 bracketed(e, split, margin, &rule)
             };
@@ -1119,8 +1122,8 @@ fn evaluate_inner(
             } else {
                 let resolve = if !positive && !(largest >= threshold) {
                     format!(
-                        "windows of at least {threshold} D (largest trusted here {largest} D): a box of at least {:.0} D for 16 windows",
-                        4.0 * threshold
+                        "windows of at least {threshold} D (largest trusted here {largest} D): a box that holds \
+                         analysis.wincorr.min_windows of them a frame"
                     )
                 } else {
                     format!("more runs at {}", open.join(", "))

@@ -34,6 +34,7 @@ impl Stage for ExpPanel {
         let body = kind.summarise(ctx, &p, dia, &mut flags)?;
         let source = crate::summary::Source::Experiment(crate::summary::ExperimentSource {
             dataset: p.dataset.clone(),
+            label: p.label.clone(),
             description: p.description.clone(),
             licence: p.licence.clone(),
             files: p.files.iter().map(|(k, h)| (k.clone(), crate::summary::FileHash { sha256: h.clone() })).collect(),

@@ -65,8 +65,9 @@ impl Stage for PanelSummary {
         // 10: curves per start and run (rejected runs marked), key numbers the verdicts'
         // estimates (95 % CI over the runs shown stationary); 11: a crossover band's verdict
         // row names the window its estimate is at; 13: a Near claim's paper value names its
-        // tolerance
-        13
+        // tolerance; 14: a claim decided by a count of runs reports the stratified estimate
+        // over its starts (the key numbers' estimator)
+        14
     }
     fn describe(&self) -> &'static str {
         "a panel's numeric summary: replicate mean +- SEM, key numbers, flags"
@@ -273,6 +274,9 @@ impl Stage for Render {
         crate::stages::StageId::Render.as_str()
     }
     fn version(&self) -> u32 {
+        // 94: an experimental stress map's title names the field, not its formula (on the colour
+        // bar); 93: drift key entries wrapped with a hanging indent; 92: drift figures at 7 pt with a
+        // key wrapped to its width, as tall as it needs;
         // 91: a length study's axis names the run length without its key;
         // 90: drift figures typeset their observables' names; 89: drift figures call the starts
         // consistent, not "agree", and say which test;
@@ -305,7 +309,7 @@ impl Stage for Render {
         // panel's curves also as <panel>.parquet
         // 3: axis ranges from values without error bars, experimental titles, mark labels
         // clear of the legend, flagged points off the line; 4: capless bars on dense curves; 5: tick labels; 6: study plot on log axes; 7: study note; 8: heat maps label x and y separately; 9: heat maps keep the aspect ratio; 10: study plots relative errors of all key numbers with error bars; 11: y range includes points whose bar reaches zero, short study note; 12: shorter study note; 13: linear cost axis inside one decade; 14: drift figures, zero ticks; 15: exp r(d) axis names the statistic; 16: titles name the pressure; 17: drift panels keep their last tick; 18: paper bands, 7 pt text, stacked mark labels; 19: heat maps tick 5 times, shortest labels; 20: paper labels inside, titles name the condition; 21: colour-bar label 7 pt
-        91
+        94
     }
     fn describe(&self) -> &'static str {
         "draw a panel (PNG + SVG) beside its numeric summary JSON"

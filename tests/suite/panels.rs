@@ -406,6 +406,19 @@ fn journal_figures(dir: &std::path::Path) {
             assert!(text.contains("DejaVuSans-Bold"), "{f}.pdf: bold text without the bold face embedded");
         }
     }
+    // the drift figures, two columns wide, print their text at 7 pt or more too
+    let mut drift = 0;
+    for e in std::fs::read_dir(dir).unwrap() {
+        let path = e.unwrap().path();
+        let name = path.file_name().unwrap().to_string_lossy().into_owned();
+        if name.starts_with("drift_") && name.ends_with(".svg") {
+            let (sizes, width) = svg_fonts(&std::fs::read_to_string(&path).unwrap());
+            let smallest = sizes.iter().copied().fold(f64::INFINITY, f64::min) * 17.8 / 2.54 * 72.0 / width;
+            assert!(sizes.len() > 10 && smallest >= 7.0, "{name}: smallest text {smallest:.2} pt");
+            drift += 1;
+        }
+    }
+    assert!(drift > 0, "no drift figure in {}", dir.display());
     // a heat map is one raster at one pixel per node in the SVG and the PDF, its cell outlines
     // vector polylines (not dots, not a down-sampled grid of rectangles)
     let fig4a: Value = serde_json::from_slice(&std::fs::read(dir.join("fig4a.json")).unwrap()).unwrap();

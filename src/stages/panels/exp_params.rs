@@ -17,6 +17,8 @@ pub struct ExpParams {
     pub preset: String,
     pub map: Option<String>,
     pub dataset: String,
+    /// The dataset's short name on figures.
+    pub label: String,
     pub description: String,
     pub licence: String,
     /// role -> sha256 of the file's content (keyed)
