@@ -2,9 +2,9 @@
 //! no simulation): the rate at which the declared claim of paper.toml says `reproduced` (and
 //! `contradicted`) when its null holds, and how often it says `reproduced` under a stated
 //! alternative. The synthetic inputs go through the same code as the real ones
-//! (`stages::claims::evaluate` with the claim as declared), with the verdict preset's shape: two
-//! starts of three runs each, the L = 400 windows, the L = 800 S(q) bins, g(r) of labelled
-//! point sets.
+//! (`claims::evaluate` with the claim as declared), with the verdict preset's shape: two
+//! starts of three runs each, each r(d) panel's own trusted windows (from paper.toml's box and
+//! `analysis.wincorr`), the L = 800 S(q) bins, g(r) of labelled point sets.
 //!
 //! The nulls: independent noise of zero mean for signs and crossovers (and a crossover at the
 //! band's edge); a value at the band's edge for equivalence; labels shuffled over the points
@@ -15,9 +15,9 @@
 
 use crate::analysis::rdf::Rdf;
 use crate::analysis::verdict::{self, Verdict};
-use crate::config::{Claim, ClaimRule, Statistic};
-use crate::stages::claims::{evaluate, PanelView};
-use crate::stages::panel::{ReplicateSet, RunInfo, SqReplicates};
+use crate::claims::replicates::{ReplicateSet, RunInfo, SqReplicates};
+use crate::claims::{evaluate, PanelView};
+use crate::config::{Claim, ClaimRule, Config, PanelKind, Statistic};
 use rand::{RngExt, SeedableRng};
 use rand_pcg::Pcg64;
 use serde::{Deserialize, Serialize};
@@ -85,27 +85,57 @@ fn run_info(k: usize) -> RunInfo {
     }
 }
 
-/// Window sides of the verdict preset's fig. 4D (L = 400, trusted).
-const WINDOWS: [f64; 7] = [0.5, 1.0, 1.25, 2.5, 3.125, 5.0, 6.25];
+/// The trusted window sides (D) of every r(d) panel as its analysis lays them out: the
+/// divisors of L between `analysis.wincorr.d_min` and `d_max` with at least `min_windows`
+/// windows a frame, or the sliding windows' sides (what the panel's rules read, so that the
+/// calibrated rule is the applied one).
+pub fn windows(c: &Config) -> BTreeMap<String, Vec<f64>> {
+    let w = &c.analysis.wincorr;
+    let dia = 2.0 * c.model.radius;
+    c.panels
+        .iter()
+        .filter(|(_, p)| p.kind == PanelKind::Wincorr)
+        .filter_map(|(name, p)| {
+            let l = c.numerics_of(p.scenario.as_deref()?, &p.numerics).box_size;
+            if let Some(sl) = &w.sliding {
+                // sliding squares: a window at every node of the stride's grid, every side
+                let g = (l as f64 / (sl.stride * dia)).round() as usize;
+                return Some((name.clone(), if g * g >= w.min_windows { sl.sizes.clone() } else { vec![] }));
+            }
+            let sides = crate::analysis::wincorr::divisors(l, w.d_min * dia, w.d_max * dia)
+                .into_iter()
+                .filter(|&s| (l / s) * (l / s) >= w.min_windows)
+                .map(|s| s as f64 / dia)
+                .collect();
+            Some((name.clone(), sides))
+        })
+        .collect()
+}
 
-/// Wincorr sets whose r at window d is mean(d) + sd N(0, 1) per run, per start (`offset` added
-/// to the second start).
-fn wincorr_sets(rng: &mut Pcg64, mean: &dyn Fn(f64) -> f64, sd: f64, offset: f64) -> Vec<ReplicateSet> {
+/// Wincorr sets on the window sides `windows` (D) whose r at window d is mean(d) + sd N(0, 1)
+/// per run, per start (`offset` added to the second start).
+fn wincorr_sets(
+    rng: &mut Pcg64,
+    windows: &[f64],
+    mean: &dyn Fn(f64) -> f64,
+    sd: f64,
+    offset: f64,
+) -> Vec<ReplicateSet> {
     STARTS
         .iter()
         .enumerate()
         .map(|(k, start)| {
             let mut s = ReplicateSet {
                 start: start.to_string(),
-                d: WINDOWS.to_vec(),
-                trusted: vec![true; WINDOWS.len()],
+                d: windows.to_vec(),
+                trusted: vec![true; windows.len()],
                 ..Default::default()
             };
             for j in 0..RUNS {
                 let r: Vec<Option<f64>> =
-                    WINDOWS.iter().map(|&d| Some(mean(d) + k as f64 * offset + sd * normal(rng))).collect();
+                    windows.iter().map(|&d| Some(mean(d) + k as f64 * offset + sd * normal(rng))).collect();
                 let rr: Vec<f64> = r.iter().map(|v| v.unwrap()).collect();
-                s.crossover.push(crate::analysis::wincorr::crossover(&WINDOWS, &rr));
+                s.crossover.push(crate::analysis::wincorr::crossover(windows, &rr));
                 s.r_halves.push([r.clone(), r.clone()]);
                 s.r.push(r);
                 s.runs.push(run_info(j));
@@ -322,8 +352,14 @@ fn row(
 }
 
 /// The calibration table of the declared claims (`draws` Monte Carlo draws per row; the
-/// g(r) rows use half of them, each draw being a point-set g(r)).
-pub fn table(claims: &BTreeMap<String, Claim>, draws: usize, seed: u64) -> Vec<CalibrationRow> {
+/// g(r) rows use half of them, each draw being a point-set g(r)); `windows`: each r(d) panel's
+/// trusted window sides (D), from [`windows`].
+pub fn table(
+    claims: &BTreeMap<String, Claim>,
+    windows: &BTreeMap<String, Vec<f64>>,
+    draws: usize,
+    seed: u64,
+) -> Vec<CalibrationRow> {
     let mut out = Vec::new();
     let mut seed = seed;
     for (name, c) in claims {
@@ -334,7 +370,7 @@ pub fn table(claims: &BTreeMap<String, Claim>, draws: usize, seed: u64) -> Vec<C
             let mut cc = c.clone();
             cc.statistic = stat.clone();
             cc.rule = rule;
-            Reading { name, claim: c, cc, current, draws, seed: &mut seed, out: &mut out }.rows(&stat, rule);
+            Reading { name, claim: c, cc, current, windows, draws, seed: &mut seed, out: &mut out }.rows(&stat, rule);
         }
     }
     seed += 1;
@@ -356,12 +392,18 @@ struct Reading<'a> {
     /// The claim with this reading's statistic and rule.
     cc: Claim,
     current: bool,
+    /// Each r(d) panel's trusted window sides (D).
+    windows: &'a BTreeMap<String, Vec<f64>>,
     draws: usize,
     seed: &'a mut u64,
     out: &'a mut Vec<CalibrationRow>,
 }
 
 impl Reading<'_> {
+    /// The trusted window sides (D) of r(d) panel `panel` (none: not an r(d) panel).
+    fn windows_of(&self, panel: &str) -> Vec<f64> {
+        self.windows.get(panel).cloned().unwrap_or_default()
+    }
     fn next(&mut self) -> u64 {
         *self.seed += 1;
         *self.seed
@@ -419,10 +461,11 @@ impl Reading<'_> {
     /// R at one window with a sign: no signal, the claimed sign, and the starts pooled at the margin.
     fn sign(&mut self, panel: &str, rule: ClaimRule) {
         let draws = self.draws;
+        let w = self.windows_of(panel);
         let sign = if rule == ClaimRule::Positive { 1.0 } else { -1.0 };
-        let fp = self.rate(draws, Verdict::Reproduced, &mut |g| one(panel, wincorr_sets(g, &|_| 0.0, 0.01, 0.0)));
-        let pw =
-            self.rate(draws, Verdict::Reproduced, &mut |g| one(panel, wincorr_sets(g, &|_| sign * 0.02, 0.01, 0.0)));
+        let fp = self.rate(draws, Verdict::Reproduced, &mut |g| one(panel, wincorr_sets(g, &w, &|_| 0.0, 0.01, 0.0)));
+        let pw = self
+            .rate(draws, Verdict::Reproduced, &mut |g| one(panel, wincorr_sets(g, &w, &|_| sign * 0.02, 0.01, 0.0)));
         self.push(
             "r = 0 at every window (sd 0.01 per run)",
             draws,
@@ -436,7 +479,7 @@ impl Reading<'_> {
         let mut pooled = 0;
         let mut g = Pcg64::seed_from_u64(self.next());
         for _ in 0..draws {
-            let sets = wincorr_sets(&mut g, &|_| 0.0, 0.01, m);
+            let sets = wincorr_sets(&mut g, &w, &|_| 0.0, 0.01, m);
             let e: Vec<_> =
                 sets.iter().map(|s| verdict::Estimate::of(&s.r.iter().map(|r| r[1]).collect::<Vec<_>>())).collect();
             if verdict::equivalent(&e[0], &e[1], m) == Some(true) {
@@ -458,14 +501,15 @@ impl Reading<'_> {
     /// A sign change inside a band: no signal, the change at the band's edge (both verdicts).
     fn band(&mut self, panel: &str, lo: f64, hi: f64) {
         let draws = self.draws;
+        let w = self.windows_of(panel);
         // null 1: no signal; null 2: the sign change at the band's upper edge
-        let fp0 = self.rate(draws, Verdict::Reproduced, &mut |g| one(panel, wincorr_sets(g, &|_| 0.0, 0.01, 0.0)));
+        let fp0 = self.rate(draws, Verdict::Reproduced, &mut |g| one(panel, wincorr_sets(g, &w, &|_| 0.0, 0.01, 0.0)));
         self.push("r = 0 at every window", draws, Verdict::Reproduced, fp0, "", None);
         let edge = move |d: f64| 0.02 * (hi - d) / (hi - lo);
-        let fp1 = self.rate(draws, Verdict::Reproduced, &mut |g| one(panel, wincorr_sets(g, &edge, 0.01, 0.0)));
+        let fp1 = self.rate(draws, Verdict::Reproduced, &mut |g| one(panel, wincorr_sets(g, &w, &edge, 0.01, 0.0)));
         let mid = 0.5 * (lo + hi);
         let inside = move |d: f64| 0.03 * (mid - d) / (hi - lo) * 2.0;
-        let pw = self.rate(draws, Verdict::Reproduced, &mut |g| one(panel, wincorr_sets(g, &inside, 0.01, 0.0)));
+        let pw = self.rate(draws, Verdict::Reproduced, &mut |g| one(panel, wincorr_sets(g, &w, &inside, 0.01, 0.0)));
         self.push(
             &format!("a single sign change at the band's edge ({hi} D)"),
             draws,
@@ -475,7 +519,7 @@ impl Reading<'_> {
             Some(pw),
         );
         // the least favourable true claim: the sign change at the band's upper edge
-        let fpc = self.rate(draws, Verdict::Contradicted, &mut |g| one(panel, wincorr_sets(g, &edge, 0.01, 0.0)));
+        let fpc = self.rate(draws, Verdict::Contradicted, &mut |g| one(panel, wincorr_sets(g, &w, &edge, 0.01, 0.0)));
         self.push(
             &format!("a sign change at the band's edge {hi} D (the claim true)"),
             draws,
@@ -488,11 +532,12 @@ impl Reading<'_> {
     /// The crossover near the paper's value: a crossing at the band's edge.
     fn crossover_near(&mut self, panel: &str) {
         let draws = self.draws;
+        let w = self.windows_of(panel);
         // the revised statistic: a crossing at the band's edge, mean over runs with one
         let (p, t) = (self.claim.paper.unwrap_or(3.5), self.claim.tolerance.unwrap_or(1.5));
         let at = p + t;
         let f = move |d: f64| 0.02 * (at - d) / 3.0;
-        let fp = self.rate(draws, Verdict::Reproduced, &mut |g| one(panel, wincorr_sets(g, &f, 0.01, 0.0)));
+        let fp = self.rate(draws, Verdict::Reproduced, &mut |g| one(panel, wincorr_sets(g, &w, &f, 0.01, 0.0)));
         self.push(
             &format!("a single sign change at the band's edge ({at} D)"),
             draws,
@@ -579,38 +624,47 @@ impl Reading<'_> {
     /// R > 0 at every window: one window at 0, and r = 0 everywhere (a contradiction).
     fn all_positive(&mut self, panel: &str) {
         let draws = self.draws;
-        let one_zero = |d: f64| if (d - 2.5).abs() < 1e-9 { 0.0 } else { 0.03 };
-        let fp = self.rate(draws, Verdict::Reproduced, &mut |g| one(panel, wincorr_sets(g, &one_zero, 0.01, 0.0)));
-        let pw = self.rate(draws, Verdict::Reproduced, &mut |g| one(panel, wincorr_sets(g, &|_| 0.03, 0.01, 0.0)));
+        let w = self.windows_of(panel);
+        let zero_at = w.iter().copied().min_by(|a, b| (a - 2.5).abs().total_cmp(&(b - 2.5).abs())).unwrap_or(2.5);
+        let one_zero = |d: f64| if (d - zero_at).abs() < 1e-9 { 0.0 } else { 0.03 };
+        let fp = self.rate(draws, Verdict::Reproduced, &mut |g| one(panel, wincorr_sets(g, &w, &one_zero, 0.01, 0.0)));
+        let pw = self.rate(draws, Verdict::Reproduced, &mut |g| one(panel, wincorr_sets(g, &w, &|_| 0.03, 0.01, 0.0)));
         self.push(
-            "r = 0 at one window (2.5 D), 0.03 at the others",
+            &format!("r = 0 at one window ({zero_at} D), 0.03 at the others"),
             draws,
             Verdict::Reproduced,
             fp,
             "r = 0.03 (3 sd) at every window",
             Some(pw),
         );
-        let fpc = self.rate(draws, Verdict::Contradicted, &mut |g| one(panel, wincorr_sets(g, &|_| 0.0, 0.01, 0.0)));
-        self.push(&format!("r = 0 at all {} windows", WINDOWS.len()), draws, Verdict::Contradicted, fpc, "", None);
+        let fpc =
+            self.rate(draws, Verdict::Contradicted, &mut |g| one(panel, wincorr_sets(g, &w, &|_| 0.0, 0.01, 0.0)));
+        self.push(&format!("r = 0 at all {} windows", w.len()), draws, Verdict::Contradicted, fpc, "", None);
     }
     /// R < 0 only beyond a threshold: r = 0 everywhere (a contradiction).
     fn negative_beyond(&mut self, panel: &str) {
         let draws = self.draws;
-        let fpc = self.rate(draws, Verdict::Contradicted, &mut |g| one(panel, wincorr_sets(g, &|_| 0.0, 0.01, 0.0)));
-        self.push(&format!("r = 0 at all {} windows", WINDOWS.len()), draws, Verdict::Contradicted, fpc, "", None);
+        let w = self.windows_of(panel);
+        let fpc =
+            self.rate(draws, Verdict::Contradicted, &mut |g| one(panel, wincorr_sets(g, &w, &|_| 0.0, 0.01, 0.0)));
+        self.push(&format!("r = 0 at all {} windows", w.len()), draws, Verdict::Contradicted, fpc, "", None);
     }
     /// A case eliminating the base case's r: equal, and below it.
     fn eliminates(&mut self, panel: &str) {
         let draws = self.draws;
         let Some(Statistic::RAt { panel: base, .. }) = &self.claim.versus else { return };
         let (pa, pb) = (panel.to_string(), base.to_string());
+        let (wa, wb) = (self.windows_of(&pa), self.windows_of(&pb));
         let fp = self.rate(draws, Verdict::Reproduced, &mut |g| {
-            vec![(pa.clone(), wincorr_sets(g, &|_| 0.0, 0.01, 0.0)), (pb.clone(), wincorr_sets(g, &|_| 0.0, 0.01, 0.0))]
+            vec![
+                (pa.clone(), wincorr_sets(g, &wa, &|_| 0.0, 0.01, 0.0)),
+                (pb.clone(), wincorr_sets(g, &wb, &|_| 0.0, 0.01, 0.0)),
+            ]
         });
         let pw = self.rate(draws, Verdict::Reproduced, &mut |g| {
             vec![
-                (pa.clone(), wincorr_sets(g, &|_| 0.0, 0.01, 0.0)),
-                (pb.clone(), wincorr_sets(g, &|_| 0.03, 0.01, 0.0)),
+                (pa.clone(), wincorr_sets(g, &wa, &|_| 0.0, 0.01, 0.0)),
+                (pb.clone(), wincorr_sets(g, &wb, &|_| 0.03, 0.01, 0.0)),
             ]
         });
         self.push(

@@ -5,10 +5,13 @@
 //! -> model`; `figures` draws typed data (`summary`, `analysis::mechanism`) and reads no files;
 //! `pipeline` knows stages only through its trait; `stages` adapts the physics to the pipeline
 //! and is the only layer that reads trajectories; `plan` turns paper.toml into a stage graph.
-//! (`tests/suite/layers.rs` checks that `figures` imports nothing above it.)
+//! `claims` decides the paper's claims from typed replicate sets (`summary`, `analysis`) and
+//! reads no files either. (`tests/suite/layers.rs` checks that `figures` and `claims` import
+//! nothing above them.)
 
 pub mod analysis;
 pub mod calibration;
+pub mod claims;
 pub mod cli;
 pub mod commands;
 pub mod config;

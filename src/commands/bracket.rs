@@ -372,13 +372,13 @@ fn panel_agreement(cfg: &ConfigArgs, panel: &str) -> Result<i32> {
             loaded.preset
         );
     }
-    let boxes: Vec<&crate::stages::replicates::SqReplicates> = view
+    let boxes: Vec<&crate::claims::replicates::SqReplicates> = view
         .sets
         .iter()
         .map(|s| s.sq.last().ok_or_else(|| anyhow!("`{panel}` is not an S(q) panel")))
         .collect::<Result<_>>()?;
     let q = &boxes[0].q;
-    let mean = |b: &crate::stages::replicates::SqReplicates| -> Vec<f64> {
+    let mean = |b: &crate::claims::replicates::SqReplicates| -> Vec<f64> {
         (0..q.len()).map(|i| b.s.iter().map(|r| r[i]).sum::<f64>() / b.s.len().max(1) as f64).collect()
     };
     let s: Vec<Vec<f64>> = boxes.iter().map(|b| mean(b)).collect();

@@ -18,12 +18,12 @@
 use super::{figures_dir_of, load, read_view, store_of};
 use crate::analysis::twostage::{self, Pilot, Rule};
 use crate::analysis::verdict::Verdict;
+use crate::claims::{self, PanelView};
 use crate::cli::{ConfigArgs, Executor};
 use crate::config::{ClaimRule, DecideCfg, Loaded};
 use crate::model::run::RunSpec;
 use crate::pipeline::{slurm, BuildOptions, Engine, Freshness, NodeIx, Store, Ui};
 use crate::plan::{plan, Plan};
-use crate::stages::claims::{self, PanelView};
 use crate::stages::StageId;
 use anyhow::{anyhow, bail, Context, Result};
 use serde::Serialize;

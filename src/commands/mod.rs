@@ -512,7 +512,7 @@ pub fn read_view(
     store: &Store,
     key: &crate::pipeline::CacheKey,
     panel: &str,
-) -> Result<(stages::claims::PanelView, String)> {
+) -> Result<(crate::claims::PanelView, String)> {
     let summary = {
         let _reading = store.read_lock(key)?;
         stages::panel_file::PanelFile::read(&store.out_dir(key).join(format!("{panel}.json")))?
@@ -530,14 +530,14 @@ pub fn read_view(
 /// The verdict of every claim of paper.toml on this preset, with the simulation cost behind
 /// each (CPU seconds of the simulate stages its panels read, from the cache manifests:
 /// informative, in no key). Builds what the claims need.
-pub fn verdict_rows(loaded: &Loaded, jobs: usize, quiet: bool) -> Result<Vec<(stages::claims::VerdictRow, f64)>> {
+pub fn verdict_rows(loaded: &Loaded, jobs: usize, quiet: bool) -> Result<Vec<(crate::claims::VerdictRow, f64)>> {
     use crate::pipeline::Freshness;
     let plan = plan(loaded)?;
     let store = store_of(loaded);
     let registry = stages::registry();
     let engine = Engine { graph: &plan.graph, registry: &registry, store: &store };
     let ui = Ui::new(quiet);
-    let mut views: BTreeMap<String, stages::claims::PanelView> = BTreeMap::new();
+    let mut views: BTreeMap<String, crate::claims::PanelView> = BTreeMap::new();
     let mut sim_cost: BTreeMap<String, BTreeMap<String, f64>> = BTreeMap::new();
     let mut box_of: BTreeMap<String, String> = BTreeMap::new();
     let needed: BTreeSet<&str> = loaded.config.claims.values().flat_map(|c| c.panels()).collect();
@@ -567,14 +567,14 @@ pub fn verdict_rows(loaded: &Loaded, jobs: usize, quiet: bool) -> Result<Vec<(st
         }
         sim_cost.insert(panel.to_string(), costs);
     }
-    let rows = stages::claims::evaluate_all(&loaded.config.claims, &|p: &str| views.get(p).cloned());
+    let rows = crate::claims::evaluate_all(&loaded.config.claims, &|p: &str| views.get(p).cloned());
     let mut out = Vec::new();
     for (name, c) in &loaded.config.claims {
         let broken = c.panels().into_iter().find_map(|p| failed.get(p).map(|e| (p, e)));
         let row = match (broken, rows.iter().find(|r| &r.claim == name)) {
-            (Some((p, e)), _) => stages::claims::failed_row(name, c, &format!("panel `{p}` failed to build: {e}")),
+            (Some((p, e)), _) => crate::claims::failed_row(name, c, &format!("panel `{p}` failed to build: {e}")),
             (None, Some(r)) => r.clone(),
-            (None, None) => stages::claims::failed_row(name, c, "a panel it reads is not available on this preset"),
+            (None, None) => crate::claims::failed_row(name, c, "a panel it reads is not available on this preset"),
         };
         let mut runs: BTreeMap<&String, f64> = BTreeMap::new();
         for p in c.panels() {
@@ -615,7 +615,7 @@ fn fmt_start(e: &crate::analysis::verdict::Estimate) -> String {
 /// value, the estimate per start and the stratified one (95 % intervals over runs), n, whether
 /// the starts agree within the declared margin, the verdict, the verdict under Holm's
 /// correction over the claim family, and the runs that 80 % power would need.
-pub fn verdict_table(rows: &[(stages::claims::VerdictRow, f64)], markdown: bool) -> String {
+pub fn verdict_table(rows: &[(crate::claims::VerdictRow, f64)], markdown: bool) -> String {
     let mut s = String::new();
     // the two start columns: the starts the rows were decided on, in order (lattice and
     // random where the rows name fewer)
@@ -709,7 +709,7 @@ pub fn verdict_table(rows: &[(stages::claims::VerdictRow, f64)], markdown: bool)
 /// the difference and its 90 % Welch interval (TOST at 5 %) against the claim's
 /// starts_margin.
 fn compare_verdicts(
-    rows: &[(stages::claims::VerdictRow, f64)],
+    rows: &[(crate::claims::VerdictRow, f64)],
     claims: &BTreeMap<String, config::Claim>,
     other: &Path,
 ) -> Result<Vec<stages::verdicts_file::ComparisonRow>> {
@@ -759,7 +759,7 @@ fn compare_verdicts(
 /// A claim whose current rule fails its calibration (its false-positive rate above nominal +
 /// 3 binomial SE, or an estimator failure on synthetic data) is unresolved, whatever its data
 /// say: the rule's level is not what it declares.
-pub fn apply_calibration(rows: &mut [(stages::claims::VerdictRow, f64)], cal: &[crate::calibration::CalibrationRow]) {
+pub fn apply_calibration(rows: &mut [(crate::claims::VerdictRow, f64)], cal: &[crate::calibration::CalibrationRow]) {
     use crate::analysis::verdict::Verdict;
     for (r, _) in rows.iter_mut() {
         let Some(bad) = cal.iter().find(|c| c.claim == r.claim && c.current && !c.calibrated) else { continue };
@@ -852,7 +852,12 @@ pub fn check(cfg: &ConfigArgs, jobs: usize, markdown: bool, only: &[String], aga
     let mut rows = verdict_rows(&loaded, jobs, cfg.quiet)?;
     // every rule calibrated against its null (Monte Carlo on synthetic inputs, fixed seed); a
     // claim whose rule fails its calibration decides nothing
-    let cal = crate::calibration::table(&loaded.config.claims, CALIBRATION_DRAWS, CALIBRATION_SEED);
+    let cal = crate::calibration::table(
+        &loaded.config.claims,
+        &crate::calibration::windows(&loaded.config),
+        CALIBRATION_DRAWS,
+        CALIBRATION_SEED,
+    );
     apply_calibration(&mut rows, &cal);
     println!(
         "episcale check: preset `{}` ({}); lengths in cell diameters; 95 % intervals over independent runs",

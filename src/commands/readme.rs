@@ -11,7 +11,7 @@
 //! `episcale readme --check` fails when a committed file and the JSON disagree (a test runs it).
 
 use crate::calibration::CalibrationRow;
-use crate::stages::claims::VerdictRow;
+use crate::claims::VerdictRow;
 use crate::stages::verdicts_file::{ComparisonFile, VerdictsFile};
 use anyhow::{bail, Context, Result};
 use std::path::Path;

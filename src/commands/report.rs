@@ -342,7 +342,12 @@ pub fn report(cfg: &ConfigArgs, jobs: usize) -> Result<i32> {
     build(&crate::cli::BuildArgs::of(&["all"], cfg).jobs(jobs))?;
     let mut rows = verdict_rows(&loaded, jobs, cfg.quiet)?;
     // the rules' calibration against their nulls; a rule that fails it decides nothing
-    let cal = crate::calibration::table(&loaded.config.claims, super::CALIBRATION_DRAWS, super::CALIBRATION_SEED);
+    let cal = crate::calibration::table(
+        &loaded.config.claims,
+        &crate::calibration::windows(&loaded.config),
+        super::CALIBRATION_DRAWS,
+        super::CALIBRATION_SEED,
+    );
     super::apply_calibration(&mut rows, &cal);
     let sweeps = sweep_verdicts(&loaded)?;
     let p = plan(&loaded)?;

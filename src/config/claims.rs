@@ -110,10 +110,11 @@ impl LengthUnit {
 
 impl Statistic {
     /// What a figure's verdict mark prints before the paper's value: the symbol, or nothing
-    /// where the verdict row's paper value names it (a crossover band's `r(5 D) < 0 ...`).
+    /// where the verdict row's paper value names it (a crossover band's `r(5 D) < 0 ...`, the
+    /// largest window's `r(6.25 D) < 0`).
     pub fn mark_symbol(&self) -> String {
         match self {
-            Statistic::CrossoverBand { .. } => String::new(),
+            Statistic::CrossoverBand { .. } | Statistic::RLargest { .. } => String::new(),
             s => s.symbol(),
         }
     }
@@ -127,7 +128,7 @@ impl Statistic {
             Statistic::CrossoverBand { .. } => "r at the band's edges".into(),
             Statistic::Segregation { .. } => "seg. length".into(),
             Statistic::GCrossMax { .. } => "cross g(r) max".into(),
-            Statistic::Depletion { .. } => "cross g(r) / g(r) − 1".into(),
+            Statistic::Depletion { lo, hi, .. } => format!("cross g(r) / g(r) − 1 ({lo}–{hi} D)"),
             Statistic::SegregationMinusCrossover { .. } => "seg. length − d*".into(),
             Statistic::SqPeakContrast { .. } => "S(q) low-q peak".into(),
             Statistic::SqPeakWavelength { .. } => "S(q) low-q λ".into(),
@@ -137,6 +138,8 @@ impl Statistic {
             Statistic::ExpKeyNumber { quantity, .. } => match quantity.as_str() {
                 "crossover_d" => "d*".into(),
                 "segregation_length" => "seg. length".into(),
+                "r_1d" => "r(1 D)".into(),
+                "g_cross_max_r" => "cross g(r) max".into(),
                 q => q.replace('_', " "),
             },
         }

@@ -114,7 +114,8 @@ fn key_lines(s: &DriftData, ds: f64, dl: f64) -> Vec<KeyLine> {
     let entry = |out: &mut Vec<KeyLine>, text: &str, gap: bool| {
         let first = wrap_px(text, KEY_FONT, width);
         let Some(head) = first.first() else { return };
-        let rest = text.split_whitespace().skip(head.split_whitespace().count()).collect::<Vec<_>>().join(" ");
+        let words = |t: &str| t.split(' ').filter(|w| !w.is_empty()).count();
+        let rest = text.split(' ').filter(|w| !w.is_empty()).skip(words(head)).collect::<Vec<_>>().join(" ");
         out.push(KeyLine { colour: None, indent: false, gap, text: head.clone() });
         for l in wrap_px(&rest, KEY_FONT, width - INDENT as f64) {
             out.push(KeyLine { colour: None, indent: true, gap: false, text: l });
@@ -128,8 +129,15 @@ fn key_lines(s: &DriftData, ds: f64, dl: f64) -> Vec<KeyLine> {
     // each observable's stationary mean per start, and whether the starts differ by the test
     // the verdicts use for one state (a claim's pooling asks more: equivalence within its margin)
     for c in &s.curves.convergence {
-        let per: Vec<String> =
-            c.per_start.iter().map(|p| format!("{} {}", p.start, tick(p.estimate.mean.unwrap_or(f64::NAN)))).collect();
+        // each start's mean over its runs shown stationary in the observable (n of them)
+        let per: Vec<String> = c
+            .per_start
+            .iter()
+            .map(|p| match p.estimate.mean {
+                Some(m) => format!("{} {} (n\u{a0}{})", p.start, tick(m), p.estimate.n),
+                None => format!("{} - (n\u{a0}0)", p.start),
+            })
+            .collect();
         // "consistent": not shown to differ, which is not "the same" (a wide interval holds 0)
         let agree = match c.starts_agree {
             Some(true) => ": consistent",
@@ -141,9 +149,10 @@ fn key_lines(s: &DriftData, ds: f64, dl: f64) -> Vec<KeyLine> {
     }
     let block = runs.first().and_then(|r| Some(r.blocks.t_hi.first()? - r.blocks.t_lo.first()?)).unwrap_or(f64::NAN);
     for para in [
-        "consistent / differ: whether the Welch 95 % interval of the starts' difference holds 0 (the verdicts' \
-         test of one state, on speed and area); a claim pools its starts only where they are equivalent within \
-         its margin."
+        "Each start's mean over its runs shown stationary in the observable and in speed and area (as a claim \
+         reads them). consistent / differ: whether the Welch 95 % interval of the starts' difference holds 0 \
+         (the verdicts' test of one state, on speed and area); a claim pools its starts only where they are \
+         equivalent within its margin."
             .to_string(),
         format!(
             "Dashed: where a stationary run's stationary part begins; faint: drift test failed; blocks of {} τ.",
@@ -235,9 +244,11 @@ fn display_name(name: &str, ds: f64, dl: f64) -> String {
         "mean_area_ratio" => AREA.into(),
         "density_q1" => S_RHO.into(),
         "pressure_q1" => S_P.into(),
-        "segregation_length_blocks" => "segregation length".into(),
-        "r_small_blocks" => format!("r({} D)", tick(ds)),
-        "r_large_blocks" => format!("r({} D)", tick(dl)),
+        // per-block values averaged: not the panels' estimator (one value from the stationary
+        // part's pooled curve), so not called by the panels' name alone
+        "segregation_length_blocks" => "seg. length (mean over blocks)".into(),
+        "r_small_blocks" => format!("r({} D) (mean over blocks)", tick(ds)),
+        "r_large_blocks" => format!("r({} D) (mean over blocks)", tick(dl)),
         other => other.replace('_', " "),
     }
 }

@@ -54,11 +54,12 @@ pub(crate) fn text_width_at(t: &str, size: u32) -> f64 {
     };
     t.chars().map(em).sum::<f64>() * size as f64
 }
-/// Greedy word wrap of `text` at font size `size` to lines at most `max_px` wide as drawn.
+/// Greedy word wrap of `text` at font size `size` to lines at most `max_px` wide as drawn,
+/// breaking at ASCII spaces only (a no-break space keeps "n 3" on one line).
 pub(crate) fn wrap_px(text: &str, size: u32, max_px: f64) -> Vec<String> {
     let mut lines = Vec::new();
     let mut cur = String::new();
-    for w in text.split_whitespace() {
+    for w in text.split(' ').filter(|w| !w.is_empty()) {
         let next = if cur.is_empty() { w.to_string() } else { format!("{cur} {w}") };
         if !cur.is_empty() && text_width_at(&next, size) > max_px {
             lines.push(std::mem::replace(&mut cur, w.to_string()));

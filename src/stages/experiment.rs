@@ -52,9 +52,8 @@ impl Stage for ExpPanel {
         };
         if !p.claims.is_empty() {
             let view = out.view();
-            out.verdicts = Some(crate::stages::claims::evaluate_all(&p.claims, &|name: &str| {
-                (name == p.panel).then(|| view.clone())
-            }));
+            out.verdicts =
+                Some(crate::claims::evaluate_all(&p.claims, &|name: &str| (name == p.panel).then(|| view.clone())));
         }
         out.write(&ctx.out_file("panel.json"))
     }

@@ -3,7 +3,6 @@
 //! validation and the DAG.
 
 pub mod analyses;
-pub mod claims;
 pub mod experiment;
 pub mod panel;
 pub mod panel_file;

@@ -17,7 +17,8 @@ use crate::pipeline::{RunCtx, Stage};
 use anyhow::{bail, Result};
 use serde::{Deserialize, Serialize};
 
-pub use super::replicates::{run_info, ReplicateSet, RunInfo, SqReplicates, BOX_SCALE};
+pub use super::replicates::run_info;
+pub use crate::claims::replicates::{ReplicateSet, RunInfo, SqReplicates, BOX_SCALE};
 
 /// The replicate sets of a simulation panel, one per start (the second start's roles are
 /// `alt/`).
@@ -66,8 +67,9 @@ impl Stage for PanelSummary {
         // estimates (95 % CI over the runs shown stationary); 11: a crossover band's verdict
         // row names the window its estimate is at; 13: a Near claim's paper value names its
         // tolerance; 14: a claim decided by a count of runs reports the stratified estimate
-        // over its starts (the key numbers' estimator)
-        14
+        // over its starts (the key numbers' estimator); 15: r at the largest window names the
+        // window in its paper value; drift keys over the runs shown stationary in each observable
+        15
     }
     fn describe(&self) -> &'static str {
         "a panel's numeric summary: replicate mean +- SEM, key numbers, flags"
@@ -78,8 +80,8 @@ impl Stage for PanelSummary {
             .ok_or_else(|| anyhow::anyhow!("panel kind {:?} has no simulation summary", p.kind))?;
         let mut flags: Vec<String> = Vec::new();
         let sets = if kind.replicated() { replicate_sets(ctx, &p, kind)? } else { Vec::new() };
-        let mut verdicts = crate::stages::claims::evaluate_all(&p.claims, &|name: &str| {
-            (name == p.panel).then(|| crate::stages::claims::PanelView::of_sets(sets.clone()))
+        let mut verdicts = crate::claims::evaluate_all(&p.claims, &|name: &str| {
+            (name == p.panel).then(|| crate::claims::PanelView::of_sets(sets.clone()))
         });
         // Holm's correction runs over the whole family of claims (`check`), not one panel's
         for v in &mut verdicts {
@@ -274,6 +276,7 @@ impl Stage for Render {
         crate::stages::StageId::Render.as_str()
     }
     fn version(&self) -> u32 {
+        // 97: block means named as such in the drift key; 96: a start's n kept on one key line; 95: drift keys give each start's n; symbols name the depletion's range and r(1 D);
         // 94: an experimental stress map's title names the field, not its formula (on the colour
         // bar); 93: drift key entries wrapped with a hanging indent; 92: drift figures at 7 pt with a
         // key wrapped to its width, as tall as it needs;
@@ -309,7 +312,7 @@ impl Stage for Render {
         // panel's curves also as <panel>.parquet
         // 3: axis ranges from values without error bars, experimental titles, mark labels
         // clear of the legend, flagged points off the line; 4: capless bars on dense curves; 5: tick labels; 6: study plot on log axes; 7: study note; 8: heat maps label x and y separately; 9: heat maps keep the aspect ratio; 10: study plots relative errors of all key numbers with error bars; 11: y range includes points whose bar reaches zero, short study note; 12: shorter study note; 13: linear cost axis inside one decade; 14: drift figures, zero ticks; 15: exp r(d) axis names the statistic; 16: titles name the pressure; 17: drift panels keep their last tick; 18: paper bands, 7 pt text, stacked mark labels; 19: heat maps tick 5 times, shortest labels; 20: paper labels inside, titles name the condition; 21: colour-bar label 7 pt
-        94
+        97
     }
     fn describe(&self) -> &'static str {
         "draw a panel (PNG + SVG) beside its numeric summary JSON"
@@ -442,7 +445,7 @@ impl Stage for CompositeStage {
             });
         }
         // the claims read across its panels, from the same panel files the panels are drawn from
-        let rows = crate::stages::claims::evaluate_all(&p.across, &|name: &str| views.get(name).map(|v| v.1.clone()));
+        let rows = crate::claims::evaluate_all(&p.across, &|name: &str| views.get(name).map(|v| v.1.clone()));
         let across = rows
             .iter()
             .filter(|r| p.across[&r.claim].panels().len() > 1)

@@ -24,8 +24,8 @@
 //! The bytes are those of a JSON object with sorted keys: the file is turned into a
 //! `serde_json::Value` (whose maps are ordered by key) before it is printed.
 
-use super::claims::VerdictRow;
-use super::replicates::ReplicateSet;
+use crate::claims::replicates::ReplicateSet;
+use crate::claims::VerdictRow;
 use crate::config::PanelKind;
 use crate::summary::{nan_f64, PanelBody, Source};
 use anyhow::Result;
@@ -86,8 +86,8 @@ impl PanelFile {
     }
 
     /// What the verdicts read of the panel: its replicate sets and key numbers.
-    pub fn view(&self) -> super::claims::PanelView {
-        super::claims::PanelView {
+    pub fn view(&self) -> crate::claims::PanelView {
+        crate::claims::PanelView {
             sets: self.sets().to_vec(),
             key_numbers: self.body.key_numbers().into_iter().map(|(k, v)| (k.to_string(), v.clone())).collect(),
         }

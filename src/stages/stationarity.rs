@@ -19,7 +19,7 @@
 //! test cannot run (fewer than 10 effective samples, or fewer than 8 blocks) is not shown
 //! stationary either. The block series of the segregation length and of r at the two windows
 //! are tested the same way. A claim leaves out the runs that fail a test of an observable it
-//! uses (stages::claims), and says so.
+//! uses (`claims`), and says so.
 
 use super::simulate::{frame, read_trajectory, TrajView};
 use super::{sig, write_json};

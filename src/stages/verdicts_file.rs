@@ -2,8 +2,8 @@
 //! read by the report, the README generator and `check --against`; and `comparison.json`, what
 //! `check --against` writes (a numerical control's estimates against another preset's).
 
-use super::claims::VerdictRow;
 use crate::analysis::mechanism::{Fit, RelationVerdict};
+use crate::claims::VerdictRow;
 use anyhow::Result;
 use serde::{Deserialize, Serialize};
 use std::path::Path;

@@ -223,8 +223,8 @@ fn g_is_invariant_under_permutation_relabelling_and_rotation() {
 /// through 1 at 2.5 D; S(q) peaks at the mode of wavelength 7 D.
 #[test]
 fn panel_key_numbers_of_synthetic_replicates() {
+    use episcale::claims::{estimate_of, PanelView};
     use episcale::config::{LengthUnit, Statistic};
-    use episcale::stages::claims::{estimate_of, PanelView};
     use episcale::stages::panel::{ReplicateSet, RunInfo};
     let run = |i: usize| RunInfo {
         role: format!("stationary/seed{}", i + 1),

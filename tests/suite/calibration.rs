@@ -3,10 +3,35 @@
 //! the two rules that were replaced fail that, which is why they were replaced; the
 //! alternatives are detected more often than the null.
 
-use episcale::calibration::table;
+use episcale::calibration::{windows, CalibrationRow};
+use std::collections::BTreeMap;
 
-fn claims() -> std::collections::BTreeMap<String, episcale::config::Claim> {
-    episcale::config::load(std::path::Path::new("paper.toml"), Some("verdict"), &[]).unwrap().config.claims
+fn config() -> episcale::config::Config {
+    episcale::config::load(std::path::Path::new("paper.toml"), Some("verdict"), &[]).unwrap().config
+}
+
+fn claims() -> BTreeMap<String, episcale::config::Claim> {
+    config().claims
+}
+
+/// The verdict preset's calibration table.
+fn table(claims: &BTreeMap<String, episcale::config::Claim>, draws: usize, seed: u64) -> Vec<CalibrationRow> {
+    episcale::calibration::table(claims, &windows(&config()), draws, seed)
+}
+
+#[test]
+fn the_calibration_draws_on_the_windows_the_panels_trust() {
+    // what the committed r(d) panels of the verdict preset trust, window by window
+    let w = windows(&config());
+    for panel in ["fig4d", "fig5a", "fig5c"] {
+        let path = format!("figures/verdict/{panel}.json");
+        let v: serde_json::Value = serde_json::from_slice(&std::fs::read(&path).unwrap()).unwrap();
+        let d = v["curves"]["d"].as_array().unwrap();
+        let ok = v["curves"]["enough_windows"].as_array().unwrap();
+        let trusted: Vec<f64> =
+            d.iter().zip(ok).filter(|(_, t)| t.as_bool().unwrap()).map(|(x, _)| x.as_f64().unwrap()).collect();
+        assert_eq!(w[panel], trusted, "{path}");
+    }
 }
 
 #[test]
@@ -60,7 +85,7 @@ fn a_claim_whose_rule_fails_its_calibration_decides_nothing() {
     use episcale::analysis::verdict::Verdict;
     let claims = claims();
     let c = &claims["sq_wavelength"];
-    let mut row = episcale::stages::claims::failed_row("sq_wavelength", c, "x");
+    let mut row = episcale::claims::failed_row("sq_wavelength", c, "x");
     row.verdict = Verdict::Reproduced;
     row.holm = Some(Verdict::Reproduced);
     row.reason = "inside the band".into();

@@ -99,6 +99,13 @@ fn the_module_graph_has_no_cycle_and_figures_sit_below_stages() {
     // the summary types sit on the configuration and the analyses' plain result types
     // (analysis imports nothing of ours, so this adds no cycle)
     allowed("summary", &["config", "analysis"]);
+    // the claims are decided from typed replicate sets: a pure layer under the stages, which
+    // read the runs and hand the sets over
+    allowed("claims", &["analysis", "config", "summary"]);
+    for call in ["std::fs", "File::open", "read_json", "npy::", "read_to_string"] {
+        assert!(!text["claims"].contains(call), "src/claims calls `{call}`");
+    }
+    assert!(g["stages"].contains("claims"));
     // the figures read no files (the render stages hand them their data)
     for call in ["std::fs::read", "File::open", "read_json", "npy::", "read_to_string"] {
         assert!(!text["figures"].contains(call), "src/figures calls `{call}`");
@@ -109,7 +116,7 @@ fn the_module_graph_has_no_cycle_and_figures_sit_below_stages() {
     assert!(g["stages"].contains("figures"));
 }
 
-/// Every source file as its module path (`src/stages/claims.rs` -> `stages::claims`,
+/// Every source file as its module path (`src/claims/rules.rs` -> `claims::rules`,
 /// `src/stages/mod.rs` -> `stages`) with its code: comments (doc links name modules without
 /// importing them) and its unit tests (`#[cfg(test)]` onwards: test-only imports) left out.
 fn file_modules() -> BTreeMap<String, String> {
@@ -295,7 +302,7 @@ fn circles(g: &BTreeMap<String, BTreeSet<String>>) -> Vec<Vec<String>> {
 fn no_two_source_files_import_each_other_even_through_others() {
     let g = file_graph();
     // the parse sees real edges (not vacuous): claims reads the panels' replicate sets
-    assert!(g["stages::claims"].iter().any(|d| d.starts_with("analysis")), "{:?}", g["stages::claims"]);
+    assert!(g["claims"].iter().any(|d| d.starts_with("analysis")), "{:?}", g["claims"]);
     // src holds 67 files besides main.rs and lib.rs: under 60 means the walk or the path mapping lost some
     assert!(g.len() > 60, "only {} files", g.len());
     let found = circles(&g);

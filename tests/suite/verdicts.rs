@@ -3,9 +3,9 @@
 
 use episcale::analysis::sq::lowest_q;
 use episcale::analysis::verdict::Verdict;
+use episcale::claims::{evaluate_all, PanelView};
 use episcale::config::{Claim, ClaimRule, Statistic};
 use episcale::model::init::{centres, Placement};
-use episcale::stages::claims::{evaluate_all, PanelView};
 use episcale::stages::panel::{ReplicateSet, RunInfo};
 use rand::SeedableRng;
 use std::collections::BTreeMap;

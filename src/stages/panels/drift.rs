@@ -20,8 +20,11 @@ impl SimulationKind for Drift {
         Ok({
             use crate::summary::{DriftConvergence, DriftCurves, DriftRun, StartEstimate};
             let mut runs = Vec::new();
+            // per run, the observables its tests did not show stationary (as a claim reads them)
+            let mut failed: Vec<std::collections::BTreeSet<String>> = Vec::new();
             for (role, dir) in ctx.inputs.iter() {
                 let st = crate::stages::stationarity::read_stationary(dir)?;
+                failed.push(st.tests.iter().filter(|x| !x.passed).map(|x| x.name.clone()).collect());
                 let alt = Role::parse(role).is_some_and(|r| r.replicate().alt);
                 let start = if alt { p.starts.get(1) } else { p.starts.first() };
                 if !st.stationary {
@@ -41,8 +44,16 @@ impl SimulationKind for Drift {
                     d_large: st.d_large,
                 });
             }
-            // convergence: each observable's stationary mean per start (95 % interval over
-            // seeds); the two starts agree, or the value is only bracketed
+            // convergence: each observable's stationary mean per start (95 % interval over the
+            // runs shown stationary in it and in speed and area, the runs a claim on it reads);
+            // the two starts agree, or the value is only bracketed
+            let shown = |i: usize, name: &str| -> bool {
+                let f = &failed[i];
+                if f.is_empty() {
+                    return runs[i].stationary;
+                }
+                ["mean_speed", "mean_area_ratio", name].iter().all(|n| !f.contains(*n))
+            };
             let mut convergence = Vec::new();
             let names: Vec<String> =
                 runs.first().map(|r| r.observables.iter().map(|o| o.name.clone()).collect()).unwrap_or_default();
@@ -53,8 +64,12 @@ impl SimulationKind for Drift {
                     .map(|start| {
                         let vals: Vec<Option<f64>> = runs
                             .iter()
-                            .filter(|r| r.start.as_ref() == Some(start))
-                            .map(|r| r.observables.iter().find(|o| o.name == name).and_then(|o| o.mean))
+                            .enumerate()
+                            .filter(|(_, r)| r.start.as_ref() == Some(start))
+                            .map(|(i, r)| {
+                                let mean = r.observables.iter().find(|o| o.name == name).and_then(|o| o.mean);
+                                mean.filter(|_| shown(i, &name))
+                            })
                             .collect();
                         StartEstimate { start: start.clone(), estimate: crate::analysis::verdict::Estimate::of(&vals) }
                     })

@@ -2,11 +2,11 @@
 //! runs shown stationary, and the segregation length and g_cross maximum as the claims read them.
 
 use super::{by_start, declared, no_run_stationary, start_analyses, PerRun, Pick, SimulationKind, Summarising};
+use crate::claims::replicates::ReplicateSet;
 use crate::config::Statistic;
 use crate::stages::analyses::GrSummary;
 use crate::stages::panel::PanelParams;
 use crate::stages::read_json;
-use crate::stages::replicates::ReplicateSet;
 use crate::summary::{GrCurves, GrKeys, KeyNumber, PanelBody, RunCurve};
 use anyhow::Result;
 
@@ -34,10 +34,8 @@ impl SimulationKind for Gr {
         let Summarising { ctx, p, sets, pooled } = *cx;
         let kn = |stat: Statistic, unit: &str, note: &str| cx.key(stat, unit, note);
         Ok({
-            let need = crate::stages::claims::needs(&Statistic::Segregation {
-                panel: p.panel.clone(),
-                unit: Default::default(),
-            });
+            let need =
+                crate::claims::needs(&Statistic::Segregation { panel: p.panel.clone(), unit: Default::default() });
             let mut per_run: Vec<(RunCurve, GrSummary)> = Vec::new();
             for (k, set) in sets.iter().enumerate() {
                 for ((_, d), run) in start_analyses(ctx, k).iter().zip(&set.runs) {

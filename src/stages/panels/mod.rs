@@ -15,10 +15,10 @@ mod pressure_map;
 mod sq;
 mod wincorr;
 
+use crate::claims::replicates::ReplicateSet;
 use crate::config::{PanelKind, Statistic};
 use crate::pipeline::role::{Replicate, Role};
 use crate::pipeline::RunCtx;
-use crate::stages::replicates::ReplicateSet;
 use crate::summary::{ByStart, KeyNumber, PanelBody, RunCurve, StartCurve};
 use anyhow::Result;
 use serde::{Deserialize, Serialize};
@@ -57,8 +57,7 @@ pub(crate) struct Summarising<'a> {
 impl Summarising<'_> {
     /// A statistic of this panel as a key number (see [`keyed`]).
     pub fn key(&self, stat: Statistic, unit: &str, note: &str) -> KeyNumber {
-        let view =
-            |name: &str| (name == self.p.panel).then(|| crate::stages::claims::PanelView::of_sets(self.sets.to_vec()));
+        let view = |name: &str| (name == self.p.panel).then(|| crate::claims::PanelView::of_sets(self.sets.to_vec()));
         keyed(stat, &view, unit, note)
     }
 }
@@ -193,11 +192,11 @@ pub(super) fn no_run_stationary(by: &ByStart, flags: &mut Vec<String>) {
 /// 95 % CI over the runs shown stationary).
 pub(super) fn keyed(
     stat: Statistic,
-    view: &dyn Fn(&str) -> Option<crate::stages::claims::PanelView>,
+    view: &dyn Fn(&str) -> Option<crate::claims::PanelView>,
     unit: &str,
     note: &str,
 ) -> KeyNumber {
-    match crate::stages::claims::estimate_of(&stat, view) {
+    match crate::claims::estimate_of(&stat, view) {
         Ok(e) => {
             let notes = if e.notes.is_empty() { String::new() } else { format!("; {}", e.notes.join("; ")) };
             KeyNumber {

@@ -3,12 +3,13 @@
 
 use super::{by_start, declared, start_analyses, PerRun, Pick, SimulationKind, Summarising};
 use crate::analysis::sq as sqm;
+use crate::claims::replicates::ReplicateSet;
+use crate::claims::replicates::{RunInfo, SqReplicates, BOX_SCALE};
 use crate::config::Statistic;
 use crate::stages::analyses::SqSummary;
 use crate::stages::panel::PanelParams;
 use crate::stages::read_json;
-use crate::stages::replicates::ReplicateSet;
-use crate::stages::replicates::{run_info, RunInfo, SqReplicates, BOX_SCALE};
+use crate::stages::replicates::run_info;
 use crate::summary::{PanelBody, RunCurve, SqCurves, SqKeys, SqSize};
 use anyhow::Result;
 

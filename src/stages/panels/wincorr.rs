@@ -2,11 +2,11 @@
 //! shown stationary, the crossover d* and r at the small and large windows as the claims read them.
 
 use super::{by_start, no_run_stationary, start_analyses, PerRun, Pick, SimulationKind, Summarising};
+use crate::claims::replicates::ReplicateSet;
 use crate::config::Statistic;
 use crate::stages::analyses::WincorrSummary;
 use crate::stages::panel::PanelParams;
 use crate::stages::read_json;
-use crate::stages::replicates::ReplicateSet;
 use crate::summary::{PanelBody, RunCurve, WincorrCurves, WincorrKeys};
 use anyhow::Result;
 
@@ -31,7 +31,7 @@ impl SimulationKind for Wincorr {
         let Summarising { ctx, p, sets, pooled } = *cx;
         let kn = |stat: Statistic, unit: &str, note: &str| cx.key(stat, unit, note);
         Ok({
-            let need = crate::stages::claims::needs(&Statistic::RAll { panel: p.panel.clone() });
+            let need = crate::claims::needs(&Statistic::RAll { panel: p.panel.clone() });
             let first = sets.first().ok_or_else(|| anyhow::anyhow!("`{}` has no runs", p.panel))?;
             let d = first.d.clone();
             let ok = first.trusted.clone();

@@ -15,14 +15,15 @@
 //! Holm's method beside the per-claim verdicts.
 
 mod entries;
+pub mod replicates;
 mod rules;
 
 pub use entries::{estimate_of, needs, run_values, states_differ, StatEstimate};
 
-use super::replicates::ReplicateSet;
 use crate::analysis::verdict::{self, Estimate, Verdict};
 use crate::config::{Claim, ClaimRule, FitCentre, Statistic};
 use anyhow::Result;
+use replicates::ReplicateSet;
 use rules::evaluate_inner;
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;

@@ -2,11 +2,11 @@
 //! band) and per start, each run's value, or none where the run is not shown stationary in
 //! what the statistic needs.
 
+use super::replicates::ReplicateSet;
 use super::PanelView;
 use crate::analysis::verdict::{self, Estimate};
 use crate::analysis::{rdf, sq};
 use crate::config::{FitCentre, LengthUnit, Statistic};
-use crate::stages::replicates::ReplicateSet;
 use crate::summary::StartEstimate;
 use anyhow::{anyhow, bail, Result};
 use std::f64::consts::PI;

@@ -3,10 +3,10 @@
 //! start on its own).
 
 use super::entries::{entries, needs, Entries, Entry};
+use super::replicates::RunInfo;
 use super::{blank_row, paper_text, PanelView, VerdictRow};
 use crate::analysis::verdict::{self, Decision, Estimate, Verdict};
 use crate::config::{Claim, ClaimRule, Statistic};
-use crate::stages::replicates::RunInfo;
 use crate::summary::StartEstimate;
 use anyhow::Result;
 
@@ -200,6 +200,10 @@ pub(super) fn evaluate_inner(
 fn single(r: &Rule, row: &mut VerdictRow) {
     let Rule { c, es, split, level, margin, paper, tol } = *r;
     let e = &es[0];
+    // r at the largest trusted window: the row's paper value names the window it was read at
+    if let (Statistic::RLargest { .. }, Some(d)) = (&c.statistic, e.d) {
+        row.paper = format!("r({d} D) {}", row.paper);
+    }
     let rule = |x: &Estimate| match c.rule {
         ClaimRule::Positive => verdict::sign_at(x, true, level),
         ClaimRule::Negative => verdict::sign_at(x, false, level),
