@@ -27,6 +27,9 @@ pub struct Composite {
     pub panels: Vec<Lettered>,
     /// The verdicts of the claims read across its panels, for its caption.
     pub across: Vec<crate::summary::VerdictMark>,
+    /// The claims that read its panels together with panels of other figures, in words (their
+    /// verdicts are in the report).
+    pub elsewhere: Vec<String>,
 }
 
 const HEADER: u32 = 56;
@@ -98,6 +101,9 @@ fn caption_lines(c: &Composite, px_width: u32) -> Vec<String> {
     if !c.across.is_empty() {
         let marks: Vec<String> = c.across.iter().map(|m| super::line::verdict_entry(m).0).collect();
         text.push_str(&format!("Read across panels: {}. ", marks.join("; ")));
+    }
+    if !c.elsewhere.is_empty() {
+        text.push_str(&format!("Read with other figures (verdicts in the report): {}. ", c.elsewhere.join("; ")));
     }
     if c.panels.iter().any(|p| !p.data.verdicts.is_empty()) || !c.across.is_empty() {
         text.push_str(super::VERDICT_KEY);

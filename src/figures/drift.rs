@@ -64,8 +64,13 @@ where
     let all: Vec<Vec<(f64, f64)>> = runs.iter().map(|r| series(r, of)).collect();
     let t_end = runs.iter().map(|r| r.t_end).fold(0.0, f64::max);
     let (y0, y1) = finite_range(all.iter().flatten().map(|p| p.1), log_y);
+    // room for the widest tick label and the axis title beside it
+    let widest = [y0, y1, 0.5 * (y0 + y1)]
+        .iter()
+        .map(|v| super::style::text_width_at(&super::tick_in(*v, y1 - y0), FONT))
+        .fold(0.0, f64::max);
     let mut b = ChartBuilder::on(area);
-    b.margin(14).margin_right(44).x_label_area_size(60).y_label_area_size(140);
+    b.margin(14).margin_right(44).x_label_area_size(84).y_label_area_size((widest as u32 + 75).max(140));
     macro_rules! body {
         ($chart:expr) => {{
             let mut chart = $chart;

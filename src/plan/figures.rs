@@ -77,6 +77,7 @@ pub(super) fn composites(
             preset: loaded.preset.clone(),
             panels: entries,
             across: crate::stages::panel::CompositeParams::across_of(&c.claims, &names),
+            elsewhere: crate::stages::panel::CompositeParams::elsewhere_of(&c.claims, &names),
         })?;
         let node = g.add_stage(StageId::Composite, &fig, cp, inputs)?;
         composites.insert(fig, node);

@@ -276,7 +276,8 @@ impl Stage for Render {
         crate::stages::StageId::Render.as_str()
     }
     fn version(&self) -> u32 {
-        // 97: block means named as such in the drift key; 96: a start's n kept on one key line; 95: drift keys give each start's n; symbols name the depletion's range and r(1 D);
+        // 99: drift panels size their tick-label area to the widest label; 98: a composite's caption names the claims read with other figures; 97: block means
+        // named as such in the drift key; 96: a start's n kept on one key line; 95: drift keys give each start's n; symbols name the depletion's range and r(1 D);
         // 94: an experimental stress map's title names the field, not its formula (on the colour
         // bar); 93: drift key entries wrapped with a hanging indent; 92: drift figures at 7 pt with a
         // key wrapped to its width, as tall as it needs;
@@ -312,7 +313,7 @@ impl Stage for Render {
         // panel's curves also as <panel>.parquet
         // 3: axis ranges from values without error bars, experimental titles, mark labels
         // clear of the legend, flagged points off the line; 4: capless bars on dense curves; 5: tick labels; 6: study plot on log axes; 7: study note; 8: heat maps label x and y separately; 9: heat maps keep the aspect ratio; 10: study plots relative errors of all key numbers with error bars; 11: y range includes points whose bar reaches zero, short study note; 12: shorter study note; 13: linear cost axis inside one decade; 14: drift figures, zero ticks; 15: exp r(d) axis names the statistic; 16: titles name the pressure; 17: drift panels keep their last tick; 18: paper bands, 7 pt text, stacked mark labels; 19: heat maps tick 5 times, shortest labels; 20: paper labels inside, titles name the condition; 21: colour-bar label 7 pt
-        97
+        99
     }
     fn describe(&self) -> &'static str {
         "draw a panel (PNG + SVG) beside its numeric summary JSON"
@@ -384,6 +385,10 @@ pub struct CompositeParams {
     /// in its caption.
     #[serde(default, skip_serializing_if = "std::collections::BTreeMap::is_empty")]
     pub across: std::collections::BTreeMap<String, crate::config::Claim>,
+    /// The claims that read its panels and panels of other figures, in words (what they say,
+    /// the letters here and the panels elsewhere), for its caption.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub elsewhere: Vec<String>,
 }
 
 impl CompositeParams {
@@ -410,6 +415,26 @@ impl CompositeParams {
             }
         }
         out
+    }
+
+    /// The claims of `claims` that read some of `panels` and panels outside them, in words:
+    /// "what it says (a, with fig4d)".
+    pub fn elsewhere_of(
+        claims: &std::collections::BTreeMap<String, crate::config::Claim>,
+        panels: &[String],
+    ) -> Vec<String> {
+        let here = |p: &str| panels.iter().any(|q| q == p);
+        claims
+            .values()
+            .filter_map(|c| {
+                let ps = c.panels();
+                let (inside, outside): (Vec<&str>, Vec<&str>) = ps.iter().copied().partition(|p| here(p));
+                (!inside.is_empty() && !outside.is_empty()).then(|| {
+                    let letters: Vec<&str> = inside.iter().map(|p| p.get(4..).unwrap_or(p)).collect();
+                    format!("{} ({}, with {})", c.text, letters.join(", "), outside.join(", "))
+                })
+            })
+            .collect()
     }
 }
 
@@ -459,7 +484,13 @@ impl Stage for CompositeStage {
                 }
             })
             .collect();
-        let c = crate::figures::composite::Composite { figure: p.figure.clone(), preset: p.preset, panels, across };
+        let c = crate::figures::composite::Composite {
+            figure: p.figure.clone(),
+            preset: p.preset,
+            panels,
+            across,
+            elsewhere: p.elsewhere.clone(),
+        };
         crate::figures::composite::render(&c, ctx.out, &p.figure)
     }
 }
