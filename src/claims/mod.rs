@@ -176,8 +176,11 @@ fn paper_text(c: &Claim) -> String {
         ClaimRule::Positive => "> 0".to_string(),
         ClaimRule::Negative => "< 0".to_string(),
         ClaimRule::AllPositive => "> 0 at every window".to_string(),
-        ClaimRule::Near => format!("{paper} (tolerance ± {tol})"),
-        ClaimRule::NegativeOnlyBeyond => format!("< 0 only from ~{paper} (>= {})", paper - tol),
+        ClaimRule::Near => {
+            let u = c.statistic.unit_suffix();
+            format!("{paper}{u} (tolerance ± {tol}{u})")
+        }
+        ClaimRule::NegativeOnlyBeyond => format!("< 0 only from ~{paper} D (>= {} D)", paper - tol),
         ClaimRule::Eliminates => "not > 0, and below the base case".to_string(),
         ClaimRule::GreaterOrNone => "larger than the base case, or beyond range".to_string(),
         ClaimRule::Finite => "finite in every run".to_string(),

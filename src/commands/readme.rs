@@ -4,11 +4,11 @@
 //! table; `readings`: each claim's other definitions and revised statistics),
 //! `calibration.json` (`calibration`), `decide.json` (`decide`: the decision campaign),
 //! `relaxation.json` (`relaxation`: the box-scale modes' lifetime against L), `arrest.json`
-//! (`arrest`: fluid or arrested), `study-*.json` (`studies`: the speed-accuracy studies), or
-//! from paper.toml itself (`presets`: what each preset runs; `datasets`: the data sets and
-//! their licences; `setup`: the measured set-up times of docs/PERFORMANCE.md; PRESET is then
-//! `all`). The same blocks may sit in any Markdown file (docs/METHODS.md).
-//! `episcale readme --check` fails when a committed file and the JSON disagree (a test runs it).
+//! (`arrest`: fluid or arrested, as a table; `arrest_reading`: its reading in words),
+//! `study-*.json` (`studies`: the speed-accuracy studies), or from paper.toml itself
+//! (`presets`: what each preset runs; `datasets`: the data sets and their licences; `setup`:
+//! the measured set-up times of docs/PERFORMANCE.md; PRESET is then `all`). The same blocks
+//! may sit in any Markdown file (docs/METHODS.md). `episcale readme --check` fails when a committed file and the JSON disagree (a test runs it).
 
 use crate::calibration::CalibrationRow;
 use crate::claims::VerdictRow;
@@ -287,6 +287,22 @@ fn bracket_panel_line(v: &serde_json::Value, block: &str) -> Result<String> {
     Ok(s)
 }
 
+/// Fluid or arrested, in words: each scenario's reading, one line.
+fn arrest_reading(v: &serde_json::Value) -> Result<String> {
+    let sc = v.as_array().context("arrest.json: not a list of scenarios")?;
+    let parts: Vec<String> = sc
+        .iter()
+        .map(|x| {
+            format!(
+                "**{}** {}",
+                x["scenario"].as_str().unwrap_or("?").replace('_', " "),
+                x["reading"].as_str().unwrap_or("no reading")
+            )
+        })
+        .collect();
+    Ok(format!("{}.\n", parts.join("; ")))
+}
+
 /// Fluid or arrested: per scenario and start, the range over runs of tau_alpha, of the rms
 /// displacement over the run and of the order at the end; then each scenario's reading.
 fn arrest_table(v: &serde_json::Value) -> Result<String> {
@@ -482,6 +498,7 @@ fn block(name: &str, preset: &str, figures: &Path, config: &Path) -> Result<Stri
         "decide" => decide_table(&read_json(figures, preset, "decide.json")?)?,
         "relaxation" => relaxation_table(&read_json(figures, preset, "relaxation.json")?)?,
         "arrest" => arrest_table(&read_json(figures, preset, "arrest.json")?)?,
+        "arrest_reading" => arrest_reading(&read_json(figures, preset, "arrest.json")?)?,
         "bracket" => bracket_table(&read_json(figures, preset, "bracket.json")?)?,
         // a control's directory under figures/, e.g. `comparison:controls/dt0.05/verdict`
         "comparison" => comparison_table(&ComparisonFile::read(&figures.join(preset).join("comparison.json"))?),
@@ -494,7 +511,7 @@ fn block(name: &str, preset: &str, figures: &Path, config: &Path) -> Result<Stri
         "studies" => studies_table(figures, preset)?,
         "setup" => setup_times(config)?,
         other => bail!(
-            "unknown generated block `{other}` (verdicts, readings, calibration, decide, relaxation, arrest, bracket, bracket_<panel>, comparison, studies, presets, datasets, setup)"
+            "unknown generated block `{other}` (verdicts, readings, calibration, decide, relaxation, arrest, arrest_reading, bracket, bracket_<panel>, comparison, studies, presets, datasets, setup)"
         ),
     })
 }

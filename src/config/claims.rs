@@ -109,6 +109,28 @@ impl LengthUnit {
 }
 
 impl Statistic {
+    /// The unit its value and the paper's are in, as printed after a number (" D"; empty for
+    /// a ratio, a correlation or a contrast).
+    pub fn unit_suffix(&self) -> &'static str {
+        let of = |u: &LengthUnit| match u {
+            LengthUnit::D => " D",
+            LengthUnit::AreaSpacing => " cell spacings",
+            LengthUnit::GallPeak => " neighbour distances",
+        };
+        match self {
+            Statistic::Segregation { unit, .. } | Statistic::GCrossMax { unit, .. } => of(unit),
+            Statistic::Crossover { .. }
+            | Statistic::SegregationMinusCrossover { .. }
+            | Statistic::SqPeakWavelength { .. }
+            | Statistic::SqPeakFit { .. } => " D",
+            Statistic::ExpKeyNumber { quantity, .. }
+                if matches!(quantity.as_str(), "segregation_length" | "crossover_d" | "g_cross_max_r") =>
+            {
+                " D"
+            }
+            _ => "",
+        }
+    }
     /// What a figure's verdict mark prints before the paper's value: the symbol, or nothing
     /// where the verdict row's paper value names it (a crossover band's `r(5 D) < 0 ...`, the
     /// largest window's `r(6.25 D) < 0`).

@@ -19,8 +19,9 @@ impl Stage for ExpPanel {
         // 3: windows inside the field (analysis.experiment.edge_margin); 4: typed summaries
         // (crate::summary): stress maps carry the dataset's cell diameter; 5: units as printed
         // (µm/h, −(σxx + σyy)/2 in Pa·µm); 6: the global slope (fig. 1C) and r near 1 D
-        // (fig. 2E) as key numbers; 8: a Near claim's paper value names its tolerance
-        8
+        // (fig. 2E) as key numbers; 8: a Near claim's paper value names its tolerance; 9: and
+        // its unit
+        9
     }
     fn describe(&self) -> &'static str {
         "an experimental panel (figures 1-3) from a dataset's files"

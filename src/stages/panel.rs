@@ -68,8 +68,9 @@ impl Stage for PanelSummary {
         // row names the window its estimate is at; 13: a Near claim's paper value names its
         // tolerance; 14: a claim decided by a count of runs reports the stratified estimate
         // over its starts (the key numbers' estimator); 15: r at the largest window names the
-        // window in its paper value; drift keys over the runs shown stationary in each observable
-        15
+        // window in its paper value; drift keys over the runs shown stationary in each observable;
+        // 16: a paper value carries its unit (3.5 D)
+        16
     }
     fn describe(&self) -> &'static str {
         "a panel's numeric summary: replicate mean +- SEM, key numbers, flags"
@@ -152,10 +153,11 @@ fn verdict_marks(p: &RenderParams, s: &PanelFile) -> Vec<crate::summary::Verdict
         .iter()
         .filter_map(|(claim, symbol)| {
             let row = rows.iter().find(|r| r.claim == *claim)?;
-            // the paper's value, named as the paper's: `d*: paper 3.5 (tolerance ± 1.5)`, or as a
+            // the paper's value, named as the paper's: `d*: paper 3.5 D (tolerance ± 1.5 D)`, or as a
             // relation, `r(1 D) > 0`; then ours, the estimate the verdict used, or each start's
             // where the starts were not pooled
-            let paper = row.paper.as_str();
+            // a number keeps its unit and its ± on its line (no-break spaces: "± 1.5 D")
+            let paper = row.paper.replace(" D", "\u{a0}D").replace("± ", "±\u{a0}");
             let eq = if paper.starts_with(|ch: char| ch.is_ascii_digit()) { ": paper " } else { " " };
             let one = |e: &crate::analysis::verdict::Estimate| match (e.mean, e.half_width) {
                 (Some(m), Some(h)) => Some(format!("{} (95 % CI, n {})", pm_text(m, h), e.n)),
@@ -276,7 +278,7 @@ impl Stage for Render {
         crate::stages::StageId::Render.as_str()
     }
     fn version(&self) -> u32 {
-        // 99: drift panels size their tick-label area to the widest label; 98: a composite's caption names the claims read with other figures; 97: block means
+        // 102: and its ±; 101: a unit stays on its number's line in a mark; 100: paper values with their unit; 99: drift panels size their tick-label area to the widest label; 98: a composite's caption names the claims read with other figures; 97: block means
         // named as such in the drift key; 96: a start's n kept on one key line; 95: drift keys give each start's n; symbols name the depletion's range and r(1 D);
         // 94: an experimental stress map's title names the field, not its formula (on the colour
         // bar); 93: drift key entries wrapped with a hanging indent; 92: drift figures at 7 pt with a
@@ -313,7 +315,7 @@ impl Stage for Render {
         // panel's curves also as <panel>.parquet
         // 3: axis ranges from values without error bars, experimental titles, mark labels
         // clear of the legend, flagged points off the line; 4: capless bars on dense curves; 5: tick labels; 6: study plot on log axes; 7: study note; 8: heat maps label x and y separately; 9: heat maps keep the aspect ratio; 10: study plots relative errors of all key numbers with error bars; 11: y range includes points whose bar reaches zero, short study note; 12: shorter study note; 13: linear cost axis inside one decade; 14: drift figures, zero ticks; 15: exp r(d) axis names the statistic; 16: titles name the pressure; 17: drift panels keep their last tick; 18: paper bands, 7 pt text, stacked mark labels; 19: heat maps tick 5 times, shortest labels; 20: paper labels inside, titles name the condition; 21: colour-bar label 7 pt
-        99
+        102
     }
     fn describe(&self) -> &'static str {
         "draw a panel (PNG + SVG) beside its numeric summary JSON"
