@@ -489,7 +489,21 @@ fn journal_figures(dir: &std::path::Path) {
                 _ => "? ",
             };
             let paper = r["paper"].as_str().unwrap().replace('<', "&lt;").replace('>', "&gt;");
-            let drawn = own.lines().any(|l| l.starts_with(mark) && l.ends_with(&paper));
+            // the header's text rows in order, one string (a mark may wrap onto a second row; it
+            // joins a number to its unit and ± with no-break spaces)
+            let rows: Vec<String> = own
+                .split("<text")
+                .skip(1)
+                .filter_map(|t| Some(t.split_once('>')?.1.split("</text>").next()?.trim().replace('\u{a0}', " ")))
+                .collect();
+            let header = rows.join(" ");
+            // the paper's value, after this verdict's mark and no other mark
+            let drawn = header.match_indices(&paper).any(|(at, _)| {
+                let before = &header[..at];
+                before
+                    .rfind(mark)
+                    .is_some_and(|m| ["✓ ", "✗ ", "? "].iter().all(|o| !before[m + mark.len()..].contains(o)))
+            });
             assert!(drawn, "{panel}.svg does not print the verdict of `{}` ({mark}... {paper})", r["claim"]);
         }
     }
