@@ -88,6 +88,12 @@ impl KeyNumber {
     /// `v ± e (what e is, n k of m)`, `v (k of m)` or `none`, two decimals (three for a
     /// correlation read at one window).
     pub fn pm(&self) -> String {
+        self.pm_in("")
+    }
+
+    /// [`KeyNumber::pm`] with `unit` after the numbers (`2.17 ± 0.04 D (95 % CI, n 3)`).
+    pub fn pm_in(&self, unit: &str) -> String {
+        let u = if unit.is_empty() { String::new() } else { format!(" {unit}") };
         let n = self.runs.unwrap_or(self.per_replicate.len());
         let k = self.n.unwrap_or_else(|| self.per_replicate.iter().filter(|x| x.is_some()).count());
         let of = match (n > 0, k < n) {
@@ -98,10 +104,10 @@ impl KeyNumber {
         let digits = if self.at.is_some() { 3 } else { 2 };
         let what = [self.interval.as_str(), of.as_str()].iter().filter(|x| !x.is_empty()).copied().collect::<Vec<_>>();
         match (self.value, self.err) {
-            (Some(v), Some(e)) if what.is_empty() => format!("{v:.digits$} ± {e:.digits$}"),
-            (Some(v), Some(e)) => format!("{v:.digits$} ± {e:.digits$} ({})", what.join(", ")),
-            (Some(v), None) if of.is_empty() => format!("{v:.digits$}"),
-            (Some(v), None) => format!("{v:.digits$} ({of})"),
+            (Some(v), Some(e)) if what.is_empty() => format!("{v:.digits$} ± {e:.digits$}{u}"),
+            (Some(v), Some(e)) => format!("{v:.digits$} ± {e:.digits$}{u} ({})", what.join(", ")),
+            (Some(v), None) if of.is_empty() => format!("{v:.digits$}{u}"),
+            (Some(v), None) => format!("{v:.digits$}{u} ({of})"),
             _ => "none".into(),
         }
     }

@@ -289,10 +289,10 @@ pub(crate) fn plot_of_own(d: &PanelData) -> Plot {
                 }
             };
             if c.by_start.is_some() {
-                series.extend(bracket(&format!("segregation length {}", seg.pm()), seg, &series));
+                series.extend(bracket(&format!("segregation length {}", seg.pm_in("D")), seg, &series));
             } else if let Some(v) = seg.value {
                 // one field of view: the number in the legend, a line where it is
-                series.push(Series { name: format!("segregation length {}", seg.pm()), ..Default::default() });
+                series.push(Series { name: format!("segregation length {}", seg.pm_in("D")), ..Default::default() });
                 v_marks = vec![(v, String::new())];
             }
             Plot::Line(LinePlot {
@@ -354,9 +354,9 @@ pub(crate) fn plot_of_own(d: &PanelData) -> Plot {
                 ),
             };
             if c.by_start.is_some() {
-                series.extend(bracket(&format!("d* {}", cross.pm()), cross, &series));
+                series.extend(bracket(&format!("d* {}", cross.pm_in("D")), cross, &series));
             } else if cross.value.is_some() {
-                series.push(Series { name: format!("d* {}", cross.pm()), ..Default::default() });
+                series.push(Series { name: format!("d* {}", cross.pm_in("D")), ..Default::default() });
             }
             Plot::Line(LinePlot {
                 top_wavelength: false,
@@ -427,7 +427,7 @@ pub(crate) fn plot_of_own(d: &PanelData) -> Plot {
                     let q = |l: f64| 2.0 * std::f64::consts::PI / l;
                     let e = k.err.unwrap_or(0.0);
                     let (left, right) = (q(v) - q(v + e), if v > e { q(v - e) - q(v) } else { 0.0 });
-                    let name = format!("low-q peak λ {}", k.pm());
+                    let name = format!("low-q peak λ {}", k.pm_in("D"));
                     series.extend(bracket_at(&name, q(v), left, right, &series, true));
                 }
             }

@@ -341,8 +341,8 @@ where
     );
     let stationary = s.points.iter().filter(|p| p.stationary).count();
     let sub = format!(
-        "{stationary} of {} points stationary by their drift test (the others hatched); each run's frames from its \
-         test's start; ± SEM over runs",
+        "{stationary} of {} points stationary by their drift test (the others hatched); ± SEM over runs; \
+         outlined: the paper's points",
         s.points.len()
     );
     top.draw(&Text::new(title, (20, 10), (FAMILY, TXT + 2).into_font())).drawn()?;

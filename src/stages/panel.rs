@@ -278,7 +278,7 @@ impl Stage for Render {
         crate::stages::StageId::Render.as_str()
     }
     fn version(&self) -> u32 {
-        // 102: and its ±; 101: a unit stays on its number's line in a mark; 100: paper values with their unit; 99: drift panels size their tick-label area to the widest label; 98: a composite's caption names the claims read with other figures; 97: block means
+        // 103: key numbers in legends carry their unit (D); 102: and its ±; 101: a unit stays on its number's line in a mark; 100: paper values with their unit; 99: drift panels size their tick-label area to the widest label; 98: a composite's caption names the claims read with other figures; 97: block means
         // named as such in the drift key; 96: a start's n kept on one key line; 95: drift keys give each start's n; symbols name the depletion's range and r(1 D);
         // 94: an experimental stress map's title names the field, not its formula (on the colour
         // bar); 93: drift key entries wrapped with a hanging indent; 92: drift figures at 7 pt with a
@@ -315,7 +315,7 @@ impl Stage for Render {
         // panel's curves also as <panel>.parquet
         // 3: axis ranges from values without error bars, experimental titles, mark labels
         // clear of the legend, flagged points off the line; 4: capless bars on dense curves; 5: tick labels; 6: study plot on log axes; 7: study note; 8: heat maps label x and y separately; 9: heat maps keep the aspect ratio; 10: study plots relative errors of all key numbers with error bars; 11: y range includes points whose bar reaches zero, short study note; 12: shorter study note; 13: linear cost axis inside one decade; 14: drift figures, zero ticks; 15: exp r(d) axis names the statistic; 16: titles name the pressure; 17: drift panels keep their last tick; 18: paper bands, 7 pt text, stacked mark labels; 19: heat maps tick 5 times, shortest labels; 20: paper labels inside, titles name the condition; 21: colour-bar label 7 pt
-        102
+        103
     }
     fn describe(&self) -> &'static str {
         "draw a panel (PNG + SVG) beside its numeric summary JSON"

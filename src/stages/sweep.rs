@@ -254,8 +254,9 @@ impl Stage for RenderSweep {
         // 2: three rows of two panels, 7 pt text; 3: drifting points coloured, hatched over,
         // and grey in the relation plot; 5: the points also as <sweep>.parquet; 6-7: PNG dpi;
         // 8: the segregation length named without its internal symbol; 9: the run length as t;
-        // 10: the title counts the stationary points and says what ± is
-        10
+        // 10: the title counts the stationary points and says what ± is; 11: and what the
+        // outlines are; 12: the line fits the figure's width
+        12
     }
     fn describe(&self) -> &'static str {
         "draw a sweep (d* against l_seg, maps over activity x packing) beside its summary JSON"
