@@ -85,15 +85,10 @@ impl KeyNumber {
         }
     }
 
-    /// `v ± e (what e is, n k of m)`, `v (k of m)` or `none`, two decimals (three for a
-    /// correlation read at one window).
-    pub fn pm(&self) -> String {
-        self.pm_in("")
-    }
-
-    /// [`KeyNumber::pm`] with `unit` after the numbers (`2.17 ± 0.04 D (95 % CI, n 3)`).
+    /// `v ± e unit (what e is, n k of m)`, `v unit (k of m)` or `none`, two decimals (three
+    /// for a correlation read at one window): `2.17 ± 0.04 D (95 % CI, n 3)`.
     pub fn pm_in(&self, unit: &str) -> String {
-        let u = if unit.is_empty() { String::new() } else { format!(" {unit}") };
+        let u = format!(" {unit}");
         let n = self.runs.unwrap_or(self.per_replicate.len());
         let k = self.n.unwrap_or_else(|| self.per_replicate.iter().filter(|x| x.is_some()).count());
         let of = match (n > 0, k < n) {

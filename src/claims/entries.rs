@@ -39,6 +39,17 @@ pub(super) struct Entry {
     pub(super) strata: Vec<Stratum>,
 }
 
+impl Entry {
+    /// Each start's estimate and the stratified one over them (what a verdict and a key
+    /// number quote).
+    pub(super) fn estimates(&self) -> (Vec<StartEstimate>, Estimate) {
+        let per: Vec<StartEstimate> =
+            self.strata.iter().map(|s| StartEstimate { start: s.start.clone(), estimate: s.estimate() }).collect();
+        let strat = Estimate::stratified(&per.iter().map(|p| p.estimate.clone()).collect::<Vec<_>>());
+        (per, strat)
+    }
+}
+
 /// A statistic's entries, with notes for the reason (a fit's systematic, censored runs).
 pub(super) struct Entries {
     pub(super) entries: Vec<Entry>,
@@ -533,12 +544,11 @@ pub fn estimate_of(stat: &Statistic, get: &dyn Fn(&str) -> Option<PanelView>) ->
     let [one] = e.entries.as_slice() else {
         bail!("the statistic has {} entries, not one value per run", e.entries.len());
     };
-    let per_start: Vec<StartEstimate> =
-        one.strata.iter().map(|s| StartEstimate { start: s.start.clone(), estimate: s.estimate() }).collect();
+    let (per_start, estimate) = one.estimates();
     Ok(StatEstimate {
         label: one.label.clone(),
         at: one.d,
-        estimate: Estimate::stratified(&per_start.iter().map(|p| p.estimate.clone()).collect::<Vec<_>>()),
+        estimate,
         per_start,
         per_run: one.strata.iter().flat_map(|s| s.values.clone()).collect(),
         notes: e.notes,

@@ -31,9 +31,7 @@ fn bracketed(
     margin: f64,
     rule: &dyn Fn(&Estimate) -> Decision,
 ) -> (Decision, Estimate, Vec<StartEstimate>, Option<bool>) {
-    let per: Vec<StartEstimate> =
-        e.strata.iter().map(|s| StartEstimate { start: s.start.clone(), estimate: s.estimate() }).collect();
-    let strat = Estimate::stratified(&per.iter().map(|p| p.estimate.clone()).collect::<Vec<_>>());
+    let (per, strat) = e.estimates();
     if per.len() != 2 {
         return (rule(&strat), strat, per, None);
     }
@@ -180,11 +178,6 @@ pub(super) fn evaluate_inner(
         row.to_resolve = Some("longer runs, until the drift tests pass (the drift figure of the scenario)".into());
         return Ok(row);
     }
-    let note = |r: &mut VerdictRow| {
-        if !notes.is_empty() {
-            r.reason = format!("{}; {}", r.reason, notes.join("; "));
-        }
-    };
     let r = Rule { c, es: &es, split, level, margin, paper, tol };
     match c.rule {
         ClaimRule::Positive | ClaimRule::Negative | ClaimRule::Near | ClaimRule::Finite => single(&r, &mut row),
@@ -192,7 +185,9 @@ pub(super) fn evaluate_inner(
         ClaimRule::AllPositive | ClaimRule::NegativeOnlyBeyond => every_window(&r, &mut row),
         ClaimRule::Eliminates | ClaimRule::GreaterOrNone => against_base(&r, get, excluded, &mut row)?,
     }
-    note(&mut row);
+    if !notes.is_empty() {
+        row.reason = format!("{}; {}", row.reason, notes.join("; "));
+    }
     Ok(row)
 }
 
@@ -213,9 +208,7 @@ fn single(r: &Rule, row: &mut VerdictRow) {
     let (d, est, per, agree) = if c.rule == ClaimRule::Finite {
         // decided by the count over every run; its value is the one estimator of the
         // panels (stratified over the starts), so drawn and tabled numbers are one
-        let per: Vec<StartEstimate> =
-            e.strata.iter().map(|s| StartEstimate { start: s.start.clone(), estimate: s.estimate() }).collect();
-        let p = Estimate::stratified(&per.iter().map(|p| p.estimate.clone()).collect::<Vec<_>>());
+        let (per, p) = e.estimates();
         (finite(&p), p, per, None)
     } else {
         bracketed(e, split, margin, &rule)
@@ -474,9 +467,7 @@ fn against_base(
             Decision { p_reproduced: p_more, p_contradicted: p_less, ..d }
         }
     };
-    let per: Vec<StartEstimate> =
-        es[0].strata.iter().map(|s| StartEstimate { start: s.start.clone(), estimate: s.estimate() }).collect();
-    let a = Estimate::stratified(&per.iter().map(|p| p.estimate.clone()).collect::<Vec<_>>());
+    let (per, a) = es[0].estimates();
     let agree = (per.len() == 2).then(|| verdict::equivalent(&per[0].estimate, &per[1].estimate, margin)).flatten();
     let d = if per.len() == 2 && (split.is_some() || agree != Some(true)) {
         // the starts are not one state: each must decide the same on its own

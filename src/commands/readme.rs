@@ -8,7 +8,8 @@
 //! `study-*.json` (`studies`: the speed-accuracy studies), or from paper.toml itself
 //! (`presets`: what each preset runs; `datasets`: the data sets and their licences; `setup`:
 //! the measured set-up times of docs/PERFORMANCE.md; PRESET is then `all`). The same blocks
-//! may sit in any Markdown file (docs/METHODS.md). `episcale readme --check` fails when a committed file and the JSON disagree (a test runs it).
+//! may sit in any Markdown file (docs/METHODS.md). `episcale readme --check` fails when a
+//! committed file and the JSON disagree (a test runs it).
 
 use crate::calibration::CalibrationRow;
 use crate::claims::VerdictRow;

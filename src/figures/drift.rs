@@ -5,7 +5,7 @@
 use super::style::log_axis;
 use super::Drawn;
 use super::FAMILY;
-use super::{finite_range, tick, wrap_px, PALETTE};
+use super::{finite_range, tick, wrap_hanging, wrap_px, PALETTE};
 use crate::summary::{Blocks, DriftData, DriftRun};
 use anyhow::Result;
 use plotters::coord::Shift;
@@ -117,13 +117,8 @@ fn key_lines(s: &DriftData, ds: f64, dl: f64) -> Vec<KeyLine> {
     let mut out: Vec<KeyLine> = Vec::new();
     // a wrapped entry: its first line at the margin, the rest indented, a gap before a paragraph
     let entry = |out: &mut Vec<KeyLine>, text: &str, gap: bool| {
-        let first = wrap_px(text, KEY_FONT, width);
-        let Some(head) = first.first() else { return };
-        let words = |t: &str| t.split(' ').filter(|w| !w.is_empty()).count();
-        let rest = text.split(' ').filter(|w| !w.is_empty()).skip(words(head)).collect::<Vec<_>>().join(" ");
-        out.push(KeyLine { colour: None, indent: false, gap, text: head.clone() });
-        for l in wrap_px(&rest, KEY_FONT, width - INDENT as f64) {
-            out.push(KeyLine { colour: None, indent: true, gap: false, text: l });
+        for (k, l) in wrap_hanging(text, KEY_FONT, width, width - INDENT as f64).into_iter().enumerate() {
+            out.push(KeyLine { colour: None, indent: k > 0, gap: gap && k == 0, text: l });
         }
     };
     let mut starts: Vec<String> = runs.iter().filter_map(|r| r.start.clone()).collect();
@@ -185,14 +180,18 @@ fn key_height(lines: &[KeyLine]) -> u32 {
     20 + lines.iter().map(|l| KEY_LINE + if l.gap { KEY_LINE / 2 } else { 0 }).sum::<u32>()
 }
 
-fn draw<DB: DrawingBackend>(root: &DrawingArea<DB, Shift>, s: &DriftData) -> Result<()>
+/// Draw the figure; `(ds, dl)`: the block r(d) windows (D), `lines`: its key.
+fn draw<DB: DrawingBackend>(
+    root: &DrawingArea<DB, Shift>,
+    s: &DriftData,
+    (ds, dl): (f64, f64),
+    lines: &[KeyLine],
+) -> Result<()>
 where
     DB::ErrorType: 'static,
 {
     root.fill(&WHITE).drawn()?;
     let runs = &s.curves.runs;
-    let ds = runs.first().and_then(|r| r.d_small).unwrap_or(f64::NAN);
-    let dl = runs.first().and_then(|r| r.d_large).unwrap_or(f64::NAN);
     let title = format!("Drift of the observables after the start: {}; {} runs", s.description, runs.len());
     let (top, body) = root.split_vertically(TITLE_H);
     // two lines where the description is long (it names the scenario in full)
@@ -218,7 +217,7 @@ where
         panel(cell, runs, *of, label, *log)?;
     }
     let mut y = 10;
-    for l in key_lines(s, ds, dl) {
+    for l in lines {
         if l.gap {
             y += KEY_LINE as i32 / 2;
         }
@@ -230,7 +229,7 @@ where
             None if l.indent => 30 + INDENT,
             None => 30,
         };
-        key.draw(&Text::new(l.text, (x, y), (FAMILY, KEY_FONT).into_font())).drawn()?;
+        key.draw(&Text::new(l.text.as_str(), (x, y), (FAMILY, KEY_FONT).into_font())).drawn()?;
         y += KEY_LINE as i32;
     }
     Ok(())
@@ -261,8 +260,12 @@ fn display_name(name: &str, ds: f64, dl: f64) -> String {
 /// Render the drift figure of a panel summary to `<out>/<stem>.png` and `.svg`.
 pub fn drift_figure(s: &DriftData, out: &Path, stem: &str) -> Result<()> {
     // the last row holds a panel and the key, as tall as the key needs
-    let ds = s.curves.runs.first().and_then(|r| r.d_small).unwrap_or(f64::NAN);
-    let dl = s.curves.runs.first().and_then(|r| r.d_large).unwrap_or(f64::NAN);
-    let fh = TITLE_H + 3 * ROW + ROW.max(key_height(&key_lines(s, ds, dl)));
-    super::png_and_svg(out, stem, (FW, fh), |a| draw(a, s), |a| draw(a, s)).map(|_| ())
+    let windows = (
+        s.curves.runs.first().and_then(|r| r.d_small).unwrap_or(f64::NAN),
+        s.curves.runs.first().and_then(|r| r.d_large).unwrap_or(f64::NAN),
+    );
+    let lines = key_lines(s, windows.0, windows.1);
+    let fh = TITLE_H + 3 * ROW + ROW.max(key_height(&lines));
+    super::png_and_svg(out, stem, (FW, fh), |a| draw(a, s, windows, &lines), |a| draw(a, s, windows, &lines))
+        .map(|_| ())
 }

@@ -57,10 +57,16 @@ pub(crate) fn text_width_at(t: &str, size: u32) -> f64 {
 /// Greedy word wrap of `text` at font size `size` to lines at most `max_px` wide as drawn,
 /// breaking at ASCII spaces only (a no-break space keeps "n 3" on one line).
 pub(crate) fn wrap_px(text: &str, size: u32, max_px: f64) -> Vec<String> {
+    wrap_hanging(text, size, max_px, max_px)
+}
+/// [`wrap_px`] with the first line at most `first_px` wide and the others `rest_px` (a
+/// hanging indent).
+pub(crate) fn wrap_hanging(text: &str, size: u32, first_px: f64, rest_px: f64) -> Vec<String> {
     let mut lines = Vec::new();
     let mut cur = String::new();
     for w in text.split(' ').filter(|w| !w.is_empty()) {
         let next = if cur.is_empty() { w.to_string() } else { format!("{cur} {w}") };
+        let max_px = if lines.is_empty() { first_px } else { rest_px };
         if !cur.is_empty() && text_width_at(&next, size) > max_px {
             lines.push(std::mem::replace(&mut cur, w.to_string()));
         } else {

@@ -278,11 +278,15 @@ impl Stage for Render {
         crate::stages::StageId::Render.as_str()
     }
     fn version(&self) -> u32 {
-        // 103: key numbers in legends carry their unit (D); 102: and its ±; 101: a unit stays on its number's line in a mark; 100: paper values with their unit; 99: drift panels size their tick-label area to the widest label; 98: a composite's caption names the claims read with other figures; 97: block means
-        // named as such in the drift key; 96: a start's n kept on one key line; 95: drift keys give each start's n; symbols name the depletion's range and r(1 D);
-        // 94: an experimental stress map's title names the field, not its formula (on the colour
-        // bar); 93: drift key entries wrapped with a hanging indent; 92: drift figures at 7 pt with a
-        // key wrapped to its width, as tall as it needs;
+        // 103: key numbers in legends carry their unit (D); 102: a mark keeps ± with its
+        // number; 101: and a unit; 100: paper values with their unit; 99: drift panels size
+        // their tick-label area to the widest label; 98: a composite's caption names the
+        // claims read with other figures; 97: block means named as such in the drift key;
+        // 96: a start's n kept on one key line; 95: drift keys give each start's n, symbols
+        // name the depletion's range and r(1 D); 94: an experimental stress map's title names
+        // the field, not its formula (on the colour bar); 93: drift key entries wrapped with
+        // a hanging indent; 92: drift figures at 7 pt with a key wrapped to its width, as
+        // tall as it needs;
         // 91: a length study's axis names the run length without its key;
         // 90: drift figures typeset their observables' names; 89: drift figures call the starts
         // consistent, not "agree", and say which test;

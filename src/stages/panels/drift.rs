@@ -20,11 +20,11 @@ impl SimulationKind for Drift {
         Ok({
             use crate::summary::{DriftConvergence, DriftCurves, DriftRun, StartEstimate};
             let mut runs = Vec::new();
-            // per run, the observables its tests did not show stationary (as a claim reads them)
-            let mut failed: Vec<std::collections::BTreeSet<String>> = Vec::new();
+            // per run, its replicate record: what a claim reads of its stationarity
+            let mut records = Vec::new();
             for (role, dir) in ctx.inputs.iter() {
                 let st = crate::stages::stationarity::read_stationary(dir)?;
-                failed.push(st.tests.iter().filter(|x| !x.passed).map(|x| x.name.clone()).collect());
+                records.push(crate::stages::replicates::record(role, &st));
                 let alt = Role::parse(role).is_some_and(|r| r.replicate().alt);
                 let start = if alt { p.starts.get(1) } else { p.starts.first() };
                 if !st.stationary {
@@ -47,13 +47,7 @@ impl SimulationKind for Drift {
             // convergence: each observable's stationary mean per start (95 % interval over the
             // runs shown stationary in it and in speed and area, the runs a claim on it reads);
             // the two starts agree, or the value is only bracketed
-            let shown = |i: usize, name: &str| -> bool {
-                let f = &failed[i];
-                if f.is_empty() {
-                    return runs[i].stationary;
-                }
-                ["mean_speed", "mean_area_ratio", name].iter().all(|n| !f.contains(*n))
-            };
+            let shown = |i: usize, name: &str| records[i].stationary_for(&["mean_speed", "mean_area_ratio", name]);
             let mut convergence = Vec::new();
             let names: Vec<String> =
                 runs.first().map(|r| r.observables.iter().map(|o| o.name.clone()).collect()).unwrap_or_default();
