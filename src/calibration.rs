@@ -378,6 +378,30 @@ pub fn table(
     out
 }
 
+/// A claim whose current rule fails its calibration (its false-positive rate above nominal +
+/// 3 binomial SE, or an estimator failure on synthetic data) is unresolved, whatever its data
+/// say: the rule's level is not what it declares.
+pub fn apply(r: &mut crate::claims::VerdictRow, cal: &[CalibrationRow]) {
+    let Some(bad) = cal.iter().find(|c| c.claim == r.claim && c.current && !c.calibrated) else { return };
+    let why = format!(
+        "its rule fails its calibration ({} under '{}': {:.3} against a nominal {:.3}, {} estimator failures)",
+        bad.false_verdict.as_str(),
+        bad.null,
+        bad.false_positive,
+        bad.nominal,
+        bad.errors
+    );
+    if r.verdict != Verdict::Unresolved {
+        r.reason = format!("{why}; the data alone would say {}: {}", r.verdict.as_str(), r.reason);
+        r.verdict = Verdict::Unresolved;
+    } else {
+        r.reason = format!("{why}; {}", r.reason);
+    }
+    if r.holm.is_some() {
+        r.holm = Some(Verdict::Unresolved);
+    }
+}
+
 /// One panel's replicate sets, as a Monte Carlo draw hands them to the claim.
 fn one(panel: &str, sets: Vec<ReplicateSet>) -> Vec<(String, Vec<ReplicateSet>)> {
     vec![(panel.to_string(), sets)]

@@ -45,6 +45,15 @@ impl PanelView {
 
 pub use crate::summary::StartEstimate;
 
+/// One panel's runs behind a claim: those shown stationary in every observable the claim
+/// uses, and all of them.
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
+pub struct PanelRuns {
+    pub panel: String,
+    pub used: usize,
+    pub runs: usize,
+}
+
 /// A claim's verdict under another definition, unit or (for a revision) an earlier statistic.
 #[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
 pub struct OtherReading {
@@ -97,7 +106,9 @@ pub struct VerdictRow {
     /// Runs in all for 80 % power against the observed effect (unresolved claims).
     #[serde(default)]
     pub runs_needed: Option<usize>,
-    /// The verdict under Holm's correction over the family of simulated claims.
+    /// The verdict under Holm's correction over the family of simulated claims. Decided over
+    /// the whole family, by `check`: verdicts.json holds it; in a panel's copy of its own
+    /// claims it is null (no panel sees the family).
     #[serde(default)]
     pub holm: Option<Verdict>,
     /// Other definitions or units, decided by the same rule; set when one of them decides
@@ -116,6 +127,9 @@ pub struct VerdictRow {
     /// Runs used / runs in all; earliest and latest stationary start; run length (tau).
     pub runs_used: usize,
     pub runs: usize,
+    /// The same per panel the claim reads, in the claim's panel order.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub runs_by_panel: Vec<PanelRuns>,
     pub t_start_range: Option<[f64; 2]>,
     pub t_end: Option<f64>,
     pub boxes: Vec<usize>,
@@ -352,6 +366,7 @@ fn blank_row(name: &str, c: &Claim, paper: String) -> VerdictRow {
         not_shown_stationary: vec![],
         runs_used: 0,
         runs: 0,
+        runs_by_panel: vec![],
         t_start_range: None,
         t_end: None,
         boxes: vec![],

@@ -4,7 +4,7 @@
 
 use super::entries::{entries, needs, Entries, Entry};
 use super::replicates::RunInfo;
-use super::{blank_row, paper_text, PanelView, VerdictRow};
+use super::{blank_row, paper_text, PanelRuns, PanelView, VerdictRow};
 use crate::analysis::verdict::{self, Decision, Estimate, Verdict};
 use crate::config::{Claim, ClaimRule, Statistic};
 use crate::summary::StartEstimate;
@@ -141,9 +141,10 @@ pub(super) fn evaluate_inner(
     let (mut stat_runs, mut excluded) = (0, 0);
     for p in c.panels() {
         let Some(v) = get(p) else { continue };
+        let mut of_panel = PanelRuns { panel: p.to_string(), used: 0, runs: 0 };
         for s in &v.sets {
-            row.runs += s.runs.len();
-            row.runs_used += s.runs.iter().filter(|r| r.stationary_for(&need)).count();
+            of_panel.runs += s.runs.len();
+            of_panel.used += s.runs.iter().filter(|r| r.stationary_for(&need)).count();
             if own.contains(&p) {
                 stat_runs += s.runs.len();
                 let out: Vec<&RunInfo> = s.runs.iter().filter(|r| !r.stationary_for(&need)).collect();
@@ -170,6 +171,9 @@ pub(super) fn evaluate_inner(
                 }
             }
         }
+        row.runs += of_panel.runs;
+        row.runs_used += of_panel.used;
+        row.runs_by_panel.push(of_panel);
     }
     if stat_runs > 0 && excluded == stat_runs {
         row.reason = format!(

@@ -225,14 +225,8 @@ fn stein_plan(
     (pilot, total, more)
 }
 
-pub fn decide(cfg: &ConfigArgs, jobs: usize, budget_h: f64, dry_run: bool, executor: Executor) -> Result<i32> {
-    let loaded = load(cfg)?;
-    let d = loaded
-        .config
-        .decide
-        .clone()
-        .ok_or_else(|| anyhow!("error in {}: no [decide] table (the campaign's design)", loaded.path.display()))?;
-    // seeds are never reused: the preset's runs (which only predict) stay out of the stages
+/// Seeds are never reused: the preset's runs (which only predict) stay out of the stages.
+fn check_seeds(loaded: &Loaded, d: &DecideCfg) -> Result<()> {
     let span = d.seed_span();
     let mut used: Vec<u64> = loaded.config.numerics.seeds.clone();
     used.extend(loaded.config.scenarios.values().filter_map(|s| s.numerics.seeds.clone()).flatten());
@@ -247,100 +241,107 @@ pub fn decide(cfg: &ConfigArgs, jobs: usize, budget_h: f64, dry_run: bool, execu
             b = d.seeds[1]
         );
     }
-    let ui = Ui::new(cfg.quiet);
-    let registry = crate::stages::registry();
-    let store = store_of(&loaded);
-    let level = 0.05;
-    let cores = std::thread::available_parallelism().map(|n| n.get()).unwrap_or(1) as f64;
+    Ok(())
+}
 
-    // the preset's cached runs: the rate that prices a run, and the spread that predicts stage 2
-    let p0 = plan(&loaded)?;
-    let e0 = Engine { graph: &p0.graph, registry: &registry, store: &store };
-    let all_panels: BTreeSet<&str> = d.claims.iter().flat_map(|c| loaded.config.claims[c].panels()).collect();
-    let roots0 = roots_of(&p0, &all_panels)?;
-    let rates = run_rates(&store, &simulations(&e0, &roots0)?);
-    let (rate, rate_source) = match rates.get(rates.len() / 2) {
-        Some(r) => (*r, format!("the median of {} cached runs of preset `{}`", rates.len(), loaded.preset)),
-        None => (60e6, "assumed: no cached run of these panels to measure from".to_string()),
-    };
-    let views0 = cached_views(&e0, &store, &p0, &all_panels)?;
+/// What the campaign's phases share: the preset, its design and the test level.
+struct Ctx<'a> {
+    loaded: &'a Loaded,
+    d: &'a DecideCfg,
+    level: f64,
+}
 
-    let s1 = stage_config(cfg, &loaded, d.seeds[0], d.pilot_runs, d.t_end, None)?;
-    let p1 = plan(&s1)?;
-    let e1 = Engine { graph: &p1.graph, registry: &registry, store: &store };
-    let cpu_h = |u: f64| cpu_h_at(u, rate);
-    // stage 1's panels where they are cached: the plan then prices stage 2 from them
-    let views1 = cached_views(&e1, &store, &p1, &all_panels)?;
+impl Ctx<'_> {
+    fn claim(&self, name: &str) -> &crate::config::Claim {
+        &self.loaded.config.claims[name]
+    }
 
-    println!(
-        "episcale decide: preset `{}`; Stein's two-stage design, stage 1 = {} runs per start at t = {} (seeds from {}), stage 2 from seed {}; power {} at the declared effect; 95 % intervals",
-        loaded.preset, d.pilot_runs, d.t_end, d.seeds[0], d.seeds[1], d.power
-    );
-    println!(
-        "budget {budget_h:.2} h on {cores} cores = {:.2} CPU-h; a run priced at {:.0} M cell-node updates per CPU-second ({rate_source})",
-        budget_h * cores,
-        rate / 1e6
-    );
-    let mut left = budget_h * cores;
+    fn scenario_of(&self, panel: &str) -> &str {
+        self.loaded.config.panels[panel].scenario.as_deref().unwrap_or("base")
+    }
+}
+
+/// Per start of one claim, the runs stage 2 is predicted to ask for and the basis of that
+/// prediction: stage 1's own runs where they are cached (what `decide` will fix), else the
+/// preset's runs, their spread taken as stage 1's.
+fn predict_stage_2(
+    ctx: &Ctx,
+    name: &str,
+    views0: &BTreeMap<String, PanelView>,
+    views1: Option<&BTreeMap<String, PanelView>>,
+) -> Result<Vec<(String, Option<usize>, String)>> {
+    let (c, d) = (ctx.claim(name), ctx.d);
+    let (rule, effect) = rule_of(c, d, name)?;
+    if let Some(views1) = views1 {
+        return Ok(claims::run_values(&c.statistic, &|p| views1.get(p).cloned())?
+            .into_iter()
+            .map(|(start, vals)| {
+                let n_runs = vals.len();
+                let (pilot, total, more) = stein_plan(&vals, rule, effect, ctx.level, d);
+                let basis = match (pilot, total) {
+                    (Some(p), Some(n)) => {
+                        format!("stage 1 (cached): sd {:.4} of {} of {n_runs} runs, N = {n}", p.sd, p.runs)
+                    }
+                    (Some(p), None) => format!(
+                        "stage 1 (cached): sd {:.4} of {} of {n_runs} runs, N beyond max_runs = {}",
+                        p.sd, p.runs, d.max_runs
+                    ),
+                    (None, _) => format!("stage 1 (cached): under 2 of {n_runs} runs stationary"),
+                };
+                (start, more, basis)
+            })
+            .collect());
+    }
+    Ok(match claims::run_values(&c.statistic, &|p| views0.get(p).cloned()) {
+        Ok(v) => v
+            .into_iter()
+            .map(|(start, vals)| {
+                let n_runs = vals.len();
+                match Pilot::of(&vals) {
+                    Some(p) => {
+                        let assumed = Pilot { runs: d.pilot_runs, ..p };
+                        let n = twostage::total_runs(&assumed, rule, effect, ctx.level, d.power, d.max_runs);
+                        let frac = (p.runs as f64 / n_runs.max(1) as f64).max(0.25);
+                        let more = n.map(|n| ((n.saturating_sub(d.pilot_runs)) as f64 / frac).ceil() as usize);
+                        (start, more, format!("sd {:.4} of {} of {} cached runs", p.sd, p.runs, n_runs))
+                    }
+                    None => (start, None, format!("{} cached runs, under 2 stationary with a value", n_runs)),
+                }
+            })
+            .collect(),
+        Err(e) => vec![("-".into(), None, format!("no cached runs to predict from ({e})"))],
+    })
+}
+
+/// The plan, printed before anything runs: per listed claim its stage 1 and predicted stage 2
+/// with their price, served in the listed order while `cpu_h_budget` lasts. The claims the
+/// budget serves, and a line per claim it leaves open.
+fn print_plan(
+    ctx: &Ctx,
+    (p1, e1): (&Plan, &Engine),
+    views0: &BTreeMap<String, PanelView>,
+    views1: &BTreeMap<String, PanelView>,
+    rate: f64,
+    cpu_h_budget: f64,
+) -> Result<(Vec<String>, Vec<String>)> {
+    let d = ctx.d;
+    let mut left = cpu_h_budget;
     let mut counted: BTreeSet<NodeIx> = BTreeSet::new();
     let mut served: Vec<String> = Vec::new();
     let mut open: Vec<String> = Vec::new();
     println!("{:<26} {:<8} {:>9} {:>14} {:>10}  {}", "claim", "start", "stage 1", "stage 2 (pred)", "CPU-h", "basis");
     for name in &d.claims {
-        let c = &loaded.config.claims[name];
-        let (rule, effect) = rule_of(c, &d, name)?;
-        let names: BTreeSet<&str> = c.panels().into_iter().collect();
-        let sims = simulations(&e1, &roots_of(&p1, &names)?)?;
+        let names: BTreeSet<&str> = ctx.claim(name).panels().into_iter().collect();
+        let sims = simulations(e1, &roots_of(p1, &names)?)?;
         let new: Vec<&(NodeIx, RunSpec, Option<_>)> = sims.iter().filter(|(i, _, _)| !counted.contains(i)).collect();
         let u1: f64 = new.iter().filter(|(_, _, k)| k.is_none()).map(|(_, s, _)| s.cell_node_updates()).sum();
         let per_run = sims.first().map(|(_, s, _)| s.cell_node_updates()).unwrap_or(0.0);
-        // stage 2 from stage 1's own runs where they are cached (what `decide` will fix), else
-        // predicted from the preset's runs, their spread taken as stage 1's
         let stage1_done = names.iter().all(|p| views1.contains_key(*p));
-        let pred: Vec<(String, Option<usize>, String)> = if stage1_done {
-            claims::run_values(&c.statistic, &|p| views1.get(p).cloned())?
-                .into_iter()
-                .map(|(start, vals)| {
-                    let n_runs = vals.len();
-                    let (pilot, total, more) = stein_plan(&vals, rule, effect, level, &d);
-                    let basis = match (pilot, total) {
-                        (Some(p), Some(n)) => {
-                            format!("stage 1 (cached): sd {:.4} of {} of {n_runs} runs, N = {n}", p.sd, p.runs)
-                        }
-                        (Some(p), None) => format!(
-                            "stage 1 (cached): sd {:.4} of {} of {n_runs} runs, N beyond max_runs = {}",
-                            p.sd, p.runs, d.max_runs
-                        ),
-                        (None, _) => format!("stage 1 (cached): under 2 of {n_runs} runs stationary"),
-                    };
-                    (start, more, basis)
-                })
-                .collect()
-        } else {
-            match claims::run_values(&c.statistic, &|p| views0.get(p).cloned()) {
-                Ok(v) => v
-                    .into_iter()
-                    .map(|(start, vals)| {
-                        let n_runs = vals.len();
-                        match Pilot::of(&vals) {
-                            Some(p) => {
-                                let assumed = Pilot { runs: d.pilot_runs, ..p };
-                                let n = twostage::total_runs(&assumed, rule, effect, level, d.power, d.max_runs);
-                                let frac = (p.runs as f64 / n_runs.max(1) as f64).max(0.25);
-                                let more = n.map(|n| ((n.saturating_sub(d.pilot_runs)) as f64 / frac).ceil() as usize);
-                                (start, more, format!("sd {:.4} of {} of {} cached runs", p.sd, p.runs, n_runs))
-                            }
-                            None => (start, None, format!("{} cached runs, under 2 stationary with a value", n_runs)),
-                        }
-                    })
-                    .collect(),
-                Err(e) => vec![("-".into(), None, format!("no cached runs to predict from ({e})"))],
-            }
-        };
+        let pred = predict_stage_2(ctx, name, views0, stage1_done.then_some(views1))?;
         // stage 2 runs only the starts whose N is finite, each its own number of runs
         let per_start_runs = sims.len() as f64 / (d.pilot_runs * pred.len().max(1)) as f64;
         let u2 = pred.iter().filter_map(|x| x.1).fold(0.0, |u, m| u + m as f64 * per_run * per_start_runs);
-        let cost = cpu_h(u1 + u2);
+        let cost = cpu_h_at(u1 + u2, rate);
         for (i, (start, more, basis)) in pred.iter().enumerate() {
             println!(
                 "{:<26} {:<8} {:>9} {:>14} {:>10}  {}",
@@ -362,12 +363,178 @@ pub fn decide(cfg: &ConfigArgs, jobs: usize, budget_h: f64, dry_run: bool, execu
         }
     }
     println!("within the budget: {}", if served.is_empty() { "none".to_string() } else { served.join(", ") });
+    Ok((served, open))
+}
+
+/// One claim after stage 1: per start its pilot and Stein's N, and the runs stage 2 wants
+/// (summed over starts). A claim the budget serves adds its wants to `stage_2`, per
+/// scenario and start (the largest want of a scenario and start serves every claim in it).
+fn pilot_result(
+    ctx: &Ctx,
+    name: &str,
+    views1: &BTreeMap<String, PanelView>,
+    in_budget: bool,
+    stage_2: &mut BTreeMap<String, usize>,
+) -> Result<(ClaimResult, usize)> {
+    let c = ctx.claim(name);
+    let (rule, effect) = rule_of(c, ctx.d, name)?;
+    let vals = claims::run_values(&c.statistic, &|p| views1.get(p).cloned())
+        .with_context(|| format!("claim `{name}` on stage 1"))?;
+    let mut wanted = 0usize;
+    let mut per_start = Vec::new();
+    for (start, v) in vals {
+        let (pilot, planned_total, more) = stein_plan(&v, rule, effect, ctx.level, ctx.d);
+        if let Some(m) = more {
+            wanted += m;
+            if in_budget {
+                for panel in c.panels() {
+                    let e = stage_2.entry(format!("{}/{start}", ctx.scenario_of(panel))).or_insert(0);
+                    *e = (*e).max(m);
+                }
+            }
+        }
+        per_start.push(StartResult {
+            start,
+            stage1_runs: v.len(),
+            pilot,
+            planned_total,
+            used: None,
+            mean: None,
+            interval: None,
+            verdict: None,
+        });
+    }
+    let result = ClaimResult {
+        claim: name.to_string(),
+        rule,
+        effect,
+        unit: c.unit.clone(),
+        panels: c.panels().iter().map(|s| s.to_string()).collect(),
+        per_start,
+        verdict: Verdict::Unresolved,
+        reason: String::new(),
+        in_budget,
+    };
+    Ok((result, wanted))
+}
+
+/// Why a claim whose stage 2 the budget does not serve stays open, per start.
+fn beyond_budget(r: &ClaimResult, max_runs: usize) -> String {
+    let per: Vec<String> = r
+        .per_start
+        .iter()
+        .map(|s| match (s.pilot, s.planned_total) {
+            (None, _) => format!("{}: under 2 stationary runs in stage 1", s.start),
+            (Some(_), None) => format!("{}: N beyond max_runs = {max_runs}", s.start),
+            (Some(p), Some(n)) => format!("{}: N = {n} ({} more runs)", s.start, stage2_requests(&p, n, s.stage1_runs)),
+        })
+        .collect();
+    format!("{}: stage 2 beyond the budget; {}", r.claim, per.join(", "))
+}
+
+/// Decide one claim on stage 1 and its starts' stage 2: per start the Stein interval over
+/// every stationary run with stage 1's spread, then over the starts (every start must agree).
+fn decide_claim(
+    ctx: &Ctx,
+    r: &mut ClaimResult,
+    views1: &BTreeMap<String, PanelView>,
+    views2: &BTreeMap<String, BTreeMap<String, PanelView>>,
+) -> Result<()> {
+    let c = ctx.claim(&r.claim);
+    // each start's stage 2 from its own build (a start built alone is that build's only start)
+    let mut v2: BTreeMap<String, Vec<Option<f64>>> = BTreeMap::new();
+    for (start, views) in views2 {
+        if r.panels.iter().all(|p| views.contains_key(p)) {
+            for (s, vals) in claims::run_values(&c.statistic, &|p| views.get(p).cloned())? {
+                if &s == start {
+                    v2.insert(s, vals);
+                }
+            }
+        }
+    }
+    let v1: BTreeMap<String, Vec<Option<f64>>> =
+        claims::run_values(&c.statistic, &|p| views1.get(p).cloned())?.into_iter().collect();
+    let mut reasons = Vec::new();
+    for s in &mut r.per_start {
+        let (Some(p), Some(_)) = (s.pilot, s.planned_total) else {
+            reasons.push(match s.pilot {
+                None => format!("{}: stage 1 gave under 2 stationary runs with a value", s.start),
+                Some(_) => format!("{}: Stein's N exceeds max_runs = {}", s.start, ctx.d.max_runs),
+            });
+            continue;
+        };
+        let all: Vec<f64> = v1[&s.start]
+            .iter()
+            .chain(v2.get(&s.start).into_iter().flatten())
+            .flatten()
+            .copied()
+            .filter(|x| x.is_finite())
+            .collect();
+        let mean = all.iter().sum::<f64>() / all.len() as f64;
+        let (lo, hi) = twostage::interval(&p, mean, all.len(), ctx.level);
+        let v = twostage::decide(r.rule, (lo, hi));
+        reasons.push(format!(
+            "{}: {mean:.3} [{lo:.3}, {hi:.3}] over {} runs (N = {}) -> {}",
+            s.start,
+            all.len(),
+            s.planned_total.unwrap_or(0),
+            v.as_str()
+        ));
+        (s.used, s.mean, s.interval, s.verdict) = (Some(all.len()), Some(mean), Some([lo, hi]), Some(v));
+    }
+    let vs: Vec<Verdict> = r.per_start.iter().map(|s| s.verdict.unwrap_or(Verdict::Unresolved)).collect();
+    r.verdict = twostage::combine(&vs);
+    r.reason = reasons.join("; ");
+    Ok(())
+}
+
+pub fn decide(cfg: &ConfigArgs, jobs: usize, budget_h: f64, dry_run: bool, executor: Executor) -> Result<i32> {
+    let loaded = load(cfg)?;
+    let d = loaded
+        .config
+        .decide
+        .clone()
+        .ok_or_else(|| anyhow!("error in {}: no [decide] table (the campaign's design)", loaded.path.display()))?;
+    check_seeds(&loaded, &d)?;
+    let ui = Ui::new(cfg.quiet);
+    let registry = crate::stages::registry();
+    let store = store_of(&loaded);
+    let ctx = Ctx { loaded: &loaded, d: &d, level: 0.05 };
+    let cores = std::thread::available_parallelism().map(|n| n.get()).unwrap_or(1) as f64;
+
+    // the preset's cached runs: the rate that prices a run, and the spread that predicts stage 2
+    let p0 = plan(&loaded)?;
+    let e0 = Engine { graph: &p0.graph, registry: &registry, store: &store };
+    let all_panels: BTreeSet<&str> = d.claims.iter().flat_map(|c| ctx.claim(c).panels()).collect();
+    let rates = run_rates(&store, &simulations(&e0, &roots_of(&p0, &all_panels)?)?);
+    let (rate, rate_source) = match rates.get(rates.len() / 2) {
+        Some(r) => (*r, format!("the median of {} cached runs of preset `{}`", rates.len(), loaded.preset)),
+        None => (60e6, "assumed: no cached run of these panels to measure from".to_string()),
+    };
+    let views0 = cached_views(&e0, &store, &p0, &all_panels)?;
+
+    let s1 = stage_config(cfg, &loaded, d.seeds[0], d.pilot_runs, d.t_end, None)?;
+    let p1 = plan(&s1)?;
+    let e1 = Engine { graph: &p1.graph, registry: &registry, store: &store };
+    // stage 1's panels where they are cached: the plan then prices stage 2 from them
+    let views1 = cached_views(&e1, &store, &p1, &all_panels)?;
+
+    println!(
+        "episcale decide: preset `{}`; Stein's two-stage design, stage 1 = {} runs per start at t = {} (seeds from {}), stage 2 from seed {}; power {} at the declared effect; 95 % intervals",
+        loaded.preset, d.pilot_runs, d.t_end, d.seeds[0], d.seeds[1], d.power
+    );
+    println!(
+        "budget {budget_h:.2} h on {cores} cores = {:.2} CPU-h; a run priced at {:.0} M cell-node updates per CPU-second ({rate_source})",
+        budget_h * cores,
+        rate / 1e6
+    );
+    let (served, mut open) = print_plan(&ctx, (&p1, &e1), &views0, &views1, rate, budget_h * cores)?;
     if dry_run || served.is_empty() {
         return Ok(0);
     }
 
     // stage 1
-    let names1: BTreeSet<&str> = served.iter().flat_map(|c| loaded.config.claims[c].panels()).collect();
+    let names1: BTreeSet<&str> = served.iter().flat_map(|c| ctx.claim(c).panels()).collect();
     let views1 = build_views(&e1, &store, &p1, &names1, jobs, executor, &s1, &ui)?;
     let mut results: Vec<ClaimResult> = Vec::new();
     let mut stage_2: BTreeMap<String, usize> = BTreeMap::new();
@@ -375,68 +542,16 @@ pub fn decide(cfg: &ConfigArgs, jobs: usize, budget_h: f64, dry_run: bool, execu
     // those the budget serves, the others say what their stage 2 would cost
     let rates1 = run_rates(&store, &simulations(&e1, &roots_of(&p1, &names1)?)?);
     let rate = rates1.get(rates1.len() / 2).copied().unwrap_or(rate);
-    let with_pilot: Vec<&String> =
-        d.claims.iter().filter(|c| loaded.config.claims[*c].panels().iter().all(|p| names1.contains(p))).collect();
-    for name in with_pilot {
-        let c = &loaded.config.claims[name];
+    for name in d.claims.iter().filter(|c| ctx.claim(c).panels().iter().all(|p| names1.contains(p))) {
         let in_budget = served.contains(name);
-        let mut wanted = 0usize;
-        // the price of one more run of this claim's own scenario
-        let own: BTreeSet<&str> = c.panels().into_iter().collect();
-        let per_run = simulations(&e1, &roots_of(&p1, &own)?)?.first().map(|x| x.1.cell_node_updates()).unwrap_or(0.0);
-        let (rule, effect) = rule_of(c, &d, name)?;
-        let vals = claims::run_values(&c.statistic, &|p| views1.get(p).cloned())
-            .with_context(|| format!("claim `{name}` on stage 1"))?;
-        let mut per_start = Vec::new();
-        for (start, v) in vals {
-            let (pilot, planned_total, more) = stein_plan(&v, rule, effect, level, &d);
-            if let Some(m) = more {
-                wanted += m;
-                if in_budget {
-                    for panel in c.panels() {
-                        let sc = loaded.config.panels[panel].scenario.clone().unwrap_or_else(|| "base".into());
-                        let e = stage_2.entry(format!("{sc}/{start}")).or_insert(0);
-                        *e = (*e).max(m);
-                    }
-                }
-            }
-            per_start.push(StartResult {
-                start,
-                stage1_runs: v.len(),
-                pilot,
-                planned_total,
-                used: None,
-                mean: None,
-                interval: None,
-                verdict: None,
-            });
-        }
-        results.push(ClaimResult {
-            claim: name.clone(),
-            rule,
-            effect,
-            unit: c.unit.clone(),
-            panels: c.panels().iter().map(|s| s.to_string()).collect(),
-            per_start,
-            verdict: Verdict::Unresolved,
-            reason: String::new(),
-            in_budget,
-        });
+        let (r, wanted) = pilot_result(&ctx, name, &views1, in_budget, &mut stage_2)?;
         if !in_budget {
-            let r = results.last().expect("pushed above");
-            let per: Vec<String> = r
-                .per_start
-                .iter()
-                .map(|s| match (s.pilot, s.planned_total) {
-                    (None, _) => format!("{}: under 2 stationary runs in stage 1", s.start),
-                    (Some(_), None) => format!("{}: N beyond max_runs = {}", s.start, d.max_runs),
-                    (Some(p), Some(n)) => {
-                        format!("{}: N = {n} ({} more runs)", s.start, stage2_requests(&p, n, s.stage1_runs))
-                    }
-                })
-                .collect();
+            // the price of its runs: one more run of this claim's own scenario each
+            let own: BTreeSet<&str> = ctx.claim(name).panels().into_iter().collect();
+            let per_run =
+                simulations(&e1, &roots_of(&p1, &own)?)?.first().map(|x| x.1.cell_node_updates()).unwrap_or(0.0);
             // the JSON holds runs, the terminal their price too (a timing: never committed)
-            let line = format!("{name}: stage 2 beyond the budget; {}", per.join(", "));
+            let line = beyond_budget(&r, d.max_runs);
             println!(
                 "stays open: {line}: {wanted} runs, {:.2} CPU-h at {:.0} M cell-node updates per CPU-second",
                 cpu_h_at(wanted as f64 * per_run, rate),
@@ -445,6 +560,7 @@ pub fn decide(cfg: &ConfigArgs, jobs: usize, budget_h: f64, dry_run: bool, execu
             open.retain(|o| !o.starts_with(&format!("{name}:")));
             open.push(line);
         }
+        results.push(r);
     }
     let out_dir = figures_dir_of(&loaded);
     let write = |campaign: &Campaign| -> Result<()> {
@@ -482,7 +598,7 @@ pub fn decide(cfg: &ConfigArgs, jobs: usize, budget_h: f64, dry_run: bool, execu
             .iter()
             .filter(|r| r.in_budget && r.per_start.iter().any(|s| &s.start == start && s.planned_total.is_some()))
             .flat_map(|r| r.panels.iter().map(|s| s.as_str()))
-            .filter(|p| scenarios.contains(loaded.config.panels[*p].scenario.as_deref().unwrap_or("base")))
+            .filter(|p| scenarios.contains(ctx.scenario_of(p)))
             .collect();
         let u: f64 = simulations(&e2, &roots_of(&p2, &names2)?)?
             .iter()
@@ -493,53 +609,8 @@ pub fn decide(cfg: &ConfigArgs, jobs: usize, budget_h: f64, dry_run: bool, execu
         views2.insert(start.clone(), build_views(&e2, &store, &p2, &names2, jobs, executor, &s2, &ui)?);
     }
 
-    // decide
     for r in results.iter_mut().filter(|r| r.in_budget) {
-        let c = &loaded.config.claims[&r.claim];
-        // each start's stage 2 from its own build (a start built alone is that build's only start)
-        let mut v2: BTreeMap<String, Vec<Option<f64>>> = BTreeMap::new();
-        for (start, views) in &views2 {
-            if r.panels.iter().all(|p| views.contains_key(p)) {
-                for (s, vals) in claims::run_values(&c.statistic, &|p| views.get(p).cloned())? {
-                    if &s == start {
-                        v2.insert(s, vals);
-                    }
-                }
-            }
-        }
-        let v1: BTreeMap<String, Vec<Option<f64>>> =
-            claims::run_values(&c.statistic, &|p| views1.get(p).cloned())?.into_iter().collect();
-        let mut reasons = Vec::new();
-        for s in &mut r.per_start {
-            let (Some(p), Some(_)) = (s.pilot, s.planned_total) else {
-                reasons.push(match s.pilot {
-                    None => format!("{}: stage 1 gave under 2 stationary runs with a value", s.start),
-                    Some(_) => format!("{}: Stein's N exceeds max_runs = {}", s.start, d.max_runs),
-                });
-                continue;
-            };
-            let all: Vec<f64> = v1[&s.start]
-                .iter()
-                .chain(v2.get(&s.start).into_iter().flatten())
-                .flatten()
-                .copied()
-                .filter(|x| x.is_finite())
-                .collect();
-            let mean = all.iter().sum::<f64>() / all.len() as f64;
-            let (lo, hi) = twostage::interval(&p, mean, all.len(), level);
-            let v = twostage::decide(r.rule, (lo, hi));
-            reasons.push(format!(
-                "{}: {mean:.3} [{lo:.3}, {hi:.3}] over {} runs (N = {}) -> {}",
-                s.start,
-                all.len(),
-                s.planned_total.unwrap_or(0),
-                v.as_str()
-            ));
-            (s.used, s.mean, s.interval, s.verdict) = (Some(all.len()), Some(mean), Some([lo, hi]), Some(v));
-        }
-        let vs: Vec<Verdict> = r.per_start.iter().map(|s| s.verdict.unwrap_or(Verdict::Unresolved)).collect();
-        r.verdict = twostage::combine(&vs);
-        r.reason = reasons.join("; ");
+        decide_claim(&ctx, r, &views1, &views2)?;
         println!("{} ({}): {}", r.claim, r.verdict.as_str(), r.reason);
     }
     campaign.claims = results;

@@ -156,6 +156,42 @@ fn dag_svg(p: &Plan, target: &str) -> Result<String> {
     Ok(s)
 }
 
+/// Runs shown stationary / runs in all behind a claim: one count for a claim of one panel, one
+/// per panel (`4D 2 / 6; 5A 0 / 6`) for a claim that reads several.
+fn runs_text(r: &crate::claims::VerdictRow) -> String {
+    match r.runs_by_panel.as_slice() {
+        [_, _, ..] => r
+            .runs_by_panel
+            .iter()
+            .map(|p| format!("{} {} / {}", p.panel.trim_start_matches("fig").to_uppercase(), p.used, p.runs))
+            .collect::<Vec<_>>()
+            .join("; "),
+        _ => format!("{} / {}", r.runs_used, r.runs),
+    }
+}
+
+/// A claim's stratified estimate with its 95 % half-width, or its value and n where it has no
+/// interval; "-" where it has none.
+fn estimate_text(r: &crate::claims::VerdictRow) -> String {
+    r.estimate
+        .as_ref()
+        .and_then(|e| {
+            Some(match e.half_width.filter(|w| w.is_finite()) {
+                Some(w) => format!("{:.3} ± {w:.3}", e.mean?),
+                None => format!("{:.3} (n {}, no interval)", e.mean?, e.n),
+            })
+        })
+        .unwrap_or_else(|| "-".into())
+}
+
+fn verdict_text(r: &crate::claims::VerdictRow) -> String {
+    if r.definition_dependent {
+        format!("{} (definition-dependent)", r.verdict.as_str())
+    } else {
+        r.verdict.as_str().to_string()
+    }
+}
+
 fn verdict_class(v: crate::analysis::verdict::Verdict) -> &'static str {
     use crate::analysis::verdict::Verdict as V;
     match v {
@@ -342,12 +378,7 @@ pub fn report(cfg: &ConfigArgs, jobs: usize) -> Result<i32> {
     build(&crate::cli::BuildArgs::of(&["all"], cfg).jobs(jobs))?;
     let mut rows = verdict_rows(&loaded, jobs, cfg.quiet)?;
     // the rules' calibration against their nulls; a rule that fails it decides nothing
-    let cal = crate::calibration::table(
-        &loaded.config.claims,
-        &crate::calibration::windows(&loaded.config),
-        super::CALIBRATION_DRAWS,
-        super::CALIBRATION_SEED,
-    );
+    let cal = super::check::calibration_rows(&loaded, jobs, cfg.quiet)?;
     super::apply_calibration(&mut rows, &cal);
     let sweeps = sweep_verdicts(&loaded)?;
     let p = plan(&loaded)?;
@@ -384,23 +415,30 @@ pub fn report(cfg: &ConfigArgs, jobs: usize) -> Result<i32> {
     // verdicts first
     // one row per claim, in figure order: its panel, the paper's value, ours with its interval
     // and runs, how many of its runs were shown stationary (the drift figure is the evidence)
-    h.push_str("<h2>Verdicts</h2><table><tr><th>panel</th><th>claim</th><th>fig.</th><th>paper</th><th>ours (95 % CI, stratified)</th><th>per start</th><th>runs stationary / in all (every panel it reads)</th><th>verdict</th><th>Holm</th><th>why / to resolve</th></tr>");
     rows.sort_by(|a, b| (&a.0.figure, &a.0.claim).cmp(&(&b.0.figure, &b.0.claim)));
+    // every claim on one line first (the screenshot shows them all), the evidence below
+    h.push_str("<h2>Verdicts</h2><table><tr><th>fig.</th><th>claim</th><th>paper</th><th>ours (95 % CI, stratified)</th><th>runs stationary / in all</th><th>verdict</th></tr>");
     for (r, _) in &rows {
-        let thumb = c.claims.get(&r.claim).map(|cl| claim_thumbnails(cl, &dir, c)).unwrap_or_default();
-        let est = r
-            .estimate
-            .as_ref()
-            .and_then(|e| {
-                Some(match e.half_width.filter(|w| w.is_finite()) {
-                    Some(w) => format!("{:.3} ± {w:.3}", e.mean?),
-                    None => format!("{:.3} (n {}, no interval)", e.mean?, e.n),
-                })
-            })
-            .unwrap_or_else(|| "-".into());
         write!(
             h,
-            "<tr><td>{thumb}</td><td>{}</td><td>{}</td><td>{}</td><td>{est}</td><td>{}</td><td>{} / {}</td><td class=\"{}\">{}</td><td>{}</td><td>{}{}</td></tr>",
+            "<tr><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td class=\"{}\">{}</td></tr>",
+            esc(&r.figure),
+            esc(&r.text),
+            esc(&r.paper),
+            esc(&estimate_text(r)),
+            esc(&runs_text(r)),
+            verdict_class(r.verdict),
+            verdict_text(r)
+        )?;
+    }
+    h.push_str("</table>");
+    h.push_str("<h2>The verdicts' evidence</h2><table><tr><th>panel</th><th>claim</th><th>fig.</th><th>paper</th><th>ours (95 % CI, stratified)</th><th>per start</th><th>runs stationary / in all (per panel it reads)</th><th>verdict</th><th>Holm</th><th>why / to resolve</th></tr>");
+    for (r, _) in &rows {
+        let thumb = c.claims.get(&r.claim).map(|cl| claim_thumbnails(cl, &dir, c)).unwrap_or_default();
+        let est = esc(&estimate_text(r));
+        write!(
+            h,
+            "<tr><td>{thumb}</td><td>{}</td><td>{}</td><td>{}</td><td>{est}</td><td>{}</td><td>{}</td><td class=\"{}\">{}</td><td>{}</td><td>{}{}</td></tr>",
             esc(&r.text),
             esc(&r.figure),
             esc(&r.paper),
@@ -418,10 +456,9 @@ pub fn report(cfg: &ConfigArgs, jobs: usize) -> Result<i32> {
                 ))
                 .collect::<Vec<_>>()
                 .join("; ")),
-            r.runs_used,
-            r.runs,
+            esc(&runs_text(r)),
             verdict_class(r.verdict),
-            if r.definition_dependent { format!("{} (definition-dependent)", r.verdict.as_str()) } else { r.verdict.as_str().to_string() },
+            verdict_text(r),
             r.holm.map(|v| v.as_str()).unwrap_or("-"),
             esc(&r.reason),
             r.to_resolve.as_ref().map(|t| format!("<br><i>to resolve:</i> {}", esc(t))).unwrap_or_default()

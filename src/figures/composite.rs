@@ -55,28 +55,7 @@ pub fn width_cm(n: usize) -> f64 {
     }
 }
 
-/// Greedy word wrap to at most `width` characters per line.
-fn wrap(text: &str, width: usize) -> Vec<String> {
-    let mut lines = Vec::new();
-    let mut cur = String::new();
-    for w in text.split_whitespace() {
-        if !cur.is_empty() && cur.chars().count() + 1 + w.chars().count() > width {
-            lines.push(std::mem::take(&mut cur));
-        }
-        if !cur.is_empty() {
-            cur.push(' ');
-        }
-        cur.push_str(w);
-    }
-    if !cur.is_empty() {
-        lines.push(cur);
-    }
-    lines
-}
-
 fn caption_lines(c: &Composite, px_width: u32) -> Vec<String> {
-    // DejaVu Sans averages about 0.55 em per character
-    let per_line = (px_width as f64 / (0.45 * CAPTION_FONT as f64)) as usize;
     let mut text = String::new();
     for p in &c.panels {
         text.push_str(&format!("({}) {} ", p.letter, p.caption));
@@ -108,7 +87,8 @@ fn caption_lines(c: &Composite, px_width: u32) -> Vec<String> {
     if c.panels.iter().any(|p| !p.data.verdicts.is_empty()) || !c.across.is_empty() {
         text.push_str(super::VERDICT_KEY);
     }
-    wrap(&text, per_line.saturating_sub(4))
+    // measured in the font it is drawn in, between the caption's margins (24 px each side)
+    super::style::wrap_px(text.trim_end(), CAPTION_FONT, px_width as f64 - 48.0)
 }
 
 /// The composite's panels laid out: the columns, each panel's plot (titled by its letter),

@@ -347,10 +347,17 @@ fn layout(p: &LinePlot, (w, h): (u32, u32)) -> Layout {
         .iter()
         .map(|s| {
             (0..s.y.len())
-                .filter(|&i| !s.is_hollow(i) && s.x[i].is_finite() && s.y[i].is_finite())
+                .filter(|&i| s.x[i].is_finite() && s.y[i].is_finite())
                 .filter(|&i| {
+                    // a trusted point's bar is cut at the reach the means set, an excluded
+                    // point's (drawn where it falls inside the axes) at the axes
                     let e = s.err_above(i);
-                    s.y[i] + e > cut.1 || s.y[i] - s.err_below(i, e) < cut.0
+                    let (lo, hi) = (s.y[i] - s.err_below(i, e), s.y[i] + e);
+                    if s.is_hollow(i) {
+                        !s.off_scale(i, (y0, y1)) && (hi > y1 || (lo < y0 && !(p.log_y && lo <= 0.0)))
+                    } else {
+                        hi > cut.1 || lo < cut.0
+                    }
                 })
                 .count()
         })
@@ -613,7 +620,7 @@ where
                         // on a log axis a bar reaching zero is cut at the axis floor
                         let el = s.err_below(i, e);
                         let lo = if p.log_y && y - el <= 0.0 { y0 } else { y - el };
-                        let cap = if !hollow && (clip(lo) != lo || clip(y + e) != y + e) { 0 } else { cap };
+                        let cap = if clip(lo) != lo || clip(y + e) != y + e { 0 } else { cap };
                         $chart
                             .draw_series(std::iter::once(ErrorBar::new_vertical(
                                 x,

@@ -24,10 +24,11 @@ pub enum StageId {
     Shape,
     Sweep,
     RenderSweep,
+    Calibration,
 }
 
 impl StageId {
-    pub const ALL: [StageId; 18] = [
+    pub const ALL: [StageId; 19] = [
         StageId::Simulate,
         StageId::Stationarity,
         StageId::Pressure,
@@ -46,6 +47,7 @@ impl StageId {
         StageId::Shape,
         StageId::Sweep,
         StageId::RenderSweep,
+        StageId::Calibration,
     ];
 
     /// The id a cache entry's spec and `slurm.batch` spell.
@@ -69,6 +71,7 @@ impl StageId {
             StageId::Shape => "shape",
             StageId::Sweep => "sweep",
             StageId::RenderSweep => "render_sweep",
+            StageId::Calibration => "calibration",
         }
     }
 

@@ -29,6 +29,8 @@ pub enum Port {
     Traction,
     /// A dataset's displacement fields (a `piv_stack` entry).
     Piv,
+    /// The claims' calibration table (a `calibration` entry).
+    Calibration,
 }
 
 impl Port {
@@ -42,6 +44,7 @@ impl Port {
             Port::Stress => "stress",
             Port::Traction => "traction",
             Port::Piv => "piv",
+            Port::Calibration => "calibration",
         }
     }
 

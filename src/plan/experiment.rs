@@ -141,6 +141,7 @@ pub(super) fn panel(x: &Ctx, g: &mut Graph, name: &String, p: &Panel) -> Result<
         };
         inputs.push((Port::Stress.to_string(), node));
     }
+    inputs.push((Port::Calibration.to_string(), x.calibration));
     let summary = g.add_stage(StageId::ExpPanel, &name, ep, inputs)?;
     Ok(Ok((summary, vec![(Port::Summary.to_string(), summary)])))
 }

@@ -79,6 +79,7 @@ pub(super) fn composites(
             across: crate::stages::panel::CompositeParams::across_of(&c.claims, &names),
             elsewhere: crate::stages::panel::CompositeParams::elsewhere_of(&c.claims, &names),
         })?;
+        inputs.push((Port::Calibration.to_string(), x.calibration));
         let node = g.add_stage(StageId::Composite, &fig, cp, inputs)?;
         composites.insert(fig, node);
     }

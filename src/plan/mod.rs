@@ -11,6 +11,7 @@ use crate::config::{is_panel_of, Config, Loaded};
 use crate::model::run::{RunNumerics, RunSpec};
 use crate::model::Physics;
 use crate::pipeline::{Graph, NodeIx};
+use crate::stages::calibration::CalibrationParams;
 use crate::stages::stationarity::StationarityParams;
 use anyhow::Result;
 use serde_json::to_value;
@@ -32,6 +33,9 @@ pub struct Plan {
     pub studies: BTreeMap<String, NodeIx>,
     /// panel -> why it is not available
     pub unavailable: BTreeMap<String, String>,
+    /// The claims' calibration against their nulls (read by every node that decides a claim,
+    /// and by `check` and the report)
+    pub calibration: NodeIx,
 }
 
 /// The run of one seed with these numerics (cells from the packing fraction), from the
@@ -138,6 +142,8 @@ struct Ctx<'a> {
     c: &'a Config,
     stp: serde_json::Value,
     chain: simulation::RunChain,
+    /// The claims' calibration node, an input of every node that decides a claim.
+    calibration: NodeIx,
 }
 
 /// A panel's summary node and the inputs of its render node.
@@ -147,9 +153,22 @@ type Summary = (NodeIx, Vec<(String, NodeIx)>);
 /// renders and the composite figures, then the studies and sweeps.
 pub fn plan(loaded: &Loaded) -> Result<Plan> {
     let c = &loaded.config;
+    let mut g = Graph::new();
+    let calibration = g.add_stage(
+        crate::pipeline::StageId::Calibration,
+        "claims",
+        to_value(CalibrationParams {
+            claims: c.claims.clone(),
+            windows: crate::calibration::windows(c),
+            draws: crate::stages::calibration::DRAWS,
+            seed: crate::stages::calibration::SEED,
+        })?,
+        vec![],
+    )?;
     let x = Ctx {
         loaded,
         c,
+        calibration,
         stp: to_value(StationarityParams {
             stationarity: c.analysis.stationarity.clone(),
             pressure: c.analysis.pressure.clone(),
@@ -158,7 +177,6 @@ pub fn plan(loaded: &Loaded) -> Result<Plan> {
         })?,
         chain: simulation::RunChain::of(c)?,
     };
-    let mut g = Graph::new();
     let mut summaries: BTreeMap<String, Summary> = BTreeMap::new();
     let mut unavailable = BTreeMap::new();
     for (name, p) in &c.panels {
@@ -178,5 +196,5 @@ pub fn plan(loaded: &Loaded) -> Result<Plan> {
     let panels = figures::renders(&x, &mut g, &summaries)?;
     let composites = figures::composites(&x, &mut g, &panels)?;
     let studies = studies::studies(&x, &mut g)?;
-    Ok(Plan { graph: g, panels, composites, studies, unavailable })
+    Ok(Plan { graph: g, panels, composites, studies, unavailable, calibration })
 }

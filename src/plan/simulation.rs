@@ -143,7 +143,9 @@ pub(super) fn panel(x: &Ctx, g: &mut Graph, name: &String, p: &Panel) -> Result<
         starts: num.starts.iter().map(|s| s.name().to_string()).collect(),
         claims: own_claims(c, name).map(|(k, v)| (k.clone(), v.clone())).collect(),
     })?;
-    let summary = g.add_stage(StageId::Panel, &name, pp, inputs.clone())?;
+    let mut pin = inputs.clone();
+    pin.push((Port::Calibration.to_string(), x.calibration));
+    let summary = g.add_stage(StageId::Panel, &name, pp, pin)?;
     let mut rin = vec![(Port::Summary.to_string(), summary)];
     if p.kind == PanelKind::PressureMap {
         rin.push((Port::Traj.to_string(), inputs[0].1));

@@ -20,8 +20,8 @@ impl Stage for ExpPanel {
         // (crate::summary): stress maps carry the dataset's cell diameter; 5: units as printed
         // (µm/h, −(σxx + σyy)/2 in Pa·µm); 6: the global slope (fig. 1C) and r near 1 D
         // (fig. 2E) as key numbers; 8: a Near claim's paper value names its tolerance; 9: and
-        // its unit
-        9
+        // its unit; 10: verdicts under their rules' calibration, runs counted per panel
+        10
     }
     fn describe(&self) -> &'static str {
         "an experimental panel (figures 1-3) from a dataset's files"
@@ -53,8 +53,13 @@ impl Stage for ExpPanel {
         };
         if !p.claims.is_empty() {
             let view = out.view();
-            out.verdicts =
-                Some(crate::claims::evaluate_all(&p.claims, &|name: &str| (name == p.panel).then(|| view.clone())));
+            let mut rows =
+                crate::claims::evaluate_all(&p.claims, &|name: &str| (name == p.panel).then(|| view.clone()));
+            let cal = super::calibration::CalibrationFile::of_input(ctx)?;
+            for r in &mut rows {
+                crate::calibration::apply(r, &cal.rows);
+            }
+            out.verdicts = Some(rows);
         }
         out.write(&ctx.out_file("panel.json"))
     }

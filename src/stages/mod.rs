@@ -3,6 +3,7 @@
 //! validation and the DAG.
 
 pub mod analyses;
+pub mod calibration;
 pub mod experiment;
 pub mod panel;
 pub mod panel_file;
@@ -43,6 +44,7 @@ pub fn stage_of(id: StageId) -> Box<dyn crate::pipeline::Stage> {
         StageId::Shape => Box::new(sweep::Shape),
         StageId::Sweep => Box::new(sweep::Sweep),
         StageId::RenderSweep => Box::new(sweep::RenderSweep),
+        StageId::Calibration => Box::new(calibration::CalibrationStage),
     }
 }
 

@@ -69,8 +69,9 @@ impl Stage for PanelSummary {
         // tolerance; 14: a claim decided by a count of runs reports the stratified estimate
         // over its starts (the key numbers' estimator); 15: r at the largest window names the
         // window in its paper value; drift keys over the runs shown stationary in each observable;
-        // 16: a paper value carries its unit (3.5 D)
-        16
+        // 16: a paper value carries its unit (3.5 D); 17: verdicts under their rules' calibration,
+        // runs counted per panel
+        17
     }
     fn describe(&self) -> &'static str {
         "a panel's numeric summary: replicate mean +- SEM, key numbers, flags"
@@ -84,8 +85,11 @@ impl Stage for PanelSummary {
         let mut verdicts = crate::claims::evaluate_all(&p.claims, &|name: &str| {
             (name == p.panel).then(|| crate::claims::PanelView::of_sets(sets.clone()))
         });
-        // Holm's correction runs over the whole family of claims (`check`), not one panel's
+        // a rule that fails its calibration decides nothing here either; Holm's correction
+        // runs over the whole family of claims (`check`), not one panel's
+        let cal = super::calibration::CalibrationFile::of_input(ctx)?;
         for v in &mut verdicts {
+            crate::calibration::apply(v, &cal.rows);
             v.holm = None;
         }
         // the starts are pooled on the figure where the panel's own claims pool them
@@ -278,7 +282,8 @@ impl Stage for Render {
         crate::stages::StageId::Render.as_str()
     }
     fn version(&self) -> u32 {
-        // 103: key numbers in legends carry their unit (D); 102: a mark keeps ± with its
+        // 104: an excluded point's bar cut at the axes loses its caps and is counted as
+        // cut; 103: key numbers in legends carry their unit (D); 102: a mark keeps ± with its
         // number; 101: and a unit; 100: paper values with their unit; 99: drift panels size
         // their tick-label area to the widest label; 98: a composite's caption names the
         // claims read with other figures; 97: block means named as such in the drift key;
@@ -319,7 +324,7 @@ impl Stage for Render {
         // panel's curves also as <panel>.parquet
         // 3: axis ranges from values without error bars, experimental titles, mark labels
         // clear of the legend, flagged points off the line; 4: capless bars on dense curves; 5: tick labels; 6: study plot on log axes; 7: study note; 8: heat maps label x and y separately; 9: heat maps keep the aspect ratio; 10: study plots relative errors of all key numbers with error bars; 11: y range includes points whose bar reaches zero, short study note; 12: shorter study note; 13: linear cost axis inside one decade; 14: drift figures, zero ticks; 15: exp r(d) axis names the statistic; 16: titles name the pressure; 17: drift panels keep their last tick; 18: paper bands, 7 pt text, stacked mark labels; 19: heat maps tick 5 times, shortest labels; 20: paper labels inside, titles name the condition; 21: colour-bar label 7 pt
-        103
+        104
     }
     fn describe(&self) -> &'static str {
         "draw a panel (PNG + SVG) beside its numeric summary JSON"
@@ -476,7 +481,11 @@ impl Stage for CompositeStage {
             });
         }
         // the claims read across its panels, from the same panel files the panels are drawn from
-        let rows = crate::claims::evaluate_all(&p.across, &|name: &str| views.get(name).map(|v| v.1.clone()));
+        let mut rows = crate::claims::evaluate_all(&p.across, &|name: &str| views.get(name).map(|v| v.1.clone()));
+        let cal = super::calibration::CalibrationFile::of_input(ctx)?;
+        for r in &mut rows {
+            crate::calibration::apply(r, &cal.rows);
+        }
         let across = rows
             .iter()
             .filter(|r| p.across[&r.claim].panels().len() > 1)

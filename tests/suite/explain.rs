@@ -75,15 +75,15 @@ fn gc_drops_exactly_the_entries_no_target_reaches() {
     changed.push("analysis.gr.dr=0.05".into());
     commands::build(&BuildArgs::of(&["fig4b"], &cfg(changed.clone())).jobs(2)).unwrap();
     let entries = || std::fs::read_dir(dir.path().join("cache/entries")).unwrap().count();
-    // 2 simulations + 2 pressure labels shared; stationarity x2 (its block diagnostics use
-    // the g(r) bins), gr x2, panel and render built twice
-    assert_eq!(entries(), 4 + 2 * 6);
+    // 2 simulations + 2 pressure labels + the claims' calibration shared; stationarity x2
+    // (its block diagnostics use the g(r) bins), gr x2, panel and render built twice
+    assert_eq!(entries(), 5 + 2 * 6);
     let no_preset = ConfigArgs { preset: None, ..cfg(changed.clone()) };
     // young entries are spared by default (a build with other --set values may need them)
     commands::gc(&no_preset, false, std::time::Duration::from_secs(3600)).unwrap();
-    assert_eq!(entries(), 4 + 2 * 6, "gc must spare entries younger than --min-age");
+    assert_eq!(entries(), 5 + 2 * 6, "gc must spare entries younger than --min-age");
     commands::gc(&no_preset, false, std::time::Duration::ZERO).unwrap();
-    assert_eq!(entries(), 10, "gc must keep the 10 entries of the current fig4b and drop the 6 stale ones");
+    assert_eq!(entries(), 11, "gc must keep the 11 entries of the current fig4b and drop the 6 stale ones");
     // and what is left is exactly what the current configuration needs
     let loaded = config::load(Path::new("paper.toml"), Some("ci"), &changed).unwrap();
     assert!(!commands::explain_text(&loaded, "fig4b").unwrap().contains("stale"));

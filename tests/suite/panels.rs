@@ -124,6 +124,32 @@ fn panel_summaries_ci() {
         insta::assert_json_snapshot!(format!("panel_{panel}"), round_json(&Value::Object(s), 3));
     }
     journal_figures(&dir.path().join("figures/ci"));
+    panels_print_the_verdicts_check_decides(&cfg, &dir.path().join("figures/ci"));
+}
+
+/// Every verdict a panel file carries (what its marks print) is the one `check` decides for
+/// that claim, with the same reason and runs: the same data, estimator and calibration.
+fn panels_print_the_verdicts_check_decides(cfg: &ConfigArgs, figures: &std::path::Path) {
+    let loaded = episcale::config::load(&cfg.config, cfg.preset.as_deref(), &cfg.sets).unwrap();
+    let mut rows = commands::verdict_rows(&loaded, 2, true).unwrap();
+    let cal = commands::calibration_rows(&loaded, 2, true).unwrap();
+    commands::apply_calibration(&mut rows, &cal);
+    let mut compared = 0;
+    for panel in loaded.config.panels.keys() {
+        let f = figures.join(format!("{panel}.json"));
+        let file = episcale::stages::panel_file::PanelFile::read(&f).unwrap();
+        for v in file.verdicts.iter().flatten() {
+            let (r, _) = rows.iter().find(|(r, _)| r.claim == v.claim).expect("check decides every claim");
+            assert_eq!(
+                (v.verdict, &v.reason, &v.estimate, v.runs_used, v.runs),
+                (r.verdict, &r.reason, &r.estimate, r.runs_used, r.runs),
+                "{panel}: claim `{}`",
+                v.claim
+            );
+            compared += 1;
+        }
+    }
+    assert!(compared >= 12, "{compared} verdicts compared");
 }
 
 /// Font sizes of an SVG (px) and its width (px).

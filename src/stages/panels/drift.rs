@@ -22,7 +22,9 @@ impl SimulationKind for Drift {
             let mut runs = Vec::new();
             // per run, its replicate record: what a claim reads of its stationarity
             let mut records = Vec::new();
-            for (role, dir) in ctx.inputs.iter() {
+            // every input but the claims' calibration is a run's stationarity entry
+            let calibration = crate::pipeline::role::Port::Calibration.as_str();
+            for (role, dir) in ctx.inputs.iter().filter(|(k, _)| k.as_str() != calibration) {
                 let st = crate::stages::stationarity::read_stationary(dir)?;
                 records.push(crate::stages::replicates::record(role, &st));
                 let alt = Role::parse(role).is_some_and(|r| r.replicate().alt);
