@@ -373,52 +373,21 @@ pub fn check(cfg: &ConfigArgs) -> Result<i32> {
     Ok(if stale.is_empty() { 0 } else { 1 })
 }
 
-pub fn report(cfg: &ConfigArgs, jobs: usize) -> Result<i32> {
-    let loaded = load(cfg)?;
-    build(&crate::cli::BuildArgs::of(&["all"], cfg).jobs(jobs))?;
-    let mut rows = verdict_rows(&loaded, jobs, cfg.quiet)?;
-    // the rules' calibration against their nulls; a rule that fails it decides nothing
-    let cal = super::check::calibration_rows(&loaded, jobs, cfg.quiet)?;
-    super::apply_calibration(&mut rows, &cal);
-    let sweeps = sweep_verdicts(&loaded)?;
-    let p = plan(&loaded)?;
-    let store = store_of(&loaded);
-    let registry = crate::stages::registry();
-    let engine = Engine { graph: &p.graph, registry: &registry, store: &store };
-    let dir = figures_dir_of(&loaded);
-    let c = &loaded.config;
-    // every panel's and composite's cache key, from one pass over their stages
-    let roots: Vec<NodeIx> = p.panels.values().chain(p.composites.values()).copied().collect();
-    let keys: BTreeMap<NodeIx, String> = engine
-        .explain(&roots)?
-        .into_iter()
-        .filter_map(|(i, f)| match f {
-            Freshness::Fresh(k) => Some((i, k.short().to_string())),
-            Freshness::Dirty(_) => None,
-        })
-        .collect();
-    let key_of = |n: NodeIx| keys.get(&n).cloned().unwrap_or_else(|| "not built".into());
-    let recipes: BTreeMap<NodeIx, String> =
-        engine.recipes(&roots)?.into_iter().map(|(i, k)| (i, k.short().to_string())).collect();
-    let (version, config_name) = provenance(&loaded.path);
-    let mut h = String::new();
-    write!(
-        h,
-        "<!DOCTYPE html><html lang=\"en\"><head><meta charset=\"utf-8\"><title>episcale report ({p})</title><style>{STYLE}</style></head><body>\
-         <h1>Density-velocity relation is scale-dependent: the reproduction</h1>\
-         <p>episcale {v} (commit {version}), preset <code>{p}</code>, {path}. Every simulated number uses only the stationary part of its runs; \
-         a verdict comes from a 95 % Student-t interval over independent runs.</p>",
-        p = esc(&loaded.preset),
-        v = env!("CARGO_PKG_VERSION"),
-        path = esc(&config_name)
-    )?;
+/// The verdicts: every claim on one line, then each claim's evidence (thumbnails, per start,
+/// runs, Holm, why and what would resolve it), in figure order.
+fn verdict_tables(
+    h: &mut String,
+    rows: &mut [(crate::claims::VerdictRow, f64)],
+    c: &crate::config::Config,
+    dir: &std::path::Path,
+) -> Result<()> {
     // verdicts first
     // one row per claim, in figure order: its panel, the paper's value, ours with its interval
     // and runs, how many of its runs were shown stationary (the drift figure is the evidence)
     rows.sort_by(|a, b| (&a.0.figure, &a.0.claim).cmp(&(&b.0.figure, &b.0.claim)));
     // every claim on one line first (the screenshot shows them all), the evidence below
     h.push_str("<h2>Verdicts</h2><table><tr><th>fig.</th><th>claim</th><th>paper</th><th>ours (95 % CI, stratified)</th><th>runs stationary / in all</th><th>verdict</th></tr>");
-    for (r, _) in &rows {
+    for (r, _) in rows.iter() {
         write!(
             h,
             "<tr><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td class=\"{}\">{}</td></tr>",
@@ -433,7 +402,7 @@ pub fn report(cfg: &ConfigArgs, jobs: usize) -> Result<i32> {
     }
     h.push_str("</table>");
     h.push_str("<h2>The verdicts' evidence</h2><table><tr><th>panel</th><th>claim</th><th>fig.</th><th>paper</th><th>ours (95 % CI, stratified)</th><th>per start</th><th>runs stationary / in all (per panel it reads)</th><th>verdict</th><th>Holm</th><th>why / to resolve</th></tr>");
-    for (r, _) in &rows {
+    for (r, _) in rows.iter() {
         let thumb = c.claims.get(&r.claim).map(|cl| claim_thumbnails(cl, &dir, c)).unwrap_or_default();
         let est = esc(&estimate_text(r));
         write!(
@@ -465,6 +434,11 @@ pub fn report(cfg: &ConfigArgs, jobs: usize) -> Result<i32> {
         )?;
     }
     h.push_str("</table>");
+    Ok(())
+}
+
+/// The rules' calibration against their nulls.
+fn calibration_table(h: &mut String, cal: &[crate::calibration::CalibrationRow]) -> Result<()> {
     write!(
         h,
         "<h2>Calibration of the rules</h2><p>Each declared rule on synthetic data through the same code ({} draws a row): \
@@ -472,7 +446,7 @@ pub fn report(cfg: &ConfigArgs, jobs: usize) -> Result<i32> {
          <table><tr><th>claim</th><th>rule</th><th>statistic</th><th>null</th><th>false verdict</th><th>rate (nominal)</th><th>alternative</th><th>power</th><th>calibrated</th></tr>",
         super::CALIBRATION_DRAWS
     )?;
-    for r in &cal {
+    for r in cal {
         write!(
             h,
             "<tr><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{:.3} ({:.3})</td><td>{}</td><td>{}</td><td class=\"{}\">{}</td></tr>",
@@ -490,6 +464,18 @@ pub fn report(cfg: &ConfigArgs, jobs: usize) -> Result<i32> {
         )?;
     }
     h.push_str("</table>");
+    Ok(())
+}
+
+/// Per composite: the figure, the paper's caption beside ours, the key numbers and sources
+/// of its panels, its cache key and the drift figures behind its stationary runs.
+fn figure_sections(
+    h: &mut String,
+    p: &Plan,
+    c: &crate::config::Config,
+    dir: &std::path::Path,
+    key_of: &dyn Fn(NodeIx) -> String,
+) -> Result<()> {
     // the figures
     for (fig, &node) in &p.composites {
         write!(h, "<h2>Figure {}</h2>", fig.trim_start_matches("fig"))?;
@@ -539,6 +525,15 @@ pub fn report(cfg: &ConfigArgs, jobs: usize) -> Result<i32> {
             )?;
         }
     }
+    Ok(())
+}
+
+/// The sweeps beyond the paper: the built ones with their verdict and figure, the others named.
+fn sweep_section(
+    h: &mut String,
+    sweeps: &[crate::stages::verdicts_file::SweepOutcome],
+    dir: &std::path::Path,
+) -> Result<()> {
     // beyond the paper
     h.push_str("<h2>Beyond the paper: sweeps</h2>");
     // a sweep not in this cache is named once, not shown
@@ -563,14 +558,19 @@ pub fn report(cfg: &ConfigArgs, jobs: usize) -> Result<i32> {
             write!(h, "<figure><img src=\"{name}.png\" alt=\"{name}\"></figure>")?;
         }
     }
+    Ok(())
+}
+
+/// The speed-accuracy studies that are built, each as its table and figure.
+fn study_section(h: &mut String, p: &Plan, loaded: &crate::config::Loaded, dir: &std::path::PathBuf) -> Result<()> {
+    let c = &loaded.config;
     h.push_str("<h2>Speed-accuracy studies</h2><p>Targets of their own, never part of <code>all</code>. Each compares its settings with the reference paper.toml declares, in units of the seed-to-seed uncertainty (z); cost is the planned cell-node updates (the runs' measured seconds are in their cache manifests). The preset's own setting is marked <b>chosen</b>; paper.toml's comments say why it was chosen.</p>");
     let mut missing: Vec<String> = Vec::new();
     for name in p.studies.keys().filter(|n| n.starts_with("study-")) {
         // studies pin their numerics: built under any preset, they may sit in the default folder
-        let found = [&dir, &loaded.resolve(&c.figures_dir)]
+        let found = [dir.clone(), loaded.resolve(&c.figures_dir)]
             .into_iter()
-            .find(|d| d.join(format!("{name}.json")).exists() && d.join(format!("{name}.png")).exists())
-            .cloned();
+            .find(|d| d.join(format!("{name}.json")).exists() && d.join(format!("{name}.png")).exists());
         // a study not built for this preset is not shown (nothing here is "not built")
         let Some(at) = found else {
             missing.push(name.clone());
@@ -608,7 +608,7 @@ pub fn report(cfg: &ConfigArgs, jobs: usize) -> Result<i32> {
             )?;
         }
         // a preset's report sits one folder below the default figures (figures/<preset>/)
-        let rel = if at == dir { format!("{name}.png") } else { format!("../{name}.png") };
+        let rel = if at == *dir { format!("{name}.png") } else { format!("../{name}.png") };
         write!(h, "</table><figure><img src=\"{rel}\" alt=\"{name}\"></figure>")?;
     }
     if !missing.is_empty() {
@@ -618,6 +618,53 @@ pub fn report(cfg: &ConfigArgs, jobs: usize) -> Result<i32> {
             esc(&missing.join(", "))
         )?;
     }
+    Ok(())
+}
+
+pub fn report(cfg: &ConfigArgs, jobs: usize) -> Result<i32> {
+    let loaded = load(cfg)?;
+    build(&crate::cli::BuildArgs::of(&["all"], cfg).jobs(jobs))?;
+    let mut rows = verdict_rows(&loaded, jobs, cfg.quiet)?;
+    // the rules' calibration against their nulls; a rule that fails it decides nothing
+    let cal = super::check::calibration_rows(&loaded, jobs, cfg.quiet)?;
+    super::apply_calibration(&mut rows, &cal);
+    let sweeps = sweep_verdicts(&loaded)?;
+    let p = plan(&loaded)?;
+    let store = store_of(&loaded);
+    let registry = crate::stages::registry();
+    let engine = Engine { graph: &p.graph, registry: &registry, store: &store };
+    let dir = figures_dir_of(&loaded);
+    let c = &loaded.config;
+    // every panel's and composite's cache key, from one pass over their stages
+    let roots: Vec<NodeIx> = p.panels.values().chain(p.composites.values()).copied().collect();
+    let keys: BTreeMap<NodeIx, String> = engine
+        .explain(&roots)?
+        .into_iter()
+        .filter_map(|(i, f)| match f {
+            Freshness::Fresh(k) => Some((i, k.short().to_string())),
+            Freshness::Dirty(_) => None,
+        })
+        .collect();
+    let key_of = |n: NodeIx| keys.get(&n).cloned().unwrap_or_else(|| "not built".into());
+    let recipes: BTreeMap<NodeIx, String> =
+        engine.recipes(&roots)?.into_iter().map(|(i, k)| (i, k.short().to_string())).collect();
+    let (version, config_name) = provenance(&loaded.path);
+    let mut h = String::new();
+    write!(
+        h,
+        "<!DOCTYPE html><html lang=\"en\"><head><meta charset=\"utf-8\"><title>episcale report ({p})</title><style>{STYLE}</style></head><body>\
+         <h1>Density-velocity relation is scale-dependent: the reproduction</h1>\
+         <p>episcale {v} (commit {version}), preset <code>{p}</code>, {path}. Every simulated number uses only the stationary part of its runs; \
+         a verdict comes from a 95 % Student-t interval over independent runs.</p>",
+        p = esc(&loaded.preset),
+        v = env!("CARGO_PKG_VERSION"),
+        path = esc(&config_name)
+    )?;
+    verdict_tables(&mut h, &mut rows, c, &dir)?;
+    calibration_table(&mut h, &cal)?;
+    figure_sections(&mut h, &p, c, &dir, &key_of)?;
+    sweep_section(&mut h, &sweeps, &dir)?;
+    study_section(&mut h, &p, &loaded, &dir)?;
     // the graph and provenance
     write!(h, "<h2>What was built</h2><p>Stage kinds of <code>all</code> (count of stages; an edge: one kind feeds the other). <code>episcale dag all --format dot</code> prints every stage.</p>{}", dag_svg(&p, "all")?)?;
     h.push_str("<h2>Provenance</h2><table><tr><th>target</th><th>cache key (its inputs' contents)</th><th>recipe (code version and parameters; <code>episcale report --check</code>)</th></tr>");

@@ -247,208 +247,9 @@ pub(crate) fn length_unit(d: &PanelData) -> String {
 pub(crate) fn plot_of_own(d: &PanelData) -> Plot {
     let (panel, preset) = (d.panel.as_str(), d.preset.as_str());
     match &d.figure {
-        Figure::Gr { curves: c, keys, too_few_cells } => {
-            let mk = |name: &str, y: &[f64], e: &[f64], i: usize| Series {
-                name: name.into(),
-                x: c.r.clone(),
-                y: y.to_vec(),
-                err: e.to_vec(),
-                color: PALETTE[i],
-                ..Default::default()
-            };
-            let seg = &keys.segregation_length;
-            let (mut series, behind, mut v_marks) = match &c.by_start {
-                // a simulation: high-high and low-low over the runs shown stationary (± SEM), the
-                // cross curve, which carries the segregation length, as its verdict reads it
-                Some(by) => {
-                    let both = if by.pooled { "both starts" } else { "stationary runs" };
-                    let mut v = vec![
-                        mk(&format!("high-high ({both}, ± SEM)"), &c.g_hh, &c.g_hh_sem, 1),
-                        mk(&format!("low-low ({both}, ± SEM)"), &c.g_ll, &c.g_ll_sem, 0),
-                    ];
-                    // without a stationary run there is no mean to draw
-                    v.retain(|s| s.y.iter().any(|y| y.is_finite()));
-                    let (cross, behind) = start_series(&c.r, by, &c.g_hl, &[], "cross", &[PALETTE[2], PALETTE[3]]);
-                    v.extend(cross);
-                    (v, behind, vec![])
-                }
-                None => {
-                    let mut marks = Vec::new();
-                    if let Some(v) = seg.value {
-                        marks.push((v, String::new()));
-                    }
-                    (
-                        vec![
-                            mk("high-high", &c.g_hh, &c.g_hh_sem, 1),
-                            mk("low-low", &c.g_ll, &c.g_ll_sem, 0),
-                            mk("cross", &c.g_hl, &c.g_hl_sem, 2),
-                        ],
-                        vec![],
-                        marks,
-                    )
-                }
-            };
-            if c.by_start.is_some() {
-                series.extend(bracket(&format!("segregation length {}", seg.pm_in("D")), seg, &series));
-            } else if let Some(v) = seg.value {
-                // one field of view: the number in the legend, a line where it is
-                series.push(Series { name: format!("segregation length {}", seg.pm_in("D")), ..Default::default() });
-                v_marks = vec![(v, String::new())];
-            }
-            Plot::Line(LinePlot {
-                top_wavelength: false,
-                title: if d.source.is_simulation() {
-                    format!(
-                        "{panel}: g(r) of {}-ranked cells{} ({preset})",
-                        d.source.pressure_name(),
-                        d.source.condition()
-                    )
-                } else {
-                    format!("{panel}: pressure g(r), BISM nodes ({})", d.source.dataset_name())
-                },
-                x_label: format!("r ({})", length_unit(d)),
-                y_label: "g(r)".into(),
-                log_x: false,
-                log_y: false,
-                series,
-                h_line: Some(1.0),
-                v_marks,
-                note: notes(
-                    d,
-                    if seg.value.is_none() {
-                        Some(missing_key("seg. length", seg))
-                    } else if *too_few_cells {
-                        Some("flag: too few high/low cells per frame".into())
-                    } else {
-                        None
-                    }
-                    .as_deref(),
-                ),
-                legend: SeriesLabelPosition::UpperRight,
-                paper: d.paper.clone(),
-                verdicts: d.verdicts.clone(),
-                behind,
-            })
-        }
-        Figure::Wincorr { curves: c, keys } => {
-            let cross = &keys.crossover_d;
-            let sim = d.source.is_simulation();
-            let hollow: Vec<bool> = c.enough_windows.iter().map(|o| !o).collect();
-            let (mut series, behind, v_marks) = match &c.by_start {
-                Some(by) => {
-                    let (s, b) = start_series(&c.d, by, &c.r, &hollow, "r(d)", &[PALETTE[0], PALETTE[1]]);
-                    (s, b, vec![])
-                }
-                None => (
-                    vec![Series {
-                        name: "mean ± SEM over frames".into(),
-                        x: c.d.clone(),
-                        y: c.r.clone(),
-                        err: c.r_sem.clone(),
-                        hollow: hollow.clone(),
-                        color: PALETTE[0],
-                        ..Default::default()
-                    }],
-                    vec![],
-                    cross.value.map(|v| vec![(v, String::new())]).unwrap_or_default(),
-                ),
-            };
-            if c.by_start.is_some() {
-                series.extend(bracket(&format!("d* {}", cross.pm_in("D")), cross, &series));
-            } else if cross.value.is_some() {
-                series.push(Series { name: format!("d* {}", cross.pm_in("D")), ..Default::default() });
-            }
-            Plot::Line(LinePlot {
-                top_wavelength: false,
-                title: if sim {
-                    format!("{panel}: density-speed correlation{} ({preset})", d.source.condition())
-                } else {
-                    format!("{panel}: density-speed correlation ({})", d.source.dataset_name())
-                },
-                x_label: format!("window size d ({})", length_unit(d)),
-                y_label: "r of per-frame percentile ranks".into(),
-                log_x: true,
-                log_y: false,
-                series,
-                behind,
-                h_line: Some(0.0),
-                v_marks,
-                note: {
-                    // excluded windows are drawn hollow: the header says why
-                    let few =
-                        hollow.iter().any(|h| *h).then(|| "hollow: too few windows a frame, excluded".to_string());
-                    let n = notes(d, cross.value.is_none().then(|| missing_key("d*", cross)).as_deref());
-                    match (n, few) {
-                        (Some(n), Some(f)) => Some(format!("{n}; {f}")),
-                        (n, f) => n.or(f),
-                    }
-                },
-                legend: SeriesLabelPosition::UpperLeft,
-                paper: d.paper.clone(),
-                verdicts: d.verdicts.clone(),
-            })
-        }
-        Figure::Sq { curves, keys } => {
-            let mut series = Vec::new();
-            let mut behind = Vec::new();
-            let mut notes_sq = Vec::new();
-            let mut any_tested = false;
-            for (i, z) in curves.sizes.iter().enumerate() {
-                let l = z.box_size;
-                let colour = PALETTE[i % PALETTE.len()];
-                match &z.by_start {
-                    Some(by) => {
-                        let (s, b) = start_series(&z.q, by, &z.s, &[], &format!("L = {l}"), &[colour, colour]);
-                        series.extend(s);
-                        behind.extend(b);
-                    }
-                    None => series.push(Series {
-                        name: format!("L = {l}"),
-                        x: z.q.clone(),
-                        y: z.s.clone(),
-                        err: z.s_sem.clone(),
-                        color: colour,
-                        ..Default::default()
-                    }),
-                }
-                let stationary = z.by_start.as_ref().is_none_or(|b| b.starts.iter().any(|s| s.used > 0));
-                if z.low_q_wavelength.is_none() && stationary {
-                    notes_sq.push(format!("L={l}: low-q maximum in the unresolved bins"));
-                }
-                any_tested |= z.by_start.as_ref().is_some_and(|b| b.starts.iter().any(|s| s.used > 0));
-            }
-            if any_tested {
-                notes_sq.insert(0, format!("runs shown: stationary{SQ_TEST}"));
-            }
-            merge_rejected(&mut series, curves);
-            // the largest box's low-q peak as the claims read it, as a bracket in q
-            if let Some(k) = &keys.low_q_wavelength {
-                if let Some(v) = k.value {
-                    let q = |l: f64| 2.0 * std::f64::consts::PI / l;
-                    let e = k.err.unwrap_or(0.0);
-                    let (left, right) = (q(v) - q(v + e), if v > e { q(v - e) - q(v) } else { 0.0 });
-                    let name = format!("low-q peak λ {}", k.pm_in("D"));
-                    series.extend(bracket_at(&name, q(v), left, right, &series, true));
-                }
-            }
-            Plot::Line(LinePlot {
-                top_wavelength: true,
-                title: format!("{panel}: S(q) of {} ({preset})", d.source.sq_of()),
-                x_label: format!("q (rad / {})", length_unit(d)),
-                y_label: "S(q) (arb. units)".into(),
-                log_x: true,
-                log_y: true,
-                series,
-                behind,
-                h_line: None,
-                v_marks: vec![],
-                note: notes(d, Some(notes_sq.join("; ")).filter(|n| !n.is_empty()).as_deref()),
-                // S(q) falls from the upper left: the lower left is free for the legend
-                legend: SeriesLabelPosition::LowerLeft,
-                paper: d.paper.clone(),
-                verdicts: d.verdicts.clone(),
-            })
-        }
+        Figure::Gr { curves: c, keys, too_few_cells } => gr_plot(d, c, keys, too_few_cells),
+        Figure::Wincorr { curves: c, keys } => wincorr_plot(d, c, keys),
+        Figure::Sq { curves, keys } => sq_plot(d, curves, keys),
         Figure::PressureMap { map } => Plot::Heat(HeatMap {
             title: format!("{panel}: per-cell pressure {} ({preset})", crate::config::PressureField::Osm.symbol()),
             field: map.values.clone(),
@@ -517,6 +318,212 @@ pub(crate) fn plot_of_own(d: &PanelData) -> Plot {
         )),
     }
 }
+/// The g(r) panel: each start's cross g(r) over its stationary runs, the high-high and low-low curves, the segregation length.
+fn gr_plot(d: &PanelData, c: &crate::summary::GrCurves, keys: &crate::summary::GrKeys, too_few_cells: &bool) -> Plot {
+    let (panel, preset) = (d.panel.as_str(), d.preset.as_str());
+    let mk = |name: &str, y: &[f64], e: &[f64], i: usize| Series {
+        name: name.into(),
+        x: c.r.clone(),
+        y: y.to_vec(),
+        err: e.to_vec(),
+        color: PALETTE[i],
+        ..Default::default()
+    };
+    let seg = &keys.segregation_length;
+    let (mut series, behind, mut v_marks) = match &c.by_start {
+        // a simulation: high-high and low-low over the runs shown stationary (± SEM), the
+        // cross curve, which carries the segregation length, as its verdict reads it
+        Some(by) => {
+            let both = if by.pooled { "both starts" } else { "stationary runs" };
+            let mut v = vec![
+                mk(&format!("high-high ({both}, ± SEM)"), &c.g_hh, &c.g_hh_sem, 1),
+                mk(&format!("low-low ({both}, ± SEM)"), &c.g_ll, &c.g_ll_sem, 0),
+            ];
+            // without a stationary run there is no mean to draw
+            v.retain(|s| s.y.iter().any(|y| y.is_finite()));
+            let (cross, behind) = start_series(&c.r, by, &c.g_hl, &[], "cross", &[PALETTE[2], PALETTE[3]]);
+            v.extend(cross);
+            (v, behind, vec![])
+        }
+        None => {
+            let mut marks = Vec::new();
+            if let Some(v) = seg.value {
+                marks.push((v, String::new()));
+            }
+            (
+                vec![
+                    mk("high-high", &c.g_hh, &c.g_hh_sem, 1),
+                    mk("low-low", &c.g_ll, &c.g_ll_sem, 0),
+                    mk("cross", &c.g_hl, &c.g_hl_sem, 2),
+                ],
+                vec![],
+                marks,
+            )
+        }
+    };
+    if c.by_start.is_some() {
+        series.extend(bracket(&format!("segregation length {}", seg.pm_in("D")), seg, &series));
+    } else if let Some(v) = seg.value {
+        // one field of view: the number in the legend, a line where it is
+        series.push(Series { name: format!("segregation length {}", seg.pm_in("D")), ..Default::default() });
+        v_marks = vec![(v, String::new())];
+    }
+    Plot::Line(LinePlot {
+        top_wavelength: false,
+        title: if d.source.is_simulation() {
+            format!("{panel}: g(r) of {}-ranked cells{} ({preset})", d.source.pressure_name(), d.source.condition())
+        } else {
+            format!("{panel}: pressure g(r), BISM nodes ({})", d.source.dataset_name())
+        },
+        x_label: format!("r ({})", length_unit(d)),
+        y_label: "g(r)".into(),
+        log_x: false,
+        log_y: false,
+        series,
+        h_line: Some(1.0),
+        v_marks,
+        note: notes(
+            d,
+            if seg.value.is_none() {
+                Some(missing_key("seg. length", seg))
+            } else if *too_few_cells {
+                Some("flag: too few high/low cells per frame".into())
+            } else {
+                None
+            }
+            .as_deref(),
+        ),
+        legend: SeriesLabelPosition::UpperRight,
+        paper: d.paper.clone(),
+        verdicts: d.verdicts.clone(),
+        behind,
+    })
+}
+
+/// The r(d) panel: each start's mean over its stationary runs, the runs behind, the crossover.
+fn wincorr_plot(d: &PanelData, c: &crate::summary::WincorrCurves, keys: &crate::summary::WincorrKeys) -> Plot {
+    let (panel, preset) = (d.panel.as_str(), d.preset.as_str());
+    let cross = &keys.crossover_d;
+    let sim = d.source.is_simulation();
+    let hollow: Vec<bool> = c.enough_windows.iter().map(|o| !o).collect();
+    let (mut series, behind, v_marks) = match &c.by_start {
+        Some(by) => {
+            let (s, b) = start_series(&c.d, by, &c.r, &hollow, "r(d)", &[PALETTE[0], PALETTE[1]]);
+            (s, b, vec![])
+        }
+        None => (
+            vec![Series {
+                name: "mean ± SEM over frames".into(),
+                x: c.d.clone(),
+                y: c.r.clone(),
+                err: c.r_sem.clone(),
+                hollow: hollow.clone(),
+                color: PALETTE[0],
+                ..Default::default()
+            }],
+            vec![],
+            cross.value.map(|v| vec![(v, String::new())]).unwrap_or_default(),
+        ),
+    };
+    if c.by_start.is_some() {
+        series.extend(bracket(&format!("d* {}", cross.pm_in("D")), cross, &series));
+    } else if cross.value.is_some() {
+        series.push(Series { name: format!("d* {}", cross.pm_in("D")), ..Default::default() });
+    }
+    Plot::Line(LinePlot {
+        top_wavelength: false,
+        title: if sim {
+            format!("{panel}: density-speed correlation{} ({preset})", d.source.condition())
+        } else {
+            format!("{panel}: density-speed correlation ({})", d.source.dataset_name())
+        },
+        x_label: format!("window size d ({})", length_unit(d)),
+        y_label: "r of per-frame percentile ranks".into(),
+        log_x: true,
+        log_y: false,
+        series,
+        behind,
+        h_line: Some(0.0),
+        v_marks,
+        note: {
+            // excluded windows are drawn hollow: the header says why
+            let few = hollow.iter().any(|h| *h).then(|| "hollow: too few windows a frame, excluded".to_string());
+            let n = notes(d, cross.value.is_none().then(|| missing_key("d*", cross)).as_deref());
+            match (n, few) {
+                (Some(n), Some(f)) => Some(format!("{n}; {f}")),
+                (n, f) => n.or(f),
+            }
+        },
+        legend: SeriesLabelPosition::UpperLeft,
+        paper: d.paper.clone(),
+        verdicts: d.verdicts.clone(),
+    })
+}
+
+/// The S(q) panel: one curve per box and start, the low-q peak.
+fn sq_plot(d: &PanelData, curves: &crate::summary::SqCurves, keys: &crate::summary::SqKeys) -> Plot {
+    let (panel, preset) = (d.panel.as_str(), d.preset.as_str());
+    let mut series = Vec::new();
+    let mut behind = Vec::new();
+    let mut notes_sq = Vec::new();
+    let mut any_tested = false;
+    for (i, z) in curves.sizes.iter().enumerate() {
+        let l = z.box_size;
+        let colour = PALETTE[i % PALETTE.len()];
+        match &z.by_start {
+            Some(by) => {
+                let (s, b) = start_series(&z.q, by, &z.s, &[], &format!("L = {l}"), &[colour, colour]);
+                series.extend(s);
+                behind.extend(b);
+            }
+            None => series.push(Series {
+                name: format!("L = {l}"),
+                x: z.q.clone(),
+                y: z.s.clone(),
+                err: z.s_sem.clone(),
+                color: colour,
+                ..Default::default()
+            }),
+        }
+        let stationary = z.by_start.as_ref().is_none_or(|b| b.starts.iter().any(|s| s.used > 0));
+        if z.low_q_wavelength.is_none() && stationary {
+            notes_sq.push(format!("L={l}: low-q maximum in the unresolved bins"));
+        }
+        any_tested |= z.by_start.as_ref().is_some_and(|b| b.starts.iter().any(|s| s.used > 0));
+    }
+    if any_tested {
+        notes_sq.insert(0, format!("runs shown: stationary{SQ_TEST}"));
+    }
+    merge_rejected(&mut series, curves);
+    // the largest box's low-q peak as the claims read it, as a bracket in q
+    if let Some(k) = &keys.low_q_wavelength {
+        if let Some(v) = k.value {
+            let q = |l: f64| 2.0 * std::f64::consts::PI / l;
+            let e = k.err.unwrap_or(0.0);
+            let (left, right) = (q(v) - q(v + e), if v > e { q(v - e) - q(v) } else { 0.0 });
+            let name = format!("low-q peak λ {}", k.pm_in("D"));
+            series.extend(bracket_at(&name, q(v), left, right, &series, true));
+        }
+    }
+    Plot::Line(LinePlot {
+        top_wavelength: true,
+        title: format!("{panel}: S(q) of {} ({preset})", d.source.sq_of()),
+        x_label: format!("q (rad / {})", length_unit(d)),
+        y_label: "S(q) (arb. units)".into(),
+        log_x: true,
+        log_y: true,
+        series,
+        behind,
+        h_line: None,
+        v_marks: vec![],
+        note: notes(d, Some(notes_sq.join("; ")).filter(|n| !n.is_empty()).as_deref()),
+        // S(q) falls from the upper left: the lower left is free for the legend
+        legend: SeriesLabelPosition::LowerLeft,
+        paper: d.paper.clone(),
+        verdicts: d.verdicts.clone(),
+    })
+}
+
 /// A map of an experimental data set (no outlines), lengths in cell diameters; `what` is
 /// named in the title, `unit` on the colour bar.
 #[allow(clippy::too_many_arguments)]
