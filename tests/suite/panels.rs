@@ -128,8 +128,24 @@ fn panel_summaries_ci() {
 }
 
 /// Every verdict a panel file carries (what its marks print) is the one `check` decides for
-/// that claim, with the same reason and runs: the same data, estimator and calibration.
+/// that claim, with the same reason, runs and estimate: the same data, estimator and
+/// calibration. The panel decides from its replicate sets, `check` from the panel file as
+/// serde_json parses it back (its default float parser can land one ulp off), so the
+/// estimates agree to 1e-12, not bit for bit.
 fn panels_print_the_verdicts_check_decides(cfg: &ConfigArgs, figures: &std::path::Path) {
+    let close = |a: &Option<episcale::analysis::verdict::Estimate>,
+                 b: &Option<episcale::analysis::verdict::Estimate>| {
+        match (a, b) {
+            (Some(a), Some(b)) => {
+                let near = |x: Option<f64>, y: Option<f64>| match (x, y) {
+                    (Some(x), Some(y)) => (x - y).abs() <= 1e-12 * x.abs().max(y.abs()).max(1.0),
+                    (x, y) => x == y,
+                };
+                a.n == b.n && near(a.mean, b.mean) && near(a.half_width, b.half_width)
+            }
+            (a, b) => a.is_none() && b.is_none(),
+        }
+    };
     let loaded = episcale::config::load(&cfg.config, cfg.preset.as_deref(), &cfg.sets).unwrap();
     let mut rows = commands::verdict_rows(&loaded, 2, true).unwrap();
     let cal = commands::calibration_rows(&loaded, 2, true).unwrap();
@@ -141,10 +157,17 @@ fn panels_print_the_verdicts_check_decides(cfg: &ConfigArgs, figures: &std::path
         for v in file.verdicts.iter().flatten() {
             let (r, _) = rows.iter().find(|(r, _)| r.claim == v.claim).expect("check decides every claim");
             assert_eq!(
-                (v.verdict, &v.reason, &v.estimate, v.runs_used, v.runs),
-                (r.verdict, &r.reason, &r.estimate, r.runs_used, r.runs),
+                (v.verdict, &v.reason, v.runs_used, v.runs, &v.runs_by_panel),
+                (r.verdict, &r.reason, r.runs_used, r.runs, &r.runs_by_panel),
                 "{panel}: claim `{}`",
                 v.claim
+            );
+            assert!(
+                close(&v.estimate, &r.estimate),
+                "{panel}: claim `{}`: {:?} against {:?}",
+                v.claim,
+                v.estimate,
+                r.estimate
             );
             compared += 1;
         }
