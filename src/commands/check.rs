@@ -97,7 +97,7 @@ pub fn verdict_rows(loaded: &Loaded, jobs: usize, quiet: bool) -> Result<Vec<(cr
     Ok(out)
 }
 
-pub(crate) fn fmt_est(e: &Option<crate::analysis::verdict::Estimate>) -> String {
+fn fmt_est(e: &Option<crate::analysis::verdict::Estimate>) -> String {
     match e {
         Some(e) => match (e.mean, e.half_width) {
             (Some(m), Some(h)) => format!("{m:.3} ± {h:.3}"),
@@ -109,7 +109,7 @@ pub(crate) fn fmt_est(e: &Option<crate::analysis::verdict::Estimate>) -> String 
 }
 
 /// An estimate as `mean ± 95 % half-width (n)`.
-fn fmt_start(e: &crate::analysis::verdict::Estimate) -> String {
+pub(crate) fn fmt_start(e: &crate::analysis::verdict::Estimate) -> String {
     match (e.mean, e.half_width) {
         (Some(m), Some(h)) => format!("{m:.3} ± {h:.3}"),
         (Some(m), None) => format!("{m:.3}"),

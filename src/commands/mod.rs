@@ -43,7 +43,6 @@ pub(crate) fn store_of(l: &Loaded) -> Store {
 
 pub use build::{build, simulation_cost, simulation_rate, slurm_hours};
 pub use cache::{exec, exec_node, explain, explain_text, gc, list, status};
-pub(crate) use check::fmt_est;
 pub use check::{
     apply_calibration, calibration_rows, calibration_table, check, read_view, sweep_verdicts, verdict_rows,
     verdict_table, CALIBRATION_DRAWS, CALIBRATION_SEED,

@@ -230,7 +230,7 @@ fn key_rows(panel: &str, v: &PanelFile) -> String {
             .per_start
             .iter()
             .filter(|p| p.estimate.mean.is_some())
-            .map(|p| format!("{} {} (n {})", p.start, super::fmt_est(&Some(p.estimate.clone())), p.estimate.n))
+            .map(|p| format!("{} {} (n {})", p.start, super::check::fmt_start(&p.estimate), p.estimate.n))
             .collect();
         let value = match (n.value, per.is_empty()) {
             (Some(_), _) | (None, true) => format!("{} ± {}", fmt(n.value), fmt(n.err)),
@@ -414,15 +414,7 @@ fn verdict_tables(
             esc(&r
                 .per_start
                 .iter()
-                .map(|p| format!(
-                    "{} {}",
-                    p.start,
-                    match (p.estimate.mean, p.estimate.half_width) {
-                        (Some(m), Some(w)) => format!("{m:.3} ± {w:.3}"),
-                        (Some(m), None) => format!("{m:.3}"),
-                        _ => "-".into(),
-                    }
-                ))
+                .map(|p| format!("{} {}", p.start, super::check::fmt_start(&p.estimate)))
                 .collect::<Vec<_>>()
                 .join("; ")),
             esc(&runs_text(r)),

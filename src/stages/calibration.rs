@@ -48,6 +48,14 @@ impl CalibrationFile {
     pub fn of_input(ctx: &RunCtx) -> Result<Self> {
         Self::read(ctx.input(Port::Calibration)?)
     }
+
+    /// Decide `rows` under the table: a claim whose rule fails its calibration decides nothing
+    /// ([`crate::calibration::apply`]).
+    pub fn apply(&self, rows: &mut [crate::claims::VerdictRow]) {
+        for r in rows {
+            crate::calibration::apply(r, &self.rows);
+        }
+    }
 }
 
 pub struct CalibrationStage;

@@ -55,10 +55,7 @@ impl Stage for ExpPanel {
             let view = out.view();
             let mut rows =
                 crate::claims::evaluate_all(&p.claims, &|name: &str| (name == p.panel).then(|| view.clone()));
-            let cal = super::calibration::CalibrationFile::of_input(ctx)?;
-            for r in &mut rows {
-                crate::calibration::apply(r, &cal.rows);
-            }
+            super::calibration::CalibrationFile::of_input(ctx)?.apply(&mut rows);
             out.verdicts = Some(rows);
         }
         out.write(&ctx.out_file("panel.json"))

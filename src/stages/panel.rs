@@ -87,9 +87,8 @@ impl Stage for PanelSummary {
         });
         // a rule that fails its calibration decides nothing here either; Holm's correction
         // runs over the whole family of claims (`check`), not one panel's
-        let cal = super::calibration::CalibrationFile::of_input(ctx)?;
+        super::calibration::CalibrationFile::of_input(ctx)?.apply(&mut verdicts);
         for v in &mut verdicts {
-            crate::calibration::apply(v, &cal.rows);
             v.holm = None;
         }
         // the starts are pooled on the figure where the panel's own claims pool them
@@ -482,10 +481,7 @@ impl Stage for CompositeStage {
         }
         // the claims read across its panels, from the same panel files the panels are drawn from
         let mut rows = crate::claims::evaluate_all(&p.across, &|name: &str| views.get(name).map(|v| v.1.clone()));
-        let cal = super::calibration::CalibrationFile::of_input(ctx)?;
-        for r in &mut rows {
-            crate::calibration::apply(r, &cal.rows);
-        }
+        super::calibration::CalibrationFile::of_input(ctx)?.apply(&mut rows);
         let across = rows
             .iter()
             .filter(|r| p.across[&r.claim].panels().len() > 1)

@@ -2,7 +2,6 @@
 //! test, and each observable's stationary mean per start with whether the starts agree.
 
 use super::{PerRun, SimulationKind, Summarising};
-use crate::pipeline::role::Role;
 use crate::summary::{NoKeys, PanelBody};
 use anyhow::Result;
 
@@ -22,12 +21,12 @@ impl SimulationKind for Drift {
             let mut runs = Vec::new();
             // per run, its replicate record: what a claim reads of its stationarity
             let mut records = Vec::new();
-            // every input but the claims' calibration is a run's stationarity entry
-            let calibration = crate::pipeline::role::Port::Calibration.as_str();
-            for (role, dir) in ctx.inputs.iter().filter(|(k, _)| k.as_str() != calibration) {
+            // each replicate input is a run's stationarity entry
+            for (typed, dir) in super::replicates(ctx) {
+                let role = typed.to_string();
                 let st = crate::stages::stationarity::read_stationary(dir)?;
-                records.push(crate::stages::replicates::record(role, &st));
-                let alt = Role::parse(role).is_some_and(|r| r.replicate().alt);
+                records.push(crate::stages::replicates::record(&role, &st));
+                let alt = typed.replicate().alt;
                 let start = if alt { p.starts.get(1) } else { p.starts.first() };
                 if !st.stationary {
                     flags.push(format!("{role}: not stationary ({})", st.reasons.join("; ")));
